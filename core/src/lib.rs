@@ -1,0 +1,70 @@
+//! # chasles-core
+//!
+//! Product-of-exponentials kinematics for serial arms, `no_std` and heap-free, generic
+//! over `f32` (microcontrollers) and `f64` (host) with sizes fixed at compile time.
+//!
+//! ```text
+//!   so3 ── pose ── twist ──┐
+//!                          ├── chain ── kinematics (FK, J^s, J^b, base, analytic)
+//!                dh ───────┘        ├── manipulability (SVD, σ_min, Yoshikawa)
+//!                                   └── statics (τ = Jᵀ F)
+//! ```
+//!
+//! Conventions (the crate's contract):
+//! - `g_st(θ)` maps tool coordinates to base coordinates; radians and metres.
+//! - Twists are **linear first**, `ξ = (v, ω)`; wrenches `F = (f, τ)`.
+//! - A revolute joint about unit `ω` through `q` has `ξ = (−ω × q, ω)`; a prismatic joint
+//!   along unit `v` has `ξ = (v, 0)`.
+//! - `g_st(θ) = e^{ξ̂₁θ₁} ⋯ e^{ξ̂ₙθₙ} g_st(0)`; `V^s = J^s θ̇`, `V^b = J^b θ̇`,
+//!   `J^s = Ad_{g_st} J^b`.
+//!
+//! ## Example: a planar 2R arm
+//!
+//! ```
+//! use chasles_core::{Chain, Pose, twist, Joints, Task, Vec3};
+//!
+//! // Two revolute joints about z, at x = 0 and x = 1; the tool at x = 2.
+//! let z = Vec3::z();
+//! let chain = Chain::<f64, 2>::new(
+//!     [twist::revolute(&z, &Vec3::zeros()), twist::revolute(&z, &Vec3::x())],
+//!     Pose::from_translation(Vec3::new(2.0, 0.0, 0.0)),
+//! )?;
+//! let q = Joints::<f64, 2>::new(0.3, 0.5);
+//! let k = chain.kinematics(&q);
+//! // Closed form: x = cos θ₁ + cos(θ₁ + θ₂).
+//! let x = 0.3f64.cos() + 0.8f64.cos();
+//! assert!((k.pose.translation.x - x).abs() < 1e-12);
+//! // J^s = Ad_g J^b.
+//! let err = (k.pose.adjoint() * k.jacobian_body - k.jacobian_space).amax();
+//! assert!(err < 1e-12);
+//! // At θ₂ = 0 the arm is stretched out: the tool point cannot move radially.
+//! assert!(chain.is_singular(&Joints::<f64, 2>::new(0.3, 0.0), Task::Position, 1e-9));
+//! assert!(!chain.is_singular(&q, Task::Position, 1e-9));
+//! # Ok::<(), chasles_core::ChainError>(())
+//! ```
+#![no_std]
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod chain;
+pub mod dh;
+pub mod error;
+pub mod kinematics;
+pub mod manipulability;
+pub mod pose;
+pub mod scalar;
+pub mod so3;
+pub mod statics;
+pub mod twist;
+
+pub use chain::{Chain, ChainBuilder, JointKind, Limits};
+pub use dh::{chain_from_dh, DhConvention, DhRow};
+pub use error::{AnalyticError, ChainError, PoseError};
+pub use kinematics::{wrap_angle, Kinematics};
+pub use manipulability::{manipulability, singular_values, Manipulability, SingularValues, Task};
+pub use pose::Pose;
+pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Twist, Vec3, Wrench};
+pub use twist::{Pitch, Screw};
+
+/// Re-export of the linear-algebra crate the core's types come from.
+pub use nalgebra;
