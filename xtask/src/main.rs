@@ -1,1 +1,53 @@
-fn main() {}
+//! `cargo xtask <task>`: build, test and demo orchestration for chasles.
+//!
+//! CI runs `cargo xtask test` and nothing else, so everything a test needs — Debian
+//! packages, the Cortex-M cross toolchain, QEMU — is set up from here.
+
+mod cross;
+mod setup;
+mod tasks;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+const USAGE: &str = "usage: cargo xtask <task>
+
+tasks:
+  demo        the main job: drive the bundled example arm and print the results
+  test        every test: host unit/property/CLI tests, the no_std cross build, QEMU
+  nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
+";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = workspace_root();
+    let result = match args.first().map(String::as_str) {
+        Some("test") => tasks::test(&root, &args[1..]),
+        Some("demo") => tasks::demo(&root, &args[1..]),
+        Some("nostd") => tasks::nostd(&root),
+        Some("-h" | "--help" | "help") => {
+            print!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
+        Some(other) => {
+            eprintln!("error: unknown task `{other}`\n\n{USAGE}");
+            return ExitCode::from(2);
+        }
+        None => {
+            eprint!("{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn workspace_root() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    dir.parent().map(PathBuf::from).unwrap_or(dir)
+}

@@ -1,0 +1,78 @@
+//! Self set-up: the xtask installs what it needs from Debian's packages when it runs as
+//! root on Debian (and says so), and otherwise stops with the exact command to run.
+
+use std::path::Path;
+use std::process::Command;
+
+fn is_root() -> bool {
+    Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+        .unwrap_or(false)
+}
+
+fn is_debian() -> bool {
+    Path::new("/etc/debian_version").exists() && Path::new("/usr/bin/apt-get").exists()
+}
+
+fn on_path(bin: &str) -> bool {
+    std::env::var_os("PATH")
+        .map(|paths| std::env::split_paths(&paths).any(|d| d.join(bin).is_file()))
+        .unwrap_or(false)
+}
+
+/// Ensures each `(binary, debian package)` pair: installs the missing packages.
+pub fn ensure(pairs: &[(&str, &str)]) -> Result<(), String> {
+    let missing: Vec<&str> = pairs
+        .iter()
+        .filter(|(b, _)| !on_path(b))
+        .map(|(_, p)| *p)
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    let bins: Vec<&str> = pairs.iter().map(|(b, _)| *b).collect();
+    ensure_packages(&missing, || bins.iter().all(|b| on_path(b)))
+}
+
+/// Installs `packages` unless `present()` already holds.
+pub fn ensure_packages(packages: &[&str], present: impl Fn() -> bool) -> Result<(), String> {
+    if present() {
+        return Ok(());
+    }
+    let cmd = format!(
+        "apt-get install -y --no-install-recommends {}",
+        packages.join(" ")
+    );
+    if !(is_root() && is_debian()) {
+        return Err(format!(
+            "missing packages; run: sudo apt-get update && sudo {cmd}"
+        ));
+    }
+    eprintln!("xtask: installing {} (apt-get)", packages.join(" "));
+    let update = Command::new("apt-get")
+        .args(["update", "-qq"])
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .status()
+        .map_err(|e| format!("apt-get update: {e}"))?;
+    if !update.success() {
+        return Err("apt-get update failed".into());
+    }
+    let st = Command::new("apt-get")
+        .args(["install", "-y", "-qq", "--no-install-recommends"])
+        .args(packages)
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .status()
+        .map_err(|e| format!("apt-get install: {e}"))?;
+    if !st.success() || !present() {
+        return Err(format!("installing failed; run: {cmd}"));
+    }
+    Ok(())
+}
+
+/// QEMU for the Cortex-M image.
+#[allow(dead_code)] // used by the firmware tasks
+pub fn ensure_qemu() -> Result<(), String> {
+    ensure(&[("qemu-system-arm", "qemu-system-arm")])
+}

@@ -1,0 +1,79 @@
+//! The tasks themselves: each a sequence of commands that stops at the first failure.
+
+use std::path::Path;
+use std::process::Command;
+
+use crate::cross::Cross;
+
+/// Runs a command, echoing it; fails with its exit status.
+pub fn run(mut cmd: Command, what: &str) -> Result<(), String> {
+    eprintln!("xtask: {what}");
+    let st = cmd
+        .status()
+        .map_err(|e| format!("{what}: cannot start: {e}"))?;
+    if st.success() {
+        Ok(())
+    } else {
+        Err(format!("{what}: failed ({st})"))
+    }
+}
+
+fn cargo(root: &Path) -> Command {
+    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    c.current_dir(root);
+    c
+}
+
+/// `cargo xtask nostd`: chasles-core built for the Cortex-M target. A `std` or `alloc`
+/// dependency sneaking into the core makes this fail.
+pub fn nostd(root: &Path) -> Result<(), String> {
+    let cross = Cross::detect(root)?;
+    let mut c = cross.cargo("build");
+    c.args(["--release", "-p", "chasles-core"]);
+    run(
+        c,
+        &format!("no_std build of chasles-core ({})", cross.describe()),
+    )
+}
+
+/// `cargo xtask test`.
+pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
+    let mut fmt = cargo(root);
+    fmt.args(["fmt", "--all", "--check"]);
+    run(fmt, "cargo fmt --check")?;
+    nostd(root)?;
+    let mut t = cargo(root);
+    t.args(["test", "--workspace", "--exclude", "chasles-bench"]);
+    run(t, "host tests (cargo test --workspace)")?;
+    eprintln!("xtask: all tests passed");
+    Ok(())
+}
+
+/// `cargo xtask demo`: FK, Jacobians and manipulability of the bundled UR5-class arm
+/// through the `chasles` tool.
+pub fn demo(root: &Path, _args: &[String]) -> Result<(), String> {
+    let urdf = root.join("host/data/ur5.urdf");
+    let mut c = cargo(root);
+    c.args([
+        "run",
+        "--quiet",
+        "--release",
+        "-p",
+        "chasles-host",
+        "--bin",
+        "chasles",
+        "--",
+        "fk",
+    ])
+    .arg("--urdf")
+    .arg(&urdf)
+    .args([
+        "--base",
+        "base_link",
+        "--tip",
+        "tool0",
+        "--q",
+        "0.1,-1.2,1.4,-0.3,1.1,0.4",
+    ]);
+    run(c, "chasles fk on the bundled UR5-class arm")
+}
