@@ -65,8 +65,9 @@ pub fn exp<T: Real>(phi: &Vec3<T>) -> Mat3<T> {
     let (a, b) = if t < lit(1e-4) {
         (T::one() - t2 / lit(6.0), lit::<T>(0.5) - t2 / lit(24.0))
     } else {
-        let (s, c) = t.sin_cos();
-        (s / t, (T::one() - c) / t2)
+        // 1 − cosθ = 2 sin²(θ/2): no cancellation at small θ.
+        let sh = (t * lit(0.5)).sin();
+        (t.sin() / t, (sh * sh + sh * sh) / t2)
     };
     let h = hat(phi);
     Mat3::identity() + h * a + h * h * b

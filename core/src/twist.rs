@@ -89,8 +89,9 @@ pub fn exp<T: Real>(xi: &Twist<T>) -> Pose<T> {
             lit::<T>(1.0 / 6.0) - t2 / lit(120.0),
         )
     } else {
-        let (s, co) = t.sin_cos();
-        ((T::one() - co) / t2, (t - s) / (t2 * t))
+        // 1 − cosθ = 2 sin²(θ/2): no cancellation at small θ.
+        let sh = (t * lit(0.5)).sin();
+        ((sh * sh + sh * sh) / t2, (t - t.sin()) / (t2 * t))
     };
     let h = so3::hat(&phi);
     let h2 = h * h;
