@@ -47,6 +47,7 @@
 #![forbid(unsafe_code)]
 
 pub mod chain;
+pub mod control;
 pub mod dh;
 pub mod error;
 pub mod kinematics;
@@ -58,6 +59,10 @@ pub mod statics;
 pub mod twist;
 
 pub use chain::{Chain, ChainBuilder, JointKind, Limits};
+pub use control::{
+    body_twist_error, jacobian_transpose, jog, joint_p, resolved_rate, Command, ControlError,
+    Diagnostics, Frame,
+};
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use error::{AnalyticError, ChainError, PoseError};
 pub use kinematics::{wrap_angle, Kinematics};

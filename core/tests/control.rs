@@ -1,0 +1,367 @@
+//! Control laws: DLS accuracy, limit handling near singularities, non-finite inputs,
+//! and a simulated 1 kHz resolved-rate loop on a UR5-class arm.
+
+use chasles_core::control::{
+    apply_limits, body_twist_error, dls, jacobian_transpose, jog, joint_p, resolved_rate,
+    ControlError, DlsConfig, Frame, JogConfig, JointConfig, ResolvedRateConfig, TransposeConfig,
+};
+use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Real, Twist};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+    fn joints<const N: usize>(&mut self, a: f64) -> Joints<f64, N> {
+        Joints::from_fn(|_, _| self.uniform(-a, a))
+    }
+}
+
+fn ur5<T: Real>(limits: [Limits<T>; 6]) -> Chain<T, 6> {
+    let h = core::f64::consts::FRAC_PI_2;
+    let a = [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0];
+    let d = [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823];
+    let al = [h, 0.0, 0.0, h, -h, 0.0];
+    let rows: [DhRow<T>; 6] = core::array::from_fn(|i| {
+        DhRow::revolute(
+            T::of_f64(a[i]),
+            T::of_f64(al[i]),
+            T::of_f64(d[i]),
+            T::zero(),
+        )
+    });
+    chain_from_dh(&rows, DhConvention::Standard, &Pose::identity(), limits).expect("UR5 chain")
+}
+
+fn vel_limits<T: Real>(v: f64) -> [Limits<T>; 6] {
+    let mut l = Limits::unlimited();
+    l.velocity = T::of_f64(v);
+    [l; 6]
+}
+
+#[test]
+fn dls_is_exact_away_from_singularities_f64_and_f32() {
+    let c = ur5::<f64>(vel_limits(10.0));
+    let c32 = c.cast::<f32>();
+    let mut rng = Rng(7);
+    let mut checked = 0;
+    for _ in 0..500 {
+        let q = rng.joints::<6>(3.0);
+        let k = c.kinematics(&q);
+        let sv = chasles_core::singular_values(&k.jacobian_body);
+        if sv.min() < 0.1 {
+            continue;
+        }
+        checked += 1;
+        let v = Twist::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        let s = dls(&k.jacobian_body, &v, &DlsConfig::default()).unwrap();
+        assert_eq!(s.damping, 0.0);
+        assert!((k.jacobian_body * s.velocity - v).amax() < 1e-9);
+        // The σ_min estimate is an upper bound, within a small factor of the true value
+        // (it lands between σ_min and σ_{min+1} when those two are close).
+        assert!(
+            s.sigma_min >= sv.min() * (1.0 - 1e-9),
+            "{} {}",
+            s.sigma_min,
+            sv.min()
+        );
+        assert!(
+            s.sigma_min <= sv.min() * 2.0,
+            "{} vs {}",
+            s.sigma_min,
+            sv.min()
+        );
+        let k32 = c32.kinematics(&q.cast::<f32>());
+        let s32 = dls(&k32.jacobian_body, &v.cast::<f32>(), &DlsConfig::default()).unwrap();
+        assert!((k32.jacobian_body * s32.velocity - v.cast::<f32>()).amax() < 2e-3);
+    }
+    assert!(checked > 100);
+}
+
+#[test]
+fn sigma_estimate_tracks_singular_value_near_singularity() {
+    let c = ur5::<f64>(vel_limits(10.0));
+    // Wrist singularity of the UR5: θ5 = 0 (axes 4 and 6 parallel).
+    for eps in [0.0, 1e-6, 1e-3, 1e-2] {
+        let q = Joints::<f64, 6>::new(0.3, -1.0, 1.2, 0.4, eps, 0.7);
+        let j = c.kinematics(&q).jacobian_body;
+        let sv = chasles_core::singular_values(&j).min();
+        let est = chasles_core::control::sigma_min_estimate(&j, 3);
+        assert!(
+            (est - sv).abs() < 1e-5 + 0.05 * sv,
+            "eps {eps}: {est} vs {sv}"
+        );
+    }
+}
+
+#[test]
+fn speeds_stay_within_limits_near_singularities() {
+    let vmax = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5];
+    let mut lim = [Limits::<f64>::unlimited(); 6];
+    for (l, v) in lim.iter_mut().zip(vmax) {
+        l.velocity = v;
+    }
+    let c = ur5(lim);
+    let c32 = c.cast::<f32>();
+    let mut rng = Rng(11);
+    for case in 0..400 {
+        let mut q = rng.joints::<6>(3.0);
+        // Wrist (θ5 ≈ 0), elbow (θ3 ≈ 0) or shoulder-type singular configurations.
+        match case % 3 {
+            0 => q[4] = rng.uniform(-1e-4, 1e-4),
+            1 => q[2] = rng.uniform(-1e-4, 1e-4),
+            _ => {
+                q[4] = 0.0;
+                q[2] = 0.0;
+            }
+        }
+        let target = c.fk(&rng.joints::<6>(3.0));
+        let mut cfg = ResolvedRateConfig::default();
+        cfg.linear_gain = 20.0;
+        cfg.angular_gain = 20.0;
+        let cmd = resolved_rate(&c, &q, &target, &cfg).unwrap();
+        for (v, m) in cmd.velocity.iter().zip(vmax) {
+            assert!(v.is_finite() && v.abs() <= m * (1.0 + 1e-12), "{v} > {m}");
+        }
+        assert!(cmd.diagnostics.sigma_min.unwrap() < 0.05);
+        assert!(cmd.diagnostics.damping > 0.0);
+        let tw = Twist::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        for frame in [Frame::Base, Frame::Tool] {
+            let cmd = jog(&c, &q, &tw, frame, &JogConfig::default()).unwrap();
+            for (v, m) in cmd.velocity.iter().zip(vmax) {
+                assert!(v.abs() <= m * (1.0 + 1e-12));
+            }
+            let cmd32 = jog(
+                &c32,
+                &q.cast::<f32>(),
+                &tw.cast::<f32>(),
+                frame,
+                &JogConfig::default(),
+            )
+            .unwrap();
+            for (v, m) in cmd32.velocity.iter().zip(vmax) {
+                assert!(v.is_finite() && f64::from(v.abs()) <= m * (1.0 + 1e-6));
+            }
+        }
+    }
+}
+
+#[test]
+fn velocity_scaling_keeps_direction_and_reports_joint() {
+    let mut lim = [Limits::<f64>::unlimited(); 3];
+    for l in lim.iter_mut() {
+        l.velocity = 1.0;
+    }
+    let q = Joints::<f64, 3>::zeros();
+    let mut qd = Joints::<f64, 3>::new(0.5, -4.0, 2.0);
+    let orig = qd;
+    let r = apply_limits(&lim, &q, &mut qd, 0.0);
+    assert_eq!(r.velocity_limited_joint, Some(1));
+    assert!((r.scale - 0.25).abs() < 1e-15);
+    assert!((qd - orig * 0.25).amax() < 1e-15);
+    // Within limits: untouched.
+    let mut qd2 = Joints::<f64, 3>::new(0.5, -0.9, 0.1);
+    let r = apply_limits(&lim, &q, &mut qd2, 0.0);
+    assert_eq!(r.scale, 1.0);
+    assert_eq!(r.velocity_limited_joint, None);
+}
+
+#[test]
+fn position_limits_block_outward_motion_and_report_joint() {
+    let mut lim = [Limits::<f64>::unlimited(); 6];
+    for l in lim.iter_mut() {
+        l.lower = -3.0;
+        l.upper = 3.0;
+        l.velocity = 2.0;
+    }
+    lim[1].lower = -1.0;
+    lim[1].upper = 0.5;
+    let c = ur5(lim);
+    let q = Joints::<f64, 6>::new(0.1, 0.5, 1.0, 0.2, 0.8, 0.0);
+    // A jog that would drive joint 1 upward: find one from the Jacobian column.
+    let k = c.kinematics(&q);
+    let tw: Twist<f64> = k.jacobian_body.column(1).into_owned();
+    let cmd = jog(&c, &q, &tw, Frame::Tool, &JogConfig::default()).unwrap();
+    assert_eq!(cmd.velocity[1], 0.0);
+    assert_eq!(cmd.diagnostics.limits.position_limited_joint, Some(1));
+    // Moving back inside is allowed.
+    let cmd = jog(&c, &q, &(-tw), Frame::Tool, &JogConfig::default()).unwrap();
+    assert!(cmd.velocity[1] < 0.0);
+    assert_eq!(cmd.diagnostics.limits.position_limited_joint, None);
+    // Joint P: a target beyond the limit is clamped; at the limit nothing moves out.
+    let target = Joints::<f64, 6>::new(0.1, 2.0, 1.0, 0.2, 0.8, 0.0);
+    let cmd = joint_p(&c, &q, &target, &JointConfig::default()).unwrap();
+    assert_eq!(cmd.velocity, Joints::<f64, 6>::zeros());
+    // Look-ahead: no step of length h crosses a limit.
+    let q2 = Joints::<f64, 6>::new(0.1, 0.49, 1.0, 0.2, 0.8, 0.0);
+    let mut cfg = JointConfig::default();
+    cfg.gain = 10.0;
+    cfg.limits.lookahead = 0.01;
+    let cmd = joint_p(&c, &q2, &target, &cfg).unwrap();
+    assert!(q2[1] + 0.01 * cmd.velocity[1] <= 0.5 + 1e-12);
+    assert!(cmd.velocity[1] > 0.0);
+}
+
+#[test]
+fn non_finite_inputs_are_rejected() {
+    let c = ur5::<f64>(vel_limits(1.0));
+    let q = Joints::<f64, 6>::new(0.1, 0.5, 1.0, 0.2, 0.8, 0.0);
+    let mut bad_q = q;
+    bad_q[3] = f64::NAN;
+    let g = c.fk(&q);
+    let mut bad_g = g;
+    bad_g.translation.x = f64::INFINITY;
+    let cfg = ResolvedRateConfig::default();
+    assert_eq!(
+        resolved_rate(&c, &bad_q, &g, &cfg),
+        Err(ControlError::NonFiniteJoints)
+    );
+    assert_eq!(
+        resolved_rate(&c, &q, &bad_g, &cfg),
+        Err(ControlError::NonFiniteTarget)
+    );
+    let mut tw = Twist::<f64>::zeros();
+    tw[5] = f64::NAN;
+    assert_eq!(
+        jog(&c, &q, &tw, Frame::Base, &JogConfig::default()),
+        Err(ControlError::NonFiniteTwist)
+    );
+    let mut t = TransposeConfig::default();
+    t.linear_gain = f64::NAN;
+    assert_eq!(
+        jacobian_transpose(&c, &q, &g, &t),
+        Err(ControlError::InvalidConfig)
+    );
+    let mut jt = q;
+    jt[0] = f64::NEG_INFINITY;
+    assert_eq!(
+        joint_p(&c, &q, &jt, &JointConfig::default()),
+        Err(ControlError::NonFiniteTarget)
+    );
+    // Huge but finite inputs never produce NaN.
+    let mut far = g;
+    far.translation *= 1e300;
+    match resolved_rate(&c, &q, &far, &cfg) {
+        Ok(cmd) => assert!(cmd.velocity.iter().all(|v| v.is_finite())),
+        Err(e) => assert_eq!(e, ControlError::NumericalFailure),
+    }
+}
+
+/// Integrates a 1 kHz resolved-rate loop; returns (converged, max direction deviation
+/// of the error twist from its initial direction, in radians).
+fn run_loop(c: &Chain<f64, 6>, q0: Joints<f64, 6>, target: &Pose<f64>, gain: f64) -> (bool, f64) {
+    let dt = 1e-3;
+    let mut cfg = ResolvedRateConfig::default();
+    cfg.linear_gain = gain;
+    cfg.angular_gain = gain;
+    cfg.limits.lookahead = dt;
+    let mut q = q0;
+    let e0 = body_twist_error(&c.fk(&q), target);
+    let n0 = e0.norm();
+    let mut dev: f64 = 0.0;
+    for _ in 0..6000 {
+        let cmd = resolved_rate(c, &q, target, &cfg).unwrap();
+        let d = &cmd.diagnostics;
+        if d.position_error.unwrap() < 1e-6 && d.orientation_error.unwrap() < 1e-6 {
+            return (true, dev);
+        }
+        let e = body_twist_error(&c.fk(&q), target);
+        if e.norm() > 1e-3 * n0 && d.damping == 0.0 {
+            let cos = (e.dot(&e0) / (e.norm() * n0)).clamp(-1.0, 1.0);
+            dev = dev.max(cos.acos());
+        }
+        q += cmd.velocity * dt;
+    }
+    (false, dev)
+}
+
+#[test]
+fn resolved_rate_loop_reaches_random_targets_along_a_screw() {
+    let c = ur5::<f64>(vel_limits(core::f64::consts::PI));
+    let mut rng = Rng(2024);
+    let (mut ok, mut total) = (0, 0);
+    let mut worst_dev: f64 = 0.0;
+    while total < 40 {
+        let q0 = rng.joints::<6>(3.0);
+        let qt = q0 + rng.joints::<6>(0.6);
+        // Keep to well-conditioned starts and goals so the straight screw is feasible.
+        let s0 = chasles_core::singular_values(&c.kinematics(&q0).jacobian_body).min();
+        let s1 = chasles_core::singular_values(&c.kinematics(&qt).jacobian_body).min();
+        if s0 < 0.08 || s1 < 0.08 {
+            continue;
+        }
+        total += 1;
+        let (conv, dev) = run_loop(&c, q0, &c.fk(&qt), 5.0);
+        if conv {
+            ok += 1;
+            worst_dev = worst_dev.max(dev);
+        }
+    }
+    assert!(ok >= 38, "{ok}/{total} converged");
+    assert!(
+        worst_dev < 0.02,
+        "error twist direction drifted by {worst_dev} rad"
+    );
+}
+
+#[test]
+fn transpose_and_joint_laws_converge() {
+    let c = ur5::<f64>(vel_limits(2.0));
+    let mut rng = Rng(5);
+    for _ in 0..5 {
+        let q0 = rng.joints::<6>(2.0);
+        let qt = q0 + rng.joints::<6>(0.2);
+        let target = c.fk(&qt);
+        let mut q = q0;
+        let mut t = TransposeConfig::default();
+        t.linear_gain = 20.0;
+        t.angular_gain = 5.0;
+        let e0 = body_twist_error(&c.fk(&q), &target).norm();
+        for _ in 0..20000 {
+            let cmd = jacobian_transpose(&c, &q, &target, &t).unwrap();
+            q += cmd.velocity * 1e-3;
+        }
+        let e1 = body_twist_error(&c.fk(&q), &target).norm();
+        assert!(e1 < 0.05 * e0, "{e0} -> {e1}");
+        // Joint P reaches its target, all joints arriving together under limits.
+        let mut q = q0;
+        let mut cfg = JointConfig::default();
+        cfg.gain = 10.0;
+        for _ in 0..5000 {
+            let cmd = joint_p(&c, &q, &qt, &cfg).unwrap();
+            assert!(cmd.velocity.amax() <= 2.0 + 1e-12);
+            q += cmd.velocity * 1e-3;
+        }
+        assert!((q - qt).amax() < 1e-9);
+    }
+}
+
+#[test]
+fn resolved_rate_f32_matches_f64() {
+    let c = ur5::<f64>(vel_limits(3.0));
+    let c32 = c.cast::<f32>();
+    let mut rng = Rng(99);
+    for _ in 0..200 {
+        let q = rng.joints::<6>(3.0);
+        if chasles_core::singular_values(&c.kinematics(&q).jacobian_body).min() < 0.1 {
+            continue;
+        }
+        let target = c.fk(&(q + rng.joints::<6>(0.3)));
+        let cmd = resolved_rate(&c, &q, &target, &ResolvedRateConfig::default()).unwrap();
+        let cmd32 = resolved_rate(
+            &c32,
+            &q.cast::<f32>(),
+            &target.cast::<f32>(),
+            &ResolvedRateConfig::default(),
+        )
+        .unwrap();
+        let d = (cmd.velocity - cmd32.velocity.cast::<f64>()).amax();
+        assert!(d < 1e-3 * (1.0 + cmd.velocity.amax()), "{d}");
+    }
+}
