@@ -1,1 +1,35 @@
-//! placeholder
+//! # chasles-host
+//!
+//! The host side of chasles: URDF import into the core's product-of-exponentials
+//! chains, the offline computations behind the `chasles` command-line tool, and (later)
+//! the serial client that talks to the firmware.
+//!
+//! ```text
+//!   urdf ──> any_chain (AnyChain, with_chain!) ──> offline (fk / ik reports)
+//!                                                      │
+//!                                              bin `chasles` (src/main.rs, src/cli/)
+//! ```
+//!
+//! ```
+//! use chasles_host::{offline, urdf};
+//!
+//! let xml = r#"<robot name="r">
+//!   <link name="a"/><link name="b"/>
+//!   <joint name="j" type="continuous">
+//!     <parent link="a"/><child link="b"/><origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+//!   </joint></robot>"#;
+//! let arm = urdf::chain_from_str(xml, "a", "b")?;
+//! let fk = offline::fk(&arm, &[0.0])?;
+//! assert_eq!(fk.pose[0][3], 1.0);
+//! assert_eq!(fk.twist_order, "v_w");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod any_chain;
+pub mod offline;
+pub mod urdf;
+
+pub use any_chain::{AnyChain, BuildError, Step, MAX_JOINTS};
+pub use urdf::{UrdfChain, UrdfError};

@@ -1,0 +1,300 @@
+//! Argument parsing, error reporting and output shared by the `chasles` subcommands.
+//!
+//! One file per subcommand (`fk.rs`, `ik.rs`, ...): each defines its clap `Args` and a
+//! `run` that only calls the `chasles_host` library and formats the result. Device
+//! subcommands are added the same way: a file, a variant of [`Command`], an arm in
+//! [`run`].
+//!
+//! Errors: a [`UsageError`] (exit code 2) is the user's to fix — arguments, values,
+//! input files; anything else is a runtime failure (exit code 1). Both are printed as a
+//! single line by `main`.
+
+mod fk;
+mod ik;
+
+use std::ffi::OsString;
+use std::fmt;
+use std::io::{self, Write};
+use std::path::PathBuf;
+
+use anyhow::Result;
+use chasles_host::urdf::{self, UrdfChain, UrdfError};
+use clap::{Args, Parser, Subcommand};
+
+/// Kinematics and controller tool for serial robot arms.
+#[derive(Debug, Parser)]
+#[command(name = "chasles", version)]
+#[command(propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Forward kinematics of a URDF chain: pose, spatial and body Jacobians.
+    Fk(fk::FkArgs),
+    /// Inverse kinematics of a URDF chain: joint values that reach a tool pose.
+    Ik(ik::IkArgs),
+}
+
+/// The chain to work on: a URDF file and the links that bound the serial chain.
+#[derive(Debug, Args)]
+struct ChainArgs {
+    /// URDF file describing the robot.
+    #[arg(long, value_name = "FILE")]
+    urdf: PathBuf,
+    /// Link whose frame is the base frame of the chain.
+    #[arg(long, value_name = "LINK")]
+    base: String,
+    /// Link whose frame is the tool frame of the chain (a descendant of --base).
+    #[arg(long, value_name = "LINK")]
+    tip: String,
+}
+
+impl ChainArgs {
+    /// Loads the chain, turning every import error into a usage error with a hint.
+    fn load(&self) -> Result<UrdfChain, UsageError> {
+        urdf::load_chain(&self.urdf, &self.base, &self.tip).map_err(|e| urdf_usage(&e))
+    }
+}
+
+/// An error the user can fix by changing the command line or its input files.
+#[derive(Debug)]
+pub struct UsageError {
+    what: String,
+    todo: String,
+}
+
+impl UsageError {
+    fn new(what: impl Into<String>, todo: impl Into<String>) -> Self {
+        Self {
+            what: what.into(),
+            todo: todo.into(),
+        }
+    }
+}
+
+impl fmt::Display for UsageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}; {}", self.what, self.todo)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// A list of names for a hint, cut after a dozen.
+fn name_list(names: &[String]) -> String {
+    const SHOWN: usize = 12;
+    let mut s = names
+        .iter()
+        .take(SHOWN)
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > SHOWN {
+        s.push_str(&format!(", ... ({} links)", names.len()));
+    }
+    s
+}
+
+fn urdf_usage(e: &UrdfError) -> UsageError {
+    let todo = match e {
+        UrdfError::Read { .. } => "check the --urdf path".to_owned(),
+        UrdfError::Parse { .. } => "give --urdf a well-formed URDF file".to_owned(),
+        UrdfError::MissingBase { known, .. } => {
+            format!("choose --base from the URDF's links: {}", name_list(known))
+        }
+        UrdfError::MissingTip { known, .. } => {
+            format!("choose --tip from the URDF's links: {}", name_list(known))
+        }
+        UrdfError::NotDescendant { reversed: true, .. } => "swap --base and --tip".to_owned(),
+        UrdfError::NotDescendant { .. } => {
+            "choose a --tip reached from --base by going from parent to child links".to_owned()
+        }
+        UrdfError::UnsupportedJoint { .. } | UrdfError::MimicJoint { .. } => {
+            "choose --base and --tip so the chain avoids that joint".to_owned()
+        }
+        UrdfError::NoJoints { .. } => {
+            "choose --base and --tip with at least one revolute, continuous or prismatic joint between them".to_owned()
+        }
+        UrdfError::TooManyJoints { .. } => format!(
+            "choose --base and --tip spanning at most {} movable joints",
+            chasles_host::MAX_JOINTS
+        ),
+        _ => "fix the URDF file".to_owned(),
+    };
+    UsageError::new(e.to_string(), todo)
+}
+
+/// Parses a comma-separated list of finite numbers given to `--flag`.
+fn parse_numbers(flag: &str, text: &str, example: &str) -> Result<Vec<f64>, UsageError> {
+    let todo = || format!("give comma-separated numbers, e.g. --{flag} {example}");
+    if text.trim().is_empty() {
+        return Err(UsageError::new(format!("--{flag} is empty"), todo()));
+    }
+    text.split(',')
+        .enumerate()
+        .map(|(i, item)| {
+            let item = item.trim();
+            match item.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                Ok(_) => Err(UsageError::new(
+                    format!(
+                        "value {} of --{flag} is `{item}`, not a finite number",
+                        i + 1
+                    ),
+                    todo(),
+                )),
+                Err(_) if item.is_empty() => Err(UsageError::new(
+                    format!("value {} of --{flag} is empty", i + 1),
+                    todo(),
+                )),
+                Err(_) => Err(UsageError::new(
+                    format!("value {} of --{flag} is `{item}`, not a number", i + 1),
+                    todo(),
+                )),
+            }
+        })
+        .collect()
+}
+
+/// Checks that `--flag` has one value per joint of `arm`.
+fn check_joint_count(flag: &str, q: &[f64], arm: &UrdfChain) -> Result<(), UsageError> {
+    if q.len() == arm.dof() {
+        return Ok(());
+    }
+    Err(UsageError::new(
+        format!(
+            "--{flag} has {} value{} but the chain {} -> {} has {} joint{} ({})",
+            q.len(),
+            if q.len() == 1 { "" } else { "s" },
+            arm.base,
+            arm.tip,
+            arm.dof(),
+            if arm.dof() == 1 { "" } else { "s" },
+            arm.joint_names.join(", ")
+        ),
+        "give one value per joint, in that order",
+    ))
+}
+
+/// Writes `text` to stdout. A closed pipe comes back as an `io::Error` of kind
+/// `BrokenPipe`, which `main` treats as a quiet end.
+fn emit(text: &str) -> Result<()> {
+    let mut out = io::stdout().lock();
+    out.write_all(text.as_bytes())?;
+    out.flush()?;
+    Ok(())
+}
+
+/// `value` as one line of JSON. serde_json prints every `f64` in its shortest form that
+/// reads back to the same value, so no precision is lost.
+fn emit_json(value: &impl serde::Serialize) -> Result<()> {
+    let mut s = serde_json::to_string(value)?;
+    s.push('\n');
+    emit(&s)
+}
+
+/// A clap error as a one-line usage error.
+fn clap_usage(e: &clap::Error) -> UsageError {
+    let todo = "run `chasles --help` or `chasles <command> --help` for usage";
+    if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        // clap would print the whole help text here.
+        return UsageError::new("no command given", todo);
+    }
+    let rendered = e.render().to_string();
+    // clap's message runs up to the first blank line (it may list missing arguments
+    // on indented lines); the rest is the usage block and a "--help" tip.
+    let what = rendered
+        .split("\n\n")
+        .next()
+        .unwrap_or_default()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let what = what.strip_prefix("error: ").unwrap_or(&what).to_owned();
+    UsageError::new(what, todo)
+}
+
+/// Runs the command line `args` (program name first).
+///
+/// # Errors
+/// A [`UsageError`] for the user to fix, or a runtime failure.
+pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        // --help and --version are not errors.
+        Err(e) if !e.use_stderr() => {
+            let mut text = e.render().to_string();
+            if !text.ends_with('\n') {
+                text.push('\n');
+            }
+            return emit(&text);
+        }
+        Err(e) => return Err(clap_usage(&e).into()),
+    };
+    match cli.command {
+        Command::Fk(args) => fk::run(&args),
+        Command::Ik(args) => ik::run(&args),
+    }
+}
+
+/// True when `err` is a write to a closed stdout.
+pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|e| {
+        e.downcast_ref::<io::Error>()
+            .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// The process exit code for `err`: 2 for a usage error, 1 otherwise.
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    if err.downcast_ref::<UsageError>().is_some() {
+        2
+    } else {
+        1
+    }
+}
+
+/// `err` with its causes, on one line.
+pub fn one_line(err: &anyhow::Error) -> String {
+    format!("{err:#}")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers() {
+        assert_eq!(
+            parse_numbers("q", "0.1, -2,3e-1", "0").unwrap(),
+            [0.1, -2.0, 0.3]
+        );
+        let e = parse_numbers("q", "0.1,abc", "0").unwrap_err();
+        assert_eq!(e.what, "value 2 of --q is `abc`, not a number");
+        assert!(parse_numbers("q", "", "0").is_err());
+        assert!(parse_numbers("q", "1,,2", "0").is_err());
+        assert!(parse_numbers("q", "1,nan", "0").is_err());
+        assert!(parse_numbers("q", "inf", "0").is_err());
+    }
+
+    #[test]
+    fn clap_errors_are_one_line() {
+        let e = Cli::try_parse_from(["chasles", "fk", "--urdf", "x"]).unwrap_err();
+        let u = clap_usage(&e).to_string();
+        assert!(!u.contains('\n'));
+        assert!(u.contains("--base"), "{u}");
+        assert!(u.contains("--tip"), "{u}");
+    }
+
+    #[test]
+    fn cli_definition_is_valid() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
+}

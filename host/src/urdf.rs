@@ -1,0 +1,743 @@
+//! URDF import: the serial chain between two links of a URDF robot, as a POE chain.
+//!
+//! The file is parsed by `urdf-rs`; the path from the base link to the tip link is then
+//! walked with the core's [`ChainBuilder`](chasles_core::ChainBuilder) (through
+//! [`AnyChain::from_steps`]), the same mechanism the DH tables use, so an arm described
+//! both ways ends up with the same screws. Per joint on the path:
+//! - the joint origin (`xyz`, `rpy` with `R = Rz(y) Ry(p) Rx(r)`) is a fixed transform
+//!   from the parent link to the joint frame, which is the child link's frame at `q = 0`;
+//! - `revolute` and `continuous` joints rotate, `prismatic` joints slide, along the
+//!   joint's `axis` (normalised; default `1 0 0` as in the URDF spec; a zero axis is an
+//!   error) expressed in the joint frame;
+//! - `fixed` joints are folded into their neighbours (a fixed transform only);
+//! - `floating`, `planar` and `spherical` joints and `mimic` joints are rejected.
+//!
+//! Limits: `continuous` joints have no position limit. A revolute or prismatic joint
+//! whose `lower` and `upper` are both 0 — what `urdf-rs` reports when `<limit>` or the
+//! bounds are missing — is treated as having no position limit (such a joint could not
+//! move at all otherwise). A velocity limit of 0 or none means no velocity limit. The
+//! tool frame is the tip link's frame.
+
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+use chasles_core::{ChainError, JointKind, Limits, Pose, Vec3};
+use urdf_rs::JointType;
+
+use crate::any_chain::{AnyChain, BuildError, Step, MAX_JOINTS};
+
+/// Why a URDF file does not give a supported serial chain. One variant per cause.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum UrdfError {
+    /// The file could not be read.
+    #[error("cannot read URDF file {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The text is not a URDF document `urdf-rs` can parse.
+    #[error("cannot parse URDF {origin}: {source}")]
+    Parse {
+        /// Where the text came from (a file path, or `<string>`).
+        origin: String,
+        /// The parser's error.
+        source: urdf_rs::UrdfError,
+    },
+    /// The base link is not a link of the robot.
+    #[error("base link `{link}` is not in the URDF")]
+    MissingBase {
+        /// The requested base link.
+        link: String,
+        /// The links the robot has, in file order.
+        known: Vec<String>,
+    },
+    /// The tip link is not a link of the robot.
+    #[error("tip link `{link}` is not in the URDF")]
+    MissingTip {
+        /// The requested tip link.
+        link: String,
+        /// The links the robot has, in file order.
+        known: Vec<String>,
+    },
+    /// The tip link is not below the base link in the kinematic tree.
+    #[error("tip link `{tip}` is not a descendant of base link `{base}`{}", if *reversed { " (the base is below the tip)" } else { "" })]
+    NotDescendant {
+        /// The base link.
+        base: String,
+        /// The tip link.
+        tip: String,
+        /// True when the base is a descendant of the tip: the two are swapped.
+        reversed: bool,
+    },
+    /// A link is the child of more than one joint (not a tree).
+    #[error("link `{link}` is the child of more than one joint")]
+    MultipleParents {
+        /// The link.
+        link: String,
+    },
+    /// Following parent links from the tip never ends (the joints form a loop).
+    #[error("the joints above link `{link}` form a loop")]
+    Cycle {
+        /// The link the walk started from.
+        link: String,
+    },
+    /// A joint on the path is of a type a one-degree-of-freedom chain cannot hold.
+    #[error("joint `{joint}` is of type {kind}, which is not supported (only revolute, continuous, prismatic and fixed)")]
+    UnsupportedJoint {
+        /// The joint.
+        joint: String,
+        /// Its URDF type: `floating`, `planar` or `spherical`.
+        kind: &'static str,
+    },
+    /// A joint on the path mimics another joint (not an independent coordinate).
+    #[error("joint `{joint}` is a mimic joint, which is not supported")]
+    MimicJoint {
+        /// The joint.
+        joint: String,
+    },
+    /// A movable joint's axis is zero.
+    #[error("joint `{joint}` has a zero axis")]
+    ZeroAxis {
+        /// The joint.
+        joint: String,
+    },
+    /// A joint's origin, axis or limits contain NaN or an infinite offset.
+    #[error("joint `{joint}` has a non-finite origin, axis or limit")]
+    NonFinite {
+        /// The joint.
+        joint: String,
+    },
+    /// A joint's lower position limit is above its upper limit.
+    #[error("joint `{joint}` has lower limit {lower} above upper limit {upper}")]
+    LimitsOrder {
+        /// The joint.
+        joint: String,
+        /// `lower`.
+        lower: f64,
+        /// `upper`.
+        upper: f64,
+    },
+    /// A joint's velocity limit is negative.
+    #[error("joint `{joint}` has a negative velocity limit {velocity}")]
+    NegativeVelocity {
+        /// The joint.
+        joint: String,
+        /// The velocity limit.
+        velocity: f64,
+    },
+    /// The path has no movable joint.
+    #[error("there is no movable joint between `{base}` and `{tip}`")]
+    NoJoints {
+        /// The base link.
+        base: String,
+        /// The tip link.
+        tip: String,
+    },
+    /// The path has more movable joints than supported.
+    #[error("the chain from `{base}` to `{tip}` has {found} movable joints, more than the {MAX_JOINTS} supported")]
+    TooManyJoints {
+        /// The base link.
+        base: String,
+        /// The tip link.
+        tip: String,
+        /// The number of movable joints on the path.
+        found: usize,
+    },
+    /// The core rejected the resulting chain (a check the import does not repeat).
+    #[error("invalid chain: {source}")]
+    Chain {
+        /// The core's error.
+        source: ChainError,
+    },
+}
+
+/// A serial chain read from a URDF file, with the names of its movable joints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfChain {
+    /// The chain; its tool frame is the tip link's frame, its base frame the base link's.
+    pub chain: AnyChain,
+    /// The movable joints' names, base to tip (one per chain joint).
+    pub joint_names: Vec<String>,
+    /// The base link.
+    pub base: String,
+    /// The tip link.
+    pub tip: String,
+    /// The robot's name from the file.
+    pub robot: String,
+}
+
+impl UrdfChain {
+    /// The number of movable joints.
+    #[must_use]
+    pub fn dof(&self) -> usize {
+        self.chain.dof()
+    }
+}
+
+/// Reads the chain from `base` to `tip` out of a URDF file.
+///
+/// # Errors
+/// [`UrdfError::Read`] / [`UrdfError::Parse`] for the file, otherwise as
+/// [`chain_from_robot`].
+pub fn load_chain(path: &Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
+    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let robot = parse(&text, &path.display().to_string())?;
+    chain_from_robot(&robot, base, tip)
+}
+
+/// Reads the chain from `base` to `tip` out of URDF text.
+///
+/// # Errors
+/// [`UrdfError::Parse`], otherwise as [`chain_from_robot`].
+pub fn chain_from_str(urdf: &str, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
+    let robot = parse(urdf, "<string>")?;
+    chain_from_robot(&robot, base, tip)
+}
+
+fn parse(text: &str, origin: &str) -> Result<urdf_rs::Robot, UrdfError> {
+    urdf_rs::read_from_string(text).map_err(|source| UrdfError::Parse {
+        origin: origin.to_owned(),
+        source,
+    })
+}
+
+/// The joints from `base` down to `tip`, base first.
+fn path<'r>(
+    robot: &'r urdf_rs::Robot,
+    base: &str,
+    tip: &str,
+) -> Result<Vec<&'r urdf_rs::Joint>, UrdfError> {
+    let links: HashSet<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+    let known = || robot.links.iter().map(|l| l.name.clone()).collect();
+    if !links.contains(base) {
+        return Err(UrdfError::MissingBase {
+            link: base.to_owned(),
+            known: known(),
+        });
+    }
+    if !links.contains(tip) {
+        return Err(UrdfError::MissingTip {
+            link: tip.to_owned(),
+            known: known(),
+        });
+    }
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for j in &robot.joints {
+        if parent_joint.insert(j.child.link.as_str(), j).is_some() {
+            return Err(UrdfError::MultipleParents {
+                link: j.child.link.clone(),
+            });
+        }
+    }
+    match up(&parent_joint, tip, base, robot.joints.len())? {
+        Some(mut joints) => {
+            joints.reverse();
+            Ok(joints)
+        }
+        None => Err(UrdfError::NotDescendant {
+            base: base.to_owned(),
+            tip: tip.to_owned(),
+            reversed: matches!(
+                up(&parent_joint, base, tip, robot.joints.len()),
+                Ok(Some(_))
+            ),
+        }),
+    }
+}
+
+/// The joints met going up from `from` to `to` (nearest first), or `None` when the
+/// root is reached first. More than `max` steps means a loop.
+fn up<'r>(
+    parent_joint: &HashMap<&str, &'r urdf_rs::Joint>,
+    from: &str,
+    to: &str,
+    max: usize,
+) -> Result<Option<Vec<&'r urdf_rs::Joint>>, UrdfError> {
+    let mut joints = Vec::new();
+    let mut link = from;
+    while link != to {
+        let Some(j) = parent_joint.get(link) else {
+            return Ok(None);
+        };
+        if joints.len() >= max {
+            return Err(UrdfError::Cycle {
+                link: from.to_owned(),
+            });
+        }
+        joints.push(*j);
+        link = j.parent.link.as_str();
+    }
+    Ok(Some(joints))
+}
+
+/// `lower`/`upper`/`velocity` of a movable joint, checked, with URDF's "missing" values
+/// mapped to "unlimited" (see the module docs).
+fn limits(j: &urdf_rs::Joint) -> Result<Limits<f64>, UrdfError> {
+    let l = &j.limit;
+    let joint = || j.name.clone();
+    if [l.lower, l.upper, l.velocity].iter().any(|x| x.is_nan()) {
+        return Err(UrdfError::NonFinite { joint: joint() });
+    }
+    let (lower, upper) =
+        if j.joint_type == JointType::Continuous || (l.lower == 0.0 && l.upper == 0.0) {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (l.lower, l.upper)
+        };
+    if lower > upper {
+        return Err(UrdfError::LimitsOrder {
+            joint: joint(),
+            lower,
+            upper,
+        });
+    }
+    if l.velocity < 0.0 {
+        return Err(UrdfError::NegativeVelocity {
+            joint: joint(),
+            velocity: l.velocity,
+        });
+    }
+    let velocity = if l.velocity == 0.0 {
+        f64::INFINITY
+    } else {
+        l.velocity
+    };
+    Ok(Limits {
+        lower,
+        upper,
+        velocity,
+    })
+}
+
+/// The chain from `base` to `tip` of a parsed robot.
+///
+/// # Errors
+/// [`UrdfError::MissingBase`], [`UrdfError::MissingTip`], [`UrdfError::NotDescendant`],
+/// [`UrdfError::MultipleParents`], [`UrdfError::Cycle`] for the tree;
+/// [`UrdfError::UnsupportedJoint`], [`UrdfError::MimicJoint`], [`UrdfError::ZeroAxis`],
+/// [`UrdfError::NonFinite`], [`UrdfError::LimitsOrder`], [`UrdfError::NegativeVelocity`]
+/// naming the first bad joint on the path; [`UrdfError::NoJoints`] or
+/// [`UrdfError::TooManyJoints`] for the joint count.
+pub fn chain_from_robot(
+    robot: &urdf_rs::Robot,
+    base: &str,
+    tip: &str,
+) -> Result<UrdfChain, UrdfError> {
+    let joints = path(robot, base, tip)?;
+    let mut steps = Vec::with_capacity(2 * joints.len());
+    let mut names = Vec::new();
+    for j in joints {
+        let name = || j.name.clone();
+        let (xyz, rpy) = (j.origin.xyz.0, j.origin.rpy.0);
+        if !xyz.iter().chain(rpy.iter()).all(|x| x.is_finite()) {
+            return Err(UrdfError::NonFinite { joint: name() });
+        }
+        steps.push(Step::Fixed(Pose::from_xyz_rpy(xyz, rpy)));
+        let kind = match j.joint_type {
+            JointType::Fixed => continue,
+            JointType::Revolute | JointType::Continuous => JointKind::Revolute,
+            JointType::Prismatic => JointKind::Prismatic,
+            JointType::Floating => return Err(unsupported(j, "floating")),
+            JointType::Planar => return Err(unsupported(j, "planar")),
+            JointType::Spherical => return Err(unsupported(j, "spherical")),
+        };
+        if j.mimic.is_some() {
+            return Err(UrdfError::MimicJoint { joint: name() });
+        }
+        let a = Vec3::from(j.axis.xyz.0);
+        if !a.iter().all(|x| x.is_finite()) {
+            return Err(UrdfError::NonFinite { joint: name() });
+        }
+        let n = a.norm();
+        if n == 0.0 {
+            return Err(UrdfError::ZeroAxis { joint: name() });
+        }
+        steps.push(Step::Joint {
+            kind,
+            axis: a / n,
+            limits: limits(j)?,
+        });
+        names.push(j.name.clone());
+    }
+    let chain = AnyChain::from_steps(&steps).map_err(|e| match e {
+        BuildError::NoJoints => UrdfError::NoJoints {
+            base: base.to_owned(),
+            tip: tip.to_owned(),
+        },
+        BuildError::TooManyJoints { found } => UrdfError::TooManyJoints {
+            base: base.to_owned(),
+            tip: tip.to_owned(),
+            found,
+        },
+        BuildError::Chain(source) => UrdfError::Chain { source },
+    })?;
+    Ok(UrdfChain {
+        chain,
+        joint_names: names,
+        base: base.to_owned(),
+        tip: tip.to_owned(),
+        robot: robot.name.clone(),
+    })
+}
+
+fn unsupported(j: &urdf_rs::Joint, kind: &'static str) -> UrdfError {
+    UrdfError::UnsupportedJoint {
+        joint: j.name.clone(),
+        kind,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use chasles_core::{Chain, ChainBuilder, Joints};
+
+    /// A robot from `body` (links and joints).
+    fn robot(body: &str) -> String {
+        format!(r#"<?xml version="1.0"?><robot name="t">{body}</robot>"#)
+    }
+
+    fn links(names: &[&str]) -> String {
+        names
+            .iter()
+            .map(|n| format!(r#"<link name="{n}"/>"#))
+            .collect()
+    }
+
+    fn joint(name: &str, kind: &str, parent: &str, child: &str, extra: &str) -> String {
+        format!(
+            r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>{extra}</joint>"#
+        )
+    }
+
+    const LIM: &str = r#"<limit lower="-1" upper="2" effort="1" velocity="3"/>"#;
+
+    fn err(xml: &str, base: &str, tip: &str) -> UrdfError {
+        chain_from_str(xml, base, tip).expect_err("import should fail")
+    }
+
+    #[test]
+    fn kinds_limits_and_names() {
+        let xml = robot(&format!(
+            "{}{}{}{}",
+            links(&["a", "b", "c", "d"]),
+            joint(
+                "r",
+                "revolute",
+                "a",
+                "b",
+                &format!(r#"<axis xyz="0 0 1"/>{LIM}"#)
+            ),
+            joint(
+                "c",
+                "continuous",
+                "b",
+                "c",
+                r#"<axis xyz="0 3 0"/><limit effort="1" velocity="0"/>"#
+            ),
+            joint(
+                "p",
+                "prismatic",
+                "c",
+                "d",
+                r#"<limit lower="0" upper="0.5" effort="1" velocity="0.2"/>"#
+            ),
+        ));
+        let arm = chain_from_str(&xml, "a", "d").unwrap();
+        assert_eq!(arm.joint_names, ["r", "c", "p"]);
+        assert_eq!(
+            (arm.base.as_str(), arm.tip.as_str(), arm.robot.as_str()),
+            ("a", "d", "t")
+        );
+        assert_eq!(
+            arm.chain.kinds(),
+            [
+                JointKind::Revolute,
+                JointKind::Revolute,
+                JointKind::Prismatic
+            ]
+        );
+        let l = arm.chain.limits();
+        assert_eq!((l[0].lower, l[0].upper, l[0].velocity), (-1.0, 2.0, 3.0));
+        // Continuous: no position limit; velocity 0 means none either.
+        assert_eq!(l[1], Limits::unlimited());
+        assert_eq!((l[2].lower, l[2].upper, l[2].velocity), (0.0, 0.5, 0.2));
+        // Axes normalised; the prismatic axis defaults to x.
+        let s = arm.chain.space_screws();
+        assert_eq!(s[1].fixed_rows::<3>(3).into_owned(), Vec3::y());
+        assert_eq!(s[2].fixed_rows::<3>(0).into_owned(), Vec3::x());
+    }
+
+    #[test]
+    fn missing_limit_bounds_mean_unlimited() {
+        // URDF 1.0 without <limit>: urdf-rs reports 0/0/0.
+        let xml = robot(&format!(
+            "{}{}",
+            links(&["a", "b"]),
+            joint("r", "revolute", "a", "b", "")
+        ));
+        let arm = chain_from_str(&xml, "a", "b").unwrap();
+        assert_eq!(arm.chain.limits()[0], Limits::unlimited());
+        // URDF 1.2: omitted attributes are infinite.
+        let xml = format!(
+            r#"<robot name="t" version="1.2">{}{}</robot>"#,
+            links(&["a", "b"]),
+            joint("r", "revolute", "a", "b", r#"<limit lower="-1"/>"#)
+        );
+        let arm = chain_from_str(&xml, "a", "b").unwrap();
+        let l = arm.chain.limits()[0];
+        assert_eq!(
+            (l.lower, l.upper, l.velocity),
+            (-1.0, f64::INFINITY, f64::INFINITY)
+        );
+    }
+
+    /// The fixed-joint file, against a naive product of its transforms in URDF order
+    /// (origin, then the joint's rotation about its axis) — no screws involved.
+    #[test]
+    fn fixed_joints_fold_into_neighbours() {
+        use chasles_core::nalgebra::{Rotation3, Unit};
+        let xml = include_str!("../tests/data/fixed_middle.urdf");
+        let arm = chain_from_str(xml, "base", "tool").unwrap();
+        assert_eq!(arm.joint_names, ["j1", "j2"]);
+        let crate::AnyChain::C2(chain) = arm.chain else {
+            panic!("expected a 2-joint chain")
+        };
+        let o = |xyz: [f64; 3], rpy: [f64; 3]| Pose::from_xyz_rpy(xyz, rpy);
+        let rot = |axis: Vec3<f64>, q: f64| {
+            let r = Rotation3::from_axis_angle(&Unit::new_normalize(axis), q);
+            Pose::new(*r.matrix(), Vec3::zeros())
+        };
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        for (q1, q2) in [(0.0, 0.0), (0.3, -1.1), (-2.0, 1.7)] {
+            let expected = o([0.1, 0.2, 0.3], [0.1, 0.2, 0.3])
+                * o([0.0, 0.0, 0.5], [0.0; 3])
+                * rot(Vec3::z(), q1)
+                * o([0.4, 0.0, 0.0], [half_pi, 0.0, 0.3])
+                * o([0.0, 0.2, 0.0], [0.0, 0.5, 0.0])
+                * rot(Vec3::new(1.0, 1.0, 0.0), q2)
+                * o([0.0, 0.0, 0.1], [0.0, 0.0, -0.7]);
+            let got = chain.fk(&Joints::<f64, 2>::new(q1, q2));
+            assert!(got.max_abs_diff(&expected) < 1e-14, "{q1} {q2}");
+        }
+        // Mid-chain base and a branch tip work too.
+        let arm = chain_from_str(xml, "link1", "finger").unwrap();
+        assert_eq!(arm.joint_names, ["j2", "finger_joint"]);
+        // And the same walk through the builder by hand gives identical screws.
+        let mut b = ChainBuilder::<f64, 2>::new();
+        b.fixed(&o([0.1, 0.2, 0.3], [0.1, 0.2, 0.3]))
+            .fixed(&o([0.0, 0.0, 0.5], [0.0; 3]))
+            .joint(
+                JointKind::Revolute,
+                &Vec3::z(),
+                Limits {
+                    lower: -2.0,
+                    upper: 2.0,
+                    velocity: 1.5,
+                },
+            )
+            .fixed(&o([0.4, 0.0, 0.0], [half_pi, 0.0, 0.3]))
+            .fixed(&o([0.0, 0.2, 0.0], [0.0, 0.5, 0.0]))
+            .joint(
+                JointKind::Revolute,
+                &Vec3::new(1.0, 1.0, 0.0).normalize(),
+                Limits {
+                    lower: -2.0,
+                    upper: 2.0,
+                    velocity: 1.5,
+                },
+            )
+            .fixed(&o([0.0, 0.0, 0.1], [0.0, 0.0, -0.7]));
+        let by_hand: Chain<f64, 2> = b.build().unwrap();
+        assert_eq!(by_hand, chain);
+    }
+
+    #[test]
+    fn missing_links() {
+        let xml = robot(&format!(
+            "{}{}",
+            links(&["a", "b"]),
+            joint("j", "revolute", "a", "b", LIM)
+        ));
+        match err(&xml, "x", "b") {
+            UrdfError::MissingBase { link, known } => {
+                assert_eq!(link, "x");
+                assert_eq!(known, ["a", "b"]);
+            }
+            e => panic!("{e}"),
+        }
+        assert!(matches!(err(&xml, "a", "y"), UrdfError::MissingTip { link, .. } if link == "y"));
+    }
+
+    #[test]
+    fn not_descendant() {
+        let xml = robot(&format!(
+            "{}{}{}",
+            links(&["a", "b", "c"]),
+            joint("j1", "revolute", "a", "b", LIM),
+            joint("j2", "revolute", "a", "c", LIM),
+        ));
+        assert!(matches!(
+            err(&xml, "b", "a"),
+            UrdfError::NotDescendant { reversed: true, .. }
+        ));
+        let e = err(&xml, "b", "c");
+        assert!(matches!(
+            e,
+            UrdfError::NotDescendant {
+                reversed: false,
+                ..
+            }
+        ));
+        assert_eq!(
+            e.to_string(),
+            "tip link `c` is not a descendant of base link `b`"
+        );
+    }
+
+    #[test]
+    fn broken_trees() {
+        let two_parents = robot(&format!(
+            "{}{}{}",
+            links(&["a", "b", "c"]),
+            joint("j1", "revolute", "a", "c", LIM),
+            joint("j2", "revolute", "b", "c", LIM),
+        ));
+        assert!(
+            matches!(err(&two_parents, "a", "c"), UrdfError::MultipleParents { link } if link == "c")
+        );
+        let cycle = robot(&format!(
+            "{}{}{}",
+            links(&["a", "b", "c"]),
+            joint("j1", "revolute", "a", "b", LIM),
+            joint("j2", "revolute", "b", "a", LIM),
+        ));
+        assert!(matches!(err(&cycle, "c", "b"), UrdfError::Cycle { .. }));
+    }
+
+    #[test]
+    fn unsupported_joints_are_named() {
+        for kind in ["floating", "planar", "spherical"] {
+            let xml = robot(&format!(
+                "{}{}{}",
+                links(&["a", "b", "c"]),
+                joint("ok", "revolute", "a", "b", LIM),
+                joint("odd", kind, "b", "c", ""),
+            ));
+            match err(&xml, "a", "c") {
+                UrdfError::UnsupportedJoint { joint, kind: k } => {
+                    assert_eq!((joint.as_str(), k), ("odd", kind));
+                }
+                e => panic!("{e}"),
+            }
+            // Off the chain it does not matter.
+            assert_eq!(chain_from_str(&xml, "a", "b").unwrap().dof(), 1);
+        }
+        let mimic = robot(&format!(
+            "{}{}{}",
+            links(&["a", "b", "c"]),
+            joint("j1", "revolute", "a", "b", LIM),
+            joint(
+                "m",
+                "revolute",
+                "b",
+                "c",
+                &format!(r#"{LIM}<mimic joint="j1"/>"#)
+            ),
+        ));
+        assert!(matches!(err(&mimic, "a", "c"), UrdfError::MimicJoint { joint } if joint == "m"));
+    }
+
+    #[test]
+    fn bad_joint_values() {
+        let one = |extra: &str| {
+            robot(&format!(
+                "{}{}",
+                links(&["a", "b"]),
+                joint("j", "revolute", "a", "b", extra)
+            ))
+        };
+        assert!(matches!(
+            err(&one(&format!(r#"<axis xyz="0 0 0"/>{LIM}"#)), "a", "b"),
+            UrdfError::ZeroAxis { joint } if joint == "j"
+        ));
+        assert!(matches!(
+            err(&one(&format!(r#"<origin xyz="0 nan 0"/>{LIM}"#)), "a", "b"),
+            UrdfError::NonFinite { .. }
+        ));
+        assert!(matches!(
+            err(&one(&format!(r#"<axis xyz="0 inf 0"/>{LIM}"#)), "a", "b"),
+            UrdfError::NonFinite { .. }
+        ));
+        assert!(matches!(
+            err(&one(r#"<limit lower="1" upper="-1" effort="1" velocity="1"/>"#), "a", "b"),
+            UrdfError::LimitsOrder { lower, upper, .. } if lower == 1.0 && upper == -1.0
+        ));
+        assert!(matches!(
+            err(&one(r#"<limit lower="-1" upper="1" effort="1" velocity="-2"/>"#), "a", "b"),
+            UrdfError::NegativeVelocity { velocity, .. } if velocity == -2.0
+        ));
+    }
+
+    #[test]
+    fn joint_counts() {
+        let fixed_only = robot(&format!(
+            "{}{}",
+            links(&["a", "b"]),
+            joint("f", "fixed", "a", "b", "")
+        ));
+        assert!(matches!(
+            err(&fixed_only, "a", "b"),
+            UrdfError::NoJoints { .. }
+        ));
+        assert!(matches!(
+            err(&fixed_only, "a", "a"),
+            UrdfError::NoJoints { .. }
+        ));
+        let nine = include_str!("../tests/data/nine_joints.urdf");
+        assert!(matches!(
+            err(nine, "l0", "l9"),
+            UrdfError::TooManyJoints { found: 9, .. }
+        ));
+        assert_eq!(chain_from_str(nine, "l0", "l8").unwrap().dof(), 8);
+        assert_eq!(chain_from_str(nine, "l1", "l9").unwrap().dof(), 8);
+    }
+
+    #[test]
+    fn file_errors() {
+        let missing = Path::new("/nonexistent/robot.urdf");
+        assert!(matches!(
+            load_chain(missing, "a", "b"),
+            Err(UrdfError::Read { .. })
+        ));
+        assert!(matches!(
+            chain_from_str("<robot name=\"x\"><link name=", "a", "b"),
+            Err(UrdfError::Parse { .. })
+        ));
+        assert!(matches!(
+            chain_from_str("not xml at all", "a", "b"),
+            Err(UrdfError::Parse { .. })
+        ));
+    }
+
+    #[test]
+    fn bundled_ur5_loads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/ur5.urdf");
+        let arm = load_chain(&path, "base_link", "tool0").unwrap();
+        assert_eq!(arm.dof(), 6);
+        assert_eq!(arm.joint_names[0], "shoulder_pan_joint");
+        assert_eq!(arm.joint_names[5], "wrist_3_joint");
+        for l in arm.chain.limits() {
+            assert_eq!(
+                (l.lower, l.upper, l.velocity),
+                (-std::f64::consts::TAU, std::f64::consts::TAU, 3.15)
+            );
+        }
+    }
+}
