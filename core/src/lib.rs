@@ -57,6 +57,7 @@ pub mod scalar;
 pub mod so3;
 pub mod statics;
 pub mod twist;
+pub mod wire;
 
 pub use chain::{Chain, ChainBuilder, JointKind, Limits};
 pub use control::{

@@ -1,0 +1,557 @@
+//! The messages: what the host sends ([`Request`] = sequence number + [`Command`]) and
+//! what the device sends ([`DeviceMsg`]: a [`Response`] echoing the sequence number, a
+//! periodic [`Telemetry`] frame, an [`Event`], or a [`WireError`] for a frame that could
+//! not be attributed to a request).
+//!
+//! Scalars are `f32` on the wire. Joint vectors are length-prefixed (at most
+//! [`MAX_JOINTS`]); the device checks the length against its own number of joints.
+//! Twists are `(v, ω)`, linear first; rotations are row-major 3×3 matrices.
+//!
+//! **Append only.** postcard encodes an enum variant by its index and a struct by the
+//! order of its fields: reordering a variant or field changes the bytes (the golden-byte
+//! tests in `core/tests/wire_golden.rs` fail on purpose). New commands go at the end of
+//! [`Command`], and a change of meaning bumps [`PROTOCOL_VERSION`].
+
+use core::fmt;
+
+use heapless::{String, Vec};
+use serde::{Deserialize, Serialize};
+
+/// The protocol version the host checks on connect ([`Info::protocol_version`]).
+pub const PROTOCOL_VERSION: u16 = 1;
+
+/// The largest number of joints a message can carry.
+pub const MAX_JOINTS: usize = 8;
+
+/// A joint vector on the wire (positions in rad or m, velocities per second).
+pub type JointVec = Vec<f32, MAX_JOINTS>;
+
+/// A rigid transform on the wire: row-major rotation `R` and translation `p` (metres);
+/// `g = (R, p)` maps child (tool) coordinates to parent (base) coordinates.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WirePose {
+    /// `rotation[r][c] = R_rc`.
+    pub rotation: [[f32; 3]; 3],
+    /// `p`.
+    pub translation: [f32; 3],
+}
+
+impl WirePose {
+    /// The identity transform.
+    pub const IDENTITY: Self = Self {
+        rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        translation: [0.0, 0.0, 0.0],
+    };
+}
+
+/// Position and velocity limits of one joint.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointLimits {
+    /// Lowest position (rad or m).
+    pub lower: f32,
+    /// Highest position.
+    pub upper: f32,
+    /// Largest speed (> 0, finite).
+    pub velocity: f32,
+}
+
+/// A robot model: space screws `ξ_i = (v_i, ω_i)` at the home configuration, the home
+/// pose `g_st(0)` and the joint limits. Validated by the device with the core's
+/// [`Chain::new`](crate::Chain::new) and [`Chain::with_limits`](crate::Chain::with_limits)
+/// (see [`Model::to_chain`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    /// One `(v, ω)` screw per joint, base frame.
+    pub screws: Vec<[f32; 6], MAX_JOINTS>,
+    /// `g_st(0)`.
+    pub home: WirePose,
+    /// One entry per joint.
+    pub limits: Vec<JointLimits, MAX_JOINTS>,
+}
+
+/// The frame a jog twist is given in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum JogFrame {
+    /// `(ṗ, ω)`: tool-origin velocity and angular velocity in base coordinates.
+    Base,
+    /// The body twist `V^b = (v, ω)` in tool coordinates.
+    Tool,
+}
+
+/// When a pose move is done: both errors at or below these.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tolerance {
+    /// `‖p_d − p‖` in metres (> 0).
+    pub position: f32,
+    /// Rotation angle of `R⁻¹ R_d` in radians (> 0).
+    pub orientation: f32,
+}
+
+/// Controller gains and settings (all finite and within the ranges the device states
+/// in its `OutOfRange` replies; see the firmware's README).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Gains {
+    /// Resolved-rate gain on the linear body-twist error (1/s).
+    pub linear: f32,
+    /// Resolved-rate gain on the angular body-twist error (1/s).
+    pub angular: f32,
+    /// Joint-space P gain (1/s) for joint moves and hold.
+    pub joint: f32,
+    /// DLS: largest damping `λ_max`.
+    pub damping: f32,
+    /// DLS: damping starts when `σ_min` falls below this.
+    pub sigma_threshold: f32,
+    /// Deceleration used to stop (rad/s², or m/s² for prismatic joints), > 0.
+    pub deceleration: f32,
+}
+
+/// Host → device: what to do. Variant indices are part of the protocol (append only).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// No heap to box the big variant into; a message is decoded into one stack slot.
+#[allow(clippy::large_enum_variant)]
+pub enum Command {
+    /// Liveness check; the reply echoes the nonce. Any valid frame feeds the watchdog.
+    Ping {
+        /// Echoed in [`Reply::Pong`].
+        nonce: u32,
+    },
+    /// Protocol version, firmware identity and device parameters ([`Reply::Info`]).
+    GetInfo,
+    /// The active robot model ([`Reply::Model`]).
+    GetModel,
+    /// Replace the robot model (idle, hold or faulted only). Invalid → the old model
+    /// stays.
+    SetModel(Model),
+    /// The current state ([`Reply::State`]).
+    GetState,
+    /// Move the joints to `target` (joint-space P with velocity limits).
+    MoveJoints {
+        /// One entry per joint, inside the position limits.
+        target: JointVec,
+    },
+    /// Resolved-rate move of the tool to `target` (tool to base); done when inside
+    /// `tolerance`.
+    MoveToPose {
+        /// `g_d`.
+        target: WirePose,
+        /// When the move is done.
+        tolerance: Tolerance,
+    },
+    /// Move the tool with `twist` `(v, ω)` in `frame` until `duration_ms` from now
+    /// (each jog command renews the deadline), then stop and hold.
+    Jog {
+        /// `(v, ω)` in m/s and rad/s.
+        twist: [f32; 6],
+        /// Frame of `twist`.
+        frame: JogFrame,
+        /// Deadline, from receipt (1..=[`MAX_JOG_MS`]).
+        duration_ms: u16,
+    },
+    /// Decelerate to a stop and hold the position reached.
+    Stop,
+    /// Emergency stop: zero velocity now; latched (faulted) until [`Command::ClearFault`].
+    EStop,
+    /// Clear a fault (including a latched e-stop): faulted → idle.
+    ClearFault,
+    /// The current gains ([`Reply::Gains`]).
+    GetGains,
+    /// Replace the gains (validated; invalid → nothing changes).
+    SetGains(Gains),
+    /// Telemetry every `period_ticks` control ticks; 0 turns it off.
+    SetTelemetry {
+        /// 0 or [`MIN_TELEMETRY_PERIOD`]..=u16::MAX.
+        period_ticks: u16,
+    },
+    /// The command watchdog's timeout while moving.
+    SetWatchdog {
+        /// [`MIN_WATCHDOG_MS`]..=[`MAX_WATCHDOG_MS`].
+        timeout_ms: u16,
+    },
+    /// Forward kinematics of the active model at `joints`, on the device (diagnostic).
+    ComputeFk {
+        /// One entry per joint.
+        joints: JointVec,
+    },
+}
+
+impl Command {
+    /// The number of variants: a variant index at or above it is
+    /// [`WireError::UnknownCommand`].
+    pub const COUNT: u32 = 16;
+}
+
+/// Shortest telemetry period in ticks (keeps a 115200-baud link from saturating).
+pub const MIN_TELEMETRY_PERIOD: u16 = 5;
+/// Shortest allowed watchdog timeout.
+pub const MIN_WATCHDOG_MS: u16 = 20;
+/// Longest allowed watchdog timeout.
+pub const MAX_WATCHDOG_MS: u16 = 10_000;
+/// Longest jog deadline.
+pub const MAX_JOG_MS: u16 = 5_000;
+
+/// A request: a sequence number chosen by the host, echoed in the [`Response`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Request {
+    /// Echoed in the response.
+    pub seq: u32,
+    /// What to do.
+    pub command: Command,
+}
+
+/// The firmware's identity and parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Info {
+    /// [`PROTOCOL_VERSION`] of the firmware.
+    pub protocol_version: u16,
+    /// Firmware name, e.g. `chasles-firmware`.
+    pub firmware: String<24>,
+    /// Firmware version `[major, minor, patch]`.
+    pub version: [u8; 3],
+    /// Board name, e.g. `qemu-mps2-an386` or `sim`.
+    pub board: String<24>,
+    /// Number of joints of the active model.
+    pub dof: u8,
+    /// Control loop rate.
+    pub tick_hz: u16,
+    /// Largest frame payload the device accepts (bytes before CRC and COBS).
+    pub max_payload: u16,
+    /// Telemetry period in ticks (0 = off).
+    pub telemetry_period: u16,
+    /// Command watchdog timeout while moving.
+    pub watchdog_ms: u16,
+    /// Unit of [`Counters::worst_step_cost`] and [`Counters::last_step_cost`].
+    pub cost_unit: CostUnit,
+}
+
+/// The unit a board measures the control step's cost in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CostUnit {
+    /// CPU cycles (SysTick counts scaled to the core clock).
+    Cycles,
+    /// Nanoseconds of wall-clock time.
+    Nanoseconds,
+}
+
+/// The controller's mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mode {
+    /// Zero velocity commanded; nothing held.
+    Idle,
+    /// Holding a joint position (joint-space P).
+    Hold,
+    /// Joint-space move to a target.
+    JointMove,
+    /// Resolved-rate move to a tool pose.
+    PoseMove,
+    /// Jogging with a commanded twist.
+    Jog,
+    /// Decelerating to a stop (then hold, or faulted when the stop is a fault's).
+    Stopping,
+    /// Stopped by a fault; motion commands are refused until it is cleared.
+    Faulted,
+}
+
+/// Why the controller faulted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Fault {
+    /// Emergency stop (latched until cleared).
+    EStop,
+    /// No valid frame within the watchdog timeout while moving.
+    LinkLost,
+    /// A joint position reading was not finite.
+    SensorFault {
+        /// The joint.
+        joint: u8,
+    },
+    /// A joint is outside its position limits by more than the allowed margin.
+    LimitViolation {
+        /// The joint.
+        joint: u8,
+    },
+    /// The control law failed (non-finite result or singular without damping).
+    ControlFailure,
+}
+
+/// Why a model was rejected (mirrors the core's [`ChainError`](crate::ChainError)).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ModelError {
+    /// The model has a different number of joints than the device.
+    WrongJointCount {
+        /// The device's joints.
+        expected: u8,
+        /// The model's screws or limits.
+        got: u8,
+    },
+    /// A NaN or infinite entry (`joint: None` for the home pose); infinite velocity
+    /// limits are refused too.
+    NonFinite {
+        /// The joint, or `None` for the home pose.
+        joint: Option<u8>,
+    },
+    /// A revolute joint's rotation axis is not of unit length.
+    AxisNotUnit {
+        /// The joint.
+        joint: u8,
+    },
+    /// A prismatic screw is not `(unit v, 0)`.
+    BadPrismatic {
+        /// The joint.
+        joint: u8,
+    },
+    /// The home pose's rotation is not a rotation.
+    HomeNotRigid,
+    /// A lower position limit is above the upper.
+    LimitsOrder {
+        /// The joint.
+        joint: u8,
+    },
+    /// A velocity limit is not positive.
+    VelocityLimit {
+        /// The joint.
+        joint: u8,
+    },
+}
+
+/// Why a request was refused or a frame dropped. One variant per reason; a refused
+/// request changes nothing on the device.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WireError {
+    /// The frame's CRC did not match (sent as [`DeviceMsg::FrameError`]).
+    BadCrc,
+    /// The frame's COBS structure was broken or it was shorter than its CRC.
+    Truncated,
+    /// The frame exceeded the maximum frame length.
+    TooLong,
+    /// The payload was not a valid message.
+    Undecodable,
+    /// The command's variant index is not known to this firmware.
+    UnknownCommand,
+    /// The command is not allowed in the current mode.
+    WrongMode {
+        /// The current mode.
+        mode: Mode,
+    },
+    /// The controller is faulted; clear the fault first.
+    Faulted {
+        /// The active fault.
+        fault: Fault,
+    },
+    /// A value was NaN or infinite.
+    NotFinite,
+    /// A joint target is outside that joint's position limits.
+    JointOutOfLimits {
+        /// The joint.
+        joint: u8,
+    },
+    /// A non-joint value (gain, rate, tolerance, speed, timeout) is out of its range.
+    OutOfRange,
+    /// A joint vector has the wrong length.
+    WrongJointCount {
+        /// The device's joints.
+        expected: u8,
+        /// The vector's length.
+        got: u8,
+    },
+    /// A pose's rotation is not a rotation matrix.
+    InvalidPose,
+    /// The uploaded model was invalid; the old one stays.
+    InvalidModel(ModelError),
+    /// The device cannot take the command now (e.g. still decelerating); retry.
+    Busy,
+}
+
+impl fmt::Display for WireError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::BadCrc => f.write_str("frame CRC mismatch"),
+            Self::Truncated => f.write_str("frame truncated or badly COBS-encoded"),
+            Self::TooLong => f.write_str("frame longer than the maximum"),
+            Self::Undecodable => f.write_str("payload is not a valid message"),
+            Self::UnknownCommand => f.write_str("unknown command"),
+            Self::WrongMode { mode } => write!(f, "not allowed in mode {mode:?}"),
+            Self::Faulted { fault } => write!(f, "controller is faulted ({fault:?})"),
+            Self::NotFinite => f.write_str("value is not finite"),
+            Self::JointOutOfLimits { joint } => {
+                write!(f, "joint {joint} target is outside its limits")
+            }
+            Self::OutOfRange => f.write_str("value out of range"),
+            Self::WrongJointCount { expected, got } => {
+                write!(f, "expected {expected} joints, got {got}")
+            }
+            Self::InvalidPose => f.write_str("rotation is not a rotation matrix"),
+            Self::InvalidModel(e) => write!(f, "invalid model: {e:?}"),
+            Self::Busy => f.write_str("device busy, retry"),
+        }
+    }
+}
+
+impl core::error::Error for WireError {}
+
+/// A successful reply.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// No heap to box the big variant into; a message is decoded into one stack slot.
+#[allow(clippy::large_enum_variant)]
+pub enum Reply {
+    /// To [`Command::Ping`].
+    Pong {
+        /// The request's nonce.
+        nonce: u32,
+    },
+    /// To [`Command::GetInfo`].
+    Info(Info),
+    /// To [`Command::GetModel`].
+    Model(Model),
+    /// To [`Command::GetState`].
+    State(Telemetry),
+    /// The command was applied (stop, e-stop, clear fault, set model/gains/rates).
+    Done,
+    /// A move or jog was started (or a jog renewed); completion is reported by
+    /// [`Event::MoveFinished`] and in [`Telemetry::last_move`].
+    MoveStarted {
+        /// The move's id.
+        move_id: u32,
+    },
+    /// To [`Command::GetGains`].
+    Gains(Gains),
+    /// To [`Command::ComputeFk`]: the tool pose.
+    Fk(WirePose),
+}
+
+/// The reply to one request.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Response {
+    /// The request's sequence number.
+    pub seq: u32,
+    /// What happened.
+    pub result: Result<Reply, WireError>,
+}
+
+/// How the latest move ended, or that it is running.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MoveStatus {
+    /// No move since boot.
+    None,
+    /// Running.
+    Active,
+    /// Reached its target (inside the tolerance); the arm holds there.
+    Reached,
+    /// Ended by [`Command::Stop`] or a jog deadline.
+    Stopped,
+    /// Replaced by another move.
+    Preempted,
+    /// Could not make progress (e.g. blocked by a position limit); holding.
+    Stalled,
+    /// Ended by a fault.
+    Aborted,
+}
+
+/// A move's id and status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MoveReport {
+    /// The id from [`Reply::MoveStarted`] (0 before the first move).
+    pub id: u32,
+    /// Its status.
+    pub status: MoveStatus,
+}
+
+/// Bits of [`Telemetry::flags`].
+pub mod flags {
+    /// The e-stop is latched.
+    pub const ESTOP_LATCHED: u16 = 1 << 0;
+    /// The last command was scaled down to respect a velocity limit.
+    pub const VELOCITY_LIMITED: u16 = 1 << 1;
+    /// A joint was blocked at a position limit.
+    pub const POSITION_LIMITED: u16 = 1 << 2;
+    /// The DLS damping was active (near a singularity).
+    pub const DAMPED: u16 = 1 << 3;
+    /// The command watchdog is armed (moving).
+    pub const WATCHDOG_ARMED: u16 = 1 << 4;
+}
+
+/// Link and loop counters (wrapping).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counters {
+    /// Frames received that decoded to a request.
+    pub frames_ok: u32,
+    /// Frames dropped for a CRC mismatch.
+    pub crc_errors: u32,
+    /// Frames dropped as truncated / badly COBS-encoded.
+    pub truncated: u32,
+    /// Frames dropped for exceeding the maximum length.
+    pub oversized: u32,
+    /// Frames with a good CRC that did not decode (or named an unknown command).
+    pub undecodable: u32,
+    /// Outgoing messages dropped because the transmit queue was full.
+    pub tx_dropped: u32,
+    /// Control ticks missed because a step ran late.
+    pub loop_overruns: u32,
+    /// The most expensive control step so far ([`Info::cost_unit`]).
+    pub worst_step_cost: u32,
+    /// The last control step's cost.
+    pub last_step_cost: u32,
+}
+
+/// The periodic state report (also the reply to [`Command::GetState`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Telemetry {
+    /// Control ticks since boot (wrapping).
+    pub tick: u32,
+    /// Current mode.
+    pub mode: Mode,
+    /// The active fault, when faulted.
+    pub fault: Option<Fault>,
+    /// [`flags`] bits.
+    pub flags: u16,
+    /// Measured joint positions.
+    pub positions: JointVec,
+    /// Commanded joint velocities.
+    pub velocities: JointVec,
+    /// Tool pose `g_st(θ)` at the measured positions.
+    pub tool: WirePose,
+    /// Pose move: `‖p_d − p‖` (m).
+    pub position_error: Option<f32>,
+    /// Pose move: rotation angle to the target (rad).
+    pub orientation_error: Option<f32>,
+    /// Joint move / hold: `‖θ_d − θ‖`.
+    pub joint_error: Option<f32>,
+    /// Estimated smallest singular value of the Jacobian in use.
+    pub sigma_min: Option<f32>,
+    /// The latest move.
+    pub last_move: MoveReport,
+    /// Link and loop counters.
+    pub counters: Counters,
+}
+
+/// Something that happened, sent once when it happens (telemetry carries the lasting
+/// state, so a lost event loses nothing).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Event {
+    /// A move ended.
+    MoveFinished {
+        /// The move.
+        move_id: u32,
+        /// How.
+        status: MoveStatus,
+    },
+    /// The controller faulted.
+    Faulted {
+        /// Why.
+        fault: Fault,
+    },
+}
+
+/// Device → host.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// No heap to box the big variant into; a message is decoded into one stack slot.
+#[allow(clippy::large_enum_variant)]
+pub enum DeviceMsg {
+    /// The reply to a request.
+    Response(Response),
+    /// A periodic state report.
+    Telemetry(Telemetry),
+    /// Something happened.
+    Event(Event),
+    /// A received frame was dropped before a sequence number could be read from it
+    /// (bad CRC, truncated, too long, undecodable header).
+    FrameError(WireError),
+}

@@ -1,0 +1,260 @@
+//! The wire protocol between the firmware and the host: one definition, used by both.
+//!
+//! ```text
+//!  host                                              device
+//!  Request { seq, Command } ──frame──────────────▶  decode_request → controller
+//!                          ◀──frame── DeviceMsg::Response { seq, Result<Reply, WireError> }
+//!                          ◀──frame── DeviceMsg::Telemetry (every k ticks)
+//!                          ◀──frame── DeviceMsg::Event (move finished, faulted)
+//!                          ◀──frame── DeviceMsg::FrameError (bad CRC / too long / …)
+//!
+//!  frame = COBS(postcard(msg) ‖ CRC-32C_le) ‖ 0x00        (≤ MAX_FRAME bytes)
+//! ```
+//!
+//! | command            | reply                  | refused with (besides the mode checks)        |
+//! |--------------------|------------------------|-----------------------------------------------|
+//! | `Ping{nonce}`      | `Pong{nonce}`          |                                               |
+//! | `GetInfo`          | `Info`                 |                                               |
+//! | `GetModel`         | `Model`                |                                               |
+//! | `SetModel(Model)`  | `Done`                 | `InvalidModel(ModelError)`                    |
+//! | `GetState`         | `State(Telemetry)`     |                                               |
+//! | `MoveJoints`       | `MoveStarted{move_id}` | `WrongJointCount`, `NotFinite`, `JointOutOfLimits` |
+//! | `MoveToPose`       | `MoveStarted{move_id}` | `NotFinite`, `InvalidPose`, `OutOfRange` (tolerance) |
+//! | `Jog`              | `MoveStarted{move_id}` | `NotFinite`, `OutOfRange` (speed, deadline)   |
+//! | `Stop`, `EStop`, `ClearFault` | `Done`      |                                               |
+//! | `GetGains`         | `Gains`                |                                               |
+//! | `SetGains`         | `Done`                 | `NotFinite`, `OutOfRange`                     |
+//! | `SetTelemetry`     | `Done`                 | `OutOfRange`                                  |
+//! | `SetWatchdog`      | `Done`                 | `OutOfRange`                                  |
+//! | `ComputeFk`        | `Fk(WirePose)`         | `WrongJointCount`, `NotFinite`                |
+//!
+//! A refused request changes nothing on the device. Motion commands while faulted get
+//! `Faulted{fault}`, while decelerating `Busy`; `SetModel` while moving `WrongMode`.
+//! Any valid frame feeds the device's command watchdog, so a host that has nothing to
+//! say while the arm moves sends `Ping`s.
+//!
+//! Conversions between wire types and the core's types live here too, so both ends
+//! validate the same way: [`Model::to_chain`] goes through [`Chain::new`] and
+//! [`Chain::with_limits`].
+//!
+//! ```
+//! use chasles_core::wire::{self, Command, Request};
+//!
+//! let req = Request { seq: 7, command: Command::Ping { nonce: 42 } };
+//! let frame = wire::frame::encode(&req)?;
+//! assert_eq!(frame.last(), Some(&0)); // the delimiter
+//!
+//! let mut rx = wire::Decoder::new();
+//! let mut got = None;
+//! for &b in frame.iter() {
+//!     if let Some(Ok(payload)) = rx.push(b) {
+//!         got = Some(wire::decode_request(payload).map_err(|e| e.1)?);
+//!     }
+//! }
+//! assert_eq!(got, Some(req));
+//! # Ok::<(), Box<dyn core::error::Error>>(())
+//! ```
+#![deny(
+    clippy::indexing_slicing,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
+
+pub mod frame;
+pub mod messages;
+
+pub use frame::{
+    decode, decode_request, encode, encode_to_slice, Decoder, FrameBuf, FrameError, FrameStats,
+    MAX_FRAME, MAX_PAYLOAD,
+};
+pub use messages::*;
+
+use crate::chain::{Chain, Limits};
+use crate::error::ChainError;
+use crate::pose::Pose;
+use crate::scalar::{cast, Joints, Mat3, Real, Twist, Vec3};
+
+impl From<ChainError> for ModelError {
+    fn from(e: ChainError) -> Self {
+        match e {
+            ChainError::NonFinite { joint } => Self::NonFinite { joint },
+            ChainError::AxisNotUnit { joint } => Self::AxisNotUnit { joint },
+            ChainError::BadPrismatic { joint } => Self::BadPrismatic { joint },
+            ChainError::HomeNotRigid => Self::HomeNotRigid,
+            ChainError::LimitsOrder { joint } => Self::LimitsOrder { joint },
+            ChainError::VelocityLimit { joint } => Self::VelocityLimit { joint },
+            ChainError::TooManyJoints | ChainError::TooFewJoints { .. } => Self::WrongJointCount {
+                expected: 0,
+                got: 0,
+            },
+        }
+    }
+}
+
+fn count_u8(n: usize) -> u8 {
+    u8::try_from(n).unwrap_or(u8::MAX)
+}
+
+impl WirePose {
+    /// The wire form of a pose (rounded to `f32`).
+    #[must_use]
+    pub fn from_pose<T: Real>(g: &Pose<T>) -> Self {
+        let r = &g.rotation;
+        let p = &g.translation;
+        let f = |x: T| cast::<T, f32>(x);
+        Self {
+            rotation: [
+                [f(r[(0, 0)]), f(r[(0, 1)]), f(r[(0, 2)])],
+                [f(r[(1, 0)]), f(r[(1, 1)]), f(r[(1, 2)])],
+                [f(r[(2, 0)]), f(r[(2, 1)]), f(r[(2, 2)])],
+            ],
+            translation: [f(p.x), f(p.y), f(p.z)],
+        }
+    }
+
+    /// The pose, with no check (for display of trusted values).
+    #[must_use]
+    pub fn to_pose_unchecked<T: Real>(&self) -> Pose<T> {
+        let r = &self.rotation;
+        let c = |x: f32| cast::<f32, T>(x);
+        Pose::new(
+            Mat3::new(
+                c(r[0][0]),
+                c(r[0][1]),
+                c(r[0][2]),
+                c(r[1][0]),
+                c(r[1][1]),
+                c(r[1][2]),
+                c(r[2][0]),
+                c(r[2][1]),
+                c(r[2][2]),
+            ),
+            Vec3::new(
+                c(self.translation[0]),
+                c(self.translation[1]),
+                c(self.translation[2]),
+            ),
+        )
+    }
+
+    /// The pose after checking it ([`Pose::try_new`]: finite, rotation to `√ε`,
+    /// re-orthonormalised).
+    ///
+    /// # Errors
+    /// [`WireError::NotFinite`] or [`WireError::InvalidPose`].
+    pub fn to_pose<T: Real>(&self) -> Result<Pose<T>, WireError> {
+        if !self
+            .rotation
+            .iter()
+            .flatten()
+            .chain(self.translation.iter())
+            .all(|x| x.is_finite())
+        {
+            return Err(WireError::NotFinite);
+        }
+        let g = self.to_pose_unchecked::<T>();
+        Pose::try_new(g.rotation, g.translation).map_err(|_| WireError::InvalidPose)
+    }
+}
+
+/// A wire joint vector from a core one.
+#[must_use]
+pub fn joints_to_wire<T: Real, const N: usize>(q: &Joints<T, N>) -> JointVec {
+    q.iter()
+        .take(MAX_JOINTS)
+        .map(|x| cast::<T, f32>(*x))
+        .collect()
+}
+
+/// A core joint vector from a wire one, checking its length and finiteness.
+///
+/// # Errors
+/// [`WireError::WrongJointCount`] or [`WireError::NotFinite`].
+pub fn joints_from_wire<T: Real, const N: usize>(v: &JointVec) -> Result<Joints<T, N>, WireError> {
+    if v.len() != N {
+        return Err(WireError::WrongJointCount {
+            expected: count_u8(N),
+            got: count_u8(v.len()),
+        });
+    }
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(WireError::NotFinite);
+    }
+    Ok(Joints::<T, N>::from_iterator(
+        v.iter().map(|x| cast::<f32, T>(*x)),
+    ))
+}
+
+impl Model {
+    /// The wire form of a chain (rounded to `f32`).
+    #[must_use]
+    pub fn from_chain<T: Real, const N: usize>(chain: &Chain<T, N>) -> Self {
+        let screws = chain
+            .space_screws()
+            .iter()
+            .take(MAX_JOINTS)
+            .map(|xi| {
+                let mut s = [0f32; 6];
+                for (o, x) in s.iter_mut().zip(xi.iter()) {
+                    *o = cast::<T, f32>(*x);
+                }
+                s
+            })
+            .collect();
+        let limits = chain
+            .limits()
+            .iter()
+            .take(MAX_JOINTS)
+            .map(|l| JointLimits {
+                lower: cast::<T, f32>(l.lower),
+                upper: cast::<T, f32>(l.upper),
+                velocity: cast::<T, f32>(l.velocity),
+            })
+            .collect();
+        Self {
+            screws,
+            home: WirePose::from_pose(chain.home()),
+            limits,
+        }
+    }
+
+    /// The chain, validated by [`Chain::new`] and [`Chain::with_limits`] (unit axes,
+    /// finite values, rigid home pose, ordered limits, positive velocity limits), plus
+    /// one rule of the wire: velocity limits must be finite.
+    ///
+    /// # Errors
+    /// [`ModelError::WrongJointCount`] when the model has not `N` screws and limits,
+    /// else the first validation error.
+    pub fn to_chain<T: Real, const N: usize>(&self) -> Result<Chain<T, N>, ModelError> {
+        let wrong = |got: usize| ModelError::WrongJointCount {
+            expected: count_u8(N),
+            got: count_u8(got),
+        };
+        if self.screws.len() != N {
+            return Err(wrong(self.screws.len()));
+        }
+        if self.limits.len() != N {
+            return Err(wrong(self.limits.len()));
+        }
+        let mut screws = [Twist::<T>::zeros(); N];
+        for (o, s) in screws.iter_mut().zip(self.screws.iter()) {
+            *o = Twist::<T>::from_iterator(s.iter().map(|x| cast::<f32, T>(*x)));
+        }
+        let mut limits = [Limits::<T>::unlimited(); N];
+        for (i, (o, l)) in limits.iter_mut().zip(self.limits.iter()).enumerate() {
+            if !l.velocity.is_finite() {
+                return Err(ModelError::NonFinite {
+                    joint: Some(count_u8(i)),
+                });
+            }
+            *o = Limits {
+                lower: cast::<f32, T>(l.lower),
+                upper: cast::<f32, T>(l.upper),
+                velocity: cast::<f32, T>(l.velocity),
+            };
+        }
+        let home = self.home.to_pose_unchecked::<T>();
+        Ok(Chain::new(screws, home)?.with_limits(limits)?)
+    }
+}

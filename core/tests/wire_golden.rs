@@ -1,0 +1,181 @@
+//! Golden bytes: the wire format, pinned. A failure here means the encoding changed —
+//! a reordered field or variant, a changed type — which breaks every deployed device or
+//! host: bump `PROTOCOL_VERSION` and update these on purpose, never by accident.
+//!
+//! The hand-checkable ones, in postcard's rules: varint integers, enum variant index
+//! as varint, `f32` little-endian, `Option`/`Result` as a 0/1 tag, sequences and strings
+//! length-prefixed.
+
+use chasles_core::wire::frame::CRC32C;
+use chasles_core::wire::*;
+use serde::Serialize;
+
+fn ser<T: Serialize>(v: &T) -> Vec<u8> {
+    let mut b = [0u8; 1024];
+    postcard::to_slice(v, &mut b).unwrap().to_vec()
+}
+
+#[track_caller]
+fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt::Debug>(
+    value: T,
+    bytes: &[u8],
+) {
+    assert_eq!(ser(&value), bytes, "encoding of {value:?}");
+    assert_eq!(decode::<T>(bytes).unwrap(), value);
+}
+
+#[test]
+fn protocol_version_is_1() {
+    assert_eq!(PROTOCOL_VERSION, 1);
+    assert_eq!(MAX_PAYLOAD, 512);
+    assert_eq!(MAX_FRAME, 520);
+    assert_eq!(Command::COUNT, 16);
+}
+
+#[test]
+fn crc_is_crc32c() {
+    // The catalogue check value of CRC-32C (Castagnoli).
+    assert_eq!(CRC32C.checksum(b"123456789"), 0xE306_9283);
+}
+
+#[test]
+fn ping_request() {
+    // seq 1, variant 0 (Ping), nonce 0x1234 = varint B4 24.
+    golden(
+        Request {
+            seq: 1,
+            command: Command::Ping { nonce: 0x1234 },
+        },
+        &[0x01, 0x00, 0xB4, 0x24],
+    );
+}
+
+#[test]
+fn move_joints_request() {
+    // seq 300 = AC 02, variant 5, 2 joints, 0.5f32, -1.0f32.
+    golden(
+        Request {
+            seq: 300,
+            command: Command::MoveJoints {
+                target: JointVec::from_slice(&[0.5, -1.0]).unwrap(),
+            },
+        },
+        &[
+            0xAC, 0x02, 0x05, 0x02, 0x00, 0x00, 0x00, 0x3F, 0x00, 0x00, 0x80, 0xBF,
+        ],
+    );
+}
+
+#[test]
+fn jog_request() {
+    // variant 7; six f32 (ω_z = 1.0 last), frame Tool = 1, 250 ms = FA 01.
+    let mut b = vec![0x02, 0x07];
+    b.extend_from_slice(&[0; 20]);
+    b.extend_from_slice(&[0x00, 0x00, 0x80, 0x3F, 0x01, 0xFA, 0x01]);
+    golden(
+        Request {
+            seq: 2,
+            command: Command::Jog {
+                twist: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                frame: JogFrame::Tool,
+                duration_ms: 250,
+            },
+        },
+        &b,
+    );
+}
+
+#[test]
+fn pong_response() {
+    // DeviceMsg::Response = 0, seq 1, Ok = 0, Pong = 0, nonce.
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 1,
+            result: Ok(Reply::Pong { nonce: 0x1234 }),
+        }),
+        &[0x00, 0x01, 0x00, 0x00, 0xB4, 0x24],
+    );
+}
+
+#[test]
+fn error_responses() {
+    // Err = 1, JointOutOfLimits = 8, joint 3.
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 9,
+            result: Err(WireError::JointOutOfLimits { joint: 3 }),
+        }),
+        &[0x00, 0x09, 0x01, 0x08, 0x03],
+    );
+    // InvalidModel = 12, NonFinite = 1, Some = 1, joint 2.
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 10,
+            result: Err(WireError::InvalidModel(ModelError::NonFinite {
+                joint: Some(2),
+            })),
+        }),
+        &[0x00, 0x0A, 0x01, 0x0C, 0x01, 0x01, 0x02],
+    );
+}
+
+#[test]
+fn move_finished_event() {
+    // DeviceMsg::Event = 2, MoveFinished = 0, id 7, Reached = 2.
+    golden(
+        DeviceMsg::Event(Event::MoveFinished {
+            move_id: 7,
+            status: MoveStatus::Reached,
+        }),
+        &[0x02, 0x00, 0x07, 0x02],
+    );
+}
+
+#[test]
+fn info_response() {
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 1,
+            result: Ok(Reply::Info(Info {
+                protocol_version: 1,
+                firmware: "chasles".try_into().unwrap(),
+                version: [0, 1, 0],
+                board: "sim".try_into().unwrap(),
+                dof: 6,
+                tick_hz: 1000,
+                max_payload: 512,
+                telemetry_period: 20,
+                watchdog_ms: 500,
+                cost_unit: CostUnit::Nanoseconds,
+            })),
+        }),
+        &[
+            0x00, 0x01, 0x00, 0x01, 0x01, 0x07, b'c', b'h', b'a', b's', b'l', b'e', b's', 0x00,
+            0x01, 0x00, 0x03, b's', b'i', b'm', 0x06, 0xE8, 0x07, 0x80, 0x04, 0x14, 0xF4, 0x03,
+            0x01,
+        ],
+    );
+}
+
+#[test]
+fn whole_frames() {
+    // payload 01 00 B4 24, CRC-32C 0x87027118 little-endian, COBS, delimiter.
+    let f = encode(&Request {
+        seq: 1,
+        command: Command::Ping { nonce: 0x1234 },
+    })
+    .unwrap();
+    assert_eq!(
+        f.as_slice(),
+        &[0x02, 0x01, 0x07, 0xB4, 0x24, 0x18, 0x71, 0x02, 0x87, 0x00]
+    );
+    let f = encode(&Request {
+        seq: 0,
+        command: Command::Stop,
+    })
+    .unwrap();
+    assert_eq!(
+        f.as_slice(),
+        &[0x01, 0x06, 0x08, 0x1D, 0x2F, 0xB8, 0x7B, 0x00]
+    );
+}
