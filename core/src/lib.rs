@@ -50,6 +50,7 @@ pub mod chain;
 pub mod control;
 pub mod dh;
 pub mod error;
+pub mod ik;
 pub mod kinematics;
 pub mod manipulability;
 pub mod pose;
@@ -66,6 +67,10 @@ pub use control::{
 };
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use error::{AnalyticError, ChainError, PoseError};
+pub use ik::{
+    solve_analytic, solve_numeric, AnalyticIk, AnalyticSolutions, IkError, NumericConfig,
+    NumericSolution,
+};
 pub use kinematics::{wrap_angle, Kinematics};
 pub use manipulability::{manipulability, singular_values, Manipulability, SingularValues, Task};
 pub use pose::Pose;

@@ -1,0 +1,50 @@
+//! Inverse kinematics: the Paden–Kahan [`subproblems`], closed-form solvers returning
+//! all solutions for the common 6R families ([`analytic`]), and a numeric
+//! Newton–Raphson solver for any chain ([`numeric`]).
+//!
+//! Targets are tool poses `g_d` (tool to base). Use [`AnalyticIk::new`] once per chain
+//! to classify it; a chain it rejects with [`IkError::NotClosedForm`] is solved with
+//! [`solve_numeric`].
+
+use core::fmt;
+
+pub mod analytic;
+pub mod numeric;
+pub mod subproblems;
+
+pub use analytic::{solve_analytic, AnalyticIk, AnalyticSolutions, Classification, Family};
+pub use numeric::{solve_numeric, NumericConfig, NumericSolution};
+pub use subproblems::Solutions;
+
+/// Why an inverse-kinematics request could not be answered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum IkError {
+    /// The chain's geometry fits no closed-form family (use the numeric solver).
+    NotClosedForm,
+    /// A joint is prismatic or helical; the closed-form solvers need 6 revolute joints.
+    NotRevolute,
+    /// The target pose has a NaN or infinite entry.
+    NonFiniteTarget,
+    /// A seed has a NaN or infinite entry.
+    NonFiniteSeed,
+    /// A tolerance, step or damping setting is not positive and finite.
+    InvalidConfig,
+    /// A Newton step met a singular Jacobian with damping disabled.
+    Singular,
+}
+
+impl fmt::Display for IkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::NotClosedForm => "chain geometry is not solvable in closed form",
+            Self::NotRevolute => "closed-form IK needs six revolute joints with zero pitch",
+            Self::NonFiniteTarget => "target pose is not finite",
+            Self::NonFiniteSeed => "seed configuration is not finite",
+            Self::InvalidConfig => "IK configuration has a non-positive or non-finite value",
+            Self::Singular => "singular Jacobian and damping is disabled",
+        })
+    }
+}
+
+impl core::error::Error for IkError {}

@@ -1,0 +1,324 @@
+//! Closed-form IK: all solutions on a UR5-class arm, a PUMA-560-class arm, an
+//! offset-shoulder spherical-wrist arm and reversed chains; singular configurations;
+//! an unsupported chain.
+
+use chasles_core::ik::{solve_numeric, AnalyticIk, Family, IkError, NumericConfig};
+use chasles_core::{
+    chain_from_dh, wrap_angle, Chain, DhConvention, DhRow, Joints, Limits, Pose, Real, Twist,
+};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn joints(&mut self) -> Joints<f64, 6> {
+        Joints::from_fn(|_, _| (2.0 * self.next() - 1.0) * core::f64::consts::PI)
+    }
+}
+
+const H: f64 = core::f64::consts::FRAC_PI_2;
+
+fn dh<T: Real>(a: [f64; 6], alpha: [f64; 6], d: [f64; 6], tool: &Pose<f64>) -> Chain<T, 6> {
+    let rows: [DhRow<T>; 6] = core::array::from_fn(|i| {
+        DhRow::revolute(
+            T::of_f64(a[i]),
+            T::of_f64(alpha[i]),
+            T::of_f64(d[i]),
+            T::zero(),
+        )
+    });
+    chain_from_dh(
+        &rows,
+        DhConvention::Standard,
+        &tool.cast(),
+        [Limits::unlimited(); 6],
+    )
+    .expect("chain")
+}
+
+fn ur5<T: Real>() -> Chain<T, 6> {
+    dh(
+        [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0],
+        [H, 0.0, 0.0, H, -H, 0.0],
+        [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823],
+        &Pose::identity(),
+    )
+}
+
+fn puma<T: Real>() -> Chain<T, 6> {
+    dh(
+        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
+        [H, 0.0, -H, H, -H, 0.0],
+        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
+        &Pose::identity(),
+    )
+}
+
+/// An offset-shoulder industrial arm (axes 1, 2 do not intersect; 2 ∥ 3), with a tool
+/// offset and a rotated base.
+fn offset_shoulder() -> Chain<f64, 6> {
+    let tool = Pose::from_xyz_rpy([0.01, -0.02, 0.12], [0.1, 0.2, 0.3]);
+    let c: Chain<f64, 6> = dh(
+        [0.15, 0.6, 0.12, 0.0, 0.0, 0.0],
+        [-H, 0.0, -H, H, -H, 0.0],
+        [0.45, 0.0, 0.0, 0.64, 0.0, 0.1],
+        &tool,
+    );
+    rebase(&c, &Pose::from_xyz_rpy([0.3, 0.1, -0.2], [0.0, 0.0, 0.7]))
+}
+
+/// The same chain seen from another base frame `b` (base' ← base).
+fn rebase(c: &Chain<f64, 6>, b: &Pose<f64>) -> Chain<f64, 6> {
+    let s = c.space_screws().map(|x| b.ad(&x));
+    Chain::new(s, b.compose(c.home())).unwrap()
+}
+
+/// The reversed chain: joints in the opposite order, spherical wrist at the base.
+fn reversed(c: &Chain<f64, 6>) -> Chain<f64, 6> {
+    // g(θ)⁻¹ = g0⁻¹ e^{−ξ₆θ₆}⋯e^{−ξ₁θ₁}: as a space-form chain in the tool frame with
+    // home g0⁻¹ and joint variables −θ: screws Ad_{g0⁻¹} ξ reversed, negated.
+    let gi = c.home().inverse();
+    let s = c.space_screws();
+    let r: [Twist<f64>; 6] = core::array::from_fn(|i| -gi.ad(&s[5 - i]));
+    Chain::new(r, gi).unwrap()
+}
+
+fn contains(sols: &[Joints<f64, 6>], q: &Joints<f64, 6>, tol: f64) -> bool {
+    sols.iter().any(|s| {
+        s.iter()
+            .zip(q.iter())
+            .all(|(a, b)| wrap_angle(a - b).abs() < tol)
+    })
+}
+
+fn check_arm(c: &Chain<f64, 6>, family: Family, reversed: bool, n: usize, seed: u64) {
+    let ik = AnalyticIk::new(c).unwrap();
+    assert_eq!(ik.classification().family, family);
+    assert_eq!(ik.classification().reversed, reversed);
+    let mut rng = Rng(seed);
+    let mut eight = 0;
+    let mut complete_checked = 0;
+    for case in 0..n {
+        let q = rng.joints();
+        let g = c.fk(&q);
+        let sols = ik.solve(&g).unwrap();
+        assert!(sols.exact_count() >= 1);
+        for (i, s) in sols.as_slice().iter().enumerate() {
+            assert!(s.iter().all(|x| x.is_finite()));
+            if sols.is_exact(i) {
+                let err = c.fk(s).max_abs_diff(&g);
+                assert!(err < 1e-9, "solution {i} of {q:?}: error {err:e}");
+            }
+        }
+        assert!(
+            contains(sols.as_slice(), &q, 1e-6),
+            "generating configuration {q:?} missing from {:?}",
+            sols.as_slice()
+        );
+        assert!(
+            sols.len() <= 8 && sols.exact_count().is_multiple_of(2),
+            "{}",
+            sols.exact_count()
+        );
+        if sols.exact_count() == 8 {
+            eight += 1;
+        }
+        // Completeness: numeric IK from random seeds finds nothing the closed form
+        // missed.
+        if case % 100 == 0 {
+            complete_checked += 1;
+            let exact: Vec<_> = sols.exact().copied().collect();
+            let mut cfg = NumericConfig::default();
+            cfg.max_iterations = 60;
+            for _ in 0..24 {
+                let seed = rng.joints();
+                let r = solve_numeric(c, &g, &[seed], &cfg).unwrap();
+                if r.converged {
+                    assert!(
+                        contains(&exact, &r.q, 1e-5),
+                        "numeric solution {:?} not in the closed-form set {exact:?}",
+                        r.q
+                    );
+                }
+            }
+        }
+    }
+    assert!(complete_checked > 0);
+    // Eight real solutions are common (always, for a PUMA-like arm) but not universal.
+    assert!(
+        eight * 10 >= n,
+        "only {eight}/{n} cases with 8 exact solutions"
+    );
+}
+
+#[test]
+fn ur5_all_solutions() {
+    check_arm(&ur5(), Family::ThreeParallel, false, 10_000, 1);
+}
+
+#[test]
+fn puma_all_solutions() {
+    check_arm(
+        &puma(),
+        Family::SphericalWristIntersecting,
+        false,
+        10_000,
+        2,
+    );
+}
+
+#[test]
+fn offset_shoulder_all_solutions() {
+    check_arm(
+        &offset_shoulder(),
+        Family::SphericalWristParallel,
+        false,
+        3000,
+        3,
+    );
+}
+
+#[test]
+fn reversed_chains() {
+    check_arm(
+        &reversed(&puma()),
+        Family::SphericalWristIntersecting,
+        true,
+        2000,
+        4,
+    );
+    let r = rebase(
+        &ur5(),
+        &Pose::from_xyz_rpy([0.1, 0.0, 0.5], [0.3, -0.2, 0.1]),
+    );
+    check_arm(&reversed(&r), Family::ThreeParallel, true, 2000, 5);
+}
+
+#[test]
+fn ur5_with_base_and_tool_transforms() {
+    let c = ur5::<f64>();
+    let tool = Pose::from_xyz_rpy([0.0, 0.05, 0.2], [0.4, 0.0, -0.3]);
+    let c2 = Chain::new(*c.space_screws(), c.home().compose(&tool)).unwrap();
+    check_arm(
+        &rebase(&c2, &Pose::from_xyz_rpy([1.0, 2.0, 0.5], [3.0, 0.2, 1.0])),
+        Family::ThreeParallel,
+        false,
+        2000,
+        6,
+    );
+}
+
+#[test]
+fn singular_configurations_give_finite_solutions() {
+    for c in [ur5::<f64>(), puma::<f64>()] {
+        let ik = AnalyticIk::new(&c).unwrap();
+        let mut rng = Rng(9);
+        for case in 0..300 {
+            let mut q = rng.joints();
+            match case % 4 {
+                0 => q[4] = 0.0, // wrist singular (UR5: θ5 = 0; PUMA: θ5 = 0)
+                1 => q[2] = 0.0, // elbow
+                2 => {
+                    q[4] = 0.0;
+                    q[2] = 0.0;
+                }
+                _ => q = Joints::zeros(),
+            }
+            let g = c.fk(&q);
+            let sols = ik.solve(&g).unwrap();
+            assert!(!sols.is_empty());
+            let mut best = f64::INFINITY;
+            for s in sols.as_slice() {
+                assert!(s.iter().all(|x| x.is_finite()), "{s:?}");
+                best = best.min(c.fk(s).max_abs_diff(&g));
+            }
+            assert!(best < 1e-6, "case {case} {q:?}: best error {best:e}");
+        }
+    }
+    // Shoulder singularity of the PUMA: wrist centre on axis 1.
+    let c = puma::<f64>();
+    let ik = AnalyticIk::new(&c).unwrap();
+    let mut g = c.fk(&Joints::<f64, 6>::new(0.2, 0.3, -0.4, 0.5, 0.6, 0.7));
+    g.translation = g.rotation * chasles_core::Vec3::new(0.0, 0.0, 0.0)
+        + chasles_core::Vec3::new(0.0, 0.0, 0.5);
+    let sols = ik.solve(&g).unwrap();
+    assert!(sols
+        .as_slice()
+        .iter()
+        .all(|s| s.iter().all(|x| x.is_finite())));
+}
+
+#[test]
+fn unreachable_target_is_flagged_not_nan() {
+    let c = ur5::<f64>();
+    let ik = AnalyticIk::new(&c).unwrap();
+    let g = Pose::from_translation(chasles_core::Vec3::new(5.0, 0.0, 0.0));
+    let sols = ik.solve(&g).unwrap();
+    assert_eq!(sols.exact_count(), 0);
+    assert!(sols
+        .as_slice()
+        .iter()
+        .all(|s| s.iter().all(|x| x.is_finite())));
+    let mut bad = g;
+    bad.rotation[(0, 0)] = f64::NAN;
+    assert_eq!(ik.solve(&bad), Err(IkError::NonFiniteTarget));
+}
+
+#[test]
+fn general_chain_is_not_closed_form() {
+    // Skewed axes: no three parallel, no spherical wrist.
+    let c: Chain<f64, 6> = dh(
+        [0.1, 0.3, 0.2, 0.15, 0.1, 0.05],
+        [0.5, 0.7, -0.4, 1.1, -0.6, 0.3],
+        [0.2, 0.05, 0.1, 0.3, 0.07, 0.1],
+        &Pose::identity(),
+    );
+    assert_eq!(AnalyticIk::new(&c), Err(IkError::NotClosedForm));
+    // A prismatic joint is rejected too.
+    let mut rows = [DhRow::revolute(0.0, H, 0.1, 0.0); 6];
+    rows[2] = DhRow::prismatic(0.0, 0.0, 0.1, 0.0);
+    let p = chain_from_dh(
+        &rows,
+        DhConvention::Standard,
+        &Pose::identity(),
+        [Limits::unlimited(); 6],
+    )
+    .unwrap();
+    assert_eq!(AnalyticIk::new(&p), Err(IkError::NotRevolute));
+}
+
+#[test]
+fn f32_solutions_reproduce_the_pose() {
+    for c in [ur5::<f32>(), puma::<f32>()] {
+        let ik = AnalyticIk::new(&c).unwrap();
+        let mut rng = Rng(77);
+        let mut missing = 0;
+        for _ in 0..1000 {
+            let q = rng.joints();
+            let g = c.fk(&q.cast::<f32>());
+            let sols = ik.solve(&g).unwrap();
+            assert!(sols.exact_count() >= 1);
+            let mut found = false;
+            for s in sols.exact() {
+                let err = c.fk(s).max_abs_diff(&g);
+                assert!(err < 2e-3, "f32 error {err}");
+                found |= s
+                    .iter()
+                    .zip(q.iter())
+                    .all(|(a, b)| wrap_angle(f64::from(*a) - b).abs() < 1e-2);
+            }
+            if !found {
+                missing += 1;
+            }
+        }
+        // Within 0.01 rad in f32 except right next to a singularity.
+        assert!(
+            missing <= 10,
+            "{missing} generating configurations not found in f32"
+        );
+    }
+}
