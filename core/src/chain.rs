@@ -64,6 +64,11 @@ pub struct Chain<T: Real, const N: usize> {
     pub(crate) kinds: [JointKind; N],
     pub(crate) space: [Twist<T>; N],
     pub(crate) body: [Twist<T>; N],
+    /// Per joint, for the fast forward pass: the axis direction (ω, or v for prismatic),
+    /// the point on the axis closest to the origin, and the pitch (ωᵀv; 0 if prismatic).
+    pub(crate) axis: [Vec3<T>; N],
+    pub(crate) point: [Vec3<T>; N],
+    pub(crate) pitch: [T; N],
     pub(crate) home: Pose<T>,
     pub(crate) limits: [Limits<T>; N],
 }
@@ -113,7 +118,22 @@ impl<T: Real, const N: usize> Chain<T, N> {
         })?;
         let inv = home.inverse();
         let body = space.map(|xi| inv.ad(&xi));
+        let (mut axis, mut point, mut pitch) =
+            ([Vec3::zeros(); N], [Vec3::zeros(); N], [T::zero(); N]);
+        for i in 0..N {
+            let (v, w) = (twist::linear(&space[i]), twist::angular(&space[i]));
+            if kinds[i] == JointKind::Revolute {
+                axis[i] = w;
+                point[i] = w.cross(&v);
+                pitch[i] = w.dot(&v);
+            } else {
+                axis[i] = v;
+            }
+        }
         Ok(Self {
+            axis,
+            point,
+            pitch,
             kinds,
             space,
             body,
@@ -190,6 +210,9 @@ impl<T: Real, const N: usize> Chain<T, N> {
             kinds: self.kinds,
             space: self.space.map(|x| x.map(cast)),
             body: self.body.map(|x| x.map(cast)),
+            axis: self.axis.map(|x| x.map(cast)),
+            point: self.point.map(|x| x.map(cast)),
+            pitch: self.pitch.map(cast),
             home: self.home.cast(),
             limits: self.limits.map(|l| Limits {
                 lower: cast(l.lower),

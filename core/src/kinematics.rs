@@ -6,7 +6,7 @@
 //! [`Chain::jacobian_body`] computes the body Jacobian independently by a backward pass
 //! over the body screws, as the body form of the product of exponentials defines it.
 
-use crate::chain::Chain;
+use crate::chain::{Chain, JointKind};
 use crate::error::AnalyticError;
 use crate::pose::Pose;
 use crate::scalar::{Jacobian, Joints, Mat3, Real, Twist, Vec3};
@@ -105,9 +105,29 @@ impl<T: Real, const N: usize> Chain<T, N> {
     pub fn fk(&self, q: &Joints<T, N>) -> Pose<T> {
         let mut g = Pose::identity();
         for i in 0..N {
-            g = g.compose(&twist::exp_joint(&self.space[i], q[i]));
+            self.step(&mut g, i, q[i]);
         }
         g.compose(&self.home)
+    }
+
+    /// One step of the forward pass: `g ← g e^{ξ̂_iθ}`, returning joint `i`'s spatial
+    /// Jacobian column `Ad_g ξ_i` (g before the step). Uses the axis point `q` and pitch
+    /// `h` of the screw: with `ω' = Rω`, `q' = g q`, the column is `(q' × ω' + hω', ω')`
+    /// and the new translation is `q' − R' q + hθω'` — the same as composing with
+    /// [`twist::exp_joint`], with fewer operations.
+    #[inline(always)]
+    fn step(&self, g: &mut Pose<T>, i: usize, theta: T) -> Twist<T> {
+        let a = g.rotation * self.axis[i];
+        if self.kinds[i] == JointKind::Prismatic {
+            g.translation += a * theta;
+            return twist::from_parts(&a, &Vec3::zeros());
+        }
+        let qw = g.transform_point(&self.point[i]);
+        let h = self.pitch[i];
+        let col = twist::from_parts(&(qw.cross(&a) + a * h), &a);
+        g.rotation *= so3::exp_unit(&self.axis[i], theta);
+        g.translation = qw - g.rotation * self.point[i] + a * (h * theta);
+        col
     }
 
     /// Forward kinematics, body form: `g_st(θ) = g_st(0) e^{B̂₁θ₁} ⋯ e^{B̂ₙθₙ}`.
@@ -126,15 +146,17 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let mut js = Jacobian::<T, N>::zeros();
         let mut g = Pose::identity();
         for i in 0..N {
-            set_col(&mut js, i, &g.ad(&self.space[i]));
-            g = g.compose(&twist::exp_joint(&self.space[i], q[i]));
+            let col = self.step(&mut g, i, q[i]);
+            set_col(&mut js, i, &col);
         }
         let pose = g.compose(&self.home);
+        // J^b = Ad_{g⁻¹} J^s = [[Rᵀ, −Rᵀp̂], [0, Rᵀ]] J^s, as two 3×N products.
+        let rt = pose.rotation.transpose();
+        let jw = js.fixed_rows::<3>(3);
+        let jv = js.fixed_rows::<3>(0) - so3::hat(&pose.translation) * jw;
         let mut jb = Jacobian::<T, N>::zeros();
-        for i in 0..N {
-            let col = js.fixed_view::<6, 1>(0, i).into_owned();
-            set_col(&mut jb, i, &pose.ad_inv(&col));
-        }
+        jb.fixed_rows_mut::<3>(0).copy_from(&(rt * jv));
+        jb.fixed_rows_mut::<3>(3).copy_from(&(rt * jw));
         Kinematics {
             pose,
             jacobian_space: js,
@@ -148,8 +170,8 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let mut js = Jacobian::<T, N>::zeros();
         let mut g = Pose::identity();
         for i in 0..N {
-            set_col(&mut js, i, &g.ad(&self.space[i]));
-            g = g.compose(&twist::exp_joint(&self.space[i], q[i]));
+            let col = self.step(&mut g, i, q[i]);
+            set_col(&mut js, i, &col);
         }
         js
     }

@@ -1,0 +1,27 @@
+//! Instruction-count probe for valgrind/callgrind: `count <what> <iterations>`.
+use std::hint::black_box;
+
+use chasles_bench::{configs, ur5};
+use chasles_core::{manipulability, Joints};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let what = args.get(1).map_or("kin", String::as_str);
+    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100_000);
+    let c = ur5::<f64>();
+    let qs: Vec<Joints<f64, 6>> = configs(64)
+        .iter()
+        .map(|q| Joints::from_column_slice(q))
+        .collect();
+    let mut acc = 0.0;
+    for i in 0..n {
+        let q = black_box(&qs[i % 64]);
+        acc += match what {
+            "fk" => c.fk(q).translation.x,
+            "kin" => c.kinematics(q).jacobian_body[(0, 0)],
+            "manip" => manipulability(&c.jacobian_space(q)).sigma_min,
+            _ => 0.0,
+        };
+    }
+    println!("{acc}");
+}
