@@ -1,0 +1,262 @@
+//! Inverse kinematics and one control step on a UR5, chasles (f64, f32) side by side
+//! with peers on the same arm and targets: `ik-geo` (closed form, all solutions) and
+//! `k`'s Jacobian solver (numeric). Success rates and a solution cross-check are printed
+//! before timing.
+
+use std::hint::black_box;
+
+use chasles_bench::{configs, ur5, UR5_DH};
+use chasles_core::control::{resolved_rate, ResolvedRateConfig};
+use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
+use chasles_core::{twist, wrap_angle, Joints, Pose};
+use criterion::{criterion_group, criterion_main, Criterion};
+use ik_geo::nalgebra as ng;
+use ik_geo::robot::IKSolver;
+use k::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use k::InverseKinematicsSolver;
+
+/// The UR5 in `k` (as in the kinematics bench): node i carries DH row i−1's fixed part.
+fn k_ur5() -> k::SerialChain<f64> {
+    let fixed = |(a, alpha, d): (f64, f64, f64)| {
+        Isometry3::from_parts(
+            Translation3::new(a, 0.0, d),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha),
+        )
+    };
+    let mut nodes = Vec::new();
+    for i in 0..6 {
+        let origin = if i == 0 {
+            Isometry3::identity()
+        } else {
+            fixed(UR5_DH[i - 1])
+        };
+        nodes.push(
+            k::NodeBuilder::new()
+                .name(&format!("j{i}"))
+                .origin(origin)
+                .joint_type(k::JointType::Rotational {
+                    axis: Vector3::z_axis(),
+                })
+                .into_node(),
+        );
+    }
+    nodes.push(
+        k::NodeBuilder::new()
+            .name("tool")
+            .origin(fixed(UR5_DH[5]))
+            .joint_type(k::JointType::Fixed)
+            .into_node(),
+    );
+    for w in nodes.windows(2) {
+        w[1].set_parent(&w[0]);
+    }
+    k::SerialChain::new_unchecked(k::Chain::from_nodes(nodes))
+}
+
+/// The same UR5 for ik-geo, from our screws: `h` = axes, `p` = offsets between points
+/// on consecutive axes at home (base frame). ik-geo has no tool rotation, so targets
+/// are given as `R_d R_home⁻¹`.
+fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
+    let s = c.space_screws();
+    let mut pts: Vec<_> = s
+        .iter()
+        .map(|x| twist::angular(x).cross(&twist::linear(x)))
+        .collect();
+    // ik-geo's 3-parallel-2-intersecting solver expects p₅₆ = 0: put the points of
+    // axes 5 and 6 at their intersection.
+    let (w5, w6) = (twist::angular(&s[4]), twist::angular(&s[5]));
+    let c56 = w5.dot(&w6);
+    let d = pts[5] - pts[4];
+    let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
+    pts[4] += w5 * t5;
+    pts[5] = pts[4];
+    let mut h = ng::Matrix3x6::<f64>::zeros();
+    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
+    for i in 0..6 {
+        let w = twist::angular(&s[i]);
+        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
+        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
+        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
+    }
+    let t = c.home().translation - pts[5];
+    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
+    ik_geo::robot::three_parallel_two_intersecting(h, p)
+}
+
+fn ikgeo_target(g: &Pose<f64>, home: &Pose<f64>) -> (ng::Matrix3<f64>, ng::Vector3<f64>) {
+    let r = g.rotation * home.rotation.transpose();
+    (
+        ng::Matrix3::from_fn(|i, j| r[(i, j)]),
+        ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
+    )
+}
+
+fn k_target(g: &Pose<f64>) -> Isometry3<f64> {
+    let m = k::nalgebra::Matrix3::from_fn(|i, j| g.rotation[(i, j)]);
+    let rot = k::nalgebra::Rotation3::from_matrix_unchecked(m);
+    Isometry3::from_parts(
+        Translation3::new(g.translation.x, g.translation.y, g.translation.z),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    )
+}
+
+fn same(a: &[f64], b: &[f64], tol: f64) -> bool {
+    a.iter().zip(b).all(|(x, y)| wrap_angle(x - y).abs() < tol)
+}
+
+fn bench(cr: &mut Criterion) {
+    let c64 = ur5::<f64>();
+    let c32 = ur5::<f32>();
+    let ik64 = AnalyticIk::new(&c64).expect("UR5 is UR-like");
+    let ik32 = AnalyticIk::new(&c32).expect("UR5 is UR-like");
+    let geo = ikgeo_ur5(&c64);
+    let kc = k_ur5();
+
+    let qs = configs(1000);
+    let q64: Vec<Joints<f64, 6>> = qs.iter().map(|q| Joints::from_column_slice(q)).collect();
+    let targets: Vec<Pose<f64>> = q64.iter().map(|q| c64.fk(q)).collect();
+    let targets32: Vec<Pose<f32>> = targets.iter().map(|g| g.cast()).collect();
+    // Seeds within 0.3 rad of the generating configuration (deterministic).
+    let pert = configs(2000);
+    let seeds: Vec<Joints<f64, 6>> = q64
+        .iter()
+        .zip(pert.iter().skip(1000))
+        .map(|(q, d)| q + Joints::from_column_slice(d) * (0.3 / core::f64::consts::PI))
+        .collect();
+
+    // --- Cross-check and success rates (same arm, same targets) ---
+    let (mut ours_exact, mut geo_exact, mut geo_in_ours, mut ours_in_geo) = (0, 0, 0, 0);
+    for g in &targets {
+        let ours = ik64.solve(g).unwrap();
+        let ours_v: Vec<Vec<f64>> = ours.exact().map(|q| q.iter().copied().collect()).collect();
+        let (r, t) = ikgeo_target(g, c64.home());
+        let gs: Vec<Vec<f64>> = geo
+            .ik(r, t)
+            .into_iter()
+            .filter(|(_, ls)| !ls)
+            .map(|(q, _)| q.iter().copied().collect())
+            .collect();
+        ours_exact += ours_v.len();
+        geo_exact += gs.len();
+        geo_in_ours += gs
+            .iter()
+            .filter(|q| ours_v.iter().any(|o| same(o, q, 1e-6)))
+            .count();
+        ours_in_geo += ours_v
+            .iter()
+            .filter(|q| gs.iter().any(|o| same(o, q, 1e-6)))
+            .count();
+    }
+    println!(
+        "closed form, 1000 UR5 poses: chasles {ours_exact} exact solutions, ik-geo {geo_exact}; \
+         ik-geo's found by chasles {geo_in_ours}, chasles' found by ik-geo {ours_in_geo}"
+    );
+    let mut ncfg = NumericConfig::<f64>::default();
+    ncfg.position_tolerance = 1e-6;
+    ncfg.orientation_tolerance = 1e-6;
+    let mut ncfg32 = NumericConfig::<f32>::default();
+    ncfg32.position_tolerance = 1e-4;
+    ncfg32.orientation_tolerance = 1e-4;
+    let ksolver = k::JacobianIkSolver::new(1e-6, 1e-6, 0.5, 100);
+    let (mut ok64, mut ok32, mut okk, mut it64) = (0, 0, 0, 0u64);
+    for ((g, g32), s) in targets.iter().zip(&targets32).zip(&seeds) {
+        let r = solve_numeric(&c64, g, &[*s], &ncfg).unwrap();
+        ok64 += usize::from(r.converged);
+        it64 += u64::from(r.iterations);
+        let r32 = solve_numeric(&c32, g32, &[s.cast()], &ncfg32).unwrap();
+        ok32 += usize::from(r32.converged);
+        kc.set_joint_positions_unchecked(s.as_slice());
+        if ksolver.solve(&kc, &k_target(g)).is_ok() {
+            let e = kc.end_transform();
+            let dp = (e.translation.vector - k_target(g).translation.vector).norm();
+            okk += usize::from(dp < 1e-5);
+        }
+    }
+    println!(
+        "numeric, 1000 targets, seeds within 0.3 rad: chasles f64 {ok64}/1000 (1e-6 m/rad, \
+         mean {:.1} iterations), chasles f32 {ok32}/1000 (1e-4), k {okk}/1000 (1e-6)",
+        it64 as f64 / 1000.0
+    );
+
+    // --- Timings ---
+    let n = 64;
+    let mut grp = cr.benchmark_group("ik_closed_form_all_solutions");
+    grp.bench_function("chasles_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(ik64.solve(black_box(&targets[i])).map(|s| s.len()))
+        })
+    });
+    grp.bench_function("chasles_f32", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(ik32.solve(black_box(&targets32[i])).map(|s| s.len()))
+        })
+    });
+    let geo_t: Vec<_> = targets
+        .iter()
+        .map(|g| ikgeo_target(g, c64.home()))
+        .collect();
+    grp.bench_function("ik_geo_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            let (r, t) = geo_t[i];
+            black_box(geo.ik(black_box(r), black_box(t)).len())
+        })
+    });
+    grp.finish();
+
+    let mut grp = cr.benchmark_group("ik_numeric_seed_within_0.3rad");
+    grp.bench_function("chasles_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(solve_numeric(&c64, &targets[i], &[seeds[i]], &ncfg).map(|r| r.converged))
+        })
+    });
+    let seeds32: Vec<Joints<f32, 6>> = seeds.iter().map(|s| s.cast()).collect();
+    grp.bench_function("chasles_f32", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(
+                solve_numeric(&c32, &targets32[i], &[seeds32[i]], &ncfg32).map(|r| r.converged),
+            )
+        })
+    });
+    let kt: Vec<_> = targets.iter().map(k_target).collect();
+    grp.bench_function("k_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            kc.set_joint_positions_unchecked(seeds[i].as_slice());
+            black_box(ksolver.solve(&kc, &kt[i]).is_ok())
+        })
+    });
+    grp.finish();
+
+    let mut grp = cr.benchmark_group("resolved_rate_step");
+    let cfg = ResolvedRateConfig::default();
+    grp.bench_function("chasles_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(resolved_rate(&c64, black_box(&seeds[i]), &targets[i], &cfg).is_ok())
+        })
+    });
+    let cfg32 = ResolvedRateConfig::<f32>::default();
+    grp.bench_function("chasles_f32", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(resolved_rate(&c32, black_box(&seeds32[i]), &targets32[i], &cfg32).is_ok())
+        })
+    });
+    grp.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
