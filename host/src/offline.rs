@@ -6,10 +6,15 @@
 //! Jacobians are reported as 6 rows of `N` numbers, rows ordered `(v, ω)` — linear
 //! first (`"twist_order": "v_w"`).
 
+use chasles_core::ik::Family;
 use chasles_core::nalgebra::SMatrix;
-use chasles_core::{manipulability, so3, Chain, Joints, Mat3, Vec3};
+use chasles_core::{
+    manipulability, so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Mat3,
+    NumericConfig, Pose, Vec3,
+};
 use serde::Serialize;
 
+use crate::any_chain::AnyChain;
 use crate::urdf::UrdfChain;
 use crate::with_chain;
 
@@ -161,6 +166,295 @@ pub fn fk(arm: &UrdfChain, q: &[f64]) -> Result<FkReport, JointsError> {
     Ok(with_chain!(&arm.chain, c => fk_n(c, q, &arm.joint_names)))
 }
 
+// ---- inverse kinematics ----
+
+/// Which inverse-kinematics solver to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// Closed form when the chain allows it, numeric otherwise (and numeric when the
+    /// closed form finds no exact solution within the joint limits).
+    #[default]
+    Auto,
+    /// Newton–Raphson with damped least squares, from the seed (or the zero
+    /// configuration clamped into the limits) and then deterministic restarts.
+    Numeric,
+    /// Closed form (Paden–Kahan) only, all solutions; the chain must be one of the
+    /// supported 6R families.
+    Analytic,
+}
+
+/// Why an inverse-kinematics request could not be answered (an unreachable target is
+/// not an error: it is a report with `converged: false`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IkRequestError {
+    /// The seed does not fit the chain.
+    #[error("seed: {0}")]
+    Seed(JointsError),
+    /// [`Solver::Analytic`] on a chain that has not six joints.
+    #[error("closed-form IK needs 6 joints, the chain has {dof}")]
+    AnalyticDof {
+        /// The chain's joint count.
+        dof: usize,
+    },
+    /// [`Solver::Analytic`] on a chain the closed-form solvers do not cover.
+    #[error("{0}")]
+    NotClosedForm(IkError),
+    /// The core's solver failed (a bad setting or a non-finite value).
+    #[error("IK solver failed: {0}")]
+    Solver(IkError),
+}
+
+/// The result of an inverse-kinematics request. The first five fields are the
+/// required keys of `chasles ik --json`; the others are additions.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct IkReport {
+    /// Joint vectors reaching the target within tolerance, each one value per joint
+    /// (all closed-form solutions within the limits; one for the numeric solver).
+    /// Empty when the target was not reached.
+    pub solutions: Vec<Vec<f64>>,
+    /// Whether at least one solution reaches the target within tolerance.
+    pub converged: bool,
+    /// Newton iterations used over all starts (0 for a closed-form answer).
+    pub iterations: u32,
+    /// `‖p_d − p(θ)‖` (m): the largest over `solutions`, or that of `closest` when
+    /// there is no solution.
+    pub position_error: f64,
+    /// Rotation angle of `R(θ)ᵀ R_d` (rad), as `position_error`.
+    pub orientation_error: f64,
+    /// `"analytic"`, `"numeric"`, or `"analytic+numeric"` (closed form found nothing
+    /// within the limits; the numeric solver was run from its branches).
+    pub solver: &'static str,
+    /// The closed-form family when the analytic solver ran.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub family: Option<&'static str>,
+    /// The movable joints, in the order of each solution's values.
+    pub joint_names: Vec<String>,
+    /// When `converged` is false: the closest configuration found, whose residuals
+    /// `position_error` and `orientation_error` are.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closest: Option<Vec<f64>>,
+}
+
+/// Tolerance (m and rad) for a configuration to count as reaching the target.
+pub const IK_TOLERANCE: f64 = 1e-9;
+/// A closed-form solution is polished numerically when its residual exceeds this.
+const ACCEPT: f64 = 1e-9;
+/// Pseudo-random restarts of the numeric solver after the seeds.
+const RESTARTS: u8 = 24;
+
+fn residuals<const N: usize>(
+    c: &Chain<f64, N>,
+    q: &Joints<f64, N>,
+    target: &Pose<f64>,
+) -> (f64, f64) {
+    let g = c.fk(q);
+    let p = (target.translation - g.translation).norm();
+    let o = so3::log(&(g.rotation.transpose() * target.rotation)).norm();
+    (p, o)
+}
+
+/// `q` moved by multiples of 2π into the limits of revolute joints, if possible.
+fn fit_limits<const N: usize>(c: &Chain<f64, N>, q: &Joints<f64, N>) -> Option<Joints<f64, N>> {
+    let mut out = *q;
+    for ((x, l), k) in out.iter_mut().zip(c.limits()).zip(c.kinds()) {
+        if l.contains(*x) {
+            continue;
+        }
+        if *k != JointKind::Revolute {
+            return None;
+        }
+        let tau = std::f64::consts::TAU;
+        *x = [*x - tau, *x + tau].into_iter().find(|y| l.contains(*y))?;
+    }
+    Some(out)
+}
+
+fn numeric_config() -> NumericConfig<f64> {
+    let mut cfg = NumericConfig::default();
+    cfg.position_tolerance = IK_TOLERANCE;
+    cfg.orientation_tolerance = IK_TOLERANCE;
+    cfg.restarts = RESTARTS;
+    cfg
+}
+
+fn numeric_report<const N: usize>(
+    c: &Chain<f64, N>,
+    target: &Pose<f64>,
+    seeds: &[Joints<f64, N>],
+) -> Result<IkReport, IkRequestError> {
+    let s = solve_numeric(c, target, seeds, &numeric_config()).map_err(IkRequestError::Solver)?;
+    let q: Vec<f64> = s.q.iter().copied().collect();
+    Ok(IkReport {
+        solutions: if s.converged {
+            vec![q.clone()]
+        } else {
+            Vec::new()
+        },
+        converged: s.converged,
+        iterations: s.iterations,
+        position_error: s.position_error,
+        orientation_error: s.orientation_error,
+        solver: "numeric",
+        family: None,
+        joint_names: Vec::new(),
+        closest: (!s.converged).then_some(q),
+    })
+}
+
+fn family_name(f: Family) -> &'static str {
+    match f {
+        Family::SphericalWristIntersecting => "spherical_wrist_intersecting",
+        Family::SphericalWristParallel => "spherical_wrist_parallel",
+        Family::ThreeParallel => "three_parallel",
+        _ => "other",
+    }
+}
+
+/// Closed-form IK of a 6-joint chain; `Ok(None)` when the chain is not of a supported
+/// family.
+fn analytic_report(
+    c: &Chain<f64, 6>,
+    target: &Pose<f64>,
+    seed: Option<&Joints<f64, 6>>,
+    fallback: bool,
+) -> Result<Result<IkReport, IkError>, IkRequestError> {
+    let ik = match AnalyticIk::new(c) {
+        Ok(ik) => ik,
+        Err(e @ (IkError::NotClosedForm | IkError::NotRevolute)) => return Ok(Err(e)),
+        Err(e) => return Err(IkRequestError::Solver(e)),
+    };
+    let family = Some(family_name(ik.classification().family));
+    let sols = ik.solve(target).map_err(IkRequestError::Solver)?;
+    let mut found: Vec<(Joints<f64, 6>, f64, f64)> = Vec::new();
+    let mut iterations = 0;
+    // The closest rejected branch, for the report when nothing is accepted: within the
+    // limits if any is, then by residual.
+    let mut closest: Option<(bool, Joints<f64, 6>, f64, f64)> = None;
+    for (i, raw) in sols.as_slice().iter().enumerate() {
+        let fitted = fit_limits(c, raw);
+        let mut q = fitted.unwrap_or(*raw);
+        let (mut p, mut o) = residuals(c, &q, target);
+        if fitted.is_some() && sols.is_exact(i) && (p > ACCEPT || o > ACCEPT) {
+            // Rounding near a singularity: a few Newton steps from the branch.
+            let mut cfg = numeric_config();
+            cfg.restarts = 0;
+            if let Ok(s) = solve_numeric(c, target, &[q], &cfg) {
+                iterations += s.iterations;
+                if s.converged {
+                    (q, p, o) = (s.q, s.position_error, s.orientation_error);
+                }
+            }
+        }
+        let within = fitted.is_some();
+        if within && p <= ACCEPT && o <= ACCEPT {
+            if !found.iter().any(|(f, _, _)| (f - q).amax() < 1e-9) {
+                found.push((q, p, o));
+            }
+        } else if closest
+            .as_ref()
+            .is_none_or(|(cw, _, cp, co)| (within, -(p + o)) > (*cw, -(cp + co)))
+        {
+            closest = Some((within, q, p, o));
+        }
+    }
+    if found.is_empty() && fallback {
+        // Nothing within the limits: the numeric solver, from the branches (clamped).
+        let seeds: Vec<Joints<f64, 6>> = seed
+            .into_iter()
+            .copied()
+            .chain(sols.as_slice().iter().copied())
+            .collect();
+        let mut r = numeric_report(c, target, &seeds)?;
+        r.solver = "analytic+numeric";
+        r.family = family;
+        r.iterations += iterations;
+        return Ok(Ok(r));
+    }
+    if let Some(s) = seed {
+        found.sort_by(|a, b| (a.0 - s).norm().total_cmp(&(b.0 - s).norm()));
+    }
+    let converged = !found.is_empty();
+    let (pe, oe) = match (&closest, converged) {
+        (_, true) => found.iter().fold((0.0f64, 0.0f64), |(p, o), (_, fp, fo)| {
+            (p.max(*fp), o.max(*fo))
+        }),
+        (Some((_, _, p, o)), false) => (*p, *o),
+        // No branch at all (the solver always returns some): the home configuration.
+        (None, false) => residuals(c, &Joints::zeros(), target),
+    };
+    Ok(Ok(IkReport {
+        solutions: found
+            .iter()
+            .map(|(q, _, _)| q.iter().copied().collect())
+            .collect(),
+        converged,
+        iterations,
+        position_error: pe,
+        orientation_error: oe,
+        solver: "analytic",
+        family,
+        joint_names: Vec::new(),
+        closest: if converged {
+            None
+        } else {
+            closest.map(|(_, q, _, _)| q.iter().copied().collect())
+        },
+    }))
+}
+
+fn numeric_n<const N: usize>(
+    c: &Chain<f64, N>,
+    target: &Pose<f64>,
+    seed: Option<&[f64]>,
+) -> Result<IkReport, IkRequestError> {
+    let seeds: Vec<Joints<f64, N>> = seed.map(Joints::from_column_slice).into_iter().collect();
+    numeric_report(c, target, &seeds)
+}
+
+/// Inverse kinematics of `arm` for the tool pose `target` (tool to base).
+///
+/// [`Solver::Auto`] uses the closed form for a 6R chain of a supported family and falls
+/// back to the numeric solver when the closed form has no exact solution within the
+/// joint limits; the numeric solver for any other chain. Without `seed` the numeric
+/// solver starts from the zero configuration clamped into the limits, then makes
+/// deterministic pseudo-random restarts inside them. With a seed, closed-form
+/// solutions are listed nearest to it first.
+///
+/// # Errors
+/// [`IkRequestError::Seed`] for a seed that does not fit the chain;
+/// [`IkRequestError::AnalyticDof`] / [`IkRequestError::NotClosedForm`] for
+/// [`Solver::Analytic`] on a chain without a closed form; [`IkRequestError::Solver`]
+/// if the core's solver rejects its input. An unreachable pose is not an error.
+pub fn ik(
+    arm: &UrdfChain,
+    target: &Pose<f64>,
+    seed: Option<&[f64]>,
+    solver: Solver,
+) -> Result<IkReport, IkRequestError> {
+    if let Some(s) = seed {
+        check_joints(arm, s).map_err(IkRequestError::Seed)?;
+    }
+    let mut report = match (&arm.chain, solver) {
+        (AnyChain::C6(c), Solver::Auto | Solver::Analytic) => {
+            let seed6 = seed.map(Joints::<f64, 6>::from_column_slice);
+            match analytic_report(c, target, seed6.as_ref(), solver == Solver::Auto)? {
+                Ok(r) => r,
+                Err(e) if solver == Solver::Analytic => {
+                    return Err(IkRequestError::NotClosedForm(e))
+                }
+                Err(_) => numeric_n(c, target, seed)?,
+            }
+        }
+        (_, Solver::Analytic) => {
+            return Err(IkRequestError::AnalyticDof { dof: arm.dof() });
+        }
+        (chain, _) => with_chain!(chain, c => numeric_n(c, target, seed))?,
+    };
+    report.joint_names.clone_from(&arm.joint_names);
+    Ok(report)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -202,5 +496,79 @@ mod tests {
         assert!(r.jacobian_space.iter().all(|row| row.len() == 2));
         assert_eq!(r.joint_names, ["j1", "j2"]);
         assert_eq!(r.manipulability.singular_values.len(), 2);
+    }
+
+    fn ur5_with_joint1_limits(lower: f64, upper: f64) -> UrdfChain {
+        let xml = include_str!("../data/ur5.urdf").replacen(
+            r#"<limit lower="-6.283185307179586" upper="6.283185307179586""#,
+            &format!(r#"<limit lower="{lower}" upper="{upper}""#),
+            1,
+        );
+        chain_from_str(&xml, "base_link", "tool0").unwrap()
+    }
+
+    fn pose_of(arm: &UrdfChain, q: &[f64]) -> Pose<f64> {
+        let r = fk(arm, q).unwrap();
+        Pose::new(r.rotation(), r.translation())
+    }
+
+    #[test]
+    fn analytic_solutions_respect_limits() {
+        // q1 = 3.7 lies outside (−π, π]: the closed form's −2.58 must come back as 3.7.
+        let arm = ur5_with_joint1_limits(3.5, 4.0);
+        let q = [3.7, -0.9, 1.2, 0.3, 0.8, -0.2];
+        let r = ik(&arm, &pose_of(&arm, &q), None, Solver::Auto).unwrap();
+        assert!(r.converged);
+        assert_eq!(r.solver, "analytic");
+        assert_eq!(
+            r.solutions.len(),
+            4,
+            "the other shoulder branch is outside the limits"
+        );
+        for s in &r.solutions {
+            assert!((s[0] - 3.7).abs() < 1e-9, "{s:?}");
+            assert!(pose_of(&arm, s).max_abs_diff(&pose_of(&arm, &q)) < 1e-9);
+        }
+    }
+
+    #[test]
+    fn auto_falls_back_to_numeric_when_no_branch_fits() {
+        // Joint 1 limited to a sliver that no closed-form branch hits exactly for this
+        // pose: nothing within the limits reaches it; the report says so.
+        let arm = ur5_with_joint1_limits(1.0, 1.1);
+        let free = ur5_with_joint1_limits(-6.3, 6.3);
+        let target = pose_of(&free, &[0.3, -0.9, 1.2, 0.3, 0.8, -0.2]);
+        let r = ik(&arm, &target, None, Solver::Auto).unwrap();
+        assert_eq!(r.solver, "analytic+numeric");
+        assert!(!r.converged && r.solutions.is_empty());
+        let closest = r.closest.unwrap();
+        assert!((1.0..=1.1).contains(&closest[0]), "{closest:?}");
+        assert!(r.position_error > 1e-3);
+        let a = ik(&arm, &target, None, Solver::Analytic).unwrap();
+        assert_eq!(a.solver, "analytic");
+        assert!(!a.converged && a.closest.is_some());
+    }
+
+    #[test]
+    fn analytic_needs_a_closed_form_chain() {
+        let arm = chain_from_str(TWO_R, "a", "c").unwrap();
+        let g = Pose::identity();
+        assert_eq!(
+            ik(&arm, &g, None, Solver::Analytic),
+            Err(IkRequestError::AnalyticDof { dof: 2 })
+        );
+        assert_eq!(
+            ik(&arm, &g, Some(&[0.0]), Solver::Auto),
+            Err(IkRequestError::Seed(JointsError::Count {
+                expected: 2,
+                found: 1
+            }))
+        );
+        // Auto on a 2R: numeric, and it reaches a reachable pose.
+        let target = pose_of(&arm, &[0.5, -1.0]);
+        let r = ik(&arm, &target, None, Solver::Auto).unwrap();
+        assert!(r.converged, "{r:?}");
+        assert_eq!(r.solver, "numeric");
+        assert_eq!(r.joint_names, ["j1", "j2"]);
     }
 }
