@@ -1003,3 +1003,65 @@ fn ik_error_paths_shared_with_fk() {
         &["9 movable joints"],
     );
 }
+
+#[test]
+fn ik_spherical_wrist_round_trip() {
+    let q = [0.3, -0.5, 0.4, 0.7, -0.9, 1.1];
+    let puma = data("puma.urdf");
+    let target = flat_pose(&TestCommand::fk(&puma, "base", "flange", &q, &["--json"]).json());
+    let v = ik_cmd(
+        &puma,
+        "base",
+        "flange",
+        &target,
+        &["--json", "--solver", "analytic"],
+    )
+    .json();
+    let sols = check_ik_shape(&v, 6);
+    assert_eq!(v["converged"], true, "{v}");
+    assert_eq!(v["family"], "spherical_wrist_intersecting", "{v}");
+    assert_eq!(sols.len(), 8, "{v}");
+    assert_reaches(&puma, "base", "flange", &sols, &target, 1e-9);
+}
+
+#[test]
+fn ik_at_a_wrist_singularity() {
+    // q5 = 0: joints 4 and 6 aligned, a one-parameter family of solutions.
+    let target = flat_pose(&ur5_fk(&UR5_QS[3]));
+    for solver in ["analytic", "numeric"] {
+        let v = ik_cmd(
+            &ur5(),
+            "base_link",
+            "tool0",
+            &target,
+            &["--json", "--solver", solver],
+        )
+        .json();
+        let sols = check_ik_shape(&v, 6);
+        assert_eq!(v["converged"], true, "{solver}: {v}");
+        assert_reaches(&ur5(), "base_link", "tool0", &sols, &target, 1e-8);
+    }
+}
+
+#[test]
+fn ik_numeric_without_seed_is_deterministic() {
+    for q in [UR5_QS[1], UR5_QS[2], UR5_QS[4]] {
+        let target = flat_pose(&ur5_fk(&q));
+        let run = || {
+            ik_cmd(
+                &ur5(),
+                "base_link",
+                "tool0",
+                &target,
+                &["--json", "--solver", "numeric"],
+            )
+            .stdout()
+        };
+        let first = run();
+        assert_eq!(first, run(), "same input, same output");
+        let v: Value = serde_json::from_str(&first).unwrap();
+        let sols = check_ik_shape(&v, 6);
+        assert_eq!(v["converged"], true, "{q:?}: {v}");
+        assert_reaches(&ur5(), "base_link", "tool0", &sols, &target, 1e-8);
+    }
+}

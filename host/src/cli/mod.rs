@@ -17,7 +17,7 @@ use std::fmt;
 use std::io::{self, Write};
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use chasles_host::urdf::{self, UrdfChain, UrdfError};
 use clap::{Args, Parser, Subcommand};
 
@@ -183,9 +183,9 @@ fn check_joint_count(flag: &str, q: &[f64], arm: &UrdfChain) -> Result<(), Usage
 /// `BrokenPipe`, which `main` treats as a quiet end.
 fn emit(text: &str) -> Result<()> {
     let mut out = io::stdout().lock();
-    out.write_all(text.as_bytes())?;
-    out.flush()?;
-    Ok(())
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .context("cannot write to standard output")
 }
 
 /// `value` as one line of JSON. serde_json prints every `f64` in its shortest form that
