@@ -28,6 +28,7 @@
 #![forbid(unsafe_code)]
 
 pub mod any_chain;
+pub mod client;
 pub mod offline;
 pub mod urdf;
 

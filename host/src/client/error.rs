@@ -1,0 +1,217 @@
+//! What can go wrong talking to a device, one variant per cause, each saying what was
+//! being done (`timed out after 200 ms waiting for reply to MoveToPose #17`), never a
+//! bare `Io(..)`.
+
+use std::fmt;
+use std::io;
+use std::time::Duration;
+
+use chasles_core::wire::{FrameError, WireError};
+
+/// A duration as people read it: `200 ms`, `1.5 s`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Millis(pub Duration);
+
+impl fmt::Display for Millis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let ms = self.0.as_secs_f64() * 1e3;
+        if ms < 1000.0 {
+            write!(f, "{ms:.0} ms")
+        } else {
+            write!(f, "{:.1} s", ms / 1e3)
+        }
+    }
+}
+
+/// Why a request, a connection or a wait failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ClientError {
+    /// The port could not be opened.
+    #[error("cannot open {port}: {source}")]
+    Open {
+        /// The port's path.
+        port: String,
+        /// What the OS said.
+        #[source]
+        source: io::Error,
+    },
+    /// Nothing answered the connection pings.
+    #[error(
+        "no answer from {port}: {attempts} pings over {} got no reply (is a controller running on this port?)",
+        Millis(*waited)
+    )]
+    NoAnswer {
+        /// The port's path.
+        port: String,
+        /// Pings sent.
+        attempts: u32,
+        /// How long the pings went on.
+        waited: Duration,
+    },
+    /// The device speaks another protocol version.
+    #[error(
+        "protocol version mismatch: the device on {port} ({firmware} {version} on board {board}) speaks protocol version {device}, this host speaks version {host}; use a host tool and firmware of the same release"
+    )]
+    VersionMismatch {
+        /// The port's path.
+        port: String,
+        /// The device's protocol version.
+        device: u16,
+        /// This crate's [`PROTOCOL_VERSION`](chasles_core::wire::PROTOCOL_VERSION).
+        host: u16,
+        /// Firmware name.
+        firmware: String,
+        /// Firmware version `a.b.c`.
+        version: String,
+        /// Board name.
+        board: String,
+    },
+    /// No reply came in time (after every retry the request's policy allows).
+    #[error("timed out after {} waiting for reply to {command} #{seq}{}", Millis(*waited), attempts_note(*attempts, *idempotent))]
+    Timeout {
+        /// The command's name.
+        command: &'static str,
+        /// The request's sequence number.
+        seq: u32,
+        /// Time spent waiting over all attempts.
+        waited: Duration,
+        /// Times the request was sent.
+        attempts: u32,
+        /// Whether the request may be repeated safely (moves may not).
+        idempotent: bool,
+    },
+    /// The device refused the request; nothing changed on it.
+    #[error("{command} #{seq} refused by the device: {error}")]
+    Refused {
+        /// The command's name.
+        command: &'static str,
+        /// The request's sequence number.
+        seq: u32,
+        /// Why.
+        error: WireError,
+    },
+    /// The device answered with a reply of the wrong kind.
+    #[error("unexpected reply {got} to {command} #{seq}")]
+    UnexpectedReply {
+        /// The command's name.
+        command: &'static str,
+        /// The request's sequence number.
+        seq: u32,
+        /// The reply's kind.
+        got: &'static str,
+    },
+    /// The message does not fit in a frame.
+    #[error("cannot encode {command}: {source}")]
+    Encode {
+        /// The command's name.
+        command: &'static str,
+        /// Why.
+        #[source]
+        source: FrameError,
+    },
+    /// Reading or writing the port failed.
+    #[error("{doing} on {port} failed: {source}")]
+    Io {
+        /// The port's path.
+        port: String,
+        /// What was being done, e.g. `sending GetState #4`.
+        doing: String,
+        /// What the OS said.
+        #[source]
+        source: io::Error,
+    },
+    /// The other end went away (the emulator exited, the USB cable was pulled).
+    #[error("lost the link to {port} while {doing} (the device closed the port or reset)")]
+    Disconnected {
+        /// The port's path.
+        port: String,
+        /// What was being done.
+        doing: String,
+    },
+    /// The device restarted: its tick counter went backwards.
+    #[error("the device on {port} restarted (its tick went from {from} back to {to}); state and moves from before are gone")]
+    DeviceRestarted {
+        /// The port's path.
+        port: String,
+        /// The last tick seen before.
+        from: u32,
+        /// The first tick seen after.
+        to: u32,
+    },
+    /// A move did not end in time.
+    #[error("move #{move_id} did not finish within {}", Millis(*timeout))]
+    MoveTimeout {
+        /// The move.
+        move_id: u32,
+        /// The time allowed.
+        timeout: Duration,
+    },
+}
+
+fn attempts_note(attempts: u32, idempotent: bool) -> String {
+    match (attempts, idempotent) {
+        (_, false) => {
+            " (sent once: a move is never repeated; the device may or may not have started it)"
+                .into()
+        }
+        (1, true) => String::new(),
+        (n, true) => format!(" ({n} attempts)"),
+    }
+}
+
+impl ClientError {
+    /// True when the link itself is gone (a reconnect may help).
+    #[must_use]
+    pub fn is_disconnect(&self) -> bool {
+        matches!(
+            self,
+            Self::Disconnected { .. } | Self::DeviceRestarted { .. }
+        )
+    }
+}
+
+/// True for the errors a pseudo-terminal or USB serial port gives once its other end
+/// is closed.
+#[must_use]
+pub fn is_hangup(e: &io::Error) -> bool {
+    matches!(
+        e.kind(),
+        io::ErrorKind::BrokenPipe | io::ErrorKind::UnexpectedEof | io::ErrorKind::ConnectionReset
+    ) || e.raw_os_error() == Some(5) // EIO: pty master closed
+        || e.to_string().contains("Input/output error")
+        || e.to_string().contains("Broken pipe")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timeout_message_names_the_request() {
+        let e = ClientError::Timeout {
+            command: "MoveToPose",
+            seq: 17,
+            waited: Duration::from_millis(200),
+            attempts: 1,
+            idempotent: false,
+        };
+        let s = e.to_string();
+        assert!(
+            s.starts_with("timed out after 200 ms waiting for reply to MoveToPose #17"),
+            "{s}"
+        );
+        let e = ClientError::Timeout {
+            command: "GetState",
+            seq: 3,
+            waited: Duration::from_millis(600),
+            attempts: 3,
+            idempotent: true,
+        };
+        assert_eq!(
+            e.to_string(),
+            "timed out after 600 ms waiting for reply to GetState #3 (3 attempts)"
+        );
+        assert_eq!(Millis(Duration::from_millis(1500)).to_string(), "1.5 s");
+    }
+}

@@ -1,0 +1,215 @@
+//! The byte link under the client: a serial port (or pseudo-terminal) through the
+//! `serialport` crate, or anything else that moves bytes with a read timeout — the
+//! client's unit tests run it over an in-memory fake device.
+
+use std::io::{self, Read, Write};
+use std::time::Duration;
+
+use serialport::{ClearBuffer, SerialPort, TTYPort};
+
+/// A full-duplex byte stream with a read timeout.
+pub trait Link {
+    /// Writes all of `bytes`.
+    ///
+    /// # Errors
+    /// The OS error (a hang-up when the other end is gone).
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()>;
+
+    /// Waits up to `timeout` for bytes and copies what arrived into `buf`; `Ok(0)` when
+    /// nothing came in time.
+    ///
+    /// # Errors
+    /// The OS error (a hang-up when the other end is gone).
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize>;
+
+    /// Where the link goes (a port path), for messages.
+    fn name(&self) -> &str;
+
+    /// Closes and opens the link again (after the device went away).
+    ///
+    /// # Errors
+    /// `Unsupported` for links that cannot, else the OS error.
+    fn reopen(&mut self) -> io::Result<()> {
+        Err(io::ErrorKind::Unsupported.into())
+    }
+
+    /// Drops bytes received but not read yet (stale output from before we opened).
+    ///
+    /// # Errors
+    /// The OS error.
+    fn discard_input(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl<L: Link + ?Sized> Link for Box<L> {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        (**self).send(bytes)
+    }
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        (**self).recv(buf, timeout)
+    }
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn reopen(&mut self) -> io::Result<()> {
+        (**self).reopen()
+    }
+    fn discard_input(&mut self) -> io::Result<()> {
+        (**self).discard_input()
+    }
+}
+
+/// Baud rate used when none is given (the QEMU board's and a typical MCU's UART; a
+/// pseudo-terminal ignores it).
+pub const DEFAULT_BAUD: u32 = 115_200;
+
+/// A serial port or pseudo-terminal, opened raw (8N1, no flow control, exclusive).
+pub struct SerialLink {
+    port: TTYPort,
+    path: String,
+    baud: u32,
+    timeout: Duration,
+}
+
+impl std::fmt::Debug for SerialLink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SerialLink")
+            .field("path", &self.path)
+            .field("baud", &self.baud)
+            .finish_non_exhaustive()
+    }
+}
+
+fn open_port(path: &str, baud: u32, timeout: Duration) -> io::Result<TTYPort> {
+    if !std::path::Path::new(path).exists() {
+        return Err(io::Error::new(
+            io::ErrorKind::NotFound,
+            "no such port (run `chasles ports` to list serial ports, or `chasles sim` to start an emulated controller)",
+        ));
+    }
+    let port = serialport::new(path, baud)
+        .timeout(timeout)
+        .open_native()
+        .map_err(io::Error::from)?;
+    // Output the device queued before we opened (telemetry into a closed pty) is stale.
+    let _ = port.clear(ClearBuffer::Input);
+    Ok(port)
+}
+
+impl SerialLink {
+    /// Opens `path` at `baud`.
+    ///
+    /// # Errors
+    /// `NotFound` when there is no such path, else the OS error (e.g. busy: another
+    /// program holds the port).
+    pub fn open(path: &str, baud: u32) -> io::Result<Self> {
+        let timeout = Duration::from_millis(100);
+        Ok(Self {
+            port: open_port(path, baud, timeout)?,
+            path: path.to_owned(),
+            baud,
+            timeout,
+        })
+    }
+}
+
+impl Link for SerialLink {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        let t = Duration::from_millis(500);
+        if self.timeout != t {
+            self.port.set_timeout(t).map_err(io::Error::from)?;
+            self.timeout = t;
+        }
+        self.port.write_all(bytes)
+    }
+
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        if self.timeout != timeout {
+            self.port.set_timeout(timeout).map_err(io::Error::from)?;
+            self.timeout = timeout;
+        }
+        match self.port.read(buf) {
+            // poll said readable and there was nothing: the other end hung up.
+            Ok(0) => Err(io::ErrorKind::UnexpectedEof.into()),
+            Ok(n) => Ok(n),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn name(&self) -> &str {
+        &self.path
+    }
+
+    fn reopen(&mut self) -> io::Result<()> {
+        self.port = open_port(&self.path, self.baud, self.timeout)?;
+        Ok(())
+    }
+
+    fn discard_input(&mut self) -> io::Result<()> {
+        self.port.clear(ClearBuffer::Input).map_err(io::Error::from)
+    }
+}
+
+/// A serial port the OS knows of.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct PortInfo {
+    /// Its path, e.g. `/dev/ttyACM0`.
+    pub path: String,
+    /// `usb`, `pci`, `bluetooth` or `unknown`.
+    pub kind: &'static str,
+    /// USB vendor and product ids `vid:pid`, when it is a USB port.
+    pub usb_id: Option<String>,
+    /// USB manufacturer and product strings, when known.
+    pub description: Option<String>,
+}
+
+/// The serial ports of this machine (from sysfs; pseudo-terminals are not listed —
+/// `chasles sim` prints the one it serves).
+///
+/// # Errors
+/// When the OS cannot be asked.
+pub fn list_ports() -> io::Result<Vec<PortInfo>> {
+    use serialport::SerialPortType;
+    let mut ports: Vec<PortInfo> = serialport::available_ports()
+        .map_err(io::Error::from)?
+        .into_iter()
+        .map(|p| {
+            let (kind, usb_id, description) = match p.port_type {
+                SerialPortType::UsbPort(u) => {
+                    let d = [u.manufacturer, u.product]
+                        .into_iter()
+                        .flatten()
+                        .collect::<Vec<_>>()
+                        .join(" ");
+                    (
+                        "usb",
+                        Some(format!("{:04x}:{:04x}", u.vid, u.pid)),
+                        (!d.is_empty()).then_some(d),
+                    )
+                }
+                SerialPortType::PciPort => ("pci", None, None),
+                SerialPortType::BluetoothPort => ("bluetooth", None, None),
+                SerialPortType::Unknown => ("unknown", None, None),
+            };
+            PortInfo {
+                path: p.port_name,
+                kind,
+                usb_id,
+                description,
+            }
+        })
+        .collect();
+    ports.sort_by(|a, b| a.path.cmp(&b.path));
+    Ok(ports)
+}

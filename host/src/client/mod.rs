@@ -1,0 +1,968 @@
+//! The serial client: typed requests to a chasles controller, with timeouts, retries
+//! and sequence-number matching, and the telemetry stream beside them.
+//!
+//! ```text
+//!   Client::connect(path) ── open port ── Ping (retried until answered) ── GetInfo ── version check
+//!
+//!   client.state() ──▶ Request{seq, GetState} ─frame─▶ device
+//!                  ◀── Response{seq, State}  ◀─frame─   (a reply with another seq: stale, ignored)
+//!                      Telemetry / Event     ◀─frame─   → queued as Updates (next_update / updates)
+//! ```
+//!
+//! - Every request has a timeout ([`ClientConfig::reply_timeout`]). Requests that may be
+//!   repeated safely (queries, settings, stop, e-stop) are sent again on a timeout up to
+//!   [`ClientConfig::retries`] times, with the same sequence number so a late reply to
+//!   the first copy still counts; moves and jogs are sent once, since a second copy
+//!   would start a second move.
+//! - Unsolicited messages (periodic [`Telemetry`], [`Event`]s) that arrive while a reply
+//!   is awaited are queued, not lost; the stream reports lost frames as
+//!   [`Update::Gap`]s (see [`telemetry`]).
+//! - Errors say what was being done: `timed out after 200 ms waiting for reply to
+//!   MoveToPose #17`.
+//!
+//! ```no_run
+//! use chasles_host::client::{Client, WaitOptions};
+//!
+//! let mut arm = Client::connect("/dev/ttyACM0")?;
+//! println!("{} on {}", arm.info().firmware, arm.info().board);
+//! let q = arm.state()?.positions;
+//! let mut target: Vec<f32> = q.iter().copied().collect();
+//! target[0] += 0.2;
+//! let id = arm.move_joints(&target)?;
+//! let done = arm.wait_move(id, &WaitOptions::default(), |_| {})?;
+//! println!("move #{id}: {:?} in {:?}", done.status, done.elapsed);
+//! # Ok::<(), chasles_host::client::ClientError>(())
+//! ```
+
+pub mod error;
+pub mod link;
+pub mod telemetry;
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use chasles_core::wire::{
+    self, Command, Decoder, DeviceMsg, Event, FrameError, Gains, Info, JogFrame, JointVec, Model,
+    MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError, WirePose,
+    PROTOCOL_VERSION,
+};
+use chasles_core::{Mat3, Vec3};
+
+pub use error::{ClientError, Millis};
+pub use link::{list_ports, Link, PortInfo, SerialLink, DEFAULT_BAUD};
+pub use telemetry::{Gap, GapTracker, LinkStats, Update};
+
+/// Client settings (defaults suit a pseudo-terminal, QEMU and a USB serial board).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub struct ClientConfig {
+    /// Baud rate of a real serial port (ignored by pseudo-terminals).
+    pub baud: u32,
+    /// How long one attempt of a request waits for its reply.
+    pub reply_timeout: Duration,
+    /// Extra attempts for requests that are safe to repeat (not moves).
+    pub retries: u32,
+    /// How long `connect` keeps pinging before giving up (QEMU's pseudo-terminal drops
+    /// what is sent in the first second; real boards boot slowly).
+    pub connect_timeout: Duration,
+    /// How long each connection ping waits for its pong.
+    pub ping_interval: Duration,
+    /// Check the device's protocol version on connect.
+    pub check_version: bool,
+    /// Most updates kept for a reader that is not reading (oldest dropped first).
+    pub max_queued: usize,
+}
+
+impl Default for ClientConfig {
+    fn default() -> Self {
+        Self {
+            baud: DEFAULT_BAUD,
+            reply_timeout: Duration::from_millis(200),
+            retries: 2,
+            connect_timeout: Duration::from_secs(5),
+            ping_interval: Duration::from_millis(150),
+            check_version: true,
+            max_queued: 100_000,
+        }
+    }
+}
+
+/// The name of a command, for messages.
+#[must_use]
+pub fn command_name(c: &Command) -> &'static str {
+    match c {
+        Command::Ping { .. } => "Ping",
+        Command::GetInfo => "GetInfo",
+        Command::GetModel => "GetModel",
+        Command::SetModel(_) => "SetModel",
+        Command::GetState => "GetState",
+        Command::MoveJoints { .. } => "MoveJoints",
+        Command::MoveToPose { .. } => "MoveToPose",
+        Command::Jog { .. } => "Jog",
+        Command::Stop => "Stop",
+        Command::EStop => "EStop",
+        Command::ClearFault => "ClearFault",
+        Command::GetGains => "GetGains",
+        Command::SetGains(_) => "SetGains",
+        Command::SetTelemetry { .. } => "SetTelemetry",
+        Command::SetWatchdog { .. } => "SetWatchdog",
+        Command::ComputeFk { .. } => "ComputeFk",
+    }
+}
+
+/// The name of a reply, for messages.
+#[must_use]
+pub fn reply_name(r: &Reply) -> &'static str {
+    match r {
+        Reply::Pong { .. } => "Pong",
+        Reply::Info(_) => "Info",
+        Reply::Model(_) => "Model",
+        Reply::State(_) => "State",
+        Reply::Done => "Done",
+        Reply::MoveStarted { .. } => "MoveStarted",
+        Reply::Gains(_) => "Gains",
+        Reply::Fk(_) => "Fk",
+    }
+}
+
+/// True when sending `c` twice does what sending it once does. Moves and jogs are not:
+/// a second copy starts a second move (and preempts the first).
+#[must_use]
+pub fn is_idempotent(c: &Command) -> bool {
+    !matches!(
+        c,
+        Command::MoveJoints { .. } | Command::MoveToPose { .. } | Command::Jog { .. }
+    )
+}
+
+/// How [`Client::wait_move`] waits.
+#[derive(Clone, Copy, Debug)]
+#[non_exhaustive]
+pub struct WaitOptions<'a> {
+    /// Give up (with [`ClientError::MoveTimeout`]) after this long.
+    pub timeout: Duration,
+    /// Ask for the state this often; the requests also feed the device's command
+    /// watchdog, which stops a move whose host went quiet.
+    pub poll: Duration,
+    /// When this becomes true the move is stopped (`Stop`) and waited for — e.g. set
+    /// from a Ctrl-C handler.
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+impl Default for WaitOptions<'_> {
+    fn default() -> Self {
+        Self {
+            timeout: Duration::from_secs(60),
+            poll: Duration::from_millis(50),
+            cancel: None,
+        }
+    }
+}
+
+/// What [`Client::wait_move`] shows its callback.
+#[derive(Clone, Copy, Debug)]
+pub enum Seen<'a> {
+    /// An item of the telemetry stream.
+    Update(&'a Update),
+    /// The answer to one of the wait's own state polls.
+    State(&'a Telemetry),
+}
+
+/// How a move ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MoveOutcome {
+    /// The move.
+    pub move_id: u32,
+    /// How it ended (`Reached`, `Stopped`, `Stalled`, `Preempted`, `Aborted`).
+    pub status: MoveStatus,
+    /// The device's state when the end was seen.
+    pub state: Telemetry,
+    /// From the start of the wait.
+    pub elapsed: Duration,
+    /// The wait's `cancel` flag stopped it.
+    pub cancelled: bool,
+}
+
+/// Position error `‖p_d − p‖` (m) and orientation error (the angle of `Rᵀ R_d`, rad)
+/// of the tool pose `actual` against `target`.
+#[must_use]
+pub fn pose_errors(target: &WirePose, actual: &WirePose) -> (f64, f64) {
+    let a = actual.to_pose_unchecked::<f64>();
+    let t = target.to_pose_unchecked::<f64>();
+    let dp: Vec3<f64> = t.translation - a.translation;
+    let r: Mat3<f64> = a.rotation.transpose() * t.rotation;
+    let c = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    (dp.norm(), c.acos())
+}
+
+/// A sequence number nobody else's session is likely to use (a reply meant for an
+/// earlier process, still in the port's buffer, must not match ours).
+fn initial_seq() -> u32 {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos() ^ (d.as_secs() as u32).rotate_left(16))
+        .unwrap_or(1);
+    (t ^ std::process::id().rotate_left(8)) & 0x3fff_ffff
+}
+
+/// A connection to one controller (see the module docs).
+pub struct Client<L: Link = SerialLink> {
+    link: L,
+    cfg: ClientConfig,
+    rx: Decoder,
+    seq: u32,
+    info: Info,
+    responses: VecDeque<Response>,
+    updates: VecDeque<Update>,
+    gaps: GapTracker,
+    stats: LinkStats,
+    undecodable_at_connect: u32,
+}
+
+impl<L: Link> std::fmt::Debug for Client<L> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Client")
+            .field("port", &self.link.name())
+            .field("info", &self.info)
+            .finish_non_exhaustive()
+    }
+}
+
+fn placeholder_info() -> Info {
+    Info {
+        protocol_version: 0,
+        firmware: Default::default(),
+        version: [0; 3],
+        board: Default::default(),
+        dof: 0,
+        tick_hz: 0,
+        max_payload: 0,
+        telemetry_period: 0,
+        watchdog_ms: 0,
+        cost_unit: wire::CostUnit::Nanoseconds,
+    }
+}
+
+impl Client<SerialLink> {
+    /// Opens the serial port or pseudo-terminal `path` and connects with the default
+    /// [`ClientConfig`].
+    ///
+    /// # Errors
+    /// See [`Client::connect_with`].
+    pub fn connect(path: &str) -> Result<Self, ClientError> {
+        Self::connect_with(path, ClientConfig::default())
+    }
+
+    /// Opens `path` and connects: pings until the device answers (or
+    /// `cfg.connect_timeout` passes), reads its [`Info`] and checks the protocol version.
+    ///
+    /// # Errors
+    /// [`ClientError::Open`] when the port cannot be opened, [`ClientError::NoAnswer`]
+    /// when nothing answers, [`ClientError::VersionMismatch`] when the firmware speaks
+    /// another protocol version.
+    pub fn connect_with(path: &str, cfg: ClientConfig) -> Result<Self, ClientError> {
+        let link = SerialLink::open(path, cfg.baud).map_err(|source| ClientError::Open {
+            port: path.to_owned(),
+            source,
+        })?;
+        Self::over(link, cfg)
+    }
+}
+
+impl<L: Link> Client<L> {
+    /// Connects over an already open link (see [`Client::connect_with`]).
+    ///
+    /// # Errors
+    /// [`ClientError::NoAnswer`], [`ClientError::VersionMismatch`], or a link error.
+    pub fn over(link: L, cfg: ClientConfig) -> Result<Self, ClientError> {
+        let mut c = Self {
+            link,
+            cfg,
+            rx: Decoder::new(),
+            seq: initial_seq(),
+            info: placeholder_info(),
+            responses: VecDeque::new(),
+            updates: VecDeque::new(),
+            gaps: GapTracker::new(0),
+            stats: LinkStats::default(),
+            undecodable_at_connect: 0,
+        };
+        c.handshake()?;
+        Ok(c)
+    }
+
+    /// The device's description as read on connect (or by the latest
+    /// [`get_info`](Self::get_info)).
+    #[must_use]
+    pub fn info(&self) -> &Info {
+        &self.info
+    }
+
+    /// The port's name.
+    #[must_use]
+    pub fn port(&self) -> &str {
+        self.link.name()
+    }
+
+    /// The settings in force.
+    #[must_use]
+    pub fn config(&self) -> &ClientConfig {
+        &self.cfg
+    }
+
+    /// Changes the settings (e.g. a longer reply timeout for a slow board).
+    pub fn set_config(&mut self, cfg: ClientConfig) {
+        self.cfg = cfg;
+    }
+
+    /// What the client has seen on the link since it connected.
+    #[must_use]
+    pub fn stats(&self) -> LinkStats {
+        let s = self.rx.stats();
+        LinkStats {
+            frames_ok: s.ok,
+            bad_crc: s.bad_crc,
+            truncated: s.truncated,
+            oversized: s.oversized,
+            ..self.stats
+        }
+    }
+
+    /// The link, e.g. to inject bytes in a test.
+    pub fn link_mut(&mut self) -> &mut L {
+        &mut self.link
+    }
+
+    fn next_seq(&mut self) -> u32 {
+        self.seq = self.seq.wrapping_add(1);
+        self.seq
+    }
+
+    fn io_error(&self, doing: String, source: std::io::Error) -> ClientError {
+        if error::is_hangup(&source) {
+            ClientError::Disconnected {
+                port: self.link.name().to_owned(),
+                doing,
+            }
+        } else {
+            ClientError::Io {
+                port: self.link.name().to_owned(),
+                doing,
+                source,
+            }
+        }
+    }
+
+    fn send_frame(&mut self, frame: &[u8], doing: impl Fn() -> String) -> Result<(), ClientError> {
+        // A delimiter first ends whatever partial frame the device may hold (bytes lost
+        // while the port was being opened), so this frame is not lost with it.
+        let mut bytes = Vec::with_capacity(frame.len() + 1);
+        bytes.push(0);
+        bytes.extend_from_slice(frame);
+        self.link
+            .send(&bytes)
+            .map_err(|e| self.io_error(doing(), e))
+    }
+
+    /// Reads what arrives within `timeout` (returning as soon as something did) and
+    /// sorts the decoded messages: responses for the waiter, the rest to the stream.
+    fn pump(&mut self, timeout: Duration, doing: impl Fn() -> String) -> Result<(), ClientError> {
+        let mut buf = [0u8; 4096];
+        let n = self
+            .link
+            .recv(&mut buf, timeout)
+            .map_err(|e| self.io_error(doing(), e))?;
+        for &b in buf.get(..n).unwrap_or(&[]) {
+            let msg = match self.rx.push(b) {
+                None | Some(Err(_)) => continue, // bad frames are counted by the decoder
+                Some(Ok(payload)) => wire::decode::<DeviceMsg>(payload),
+            };
+            match msg {
+                Ok(m) => self.route(m),
+                Err(FrameError::Undecodable) | Err(_) => {
+                    self.stats.undecodable = self.stats.undecodable.wrapping_add(1);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn route(&mut self, m: DeviceMsg) {
+        match m {
+            DeviceMsg::Response(r) => self.responses.push_back(r),
+            DeviceMsg::Telemetry(t) => {
+                self.stats.telemetry = self.stats.telemetry.wrapping_add(1);
+                if let Some(u) = self.gaps.observe(t.tick) {
+                    if let Update::Gap(g) = &u {
+                        self.stats.telemetry_missed =
+                            self.stats.telemetry_missed.wrapping_add(g.missed);
+                    }
+                    self.queue(u);
+                }
+                self.queue(Update::Telemetry(t));
+            }
+            DeviceMsg::Event(e) => self.queue(Update::Event(e)),
+            DeviceMsg::FrameError(_) => {
+                self.stats.device_frame_errors = self.stats.device_frame_errors.wrapping_add(1);
+            }
+        }
+    }
+
+    fn queue(&mut self, u: Update) {
+        if self.updates.len() >= self.cfg.max_queued.max(1) {
+            self.updates.pop_front();
+            self.stats.queue_dropped = self.stats.queue_dropped.wrapping_add(1);
+        }
+        self.updates.push_back(u);
+    }
+
+    fn take_response(&mut self, seq: u32) -> Option<Response> {
+        while let Some(r) = self.responses.pop_front() {
+            if r.seq == seq {
+                return Some(r);
+            }
+            self.stats.stale_replies = self.stats.stale_replies.wrapping_add(1);
+        }
+        None
+    }
+
+    /// Sends `command` and waits for its reply, with the timeout and (for idempotent
+    /// commands) the retries of the [`ClientConfig`].
+    ///
+    /// # Errors
+    /// [`ClientError::Timeout`] with the command's name and sequence number,
+    /// [`ClientError::Refused`] when the device answered with an error, or a link
+    /// error.
+    pub fn request(&mut self, command: Command) -> Result<Reply, ClientError> {
+        let name = command_name(&command);
+        let idempotent = is_idempotent(&command);
+        let seq = self.next_seq();
+        let frame =
+            wire::encode(&Request { seq, command }).map_err(|source| ClientError::Encode {
+                command: name,
+                source,
+            })?;
+        let attempts_max = if idempotent { 1 + self.cfg.retries } else { 1 };
+        let start = Instant::now();
+        let mut attempts = 0;
+        loop {
+            attempts += 1;
+            if attempts > 1 {
+                self.stats.retries = self.stats.retries.wrapping_add(1);
+            }
+            self.send_frame(&frame, || format!("sending {name} #{seq}"))?;
+            let frame_errors = self.stats.device_frame_errors;
+            let deadline = Instant::now() + self.cfg.reply_timeout;
+            loop {
+                if let Some(r) = self.take_response(seq) {
+                    return r.result.map_err(|error| ClientError::Refused {
+                        command: name,
+                        seq,
+                        error,
+                    });
+                }
+                let now = Instant::now();
+                if now >= deadline {
+                    break;
+                }
+                // The device could not read our frame: send it again now.
+                if idempotent
+                    && self.stats.device_frame_errors != frame_errors
+                    && attempts < attempts_max
+                {
+                    break;
+                }
+                self.pump(deadline - now, || {
+                    format!("waiting for reply to {name} #{seq}")
+                })?;
+            }
+            if attempts >= attempts_max {
+                return Err(ClientError::Timeout {
+                    command: name,
+                    seq,
+                    waited: start.elapsed(),
+                    attempts,
+                    idempotent,
+                });
+            }
+        }
+    }
+
+    fn handshake(&mut self) -> Result<(), ClientError> {
+        let start = Instant::now();
+        let first_seq = self.seq.wrapping_add(1);
+        let mut attempts = 0u32;
+        self.rx.reset();
+        self.responses.clear();
+        let undecodable_before = self.stats.undecodable;
+        'ping: loop {
+            attempts += 1;
+            let seq = self.next_seq();
+            let frame = wire::encode(&Request {
+                seq,
+                command: Command::Ping { nonce: seq },
+            })
+            .map_err(|source| ClientError::Encode {
+                command: "Ping",
+                source,
+            })?;
+            self.send_frame(&frame, || format!("sending connection Ping #{seq}"))?;
+            let deadline = Instant::now() + self.cfg.ping_interval;
+            loop {
+                // A pong to any of this handshake's pings will do: the first ones may
+                // have been answered late.
+                while let Some(r) = self.responses.pop_front() {
+                    let ours = r.seq.wrapping_sub(first_seq) <= seq.wrapping_sub(first_seq);
+                    if ours && matches!(r.result, Ok(Reply::Pong { nonce }) if nonce == r.seq) {
+                        break 'ping;
+                    }
+                    self.stats.stale_replies = self.stats.stale_replies.wrapping_add(1);
+                }
+                let now = Instant::now();
+                if now >= deadline {
+                    break;
+                }
+                self.pump(deadline - now, || {
+                    format!("waiting for reply to connection Ping #{seq}")
+                })?;
+            }
+            if start.elapsed() >= self.cfg.connect_timeout {
+                let garbled = self.stats.undecodable.wrapping_sub(undecodable_before);
+                if garbled > 0 {
+                    // Frames with good CRCs that are not our messages: another protocol.
+                    self.undecodable_at_connect = garbled;
+                    return Err(ClientError::VersionMismatch {
+                        port: self.link.name().to_owned(),
+                        device: 0,
+                        host: PROTOCOL_VERSION,
+                        firmware: format!("a device whose {garbled} messages do not decode"),
+                        version: "(unknown)".into(),
+                        board: "(unknown)".into(),
+                    });
+                }
+                return Err(ClientError::NoAnswer {
+                    port: self.link.name().to_owned(),
+                    attempts,
+                    waited: start.elapsed(),
+                });
+            }
+        }
+        // Late pongs to the other pings are of no interest.
+        self.responses.clear();
+        let info = self.get_info_unchecked()?;
+        if self.cfg.check_version && info.protocol_version != PROTOCOL_VERSION {
+            let v = info.version;
+            return Err(ClientError::VersionMismatch {
+                port: self.link.name().to_owned(),
+                device: info.protocol_version,
+                host: PROTOCOL_VERSION,
+                firmware: info.firmware.as_str().to_owned(),
+                version: format!("{}.{}.{}", v[0], v[1], v[2]),
+                board: info.board.as_str().to_owned(),
+            });
+        }
+        self.gaps = GapTracker::new(info.telemetry_period);
+        self.info = info;
+        Ok(())
+    }
+
+    /// Reopens the port and connects again (after [`ClientError::Disconnected`] or a
+    /// device restart), trying until `timeout` passes. Queued updates are kept.
+    ///
+    /// # Errors
+    /// The last failure when the device did not come back in time.
+    pub fn reconnect(&mut self, timeout: Duration) -> Result<(), ClientError> {
+        let start = Instant::now();
+        loop {
+            let err = match self.link.reopen() {
+                Ok(()) => match self.handshake() {
+                    Ok(()) => return Ok(()),
+                    Err(e @ ClientError::VersionMismatch { .. }) => return Err(e),
+                    Err(e) => e,
+                },
+                Err(source) => ClientError::Open {
+                    port: self.link.name().to_owned(),
+                    source,
+                },
+            };
+            if start.elapsed() >= timeout {
+                return Err(err);
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
+    // ----- the telemetry stream -----
+
+    /// The next item of the telemetry stream, waiting up to `timeout` for one.
+    ///
+    /// # Errors
+    /// A link error (e.g. [`ClientError::Disconnected`]).
+    pub fn next_update(&mut self, timeout: Duration) -> Result<Option<Update>, ClientError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(u) = self.updates.pop_front() {
+                return Ok(Some(u));
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(None);
+            }
+            self.pump(deadline - now, || "reading telemetry".into())?;
+            // Replies nobody waits for are stale.
+            self.stats.stale_replies = self
+                .stats
+                .stale_replies
+                .wrapping_add(u32::try_from(self.responses.len()).unwrap_or(u32::MAX));
+            self.responses.clear();
+        }
+    }
+
+    /// The telemetry stream for the next `duration`: an iterator that ends when the
+    /// time is up, or after yielding a link error.
+    pub fn updates(&mut self, duration: Duration) -> Updates<'_, L> {
+        Updates {
+            client: self,
+            deadline: Instant::now() + duration,
+            failed: false,
+        }
+    }
+
+    /// Drops queued updates (e.g. before starting a recording).
+    pub fn clear_updates(&mut self) {
+        self.updates.clear();
+        self.gaps.reset();
+    }
+
+    // ----- typed requests -----
+
+    fn unexpected(&self, command: &'static str, r: &Reply) -> ClientError {
+        ClientError::UnexpectedReply {
+            command,
+            seq: self.seq,
+            got: reply_name(r),
+        }
+    }
+
+    fn expect_done(&mut self, command: Command) -> Result<(), ClientError> {
+        let name = command_name(&command);
+        match self.request(command)? {
+            Reply::Done => Ok(()),
+            r => Err(self.unexpected(name, &r)),
+        }
+    }
+
+    fn expect_move(&mut self, command: Command) -> Result<u32, ClientError> {
+        let name = command_name(&command);
+        match self.request(command)? {
+            Reply::MoveStarted { move_id } => Ok(move_id),
+            r => Err(self.unexpected(name, &r)),
+        }
+    }
+
+    /// Round trip of one `Ping`.
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn ping(&mut self) -> Result<Duration, ClientError> {
+        let t = Instant::now();
+        let nonce = self.seq.wrapping_mul(2_654_435_761);
+        match self.request(Command::Ping { nonce })? {
+            Reply::Pong { nonce: n } if n == nonce => Ok(t.elapsed()),
+            r => Err(self.unexpected("Ping", &r)),
+        }
+    }
+
+    fn get_info_unchecked(&mut self) -> Result<Info, ClientError> {
+        match self.request(Command::GetInfo)? {
+            Reply::Info(i) => Ok(i),
+            r => Err(self.unexpected("GetInfo", &r)),
+        }
+    }
+
+    /// Reads the device's [`Info`] again (and keeps it for [`info`](Self::info)).
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn get_info(&mut self) -> Result<Info, ClientError> {
+        let i = self.get_info_unchecked()?;
+        self.gaps.set_period(i.telemetry_period);
+        self.info = i.clone();
+        Ok(i)
+    }
+
+    /// The active robot model.
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn model(&mut self) -> Result<Model, ClientError> {
+        match self.request(Command::GetModel)? {
+            Reply::Model(m) => Ok(m),
+            r => Err(self.unexpected("GetModel", &r)),
+        }
+    }
+
+    /// Replaces the robot model (the device validates it; idle, hold or faulted only).
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] with `InvalidModel(..)` or `WrongMode`, or see
+    /// [`request`](Self::request).
+    pub fn set_model(&mut self, model: &Model) -> Result<(), ClientError> {
+        self.expect_done(Command::SetModel(model.clone()))
+    }
+
+    /// The current state.
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn state(&mut self) -> Result<Telemetry, ClientError> {
+        match self.request(Command::GetState)? {
+            Reply::State(t) => Ok(t),
+            r => Err(self.unexpected("GetState", &r)),
+        }
+    }
+
+    fn joint_vec(q: &[f32]) -> Result<JointVec, ClientError> {
+        JointVec::from_slice(q).map_err(|_| ClientError::Refused {
+            command: "joint vector",
+            seq: 0,
+            error: WireError::WrongJointCount {
+                expected: wire::MAX_JOINTS as u8,
+                got: u8::try_from(q.len()).unwrap_or(u8::MAX),
+            },
+        })
+    }
+
+    /// Starts a joint-space move to `target`; its move id. Sent once (never retried).
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] (`JointOutOfLimits`, `WrongJointCount`, `Faulted`, ..),
+    /// or see [`request`](Self::request).
+    pub fn move_joints(&mut self, target: &[f32]) -> Result<u32, ClientError> {
+        let target = Self::joint_vec(target)?;
+        self.expect_move(Command::MoveJoints { target })
+    }
+
+    /// Starts a resolved-rate move of the tool to `target`; its move id. Sent once.
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] (`InvalidPose`, `OutOfRange` tolerance, `Faulted`, ..),
+    /// or see [`request`](Self::request).
+    pub fn move_to_pose(
+        &mut self,
+        target: WirePose,
+        tolerance: Tolerance,
+    ) -> Result<u32, ClientError> {
+        self.expect_move(Command::MoveToPose { target, tolerance })
+    }
+
+    /// Jogs the tool with `twist` `(v, ω)` in `frame` for `duration` (renewing a
+    /// running jog); the move id. Sent once.
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] (`OutOfRange` speed or duration, ..), or see
+    /// [`request`](Self::request).
+    pub fn jog(
+        &mut self,
+        twist: [f32; 6],
+        frame: JogFrame,
+        duration: Duration,
+    ) -> Result<u32, ClientError> {
+        let duration_ms = u16::try_from(duration.as_millis()).unwrap_or(u16::MAX);
+        self.expect_move(Command::Jog {
+            twist,
+            frame,
+            duration_ms,
+        })
+    }
+
+    /// Decelerates to a stop and holds.
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn stop(&mut self) -> Result<(), ClientError> {
+        self.expect_done(Command::Stop)
+    }
+
+    /// Emergency stop: zero velocity now, latched until [`clear_fault`](Self::clear_fault).
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn estop(&mut self) -> Result<(), ClientError> {
+        self.expect_done(Command::EStop)
+    }
+
+    /// Clears a fault (and a latched e-stop).
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] with `Busy` while a fault's stop is still decelerating,
+    /// or see [`request`](Self::request).
+    pub fn clear_fault(&mut self) -> Result<(), ClientError> {
+        self.expect_done(Command::ClearFault)
+    }
+
+    /// The controller gains.
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn gains(&mut self) -> Result<Gains, ClientError> {
+        match self.request(Command::GetGains)? {
+            Reply::Gains(g) => Ok(g),
+            r => Err(self.unexpected("GetGains", &r)),
+        }
+    }
+
+    /// Replaces the controller gains (validated by the device).
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] with `NotFinite` or `OutOfRange`, or see
+    /// [`request`](Self::request).
+    pub fn set_gains(&mut self, gains: &Gains) -> Result<(), ClientError> {
+        self.expect_done(Command::SetGains(*gains))
+    }
+
+    /// Telemetry every `period_ticks` control ticks (0 = off).
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] with `OutOfRange`, or see [`request`](Self::request).
+    pub fn set_telemetry(&mut self, period_ticks: u16) -> Result<(), ClientError> {
+        self.expect_done(Command::SetTelemetry { period_ticks })?;
+        self.gaps.set_period(period_ticks);
+        self.info.telemetry_period = period_ticks;
+        Ok(())
+    }
+
+    /// The command watchdog's timeout while moving.
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] with `OutOfRange`, or see [`request`](Self::request).
+    pub fn set_watchdog(&mut self, timeout: Duration) -> Result<(), ClientError> {
+        let timeout_ms = u16::try_from(timeout.as_millis()).unwrap_or(u16::MAX);
+        self.expect_done(Command::SetWatchdog { timeout_ms })?;
+        self.info.watchdog_ms = timeout_ms;
+        Ok(())
+    }
+
+    /// Forward kinematics of the active model at `joints`, computed on the device.
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn compute_fk(&mut self, joints: &[f32]) -> Result<WirePose, ClientError> {
+        let joints = Self::joint_vec(joints)?;
+        match self.request(Command::ComputeFk { joints })? {
+            Reply::Fk(p) => Ok(p),
+            r => Err(self.unexpected("ComputeFk", &r)),
+        }
+    }
+
+    /// Waits until move `move_id` ends, polling the state every `opts.poll` (which keeps
+    /// the device's watchdog fed) and showing every telemetry update and poll answer to
+    /// `on_progress`. When `opts.cancel` becomes true the move is stopped and waited for.
+    ///
+    /// # Errors
+    /// [`ClientError::MoveTimeout`] (the move keeps going: stop it),
+    /// [`ClientError::DeviceRestarted`] when the device reset meanwhile, or a request
+    /// error.
+    pub fn wait_move(
+        &mut self,
+        move_id: u32,
+        opts: &WaitOptions<'_>,
+        mut on_progress: impl FnMut(Seen<'_>),
+    ) -> Result<MoveOutcome, ClientError> {
+        let start = Instant::now();
+        let mut next_poll = start;
+        let mut cancelled = false;
+        let mut last_tick: Option<u32> = None;
+        loop {
+            if !cancelled && opts.cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
+                self.stop()?;
+                cancelled = true;
+                next_poll = Instant::now();
+            }
+            let now = Instant::now();
+            if now >= next_poll {
+                let s = self.state()?;
+                on_progress(Seen::State(&s));
+                let went_back = last_tick.is_some_and(|t| s.tick.wrapping_sub(t) >= 1 << 31);
+                if went_back || s.last_move.id < move_id {
+                    return Err(ClientError::DeviceRestarted {
+                        port: self.link.name().to_owned(),
+                        from: last_tick.unwrap_or(0),
+                        to: s.tick,
+                    });
+                }
+                last_tick = Some(s.tick);
+                let status = if s.last_move.id != move_id {
+                    Some(MoveStatus::Preempted)
+                } else if s.last_move.status != MoveStatus::Active {
+                    Some(s.last_move.status)
+                } else {
+                    None
+                };
+                if let Some(status) = status {
+                    return Ok(MoveOutcome {
+                        move_id,
+                        status,
+                        state: s,
+                        elapsed: start.elapsed(),
+                        cancelled,
+                    });
+                }
+                next_poll = Instant::now() + opts.poll;
+            }
+            if start.elapsed() >= opts.timeout {
+                return Err(ClientError::MoveTimeout {
+                    move_id,
+                    timeout: opts.timeout,
+                });
+            }
+            let wait = next_poll.saturating_duration_since(Instant::now());
+            if let Some(u) = self.next_update(wait)? {
+                on_progress(Seen::Update(&u));
+                match u {
+                    Update::Event(Event::MoveFinished { move_id: id, .. }) if id == move_id => {
+                        next_poll = Instant::now();
+                    }
+                    Update::Restarted { from, to } => {
+                        return Err(ClientError::DeviceRestarted {
+                            port: self.link.name().to_owned(),
+                            from,
+                            to,
+                        });
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+}
+
+/// The telemetry stream for a while ([`Client::updates`]).
+pub struct Updates<'a, L: Link> {
+    client: &'a mut Client<L>,
+    deadline: Instant,
+    failed: bool,
+}
+
+impl<L: Link> Iterator for Updates<'_, L> {
+    type Item = Result<Update, ClientError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed {
+            return None;
+        }
+        let left = self.deadline.saturating_duration_since(Instant::now());
+        match self.client.next_update(left) {
+            Ok(Some(u)) => Some(Ok(u)),
+            Ok(None) => None,
+            Err(e) => {
+                self.failed = true;
+                Some(Err(e))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

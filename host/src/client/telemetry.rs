@@ -1,0 +1,152 @@
+//! What the device sends unasked — periodic [`Telemetry`], [`Event`]s — as a stream of
+//! [`Update`]s, with gaps made visible.
+//!
+//! Telemetry carries no sequence number of its own; its `tick` is one. With the
+//! device's telemetry period `k` known, two consecutive frames should be `k` ticks
+//! apart: more means frames were lost in between (a bad CRC, a byte dropped, the
+//! device's transmit queue full), and [`GapTracker`] reports how many as an
+//! [`Update::Gap`]. A tick that goes backwards means the device restarted.
+
+use chasles_core::wire::{Event, Telemetry};
+
+/// One item of the telemetry stream.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Update {
+    /// A periodic state report.
+    Telemetry(Telemetry),
+    /// Something happened (a move ended, a fault).
+    Event(Event),
+    /// Telemetry frames were lost between two that arrived.
+    Gap(Gap),
+    /// The device's tick went backwards: it restarted.
+    Restarted {
+        /// Last tick before.
+        from: u32,
+        /// First tick after.
+        to: u32,
+    },
+}
+
+/// Frames missing between two telemetry frames that arrived.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Gap {
+    /// Tick of the frame before the gap.
+    pub after_tick: u32,
+    /// Tick of the frame after it.
+    pub before_tick: u32,
+    /// Frames that should have come in between.
+    pub missed: u32,
+}
+
+/// Counts of what the client saw on the link (wrapping, since connect).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct LinkStats {
+    /// Frames with a good CRC.
+    pub frames_ok: u32,
+    /// Frames dropped for a bad CRC.
+    pub bad_crc: u32,
+    /// Frames dropped as truncated or badly COBS-encoded.
+    pub truncated: u32,
+    /// Frames dropped as too long.
+    pub oversized: u32,
+    /// Good frames that did not decode as a device message.
+    pub undecodable: u32,
+    /// Replies to an earlier request (late or duplicated), ignored.
+    pub stale_replies: u32,
+    /// Requests sent again after no reply came in time.
+    pub retries: u32,
+    /// `FrameError`s the device sent: frames of ours it could not read.
+    pub device_frame_errors: u32,
+    /// Telemetry frames received.
+    pub telemetry: u32,
+    /// Telemetry frames lost, from tick gaps.
+    pub telemetry_missed: u32,
+    /// Updates dropped because nobody read the stream (oldest first).
+    pub queue_dropped: u32,
+}
+
+/// Turns a sequence of telemetry ticks into gap and restart reports.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GapTracker {
+    period: u16,
+    last: Option<u32>,
+}
+
+impl GapTracker {
+    /// A tracker for telemetry every `period` ticks (0 = off: no gap reports).
+    #[must_use]
+    pub fn new(period: u16) -> Self {
+        Self { period, last: None }
+    }
+
+    /// The telemetry period changed (the next frame starts a new run).
+    pub fn set_period(&mut self, period: u16) {
+        self.period = period;
+        self.last = None;
+    }
+
+    /// The period in force.
+    #[must_use]
+    pub fn period(&self) -> u16 {
+        self.period
+    }
+
+    /// Forgets the last tick (after a reconnect).
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+
+    /// Feeds the tick of a telemetry frame that arrived; a gap or restart it reveals.
+    pub fn observe(&mut self, tick: u32) -> Option<Update> {
+        let last = self.last.replace(tick)?;
+        let d = tick.wrapping_sub(last);
+        if d >= 1 << 31 {
+            return Some(Update::Restarted {
+                from: last,
+                to: tick,
+            });
+        }
+        let k = u32::from(self.period);
+        if k == 0 || d <= k + k / 2 {
+            return None;
+        }
+        // Round: a frame the device skipped for a one-tick overrun still counts once.
+        let missed = (d + k / 2) / k - 1;
+        (missed > 0).then_some(Update::Gap(Gap {
+            after_tick: last,
+            before_tick: tick,
+            missed,
+        }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_and_restarts() {
+        let mut g = GapTracker::new(10);
+        assert_eq!(g.observe(100), None);
+        assert_eq!(g.observe(110), None);
+        assert_eq!(
+            g.observe(140),
+            Some(Update::Gap(Gap {
+                after_tick: 110,
+                before_tick: 140,
+                missed: 2
+            }))
+        );
+        assert_eq!(g.observe(151), None, "one tick late is not a gap");
+        assert_eq!(g.observe(5), Some(Update::Restarted { from: 151, to: 5 }));
+        assert_eq!(g.observe(15), None);
+        // Wrapping ticks are not restarts.
+        let mut g = GapTracker::new(5);
+        g.observe(u32::MAX - 2);
+        assert_eq!(g.observe(2), None);
+        // Telemetry off: nothing to compare with.
+        let mut g = GapTracker::new(0);
+        g.observe(1);
+        assert_eq!(g.observe(1000), None);
+    }
+}

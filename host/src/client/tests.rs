@@ -1,0 +1,506 @@
+//! The client over an in-memory fake device: sequence matching, retries, timeouts,
+//! version checks, and the telemetry stream's gap and bad-frame handling.
+
+use std::collections::VecDeque;
+use std::io;
+use std::time::Duration;
+
+use chasles_core::wire::{
+    self, Command, CostUnit, Counters, Decoder, DeviceMsg, Event, Info, Mode, MoveReport,
+    MoveStatus, Reply, Request, Response, Telemetry, WireError, WirePose, PROTOCOL_VERSION,
+};
+
+use super::*;
+
+/// What the fake device sends back for a request.
+enum Out {
+    Msg(DeviceMsg),
+    Raw(Vec<u8>),
+}
+
+type Handler = Box<dyn FnMut(&Request, &mut Vec<Out>)>;
+
+struct Fake {
+    to_host: VecDeque<u8>,
+    rx: Decoder,
+    handler: Handler,
+    requests: Vec<Request>,
+}
+
+impl Fake {
+    fn new(handler: impl FnMut(&Request, &mut Vec<Out>) + 'static) -> Self {
+        Self {
+            to_host: VecDeque::new(),
+            rx: Decoder::new(),
+            handler: Box::new(handler),
+            requests: Vec::new(),
+        }
+    }
+
+    fn emit(&mut self, out: Vec<Out>) {
+        for o in out {
+            match o {
+                Out::Msg(m) => self.to_host.extend(wire::encode(&m).unwrap().iter()),
+                Out::Raw(b) => self.to_host.extend(b),
+            }
+        }
+    }
+}
+
+impl Link for Fake {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        for &b in bytes {
+            if let Some(Ok(p)) = self.rx.push(b) {
+                let req = wire::decode_request(p).unwrap();
+                let mut out = Vec::new();
+                (self.handler)(&req, &mut out);
+                self.requests.push(req);
+                self.emit(out);
+            }
+        }
+        Ok(())
+    }
+
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        if self.to_host.is_empty() {
+            std::thread::sleep(timeout.min(Duration::from_millis(1)));
+            return Ok(0);
+        }
+        let n = buf.len().min(self.to_host.len());
+        for (o, b) in buf.iter_mut().zip(self.to_host.drain(..n)) {
+            *o = b;
+        }
+        Ok(n)
+    }
+
+    fn name(&self) -> &str {
+        "fake"
+    }
+}
+
+fn info(version: u16) -> Info {
+    let firmware = "fake-firmware".try_into().unwrap();
+    let board = "fake".try_into().unwrap();
+    Info {
+        protocol_version: version,
+        firmware,
+        version: [9, 8, 7],
+        board,
+        dof: 2,
+        tick_hz: 1000,
+        max_payload: 512,
+        telemetry_period: 10,
+        watchdog_ms: 500,
+        cost_unit: CostUnit::Nanoseconds,
+    }
+}
+
+fn telemetry(tick: u32, move_id: u32, status: MoveStatus) -> Telemetry {
+    Telemetry {
+        tick,
+        mode: Mode::Idle,
+        fault: None,
+        flags: 0,
+        positions: JointVec::from_slice(&[0.1, 0.2]).unwrap(),
+        velocities: JointVec::from_slice(&[0.0, 0.0]).unwrap(),
+        tool: WirePose::IDENTITY,
+        position_error: None,
+        orientation_error: None,
+        joint_error: None,
+        sigma_min: None,
+        last_move: MoveReport {
+            id: move_id,
+            status,
+        },
+        counters: Counters::default(),
+    }
+}
+
+fn reply(req: &Request, r: Result<Reply, WireError>) -> Out {
+    Out::Msg(DeviceMsg::Response(Response {
+        seq: req.seq,
+        result: r,
+    }))
+}
+
+/// Answers the handshake and a few queries like a controller of `version`.
+fn basic(version: u16, req: &Request, out: &mut Vec<Out>) -> bool {
+    match &req.command {
+        Command::Ping { nonce } => out.push(reply(req, Ok(Reply::Pong { nonce: *nonce }))),
+        Command::GetInfo => out.push(reply(req, Ok(Reply::Info(info(version))))),
+        Command::GetState => out.push(reply(
+            req,
+            Ok(Reply::State(telemetry(5, 0, MoveStatus::None))),
+        )),
+        _ => return false,
+    }
+    true
+}
+
+fn quick() -> ClientConfig {
+    ClientConfig {
+        reply_timeout: Duration::from_millis(30),
+        connect_timeout: Duration::from_millis(200),
+        ping_interval: Duration::from_millis(20),
+        ..ClientConfig::default()
+    }
+}
+
+fn client(handler: impl FnMut(&Request, &mut Vec<Out>) + 'static) -> Client<Fake> {
+    Client::over(Fake::new(handler), quick()).expect("connects")
+}
+
+#[test]
+fn connects_and_reads_info() {
+    let mut c = client(|r, o| {
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    assert_eq!(c.info().firmware.as_str(), "fake-firmware");
+    assert_eq!(c.info().dof, 2);
+    assert!(c.ping().is_ok());
+    assert_eq!(c.state().unwrap().tick, 5);
+}
+
+#[test]
+fn connect_retries_pings_until_answered() {
+    // The first three pings are lost (like QEMU's pty right after open).
+    let mut lost = 3;
+    let c = client(move |r, o| {
+        if matches!(r.command, Command::Ping { .. }) && lost > 0 {
+            lost -= 1;
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    assert_eq!(
+        c.link
+            .requests
+            .iter()
+            .filter(|r| matches!(r.command, Command::Ping { .. }))
+            .count(),
+        4
+    );
+}
+
+#[test]
+fn version_mismatch_is_named() {
+    let e = Client::over(
+        Fake::new(|r, o| {
+            basic(PROTOCOL_VERSION + 1, r, o);
+        }),
+        quick(),
+    )
+    .unwrap_err();
+    let s = e.to_string();
+    assert!(
+        matches!(e, ClientError::VersionMismatch { device, host, .. } if device == PROTOCOL_VERSION + 1 && host == PROTOCOL_VERSION),
+        "{s}"
+    );
+    assert!(s.contains("protocol version mismatch"), "{s}");
+    assert!(s.contains("fake-firmware 9.8.7"), "{s}");
+}
+
+#[test]
+fn silence_is_no_answer() {
+    let e = Client::over(Fake::new(|_, _| {}), quick()).unwrap_err();
+    assert!(
+        matches!(e, ClientError::NoAnswer { attempts, .. } if attempts >= 2),
+        "{e}"
+    );
+    assert!(e.to_string().starts_with("no answer from fake"), "{e}");
+}
+
+#[test]
+fn stale_and_duplicate_replies_are_ignored() {
+    let mut c = client(|r, o| {
+        if matches!(r.command, Command::GetGains) {
+            // A stale reply (earlier seq) and a duplicate of another, then ours.
+            o.push(Out::Msg(DeviceMsg::Response(Response {
+                seq: r.seq.wrapping_sub(1),
+                result: Ok(Reply::Done),
+            })));
+            o.push(reply(r, Ok(Reply::Gains(test_gains()))));
+            o.push(reply(r, Ok(Reply::Gains(test_gains()))));
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    assert_eq!(c.gains().unwrap(), test_gains());
+    assert_eq!(
+        c.state().unwrap().tick,
+        5,
+        "the duplicate is not taken for this reply"
+    );
+    assert_eq!(c.stats().stale_replies, 2);
+}
+
+fn test_gains() -> wire::Gains {
+    wire::Gains {
+        linear: 1.0,
+        angular: 2.0,
+        joint: 3.0,
+        damping: 0.1,
+        sigma_threshold: 0.1,
+        deceleration: 5.0,
+    }
+}
+
+#[test]
+fn idempotent_requests_are_retried_with_the_same_seq() {
+    let mut dropped = 2;
+    let mut c = client(move |r, o| {
+        if matches!(r.command, Command::GetGains) {
+            if dropped > 0 {
+                dropped -= 1;
+                return;
+            }
+            o.push(reply(r, Ok(Reply::Gains(test_gains()))));
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    assert_eq!(c.gains().unwrap(), test_gains());
+    assert_eq!(c.stats().retries, 2);
+    let seqs: Vec<u32> = c
+        .link
+        .requests
+        .iter()
+        .filter(|r| matches!(r.command, Command::GetGains))
+        .map(|r| r.seq)
+        .collect();
+    assert_eq!(seqs.len(), 3);
+    assert!(seqs.iter().all(|s| *s == seqs[0]));
+}
+
+#[test]
+fn a_device_frame_error_resends_at_once() {
+    let mut first = true;
+    let mut c = client(move |r, o| {
+        if matches!(r.command, Command::GetGains) {
+            if first {
+                first = false;
+                o.push(Out::Msg(DeviceMsg::FrameError(WireError::BadCrc)));
+                return;
+            }
+            o.push(reply(r, Ok(Reply::Gains(test_gains()))));
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    let t = std::time::Instant::now();
+    c.gains().unwrap();
+    assert!(
+        t.elapsed() < Duration::from_millis(25),
+        "did not wait for the timeout"
+    );
+    assert_eq!(c.stats().device_frame_errors, 1);
+}
+
+#[test]
+fn moves_are_never_retried_and_timeouts_say_what() {
+    let mut c = client(|r, o| {
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    let e = c
+        .move_to_pose(
+            WirePose::IDENTITY,
+            wire::Tolerance {
+                position: 1e-3,
+                orientation: 1e-2,
+            },
+        )
+        .unwrap_err();
+    let s = e.to_string();
+    assert!(s.starts_with("timed out after 3"), "{s}");
+    assert!(s.contains("waiting for reply to MoveToPose #"), "{s}");
+    assert!(s.contains("sent once"), "{s}");
+    let moves = c
+        .link
+        .requests
+        .iter()
+        .filter(|r| matches!(r.command, Command::MoveToPose { .. }))
+        .count();
+    assert_eq!(moves, 1);
+    let e = c.gains().unwrap_err();
+    assert!(e.to_string().ends_with("(3 attempts)"), "{e}");
+}
+
+#[test]
+fn refusals_carry_the_device_reason() {
+    let mut c = client(|r, o| {
+        if matches!(r.command, Command::MoveJoints { .. }) {
+            o.push(reply(r, Err(WireError::JointOutOfLimits { joint: 1 })));
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    let e = c.move_joints(&[0.0, 9.0]).unwrap_err();
+    assert!(matches!(
+        e,
+        ClientError::Refused {
+            error: WireError::JointOutOfLimits { joint: 1 },
+            ..
+        }
+    ));
+    assert!(e.to_string().contains("MoveJoints #"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("joint 1 target is outside its limits"),
+        "{e}"
+    );
+}
+
+#[test]
+fn telemetry_survives_bad_frames_and_reports_gaps() {
+    let mut c = client(|r, o| {
+        if matches!(r.command, Command::GetGains) {
+            // Telemetry around the reply, one frame corrupted, one missing (tick 30).
+            o.push(Out::Msg(DeviceMsg::Telemetry(telemetry(
+                10,
+                0,
+                MoveStatus::None,
+            ))));
+            let mut bad = wire::encode(&DeviceMsg::Telemetry(telemetry(20, 0, MoveStatus::None)))
+                .unwrap()
+                .to_vec();
+            bad[5] ^= 0x55;
+            o.push(Out::Raw(bad));
+            o.push(Out::Raw(vec![0x13, 0x37, 0x00])); // line noise
+            o.push(reply(r, Ok(Reply::Gains(test_gains()))));
+            o.push(Out::Msg(DeviceMsg::Telemetry(telemetry(
+                40,
+                0,
+                MoveStatus::None,
+            ))));
+            o.push(Out::Msg(DeviceMsg::Event(Event::MoveFinished {
+                move_id: 3,
+                status: MoveStatus::Reached,
+            })));
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    c.gains().unwrap();
+    let got: Vec<Update> = c
+        .updates(Duration::from_millis(20))
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert!(
+        matches!(&got[0], Update::Telemetry(t) if t.tick == 10),
+        "{got:?}"
+    );
+    assert_eq!(
+        got[1],
+        Update::Gap(Gap {
+            after_tick: 10,
+            before_tick: 40,
+            missed: 2
+        })
+    );
+    assert!(matches!(&got[2], Update::Telemetry(t) if t.tick == 40));
+    assert!(matches!(
+        got[3],
+        Update::Event(Event::MoveFinished { move_id: 3, .. })
+    ));
+    assert_eq!(got.len(), 4);
+    let s = c.stats();
+    assert_eq!(s.telemetry, 2);
+    assert_eq!(s.telemetry_missed, 2);
+    assert!(s.bad_crc + s.truncated >= 2, "{s:?}");
+}
+
+#[test]
+fn wait_move_follows_the_move_to_its_end() {
+    let mut polls = 0;
+    let mut c = client(move |r, o| match r.command {
+        Command::MoveJoints { .. } => o.push(reply(r, Ok(Reply::MoveStarted { move_id: 7 }))),
+        Command::GetState => {
+            polls += 1;
+            let status = if polls < 3 {
+                MoveStatus::Active
+            } else {
+                MoveStatus::Reached
+            };
+            o.push(reply(
+                r,
+                Ok(Reply::State(telemetry(100 + polls, 7, status))),
+            ));
+        }
+        _ => {
+            basic(PROTOCOL_VERSION, r, o);
+        }
+    });
+    let id = c.move_joints(&[0.3, 0.4]).unwrap();
+    assert_eq!(id, 7);
+    let mut seen = 0;
+    let opts = WaitOptions {
+        poll: Duration::from_millis(2),
+        ..WaitOptions::default()
+    };
+    let out = c.wait_move(id, &opts, |_| seen += 1).unwrap();
+    assert_eq!(out.status, MoveStatus::Reached);
+    assert_eq!(seen, 3);
+    assert!(!out.cancelled);
+}
+
+#[test]
+fn wait_move_stops_on_cancel_and_notices_a_restart() {
+    let stopped = std::rc::Rc::new(std::cell::Cell::new(false));
+    let s2 = stopped.clone();
+    let mut c = client(move |r, o| match r.command {
+        Command::Jog { .. } => o.push(reply(r, Ok(Reply::MoveStarted { move_id: 2 }))),
+        Command::Stop => {
+            s2.set(true);
+            o.push(reply(r, Ok(Reply::Done)));
+        }
+        Command::GetState => {
+            let st = if s2.get() {
+                MoveStatus::Stopped
+            } else {
+                MoveStatus::Active
+            };
+            o.push(reply(r, Ok(Reply::State(telemetry(50, 2, st)))));
+        }
+        _ => {
+            basic(PROTOCOL_VERSION, r, o);
+        }
+    });
+    let id = c
+        .jog([0.0; 6], wire::JogFrame::Base, Duration::from_secs(1))
+        .unwrap();
+    let flag = AtomicBool::new(true);
+    let opts = WaitOptions {
+        cancel: Some(&flag),
+        ..WaitOptions::default()
+    };
+    let out = c.wait_move(id, &opts, |_| {}).unwrap();
+    assert!(stopped.get());
+    assert!(out.cancelled);
+    assert_eq!(out.status, MoveStatus::Stopped);
+
+    // A device that forgot the move (move id back to 0) restarted.
+    let mut c = client(|r, o| {
+        if matches!(r.command, Command::MoveJoints { .. }) {
+            o.push(reply(r, Ok(Reply::MoveStarted { move_id: 4 })));
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    let id = c.move_joints(&[0.0, 0.0]).unwrap();
+    let e = c
+        .wait_move(id, &WaitOptions::default(), |_| {})
+        .unwrap_err();
+    assert!(matches!(e, ClientError::DeviceRestarted { .. }), "{e}");
+}
+
+#[test]
+fn pose_errors_are_distance_and_angle() {
+    let a = WirePose::IDENTITY;
+    let mut b = WirePose::IDENTITY;
+    b.translation = [0.3, 0.0, 0.4];
+    let (c, s) = (0.1f32.cos(), 0.1f32.sin());
+    b.rotation = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
+    let (p, o) = pose_errors(&b, &a);
+    assert!((p - 0.5).abs() < 1e-6);
+    assert!((o - 0.1).abs() < 1e-6);
+}
