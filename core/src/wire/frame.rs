@@ -136,8 +136,12 @@ pub fn cobs_decode_in_place(buf: &mut [u8]) -> Option<usize> {
         if end > len {
             return None;
         }
-        buf.copy_within(start..end, write);
-        write += code - 1;
+        // Byte by byte with checked indices (`copy_within` would bring a panic path).
+        for k in start..end {
+            let b = *buf.get(k)?;
+            *buf.get_mut(write)? = b;
+            write += 1;
+        }
         read = end;
         if code != 0xFF && read < len {
             *buf.get_mut(write)? = 0;
@@ -157,17 +161,20 @@ pub fn encode_to_slice<'a, M: Serialize>(
     out: &'a mut [u8],
 ) -> Result<&'a mut [u8], FrameError> {
     let mut raw = [0u8; MAX_RAW];
-    let (payload, crc_room) = raw.split_at_mut(MAX_PAYLOAD);
+    let payload = raw
+        .get_mut(..MAX_PAYLOAD)
+        .ok_or(FrameError::PayloadTooLong)?;
     let n = postcard::to_slice(msg, payload)
         .map_err(|_| FrameError::PayloadTooLong)?
         .len();
-    crc_room.copy_from_slice(
-        &CRC32C
-            .checksum(payload.get(..n).unwrap_or(&[]))
-            .to_le_bytes(),
-    );
-    // Move the CRC right behind the payload.
-    raw.copy_within(MAX_PAYLOAD..MAX_RAW, n);
+    let crc = CRC32C.checksum(raw.get(..n).unwrap_or(&[])).to_le_bytes();
+    // The CRC right behind the payload (checked indices: no panic path).
+    let tail = raw
+        .get_mut(n..n + CRC_LEN)
+        .ok_or(FrameError::PayloadTooLong)?;
+    for (d, s) in tail.iter_mut().zip(crc.iter()) {
+        *d = *s;
+    }
     let raw = raw.get(..n + CRC_LEN).ok_or(FrameError::PayloadTooLong)?;
     let m = cobs_encode(raw, out).ok_or(FrameError::BufferTooSmall)?;
     *out.get_mut(m).ok_or(FrameError::BufferTooSmall)? = 0;

@@ -1,0 +1,319 @@
+//! On-target bench and self-test for QEMU's `mps2-an386`, run by `cargo xtask bench-mcu`
+//! under `-icount shift=0` (the virtual clock advances one nanosecond per instruction,
+//! so SysTick counts are a deterministic measure of instructions executed).
+//!
+//! 1. Calibrates instructions per SysTick count with a loop of known length.
+//! 2. Measures the 6-DoF `f32` control step and each of its parts (FK, Jacobians,
+//!    SE(3) log, DLS solve, limits), a whole controller tick, and telemetry encoding.
+//! 3. Checks the results (finite, FK space = body form) and runs a pose move of the
+//!    controller against the simulated plant to completion.
+//! 4. Reports the stack's high-water mark (the stack is painted at reset).
+//!
+//! Prints `bench: <name> <instructions>` lines and exits through semihosting: 0 when
+//! every check passed, 1 otherwise (a panic or HardFault also exits 1).
+#![no_std]
+#![no_main]
+
+use core::hint::black_box;
+
+use chasles_core::control::{
+    self, apply_limits, body_twist_error, JogConfig, JointConfig, ResolvedRateConfig,
+};
+use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
+use chasles_core::{Frame, Joints, Twist};
+use chasles_firmware::board::{self, qemu};
+use chasles_firmware::hal::{ByteLink, TickSource};
+use chasles_firmware::{model, Identity};
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m::peripheral::SYST;
+use cortex_m_semihosting::hprintln;
+
+const DOF: usize = model::DOF;
+
+/// Counts elapsed on the free-running 24-bit SysTick (counting down).
+fn counts(mut f: impl FnMut()) -> u32 {
+    let start = SYST::get_current();
+    f();
+    let end = SYST::get_current();
+    start.wrapping_sub(end) & 0x00FF_FFFF
+}
+
+/// `2n` instructions (plus a constant): `subs` + `bne` per iteration.
+#[inline(never)]
+fn spin(n: u32) {
+    // SAFETY: a register-only countdown loop.
+    unsafe {
+        core::arch::asm!(
+            "1:",
+            "subs {0}, {0}, #1",
+            "bne 1b",
+            inout(reg) n => _,
+            options(nomem, nostack),
+        );
+    }
+}
+
+struct Bench {
+    /// Instructions per SysTick count, as the ratio num/den.
+    num: u64,
+    den: u64,
+    /// Counts of an empty measured loop of `REPS`.
+    empty: u32,
+    ok: bool,
+}
+
+const REPS: u32 = 100;
+
+impl Bench {
+    fn instructions(&self, c: u32, reps: u32) -> u64 {
+        let c = u64::from(c.saturating_sub(self.empty));
+        (c * self.num + self.den * u64::from(reps) / 2) / (self.den * u64::from(reps))
+    }
+
+    fn measure(&mut self, name: &str, mut f: impl FnMut()) -> u64 {
+        let c = counts(|| {
+            for _ in 0..REPS {
+                f();
+            }
+        });
+        let n = self.instructions(c, REPS);
+        hprintln!("bench: {} {}", name, n);
+        n
+    }
+
+    fn check(&mut self, what: &str, ok: bool) {
+        if !ok {
+            hprintln!("bench: CHECK FAILED: {}", what);
+            self.ok = false;
+        }
+    }
+}
+
+struct NullLink;
+impl ByteLink for NullLink {
+    fn read(&mut self, _: &mut [u8]) -> usize {
+        0
+    }
+    fn write(&mut self, b: &[u8]) -> usize {
+        b.len()
+    }
+}
+
+struct FakeClock(core::cell::Cell<u32>);
+impl TickSource for FakeClock {
+    fn now(&self) -> u32 {
+        let t = self.0.get().wrapping_add(1);
+        self.0.set(t);
+        t
+    }
+    fn step_cost(&self) -> u32 {
+        0
+    }
+}
+
+extern "C" {
+    static mut _stack_start: u32;
+    static mut _stack_end: u32;
+}
+
+/// Bytes of stack used so far: the paint (0xCCCC_CCCC from reset) left untouched
+/// between the bottom of the stack region and the deepest write.
+fn stack_high_water() -> usize {
+    let bottom = core::ptr::addr_of_mut!(_stack_end) as usize;
+    let top = core::ptr::addr_of_mut!(_stack_start) as usize;
+    let mut p = bottom;
+    while p < top {
+        // SAFETY: inside the stack region, word aligned; reading our own RAM.
+        let w = unsafe { core::ptr::read_volatile(p as *const u32) };
+        if w != 0xCCCC_CCCC {
+            break;
+        }
+        p += 4;
+    }
+    top - p
+}
+
+#[cortex_m_rt::entry]
+fn main() -> ! {
+    let Some(cp) = cortex_m::Peripherals::take() else {
+        qemu::fail()
+    };
+    let mut syst: SYST = cp.SYST;
+    syst.set_clock_source(SystClkSource::Core);
+    syst.set_reload(0x00FF_FFFF);
+    syst.clear_current();
+    syst.enable_counter();
+
+    // Calibration: the difference of two loop lengths cancels the call overhead.
+    let (n1, n2) = (10_000u32, 110_000u32);
+    let c1 = counts(|| spin(black_box(n1)));
+    let c2 = counts(|| spin(black_box(n2)));
+    let mut b = Bench {
+        num: 2 * u64::from(n2 - n1),
+        den: u64::from(c2.saturating_sub(c1).max(1)),
+        empty: 0,
+        ok: true,
+    };
+    b.empty = counts(|| {
+        for _ in 0..REPS {
+            black_box(());
+        }
+    });
+    hprintln!(
+        "bench: calibration {} instructions per 1000 SysTick counts",
+        b.num * 1000 / b.den
+    );
+
+    let Ok(chain) = model::ur5() else {
+        qemu::fail()
+    };
+    let q = Joints::<f32, DOF>::from(model::READY);
+    let mut goal_q = model::READY;
+    for (g, d) in goal_q.iter_mut().zip([0.2f32, 0.15, -0.2, 0.1, 0.2, -0.3]) {
+        *g += d;
+    }
+    let target = chain.fk(&Joints::from(goal_q));
+    let mut rr = ResolvedRateConfig::<f32>::default();
+    rr.linear_gain = 4.0;
+    rr.angular_gain = 4.0;
+    rr.limits.lookahead = 1e-3;
+    let mut jog_cfg = JogConfig::<f32>::default();
+    jog_cfg.limits.lookahead = 1e-3;
+    let jcfg = JointConfig::<f32>::default();
+    let kin = chain.kinematics(&q);
+    let v = body_twist_error(&kin.pose, &target) * 4.0;
+
+    let fk = b.measure("fk", || {
+        black_box(chain.fk(black_box(&q)));
+    });
+    b.measure("fk_body", || {
+        black_box(chain.fk_body(black_box(&q)));
+    });
+    b.measure("kinematics (pose + J^s + J^b, one pass)", || {
+        black_box(chain.kinematics(black_box(&q)));
+    });
+    b.measure("jacobian_body (backward pass)", || {
+        black_box(chain.jacobian_body(black_box(&q)));
+    });
+    b.measure("body_twist_error (SE(3) log)", || {
+        black_box(body_twist_error(black_box(&kin.pose), black_box(&target)));
+    });
+    b.measure(
+        "dls (Gram 6x6, Cholesky, sigma_min estimate, solve)",
+        || {
+            let _ = black_box(control::dls(
+                black_box(&kin.jacobian_body),
+                black_box(&v),
+                &rr.dls,
+            ));
+        },
+    );
+    let sol = control::dls(&kin.jacobian_body, &v, &rr.dls);
+    let qd0 = sol.map(|s| s.velocity).unwrap_or_else(|_| Joints::zeros());
+    b.measure("apply_limits (velocity scaling + position limits)", || {
+        let mut qd = black_box(qd0);
+        black_box(apply_limits(chain.limits(), black_box(&q), &mut qd, 1e-3));
+    });
+    let step = b.measure(
+        "control step: resolved_rate (FK + body Jacobian + log + DLS + limits)",
+        || {
+            let _ = black_box(control::resolved_rate(
+                black_box(&chain),
+                black_box(&q),
+                black_box(&target),
+                &rr,
+            ));
+        },
+    );
+    b.measure("control step: jog (base frame)", || {
+        let _ = black_box(control::jog(
+            &chain,
+            black_box(&q),
+            black_box(&Twist::new(0.05, 0.0, 0.0, 0.0, 0.0, 0.1)),
+            Frame::Base,
+            &jog_cfg,
+        ));
+    });
+    b.measure("control step: joint_p", || {
+        let _ = black_box(control::joint_p(
+            &chain,
+            black_box(&q),
+            black_box(&Joints::from(goal_q)),
+            &jcfg,
+        ));
+    });
+
+    // Checks of what was measured.
+    let rr_out = control::resolved_rate(&chain, &q, &target, &rr);
+    b.check(
+        "resolved_rate gives a finite command",
+        rr_out.is_ok_and(|c| c.velocity.iter().all(|x| x.is_finite())),
+    );
+    b.check(
+        "fk (space form) equals fk_body",
+        chain.fk(&q).max_abs_diff(&chain.fk_body(&q)) < 1e-4,
+    );
+    b.check("calibration is sane", (10..=100).contains(&(b.num / b.den)));
+
+    // A whole controller tick in a pose move (telemetry off), and a telemetry frame.
+    let id = Identity::new(qemu::BOARD, CostUnit::Cycles);
+    let Ok((mut ctl, mut plant)) = board::simulated_arm(id) else {
+        qemu::fail()
+    };
+    let clock = FakeClock(core::cell::Cell::new(0));
+    let _ = ctl.handle(Command::SetTelemetry { period_ticks: 0 });
+    let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
+    let _ = ctl.handle(Command::MoveToPose {
+        target: wire::WirePose::from_pose(&target),
+        tolerance: Tolerance {
+            position: 1e-3,
+            orientation: 5e-3,
+        },
+    });
+    ctl.tick(&mut plant, &mut NullLink, &clock);
+    b.check("controller in pose move", ctl.mode() == Mode::PoseMove);
+    b.measure(
+        "controller tick (pose move, link polled, no telemetry)",
+        || {
+            ctl.tick(&mut plant, &mut NullLink, &clock);
+        },
+    );
+    b.measure("telemetry frame (FK + postcard + CRC + COBS)", || {
+        let t = DeviceMsg::Telemetry(ctl.telemetry());
+        let mut buf = [0u8; wire::MAX_FRAME];
+        let _ = black_box(wire::encode_to_slice(&t, &mut buf));
+    });
+    let frame = [0x5Au8; 256];
+    b.measure("crc32c of 256 bytes", || {
+        black_box(wire::frame::CRC32C.checksum(black_box(&frame)));
+    });
+
+    // The pose move, run to completion against the plant (not in real time).
+    let mut reached = false;
+    for _ in 0..20_000 {
+        plant.advance();
+        ctl.tick(&mut plant, &mut NullLink, &clock);
+        if ctl.last_move().status != MoveStatus::Active {
+            reached = ctl.last_move().status == MoveStatus::Reached;
+            break;
+        }
+    }
+    b.check("pose move reached on target", reached);
+    let pe = (chain.fk(&Joints::from(plant.positions())).translation - target.translation).norm();
+    b.check("pose move ends within 1.5 mm", pe < 1.5e-3);
+
+    let stack = stack_high_water();
+    hprintln!("bench: stack high-water {} bytes", stack);
+    hprintln!(
+        "bench: summary control_step={} fk={} stack={} result={}",
+        step,
+        fk,
+        stack,
+        if b.ok { "ok" } else { "FAILED" }
+    );
+    if b.ok {
+        qemu::succeed()
+    } else {
+        qemu::fail()
+    }
+}

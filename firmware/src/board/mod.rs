@@ -1,0 +1,53 @@
+//! Boards: one module each, the only code that names registers or pseudo-terminals.
+//!
+//! - [`qemu`] (feature `qemu`, target `thumbv7em-none-eabihf`): QEMU's `mps2-an386`.
+//! - [`sim`] (feature `sim`, host `std`): the controller behind a pseudo-terminal.
+//!
+//! A real MCU board is one more module implementing [`JointIo`](crate::hal::JointIo),
+//! [`TickSource`](crate::hal::TickSource) and [`ByteLink`](crate::hal::ByteLink) (see
+//! the crate README).
+
+#[cfg(all(feature = "qemu", target_arch = "arm"))]
+pub mod qemu;
+#[cfg(feature = "sim")]
+pub mod sim;
+
+use crate::controller::{Config, Controller};
+use crate::model::{self, DOF};
+use crate::plant::Plant;
+use crate::Identity;
+
+/// Motor speed of the simulated plant (rad/s): twice the model's limit, so the
+/// controller's limits, not the motors, are what the tests see.
+pub const PLANT_MAX_SPEED: f32 = 2.0 * model::UR5_VELOCITY_LIMIT;
+
+/// Why a board could not start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartError {
+    /// The built-in model did not build.
+    Model,
+    /// The default configuration was refused.
+    Config,
+}
+
+/// The built-in UR5-class controller and a simulated plant at [`model::READY`], with
+/// end stops at the model's limits; what the QEMU and sim boards run.
+///
+/// # Errors
+/// [`StartError`] if the built-in model or configuration is refused (a unit test
+/// checks they are not).
+pub fn simulated_arm(id: Identity) -> Result<(Controller<DOF>, Plant<DOF>), StartError> {
+    let chain = model::ur5().map_err(|_| StartError::Model)?;
+    let cfg = Config::default();
+    let dt = 1.0 / f32::from(cfg.tick_hz);
+    let lim = chain.limits();
+    let plant = Plant::new(
+        model::READY,
+        lim.map(|l| l.lower),
+        lim.map(|l| l.upper),
+        PLANT_MAX_SPEED,
+        dt,
+    );
+    let ctl = Controller::try_new(chain, cfg, id).map_err(|_| StartError::Config)?;
+    Ok((ctl, plant))
+}

@@ -1,0 +1,81 @@
+//! A simulated arm for boards without motors (QEMU, the host simulator, tests):
+//! velocity-commanded joints integrated once per tick, stopped by hard end stops and
+//! saturated at a motor speed limit.
+
+use crate::hal::JointIo;
+
+/// `N` velocity-commanded joints: `q ← clamp(q + dt · sat(q̇), lower, upper)` per tick.
+#[derive(Clone, Debug)]
+pub struct Plant<const N: usize> {
+    q: [f32; N],
+    qd: [f32; N],
+    lower: [f32; N],
+    upper: [f32; N],
+    max_speed: f32,
+    dt: f32,
+}
+
+impl<const N: usize> Plant<N> {
+    /// Joints at `q0`, end stops `[lower, upper]`, motors saturating at `max_speed`,
+    /// integrated with step `dt` seconds.
+    #[must_use]
+    pub fn new(q0: [f32; N], lower: [f32; N], upper: [f32; N], max_speed: f32, dt: f32) -> Self {
+        Self {
+            q: q0,
+            qd: [0.0; N],
+            lower,
+            upper,
+            max_speed,
+            dt,
+        }
+    }
+
+    /// Advances one tick with the last commanded velocities.
+    pub fn advance(&mut self) {
+        for (((q, v), lo), hi) in self
+            .q
+            .iter_mut()
+            .zip(self.qd.iter())
+            .zip(self.lower.iter())
+            .zip(self.upper.iter())
+        {
+            // max/min rather than clamp: clamp asserts min <= max, and a panic path
+            // (with its float formatting) has no place in the firmware.
+            let v = if v.is_finite() {
+                v.max(-self.max_speed).min(self.max_speed)
+            } else {
+                0.0
+            };
+            let x = *q + v * self.dt;
+            // A NaN stays NaN (a broken sensor is what tests inject); max/min would
+            // hide it.
+            *q = if x.is_nan() { x } else { x.max(*lo).min(*hi) };
+        }
+    }
+
+    /// The joint positions.
+    #[must_use]
+    pub fn positions(&self) -> [f32; N] {
+        self.q
+    }
+
+    /// The last commanded velocities.
+    #[must_use]
+    pub fn velocities(&self) -> [f32; N] {
+        self.qd
+    }
+
+    /// Moves the joints (test set-up).
+    pub fn set_positions(&mut self, q: [f32; N]) {
+        self.q = q;
+    }
+}
+
+impl<const N: usize> JointIo<N> for Plant<N> {
+    fn read_positions(&mut self) -> [f32; N] {
+        self.q
+    }
+    fn command_velocities(&mut self, velocities: &[f32; N]) {
+        self.qd = *velocities;
+    }
+}
