@@ -4,6 +4,7 @@
 //! packages, the Cortex-M cross toolchain, QEMU — is set up from here.
 
 mod cross;
+mod crosscheck;
 mod setup;
 mod tasks;
 
@@ -16,6 +17,7 @@ tasks:
   demo        the main job: drive the bundled example arm and print the results
   test        every test: host unit/property/CLI tests, the no_std cross build, QEMU
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
+  crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages)
 ";
 
 fn main() -> ExitCode {
@@ -25,6 +27,7 @@ fn main() -> ExitCode {
         Some("test") => tasks::test(&root, &args[1..]),
         Some("demo") => tasks::demo(&root, &args[1..]),
         Some("nostd") => tasks::nostd(&root),
+        Some("crosscheck") => crosscheck::crosscheck(&root),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;
