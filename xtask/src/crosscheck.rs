@@ -70,7 +70,7 @@ fn python_minor() -> String {
 
 /// Runs the cross-check; fails if any robot disagrees beyond the script's tolerances.
 pub fn crosscheck(root: &Path) -> Result<(), String> {
-    if !python_has("pinocchio") || !robots_dir().is_ok() {
+    if !python_has("pinocchio") || robots_dir().is_err() {
         let mut pip = Command::new("python3");
         pip.args([
             "-m",
