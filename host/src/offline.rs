@@ -236,10 +236,10 @@ pub struct IkReport {
     pub closest: Option<Vec<f64>>,
 }
 
-/// Tolerance (m and rad) for a configuration to count as reaching the target.
+/// Tolerance (m and rad) for a configuration to count as reaching the target: the
+/// numeric solver's stopping tolerance, and the check every closed-form solution
+/// passes (one that misses it is polished by a few Newton steps first).
 pub const IK_TOLERANCE: f64 = 1e-9;
-/// A closed-form solution is polished numerically when its residual exceeds this.
-const ACCEPT: f64 = 1e-9;
 /// Pseudo-random restarts of the numeric solver after the seeds.
 const RESTARTS: u8 = 24;
 
@@ -335,7 +335,7 @@ fn analytic_report(
         let fitted = fit_limits(c, raw);
         let mut q = fitted.unwrap_or(*raw);
         let (mut p, mut o) = residuals(c, &q, target);
-        if fitted.is_some() && sols.is_exact(i) && (p > ACCEPT || o > ACCEPT) {
+        if fitted.is_some() && sols.is_exact(i) && (p > IK_TOLERANCE || o > IK_TOLERANCE) {
             // Rounding near a singularity: a few Newton steps from the branch.
             let mut cfg = numeric_config();
             cfg.restarts = 0;
@@ -347,7 +347,7 @@ fn analytic_report(
             }
         }
         let within = fitted.is_some();
-        if within && p <= ACCEPT && o <= ACCEPT {
+        if within && p <= IK_TOLERANCE && o <= IK_TOLERANCE {
             if !found.iter().any(|(f, _, _)| (f - q).amax() < 1e-9) {
                 found.push((q, p, o));
             }
