@@ -29,7 +29,11 @@
 
 pub mod any_chain;
 pub mod client;
+pub mod demo;
+pub mod emulator;
+pub mod motion;
 pub mod offline;
+pub mod record;
 pub mod urdf;
 
 pub use any_chain::{AnyChain, BuildError, Step, MAX_JOINTS};

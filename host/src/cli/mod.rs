@@ -9,8 +9,22 @@
 //! input files; anything else is a runtime failure (exit code 1). Both are printed as a
 //! single line by `main`.
 
+mod clear;
+mod demo;
+mod device;
+mod estop;
 mod fk;
+mod gains;
 mod ik;
+mod info;
+mod jog;
+mod model;
+mod r#move;
+mod ports;
+mod record;
+mod sim;
+mod state;
+mod stop;
 
 use std::ffi::OsString;
 use std::fmt;
@@ -36,6 +50,32 @@ enum Command {
     Fk(fk::FkArgs),
     /// Inverse kinematics of a URDF chain: joint values that reach a tool pose.
     Ik(ik::IkArgs),
+    /// List the serial ports of this machine.
+    Ports(ports::PortsArgs),
+    /// Show the controller's identity: firmware, board, protocol, rates.
+    Info(info::InfoArgs),
+    /// Show the controller's state: joints, tool pose, mode, faults, counters.
+    State(state::StateArgs),
+    /// Upload a robot model from a URDF file, or show the device's model.
+    Model(model::ModelArgs),
+    /// Move the arm to joint positions or a tool pose, with progress until done.
+    Move(r#move::MoveArgs),
+    /// Move the tool with a constant twist for a while.
+    Jog(jog::JogArgs),
+    /// Decelerate to a stop and hold.
+    Stop(stop::StopArgs),
+    /// Emergency stop: zero velocity now, latched until `chasles clear`.
+    Estop(estop::EstopArgs),
+    /// Clear a fault or a latched emergency stop.
+    Clear(clear::ClearArgs),
+    /// Show or change the controller gains.
+    Gains(gains::GainsArgs),
+    /// Record telemetry to CSV (and a plot), optionally while a move runs.
+    Record(record::RecordArgs),
+    /// Start an emulated controller (QEMU or the host simulator) and print its port.
+    Sim(sim::SimArgs),
+    /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
+    Demo(demo::DemoArgs),
 }
 
 /// The chain to work on: a URDF file and the links that bound the serial chain.
@@ -237,6 +277,19 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
     match cli.command {
         Command::Fk(args) => fk::run(&args),
         Command::Ik(args) => ik::run(&args),
+        Command::Ports(args) => ports::run(&args),
+        Command::Info(args) => info::run(&args),
+        Command::State(args) => state::run(&args),
+        Command::Model(args) => model::run(&args),
+        Command::Move(args) => r#move::run(&args),
+        Command::Jog(args) => jog::run(&args),
+        Command::Stop(args) => stop::run(&args),
+        Command::Estop(args) => estop::run(&args),
+        Command::Clear(args) => clear::run(&args),
+        Command::Gains(args) => gains::run(&args),
+        Command::Record(args) => record::run(&args),
+        Command::Sim(args) => sim::run(&args),
+        Command::Demo(args) => demo::run(&args),
     }
 }
 

@@ -36,6 +36,7 @@
 
 pub mod error;
 pub mod link;
+pub mod model;
 pub mod telemetry;
 
 use std::collections::VecDeque;
@@ -51,6 +52,7 @@ use chasles_core::{Mat3, Vec3};
 
 pub use error::{ClientError, Millis};
 pub use link::{list_ports, Link, PortInfo, SerialLink, DEFAULT_BAUD};
+pub use model::{model_difference, model_from_chain};
 pub use telemetry::{Gap, GapTracker, LinkStats, Update};
 
 /// Client settings (defaults suit a pseudo-terminal, QEMU and a USB serial board).

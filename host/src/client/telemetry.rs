@@ -11,6 +11,8 @@ use chasles_core::wire::{Event, Telemetry};
 
 /// One item of the telemetry stream.
 #[derive(Clone, Debug, PartialEq)]
+// Telemetry is nearly every item: boxing it would allocate per frame for nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Update {
     /// A periodic state report.
     Telemetry(Telemetry),

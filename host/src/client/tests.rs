@@ -13,6 +13,7 @@ use chasles_core::wire::{
 use super::*;
 
 /// What the fake device sends back for a request.
+#[allow(clippy::large_enum_variant)]
 enum Out {
     Msg(DeviceMsg),
     Raw(Vec<u8>),

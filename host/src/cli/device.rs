@@ -1,0 +1,248 @@
+//! What the device subcommands share: choosing and connecting to the port, Ctrl-C,
+//! and the state as text and JSON.
+
+use std::fmt::Write as _;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use chasles_core::so3;
+use chasles_core::wire::{flags, Info, Telemetry, WirePose};
+use chasles_host::client::{Client, ClientConfig, ClientError};
+use clap::Args;
+use serde_json::{json, Value};
+
+use super::UsageError;
+
+/// Which device, and how patiently to talk to it.
+#[derive(Debug, Args)]
+pub struct DeviceArgs {
+    /// Serial port or pseudo-terminal of the controller (`chasles sim` prints one).
+    #[arg(long, env = "CHASLES_PORT", value_name = "PATH")]
+    pub port: Option<String>,
+    /// How long one request waits for its reply, in milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 200)]
+    pub reply_timeout: u64,
+    /// How long to keep pinging the device on connect, in seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 5.0)]
+    pub connect_timeout: f64,
+}
+
+impl DeviceArgs {
+    /// The port, or a usage error saying how to give one.
+    pub fn port(&self) -> Result<&str, UsageError> {
+        match self.port.as_deref() {
+            Some(p) if !p.trim().is_empty() => Ok(p),
+            _ => Err(UsageError::new(
+                "no device port given",
+                "pass --port PATH or set CHASLES_PORT (`chasles ports` lists serial ports, `chasles sim` starts an emulated controller and prints its port)",
+            )),
+        }
+    }
+
+    /// The client settings these arguments ask for.
+    pub fn config(&self) -> Result<ClientConfig, UsageError> {
+        if !(self.connect_timeout.is_finite() && self.connect_timeout >= 0.0) {
+            return Err(UsageError::new(
+                format!(
+                    "--connect-timeout {} is not a duration",
+                    self.connect_timeout
+                ),
+                "give a number of seconds, e.g. --connect-timeout 5",
+            ));
+        }
+        if self.reply_timeout == 0 {
+            return Err(UsageError::new(
+                "--reply-timeout is 0",
+                "give a number of milliseconds, e.g. --reply-timeout 200",
+            ));
+        }
+        let mut cfg = ClientConfig::default();
+        cfg.reply_timeout = Duration::from_millis(self.reply_timeout);
+        cfg.connect_timeout = Duration::from_secs_f64(self.connect_timeout);
+        Ok(cfg)
+    }
+
+    /// Connects to the device.
+    pub fn connect(&self) -> Result<Client> {
+        let port = self.port()?;
+        let cfg = self.config()?;
+        Client::connect_with(port, cfg).with_context(|| format!("connecting to {port}"))
+    }
+}
+
+/// Runs `f` on Ctrl-C / SIGTERM from now on; the flag it sets. Installed once per
+/// process (the handler is process-wide).
+pub fn interrupted() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        // If a handler cannot be installed, Ctrl-C simply ends the process.
+        let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
+        flag
+    })
+    .clone()
+}
+
+/// True once Ctrl-C was pressed.
+pub fn was_interrupted(flag: &AtomicBool) -> bool {
+    flag.load(Ordering::SeqCst)
+}
+
+/// Names of the bits set in telemetry flags.
+pub fn flag_names(f: u16) -> Vec<&'static str> {
+    [
+        (flags::ESTOP_LATCHED, "estop_latched"),
+        (flags::VELOCITY_LIMITED, "velocity_limited"),
+        (flags::POSITION_LIMITED, "position_limited"),
+        (flags::DAMPED, "damped"),
+        (flags::WATCHDOG_ARMED, "watchdog_armed"),
+    ]
+    .into_iter()
+    .filter(|(b, _)| f & b != 0)
+    .map(|(_, n)| n)
+    .collect()
+}
+
+/// Translation and roll-pitch-yaw (`R = Rz(y) Ry(p) Rx(r)`) of a wire pose.
+pub fn xyz_rpy(p: &WirePose) -> ([f64; 3], [f64; 3]) {
+    let g = p.to_pose_unchecked::<f64>();
+    let (r, pi, y) = so3::to_rpy(&g.rotation);
+    (
+        [g.translation.x, g.translation.y, g.translation.z],
+        [r, pi, y],
+    )
+}
+
+/// An `f32` from the wire as the `f64` with the same shortest decimal form, so JSON
+/// shows `0.3` rather than `0.30000001192092896`.
+pub fn nice(x: f32) -> f64 {
+    if x.is_finite() {
+        x.to_string().parse().unwrap_or(f64::from(x))
+    } else {
+        f64::from(x)
+    }
+}
+
+/// [`nice`] for a slice.
+pub fn nice_all(xs: &[f32]) -> Vec<f64> {
+    xs.iter().copied().map(nice).collect()
+}
+
+/// A wire pose as JSON: `xyz`, `rpy`, and the row-major `rotation`.
+pub fn pose_json(p: &WirePose) -> Value {
+    let (_, rpy) = xyz_rpy(p);
+    let rotation: Vec<Vec<f64>> = p.rotation.iter().map(|r| nice_all(r)).collect();
+    json!({ "xyz": nice_all(&p.translation), "rpy": rpy, "rotation": rotation })
+}
+
+/// The state as one JSON object.
+pub fn state_json(info: &Info, t: &Telemetry) -> Value {
+    json!({
+        "tick": t.tick,
+        "time_s": f64::from(t.tick) / f64::from(info.tick_hz.max(1)),
+        "mode": format!("{:?}", t.mode),
+        "fault": t.fault.map(|f| format!("{f:?}")),
+        "flags": flag_names(t.flags),
+        "positions": nice_all(&t.positions),
+        "velocities": nice_all(&t.velocities),
+        "tool": pose_json(&t.tool),
+        "position_error": t.position_error.map(nice),
+        "orientation_error": t.orientation_error.map(nice),
+        "joint_error": t.joint_error.map(nice),
+        "sigma_min": t.sigma_min.map(nice),
+        "last_move": { "id": t.last_move.id, "status": format!("{:?}", t.last_move.status) },
+        "counters": t.counters,
+    })
+}
+
+fn opt(x: Option<f32>, unit: &str) -> String {
+    x.map_or_else(|| "-".to_owned(), |v| format!("{v:.6} {unit}"))
+}
+
+/// The state as a table for people.
+pub fn state_text(info: &Info, t: &Telemetry) -> String {
+    let mut s = String::new();
+    let secs = f64::from(t.tick) / f64::from(info.tick_hz.max(1));
+    let _ = writeln!(
+        s,
+        "{} {} on {}  ({} joints, {} Hz)   tick {} ({secs:.1} s)",
+        info.firmware,
+        info.version.map(|v| v.to_string()).join("."),
+        info.board,
+        info.dof,
+        info.tick_hz,
+        t.tick
+    );
+    let fault = t
+        .fault
+        .map_or_else(|| "none".to_owned(), |f| format!("{f:?}"));
+    let fl = flag_names(t.flags);
+    let _ = writeln!(
+        s,
+        "mode {:?}   fault {fault}   flags {}   last move #{} {:?}",
+        t.mode,
+        if fl.is_empty() {
+            "-".into()
+        } else {
+            fl.join(",")
+        },
+        t.last_move.id,
+        t.last_move.status
+    );
+    let _ = writeln!(s, "\n  joint   position (rad)   velocity (rad/s)");
+    for (i, (q, v)) in t.positions.iter().zip(t.velocities.iter()).enumerate() {
+        let _ = writeln!(s, "  q{:<5} {q:>14.6}   {v:>16.6}", i + 1);
+    }
+    let (xyz, rpy) = xyz_rpy(&t.tool);
+    let _ = writeln!(
+        s,
+        "\ntool  xyz {:>10.6} {:>10.6} {:>10.6} m   rpy {:>9.5} {:>9.5} {:>9.5} rad",
+        xyz[0], xyz[1], xyz[2], rpy[0], rpy[1], rpy[2]
+    );
+    let _ = writeln!(
+        s,
+        "errors  position {}   orientation {}   joint {}   sigma_min {}",
+        opt(t.position_error, "m"),
+        opt(t.orientation_error, "rad"),
+        opt(t.joint_error, "rad"),
+        opt(t.sigma_min, "")
+    );
+    let c = &t.counters;
+    let unit = match info.cost_unit {
+        chasles_core::wire::CostUnit::Cycles => "cycles",
+        chasles_core::wire::CostUnit::Nanoseconds => "ns",
+    };
+    let _ = writeln!(
+        s,
+        "counters  frames {}  crc {}  truncated {}  oversized {}  undecodable {}  tx dropped {}  overruns {}  step cost {} {unit} (worst {})",
+        c.frames_ok, c.crc_errors, c.truncated, c.oversized, c.undecodable, c.tx_dropped, c.loop_overruns, c.last_step_cost, c.worst_step_cost
+    );
+    s
+}
+
+/// Says on stderr that the link was lost and tries to get it back for `wait`.
+pub fn recover(client: &mut Client, err: ClientError, wait: Duration) -> Result<()> {
+    if !err.is_disconnect() {
+        return Err(err.into());
+    }
+    let port = client.port().to_owned();
+    eprintln!("chasles: {err}; reconnecting to {port} ...");
+    match client.reconnect(wait) {
+        Ok(()) => {
+            eprintln!(
+                "chasles: reconnected to {port} ({} {} on {})",
+                client.info().firmware,
+                client.info().version.map(|v| v.to_string()).join("."),
+                client.info().board
+            );
+            Ok(())
+        }
+        Err(e) => Err(anyhow::Error::new(e).context(format!(
+            "{err}; reconnecting within {:.0} s failed",
+            wait.as_secs_f64()
+        ))),
+    }
+}

@@ -1,0 +1,171 @@
+//! `chasles model upload|show`: the robot model on the device.
+
+use std::fmt::Write as _;
+
+use anyhow::{bail, Result};
+use chasles_core::wire::{Model, ModelError};
+use chasles_host::client::{model_difference, model_from_chain};
+use clap::{Args, Subcommand};
+use serde_json::json;
+
+use super::device::{nice, nice_all, xyz_rpy, DeviceArgs};
+use super::{emit, emit_json, ChainArgs, UsageError};
+
+/// Arguments of `chasles model`.
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    #[command(subcommand)]
+    command: ModelCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum ModelCommand {
+    /// Import a URDF chain (as product-of-exponentials screws), validate it, upload it,
+    /// read it back and compare.
+    Upload(UploadArgs),
+    /// Print the device's active model: screws, home pose, limits.
+    Show(ShowArgs),
+}
+
+#[derive(Debug, Args)]
+struct UploadArgs {
+    #[command(flatten)]
+    chain: ChainArgs,
+    #[command(flatten)]
+    device: DeviceArgs,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct ShowArgs {
+    #[command(flatten)]
+    device: DeviceArgs,
+    /// Print JSON: {screws: [[vx,vy,vz,wx,wy,wz] per joint], home: {rotation, translation}, limits: [{lower, upper, velocity}]}.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Largest read-back difference accepted (the device keeps f32 as sent).
+const READBACK_TOLERANCE: f32 = 1e-6;
+
+pub fn run(args: &ModelArgs) -> Result<()> {
+    match &args.command {
+        ModelCommand::Upload(a) => upload(a),
+        ModelCommand::Show(a) => show(a),
+    }
+}
+
+fn model_usage(e: ModelError, chain: &ChainArgs) -> UsageError {
+    let what = format!(
+        "the chain {} -> {} of {} cannot be used by the device: {e:?}",
+        chain.base,
+        chain.tip,
+        chain.urdf.display()
+    );
+    let todo = match e {
+        ModelError::NonFinite { .. } | ModelError::VelocityLimit { .. } => {
+            "give every movable joint a positive <limit velocity=...> in the URDF"
+        }
+        ModelError::LimitsOrder { .. } => "fix the joint's lower/upper limits in the URDF",
+        _ => "fix the URDF's joint axes and origins",
+    };
+    UsageError::new(what, todo)
+}
+
+fn upload(a: &UploadArgs) -> Result<()> {
+    let arm = a.chain.load()?;
+    let model = model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain))?;
+    let mut client = a.device.connect()?;
+    let dof = usize::from(client.info().dof);
+    if dof != arm.dof() {
+        return Err(UsageError::new(
+            format!(
+                "the chain {} -> {} has {} joints but the device on {} has {dof}",
+                arm.base,
+                arm.tip,
+                arm.dof(),
+                client.port()
+            ),
+            "choose --base and --tip spanning as many joints as the device drives",
+        )
+        .into());
+    }
+    client.set_model(&model)?;
+    let back = client.model()?;
+    let diff = model_difference(&model, &back);
+    if diff > READBACK_TOLERANCE {
+        bail!(
+            "the model read back from {} differs from the one uploaded by {diff:e} (more than {READBACK_TOLERANCE:e})",
+            client.port()
+        );
+    }
+    if a.json {
+        return emit_json(&json!({
+            "uploaded": true,
+            "port": client.port(),
+            "urdf": a.chain.urdf.display().to_string(),
+            "robot": arm.robot,
+            "base": arm.base,
+            "tip": arm.tip,
+            "dof": arm.dof(),
+            "joint_names": arm.joint_names,
+            "readback_max_difference": diff,
+        }));
+    }
+    emit(&format!(
+        "uploaded {} ({} -> {}, {} joints: {}) to {}; read back and compared: max difference {diff:e}\n",
+        arm.robot,
+        arm.base,
+        arm.tip,
+        arm.dof(),
+        arm.joint_names.join(", "),
+        client.port()
+    ))
+}
+
+fn show(a: &ShowArgs) -> Result<()> {
+    let mut client = a.device.connect()?;
+    let m = client.model()?;
+    if a.json {
+        let home: Vec<Vec<f64>> = m.home.rotation.iter().map(|r| nice_all(r)).collect();
+        return emit_json(&json!({
+            "screws": m.screws.iter().map(|x| nice_all(x)).collect::<Vec<_>>(),
+            "home": { "rotation": home, "translation": nice_all(&m.home.translation) },
+            "limits": m.limits.iter().map(|l| json!({
+                "lower": nice(l.lower), "upper": nice(l.upper), "velocity": nice(l.velocity),
+            })).collect::<Vec<_>>(),
+            "twist_order": "v_w",
+        }));
+    }
+    emit(&model_text(&m))
+}
+
+fn model_text(m: &Model) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} joints; space screws xi = (v, w) at the home configuration:",
+        m.screws.len()
+    );
+    let _ = writeln!(
+        s,
+        "  joint {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}   limits [lower, upper] rad, velocity rad/s",
+        "v_x", "v_y", "v_z", "w_x", "w_y", "w_z"
+    );
+    for (i, (x, l)) in m.screws.iter().zip(m.limits.iter()).enumerate() {
+        let _ = write!(s, "  q{:<4}", i + 1);
+        for v in x {
+            let _ = write!(s, " {v:>9.5}");
+        }
+        let _ = writeln!(s, "   [{:.4}, {:.4}], {:.3}", l.lower, l.upper, l.velocity);
+    }
+    let (xyz, rpy) = xyz_rpy(&m.home);
+    let _ = writeln!(
+        s,
+        "home pose g_st(0): xyz {:.6} {:.6} {:.6} m, rpy {:.6} {:.6} {:.6} rad",
+        xyz[0], xyz[1], xyz[2], rpy[0], rpy[1], rpy[2]
+    );
+    s
+}

@@ -1,0 +1,205 @@
+//! `chasles move joints|pose`: a move with a progress bar of the remaining error until
+//! it is done; Ctrl-C stops it.
+
+use std::time::Duration;
+
+use anyhow::{bail, Result};
+use chasles_core::wire::{Tolerance, WirePose};
+use chasles_core::Pose;
+use chasles_host::motion::{run_move, MoveOptions, MoveResult, Target};
+use clap::{Args, Subcommand};
+use serde_json::json;
+
+use super::device::{self, pose_json, DeviceArgs};
+use super::{emit, emit_json, parse_numbers, UsageError};
+
+/// Arguments of `chasles move`.
+#[derive(Debug, Args)]
+pub struct MoveArgs {
+    #[command(subcommand)]
+    command: MoveCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum MoveCommand {
+    /// Move the joints to positions (joint-space, within the velocity limits).
+    Joints(JointsArgs),
+    /// Move the tool to a pose (resolved-rate), done inside a tolerance.
+    Pose(PoseArgs),
+}
+
+/// What every move takes.
+#[derive(Debug, Args)]
+struct Common {
+    #[command(flatten)]
+    device: DeviceArgs,
+    /// Give up (and stop the arm) after this many seconds.
+    #[arg(long = "timeout", value_name = "SECONDS", default_value_t = 30.0)]
+    timeout: f64,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct JointsArgs {
+    /// Target joint positions, base to tip (rad or m), separated by spaces or commas.
+    #[arg(required = true, num_args = 1.., value_name = "Q", allow_negative_numbers = true)]
+    q: Vec<String>,
+    #[command(flatten)]
+    common: Common,
+}
+
+#[derive(Debug, Args)]
+struct PoseArgs {
+    /// Target tool position in the base frame (m).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    xyz: String,
+    /// Target tool orientation as roll, pitch, yaw (rad; R = Rz(yaw) Ry(pitch) Rx(roll)).
+    #[arg(long, value_name = "R,P,Y", allow_hyphen_values = true)]
+    rpy: String,
+    /// Done when within this position (m) and orientation (rad) error.
+    #[arg(long, value_name = "POS,ORI", default_value = "0.001,0.01")]
+    tol: String,
+    #[command(flatten)]
+    common: Common,
+}
+
+pub fn run(args: &MoveArgs) -> Result<()> {
+    match &args.command {
+        MoveCommand::Joints(a) => {
+            let q = parse_numbers("q", &a.q.join(","), "0,-1.2,1.4,-0.3,1.1,0.4")?;
+            let q: Vec<f32> = q.iter().map(|x| *x as f32).collect();
+            go(&a.common, Target::Joints(q))
+        }
+        MoveCommand::Pose(a) => {
+            let target = pose_target(&a.xyz, &a.rpy, &a.tol)?;
+            go(&a.common, target)
+        }
+    }
+}
+
+/// `--xyz`, `--rpy`, `--tol` as a pose target.
+pub fn pose_target(xyz: &str, rpy: &str, tol: &str) -> Result<Target, UsageError> {
+    let three = |flag: &str, text: &str, ex: &str| -> Result<[f64; 3], UsageError> {
+        let v = parse_numbers(flag, text, ex)?;
+        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+            UsageError::new(
+                format!("--{flag} has {} values", v.len()),
+                format!("give three, e.g. --{flag} {ex}"),
+            )
+        })
+    };
+    let p = three("xyz", xyz, "0.4,0.1,0.3")?;
+    let r = three("rpy", rpy, "3.14,0,0")?;
+    let t = parse_numbers("tol", tol, "0.001,0.01")?;
+    let [pos, ori] = <[f64; 2]>::try_from(t.as_slice()).map_err(|_| {
+        UsageError::new(
+            format!("--tol has {} values", t.len()),
+            "give a position (m) and an orientation (rad) tolerance, e.g. --tol 0.001,0.01",
+        )
+    })?;
+    if pos <= 0.0 || ori <= 0.0 {
+        return Err(UsageError::new(
+            "--tol must be positive",
+            "give e.g. --tol 0.001,0.01",
+        ));
+    }
+    Ok(Target::Pose {
+        pose: WirePose::from_pose(&Pose::<f64>::from_xyz_rpy(p, r)),
+        tolerance: Tolerance {
+            position: pos as f32,
+            orientation: ori as f32,
+        },
+    })
+}
+
+fn go(c: &Common, target: Target) -> Result<()> {
+    if !(c.timeout.is_finite() && c.timeout > 0.0) {
+        return Err(UsageError::new(
+            format!("--timeout {} is not a duration", c.timeout),
+            "give a number of seconds, e.g. --timeout 30",
+        )
+        .into());
+    }
+    let mut client = c.device.connect()?;
+    if let Target::Joints(q) = &target {
+        let dof = usize::from(client.info().dof);
+        if q.len() != dof {
+            return Err(UsageError::new(
+                format!(
+                    "{} joint values given but the device has {dof} joints",
+                    q.len()
+                ),
+                "give one value per joint, base to tip",
+            )
+            .into());
+        }
+    }
+    let stop = device::interrupted();
+    let opts = MoveOptions {
+        timeout: Duration::from_secs_f64(c.timeout),
+        progress: !c.json,
+        cancel: Some(&stop),
+        ..MoveOptions::default()
+    };
+    let r = run_move(&mut client, &target, &opts, None)?;
+    if c.json {
+        emit_json(&result_json(&target, &r))?;
+    } else {
+        emit(&result_text(&r))?;
+    }
+    if r.cancelled {
+        bail!("move #{} stopped by Ctrl-C ({:?})", r.move_id, r.status);
+    }
+    if !r.reached {
+        bail!(
+            "move #{} ended {:?} without reaching its target (position error {:.2} mm, orientation error {:.4} rad)",
+            r.move_id,
+            r.status,
+            r.position_error * 1e3,
+            r.orientation_error
+        );
+    }
+    Ok(())
+}
+
+/// A move result as JSON.
+pub fn result_json(target: &Target, r: &MoveResult) -> serde_json::Value {
+    json!({
+        "move_id": r.move_id,
+        "kind": target.kind(),
+        "status": format!("{:?}", r.status),
+        "reached": r.reached,
+        "cancelled": r.cancelled,
+        "position_error": r.position_error,
+        "orientation_error": r.orientation_error,
+        "joint_error": r.joint_error,
+        "seconds": r.seconds,
+        "positions": device::nice_all(&r.state.positions),
+        "tool": pose_json(&r.state.tool),
+        "target_tool": pose_json(&r.target_pose),
+    })
+}
+
+fn result_text(r: &MoveResult) -> String {
+    let q: Vec<String> = r
+        .state
+        .positions
+        .iter()
+        .map(|x| format!("{x:.4}"))
+        .collect();
+    let mut s = format!(
+        "move #{} {:?} in {:.2} s: position error {:.3} mm, orientation error {:.5} rad",
+        r.move_id,
+        r.status,
+        r.seconds,
+        r.position_error * 1e3,
+        r.orientation_error
+    );
+    if let Some(j) = r.joint_error {
+        s.push_str(&format!(", joint error {j:.5} rad"));
+    }
+    s.push_str(&format!("\njoints {}\n", q.join(" ")));
+    s
+}

@@ -1,0 +1,181 @@
+//! `chasles record`: telemetry to CSV (and a plot), optionally while a move runs.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use chasles_host::client::Update;
+use chasles_host::motion::{run_move, MoveOptions, Target};
+use chasles_host::record::Recording;
+use clap::Args;
+use serde_json::json;
+
+use super::device::{self, DeviceArgs};
+use super::r#move::{pose_target, result_json};
+use super::{emit, emit_json, parse_numbers, UsageError};
+
+/// Arguments of `chasles record`.
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    device: DeviceArgs,
+    /// How long to record.
+    #[arg(long, value_name = "S")]
+    seconds: f64,
+    /// Where to write the samples (CSV with a header line).
+    #[arg(long, value_name = "FILE")]
+    csv: PathBuf,
+    /// Also plot joint positions, commanded velocities and tool-pose error over time
+    /// (.svg, or .png without labels).
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    plot: Option<PathBuf>,
+    /// Telemetry period in control ticks for the recording (default: the device's,
+    /// or 20 when it is off).
+    #[arg(long, value_name = "TICKS")]
+    period: Option<u16>,
+    /// Start a joint move to these positions when the recording starts.
+    #[arg(
+        long,
+        value_name = "Q1,Q2,...",
+        allow_hyphen_values = true,
+        conflicts_with = "xyz"
+    )]
+    joints: Option<String>,
+    /// Start a pose move to this position when the recording starts (with --rpy).
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        allow_hyphen_values = true,
+        requires = "rpy"
+    )]
+    xyz: Option<String>,
+    /// Orientation of the pose move (roll, pitch, yaw in rad).
+    #[arg(
+        long,
+        value_name = "R,P,Y",
+        allow_hyphen_values = true,
+        requires = "xyz"
+    )]
+    rpy: Option<String>,
+    /// Tolerance of the pose move: position (m), orientation (rad).
+    #[arg(long, value_name = "POS,ORI", default_value = "0.001,0.01")]
+    tol: String,
+    /// Print a JSON summary.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: &RecordArgs) -> Result<()> {
+    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 86_400.0) {
+        return Err(UsageError::new(
+            format!("--seconds {} is not a duration", args.seconds),
+            "give a number of seconds, e.g. --seconds 5",
+        )
+        .into());
+    }
+    if let Some(p) = &args.plot {
+        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !ext.eq_ignore_ascii_case("svg") && !ext.eq_ignore_ascii_case("png") {
+            return Err(UsageError::new(
+                format!("--plot {} is neither .svg nor .png", p.display()),
+                "name the plot file FILE.svg or FILE.png",
+            )
+            .into());
+        }
+    }
+    let target = match (&args.joints, &args.xyz, &args.rpy) {
+        (Some(q), _, _) => Some(Target::Joints(
+            parse_numbers("joints", q, "0,-1.2,1.4,-0.3,1.1,0.4")?
+                .iter()
+                .map(|x| *x as f32)
+                .collect(),
+        )),
+        (None, Some(xyz), Some(rpy)) => Some(pose_target(xyz, rpy, &args.tol)?),
+        _ => None,
+    };
+    let mut client = args.device.connect()?;
+    match args.period {
+        Some(p) => client.set_telemetry(p)?,
+        None if client.info().telemetry_period == 0 => {
+            eprintln!("chasles: telemetry was off; recording at every 20 ticks");
+            client.set_telemetry(20)?;
+        }
+        None => {}
+    }
+    let stop = device::interrupted();
+    let mut rec = Recording::new(client.info().tick_hz);
+    client.clear_updates();
+    let start = Instant::now();
+    let total = Duration::from_secs_f64(args.seconds);
+    let mut moved = None;
+    let mut failure = None;
+    if let Some(t) = &target {
+        let opts = MoveOptions {
+            timeout: total,
+            progress: !args.json,
+            cancel: Some(&stop),
+            label: "recording",
+        };
+        match run_move(&mut client, t, &opts, Some(&mut rec)) {
+            Ok(r) => moved = Some(result_json(t, &r)),
+            Err(e) => failure = Some(anyhow::Error::new(e)),
+        }
+    }
+    let mut reconnects = 0;
+    while failure.is_none() && !device::was_interrupted(&stop) {
+        let left = total.saturating_sub(start.elapsed());
+        if left.is_zero() {
+            break;
+        }
+        match client.next_update(left.min(Duration::from_millis(100))) {
+            Ok(Some(Update::Telemetry(t))) => rec.push(&t),
+            Ok(Some(Update::Gap(g))) => rec.missed += g.missed,
+            Ok(Some(Update::Restarted { from, to })) => {
+                eprintln!("chasles: the device restarted (tick {from} -> {to})");
+            }
+            Ok(_) => {}
+            Err(e) => match device::recover(&mut client, e, Duration::from_secs(5)) {
+                Ok(()) => {
+                    reconnects += 1;
+                    if let Some(p) = args.period {
+                        client.set_telemetry(p)?;
+                    }
+                }
+                Err(e) => failure = Some(e),
+            },
+        }
+    }
+    rec.save_csv(&args.csv)
+        .with_context(|| format!("writing {}", args.csv.display()))?;
+    if let Some(p) = &args.plot {
+        rec.plot(p)?;
+    }
+    let lost = rec.missed;
+    if args.json {
+        emit_json(&json!({
+            "frames": rec.samples.len(),
+            "seconds": rec.duration(),
+            "missed": lost,
+            "reconnects": reconnects,
+            "csv": args.csv.display().to_string(),
+            "plot": args.plot.as_ref().map(|p| p.display().to_string()),
+            "move": moved,
+        }))?;
+    } else {
+        let mut s = format!(
+            "recorded {} telemetry frames over {:.2} s ({lost} lost) to {}",
+            rec.samples.len(),
+            rec.duration(),
+            args.csv.display()
+        );
+        if let Some(p) = &args.plot {
+            s.push_str(&format!("; plot {}", p.display()));
+        }
+        s.push('\n');
+        emit(&s)?;
+    }
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,393 @@
+//! Starting an emulated controller as a child process — the firmware image under QEMU
+//! (`mps2-an386`, UART0 on a pseudo-terminal) or the host simulator `chasles-sim` —
+//! and finding the port it serves. The host never links firmware code; it only runs it.
+//!
+//! ```no_run
+//! use chasles_host::emulator::{Emulator, EmulatorOptions};
+//!
+//! let emu = Emulator::start(&EmulatorOptions::default())?;
+//! println!("{} on {}", emu.kind(), emu.port());
+//! emu.stop();
+//! # Ok::<(), chasles_host::emulator::EmulatorError>(())
+//! ```
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// Which emulator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EmulatorKind {
+    /// The Cortex-M firmware image under `qemu-system-arm`.
+    Qemu,
+    /// The host simulator binary `chasles-sim`.
+    Host,
+}
+
+impl std::fmt::Display for EmulatorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Qemu => "QEMU mps2-an386 firmware image",
+            Self::Host => "host simulator (chasles-sim)",
+        })
+    }
+}
+
+/// How to start an emulator.
+#[derive(Clone, Debug, Default)]
+#[non_exhaustive]
+pub struct EmulatorOptions {
+    /// `None`: QEMU when the image is built and `qemu-system-arm` is installed, else
+    /// the host simulator.
+    pub kind: Option<EmulatorKind>,
+    /// The `chasles-sim` binary (default: `$CHASLES_SIM`, beside this program, or on
+    /// `PATH`).
+    pub sim_bin: Option<PathBuf>,
+    /// The firmware ELF for QEMU (default: `$CHASLES_QEMU_ELF`, or the cross build's
+    /// `target/cross/thumbv7em-none-eabihf/release/chasles-qemu`).
+    pub qemu_elf: Option<PathBuf>,
+    /// Also make this path a symbolic link to the port, so that a restarted emulator
+    /// is found at the same place (clients reconnect to it).
+    pub link: Option<PathBuf>,
+    /// How long to wait for the emulator to announce its port.
+    pub start_timeout: Option<Duration>,
+}
+
+/// Why an emulator could not be started.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EmulatorError {
+    /// The host simulator binary is not there.
+    #[error("the host simulator `chasles-sim` was not found (looked in $CHASLES_SIM, beside {exe}, and on PATH); build it with `cargo build -p chasles-firmware --features sim --bin chasles-sim`")]
+    NoSim {
+        /// This program's directory.
+        exe: String,
+    },
+    /// QEMU was asked for but cannot run.
+    #[error("cannot run the QEMU image: {why}")]
+    NoQemu {
+        /// What is missing.
+        why: String,
+    },
+    /// The process did not start.
+    #[error("cannot start {program}: {source}")]
+    Spawn {
+        /// The program.
+        program: String,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The process ran but never said which port it serves.
+    #[error("{kind} did not announce its port within {secs:.1} s{}", output_note(.output))]
+    NoPort {
+        /// Which emulator.
+        kind: EmulatorKind,
+        /// The time allowed.
+        secs: f64,
+        /// What it printed.
+        output: String,
+    },
+    /// The `link` path could not be made.
+    #[error("cannot link {link} to the port: {source}")]
+    Link {
+        /// The path.
+        link: String,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn output_note(out: &str) -> String {
+    let t = out.trim();
+    if t.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; it printed: {}",
+            t.lines().take(5).collect::<Vec<_>>().join(" | ")
+        )
+    }
+}
+
+/// A running emulator; stopped (and its link removed) when dropped.
+#[derive(Debug)]
+pub struct Emulator {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    port: String,
+    kind: EmulatorKind,
+    link: Option<PathBuf>,
+}
+
+fn on_path(bin: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|d| d.join(bin))
+            .find(|p| p.is_file())
+    })
+}
+
+fn exe_dirs() -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    if let Ok(exe) = std::env::current_exe() {
+        let mut d = exe.parent().map(Path::to_path_buf);
+        // Test and example binaries live one level down (target/debug/deps, /examples).
+        for _ in 0..2 {
+            if let Some(dir) = d {
+                d = dir.parent().map(Path::to_path_buf);
+                dirs.push(dir);
+            }
+        }
+    }
+    dirs
+}
+
+/// Where `chasles-sim` is, if anywhere.
+#[must_use]
+pub fn find_sim() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("CHASLES_SIM").map(PathBuf::from) {
+        return p.is_file().then_some(p);
+    }
+    exe_dirs()
+        .into_iter()
+        .map(|d| d.join("chasles-sim"))
+        .find(|p| p.is_file())
+        .or_else(|| on_path("chasles-sim"))
+}
+
+/// Where the QEMU firmware image is, if built.
+#[must_use]
+pub fn find_qemu_elf() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("CHASLES_QEMU_ELF").filter(|s| !s.is_empty()) {
+        return Some(PathBuf::from(p)).filter(|p| p.is_file());
+    }
+    // <root>/target/{debug,release}/chasles → <root>/target/cross/...
+    exe_dirs()
+        .into_iter()
+        .filter_map(|d| d.parent().map(Path::to_path_buf))
+        .map(|t| t.join("cross/thumbv7em-none-eabihf/release/chasles-qemu"))
+        .find(|p| p.is_file())
+}
+
+/// True when `qemu-system-arm` is installed.
+#[must_use]
+pub fn qemu_installed() -> bool {
+    on_path("qemu-system-arm").is_some()
+}
+
+/// Collects a child's output lines on a channel (both streams).
+fn forward_lines(r: impl Read + Send + 'static, tx: mpsc::Sender<String>) {
+    std::thread::spawn(move || {
+        for line in BufReader::new(r).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+}
+
+/// The pty path in an emulator's announcement line.
+fn port_in(line: &str) -> Option<String> {
+    let at = line.find("/dev/")?;
+    let rest = &line[at..];
+    let end = rest
+        .find(|c: char| c.is_whitespace() || c == ')' || c == ',')
+        .unwrap_or(rest.len());
+    Some(rest[..end].to_owned())
+}
+
+impl Emulator {
+    /// Starts the emulator `opts` asks for and waits until it announces its port.
+    ///
+    /// # Errors
+    /// [`EmulatorError`] saying what is missing or what went wrong.
+    pub fn start(opts: &EmulatorOptions) -> Result<Self, EmulatorError> {
+        let elf = opts.qemu_elf.clone().or_else(find_qemu_elf);
+        let kind = match opts.kind {
+            Some(k) => k,
+            None if elf.is_some() && qemu_installed() => EmulatorKind::Qemu,
+            None => EmulatorKind::Host,
+        };
+        let (mut cmd, program) = match kind {
+            EmulatorKind::Qemu => {
+                let elf = elf.ok_or_else(|| EmulatorError::NoQemu {
+                    why: "the firmware image is not built (run `cargo xtask firmware`, or set CHASLES_QEMU_ELF)".into(),
+                })?;
+                if !qemu_installed() {
+                    return Err(EmulatorError::NoQemu {
+                        why: "qemu-system-arm is not installed (apt-get install qemu-system-arm)"
+                            .into(),
+                    });
+                }
+                let mut c = Command::new("qemu-system-arm");
+                c.args(["-cpu", "cortex-m4", "-machine", "mps2-an386"])
+                    .args(["-display", "none", "-monitor", "none", "-serial", "pty"])
+                    .args(["-semihosting-config", "enable=on,target=native"])
+                    .arg("-kernel")
+                    .arg(&elf);
+                (c, "qemu-system-arm".to_owned())
+            }
+            EmulatorKind::Host => {
+                let sim =
+                    opts.sim_bin
+                        .clone()
+                        .or_else(find_sim)
+                        .ok_or_else(|| EmulatorError::NoSim {
+                            exe: exe_dirs()
+                                .first()
+                                .map(|d| d.display().to_string())
+                                .unwrap_or_default(),
+                        })?;
+                let mut c = Command::new(&sim);
+                c.arg("--exit-on-eof");
+                (c, sim.display().to_string())
+            }
+        };
+        cmd.stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        let mut child = cmd.spawn().map_err(|source| EmulatorError::Spawn {
+            program: program.clone(),
+            source,
+        })?;
+        let (tx, rx) = mpsc::channel();
+        if let Some(out) = child.stdout.take() {
+            forward_lines(out, tx.clone());
+        }
+        if let Some(err) = child.stderr.take() {
+            forward_lines(err, tx);
+        }
+        let stdin = child.stdin.take();
+        let timeout = opts.start_timeout.unwrap_or(Duration::from_secs(10));
+        let start = Instant::now();
+        let mut said = String::new();
+        let port = loop {
+            let left = timeout.saturating_sub(start.elapsed());
+            match rx.recv_timeout(left.min(Duration::from_millis(100))) {
+                Ok(line) => {
+                    if let Some(p) = port_in(&line) {
+                        break p;
+                    }
+                    said.push_str(&line);
+                    said.push('\n');
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) if !left.is_zero() => {
+                    if let Ok(Some(st)) = child.try_wait() {
+                        said.push_str(&format!("(exited: {st})"));
+                        return Err(EmulatorError::NoPort {
+                            kind,
+                            secs: start.elapsed().as_secs_f64(),
+                            output: said,
+                        });
+                    }
+                }
+                Err(_) => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    return Err(EmulatorError::NoPort {
+                        kind,
+                        secs: timeout.as_secs_f64(),
+                        output: said,
+                    });
+                }
+            }
+        };
+        // Keep draining the child's output so it never blocks on a full pipe.
+        std::thread::spawn(move || while rx.recv().is_ok() {});
+        let mut emu = Self {
+            child,
+            stdin,
+            port,
+            kind,
+            link: None,
+        };
+        if let Some(link) = &opts.link {
+            let _ = std::fs::remove_file(link);
+            std::os::unix::fs::symlink(&emu.port, link).map_err(|source| EmulatorError::Link {
+                link: link.display().to_string(),
+                source,
+            })?;
+            emu.link = Some(link.clone());
+        }
+        Ok(emu)
+    }
+
+    /// The port it serves (the pty path, not the link).
+    #[must_use]
+    pub fn port(&self) -> &str {
+        &self.port
+    }
+
+    /// Which emulator this is.
+    #[must_use]
+    pub fn kind(&self) -> EmulatorKind {
+        self.kind
+    }
+
+    /// The child's process id.
+    #[must_use]
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Whether the process is still running (else its exit status).
+    pub fn exited(&mut self) -> Option<std::process::ExitStatus> {
+        self.child.try_wait().ok().flatten()
+    }
+
+    /// Stops the emulator: closes its standard input (the simulator exits on that),
+    /// then kills it if it is still there after a moment.
+    pub fn stop(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        drop(self.stdin.take());
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_millis(500) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+        }
+        let _ = self.child.wait();
+        if let Some(link) = self.link.take() {
+            // Only our own link: a newer emulator may have taken the path over.
+            if std::fs::read_link(&link).is_ok_and(|p| p == Path::new(&self.port)) {
+                let _ = std::fs::remove_file(link);
+            }
+        }
+    }
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::port_in;
+
+    #[test]
+    fn finds_the_port_in_announcements() {
+        assert_eq!(
+            port_in("chasles-sim: listening on /dev/pts/7").as_deref(),
+            Some("/dev/pts/7")
+        );
+        assert_eq!(
+            port_in("char device redirected to /dev/pts/12 (label serial0)").as_deref(),
+            Some("/dev/pts/12")
+        );
+        assert_eq!(port_in("booting"), None);
+    }
+}

@@ -1,0 +1,289 @@
+//! A move from start to finish: start it, follow it with a progress bar of the
+//! remaining error, stop it on Ctrl-C, record its telemetry, and report how close it
+//! got. What `chasles move`, `chasles record` and the demo share.
+
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use chasles_core::wire::{MoveStatus, Telemetry, Tolerance, WirePose};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::client::{pose_errors, Client, ClientError, Link, Seen, Update, WaitOptions};
+use crate::record::Recording;
+
+/// Where to move.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Target {
+    /// Joint positions (one per joint).
+    Joints(Vec<f32>),
+    /// A tool pose (tool to base) and when it counts as reached.
+    Pose {
+        /// `g_d`.
+        pose: WirePose,
+        /// Done inside this.
+        tolerance: Tolerance,
+    },
+}
+
+impl Target {
+    /// `joints` or `pose`.
+    #[must_use]
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Joints(_) => "joints",
+            Self::Pose { .. } => "pose",
+        }
+    }
+}
+
+/// How to follow a move.
+#[derive(Clone, Copy, Debug)]
+pub struct MoveOptions<'a> {
+    /// Give up after this long (the move is stopped).
+    pub timeout: Duration,
+    /// Show a progress bar on stderr (hidden when stderr is not a terminal).
+    pub progress: bool,
+    /// Ctrl-C: stop the move when this becomes true.
+    pub cancel: Option<&'a AtomicBool>,
+    /// A label for the progress bar.
+    pub label: &'a str,
+}
+
+impl Default for MoveOptions<'_> {
+    fn default() -> Self {
+        Self {
+            timeout: Duration::from_secs(30),
+            progress: true,
+            cancel: None,
+            label: "",
+        }
+    }
+}
+
+/// How a move went.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MoveResult {
+    /// The device's move id.
+    pub move_id: u32,
+    /// How it ended.
+    pub status: MoveStatus,
+    /// It reached its target.
+    pub reached: bool,
+    /// Stopped by the cancel flag.
+    pub cancelled: bool,
+    /// Final tool position error against the target pose (m).
+    pub position_error: f64,
+    /// Final tool orientation error (rad).
+    pub orientation_error: f64,
+    /// Final largest joint error (joint moves), rad.
+    pub joint_error: Option<f64>,
+    /// Seconds from start to end.
+    pub seconds: f64,
+    /// The state at the end.
+    pub state: Telemetry,
+    /// The target pose (for joint moves: forward kinematics of the target on the device).
+    pub target_pose: WirePose,
+}
+
+fn largest_joint_error(target: &[f32], q: &[f32]) -> f64 {
+    target
+        .iter()
+        .zip(q)
+        .map(|(a, b)| f64::from((a - b).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// Remaining error of a state against a target: (scalar for the bar, its text).
+fn remaining(target: &Target, target_pose: &WirePose, t: &Telemetry) -> (f64, String) {
+    let (p, o) = pose_errors(target_pose, &t.tool);
+    match target {
+        Target::Joints(q) => {
+            let j = largest_joint_error(q, &t.positions);
+            (
+                j,
+                format!("joint error {j:.4} rad   tool {:.1} mm {o:.3} rad", p * 1e3),
+            )
+        }
+        Target::Pose { .. } => (
+            p + 0.1 * o,
+            format!(
+                "position error {:.2} mm   orientation error {o:.4} rad",
+                p * 1e3
+            ),
+        ),
+    }
+}
+
+/// Starts the move to `target` and follows it to its end (see the module docs),
+/// adding every telemetry frame to `recording` when given.
+///
+/// # Errors
+/// A refused move (`JointOutOfLimits`, `Faulted`, ...), a timeout (after which the
+/// move is stopped), or a lost link.
+pub fn run_move<L: Link>(
+    client: &mut Client<L>,
+    target: &Target,
+    opts: &MoveOptions<'_>,
+    mut recording: Option<&mut Recording>,
+) -> Result<MoveResult, ClientError> {
+    let target_pose = match target {
+        Target::Joints(q) => client.compute_fk(q)?,
+        Target::Pose { pose, .. } => *pose,
+    };
+    if let Some(r) = recording.as_deref_mut() {
+        r.set_target(Some(target_pose));
+    }
+    let id = match target {
+        Target::Joints(q) => client.move_joints(q)?,
+        Target::Pose { pose, tolerance } => client.move_to_pose(*pose, *tolerance)?,
+    };
+    let bar = if opts.progress {
+        ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {elapsed_precise} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("{} move #{id}", opts.label).trim().to_owned());
+    let mut first: Option<f64> = None;
+    let mut show = |t: &Telemetry| {
+        let (e, text) = remaining(target, &target_pose, t);
+        let e0 = *first.get_or_insert(e.max(1e-9));
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        bar.set_position(((1.0 - e / e0).clamp(0.0, 1.0) * 1000.0) as u64);
+        bar.set_message(text);
+    };
+    let wait = WaitOptions {
+        timeout: opts.timeout,
+        cancel: opts.cancel,
+        ..WaitOptions::default()
+    };
+    let out = client.wait_move(id, &wait, |seen| match seen {
+        Seen::Update(Update::Telemetry(t)) => {
+            if let Some(r) = recording.as_deref_mut() {
+                r.push(t);
+            }
+            show(t);
+        }
+        Seen::Update(Update::Gap(g)) => {
+            if let Some(r) = recording.as_deref_mut() {
+                r.missed += g.missed;
+            }
+        }
+        Seen::State(t) => show(t),
+        Seen::Update(_) => {}
+    });
+    let out = match out {
+        Ok(o) => o,
+        Err(e @ ClientError::MoveTimeout { .. }) => {
+            bar.abandon();
+            let _ = client.stop();
+            return Err(e);
+        }
+        Err(e) => {
+            bar.abandon();
+            return Err(e);
+        }
+    };
+    let (p, o) = pose_errors(&target_pose, &out.state.tool);
+    let joint_error = match target {
+        Target::Joints(q) => Some(largest_joint_error(q, &out.state.positions)),
+        Target::Pose { .. } => None,
+    };
+    bar.set_position(if out.status == MoveStatus::Reached {
+        1000
+    } else {
+        bar.position()
+    });
+    bar.finish_with_message(format!("{:?}", out.status));
+    Ok(MoveResult {
+        move_id: id,
+        status: out.status,
+        reached: out.status == MoveStatus::Reached,
+        cancelled: out.cancelled,
+        position_error: p,
+        orientation_error: o,
+        joint_error,
+        seconds: out.elapsed.as_secs_f64(),
+        state: out.state,
+        target_pose,
+    })
+}
+
+/// How a jog went.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JogResult {
+    /// The device's move id.
+    pub move_id: u32,
+    /// How it ended (`Stopped` when its deadline passed).
+    pub status: MoveStatus,
+    /// Stopped by the cancel flag.
+    pub cancelled: bool,
+    /// Tool pose before.
+    pub start_tool: WirePose,
+    /// The state at the end.
+    pub state: Telemetry,
+    /// Seconds from start to end.
+    pub seconds: f64,
+}
+
+/// Jogs with `twist` in `frame` for `duration`, renewing the jog's short deadline as
+/// it goes (so a host that dies stops the arm within half a second), then waits for
+/// the arm to stop.
+///
+/// # Errors
+/// A refused jog (`OutOfRange` speed, `Faulted`, ...) or a lost link.
+pub fn jog_for<L: Link>(
+    client: &mut Client<L>,
+    twist: [f32; 6],
+    frame: chasles_core::wire::JogFrame,
+    duration: Duration,
+    cancel: Option<&AtomicBool>,
+) -> Result<JogResult, ClientError> {
+    use std::sync::atomic::Ordering;
+    use std::time::Instant;
+    const LEASE: Duration = Duration::from_millis(400);
+    const RENEW: Duration = Duration::from_millis(100);
+    let start_tool = client.state()?.tool;
+    let t0 = Instant::now();
+    let end = t0 + duration;
+    let id = client.jog(twist, frame, duration.min(LEASE))?;
+    let mut cancelled = false;
+    loop {
+        if cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
+            client.stop()?;
+            cancelled = true;
+            break;
+        }
+        let now = Instant::now();
+        if now + RENEW >= end {
+            break;
+        }
+        // Read telemetry until the next renewal.
+        let until = now + RENEW;
+        while let Some(_u) = client.next_update(until.saturating_duration_since(Instant::now()))? {}
+        let left = end.saturating_duration_since(Instant::now());
+        if left > Duration::from_millis(1) {
+            let renewed = client.jog(twist, frame, left.min(LEASE))?;
+            if renewed != id {
+                break; // something else took over
+            }
+        }
+    }
+    let wait = WaitOptions {
+        timeout: Duration::from_secs(10),
+        ..WaitOptions::default()
+    };
+    let out = client.wait_move(id, &wait, |_| {})?;
+    Ok(JogResult {
+        move_id: id,
+        status: out.status,
+        cancelled,
+        start_tool,
+        state: out.state,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}

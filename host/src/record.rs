@@ -1,0 +1,372 @@
+//! Telemetry recordings: samples in device time, written as CSV and plotted (joint
+//! positions, commanded velocities and the tool-pose error over time) with plotters —
+//! SVG with labels, or PNG (the bitmap backend has no font here, so a PNG carries the
+//! curves and grid only).
+
+use std::io::{self, Write};
+use std::path::Path;
+
+use chasles_core::wire::{Mode, MoveStatus, Telemetry, WirePose};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::client::pose_errors;
+
+/// One telemetry frame, as recorded.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Seconds since the first sample (device time: ticks / tick rate).
+    pub t: f64,
+    /// The device tick.
+    pub tick: u32,
+    /// The controller's mode.
+    pub mode: Mode,
+    /// The latest move's id.
+    pub move_id: u32,
+    /// Its status.
+    pub status: MoveStatus,
+    /// Measured joint positions.
+    pub positions: Vec<f32>,
+    /// Commanded joint velocities.
+    pub velocities: Vec<f32>,
+    /// The tool pose.
+    pub tool: WirePose,
+    /// Tool position error (m) against the recording's target, else the device's.
+    pub position_error: Option<f64>,
+    /// Tool orientation error (rad), likewise.
+    pub orientation_error: Option<f64>,
+    /// The device's joint-space error (joint moves, hold).
+    pub joint_error: Option<f32>,
+}
+
+/// A recording of telemetry frames.
+#[derive(Clone, Debug, Default)]
+pub struct Recording {
+    tick_hz: f64,
+    first_tick: Option<u32>,
+    /// Seconds added after the device restarted (its ticks began again).
+    t_offset: f64,
+    target: Option<WirePose>,
+    /// The samples, in arrival order.
+    pub samples: Vec<Sample>,
+    /// Frames lost (from tick gaps), as reported by the stream.
+    pub missed: u32,
+}
+
+impl Recording {
+    /// An empty recording for a device ticking at `tick_hz`.
+    #[must_use]
+    pub fn new(tick_hz: u16) -> Self {
+        Self {
+            tick_hz: f64::from(tick_hz.max(1)),
+            ..Self::default()
+        }
+    }
+
+    /// From now on, tool-pose errors are measured against `target` (e.g. the pose a
+    /// joint move goes to); `None` takes the device's own pose-move errors.
+    pub fn set_target(&mut self, target: Option<WirePose>) {
+        self.target = target;
+    }
+
+    /// Adds a telemetry frame.
+    pub fn push(&mut self, t: &Telemetry) {
+        if let Some(last) = self.samples.last() {
+            if t.tick.wrapping_sub(last.tick) >= 1 << 31 {
+                // The device restarted: keep the time axis going from the last sample.
+                self.t_offset = last.t + 1.0 / self.tick_hz;
+                self.first_tick = Some(t.tick);
+            }
+        }
+        let first = *self.first_tick.get_or_insert(t.tick);
+        let (pe, oe) = match &self.target {
+            Some(target) => {
+                let (p, o) = pose_errors(target, &t.tool);
+                (Some(p), Some(o))
+            }
+            None => (
+                t.position_error.map(f64::from),
+                t.orientation_error.map(f64::from),
+            ),
+        };
+        self.samples.push(Sample {
+            t: self.t_offset + f64::from(t.tick.wrapping_sub(first)) / self.tick_hz,
+            tick: t.tick,
+            mode: t.mode,
+            move_id: t.last_move.id,
+            status: t.last_move.status,
+            positions: t.positions.iter().copied().collect(),
+            velocities: t.velocities.iter().copied().collect(),
+            tool: t.tool,
+            position_error: pe,
+            orientation_error: oe,
+            joint_error: t.joint_error,
+        });
+    }
+
+    /// Joints per sample (of the first sample).
+    #[must_use]
+    pub fn dof(&self) -> usize {
+        self.samples.first().map_or(0, |s| s.positions.len())
+    }
+
+    /// Duration covered (s).
+    #[must_use]
+    pub fn duration(&self) -> f64 {
+        self.samples.last().map_or(0.0, |s| s.t)
+    }
+
+    /// Writes the samples as CSV with a header line.
+    ///
+    /// # Errors
+    /// The writer's error.
+    pub fn write_csv(&self, mut w: impl Write) -> io::Result<()> {
+        let n = self.dof();
+        let mut head = vec![
+            "t_s".to_owned(),
+            "tick".into(),
+            "mode".into(),
+            "move_id".into(),
+            "move_status".into(),
+        ];
+        head.extend((1..=n).map(|i| format!("q{i}")));
+        head.extend((1..=n).map(|i| format!("qd{i}")));
+        head.extend(
+            [
+                "x",
+                "y",
+                "z",
+                "position_error_m",
+                "orientation_error_rad",
+                "joint_error",
+            ]
+            .map(String::from),
+        );
+        writeln!(w, "{}", head.join(","))?;
+        let opt = |x: Option<f64>| x.map(|v| format!("{v:.6e}")).unwrap_or_default();
+        for s in &self.samples {
+            let mut row = vec![
+                format!("{:.4}", s.t),
+                s.tick.to_string(),
+                format!("{:?}", s.mode),
+                s.move_id.to_string(),
+                format!("{:?}", s.status),
+            ];
+            row.extend(s.positions.iter().map(|x| format!("{x:.6}")));
+            row.extend(s.velocities.iter().map(|x| format!("{x:.6}")));
+            row.extend(s.tool.translation.iter().map(|x| format!("{x:.6}")));
+            row.push(opt(s.position_error));
+            row.push(opt(s.orientation_error));
+            row.push(opt(s.joint_error.map(f64::from)));
+            writeln!(w, "{}", row.join(","))?;
+        }
+        w.flush()
+    }
+
+    /// Writes the CSV to `path`.
+    ///
+    /// # Errors
+    /// The file's error.
+    pub fn save_csv(&self, path: &Path) -> io::Result<()> {
+        let f = std::fs::File::create(path)?;
+        self.write_csv(io::BufWriter::new(f))
+    }
+
+    /// Plots the recording to `path`: SVG for `.svg`, PNG for `.png`.
+    ///
+    /// # Errors
+    /// [`PlotError`] for another extension, an empty recording or a drawing failure.
+    pub fn plot(&self, path: &Path) -> Result<(), PlotError> {
+        let fail = |message: String| PlotError {
+            path: path.display().to_string(),
+            message,
+        };
+        if self.samples.is_empty() {
+            return Err(fail("no telemetry was recorded".into()));
+        }
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let size = (1000, 900);
+        match ext.as_deref() {
+            Some("svg") => {
+                let root = SVGBackend::new(path, size).into_drawing_area();
+                self.draw(&root, true).map_err(fail)?;
+                root.present().map_err(|e| fail(e.to_string()))
+            }
+            Some("png") => {
+                let root = BitMapBackend::new(path, size).into_drawing_area();
+                self.draw(&root, false).map_err(fail)?;
+                root.present().map_err(|e| fail(e.to_string()))
+            }
+            _ => Err(fail("the plot file must end in .svg or .png".into())),
+        }
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        text: bool,
+    ) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let panels = root.split_evenly((3, 1));
+        let n = self.dof();
+        let t_end = self.duration().max(1e-3);
+        let q: Vec<Vec<(f64, f64)>> = (0..n)
+            .map(|j| {
+                self.samples
+                    .iter()
+                    .filter_map(|s| s.positions.get(j).map(|x| (s.t, f64::from(*x))))
+                    .collect()
+            })
+            .collect();
+        let qd: Vec<Vec<(f64, f64)>> = (0..n)
+            .map(|j| {
+                self.samples
+                    .iter()
+                    .filter_map(|s| s.velocities.get(j).map(|x| (s.t, f64::from(*x))))
+                    .collect()
+            })
+            .collect();
+        let pe: Vec<(f64, f64)> = self
+            .samples
+            .iter()
+            .filter_map(|s| s.position_error.map(|x| (s.t, x * 1e3)))
+            .collect();
+        let oe: Vec<(f64, f64)> = self
+            .samples
+            .iter()
+            .filter_map(|s| s.orientation_error.map(|x| (s.t, x.to_degrees())))
+            .collect();
+        let names = |prefix: &str| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
+        let panel_specs: [(&str, Vec<Series>, Vec<String>); 3] = [
+            ("joint positions (rad)", q, names("q")),
+            ("commanded joint velocities (rad/s)", qd, names("qd")),
+            (
+                "tool pose error: position (mm), orientation (deg)",
+                vec![pe, oe],
+                vec!["position (mm)".into(), "orientation (deg)".into()],
+            ),
+        ];
+        for (area, (title, series, labels)) in panels.iter().zip(panel_specs) {
+            let (lo, hi) = series
+                .iter()
+                .flatten()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, y)| {
+                    (lo.min(*y), hi.max(*y))
+                });
+            let (lo, hi) = if lo.is_finite() && hi.is_finite() {
+                let pad = ((hi - lo) * 0.05).max(1e-3);
+                (lo - pad, hi + pad)
+            } else {
+                (-1.0, 1.0)
+            };
+            let mut b = ChartBuilder::on(area);
+            b.margin(12);
+            if text {
+                b.caption(title, ("sans-serif", 18))
+                    .x_label_area_size(30)
+                    .y_label_area_size(55);
+            }
+            let mut chart = b.build_cartesian_2d(0.0..t_end, lo..hi).map_err(e)?;
+            let mut mesh = chart.configure_mesh();
+            if text {
+                mesh.x_desc("t (s)");
+            } else {
+                mesh.x_labels(0).y_labels(0);
+            }
+            mesh.draw().map_err(e)?;
+            for (i, (pts, label)) in series.into_iter().zip(labels).enumerate() {
+                let color = Palette99::pick(i).to_rgba();
+                let s = chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(e)?;
+                if text {
+                    s.label(label).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                    });
+                }
+            }
+            if text {
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .position(SeriesLabelPosition::UpperRight)
+                    .draw()
+                    .map_err(e)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One curve: `(t, y)` points.
+type Series = Vec<(f64, f64)>;
+
+/// A plot could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot plot to {path}: {message}")]
+pub struct PlotError {
+    /// The file.
+    pub path: String,
+    /// What went wrong.
+    pub message: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use chasles_core::wire::{Counters, JointVec, MoveReport};
+
+    fn frame(tick: u32, q: f32) -> Telemetry {
+        Telemetry {
+            tick,
+            mode: Mode::JointMove,
+            fault: None,
+            flags: 0,
+            positions: JointVec::from_slice(&[q, -q]).unwrap(),
+            velocities: JointVec::from_slice(&[1.0, -1.0]).unwrap(),
+            tool: WirePose::IDENTITY,
+            position_error: Some(0.1 / (1.0 + q)),
+            orientation_error: Some(0.01),
+            joint_error: Some(1.0 - q),
+            sigma_min: None,
+            last_move: MoveReport {
+                id: 1,
+                status: MoveStatus::Active,
+            },
+            counters: Counters::default(),
+        }
+    }
+
+    #[test]
+    fn csv_and_plots() {
+        let mut r = Recording::new(1000);
+        for k in 0..50 {
+            r.push(&frame(1000 + 20 * k, k as f32 * 0.02));
+        }
+        assert!((r.duration() - 0.98).abs() < 1e-9);
+        let mut out = Vec::new();
+        r.write_csv(&mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(
+            lines.next().unwrap(),
+            "t_s,tick,mode,move_id,move_status,q1,q2,qd1,qd2,x,y,z,position_error_m,orientation_error_rad,joint_error"
+        );
+        assert_eq!(lines.count(), 50);
+        let dir = std::env::temp_dir().join(format!("chasles-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for name in ["r.svg", "r.png"] {
+            let p = dir.join(name);
+            r.plot(&p).unwrap();
+            assert!(std::fs::metadata(&p).unwrap().len() > 1000, "{name}");
+        }
+        assert!(r.plot(&dir.join("r.jpg")).is_err());
+        assert!(Recording::new(1000).plot(&dir.join("e.svg")).is_err());
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
