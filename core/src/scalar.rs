@@ -12,6 +12,14 @@ pub trait Real: RealField + Copy {
     fn as_f64(self) -> f64;
     /// The nearest value to `x`.
     fn of_f64(x: f64) -> Self;
+    /// `(sin x, cos x)` for the joint exponentials. The default is the `RealField`
+    /// one; `f32` overrides it with [`sin_cos_f32`], which stays in single precision
+    /// (libm's `sincosf` computes in `f64`, which a Cortex-M4F emulates in software:
+    /// about 2200 instructions a call against about 60).
+    #[inline(always)]
+    fn sin_cos_fast(self) -> (Self, Self) {
+        self.sin_cos()
+    }
 }
 
 impl Real for f64 {
@@ -34,6 +42,88 @@ impl Real for f32 {
     #[allow(clippy::cast_possible_truncation)]
     fn of_f64(x: f64) -> Self {
         x as f32
+    }
+    #[inline(always)]
+    fn sin_cos_fast(self) -> (Self, Self) {
+        sin_cos_f32(self)
+    }
+}
+
+/// `(sin x, cos x)` in `f32` arithmetic only: Cody–Waite reduction by `π/2` with a
+/// three-part constant, then Cephes' single-precision minimax polynomials on
+/// `[−π/4, π/4]`. Within 1.5 ulp (absolute error < 8e-8) for `|x| ≤ 8192`. Beyond,
+/// `x` is first reduced modulo `2π` in `f32` (exact `fmod` by the `f32` nearest `2π`),
+/// so the error grows like `|x|·3e-8` — where consecutive `f32` values are already
+/// more than 1e-3 rad apart. NaN and ±∞ give NaN.
+#[must_use]
+pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    const FRAC_2_PI: f32 = core::f32::consts::FRAC_2_PI;
+    // π/2 = P1 + P2 + P3, P1 and P2 with few significant bits so j·P1, j·P2 are exact.
+    const P1: f32 = 1.570_312_5;
+    const P2: f32 = 4.837_513e-4;
+    const P3: f32 = 7.549_79e-8;
+    if !x.is_finite() {
+        return (f32::NAN, f32::NAN);
+    }
+    let x = if f32::from_bits(x.to_bits() & 0x7FFF_FFFF) > 8192.0 {
+        x % core::f32::consts::TAU
+    } else {
+        x
+    };
+    let y = x * FRAC_2_PI;
+    // Round half away from zero (|y| ≤ 5216, so the cast is exact).
+    #[allow(clippy::cast_possible_truncation)]
+    let j = if y >= 0.0 {
+        (y + 0.5) as i32
+    } else {
+        (y - 0.5) as i32
+    };
+    #[allow(clippy::cast_precision_loss)]
+    let jf = j as f32;
+    let r = ((x - jf * P1) - jf * P2) - jf * P3;
+    let z = r * r;
+    let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * r + r;
+    let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    match j & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::sin_cos_f32;
+
+    #[test]
+    fn sin_cos_f32_is_within_two_ulp_of_f64() {
+        let n = 400_000;
+        for i in 0..=n {
+            let x = -40.0f32 + 80.0 * (i as f32) / (n as f32);
+            let (s, c) = sin_cos_f32(x);
+            let xd = f64::from(x);
+            assert!((f64::from(s) - xd.sin()).abs() < 1.2e-7, "sin {x}");
+            assert!((f64::from(c) - xd.cos()).abs() < 1.2e-7, "cos {x}");
+        }
+        for x in [0.0f32, -0.0, 1e-30, -1e-20, 1e-6, 8192.0, -8191.9] {
+            let (s, c) = sin_cos_f32(x);
+            let xd = f64::from(x);
+            assert!((f64::from(s) - xd.sin()).abs() < 1.2e-7, "sin {x}");
+            assert!((f64::from(c) - xd.cos()).abs() < 1.2e-7, "cos {x}");
+        }
+        // Past 8192: the documented |x|·3e-8 bound.
+        for x in [9000.5f32, -12345.25, 1e5, 3e6] {
+            let (s, c) = sin_cos_f32(x);
+            let xd = f64::from(x);
+            let tol = f64::from(x.abs()) * 3e-8 + 1.2e-7;
+            assert!((f64::from(s) - xd.sin()).abs() < tol, "sin {x}");
+            assert!((f64::from(c) - xd.cos()).abs() < tol, "cos {x}");
+        }
+        assert_eq!(sin_cos_f32(0.0), (0.0, 1.0));
+        assert!(sin_cos_f32(f32::NAN).0.is_nan());
+        assert!(sin_cos_f32(f32::INFINITY).1.is_nan());
     }
 }
 

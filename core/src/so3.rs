@@ -51,7 +51,7 @@ pub fn exp_unit_sc<T: Real>(w: &Vec3<T>, s: T, c: T) -> Mat3<T> {
 #[inline]
 #[must_use]
 pub fn exp_unit<T: Real>(w: &Vec3<T>, theta: T) -> Mat3<T> {
-    let (s, c) = theta.sin_cos();
+    let (s, c) = theta.sin_cos_fast();
     exp_unit_sc(w, s, c)
 }
 
@@ -127,7 +127,7 @@ pub fn log<T: Real>(r: &Mat3<T>) -> Vec3<T> {
 /// Rotation about x by `a`.
 #[must_use]
 pub fn rot_x<T: Real>(a: T) -> Mat3<T> {
-    let (s, c) = a.sin_cos();
+    let (s, c) = a.sin_cos_fast();
     let (o, z) = (T::one(), T::zero());
     Mat3::new(o, z, z, z, c, -s, z, s, c)
 }
@@ -135,7 +135,7 @@ pub fn rot_x<T: Real>(a: T) -> Mat3<T> {
 /// Rotation about y by `a`.
 #[must_use]
 pub fn rot_y<T: Real>(a: T) -> Mat3<T> {
-    let (s, c) = a.sin_cos();
+    let (s, c) = a.sin_cos_fast();
     let (o, z) = (T::one(), T::zero());
     Mat3::new(c, z, s, z, o, z, -s, z, c)
 }
@@ -143,7 +143,7 @@ pub fn rot_y<T: Real>(a: T) -> Mat3<T> {
 /// Rotation about z by `a`.
 #[must_use]
 pub fn rot_z<T: Real>(a: T) -> Mat3<T> {
-    let (s, c) = a.sin_cos();
+    let (s, c) = a.sin_cos_fast();
     let (o, z) = (T::one(), T::zero());
     Mat3::new(c, -s, z, s, c, z, z, z, o)
 }

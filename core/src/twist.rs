@@ -111,7 +111,7 @@ pub fn log<T: Real>(g: &Pose<T>) -> Twist<T> {
         lit::<T>(1.0 / 12.0) + t2 / lit(720.0) + t2 * t2 / lit(30240.0)
     } else {
         let half = t * lit(0.5);
-        let (s, c) = half.sin_cos();
+        let (s, c) = half.sin_cos_fast();
         (T::one() - half * c / s) / t2
     };
     let h = so3::hat(&phi);
