@@ -22,12 +22,13 @@
 //! other compensates, so fewer than 8 distinct solutions come back; never a NaN.
 
 use crate::chain::{Chain, JointKind};
-use crate::ik::subproblems::Solutions;
-use crate::ik::subproblems::{angle_about, sp1, sp1_vec, sp2, sp2_vec, sp3, sp4, sp4_vec, wrap};
+use crate::ik::subproblems::{
+    rot_vec, sp1_sc, sp2_sc, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split,
+};
+use crate::ik::trig::atan2;
 use crate::ik::IkError;
 use crate::pose::Pose;
-use crate::scalar::{sqrt_eps, Joints, Mat3, Real, Twist, Vec3};
-use crate::so3;
+use crate::scalar::{sqrt_eps, Joints, Real, Twist, Vec3};
 use crate::twist;
 
 /// Which closed-form family a 6R chain belongs to.
@@ -66,14 +67,6 @@ impl<T: Real> AnalyticSolutions<T> {
             q: [Joints::zeros(); 8],
             exact: [false; 8],
             len: 0,
-        }
-    }
-
-    fn push(&mut self, q: Joints<T, 6>, exact: bool) {
-        if let (Some(s), Some(e)) = (self.q.get_mut(self.len), self.exact.get_mut(self.len)) {
-            *s = q;
-            *e = exact;
-            self.len += 1;
         }
     }
 
@@ -135,6 +128,124 @@ pub struct AnalyticIk<T: Real> {
     /// pick θ₆ when it is free at the wrist singularity θ₅ = 0).
     mid_reach: T,
     home_inv: Pose<T>,
+    /// Everything about the geometry that does not depend on the target.
+    pre: Pre<T>,
+}
+
+/// Target-independent constants of the solvers (see [`AnalyticIk::precompute`]); the
+/// fields a family does not use are zero.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Pre<T: Real> {
+    /// θ₁ by subproblem 4 (three parallel, spherical-parallel): with `u = x − r₁`,
+    /// `A = a1ᵀu`, `B = b1ᵀu`, `C = d1 − c1 ω₁ᵀu` in `A cos φ + B sin φ = C`, φ = −θ₁.
+    a1: Vec3<T>,
+    b1: Vec3<T>,
+    c1: T,
+    d1: T,
+    /// θ₃ by subproblem 3 with fixed points: rotate `p3` about axis 3 to a distance
+    /// from the axis-2 point (or the 1–2 intersection).
+    sp3: Sp3<T>,
+    /// Spherical wrist: the wrist centre minus `r₃`, split about axis 3.
+    l3s: Split<T>,
+    /// `r₃ − r₂` (or `r₃ − r₁₂`): from the base of subproblem 3 to axis 3.
+    r32: Vec3<T>,
+    /// `r₁ − r₂`.
+    r12: Vec3<T>,
+    /// Three parallel, θ₅: `A₅ cos θ₅ + B₅ sin θ₅ = ω₂ᵀ(R₁ᵀR ω₆) − k5`.
+    h5: Harmonic<T>,
+    k5: T,
+    /// `ω₂`, `r₄ − p₅₆` and `e` split about axis 5.
+    wp5: Split<T>,
+    v5: Split<T>,
+    e5: Split<T>,
+    /// An orthonormal pair normal to `ω₂`, `f = ω₂ × e` (θ₂₃₄), or normal to `ω₆`
+    /// (spherical wrist, θ₆).
+    e: Vec3<T>,
+    f: Vec3<T>,
+    /// Three parallel: `θ₄ = σ4 (θ₂₃₄ − θ₂ − σ3 θ₃)` for the directions `ω₃ = σ3 ω₂`,
+    /// `ω₄ = σ4 ω₂`.
+    sigma3: T,
+    sigma4: T,
+    /// Three parallel: `e`, `f`, `ω₂` split about axis 1.
+    e0: Split<T>,
+    f0: Split<T>,
+    wp0: Split<T>,
+    /// Three parallel, in `(e, f, ω₂)` coordinates: `r₁ − r₂`; the planar
+    /// `r₃ − r₂` and `r₄ − r₃` with `ω₂ × (r₄ − r₃)` (times σ3); `ω₂ᵀ(r₄ − r₂)`.
+    y0: [T; 3],
+    l2: [T; 2],
+    l3: [T; 2],
+    l3p: [T; 2],
+    z4: T,
+}
+
+/// Solutions as they are found: wrapped into `(−π, π]`, put back in joint order for a
+/// reversed chain, and non-finite ones dropped (only possible for absurd inputs).
+struct Out<T: Real> {
+    sols: AnalyticSolutions<T>,
+    reversed: bool,
+}
+
+impl<T: Real> Out<T> {
+    #[inline]
+    fn push(&mut self, t: [T; 6], exact: bool) {
+        let len = self.sols.len;
+        let (Some(slot), Some(flag)) = (self.sols.q.get_mut(len), self.sols.exact.get_mut(len))
+        else {
+            return;
+        };
+        let [a, b, c, d, e, f] = if self.reversed {
+            [-t[5], -t[4], -t[3], -t[2], -t[1], -t[0]]
+        } else {
+            t
+        }
+        .map(wrap);
+        // Wrapped angles are in (−π, π] or NaN: the sum is finite unless one is NaN.
+        if !(a + b + c + d + e + f).is_finite() {
+            return;
+        }
+        *slot = Joints::<T, 6>::new(a, b, c, d, e, f);
+        *flag = exact;
+        self.sols.len = len + 1;
+    }
+}
+
+/// Subproblem 1 about an axis `ω` for `u = (q, zu)`, `v = (y, zv)` given in an
+/// orthonormal frame `(e, f, ω)` (`ny = ‖y‖`, `nv = ‖v‖`): the angle and whether it is
+/// exact, with the tolerances and degenerate cases of
+/// [`sp1`](crate::ik::subproblems::sp1).
+#[inline]
+fn planar_sp1<T: Real>(q: [T; 2], zu: T, y: [T; 2], ny: T, zv: T, nv: T) -> (T, bool) {
+    let nq2 = q[0] * q[0] + q[1] * q[1];
+    let nq = nq2.sqrt();
+    let t = crate::scalar::sqrt_eps::<T>() * (T::one() + (nq2 + zu * zu).sqrt().max(nv));
+    let axial_ok = (zu - zv).abs() <= t;
+    if nq <= t {
+        return (T::zero(), ny <= t && axial_ok);
+    }
+    if ny <= t {
+        return (T::zero(), false);
+    }
+    let th = atan2(q[0] * y[1] - q[1] * y[0], q[0] * y[0] + q[1] * y[1]);
+    (th, axial_ok && (nq - ny).abs() <= t)
+}
+
+/// A unit vector normal to the unit `w`.
+fn normal_to<T: Real>(w: &Vec3<T>) -> Vec3<T> {
+    let a = if w.x.abs() <= w.y.abs() && w.x.abs() <= w.z.abs() {
+        Vec3::x()
+    } else if w.y.abs() <= w.z.abs() {
+        Vec3::y()
+    } else {
+        Vec3::z()
+    };
+    let n = w.cross(&a);
+    let l = n.norm();
+    if l > T::zero() {
+        n / l
+    } else {
+        Vec3::x()
+    }
 }
 
 /// The closest points of two lines `a + s u`, `b + t v` (unit directions), their
@@ -249,15 +360,20 @@ impl<T: Real> AnalyticIk<T> {
             let ax = w[2].dot(&(u - v));
             (up.norm_squared() + vp.norm_squared() + ax * ax).sqrt()
         };
-        let mk = |family, pw, r12| Self {
-            class: Classification { family, reversed },
-            s: *s,
-            w,
-            r,
-            pw,
-            r12,
-            mid_reach,
-            home_inv: home.inverse(),
+        let mk = |family, pw, r12| {
+            let mut ik = Self {
+                class: Classification { family, reversed },
+                s: *s,
+                w,
+                r,
+                pw,
+                r12,
+                mid_reach,
+                home_inv: home.inverse(),
+                pre: Pre::zero(),
+            };
+            ik.pre = ik.precompute();
+            ik
         };
         // Spherical wrist: 4, 5, 6 through one point, 4 ∦ 5, 5 ∦ 6.
         if let Some(pw) = g.intersect(3, 4) {
@@ -294,11 +410,72 @@ impl<T: Real> AnalyticIk<T> {
         }
     }
 
-    fn rot(&self, i: usize, th: T) -> Mat3<T> {
-        match self.w.get(i) {
-            Some(w) => so3::exp_unit(w, th),
-            None => Mat3::identity(),
+    /// The target-independent constants of the family's solver.
+    fn precompute(&self) -> Pre<T> {
+        let (w, r, pw) = (&self.w, &self.r, &self.pw);
+        let mut p = Pre::zero();
+        let theta1_by_sp4 = |p: &mut Pre<T>| {
+            // hᵀ exp(ω̂₁φ) u = d for h = ω₂ (subproblem 4, the θ₁ of both the offset
+            // shoulder and the three-parallel family; φ = −θ₁).
+            let (h, w1) = (w[1], w[0]);
+            p.a1 = h - w1 * w1.dot(&h);
+            p.b1 = h.cross(&w1);
+            p.c1 = h.dot(&w1);
+            p.d1 = h.dot(&(pw - r[0]));
+        };
+        match self.class.family {
+            Family::ThreeParallel => {
+                theta1_by_sp4(&mut p);
+                let (wp, w5, w6) = (w[1], w[4], w[5]);
+                p.sp3 = Sp3::new(&w[2], &(r[3] - r[2]), &(r[1] - r[2]));
+                let up = w6 - w5 * w5.dot(&w6);
+                p.h5 = Harmonic::new(wp.dot(&up), wp.dot(&w5.cross(&w6)));
+                p.k5 = wp.dot(&w5) * w5.dot(&w6);
+                p.e = normal_to(&wp);
+                p.f = wp.cross(&p.e);
+                p.wp5 = Split::new(&w5, &wp);
+                p.v5 = Split::new(&w5, &(r[3] - pw));
+                p.e5 = Split::new(&w5, &p.e);
+                let sign = |x: T| if x < T::zero() { -T::one() } else { T::one() };
+                p.sigma3 = sign(w[2].dot(&wp));
+                p.sigma4 = sign(w[3].dot(&wp));
+                let (e, f) = (p.e, p.f);
+                p.e0 = Split::new(&w[0], &e);
+                p.f0 = Split::new(&w[0], &f);
+                p.wp0 = Split::new(&w[0], &wp);
+                let r01 = r[0] - r[1];
+                p.y0 = [e.dot(&r01), f.dot(&r01), wp.dot(&r01)];
+                let (d2, d3) = (r[2] - r[1], r[3] - r[2]);
+                p.l2 = [e.dot(&d2), f.dot(&d2)];
+                p.l3 = [e.dot(&d3), f.dot(&d3)];
+                p.l3p = [-p.sigma3 * p.l3[1], p.sigma3 * p.l3[0]];
+                p.z4 = wp.dot(&(r[3] - r[1]));
+            }
+            Family::SphericalWristIntersecting => {
+                p.sp3 = Sp3::new(&w[2], &(pw - r[2]), &(self.r12 - r[2]));
+                p.l3s = Split::new(&w[2], &(pw - r[2]));
+                p.r32 = r[2] - self.r12;
+                p.e = normal_to(&w[5]);
+            }
+            Family::SphericalWristParallel => {
+                theta1_by_sp4(&mut p);
+                p.sp3 = Sp3::new(&w[2], &(pw - r[2]), &(r[1] - r[2]));
+                p.l3s = Split::new(&w[2], &(pw - r[2]));
+                p.r32 = r[2] - r[1];
+                p.r12 = r[0] - r[1];
+                p.e = normal_to(&w[5]);
+            }
         }
+        p
+    }
+
+    /// θ₁ by subproblem 4 for the point `x = G p` (`p` the wrist centre or `p₅₆`):
+    /// `ω₂ᵀ exp(−ω̂₁θ₁)(x − r₁) = ω₂ᵀ(p − r₁)`, as φ = −θ₁ with cosine and sine.
+    #[inline]
+    fn theta1(&self, u: &Vec3<T>) -> Solutions<Sc<T>> {
+        let p = &self.pre;
+        let c = p.d1 - p.c1 * self.w[0].dot(u);
+        Harmonic::new(p.a1.dot(u), p.b1.dot(u)).solve(c, u.norm() + p.d1.abs())
     }
 
     /// All solutions `θ` (at most 8) with `g_st(θ) = target`, angles in `(−π, π]`.
@@ -324,132 +501,216 @@ impl<T: Real> AnalyticIk<T> {
         if self.class.reversed {
             g = g.inverse();
         }
-        let mut out = AnalyticSolutions::new();
+        let mut out = Out {
+            sols: AnalyticSolutions::new(),
+            reversed: self.class.reversed,
+        };
         match self.class.family {
-            Family::SphericalWristIntersecting | Family::SphericalWristParallel => {
-                self.spherical(&g, &mut out);
-            }
+            Family::SphericalWristIntersecting => self.spherical_intersecting(&g, &mut out),
+            Family::SphericalWristParallel => self.spherical_parallel(&g, &mut out),
             Family::ThreeParallel => self.three_parallel(&g, &mut out),
         }
-        if self.class.reversed {
-            for q in out.q.iter_mut() {
-                *q = Joints::<T, 6>::new(-q[5], -q[4], -q[3], -q[2], -q[1], -q[0]);
-            }
-        }
-        for q in out.q.iter_mut() {
-            *q = q.map(wrap);
-        }
-        // Never hand out a non-finite solution (only possible for absurd inputs).
-        let mut clean = AnalyticSolutions::new();
-        for (q, e) in out.as_slice().iter().zip(out.exact.iter()) {
-            if q.iter().all(|x| x.is_finite()) {
-                clean.push(*q, *e);
-            }
-        }
-        Ok(clean)
+        Ok(out.sols)
     }
 
-    /// Wrist (axes 4, 5, 6) for given θ₁..θ₃: `R₄R₅R₆ = (R₁R₂R₃)ᵀ R_G`.
-    fn wrist(&self, g: &Pose<T>, t: [T; 3], exact: bool, out: &mut AnalyticSolutions<T>) {
-        let [w4, w5, w6] = [self.w[3], self.w[4], self.w[5]];
-        let r123 = self.rot(0, t[0]) * self.rot(1, t[1]) * self.rot(2, t[2]);
-        let rw = r123.transpose() * g.rotation;
-        let s = sp2_vec(&w4, &w5, &w6, &(rw * w6));
+    /// Wrist (axes 4, 5, 6) for given θ₁..θ₃: `R₄R₅R₆ = R_w = (R₁R₂R₃)ᵀ R_G`, from
+    /// `m6 = R_G ω₆` and `me = R_G e` (`e ⟂ ω₆`): subproblem 2 rotates `ω₆` onto
+    /// `R_w ω₆`, then θ₆ is the angle from `e` to `R₅ᵀR₄ᵀR_w e` about ω₆.
+    #[allow(clippy::too_many_arguments)]
+    fn wrist(&self, m6: &Vec3<T>, me: &Vec3<T>, t: [Sc<T>; 3], exact: bool, out: &mut Out<T>) {
+        let w = &self.w;
+        let back = |v: &Vec3<T>| {
+            let v = rot_vec(&w[0], t[0].c, -t[0].s, v);
+            let v = rot_vec(&w[1], t[1].c, -t[1].s, &v);
+            rot_vec(&w[2], t[2].c, -t[2].s, &v)
+        };
+        let (rw6, rwe) = (back(m6), back(me));
+        let s = sp2_sc(&w[3], &w[4], &w[5], &rw6);
         let ok = exact && s.is_exact();
         let (arr, n) = s.to_array();
+        let e = &self.pre.e;
         for &(t4, t5) in arr.iter().take(n) {
-            let r6 = (self.rot(3, t4) * self.rot(4, t5)).transpose() * rw;
-            let t6 = angle_about(&w6, &r6);
-            out.push(Joints::<T, 6>::new(t[0], t[1], t[2], t4, t5, t6), ok);
+            let f = rot_vec(&w[3], t4.c, -t4.s, &rwe);
+            let f = rot_vec(&w[4], t5.c, -t5.s, &f);
+            let t6 = atan2(w[5].dot(&e.cross(&f)), e.dot(&f));
+            out.push([t[0].t, t[1].t, t[2].t, t4.t, t5.t, t6], ok);
         }
     }
 
-    fn spherical(&self, g: &Pose<T>, out: &mut AnalyticSolutions<T>) {
-        let (w, r) = (&self.w, &self.r);
-        let pw = self.pw;
-        let pwd = g.transform_point(&pw);
-        match self.class.family {
-            Family::SphericalWristIntersecting => {
-                let s3 = sp3(&w[2], &r[2], &pw, &self.r12, (pwd - self.r12).norm());
-                let (a3, n3) = s3.to_array();
-                for &t3 in a3.iter().take(n3) {
-                    let p3 = self.e(2, t3).transform_point(&pw);
-                    let s12 = sp2(&w[0], &w[1], &self.r12, &p3, &pwd);
-                    let (a12, n12) = s12.to_array();
-                    for &(t1, t2) in a12.iter().take(n12) {
-                        self.wrist(g, [t1, t2, t3], s3.is_exact() && s12.is_exact(), out);
-                    }
-                }
-            }
-            _ => {
-                let s1 = sp4(&w[1], &w[0], &r[0], &pwd, w[1].dot(&(pw - r[0])));
-                let (a1, n1) = s1.to_array();
-                for &phi in a1.iter().take(n1) {
-                    let t1 = -phi;
-                    let y = self.e(0, phi).transform_point(&pwd);
-                    let s3 = sp3(&w[2], &r[2], &pw, &r[1], (y - r[1]).norm());
-                    let (a3, n3) = s3.to_array();
-                    for &t3 in a3.iter().take(n3) {
-                        let p3 = self.e(2, t3).transform_point(&pw);
-                        let s2 = sp1(&w[1], &r[1], &p3, &y);
-                        let ex = s1.is_exact() && s3.is_exact() && s2.is_exact();
-                        self.wrist(g, [t1, s2.first(), t3], ex, out);
-                    }
-                }
+    /// Axes 1 and 2 intersect (PUMA-like): θ₃ by subproblem 3 (the wrist centre's
+    /// distance from the intersection), θ₁, θ₂ by subproblem 2, then the wrist.
+    fn spherical_intersecting(&self, g: &Pose<T>, out: &mut Out<T>) {
+        let (w, p) = (&self.w, &self.pre);
+        let pwd = g.transform_point(&self.pw);
+        let v = pwd - self.r12;
+        let (m6, me) = (g.rotation * w[5], g.rotation * p.e);
+        let s3 = p.sp3.solve(v.norm());
+        let (a3, n3) = s3.to_array();
+        for &t3 in a3.iter().take(n3) {
+            // e₃ p_w − r₁₂
+            let u = p.r32 + p.l3s.rot(t3.c, t3.s);
+            let s12 = sp2_sc(&w[0], &w[1], &u, &v);
+            let (a12, n12) = s12.to_array();
+            for &(t1, t2) in a12.iter().take(n12) {
+                let ex = s3.is_exact() && s12.is_exact();
+                self.wrist(&m6, &me, [t1, t2, t3], ex, out);
             }
         }
     }
 
-    fn three_parallel(&self, g: &Pose<T>, out: &mut AnalyticSolutions<T>) {
-        let (w, r) = (&self.w, &self.r);
-        let (wp, w5, w6) = (w[1], w[4], w[5]);
-        let x = g.transform_point(&self.pw);
-        let s1 = sp4(&wp, &w[0], &r[0], &x, wp.dot(&(self.pw - r[0])));
+    /// Axes 2 and 3 parallel (offset shoulder): θ₁ by subproblem 4 (the wrist centre's
+    /// offset along ω₂), θ₃ by subproblem 3, θ₂ by subproblem 1, then the wrist.
+    fn spherical_parallel(&self, g: &Pose<T>, out: &mut Out<T>) {
+        let (w, p) = (&self.w, &self.pre);
+        let u = g.transform_point(&self.pw) - self.r[0];
+        let (m6, me) = (g.rotation * w[5], g.rotation * p.e);
+        let s1 = self.theta1(&u);
         let (a1, n1) = s1.to_array();
         for &phi in a1.iter().take(n1) {
-            let t1 = -phi;
-            let r1 = self.rot(0, t1);
-            let rg = g.rotation;
-            let s5 = sp4_vec(&wp, &w5, &w6, wp.dot(&(r1.transpose() * rg * w6)));
+            // y − r₂ for y = e^{ξ̂₁φ} p_wd
+            let y = p.r12 + rot_vec(&w[0], phi.c, phi.s, &u);
+            let t1 = Sc {
+                t: -phi.t,
+                c: phi.c,
+                s: -phi.s,
+            };
+            let s3 = p.sp3.solve(y.norm());
+            let (a3, n3) = s3.to_array();
+            for &t3 in a3.iter().take(n3) {
+                let p3 = p.r32 + p.l3s.rot(t3.c, t3.s);
+                let s2 = sp1_sc(&w[1], &p3, &y);
+                let ex = s1.is_exact() && s3.is_exact() && s2.is_exact();
+                self.wrist(&m6, &me, [t1, s2.first(), t3], ex, out);
+            }
+        }
+    }
+
+    /// Axes 2, 3, 4 parallel, 5 and 6 intersecting (UR-like): θ₁ by subproblem 4 (the
+    /// offset of `p₅₆` along ω₂), θ₅ by subproblem 4 (ω₆'s component along ω₂), θ₆ by
+    /// subproblem 1, θ₃ by subproblem 3 and θ₂ by subproblem 1 in the plane of axes
+    /// 2–4, θ₄ from the sum θ₂ + θ₃ + θ₄. Sines and cosines come from the
+    /// subproblems, never from `sin`/`cos`.
+    fn three_parallel(&self, g: &Pose<T>, out: &mut Out<T>) {
+        let (w, p) = (&self.w, &self.pre);
+        let w6 = &w[5];
+        let rg = &g.rotation;
+        let u = g.transform_point(&self.pw) - self.r[0];
+        let s1 = self.theta1(&u);
+        let (a1, n1) = s1.to_array();
+        for &phi in a1.iter().take(n1) {
+            let t1 = Sc {
+                t: -phi.t,
+                c: phi.c,
+                s: -phi.s,
+            };
+            // With M = R₁ᵀ R_G = R₂R₃R₄R₅R₆, everything needs only Mᵀ applied to the
+            // basis (e, f, ω₂) of the plane of axes 2–4: Mᵀx = R_Gᵀ(R₁x).
+            let (r1e, r1f, r1w) = (
+                p.e0.rot(t1.c, t1.s),
+                p.f0.rot(t1.c, t1.s),
+                p.wp0.rot(t1.c, t1.s),
+            );
+            let (me, mf, b) = (rg.tr_mul(&r1e), rg.tr_mul(&r1f), rg.tr_mul(&r1w));
+            // θ₅: ω₂ᵀ R₅ ω₆ = ω₂ᵀ M ω₆ (R₂R₃R₄ keeps ω₂).
+            let d5 = b.dot(w6);
+            let s5 = p.h5.solve(d5 - p.k5, T::one() + d5.abs());
+            // y − r₂ = r₁ − r₂ + R₁ᵀ(x − r₁) + M R₆ᵀR₅ᵀ(r₄ − p₅₆) for y = e₂e₃ r₄, in
+            // (e, f, ω₂) coordinates: here the part without θ₅, θ₆.
+            let y0 = [
+                p.y0[0] + r1e.dot(&u),
+                p.y0[1] + r1f.dot(&u),
+                p.y0[2] + r1w.dot(&u),
+            ];
             let (a5, n5) = s5.to_array();
             for &t5 in a5.iter().take(n5) {
-                let a = self.rot(4, t5).transpose() * wp;
-                let b = rg.transpose() * (r1 * wp);
-                let s6 = sp1_vec(&w6, &a, &b);
+                // θ₆: R₆ᵀR₅ᵀ ω₂ = Mᵀ ω₂.
+                let a = p.wp5.rot(t5.c, -t5.s);
+                let s6 = sp1_sc(w6, &a, &b);
                 let t6 = match s6 {
-                    // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free. Pick it so the
-                    // planar 2R part (axes 2, 3) works mid-range: rotate r₄ about
-                    // axis 6 (undone) to the middle reach from r₂.
+                    // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free.
                     Solutions::Infinite(_) => {
-                        let a_inv = self.e(0, phi).compose(g).inverse();
-                        let p = self.e(4, -t5).transform_point(&r[3]);
-                        let q = a_inv.transform_point(&r[1]);
-                        -sp3(&w6, &r[5], &p, &q, self.mid_reach).first()
+                        let t6 = self.free_theta6(g, phi.t, t5.t);
+                        let (s, c) = t6.sin_cos();
+                        Sc { t: t6, c, s }
                     }
-                    _ => -s6.first(),
+                    _ => {
+                        let x = s6.first();
+                        Sc {
+                            t: -x.t,
+                            c: x.c,
+                            s: -x.s,
+                        }
+                    }
                 };
-                let h = self
-                    .e(0, phi)
-                    .compose(g)
-                    .compose(&self.e(5, -t6))
-                    .compose(&self.e(4, -t5));
-                let y = h.transform_point(&r[3]);
-                let s3 = sp3(&w[2], &r[2], &r[3], &r[1], (y - r[1]).norm());
+                let back = |v: &Split<T>| rot_vec(w6, t6.c, -t6.s, &v.rot(t5.c, -t5.s));
+                let v = back(&p.v5);
+                let y = [y0[0] + me.dot(&v), y0[1] + mf.dot(&v), y0[2] + b.dot(&v)];
+                // θ₂ + θ₃ + θ₄ from R₂R₃R₄ e = M R₆ᵀR₅ᵀ e.
+                let h = back(&p.e5);
+                let t234 = atan2(mf.dot(&h), me.dot(&h));
+                let ny2 = y[0] * y[0] + y[1] * y[1];
+                let (ny, nyz) = (ny2.sqrt(), (ny2 + y[2] * y[2]).sqrt());
+                let s3 = p.sp3.solve(nyz);
                 let (a3, n3) = s3.to_array();
                 for &t3 in a3.iter().take(n3) {
-                    let p3 = self.e(2, t3).transform_point(&r[3]);
-                    let s2 = sp1(&wp, &r[1], &p3, &y);
-                    let t2 = s2.first();
-                    let r4 = (self.rot(1, t2) * self.rot(2, t3)).transpose() * h.rotation;
-                    let t4 = angle_about(&w[3], &r4);
-                    let ex = s1.is_exact()
-                        && s5.is_exact()
-                        && s6.is_exact()
-                        && s3.is_exact()
-                        && s2.is_exact();
-                    out.push(Joints::<T, 6>::new(t1, t2, t3, t4, t5, t6), ex);
+                    // θ₂ by subproblem 1 in the plane: rotate e₃ r₄ − r₂ onto y − r₂.
+                    let q = [
+                        p.l2[0] + t3.c * p.l3[0] + t3.s * p.l3p[0],
+                        p.l2[1] + t3.c * p.l3[1] + t3.s * p.l3p[1],
+                    ];
+                    let (t2, ex2) = planar_sp1(q, p.z4, [y[0], y[1]], ny, y[2], nyz);
+                    let t4 = p.sigma4 * (t234 - t2 - p.sigma3 * t3.t);
+                    let ex =
+                        ex2 && s1.is_exact() && s5.is_exact() && s6.is_exact() && s3.is_exact();
+                    out.push([t1.t, t2, t3.t, t4, t5.t, t6.t], ex);
                 }
             }
+        }
+    }
+
+    /// θ₆ at the wrist singularity of the three-parallel family (axes 2, 3, 4, 6
+    /// parallel, θ₆ free): chosen so that the planar 2R part (axes 2, 3) works
+    /// mid-range — rotate `r₄` about axis 6 (undone) to the middle reach from `r₂`.
+    #[cold]
+    fn free_theta6(&self, g: &Pose<T>, phi: T, t5: T) -> T {
+        let (w, r) = (&self.w, &self.r);
+        let a_inv = self.e(0, phi).compose(g).inverse();
+        let p = self.e(4, -t5).transform_point(&r[3]);
+        let q = a_inv.transform_point(&r[1]);
+        -sp3(&w[5], &r[5], &p, &q, self.mid_reach).first()
+    }
+}
+
+impl<T: Real> Pre<T> {
+    fn zero() -> Self {
+        let z = Vec3::zeros();
+        let zs = Split::new(&z, &z);
+        Self {
+            a1: z,
+            b1: z,
+            c1: T::zero(),
+            d1: T::zero(),
+            sp3: Sp3::new(&z, &z, &z),
+            l3s: zs,
+            r32: z,
+            r12: z,
+            h5: Harmonic::new(T::zero(), T::zero()),
+            k5: T::zero(),
+            wp5: zs,
+            v5: zs,
+            e5: zs,
+            e: z,
+            f: z,
+            sigma3: T::one(),
+            sigma4: T::one(),
+            e0: zs,
+            f0: zs,
+            wp0: zs,
+            y0: [T::zero(); 3],
+            l2: [T::zero(); 2],
+            l3: [T::zero(); 2],
+            l3p: [T::zero(); 2],
+            z4: T::zero(),
         }
     }
 }

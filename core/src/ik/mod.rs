@@ -11,6 +11,7 @@ use core::fmt;
 pub mod analytic;
 pub mod numeric;
 pub mod subproblems;
+mod trig;
 
 pub use analytic::{solve_analytic, AnalyticIk, AnalyticSolutions, Classification, Family};
 pub use numeric::{solve_numeric, NumericConfig, NumericSolution};

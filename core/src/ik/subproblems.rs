@@ -11,6 +11,7 @@
 //! "Exact" is decided with a tolerance of `√ε` relative to the size of the data. Angles
 //! are in `(−π, π]`.
 
+use crate::ik::trig::atan2;
 use crate::scalar::{lit, sqrt_eps, Real, Vec3};
 
 /// The outcome of a subproblem with solution type `S` (an angle or an angle pair).
@@ -82,6 +83,12 @@ pub fn sp1<T: Real>(w: &Vec3<T>, r: &Vec3<T>, p: &Vec3<T>, q: &Vec3<T>) -> Solut
 /// Subproblem 1 for free vectors (axis through the origin): `exp(ω̂θ) u = v`.
 #[must_use]
 pub fn sp1_vec<T: Real>(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solutions<T> {
+    angles(sp1_sc(w, u, v))
+}
+
+/// [`sp1_vec`] with the cosine and sine of the answer.
+#[inline]
+pub(crate) fn sp1_sc<T: Real>(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solutions<Sc<T>> {
     let up = perp(w, u);
     let vp = perp(w, v);
     let (nu, nv) = (up.norm(), vp.norm());
@@ -89,16 +96,22 @@ pub fn sp1_vec<T: Real>(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solutions<T> {
     let axial_ok = (w.dot(u) - w.dot(v)).abs() <= t;
     if nu <= t {
         return if nv <= t && axial_ok {
-            Solutions::Infinite(T::zero())
+            Solutions::Infinite(Sc::zero())
         } else {
-            Solutions::Approximate(T::zero())
+            Solutions::Approximate(Sc::zero())
         };
     }
     if nv <= t {
         // q on the axis, p not: every angle is equally far.
-        return Solutions::Approximate(T::zero());
+        return Solutions::Approximate(Sc::zero());
     }
-    let theta = w.dot(&up.cross(&vp)).atan2(up.dot(&vp));
+    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
+    let n = nu * nv;
+    let theta = Sc {
+        t: atan2(s, c),
+        c: c / n,
+        s: s / n,
+    };
     if axial_ok && (nu - nv).abs() <= t {
         Solutions::One(theta)
     } else {
@@ -132,7 +145,17 @@ pub fn sp2<T: Real>(
 /// `exp(ω̂₁θ₁) exp(ω̂₂θ₂) u = v`.
 #[must_use]
 pub fn sp2_vec<T: Real>(w1: &Vec3<T>, w2: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solutions<(T, T)> {
-    let zero = T::zero();
+    map(sp2_sc(w1, w2, u, v), |(a, b)| (a.t, b.t))
+}
+
+/// [`sp2_vec`] with the cosines and sines of the answers.
+#[inline]
+pub(crate) fn sp2_sc<T: Real>(
+    w1: &Vec3<T>,
+    w2: &Vec3<T>,
+    u: &Vec3<T>,
+    v: &Vec3<T>,
+) -> Solutions<(Sc<T>, Sc<T>)> {
     let one = T::one();
     let scale = u.norm().max(v.norm());
     let t = tol(scale);
@@ -140,9 +163,9 @@ pub fn sp2_vec<T: Real>(w1: &Vec3<T>, w2: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) ->
     let x2 = x.norm_squared();
     if x2.sqrt() <= sqrt_eps::<T>() {
         // Collinear axes: one rotation about ω₁ by θ₁ + θ₂.
-        return match sp1_vec(w1, u, v) {
-            Solutions::Approximate(a) => Solutions::Approximate((a, zero)),
-            s => Solutions::Infinite((s.first(), zero)),
+        return match sp1_sc(w1, u, v) {
+            Solutions::Approximate(a) => Solutions::Approximate((a, Sc::zero())),
+            s => Solutions::Infinite((s.first(), Sc::zero())),
         };
     }
     let norms_ok = (u.norm() - v.norm()).abs() <= t;
@@ -154,12 +177,17 @@ pub fn sp2_vec<T: Real>(w1: &Vec3<T>, w2: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) ->
     let base = w1 * a + w2 * b;
     // |γ²| below the rounding of its terms counts as a tangency.
     let g2tol = lit::<T>(64.0) * T::default_epsilon() * (one + scale * scale) / x2;
-    let finish = |c: Vec3<T>| -> (T, T, bool, bool) {
-        let s2 = sp1_vec(w2, u, &c);
-        let s1 = sp1_vec(w1, v, &c); // exp(ω̂₁φ) v = c, θ₁ = −φ
+    let finish = |c: Vec3<T>| -> (Sc<T>, Sc<T>, bool, bool) {
+        let s2 = sp1_sc(w2, u, &c);
+        let s1 = sp1_sc(w1, v, &c); // exp(ω̂₁φ) v = c, θ₁ = −φ
         let free = matches!(s2, Solutions::Infinite(_)) || matches!(s1, Solutions::Infinite(_));
+        let p1 = s1.first();
         (
-            -s1.first(),
+            Sc {
+                t: -p1.t,
+                c: p1.c,
+                s: -p1.s,
+            },
             s2.first(),
             s1.is_exact() && s2.is_exact(),
             free,
@@ -205,45 +233,94 @@ pub fn sp2_vec<T: Real>(w1: &Vec3<T>, w2: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) ->
 /// the distance is `δ` for every angle (else `Approximate(0)`).
 #[must_use]
 pub fn sp3<T: Real>(w: &Vec3<T>, r: &Vec3<T>, p: &Vec3<T>, q: &Vec3<T>, delta: T) -> Solutions<T> {
-    let one = T::one();
-    let u = p - r;
-    let v = q - r;
-    let up = perp(w, &u);
-    let vp = perp(w, &v);
-    let (nu, nv) = (up.norm(), vp.norm());
-    let scale = u.norm().max(v.norm()).max(delta.abs());
-    let t = tol(scale);
-    let axial = w.dot(&(u - v));
-    let dp2 = delta * delta - axial * axial;
-    if nu <= t || nv <= t {
-        // The distance does not depend on θ.
-        let d = (dp2.max(T::zero())).sqrt();
-        let exact = dp2 >= -t * scale && (d - (nu + nv)).abs() <= t;
-        return if exact {
-            Solutions::Infinite(T::zero())
-        } else {
-            Solutions::Approximate(T::zero())
-        };
+    angles(Sp3::new(w, &(p - r), &(q - r)).solve(delta))
+}
+
+/// Subproblem 3 with the geometry fixed (`u = p − r`, `v = q − r` and the axis) and
+/// only the distance `δ` varying: everything but the final `acos` is computed once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Sp3<T> {
+    /// `‖u′‖`, `‖v′‖`: the lengths normal to the axis.
+    nu: T,
+    nv: T,
+    /// `max(‖u‖, ‖v‖)`.
+    size: T,
+    /// `ωᵀ(u − v)`.
+    axial: T,
+    /// `θ₀ = atan2(ωᵀ(u′ × v′), u′ᵀv′)`.
+    th0: Sc<T>,
+}
+
+impl<T: Real> Sp3<T> {
+    /// The fixed part of [`sp3`] for the axis `ω` and `u = p − r`, `v = q − r`.
+    pub(crate) fn new(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Self {
+        let up = perp(w, u);
+        let vp = perp(w, v);
+        Self {
+            nu: up.norm(),
+            nv: vp.norm(),
+            size: u.norm().max(v.norm()),
+            axial: w.dot(&(u - v)),
+            th0: Sc::of(up.dot(&vp), w.dot(&up.cross(&vp))),
+        }
     }
-    let theta0 = w.dot(&up.cross(&vp)).atan2(up.dot(&vp));
-    let c = (nu * nu + nv * nv - dp2) / (lit::<T>(2.0) * nu * nv);
-    let ctol = lit::<T>(64.0) * T::default_epsilon() * (one + scale * scale) / (nu * nv);
-    if c.abs() <= one {
-        let phi = c.acos();
-        Solutions::Two(wrap(theta0 + phi), wrap(theta0 - phi))
-    } else if c.abs() <= one + ctol && dp2 >= -t * scale {
-        Solutions::One(wrap(if c > T::zero() {
-            theta0
+
+    /// The solutions for the distance `δ`, as [`sp3`], with cosines and sines.
+    #[inline]
+    pub(crate) fn solve(&self, delta: T) -> Solutions<Sc<T>> {
+        let one = T::one();
+        let (nu, nv) = (self.nu, self.nv);
+        let scale = self.size.max(delta.abs());
+        let t = tol(scale);
+        let dp2 = delta * delta - self.axial * self.axial;
+        if nu <= t || nv <= t {
+            // The distance does not depend on θ.
+            let d = (dp2.max(T::zero())).sqrt();
+            let exact = dp2 >= -t * scale && (d - (nu + nv)).abs() <= t;
+            return if exact {
+                Solutions::Infinite(Sc::zero())
+            } else {
+                Solutions::Approximate(Sc::zero())
+            };
+        }
+        let th0 = self.th0;
+        let c = (nu * nu + nv * nv - dp2) / (lit::<T>(2.0) * nu * nv);
+        if c.abs() <= one {
+            // sin(acos c) without the cancellation of 1 − c² near ±1.
+            let sp = ((one - c) * (one + c)).sqrt();
+            let phi = atan2(sp, c); // acos c
+            let (p, q) = (th0.c * c, th0.s * c);
+            let (u, v) = (th0.s * sp, th0.c * sp);
+            return Solutions::Two(
+                Sc {
+                    t: wrap(th0.t + phi),
+                    c: p - u,
+                    s: q + v,
+                },
+                Sc {
+                    t: wrap(th0.t - phi),
+                    c: p + u,
+                    s: q - v,
+                },
+            );
+        }
+        // Beyond reach: closest (c > 1, the target distance is shorter than the
+        // minimum) at θ₀, farthest (c < −1, longer than the maximum) at θ₀ + π.
+        let best = if c > T::zero() {
+            th0
         } else {
-            theta0 + T::pi()
-        }))
-    } else if c > T::zero() {
-        // Too close even at the nearest angle... unreachable: closest is θ₀ (c > 1) —
-        // the target distance is shorter than the minimum.
-        Solutions::Approximate(wrap(theta0))
-    } else {
-        // Target distance longer than the maximum: farthest angle.
-        Solutions::Approximate(wrap(theta0 + T::pi()))
+            Sc {
+                t: wrap(th0.t + T::pi()),
+                c: -th0.c,
+                s: -th0.s,
+            }
+        };
+        let ctol = lit::<T>(64.0) * T::default_epsilon() * (one + scale * scale) / (nu * nv);
+        if c.abs() <= one + ctol && dp2 >= -t * scale {
+            Solutions::One(best)
+        } else {
+            Solutions::Approximate(best)
+        }
     }
 }
 
@@ -263,33 +340,136 @@ pub fn sp4<T: Real>(h: &Vec3<T>, w: &Vec3<T>, r: &Vec3<T>, p: &Vec3<T>, d: T) ->
 /// Subproblem 4 for a free vector (axis through the origin): `hᵀ exp(ω̂θ) u = d`.
 #[must_use]
 pub fn sp4_vec<T: Real>(h: &Vec3<T>, w: &Vec3<T>, u: &Vec3<T>, d: T) -> Solutions<T> {
-    let one = T::one();
     let up = perp(w, u);
     let a = h.dot(&up);
     let b = h.dot(&w.cross(u));
     let c = d - h.dot(w) * w.dot(u);
-    let rho = (a * a + b * b).sqrt();
     let scale = u.norm() * h.norm() + d.abs();
-    let t = tol(scale);
-    if rho <= t {
-        return if c.abs() <= t {
-            Solutions::Infinite(T::zero())
-        } else {
-            Solutions::Approximate(T::zero())
-        };
+    angles(Harmonic::new(a, b).solve(c, scale))
+}
+
+/// An angle with its cosine and sine (consistent to rounding), so that callers can
+/// build rotations without evaluating `sin`/`cos` again.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Sc<T> {
+    /// The angle, in `(−π, π]`.
+    pub t: T,
+    /// `cos t`.
+    pub c: T,
+    /// `sin t`.
+    pub s: T,
+}
+
+impl<T: Real> Sc<T> {
+    /// The zero angle.
+    #[inline]
+    pub(crate) fn zero() -> Self {
+        Self {
+            t: T::zero(),
+            c: T::one(),
+            s: T::zero(),
+        }
     }
-    let phi = b.atan2(a);
-    let x = c / rho;
-    let xtol = lit::<T>(64.0) * T::default_epsilon() * (one + scale) / rho;
-    if x.abs() <= one {
-        let s = x.acos();
-        Solutions::Two(wrap(phi + s), wrap(phi - s))
-    } else if x.abs() <= one + xtol {
-        Solutions::One(wrap(if x > T::zero() { phi } else { phi + T::pi() }))
-    } else if x > T::zero() {
-        Solutions::Approximate(wrap(phi))
-    } else {
-        Solutions::Approximate(wrap(phi + T::pi()))
+
+    /// The angle of the direction `(c, s)`, which need not be normalised (a zero
+    /// vector gives the zero angle).
+    #[inline]
+    pub(crate) fn of(c: T, s: T) -> Self {
+        let n = (c * c + s * s).sqrt();
+        if n > T::zero() {
+            Self {
+                t: atan2(s, c),
+                c: c / n,
+                s: s / n,
+            }
+        } else {
+            Self::zero()
+        }
+    }
+}
+
+/// The trigonometric equation of subproblem 4, `A cos θ + B sin θ = C`, with `A` and
+/// `B` fixed so that the phase `φ = atan2(B, A)` can be computed once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Harmonic<T> {
+    rho: T,
+    phi: T,
+    ca: T,
+    sa: T,
+}
+
+impl<T: Real> Harmonic<T> {
+    /// The left side `A cos θ + B sin θ`.
+    #[inline]
+    pub(crate) fn new(a: T, b: T) -> Self {
+        let rho = (a * a + b * b).sqrt();
+        let (ca, sa) = if rho > T::zero() {
+            (a / rho, b / rho)
+        } else {
+            (T::one(), T::zero())
+        };
+        Self {
+            rho,
+            phi: atan2(b, a),
+            ca,
+            sa,
+        }
+    }
+
+    /// The solutions for the right side `c`, tolerances relative to `scale` (as in
+    /// [`sp4_vec`]): [`Solutions::Two`] (equal at tangency), [`Solutions::One`] just
+    /// beyond tangency by rounding, [`Solutions::Approximate`] with the closest angle,
+    /// [`Solutions::Infinite`]`(0)` when `A = B = 0` and `c = 0` (else
+    /// `Approximate(0)`).
+    #[inline]
+    pub(crate) fn solve(&self, c: T, scale: T) -> Solutions<Sc<T>> {
+        let one = T::one();
+        let t = tol(scale);
+        if self.rho <= t {
+            return if c.abs() <= t {
+                Solutions::Infinite(Sc::zero())
+            } else {
+                Solutions::Approximate(Sc::zero())
+            };
+        }
+        let x = c / self.rho;
+        let (phi, ca, sa) = (self.phi, self.ca, self.sa);
+        if x.abs() <= one {
+            // sin(acos x) without the cancellation of 1 − x² near ±1.
+            let sx = ((one - x) * (one + x)).sqrt();
+            let s = atan2(sx, x); // acos x
+            let (p, q) = (ca * x, sa * x);
+            let (u, v) = (sa * sx, ca * sx);
+            return Solutions::Two(
+                Sc {
+                    t: wrap(phi + s),
+                    c: p - u,
+                    s: q + v,
+                },
+                Sc {
+                    t: wrap(phi - s),
+                    c: p + u,
+                    s: q - v,
+                },
+            );
+        }
+        let near = Sc {
+            t: phi,
+            c: ca,
+            s: sa,
+        };
+        let far = Sc {
+            t: wrap(phi + T::pi()),
+            c: -ca,
+            s: -sa,
+        };
+        let xtol = lit::<T>(64.0) * T::default_epsilon() * (one + scale) / self.rho;
+        let best = if x > T::zero() { near } else { far };
+        if x.abs() <= one + xtol {
+            Solutions::One(best)
+        } else {
+            Solutions::Approximate(best)
+        }
     }
 }
 
@@ -303,8 +483,73 @@ pub fn angle_about<T: Real>(w: &Vec3<T>, m: &crate::scalar::Mat3<T>) -> T {
     s.atan2(c)
 }
 
-/// `a` wrapped into `(−π, π]`.
+/// The same solutions with another payload.
+#[inline]
+pub(crate) fn map<S: Copy, U>(s: Solutions<S>, f: impl Fn(S) -> U) -> Solutions<U> {
+    match s {
+        Solutions::Approximate(a) => Solutions::Approximate(f(a)),
+        Solutions::One(a) => Solutions::One(f(a)),
+        Solutions::Two(a, b) => Solutions::Two(f(a), f(b)),
+        Solutions::Infinite(a) => Solutions::Infinite(f(a)),
+    }
+}
+
+/// The angles alone.
+#[inline]
+fn angles<T: Real>(s: Solutions<Sc<T>>) -> Solutions<T> {
+    map(s, |a| a.t)
+}
+
+/// A vector split about a unit axis `ω` into `ωωᵀx`, `x − ωωᵀx` and `ω × x`, so that
+/// `exp(ω̂θ) x = par + cosθ perp + sinθ cross` costs six multiplications.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Split<T: Real> {
+    par: Vec3<T>,
+    perp: Vec3<T>,
+    cross: Vec3<T>,
+}
+
+impl<T: Real> Split<T> {
+    /// The split of `x` about `w`.
+    pub(crate) fn new(w: &Vec3<T>, x: &Vec3<T>) -> Self {
+        let par = w * w.dot(x);
+        Self {
+            par,
+            perp: x - par,
+            cross: w.cross(x),
+        }
+    }
+
+    /// `exp(ω̂θ) x` for `(cos θ, sin θ) = (c, s)`.
+    #[inline]
+    pub(crate) fn rot(&self, c: T, s: T) -> Vec3<T> {
+        self.par + self.perp * c + self.cross * s
+    }
+}
+
+/// `exp(ω̂θ) x` (Rodrigues on a vector) for a unit `ω` and `(cos θ, sin θ) = (c, s)`.
+#[inline]
+pub(crate) fn rot_vec<T: Real>(w: &Vec3<T>, c: T, s: T, x: &Vec3<T>) -> Vec3<T> {
+    x * c + w.cross(x) * s + w * (w.dot(x) * (T::one() - c))
+}
+
+/// `a` wrapped into `(−π, π]`: two comparisons for `|a| ≤ 3π` (sums and differences
+/// of angles already in range), the general remainder otherwise.
 #[inline]
 pub(crate) fn wrap<T: Real>(a: T) -> T {
+    let pi = T::pi();
+    if a > pi {
+        let b = a - T::two_pi();
+        if b <= pi {
+            return b;
+        }
+    } else if a <= -pi {
+        let b = a + T::two_pi();
+        if b > -pi {
+            return b;
+        }
+    } else {
+        return a;
+    }
     crate::kinematics::wrap_angle(a)
 }

@@ -1,0 +1,79 @@
+//! Instruction-count probe for the closed-form IK under valgrind/callgrind:
+//! `ik_count <what> <iterations>` with `what` one of `ik64`, `ik32`, `geo` (ik-geo on
+//! the same UR5 and targets) or `none` (set-up only, to subtract).
+//!
+//! Instructions per solve = (count(N) − count(0)) / N, e.g.
+//! `valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out target/release/examples/ik_count ik64 10000`.
+use std::hint::black_box;
+
+use chasles_bench::{configs, ur5};
+use chasles_core::ik::AnalyticIk;
+use chasles_core::{twist, Joints, Pose};
+use ik_geo::nalgebra as ng;
+use ik_geo::robot::IKSolver;
+
+/// The UR5 for ik-geo, as in `benches/ik.rs`.
+fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
+    let s = c.space_screws();
+    let mut pts: Vec<_> = s
+        .iter()
+        .map(|x| twist::angular(x).cross(&twist::linear(x)))
+        .collect();
+    let (w5, w6) = (twist::angular(&s[4]), twist::angular(&s[5]));
+    let c56 = w5.dot(&w6);
+    let d = pts[5] - pts[4];
+    let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
+    pts[4] += w5 * t5;
+    pts[5] = pts[4];
+    let mut h = ng::Matrix3x6::<f64>::zeros();
+    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
+    for i in 0..6 {
+        let w = twist::angular(&s[i]);
+        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
+        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
+        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
+    }
+    let t = c.home().translation - pts[5];
+    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
+    ik_geo::robot::three_parallel_two_intersecting(h, p)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let what = args.get(1).map_or("ik64", String::as_str);
+    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let c = ur5::<f64>();
+    let c32 = ur5::<f32>();
+    let ik = AnalyticIk::new(&c).expect("UR5 is UR-like");
+    let ik32 = AnalyticIk::new(&c32).expect("UR5 is UR-like");
+    let geo = ikgeo_ur5(&c);
+    let targets: Vec<Pose<f64>> = configs(64)
+        .iter()
+        .map(|q| c.fk(&Joints::from_column_slice(q)))
+        .collect();
+    let targets32: Vec<Pose<f32>> = targets.iter().map(|g| g.cast()).collect();
+    let geo_t: Vec<_> = targets
+        .iter()
+        .map(|g| {
+            let r = g.rotation * c.home().rotation.transpose();
+            (
+                ng::Matrix3::from_fn(|i, j| r[(i, j)]),
+                ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
+            )
+        })
+        .collect();
+    let mut acc = 0usize;
+    for i in 0..n {
+        let k = i % 64;
+        acc += match what {
+            "ik64" => ik.solve(black_box(&targets[k])).map_or(0, |s| s.len()),
+            "ik32" => ik32.solve(black_box(&targets32[k])).map_or(0, |s| s.len()),
+            "geo" => {
+                let (r, t) = black_box(geo_t[k]);
+                geo.ik(r, t).len()
+            }
+            _ => 0,
+        };
+    }
+    println!("{what} {n}: {acc} solutions");
+}
