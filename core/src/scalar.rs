@@ -92,41 +92,6 @@ pub fn sin_cos_f32(x: f32) -> (f32, f32) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    extern crate std;
-    use super::sin_cos_f32;
-
-    #[test]
-    fn sin_cos_f32_is_within_two_ulp_of_f64() {
-        let n = 400_000;
-        for i in 0..=n {
-            let x = -40.0f32 + 80.0 * (i as f32) / (n as f32);
-            let (s, c) = sin_cos_f32(x);
-            let xd = f64::from(x);
-            assert!((f64::from(s) - xd.sin()).abs() < 1.2e-7, "sin {x}");
-            assert!((f64::from(c) - xd.cos()).abs() < 1.2e-7, "cos {x}");
-        }
-        for x in [0.0f32, -0.0, 1e-30, -1e-20, 1e-6, 8192.0, -8191.9] {
-            let (s, c) = sin_cos_f32(x);
-            let xd = f64::from(x);
-            assert!((f64::from(s) - xd.sin()).abs() < 1.2e-7, "sin {x}");
-            assert!((f64::from(c) - xd.cos()).abs() < 1.2e-7, "cos {x}");
-        }
-        // Past 8192: the documented |x|·3e-8 bound.
-        for x in [9000.5f32, -12345.25, 1e5, 3e6] {
-            let (s, c) = sin_cos_f32(x);
-            let xd = f64::from(x);
-            let tol = f64::from(x.abs()) * 3e-8 + 1.2e-7;
-            assert!((f64::from(s) - xd.sin()).abs() < tol, "sin {x}");
-            assert!((f64::from(c) - xd.cos()).abs() < tol, "cos {x}");
-        }
-        assert_eq!(sin_cos_f32(0.0), (0.0, 1.0));
-        assert!(sin_cos_f32(f32::NAN).0.is_nan());
-        assert!(sin_cos_f32(f32::INFINITY).1.is_nan());
-    }
-}
-
 /// Converts between precisions (through `f64`).
 #[inline(always)]
 #[must_use]
@@ -164,4 +129,39 @@ pub fn lit<T: Real>(x: f64) -> T {
 #[must_use]
 pub fn sqrt_eps<T: Real>() -> T {
     T::default_epsilon().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::sin_cos_f32;
+
+    #[test]
+    fn sin_cos_f32_is_within_two_ulp_of_f64() {
+        let n = 400_000;
+        for i in 0..=n {
+            let x = -40.0f32 + 80.0 * (i as f32) / (n as f32);
+            let (s, c) = sin_cos_f32(x);
+            let xd = f64::from(x);
+            assert!((f64::from(s) - xd.sin()).abs() < 1.2e-7, "sin {x}");
+            assert!((f64::from(c) - xd.cos()).abs() < 1.2e-7, "cos {x}");
+        }
+        for x in [0.0f32, -0.0, 1e-30, -1e-20, 1e-6, 8192.0, -8191.9] {
+            let (s, c) = sin_cos_f32(x);
+            let xd = f64::from(x);
+            assert!((f64::from(s) - xd.sin()).abs() < 1.2e-7, "sin {x}");
+            assert!((f64::from(c) - xd.cos()).abs() < 1.2e-7, "cos {x}");
+        }
+        // Past 8192: the documented |x|·3e-8 bound.
+        for x in [9000.5f32, -12345.25, 1e5, 3e6] {
+            let (s, c) = sin_cos_f32(x);
+            let xd = f64::from(x);
+            let tol = f64::from(x.abs()) * 3e-8 + 1.2e-7;
+            assert!((f64::from(s) - xd.sin()).abs() < tol, "sin {x}");
+            assert!((f64::from(c) - xd.cos()).abs() < tol, "cos {x}");
+        }
+        assert_eq!(sin_cos_f32(0.0), (0.0, 1.0));
+        assert!(sin_cos_f32(f32::NAN).0.is_nan());
+        assert!(sin_cos_f32(f32::INFINITY).1.is_nan());
+    }
 }
