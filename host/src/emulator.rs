@@ -117,6 +117,10 @@ fn output_note(out: &str) -> String {
 #[derive(Debug)]
 pub struct Emulator {
     child: Child,
+    /// QEMU: the pty's slave side held open (never read), so QEMU never sees the line
+    /// hang up between clients; otherwise it drops what is sent for about a second
+    /// after each open.
+    _hold: Option<std::fs::File>,
     stdin: Option<ChildStdin>,
     port: String,
     kind: EmulatorKind,
@@ -199,6 +203,27 @@ fn port_in(line: &str) -> Option<String> {
         .find(|c: char| c.is_whitespace() || c == ')' || c == ',')
         .unwrap_or(rest.len());
     Some(rest[..end].to_owned())
+}
+
+/// Opens the slave side of `port` in raw mode and keeps a plain descriptor of it that
+/// is never read (so it takes no bytes from the clients) and holds no lock (so clients
+/// can still open the port exclusively).
+fn hold_open(port: &str) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    /// Linux `O_NOCTTY`: do not become our controlling terminal.
+    const O_NOCTTY: i32 = 0o400;
+    let mut raw = serialport::new(port, crate::client::DEFAULT_BAUD)
+        .open_native()
+        .map_err(std::io::Error::from)?;
+    let _ = serialport::SerialPort::clear(&raw, serialport::ClearBuffer::All);
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .custom_flags(O_NOCTTY)
+        .open(port)?;
+    let _ = raw.set_exclusive(false);
+    drop(raw);
+    Ok(file)
 }
 
 impl Emulator {
@@ -299,8 +324,13 @@ impl Emulator {
         };
         // Keep draining the child's output so it never blocks on a full pipe.
         std::thread::spawn(move || while rx.recv().is_ok() {});
+        let hold = match kind {
+            EmulatorKind::Qemu => hold_open(&port).ok(),
+            EmulatorKind::Host => None, // chasles-sim holds its own slave open
+        };
         let mut emu = Self {
             child,
+            _hold: hold,
             stdin,
             port,
             kind,

@@ -27,6 +27,10 @@ pub struct DeviceArgs {
     /// How long to keep pinging the device on connect, in seconds.
     #[arg(long, value_name = "SECONDS", default_value_t = 5.0)]
     pub connect_timeout: f64,
+    /// Long-running commands (state --watch, record): how long to try reconnecting
+    /// when the device goes away, in seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 5.0)]
+    pub reconnect_timeout: f64,
 }
 
 impl DeviceArgs {
@@ -52,6 +56,15 @@ impl DeviceArgs {
                 "give a number of seconds, e.g. --connect-timeout 5",
             ));
         }
+        if !(self.reconnect_timeout.is_finite() && self.reconnect_timeout >= 0.0) {
+            return Err(UsageError::new(
+                format!(
+                    "--reconnect-timeout {} is not a duration",
+                    self.reconnect_timeout
+                ),
+                "give a number of seconds, e.g. --reconnect-timeout 5",
+            ));
+        }
         if self.reply_timeout == 0 {
             return Err(UsageError::new(
                 "--reply-timeout is 0",
@@ -62,6 +75,11 @@ impl DeviceArgs {
         cfg.reply_timeout = Duration::from_millis(self.reply_timeout);
         cfg.connect_timeout = Duration::from_secs_f64(self.connect_timeout);
         Ok(cfg)
+    }
+
+    /// How long to try reconnecting after the device went away.
+    pub fn reconnect_window(&self) -> Duration {
+        Duration::from_secs_f64(self.reconnect_timeout.clamp(0.0, 3600.0))
     }
 
     /// Connects to the device.

@@ -15,22 +15,22 @@ pub struct GainsArgs {
     #[command(flatten)]
     device: DeviceArgs,
     /// Resolved-rate gain on the linear error (1/s).
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
     linear: Option<f32>,
     /// Resolved-rate gain on the angular error (1/s).
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
     angular: Option<f32>,
     /// Joint-space P gain (1/s).
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
     joint: Option<f32>,
     /// Largest damped-least-squares damping.
-    #[arg(long, value_name = "LAMBDA")]
+    #[arg(long, value_name = "LAMBDA", allow_negative_numbers = true)]
     damping: Option<f32>,
     /// Damping starts below this smallest singular value.
-    #[arg(long, value_name = "SIGMA")]
+    #[arg(long, value_name = "SIGMA", allow_negative_numbers = true)]
     sigma_threshold: Option<f32>,
     /// Deceleration when stopping (rad/s²).
-    #[arg(long, value_name = "A")]
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
     deceleration: Option<f32>,
     /// Print JSON.
     #[arg(long)]

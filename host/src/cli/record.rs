@@ -134,7 +134,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
                 eprintln!("chasles: the device restarted (tick {from} -> {to})");
             }
             Ok(_) => {}
-            Err(e) => match device::recover(&mut client, e, Duration::from_secs(5)) {
+            Err(e) => match device::recover(&mut client, e, args.device.reconnect_window()) {
                 Ok(()) => {
                     reconnects += 1;
                     if let Some(p) = args.period {

@@ -68,7 +68,7 @@ pub fn run(args: &StateArgs) -> Result<()> {
                 }
                 shown += 1;
             }
-            Err(e) => device::recover(&mut client, e, Duration::from_secs(5))?,
+            Err(e) => device::recover(&mut client, e, args.device.reconnect_window())?,
         }
         // Drift-free refresh; telemetry nobody shows is read and dropped meanwhile
         // (a lost link shows up in the next state request).

@@ -1,6 +1,7 @@
 //! What can go wrong talking to a device, one variant per cause, each saying what was
 //! being done (`timed out after 200 ms waiting for reply to MoveToPose #17`), never a
-//! bare `Io(..)`.
+//! bare `Io(..)`. Each message already says its cause, so none has a `source()` to be
+//! printed a second time by `{:#}`.
 
 use std::fmt;
 use std::io;
@@ -28,13 +29,12 @@ impl fmt::Display for Millis {
 #[non_exhaustive]
 pub enum ClientError {
     /// The port could not be opened.
-    #[error("cannot open {port}: {source}")]
+    #[error("cannot open {port}: {cause}")]
     Open {
         /// The port's path.
         port: String,
         /// What the OS said.
-        #[source]
-        source: io::Error,
+        cause: io::Error,
     },
     /// Nothing answered the connection pings.
     #[error(
@@ -102,24 +102,22 @@ pub enum ClientError {
         got: &'static str,
     },
     /// The message does not fit in a frame.
-    #[error("cannot encode {command}: {source}")]
+    #[error("cannot encode {command}: {cause}")]
     Encode {
         /// The command's name.
         command: &'static str,
         /// Why.
-        #[source]
-        source: FrameError,
+        cause: FrameError,
     },
     /// Reading or writing the port failed.
-    #[error("{doing} on {port} failed: {source}")]
+    #[error("{doing} on {port} failed: {cause}")]
     Io {
         /// The port's path.
         port: String,
         /// What was being done, e.g. `sending GetState #4`.
         doing: String,
         /// What the OS said.
-        #[source]
-        source: io::Error,
+        cause: io::Error,
     },
     /// The other end went away (the emulator exited, the USB cable was pulled).
     #[error("lost the link to {port} while {doing} (the device closed the port or reset)")]
@@ -177,7 +175,10 @@ impl ClientError {
 pub fn is_hangup(e: &io::Error) -> bool {
     matches!(
         e.kind(),
-        io::ErrorKind::BrokenPipe | io::ErrorKind::UnexpectedEof | io::ErrorKind::ConnectionReset
+        io::ErrorKind::BrokenPipe
+            | io::ErrorKind::UnexpectedEof
+            | io::ErrorKind::ConnectionReset
+            | io::ErrorKind::NotConnected
     ) || e.raw_os_error() == Some(5) // EIO: pty master closed
         || e.to_string().contains("Input/output error")
         || e.to_string().contains("Broken pipe")

@@ -66,7 +66,9 @@ pub const DEFAULT_BAUD: u32 = 115_200;
 
 /// A serial port or pseudo-terminal, opened raw (8N1, no flow control, exclusive).
 pub struct SerialLink {
-    port: TTYPort,
+    /// `None` between closing and reopening (the old descriptor must be closed first:
+    /// it holds the port's lock).
+    port: Option<TTYPort>,
     path: String,
     baud: u32,
     timeout: Duration,
@@ -106,7 +108,7 @@ impl SerialLink {
     pub fn open(path: &str, baud: u32) -> io::Result<Self> {
         let timeout = Duration::from_millis(100);
         Ok(Self {
-            port: open_port(path, baud, timeout)?,
+            port: Some(open_port(path, baud, timeout)?),
             path: path.to_owned(),
             baud,
             timeout,
@@ -114,22 +116,29 @@ impl SerialLink {
     }
 }
 
-impl Link for SerialLink {
-    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
-        let t = Duration::from_millis(500);
+fn closed() -> io::Error {
+    io::Error::new(io::ErrorKind::NotConnected, "the port is closed")
+}
+
+impl SerialLink {
+    fn port_with_timeout(&mut self, t: Duration) -> io::Result<&mut TTYPort> {
+        let port = self.port.as_mut().ok_or_else(closed)?;
         if self.timeout != t {
-            self.port.set_timeout(t).map_err(io::Error::from)?;
+            port.set_timeout(t).map_err(io::Error::from)?;
             self.timeout = t;
         }
-        self.port.write_all(bytes)
+        Ok(port)
+    }
+}
+
+impl Link for SerialLink {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.port_with_timeout(Duration::from_millis(500))?
+            .write_all(bytes)
     }
 
     fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
-        if self.timeout != timeout {
-            self.port.set_timeout(timeout).map_err(io::Error::from)?;
-            self.timeout = timeout;
-        }
-        match self.port.read(buf) {
+        match self.port_with_timeout(timeout)?.read(buf) {
             // poll said readable and there was nothing: the other end hung up.
             Ok(0) => Err(io::ErrorKind::UnexpectedEof.into()),
             Ok(n) => Ok(n),
@@ -152,12 +161,17 @@ impl Link for SerialLink {
     }
 
     fn reopen(&mut self) -> io::Result<()> {
-        self.port = open_port(&self.path, self.baud, self.timeout)?;
+        self.port = None;
+        self.port = Some(open_port(&self.path, self.baud, self.timeout)?);
         Ok(())
     }
 
     fn discard_input(&mut self) -> io::Result<()> {
-        self.port.clear(ClearBuffer::Input).map_err(io::Error::from)
+        self.port
+            .as_ref()
+            .ok_or_else(closed)?
+            .clear(ClearBuffer::Input)
+            .map_err(io::Error::from)
     }
 }
 

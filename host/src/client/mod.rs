@@ -264,9 +264,9 @@ impl Client<SerialLink> {
     /// when nothing answers, [`ClientError::VersionMismatch`] when the firmware speaks
     /// another protocol version.
     pub fn connect_with(path: &str, cfg: ClientConfig) -> Result<Self, ClientError> {
-        let link = SerialLink::open(path, cfg.baud).map_err(|source| ClientError::Open {
+        let link = SerialLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
             port: path.to_owned(),
-            source,
+            cause,
         })?;
         Self::over(link, cfg)
     }
@@ -351,7 +351,7 @@ impl<L: Link> Client<L> {
             ClientError::Io {
                 port: self.link.name().to_owned(),
                 doing,
-                source,
+                cause: source,
             }
         }
     }
@@ -441,9 +441,9 @@ impl<L: Link> Client<L> {
         let idempotent = is_idempotent(&command);
         let seq = self.next_seq();
         let frame =
-            wire::encode(&Request { seq, command }).map_err(|source| ClientError::Encode {
+            wire::encode(&Request { seq, command }).map_err(|cause| ClientError::Encode {
                 command: name,
-                source,
+                cause,
             })?;
         let attempts_max = if idempotent { 1 + self.cfg.retries } else { 1 };
         let start = Instant::now();
@@ -505,9 +505,9 @@ impl<L: Link> Client<L> {
                 seq,
                 command: Command::Ping { nonce: seq },
             })
-            .map_err(|source| ClientError::Encode {
+            .map_err(|cause| ClientError::Encode {
                 command: "Ping",
-                source,
+                cause,
             })?;
             self.send_frame(&frame, || format!("sending connection Ping #{seq}"))?;
             let deadline = Instant::now() + self.cfg.ping_interval;
@@ -583,9 +583,9 @@ impl<L: Link> Client<L> {
                     Err(e @ ClientError::VersionMismatch { .. }) => return Err(e),
                     Err(e) => e,
                 },
-                Err(source) => ClientError::Open {
+                Err(cause) => ClientError::Open {
                     port: self.link.name().to_owned(),
-                    source,
+                    cause,
                 },
             };
             if start.elapsed() >= timeout {

@@ -1,0 +1,465 @@
+//! End-to-end tests of the `chasles` device subcommands: the real binary against the
+//! host simulator (and the QEMU image when `CHASLES_QEMU_ELF` is set) over a
+//! pseudo-terminal, asserting on JSON output and exit codes; and the failure paths —
+//! no such port, a port nobody answers on, a device of another protocol version, a
+//! device that resets mid-session, bad arguments. Nothing may panic.
+
+use std::time::Duration;
+
+use chasles_tests::cli_harness::{
+    bare_pty, numbers, scratch, start_qemu, start_sim, ur5_urdf, Chasles, FakeDevice,
+};
+use serde_json::Value;
+
+/// Every subcommand, as typed after `chasles`.
+const SUBCOMMANDS: &[&[&str]] = &[
+    &["ports"],
+    &["info"],
+    &["state"],
+    &["model"],
+    &["model", "upload"],
+    &["model", "show"],
+    &["move"],
+    &["move", "joints"],
+    &["move", "pose"],
+    &["jog"],
+    &["stop"],
+    &["estop"],
+    &["clear"],
+    &["gains"],
+    &["record"],
+    &["sim"],
+    &["demo"],
+    &["fk"],
+    &["ik"],
+];
+
+#[test]
+fn every_subcommand_has_help() {
+    for sub in SUBCOMMANDS {
+        let mut args: Vec<&str> = sub.to_vec();
+        args.push("--help");
+        let out = Chasles::new(&args).run().ok();
+        assert!(out.contains("Usage: chasles"), "{sub:?}: {out}");
+        if !matches!(
+            sub[0],
+            "ports" | "sim" | "demo" | "fk" | "ik" | "model" | "move"
+        ) {
+            assert!(out.contains("--port"), "{sub:?} has no --port: {out}");
+        }
+    }
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    // No port at all.
+    Chasles::new(["info"])
+        .run()
+        .fails(2, &["no device port given", "CHASLES_PORT"]);
+    let p = "/dev/null-not-used";
+    for (args, needle) in [
+        (vec!["move", "joints", "0", "abc"], "not a number"),
+        (
+            vec!["move", "pose", "--xyz", "1,2", "--rpy", "0,0,0"],
+            "--xyz has 2 values",
+        ),
+        (
+            vec![
+                "move", "pose", "--xyz", "1,2,3", "--rpy", "0,0,0", "--tol", "0,1",
+            ],
+            "--tol",
+        ),
+        (
+            vec!["jog", "--twist", "1,2", "--for", "1"],
+            "--twist has 2 values",
+        ),
+        (vec!["jog", "--twist", "0,0,0,0,0,0", "--for=-1"], "--for"),
+        (
+            vec!["record", "--seconds", "0", "--csv", "x.csv"],
+            "--seconds",
+        ),
+        (
+            vec![
+                "record",
+                "--seconds",
+                "1",
+                "--csv",
+                "x.csv",
+                "--plot",
+                "x.jpg",
+            ],
+            ".svg nor .png",
+        ),
+        (vec!["state", "--watch", "--interval", "0"], "--interval"),
+        (vec!["gains", "--linear", "nan"], "--linear"),
+        (vec!["frobnicate"], "frobnicate"),
+        (vec!["move", "joints"], "required"),
+        (vec!["jog", "--twist", "0,0,0,0,0,0"], "--for"),
+    ] {
+        let mut a = args.clone();
+        a.extend(["--port", p]);
+        let line = Chasles::new(&a).run().fails(2, &[needle]);
+        assert!(line.contains("; "), "no hint: {line}");
+    }
+}
+
+#[test]
+fn no_such_port_is_a_device_failure() {
+    let line = Chasles::on("/dev/chasles-no-such-port", &["info"])
+        .run()
+        .fails(1, &["/dev/chasles-no-such-port", "no such port"]);
+    assert!(line.contains("chasles ports"), "{line}");
+}
+
+#[test]
+fn a_port_nobody_answers_times_out_clearly() {
+    let (_master, path) = bare_pty();
+    let r = Chasles::on(&path, &["state", "--connect-timeout", "0.6"]).run();
+    assert!(r.elapsed < Duration::from_secs(5), "took {:?}", r.elapsed);
+    r.fails(1, &["no answer from", &path, "pings over"]);
+}
+
+#[test]
+fn a_device_of_another_protocol_version_is_named() {
+    let dev = FakeDevice::start(99);
+    Chasles::on(dev.path(), &["info", "--json"]).run().fails(
+        1,
+        &[
+            "protocol version mismatch",
+            "version 99",
+            "fake-firmware 0.0.1",
+        ],
+    );
+}
+
+fn ok_json(port: &str, args: &[&str]) -> Value {
+    Chasles::on(port, args).run().json()
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+/// The whole device session, on one emulator: every device subcommand at least once.
+fn session(port: &str, board: &str) {
+    // info
+    let info = ok_json(port, &["info", "--json"]);
+    assert_eq!(info["board"], board);
+    assert_eq!(info["protocol_version"], info["host_protocol_version"]);
+    assert_eq!(info["dof"], 6);
+
+    // model upload (URDF -> POE, validated, uploaded, read back) and show
+    let urdf = ur5_urdf();
+    let up = ok_json(
+        port,
+        &[
+            "model",
+            "upload",
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "--base",
+            "base_link",
+            "--tip",
+            "tool0",
+            "--json",
+        ],
+    );
+    assert_eq!(up["uploaded"], true);
+    assert_eq!(up["readback_max_difference"], 0.0);
+    let m = ok_json(port, &["model", "show", "--json"]);
+    assert_eq!(m["screws"].as_array().unwrap().len(), 6);
+    assert_eq!(numbers(&m["screws"][0]), [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    assert!(close(
+        m["limits"][0]["velocity"].as_f64().unwrap(),
+        3.15,
+        1e-6
+    ));
+    assert!(Chasles::on(port, &["model", "show"])
+        .run()
+        .ok()
+        .contains("6 joints"));
+
+    // state
+    let s = ok_json(port, &["state", "--json"]);
+    assert_eq!(numbers(&s["positions"]).len(), 6);
+    assert!(s["mode"].is_string());
+    assert_eq!(numbers(&s["tool"]["xyz"]).len(), 3);
+    let text = Chasles::on(port, &["state"]).run().ok();
+    assert!(
+        text.contains("mode") && text.contains("q6") && text.contains("counters"),
+        "{text}"
+    );
+
+    // gains: show, change one, check the others stayed
+    let g = ok_json(port, &["gains", "--json"]);
+    let g2 = ok_json(port, &["gains", "--linear", "3.5", "--json"]);
+    assert_eq!(g2["linear"], 3.5);
+    assert_eq!(g2["angular"], g["angular"]);
+    assert_eq!(g2["changed"], true);
+    Chasles::on(port, &["gains", "--linear", "-1"])
+        .run()
+        .fails(1, &["SetGains", "refused", "out of range"]);
+    ok_json(
+        port,
+        &[
+            "gains",
+            "--linear",
+            g["linear"].as_f64().unwrap().to_string().as_str(),
+            "--json",
+        ],
+    );
+
+    // move joints: reached, close to the target
+    let q = [0.2, -1.0, 1.2, -0.5, 1.0, 0.3];
+    let mut args = vec!["move", "joints"];
+    let qs: Vec<String> = q.iter().map(|x| x.to_string()).collect();
+    args.extend(qs.iter().map(String::as_str));
+    args.push("--json");
+    let r = ok_json(port, &args);
+    assert_eq!(r["reached"], true, "{r}");
+    assert!(r["joint_error"].as_f64().unwrap() < 2e-3, "{r}");
+    for (a, b) in numbers(&r["positions"]).iter().zip(q) {
+        assert!(close(*a, b, 2e-3), "{r}");
+    }
+
+    // move pose: 5 cm from where the tool is, same orientation
+    let xyz = numbers(&r["tool"]["xyz"]);
+    let rpy = numbers(&r["tool"]["rpy"]);
+    let target = format!("{},{},{}", xyz[0] + 0.05, xyz[1], xyz[2] - 0.03);
+    let rpy_s = format!("{},{},{}", rpy[0], rpy[1], rpy[2]);
+    let p = ok_json(
+        port,
+        &[
+            "move",
+            "pose",
+            "--xyz",
+            &target,
+            "--rpy",
+            &rpy_s,
+            "--tol",
+            "0.001,0.01",
+            "--json",
+        ],
+    );
+    assert_eq!(p["reached"], true, "{p}");
+    assert!(p["position_error"].as_f64().unwrap() <= 1.5e-3, "{p}");
+    assert!(p["orientation_error"].as_f64().unwrap() <= 0.015, "{p}");
+    assert!(
+        close(numbers(&p["tool"]["xyz"])[0], xyz[0] + 0.05, 2e-3),
+        "{p}"
+    );
+
+    // jog 0.5 s at 4 cm/s along base x: about 2 cm
+    let j = ok_json(
+        port,
+        &[
+            "jog",
+            "--twist",
+            "0.04,0,0,0,0,0",
+            "--frame",
+            "base",
+            "--for",
+            "0.5",
+            "--json",
+        ],
+    );
+    assert_eq!(j["status"], "Stopped", "{j}");
+    let d = numbers(&j["displacement"]);
+    assert!(d[0] > 0.012 && d[0] < 0.03, "{j}");
+    assert!(d[1].abs() < 3e-3 && d[2].abs() < 3e-3, "{j}");
+
+    // stop; estop latches and refuses moves; clear releases
+    Chasles::on(port, &["stop"]).run().ok();
+    assert!(Chasles::on(port, &["estop"])
+        .run()
+        .ok()
+        .contains("e-stop latched"));
+    let s = ok_json(port, &["state", "--json"]);
+    assert_eq!(s["mode"], "Faulted");
+    assert_eq!(s["fault"], "EStop");
+    assert!(s["flags"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|f| f == "estop_latched"));
+    let mut args = vec!["move", "joints"];
+    args.extend(qs.iter().map(String::as_str));
+    Chasles::on(port, &args)
+        .run()
+        .fails(1, &["MoveJoints", "refused", "faulted"]);
+    assert!(Chasles::on(port, &["clear"]).run().ok().contains("cleared"));
+    assert_eq!(ok_json(port, &["state", "--json"])["mode"], "Idle");
+
+    // a refused move names the joint
+    Chasles::on(port, &["move", "joints", "0", "0", "9", "0", "0", "0"])
+        .run()
+        .fails(1, &["refused", "joint 2"]);
+
+    // state --watch: three refreshes, then done
+    let w = Chasles::on(
+        port,
+        &["state", "--watch", "--interval", "50", "--count", "3"],
+    )
+    .run()
+    .ok();
+    assert_eq!(w.matches("counters").count(), 3, "{w}");
+
+    // record while a joint move runs: CSV rows converge, plots are written
+    let dir = scratch(&format!("record-{board}"));
+    let csv = dir.join("run.csv");
+    let svg = dir.join("run.svg");
+    let png = dir.join("run.png");
+    let rec = ok_json(
+        port,
+        &[
+            "record",
+            "--seconds",
+            "2.5",
+            "--period",
+            "10",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+            "--joints",
+            "0,-1.2,1.4,-0.3,1.1,0.4",
+            "--json",
+        ],
+    );
+    assert_eq!(rec["move"]["reached"], true, "{rec}");
+    let frames = rec["frames"].as_u64().unwrap();
+    assert!(frames > 100, "{rec}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| {
+        head.iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("no {name} in {head:?}"))
+    };
+    let (pe, je, q1) = (col("position_error_m"), col("joint_error"), col("q1"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len() as u64, frames);
+    let num = |r: &Vec<&str>, c: usize| r[c].parse::<f64>().unwrap();
+    let first_pe = num(&rows[0], pe);
+    let last_pe = num(rows.last().unwrap(), pe);
+    assert!(first_pe > 0.05, "starts away from the target: {first_pe}");
+    assert!(last_pe < 2e-3, "converges: {last_pe}");
+    // Monotone enough: the error a quarter of the way in is below the start.
+    assert!(num(&rows[rows.len() / 4], pe) < first_pe);
+    assert!(num(rows.last().unwrap(), je) < 2e-3);
+    assert!(close(num(rows.last().unwrap(), q1), 0.0, 2e-3));
+    assert!(std::fs::metadata(&svg).unwrap().len() > 5_000);
+    let svg_text = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg_text.contains("<svg") && svg_text.contains("joint positions"));
+    // A PNG of an idle stretch.
+    let out = Chasles::on(
+        port,
+        &[
+            "record",
+            "--seconds",
+            "0.5",
+            "--csv",
+            dir.join("idle.csv").to_str().unwrap(),
+            "--plot",
+            png.to_str().unwrap(),
+        ],
+    )
+    .run()
+    .ok();
+    assert!(out.contains("recorded"), "{out}");
+    assert!(std::fs::metadata(&png).unwrap().len() > 1_000);
+}
+
+#[test]
+fn every_device_subcommand_against_the_host_simulator() {
+    let sim = start_sim();
+    session(sim.port(), "sim");
+    // ports lists what the OS knows (ptys are not listed): it just works.
+    Chasles::new(["ports"]).run().ok();
+    assert!(Chasles::new(["ports", "--json"]).run().json().is_array());
+    sim.stop();
+}
+
+#[test]
+fn every_device_subcommand_against_qemu() {
+    let Some(qemu) = start_qemu() else {
+        eprintln!("CHASLES_QEMU_ELF not set: the QEMU session is skipped");
+        return;
+    };
+    session(qemu.port(), "qemu-mps2-an386");
+    qemu.stop();
+}
+
+#[test]
+fn sim_prints_its_port_and_stops_cleanly() {
+    let dir = scratch("sim");
+    let link = dir.join("port");
+    let mut sim = Chasles::new(["sim", "--host", "--link", link.to_str().unwrap()]).spawn();
+    let port = sim.first_line();
+    assert!(port.starts_with("/dev/"), "{port}");
+    assert_eq!(
+        std::fs::read_link(&link).unwrap().to_str(),
+        Some(port.as_str())
+    );
+    let info = ok_json(link.to_str().unwrap(), &["info", "--json"]);
+    assert_eq!(info["board"], "sim");
+    // CHASLES_PORT works as --port.
+    let v = Chasles::new(["state", "--json"])
+        .env("CHASLES_PORT", &port)
+        .run()
+        .json();
+    assert!(v["tick"].as_u64().is_some());
+    let r = sim.terminate().code(0);
+    assert!(r.stderr.contains("stopped"), "{}", r.stderr);
+    assert!(
+        std::fs::symlink_metadata(&link).is_err(),
+        "the link is removed"
+    );
+    // The emulator is gone with it: its port does not answer.
+    Chasles::on(&port, &["info", "--connect-timeout", "0.3"])
+        .run()
+        .code(1);
+}
+
+#[test]
+fn a_device_that_resets_mid_session_is_reconnected_or_reported() {
+    let dir = scratch("reset");
+    let link = dir.join("port");
+    let l = link.to_str().unwrap().to_owned();
+    let mut sim = Chasles::new(["sim", "--host", "--link", &l]).spawn();
+    sim.first_line();
+    // A recording over a restart: the client notices, reconnects through the link,
+    // and records on.
+    let csv = dir.join("r.csv");
+    let mut rec = Chasles::on(
+        &l,
+        &[
+            "record",
+            "--seconds",
+            "3",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--json",
+        ],
+    )
+    .spawn();
+    std::thread::sleep(Duration::from_millis(1000));
+    sim.terminate().code(0);
+    let mut sim2 = Chasles::new(["sim", "--host", "--link", &l]).spawn();
+    sim2.first_line();
+    let r = rec.wait().code(0);
+    assert!(r.stderr.contains("lost the link"), "{}", r.stderr);
+    assert!(r.stderr.contains("reconnected"), "{}", r.stderr);
+    let v: Value = serde_json::from_str(&r.stdout).unwrap();
+    assert_eq!(v["reconnects"], 1, "{v}");
+    assert!(v["frames"].as_u64().unwrap() > 50, "{v}");
+
+    // Without a restart the watcher says so and fails (exit 1), quickly.
+    let mut watch = Chasles::on(&l, &["state", "--watch", "--reconnect-timeout", "0.5"]).spawn();
+    std::thread::sleep(Duration::from_millis(500));
+    sim2.terminate().code(0);
+    let r = watch.wait();
+    let line = r.fails(1, &["lost the link", "reconnecting within"]);
+    assert!(!line.contains("panicked"));
+}
