@@ -29,7 +29,7 @@ pub struct DemoOptions<'a> {
     pub base: String,
     /// Its tool link.
     pub tip: String,
-    /// Where `run.csv` and `run.svg` go.
+    /// Where `run.csv`, `run.svg` and `run.png` (no labels) go.
     pub out_dir: PathBuf,
     /// Progress bars on stderr.
     pub progress: bool,
@@ -198,11 +198,11 @@ pub fn run<L: Link>(
             pose(offset(&ready_pose, [0.10, 0.05, -0.05], 0.0, 0.0)),
         ),
         (
-            "pose: back 15 cm in x, turned 0.4 rad about the tool z axis".into(),
+            "pose: 15 cm back in x, turned 0.4 rad about tool z".into(),
             pose(offset(&ready_pose, [-0.05, 0.05, 0.0], 0.4, 0.0)),
         ),
         (
-            "pose: 8 cm up, tilted 0.25 rad about the tool y axis".into(),
+            "pose: 8 cm up, tilted 0.25 rad about tool y".into(),
             pose(offset(&ready_pose, [0.0, -0.05, 0.08], 0.0, 0.25)),
         ),
         (
@@ -250,6 +250,7 @@ pub fn run<L: Link>(
     })?;
     let plot = opts.out_dir.join("run.svg");
     rec.plot(&plot)?;
+    rec.plot(&opts.out_dir.join("run.png"))?;
     Ok(DemoReport {
         device,
         model_difference: diff,

@@ -275,7 +275,9 @@ impl Recording {
             if text {
                 mesh.x_desc("t (s)");
             } else {
-                mesh.x_labels(0).y_labels(0);
+                // Grid lines only: with no label areas no text is drawn (the bitmap
+                // backend has no font to draw it with).
+                mesh.x_labels(10).y_labels(6);
             }
             mesh.draw().map_err(e)?;
             for (i, (pts, label)) in series.into_iter().zip(labels).enumerate() {

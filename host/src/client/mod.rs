@@ -395,7 +395,7 @@ impl<L: Link> Client<L> {
             DeviceMsg::Response(r) => self.responses.push_back(r),
             DeviceMsg::Telemetry(t) => {
                 self.stats.telemetry = self.stats.telemetry.wrapping_add(1);
-                if let Some(u) = self.gaps.observe(t.tick) {
+                if let Some(u) = self.gaps.observe(t.tick, t.counters.loop_overruns) {
                     if let Update::Gap(g) = &u {
                         self.stats.telemetry_missed =
                             self.stats.telemetry_missed.wrapping_add(g.missed);

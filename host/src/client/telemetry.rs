@@ -1,11 +1,13 @@
 //! What the device sends unasked — periodic [`Telemetry`], [`Event`]s — as a stream of
 //! [`Update`]s, with gaps made visible.
 //!
-//! Telemetry carries no sequence number of its own; its `tick` is one. With the
-//! device's telemetry period `k` known, two consecutive frames should be `k` ticks
-//! apart: more means frames were lost in between (a bad CRC, a byte dropped, the
-//! device's transmit queue full), and [`GapTracker`] reports how many as an
-//! [`Update::Gap`]. A tick that goes backwards means the device restarted.
+//! Telemetry carries no sequence number of its own; its `tick` is one. The device
+//! sends a frame every `k` control steps, and counts the ticks it missed (a late step)
+//! in `loop_overruns`; so two consecutive frames should be `k` steps — `k` ticks plus
+//! the overruns in between — apart. More means frames were lost between them (a bad
+//! CRC, a byte dropped, the device's transmit queue full), and [`GapTracker`] reports
+//! how many as an [`Update::Gap`]. A tick that goes backwards means the device
+//! restarted.
 
 use chasles_core::wire::{Event, Telemetry};
 
@@ -71,7 +73,8 @@ pub struct LinkStats {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GapTracker {
     period: u16,
-    last: Option<u32>,
+    /// Tick and overrun count of the last frame.
+    last: Option<(u32, u32)>,
 }
 
 impl GapTracker {
@@ -98,16 +101,19 @@ impl GapTracker {
         self.last = None;
     }
 
-    /// Feeds the tick of a telemetry frame that arrived; a gap or restart it reveals.
-    pub fn observe(&mut self, tick: u32) -> Option<Update> {
-        let last = self.last.replace(tick)?;
-        let d = tick.wrapping_sub(last);
-        if d >= 1 << 31 {
+    /// Feeds the tick and the overrun counter of a telemetry frame that arrived; a
+    /// gap or restart it reveals.
+    pub fn observe(&mut self, tick: u32, overruns: u32) -> Option<Update> {
+        let (last, last_overruns) = self.last.replace((tick, overruns))?;
+        let dt = tick.wrapping_sub(last);
+        if dt >= 1 << 31 {
             return Some(Update::Restarted {
                 from: last,
                 to: tick,
             });
         }
+        // Control steps run between the two frames (missed ticks ran no step).
+        let d = dt.saturating_sub(overruns.wrapping_sub(last_overruns));
         let k = u32::from(self.period);
         if k == 0 || d <= k + k / 2 {
             return None;
@@ -129,26 +135,31 @@ mod tests {
     #[test]
     fn gaps_and_restarts() {
         let mut g = GapTracker::new(10);
-        assert_eq!(g.observe(100), None);
-        assert_eq!(g.observe(110), None);
+        assert_eq!(g.observe(100, 0), None);
+        assert_eq!(g.observe(110, 0), None);
         assert_eq!(
-            g.observe(140),
+            g.observe(140, 0),
             Some(Update::Gap(Gap {
                 after_tick: 110,
                 before_tick: 140,
                 missed: 2
             }))
         );
-        assert_eq!(g.observe(151), None, "one tick late is not a gap");
-        assert_eq!(g.observe(5), Some(Update::Restarted { from: 151, to: 5 }));
-        assert_eq!(g.observe(15), None);
+        assert_eq!(g.observe(151, 0), None, "one tick late is not a gap");
+        // 30 ticks of which 20 were missed by a late step: 10 steps, no loss.
+        assert_eq!(g.observe(181, 20), None);
+        assert_eq!(
+            g.observe(5, 0),
+            Some(Update::Restarted { from: 181, to: 5 })
+        );
+        assert_eq!(g.observe(15, 0), None);
         // Wrapping ticks are not restarts.
         let mut g = GapTracker::new(5);
-        g.observe(u32::MAX - 2);
-        assert_eq!(g.observe(2), None);
+        g.observe(u32::MAX - 2, 0);
+        assert_eq!(g.observe(2, 0), None);
         // Telemetry off: nothing to compare with.
         let mut g = GapTracker::new(0);
-        g.observe(1);
-        assert_eq!(g.observe(1000), None);
+        g.observe(1, 0);
+        assert_eq!(g.observe(1000, 0), None);
     }
 }
