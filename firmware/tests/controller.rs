@@ -739,10 +739,6 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
             WireError::NotFinite,
         ),
         (
-            Command::SetTelemetry { period_ticks: 1 },
-            WireError::OutOfRange,
-        ),
-        (
             Command::SetWatchdog { timeout_ms: 5 },
             WireError::OutOfRange,
         ),

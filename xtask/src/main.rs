@@ -5,6 +5,7 @@
 
 mod cross;
 mod crosscheck;
+mod demo;
 mod setup;
 mod tasks;
 
@@ -14,10 +15,12 @@ use std::process::ExitCode;
 const USAGE: &str = "usage: cargo xtask <task>
 
 tasks:
-  demo        the main job: drive the bundled example arm and print the results
+  demo        the main job: the bundled UR5 arm driven through moves on an emulated
+              controller (QEMU, else the host simulator); summary + target/demo/run.svg
   test        every test: host unit/property/CLI tests, the no_std cross build, QEMU
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
   crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages)
+  bench-link  request round trip and telemetry throughput over the pty (sim, QEMU)
 ";
 
 fn main() -> ExitCode {
@@ -25,7 +28,8 @@ fn main() -> ExitCode {
     let root = workspace_root();
     let result = match args.first().map(String::as_str) {
         Some("test") => tasks::test(&root, &args[1..]),
-        Some("demo") => tasks::demo(&root, &args[1..]),
+        Some("demo") => demo::demo(&root, &args[1..]),
+        Some("bench-link") => demo::bench_link(&root, &args[1..]),
         Some("nostd") => tasks::nostd(&root),
         Some("crosscheck") => crosscheck::crosscheck(&root),
         Some("-h" | "--help" | "help") => {

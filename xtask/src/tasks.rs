@@ -48,32 +48,3 @@ pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
     eprintln!("xtask: all tests passed");
     Ok(())
 }
-
-/// `cargo xtask demo`: FK, Jacobians and manipulability of the bundled UR5-class arm
-/// through the `chasles` tool.
-pub fn demo(root: &Path, _args: &[String]) -> Result<(), String> {
-    let urdf = root.join("host/data/ur5.urdf");
-    let mut c = cargo(root);
-    c.args([
-        "run",
-        "--quiet",
-        "--release",
-        "-p",
-        "chasles-host",
-        "--bin",
-        "chasles",
-        "--",
-        "fk",
-    ])
-    .arg("--urdf")
-    .arg(&urdf)
-    .args([
-        "--base",
-        "base_link",
-        "--tip",
-        "tool0",
-        "--q",
-        "0.1,-1.2,1.4,-0.3,1.1,0.4",
-    ]);
-    run(c, "chasles fk on the bundled UR5-class arm")
-}

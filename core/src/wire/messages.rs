@@ -180,8 +180,12 @@ impl Command {
     pub const COUNT: u32 = 16;
 }
 
-/// Shortest telemetry period in ticks (keeps a 115200-baud link from saturating).
-pub const MIN_TELEMETRY_PERIOD: u16 = 5;
+/// Shortest telemetry period in ticks: every tick (1 kHz on the default loop) for
+/// fast links — a pseudo-terminal, USB CDC. A telemetry frame is ~150 bytes, so a
+/// 115200-baud UART carries about 70 a second: choose a period to suit the link (what
+/// the device cannot send it counts in [`Counters::tx_dropped`]; replies always have
+/// room).
+pub const MIN_TELEMETRY_PERIOD: u16 = 1;
 /// Shortest allowed watchdog timeout.
 pub const MIN_WATCHDOG_MS: u16 = 20;
 /// Longest allowed watchdog timeout.
