@@ -1,2 +1,4 @@
 //! End-to-end test helpers.
 pub mod cli_harness;
+pub mod board;
+pub mod scenarios;

@@ -6,6 +6,7 @@
 mod cross;
 mod crosscheck;
 mod demo;
+mod firmware;
 mod setup;
 mod tasks;
 
@@ -21,6 +22,9 @@ tasks:
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
   crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages)
   bench-link  request round trip and telemetry throughput over the pty (sim, QEMU)
+  firmware    cross-build the Cortex-M firmware image; print flash/RAM use
+  qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
+  bench-mcu   instruction counts of the control step under QEMU -icount + self-test
 ";
 
 fn main() -> ExitCode {
@@ -32,6 +36,9 @@ fn main() -> ExitCode {
         Some("bench-link") => demo::bench_link(&root, &args[1..]),
         Some("nostd") => tasks::nostd(&root),
         Some("crosscheck") => crosscheck::crosscheck(&root),
+        Some("firmware") => firmware::firmware(&root),
+        Some("qemu") => firmware::qemu(&root),
+        Some("bench-mcu") => firmware::bench_mcu(&root),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;

@@ -183,6 +183,24 @@ fn main() -> ! {
     let kin = chain.kinematics(&q);
     let v = body_twist_error(&kin.pose, &target) * 4.0;
 
+    // The scalar primitives the kinematics is made of (libm through nalgebra's
+    // RealField: no FPU instructions for these on the M4F).
+    {
+        use chasles_core::nalgebra::ComplexField;
+        let x = black_box(1.234f32);
+        b.measure("f32 sin_cos (libm)", || {
+            black_box(black_box(x).sin_cos());
+        });
+        b.measure("f32 sqrt (libm)", || {
+            black_box(ComplexField::sqrt(black_box(x)));
+        });
+        b.measure("f32 acos (libm)", || {
+            black_box(ComplexField::acos(black_box(0.3f32)));
+        });
+        b.measure("f32 atan2 (libm)", || {
+            black_box(chasles_core::nalgebra::RealField::atan2(black_box(x), black_box(0.5f32)));
+        });
+    }
     let fk = b.measure("fk", || {
         black_box(chain.fk(black_box(&q)));
     });

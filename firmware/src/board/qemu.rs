@@ -181,6 +181,9 @@ impl ByteLink for Uart0 {
 }
 
 fn drain_uart_rx() {
+    // Clear first, then drain: a byte landing after the last check raises the
+    // interrupt again instead of sitting unseen in a full RX register.
+    reg_write(INTSTATUS, INT_RX);
     while reg_read(STATE) & STATE_RX_FULL != 0 {
         // The low byte of DATA is the received character.
         #[allow(clippy::cast_possible_truncation)]
@@ -189,7 +192,6 @@ fn drain_uart_rx() {
             RX_DROPPED.fetch_add(1, Ordering::Relaxed);
         }
     }
-    reg_write(INTSTATUS, INT_RX);
 }
 
 /// The SysTick-driven tick: `now` counts SysTick interrupts; the cost is the core
@@ -323,6 +325,11 @@ pub fn run() -> ! {
             let t = clock.now();
             if t != last {
                 break t;
+            }
+            // Belt and braces: a received byte with no interrupt pending re-runs
+            // the handler rather than stalling the line.
+            if reg_read(STATE) & STATE_RX_FULL != 0 {
+                NVIC::pend(Irq(UART0_RX_IRQ));
             }
             cortex_m::asm::wfi();
         };

@@ -1,0 +1,296 @@
+//! The Cortex-M firmware: `cargo xtask firmware` (cross build + flash/RAM report),
+//! `cargo xtask qemu` (boot it with UART0 on a pseudo-terminal) and
+//! `cargo xtask bench-mcu` (instruction counts of the control step under
+//! `-icount shift=0`, plus the on-target self-test).
+//!
+//! The image is built with `-p chasles-firmware --features qemu,paint-stack` alone
+//! through [`Cross`], so no host feature (`std`) of a shared dependency can reach it.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use crate::cross::{Cross, TARGET};
+use crate::setup;
+use crate::tasks::run;
+
+/// Flash budget of the image (text + data).
+pub const FLASH_BUDGET: u64 = 64 * 1024;
+/// Static RAM budget (data + bss + stack).
+pub const RAM_BUDGET: u64 = 16 * 1024;
+/// Stack reserved for the firmware: the deepest path measured by `bench-mcu`
+/// (controller tick serving a request and sending telemetry), rounded up with margin.
+pub const STACK_BUDGET: u64 = 8 * 1024;
+
+/// The built images.
+pub struct Images {
+    /// The firmware (`chasles-qemu`).
+    pub elf: PathBuf,
+    /// The bench / self-test image (`chasles-qemu-bench`).
+    pub bench: PathBuf,
+}
+
+/// Cross-builds both images (release).
+pub fn build(root: &Path) -> Result<Images, String> {
+    let cross = Cross::detect(root)?;
+    let mut c = cross.cargo("build");
+    c.args([
+        "--release",
+        "-p",
+        "chasles-firmware",
+        "--features",
+        "qemu,paint-stack",
+        "--bins",
+    ]);
+    run(
+        c,
+        &format!(
+            "firmware image for {TARGET} (QEMU mps2-an386; {})",
+            cross.describe()
+        ),
+    )?;
+    let dir = cross.target_dir().join(TARGET).join("release");
+    let images = Images {
+        elf: dir.join("chasles-qemu"),
+        bench: dir.join("chasles-qemu-bench"),
+    };
+    for p in [&images.elf, &images.bench] {
+        if !p.is_file() {
+            return Err(format!("{} was not built", p.display()));
+        }
+    }
+    Ok(images)
+}
+
+/// Berkeley-style sizes of an ELF image.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Sizes {
+    /// Read-only allocated sections (code, constants, vector table): flash.
+    pub text: u64,
+    /// Initialised writable data: flash (its initial values) and RAM.
+    pub data: u64,
+    /// Zero-initialised / uninitialised RAM.
+    pub bss: u64,
+}
+
+fn u16_at(b: &[u8], at: usize) -> Result<u16, String> {
+    b.get(at..at + 2)
+        .map(|s| u16::from_le_bytes([s[0], s[1]]))
+        .ok_or_else(|| "ELF truncated".to_string())
+}
+
+fn u32_at(b: &[u8], at: usize) -> Result<u32, String> {
+    b.get(at..at + 4)
+        .map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+        .ok_or_else(|| "ELF truncated".to_string())
+}
+
+/// text/data/bss of a 32-bit little-endian ELF, from its section headers (what
+/// `size` prints), without external tools.
+pub fn elf_sizes(path: &Path) -> Result<Sizes, String> {
+    let b = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    if b.get(..4) != Some(b"\x7fELF") || b.get(4) != Some(&1) || b.get(5) != Some(&1) {
+        return Err(format!(
+            "{}: not a 32-bit little-endian ELF",
+            path.display()
+        ));
+    }
+    let shoff = u32_at(&b, 0x20)? as usize;
+    let shentsize = usize::from(u16_at(&b, 0x2E)?);
+    let shnum = usize::from(u16_at(&b, 0x30)?);
+    const SHF_WRITE: u32 = 1;
+    const SHF_ALLOC: u32 = 2;
+    const SHT_NOBITS: u32 = 8;
+    let mut s = Sizes::default();
+    for i in 0..shnum {
+        let h = shoff + i * shentsize;
+        let ty = u32_at(&b, h + 4)?;
+        let flags = u32_at(&b, h + 8)?;
+        let size = u64::from(u32_at(&b, h + 20)?);
+        if flags & SHF_ALLOC == 0 {
+            continue;
+        }
+        if flags & SHF_WRITE == 0 {
+            s.text += size;
+        } else if ty == SHT_NOBITS {
+            s.bss += size;
+        } else {
+            s.data += size;
+        }
+    }
+    Ok(s)
+}
+
+fn kib(n: u64) -> String {
+    format!("{:.1} KiB", n as f64 / 1024.0)
+}
+
+/// Prints flash and RAM use against the budgets; fails when over.
+pub fn report_sizes(elf: &Path) -> Result<Sizes, String> {
+    let s = elf_sizes(elf)?;
+    let flash = s.text + s.data;
+    let ram = s.data + s.bss + STACK_BUDGET;
+    println!("firmware: {}", elf.display());
+    println!("  text {} B, data {} B, bss {} B", s.text, s.data, s.bss);
+    println!(
+        "  flash (text + data): {} B = {} of {} budget",
+        flash,
+        kib(flash),
+        kib(FLASH_BUDGET)
+    );
+    println!(
+        "  static RAM (data + bss + {} stack budget): {} B = {} of {} budget",
+        kib(STACK_BUDGET),
+        ram,
+        kib(ram),
+        kib(RAM_BUDGET)
+    );
+    let mut over = Vec::new();
+    if flash > FLASH_BUDGET {
+        over.push(format!("flash {} > {}", kib(flash), kib(FLASH_BUDGET)));
+    }
+    if ram > RAM_BUDGET {
+        over.push(format!("RAM {} > {}", kib(ram), kib(RAM_BUDGET)));
+    }
+    if over.is_empty() {
+        Ok(s)
+    } else {
+        Err(format!("firmware over budget: {}", over.join(", ")))
+    }
+}
+
+/// `cargo xtask firmware`: build and report sizes.
+pub fn firmware(root: &Path) -> Result<(), String> {
+    let images = build(root)?;
+    report_sizes(&images.elf)?;
+    println!("  bench/self-test image: {}", images.bench.display());
+    Ok(())
+}
+
+/// The QEMU command line for `elf` on the mps2-an386 with semihosting.
+pub fn qemu_command(elf: &Path) -> Command {
+    let mut c = Command::new("qemu-system-arm");
+    c.args([
+        "-cpu",
+        "cortex-m4",
+        "-machine",
+        "mps2-an386",
+        "-nographic",
+        "-semihosting-config",
+        "enable=on,target=native",
+    ]);
+    c.arg("-kernel").arg(elf);
+    c
+}
+
+/// `cargo xtask qemu`: boots the firmware with UART0 on a pseudo-terminal and prints
+/// its path (`chasles-qemu: listening on /dev/pts/N`); runs until QEMU exits.
+pub fn qemu(root: &Path) -> Result<(), String> {
+    setup::ensure_qemu()?;
+    let images = build(root)?;
+    let mut c = qemu_command(&images.elf);
+    c.args(["-serial", "pty", "-monitor", "none"]);
+    // With `-monitor none` QEMU prints the pty line on stdout, followed by the
+    // firmware's semihosting output.
+    c.stdin(Stdio::null()).stdout(Stdio::piped());
+    eprintln!("xtask: booting {} under QEMU", images.elf.display());
+    let mut child = c
+        .spawn()
+        .map_err(|e| format!("qemu-system-arm: cannot start: {e}"))?;
+    if let Some(out) = child.stdout.take() {
+        for line in BufReader::new(out).lines().map_while(Result::ok) {
+            match pty_of(&line) {
+                Some(p) => println!("chasles-qemu: listening on {p}"),
+                None => println!("{line}"),
+            }
+        }
+    }
+    let st = child.wait().map_err(|e| format!("qemu: {e}"))?;
+    if st.success() {
+        Ok(())
+    } else {
+        Err(format!("qemu exited with {st}"))
+    }
+}
+
+/// The pty path in QEMU's `char device redirected to /dev/pts/N (label serial0)`.
+pub fn pty_of(line: &str) -> Option<&str> {
+    let rest = line.split("redirected to ").nth(1)?;
+    rest.split_whitespace().next()
+}
+
+/// One measured figure of the bench.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// What was measured.
+    pub name: String,
+    /// Instructions (or bytes for the stack).
+    pub value: u64,
+}
+
+/// Runs the bench image under `-icount shift=0`; its figures. Fails when the image
+/// reports a failed check or exits non-zero.
+pub fn run_bench(bench: &Path) -> Result<Vec<Figure>, String> {
+    setup::ensure_qemu()?;
+    let mut c = qemu_command(bench);
+    c.args(["-icount", "shift=0", "-serial", "none", "-monitor", "none"]);
+    c.stdin(Stdio::null());
+    eprintln!("xtask: on-target bench/self-test under QEMU -icount shift=0");
+    let out = c
+        .output()
+        .map_err(|e| format!("qemu-system-arm: cannot start: {e}"))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut figures = Vec::new();
+    for line in text.lines() {
+        println!("{line}");
+        let Some(rest) = line.strip_prefix("bench: ") else {
+            continue;
+        };
+        if let Some((name, value)) = rest.rsplit_once(' ') {
+            if let Ok(v) = value.trim().parse::<u64>() {
+                figures.push(Figure {
+                    name: name.to_string(),
+                    value: v,
+                });
+            }
+        }
+    }
+    if !out.status.success() || text.contains("FAILED") {
+        return Err(format!(
+            "on-target bench/self-test failed ({}){}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    Ok(figures)
+}
+
+/// `cargo xtask bench-mcu`: build, run the bench, summarise against the goals.
+pub fn bench_mcu(root: &Path) -> Result<(), String> {
+    let images = build(root)?;
+    let figures = run_bench(&images.bench)?;
+    let find = |prefix: &str| {
+        figures
+            .iter()
+            .find(|f| f.name.starts_with(prefix))
+            .map(|f| f.value)
+    };
+    println!();
+    if let Some(step) = find("control step: resolved_rate") {
+        println!(
+            "control step (6-DoF f32 resolved-rate: FK + body Jacobian + log + DLS + limits): \
+             {step} instructions (goal < 10000, stretch < 5000)"
+        );
+    }
+    if let Some(fk) = find("fk") {
+        println!("FK alone: {fk} instructions");
+    }
+    if let Some(stack) = find("stack high-water") {
+        println!(
+            "stack high-water (bench image): {stack} B; budget {} B",
+            STACK_BUDGET
+        );
+    }
+    report_sizes(&images.elf)?;
+    Ok(())
+}
