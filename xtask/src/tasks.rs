@@ -42,8 +42,14 @@ pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
     fmt.args(["fmt", "--all", "--check"]);
     run(fmt, "cargo fmt --check")?;
     nostd(root)?;
+    // The Cortex-M firmware image (its no_std build), its flash/RAM budget, and the
+    // on-target bench/self-test; the QEMU end-to-end tests get the image's path.
+    let images = crate::firmware::build(root)?;
+    crate::firmware::report_sizes(&images.elf)?;
+    crate::firmware::run_bench(&images.bench)?;
     let mut t = cargo(root);
     t.args(["test", "--workspace", "--exclude", "chasles-bench"]);
+    t.env("CHASLES_QEMU_ELF", &images.elf);
     run(t, "host tests (cargo test --workspace)")?;
     eprintln!("xtask: all tests passed");
     Ok(())
