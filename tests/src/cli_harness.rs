@@ -254,15 +254,20 @@ impl Background {
         String::from_utf8_lossy(&line).into_owned()
     }
 
-    /// Sends SIGTERM (what Ctrl-C's handler also handles) and waits for the result.
-    pub fn terminate(mut self) -> Run {
+    /// Sends a signal (`INT` is Ctrl-C) and waits for the result.
+    pub fn signal(mut self, sig: &str) -> Run {
         let pid = self.pid();
         let st = Command::new("kill")
-            .args(["-TERM", &pid.to_string()])
+            .args([&format!("-{sig}"), &pid.to_string()])
             .status()
             .expect("kill runs");
         assert!(st.success());
         self.wait()
+    }
+
+    /// Sends SIGTERM (what Ctrl-C's handler also handles) and waits for the result.
+    pub fn terminate(self) -> Run {
+        self.signal("TERM")
     }
 
     /// Waits for it to end (at most 60 s).

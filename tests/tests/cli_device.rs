@@ -463,3 +463,27 @@ fn a_device_that_resets_mid_session_is_reconnected_or_reported() {
     let line = r.fails(1, &["lost the link", "reconnecting within"]);
     assert!(!line.contains("panicked"));
 }
+
+#[test]
+fn ctrl_c_stops_a_move() {
+    let sim = start_sim();
+    let port = sim.port().to_owned();
+    // A long way to go: about two seconds at the velocity limits.
+    let mv = Chasles::on(
+        &port,
+        &[
+            "move", "joints", "2.5", "-2.5", "2.5", "-2.5", "2.5", "2.5", "--json",
+        ],
+    )
+    .spawn();
+    std::thread::sleep(Duration::from_millis(600));
+    let r = mv.signal("INT");
+    let v: Value = serde_json::from_str(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", r.stdout));
+    assert_eq!(v["cancelled"], true, "{v}");
+    assert_eq!(v["status"], "Stopped", "{v}");
+    r.fails(1, &["stopped by Ctrl-C"]);
+    let s = ok_json(&port, &["state", "--json"]);
+    assert_eq!(s["mode"], "Hold", "{s}");
+    assert_eq!(s["last_move"]["status"], "Stopped");
+    sim.stop();
+}

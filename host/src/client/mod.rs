@@ -44,8 +44,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, Event, FrameError, Gains, Info, JogFrame, JointVec, Model,
-    MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError, WirePose,
+    self, Command, Decoder, DeviceMsg, Event, FrameError, Gains, Info, JogFrame, JointVec, Mode,
+    Model, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError, WirePose,
     PROTOCOL_VERSION,
 };
 use chasles_core::{Mat3, Vec3};
@@ -858,7 +858,8 @@ impl<L: Link> Client<L> {
         }
     }
 
-    /// Waits until move `move_id` ends, polling the state every `opts.poll` (which keeps
+    /// Waits until move `move_id` ends (and, when it was stopped, until the arm has
+    /// finished decelerating), polling the state every `opts.poll` (which keeps
     /// the device's watchdog fed) and showing every telemetry update and poll answer to
     /// `on_progress`. When `opts.cancel` becomes true the move is stopped and waited for.
     ///
@@ -897,7 +898,8 @@ impl<L: Link> Client<L> {
                 last_tick = Some(s.tick);
                 let status = if s.last_move.id != move_id {
                     Some(MoveStatus::Preempted)
-                } else if s.last_move.status != MoveStatus::Active {
+                } else if s.last_move.status != MoveStatus::Active && s.mode != Mode::Stopping {
+                    // Ended, and (after a stop) done decelerating.
                     Some(s.last_move.status)
                 } else {
                     None
