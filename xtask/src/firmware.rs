@@ -18,9 +18,11 @@ use crate::tasks::run;
 pub const FLASH_BUDGET: u64 = 64 * 1024;
 /// Static RAM budget (data + bss + stack).
 pub const RAM_BUDGET: u64 = 16 * 1024;
-/// Stack reserved for the firmware: the deepest path measured by `bench-mcu`
-/// (controller tick serving a request and sending telemetry), rounded up with margin.
-pub const STACK_BUDGET: u64 = 8 * 1024;
+/// Stack reserved for the firmware. `bench-mcu` measures the deepest path of the
+/// loop — a tick serving a model upload and a state reply and sending telemetry — at
+/// about 2.9 KiB; the rest covers the loop's own frame, the exception frames (with FPU
+/// context) and the HardFault/panic reporting path.
+pub const STACK_BUDGET: u64 = 6 * 1024;
 
 /// The built images.
 pub struct Images {
@@ -285,11 +287,16 @@ pub fn bench_mcu(root: &Path) -> Result<(), String> {
     if let Some(fk) = find("fk") {
         println!("FK alone: {fk} instructions");
     }
-    if let Some(stack) = find("stack high-water") {
+    if let Some(stack) = find("controller tick stack") {
         println!(
-            "stack high-water (bench image): {stack} B; budget {} B",
+            "stack of the deepest controller tick: {stack} B (stack budget {} B)",
             STACK_BUDGET
         );
+        if stack > STACK_BUDGET / 2 {
+            return Err(format!(
+                "controller tick uses {stack} B of stack, over half the {STACK_BUDGET} B budget"
+            ));
+        }
     }
     report_sizes(&images.elf)?;
     Ok(())

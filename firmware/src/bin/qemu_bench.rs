@@ -116,6 +116,48 @@ extern "C" {
     static mut _stack_end: u32;
 }
 
+/// A link that hands out a script of bytes, then nothing; swallows output.
+struct ScriptLink<'a>(&'a [u8]);
+impl ByteLink for ScriptLink<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> usize {
+        let n = buf.len().min(self.0.len());
+        if let (Some(dst), Some(src)) = (buf.get_mut(..n), self.0.get(..n)) {
+            dst.copy_from_slice(src);
+        }
+        self.0 = self.0.get(n..).unwrap_or(&[]);
+        n
+    }
+    fn write(&mut self, b: &[u8]) -> usize {
+        b.len()
+    }
+}
+
+const PAINT: u32 = 0xCCCC_CCCC;
+
+/// Bytes of stack `f` uses below the caller's stack pointer: the 16 KiB below it are
+/// painted first (leaving this function's own frame alone), then scanned after.
+#[inline(never)]
+fn stack_depth_of(f: impl FnOnce()) -> usize {
+    const WINDOW: usize = 16 * 1024;
+    const OWN: usize = 256;
+    let sp = cortex_m::register::msp::read() as usize;
+    let floor = core::ptr::addr_of_mut!(_stack_end) as usize;
+    let lo = sp.saturating_sub(WINDOW).max(floor) & !3;
+    let mut p = lo;
+    while p < sp - OWN {
+        // SAFETY: free stack below our own frame, word aligned.
+        unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
+        p += 4;
+    }
+    f();
+    let mut p = lo;
+    // SAFETY: the same region, read back.
+    while p < sp && unsafe { core::ptr::read_volatile(p as *const u32) } == PAINT {
+        p += 4;
+    }
+    sp - p
+}
+
 /// Bytes of stack used so far: the paint (0xCCCC_CCCC from reset) left untouched
 /// between the bottom of the stack region and the deepest write.
 fn stack_high_water() -> usize {
@@ -198,7 +240,10 @@ fn main() -> ! {
             black_box(ComplexField::acos(black_box(0.3f32)));
         });
         b.measure("f32 atan2 (libm)", || {
-            black_box(chasles_core::nalgebra::RealField::atan2(black_box(x), black_box(0.5f32)));
+            black_box(chasles_core::nalgebra::RealField::atan2(
+                black_box(x),
+                black_box(0.5f32),
+            ));
         });
     }
     let fk = b.measure("fk", || {
@@ -320,13 +365,52 @@ fn main() -> ! {
     let pe = (chain.fk(&Joints::from(plant.positions())).translation - target.translation).norm();
     b.check("pose move ends within 1.5 mm", pe < 1.5e-3);
 
-    let stack = stack_high_water();
-    hprintln!("bench: stack high-water {} bytes", stack);
+    // The deepest path of the firmware's loop: a tick that serves the largest request
+    // (a model upload) and the largest reply (the state), and sends telemetry.
+    let mut script = [0u8; 2 * wire::MAX_FRAME];
+    let mut len = 0;
+    for cmd in [
+        Command::SetModel(wire::Model::from_chain(ctl.chain())),
+        Command::GetState,
+    ] {
+        let req = wire::Request {
+            seq: 1,
+            command: cmd,
+        };
+        if let Some(rest) = script.get_mut(len..) {
+            if let Ok(f) = wire::encode_to_slice(&req, rest) {
+                len += f.len();
+            }
+        }
+    }
+    let _ = ctl.handle(Command::SetTelemetry { period_ticks: 1 });
+    let _ = ctl.handle(Command::MoveToPose {
+        target: wire::WirePose::from_pose(&target),
+        tolerance: Tolerance {
+            position: 1e-4,
+            orientation: 1e-3,
+        },
+    });
+    let served = ctl.counters().frames_ok;
+    let tick_stack = stack_depth_of(|| {
+        let mut link = ScriptLink(script.get(..len).unwrap_or(&[]));
+        ctl.tick(&mut plant, &mut link, &clock);
+    });
+    b.check(
+        "the stack probe tick served both requests",
+        ctl.counters().frames_ok == served.wrapping_add(2),
+    );
     hprintln!(
-        "bench: summary control_step={} fk={} stack={} result={}",
+        "bench: controller tick stack (model upload + state reply + telemetry) {}",
+        tick_stack
+    );
+    let stack = stack_high_water();
+    hprintln!("bench: stack high-water of this bench image {}", stack);
+    hprintln!(
+        "bench: summary control_step={} fk={} tick_stack={} result={}",
         step,
         fk,
-        stack,
+        tick_stack,
         if b.ok { "ok" } else { "FAILED" }
     );
     if b.ok {

@@ -22,7 +22,10 @@ use cortex_m_rt::{exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hprintln};
 
 use crate::board;
+use crate::controller::Controller;
 use crate::hal::{ByteLink, TickSource};
+use crate::model::DOF;
+use crate::plant::Plant;
 use crate::wire::CostUnit;
 use crate::Identity;
 
@@ -294,14 +297,23 @@ pub fn succeed() -> ! {
     }
 }
 
+type Arm = (Controller<DOF>, Plant<DOF>);
+
+/// Builds the controller and plant straight into a static (`.bss`), in a frame of its
+/// own that is gone before the loop starts: the loop's stack then holds no copy.
+#[inline(never)]
+fn start_arm() -> Option<&'static mut Arm> {
+    let arm = board::simulated_arm(Identity::new(BOARD, CostUnit::Cycles)).ok()?;
+    cortex_m::singleton!(ARM: Arm = arm)
+}
+
 /// The firmware: the built-in controller and simulated plant, ticked by SysTick,
 /// served on UART0. Never returns.
 pub fn run() -> ! {
     let Some(cp) = cortex_m::Peripherals::take() else {
         fail()
     };
-    let Ok((mut ctl, mut plant)) = board::simulated_arm(Identity::new(BOARD, CostUnit::Cycles))
-    else {
+    let Some((ctl, plant)) = start_arm().map(|a| (&mut a.0, &mut a.1)) else {
         hprintln!("chasles-qemu: the built-in controller did not start");
         fail()
     };
@@ -338,6 +350,6 @@ pub fn run() -> ! {
         }
         last = now;
         clock.begin_step(now);
-        ctl.tick(&mut plant, &mut uart, &clock);
+        ctl.tick(plant, &mut uart, &clock);
     }
 }
