@@ -1,4 +1,4 @@
 //! End-to-end test helpers.
-pub mod cli_harness;
 pub mod board;
+pub mod cli_harness;
 pub mod scenarios;
