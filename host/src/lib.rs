@@ -1,12 +1,15 @@
 //! # chasles-host
 //!
 //! The host side of chasles: URDF import into the core's product-of-exponentials
-//! chains, the offline computations behind the `chasles` command-line tool, and (later)
-//! the serial client that talks to the firmware.
+//! chains, the offline computations behind the `chasles` command-line tool, and the
+//! serial client that talks to the firmware.
 //!
 //! ```text
 //!   urdf ──> any_chain (AnyChain, with_chain!) ──> offline (fk / ik reports)
 //!                                                      │
+//!   client (Client: link, requests, telemetry) ──> motion (moves with progress),
+//!     │                                            record (CSV, plots), demo
+//!   emulator (start QEMU / chasles-sim)                │
 //!                                              bin `chasles` (src/main.rs, src/cli/)
 //! ```
 //!

@@ -286,7 +286,7 @@ fn session(port: &str, board: &str) {
     args.extend(qs.iter().map(String::as_str));
     Chasles::on(port, &args)
         .run()
-        .fails(1, &["MoveJoints", "refused", "faulted"]);
+        .fails(1, &["MoveJoints", "refused", "faulted", "chasles clear"]);
     assert!(Chasles::on(port, &["clear"]).run().ok().contains("cleared"));
     assert_eq!(ok_json(port, &["state", "--json"])["mode"], "Idle");
 

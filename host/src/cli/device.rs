@@ -264,3 +264,30 @@ pub fn recover(client: &mut Client, err: ClientError, wait: Duration) -> Result<
         ))),
     }
 }
+
+/// `err` with a hint of what to do, when it is a device error that has an obvious one
+/// (the line then reads `error: <what>; <what to do>` like a usage error's).
+pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
+    use chasles_core::wire::WireError;
+    let Some(e) = err.chain().find_map(|e| e.downcast_ref::<ClientError>()) else {
+        return err;
+    };
+    let hint = match e {
+        ClientError::Refused { error, .. } => match error {
+            WireError::Faulted { .. } => "clear the fault with `chasles clear`",
+            WireError::Busy => "the arm is still stopping; try again in a moment",
+            WireError::JointOutOfLimits { .. } => {
+                "`chasles model show` lists the joints' limits (joints count from 0)"
+            }
+            WireError::WrongMode { .. } => "stop the arm first (`chasles stop`)",
+            WireError::OutOfRange => "see `chasles <command> --help` for the accepted ranges",
+            _ => return err,
+        },
+        ClientError::Timeout { .. } => {
+            "check that the controller still runs (`chasles info`) and the port is right"
+        }
+        ClientError::Disconnected { .. } => "restart the controller and run the command again",
+        _ => return err,
+    };
+    anyhow::anyhow!("{err:#}; {hint}")
+}

@@ -274,7 +274,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         }
         Err(e) => return Err(clap_usage(&e).into()),
     };
-    match cli.command {
+    let result = match cli.command {
         Command::Fk(args) => fk::run(&args),
         Command::Ik(args) => ik::run(&args),
         Command::Ports(args) => ports::run(&args),
@@ -290,7 +290,8 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Record(args) => record::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Demo(args) => demo::run(&args),
-    }
+    };
+    result.map_err(device::with_hint)
 }
 
 /// True when `err` is a write to a closed stdout.
