@@ -267,17 +267,19 @@ impl<T: Real, const N: usize> ChainBuilder<T, N> {
     /// Appends a joint of `kind` about/along the unit `axis` in the current frame, through
     /// its origin. Nothing moves at `q = 0`, so the frame stays where it is.
     pub fn joint(&mut self, kind: JointKind, axis: &Vec3<T>, limits: Limits<T>) -> &mut Self {
-        if self.count >= N {
-            self.overflow = true;
-            return self;
-        }
         let a = self.frame.transform_vector(axis);
-        self.screws[self.count] = match kind {
+        let screw = match kind {
             JointKind::Revolute => twist::revolute(&a, &self.frame.translation),
             JointKind::Prismatic => twist::prismatic(&a),
         };
-        self.limits[self.count] = limits;
-        self.count += 1;
+        match (self.screws.get_mut(self.count), self.limits.get_mut(self.count)) {
+            (Some(s), Some(l)) => {
+                *s = screw;
+                *l = limits;
+                self.count += 1;
+            }
+            _ => self.overflow = true,
+        }
         self
     }
 
