@@ -67,6 +67,18 @@ pub enum ClientError {
         /// Board name.
         board: String,
     },
+    /// Something answers, but in frames that do not decode as this protocol's messages.
+    #[error(
+        "the device on {port} answers, but {frames} of its frames do not decode as chasles protocol version {host} messages: it probably speaks another protocol version; use a host tool and firmware of the same release"
+    )]
+    Undecodable {
+        /// The port's path.
+        port: String,
+        /// Frames with a good CRC that did not decode.
+        frames: u32,
+        /// This crate's protocol version.
+        host: u16,
+    },
     /// No reply came in time (after every retry the request's policy allows).
     #[error("timed out after {} waiting for reply to {command} #{seq}{}", Millis(*waited), attempts_note(*attempts, *idempotent))]
     Timeout {

@@ -219,7 +219,6 @@ pub struct Client<L: Link = SerialLink> {
     updates: VecDeque<Update>,
     gaps: GapTracker,
     stats: LinkStats,
-    undecodable_at_connect: u32,
 }
 
 impl<L: Link> std::fmt::Debug for Client<L> {
@@ -288,7 +287,6 @@ impl<L: Link> Client<L> {
             updates: VecDeque::new(),
             gaps: GapTracker::new(0),
             stats: LinkStats::default(),
-            undecodable_at_connect: 0,
         };
         c.handshake()?;
         Ok(c)
@@ -533,14 +531,10 @@ impl<L: Link> Client<L> {
                 let garbled = self.stats.undecodable.wrapping_sub(undecodable_before);
                 if garbled > 0 {
                     // Frames with good CRCs that are not our messages: another protocol.
-                    self.undecodable_at_connect = garbled;
-                    return Err(ClientError::VersionMismatch {
+                    return Err(ClientError::Undecodable {
                         port: self.link.name().to_owned(),
-                        device: 0,
+                        frames: garbled,
                         host: PROTOCOL_VERSION,
-                        firmware: format!("a device whose {garbled} messages do not decode"),
-                        version: "(unknown)".into(),
-                        board: "(unknown)".into(),
                     });
                 }
                 return Err(ClientError::NoAnswer {

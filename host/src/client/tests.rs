@@ -505,3 +505,18 @@ fn pose_errors_are_distance_and_angle() {
     assert!((p - 0.5).abs() < 1e-6);
     assert!((o - 0.1).abs() < 1e-6);
 }
+
+#[test]
+fn frames_of_another_protocol_are_named() {
+    // Good CRCs, payloads that are not device messages of this protocol.
+    let e = Client::over(
+        Fake::new(|_, o| o.push(Out::Raw(wire::encode(&(200u32, 7u8)).unwrap().to_vec()))),
+        quick(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, ClientError::Undecodable { frames, .. } if frames >= 2),
+        "{e}"
+    );
+    assert!(e.to_string().contains("another protocol version"), "{e}");
+}
