@@ -75,7 +75,7 @@ pub struct DemoReport {
     pub model_difference: f32,
     /// The moves.
     pub steps: Vec<Step>,
-    /// Telemetry frames recorded, and lost.
+    /// Telemetry frames recorded.
     pub frames: usize,
     /// Frames lost (tick gaps).
     pub missed: u32,

@@ -112,6 +112,18 @@ fn no_such_port_is_a_device_failure() {
 }
 
 #[test]
+fn sim_without_an_emulator_says_what_is_missing() {
+    Chasles::new(["sim", "--host"])
+        .env("CHASLES_SIM", "/nonexistent/chasles-sim")
+        .run()
+        .fails(1, &["chasles-sim", "was not found", "cargo build"]);
+    Chasles::new(["sim", "--qemu"])
+        .env("CHASLES_QEMU_ELF", "/nonexistent/chasles-qemu")
+        .run()
+        .fails(1, &["cannot run the QEMU image", "not built"]);
+}
+
+#[test]
 fn a_port_nobody_answers_times_out_clearly() {
     let (_master, path) = bare_pty();
     let r = Chasles::on(&path, &["state", "--connect-timeout", "0.6"]).run();
@@ -486,4 +498,20 @@ fn ctrl_c_stops_a_move() {
     assert_eq!(s["mode"], "Hold", "{s}");
     assert_eq!(s["last_move"]["status"], "Stopped");
     sim.stop();
+}
+
+#[test]
+fn a_device_that_dies_mid_move_is_reported() {
+    let sim = start_sim();
+    let port = sim.port().to_owned();
+    let mut mv = Chasles::on(
+        &port,
+        &["move", "joints", "2.5", "-2.5", "2.5", "-2.5", "2.5", "2.5"],
+    )
+    .spawn();
+    std::thread::sleep(Duration::from_millis(500));
+    sim.stop();
+    let r = mv.wait();
+    assert!(r.elapsed < Duration::from_secs(10), "{:?}", r.elapsed);
+    r.fails(1, &["lost the link to", "restart the controller"]);
 }

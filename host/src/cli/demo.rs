@@ -141,6 +141,12 @@ fn summary(r: &DemoReport) -> String {
         r.frames,
         r.missed
     );
-    let _ = writeln!(s, "wrote {} and {}", r.csv.display(), r.plot.display());
+    let _ = writeln!(
+        s,
+        "wrote {}, {} and {}",
+        r.csv.display(),
+        r.plot.display(),
+        r.plot.with_extension("png").display()
+    );
     s
 }
