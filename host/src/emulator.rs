@@ -276,6 +276,10 @@ impl Emulator {
         cmd.stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
+        // A process group of its own: Ctrl-C in a terminal reaches only us, and we stop
+        // the arm and then the emulator in that order (the simulator also exits when
+        // our end of its stdin closes, however we end).
+        std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
         let mut child = cmd.spawn().map_err(|source| EmulatorError::Spawn {
             program: program.clone(),
             source,
