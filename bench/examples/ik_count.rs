@@ -4,6 +4,9 @@
 //!
 //! Instructions per solve = (count(N) − count(0)) / N, e.g.
 //! `valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out target/release/examples/ik_count ik64 10000`.
+//!
+//! `ik_count time <what> [rounds]`: wall-clock ns per solve, minimum and median over
+//! rounds of 20,000 solves (the minimum is the least disturbed by other load).
 use std::hint::black_box;
 
 use chasles_bench::{configs, ur5};
@@ -40,8 +43,27 @@ fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("time") {
+        let what = args.get(2).map_or("ik64", String::as_str);
+        let rounds: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(50);
+        let mut t: Vec<f64> = (0..rounds)
+            .map(|_| {
+                let t0 = std::time::Instant::now();
+                black_box(run(what, 20_000));
+                t0.elapsed().as_secs_f64() * 1e9 / 20_000.0
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        println!("{what}: min {:.1} ns, median {:.1} ns", t[0], t[rounds / 2]);
+        return;
+    }
     let what = args.get(1).map_or("ik64", String::as_str);
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let acc = run(what, n);
+    println!("{what} {n}: {acc} solutions");
+}
+
+fn run(what: &str, n: usize) -> usize {
     let c = ur5::<f64>();
     let c32 = ur5::<f32>();
     let ik = AnalyticIk::new(&c).expect("UR5 is UR-like");
@@ -75,5 +97,5 @@ fn main() {
             _ => 0,
         };
     }
-    println!("{what} {n}: {acc} solutions");
+    acc
 }

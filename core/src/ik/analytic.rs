@@ -28,7 +28,7 @@ use crate::ik::subproblems::{
 use crate::ik::trig::atan2;
 use crate::ik::IkError;
 use crate::pose::Pose;
-use crate::scalar::{sqrt_eps, Joints, Real, Twist, Vec3};
+use crate::scalar::{lit, sqrt_eps, Joints, Real, Twist, Vec3};
 use crate::twist;
 
 /// Which closed-form family a 6R chain belongs to.
@@ -179,15 +179,16 @@ struct Pre<T: Real> {
     z4: T,
 }
 
-/// Solutions as they are found: wrapped into `(−π, π]`, put back in joint order for a
-/// reversed chain, and non-finite ones dropped (only possible for absurd inputs).
+/// Solutions as they are found: put back in joint order for a reversed chain and
+/// non-finite ones dropped (only possible for absurd inputs).
 struct Out<T: Real> {
     sols: AnalyticSolutions<T>,
     reversed: bool,
 }
 
 impl<T: Real> Out<T> {
-    #[inline]
+    /// Adds `t` (angles in `(−π, π]`, or NaN).
+    #[inline(always)]
     fn push(&mut self, t: [T; 6], exact: bool) {
         let len = self.sols.len;
         let (Some(slot), Some(flag)) = (self.sols.q.get_mut(len), self.sols.exact.get_mut(len))
@@ -195,12 +196,11 @@ impl<T: Real> Out<T> {
             return;
         };
         let [a, b, c, d, e, f] = if self.reversed {
-            [-t[5], -t[4], -t[3], -t[2], -t[1], -t[0]]
+            [t[5], t[4], t[3], t[2], t[1], t[0]].map(neg)
         } else {
             t
-        }
-        .map(wrap);
-        // Wrapped angles are in (−π, π] or NaN: the sum is finite unless one is NaN.
+        };
+        // The angles are in (−π, π] or NaN: the sum is finite unless one is NaN.
         if !(a + b + c + d + e + f).is_finite() {
             return;
         }
@@ -210,16 +210,70 @@ impl<T: Real> Out<T> {
     }
 }
 
-/// Subproblem 1 about an axis `ω` for `u = (q, zu)`, `v = (y, zv)` given in an
-/// orthonormal frame `(e, f, ω)` (`ny = ‖y‖`, `nv = ‖v‖`): the angle and whether it is
-/// exact, with the tolerances and degenerate cases of
-/// [`sp1`](crate::ik::subproblems::sp1).
+/// `−a` for `a ∈ (−π, π]`, kept in `(−π, π]`.
+#[inline(always)]
+fn neg<T: Real>(a: T) -> T {
+    if a >= T::pi() {
+        a
+    } else {
+        -a
+    }
+}
+
+/// The negated angle `−θ` with its cosine and sine.
+#[inline(always)]
+fn neg_sc<T: Real>(a: Sc<T>) -> Sc<T> {
+    Sc {
+        t: neg(a.t),
+        c: a.c,
+        s: -a.s,
+    }
+}
+
+/// Subproblem 1 for unit vectors `a`, `b` (rotate `a` onto `b` about `ω`): as
+/// [`sp1`](crate::ik::subproblems::sp1) with `‖a‖ = ‖b‖ = 1`. The components normal
+/// to `ω` are formed as vectors: their lengths and products from `aᵀb`, `ωᵀa`
+/// instead would cancel catastrophically when `a`, `b` are close to `ω` (next to the
+/// wrist singularity).
 #[inline]
-fn planar_sp1<T: Real>(q: [T; 2], zu: T, y: [T; 2], ny: T, zv: T, nv: T) -> (T, bool) {
-    let nq2 = q[0] * q[0] + q[1] * q[1];
-    let nq = nq2.sqrt();
-    let t = crate::scalar::sqrt_eps::<T>() * (T::one() + (nq2 + zu * zu).sqrt().max(nv));
-    let axial_ok = (zu - zv).abs() <= t;
+fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> Solutions<Sc<T>> {
+    let (aa, bb) = (w.dot(a), w.dot(b));
+    let (up, vp) = (a - w * aa, b - w * bb);
+    let (nu, nv) = (up.norm(), vp.norm());
+    let t = lit::<T>(2.0) * sqrt_eps::<T>();
+    let axial_ok = (aa - bb).abs() <= t;
+    if nu <= t {
+        return if nv <= t && axial_ok {
+            Solutions::Infinite(Sc::zero())
+        } else {
+            Solutions::Approximate(Sc::zero())
+        };
+    }
+    if nv <= t {
+        return Solutions::Approximate(Sc::zero());
+    }
+    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
+    let n = T::one() / (nu * nv);
+    let th = Sc {
+        t: atan2(s, c),
+        c: c * n,
+        s: s * n,
+    };
+    if axial_ok && (nu - nv).abs() <= t {
+        Solutions::One(th)
+    } else {
+        Solutions::Approximate(th)
+    }
+}
+
+/// Subproblem 1 about an axis `ω` for `u = (q, zu)`, `v = (y, zv)` given in an
+/// orthonormal frame `(e, f, ω)` (`ny = ‖y‖`), with the tolerance `t` (`√ε(1 + s)`,
+/// `s` the larger of `‖u‖` and `‖v‖`) and the degenerate cases of
+/// [`sp1`](crate::ik::subproblems::sp1) and `axial_ok = |zu − zv| ≤ t`: the angle
+/// and whether it is exact.
+#[inline(always)]
+fn planar_sp1<T: Real>(q: [T; 2], y: [T; 2], ny: T, axial_ok: bool, t: T) -> (T, bool) {
+    let nq = (q[0] * q[0] + q[1] * q[1]).sqrt();
     if nq <= t {
         return (T::zero(), ny <= t && axial_ok);
     }
@@ -483,12 +537,14 @@ impl<T: Real> AnalyticIk<T> {
     /// # Errors
     /// [`IkError::NonFiniteTarget`] when `target` has a NaN or infinite entry.
     pub fn solve(&self, target: &Pose<T>) -> Result<AnalyticSolutions<T>, IkError> {
-        if !target
+        // x·0 is 0 for finite x and NaN otherwise.
+        let z = T::zero();
+        let probe = target
             .rotation
             .iter()
             .chain(target.translation.iter())
-            .all(|x| x.is_finite())
-        {
+            .fold(z, |acc, x| acc + *x * z);
+        if probe != z {
             return Err(IkError::NonFiniteTarget);
         }
         // A target rotation that is orthonormal only to a lower precision (e.g. from
@@ -569,11 +625,7 @@ impl<T: Real> AnalyticIk<T> {
         for &phi in a1.iter().take(n1) {
             // y − r₂ for y = e^{ξ̂₁φ} p_wd
             let y = p.r12 + rot_vec(&w[0], phi.c, phi.s, &u);
-            let t1 = Sc {
-                t: -phi.t,
-                c: phi.c,
-                s: -phi.s,
-            };
+            let t1 = neg_sc(phi);
             let s3 = p.sp3.solve(y.norm());
             let (a3, n3) = s3.to_array();
             for &t3 in a3.iter().take(n3) {
@@ -598,11 +650,7 @@ impl<T: Real> AnalyticIk<T> {
         let s1 = self.theta1(&u);
         let (a1, n1) = s1.to_array();
         for &phi in a1.iter().take(n1) {
-            let t1 = Sc {
-                t: -phi.t,
-                c: phi.c,
-                s: -phi.s,
-            };
+            let t1 = neg_sc(phi);
             // With M = R₁ᵀ R_G = R₂R₃R₄R₅R₆, everything needs only Mᵀ applied to the
             // basis (e, f, ω₂) of the plane of axes 2–4: Mᵀx = R_Gᵀ(R₁x).
             let (r1e, r1f, r1w) = (
@@ -610,7 +658,9 @@ impl<T: Real> AnalyticIk<T> {
                 p.f0.rot(t1.c, t1.s),
                 p.wp0.rot(t1.c, t1.s),
             );
-            let (me, mf, b) = (rg.tr_mul(&r1e), rg.tr_mul(&r1f), rg.tr_mul(&r1w));
+            let (me, mf) = (rg.tr_mul(&r1e), rg.tr_mul(&r1f));
+            // (e, f, ω₂) is right-handed orthonormal, and so is its image.
+            let b = me.cross(&mf);
             // θ₅: ω₂ᵀ R₅ ω₆ = ω₂ᵀ M ω₆ (R₂R₃R₄ keeps ω₂).
             let d5 = b.dot(w6);
             let s5 = p.h5.solve(d5 - p.k5, T::one() + d5.abs());
@@ -625,7 +675,7 @@ impl<T: Real> AnalyticIk<T> {
             for &t5 in a5.iter().take(n5) {
                 // θ₆: R₆ᵀR₅ᵀ ω₂ = Mᵀ ω₂.
                 let a = p.wp5.rot(t5.c, -t5.s);
-                let s6 = sp1_sc(w6, &a, &b);
+                let s6 = sp1_unit(w6, &a, &b);
                 let t6 = match s6 {
                     // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free.
                     Solutions::Infinite(_) => {
@@ -633,14 +683,7 @@ impl<T: Real> AnalyticIk<T> {
                         let (s, c) = t6.sin_cos();
                         Sc { t: t6, c, s }
                     }
-                    _ => {
-                        let x = s6.first();
-                        Sc {
-                            t: -x.t,
-                            c: x.c,
-                            s: -x.s,
-                        }
-                    }
+                    _ => neg_sc(s6.first()),
                 };
                 let back = |v: &Split<T>| rot_vec(w6, t6.c, -t6.s, &v.rot(t5.c, -t5.s));
                 let v = back(&p.v5);
@@ -651,6 +694,10 @@ impl<T: Real> AnalyticIk<T> {
                 let ny2 = y[0] * y[0] + y[1] * y[1];
                 let (ny, nyz) = (ny2.sqrt(), (ny2 + y[2] * y[2]).sqrt());
                 let s3 = p.sp3.solve(nyz);
+                // Subproblem 1's tolerance for θ₂, from ‖e₃r₄ − r₂‖ ≈ ‖y − r₂‖ (a
+                // larger ‖e₃r₄ − r₂‖ fails the length test whatever the tolerance).
+                let t2tol = sqrt_eps::<T>() * (T::one() + nyz.max(ny + p.z4.abs()));
+                let axial_ok = (p.z4 - y[2]).abs() <= t2tol;
                 let (a3, n3) = s3.to_array();
                 for &t3 in a3.iter().take(n3) {
                     // θ₂ by subproblem 1 in the plane: rotate e₃ r₄ − r₂ onto y − r₂.
@@ -658,8 +705,8 @@ impl<T: Real> AnalyticIk<T> {
                         p.l2[0] + t3.c * p.l3[0] + t3.s * p.l3p[0],
                         p.l2[1] + t3.c * p.l3[1] + t3.s * p.l3p[1],
                     ];
-                    let (t2, ex2) = planar_sp1(q, p.z4, [y[0], y[1]], ny, y[2], nyz);
-                    let t4 = p.sigma4 * (t234 - t2 - p.sigma3 * t3.t);
+                    let (t2, ex2) = planar_sp1(q, [y[0], y[1]], ny, axial_ok, t2tol);
+                    let t4 = wrap(p.sigma4 * (t234 - t2 - p.sigma3 * t3.t));
                     let ex =
                         ex2 && s1.is_exact() && s5.is_exact() && s6.is_exact() && s3.is_exact();
                     out.push([t1.t, t2, t3.t, t4, t5.t, t6.t], ex);

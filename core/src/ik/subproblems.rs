@@ -11,7 +11,7 @@
 //! "Exact" is decided with a tolerance of `√ε` relative to the size of the data. Angles
 //! are in `(−π, π]`.
 
-use crate::ik::trig::atan2;
+use crate::ik::trig::{acos_sc, atan2};
 use crate::scalar::{lit, sqrt_eps, Real, Vec3};
 
 /// The outcome of a subproblem with solution type `S` (an angle or an angle pair).
@@ -106,11 +106,11 @@ pub(crate) fn sp1_sc<T: Real>(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solution
         return Solutions::Approximate(Sc::zero());
     }
     let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
-    let n = nu * nv;
+    let n = T::one() / (nu * nv);
     let theta = Sc {
         t: atan2(s, c),
-        c: c / n,
-        s: s / n,
+        c: c * n,
+        s: s * n,
     };
     if axial_ok && (nu - nv).abs() <= t {
         Solutions::One(theta)
@@ -184,7 +184,8 @@ pub(crate) fn sp2_sc<T: Real>(
         let p1 = s1.first();
         (
             Sc {
-                t: -p1.t,
+                // −φ in (−π, π]
+                t: if p1.t >= T::pi() { p1.t } else { -p1.t },
                 c: p1.c,
                 s: -p1.s,
             },
@@ -247,6 +248,10 @@ pub(crate) struct Sp3<T> {
     size: T,
     /// `ωᵀ(u − v)`.
     axial: T,
+    /// `‖u′‖² + ‖v′‖² + (ωᵀ(u − v))²` and `1/(2‖u′‖‖v′‖)`: the cosine is
+    /// `(k − δ²)·inv`.
+    k: T,
+    inv: T,
     /// `θ₀ = atan2(ωᵀ(u′ × v′), u′ᵀv′)`.
     th0: Sc<T>,
 }
@@ -256,11 +261,15 @@ impl<T: Real> Sp3<T> {
     pub(crate) fn new(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Self {
         let up = perp(w, u);
         let vp = perp(w, v);
+        let (nu, nv) = (up.norm(), vp.norm());
+        let axial = w.dot(&(u - v));
         Self {
-            nu: up.norm(),
-            nv: vp.norm(),
+            nu,
+            nv,
             size: u.norm().max(v.norm()),
-            axial: w.dot(&(u - v)),
+            axial,
+            k: nu * nu + nv * nv + axial * axial,
+            inv: T::one() / (lit::<T>(2.0) * nu * nv),
             th0: Sc::of(up.dot(&vp), w.dot(&up.cross(&vp))),
         }
     }
@@ -284,11 +293,11 @@ impl<T: Real> Sp3<T> {
             };
         }
         let th0 = self.th0;
-        let c = (nu * nu + nv * nv - dp2) / (lit::<T>(2.0) * nu * nv);
+        let c = (self.k - delta * delta) * self.inv;
         if c.abs() <= one {
             // sin(acos c) without the cancellation of 1 − c² near ±1.
             let sp = ((one - c) * (one + c)).sqrt();
-            let phi = atan2(sp, c); // acos c
+            let phi = acos_sc(c, sp);
             let (p, q) = (th0.c * c, th0.s * c);
             let (u, v) = (th0.s * sp, th0.c * sp);
             return Solutions::Two(
@@ -393,6 +402,8 @@ impl<T: Real> Sc<T> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Harmonic<T> {
     rho: T,
+    /// `1/ρ` (infinite for `ρ = 0`, never used then).
+    inv: T,
     phi: T,
     ca: T,
     sa: T,
@@ -403,13 +414,15 @@ impl<T: Real> Harmonic<T> {
     #[inline]
     pub(crate) fn new(a: T, b: T) -> Self {
         let rho = (a * a + b * b).sqrt();
+        let inv = T::one() / rho;
         let (ca, sa) = if rho > T::zero() {
-            (a / rho, b / rho)
+            (a * inv, b * inv)
         } else {
             (T::one(), T::zero())
         };
         Self {
             rho,
+            inv,
             phi: atan2(b, a),
             ca,
             sa,
@@ -432,12 +445,12 @@ impl<T: Real> Harmonic<T> {
                 Solutions::Approximate(Sc::zero())
             };
         }
-        let x = c / self.rho;
+        let x = c * self.inv;
         let (phi, ca, sa) = (self.phi, self.ca, self.sa);
         if x.abs() <= one {
             // sin(acos x) without the cancellation of 1 − x² near ±1.
             let sx = ((one - x) * (one + x)).sqrt();
-            let s = atan2(sx, x); // acos x
+            let s = acos_sc(x, sx);
             let (p, q) = (ca * x, sa * x);
             let (u, v) = (sa * sx, ca * sx);
             return Solutions::Two(

@@ -38,36 +38,61 @@ fn atan_small<T: Real>(t: T) -> T {
     t + t * (z * p / q)
 }
 
-/// `atan2(y, x)` in `[−π, π]` (`π` for `y = ±0`, `x < 0`; `0` for `x = y = 0`); NaN
-/// for a NaN or for two infinite arguments.
+/// `acos c` from `c ∈ [−1, 1]` and `s = √(1 − c²) ≥ 0`.
 #[inline]
-pub(crate) fn atan2<T: Real>(y: T, x: T) -> T {
-    let zero = T::zero();
-    let (ax, ay) = (x.abs(), y.abs());
-    let swap = ay > ax;
-    let (a, b) = if swap { (ax, ay) } else { (ay, ax) };
-    // atan(a/b) ∈ [0, π/4] for 0 ≤ a ≤ b.
+pub(crate) fn acos_sc<T: Real>(c: T, s: T) -> T {
+    let r = atan_oct(s, c.abs());
+    if c < T::zero() {
+        T::pi() - r + lit::<T>(2.0 * MOREBITS)
+    } else {
+        r
+    }
+}
+
+/// `1` or `0` as `T`, through an integer conversion (a select of two floats would
+/// be compiled into a branch).
+#[inline(always)]
+fn flag<T: Real>(b: bool) -> T {
+    lit::<T>(f64::from(u8::from(b)))
+}
+
+/// `atan2(y, x)` for `x, y ≥ 0`, in `[0, π/2]`. Branch-free: the octant and range of
+/// the arguments are data-dependent, so branches would be mispredicted about half the
+/// time; the choices are made with `min`/`max` and 0/1 factors (exact: `x + 0·y = x`).
+#[inline(always)]
+fn atan_oct<T: Real>(ay: T, ax: T) -> T {
+    let (zero, one) = (T::zero(), T::one());
+    let swap = flag::<T>(ay > ax);
+    let (a, b) = (ay.min(ax), ay.max(ax));
+    // atan(a/b) ∈ [0, π/4] for 0 ≤ a ≤ b; above the split,
+    // atan(a/b) = π/4 + atan((a − b)/(a + b)).
     let split = if T::default_epsilon() > lit::<T>(1e-10) {
         lit::<T>(0.414_213_562_373_095_03)
     } else {
         lit::<T>(0.66)
     };
-    let mut r = if b == zero {
-        zero
-    } else if a <= split * b {
-        atan_small(a / b)
-    } else {
-        // atan(a/b) = π/4 + atan((a − b)/(a + b))
-        lit::<T>(core::f64::consts::FRAC_PI_4)
-            + (atan_small((a - b) / (a + b)) + lit::<T>(0.5 * MOREBITS))
-    };
-    if swap {
-        r = lit::<T>(core::f64::consts::FRAC_PI_2) - r + lit::<T>(MOREBITS);
-    }
+    let big = flag::<T>(a > split * b);
+    let num = a - big * b;
+    let den = b + big * a;
+    // a = b = 0 (only then den = 0): the angle 0.
+    let den = den + flag::<T>(den == zero) * one;
+    let r = big * lit::<T>(core::f64::consts::FRAC_PI_4 + 0.5 * MOREBITS) + atan_small(num / den);
+    // swap: π/2 − r; `(x + y)·0` is NaN for a NaN or infinite argument (which `min`
+    // and `max` would drop), else 0.
+    r + swap * (lit::<T>(core::f64::consts::FRAC_PI_2 + MOREBITS) - (r + r)) + (ax + ay) * zero
+}
+
+/// `atan2(y, x)` in `(−π, π]` (`π` for `y = ±0`, `x < 0`; `0` for `x = y = 0`); NaN
+/// for a NaN or infinite argument (the solvers drop such solutions).
+#[inline]
+pub(crate) fn atan2<T: Real>(y: T, x: T) -> T {
+    let zero = T::zero();
+    let mut r = atan_oct(y.abs(), x.abs());
     if x < zero {
         r = T::pi() - r + lit::<T>(2.0 * MOREBITS);
     }
-    if y < zero {
+    // r ≤ fl(π); keep π (not −π) for y < 0 when r rounds to π.
+    if y < zero && r < T::pi() {
         -r
     } else {
         r
@@ -113,7 +138,14 @@ mod tests {
         let mut worst = 0.0f64;
         grid(|y, x| {
             let (a, b) = (atan2(y, x), y.atan2(x));
-            let err = (a - b).abs();
+            let d = a - b;
+            // As angles: the library gives −π where y < 0 rounds the angle to π.
+            let err = if d > 6.0 {
+                d - core::f64::consts::TAU
+            } else {
+                d
+            }
+            .abs();
             // π for y = +0, x < 0 either way.
             worst = worst.max(err / b.abs().clamp(1e-300, 1.0));
             assert!(
@@ -126,12 +158,39 @@ mod tests {
     }
 
     #[test]
+    fn acos_matches_the_library() {
+        for i in 0..=20_000 {
+            let c = -1.0 + f64::from(i) / 10_000.0;
+            let s = ((1.0 - c) * (1.0 + c)).sqrt();
+            let (a, b) = (super::acos_sc(c, s), c.acos());
+            assert!(
+                (a - b).abs() <= 4.0 * f64::EPSILON * b.max(1e-300),
+                "{c}: {a} {b}"
+            );
+            let c = c as f32;
+            let s = ((1.0 - c) * (1.0 + c)).sqrt();
+            let (a, b) = (super::acos_sc(c, s), c.acos());
+            assert!(
+                (a - b).abs() <= 8.0 * f32::EPSILON * b.max(1e-30),
+                "{c}: {a} {b}"
+            );
+        }
+    }
+
+    #[test]
     fn f32_matches_the_library() {
         grid(|y, x| {
             let (y, x) = (y as f32, x as f32);
             let (a, b) = (atan2(y, x), y.atan2(x));
+            // As angles: the library gives −π where y < 0 rounds the angle to π.
+            let d = a - b;
+            let d = if d > 6.0 {
+                d - core::f32::consts::TAU
+            } else {
+                d
+            };
             assert!(
-                (a - b).abs() <= 4.0 * f32::EPSILON * b.abs().max(1e-30),
+                d.abs() <= 4.0 * f32::EPSILON * b.abs().max(1e-30),
                 "{y} {x}: {a} {b}"
             );
         });

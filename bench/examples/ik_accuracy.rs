@@ -1,0 +1,108 @@
+//! Accuracy probe for the closed-form IK: over random configurations of several arms
+//! (UR5, UR5 with base and tool transforms, PUMA-560, reversed UR5), the worst pose
+//! error of an exact solution, how many exceed 1e-12 / 1e-10 / 1e-9, how many targets
+//! lost their generating configuration, and the same next to the wrist singularity
+//! (θ₅ within 1e-3 of 0). `ik_accuracy [n]`.
+use chasles_bench::{configs, ur5};
+use chasles_core::ik::AnalyticIk;
+use chasles_core::{
+    chain_from_dh, wrap_angle, Chain, DhConvention, DhRow, Joints, Limits, Pose, Twist,
+};
+
+fn puma() -> Chain<f64, 6> {
+    let h = core::f64::consts::FRAC_PI_2;
+    let (a, alpha, d) = (
+        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
+        [h, 0.0, -h, h, -h, 0.0],
+        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
+    );
+    let rows: [DhRow<f64>; 6] =
+        core::array::from_fn(|i| DhRow::revolute(a[i], alpha[i], d[i], 0.0));
+    chain_from_dh(
+        &rows,
+        DhConvention::Standard,
+        &Pose::identity(),
+        [Limits::unlimited(); 6],
+    )
+    .expect("PUMA table is valid")
+}
+
+fn rebase(c: &Chain<f64, 6>, b: &Pose<f64>, tool: &Pose<f64>) -> Chain<f64, 6> {
+    let s = c.space_screws().map(|x| b.ad(&x));
+    Chain::new(s, b.compose(c.home()).compose(tool)).expect("valid")
+}
+
+fn reversed(c: &Chain<f64, 6>) -> Chain<f64, 6> {
+    let gi = c.home().inverse();
+    let s = c.space_screws();
+    let r: [Twist<f64>; 6] = core::array::from_fn(|i| -gi.ad(&s[5 - i]));
+    Chain::new(r, gi).expect("valid")
+}
+
+fn probe(name: &str, c: &Chain<f64, 6>, qs: &[Joints<f64, 6>]) {
+    let ik = AnalyticIk::new(c).expect("closed form");
+    let (mut worst, mut over12, mut over10, mut over9, mut missing, mut n) =
+        (0.0f64, 0, 0, 0, 0, 0);
+    for q in qs {
+        let g = c.fk(q);
+        let sols = ik.solve(&g).expect("finite");
+        for s in sols.exact() {
+            let e = c.fk(s).max_abs_diff(&g);
+            worst = worst.max(e);
+            over12 += usize::from(e > 1e-12);
+            over10 += usize::from(e > 1e-10);
+            over9 += usize::from(e > 1e-9);
+            n += 1;
+        }
+        let found = sols.as_slice().iter().any(|s| {
+            s.iter()
+                .zip(q.iter())
+                .all(|(a, b)| wrap_angle(a - b).abs() < 1e-6)
+        });
+        missing += usize::from(!found);
+    }
+    println!(
+        "{name:<28} {} targets, {n} exact solutions: worst {worst:.2e}, >1e-12 {over12}, \
+         >1e-10 {over10}, >1e-9 {over9}, generating config missing {missing}",
+        qs.len()
+    );
+}
+
+fn main() {
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20_000);
+    let qs: Vec<Joints<f64, 6>> = configs(n)
+        .iter()
+        .map(|q| Joints::from_column_slice(q))
+        .collect();
+    // Next to the wrist singularity: θ₅ in ±1e-3 (log-uniform down to 1e-9).
+    let near: Vec<Joints<f64, 6>> = qs
+        .iter()
+        .enumerate()
+        .map(|(i, q)| {
+            let mut q = *q;
+            let m = 10f64.powf(-3.0 - 6.0 * (i as f64 / n as f64));
+            q[4] = if i % 2 == 0 { m } else { -m };
+            q
+        })
+        .collect();
+    let u = ur5::<f64>();
+    let ub = rebase(
+        &u,
+        &Pose::from_xyz_rpy([1.0, 2.0, 0.5], [3.0, 0.2, 1.0]),
+        &Pose::from_xyz_rpy([0.0, 0.05, 0.2], [0.4, 0.0, -0.3]),
+    );
+    let p = puma();
+    for (name, c) in [
+        ("ur5", &u),
+        ("ur5 base+tool", &ub),
+        ("ur5 reversed", &reversed(&u)),
+        ("puma", &p),
+        ("puma reversed", &reversed(&p)),
+    ] {
+        probe(name, c, &qs);
+        probe(&format!("{name}, |θ5| < 1e-3"), c, &near);
+    }
+}
