@@ -272,7 +272,10 @@ impl<T: Real, const N: usize> ChainBuilder<T, N> {
             JointKind::Revolute => twist::revolute(&a, &self.frame.translation),
             JointKind::Prismatic => twist::prismatic(&a),
         };
-        match (self.screws.get_mut(self.count), self.limits.get_mut(self.count)) {
+        match (
+            self.screws.get_mut(self.count),
+            self.limits.get_mut(self.count),
+        ) {
             (Some(s), Some(l)) => {
                 *s = screw;
                 *l = limits;
