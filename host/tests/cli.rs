@@ -706,14 +706,22 @@ fn angle_diff(a: f64, b: f64) -> f64 {
 
 #[test]
 fn ik_ur5_round_trip_closed_form() {
-    for q in [UR5_QS[1], UR5_QS[2], UR5_QS[4]] {
+    // UR5_QS[4] has the elbow straight (θ₃ = 0): one of its elbow pairs is a double
+    // root, so that pose has 7 distinct solutions; the third case here is the same
+    // configuration with the elbow bent, which is generic (8).
+    let bent = [2.0, -1.5, 0.4, 1.1, -2.2, 0.9];
+    for (q, count) in [(UR5_QS[1], 8), (UR5_QS[2], 8), (bent, 8), (UR5_QS[4], 7)] {
         let target = flat_pose(&ur5_fk(&q));
         let v = ik_cmd(&ur5(), "base_link", "tool0", &target, &["--json"]).json();
         let sols = check_ik_shape(&v, 6);
         assert_eq!(v["converged"], true, "{v}");
         assert_eq!(v["solver"], "analytic", "{v}");
         assert_eq!(v["family"], "three_parallel", "{v}");
-        assert_eq!(sols.len(), 8, "a generic UR5 pose has 8 solutions: {v}");
+        assert_eq!(
+            sols.len(),
+            count,
+            "{q:?} should have {count} distinct solutions: {v}"
+        );
         assert!(v["position_error"].as_f64().unwrap() < 1e-9);
         assert!(v["orientation_error"].as_f64().unwrap() < 1e-9);
         assert_reaches(&ur5(), "base_link", "tool0", &sols, &target, 1e-9);
