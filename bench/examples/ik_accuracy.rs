@@ -89,6 +89,26 @@ fn main() {
         })
         .collect();
     let u = ur5::<f64>();
+    if std::env::args().nth(2).as_deref() == Some("sweep") {
+        // Worst error of an exact solution per decade of |θ₅|.
+        for (name, c) in [("ur5", u), ("puma", puma())] {
+            let ik = AnalyticIk::new(&c).expect("closed form");
+            for k in 1..=12 {
+                let mut worst = 0.0f64;
+                for (i, q) in qs.iter().take(2000).enumerate() {
+                    let mut q = *q;
+                    let m = 10f64.powf(-f64::from(k) - (i as f64) / 2000.0);
+                    q[4] = if i % 2 == 0 { m } else { -m };
+                    let g = c.fk(&q);
+                    for s in ik.solve(&g).expect("finite").exact() {
+                        worst = worst.max(c.fk(s).max_abs_diff(&g));
+                    }
+                }
+                println!("{name} |θ5| in [1e-{}, 1e-{k}]: worst {worst:.2e}", k + 1);
+            }
+        }
+        return;
+    }
     let ub = rebase(
         &u,
         &Pose::from_xyz_rpy([1.0, 2.0, 0.5], [3.0, 0.2, 1.0]),

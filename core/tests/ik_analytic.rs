@@ -322,3 +322,124 @@ fn f32_solutions_reproduce_the_pose() {
         );
     }
 }
+
+/// The PUMA-560 without its shoulder offset (d₃ = 0): the wrist centre can reach
+/// axis 1 (the shoulder singularity, θ₁ free).
+fn puma_no_offset() -> Chain<f64, 6> {
+    dh(
+        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
+        [H, 0.0, -H, H, -H, 0.0],
+        [0.0, 0.0, 0.0, 0.4318, 0.0, 0.0],
+        &Pose::identity(),
+    )
+}
+
+/// A UR-like arm without the offset along axes 2–4 (d₄ = 0): `p₅₆` can reach axis 1.
+fn ur_no_offset() -> Chain<f64, 6> {
+    dh(
+        [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0],
+        [H, 0.0, 0.0, H, -H, 0.0],
+        [0.089159, 0.0, 0.0, 0.0, 0.09465, 0.0823],
+        &Pose::identity(),
+    )
+}
+
+/// The point of two screw axes closest to both (their intersection).
+fn meet(c: &Chain<f64, 6>, i: usize, j: usize) -> chasles_core::Vec3<f64> {
+    let s = c.space_screws();
+    let axis = |k: usize| {
+        let w = chasles_core::twist::angular(&s[k]);
+        (w, w.cross(&chasles_core::twist::linear(&s[k])))
+    };
+    let ((u, a), (v, b)) = (axis(i), axis(j));
+    let (cuv, d) = (u.dot(&v), b - a);
+    let den = 1.0 - cuv * cuv;
+    let s1 = (d.dot(&u) - cuv * d.dot(&v)) / den;
+    let t1 = (cuv * d.dot(&u) - d.dot(&v)) / den;
+    (a + u * s1 + b + v * t1) * 0.5
+}
+
+/// A configuration near `q` with the point `p0` (a point fixed by the wrist joints:
+/// the wrist centre, or `p₅₆`) on axis 1, found by bisection on θ₂ (the arms have no
+/// lateral offset, so that point moves in a plane through axis 1), and the target pose
+/// with that point moved exactly onto the axis.
+fn shoulder_singular(
+    c: &Chain<f64, 6>,
+    p0: &chasles_core::Vec3<f64>,
+    q: Joints<f64, 6>,
+) -> Option<(Joints<f64, 6>, Pose<f64>)> {
+    let s0 = c.space_screws()[0];
+    let w0 = chasles_core::twist::angular(&s0);
+    let r0 = w0.cross(&chasles_core::twist::linear(&s0));
+    let hi = c.home().inverse();
+    let centre = |q: &Joints<f64, 6>| c.fk(q).compose(&hi).transform_point(p0);
+    let off = |q: &Joints<f64, 6>| {
+        let d = centre(q) - r0;
+        d - w0 * w0.dot(&d)
+    };
+    let at = |t2: f64| {
+        let mut x = q;
+        x[1] = t2;
+        x
+    };
+    // A fixed direction in the arm plane, then a sign change of the offset along it.
+    let n = (0..64)
+        .map(|k| off(&at(-3.0 + 0.1 * f64::from(k))))
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()))?
+        .normalize();
+    let f = |t2: f64| off(&at(t2)).dot(&n);
+    let (mut a, mut b) = (0..64)
+        .map(|k| (-3.1 + 0.1 * f64::from(k), -3.0 + 0.1 * f64::from(k)))
+        .find(|(a, b)| f(*a) * f(*b) < 0.0)?;
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if f(a) * f(m) <= 0.0 {
+            b = m;
+        } else {
+            a = m;
+        }
+    }
+    let q = at(0.5 * (a + b));
+    // Lateral offset zero: the point is on the axis to rounding.
+    assert!(off(&q).norm() < 1e-12, "{}", off(&q).norm());
+    let mut g = c.fk(&q);
+    let d = centre(&q) - r0;
+    g.translation -= d - w0 * w0.dot(&d);
+    Some((q, g))
+}
+
+#[test]
+fn shoulder_singular_targets_are_reproduced() {
+    let cases = [
+        ("PUMA without shoulder offset", puma_no_offset(), 3, 4),
+        ("offset shoulder", offset_shoulder(), 3, 4),
+        ("UR-like without d4", ur_no_offset(), 4, 5),
+    ];
+    for (name, c, i, j) in cases {
+        let ik = AnalyticIk::new(&c).unwrap();
+        let p0 = meet(&c, i, j);
+        let mut rng = Rng(11);
+        let mut checked = 0;
+        for _ in 0..200 {
+            let Some((q, g)) = shoulder_singular(&c, &p0, rng.joints()) else {
+                continue;
+            };
+            checked += 1;
+            let sols = ik.solve(&g).unwrap();
+            assert!(
+                sols.exact_count() >= 1,
+                "{name}: no exact solution for {q:?}"
+            );
+            let mut best = f64::INFINITY;
+            for (k, s) in sols.as_slice().iter().enumerate() {
+                let err = c.fk(s).max_abs_diff(&g);
+                best = best.min(err);
+                if sols.is_exact(k) {
+                    assert!(err < 1e-9, "{name}: solution {s:?} of {q:?}: error {err:e}");
+                }
+            }
+            assert!(best < 1e-9, "{name}: best error {best:e} for {q:?}");
+        }
+        assert!(checked >= 100, "{name}: only {checked} singular targets");
+    }
+}

@@ -28,7 +28,7 @@ use crate::ik::subproblems::{
 use crate::ik::trig::atan2;
 use crate::ik::IkError;
 use crate::pose::Pose;
-use crate::scalar::{lit, sqrt_eps, Joints, Real, Twist, Vec3};
+use crate::scalar::{lit, sqrt_eps, Joints, Mat3, Real, Twist, Vec3};
 use crate::twist;
 
 /// Which closed-form family a 6R chain belongs to.
@@ -154,6 +154,9 @@ struct Pre<T: Real> {
     /// Three parallel, θ₅: `A₅ cos θ₅ + B₅ sin θ₅ = ω₂ᵀ(R₁ᵀR ω₆) − k5`.
     h5: Harmonic<T>,
     k5: T,
+    /// `K = 1 − k5² − A₅² − B₅²`, for the quadrature `Q² = ‖b⊥ω₆‖² − K + 2 k5 C`
+    /// of the θ₅ equation (0 for the usual orthogonal wrist axes).
+    kq5: T,
     /// `ω₂`, `r₄ − p₅₆` and `e` split about axis 5.
     wp5: Split<T>,
     v5: Split<T>,
@@ -231,28 +234,30 @@ fn neg_sc<T: Real>(a: Sc<T>) -> Sc<T> {
 }
 
 /// Subproblem 1 for unit vectors `a`, `b` (rotate `a` onto `b` about `ω`): as
-/// [`sp1`](crate::ik::subproblems::sp1) with `‖a‖ = ‖b‖ = 1`. The components normal
+/// [`sp1`](crate::ik::subproblems::sp1) with `‖a‖ = ‖b‖ = 1`, and whether the angle
+/// is undetermined (`a` or `b` on the axis to rounding; else, even within the
+/// tolerance of the axis, the angle returned is the best one). The components normal
 /// to `ω` are formed as vectors: their lengths and products from `aᵀb`, `ωᵀa`
 /// instead would cancel catastrophically when `a`, `b` are close to `ω` (next to the
 /// wrist singularity).
-#[inline]
-fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> Solutions<Sc<T>> {
+#[inline(always)]
+fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> (Solutions<Sc<T>>, bool) {
     let (aa, bb) = (w.dot(a), w.dot(b));
     let (up, vp) = (a - w * aa, b - w * bb);
     let (nu, nv) = (up.norm(), vp.norm());
     let t = lit::<T>(2.0) * sqrt_eps::<T>();
     let axial_ok = (aa - bb).abs() <= t;
-    if nu <= t {
-        return if nv <= t && axial_ok {
-            Solutions::Infinite(Sc::zero())
+    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
+    if nu <= t || nv <= t {
+        let noise = lit::<T>(64.0) * T::default_epsilon();
+        let free = nu <= noise || nv <= noise;
+        let th = Sc::of(c, s);
+        return if nu <= t && nv <= t && axial_ok {
+            (Solutions::Infinite(th), free)
         } else {
-            Solutions::Approximate(Sc::zero())
+            (Solutions::Approximate(th), free)
         };
     }
-    if nv <= t {
-        return Solutions::Approximate(Sc::zero());
-    }
-    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
     let n = T::one() / (nu * nv);
     let th = Sc {
         t: atan2(s, c),
@@ -260,9 +265,9 @@ fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> Solutions<Sc<T>> 
         s: s * n,
     };
     if axial_ok && (nu - nv).abs() <= t {
-        Solutions::One(th)
+        (Solutions::One(th), false)
     } else {
-        Solutions::Approximate(th)
+        (Solutions::Approximate(th), false)
     }
 }
 
@@ -282,6 +287,28 @@ fn planar_sp1<T: Real>(q: [T; 2], y: [T; 2], ny: T, axial_ok: bool, t: T) -> (T,
     }
     let th = atan2(q[0] * y[1] - q[1] * y[0], q[0] * y[0] + q[1] * y[1]);
     (th, axial_ok && (nq - ny).abs() <= t)
+}
+
+/// Three parallel, per θ₁ (see [`AnalyticIk::tp_theta1`]).
+#[derive(Clone, Copy)]
+struct TpTheta1<T: Real> {
+    t1: Sc<T>,
+    me: Vec3<T>,
+    mf: Vec3<T>,
+    b: Vec3<T>,
+    y0: [T; 3],
+    s5: Solutions<Sc<T>>,
+}
+
+/// Three parallel, per (θ₁, θ₅) (see [`AnalyticIk::tp_theta5`]): θ₆, `y − r₂` in
+/// `(e, f, ω₂)` coordinates, its planar and full lengths.
+#[derive(Clone, Copy)]
+struct TpTheta5<T: Real> {
+    s6: Solutions<Sc<T>>,
+    t6: Sc<T>,
+    y: [T; 3],
+    ny: T,
+    nyz: T,
 }
 
 /// A unit vector normal to the unit `w`.
@@ -485,6 +512,7 @@ impl<T: Real> AnalyticIk<T> {
                 let up = w6 - w5 * w5.dot(&w6);
                 p.h5 = Harmonic::new(wp.dot(&up), wp.dot(&w5.cross(&w6)));
                 p.k5 = wp.dot(&w5) * w5.dot(&w6);
+                p.kq5 = T::one() - p.k5 * p.k5 - p.h5.rho2();
                 p.e = normal_to(&wp);
                 p.f = wp.cross(&p.e);
                 p.wp5 = Split::new(&w5, &wp);
@@ -525,7 +553,7 @@ impl<T: Real> AnalyticIk<T> {
 
     /// θ₁ by subproblem 4 for the point `x = G p` (`p` the wrist centre or `p₅₆`):
     /// `ω₂ᵀ exp(−ω̂₁θ₁)(x − r₁) = ω₂ᵀ(p − r₁)`, as φ = −θ₁ with cosine and sine.
-    #[inline]
+    #[inline(always)]
     fn theta1(&self, u: &Vec3<T>) -> Solutions<Sc<T>> {
         let p = &self.pre;
         let c = p.d1 - p.c1 * self.w[0].dot(u);
@@ -643,56 +671,45 @@ impl<T: Real> AnalyticIk<T> {
     /// 2–4, θ₄ from the sum θ₂ + θ₃ + θ₄. Sines and cosines come from the
     /// subproblems, never from `sin`/`cos`.
     fn three_parallel(&self, g: &Pose<T>, out: &mut Out<T>) {
-        let (w, p) = (&self.w, &self.pre);
-        let w6 = &w[5];
-        let rg = &g.rotation;
         let u = g.transform_point(&self.pw) - self.r[0];
         let s1 = self.theta1(&u);
+        if let Solutions::Infinite(_) = s1 {
+            self.three_parallel_free(g, &u, out);
+        } else {
+            self.three_parallel_from(g, &u, s1, out);
+        }
+    }
+
+    /// [`AnalyticIk::three_parallel`] at the shoulder singularity: `p₅₆` on axis 1, θ₁
+    /// free, but θ₅, θ₆ and the planar reach depend on it.
+    #[cold]
+    #[inline(never)]
+    fn three_parallel_free(&self, g: &Pose<T>, u: &Vec3<T>, out: &mut Out<T>) {
+        let phi = neg_sc(self.free_theta1(g, u));
+        self.three_parallel_from(g, u, Solutions::Infinite(phi), out);
+    }
+
+    /// [`AnalyticIk::three_parallel`] for the θ₁ solutions `s1` (as φ = −θ₁).
+    #[inline(always)]
+    fn three_parallel_from(
+        &self,
+        g: &Pose<T>,
+        u: &Vec3<T>,
+        s1: Solutions<Sc<T>>,
+        out: &mut Out<T>,
+    ) {
+        let p = &self.pre;
+        let u = *u;
         let (a1, n1) = s1.to_array();
         for &phi in a1.iter().take(n1) {
-            let t1 = neg_sc(phi);
-            // With M = R₁ᵀ R_G = R₂R₃R₄R₅R₆, everything needs only Mᵀ applied to the
-            // basis (e, f, ω₂) of the plane of axes 2–4: Mᵀx = R_Gᵀ(R₁x).
-            let (r1e, r1f, r1w) = (
-                p.e0.rot(t1.c, t1.s),
-                p.f0.rot(t1.c, t1.s),
-                p.wp0.rot(t1.c, t1.s),
-            );
-            let (me, mf) = (rg.tr_mul(&r1e), rg.tr_mul(&r1f));
-            // (e, f, ω₂) is right-handed orthonormal, and so is its image.
-            let b = me.cross(&mf);
-            // θ₅: ω₂ᵀ R₅ ω₆ = ω₂ᵀ M ω₆ (R₂R₃R₄ keeps ω₂).
-            let d5 = b.dot(w6);
-            let s5 = p.h5.solve(d5 - p.k5, T::one() + d5.abs());
-            // y − r₂ = r₁ − r₂ + R₁ᵀ(x − r₁) + M R₆ᵀR₅ᵀ(r₄ − p₅₆) for y = e₂e₃ r₄, in
-            // (e, f, ω₂) coordinates: here the part without θ₅, θ₆.
-            let y0 = [
-                p.y0[0] + r1e.dot(&u),
-                p.y0[1] + r1f.dot(&u),
-                p.y0[2] + r1w.dot(&u),
-            ];
-            let (a5, n5) = s5.to_array();
+            let st = self.tp_theta1(&g.rotation, &u, neg_sc(phi));
+            let (a5, n5) = st.s5.to_array();
             for &t5 in a5.iter().take(n5) {
-                // θ₆: R₆ᵀR₅ᵀ ω₂ = Mᵀ ω₂.
-                let a = p.wp5.rot(t5.c, -t5.s);
-                let s6 = sp1_unit(w6, &a, &b);
-                let t6 = match s6 {
-                    // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free.
-                    Solutions::Infinite(_) => {
-                        let t6 = self.free_theta6(g, phi.t, t5.t);
-                        let (s, c) = t6.sin_cos();
-                        Sc { t: t6, c, s }
-                    }
-                    _ => neg_sc(s6.first()),
-                };
-                let back = |v: &Split<T>| rot_vec(w6, t6.c, -t6.s, &v.rot(t5.c, -t5.s));
-                let v = back(&p.v5);
-                let y = [y0[0] + me.dot(&v), y0[1] + mf.dot(&v), y0[2] + b.dot(&v)];
+                let s5t = self.tp_theta5(g, &st, t5);
+                let (t6, y, ny, nyz) = (s5t.t6, s5t.y, s5t.ny, s5t.nyz);
                 // θ₂ + θ₃ + θ₄ from R₂R₃R₄ e = M R₆ᵀR₅ᵀ e.
-                let h = back(&p.e5);
-                let t234 = atan2(mf.dot(&h), me.dot(&h));
-                let ny2 = y[0] * y[0] + y[1] * y[1];
-                let (ny, nyz) = (ny2.sqrt(), (ny2 + y[2] * y[2]).sqrt());
+                let h = rot_vec(&self.w[5], t6.c, -t6.s, &p.e5.rot(t5.c, -t5.s));
+                let t234 = atan2(st.mf.dot(&h), st.me.dot(&h));
                 let s3 = p.sp3.solve(nyz);
                 // Subproblem 1's tolerance for θ₂, from ‖e₃r₄ − r₂‖ ≈ ‖y − r₂‖ (a
                 // larger ‖e₃r₄ − r₂‖ fails the length test whatever the tolerance).
@@ -707,18 +724,156 @@ impl<T: Real> AnalyticIk<T> {
                     ];
                     let (t2, ex2) = planar_sp1(q, [y[0], y[1]], ny, axial_ok, t2tol);
                     let t4 = wrap(p.sigma4 * (t234 - t2 - p.sigma3 * t3.t));
-                    let ex =
-                        ex2 && s1.is_exact() && s5.is_exact() && s6.is_exact() && s3.is_exact();
-                    out.push([t1.t, t2, t3.t, t4, t5.t, t6.t], ex);
+                    let ex = ex2
+                        && s1.is_exact()
+                        && st.s5.is_exact()
+                        && s5t.s6.is_exact()
+                        && s3.is_exact();
+                    out.push([st.t1.t, t2, t3.t, t4, t5.t, t6.t], ex);
                 }
             }
         }
+    }
+
+    /// Three parallel, for one θ₁: with M = R₁ᵀ R_G = R₂R₃R₄R₅R₆, everything needs
+    /// only Mᵀ applied to the basis (e, f, ω₂) of the plane of axes 2–4
+    /// (Mᵀx = R_Gᵀ(R₁x)); θ₅ from ω₂ᵀ R₅ ω₆ = ω₂ᵀ M ω₆ (R₂R₃R₄ keeps ω₂).
+    #[inline(always)]
+    fn tp_theta1(&self, rg: &Mat3<T>, u: &Vec3<T>, t1: Sc<T>) -> TpTheta1<T> {
+        let p = &self.pre;
+        let (r1e, r1f, r1w) = (
+            p.e0.rot(t1.c, t1.s),
+            p.f0.rot(t1.c, t1.s),
+            p.wp0.rot(t1.c, t1.s),
+        );
+        let (me, mf) = (rg.tr_mul(&r1e), rg.tr_mul(&r1f));
+        // (e, f, ω₂) is right-handed orthonormal, and so is its image.
+        let b = me.cross(&mf);
+        let w6 = &self.w[5];
+        let d5 = b.dot(w6);
+        // The quadrature of the θ₅ equation from ‖b − ω₆ωᵀ₆b‖ = ‖(R₅ᵀω₂)⊥ω₆‖,
+        // accurate next to θ₅ = 0 where the equation has a double root (its cosine
+        // form alone would give θ₅ to √ε only).
+        let (c5, bp) = (d5 - p.k5, b - w6 * d5);
+        let q5 = bp.norm_squared() - p.kq5 + (c5 + c5) * p.k5;
+        let s5 = p.h5.solve_q(c5, q5, T::one() + d5.abs());
+        // y − r₂ = r₁ − r₂ + R₁ᵀ(x − r₁) + M R₆ᵀR₅ᵀ(r₄ − p₅₆) for y = e₂e₃ r₄, in
+        // (e, f, ω₂) coordinates: here the part without θ₅, θ₆.
+        let y0 = [
+            p.y0[0] + r1e.dot(u),
+            p.y0[1] + r1f.dot(u),
+            p.y0[2] + r1w.dot(u),
+        ];
+        TpTheta1 {
+            t1,
+            me,
+            mf,
+            b,
+            y0,
+            s5,
+        }
+    }
+
+    /// Three parallel, for one (θ₁, θ₅): θ₆ from R₆ᵀR₅ᵀ ω₂ = Mᵀ ω₂, then y − r₂.
+    #[inline(always)]
+    fn tp_theta5(&self, g: &Pose<T>, st: &TpTheta1<T>, t5: Sc<T>) -> TpTheta5<T> {
+        let (p, w6) = (&self.pre, &self.w[5]);
+        let a = p.wp5.rot(t5.c, -t5.s);
+        let (s6, free) = sp1_unit(w6, &a, &st.b);
+        let t6 = match s6 {
+            // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free.
+            Solutions::Infinite(_) if free => {
+                let t6 = self.free_theta6(g, -st.t1.t, t5.t);
+                let (s, c) = t6.sin_cos();
+                Sc { t: t6, c, s }
+            }
+            _ => neg_sc(s6.first()),
+        };
+        let v = rot_vec(w6, t6.c, -t6.s, &p.v5.rot(t5.c, -t5.s));
+        let y = [
+            st.y0[0] + st.me.dot(&v),
+            st.y0[1] + st.mf.dot(&v),
+            st.y0[2] + st.b.dot(&v),
+        ];
+        let ny2 = y[0] * y[0] + y[1] * y[1];
+        TpTheta5 {
+            s6,
+            t6,
+            y,
+            ny: ny2.sqrt(),
+            nyz: (ny2 + y[2] * y[2]).sqrt(),
+        }
+    }
+
+    /// θ₁ at the shoulder singularity of the three-parallel family (`p₅₆` on axis 1,
+    /// so the θ₁ equation holds for every θ₁): any θ₁ for which the rest can be solved
+    /// exactly is a solution, and those form intervals. Picks the one with the largest
+    /// margin — θ₅ real and the distance for the planar 2R part (axes 2, 3) as far
+    /// inside its reachable range as possible — by a grid and golden-section search.
+    #[cold]
+    #[inline(never)]
+    fn free_theta1(&self, g: &Pose<T>, u: &Vec3<T>) -> Sc<T> {
+        let p = &self.pre;
+        let (lo, hi, axial) = p.sp3.reach();
+        let margin = |th: T| -> T {
+            let (s, c) = th.sin_cos();
+            let st = self.tp_theta1(&g.rotation, u, Sc { t: th, c, s });
+            let x5 = p.h5.ratio(st.b.dot(&self.w[5]) - p.k5);
+            let real = x5.abs() <= T::one(); // false for NaN
+            if !real {
+                // No real θ₅: how far off, in the units of the reach.
+                return (T::one() - x5.abs()) * (T::one() + hi);
+            }
+            let (a5, n5) = st.s5.to_array();
+            a5.iter()
+                .take(n5)
+                .fold(-T::max_value().unwrap_or(T::one()), |m, t5| {
+                    let nyz = self.tp_theta5(g, &st, *t5).nyz;
+                    let d = (nyz * nyz - axial * axial).max(T::zero()).sqrt();
+                    m.max((d - lo).min(hi - d))
+                })
+        };
+        let n = 32;
+        let step = T::two_pi() / lit::<T>(f64::from(n));
+        let (mut best, mut bm) = (T::zero(), margin(T::zero()));
+        for k in 1..n {
+            let th = -T::pi() + step * lit::<T>(f64::from(k));
+            let m = margin(th);
+            if m > bm {
+                (best, bm) = (th, m);
+            }
+        }
+        // Golden section on the neighbourhood of the best grid point.
+        let r = lit::<T>(0.618_033_988_749_894_8);
+        let (mut a, mut b) = (best - step, best + step);
+        let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
+        let (mut f1, mut f2) = (margin(x1), margin(x2));
+        for _ in 0..60 {
+            if f1 >= f2 {
+                b = x2;
+                (x2, f2) = (x1, f1);
+                x1 = b - r * (b - a);
+                f1 = margin(x1);
+            } else {
+                a = x1;
+                (x1, f1) = (x2, f2);
+                x2 = a + r * (b - a);
+                f2 = margin(x2);
+            }
+        }
+        if f1.max(f2) > bm {
+            best = if f1 >= f2 { x1 } else { x2 };
+        }
+        let t = wrap(best);
+        let (s, c) = t.sin_cos();
+        Sc { t, c, s }
     }
 
     /// θ₆ at the wrist singularity of the three-parallel family (axes 2, 3, 4, 6
     /// parallel, θ₆ free): chosen so that the planar 2R part (axes 2, 3) works
     /// mid-range — rotate `r₄` about axis 6 (undone) to the middle reach from `r₂`.
     #[cold]
+    #[inline(never)]
     fn free_theta6(&self, g: &Pose<T>, phi: T, t5: T) -> T {
         let (w, r) = (&self.w, &self.r);
         let a_inv = self.e(0, phi).compose(g).inverse();
@@ -743,6 +898,7 @@ impl<T: Real> Pre<T> {
             r12: z,
             h5: Harmonic::new(T::zero(), T::zero()),
             k5: T::zero(),
+            kq5: T::zero(),
             wp5: zs,
             v5: zs,
             e5: zs,

@@ -6,7 +6,8 @@
 //! - [`Solutions::Approximate`]: no exact solution; the least-squares (closest) answer;
 //! - [`Solutions::One`] / [`Solutions::Two`]: exact solutions (`One` at tangency);
 //! - [`Solutions::Infinite`]: every angle (or a one-parameter family) works exactly —
-//!   a point on the axis; the representative sets the free angle to 0.
+//!   a point on the axis; the representative sets the free angle to 0 (for a point
+//!   within the tolerance of the axis, to the angle that fits best).
 //!
 //! "Exact" is decided with a tolerance of `√ε` relative to the size of the data. Angles
 //! are in `(−π, π]`.
@@ -70,9 +71,10 @@ fn perp<T: Real>(w: &Vec3<T>, x: &Vec3<T>) -> Vec3<T> {
 ///
 /// [`Solutions::One`] when `‖u′‖ = ‖v′‖` and `ωᵀu = ωᵀv` (to tolerance), else
 /// [`Solutions::Approximate`] with the angle that brings `p` closest to `q`;
-/// [`Solutions::Infinite`]`(0)` when `p` is on the axis and equals `q`, and
-/// [`Solutions::Approximate`]`(0)` when `p` is on the axis and `q` is not `p` (no angle
-/// helps).
+/// [`Solutions::Infinite`] when `p` is on the axis and equals `q`, and
+/// [`Solutions::Approximate`] when `p` or `q` is on the axis and the other is not (no
+/// angle helps), both with the angle between what is left of `u′` and `v′` within the
+/// tolerance (0 when `p` or `q` is exactly on the axis).
 #[must_use]
 pub fn sp1<T: Real>(w: &Vec3<T>, r: &Vec3<T>, p: &Vec3<T>, q: &Vec3<T>) -> Solutions<T> {
     let u = p - r;
@@ -94,18 +96,17 @@ pub(crate) fn sp1_sc<T: Real>(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solution
     let (nu, nv) = (up.norm(), vp.norm());
     let t = tol(u.norm().max(v.norm()));
     let axial_ok = (w.dot(u) - w.dot(v)).abs() <= t;
-    if nu <= t {
-        return if nv <= t && axial_ok {
-            Solutions::Infinite(Sc::zero())
+    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
+    if nu <= t || nv <= t {
+        // p or q on the axis (to tolerance): the angle hardly matters; represented by
+        // the one that best aligns what is left of u′ and v′ (0 when either is 0).
+        let theta = Sc::of(c, s);
+        return if nu <= t && nv <= t && axial_ok {
+            Solutions::Infinite(theta)
         } else {
-            Solutions::Approximate(Sc::zero())
+            Solutions::Approximate(theta)
         };
     }
-    if nv <= t {
-        // q on the axis, p not: every angle is equally far.
-        return Solutions::Approximate(Sc::zero());
-    }
-    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
     let n = T::one() / (nu * nv);
     let theta = Sc {
         t: atan2(s, c),
@@ -173,7 +174,17 @@ pub(crate) fn sp2_sc<T: Real>(
     let den = c12 * c12 - one; // = −‖ω₁ × ω₂‖²
     let a = (c12 * w2.dot(u) - w1.dot(v)) / den;
     let b = (c12 * w1.dot(v) - w2.dot(u)) / den;
-    let g2 = (u.norm_squared() - a * a - b * b - lit::<T>(2.0) * a * b * c12) / x2;
+    // γ²‖x‖² = ‖u‖² − α² − β² − 2αβ ω₁ᵀω₂ = ‖v′‖² − β²‖x‖² = ‖u″‖² − α²‖x‖² for
+    // the components v′ of v normal to ω₁ and u″ of u normal to ω₂ (the rotations keep
+    // them). The first form cancels catastrophically (γ off by √ε) when v is near ω₁
+    // or u near ω₂ — at the shoulder or wrist singularity, where γ → 0 without a
+    // tangency; the form with the smaller normal component has only small terms there.
+    let (h1, h2) = (perp(w1, v).norm_squared(), perp(w2, u).norm_squared());
+    let g2 = if h1 <= h2 {
+        h1 / x2 - b * b
+    } else {
+        h2 / x2 - a * a
+    };
     let base = w1 * a + w2 * b;
     // |γ²| below the rounding of its terms counts as a tangency.
     let g2tol = lit::<T>(64.0) * T::default_epsilon() * (one + scale * scale) / x2;
@@ -274,8 +285,14 @@ impl<T: Real> Sp3<T> {
         }
     }
 
+    /// The reachable range `[|‖u′‖ − ‖v′‖|, ‖u′‖ + ‖v′‖]` of the distance normal to
+    /// the axis, and the axial offset `ωᵀ(u − v)`.
+    pub(crate) fn reach(&self) -> (T, T, T) {
+        ((self.nu - self.nv).abs(), self.nu + self.nv, self.axial)
+    }
+
     /// The solutions for the distance `δ`, as [`sp3`], with cosines and sines.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn solve(&self, delta: T) -> Solutions<Sc<T>> {
         let one = T::one();
         let (nu, nv) = (self.nu, self.nv);
@@ -429,27 +446,74 @@ impl<T: Real> Harmonic<T> {
         }
     }
 
+    /// `ρ² = A² + B²`.
+    pub(crate) fn rho2(&self) -> T {
+        self.rho * self.rho
+    }
+
+    /// `C/ρ` for the right side `C`: the cosine of the angle from the phase.
+    #[inline]
+    pub(crate) fn ratio(&self, c: T) -> T {
+        c * self.inv
+    }
+
     /// The solutions for the right side `c`, tolerances relative to `scale` (as in
     /// [`sp4_vec`]): [`Solutions::Two`] (equal at tangency), [`Solutions::One`] just
     /// beyond tangency by rounding, [`Solutions::Approximate`] with the closest angle,
     /// [`Solutions::Infinite`]`(0)` when `A = B = 0` and `c = 0` (else
     /// `Approximate(0)`).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn solve(&self, c: T, scale: T) -> Solutions<Sc<T>> {
+        let x = c * self.inv;
+        self.solve_with(c, x, (T::one() - x) * (T::one() + x), scale)
+    }
+
+    /// As [`Harmonic::solve`] with the quadrature `Q² = ρ² − C²` (`Q = B cos θ − A sin θ`
+    /// at a solution) supplied by the caller: near a double root (`C ≈ ±ρ`) `Q` is
+    /// small, and `ρ² − C²` from `C` has only √ε accuracy while the caller may know it
+    /// to ε from other data.
+    #[inline(always)]
+    pub(crate) fn solve_q(&self, c: T, q2: T, scale: T) -> Solutions<Sc<T>> {
+        self.solve_with(c, c * self.inv, q2 * self.inv * self.inv, scale)
+    }
+
+    /// The solutions for `x = C/ρ` with `1 − x² = sx2`.
+    #[inline(always)]
+    fn solve_with(&self, c: T, x: T, sx2: T, scale: T) -> Solutions<Sc<T>> {
         let one = T::one();
         let t = tol(scale);
-        if self.rho <= t {
-            return if c.abs() <= t {
-                Solutions::Infinite(Sc::zero())
-            } else {
-                Solutions::Approximate(Sc::zero())
-            };
-        }
-        let x = c * self.inv;
         let (phi, ca, sa) = (self.phi, self.ca, self.sa);
-        if x.abs() <= one {
-            // sin(acos x) without the cancellation of 1 − x² near ±1.
-            let sx = ((one - x) * (one + x)).sqrt();
+        if self.rho <= t {
+            // The left side hardly depends on θ. Above the rounding of A and B the
+            // equation still has its two (ill-conditioned but exact) solutions, unless
+            // `C` is out of their reach; else every angle is as good.
+            let noise = lit::<T>(64.0) * T::default_epsilon() * (one + scale);
+            if !(self.rho > noise && sx2 >= T::zero()) {
+                let best = if self.rho <= noise {
+                    Sc::zero()
+                } else if x > T::zero() {
+                    Sc {
+                        t: phi,
+                        c: ca,
+                        s: sa,
+                    }
+                } else {
+                    Sc {
+                        t: wrap(phi + T::pi()),
+                        c: -ca,
+                        s: -sa,
+                    }
+                };
+                return if c.abs() <= t {
+                    Solutions::Infinite(best)
+                } else {
+                    Solutions::Approximate(best)
+                };
+            }
+        }
+        if sx2 >= T::zero() {
+            // sin(acos x), given without the cancellation of 1 − x² near ±1.
+            let sx = sx2.sqrt();
             let s = acos_sc(x, sx);
             let (p, q) = (ca * x, sa * x);
             let (u, v) = (sa * sx, ca * sx);
@@ -564,5 +628,13 @@ pub(crate) fn wrap<T: Real>(a: T) -> T {
     } else {
         return a;
     }
+    wrap_far(a)
+}
+
+/// The general remainder, out of line: inlined, the compiler would evaluate it
+/// speculatively (`frem` has no side effects) on every call of [`wrap`].
+#[cold]
+#[inline(never)]
+fn wrap_far<T: Real>(a: T) -> T {
     crate::kinematics::wrap_angle(a)
 }

@@ -53,7 +53,11 @@ pub(crate) fn acos_sc<T: Real>(c: T, s: T) -> T {
 /// be compiled into a branch).
 #[inline(always)]
 fn flag<T: Real>(b: bool) -> T {
-    lit::<T>(f64::from(u8::from(b)))
+    if b {
+        T::one()
+    } else {
+        T::zero()
+    }
 }
 
 /// `atan2(y, x)` for `x, y ≥ 0`, in `[0, π/2]`. Branch-free: the octant and range of
@@ -63,7 +67,8 @@ fn flag<T: Real>(b: bool) -> T {
 fn atan_oct<T: Real>(ay: T, ax: T) -> T {
     let (zero, one) = (T::zero(), T::one());
     let swap = flag::<T>(ay > ax);
-    let (a, b) = (ay.min(ax), ay.max(ax));
+    // `minsd`/`maxsd` (NaN is propagated below).
+    let (a, b) = (if ay < ax { ay } else { ax }, if ay < ax { ax } else { ay });
     // atan(a/b) ∈ [0, π/4] for 0 ≤ a ≤ b; above the split,
     // atan(a/b) = π/4 + atan((a − b)/(a + b)).
     let split = if T::default_epsilon() > lit::<T>(1e-10) {
