@@ -397,6 +397,31 @@ impl Client {
         Ok(self.seq)
     }
 
+    /// Takes the reply with sequence number `seq`, if it has arrived (for tests that
+    /// keep several requests in flight).
+    pub fn take_response(&mut self, seq: u32) -> Option<wire::Response> {
+        let i = self.responses.iter().position(|r| r.seq == seq)?;
+        Some(self.responses.remove(i))
+    }
+
+    /// Takes every reply received so far (oldest first).
+    pub fn take_responses(&mut self) -> Vec<wire::Response> {
+        std::mem::take(&mut self.responses)
+    }
+
+    /// Sends a request with a sequence number of the caller's choosing (duplicate and
+    /// reordered sequence numbers); the client's own numbering is left as it is.
+    ///
+    /// # Errors
+    /// The link failed.
+    pub fn send_with_seq(&mut self, seq: u32, command: Command) -> Result<(), ClientError> {
+        let frame = wire::encode(&Request { seq, command })
+            .map_err(|e| ClientError::Io(std::io::Error::other(e.to_string())))?;
+        let mut bytes = vec![0u8];
+        bytes.extend_from_slice(&frame);
+        self.port.write_all(&bytes).map_err(ClientError::Io)
+    }
+
     /// Reads and sorts whatever arrives within `timeout`.
     ///
     /// # Errors
