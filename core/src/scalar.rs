@@ -31,6 +31,65 @@ impl Real for f64 {
     fn of_f64(x: f64) -> Self {
         x
     }
+    #[inline(always)]
+    fn sin_cos_fast(self) -> (Self, Self) {
+        sin_cos_f64(self)
+    }
+}
+
+/// `(sin x, cos x)` in `f64` for the kinematics hot path: Cody–Waite reduction by `π/2`
+/// with a three-part constant, then Cephes' double-precision minimax polynomials on
+/// `[−π/4, π/4]`; about 40 instructions against about 120 for the platform's `sincos`.
+/// Within 2 ulp of the correctly rounded result (absolute error < 5e-16) for
+/// `|x| ≤ 1e5` (joint angles); beyond, and for NaN/±∞, the platform routine is used.
+#[must_use]
+#[allow(clippy::excessive_precision)] // Cephes' coefficients as published
+pub fn sin_cos_f64(x: f64) -> (f64, f64) {
+    // π/2 = P1 + P2 + P3 (to 1e-37); P1 and P2 have 32 significant bits, so j·P1 and
+    // j·P2 are exact for |j| < 2^21.
+    const P1: f64 = 1.570_796_326_734_125_6;
+    const P2: f64 = 6.077_100_506_303_966e-11;
+    const P3: f64 = 2.022_266_248_795_950_6e-21;
+    if x.is_nan() || x.abs() > 1e5 {
+        return <f64 as nalgebra::ComplexField>::sin_cos(x);
+    }
+    let y = x * core::f64::consts::FRAC_2_PI;
+    // Round half away from zero (|y| < 63662, so the cast is exact).
+    #[allow(clippy::cast_possible_truncation)]
+    let j = if y >= 0.0 {
+        (y + 0.5) as i32
+    } else {
+        (y - 0.5) as i32
+    };
+    let jf = f64::from(j);
+    let r = ((x - jf * P1) - jf * P2) - jf * P3;
+    let z = r * r;
+    let s = r + r
+        * z
+        * ((((((1.589_623_015_765_465_680_60e-10 * z - 2.505_074_776_285_780_728_66e-8) * z
+            + 2.755_731_362_138_572_452_13e-6)
+            * z
+            - 1.984_126_982_958_953_859_96e-4)
+            * z
+            + 8.333_333_333_322_118_588_78e-3)
+            * z)
+            - 1.666_666_666_666_663_072_95e-1);
+    let c = 1.0 - 0.5 * z
+        + z * z
+            * (((((-1.135_853_652_138_768_173_00e-11 * z + 2.087_570_084_197_473_167_78e-9) * z
+                - 2.755_731_417_929_673_881_12e-7)
+                * z
+                + 2.480_158_728_885_170_453_48e-5)
+                * z
+                - 1.388_888_888_887_305_641_16e-3)
+                * z
+                + 4.166_666_666_666_659_292_18e-2);
+    match j & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
 }
 
 impl Real for f32 {
@@ -135,6 +194,41 @@ pub fn sqrt_eps<T: Real>() -> T {
 mod tests {
     extern crate std;
     use super::sin_cos_f32;
+
+    #[test]
+    fn sin_cos_f64_matches_the_platform() {
+        use super::sin_cos_f64;
+        let n = 1_000_000;
+        let mut worst = 0.0f64;
+        for i in 0..=n {
+            let x = -40.0 + 80.0 * f64::from(i) / f64::from(n);
+            let (s, c) = sin_cos_f64(x);
+            worst = worst.max((s - x.sin()).abs()).max((c - x.cos()).abs());
+        }
+        assert!(worst < 5e-16, "worst {worst:e}");
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-20,
+            1e-8,
+            0.785_398_163_397_448_3,
+            99_999.9,
+            -1e5,
+        ] {
+            let (s, c) = sin_cos_f64(x);
+            assert!(
+                (s - x.sin()).abs() < 5e-16 && (c - x.cos()).abs() < 5e-16,
+                "{x}"
+            );
+        }
+        for x in [1e5 + 1.0, 3e9, -1e300] {
+            assert_eq!(sin_cos_f64(x), (x.sin(), x.cos()));
+        }
+        assert_eq!(sin_cos_f64(0.0), (0.0, 1.0));
+        assert!(sin_cos_f64(f64::NAN).0.is_nan());
+        assert!(sin_cos_f64(f64::NEG_INFINITY).1.is_nan());
+    }
 
     #[test]
     fn sin_cos_f32_is_within_two_ulp_of_f64() {
