@@ -25,7 +25,7 @@ use crate::chain::{Chain, JointKind};
 use crate::ik::subproblems::{
     rot_vec, sp1_sc, sp2_sc, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split,
 };
-use crate::ik::trig::atan2;
+use crate::ik::trig::{atan2, atan2x4};
 use crate::ik::IkError;
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Joints, Mat3, Real, Twist, Vec3};
@@ -274,19 +274,80 @@ fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> (Solutions<Sc<T>>
 /// Subproblem 1 about an axis `ω` for `u = (q, zu)`, `v = (y, zv)` given in an
 /// orthonormal frame `(e, f, ω)` (`ny = ‖y‖`), with the tolerance `t` (`√ε(1 + s)`,
 /// `s` the larger of `‖u‖` and `‖v‖`) and the degenerate cases of
-/// [`sp1`](crate::ik::subproblems::sp1) and `axial_ok = |zu − zv| ≤ t`: the angle
-/// and whether it is exact.
+/// [`sp1`](crate::ik::subproblems::sp1) and `axial_ok = |zu − zv| ≤ t`: the angle, as
+/// a multiple of its sine and cosine, and whether it is exact.
 #[inline(always)]
-fn planar_sp1<T: Real>(q: [T; 2], y: [T; 2], ny: T, axial_ok: bool, t: T) -> (T, bool) {
+fn planar_sp1<T: Real>(q: [T; 2], y: [T; 2], ny: T, axial_ok: bool, t: T) -> (T, T, bool) {
     let nq = (q[0] * q[0] + q[1] * q[1]).sqrt();
+    let (zero, one) = (T::zero(), T::one());
     if nq <= t {
-        return (T::zero(), ny <= t && axial_ok);
+        return (zero, one, ny <= t && axial_ok);
     }
     if ny <= t {
-        return (T::zero(), false);
+        return (zero, one, false);
     }
-    let th = atan2(q[0] * y[1] - q[1] * y[0], q[0] * y[0] + q[1] * y[1]);
-    (th, axial_ok && (nq - ny).abs() <= t)
+    (
+        q[0] * y[1] - q[1] * y[0],
+        q[0] * y[0] + q[1] * y[1],
+        axial_ok && (nq - ny).abs() <= t,
+    )
+}
+
+/// `+1` for the first root of a pair (`φ + s`), `−1` for the second.
+#[inline(always)]
+fn sign<T: Real>(j: usize) -> T {
+    if j == 0 {
+        T::one()
+    } else {
+        -T::one()
+    }
+}
+
+/// Angles awaiting evaluation, as `(y, x)` for `atan2(y, x)`, in fixed slots (24 are
+/// used by the three-parallel family; unused ones evaluate to 0).
+struct Slots<T: Real> {
+    y: [T; 24],
+    x: [T; 24],
+}
+
+impl<T: Real> Slots<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            y: [T::zero(); 24],
+            x: [T::one(); 24],
+        }
+    }
+
+    /// Sets slot `k` to the angle `atan2(y, x)`.
+    #[inline(always)]
+    fn put_yx(&mut self, k: usize, y: T, x: T) {
+        if let (Some(a), Some(b)) = (self.y.get_mut(k), self.x.get_mut(k)) {
+            (*a, *b) = (y, x);
+        }
+    }
+
+    /// Sets slot `k` to the angle with cosine and sine `a.c`, `a.s`.
+    #[inline(always)]
+    fn put(&mut self, k: usize, a: Sc<T>) {
+        self.put_yx(k, a.s, a.c);
+    }
+
+    /// All angles, in `(−π, π]`, four at a time (vector operations: one 4-lane pass
+    /// for `f32`, two 2-lane passes for `f64`).
+    #[inline(always)]
+    fn eval(&self) -> [T; 24] {
+        let mut t = [T::zero(); 24];
+        for ((t, y), x) in t
+            .chunks_exact_mut(4)
+            .zip(self.y.chunks_exact(4))
+            .zip(self.x.chunks_exact(4))
+        {
+            let r = atan2x4([y[0], y[1], y[2], y[3]], [x[0], x[1], x[2], x[3]]);
+            t.copy_from_slice(&r);
+        }
+        t
+    }
 }
 
 /// Three parallel, per θ₁ (see [`AnalyticIk::tp_theta1`]).
@@ -700,37 +761,84 @@ impl<T: Real> AnalyticIk<T> {
     ) {
         let p = &self.pre;
         let u = *u;
+        // Every angle is known by its sine and cosine first; the angles themselves
+        // (all atan2) are evaluated together at the end, several per vector operation.
+        // Slots by branch (θ₁ branch i, θ₅ branch j, θ₃ branch k; b5 = 2i + j,
+        // b3 = 2b5 + k): θ₁ at i; θ₆ at 4 + b5, θ₂₃₄ at 8 + b5, θ₂ at 16 + b3. A pair of
+        // roots φ ± s around a phase φ known in advance (θ₅, θ₃) needs only s: at
+        // 2 + i for θ₅, 12 + b5 for θ₃; other cases know their angle already.
+        let mut at = Slots::new();
+        let mut sol = [None; 8];
+        // θ = base + sign·slot for θ₅ (per b5) and θ₃ (per b3).
+        let (mut b5s, mut b3s) = ([(T::zero(), T::zero()); 4], [(T::zero(), T::zero()); 8]);
+        let (ph5, th0) = (p.h5.phase(), p.sp3.phase());
         let (a1, n1) = s1.to_array();
-        for &phi in a1.iter().take(n1) {
+        for (i, &phi) in a1.iter().take(n1).enumerate() {
             let st = self.tp_theta1(&g.rotation, &u, neg_sc(phi));
+            at.put(i, st.t1);
+            let two5 = matches!(st.s5, Solutions::Two(..));
+            if two5 {
+                at.put_yx(2 + i, st.s5.first().rel(ph5).s, st.s5.first().rel(ph5).c);
+            }
             let (a5, n5) = st.s5.to_array();
-            for &t5 in a5.iter().take(n5) {
+            for (j, &t5) in a5.iter().take(n5).enumerate() {
+                let b5 = 2 * i + j;
                 let s5t = self.tp_theta5(g, &st, t5);
                 let (t6, y, ny, nyz) = (s5t.t6, s5t.y, s5t.ny, s5t.nyz);
+                if let Some(x) = b5s.get_mut(b5) {
+                    *x = if two5 {
+                        (ph5.t, sign(j))
+                    } else {
+                        (t5.t, T::zero())
+                    };
+                }
+                at.put(4 + b5, t6);
                 // θ₂ + θ₃ + θ₄ from R₂R₃R₄ e = M R₆ᵀR₅ᵀ e.
                 let h = rot_vec(&self.w[5], t6.c, -t6.s, &p.e5.rot(t5.c, -t5.s));
-                let t234 = atan2(st.mf.dot(&h), st.me.dot(&h));
-                let s3 = p.sp3.solve(nyz);
+                at.put_yx(8 + b5, st.mf.dot(&h), st.me.dot(&h));
+                let s3 = p.sp3.solve_lazy(nyz);
+                let two3 = matches!(s3, Solutions::Two(..));
+                if two3 {
+                    let r = s3.first().rel(th0);
+                    at.put_yx(12 + b5, r.s, r.c);
+                }
                 // Subproblem 1's tolerance for θ₂, from ‖e₃r₄ − r₂‖ ≈ ‖y − r₂‖ (a
                 // larger ‖e₃r₄ − r₂‖ fails the length test whatever the tolerance).
                 let t2tol = sqrt_eps::<T>() * (T::one() + nyz.max(ny + p.z4.abs()));
                 let axial_ok = (p.z4 - y[2]).abs() <= t2tol;
+                let ex = s1.is_exact() && st.s5.is_exact() && s5t.s6.is_exact() && s3.is_exact();
                 let (a3, n3) = s3.to_array();
-                for &t3 in a3.iter().take(n3) {
+                for (k, &t3) in a3.iter().take(n3).enumerate() {
+                    let b3 = 2 * b5 + k;
                     // θ₂ by subproblem 1 in the plane: rotate e₃ r₄ − r₂ onto y − r₂.
                     let q = [
                         p.l2[0] + t3.c * p.l3[0] + t3.s * p.l3p[0],
                         p.l2[1] + t3.c * p.l3[1] + t3.s * p.l3p[1],
                     ];
-                    let (t2, ex2) = planar_sp1(q, [y[0], y[1]], ny, axial_ok, t2tol);
-                    let t4 = wrap(p.sigma4 * (t234 - t2 - p.sigma3 * t3.t));
-                    let ex = ex2
-                        && s1.is_exact()
-                        && st.s5.is_exact()
-                        && s5t.s6.is_exact()
-                        && s3.is_exact();
-                    out.push([st.t1.t, t2, t3.t, t4, t5.t, t6.t], ex);
+                    let (s2, c2, ex2) = planar_sp1(q, [y[0], y[1]], ny, axial_ok, t2tol);
+                    at.put_yx(16 + b3, s2, c2);
+                    if let (Some(e), Some(x)) = (sol.get_mut(b3), b3s.get_mut(b3)) {
+                        *e = Some(ex && ex2);
+                        *x = if two3 {
+                            (th0.t, sign(k))
+                        } else {
+                            (t3.t, T::zero())
+                        };
+                    }
                 }
+            }
+        }
+        let t = at.eval();
+        let t = |k: usize| t.get(k).copied().unwrap_or(T::zero());
+        for (b3, e) in sol.iter().enumerate() {
+            if let Some(exact) = *e {
+                let (i, b5) = (b3 / 4, b3 / 2);
+                let ((c5, k5), (c3, k3)) = (b5s[b5 % 4], b3s[b3 % 8]);
+                let t5 = wrap(c5 + k5 * t(2 + i));
+                let t3 = wrap(c3 + k3 * t(12 + b5));
+                let t2 = t(16 + b3);
+                let t4 = wrap(p.sigma4 * (t(8 + b5) - t2 - p.sigma3 * t3));
+                out.push([t(i), t2, t3, t4, t5, t(4 + b5)], exact);
             }
         }
     }
@@ -756,7 +864,7 @@ impl<T: Real> AnalyticIk<T> {
         // form alone would give θ₅ to √ε only).
         let (c5, bp) = (d5 - p.k5, b - w6 * d5);
         let q5 = bp.norm_squared() - p.kq5 + (c5 + c5) * p.k5;
-        let s5 = p.h5.solve_q(c5, q5, T::one() + d5.abs());
+        let s5 = p.h5.solve_q_lazy(c5, q5, T::one() + d5.abs());
         // y − r₂ = r₁ − r₂ + R₁ᵀ(x − r₁) + M R₆ᵀR₅ᵀ(r₄ − p₅₆) for y = e₂e₃ r₄, in
         // (e, f, ω₂) coordinates: here the part without θ₅, θ₆.
         let y0 = [
@@ -783,7 +891,8 @@ impl<T: Real> AnalyticIk<T> {
         let t6 = match s6 {
             // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free.
             Solutions::Infinite(_) if free => {
-                let t6 = self.free_theta6(g, -st.t1.t, t5.t);
+                // (θ₅ may have come unevaluated: from its sine and cosine)
+                let t6 = self.free_theta6(g, -st.t1.t, atan2(t5.s, t5.c));
                 let (s, c) = t6.sin_cos();
                 Sc { t: t6, c, s }
             }

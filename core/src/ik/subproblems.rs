@@ -285,6 +285,11 @@ impl<T: Real> Sp3<T> {
         }
     }
 
+    /// The phase `θ₀` (the middle of a pair of roots `θ₀ ± φ`).
+    pub(crate) fn phase(&self) -> Sc<T> {
+        self.th0
+    }
+
     /// The reachable range `[|‖u′‖ − ‖v′‖|, ‖u′‖ + ‖v′‖]` of the distance normal to
     /// the axis, and the axial offset `ωᵀ(u − v)`.
     pub(crate) fn reach(&self) -> (T, T, T) {
@@ -294,6 +299,18 @@ impl<T: Real> Sp3<T> {
     /// The solutions for the distance `δ`, as [`sp3`], with cosines and sines.
     #[inline(always)]
     pub(crate) fn solve(&self, delta: T) -> Solutions<Sc<T>> {
+        self.solve_with(delta, false)
+    }
+
+    /// As [`Sp3::solve`], but a pair of roots [`Solutions::Two`] comes with its cosines
+    /// and sines only (angles 0): for callers that evaluate the angles later.
+    #[inline(always)]
+    pub(crate) fn solve_lazy(&self, delta: T) -> Solutions<Sc<T>> {
+        self.solve_with(delta, true)
+    }
+
+    #[inline(always)]
+    fn solve_with(&self, delta: T, lazy: bool) -> Solutions<Sc<T>> {
         let one = T::one();
         let (nu, nv) = (self.nu, self.nv);
         let scale = self.size.max(delta.abs());
@@ -314,17 +331,22 @@ impl<T: Real> Sp3<T> {
         if c.abs() <= one {
             // sin(acos c) without the cancellation of 1 − c² near ±1.
             let sp = ((one - c) * (one + c)).sqrt();
-            let phi = acos_sc(c, sp);
+            let (ta, tb) = if lazy {
+                (T::zero(), T::zero())
+            } else {
+                let phi = acos_sc(c, sp);
+                (wrap(th0.t + phi), wrap(th0.t - phi))
+            };
             let (p, q) = (th0.c * c, th0.s * c);
             let (u, v) = (th0.s * sp, th0.c * sp);
             return Solutions::Two(
                 Sc {
-                    t: wrap(th0.t + phi),
+                    t: ta,
                     c: p - u,
                     s: q + v,
                 },
                 Sc {
-                    t: wrap(th0.t - phi),
+                    t: tb,
                     c: p + u,
                     s: q - v,
                 },
@@ -397,6 +419,17 @@ impl<T: Real> Sc<T> {
         }
     }
 
+    /// This angle relative to `from` (`self − from`) as cosine and sine, its angle
+    /// left unevaluated.
+    #[inline(always)]
+    pub(crate) fn rel(self, from: Self) -> Self {
+        Self {
+            t: T::zero(),
+            c: self.c * from.c + self.s * from.s,
+            s: self.s * from.c - self.c * from.s,
+        }
+    }
+
     /// The angle of the direction `(c, s)`, which need not be normalised (a zero
     /// vector gives the zero angle).
     #[inline]
@@ -446,6 +479,15 @@ impl<T: Real> Harmonic<T> {
         }
     }
 
+    /// The phase `φ = atan2(B, A)` (the middle of a pair of roots `φ ± s`).
+    pub(crate) fn phase(&self) -> Sc<T> {
+        Sc {
+            t: self.phi,
+            c: self.ca,
+            s: self.sa,
+        }
+    }
+
     /// `ρ² = A² + B²`.
     pub(crate) fn rho2(&self) -> T {
         self.rho * self.rho
@@ -465,21 +507,22 @@ impl<T: Real> Harmonic<T> {
     #[inline(always)]
     pub(crate) fn solve(&self, c: T, scale: T) -> Solutions<Sc<T>> {
         let x = c * self.inv;
-        self.solve_with(c, x, (T::one() - x) * (T::one() + x), scale)
+        self.solve_with(c, x, (T::one() - x) * (T::one() + x), scale, false)
     }
 
     /// As [`Harmonic::solve`] with the quadrature `Q² = ρ² − C²` (`Q = B cos θ − A sin θ`
-    /// at a solution) supplied by the caller: near a double root (`C ≈ ±ρ`) `Q` is
+    /// at a solution) supplied by the caller — near a double root (`C ≈ ±ρ`) `Q` is
     /// small, and `ρ² − C²` from `C` has only √ε accuracy while the caller may know it
-    /// to ε from other data.
+    /// to ε from other data — and a pair of roots [`Solutions::Two`] with its cosines
+    /// and sines only (angles 0), for callers that evaluate the angles later.
     #[inline(always)]
-    pub(crate) fn solve_q(&self, c: T, q2: T, scale: T) -> Solutions<Sc<T>> {
-        self.solve_with(c, c * self.inv, q2 * self.inv * self.inv, scale)
+    pub(crate) fn solve_q_lazy(&self, c: T, q2: T, scale: T) -> Solutions<Sc<T>> {
+        self.solve_with(c, c * self.inv, q2 * self.inv * self.inv, scale, true)
     }
 
     /// The solutions for `x = C/ρ` with `1 − x² = sx2`.
     #[inline(always)]
-    fn solve_with(&self, c: T, x: T, sx2: T, scale: T) -> Solutions<Sc<T>> {
+    fn solve_with(&self, c: T, x: T, sx2: T, scale: T, lazy: bool) -> Solutions<Sc<T>> {
         let one = T::one();
         let t = tol(scale);
         let (phi, ca, sa) = (self.phi, self.ca, self.sa);
@@ -514,17 +557,22 @@ impl<T: Real> Harmonic<T> {
         if sx2 >= T::zero() {
             // sin(acos x), given without the cancellation of 1 − x² near ±1.
             let sx = sx2.sqrt();
-            let s = acos_sc(x, sx);
+            let (ta, tb) = if lazy {
+                (T::zero(), T::zero())
+            } else {
+                let s = acos_sc(x, sx);
+                (wrap(phi + s), wrap(phi - s))
+            };
             let (p, q) = (ca * x, sa * x);
             let (u, v) = (sa * sx, ca * sx);
             return Solutions::Two(
                 Sc {
-                    t: wrap(phi + s),
+                    t: ta,
                     c: p - u,
                     s: q + v,
                 },
                 Sc {
-                    t: wrap(phi - s),
+                    t: tb,
                     c: p + u,
                     s: q - v,
                 },

@@ -104,6 +104,18 @@ pub(crate) fn atan2<T: Real>(y: T, x: T) -> T {
     }
 }
 
+/// Four [`atan2`]s, written so that the compiler evaluates them with vector
+/// operations (one 4-lane pass for `f32`, two 2-lane passes for `f64`).
+#[inline(always)]
+pub(crate) fn atan2x4<T: Real>(y: [T; 4], x: [T; 4]) -> [T; 4] {
+    [
+        atan2(y[0], x[0]),
+        atan2(y[1], x[1]),
+        atan2(y[2], x[2]),
+        atan2(y[3], x[3]),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::atan2;
