@@ -7,6 +7,7 @@ mod cross;
 mod crosscheck;
 mod demo;
 mod firmware;
+mod fuzz;
 mod setup;
 mod tasks;
 
@@ -25,6 +26,7 @@ tasks:
   firmware    cross-build the Cortex-M firmware image; print flash/RAM use
   qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
   bench-mcu   instruction counts of the control step under QEMU -icount + self-test
+  fuzz        cargo-fuzz targets in fuzz/, each for --seconds N (default 60)
 ";
 
 fn main() -> ExitCode {
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Some("firmware") => firmware::firmware(&root),
         Some("qemu") => firmware::qemu(&root),
         Some("bench-mcu") => firmware::bench_mcu(&root),
+        Some("fuzz") => fuzz::fuzz(&root, &args[1..]),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;
