@@ -8,6 +8,7 @@ mod crosscheck;
 mod demo;
 mod firmware;
 mod fuzz;
+mod robustness;
 mod setup;
 mod tasks;
 
@@ -27,6 +28,7 @@ tasks:
   qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
   bench-mcu   instruction counts of the control step under QEMU -icount + self-test
   fuzz        cargo-fuzz targets in fuzz/, each for --seconds N (default 60)
+  robustness  docs/robustness.md: fault-injection figures + fuzz summary
 ";
 
 fn main() -> ExitCode {
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
         Some("qemu") => firmware::qemu(&root),
         Some("bench-mcu") => firmware::bench_mcu(&root),
         Some("fuzz") => fuzz::fuzz(&root, &args[1..]),
+        Some("robustness") => robustness::robustness(&root, &args[1..]),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;
