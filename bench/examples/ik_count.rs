@@ -1,6 +1,7 @@
 //! Instruction-count probe for the closed-form IK under valgrind/callgrind:
 //! `ik_count <what> <iterations>` with `what` one of `ik64`, `ik32`, `geo` (ik-geo on
-//! the same UR5 and targets) or `none` (set-up only, to subtract).
+//! the same UR5 and targets), `puma64` (the spherical-wrist family, PUMA-560) or `none`
+//! (set-up only, to subtract).
 //!
 //! Instructions per solve = (count(N) − count(0)) / N, e.g.
 //! `valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out target/release/examples/ik_count ik64 10000`.
@@ -11,7 +12,7 @@ use std::hint::black_box;
 
 use chasles_bench::{configs, ur5};
 use chasles_core::ik::AnalyticIk;
-use chasles_core::{twist, Joints, Pose};
+use chasles_core::{chain_from_dh, twist, DhConvention, DhRow, Joints, Limits, Pose};
 use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
 
@@ -39,6 +40,25 @@ fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
     let t = c.home().translation - pts[5];
     p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
     ik_geo::robot::three_parallel_two_intersecting(h, p)
+}
+
+/// The PUMA-560 (standard DH).
+fn puma() -> chasles_core::Chain<f64, 6> {
+    let h = core::f64::consts::FRAC_PI_2;
+    let (a, alpha, d) = (
+        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
+        [h, 0.0, -h, h, -h, 0.0],
+        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
+    );
+    let rows: [DhRow<f64>; 6] =
+        core::array::from_fn(|i| DhRow::revolute(a[i], alpha[i], d[i], 0.0));
+    chain_from_dh(
+        &rows,
+        DhConvention::Standard,
+        &Pose::identity(),
+        [Limits::unlimited(); 6],
+    )
+    .expect("PUMA table is valid")
 }
 
 fn main() {
@@ -84,12 +104,19 @@ fn run(what: &str, n: usize) -> usize {
             )
         })
         .collect();
+    let cp = puma();
+    let ikp = AnalyticIk::new(&cp).expect("PUMA is spherical-wrist");
+    let targetsp: Vec<Pose<f64>> = configs(64)
+        .iter()
+        .map(|q| cp.fk(&Joints::from_column_slice(q)))
+        .collect();
     let mut acc = 0usize;
     for i in 0..n {
         let k = i % 64;
         acc += match what {
             "ik64" => ik.solve(black_box(&targets[k])).map_or(0, |s| s.len()),
             "ik32" => ik32.solve(black_box(&targets32[k])).map_or(0, |s| s.len()),
+            "puma64" => ikp.solve(black_box(&targetsp[k])).map_or(0, |s| s.len()),
             "geo" => {
                 let (r, t) = black_box(geo_t[k]);
                 geo.ik(r, t).len()

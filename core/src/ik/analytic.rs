@@ -8,7 +8,7 @@
 //!   industrial arms: subproblems 4 → 3 → 1, then the wrist);
 //! - **three parallel axes**: axes 2, 3, 4 parallel and axes 5, 6 intersecting
 //!   ([`Family::ThreeParallel`], UR-like: subproblems 4 (θ₁), 4 (θ₅), 1 (θ₆), 3 (θ₃),
-//!   1 (θ₂), angle (θ₄)).
+//!   1 (θ₂), θ₄ from θ₂ + θ₃ + θ₄).
 //!
 //! The same families with the chain reversed (spherical joint at the base, or axes
 //! 3, 4, 5 parallel with axes 1, 2 intersecting) are solved on the reversed chain
@@ -18,8 +18,22 @@
 //! any base and tool transform, link lengths and offsets are allowed. Each solution
 //! carries whether every subproblem on its way was exact; for an unreachable target
 //! the approximate (closest) branches are returned, flagged. At singular
-//! configurations (e.g. wrist axes 4 and 6 aligned) the free angle is set to 0 and the
-//! other compensates, so fewer than 8 distinct solutions come back; never a NaN.
+//! configurations fewer than 8 distinct solutions come back, never a NaN, and every
+//! exact one reproduces the target:
+//! - wrist singularity (axes 4 and 6 aligned): the free angle is set to 0 and the other
+//!   compensates (three parallel: θ₆ is chosen so that the planar part works
+//!   mid-range); next to it (θ₅ small but not zero to rounding) the angles are solved
+//!   as usual, from formulations that stay accurate there;
+//! - shoulder singularity (the wrist centre, or `p₅₆`, on axis 1; θ₁ free): spherical
+//!   wrist, θ₁ = 0 (every θ₁ works and the rest is solved for it; within the tolerance
+//!   but not exactly on the axis, the best-fitting θ₁); three parallel, θ₅, θ₆
+//!   and the planar reach depend on θ₁, so θ₁ is chosen inside the range where the
+//!   rest has exact solutions, as far from its ends as possible.
+//!
+//! Speed: target-independent geometry is precomputed in [`AnalyticIk::new`]; the
+//! subproblems hand on cosines and sines, so no `sin`/`cos` is evaluated, and the
+//! three-parallel solver evaluates all its angles (`atan2`) together at the end,
+//! several per vector instruction.
 
 use crate::chain::{Chain, JointKind};
 use crate::ik::subproblems::{
