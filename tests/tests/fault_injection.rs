@@ -1,4 +1,7 @@
-//! Fault injection against the host simulator over its real pseudo-terminal: link loss
+//! Fault injection against the host simulator over its real pseudo-terminal (link loss
+//! with the port open, truncated/mangled frames and the e-stop also against the
+//! Cortex-M image under QEMU when `CHASLES_QEMU_ELF` is set, as `cargo xtask test` does):
+//! link loss
 //! mid-move (port closed; port open but silent), a garbage flood interleaved with valid
 //! requests at the link's full rate, truncated and mangled frames at every byte
 //! position, duplicated and reordered sequence numbers, invalid model uploads, commands
@@ -16,7 +19,7 @@ use chasles_core::wire::{
     self, flags, Command, Fault, Gains, JogFrame, JointVec, Mode, Model, ModelError, MoveStatus,
     Reply, Request, Telemetry, Tolerance, WireError, WirePose,
 };
-use chasles_tests::board::{Board, Client, ClientError, Port};
+use chasles_tests::board::{qemu_image, Board, Client, ClientError, Port};
 
 /// The firmware's start configuration.
 const READY: [f32; 6] = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
@@ -230,7 +233,7 @@ fn link_loss_port_closed_mid_move_stops_within_the_bound() {
     }
     seen.extend(watcher.telemetry.iter().cloned());
     let (ticks, dist) = measure_stop(&last, &watcher.telemetry);
-    assert_stop_bounds("port closed", ticks, dist, &g, m.limits[0].velocity);
+    assert_stop_bounds("Sim, port closed", ticks, dist, &g, m.limits[0].velocity);
     assert_within_limits(&m, &seen);
     // Reconnect (pinging) and recover.
     let mut c = b.connect();
@@ -238,9 +241,7 @@ fn link_loss_port_closed_mid_move_stops_within_the_bound() {
     assert_within_limits(&m, &c.telemetry);
 }
 
-#[test]
-fn link_loss_bytes_stopped_mid_move_stops_within_the_bound() {
-    let b = sim();
+fn link_loss_bytes_stopped(b: &Board) {
     let mut c = b.connect();
     let m = model(&mut c);
     let g = gains(&mut c);
@@ -256,7 +257,13 @@ fn link_loss_bytes_stopped_mid_move_stops_within_the_bound() {
         c.pump(Duration::from_millis(10)).expect("link");
     }
     let (ticks, dist) = measure_stop(&last, &c.telemetry[from..]);
-    assert_stop_bounds("bytes stopped", ticks, dist, &g, m.limits[0].velocity);
+    assert_stop_bounds(
+        &format!("{:?}, bytes stopped", b.kind),
+        ticks,
+        dist,
+        &g,
+        m.limits[0].velocity,
+    );
     // The decay is monotone: no joint speeds up after the watchdog fired.
     let after: Vec<&Telemetry> = c.telemetry[from..]
         .iter()
@@ -342,7 +349,7 @@ fn garbage_flood_interleaved_with_requests_loses_no_valid_request() {
     let overruns = after.counters.loop_overruns - before.counters.loop_overruns;
     let rate = garbage as f64 / flood.as_secs_f64() / 1000.0;
     println!(
-        "figure: garbage flood: {garbage} bytes of garbage in {:.2} s ({rate:.0} kB/s) with \
+        "figure: garbage flood (Sim): {garbage} bytes of garbage in {:.2} s ({rate:.0} kB/s) with \
          {sent} pings interleaved: {answered} answered ({:.2} %); {ticks} ticks in {wall_ms} ms, \
          {overruns} overruns; {} bad frames counted; tx_dropped {}",
         flood.as_secs_f64(),
@@ -375,9 +382,7 @@ fn garbage_flood_interleaved_with_requests_loses_no_valid_request() {
 
 // ----- truncated and mangled frames -----
 
-#[test]
-fn truncated_and_mangled_frames_at_every_position_are_counted_never_executed() {
-    let b = sim();
+fn truncated_and_mangled(b: &Board) {
     let mut c = b.connect();
     let m = model(&mut c);
     let before = c.state();
@@ -431,8 +436,9 @@ fn truncated_and_mangled_frames_at_every_position_are_counted_never_executed() {
     let after = c.state();
     let counted = bad_frames(&after) - bad_frames(&before);
     println!(
-        "figure: truncated/mangled: {n} bad frames from one {}-byte request, {counted} counted \
-         (crc {}, truncated {}, undecodable {})",
+        "figure: truncated/mangled ({:?}): {n} bad frames from one {}-byte request, {counted} \
+         counted (crc {}, truncated {}, undecodable {})",
+        b.kind,
         body.len(),
         after.counters.crc_errors - before.counters.crc_errors,
         after.counters.truncated - before.counters.truncated,
@@ -920,9 +926,7 @@ fn estop_and_check(c: &mut Client, what: &str) {
     assert_eq!(s.flags & flags::ESTOP_LATCHED, 0);
 }
 
-#[test]
-fn estop_latches_in_every_mode_until_cleared_and_survives_reconnect() {
-    let b = sim();
+fn estop_every_mode(b: &Board) {
     let mut c = b.connect();
     let m = model(&mut c);
     assert_eq!(
@@ -1014,9 +1018,48 @@ fn estop_latches_in_every_mode_until_cleared_and_survives_reconnect() {
         .expect("move after reconnect");
     assert_eq!(t.last_move.status, MoveStatus::Reached);
     println!(
-        "figure: e-stop: latched with zero velocity on the serving tick in idle, hold, joint \
-         move, pose move, jog and stopping; cleared only by ClearFault; latched across a \
-         reconnect"
+        "figure: e-stop ({:?}): latched with zero velocity on the serving tick in idle, hold, \
+         joint move, pose move, jog and stopping; cleared only by ClearFault; latched across a \
+         reconnect",
+        b.kind
     );
     assert_within_limits(&m, &c.telemetry);
+}
+
+#[test]
+fn link_loss_bytes_stopped_mid_move_stops_within_the_bound() {
+    link_loss_bytes_stopped(&sim());
+}
+
+#[test]
+fn truncated_and_mangled_frames_at_every_position_are_counted_never_executed() {
+    truncated_and_mangled(&sim());
+}
+
+#[test]
+fn estop_latches_in_every_mode_until_cleared_and_survives_reconnect() {
+    estop_every_mode(&sim());
+}
+
+// ----- the same on the Cortex-M image under QEMU (CHASLES_QEMU_ELF, set by xtask) -----
+
+#[test]
+fn qemu_link_loss_bytes_stopped_mid_move_stops_within_the_bound() {
+    if let Some(elf) = qemu_image() {
+        link_loss_bytes_stopped(&Board::qemu(&elf));
+    }
+}
+
+#[test]
+fn qemu_truncated_and_mangled_frames_are_counted_never_executed() {
+    if let Some(elf) = qemu_image() {
+        truncated_and_mangled(&Board::qemu(&elf));
+    }
+}
+
+#[test]
+fn qemu_estop_latches_in_every_mode_until_cleared() {
+    if let Some(elf) = qemu_image() {
+        estop_every_mode(&Board::qemu(&elf));
+    }
 }
