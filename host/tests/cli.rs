@@ -330,7 +330,12 @@ fn prismatic_chain() {
         ram.iter().zip(e).all(|(a, b)| (a - b).abs() < 1e-15),
         "{ram:?}"
     );
-    assert_eq!(col(&jb, 2), [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let body_ram = col(&jb, 2); // (−x, 0) in the ram's own frame
+    let e = [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    assert!(
+        body_ram.iter().zip(e).all(|(a, b)| (a - b).abs() < 1e-15),
+        "{body_ram:?}"
+    );
 }
 
 #[test]
