@@ -430,10 +430,26 @@ fn truncated_and_mangled(b: &Board) {
             stream.push(0);
         }
     }
-    for chunk in stream.chunks(256) {
-        c.send_raw(chunk).expect("link");
-        c.pump(Duration::ZERO).expect("link");
+    // In batches cut right after a delimiter (where the device's decoder is clean), each
+    // followed by a ping round trip: the stream never outruns a board's receive buffer
+    // (QEMU's UART ring holds 1 KiB), so what is counted is exactly what was sent.
+    let mut pings = 0u32;
+    let mut from = 0;
+    for (i, &x) in stream.iter().enumerate() {
+        if x == 0 && (i + 1 - from >= 200 || i + 1 == stream.len()) {
+            c.send_raw(&stream[from..=i]).expect("link");
+            from = i + 1;
+            let nonce = 0x7000 + pings;
+            assert_eq!(
+                c.request_with(Command::Ping { nonce }, Duration::from_secs(10))
+                    .ok(),
+                Some(Reply::Pong { nonce }),
+                "no reply after a batch of mangled frames"
+            );
+            pings += 1;
+        }
     }
+    assert_eq!(from, stream.len());
     let after = c.state();
     let counted = bad_frames(&after) - bad_frames(&before);
     println!(
@@ -452,7 +468,11 @@ fn truncated_and_mangled(b: &Board) {
     );
     assert_eq!(after.mode, Mode::Idle);
     assert_eq!(after.last_move, before.last_move, "a mangled move ran");
-    assert_eq!(after.counters.frames_ok, before.counters.frames_ok + 1);
+    // The pings and this GetState, nothing else.
+    assert_eq!(
+        after.counters.frames_ok,
+        before.counters.frames_ok + pings + 1
+    );
     // The next valid request is answered, the intact one executes.
     c.send_raw(&frame).expect("link");
     let end = Instant::now() + Duration::from_secs(2);
