@@ -30,19 +30,16 @@ fn figures(root: &Path) -> Result<(Vec<String>, Vec<String>), String> {
         eprintln!("{out}{}", String::from_utf8_lossy(&o.stderr));
         return Err(format!("the robustness tests failed ({})", o.status));
     }
+    // With --nocapture a test's output follows `test <name> ... ` on the same line.
     let figs: Vec<String> = out
         .lines()
-        .filter_map(|l| l.strip_prefix("figure: "))
-        .map(str::to_owned)
+        .filter_map(|l| l.split_once("figure: ").map(|(_, f)| f.to_owned()))
         .collect();
+    // The run succeeded, so every test it names passed.
     let tests: Vec<String> = out
         .lines()
-        .filter(|l| l.starts_with("test ") && l.ends_with(" ok"))
-        .map(|l| {
-            l.trim_start_matches("test ")
-                .trim_end_matches(" ... ok")
-                .to_owned()
-        })
+        .filter_map(|l| l.strip_prefix("test "))
+        .filter_map(|l| l.split_once(" ... ").map(|(n, _)| n.to_owned()))
         .collect();
     Ok((figs, tests))
 }
