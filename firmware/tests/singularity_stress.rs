@@ -97,7 +97,7 @@ fn pose_move_through_the_wrist_singularity() {
     let e0 = (pose_of(a).translation - goal.translation).norm();
     let id = pose_move(&mut r, &goal);
     let (status, speed, err) = run_checked(&mut r, id, 20_000);
-    println!("wrist: {status:?}, max speed {speed:.3} rad/s, max position error {err:.4} m (start {e0:.4})");
+    println!("figure: singularity, wrist (pose move θ5 +0.25 → −0.25): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max position error {err:.4} m (start {e0:.4})");
     assert!(
         matches!(status, Some(MoveStatus::Reached | MoveStatus::Stalled)),
         "{status:?}"
@@ -137,7 +137,7 @@ fn jog_across_the_wrist_singularity_in_tool_and_base_frames() {
         settle(&mut r);
         assert!(r.speed() < 1e-6, "{frame:?}: not stopped");
         println!(
-            "wrist jog {frame:?}: max speed {speed:.3} rad/s, final q5 {:.3}",
+            "figure: singularity, wrist (jog in the {frame:?} frame from θ5 = 0.05, 3° off the wrist singularity, 2.4 s): max joint speed {speed:.3} rad/s (limit 3.15), final q5 {:.3}",
             r.plant.positions()[4]
         );
     }
@@ -157,7 +157,7 @@ fn pose_move_to_an_unreachable_target_stretches_to_the_elbow_singularity_and_sta
     let (status, speed, err) = run_checked(&mut r, id, 30_000);
     let q3 = r.plant.positions()[2];
     println!(
-        "elbow: {status:?}, max speed {speed:.3} rad/s, max error {err:.3} m, final θ3 {q3:.3}"
+        "figure: singularity, elbow (pose move to an unreachable target 1.5 m out): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max error {err:.3} m, final θ3 {q3:.3}"
     );
     assert!(status.is_some(), "the move never ended");
     assert_ne!(status, Some(MoveStatus::Reached));
@@ -184,7 +184,7 @@ fn moves_past_the_shoulder_singularity() {
     let id = pose_move(&mut r, &goal);
     let (status, speed, err) = run_checked(&mut r, id, 30_000);
     settle(&mut r);
-    println!("shoulder: {status:?}, max speed {speed:.3} rad/s, max error {err:.3} m");
+    println!("figure: singularity, shoulder (pose move over axis 1, then base jogs across): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max error {err:.3} m");
     assert!(status.is_some(), "the move never ended");
     assert!(err <= e0 + 0.02);
     for sign in [1.0f32, -1.0] {
