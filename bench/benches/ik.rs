@@ -5,53 +5,15 @@
 
 use std::hint::black_box;
 
-use chasles_bench::{configs, ur5, UR5_DH};
+use chasles_bench::{configs, k_ur5, ur5};
 use chasles_core::control::{resolved_rate, ResolvedRateConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
 use chasles_core::{twist, wrap_angle, Joints, Pose};
 use criterion::{criterion_group, criterion_main, Criterion};
 use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
-use k::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use k::InverseKinematicsSolver;
-
-/// The UR5 in `k` (as in the kinematics bench): node i carries DH row i−1's fixed part.
-fn k_ur5() -> k::SerialChain<f64> {
-    let fixed = |(a, alpha, d): (f64, f64, f64)| {
-        Isometry3::from_parts(
-            Translation3::new(a, 0.0, d),
-            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha),
-        )
-    };
-    let mut nodes = Vec::new();
-    for i in 0..6 {
-        let origin = if i == 0 {
-            Isometry3::identity()
-        } else {
-            fixed(UR5_DH[i - 1])
-        };
-        nodes.push(
-            k::NodeBuilder::new()
-                .name(&format!("j{i}"))
-                .origin(origin)
-                .joint_type(k::JointType::Rotational {
-                    axis: Vector3::z_axis(),
-                })
-                .into_node(),
-        );
-    }
-    nodes.push(
-        k::NodeBuilder::new()
-            .name("tool")
-            .origin(fixed(UR5_DH[5]))
-            .joint_type(k::JointType::Fixed)
-            .into_node(),
-    );
-    for w in nodes.windows(2) {
-        w[1].set_parent(&w[0]);
-    }
-    k::SerialChain::new_unchecked(k::Chain::from_nodes(nodes))
-}
 
 /// The same UR5 for ik-geo, from our screws: `h` = axes, `p` = offsets between points
 /// on consecutive axes at home (base frame). ik-geo has no tool rotation, so targets

@@ -3,50 +3,9 @@
 
 use std::hint::black_box;
 
-use chasles_bench::{configs, ur5, UR5_DH};
+use chasles_bench::{configs, k_ur5, ur5};
 use chasles_core::{manipulability, Joints};
 use criterion::{criterion_group, criterion_main, Criterion};
-use k::nalgebra::{Translation3, UnitQuaternion, Vector3};
-
-/// The UR5 in `k`: each node carries the previous DH row's fixed part as its origin and
-/// a rotation about its z axis; a fixed end node carries the last row's fixed part.
-fn k_ur5() -> k::SerialChain<f64> {
-    let fixed = |(a, alpha, d): (f64, f64, f64)| {
-        // Tz(d) Tx(a) Rx(α) (θ offsets are zero).
-        k::nalgebra::Isometry3::from_parts(
-            Translation3::new(a, 0.0, d),
-            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha),
-        )
-    };
-    let mut nodes = Vec::new();
-    for i in 0..6 {
-        let origin = if i == 0 {
-            k::nalgebra::Isometry3::identity()
-        } else {
-            fixed(UR5_DH[i - 1])
-        };
-        nodes.push(
-            k::NodeBuilder::new()
-                .name(&format!("j{i}"))
-                .origin(origin)
-                .joint_type(k::JointType::Rotational {
-                    axis: Vector3::z_axis(),
-                })
-                .into_node(),
-        );
-    }
-    nodes.push(
-        k::NodeBuilder::new()
-            .name("tool")
-            .origin(fixed(UR5_DH[5]))
-            .joint_type(k::JointType::Fixed)
-            .into_node(),
-    );
-    for w in nodes.windows(2) {
-        w[1].set_parent(&w[0]);
-    }
-    k::SerialChain::new_unchecked(k::Chain::from_nodes(nodes))
-}
 
 fn bench(c: &mut Criterion) {
     let qs = configs(64);

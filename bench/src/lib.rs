@@ -1,6 +1,7 @@
 //! Shared arms for the benchmarks: the UR5 as a DH table, for chasles and for peers.
 
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Limits, Pose, Real};
+use k::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// UR5 standard DH parameters `(a, α, d)`, θ offsets zero.
 pub const UR5_DH: [(f64, f64, f64); 6] = [
@@ -44,4 +45,44 @@ pub fn configs(n: usize) -> Vec<[f64; 6]> {
             })
         })
         .collect()
+}
+
+/// The UR5 in `k`: each node carries the previous DH row's fixed part as its origin and
+/// a rotation about its z axis; a fixed end node carries the last row's fixed part.
+pub fn k_ur5() -> k::SerialChain<f64> {
+    let fixed = |(a, alpha, d): (f64, f64, f64)| {
+        // Tz(d) Tx(a) Rx(α) (θ offsets are zero).
+        Isometry3::from_parts(
+            Translation3::new(a, 0.0, d),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha),
+        )
+    };
+    let mut nodes = Vec::new();
+    for i in 0..6 {
+        let origin = if i == 0 {
+            Isometry3::identity()
+        } else {
+            fixed(UR5_DH[i - 1])
+        };
+        nodes.push(
+            k::NodeBuilder::new()
+                .name(&format!("j{i}"))
+                .origin(origin)
+                .joint_type(k::JointType::Rotational {
+                    axis: Vector3::z_axis(),
+                })
+                .into_node(),
+        );
+    }
+    nodes.push(
+        k::NodeBuilder::new()
+            .name("tool")
+            .origin(fixed(UR5_DH[5]))
+            .joint_type(k::JointType::Fixed)
+            .into_node(),
+    );
+    for w in nodes.windows(2) {
+        w[1].set_parent(&w[0]);
+    }
+    k::SerialChain::new_unchecked(k::Chain::from_nodes(nodes))
 }
