@@ -1,0 +1,299 @@
+//! The control laws: resolved-rate, jog, Jacobian transpose, joint-space P.
+
+use super::limits::blocked;
+use super::{
+    all_finite, apply_limits, body_twist_error, dls, joint_index, nonneg, sigma_min_estimate,
+    Command, ControlError, Diagnostics, DlsConfig, DlsSolution, Frame, JogConfig, JointConfig,
+    LimitConfig, LimitReport, ResolvedRateConfig, TransposeConfig,
+};
+use crate::chain::Chain;
+use crate::kinematics::Kinematics;
+use crate::pose::Pose;
+use crate::scalar::{Jacobian, Joints, Real, Twist};
+use crate::twist;
+
+fn check_q<T: Real, const N: usize>(q: &Joints<T, N>) -> Result<(), ControlError> {
+    if all_finite(q.iter()) {
+        Ok(())
+    } else {
+        Err(ControlError::NonFiniteJoints)
+    }
+}
+
+fn check_pose<T: Real>(g: &Pose<T>) -> Result<(), ControlError> {
+    if all_finite(g.rotation.iter().chain(g.translation.iter())) {
+        Ok(())
+    } else {
+        Err(ControlError::NonFiniteTarget)
+    }
+}
+
+/// DLS solve, then the limit handling, with an optional second solve without the
+/// blocked joints' columns.
+fn solve_limited<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    j: &Jacobian<T, N>,
+    v: &Twist<T>,
+    dcfg: &DlsConfig<T>,
+    lcfg: &LimitConfig<T>,
+) -> Result<(Joints<T, N>, T, T, LimitReport<T>), ControlError> {
+    let mut sol = dls(j, v, dcfg)?;
+    if lcfg.resolve_blocked {
+        let b = blocked(chain.limits(), q, &sol.velocity);
+        if b.iter().any(|x| *x) {
+            let mut jr = *j;
+            for (mut col, bi) in jr.column_iter_mut().zip(b.iter()) {
+                if *bi {
+                    col.fill(T::zero());
+                }
+            }
+            let second = dls(&jr, v, dcfg)?;
+            // Keep the first solution's σ_min: it describes the arm, not the reduced
+            // problem; report the damping actually used.
+            sol = DlsSolution {
+                velocity: second.velocity,
+                sigma_min: sol.sigma_min,
+                damping: second.damping,
+            };
+            // Joints blocked first stay blocked (their component is exactly 0 now).
+            for (v, bi) in sol.velocity.iter_mut().zip(b.iter()) {
+                if *bi {
+                    *v = T::zero();
+                }
+            }
+            let mut rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
+            let n = b.iter().filter(|x| **x).count();
+            rep.position_limited_count = rep
+                .position_limited_count
+                .saturating_add(u8::try_from(n).unwrap_or(u8::MAX));
+            if let Some(first) = b.iter().position(|x| *x) {
+                let first = joint_index(first);
+                rep.position_limited_joint = Some(match rep.position_limited_joint {
+                    Some(j) if j < first => j,
+                    _ => first,
+                });
+            }
+            return Ok((sol.velocity, sol.sigma_min, sol.damping, rep));
+        }
+    }
+    let rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
+    Ok((sol.velocity, sol.sigma_min, sol.damping, rep))
+}
+
+fn finish<T: Real, const N: usize>(
+    velocity: Joints<T, N>,
+    diagnostics: Diagnostics<T>,
+) -> Result<Command<T, N>, ControlError> {
+    if all_finite(velocity.iter()) {
+        Ok(Command {
+            velocity,
+            diagnostics,
+        })
+    } else {
+        Err(ControlError::NumericalFailure)
+    }
+}
+
+fn gained<T: Real>(e: &Twist<T>, kv: T, kw: T) -> Twist<T> {
+    Twist::new(
+        e[0] * kv,
+        e[1] * kv,
+        e[2] * kv,
+        e[3] * kw,
+        e[4] * kw,
+        e[5] * kw,
+    )
+}
+
+/// Resolved-rate control to a target pose: `θ̇ = J_b⁺ K V_b` with the body twist error
+/// `V_b = log(g_st(θ)⁻¹ g_d)^∨` (tool frame, `(v, ω)`), `K = diag(k_v I, k_ω I)`, the
+/// DLS pseudo-inverse of the body Jacobian, then the limit handling of
+/// [`apply_limits`]. `target = g_d` maps the desired tool frame to the base frame.
+///
+/// Cost: one forward pass ([`Chain::kinematics`]), one SE(3) log, one or two 6×6
+/// Cholesky factorisations and a few triangular solves.
+///
+/// # Errors
+/// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTarget`],
+/// [`ControlError::InvalidConfig`] (negative or non-finite gain), and the errors of
+/// [`dls`].
+pub fn resolved_rate<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    target: &Pose<T>,
+    cfg: &ResolvedRateConfig<T>,
+) -> Result<Command<T, N>, ControlError> {
+    check_q(q)?;
+    check_pose(target)?;
+    if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
+        return Err(ControlError::InvalidConfig);
+    }
+    let k = chain.kinematics(q);
+    resolved_rate_from(chain, q, &k, target, cfg)
+}
+
+/// [`resolved_rate`] with the kinematics at `q` already computed (e.g. for telemetry):
+/// `kin` must be `chain.kinematics(q)`.
+///
+/// # Errors
+/// As [`resolved_rate`].
+pub fn resolved_rate_from<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    kin: &Kinematics<T, N>,
+    target: &Pose<T>,
+    cfg: &ResolvedRateConfig<T>,
+) -> Result<Command<T, N>, ControlError> {
+    check_q(q)?;
+    check_pose(target)?;
+    if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
+        return Err(ControlError::InvalidConfig);
+    }
+    let e = body_twist_error(&kin.pose, target);
+    if !all_finite(e.iter()) {
+        return Err(ControlError::NumericalFailure);
+    }
+    let v = gained(&e, cfg.linear_gain, cfg.angular_gain);
+    let (qd, sigma, lambda, rep) =
+        solve_limited(chain, q, &kin.jacobian_body, &v, &cfg.dls, &cfg.limits)?;
+    finish(
+        qd,
+        Diagnostics {
+            sigma_min: Some(sigma),
+            damping: lambda,
+            limits: rep,
+            position_error: Some((target.translation - kin.pose.translation).norm()),
+            orientation_error: Some(twist::angular(&e).norm()),
+            joint_error: None,
+        },
+    )
+}
+
+/// Jog: joint velocities that move the tool with the commanded twist `v`, `θ̇ = J⁺ v`
+/// (DLS), then the limit handling. In [`Frame::Base`], `v = (ṗ, ω)` is the tool
+/// origin's velocity and the angular velocity in base coordinates
+/// ([`Kinematics::jacobian_base`]); in [`Frame::Tool`], `v = V^b = (v, ω)` is the body
+/// twist (`J^b`).
+///
+/// # Errors
+/// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTwist`], and the errors
+/// of [`dls`].
+pub fn jog<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    v: &Twist<T>,
+    frame: Frame,
+    cfg: &JogConfig<T>,
+) -> Result<Command<T, N>, ControlError> {
+    check_q(q)?;
+    if !all_finite(v.iter()) {
+        return Err(ControlError::NonFiniteTwist);
+    }
+    let k = chain.kinematics(q);
+    let j = match frame {
+        Frame::Base => k.jacobian_base(),
+        Frame::Tool => k.jacobian_body,
+    };
+    let (qd, sigma, lambda, rep) = solve_limited(chain, q, &j, v, &cfg.dls, &cfg.limits)?;
+    finish(
+        qd,
+        Diagnostics {
+            sigma_min: Some(sigma),
+            damping: lambda,
+            limits: rep,
+            position_error: None,
+            orientation_error: None,
+            joint_error: None,
+        },
+    )
+}
+
+/// Jacobian-transpose control to a target pose: `θ̇ = J_bᵀ K V_b` with the body twist
+/// error `V_b` (tool frame, `(v, ω)`) and `K = diag(k_v I, k_ω I)`: the gradient of
+/// `½ V_bᵀ K V_b`'s first-order model; no inverse, so it is well defined at
+/// singularities (where it stalls in the lost directions). Then the limit handling.
+/// The diagnostics carry the estimated `σ_min` of `J_b`.
+///
+/// # Errors
+/// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTarget`],
+/// [`ControlError::InvalidConfig`], [`ControlError::NumericalFailure`].
+pub fn jacobian_transpose<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    target: &Pose<T>,
+    cfg: &TransposeConfig<T>,
+) -> Result<Command<T, N>, ControlError> {
+    check_q(q)?;
+    check_pose(target)?;
+    if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
+        return Err(ControlError::InvalidConfig);
+    }
+    let k = chain.kinematics(q);
+    let e = body_twist_error(&k.pose, target);
+    let mut qd: Joints<T, N> =
+        k.jacobian_body
+            .tr_mul(&gained(&e, cfg.linear_gain, cfg.angular_gain));
+    if !all_finite(qd.iter()) {
+        return Err(ControlError::NumericalFailure);
+    }
+    let rep = apply_limits(chain.limits(), q, &mut qd, cfg.limits.lookahead);
+    finish(
+        qd,
+        Diagnostics {
+            sigma_min: Some(sigma_min_estimate(&k.jacobian_body, cfg.dls.iterations)),
+            damping: T::zero(),
+            limits: rep,
+            position_error: Some((target.translation - k.pose.translation).norm()),
+            orientation_error: Some(twist::angular(&e).norm()),
+            joint_error: None,
+        },
+    )
+}
+
+/// Joint-space P control: `θ̇ = K (θ_d − θ)` with the target clamped into the position
+/// limits, then the limit handling (so a far target is approached at the limited speed
+/// with all joints arriving together).
+///
+/// # Errors
+/// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTarget`],
+/// [`ControlError::InvalidConfig`], [`ControlError::NumericalFailure`].
+pub fn joint_p<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    target: &Joints<T, N>,
+    cfg: &JointConfig<T>,
+) -> Result<Command<T, N>, ControlError> {
+    check_q(q)?;
+    if !all_finite(target.iter()) {
+        return Err(ControlError::NonFiniteTarget);
+    }
+    if !nonneg(cfg.gain) {
+        return Err(ControlError::InvalidConfig);
+    }
+    let mut err = Joints::<T, N>::zeros();
+    for (((e, t), p), l) in err
+        .iter_mut()
+        .zip(target.iter())
+        .zip(q.iter())
+        .zip(chain.limits().iter())
+    {
+        *e = (*t).max(l.lower).min(l.upper) - *p;
+    }
+    let mut qd = err * cfg.gain;
+    if !all_finite(qd.iter()) {
+        return Err(ControlError::NumericalFailure);
+    }
+    let rep = apply_limits(chain.limits(), q, &mut qd, cfg.limits.lookahead);
+    finish(
+        qd,
+        Diagnostics {
+            sigma_min: None,
+            damping: T::zero(),
+            limits: rep,
+            position_error: None,
+            orientation_error: None,
+            joint_error: Some(err.norm()),
+        },
+    )
+}
