@@ -19,7 +19,14 @@ pub enum JointKind {
     Prismatic,
 }
 
-/// Position and velocity limits of one joint (radians or metres, per second).
+/// Acceleration limit used where a model gives none (rad/s², or m/s² for prismatic
+/// joints).
+pub const DEFAULT_ACCELERATION: f64 = 10.0;
+/// Jerk limit used where a model gives none (rad/s³, or m/s³).
+pub const DEFAULT_JERK: f64 = 100.0;
+
+/// Position, velocity, acceleration and jerk limits of one joint (radians or metres,
+/// per second, per second², per second³).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits<T> {
     /// Lowest allowed position.
@@ -28,6 +35,10 @@ pub struct Limits<T> {
     pub upper: T,
     /// Largest allowed speed (absolute value), > 0.
     pub velocity: T,
+    /// Largest allowed acceleration (absolute value), > 0.
+    pub acceleration: T,
+    /// Largest allowed jerk (absolute value), > 0.
+    pub jerk: T,
 }
 
 impl<T: Real> Limits<T> {
@@ -39,6 +50,21 @@ impl<T: Real> Limits<T> {
             lower: -inf,
             upper: inf,
             velocity: inf,
+            acceleration: inf,
+            jerk: inf,
+        }
+    }
+
+    /// Position and velocity limits with the default acceleration and jerk limits
+    /// ([`DEFAULT_ACCELERATION`], [`DEFAULT_JERK`]).
+    #[must_use]
+    pub fn new(lower: T, upper: T, velocity: T) -> Self {
+        Self {
+            lower,
+            upper,
+            velocity,
+            acceleration: lit(DEFAULT_ACCELERATION),
+            jerk: lit(DEFAULT_JERK),
         }
     }
 
@@ -146,11 +172,12 @@ impl<T: Real, const N: usize> Chain<T, N> {
     ///
     /// # Errors
     /// [`ChainError::NonFinite`] for a NaN bound, [`ChainError::LimitsOrder`] when
-    /// `lower > upper`, [`ChainError::VelocityLimit`] when the speed limit is not > 0.
+    /// `lower > upper`, [`ChainError::VelocityLimit`], [`ChainError::AccelerationLimit`]
+    /// or [`ChainError::JerkLimit`] when that limit is not > 0.
     pub fn with_limits(mut self, limits: [Limits<T>; N]) -> Result<Self, ChainError> {
         for (i, l) in limits.iter().enumerate() {
             let j = i as u8;
-            if [l.lower, l.upper, l.velocity]
+            if [l.lower, l.upper, l.velocity, l.acceleration, l.jerk]
                 .iter()
                 .any(|x| x.partial_cmp(x).is_none())
             {
@@ -161,6 +188,12 @@ impl<T: Real, const N: usize> Chain<T, N> {
             }
             if l.velocity <= T::zero() {
                 return Err(ChainError::VelocityLimit { joint: j });
+            }
+            if l.acceleration <= T::zero() {
+                return Err(ChainError::AccelerationLimit { joint: j });
+            }
+            if l.jerk <= T::zero() {
+                return Err(ChainError::JerkLimit { joint: j });
             }
         }
         self.limits = limits;
@@ -218,6 +251,8 @@ impl<T: Real, const N: usize> Chain<T, N> {
                 lower: cast(l.lower),
                 upper: cast(l.upper),
                 velocity: cast(l.velocity),
+                acceleration: cast(l.acceleration),
+                jerk: cast(l.jerk),
             }),
         }
     }

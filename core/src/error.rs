@@ -60,6 +60,16 @@ pub enum ChainError {
     },
     /// More joints were added than the chain's fixed size `N`.
     TooManyJoints,
+    /// A joint's acceleration limit is not positive.
+    AccelerationLimit {
+        /// The joint.
+        joint: u8,
+    },
+    /// A joint's jerk limit is not positive.
+    JerkLimit {
+        /// The joint.
+        joint: u8,
+    },
     /// Fewer joints were added than the chain's fixed size `N`.
     TooFewJoints {
         /// How many were added.
@@ -85,6 +95,10 @@ impl fmt::Display for ChainError {
             Self::VelocityLimit { joint } => {
                 write!(f, "joint {joint}: velocity limit must be positive")
             }
+            Self::AccelerationLimit { joint } => {
+                write!(f, "joint {joint}: acceleration limit must be positive")
+            }
+            Self::JerkLimit { joint } => write!(f, "joint {joint}: jerk limit must be positive"),
             Self::TooManyJoints => f.write_str("more joints than the chain's size"),
             Self::TooFewJoints { found } => write!(f, "only {found} joints for the chain's size"),
         }

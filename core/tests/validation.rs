@@ -49,16 +49,9 @@ fn chain_rejects_each_bad_input() {
     );
 
     let c = Chain::new([rev(), rev()], home).unwrap();
-    let ok = Limits {
-        lower: -1.0,
-        upper: 1.0,
-        velocity: 2.0,
-    };
-    let swapped = Limits {
-        lower: 1.0,
-        upper: -1.0,
-        velocity: 2.0,
-    };
+    let ok = Limits::new(-1.0, 1.0, 2.0);
+    assert_eq!((ok.acceleration, ok.jerk), (10.0, 100.0));
+    let swapped = Limits::new(1.0, -1.0, 2.0);
     assert_eq!(
         c.with_limits([ok, swapped]),
         Err(ChainError::LimitsOrder { joint: 1 })
@@ -70,6 +63,27 @@ fn chain_rejects_each_bad_input() {
     assert_eq!(
         c.with_limits([still, ok]),
         Err(ChainError::VelocityLimit { joint: 0 })
+    );
+    let still = Limits {
+        acceleration: 0.0,
+        ..ok
+    };
+    assert_eq!(
+        c.with_limits([ok, still]),
+        Err(ChainError::AccelerationLimit { joint: 1 })
+    );
+    let still = Limits { jerk: -1.0, ..ok };
+    assert_eq!(
+        c.with_limits([still, ok]),
+        Err(ChainError::JerkLimit { joint: 0 })
+    );
+    let nan_lim = Limits {
+        jerk: f64::NAN,
+        ..ok
+    };
+    assert_eq!(
+        c.with_limits([ok, nan_lim]),
+        Err(ChainError::NonFinite { joint: Some(1) })
     );
     let nan_lim = Limits {
         lower: f64::NAN,

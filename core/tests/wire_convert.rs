@@ -16,9 +16,9 @@ fn planar() -> Chain<f32, 2> {
     .unwrap()
     .with_limits(
         [Limits {
-            lower: -3.0,
-            upper: 3.0,
-            velocity: 2.0,
+            acceleration: 7.0,
+            jerk: 70.0,
+            ..Limits::new(-3.0, 3.0, 2.0)
         }; 2],
     )
     .unwrap()

@@ -28,6 +28,8 @@ fn model(n: usize) -> Model {
                 lower: -6.0,
                 upper: 6.0,
                 velocity: 3.15,
+                acceleration: 10.0,
+                jerk: 100.0,
             })
             .collect(),
     }
@@ -72,7 +74,9 @@ fn telemetry(n: usize) -> Telemetry {
             loop_overruns: u32::MAX,
             worst_step_cost: u32::MAX,
             last_step_cost: u32::MAX,
+            rx_overruns: u32::MAX,
         },
+        tracking_error: Some(f32::MAX),
     }
 }
 
@@ -124,6 +128,21 @@ fn commands() -> Vec<Command> {
         Command::ComputeFk {
             joints: jv(&[0.0; 6]),
         },
+        Command::MoveJointsScaled {
+            target: jv(&[0.1; 8]),
+            scale: MotionScale {
+                speed: 0.25,
+                accel: 0.5,
+            },
+        },
+        Command::MoveLine {
+            target: pose(),
+            tolerance: Tolerance {
+                position: 1e-3,
+                orientation: 1e-2,
+            },
+            scale: MotionScale::FULL,
+        },
     ]
 }
 
@@ -137,6 +156,10 @@ fn replies() -> Vec<Reply> {
         Reply::MoveStarted { move_id: 9 },
         Reply::Gains(gains()),
         Reply::Fk(pose()),
+        Reply::MovePlanned {
+            move_id: u32::MAX,
+            duration: 12.5,
+        },
     ]
 }
 

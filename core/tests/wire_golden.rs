@@ -25,11 +25,138 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_1() {
-    assert_eq!(PROTOCOL_VERSION, 1);
+fn protocol_version_is_2() {
+    assert_eq!(PROTOCOL_VERSION, 2);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
-    assert_eq!(Command::COUNT, 16);
+    assert_eq!(Command::COUNT, 18);
+}
+
+// ----- appended in protocol version 2 -----
+
+#[test]
+fn joint_limits_carry_acceleration_and_jerk() {
+    golden(
+        JointLimits {
+            lower: -1.0,
+            upper: 1.0,
+            velocity: 2.0,
+            acceleration: 10.0,
+            jerk: 100.0,
+        },
+        &[
+            0x00, 0x00, 0x80, 0xBF, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0x40, 0x00, 0x00,
+            0x20, 0x41, 0x00, 0x00, 0xC8, 0x42,
+        ],
+    );
+}
+
+#[test]
+fn move_joints_scaled_request() {
+    // seq 3, variant 16, one joint 0.5, speed 0.5, accel 1.0.
+    golden(
+        Request {
+            seq: 3,
+            command: Command::MoveJointsScaled {
+                target: JointVec::from_slice(&[0.5]).unwrap(),
+                scale: MotionScale {
+                    speed: 0.5,
+                    accel: 1.0,
+                },
+            },
+        },
+        &[
+            0x03, 0x10, 0x01, 0x00, 0x00, 0x00, 0x3F, 0x00, 0x00, 0x00, 0x3F, 0x00, 0x00, 0x80,
+            0x3F,
+        ],
+    );
+}
+
+#[test]
+fn move_line_request_is_variant_17() {
+    let b = ser(&Request {
+        seq: 1,
+        command: Command::MoveLine {
+            target: WirePose::IDENTITY,
+            tolerance: Tolerance {
+                position: 1e-3,
+                orientation: 1e-2,
+            },
+            scale: MotionScale::FULL,
+        },
+    });
+    assert_eq!(&b[..2], &[0x01, 0x11]);
+    // 12 pose floats, 2 tolerance floats, 2 scale floats.
+    assert_eq!(b.len(), 2 + 16 * 4);
+    assert_eq!(
+        &b[b.len() - 8..],
+        &[0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x80, 0x3F]
+    );
+}
+
+#[test]
+fn move_planned_reply() {
+    // Response, seq 4, Ok, Reply variant 8, move 2, 1.5 s.
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 4,
+            result: Ok(Reply::MovePlanned {
+                move_id: 2,
+                duration: 1.5,
+            }),
+        }),
+        &[0x00, 0x04, 0x00, 0x08, 0x02, 0x00, 0x00, 0xC0, 0x3F],
+    );
+}
+
+#[test]
+fn appended_faults_errors_and_statuses() {
+    // Event::Faulted, Fault variant 5 (TrackingError), joint 2; 6 StopTimeout; 7 Overrun.
+    golden(
+        DeviceMsg::Event(Event::Faulted {
+            fault: Fault::TrackingError { joint: 2 },
+        }),
+        &[0x02, 0x01, 0x05, 0x02],
+    );
+    golden(Fault::StopTimeout, &[0x06]);
+    golden(Fault::Overrun, &[0x07]);
+    // Err, WireError variant 14 (PathUnreachable).
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 5,
+            result: Err(WireError::PathUnreachable),
+        }),
+        &[0x00, 0x05, 0x01, 0x0E],
+    );
+    // InvalidModel (12), ModelError variants 7..=10.
+    golden(
+        WireError::InvalidModel(ModelError::AccelerationLimit { joint: 1 }),
+        &[0x0C, 0x07, 0x01],
+    );
+    golden(ModelError::JerkLimit { joint: 0 }, &[0x08, 0x00]);
+    golden(
+        ModelError::PositionLimitInfinite { joint: 3 },
+        &[0x09, 0x03],
+    );
+    golden(ModelError::WiderThanHardLimits { joint: 1 }, &[0x0A, 0x01]);
+    // MoveFinished, move 3, MoveStatus variant 7 (Blocked).
+    golden(
+        DeviceMsg::Event(Event::MoveFinished {
+            move_id: 3,
+            status: MoveStatus::Blocked,
+        }),
+        &[0x02, 0x00, 0x03, 0x07],
+    );
+}
+
+#[test]
+fn counters_end_with_rx_overruns() {
+    let c = Counters {
+        rx_overruns: 300,
+        ..Counters::default()
+    };
+    // Nine varint zeros, then 300 = AC 02.
+    golden(c, &[0, 0, 0, 0, 0, 0, 0, 0, 0, 0xAC, 0x02]);
 }
 
 #[test]

@@ -503,6 +503,7 @@ impl<const N: usize> Controller<N> {
             sigma_min: self.diag.sigma_min,
             last_move: self.last_move,
             counters: self.counters(),
+            tracking_error: None,
         }
     }
 
@@ -1003,6 +1004,10 @@ impl<const N: usize> Controller<N> {
                 self.cfg.watchdog_ms = timeout_ms;
                 Ok(Reply::Done)
             }
+            Command::MoveJointsScaled { target, .. } => self.handle(Command::MoveJoints { target }),
+            Command::MoveLine {
+                target, tolerance, ..
+            } => self.handle(Command::MoveToPose { target, tolerance }),
             Command::ComputeFk { joints } => {
                 let q: Joints<f32, N> = joints_from_wire(&joints)?;
                 Ok(Reply::Fk(WirePose::from_pose(&self.chain.fk(&q))))

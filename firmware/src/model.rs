@@ -32,10 +32,6 @@ pub const READY: [f32; DOF] = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
 /// conversion's.
 pub fn ur5() -> Result<Chain<f32, DOF>, ChainError> {
     let rows = UR5_DH.map(|(a, alpha, d)| DhRow::revolute(a, alpha, d, 0.0));
-    let lim = Limits {
-        lower: -UR5_POSITION_LIMIT,
-        upper: UR5_POSITION_LIMIT,
-        velocity: UR5_VELOCITY_LIMIT,
-    };
+    let lim = Limits::new(-UR5_POSITION_LIMIT, UR5_POSITION_LIMIT, UR5_VELOCITY_LIMIT);
     chain_from_dh(&rows, DhConvention::Standard, &Pose::identity(), [lim; DOF])
 }

@@ -341,6 +341,7 @@ mod tests {
                 status: MoveStatus::Active,
             },
             counters: Counters::default(),
+            tracking_error: None,
         }
     }
 

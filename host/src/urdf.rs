@@ -308,11 +308,9 @@ fn limits(j: &urdf_rs::Joint) -> Result<Limits<f64>, UrdfError> {
     } else {
         l.velocity
     };
-    Ok(Limits {
-        lower,
-        upper,
-        velocity,
-    })
+    // URDF has no acceleration or jerk limits: the defaults (a MoveIt
+    // joint_limits.yaml can set them).
+    Ok(Limits::new(lower, upper, velocity))
 }
 
 /// The chain from `base` to `tip` of a parsed robot.
@@ -533,25 +531,13 @@ mod tests {
         let mut b = ChainBuilder::<f64, 2>::new();
         b.fixed(&o([0.1, 0.2, 0.3], [0.1, 0.2, 0.3]))
             .fixed(&o([0.0, 0.0, 0.5], [0.0; 3]))
-            .joint(
-                JointKind::Revolute,
-                &Vec3::z(),
-                Limits {
-                    lower: -2.0,
-                    upper: 2.0,
-                    velocity: 1.5,
-                },
-            )
+            .joint(JointKind::Revolute, &Vec3::z(), Limits::new(-2.0, 2.0, 1.5))
             .fixed(&o([0.4, 0.0, 0.0], [half_pi, 0.0, 0.3]))
             .fixed(&o([0.0, 0.2, 0.0], [0.0, 0.5, 0.0]))
             .joint(
                 JointKind::Revolute,
                 &Vec3::new(1.0, 1.0, 0.0).normalize(),
-                Limits {
-                    lower: -2.0,
-                    upper: 2.0,
-                    velocity: 1.5,
-                },
+                Limits::new(-2.0, 2.0, 1.5),
             )
             .fixed(&o([0.0, 0.0, 0.1], [0.0, 0.0, -0.7]));
         let by_hand: Chain<f64, 2> = b.build().unwrap();

@@ -18,7 +18,15 @@ use heapless::{String, Vec};
 use serde::{Deserialize, Serialize};
 
 /// The protocol version the host checks on connect ([`Info::protocol_version`]).
-pub const PROTOCOL_VERSION: u16 = 1;
+///
+/// - 1: the first protocol.
+/// - 2: acceleration and jerk limits in [`JointLimits`]; jerk-limited, time-synchronised
+///   joint moves and straight-line pose moves ([`Command::MoveJoints`] and
+///   [`Command::MoveToPose`] change meaning; [`Command::MoveJointsScaled`],
+///   [`Command::MoveLine`], [`Reply::MovePlanned`] appended); faults
+///   [`Fault::TrackingError`], [`Fault::StopTimeout`], [`Fault::Overrun`]; the tracking
+///   error in [`Telemetry`]; [`Counters::rx_overruns`]; [`MoveStatus::Blocked`].
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// The largest number of joints a message can carry.
 pub const MAX_JOINTS: usize = 8;
@@ -44,7 +52,7 @@ impl WirePose {
     };
 }
 
-/// Position and velocity limits of one joint.
+/// Position, velocity, acceleration and jerk limits of one joint.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointLimits {
     /// Lowest position (rad or m).
@@ -53,6 +61,28 @@ pub struct JointLimits {
     pub upper: f32,
     /// Largest speed (> 0, finite).
     pub velocity: f32,
+    /// Largest acceleration (> 0, finite).
+    pub acceleration: f32,
+    /// Largest jerk (> 0, finite).
+    pub jerk: f32,
+}
+
+/// Fractions of the limits a move may use: velocity limits are multiplied by `speed`,
+/// acceleration limits by `accel` (each in `(0, 1]`; jerk limits are kept).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MotionScale {
+    /// Fraction of the velocity limits, in `(0, 1]`.
+    pub speed: f32,
+    /// Fraction of the acceleration limits, in `(0, 1]`.
+    pub accel: f32,
+}
+
+impl MotionScale {
+    /// The whole limits.
+    pub const FULL: Self = Self {
+        speed: 1.0,
+        accel: 1.0,
+    };
 }
 
 /// A robot model: space screws `ξ_i = (v_i, ω_i)` at the home configuration, the home
@@ -124,12 +154,15 @@ pub enum Command {
     SetModel(Model),
     /// The current state ([`Reply::State`]).
     GetState,
-    /// Move the joints to `target` (joint-space P with velocity limits).
+    /// Move the joints to `target` on a jerk-limited, time-synchronised trajectory
+    /// from the current state, at the full limits (as [`Command::MoveJointsScaled`]
+    /// with [`MotionScale::FULL`]).
     MoveJoints {
         /// One entry per joint, inside the position limits.
         target: JointVec,
     },
-    /// Resolved-rate move of the tool to `target` (tool to base); done when inside
+    /// Straight-line move of the tool to `target` (tool to base) at the full Cartesian
+    /// limits (as [`Command::MoveLine`] with [`MotionScale::FULL`]); done when inside
     /// `tolerance`.
     MoveToPose {
         /// `g_d`.
@@ -172,12 +205,35 @@ pub enum Command {
         /// One entry per joint.
         joints: JointVec,
     },
+    /// Move the joints to `target` on a jerk-limited, time-synchronised trajectory from
+    /// the current state with the limits scaled by `scale`
+    /// ([`Reply::MovePlanned`] gives the planned duration).
+    MoveJointsScaled {
+        /// One entry per joint, inside the position limits.
+        target: JointVec,
+        /// Fractions of the limits.
+        scale: MotionScale,
+    },
+    /// Straight-line move of the tool (industrial `MoveL`): the tool origin on the
+    /// segment to `target`, the orientation by slerp, one jerk-limited time scaling
+    /// within the Cartesian limits scaled by `scale`, slowed where a joint would exceed
+    /// its limits. Refused ([`WireError::PathUnreachable`]) when the line leaves the
+    /// workspace or the joint limits. A move started while the arm moves first stops
+    /// it with a ramp.
+    MoveLine {
+        /// `g_d`.
+        target: WirePose,
+        /// When the move is done.
+        tolerance: Tolerance,
+        /// Fractions of the Cartesian limits.
+        scale: MotionScale,
+    },
 }
 
 impl Command {
     /// The number of variants: a variant index at or above it is
     /// [`WireError::UnknownCommand`].
-    pub const COUNT: u32 = 16;
+    pub const COUNT: u32 = 18;
 }
 
 /// Shortest telemetry period in ticks: every tick (1 kHz on the default loop) for
@@ -274,6 +330,15 @@ pub enum Fault {
     },
     /// The control law failed (non-finite result or singular without damping).
     ControlFailure,
+    /// A joint lagged its trajectory by more than the controller's tracking bound.
+    TrackingError {
+        /// The joint.
+        joint: u8,
+    },
+    /// A ramped stop lasted longer than its profile plus a margin.
+    StopTimeout,
+    /// Too many consecutive control ticks were missed (the loop overran).
+    Overrun,
 }
 
 /// Why a model was rejected (mirrors the core's [`ChainError`](crate::ChainError)).
@@ -311,6 +376,27 @@ pub enum ModelError {
     },
     /// A velocity limit is not positive.
     VelocityLimit {
+        /// The joint.
+        joint: u8,
+    },
+    /// An acceleration limit is not positive (or not finite).
+    AccelerationLimit {
+        /// The joint.
+        joint: u8,
+    },
+    /// A jerk limit is not positive (or not finite).
+    JerkLimit {
+        /// The joint.
+        joint: u8,
+    },
+    /// A prismatic joint has an infinite position limit.
+    PositionLimitInfinite {
+        /// The joint.
+        joint: u8,
+    },
+    /// A limit is wider than the firmware's hard limit for that joint (an upload may
+    /// narrow the hard limits, never widen them).
+    WiderThanHardLimits {
         /// The joint.
         joint: u8,
     },
@@ -362,6 +448,8 @@ pub enum WireError {
     InvalidModel(ModelError),
     /// The device cannot take the command now (e.g. still decelerating); retry.
     Busy,
+    /// A straight-line move's segment leaves the workspace or the joint limits.
+    PathUnreachable,
 }
 
 impl fmt::Display for WireError {
@@ -385,6 +473,9 @@ impl fmt::Display for WireError {
             Self::InvalidPose => f.write_str("rotation is not a rotation matrix"),
             Self::InvalidModel(e) => write!(f, "invalid model: {e:?}"),
             Self::Busy => f.write_str("device busy, retry"),
+            Self::PathUnreachable => {
+                f.write_str("the straight line leaves the workspace or the joint limits")
+            }
         }
     }
 }
@@ -419,6 +510,15 @@ pub enum Reply {
     Gains(Gains),
     /// To [`Command::ComputeFk`]: the tool pose.
     Fk(WirePose),
+    /// To [`Command::MoveJointsScaled`] and [`Command::MoveLine`]: the move started,
+    /// planned to take `duration` seconds (a straight line may take longer where the
+    /// joint limits slow it).
+    MovePlanned {
+        /// The move's id.
+        move_id: u32,
+        /// Planned duration in seconds.
+        duration: f32,
+    },
 }
 
 /// The reply to one request.
@@ -447,6 +547,9 @@ pub enum MoveStatus {
     Stalled,
     /// Ended by a fault.
     Aborted,
+    /// Could not continue within the joint limits (a straight line through a
+    /// singularity or into a position limit); stopped with a ramp, holding.
+    Blocked,
 }
 
 /// A move's id and status.
@@ -493,6 +596,8 @@ pub struct Counters {
     pub worst_step_cost: u32,
     /// The last control step's cost.
     pub last_step_cost: u32,
+    /// Bytes the board's receive buffer had to drop (it was full).
+    pub rx_overruns: u32,
 }
 
 /// The periodic state report (also the reply to [`Command::GetState`]).
@@ -524,6 +629,8 @@ pub struct Telemetry {
     pub last_move: MoveReport,
     /// Link and loop counters.
     pub counters: Counters,
+    /// Largest `|θ_ref − θ|` over the joints while following a trajectory.
+    pub tracking_error: Option<f32>,
 }
 
 /// Something that happened, sent once when it happens (telemetry carries the lasting

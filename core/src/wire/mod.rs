@@ -84,6 +84,8 @@ impl From<ChainError> for ModelError {
             ChainError::HomeNotRigid => Self::HomeNotRigid,
             ChainError::LimitsOrder { joint } => Self::LimitsOrder { joint },
             ChainError::VelocityLimit { joint } => Self::VelocityLimit { joint },
+            ChainError::AccelerationLimit { joint } => Self::AccelerationLimit { joint },
+            ChainError::JerkLimit { joint } => Self::JerkLimit { joint },
             ChainError::TooManyJoints | ChainError::TooFewJoints { .. } => Self::WrongJointCount {
                 expected: 0,
                 got: 0,
@@ -210,6 +212,8 @@ impl Model {
                 lower: cast::<T, f32>(l.lower),
                 upper: cast::<T, f32>(l.upper),
                 velocity: cast::<T, f32>(l.velocity),
+                acceleration: cast::<T, f32>(l.acceleration),
+                jerk: cast::<T, f32>(l.jerk),
             })
             .collect();
         Self {
@@ -221,7 +225,7 @@ impl Model {
 
     /// The chain, validated by [`Chain::new`] and [`Chain::with_limits`] (unit axes,
     /// finite values, rigid home pose, ordered limits, positive velocity limits), plus
-    /// one rule of the wire: velocity limits must be finite.
+    /// the rules of the wire: velocity, acceleration and jerk limits must be finite.
     ///
     /// # Errors
     /// [`ModelError::WrongJointCount`] when the model has not `N` screws and limits,
@@ -243,15 +247,22 @@ impl Model {
         }
         let mut limits = [Limits::<T>::unlimited(); N];
         for (i, (o, l)) in limits.iter_mut().zip(self.limits.iter()).enumerate() {
+            let joint = count_u8(i);
             if !l.velocity.is_finite() {
-                return Err(ModelError::NonFinite {
-                    joint: Some(count_u8(i)),
-                });
+                return Err(ModelError::NonFinite { joint: Some(joint) });
+            }
+            if !(l.acceleration.is_finite() && l.acceleration > 0.0) {
+                return Err(ModelError::AccelerationLimit { joint });
+            }
+            if !(l.jerk.is_finite() && l.jerk > 0.0) {
+                return Err(ModelError::JerkLimit { joint });
             }
             *o = Limits {
                 lower: cast::<f32, T>(l.lower),
                 upper: cast::<f32, T>(l.upper),
                 velocity: cast::<f32, T>(l.velocity),
+                acceleration: cast::<f32, T>(l.acceleration),
+                jerk: cast::<f32, T>(l.jerk),
             };
         }
         let home = self.home.to_pose_unchecked::<T>();

@@ -110,6 +110,8 @@ pub fn command_name(c: &Command) -> &'static str {
         Command::SetTelemetry { .. } => "SetTelemetry",
         Command::SetWatchdog { .. } => "SetWatchdog",
         Command::ComputeFk { .. } => "ComputeFk",
+        Command::MoveJointsScaled { .. } => "MoveJointsScaled",
+        Command::MoveLine { .. } => "MoveLine",
     }
 }
 
@@ -125,6 +127,7 @@ pub fn reply_name(r: &Reply) -> &'static str {
         Reply::MoveStarted { .. } => "MoveStarted",
         Reply::Gains(_) => "Gains",
         Reply::Fk(_) => "Fk",
+        Reply::MovePlanned { .. } => "MovePlanned",
     }
 }
 

@@ -114,6 +114,7 @@ fn telemetry(tick: u32, move_id: u32, status: MoveStatus) -> Telemetry {
             status,
         },
         counters: Counters::default(),
+        tracking_error: None,
     }
 }
 
