@@ -53,6 +53,7 @@ pub mod error;
 pub mod ik;
 pub mod kinematics;
 pub mod manipulability;
+pub mod path;
 pub mod pose;
 pub mod scalar;
 pub mod so3;
