@@ -174,7 +174,7 @@ fn stop_decelerates_then_holds_and_preemption_is_reported() {
         target: jv(&near_ready([-1.5, 0.0, 0.0, 0.0, 0.0, 0.0])),
     });
     assert_eq!(r.finished(a), Some(MoveStatus::Preempted));
-    r.run(300);
+    r.run(700);
     let v0 = r.speed();
     assert!(v0 > 2.0, "{v0}");
     assert_eq!(r.ok(Command::Stop), Reply::Done);
@@ -185,8 +185,10 @@ fn stop_decelerates_then_holds_and_preemption_is_reported() {
         r.request(Command::MoveJoints { target: jv(&far) }),
         Err(WireError::Busy)
     );
-    let decel = r.ctl.config().gains.deceleration;
-    let bound = (v0 / decel * 1000.0) as u32 + 5;
+    // A jerk-limited ramp: v0/a plus the time to build up and release the deceleration.
+    let lim = r.ctl.chain().limits()[0];
+    let decel = r.ctl.config().gains.deceleration.min(lim.acceleration);
+    let bound = ((v0 / decel + 2.0 * decel / lim.jerk) * 1000.0) as u32 + 5;
     let ticks = r
         .run_until(bound, |r| r.ctl.mode() == Mode::Hold)
         .expect("stopped");
@@ -374,7 +376,18 @@ fn a_non_finite_joint_reading_faults_with_the_joint() {
     let mut q = r.plant.positions();
     q[4] = f32::NAN;
     r.plant.set_positions(q);
+    let before = r.ctl.commanded();
     r.step();
+    // A ramped stop toward the fault: the command does not jump.
+    assert_eq!(r.ctl.mode(), Mode::Stopping);
+    assert_eq!(r.ctl.pending_fault(), Some(Fault::SensorFault { joint: 4 }));
+    let after = r.ctl.commanded();
+    let a = r.ctl.chain().limits()[0].acceleration;
+    for (x, y) in before.iter().zip(after.iter()) {
+        assert!((x - y).abs() <= a * 1e-3 * 1.001, "{before:?} -> {after:?}");
+    }
+    r.run_until(2000, |r| r.ctl.mode() == Mode::Faulted)
+        .expect("faulted after the ramp");
     assert_eq!(r.ctl.fault(), Some(Fault::SensorFault { joint: 4 }));
     assert_eq!(r.speed(), 0.0);
     assert!(r.events.contains(&Event::Faulted {
@@ -764,7 +777,7 @@ fn overruns_are_counted_from_missed_ticks() {
 }
 
 #[test]
-fn a_pose_move_blocked_by_a_limit_stalls_and_holds() {
+fn a_straight_line_out_of_the_limits_is_refused_before_it_starts() {
     let mut r = Rig::new();
     // Tight limits around READY on the shoulder make a far target unreachable.
     let Reply::Model(mut m) = r.ok(Command::GetModel) else {
@@ -774,21 +787,18 @@ fn a_pose_move_blocked_by_a_limit_stalls_and_holds() {
     m.limits[1].upper = model::READY[1] + 0.05;
     r.ok(Command::SetModel(m));
     let goal = pose_of(near_ready([0.0, 0.6, -0.3, 0.0, 0.0, 0.0]));
-    let id = r.move_id(Command::MoveToPose {
-        target: WirePose::from_pose(&goal),
-        tolerance: tol(),
-    });
-    for _ in 0..200 {
-        r.ok(Command::Ping { nonce: 0 });
-        r.run(50);
-        if r.ctl.mode() != Mode::PoseMove {
-            break;
-        }
-    }
-    assert_eq!(r.ctl.mode(), Mode::Hold);
-    assert_eq!(r.finished(id), Some(MoveStatus::Stalled));
-    let q = r.plant.positions();
-    assert!(q[1] <= model::READY[1] + 0.05 + 1e-4, "{}", q[1]);
+    let before = r.ctl.last_move();
+    assert_eq!(
+        r.request(Command::MoveToPose {
+            target: WirePose::from_pose(&goal),
+            tolerance: tol(),
+        }),
+        Err(WireError::PathUnreachable)
+    );
+    assert_eq!(r.ctl.mode(), Mode::Idle);
+    assert_eq!(r.ctl.last_move(), before);
+    r.run(100);
+    assert_eq!(r.speed(), 0.0);
 }
 
 fn arb_f32() -> impl Strategy<Value = f32> {

@@ -335,12 +335,49 @@ fn main() -> ! {
     });
     ctl.tick(&mut plant, &mut NullLink, &clock);
     b.check("controller in pose move", ctl.mode() == Mode::PoseMove);
-    b.measure(
-        "controller tick (pose move, link polled, no telemetry)",
+    let line_tick = b.measure(
+        "controller tick (straight-line pose move, link polled, no telemetry)",
         || {
             ctl.tick(&mut plant, &mut NullLink, &clock);
         },
     );
+    b.check(
+        "a straight-line tick costs under 10,000 instructions",
+        line_tick < 10_000,
+    );
+
+    // One sample of a 6-joint jerk-limited trajectory, and its planning.
+    {
+        use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory};
+        let lim = [AxisLimits {
+            velocity: 3.15f32,
+            acceleration: 10.0,
+            jerk: 100.0,
+        }; DOF];
+        let start = model::READY.map(|p| AxisState {
+            position: p,
+            velocity: 0.3,
+            acceleration: -1.0,
+        });
+        b.measure(
+            "trajectory plan (6 joints, jerk-limited, synchronised)",
+            || {
+                let _ = black_box(JointTrajectory::plan(
+                    black_box(&start),
+                    black_box(&goal_q),
+                    &lim,
+                ));
+            },
+        );
+        if let Ok(traj) = JointTrajectory::plan(&start, &goal_q, &lim) {
+            let t = traj.duration() * 0.37;
+            b.measure("trajectory sample (6 joints)", || {
+                let _ = black_box(traj.sample(black_box(t)));
+            });
+        } else {
+            b.check("a trajectory is planned", false);
+        }
+    }
     b.measure("telemetry frame (FK + postcard + CRC + COBS)", || {
         let t = DeviceMsg::Telemetry(ctl.telemetry());
         let mut buf = [0u8; wire::MAX_FRAME];

@@ -20,6 +20,9 @@ use crate::Identity;
 /// Motor speed of the simulated plant (rad/s): twice the model's limit, so the
 /// controller's limits, not the motors, are what the tests see.
 pub const PLANT_MAX_SPEED: f32 = 2.0 * model::UR5_VELOCITY_LIMIT;
+/// The simulated arm's hard end stops lie this far (rad) beyond the model's position
+/// limits, so a test can see a joint leave its limits (the end stops do not hide it).
+pub const PLANT_END_STOP_MARGIN: f32 = 0.2;
 
 /// Why a board could not start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,8 +46,8 @@ pub fn simulated_arm(id: Identity) -> Result<(Controller<DOF>, Plant<DOF>), Star
     let lim = chain.limits();
     let plant = Plant::new(
         model::READY,
-        lim.map(|l| l.lower),
-        lim.map(|l| l.upper),
+        lim.map(|l| l.lower - PLANT_END_STOP_MARGIN),
+        lim.map(|l| l.upper + PLANT_END_STOP_MARGIN),
         PLANT_MAX_SPEED,
         dt,
     );

@@ -1,0 +1,209 @@
+//! Serving one command: validation first (a refused command changes nothing), then the
+//! change of mode or setting.
+
+use chasles_core::control::Frame;
+use chasles_core::wire::{
+    joints_from_wire, Command, JogFrame, Model, ModelError, MotionScale, MoveStatus, Reply,
+    WireError, WirePose,
+};
+use chasles_core::{JointKind, Joints};
+
+use super::config::{
+    check_gains, check_jog, check_scale, check_tolerance, telemetry_period_ok, watchdog_ok,
+};
+use super::modes::{AfterStop, State};
+use super::{index_u8, Controller};
+
+impl<const N: usize> Controller<N> {
+    fn motion_allowed(&self) -> Result<(), WireError> {
+        match self.state {
+            State::Faulted { fault } => Err(WireError::Faulted { fault }),
+            State::Stopping { .. } => Err(WireError::Busy),
+            _ => Ok(()),
+        }
+    }
+
+    fn joint_target(
+        &self,
+        target: &chasles_core::wire::JointVec,
+    ) -> Result<Joints<f32, N>, WireError> {
+        let t: Joints<f32, N> = joints_from_wire(target)?;
+        if let Some(j) = self
+            .chain
+            .limits()
+            .iter()
+            .zip(t.iter())
+            .position(|(l, x)| !l.contains(*x))
+        {
+            return Err(WireError::JointOutOfLimits { joint: index_u8(j) });
+        }
+        Ok(t)
+    }
+
+    /// Serves one command (what a request frame gets answered with). A refused command
+    /// changes nothing.
+    ///
+    /// # Errors
+    /// The [`WireError`] naming why the command was refused.
+    #[inline(never)]
+    pub fn handle(&mut self, cmd: Command) -> Result<Reply, WireError> {
+        match cmd {
+            Command::Ping { nonce } => Ok(Reply::Pong { nonce }),
+            Command::GetInfo => Ok(Reply::Info(self.info())),
+            Command::GetModel => Ok(Reply::Model(Model::from_chain(&self.chain))),
+            Command::SetModel(m) => self.set_model(&m),
+            Command::GetState => Ok(Reply::State(self.telemetry())),
+            Command::MoveJoints { target } => {
+                let t = self.joint_target(&target)?;
+                self.motion_allowed()?;
+                let (id, _) = self.move_joints(t, &MotionScale::FULL)?;
+                Ok(self.move_started(id))
+            }
+            Command::MoveJointsScaled { target, scale } => {
+                let t = self.joint_target(&target)?;
+                check_scale(&scale)?;
+                self.motion_allowed()?;
+                let (move_id, duration) = self.move_joints(t, &scale)?;
+                Ok(Reply::MovePlanned { move_id, duration })
+            }
+            Command::MoveToPose { target, tolerance } => {
+                check_tolerance(&tolerance)?;
+                let g = target.to_pose::<f32>()?;
+                self.motion_allowed()?;
+                let (id, _) = self.move_line(g, tolerance, &MotionScale::FULL)?;
+                Ok(self.move_started(id))
+            }
+            Command::MoveLine {
+                target,
+                tolerance,
+                scale,
+            } => {
+                check_tolerance(&tolerance)?;
+                check_scale(&scale)?;
+                let g = target.to_pose::<f32>()?;
+                self.motion_allowed()?;
+                let (move_id, duration) = self.move_line(g, tolerance, &scale)?;
+                Ok(Reply::MovePlanned { move_id, duration })
+            }
+            Command::Jog {
+                twist,
+                frame,
+                duration_ms,
+            } => {
+                let t = check_jog(&twist, duration_ms)?;
+                self.motion_allowed()?;
+                let frame = match frame {
+                    JogFrame::Base => Frame::Base,
+                    JogFrame::Tool => Frame::Tool,
+                };
+                let until = self.now.wrapping_add(self.ms_to_ticks(duration_ms));
+                let next = State::Jog {
+                    twist: t,
+                    frame,
+                    until,
+                };
+                if matches!(self.state, State::Jog { .. }) {
+                    // Renewal: same move, new twist and deadline; the ramp blends from
+                    // the current velocity.
+                    self.state = next;
+                    Ok(self.move_started(self.move_id))
+                } else {
+                    let id = self.start_move(next);
+                    Ok(self.move_started(id))
+                }
+            }
+            Command::Stop => {
+                if self.state.moving() {
+                    self.begin_stop(AfterStop::Hold, MoveStatus::Stopped);
+                }
+                Ok(Reply::Done)
+            }
+            Command::EStop => {
+                self.enter_fault(chasles_core::wire::Fault::EStop);
+                Ok(Reply::Done)
+            }
+            Command::ClearFault => match self.state {
+                State::Faulted { .. } => {
+                    self.state = State::Idle;
+                    Ok(Reply::Done)
+                }
+                State::Stopping {
+                    then: AfterStop::Fault(_),
+                    ..
+                } => Err(WireError::Busy),
+                _ => Ok(Reply::Done),
+            },
+            Command::GetGains => Ok(Reply::Gains(self.cfg.gains)),
+            Command::SetGains(g) => {
+                check_gains(&g)?;
+                if self.state.moving() || matches!(self.state, State::Stopping { .. }) {
+                    return Err(WireError::WrongMode { mode: self.mode() });
+                }
+                self.apply_gains(g);
+                Ok(Reply::Done)
+            }
+            Command::SetTelemetry { period_ticks } => {
+                if !telemetry_period_ok(period_ticks) {
+                    return Err(WireError::OutOfRange);
+                }
+                self.cfg.telemetry_period = period_ticks;
+                self.telemetry_countdown = period_ticks;
+                Ok(Reply::Done)
+            }
+            Command::SetWatchdog { timeout_ms } => {
+                if !watchdog_ok(timeout_ms) {
+                    return Err(WireError::OutOfRange);
+                }
+                self.cfg.watchdog_ms = timeout_ms;
+                Ok(Reply::Done)
+            }
+            Command::ComputeFk { joints } => {
+                let q: Joints<f32, N> = joints_from_wire(&joints)?;
+                Ok(Reply::Fk(WirePose::from_pose(&self.chain.fk(&q))))
+            }
+        }
+    }
+
+    /// The first joint whose uploaded limits are not allowed: infinite position limits
+    /// on a prismatic joint, or any limit wider than the firmware's hard limit.
+    fn check_against_hard(&self, chain: &chasles_core::Chain<f32, N>) -> Result<(), ModelError> {
+        for (i, ((l, h), k)) in chain
+            .limits()
+            .iter()
+            .zip(self.hard.iter())
+            .zip(chain.kinds())
+            .enumerate()
+        {
+            let joint = index_u8(i);
+            if *k == JointKind::Prismatic && !(l.lower.is_finite() && l.upper.is_finite()) {
+                return Err(ModelError::PositionLimitInfinite { joint });
+            }
+            let wider = l.lower < h.lower
+                || l.upper > h.upper
+                || l.velocity > h.velocity
+                || l.acceleration > h.acceleration
+                || l.jerk > h.jerk;
+            if wider {
+                return Err(ModelError::WiderThanHardLimits { joint });
+            }
+        }
+        Ok(())
+    }
+
+    #[inline(never)]
+    fn set_model(&mut self, m: &Model) -> Result<Reply, WireError> {
+        let chain = m.to_chain::<f32, N>().map_err(WireError::InvalidModel)?;
+        self.check_against_hard(&chain)
+            .map_err(WireError::InvalidModel)?;
+        match self.state {
+            State::Idle | State::Hold { .. } => self.state = State::Idle,
+            State::Faulted { .. } => {}
+            State::Stopping { .. } => return Err(WireError::Busy),
+            State::JointMove { .. } | State::LineMove(_) | State::Jog { .. } => {
+                return Err(WireError::WrongMode { mode: self.mode() })
+            }
+        }
+        self.chain = chain;
+        Ok(Reply::Done)
+    }
+}

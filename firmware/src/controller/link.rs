@@ -1,0 +1,125 @@
+//! The link side of the controller: bytes in, frames decoded and answered at once,
+//! output queued with room always kept for replies, and handed to the link.
+
+use chasles_core::wire::{self, DeviceMsg, Response, WireError, MAX_FRAME};
+
+use super::config::RX_BUDGET;
+use super::Controller;
+use crate::hal::ByteLink;
+
+/// How much room to leave in the transmit queue when queueing a message: periodic
+/// output must never crowd out a reply.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(super) enum Priority {
+    Reply,
+    Periodic,
+}
+
+impl<const N: usize> Controller<N> {
+    pub(super) fn receive<L: ByteLink>(&mut self, link: &mut L) {
+        let mut buf = [0u8; 64];
+        let mut budget = RX_BUDGET;
+        while budget > 0 {
+            let want = budget.min(buf.len());
+            let n = link.read(buf.get_mut(..want).unwrap_or(&mut []));
+            if n == 0 {
+                break;
+            }
+            budget = budget.saturating_sub(n);
+            for &b in buf.get(..n.min(want)).unwrap_or(&[]) {
+                self.on_byte(b);
+            }
+        }
+    }
+
+    fn on_byte(&mut self, b: u8) {
+        let got = match self.rx.push(b) {
+            None => return,
+            Some(Ok(payload)) => Ok(wire::decode_request(payload)),
+            Some(Err(e)) => Err(e.to_wire()),
+        };
+        match got {
+            Ok(Ok(req)) => {
+                self.counters.frames_ok = self.counters.frames_ok.wrapping_add(1);
+                self.last_rx = self.now;
+                let result = self.handle(req.command);
+                self.send(
+                    &DeviceMsg::Response(Response {
+                        seq: req.seq,
+                        result,
+                    }),
+                    Priority::Reply,
+                );
+            }
+            Ok(Err((seq, e))) => {
+                self.counters.undecodable = self.counters.undecodable.wrapping_add(1);
+                match seq {
+                    Some(seq) => {
+                        self.send(
+                            &DeviceMsg::Response(Response {
+                                seq,
+                                result: Err(e),
+                            }),
+                            Priority::Reply,
+                        );
+                    }
+                    None => self.frame_error(e),
+                }
+            }
+            Err(e) => self.frame_error(e),
+        }
+    }
+
+    /// Reports a dropped frame, at most once per tick (a garbage burst must not flood
+    /// the link).
+    fn frame_error(&mut self, e: WireError) {
+        if !self.frame_error_sent {
+            self.frame_error_sent = true;
+            self.send(&DeviceMsg::FrameError(e), Priority::Periodic);
+        }
+    }
+
+    pub(super) fn send(&mut self, msg: &DeviceMsg, priority: Priority) -> bool {
+        let mut buf = [0u8; MAX_FRAME];
+        let Ok(frame) = wire::encode_to_slice(msg, &mut buf) else {
+            self.counters.tx_dropped = self.counters.tx_dropped.wrapping_add(1);
+            return false;
+        };
+        // A delimiter first when the line was idle: it flushes whatever partial frame
+        // the receiver may hold (e.g. bytes lost while the port was being opened).
+        let lead = self.tx.is_empty();
+        let reserve = match priority {
+            Priority::Reply => 0,
+            Priority::Periodic => MAX_FRAME,
+        };
+        let free = self.tx.capacity() - self.tx.len();
+        if free < frame.len() + usize::from(lead) + reserve {
+            self.counters.tx_dropped = self.counters.tx_dropped.wrapping_add(1);
+            return false;
+        }
+        if lead {
+            let _ = self.tx.push_back(0);
+        }
+        for &b in frame.iter() {
+            let _ = self.tx.push_back(b);
+        }
+        true
+    }
+
+    pub(super) fn flush<L: ByteLink>(&mut self, link: &mut L) {
+        loop {
+            let (front, _) = self.tx.as_slices();
+            if front.is_empty() {
+                return;
+            }
+            let len = front.len();
+            let n = link.write(front).min(len);
+            for _ in 0..n {
+                let _ = self.tx.pop_front();
+            }
+            if n < len {
+                return;
+            }
+        }
+    }
+}

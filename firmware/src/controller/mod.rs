@@ -1,0 +1,444 @@
+//! The fixed-rate controller: one [`Controller::tick`] per control period.
+//!
+//! Each tick, in this order:
+//! 1. read the joint positions (a NaN or infinite reading, or a jump larger than the
+//!    limits allow, is a `SensorFault`, reported once, on the transition);
+//! 2. read the link: every complete frame is decoded and answered at once (a reply
+//!    echoes the request's sequence number; a refused request changes nothing);
+//! 3. safety: missed ticks (`Overrun`), the command watchdog (no valid frame for
+//!    `watchdog_ms` while moving → ramped stop → `LinkLost`), the jog deadline, joints
+//!    outside their limits and commanded further out (`LimitViolation`), the tracking
+//!    error (`TrackingError`), a stop that overruns its profile (`StopTimeout`);
+//! 4. the active mode: every motion comes from a trajectory that respects each joint's
+//!    velocity, acceleration and jerk limits (`chasles_core::trajectory`) — joint moves
+//!    are time-synchronised jerk-limited profiles from the current commanded state,
+//!    straight-line moves a jerk-limited time scaling of a [`LinePath`], jogs a
+//!    jerk-limited approach to the jog's joint velocity — tracked with feed-forward
+//!    velocity plus P on the tracking error;
+//! 5. the output guard: whatever a mode asks, the commanded velocity changes by at most
+//!    `a_max·dt` per tick, stays within `v_max`, and never exceeds the braking speed
+//!    `√(2·a·d)` toward a position limit (whole-vector scaling, so a Cartesian motion
+//!    keeps its direction); only the e-stop zeroes at once;
+//! 6. command the velocities, emit telemetry every `telemetry_period` ticks, and hand
+//!    queued output to the link.
+//!
+//! Every stop ramps (jerk-limited, per joint, profile frozen when the stop starts):
+//! `Stop`, a jog deadline, a stall, the watchdog, a limit, a tracking error, a control
+//! or sensor failure. Only [`Command::EStop`](chasles_core::wire::Command::EStop)
+//! stops at once (stop category 0) and latches.
+//!
+//! ```text
+//!            MoveJoints        MoveLine            Jog
+//!   Idle/Hold ─────▶ JointMove   ─────▶ LineMove   ─────▶ Jog
+//!       ▲              │ reached          │ reached/blocked  │ deadline, Stop
+//!       │              ▼                  ▼                  ▼
+//!       │            Hold ◀──────────── Hold ◀─────────── Stopping ──▶ Hold
+//!       │                   Stop (any move) ───────────▶ Stopping
+//!       │   fault (any move) ──▶ Stopping ──(stopped)──▶ Faulted(fault)
+//!       └── ClearFault ── Faulted ◀── EStop (any mode, immediate, latched)
+//! ```
+//!
+//! [`LinePath`]: chasles_core::path::LinePath
+
+mod commands;
+mod config;
+mod link;
+mod modes;
+mod motion;
+
+pub use config::{
+    Config, ConfigError, Identity, MAX_DECELERATION, MAX_GAIN, MAX_JOG_ANGULAR, MAX_JOG_LINEAR,
+    MIN_DAMPING, MIN_DECELERATION, MIN_ORIENTATION_TOLERANCE, MIN_POSITION_TOLERANCE, MIN_SCALE,
+    MIN_SIGMA_THRESHOLD, RX_BUDGET, TX_CAPACITY,
+};
+
+use chasles_core::control::{JogConfig, JointConfig, ResolvedRateConfig};
+use chasles_core::trajectory::AxisState;
+use chasles_core::wire::{
+    self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Gains, Info, Mode, MoveReport,
+    MoveStatus, Telemetry, WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
+};
+use chasles_core::{Chain, Joints, Limits, Pose};
+use heapless::Deque;
+
+use crate::hal::{ByteLink, JointIo, TickSource};
+use config::{check_bounds, check_gains, telemetry_period_ok, watchdog_ok};
+use link::Priority;
+use modes::{Diag, State};
+
+fn index_u8(i: usize) -> u8 {
+    u8::try_from(i).unwrap_or(u8::MAX)
+}
+
+/// The arm controller for an `N`-joint model. Heap-free.
+#[derive(Clone, Debug)]
+pub struct Controller<const N: usize> {
+    chain: Chain<f32, N>,
+    /// The limits of the model the controller was built with: an uploaded model may
+    /// narrow them, never widen them.
+    hard: [Limits<f32>; N],
+    cfg: Config,
+    id: Identity,
+    rr: ResolvedRateConfig<f32>,
+    jog: JogConfig<f32>,
+    joint: JointConfig<f32>,
+    state: State<N>,
+    started: bool,
+    now: u32,
+    last_rx: u32,
+    /// Measured positions (the last good reading).
+    q: Joints<f32, N>,
+    /// The commanded state per joint: reference position, commanded velocity and
+    /// acceleration (what a preempting trajectory starts from).
+    cmd: [AxisState<f32>; N],
+    /// Velocities commanded on the last tick.
+    qd: Joints<f32, N>,
+    tracking: Option<f32>,
+    missed_run: u32,
+    sensor_ok: bool,
+    tool: Option<Pose<f32>>,
+    diag: Diag,
+    move_id: u32,
+    last_move: MoveReport,
+    counters: Counters,
+    rx: wire::Decoder,
+    tx: Deque<u8, TX_CAPACITY>,
+    telemetry_countdown: u16,
+    frame_error_sent: bool,
+}
+
+impl<const N: usize> Controller<N> {
+    /// A controller for `chain`, idle, at joint positions 0 until the first tick reads
+    /// them. The chain's limits become the firmware's hard limits: a model uploaded
+    /// later may narrow them but never widen them.
+    ///
+    /// # Errors
+    /// [`ConfigError`] for a zero tick rate, invalid gains, an out-of-range telemetry
+    /// period or watchdog timeout, invalid bounds, or a chain whose velocity,
+    /// acceleration or jerk limits (or a prismatic joint's position limits) are not
+    /// finite.
+    pub fn try_new(chain: Chain<f32, N>, cfg: Config, id: Identity) -> Result<Self, ConfigError> {
+        if cfg.tick_hz == 0 {
+            return Err(ConfigError::TickRate);
+        }
+        check_gains(&cfg.gains).map_err(ConfigError::Gains)?;
+        if !telemetry_period_ok(cfg.telemetry_period) || !watchdog_ok(cfg.watchdog_ms) {
+            return Err(ConfigError::OutOfRange);
+        }
+        check_bounds(&cfg)?;
+        for (i, (l, k)) in chain.limits().iter().zip(chain.kinds()).enumerate() {
+            let rates = [l.velocity, l.acceleration, l.jerk];
+            let prismatic = *k == chasles_core::JointKind::Prismatic;
+            if !config::all_finite(&rates)
+                || (prismatic && !config::all_finite(&[l.lower, l.upper]))
+            {
+                return Err(ConfigError::HardLimits { joint: index_u8(i) });
+            }
+        }
+        let mut c = Self {
+            hard: *chain.limits(),
+            chain,
+            cfg,
+            id,
+            rr: ResolvedRateConfig::default(),
+            jog: JogConfig::default(),
+            joint: JointConfig::default(),
+            state: State::Idle,
+            started: false,
+            now: 0,
+            last_rx: 0,
+            q: Joints::zeros(),
+            cmd: [AxisState {
+                position: 0.0,
+                velocity: 0.0,
+                acceleration: 0.0,
+            }; N],
+            qd: Joints::zeros(),
+            tracking: None,
+            missed_run: 0,
+            sensor_ok: true,
+            tool: None,
+            diag: Diag::default(),
+            move_id: 0,
+            last_move: MoveReport {
+                id: 0,
+                status: MoveStatus::None,
+            },
+            counters: Counters::default(),
+            rx: wire::Decoder::new(),
+            tx: Deque::new(),
+            telemetry_countdown: cfg.telemetry_period,
+            frame_error_sent: false,
+        };
+        c.apply_gains(cfg.gains);
+        Ok(c)
+    }
+
+    fn dt(&self) -> f32 {
+        1.0 / f32::from(self.cfg.tick_hz)
+    }
+
+    fn ms_to_ticks(&self, ms: u16) -> u32 {
+        (u32::from(ms) * u32::from(self.cfg.tick_hz)).div_ceil(1000)
+    }
+
+    fn apply_gains(&mut self, g: Gains) {
+        let lookahead = self.dt();
+        self.cfg.gains = g;
+        self.rr.linear_gain = g.linear;
+        self.rr.angular_gain = g.angular;
+        self.rr.dls.max_damping = g.damping;
+        self.rr.dls.sigma_threshold = g.sigma_threshold;
+        self.rr.limits.lookahead = lookahead;
+        self.jog.dls = self.rr.dls;
+        self.jog.limits = self.rr.limits;
+        self.joint.gain = g.joint;
+        self.joint.limits.lookahead = lookahead;
+    }
+
+    // ----- observation (tests, boards) -----
+
+    /// The current mode.
+    #[must_use]
+    pub fn mode(&self) -> Mode {
+        self.state.mode()
+    }
+
+    /// The active fault, when faulted.
+    #[must_use]
+    pub fn fault(&self) -> Option<Fault> {
+        match self.state {
+            State::Faulted { fault } => Some(fault),
+            _ => None,
+        }
+    }
+
+    /// The fault a ramped stop in progress will end in, if any.
+    #[must_use]
+    pub fn pending_fault(&self) -> Option<Fault> {
+        self.state.pending_fault()
+    }
+
+    /// The latest move's id and status.
+    #[must_use]
+    pub fn last_move(&self) -> MoveReport {
+        self.last_move
+    }
+
+    /// The active model.
+    #[must_use]
+    pub fn chain(&self) -> &Chain<f32, N> {
+        &self.chain
+    }
+
+    /// The firmware's hard limits (those of the model the controller was built with).
+    #[must_use]
+    pub fn hard_limits(&self) -> &[Limits<f32>; N] {
+        &self.hard
+    }
+
+    /// The settings in force (gains, rates, timeouts).
+    #[must_use]
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The velocities commanded on the last tick.
+    #[must_use]
+    pub fn commanded(&self) -> [f32; N] {
+        self.qd.into()
+    }
+
+    /// The commanded state per joint (reference position, velocity, acceleration).
+    #[must_use]
+    pub fn commanded_state(&self) -> [AxisState<f32>; N] {
+        self.cmd
+    }
+
+    /// The joint positions read on the last tick.
+    #[must_use]
+    pub fn positions(&self) -> [f32; N] {
+        self.q.into()
+    }
+
+    /// The largest tracking error `|θ_ref − θ|` of the last tick, while following a
+    /// trajectory.
+    #[must_use]
+    pub fn tracking_error(&self) -> Option<f32> {
+        self.tracking
+    }
+
+    /// The counters as telemetry reports them.
+    #[must_use]
+    pub fn counters(&self) -> Counters {
+        let s = self.rx.stats();
+        Counters {
+            crc_errors: s.bad_crc,
+            truncated: s.truncated,
+            oversized: s.oversized,
+            ..self.counters
+        }
+    }
+
+    /// Adds bytes a board's receive buffer had to drop to [`Counters::rx_overruns`].
+    pub fn count_rx_overruns(&mut self, dropped: u32) {
+        self.counters.rx_overruns = self.counters.rx_overruns.wrapping_add(dropped);
+    }
+
+    /// The state report (what `GetState` answers and telemetry sends).
+    #[must_use]
+    #[inline(never)]
+    pub fn telemetry(&self) -> Telemetry {
+        let tool = self.tool.unwrap_or_else(|| self.chain.fk(&self.q));
+        let mut f = self.diag.flags;
+        if self.state.moving() {
+            f |= flags::WATCHDOG_ARMED;
+        }
+        if self.fault() == Some(Fault::EStop) {
+            f |= flags::ESTOP_LATCHED;
+        }
+        Telemetry {
+            tick: self.now,
+            mode: self.mode(),
+            fault: self.fault(),
+            flags: f,
+            positions: joints_to_wire(&self.q),
+            velocities: joints_to_wire(&self.qd),
+            tool: WirePose::from_pose(&tool),
+            position_error: self.diag.position_error,
+            orientation_error: self.diag.orientation_error,
+            joint_error: self.diag.joint_error,
+            sigma_min: self.diag.sigma_min,
+            last_move: self.last_move,
+            counters: self.counters(),
+            tracking_error: self.tracking,
+        }
+    }
+
+    /// The device description.
+    #[must_use]
+    pub fn info(&self) -> Info {
+        let mut firmware = heapless::String::new();
+        let _ = firmware.push_str(self.id.firmware);
+        let mut board = heapless::String::new();
+        let _ = board.push_str(self.id.board);
+        Info {
+            protocol_version: PROTOCOL_VERSION,
+            firmware,
+            version: self.id.version,
+            board,
+            dof: index_u8(N),
+            tick_hz: self.cfg.tick_hz,
+            max_payload: u16::try_from(MAX_PAYLOAD).unwrap_or(u16::MAX),
+            telemetry_period: self.cfg.telemetry_period,
+            watchdog_ms: self.cfg.watchdog_ms,
+            cost_unit: self.id.cost_unit,
+        }
+    }
+
+    // ----- the tick -----
+
+    /// One control period: read joints, serve the link, run the active mode, guard
+    /// and command velocities, emit telemetry. Never blocks, never panics.
+    pub fn tick<J: JointIo<N>, L: ByteLink, C: TickSource>(
+        &mut self,
+        joints: &mut J,
+        link: &mut L,
+        clock: &C,
+    ) {
+        let now = clock.now();
+        let first = !self.started;
+        let elapsed = if self.started {
+            now.wrapping_sub(self.now)
+        } else {
+            self.started = true;
+            self.last_rx = now;
+            1
+        };
+        if elapsed > 1 {
+            let missed = elapsed - 1;
+            self.counters.loop_overruns = self.counters.loop_overruns.wrapping_add(missed);
+            self.missed_run = self.missed_run.saturating_add(missed);
+        } else {
+            self.missed_run = 0;
+        }
+        self.now = now;
+        self.tool = None;
+        self.frame_error_sent = false;
+        #[allow(clippy::cast_precision_loss)] // tick counts far below 2^24
+        let dt = self.dt() * elapsed.clamp(1, 1000) as f32;
+
+        let reading = joints.read_positions();
+        let bad = self.check_reading(&reading, dt, first);
+        if bad.is_none() {
+            self.q = Joints::from(reading);
+            if first {
+                self.reset_reference();
+            }
+        }
+        self.receive(link);
+        if let Some(j) = bad {
+            if self.sensor_ok {
+                self.sensor_ok = false;
+                self.fault_with_ramp(Fault::SensorFault { joint: index_u8(j) });
+            }
+        } else {
+            self.sensor_ok = true;
+        }
+        if self.missed_run >= u32::from(self.cfg.max_missed_ticks) {
+            self.missed_run = 0;
+            self.fault_with_ramp(Fault::Overrun);
+        }
+        let qd = self.step(dt);
+        self.qd = if config::all_finite(qd.as_slice()) {
+            qd
+        } else {
+            Joints::zeros()
+        };
+        joints.command_velocities(&self.qd.into());
+
+        if self.cfg.telemetry_period > 0 {
+            self.telemetry_countdown = self.telemetry_countdown.saturating_sub(1);
+            if self.telemetry_countdown == 0 {
+                self.telemetry_countdown = self.cfg.telemetry_period;
+                let t = DeviceMsg::Telemetry(self.telemetry());
+                self.send(&t, Priority::Periodic);
+            }
+        }
+        self.flush(link);
+        let cost = clock.step_cost();
+        self.counters.last_step_cost = cost;
+        self.counters.worst_step_cost = self.counters.worst_step_cost.max(cost);
+    }
+
+    /// The first joint whose reading is not finite, or moved further since the last
+    /// good reading than its velocity limit allows over `dt` (with the configured
+    /// margin and slack): an encoder glitch.
+    #[inline(never)]
+    fn check_reading(&self, reading: &[f32; N], dt: f32, first: bool) -> Option<usize> {
+        reading
+            .iter()
+            .zip(self.q.iter().zip(self.chain.limits().iter()))
+            .position(|(x, (prev, lim))| {
+                if !x.is_finite() {
+                    return true;
+                }
+                if first || !self.sensor_ok {
+                    return false;
+                }
+                (x - prev).abs()
+                    > lim.velocity * self.cfg.sensor_margin * dt + self.cfg.sensor_slack
+            })
+    }
+
+    /// The commanded state at rest at the measured positions.
+    fn reset_reference(&mut self) {
+        for (c, q) in self.cmd.iter_mut().zip(self.q.iter()) {
+            *c = AxisState {
+                position: *q,
+                velocity: 0.0,
+                acceleration: 0.0,
+            };
+        }
+    }
+}

@@ -1,0 +1,561 @@
+//! The modes: what each commands this tick, the ramped stop, faults, and the output
+//! guard every commanded velocity goes through.
+
+use chasles_core::control::{self, Frame, LimitReport};
+use chasles_core::trajectory::{
+    braking_speed, velocity_step, AxisLimits, AxisState, JointTrajectory,
+};
+use chasles_core::wire::{
+    flags, DeviceMsg, Event, Fault, Mode, MotionScale, MoveReport, MoveStatus, Reply, Tolerance,
+};
+use chasles_core::{Joints, Pose, Twist};
+
+use super::link::Priority;
+use super::motion::LineMove;
+use super::{index_u8, Controller};
+
+/// A straight-line move waiting for the arm to stop before it starts.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PendingLine {
+    pub target: Pose<f32>,
+    pub tolerance: Tolerance,
+    pub scale: MotionScale,
+}
+
+/// What to do once a stop has finished.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum AfterStop {
+    Hold,
+    Fault(Fault),
+    Line(PendingLine),
+}
+
+/// The mode with its data.
+#[derive(Clone, Copy, Debug)]
+// One mode at a time, in one slot of the controller; no heap to box the big ones.
+#[allow(clippy::large_enum_variant)]
+pub(super) enum State<const N: usize> {
+    Idle,
+    Hold {
+        target: Joints<f32, N>,
+    },
+    JointMove {
+        traj: JointTrajectory<f32, N>,
+        t: f32,
+        target: Joints<f32, N>,
+    },
+    LineMove(LineMove),
+    Jog {
+        twist: Twist<f32>,
+        frame: Frame,
+        until: u32,
+    },
+    Stopping {
+        then: AfterStop,
+        /// The stop's profile, frozen when it started.
+        limits: [AxisLimits<f32>; N],
+        /// The stop must have ended by this tick.
+        deadline: u32,
+    },
+    Faulted {
+        fault: Fault,
+    },
+}
+
+impl<const N: usize> State<N> {
+    pub(super) fn mode(&self) -> Mode {
+        match self {
+            Self::Idle => Mode::Idle,
+            Self::Hold { .. } => Mode::Hold,
+            Self::JointMove { .. } => Mode::JointMove,
+            Self::LineMove(_) => Mode::PoseMove,
+            Self::Jog { .. } => Mode::Jog,
+            Self::Stopping { .. } => Mode::Stopping,
+            Self::Faulted { .. } => Mode::Faulted,
+        }
+    }
+
+    pub(super) fn moving(&self) -> bool {
+        matches!(
+            self,
+            Self::JointMove { .. } | Self::LineMove(_) | Self::Jog { .. }
+        )
+    }
+
+    pub(super) fn pending_fault(&self) -> Option<Fault> {
+        match self {
+            Self::Stopping {
+                then: AfterStop::Fault(f),
+                ..
+            } => Some(*f),
+            _ => None,
+        }
+    }
+}
+
+/// What the last control step saw (for telemetry).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct Diag {
+    pub position_error: Option<f32>,
+    pub orientation_error: Option<f32>,
+    pub joint_error: Option<f32>,
+    pub sigma_min: Option<f32>,
+    pub flags: u16,
+}
+
+impl Diag {
+    pub(super) fn of(d: &control::Diagnostics<f32>) -> Self {
+        Self {
+            position_error: d.position_error,
+            orientation_error: d.orientation_error,
+            joint_error: d.joint_error,
+            sigma_min: d.sigma_min,
+            flags: limit_flags(&d.limits) | if d.damping > 0.0 { flags::DAMPED } else { 0 },
+        }
+    }
+}
+
+fn limit_flags(r: &LimitReport<f32>) -> u16 {
+    let mut f = 0;
+    if r.scale < 1.0 {
+        f |= flags::VELOCITY_LIMITED;
+    }
+    if r.position_limited_count > 0 {
+        f |= flags::POSITION_LIMITED;
+    }
+    f
+}
+
+/// `now` is at or past `t` (wrapping tick arithmetic).
+pub(super) fn reached(now: u32, t: u32) -> bool {
+    now.wrapping_sub(t) < (1 << 31)
+}
+
+/// Velocities below this count as stopped (rad/s or m/s).
+const STOPPED: f32 = 1e-4;
+
+/// What the output guard did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Guarded<const N: usize> {
+    pub velocity: Joints<f32, N>,
+    /// The fraction of the requested change that was applied (1: none withheld).
+    pub scale: f32,
+    pub flags: u16,
+}
+
+impl<const N: usize> Controller<N> {
+    pub(super) fn axis_limits(&self, scale: &MotionScale) -> [AxisLimits<f32>; N] {
+        let mut out = [AxisLimits {
+            velocity: 1.0,
+            acceleration: 1.0,
+            jerk: 1.0,
+        }; N];
+        for (o, l) in out.iter_mut().zip(self.chain.limits().iter()) {
+            *o = AxisLimits {
+                velocity: l.velocity * scale.speed,
+                acceleration: l.acceleration * scale.accel,
+                jerk: l.jerk,
+            };
+        }
+        out
+    }
+
+    /// The output guard: the velocity closest to `desired` along the segment from the
+    /// last command that keeps every joint within its velocity limit, changes each by at
+    /// most `a_max·dt`, and stays below the braking speed toward its position limits.
+    /// The whole change is scaled by one factor (its direction is kept); a joint whose
+    /// constraints cannot all hold (it is already faster toward a limit than it can
+    /// brake) decelerates at `a_max`.
+    #[inline(never)]
+    pub(super) fn guard(&self, desired: &Joints<f32, N>, dt: f32) -> Guarded<N> {
+        let mut lo = [0f32; N];
+        let mut hi = [0f32; N];
+        let mut f = 0;
+        let joints = self
+            .chain
+            .limits()
+            .iter()
+            .zip(self.q.iter())
+            .zip(self.qd.iter());
+        for ((lo_i, hi_i), ((l, q), v)) in lo.iter_mut().zip(hi.iter_mut()).zip(joints) {
+            let lim = AxisLimits {
+                velocity: l.velocity,
+                acceleration: l.acceleration,
+                jerk: l.jerk,
+            };
+            let dv = l.acceleration * dt;
+            let up = braking_speed((l.upper - q).max(0.0), &lim);
+            let down = braking_speed((q - l.lower).max(0.0), &lim);
+            let mut a = (-l.velocity).max(v - dv).max(-down);
+            let mut b = l.velocity.min(v + dv).min(up);
+            if up < l.velocity || down < l.velocity {
+                f |= flags::POSITION_LIMITED;
+            }
+            if a > b {
+                // Braking cannot be met within a_max: brake at a_max.
+                let brake = if *v > 0.0 { v - dv } else { v + dv };
+                a = brake;
+                b = brake;
+            }
+            *lo_i = a;
+            *hi_i = b;
+        }
+        let mut s = 1f32;
+        for (((v, w), a), b) in self
+            .qd
+            .iter()
+            .zip(desired.iter())
+            .zip(lo.iter())
+            .zip(hi.iter())
+        {
+            let d = w - v;
+            if d > 0.0 && v + d > *b {
+                s = s.min(((b - v) / d).max(0.0));
+            } else if d < 0.0 && v + d < *a {
+                s = s.min(((a - v) / d).max(0.0));
+            }
+        }
+        if !s.is_finite() {
+            s = 0.0;
+        }
+        let mut out = Joints::<f32, N>::zeros();
+        for ((((o, v), w), a), b) in out
+            .iter_mut()
+            .zip(self.qd.iter())
+            .zip(desired.iter())
+            .zip(lo.iter())
+            .zip(hi.iter())
+        {
+            let x = (v + s * (w - v)).max(*a).min(*b);
+            *o = if x.is_finite() { x } else { 0.0 };
+        }
+        if s < 1.0 {
+            f |= flags::VELOCITY_LIMITED;
+        }
+        Guarded {
+            velocity: out,
+            scale: s,
+            flags: f,
+        }
+    }
+
+    /// Records what was commanded: the velocity and the acceleration it implies; the
+    /// reference position follows the measured one (modes without a joint reference).
+    pub(super) fn record_free(&mut self, v: &Joints<f32, N>, dt: f32) {
+        for (((c, prev), q), x) in self
+            .cmd
+            .iter_mut()
+            .zip(self.qd.iter())
+            .zip(self.q.iter())
+            .zip(v.iter())
+        {
+            c.position = *q;
+            c.velocity = *x;
+            c.acceleration = if dt > 0.0 { (x - prev) / dt } else { 0.0 };
+        }
+    }
+
+    pub(super) fn finish_move(&mut self, status: MoveStatus) {
+        if self.last_move.status == MoveStatus::Active {
+            self.last_move.status = status;
+            let e = DeviceMsg::Event(Event::MoveFinished {
+                move_id: self.last_move.id,
+                status,
+            });
+            self.send(&e, Priority::Reply);
+        }
+    }
+
+    /// Faults at once: zero velocity now. Only the e-stop and a stop that has ended
+    /// come here; every other fault ramps first ([`Controller::fault_with_ramp`]).
+    pub(super) fn enter_fault(&mut self, fault: Fault) {
+        self.finish_move(MoveStatus::Aborted);
+        self.state = State::Faulted { fault };
+        self.qd = Joints::zeros();
+        self.reset_reference();
+        self.diag = Diag::default();
+        self.tracking = None;
+        self.send(&DeviceMsg::Event(Event::Faulted { fault }), Priority::Reply);
+    }
+
+    /// A fault that stops with a ramp, then latches. A latched fault (above all an
+    /// e-stop) is never replaced, and a stop already ending in a fault keeps the first.
+    pub(super) fn fault_with_ramp(&mut self, fault: Fault) {
+        match self.state {
+            State::Faulted { .. }
+            | State::Stopping {
+                then: AfterStop::Fault(_),
+                ..
+            } => {}
+            State::Stopping {
+                limits, deadline, ..
+            } => {
+                self.finish_move(MoveStatus::Aborted);
+                self.state = State::Stopping {
+                    then: AfterStop::Fault(fault),
+                    limits,
+                    deadline,
+                };
+            }
+            _ => self.begin_stop(AfterStop::Fault(fault), MoveStatus::Aborted),
+        }
+    }
+
+    /// Starts a ramped stop from the commanded state, its profile frozen now: each
+    /// joint decelerates with `min(a_max, deceleration)` and its jerk limit.
+    pub(super) fn begin_stop(&mut self, then: AfterStop, status: MoveStatus) {
+        self.finish_move(status);
+        self.state = self.stopping(then);
+    }
+
+    /// The stopping state for a stop starting now (see [`Controller::begin_stop`]).
+    #[inline(never)]
+    pub(super) fn stopping(&self, then: AfterStop) -> State<N> {
+        let decel = self.cfg.gains.deceleration;
+        let mut limits = self.axis_limits(&MotionScale::FULL);
+        let mut longest = 0f32;
+        for (l, c) in limits.iter_mut().zip(self.cmd.iter()) {
+            l.acceleration = l.acceleration.min(decel);
+            let t = c.velocity.abs() / l.acceleration
+                + (l.acceleration + c.acceleration.abs()) / l.jerk;
+            longest = longest.max(t);
+        }
+        // Profile time plus half again and 100 ms.
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let ticks = ((longest * 1.5 + 0.1) * f32::from(self.cfg.tick_hz)) as u32;
+        State::Stopping {
+            then,
+            limits,
+            deadline: self.now.wrapping_add(ticks.max(1)),
+        }
+    }
+
+    pub(super) fn hold_here(&mut self) {
+        self.state = State::Hold { target: self.q };
+    }
+
+    pub(super) fn start_move(&mut self, state: State<N>) -> u32 {
+        self.finish_move(MoveStatus::Preempted);
+        self.move_id = self.move_id.wrapping_add(1);
+        self.last_move = MoveReport {
+            id: self.move_id,
+            status: MoveStatus::Active,
+        };
+        self.state = state;
+        self.move_id
+    }
+
+    pub(super) fn move_started(&self, id: u32) -> Reply {
+        Reply::MoveStarted { move_id: id }
+    }
+
+    /// A joint outside its limits by more than the margin whose command points further
+    /// out (a joint outside its limits may always be driven back in).
+    fn limit_violation(&self) -> Option<u8> {
+        let m = self.cfg.limit_margin;
+        self.chain
+            .limits()
+            .iter()
+            .zip(self.q.iter().zip(self.qd.iter()))
+            .position(|(l, (q, v))| {
+                (*q > l.upper + m && *v > 0.0) || (*q < l.lower - m && *v < 0.0)
+            })
+            .map(index_u8)
+    }
+
+    /// The safety checks and the active mode: the velocity command of this tick.
+    #[inline(never)]
+    pub(super) fn step(&mut self, dt: f32) -> Joints<f32, N> {
+        if self.state.moving() {
+            let timeout = self.ms_to_ticks(self.cfg.watchdog_ms);
+            if self.now.wrapping_sub(self.last_rx) > timeout {
+                self.begin_stop(AfterStop::Fault(Fault::LinkLost), MoveStatus::Aborted);
+            } else if let Some(j) = self.limit_violation() {
+                self.fault_with_ramp(Fault::LimitViolation { joint: j });
+            }
+        }
+        if let State::Jog { until, .. } = self.state {
+            if reached(self.now, until) {
+                self.begin_stop(AfterStop::Hold, MoveStatus::Stopped);
+            }
+        }
+        if !matches!(self.state, State::JointMove { .. } | State::LineMove(_)) {
+            self.tracking = None;
+        }
+        let desired = match self.state {
+            State::Idle | State::Faulted { .. } => {
+                self.diag = Diag::default();
+                self.reset_reference();
+                return Joints::zeros();
+            }
+            State::Hold { target } => {
+                match control::joint_p(&self.chain, &self.q, &target, &self.joint) {
+                    Ok(c) => {
+                        self.diag = Diag::of(&c.diagnostics);
+                        c.velocity
+                    }
+                    Err(_) => return self.control_failed(dt),
+                }
+            }
+            State::JointMove { traj, t, target } => self.joint_move_step(traj, t, target, dt),
+            State::LineMove(m) => match self.line_move_step(m, dt) {
+                Some(v) => v,
+                None => return self.control_failed(dt),
+            },
+            State::Jog { twist, frame, .. } => {
+                match control::jog(&self.chain, &self.q, &twist, frame, &self.jog) {
+                    Ok(c) => {
+                        self.diag = Diag::of(&c.diagnostics);
+                        self.ramp_toward(&c.velocity, &self.axis_limits(&MotionScale::FULL), dt)
+                    }
+                    Err(_) => return self.control_failed(dt),
+                }
+            }
+            State::Stopping {
+                then,
+                limits,
+                deadline,
+            } => return self.stop_step(then, &limits, deadline, dt),
+        };
+        let g = self.guard(&desired, dt);
+        self.diag.flags |= g.flags;
+        if let State::LineMove(mut m) = self.state {
+            m.observe_guard(g.scale, dt);
+            self.state = State::LineMove(m);
+        }
+        if !matches!(self.state, State::JointMove { .. }) {
+            self.record_free(&g.velocity, dt);
+        }
+        g.velocity
+    }
+
+    /// A control law failed: ramp down and fault.
+    fn control_failed(&mut self, dt: f32) -> Joints<f32, N> {
+        self.fault_with_ramp(Fault::ControlFailure);
+        match self.state {
+            State::Stopping {
+                then,
+                limits,
+                deadline,
+            } => self.stop_step(then, &limits, deadline, dt),
+            _ => Joints::zeros(),
+        }
+    }
+
+    /// Each joint's jerk-limited approach from its commanded velocity and acceleration
+    /// to `target` (a jog's joint velocity, or zero for a stop).
+    #[inline(never)]
+    fn ramp_toward(
+        &mut self,
+        target: &Joints<f32, N>,
+        limits: &[AxisLimits<f32>; N],
+        dt: f32,
+    ) -> Joints<f32, N> {
+        let mut out = Joints::<f32, N>::zeros();
+        for ((((o, c), l), q), x) in out
+            .iter_mut()
+            .zip(self.cmd.iter_mut())
+            .zip(limits.iter())
+            .zip(self.q.iter())
+            .zip(target.iter())
+        {
+            let next = velocity_step(AxisState { position: *q, ..*c }, *x, l, dt);
+            *o = next.velocity;
+            *c = AxisState {
+                position: *q,
+                ..next
+            };
+        }
+        out
+    }
+
+    /// One tick of a ramped stop; at rest, holds, faults or starts the pending line.
+    #[inline(never)]
+    fn stop_step(
+        &mut self,
+        then: AfterStop,
+        limits: &[AxisLimits<f32>; N],
+        deadline: u32,
+        dt: f32,
+    ) -> Joints<f32, N> {
+        self.diag = Diag::default();
+        if reached(self.now, deadline) {
+            self.enter_fault(Fault::StopTimeout);
+            return Joints::zeros();
+        }
+        let v = self.ramp_toward(&Joints::zeros(), limits, dt);
+        let g = self.guard(&v, dt);
+        self.diag.flags |= g.flags;
+        let at_rest =
+            g.velocity.amax() <= STOPPED && self.cmd.iter().all(|c| c.acceleration.abs() <= 1e-2);
+        if at_rest {
+            match then {
+                AfterStop::Hold => self.hold_here(),
+                AfterStop::Fault(f) => self.enter_fault(f),
+                AfterStop::Line(p) => self.start_pending_line(&p),
+            }
+            self.reset_reference();
+            return Joints::zeros();
+        }
+        g.velocity
+    }
+
+    /// One tick of a joint move: the trajectory's velocity plus P on the tracking
+    /// error; done (holding) once the trajectory has ended inside the tolerance.
+    #[inline(never)]
+    fn joint_move_step(
+        &mut self,
+        traj: JointTrajectory<f32, N>,
+        t: f32,
+        target: Joints<f32, N>,
+        dt: f32,
+    ) -> Joints<f32, N> {
+        let t = t + dt;
+        let sample = traj.sample(t);
+        let mut desired = Joints::<f32, N>::zeros();
+        let (mut worst, mut worst_joint) = (0f32, 0usize);
+        for (i, ((d, s), q)) in desired
+            .iter_mut()
+            .zip(sample.iter())
+            .zip(self.q.iter())
+            .enumerate()
+        {
+            let e = s.position - q;
+            if e.abs() > worst {
+                worst = e.abs();
+                worst_joint = i;
+            }
+            *d = s.velocity + self.cfg.gains.joint * e;
+        }
+        self.cmd = sample;
+        self.tracking = Some(worst);
+        let to_go = (target - self.q).amax();
+        self.diag = Diag {
+            joint_error: Some((target - self.q).norm()),
+            ..Diag::default()
+        };
+        if worst > self.cfg.tracking_limit {
+            self.fault_with_ramp(Fault::TrackingError {
+                joint: index_u8(worst_joint),
+            });
+            return desired;
+        }
+        let end = traj.duration();
+        if t >= end && to_go <= self.cfg.joint_tolerance {
+            self.finish_move(MoveStatus::Reached);
+            self.state = State::Hold { target };
+        } else if t >= end + self.settle_time() {
+            self.finish_move(MoveStatus::Stalled);
+            self.state = State::Hold { target };
+        } else {
+            self.state = State::JointMove { traj, t, target };
+        }
+        desired
+    }
+
+    /// How long a move may take to settle inside its tolerance after its trajectory
+    /// ended (the stall window).
+    pub(super) fn settle_time(&self) -> f32 {
+        f32::from(self.cfg.stall_window_ms) / 1000.0
+    }
+}

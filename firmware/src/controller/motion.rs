@@ -1,0 +1,353 @@
+//! Planning moves: jerk-limited joint trajectories from the commanded state, and
+//! straight lines — checked against the workspace and the joint limits before they
+//! start, time-scaled so no joint exceeds its limits, and slowed online where the
+//! output guard has to hold a joint back.
+
+use chasles_core::control::dls;
+use chasles_core::nalgebra::ComplexField;
+use chasles_core::path::{LinePath, ScalarLimits};
+use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile};
+use chasles_core::wire::{Fault, MotionScale, MoveStatus, Tolerance, WireError};
+use chasles_core::{so3, Joints, Pose, Twist};
+
+use super::modes::{AfterStop, Diag, PendingLine, State};
+use super::Controller;
+
+/// Samples of a straight line checked before it starts.
+const LINE_SAMPLES: usize = 16;
+/// Newton steps per sample when following the line in joint space.
+const LINE_NEWTON: usize = 4;
+/// A sample is reached when within this (m) and this (rad).
+const LINE_TOL_P: f32 = 2e-4;
+const LINE_TOL_R: f32 = 2e-3;
+/// Below this fraction of its planned rate, for this long (s), a line is blocked.
+const BLOCKED_FRACTION: f32 = 0.02;
+const BLOCKED_TIME: f32 = 0.2;
+/// How fast the online slow-down recovers (fraction per second).
+const RECOVER_RATE: f32 = 2.0;
+
+/// A straight-line move in progress.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct LineMove {
+    path: LinePath<f32>,
+    profile: Profile<f32>,
+    /// Path time (advances by `dt · warp`).
+    t: f32,
+    /// Online slow-down factor in `[0, 1]` on the path's time.
+    warp: f32,
+    slow_for: f32,
+    /// Time spent past the profile's end, settling into the tolerance.
+    settling: f32,
+    tolerance: Tolerance,
+}
+
+impl LineMove {
+    /// The planned duration (s) at full rate.
+    pub(super) fn duration(&self) -> f32 {
+        self.profile.duration()
+    }
+
+    /// The guard withheld part of the command: slow the path's time by as much, and
+    /// let it recover slowly otherwise.
+    pub(super) fn observe_guard(&mut self, scale: f32, dt: f32) {
+        if scale < 1.0 {
+            self.warp = (self.warp * scale.max(0.0)).min(self.warp);
+        } else {
+            self.warp = (self.warp + RECOVER_RATE * dt).min(1.0);
+        }
+        if self.warp < BLOCKED_FRACTION && self.t < self.profile.duration() {
+            self.slow_for += dt;
+        } else {
+            self.slow_for = 0.0;
+        }
+    }
+}
+
+fn pose_error(g: &Pose<f32>, target: &Pose<f32>) -> (f32, f32) {
+    let p = (target.translation - g.translation).norm();
+    let r = so3::log(&(target.rotation * g.rotation.transpose())).norm();
+    (p, r)
+}
+
+impl<const N: usize> Controller<N> {
+    /// Plans a joint move from the commanded state (at rest at the measured position
+    /// when not moving) to `target` with the limits scaled by `scale`.
+    #[inline(never)]
+    pub(super) fn plan_joints(
+        &self,
+        target: &Joints<f32, N>,
+        scale: &MotionScale,
+    ) -> Result<JointTrajectory<f32, N>, WireError> {
+        let start = if self.state.moving() {
+            self.cmd
+        } else {
+            let mut s = self.cmd;
+            for (c, q) in s.iter_mut().zip(self.q.iter()) {
+                *c = AxisState {
+                    position: *q,
+                    velocity: 0.0,
+                    acceleration: 0.0,
+                };
+            }
+            s
+        };
+        let limits = self.axis_limits(scale);
+        let goal: [f32; N] = (*target).into();
+        JointTrajectory::plan(&start, &goal, &limits).map_err(|_| WireError::OutOfRange)
+    }
+
+    /// Starts a joint move; returns its id and planned duration.
+    pub(super) fn move_joints(
+        &mut self,
+        target: Joints<f32, N>,
+        scale: &MotionScale,
+    ) -> Result<(u32, f32), WireError> {
+        let traj = self.plan_joints(&target, scale)?;
+        let d = traj.duration();
+        let id = self.start_move(State::JointMove {
+            traj,
+            t: 0.0,
+            target,
+        });
+        Ok((id, d))
+    }
+
+    /// Follows the line from `q0` in joint space (Newton on the base-frame twist error
+    /// from each sample to the next) and returns, per joint, the largest joint rate per
+    /// unit of the path parameter and the largest change of that rate per unit `s`;
+    /// `None` when a sample cannot be reached or leaves the position limits.
+    #[inline(never)]
+    fn scan_line(&self, path: &LinePath<f32>, q0: &Joints<f32, N>) -> Option<([f32; N], [f32; N])> {
+        let mut q = *q0;
+        let mut rate = [0f32; N];
+        let mut curve = [0f32; N];
+        let mut prev: Option<Joints<f32, N>> = None;
+        #[allow(clippy::cast_precision_loss)]
+        let ds = 1.0 / LINE_SAMPLES as f32;
+        for k in 0..=LINE_SAMPLES {
+            #[allow(clippy::cast_precision_loss)]
+            let s = k as f32 * ds;
+            let goal = path.pose(s);
+            let mut ok = false;
+            for _ in 0..=LINE_NEWTON {
+                let kin = self.chain.kinematics(&q);
+                let (ep, er) = (
+                    goal.translation - kin.pose.translation,
+                    so3::log(&(goal.rotation * kin.pose.rotation.transpose())),
+                );
+                if ep.norm() <= LINE_TOL_P && er.norm() <= LINE_TOL_R {
+                    ok = true;
+                    // The joint rate per unit s at this sample.
+                    let jb = kin.jacobian_base();
+                    let sol = dls(&jb, &path.rate(s), &self.rr.dls).ok()?;
+                    for (r, x) in rate.iter_mut().zip(sol.velocity.iter()) {
+                        *r = r.max(x.abs());
+                    }
+                    if let Some(p) = prev {
+                        for ((c, x), y) in curve.iter_mut().zip(sol.velocity.iter()).zip(p.iter()) {
+                            *c = c.max((x - y).abs() / ds);
+                        }
+                    }
+                    prev = Some(sol.velocity);
+                    break;
+                }
+                let e = Twist::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
+                let sol = dls(&kin.jacobian_base(), &e, &self.rr.dls).ok()?;
+                q += sol.velocity;
+            }
+            let inside = self
+                .chain
+                .limits()
+                .iter()
+                .zip(q.iter())
+                .all(|(l, x)| l.contains(*x));
+            if !ok || !inside {
+                return None;
+            }
+        }
+        Some((rate, curve))
+    }
+
+    /// The limits on the path parameter: the Cartesian ones, and for each joint its
+    /// velocity (90 %), acceleration and jerk (half each, the other half for the path's
+    /// curvature in joint space) through its largest rate along the line.
+    #[inline(never)]
+    fn line_limits(
+        &self,
+        path: &LinePath<f32>,
+        scale: &MotionScale,
+        rate: &[f32; N],
+        curve: &[f32; N],
+    ) -> Result<AxisLimits<f32>, WireError> {
+        let ScalarLimits {
+            mut velocity,
+            mut acceleration,
+            mut jerk,
+        } = path
+            .scalar_limits(&self.cfg.cartesian, scale.speed, scale.accel)
+            .map_err(|_| WireError::OutOfRange)?;
+        for ((l, r), c) in self
+            .chain
+            .limits()
+            .iter()
+            .zip(rate.iter())
+            .zip(curve.iter())
+        {
+            if *r > 0.0 {
+                velocity = velocity.min(0.9 * l.velocity * scale.speed / r);
+                acceleration = acceleration.min(0.5 * l.acceleration * scale.accel / r);
+                jerk = jerk.min(0.5 * l.jerk / r);
+            }
+            if *c > 0.0 {
+                velocity = velocity.min(ComplexField::sqrt(0.5 * l.acceleration * scale.accel / c));
+            }
+        }
+        let lim = AxisLimits {
+            velocity,
+            acceleration,
+            jerk,
+        };
+        if [velocity, acceleration, jerk]
+            .iter()
+            .all(|x| x.is_finite() && *x > 0.0)
+        {
+            Ok(lim)
+        } else {
+            // A path that neither translates nor rotates: any finite limit will do.
+            Ok(AxisLimits {
+                velocity: 1.0,
+                acceleration: 1.0,
+                jerk: 1.0,
+            })
+        }
+    }
+
+    /// Plans a straight line from the arm's pose at rest.
+    #[inline(never)]
+    pub(super) fn plan_line(
+        &self,
+        target: &Pose<f32>,
+        tolerance: Tolerance,
+        scale: &MotionScale,
+    ) -> Result<LineMove, WireError> {
+        let start = self.chain.fk(&self.q);
+        let path = LinePath::new(&start, target).map_err(|_| WireError::NotFinite)?;
+        let (rate, curve) = self
+            .scan_line(&path, &self.q)
+            .ok_or(WireError::PathUnreachable)?;
+        let lim = self.line_limits(&path, scale, &rate, &curve)?;
+        let at_rest = AxisState {
+            position: 0.0,
+            velocity: 0.0,
+            acceleration: 0.0,
+        };
+        let profile = Profile::plan(at_rest, 1.0, &lim).map_err(|_| WireError::OutOfRange)?;
+        Ok(LineMove {
+            path,
+            profile,
+            t: 0.0,
+            warp: 1.0,
+            slow_for: 0.0,
+            settling: 0.0,
+            tolerance,
+        })
+    }
+
+    /// Starts a straight line, or — when the arm is moving — stops it with a ramp
+    /// first. Returns the move's id and planned duration.
+    pub(super) fn move_line(
+        &mut self,
+        target: Pose<f32>,
+        tolerance: Tolerance,
+        scale: &MotionScale,
+    ) -> Result<(u32, f32), WireError> {
+        // Refused before anything changes when the line is not feasible from here.
+        let m = self.plan_line(&target, tolerance, scale)?;
+        let d = m.duration();
+        if self.state.moving() {
+            let pending = PendingLine {
+                target,
+                tolerance,
+                scale: *scale,
+            };
+            let stopping = self.stopping(AfterStop::Line(pending));
+            Ok((self.start_move(stopping), d))
+        } else {
+            Ok((self.start_move(State::LineMove(m)), d))
+        }
+    }
+
+    /// The arm has stopped for a pending line: plan it again from here and start it,
+    /// or end the move as blocked.
+    pub(super) fn start_pending_line(&mut self, p: &PendingLine) {
+        match self.plan_line(&p.target, p.tolerance, &p.scale) {
+            Ok(m) => self.state = State::LineMove(m),
+            Err(_) => {
+                self.finish_move(MoveStatus::Blocked);
+                self.hold_here();
+            }
+        }
+    }
+
+    /// One tick of a straight line: the path's base-frame twist times `ṡ` plus P on the
+    /// pose error to the path's reference, through the DLS inverse of the base-frame
+    /// Jacobian. `None` when the solve fails.
+    #[inline(never)]
+    pub(super) fn line_move_step(&mut self, mut m: LineMove, dt: f32) -> Option<Joints<f32, N>> {
+        m.t += dt * m.warp;
+        let st = m.profile.sample(m.t);
+        let reference = m.path.pose(st.position);
+        let kin = self.chain.kinematics(&self.q);
+        self.tool = Some(kin.pose);
+        let ep = reference.translation - kin.pose.translation;
+        let er = so3::log(&(reference.rotation * kin.pose.rotation.transpose()));
+        let (kv, kw) = (self.cfg.gains.linear, self.cfg.gains.angular);
+        let v = m.path.rate(st.position) * (st.velocity * m.warp)
+            + Twist::new(
+                kv * ep.x,
+                kv * ep.y,
+                kv * ep.z,
+                kw * er.x,
+                kw * er.y,
+                kw * er.z,
+            );
+        let sol = dls(&kin.jacobian_base(), &v, &self.rr.dls).ok()?;
+        let (pe, oe) = pose_error(&kin.pose, m.path.end());
+        self.diag = Diag {
+            position_error: Some(pe),
+            orientation_error: Some(oe),
+            sigma_min: Some(sol.sigma_min),
+            flags: if sol.damping > 0.0 {
+                chasles_core::wire::flags::DAMPED
+            } else {
+                0
+            },
+            ..Diag::default()
+        };
+        let track = ep.norm();
+        self.tracking = Some(track);
+        if track > self.cfg.tracking_limit {
+            self.fault_with_ramp(Fault::TrackingError { joint: u8::MAX });
+            return Some(sol.velocity);
+        }
+        if m.t >= m.profile.duration() {
+            if pe <= m.tolerance.position && oe <= m.tolerance.orientation {
+                self.finish_move(MoveStatus::Reached);
+                self.hold_here();
+                return Some(sol.velocity);
+            }
+            m.settling += dt;
+            if m.settling > self.settle_time() {
+                self.finish_move(MoveStatus::Stalled);
+                self.hold_here();
+                return Some(sol.velocity);
+            }
+        }
+        if m.slow_for > BLOCKED_TIME {
+            self.begin_stop(AfterStop::Hold, MoveStatus::Blocked);
+            return Some(sol.velocity);
+        }
+        self.state = State::LineMove(m);
+        Some(sol.velocity)
+    }
+}

@@ -1,0 +1,481 @@
+//! Motion a real arm can follow, on the controller with the simulated plant, recorded at
+//! the control rate (1 kHz): velocity, acceleration and jerk within the limits in every
+//! mode, every stop a ramp (only the e-stop zeroes at once), straight lines straight,
+//! and the safety holes of the stop logic closed.
+
+mod rig;
+
+use chasles_core::path::LinePath;
+use chasles_core::wire::*;
+use chasles_core::{Joints, Pose};
+use chasles_firmware::board::PLANT_END_STOP_MARGIN;
+use chasles_firmware::model;
+use rig::*;
+
+const DT: f32 = 1e-3;
+
+/// The commanded velocities of `ticks` ticks (one row per tick, the one before first).
+fn record(r: &mut Rig, ticks: u32) -> Vec<[f32; DOF]> {
+    let mut out = vec![r.ctl.commanded()];
+    for _ in 0..ticks {
+        r.step();
+        out.push(r.ctl.commanded());
+    }
+    out
+}
+
+/// Largest per-tick change of the command, as a multiple of each joint's `a_max·dt`.
+fn worst_accel_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
+    let lim = r.ctl.chain().limits();
+    rows.windows(2)
+        .flat_map(|w| (0..DOF).map(move |i| (w[1][i] - w[0][i]).abs() / (lim[i].acceleration * DT)))
+        .fold(0.0, f32::max)
+}
+
+fn worst_speed_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
+    let lim = r.ctl.chain().limits();
+    rows.iter()
+        .flat_map(|v| (0..DOF).map(move |i| v[i].abs() / lim[i].velocity))
+        .fold(0.0, f32::max)
+}
+
+fn keepalive(r: &mut Rig, ticks: u32) -> Vec<[f32; DOF]> {
+    let mut out = Vec::new();
+    for _ in 0..ticks / 100 {
+        r.ok(Command::Ping { nonce: 1 });
+        out.extend(record(r, 100));
+    }
+    out
+}
+
+#[test]
+fn a_joint_move_from_rest_stays_within_velocity_acceleration_and_jerk() {
+    let mut r = Rig::new();
+    let target = near_ready([2.0, -0.5, 0.8, 1.0, -1.5, 2.5]);
+    let (id, planned) = match r.ok(Command::MoveJointsScaled {
+        target: jv(&target),
+        scale: MotionScale::FULL,
+    }) {
+        Reply::MovePlanned { move_id, duration } => (move_id, duration),
+        other => panic!("{other:?}"),
+    };
+    assert!(planned > 0.5 && planned < 5.0, "{planned}");
+    let mut rows = Vec::new();
+    let mut states = Vec::new();
+    for _ in 0..((planned * 1000.0) as u32 / 100 + 10) {
+        r.ok(Command::Ping { nonce: 1 });
+        for _ in 0..100 {
+            r.step();
+            rows.push(r.ctl.commanded());
+            states.push(r.ctl.commanded_state());
+        }
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    assert!((r.q() - Joints::from(target)).amax() <= 1e-3);
+    // At 1 kHz: never more than the default acceleration limit, nor the speed limit.
+    assert!(
+        worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3,
+        "{}",
+        worst_accel_ratio(&r, &rows)
+    );
+    assert!(worst_speed_ratio(&r, &rows) <= 1.0 + 1e-4);
+    // The reference's acceleration changes by at most j_max·dt per tick (jerk).
+    let lim = r.ctl.chain().limits();
+    for w in states.windows(2) {
+        for i in 0..DOF {
+            let dj = (w[1][i].acceleration - w[0][i].acceleration).abs() / DT;
+            assert!(dj <= lim[i].jerk * 1.01 + 1.0, "joint {i} jerk {dj}");
+        }
+    }
+    // The move started from rest: the first command is tiny, not a step.
+    assert!(rows[0]
+        .iter()
+        .all(|v| v.abs() <= lim[0].acceleration * DT * 1.001));
+}
+
+#[test]
+fn preempting_a_joint_move_keeps_the_command_continuous() {
+    let mut r = Rig::new();
+    r.move_id(Command::MoveJoints {
+        target: jv(&near_ready([1.5, 0.0, -0.5, 0.0, 0.0, 0.0])),
+    });
+    let mut rows = record(&mut r, 400);
+    let before = r.ctl.commanded_state();
+    // Reverse mid-motion.
+    r.move_id(Command::MoveJoints {
+        target: jv(&near_ready([-1.0, 0.3, 0.5, 0.0, 0.0, 0.0])),
+    });
+    let after = r.ctl.commanded_state();
+    for (a, b) in before.iter().zip(after.iter()) {
+        assert!(
+            (a.velocity - b.velocity).abs() <= 10.0 * DT * 1.01,
+            "{a:?} {b:?}"
+        );
+        assert!(
+            (a.acceleration - b.acceleration).abs() <= 100.0 * DT * 1.01,
+            "{a:?} {b:?}"
+        );
+    }
+    rows.extend(keepalive(&mut r, 3000));
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+}
+
+#[test]
+fn every_stop_ramps_and_only_the_estop_zeroes_at_once() {
+    let far = near_ready([2.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    // Stop.
+    let mut r = Rig::new();
+    r.move_id(Command::MoveJoints { target: jv(&far) });
+    let mut rows = record(&mut r, 400);
+    r.ok(Command::Stop);
+    rows.extend(record(&mut r, 1500));
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3, "stop");
+
+    // Watchdog.
+    let mut r = Rig::new();
+    r.ok(Command::SetWatchdog { timeout_ms: 100 });
+    r.move_id(Command::MoveJoints { target: jv(&far) });
+    let rows = record(&mut r, 2500);
+    assert_eq!(r.ctl.fault(), Some(Fault::LinkLost));
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3, "watchdog");
+
+    // Jog deadline, and a renewed jog reversing.
+    let mut r = Rig::new();
+    let jog = |vx: f32| Command::Jog {
+        twist: [vx, 0.0, 0.0, 0.0, 0.0, 0.0],
+        frame: JogFrame::Base,
+        duration_ms: 300,
+    };
+    r.move_id(jog(0.2));
+    let mut rows = record(&mut r, 250);
+    r.move_id(jog(-0.2));
+    rows.extend(record(&mut r, 1500));
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3, "jog");
+
+    // A sensor fault mid-move ramps, then latches.
+    let mut r = Rig::new();
+    r.move_id(Command::MoveJoints { target: jv(&far) });
+    let mut rows = record(&mut r, 400);
+    let mut q = r.plant.positions();
+    q[2] = f32::NAN;
+    r.plant.set_positions(q);
+    rows.extend(record(&mut r, 1500));
+    assert_eq!(r.ctl.fault(), Some(Fault::SensorFault { joint: 2 }));
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3, "sensor");
+
+    // The e-stop zeroes on the tick it is served.
+    let mut r = Rig::new();
+    r.move_id(Command::MoveJoints { target: jv(&far) });
+    r.run(400);
+    assert!(r.speed() > 1.0);
+    assert_eq!(r.ok(Command::EStop), Reply::Done);
+    assert_eq!(r.ctl.commanded(), [0.0; DOF]);
+    assert_eq!(r.ctl.fault(), Some(Fault::EStop));
+}
+
+#[test]
+fn a_straight_line_keeps_the_tool_on_the_segment_and_reaches_the_target() {
+    let mut r = Rig::new();
+    let start = pose_of(model::READY);
+    let mut goal = start;
+    goal.translation += chasles_core::Vec3::new(0.12, -0.1, 0.08);
+    goal.rotation = goal.rotation * chasles_core::so3::rot_z(0.3);
+    let (id, planned) = match r.ok(Command::MoveLine {
+        target: WirePose::from_pose(&goal),
+        tolerance: tol(),
+        scale: MotionScale::FULL,
+    }) {
+        Reply::MovePlanned { move_id, duration } => (move_id, duration),
+        other => panic!("{other:?}"),
+    };
+    assert!(planned > 0.5, "{planned}");
+    let path = LinePath::new(&start, &goal).unwrap();
+    let d = (goal.translation - start.translation).normalize();
+    let chain = model::ur5().unwrap();
+    let mut worst = 0f32;
+    let mut rows = Vec::new();
+    for _ in 0..60 {
+        r.ok(Command::Ping { nonce: 1 });
+        for _ in 0..100 {
+            r.step();
+            rows.push(r.ctl.commanded());
+            let p = chain.fk(&r.q()).translation - start.translation;
+            worst = worst.max(p.cross(&d).norm());
+        }
+        if r.finished(id).is_some() {
+            break;
+        }
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    assert!(worst <= 1e-3, "left the line by {worst} m");
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
+    let g: Pose<f32> = chain.fk(&r.q());
+    assert!((g.translation - goal.translation).norm() <= 1e-3);
+    assert!(path.length() > 0.1);
+}
+
+#[test]
+fn a_line_out_of_reach_is_refused_with_its_own_error() {
+    let mut r = Rig::new();
+    let mut goal = pose_of(model::READY);
+    goal.translation = chasles_core::Vec3::new(2.0, 0.0, 0.3);
+    assert_eq!(
+        r.request(Command::MoveLine {
+            target: WirePose::from_pose(&goal),
+            tolerance: tol(),
+            scale: MotionScale::FULL,
+        }),
+        Err(WireError::PathUnreachable)
+    );
+    assert_eq!(r.ctl.mode(), Mode::Idle);
+}
+
+#[test]
+fn motion_scales_out_of_range_are_refused() {
+    let mut r = Rig::new();
+    for (speed, accel) in [(0.0, 1.0), (1.0, 1.5), (f32::NAN, 1.0), (0.5, -0.1)] {
+        let e = r.request(Command::MoveJointsScaled {
+            target: jv(&model::READY),
+            scale: MotionScale { speed, accel },
+        });
+        assert!(
+            matches!(e, Err(WireError::OutOfRange | WireError::NotFinite)),
+            "{speed} {accel}: {e:?}"
+        );
+    }
+    // Half the speed takes longer.
+    let t = |r: &mut Rig, speed| match r.ok(Command::MoveJointsScaled {
+        target: jv(&near_ready([2.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        scale: MotionScale { speed, accel: 1.0 },
+    }) {
+        Reply::MovePlanned { duration, .. } => duration,
+        o => panic!("{o:?}"),
+    };
+    let full = t(&mut r, 1.0);
+    let mut r = Rig::new();
+    let half = t(&mut r, 0.5);
+    assert!(half > 1.5 * full, "{half} vs {full}");
+}
+
+// ----- safety holes of the stop logic -----
+
+fn gains(r: &mut Rig) -> Gains {
+    match r.ok(Command::GetGains) {
+        Reply::Gains(g) => g,
+        o => panic!("{o:?}"),
+    }
+}
+
+#[test]
+fn deceleration_and_damping_have_floors_and_gains_are_refused_while_moving() {
+    let mut r = Rig::new();
+    let g = gains(&mut r);
+    for bad in [
+        Gains {
+            deceleration: 1e-6,
+            ..g
+        },
+        Gains { damping: 0.0, ..g },
+        Gains {
+            sigma_threshold: 0.0,
+            ..g
+        },
+    ] {
+        assert_eq!(
+            r.request(Command::SetGains(bad)),
+            Err(WireError::OutOfRange)
+        );
+    }
+    r.move_id(Command::MoveJoints {
+        target: jv(&near_ready([2.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
+    });
+    r.run(100);
+    assert_eq!(
+        r.request(Command::SetGains(g)),
+        Err(WireError::WrongMode {
+            mode: Mode::JointMove
+        })
+    );
+    r.ok(Command::Stop);
+    assert_eq!(
+        r.request(Command::SetGains(g)),
+        Err(WireError::WrongMode {
+            mode: Mode::Stopping
+        })
+    );
+}
+
+#[test]
+fn a_persistent_bad_reading_is_reported_once_and_never_replaces_an_estop() {
+    let mut r = Rig::new();
+    let mut q = r.plant.positions();
+    q[1] = f32::NAN;
+    r.plant.set_positions(q);
+    r.run(500);
+    let faults = r
+        .events
+        .iter()
+        .filter(|e| matches!(e, Event::Faulted { .. }))
+        .count();
+    assert_eq!(faults, 1);
+    assert_eq!(r.ctl.fault(), Some(Fault::SensorFault { joint: 1 }));
+
+    let mut r = Rig::new();
+    r.ok(Command::EStop);
+    let mut q = r.plant.positions();
+    q[0] = f32::INFINITY;
+    r.plant.set_positions(q);
+    r.run(200);
+    assert_eq!(r.ctl.fault(), Some(Fault::EStop));
+}
+
+#[test]
+fn an_encoder_glitch_faults_as_a_sensor_fault() {
+    let mut r = Rig::new();
+    r.run(10);
+    let mut q = r.plant.positions();
+    q[3] += 0.5; // far more than 3.15 rad/s allows in 1 ms
+    r.plant.set_positions(q);
+    r.step();
+    assert_eq!(
+        r.ctl.pending_fault().or(r.ctl.fault()),
+        Some(Fault::SensorFault { joint: 3 })
+    );
+}
+
+#[test]
+fn an_arm_outside_its_limits_can_be_driven_back_but_not_further_out() {
+    let mut r = Rig::new();
+    let Reply::Model(mut m) = r.ok(Command::GetModel) else {
+        panic!()
+    };
+    // Narrow joint 0's limits so the arm is 0.1 rad above the upper one.
+    m.limits[0].upper = model::READY[0] - 0.1;
+    m.limits[0].lower = model::READY[0] - 1.0;
+    r.ok(Command::SetModel(m));
+    let back = near_ready([-0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let id = r.move_id(Command::MoveJoints { target: jv(&back) });
+    keepalive(&mut r, 3000);
+    assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    assert!((r.q()[0] - back[0]).abs() < 1e-3);
+    // A target outside the limits is refused as before.
+    assert_eq!(
+        r.request(Command::MoveJoints {
+            target: jv(&model::READY)
+        }),
+        Err(WireError::JointOutOfLimits { joint: 0 })
+    );
+}
+
+#[test]
+fn an_upload_may_narrow_the_hard_limits_but_never_widen_them() {
+    let mut r = Rig::new();
+    let Reply::Model(m) = r.ok(Command::GetModel) else {
+        panic!()
+    };
+    let mut wide = m.clone();
+    wide.limits[2].upper = f32::INFINITY;
+    assert_eq!(
+        r.request(Command::SetModel(wide)),
+        Err(WireError::InvalidModel(ModelError::WiderThanHardLimits {
+            joint: 2
+        }))
+    );
+    let mut fast = m.clone();
+    fast.limits[4].velocity *= 2.0;
+    assert_eq!(
+        r.request(Command::SetModel(fast)),
+        Err(WireError::InvalidModel(ModelError::WiderThanHardLimits {
+            joint: 4
+        }))
+    );
+    let mut jerky = m.clone();
+    jerky.limits[1].jerk = f32::INFINITY;
+    assert_eq!(
+        r.request(Command::SetModel(jerky)),
+        Err(WireError::InvalidModel(ModelError::JerkLimit { joint: 1 }))
+    );
+    let mut narrow = m.clone();
+    narrow.limits[4].velocity *= 0.5;
+    narrow.limits[4].acceleration *= 0.5;
+    assert_eq!(r.ok(Command::SetModel(narrow)), Reply::Done);
+}
+
+#[test]
+fn consecutive_missed_ticks_fault_and_a_single_one_does_not() {
+    let mut r = Rig::new();
+    r.move_id(Command::MoveJoints {
+        target: jv(&near_ready([0.5; DOF])),
+    });
+    r.run(50);
+    // One missed tick: counted, tolerated.
+    r.now += 1;
+    r.step();
+    r.run(5);
+    assert_eq!(r.ctl.mode(), Mode::JointMove);
+    // Five in a row: the loop cannot keep up — stop with a ramp and fault.
+    r.now += 5;
+    r.step();
+    assert_eq!(r.ctl.pending_fault(), Some(Fault::Overrun));
+    r.run_until(3000, |r| r.ctl.mode() == Mode::Faulted)
+        .unwrap();
+    assert_eq!(r.ctl.fault(), Some(Fault::Overrun));
+}
+
+#[test]
+fn the_braking_cap_keeps_a_jog_inside_the_limits_that_a_naive_stop_would_leave() {
+    // The plant's end stops lie beyond the model's limits, so leaving the limits shows.
+    let mut r = Rig::new();
+    let Reply::Model(mut m) = r.ok(Command::GetModel) else {
+        panic!()
+    };
+    // Joint 0 (the base) has 0.3 rad to its upper limit.
+    m.limits[0].upper = model::READY[0] + 0.3;
+    r.ok(Command::SetModel(m.clone()));
+    // Jog the tool about the base axis (world z) at speed, toward that limit.
+    let jog = Command::Jog {
+        twist: [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
+        frame: JogFrame::Base,
+        duration_ms: 200,
+    };
+    let mut worst = f32::MIN;
+    for _ in 0..20 {
+        r.ok(jog.clone());
+        for _ in 0..100 {
+            r.step();
+            worst = worst.max(r.q()[0] - m.limits[0].upper);
+        }
+    }
+    assert!(worst <= 1e-3, "past the limit by {worst}");
+    // The same approach without the cap — full speed until the limit, then the
+    // hardest stop the joint can make (one-period look-ahead, as before) — runs into
+    // the plant's end stop, past the limit.
+    let upper = m.limits[0].upper;
+    let (vmax, a) = (model::UR5_VELOCITY_LIMIT, m.limits[0].acceleration);
+    let mut plant = chasles_firmware::Plant::<1>::new(
+        [upper - 0.3],
+        [-10.0],
+        [upper + PLANT_END_STOP_MARGIN],
+        2.0 * vmax,
+        DT,
+    );
+    let mut v = 0f32;
+    let mut naive_worst = f32::MIN;
+    use chasles_firmware::hal::JointIo;
+    for _ in 0..2000 {
+        let q = plant.read_positions()[0];
+        let want = if q + v * DT < upper { vmax } else { 0.0 };
+        v = if want > v {
+            (v + a * DT).min(want)
+        } else {
+            (v - a * DT).max(want)
+        };
+        plant.command_velocities(&[v]);
+        plant.advance();
+        naive_worst = naive_worst.max(plant.read_positions()[0] - upper);
+    }
+    assert!(naive_worst >= PLANT_END_STOP_MARGIN - 1e-4, "{naive_worst}");
+}
