@@ -58,7 +58,6 @@ pub mod pose;
 pub mod scalar;
 pub mod so3;
 pub mod statics;
-pub mod trajectory;
 pub mod twist;
 pub mod wire;
 
