@@ -57,6 +57,7 @@ pub mod pose;
 pub mod scalar;
 pub mod so3;
 pub mod statics;
+pub mod trajectory;
 pub mod twist;
 pub mod wire;
 
@@ -75,6 +76,9 @@ pub use kinematics::{wrap_angle, Kinematics};
 pub use manipulability::{manipulability, singular_values, Manipulability, SingularValues, Task};
 pub use pose::Pose;
 pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Twist, Vec3, Wrench};
+pub use trajectory::{
+    braking_speed, velocity_step, AxisLimits, AxisState, JointTrajectory, Profile, TrajectoryError,
+};
 pub use twist::{Pitch, Screw};
 
 /// Re-export of the linear-algebra crate the core's types come from.

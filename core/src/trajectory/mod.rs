@@ -1,0 +1,217 @@
+//! Jerk-limited trajectories: every motion the controller commands is one a real arm
+//! can follow.
+//!
+//! ```text
+//!   AxisLimits, AxisState ── profile (1-D, time-optimal, any start state → target at rest)
+//!                              ├── sync      (N joints, one common duration)
+//!                              ├── velocity  (jog / ramped stop, one period at a time)
+//!                              └── braking   (speed cap toward a position limit)
+//! ```
+//!
+//! # The profile family
+//!
+//! A 1-D move from `(p₀, v₀, a₀)` to `target` at rest is bang-bang in jerk (`±j_max`
+//! or 0) and has at most seven phases. It is parameterised by its **peak velocity**
+//! `v_p ∈ [−v_max, v_max]`, the velocity at which the acceleration passes through zero:
+//!
+//! 1. the time-optimal jerk-limited velocity change `(v₀, a₀) → (v_p, 0)` (at most three
+//!    phases: ramp the acceleration toward `±a_max`, hold it, ramp it back to zero;
+//!    an `|a₀| > a_max` is first ramped back into the limit, a `|v₀| > v_max` is braked
+//!    down to `v_p`);
+//! 2. a cruise at `v_p` for `t_c ≥ 0`;
+//! 3. the velocity change `(v_p, 0) → (0, 0)`.
+//!
+//! The displacement `D(v_p)` of phases 1 and 3 is continuous but not monotone near the
+//! velocity `v₀ + a₀|a₀|/(2j)` reached by ramping `a` straight to zero (a cusp: there
+//! the profile switches between Ruckig's UDDU and UDUD shapes). The minimum-time move is
+//! the fastest of: every root of `D(v_p) = d` (no cruise; found by a scan that is
+//! geometrically refined around the cusp, then Illinois regula falsi), and the cruise
+//! at `±v_max` where it fits. From rest this is the textbook 7-phase S-curve, exact.
+//!
+//! A longer duration `T` (time synchronisation) lowers the peak velocity: `T(v_p) =
+//! T₁₃(v_p) + (d − D(v_p))/v_p` is solved for `v_p` on the feasible intervals. Near
+//! `v_p = 0` it grows without bound, so every `T` past the nearest root is reachable;
+//! the non-monotone `D` can leave **blocked intervals** of durations between the
+//! minimum and that root. [`JointTrajectory`] then moves the common duration to the
+//! next candidate duration that every joint can meet; no limit is ever exceeded.
+//!
+//! Iteration counts are bounded everywhere (fixed scans, at most 100 root-finding
+//! steps); nothing allocates or panics.
+//!
+//! Sampling evaluates a stored cubic (no re-solve).
+// Cost figures: see the `bench/benches/trajectory.rs` section below once measured.
+
+#![deny(
+    clippy::indexing_slicing,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
+
+mod braking;
+mod profile;
+mod sync;
+mod velocity;
+
+use core::fmt;
+
+use crate::scalar::Real;
+
+pub use braking::{braking_speed, stopping_distance};
+pub use profile::Profile;
+pub use sync::JointTrajectory;
+pub use velocity::velocity_step;
+
+/// Kinematic limits of one axis (a joint, or a path parameter). Each must be finite
+/// and positive: check with [`AxisLimits::new`] or [`AxisLimits::validate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisLimits<T> {
+    /// Maximum speed `|v|` (rad/s or m/s).
+    pub velocity: T,
+    /// Maximum `|a|` (rad/s² or m/s²).
+    pub acceleration: T,
+    /// Maximum `|jerk|` (rad/s³ or m/s³).
+    pub jerk: T,
+}
+
+impl<T: Real> AxisLimits<T> {
+    /// Validated limits.
+    ///
+    /// # Errors
+    /// [`TrajectoryError::NonFinite`] or [`TrajectoryError::NonPositiveLimit`].
+    pub fn new(velocity: T, acceleration: T, jerk: T) -> Result<Self, TrajectoryError> {
+        let l = Self {
+            velocity,
+            acceleration,
+            jerk,
+        };
+        l.validate()?;
+        Ok(l)
+    }
+
+    /// Checks that every limit is finite and positive.
+    ///
+    /// # Errors
+    /// [`TrajectoryError::NonFinite`] or [`TrajectoryError::NonPositiveLimit`].
+    pub fn validate(&self) -> Result<(), TrajectoryError> {
+        for x in [self.velocity, self.acceleration, self.jerk] {
+            if !x.is_finite() {
+                return Err(TrajectoryError::NonFinite);
+            }
+            if x <= T::zero() {
+                return Err(TrajectoryError::NonPositiveLimit);
+            }
+        }
+        Ok(())
+    }
+
+    /// The limits scaled for a slower move: velocity by `speed`, acceleration by
+    /// `accel`, and jerk by `accel` too, so the acceleration ramp time
+    /// `acceleration / jerk` is kept.
+    ///
+    /// # Errors
+    /// [`TrajectoryError::NonFinite`] for a NaN/infinite fraction,
+    /// [`TrajectoryError::ScaleOutOfRange`] for a fraction outside `(0, 1]`, and the
+    /// errors of [`AxisLimits::validate`].
+    pub fn scaled(&self, speed: T, accel: T) -> Result<Self, TrajectoryError> {
+        for f in [speed, accel] {
+            if !f.is_finite() {
+                return Err(TrajectoryError::NonFinite);
+            }
+            if f <= T::zero() || f > T::one() {
+                return Err(TrajectoryError::ScaleOutOfRange);
+            }
+        }
+        self.validate()?;
+        let l = Self {
+            velocity: self.velocity * speed,
+            acceleration: self.acceleration * accel,
+            jerk: self.jerk * accel,
+        };
+        // Subnormal products could round to zero.
+        l.validate()?;
+        Ok(l)
+    }
+}
+
+/// Position, velocity and acceleration of one axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisState<T> {
+    /// Position (rad or m).
+    pub position: T,
+    /// Velocity.
+    pub velocity: T,
+    /// Acceleration.
+    pub acceleration: T,
+}
+
+impl<T: Real> AxisState<T> {
+    /// A state from its parts.
+    #[must_use]
+    pub fn new(position: T, velocity: T, acceleration: T) -> Self {
+        Self {
+            position,
+            velocity,
+            acceleration,
+        }
+    }
+
+    /// At rest at `position`.
+    #[must_use]
+    pub fn at_rest(position: T) -> Self {
+        Self::new(position, T::zero(), T::zero())
+    }
+
+    /// Whether all three entries are finite.
+    #[must_use]
+    pub fn is_finite(&self) -> bool {
+        self.position.is_finite() && self.velocity.is_finite() && self.acceleration.is_finite()
+    }
+
+    /// The state after `dt` at constant `jerk` (exact cubic).
+    #[must_use]
+    pub fn advance(&self, jerk: T, dt: T) -> Self {
+        let half = crate::scalar::lit::<T>(0.5);
+        let sixth = crate::scalar::lit::<T>(1.0 / 6.0);
+        Self {
+            position: self.position
+                + dt * (self.velocity + dt * (self.acceleration * half + dt * jerk * sixth)),
+            velocity: self.velocity + dt * (self.acceleration + dt * jerk * half),
+            acceleration: self.acceleration + dt * jerk,
+        }
+    }
+}
+
+/// Why a trajectory cannot be planned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum TrajectoryError {
+    /// A start state, target, limit, duration or scale is NaN or infinite.
+    NonFinite,
+    /// A velocity, acceleration or jerk limit is zero or negative.
+    NonPositiveLimit,
+    /// A speed or acceleration fraction is outside `(0, 1]`.
+    ScaleOutOfRange,
+    /// The requested duration is shorter than the minimum time of the move.
+    DurationTooShort,
+    /// The requested duration lies in a blocked interval: the axis can finish earlier
+    /// and later, but not then.
+    DurationBlocked,
+    /// The numbers are so large that the profile overflows.
+    Overflow,
+}
+
+impl fmt::Display for TrajectoryError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::NonFinite => "trajectory input is not finite",
+            Self::NonPositiveLimit => "velocity, acceleration and jerk limits must be positive",
+            Self::ScaleOutOfRange => "speed and acceleration fractions must be in (0, 1]",
+            Self::DurationTooShort => "requested duration is below the minimum time",
+            Self::DurationBlocked => "requested duration is in a blocked interval",
+            Self::Overflow => "trajectory computation overflowed",
+        })
+    }
+}
+
+impl core::error::Error for TrajectoryError {}
