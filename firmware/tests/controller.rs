@@ -174,9 +174,14 @@ fn stop_decelerates_then_holds_and_preemption_is_reported() {
         target: jv(&near_ready([-1.5, 0.0, 0.0, 0.0, 0.0, 0.0])),
     });
     assert_eq!(r.finished(a), Some(MoveStatus::Preempted));
-    r.run(700);
+    // The preempting trajectory starts from the running one's state: it turns around
+    // smoothly (tests/motion.rs checks the continuity), then speeds up.
+    r.run(350);
+    r.ok(Command::Ping { nonce: 1 });
+    r.run(350);
     let v0 = r.speed();
     assert!(v0 > 2.0, "{v0}");
+    let a0 = r.ctl.commanded_state()[0].acceleration.abs();
     assert_eq!(r.ok(Command::Stop), Reply::Done);
     assert_eq!(r.ctl.mode(), Mode::Stopping);
     assert_eq!(r.finished(b), Some(MoveStatus::Stopped));
@@ -188,7 +193,10 @@ fn stop_decelerates_then_holds_and_preemption_is_reported() {
     // A jerk-limited ramp: v0/a plus the time to build up and release the deceleration.
     let lim = r.ctl.chain().limits()[0];
     let decel = r.ctl.config().gains.deceleration.min(lim.acceleration);
-    let bound = ((v0 / decel + 2.0 * decel / lim.jerk) * 1000.0) as u32 + 5;
+    // (an acceleration in progress is ramped out first, adding a0²/2j of speed).
+    let bound = (((v0 + a0 * a0 / (2.0 * lim.jerk)) / decel + (2.0 * decel + a0) / lim.jerk)
+        * 1000.0) as u32
+        + 5;
     let ticks = r
         .run_until(bound, |r| r.ctl.mode() == Mode::Hold)
         .expect("stopped");
@@ -217,9 +225,12 @@ fn watchdog_expiry_mid_move_stops_within_timeout_plus_deceleration_then_faults()
     assert_eq!(r.ctl.mode(), Mode::JointMove);
     let v0 = r.speed();
     assert!(v0 > 3.0, "{v0}");
-    let decel = r.ctl.config().gains.deceleration;
-    // Now the link goes silent: the last valid frame was served on this tick.
-    let bound = u32::from(watchdog) + (v0 / decel * 1000.0).ceil() as u32 + 3;
+    let lim = r.ctl.chain().limits()[0];
+    let decel = r.ctl.config().gains.deceleration.min(lim.acceleration);
+    // Now the link goes silent: the last valid frame was served on this tick. The stop
+    // is jerk-limited: v0/a plus the time to build up and release the deceleration.
+    let bound =
+        u32::from(watchdog) + ((v0 / decel + 2.0 * decel / lim.jerk) * 1000.0).ceil() as u32 + 3;
     let t = r
         .run_until(bound + 100, |r| r.ctl.mode() == Mode::Faulted)
         .expect("faulted");

@@ -156,15 +156,19 @@ fn measure_stop(last: &Telemetry, after: &[Telemetry]) -> (u32, f32) {
     (ticks, dist)
 }
 
-/// Bounds: watchdog + deceleration from the velocity limit (3.15 rad/s at 10 rad/s²:
-/// 315 ticks) + 20 ticks (steps a loaded host makes the simulator skip); distance: full
-/// speed through the watchdog time plus the braking distance, +2 %, + 20 ticks at full
-/// speed.
+/// Bounds: watchdog + the jerk-limited stop from the velocity limit (3.15 rad/s at
+/// 10 rad/s² and 100 rad/s³: v/a + 2a/j = 515 ticks, plus a/j for an acceleration in
+/// progress) + 20 ticks (steps a loaded host makes the simulator skip); distance: full
+/// speed through the watchdog time plus the braking distance `v²/2a + v·a/2j`, +2 %,
+/// + 20 ticks at full speed.
 fn assert_stop_bounds(what: &str, ticks: u32, dist: f32, g: &Gains, vmax: f32) {
-    let decel_ticks = (vmax / g.deceleration * 1000.0).ceil() as u32;
+    let (a, j) = (g.deceleration, chasles_core::chain::DEFAULT_JERK as f32);
+    let decel_ticks = ((vmax / a + 3.0 * a / j) * 1000.0).ceil() as u32;
     let bound_ticks = u32::from(WATCHDOG_MS) + decel_ticks + 20;
     let bound_dist =
-        (vmax * f32::from(WATCHDOG_MS) / 1000.0 + vmax * vmax / (2.0 * g.deceleration)) * 1.02;
+        (vmax * f32::from(WATCHDOG_MS) / 1000.0 + vmax * vmax / (2.0 * a) + vmax * a / (2.0 * j))
+            * 1.02
+            + vmax * 0.02;
     println!(
         "figure: link loss ({what}): stopped {ticks} ticks after the last valid frame \
          (bound {bound_ticks}), travelled {dist:.3} rad (bound {bound_dist:.3})"

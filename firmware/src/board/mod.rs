@@ -33,15 +33,33 @@ pub enum StartError {
     Config,
 }
 
+/// Missed ticks in a row that fault an emulated board (`Overrun`): an emulator shares
+/// a host with other work, so its tick can be late by tens of milliseconds without the
+/// control loop overrunning. A real board keeps [`Config::default`]'s 5.
+pub const EMULATOR_MAX_MISSED_TICKS: u16 = 200;
+
 /// The built-in UR5-class controller and a simulated plant at [`model::READY`], with
-/// end stops at the model's limits; what the QEMU and sim boards run.
+/// end stops [`PLANT_END_STOP_MARGIN`] beyond the model's limits; what the QEMU and
+/// sim boards run (with [`EMULATOR_MAX_MISSED_TICKS`]).
 ///
 /// # Errors
 /// [`StartError`] if the built-in model or configuration is refused (a unit test
 /// checks they are not).
 pub fn simulated_arm(id: Identity) -> Result<(Controller<DOF>, Plant<DOF>), StartError> {
+    let mut cfg = Config::default();
+    cfg.max_missed_ticks = EMULATOR_MAX_MISSED_TICKS;
+    simulated_arm_with(id, cfg)
+}
+
+/// [`simulated_arm`] with the given configuration (tests use the real board's).
+///
+/// # Errors
+/// [`StartError`] if the built-in model or `cfg` is refused.
+pub fn simulated_arm_with(
+    id: Identity,
+    cfg: Config,
+) -> Result<(Controller<DOF>, Plant<DOF>), StartError> {
     let chain = model::ur5().map_err(|_| StartError::Model)?;
-    let cfg = Config::default();
     let dt = 1.0 / f32::from(cfg.tick_hz);
     let lim = chain.limits();
     let plant = Plant::new(

@@ -59,7 +59,12 @@ pub struct Rig {
 
 impl Rig {
     pub fn new() -> Self {
-        let (ctl, plant) = board::simulated_arm(Identity::new("test", CostUnit::Cycles)).unwrap();
+        // The real board's configuration (5 missed ticks in a row fault).
+        let (ctl, plant) = board::simulated_arm_with(
+            Identity::new("test", CostUnit::Cycles),
+            chasles_firmware::Config::default(),
+        )
+        .unwrap();
         let mut r = Self {
             ctl,
             plant,
