@@ -463,8 +463,13 @@ mod tests {
         );
         let l = arm.chain.limits();
         assert_eq!((l[0].lower, l[0].upper, l[0].velocity), (-1.0, 2.0, 3.0));
-        // Continuous: no position limit; velocity 0 means none either.
-        assert_eq!(l[1], Limits::unlimited());
+        // Continuous: no position limit; velocity 0 means none either; acceleration and
+        // jerk take the defaults (URDF has none).
+        assert_eq!(
+            l[1],
+            Limits::new(f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY)
+        );
+        assert_eq!((l[0].acceleration, l[0].jerk), (10.0, 100.0));
         assert_eq!((l[2].lower, l[2].upper, l[2].velocity), (0.0, 0.5, 0.2));
         // Axes normalised; the prismatic axis defaults to x.
         let s = arm.chain.space_screws();
@@ -481,7 +486,10 @@ mod tests {
             joint("r", "revolute", "a", "b", "")
         ));
         let arm = chain_from_str(&xml, "a", "b").unwrap();
-        assert_eq!(arm.chain.limits()[0], Limits::unlimited());
+        assert_eq!(
+            arm.chain.limits()[0],
+            Limits::new(f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY)
+        );
         // URDF 1.2: omitted attributes are infinite.
         let xml = format!(
             r#"<robot name="t" version="1.2">{}{}</robot>"#,
