@@ -83,7 +83,7 @@ fn pose_move(r: &mut Rig, goal: &Pose<f32>) -> u32 {
 }
 
 #[test]
-fn pose_move_through_the_wrist_singularity() {
+fn a_line_through_the_wrist_singularity_is_refused_and_one_near_it_is_slowed() {
     let mut r = Rig::new();
     // θ₅ from +0.25 to −0.25 with the rest fixed: the straight line in twist
     // coordinates passes through θ₅ = 0, where axes 4 and 6 align.
@@ -94,14 +94,27 @@ fn pose_move_through_the_wrist_singularity() {
     b[3] += 0.3;
     start_at(&mut r, a);
     let goal = pose_of(b);
-    let e0 = (pose_of(a).translation - goal.translation).norm();
-    let id = pose_move(&mut r, &goal);
-    let (status, speed, err) = run_checked(&mut r, id, 20_000);
-    println!("figure: singularity, wrist (pose move θ5 +0.25 → −0.25): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max position error {err:.4} m (start {e0:.4})");
-    assert!(
-        matches!(status, Some(MoveStatus::Reached | MoveStatus::Stalled)),
-        "{status:?}"
+    // The straight line from a to b crosses the singularity, where the tool cannot
+    // follow it within the joint limits: refused before it starts.
+    assert_eq!(
+        r.request(Command::MoveToPose {
+            target: WirePose::from_pose(&goal),
+            tolerance: tol(),
+        }),
+        Err(WireError::PathUnreachable)
     );
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    // Toward it, stopping 0.05 rad (3°) short: accepted, slowed where the wrist joints
+    // would exceed their limits, and reached.
+    let mut c = a;
+    c[4] = 0.05;
+    c[3] += 0.3;
+    let near = pose_of(c);
+    let e0 = (pose_of(a).translation - near.translation).norm();
+    let id = pose_move(&mut r, &near);
+    let (status, speed, err) = run_checked(&mut r, id, 20_000);
+    println!("figure: singularity, wrist (straight line to θ5 = 0.05, 3° off the wrist singularity; the line through it is refused): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max position error {err:.4} m (start {e0:.4})");
+    assert_eq!(status, Some(MoveStatus::Reached));
     assert!(err <= e0 + 0.02, "tool error grew to {err} from {e0}");
 }
 
@@ -144,7 +157,7 @@ fn jog_across_the_wrist_singularity_in_tool_and_base_frames() {
 }
 
 #[test]
-fn pose_move_to_an_unreachable_target_stretches_to_the_elbow_singularity_and_stalls() {
+fn a_line_out_of_the_workspace_is_refused_and_a_jog_stretches_the_elbow() {
     let mut r = Rig::new();
     start_at(&mut r, model::READY);
     // 1.5 m out along the current tool direction: past the UR5's ~0.95 m reach, so the
@@ -152,19 +165,44 @@ fn pose_move_to_an_unreachable_target_stretches_to_the_elbow_singularity_and_sta
     let g = pose_of(model::READY);
     let dir = g.translation.normalize();
     let goal = Pose::new(g.rotation, dir * 1.5);
-    let e0 = (g.translation - goal.translation).norm();
-    let id = pose_move(&mut r, &goal);
-    let (status, speed, err) = run_checked(&mut r, id, 30_000);
+    // A straight line out of the workspace is refused before it starts; nothing moves.
+    assert_eq!(
+        r.request(Command::MoveToPose {
+            target: WirePose::from_pose(&goal),
+            tolerance: tol(),
+        }),
+        Err(WireError::PathUnreachable)
+    );
+    r.run(200);
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(r.speed() < 1e-3);
+    // A jog outward stretches the elbow toward the singularity: bounded speeds, and it
+    // ends at its deadline instead of running away.
+    let dir = [dir.x * 0.1, dir.y * 0.1, dir.z * 0.1, 0.0, 0.0, 0.0];
+    let mut speed = 0.0f32;
+    let mut id = 0;
+    for _ in 0..12 {
+        id = r.move_id(Command::Jog {
+            twist: dir,
+            frame: JogFrame::Base,
+            duration_ms: 400,
+        });
+        let (status, s, _) = run_checked(&mut r, id, 300);
+        assert_eq!(status, None);
+        speed = speed.max(s);
+    }
+    r.ok(Command::Stop);
+    let (status, _, _) = run_checked(&mut r, id, 3000);
+    assert_eq!(status, Some(MoveStatus::Stopped));
+    settle(&mut r);
     let q3 = r.plant.positions()[2];
     println!(
-        "figure: singularity, elbow (pose move to an unreachable target 1.5 m out): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max error {err:.3} m, final θ3 {q3:.3}"
+        "figure: singularity, elbow (the line 1.5 m out is refused; a 3.6 s outward jog instead): max joint speed {speed:.3} rad/s (limit 3.15), final θ3 {q3:.3} (from {:.3})",
+        model::READY[2]
     );
-    assert!(status.is_some(), "the move never ended");
-    assert_ne!(status, Some(MoveStatus::Reached));
-    assert!(err <= e0 + 0.02);
     assert!(
-        q3.abs() < 0.35,
-        "the elbow should be nearly straight, θ3 = {q3}"
+        q3.abs() < model::READY[2].abs(),
+        "the elbow should straighten"
     );
 }
 
@@ -181,10 +219,18 @@ fn moves_past_the_shoulder_singularity() {
     over[2] = 0.25;
     let goal = pose_of(over);
     let e0 = (pose_of(a).translation - goal.translation).norm();
-    let id = pose_move(&mut r, &goal);
+    // A straight line onto the singularity may be refused; a joint move gets there.
+    let id = match r.request(Command::MoveToPose {
+        target: WirePose::from_pose(&goal),
+        tolerance: tol(),
+    }) {
+        Ok(Reply::MoveStarted { move_id }) => move_id,
+        Err(WireError::PathUnreachable) => r.move_id(Command::MoveJoints { target: jv(&over) }),
+        other => panic!("{other:?}"),
+    };
     let (status, speed, err) = run_checked(&mut r, id, 30_000);
     settle(&mut r);
-    println!("figure: singularity, shoulder (pose move over axis 1, then base jogs across): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max error {err:.3} m");
+    println!("figure: singularity, shoulder (move over axis 1, then base jogs across): {status:?}, max joint speed {speed:.3} rad/s (limit 3.15), max error {err:.3} m");
     assert!(status.is_some(), "the move never ended");
     assert!(err <= e0 + 0.02);
     for sign in [1.0f32, -1.0] {

@@ -326,6 +326,8 @@ fn main() -> ! {
     let clock = FakeClock(core::cell::Cell::new(0));
     let _ = ctl.handle(Command::SetTelemetry { period_ticks: 0 });
     let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
+    // The first tick reads the joints (motion is refused before it).
+    ctl.tick(&mut plant, &mut NullLink, &clock);
     let _ = ctl.handle(Command::MoveToPose {
         target: wire::WirePose::from_pose(&target),
         tolerance: Tolerance {

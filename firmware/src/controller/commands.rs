@@ -16,6 +16,10 @@ use super::{index_u8, Controller};
 
 impl<const N: usize> Controller<N> {
     fn motion_allowed(&self) -> Result<(), WireError> {
+        if !self.started {
+            // No joint reading yet: nothing to plan from.
+            return Err(WireError::Busy);
+        }
         match self.state {
             State::Faulted { fault } => Err(WireError::Faulted { fault }),
             State::Stopping { .. } => Err(WireError::Busy),

@@ -53,7 +53,7 @@ pub use config::{
 };
 
 use chasles_core::control::{JogConfig, JointConfig, ResolvedRateConfig};
-use chasles_core::trajectory::AxisState;
+use chasles_core::trajectory::{AxisState, JointTrajectory};
 use chasles_core::wire::{
     self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Gains, Info, Mode, MoveReport,
     MoveStatus, Telemetry, WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
@@ -83,6 +83,8 @@ pub struct Controller<const N: usize> {
     jog: JogConfig<f32>,
     joint: JointConfig<f32>,
     state: State<N>,
+    /// The joint trajectory of the current (or last) joint move.
+    traj: JointTrajectory<f32, N>,
     started: bool,
     now: u32,
     last_rx: u32,
@@ -144,6 +146,7 @@ impl<const N: usize> Controller<N> {
             jog: JogConfig::default(),
             joint: JointConfig::default(),
             state: State::Idle,
+            traj: JointTrajectory::at_rest(&[0.0; N]),
             started: false,
             now: 0,
             last_rx: 0,

@@ -2,9 +2,7 @@
 //! guard every commanded velocity goes through.
 
 use chasles_core::control::{self, Frame, LimitReport};
-use chasles_core::trajectory::{
-    braking_speed, velocity_step, AxisLimits, AxisState, JointTrajectory,
-};
+use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState};
 use chasles_core::wire::{
     flags, DeviceMsg, Event, Fault, Mode, MotionScale, MoveReport, MoveStatus, Reply, Tolerance,
 };
@@ -39,8 +37,9 @@ pub(super) enum State<const N: usize> {
     Hold {
         target: Joints<f32, N>,
     },
+    /// Following the controller's joint trajectory (kept outside the state, so the
+    /// state stays small to copy).
     JointMove {
-        traj: JointTrajectory<f32, N>,
         t: f32,
         target: Joints<f32, N>,
     },
@@ -397,7 +396,7 @@ impl<const N: usize> Controller<N> {
                     Err(_) => return self.control_failed(dt),
                 }
             }
-            State::JointMove { traj, t, target } => self.joint_move_step(traj, t, target, dt),
+            State::JointMove { t, target } => self.joint_move_step(t, target, dt),
             State::LineMove(m) => match self.line_move_step(m, dt) {
                 Some(v) => v,
                 None => return self.control_failed(dt),
@@ -503,15 +502,9 @@ impl<const N: usize> Controller<N> {
     /// One tick of a joint move: the trajectory's velocity plus P on the tracking
     /// error; done (holding) once the trajectory has ended inside the tolerance.
     #[inline(never)]
-    fn joint_move_step(
-        &mut self,
-        traj: JointTrajectory<f32, N>,
-        t: f32,
-        target: Joints<f32, N>,
-        dt: f32,
-    ) -> Joints<f32, N> {
+    fn joint_move_step(&mut self, t: f32, target: Joints<f32, N>, dt: f32) -> Joints<f32, N> {
         let t = t + dt;
-        let sample = traj.sample(t);
+        let sample = self.traj.sample(t);
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
         for (i, ((d, s), q)) in desired
@@ -540,7 +533,7 @@ impl<const N: usize> Controller<N> {
             });
             return desired;
         }
-        let end = traj.duration();
+        let end = self.traj.duration();
         if t >= end && to_go <= self.cfg.joint_tolerance {
             self.finish_move(MoveStatus::Reached);
             self.state = State::Hold { target };
@@ -548,7 +541,7 @@ impl<const N: usize> Controller<N> {
             self.finish_move(MoveStatus::Stalled);
             self.state = State::Hold { target };
         } else {
-            self.state = State::JointMove { traj, t, target };
+            self.state = State::JointMove { t, target };
         }
         desired
     }

@@ -102,13 +102,9 @@ impl<const N: usize> Controller<N> {
         target: Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<(u32, f32), WireError> {
-        let traj = self.plan_joints(&target, scale)?;
-        let d = traj.duration();
-        let id = self.start_move(State::JointMove {
-            traj,
-            t: 0.0,
-            target,
-        });
+        self.traj = self.plan_joints(&target, scale)?;
+        let d = self.traj.duration();
+        let id = self.start_move(State::JointMove { t: 0.0, target });
         Ok((id, d))
     }
 
