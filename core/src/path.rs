@@ -91,6 +91,9 @@ pub struct LinePath<T: Real> {
     dp: Vec3<T>,
     /// `φ = log(R_0ᵀ R_1)` (start tool frame).
     phi: Vec3<T>,
+    /// `θ = ‖φ‖` and the unit axis `φ/θ` (zero when `θ = 0`).
+    theta: T,
+    axis: Vec3<T>,
 }
 
 impl<T: Real> LinePath<T> {
@@ -112,12 +115,33 @@ impl<T: Real> LinePath<T> {
         if !phi.iter().all(|x| x.is_finite()) {
             return Err(PathError::NonFinite);
         }
+        let theta = phi.norm();
+        let axis = if theta > T::zero() {
+            phi / theta
+        } else {
+            Vec3::zeros()
+        };
         Ok(Self {
             start: *start,
             end: *end,
             dp: end.translation - start.translation,
             phi,
+            theta,
+            axis,
         })
+    }
+
+    /// The path that stays at `g` (length and angle 0).
+    #[must_use]
+    pub fn at(g: &Pose<T>) -> Self {
+        Self {
+            start: *g,
+            end: *g,
+            dp: Vec3::zeros(),
+            phi: Vec3::zeros(),
+            theta: T::zero(),
+            axis: Vec3::zeros(),
+        }
     }
 
     /// The start pose `g_0`.
@@ -141,7 +165,7 @@ impl<T: Real> LinePath<T> {
     /// The rotation angle from `R_0` to `R_1` (rad, in `[0, π]`).
     #[must_use]
     pub fn angle(&self) -> T {
-        self.phi.norm()
+        self.theta
     }
 
     /// The pose at `s` (clamped to `[0, 1]`); exactly `g_0` at 0 and `g_1` at 1.
@@ -153,10 +177,14 @@ impl<T: Real> LinePath<T> {
         if s >= T::one() {
             return self.end;
         }
-        Pose::new(
-            self.start.rotation * so3::exp(&(self.phi * s)),
-            self.start.translation + self.dp * s,
-        )
+        // Rodrigues about the fixed unit axis with the crate's fast sine and cosine
+        // (single precision stays single precision on an MCU).
+        let rotation = if self.theta > T::zero() {
+            self.start.rotation * so3::exp_unit(&self.axis, self.theta * s)
+        } else {
+            self.start.rotation
+        };
+        Pose::new(rotation, self.start.translation + self.dp * s)
     }
 
     /// `d/ds` of the pose at `s` as `(dp/ds, ω/ṡ)` in base coordinates: the tool-origin

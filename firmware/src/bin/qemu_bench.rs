@@ -340,13 +340,80 @@ fn main() -> ! {
     let line_tick = b.measure(
         "controller tick (straight-line pose move, link polled, no telemetry)",
         || {
+            plant.advance();
             ctl.tick(&mut plant, &mut NullLink, &clock);
         },
+    );
+    {
+        let Ok((mut idle, mut p2)) = board::simulated_arm(id) else {
+            qemu::fail()
+        };
+        let _ = idle.handle(Command::SetTelemetry { period_ticks: 0 });
+        idle.tick(&mut p2, &mut NullLink, &clock);
+        b.measure("controller tick (idle)", || {
+            p2.advance();
+            idle.tick(&mut p2, &mut NullLink, &clock);
+        });
+    }
+    b.check(
+        "still in the straight-line move after the measured ticks",
+        ctl.mode() == Mode::PoseMove,
     );
     b.check(
         "a straight-line tick costs under 10,000 instructions",
         line_tick < 10_000,
     );
+
+    // One straight-line step, its parts: path sample, kinematics, base Jacobian, the
+    // pose error, the DLS solve.
+    {
+        use chasles_core::path::LinePath;
+        use chasles_core::trajectory::{AxisLimits, AxisState, Profile};
+        let start = chain.fk(&q);
+        if let (Ok(path), Ok(prof)) = (
+            LinePath::new(&start, &target),
+            Profile::plan(
+                AxisState {
+                    position: 0.0,
+                    velocity: 0.0,
+                    acceleration: 0.0,
+                },
+                1.0,
+                &AxisLimits {
+                    velocity: 0.5,
+                    acceleration: 2.0,
+                    jerk: 20.0,
+                },
+            ),
+        ) {
+            let t = prof.duration() * 0.4;
+            b.measure("path: 1-D profile sample", || {
+                let _ = black_box(prof.sample(black_box(t)));
+            });
+            b.measure("path: pose on the line (slerp)", || {
+                let _ = black_box(path.pose(black_box(0.4)));
+            });
+            b.measure("kinematics + base-frame Jacobian", || {
+                let k = chain.kinematics(black_box(&q));
+                let _ = black_box(k.jacobian_base());
+            });
+            b.measure(
+                "straight-line step (profile + path sample + kinematics + J + log + DLS)",
+                || {
+                    let st = prof.sample(black_box(t));
+                    let g = path.pose(st.position);
+                    let k = chain.kinematics(black_box(&q));
+                    let er = chasles_core::so3::log(&(g.rotation * k.pose.rotation.transpose()));
+                    let ep = g.translation - k.pose.translation;
+                    let v = path.rate(st.position) * st.velocity
+                        + Twist::new(ep.x, ep.y, ep.z, er.x, er.y, er.z) * 4.0;
+                    let _ = black_box(control::dls(&k.jacobian_base(), &v, &rr.dls));
+                },
+            );
+        } else {
+            b.check("a straight line is planned", false);
+        }
+    }
 
     // One sample of a 6-joint jerk-limited trajectory, and its planning.
     {

@@ -203,7 +203,7 @@ impl<const N: usize> Controller<N> {
             State::Idle | State::Hold { .. } => self.state = State::Idle,
             State::Faulted { .. } => {}
             State::Stopping { .. } => return Err(WireError::Busy),
-            State::JointMove { .. } | State::LineMove(_) | State::Jog { .. } => {
+            State::JointMove { .. } | State::LineMove | State::Jog { .. } => {
                 return Err(WireError::WrongMode { mode: self.mode() })
             }
         }

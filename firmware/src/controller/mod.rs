@@ -85,6 +85,8 @@ pub struct Controller<const N: usize> {
     state: State<N>,
     /// The joint trajectory of the current (or last) joint move.
     traj: JointTrajectory<f32, N>,
+    /// The current (or last) straight-line move.
+    line: motion::LineMove,
     started: bool,
     now: u32,
     last_rx: u32,
@@ -147,6 +149,7 @@ impl<const N: usize> Controller<N> {
             joint: JointConfig::default(),
             state: State::Idle,
             traj: JointTrajectory::at_rest(&[0.0; N]),
+            line: motion::LineMove::idle(),
             started: false,
             now: 0,
             last_rx: 0,

@@ -9,7 +9,6 @@ use chasles_core::wire::{
 use chasles_core::{Joints, Pose, Twist};
 
 use super::link::Priority;
-use super::motion::LineMove;
 use super::{index_u8, Controller};
 
 /// A straight-line move waiting for the arm to stop before it starts.
@@ -43,7 +42,8 @@ pub(super) enum State<const N: usize> {
         t: f32,
         target: Joints<f32, N>,
     },
-    LineMove(LineMove),
+    /// Following the controller's straight line (kept outside the state).
+    LineMove,
     Jog {
         twist: Twist<f32>,
         frame: Frame,
@@ -67,7 +67,7 @@ impl<const N: usize> State<N> {
             Self::Idle => Mode::Idle,
             Self::Hold { .. } => Mode::Hold,
             Self::JointMove { .. } => Mode::JointMove,
-            Self::LineMove(_) => Mode::PoseMove,
+            Self::LineMove => Mode::PoseMove,
             Self::Jog { .. } => Mode::Jog,
             Self::Stopping { .. } => Mode::Stopping,
             Self::Faulted { .. } => Mode::Faulted,
@@ -77,7 +77,7 @@ impl<const N: usize> State<N> {
     pub(super) fn moving(&self) -> bool {
         matches!(
             self,
-            Self::JointMove { .. } | Self::LineMove(_) | Self::Jog { .. }
+            Self::JointMove { .. } | Self::LineMove | Self::Jog { .. }
         )
     }
 
@@ -183,8 +183,18 @@ impl<const N: usize> Controller<N> {
                 jerk: l.jerk,
             };
             let dv = l.acceleration * dt;
-            let up = braking_speed((l.upper - q).max(0.0), &lim);
-            let down = braking_speed((q - l.lower).max(0.0), &lim);
+            // Farther from a limit than the stopping distance from full speed, the
+            // braking cap is the speed limit itself (skips the roots on most ticks).
+            let room = l.velocity * (l.velocity / l.acceleration + l.acceleration / l.jerk);
+            let cap = |d: f32| {
+                if d >= room {
+                    l.velocity
+                } else {
+                    braking_speed(d.max(0.0), &lim)
+                }
+            };
+            let up = cap(l.upper - q);
+            let down = cap(q - l.lower);
             let mut a = (-l.velocity).max(v - dv).max(-down);
             let mut b = l.velocity.min(v + dv).min(up);
             if up < l.velocity || down < l.velocity {
@@ -378,7 +388,7 @@ impl<const N: usize> Controller<N> {
                 self.begin_stop(AfterStop::Hold, MoveStatus::Stopped);
             }
         }
-        if !matches!(self.state, State::JointMove { .. } | State::LineMove(_)) {
+        if !matches!(self.state, State::JointMove { .. } | State::LineMove) {
             self.tracking = None;
         }
         let desired = match self.state {
@@ -397,7 +407,7 @@ impl<const N: usize> Controller<N> {
                 }
             }
             State::JointMove { t, target } => self.joint_move_step(t, target, dt),
-            State::LineMove(m) => match self.line_move_step(m, dt) {
+            State::LineMove => match self.line_move_step(dt) {
                 Some(v) => v,
                 None => return self.control_failed(dt),
             },
@@ -418,9 +428,8 @@ impl<const N: usize> Controller<N> {
         };
         let g = self.guard(&desired, dt);
         self.diag.flags |= g.flags;
-        if let State::LineMove(mut m) = self.state {
-            m.observe_guard(g.scale, dt);
-            self.state = State::LineMove(m);
+        if matches!(self.state, State::LineMove) {
+            self.line.observe_guard(g.scale, dt);
         }
         if !matches!(self.state, State::JointMove { .. }) {
             self.record_free(&g.velocity, dt);

@@ -39,9 +39,35 @@ pub(super) struct LineMove {
     /// Time spent past the profile's end, settling into the tolerance.
     settling: f32,
     tolerance: Tolerance,
+    /// The errors to the target (m, rad), recomputed every [`ERROR_EVERY`] ticks while
+    /// moving and every tick once the profile has ended.
+    to_target: (f32, f32),
+    ticks: u16,
 }
 
+/// Ticks between evaluations of the error to the target while a line runs (an SE(3)
+/// log; telemetry reports it, nothing decides on it before the profile ends).
+const ERROR_EVERY: u16 = 8;
+
 impl LineMove {
+    /// No line: at the identity, at rest (the controller's initial value).
+    pub(super) fn idle() -> Self {
+        Self {
+            path: LinePath::at(&Pose::identity()),
+            profile: Profile::at_rest(0.0),
+            t: 0.0,
+            warp: 1.0,
+            slow_for: 0.0,
+            settling: 0.0,
+            tolerance: Tolerance {
+                position: 1.0,
+                orientation: 1.0,
+            },
+            to_target: (0.0, 0.0),
+            ticks: 0,
+        }
+    }
+
     /// The planned duration (s) at full rate.
     pub(super) fn duration(&self) -> f32 {
         self.profile.duration()
@@ -246,6 +272,8 @@ impl<const N: usize> Controller<N> {
             slow_for: 0.0,
             settling: 0.0,
             tolerance,
+            to_target: (f32::INFINITY, f32::INFINITY),
+            ticks: 0,
         })
     }
 
@@ -269,7 +297,8 @@ impl<const N: usize> Controller<N> {
             let stopping = self.stopping(AfterStop::Line(pending));
             Ok((self.start_move(stopping), d))
         } else {
-            Ok((self.start_move(State::LineMove(m)), d))
+            self.line = m;
+            Ok((self.start_move(State::LineMove), d))
         }
     }
 
@@ -277,7 +306,10 @@ impl<const N: usize> Controller<N> {
     /// or end the move as blocked.
     pub(super) fn start_pending_line(&mut self, p: &PendingLine) {
         match self.plan_line(&p.target, p.tolerance, &p.scale) {
-            Ok(m) => self.state = State::LineMove(m),
+            Ok(m) => {
+                self.line = m;
+                self.state = State::LineMove;
+            }
             Err(_) => {
                 self.finish_move(MoveStatus::Blocked);
                 self.hold_here();
@@ -287,14 +319,16 @@ impl<const N: usize> Controller<N> {
 
     /// One tick of a straight line: the path's base-frame twist times `ṡ` plus P on the
     /// pose error to the path's reference, through the DLS inverse of the base-frame
-    /// Jacobian. `None` when the solve fails.
+    /// Jacobian. `None` when the solve fails. Works on `self.line` in place (the move
+    /// is not copied).
     #[inline(never)]
-    pub(super) fn line_move_step(&mut self, mut m: LineMove, dt: f32) -> Option<Joints<f32, N>> {
+    pub(super) fn line_move_step(&mut self, dt: f32) -> Option<Joints<f32, N>> {
+        let settle = self.settle_time();
+        let m = &mut self.line;
         m.t += dt * m.warp;
         let st = m.profile.sample(m.t);
         let reference = m.path.pose(st.position);
         let kin = self.chain.kinematics(&self.q);
-        self.tool = Some(kin.pose);
         let ep = reference.translation - kin.pose.translation;
         let er = so3::log(&(reference.rotation * kin.pose.rotation.transpose()));
         let (kv, kw) = (self.cfg.gains.linear, self.cfg.gains.angular);
@@ -308,7 +342,18 @@ impl<const N: usize> Controller<N> {
                 kw * er.z,
             );
         let sol = dls(&kin.jacobian_base(), &v, &self.rr.dls).ok()?;
-        let (pe, oe) = pose_error(&kin.pose, m.path.end());
+        let ended = m.t >= m.profile.duration();
+        if ended || m.ticks % ERROR_EVERY == 0 {
+            m.to_target = pose_error(&kin.pose, m.path.end());
+        }
+        m.ticks = m.ticks.wrapping_add(1);
+        let (pe, oe) = m.to_target;
+        let reached = pe <= m.tolerance.position && oe <= m.tolerance.orientation;
+        if ended && !reached {
+            m.settling += dt;
+        }
+        let (settled_out, blocked) = (m.settling > settle, m.slow_for > BLOCKED_TIME);
+        self.tool = Some(kin.pose);
         self.diag = Diag {
             position_error: Some(pe),
             orientation_error: Some(oe),
@@ -324,26 +369,15 @@ impl<const N: usize> Controller<N> {
         self.tracking = Some(track);
         if track > self.cfg.tracking_limit {
             self.fault_with_ramp(Fault::TrackingError { joint: u8::MAX });
-            return Some(sol.velocity);
-        }
-        if m.t >= m.profile.duration() {
-            if pe <= m.tolerance.position && oe <= m.tolerance.orientation {
-                self.finish_move(MoveStatus::Reached);
-                self.hold_here();
-                return Some(sol.velocity);
-            }
-            m.settling += dt;
-            if m.settling > self.settle_time() {
-                self.finish_move(MoveStatus::Stalled);
-                self.hold_here();
-                return Some(sol.velocity);
-            }
-        }
-        if m.slow_for > BLOCKED_TIME {
+        } else if ended && reached {
+            self.finish_move(MoveStatus::Reached);
+            self.hold_here();
+        } else if ended && settled_out {
+            self.finish_move(MoveStatus::Stalled);
+            self.hold_here();
+        } else if blocked {
             self.begin_stop(AfterStop::Hold, MoveStatus::Blocked);
-            return Some(sol.velocity);
         }
-        self.state = State::LineMove(m);
         Some(sol.velocity)
     }
 }
