@@ -34,6 +34,7 @@ pub mod any_chain;
 pub mod client;
 pub mod demo;
 pub mod emulator;
+pub mod joint_limits;
 pub mod motion;
 pub mod offline;
 pub mod record;
