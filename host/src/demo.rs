@@ -1,16 +1,18 @@
 //! The demo run (`chasles demo`, driven by `cargo xtask demo`): upload a URDF model to a
-//! controller, move through a short sequence of joint and pose targets while
-//! recording telemetry, and report how each move ended; the recording is written as
-//! CSV and SVG.
+//! controller, move through a short sequence of targets while recording telemetry —
+//! jerk-limited joint moves with scaled limits, straight-line pose moves and one
+//! joint-space pose move — and report how each move ended and how long it was planned
+//! to take; the recording is written as CSV, SVG and PNG (positions, velocities,
+//! accelerations, pose error).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{ModelError, Tolerance, WirePose};
+use chasles_core::wire::{ModelError, MotionScale, Tolerance, WirePose};
 use chasles_core::{so3, Pose};
 
-use crate::client::{model_difference, model_from_chain, Client, ClientError, Link};
+use crate::client::{model_difference, model_from_chain, Client, ClientError, Link, PosePath};
 use crate::motion::{run_move, MoveOptions, MoveResult, Target};
 use crate::record::{PlotError, Recording};
 use crate::urdf::{self, UrdfError};
@@ -62,6 +64,8 @@ pub struct Step {
     pub name: String,
     /// The target.
     pub target: Target,
+    /// The fractions of the limits it used.
+    pub scale: MotionScale,
     /// How it went.
     pub result: MoveResult,
 }
@@ -184,53 +188,73 @@ pub fn run<L: Link>(
         position: 5e-4,
         orientation: 5e-3,
     };
-    let pose = |p: WirePose| Target::Pose {
+    let pose = |p: WirePose, path: PosePath| Target::Pose {
         pose: p,
         tolerance: tol,
+        path,
     };
-    let plan: Vec<(String, Target)> = vec![
+    let scale = |speed: f32, accel: f32| MotionScale { speed, accel };
+    let plan: Vec<(String, Target, MotionScale)> = vec![
         (
-            "joints: to the ready configuration".into(),
+            "joints: to the ready configuration (full limits)".into(),
             Target::Joints(READY.to_vec()),
+            MotionScale::FULL,
         ),
         (
-            "pose: 10 cm along x, 5 cm along y, 5 cm down".into(),
-            pose(offset(&ready_pose, [0.10, 0.05, -0.05], 0.0, 0.0)),
+            "line: 10 cm along x, 5 cm along y, 5 cm down".into(),
+            pose(
+                offset(&ready_pose, [0.10, 0.05, -0.05], 0.0, 0.0),
+                PosePath::Line,
+            ),
+            MotionScale::FULL,
         ),
         (
-            "pose: 15 cm back in x, turned 0.4 rad about tool z".into(),
-            pose(offset(&ready_pose, [-0.05, 0.05, 0.0], 0.4, 0.0)),
+            "line: 15 cm back in x, turned 0.4 rad about tool z (half speed)".into(),
+            pose(
+                offset(&ready_pose, [-0.05, 0.05, 0.0], 0.4, 0.0),
+                PosePath::Line,
+            ),
+            scale(0.5, 1.0),
         ),
         (
-            "pose: 8 cm up, tilted 0.25 rad about tool y".into(),
-            pose(offset(&ready_pose, [0.0, -0.05, 0.08], 0.0, 0.25)),
+            "joint-space pose: 8 cm up, tilted 0.25 rad about tool y".into(),
+            pose(
+                offset(&ready_pose, [0.0, -0.05, 0.08], 0.0, 0.25),
+                PosePath::JointSpace,
+            ),
+            scale(0.5, 0.5),
         ),
         (
-            "joints: a second configuration".into(),
+            "joints: a second configuration (60 % speed, 40 % acceleration)".into(),
             Target::Joints(vec![0.4, -1.0, 1.2, -0.7, 1.3, -0.2]),
+            scale(0.6, 0.4),
         ),
         (
-            "joints: back to ready".into(),
+            "joints: back to ready (full limits)".into(),
             Target::Joints(READY.to_vec()),
+            MotionScale::FULL,
         ),
     ];
 
     // 3. The moves, recorded.
     let mut rec = Recording::new(info.tick_hz);
     let mut steps = Vec::new();
-    for (i, (name, target)) in plan.into_iter().enumerate() {
-        let label = format!("[{}/6]", i + 1);
+    let count = plan.len();
+    for (i, (name, target, scale)) in plan.into_iter().enumerate() {
+        let label = format!("[{}/{count}]", i + 1);
         let mopts = MoveOptions {
             timeout: Duration::from_secs(20),
             progress: opts.progress,
             cancel: opts.cancel,
             label: &label,
+            scale,
         };
         let result = run_move(client, &target, &mopts, Some(&mut rec))?;
         let cancelled = result.cancelled;
         steps.push(Step {
             name,
             target,
+            scale,
             result,
         });
         if cancelled {

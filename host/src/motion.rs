@@ -1,14 +1,17 @@
-//! A move from start to finish: start it, follow it with a progress bar of the
+//! A move from start to finish: start it (a jerk-limited joint move with scaled
+//! limits, a straight-line pose move, or a joint-space move to the inverse-kinematics
+//! solution nearest the current configuration), follow it with a progress bar of the
 //! remaining error, stop it on Ctrl-C, record its telemetry, and report how close it
-//! got. What `chasles move`, `chasles record` and the demo share.
+//! got and how long the device planned it to take. What `chasles move`,
+//! `chasles record` and the demo share.
 
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use chasles_core::wire::{MoveStatus, Telemetry, Tolerance, WirePose};
+use chasles_core::wire::{MotionScale, MoveStatus, Telemetry, Tolerance, WirePose};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::client::{pose_errors, Client, ClientError, Link, Seen, Update, WaitOptions};
+use crate::client::{pose_errors, Client, ClientError, Link, PosePath, Seen, Update, WaitOptions};
 use crate::record::Recording;
 
 /// Where to move.
@@ -22,6 +25,8 @@ pub enum Target {
         pose: WirePose,
         /// Done inside this.
         tolerance: Tolerance,
+        /// Straight line (default) or joint space.
+        path: PosePath,
     },
 }
 
@@ -32,6 +37,19 @@ impl Target {
         match self {
             Self::Joints(_) => "joints",
             Self::Pose { .. } => "pose",
+        }
+    }
+
+    /// How the move interpolates: `joint_space` for joint moves and joint-space pose
+    /// moves, `line` for straight-line pose moves.
+    #[must_use]
+    pub fn path(&self) -> &'static str {
+        match self {
+            Self::Pose {
+                path: PosePath::Line,
+                ..
+            } => "line",
+            _ => "joint_space",
         }
     }
 }
@@ -47,6 +65,8 @@ pub struct MoveOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// A label for the progress bar.
     pub label: &'a str,
+    /// Fractions of the velocity and acceleration limits the move may use.
+    pub scale: MotionScale,
 }
 
 impl Default for MoveOptions<'_> {
@@ -56,6 +76,7 @@ impl Default for MoveOptions<'_> {
             progress: true,
             cancel: None,
             label: "",
+            scale: MotionScale::FULL,
         }
     }
 }
@@ -75,8 +96,14 @@ pub struct MoveResult {
     pub position_error: f64,
     /// Final tool orientation error (rad).
     pub orientation_error: f64,
-    /// Final largest joint error (joint moves), rad.
+    /// Final largest joint error against the joint target (joint moves and
+    /// joint-space pose moves), rad.
     pub joint_error: Option<f64>,
+    /// The joint target: the one given, or for a joint-space pose move the
+    /// inverse-kinematics solution nearest the start configuration.
+    pub joint_target: Option<Vec<f32>>,
+    /// The duration the device planned (s), when it reports one.
+    pub planned_duration: Option<f64>,
     /// Seconds from start to end.
     pub seconds: f64,
     /// The state at the end.
@@ -94,17 +121,17 @@ fn largest_joint_error(target: &[f32], q: &[f32]) -> f64 {
 }
 
 /// Remaining error of a state against a target: (scalar for the bar, its text).
-fn remaining(target: &Target, target_pose: &WirePose, t: &Telemetry) -> (f64, String) {
+fn remaining(joints: Option<&[f32]>, target_pose: &WirePose, t: &Telemetry) -> (f64, String) {
     let (p, o) = pose_errors(target_pose, &t.tool);
-    match target {
-        Target::Joints(q) => {
+    match joints {
+        Some(q) => {
             let j = largest_joint_error(q, &t.positions);
             (
                 j,
                 format!("joint error {j:.4} rad   tool {:.1} mm {o:.3} rad", p * 1e3),
             )
         }
-        Target::Pose { .. } => (
+        None => (
             p + 0.1 * o,
             format!(
                 "position error {:.2} mm   orientation error {o:.4} rad",
@@ -133,10 +160,18 @@ pub fn run_move<L: Link>(
     if let Some(r) = recording.as_deref_mut() {
         r.set_target(Some(target_pose));
     }
-    let id = match target {
-        Target::Joints(q) => client.move_joints(q)?,
-        Target::Pose { pose, tolerance } => client.move_to_pose(*pose, *tolerance)?,
+    let (planned, joint_target) = match target {
+        Target::Joints(q) => (client.move_joints_scaled(q, opts.scale)?, Some(q.clone())),
+        Target::Pose {
+            pose,
+            tolerance,
+            path,
+        } => {
+            let m = client.move_pose(*pose, *tolerance, opts.scale, *path)?;
+            (m.planned, m.joints)
+        }
     };
+    let id = planned.move_id;
     let bar = if opts.progress {
         ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr())
     } else {
@@ -150,7 +185,7 @@ pub fn run_move<L: Link>(
     bar.set_prefix(format!("{} move #{id}", opts.label).trim().to_owned());
     let mut first: Option<f64> = None;
     let mut show = |t: &Telemetry| {
-        let (e, text) = remaining(target, &target_pose, t);
+        let (e, text) = remaining(joint_target.as_deref(), &target_pose, t);
         let e0 = *first.get_or_insert(e.max(1e-9));
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         bar.set_position(((1.0 - e / e0).clamp(0.0, 1.0) * 1000.0) as u64);
@@ -189,10 +224,9 @@ pub fn run_move<L: Link>(
         }
     };
     let (p, o) = pose_errors(&target_pose, &out.state.tool);
-    let joint_error = match target {
-        Target::Joints(q) => Some(largest_joint_error(q, &out.state.positions)),
-        Target::Pose { .. } => None,
-    };
+    let joint_error = joint_target
+        .as_deref()
+        .map(|q| largest_joint_error(q, &out.state.positions));
     bar.set_position(if out.status == MoveStatus::Reached {
         1000
     } else {
@@ -207,6 +241,8 @@ pub fn run_move<L: Link>(
         position_error: p,
         orientation_error: o,
         joint_error,
+        joint_target,
+        planned_duration: planned.duration.map(|d| d.as_secs_f64()),
         seconds: out.elapsed.as_secs_f64(),
         state: out.state,
         target_pose,

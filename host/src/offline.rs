@@ -455,6 +455,58 @@ pub fn ik(
     Ok(report)
 }
 
+/// `q` with each revolute joint moved by whole turns (±2π, ±4π) to the value nearest
+/// `seed` that stays within its limits.
+fn nearest_turns(arm: &UrdfChain, q: &[f64], seed: &[f64]) -> Vec<f64> {
+    let tau = std::f64::consts::TAU;
+    q.iter()
+        .zip(seed)
+        .zip(arm.chain.kinds().iter().zip(arm.chain.limits()))
+        .map(|((&x, &s), (k, l))| {
+            if *k != JointKind::Revolute {
+                return x;
+            }
+            [-2.0, -1.0, 0.0, 1.0, 2.0]
+                .into_iter()
+                .map(|n| x + n * tau)
+                .filter(|y| l.contains(*y))
+                .min_by(|a, b| (a - s).abs().total_cmp(&(b - s).abs()))
+                .unwrap_or(x)
+        })
+        .collect()
+}
+
+/// Inverse kinematics for a move from `current`: as [`ik`] with `current` as the seed
+/// (closed form when the chain has one, numeric from `current` otherwise), with every
+/// solution's revolute joints moved by whole turns toward `current` within their
+/// limits, and the solutions sorted nearest to `current` first (Euclidean distance in
+/// joint space), so `solutions[0]` is the configuration a joint-space move to the pose
+/// travels least to.
+///
+/// # Errors
+/// As [`ik`].
+pub fn ik_nearest(
+    arm: &UrdfChain,
+    target: &Pose<f64>,
+    current: &[f64],
+) -> Result<IkReport, IkRequestError> {
+    let mut r = ik(arm, target, Some(current), Solver::Auto)?;
+    let dist = |q: &[f64]| -> f64 {
+        q.iter()
+            .zip(current)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+    };
+    let mut sols: Vec<Vec<f64>> = r
+        .solutions
+        .iter()
+        .map(|q| nearest_turns(arm, q, current))
+        .collect();
+    sols.sort_by(|a, b| dist(a).total_cmp(&dist(b)));
+    r.solutions = sols;
+    Ok(r)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -570,5 +622,41 @@ mod tests {
         assert!(r.converged, "{r:?}");
         assert_eq!(r.solver, "numeric");
         assert_eq!(r.joint_names, ["j1", "j2"]);
+    }
+
+    #[test]
+    fn ik_nearest_picks_the_closest_branch_and_turn() {
+        let arm = crate::urdf::load_chain(
+            &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/ur5.urdf"),
+            "base_link",
+            "tool0",
+        )
+        .unwrap();
+        let q0 = [0.3, -1.1, 1.3, -0.4, 1.0, -0.5];
+        let target = fk(&arm, &q0).unwrap();
+        let g = Pose::new(target.rotation(), target.translation());
+        // From near q0, q0 itself is the nearest solution (other branches are far).
+        let near = [0.32, -1.12, 1.28, -0.41, 1.02, -0.47];
+        let r = ik_nearest(&arm, &g, &near).unwrap();
+        assert!(r.converged && r.solutions.len() > 1, "{r:?}");
+        let d0 = r.solutions[0]
+            .iter()
+            .zip(q0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(d0 < 1e-6, "{:?}", r.solutions[0]);
+        // Seeded a turn away on the last joint, the answer follows the seed's turn.
+        let mut far = near;
+        far[5] += std::f64::consts::TAU;
+        let r = ik_nearest(&arm, &g, &far).unwrap();
+        assert!((r.solutions[0][5] - (q0[5] + std::f64::consts::TAU)).abs() < 1e-6);
+        // Every solution reaches the pose.
+        for q in &r.solutions {
+            let f = fk(&arm, q).unwrap();
+            assert!((f.translation() - g.translation).norm() < 1e-8);
+        }
+        // Sorted nearest first.
+        let dist = |q: &Vec<f64>| q.iter().zip(far).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+        assert!(r.solutions.windows(2).all(|w| dist(&w[0]) <= dist(&w[1])));
     }
 }

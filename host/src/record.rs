@@ -1,5 +1,6 @@
 //! Telemetry recordings: samples in device time, written as CSV and plotted (joint
-//! positions, commanded velocities and the tool-pose error over time) with plotters —
+//! positions, commanded velocities, commanded accelerations — finite differences of
+//! the recorded commanded velocities — and the tool-pose error over time) with plotters —
 //! SVG with labels, or PNG (the bitmap backend has no font here, so a PNG carries the
 //! curves and grid only).
 
@@ -110,6 +111,24 @@ impl Recording {
         self.samples.first().map_or(0, |s| s.positions.len())
     }
 
+    /// The commanded acceleration of joint `j` at sample `k` (rad/s² or m/s²): the
+    /// backward finite difference of the recorded commanded velocities,
+    /// `(q̇ₖ − q̇ₖ₋₁) / (tₖ − tₖ₋₁)`; `None` for the first sample (or a repeated time).
+    /// At one sample per control tick this is the acceleration the controller
+    /// commanded; at a longer period, its average over the period.
+    #[must_use]
+    pub fn acceleration(&self, k: usize, j: usize) -> Option<f64> {
+        let prev = self.samples.get(k.checked_sub(1)?)?;
+        let cur = self.samples.get(k)?;
+        let dt = cur.t - prev.t;
+        if dt <= 0.0 {
+            return None;
+        }
+        let v1 = f64::from(*cur.velocities.get(j)?);
+        let v0 = f64::from(*prev.velocities.get(j)?);
+        Some((v1 - v0) / dt)
+    }
+
     /// Duration covered (s).
     #[must_use]
     pub fn duration(&self) -> f64 {
@@ -131,6 +150,7 @@ impl Recording {
         ];
         head.extend((1..=n).map(|i| format!("q{i}")));
         head.extend((1..=n).map(|i| format!("qd{i}")));
+        head.extend((1..=n).map(|i| format!("qdd{i}")));
         head.extend(
             [
                 "x",
@@ -144,7 +164,7 @@ impl Recording {
         );
         writeln!(w, "{}", head.join(","))?;
         let opt = |x: Option<f64>| x.map(|v| format!("{v:.6e}")).unwrap_or_default();
-        for s in &self.samples {
+        for (k, s) in self.samples.iter().enumerate() {
             let mut row = vec![
                 format!("{:.4}", s.t),
                 s.tick.to_string(),
@@ -154,6 +174,7 @@ impl Recording {
             ];
             row.extend(s.positions.iter().map(|x| format!("{x:.6}")));
             row.extend(s.velocities.iter().map(|x| format!("{x:.6}")));
+            row.extend((0..n).map(|j| opt(self.acceleration(k, j))));
             row.extend(s.tool.translation.iter().map(|x| format!("{x:.6}")));
             row.push(opt(s.position_error));
             row.push(opt(s.orientation_error));
@@ -188,7 +209,7 @@ impl Recording {
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
-        let size = (1000, 900);
+        let size = (1000, 1200);
         match ext.as_deref() {
             Some("svg") => {
                 let root = SVGBackend::new(path, size).into_drawing_area();
@@ -211,7 +232,7 @@ impl Recording {
     ) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
-        let panels = root.split_evenly((3, 1));
+        let panels = root.split_evenly((4, 1));
         let n = self.dof();
         let t_end = self.duration().max(1e-3);
         let q: Vec<Vec<(f64, f64)>> = (0..n)
@@ -230,6 +251,13 @@ impl Recording {
                     .collect()
             })
             .collect();
+        let qdd: Vec<Vec<(f64, f64)>> = (0..n)
+            .map(|j| {
+                (0..self.samples.len())
+                    .filter_map(|k| Some((self.samples[k].t, self.acceleration(k, j)?)))
+                    .collect()
+            })
+            .collect();
         let pe: Vec<(f64, f64)> = self
             .samples
             .iter()
@@ -241,9 +269,14 @@ impl Recording {
             .filter_map(|s| s.orientation_error.map(|x| (s.t, x.to_degrees())))
             .collect();
         let names = |prefix: &str| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
-        let panel_specs: [(&str, Vec<Series>, Vec<String>); 3] = [
+        let panel_specs: [(&str, Vec<Series>, Vec<String>); 4] = [
             ("joint positions (rad)", q, names("q")),
             ("commanded joint velocities (rad/s)", qd, names("qd")),
+            (
+                "commanded joint accelerations (rad/s², finite differences)",
+                qdd,
+                names("qdd"),
+            ),
             (
                 "tool pose error: position (mm), orientation (deg)",
                 vec![pe, oe],
@@ -330,7 +363,7 @@ mod tests {
             fault: None,
             flags: 0,
             positions: JointVec::from_slice(&[q, -q]).unwrap(),
-            velocities: JointVec::from_slice(&[1.0, -1.0]).unwrap(),
+            velocities: JointVec::from_slice(&[q, -2.0 * q]).unwrap(),
             tool: WirePose::IDENTITY,
             position_error: Some(0.1 / (1.0 + q)),
             orientation_error: Some(0.01),
@@ -358,9 +391,21 @@ mod tests {
         let mut lines = text.lines();
         assert_eq!(
             lines.next().unwrap(),
-            "t_s,tick,mode,move_id,move_status,q1,q2,qd1,qd2,x,y,z,position_error_m,orientation_error_rad,joint_error"
+            "t_s,tick,mode,move_id,move_status,q1,q2,qd1,qd2,qdd1,qdd2,x,y,z,position_error_m,orientation_error_rad,joint_error"
         );
-        assert_eq!(lines.count(), 50);
+        let rows: Vec<&str> = lines.collect();
+        assert_eq!(rows.len(), 50);
+        // q̇1 = 0.02 k rad/s every 20 ms: q̈1 = 1 rad/s², q̈2 = −2 rad/s² (none at first).
+        let cells: Vec<&str> = rows[0].split(',').collect();
+        assert_eq!((cells[9], cells[10]), ("", ""));
+        for row in &rows[1..] {
+            let cells: Vec<&str> = row.split(',').collect();
+            let a1: f64 = cells[9].parse().unwrap();
+            let a2: f64 = cells[10].parse().unwrap();
+            assert!((a1 - 1.0).abs() < 1e-5 && (a2 + 2.0).abs() < 1e-5, "{row}");
+        }
+        assert_eq!(r.acceleration(0, 0), None);
+        assert_eq!(r.acceleration(1, 2), None);
         let dir = std::env::temp_dir().join(format!("chasles-plot-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         for name in ["r.svg", "r.png"] {

@@ -87,6 +87,8 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             "steps": report.steps.iter().map(|s| {
                 let mut v = result_json(&s.target, &s.result);
                 v["name"] = json!(s.name);
+                v["speed"] = json!(s.scale.speed);
+                v["accel"] = json!(s.scale.accel);
                 v
             }).collect::<Vec<_>>(),
             "frames": report.frames,
@@ -117,18 +119,20 @@ fn summary(r: &DemoReport) -> String {
     );
     let _ = writeln!(
         s,
-        "  #  move                                                      result     pos err   ori err    time"
+        "  #  move                                                                 result     pos err   ori err  planned   time"
     );
     for (i, st) in r.steps.iter().enumerate() {
         let m = &st.result;
         let _ = writeln!(
             s,
-            "  {}  {:<56}  {:<9} {:>7.3} mm {:>7.4} rad {:>5.2} s",
+            "  {}  {:<67}  {:<9} {:>7.3} mm {:>7.4} rad {:>7} {:>5.2} s",
             i + 1,
             st.name,
             format!("{:?}", m.status),
             m.position_error * 1e3,
             m.orientation_error,
+            m.planned_duration
+                .map_or_else(|| "-".to_owned(), |d| format!("{d:.2} s")),
             m.seconds
         );
     }

@@ -99,6 +99,47 @@ impl ChainArgs {
     }
 }
 
+/// `--speed F` / `--accel F`: fractions of the velocity and acceleration limits.
+#[derive(Debug, Args, Clone, Copy)]
+struct ScaleArgs {
+    /// Fraction of the joints' (or, for a straight line, the Cartesian) velocity
+    /// limits the move may use, in (0, 1].
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    speed: f64,
+    /// Fraction of the acceleration limits the move may use, in (0, 1].
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    accel: f64,
+}
+
+impl ScaleArgs {
+    /// The scale, checked: each fraction in `(0, 1]`.
+    fn scale(&self) -> Result<chasles_core::wire::MotionScale, UsageError> {
+        for (flag, x) in [("speed", self.speed), ("accel", self.accel)] {
+            if !(x > 0.0 && x <= 1.0) {
+                return Err(UsageError::new(
+                    format!("--{flag} {x} is not a fraction in (0, 1]"),
+                    format!("give a fraction of the limits, e.g. --{flag} 0.5"),
+                ));
+            }
+        }
+        #[allow(clippy::cast_possible_truncation)]
+        Ok(chasles_core::wire::MotionScale {
+            speed: self.speed as f32,
+            accel: self.accel as f32,
+        })
+    }
+}
+
 /// An error the user can fix by changing the command line or its input files.
 #[derive(Debug)]
 pub struct UsageError {

@@ -1,10 +1,12 @@
 //! `chasles model upload|show`: the robot model on the device.
 
 use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use chasles_core::wire::{Model, ModelError};
 use chasles_host::client::{model_difference, model_from_chain};
+use chasles_host::joint_limits::{self, JointLimitsError};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
@@ -20,8 +22,9 @@ pub struct ModelArgs {
 
 #[derive(Debug, Subcommand)]
 enum ModelCommand {
-    /// Import a URDF chain (as product-of-exponentials screws), validate it, upload it,
-    /// read it back and compare.
+    /// Import a URDF chain (as product-of-exponentials screws), with velocity,
+    /// acceleration and jerk limits from a MoveIt joint_limits.yaml if given, validate
+    /// it, upload it, read it back and compare.
     Upload(UploadArgs),
     /// Print the device's active model: screws, home pose, limits.
     Show(ShowArgs),
@@ -31,6 +34,11 @@ enum ModelCommand {
 struct UploadArgs {
     #[command(flatten)]
     chain: ChainArgs,
+    /// MoveIt joint_limits.yaml: max_velocity / max_acceleration / max_jerk per joint
+    /// name (each used when its has_*_limits is true); the URDF's velocity and the
+    /// defaults (10 rad/s², 100 rad/s³) otherwise.
+    #[arg(long, value_name = "FILE")]
+    joint_limits: Option<PathBuf>,
     #[command(flatten)]
     device: DeviceArgs,
     /// Print JSON.
@@ -42,7 +50,7 @@ struct UploadArgs {
 struct ShowArgs {
     #[command(flatten)]
     device: DeviceArgs,
-    /// Print JSON: {screws: [[vx,vy,vz,wx,wy,wz] per joint], home: {rotation, translation}, limits: [{lower, upper, velocity}]}.
+    /// Print JSON: {screws: [[vx,vy,vz,wx,wy,wz] per joint], home: {rotation, translation}, limits: [{lower, upper, velocity, acceleration, jerk}]}.
     #[arg(long)]
     json: bool,
 }
@@ -68,15 +76,43 @@ fn model_usage(e: ModelError, chain: &ChainArgs) -> UsageError {
         ModelError::NonFinite { .. } | ModelError::VelocityLimit { .. } => {
             "give every movable joint a positive <limit velocity=...> in the URDF"
         }
+        ModelError::AccelerationLimit { .. } | ModelError::JerkLimit { .. } => {
+            "give positive, finite max_acceleration and max_jerk in --joint-limits"
+        }
+        ModelError::PositionLimitInfinite { .. } => {
+            "give the joint finite <limit lower=... upper=...> in the URDF"
+        }
         ModelError::LimitsOrder { .. } => "fix the joint's lower/upper limits in the URDF",
         _ => "fix the URDF's joint axes and origins",
     };
     UsageError::new(what, todo)
 }
 
+/// A `--joint-limits` file that cannot be used, as a usage error with a hint.
+pub fn joint_limits_usage(e: &JointLimitsError) -> UsageError {
+    let todo = match e {
+        JointLimitsError::Read { .. } => "check the --joint-limits path",
+        JointLimitsError::UnknownJoint { .. } => {
+            "name only joints of the chain between --base and --tip in --joint-limits"
+        }
+        JointLimitsError::NotANumber { .. } | JointLimitsError::NotPositive { .. } => {
+            "give each limit as a positive number (rad/s, rad/s², rad/s³; m for prismatic joints)"
+        }
+        _ => "give --joint-limits a MoveIt joint_limits.yaml (joint_limits: <joint>: has_velocity_limits/max_velocity, has_acceleration_limits/max_acceleration, has_jerk_limits/max_jerk)",
+    };
+    UsageError::new(e.to_string(), todo)
+}
+
 fn upload(a: &UploadArgs) -> Result<()> {
     let arm = a.chain.load()?;
-    let model = model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain))?;
+    let mut model = model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain))?;
+    if let Some(path) = &a.joint_limits {
+        let file = joint_limits::load(path).map_err(|e| joint_limits_usage(&e))?;
+        file.apply_to_model(&arm.joint_names, &mut model)
+            .map_err(|e| joint_limits_usage(&e))?;
+        // Validated again, as the device will, with the new limits.
+        chasles_host::client::chain_from_model(&model).map_err(|e| model_usage(e, &a.chain))?;
+    }
     let mut client = a.device.connect()?;
     let dof = usize::from(client.info().dof);
     if dof != arm.dof() {
@@ -111,6 +147,8 @@ fn upload(a: &UploadArgs) -> Result<()> {
             "tip": arm.tip,
             "dof": arm.dof(),
             "joint_names": arm.joint_names,
+            "joint_limits": a.joint_limits.as_ref().map(|p| p.display().to_string()),
+            "limits": limits_json(&back),
             "readback_max_difference": diff,
         }));
     }
@@ -133,13 +171,23 @@ fn show(a: &ShowArgs) -> Result<()> {
         return emit_json(&json!({
             "screws": m.screws.iter().map(|x| nice_all(x)).collect::<Vec<_>>(),
             "home": { "rotation": home, "translation": nice_all(&m.home.translation) },
-            "limits": m.limits.iter().map(|l| json!({
-                "lower": nice(l.lower), "upper": nice(l.upper), "velocity": nice(l.velocity),
-            })).collect::<Vec<_>>(),
+            "limits": limits_json(&m),
             "twist_order": "v_w",
         }));
     }
     emit(&model_text(&m))
+}
+
+fn limits_json(m: &Model) -> Vec<serde_json::Value> {
+    m.limits
+        .iter()
+        .map(|l| {
+            json!({
+                "lower": nice(l.lower), "upper": nice(l.upper), "velocity": nice(l.velocity),
+                "acceleration": nice(l.acceleration), "jerk": nice(l.jerk),
+            })
+        })
+        .collect()
 }
 
 fn model_text(m: &Model) -> String {
@@ -151,7 +199,7 @@ fn model_text(m: &Model) -> String {
     );
     let _ = writeln!(
         s,
-        "  joint {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}   limits [lower, upper] rad, velocity rad/s",
+        "  joint {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}   limits [lower, upper] rad, velocity rad/s, acceleration rad/s², jerk rad/s³",
         "v_x", "v_y", "v_z", "w_x", "w_y", "w_z"
     );
     for (i, (x, l)) in m.screws.iter().zip(m.limits.iter()).enumerate() {
@@ -159,7 +207,11 @@ fn model_text(m: &Model) -> String {
         for v in x {
             let _ = write!(s, " {v:>9.5}");
         }
-        let _ = writeln!(s, "   [{:.4}, {:.4}], {:.3}", l.lower, l.upper, l.velocity);
+        let _ = writeln!(
+            s,
+            "   [{:.4}, {:.4}], {:.3}, {:.3}, {:.3}",
+            l.lower, l.upper, l.velocity, l.acceleration, l.jerk
+        );
     }
     let (xyz, rpy) = xyz_rpy(&m.home);
     let _ = writeln!(

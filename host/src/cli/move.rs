@@ -1,17 +1,20 @@
 //! `chasles move joints|pose`: a move with a progress bar of the remaining error until
-//! it is done; Ctrl-C stops it.
+//! it is done; Ctrl-C stops it. Joint moves are jerk-limited and time-synchronised;
+//! pose moves are straight lines unless `--joint-space`; `--speed`/`--accel` scale the
+//! limits; the planned duration is printed.
 
 use std::time::Duration;
 
 use anyhow::{bail, Result};
 use chasles_core::wire::{Tolerance, WirePose};
 use chasles_core::Pose;
+use chasles_host::client::PosePath;
 use chasles_host::motion::{run_move, MoveOptions, MoveResult, Target};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
 use super::device::{self, pose_json, DeviceArgs};
-use super::{emit, emit_json, parse_numbers, UsageError};
+use super::{emit, emit_json, parse_numbers, ScaleArgs, UsageError};
 
 /// Arguments of `chasles move`.
 #[derive(Debug, Args)]
@@ -22,9 +25,10 @@ pub struct MoveArgs {
 
 #[derive(Debug, Subcommand)]
 enum MoveCommand {
-    /// Move the joints to positions (joint-space, within the velocity limits).
+    /// Move the joints to positions (jerk-limited, all joints finishing together).
     Joints(JointsArgs),
-    /// Move the tool to a pose (resolved-rate), done inside a tolerance.
+    /// Move the tool to a pose on a straight line (or --joint-space), done inside a
+    /// tolerance.
     Pose(PoseArgs),
 }
 
@@ -36,6 +40,8 @@ struct Common {
     /// Give up (and stop the arm) after this many seconds.
     #[arg(long = "timeout", value_name = "SECONDS", default_value_t = 30.0)]
     timeout: f64,
+    #[command(flatten)]
+    scale: ScaleArgs,
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
@@ -61,6 +67,10 @@ struct PoseArgs {
     /// Done when within this position (m) and orientation (rad) error.
     #[arg(long, value_name = "POS,ORI", default_value = "0.001,0.01")]
     tol: String,
+    /// Joint-interpolated move to the inverse-kinematics solution nearest the current
+    /// configuration, instead of a straight line of the tool.
+    #[arg(long)]
+    joint_space: bool,
     #[command(flatten)]
     common: Common,
 }
@@ -73,14 +83,19 @@ pub fn run(args: &MoveArgs) -> Result<()> {
             go(&a.common, Target::Joints(q))
         }
         MoveCommand::Pose(a) => {
-            let target = pose_target(&a.xyz, &a.rpy, &a.tol)?;
+            let target = pose_target(&a.xyz, &a.rpy, &a.tol, a.joint_space)?;
             go(&a.common, target)
         }
     }
 }
 
-/// `--xyz`, `--rpy`, `--tol` as a pose target.
-pub fn pose_target(xyz: &str, rpy: &str, tol: &str) -> Result<Target, UsageError> {
+/// `--xyz`, `--rpy`, `--tol` (and `--joint-space`) as a pose target.
+pub fn pose_target(
+    xyz: &str,
+    rpy: &str,
+    tol: &str,
+    joint_space: bool,
+) -> Result<Target, UsageError> {
     let three = |flag: &str, text: &str, ex: &str| -> Result<[f64; 3], UsageError> {
         let v = parse_numbers(flag, text, ex)?;
         <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
@@ -111,6 +126,11 @@ pub fn pose_target(xyz: &str, rpy: &str, tol: &str) -> Result<Target, UsageError
             position: pos as f32,
             orientation: ori as f32,
         },
+        path: if joint_space {
+            PosePath::JointSpace
+        } else {
+            PosePath::Line
+        },
     })
 }
 
@@ -122,6 +142,7 @@ fn go(c: &Common, target: Target) -> Result<()> {
         )
         .into());
     }
+    let scale = c.scale.scale()?;
     let mut client = c.device.connect()?;
     if let Target::Joints(q) = &target {
         let dof = usize::from(client.info().dof);
@@ -141,6 +162,7 @@ fn go(c: &Common, target: Target) -> Result<()> {
         timeout: Duration::from_secs_f64(c.timeout),
         progress: !c.json,
         cancel: Some(&stop),
+        scale,
         ..MoveOptions::default()
     };
     let r = run_move(&mut client, &target, &opts, None)?;
@@ -169,6 +191,9 @@ pub fn result_json(target: &Target, r: &MoveResult) -> serde_json::Value {
     json!({
         "move_id": r.move_id,
         "kind": target.kind(),
+        "path": target.path(),
+        "planned_duration": r.planned_duration,
+        "joint_target": r.joint_target.as_deref().map(device::nice_all),
         "status": format!("{:?}", r.status),
         "reached": r.reached,
         "cancelled": r.cancelled,
@@ -189,8 +214,12 @@ fn result_text(r: &MoveResult) -> String {
         .iter()
         .map(|x| format!("{x:.4}"))
         .collect();
+    let planned = r.planned_duration.map_or_else(
+        || "no planned duration".to_owned(),
+        |d| format!("planned {d:.3} s"),
+    );
     let mut s = format!(
-        "move #{} {:?} in {:.2} s: position error {:.3} mm, orientation error {:.5} rad",
+        "move #{} ({planned}) {:?} in {:.2} s: position error {:.3} mm, orientation error {:.5} rad",
         r.move_id,
         r.status,
         r.seconds,

@@ -12,7 +12,7 @@ use serde_json::json;
 
 use super::device::{self, DeviceArgs};
 use super::r#move::{pose_target, result_json};
-use super::{emit, emit_json, parse_numbers, UsageError};
+use super::{emit, emit_json, parse_numbers, ScaleArgs, UsageError};
 
 /// Arguments of `chasles record`.
 #[derive(Debug, Args)]
@@ -25,8 +25,8 @@ pub struct RecordArgs {
     /// Where to write the samples (CSV with a header line).
     #[arg(long, value_name = "FILE")]
     csv: PathBuf,
-    /// Also plot joint positions, commanded velocities and tool-pose error over time
-    /// (.svg, or .png without labels).
+    /// Also plot joint positions, commanded velocities and accelerations and the
+    /// tool-pose error over time (.svg, or .png without labels).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     plot: Option<PathBuf>,
     /// Telemetry period in control ticks for the recording (default: the device's,
@@ -60,6 +60,12 @@ pub struct RecordArgs {
     /// Tolerance of the pose move: position (m), orientation (rad).
     #[arg(long, value_name = "POS,ORI", default_value = "0.001,0.01")]
     tol: String,
+    /// Make the pose move joint-interpolated (to the inverse-kinematics solution
+    /// nearest the current configuration) instead of a straight line.
+    #[arg(long, requires = "xyz")]
+    joint_space: bool,
+    #[command(flatten)]
+    scale: ScaleArgs,
     /// Print a JSON summary.
     #[arg(long)]
     json: bool,
@@ -90,9 +96,10 @@ pub fn run(args: &RecordArgs) -> Result<()> {
                 .map(|x| *x as f32)
                 .collect(),
         )),
-        (None, Some(xyz), Some(rpy)) => Some(pose_target(xyz, rpy, &args.tol)?),
+        (None, Some(xyz), Some(rpy)) => Some(pose_target(xyz, rpy, &args.tol, args.joint_space)?),
         _ => None,
     };
+    let scale = args.scale.scale()?;
     let mut client = args.device.connect()?;
     match args.period {
         Some(p) => client.set_telemetry(p)?,
@@ -115,6 +122,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
             progress: !args.json,
             cancel: Some(&stop),
             label: "recording",
+            scale,
         };
         match run_move(&mut client, t, &opts, Some(&mut rec)) {
             Ok(r) => moved = Some(result_json(t, &r)),

@@ -149,6 +149,26 @@ pub enum ClientError {
         /// The first tick seen after.
         to: u32,
     },
+    /// The device's model cannot be used on the host (for inverse kinematics).
+    #[error("the device's model cannot be used for inverse kinematics: {error:?}")]
+    BadModel {
+        /// Why.
+        error: chasles_core::wire::ModelError,
+    },
+    /// No joint configuration within the limits reaches a pose (joint-space pose move).
+    #[error("no joint configuration within the limits reaches the pose (closest: position error {:.3} mm, orientation error {orientation_error:.5} rad)", position_error * 1e3)]
+    Unreachable {
+        /// Of the closest configuration found (m).
+        position_error: f64,
+        /// Of the closest configuration found (rad).
+        orientation_error: f64,
+    },
+    /// The inverse-kinematics solver failed on the device's model.
+    #[error("inverse kinematics failed: {message}")]
+    Ik {
+        /// The solver's message.
+        message: String,
+    },
     /// A move did not end in time.
     #[error("move #{move_id} did not finish within {}", Millis(*timeout))]
     MoveTimeout {

@@ -45,14 +45,16 @@ use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
     self, Command, Decoder, DeviceMsg, Event, FrameError, Gains, Info, JogFrame, JointVec, Mode,
-    Model, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError, WirePose,
-    PROTOCOL_VERSION,
+    Model, MotionScale, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError,
+    WirePose, PROTOCOL_VERSION,
 };
 use chasles_core::{Mat3, Vec3};
 
+use crate::urdf::UrdfChain;
+
 pub use error::{ClientError, Millis};
 pub use link::{list_ports, Link, PortInfo, SerialLink, DEFAULT_BAUD};
-pub use model::{model_difference, model_from_chain};
+pub use model::{chain_from_model, model_difference, model_from_chain};
 pub use telemetry::{Gap, GapTracker, LinkStats, Update};
 
 /// Client settings (defaults suit a pseudo-terminal, QEMU and a USB serial board).
@@ -137,8 +139,46 @@ pub fn reply_name(r: &Reply) -> &'static str {
 pub fn is_idempotent(c: &Command) -> bool {
     !matches!(
         c,
-        Command::MoveJoints { .. } | Command::MoveToPose { .. } | Command::Jog { .. }
+        Command::MoveJoints { .. }
+            | Command::MoveToPose { .. }
+            | Command::Jog { .. }
+            | Command::MoveJointsScaled { .. }
+            | Command::MoveLine { .. }
     )
+}
+
+/// Position (m) and orientation (rad) residuals under which an inverse-kinematics
+/// answer for a pose that came through `f32` counts as reaching it.
+const F32_POSE_TOLERANCE: (f64, f64) = (1e-6, 1e-5);
+
+/// A move the device started, and how long it planned it to take.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedMove {
+    /// The move's id.
+    pub move_id: u32,
+    /// The planned duration ([`Reply::MovePlanned`]); `None` when the device answered
+    /// only [`Reply::MoveStarted`] (firmware that does not plan its moves).
+    pub duration: Option<Duration>,
+}
+
+/// How a pose move gets to its pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PosePath {
+    /// Straight line of the tool (the device's `MoveLine`).
+    #[default]
+    Line,
+    /// Joint-interpolated move to the inverse-kinematics solution nearest the current
+    /// configuration (`MoveJointsScaled`).
+    JointSpace,
+}
+
+/// A pose move the device started ([`Client::move_pose`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoseMove {
+    /// The move and its planned duration.
+    pub planned: PlannedMove,
+    /// For [`PosePath::JointSpace`]: the joint target sent.
+    pub joints: Option<Vec<f32>>,
 }
 
 /// How [`Client::wait_move`] waits.
@@ -652,6 +692,29 @@ impl<L: Link> Client<L> {
         }
     }
 
+    fn expect_planned(&mut self, command: Command) -> Result<PlannedMove, ClientError> {
+        let name = command_name(&command);
+        match self.request(command)? {
+            Reply::MovePlanned { move_id, duration } => match Duration::try_from_secs_f32(duration)
+            {
+                Ok(d) => Ok(PlannedMove {
+                    move_id,
+                    duration: Some(d),
+                }),
+                Err(_) => Err(ClientError::UnexpectedReply {
+                    command: name,
+                    seq: self.seq,
+                    got: "MovePlanned with a duration that is not a duration",
+                }),
+            },
+            Reply::MoveStarted { move_id } => Ok(PlannedMove {
+                move_id,
+                duration: None,
+            }),
+            r => Err(self.unexpected(name, &r)),
+        }
+    }
+
     fn expect_move(&mut self, command: Command) -> Result<u32, ClientError> {
         let name = command_name(&command);
         match self.request(command)? {
@@ -743,7 +806,9 @@ impl<L: Link> Client<L> {
         self.expect_move(Command::MoveJoints { target })
     }
 
-    /// Starts a resolved-rate move of the tool to `target`; its move id. Sent once.
+    /// Starts a straight-line move of the tool to `target` at the full Cartesian limits
+    /// (`MoveToPose`; see [`move_line`](Self::move_line) for scaled limits and the
+    /// planned duration); its move id. Sent once.
     ///
     /// # Errors
     /// [`ClientError::Refused`] (`InvalidPose`, `OutOfRange` tolerance, `Faulted`, ..),
@@ -754,6 +819,122 @@ impl<L: Link> Client<L> {
         tolerance: Tolerance,
     ) -> Result<u32, ClientError> {
         self.expect_move(Command::MoveToPose { target, tolerance })
+    }
+
+    /// Starts a jerk-limited, time-synchronised joint move to `target` with the
+    /// velocity and acceleration limits scaled by `scale` (fractions in `(0, 1]`); the
+    /// move id and planned duration. Sent once.
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] (`JointOutOfLimits`, `OutOfRange` scale, `Faulted`,
+    /// ..), or see [`request`](Self::request).
+    pub fn move_joints_scaled(
+        &mut self,
+        target: &[f32],
+        scale: MotionScale,
+    ) -> Result<PlannedMove, ClientError> {
+        let target = Self::joint_vec(target)?;
+        self.expect_planned(Command::MoveJointsScaled { target, scale })
+    }
+
+    /// Starts a straight-line move of the tool to `target` (`MoveL`: the tool origin on
+    /// the segment, the orientation by slerp) within the Cartesian limits scaled by
+    /// `scale`; the move id and planned duration. Sent once.
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] (`PathUnreachable` when the line leaves the workspace
+    /// or the joint limits, `InvalidPose`, `OutOfRange`, `Faulted`, ..), or see
+    /// [`request`](Self::request).
+    pub fn move_line(
+        &mut self,
+        target: WirePose,
+        tolerance: Tolerance,
+        scale: MotionScale,
+    ) -> Result<PlannedMove, ClientError> {
+        self.expect_planned(Command::MoveLine {
+            target,
+            tolerance,
+            scale,
+        })
+    }
+
+    /// The joint configuration of the device's model that reaches the tool pose
+    /// `target` nearest the current configuration: closed-form inverse kinematics when
+    /// the model has it (all branches, each turned toward the current joints within
+    /// their limits), numeric seeded from the current joints otherwise; computed on the
+    /// host from the model and state read from the device.
+    ///
+    /// # Errors
+    /// [`ClientError::Unreachable`] when no configuration within the limits reaches
+    /// `target`, [`ClientError::BadModel`] / [`ClientError::Ik`] when the model cannot
+    /// be solved, or see [`request`](Self::request).
+    pub fn ik_nearest(&mut self, target: &WirePose) -> Result<Vec<f32>, ClientError> {
+        let model = self.model()?;
+        let chain = chain_from_model(&model).map_err(|error| ClientError::BadModel { error })?;
+        let q: Vec<f64> = self
+            .state()?
+            .positions
+            .iter()
+            .map(|x| f64::from(*x))
+            .collect();
+        let arm = UrdfChain {
+            joint_names: (1..=chain.dof()).map(|i| format!("q{i}")).collect(),
+            chain,
+            base: "base".into(),
+            tip: "tool".into(),
+            robot: "device".into(),
+        };
+        // The pose came through f32: the nearest rotation to its rotation, and a
+        // tolerance for what f32 rounding leaves (the device works in f32 anyway).
+        let mut g = target.to_pose_unchecked::<f64>();
+        g.rotation = chasles_core::pose::orthonormalize(&g.rotation);
+        let r = crate::offline::ik_nearest(&arm, &g, &q).map_err(|e| ClientError::Ik {
+            message: e.to_string(),
+        })?;
+        let close_enough =
+            r.position_error <= F32_POSE_TOLERANCE.0 && r.orientation_error <= F32_POSE_TOLERANCE.1;
+        let q = match (r.solutions.first(), &r.closest) {
+            (Some(s), _) if r.converged => s,
+            (_, Some(c)) if close_enough => c,
+            _ => {
+                return Err(ClientError::Unreachable {
+                    position_error: r.position_error,
+                    orientation_error: r.orientation_error,
+                })
+            }
+        };
+        #[allow(clippy::cast_possible_truncation)]
+        Ok(q.iter().map(|x| *x as f32).collect())
+    }
+
+    /// Starts a pose move of the tool to `target`: a straight line
+    /// ([`move_line`](Self::move_line)) for [`PosePath::Line`], or for
+    /// [`PosePath::JointSpace`] a joint move ([`move_joints_scaled`](Self::move_joints_scaled))
+    /// to the configuration [`ik_nearest`](Self::ik_nearest) finds (`tolerance` is then
+    /// not sent: the joint move ends at that configuration). Sent once.
+    ///
+    /// # Errors
+    /// As the methods named.
+    pub fn move_pose(
+        &mut self,
+        target: WirePose,
+        tolerance: Tolerance,
+        scale: MotionScale,
+        path: PosePath,
+    ) -> Result<PoseMove, ClientError> {
+        match path {
+            PosePath::Line => Ok(PoseMove {
+                planned: self.move_line(target, tolerance, scale)?,
+                joints: None,
+            }),
+            PosePath::JointSpace => {
+                let q = self.ik_nearest(&target)?;
+                Ok(PoseMove {
+                    planned: self.move_joints_scaled(&q, scale)?,
+                    joints: Some(q),
+                })
+            }
+        }
     }
 
     /// Jogs the tool with `twist` `(v, ω)` in `frame` for `duration` (renewing a

@@ -521,3 +521,228 @@ fn frames_of_another_protocol_are_named() {
     );
     assert!(e.to_string().contains("another protocol version"), "{e}");
 }
+
+/// A planar 2R arm (unit links about z), the fake device's model.
+fn planar_2r() -> chasles_core::Chain<f64, 2> {
+    use chasles_core::{twist, Chain, Limits, Pose, Vec3};
+    let z = Vec3::z();
+    Chain::new(
+        [
+            twist::revolute(&z, &Vec3::zeros()),
+            twist::revolute(&z, &Vec3::x()),
+        ],
+        Pose::from_translation(Vec3::new(2.0, 0.0, 0.0)),
+    )
+    .unwrap()
+    .with_limits([Limits::new(-3.0, 3.0, 2.0); 2])
+    .unwrap()
+}
+
+/// A fake that answers the handshake, GetModel (the planar 2R arm) and every move
+/// with `MovePlanned` (id 4, 1.25 s), recording the commands it was sent.
+fn planning_fake(sent: std::rc::Rc<std::cell::RefCell<Vec<Command>>>) -> Client<Fake> {
+    client(move |r, o| {
+        if basic(PROTOCOL_VERSION, r, o) {
+            return;
+        }
+        sent.borrow_mut().push(r.command.clone());
+        let answer = match &r.command {
+            Command::GetModel => Reply::Model(Model::from_chain(&planar_2r())),
+            _ => Reply::MovePlanned {
+                move_id: 4,
+                duration: 1.25,
+            },
+        };
+        o.push(reply(r, Ok(answer)));
+    })
+}
+
+#[test]
+fn scaled_joint_and_line_moves_return_their_planned_duration() {
+    let sent = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let mut c = planning_fake(sent.clone());
+    let scale = MotionScale {
+        speed: 0.5,
+        accel: 0.25,
+    };
+    let p = c.move_joints_scaled(&[0.3, -0.4], scale).unwrap();
+    assert_eq!(p.move_id, 4);
+    assert_eq!(p.duration, Some(Duration::from_secs_f32(1.25)));
+    let tol = Tolerance {
+        position: 1e-3,
+        orientation: 1e-2,
+    };
+    let l = c.move_line(WirePose::IDENTITY, tol, scale).unwrap();
+    assert_eq!(l.duration, Some(Duration::from_millis(1250)));
+    // The default pose move is the straight line.
+    let m = c
+        .move_pose(
+            WirePose::IDENTITY,
+            tol,
+            MotionScale::FULL,
+            PosePath::default(),
+        )
+        .unwrap();
+    assert_eq!(m.joints, None);
+    let sent = sent.borrow();
+    assert_eq!(
+        sent[0],
+        Command::MoveJointsScaled {
+            target: JointVec::from_slice(&[0.3, -0.4]).unwrap(),
+            scale
+        }
+    );
+    assert_eq!(
+        sent[1],
+        Command::MoveLine {
+            target: WirePose::IDENTITY,
+            tolerance: tol,
+            scale
+        }
+    );
+    assert_eq!(
+        sent[2],
+        Command::MoveLine {
+            target: WirePose::IDENTITY,
+            tolerance: tol,
+            scale: MotionScale::FULL
+        }
+    );
+    assert_eq!(sent.len(), 3);
+}
+
+#[test]
+fn scaled_moves_accept_move_started_and_are_sent_once() {
+    // Firmware that does not plan answers MoveStarted: no duration.
+    let mut c = client(|r, o| {
+        if !basic(PROTOCOL_VERSION, r, o) {
+            if let Command::MoveJointsScaled { .. } = r.command {
+                o.push(reply(r, Ok(Reply::MoveStarted { move_id: 9 })));
+            }
+        }
+    });
+    let p = c
+        .move_joints_scaled(&[0.0, 0.0], MotionScale::FULL)
+        .unwrap();
+    assert_eq!((p.move_id, p.duration), (9, None));
+    // Silence: one copy only, and the error says so.
+    let before = c.link_mut().requests.len();
+    let tol = Tolerance {
+        position: 1e-3,
+        orientation: 1e-2,
+    };
+    let e = c
+        .move_line(WirePose::IDENTITY, tol, MotionScale::FULL)
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ClientError::Timeout {
+                command: "MoveLine",
+                attempts: 1,
+                idempotent: false,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(c.link_mut().requests.len(), before + 1);
+    // A refused line names the cause.
+    let mut c = client(|r, o| {
+        if !basic(PROTOCOL_VERSION, r, o) {
+            o.push(reply(r, Err(WireError::PathUnreachable)));
+        }
+    });
+    let e = c
+        .move_line(WirePose::IDENTITY, tol, MotionScale::FULL)
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ClientError::Refused {
+                command: "MoveLine",
+                error: WireError::PathUnreachable,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // A planned duration that is not a duration is not passed on.
+    let mut c = client(|r, o| {
+        if !basic(PROTOCOL_VERSION, r, o) {
+            o.push(reply(
+                r,
+                Ok(Reply::MovePlanned {
+                    move_id: 1,
+                    duration: f32::NAN,
+                }),
+            ));
+        }
+    });
+    assert!(matches!(
+        c.move_joints_scaled(&[0.0, 0.0], MotionScale::FULL),
+        Err(ClientError::UnexpectedReply { .. })
+    ));
+}
+
+#[test]
+fn a_joint_space_pose_move_goes_to_the_nearest_ik_solution() {
+    use chasles_core::Joints;
+    let sent = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let mut c = planning_fake(sent.clone());
+    let arm = planar_2r();
+    // The fake's arm is at (0.1, 0.2); the target pose has two solutions (elbow up
+    // and down): (0.5, -0.3) and the mirrored one, far from the current joints.
+    let goal = Joints::<f64, 2>::new(0.5, -0.3);
+    let target = WirePose::from_pose(&arm.fk(&goal));
+    let tol = Tolerance {
+        position: 1e-3,
+        orientation: 1e-2,
+    };
+    let scale = MotionScale {
+        speed: 0.3,
+        accel: 0.6,
+    };
+    let m = c
+        .move_pose(target, tol, scale, PosePath::JointSpace)
+        .unwrap();
+    assert_eq!(m.planned.move_id, 4);
+    let q = m.joints.unwrap();
+    assert!((f64::from(q[0]) - 0.5).abs() < 1e-5, "{q:?}");
+    assert!((f64::from(q[1]) + 0.3).abs() < 1e-5, "{q:?}");
+    let sent = sent.borrow();
+    assert_eq!(sent[0], Command::GetModel);
+    assert_eq!(
+        sent.last().unwrap(),
+        &Command::MoveJointsScaled {
+            target: JointVec::from_slice(&q).unwrap(),
+            scale
+        }
+    );
+    assert!(!sent.iter().any(|c| matches!(c, Command::MoveLine { .. })));
+}
+
+#[test]
+fn an_unreachable_joint_space_pose_sends_no_move() {
+    let sent = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let mut c = planning_fake(sent.clone());
+    // 3 m away: the 2 m arm cannot reach it.
+    let mut target = WirePose::IDENTITY;
+    target.translation = [3.0, 0.0, 0.0];
+    let tol = Tolerance {
+        position: 1e-3,
+        orientation: 1e-2,
+    };
+    let e = c
+        .move_pose(target, tol, MotionScale::FULL, PosePath::JointSpace)
+        .unwrap_err();
+    assert!(
+        matches!(e, ClientError::Unreachable { position_error, .. } if position_error > 0.5),
+        "{e}"
+    );
+    assert!(e.to_string().contains("no joint configuration"), "{e}");
+    assert!(!sent.borrow().iter().any(|c| matches!(
+        c,
+        Command::MoveJointsScaled { .. } | Command::MoveLine { .. }
+    )));
+}
