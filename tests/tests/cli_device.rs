@@ -515,3 +515,221 @@ fn a_device_that_dies_mid_move_is_reported() {
     assert!(r.elapsed < Duration::from_secs(10), "{:?}", r.elapsed);
     r.fails(1, &["lost the link to", "restart the controller"]);
 }
+
+/// `joint_limits.yaml` (MoveIt) for the UR5: pan and elbow limits changed.
+const UR5_JOINT_LIMITS: &str = "joint_limits:
+  shoulder_pan_joint:
+    has_velocity_limits: true
+    max_velocity: 2.0
+    has_acceleration_limits: true
+    max_acceleration: 5.0
+    has_jerk_limits: true
+    max_jerk: 50
+  elbow_joint:
+    has_velocity_limits: false
+    max_velocity: 0
+    has_acceleration_limits: true
+    max_acceleration: 4.5
+";
+
+#[test]
+fn scaled_joint_moves_and_straight_lines_against_the_host_simulator() {
+    let sim = start_sim();
+    let port = sim.port().to_owned();
+    let dir = scratch("motion");
+    let urdf = ur5_urdf();
+    let urdf = urdf.to_str().unwrap();
+
+    // model upload --joint-limits: the limits arrive, read back, and show.
+    let jl = dir.join("joint_limits.yaml");
+    std::fs::write(&jl, UR5_JOINT_LIMITS).unwrap();
+    let up = ok_json(
+        &port,
+        &[
+            "model",
+            "upload",
+            "--urdf",
+            urdf,
+            "--base",
+            "base_link",
+            "--tip",
+            "tool0",
+            "--joint-limits",
+            jl.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert_eq!(up["readback_max_difference"], 0.0, "{up}");
+    let m = ok_json(&port, &["model", "show", "--json"]);
+    let lim = |j: usize, k: &str| m["limits"][j][k].as_f64().unwrap();
+    assert_eq!(
+        (lim(0, "velocity"), lim(0, "acceleration"), lim(0, "jerk")),
+        (2.0, 5.0, 50.0),
+        "{m}"
+    );
+    assert_eq!(
+        (lim(2, "acceleration"), lim(2, "jerk")),
+        (4.5, 100.0),
+        "{m}"
+    );
+    assert!(close(lim(2, "velocity"), 3.15, 1e-6), "{m}");
+    // Joints the file does not name keep the URDF's velocity and the defaults.
+    assert!(close(lim(1, "velocity"), 3.15, 1e-6), "{m}");
+    assert_eq!(
+        (lim(1, "acceleration"), lim(1, "jerk")),
+        (10.0, 100.0),
+        "{m}"
+    );
+    let text = Chasles::on(&port, &["model", "show"]).run().ok();
+    assert!(text.contains("acceleration rad/s²"), "{text}");
+    assert!(text.contains("2.000, 5.000, 50.000"), "{text}");
+
+    // move joints --speed 0.5: reached, with the plan reported.
+    let q = ["0.2", "-1.0", "1.2", "-0.5", "1.0", "0.3"];
+    let mut args = vec!["move", "joints"];
+    args.extend(q);
+    args.extend(["--speed", "0.5", "--accel", "0.5", "--json"]);
+    let half = ok_json(&port, &args);
+    assert_eq!(half["reached"], true, "{half}");
+    assert_eq!(half["path"], "joint_space", "{half}");
+    assert!(half["joint_error"].as_f64().unwrap() < 2e-3, "{half}");
+    let planned = |v: &Value| v["planned_duration"].as_f64();
+    assert!(
+        half["planned_duration"].is_null() || planned(&half).unwrap() > 0.0,
+        "{half}"
+    );
+    // Back and forth at full speed; once the device plans, half speed plans longer.
+    let back = ok_json(
+        &port,
+        &[
+            "move", "joints", "0", "-1.2", "1.4", "-0.3", "1.1", "0.4", "--json",
+        ],
+    );
+    assert_eq!(back["reached"], true, "{back}");
+    let mut args = vec!["move", "joints"];
+    args.extend(q);
+    args.push("--json");
+    let full = ok_json(&port, &args);
+    assert_eq!(full["reached"], true, "{full}");
+    if let (Some(h), Some(f)) = (planned(&half), planned(&full)) {
+        assert!(h > f, "half speed planned {h} s, full speed {f} s");
+    }
+    let mut args = vec!["move", "joints"];
+    args.extend(["0", "-1.2", "1.4", "-0.3", "1.1", "0.4", "--speed", "0.5"]);
+    let text = Chasles::on(&port, &args).run().ok();
+    assert!(text.contains("planned"), "{text}");
+
+    // move pose: a straight line by default, 5 cm along x.
+    // The arm is back at the ready configuration, where `back` ended.
+    let xyz = numbers(&back["tool"]["xyz"]);
+    let rpy = numbers(&back["tool"]["rpy"]);
+    let target = format!("{},{},{}", xyz[0] + 0.05, xyz[1], xyz[2]);
+    let rpy_s = format!("{},{},{}", rpy[0], rpy[1], rpy[2]);
+    let line = ok_json(
+        &port,
+        &[
+            "move", "pose", "--xyz", &target, "--rpy", &rpy_s, "--accel", "0.5", "--json",
+        ],
+    );
+    assert_eq!(line["reached"], true, "{line}");
+    assert_eq!(line["path"], "line", "{line}");
+    assert!(line["joint_target"].is_null(), "{line}");
+    assert!(line["position_error"].as_f64().unwrap() <= 1.5e-3, "{line}");
+    assert!(
+        close(numbers(&line["tool"]["xyz"])[0], xyz[0] + 0.05, 2e-3),
+        "{line}"
+    );
+
+    // --joint-space: to the IK solution nearest the current joints, which reaches the
+    // pose (checked offline with `chasles fk`) and is near where the arm was.
+    let target = format!("{},{},{}", xyz[0], xyz[1] + 0.04, xyz[2] + 0.03);
+    let js = ok_json(
+        &port,
+        &[
+            "move",
+            "pose",
+            "--xyz",
+            &target,
+            "--rpy",
+            &rpy_s,
+            "--joint-space",
+            "--speed",
+            "0.5",
+            "--json",
+        ],
+    );
+    assert_eq!(js["reached"], true, "{js}");
+    assert_eq!(js["path"], "joint_space", "{js}");
+    let qt = numbers(&js["joint_target"]);
+    let from = numbers(&line["positions"]);
+    let travel = qt
+        .iter()
+        .zip(&from)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        travel < 0.5,
+        "the nearest solution is near: {qt:?} from {from:?}"
+    );
+    let qt_s = qt
+        .iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(",");
+    let fk = Chasles::new([
+        "fk",
+        "--urdf",
+        urdf,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool0",
+        &format!("--q={qt_s}"),
+        "--json",
+    ])
+    .run()
+    .json();
+    let p: Vec<f64> = (0..3).map(|r| fk["pose"][r][3].as_f64().unwrap()).collect();
+    assert!(
+        close(p[0], xyz[0], 1e-4) && close(p[1], xyz[1] + 0.04, 1e-4),
+        "{fk}"
+    );
+    assert!(close(p[2], xyz[2] + 0.03, 1e-4), "{fk}");
+    assert!(js["position_error"].as_f64().unwrap() <= 1.5e-3, "{js}");
+
+    // record --xyz --rpy: a straight line by default, accelerations in the CSV.
+    let csv = dir.join("line.csv");
+    let svg = dir.join("line.svg");
+    let target = format!("{},{},{}", xyz[0] + 0.03, xyz[1], xyz[2] - 0.02);
+    let rec = ok_json(
+        &port,
+        &[
+            "record",
+            "--seconds",
+            "2",
+            "--period",
+            "5",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--plot",
+            svg.to_str().unwrap(),
+            "--xyz",
+            &target,
+            "--rpy",
+            &rpy_s,
+            "--speed",
+            "0.5",
+            "--json",
+        ],
+    );
+    assert_eq!(rec["move"]["reached"], true, "{rec}");
+    assert_eq!(rec["move"]["path"], "line", "{rec}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    for c in ["qd1", "qdd1", "qdd6"] {
+        assert!(head.contains(&c), "{c} not in {head:?}");
+    }
+    let svg_text = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg_text.contains("commanded joint accelerations"));
+    sim.stop();
+}
