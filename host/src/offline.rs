@@ -8,9 +8,10 @@
 
 use chasles_core::ik::Family;
 use chasles_core::nalgebra::SMatrix;
+use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, TrajectoryError};
 use chasles_core::{
-    manipulability, so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Mat3,
-    NumericConfig, Pose, Vec3,
+    manipulability, so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Limits,
+    Mat3, NumericConfig, Pose, Vec3,
 };
 use serde::Serialize;
 
@@ -505,6 +506,180 @@ pub fn ik_nearest(
     sols.sort_by(|a, b| dist(a).total_cmp(&dist(b)));
     r.solutions = sols;
     Ok(r)
+}
+
+// ---- offline trajectory planning ----
+
+/// Why a joint move cannot be planned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// `from` or `to` does not fit the chain.
+    #[error("{which}: {error}")]
+    Joints {
+        /// `from` or `to`.
+        which: &'static str,
+        /// Why.
+        error: JointsError,
+    },
+    /// `from` or `to` is outside a joint's position limits (the device refuses such a
+    /// move).
+    #[error("{which} is outside the position limits of joint {}", joint + 1)]
+    OutsideLimits {
+        /// `from` or `to`.
+        which: &'static str,
+        /// The first such joint (from 0).
+        joint: usize,
+    },
+    /// The core's planner refused the input.
+    #[error("cannot plan the move: {0}")]
+    Trajectory(TrajectoryError),
+    /// The sample period is not positive and finite.
+    #[error("the sample period must be positive and finite")]
+    Period,
+}
+
+/// One sample of a planned joint move.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlanSample {
+    /// Time from the start (s).
+    pub t: f64,
+    /// Positions.
+    pub q: Vec<f64>,
+    /// Velocities.
+    pub qd: Vec<f64>,
+    /// Accelerations.
+    pub qdd: Vec<f64>,
+}
+
+/// A planned joint move ([`plan_joints`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointPlan {
+    /// The common duration (s): every joint starts at 0 and arrives together.
+    pub duration: f64,
+    /// The sample period (s).
+    pub period: f64,
+    /// The joints' names.
+    pub joint_names: Vec<String>,
+    /// The limits the plan used, per joint: the chain's scaled by `speed`/`accel`.
+    pub limits: Vec<AxisLimits<f64>>,
+    /// Largest `|q̇|` per joint over the samples.
+    pub peak_velocity: Vec<f64>,
+    /// Largest `|q̈|` per joint over the samples.
+    pub peak_acceleration: Vec<f64>,
+    /// Samples every `period` from 0, and one at `duration` (the target, at rest).
+    pub samples: Vec<PlanSample>,
+}
+
+/// The plan for the `N` of `c` (names and peaks left for [`plan_joints`]).
+fn plan_for<const N: usize>(
+    _c: &Chain<f64, N>,
+    limits: &[Limits<f64>],
+    from: &[f64],
+    to: &[f64],
+    speed: f64,
+    accel: f64,
+    period: f64,
+) -> Result<JointPlan, PlanError> {
+    let start: [AxisState<f64>; N] = std::array::from_fn(|i| AxisState::at_rest(from[i]));
+    let target: [f64; N] = std::array::from_fn(|i| to[i]);
+    let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| AxisLimits {
+        velocity: limits[i].velocity,
+        acceleration: limits[i].acceleration,
+        jerk: limits[i].jerk,
+    });
+    let traj = JointTrajectory::plan_scaled(&start, &target, &lim, speed, accel)
+        .map_err(PlanError::Trajectory)?;
+    let mut scaled = Vec::with_capacity(N);
+    for l in &lim {
+        scaled.push(l.scaled(speed, accel).map_err(PlanError::Trajectory)?);
+    }
+    let duration = traj.duration();
+    let sample = |t: f64| {
+        let s = traj.sample(t);
+        PlanSample {
+            t,
+            q: s.iter().map(|a| a.position).collect(),
+            qd: s.iter().map(|a| a.velocity).collect(),
+            qdd: s.iter().map(|a| a.acceleration).collect(),
+        }
+    };
+    let mut samples = Vec::new();
+    let mut k = 0u64;
+    loop {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * period;
+        if t >= duration {
+            break;
+        }
+        samples.push(sample(t));
+        k += 1;
+    }
+    samples.push(sample(duration));
+    Ok(JointPlan {
+        duration,
+        period,
+        joint_names: Vec::new(),
+        limits: scaled,
+        peak_velocity: Vec::new(),
+        peak_acceleration: Vec::new(),
+        samples,
+    })
+}
+
+/// Plans the jerk-limited, time-synchronised joint move of `arm` from `from` (at rest)
+/// to `to` with the core's [`JointTrajectory`] — the planner the controller runs —
+/// within `limits` (one per joint: the chain's, or with a `joint_limits.yaml` applied)
+/// scaled by `speed` and `accel`, and samples it every `period` seconds.
+///
+/// # Errors
+/// [`PlanError`] for joint vectors that do not fit or lie outside the position limits,
+/// a bad period, or what the planner refuses (bad limits or fractions).
+pub fn plan_joints(
+    arm: &UrdfChain,
+    limits: &[Limits<f64>],
+    from: &[f64],
+    to: &[f64],
+    speed: f64,
+    accel: f64,
+    period: f64,
+) -> Result<JointPlan, PlanError> {
+    for (which, q) in [("from", from), ("to", to)] {
+        check_joints(arm, q).map_err(|error| PlanError::Joints { which, error })?;
+        if let Some(&joint) = outside_limits(arm, q).first() {
+            return Err(PlanError::OutsideLimits { which, joint });
+        }
+    }
+    if !(period.is_finite() && period > 0.0) {
+        return Err(PlanError::Period);
+    }
+    if limits.len() != arm.dof() {
+        return Err(PlanError::Joints {
+            which: "limits",
+            error: JointsError::Count {
+                expected: arm.dof(),
+                found: limits.len(),
+            },
+        });
+    }
+    let mut plan = with_chain!(&arm.chain, c => {
+        plan_for(c, limits, from, to, speed, accel, period)
+    })?;
+    let n = arm.dof();
+    let peak = |f: &dyn Fn(&PlanSample) -> &Vec<f64>| -> Vec<f64> {
+        (0..n)
+            .map(|j| {
+                plan.samples
+                    .iter()
+                    .filter_map(|s| f(s).get(j))
+                    .fold(0.0, |m: f64, x| m.max(x.abs()))
+            })
+            .collect()
+    };
+    plan.peak_velocity = peak(&|s| &s.qd);
+    plan.peak_acceleration = peak(&|s| &s.qdd);
+    plan.joint_names.clone_from(&arm.joint_names);
+    Ok(plan)
 }
 
 #[cfg(test)]

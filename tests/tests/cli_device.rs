@@ -32,6 +32,8 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["demo"],
     &["fk"],
     &["ik"],
+    &["plan"],
+    &["plan", "joints"],
 ];
 
 #[test]
@@ -43,7 +45,7 @@ fn every_subcommand_has_help() {
         assert!(out.contains("Usage: chasles"), "{sub:?}: {out}");
         if !matches!(
             sub[0],
-            "ports" | "sim" | "demo" | "fk" | "ik" | "model" | "move"
+            "ports" | "sim" | "demo" | "fk" | "ik" | "model" | "move" | "plan"
         ) {
             assert!(out.contains("--port"), "{sub:?} has no --port: {out}");
         }

@@ -20,6 +20,7 @@ mod info;
 mod jog;
 mod model;
 mod r#move;
+mod plan;
 mod ports;
 mod record;
 mod sim;
@@ -76,6 +77,9 @@ enum Command {
     Sim(sim::SimArgs),
     /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
     Demo(demo::DemoArgs),
+    /// Plan a move offline (no device): its duration, peak velocities and accelerations,
+    /// and its samples as CSV.
+    Plan(plan::PlanArgs),
 }
 
 /// The chain to work on: a URDF file and the links that bound the serial chain.
@@ -331,6 +335,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Record(args) => record::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Demo(args) => demo::run(&args),
+        Command::Plan(args) => plan::run(&args),
     };
     result.map_err(device::with_hint)
 }
