@@ -8,7 +8,8 @@
 
 use chasles_core::ik::Family;
 use chasles_core::nalgebra::SMatrix;
-use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, TrajectoryError};
+use chasles_core::path::{CartesianLimits, LinePath, PathError};
+use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile, TrajectoryError};
 use chasles_core::{
     manipulability, so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Limits,
     Mat3, NumericConfig, Pose, Vec3,
@@ -510,8 +511,8 @@ pub fn ik_nearest(
 
 // ---- offline trajectory planning ----
 
-/// Why a joint move cannot be planned.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+/// Why a move cannot be planned.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlanError {
     /// `from` or `to` does not fit the chain.
@@ -537,6 +538,24 @@ pub enum PlanError {
     /// The sample period is not positive and finite.
     #[error("the sample period must be positive and finite")]
     Period,
+    /// The straight line cannot be made (a non-finite pose, bad limits).
+    #[error("cannot make the straight line: {0}")]
+    Path(PathError),
+    /// The straight line leaves the workspace: no configuration reaches its pose at
+    /// `s` (the fraction of the way), following on from the one before.
+    #[error("the straight line leaves the workspace {:.1} % of the way along (no joint configuration reaches it there)", s * 100.0)]
+    LeavesWorkspace {
+        /// Fraction of the path, in `[0, 1]`.
+        s: f64,
+    },
+    /// The straight line takes a joint outside its position limits.
+    #[error("the straight line takes joint {} outside its position limits {:.1} % of the way along", joint + 1, s * 100.0)]
+    LeavesLimits {
+        /// The joint (from 0).
+        joint: usize,
+        /// Fraction of the path.
+        s: f64,
+    },
 }
 
 /// One sample of a planned joint move.
@@ -680,6 +699,224 @@ pub fn plan_joints(
     plan.peak_acceleration = peak(&|s| &s.qdd);
     plan.joint_names.clone_from(&arm.joint_names);
     Ok(plan)
+}
+
+/// One sample of a planned straight-line move.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LineSample {
+    /// Time from the start (s).
+    pub t: f64,
+    /// Path parameter in `[0, 1]`.
+    pub s: f64,
+    /// Tool origin on the segment (m).
+    pub xyz: [f64; 3],
+    /// Joint positions reaching the pose at `s`.
+    pub q: Vec<f64>,
+    /// Joint velocities: the Jacobian's (pseudo-)inverse applied to the tool's
+    /// velocity `rate(s) ṡ`.
+    pub qd: Vec<f64>,
+    /// Joint accelerations: finite differences of `qd` over the samples.
+    pub qdd: Vec<f64>,
+}
+
+/// A planned straight-line move ([`plan_line`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinePlan {
+    /// The duration of the Cartesian time scaling (s).
+    pub duration: f64,
+    /// The sample period (s).
+    pub period: f64,
+    /// The joints' names.
+    pub joint_names: Vec<String>,
+    /// Length of the segment (m).
+    pub length: f64,
+    /// Rotation angle from start to end (rad).
+    pub angle: f64,
+    /// Limits on the path parameter `s` (1/s, 1/s², 1/s³) from the default Cartesian
+    /// limits scaled by `speed`/`accel`.
+    pub path_limits: AxisLimits<f64>,
+    /// The joints' limits (not scaled).
+    pub joint_limits: Vec<AxisLimits<f64>>,
+    /// Largest `|q̇|` per joint over the samples.
+    pub peak_velocity: Vec<f64>,
+    /// Largest `|q̈|` per joint over the samples.
+    pub peak_acceleration: Vec<f64>,
+    /// The largest of `|q̇|/v_max` and `|q̈|/a_max` over joints and samples: above 1
+    /// the controller must slow the line down where it happens.
+    pub joint_limit_ratio: f64,
+    /// The samples: every `period` from 0, and one at `duration`.
+    pub samples: Vec<LineSample>,
+}
+
+fn line_for<const N: usize>(
+    c: &Chain<f64, N>,
+    path: &LinePath<f64>,
+    profile: &Profile<f64>,
+    from: &[f64],
+    period: f64,
+) -> Result<Vec<LineSample>, PlanError> {
+    let mut cfg = numeric_config();
+    cfg.restarts = 0;
+    let mut q = Joints::<f64, N>::from_column_slice(from);
+    let duration = profile.duration();
+    let mut times = Vec::new();
+    let mut k = 0u64;
+    loop {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * period;
+        if t >= duration {
+            break;
+        }
+        times.push(t);
+        k += 1;
+    }
+    times.push(duration);
+    let mut out: Vec<LineSample> = Vec::with_capacity(times.len());
+    for t in times {
+        let st = profile.sample(t);
+        let s = st.position.clamp(0.0, 1.0);
+        let g = path.pose(s);
+        if t > 0.0 {
+            let sol =
+                solve_numeric(c, &g, &[q], &cfg).map_err(|_| PlanError::LeavesWorkspace { s })?;
+            if !sol.converged {
+                return Err(PlanError::LeavesWorkspace { s });
+            }
+            q = sol.q;
+        }
+        if let Some(joint) = q.iter().zip(c.limits()).position(|(x, l)| !l.contains(*x)) {
+            return Err(PlanError::LeavesLimits { joint, s });
+        }
+        let j = c.kinematics(&q).jacobian_base();
+        let v = path.rate(s) * st.velocity;
+        let jt = j.transpose();
+        // Least squares for N ≤ 6 (exact on the line), least norm for N > 6.
+        let qd: Joints<f64, N> = if N <= 6 {
+            (jt * j).try_inverse().map(|m| m * (jt * v))
+        } else {
+            (j * jt).try_inverse().map(|m| jt * (m * v))
+        }
+        .ok_or(PlanError::LeavesWorkspace { s })?;
+        out.push(LineSample {
+            t,
+            s,
+            xyz: [g.translation.x, g.translation.y, g.translation.z],
+            q: q.iter().copied().collect(),
+            qd: qd.iter().copied().collect(),
+            qdd: vec![0.0; N],
+        });
+    }
+    // q̈ by central differences (one-sided at the ends).
+    let n = out.len();
+    for i in 0..n {
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        let dt = out[b].t - out[a].t;
+        if dt > 0.0 {
+            let qdd: Vec<f64> = out[b]
+                .qd
+                .iter()
+                .zip(&out[a].qd)
+                .map(|(x, y)| (x - y) / dt)
+                .collect();
+            out[i].qdd = qdd;
+        }
+    }
+    Ok(out)
+}
+
+/// Plans the straight-line move of `arm`'s tool from its pose at `from` to `target`
+/// (the industrial `MoveL`, as the controller's `MoveLine`): the core's [`LinePath`]
+/// (segment and slerp) on one jerk-limited time scaling within the default Cartesian
+/// limits scaled by `speed` and `accel`, sampled every `period`, with the joints at
+/// each sample by inverse kinematics continued from the one before and their
+/// velocities from the Jacobian. The time scaling is not slowed for the joint limits
+/// here: [`LinePlan::joint_limit_ratio`] says by how much they would be exceeded.
+///
+/// # Errors
+/// [`PlanError`]: `from` does not fit or is outside the limits, a bad period, a bad
+/// pose, or a line that leaves the workspace or the joint limits.
+pub fn plan_line(
+    arm: &UrdfChain,
+    limits: &[Limits<f64>],
+    from: &[f64],
+    target: &Pose<f64>,
+    speed: f64,
+    accel: f64,
+    period: f64,
+) -> Result<LinePlan, PlanError> {
+    check_joints(arm, from).map_err(|error| PlanError::Joints {
+        which: "from",
+        error,
+    })?;
+    if let Some(&joint) = outside_limits(arm, from).first() {
+        return Err(PlanError::OutsideLimits {
+            which: "from",
+            joint,
+        });
+    }
+    if !(period.is_finite() && period > 0.0) {
+        return Err(PlanError::Period);
+    }
+    let start = fk(arm, from).map_err(|error| PlanError::Joints {
+        which: "from",
+        error,
+    })?;
+    let start = Pose::new(start.rotation(), start.translation());
+    let path = LinePath::new(&start, target).map_err(PlanError::Path)?;
+    let sl = path
+        .scalar_limits(&CartesianLimits::default(), speed, accel)
+        .map_err(PlanError::Path)?;
+    let path_limits = AxisLimits {
+        velocity: sl.velocity,
+        acceleration: sl.acceleration,
+        jerk: sl.jerk,
+    };
+    let profile = if path_limits.velocity.is_finite() {
+        Profile::plan(AxisState::at_rest(0.0), 1.0, &path_limits).map_err(PlanError::Trajectory)?
+    } else {
+        // Neither translates nor rotates: already there.
+        Profile::at_rest(1.0)
+    };
+    let samples = with_chain!(&arm.chain, c => line_for(c, &path, &profile, from, period))?;
+    let joint_limits: Vec<AxisLimits<f64>> = limits
+        .iter()
+        .map(|l| AxisLimits {
+            velocity: l.velocity,
+            acceleration: l.acceleration,
+            jerk: l.jerk,
+        })
+        .collect();
+    let n = arm.dof();
+    let peak = |f: &dyn Fn(&LineSample) -> &Vec<f64>| -> Vec<f64> {
+        (0..n)
+            .map(|j| {
+                samples
+                    .iter()
+                    .filter_map(|s| f(s).get(j))
+                    .fold(0.0, |m: f64, x| m.max(x.abs()))
+            })
+            .collect()
+    };
+    let peak_velocity = peak(&|s| &s.qd);
+    let peak_acceleration = peak(&|s| &s.qdd);
+    let joint_limit_ratio = joint_limits
+        .iter()
+        .zip(peak_velocity.iter().zip(&peak_acceleration))
+        .map(|(l, (v, a))| (v / l.velocity).max(a / l.acceleration))
+        .fold(0.0, f64::max);
+    Ok(LinePlan {
+        duration: profile.duration(),
+        period,
+        joint_names: arm.joint_names.clone(),
+        length: path.length(),
+        angle: path.angle(),
+        path_limits,
+        joint_limits,
+        peak_velocity,
+        peak_acceleration,
+        joint_limit_ratio,
+        samples,
+    })
 }
 
 #[cfg(test)]

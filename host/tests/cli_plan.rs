@@ -323,3 +323,155 @@ fn a_move_to_where_it_is_takes_no_time() {
     assert_eq!(v["duration"], 0.0, "{v}");
     assert_eq!(v["samples"], 1, "{v}");
 }
+
+fn plan_pose(target: &[&str], extra: &[&str]) -> TestCommand {
+    let urdf = ur5();
+    let mut args: Vec<String> = [
+        "plan",
+        "pose",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--base",
+        "base_link",
+        "--tip",
+        "tool0",
+    ]
+    .iter()
+    .map(|s| (*s).to_owned())
+    .collect();
+    args.push(format!("--from={}", csv_arg(&FROM)));
+    args.extend(target.iter().map(|s| (*s).to_owned()));
+    args.extend(extra.iter().map(|s| (*s).to_owned()));
+    TestCommand::new(args)
+}
+
+/// `chasles fk` of `q`: the 4×4 pose rows.
+fn fk_pose(q: &[f64]) -> Vec<Vec<f64>> {
+    let v = TestCommand::fk(&ur5(), "base_link", "tool0", q, &["--json"]).json();
+    util::matrix(&v["pose"], 4, 4)
+}
+
+#[test]
+fn plan_pose_stays_on_the_segment_and_ends_on_the_pose() {
+    let start = fk_pose(&FROM);
+    let p0 = [start[0][3], start[1][3], start[2][3]];
+    // 12 cm along x, 6 cm down, same orientation.
+    let p1 = [p0[0] + 0.12, p0[1], p0[2] - 0.06];
+    let m: Vec<String> = (0..4)
+        .flat_map(|r| (0..4).map(move |c| (r, c)))
+        .map(|(r, c)| {
+            let x = if c == 3 && r < 3 { p1[r] } else { start[r][c] };
+            format!("{x:?}")
+        })
+        .collect();
+    let pose_arg = format!("--pose={}", m.join(","));
+    let csv = scratch("line.csv");
+    let v = plan_pose(&[&pose_arg], &["--csv", csv.to_str().unwrap(), "--json"]).json();
+    let duration = v["duration"].as_f64().unwrap();
+    let length = ((0.12f64).powi(2) + (0.06f64).powi(2)).sqrt();
+    assert!(
+        (v["length"].as_f64().unwrap() - length).abs() < 1e-12,
+        "{v}"
+    );
+    assert!(v["angle"].as_f64().unwrap() < 1e-9, "{v}");
+    // At 0.25 m/s the line takes at least length / 0.25 s, and 2√(L/1 m/s²).
+    assert!(duration >= length / 0.25 - 1e-9, "{v}");
+    assert!(duration >= 2.0 * length.sqrt() - 1e-9, "{v}");
+    assert_eq!(v["within_joint_limits"], true, "{v}");
+
+    let (head, rows) = read_csv(&csv);
+    assert_eq!(&head[..5], ["t_s", "s", "x", "y", "z"]);
+    assert_eq!(rows.len() as u64, v["samples"].as_u64().unwrap());
+    let d = [p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]];
+    let mut worst = 0.0f64;
+    for r in &rows {
+        // Distance of the sampled tool origin from the segment's point at s.
+        let s = r[1];
+        assert!((0.0..=1.0).contains(&s));
+        let off: f64 = (0..3)
+            .map(|i| (r[2 + i] - (p0[i] + s * d[i])).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        worst = worst.max(off);
+    }
+    assert!(worst < 1e-9, "off the segment by {worst} m");
+    for w in rows.windows(2) {
+        let dt = w[1][0] - w[0][0];
+        assert!(w[1][1] >= w[0][1] - 1e-12, "s goes back");
+        let step: f64 = (0..3)
+            .map(|i| (w[1][2 + i] - w[0][2 + i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            step <= 0.25 * dt * (1.0 + 1e-6) + 1e-12,
+            "faster than 0.25 m/s"
+        );
+    }
+    let first = &rows[0];
+    let last = rows.last().unwrap();
+    assert_eq!(last[1], 1.0);
+    for j in 0..6 {
+        assert!((first[5 + j] - FROM[j]).abs() < 1e-12);
+    }
+    // The joints along the way reach the line: FK (independently, by `chasles fk`) of
+    // the joints at five samples, the last one included.
+    for r in (1..=5).map(|k| &rows[(rows.len() - 1) * k / 5]) {
+        let q: Vec<f64> = r[5..11].to_vec();
+        let g = fk_pose(&q);
+        for i in 0..3 {
+            assert!((g[i][3] - r[2 + i]).abs() < 1e-8, "{g:?} vs {r:?}");
+            for c in 0..3 {
+                assert!((g[i][c] - start[i][c]).abs() < 1e-8, "orientation kept");
+            }
+        }
+    }
+    // At rest at both ends; the CSV's velocities integrate to the positions.
+    for j in 0..6 {
+        assert!(first[11 + j].abs() < 1e-12 && last[11 + j].abs() < 1e-9);
+    }
+    for w in rows.windows(2) {
+        let dt = w[1][0] - w[0][0];
+        for j in 0..6 {
+            let dq = w[1][5 + j] - w[0][5 + j];
+            let avg = 0.5 * (w[0][11 + j] + w[1][11 + j]) * dt;
+            assert!((dq - avg).abs() < 1e-7, "joint {j}: {dq} vs {avg}");
+        }
+    }
+
+    // The same target as --xyz/--rpy plans the same move; half speed takes longer.
+    // R = Rz(yaw) Ry(pitch) Rx(roll) read off the start rotation.
+    let rpy = [
+        start[2][1].atan2(start[2][2]),
+        -start[2][0].asin(),
+        start[1][0].atan2(start[0][0]),
+    ];
+    let xyz = format!("--xyz={}", csv_arg(&p1));
+    let rpy = format!("--rpy={}", csv_arg(&rpy));
+    let same = plan_pose(&[&xyz, &rpy], &["--json"]).json();
+    assert!(
+        (same["duration"].as_f64().unwrap() - duration).abs() < 1e-9,
+        "{same}"
+    );
+    let slow = plan_pose(&[&xyz, &rpy], &["--speed", "0.5", "--json"]).json();
+    assert!(
+        slow["duration"].as_f64().unwrap() > duration * 1.3,
+        "{slow}"
+    );
+    let text = plan_pose(&[&xyz, &rpy], &[]).stdout();
+    assert!(
+        text.starts_with("planned duration ") && text.contains("straight line"),
+        "{text}"
+    );
+}
+
+#[test]
+fn plan_pose_refuses_what_a_line_cannot_do() {
+    plan_pose(&["--xyz=3,0,0.5", "--rpy=0,0,0"], &[])
+        .assert_usage_error(&["leaves the workspace", "plan joints"]);
+    plan_pose(&[], &[]).assert_usage_error(&["no target pose", "--xyz"]);
+    plan_pose(&["--pose=1,0,0,0,0,1,0,0,0,0,2,0,0,0,0,1"], &[])
+        .assert_usage_error(&["--pose is not a rigid transform"]);
+    plan_pose(&["--pose=1,0,0"], &[]).assert_usage_error(&["--pose has 3 values"]);
+    plan_pose(&["--xyz=0.3,0,0.5", "--rpy=0,0,0"], &["--accel", "0"])
+        .assert_usage_error(&["--accel 0 is not a fraction"]);
+}

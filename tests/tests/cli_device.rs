@@ -34,6 +34,7 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["ik"],
     &["plan"],
     &["plan", "joints"],
+    &["plan", "pose"],
 ];
 
 #[test]

@@ -1,13 +1,16 @@
-//! `chasles plan joints`: the trajectory the controller would follow for a joint move,
-//! planned offline (no device) with the core's planner: its duration, per-joint peak
-//! velocity and acceleration against the limits, and the samples (t, q, q̇, q̈) as CSV.
+//! `chasles plan joints|pose`: the trajectory the controller would follow, planned
+//! offline (no device) with the core's planners: for a joint move its duration,
+//! per-joint peak velocity and acceleration against the limits, and the samples
+//! (t, q, q̇, q̈) as CSV; for a straight-line pose move the same along the line (joints
+//! by inverse kinematics along it, velocities from the Jacobian).
 
 use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use chasles_core::Pose;
 use chasles_host::joint_limits;
-use chasles_host::offline::{self, JointPlan, PlanError};
+use chasles_host::offline::{self, JointPlan, LinePlan, PlanError};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
@@ -25,6 +28,58 @@ pub struct PlanArgs {
 enum PlanCommand {
     /// A jerk-limited, time-synchronised joint move from rest to rest.
     Joints(JointsArgs),
+    /// A straight-line move of the tool from its pose at --from to a pose (default
+    /// Cartesian limits 0.25 m/s, 1 m/s², 1 rad/s, 4 rad/s², scaled by --speed/--accel).
+    Pose(PoseArgs),
+}
+
+#[derive(Debug, Args)]
+struct PoseArgs {
+    #[command(flatten)]
+    chain: ChainArgs,
+    /// Start joint positions, base to tip (rad or m), comma-separated.
+    #[arg(long, value_name = "Q1,Q2,...", allow_hyphen_values = true)]
+    from: String,
+    /// Target tool position in the base frame (m).
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        allow_hyphen_values = true,
+        requires = "rpy",
+        conflicts_with = "pose"
+    )]
+    xyz: Option<String>,
+    /// Target orientation as roll, pitch, yaw (rad; R = Rz(yaw) Ry(pitch) Rx(roll)).
+    #[arg(
+        long,
+        value_name = "R,P,Y",
+        allow_hyphen_values = true,
+        requires = "xyz",
+        conflicts_with = "pose"
+    )]
+    rpy: Option<String>,
+    /// Target tool pose as a 4×4 homogeneous matrix, 16 numbers row by row.
+    #[arg(long, value_name = "M11,...,M44", allow_hyphen_values = true)]
+    pose: Option<String>,
+    #[command(flatten)]
+    scale: ScaleArgs,
+    /// MoveIt joint_limits.yaml (the limits the peaks are compared with).
+    #[arg(long, value_name = "FILE")]
+    joint_limits: Option<PathBuf>,
+    /// Sample period in milliseconds.
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    period_ms: f64,
+    /// Write the samples as CSV: t_s, s, x, y, z, q1.., qd1.., qdd1...
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -66,7 +121,187 @@ const MAX_SAMPLES: f64 = 10_000_000.0;
 pub fn run(args: &PlanArgs) -> Result<()> {
     match &args.command {
         PlanCommand::Joints(a) => joints(a),
+        PlanCommand::Pose(a) => pose(a),
     }
+}
+
+fn check_period(period_ms: f64) -> Result<(), UsageError> {
+    if period_ms.is_finite() && period_ms > 0.0 && period_ms <= 1000.0 {
+        return Ok(());
+    }
+    Err(UsageError::new(
+        format!("--period-ms {period_ms} is not a sample period"),
+        "give a period in milliseconds in (0, 1000], e.g. --period-ms 1",
+    ))
+}
+
+fn limits_with_file(
+    arm: &chasles_host::UrdfChain,
+    file: Option<&PathBuf>,
+) -> Result<Vec<chasles_core::Limits<f64>>, UsageError> {
+    let limits = arm.chain.limits().to_vec();
+    let Some(path) = file else {
+        return Ok(limits);
+    };
+    let file = joint_limits::load(path).map_err(|e| joint_limits_usage(&e))?;
+    file.apply(&arm.joint_names, &limits)
+        .map_err(|e| joint_limits_usage(&e))
+}
+
+/// The target of `plan pose`: --xyz/--rpy or --pose.
+fn pose_target(a: &PoseArgs) -> Result<Pose<f64>, UsageError> {
+    let n = |flag: &str, text: &str, count: usize, ex: &str| -> Result<Vec<f64>, UsageError> {
+        let v = parse_numbers(flag, text, ex)?;
+        if v.len() != count {
+            return Err(UsageError::new(
+                format!("--{flag} has {} values", v.len()),
+                format!("give {count}, e.g. --{flag} {ex}"),
+            ));
+        }
+        Ok(v)
+    };
+    match (&a.xyz, &a.rpy, &a.pose) {
+        (Some(xyz), Some(rpy), None) => {
+            let p = n("xyz", xyz, 3, "0.4,0.1,0.3")?;
+            let r = n("rpy", rpy, 3, "3.14,0,0")?;
+            Ok(Pose::from_xyz_rpy([p[0], p[1], p[2]], [r[0], r[1], r[2]]))
+        }
+        (None, None, Some(m)) => {
+            let ex = "1,0,0,0.4,0,1,0,0.1,0,0,1,0.3,0,0,0,1";
+            let v = n("pose", m, 16, ex)?;
+            let r = chasles_core::Mat3::from_fn(|i, j| v[4 * i + j]);
+            let bottom = [v[12], v[13], v[14], v[15]];
+            let rigid = (r.transpose() * r - chasles_core::Mat3::identity()).amax() < 1e-6
+                && r.determinant() > 0.0
+                && bottom == [0.0, 0.0, 0.0, 1.0];
+            if !rigid {
+                return Err(UsageError::new(
+                    "--pose is not a rigid transform",
+                    "give a rotation (orthonormal, det +1) with translation and a last row 0,0,0,1",
+                ));
+            }
+            Ok(Pose::new(
+                chasles_core::pose::orthonormalize(&r),
+                chasles_core::Vec3::new(v[3], v[7], v[11]),
+            ))
+        }
+        _ => Err(UsageError::new(
+            "no target pose given",
+            "give --xyz X,Y,Z --rpy R,P,Y or --pose with 16 numbers",
+        )),
+    }
+}
+
+fn pose(a: &PoseArgs) -> Result<()> {
+    let arm = a.chain.load()?;
+    let from = parse_numbers("from", &a.from, "0,-1.2,1.4,-0.3,1.1,0.4")?;
+    check_joint_count("from", &from, &arm)?;
+    let target = pose_target(a)?;
+    let scale = a.scale.scale()?;
+    check_period(a.period_ms)?;
+    let limits = limits_with_file(&arm, a.joint_limits.as_ref())?;
+    let plan = offline::plan_line(
+        &arm,
+        &limits,
+        &from,
+        &target,
+        f64::from(scale.speed),
+        f64::from(scale.accel),
+        a.period_ms * 1e-3,
+    )
+    .map_err(|e| plan_usage(&e, &arm.joint_names))?;
+    if let Some(path) = &a.csv {
+        write_line_csv(&plan, path).with_context(|| format!("writing {}", path.display()))?;
+    }
+    let last = plan.samples.last().map(|s| s.q.clone()).unwrap_or_default();
+    if a.json {
+        return emit_json(&json!({
+            "duration": plan.duration,
+            "period": plan.period,
+            "samples": plan.samples.len(),
+            "joint_names": plan.joint_names,
+            "from": from,
+            "to": last,
+            "length": plan.length,
+            "angle": plan.angle,
+            "speed": a.scale.speed,
+            "accel": a.scale.accel,
+            "path_limits": {
+                "velocity": plan.path_limits.velocity,
+                "acceleration": plan.path_limits.acceleration,
+                "jerk": plan.path_limits.jerk,
+            },
+            "limits": plan.joint_limits.iter().map(|l| json!({
+                "velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk,
+            })).collect::<Vec<_>>(),
+            "peak_velocity": plan.peak_velocity,
+            "peak_acceleration": plan.peak_acceleration,
+            "joint_limit_ratio": plan.joint_limit_ratio,
+            "within_joint_limits": plan.joint_limit_ratio <= 1.0,
+            "csv": a.csv.as_ref().map(|p| p.display().to_string()),
+        }));
+    }
+    let mut s = format!(
+        "planned duration {:.4} s for a straight line of {:.4} m and {:.4} rad ({} samples every {} ms, speed {} accel {})\n",
+        plan.duration,
+        plan.length,
+        plan.angle,
+        plan.samples.len(),
+        a.period_ms,
+        a.scale.speed,
+        a.scale.accel
+    );
+    s.push_str("  joint                     peak |qd|  / limit       peak |qdd|  / limit\n");
+    for (i, name) in plan.joint_names.iter().enumerate() {
+        let l = &plan.joint_limits[i];
+        s.push_str(&format!(
+            "  {:<24} {:>9.4} / {:<9.4}  {:>10.4} / {:<10.4}\n",
+            name, plan.peak_velocity[i], l.velocity, plan.peak_acceleration[i], l.acceleration
+        ));
+    }
+    if plan.joint_limit_ratio > 1.0 {
+        s.push_str(&format!(
+            "the joints would exceed their limits by a factor {:.2}: the controller slows the line down there\n",
+            plan.joint_limit_ratio
+        ));
+    }
+    s.push_str(&format!(
+        "end joints {}\n",
+        last.iter()
+            .map(|x| format!("{x:.6}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    ));
+    if let Some(p) = &a.csv {
+        s.push_str(&format!("wrote {}\n", p.display()));
+    }
+    emit(&s)
+}
+
+fn write_line_csv(plan: &LinePlan, path: &std::path::Path) -> std::io::Result<()> {
+    let f = std::fs::File::create(path)?;
+    let mut w = std::io::BufWriter::new(f);
+    let n = plan.joint_names.len();
+    let mut head = vec![
+        "t_s".to_owned(),
+        "s".into(),
+        "x".into(),
+        "y".into(),
+        "z".into(),
+    ];
+    for p in ["q", "qd", "qdd"] {
+        head.extend((1..=n).map(|i| format!("{p}{i}")));
+    }
+    writeln!(w, "{}", head.join(","))?;
+    for s in &plan.samples {
+        let mut row = vec![format!("{:?}", s.t), format!("{:?}", s.s)];
+        row.extend(s.xyz.iter().map(|x| format!("{x:?}")));
+        for v in [&s.q, &s.qd, &s.qdd] {
+            row.extend(v.iter().map(|x| format!("{x:?}")));
+        }
+        writeln!(w, "{}", row.join(","))?;
+    }
+    w.flush()
 }
 
 fn joints(a: &JointsArgs) -> Result<()> {
@@ -77,20 +312,8 @@ fn joints(a: &JointsArgs) -> Result<()> {
     check_joint_count("from", &from, &arm)?;
     check_joint_count("to", &to, &arm)?;
     let scale = a.scale.scale()?;
-    if !(a.period_ms.is_finite() && a.period_ms > 0.0 && a.period_ms <= 1000.0) {
-        return Err(UsageError::new(
-            format!("--period-ms {} is not a sample period", a.period_ms),
-            "give a period in milliseconds in (0, 1000], e.g. --period-ms 1",
-        )
-        .into());
-    }
-    let mut limits = arm.chain.limits().to_vec();
-    if let Some(path) = &a.joint_limits {
-        let file = joint_limits::load(path).map_err(|e| joint_limits_usage(&e))?;
-        limits = file
-            .apply(&arm.joint_names, &limits)
-            .map_err(|e| joint_limits_usage(&e))?;
-    }
+    check_period(a.period_ms)?;
+    let limits = limits_with_file(&arm, a.joint_limits.as_ref())?;
     let plan = offline::plan_joints(
         &arm,
         &limits,
@@ -142,6 +365,9 @@ fn plan_usage(e: &PlanError, names: &[String]) -> UsageError {
             names.get(*joint).map_or("the joint", String::as_str)
         ),
         PlanError::Joints { .. } => "give one finite value per joint".to_owned(),
+        PlanError::LeavesWorkspace { .. } | PlanError::LeavesLimits { .. } => {
+            "choose a target the tool can reach on a straight line, or move in joint space (`chasles plan joints`)".to_owned()
+        }
         _ => "check the limits (URDF and --joint-limits), --speed and --accel".to_owned(),
     };
     UsageError::new(e.to_string(), todo)
