@@ -21,16 +21,25 @@
 //!   MoveToPose #17`.
 //!
 //! ```no_run
-//! use chasles_host::client::{Client, WaitOptions};
+//! use chasles_core::wire::{MotionScale, Tolerance};
+//! use chasles_host::client::{Client, PosePath, WaitOptions};
 //!
 //! let mut arm = Client::connect("/dev/ttyACM0")?;
 //! println!("{} on {}", arm.info().firmware, arm.info().board);
-//! let q = arm.state()?.positions;
-//! let mut target: Vec<f32> = q.iter().copied().collect();
+//! let state = arm.state()?;
+//! let mut target: Vec<f32> = state.positions.iter().copied().collect();
 //! target[0] += 0.2;
-//! let id = arm.move_joints(&target)?;
-//! let done = arm.wait_move(id, &WaitOptions::default(), |_| {})?;
-//! println!("move #{id}: {:?} in {:?}", done.status, done.elapsed);
+//! // A jerk-limited joint move at half the velocity and acceleration limits.
+//! let half = MotionScale { speed: 0.5, accel: 0.5 };
+//! let planned = arm.move_joints_scaled(&target, half)?;
+//! println!("move #{} planned {:?}", planned.move_id, planned.duration);
+//! let done = arm.wait_move(planned.move_id, &WaitOptions::default(), |_| {})?;
+//! println!("{:?} in {:?}", done.status, done.elapsed);
+//! // Back to where the tool was on a straight line (PosePath::JointSpace: a joint
+//! // move to the IK solution nearest the current joints instead).
+//! let tol = Tolerance { position: 1e-3, orientation: 1e-2 };
+//! let back = arm.move_pose(state.tool, tol, MotionScale::FULL, PosePath::Line)?;
+//! arm.wait_move(back.planned.move_id, &WaitOptions::default(), |_| {})?;
 //! # Ok::<(), chasles_host::client::ClientError>(())
 //! ```
 
