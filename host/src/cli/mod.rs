@@ -20,6 +20,7 @@ mod info;
 mod jog;
 mod model;
 mod r#move;
+mod plan;
 mod ports;
 mod record;
 mod sim;
@@ -76,6 +77,9 @@ enum Command {
     Sim(sim::SimArgs),
     /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
     Demo(demo::DemoArgs),
+    /// Plan a move offline (no device): its duration, peak velocities and accelerations,
+    /// and its samples as CSV.
+    Plan(plan::PlanArgs),
 }
 
 /// The chain to work on: a URDF file and the links that bound the serial chain.
@@ -96,6 +100,47 @@ impl ChainArgs {
     /// Loads the chain, turning every import error into a usage error with a hint.
     fn load(&self) -> Result<UrdfChain, UsageError> {
         urdf::load_chain(&self.urdf, &self.base, &self.tip).map_err(|e| urdf_usage(&e))
+    }
+}
+
+/// `--speed F` / `--accel F`: fractions of the velocity and acceleration limits.
+#[derive(Debug, Args, Clone, Copy)]
+struct ScaleArgs {
+    /// Fraction of the joints' (or, for a straight line, the Cartesian) velocity
+    /// limits the move may use, in (0, 1].
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    speed: f64,
+    /// Fraction of the acceleration limits the move may use, in (0, 1].
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    accel: f64,
+}
+
+impl ScaleArgs {
+    /// The scale, checked: each fraction in `(0, 1]`.
+    fn scale(&self) -> Result<chasles_core::wire::MotionScale, UsageError> {
+        for (flag, x) in [("speed", self.speed), ("accel", self.accel)] {
+            if !(x > 0.0 && x <= 1.0) {
+                return Err(UsageError::new(
+                    format!("--{flag} {x} is not a fraction in (0, 1]"),
+                    format!("give a fraction of the limits, e.g. --{flag} 0.5"),
+                ));
+            }
+        }
+        #[allow(clippy::cast_possible_truncation)]
+        Ok(chasles_core::wire::MotionScale {
+            speed: self.speed as f32,
+            accel: self.accel as f32,
+        })
     }
 }
 
@@ -290,6 +335,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Record(args) => record::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Demo(args) => demo::run(&args),
+        Command::Plan(args) => plan::run(&args),
     };
     result.map_err(device::with_hint)
 }
