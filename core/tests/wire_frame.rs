@@ -72,6 +72,8 @@ fn telemetry(n: usize) -> Telemetry {
             loop_overruns: u32::MAX,
             worst_step_cost: u32::MAX,
             last_step_cost: u32::MAX,
+            rx_overruns: u32::MAX,
+            link_errors: u32::MAX,
         },
     }
 }

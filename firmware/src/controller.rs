@@ -1,7 +1,8 @@
 //! The fixed-rate controller: one [`Controller::tick`] per control period.
 //!
 //! Each tick, in this order:
-//! 1. read the joint positions (a NaN or infinite reading faults: `SensorFault`);
+//! 1. read the joint positions (a failed, NaN or infinite reading faults:
+//!    `SensorFault` naming the joint);
 //! 2. read the link: every complete frame is decoded and answered at once (a reply
 //!    echoes the request's sequence number; a refused request changes nothing);
 //! 3. safety: the command watchdog (no valid frame for `watchdog_ms` while moving →
@@ -554,15 +555,24 @@ impl<const N: usize> Controller<N> {
         #[allow(clippy::cast_precision_loss)] // tick counts far below 2^24
         let dt = self.dt() * elapsed.clamp(1, 1000) as f32;
 
-        let q = joints.read_positions();
-        let sensor_fault = q.iter().position(|x| !x.is_finite());
-        if sensor_fault.is_none() {
-            self.q = Joints::from(q);
-        }
+        // A failed reading (the driver names the joint) or a non-finite one faults.
+        let sensor_fault = match joints.read_positions() {
+            Ok(q) => match q.iter().position(|x| !x.is_finite()) {
+                Some(j) => Some(index_u8(j)),
+                None => {
+                    self.q = Joints::from(q);
+                    None
+                }
+            },
+            Err(e) => Some(e.joint),
+        };
         self.receive(link);
+        let stats = link.stats();
+        self.counters.rx_overruns = stats.rx_overruns;
+        self.counters.link_errors = stats.errors;
         let qd = match sensor_fault {
-            Some(j) => {
-                self.enter_fault(Fault::SensorFault { joint: index_u8(j) });
+            Some(joint) => {
+                self.enter_fault(Fault::SensorFault { joint });
                 Joints::zeros()
             }
             None => self.step(dt),
@@ -573,7 +583,9 @@ impl<const N: usize> Controller<N> {
         } else {
             Joints::zeros()
         };
-        joints.command_velocities(&self.qd.into());
+        if let Err(e) = joints.command_velocities(&self.qd.into()) {
+            self.drive_fault(e.joint);
+        }
 
         if self.cfg.telemetry_period > 0 {
             self.telemetry_countdown = self.telemetry_countdown.saturating_sub(1);
@@ -587,6 +599,18 @@ impl<const N: usize> Controller<N> {
         let cost = clock.step_cost();
         self.counters.last_step_cost = cost;
         self.counters.worst_step_cost = self.counters.worst_step_cost.max(cost);
+    }
+
+    /// A drive refused its command: fault once, naming the joint (the drives get zeros
+    /// from the next tick on). Out of line: it is rare, and inlined its frame would
+    /// grow the tick's stack.
+    #[cold]
+    #[inline(never)]
+    fn drive_fault(&mut self, joint: u8) {
+        if self.fault().is_none() {
+            self.enter_fault(Fault::SensorFault { joint });
+            self.qd = Joints::zeros();
+        }
     }
 
     fn receive<L: ByteLink>(&mut self, link: &mut L) {
@@ -652,6 +676,9 @@ impl<const N: usize> Controller<N> {
         }
     }
 
+    // Out of line: inlined at several call sites of `tick`, each copy's frame buffer
+    // would add to the tick's stack.
+    #[inline(never)]
     fn send(&mut self, msg: &DeviceMsg, priority: Priority) -> bool {
         let mut buf = [0u8; MAX_FRAME];
         let Ok(frame) = wire::encode_to_slice(msg, &mut buf) else {

@@ -1,17 +1,72 @@
-//! The three small traits a board implements; the controller knows nothing else about
-//! the hardware (embassy-style: portable logic over driver traits, one module per board
-//! implements them).
+//! The board boundary: three small traits the controller is generic over.
 //!
-//! All three are polled once per control tick and must not block.
+//! - [`JointIo`]: joint sensors and drives, fallible (a reading names the joint and the
+//!   cause of a failure, [`JointError`]). The drivers in [`crate::drivers`] implement it
+//!   over `embedded-hal` 1.0 pins and `embedded-io` serial ports.
+//! - [`TickSource`]: the control tick and a cost counter.
+//! - [`ByteLink`]: the host link, non-blocking. [`crate::io::IoLink`] implements it for
+//!   any `embedded_io::{Read, ReadReady, Write, WriteReady}` serial port, so a UART of
+//!   any HAL plugs in unchanged.
+//!
+//! All three are polled once per control tick by [`crate::run`] and must not block
+//! (a bus-servo read may wait for its replies, bounded by the driver's timeout).
+
+/// Why a joint could not be read or commanded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointFault {
+    /// The reading was NaN or infinite.
+    NotFinite,
+    /// A bus device did not answer within the timeout.
+    NoReply,
+    /// A reply failed its checksum.
+    Checksum,
+    /// A reply was malformed (wrong header, id, length).
+    Malformed,
+    /// The device reported an error (its status bits).
+    Device(u8),
+    /// The bus or port itself failed (a read or write error of the serial port).
+    Bus,
+    /// The encoder and the step count disagree by more than the allowed slip.
+    Following,
+    /// A drive pin could not be driven.
+    Pin,
+}
+
+/// A joint failure: which joint, and why. The controller faults with
+/// [`Fault::SensorFault`](crate::wire::Fault::SensorFault) naming the joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct JointError {
+    /// The joint (0-based).
+    pub joint: u8,
+    /// The cause.
+    pub cause: JointFault,
+}
+
+impl JointError {
+    /// A failure of joint `joint` (saturated at 255).
+    #[must_use]
+    pub fn new(joint: usize, cause: JointFault) -> Self {
+        Self {
+            joint: u8::try_from(joint).unwrap_or(u8::MAX),
+            cause,
+        }
+    }
+}
 
 /// Joint sensors and drives of an `N`-joint arm.
 pub trait JointIo<const N: usize> {
-    /// The measured joint positions (rad, or m for prismatic joints). A NaN or infinite
-    /// reading faults the controller ([`Fault::SensorFault`](crate::wire::Fault)).
-    fn read_positions(&mut self) -> [f32; N];
+    /// The measured joint positions (rad, or m for prismatic joints).
+    ///
+    /// # Errors
+    /// The first joint that could not be read, and why. The controller also treats a
+    /// non-finite value as [`JointFault::NotFinite`].
+    fn read_positions(&mut self) -> Result<[f32; N], JointError>;
     /// Commands joint velocities (rad/s or m/s); called exactly once per tick, with
     /// finite values within the model's velocity limits (zeros when stopped).
-    fn command_velocities(&mut self, velocities: &[f32; N]);
+    ///
+    /// # Errors
+    /// The first joint whose drive refused the command.
+    fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError>;
 }
 
 /// The monotonic control tick and a fine-grained cost counter.
@@ -19,10 +74,23 @@ pub trait TickSource {
     /// Control ticks since boot, wrapping. The controller counts a jump of more than
     /// one between two steps as missed ticks (loop overruns).
     fn now(&self) -> u32;
-    /// Cost of the current step so far (since this tick began), in the board's unit
-    /// ([`CostUnit`](crate::wire::CostUnit)): CPU cycles on an MCU, nanoseconds on the
-    /// host.
+    /// Cost of the current step so far (since [`begin_step`](Self::begin_step)), in
+    /// the board's unit ([`CostUnit`](crate::wire::CostUnit)): CPU cycles on an MCU,
+    /// nanoseconds on the host.
     fn step_cost(&self) -> u32;
+    /// Marks the start of a step (the tick that woke the loop). Called by the run
+    /// loop before each step; the default does nothing.
+    fn begin_step(&mut self, _tick: u32) {}
+}
+
+/// Counters of a link's receive path, reported in telemetry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkStats {
+    /// Received bytes lost before the controller saw them (receive ring full, UART
+    /// overrun).
+    pub rx_overruns: u32,
+    /// Read or write errors the port reported (framing, noise, parity, ...).
+    pub errors: u32,
 }
 
 /// A full-duplex byte stream (UART, pseudo-terminal, in-memory pipe). Non-blocking.
@@ -32,14 +100,18 @@ pub trait ByteLink {
     /// Queues `bytes` for sending; returns how many were accepted (the rest stays with
     /// the caller and is offered again on the next tick).
     fn write(&mut self, bytes: &[u8]) -> usize;
+    /// Bytes lost and errors seen so far (wrapping). The default reports none.
+    fn stats(&self) -> LinkStats {
+        LinkStats::default()
+    }
 }
 
 impl<const N: usize, T: JointIo<N> + ?Sized> JointIo<N> for &mut T {
-    fn read_positions(&mut self) -> [f32; N] {
+    fn read_positions(&mut self) -> Result<[f32; N], JointError> {
         (**self).read_positions()
     }
-    fn command_velocities(&mut self, velocities: &[f32; N]) {
-        (**self).command_velocities(velocities);
+    fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {
+        (**self).command_velocities(velocities)
     }
 }
 
@@ -52,11 +124,26 @@ impl<T: TickSource + ?Sized> TickSource for &T {
     }
 }
 
+impl<T: TickSource + ?Sized> TickSource for &mut T {
+    fn now(&self) -> u32 {
+        (**self).now()
+    }
+    fn step_cost(&self) -> u32 {
+        (**self).step_cost()
+    }
+    fn begin_step(&mut self, tick: u32) {
+        (**self).begin_step(tick);
+    }
+}
+
 impl<T: ByteLink + ?Sized> ByteLink for &mut T {
     fn read(&mut self, buf: &mut [u8]) -> usize {
         (**self).read(buf)
     }
     fn write(&mut self, bytes: &[u8]) -> usize {
         (**self).write(bytes)
+    }
+    fn stats(&self) -> LinkStats {
+        (**self).stats()
     }
 }

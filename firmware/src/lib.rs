@@ -63,9 +63,12 @@ extern crate std;
 
 pub mod board;
 pub mod controller;
+pub mod drivers;
 pub mod hal;
+pub mod io;
 pub mod model;
 pub mod plant;
+pub mod run;
 
 pub use chasles_core::wire;
 pub use controller::{Config, ConfigError, Controller, Identity};

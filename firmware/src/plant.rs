@@ -2,7 +2,7 @@
 //! velocity-commanded joints integrated once per tick, stopped by hard end stops and
 //! saturated at a motor speed limit.
 
-use crate::hal::JointIo;
+use crate::hal::{JointError, JointIo};
 
 /// `N` velocity-commanded joints: `q ← clamp(q + dt · sat(q̇), lower, upper)` per tick.
 #[derive(Clone, Debug)]
@@ -72,10 +72,13 @@ impl<const N: usize> Plant<N> {
 }
 
 impl<const N: usize> JointIo<N> for Plant<N> {
-    fn read_positions(&mut self) -> [f32; N] {
-        self.q
+    /// Never fails: a NaN position (what tests inject) is reported as it is, and the
+    /// controller faults on it.
+    fn read_positions(&mut self) -> Result<[f32; N], JointError> {
+        Ok(self.q)
     }
-    fn command_velocities(&mut self, velocities: &[f32; N]) {
+    fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {
         self.qd = *velocities;
+        Ok(())
     }
 }

@@ -20,9 +20,11 @@ pub const FLASH_BUDGET: u64 = 64 * 1024;
 pub const RAM_BUDGET: u64 = 16 * 1024;
 /// Stack reserved for the firmware. `bench-mcu` measures the deepest path of the
 /// loop — a tick serving a model upload and a state reply and sending telemetry — at
-/// about 2.9 KiB; the rest covers the loop's own frame, the exception frames (with FPU
-/// context) and the HardFault/panic reporting path.
-pub const STACK_BUDGET: u64 = 6 * 1024;
+/// about 3.5 KiB (2.9 KiB before the fallible joint boundary changed the controller's
+/// inlining); the rest covers the loop's own frame, the exception frames (with FPU
+/// context) and the HardFault/panic reporting path. `bench-mcu` fails when the tick
+/// takes more than half of it.
+pub const STACK_BUDGET: u64 = 8 * 1024;
 
 /// The built images.
 pub struct Images {

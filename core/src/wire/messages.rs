@@ -493,6 +493,11 @@ pub struct Counters {
     pub worst_step_cost: u32,
     /// The last control step's cost.
     pub last_step_cost: u32,
+    /// Received bytes the board lost before the controller saw them (its receive ring
+    /// full, a UART overrun).
+    pub rx_overruns: u32,
+    /// Read/write errors the board's serial port reported (framing, noise, parity).
+    pub link_errors: u32,
 }
 
 /// The periodic state report (also the reply to [`Command::GetState`]).

@@ -4,16 +4,18 @@
 //! - UART0 is a CMSDK APB UART at `0x4000_4000` (DATA +0x00, STATE +0x04 bit0 TX full /
 //!   bit1 RX full, CTRL +0x08 bit0 TX enable / bit1 RX enable / bit3 RX interrupt
 //!   enable, INTSTATUS +0x0C write-1-to-clear, BAUDDIV +0x10 ≥ 16). Its RX interrupt
-//!   (IRQ 0) moves each byte into a ring buffer the controller drains once per tick;
-//!   transmit is polled (a byte per free TX slot, never waiting).
+//!   (IRQ 0) moves each byte into a ring buffer the controller drains once per tick
+//!   (bytes lost to a full ring are counted and reported as `rx_overruns`); transmit
+//!   is polled (a byte per free TX slot, never waiting). The UART is an
+//!   `embedded-io` port behind [`IoLink`], as any board's would be.
+//! - The loop is [`run::run`], with interrupts masked around its idle check and `wfi`.
 //! - SysTick at 1 kHz from the 25 MHz core clock is the control tick; its current
 //!   value gives the step cost in core cycles.
 //! - Joints are a [`Plant`](crate::Plant) inside the firmware (QEMU has no motors).
 //! - Semihosting reports boot, panics and HardFaults on the host's console, and a
 //!   panic or HardFault ends QEMU with a failure exit code.
 
-use core::cell::UnsafeCell;
-use core::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::interrupt::InterruptNumber;
 use cortex_m::peripheral::syst::SystClkSource;
@@ -23,7 +25,9 @@ use cortex_m_semihosting::{debug, hprintln};
 
 use crate::board;
 use crate::controller::Controller;
-use crate::hal::{ByteLink, TickSource};
+use crate::hal::TickSource;
+use crate::io::{IoLink, IsrRing};
+use crate::run::{self, Platform};
 use crate::model::DOF;
 use crate::plant::Plant;
 use crate::wire::CostUnit;
@@ -44,6 +48,8 @@ const INTSTATUS: usize = 0x0C;
 const BAUDDIV: usize = 0x10;
 const STATE_TX_FULL: u32 = 1 << 0;
 const STATE_RX_FULL: u32 = 1 << 1;
+/// RX overrun (write 1 to clear).
+const STATE_RX_OVERRUN: u32 = 1 << 3;
 const CTRL_TX_EN: u32 = 1 << 0;
 const CTRL_RX_EN: u32 = 1 << 1;
 const CTRL_RX_INTEN: u32 = 1 << 3;
@@ -71,67 +77,19 @@ unsafe impl InterruptNumber for Irq {
     }
 }
 
-const RING: usize = 1024;
+/// Capacity of the interrupt-to-loop receive ring (bytes).
+pub const RING: usize = 1024;
 
-/// Single-producer (the UART interrupt) single-consumer (the control loop) byte ring.
-struct Ring {
-    buf: UnsafeCell<[u8; RING]>,
-    /// Next slot to write; only the producer stores it.
-    head: AtomicUsize,
-    /// Next slot to read; only the consumer stores it.
-    tail: AtomicUsize,
-}
-
-// SAFETY: a slot is written by the producer only while it is outside [tail, head) and
-// read by the consumer only while inside; the Release/Acquire pairs order the data.
-unsafe impl Sync for Ring {}
-
-impl Ring {
-    const fn new() -> Self {
-        Self {
-            buf: UnsafeCell::new([0; RING]),
-            head: AtomicUsize::new(0),
-            tail: AtomicUsize::new(0),
-        }
-    }
-
-    /// Producer side. False when full (the byte is dropped and counted).
-    fn push(&self, b: u8) -> bool {
-        let head = self.head.load(Ordering::Relaxed);
-        let tail = self.tail.load(Ordering::Acquire);
-        if head.wrapping_sub(tail) >= RING {
-            return false;
-        }
-        // SAFETY: slot `head % RING` is outside [tail, head): the consumer does not
-        // touch it until the store below publishes it.
-        unsafe {
-            if let Some(slot) = (*self.buf.get()).get_mut(head % RING) {
-                *slot = b;
-            }
-        }
-        self.head.store(head.wrapping_add(1), Ordering::Release);
-        true
-    }
-
-    /// Consumer side.
-    fn pop(&self) -> Option<u8> {
-        let tail = self.tail.load(Ordering::Relaxed);
-        let head = self.head.load(Ordering::Acquire);
-        if tail == head {
-            return None;
-        }
-        // SAFETY: slot `tail % RING` is inside [tail, head), published by the producer.
-        let b = unsafe { (*self.buf.get()).get(tail % RING).copied() };
-        self.tail.store(tail.wrapping_add(1), Ordering::Release);
-        b
-    }
-}
-
-static RX: Ring = Ring::new();
+static RX: IsrRing<RING> = IsrRing::new();
+/// Received bytes dropped because the ring was full (or the UART overran); reported
+/// in telemetry as `rx_overruns`.
 static RX_DROPPED: AtomicU32 = AtomicU32::new(0);
 static TICKS: AtomicU32 = AtomicU32::new(0);
 
-/// UART0 as the controller's [`ByteLink`].
+/// UART0 behind `embedded-io`: reads drain the interrupt-fed ring, writes go straight
+/// to the transmit register. `read`/`write` block (as embedded-io specifies) only when
+/// nothing is ready; [`IoLink`] asks `read_ready`/`write_ready` first, so the control
+/// loop never does.
 pub struct Uart0 {
     _private: (),
 }
@@ -155,8 +113,29 @@ impl Uart0 {
     }
 }
 
-impl ByteLink for Uart0 {
-    fn read(&mut self, buf: &mut [u8]) -> usize {
+impl embedded_io::ErrorType for Uart0 {
+    type Error = core::convert::Infallible;
+}
+
+impl embedded_io::ReadReady for Uart0 {
+    fn read_ready(&mut self) -> Result<bool, Self::Error> {
+        Ok(!RX.is_empty())
+    }
+}
+
+impl embedded_io::Read for Uart0 {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
+        if buf.is_empty() {
+            return Ok(0);
+        }
+        // embedded-io: block until at least one byte.
+        while RX.is_empty() {
+            cortex_m::interrupt::free(|_| {
+                if RX.is_empty() {
+                    cortex_m::asm::wfi();
+                }
+            });
+        }
         let mut n = 0;
         for slot in buf.iter_mut() {
             match RX.pop() {
@@ -167,19 +146,35 @@ impl ByteLink for Uart0 {
                 None => break,
             }
         }
-        n
+        Ok(n)
     }
+}
 
-    fn write(&mut self, bytes: &[u8]) -> usize {
+impl embedded_io::WriteReady for Uart0 {
+    fn write_ready(&mut self) -> Result<bool, Self::Error> {
+        Ok(reg_read(STATE) & STATE_TX_FULL == 0)
+    }
+}
+
+impl embedded_io::Write for Uart0 {
+    fn write(&mut self, bytes: &[u8]) -> Result<usize, Self::Error> {
         let mut n = 0;
         for &b in bytes {
             if reg_read(STATE) & STATE_TX_FULL != 0 {
-                break;
+                if n > 0 {
+                    break;
+                }
+                // embedded-io: block until at least one byte is taken.
+                while reg_read(STATE) & STATE_TX_FULL != 0 {}
             }
             reg_write(DATA, u32::from(b));
             n += 1;
         }
-        n
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> Result<(), Self::Error> {
+        Ok(())
     }
 }
 
@@ -187,13 +182,17 @@ fn drain_uart_rx() {
     // Clear first, then drain: a byte landing after the last check raises the
     // interrupt again instead of sitting unseen in a full RX register.
     reg_write(INTSTATUS, INT_RX);
+    if reg_read(STATE) & STATE_RX_OVERRUN != 0 {
+        // The hardware lost a byte (QEMU applies back-pressure instead, but a real
+        // CMSDK UART does not): count it with the ring's drops.
+        reg_write(STATE, STATE_RX_OVERRUN);
+        RX_DROPPED.fetch_add(1, Ordering::Relaxed);
+    }
     while reg_read(STATE) & STATE_RX_FULL != 0 {
         // The low byte of DATA is the received character.
         #[allow(clippy::cast_possible_truncation)]
         let b = reg_read(DATA) as u8;
-        if !RX.push(b) {
-            RX_DROPPED.fetch_add(1, Ordering::Relaxed);
-        }
+        RX.push_or_count(b, &RX_DROPPED);
     }
 }
 
@@ -219,11 +218,6 @@ impl SysTickClock {
             step_start: 0,
         }
     }
-
-    /// Marks the start of a step (the tick that woke the loop).
-    pub fn begin_step(&mut self, tick: u32) {
-        self.step_start = tick;
-    }
 }
 
 impl TickSource for SysTickClock {
@@ -244,6 +238,10 @@ impl TickSource for SysTickClock {
         whole
             .saturating_mul(self.reload + 1)
             .saturating_add(self.reload.saturating_sub(v))
+    }
+
+    fn begin_step(&mut self, tick: u32) {
+        self.step_start = tick;
     }
 }
 
@@ -317,7 +315,7 @@ pub fn run() -> ! {
         hprintln!("chasles-qemu: the built-in controller did not start");
         fail()
     };
-    let mut uart = Uart0::init();
+    let uart = Uart0::init();
     let hz = u32::from(ctl.config().tick_hz);
     let mut clock = SysTickClock::start(cp.SYST, hz);
     hprintln!(
@@ -330,26 +328,40 @@ pub fn run() -> ! {
         crate::wire::PROTOCOL_VERSION,
         hz
     );
-    let mut last = clock.now();
-    loop {
-        // Sleep until SysTick (or a received byte) wakes the core.
-        let now = loop {
-            let t = clock.now();
-            if t != last {
-                break t;
+    let mut link = IoLink::new(uart).with_overrun_counter(&RX_DROPPED);
+    run::run(ctl, plant, &mut link, &mut clock, &mut Mps2);
+    // `Mps2` never stops the loop.
+    fail()
+}
+
+/// The loop's platform hooks on this board: race-free sleep, the simulated plant.
+struct Mps2;
+
+impl Platform<Plant<DOF>> for Mps2 {
+    fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
+        // Check and sleep with interrupts masked: a SysTick (or byte) arriving after
+        // the check stays pending and ends the `wfi` at once, then runs when the mask
+        // is lifted. Unmasked, it could run between the check and the `wfi` and the
+        // core would sleep through a whole tick.
+        cortex_m::interrupt::free(|_| {
+            if idle() {
+                // Belt and braces: a received byte with no interrupt pending re-runs
+                // the handler rather than stalling the line.
+                if reg_read(STATE) & STATE_RX_FULL != 0 {
+                    NVIC::pend(Irq(UART0_RX_IRQ));
+                }
+                cortex_m::asm::wfi();
             }
-            // Belt and braces: a received byte with no interrupt pending re-runs
-            // the handler rather than stalling the line.
-            if reg_read(STATE) & STATE_RX_FULL != 0 {
-                NVIC::pend(Irq(UART0_RX_IRQ));
-            }
-            cortex_m::asm::wfi();
-        };
-        for _ in 0..now.wrapping_sub(last).min(1000) {
+        });
+    }
+
+    fn feed_watchdog(&mut self) {
+        // The emulated board runs without a watchdog.
+    }
+
+    fn before_step(&mut self, plant: &mut Plant<DOF>, elapsed: u32) {
+        for _ in 0..elapsed.min(1000) {
             plant.advance();
         }
-        last = now;
-        clock.begin_step(now);
-        ctl.tick(plant, &mut uart, &clock);
     }
 }

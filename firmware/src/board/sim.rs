@@ -18,6 +18,9 @@ use std::writeln;
 
 use crate::board;
 use crate::hal::{ByteLink, TickSource};
+use crate::model::DOF;
+use crate::plant::Plant;
+use crate::run::{self, Platform};
 use crate::wire::CostUnit;
 use crate::Identity;
 
@@ -182,27 +185,46 @@ pub fn run(opts: &Options) -> io::Result<()> {
             std::process::exit(0);
         });
     }
-    let clock = WallClock::new(ctl.config().tick_hz);
-    let started = Instant::now();
-    let mut k: u64 = 0;
-    let mut last = 0u64;
-    loop {
-        // Drift-free: tick k is due at start + k·period, whatever the previous ticks
-        // cost; a late tick is counted by the controller and the plant catches up.
-        let due = clock.due(k);
-        let now = Instant::now();
-        if due > now {
-            std::thread::sleep(due - now);
+    let mut clock = WallClock::new(ctl.config().tick_hz);
+    let mut host = Host {
+        clock,
+        started: Instant::now(),
+        run_for: opts.run_for,
+    };
+    run::run(&mut ctl, &mut plant, &mut pty, &mut clock, &mut host);
+    Ok(())
+}
+
+/// The loop's platform hooks on the host: sleep to the next tick (drift-free: tick k
+/// is due at start + k·period, whatever the previous ticks cost; a late tick is
+/// counted by the controller and the plant catches up), the simulated plant, the
+/// optional run time.
+struct Host {
+    clock: WallClock,
+    started: Instant,
+    run_for: Option<Duration>,
+}
+
+impl Platform<Plant<DOF>> for Host {
+    fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
+        if idle() {
+            let due = self.clock.due(self.clock.ticks().saturating_add(1));
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
         }
-        let t = clock.ticks();
-        for _ in last..t.max(last + 1) {
+    }
+
+    fn feed_watchdog(&mut self) {}
+
+    fn before_step(&mut self, plant: &mut Plant<DOF>, elapsed: u32) {
+        for _ in 0..elapsed.clamp(1, 1000) {
             plant.advance();
         }
-        last = t.max(last + 1);
-        ctl.tick(&mut plant, &mut pty, &clock);
-        k = t + 1;
-        if opts.run_for.is_some_and(|d| started.elapsed() >= d) {
-            return Ok(());
-        }
+    }
+
+    fn keep_running(&mut self) -> bool {
+        !self.run_for.is_some_and(|d| self.started.elapsed() >= d)
     }
 }

@@ -1,0 +1,235 @@
+//! The portable run loop every board calls: wait for the next tick, step the
+//! controller, feed the watchdog. A board supplies its parts ([`JointIo`],
+//! [`ByteLink`], [`TickSource`]) and a [`Platform`] (how to sleep, how to feed its
+//! watchdog, its e-stop input); no board copies the loop.
+//!
+//! ```text
+//!   loop {
+//!       wait until clock.now() != last   (Platform::wait_for_interrupt, race-free)
+//!       Platform::before_step(joints, elapsed)  (e.g. the simulated plant integrates)
+//!       e-stop input active → latch Fault::EStop
+//!       clock.begin_step(now); controller.tick(joints, link, clock)
+//!       Platform::feed_watchdog()
+//!   }
+//! ```
+
+use crate::controller::Controller;
+use crate::hal::{ByteLink, JointIo, TickSource};
+use crate::wire::{Command, Fault};
+
+/// What a board adds to the loop besides its joints, link and clock.
+pub trait Platform<J> {
+    /// Sleeps until an interrupt, unless `idle()` has become false. Must evaluate
+    /// `idle` and go to sleep with interrupts masked (PRIMASK set around the check and
+    /// the `wfi`; a pending interrupt still wakes the core), so a tick arriving
+    /// between the check and the sleep is never missed. May return early (spurious
+    /// wake-ups are fine: the loop checks again).
+    fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool);
+    /// Feeds the hardware watchdog (once per completed step).
+    fn feed_watchdog(&mut self);
+    /// True while the e-stop input is active (debounced by the board); the loop then
+    /// latches [`Fault::EStop`] in the controller, again after every clear.
+    fn estop_active(&mut self) -> bool {
+        false
+    }
+    /// Called before each step with the ticks elapsed since the previous one (a
+    /// simulated plant integrates them here; real drives do nothing).
+    fn before_step(&mut self, _joints: &mut J, _elapsed: u32) {}
+    /// False ends [`run`] (host boards; an MCU board runs forever).
+    fn keep_running(&mut self) -> bool {
+        true
+    }
+}
+
+/// One iteration of the loop: waits for a tick after `last`, steps the controller,
+/// feeds the watchdog. Returns the tick it stepped.
+pub fn step<const N: usize, J, L, C, P>(
+    ctl: &mut Controller<N>,
+    joints: &mut J,
+    link: &mut L,
+    clock: &mut C,
+    platform: &mut P,
+    last: u32,
+) -> u32
+where
+    J: JointIo<N>,
+    L: ByteLink,
+    C: TickSource,
+    P: Platform<J>,
+{
+    let now = loop {
+        let t = clock.now();
+        if t != last {
+            break t;
+        }
+        let c: &C = clock;
+        platform.wait_for_interrupt(&|| c.now() == last);
+    };
+    platform.before_step(joints, now.wrapping_sub(last));
+    if platform.estop_active() && ctl.fault() != Some(Fault::EStop) {
+        // Always accepted; the reply is for a host, there is none here.
+        let _ = ctl.handle(Command::EStop);
+    }
+    clock.begin_step(now);
+    ctl.tick(joints, link, &*clock);
+    platform.feed_watchdog();
+    now
+}
+
+/// Runs the loop until [`Platform::keep_running`] says stop (never, on an MCU).
+pub fn run<const N: usize, J, L, C, P>(
+    ctl: &mut Controller<N>,
+    joints: &mut J,
+    link: &mut L,
+    clock: &mut C,
+    platform: &mut P,
+) where
+    J: JointIo<N>,
+    L: ByteLink,
+    C: TickSource,
+    P: Platform<J>,
+{
+    let mut last = clock.now();
+    while platform.keep_running() {
+        last = step(ctl, joints, link, clock, platform, last);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use core::cell::Cell;
+
+    use super::*;
+    use crate::hal::JointError;
+    use crate::wire::{CostUnit, Mode};
+    use crate::{model, Config, Identity};
+
+    struct Joints;
+    impl JointIo<6> for Joints {
+        fn read_positions(&mut self) -> Result<[f32; 6], JointError> {
+            Ok(model::READY)
+        }
+        fn command_velocities(&mut self, _: &[f32; 6]) -> Result<(), JointError> {
+            Ok(())
+        }
+    }
+    struct Silent;
+    impl ByteLink for Silent {
+        fn read(&mut self, _: &mut [u8]) -> usize {
+            0
+        }
+        fn write(&mut self, b: &[u8]) -> usize {
+            b.len()
+        }
+    }
+    struct Clock(Cell<u32>);
+    impl TickSource for Clock {
+        fn now(&self) -> u32 {
+            self.0.get()
+        }
+        fn step_cost(&self) -> u32 {
+            0
+        }
+    }
+    #[derive(Default)]
+    struct Board {
+        waits: u32,
+        feeds: u32,
+        estop: bool,
+        elapsed: u32,
+        steps: u32,
+    }
+    impl Platform<Joints> for Board {
+        fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
+            assert!(idle(), "waited although a tick was due");
+            self.waits += 1;
+        }
+        fn feed_watchdog(&mut self) {
+            self.feeds += 1;
+        }
+        fn estop_active(&mut self) -> bool {
+            self.estop
+        }
+        fn before_step(&mut self, _: &mut Joints, elapsed: u32) {
+            self.elapsed += elapsed;
+            self.steps += 1;
+        }
+        fn keep_running(&mut self) -> bool {
+            self.steps < 5
+        }
+    }
+    /// A board whose "interrupt" advances the clock by one tick.
+    struct Ticking<'a>(&'a Clock, Board);
+    impl Platform<Joints> for Ticking<'_> {
+        fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
+            assert!(idle());
+            self.1.waits += 1;
+            self.0 .0.set(self.0 .0.get().wrapping_add(1));
+        }
+        fn feed_watchdog(&mut self) {
+            self.1.feed_watchdog();
+        }
+        fn estop_active(&mut self) -> bool {
+            self.1.estop
+        }
+        fn before_step(&mut self, j: &mut Joints, elapsed: u32) {
+            self.1.before_step(j, elapsed);
+        }
+        fn keep_running(&mut self) -> bool {
+            self.1.keep_running()
+        }
+    }
+
+    fn controller() -> Controller<6> {
+        let chain = model::ur5().expect("model");
+        Controller::try_new(chain, Config::default(), Identity::new("t", CostUnit::Cycles))
+            .expect("config")
+    }
+
+    #[test]
+    fn waits_until_a_tick_then_steps_and_feeds_the_watchdog() {
+        let mut ctl = controller();
+        let clock = Clock(Cell::new(u32::MAX - 1));
+        let mut c = &clock;
+        let mut p = Ticking(&clock, Board::default());
+        run(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut p);
+        assert_eq!(p.1.steps, 5);
+        assert_eq!(p.1.feeds, 5);
+        assert_eq!(p.1.waits, 5, "one sleep per tick");
+        assert_eq!(p.1.elapsed, 5, "ticks accounted across the wrap");
+        assert_eq!(clock.now(), 3);
+    }
+
+    #[test]
+    fn a_due_tick_is_stepped_without_sleeping() {
+        let mut ctl = controller();
+        let clock = Clock(Cell::new(7));
+        let mut c = &clock;
+        let mut b = Board::default();
+        let t = step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 4);
+        assert_eq!((t, b.waits, b.elapsed, b.feeds), (7, 0, 3, 1));
+    }
+
+    #[test]
+    fn an_active_estop_input_latches_and_relatches_after_a_clear() {
+        let mut ctl = controller();
+        let clock = Clock(Cell::new(1));
+        let mut c = &clock;
+        let mut b = Board {
+            estop: true,
+            ..Board::default()
+        };
+        step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 0);
+        assert_eq!(ctl.fault(), Some(Fault::EStop));
+        assert!(ctl.handle(Command::ClearFault).is_ok());
+        assert_eq!(ctl.mode(), Mode::Idle);
+        clock.0.set(2);
+        step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 1);
+        assert_eq!(ctl.fault(), Some(Fault::EStop), "held input re-latches");
+        b.estop = false;
+        assert!(ctl.handle(Command::ClearFault).is_ok());
+        clock.0.set(3);
+        step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 2);
+        assert_eq!(ctl.mode(), Mode::Idle, "released input stays cleared");
+    }
+}
