@@ -274,6 +274,11 @@ where
         self.goal
     }
 
+    /// The delay.
+    pub fn delay(&self) -> &T {
+        &self.delay
+    }
+
     /// The UART.
     pub fn uart_mut(&mut self) -> &mut U {
         &mut self.uart
@@ -355,6 +360,13 @@ where
                 .ok_or(JointFault::NoReply)?;
         }
         let [h0, h1, rid, len, err] = head;
+        if h0 == 0xFF && h1 == 0xFF && rid != id {
+            // A later servo's reply in this one's slot: this one stayed silent.
+            let later = self.servos.get(j + 1..).unwrap_or(&[]);
+            if later.iter().any(|s| s.id == rid) {
+                return Err(JointFault::NoReply);
+            }
+        }
         if h0 != 0xFF || h1 != 0xFF || rid != id || usize::from(len) != P + 2 {
             return Err(JointFault::Malformed);
         }

@@ -259,6 +259,11 @@ impl<S: OutputPin, D: OutputPin, E: OutputPin, const N: usize> StepGenerator<S, 
         }
     }
 
+    /// The pins, handed back (tests, re-configuration).
+    pub fn into_pins(self) -> ([S; N], [D; N], E) {
+        (self.step, self.dir, self.enable)
+    }
+
     /// The first axis whose pin could not be driven, if any.
     #[must_use]
     pub fn pin_fault(&self) -> Option<u8> {
