@@ -41,6 +41,36 @@ pub trait Platform<J> {
     }
 }
 
+/// A debounced input: active once it has read active on `need` consecutive samples,
+/// inactive at the first inactive sample (an e-stop releases only when really
+/// released; a glitch shorter than `need` samples never latches it).
+#[derive(Clone, Copy, Debug)]
+pub struct Debounce {
+    count: u8,
+    need: u8,
+}
+
+impl Debounce {
+    /// Active after `need` consecutive active samples (at least 1).
+    #[must_use]
+    pub const fn new(need: u8) -> Self {
+        Self {
+            count: 0,
+            need: if need == 0 { 1 } else { need },
+        }
+    }
+
+    /// Takes one sample; whether the input counts as active now.
+    pub fn sample(&mut self, active: bool) -> bool {
+        self.count = if active {
+            self.count.saturating_add(1)
+        } else {
+            0
+        };
+        self.count >= self.need
+    }
+}
+
 /// One iteration of the loop: waits for a tick after `last`, steps the controller,
 /// feeds the watchdog. Returns the tick it stepped.
 pub fn step<const N: usize, J, L, C, P>(
@@ -97,7 +127,9 @@ pub fn run<const N: usize, J, L, C, P>(
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use core::cell::Cell;
+    use std::vec::Vec;
 
     use super::*;
     use crate::hal::JointError;
@@ -182,8 +214,12 @@ mod tests {
 
     fn controller() -> Controller<6> {
         let chain = model::ur5().expect("model");
-        Controller::try_new(chain, Config::default(), Identity::new("t", CostUnit::Cycles))
-            .expect("config")
+        Controller::try_new(
+            chain,
+            Config::default(),
+            Identity::new("t", CostUnit::Cycles),
+        )
+        .expect("config")
     }
 
     #[test]
@@ -208,6 +244,14 @@ mod tests {
         let mut b = Board::default();
         let t = step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 4);
         assert_eq!((t, b.waits, b.elapsed, b.feeds), (7, 0, 3, 1));
+    }
+
+    #[test]
+    fn debounce_ignores_glitches_and_follows_a_held_input() {
+        let mut d = Debounce::new(3);
+        let seq = [true, true, false, true, true, true, true, false];
+        let got: Vec<bool> = seq.iter().map(|&s| d.sample(s)).collect();
+        assert_eq!(got, [false, false, false, false, false, true, true, false]);
     }
 
     #[test]

@@ -7,8 +7,8 @@ use std::convert::Infallible;
 
 use chasles_core::wire::{CostUnit, Fault};
 use chasles_firmware::drivers::feetech::{
-    checksum, BusConfig, FeetechBus, Series, ServoCal, GOAL_POSITION, PRESENT_POSITION,
-    SYNC_READ, SYNC_WRITE,
+    checksum, BusConfig, FeetechBus, Series, ServoCal, GOAL_POSITION, PRESENT_POSITION, SYNC_READ,
+    SYNC_WRITE,
 };
 use chasles_firmware::hal::{ByteLink, JointFault, JointIo, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity};
@@ -188,7 +188,8 @@ fn goals_integrate_velocities_and_are_sync_written() {
     d.read_positions().unwrap();
     // 1 rad/s on joint 0 and -1 rad/s on joint 1 (reversed) for 100 ticks of 1 ms.
     for _ in 0..100 {
-        d.command_velocities(&[1.0, -1.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        d.command_velocities(&[1.0, -1.0, 0.0, 0.0, 0.0, 0.0])
+            .unwrap();
         d.read_positions().unwrap();
     }
     assert_eq!(d.uart_mut().sync_writes, 100);
@@ -235,7 +236,10 @@ fn corrupted_and_erroring_replies_name_their_joint() {
     d.uart_mut().servos[0].id = 9; // answers as someone else
     let e = d.read_positions().unwrap_err();
     assert_eq!(e.joint, 0);
-    assert!(matches!(e.cause, JointFault::NoReply | JointFault::Malformed));
+    assert!(matches!(
+        e.cause,
+        JointFault::NoReply | JointFault::Malformed
+    ));
 }
 
 struct Silent;

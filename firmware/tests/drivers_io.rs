@@ -265,7 +265,11 @@ fn ring_overruns_show_in_the_telemetry_counters() {
         assert!(RX.push(*b));
     }
     ctl.tick(&mut Still, &mut link, &Clock(2));
-    assert_eq!(ctl.counters().frames_ok, 1, "the request behind the noise served");
+    assert_eq!(
+        ctl.counters().frames_ok,
+        1,
+        "the request behind the noise served"
+    );
     let reply = ctl.handle(Command::GetState).unwrap();
     let Reply::State(t) = reply else {
         panic!("{reply:?}")

@@ -112,7 +112,13 @@ fn drive(r: &mut Rig, segments: &[(f32, u32)]) -> Result<(i32, f64), TestCaseErr
 
 fn check_edges(r: &Rig) -> Result<(), TestCaseError> {
     let t = r.gen.timing();
-    let rises: Vec<u64> = r.step.borrow().iter().filter(|e| e.1).map(|e| e.0).collect();
+    let rises: Vec<u64> = r
+        .step
+        .borrow()
+        .iter()
+        .filter(|e| e.1)
+        .map(|e| e.0)
+        .collect();
     for w in rises.windows(2) {
         prop_assert!(
             w[1] - w[0] >= u64::from(t.min_interval_ticks),

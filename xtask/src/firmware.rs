@@ -1,4 +1,5 @@
-//! The Cortex-M firmware: `cargo xtask firmware` (cross build + flash/RAM report),
+//! The Cortex-M firmware: `cargo xtask firmware [--board nucleo-f446re]` (cross build +
+//! flash/RAM report; the Nucleo image's vector table checked at 0x0800_0000),
 //! `cargo xtask qemu` (boot it with UART0 on a pseudo-terminal) and
 //! `cargo xtask bench-mcu` (instruction counts of the control step under
 //! `-icount shift=0`, plus the on-target self-test).
@@ -25,6 +26,138 @@ pub const RAM_BUDGET: u64 = 16 * 1024;
 /// context) and the HardFault/panic reporting path. `bench-mcu` fails when the tick
 /// takes more than half of it.
 pub const STACK_BUDGET: u64 = 8 * 1024;
+
+/// Flash budget of the Nucleo-F446RE image (text + data).
+pub const NUCLEO_FLASH_BUDGET: u64 = 128 * 1024;
+/// Static RAM budget of the Nucleo-F446RE image (data + bss + stack).
+pub const NUCLEO_RAM_BUDGET: u64 = 32 * 1024;
+
+/// A firmware board the xtask builds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Board {
+    /// QEMU's mps2-an386 (the default).
+    Qemu,
+    /// ST's Nucleo-F446RE.
+    NucleoF446re,
+}
+
+impl Board {
+    /// `--board NAME` from the arguments (default QEMU).
+    pub fn from_args(args: &[String]) -> Result<Self, String> {
+        let mut board = Self::Qemu;
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            let name = match a.as_str() {
+                "--board" => it.next().ok_or("--board needs a name")?.as_str(),
+                other => match other.strip_prefix("--board=") {
+                    Some(n) => n,
+                    None => return Err(format!("unknown argument `{other}`")),
+                },
+            };
+            board = match name {
+                "qemu" | "mps2-an386" => Self::Qemu,
+                "nucleo-f446re" => Self::NucleoF446re,
+                other => {
+                    return Err(format!(
+                        "unknown board `{other}` (known: qemu, nucleo-f446re)"
+                    ))
+                }
+            };
+        }
+        Ok(board)
+    }
+
+    /// The budgets: (flash, static RAM).
+    pub fn budgets(self) -> (u64, u64) {
+        match self {
+            Self::Qemu => (FLASH_BUDGET, RAM_BUDGET),
+            Self::NucleoF446re => (NUCLEO_FLASH_BUDGET, NUCLEO_RAM_BUDGET),
+        }
+    }
+}
+
+/// Cross-builds the Nucleo-F446RE image (release, stack painted at reset); its path.
+pub fn build_nucleo(root: &Path, features: &str) -> Result<PathBuf, String> {
+    let cross = Cross::detect(root)?;
+    let mut c = cross.cargo("build");
+    c.args([
+        "--release",
+        "-p",
+        "chasles-firmware",
+        "--features",
+        features,
+        "--bin",
+        "chasles-nucleo",
+    ]);
+    run(
+        c,
+        &format!(
+            "firmware image for {TARGET} (Nucleo-F446RE, features {features}; {})",
+            cross.describe()
+        ),
+    )?;
+    let elf = cross
+        .target_dir()
+        .join(TARGET)
+        .join("release")
+        .join("chasles-nucleo");
+    if !elf.is_file() {
+        return Err(format!("{} was not built", elf.display()));
+    }
+    Ok(elf)
+}
+
+/// The address the ELF's `.vector_table` section is linked at.
+pub fn vector_table_address(path: &Path) -> Result<u32, String> {
+    let b = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let shoff = u32_at(&b, 0x20)? as usize;
+    let shentsize = usize::from(u16_at(&b, 0x2E)?);
+    let shnum = usize::from(u16_at(&b, 0x30)?);
+    let shstrndx = usize::from(u16_at(&b, 0x32)?);
+    let strtab = u32_at(&b, shoff + shstrndx * shentsize + 16)? as usize;
+    for i in 0..shnum {
+        let h = shoff + i * shentsize;
+        let name_off = u32_at(&b, h)? as usize;
+        let name: Vec<u8> = b
+            .get(strtab + name_off..)
+            .unwrap_or(&[])
+            .iter()
+            .take_while(|c| **c != 0)
+            .copied()
+            .collect();
+        if name == b".vector_table" {
+            return u32_at(&b, h + 12);
+        }
+    }
+    Err(format!("{}: no .vector_table section", path.display()))
+}
+
+/// Builds the Nucleo-F446RE image (steppers, and the Feetech variant), checks its
+/// vector table is at the start of flash and its budget; the default image's path.
+pub fn nucleo(root: &Path) -> Result<PathBuf, String> {
+    let elf = build_nucleo(root, "nucleo-f446re,paint-stack")?;
+    let vt = vector_table_address(&elf)?;
+    if vt != 0x0800_0000 {
+        return Err(format!(
+            "{}: vector table at {vt:#010x}, not at the start of flash 0x08000000",
+            elf.display()
+        ));
+    }
+    report_sizes_for(&elf, Board::NucleoF446re)?;
+    println!("  vector table at {vt:#010x} (flash start)");
+    // The copy: the Feetech variant must build too (one drive type per image).
+    let copy = root
+        .join("target")
+        .join("cross")
+        .join("chasles-nucleo-steppers");
+    std::fs::copy(&elf, &copy).map_err(|e| format!("{}: {e}", copy.display()))?;
+    let feetech = build_nucleo(root, "nucleo-f446re,feetech,paint-stack")?;
+    report_sizes_for(&feetech, Board::NucleoF446re)?;
+    println!("  (Feetech bus-servo variant, features nucleo-f446re,feetech)");
+    std::fs::copy(&copy, &elf).map_err(|e| format!("{}: {e}", elf.display()))?;
+    println!("firmware (steppers): {}", elf.display());
+    Ok(elf)
+}
 
 /// The built images.
 pub struct Images {
@@ -129,8 +262,14 @@ fn kib(n: u64) -> String {
     format!("{:.1} KiB", n as f64 / 1024.0)
 }
 
-/// Prints flash and RAM use against the budgets; fails when over.
+/// Prints flash and RAM use against the QEMU image's budgets; fails when over.
 pub fn report_sizes(elf: &Path) -> Result<Sizes, String> {
+    report_sizes_for(elf, Board::Qemu)
+}
+
+/// Prints flash and RAM use against `board`'s budgets; fails when over.
+pub fn report_sizes_for(elf: &Path, board: Board) -> Result<Sizes, String> {
+    let (flash_budget, ram_budget) = board.budgets();
     let s = elf_sizes(elf)?;
     let flash = s.text + s.data;
     let ram = s.data + s.bss + STACK_BUDGET;
@@ -140,21 +279,21 @@ pub fn report_sizes(elf: &Path) -> Result<Sizes, String> {
         "  flash (text + data): {} B = {} of {} budget",
         flash,
         kib(flash),
-        kib(FLASH_BUDGET)
+        kib(flash_budget)
     );
     println!(
         "  static RAM (data + bss + {} stack budget): {} B = {} of {} budget",
         kib(STACK_BUDGET),
         ram,
         kib(ram),
-        kib(RAM_BUDGET)
+        kib(ram_budget)
     );
     let mut over = Vec::new();
-    if flash > FLASH_BUDGET {
-        over.push(format!("flash {} > {}", kib(flash), kib(FLASH_BUDGET)));
+    if flash > flash_budget {
+        over.push(format!("flash {} > {}", kib(flash), kib(flash_budget)));
     }
-    if ram > RAM_BUDGET {
-        over.push(format!("RAM {} > {}", kib(ram), kib(RAM_BUDGET)));
+    if ram > ram_budget {
+        over.push(format!("RAM {} > {}", kib(ram), kib(ram_budget)));
     }
     if over.is_empty() {
         Ok(s)
@@ -163,8 +302,12 @@ pub fn report_sizes(elf: &Path) -> Result<Sizes, String> {
     }
 }
 
-/// `cargo xtask firmware`: build and report sizes.
-pub fn firmware(root: &Path) -> Result<(), String> {
+/// `cargo xtask firmware [--board qemu|nucleo-f446re]`: build and report sizes.
+pub fn firmware(root: &Path, args: &[String]) -> Result<(), String> {
+    if Board::from_args(args)? == Board::NucleoF446re {
+        nucleo(root)?;
+        return Ok(());
+    }
     let images = build(root)?;
     report_sizes(&images.elf)?;
     println!("  bench/self-test image: {}", images.bench.display());

@@ -7,6 +7,7 @@ mod cross;
 mod crosscheck;
 mod demo;
 mod firmware;
+mod flash;
 mod fuzz;
 mod robustness;
 mod setup;
@@ -20,11 +21,15 @@ const USAGE: &str = "usage: cargo xtask <task>
 tasks:
   demo        the main job: the bundled UR5 arm driven through moves on an emulated
               controller (QEMU, else the host simulator); summary + target/demo/run.svg
-  test        every test: host unit/property/CLI tests, the no_std cross build, QEMU
+  test        every test: host unit/property/CLI tests, the no_std cross build, QEMU,
+              the Nucleo-F446RE image and its budget
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
   crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages)
   bench-link  request round trip and telemetry throughput over the pty (sim, QEMU)
   firmware    cross-build the Cortex-M firmware image; print flash/RAM use
+              (--board nucleo-f446re: the Nucleo-F446RE image instead of QEMU's)
+  flash       flash a board with probe-rs (--board nucleo-f446re)
+  runner      cargo's runner for the Cortex-M target: probe-rs or QEMU by the ELF
   qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
   bench-mcu   instruction counts of the control step under QEMU -icount + self-test
   fuzz        cargo-fuzz targets in fuzz/, each for --seconds N (default 60)
@@ -40,7 +45,9 @@ fn main() -> ExitCode {
         Some("bench-link") => demo::bench_link(&root, &args[1..]),
         Some("nostd") => tasks::nostd(&root),
         Some("crosscheck") => crosscheck::crosscheck(&root),
-        Some("firmware") => firmware::firmware(&root),
+        Some("firmware") => firmware::firmware(&root, &args[1..]),
+        Some("flash") => flash::flash(&root, &args[1..]),
+        Some("runner") => flash::runner(&args[1..]),
         Some("qemu") => firmware::qemu(&root),
         Some("bench-mcu") => firmware::bench_mcu(&root),
         Some("fuzz") => fuzz::fuzz(&root, &args[1..]),

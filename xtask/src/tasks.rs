@@ -47,6 +47,9 @@ pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
     let images = crate::firmware::build(root)?;
     crate::firmware::report_sizes(&images.elf)?;
     crate::firmware::run_bench(&images.bench)?;
+    // The real board's image (no hardware needed): built and held to its budget so it
+    // can never rot.
+    crate::firmware::nucleo(root)?;
     let mut t = cargo(root);
     t.args(["test", "--workspace", "--exclude", "chasles-bench"]);
     t.env("CHASLES_QEMU_ELF", &images.elf);

@@ -1,14 +1,22 @@
 //! Boards: one module each, the only code that names registers or pseudo-terminals.
 //!
 //! - [`qemu`] (feature `qemu`, target `thumbv7em-none-eabihf`): QEMU's `mps2-an386`.
+//! - `nucleo_f446re` (feature `nucleo-f446re`, same target): ST's Nucleo-F446RE with
+//!   step/dir steppers or (feature `feetech`) Feetech bus servos.
 //! - [`sim`] (feature `sim`, host `std`): the controller behind a pseudo-terminal.
 //!
-//! A real MCU board is one more module implementing [`JointIo`](crate::hal::JointIo),
-//! [`TickSource`](crate::hal::TickSource) and [`ByteLink`](crate::hal::ByteLink) (see
-//! the crate README).
+//! Another board is one more module: its serial port behind `embedded-io` (wrapped in
+//! [`IoLink`](crate::io::IoLink)), a [`TickSource`](crate::hal::TickSource), joint
+//! drives from [`drivers`](crate::drivers), and a [`Platform`](crate::run::Platform)
+//! for [`run::run`](crate::run::run) (see the crate README).
 
+#[cfg(all(feature = "nucleo-f446re", target_arch = "arm"))]
+pub mod nucleo_f446re;
 #[cfg(all(feature = "qemu", target_arch = "arm"))]
 pub mod qemu;
+
+#[cfg(all(feature = "qemu", feature = "nucleo-f446re", target_arch = "arm"))]
+compile_error!("features `qemu` and `nucleo-f446re` are two images: build one at a time");
 #[cfg(feature = "sim")]
 pub mod sim;
 

@@ -27,9 +27,9 @@ use crate::board;
 use crate::controller::Controller;
 use crate::hal::TickSource;
 use crate::io::{IoLink, IsrRing};
-use crate::run::{self, Platform};
 use crate::model::DOF;
 use crate::plant::Plant;
+use crate::run::{self, Platform};
 use crate::wire::CostUnit;
 use crate::Identity;
 

@@ -225,6 +225,6 @@ impl Platform<Plant<DOF>> for Host {
     }
 
     fn keep_running(&mut self) -> bool {
-        !self.run_for.is_some_and(|d| self.started.elapsed() >= d)
+        self.run_for.is_none_or(|d| self.started.elapsed() < d)
     }
 }

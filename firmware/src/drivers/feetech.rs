@@ -148,7 +148,9 @@ impl ServoCal {
         let x = self.sign() * q * self.counts_per_rad;
         let x = if x.is_finite() { x } else { 0.0 };
         #[allow(clippy::cast_possible_truncation)]
-        let r = self.zero.saturating_add(libm::roundf(x.max(-1e9).min(1e9)) as i32);
+        let r = self
+            .zero
+            .saturating_add(libm::roundf(x.clamp(-1e9, 1e9)) as i32);
         r.max(self.min_raw).min(self.max_raw)
     }
 }
@@ -427,7 +429,12 @@ where
             }
         }
         let mut buf = [0u8; MAX_PACKET];
-        let len = packet(&mut buf, BROADCAST, SYNC_WRITE, params.get(..n).unwrap_or(&[]));
+        let len = packet(
+            &mut buf,
+            BROADCAST,
+            SYNC_WRITE,
+            params.get(..n).unwrap_or(&[]),
+        );
         self.send(buf.get(..len).unwrap_or(&[]))
     }
 
@@ -459,7 +466,12 @@ where
             }
         }
         let mut buf = [0u8; MAX_PACKET];
-        let len = packet(&mut buf, BROADCAST, SYNC_READ, params.get(..n).unwrap_or(&[]));
+        let len = packet(
+            &mut buf,
+            BROADCAST,
+            SYNC_READ,
+            params.get(..n).unwrap_or(&[]),
+        );
         self.send(buf.get(..len).unwrap_or(&[]))?;
         let mut q = [0.0; N];
         for j in 0..N {
@@ -511,7 +523,12 @@ where
             }
         }
         let mut buf = [0u8; MAX_PACKET];
-        let len = packet(&mut buf, BROADCAST, SYNC_WRITE, params.get(..n).unwrap_or(&[]));
+        let len = packet(
+            &mut buf,
+            BROADCAST,
+            SYNC_WRITE,
+            params.get(..n).unwrap_or(&[]),
+        );
         self.send(buf.get(..len).unwrap_or(&[]))
     }
 }

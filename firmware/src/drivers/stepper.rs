@@ -455,7 +455,10 @@ where
     fn read_positions(&mut self) -> Result<[f32; N], JointError> {
         let (steps, fault) = critical_section::with(|cs| {
             let g = self.gen.borrow_ref(cs);
-            (core::array::from_fn::<i32, N, _>(|i| g.position(i)), g.pin_fault())
+            (
+                core::array::from_fn::<i32, N, _>(|i| g.position(i)),
+                g.pin_fault(),
+            )
         });
         if let Some(j) = fault {
             return Err(JointError::new(usize::from(j), JointFault::Pin));
@@ -468,7 +471,8 @@ where
             .enumerate()
         {
             #[allow(clippy::cast_precision_loss)]
-            let by_steps = c.zero + sign(c.reversed) * steps.get(j).copied().unwrap_or(0) as f32 / c.steps_per_unit;
+            let by_steps = c.zero
+                + sign(c.reversed) * steps.get(j).copied().unwrap_or(0) as f32 / c.steps_per_unit;
             *out = match enc {
                 Some(e) if c.counts_per_unit > 0.0 => {
                     #[allow(clippy::cast_precision_loss)]
