@@ -469,6 +469,8 @@ pub fn run() -> ! {
 
     // Watchdog last: from here on the loop must run.
     let mut iwdg = IndependentWatchdog::new(dp.IWDG);
+    // A core halted by a debugger (probe-rs) is not a hung loop.
+    iwdg.stop_on_debug(&dp.DBGMCU, true);
     iwdg.start(WATCHDOG_MS.millis());
 
     if watchdog_reset {
