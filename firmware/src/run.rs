@@ -246,6 +246,46 @@ mod tests {
         assert_eq!((t, b.waits, b.elapsed, b.feeds), (7, 0, 3, 1));
     }
 
+    /// Joints whose reading or command fails on joint 2 from a given call on.
+    struct Failing {
+        read_fails: bool,
+        command_fails: bool,
+    }
+    impl JointIo<6> for Failing {
+        fn read_positions(&mut self) -> Result<[f32; 6], JointError> {
+            if self.read_fails {
+                Err(JointError::new(2, crate::hal::JointFault::NoReply))
+            } else {
+                Ok(model::READY)
+            }
+        }
+        fn command_velocities(&mut self, _: &[f32; 6]) -> Result<(), JointError> {
+            if self.command_fails {
+                Err(JointError::new(2, crate::hal::JointFault::Bus))
+            } else {
+                Ok(())
+            }
+        }
+    }
+
+    #[test]
+    fn joint_errors_fault_the_controller_naming_the_joint() {
+        for (read_fails, command_fails) in [(true, false), (false, true)] {
+            let mut ctl = controller();
+            let mut j = Failing {
+                read_fails: false,
+                command_fails: false,
+            };
+            ctl.tick(&mut j, &mut Silent, &Clock(Cell::new(0)));
+            assert_eq!(ctl.fault(), None);
+            j.read_fails = read_fails;
+            j.command_fails = command_fails;
+            ctl.tick(&mut j, &mut Silent, &Clock(Cell::new(1)));
+            assert_eq!(ctl.fault(), Some(Fault::SensorFault { joint: 2 }));
+            assert!(ctl.commanded().iter().all(|v| *v == 0.0));
+        }
+    }
+
     #[test]
     fn debounce_ignores_glitches_and_follows_a_held_input() {
         let mut d = Debounce::new(3);
