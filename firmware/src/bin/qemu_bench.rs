@@ -318,6 +318,28 @@ fn main() -> ! {
     );
     b.check("calibration is sane", (10..=100).contains(&(b.num / b.den)));
 
+    // The boards' receive ring on the target's atomics: a burst larger than the ring
+    // is kept in order up to its capacity and the rest is counted, not lost silently.
+    {
+        use chasles_firmware::io::IsrRing;
+        use core::sync::atomic::{AtomicU32, Ordering};
+        static DROPPED: AtomicU32 = AtomicU32::new(0);
+        static RING: IsrRing<64> = IsrRing::new();
+        for i in 0..100u8 {
+            RING.push_or_count(i, &DROPPED);
+        }
+        b.check(
+            "receive ring overrun counted on target",
+            DROPPED.load(Ordering::Relaxed) == 36 && RING.len() == 64,
+        );
+        let mut buf = [0u8; 80];
+        let n = RING.pop_into(&mut buf);
+        b.check(
+            "receive ring keeps what it holds in order",
+            n == 64 && buf.iter().take(64).zip(0u8..).all(|(x, i)| *x == i),
+        );
+    }
+
     // A whole controller tick in a pose move (telemetry off), and a telemetry frame.
     let id = Identity::new(qemu::BOARD, CostUnit::Cycles);
     let Ok((mut ctl, mut plant)) = board::simulated_arm(id) else {
