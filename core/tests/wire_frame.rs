@@ -75,6 +75,7 @@ fn telemetry(n: usize) -> Telemetry {
             worst_step_cost: u32::MAX,
             last_step_cost: u32::MAX,
             rx_overruns: u32::MAX,
+            link_errors: u32::MAX,
         },
         tracking_error: Some(f32::MAX),
     }

@@ -150,13 +150,14 @@ fn appended_faults_errors_and_statuses() {
 }
 
 #[test]
-fn counters_end_with_rx_overruns() {
+fn counters_end_with_rx_overruns_and_link_errors() {
     let c = Counters {
         rx_overruns: 300,
+        link_errors: 5,
         ..Counters::default()
     };
-    // Nine varint zeros, then 300 = AC 02.
-    golden(c, &[0, 0, 0, 0, 0, 0, 0, 0, 0, 0xAC, 0x02]);
+    // Nine varint zeros, then 300 = AC 02, then 5.
+    golden(c, &[0, 0, 0, 0, 0, 0, 0, 0, 0, 0xAC, 0x02, 0x05]);
 }
 
 #[test]

@@ -105,7 +105,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
             ratio = ratio.max((v[i] - prev[i]).abs() / (lim[i].acceleration * 1e-3));
         }
         prev = v;
-        let q = plant.read_positions();
+        let q = plant.read_positions().unwrap();
         limits_ok &= q.iter().zip(lim.iter()).all(|(x, l)| l.contains(*x));
         let p = chain.fk(&Joints::from(q)).translation - start.translation;
         off = off.max(p.cross(&d).norm() / dn);
@@ -113,7 +113,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
             break;
         }
     }
-    let end = chain.fk(&Joints::from(plant.read_positions()));
+    let end = chain.fk(&Joints::from(plant.read_positions().unwrap()));
     Outcome::Done {
         status: ctl.last_move().status,
         off_line: off,

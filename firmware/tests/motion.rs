@@ -182,7 +182,7 @@ fn a_straight_line_keeps_the_tool_on_the_segment_and_reaches_the_target() {
     let start = pose_of(model::READY);
     let mut goal = start;
     goal.translation += chasles_core::Vec3::new(0.12, -0.1, 0.08);
-    goal.rotation = goal.rotation * chasles_core::so3::rot_z(0.3);
+    goal.rotation *= chasles_core::so3::rot_z(0.3);
     let (id, planned) = match r.ok(Command::MoveLine {
         target: WirePose::from_pose(&goal),
         tolerance: tol(),
@@ -466,16 +466,16 @@ fn the_braking_cap_keeps_a_jog_inside_the_limits_that_a_naive_stop_would_leave()
     let mut naive_worst = f32::MIN;
     use chasles_firmware::hal::JointIo;
     for _ in 0..2000 {
-        let q = plant.read_positions()[0];
+        let q = plant.read_positions().unwrap()[0];
         let want = if q + v * DT < upper { vmax } else { 0.0 };
         v = if want > v {
             (v + a * DT).min(want)
         } else {
             (v - a * DT).max(want)
         };
-        plant.command_velocities(&[v]);
+        plant.command_velocities(&[v]).unwrap();
         plant.advance();
-        naive_worst = naive_worst.max(plant.read_positions()[0] - upper);
+        naive_worst = naive_worst.max(plant.read_positions().unwrap()[0] - upper);
     }
     assert!(naive_worst >= PLANT_END_STOP_MARGIN - 1e-4, "{naive_worst}");
 }

@@ -25,7 +25,8 @@ use serde::{Deserialize, Serialize};
 ///   [`Command::MoveToPose`] change meaning; [`Command::MoveJointsScaled`],
 ///   [`Command::MoveLine`], [`Reply::MovePlanned`] appended); faults
 ///   [`Fault::TrackingError`], [`Fault::StopTimeout`], [`Fault::Overrun`]; the tracking
-///   error in [`Telemetry`]; [`Counters::rx_overruns`]; [`MoveStatus::Blocked`].
+///   error in [`Telemetry`]; [`Counters::rx_overruns`] and [`Counters::link_errors`];
+///   [`MoveStatus::Blocked`].
 pub const PROTOCOL_VERSION: u16 = 2;
 
 /// The largest number of joints a message can carry.
@@ -596,8 +597,11 @@ pub struct Counters {
     pub worst_step_cost: u32,
     /// The last control step's cost.
     pub last_step_cost: u32,
-    /// Bytes the board's receive buffer had to drop (it was full).
+    /// Received bytes the board lost before the controller saw them (its receive ring
+    /// full, a UART overrun).
     pub rx_overruns: u32,
+    /// Read/write errors the board's serial port reported (framing, noise, parity).
+    pub link_errors: u32,
 }
 
 /// The periodic state report (also the reply to [`Command::GetState`]).

@@ -79,6 +79,9 @@ impl<const N: usize> Controller<N> {
         }
     }
 
+    // Out of line: inlined at several call sites its frame buffer would add to the
+    // tick's stack.
+    #[inline(never)]
     pub(super) fn send(&mut self, msg: &DeviceMsg, priority: Priority) -> bool {
         let mut buf = [0u8; MAX_FRAME];
         let Ok(frame) = wire::encode_to_slice(msg, &mut buf) else {

@@ -286,11 +286,6 @@ impl<const N: usize> Controller<N> {
         }
     }
 
-    /// Adds bytes a board's receive buffer had to drop to [`Counters::rx_overruns`].
-    pub fn count_rx_overruns(&mut self, dropped: u32) {
-        self.counters.rx_overruns = self.counters.rx_overruns.wrapping_add(dropped);
-    }
-
     /// The state report (what `GetState` answers and telemetry sends).
     #[must_use]
     #[inline(never)]
@@ -374,15 +369,25 @@ impl<const N: usize> Controller<N> {
         #[allow(clippy::cast_precision_loss)] // tick counts far below 2^24
         let dt = self.dt() * elapsed.clamp(1, 1000) as f32;
 
-        let reading = joints.read_positions();
-        let bad = self.check_reading(&reading, dt, first);
-        if bad.is_none() {
-            self.q = Joints::from(reading);
-            if first {
-                self.reset_reference();
+        // A failed reading (the driver names the joint), a non-finite one or an
+        // impossible jump is a sensor fault.
+        let bad = match joints.read_positions() {
+            Ok(reading) => {
+                let bad = self.check_reading(&reading, dt, first);
+                if bad.is_none() {
+                    self.q = Joints::from(reading);
+                    if first {
+                        self.reset_reference();
+                    }
+                }
+                bad
             }
-        }
+            Err(e) => Some(usize::from(e.joint)),
+        };
         self.receive(link);
+        let stats = link.stats();
+        self.counters.rx_overruns = stats.rx_overruns;
+        self.counters.link_errors = stats.errors;
         if let Some(j) = bad {
             if self.sensor_ok {
                 self.sensor_ok = false;
@@ -401,7 +406,11 @@ impl<const N: usize> Controller<N> {
         } else {
             Joints::zeros()
         };
-        joints.command_velocities(&self.qd.into());
+        if let Err(e) = joints.command_velocities(&self.qd.into()) {
+            // A drive refused its command: stop the others with a ramp and fault,
+            // naming the joint (once: a latched fault is never replaced).
+            self.fault_with_ramp(Fault::SensorFault { joint: e.joint });
+        }
 
         if self.cfg.telemetry_period > 0 {
             self.telemetry_countdown = self.telemetry_countdown.saturating_sub(1);

@@ -343,7 +343,7 @@ impl<const N: usize> Controller<N> {
             );
         let sol = dls(&kin.jacobian_base(), &v, &self.rr.dls).ok()?;
         let ended = m.t >= m.profile.duration();
-        if ended || m.ticks % ERROR_EVERY == 0 {
+        if ended || m.ticks.is_multiple_of(ERROR_EVERY) {
             m.to_target = pose_error(&kin.pose, m.path.end());
         }
         m.ticks = m.ticks.wrapping_add(1);
