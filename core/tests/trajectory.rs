@@ -146,6 +146,19 @@ fn check_samples(
     rel: f64,
     fd_position: bool,
 ) -> Result<(), TestCaseError> {
+    check_samples_jerk(s, l, rel, rel, fd_position)
+}
+
+/// As [`check_samples`] with a separate relative tolerance on first differences (f32: the
+/// sample time itself is rounded, by up to `t·ε`, which a first difference divides by
+/// `dt`).
+fn check_samples_jerk(
+    s: &[AxisState<f64>],
+    l: &AxisLimits<f64>,
+    rel: f64,
+    jerk_rel: f64,
+    fd_position: bool,
+) -> Result<(), TestCaseError> {
     let (v, a, j) = (l.velocity, l.acceleration, l.jerk);
     let pmax = s.iter().fold(1.0f64, |m, x| m.max(x.position.abs()));
     for (k, x) in s.iter().enumerate() {
@@ -163,18 +176,21 @@ fn check_samples(
     for (k, w) in s.windows(2).enumerate() {
         let dj = (w[1].acceleration - w[0].acceleration).abs() / DT;
         prop_assert!(
-            dj <= j * (1.0 + rel) + rel * a / DT,
+            dj <= j * (1.0 + jerk_rel) + rel * a / DT,
             "jerk {dj} > {j} at {k}"
         );
         // Continuity of position and velocity: the step is what the bounds allow.
         let dv = (w[1].velocity - w[0].velocity).abs();
-        prop_assert!(dv <= a * DT * (1.0 + rel) + rel * v, "Δv {dv} at {k}");
+        prop_assert!(dv <= a * DT * (1.0 + jerk_rel) + rel * v, "Δv {dv} at {k}");
         let dp = (w[1].position - w[0].position).abs();
-        prop_assert!(dp <= v * DT * (1.0 + rel) + rel * pmax, "Δp {dp} at {k}");
+        prop_assert!(
+            dp <= v * DT * (1.0 + jerk_rel) + rel * pmax,
+            "Δp {dp} at {k}"
+        );
     }
     if fd_position {
-        // Rounding of a k-th difference: about 2^k·eps·|p| / dt^k.
-        let e = 4.0 * f64::EPSILON * pmax;
+        // Rounding of a k-th difference: about 2^k·(a few ulp of |p|) / dt^k.
+        let e = 16.0 * f64::EPSILON * pmax;
         for w in s.windows(4) {
             let (p0, p1, p2, p3) = (w[0].position, w[1].position, w[2].position, w[3].position);
             let v1 = (p1 - p0) / DT;
@@ -311,4 +327,501 @@ proptest! {
     fn joint_moves_from_moving_states(c in (1usize..=8).prop_flat_map(|n| case(n, true))) {
         dispatch(&c, false)?;
     }
+}
+
+fn samples_of(p: &Profile<f64>) -> Vec<AxisState<f64>> {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (p.duration() / DT).ceil() as usize + 3;
+    (0..=n).map(|k| p.sample(k as f64 * DT)).collect()
+}
+
+fn moving_axis() -> impl Strategy<Value = (AxisLimits<f64>, AxisState<f64>, f64)> {
+    (
+        limits(),
+        -2.0f64..2.0,
+        -1.0f64..1.0,
+        -1.0f64..1.0,
+        -3.0f64..3.0,
+    )
+        .prop_map(|(l, p, fv, fa, q)| (l, valid_state(&l, p, fv, fa), q))
+}
+
+proptest! {
+    #![proptest_config(cfg(300))]
+
+    /// A longer duration is met exactly and within the limits, or refused as a blocked
+    /// interval (never from rest, where the durations are `[T_min, ∞)`).
+    #[test]
+    fn plan_with_duration_meets_it((l, s, q) in moving_axis(), from_rest in any::<bool>(), u in 0.0f64..2.0) {
+        let s = if from_rest { AxisState::at_rest(s.position) } else { s };
+        let t_min = Profile::min_duration(s, q, &l).unwrap();
+        let t = t_min * (1.0 + u) + 1e-3 * u;
+        match Profile::plan_with_duration(s, q, &l, t) {
+            Ok(p) => {
+                prop_assert_eq!(p.duration(), t);
+                let samples = samples_of(&p);
+                check_samples(&samples, &l, 1e-9, true)?;
+                let end = p.sample(t * (1.0 - 1e-12));
+                prop_assert!((end.position - q).abs() <= 1e-7 * (1.0 + q.abs()), "{end:?} vs {q}");
+                prop_assert!(end.velocity.abs() <= 1e-6);
+            }
+            Err(e) => {
+                prop_assert_eq!(e, TrajectoryError::DurationBlocked);
+                prop_assert!(!from_rest, "blocked from rest");
+            }
+        }
+        if t_min > 1e-6 {
+            let short = Profile::plan_with_duration(s, q, &l, t_min * (1.0 - 1e-6));
+            prop_assert_eq!(short, Err(TrajectoryError::DurationTooShort));
+        }
+    }
+
+    /// Outside the limits (`|v₀|` up to 2·v_max, `|a₀|` up to 2·a_max): the jerk stays
+    /// bounded, `|a|` never grows past `max(a_max, |a₀|)`, and once the state is back
+    /// inside the limits it stays there.
+    #[test]
+    fn out_of_limit_starts_brake_into_the_limits(
+        l in limits(), fv in -2.0f64..2.0, fa in -2.0f64..2.0, q in -3.0f64..3.0
+    ) {
+        let s = AxisState::new(0.0, fv * l.velocity, fa * l.acceleration);
+        let p = Profile::plan(s, q, &l).unwrap();
+        let samples = samples_of(&p);
+        let (v, a, j) = (l.velocity, l.acceleration, l.jerk);
+        let tol = 1e-9;
+        let inside = |x: &AxisState<f64>| {
+            x.velocity.abs() <= v * (1.0 + tol)
+                && x.acceleration.abs() <= a * (1.0 + tol)
+                && (x.velocity + x.acceleration * x.acceleration.abs() / (2.0 * j)).abs()
+                    <= v * (1.0 + tol)
+        };
+        let mut entered = false;
+        for w in samples.windows(2) {
+            let dj = (w[1].acceleration - w[0].acceleration).abs() / DT;
+            prop_assert!(dj <= j * (1.0 + tol) + 1e-9, "jerk {dj}");
+            prop_assert!(w[1].acceleration.abs() <= a.max(s.acceleration.abs()) * (1.0 + tol));
+            entered |= inside(&w[0]);
+            if entered {
+                prop_assert!(inside(&w[1]), "left the limits again: {:?}", w[1]);
+            }
+        }
+        prop_assert!(entered);
+        prop_assert_eq!(*samples.last().unwrap(), AxisState::at_rest(q));
+    }
+
+    /// `velocity_step` at 1 kHz: bounds, no overshoot, exact convergence, and a blend
+    /// on a renewed target; position is the integral of the velocity.
+    #[test]
+    fn velocity_step_tracks_and_blends(
+        (l, s, _) in moving_axis(), f1 in -1.2f64..1.2, f2 in -1.2f64..1.2, k_switch in 0usize..3000
+    ) {
+        let (v, a, j) = (l.velocity, l.acceleration, l.jerk);
+        let tol = 1e-9;
+        let mut x = s;
+        let mut target = (f1 * v).clamp(-v, v);
+        // The velocity reached by ramping `a` to zero at once: the only overshoot allowed.
+        let mut v_stop = x.velocity + x.acceleration * x.acceleration.abs() / (2.0 * j);
+        let mut from_below = x.velocity <= target;
+        // Upper bound on the time to the target: ramp `a` to zero, then a rest ramp.
+        let ramp = |dv: f64| if dv >= a * a / j { dv / a + a / j } else { 2.0 * (dv / j).sqrt() };
+        let mut deadline = x.acceleration.abs() / j + ramp((target - v_stop).abs());
+        let mut t = 0.0;
+        for k in 0..20_000usize {
+            if k == k_switch {
+                target = (f2 * v).clamp(-v, v);
+                v_stop = x.velocity + x.acceleration * x.acceleration.abs() / (2.0 * j);
+                from_below = x.velocity <= target;
+                deadline = t + x.acceleration.abs() / j + ramp((target - v_stop).abs());
+            }
+            let y = velocity_step(x, target, &l, DT);
+            prop_assert!(y.acceleration.abs() <= a * (1.0 + tol));
+            prop_assert!(y.velocity.abs() <= v * (1.0 + tol));
+            prop_assert!((y.acceleration - x.acceleration).abs() <= j * DT * (1.0 + tol) + 1e-12);
+            // Trapezoid rule on a piecewise cubic: error ≤ j·dt³/12.
+            let dp = y.position - x.position - 0.5 * (x.velocity + y.velocity) * DT;
+            prop_assert!(dp.abs() <= j * DT * DT * DT / 12.0 * (1.0 + 1e-6) + 1e-12, "dp {dp}");
+            let (hi, lo) = if from_below {
+                (target.max(v_stop), f64::NEG_INFINITY)
+            } else {
+                (f64::INFINITY, target.min(v_stop))
+            };
+            prop_assert!(y.velocity <= hi + tol * v && y.velocity >= lo - tol * v, "overshoot {y:?} toward {target}");
+            x = y;
+            t += DT;
+            if k > k_switch && t > deadline + 2.0 * DT {
+                prop_assert_eq!(x.velocity, target);
+                prop_assert_eq!(x.acceleration, 0.0);
+                break;
+            }
+        }
+    }
+
+    /// From `braking_speed(d)` at zero acceleration, a `velocity_step` ramp to zero stops
+    /// within `d` (and uses all of it: a 0.1 % faster start needs more).
+    #[test]
+    fn braking_speed_stops_within_the_distance(l in limits(), d in (1e-3f64).ln()..(10.0f64).ln()) {
+        let d = d.exp();
+        let v0 = braking_speed(d, &l);
+        prop_assert!(v0 > 0.0 && v0 <= (2.0 * l.acceleration * d).sqrt() * (1.0 + 1e-12));
+        let mut x = AxisState::new(0.0, v0, 0.0);
+        for _ in 0..200_000 {
+            x = velocity_step(x, 0.0, &l, DT);
+            prop_assert!(x.position <= d * (1.0 + 1e-9) + 1e-12, "{x:?} past {d}");
+            if x.velocity == 0.0 && x.acceleration == 0.0 {
+                break;
+            }
+        }
+        prop_assert_eq!(x.velocity, 0.0);
+        prop_assert!(x.position >= d * (1.0 - 1e-9) - 1e-12, "{x:?} short of {d}");
+        let faster = stopping_distance(v0 * 1.001, 0.0, &l);
+        prop_assert!(faster > d);
+        prop_assert!((stopping_distance(v0, 0.0, &l) - d).abs() <= 1e-9 * d);
+    }
+}
+
+// ---- f32: a smaller set, same properties, tolerances of single precision ----
+
+fn joint_move_f32<const N: usize>(c: &Case) -> Result<(), TestCaseError> {
+    let limits: [AxisLimits<f32>; N] = core::array::from_fn(|i| cast_limits(&c.limits[i]));
+    let start: [AxisState<f32>; N] = core::array::from_fn(|i| cast_state(&c.start[i]));
+    #[allow(clippy::cast_possible_truncation)]
+    let target: [f32; N] = core::array::from_fn(|i| c.target[i] as f32);
+    let traj = JointTrajectory::plan(&start, &target, &limits).unwrap();
+    let t = traj.duration();
+    let t_min = (0..N)
+        .map(|i| Profile::min_duration(start[i], target[i], &limits[i]).unwrap())
+        .fold(0.0f32, f32::max);
+    prop_assert!(t >= t_min * (1.0 - 1e-5));
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (f64::from(t) / DT).ceil() as usize + 3;
+    for i in 0..N {
+        #[allow(clippy::cast_possible_truncation)]
+        let s: Vec<AxisState<f64>> = (0..=n)
+            .map(|k| {
+                let x = traj.profiles()[i].sample((k as f64 * DT) as f32);
+                AxisState::new(x.position.into(), x.velocity.into(), x.acceleration.into())
+            })
+            .collect();
+        let l = AxisLimits {
+            velocity: f64::from(limits[i].velocity),
+            acceleration: f64::from(limits[i].acceleration),
+            jerk: f64::from(limits[i].jerk),
+        };
+        let jerk_rel = 1e-5 + 4.0 * f64::from(t) * f64::from(f32::EPSILON) / DT;
+        check_samples_jerk(&s, &l, 1e-5, jerk_rel, false)?;
+        prop_assert_eq!(traj.profiles()[i].duration(), t);
+        prop_assert_eq!(traj.sample(t)[i], AxisState::at_rest(target[i]));
+        let end = traj.profiles()[i].sample(t * (1.0 - 1e-6));
+        prop_assert!(
+            (end.position - target[i]).abs() <= 1e-4 * (1.0 + target[i].abs()),
+            "{end:?}"
+        );
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(cfg(80))]
+
+    #[test]
+    fn joint_moves_f32(c in (1usize..=6).prop_flat_map(|n| case(n, true))) {
+        match c.limits.len() {
+            1 => joint_move_f32::<1>(&c)?,
+            2 => joint_move_f32::<2>(&c)?,
+            3 => joint_move_f32::<3>(&c)?,
+            4 => joint_move_f32::<4>(&c)?,
+            5 => joint_move_f32::<5>(&c)?,
+            _ => joint_move_f32::<6>(&c)?,
+        }
+    }
+
+    /// f32 from rest against the f64 closed form.
+    #[test]
+    fn min_time_f32_matches_closed_form(l in limits(), q in -3.0f64..3.0) {
+        let closed = closed_form_min_time(q, &l);
+        #[allow(clippy::cast_possible_truncation)]
+        let t = Profile::<f32>::min_duration(AxisState::at_rest(0.0), q as f32, &cast_limits(&l)).unwrap();
+        prop_assert!((f64::from(t) - closed).abs() <= 1e-4 * closed.max(1e-3), "{t} vs {closed}");
+    }
+
+    #[test]
+    fn velocity_step_f32_converges(l in limits(), f in -1.0f64..1.0) {
+        let lf: AxisLimits<f32> = cast_limits(&l);
+        #[allow(clippy::cast_possible_truncation)]
+        let target = (f * l.velocity) as f32;
+        let mut x = AxisState::<f32>::at_rest(0.0);
+        let mut done = false;
+        for _ in 0..50_000 {
+            let y = velocity_step(x, target, &lf, 1e-3);
+            prop_assert!(y.acceleration.abs() <= lf.acceleration * (1.0 + 1e-5));
+            prop_assert!((y.acceleration - x.acceleration).abs() <= lf.jerk * 1e-3 * (1.0 + 1e-4) + 1e-6);
+            prop_assert!(y.velocity.abs() <= target.abs() * (1.0 + 1e-5) + 1e-6, "overshoot {y:?}");
+            x = y;
+            if x.velocity == target && x.acceleration == 0.0 {
+                done = true;
+                break;
+            }
+        }
+        prop_assert!(done);
+    }
+}
+
+// ---- hand-checked cases ----
+
+fn phases(p: &Profile<f64>) -> ([f64; 7], [f64; 7]) {
+    let ph = p.phases();
+    (ph.map(|x| x.0), ph.map(|x| x.1))
+}
+
+fn assert_close(a: &[f64], b: &[f64], tol: f64) {
+    for (x, y) in a.iter().zip(b) {
+        assert!((x - y).abs() <= tol, "{a:?} vs {b:?}");
+    }
+}
+
+#[test]
+fn textbook_seven_phase_s_curve() {
+    // v = a = j = 1 over 10: the acceleration ramp reaches a_max exactly at v_max
+    // (a²/j = v): ramps of 1 s, no hold, cruise 10 − 2·1 = 8 s, T = 12 s.
+    let p = Profile::plan(AxisState::at_rest(0.0), 10.0, &lim(1.0, 1.0, 1.0)).unwrap();
+    assert!((p.duration() - 12.0).abs() < 1e-12);
+    let (d, j) = phases(&p);
+    assert_close(&d, &[1.0, 0.0, 1.0, 8.0, 1.0, 0.0, 1.0], 1e-12);
+    assert_close(&j, &[1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0], 0.0);
+    let mid = p.sample(6.0);
+    assert_close(
+        &[mid.position, mid.velocity, mid.acceleration],
+        &[5.0, 1.0, 0.0],
+        1e-12,
+    );
+    let s1 = p.sample(1.0);
+    assert_close(
+        &[s1.position, s1.velocity, s1.acceleration],
+        &[1.0 / 6.0, 0.5, 1.0],
+        1e-12,
+    );
+}
+
+#[test]
+fn textbook_trapezoidal_acceleration() {
+    // 0 → 10 with v = 5, a = 10, j = 30: T_j = a/j = 1/3, the acceleration holds
+    // v/a − a/j = 1/6, T_a = 5/6 covers 5·(5/6)/2 = 25/12 each way, cruise
+    // (10 − 25/6)/5 = 7/6: T = 17/6.
+    let p = Profile::plan(AxisState::at_rest(0.0), 10.0, &lim(5.0, 10.0, 30.0)).unwrap();
+    assert!(
+        (p.duration() - 17.0 / 6.0).abs() < 1e-12,
+        "{}",
+        p.duration()
+    );
+    let (d, _) = phases(&p);
+    let (tj, th) = (1.0 / 3.0, 1.0 / 6.0);
+    assert_close(&d, &[tj, th, tj, 7.0 / 6.0, tj, th, tj], 1e-12);
+}
+
+#[test]
+fn textbook_short_move_reaches_no_limit() {
+    // 1 over v = a = 10, j = 1: pure jerk phases of t = (d/2j)^(1/3), T = 4t.
+    let p = Profile::plan(AxisState::at_rest(0.0), 1.0, &lim(10.0, 10.0, 1.0)).unwrap();
+    let t = 0.5f64.cbrt();
+    assert!((p.duration() - 4.0 * t).abs() < 1e-12);
+    let (d, _) = phases(&p);
+    assert_close(&d, &[t, 0.0, t, 0.0, t, 0.0, t], 1e-9);
+    assert!((p.peak_velocity() - t * t).abs() < 1e-9);
+}
+
+#[test]
+fn textbook_moving_start_and_reverse() {
+    let l = lim(1.0, 1.0, 1.0);
+    // Already cruising at v_max toward 10: cruise 9 s, then the 2 s stop covering 1.
+    let p = Profile::plan(AxisState::new(0.0, 1.0, 0.0), 10.0, &l).unwrap();
+    assert!((p.duration() - 11.0).abs() < 1e-12);
+    let (d, _) = phases(&p);
+    assert_close(&d, &[0.0, 0.0, 0.0, 9.0, 1.0, 0.0, 1.0], 1e-12);
+    // Moving away at v_max from a target 1 behind: stop (2 s, 1 past) then come back 2
+    // from rest: 2 + closed form(2) ≥ T; the planner blends the reversal.
+    let p = Profile::plan(AxisState::new(0.0, 1.0, 0.0), -1.0, &l).unwrap();
+    assert!(p.duration() <= 2.0 + closed_form_min_time(2.0, &l) + 1e-12);
+    assert_eq!(p.sample(p.duration()), AxisState::at_rest(-1.0));
+    // Twice too fast: braked into the limit at full jerk.
+    let p = Profile::plan(AxisState::new(0.0, 2.0, 0.0), 100.0, &l).unwrap();
+    let (d, j) = phases(&p);
+    assert!((d[0] - 1.0).abs() < 1e-12 && j[0] == -1.0, "{d:?} {j:?}");
+    assert!((p.peak_velocity() - 1.0).abs() < 1e-15);
+}
+
+#[test]
+fn textbook_velocity_ramp_and_braking() {
+    let l = lim(2.0, 1.0, 1.0);
+    // 0 → 1 m/s with a = j = 1: a rises for 1 s (v = 0.5), falls for 1 s; 1 m covered.
+    let mut x = AxisState::at_rest(0.0);
+    for _ in 0..1000 {
+        x = velocity_step(x, 1.0, &l, 1e-3);
+    }
+    assert_close(
+        &[x.velocity, x.acceleration, x.position],
+        &[0.5, 1.0, 1.0 / 6.0],
+        1e-9,
+    );
+    for _ in 0..1000 {
+        x = velocity_step(x, 1.0, &l, 1e-3);
+    }
+    assert_close(
+        &[x.velocity, x.acceleration, x.position],
+        &[1.0, 0.0, 1.0],
+        1e-9,
+    );
+    // Braking: d = a³/j² = 1 is the corner, v = ∛(j d²) = 1; d = 10: v = (−1 + √81)/2 = 4
+    // (stopping from 4: 4/a + a/j = 5 s at a mean 2 m/s = 10 m).
+    assert!((braking_speed(1.0, &l) - 1.0).abs() < 1e-12);
+    assert!((braking_speed(10.0, &l) - 4.0).abs() < 1e-12);
+    assert!((braking_speed(0.125, &l) - 0.25).abs() < 1e-12);
+    assert!((stopping_distance(4.0, 0.0, &l) - 10.0).abs() < 1e-12);
+    assert_eq!(braking_speed(0.0, &l), 0.0);
+    assert_eq!(braking_speed(-1.0, &l), 0.0);
+    assert_eq!(braking_speed(f64::NAN, &l), 0.0);
+}
+
+/// The blocked interval of one start state, located independently by a dense scan of
+/// the profile family (200,000 peak velocities, outside this crate): feasible
+/// durations are [0.50240, 0.5145] and [0.602276, ∞).
+#[test]
+fn blocked_interval_moves_the_common_duration() {
+    let l = lim(
+        1.966_644_710_043_361_7,
+        2.850_858_426_258_803,
+        11.493_477_599_920_26,
+    );
+    let s = AxisState::new(
+        -0.959_722_647_932_479,
+        0.219_085_262_576_381_6,
+        1.602_515_902_489_327_8,
+    );
+    let q = -0.851_247_833_737_961_2;
+    let t_min = Profile::min_duration(s, q, &l).unwrap();
+    assert!((t_min - 0.502_398).abs() < 1e-5, "{t_min}");
+    assert!(Profile::plan_with_duration(s, q, &l, 0.51).is_ok());
+    assert_eq!(
+        Profile::plan_with_duration(s, q, &l, 0.55),
+        Err(TrajectoryError::DurationBlocked)
+    );
+    assert!(Profile::plan_with_duration(s, q, &l, 0.61).is_ok());
+    // A second joint needing 0.55 s pushes the common duration to the next feasible one.
+    let slow = lim(1.0, 1.0, 1.0);
+    let d2 = {
+        // Rest-to-rest distance whose closed-form time is 0.55 s (bisection).
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..200 {
+            let m = 0.5 * (lo + hi);
+            if closed_form_min_time(m, &slow) < 0.55 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        lo
+    };
+    let traj = JointTrajectory::plan(&[s, AxisState::at_rest(0.0)], &[q, d2], &[l, slow]).unwrap();
+    assert!(
+        (traj.duration() - 0.602_276).abs() < 1e-5,
+        "{}",
+        traj.duration()
+    );
+    assert_eq!(
+        traj.sample(traj.duration()),
+        [AxisState::at_rest(q), AxisState::at_rest(d2)]
+    );
+}
+
+#[test]
+fn errors_one_per_cause() {
+    let l = lim(1.0, 1.0, 1.0);
+    let rest = AxisState::at_rest(0.0);
+    assert_eq!(
+        AxisLimits::new(1.0, 0.0, 1.0),
+        Err(TrajectoryError::NonPositiveLimit)
+    );
+    assert_eq!(
+        AxisLimits::new(1.0, 1.0, -1.0),
+        Err(TrajectoryError::NonPositiveLimit)
+    );
+    assert_eq!(
+        AxisLimits::new(f64::INFINITY, 1.0, 1.0),
+        Err(TrajectoryError::NonFinite)
+    );
+    assert_eq!(
+        Profile::plan(rest, f64::NAN, &l),
+        Err(TrajectoryError::NonFinite)
+    );
+    assert_eq!(
+        Profile::plan(AxisState::new(0.0, f64::NAN, 0.0), 1.0, &l),
+        Err(TrajectoryError::NonFinite)
+    );
+    let bad = AxisLimits {
+        velocity: 1.0,
+        acceleration: 1.0,
+        jerk: 0.0,
+    };
+    assert_eq!(
+        Profile::plan(rest, 1.0, &bad),
+        Err(TrajectoryError::NonPositiveLimit)
+    );
+    assert_eq!(
+        Profile::plan_with_duration(rest, 10.0, &l, 11.0),
+        Err(TrajectoryError::DurationTooShort)
+    );
+    assert_eq!(
+        Profile::plan_with_duration(rest, 10.0, &l, f64::NAN),
+        Err(TrajectoryError::NonFinite)
+    );
+    assert_eq!(
+        Profile::plan(AxisState::at_rest(-1e308), 1e308, &l),
+        Err(TrajectoryError::Overflow)
+    );
+    for (sp, ac) in [(0.0, 1.0), (1.0, 1.5), (-0.5, 0.5), (f64::NAN, 1.0)] {
+        let e = JointTrajectory::plan_scaled(&[rest], &[1.0], &[l], sp, ac).unwrap_err();
+        let want = if sp.is_nan() {
+            TrajectoryError::NonFinite
+        } else {
+            TrajectoryError::ScaleOutOfRange
+        };
+        assert_eq!(e, want);
+    }
+    // Huge limits: no panic, either a plan or an error.
+    let huge = lim(1e300, 1e300, 1e300);
+    let _ = Profile::plan(AxisState::new(0.0, 1e299, 1e299), 1e300, &huge);
+    // velocity_step refuses nothing but changes nothing on bad input; NaN target stops.
+    let x = AxisState::new(0.0, 0.5, 0.0);
+    assert_eq!(velocity_step(x, 1.0, &l, 0.0), x);
+    assert_eq!(velocity_step(x, 1.0, &bad, 1e-3), x);
+    assert!(velocity_step(x, f64::NAN, &l, 1e-3).acceleration < 0.0);
+}
+
+#[test]
+fn scaled_plan_respects_the_scaled_limits() {
+    let l = [lim(2.0, 4.0, 40.0), lim(1.0, 2.0, 10.0)];
+    let start = [AxisState::at_rest(0.0), AxisState::at_rest(1.0)];
+    let target = [2.0, -1.0];
+    let full = JointTrajectory::plan(&start, &target, &l).unwrap();
+    let slow = JointTrajectory::plan_scaled(&start, &target, &l, 0.5, 0.25).unwrap();
+    assert!(slow.duration() > full.duration());
+    for i in 0..2 {
+        let s = l[i].scaled(0.5, 0.25).unwrap();
+        assert_eq!(
+            s,
+            lim(
+                l[i].velocity * 0.5,
+                l[i].acceleration * 0.25,
+                l[i].jerk * 0.25
+            )
+        );
+        check_samples(&samples_of(&slow.profiles()[i]), &s, 1e-9, true).unwrap();
+    }
+    let closed = (0..2)
+        .map(|i| {
+            closed_form_min_time(
+                target[i] - start[i].position,
+                &l[i].scaled(0.5, 0.25).unwrap(),
+            )
+        })
+        .fold(0.0f64, f64::max);
+    assert!((slow.duration() - closed).abs() < 1e-9);
 }

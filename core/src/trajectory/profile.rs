@@ -536,13 +536,20 @@ impl<T: Real> Profile<T> {
         p.jerk = jerk;
         p.peak_velocity = vp;
         let (mut s, mut t) = (*start, z);
-        for (((ts, ss), dur), jk) in p
+        for (k, (((ts, ss), dur), jk)) in p
             .t_start
             .iter_mut()
             .zip(p.s_start.iter_mut())
             .zip(durs)
             .zip(jerk)
+            .enumerate()
         {
+            if k == 3 {
+                // The first velocity change ends at exactly (v_p, 0): drop its rounding
+                // so a residual acceleration is not integrated over a long cruise.
+                s.velocity = vp;
+                s.acceleration = z;
+            }
             *ts = t;
             *ss = s;
             s = s.advance(jk, dur);
