@@ -803,17 +803,13 @@ fn scaled_plan_respects_the_scaled_limits() {
     let full = JointTrajectory::plan(&start, &target, &l).unwrap();
     let slow = JointTrajectory::plan_scaled(&start, &target, &l, 0.5, 0.25).unwrap();
     assert!(slow.duration() > full.duration());
-    for i in 0..2 {
-        let s = l[i].scaled(0.5, 0.25).unwrap();
+    for (li, p) in l.iter().zip(slow.profiles()) {
+        let s = li.scaled(0.5, 0.25).unwrap();
         assert_eq!(
             s,
-            lim(
-                l[i].velocity * 0.5,
-                l[i].acceleration * 0.25,
-                l[i].jerk * 0.25
-            )
+            lim(li.velocity * 0.5, li.acceleration * 0.25, li.jerk * 0.25)
         );
-        check_samples(&samples_of(&slow.profiles()[i]), &s, 1e-9, true).unwrap();
+        check_samples(&samples_of(p), &s, 1e-9, true).unwrap();
     }
     let closed = (0..2)
         .map(|i| {

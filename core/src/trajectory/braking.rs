@@ -1,5 +1,7 @@
 //! Braking distance and the speed cap toward a position limit.
 
+use core::cmp::Ordering;
+
 use super::profile::Ramp;
 use super::AxisLimits;
 use crate::scalar::{lit, Real};
@@ -17,8 +19,7 @@ use crate::scalar::{lit, Real};
 #[must_use]
 pub fn braking_speed<T: Real>(distance: T, limits: &AxisLimits<T>) -> T {
     let z = T::zero();
-    // `!(d > 0)` catches NaN.
-    if limits.validate().is_err() || !(distance > z) {
+    if limits.validate().is_err() || distance.partial_cmp(&z) != Some(Ordering::Greater) {
         return z;
     }
     let (a, j) = (limits.acceleration, limits.jerk);

@@ -1,5 +1,7 @@
 //! The 1-D time-optimal jerk-limited profile (see the module docs for the family).
 
+use core::cmp::Ordering;
+
 use super::{AxisLimits, AxisState, TrajectoryError};
 use crate::scalar::{lit, Real};
 
@@ -610,8 +612,7 @@ impl<T: Real> Profile<T> {
     #[must_use]
     pub fn sample_with_jerk(&self, t: T) -> (AxisState<T>, T) {
         let z = T::zero();
-        // `!(t > 0)` also catches NaN.
-        if !(t > z) {
+        if t.partial_cmp(&z) != Some(Ordering::Greater) {
             let j0 = self.jerk.first().copied().unwrap_or(z);
             return (self.start, j0);
         }
