@@ -821,3 +821,64 @@ fn scaled_plan_respects_the_scaled_limits() {
         .fold(0.0f64, f64::max);
     assert!((slow.duration() - closed).abs() < 1e-9);
 }
+
+/// How often blocked intervals matter, over a fixed pseudo-random set of 2-joint moves
+/// from moving states (xorshift, seed fixed): the common duration exceeds the slowest
+/// joint's minimum only when a faster joint is blocked there, and stays near it;
+/// `plan_with_duration` meets every duration it does not report as blocked.
+#[test]
+fn blocked_intervals_are_rare_and_bounded() {
+    let mut rng = 0x1234_5678_u64;
+    let mut r = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        #[allow(clippy::cast_precision_loss)]
+        let x = (rng >> 11) as f64 / (1u64 << 53) as f64;
+        x
+    };
+    let (n, mut moved, mut over_2pc, mut worst) = (5000, 0, 0, 1.0f64);
+    let (mut pwd, mut pwd_blocked) = (0, 0);
+    for _ in 0..n {
+        let mut st = [AxisState::at_rest(0.0); 2];
+        let mut tg = [0.0; 2];
+        let mut li = [lim(1.0, 1.0, 1.0); 2];
+        for i in 0..2 {
+            let l = lim(
+                (0.2f64.ln() + r() * 20f64.ln()).exp(),
+                (0.5f64.ln() + r() * 40f64.ln()).exp(),
+                (2f64.ln() + r() * 150f64.ln()).exp(),
+            );
+            st[i] = valid_state(&l, 4.0 * r() - 2.0, 2.0 * r() - 1.0, 2.0 * r() - 1.0);
+            tg[i] = 6.0 * r() - 3.0;
+            li[i] = l;
+        }
+        let mins = [0, 1].map(|i| Profile::min_duration(st[i], tg[i], &li[i]).unwrap());
+        let t_min = mins[0].max(mins[1]);
+        let t = JointTrajectory::plan(&st, &tg, &li).unwrap().duration();
+        assert!(t >= t_min);
+        if t > t_min * (1.0 + 1e-9) {
+            moved += 1;
+        }
+        if t > t_min * 1.02 {
+            over_2pc += 1;
+            worst = worst.max(t / t_min);
+        }
+        for i in 0..2 {
+            let want = mins[i] * (1.0 + 2.0 * r());
+            pwd += 1;
+            match Profile::plan_with_duration(st[i], tg[i], &li[i], want) {
+                Ok(p) => assert_eq!(p.duration(), want),
+                Err(TrajectoryError::DurationBlocked) => pwd_blocked += 1,
+                Err(e) => panic!("{e:?}"),
+            }
+        }
+    }
+    println!(
+        "{n} syncs: {moved} moved past the slowest minimum, {over_2pc} beyond 2 % \
+         (worst ×{worst:.4}); plan_with_duration: {pwd_blocked} of {pwd} blocked"
+    );
+    assert!(over_2pc * 500 <= n, "{over_2pc} of {n} beyond 2 %");
+    assert!(worst < 1.25, "worst ×{worst}");
+    assert!(pwd_blocked * 500 <= pwd);
+}

@@ -515,7 +515,8 @@ impl<T: Real> Profile<T> {
         }
     }
 
-    fn build(
+    /// The profile of peak velocity `vp` with `cruise` at it, ending at `duration`.
+    pub(crate) fn build(
         start: &AxisState<T>,
         target: T,
         limits: &AxisLimits<T>,

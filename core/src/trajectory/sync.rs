@@ -63,7 +63,7 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
                         .zip(plan)
                     {
                         let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
-                        *p = Axis::new(s, *q, l)?.profile(vp, cruise, duration)?;
+                        *p = Profile::build(s, *q, l, vp, cruise, duration)?;
                     }
                     return Ok(Self { profiles, duration });
                 }
