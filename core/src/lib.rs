@@ -77,7 +77,8 @@ pub use manipulability::{manipulability, singular_values, Manipulability, Singul
 pub use pose::Pose;
 pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Twist, Vec3, Wrench};
 pub use trajectory::{
-    braking_speed, velocity_step, AxisLimits, AxisState, JointTrajectory, Profile, TrajectoryError,
+    braking_speed, stopping_distance, velocity_step, AxisLimits, AxisState, JointTrajectory,
+    Profile, TrajectoryError,
 };
 pub use twist::{Pitch, Screw};
 

@@ -39,7 +39,50 @@
 //! steps); nothing allocates or panics.
 //!
 //! Sampling evaluates a stored cubic (no re-solve).
-// Cost figures: see the `bench/benches/trajectory.rs` section below once measured.
+//!
+//! # Example
+//!
+//! ```
+//! use chasles_core::trajectory::{velocity_step, AxisLimits, AxisState, JointTrajectory, Profile};
+//!
+//! // v = a = j = 1 over 10: 1 s jerk ramps, cruise 8 s, T = 12 s (the textbook case).
+//! let l = AxisLimits::<f64>::new(1.0, 1.0, 1.0)?;
+//! let p = Profile::plan(AxisState::at_rest(0.0), 10.0, &l)?;
+//! assert!((p.duration() - 12.0).abs() < 1e-12);
+//! // Preempted at 3 s toward 2.0: the new move starts from the sampled state.
+//! let mid = p.sample(3.0);
+//! let q = Profile::plan(mid, 2.0, &l)?;
+//! assert_eq!(q.sample(0.0), mid);
+//! assert_eq!(q.sample(q.duration()), AxisState::at_rest(2.0));
+//! // Two joints on one clock: the short move is stretched to the long one's 12 s.
+//! let both = JointTrajectory::plan(
+//!     &[AxisState::at_rest(0.0); 2],
+//!     &[10.0, 1.0],
+//!     &[l; 2],
+//! )?;
+//! assert_eq!(both.profiles()[1].duration(), both.duration());
+//! // A ramped stop, one 1 ms period at a time: |Δa| ≤ j·dt.
+//! let s = velocity_step(AxisState::new(0.0, 1.0, 0.0), 0.0, &l, 1e-3);
+//! assert!((s.acceleration + 1e-3).abs() < 1e-12);
+//! # Ok::<(), chasles_core::trajectory::TrajectoryError>(())
+//! ```
+//!
+//! # Cost
+//!
+//! Criterion, `CMAKE_POLICY_VERSION_MINIMUM=3.5 cargo bench -p chasles-bench --bench
+//! trajectory` (x86-64 host shared with other jobs, so upper figures; limits 3.15 rad/s,
+//! 10 rad/s², 100 rad/s³), median:
+//!
+//! | operation                                   | f64      | f32      |
+//! |---------------------------------------------|----------|----------|
+//! | 6-joint sample (per control tick)           | 147 ns   | 111 ns   |
+//! | 6-joint plan from rest                      | 26.8 µs  | 21.8 µs  |
+//! | 6-joint re-plan from a mid-motion state     | 24.2 µs  | 14.8 µs  |
+//! | 1-D re-plan above a lowered speed cap       | 1.05 µs  | 1.09 µs  |
+//! | `velocity_step` (one period)                | 19.9 ns  | 19.1 ns  |
+//!
+//! A plan scans each joint twice (minimum time, then the common duration) rather than
+//! keeping six scans on the stack (one scan is about 1 KB in `f64`).
 
 #![deny(
     clippy::indexing_slicing,
