@@ -75,7 +75,14 @@ fn bench_type<T: Real>(cr: &mut Criterion, name: &str) {
     };
     let x = AxisState::new(T::zero(), T::of_f64(1.0), T::of_f64(4.0));
     grp.bench_function(format!("{name}_velocity_step"), |b| {
-        b.iter(|| velocity_step(black_box(x), T::of_f64(black_box(-2.0)), &l0, T::of_f64(1e-3)));
+        b.iter(|| {
+            velocity_step(
+                black_box(x),
+                T::of_f64(black_box(-2.0)),
+                &l0,
+                T::of_f64(1e-3),
+            )
+        });
     });
     grp.finish();
 }
