@@ -96,9 +96,11 @@ struct Case {
     limits: Vec<AxisLimits<f64>>,
     start: Vec<AxisState<f64>>,
     target: Vec<f64>,
-    /// A second target and the preemption time as a fraction of the first move.
+    /// Two more targets, each preempting the move before it at a fraction of its
+    /// duration.
     target2: Vec<f64>,
-    preempt: f64,
+    target3: Vec<f64>,
+    preempt: [f64; 2],
 }
 
 fn case(n: usize, moving: bool) -> impl Strategy<Value = Case> {
@@ -109,16 +111,19 @@ fn case(n: usize, moving: bool) -> impl Strategy<Value = Case> {
         -1.0f64..1.0,
         -3.0f64..3.0,
         -3.0f64..3.0,
+        -3.0f64..3.0,
     );
-    (proptest::collection::vec(joint, n), 0.0f64..1.0).prop_map(move |(js, preempt)| {
+    let preempt = [0.0f64..1.0, 0.0f64..1.0];
+    (proptest::collection::vec(joint, n), preempt).prop_map(move |(js, preempt)| {
         let mut c = Case {
             limits: vec![],
             start: vec![],
             target: vec![],
             target2: vec![],
+            target3: vec![],
             preempt,
         };
-        for (l, p, fv, fa, q, q2) in js {
+        for (l, p, fv, fa, q, q2, q3) in js {
             let s = if moving {
                 valid_state(&l, p, fv, fa)
             } else {
@@ -128,6 +133,7 @@ fn case(n: usize, moving: bool) -> impl Strategy<Value = Case> {
             c.start.push(s);
             c.target.push(q);
             c.target2.push(q2);
+            c.target3.push(q3);
         }
         c
     })
@@ -213,14 +219,15 @@ fn check_samples_jerk(
     Ok(())
 }
 
-/// Samples a joint move at 1 kHz, preempted at `preempt·T` (re-planned from the
-/// sampled state to `target2`), and checks every bound, continuity at the
-/// preemption, the exact final state, the common finish, and the minimum time.
+/// Samples a joint move at 1 kHz, preempted twice (re-planned from the sampled state
+/// to `target2`, then `target3`), and checks every bound, continuity at the
+/// preemptions, the exact final state, the common finish, and the minimum time.
 fn joint_move<const N: usize>(c: &Case, from_rest: bool) -> Result<(), TestCaseError> {
     let limits: [AxisLimits<f64>; N] = arr(&c.limits);
     let start: [AxisState<f64>; N] = arr(&c.start);
     let target: [f64; N] = arr(&c.target);
     let target2: [f64; N] = arr(&c.target2);
+    let target3: [f64; N] = arr(&c.target3);
     let a = JointTrajectory::plan(&start, &target, &limits).unwrap();
     let t_a = a.duration();
 
@@ -273,31 +280,34 @@ fn joint_move<const N: usize>(c: &Case, from_rest: bool) -> Result<(), TestCaseE
     }
     prop_assert_eq!(a.sample(0.0), start);
 
-    // Preempt on a control tick.
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let k_pre = ((c.preempt * t_a) / DT).floor() as usize;
-    let mid = a.sample(k_pre as f64 * DT);
-    let b = JointTrajectory::plan(&mid, &target2, &limits).unwrap();
-    prop_assert_eq!(b.sample(0.0), mid);
-    let t_b = b.duration();
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let k_end = (t_b / DT).ceil() as usize + 3;
-    let mut tracks: Vec<Vec<AxisState<f64>>> = vec![Vec::new(); N];
-    for k in 0..=k_pre {
-        let s = a.sample(k as f64 * DT);
+    // Preempt twice, on control ticks; each new move starts from the sampled state.
+    let mut tracks: Vec<Vec<AxisState<f64>>> = vec![vec![]; N];
+    let push = |tracks: &mut Vec<Vec<AxisState<f64>>>, s: [AxisState<f64>; N]| {
         for i in 0..N {
             tracks[i].push(s[i]);
         }
+    };
+    push(&mut tracks, a.sample(0.0));
+    let mut cur = a;
+    for (frac, q) in c.preempt.iter().zip([&target2, &target3]) {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let k_pre = ((frac * cur.duration()) / DT).floor() as usize;
+        for k in 1..=k_pre {
+            push(&mut tracks, cur.sample(k as f64 * DT));
+        }
+        let mid = cur.sample(k_pre as f64 * DT);
+        let next = JointTrajectory::plan(&mid, q, &limits).unwrap();
+        prop_assert_eq!(next.sample(0.0), mid);
+        cur = next;
     }
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let k_end = (cur.duration() / DT).ceil() as usize + 3;
     for k in 1..=k_end {
-        let s = b.sample(k as f64 * DT);
-        for i in 0..N {
-            tracks[i].push(s[i]);
-        }
+        push(&mut tracks, cur.sample(k as f64 * DT));
     }
     for i in 0..N {
         check_samples(&tracks[i], &limits[i], 1e-9, true)?;
-        prop_assert_eq!(*tracks[i].last().unwrap(), AxisState::at_rest(target2[i]));
+        prop_assert_eq!(*tracks[i].last().unwrap(), AxisState::at_rest(target3[i]));
     }
     Ok(())
 }
