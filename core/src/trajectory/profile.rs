@@ -1,5 +1,7 @@
 //! The 1-D time-optimal jerk-limited profile (see the module docs for the family).
 
+use core::cmp::Ordering;
+
 use super::{AxisLimits, AxisState, TrajectoryError};
 use crate::scalar::{lit, Real};
 
@@ -513,7 +515,8 @@ impl<T: Real> Profile<T> {
         }
     }
 
-    fn build(
+    /// The profile of peak velocity `vp` with `cruise` at it, ending at `duration`.
+    pub(crate) fn build(
         start: &AxisState<T>,
         target: T,
         limits: &AxisLimits<T>,
@@ -536,13 +539,20 @@ impl<T: Real> Profile<T> {
         p.jerk = jerk;
         p.peak_velocity = vp;
         let (mut s, mut t) = (*start, z);
-        for (((ts, ss), dur), jk) in p
+        for (k, (((ts, ss), dur), jk)) in p
             .t_start
             .iter_mut()
             .zip(p.s_start.iter_mut())
             .zip(durs)
             .zip(jerk)
+            .enumerate()
         {
+            if k == 3 {
+                // The first velocity change ends at exactly (v_p, 0): drop its rounding
+                // so a residual acceleration is not integrated over a long cruise.
+                s.velocity = vp;
+                s.acceleration = z;
+            }
             *ts = t;
             *ss = s;
             s = s.advance(jk, dur);
@@ -603,8 +613,7 @@ impl<T: Real> Profile<T> {
     #[must_use]
     pub fn sample_with_jerk(&self, t: T) -> (AxisState<T>, T) {
         let z = T::zero();
-        // `!(t > 0)` also catches NaN.
-        if !(t > z) {
+        if t.partial_cmp(&z) != Some(Ordering::Greater) {
             let j0 = self.jerk.first().copied().unwrap_or(z);
             return (self.start, j0);
         }
