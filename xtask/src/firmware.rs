@@ -15,10 +15,11 @@ use crate::cross::{Cross, TARGET};
 use crate::setup;
 use crate::tasks::run;
 
-/// Flash budget of the image (text + data).
-pub const FLASH_BUDGET: u64 = 64 * 1024;
+/// Flash budget of the QEMU image (text + data): the real board's (the image carries
+/// the same controller, trajectory generation included).
+pub const FLASH_BUDGET: u64 = 128 * 1024;
 /// Static RAM budget (data + bss + stack).
-pub const RAM_BUDGET: u64 = 16 * 1024;
+pub const RAM_BUDGET: u64 = 32 * 1024;
 /// Stack reserved for the firmware. `bench-mcu` measures the deepest path of the
 /// loop — a tick serving a model upload and a state reply and sending telemetry — at
 /// about 3.5 KiB (2.9 KiB before the fallible joint boundary changed the controller's
