@@ -7,7 +7,7 @@
 
 use crate::error::ChainError;
 use crate::pose::Pose;
-use crate::scalar::{cast, lit, sqrt_eps, Real, Twist, Vec3};
+use crate::scalar::{cast, lit, sqrt_eps, Mat3, Real, Twist, Vec3};
 use crate::twist;
 
 /// The kind of a one-degree-of-freedom joint.
@@ -64,11 +64,12 @@ pub struct Chain<T: Real, const N: usize> {
     pub(crate) kinds: [JointKind; N],
     pub(crate) space: [Twist<T>; N],
     pub(crate) body: [Twist<T>; N],
-    /// Per joint, for the fast forward pass: the axis direction (ω, or v for prismatic),
-    /// the point on the axis closest to the origin, and the pitch (ωᵀv; 0 if prismatic).
-    pub(crate) axis: [Vec3<T>; N],
-    pub(crate) point: [Vec3<T>; N],
-    pub(crate) pitch: [T; N],
+    /// The chain re-expressed for the fast forward pass: each joint moves about the z
+    /// axis of its own frame (see [`LocalJoint`]); `base` is joint 0's frame at home,
+    /// `tool` the home pose in the last joint's frame.
+    pub(crate) local: [LocalJoint<T>; N],
+    pub(crate) base: Pose<T>,
+    pub(crate) tool: Pose<T>,
     pub(crate) home: Pose<T>,
     pub(crate) limits: [Limits<T>; N],
 }
@@ -118,22 +119,11 @@ impl<T: Real, const N: usize> Chain<T, N> {
         })?;
         let inv = home.inverse();
         let body = space.map(|xi| inv.ad(&xi));
-        let (mut axis, mut point, mut pitch) =
-            ([Vec3::zeros(); N], [Vec3::zeros(); N], [T::zero(); N]);
-        for i in 0..N {
-            let (v, w) = (twist::linear(&space[i]), twist::angular(&space[i]));
-            if kinds[i] == JointKind::Revolute {
-                axis[i] = w;
-                point[i] = w.cross(&v);
-                pitch[i] = w.dot(&v);
-            } else {
-                axis[i] = v;
-            }
-        }
+        let (base, local, tool) = local_frames(&kinds, &space, &home);
         Ok(Self {
-            axis,
-            point,
-            pitch,
+            local,
+            base,
+            tool,
             kinds,
             space,
             body,
@@ -210,9 +200,9 @@ impl<T: Real, const N: usize> Chain<T, N> {
             kinds: self.kinds,
             space: self.space.map(|x| x.map(cast)),
             body: self.body.map(|x| x.map(cast)),
-            axis: self.axis.map(|x| x.map(cast)),
-            point: self.point.map(|x| x.map(cast)),
-            pitch: self.pitch.map(cast),
+            local: self.local.map(|j| j.cast()),
+            base: self.base.cast(),
+            tool: self.tool.cast(),
             home: self.home.cast(),
             limits: self.limits.map(|l| Limits {
                 lower: cast(l.lower),
@@ -303,4 +293,163 @@ impl<T: Real, const N: usize> ChainBuilder<T, N> {
         }
         Chain::new(self.screws, self.frame)?.with_limits(self.limits)
     }
+}
+
+/// One joint of the chain in its own frame `F_i` (z along the joint axis, origin on
+/// it): the joint moves its frame by `Rz(θ + offset)` (revolute; plus `Tz(pitch·θ)` if
+/// helical) or by `Tz(θ)` after the fixed `Rz(offset)` (prismatic), and the next joint's
+/// frame is reached by the fixed `T(shift) Rx(α)`. The frames are chosen at build time
+/// (x along the common normal of consecutive axes, as in modified DH), so a joint costs
+/// two plane rotations and one translation, without general 3×3 products.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LocalJoint<T> {
+    /// True for a revolute or helical joint, false for a prismatic one.
+    pub(crate) revolute: bool,
+    /// Added to θ before its sine and cosine (revolute), or the fixed `Rz` angle's
+    /// `(sin, cos)` in `(offset_sc.0, offset_sc.1)` (prismatic).
+    pub(crate) offset: T,
+    pub(crate) offset_sc: (T, T),
+    /// Translation per unit θ along z: the pitch (helical), 0 (revolute).
+    pub(crate) pitch: T,
+    /// To the next joint's frame: translation in this frame (after the joint's motion)…
+    pub(crate) shift: Vec3<T>,
+    /// …then `Rx(α)` as `(sin α, cos α)`; `(0, 1)` for the last joint.
+    pub(crate) alpha_sc: (T, T),
+}
+
+impl<T: Real> LocalJoint<T> {
+    fn cast<U: Real>(&self) -> LocalJoint<U> {
+        LocalJoint {
+            revolute: self.revolute,
+            offset: cast(self.offset),
+            offset_sc: (cast(self.offset_sc.0), cast(self.offset_sc.1)),
+            pitch: cast(self.pitch),
+            shift: self.shift.map(cast),
+            alpha_sc: (cast(self.alpha_sc.0), cast(self.alpha_sc.1)),
+        }
+    }
+}
+
+/// A unit vector perpendicular to the unit `z`: `hint` made perpendicular if it is not
+/// (nearly) parallel to `z`, else the coordinate axis least aligned with `z`, likewise.
+fn perpendicular<T: Real>(z: &Vec3<T>, hint: &Vec3<T>) -> Vec3<T> {
+    let half = lit::<T>(0.5);
+    let h = hint - z * z.dot(hint);
+    if h.norm() > half {
+        return h.normalize();
+    }
+    let a = z.map(|c| c.abs());
+    let e = if a.x <= a.y && a.x <= a.z {
+        Vec3::x()
+    } else if a.y <= a.z {
+        Vec3::y()
+    } else {
+        Vec3::z()
+    };
+    (e - z * z.dot(&e)).normalize()
+}
+
+/// `(s, c)` scaled to unit length (both 0 → `(0, 1)`).
+fn unit_sc<T: Real>(s: T, c: T) -> (T, T) {
+    let n = (s * s + c * c).sqrt();
+    if n > T::zero() {
+        (s / n, c / n)
+    } else {
+        (T::zero(), T::one())
+    }
+}
+
+/// The joint frames of [`LocalJoint`] from validated space screws and home pose:
+/// `F_i` has z along joint `i`'s axis, origin the point of the axis nearest the previous
+/// origin, and x along the common normal to the next axis (or, where consecutive axes
+/// are parallel, the previous x). Returns `(F_0, joints, F_{N−1}⁻¹ g_st(0))`, with which
+/// `e^{ξ̂₁θ₁}⋯e^{ξ̂ₙθₙ} g_st(0) = F_0 Z₀(θ₀) C₀ Z₁(θ₁) ⋯ Z_{N−1}(θ_{N−1}) tool`.
+fn local_frames<T: Real, const N: usize>(
+    kinds: &[JointKind; N],
+    space: &[Twist<T>; N],
+    home: &Pose<T>,
+) -> (Pose<T>, [LocalJoint<T>; N], Pose<T>) {
+    let dir = |i: usize| match kinds[i] {
+        JointKind::Revolute => twist::angular(&space[i]),
+        JointKind::Prismatic => twist::linear(&space[i]),
+    };
+    let mut local = [LocalJoint {
+        revolute: true,
+        offset: T::zero(),
+        offset_sc: (T::zero(), T::one()),
+        pitch: T::zero(),
+        shift: Vec3::zeros(),
+        alpha_sc: (T::zero(), T::one()),
+    }; N];
+    // Joint i's frame at home, as (x, y, z, origin) in base coordinates.
+    let frame = |z: Vec3<T>, o: Vec3<T>, x_hint: Vec3<T>, next: Option<Vec3<T>>| {
+        let x = match next {
+            Some(zn) => {
+                let n = z.cross(&zn);
+                let n = n - z * z.dot(&n);
+                if n.norm() > T::default_epsilon() {
+                    n.normalize()
+                } else {
+                    perpendicular(&z, &x_hint)
+                }
+            }
+            None => perpendicular(&z, &x_hint),
+        };
+        (x, z.cross(&x), z, o)
+    };
+    let origin = |i: usize, prev: &Vec3<T>| match kinds[i] {
+        JointKind::Revolute => {
+            let (v, w) = (twist::linear(&space[i]), twist::angular(&space[i]));
+            let q = w.cross(&v);
+            q + w * w.dot(&(prev - q))
+        }
+        JointKind::Prismatic => *prev,
+    };
+    if N == 0 {
+        return (Pose::identity(), local, *home);
+    }
+    let mut f = frame(
+        dir(0),
+        origin(0, &Vec3::zeros()),
+        Vec3::x(),
+        (N > 1).then(|| dir(1)),
+    );
+    let base = Pose::new(Mat3::from_columns(&[f.0, f.1, f.2]), f.3);
+    for i in 0..N {
+        let (x, y, z, o) = f;
+        let l = &mut local[i];
+        if kinds[i] == JointKind::Revolute {
+            let (v, w) = (twist::linear(&space[i]), twist::angular(&space[i]));
+            l.pitch = w.dot(&v);
+        } else {
+            l.revolute = false;
+            l.pitch = T::one();
+        }
+        if i + 1 < N {
+            let zn = dir(i + 1);
+            let on = origin(i + 1, &o);
+            let d = on - o;
+            l.shift = Vec3::new(x.dot(&d), y.dot(&d), z.dot(&d));
+            let (sa, ca) = unit_sc(-y.dot(&zn), z.dot(&zn));
+            l.alpha_sc = (sa, ca);
+            // The frame after Rx(α): x stays, y' = c y + s z, z' = c z − s y (≈ zn).
+            let yr = y * ca + z * sa;
+            let zr = z * ca - y * sa;
+            let next = (i + 2 < N).then(|| dir(i + 2));
+            let fx = frame(zr, on, x, next);
+            // Rz(φ) from (x, yr) to the next frame's x.
+            let (sp, cp) = unit_sc(yr.dot(&fx.0), x.dot(&fx.0));
+            let ln = &mut local[i + 1];
+            ln.offset = sp.atan2(cp);
+            ln.offset_sc = (sp, cp);
+            // The next frame exactly as the pass will build it: (x, yr, zr) turned by φ.
+            let xn = x * cp + yr * sp;
+            let yn = yr * cp - x * sp;
+            f = (xn, yn, zr, on);
+        } else {
+            let fi = Pose::new(Mat3::from_columns(&[x, y, z]), o);
+            return (base, local, fi.inverse().compose(home));
+        }
+    }
+    (base, local, *home)
 }

@@ -6,7 +6,7 @@
 //! [`Chain::jacobian_body`] computes the body Jacobian independently by a backward pass
 //! over the body screws, as the body form of the product of exponentials defines it.
 
-use crate::chain::{Chain, JointKind};
+use crate::chain::Chain;
 use crate::error::AnalyticError;
 use crate::pose::Pose;
 use crate::scalar::{Jacobian, Joints, Mat3, Real, Twist, Vec3};
@@ -103,31 +103,67 @@ impl<T: Real, const N: usize> Chain<T, N> {
     /// Forward kinematics, space form: `g_st(θ) = e^{ξ̂₁θ₁} ⋯ e^{ξ̂ₙθₙ} g_st(0)`.
     #[must_use]
     pub fn fk(&self, q: &Joints<T, N>) -> Pose<T> {
-        let mut g = Pose::identity();
-        for i in 0..N {
-            self.step(&mut g, i, q[i]);
-        }
-        g.compose(&self.home)
+        self.pass(q, |_, _, _| {})
     }
 
-    /// One step of the forward pass: `g ← g e^{ξ̂_iθ}`, returning joint `i`'s spatial
-    /// Jacobian column `Ad_g ξ_i` (g before the step). Uses the axis point `q` and pitch
-    /// `h` of the screw: with `ω' = Rω`, `q' = g q`, the column is `(q' × ω' + hω', ω')`
-    /// and the new translation is `q' − R' q + hθω'` — the same as composing with
-    /// [`twist::exp_joint`], with fewer operations.
+    /// The forward pass in the joints' own frames (see [`crate::chain::LocalJoint`]):
+    /// `g = F_0 Z₀(θ₀) C₀ ⋯ Z_{N−1}(θ_{N−1}) tool`, each `Z_i` a plane rotation of the
+    /// running frame's x and y columns (and a shift along its z), each `C_i` a shift and
+    /// a plane rotation of y and z. Calls `col(i, p, z)` with joint `i`'s axis (unit `z`
+    /// through `p`, base coordinates) as the pass reaches it. Equal to composing
+    /// [`twist::exp_joint`] of the space screws, with about a third of the operations.
     #[inline(always)]
-    fn step(&self, g: &mut Pose<T>, i: usize, theta: T) -> Twist<T> {
-        let a = g.rotation * self.axis[i];
-        if self.kinds[i] == JointKind::Prismatic {
-            g.translation += a * theta;
-            return twist::from_parts(&a, &Vec3::zeros());
+    fn pass<F: FnMut(usize, &Vec3<T>, &Vec3<T>)>(&self, q: &Joints<T, N>, mut col: F) -> Pose<T> {
+        let r = &self.base.rotation;
+        let (mut x, mut y, mut z) = (
+            Vec3::new(r[(0, 0)], r[(1, 0)], r[(2, 0)]),
+            Vec3::new(r[(0, 1)], r[(1, 1)], r[(2, 1)]),
+            Vec3::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]),
+        );
+        let mut p = self.base.translation;
+        for i in 0..N {
+            let j = &self.local[i];
+            let th = q[i];
+            col(i, &p, &z);
+            let (s, c) = if j.revolute {
+                (th + j.offset).sin_cos_fast()
+            } else {
+                j.offset_sc
+            };
+            if j.pitch != T::zero() {
+                p += z * (j.pitch * th);
+            }
+            let xr = x * c + y * s;
+            y = y * c - x * s;
+            x = xr;
+            if i + 1 < N {
+                p += x * j.shift.x + y * j.shift.y + z * j.shift.z;
+                let (sa, ca) = j.alpha_sc;
+                let yr = y * ca + z * sa;
+                z = z * ca - y * sa;
+                y = yr;
+            }
         }
-        let qw = g.transform_point(&self.point[i]);
-        let h = self.pitch[i];
-        let col = twist::from_parts(&(qw.cross(&a) + a * h), &a);
-        g.rotation *= so3::exp_unit(&self.axis[i], theta);
-        g.translation = qw - g.rotation * self.point[i] + a * (h * theta);
-        col
+        Pose::new(Mat3::from_columns(&[x, y, z]), p).compose(&self.tool)
+    }
+
+    /// `(v, ω)` spatial Jacobian column of joint `i` with axis `z` through `p`.
+    #[inline(always)]
+    fn space_column(&self, js: &mut Jacobian<T, N>, i: usize, p: &Vec3<T>, z: &Vec3<T>) {
+        let j = &self.local[i];
+        let v = if j.revolute {
+            p.cross(z) + z * j.pitch
+        } else {
+            *z
+        };
+        let w = if j.revolute { *z } else { Vec3::zeros() };
+        let mut c = js.fixed_view_mut::<6, 1>(0, i);
+        c[0] = v.x;
+        c[1] = v.y;
+        c[2] = v.z;
+        c[3] = w.x;
+        c[4] = w.y;
+        c[5] = w.z;
     }
 
     /// Forward kinematics, body form: `g_st(θ) = g_st(0) e^{B̂₁θ₁} ⋯ e^{B̂ₙθₙ}`.
@@ -144,19 +180,25 @@ impl<T: Real, const N: usize> Chain<T, N> {
     #[must_use]
     pub fn kinematics(&self, q: &Joints<T, N>) -> Kinematics<T, N> {
         let mut js = Jacobian::<T, N>::zeros();
-        let mut g = Pose::identity();
-        for i in 0..N {
-            let col = self.step(&mut g, i, q[i]);
-            set_col(&mut js, i, &col);
-        }
-        let pose = g.compose(&self.home);
-        // J^b = Ad_{g⁻¹} J^s = [[Rᵀ, −Rᵀp̂], [0, Rᵀ]] J^s, as two 3×N products.
+        let pose = self.pass(q, |i, p, z| self.space_column(&mut js, i, p, z));
+        // J^b = Ad_{g⁻¹} J^s: ω^b = Rᵀω^s, v^b = Rᵀ(v^s − p × ω^s), column by column.
         let rt = pose.rotation.transpose();
-        let jw = js.fixed_rows::<3>(3);
-        let jv = js.fixed_rows::<3>(0) - so3::hat(&pose.translation) * jw;
+        let pt = &pose.translation;
         let mut jb = Jacobian::<T, N>::zeros();
-        jb.fixed_rows_mut::<3>(0).copy_from(&(rt * jv));
-        jb.fixed_rows_mut::<3>(3).copy_from(&(rt * jw));
+        for i in 0..N {
+            let c = js.fixed_view::<6, 1>(0, i);
+            let v = Vec3::new(c[0], c[1], c[2]);
+            let w = Vec3::new(c[3], c[4], c[5]);
+            let wb = rt * w;
+            let vb = rt * (v - pt.cross(&w));
+            let mut b = jb.fixed_view_mut::<6, 1>(0, i);
+            b[0] = vb.x;
+            b[1] = vb.y;
+            b[2] = vb.z;
+            b[3] = wb.x;
+            b[4] = wb.y;
+            b[5] = wb.z;
+        }
         Kinematics {
             pose,
             jacobian_space: js,
@@ -168,11 +210,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
     #[must_use]
     pub fn jacobian_space(&self, q: &Joints<T, N>) -> Jacobian<T, N> {
         let mut js = Jacobian::<T, N>::zeros();
-        let mut g = Pose::identity();
-        for i in 0..N {
-            let col = self.step(&mut g, i, q[i]);
-            set_col(&mut js, i, &col);
-        }
+        self.pass(q, |i, p, z| self.space_column(&mut js, i, p, z));
         js
     }
 
