@@ -1,11 +1,12 @@
 //! FK, FK + spatial + body Jacobian, and manipulability of a UR5 in chasles (f64, f32),
-//! side by side with the `k` crate (same arm, same configurations, same run).
+//! side by side with the `k` crate (same arm, same configurations, same run). Both read
+//! the arm from `host/data/ur5.urdf`; the ratios are printed at the end.
 
 use std::hint::black_box;
 
-use chasles_bench::{configs, k_ur5, ur5};
+use chasles_bench::{configs, criterion, k_ur5, print_ratios, ur5};
 use chasles_core::{manipulability, Joints};
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::Criterion;
 
 fn bench(c: &mut Criterion) {
     let qs = configs(64);
@@ -33,39 +34,53 @@ fn bench(c: &mut Criterion) {
         i
     };
     let mut g = c.benchmark_group("ur5");
-    g.bench_function("chasles f64 fk", |b| {
+    g.bench_function("chasles_f64_fk", |b| {
         b.iter(|| black_box(c64.fk(black_box(&q64[next()]))))
     });
-    g.bench_function("chasles f32 fk", |b| {
+    g.bench_function("chasles_f32_fk", |b| {
         b.iter(|| black_box(c32.fk(black_box(&q32[next()]))))
     });
-    g.bench_function("k f64 fk", |b| {
+    g.bench_function("k_f64_fk", |b| {
         b.iter(|| {
             kc.set_joint_positions_unchecked(black_box(&qs[next()]));
             black_box(kc.end_transform())
         })
     });
-    g.bench_function("chasles f64 fk+J^s+J^b", |b| {
+    g.bench_function("chasles_f64_fk_js_jb", |b| {
         b.iter(|| black_box(c64.kinematics(black_box(&q64[next()]))))
     });
-    g.bench_function("chasles f32 fk+J^s+J^b", |b| {
+    g.bench_function("chasles_f32_fk_js_jb", |b| {
         b.iter(|| black_box(c32.kinematics(black_box(&q32[next()]))))
     });
-    g.bench_function("k f64 fk+jacobian", |b| {
+    g.bench_function("k_f64_fk_jacobian", |b| {
         b.iter(|| {
             kc.set_joint_positions_unchecked(black_box(&qs[next()]));
             kc.update_transforms();
             black_box(k::jacobian(&kc))
         })
     });
-    g.bench_function("chasles f64 manipulability", |b| {
+    g.bench_function("chasles_f64_manipulability", |b| {
         b.iter(|| black_box(manipulability(&c64.jacobian_space(black_box(&q64[next()])))))
     });
-    g.bench_function("chasles f32 manipulability", |b| {
+    g.bench_function("chasles_f32_manipulability", |b| {
         b.iter(|| black_box(manipulability(&c32.jacobian_space(black_box(&q32[next()])))))
     });
     g.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+fn main() {
+    let mut c = criterion();
+    bench(&mut c);
+    c.final_summary();
+    print_ratios(
+        "ur5",
+        &[
+            ("FK (goal ≥ 3×)", "k_f64_fk", "chasles_f64_fk"),
+            (
+                "FK + J^s + J^b vs k FK + Jacobian (goal ≥ 8×)",
+                "k_f64_fk_jacobian",
+                "chasles_f64_fk_js_jb",
+            ),
+        ],
+    );
+}

@@ -1,4 +1,6 @@
-//! Shared arms for the benchmarks: the UR5 as a DH table, for chasles and for peers.
+//! Shared arms for the benchmarks: the UR5 read from `host/data/ur5.urdf` (chasles
+//! through `chasles-host`'s URDF import, `k` through its own), and the same arm as a
+//! DH table.
 
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Limits, Pose, Real};
 use k::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -13,9 +15,36 @@ pub const UR5_DH: [(f64, f64, f64); 6] = [
     (0.0, 0.0, 0.0823),
 ];
 
-/// The UR5 as a chasles chain.
+/// The project's UR5 URDF (`host/data/ur5.urdf`).
+pub const UR5_URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../host/data/ur5.urdf");
+
+/// The UR5 as a chasles chain, read from [`UR5_URDF`] (`base_link` to `tool0`).
+///
+/// # Panics
+/// If the file is missing or not a 6-joint chain.
 #[must_use]
 pub fn ur5<T: Real>() -> Chain<T, 6> {
+    let u = chasles_host::urdf::load_chain(std::path::Path::new(UR5_URDF), "base_link", "tool0")
+        .unwrap_or_else(|e| panic!("{UR5_URDF}: {e}"));
+    match u.chain {
+        chasles_host::AnyChain::C6(c) => c.cast(),
+        other => panic!("UR5 URDF has {} joints", other.dof()),
+    }
+}
+
+/// The UR5 in `k`, read by `k` itself from [`UR5_URDF`].
+///
+/// # Panics
+/// If `k` cannot read the file.
+#[must_use]
+pub fn k_ur5() -> k::SerialChain<f64> {
+    let c = k::Chain::<f64>::from_urdf_file(UR5_URDF).unwrap_or_else(|e| panic!("{e}"));
+    k::SerialChain::new_unchecked(c)
+}
+
+/// The UR5 as a chasles chain from its DH table.
+#[must_use]
+pub fn ur5_dh<T: Real>() -> Chain<T, 6> {
     let rows = UR5_DH.map(|(a, alpha, d)| {
         DhRow::revolute(T::of_f64(a), T::of_f64(alpha), T::of_f64(d), T::zero())
     });
@@ -47,9 +76,9 @@ pub fn configs(n: usize) -> Vec<[f64; 6]> {
         .collect()
 }
 
-/// The UR5 in `k`: each node carries the previous DH row's fixed part as its origin and
+/// The UR5 (DH table) in `k`: each node carries the previous DH row's fixed part as its origin and
 /// a rotation about its z axis; a fixed end node carries the last row's fixed part.
-pub fn k_ur5() -> k::SerialChain<f64> {
+pub fn k_ur5_dh() -> k::SerialChain<f64> {
     let fixed = |(a, alpha, d): (f64, f64, f64)| {
         // Tz(d) Tx(a) Rx(α) (θ offsets are zero).
         Isometry3::from_parts(
@@ -85,4 +114,53 @@ pub fn k_ur5() -> k::SerialChain<f64> {
         w[1].set_parent(&w[0]);
     }
     k::SerialChain::new_unchecked(k::Chain::from_nodes(nodes))
+}
+
+/// Where the benches keep criterion's results (the workspace's `target/criterion`).
+#[must_use]
+pub fn criterion_dir() -> std::path::PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map_or_else(
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"),
+        std::path::PathBuf::from,
+    )
+    .join("criterion")
+}
+
+static START: std::sync::OnceLock<std::time::SystemTime> = std::sync::OnceLock::new();
+
+/// Criterion configured to write to [`criterion_dir`] (so [`median_ns`] finds it).
+#[must_use]
+pub fn criterion() -> criterion::Criterion {
+    START.get_or_init(std::time::SystemTime::now);
+    criterion::Criterion::default()
+        .output_directory(&criterion_dir())
+        .configure_from_args()
+}
+
+/// The median (ns) criterion measured for `group/id` in this process (since
+/// [`criterion`] was called), from its `estimates.json`; `None` if not measured.
+#[must_use]
+pub fn median_ns(group: &str, id: &str) -> Option<f64> {
+    let path = criterion_dir().join(group).join(id).join("new/estimates.json");
+    let start = START.get()?;
+    if std::fs::metadata(&path).ok()?.modified().ok()? < *start {
+        return None;
+    }
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["median"]["point_estimate"].as_f64()
+}
+
+/// Prints, for each `(label, peer id, chasles id)`, both medians and `peer / chasles`
+/// (how many times faster chasles is), from the run that just finished.
+pub fn print_ratios(group: &str, rows: &[(&str, &str, &str)]) {
+    println!("\nratios, {group} (criterion medians of this run; > 1: chasles faster)");
+    for (label, peer, ours) in rows {
+        match (median_ns(group, peer), median_ns(group, ours)) {
+            (Some(p), Some(o)) => {
+                println!("  {label:<40} {peer} {p:>9.1} ns / {ours} {o:>9.1} ns = {:.2}×", p / o)
+            }
+            _ => println!("  {label:<40} (not measured in this run: {peer}, {ours})"),
+        }
+    }
 }

@@ -313,8 +313,47 @@ pub(crate) struct LocalJoint<T> {
     pub(crate) pitch: T,
     /// To the next joint's frame: translation in this frame (after the joint's motion)…
     pub(crate) shift: Vec3<T>,
-    /// …then `Rx(α)` as `(sin α, cos α)`; `(0, 1)` for the last joint.
+    /// …then `Rx(α)` as `(sin α, cos α)`; `(0, 1)` for the last joint…
     pub(crate) alpha_sc: (T, T),
+    /// …with α's common values (0, ±π/2, π: a swap or sign change, no arithmetic)
+    /// resolved here, at build time.
+    pub(crate) turn: Turn,
+}
+
+/// The kind of the fixed `Rx(α)` between consecutive joint frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Turn {
+    /// α = 0 (parallel axes).
+    Zero,
+    /// α = π/2.
+    Quarter,
+    /// α = −π/2.
+    MinusQuarter,
+    /// α = π (anti-parallel axes).
+    Half,
+    /// Any other angle.
+    General,
+}
+
+/// Snaps `(sin α, cos α)` within a few ulp of 0, ±π/2 or π to the exact values.
+fn classify_turn<T: Real>((s, c): (T, T)) -> ((T, T), Turn) {
+    let tiny = lit::<T>(4.0) * T::default_epsilon();
+    let (o, z) = (T::one(), T::zero());
+    if s.abs() <= tiny {
+        if c > z {
+            ((z, o), Turn::Zero)
+        } else {
+            ((z, -o), Turn::Half)
+        }
+    } else if c.abs() <= tiny {
+        if s > z {
+            ((o, z), Turn::Quarter)
+        } else {
+            ((-o, z), Turn::MinusQuarter)
+        }
+    } else {
+        ((s, c), Turn::General)
+    }
 }
 
 impl<T: Real> LocalJoint<T> {
@@ -326,6 +365,7 @@ impl<T: Real> LocalJoint<T> {
             pitch: cast(self.pitch),
             shift: self.shift.map(cast),
             alpha_sc: (cast(self.alpha_sc.0), cast(self.alpha_sc.1)),
+            turn: self.turn,
         }
     }
 }
@@ -380,6 +420,7 @@ fn local_frames<T: Real, const N: usize>(
         pitch: T::zero(),
         shift: Vec3::zeros(),
         alpha_sc: (T::zero(), T::one()),
+        turn: Turn::Zero,
     }; N];
     // Joint i's frame at home, as (x, y, z, origin) in base coordinates.
     let frame = |z: Vec3<T>, o: Vec3<T>, x_hint: Vec3<T>, next: Option<Vec3<T>>| {
@@ -420,7 +461,10 @@ fn local_frames<T: Real, const N: usize>(
         let l = &mut local[i];
         if kinds[i] == JointKind::Revolute {
             let (v, w) = (twist::linear(&space[i]), twist::angular(&space[i]));
-            l.pitch = w.dot(&v);
+            // A revolute joint's ωᵀv is rounding (≈1e-17): exactly 0, no shift per θ.
+            let h = w.dot(&v);
+            let tiny = lit::<T>(4.0) * T::default_epsilon() * (T::one() + v.norm());
+            l.pitch = if h.abs() <= tiny { T::zero() } else { h };
         } else {
             l.revolute = false;
             l.pitch = T::one();
@@ -430,8 +474,9 @@ fn local_frames<T: Real, const N: usize>(
             let on = origin(i + 1, &o);
             let d = on - o;
             l.shift = Vec3::new(x.dot(&d), y.dot(&d), z.dot(&d));
-            let (sa, ca) = unit_sc(-y.dot(&zn), z.dot(&zn));
+            let ((sa, ca), turn) = classify_turn(unit_sc(-y.dot(&zn), z.dot(&zn)));
             l.alpha_sc = (sa, ca);
+            l.turn = turn;
             // The frame after Rx(α): x stays, y' = c y + s z, z' = c z − s y (≈ zn).
             let yr = y * ca + z * sa;
             let zr = z * ca - y * sa;

@@ -6,7 +6,7 @@
 //! [`Chain::jacobian_body`] computes the body Jacobian independently by a backward pass
 //! over the body screws, as the body form of the product of exponentials defines it.
 
-use crate::chain::Chain;
+use crate::chain::{Chain, Turn};
 use crate::error::AnalyticError;
 use crate::pose::Pose;
 use crate::scalar::{Jacobian, Joints, Mat3, Real, Twist, Vec3};
@@ -121,12 +121,21 @@ impl<T: Real, const N: usize> Chain<T, N> {
             Vec3::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]),
         );
         let mut p = self.base.translation;
+        // All joints' sines and cosines at once (vectorised for f64).
+        let args: [T; N] = core::array::from_fn(|i| {
+            if self.local[i].revolute {
+                q[i] + self.local[i].offset
+            } else {
+                T::zero()
+            }
+        });
+        let (ss, cs) = T::sin_cos_array(&args);
         for i in 0..N {
             let j = &self.local[i];
             let th = q[i];
             col(i, &p, &z);
             let (s, c) = if j.revolute {
-                (th + j.offset).sin_cos_fast()
+                (ss[i], cs[i])
             } else {
                 j.offset_sc
             };
@@ -138,10 +147,29 @@ impl<T: Real, const N: usize> Chain<T, N> {
             x = xr;
             if i + 1 < N {
                 p += x * j.shift.x + y * j.shift.y + z * j.shift.z;
-                let (sa, ca) = j.alpha_sc;
-                let yr = y * ca + z * sa;
-                z = z * ca - y * sa;
-                y = yr;
+                match j.turn {
+                    Turn::Zero => {}
+                    Turn::Quarter => {
+                        let yr = z;
+                        z = -y;
+                        y = yr;
+                    }
+                    Turn::MinusQuarter => {
+                        let yr = -z;
+                        z = y;
+                        y = yr;
+                    }
+                    Turn::Half => {
+                        y = -y;
+                        z = -z;
+                    }
+                    Turn::General => {
+                        let (sa, ca) = j.alpha_sc;
+                        let yr = y * ca + z * sa;
+                        z = z * ca - y * sa;
+                        y = yr;
+                    }
+                }
             }
         }
         Pose::new(Mat3::from_columns(&[x, y, z]), p).compose(&self.tool)

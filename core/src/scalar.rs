@@ -20,6 +20,13 @@ pub trait Real: RealField + Copy {
     fn sin_cos_fast(self) -> (Self, Self) {
         self.sin_cos()
     }
+    /// [`Real::sin_cos_fast`] of each of `N` angles (the forward pass computes all
+    /// joints' at once; `f64` does several per SIMD instruction).
+    #[inline(always)]
+    fn sin_cos_array<const N: usize>(x: &[Self; N]) -> ([Self; N], [Self; N]) {
+        let sc = x.map(Self::sin_cos_fast);
+        (sc.map(|v| v.0), sc.map(|v| v.1))
+    }
 }
 
 impl Real for f64 {
@@ -35,6 +42,10 @@ impl Real for f64 {
     fn sin_cos_fast(self) -> (Self, Self) {
         sin_cos_f64(self)
     }
+    #[inline(always)]
+    fn sin_cos_array<const N: usize>(x: &[Self; N]) -> ([Self; N], [Self; N]) {
+        sin_cos_f64_array(x)
+    }
 }
 
 /// `(sin x, cos x)` in `f64` for the kinematics hot path: Cody–Waite reduction by `π/2`
@@ -43,25 +54,52 @@ impl Real for f64 {
 /// Within 2 ulp of the correctly rounded result (absolute error < 5e-16) for
 /// `|x| ≤ 1e5` (joint angles); beyond, and for NaN/±∞, the platform routine is used.
 #[must_use]
-#[allow(clippy::excessive_precision)] // Cephes' coefficients as published
 pub fn sin_cos_f64(x: f64) -> (f64, f64) {
+    if !in_fast_range(x) {
+        return <f64 as nalgebra::ComplexField>::sin_cos(x);
+    }
+    sin_cos_f64_kernel(x)
+}
+
+/// `(sin, cos)` of each of `N` angles, as [`sin_cos_f64`] computes them (bit for bit),
+/// written without branches so that the compiler runs several angles per SIMD
+/// instruction. Used by the forward pass for all joints at once.
+#[must_use]
+pub fn sin_cos_f64_array<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
+    if !x.iter().all(|&v| in_fast_range(v)) {
+        let sc = x.map(sin_cos_f64);
+        return (sc.map(|v| v.0), sc.map(|v| v.1));
+    }
+    let mut s = [0.0; N];
+    let mut c = [0.0; N];
+    for i in 0..N {
+        (s[i], c[i]) = sin_cos_f64_kernel(x[i]);
+    }
+    (s, c)
+}
+
+#[inline(always)]
+fn in_fast_range(x: f64) -> bool {
+    // False for NaN too.
+    x.abs() <= 1e5
+}
+
+/// The reduction and polynomials of [`sin_cos_f64`] for `|x| ≤ 1e5`, branch-free.
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // Cephes' coefficients as published
+fn sin_cos_f64_kernel(x: f64) -> (f64, f64) {
     // π/2 = P1 + P2 + P3 (to 1e-37); P1 and P2 have 32 significant bits, so j·P1 and
     // j·P2 are exact for |j| < 2^21.
     const P1: f64 = 1.570_796_326_734_125_6;
     const P2: f64 = 6.077_100_506_303_966e-11;
     const P3: f64 = 2.022_266_248_795_950_6e-21;
-    if x.is_nan() || x.abs() > 1e5 {
-        return <f64 as nalgebra::ComplexField>::sin_cos(x);
-    }
+    // Adding 1.5·2^52 rounds |y| < 2^51 to the nearest integer (ties to even), which
+    // then sits in the low bits of the sum's representation.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
     let y = x * core::f64::consts::FRAC_2_PI;
-    // Round half away from zero (|y| < 63662, so the cast is exact).
-    #[allow(clippy::cast_possible_truncation)]
-    let j = if y >= 0.0 {
-        (y + 0.5) as i32
-    } else {
-        (y - 0.5) as i32
-    };
-    let jf = f64::from(j);
+    let big = y + MAGIC;
+    let jf = big - MAGIC;
+    let j = big.to_bits();
     let r = ((x - jf * P1) - jf * P2) - jf * P3;
     let z = r * r;
     let s = r + r
@@ -84,12 +122,15 @@ pub fn sin_cos_f64(x: f64) -> (f64, f64) {
                 - 1.388_888_888_887_305_641_16e-3)
                 * z
                 + 4.166_666_666_666_659_292_18e-2);
-    match j & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // Quadrant j mod 4: (s, c), (c, −s), (−s, −c), (−c, s), as selects and sign flips.
+    let swap = j & 1 != 0;
+    let (a, b) = if swap { (c, s) } else { (s, c) };
+    let sin_sign = (j & 2) << 62;
+    let cos_sign = (j.wrapping_add(1) & 2) << 62;
+    (
+        f64::from_bits(a.to_bits() ^ sin_sign),
+        f64::from_bits(b.to_bits() ^ cos_sign),
+    )
 }
 
 impl Real for f32 {
@@ -226,6 +267,17 @@ mod tests {
             assert_eq!(sin_cos_f64(x), (x.sin(), x.cos()));
         }
         assert_eq!(sin_cos_f64(0.0), (0.0, 1.0));
+        // The array form is the same function, bit for bit, including the fallback.
+        let xs = [0.3, -2.9, 1e-9, 7.0, -0.0, 40.1, 1.5707963267948966];
+        let (s, c) = super::sin_cos_f64_array(&xs);
+        for i in 0..xs.len() {
+            assert_eq!((s[i], c[i]), sin_cos_f64(xs[i]));
+        }
+        let xs = [0.3, 3e9, f64::NAN];
+        let (s, c) = super::sin_cos_f64_array(&xs);
+        assert_eq!((s[0], c[0]), sin_cos_f64(0.3));
+        assert_eq!((s[1], c[1]), (3e9f64.sin(), 3e9f64.cos()));
+        assert!(s[2].is_nan() && c[2].is_nan());
         assert!(sin_cos_f64(f64::NAN).0.is_nan());
         assert!(sin_cos_f64(f64::NEG_INFINITY).1.is_nan());
     }
