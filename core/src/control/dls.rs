@@ -1,8 +1,6 @@
 //! Damped least squares: the Gram-matrix solve with damping chosen from an estimated
 //! `σ_min` (see the parent module's docs).
 
-use nalgebra::{SMatrix, SVector};
-
 use super::{all_finite, is_positive, ControlError, DlsConfig};
 use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
 
@@ -17,132 +15,165 @@ pub struct DlsSolution<T: Real, const N: usize> {
     pub damping: T,
 }
 
-/// Cholesky factor `L` (lower) of an SPD matrix, or `None` when a pivot is not
-/// positive. Returns the reciprocal diagonal as well (the solves multiply by it).
-fn cholesky<T: Real, const K: usize>(
-    a: &SMatrix<T, K, K>,
-) -> Option<(SMatrix<T, K, K>, SVector<T, K>)> {
-    let mut l = SMatrix::<T, K, K>::zeros();
-    let mut dinv = SVector::<T, K>::zeros();
+/// A K×K matrix as rows of plain arrays: the solver's loops have constant bounds, so
+/// the compiler unrolls them and drops every index check (this is the MCU control
+/// step's largest part).
+type Sq<T, const K: usize> = [[T; K]; K];
+
+/// `A = L D Lᵀ` in place (unit lower `L` below the diagonal of `a`; only the lower
+/// triangle of `a` is read): returns `D⁻¹`, or `None` when a pivot is not positive. No
+/// square roots (the MCU has no `f32` square root instruction reachable from `no_std`
+/// Rust: each one is a ~60-instruction software routine).
+#[inline(always)]
+fn ldl<T: Real, const K: usize>(a: &mut Sq<T, K>) -> Option<[T; K]> {
+    let mut dinv = [T::zero(); K];
+    let mut d = [T::zero(); K];
     for j in 0..K {
-        let mut d = a[(j, j)];
+        // w_k = L_jk d_k, so that the updates below cost one product each.
+        let mut w = [T::zero(); K];
+        let mut dj = a[j][j];
         for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
+            w[k] = a[j][k] * d[k];
+            dj -= a[j][k] * w[k];
         }
-        if !is_positive(d) {
+        if !is_positive(dj) {
             return None;
         }
-        let d = d.sqrt();
-        let inv = T::one() / d;
-        l[(j, j)] = d;
+        let inv = T::one() / dj;
+        d[j] = dj;
         dinv[j] = inv;
         for i in (j + 1)..K {
-            let mut s = a[(i, j)];
+            let mut s = a[i][j];
             for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
+                s -= a[i][k] * w[k];
             }
-            l[(i, j)] = s * inv;
+            a[i][j] = s * inv;
         }
     }
-    Some((l, dinv))
+    Some(dinv)
 }
 
-/// Solves `L Lᵀ x = b`.
-fn cholesky_solve<T: Real, const K: usize>(
-    l: &SMatrix<T, K, K>,
-    dinv: &SVector<T, K>,
-    b: &SVector<T, K>,
-) -> SVector<T, K> {
+/// `y ← D⁻¹ y`, then `y ← L⁻ᵀ y`.
+#[inline(always)]
+fn scale_back<T: Real, const K: usize>(l: &Sq<T, K>, dinv: &[T; K], y: &mut [T; K]) {
+    for i in 0..K {
+        y[i] *= dinv[i];
+    }
+    for i in (0..K).rev() {
+        let mut s = y[i];
+        for k in (i + 1)..K {
+            s -= l[k][i] * y[k];
+        }
+        y[i] = s;
+    }
+}
+
+/// Solves `L D Lᵀ x = b`.
+#[inline(always)]
+fn ldl_solve<T: Real, const K: usize>(l: &Sq<T, K>, dinv: &[T; K], b: &[T; K]) -> [T; K] {
     let mut y = *b;
     for i in 0..K {
         let mut s = y[i];
         for k in 0..i {
-            s -= l[(i, k)] * y[k];
+            s -= l[i][k] * y[k];
         }
-        y[i] = s * dinv[i];
+        y[i] = s;
     }
-    for i in (0..K).rev() {
-        let mut s = y[i];
-        for k in (i + 1)..K {
-            s -= l[(k, i)] * y[k];
-        }
-        y[i] = s * dinv[i];
-    }
+    scale_back(l, dinv, &mut y);
     y
 }
 
-/// `L⁻ᵀ y` with `L y = e`, `e_i = ±1` chosen greedily so that `|y_i|` grows (the
-/// LINPACK `σ_min` estimator's start vector).
-fn linpack_start<T: Real, const K: usize>(
-    l: &SMatrix<T, K, K>,
-    dinv: &SVector<T, K>,
-) -> SVector<T, K> {
-    let mut y = SVector::<T, K>::zeros();
+/// The LINPACK `σ_min` estimator's start vector for the Cholesky factor `L √D`:
+/// `L z = e` with `e_i = ±1` chosen greedily so that `|z_i|` grows, then
+/// `x = L⁻ᵀ D⁻¹ z` (the same vector as with the square-root factor).
+#[inline(always)]
+fn linpack_start<T: Real, const K: usize>(l: &Sq<T, K>, dinv: &[T; K]) -> [T; K] {
+    let mut y = [T::zero(); K];
     for i in 0..K {
         let mut s = T::zero();
         for k in 0..i {
-            s += l[(i, k)] * y[k];
+            s += l[i][k] * y[k];
         }
         let e = if s > T::zero() { -T::one() } else { T::one() };
-        y[i] = (e - s) * dinv[i];
+        y[i] = e - s;
     }
-    for i in (0..K).rev() {
-        let mut s = y[i];
-        for k in (i + 1)..K {
-            s -= l[(k, i)] * y[k];
-        }
-        y[i] = s * dinv[i];
-    }
+    scale_back(l, dinv, &mut y);
     y
+}
+
+#[inline(always)]
+fn dot<T: Real, const K: usize>(a: &[T; K], b: &[T; K]) -> T {
+    let mut s = T::zero();
+    for i in 0..K {
+        s += a[i] * b[i];
+    }
+    s
+}
+
+/// `x / max|x_i|` (the inverse iteration needs a direction only: no square root), or
+/// `None` for a zero or non-finite `x`.
+#[inline(always)]
+fn normalized<T: Real, const K: usize>(x: &[T; K]) -> Option<[T; K]> {
+    let mut m = T::zero();
+    for v in x {
+        let a = v.abs();
+        m = if a > m { a } else { m };
+    }
+    if !is_positive(m) || !m.is_finite() {
+        return None;
+    }
+    let inv = T::one() / m;
+    Some(x.map(|e| e * inv))
 }
 
 /// Solves `(G + λ²I) y = b` for a symmetric positive semi-definite Gram matrix `G`,
 /// choosing `λ` from the estimated `σ_min = √λ_min(G)`. Returns `(y, σ_min, λ)`.
 fn damped_gram_solve<T: Real, const K: usize>(
-    g: &SMatrix<T, K, K>,
-    b: &SVector<T, K>,
+    g: &Sq<T, K>,
+    b: &[T; K],
     cfg: &DlsConfig<T>,
-) -> Result<(SVector<T, K>, T, T), ControlError> {
+) -> Result<([T; K], T, T), ControlError> {
     let zero = T::zero();
     let eps = T::default_epsilon();
-    let trace = g.trace();
+    let mut trace = zero;
+    for (i, row) in g.iter().enumerate() {
+        trace += row[i];
+    }
     if !trace.is_finite() {
         return Err(ControlError::NumericalFailure);
     }
     // A tiny shift keeps the factorisation defined at an exact singularity; it is far
     // below any useful damping and is subtracted from the eigenvalue estimate.
     let delta = lit::<T>(8.0) * eps * trace;
-    let mut shifted = *g;
-    for i in 0..K {
-        shifted[(i, i)] += delta;
+    let mut l = *g;
+    for (i, row) in l.iter_mut().enumerate() {
+        row[i] += delta;
     }
-    let (sigma, factor) = match cholesky(&shifted) {
-        Some((l, dinv)) => {
-            // Start vector: the LINPACK condition estimator's choice. Forward
-            // substitution `L y = e` with each `e_i = ±1` picked to grow `|y_i|`, then
-            // `x = L⁻ᵀ y`, already leans strongly towards the weakest direction. Then
-            // inverse iteration, finished with the Rayleigh quotient
-            // xᵀ(G+δI)x/xᵀx for x = (G+δI)⁻¹x₀, written as x₀ᵀx/xᵀx.
-            let mut x = linpack_start(&l, &dinv);
-            let n = x.norm();
-            if !is_positive(n) || !n.is_finite() {
-                return Err(ControlError::NumericalFailure);
-            }
-            x /= n;
+    let factor = ldl(&mut l);
+    let sigma = match &factor {
+        Some(dinv) => {
+            // Start vector: the LINPACK condition estimator's choice, which already
+            // leans strongly towards the weakest direction. Then inverse iteration,
+            // finished with the Rayleigh quotient xᵀ(G+δI)x/xᵀx for x = (G+δI)⁻¹x₀,
+            // written as x₀ᵀx/xᵀx (independent of x₀'s scale).
+            let mut x =
+                normalized(&linpack_start(&l, dinv)).ok_or(ControlError::NumericalFailure)?;
             let mut lam = zero;
             for _ in 0..cfg.iterations.max(1) {
-                let y = cholesky_solve(&l, &dinv, &x);
-                let yy = y.norm_squared();
+                let y = ldl_solve(&l, dinv, &x);
+                let yy = dot(&y, &y);
                 if !is_positive(yy) || !yy.is_finite() {
                     break;
                 }
-                lam = x.dot(&y) / yy;
-                x = y / yy.sqrt();
+                lam = dot(&x, &y) / yy;
+                match normalized(&y) {
+                    Some(n) => x = n,
+                    None => break,
+                }
             }
-            let s2 = (lam - delta).max(zero);
-            (s2.sqrt(), Some((l, dinv)))
+            (lam - delta).max(zero).sqrt()
         }
-        None => (zero, None),
+        None => zero,
     };
     let thr = cfg.sigma_threshold;
     let lmax = cfg.max_damping;
@@ -153,20 +184,53 @@ fn damped_gram_solve<T: Real, const K: usize>(
         zero
     };
     let y = match factor {
-        Some((l, dinv)) if lambda2 <= delta => cholesky_solve(&l, &dinv, b),
+        Some(dinv) if lambda2 <= delta => ldl_solve(&l, &dinv, b),
         _ => {
             if !is_positive(lambda2) {
                 return Err(ControlError::Singular);
             }
-            let mut a = *g;
-            for i in 0..K {
-                a[(i, i)] += lambda2;
+            l = *g;
+            for (i, row) in l.iter_mut().enumerate() {
+                row[i] += lambda2;
             }
-            let (l, dinv) = cholesky(&a).ok_or(ControlError::Singular)?;
-            cholesky_solve(&l, &dinv, b)
+            let dinv = ldl(&mut l).ok_or(ControlError::Singular)?;
+            ldl_solve(&l, &dinv, b)
         }
     };
     Ok((y, sigma, lambda2.sqrt()))
+}
+
+/// `(G, b)` of the Gram system: `(J Jᵀ, V)` (6×6, `N ≥ 6`) or `(JᵀJ, JᵀV)` (N×N).
+/// `J`'s columns are `j.data.0[k]`.
+#[inline(always)]
+fn gram_rows<T: Real, const N: usize>(j: &Jacobian<T, N>) -> Sq<T, 6> {
+    let cols = &j.data.0;
+    let mut g = [[T::zero(); 6]; 6];
+    for r in 0..6 {
+        for c in 0..=r {
+            let mut s = T::zero();
+            for col in cols {
+                s += col[r] * col[c];
+            }
+            g[r][c] = s;
+            g[c][r] = s;
+        }
+    }
+    g
+}
+
+#[inline(always)]
+fn gram_cols<T: Real, const N: usize>(j: &Jacobian<T, N>) -> Sq<T, N> {
+    let cols = &j.data.0;
+    let mut g = [[T::zero(); N]; N];
+    for a in 0..N {
+        for b in 0..=a {
+            let s = dot(&cols[a], &cols[b]);
+            g[a][b] = s;
+            g[b][a] = s;
+        }
+    }
+    g
 }
 
 /// The damped-least-squares solution `θ̇ = J⁺ V` of `J θ̇ = V` for a 6×N Jacobian with
@@ -186,14 +250,15 @@ pub fn dls<T: Real, const N: usize>(
     if !cfg.valid() {
         return Err(ControlError::InvalidConfig);
     }
+    let cols = &j.data.0;
+    let vv: [T; 6] = v.data.0[0];
     let (velocity, sigma_min, damping) = if N < 6 {
-        let g: SMatrix<T, N, N> = j.tr_mul(j);
-        let b: Joints<T, N> = j.tr_mul(v);
-        damped_gram_solve(&g, &b, cfg)?
+        let b: [T; N] = core::array::from_fn(|k| dot(&cols[k], &vv));
+        let (y, s, l) = damped_gram_solve(&gram_cols(j), &b, cfg)?;
+        (Joints::from(y), s, l)
     } else {
-        let g = gram6(j);
-        let (y, s, l) = damped_gram_solve(&g, v, cfg)?;
-        (j.tr_mul(&y), s, l)
+        let (y, s, l) = damped_gram_solve(&gram_rows(j), &vv, cfg)?;
+        (Joints::from(cols.map(|c| dot(&c, &y))), s, l)
     };
     if !all_finite(velocity.iter()) {
         return Err(ControlError::NumericalFailure);
@@ -203,22 +268,6 @@ pub fn dls<T: Real, const N: usize>(
         sigma_min,
         damping,
     })
-}
-
-/// `J Jᵀ` using its symmetry.
-fn gram6<T: Real, const N: usize>(j: &Jacobian<T, N>) -> SMatrix<T, 6, 6> {
-    let mut g = SMatrix::<T, 6, 6>::zeros();
-    for r in 0..6 {
-        for c in 0..=r {
-            let mut s = T::zero();
-            for k in 0..N {
-                s += j[(r, k)] * j[(c, k)];
-            }
-            g[(r, c)] = s;
-            g[(c, r)] = s;
-        }
-    }
-    g
 }
 
 /// The estimated `σ_min` of a 6×N Jacobian (any frame) by the same Cholesky/inverse
@@ -232,10 +281,9 @@ pub fn sigma_min_estimate<T: Real, const N: usize>(j: &Jacobian<T, N>, iteration
         iterations,
     };
     let r = if N < 6 {
-        let g: SMatrix<T, N, N> = j.tr_mul(j);
-        damped_gram_solve(&g, &SVector::<T, N>::zeros(), &cfg).map(|x| x.1)
+        damped_gram_solve(&gram_cols(j), &[T::zero(); N], &cfg).map(|x| x.1)
     } else {
-        damped_gram_solve(&gram6(j), &Twist::zeros(), &cfg).map(|x| x.1)
+        damped_gram_solve(&gram_rows(j), &[T::zero(); 6], &cfg).map(|x| x.1)
     };
     r.unwrap_or(T::zero())
 }
