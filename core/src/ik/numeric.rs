@@ -10,7 +10,7 @@ use crate::chain::Chain;
 use crate::control::{body_twist_error, dls, ControlError, DlsConfig};
 use crate::ik::IkError;
 use crate::pose::Pose;
-use crate::scalar::{lit, Joints, Real};
+use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
 use crate::twist;
 
 /// Settings of [`solve_numeric`].
@@ -109,10 +109,14 @@ impl XorShift {
     }
 }
 
-/// A pseudo-random configuration inside the limits (`[−π, π]` where unlimited).
+/// A pseudo-random configuration inside the limits (`[−π, π]` where unlimited); with
+/// `edges`, each joint lies with probability 1/3 each in the lowest or highest 5 % of
+/// its range, or anywhere: solutions near a limit, often several joints at once, have
+/// small basins that uniform restarts rarely hit.
 fn random_in_limits<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     rng: &mut XorShift,
+    edges: bool,
 ) -> Joints<T, N> {
     let mut q = Joints::<T, N>::zeros();
     for (x, l) in q.iter_mut().zip(chain.limits().iter()) {
@@ -128,7 +132,20 @@ fn random_in_limits<T: Real, const N: usize>(
         };
         let lo = lo.max(-lit::<T>(1e3));
         let hi = hi.min(lit::<T>(1e3)).max(lo);
-        *x = lo + (hi - lo) * rng.unit::<T>();
+        let u = rng.unit::<T>();
+        *x = if edges {
+            let band = lit::<T>(0.05);
+            let pick = rng.unit::<T>() * lit::<T>(3.0);
+            if pick < T::one() {
+                lo + (hi - lo) * band * u
+            } else if pick < lit(2.0) {
+                hi - (hi - lo) * band * u
+            } else {
+                lo + (hi - lo) * u
+            }
+        } else {
+            lo + (hi - lo) * u
+        };
     }
     q
 }
@@ -174,7 +191,8 @@ pub fn solve_numeric<T: Real, const N: usize>(
         let mut q = match seeds.get(k) {
             Some(s) => *s,
             None if k == 0 && seeds.is_empty() => Joints::zeros(),
-            None => random_in_limits(chain, &mut rng),
+            // Restarts alternate between uniform and edge-biased configurations.
+            None => random_in_limits(chain, &mut rng, k % 2 == 0),
         };
         clamp_limits(chain, &mut q);
         let mut sol = attempt(chain, target, q, cfg)?;
@@ -202,6 +220,57 @@ pub fn solve_numeric<T: Real, const N: usize>(
     Ok(out)
 }
 
+/// The damped-least-squares step `Δθ` of `J Δθ = e` that respects the joint limits at
+/// `q`: a joint whose step would leave its range is moved exactly to the limit and
+/// fixed there (its column removed, its motion's effect taken off `e`), and the other
+/// joints are solved again to make up for it, until no free joint leaves its range
+/// (an active-set solve of the box-constrained least-squares step; at most `N` rounds).
+/// Clamping the unconstrained step instead bends it off the descent direction, which
+/// stalls Newton's method when the solution lies near a limit.
+fn limited_step<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    jb: &Jacobian<T, N>,
+    e: &Twist<T>,
+    q: &Joints<T, N>,
+    cfg: &DlsConfig<T>,
+) -> Result<Joints<T, N>, ControlError> {
+    let mut j = *jb;
+    let mut rhs = *e;
+    let mut fixed = [false; N];
+    let mut step = dls(&j, &rhs, cfg)?.velocity;
+    for _ in 0..N {
+        let mut changed = false;
+        for (i, l) in chain.limits().iter().enumerate() {
+            if fixed[i] {
+                continue;
+            }
+            let to = q[i] + step[i];
+            if to > l.upper || to < l.lower {
+                let d = to.max(l.lower).min(l.upper) - q[i];
+                fixed[i] = true;
+                changed = true;
+                step[i] = d;
+                let mut col = j.column_mut(i);
+                rhs -= &col * d;
+                col.fill(T::zero());
+            }
+        }
+        if !changed {
+            break;
+        }
+        // A reduced problem that fails numerically keeps the clamped step so far.
+        let Ok(free) = dls(&j, &rhs, cfg) else {
+            break;
+        };
+        for i in 0..N {
+            if !fixed[i] {
+                step[i] = free.velocity[i];
+            }
+        }
+    }
+    Ok(step)
+}
+
 fn attempt<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     target: &Pose<T>,
@@ -213,7 +282,10 @@ fn attempt<T: Real, const N: usize>(
     let mut e = body_twist_error(&k.pose, target);
     let mut merit = e.norm_squared();
     let mut it: u32 = 0;
-    let mut boost = T::one();
+    // After a step that does not reduce the error, the next one is tried plainly
+    // clamped instead of limit-aware (state 1), then both with strong damping (2, 3);
+    // a fourth failure ends this start.
+    let mut state: u8 = 0;
     let done = |g: &Pose<T>| {
         let (p, o) = errors(g, target);
         (
@@ -228,15 +300,21 @@ fn attempt<T: Real, const N: usize>(
         // Damping fades with the error (Levenberg–Marquardt style, as in Sugihara's
         // method): near a singular *target* a fixed damping would stall the last
         // digits, while a small error needs only a small, well-conditioned step.
+        let boost = if state >= 2 { lit::<T>(10.0) } else { T::one() };
         let mut dcfg = cfg.dls;
         let fade = (merit.sqrt() / lit::<T>(0.1)).min(T::one());
         dcfg.max_damping = cfg.dls.max_damping * fade * boost;
-        if boost > T::one() {
+        if state >= 2 {
             // After a failed step: damp in every direction, not only near σ_min = 0.
             dcfg.sigma_threshold = lit(1e30);
         }
-        let mut dq = match dls(&k.jacobian_body, &e, &dcfg) {
-            Ok(s) => s.velocity,
+        let step = if state % 2 == 0 {
+            limited_step(chain, &k.jacobian_body, &e, &q, &dcfg)
+        } else {
+            dls(&k.jacobian_body, &e, &dcfg).map(|s| s.velocity)
+        };
+        let mut dq = match step {
+            Ok(d) => d,
             Err(ControlError::Singular) => return Err(IkError::Singular),
             Err(ControlError::InvalidConfig) => return Err(IkError::InvalidConfig),
             Err(_) => break,
@@ -263,15 +341,15 @@ fn attempt<T: Real, const N: usize>(
             dq *= lit::<T>(0.5);
         }
         if !accepted {
-            if boost > T::one() {
+            if state >= 3 {
                 // Stuck even with strong damping (a local minimum of the error, or a
                 // limit): give up on this start.
                 break;
             }
-            boost = lit(10.0);
+            state += 1;
             continue;
         }
-        boost = T::one();
+        state = 0;
         (pe, oe, ok) = done(&k.pose);
     }
     Ok(NumericSolution {
