@@ -305,10 +305,9 @@ impl<T: Real, const N: usize> ChainBuilder<T, N> {
 pub(crate) struct LocalJoint<T> {
     /// True for a revolute or helical joint, false for a prismatic one.
     pub(crate) revolute: bool,
-    /// Added to θ before its sine and cosine (revolute), or the fixed `Rz` angle's
-    /// `(sin, cos)` in `(offset_sc.0, offset_sc.1)` (prismatic).
+    /// Added to θ before its sine and cosine (revolute), or the fixed `Rz` angle
+    /// (prismatic), whose sine and cosine the pass computes with the others'.
     pub(crate) offset: T,
-    pub(crate) offset_sc: (T, T),
     /// Translation per unit θ along z: the pitch (helical), 0 (revolute).
     pub(crate) pitch: T,
     /// To the next joint's frame: translation in this frame (after the joint's motion)…
@@ -361,7 +360,6 @@ impl<T: Real> LocalJoint<T> {
         LocalJoint {
             revolute: self.revolute,
             offset: cast(self.offset),
-            offset_sc: (cast(self.offset_sc.0), cast(self.offset_sc.1)),
             pitch: cast(self.pitch),
             shift: self.shift.map(cast),
             alpha_sc: (cast(self.alpha_sc.0), cast(self.alpha_sc.1)),
@@ -416,7 +414,6 @@ fn local_frames<T: Real, const N: usize>(
     let mut local = [LocalJoint {
         revolute: true,
         offset: T::zero(),
-        offset_sc: (T::zero(), T::one()),
         pitch: T::zero(),
         shift: Vec3::zeros(),
         alpha_sc: (T::zero(), T::one()),
@@ -486,7 +483,6 @@ fn local_frames<T: Real, const N: usize>(
             let (sp, cp) = unit_sc(yr.dot(&fx.0), x.dot(&fx.0));
             let ln = &mut local[i + 1];
             ln.offset = sp.atan2(cp);
-            ln.offset_sc = (sp, cp);
             // The next frame exactly as the pass will build it: (x, yr, zr) turned by φ.
             let xn = x * cp + yr * sp;
             let yn = yr * cp - x * sp;

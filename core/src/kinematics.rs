@@ -121,12 +121,14 @@ impl<T: Real, const N: usize> Chain<T, N> {
             Vec3::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]),
         );
         let mut p = self.base.translation;
-        // All joints' sines and cosines at once (vectorised for f64).
+        // All joints' sines and cosines at once (vectorised for f64); a prismatic
+        // joint's is its fixed Rz(offset).
         let args: [T; N] = core::array::from_fn(|i| {
-            if self.local[i].revolute {
-                q[i] + self.local[i].offset
+            let j = &self.local[i];
+            if j.revolute {
+                q[i] + j.offset
             } else {
-                T::zero()
+                j.offset
             }
         });
         let (ss, cs) = T::sin_cos_array(&args);
@@ -134,11 +136,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             let j = &self.local[i];
             let th = q[i];
             col(i, &p, &z);
-            let (s, c) = if j.revolute {
-                (ss[i], cs[i])
-            } else {
-                j.offset_sc
-            };
+            let (s, c) = (ss[i], cs[i]);
             if j.pitch != T::zero() {
                 p += z * (j.pitch * th);
             }
