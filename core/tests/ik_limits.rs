@@ -23,6 +23,8 @@ impl Rng {
 
 const H: f64 = core::f64::consts::FRAC_PI_2;
 
+// `..unlimited()`: the struct is about to gain acceleration/jerk fields.
+#[allow(clippy::needless_update)]
 fn lim(lower: f64, upper: f64) -> Limits<f64> {
     Limits {
         lower,
@@ -59,7 +61,7 @@ fn arm5() -> Chain<f64, 5> {
     let d = [0.147, 0.0, 0.0, 0.0, 0.218];
     let l = [
         lim(-2.9496, 2.9496),
-        lim(-1.1345, 1.5708),
+        lim(-1.1345, H),
         lim(-2.6354, 2.5481),
         lim(-1.7890, 1.7890),
         lim(-2.9234, 2.9234),

@@ -25,6 +25,7 @@ type Sq<T, const K: usize> = [[T; K]; K];
 /// square roots (the MCU has no `f32` square root instruction reachable from `no_std`
 /// Rust: each one is a ~60-instruction software routine).
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // the textbook index form, rows i > j of column j
 fn ldl<T: Real, const K: usize>(a: &mut Sq<T, K>) -> Option<[T; K]> {
     let mut dinv = [T::zero(); K];
     let mut d = [T::zero(); K];

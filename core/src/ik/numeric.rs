@@ -308,7 +308,7 @@ fn attempt<T: Real, const N: usize>(
             // After a failed step: damp in every direction, not only near σ_min = 0.
             dcfg.sigma_threshold = lit(1e30);
         }
-        let step = if state % 2 == 0 {
+        let step = if state & 1 == 0 {
             limited_step(chain, &k.jacobian_body, &e, &q, &dcfg)
         } else {
             dls(&k.jacobian_body, &e, &dcfg).map(|s| s.velocity)
