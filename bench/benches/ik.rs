@@ -5,11 +5,11 @@
 
 use std::hint::black_box;
 
-use chasles_bench::{configs, k_ur5, ur5};
+use chasles_bench::{configs, criterion, k_ur5, panda, print_ratios, ur5};
 use chasles_core::control::{resolved_rate, ResolvedRateConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
 use chasles_core::{twist, wrap_angle, Joints, Pose};
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::Criterion;
 use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
 use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -220,5 +220,70 @@ fn bench(cr: &mut Criterion) {
     grp.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+/// Numeric IK on the 7-DoF Panda (its real limits) with the solution near a limit: one
+/// joint within 0.05 rad of a limit, seeds 0.3 rad away projected into the limits.
+fn bench_7dof(cr: &mut Criterion) {
+    let c = panda();
+    let l = *c.limits();
+    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut cases = Vec::new();
+    for k in 0..1000 {
+        let mut q =
+            Joints::<f64, 7>::from_fn(|i, _| l[i].lower + (l[i].upper - l[i].lower) * next());
+        let j = k % 7;
+        let d = 0.05 * next();
+        q[j] = if k % 2 == 0 {
+            l[j].lower + d
+        } else {
+            l[j].upper - d
+        };
+        let mut seed = q + Joints::<f64, 7>::from_fn(|_, _| 0.6 * next() - 0.3);
+        for i in 0..7 {
+            seed[i] = seed[i].clamp(l[i].lower, l[i].upper);
+        }
+        cases.push((c.fk(&q), seed));
+    }
+    let mut cfg = NumericConfig::<f64>::default();
+    cfg.position_tolerance = 1e-6;
+    cfg.orientation_tolerance = 1e-6;
+    let ok = cases
+        .iter()
+        .filter(|(g, s)| solve_numeric(&c, g, &[*s], &cfg).is_ok_and(|r| r.converged))
+        .count();
+    println!("numeric, Panda 7-DoF, 1000 targets with a joint within 0.05 rad of a limit, seeds 0.3 rad away: {ok}/1000 converged (1e-6)");
+    let mut grp = cr.benchmark_group("ik_numeric_7dof_near_limit");
+    grp.bench_function("chasles_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % cases.len();
+            let (g, s) = &cases[i];
+            black_box(solve_numeric(&c, black_box(g), &[*s], &cfg).map(|r| r.converged))
+        })
+    });
+    grp.finish();
+}
+
+fn main() {
+    let mut c = criterion();
+    bench(&mut c);
+    bench_7dof(&mut c);
+    c.final_summary();
+    print_ratios(
+        "ik_closed_form_all_solutions",
+        &[(
+            "closed form, all solutions (goal ≥ 3×)",
+            "ik_geo_f64",
+            "chasles_f64",
+        )],
+    );
+    print_ratios(
+        "ik_numeric_seed_within_0.3rad",
+        &[("numeric, seeds within 0.3 rad", "k_f64", "chasles_f64")],
+    );
+}

@@ -1,7 +1,7 @@
 //! Instruction-count probe for valgrind/callgrind: `count <what> <iterations>`.
 use std::hint::black_box;
 
-use chasles_bench::{configs, ur5};
+use chasles_bench::{configs, k_ur5, ur5};
 use chasles_core::{manipulability, Joints};
 
 fn main() {
@@ -13,6 +13,8 @@ fn main() {
         .iter()
         .map(|q| Joints::from_column_slice(q))
         .collect();
+    let kc = k_ur5();
+    let raw = configs(64);
     let mut acc = 0.0;
     for i in 0..n {
         let q = black_box(&qs[i % 64]);
@@ -20,6 +22,16 @@ fn main() {
             "fk" => c.fk(q).translation.x,
             "kin" => c.kinematics(q).jacobian_body[(0, 0)],
             "manip" => manipulability(&c.jacobian_space(q)).sigma_min,
+            // The peer, same arm (from the same URDF), same configurations.
+            "kfk" => {
+                kc.set_joint_positions_unchecked(black_box(&raw[i % 64]));
+                kc.end_transform().translation.vector.x
+            }
+            "kkin" => {
+                kc.set_joint_positions_unchecked(black_box(&raw[i % 64]));
+                kc.update_transforms();
+                k::jacobian(&kc)[(0, 0)]
+            }
             _ => 0.0,
         };
     }

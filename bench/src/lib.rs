@@ -59,6 +59,40 @@ pub fn ur5_dh<T: Real>() -> Chain<T, 6> {
     }
 }
 
+/// A 7-DoF redundant arm: the Franka Panda's modified DH table and position limits.
+///
+/// # Panics
+/// Never (the table is valid).
+#[must_use]
+#[allow(clippy::needless_update)] // `Limits` is about to gain acceleration/jerk fields
+pub fn panda() -> Chain<f64, 7> {
+    const H: f64 = core::f64::consts::FRAC_PI_2;
+    let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
+    let al = [0.0, -H, H, H, -H, H, H];
+    let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
+    let lim = [
+        (-2.8973, 2.8973),
+        (-1.7628, 1.7628),
+        (-2.8973, 2.8973),
+        (-3.0718, -0.0698),
+        (-2.8973, 2.8973),
+        (-0.0175, 3.7525),
+        (-2.8973, 2.8973),
+    ]
+    .map(|(lower, upper)| Limits {
+        lower,
+        upper,
+        velocity: 2.0,
+        ..Limits::unlimited()
+    });
+    let rows: [DhRow<f64>; 7] = core::array::from_fn(|i| DhRow::revolute(a[i], al[i], d[i], 0.0));
+    let tool = Pose::from_translation(chasles_core::Vec3::new(0.0, 0.0, 0.107));
+    match chain_from_dh(&rows, DhConvention::Modified, &tool, lim) {
+        Ok(c) => c,
+        Err(e) => panic!("Panda table is valid: {e}"),
+    }
+}
+
 /// Deterministic pseudo-random configurations in [−π, π]⁶.
 #[must_use]
 pub fn configs(n: usize) -> Vec<[f64; 6]> {
@@ -119,11 +153,12 @@ pub fn k_ur5_dh() -> k::SerialChain<f64> {
 /// Where the benches keep criterion's results (the workspace's `target/criterion`).
 #[must_use]
 pub fn criterion_dir() -> std::path::PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR").map_or_else(
-        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"),
-        std::path::PathBuf::from,
-    )
-    .join("criterion")
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map_or_else(
+            || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target"),
+            std::path::PathBuf::from,
+        )
+        .join("criterion")
 }
 
 static START: std::sync::OnceLock<std::time::SystemTime> = std::sync::OnceLock::new();
@@ -141,7 +176,10 @@ pub fn criterion() -> criterion::Criterion {
 /// [`criterion`] was called), from its `estimates.json`; `None` if not measured.
 #[must_use]
 pub fn median_ns(group: &str, id: &str) -> Option<f64> {
-    let path = criterion_dir().join(group).join(id).join("new/estimates.json");
+    let path = criterion_dir()
+        .join(group)
+        .join(id)
+        .join("new/estimates.json");
     let start = START.get()?;
     if std::fs::metadata(&path).ok()?.modified().ok()? < *start {
         return None;
@@ -158,7 +196,10 @@ pub fn print_ratios(group: &str, rows: &[(&str, &str, &str)]) {
     for (label, peer, ours) in rows {
         match (median_ns(group, peer), median_ns(group, ours)) {
             (Some(p), Some(o)) => {
-                println!("  {label:<40} {peer} {p:>9.1} ns / {ours} {o:>9.1} ns = {:.2}×", p / o)
+                println!(
+                    "  {label:<40} {peer} {p:>9.1} ns / {ours} {o:>9.1} ns = {:.2}×",
+                    p / o
+                )
             }
             _ => println!("  {label:<40} (not measured in this run: {peer}, {ours})"),
         }
