@@ -5,6 +5,7 @@
 
 mod cross;
 mod crosscheck;
+mod crosscheck_bench;
 mod demo;
 mod firmware;
 mod fuzz;
@@ -22,7 +23,8 @@ tasks:
               controller (QEMU, else the host simulator); summary + target/demo/run.svg
   test        every test: host unit/property/CLI tests, the no_std cross build, QEMU
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
-  crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages)
+  crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages);
+              --bench: Pinocchio's C++ kinematics timed beside chasles' (UR5 URDF)
   bench-link  request round trip and telemetry throughput over the pty (sim, QEMU)
   firmware    cross-build the Cortex-M firmware image; print flash/RAM use
   qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
@@ -39,6 +41,9 @@ fn main() -> ExitCode {
         Some("demo") => demo::demo(&root, &args[1..]),
         Some("bench-link") => demo::bench_link(&root, &args[1..]),
         Some("nostd") => tasks::nostd(&root),
+        Some("crosscheck") if args.iter().any(|a| a == "--bench") => {
+            crosscheck_bench::crosscheck_bench(&root)
+        }
         Some("crosscheck") => crosscheck::crosscheck(&root),
         Some("firmware") => firmware::firmware(&root),
         Some("qemu") => firmware::qemu(&root),
