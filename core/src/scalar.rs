@@ -268,7 +268,15 @@ mod tests {
         }
         assert_eq!(sin_cos_f64(0.0), (0.0, 1.0));
         // The array form is the same function, bit for bit, including the fallback.
-        let xs = [0.3, -2.9, 1e-9, 7.0, -0.0, 40.1, core::f64::consts::FRAC_PI_2];
+        let xs = [
+            0.3,
+            -2.9,
+            1e-9,
+            7.0,
+            -0.0,
+            40.1,
+            core::f64::consts::FRAC_PI_2,
+        ];
         let (s, c) = super::sin_cos_f64_array(&xs);
         for i in 0..xs.len() {
             assert_eq!((s[i], c[i]), sin_cos_f64(xs[i]));
