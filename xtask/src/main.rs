@@ -5,6 +5,7 @@
 
 mod cross;
 mod crosscheck;
+mod crosscheck_bench;
 mod demo;
 mod firmware;
 mod flash;
@@ -24,7 +25,8 @@ tasks:
   test        every test: host unit/property/CLI tests, the no_std cross build, QEMU,
               the Nucleo-F446RE image and its budget
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
-  crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages)
+  crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages);
+              --bench: Pinocchio's C++ kinematics timed beside chasles' (UR5 URDF)
   bench-link  request round trip and telemetry throughput over the pty (sim, QEMU)
   firmware    cross-build the Cortex-M firmware image; print flash/RAM use
               (--board nucleo-f446re: the Nucleo-F446RE image instead of QEMU's)
@@ -44,6 +46,9 @@ fn main() -> ExitCode {
         Some("demo") => demo::demo(&root, &args[1..]),
         Some("bench-link") => demo::bench_link(&root, &args[1..]),
         Some("nostd") => tasks::nostd(&root),
+        Some("crosscheck") if args.iter().any(|a| a == "--bench") => {
+            crosscheck_bench::crosscheck_bench(&root)
+        }
         Some("crosscheck") => crosscheck::crosscheck(&root),
         Some("firmware") => firmware::firmware(&root, &args[1..]),
         Some("flash") => flash::flash(&root, &args[1..]),
