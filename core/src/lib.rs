@@ -7,7 +7,8 @@
 //!   so3 ── pose ── twist ──┐
 //!                          ├── chain ── kinematics (FK, J^s, J^b, base, analytic)
 //!                dh ───────┘        ├── manipulability (SVD, σ_min, Yoshikawa)
-//!                                   └── statics (τ = Jᵀ F)
+//!                                   ├── statics (τ = Jᵀ F)
+//!                                   └── dynamics (RNEA, g(q), M(q), forward dynamics)
 //! ```
 //!
 //! Conventions (the crate's contract):
@@ -49,6 +50,7 @@
 pub mod chain;
 pub mod control;
 pub mod dh;
+pub mod dynamics;
 pub mod error;
 pub mod ik;
 pub mod kinematics;
@@ -66,6 +68,7 @@ pub use control::{
     Diagnostics, Frame,
 };
 pub use dh::{chain_from_dh, DhConvention, DhRow};
+pub use dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia, MassMatrix};
 pub use error::{AnalyticError, ChainError, PoseError};
 pub use ik::{
     solve_analytic, solve_numeric, AnalyticIk, AnalyticSolutions, IkError, NumericConfig,
