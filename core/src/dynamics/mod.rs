@@ -321,10 +321,8 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
             let pa = (al + aw.cross(&c)) * m;
             let la = c.cross(&pa) + rot_inertia(&aw);
             // − ad_Vᵀ (p, L) = (ω × p, v × p + ω × L).
-            need[i] = twist::from_parts(
-                &(pa + vw.cross(&pm)),
-                &(la + vl.cross(&pm) + vw.cross(&lm)),
-            );
+            need[i] =
+                twist::from_parts(&(pa + vw.cross(&pm)), &(la + vl.cross(&pm) + vw.cross(&lm)));
         }
         let mut f = self.tip_wrench(&p.last, tip);
         let mut tau = Joints::<T, N>::zeros();
