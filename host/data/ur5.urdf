@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   UR5-class arm for chasles, written from the published UR5 standard DH parameters
-  (not Universal Robots' own description; no meshes, no inertias):
+  (not Universal Robots' own description; no meshes):
 
     joint   a [m]      alpha [rad]   d [m]      theta offset
       1     0           pi/2         0.089159   0
@@ -20,15 +20,65 @@
   wrist_3_link, joined by a fixed joint as in ROS descriptions).
 
   Limits: +-2 pi on every joint, 3.15 rad/s (UR5 data sheet: 180 deg/s).
+
+  Inertias: masses and centres of mass are Universal Robots' published UR5 values
+  ("Parameters for calculations of kinematics and dynamics", given in DH frame i),
+  moved into link i's frame by Tx(a_i) Rx(alpha_i); the rotational inertias are the
+  uniform-cylinder approximations of ROS's ur_description (radius 0.06 m, lengths 0.15,
+  0.425, 0.39225, 0.12, 0.12; wrist 3: radius 0.0375 m, length 0.0345 m), each cylinder
+  along its link (x for the upper arm and forearm, the joint axis z otherwise). The base
+  link's inertial (4 kg) is fixed to the base and does not enter the joint torques.
 -->
 <robot name="ur5">
-  <link name="base_link"/>
-  <link name="shoulder_link"/>
-  <link name="upper_arm_link"/>
-  <link name="forearm_link"/>
-  <link name="wrist_1_link"/>
-  <link name="wrist_2_link"/>
-  <link name="wrist_3_link"/>
+  <link name="base_link">
+    <inertial>
+      <origin xyz="0 0 -0.05" rpy="0 0 0"/>
+      <mass value="4.0"/>
+      <inertia ixx="0.00443333333" ixy="0" ixz="0" iyy="0.00443333333" iyz="0" izz="0.0072"/>
+    </inertial>
+  </link>
+  <link name="shoulder_link">
+    <inertial>
+      <origin xyz="0 -0.00193 -0.02561" rpy="0 0 0"/>
+      <mass value="3.7"/>
+      <inertia ixx="0.0102675" ixy="0" ixz="0" iyy="0.0102675" iyz="0" izz="0.00666"/>
+    </inertial>
+  </link>
+  <link name="upper_arm_link">
+    <inertial>
+      <origin xyz="-0.2125 0 0.11336" rpy="0 0 0"/>
+      <mass value="8.393"/>
+      <inertia ixx="0.0151074" ixy="0" ixz="0" iyy="0.133885835" iyz="0" izz="0.133885835"/>
+    </inertial>
+  </link>
+  <link name="forearm_link">
+    <inertial>
+      <origin xyz="-0.24225 0 0.0265" rpy="0 0 0"/>
+      <mass value="2.275"/>
+      <inertia ixx="0.004095" ixy="0" ixz="0" iyy="0.0312168035" iyz="0" izz="0.0312168035"/>
+    </inertial>
+  </link>
+  <link name="wrist_1_link">
+    <inertial>
+      <origin xyz="0 -0.01634 -0.0018" rpy="0 0 0"/>
+      <mass value="1.219"/>
+      <inertia ixx="0.0025599" ixy="0" ixz="0" iyy="0.0025599" iyz="0" izz="0.0021942"/>
+    </inertial>
+  </link>
+  <link name="wrist_2_link">
+    <inertial>
+      <origin xyz="0 0.01634 -0.0018" rpy="0 0 0"/>
+      <mass value="1.219"/>
+      <inertia ixx="0.0025599" ixy="0" ixz="0" iyy="0.0025599" iyz="0" izz="0.0021942"/>
+    </inertial>
+  </link>
+  <link name="wrist_3_link">
+    <inertial>
+      <origin xyz="0 0 -0.001159" rpy="0 0 0"/>
+      <mass value="0.1879"/>
+      <inertia ixx="8.4695925e-05" ixy="0" ixz="0" iyy="8.4695925e-05" iyz="0" izz="0.000132117187"/>
+    </inertial>
+  </link>
   <link name="tool0"/>
   <joint name="shoulder_pan_joint" type="revolute">
     <parent link="base_link"/>

@@ -17,11 +17,21 @@
 //! bounds are missing — is treated as having no position limit (such a joint could not
 //! move at all otherwise). A velocity limit of 0 or none means no velocity limit. The
 //! tool frame is the tip link's frame.
+//!
+//! Inertias ([`load_dynamics`], DESIGN.md §8): each link's `<inertial>` (mass, origin
+//! `xyz`/`rpy`, and the tensor about the centre of mass in the origin's axes) is checked
+//! as a physical body. The links below the base group into rigid bodies: body `i` is the
+//! child link of the chain's `i`-th movable joint together with every link joined to it
+//! by a fixed joint up to the next movable joint of the chain, and every subtree that
+//! hangs off the base-to-tip path (fingers, cameras, links below the tip) with its joints
+//! — movable or not — at zero. Links fixed to the base do not move and are left out, as
+//! are links that are not below the base. Only the inertials that end up in a body are
+//! checked, so a bad value elsewhere in the file does not stop an import.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use chasles_core::{ChainError, JointKind, Limits, Pose, Vec3};
+use chasles_core::{ChainError, InertiaError, JointKind, Limits, LinkInertia, Mat3, Pose, Vec3};
 use urdf_rs::JointType;
 
 use crate::any_chain::{AnyChain, BuildError, Step, MAX_JOINTS};
@@ -151,6 +161,26 @@ pub enum UrdfError {
     Chain {
         /// The core's error.
         source: ChainError,
+    },
+    /// A link's `<inertial>` is not a physical body: a negative mass, a tensor that is
+    /// not positive semi-definite or violates the triangle inequality, or a non-finite
+    /// value (the cause says which).
+    #[error("link `{link}` has an invalid <inertial>: {cause}{}", mass.map(|m| format!(" ({m} kg)")).unwrap_or_default())]
+    Inertial {
+        /// The link.
+        link: String,
+        /// What is wrong with it.
+        cause: InertiaError,
+        /// The mass, when the cause is [`InertiaError::NegativeMass`].
+        mass: Option<f64>,
+    },
+    /// Dynamics was asked for, but no link that moves carries mass or inertia.
+    #[error("no link moved by the chain from `{base}` to `{tip}` has an <inertial> with mass or inertia")]
+    NoInertia {
+        /// The base link.
+        base: String,
+        /// The tip link.
+        tip: String,
     },
 }
 
@@ -383,6 +413,152 @@ pub fn chain_from_robot(
         base: base.to_owned(),
         tip: tip.to_owned(),
         robot: robot.name.clone(),
+    })
+}
+
+/// A chain read from a URDF file with the inertia of each body its joints move.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfDynamics {
+    /// The kinematic chain, as [`load_chain`] reads it.
+    pub arm: UrdfChain,
+    /// Per movable joint (base to tip), the home frame `M_i` of the body it moves: the
+    /// joint's child link frame in base coordinates at `q = 0`.
+    pub frames: Vec<Pose<f64>>,
+    /// Per movable joint, the lumped inertia of the body it moves, in that body's frame.
+    pub bodies: Vec<LinkInertia<f64>>,
+    /// Per movable joint, the links lumped into its body, child link first.
+    pub body_links: Vec<Vec<String>>,
+}
+
+impl UrdfDynamics {
+    /// The mass the joints carry (kg): the sum over the bodies.
+    #[must_use]
+    pub fn total_mass(&self) -> f64 {
+        self.bodies.iter().map(LinkInertia::mass).sum()
+    }
+}
+
+/// Reads the chain from `base` to `tip` and the inertias of the bodies it moves out of a
+/// URDF file.
+///
+/// # Errors
+/// [`UrdfError::Read`] / [`UrdfError::Parse`] for the file, otherwise as
+/// [`dynamics_from_robot`].
+pub fn load_dynamics(path: &Path, base: &str, tip: &str) -> Result<UrdfDynamics, UrdfError> {
+    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let robot = parse(&text, &path.display().to_string())?;
+    dynamics_from_robot(&robot, base, tip)
+}
+
+/// Reads the chain and its bodies' inertias out of URDF text.
+///
+/// # Errors
+/// [`UrdfError::Parse`], otherwise as [`dynamics_from_robot`].
+pub fn dynamics_from_str(urdf: &str, base: &str, tip: &str) -> Result<UrdfDynamics, UrdfError> {
+    let robot = parse(urdf, "<string>")?;
+    dynamics_from_robot(&robot, base, tip)
+}
+
+/// A link's `<inertial>` in the link's frame, checked.
+fn link_inertia(link: &urdf_rs::Link) -> Result<LinkInertia<f64>, UrdfError> {
+    let i = &link.inertial;
+    let t = &i.inertia;
+    let tensor = Mat3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let err = |cause| UrdfError::Inertial {
+        link: link.name.clone(),
+        cause,
+        mass: (cause == InertiaError::NegativeMass).then_some(i.mass.value),
+    };
+    let (xyz, rpy) = (i.origin.xyz.0, i.origin.rpy.0);
+    if !xyz.iter().chain(rpy.iter()).all(|x| x.is_finite()) {
+        return Err(err(InertiaError::NonFinite));
+    }
+    // The tensor is given in the inertial origin's axes, about the centre of mass.
+    let body = LinkInertia::new(i.mass.value, Vec3::zeros(), tensor).map_err(err)?;
+    Ok(body.expressed_in(&Pose::from_xyz_rpy(xyz, rpy)))
+}
+
+/// The chain from `base` to `tip` and the lumped inertia of each body it moves (see the
+/// module docs for how links group into bodies).
+///
+/// # Errors
+/// Every error of [`chain_from_robot`]; [`UrdfError::Inertial`] naming the first link of
+/// a body whose `<inertial>` is not physical; [`UrdfError::NoInertia`] when no body has
+/// mass or inertia.
+pub fn dynamics_from_robot(
+    robot: &urdf_rs::Robot,
+    base: &str,
+    tip: &str,
+) -> Result<UrdfDynamics, UrdfError> {
+    let arm = chain_from_robot(robot, base, tip)?;
+    let on_path: HashSet<&str> = path(robot, base, tip)?
+        .iter()
+        .map(|j| j.name.as_str())
+        .collect();
+    let links: HashMap<&str, &urdf_rs::Link> =
+        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &robot.joints {
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    let n = arm.dof();
+    let mut frames = vec![Pose::identity(); n];
+    let mut base_inertia = vec![LinkInertia::<f64>::zero(); n];
+    let mut body_links: Vec<Vec<String>> = vec![Vec::new(); n];
+    // Depth first from the base with every joint at zero: (link, home pose in base
+    // coordinates, body: 0 = fixed to the base, k = moved by the chain's k-th joint).
+    let mut stack: Vec<(&str, Pose<f64>, usize)> = vec![(base, Pose::identity(), 0)];
+    let mut seen: HashSet<&str> = HashSet::new();
+    while let Some((name, pose, body)) = stack.pop() {
+        if !seen.insert(name) {
+            continue;
+        }
+        if body > 0 {
+            if let Some(link) = links.get(name) {
+                let l = link_inertia(link)?.expressed_in(&pose);
+                base_inertia[body - 1] = base_inertia[body - 1].combined(&l);
+                body_links[body - 1].push(name.to_owned());
+            }
+        }
+        for j in children.get(name).into_iter().flatten() {
+            let (xyz, rpy) = (j.origin.xyz.0, j.origin.rpy.0);
+            if !xyz.iter().chain(rpy.iter()).all(|x| x.is_finite()) {
+                return Err(UrdfError::NonFinite {
+                    joint: j.name.clone(),
+                });
+            }
+            let child_pose = pose.compose(&Pose::from_xyz_rpy(xyz, rpy));
+            let moves = on_path.contains(j.name.as_str()) && j.joint_type != JointType::Fixed;
+            let child_body = if moves { body + 1 } else { body };
+            if moves {
+                if let Some(f) = frames.get_mut(child_body - 1) {
+                    *f = child_pose;
+                }
+            }
+            stack.push((j.child.link.as_str(), child_pose, child_body));
+        }
+    }
+    if base_inertia.iter().all(LinkInertia::is_zero) {
+        return Err(UrdfError::NoInertia {
+            base: base.to_owned(),
+            tip: tip.to_owned(),
+        });
+    }
+    let bodies = base_inertia
+        .iter()
+        .zip(&frames)
+        .map(|(b, f)| b.expressed_in(&f.inverse()))
+        .collect();
+    Ok(UrdfDynamics {
+        arm,
+        frames,
+        bodies,
+        body_links,
     })
 }
 
@@ -724,6 +900,243 @@ mod tests {
             chain_from_str("not xml at all", "a", "b"),
             Err(UrdfError::Parse { .. })
         ));
+    }
+
+    // ---- inertias ----
+
+    fn inertial_link(name: &str, inertial: &str) -> String {
+        format!(r#"<link name="{name}"><inertial>{inertial}</inertial></link>"#)
+    }
+
+    fn inertial(xyz: &str, rpy: &str, m: f64, d: [f64; 3]) -> String {
+        format!(
+            r#"<origin xyz="{xyz}" rpy="{rpy}"/><mass value="{m}"/><inertia ixx="{}" ixy="0" ixz="0" iyy="{}" iyz="0" izz="{}"/>"#,
+            d[0], d[1], d[2]
+        )
+    }
+
+    fn dyn_err(xml: &str, base: &str, tip: &str) -> UrdfError {
+        dynamics_from_str(xml, base, tip).expect_err("dynamics import should fail")
+    }
+
+    /// The inertia tensor is given in the inertial origin's rotated axes: the body's
+    /// tensor in the link frame is `R diag Rᵀ`, its centre of mass the origin's xyz.
+    #[test]
+    fn inertial_with_a_rotated_origin() {
+        let xml = robot(&format!(
+            "{}{}{}",
+            links(&["a"]),
+            inertial_link(
+                "b",
+                &inertial("0.1 0.2 0.3", "0.4 -0.5 0.6", 2.0, [0.01, 0.02, 0.025])
+            ),
+            joint(
+                "j",
+                "revolute",
+                "a",
+                "b",
+                &format!(r#"<origin xyz="0 0 1" rpy="0.3 0 0"/><axis xyz="0 1 0"/>{LIM}"#)
+            ),
+        ));
+        let d = dynamics_from_str(&xml, "a", "b").unwrap();
+        assert_eq!(d.bodies.len(), 1);
+        assert_eq!(d.body_links, [vec!["b".to_owned()]]);
+        let r = chasles_core::so3::from_rpy(0.4, -0.5, 0.6);
+        let expected = r * Mat3::from_diagonal(&Vec3::new(0.01, 0.02, 0.025)) * r.transpose();
+        let b = d.bodies[0];
+        assert_eq!(b.mass(), 2.0);
+        assert!((b.com() - Vec3::new(0.1, 0.2, 0.3)).amax() < 1e-15);
+        assert!((b.inertia() - expected).amax() < 1e-15);
+        // The body frame is the joint frame.
+        let f = Pose::from_xyz_rpy([0.0, 0.0, 1.0], [0.3, 0.0, 0.0]);
+        assert!(d.frames[0].max_abs_diff(&f) < 1e-15);
+        assert_eq!(d.total_mass(), 2.0);
+    }
+
+    /// A link joined by a fixed joint is part of the body before it: spatial inertias
+    /// add once moved into the body's frame (`G' = Ad_{g⁻¹}ᵀ G Ad_{g⁻¹}`). Links fixed
+    /// to the base are left out, and so is a bad inertial there.
+    #[test]
+    fn fixed_joint_links_fold_into_one_body() {
+        let xml = robot(&format!(
+            "{}{}{}{}{}{}{}",
+            links(&["a"]),
+            inertial_link("a2", &inertial("0 0 0", "0 0 0", -5.0, [1.0, 1.0, 1.0])),
+            inertial_link("b", &inertial("0 0 0.1", "0 0 0", 1.0, [0.01, 0.01, 0.01])),
+            inertial_link(
+                "c",
+                &inertial("0.2 0 0", "0 0.3 0", 0.5, [0.002, 0.003, 0.004])
+            ),
+            joint("fa", "fixed", "a", "a2", r#"<origin xyz="0 0 0.5"/>"#),
+            joint(
+                "j",
+                "revolute",
+                "a2",
+                "b",
+                &format!(r#"<axis xyz="0 0 1"/>{LIM}"#)
+            ),
+            joint(
+                "f",
+                "fixed",
+                "b",
+                "c",
+                r#"<origin xyz="0.3 0 0" rpy="0 0 1.0"/>"#
+            ),
+        ));
+        let d = dynamics_from_str(&xml, "a", "c").unwrap();
+        assert_eq!(d.body_links, [vec!["b".to_owned(), "c".to_owned()]]);
+        assert_eq!(d.total_mass(), 1.5);
+        let lb = link_inertia(&urdf_rs::read_from_string(&xml).unwrap().links[2]).unwrap();
+        let lc = link_inertia(&urdf_rs::read_from_string(&xml).unwrap().links[3]).unwrap();
+        let g = Pose::from_xyz_rpy([0.3, 0.0, 0.0], [0.0, 0.0, 1.0]);
+        let adi = g.adjoint_inverse();
+        let expected = lb.spatial() + adi.transpose() * lc.spatial() * adi;
+        assert!((d.bodies[0].spatial() - expected).amax() < 1e-15);
+    }
+
+    /// Subtrees off the base-to-tip path — a finger on a prismatic joint below the tip,
+    /// a camera on a revolute joint off a middle link — are lumped into the link they
+    /// hang from, with their joints at zero: the axes do not matter, the origins do.
+    #[test]
+    fn off_chain_subtrees_are_lumped_at_zero() {
+        let build = |finger_axis: &str, cam_origin: &str| {
+            robot(&format!(
+                "{}{}{}{}{}{}{}{}{}",
+                links(&["a"]),
+                inertial_link("b", &inertial("0 0 0.2", "0 0 0", 1.0, [0.01, 0.01, 0.01])),
+                inertial_link("c", &inertial("0.3 0 0", "0 0 0", 2.0, [0.01, 0.02, 0.02])),
+                inertial_link(
+                    "finger",
+                    &inertial("0 0.05 0", "0 0 0", 0.1, [1e-4, 1e-4, 1e-4])
+                ),
+                inertial_link("cam", &inertial("0 0 0", "0 0 0", 0.3, [1e-3, 1e-3, 1e-3])),
+                joint(
+                    "j1",
+                    "revolute",
+                    "a",
+                    "b",
+                    &format!(r#"<axis xyz="0 0 1"/>{LIM}"#)
+                ),
+                joint(
+                    "j2",
+                    "revolute",
+                    "b",
+                    "c",
+                    &format!(r#"<origin xyz="0 0 0.4"/><axis xyz="0 1 0"/>{LIM}"#)
+                ),
+                joint(
+                    "fj",
+                    "prismatic",
+                    "c",
+                    "finger",
+                    &format!(r#"<origin xyz="0.5 0 0"/><axis xyz="{finger_axis}"/>{LIM}"#)
+                ),
+                joint(
+                    "cj",
+                    "revolute",
+                    "b",
+                    "cam",
+                    &format!(r#"<origin xyz="{cam_origin}"/><axis xyz="1 0 0"/>{LIM}"#)
+                ),
+            ))
+        };
+        let d = dynamics_from_str(&build("0 1 0", "0.1 0 0"), "a", "c").unwrap();
+        assert_eq!(d.arm.joint_names, ["j1", "j2"]);
+        assert_eq!(d.body_links[0], ["b", "cam"]);
+        assert_eq!(d.body_links[1], ["c", "finger"]);
+        // Body 1: b (1 kg at z 0.2) + cam (0.3 kg at x 0.1).
+        let b1 = d.bodies[0];
+        assert!((b1.mass() - 1.3).abs() < 1e-15);
+        assert!((b1.com() - Vec3::new(0.03, 0.0, 0.2) / 1.3).amax() < 1e-15);
+        // Body 2 in c's frame: c (2 kg at x 0.3) + finger (0.1 kg at (0.5, 0.05, 0)).
+        let b2 = d.bodies[1];
+        assert!((b2.com() - Vec3::new(0.65, 0.005, 0.0) / 2.1).amax() < 1e-15);
+        let other = dynamics_from_str(&build("1 0 0", "0.1 0 0"), "a", "c").unwrap();
+        assert_eq!(other.bodies, d.bodies);
+        let moved = dynamics_from_str(&build("0 1 0", "0 0 0"), "a", "c").unwrap();
+        assert_ne!(moved.bodies[0], d.bodies[0]);
+        // A tip in the middle: the finger's link c is then the tip and j2 the last joint.
+        let up_to_b = dynamics_from_str(&build("0 1 0", "0.1 0 0"), "a", "b").unwrap();
+        assert_eq!(up_to_b.body_links[0], ["b", "cam", "c", "finger"]);
+        assert!((up_to_b.total_mass() - 3.4).abs() < 1e-15);
+    }
+
+    #[test]
+    fn inertial_errors_each_cause() {
+        let one = |m: f64, d: [f64; 3], extra: &str| {
+            robot(&format!(
+                "{}{}{}",
+                links(&["a"]),
+                format!(
+                    r#"<link name="b"><inertial><mass value="{m}"/><inertia ixx="{}" ixy="{extra}" ixz="0" iyy="{}" iyz="0" izz="{}"/></inertial></link>"#,
+                    d[0], d[1], d[2]
+                ),
+                joint("j", "revolute", "a", "b", LIM),
+            ))
+        };
+        let e = dyn_err(&one(-1.5, [1.0, 1.0, 1.0], "0"), "a", "b");
+        assert!(
+            matches!(&e, UrdfError::Inertial { link, cause: InertiaError::NegativeMass, mass: Some(m) } if link == "b" && *m == -1.5),
+            "{e}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "link `b` has an invalid <inertial>: mass is negative (-1.5 kg)"
+        );
+        let e = dyn_err(&one(1.0, [1.0, 1.0, 1.0], "2"), "a", "b");
+        assert!(matches!(
+            e,
+            UrdfError::Inertial {
+                cause: InertiaError::NotPositiveSemiDefinite,
+                mass: None,
+                ..
+            }
+        ));
+        let e = dyn_err(&one(1.0, [1.0, 1.0, 3.0], "0"), "a", "b");
+        assert!(matches!(
+            e,
+            UrdfError::Inertial {
+                cause: InertiaError::TriangleInequality,
+                ..
+            }
+        ));
+        assert!(e.to_string().contains("triangle inequality"), "{e}");
+        let e = dyn_err(&one(1.0, [f64::NAN, 1.0, 1.0], "0"), "a", "b");
+        assert!(matches!(
+            e,
+            UrdfError::Inertial {
+                cause: InertiaError::NonFinite,
+                ..
+            }
+        ));
+        // No inertial anywhere: an error for dynamics, not for kinematics.
+        let bare = robot(&format!(
+            "{}{}",
+            links(&["a", "b"]),
+            joint("j", "revolute", "a", "b", LIM)
+        ));
+        assert!(matches!(
+            dyn_err(&bare, "a", "b"),
+            UrdfError::NoInertia { .. }
+        ));
+        assert!(chain_from_str(&bare, "a", "b").is_ok());
+        // Kinematic errors come first.
+        assert!(matches!(
+            dyn_err(&bare, "b", "a"),
+            UrdfError::NotDescendant { .. }
+        ));
+    }
+
+    /// The bundled UR5's inertias give UR's published masses, and its dynamic model.
+    #[test]
+    fn bundled_ur5_has_inertias() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/ur5.urdf");
+        let d = load_dynamics(&path, "base_link", "tool0").unwrap();
+        let masses: Vec<f64> = d.bodies.iter().map(LinkInertia::mass).collect();
+        assert_eq!(masses, [3.7, 8.393, 2.275, 1.219, 1.219, 0.1879]);
+        assert_eq!(d.body_links[5], ["wrist_3_link", "tool0"]);
+        // Centre of mass of the upper arm halfway along it, as in UR's table.
+        assert!((d.bodies[1].com() - Vec3::new(-0.2125, 0.0, 0.11336)).amax() < 1e-15);
     }
 
     #[test]
