@@ -12,6 +12,7 @@
 mod clear;
 mod demo;
 mod device;
+mod dynamics;
 mod estop;
 mod fk;
 mod gains;
@@ -50,6 +51,8 @@ enum Command {
     Fk(fk::FkArgs),
     /// Inverse kinematics of a URDF chain: joint values that reach a tool pose.
     Ik(ik::IkArgs),
+    /// Dynamics of a URDF chain: joint torques, gravity, Coriolis, mass matrix.
+    Dynamics(dynamics::DynamicsArgs),
     /// List the serial ports of this machine.
     Ports(ports::PortsArgs),
     /// Show the controller's identity: firmware, board, protocol, rates.
@@ -157,6 +160,13 @@ fn urdf_usage(e: &UrdfError) -> UsageError {
         }
         UrdfError::NoJoints { .. } => {
             "choose --base and --tip with at least one revolute, continuous or prismatic joint between them".to_owned()
+        }
+        UrdfError::NoInertia { .. } => {
+            "give the links the chain moves <inertial> elements with their mass and inertia"
+                .to_owned()
+        }
+        UrdfError::Inertial { .. } => {
+            "fix that link's <inertial>: mass >= 0, a positive semi-definite tensor whose principal moments satisfy the triangle inequality".to_owned()
         }
         UrdfError::TooManyJoints { .. } => format!(
             "choose --base and --tip spanning at most {} movable joints",
@@ -277,6 +287,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
     let result = match cli.command {
         Command::Fk(args) => fk::run(&args),
         Command::Ik(args) => ik::run(&args),
+        Command::Dynamics(args) => dynamics::run(&args),
         Command::Ports(args) => ports::run(&args),
         Command::Info(args) => info::run(&args),
         Command::State(args) => state::run(&args),
