@@ -192,9 +192,9 @@ fn mass_matrix_by_energy<const N: usize>(
     let js = c.jacobian_space(q);
     let g = placements(c, q);
     let mut out = MassMatrix::<f64, N>::zeros();
-    for i in 0..N {
+    for (i, gi) in g.iter().enumerate() {
         let frame = case.links[i].frame();
-        let t = g[i].compose(&frame);
+        let t = gi.compose(&frame);
         let mut ji = Jacobian::<f64, N>::zeros();
         for k in 0..=i {
             ji.set_column(k, &js.column(k));

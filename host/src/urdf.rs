@@ -1064,13 +1064,13 @@ mod tests {
     #[test]
     fn inertial_errors_each_cause() {
         let one = |m: f64, d: [f64; 3], extra: &str| {
+            let b = format!(
+                r#"<link name="b"><inertial><mass value="{m}"/><inertia ixx="{}" ixy="{extra}" ixz="0" iyy="{}" iyz="0" izz="{}"/></inertial></link>"#,
+                d[0], d[1], d[2]
+            );
             robot(&format!(
-                "{}{}{}",
+                "{}{b}{}",
                 links(&["a"]),
-                format!(
-                    r#"<link name="b"><inertial><mass value="{m}"/><inertia ixx="{}" ixy="{extra}" ixz="0" iyy="{}" iyz="0" izz="{}"/></inertial></link>"#,
-                    d[0], d[1], d[2]
-                ),
                 joint("j", "revolute", "a", "b", LIM),
             ))
         };

@@ -455,7 +455,7 @@ fn cholesky_solve<T: Real, const N: usize>(
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > floor) {
+        if d.partial_cmp(&floor) != Some(core::cmp::Ordering::Greater) {
             return Err(DynamicsError::SingularMassMatrix);
         }
         let d = d.sqrt();
