@@ -32,7 +32,13 @@ fn two_r(args: &[String]) -> TestCommand {
 
 fn check_shape(v: &Value, n: usize) {
     let obj = v.as_object().expect("a JSON object");
-    for key in ["tau", "gravity_torque", "coriolis", "mass_matrix", "total_mass"] {
+    for key in [
+        "tau",
+        "gravity_torque",
+        "coriolis",
+        "mass_matrix",
+        "total_mass",
+    ] {
         assert!(obj.contains_key(key), "missing key {key}: {v}");
     }
     for key in ["tau", "gravity_torque", "coriolis"] {
@@ -95,7 +101,10 @@ fn planar_2r_matches_the_closed_form() {
         let m12 = p.m2 * (p.lc2 * p.lc2 + l1 * p.lc2 * c2) + p.i2;
         let m22 = p.m2 * p.lc2 * p.lc2 + p.i2;
         let h = p.m2 * l1 * p.lc2 * s2;
-        let cor = [-h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), h * qd[0] * qd[0]];
+        let cor = [
+            -h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]),
+            h * qd[0] * qd[0],
+        ];
         let grav = [
             (p.m1 * p.lc1 + p.m2 * l1) * g * c1 + p.m2 * p.lc2 * g * c12,
             p.m2 * p.lc2 * g * c12,
@@ -120,7 +129,9 @@ fn planar_2r_matches_the_closed_form() {
     }
     // Default gravity is −z: vertical joint axes carry no weight.
     let v = two_r(&[flag("q", &[0.3, -0.8]), "--json".into()]).json();
-    assert!(numbers(&v["gravity_torque"]).iter().all(|x| x.abs() < 1e-12));
+    assert!(numbers(&v["gravity_torque"])
+        .iter()
+        .all(|x| x.abs() < 1e-12));
     assert_eq!(numbers(&v["gravity"]), [0.0, 0.0, -9.81]);
     // q̇ and q̈ default to zero.
     assert!(numbers(&v["tau"]).iter().all(|x| x.abs() < 1e-12));
@@ -161,7 +172,12 @@ fn ur5_identity_through_the_json() {
         &ur5(),
         "base_link",
         "tool0",
-        &[flag("q", &q), flag("qd", &qd), flag("qdd", &qdd), "--json".into()],
+        &[
+            flag("q", &q),
+            flag("qd", &qd),
+            flag("qdd", &qdd),
+            "--json".into(),
+        ],
     )
     .json();
     check_shape(&v, 6);
@@ -174,8 +190,8 @@ fn ur5_identity_through_the_json() {
     for i in 0..6 {
         let m_qdd: f64 = (0..6).map(|j| mm[i][j] * qdd[j]).sum();
         assert!((tau[i] - (m_qdd + c[i] + g[i])).abs() < 1e-10, "joint {i}");
-        for j in 0..6 {
-            assert_eq!(mm[i][j], mm[j][i]);
+        for (j, row) in mm.iter().enumerate() {
+            assert_eq!(mm[i][j], row[i]);
         }
     }
     let total: f64 = [3.7, 8.393, 2.275, 1.219, 1.219, 0.1879].iter().sum();
@@ -184,8 +200,11 @@ fn ur5_identity_through_the_json() {
 
 #[test]
 fn table_without_json() {
-    let out = two_r(&[flag("q", &[0.3, -0.8]), flag("wrench", &[0.0, 1.0, 0.0, 0.0, 0.0, 0.0])])
-        .stdout();
+    let out = two_r(&[
+        flag("q", &[0.3, -0.8]),
+        flag("wrench", &[0.0, 1.0, 0.0, 0.0, 0.0, 0.0]),
+    ])
+    .stdout();
     for needle in [
         "planar_2r_inertial",
         "shoulder",
@@ -201,7 +220,11 @@ fn table_without_json() {
 #[test]
 fn usage_errors() {
     let q = flag("q", &[0.3, -0.8]);
-    two_r(&[flag("q", &[0.3])]).assert_usage_error(&["--q has 1 value", "2 joints", "shoulder, elbow"]);
+    two_r(&[flag("q", &[0.3])]).assert_usage_error(&[
+        "--q has 1 value",
+        "2 joints",
+        "shoulder, elbow",
+    ]);
     two_r(&[q.clone(), flag("qd", &[1.0, 2.0, 3.0])]).assert_usage_error(&["--qd has 3 values"]);
     two_r(&[q.clone(), flag("qdd", &[1.0])]).assert_usage_error(&["--qdd has 1 value"]);
     two_r(&[q.clone(), "--qd=1,x".into()]).assert_usage_error(&["value 2 of --qd is `x`"]);
@@ -211,14 +234,28 @@ fn usage_errors() {
         .assert_usage_error(&["--wrench has 5 values, not 6"]);
     two_r(&[q.clone(), "--gravity=0,nan,0".into()]).assert_usage_error(&["not a finite number"]);
     // A URDF without inertials: kinematics works, dynamics says why not.
-    dynamics(&data("planar_2r.urdf"), "base", "tool", &[q.clone()])
-        .assert_usage_error(&["no link moved by the chain", "<inertial>"]);
-    dynamics(&data("planar_2r_inertial.urdf"), "nope", "tool", &[q.clone()])
-        .assert_usage_error(&["base link `nope` is not in the URDF", "--base"]);
-    dynamics(&data("missing.urdf"), "base", "tool", &[q.clone()])
-        .assert_usage_error(&["cannot read URDF file", "--urdf"]);
-    dynamics(&data("planar_2r_inertial.urdf"), "base", "tool", &[])
-        .assert_usage_error(&["--q"]);
+    dynamics(
+        &data("planar_2r.urdf"),
+        "base",
+        "tool",
+        std::slice::from_ref(&q),
+    )
+    .assert_usage_error(&["no link moved by the chain", "<inertial>"]);
+    dynamics(
+        &data("planar_2r_inertial.urdf"),
+        "nope",
+        "tool",
+        std::slice::from_ref(&q),
+    )
+    .assert_usage_error(&["base link `nope` is not in the URDF", "--base"]);
+    dynamics(
+        &data("missing.urdf"),
+        "base",
+        "tool",
+        std::slice::from_ref(&q),
+    )
+    .assert_usage_error(&["cannot read URDF file", "--urdf"]);
+    dynamics(&data("planar_2r_inertial.urdf"), "base", "tool", &[]).assert_usage_error(&["--q"]);
 }
 
 /// Each bad `<inertial>` is a usage error naming the link and the cause.
@@ -228,7 +265,11 @@ fn bad_inertials_are_usage_errors() {
     let dir = std::env::temp_dir().join(format!("chasles-cli-dynamics-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cases = [
-        (r#"<mass value="1.0"/>"#, r#"<mass value="-1.0"/>"#, "mass is negative (-1 kg)"),
+        (
+            r#"<mass value="1.0"/>"#,
+            r#"<mass value="-1.0"/>"#,
+            "mass is negative (-1 kg)",
+        ),
         (
             r#"ixx="0.004" ixy="0""#,
             r#"ixx="0.004" ixy="0.5""#,
@@ -240,8 +281,11 @@ fn bad_inertials_are_usage_errors() {
         assert!(text.contains(from), "{from}");
         let path = dir.join(format!("bad{i}.urdf"));
         std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
-        dynamics(&path, "base", "tool", &[flag("q", &[0.0, 0.0])])
-            .assert_usage_error(&["link `link2` has an invalid <inertial>", needle, "fix that link"]);
+        dynamics(&path, "base", "tool", &[flag("q", &[0.0, 0.0])]).assert_usage_error(&[
+            "link `link2` has an invalid <inertial>",
+            needle,
+            "fix that link",
+        ]);
         // fk does not read inertias.
         TestCommand::fk(&path, "base", "tool", &[0.0, 0.0], &["--json"]).json();
     }
