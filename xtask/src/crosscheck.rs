@@ -1,6 +1,8 @@
-//! `cargo xtask crosscheck`: `chasles fk`/`chasles ik` against Pinocchio, an independent
-//! rigid-body library, on real robots' URDFs shipped by the `example-robot-data` package
-//! (UR3/UR5/UR10, Franka Panda, xArm7, Kinova, Unitree Z1) and on the bundled UR5.
+//! `cargo xtask crosscheck`: `chasles fk`/`chasles ik` and `chasles dynamics` against
+//! Pinocchio, an independent rigid-body library (its `rnea`, `computeGeneralizedGravity`,
+//! `nonLinearEffects` and `crba`), on real robots' URDFs shipped by the
+//! `example-robot-data` package (UR3/UR5/UR10, Franka Panda, xArm7, Kinova, Unitree Z1)
+//! and on the bundled UR5.
 //!
 //! Not part of `cargo xtask test`: it needs PyPI packages (about 200 MB). It installs
 //! them with pip when they are missing.
@@ -94,6 +96,7 @@ pub fn crosscheck(root: &Path) -> Result<(), String> {
     run(b, "building chasles")?;
     let exe = root.join("target/release/chasles");
     let script = root.join("tests/crosscheck/pinocchio_check.py");
+    let dynamics = root.join("tests/crosscheck/pinocchio_dynamics.py");
     let robots = robots_dir()?;
     let mut cases: Vec<(PathBuf, &str, &str)> =
         vec![(root.join("host/data/ur5.urdf"), "base_link", "tool0")];
@@ -104,6 +107,11 @@ pub fn crosscheck(root: &Path) -> Result<(), String> {
         c.arg(&script).arg(&exe).arg(&urdf).args([base, tip, "50"]);
         if run(c, &format!("pinocchio cross-check: {}", urdf.display())).is_err() {
             failed.push(urdf.display().to_string());
+        }
+        let mut c = Command::new("python3");
+        c.arg(&dynamics).arg(&exe).arg(&urdf).args([base, tip, "20"]);
+        if run(c, &format!("pinocchio dynamics cross-check: {}", urdf.display())).is_err() {
+            failed.push(format!("{} (dynamics)", urdf.display()));
         }
     }
     if failed.is_empty() {
