@@ -5,9 +5,11 @@
 //! 1. Calibrates instructions per SysTick count with a loop of known length.
 //! 2. Measures the 6-DoF `f32` control step and each of its parts (FK, Jacobians,
 //!    SE(3) log, DLS solve, limits), a whole controller tick, and telemetry encoding.
-//! 3. Checks the results (finite, FK space = body form) and runs a pose move of the
-//!    controller against the simulated plant to completion.
-//! 4. Reports the stack's high-water mark (the stack is painted at reset).
+//! 3. Measures the 6-DoF `f32` dynamics: gravity torques, full inverse dynamics (RNEA)
+//!    and the mass matrix, on the UR5 with the bundled URDF's inertias.
+//! 4. Checks the results (finite, FK space = body form, g(q) = RNEA at rest) and runs a
+//!    pose move of the controller against the simulated plant to completion.
+//! 5. Reports the stack's high-water mark (the stack is painted at reset).
 //!
 //! Prints `bench: <name> <instructions>` lines and exits through semihosting: 0 when
 //! every check passed, 1 otherwise (a panic or HardFault also exits 1).
@@ -20,7 +22,7 @@ use chasles_core::control::{
     self, apply_limits, body_twist_error, JogConfig, JointConfig, ResolvedRateConfig,
 };
 use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
-use chasles_core::{Frame, Joints, Twist};
+use chasles_core::{DynamicChain, Frame, Joints, LinkInertia, Mat3, Twist, Vec3};
 use chasles_firmware::board::{self, qemu};
 use chasles_firmware::hal::{ByteLink, TickSource};
 use chasles_firmware::{model, Identity};
@@ -175,6 +177,50 @@ fn stack_high_water() -> usize {
     top - p
 }
 
+/// The built-in UR5 with the bundled URDF's link inertias (host/data/ur5.urdf: UR's
+/// published masses and centres of mass, cylinder tensors), moved into base coordinates
+/// at the home configuration: `(m, c, [Ixx, Iyy, Izz, Ixy, Ixz, Iyz])` per link.
+fn ur5_dynamics(chain: chasles_core::Chain<f32, DOF>) -> Option<DynamicChain<f32, DOF>> {
+    const LINKS: [(f32, [f32; 3], [f32; 6]); DOF] = [
+        (
+            3.7,
+            [0.0, -0.001_93, 0.063_549],
+            [0.010_267_5, 0.010_267_5, 0.006_66, 0.0, 0.0, 0.0],
+        ),
+        (
+            8.393,
+            [-0.2125, -0.113_36, 0.089_159],
+            [0.015_107_4, 0.133_885_8, 0.133_885_8, 0.0, 0.0, 0.0],
+        ),
+        (
+            2.275,
+            [-0.667_25, -0.0265, 0.089_159],
+            [0.004_095, 0.031_216_8, 0.031_216_8, 0.0, 0.0, 0.0],
+        ),
+        (
+            1.219,
+            [-0.817_25, -0.107_35, 0.072_819],
+            [0.002_559_9, 0.002_194_2, 0.002_559_9, 0.0, 0.0, 0.0],
+        ),
+        (
+            1.219,
+            [-0.817_25, -0.125_49, -0.003_691],
+            [0.002_559_9, 0.002_559_9, 0.002_194_2, 0.0, 0.0, 0.0],
+        ),
+        (
+            0.1879,
+            [-0.817_25, -0.190_291, -0.005_491],
+            [0.000_084_7, 0.000_132_1, 0.000_084_7, 0.0, 0.0, 0.0],
+        ),
+    ];
+    let mut links = [LinkInertia::zero(); DOF];
+    for (l, (m, c, i)) in links.iter_mut().zip(LINKS) {
+        let tensor = Mat3::new(i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2]);
+        *l = LinkInertia::new(m, Vec3::from(c), tensor).ok()?;
+    }
+    DynamicChain::from_base_inertias(chain, &links).ok()
+}
+
 #[cortex_m_rt::entry]
 fn main() -> ! {
     let Some(cp) = cortex_m::Peripherals::take() else {
@@ -305,6 +351,44 @@ fn main() -> ! {
             &jcfg,
         ));
     });
+
+    // Dynamics of the UR5 (the bundled URDF's inertias, in base coordinates at home).
+    let dynamics_ok = match ur5_dynamics(chain) {
+        Some(dynamics) => {
+            let qd = Joints::<f32, DOF>::from([0.5, -0.3, 0.8, 1.0, -0.7, 1.2]);
+            let qdd = Joints::<f32, DOF>::from([1.0, 0.5, -1.5, 2.0, 0.3, -0.8]);
+            let z = Joints::<f32, DOF>::zeros();
+            b.measure("dynamics: gravity torques g(q) (goal <= 3000)", || {
+                black_box(dynamics.gravity_torques(black_box(&q)));
+            });
+            b.measure(
+                "dynamics: inverse dynamics, full RNEA (goal <= 6000)",
+                || {
+                    black_box(dynamics.inverse_dynamics(
+                        black_box(&q),
+                        black_box(&qd),
+                        black_box(&qdd),
+                        None,
+                    ));
+                },
+            );
+            b.measure("dynamics: mass matrix (CRBA)", || {
+                black_box(dynamics.mass_matrix(black_box(&q)));
+            });
+            let g = dynamics.gravity_torques(&q);
+            let at_rest = dynamics.inverse_dynamics(&q, &z, &z, None);
+            let tau = dynamics.inverse_dynamics(&q, &qd, &qdd, None);
+            let back = dynamics.forward_dynamics(&q, &qd, &tau, None);
+            g.iter().all(|x| x.is_finite())
+                && (g - at_rest).amax() < 1e-3
+                && back.is_ok_and(|a| (a - qdd).amax() < 1e-2)
+        }
+        None => false,
+    };
+    b.check(
+        "dynamics: g(q) = RNEA at rest, forward inverts inverse",
+        dynamics_ok,
+    );
 
     // Checks of what was measured.
     let rr_out = control::resolved_rate(&chain, &q, &target, &rr);
