@@ -109,8 +109,16 @@ pub fn crosscheck(root: &Path) -> Result<(), String> {
             failed.push(urdf.display().to_string());
         }
         let mut c = Command::new("python3");
-        c.arg(&dynamics).arg(&exe).arg(&urdf).args([base, tip, "20"]);
-        if run(c, &format!("pinocchio dynamics cross-check: {}", urdf.display())).is_err() {
+        c.arg(&dynamics)
+            .arg(&exe)
+            .arg(&urdf)
+            .args([base, tip, "20"]);
+        if run(
+            c,
+            &format!("pinocchio dynamics cross-check: {}", urdf.display()),
+        )
+        .is_err()
+        {
             failed.push(format!("{} (dynamics)", urdf.display()));
         }
     }
