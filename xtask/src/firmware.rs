@@ -22,11 +22,12 @@ pub const FLASH_BUDGET: u64 = 128 * 1024;
 pub const RAM_BUDGET: u64 = 32 * 1024;
 /// Stack reserved for the firmware. `bench-mcu` measures the deepest path of the
 /// loop — a tick serving a model upload and a state reply and sending telemetry — at
-/// about 3.5 KiB (2.9 KiB before the fallible joint boundary changed the controller's
-/// inlining); the rest covers the loop's own frame, the exception frames (with FPU
-/// context) and the HardFault/panic reporting path. `bench-mcu` fails when the tick
-/// takes more than half of it.
-pub const STACK_BUDGET: u64 = 8 * 1024;
+/// about 4.6 KiB (2.9 KiB in the first controller; the fallible joint boundary, the
+/// precomputed local joint frames of the chain an upload builds and the trajectory
+/// state added to it); the rest covers the loop's own frame, the exception frames
+/// (with FPU context) and the HardFault/panic reporting path. `bench-mcu` fails when
+/// the tick takes more than half of it.
+pub const STACK_BUDGET: u64 = 12 * 1024;
 
 /// Flash budget of the Nucleo-F446RE image (text + data).
 pub const NUCLEO_FLASH_BUDGET: u64 = 128 * 1024;
