@@ -333,17 +333,26 @@ pub fn bare_pty() -> (TTYPort, String) {
 /// protocol version it is given) and nothing else.
 pub struct FakeDevice {
     path: String,
+    /// The commands received, in order (their `Debug` names).
+    received: Arc<std::sync::Mutex<Vec<String>>>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl FakeDevice {
+    /// The names of the commands received so far, in order.
+    pub fn received(&self) -> Vec<String> {
+        self.received.lock().map(|l| l.clone()).unwrap_or_default()
+    }
+
     /// Serves a fake device of `protocol_version`.
     pub fn start(protocol_version: u16) -> Self {
         let (mut master, slave) = TTYPort::pair().expect("a pty pair");
         let path = slave.name().expect("slave path");
         let stop = Arc::new(AtomicBool::new(false));
         let s = stop.clone();
+        let received = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let log = received.clone();
         let thread = std::thread::spawn(move || {
             let _slave = slave; // keep the line up between host opens
             let _ = master.set_timeout(Duration::from_millis(20));
@@ -362,7 +371,12 @@ impl FakeDevice {
                     let Ok(req) = wire::decode_request(p) else {
                         continue;
                     };
+                    if let Ok(mut l) = log.lock() {
+                        let name = format!("{:?}", req.command);
+                        l.push(name.split([' ', '{', '(']).next().unwrap_or("").to_owned());
+                    }
                     let reply = match req.command {
+                        WireCommand::EStop => Reply::Done,
                         WireCommand::Ping { nonce } => Reply::Pong { nonce },
                         WireCommand::GetInfo => Reply::Info(Info {
                             protocol_version,
@@ -389,6 +403,7 @@ impl FakeDevice {
         });
         Self {
             path,
+            received,
             stop,
             thread: Some(thread),
         }

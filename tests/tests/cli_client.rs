@@ -103,17 +103,7 @@ fn a_move_through_the_library() {
     let e = c
         .move_joints(&start.positions)
         .expect_err("no reply within 1 µs");
-    assert!(
-        matches!(
-            e,
-            ClientError::Timeout {
-                attempts: 1,
-                idempotent: false,
-                ..
-            }
-        ),
-        "{e}"
-    );
+    assert!(matches!(e, ClientError::Timeout { attempts: 3, .. }), "{e}");
     assert!(
         e.to_string().contains("waiting for reply to MoveJoints #"),
         "{e}"

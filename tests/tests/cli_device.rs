@@ -147,6 +147,17 @@ fn a_device_of_another_protocol_version_is_named() {
     );
 }
 
+#[test]
+fn estop_is_the_first_frame_and_works_on_another_protocol_version() {
+    let dev = FakeDevice::start(99);
+    let r = Chasles::on(dev.path(), &["estop"]).run();
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.stdout.contains("e-stop acknowledged in"), "{}", r.stdout);
+    assert!(r.stdout.contains("version 99"), "{}", r.stdout);
+    let got = dev.received();
+    assert_eq!(got.first().map(String::as_str), Some("EStop"), "{got:?}");
+}
+
 fn ok_json(port: &str, args: &[&str]) -> Value {
     Chasles::on(port, args).run().json()
 }
@@ -500,6 +511,28 @@ fn ctrl_c_stops_a_move() {
     let s = ok_json(&port, &["state", "--json"]);
     assert_eq!(s["mode"], "Hold", "{s}");
     assert_eq!(s["last_move"]["status"], "Stopped");
+    sim.stop();
+}
+
+#[test]
+fn estop_from_a_second_terminal_stops_a_move_holding_the_port() {
+    let sim = start_sim();
+    let port = sim.port().to_owned();
+    let mut mv = Chasles::on(
+        &port,
+        &["move", "joints", "2.5", "-2.5", "2.5", "-2.5", "2.5", "2.5"],
+    )
+    .spawn();
+    std::thread::sleep(Duration::from_millis(600));
+    // The move holds the port (exclusive lock): the e-stop is written past the lock.
+    let r = Chasles::on(&port, &["estop"]).run();
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.stdout.contains("e-stop"), "{}", r.stdout);
+    let m = mv.wait();
+    m.fails(1, &["ended Aborted"]);
+    let s = ok_json(&port, &["state", "--json"]);
+    assert_eq!(s["mode"], "Faulted", "{s}");
+    assert_eq!(s["fault"], "EStop", "{s}");
     sim.stop();
 }
 

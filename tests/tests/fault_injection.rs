@@ -534,10 +534,9 @@ fn duplicated_and_reordered_sequence_numbers_are_echoed_as_sent() {
         .collect();
     assert_eq!(pairs, want);
 
-    // The protocol does not deduplicate: the sequence number is only echoed, never
-    // remembered. A duplicated motion frame is served again: it starts a new move (a
-    // new id, the first one `Preempted`) to the same target, so the outcome is the
-    // same (idempotent targets); the host library never resends a motion command.
+    // Exactly once: a duplicated state-changing frame (the host retrying after a lost
+    // reply) is answered with the first reply and not executed again — one move, never
+    // preempted by its own copy.
     let target = joints(&offset([0.2, 0.1, 0.0, 0.0, 0.0, 0.0]));
     c.send_with_seq(
         7,
@@ -563,25 +562,28 @@ fn duplicated_and_reordered_sequence_numbers_are_echoed_as_sent() {
             ref e => panic!("{e:?}"),
         })
         .collect();
-    assert_eq!(ids[1], ids[0] + 1, "a duplicate is served as a new move");
+    assert_eq!(ids[1], ids[0], "a duplicate gets the first reply");
     let t = c
         .watch_until(Duration::from_secs(10), |t| {
-            t.last_move.id == ids[1] && t.last_move.status != MoveStatus::Active
+            t.last_move.id == ids[0] && t.last_move.status != MoveStatus::Active
         })
         .expect("move finishes");
     assert_eq!(t.last_move.status, MoveStatus::Reached);
-    assert!(c.events.iter().any(|e| matches!(
+    assert!(!c.events.iter().any(|e| matches!(
         e,
-        wire::Event::MoveFinished { move_id, status: MoveStatus::Preempted } if *move_id == ids[0]
+        wire::Event::MoveFinished {
+            status: MoveStatus::Preempted,
+            ..
+        }
     )));
     for (p, q) in t.positions.iter().zip(target.iter()) {
         assert!((p - q).abs() < 2e-3, "{p} vs {q}");
     }
     println!(
         "figure: sequence numbers: {} reordered/duplicated pings echoed in order; a duplicated \
-         MoveJoints is re-executed as move {} (first {} preempted), same target reached",
+         MoveJoints is answered with the first reply (move {} both times), executed once, \
+         target reached",
         seqs.len(),
-        ids[1],
         ids[0]
     );
     assert_within_limits(&m, &c.telemetry);

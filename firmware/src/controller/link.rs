@@ -4,6 +4,7 @@
 use chasles_core::wire::{self, DeviceMsg, Response, WireError, MAX_FRAME};
 
 use super::config::RX_BUDGET;
+use super::replies;
 use super::Controller;
 use crate::hal::ByteLink;
 
@@ -42,7 +43,18 @@ impl<const N: usize> Controller<N> {
             Ok(Ok(req)) => {
                 self.counters.frames_ok = self.counters.frames_ok.wrapping_add(1);
                 self.last_rx = self.now;
-                let result = self.handle(req.command);
+                // Exactly once: a retried state-changing request gets its first reply.
+                let result = if replies::changes_state(&req.command) {
+                    if let Some(kept) = self.replies.get(req.seq, self.now) {
+                        kept
+                    } else {
+                        let r = self.handle(req.command);
+                        self.replies.put(req.seq, self.now, &r);
+                        r
+                    }
+                } else {
+                    self.handle(req.command)
+                };
                 self.send(
                     &DeviceMsg::Response(Response {
                         seq: req.seq,

@@ -4,7 +4,9 @@
 //! 1. read the joint positions (a NaN or infinite reading, or a jump larger than the
 //!    limits allow, is a `SensorFault`, reported once, on the transition);
 //! 2. read the link: every complete frame is decoded and answered at once (a reply
-//!    echoes the request's sequence number; a refused request changes nothing);
+//!    echoes the request's sequence number; a refused request changes nothing; a
+//!    state-changing request whose sequence number was served in the last 2 s is
+//!    answered with its stored reply and not executed again);
 //! 3. safety: missed ticks (`Overrun`), the command watchdog (no valid frame for
 //!    `watchdog_ms` while moving → ramped stop → `LinkLost`), the jog deadline, joints
 //!    outside their limits and commanded further out (`LimitViolation`), the tracking
@@ -45,12 +47,14 @@ mod config;
 mod link;
 mod modes;
 mod motion;
+mod replies;
 
 pub use config::{
     Config, ConfigError, Identity, MAX_DECELERATION, MAX_GAIN, MAX_JOG_ANGULAR, MAX_JOG_LINEAR,
     MIN_DAMPING, MIN_DECELERATION, MIN_ORIENTATION_TOLERANCE, MIN_POSITION_TOLERANCE, MIN_SCALE,
     MIN_SIGMA_THRESHOLD, RX_BUDGET, TX_CAPACITY,
 };
+pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS};
 
 use chasles_core::control::{JogConfig, JointConfig, ResolvedRateConfig};
 use chasles_core::trajectory::{AxisState, JointTrajectory};
@@ -106,6 +110,7 @@ pub struct Controller<const N: usize> {
     last_move: MoveReport,
     counters: Counters,
     rx: wire::Decoder,
+    replies: replies::ReplyCache,
     tx: Deque<u8, TX_CAPACITY>,
     telemetry_countdown: u16,
     frame_error_sent: bool,
@@ -172,6 +177,7 @@ impl<const N: usize> Controller<N> {
             },
             counters: Counters::default(),
             rx: wire::Decoder::new(),
+            replies: replies::ReplyCache::default(),
             tx: Deque::new(),
             telemetry_countdown: cfg.telemetry_period,
             frame_error_sent: false,

@@ -79,8 +79,8 @@ pub enum ClientError {
         /// This crate's protocol version.
         host: u16,
     },
-    /// No reply came in time (after every retry the request's policy allows).
-    #[error("timed out after {} waiting for reply to {command} #{seq}{}", Millis(*waited), attempts_note(*attempts, *idempotent))]
+    /// No reply came in time (after every retry).
+    #[error("timed out after {} waiting for reply to {command} #{seq}{}", Millis(*waited), attempts_note(*attempts))]
     Timeout {
         /// The command's name.
         command: &'static str,
@@ -88,10 +88,8 @@ pub enum ClientError {
         seq: u32,
         /// Time spent waiting over all attempts.
         waited: Duration,
-        /// Times the request was sent.
+        /// Times the request was sent (the same sequence number each time).
         attempts: u32,
-        /// Whether the request may be repeated safely (moves may not).
-        idempotent: bool,
     },
     /// The device refused the request; nothing changed on it.
     #[error("{command} #{seq} refused by the device: {error}")]
@@ -179,14 +177,10 @@ pub enum ClientError {
     },
 }
 
-fn attempts_note(attempts: u32, idempotent: bool) -> String {
-    match (attempts, idempotent) {
-        (_, false) => {
-            " (sent once: a move is never repeated; the device may or may not have started it)"
-                .into()
-        }
-        (1, true) => String::new(),
-        (n, true) => format!(" ({n} attempts)"),
+fn attempts_note(attempts: u32) -> String {
+    match attempts {
+        1 => String::new(),
+        n => format!(" ({n} attempts)"),
     }
 }
 
@@ -227,7 +221,6 @@ mod tests {
             seq: 17,
             waited: Duration::from_millis(200),
             attempts: 1,
-            idempotent: false,
         };
         let s = e.to_string();
         assert!(
@@ -239,7 +232,6 @@ mod tests {
             seq: 3,
             waited: Duration::from_millis(600),
             attempts: 3,
-            idempotent: true,
         };
         assert_eq!(
             e.to_string(),

@@ -9,11 +9,11 @@
 //!                      Telemetry / Event     ◀─frame─   → queued as Updates (next_update / updates)
 //! ```
 //!
-//! - Every request has a timeout ([`ClientConfig::reply_timeout`]). Requests that may be
-//!   repeated safely (queries, settings, stop, e-stop) are sent again on a timeout up to
-//!   [`ClientConfig::retries`] times, with the same sequence number so a late reply to
-//!   the first copy still counts; moves and jogs are sent once, since a second copy
-//!   would start a second move.
+//! - Every request has a timeout ([`ClientConfig::reply_timeout`]) and is sent again on
+//!   a timeout up to [`ClientConfig::retries`] times with the same sequence number: the
+//!   device executes a state-changing request once and answers a repeated sequence
+//!   number with the stored reply (exactly once, protocol version 3), so a late reply
+//!   to the first copy still counts and a retried move or `ClearFault` never runs twice.
 //! - Unsolicited messages (periodic [`Telemetry`], [`Event`]s) that arrive while a reply
 //!   is awaited are queued, not lost; the stream reports lost frames as
 //!   [`Update::Gap`]s (see [`telemetry`]).
@@ -140,20 +140,6 @@ pub fn reply_name(r: &Reply) -> &'static str {
         Reply::Fk(_) => "Fk",
         Reply::MovePlanned { .. } => "MovePlanned",
     }
-}
-
-/// True when sending `c` twice does what sending it once does. Moves and jogs are not:
-/// a second copy starts a second move (and preempts the first).
-#[must_use]
-pub fn is_idempotent(c: &Command) -> bool {
-    !matches!(
-        c,
-        Command::MoveJoints { .. }
-            | Command::MoveToPose { .. }
-            | Command::Jog { .. }
-            | Command::MoveJointsScaled { .. }
-            | Command::MoveLine { .. }
-    )
 }
 
 /// Position (m) and orientation (rad) residuals under which an inverse-kinematics
@@ -323,13 +309,68 @@ impl Client<SerialLink> {
     }
 }
 
-impl<L: Link> Client<L> {
-    /// Connects over an already open link (see [`Client::connect_with`]).
+impl Client<SerialLink> {
+    /// Opens `path` and sends [`Command::EStop`] as the very first frame — before any
+    /// ping, version check or other handshake, so it works on a device that speaks
+    /// another protocol version — again every 50 ms until the device acknowledges it
+    /// (a pseudo-terminal drops what arrives in the first moments after it is opened;
+    /// a booting board reads nothing yet) or `cfg.connect_timeout` passes. Returns the
+    /// client, not yet handshaken, and the time from opening the port to the
+    /// acknowledgement.
     ///
     /// # Errors
-    /// [`ClientError::NoAnswer`], [`ClientError::VersionMismatch`], or a link error.
-    pub fn over(link: L, cfg: ClientConfig) -> Result<Self, ClientError> {
-        let mut c = Self {
+    /// [`ClientError::Open`], [`ClientError::NoAnswer`] when nothing acknowledged the
+    /// e-stop, or a link error.
+    pub fn estop_first(path: &str, cfg: ClientConfig) -> Result<(Self, Duration), ClientError> {
+        let start = Instant::now();
+        let link = SerialLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
+            port: path.to_owned(),
+            cause,
+        })?;
+        let mut c = Self::unconnected(link, cfg);
+        let seq = c.next_seq();
+        let frame = wire::encode(&Request {
+            seq,
+            command: Command::EStop,
+        })
+        .map_err(|cause| ClientError::Encode {
+            command: "EStop",
+            cause,
+        })?;
+        let mut attempts = 0u32;
+        loop {
+            attempts += 1;
+            c.send_frame(&frame, || format!("sending EStop #{seq}"))?;
+            let deadline = Instant::now() + Duration::from_millis(50);
+            while Instant::now() < deadline {
+                if let Some(r) = c.take_response(seq) {
+                    return match r.result {
+                        Ok(_) => Ok((c, start.elapsed())),
+                        Err(error) => Err(ClientError::Refused {
+                            command: "EStop",
+                            seq,
+                            error,
+                        }),
+                    };
+                }
+                let left = deadline.saturating_duration_since(Instant::now());
+                c.pump(left, || format!("waiting for reply to EStop #{seq}"))?;
+            }
+            if start.elapsed() >= c.cfg.connect_timeout {
+                return Err(ClientError::NoAnswer {
+                    port: path.to_owned(),
+                    waited: start.elapsed(),
+                    attempts,
+                });
+            }
+        }
+    }
+}
+
+impl<L: Link> Client<L> {
+    /// A client over `link` that has not talked to the device yet.
+    fn unconnected(link: L, cfg: ClientConfig) -> Self {
+        Self {
             link,
             cfg,
             rx: Decoder::new(),
@@ -339,7 +380,25 @@ impl<L: Link> Client<L> {
             updates: VecDeque::new(),
             gaps: GapTracker::new(0),
             stats: LinkStats::default(),
-        };
+        }
+    }
+
+    /// Pings, reads the device's [`Info`] and checks its protocol version (what
+    /// [`Client::connect_with`] does after opening the port): for a client made by
+    /// [`Client::estop_first`].
+    ///
+    /// # Errors
+    /// [`ClientError::NoAnswer`], [`ClientError::VersionMismatch`], or a link error.
+    pub fn handshake_now(&mut self) -> Result<(), ClientError> {
+        self.handshake()
+    }
+
+    /// Connects over an already open link (see [`Client::connect_with`]).
+    ///
+    /// # Errors
+    /// [`ClientError::NoAnswer`], [`ClientError::VersionMismatch`], or a link error.
+    pub fn over(link: L, cfg: ClientConfig) -> Result<Self, ClientError> {
+        let mut c = Self::unconnected(link, cfg);
         c.handshake()?;
         Ok(c)
     }
@@ -479,8 +538,8 @@ impl<L: Link> Client<L> {
         None
     }
 
-    /// Sends `command` and waits for its reply, with the timeout and (for idempotent
-    /// commands) the retries of the [`ClientConfig`].
+    /// Sends `command` and waits for its reply, with the timeout and the retries of the
+    /// [`ClientConfig`] (same sequence number: the device does not execute it twice).
     ///
     /// # Errors
     /// [`ClientError::Timeout`] with the command's name and sequence number,
@@ -488,14 +547,13 @@ impl<L: Link> Client<L> {
     /// error.
     pub fn request(&mut self, command: Command) -> Result<Reply, ClientError> {
         let name = command_name(&command);
-        let idempotent = is_idempotent(&command);
         let seq = self.next_seq();
         let frame =
             wire::encode(&Request { seq, command }).map_err(|cause| ClientError::Encode {
                 command: name,
                 cause,
             })?;
-        let attempts_max = if idempotent { 1 + self.cfg.retries } else { 1 };
+        let attempts_max = 1 + self.cfg.retries;
         let start = Instant::now();
         let mut attempts = 0;
         loop {
@@ -519,10 +577,7 @@ impl<L: Link> Client<L> {
                     break;
                 }
                 // The device could not read our frame: send it again now.
-                if idempotent
-                    && self.stats.device_frame_errors != frame_errors
-                    && attempts < attempts_max
-                {
+                if self.stats.device_frame_errors != frame_errors && attempts < attempts_max {
                     break;
                 }
                 self.pump(deadline - now, || {
@@ -535,7 +590,6 @@ impl<L: Link> Client<L> {
                     seq,
                     waited: start.elapsed(),
                     attempts,
-                    idempotent,
                 });
             }
         }

@@ -248,7 +248,7 @@ fn test_gains() -> wire::Gains {
 }
 
 #[test]
-fn idempotent_requests_are_retried_with_the_same_seq() {
+fn requests_are_retried_with_the_same_seq() {
     let mut dropped = 2;
     let mut c = client(move |r, o| {
         if matches!(r.command, Command::GetGains) {
@@ -299,7 +299,7 @@ fn a_device_frame_error_resends_at_once() {
 }
 
 #[test]
-fn moves_are_never_retried_and_timeouts_say_what() {
+fn moves_are_retried_with_one_seq_and_timeouts_say_what() {
     let mut c = client(|r, o| {
         basic(PROTOCOL_VERSION, r, o);
     });
@@ -313,16 +313,19 @@ fn moves_are_never_retried_and_timeouts_say_what() {
         )
         .unwrap_err();
     let s = e.to_string();
-    assert!(s.starts_with("timed out after 3"), "{s}");
     assert!(s.contains("waiting for reply to MoveToPose #"), "{s}");
-    assert!(s.contains("sent once"), "{s}");
-    let moves = c
+    assert!(s.ends_with("(3 attempts)"), "{s}");
+    // Sent three times with one sequence number: the device executes it once and
+    // answers the copies with the stored reply.
+    let seqs: Vec<u32> = c
         .link
         .requests
         .iter()
         .filter(|r| matches!(r.command, Command::MoveToPose { .. }))
-        .count();
-    assert_eq!(moves, 1);
+        .map(|r| r.seq)
+        .collect();
+    assert_eq!(seqs.len(), 3);
+    assert!(seqs.iter().all(|x| *x == seqs[0]));
     let e = c.gains().unwrap_err();
     assert!(e.to_string().ends_with("(3 attempts)"), "{e}");
 }
@@ -625,7 +628,7 @@ fn scaled_moves_accept_move_started_and_are_sent_once() {
         .move_joints_scaled(&[0.0, 0.0], MotionScale::FULL)
         .unwrap();
     assert_eq!((p.move_id, p.duration), (9, None));
-    // Silence: one copy only, and the error says so.
+    // Silence: retried with the same seq (the device executes it once), then an error.
     let before = c.link_mut().requests.len();
     let tol = Tolerance {
         position: 1e-3,
@@ -639,14 +642,18 @@ fn scaled_moves_accept_move_started_and_are_sent_once() {
             e,
             ClientError::Timeout {
                 command: "MoveLine",
-                attempts: 1,
-                idempotent: false,
+                attempts: 3,
                 ..
             }
         ),
         "{e}"
     );
-    assert_eq!(c.link_mut().requests.len(), before + 1);
+    assert_eq!(c.link_mut().requests.len(), before + 3);
+    let last: Vec<u32> = c.link_mut().requests[before..]
+        .iter()
+        .map(|r| r.seq)
+        .collect();
+    assert!(last.iter().all(|s| *s == last[0]), "{last:?}");
     // A refused line names the cause.
     let mut c = client(|r, o| {
         if !basic(PROTOCOL_VERSION, r, o) {

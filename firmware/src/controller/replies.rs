@@ -1,0 +1,90 @@
+//! Exactly-once execution: the replies of the last [`REPLY_SLOTS`] requests that change
+//! something, by sequence number. A request whose sequence number is among them (the
+//! host retrying after a lost reply) gets the stored reply and is not executed again —
+//! a retried `ClearFault` cannot clear a fault that latched in between, a retried move
+//! does not preempt itself. Queries (ping, info, model, state, gains, FK) are executed
+//! again, harmlessly; the e-stop always executes. An entry expires after
+//! [`REPLY_TTL_TICKS`], so a new host that happens to reuse a sequence number is not
+//! answered from another session's past.
+
+use chasles_core::wire::{Command, Reply, WireError};
+
+/// Requests remembered.
+pub const REPLY_SLOTS: usize = 8;
+/// Ticks a remembered reply stays valid (2 s at 1 kHz; the host's retries come within
+/// a few reply timeouts).
+pub const REPLY_TTL_TICKS: u32 = 2000;
+
+/// The reply of a state-changing command, small enough to keep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kept {
+    Done,
+    MoveStarted(u32),
+    MovePlanned(u32, f32),
+    Refused(WireError),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Entry {
+    seq: u32,
+    at: u32,
+    reply: Kept,
+}
+
+/// The remembered replies (a ring of [`REPLY_SLOTS`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct ReplyCache {
+    slots: [Option<Entry>; REPLY_SLOTS],
+    next: usize,
+}
+
+/// True for the commands whose second execution would differ from the first.
+pub(super) fn changes_state(c: &Command) -> bool {
+    !matches!(
+        c,
+        Command::Ping { .. }
+            | Command::GetInfo
+            | Command::GetModel
+            | Command::GetState
+            | Command::GetGains
+            | Command::ComputeFk { .. }
+            | Command::EStop
+    )
+}
+
+impl ReplyCache {
+    /// The stored reply to `seq`, if it was served within the last
+    /// [`REPLY_TTL_TICKS`] of `now`.
+    pub(super) fn get(&self, seq: u32, now: u32) -> Option<Result<Reply, WireError>> {
+        self.slots.iter().flatten().find_map(|e| {
+            (e.seq == seq && now.wrapping_sub(e.at) <= REPLY_TTL_TICKS).then_some(match e.reply {
+                Kept::Done => Ok(Reply::Done),
+                Kept::MoveStarted(move_id) => Ok(Reply::MoveStarted { move_id }),
+                Kept::MovePlanned(move_id, duration) => {
+                    Ok(Reply::MovePlanned { move_id, duration })
+                }
+                Kept::Refused(e) => Err(e),
+            })
+        })
+    }
+
+    /// Remembers the reply to `seq` (replies too big to keep are not remembered: only
+    /// queries give them, and queries are not looked up).
+    pub(super) fn put(&mut self, seq: u32, now: u32, result: &Result<Reply, WireError>) {
+        let reply = match result {
+            Ok(Reply::Done) => Kept::Done,
+            Ok(Reply::MoveStarted { move_id }) => Kept::MoveStarted(*move_id),
+            Ok(Reply::MovePlanned { move_id, duration }) => Kept::MovePlanned(*move_id, *duration),
+            Err(e) => Kept::Refused(*e),
+            Ok(_) => return,
+        };
+        if let Some(slot) = self.slots.get_mut(self.next) {
+            *slot = Some(Entry {
+                seq,
+                at: now,
+                reply,
+            });
+        }
+        self.next = (self.next + 1) % REPLY_SLOTS;
+    }
+}
