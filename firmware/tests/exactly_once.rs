@@ -91,8 +91,21 @@ fn a_remembered_reply_expires_and_queries_run_again() {
         Err(WireError::OutOfRange)
     );
     assert_eq!(
-        request_seq(&mut r, 6, Command::SetGains(g)),
+        request_seq(&mut r, 6, Command::SetGains(bad)),
         Err(WireError::OutOfRange)
+    );
+    // Another request under the same number (a new session counting from the same
+    // start) is not a retry: it executes.
+    assert_eq!(
+        request_seq(&mut r, 6, Command::SetGains(g)),
+        Ok(Reply::Done)
+    );
+    r.ok(Command::EStop);
+    assert_eq!(request_seq(&mut r, 5, Command::ClearFault), Ok(Reply::Done));
+    assert_eq!(
+        r.ctl.mode(),
+        Mode::Idle,
+        "a ClearFault reusing seq 5 must execute"
     );
     // Queries are executed each time (fresh state).
     let a = request_seq(&mut r, 8, Command::GetState);

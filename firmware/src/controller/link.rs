@@ -36,20 +36,25 @@ impl<const N: usize> Controller<N> {
     fn on_byte(&mut self, b: u8) {
         let got = match self.rx.push(b) {
             None => return,
-            Some(Ok(payload)) => Ok(wire::decode_request(payload)),
+            // The payload's checksum tells a retry (the same bytes) from another
+            // request that happens to reuse the sequence number.
+            Some(Ok(payload)) => Ok((
+                wire::decode_request(payload),
+                wire::frame::CRC32C.checksum(payload),
+            )),
             Some(Err(e)) => Err(e.to_wire()),
         };
         match got {
-            Ok(Ok(req)) => {
+            Ok((Ok(req), digest)) => {
                 self.counters.frames_ok = self.counters.frames_ok.wrapping_add(1);
                 self.last_rx = self.now;
                 // Exactly once: a retried state-changing request gets its first reply.
                 let result = if replies::changes_state(&req.command) {
-                    if let Some(kept) = self.replies.get(req.seq, self.now) {
+                    if let Some(kept) = self.replies.get(req.seq, digest, self.now) {
                         kept
                     } else {
                         let r = self.handle(req.command);
-                        self.replies.put(req.seq, self.now, &r);
+                        self.replies.put(req.seq, digest, self.now, &r);
                         r
                     }
                 } else {
@@ -63,7 +68,7 @@ impl<const N: usize> Controller<N> {
                     Priority::Reply,
                 );
             }
-            Ok(Err((seq, e))) => {
+            Ok((Err((seq, e)), _)) => {
                 self.counters.undecodable = self.counters.undecodable.wrapping_add(1);
                 match seq {
                     Some(seq) => {

@@ -3,9 +3,11 @@
 //! host retrying after a lost reply) gets the stored reply and is not executed again —
 //! a retried `ClearFault` cannot clear a fault that latched in between, a retried move
 //! does not preempt itself. Queries (ping, info, model, state, gains, FK) are executed
-//! again, harmlessly; the e-stop always executes. An entry expires after
-//! [`REPLY_TTL_TICKS`], so a new host that happens to reuse a sequence number is not
-//! answered from another session's past.
+//! again, harmlessly; the e-stop always executes. A retry is the same request bytes
+//! under the same sequence number: an entry matches only when the payload's CRC-32C
+//! matches too, so another request that reuses the number (a new host session
+//! counting from the same start) is executed; and an entry expires after
+//! [`REPLY_TTL_TICKS`].
 
 use chasles_core::wire::{Command, Reply, WireError};
 
@@ -27,6 +29,7 @@ enum Kept {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Entry {
     seq: u32,
+    digest: u32,
     at: u32,
     reply: Kept,
 }
@@ -53,11 +56,12 @@ pub(super) fn changes_state(c: &Command) -> bool {
 }
 
 impl ReplyCache {
-    /// The stored reply to `seq`, if it was served within the last
-    /// [`REPLY_TTL_TICKS`] of `now`.
-    pub(super) fn get(&self, seq: u32, now: u32) -> Option<Result<Reply, WireError>> {
+    /// The stored reply to the request `seq` with payload checksum `digest`, if it was
+    /// served within the last [`REPLY_TTL_TICKS`] of `now`.
+    pub(super) fn get(&self, seq: u32, digest: u32, now: u32) -> Option<Result<Reply, WireError>> {
         self.slots.iter().flatten().find_map(|e| {
-            (e.seq == seq && now.wrapping_sub(e.at) <= REPLY_TTL_TICKS).then_some(match e.reply {
+            let same = e.seq == seq && e.digest == digest;
+            (same && now.wrapping_sub(e.at) <= REPLY_TTL_TICKS).then_some(match e.reply {
                 Kept::Done => Ok(Reply::Done),
                 Kept::MoveStarted(move_id) => Ok(Reply::MoveStarted { move_id }),
                 Kept::MovePlanned(move_id, duration) => {
@@ -70,7 +74,13 @@ impl ReplyCache {
 
     /// Remembers the reply to `seq` (replies too big to keep are not remembered: only
     /// queries give them, and queries are not looked up).
-    pub(super) fn put(&mut self, seq: u32, now: u32, result: &Result<Reply, WireError>) {
+    pub(super) fn put(
+        &mut self,
+        seq: u32,
+        digest: u32,
+        now: u32,
+        result: &Result<Reply, WireError>,
+    ) {
         let reply = match result {
             Ok(Reply::Done) => Kept::Done,
             Ok(Reply::MoveStarted { move_id }) => Kept::MoveStarted(*move_id),
@@ -81,6 +91,7 @@ impl ReplyCache {
         if let Some(slot) = self.slots.get_mut(self.next) {
             *slot = Some(Entry {
                 seq,
+                digest,
                 at: now,
                 reply,
             });
