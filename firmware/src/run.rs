@@ -92,6 +92,9 @@ where
         if t != last {
             break t;
         }
+        // Requests that completed since the last tick are answered now, not at the
+        // next tick (a back-to-back round trip is not one period long).
+        ctl.serve(link);
         let c: &C = clock;
         platform.wait_for_interrupt(&|| c.now() == last);
     };

@@ -204,7 +204,7 @@ fn run(a: &Args) -> Result<(), String> {
             a.pings, random[0], random[1], random[2], random[3]
         );
         println!(
-            "  Ping      x{:<5} median {:>7.1} us   p90 {:>7.1}   p99 {:>7.1}   max {:>8.1}   (back to back: one tick)",
+            "  Ping      x{:<5} median {:>7.1} us   p90 {:>7.1}   p99 {:>7.1}   max {:>8.1}   (back to back)",
             a.pings, ping[0], ping[1], ping[2], ping[3]
         );
         println!(

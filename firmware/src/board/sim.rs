@@ -187,6 +187,7 @@ pub fn run(opts: &Options) -> io::Result<()> {
     }
     let mut clock = WallClock::new(ctl.config().tick_hz);
     let mut host = Host {
+        link_fd: pty.master.as_raw_fd(),
         clock,
         started: Instant::now(),
         run_for: opts.run_for,
@@ -200,18 +201,39 @@ pub fn run(opts: &Options) -> io::Result<()> {
 /// counted by the controller and the plant catches up), the simulated plant, the
 /// optional run time.
 struct Host {
+    /// The pty's master: the wait for the next tick also ends when bytes arrive.
+    link_fd: std::os::fd::RawFd,
     clock: WallClock,
     started: Instant,
     run_for: Option<Duration>,
 }
 
 impl Platform<Plant<DOF>> for Host {
+    /// Sleeps until the next tick is due or a byte arrives from the host (the "receive
+    /// interrupt" of the pty), whichever is first.
     fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
         if idle() {
             let due = self.clock.due(self.clock.ticks().saturating_add(1));
             let now = Instant::now();
             if due > now {
-                std::thread::sleep(due - now);
+                let left = due - now;
+                let ts = libc::timespec {
+                    tv_sec: 0,
+                    tv_nsec: libc::c_long::try_from(left.as_nanos().min(999_999_999))
+                        .unwrap_or(999_999_999),
+                };
+                let mut pfd = libc::pollfd {
+                    fd: self.link_fd,
+                    events: libc::POLLIN,
+                    revents: 0,
+                };
+                // SAFETY: one valid pollfd for the call's duration, a valid timespec,
+                // no signal mask.
+                let r = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+                if r < 0 {
+                    // Interrupted or failed: fall back to sleeping to the tick.
+                    std::thread::sleep(left);
+                }
             }
         }
     }

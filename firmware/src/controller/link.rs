@@ -17,6 +17,19 @@ pub(super) enum Priority {
 }
 
 impl<const N: usize> Controller<N> {
+    /// Serves the link between ticks: decodes and answers every frame that has
+    /// completed, and hands queued output to the link — so a request is answered as
+    /// soon as it arrives, not at the next tick. The run loop calls it while it waits
+    /// for the next tick (on an MCU, after each receive interrupt); the control step
+    /// itself runs only in [`tick`](Self::tick).
+    pub fn serve<L: ByteLink>(&mut self, link: &mut L) {
+        self.receive(link);
+        let stats = link.stats();
+        self.counters.rx_overruns = stats.rx_overruns;
+        self.counters.link_errors = stats.errors;
+        self.flush(link);
+    }
+
     pub(super) fn receive<L: ByteLink>(&mut self, link: &mut L) {
         let mut buf = [0u8; 64];
         let mut budget = RX_BUDGET;
