@@ -94,7 +94,7 @@ where
         }
         // Requests that completed since the last tick are answered now, not at the
         // next tick (a back-to-back round trip is not one period long).
-        ctl.serve(link);
+        ctl.serve(joints, link);
         let c: &C = clock;
         platform.wait_for_interrupt(&|| c.now() == last);
     };
@@ -122,7 +122,9 @@ pub fn run<const N: usize, J, L, C, P>(
     C: TickSource,
     P: Platform<J>,
 {
-    let mut last = clock.now();
+    // The first step runs at once: the joints are read (and motion allowed) before
+    // any request is served between ticks.
+    let mut last = clock.now().wrapping_sub(1);
     while platform.keep_running() {
         last = step(ctl, joints, link, clock, platform, last);
     }
@@ -234,9 +236,10 @@ mod tests {
         run(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut p);
         assert_eq!(p.1.steps, 5);
         assert_eq!(p.1.feeds, 5);
-        assert_eq!(p.1.waits, 5, "one sleep per tick");
+        // One sleep per tick, but the first step runs at once (joints read first).
+        assert_eq!(p.1.waits, 4, "one sleep per tick after the first");
         assert_eq!(p.1.elapsed, 5, "ticks accounted across the wrap");
-        assert_eq!(clock.now(), 3);
+        assert_eq!(clock.now(), 2);
     }
 
     #[test]

@@ -1,12 +1,12 @@
 //! The link side of the controller: bytes in, frames decoded and answered at once,
 //! output queued with room always kept for replies, and handed to the link.
 
-use chasles_core::wire::{self, DeviceMsg, Response, WireError, MAX_FRAME};
+use chasles_core::wire::{self, DeviceMsg, Fault, Response, WireError, MAX_FRAME};
 
 use super::config::RX_BUDGET;
 use super::replies;
 use super::Controller;
-use crate::hal::ByteLink;
+use crate::hal::{ByteLink, JointIo};
 
 /// How much room to leave in the transmit queue when queueing a message: periodic
 /// output must never crowd out a reply.
@@ -22,8 +22,16 @@ impl<const N: usize> Controller<N> {
     /// soon as it arrives, not at the next tick. The run loop calls it while it waits
     /// for the next tick (on an MCU, after each receive interrupt); the control step
     /// itself runs only in [`tick`](Self::tick).
-    pub fn serve<L: ByteLink>(&mut self, link: &mut L) {
+    ///
+    /// An e-stop served here zeroes the drives at once, not at the next tick.
+    pub fn serve<J: JointIo<N>, L: ByteLink>(&mut self, joints: &mut J, link: &mut L) {
+        let latched = self.fault() == Some(Fault::EStop);
         self.receive(link);
+        if !latched && self.fault() == Some(Fault::EStop) {
+            // Stop category 0: the drives get zero now. A drive that refuses is
+            // reported by the next tick, which commands zero again.
+            let _ = joints.command_velocities(&[0.0; N]);
+        }
         let stats = link.stats();
         self.counters.rx_overruns = stats.rx_overruns;
         self.counters.link_errors = stats.errors;
