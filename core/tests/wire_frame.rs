@@ -78,6 +78,7 @@ fn telemetry(n: usize) -> Telemetry {
             link_errors: u32::MAX,
         },
         tracking_error: Some(f32::MAX),
+        gravity_torque: Some(jv(&[f32::MAX; MAX_JOINTS][..n])),
     }
 }
 
@@ -144,7 +145,19 @@ fn commands() -> Vec<Command> {
             },
             scale: MotionScale::FULL,
         },
+        Command::SetInertias { links: inertias(6) },
+        Command::GetInertias,
     ]
+}
+
+fn inertias(n: usize) -> heapless::Vec<WireInertia, MAX_JOINTS> {
+    (0..n)
+        .map(|i| WireInertia {
+            mass: f32::MAX,
+            com: [0.1, -0.2, i as f32],
+            inertia: [f32::MAX, 0.0, 0.0, f32::MAX, 0.0, f32::MAX],
+        })
+        .collect()
 }
 
 fn replies() -> Vec<Reply> {
@@ -160,6 +173,9 @@ fn replies() -> Vec<Reply> {
         Reply::MovePlanned {
             move_id: u32::MAX,
             duration: 12.5,
+        },
+        Reply::Inertias {
+            links: inertias(MAX_JOINTS),
         },
     ]
 }
@@ -303,6 +319,15 @@ fn the_largest_messages_fit_in_a_frame() {
     };
     let n = ser(&big_model).len();
     assert!(n <= MAX_PAYLOAD, "model payload {n}");
+    let big_inertias = Request {
+        seq: u32::MAX,
+        command: Command::SetInertias {
+            links: inertias(MAX_JOINTS),
+        },
+    };
+    let n = ser(&big_inertias).len();
+    assert!(n <= MAX_PAYLOAD, "inertias payload {n}");
+    assert!(encode(&big_inertias).unwrap().len() <= MAX_FRAME);
     let big_state = DeviceMsg::Response(Response {
         seq: u32::MAX,
         result: Ok(Reply::State(telemetry(MAX_JOINTS))),

@@ -25,11 +25,144 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_2() {
-    assert_eq!(PROTOCOL_VERSION, 2);
+fn protocol_version_is_3() {
+    assert_eq!(PROTOCOL_VERSION, 3);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
-    assert_eq!(Command::COUNT, 18);
+    assert_eq!(Command::COUNT, 20);
+}
+
+// ----- appended in protocol version 3 -----
+
+fn one_inertia() -> WireInertia {
+    WireInertia {
+        mass: 2.0,
+        com: [0.0, 0.0, 0.5],
+        inertia: [1.0, 0.0, 0.0, 1.0, 0.0, 0.5],
+    }
+}
+
+const ONE_INERTIA: [u8; 40] = [
+    0x00, 0x00, 0x00, 0x40, // mass 2
+    0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x3F, // com
+    0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, // xx xy xz
+    0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x3F, // yy yz zz
+];
+
+#[test]
+fn wire_inertia_is_mass_com_then_six_tensor_entries() {
+    golden(one_inertia(), &ONE_INERTIA);
+}
+
+#[test]
+fn set_inertias_request_is_variant_18() {
+    // seq 1, variant 18, one link.
+    let mut bytes = vec![0x01, 0x12, 0x01];
+    bytes.extend_from_slice(&ONE_INERTIA);
+    golden(
+        Request {
+            seq: 1,
+            command: Command::SetInertias {
+                links: heapless::Vec::from_slice(&[one_inertia()]).unwrap(),
+            },
+        },
+        &bytes,
+    );
+    // An empty list (clears them).
+    golden(
+        Request {
+            seq: 2,
+            command: Command::SetInertias {
+                links: heapless::Vec::new(),
+            },
+        },
+        &[0x02, 0x12, 0x00],
+    );
+}
+
+#[test]
+fn get_inertias_request_is_variant_19() {
+    golden(
+        Request {
+            seq: 7,
+            command: Command::GetInertias,
+        },
+        &[0x07, 0x13],
+    );
+}
+
+#[test]
+fn inertias_reply_is_variant_9() {
+    // Response, seq 4, Ok, Reply variant 9, one link.
+    let mut bytes = vec![0x00, 0x04, 0x00, 0x09, 0x01];
+    bytes.extend_from_slice(&ONE_INERTIA);
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 4,
+            result: Ok(Reply::Inertias {
+                links: heapless::Vec::from_slice(&[one_inertia()]).unwrap(),
+            }),
+        }),
+        &bytes,
+    );
+}
+
+#[test]
+fn appended_inertia_model_errors() {
+    // InvalidModel (12), ModelError variants 11..=16.
+    golden(
+        WireError::InvalidModel(ModelError::InertiaNonFinite { link: 1 }),
+        &[0x0C, 0x0B, 0x01],
+    );
+    golden(ModelError::NegativeMass { link: 2 }, &[0x0C, 0x02]);
+    golden(ModelError::InertiaNotSymmetric { link: 0 }, &[0x0D, 0x00]);
+    golden(
+        ModelError::InertiaNotPositiveSemiDefinite { link: 5 },
+        &[0x0E, 0x05],
+    );
+    golden(
+        ModelError::InertiaTriangleInequality { link: 3 },
+        &[0x0F, 0x03],
+    );
+    golden(ModelError::NoInertia, &[0x10]);
+}
+
+#[test]
+fn telemetry_ends_with_the_gravity_torques() {
+    let t = Telemetry {
+        tick: 1,
+        mode: Mode::Hold,
+        fault: None,
+        flags: 0,
+        positions: JointVec::from_slice(&[0.0]).unwrap(),
+        velocities: JointVec::from_slice(&[0.0]).unwrap(),
+        tool: WirePose::IDENTITY,
+        position_error: None,
+        orientation_error: None,
+        joint_error: None,
+        sigma_min: None,
+        last_move: MoveReport {
+            id: 0,
+            status: MoveStatus::None,
+        },
+        counters: Counters::default(),
+        tracking_error: None,
+        gravity_torque: None,
+    };
+    let none = ser(&t);
+    assert_eq!(none.last(), Some(&0x00));
+    let with = Telemetry {
+        gravity_torque: Some(JointVec::from_slice(&[1.0, -2.0]).unwrap()),
+        ..t.clone()
+    };
+    let b = ser(&with);
+    // Same prefix; Some, two entries, 1.0 and -2.0.
+    assert_eq!(&b[..none.len() - 1], &none[..none.len() - 1]);
+    assert_eq!(
+        &b[none.len() - 1..],
+        &[0x01, 0x02, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xC0]
+    );
+    assert_eq!(decode::<Telemetry>(&b).unwrap(), with);
 }
 
 // ----- appended in protocol version 2 -----
@@ -305,5 +438,46 @@ fn whole_frames() {
     assert_eq!(
         f.as_slice(),
         &[0x01, 0x06, 0x08, 0x1D, 0x2F, 0xB8, 0x7B, 0x00]
+    );
+}
+
+#[test]
+fn uploaded_inertias_are_validated_per_cause() {
+    use chasles_core::{Chain, Pose, Twist};
+    let chain =
+        Chain::<f32, 1>::new([Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0)], Pose::identity()).unwrap();
+    let d = dynamics_from_wire(chain, &[one_inertia()]).unwrap();
+    assert_eq!(inertias_to_wire(&d).as_slice(), &[one_inertia()]);
+    let bad = |f: fn(&mut WireInertia)| {
+        let mut l = one_inertia();
+        f(&mut l);
+        dynamics_from_wire(chain, &[l]).unwrap_err()
+    };
+    assert_eq!(bad(|l| l.mass = -1.0), ModelError::NegativeMass { link: 0 });
+    assert_eq!(
+        bad(|l| l.com[1] = f32::NAN),
+        ModelError::InertiaNonFinite { link: 0 }
+    );
+    assert_eq!(
+        bad(|l| l.inertia[1] = 2.0),
+        ModelError::InertiaNotPositiveSemiDefinite { link: 0 }
+    );
+    assert_eq!(
+        bad(|l| l.inertia = [1.0, 0.0, 0.0, 1.0, 0.0, 3.0]),
+        ModelError::InertiaTriangleInequality { link: 0 }
+    );
+    assert_eq!(
+        bad(|l| {
+            l.mass = 0.0;
+            l.inertia = [0.0; 6];
+        }),
+        ModelError::NoInertia
+    );
+    assert_eq!(
+        dynamics_from_wire(chain, &[]).unwrap_err(),
+        ModelError::WrongJointCount {
+            expected: 1,
+            got: 0
+        }
     );
 }

@@ -67,6 +67,15 @@ pub trait JointIo<const N: usize> {
     /// # Errors
     /// The first joint whose drive refused the command.
     fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError>;
+    /// Optional: a torque feed-forward for drives that take one (moteus-, ODrive-class
+    /// drives with a torque or current loop). Called exactly once per tick, before
+    /// [`command_velocities`](Self::command_velocities), with finite joint torques (N m,
+    /// or N for prismatic joints): the gravity torques `g(q)` plus the inverse dynamics
+    /// of the commanded trajectory state, `RNEA(q, q̇_cmd, q̈_cmd)` (which includes
+    /// `g(q)`), when the links' inertias are set; zeros when they are not, and zeros
+    /// on and after an e-stop. The default ignores it: velocity-only drives need not
+    /// implement it.
+    fn feed_forward_torques(&mut self, _tau: &[f32; N]) {}
 }
 
 /// The monotonic control tick and a fine-grained cost counter.
@@ -112,6 +121,9 @@ impl<const N: usize, T: JointIo<N> + ?Sized> JointIo<N> for &mut T {
     }
     fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {
         (**self).command_velocities(velocities)
+    }
+    fn feed_forward_torques(&mut self, tau: &[f32; N]) {
+        (**self).feed_forward_torques(tau);
     }
 }
 

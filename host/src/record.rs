@@ -375,6 +375,7 @@ mod tests {
             },
             counters: Counters::default(),
             tracking_error: None,
+            gravity_torque: None,
         }
     }
 

@@ -27,7 +27,10 @@ use serde::{Deserialize, Serialize};
 ///   [`Fault::TrackingError`], [`Fault::StopTimeout`], [`Fault::Overrun`]; the tracking
 ///   error in [`Telemetry`]; [`Counters::rx_overruns`] and [`Counters::link_errors`];
 ///   [`MoveStatus::Blocked`].
-pub const PROTOCOL_VERSION: u16 = 2;
+/// - 3: link inertias ([`Command::SetInertias`], [`Command::GetInertias`],
+///   [`Reply::Inertias`], the `ModelError` inertia variants) and the gravity torques
+///   `g(q)` in [`Telemetry::gravity_torque`].
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// The largest number of joints a message can carry.
 pub const MAX_JOINTS: usize = 8;
@@ -99,6 +102,24 @@ pub struct Model {
     /// One entry per joint.
     pub limits: Vec<JointLimits, MAX_JOINTS>,
 }
+
+/// The inertia of one moving link (link `i` is what joint `i` moves), in base
+/// coordinates at the home configuration: mass, centre of mass and the rotational
+/// inertia about the centre of mass. Validated by the device with the core's
+/// [`LinkInertia::new`](crate::dynamics::LinkInertia::new) (see
+/// [`WireInertia::to_inertia`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WireInertia {
+    /// Mass `m` (kg, ≥ 0).
+    pub mass: f32,
+    /// Centre of mass `c` (m), base frame at home.
+    pub com: [f32; 3],
+    /// `I_c` about the centre of mass (kg m²), base axes: `[xx, xy, xz, yy, yz, zz]`.
+    pub inertia: [f32; 6],
+}
+
+/// The links' inertias on the wire: one per joint, or none.
+pub type WireInertias = Vec<WireInertia, MAX_JOINTS>;
 
 /// The frame a jog twist is given in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -229,12 +250,23 @@ pub enum Command {
         /// Fractions of the Cartesian limits.
         scale: MotionScale,
     },
+    /// Replace the links' inertias (idle, hold or faulted only), one per joint, base
+    /// frame at home; an empty list clears them. With inertias the device computes the
+    /// gravity torques every tick ([`Telemetry::gravity_torque`]) and feeds torques
+    /// forward to drives that take them. Invalid → the old inertias stay
+    /// ([`WireError::InvalidModel`]). A [`Command::SetModel`] clears them.
+    SetInertias {
+        /// One per joint, or none.
+        links: WireInertias,
+    },
+    /// The links' inertias in use ([`Reply::Inertias`]; empty when none are set).
+    GetInertias,
 }
 
 impl Command {
     /// The number of variants: a variant index at or above it is
     /// [`WireError::UnknownCommand`].
-    pub const COUNT: u32 = 18;
+    pub const COUNT: u32 = 20;
 }
 
 /// Shortest telemetry period in ticks: every tick (1 kHz on the default loop) for
@@ -401,6 +433,33 @@ pub enum ModelError {
         /// The joint.
         joint: u8,
     },
+    /// A link's mass, centre of mass or inertia is NaN or infinite.
+    InertiaNonFinite {
+        /// The link (= its joint).
+        link: u8,
+    },
+    /// A link's mass is negative.
+    NegativeMass {
+        /// The link.
+        link: u8,
+    },
+    /// A link's rotational inertia is not symmetric.
+    InertiaNotSymmetric {
+        /// The link.
+        link: u8,
+    },
+    /// A link's rotational inertia has a negative eigenvalue.
+    InertiaNotPositiveSemiDefinite {
+        /// The link.
+        link: u8,
+    },
+    /// A link's principal moments violate the triangle inequality.
+    InertiaTriangleInequality {
+        /// The link.
+        link: u8,
+    },
+    /// Every link is massless without rotational inertia (send an empty list to clear).
+    NoInertia,
 }
 
 /// Why a request was refused or a frame dropped. One variant per reason; a refused
@@ -520,6 +579,11 @@ pub enum Reply {
         /// Planned duration in seconds.
         duration: f32,
     },
+    /// To [`Command::GetInertias`]: the links' inertias (empty when none are set).
+    Inertias {
+        /// One per joint, or none.
+        links: WireInertias,
+    },
 }
 
 /// The reply to one request.
@@ -635,6 +699,9 @@ pub struct Telemetry {
     pub counters: Counters,
     /// Largest `|θ_ref − θ|` over the joints while following a trajectory.
     pub tracking_error: Option<f32>,
+    /// Gravity torques `g(q)` at the measured positions (N m, or N for prismatic
+    /// joints), when the links' inertias are set ([`Command::SetInertias`]).
+    pub gravity_torque: Option<JointVec>,
 }
 
 /// Something that happened, sent once when it happens (telemetry carries the lasting

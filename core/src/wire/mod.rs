@@ -27,6 +27,9 @@
 //! | `SetTelemetry`     | `Done`                 | `OutOfRange`                                  |
 //! | `SetWatchdog`      | `Done`                 | `OutOfRange`                                  |
 //! | `ComputeFk`        | `Fk(WirePose)`         | `WrongJointCount`, `NotFinite`                |
+//! | `MoveJointsScaled`, `MoveLine` | `MovePlanned` | as `MoveJoints` / `MoveToPose`, `PathUnreachable` |
+//! | `SetInertias`      | `Done`                 | `InvalidModel(ModelError)` (count, inertia)   |
+//! | `GetInertias`      | `Inertias{links}`      |                                               |
 //!
 //! A refused request changes nothing on the device. Motion commands while faulted get
 //! `Faulted{fault}`, while decelerating `Busy`; `SetModel` while moving `WrongMode`.
@@ -71,6 +74,7 @@ pub use frame::{
 pub use messages::*;
 
 use crate::chain::{Chain, Limits};
+use crate::dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia};
 use crate::error::ChainError;
 use crate::pose::Pose;
 use crate::scalar::{cast, Joints, Mat3, Real, Twist, Vec3};
@@ -268,4 +272,95 @@ impl Model {
         let home = self.home.to_pose_unchecked::<T>();
         Ok(Chain::new(screws, home)?.with_limits(limits)?)
     }
+}
+
+impl ModelError {
+    /// The wire form of why link `link`'s inertia is not physical.
+    #[must_use]
+    pub fn from_inertia(link: u8, e: InertiaError) -> Self {
+        match e {
+            InertiaError::NonFinite => Self::InertiaNonFinite { link },
+            InertiaError::NegativeMass => Self::NegativeMass { link },
+            InertiaError::NotSymmetric => Self::InertiaNotSymmetric { link },
+            InertiaError::NotPositiveSemiDefinite => Self::InertiaNotPositiveSemiDefinite { link },
+            InertiaError::TriangleInequality => Self::InertiaTriangleInequality { link },
+        }
+    }
+}
+
+impl WireInertia {
+    /// The wire form of a link inertia (rounded to `f32`).
+    #[must_use]
+    pub fn from_inertia<T: Real>(l: &LinkInertia<T>) -> Self {
+        let f = |x: T| cast::<T, f32>(x);
+        let c = l.com();
+        let i = l.inertia();
+        Self {
+            mass: f(l.mass()),
+            com: [f(c.x), f(c.y), f(c.z)],
+            inertia: [
+                f(i[(0, 0)]),
+                f(i[(0, 1)]),
+                f(i[(0, 2)]),
+                f(i[(1, 1)]),
+                f(i[(1, 2)]),
+                f(i[(2, 2)]),
+            ],
+        }
+    }
+
+    /// The link inertia, validated by [`LinkInertia::new`] (finite, `m ≥ 0`, positive
+    /// semi-definite, triangle inequality).
+    ///
+    /// # Errors
+    /// The [`InertiaError`] of [`LinkInertia::new`].
+    pub fn to_inertia<T: Real>(&self) -> Result<LinkInertia<T>, InertiaError> {
+        let c = |x: f32| cast::<f32, T>(x);
+        let [xx, xy, xz, yy, yz, zz] = self.inertia.map(c);
+        let tensor = Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
+        let com = Vec3::new(c(self.com[0]), c(self.com[1]), c(self.com[2]));
+        LinkInertia::new(c(self.mass), com, tensor)
+    }
+}
+
+/// The wire form of a dynamic model's link inertias (base frame at home).
+#[must_use]
+pub fn inertias_to_wire<T: Real, const N: usize>(d: &DynamicChain<T, N>) -> WireInertias {
+    d.home_inertias()
+        .iter()
+        .take(MAX_JOINTS)
+        .map(WireInertia::from_inertia)
+        .collect()
+}
+
+/// `chain` with the uploaded link inertias (default gravity), each validated by
+/// [`WireInertia::to_inertia`].
+///
+/// # Errors
+/// [`ModelError::WrongJointCount`] when there are not `N` links, the first link's
+/// inertia error ([`ModelError::from_inertia`]), or [`ModelError::NoInertia`] when
+/// every link is massless without rotational inertia.
+pub fn dynamics_from_wire<T: Real, const N: usize>(
+    chain: Chain<T, N>,
+    links: &[WireInertia],
+) -> Result<DynamicChain<T, N>, ModelError> {
+    if links.len() != N {
+        return Err(ModelError::WrongJointCount {
+            expected: count_u8(N),
+            got: count_u8(links.len()),
+        });
+    }
+    let mut out = [LinkInertia::<T>::zero(); N];
+    for (i, (o, l)) in out.iter_mut().zip(links.iter()).enumerate() {
+        *o = l
+            .to_inertia()
+            .map_err(|e| ModelError::from_inertia(count_u8(i), e))?;
+    }
+    DynamicChain::from_base_inertias(chain, &out).map_err(|e| match e {
+        DynamicsError::Inertia { link, error } => ModelError::from_inertia(link, error),
+        // Not produced by `from_base_inertias`; named for completeness.
+        DynamicsError::LinkFrame { link } => ModelError::InertiaNonFinite { link },
+        DynamicsError::NonFiniteGravity => ModelError::NonFinite { joint: None },
+        DynamicsError::NoInertia | DynamicsError::SingularMassMatrix => ModelError::NoInertia,
+    })
 }

@@ -3,8 +3,8 @@
 
 use chasles_core::control::Frame;
 use chasles_core::wire::{
-    joints_from_wire, Command, JogFrame, Model, ModelError, MotionScale, MoveStatus, Reply,
-    WireError, WirePose,
+    dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, JogFrame, Model, ModelError,
+    MotionScale, MoveStatus, Reply, WireError, WireInertia, WirePose,
 };
 use chasles_core::{JointKind, Joints};
 
@@ -165,6 +165,14 @@ impl<const N: usize> Controller<N> {
                 let q: Joints<f32, N> = joints_from_wire(&joints)?;
                 Ok(Reply::Fk(WirePose::from_pose(&self.chain.fk(&q))))
             }
+            Command::SetInertias { links } => self.set_inertias(&links),
+            Command::GetInertias => Ok(Reply::Inertias {
+                links: self
+                    .dynamics
+                    .as_ref()
+                    .map(inertias_to_wire)
+                    .unwrap_or_default(),
+            }),
         }
     }
 
@@ -208,6 +216,36 @@ impl<const N: usize> Controller<N> {
             }
         }
         self.chain = chain;
+        // The chain changed: inertias given for the old one no longer apply.
+        self.dynamics = None;
+        self.gravity = None;
+        Ok(Reply::Done)
+    }
+
+    /// Model-changing commands are taken only idle, holding or faulted.
+    fn model_change_allowed(&self) -> Result<(), WireError> {
+        match self.state {
+            State::Idle | State::Hold { .. } | State::Faulted { .. } => Ok(()),
+            State::Stopping { .. } => Err(WireError::Busy),
+            State::JointMove { .. } | State::LineMove | State::Jog { .. } => {
+                Err(WireError::WrongMode { mode: self.mode() })
+            }
+        }
+    }
+
+    /// Validates and installs the links' inertias (none: clears them).
+    #[inline(never)]
+    fn set_inertias(&mut self, links: &[WireInertia]) -> Result<Reply, WireError> {
+        let dynamics = if links.is_empty() {
+            None
+        } else {
+            Some(dynamics_from_wire(self.chain, links).map_err(WireError::InvalidModel)?)
+        };
+        self.model_change_allowed()?;
+        self.dynamics = dynamics;
+        if self.dynamics.is_none() {
+            self.gravity = None;
+        }
         Ok(Reply::Done)
     }
 }

@@ -19,7 +19,11 @@
 //!    `a_max·dt` per tick, stays within `v_max`, and never exceeds the braking speed
 //!    `√(2·a·d)` toward a position limit (whole-vector scaling, so a Cartesian motion
 //!    keeps its direction); only the e-stop zeroes at once;
-//! 6. command the velocities, emit telemetry every `telemetry_period` ticks, and hand
+//! 6. with the links' inertias set: the gravity torques `g(q)` at the measured
+//!    positions (reported in telemetry) and the torque feed-forward
+//!    `RNEA(q, q̇_cmd, q̈_cmd)` of the commanded state, handed to
+//!    [`JointIo::feed_forward_torques`] (zeros without inertias and once e-stopped);
+//! 7. command the velocities, emit telemetry every `telemetry_period` ticks, and hand
 //!    queued output to the link.
 //!
 //! Every stop ramps (jerk-limited, per joint, profile frozen when the stop starts):
@@ -53,6 +57,7 @@ pub use config::{
 };
 
 use chasles_core::control::{JogConfig, JointConfig, ResolvedRateConfig};
+use chasles_core::dynamics::DynamicChain;
 use chasles_core::trajectory::{AxisState, JointTrajectory};
 use chasles_core::wire::{
     self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Gains, Info, Mode, MoveReport,
@@ -74,6 +79,13 @@ fn index_u8(i: usize) -> u8 {
 #[derive(Clone, Debug)]
 pub struct Controller<const N: usize> {
     chain: Chain<f32, N>,
+    /// The active chain with the uploaded link inertias ([`Command::SetInertias`]);
+    /// cleared by a model upload.
+    ///
+    /// [`Command::SetInertias`]: chasles_core::wire::Command::SetInertias
+    dynamics: Option<DynamicChain<f32, N>>,
+    /// `g(q)` of the last tick, when the inertias are set.
+    gravity: Option<Joints<f32, N>>,
     /// The limits of the model the controller was built with: an uploaded model may
     /// narrow them, never widen them.
     hard: [Limits<f32>; N],
@@ -142,6 +154,8 @@ impl<const N: usize> Controller<N> {
         let mut c = Self {
             hard: *chain.limits(),
             chain,
+            dynamics: None,
+            gravity: None,
             cfg,
             id,
             rr: ResolvedRateConfig::default(),
@@ -313,6 +327,7 @@ impl<const N: usize> Controller<N> {
             last_move: self.last_move,
             counters: self.counters(),
             tracking_error: self.tracking,
+            gravity_torque: self.gravity.as_ref().map(joints_to_wire),
         }
     }
 
@@ -406,6 +421,8 @@ impl<const N: usize> Controller<N> {
         } else {
             Joints::zeros()
         };
+        let tau = self.dynamics_step();
+        joints.feed_forward_torques(&tau);
         if let Err(e) = joints.command_velocities(&self.qd.into()) {
             // A drive refused its command: stop the others with a ramp and fault,
             // naming the joint (once: a latched fault is never replaced).
@@ -424,6 +441,47 @@ impl<const N: usize> Controller<N> {
         let cost = clock.step_cost();
         self.counters.last_step_cost = cost;
         self.counters.worst_step_cost = self.counters.worst_step_cost.max(cost);
+    }
+
+    /// `g(q)` at the measured positions (kept for telemetry) and the torque
+    /// feed-forward `RNEA(q, q̇_cmd, q̈_cmd)` of the commanded state; zeros without
+    /// inertias, once e-stopped, or for a non-finite result.
+    #[inline(never)]
+    fn dynamics_step(&mut self) -> [f32; N] {
+        let Some(d) = &self.dynamics else {
+            self.gravity = None;
+            return [0.0; N];
+        };
+        let g = d.gravity_torques(&self.q);
+        self.gravity = config::all_finite(g.as_slice()).then_some(g);
+        if matches!(
+            self.state,
+            modes::State::Faulted {
+                fault: Fault::EStop
+            }
+        ) {
+            return [0.0; N];
+        }
+        let qd = Joints::<f32, N>::from_fn(|i, _| self.cmd.get(i).map_or(0.0, |c| c.velocity));
+        let qdd = Joints::<f32, N>::from_fn(|i, _| self.cmd.get(i).map_or(0.0, |c| c.acceleration));
+        let tau = d.inverse_dynamics(&self.q, &qd, &qdd, None);
+        if config::all_finite(tau.as_slice()) {
+            tau.into()
+        } else {
+            [0.0; N]
+        }
+    }
+
+    /// The gravity torques `g(q)` of the last tick, when the links' inertias are set.
+    #[must_use]
+    pub fn gravity_torques(&self) -> Option<[f32; N]> {
+        self.gravity.map(Into::into)
+    }
+
+    /// The active dynamic model, when the links' inertias are set.
+    #[must_use]
+    pub fn dynamics(&self) -> Option<&DynamicChain<f32, N>> {
+        self.dynamics.as_ref()
     }
 
     /// The first joint whose reading is not finite, or moved further since the last

@@ -123,6 +123,8 @@ pub fn command_name(c: &Command) -> &'static str {
         Command::ComputeFk { .. } => "ComputeFk",
         Command::MoveJointsScaled { .. } => "MoveJointsScaled",
         Command::MoveLine { .. } => "MoveLine",
+        Command::SetInertias { .. } => "SetInertias",
+        Command::GetInertias => "GetInertias",
     }
 }
 
@@ -139,6 +141,7 @@ pub fn reply_name(r: &Reply) -> &'static str {
         Reply::Gains(_) => "Gains",
         Reply::Fk(_) => "Fk",
         Reply::MovePlanned { .. } => "MovePlanned",
+        Reply::Inertias { .. } => "Inertias",
     }
 }
 
@@ -781,6 +784,39 @@ impl<L: Link> Client<L> {
     /// [`request`](Self::request).
     pub fn set_model(&mut self, model: &Model) -> Result<(), ClientError> {
         self.expect_done(Command::SetModel(model.clone()))
+    }
+
+    /// Replace the links' inertias (one per joint, base frame at home; an empty slice
+    /// clears them). A model upload clears them on the device, so send them after
+    /// [`set_model`](Self::set_model).
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] with `InvalidModel` (wrong count, an unphysical
+    /// inertia), `WrongMode`/`Busy` while moving, or see [`request`](Self::request).
+    pub fn set_inertias(
+        &mut self,
+        links: &[chasles_core::wire::WireInertia],
+    ) -> Result<(), ClientError> {
+        let links = wire::WireInertias::from_slice(links).map_err(|_| ClientError::Refused {
+            command: "SetInertias",
+            seq: 0,
+            error: WireError::InvalidModel(wire::ModelError::WrongJointCount {
+                expected: wire::MAX_JOINTS as u8,
+                got: u8::try_from(links.len()).unwrap_or(u8::MAX),
+            }),
+        })?;
+        self.expect_done(Command::SetInertias { links })
+    }
+
+    /// The links' inertias the device uses (empty when none are set).
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn inertias(&mut self) -> Result<Vec<chasles_core::wire::WireInertia>, ClientError> {
+        match self.request(Command::GetInertias)? {
+            Reply::Inertias { links } => Ok(links.to_vec()),
+            r => Err(self.unexpected("GetInertias", &r)),
+        }
     }
 
     /// The current state.

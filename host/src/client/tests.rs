@@ -115,6 +115,7 @@ fn telemetry(tick: u32, move_id: u32, status: MoveStatus) -> Telemetry {
         },
         counters: Counters::default(),
         tracking_error: None,
+        gravity_torque: None,
     }
 }
 
