@@ -243,9 +243,7 @@ impl<const N: usize> Controller<N> {
         };
         self.model_change_allowed()?;
         self.dynamics = dynamics;
-        if self.dynamics.is_none() {
-            self.gravity = None;
-        }
+        self.update_gravity();
         Ok(Reply::Done)
     }
 }

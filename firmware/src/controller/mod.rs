@@ -399,6 +399,8 @@ impl<const N: usize> Controller<N> {
             }
             Err(e) => Some(usize::from(e.joint)),
         };
+        // Before the link is served, so a state reply pairs g(q) with these positions.
+        self.update_gravity();
         self.receive(link);
         let stats = link.stats();
         self.counters.rx_overruns = stats.rx_overruns;
@@ -443,17 +445,24 @@ impl<const N: usize> Controller<N> {
         self.counters.worst_step_cost = self.counters.worst_step_cost.max(cost);
     }
 
-    /// `g(q)` at the measured positions (kept for telemetry) and the torque
-    /// feed-forward `RNEA(q, q̇_cmd, q̈_cmd)` of the commanded state; zeros without
-    /// inertias, once e-stopped, or for a non-finite result.
+    /// `g(q)` at the measured positions, kept for telemetry (`None` without inertias
+    /// or for a non-finite result).
+    #[inline(never)]
+    fn update_gravity(&mut self) {
+        self.gravity = self.dynamics.as_ref().and_then(|d| {
+            let g = d.gravity_torques(&self.q);
+            config::all_finite(g.as_slice()).then_some(g)
+        });
+    }
+
+    /// The torque feed-forward `RNEA(q, q̇_cmd, q̈_cmd)` of the commanded state (it
+    /// includes `g(q)`); zeros without inertias, once e-stopped, or for a non-finite
+    /// result.
     #[inline(never)]
     fn dynamics_step(&mut self) -> [f32; N] {
         let Some(d) = &self.dynamics else {
-            self.gravity = None;
             return [0.0; N];
         };
-        let g = d.gravity_torques(&self.q);
-        self.gravity = config::all_finite(g.as_slice()).then_some(g);
         if matches!(
             self.state,
             modes::State::Faulted {
