@@ -461,6 +461,55 @@ fn main() -> ! {
             idle.tick(&mut p2, &mut NullLink, &clock);
         });
     }
+    // The same straight-line tick with the links' inertias set: g(q) for telemetry and
+    // the RNEA feed-forward of the commanded state on top.
+    let inertias = ur5_dynamics(chain).map(|d| wire::inertias_to_wire(&d));
+    let mut dyn_tick = 0;
+    {
+        let Ok((mut dctl, mut p3)) = board::simulated_arm(id) else {
+            qemu::fail()
+        };
+        // Its own clock: the shared one would show the other controller missed ticks.
+        let dclock = FakeClock(core::cell::Cell::new(0));
+        let _ = dctl.handle(Command::SetTelemetry { period_ticks: 0 });
+        let _ = dctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
+        dctl.tick(&mut p3, &mut NullLink, &dclock);
+        let set = inertias
+            .clone()
+            .map(|links| dctl.handle(Command::SetInertias { links }));
+        b.check(
+            "inertias uploaded",
+            matches!(set, Some(Ok(wire::Reply::Done))),
+        );
+        let _ = dctl.handle(Command::MoveToPose {
+            target: wire::WirePose::from_pose(&target),
+            tolerance: Tolerance {
+                position: 1e-3,
+                orientation: 5e-3,
+            },
+        });
+        dctl.tick(&mut p3, &mut NullLink, &dclock);
+        if dctl.mode() == Mode::PoseMove && dctl.gravity_torques().is_some() {
+            dyn_tick = b.measure(
+                "controller tick (straight-line pose move, with inertias: g(q) + RNEA feed-forward)",
+                || {
+                    p3.advance();
+                    dctl.tick(&mut p3, &mut NullLink, &dclock);
+                },
+            );
+        }
+        b.check(
+            "the straight-line tick with inertias reports finite g(q)",
+            dctl.mode() == Mode::PoseMove
+                && dctl.gravity_torques().is_some_and(|g| {
+                    g.iter().all(|x| x.is_finite()) && g.iter().any(|x| x.abs() > 1.0)
+                }),
+        );
+    }
+    b.check(
+        "a straight-line tick with inertias costs under 20,000 instructions",
+        dyn_tick > line_tick && dyn_tick < 20_000,
+    );
     b.check(
         "still in the straight-line move after the measured ticks",
         ctl.mode() == Mode::PoseMove,
@@ -596,6 +645,12 @@ fn main() -> ! {
         }
     }
     let _ = ctl.handle(Command::SetTelemetry { period_ticks: 1 });
+    // With the inertias set (holding now), so the probe tick runs the dynamics too.
+    let set = inertias.map(|links| ctl.handle(Command::SetInertias { links }));
+    b.check(
+        "inertias uploaded for the stack probe",
+        matches!(set, Some(Ok(wire::Reply::Done))),
+    );
     let _ = ctl.handle(Command::MoveToPose {
         target: wire::WirePose::from_pose(&target),
         tolerance: Tolerance {
