@@ -4,8 +4,9 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Result};
-use chasles_core::wire::{Model, ModelError};
+use chasles_core::wire::{Model, ModelError, WireInertia};
 use chasles_host::client::{model_difference, model_from_chain};
+use chasles_host::urdf::{self, UrdfDynamics, UrdfError};
 use chasles_host::joint_limits::{self, JointLimitsError};
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -24,7 +25,8 @@ pub struct ModelArgs {
 enum ModelCommand {
     /// Import a URDF chain (as product-of-exponentials screws), with velocity,
     /// acceleration and jerk limits from a MoveIt joint_limits.yaml if given, validate
-    /// it, upload it, read it back and compare.
+    /// it, upload it, read it back and compare; when the URDF has <inertial>s, upload
+    /// the links' inertias too (the device then reports gravity torques).
     Upload(UploadArgs),
     /// Print the device's active model: screws, home pose, limits.
     Show(ShowArgs),
@@ -103,8 +105,39 @@ pub fn joint_limits_usage(e: &JointLimitsError) -> UsageError {
     UsageError::new(e.to_string(), todo)
 }
 
+/// The wire form of the bodies' inertias: each moved into base coordinates at home.
+fn wire_inertias(d: &UrdfDynamics) -> Vec<WireInertia> {
+    d.bodies
+        .iter()
+        .zip(d.frames.iter())
+        .map(|(b, f)| WireInertia::from_inertia(&b.expressed_in(f)))
+        .collect()
+}
+
+/// Largest read-back difference of an inertia entry accepted.
+fn inertia_difference(a: &[WireInertia], b: &[WireInertia]) -> f32 {
+    if a.len() != b.len() {
+        return f32::INFINITY;
+    }
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            let xs = [x.mass].into_iter().chain(x.com).chain(x.inertia);
+            let ys = [y.mass].into_iter().chain(y.com).chain(y.inertia);
+            xs.zip(ys).map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0, f32::max)
+}
+
 fn upload(a: &UploadArgs) -> Result<()> {
     let arm = a.chain.load()?;
+    // The links' inertias when the URDF has <inertial>s (none at all: the model alone).
+    let dynamics = match urdf::load_dynamics(&a.chain.urdf, &a.chain.base, &a.chain.tip) {
+        Ok(d) => Some(d),
+        Err(UrdfError::NoInertia { .. }) => None,
+        Err(e) => return Err(super::urdf_usage(&e).into()),
+    };
+    let inertias = dynamics.as_ref().map(wire_inertias);
     let mut model = model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain))?;
     if let Some(path) = &a.joint_limits {
         let file = joint_limits::load(path).map_err(|e| joint_limits_usage(&e))?;
@@ -137,6 +170,18 @@ fn upload(a: &UploadArgs) -> Result<()> {
             client.port()
         );
     }
+    if let Some(links) = &inertias {
+        client.set_inertias(links)?;
+        let back = client.inertias()?;
+        let d = inertia_difference(links, &back);
+        if d > READBACK_TOLERANCE {
+            bail!(
+                "the inertias read back from {} differ from the ones uploaded by {d:e} (more than {READBACK_TOLERANCE:e})",
+                client.port()
+            );
+        }
+    }
+    let total_mass = dynamics.as_ref().map(UrdfDynamics::total_mass);
     if a.json {
         return emit_json(&json!({
             "uploaded": true,
@@ -150,10 +195,18 @@ fn upload(a: &UploadArgs) -> Result<()> {
             "joint_limits": a.joint_limits.as_ref().map(|p| p.display().to_string()),
             "limits": limits_json(&back),
             "readback_max_difference": diff,
+            "inertias_sent": inertias.is_some(),
+            "total_mass": total_mass,
         }));
     }
+    let inertia_note = match total_mass {
+        Some(m) => format!(
+            "; sent the links' inertias (URDF <inertial>s, {m:.3} kg in all): the device reports gravity torques"
+        ),
+        None => "; the URDF has no <inertial>s: no inertias sent".to_string(),
+    };
     emit(&format!(
-        "uploaded {} ({} -> {}, {} joints: {}) to {}; read back and compared: max difference {diff:e}\n",
+        "uploaded {} ({} -> {}, {} joints: {}) to {}; read back and compared: max difference {diff:e}{inertia_note}\n",
         arm.robot,
         arm.base,
         arm.tip,
