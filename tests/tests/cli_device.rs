@@ -181,6 +181,9 @@ fn session(port: &str, board: &str) {
     );
     assert_eq!(up["uploaded"], true);
     assert_eq!(up["readback_max_difference"], 0.0);
+    // The bundled UR5 URDF has <inertial>s: the links' inertias went too.
+    assert_eq!(up["inertias_sent"], true);
+    assert!(up["total_mass"].as_f64().unwrap() > 10.0, "{up}");
     let m = ok_json(port, &["model", "show", "--json"]);
     assert_eq!(m["screws"].as_array().unwrap().len(), 6);
     assert_eq!(numbers(&m["screws"][0]), [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);

@@ -298,14 +298,7 @@ impl WireInertia {
         Self {
             mass: f(l.mass()),
             com: [f(c.x), f(c.y), f(c.z)],
-            inertia: [
-                f(i[(0, 0)]),
-                f(i[(0, 1)]),
-                f(i[(0, 2)]),
-                f(i[(1, 1)]),
-                f(i[(1, 2)]),
-                f(i[(2, 2)]),
-            ],
+            inertia: [f(i.m11), f(i.m12), f(i.m13), f(i.m22), f(i.m23), f(i.m33)],
         }
     }
 

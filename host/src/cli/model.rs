@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use chasles_core::wire::{Model, ModelError, WireInertia};
 use chasles_host::client::{model_difference, model_from_chain};
-use chasles_host::urdf::{self, UrdfDynamics, UrdfError};
 use chasles_host::joint_limits::{self, JointLimitsError};
+use chasles_host::urdf::{self, UrdfDynamics, UrdfError};
 use clap::{Args, Subcommand};
 use serde_json::json;
 

@@ -747,3 +747,58 @@ fn an_unreachable_joint_space_pose_sends_no_move() {
         Command::MoveJointsScaled { .. } | Command::MoveLine { .. }
     )));
 }
+
+#[test]
+fn inertias_are_sent_read_back_and_refusals_named() {
+    use std::cell::RefCell;
+    use std::rc::Rc;
+    let held: Rc<RefCell<Vec<wire::WireInertia>>> = Rc::default();
+    let h = Rc::clone(&held);
+    let mut c = client(move |r, o| match &r.command {
+        Command::SetInertias { links } => {
+            if links.iter().any(|l| l.mass < 0.0) {
+                o.push(reply(
+                    r,
+                    Err(WireError::InvalidModel(wire::ModelError::NegativeMass {
+                        link: 0,
+                    })),
+                ));
+            } else {
+                *h.borrow_mut() = links.to_vec();
+                o.push(reply(r, Ok(Reply::Done)));
+            }
+        }
+        Command::GetInertias => o.push(reply(
+            r,
+            Ok(Reply::Inertias {
+                links: wire::WireInertias::from_slice(&h.borrow()).unwrap(),
+            }),
+        )),
+        _ => {
+            basic(PROTOCOL_VERSION, r, o);
+        }
+    });
+    let link = wire::WireInertia {
+        mass: 1.5,
+        com: [0.1, 0.0, 0.2],
+        inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.02],
+    };
+    c.set_inertias(&[link, link]).unwrap();
+    assert_eq!(c.inertias().unwrap(), vec![link, link]);
+    let bad = wire::WireInertia { mass: -1.0, ..link };
+    let e = c.set_inertias(&[bad, link]).unwrap_err();
+    assert!(matches!(
+        e,
+        ClientError::Refused {
+            command: "SetInertias",
+            error: WireError::InvalidModel(wire::ModelError::NegativeMass { link: 0 }),
+            ..
+        }
+    ));
+    assert_eq!(held.borrow().len(), 2);
+    // More links than a message carries: refused before sending.
+    let e = c.set_inertias(&[link; 9]).unwrap_err();
+    assert!(matches!(e, ClientError::Refused { seq: 0, .. }), "{e}");
+    assert!(is_idempotent(&Command::GetInertias));
+    assert_eq!(command_name(&Command::GetInertias), "GetInertias");
+}
