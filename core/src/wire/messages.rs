@@ -29,7 +29,10 @@ use serde::{Deserialize, Serialize};
 ///   [`MoveStatus::Blocked`].
 /// - 3: link inertias ([`Command::SetInertias`], [`Command::GetInertias`],
 ///   [`Reply::Inertias`], the `ModelError` inertia variants) and the gravity torques
-///   `g(q)` in [`Telemetry::gravity_torque`].
+///   `g(q)` in [`Telemetry::gravity_torque`]; exactly-once execution: the device answers
+///   a repeated state-changing request (same sequence number, same bytes, within 2 s)
+///   with its stored reply instead of executing it again, so hosts retry every request
+///   with one sequence number.
 pub const PROTOCOL_VERSION: u16 = 3;
 
 /// The largest number of joints a message can carry.

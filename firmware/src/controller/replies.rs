@@ -51,6 +51,7 @@ pub(super) fn changes_state(c: &Command) -> bool {
             | Command::GetState
             | Command::GetGains
             | Command::ComputeFk { .. }
+            | Command::GetInertias
             | Command::EStop
     )
 }

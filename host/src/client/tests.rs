@@ -806,6 +806,5 @@ fn inertias_are_sent_read_back_and_refusals_named() {
     // More links than a message carries: refused before sending.
     let e = c.set_inertias(&[link; 9]).unwrap_err();
     assert!(matches!(e, ClientError::Refused { seq: 0, .. }), "{e}");
-    assert!(is_idempotent(&Command::GetInertias));
     assert_eq!(command_name(&Command::GetInertias), "GetInertias");
 }
