@@ -134,23 +134,26 @@ fn check<const N: usize>(
     let q64 = Joints::<f64, N>::from_fn(|i, _| q[i]);
     let (pose, jsp, jbd) = old_kinematics(&c, &q64);
     let k = c.kinematics(&q64);
-    // Entries are O(1) (unit axes, points and home within 1, prismatic travel ≤ π):
-    // the two passes round differently, by a few ulp of the largest entries.
-    let tol = 2e-15 * N as f64;
+    // The two passes round differently, by a few ulp of the largest entries per joint:
+    // 2e-15·N relative to the size of what is compared (entries grow with the distances
+    // of the axes from the frames, up to a few units here).
+    let tol = |scale: f64| 2e-15 * N as f64 * (1.0 + scale);
+    let pose_scale = pose.translation.amax();
     prop_assert!(
-        k.pose.max_abs_diff(&pose) < tol,
+        k.pose.max_abs_diff(&pose) < tol(pose_scale),
         "pose {:e}",
         k.pose.max_abs_diff(&pose)
     );
     prop_assert!(
-        (k.jacobian_space - jsp).amax() < tol,
+        (k.jacobian_space - jsp).amax() < tol(jsp.amax()),
         "J^s {:e}",
         (k.jacobian_space - jsp).amax()
     );
     prop_assert!(
-        (k.jacobian_body - jbd).amax() < tol,
-        "J^b {:e}",
-        (k.jacobian_body - jbd).amax()
+        (k.jacobian_body - jbd).amax() < tol(jbd.amax()),
+        "J^b {:e} (largest entry {:e})",
+        (k.jacobian_body - jbd).amax(),
+        jbd.amax()
     );
     prop_assert!(c.fk(&q64) == k.pose);
     // f32: the chain cast from f64, against the f64 oracle.
