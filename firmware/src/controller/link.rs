@@ -32,12 +32,10 @@ impl<const N: usize> Controller<N> {
             // reported by the next tick, which commands zero again.
             let _ = joints.command_velocities(&[0.0; N]);
         }
-        let stats = link.stats();
-        self.counters.rx_overruns = stats.rx_overruns;
-        self.counters.link_errors = stats.errors;
         self.flush(link);
     }
 
+    /// Reads up to [`RX_BUDGET`] bytes and serves every frame they complete.
     pub(super) fn receive<L: ByteLink>(&mut self, link: &mut L) {
         let mut buf = [0u8; 64];
         let mut budget = RX_BUDGET;
@@ -52,6 +50,10 @@ impl<const N: usize> Controller<N> {
                 self.on_byte(b);
             }
         }
+        // What the board's receive path lost or saw fail, for telemetry.
+        let stats = link.stats();
+        self.counters.rx_overruns = stats.rx_overruns;
+        self.counters.link_errors = stats.errors;
     }
 
     fn on_byte(&mut self, b: u8) {

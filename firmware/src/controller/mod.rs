@@ -408,9 +408,6 @@ impl<const N: usize> Controller<N> {
         // Before the link is served, so a state reply pairs g(q) with these positions.
         self.update_gravity();
         self.receive(link);
-        let stats = link.stats();
-        self.counters.rx_overruns = stats.rx_overruns;
-        self.counters.link_errors = stats.errors;
         if let Some(j) = bad {
             if self.sensor_ok {
                 self.sensor_ok = false;

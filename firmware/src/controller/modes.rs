@@ -143,20 +143,13 @@ pub(super) struct Guarded<const N: usize> {
 }
 
 impl<const N: usize> Controller<N> {
+    /// Each joint's limits as a trajectory's, velocity and acceleration scaled.
     pub(super) fn axis_limits(&self, scale: &MotionScale) -> [AxisLimits<f32>; N] {
-        let mut out = [AxisLimits {
-            velocity: 1.0,
-            acceleration: 1.0,
-            jerk: 1.0,
-        }; N];
-        for (o, l) in out.iter_mut().zip(self.chain.limits().iter()) {
-            *o = AxisLimits {
-                velocity: l.velocity * scale.speed,
-                acceleration: l.acceleration * scale.accel,
-                jerk: l.jerk,
-            };
-        }
-        out
+        self.chain.limits().map(|l| AxisLimits {
+            velocity: l.velocity * scale.speed,
+            acceleration: l.acceleration * scale.accel,
+            jerk: l.jerk,
+        })
     }
 
     /// The output guard: the velocity closest to `desired` along the segment from the
@@ -170,18 +163,14 @@ impl<const N: usize> Controller<N> {
         let mut lo = [0f32; N];
         let mut hi = [0f32; N];
         let mut f = 0;
+        let limits = self.axis_limits(&MotionScale::FULL);
         let joints = self
             .chain
             .limits()
             .iter()
-            .zip(self.q.iter())
-            .zip(self.qd.iter());
-        for ((lo_i, hi_i), ((l, q), v)) in lo.iter_mut().zip(hi.iter_mut()).zip(joints) {
-            let lim = AxisLimits {
-                velocity: l.velocity,
-                acceleration: l.acceleration,
-                jerk: l.jerk,
-            };
+            .zip(limits.iter())
+            .zip(self.q.iter().zip(self.qd.iter()));
+        for ((lo_i, hi_i), ((l, lim), (q, v))) in lo.iter_mut().zip(hi.iter_mut()).zip(joints) {
             let dv = l.acceleration * dt;
             // Farther from a limit than the stopping distance from full speed, the
             // braking cap is the speed limit itself (skips the roots on most ticks).
@@ -190,7 +179,7 @@ impl<const N: usize> Controller<N> {
                 if d >= room {
                     l.velocity
                 } else {
-                    braking_speed(d.max(0.0), &lim)
+                    braking_speed(d.max(0.0), lim)
                 }
             };
             let up = cap(l.upper - q);
