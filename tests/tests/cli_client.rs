@@ -96,16 +96,16 @@ fn a_move_through_the_library() {
     let z = done.state.tool.translation[2];
     assert!((z - target.translation[2]).abs() < 2e-3, "z {z}");
 
-    // A request that gets no reply in time says so (here with no retries: the device
-    // answers in microseconds, a retry would catch the reply).
+    // A request that gets no reply in time says so. The simulator answers within
+    // microseconds, so only a zero timeout (expired before the first read) and no
+    // retries make the miss certain.
     let mut cfg = ClientConfig::default();
-    cfg.reply_timeout = Duration::from_micros(1);
+    cfg.reply_timeout = Duration::ZERO;
     cfg.retries = 0;
     c.set_config(cfg);
-    // The simulator answers within microseconds: try until one reply misses 1 µs.
-    let e = (0..50)
-        .find_map(|_| c.move_joints(&start.positions).err())
-        .expect("no reply within 1 µs at least once in 50 tries");
+    let e = c
+        .move_joints(&start.positions)
+        .expect_err("a zero timeout is always missed");
     assert!(matches!(e, ClientError::Timeout { attempts: 1, .. }), "{e}");
     assert!(
         e.to_string().contains("waiting for reply to MoveJoints #"),
