@@ -27,8 +27,9 @@ impl fmt::Display for PoseError {
 impl core::error::Error for PoseError {}
 
 /// Why a kinematic chain (screw axes, home pose, limits) is invalid. `joint` is the
-/// zero-based joint index.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// zero-based joint index. On the wire inside
+/// [`ModelError::Chain`](crate::wire::ModelError::Chain): variants are append only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub enum ChainError {
     /// A screw, home-pose or limit entry is NaN (or an infinite screw/home entry).

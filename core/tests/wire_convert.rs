@@ -50,37 +50,37 @@ fn invalid_models_name_their_fault() {
     m.screws[1][5] = 2.0; // |ω| = 2
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::AxisNotUnit { joint: 1 }
+        ModelError::Chain(chasles_core::ChainError::AxisNotUnit { joint: 1 })
     );
     let mut m = good.clone();
     m.screws[0][0] = f32::NAN;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::NonFinite { joint: Some(0) }
+        ModelError::Chain(chasles_core::ChainError::NonFinite { joint: Some(0) })
     );
     let mut m = good.clone();
     m.limits[1].lower = 4.0;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::LimitsOrder { joint: 1 }
+        ModelError::Chain(chasles_core::ChainError::LimitsOrder { joint: 1 })
     );
     let mut m = good.clone();
     m.limits[0].velocity = 0.0;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::VelocityLimit { joint: 0 }
+        ModelError::Chain(chasles_core::ChainError::VelocityLimit { joint: 0 })
     );
     let mut m = good.clone();
     m.limits[0].velocity = f32::INFINITY;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::NonFinite { joint: Some(0) }
+        ModelError::Chain(chasles_core::ChainError::NonFinite { joint: Some(0) })
     );
     let mut m = good.clone();
     m.home.rotation[0][0] = 0.5;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::HomeNotRigid
+        ModelError::Chain(chasles_core::ChainError::HomeNotRigid)
     );
     let mut m = good;
     m.limits.pop();

@@ -122,7 +122,9 @@ fn commands() -> Vec<Command> {
         },
         Command::Stop,
         Command::EStop,
-        Command::ClearFault,
+        Command::ClearFault {
+            fault: Fault::SensorFault { joint: 2 },
+        },
         Command::GetGains,
         Command::SetGains(gains()),
         Command::SetTelemetry { period_ticks: 20 },
@@ -147,6 +149,7 @@ fn commands() -> Vec<Command> {
         },
         Command::SetInertias { links: inertias(6) },
         Command::GetInertias,
+        Command::Heartbeat,
     ]
 }
 
@@ -182,9 +185,6 @@ fn replies() -> Vec<Reply> {
 
 fn errors() -> Vec<WireError> {
     vec![
-        WireError::BadCrc,
-        WireError::Truncated,
-        WireError::TooLong,
         WireError::Undecodable,
         WireError::UnknownCommand,
         WireError::WrongMode { mode: Mode::Jog },
@@ -193,14 +193,24 @@ fn errors() -> Vec<WireError> {
         },
         WireError::NotFinite,
         WireError::JointOutOfLimits { joint: 3 },
-        WireError::OutOfRange,
+        WireError::OutOfRange {
+            param: Param::JogDuration,
+        },
         WireError::WrongJointCount {
             expected: 6,
             got: 5,
         },
         WireError::InvalidPose,
-        WireError::InvalidModel(ModelError::AxisNotUnit { joint: 2 }),
+        WireError::InvalidModel(ModelError::Chain(chasles_core::ChainError::AxisNotUnit {
+            joint: 2,
+        })),
         WireError::Busy,
+        WireError::PathUnreachable,
+        WireError::FaultMismatch {
+            active: Some(Fault::Overrun),
+        },
+        WireError::NotController,
+        WireError::PlanningFailed,
     ]
 }
 
@@ -242,7 +252,14 @@ fn device_msgs() -> Vec<DeviceMsg> {
     ] {
         v.push(DeviceMsg::Event(Event::Faulted { fault }));
     }
-    v.push(DeviceMsg::FrameError(WireError::BadCrc));
+    for e in [
+        LinkError::BadCrc,
+        LinkError::Truncated,
+        LinkError::TooLong,
+        LinkError::Undecodable,
+    ] {
+        v.push(DeviceMsg::FrameError(e));
+    }
     v
 }
 

@@ -25,11 +25,137 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_3() {
-    assert_eq!(PROTOCOL_VERSION, 3);
+fn protocol_version_is_4() {
+    assert_eq!(PROTOCOL_VERSION, 4);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
-    assert_eq!(Command::COUNT, 20);
+    assert_eq!(Command::COUNT, 21);
+}
+
+// ----- changed and appended in protocol version 4 -----
+
+#[test]
+fn clear_fault_names_the_fault_and_estop_is_unchanged() {
+    // seq 3, ClearFault = variant 10, Fault::EStop = 0.
+    golden(
+        Request {
+            seq: 3,
+            command: Command::ClearFault {
+                fault: Fault::EStop,
+            },
+        },
+        &[0x03, 0x0A, 0x00],
+    );
+    // Fault::SensorFault = 2, joint 4.
+    golden(
+        Request {
+            seq: 3,
+            command: Command::ClearFault {
+                fault: Fault::SensorFault { joint: 4 },
+            },
+        },
+        &[0x03, 0x0A, 0x02, 0x04],
+    );
+    // The e-stop's bytes are those of every earlier version: an old or new host's
+    // e-stop reaches any device.
+    golden(
+        Request {
+            seq: 3,
+            command: Command::EStop,
+        },
+        &[0x03, 0x09],
+    );
+    // v3's bare ClearFault (no fault byte) no longer decodes: an old host cannot
+    // clear unnamed.
+    assert!(decode::<Request>(&[0x03, 0x0A]).is_err());
+}
+
+#[test]
+fn heartbeat_is_variant_20() {
+    golden(
+        Request {
+            seq: 300,
+            command: Command::Heartbeat,
+        },
+        &[0xAC, 0x02, 0x14],
+    );
+}
+
+#[test]
+fn wire_errors_without_the_frame_layer() {
+    // Err, WireError::OutOfRange = 6, Param::WatchdogTimeout = 7.
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 2,
+            result: Err(WireError::OutOfRange {
+                param: Param::WatchdogTimeout,
+            }),
+        }),
+        &[0x00, 0x02, 0x01, 0x06, 0x07],
+    );
+    golden(WireError::Undecodable, &[0x00]);
+    golden(WireError::UnknownCommand, &[0x01]);
+    golden(
+        WireError::OutOfRange {
+            param: Param::AccelScale,
+        },
+        &[0x06, 0x0E],
+    );
+    // FaultMismatch = 12, Some(EStop) / None.
+    golden(
+        WireError::FaultMismatch {
+            active: Some(Fault::EStop),
+        },
+        &[0x0C, 0x01, 0x00],
+    );
+    golden(WireError::FaultMismatch { active: None }, &[0x0C, 0x00]);
+    golden(WireError::NotController, &[0x0D]);
+    golden(WireError::PlanningFailed, &[0x0E]);
+    // Frame-layer errors: the same bytes as v3's `FrameError(WireError::…)`.
+    golden(DeviceMsg::FrameError(LinkError::BadCrc), &[0x03, 0x00]);
+    golden(DeviceMsg::FrameError(LinkError::Truncated), &[0x03, 0x01]);
+    golden(DeviceMsg::FrameError(LinkError::TooLong), &[0x03, 0x02]);
+    golden(DeviceMsg::FrameError(LinkError::Undecodable), &[0x03, 0x03]);
+}
+
+#[test]
+fn model_errors_carry_the_cores_errors_whole() {
+    use chasles_core::{ChainError, InertiaError};
+    // InvalidModel = 9, ModelError::Chain = 1, ChainError::TooFewJoints = 9, found 2:
+    // the count v3 lost.
+    golden(
+        WireError::InvalidModel(ModelError::Chain(ChainError::TooFewJoints { found: 2 })),
+        &[0x09, 0x01, 0x09, 0x02],
+    );
+    golden(ModelError::Chain(ChainError::TooManyJoints), &[0x01, 0x06]);
+    golden(
+        ModelError::Chain(ChainError::NonFinite { joint: None }),
+        &[0x01, 0x00, 0x00],
+    );
+    golden(
+        ModelError::WrongJointCount {
+            expected: 6,
+            got: 5,
+        },
+        &[0x00, 0x06, 0x05],
+    );
+    golden(
+        ModelError::PositionLimitInfinite { joint: 3 },
+        &[0x02, 0x03],
+    );
+    golden(ModelError::WiderThanHardLimits { joint: 1 }, &[0x03, 0x01]);
+    // Inertia = 4, link 2, InertiaError variants 0..=4.
+    for (e, b) in [
+        (InertiaError::NonFinite, 0u8),
+        (InertiaError::NegativeMass, 1),
+        (InertiaError::NotSymmetric, 2),
+        (InertiaError::NotPositiveSemiDefinite, 3),
+        (InertiaError::TriangleInequality, 4),
+    ] {
+        golden(ModelError::Inertia { link: 2, error: e }, &[0x04, 0x02, b]);
+    }
+    golden(ModelError::NoInertia, &[0x05]);
+    golden(ModelError::NonFinite, &[0x06]);
 }
 
 // ----- appended in protocol version 3 -----
@@ -105,26 +231,6 @@ fn inertias_reply_is_variant_9() {
         }),
         &bytes,
     );
-}
-
-#[test]
-fn appended_inertia_model_errors() {
-    // InvalidModel (12), ModelError variants 11..=16.
-    golden(
-        WireError::InvalidModel(ModelError::InertiaNonFinite { link: 1 }),
-        &[0x0C, 0x0B, 0x01],
-    );
-    golden(ModelError::NegativeMass { link: 2 }, &[0x0C, 0x02]);
-    golden(ModelError::InertiaNotSymmetric { link: 0 }, &[0x0D, 0x00]);
-    golden(
-        ModelError::InertiaNotPositiveSemiDefinite { link: 5 },
-        &[0x0E, 0x05],
-    );
-    golden(
-        ModelError::InertiaTriangleInequality { link: 3 },
-        &[0x0F, 0x03],
-    );
-    golden(ModelError::NoInertia, &[0x10]);
 }
 
 #[test]
@@ -253,25 +359,26 @@ fn appended_faults_errors_and_statuses() {
     );
     golden(Fault::StopTimeout, &[0x06]);
     golden(Fault::Overrun, &[0x07]);
-    // Err, WireError variant 14 (PathUnreachable).
+    // Err, WireError variant 11 (PathUnreachable; 14 before v4 dropped the three
+    // frame-layer variants).
     golden(
         DeviceMsg::Response(Response {
             seq: 5,
             result: Err(WireError::PathUnreachable),
         }),
-        &[0x00, 0x05, 0x01, 0x0E],
+        &[0x00, 0x05, 0x01, 0x0B],
     );
-    // InvalidModel (12), ModelError variants 7..=10.
+    // InvalidModel (9), Chain (1), ChainError variants 7 and 8.
     golden(
-        WireError::InvalidModel(ModelError::AccelerationLimit { joint: 1 }),
-        &[0x0C, 0x07, 0x01],
+        WireError::InvalidModel(ModelError::Chain(
+            chasles_core::ChainError::AccelerationLimit { joint: 1 },
+        )),
+        &[0x09, 0x01, 0x07, 0x01],
     );
-    golden(ModelError::JerkLimit { joint: 0 }, &[0x08, 0x00]);
     golden(
-        ModelError::PositionLimitInfinite { joint: 3 },
-        &[0x09, 0x03],
+        ModelError::Chain(chasles_core::ChainError::JerkLimit { joint: 0 }),
+        &[0x01, 0x08, 0x00],
     );
-    golden(ModelError::WiderThanHardLimits { joint: 1 }, &[0x0A, 0x01]);
     // MoveFinished, move 3, MoveStatus variant 7 (Blocked).
     golden(
         DeviceMsg::Event(Event::MoveFinished {
@@ -360,23 +467,23 @@ fn pong_response() {
 
 #[test]
 fn error_responses() {
-    // Err = 1, JointOutOfLimits = 8, joint 3.
+    // Err = 1, JointOutOfLimits = 5, joint 3.
     golden(
         DeviceMsg::Response(Response {
             seq: 9,
             result: Err(WireError::JointOutOfLimits { joint: 3 }),
         }),
-        &[0x00, 0x09, 0x01, 0x08, 0x03],
+        &[0x00, 0x09, 0x01, 0x05, 0x03],
     );
-    // InvalidModel = 12, NonFinite = 1, Some = 1, joint 2.
+    // InvalidModel = 9, Chain = 1, ChainError::NonFinite = 0, Some = 1, joint 2.
     golden(
         DeviceMsg::Response(Response {
             seq: 10,
-            result: Err(WireError::InvalidModel(ModelError::NonFinite {
-                joint: Some(2),
-            })),
+            result: Err(WireError::InvalidModel(ModelError::Chain(
+                chasles_core::ChainError::NonFinite { joint: Some(2) },
+            ))),
         }),
-        &[0x00, 0x0A, 0x01, 0x0C, 0x01, 0x01, 0x02],
+        &[0x00, 0x0A, 0x01, 0x09, 0x01, 0x00, 0x01, 0x02],
     );
 }
 
@@ -453,18 +560,33 @@ fn uploaded_inertias_are_validated_per_cause() {
         f(&mut l);
         dynamics_from_wire(chain, &[l]).unwrap_err()
     };
-    assert_eq!(bad(|l| l.mass = -1.0), ModelError::NegativeMass { link: 0 });
+    assert_eq!(
+        bad(|l| l.mass = -1.0),
+        ModelError::Inertia {
+            link: 0,
+            error: chasles_core::InertiaError::NegativeMass
+        }
+    );
     assert_eq!(
         bad(|l| l.com[1] = f32::NAN),
-        ModelError::InertiaNonFinite { link: 0 }
+        ModelError::Inertia {
+            link: 0,
+            error: chasles_core::InertiaError::NonFinite
+        }
     );
     assert_eq!(
         bad(|l| l.inertia[1] = 2.0),
-        ModelError::InertiaNotPositiveSemiDefinite { link: 0 }
+        ModelError::Inertia {
+            link: 0,
+            error: chasles_core::InertiaError::NotPositiveSemiDefinite
+        }
     );
     assert_eq!(
         bad(|l| l.inertia = [1.0, 0.0, 0.0, 1.0, 0.0, 3.0]),
-        ModelError::InertiaTriangleInequality { link: 0 }
+        ModelError::Inertia {
+            link: 0,
+            error: chasles_core::InertiaError::TriangleInequality
+        }
     );
     assert_eq!(
         bad(|l| {

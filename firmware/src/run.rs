@@ -316,13 +316,21 @@ mod tests {
         };
         step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 0);
         assert_eq!(ctl.fault(), Some(Fault::EStop));
-        assert!(ctl.handle(Command::ClearFault).is_ok());
+        assert!(ctl
+            .handle(Command::ClearFault {
+                fault: Fault::EStop
+            })
+            .is_ok());
         assert_eq!(ctl.mode(), Mode::Idle);
         clock.0.set(2);
         step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 1);
         assert_eq!(ctl.fault(), Some(Fault::EStop), "held input re-latches");
         b.estop = false;
-        assert!(ctl.handle(Command::ClearFault).is_ok());
+        assert!(ctl
+            .handle(Command::ClearFault {
+                fault: Fault::EStop
+            })
+            .is_ok());
         clock.0.set(3);
         step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 2);
         assert_eq!(ctl.mode(), Mode::Idle, "released input stays cleared");

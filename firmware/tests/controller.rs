@@ -6,7 +6,7 @@
 mod rig;
 
 use chasles_core::wire::{self, *};
-use chasles_core::Joints;
+use chasles_core::{ChainError, Joints};
 use chasles_firmware::model;
 use proptest::prelude::*;
 use rig::*;
@@ -52,7 +52,7 @@ fn joint_move_reaches_its_target_then_holds() {
     // Keep the link alive while moving.
     let took = (0..60)
         .find_map(|_| {
-            r.ok(Command::Ping { nonce: 0 });
+            r.ok(Command::Heartbeat);
             r.run_until(100, |r| r.ctl.mode() == Mode::Hold)
         })
         .expect("joint move finished");
@@ -77,7 +77,7 @@ fn pose_move_converges_inside_its_tolerance_and_reports_done() {
     assert_eq!(r.ctl.mode(), Mode::PoseMove);
     let mut max_speed = 0.0f32;
     for _ in 0..100 {
-        r.ok(Command::Ping { nonce: 1 });
+        r.ok(Command::Heartbeat);
         for _ in 0..50 {
             r.step();
             max_speed = max_speed.max(r.speed());
@@ -177,7 +177,7 @@ fn stop_decelerates_then_holds_and_preemption_is_reported() {
     // The preempting trajectory starts from the running one's state: it turns around
     // smoothly (tests/motion.rs checks the continuity), then speeds up.
     r.run(350);
-    r.ok(Command::Ping { nonce: 1 });
+    r.ok(Command::Heartbeat);
     r.run(350);
     let v0 = r.speed();
     assert!(v0 > 2.0, "{v0}");
@@ -217,10 +217,10 @@ fn watchdog_expiry_mid_move_stops_within_timeout_plus_deceleration_then_faults()
     let id = r.move_id(Command::MoveJoints {
         target: jv(&near_ready([5.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
     });
-    // Pings keep it alive for half a second.
+    // Heartbeats keep it alive for half a second.
     for _ in 0..5 {
         r.run(99);
-        r.ok(Command::Ping { nonce: 9 });
+        r.ok(Command::Heartbeat);
     }
     assert_eq!(r.ctl.mode(), Mode::JointMove);
     let v0 = r.speed();
@@ -253,8 +253,78 @@ fn watchdog_expiry_mid_move_stops_within_timeout_plus_deceleration_then_faults()
             fault: Fault::LinkLost
         })
     );
-    assert_eq!(r.ok(Command::ClearFault), Reply::Done);
+    // A clear must name the active fault: naming another one changes nothing.
+    assert_eq!(
+        r.request(Command::ClearFault {
+            fault: Fault::EStop
+        }),
+        Err(WireError::FaultMismatch {
+            active: Some(Fault::LinkLost)
+        })
+    );
+    assert_eq!(r.ctl.fault(), Some(Fault::LinkLost));
+    assert_eq!(
+        r.ok(Command::ClearFault {
+            fault: Fault::LinkLost
+        }),
+        Reply::Done
+    );
     assert_eq!(r.ctl.mode(), Mode::Idle);
+    assert_eq!(
+        r.request(Command::ClearFault {
+            fault: Fault::LinkLost
+        }),
+        Err(WireError::FaultMismatch { active: None }),
+        "nothing to clear"
+    );
+}
+
+#[test]
+fn an_observers_queries_do_not_keep_a_move_alive_but_heartbeats_do() {
+    let watchdog = 200u16;
+    let start = |r: &mut Rig| {
+        r.ok(Command::SetWatchdog {
+            timeout_ms: watchdog,
+        });
+        r.move_id(Command::MoveJoints {
+            target: jv(&near_ready([5.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        })
+    };
+    // Every query an observer can send, every 50 ticks: the move still stops on the
+    // watchdog (the controlling host went silent after starting it).
+    let mut r = Rig::new();
+    start(&mut r);
+    let queries = [
+        Command::GetState,
+        Command::Ping { nonce: 1 },
+        Command::GetInfo,
+        Command::GetGains,
+        Command::GetModel,
+        Command::GetInertias,
+        Command::ComputeFk {
+            joints: jv(&model::READY),
+        },
+    ];
+    let mut faulted_at = None;
+    for i in 0..40u32 {
+        r.ok(queries[i as usize % queries.len()].clone());
+        if let Some(t) = r.run_until(50, |r| r.ctl.mode() == Mode::Faulted) {
+            faulted_at = Some(i * 51 + t);
+            break;
+        }
+    }
+    let t = faulted_at.expect("queries kept a dead host's move alive");
+    assert!(t > u32::from(watchdog), "faulted early: {t}");
+    assert_eq!(r.ctl.fault(), Some(Fault::LinkLost));
+    // The same pace of heartbeats keeps it going.
+    let mut r = Rig::new();
+    start(&mut r);
+    for _ in 0..20 {
+        r.ok(Command::Heartbeat);
+        r.run(50);
+    }
+    assert_ne!(r.ctl.mode(), Mode::Faulted, "{:?}", r.ctl.fault());
+    assert_eq!(r.ctl.fault(), None);
 }
 
 #[test]
@@ -312,7 +382,12 @@ fn estop_latches_until_cleared() {
         );
     }
     assert_eq!(r.speed(), 0.0);
-    assert_eq!(r.ok(Command::ClearFault), Reply::Done);
+    assert_eq!(
+        r.ok(Command::ClearFault {
+            fault: Fault::EStop
+        }),
+        Reply::Done
+    );
     assert_eq!(r.ctl.mode(), Mode::Idle);
     assert_eq!(r.state().flags & flags::ESTOP_LATCHED, 0);
     r.move_id(Command::MoveJoints {
@@ -466,7 +541,9 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                     orientation: 0.01,
                 },
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::PositionTolerance,
+            },
         ),
         (
             Command::MoveToPose {
@@ -492,7 +569,9 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 frame: JogFrame::Base,
                 duration_ms: 100,
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::JogLinearSpeed,
+            },
         ),
         (
             Command::Jog {
@@ -500,7 +579,9 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 frame: JogFrame::Tool,
                 duration_ms: 100,
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::JogAngularSpeed,
+            },
         ),
         (
             Command::Jog {
@@ -508,7 +589,9 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 frame: JogFrame::Tool,
                 duration_ms: 0,
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::JogDuration,
+            },
         ),
         (
             Command::Jog {
@@ -516,7 +599,9 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 frame: JogFrame::Tool,
                 duration_ms: MAX_JOG_MS + 1,
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::JogDuration,
+            },
         ),
         (
             Command::SetGains(Gains {
@@ -530,14 +615,18 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 joint: -1.0,
                 ..good_gains
             }),
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::JointGain,
+            },
         ),
         (
             Command::SetGains(Gains {
                 deceleration: 0.0,
                 ..good_gains
             }),
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::Deceleration,
+            },
         ),
         (
             Command::SetGains(Gains {
@@ -548,11 +637,15 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
         ),
         (
             Command::SetWatchdog { timeout_ms: 5 },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::WatchdogTimeout,
+            },
         ),
         (
             Command::SetWatchdog { timeout_ms: 60_000 },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::WatchdogTimeout,
+            },
         ),
         (
             Command::ComputeFk {
@@ -587,17 +680,17 @@ fn an_invalid_model_is_refused_and_the_old_one_stays() {
     let mut cases = Vec::new();
     let mut m = old.clone();
     m.screws[3][4] = 0.5; // ω = (0, 0.5, ·) not unit
-    cases.push((m, ModelError::AxisNotUnit { joint: 3 }));
+    cases.push((m, ModelError::Chain(ChainError::AxisNotUnit { joint: 3 })));
     let mut m = old.clone();
     m.limits[1].lower = 1.0;
     m.limits[1].upper = -1.0;
-    cases.push((m, ModelError::LimitsOrder { joint: 1 }));
+    cases.push((m, ModelError::Chain(ChainError::LimitsOrder { joint: 1 })));
     let mut m = old.clone();
     m.limits[5].velocity = -3.0;
-    cases.push((m, ModelError::VelocityLimit { joint: 5 }));
+    cases.push((m, ModelError::Chain(ChainError::VelocityLimit { joint: 5 })));
     let mut m = old.clone();
     m.home.translation[0] = f32::NAN;
-    cases.push((m, ModelError::NonFinite { joint: None }));
+    cases.push((m, ModelError::Chain(ChainError::NonFinite { joint: None })));
     let mut m = old.clone();
     m.screws.pop();
     cases.push((
@@ -609,7 +702,7 @@ fn an_invalid_model_is_refused_and_the_old_one_stays() {
     ));
     let mut m = old.clone();
     m.home.rotation[2] = [0.0, 0.0, 0.0];
-    cases.push((m, ModelError::HomeNotRigid));
+    cases.push((m, ModelError::Chain(ChainError::HomeNotRigid)));
     for (m, e) in cases {
         assert_eq!(
             r.request(Command::SetModel(m)),
@@ -714,12 +807,12 @@ fn framing_errors_are_counted_and_answered() {
     bad[2] ^= 0x40;
     r.link.inbox.extend(bad.iter());
     r.step();
-    assert_eq!(r.frame_errors.pop(), Some(WireError::BadCrc));
+    assert_eq!(r.frame_errors.pop(), Some(LinkError::BadCrc));
     // Oversized.
     r.link.inbox.extend(std::iter::repeat_n(7u8, 3 * MAX_FRAME));
     r.link.inbox.push_back(0);
     r.run(5);
-    assert!(r.frame_errors.contains(&WireError::TooLong));
+    assert!(r.frame_errors.contains(&LinkError::TooLong));
     let t = r.state();
     assert_eq!(t.counters.crc_errors, 1);
     assert_eq!(t.counters.oversized, 1);
@@ -754,7 +847,7 @@ fn a_garbage_burst_mid_move_is_survived() {
         .any(|resp| resp.seq == seq && resp.result == Ok(Reply::Pong { nonce: 2 })));
     assert_eq!(r.ctl.mode(), Mode::PoseMove);
     for _ in 0..100 {
-        r.ok(Command::Ping { nonce: 3 });
+        r.ok(Command::Heartbeat);
         r.run(50);
         if r.ctl.mode() != Mode::PoseMove {
             break;
@@ -867,7 +960,13 @@ fn arb_command() -> impl Strategy<Value = Command> {
             }),
         Just(Command::Stop),
         Just(Command::EStop),
-        Just(Command::ClearFault),
+        Just(Command::ClearFault {
+            fault: Fault::EStop
+        }),
+        Just(Command::ClearFault {
+            fault: Fault::LinkLost
+        }),
+        Just(Command::Heartbeat),
         (0u16..100).prop_map(|p| Command::SetTelemetry { period_ticks: p }),
         proptest::array::uniform6(arb_f32()).prop_map(|g| Command::SetGains(Gains {
             linear: g[0],

@@ -49,14 +49,26 @@ fn a_retried_clear_fault_does_not_clear_a_fault_that_latched_since() {
     let mut r = Rig::new();
     r.ok(Command::EStop);
     assert_eq!(
-        request_seq(&mut r, 42, Command::ClearFault),
+        request_seq(
+            &mut r,
+            42,
+            Command::ClearFault {
+                fault: Fault::EStop
+            }
+        ),
         Ok(Reply::Done)
     );
     assert_eq!(r.ctl.mode(), Mode::Idle);
     // A new e-stop latches; then the host, which lost the first reply, retries.
     r.ok(Command::EStop);
     assert_eq!(
-        request_seq(&mut r, 42, Command::ClearFault),
+        request_seq(
+            &mut r,
+            42,
+            Command::ClearFault {
+                fault: Fault::EStop
+            }
+        ),
         Ok(Reply::Done)
     );
     assert_eq!(
@@ -65,9 +77,13 @@ fn a_retried_clear_fault_does_not_clear_a_fault_that_latched_since() {
         "the retry cleared a new e-stop"
     );
     // The e-stop itself always executes, whatever its sequence number.
-    r.ok(Command::ClearFault);
+    r.ok(Command::ClearFault {
+        fault: Fault::EStop,
+    });
     let a = request_seq(&mut r, 900, Command::EStop);
-    r.ok(Command::ClearFault);
+    r.ok(Command::ClearFault {
+        fault: Fault::EStop,
+    });
     let b = request_seq(&mut r, 900, Command::EStop);
     assert_eq!(a, b);
     assert_eq!(r.ctl.fault(), Some(Fault::EStop));
@@ -88,11 +104,15 @@ fn a_remembered_reply_expires_and_queries_run_again() {
     let bad = Gains { joint: -1.0, ..g };
     assert_eq!(
         request_seq(&mut r, 6, Command::SetGains(bad)),
-        Err(WireError::OutOfRange)
+        Err(WireError::OutOfRange {
+            param: Param::JointGain
+        })
     );
     assert_eq!(
         request_seq(&mut r, 6, Command::SetGains(bad)),
-        Err(WireError::OutOfRange)
+        Err(WireError::OutOfRange {
+            param: Param::JointGain
+        })
     );
     // Another request under the same number (a new session counting from the same
     // start) is not a retry: it executes.
@@ -101,7 +121,16 @@ fn a_remembered_reply_expires_and_queries_run_again() {
         Ok(Reply::Done)
     );
     r.ok(Command::EStop);
-    assert_eq!(request_seq(&mut r, 5, Command::ClearFault), Ok(Reply::Done));
+    assert_eq!(
+        request_seq(
+            &mut r,
+            5,
+            Command::ClearFault {
+                fault: Fault::EStop
+            }
+        ),
+        Ok(Reply::Done)
+    );
     assert_eq!(
         r.ctl.mode(),
         Mode::Idle,

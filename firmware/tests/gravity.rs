@@ -228,20 +228,32 @@ fn unphysical_inertias_are_refused_per_cause_and_change_nothing() {
     let cases = [
         (
             with(|l| l.mass = -1.0),
-            ModelError::NegativeMass { link: 2 },
+            ModelError::Inertia {
+                link: 2,
+                error: chasles_core::dynamics::InertiaError::NegativeMass,
+            },
         ),
         (
             // xy larger than xx, yy allow: a negative eigenvalue.
             with(|l| l.inertia[1] = 0.1),
-            ModelError::InertiaNotPositiveSemiDefinite { link: 2 },
+            ModelError::Inertia {
+                link: 2,
+                error: chasles_core::dynamics::InertiaError::NotPositiveSemiDefinite,
+            },
         ),
         (
             with(|l| l.inertia = [0.01, 0.0, 0.0, 0.01, 0.0, 0.05]),
-            ModelError::InertiaTriangleInequality { link: 2 },
+            ModelError::Inertia {
+                link: 2,
+                error: chasles_core::dynamics::InertiaError::TriangleInequality,
+            },
         ),
         (
             with(|l| l.com[0] = f32::INFINITY),
-            ModelError::InertiaNonFinite { link: 2 },
+            ModelError::Inertia {
+                link: 2,
+                error: chasles_core::dynamics::InertiaError::NonFinite,
+            },
         ),
         (
             inertias().iter().take(5).copied().collect(),

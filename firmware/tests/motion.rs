@@ -42,7 +42,7 @@ fn worst_speed_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
 fn keepalive(r: &mut Rig, ticks: u32) -> Vec<[f32; DOF]> {
     let mut out = Vec::new();
     for _ in 0..ticks / 100 {
-        r.send(Command::Ping { nonce: 1 });
+        r.send(Command::Heartbeat);
         out.extend(record(r, 100));
     }
     out
@@ -63,7 +63,7 @@ fn a_joint_move_from_rest_stays_within_velocity_acceleration_and_jerk() {
     let mut rows = Vec::new();
     let mut states = Vec::new();
     for _ in 0..((planned * 1000.0) as u32 / 100 + 10) {
-        r.send(Command::Ping { nonce: 1 });
+        r.send(Command::Heartbeat);
         for _ in 0..100 {
             r.step();
             rows.push(r.ctl.commanded());
@@ -198,7 +198,7 @@ fn a_straight_line_keeps_the_tool_on_the_segment_and_reaches_the_target() {
     let mut worst = 0f32;
     let mut rows = Vec::new();
     for _ in 0..60 {
-        r.send(Command::Ping { nonce: 1 });
+        r.send(Command::Heartbeat);
         for _ in 0..100 {
             r.step();
             rows.push(r.ctl.commanded());
@@ -242,7 +242,7 @@ fn motion_scales_out_of_range_are_refused() {
             scale: MotionScale { speed, accel },
         });
         assert!(
-            matches!(e, Err(WireError::OutOfRange | WireError::NotFinite)),
+            matches!(e, Err(WireError::OutOfRange { .. } | WireError::NotFinite)),
             "{speed} {accel}: {e:?}"
         );
     }
@@ -273,20 +273,26 @@ fn gains(r: &mut Rig) -> Gains {
 fn deceleration_and_damping_have_floors_and_gains_are_refused_while_moving() {
     let mut r = Rig::new();
     let g = gains(&mut r);
-    for bad in [
-        Gains {
-            deceleration: 1e-6,
-            ..g
-        },
-        Gains { damping: 0.0, ..g },
-        Gains {
-            sigma_threshold: 0.0,
-            ..g
-        },
+    for (bad, param) in [
+        (
+            Gains {
+                deceleration: 1e-6,
+                ..g
+            },
+            Param::Deceleration,
+        ),
+        (Gains { damping: 0.0, ..g }, Param::Damping),
+        (
+            Gains {
+                sigma_threshold: 0.0,
+                ..g
+            },
+            Param::SigmaThreshold,
+        ),
     ] {
         assert_eq!(
             r.request(Command::SetGains(bad)),
-            Err(WireError::OutOfRange)
+            Err(WireError::OutOfRange { param })
         );
     }
     r.move_id(Command::MoveJoints {
@@ -396,7 +402,9 @@ fn an_upload_may_narrow_the_hard_limits_but_never_widen_them() {
     jerky.limits[1].jerk = f32::INFINITY;
     assert_eq!(
         r.request(Command::SetModel(jerky)),
-        Err(WireError::InvalidModel(ModelError::JerkLimit { joint: 1 }))
+        Err(WireError::InvalidModel(ModelError::Chain(
+            chasles_core::ChainError::JerkLimit { joint: 1 }
+        )))
     );
     let mut narrow = m.clone();
     narrow.limits[4].velocity *= 0.5;

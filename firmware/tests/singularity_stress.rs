@@ -12,7 +12,7 @@ use chasles_core::{Joints, Pose};
 use chasles_firmware::model;
 use rig::*;
 
-/// Runs the current move to its end (pinging as a host would), checking the invariants
+/// Runs the current move to its end (with heartbeats, as a host would), checking the invariants
 /// at every tick. Returns (final status, largest joint speed seen, largest tool
 /// position error seen in telemetry).
 fn run_checked(r: &mut Rig, id: u32, max_ticks: u32) -> (Option<MoveStatus>, f32, f32) {
@@ -20,7 +20,7 @@ fn run_checked(r: &mut Rig, id: u32, max_ticks: u32) -> (Option<MoveStatus>, f32
     let (mut speed, mut err) = (0.0f32, 0.0f32);
     for i in 0..max_ticks {
         if i % 50 == 0 {
-            r.ok(Command::Ping { nonce: i });
+            r.ok(Command::Heartbeat);
         }
         r.step();
         let v = r.plant.velocities();

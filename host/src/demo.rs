@@ -173,7 +173,7 @@ pub fn run<L: Link>(
         });
     }
     let _ = client.stop();
-    let _ = client.clear_fault();
+    let _ = client.clear_active_fault();
     client.set_model(&model)?;
     let diff = model_difference(&model, &client.model()?);
     if diff > 1e-6 {

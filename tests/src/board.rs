@@ -322,7 +322,7 @@ pub struct Client {
     /// Events received.
     pub events: Vec<Event>,
     /// Frame errors the device reported.
-    pub frame_errors: Vec<WireError>,
+    pub frame_errors: Vec<wire::LinkError>,
     responses: Vec<wire::Response>,
 }
 
@@ -498,7 +498,7 @@ impl Client {
         }
     }
 
-    /// Waits (pinging every 100 ms to feed the watchdog) until the latest telemetry
+    /// Waits (a heartbeat every 100 ms to feed the watchdog) until the latest telemetry
     /// satisfies `done`; that telemetry.
     ///
     /// # Errors
@@ -525,7 +525,8 @@ impl Client {
                 return Err(ClientError::Timeout);
             }
             if now >= next_ping {
-                self.send(Command::Ping { nonce: 1 })?;
+                // The controlling host's heartbeat: queries would not feed the watchdog.
+                self.send(Command::Heartbeat)?;
                 next_ping = now + Duration::from_millis(100);
             }
             self.pump(Duration::from_millis(20))?;

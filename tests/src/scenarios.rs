@@ -70,9 +70,9 @@ pub fn upload_model_then_move_to_pose(board: &Board) {
     let mut bad = m.clone();
     bad.screws[2][3] = 0.7; // ω no longer unit
     match c.request(Command::SetModel(bad)) {
-        Err(ClientError::Refused(WireError::InvalidModel(ModelError::AxisNotUnit {
-            joint: 2,
-        }))) => {}
+        Err(ClientError::Refused(WireError::InvalidModel(ModelError::Chain(
+            chasles_core::ChainError::AxisNotUnit { joint: 2 },
+        )))) => {}
         r => panic!("invalid model: {r:?}"),
     }
     assert_eq!(c.request(Command::GetModel).ok(), Some(Reply::Model(m)));
@@ -204,6 +204,12 @@ pub fn closing_the_port_mid_move_stops_the_arm(board: &Board) {
         })) => {}
         r => panic!("{r:?}"),
     }
-    assert_eq!(c.request(Command::ClearFault).ok(), Some(Reply::Done));
+    assert_eq!(
+        c.request(Command::ClearFault {
+            fault: Fault::LinkLost
+        })
+        .ok(),
+        Some(Reply::Done)
+    );
     assert_eq!(c.state().mode, Mode::Idle);
 }

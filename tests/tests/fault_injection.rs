@@ -17,8 +17,9 @@ use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
     self, flags, Command, Fault, Gains, JogFrame, JointVec, Mode, Model, ModelError, MoveStatus,
-    Reply, Request, Telemetry, Tolerance, WireError, WirePose,
+    Param, Reply, Request, Telemetry, Tolerance, WireError, WirePose,
 };
+use chasles_core::ChainError;
 use chasles_tests::board::{qemu_image, Board, Client, ClientError, Port};
 
 /// The firmware's start configuration.
@@ -198,7 +199,13 @@ fn assert_link_lost_then_recover(c: &mut Client) {
             fault: Fault::LinkLost
         }
     );
-    assert_eq!(c.request(Command::ClearFault).ok(), Some(Reply::Done));
+    assert_eq!(
+        c.request(Command::ClearFault {
+            fault: Fault::LinkLost
+        })
+        .ok(),
+        Some(Reply::Done)
+    );
     assert_eq!(c.state().mode, Mode::Idle);
     // Usable again: a move back completes.
     let id = started(c.request(Command::MoveJoints {
@@ -324,7 +331,14 @@ fn garbage_flood_interleaved_with_requests_loses_no_valid_request() {
     let mut pending = std::collections::HashMap::new();
     // As fast as the pty takes it (writes block while it is full), reading replies in
     // between so the device's transmit side never backs up.
+    let mut beat = Instant::now();
     while t0.elapsed() < Duration::from_millis(1500) {
+        if beat.elapsed() >= Duration::from_millis(100) {
+            // The controlling host's heartbeat (pings are queries: they do not keep
+            // the move alive).
+            beat = Instant::now();
+            c.send(Command::Heartbeat).expect("link");
+        }
         let n = 64 + (rng.next() % 512) as usize;
         let g = rng.bytes(n);
         garbage += n;
@@ -605,31 +619,55 @@ fn invalid_models_are_refused_with_their_reason_and_change_nothing() {
         let mut v = Vec::new();
         let mut m = good.clone();
         m.screws[2][3] = 0.7;
-        v.push(("axis not unit", m, ModelError::AxisNotUnit { joint: 2 }));
+        v.push((
+            "axis not unit",
+            m,
+            ModelError::Chain(ChainError::AxisNotUnit { joint: 2 }),
+        ));
         let mut m = good.clone();
         m.screws[4][0] = f32::NAN;
-        v.push(("NaN screw", m, ModelError::NonFinite { joint: Some(4) }));
+        v.push((
+            "NaN screw",
+            m,
+            ModelError::Chain(ChainError::NonFinite { joint: Some(4) }),
+        ));
         let mut m = good.clone();
         m.home.translation[1] = f32::NAN;
-        v.push(("NaN home", m, ModelError::NonFinite { joint: None }));
+        v.push((
+            "NaN home",
+            m,
+            ModelError::Chain(ChainError::NonFinite { joint: None }),
+        ));
         let mut m = good.clone();
         m.limits[1].velocity = f32::INFINITY;
         v.push((
             "infinite velocity limit",
             m,
-            ModelError::NonFinite { joint: Some(1) },
+            ModelError::Chain(ChainError::NonFinite { joint: Some(1) }),
         ));
         let mut m = good.clone();
         let l = m.limits[3];
         m.limits[3].lower = l.upper;
         m.limits[3].upper = l.lower;
-        v.push(("swapped limits", m, ModelError::LimitsOrder { joint: 3 }));
+        v.push((
+            "swapped limits",
+            m,
+            ModelError::Chain(ChainError::LimitsOrder { joint: 3 }),
+        ));
         let mut m = good.clone();
         m.limits[5].velocity = 0.0;
-        v.push(("zero velocity", m, ModelError::VelocityLimit { joint: 5 }));
+        v.push((
+            "zero velocity",
+            m,
+            ModelError::Chain(ChainError::VelocityLimit { joint: 5 }),
+        ));
         let mut m = good.clone();
         m.home.rotation[0][0] = 2.0;
-        v.push(("home not rigid", m, ModelError::HomeNotRigid));
+        v.push((
+            "home not rigid",
+            m,
+            ModelError::Chain(ChainError::HomeNotRigid),
+        ));
         let mut m = good.clone();
         m.screws.pop();
         v.push((
@@ -752,7 +790,9 @@ fn commands_outside_limits_are_refused_with_their_reason_and_change_nothing() {
                     ..tol
                 },
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::PositionTolerance,
+            },
         ),
         (
             "NaN tolerance",
@@ -780,7 +820,9 @@ fn commands_outside_limits_are_refused_with_their_reason_and_change_nothing() {
                 frame: JogFrame::Base,
                 duration_ms: 100,
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::JogLinearSpeed,
+            },
         ),
         (
             "jog 0 ms",
@@ -789,7 +831,9 @@ fn commands_outside_limits_are_refused_with_their_reason_and_change_nothing() {
                 frame: JogFrame::Tool,
                 duration_ms: 0,
             },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::JogDuration,
+            },
         ),
         (
             "jog NaN",
@@ -803,7 +847,9 @@ fn commands_outside_limits_are_refused_with_their_reason_and_change_nothing() {
         (
             "negative gain",
             Command::SetGains(Gains { linear: -1.0, ..g }),
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::LinearGain,
+            },
         ),
         (
             "NaN gain",
@@ -816,12 +862,16 @@ fn commands_outside_limits_are_refused_with_their_reason_and_change_nothing() {
         (
             "watchdog 5 ms",
             Command::SetWatchdog { timeout_ms: 5 },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::WatchdogTimeout,
+            },
         ),
         (
             "watchdog 20 s",
             Command::SetWatchdog { timeout_ms: 20_000 },
-            WireError::OutOfRange,
+            WireError::OutOfRange {
+                param: Param::WatchdogTimeout,
+            },
         ),
         (
             "FK of 7 joints",
@@ -955,7 +1005,13 @@ fn estop_and_check(c: &mut Client, what: &str) {
         .iter()
         .filter(|t| t.tick > a.tick)
         .all(|t| t.mode == Mode::Faulted && t.velocities.iter().all(|v| *v == 0.0)));
-    assert_eq!(c.request(Command::ClearFault).ok(), Some(Reply::Done));
+    assert_eq!(
+        c.request(Command::ClearFault {
+            fault: Fault::EStop
+        })
+        .ok(),
+        Some(Reply::Done)
+    );
     let s = c.state();
     assert_eq!(s.mode, Mode::Idle, "{what}");
     assert_eq!(s.flags & flags::ESTOP_LATCHED, 0);
@@ -1042,7 +1098,13 @@ fn estop_every_mode(b: &Board) {
     let s = c.state();
     assert_eq!(s.fault, Some(Fault::EStop), "{s:?}");
     assert!(s.velocities.iter().all(|v| *v == 0.0));
-    assert_eq!(c.request(Command::ClearFault).ok(), Some(Reply::Done));
+    assert_eq!(
+        c.request(Command::ClearFault {
+            fault: Fault::EStop
+        })
+        .ok(),
+        Some(Reply::Done)
+    );
     let id = started(c.request(Command::MoveJoints {
         target: joints(&READY),
     }));

@@ -17,7 +17,7 @@ use crc::{Crc, CRC_32_ISCSI};
 use heapless::Vec;
 use serde::{Deserialize, Serialize};
 
-use super::messages::{Command, Request, WireError};
+use super::messages::{Command, LinkError, Request, WireError};
 
 /// Largest postcard payload of one frame.
 pub const MAX_PAYLOAD: usize = 512;
@@ -59,14 +59,14 @@ pub enum FrameError {
 }
 
 impl FrameError {
-    /// The wire error reported for a frame dropped for this reason.
+    /// The link error reported for a frame dropped for this reason.
     #[must_use]
-    pub fn to_wire(self) -> WireError {
+    pub fn to_link(self) -> LinkError {
         match self {
-            Self::PayloadTooLong | Self::BufferTooSmall | Self::Oversized => WireError::TooLong,
-            Self::Truncated => WireError::Truncated,
-            Self::BadCrc => WireError::BadCrc,
-            Self::Undecodable => WireError::Undecodable,
+            Self::PayloadTooLong | Self::BufferTooSmall | Self::Oversized => LinkError::TooLong,
+            Self::Truncated => LinkError::Truncated,
+            Self::BadCrc => LinkError::BadCrc,
+            Self::Undecodable => LinkError::Undecodable,
         }
     }
 }

@@ -17,6 +17,9 @@ use core::fmt;
 use heapless::{String, Vec};
 use serde::{Deserialize, Serialize};
 
+use crate::dynamics::InertiaError;
+use crate::error::ChainError;
+
 /// The protocol version the host checks on connect ([`Info::protocol_version`]).
 ///
 /// - 1: the first protocol.
@@ -33,7 +36,15 @@ use serde::{Deserialize, Serialize};
 ///   a repeated state-changing request (same sequence number, same bytes, within 2 s)
 ///   with its stored reply instead of executing it again, so hosts retry every request
 ///   with one sequence number.
-pub const PROTOCOL_VERSION: u16 = 3;
+/// - 4: faults are cleared by name ([`Command::ClearFault`] carries the fault it clears
+///   and is refused with [`WireError::FaultMismatch`] when another one is active);
+///   only control frames and [`Command::Heartbeat`] feed the motion watchdog, queries
+///   do not ([`Command::is_query`]); [`WireError::OutOfRange`] names its [`Param`];
+///   [`ModelError`] carries the core's [`ChainError`] and [`InertiaError`] whole;
+///   frame-layer errors left [`WireError`] for [`LinkError`] (the bytes of
+///   [`DeviceMsg::FrameError`] are unchanged); [`WireError::NotController`] and
+///   [`WireError::PlanningFailed`] appended.
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// The largest number of joints a message can carry.
 pub const MAX_JOINTS: usize = 8;
@@ -165,7 +176,8 @@ pub struct Gains {
 // No heap to box the big variant into; a message is decoded into one stack slot.
 #[allow(clippy::large_enum_variant)]
 pub enum Command {
-    /// Liveness check; the reply echoes the nonce. Any valid frame feeds the watchdog.
+    /// Liveness check; the reply echoes the nonce. A query: it does not feed the
+    /// motion watchdog (send [`Command::Heartbeat`] for that).
     Ping {
         /// Echoed in [`Reply::Pong`].
         nonce: u32,
@@ -209,8 +221,14 @@ pub enum Command {
     Stop,
     /// Emergency stop: zero velocity now; latched (faulted) until [`Command::ClearFault`].
     EStop,
-    /// Clear a fault (including a latched e-stop): faulted → idle.
-    ClearFault,
+    /// Clear the active fault, named (including a latched e-stop): faulted → idle.
+    /// Refused with [`WireError::FaultMismatch`] when the active fault is another one
+    /// (or none), so a fault that latched after the host looked is never cleared
+    /// unseen.
+    ClearFault {
+        /// The fault the host saw and clears.
+        fault: Fault,
+    },
     /// The current gains ([`Reply::Gains`]).
     GetGains,
     /// Replace the gains (validated; invalid → nothing changes).
@@ -264,12 +282,62 @@ pub enum Command {
     },
     /// The links' inertias in use ([`Reply::Inertias`]; empty when none are set).
     GetInertias,
+    /// "The controlling host is alive": feeds the motion watchdog and changes nothing
+    /// else ([`Reply::Done`]). A host that waits on a move it started sends these;
+    /// queries from observers do not keep a move alive.
+    Heartbeat,
 }
 
 impl Command {
     /// The number of variants: a variant index at or above it is
     /// [`WireError::UnknownCommand`].
-    pub const COUNT: u32 = 20;
+    pub const COUNT: u32 = 21;
+
+    /// True for the read-only queries (ping, info, model, state, gains, FK,
+    /// inertias): they change nothing on the device, may be executed any number of
+    /// times, and do not feed the motion watchdog. Every other command is a control
+    /// command.
+    #[must_use]
+    pub fn is_query(&self) -> bool {
+        matches!(
+            self,
+            Self::Ping { .. }
+                | Self::GetInfo
+                | Self::GetModel
+                | Self::GetState
+                | Self::GetGains
+                | Self::ComputeFk { .. }
+                | Self::GetInertias
+        )
+    }
+
+    /// The command's name as the protocol documents it (for logs and messages).
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Ping { .. } => "Ping",
+            Self::GetInfo => "GetInfo",
+            Self::GetModel => "GetModel",
+            Self::SetModel(_) => "SetModel",
+            Self::GetState => "GetState",
+            Self::MoveJoints { .. } => "MoveJoints",
+            Self::MoveToPose { .. } => "MoveToPose",
+            Self::Jog { .. } => "Jog",
+            Self::Stop => "Stop",
+            Self::EStop => "EStop",
+            Self::ClearFault { .. } => "ClearFault",
+            Self::GetGains => "GetGains",
+            Self::SetGains(_) => "SetGains",
+            Self::SetTelemetry { .. } => "SetTelemetry",
+            Self::SetWatchdog { .. } => "SetWatchdog",
+            Self::ComputeFk { .. } => "ComputeFk",
+            Self::MoveJointsScaled { .. } => "MoveJointsScaled",
+            Self::MoveLine { .. } => "MoveLine",
+            Self::SetInertias { .. } => "SetInertias",
+            Self::GetInertias => "GetInertias",
+            Self::Heartbeat => "Heartbeat",
+        }
+    }
 }
 
 /// Shortest telemetry period in ticks: every tick (1 kHz on the default loop) for
@@ -377,54 +445,20 @@ pub enum Fault {
     Overrun,
 }
 
-/// Why a model was rejected (mirrors the core's [`ChainError`](crate::ChainError)).
+/// Why a model or the links' inertias were rejected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ModelError {
-    /// The model has a different number of joints than the device.
+    /// The model (or the inertia list) has a different number of joints than the
+    /// device.
     WrongJointCount {
         /// The device's joints.
         expected: u8,
-        /// The model's screws or limits.
+        /// The model's screws or limits, or the inertias.
         got: u8,
     },
-    /// A NaN or infinite entry (`joint: None` for the home pose); infinite velocity
-    /// limits are refused too.
-    NonFinite {
-        /// The joint, or `None` for the home pose.
-        joint: Option<u8>,
-    },
-    /// A revolute joint's rotation axis is not of unit length.
-    AxisNotUnit {
-        /// The joint.
-        joint: u8,
-    },
-    /// A prismatic screw is not `(unit v, 0)`.
-    BadPrismatic {
-        /// The joint.
-        joint: u8,
-    },
-    /// The home pose's rotation is not a rotation.
-    HomeNotRigid,
-    /// A lower position limit is above the upper.
-    LimitsOrder {
-        /// The joint.
-        joint: u8,
-    },
-    /// A velocity limit is not positive.
-    VelocityLimit {
-        /// The joint.
-        joint: u8,
-    },
-    /// An acceleration limit is not positive (or not finite).
-    AccelerationLimit {
-        /// The joint.
-        joint: u8,
-    },
-    /// A jerk limit is not positive (or not finite).
-    JerkLimit {
-        /// The joint.
-        joint: u8,
-    },
+    /// The core refused the chain ([`Chain::new`](crate::Chain::new),
+    /// [`Chain::with_limits`](crate::Chain::with_limits)); the core's error, whole.
+    Chain(ChainError),
     /// A prismatic joint has an infinite position limit.
     PositionLimitInfinite {
         /// The joint.
@@ -436,46 +470,131 @@ pub enum ModelError {
         /// The joint.
         joint: u8,
     },
-    /// A link's mass, centre of mass or inertia is NaN or infinite.
-    InertiaNonFinite {
+    /// A link's inertia is not a physical rigid body
+    /// ([`LinkInertia::new`](crate::dynamics::LinkInertia::new)).
+    Inertia {
         /// The link (= its joint).
         link: u8,
-    },
-    /// A link's mass is negative.
-    NegativeMass {
-        /// The link.
-        link: u8,
-    },
-    /// A link's rotational inertia is not symmetric.
-    InertiaNotSymmetric {
-        /// The link.
-        link: u8,
-    },
-    /// A link's rotational inertia has a negative eigenvalue.
-    InertiaNotPositiveSemiDefinite {
-        /// The link.
-        link: u8,
-    },
-    /// A link's principal moments violate the triangle inequality.
-    InertiaTriangleInequality {
-        /// The link.
-        link: u8,
+        /// Why.
+        error: InertiaError,
     },
     /// Every link is massless without rotational inertia (send an empty list to clear).
     NoInertia,
+    /// A link's frame at home, or gravity, is not finite.
+    NonFinite,
 }
 
-/// Why a request was refused or a frame dropped. One variant per reason; a refused
-/// request changes nothing on the device.
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::WrongJointCount { expected, got } => {
+                write!(f, "the device has {expected} joints, the model {got}")
+            }
+            Self::Chain(e) => fmt::Display::fmt(&e, f),
+            Self::PositionLimitInfinite { joint } => {
+                write!(f, "prismatic joint {joint} has an infinite position limit")
+            }
+            Self::WiderThanHardLimits { joint } => write!(
+                f,
+                "joint {joint}'s limits are wider than the firmware's hard limits"
+            ),
+            Self::Inertia { link, error } => write!(f, "link {link}: {error}"),
+            Self::NoInertia => f.write_str("every link is massless"),
+            Self::NonFinite => f.write_str("a link frame or gravity is not finite"),
+        }
+    }
+}
+
+/// The value an [`WireError::OutOfRange`] refusal is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum WireError {
-    /// The frame's CRC did not match (sent as [`DeviceMsg::FrameError`]).
+pub enum Param {
+    /// [`Gains::linear`].
+    LinearGain,
+    /// [`Gains::angular`].
+    AngularGain,
+    /// [`Gains::joint`].
+    JointGain,
+    /// [`Gains::damping`].
+    Damping,
+    /// [`Gains::sigma_threshold`].
+    SigmaThreshold,
+    /// [`Gains::deceleration`].
+    Deceleration,
+    /// [`Command::SetTelemetry`]'s period.
+    TelemetryPeriod,
+    /// [`Command::SetWatchdog`]'s timeout.
+    WatchdogTimeout,
+    /// A jog twist's linear speed.
+    JogLinearSpeed,
+    /// A jog twist's angular speed.
+    JogAngularSpeed,
+    /// A jog's deadline.
+    JogDuration,
+    /// [`Tolerance::position`].
+    PositionTolerance,
+    /// [`Tolerance::orientation`].
+    OrientationTolerance,
+    /// [`MotionScale::speed`].
+    SpeedScale,
+    /// [`MotionScale::accel`].
+    AccelScale,
+}
+
+impl Param {
+    /// The parameter's name as the host's options and messages spell it.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::LinearGain => "linear gain",
+            Self::AngularGain => "angular gain",
+            Self::JointGain => "joint gain",
+            Self::Damping => "damping",
+            Self::SigmaThreshold => "sigma threshold",
+            Self::Deceleration => "deceleration",
+            Self::TelemetryPeriod => "telemetry period",
+            Self::WatchdogTimeout => "watchdog timeout",
+            Self::JogLinearSpeed => "jog linear speed",
+            Self::JogAngularSpeed => "jog angular speed",
+            Self::JogDuration => "jog duration",
+            Self::PositionTolerance => "position tolerance",
+            Self::OrientationTolerance => "orientation tolerance",
+            Self::SpeedScale => "speed fraction",
+            Self::AccelScale => "acceleration fraction",
+        }
+    }
+}
+
+/// Why a received frame was dropped before it reached the application
+/// ([`DeviceMsg::FrameError`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LinkError {
+    /// The frame's CRC did not match.
     BadCrc,
     /// The frame's COBS structure was broken or it was shorter than its CRC.
     Truncated,
     /// The frame exceeded the maximum frame length.
     TooLong,
-    /// The payload was not a valid message.
+    /// The payload was not a request, and not even its sequence number could be read.
+    Undecodable,
+}
+
+impl fmt::Display for LinkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::BadCrc => "frame CRC mismatch",
+            Self::Truncated => "frame truncated or badly COBS-encoded",
+            Self::TooLong => "frame longer than the maximum",
+            Self::Undecodable => "payload is not a valid message",
+        })
+    }
+}
+
+/// Why a request was refused. One variant per reason; a refused request changes
+/// nothing on the device. (Frames dropped before a request could be read are
+/// [`LinkError`]s.)
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WireError {
+    /// The payload was not a valid request (its sequence number could be read).
     Undecodable,
     /// The command's variant index is not known to this firmware.
     UnknownCommand,
@@ -496,8 +615,11 @@ pub enum WireError {
         /// The joint.
         joint: u8,
     },
-    /// A non-joint value (gain, rate, tolerance, speed, timeout) is out of its range.
-    OutOfRange,
+    /// A non-joint value is out of its range (the firmware's README lists them).
+    OutOfRange {
+        /// Which value.
+        param: Param,
+    },
     /// A joint vector has the wrong length.
     WrongJointCount {
         /// The device's joints.
@@ -513,14 +635,21 @@ pub enum WireError {
     Busy,
     /// A straight-line move's segment leaves the workspace or the joint limits.
     PathUnreachable,
+    /// [`Command::ClearFault`] named a fault that is not the active one.
+    FaultMismatch {
+        /// The active fault (none: nothing to clear).
+        active: Option<Fault>,
+    },
+    /// Another session controls the device (sent by a port broker shared by several
+    /// host programs, never by the firmware): observers may query and e-stop only.
+    NotController,
+    /// The move's trajectory could not be planned from the current state.
+    PlanningFailed,
 }
 
 impl fmt::Display for WireError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Self::BadCrc => f.write_str("frame CRC mismatch"),
-            Self::Truncated => f.write_str("frame truncated or badly COBS-encoded"),
-            Self::TooLong => f.write_str("frame longer than the maximum"),
             Self::Undecodable => f.write_str("payload is not a valid message"),
             Self::UnknownCommand => f.write_str("unknown command"),
             Self::WrongMode { mode } => write!(f, "not allowed in mode {mode:?}"),
@@ -529,16 +658,24 @@ impl fmt::Display for WireError {
             Self::JointOutOfLimits { joint } => {
                 write!(f, "joint {joint} target is outside its limits")
             }
-            Self::OutOfRange => f.write_str("value out of range"),
+            Self::OutOfRange { param } => write!(f, "{} out of range", param.name()),
             Self::WrongJointCount { expected, got } => {
                 write!(f, "expected {expected} joints, got {got}")
             }
             Self::InvalidPose => f.write_str("rotation is not a rotation matrix"),
-            Self::InvalidModel(e) => write!(f, "invalid model: {e:?}"),
+            Self::InvalidModel(e) => write!(f, "invalid model: {e}"),
             Self::Busy => f.write_str("device busy, retry"),
             Self::PathUnreachable => {
                 f.write_str("the straight line leaves the workspace or the joint limits")
             }
+            Self::FaultMismatch { active: Some(a) } => {
+                write!(f, "the active fault is {a:?}, not the one named")
+            }
+            Self::FaultMismatch { active: None } => f.write_str("no fault is active"),
+            Self::NotController => {
+                f.write_str("another session controls the device (observers may query and e-stop)")
+            }
+            Self::PlanningFailed => f.write_str("the move could not be planned"),
         }
     }
 }
@@ -738,5 +875,5 @@ pub enum DeviceMsg {
     Event(Event),
     /// A received frame was dropped before a sequence number could be read from it
     /// (bad CRC, truncated, too long, undecodable header).
-    FrameError(WireError),
+    FrameError(LinkError),
 }

@@ -21,7 +21,9 @@
 //! | `MoveJoints`       | `MoveStarted{move_id}` | `WrongJointCount`, `NotFinite`, `JointOutOfLimits` |
 //! | `MoveToPose`       | `MoveStarted{move_id}` | `NotFinite`, `InvalidPose`, `OutOfRange` (tolerance) |
 //! | `Jog`              | `MoveStarted{move_id}` | `NotFinite`, `OutOfRange` (speed, deadline)   |
-//! | `Stop`, `EStop`, `ClearFault` | `Done`      |                                               |
+//! | `Stop`, `EStop`    | `Done`                 |                                               |
+//! | `ClearFault{fault}`| `Done`                 | `FaultMismatch{active}` (another fault, or none) |
+//! | `Heartbeat`        | `Done`                 |                                               |
 //! | `GetGains`         | `Gains`                |                                               |
 //! | `SetGains`         | `Done`                 | `NotFinite`, `OutOfRange`                     |
 //! | `SetTelemetry`     | `Done`                 | `OutOfRange`                                  |
@@ -33,8 +35,11 @@
 //!
 //! A refused request changes nothing on the device. Motion commands while faulted get
 //! `Faulted{fault}`, while decelerating `Busy`; `SetModel` while moving `WrongMode`.
-//! Any valid frame feeds the device's command watchdog, so a host that has nothing to
-//! say while the arm moves sends `Ping`s.
+//! Control commands (every command but the queries, [`Command::is_query`]) feed the
+//! device's motion watchdog; queries do not, so an observer polling the state never
+//! keeps a dead host's move alive. A controlling host with nothing to say while the
+//! arm moves sends `Heartbeat`s. Frames dropped before a request could be read are
+//! reported as [`DeviceMsg::FrameError`] with a [`LinkError`].
 //!
 //! Conversions between wire types and the core's types live here too, so both ends
 //! validate the same way: [`Model::to_chain`] goes through [`Chain::new`] and
@@ -81,20 +86,7 @@ use crate::scalar::{cast, Joints, Mat3, Real, Twist, Vec3};
 
 impl From<ChainError> for ModelError {
     fn from(e: ChainError) -> Self {
-        match e {
-            ChainError::NonFinite { joint } => Self::NonFinite { joint },
-            ChainError::AxisNotUnit { joint } => Self::AxisNotUnit { joint },
-            ChainError::BadPrismatic { joint } => Self::BadPrismatic { joint },
-            ChainError::HomeNotRigid => Self::HomeNotRigid,
-            ChainError::LimitsOrder { joint } => Self::LimitsOrder { joint },
-            ChainError::VelocityLimit { joint } => Self::VelocityLimit { joint },
-            ChainError::AccelerationLimit { joint } => Self::AccelerationLimit { joint },
-            ChainError::JerkLimit { joint } => Self::JerkLimit { joint },
-            ChainError::TooManyJoints | ChainError::TooFewJoints { .. } => Self::WrongJointCount {
-                expected: 0,
-                got: 0,
-            },
-        }
+        Self::Chain(e)
     }
 }
 
@@ -253,13 +245,13 @@ impl Model {
         for (i, (o, l)) in limits.iter_mut().zip(self.limits.iter()).enumerate() {
             let joint = count_u8(i);
             if !l.velocity.is_finite() {
-                return Err(ModelError::NonFinite { joint: Some(joint) });
+                return Err(ChainError::NonFinite { joint: Some(joint) }.into());
             }
             if !(l.acceleration.is_finite() && l.acceleration > 0.0) {
-                return Err(ModelError::AccelerationLimit { joint });
+                return Err(ChainError::AccelerationLimit { joint }.into());
             }
             if !(l.jerk.is_finite() && l.jerk > 0.0) {
-                return Err(ModelError::JerkLimit { joint });
+                return Err(ChainError::JerkLimit { joint }.into());
             }
             *o = Limits {
                 lower: cast::<f32, T>(l.lower),
@@ -277,14 +269,8 @@ impl Model {
 impl ModelError {
     /// The wire form of why link `link`'s inertia is not physical.
     #[must_use]
-    pub fn from_inertia(link: u8, e: InertiaError) -> Self {
-        match e {
-            InertiaError::NonFinite => Self::InertiaNonFinite { link },
-            InertiaError::NegativeMass => Self::NegativeMass { link },
-            InertiaError::NotSymmetric => Self::InertiaNotSymmetric { link },
-            InertiaError::NotPositiveSemiDefinite => Self::InertiaNotPositiveSemiDefinite { link },
-            InertiaError::TriangleInequality => Self::InertiaTriangleInequality { link },
-        }
+    pub fn from_inertia(link: u8, error: InertiaError) -> Self {
+        Self::Inertia { link, error }
     }
 }
 
@@ -352,8 +338,10 @@ pub fn dynamics_from_wire<T: Real, const N: usize>(
     DynamicChain::from_base_inertias(chain, &out).map_err(|e| match e {
         DynamicsError::Inertia { link, error } => ModelError::from_inertia(link, error),
         // Not produced by `from_base_inertias`; named for completeness.
-        DynamicsError::LinkFrame { link } => ModelError::InertiaNonFinite { link },
-        DynamicsError::NonFiniteGravity => ModelError::NonFinite { joint: None },
+        DynamicsError::LinkFrame { link } => {
+            ModelError::from_inertia(link, InertiaError::NonFinite)
+        }
+        DynamicsError::NonFiniteGravity => ModelError::NonFinite,
         DynamicsError::NoInertia | DynamicsError::SingularMassMatrix => ModelError::NoInertia,
     })
 }

@@ -4,7 +4,7 @@
 use chasles_core::control::Frame;
 use chasles_core::wire::{
     dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, JogFrame, Model, ModelError,
-    MotionScale, MoveStatus, Reply, WireError, WireInertia, WirePose,
+    MotionScale, MoveStatus, Param, Reply, WireError, WireInertia, WirePose,
 };
 use chasles_core::{JointKind, Joints};
 
@@ -126,17 +126,23 @@ impl<const N: usize> Controller<N> {
                 self.enter_fault(chasles_core::wire::Fault::EStop);
                 Ok(Reply::Done)
             }
-            Command::ClearFault => match self.state {
-                State::Faulted { .. } => {
+            Command::ClearFault { fault } => match self.state {
+                State::Faulted { fault: active } if active == fault => {
                     self.state = State::Idle;
                     Ok(Reply::Done)
                 }
+                State::Faulted { fault: active } => Err(WireError::FaultMismatch {
+                    active: Some(active),
+                }),
                 State::Stopping {
                     then: AfterStop::Fault(_),
                     ..
                 } => Err(WireError::Busy),
-                _ => Ok(Reply::Done),
+                _ => Err(WireError::FaultMismatch { active: None }),
             },
+            // Fed by the link when the frame arrived (every control command feeds the
+            // watchdog); nothing else to do.
+            Command::Heartbeat => Ok(Reply::Done),
             Command::GetGains => Ok(Reply::Gains(self.cfg.gains)),
             Command::SetGains(g) => {
                 check_gains(&g)?;
@@ -148,7 +154,9 @@ impl<const N: usize> Controller<N> {
             }
             Command::SetTelemetry { period_ticks } => {
                 if !telemetry_period_ok(period_ticks) {
-                    return Err(WireError::OutOfRange);
+                    return Err(WireError::OutOfRange {
+                        param: Param::TelemetryPeriod,
+                    });
                 }
                 self.cfg.telemetry_period = period_ticks;
                 self.telemetry_countdown = period_ticks;
@@ -156,7 +164,9 @@ impl<const N: usize> Controller<N> {
             }
             Command::SetWatchdog { timeout_ms } => {
                 if !watchdog_ok(timeout_ms) {
-                    return Err(WireError::OutOfRange);
+                    return Err(WireError::OutOfRange {
+                        param: Param::WatchdogTimeout,
+                    });
                 }
                 self.cfg.watchdog_ms = timeout_ms;
                 Ok(Reply::Done)

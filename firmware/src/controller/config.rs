@@ -4,7 +4,7 @@
 
 use chasles_core::path::CartesianLimits;
 use chasles_core::wire::{
-    CostUnit, Gains, MotionScale, Tolerance, WireError, MAX_JOG_MS, MAX_WATCHDOG_MS,
+    CostUnit, Gains, MotionScale, Param, Tolerance, WireError, MAX_JOG_MS, MAX_WATCHDOG_MS,
     MIN_TELEMETRY_PERIOD, MIN_WATCHDOG_MS,
 };
 use chasles_core::Twist;
@@ -174,17 +174,23 @@ pub(super) fn check_gains(g: &Gains) -> Result<(), WireError> {
         return Err(WireError::NotFinite);
     }
     let gain_ok = |k: f32| (0.0..=MAX_GAIN).contains(&k);
-    let ok = gain_ok(g.linear)
-        && gain_ok(g.angular)
-        && g.joint > 0.0
-        && g.joint <= MAX_GAIN
-        && (MIN_DAMPING..=1.0).contains(&g.damping)
-        && (MIN_SIGMA_THRESHOLD..=1.0).contains(&g.sigma_threshold)
-        && (MIN_DECELERATION..=MAX_DECELERATION).contains(&g.deceleration);
-    if ok {
-        Ok(())
-    } else {
-        Err(WireError::OutOfRange)
+    let checks = [
+        (gain_ok(g.linear), Param::LinearGain),
+        (gain_ok(g.angular), Param::AngularGain),
+        (g.joint > 0.0 && g.joint <= MAX_GAIN, Param::JointGain),
+        ((MIN_DAMPING..=1.0).contains(&g.damping), Param::Damping),
+        (
+            (MIN_SIGMA_THRESHOLD..=1.0).contains(&g.sigma_threshold),
+            Param::SigmaThreshold,
+        ),
+        (
+            (MIN_DECELERATION..=MAX_DECELERATION).contains(&g.deceleration),
+            Param::Deceleration,
+        ),
+    ];
+    match checks.iter().find(|(ok, _)| !ok) {
+        Some(&(_, param)) => Err(WireError::OutOfRange { param }),
+        None => Ok(()),
     }
 }
 
@@ -196,11 +202,16 @@ pub(super) fn check_jog(twist: &[f32; 6], duration_ms: u16) -> Result<Twist<f32>
     let t = Twist::from(*twist);
     let lin = t.fixed_rows::<3>(0).norm();
     let ang = t.fixed_rows::<3>(3).norm();
-    if lin > MAX_JOG_LINEAR || ang > MAX_JOG_ANGULAR || duration_ms == 0 || duration_ms > MAX_JOG_MS
-    {
-        return Err(WireError::OutOfRange);
-    }
-    Ok(t)
+    let param = if lin > MAX_JOG_LINEAR {
+        Param::JogLinearSpeed
+    } else if ang > MAX_JOG_ANGULAR {
+        Param::JogAngularSpeed
+    } else if duration_ms == 0 || duration_ms > MAX_JOG_MS {
+        Param::JogDuration
+    } else {
+        return Ok(t);
+    };
+    Err(WireError::OutOfRange { param })
 }
 
 /// Checks a pose move's tolerance.
@@ -208,10 +219,15 @@ pub(super) fn check_tolerance(t: &Tolerance) -> Result<(), WireError> {
     if !all_finite(&[t.position, t.orientation]) {
         return Err(WireError::NotFinite);
     }
-    if !(MIN_POSITION_TOLERANCE..=1.0).contains(&t.position)
-        || !(MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation)
-    {
-        return Err(WireError::OutOfRange);
+    if !(MIN_POSITION_TOLERANCE..=1.0).contains(&t.position) {
+        return Err(WireError::OutOfRange {
+            param: Param::PositionTolerance,
+        });
+    }
+    if !(MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation) {
+        return Err(WireError::OutOfRange {
+            param: Param::OrientationTolerance,
+        });
     }
     Ok(())
 }
@@ -221,8 +237,15 @@ pub(super) fn check_scale(s: &MotionScale) -> Result<(), WireError> {
     if !all_finite(&[s.speed, s.accel]) {
         return Err(WireError::NotFinite);
     }
-    if !(MIN_SCALE..=1.0).contains(&s.speed) || !(MIN_SCALE..=1.0).contains(&s.accel) {
-        return Err(WireError::OutOfRange);
+    if !(MIN_SCALE..=1.0).contains(&s.speed) {
+        return Err(WireError::OutOfRange {
+            param: Param::SpeedScale,
+        });
+    }
+    if !(MIN_SCALE..=1.0).contains(&s.accel) {
+        return Err(WireError::OutOfRange {
+            param: Param::AccelScale,
+        });
     }
     Ok(())
 }

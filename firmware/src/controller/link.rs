@@ -1,7 +1,7 @@
 //! The link side of the controller: bytes in, frames decoded and answered at once,
 //! output queued with room always kept for replies, and handed to the link.
 
-use chasles_core::wire::{self, DeviceMsg, Fault, Response, WireError, MAX_FRAME};
+use chasles_core::wire::{self, DeviceMsg, Fault, LinkError, Response, MAX_FRAME};
 
 use super::config::RX_BUDGET;
 use super::replies;
@@ -65,12 +65,17 @@ impl<const N: usize> Controller<N> {
                 wire::decode_request(payload),
                 wire::frame::CRC32C.checksum(payload),
             )),
-            Some(Err(e)) => Err(e.to_wire()),
+            Some(Err(e)) => Err(e.to_link()),
         };
         match got {
             Ok((Ok(req), digest)) => {
                 self.counters.frames_ok = self.counters.frames_ok.wrapping_add(1);
-                self.last_rx = self.now;
+                // The motion watchdog is fed by the controlling host's frames — its
+                // commands and heartbeats — not by anyone's queries: an observer
+                // polling the state must not keep a dead host's move alive.
+                if !req.command.is_query() {
+                    self.last_rx = self.now;
+                }
                 // Exactly once: a retried state-changing request gets its first reply.
                 let result = if replies::changes_state(&req.command) {
                     if let Some(kept) = self.replies.get(req.seq, digest, self.now) {
@@ -103,7 +108,7 @@ impl<const N: usize> Controller<N> {
                             Priority::Reply,
                         );
                     }
-                    None => self.frame_error(e),
+                    None => self.frame_error(LinkError::Undecodable),
                 }
             }
             Err(e) => self.frame_error(e),
@@ -112,7 +117,7 @@ impl<const N: usize> Controller<N> {
 
     /// Reports a dropped frame, at most once per tick (a garbage burst must not flood
     /// the link).
-    fn frame_error(&mut self, e: WireError) {
+    fn frame_error(&mut self, e: LinkError) {
         if !self.frame_error_sent {
             self.frame_error_sent = true;
             self.send(&DeviceMsg::FrameError(e), Priority::Periodic);

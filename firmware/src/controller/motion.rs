@@ -119,7 +119,7 @@ impl<const N: usize> Controller<N> {
         };
         let limits = self.axis_limits(scale);
         let goal: [f32; N] = (*target).into();
-        JointTrajectory::plan(&start, &goal, &limits).map_err(|_| WireError::OutOfRange)
+        JointTrajectory::plan(&start, &goal, &limits).map_err(|_| WireError::PlanningFailed)
     }
 
     /// Starts a joint move; returns its id and planned duration.
@@ -207,7 +207,7 @@ impl<const N: usize> Controller<N> {
             mut jerk,
         } = path
             .scalar_limits(&self.cfg.cartesian, scale.speed, scale.accel)
-            .map_err(|_| WireError::OutOfRange)?;
+            .map_err(|_| WireError::PlanningFailed)?;
         for ((l, r), c) in self
             .chain
             .limits()
@@ -263,7 +263,7 @@ impl<const N: usize> Controller<N> {
             velocity: 0.0,
             acceleration: 0.0,
         };
-        let profile = Profile::plan(at_rest, 1.0, &lim).map_err(|_| WireError::OutOfRange)?;
+        let profile = Profile::plan(at_rest, 1.0, &lim).map_err(|_| WireError::PlanningFailed)?;
         Ok(LineMove {
             path,
             profile,

@@ -41,19 +41,11 @@ pub(super) struct ReplyCache {
     next: usize,
 }
 
-/// True for the commands whose second execution would differ from the first.
+/// True for the commands whose second execution would differ from the first: every
+/// control command but the e-stop (which always executes) and the heartbeat (which
+/// only feeds the watchdog; kept, a stream of them would push real replies out).
 pub(super) fn changes_state(c: &Command) -> bool {
-    !matches!(
-        c,
-        Command::Ping { .. }
-            | Command::GetInfo
-            | Command::GetModel
-            | Command::GetState
-            | Command::GetGains
-            | Command::ComputeFk { .. }
-            | Command::GetInertias
-            | Command::EStop
-    )
+    !(c.is_query() || matches!(c, Command::EStop | Command::Heartbeat))
 }
 
 impl ReplyCache {

@@ -54,7 +54,7 @@ pub struct Rig {
     pub responses: Vec<Response>,
     pub telemetry: Vec<Telemetry>,
     pub events: Vec<Event>,
-    pub frame_errors: Vec<WireError>,
+    pub frame_errors: Vec<LinkError>,
 }
 
 impl Rig {

@@ -1,4 +1,4 @@
-//! `chasles clear`: clear a fault or a latched e-stop.
+//! `chasles clear`: clear the active fault or a latched e-stop, by name.
 
 use anyhow::Result;
 use clap::Args;
@@ -13,13 +13,12 @@ pub struct ClearArgs {
     device: DeviceArgs,
 }
 
+/// Reads the active fault and clears exactly that one: a fault that latches between
+/// the read and the clear is refused by the device (`FaultMismatch`) and reported.
 pub fn run(args: &ClearArgs) -> Result<()> {
     let mut client = args.device.connect()?;
-    let before = client.state()?;
-    client.clear_fault()?;
+    let cleared = client.clear_active_fault()?;
     let t = client.state()?;
-    let was = before
-        .fault
-        .map_or_else(|| "no fault".to_owned(), |f| format!("fault {f:?}"));
+    let was = cleared.map_or_else(|| "no fault".to_owned(), |f| format!("fault {f:?}"));
     emit(&format!("cleared ({was}): mode {:?}\n", t.mode))
 }

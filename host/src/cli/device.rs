@@ -280,7 +280,16 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
                 "`chasles model show` lists the joints' limits (joints count from 0)"
             }
             WireError::WrongMode { .. } => "stop the arm first (`chasles stop`)",
-            WireError::OutOfRange => "see `chasles <command> --help` for the accepted ranges",
+            WireError::OutOfRange { param } => {
+                let hint = out_of_range_hint(*param);
+                return anyhow::anyhow!("{err:#}; {hint}");
+            }
+            WireError::FaultMismatch { .. } => {
+                "look at the fault with `chasles state` and run `chasles clear` again"
+            }
+            WireError::NotController => {
+                "another chasles command controls the arm through `chasles serve`; wait for it to end (observers may query and e-stop)"
+            }
             _ => return err,
         },
         ClientError::Timeout { .. } => {
@@ -290,4 +299,27 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
         _ => return err,
     };
     anyhow::anyhow!("{err:#}; {hint}")
+}
+
+/// Which option sets the value an `OutOfRange` refusal names (the accepted ranges are
+/// the firmware's: its README lists them).
+fn out_of_range_hint(param: chasles_core::wire::Param) -> &'static str {
+    use chasles_core::wire::Param;
+    match param {
+        Param::LinearGain => "choose another `chasles gains set --linear`",
+        Param::AngularGain => "choose another `chasles gains set --angular`",
+        Param::JointGain => "choose another `chasles gains set --joint` (it must be above 0)",
+        Param::Damping => "choose another `chasles gains set --damping`",
+        Param::SigmaThreshold => "choose another `chasles gains set --sigma-threshold`",
+        Param::Deceleration => "choose another `chasles gains set --deceleration`",
+        Param::TelemetryPeriod => "choose another `chasles record --period`",
+        Param::WatchdogTimeout => "choose another watchdog timeout",
+        Param::JogLinearSpeed => "give `chasles jog --twist` a smaller linear speed",
+        Param::JogAngularSpeed => "give `chasles jog --twist` a smaller angular speed",
+        Param::JogDuration => "give `chasles jog --for` a shorter time",
+        Param::PositionTolerance => "choose another position tolerance (`--tol POS,ORI`)",
+        Param::OrientationTolerance => "choose another orientation tolerance (`--tol POS,ORI`)",
+        Param::SpeedScale => "give `--speed` a fraction in (0, 1]",
+        Param::AccelScale => "give `--accel` a fraction in (0, 1]",
+    }
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use chasles_core::wire::{Model, ModelError, WireInertia};
+use chasles_core::ChainError;
 use chasles_host::client::{model_difference, model_from_chain};
 use chasles_host::joint_limits::{self, JointLimitsError};
 use chasles_host::urdf::{self, UrdfDynamics, UrdfError};
@@ -69,22 +70,24 @@ pub fn run(args: &ModelArgs) -> Result<()> {
 
 fn model_usage(e: ModelError, chain: &ChainArgs) -> UsageError {
     let what = format!(
-        "the chain {} -> {} of {} cannot be used by the device: {e:?}",
+        "the chain {} -> {} of {} cannot be used by the device: {e}",
         chain.base,
         chain.tip,
         chain.urdf.display()
     );
     let todo = match e {
-        ModelError::NonFinite { .. } | ModelError::VelocityLimit { .. } => {
+        ModelError::Chain(ChainError::NonFinite { .. } | ChainError::VelocityLimit { .. }) => {
             "give every movable joint a positive <limit velocity=...> in the URDF"
         }
-        ModelError::AccelerationLimit { .. } | ModelError::JerkLimit { .. } => {
+        ModelError::Chain(ChainError::AccelerationLimit { .. } | ChainError::JerkLimit { .. }) => {
             "give positive, finite max_acceleration and max_jerk in --joint-limits"
         }
         ModelError::PositionLimitInfinite { .. } => {
             "give the joint finite <limit lower=... upper=...> in the URDF"
         }
-        ModelError::LimitsOrder { .. } => "fix the joint's lower/upper limits in the URDF",
+        ModelError::Chain(ChainError::LimitsOrder { .. }) => {
+            "fix the joint's lower/upper limits in the URDF"
+        }
         _ => "fix the URDF's joint axes and origins",
     };
     UsageError::new(what, todo)

@@ -111,6 +111,17 @@ pub enum ClientError {
         /// The reply's kind.
         got: &'static str,
     },
+    /// A request carries more entries than a message can hold; it was not sent (a
+    /// host-side check: the device never saw it).
+    #[error("{what} has {got} entries, a message carries at most {max}; nothing was sent")]
+    TooMany {
+        /// What was too long, e.g. `joint vector`.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The most a message carries.
+        max: usize,
+    },
     /// The message does not fit in a frame.
     #[error("cannot encode {command}: {cause}")]
     Encode {

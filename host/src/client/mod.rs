@@ -14,6 +14,9 @@
 //!   device executes a state-changing request once and answers a repeated sequence
 //!   number with the stored reply (exactly once, protocol version 3), so a late reply
 //!   to the first copy still counts and a retried move or `ClearFault` never runs twice.
+//! - `ClearFault` names the fault it clears (protocol version 4); queries do not feed
+//!   the device's motion watchdog, so [`Client::wait_move`] sends heartbeats for the
+//!   move it waits on, and an observer's polling never keeps a dead host's move alive.
 //! - Unsolicited messages (periodic [`Telemetry`], [`Event`]s) that arrive while a reply
 //!   is awaited are queued, not lost; the stream reports lost frames as
 //!   [`Update::Gap`]s (see [`telemetry`]).
@@ -53,9 +56,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, Event, FrameError, Gains, Info, JogFrame, JointVec, Mode,
-    Model, MotionScale, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError,
-    WirePose, PROTOCOL_VERSION,
+    self, Command, Decoder, DeviceMsg, Event, Fault, FrameError, Gains, Info, JogFrame, JointVec,
+    Mode, Model, MotionScale, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WirePose,
+    PROTOCOL_VERSION,
 };
 use chasles_core::{Mat3, Vec3};
 
@@ -98,33 +101,6 @@ impl Default for ClientConfig {
             check_version: true,
             max_queued: 100_000,
         }
-    }
-}
-
-/// The name of a command, for messages.
-#[must_use]
-pub fn command_name(c: &Command) -> &'static str {
-    match c {
-        Command::Ping { .. } => "Ping",
-        Command::GetInfo => "GetInfo",
-        Command::GetModel => "GetModel",
-        Command::SetModel(_) => "SetModel",
-        Command::GetState => "GetState",
-        Command::MoveJoints { .. } => "MoveJoints",
-        Command::MoveToPose { .. } => "MoveToPose",
-        Command::Jog { .. } => "Jog",
-        Command::Stop => "Stop",
-        Command::EStop => "EStop",
-        Command::ClearFault => "ClearFault",
-        Command::GetGains => "GetGains",
-        Command::SetGains(_) => "SetGains",
-        Command::SetTelemetry { .. } => "SetTelemetry",
-        Command::SetWatchdog { .. } => "SetWatchdog",
-        Command::ComputeFk { .. } => "ComputeFk",
-        Command::MoveJointsScaled { .. } => "MoveJointsScaled",
-        Command::MoveLine { .. } => "MoveLine",
-        Command::SetInertias { .. } => "SetInertias",
-        Command::GetInertias => "GetInertias",
     }
 }
 
@@ -549,7 +525,7 @@ impl<L: Link> Client<L> {
     /// [`ClientError::Refused`] when the device answered with an error, or a link
     /// error.
     pub fn request(&mut self, command: Command) -> Result<Reply, ClientError> {
-        let name = command_name(&command);
+        let name = command.name();
         let seq = self.next_seq();
         let frame =
             wire::encode(&Request { seq, command }).map_err(|cause| ClientError::Encode {
@@ -751,7 +727,7 @@ impl<L: Link> Client<L> {
     }
 
     fn expect_done(&mut self, command: Command) -> Result<(), ClientError> {
-        let name = command_name(&command);
+        let name = command.name();
         match self.request(command)? {
             Reply::Done => Ok(()),
             r => Err(self.unexpected(name, &r)),
@@ -759,7 +735,7 @@ impl<L: Link> Client<L> {
     }
 
     fn expect_planned(&mut self, command: Command) -> Result<PlannedMove, ClientError> {
-        let name = command_name(&command);
+        let name = command.name();
         match self.request(command)? {
             Reply::MovePlanned { move_id, duration } => match Duration::try_from_secs_f32(duration)
             {
@@ -782,7 +758,7 @@ impl<L: Link> Client<L> {
     }
 
     fn expect_move(&mut self, command: Command) -> Result<u32, ClientError> {
-        let name = command_name(&command);
+        let name = command.name();
         match self.request(command)? {
             Reply::MoveStarted { move_id } => Ok(move_id),
             r => Err(self.unexpected(name, &r)),
@@ -851,13 +827,10 @@ impl<L: Link> Client<L> {
         &mut self,
         links: &[chasles_core::wire::WireInertia],
     ) -> Result<(), ClientError> {
-        let links = wire::WireInertias::from_slice(links).map_err(|_| ClientError::Refused {
-            command: "SetInertias",
-            seq: 0,
-            error: WireError::InvalidModel(wire::ModelError::WrongJointCount {
-                expected: wire::MAX_JOINTS as u8,
-                got: u8::try_from(links.len()).unwrap_or(u8::MAX),
-            }),
+        let links = wire::WireInertias::from_slice(links).map_err(|_| ClientError::TooMany {
+            what: "inertia list",
+            got: links.len(),
+            max: wire::MAX_JOINTS,
         })?;
         self.expect_done(Command::SetInertias { links })
     }
@@ -885,13 +858,10 @@ impl<L: Link> Client<L> {
     }
 
     fn joint_vec(q: &[f32]) -> Result<JointVec, ClientError> {
-        JointVec::from_slice(q).map_err(|_| ClientError::Refused {
-            command: "joint vector",
-            seq: 0,
-            error: WireError::WrongJointCount {
-                expected: wire::MAX_JOINTS as u8,
-                got: u8::try_from(q.len()).unwrap_or(u8::MAX),
-            },
+        JointVec::from_slice(q).map_err(|_| ClientError::TooMany {
+            what: "joint vector",
+            got: q.len(),
+            max: wire::MAX_JOINTS,
         })
     }
 
@@ -1072,13 +1042,39 @@ impl<L: Link> Client<L> {
         self.expect_done(Command::EStop)
     }
 
-    /// Clears a fault (and a latched e-stop).
+    /// Clears the active fault `fault` (a latched e-stop included), as the device
+    /// reported it: the device refuses when another fault is active, so a fault that
+    /// latched after the caller looked is never cleared unseen.
     ///
     /// # Errors
-    /// [`ClientError::Refused`] with `Busy` while a fault's stop is still decelerating,
-    /// or see [`request`](Self::request).
-    pub fn clear_fault(&mut self) -> Result<(), ClientError> {
-        self.expect_done(Command::ClearFault)
+    /// [`ClientError::Refused`] with `FaultMismatch` (another fault, or none, is
+    /// active) or `Busy` while a fault's stop is still decelerating, or see
+    /// [`request`](Self::request).
+    pub fn clear_fault(&mut self, fault: Fault) -> Result<(), ClientError> {
+        self.expect_done(Command::ClearFault { fault })
+    }
+
+    /// Reads the state and clears the fault it shows, if any; the fault cleared.
+    /// (A fault that latches between the read and the clear is not cleared: the
+    /// device refuses with `FaultMismatch`.)
+    ///
+    /// # Errors
+    /// See [`clear_fault`](Self::clear_fault).
+    pub fn clear_active_fault(&mut self) -> Result<Option<Fault>, ClientError> {
+        let Some(fault) = self.state()?.fault else {
+            return Ok(None);
+        };
+        self.clear_fault(fault)?;
+        Ok(Some(fault))
+    }
+
+    /// Tells the device the controlling host is alive: feeds the motion watchdog
+    /// (queries such as [`state`](Self::state) do not).
+    ///
+    /// # Errors
+    /// See [`request`](Self::request).
+    pub fn heartbeat(&mut self) -> Result<(), ClientError> {
+        self.expect_done(Command::Heartbeat)
     }
 
     /// The controller gains.
@@ -1136,9 +1132,9 @@ impl<L: Link> Client<L> {
     }
 
     /// Waits until move `move_id` ends (and, when it was stopped, until the arm has
-    /// finished decelerating), polling the state every `opts.poll` (which keeps
-    /// the device's watchdog fed) and showing every telemetry update and poll answer to
-    /// `on_progress`. When `opts.cancel` becomes true the move is stopped and waited for.
+    /// finished decelerating), polling the state and sending a heartbeat every
+    /// `opts.poll` (the heartbeat keeps the device's watchdog fed: this client owns the
+    /// move) and showing every telemetry update and poll answer to `on_progress`. When `opts.cancel` becomes true the move is stopped and waited for.
     ///
     /// # Errors
     /// [`ClientError::MoveTimeout`] (the move keeps going: stop it),
@@ -1190,6 +1186,7 @@ impl<L: Link> Client<L> {
                         cancelled,
                     });
                 }
+                self.heartbeat()?;
                 next_poll = Instant::now() + opts.poll;
             }
             if start.elapsed() >= opts.timeout {

@@ -130,6 +130,7 @@ fn reply(req: &Request, r: Result<Reply, WireError>) -> Out {
 fn basic(version: u16, req: &Request, out: &mut Vec<Out>) -> bool {
     match &req.command {
         Command::Ping { nonce } => out.push(reply(req, Ok(Reply::Pong { nonce: *nonce }))),
+        Command::Heartbeat => out.push(reply(req, Ok(Reply::Done))),
         Command::GetInfo => out.push(reply(req, Ok(Reply::Info(info(version))))),
         Command::GetState => out.push(reply(
             req,
@@ -282,7 +283,7 @@ fn a_device_frame_error_resends_at_once() {
         if matches!(r.command, Command::GetGains) {
             if first {
                 first = false;
-                o.push(Out::Msg(DeviceMsg::FrameError(WireError::BadCrc)));
+                o.push(Out::Msg(DeviceMsg::FrameError(wire::LinkError::BadCrc)));
                 return;
             }
             o.push(reply(r, Ok(Reply::Gains(test_gains()))));
@@ -418,8 +419,16 @@ fn telemetry_survives_bad_frames_and_reports_gaps() {
 #[test]
 fn wait_move_follows_the_move_to_its_end() {
     let mut polls = 0;
+    let beats = std::rc::Rc::new(std::cell::Cell::new(0u32));
+    let b = std::rc::Rc::clone(&beats);
     let mut c = client(move |r, o| match r.command {
         Command::MoveJoints { .. } => o.push(reply(r, Ok(Reply::MoveStarted { move_id: 7 }))),
+        // The waiting host owns the move: it feeds the watchdog with heartbeats (its
+        // state polls do not).
+        Command::Heartbeat => {
+            b.set(b.get() + 1);
+            o.push(reply(r, Ok(Reply::Done)));
+        }
         Command::GetState => {
             polls += 1;
             let status = if polls < 3 {
@@ -447,6 +456,11 @@ fn wait_move_follows_the_move_to_its_end() {
     assert_eq!(out.status, MoveStatus::Reached);
     assert_eq!(seen, 3);
     assert!(!out.cancelled);
+    assert_eq!(
+        beats.get(),
+        2,
+        "one heartbeat after each poll of a running move"
+    );
 }
 
 #[test]
@@ -766,8 +780,9 @@ fn inertias_are_sent_read_back_and_refusals_named() {
             if links.iter().any(|l| l.mass < 0.0) {
                 o.push(reply(
                     r,
-                    Err(WireError::InvalidModel(wire::ModelError::NegativeMass {
+                    Err(WireError::InvalidModel(wire::ModelError::Inertia {
                         link: 0,
+                        error: chasles_core::InertiaError::NegativeMass,
                     })),
                 ));
             } else {
@@ -798,13 +813,26 @@ fn inertias_are_sent_read_back_and_refusals_named() {
         e,
         ClientError::Refused {
             command: "SetInertias",
-            error: WireError::InvalidModel(wire::ModelError::NegativeMass { link: 0 }),
+            error: WireError::InvalidModel(wire::ModelError::Inertia {
+                link: 0,
+                error: chasles_core::InertiaError::NegativeMass
+            }),
             ..
         }
     ));
     assert_eq!(held.borrow().len(), 2);
     // More links than a message carries: refused before sending.
     let e = c.set_inertias(&[link; 9]).unwrap_err();
-    assert!(matches!(e, ClientError::Refused { seq: 0, .. }), "{e}");
-    assert_eq!(command_name(&Command::GetInertias), "GetInertias");
+    assert!(
+        matches!(
+            e,
+            ClientError::TooMany {
+                what: "inertia list",
+                got: 9,
+                max: 8
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(Command::GetInertias.name(), "GetInertias");
 }
