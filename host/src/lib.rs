@@ -31,6 +31,7 @@
 #![forbid(unsafe_code)]
 
 pub mod any_chain;
+pub mod broker;
 pub mod client;
 pub mod demo;
 pub mod emulator;

@@ -29,6 +29,7 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["gains"],
     &["record"],
     &["sim"],
+    &["serve"],
     &["demo"],
     &["fk"],
     &["ik"],

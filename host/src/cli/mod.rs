@@ -24,6 +24,7 @@ mod r#move;
 mod plan;
 mod ports;
 mod record;
+mod serve;
 mod sim;
 mod state;
 mod stop;
@@ -78,6 +79,9 @@ enum Command {
     Record(record::RecordArgs),
     /// Start an emulated controller (QEMU or the host simulator) and print its port.
     Sim(sim::SimArgs),
+    /// Hold the port and share it between chasles commands: one controls, the others
+    /// watch and may e-stop.
+    Serve(serve::ServeArgs),
     /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
     Demo(demo::DemoArgs),
     /// Plan a move offline (no device): its duration, peak velocities and accelerations,
@@ -345,6 +349,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Gains(args) => gains::run(&args),
         Command::Record(args) => record::run(&args),
         Command::Sim(args) => sim::run(&args),
+        Command::Serve(args) => serve::run(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Plan(args) => plan::run(&args),
     };

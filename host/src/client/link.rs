@@ -175,6 +175,73 @@ impl Link for SerialLink {
     }
 }
 
+/// How `chasles` reaches a device: the serial port itself, or a session with the port
+/// broker that holds it ([`crate::broker`]).
+#[derive(Debug)]
+pub enum DeviceLink {
+    /// The port, opened exclusively by this program.
+    Serial(SerialLink),
+    /// A session with `chasles serve`, which holds the port.
+    Broker(crate::broker::BrokerLink),
+}
+
+impl DeviceLink {
+    /// `unix:PATH`: the broker on that socket. Otherwise the broker serving `path` when
+    /// one answers on [`socket_for`](crate::broker::socket_for)`(path)`, else the port
+    /// itself at `baud`.
+    ///
+    /// # Errors
+    /// The OS error of connecting to the named socket, or of opening the port.
+    pub fn open(path: &str, baud: u32) -> io::Result<Self> {
+        let socket = crate::broker::socket_for(path);
+        if path.starts_with(crate::broker::SOCKET_PREFIX) {
+            return Ok(Self::Broker(crate::broker::BrokerLink::connect(
+                &socket, path,
+            )?));
+        }
+        if socket.exists() {
+            if let Ok(b) = crate::broker::BrokerLink::connect(&socket, path) {
+                return Ok(Self::Broker(b));
+            }
+        }
+        Ok(Self::Serial(SerialLink::open(path, baud)?))
+    }
+
+    /// True when the link is a broker session.
+    #[must_use]
+    pub fn is_brokered(&self) -> bool {
+        matches!(self, Self::Broker(_))
+    }
+
+    fn inner(&mut self) -> &mut dyn Link {
+        match self {
+            Self::Serial(l) => l,
+            Self::Broker(l) => l,
+        }
+    }
+}
+
+impl Link for DeviceLink {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.inner().send(bytes)
+    }
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        self.inner().recv(buf, timeout)
+    }
+    fn name(&self) -> &str {
+        match self {
+            Self::Serial(l) => l.name(),
+            Self::Broker(l) => l.name(),
+        }
+    }
+    fn reopen(&mut self) -> io::Result<()> {
+        self.inner().reopen()
+    }
+    fn discard_input(&mut self) -> io::Result<()> {
+        self.inner().discard_input()
+    }
+}
+
 /// A serial port the OS knows of.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct PortInfo {

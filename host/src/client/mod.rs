@@ -65,7 +65,7 @@ use chasles_core::{Mat3, Vec3};
 use crate::urdf::UrdfChain;
 
 pub use error::{ClientError, Millis};
-pub use link::{list_ports, Link, PortInfo, SerialLink, DEFAULT_BAUD};
+pub use link::{list_ports, DeviceLink, Link, PortInfo, SerialLink, DEFAULT_BAUD};
 pub use model::{chain_from_model, model_difference, model_from_chain};
 pub use telemetry::{Gap, GapTracker, LinkStats, Update};
 
@@ -226,7 +226,7 @@ fn initial_seq() -> u32 {
 }
 
 /// A connection to one controller (see the module docs).
-pub struct Client<L: Link = SerialLink> {
+pub struct Client<L: Link = DeviceLink> {
     link: L,
     cfg: ClientConfig,
     rx: Decoder,
@@ -262,7 +262,7 @@ fn placeholder_info() -> Info {
     }
 }
 
-impl Client<SerialLink> {
+impl Client<DeviceLink> {
     /// Opens the serial port or pseudo-terminal `path` and connects with the default
     /// [`ClientConfig`].
     ///
@@ -280,7 +280,7 @@ impl Client<SerialLink> {
     /// when nothing answers, [`ClientError::VersionMismatch`] when the firmware speaks
     /// another protocol version.
     pub fn connect_with(path: &str, cfg: ClientConfig) -> Result<Self, ClientError> {
-        let link = SerialLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
+        let link = DeviceLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
             port: path.to_owned(),
             cause,
         })?;
@@ -288,8 +288,9 @@ impl Client<SerialLink> {
     }
 }
 
-impl Client<SerialLink> {
-    /// Opens `path` and sends [`Command::EStop`] as the very first frame — before any
+impl Client<DeviceLink> {
+    /// Opens `path` (or the session of the broker serving it) and sends
+    /// [`Command::EStop`] as the very first frame — before any
     /// ping, version check or other handshake, so it works on a device that speaks
     /// another protocol version — again every 50 ms until the device acknowledges it
     /// (a pseudo-terminal drops what arrives in the first moments after it is opened;
@@ -302,7 +303,7 @@ impl Client<SerialLink> {
     /// e-stop, or a link error.
     pub fn estop_first(path: &str, cfg: ClientConfig) -> Result<(Self, Duration), ClientError> {
         let start = Instant::now();
-        let link = SerialLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
+        let link = DeviceLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
             port: path.to_owned(),
             cause,
         })?;

@@ -1,0 +1,80 @@
+//! The client's side of a broker session: a [`Link`] over the broker's Unix socket.
+
+use std::io::{self, Read, Write};
+use std::os::unix::net::UnixStream;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use crate::client::Link;
+
+/// A session with a port broker ([`super`]), named after the port it serves.
+#[derive(Debug)]
+pub struct BrokerLink {
+    stream: Option<UnixStream>,
+    socket: PathBuf,
+    name: String,
+}
+
+impl BrokerLink {
+    /// Connects to the broker listening on `socket`; `name` is the port it serves (for
+    /// messages).
+    ///
+    /// # Errors
+    /// The OS error (no broker there: `NotFound` or `ConnectionRefused`).
+    pub fn connect(socket: &Path, name: &str) -> io::Result<Self> {
+        Ok(Self {
+            stream: Some(UnixStream::connect(socket)?),
+            socket: socket.to_owned(),
+            name: name.to_owned(),
+        })
+    }
+
+    /// The broker's socket.
+    #[must_use]
+    pub fn socket(&self) -> &Path {
+        &self.socket
+    }
+
+    fn stream(&mut self) -> io::Result<&mut UnixStream> {
+        self.stream.as_mut().ok_or_else(|| {
+            io::Error::new(io::ErrorKind::NotConnected, "the broker session is closed")
+        })
+    }
+}
+
+impl Link for BrokerLink {
+    fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.stream()?.write_all(bytes)
+    }
+
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        let s = self.stream()?;
+        // A zero timeout means "block" to the OS: poll with the shortest instead.
+        s.set_read_timeout(Some(timeout.max(Duration::from_micros(1))))?;
+        match s.read(buf) {
+            Ok(0) => Err(io::ErrorKind::UnexpectedEof.into()),
+            Ok(n) => Ok(n),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn reopen(&mut self) -> io::Result<()> {
+        self.stream = None;
+        self.stream = Some(UnixStream::connect(&self.socket)?);
+        Ok(())
+    }
+}

@@ -1,0 +1,88 @@
+//! Sharing one controller between several `chasles` programs: the port broker
+//! (`chasles serve`).
+//!
+//! A serial port is point to point and opened exclusively, so two programs cannot talk
+//! to one controller at once — and the device cannot tell two hosts apart on one line.
+//! The broker holds the port and serves any number of local clients over a Unix socket,
+//! one *session* per connection, speaking the same frames as the serial line:
+//!
+//! ```text
+//!  chasles move ─┐  (controller: its commands and heartbeats reach the device)
+//!  dashboard ────┼── Unix socket ── chasles serve ── serial port ── controller
+//!  state --watch ┘  (observers: queries and EStop only)
+//! ```
+//!
+//! - **One controlling session at a time.** A session takes control with its first
+//!   control command (anything but a query, [`Command::is_query`]) when no other
+//!   session holds it, and keeps it while it sends control commands or
+//!   [`Command::Heartbeat`]s at least every [`CONTROL_LEASE`]. Another session's control
+//!   commands are refused by the broker with [`WireError::NotController`]; its queries
+//!   are forwarded. The device feeds its motion watchdog only with control frames
+//!   (protocol version 4), so an observer polling the state never keeps a move alive.
+//! - **The e-stop is anyone's.** `EStop` is forwarded from every session at once.
+//! - **A controller that goes away stops the arm.** When the controlling session's
+//!   connection closes (the program ended or died), the broker sends `Stop` (a ramped
+//!   stop; a no-op when the arm is still) instead of waiting for the device's
+//!   watchdog.
+//! - **Exactly once is kept.** Each session's sequence numbers are mapped to the
+//!   broker's own, unique on the line; a retry (same sequence number, same bytes) maps
+//!   to the same number, so the device still answers it from its reply cache.
+//! - Telemetry, events and frame errors go to every session.
+//!
+//! Programs find the broker by the port: [`socket_for`] names the socket of a port, and
+//! [`DeviceLink::open`](crate::client::DeviceLink::open) goes through it when a broker
+//! answers there, else opens the port itself. `unix:PATH` names a socket directly.
+
+mod link;
+mod server;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+pub use link::BrokerLink;
+pub use server::{Broker, BrokerError};
+
+#[cfg(doc)]
+use chasles_core::wire::{Command, WireError};
+
+/// How long a session keeps control without a control command or heartbeat.
+pub const CONTROL_LEASE: Duration = Duration::from_secs(2);
+
+/// The prefix of a port argument that names a broker's socket directly.
+pub const SOCKET_PREFIX: &str = "unix:";
+
+/// The directory brokers put their sockets in: `$CHASLES_BROKER_DIR`, else
+/// `$XDG_RUNTIME_DIR/chasles`, else `chasles-$USER` in the temporary directory.
+#[must_use]
+pub fn socket_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("CHASLES_BROKER_DIR") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
+        return PathBuf::from(d).join("chasles");
+    }
+    let user = std::env::var("USER").unwrap_or_else(|_| "user".to_owned());
+    std::env::temp_dir().join(format!("chasles-{user}"))
+}
+
+/// The socket a broker serving `port` listens on: one per port (its canonical path,
+/// so `/dev/serial/by-id/…` and the `/dev/ttyACM0` it links to share one).
+#[must_use]
+pub fn socket_for(port: &str) -> PathBuf {
+    if let Some(p) = port.strip_prefix(SOCKET_PREFIX) {
+        return PathBuf::from(p);
+    }
+    let canonical = std::fs::canonicalize(port).unwrap_or_else(|_| PathBuf::from(port));
+    let name: String = canonical
+        .to_string_lossy()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    socket_dir().join(format!("{}.sock", name.trim_start_matches('_')))
+}
+
+/// True when `path` is a socket a broker answers on.
+#[must_use]
+pub fn answers(path: &Path) -> bool {
+    std::os::unix::net::UnixStream::connect(path).is_ok()
+}

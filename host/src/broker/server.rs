@@ -1,0 +1,419 @@
+//! The broker itself: one thread that owns the serial port and the listening socket and
+//! moves frames between them (see [`super`] for the rules it keeps).
+
+use std::collections::{HashMap, VecDeque};
+use std::io::{self, Read, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use chasles_core::wire::{
+    self, Command, Decoder, DeviceMsg, LinkError, Request, Response, WireError,
+};
+
+use super::CONTROL_LEASE;
+use crate::client::{Link, SerialLink};
+
+/// Why a broker could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BrokerError {
+    /// The serial port could not be opened.
+    #[error("cannot open {port}: {cause}")]
+    Open {
+        /// The port.
+        port: String,
+        /// What the OS said.
+        cause: io::Error,
+    },
+    /// Another broker answers on the socket already.
+    #[error("a broker already serves {port} at {}", socket.display())]
+    AlreadyServed {
+        /// The port.
+        port: String,
+        /// Its socket.
+        socket: PathBuf,
+    },
+    /// The socket could not be created.
+    #[error("cannot listen on {}: {cause}", socket.display())]
+    Listen {
+        /// The socket's path.
+        socket: PathBuf,
+        /// What the OS said.
+        cause: io::Error,
+    },
+}
+
+/// Retries a session may make under one sequence number are recognised among its last
+/// this many requests.
+const SEQ_MEMORY: usize = 64;
+/// Output queued for a session that does not read (a stalled observer) beyond which it
+/// is dropped rather than holding up the others.
+const MAX_BACKLOG: usize = 1 << 20;
+/// How long a forwarded request waits for its reply before the broker forgets it.
+const PENDING_TTL: Duration = Duration::from_secs(5);
+/// How often to try reopening the port after it hung up.
+const REOPEN_EVERY: Duration = Duration::from_millis(200);
+
+/// One connected program.
+struct Session {
+    stream: UnixStream,
+    rx: Decoder,
+    /// `(its seq, payload CRC, broker seq)` of its recent requests.
+    seqs: VecDeque<(u32, u32, u32)>,
+    out: Vec<u8>,
+    gone: bool,
+}
+
+/// A request forwarded to the device, waiting for its reply.
+struct Pending {
+    session: u64,
+    seq: u32,
+    at: Instant,
+}
+
+/// A port broker: the serial port, the socket, and the sessions.
+pub struct Broker {
+    port: String,
+    socket: PathBuf,
+    listener: UnixListener,
+    link: SerialLink,
+    link_up: bool,
+    last_reopen: Instant,
+    rx: Decoder,
+    sessions: HashMap<u64, Session>,
+    next_session: u64,
+    pending: HashMap<u32, Pending>,
+    next_seq: u32,
+    /// The controlling session and when it last sent a control command.
+    controller: Option<(u64, Instant)>,
+}
+
+impl std::fmt::Debug for Broker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Broker")
+            .field("port", &self.port)
+            .field("socket", &self.socket)
+            .field("sessions", &self.sessions.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Broker {
+    /// Opens `port` and listens on `socket` (default: [`socket_for`](super::socket_for)
+    /// the port). A stale socket file (no broker answers on it) is replaced.
+    ///
+    /// # Errors
+    /// [`BrokerError::AlreadyServed`], [`BrokerError::Open`], [`BrokerError::Listen`].
+    pub fn bind(port: &str, socket: Option<PathBuf>, baud: u32) -> Result<Self, BrokerError> {
+        let socket = socket.unwrap_or_else(|| super::socket_for(port));
+        if super::answers(&socket) {
+            return Err(BrokerError::AlreadyServed {
+                port: port.to_owned(),
+                socket,
+            });
+        }
+        let link = SerialLink::open(port, baud).map_err(|cause| BrokerError::Open {
+            port: port.to_owned(),
+            cause,
+        })?;
+        let listen = |cause| BrokerError::Listen {
+            socket: socket.clone(),
+            cause,
+        };
+        if let Some(dir) = socket.parent() {
+            std::fs::create_dir_all(dir).map_err(listen)?;
+        }
+        // Not answering (checked above): a leftover of a broker that died.
+        let _ = std::fs::remove_file(&socket);
+        let listener = UnixListener::bind(&socket).map_err(listen)?;
+        listener.set_nonblocking(true).map_err(listen)?;
+        Ok(Self {
+            port: port.to_owned(),
+            socket,
+            listener,
+            link,
+            link_up: true,
+            last_reopen: Instant::now(),
+            rx: Decoder::new(),
+            sessions: HashMap::new(),
+            next_session: 1,
+            pending: HashMap::new(),
+            next_seq: seed(),
+            controller: None,
+        })
+    }
+
+    /// The socket sessions connect to.
+    #[must_use]
+    pub fn socket(&self) -> &Path {
+        &self.socket
+    }
+
+    /// Serves until `stop` becomes true.
+    ///
+    /// # Errors
+    /// Accepting on the socket failed for a reason other than "nothing to accept".
+    pub fn run(&mut self, stop: &AtomicBool) -> io::Result<()> {
+        while !stop.load(Ordering::SeqCst) {
+            self.accept()?;
+            self.read_sessions();
+            self.read_device();
+            self.write_sessions();
+            self.drop_gone();
+            let now = Instant::now();
+            self.pending
+                .retain(|_, p| now.duration_since(p.at) < PENDING_TTL);
+        }
+        Ok(())
+    }
+
+    fn accept(&mut self) -> io::Result<()> {
+        loop {
+            match self.listener.accept() {
+                Ok((stream, _)) => {
+                    stream.set_nonblocking(true)?;
+                    let id = self.next_session;
+                    self.next_session += 1;
+                    self.sessions.insert(
+                        id,
+                        Session {
+                            stream,
+                            rx: Decoder::new(),
+                            seqs: VecDeque::new(),
+                            out: Vec::new(),
+                            gone: false,
+                        },
+                    );
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(()),
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    fn read_sessions(&mut self) {
+        let ids: Vec<u64> = self.sessions.keys().copied().collect();
+        let mut buf = [0u8; 4096];
+        for id in ids {
+            let mut payloads = Vec::new();
+            let Some(s) = self.sessions.get_mut(&id) else {
+                continue;
+            };
+            loop {
+                match s.stream.read(&mut buf) {
+                    Ok(0) => {
+                        s.gone = true;
+                        break;
+                    }
+                    Ok(n) => {
+                        for &b in buf.get(..n).unwrap_or(&[]) {
+                            match s.rx.push(b) {
+                                Some(Ok(p)) => payloads.push(p.to_vec()),
+                                Some(Err(_)) => payloads.push(Vec::new()),
+                                None => {}
+                            }
+                        }
+                    }
+                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                    Err(_) => {
+                        s.gone = true;
+                        break;
+                    }
+                }
+            }
+            for p in payloads {
+                self.on_request(id, &p);
+            }
+        }
+    }
+
+    /// One frame from session `id` (empty: a frame that did not check out).
+    fn on_request(&mut self, id: u64, payload: &[u8]) {
+        if payload.is_empty() {
+            self.send_session(id, &DeviceMsg::FrameError(LinkError::BadCrc));
+            return;
+        }
+        let req = match wire::decode_request(payload) {
+            Ok(r) => r,
+            Err((Some(seq), e)) => {
+                self.reply(id, seq, Err(e));
+                return;
+            }
+            Err((None, _)) => {
+                self.send_session(id, &DeviceMsg::FrameError(LinkError::Undecodable));
+                return;
+            }
+        };
+        let control = !req.command.is_query() && req.command != Command::EStop;
+        if control {
+            match self.controller {
+                Some((owner, at)) if owner != id && at.elapsed() < CONTROL_LEASE => {
+                    self.reply(id, req.seq, Err(WireError::NotController));
+                    return;
+                }
+                _ => self.controller = Some((id, Instant::now())),
+            }
+        }
+        let digest = wire::frame::CRC32C.checksum(payload);
+        let Some(line_seq) = self.line_seq(id, req.seq, digest) else {
+            return;
+        };
+        self.pending.insert(
+            line_seq,
+            Pending {
+                session: id,
+                seq: req.seq,
+                at: Instant::now(),
+            },
+        );
+        self.send_device(&Request {
+            seq: line_seq,
+            command: req.command,
+        });
+    }
+
+    /// The line's sequence number for session `id`'s request `seq` (the same one for a
+    /// retry: same number, same bytes).
+    fn line_seq(&mut self, id: u64, seq: u32, digest: u32) -> Option<u32> {
+        let fresh = self.next_seq;
+        let s = self.sessions.get_mut(&id)?;
+        if let Some(&(_, _, line)) = s.seqs.iter().find(|(q, d, _)| *q == seq && *d == digest) {
+            return Some(line);
+        }
+        self.next_seq = self.next_seq.wrapping_add(1);
+        if s.seqs.len() == SEQ_MEMORY {
+            s.seqs.pop_front();
+        }
+        s.seqs.push_back((seq, digest, fresh));
+        Some(fresh)
+    }
+
+    fn send_device(&mut self, req: &Request) {
+        let Ok(frame) = wire::encode(req) else {
+            return;
+        };
+        if self.link_up && self.link.send(&frame).is_err() {
+            self.link_up = false;
+        }
+    }
+
+    fn read_device(&mut self) {
+        if !self.link_up {
+            if self.last_reopen.elapsed() >= REOPEN_EVERY {
+                self.last_reopen = Instant::now();
+                if self.link.reopen().is_ok() {
+                    self.link_up = true;
+                    self.rx = Decoder::new();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
+            return;
+        }
+        let mut buf = [0u8; 4096];
+        let n = match self.link.recv(&mut buf, Duration::from_millis(1)) {
+            Ok(n) => n,
+            Err(_) => {
+                self.link_up = false;
+                return;
+            }
+        };
+        let mut msgs = Vec::new();
+        for &b in buf.get(..n).unwrap_or(&[]) {
+            if let Some(Ok(p)) = self.rx.push(b) {
+                if let Ok(m) = wire::decode::<DeviceMsg>(p) {
+                    msgs.push(m);
+                }
+            }
+        }
+        for m in msgs {
+            match m {
+                DeviceMsg::Response(r) => {
+                    if let Some(p) = self.pending.remove(&r.seq) {
+                        self.reply(p.session, p.seq, r.result);
+                    }
+                }
+                other => {
+                    let ids: Vec<u64> = self.sessions.keys().copied().collect();
+                    for id in ids {
+                        self.send_session(id, &other);
+                    }
+                }
+            }
+        }
+    }
+
+    fn reply(&mut self, id: u64, seq: u32, result: Result<wire::Reply, WireError>) {
+        self.send_session(id, &DeviceMsg::Response(Response { seq, result }));
+    }
+
+    fn send_session(&mut self, id: u64, msg: &DeviceMsg) {
+        let Some(s) = self.sessions.get_mut(&id) else {
+            return;
+        };
+        if let Ok(frame) = wire::encode(msg) {
+            s.out.extend_from_slice(&frame);
+        }
+        if s.out.len() > MAX_BACKLOG {
+            s.gone = true;
+        }
+    }
+
+    fn write_sessions(&mut self) {
+        for s in self.sessions.values_mut() {
+            while !s.out.is_empty() && !s.gone {
+                match s.stream.write(&s.out) {
+                    Ok(0) => s.gone = true,
+                    Ok(n) => {
+                        s.out.drain(..n.min(s.out.len()));
+                    }
+                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                    Err(_) => s.gone = true,
+                }
+            }
+        }
+    }
+
+    /// Forgets the sessions that closed; a controller that went away gets its arm
+    /// stopped (ramped).
+    fn drop_gone(&mut self) {
+        let gone: Vec<u64> = self
+            .sessions
+            .iter()
+            .filter(|(_, s)| s.gone)
+            .map(|(id, _)| *id)
+            .collect();
+        for id in gone {
+            self.sessions.remove(&id);
+            self.pending.retain(|_, p| p.session != id);
+            if self.controller.is_some_and(|(owner, _)| owner == id) {
+                self.controller = None;
+                let seq = self.next_seq;
+                self.next_seq = self.next_seq.wrapping_add(1);
+                self.send_device(&Request {
+                    seq,
+                    command: Command::Stop,
+                });
+            }
+        }
+    }
+}
+
+impl Drop for Broker {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.socket);
+    }
+}
+
+/// A starting sequence number unlikely to match a recent host's.
+fn seed() -> u32 {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos() ^ (d.as_secs() as u32).rotate_left(16))
+        .unwrap_or(7);
+    (t ^ std::process::id().rotate_left(12)) | 0x4000_0000
+}

@@ -1,0 +1,286 @@
+//! The port broker (`chasles serve`) end to end: one controlling session and any number
+//! of observers on one controller, against the host simulator (and the QEMU image when
+//! `CHASLES_QEMU_ELF` is set). What it must show:
+//! - an observer's queries are answered but never keep a dead host's move alive;
+//! - an observer cannot move the arm or clear a fault (`NotController`), but may e-stop;
+//! - a controller that goes away gets its arm stopped with a ramp at once;
+//! - a retried request keeps its exactly-once meaning through the broker;
+//! - `chasles` commands given the port find the broker by themselves, `chasles estop`
+//!   among them, and the time from `chasles estop` starting to zero velocity.
+
+use std::io::{Read, Write};
+use std::os::unix::net::UnixStream;
+use std::time::{Duration, Instant};
+
+use chasles_core::wire::{
+    self, Command, DeviceMsg, Fault, Mode, MoveStatus, Reply, Request, WireError,
+};
+use chasles_host::client::{Client, ClientConfig, ClientError};
+use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Background, Chasles};
+
+/// `chasles serve` for `port`, with its sockets in a directory of this test's own; the
+/// socket it prints.
+fn serve(port: &str, name: &str) -> (Background, String, std::path::PathBuf) {
+    let dir = scratch(name);
+    let mut b = Chasles::on(port, &["serve"])
+        .env("CHASLES_BROKER_DIR", &dir)
+        .spawn();
+    let socket = b.first_line();
+    assert!(socket.ends_with(".sock"), "serve printed {socket:?}");
+    (b, socket, dir)
+}
+
+fn session(socket: &str) -> Client {
+    let cfg = ClientConfig::default();
+    Client::connect_with(&format!("unix:{socket}"), cfg).expect("a session through the broker")
+}
+
+/// A long joint move from the ready-ish start (several seconds).
+const FAR: [f32; 6] = [2.5, -2.5, 2.5, -2.5, 2.5, 2.5];
+
+fn refused(r: Result<impl std::fmt::Debug, ClientError>) -> WireError {
+    match r {
+        Err(ClientError::Refused { error, .. }) => error,
+        other => panic!("not refused: {other:?}"),
+    }
+}
+
+/// Polls `c`'s state every 20 ms until `f` holds (at most `max`); the state and when.
+fn poll_until(
+    c: &mut Client,
+    max: Duration,
+    mut f: impl FnMut(&wire::Telemetry) -> bool,
+) -> (wire::Telemetry, Duration) {
+    let t0 = Instant::now();
+    loop {
+        let s = c.state().expect("state through the broker");
+        if f(&s) {
+            return (s, t0.elapsed());
+        }
+        assert!(t0.elapsed() < max, "not within {max:?}: {s:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn observers_and_the_controller(port: &str, name: &str) {
+    let (_serve, socket, _dir) = serve(port, name);
+    let mut a = session(&socket);
+    let mut b = session(&socket);
+    if let Some(f) = a.state().unwrap().fault {
+        a.clear_fault(f).unwrap();
+    }
+    let watchdog = Duration::from_millis(u64::from(a.info().watchdog_ms));
+
+    // A controls: its move runs. B may look, not touch.
+    let id = a.move_joints(&FAR).expect("the controller moves");
+    assert_eq!(refused(b.move_joints(&FAR)), WireError::NotController);
+    assert_eq!(refused(b.stop()), WireError::NotController);
+    assert_eq!(refused(b.heartbeat()), WireError::NotController);
+    assert_eq!(b.state().unwrap().mode, Mode::JointMove);
+
+    // A goes silent (hung, not gone). B polls the state all along: the move still
+    // stops on the device's watchdog.
+    let (s, took) = poll_until(&mut b, Duration::from_secs(8), |s| s.mode == Mode::Faulted);
+    assert_eq!(s.fault, Some(Fault::LinkLost), "{s:?}");
+    assert_eq!(s.last_move.id, id);
+    assert!(took >= watchdog / 2, "faulted after {took:?}");
+    println!(
+        "figure: broker ({name}): a silent controller's move faulted LinkLost {:.0} ms after \
+         the move started while an observer polled the state every 20 ms",
+        took.as_secs_f64() * 1e3
+    );
+
+    // Once A's lease lapses, B may take control; A, now an observer, may still e-stop.
+    let t0 = Instant::now();
+    loop {
+        match b.clear_fault(Fault::LinkLost) {
+            Ok(()) => break,
+            Err(ClientError::Refused {
+                error: WireError::NotController,
+                ..
+            }) if t0.elapsed() < Duration::from_secs(5) => {
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            other => panic!("B taking control: {other:?}"),
+        }
+    }
+    b.move_joints(&[0.5, -1.0, 1.0, 0.0, 0.5, 0.0])
+        .expect("B moves");
+    assert_eq!(refused(a.move_joints(&FAR)), WireError::NotController);
+    a.estop().expect("anyone may e-stop");
+    let s = b.state().unwrap();
+    assert_eq!(s.fault, Some(Fault::EStop));
+    assert!(s.velocities.iter().all(|v| *v == 0.0), "{s:?}");
+    b.clear_fault(Fault::EStop).unwrap();
+}
+
+fn a_controller_that_goes_away_is_stopped(port: &str, name: &str) {
+    let (_serve, socket, _dir) = serve(port, name);
+    let mut a = session(&socket);
+    let mut b = session(&socket);
+    if let Some(f) = b.state().unwrap().fault {
+        a.clear_fault(f).unwrap();
+    }
+    let watchdog = Duration::from_millis(u64::from(a.info().watchdog_ms));
+    let id = a.move_joints(&FAR).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(b.state().unwrap().mode, Mode::JointMove);
+    let t0 = Instant::now();
+    drop(a); // the program ended (or died): its connection closes
+    let (s, _) = poll_until(&mut b, Duration::from_secs(8), |s| {
+        s.last_move.id == id && s.last_move.status != MoveStatus::Active
+    });
+    let stopped_in = t0.elapsed();
+    assert_eq!(s.last_move.status, MoveStatus::Stopped, "{s:?}");
+    assert!(
+        stopped_in < watchdog,
+        "the stop began after {stopped_in:?}, not before the {watchdog:?} watchdog"
+    );
+    let (s, _) = poll_until(&mut b, Duration::from_secs(8), |s| s.mode == Mode::Hold);
+    assert_eq!(s.fault, None, "a ramped stop, not a fault: {s:?}");
+}
+
+fn frame(seq: u32, command: Command) -> Vec<u8> {
+    wire::encode(&Request { seq, command }).unwrap().to_vec()
+}
+
+/// The reply to `seq` on a raw session.
+fn raw_reply(s: &mut UnixStream, seq: u32) -> Result<Reply, WireError> {
+    let mut rx = wire::Decoder::new();
+    let mut buf = [0u8; 1024];
+    s.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(3) {
+        let n = s.read(&mut buf).unwrap_or(0);
+        for &b in &buf[..n] {
+            if let Some(Ok(p)) = rx.push(b) {
+                if let Ok(DeviceMsg::Response(r)) = wire::decode::<DeviceMsg>(p) {
+                    if r.seq == seq {
+                        return r.result;
+                    }
+                }
+            }
+        }
+    }
+    panic!("no reply to #{seq}");
+}
+
+fn a_retry_through_the_broker_is_still_exactly_once(port: &str, name: &str) {
+    let (_serve, socket, _dir) = serve(port, name);
+    let mut s = UnixStream::connect(&socket).unwrap();
+    s.write_all(&frame(1, Command::EStop)).unwrap();
+    assert_eq!(raw_reply(&mut s, 1), Ok(Reply::Done));
+    let clear = frame(
+        2,
+        Command::ClearFault {
+            fault: Fault::EStop,
+        },
+    );
+    s.write_all(&clear).unwrap();
+    assert_eq!(raw_reply(&mut s, 2), Ok(Reply::Done));
+    // A new e-stop latches; the session then retries its clear (same seq, same bytes),
+    // as a host does after a lost reply: the device answers from its reply cache.
+    s.write_all(&frame(3, Command::EStop)).unwrap();
+    assert_eq!(raw_reply(&mut s, 3), Ok(Reply::Done));
+    s.write_all(&clear).unwrap();
+    assert_eq!(raw_reply(&mut s, 2), Ok(Reply::Done));
+    let mut c = session(&socket);
+    assert_eq!(
+        c.state().unwrap().fault,
+        Some(Fault::EStop),
+        "the retried clear ran again and cleared the new e-stop"
+    );
+    // A new request (new seq) clears it.
+    s.write_all(&frame(
+        4,
+        Command::ClearFault {
+            fault: Fault::EStop,
+        },
+    ))
+    .unwrap();
+    assert_eq!(raw_reply(&mut s, 4), Ok(Reply::Done));
+    assert_eq!(c.state().unwrap().fault, None);
+}
+
+/// `chasles` commands find the broker from the port; `chasles estop` from a second
+/// terminal stops the move of the first.
+fn commands_share_the_port(port: &str, name: &str) {
+    let (_serve, socket, dir) = serve(port, name);
+    let on = |args: &[&str]| Chasles::on(port, args).env("CHASLES_BROKER_DIR", &dir);
+    let mut mv = on(&["move", "joints", "2.5", "-2.5", "2.5", "-2.5", "2.5", "2.5"]).spawn();
+    let mut watch = session(&socket);
+    poll_until(&mut watch, Duration::from_secs(10), |s| {
+        s.mode == Mode::JointMove
+    });
+    // The port is not locked by the move: another command reads the state.
+    let s = on(&["state", "--json"]).run().json();
+    assert_eq!(s["mode"], "JointMove", "{s}");
+    // The e-stop: from the command's start to the device's zero velocity.
+    let t0 = Instant::now();
+    let estop = on(&["estop"]).spawn();
+    let (s, _) = poll_until_fast(&mut watch, Duration::from_secs(2), |s| {
+        s.fault == Some(Fault::EStop) && s.velocities.iter().all(|v| *v == 0.0)
+    });
+    let latency = t0.elapsed();
+    let out = { estop }.wait();
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    assert!(out.stdout.contains("e-stop latched in"), "{}", out.stdout);
+    assert_eq!(s.mode, Mode::Faulted);
+    println!(
+        "figure: broker ({name}): `chasles estop` through the broker: {:.1} ms from starting \
+         the command to zero velocity (the command's own line: {})",
+        latency.as_secs_f64() * 1e3,
+        out.stdout.trim()
+    );
+    assert!(
+        latency < Duration::from_millis(250),
+        "e-stop took {latency:?} from the command's start"
+    );
+    mv.wait().fails(1, &["ended Aborted"]);
+    watch.clear_fault(Fault::EStop).unwrap();
+}
+
+/// [`poll_until`] every 2 ms.
+fn poll_until_fast(
+    c: &mut Client,
+    max: Duration,
+    mut f: impl FnMut(&wire::Telemetry) -> bool,
+) -> (wire::Telemetry, Duration) {
+    let t0 = Instant::now();
+    loop {
+        let s = c.state().expect("state");
+        if f(&s) {
+            return (s, t0.elapsed());
+        }
+        assert!(t0.elapsed() < max, "not within {max:?}: {s:?}");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn broker_on_the_host_simulator() {
+    let sim = start_sim();
+    observers_and_the_controller(sim.port(), "broker-sim-1");
+    a_controller_that_goes_away_is_stopped(sim.port(), "broker-sim-2");
+    a_retry_through_the_broker_is_still_exactly_once(sim.port(), "broker-sim-3");
+    commands_share_the_port(sim.port(), "broker-sim-4");
+    sim.stop();
+}
+
+#[test]
+fn broker_on_qemu() {
+    let Some(qemu) = start_qemu() else {
+        assert!(
+            std::env::var("CI").map_or(true, |v| v != "true"),
+            "CI=true but CHASLES_QEMU_ELF is not set: the QEMU broker test cannot run"
+        );
+        eprintln!("SKIPPED: CHASLES_QEMU_ELF not set: the QEMU broker test is skipped");
+        return;
+    };
+    observers_and_the_controller(qemu.port(), "broker-qemu-1");
+    a_controller_that_goes_away_is_stopped(qemu.port(), "broker-qemu-2");
+    a_retry_through_the_broker_is_still_exactly_once(qemu.port(), "broker-qemu-3");
+    commands_share_the_port(qemu.port(), "broker-qemu-4");
+    qemu.stop();
+}
