@@ -30,6 +30,8 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["record"],
     &["sim"],
     &["serve"],
+    &["completions"],
+    &["man"],
     &["demo"],
     &["fk"],
     &["ik"],
@@ -47,7 +49,16 @@ fn every_subcommand_has_help() {
         assert!(out.contains("Usage: chasles"), "{sub:?}: {out}");
         if !matches!(
             sub[0],
-            "ports" | "sim" | "demo" | "fk" | "ik" | "model" | "move" | "plan"
+            "ports"
+                | "sim"
+                | "demo"
+                | "fk"
+                | "ik"
+                | "model"
+                | "move"
+                | "plan"
+                | "completions"
+                | "man"
         ) {
             assert!(out.contains("--port"), "{sub:?} has no --port: {out}");
         }
@@ -105,6 +116,49 @@ fn usage_errors_exit_2() {
         let line = Chasles::new(&a).run().fails(2, &[needle]);
         assert!(line.contains("; "), "no hint: {line}");
     }
+}
+
+#[test]
+fn device_options_go_before_the_subcommand_too() {
+    // Taken as the subcommand's own (a device failure, not a usage error).
+    Chasles::new(["--port", "/dev/chasles-no-such-port", "info"])
+        .run()
+        .fails(1, &["/dev/chasles-no-such-port", "no such port"]);
+    Chasles::new([
+        "--port=/dev/chasles-no-such-port",
+        "--reply-timeout",
+        "50",
+        "--json",
+        "model",
+        "show",
+    ])
+    .run()
+    .fails(1, &["no such port"]);
+    // Checked by the subcommand as if given after it.
+    Chasles::new(["--reply-timeout", "0", "--port", "/dev/x", "state"])
+        .run()
+        .fails(2, &["--reply-timeout is 0"]);
+}
+
+#[test]
+fn completions_and_the_man_page_are_generated() {
+    let bash = Chasles::new(["completions", "bash"]).run().ok();
+    assert!(
+        bash.contains("complete") && bash.contains("chasles"),
+        "{bash}"
+    );
+    for shell in ["zsh", "fish"] {
+        assert!(Chasles::new(["completions", shell])
+            .run()
+            .ok()
+            .contains("estop"));
+    }
+    Chasles::new(["completions", "tcsh"])
+        .run()
+        .fails(2, &["tcsh"]);
+    let man = Chasles::new(["man"]).run().ok();
+    assert!(man.contains(".TH chasles"), "{man}");
+    assert!(man.contains("estop"), "the man page lists the subcommands");
 }
 
 #[test]
@@ -405,6 +459,10 @@ fn session(port: &str, board: &str) {
 fn every_device_subcommand_against_the_host_simulator() {
     let sim = start_sim();
     session(sim.port(), "sim");
+    let v = Chasles::new(["--port", sim.port(), "--json", "info"])
+        .run()
+        .json();
+    assert_eq!(v["board"], "sim", "{v}");
     // ports lists what the OS knows (ptys are not listed): it just works.
     Chasles::new(["ports"]).run().ok();
     assert!(Chasles::new(["ports", "--json"]).run().json().is_array());
@@ -511,7 +569,7 @@ fn ctrl_c_stops_a_move() {
     let v: Value = serde_json::from_str(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", r.stdout));
     assert_eq!(v["cancelled"], true, "{v}");
     assert_eq!(v["status"], "Stopped", "{v}");
-    r.fails(1, &["stopped by Ctrl-C"]);
+    r.fails(130, &["stopped by Ctrl-C"]);
     let s = ok_json(&port, &["state", "--json"]);
     assert_eq!(s["mode"], "Hold", "{s}");
     assert_eq!(s["last_move"]["status"], "Stopped");

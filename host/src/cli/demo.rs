@@ -15,7 +15,7 @@ use serde_json::json;
 use super::device;
 use super::r#move::result_json;
 use super::sim::emulator_options;
-use super::{emit, emit_json};
+use super::{emit, emit_json, Interrupted};
 
 /// Arguments of `chasles demo`.
 #[derive(Debug, Args)]
@@ -101,7 +101,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         emit(&summary(&report))?;
     }
     if device::was_interrupted(&stop) {
-        bail!("demo stopped by Ctrl-C");
+        return Err(Interrupted::new("demo stopped by Ctrl-C").into());
     }
     if !report.all_reached() {
         bail!("not every move of the demo reached its target (see the summary)");

@@ -2,14 +2,14 @@
 
 use std::time::Duration;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use chasles_core::wire::JogFrame;
 use chasles_host::motion::jog_for;
 use clap::{Args, ValueEnum};
 use serde_json::json;
 
 use super::device::{self, pose_json, xyz_rpy, DeviceArgs};
-use super::{emit, emit_json, parse_numbers, UsageError};
+use super::{emit, emit_json, parse_numbers, Interrupted, UsageError};
 
 /// The frame a jog twist is given in.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -90,7 +90,7 @@ pub fn run(args: &JogArgs) -> Result<()> {
         ))?;
     }
     if r.cancelled {
-        bail!("jog #{} stopped by Ctrl-C", r.move_id);
+        return Err(Interrupted::new(format!("jog #{} stopped by Ctrl-C", r.move_id)).into());
     }
     Ok(())
 }

@@ -82,6 +82,11 @@ enum Command {
     /// Hold the port and share it between chasles commands: one controls, the others
     /// watch and may e-stop.
     Serve(serve::ServeArgs),
+    /// Print a shell completion script (e.g. `chasles completions bash >
+    /// /etc/bash_completion.d/chasles`).
+    Completions(CompletionsArgs),
+    /// Print the man page (roff; `chasles man | man -l -`).
+    Man,
     /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
     Demo(demo::DemoArgs),
     /// Plan a move offline (no device): its duration, peak velocities and accelerations,
@@ -174,6 +179,25 @@ impl fmt::Display for UsageError {
 }
 
 impl std::error::Error for UsageError {}
+
+/// Work that Ctrl-C (or SIGTERM) ended after the arm was stopped: exit code 130, as
+/// shells expect of an interrupted program (128 + SIGINT).
+#[derive(Debug)]
+pub struct Interrupted(String);
+
+impl Interrupted {
+    fn new(what: impl Into<String>) -> Self {
+        Self(what.into())
+    }
+}
+
+impl fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// A list of names for a hint, cut after a dozen.
 fn name_list(names: &[String]) -> String {
@@ -316,12 +340,87 @@ fn clap_usage(e: &clap::Error) -> UsageError {
     UsageError::new(what, todo)
 }
 
+/// Arguments of `chasles completions`.
+#[derive(Debug, Args)]
+struct CompletionsArgs {
+    /// The shell to complete for.
+    #[arg(value_enum)]
+    shell: clap_complete::Shell,
+}
+
+fn completions(shell: clap_complete::Shell) -> Result<()> {
+    let mut cmd = <Cli as clap::CommandFactory>::command();
+    let mut out = Vec::new();
+    clap_complete::generate(shell, &mut cmd, "chasles", &mut out);
+    emit(&String::from_utf8_lossy(&out))
+}
+
+fn man_page() -> Result<()> {
+    let cmd = <Cli as clap::CommandFactory>::command();
+    let mut out = Vec::new();
+    clap_mangen::Man::new(cmd).render(&mut out)?;
+    emit(&String::from_utf8_lossy(&out))
+}
+
+/// Device options that take a value, accepted before the subcommand too.
+const DEVICE_VALUE_OPTIONS: &[&str] = &[
+    "--port",
+    "--reply-timeout",
+    "--connect-timeout",
+    "--reconnect-timeout",
+];
+/// Output flags accepted before the subcommand too.
+const DEVICE_FLAGS: &[&str] = &["--json"];
+
+/// `chasles --port P info` → `chasles info --port P`: device options given before the
+/// subcommand (as in `git -C`, `cargo --locked`) are moved after the (sub)subcommand's
+/// name, where its arguments are defined; the subcommand then checks them as usual.
+fn hoist_device_options(args: Vec<OsString>) -> Vec<OsString> {
+    let mut hoisted = Vec::new();
+    let mut i = 1;
+    while let Some(a) = args.get(i).and_then(|a| a.to_str()) {
+        let name = a.split_once('=').map_or(a, |(n, _)| n);
+        if DEVICE_VALUE_OPTIONS.contains(&name) {
+            hoisted.push(args[i].clone());
+            if !a.contains('=') {
+                if let Some(v) = args.get(i + 1) {
+                    hoisted.push(v.clone());
+                    i += 1;
+                }
+            }
+            i += 1;
+        } else if DEVICE_FLAGS.contains(&a) {
+            hoisted.push(args[i].clone());
+            i += 1;
+        } else {
+            break;
+        }
+    }
+    if hoisted.is_empty() {
+        return args;
+    }
+    let mut out: Vec<OsString> = args.iter().take(1).cloned().collect();
+    let mut cmd = <Cli as clap::CommandFactory>::command();
+    let mut rest = args.iter().skip(i).peekable();
+    while let Some(sub) = rest
+        .peek()
+        .and_then(|a| a.to_str())
+        .and_then(|a| cmd.find_subcommand(a).cloned())
+    {
+        out.extend(rest.next().cloned());
+        cmd = sub;
+    }
+    out.extend(hoisted);
+    out.extend(rest.cloned());
+    out
+}
+
 /// Runs the command line `args` (program name first).
 ///
 /// # Errors
 /// A [`UsageError`] for the user to fix, or a runtime failure.
 pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
-    let cli = match Cli::try_parse_from(args) {
+    let cli = match Cli::try_parse_from(hoist_device_options(args.into_iter().collect())) {
         Ok(cli) => cli,
         // --help and --version are not errors.
         Err(e) if !e.use_stderr() => {
@@ -350,6 +449,8 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Record(args) => record::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Serve(args) => serve::run(&args),
+        Command::Completions(args) => completions(args.shell),
+        Command::Man => man_page(),
         Command::Demo(args) => demo::run(&args),
         Command::Plan(args) => plan::run(&args),
     };
@@ -368,6 +469,8 @@ pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
 pub fn exit_code(err: &anyhow::Error) -> u8 {
     if err.downcast_ref::<UsageError>().is_some() {
         2
+    } else if err.downcast_ref::<Interrupted>().is_some() {
+        130
     } else {
         1
     }

@@ -14,7 +14,7 @@ use clap::{Args, Subcommand};
 use serde_json::json;
 
 use super::device::{self, pose_json, DeviceArgs};
-use super::{emit, emit_json, parse_numbers, ScaleArgs, UsageError};
+use super::{emit, emit_json, parse_numbers, Interrupted, ScaleArgs, UsageError};
 
 /// Arguments of `chasles move`.
 #[derive(Debug, Args)]
@@ -172,7 +172,11 @@ fn go(c: &Common, target: Target) -> Result<()> {
         emit(&result_text(&r))?;
     }
     if r.cancelled {
-        bail!("move #{} stopped by Ctrl-C ({:?})", r.move_id, r.status);
+        return Err(Interrupted::new(format!(
+            "move #{} stopped by Ctrl-C ({:?})",
+            r.move_id, r.status
+        ))
+        .into());
     }
     if !r.reached {
         bail!(
