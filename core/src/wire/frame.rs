@@ -87,68 +87,23 @@ impl core::fmt::Display for FrameError {
 impl core::error::Error for FrameError {}
 
 /// COBS-encodes `src` into `dst` (no delimiter); the encoded length, or `None` when
-/// `dst` is too small.
+/// `dst` is too small. The `cobs` crate's (the one postcard uses), checked.
 #[must_use]
 pub fn cobs_encode(src: &[u8], dst: &mut [u8]) -> Option<usize> {
-    let mut code_at = 0usize;
-    let mut out = 1usize;
-    let mut code = 1u8;
-    // Reserve the first code byte.
-    *dst.get_mut(0)? = 0;
-    for &b in src {
-        if b == 0 {
-            *dst.get_mut(code_at)? = code;
-            code_at = out;
-            *dst.get_mut(code_at)? = 0;
-            out += 1;
-            code = 1;
-        } else {
-            *dst.get_mut(out)? = b;
-            out += 1;
-            code += 1;
-            if code == 0xFF {
-                *dst.get_mut(code_at)? = code;
-                code_at = out;
-                *dst.get_mut(code_at)? = 0;
-                out += 1;
-                code = 1;
-            }
-        }
+    if src.is_empty() {
+        // The crate writes nothing for an empty message; COBS's encoding of it is one
+        // code byte (what the decoder expects: an empty frame is no message at all).
+        *dst.get_mut(0)? = 1;
+        return Some(1);
     }
-    *dst.get_mut(code_at)? = code;
-    Some(out)
+    cobs::try_encode(src, dst).ok()
 }
 
 /// COBS-decodes `buf` (no delimiter) in place; the decoded length, or `None` when a
-/// code byte is zero or points past the end (truncated frame).
+/// code byte is zero or points past the end (truncated frame). The `cobs` crate's.
 #[must_use]
 pub fn cobs_decode_in_place(buf: &mut [u8]) -> Option<usize> {
-    let len = buf.len();
-    let mut read = 0usize;
-    let mut write = 0usize;
-    while read < len {
-        let code = usize::from(*buf.get(read)?);
-        if code == 0 {
-            return None;
-        }
-        let start = read + 1;
-        let end = read + code;
-        if end > len {
-            return None;
-        }
-        // Byte by byte with checked indices (`copy_within` would bring a panic path).
-        for k in start..end {
-            let b = *buf.get(k)?;
-            *buf.get_mut(write)? = b;
-            write += 1;
-        }
-        read = end;
-        if code != 0xFF && read < len {
-            *buf.get_mut(write)? = 0;
-            write += 1;
-        }
-    }
-    Some(write)
+    cobs::decode_in_place(buf).ok()
 }
 
 /// Encodes `msg` as one frame (delimiter included) into `out`; the written part.
