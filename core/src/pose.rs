@@ -180,6 +180,18 @@ impl<T: Real> Pose<T> {
         Twist::new(a.x, a.y, a.z, b.x, b.y, b.z)
     }
 
+    /// How far `target` is from this pose: the position error `‖p_d − p‖` and the
+    /// rotation angle `‖log(Rᵀ R_d)‖` (by [`so3::log`], exact for small angles where
+    /// `acos` of the trace loses half the digits). What the solver, the controller and
+    /// the host's reports all measure.
+    #[must_use]
+    pub fn error_to(&self, target: &Self) -> (T, T) {
+        (
+            (target.translation - self.translation).norm(),
+            so3::log(&(self.rotation.transpose() * target.rotation)).norm(),
+        )
+    }
+
     /// Largest absolute entry difference to `other` (rotation and translation alike).
     #[must_use]
     pub fn max_abs_diff(&self, other: &Self) -> T {
@@ -218,4 +230,26 @@ pub fn orthonormalize<T: Real>(r: &Mat3<T>) -> Mat3<T> {
     let y = (y0 - x * x.dot(&y0)).normalize();
     let z = x.cross(&y);
     Mat3::from_columns(&[x, y, z])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_to_is_exact_for_tiny_rotations_where_acos_of_the_trace_is_not() {
+        for angle in [1e-9f64, 1e-7, 1e-4, 0.3, 3.0] {
+            let r = so3::exp(&(Vec3::new(1.0, -2.0, 0.5).normalize() * angle));
+            let a = Pose::new(Mat3::identity(), Vec3::new(0.1, 0.2, 0.3));
+            let b = Pose::new(r, Vec3::new(0.1, 0.2, 0.7));
+            let (p, o) = a.error_to(&b);
+            assert!((p - 0.4).abs() < 1e-15, "{p}");
+            assert!((o - angle).abs() <= 1e-15 * angle.max(1.0), "{angle}: {o}");
+            // The angle from the trace, for contrast: no digits left at 1e-9.
+            if angle == 1e-9 {
+                let c = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+                assert!((c.acos() - angle).abs() > 1e-10, "acos unexpectedly exact");
+            }
+        }
+    }
 }

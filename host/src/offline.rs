@@ -250,10 +250,7 @@ fn residuals<const N: usize>(
     q: &Joints<f64, N>,
     target: &Pose<f64>,
 ) -> (f64, f64) {
-    let g = c.fk(q);
-    let p = (target.translation - g.translation).norm();
-    let o = so3::log(&(g.rotation.transpose() * target.rotation)).norm();
-    (p, o)
+    c.fk(q).error_to(target)
 }
 
 /// `q` moved by multiples of 2π into the limits of revolute joints, if possible.

@@ -11,7 +11,6 @@ use crate::control::{body_twist_error, dls, ControlError, DlsConfig};
 use crate::ik::IkError;
 use crate::pose::Pose;
 use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
-use crate::twist;
 
 /// Settings of [`solve_numeric`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,14 +65,6 @@ pub struct NumericSolution<T: Real, const N: usize> {
     pub iterations: u32,
     /// Whether both tolerances were met.
     pub converged: bool,
-}
-
-fn errors<T: Real>(current: &Pose<T>, target: &Pose<T>) -> (T, T) {
-    let e = body_twist_error(current, target);
-    (
-        (target.translation - current.translation).norm(),
-        twist::angular(&e).norm(),
-    )
 }
 
 fn clamp_limits<T: Real, const N: usize>(chain: &Chain<T, N>, q: &mut Joints<T, N>) {
@@ -287,7 +278,7 @@ fn attempt<T: Real, const N: usize>(
     // a fourth failure ends this start.
     let mut state: u8 = 0;
     let done = |g: &Pose<T>| {
-        let (p, o) = errors(g, target);
+        let (p, o) = g.error_to(target);
         (
             p,
             o,

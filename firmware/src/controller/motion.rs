@@ -89,12 +89,6 @@ impl LineMove {
     }
 }
 
-fn pose_error(g: &Pose<f32>, target: &Pose<f32>) -> (f32, f32) {
-    let p = (target.translation - g.translation).norm();
-    let r = so3::log(&(target.rotation * g.rotation.transpose())).norm();
-    (p, r)
-}
-
 impl<const N: usize> Controller<N> {
     /// Plans a joint move from the commanded state (at rest at the measured position
     /// when not moving) to `target` with the limits scaled by `scale`.
@@ -344,7 +338,7 @@ impl<const N: usize> Controller<N> {
         let sol = dls(&kin.jacobian_base(), &v, &self.rr.dls).ok()?;
         let ended = m.t >= m.profile.duration();
         if ended || m.ticks.is_multiple_of(ERROR_EVERY) {
-            m.to_target = pose_error(&kin.pose, m.path.end());
+            m.to_target = Pose::error_to(&kin.pose, m.path.end());
         }
         m.ticks = m.ticks.wrapping_add(1);
         let (pe, oe) = m.to_target;

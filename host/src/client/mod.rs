@@ -60,7 +60,6 @@ use chasles_core::wire::{
     Mode, Model, MotionScale, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WirePose,
     PROTOCOL_VERSION,
 };
-use chasles_core::{Mat3, Vec3};
 
 use crate::urdf::UrdfChain;
 
@@ -208,11 +207,7 @@ pub struct MoveOutcome {
 #[must_use]
 pub fn pose_errors(target: &WirePose, actual: &WirePose) -> (f64, f64) {
     let a = actual.to_pose_unchecked::<f64>();
-    let t = target.to_pose_unchecked::<f64>();
-    let dp: Vec3<f64> = t.translation - a.translation;
-    let r: Mat3<f64> = a.rotation.transpose() * t.rotation;
-    let c = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
-    (dp.norm(), c.acos())
+    a.error_to(&target.to_pose_unchecked::<f64>())
 }
 
 /// A sequence number nobody else's session is likely to use (a reply meant for an
