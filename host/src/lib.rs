@@ -32,6 +32,7 @@
 
 pub mod any_chain;
 pub mod client;
+pub mod dashboard;
 pub mod demo;
 pub mod emulator;
 pub mod joint_limits;

@@ -249,6 +249,95 @@ pub fn run_move<L: Link>(
     })
 }
 
+/// A jog's deadline on the device: renewed every [`JOG_RENEW`] while the jog goes on,
+/// so a host that dies (or a page that goes away) stops the arm within it.
+pub const JOG_LEASE: Duration = Duration::from_millis(400);
+
+/// How often a running jog is renewed.
+pub const JOG_RENEW: Duration = Duration::from_millis(100);
+
+/// A speed or acceleration fraction outside `(0, 1]`.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("{which} {value} is not a fraction in (0, 1]")]
+pub struct ScaleError {
+    /// `speed` or `accel`.
+    pub which: &'static str,
+    /// The value given.
+    pub value: f64,
+}
+
+/// The motion scale of the fractions `speed` and `accel`, each checked to lie in
+/// `(0, 1]` (what `--speed`/`--accel` and the dashboard's move form accept).
+///
+/// # Errors
+/// [`ScaleError`] for the first fraction outside `(0, 1]`.
+pub fn motion_scale(speed: f64, accel: f64) -> Result<MotionScale, ScaleError> {
+    for (which, value) in [("speed", speed), ("accel", accel)] {
+        if !(value > 0.0 && value <= 1.0) {
+            return Err(ScaleError { which, value });
+        }
+    }
+    #[allow(clippy::cast_possible_truncation)]
+    Ok(MotionScale {
+        speed: speed as f32,
+        accel: accel as f32,
+    })
+}
+
+/// A joint target whose length is not the device's joint count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{given} joint values given but the device has {dof} joints")]
+pub struct JointCountError {
+    /// Values given.
+    pub given: usize,
+    /// The device's joints.
+    pub dof: usize,
+}
+
+/// Checks that a joint target has one value per joint of a device with `dof` joints.
+///
+/// # Errors
+/// [`JointCountError`] otherwise.
+pub fn check_joint_count(q: &[f32], dof: usize) -> Result<(), JointCountError> {
+    if q.len() == dof {
+        Ok(())
+    } else {
+        Err(JointCountError {
+            given: q.len(),
+            dof,
+        })
+    }
+}
+
+/// A jog twist that is not six finite numbers.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TwistError {
+    /// Not six values.
+    #[error("the twist has {0} values")]
+    Count(usize),
+    /// A value that is not finite once in `f32` (the wire's precision).
+    #[error("value {index} of the twist is not a finite number")]
+    NotFinite {
+        /// 1-based.
+        index: usize,
+    },
+}
+
+/// The jog twist `(vx, vy, vz, wx, wy, wz)` (m/s, rad/s) as the wire takes it.
+///
+/// # Errors
+/// [`TwistError`] for a count other than six or a value that is not finite in `f32`.
+pub fn jog_twist(v: &[f64]) -> Result<[f32; 6], TwistError> {
+    let v = <[f64; 6]>::try_from(v).map_err(|_| TwistError::Count(v.len()))?;
+    #[allow(clippy::cast_possible_truncation)]
+    let t = v.map(|x| x as f32);
+    match t.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(TwistError::NotFinite { index: i + 1 }),
+        None => Ok(t),
+    }
+}
+
 /// How a jog went.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JogResult {
@@ -281,8 +370,8 @@ pub fn jog_for<L: Link>(
 ) -> Result<JogResult, ClientError> {
     use std::sync::atomic::Ordering;
     use std::time::Instant;
-    const LEASE: Duration = Duration::from_millis(400);
-    const RENEW: Duration = Duration::from_millis(100);
+    const LEASE: Duration = JOG_LEASE;
+    const RENEW: Duration = JOG_RENEW;
     let start_tool = client.state()?.tool;
     let t0 = Instant::now();
     let end = t0 + duration;

@@ -1,4 +1,6 @@
 //! End-to-end test helpers.
 pub mod board;
+pub mod browser;
 pub mod cli_harness;
+pub mod events;
 pub mod scenarios;

@@ -17,9 +17,16 @@ fn is_debian() -> bool {
 }
 
 fn on_path(bin: &str) -> bool {
-    std::env::var_os("PATH")
-        .map(|paths| std::env::split_paths(&paths).any(|d| d.join(bin).is_file()))
-        .unwrap_or(false)
+    which(bin).is_some()
+}
+
+/// Where `bin` is on `PATH`.
+pub fn which(bin: &str) -> Option<std::path::PathBuf> {
+    std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|d| d.join(bin))
+            .find(|p| p.is_file())
+    })
 }
 
 /// Ensures each `(binary, debian package)` pair: installs the missing packages.
@@ -75,4 +82,17 @@ pub fn ensure_packages(packages: &[&str], present: impl Fn() -> bool) -> Result<
 #[allow(dead_code)] // used by the firmware tasks
 pub fn ensure_qemu() -> Result<(), String> {
     ensure(&[("qemu-system-arm", "qemu-system-arm")])
+}
+
+/// Headless Chromium and its WebDriver server for the dashboard's browser tests:
+/// `(chromium, chromedriver)`.
+pub fn ensure_browser() -> Result<(std::path::PathBuf, std::path::PathBuf), String> {
+    ensure(&[
+        ("chromium", "chromium"),
+        ("chromedriver", "chromium-driver"),
+    ])?;
+    match (which("chromium"), which("chromedriver")) {
+        (Some(c), Some(d)) => Ok((c, d)),
+        _ => Err("chromium or chromedriver is still missing after installing".into()),
+    }
 }

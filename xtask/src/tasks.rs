@@ -53,6 +53,20 @@ pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
     let mut t = cargo(root);
     t.args(["test", "--workspace", "--exclude", "chasles-bench"]);
     t.env("CHASLES_QEMU_ELF", &images.elf);
+    // The dashboard's browser tests (tests/tests/dashboard_browser.rs): without a
+    // browser they skip, except under CI=true, where they fail.
+    match crate::setup::ensure_browser() {
+        Ok((chromium, driver)) => {
+            eprintln!(
+                "xtask: browser tests use {} and {}",
+                chromium.display(),
+                driver.display()
+            );
+            t.env("CHASLES_CHROMIUM", chromium);
+            t.env("CHASLES_CHROMEDRIVER", driver);
+        }
+        Err(e) => eprintln!("xtask: no browser for the dashboard tests: {e}"),
+    }
     run(t, "host tests (cargo test --workspace)")?;
     eprintln!("xtask: all tests passed");
     Ok(())

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use chasles_core::so3;
-use chasles_core::wire::{flags, Info, Telemetry, WirePose};
+use chasles_core::wire::{Info, Telemetry, WirePose};
 use chasles_host::client::{Client, ClientConfig, ClientError};
 use clap::Args;
 use serde_json::{json, Value};
@@ -109,20 +109,7 @@ pub fn was_interrupted(flag: &AtomicBool) -> bool {
     flag.load(Ordering::SeqCst)
 }
 
-/// Names of the bits set in telemetry flags.
-pub fn flag_names(f: u16) -> Vec<&'static str> {
-    [
-        (flags::ESTOP_LATCHED, "estop_latched"),
-        (flags::VELOCITY_LIMITED, "velocity_limited"),
-        (flags::POSITION_LIMITED, "position_limited"),
-        (flags::DAMPED, "damped"),
-        (flags::WATCHDOG_ARMED, "watchdog_armed"),
-    ]
-    .into_iter()
-    .filter(|(b, _)| f & b != 0)
-    .map(|(_, n)| n)
-    .collect()
-}
+pub use chasles_host::client::flag_names;
 
 /// Translation and roll-pitch-yaw (`R = Rz(y) Ry(p) Rx(r)`) of a wire pose.
 pub fn xyz_rpy(p: &WirePose) -> ([f64; 3], [f64; 3]) {

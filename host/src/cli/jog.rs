@@ -4,7 +4,7 @@ use std::time::Duration;
 
 use anyhow::{bail, Result};
 use chasles_core::wire::JogFrame;
-use chasles_host::motion::jog_for;
+use chasles_host::motion::{jog_for, jog_twist, TwistError};
 use clap::{Args, ValueEnum};
 use serde_json::json;
 
@@ -41,14 +41,16 @@ pub struct JogArgs {
 
 pub fn run(args: &JogArgs) -> Result<()> {
     let v = parse_numbers("twist", &args.twist, "0.05,0,0,0,0,0")?;
-    let twist: [f32; 6] = <[f64; 6]>::try_from(v.as_slice())
-        .map_err(|_| {
-            UsageError::new(
-                format!("--twist has {} values", v.len()),
-                "give six: vx,vy,vz (m/s) then wx,wy,wz (rad/s), e.g. --twist 0.05,0,0,0,0,0",
-            )
-        })?
-        .map(|x| x as f32);
+    let twist = jog_twist(&v).map_err(|e| {
+        let what = match e {
+            TwistError::Count(n) => format!("--twist has {n} values"),
+            _ => format!("--twist: {e}"),
+        };
+        UsageError::new(
+            what,
+            "give six: vx,vy,vz (m/s) then wx,wy,wz (rad/s), e.g. --twist 0.05,0,0,0,0,0",
+        )
+    })?;
     if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
         return Err(UsageError::new(
             format!("--for {} is not a duration", args.seconds),

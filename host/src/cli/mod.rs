@@ -10,6 +10,7 @@
 //! single line by `main`.
 
 mod clear;
+mod dashboard;
 mod demo;
 mod device;
 mod dynamics;
@@ -80,6 +81,9 @@ enum Command {
     Sim(sim::SimArgs),
     /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
     Demo(demo::DemoArgs),
+    /// Serve a live dashboard to a browser: the arm in 3D, telemetry plots, jog and
+    /// e-stop (or, with --urdf alone, a kinematics viewer).
+    Dashboard(dashboard::DashboardArgs),
     /// Plan a move offline (no device): its duration, peak velocities and accelerations,
     /// and its samples as CSV.
     Plan(plan::PlanArgs),
@@ -131,18 +135,11 @@ struct ScaleArgs {
 impl ScaleArgs {
     /// The scale, checked: each fraction in `(0, 1]`.
     fn scale(&self) -> Result<chasles_core::wire::MotionScale, UsageError> {
-        for (flag, x) in [("speed", self.speed), ("accel", self.accel)] {
-            if !(x > 0.0 && x <= 1.0) {
-                return Err(UsageError::new(
-                    format!("--{flag} {x} is not a fraction in (0, 1]"),
-                    format!("give a fraction of the limits, e.g. --{flag} 0.5"),
-                ));
-            }
-        }
-        #[allow(clippy::cast_possible_truncation)]
-        Ok(chasles_core::wire::MotionScale {
-            speed: self.speed as f32,
-            accel: self.accel as f32,
+        chasles_host::motion::motion_scale(self.speed, self.accel).map_err(|e| {
+            UsageError::new(
+                format!("--{e}"),
+                format!("give a fraction of the limits, e.g. --{} 0.5", e.which),
+            )
         })
     }
 }
@@ -347,6 +344,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Sim(args) => sim::run(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Plan(args) => plan::run(&args),
+        Command::Dashboard(args) => dashboard::run(&args),
     };
     result.map_err(device::with_hint)
 }

@@ -9,7 +9,7 @@ use anyhow::{bail, Result};
 use chasles_core::wire::{Tolerance, WirePose};
 use chasles_core::Pose;
 use chasles_host::client::PosePath;
-use chasles_host::motion::{run_move, MoveOptions, MoveResult, Target};
+use chasles_host::motion::{check_joint_count, run_move, MoveOptions, MoveResult, Target};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
@@ -145,17 +145,8 @@ fn go(c: &Common, target: Target) -> Result<()> {
     let scale = c.scale.scale()?;
     let mut client = c.device.connect()?;
     if let Target::Joints(q) = &target {
-        let dof = usize::from(client.info().dof);
-        if q.len() != dof {
-            return Err(UsageError::new(
-                format!(
-                    "{} joint values given but the device has {dof} joints",
-                    q.len()
-                ),
-                "give one value per joint, base to tip",
-            )
-            .into());
-        }
+        check_joint_count(q, usize::from(client.info().dof))
+            .map_err(|e| UsageError::new(e.to_string(), "give one value per joint, base to tip"))?;
     }
     let stop = device::interrupted();
     let opts = MoveOptions {

@@ -64,7 +64,7 @@ use crate::urdf::UrdfChain;
 pub use error::{ClientError, Millis};
 pub use link::{list_ports, Link, PortInfo, SerialLink, DEFAULT_BAUD};
 pub use model::{chain_from_model, model_difference, model_from_chain};
-pub use telemetry::{Gap, GapTracker, LinkStats, Update};
+pub use telemetry::{flag_names, Gap, GapTracker, LinkStats, Update};
 
 /// Client settings (defaults suit a pseudo-terminal, QEMU and a USB serial board).
 #[derive(Clone, Copy, Debug, PartialEq)]
