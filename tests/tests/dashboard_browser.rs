@@ -13,7 +13,6 @@
 //! browser they print SKIPPED, except in CI (`CI=true`), where they fail.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use chasles_host::emulator::{Emulator, EmulatorKind, EmulatorOptions};
@@ -23,9 +22,10 @@ use chasles_tests::events::{numbers, Events};
 use fantoccini::actions::{InputSource, MouseActions, PointerAction, MOUSE_BUTTON_LEFT};
 use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::Value;
+use tokio::sync::Mutex;
 
 /// One browser at a time.
-static SERIAL: Mutex<()> = Mutex::new(());
+static SERIAL: Mutex<()> = Mutex::const_new(());
 
 /// Where the screenshots and figures of a run go.
 fn out_dir() -> PathBuf {
@@ -120,9 +120,7 @@ fn flagged(v: &Value, flag: &str) -> bool {
 #[tokio::test(flavor = "current_thread")]
 async fn dashboard_drives_the_simulator_in_a_real_browser() {
     let Some(bins) = browser_bins() else { return };
-    let _one = SERIAL
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let _one = SERIAL.lock().await;
     let t_all = Instant::now();
     let dir = scratch("dashboard-browser");
     let link = dir.join("port");
@@ -268,7 +266,10 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
             v["mode"] == "JointMove" && max_abs(&numbers(&v["velocities"])) > 0.05
         })
         .expect("the joint move from the form runs");
-    tokio::time::sleep(Duration::from_millis(150)).await;
+    let lt0 = js(&c, "return JSON.stringify(window.dashboard.longTasks)").await;
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let lt1 = js(&c, "return JSON.stringify(window.dashboard.longTasks)").await;
+    eprintln!("dashboard: long tasks {lt0} -> {lt1} over a quiet second of the move");
     let button = c.find(Locator::Id("estop")).await.expect("e-stop button");
     let clicked = Instant::now();
     button.click().await.expect("click e-stop");
@@ -402,9 +403,7 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
 #[tokio::test(flavor = "current_thread")]
 async fn viewer_sliders_drive_offline_fk_without_a_device() {
     let Some(bins) = browser_bins() else { return };
-    let _one = SERIAL
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let _one = SERIAL.lock().await;
     let dir = scratch("dashboard-viewer");
     let urdf = ur5_urdf();
     let (_dash, addr) = dashboard(&[

@@ -77,8 +77,21 @@ export class Arm3D {
     this.dirty = true;
   }
 
+  // Points the camera at the arm, from a distance that shows all of it (once per
+  // arm: after that the user's view is kept).
+  fit(points) {
+    const box = new THREE.Box3().setFromPoints([new THREE.Vector3(0, 0, 0), ...points]);
+    const c = box.getCenter(new THREE.Vector3());
+    const r = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.1);
+    this.controls.target.copy(c);
+    this.camera.position.set(c.x + 1.5 * r, c.y - 1.9 * r, c.z + 1.1 * r);
+    this.controls.update();
+    this.fitted = true;
+  }
+
   // Builds the meshes for an arm of n joints.
   setDof(n) {
+    this.fitted = false;
     this.arm.clear();
     this.joints = [];
     this.links = [];
@@ -126,6 +139,7 @@ export class Arm3D {
       link.quaternion.setFromUnitVectors(up, d.normalize());
       link.scale.set(1, len, 1);
     }
+    if (!this.fitted) this.fit(origins);
     const e = frames.ellipsoid;
     if (e) {
       // Scaled so a typical arm's ellipsoid is a few centimetres across.

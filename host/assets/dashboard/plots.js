@@ -47,7 +47,7 @@ export class Plot {
     const pw = w - left - right, ph = h - top - bottom;
     g.fillStyle = '#8a96a3';
     g.font = '11px system-ui, sans-serif';
-    g.fillText(`${this.title} (${this.unit})`, left, 12);
+    g.fillText(this.unit ? `${this.title} (${this.unit})` : this.title, left, 12);
     if (this.t.length === 0 || pw <= 0 || ph <= 0) return;
     const tEnd = this.t[this.t.length - 1], tStart = tEnd - windowS;
     let i0 = 0;

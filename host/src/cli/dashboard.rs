@@ -54,7 +54,7 @@ pub fn run(args: &DashboardArgs) -> Result<()> {
             joint_names: arm.map(|(a, _)| a.joint_names),
         }),
         (None, Some((arm, f))) => Source::Viewer {
-            arm,
+            arm: Box::new(arm),
             urdf: f.display().to_string(),
         },
         (None, None) => {

@@ -128,6 +128,23 @@ impl GapTracker {
     }
 }
 
+/// Names of the bits set in telemetry [`flags`](chasles_core::wire::flags).
+#[must_use]
+pub fn flag_names(f: u16) -> Vec<&'static str> {
+    use chasles_core::wire::flags;
+    [
+        (flags::ESTOP_LATCHED, "estop_latched"),
+        (flags::VELOCITY_LIMITED, "velocity_limited"),
+        (flags::POSITION_LIMITED, "position_limited"),
+        (flags::DAMPED, "damped"),
+        (flags::WATCHDOG_ARMED, "watchdog_armed"),
+    ]
+    .into_iter()
+    .filter(|(b, _)| f & b != 0)
+    .map(|(_, n)| n)
+    .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -162,21 +179,4 @@ mod tests {
         g.observe(1, 0);
         assert_eq!(g.observe(1000, 0), None);
     }
-}
-
-/// Names of the bits set in telemetry [`flags`](chasles_core::wire::flags).
-#[must_use]
-pub fn flag_names(f: u16) -> Vec<&'static str> {
-    use chasles_core::wire::flags;
-    [
-        (flags::ESTOP_LATCHED, "estop_latched"),
-        (flags::VELOCITY_LIMITED, "velocity_limited"),
-        (flags::POSITION_LIMITED, "position_limited"),
-        (flags::DAMPED, "damped"),
-        (flags::WATCHDOG_ARMED, "watchdog_armed"),
-    ]
-    .into_iter()
-    .filter(|(b, _)| f & b != 0)
-    .map(|(_, n)| n)
-    .collect()
 }

@@ -52,7 +52,7 @@ pub enum Source {
     /// A URDF chain with joint sliders, no device.
     Viewer {
         /// The chain.
-        arm: UrdfChain,
+        arm: Box<UrdfChain>,
         /// The file it came from.
         urdf: String,
     },
@@ -71,15 +71,9 @@ pub enum DashboardError {
         #[source]
         source: std::io::Error,
     },
-    /// The device could not be connected.
-    #[error("connecting to {port}: {source}")]
-    Device {
-        /// The port.
-        port: String,
-        /// Why.
-        #[source]
-        source: ClientError,
-    },
+    /// The device could not be connected (the error names the port).
+    #[error("connecting to the device")]
+    Device(#[source] ClientError),
     /// A thread could not be started.
     #[error("cannot start a thread: {0}")]
     Thread(#[source] std::io::Error),
@@ -120,18 +114,14 @@ impl Dashboard {
         let (tx, rx) = mpsc::channel();
         let worker = match source {
             Source::Device(spec) => {
-                let client =
-                    bridge::open_device(&spec).map_err(|source| DashboardError::Device {
-                        port: spec.port.clone(),
-                        source,
-                    })?;
+                let client = bridge::open_device(&spec).map_err(DashboardError::Device)?;
                 let b = Bridge::new(client, spec, hub.clone(), rx, stop.clone());
                 std::thread::Builder::new()
                     .name("dashboard-bridge".into())
                     .spawn(move || b.run())
             }
             Source::Viewer { arm, urdf } => {
-                let v = Viewer::new(arm, urdf, hub.clone(), rx, stop.clone());
+                let v = Viewer::new(*arm, urdf, hub.clone(), rx, stop.clone());
                 std::thread::Builder::new()
                     .name("dashboard-viewer".into())
                     .spawn(move || v.run())
