@@ -121,6 +121,8 @@ fn flagged(v: &Value, flag: &str) -> bool {
 async fn dashboard_drives_the_simulator_in_a_real_browser() {
     let Some(bins) = browser_bins() else { return };
     let _one = SERIAL.lock().await;
+    // Built (if need be) before the clock starts.
+    let _ = sim_bin();
     let t_all = Instant::now();
     let dir = scratch("dashboard-browser");
     let link = dir.join("port");

@@ -115,8 +115,16 @@ function press(button, axis, sign, ev) {
   ev.preventDefault();
   button.classList.add('held');
   const cmd = jogCommand(axis, sign);
-  held = { button, timer: setInterval(() => send(cmd), JOG_RENEW_MS) };
-  send(cmd);
+  held = { button, cmd, last: 0, timer: setInterval(renew, JOG_RENEW_MS) };
+  renew();
+}
+// A page that was busy fires its late timers in a burst: renewals closer than 60 ms
+// are not sent (the server would refuse them as too frequent).
+function renew() {
+  const now = performance.now();
+  if (!held || now - held.last < 60) return;
+  held.last = now;
+  send(held.cmd);
 }
 function release() {
   if (!held) return;

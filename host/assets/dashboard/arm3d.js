@@ -84,7 +84,7 @@ export class Arm3D {
     const c = box.getCenter(new THREE.Vector3());
     const r = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.1);
     this.controls.target.copy(c);
-    this.camera.position.set(c.x + 1.5 * r, c.y - 1.9 * r, c.z + 1.1 * r);
+    this.camera.position.set(c.x + 1.9 * r, c.y - 2.3 * r, c.z + 1.3 * r);
     this.controls.update();
     this.fitted = true;
   }
