@@ -1078,3 +1078,56 @@ fn ik_numeric_without_seed_is_deterministic() {
         assert_reaches(&ur5(), "base_link", "tool0", &sols, &target, 1e-8);
     }
 }
+
+#[test]
+fn dashboard_usage_errors() {
+    let ur5 = ur5();
+    let ur5 = ur5.to_str().unwrap();
+    TestCommand::new(["dashboard"])
+        .without_env("CHASLES_PORT")
+        .assert_usage_error(&[
+            "no device port and no URDF given",
+            "--urdf F --base L --tip L",
+        ]);
+    TestCommand::new(["dashboard", "--base", "base_link"]).assert_usage_error(&["--urdf"]);
+    TestCommand::new([
+        "dashboard",
+        "--urdf",
+        "missing.urdf",
+        "--base",
+        "a",
+        "--tip",
+        "b",
+    ])
+    .without_env("CHASLES_PORT")
+    .assert_usage_error(&["missing.urdf", "check the --urdf path"]);
+    TestCommand::new([
+        "dashboard",
+        "--listen",
+        "localhost",
+        "--urdf",
+        ur5,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool0",
+    ])
+    .without_env("CHASLES_PORT")
+    .assert_usage_error(&["--listen localhost is not an address and port"]);
+    // An address another program serves.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    TestCommand::new([
+        "dashboard",
+        "--listen",
+        &addr,
+        "--urdf",
+        ur5,
+        "--base",
+        "base_link",
+        "--tip",
+        "tool0",
+    ])
+    .without_env("CHASLES_PORT")
+    .assert_usage_error(&["cannot listen on", "choose another --listen"]);
+}

@@ -49,6 +49,12 @@ impl TestCommand {
         Self { cmd, shown }
     }
 
+    /// Runs without the environment variable `name` (e.g. `CHASLES_PORT`).
+    pub fn without_env(mut self, name: &str) -> Self {
+        self.cmd.env_remove(name);
+        self
+    }
+
     /// `chasles fk --urdf FILE --base BASE --tip TIP --q Q... <extra>`.
     pub fn fk(urdf: &std::path::Path, base: &str, tip: &str, q: &[f64], extra: &[&str]) -> Self {
         let mut args: Vec<String> = vec![
