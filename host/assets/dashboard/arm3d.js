@@ -77,14 +77,15 @@ export class Arm3D {
     this.dirty = true;
   }
 
-  // Points the camera at the arm, from a distance that shows all of it (once per
-  // arm: after that the user's view is kept).
+  // Points the camera at the arm from a distance that shows all it can reach (the
+  // sum of its links' lengths around the base), once per arm: after that the user's
+  // view is kept.
   fit(points) {
-    const box = new THREE.Box3().setFromPoints([new THREE.Vector3(0, 0, 0), ...points]);
-    const c = box.getCenter(new THREE.Vector3());
-    const r = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.1);
-    this.controls.target.copy(c);
-    this.camera.position.set(c.x + 1.9 * r, c.y - 2.3 * r, c.z + 1.3 * r);
+    let reach = 0;
+    for (let i = 1; i < points.length; i++) reach += points[i].distanceTo(points[i - 1]);
+    reach = Math.max(reach + points[0].length(), 0.1);
+    this.controls.target.set(0, 0, 0.25 * reach);
+    this.camera.position.set(1.3 * reach, -1.6 * reach, 0.9 * reach);
     this.controls.update();
     this.fitted = true;
   }

@@ -78,6 +78,7 @@ export class Plot {
     const n = this.names.length;
     // About one sample per pixel column is all a line can show.
     const stride = Math.max(1, Math.floor((this.t.length - i0) / pw));
+    let legendX = left + 6;
     for (let k = 0; k < n; k++) {
       g.strokeStyle = COLORS[k % COLORS.length];
       g.lineWidth = 1.5;
@@ -91,7 +92,8 @@ export class Plot {
       }
       g.stroke();
       g.fillStyle = COLORS[k % COLORS.length];
-      g.fillText(this.names[k], left + 6 + k * 58, top + 12);
+      g.fillText(this.names[k], legendX, top + 12);
+      legendX += g.measureText(this.names[k]).width + 10;
     }
   }
 }
