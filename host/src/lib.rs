@@ -33,6 +33,7 @@
 pub mod any_chain;
 pub mod broker;
 pub mod client;
+pub mod dashboard;
 pub mod demo;
 pub mod emulator;
 pub mod joint_limits;
