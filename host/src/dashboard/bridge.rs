@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 use chasles_core::wire::{JogFrame, Mode, Telemetry};
 
 use crate::client::{
-    chain_from_model, flag_names, Client, ClientConfig, ClientError, LinkStats, SerialLink, Update,
+    chain_from_model, flag_names, Client, ClientConfig, ClientError, LinkStats, Update,
 };
 use crate::motion::{self, JOG_LEASE, JOG_RENEW};
 
@@ -74,7 +74,7 @@ pub struct DeviceSpec {
 ///
 /// # Errors
 /// As [`Client::connect_with`].
-pub fn open_device(spec: &DeviceSpec) -> Result<Client<SerialLink>, ClientError> {
+pub fn open_device(spec: &DeviceSpec) -> Result<Client, ClientError> {
     Client::connect_with(&spec.port, spec.config)
 }
 
@@ -86,7 +86,7 @@ struct Jog {
 
 /// What the bridge keeps between loop turns.
 pub struct Bridge {
-    client: Client<SerialLink>,
+    client: Client,
     spec: DeviceSpec,
     skeleton: Option<Skeleton>,
     names: Vec<String>,
@@ -131,7 +131,7 @@ fn quality(s: &LinkStats, rtt_ms: Option<f64>, reconnects: u64) -> LinkQuality {
 impl Bridge {
     /// A bridge over a connected `client`.
     pub fn new(
-        client: Client<SerialLink>,
+        client: Client,
         spec: DeviceSpec,
         hub: Arc<Hub>,
         jobs: Receiver<Job>,
@@ -262,9 +262,10 @@ impl Bridge {
             self.client.stop()?;
         }
         if self.moving && now.duration_since(self.last_feed) >= MOVE_FEED {
-            // Keeps the device's command watchdog fed while a page's move runs (the
-            // session design of the link issue replaces this with a heartbeat).
+            // The page's move is this session's: its heartbeat keeps the device's
+            // motion watchdog fed (queries do not, protocol version 4).
             self.last_feed = now;
+            self.client.heartbeat()?;
             let t = self.client.state()?;
             self.moving = matches!(t.mode, Mode::JointMove | Mode::PoseMove | Mode::Stopping);
             self.show(t);
@@ -363,8 +364,13 @@ impl Bridge {
                 Ok(CommandReply::ok("stopping"))
             }
             PageCommand::Clear {} => {
-                self.client.clear_fault()?;
-                Ok(CommandReply::ok("cleared"))
+                // The fault the page shows, by name: one that latched since is refused
+                // by the device (FaultMismatch) and the refusal shown.
+                let Some(fault) = self.latest.as_ref().and_then(|t| t.fault) else {
+                    return Ok(CommandReply::refused("no fault to clear".to_owned()));
+                };
+                self.client.clear_fault(fault)?;
+                Ok(CommandReply::ok(format!("cleared {fault:?}")))
             }
             PageCommand::Jog { frame, twist } => {
                 let t = match motion::jog_twist(twist) {
