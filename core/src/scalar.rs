@@ -20,6 +20,13 @@ pub trait Real: RealField + Copy {
     fn sin_cos_fast(self) -> (Self, Self) {
         self.sin_cos()
     }
+    /// The cube root. The default is the `RealField` one; `f32` overrides it with
+    /// [`cbrt_f32`], which stays in single precision (libm's `cbrtf` computes in `f64`,
+    /// which the Cortex-M4F emulates in software, and links that emulation in).
+    #[inline(always)]
+    fn cbrt_fast(self) -> Self {
+        self.cbrt()
+    }
     /// [`Real::sin_cos_fast`] of each of `N` angles (the forward pass computes all
     /// joints' at once; `f64` does several per SIMD instruction).
     #[inline(always)]
@@ -147,6 +154,22 @@ impl Real for f32 {
     fn sin_cos_fast(self) -> (Self, Self) {
         sin_cos_f32(self)
     }
+    #[inline(always)]
+    fn cbrt_fast(self) -> Self {
+        cbrt_f32(self)
+    }
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // indices shared by the three arrays
+    fn sin_cos_array<const N: usize>(x: &[Self; N]) -> ([Self; N], [Self; N]) {
+        // A plain loop into two arrays (the default's `map` of pairs becomes an
+        // out-of-line function and a copy on the MCU).
+        let mut s = [0.0; N];
+        let mut c = [0.0; N];
+        for i in 0..N {
+            (s[i], c[i]) = sin_cos_f32(x[i]);
+        }
+        (s, c)
+    }
 }
 
 /// `(sin x, cos x)` in `f32` arithmetic only: Cody–Waite reduction by `π/2` with a
@@ -155,41 +178,78 @@ impl Real for f32 {
 /// `x` is first reduced modulo `2π` in `f32` (exact `fmod` by the `f32` nearest `2π`),
 /// so the error grows like `|x|·3e-8` — where consecutive `f32` values are already
 /// more than 1e-3 rad apart. NaN and ±∞ give NaN.
+#[inline(always)]
 #[must_use]
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    // `!(a <= b)`: NaN goes to the wide path too.
+    if !(f32::from_bits(x.to_bits() & 0x7FFF_FFFF) <= 8192.0) {
+        return sin_cos_f32_wide(x);
+    }
+    sin_cos_f32_kernel(x)
+}
+
+/// [`sin_cos_f32`] beyond `|x| = 8192` and for NaN/±∞. Out of line and cold: the
+/// `fmod` must not be computed (speculatively, then discarded) for joint angles.
+#[cold]
+#[inline(never)]
+fn sin_cos_f32_wide(x: f32) -> (f32, f32) {
+    if !x.is_finite() {
+        return (f32::NAN, f32::NAN);
+    }
+    sin_cos_f32_kernel(x % core::f32::consts::TAU)
+}
+
+/// The reduction and polynomials of [`sin_cos_f32`] for `|x| ≤ 8192`, branch-free.
+#[inline(always)]
+fn sin_cos_f32_kernel(x: f32) -> (f32, f32) {
     const FRAC_2_PI: f32 = core::f32::consts::FRAC_2_PI;
     // π/2 = P1 + P2 + P3, P1 and P2 with few significant bits so j·P1, j·P2 are exact.
     const P1: f32 = 1.570_312_5;
     const P2: f32 = 4.837_513e-4;
     const P3: f32 = 7.549_79e-8;
-    if !x.is_finite() {
-        return (f32::NAN, f32::NAN);
-    }
-    let x = if f32::from_bits(x.to_bits() & 0x7FFF_FFFF) > 8192.0 {
-        x % core::f32::consts::TAU
-    } else {
-        x
-    };
+    // Adding 1.5·2²³ rounds |y| < 2²² to the nearest integer, which then sits in the
+    // low bits of the sum's representation (j mod 4 included, for negative j too).
+    const MAGIC: f32 = 12_582_912.0;
     let y = x * FRAC_2_PI;
-    // Round half away from zero (|y| ≤ 5216, so the cast is exact).
-    #[allow(clippy::cast_possible_truncation)]
-    let j = if y >= 0.0 {
-        (y + 0.5) as i32
-    } else {
-        (y - 0.5) as i32
-    };
-    #[allow(clippy::cast_precision_loss)]
-    let jf = j as f32;
+    let big = y + MAGIC;
+    let jf = big - MAGIC;
+    let j = big.to_bits();
     let r = ((x - jf * P1) - jf * P2) - jf * P3;
     let z = r * r;
     let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * r + r;
     let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
-    match j & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
+    // Quadrant j mod 4: (s, c), (c, −s), (−s, −c), (−c, s), as selects and sign flips.
+    let swap = j & 1 != 0;
+    let (a, b) = if swap { (c, s) } else { (s, c) };
+    let sin_sign = (j & 2) << 30;
+    let cos_sign = (j.wrapping_add(1) & 2) << 30;
+    (
+        f32::from_bits(a.to_bits() ^ sin_sign),
+        f32::from_bits(b.to_bits() ^ cos_sign),
+    )
+}
+
+/// The cube root in `f32` arithmetic only: an exponent-thirds first guess (within 4 %)
+/// refined by three Newton steps `y ← (2y + x/y²)/3`; within 2 ulp of the correctly
+/// rounded result. Subnormals are scaled by 2²⁴ first; ±0, ±∞ and NaN give themselves.
+#[must_use]
+pub fn cbrt_f32(x: f32) -> f32 {
+    let a = f32::from_bits(x.to_bits() & 0x7FFF_FFFF);
+    let sign = x.to_bits() & 0x8000_0000;
+    if !(a >= f32::MIN_POSITIVE && a <= f32::MAX) {
+        if a == 0.0 || !(a <= f32::MAX) {
+            // ±0, ±∞, NaN.
+            return x;
+        }
+        // Subnormal: ∛(a·2²⁴) = ∛a · 2⁸.
+        return f32::from_bits(cbrt_f32(a * 16_777_216.0).to_bits() | sign) * (1.0 / 256.0);
     }
+    let third = 1.0 / 3.0;
+    let mut y = f32::from_bits(a.to_bits() / 3 + 0x2A51_37A0);
+    for _ in 0..3 {
+        y = (y + y + a / (y * y)) * third;
+    }
+    f32::from_bits(y.to_bits() | sign)
 }
 
 /// Converts between precisions (through `f64`).
@@ -288,6 +348,51 @@ mod tests {
         assert!(s[2].is_nan() && c[2].is_nan());
         assert!(sin_cos_f64(f64::NAN).0.is_nan());
         assert!(sin_cos_f64(f64::NEG_INFINITY).1.is_nan());
+    }
+
+    #[test]
+    fn cbrt_f32_is_within_two_ulp_of_f64() {
+        use super::cbrt_f32;
+        let ulp = |y: f64| f64::from(f32::EPSILON) * y.abs();
+        // Log-spaced over the whole normal range, both signs.
+        let n = 200_000;
+        for i in 0..=n {
+            let e = -125.0 + 252.0 * f64::from(i) / f64::from(n);
+            #[allow(clippy::cast_possible_truncation)]
+            let x = 2f64.powf(e) as f32;
+            for x in [x, -x] {
+                let want = f64::from(x).cbrt();
+                let got = f64::from(cbrt_f32(x));
+                assert!(
+                    (got - want).abs() <= 2.0 * ulp(want),
+                    "cbrt {x}: {got} vs {want}"
+                );
+            }
+        }
+        // Subnormals, and values where a trajectory's braking speed lands.
+        for x in [
+            1e-40f32,
+            -3e-42,
+            f32::MIN_POSITIVE / 2.0,
+            1e-6,
+            0.125,
+            8.0,
+            27.0,
+            1e30,
+        ] {
+            let want = f64::from(x).cbrt();
+            let got = f64::from(cbrt_f32(x));
+            assert!(
+                (got - want).abs() <= 2.0 * ulp(want),
+                "cbrt {x}: {got} vs {want}"
+            );
+        }
+        assert_eq!(cbrt_f32(8.0), 2.0);
+        assert_eq!(cbrt_f32(0.0).to_bits(), 0.0f32.to_bits());
+        assert_eq!(cbrt_f32(-0.0).to_bits(), (-0.0f32).to_bits());
+        assert_eq!(cbrt_f32(f32::INFINITY), f32::INFINITY);
+        assert_eq!(cbrt_f32(f32::NEG_INFINITY), f32::NEG_INFINITY);
+        assert!(cbrt_f32(f32::NAN).is_nan());
     }
 
     #[test]

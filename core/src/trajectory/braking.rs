@@ -28,7 +28,7 @@ pub fn braking_speed<T: Real>(distance: T, limits: &AxisLimits<T>) -> T {
     }
     let ramp = a / j;
     if distance <= a * ramp * ramp {
-        (j * distance * distance).cbrt()
+        (j * distance * distance).cbrt_fast()
     } else {
         let b = a * ramp;
         (-b + (b * b + lit::<T>(8.0) * a * distance).sqrt()) * lit::<T>(0.5)

@@ -10,6 +10,8 @@
 //! drives from [`drivers`](crate::drivers), and a [`Platform`](crate::run::Platform)
 //! for [`run::run`](crate::run::run) (see the crate README).
 
+#[cfg(all(feature = "qemu", target_arch = "arm"))]
+mod console;
 #[cfg(all(feature = "nucleo-f446re", target_arch = "arm"))]
 pub mod nucleo_f446re;
 #[cfg(all(feature = "qemu", target_arch = "arm"))]

@@ -21,7 +21,9 @@ use cortex_m::interrupt::InterruptNumber;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::{NVIC, SYST};
 use cortex_m_rt::{exception, ExceptionFrame};
-use cortex_m_semihosting::{debug, hprintln};
+use cortex_m_semihosting::debug;
+
+use super::console::{self, Part};
 
 use crate::board;
 use crate::controller::Controller;
@@ -255,7 +257,10 @@ unsafe fn DefaultHandler(irqn: i16) {
     if irqn == UART0_RX_IRQ as i16 {
         drain_uart_rx();
     } else if irqn < 0 {
-        hprintln!("chasles-qemu: unexpected exception {}", irqn);
+        console::line(&[
+            Part::Str("chasles-qemu: unexpected exception "),
+            Part::Int(i32::from(irqn)),
+        ]);
         fail();
     } else if let Ok(n) = u16::try_from(irqn) {
         // An interrupt nobody asked for: silence it.
@@ -265,17 +270,28 @@ unsafe fn DefaultHandler(irqn: i16) {
 
 #[exception]
 unsafe fn HardFault(ef: &ExceptionFrame) -> ! {
-    hprintln!(
-        "chasles-qemu: HardFault at pc={:#010x} lr={:#010x}",
-        ef.pc(),
-        ef.lr()
-    );
+    console::line(&[
+        Part::Str("chasles-qemu: HardFault at pc="),
+        Part::Hex(ef.pc()),
+        Part::Str(" lr="),
+        Part::Hex(ef.lr()),
+    ]);
     fail()
 }
 
 #[panic_handler]
 fn panic(info: &core::panic::PanicInfo) -> ! {
-    hprintln!("chasles-qemu: panic: {}", info);
+    // Without `core::fmt` (it would be most of the image's formatting code): the
+    // location and a literal message; a formatted message is reported as such.
+    let (file, line) = info.location().map_or(("?", 0), |l| (l.file(), l.line()));
+    console::line(&[
+        Part::Str("chasles-qemu: panic at "),
+        Part::Str(file),
+        Part::Str(":"),
+        Part::Dec(line),
+        Part::Str(": "),
+        Part::Str(info.message().as_str().unwrap_or("(formatted message)")),
+    ]);
     fail()
 }
 
@@ -312,22 +328,32 @@ pub fn run() -> ! {
         fail()
     };
     let Some((ctl, plant)) = start_arm().map(|a| (&mut a.0, &mut a.1)) else {
-        hprintln!("chasles-qemu: the built-in controller did not start");
+        console::line(&[Part::Str(
+            "chasles-qemu: the built-in controller did not start",
+        )]);
         fail()
     };
     let uart = Uart0::init();
     let hz = u32::from(ctl.config().tick_hz);
     let mut clock = SysTickClock::start(cp.SYST, hz);
-    hprintln!(
-        "chasles-qemu: {} v{}.{}.{} on {}, protocol v{}, {} Hz, UART0",
-        crate::controller::Identity::new(BOARD, CostUnit::Cycles).firmware,
-        ctl.info().version[0],
-        ctl.info().version[1],
-        ctl.info().version[2],
-        BOARD,
-        crate::wire::PROTOCOL_VERSION,
-        hz
-    );
+    let v = ctl.info().version;
+    console::line(&[
+        Part::Str("chasles-qemu: "),
+        Part::Str(crate::controller::Identity::new(BOARD, CostUnit::Cycles).firmware),
+        Part::Str(" v"),
+        Part::Dec(u32::from(v[0])),
+        Part::Str("."),
+        Part::Dec(u32::from(v[1])),
+        Part::Str("."),
+        Part::Dec(u32::from(v[2])),
+        Part::Str(" on "),
+        Part::Str(BOARD),
+        Part::Str(", protocol v"),
+        Part::Dec(u32::from(crate::wire::PROTOCOL_VERSION)),
+        Part::Str(", "),
+        Part::Dec(hz),
+        Part::Str(" Hz, UART0"),
+    ]);
     let mut link = IoLink::new(uart).with_overrun_counter(&RX_DROPPED);
     run::run(ctl, plant, &mut link, &mut clock, &mut Mps2);
     // `Mps2` never stops the loop.
