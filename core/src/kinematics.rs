@@ -207,24 +207,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
     pub fn kinematics(&self, q: &Joints<T, N>) -> Kinematics<T, N> {
         let mut js = Jacobian::<T, N>::zeros();
         let pose = self.pass(q, |i, p, z| self.space_column(&mut js, i, p, z));
-        // J^b = Ad_{g⁻¹} J^s: ω^b = Rᵀω^s, v^b = Rᵀ(v^s − p × ω^s), column by column.
-        let rt = pose.rotation.transpose();
-        let pt = &pose.translation;
-        let mut jb = Jacobian::<T, N>::zeros();
-        for i in 0..N {
-            let c = js.fixed_view::<6, 1>(0, i);
-            let v = Vec3::new(c[0], c[1], c[2]);
-            let w = Vec3::new(c[3], c[4], c[5]);
-            let wb = rt * w;
-            let vb = rt * (v - pt.cross(&w));
-            let mut b = jb.fixed_view_mut::<6, 1>(0, i);
-            b[0] = vb.x;
-            b[1] = vb.y;
-            b[2] = vb.z;
-            b[3] = wb.x;
-            b[4] = wb.y;
-            b[5] = wb.z;
-        }
+        let jb = body_from_space(&pose, &js);
         Kinematics {
             pose,
             jacobian_space: js,
@@ -232,6 +215,41 @@ impl<T: Real, const N: usize> Chain<T, N> {
         }
     }
 
+    /// Pose and body Jacobian only, as [`Chain::kinematics`] computes them (the same
+    /// values), without returning `J^s`: what the resolved-rate law needs.
+    #[inline(always)]
+    pub(crate) fn pose_jacobian_body(&self, q: &Joints<T, N>) -> (Pose<T>, Jacobian<T, N>) {
+        let mut js = Jacobian::<T, N>::zeros();
+        let pose = self.pass(q, |i, p, z| self.space_column(&mut js, i, p, z));
+        let jb = body_from_space(&pose, &js);
+        (pose, jb)
+    }
+}
+
+/// `J^b = Ad_{g⁻¹} J^s`: `ω^b = Rᵀω^s`, `v^b = Rᵀ(v^s − p × ω^s)`, column by column.
+#[inline(always)]
+fn body_from_space<T: Real, const N: usize>(pose: &Pose<T>, js: &Jacobian<T, N>) -> Jacobian<T, N> {
+    let rt = pose.rotation.transpose();
+    let pt = &pose.translation;
+    let mut jb = Jacobian::<T, N>::zeros();
+    for i in 0..N {
+        let c = js.fixed_view::<6, 1>(0, i);
+        let v = Vec3::new(c[0], c[1], c[2]);
+        let w = Vec3::new(c[3], c[4], c[5]);
+        let wb = rt * w;
+        let vb = rt * (v - pt.cross(&w));
+        let mut b = jb.fixed_view_mut::<6, 1>(0, i);
+        b[0] = vb.x;
+        b[1] = vb.y;
+        b[2] = vb.z;
+        b[3] = wb.x;
+        b[4] = wb.y;
+        b[5] = wb.z;
+    }
+    jb
+}
+
+impl<T: Real, const N: usize> Chain<T, N> {
     /// Spatial Jacobian `J^s(θ)` (base frame, `(v, ω)` rows).
     #[must_use]
     pub fn jacobian_space(&self, q: &Joints<T, N>) -> Jacobian<T, N> {

@@ -27,6 +27,14 @@ pub trait Real: RealField + Copy {
     fn cbrt_fast(self) -> Self {
         self.cbrt()
     }
+    /// The square root, for the control step's norms. The default is the `RealField`
+    /// one (correctly rounded); `f32` overrides it with [`sqrt_f32`] (within 1 ulp, a
+    /// third of the instructions of libm's `sqrtf` on the M4F, whose `vsqrt` is out of
+    /// reach from stable `no_std` Rust).
+    #[inline(always)]
+    fn sqrt_fast(self) -> Self {
+        self.sqrt()
+    }
     /// [`Real::sin_cos_fast`] of each of `N` angles (the forward pass computes all
     /// joints' at once; `f64` does several per SIMD instruction).
     #[inline(always)]
@@ -159,6 +167,10 @@ impl Real for f32 {
         cbrt_f32(self)
     }
     #[inline(always)]
+    fn sqrt_fast(self) -> Self {
+        sqrt_f32(self)
+    }
+    #[inline(always)]
     #[allow(clippy::needless_range_loop)] // indices shared by the three arrays
     fn sin_cos_array<const N: usize>(x: &[Self; N]) -> ([Self; N], [Self; N]) {
         // A plain loop into two arrays (the default's `map` of pairs becomes an
@@ -227,6 +239,29 @@ fn sin_cos_f32_kernel(x: f32) -> (f32, f32) {
         f32::from_bits(a.to_bits() ^ sin_sign),
         f32::from_bits(b.to_bits() ^ cos_sign),
     )
+}
+
+/// The square root in `f32` arithmetic only, within 1 ulp: a halved-exponent first
+/// guess (within 4 %) refined by three Newton steps `y ← (y + x/y)/2` (the correctly rounded value for
+/// about three arguments in four, the next one otherwise). Zero, subnormal,
+/// negative, infinite and NaN arguments go to libm's `sqrtf` (exact there).
+#[inline(always)]
+#[must_use]
+pub fn sqrt_f32(x: f32) -> f32 {
+    if !(x >= f32::MIN_POSITIVE && x <= f32::MAX) {
+        return sqrt_f32_special(x);
+    }
+    let mut y = f32::from_bits((x.to_bits() >> 1) + 0x1FBD_1DF5);
+    for _ in 0..3 {
+        y = (y + x / y) * 0.5;
+    }
+    y
+}
+
+#[cold]
+#[inline(never)]
+fn sqrt_f32_special(x: f32) -> f32 {
+    <f32 as nalgebra::ComplexField>::sqrt(x)
 }
 
 /// The cube root in `f32` arithmetic only: an exponent-thirds first guess (within 4 %)
@@ -348,6 +383,45 @@ mod tests {
         assert!(s[2].is_nan() && c[2].is_nan());
         assert!(sin_cos_f64(f64::NAN).0.is_nan());
         assert!(sin_cos_f64(f64::NEG_INFINITY).1.is_nan());
+    }
+
+    #[test]
+    fn sqrt_f32_is_within_one_ulp() {
+        use super::sqrt_f32;
+        let ulp = |y: f64| f64::from(f32::EPSILON) * y.abs();
+        let n = 400_000;
+        let mut exact = 0u32;
+        for i in 0..=n {
+            let e = -126.0 + 253.9 * f64::from(i) / f64::from(n);
+            #[allow(clippy::cast_possible_truncation)]
+            let x = 2f64.powf(e) as f32;
+            let want = f64::from(x).sqrt();
+            let got = sqrt_f32(x);
+            assert!(
+                (f64::from(got) - want).abs() <= ulp(want),
+                "sqrt {x}: {got} vs {want}"
+            );
+            #[allow(clippy::cast_possible_truncation)]
+            let rounded = want as f32;
+            exact += u32::from(got == rounded);
+        }
+        // Mostly the correctly rounded value (about 3 in 4), else the neighbour.
+        assert!(exact >= n / 10 * 7, "{exact} of {n} correctly rounded");
+        for (x, r) in [
+            (1.0f32, 1.0f32),
+            (4.0, 2.0),
+            (0.25, 0.5),
+            (9.0, 3.0),
+            (1e-30, 1e-15),
+        ] {
+            assert!((sqrt_f32(x) - r).abs() <= f32::EPSILON * r, "{x}");
+        }
+        assert_eq!(sqrt_f32(0.0), 0.0);
+        assert_eq!(sqrt_f32(f32::INFINITY), f32::INFINITY);
+        assert!(sqrt_f32(-1.0).is_nan() && sqrt_f32(f32::NAN).is_nan());
+        let sub = 1e-40f32;
+        let want = f64::from(sub).sqrt();
+        assert!((f64::from(sqrt_f32(sub)) - want).abs() <= ulp(want));
     }
 
     #[test]

@@ -83,7 +83,7 @@ pub fn exp<T: Real>(phi: &Vec3<T>) -> Mat3<T> {
 pub fn log<T: Real>(r: &Mat3<T>) -> Vec3<T> {
     let one = T::one();
     let a = vee(r); // = sinθ ω
-    let s = a.norm();
+    let s = a.norm_squared().sqrt_fast();
     let c = ((r.trace() - one) * lit(0.5)).max(-one).min(one);
     let theta = s.atan2(c);
     if c > T::zero() {

@@ -82,7 +82,7 @@ pub fn exp<T: Real>(xi: &Twist<T>) -> Pose<T> {
     let v = linear(xi);
     let phi = angular(xi);
     let t2 = phi.norm_squared();
-    let t = t2.sqrt();
+    let t = t2.sqrt_fast();
     let (b, c) = if t < lit(1e-4) {
         (
             lit::<T>(0.5) - t2 / lit(24.0),
@@ -106,7 +106,7 @@ pub fn exp<T: Real>(xi: &Twist<T>) -> Pose<T> {
 pub fn log<T: Real>(g: &Pose<T>) -> Twist<T> {
     let phi = so3::log(&g.rotation);
     let t2 = phi.norm_squared();
-    let t = t2.sqrt();
+    let t = t2.sqrt_fast();
     let k = if t < lit(1e-3) {
         lit::<T>(1.0 / 12.0) + t2 / lit(720.0) + t2 * t2 / lit(30240.0)
     } else {

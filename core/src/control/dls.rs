@@ -1,6 +1,7 @@
 //! Damped least squares: the Gram-matrix solve with damping chosen from an estimated
 //! `σ_min` (see the parent module's docs).
 
+use super::dls6::{gram6, ldl6, ldl_solve6, linpack_start6};
 use super::{all_finite, is_positive, ControlError, DlsConfig};
 use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
 
@@ -127,19 +128,96 @@ fn normalized<T: Real, const K: usize>(x: &[T; K]) -> Option<[T; K]> {
     Some(x.map(|e| e * inv))
 }
 
+/// A symmetric K×K Gram matrix as the damped solve needs it: its trace, a diagonal
+/// shift, the `L D Lᵀ` factorisation in place and the solves with the factor.
+trait Gram<T: Real, const K: usize>: Copy {
+    fn trace(&self) -> T;
+    fn add_diagonal(&mut self, d: T);
+    /// Factorises in place; `D⁻¹`, or `None` when a pivot is not positive.
+    fn factor(&mut self) -> Option<[T; K]>;
+    /// Solves `L D Lᵀ x = b` with the factor.
+    fn solve(&self, dinv: &[T; K], b: &[T; K]) -> [T; K];
+    /// The LINPACK start vector of the `σ_min` estimate.
+    fn start(&self, dinv: &[T; K]) -> [T; K];
+}
+
+/// Any size, rows of plain arrays (the `N < 6` Gram matrix `JᵀJ`).
+impl<T: Real, const K: usize> Gram<T, K> for Sq<T, K> {
+    #[inline(always)]
+    fn trace(&self) -> T {
+        let mut trace = T::zero();
+        for (i, row) in self.iter().enumerate() {
+            trace += row[i];
+        }
+        trace
+    }
+    #[inline(always)]
+    fn add_diagonal(&mut self, d: T) {
+        for (i, row) in self.iter_mut().enumerate() {
+            row[i] += d;
+        }
+    }
+    #[inline(always)]
+    fn factor(&mut self) -> Option<[T; K]> {
+        ldl(self)
+    }
+    #[inline(always)]
+    fn solve(&self, dinv: &[T; K], b: &[T; K]) -> [T; K] {
+        ldl_solve(self, dinv, b)
+    }
+    #[inline(always)]
+    fn start(&self, dinv: &[T; K]) -> [T; K] {
+        linpack_start(self, dinv)
+    }
+}
+
+/// The 6×6 Gram matrix `J Jᵀ` (arms with six or more joints), packed and written out
+/// (see `dls6`).
+#[derive(Clone, Copy)]
+struct Packed6<T>([T; 21]);
+
+/// Packed index of the diagonal entry `(i, i)`.
+const DIAG6: [usize; 6] = [0, 2, 5, 9, 14, 20];
+
+impl<T: Real> Gram<T, 6> for Packed6<T> {
+    #[inline(always)]
+    fn trace(&self) -> T {
+        let mut trace = T::zero();
+        for i in DIAG6 {
+            trace += self.0[i];
+        }
+        trace
+    }
+    #[inline(always)]
+    fn add_diagonal(&mut self, d: T) {
+        for i in DIAG6 {
+            self.0[i] += d;
+        }
+    }
+    #[inline(always)]
+    fn factor(&mut self) -> Option<[T; 6]> {
+        ldl6(&mut self.0)
+    }
+    #[inline(always)]
+    fn solve(&self, dinv: &[T; 6], b: &[T; 6]) -> [T; 6] {
+        ldl_solve6(&self.0, dinv, b)
+    }
+    #[inline(always)]
+    fn start(&self, dinv: &[T; 6]) -> [T; 6] {
+        linpack_start6(&self.0, dinv)
+    }
+}
+
 /// Solves `(G + λ²I) y = b` for a symmetric positive semi-definite Gram matrix `G`,
 /// choosing `λ` from the estimated `σ_min = √λ_min(G)`. Returns `(y, σ_min, λ)`.
-fn damped_gram_solve<T: Real, const K: usize>(
-    g: &Sq<T, K>,
+fn damped_gram_solve<T: Real, const K: usize, G: Gram<T, K>>(
+    g: &G,
     b: &[T; K],
     cfg: &DlsConfig<T>,
 ) -> Result<([T; K], T, T), ControlError> {
     let zero = T::zero();
     let eps = T::default_epsilon();
-    let mut trace = zero;
-    for (i, row) in g.iter().enumerate() {
-        trace += row[i];
-    }
+    let trace = g.trace();
     if !trace.is_finite() {
         return Err(ControlError::NumericalFailure);
     }
@@ -147,21 +225,18 @@ fn damped_gram_solve<T: Real, const K: usize>(
     // below any useful damping and is subtracted from the eigenvalue estimate.
     let delta = lit::<T>(8.0) * eps * trace;
     let mut l = *g;
-    for (i, row) in l.iter_mut().enumerate() {
-        row[i] += delta;
-    }
-    let factor = ldl(&mut l);
+    l.add_diagonal(delta);
+    let factor = l.factor();
     let sigma = match &factor {
         Some(dinv) => {
             // Start vector: the LINPACK condition estimator's choice, which already
             // leans strongly towards the weakest direction. Then inverse iteration,
             // finished with the Rayleigh quotient xᵀ(G+δI)x/xᵀx for x = (G+δI)⁻¹x₀,
             // written as x₀ᵀx/xᵀx (independent of x₀'s scale).
-            let mut x =
-                normalized(&linpack_start(&l, dinv)).ok_or(ControlError::NumericalFailure)?;
+            let mut x = normalized(&l.start(dinv)).ok_or(ControlError::NumericalFailure)?;
             let mut lam = zero;
             for _ in 0..cfg.iterations.max(1) {
-                let y = ldl_solve(&l, dinv, &x);
+                let y = l.solve(dinv, &x);
                 let yy = dot(&y, &y);
                 if !is_positive(yy) || !yy.is_finite() {
                     break;
@@ -172,7 +247,7 @@ fn damped_gram_solve<T: Real, const K: usize>(
                     None => break,
                 }
             }
-            (lam - delta).max(zero).sqrt()
+            (lam - delta).max(zero).sqrt_fast()
         }
         None => zero,
     };
@@ -185,41 +260,22 @@ fn damped_gram_solve<T: Real, const K: usize>(
         zero
     };
     let y = match factor {
-        Some(dinv) if lambda2 <= delta => ldl_solve(&l, &dinv, b),
+        Some(dinv) if lambda2 <= delta => l.solve(&dinv, b),
         _ => {
             if !is_positive(lambda2) {
                 return Err(ControlError::Singular);
             }
             l = *g;
-            for (i, row) in l.iter_mut().enumerate() {
-                row[i] += lambda2;
-            }
-            let dinv = ldl(&mut l).ok_or(ControlError::Singular)?;
-            ldl_solve(&l, &dinv, b)
+            l.add_diagonal(lambda2);
+            let dinv = l.factor().ok_or(ControlError::Singular)?;
+            l.solve(&dinv, b)
         }
     };
-    Ok((y, sigma, lambda2.sqrt()))
+    Ok((y, sigma, lambda2.sqrt_fast()))
 }
 
-/// `(G, b)` of the Gram system: `(J Jᵀ, V)` (6×6, `N ≥ 6`) or `(JᵀJ, JᵀV)` (N×N).
-/// `J`'s columns are `j.data.0[k]`.
-#[inline(always)]
-fn gram_rows<T: Real, const N: usize>(j: &Jacobian<T, N>) -> Sq<T, 6> {
-    let cols = &j.data.0;
-    let mut g = [[T::zero(); 6]; 6];
-    for r in 0..6 {
-        for c in 0..=r {
-            let mut s = T::zero();
-            for col in cols {
-                s += col[r] * col[c];
-            }
-            g[r][c] = s;
-            g[c][r] = s;
-        }
-    }
-    g
-}
-
+/// `(G, b)` of the Gram system: `(J Jᵀ, V)` (6×6, `N ≥ 6`, [`Packed6`]) or
+/// `(JᵀJ, JᵀV)` (N×N). `J`'s columns are `j.data.0[k]`.
 #[inline(always)]
 fn gram_cols<T: Real, const N: usize>(j: &Jacobian<T, N>) -> Sq<T, N> {
     let cols = &j.data.0;
@@ -258,7 +314,7 @@ pub fn dls<T: Real, const N: usize>(
         let (y, s, l) = damped_gram_solve(&gram_cols(j), &b, cfg)?;
         (Joints::from(y), s, l)
     } else {
-        let (y, s, l) = damped_gram_solve(&gram_rows(j), &vv, cfg)?;
+        let (y, s, l) = damped_gram_solve(&Packed6(gram6(cols)), &vv, cfg)?;
         (Joints::from(cols.map(|c| dot(&c, &y))), s, l)
     };
     if !all_finite(velocity.iter()) {
@@ -284,7 +340,66 @@ pub fn sigma_min_estimate<T: Real, const N: usize>(j: &Jacobian<T, N>, iteration
     let r = if N < 6 {
         damped_gram_solve(&gram_cols(j), &[T::zero(); N], &cfg).map(|x| x.1)
     } else {
-        damped_gram_solve(&gram_rows(j), &[T::zero(); 6], &cfg).map(|x| x.1)
+        damped_gram_solve(&Packed6(gram6(&j.data.0)), &[T::zero(); 6], &cfg).map(|x| x.1)
     };
     r.unwrap_or(T::zero())
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::{damped_gram_solve, gram6, DlsConfig, Packed6, Sq};
+    use proptest::prelude::*;
+
+    /// The packed triangle as full rows.
+    fn unpacked<T: crate::scalar::Real>(p: &[T; 21]) -> Sq<T, 6> {
+        let mut g = [[T::zero(); 6]; 6];
+        for i in 0..6 {
+            for j in 0..=i {
+                g[i][j] = p[i * (i + 1) / 2 + j];
+                g[j][i] = g[i][j];
+            }
+        }
+        g
+    }
+
+    fn check<T: crate::scalar::Real>(cols: &[[T; 6]; 7], b: &[T; 6], thr: T) {
+        let cfg = DlsConfig {
+            sigma_threshold: thr,
+            max_damping: thr,
+            iterations: 3,
+        };
+        let p = gram6(cols);
+        let packed = damped_gram_solve(&Packed6(p), b, &cfg);
+        let rows = damped_gram_solve(&unpacked(&p), b, &cfg);
+        // Bit for bit: the written-out 6×6 form does the loops' operations in order.
+        assert_eq!(
+            packed.map(|(y, s, l)| (y.map(|x| x.as_f64().to_bits()), s.as_f64(), l.as_f64())),
+            rows.map(|(y, s, l)| (y.map(|x| x.as_f64().to_bits()), s.as_f64(), l.as_f64()))
+        );
+    }
+
+    proptest! {
+        /// Also near rank deficiency (a column repeated, damping on), in both precisions.
+        #[test]
+        fn packed_6x6_solve_equals_the_loop_form(
+            c in proptest::array::uniform7(proptest::array::uniform6(-2.0f64..2.0)),
+            b in proptest::array::uniform6(-1.0f64..1.0),
+            repeat in any::<bool>(),
+        ) {
+            let mut c = c;
+            if repeat {
+                c[1] = c[0];
+                for k in 2..7 {
+                    c[k] = [0.0; 6];
+                }
+            }
+            check(&c, &b, 0.05);
+            check(&c, &b, 0.0);
+            let c32 = c.map(|col| col.map(|x| x as f32));
+            let b32 = b.map(|x| x as f32);
+            check(&c32, &b32, 0.05);
+            check(&c32, &b32, 0.0);
+        }
+    }
 }

@@ -129,8 +129,8 @@ pub fn resolved_rate<T: Real, const N: usize>(
     if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
         return Err(ControlError::InvalidConfig);
     }
-    let k = chain.kinematics(q);
-    resolved_rate_from(chain, q, &k, target, cfg)
+    let (pose, jb) = chain.pose_jacobian_body(q);
+    resolved_rate_with(chain, q, &pose, &jb, target, cfg)
 }
 
 /// [`resolved_rate`] with the kinematics at `q` already computed (e.g. for telemetry):
@@ -150,21 +150,37 @@ pub fn resolved_rate_from<T: Real, const N: usize>(
     if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
         return Err(ControlError::InvalidConfig);
     }
-    let e = body_twist_error(&kin.pose, target);
+    resolved_rate_with(chain, q, &kin.pose, &kin.jacobian_body, target, cfg)
+}
+
+/// The resolved-rate law from the pose and body Jacobian at `q` (inputs checked).
+fn resolved_rate_with<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    pose: &Pose<T>,
+    jacobian_body: &Jacobian<T, N>,
+    target: &Pose<T>,
+    cfg: &ResolvedRateConfig<T>,
+) -> Result<Command<T, N>, ControlError> {
+    let e = body_twist_error(pose, target);
     if !all_finite(e.iter()) {
         return Err(ControlError::NumericalFailure);
     }
     let v = gained(&e, cfg.linear_gain, cfg.angular_gain);
     let (qd, sigma, lambda, rep) =
-        solve_limited(chain, q, &kin.jacobian_body, &v, &cfg.dls, &cfg.limits)?;
+        solve_limited(chain, q, jacobian_body, &v, &cfg.dls, &cfg.limits)?;
     finish(
         qd,
         Diagnostics {
             sigma_min: Some(sigma),
             damping: lambda,
             limits: rep,
-            position_error: Some((target.translation - kin.pose.translation).norm()),
-            orientation_error: Some(twist::angular(&e).norm()),
+            position_error: Some(
+                (target.translation - pose.translation)
+                    .norm_squared()
+                    .sqrt_fast(),
+            ),
+            orientation_error: Some(twist::angular(&e).norm_squared().sqrt_fast()),
             joint_error: None,
         },
     )

@@ -45,6 +45,7 @@
 //! ## Modules
 //! - `config`: the laws' settings;
 //! - `dls`: damped-least-squares numerics (Gram matrix, Cholesky, `σ_min` estimate);
+//! - `dls6`: the same for the 6×6 Gram matrix, written out (packed, no loops);
 //! - `limits`: the limit handling shared by every law;
 //! - `laws`: the laws themselves.
 
@@ -56,6 +57,7 @@ use crate::twist;
 
 mod config;
 mod dls;
+mod dls6;
 mod laws;
 mod limits;
 
