@@ -121,22 +121,29 @@ impl<T: Real, const N: usize> Chain<T, N> {
             Vec3::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]),
         );
         let mut p = self.base.translation;
-        // All joints' sines and cosines at once (vectorised for f64); a prismatic
-        // joint's is its fixed Rz(offset).
-        let args: [T; N] = core::array::from_fn(|i| {
+        // The angle of joint i's Rz: a prismatic joint's is its fixed Rz(offset).
+        let arg = |i: usize| {
             let j = &self.local[i];
             if j.revolute {
                 q[i] + j.offset
             } else {
                 j.offset
             }
+        };
+        // All joints' sines and cosines at once where that vectorises (f64), else
+        // each as its joint comes (see `Real::BATCH_SIN_COS`).
+        let batch = T::BATCH_SIN_COS.then(|| {
+            let args: [T; N] = core::array::from_fn(arg);
+            T::sin_cos_array(&args)
         });
-        let (ss, cs) = T::sin_cos_array(&args);
         for i in 0..N {
             let j = &self.local[i];
             let th = q[i];
             col(i, &p, &z);
-            let (s, c) = (ss[i], cs[i]);
+            let (s, c) = match &batch {
+                Some((ss, cs)) => (ss[i], cs[i]),
+                None => arg(i).sin_cos_fast(),
+            };
             if j.pitch != T::zero() {
                 p += z * (j.pitch * th);
             }

@@ -35,6 +35,11 @@ pub trait Real: RealField + Copy {
     fn sqrt_fast(self) -> Self {
         self.sqrt()
     }
+    /// Whether the forward pass computes all joints' sines and cosines at once with
+    /// [`Real::sin_cos_array`] (`f64`: several per SIMD instruction) or each as the
+    /// pass reaches its joint (`f32`: no SIMD on the MCU, and no array to store and
+    /// reload).
+    const BATCH_SIN_COS: bool = false;
     /// [`Real::sin_cos_fast`] of each of `N` angles (the forward pass computes all
     /// joints' at once; `f64` does several per SIMD instruction).
     #[inline(always)]
@@ -45,6 +50,7 @@ pub trait Real: RealField + Copy {
 }
 
 impl Real for f64 {
+    const BATCH_SIN_COS: bool = true;
     #[inline(always)]
     fn as_f64(self) -> f64 {
         self

@@ -1,6 +1,6 @@
 //! The control laws: resolved-rate, jog, Jacobian transpose, joint-space P.
 
-use super::limits::blocked;
+use super::limits::{apply_limits_blocked, blocked};
 use super::{
     all_finite, apply_limits, body_twist_error, dls, joint_index, nonneg, sigma_min_estimate,
     Command, ControlError, Diagnostics, DlsConfig, DlsSolution, Frame, JogConfig, JointConfig,
@@ -39,45 +39,43 @@ fn solve_limited<T: Real, const N: usize>(
     lcfg: &LimitConfig<T>,
 ) -> Result<(Joints<T, N>, T, T, LimitReport<T>), ControlError> {
     let mut sol = dls(j, v, dcfg)?;
-    if lcfg.resolve_blocked {
-        let b = blocked(chain.limits(), q, &sol.velocity);
-        if b.iter().any(|x| *x) {
-            let mut jr = *j;
-            for (mut col, bi) in jr.column_iter_mut().zip(b.iter()) {
-                if *bi {
-                    col.fill(T::zero());
-                }
+    let b = blocked(chain.limits(), q, &sol.velocity);
+    if lcfg.resolve_blocked && b.iter().any(|x| *x) {
+        let mut jr = *j;
+        for (mut col, bi) in jr.column_iter_mut().zip(b.iter()) {
+            if *bi {
+                col.fill(T::zero());
             }
-            let second = dls(&jr, v, dcfg)?;
-            // Keep the first solution's σ_min: it describes the arm, not the reduced
-            // problem; report the damping actually used.
-            sol = DlsSolution {
-                velocity: second.velocity,
-                sigma_min: sol.sigma_min,
-                damping: second.damping,
-            };
-            // Joints blocked first stay blocked (their component is exactly 0 now).
-            for (v, bi) in sol.velocity.iter_mut().zip(b.iter()) {
-                if *bi {
-                    *v = T::zero();
-                }
-            }
-            let mut rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
-            let n = b.iter().filter(|x| **x).count();
-            rep.position_limited_count = rep
-                .position_limited_count
-                .saturating_add(u8::try_from(n).unwrap_or(u8::MAX));
-            if let Some(first) = b.iter().position(|x| *x) {
-                let first = joint_index(first);
-                rep.position_limited_joint = Some(match rep.position_limited_joint {
-                    Some(j) if j < first => j,
-                    _ => first,
-                });
-            }
-            return Ok((sol.velocity, sol.sigma_min, sol.damping, rep));
         }
+        let second = dls(&jr, v, dcfg)?;
+        // Keep the first solution's σ_min: it describes the arm, not the reduced
+        // problem; report the damping actually used.
+        sol = DlsSolution {
+            velocity: second.velocity,
+            sigma_min: sol.sigma_min,
+            damping: second.damping,
+        };
+        // Joints blocked first stay blocked (their component is exactly 0 now).
+        for (v, bi) in sol.velocity.iter_mut().zip(b.iter()) {
+            if *bi {
+                *v = T::zero();
+            }
+        }
+        let mut rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
+        let n = b.iter().filter(|x| **x).count();
+        rep.position_limited_count = rep
+            .position_limited_count
+            .saturating_add(u8::try_from(n).unwrap_or(u8::MAX));
+        if let Some(first) = b.iter().position(|x| *x) {
+            let first = joint_index(first);
+            rep.position_limited_joint = Some(match rep.position_limited_joint {
+                Some(j) if j < first => j,
+                _ => first,
+            });
+        }
+        return Ok((sol.velocity, sol.sigma_min, sol.damping, rep));
     }
-    let rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
+    let rep = apply_limits_blocked(chain.limits(), q, &mut sol.velocity, lcfg.lookahead, &b);
     Ok((sol.velocity, sol.sigma_min, sol.damping, rep))
 }
 

@@ -18,6 +18,7 @@ pub struct LimitReport<T> {
 }
 
 /// Marks joints at or past a position limit whose command points further out.
+#[inline(always)]
 pub(super) fn blocked<T: Real, const N: usize>(
     limits: &[Limits<T>; N],
     q: &Joints<T, N>,
@@ -49,6 +50,19 @@ pub fn apply_limits<T: Real, const N: usize>(
     qd: &mut Joints<T, N>,
     lookahead: T,
 ) -> LimitReport<T> {
+    let block = blocked(limits, q, qd);
+    apply_limits_blocked(limits, q, qd, lookahead, &block)
+}
+
+/// [`apply_limits`] with `block = blocked(limits, q, qd)` already computed.
+#[inline(always)]
+pub(super) fn apply_limits_blocked<T: Real, const N: usize>(
+    limits: &[Limits<T>; N],
+    q: &Joints<T, N>,
+    qd: &mut Joints<T, N>,
+    lookahead: T,
+    block: &[bool; N],
+) -> LimitReport<T> {
     let zero = T::zero();
     let mut report = LimitReport {
         scale: T::one(),
@@ -56,7 +70,6 @@ pub fn apply_limits<T: Real, const N: usize>(
         position_limited_joint: None,
         position_limited_count: 0,
     };
-    let block = blocked(limits, q, qd);
     for (i, (v, b)) in qd.iter_mut().zip(block.iter()).enumerate() {
         if !v.is_finite() {
             *v = zero;
