@@ -101,7 +101,9 @@ impl<T: Real, const N: usize> Chain<T, N> {
     }
 
     /// Forward kinematics, space form: `g_st(θ) = e^{ξ̂₁θ₁} ⋯ e^{ξ̂ₙθₙ} g_st(0)`.
+    /// (Out of line in an MCU image: one copy for its many callers.)
     #[must_use]
+    #[cfg_attr(target_os = "none", inline(never))]
     pub fn fk(&self, q: &Joints<T, N>) -> Pose<T> {
         self.pass(q, |_, _, _| {})
     }

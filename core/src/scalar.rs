@@ -214,7 +214,38 @@ fn sin_cos_f32_wide(x: f32) -> (f32, f32) {
     if !x.is_finite() {
         return (f32::NAN, f32::NAN);
     }
-    sin_cos_f32_kernel(x % core::f32::consts::TAU)
+    sin_cos_f32_kernel(fmod_tau_f32(x))
+}
+
+/// `x mod 2π` as `fmod` computes it (exact: `x − n·τ` with `n = trunc(x/τ)`, the sign
+/// of `x`; τ the `f32` nearest 2π; NaN for ±∞ and NaN), by binary long division: each
+/// subtraction `r − τ·2ᵉ` with `τ·2ᵉ ≤ r < τ·2ᵉ⁺¹` is exact (Sterbenz). No integer
+/// division, so the image links no 64-bit division routine for it.
+fn fmod_tau_f32(x: f32) -> f32 {
+    const TAU: f32 = core::f32::consts::TAU;
+    let sign = x.to_bits() & 0x8000_0000;
+    let mut r = f32::from_bits(x.to_bits() & 0x7FFF_FFFF);
+    if !(r <= f32::MAX) {
+        // ±∞ or NaN, as `fmod`.
+        return f32::NAN;
+    }
+    if r >= TAU {
+        let mut t = TAU;
+        // Powers of two scale exactly (`r/2` too: no overflow).
+        while t <= r * 0.5 {
+            t *= 2.0;
+        }
+        loop {
+            if r >= t {
+                r -= t;
+            }
+            if t <= TAU {
+                break;
+            }
+            t *= 0.5;
+        }
+    }
+    f32::from_bits(r.to_bits() | sign)
 }
 
 /// The reduction and polynomials of [`sin_cos_f32`] for `|x| ≤ 8192`, branch-free.
@@ -389,6 +420,29 @@ mod tests {
         assert!(s[2].is_nan() && c[2].is_nan());
         assert!(sin_cos_f64(f64::NAN).0.is_nan());
         assert!(sin_cos_f64(f64::NEG_INFINITY).1.is_nan());
+    }
+
+    #[test]
+    fn fmod_tau_f32_equals_fmod() {
+        use super::fmod_tau_f32;
+        let tau = core::f32::consts::TAU;
+        let mut x = 1e-3f32;
+        while x < f32::MAX / 1.01 {
+            for v in [x, -x, x * 1.000_1, tau * x.round(), tau] {
+                if v.is_finite() {
+                    assert_eq!(fmod_tau_f32(v).to_bits(), (v % tau).to_bits(), "{v}");
+                } else {
+                    assert!(fmod_tau_f32(v).is_nan(), "{v}");
+                }
+            }
+            x *= 1.013;
+        }
+        for v in [0.0f32, -0.0, f32::MAX, -f32::MAX, 8192.5, -1e5, 3e6] {
+            assert_eq!(fmod_tau_f32(v).to_bits(), (v % tau).to_bits(), "{v}");
+        }
+        for v in [f32::INFINITY, f32::NEG_INFINITY, f32::NAN] {
+            assert!(fmod_tau_f32(v).is_nan() && (v % tau).is_nan());
+        }
     }
 
     #[test]

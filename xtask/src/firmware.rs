@@ -29,11 +29,9 @@ pub const RAM_BUDGET: u64 = 32 * 1024;
 /// the tick takes more than half of it.
 pub const STACK_BUDGET: u64 = 12 * 1024;
 
-/// Flash budget of the Nucleo-F446RE image (text + data). The STM32F446RE has 512 KiB;
-/// issue 10 set 128 KiB, which the image outgrew (128.9 KiB) once the trajectory
-/// controller, the dynamics feed-forward and exactly-once replies landed together:
-/// 192 KiB until the image is trimmed.
-pub const NUCLEO_FLASH_BUDGET: u64 = 192 * 1024;
+/// Flash budget of the Nucleo-F446RE image (text + data): issue 10's 128 KiB (the
+/// STM32F446RE has 512 KiB; the rest is left for what the arm's application adds).
+pub const NUCLEO_FLASH_BUDGET: u64 = 128 * 1024;
 /// Static RAM budget of the Nucleo-F446RE image (data + bss + stack).
 pub const NUCLEO_RAM_BUDGET: u64 = 32 * 1024;
 
@@ -417,7 +415,14 @@ pub fn run_bench(bench: &Path) -> Result<Vec<Figure>, String> {
     Ok(figures)
 }
 
-/// `cargo xtask bench-mcu`: build, run the bench, summarise against the goals.
+/// Goal for the 6-DoF `f32` resolved-rate control step (FK + J^b + log + DLS +
+/// limits) on the Cortex-M4F, in instructions (issue 12); `bench-mcu` fails above it.
+pub const STEP_GOAL: u64 = 5_000;
+/// Goal for the 6-DoF `f32` forward kinematics alone, in instructions (issue 12).
+pub const FK_GOAL: u64 = 800;
+
+/// `cargo xtask bench-mcu`: build, run the bench, summarise against the goals; fails
+/// when the control step or FK is over its goal.
 pub fn bench_mcu(root: &Path) -> Result<(), String> {
     let images = build(root)?;
     let figures = run_bench(&images.bench)?;
@@ -428,14 +433,27 @@ pub fn bench_mcu(root: &Path) -> Result<(), String> {
             .map(|f| f.value)
     };
     println!();
-    if let Some(step) = find("control step: resolved_rate") {
-        println!(
-            "control step (6-DoF f32 resolved-rate: FK + body Jacobian + log + DLS + limits): \
-             {step} instructions (goal < 10000, stretch < 5000)"
-        );
+    let step =
+        find("control step: resolved_rate").ok_or("the bench printed no control-step figure")?;
+    let fk = figures
+        .iter()
+        .find(|f| f.name == "fk")
+        .map(|f| f.value)
+        .ok_or("the bench printed no FK figure")?;
+    println!(
+        "control step (6-DoF f32 resolved-rate: FK + body Jacobian + log + DLS + limits): \
+         {step} instructions (goal <= {STEP_GOAL})"
+    );
+    println!("FK alone: {fk} instructions (goal <= {FK_GOAL})");
+    let mut missed = Vec::new();
+    if step > STEP_GOAL {
+        missed.push(format!("control step {step} > {STEP_GOAL} instructions"));
     }
-    if let Some(fk) = find("fk") {
-        println!("FK alone: {fk} instructions");
+    if fk > FK_GOAL {
+        missed.push(format!("FK {fk} > {FK_GOAL} instructions"));
+    }
+    if !missed.is_empty() {
+        return Err(format!("MCU goals missed: {}", missed.join(", ")));
     }
     if let Some(stack) = find("controller tick stack") {
         println!(

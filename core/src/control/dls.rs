@@ -194,7 +194,8 @@ impl<T: Real> Gram<T, 6> for Packed6<T> {
             self.0[i] += d;
         }
     }
-    #[inline(always)]
+    // Out of line in an MCU image: the damped retry's factorisation shares the copy.
+    #[cfg_attr(target_os = "none", inline(never))]
     fn factor(&mut self) -> Option<[T; 6]> {
         ldl6(&mut self.0)
     }
@@ -259,18 +260,19 @@ fn damped_gram_solve<T: Real, const K: usize, G: Gram<T, K>>(
     } else {
         zero
     };
-    let y = match factor {
-        Some(dinv) if lambda2 <= delta => l.solve(&dinv, b),
+    // One solve at the end for either factorisation (one copy of it in the image).
+    let dinv = match factor {
+        Some(dinv) if lambda2 <= delta => dinv,
         _ => {
             if !is_positive(lambda2) {
                 return Err(ControlError::Singular);
             }
             l = *g;
             l.add_diagonal(lambda2);
-            let dinv = l.factor().ok_or(ControlError::Singular)?;
-            l.solve(&dinv, b)
+            l.factor().ok_or(ControlError::Singular)?
         }
     };
+    let y = l.solve(&dinv, b);
     Ok((y, sigma, lambda2.sqrt_fast()))
 }
 

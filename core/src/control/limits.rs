@@ -18,7 +18,6 @@ pub struct LimitReport<T> {
 }
 
 /// Marks joints at or past a position limit whose command points further out.
-#[inline(always)]
 pub(super) fn blocked<T: Real, const N: usize>(
     limits: &[Limits<T>; N],
     q: &Joints<T, N>,
@@ -55,7 +54,6 @@ pub fn apply_limits<T: Real, const N: usize>(
 }
 
 /// [`apply_limits`] with `block = blocked(limits, q, qd)` already computed.
-#[inline(always)]
 pub(super) fn apply_limits_blocked<T: Real, const N: usize>(
     limits: &[Limits<T>; N],
     q: &Joints<T, N>,
