@@ -199,8 +199,9 @@ impl Real for f32 {
 #[inline(always)]
 #[must_use]
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
-    // `!(a <= b)`: NaN goes to the wide path too.
-    if !(f32::from_bits(x.to_bits() & 0x7FFF_FFFF) <= 8192.0) {
+    // NaN goes to the wide path too.
+    let a = f32::from_bits(x.to_bits() & 0x7FFF_FFFF);
+    if a > 8192.0 || a.is_nan() {
         return sin_cos_f32_wide(x);
     }
     sin_cos_f32_kernel(x)
@@ -225,7 +226,7 @@ fn fmod_tau_f32(x: f32) -> f32 {
     const TAU: f32 = core::f32::consts::TAU;
     let sign = x.to_bits() & 0x8000_0000;
     let mut r = f32::from_bits(x.to_bits() & 0x7FFF_FFFF);
-    if !(r <= f32::MAX) {
+    if !r.is_finite() {
         // ±∞ or NaN, as `fmod`.
         return f32::NAN;
     }
@@ -285,7 +286,7 @@ fn sin_cos_f32_kernel(x: f32) -> (f32, f32) {
 #[inline(always)]
 #[must_use]
 pub fn sqrt_f32(x: f32) -> f32 {
-    if !(x >= f32::MIN_POSITIVE && x <= f32::MAX) {
+    if !(f32::MIN_POSITIVE..=f32::MAX).contains(&x) {
         return sqrt_f32_special(x);
     }
     let mut y = f32::from_bits((x.to_bits() >> 1) + 0x1FBD_1DF5);
@@ -308,8 +309,8 @@ fn sqrt_f32_special(x: f32) -> f32 {
 pub fn cbrt_f32(x: f32) -> f32 {
     let a = f32::from_bits(x.to_bits() & 0x7FFF_FFFF);
     let sign = x.to_bits() & 0x8000_0000;
-    if !(a >= f32::MIN_POSITIVE && a <= f32::MAX) {
-        if a == 0.0 || !(a <= f32::MAX) {
+    if !(f32::MIN_POSITIVE..=f32::MAX).contains(&a) {
+        if a == 0.0 || !a.is_finite() {
             // ±0, ±∞, NaN.
             return x;
         }

@@ -392,8 +392,8 @@ mod tests {
             let mut c = c;
             if repeat {
                 c[1] = c[0];
-                for k in 2..7 {
-                    c[k] = [0.0; 6];
+                for col in c.iter_mut().skip(2) {
+                    *col = [0.0; 6];
                 }
             }
             check(&c, &b, 0.05);
