@@ -199,9 +199,11 @@ impl Real for f32 {
 #[inline(always)]
 #[must_use]
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
-    // NaN goes to the wide path too.
+    // One comparison, false for NaN too, which then takes the wide path (`a > 8192 ||
+    // a.is_nan()` costs two on the M4F, three instructions per joint in the FK).
     let a = f32::from_bits(x.to_bits() & 0x7FFF_FFFF);
-    if a > 8192.0 || a.is_nan() {
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    if !(a <= 8192.0) {
         return sin_cos_f32_wide(x);
     }
     sin_cos_f32_kernel(x)
