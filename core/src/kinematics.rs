@@ -101,7 +101,9 @@ impl<T: Real, const N: usize> Chain<T, N> {
     }
 
     /// Forward kinematics, space form: `g_st(θ) = e^{ξ̂₁θ₁} ⋯ e^{ξ̂ₙθₙ} g_st(0)`.
+    /// (Out of line in an MCU image: one copy for its many callers.)
     #[must_use]
+    #[cfg_attr(target_os = "none", inline(never))]
     pub fn fk(&self, q: &Joints<T, N>) -> Pose<T> {
         self.pass(q, |_, _, _| {})
     }
@@ -121,22 +123,29 @@ impl<T: Real, const N: usize> Chain<T, N> {
             Vec3::new(r[(0, 2)], r[(1, 2)], r[(2, 2)]),
         );
         let mut p = self.base.translation;
-        // All joints' sines and cosines at once (vectorised for f64); a prismatic
-        // joint's is its fixed Rz(offset).
-        let args: [T; N] = core::array::from_fn(|i| {
+        // The angle of joint i's Rz: a prismatic joint's is its fixed Rz(offset).
+        let arg = |i: usize| {
             let j = &self.local[i];
             if j.revolute {
                 q[i] + j.offset
             } else {
                 j.offset
             }
+        };
+        // All joints' sines and cosines at once where that vectorises (f64), else
+        // each as its joint comes (see `Real::BATCH_SIN_COS`).
+        let batch = T::BATCH_SIN_COS.then(|| {
+            let args: [T; N] = core::array::from_fn(arg);
+            T::sin_cos_array(&args)
         });
-        let (ss, cs) = T::sin_cos_array(&args);
         for i in 0..N {
             let j = &self.local[i];
             let th = q[i];
             col(i, &p, &z);
-            let (s, c) = (ss[i], cs[i]);
+            let (s, c) = match &batch {
+                Some((ss, cs)) => (ss[i], cs[i]),
+                None => arg(i).sin_cos_fast(),
+            };
             if j.pitch != T::zero() {
                 p += z * (j.pitch * th);
             }
@@ -207,24 +216,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
     pub fn kinematics(&self, q: &Joints<T, N>) -> Kinematics<T, N> {
         let mut js = Jacobian::<T, N>::zeros();
         let pose = self.pass(q, |i, p, z| self.space_column(&mut js, i, p, z));
-        // J^b = Ad_{g⁻¹} J^s: ω^b = Rᵀω^s, v^b = Rᵀ(v^s − p × ω^s), column by column.
-        let rt = pose.rotation.transpose();
-        let pt = &pose.translation;
-        let mut jb = Jacobian::<T, N>::zeros();
-        for i in 0..N {
-            let c = js.fixed_view::<6, 1>(0, i);
-            let v = Vec3::new(c[0], c[1], c[2]);
-            let w = Vec3::new(c[3], c[4], c[5]);
-            let wb = rt * w;
-            let vb = rt * (v - pt.cross(&w));
-            let mut b = jb.fixed_view_mut::<6, 1>(0, i);
-            b[0] = vb.x;
-            b[1] = vb.y;
-            b[2] = vb.z;
-            b[3] = wb.x;
-            b[4] = wb.y;
-            b[5] = wb.z;
-        }
+        let jb = body_from_space(&pose, &js);
         Kinematics {
             pose,
             jacobian_space: js,
@@ -232,6 +224,41 @@ impl<T: Real, const N: usize> Chain<T, N> {
         }
     }
 
+    /// Pose and body Jacobian only, as [`Chain::kinematics`] computes them (the same
+    /// values), without returning `J^s`: what the resolved-rate law needs.
+    #[inline(always)]
+    pub(crate) fn pose_jacobian_body(&self, q: &Joints<T, N>) -> (Pose<T>, Jacobian<T, N>) {
+        let mut js = Jacobian::<T, N>::zeros();
+        let pose = self.pass(q, |i, p, z| self.space_column(&mut js, i, p, z));
+        let jb = body_from_space(&pose, &js);
+        (pose, jb)
+    }
+}
+
+/// `J^b = Ad_{g⁻¹} J^s`: `ω^b = Rᵀω^s`, `v^b = Rᵀ(v^s − p × ω^s)`, column by column.
+#[inline(always)]
+fn body_from_space<T: Real, const N: usize>(pose: &Pose<T>, js: &Jacobian<T, N>) -> Jacobian<T, N> {
+    let rt = pose.rotation.transpose();
+    let pt = &pose.translation;
+    let mut jb = Jacobian::<T, N>::zeros();
+    for i in 0..N {
+        let c = js.fixed_view::<6, 1>(0, i);
+        let v = Vec3::new(c[0], c[1], c[2]);
+        let w = Vec3::new(c[3], c[4], c[5]);
+        let wb = rt * w;
+        let vb = rt * (v - pt.cross(&w));
+        let mut b = jb.fixed_view_mut::<6, 1>(0, i);
+        b[0] = vb.x;
+        b[1] = vb.y;
+        b[2] = vb.z;
+        b[3] = wb.x;
+        b[4] = wb.y;
+        b[5] = wb.z;
+    }
+    jb
+}
+
+impl<T: Real, const N: usize> Chain<T, N> {
     /// Spatial Jacobian `J^s(θ)` (base frame, `(v, ω)` rows).
     #[must_use]
     pub fn jacobian_space(&self, q: &Joints<T, N>) -> Jacobian<T, N> {

@@ -1,6 +1,6 @@
 //! The control laws: resolved-rate, jog, Jacobian transpose, joint-space P.
 
-use super::limits::blocked;
+use super::limits::{apply_limits_blocked, blocked};
 use super::{
     all_finite, apply_limits, body_twist_error, dls, joint_index, nonneg, sigma_min_estimate,
     Command, ControlError, Diagnostics, DlsConfig, DlsSolution, Frame, JogConfig, JointConfig,
@@ -39,45 +39,43 @@ fn solve_limited<T: Real, const N: usize>(
     lcfg: &LimitConfig<T>,
 ) -> Result<(Joints<T, N>, T, T, LimitReport<T>), ControlError> {
     let mut sol = dls(j, v, dcfg)?;
-    if lcfg.resolve_blocked {
-        let b = blocked(chain.limits(), q, &sol.velocity);
-        if b.iter().any(|x| *x) {
-            let mut jr = *j;
-            for (mut col, bi) in jr.column_iter_mut().zip(b.iter()) {
-                if *bi {
-                    col.fill(T::zero());
-                }
+    let b = blocked(chain.limits(), q, &sol.velocity);
+    if lcfg.resolve_blocked && b.iter().any(|x| *x) {
+        let mut jr = *j;
+        for (mut col, bi) in jr.column_iter_mut().zip(b.iter()) {
+            if *bi {
+                col.fill(T::zero());
             }
-            let second = dls(&jr, v, dcfg)?;
-            // Keep the first solution's σ_min: it describes the arm, not the reduced
-            // problem; report the damping actually used.
-            sol = DlsSolution {
-                velocity: second.velocity,
-                sigma_min: sol.sigma_min,
-                damping: second.damping,
-            };
-            // Joints blocked first stay blocked (their component is exactly 0 now).
-            for (v, bi) in sol.velocity.iter_mut().zip(b.iter()) {
-                if *bi {
-                    *v = T::zero();
-                }
-            }
-            let mut rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
-            let n = b.iter().filter(|x| **x).count();
-            rep.position_limited_count = rep
-                .position_limited_count
-                .saturating_add(u8::try_from(n).unwrap_or(u8::MAX));
-            if let Some(first) = b.iter().position(|x| *x) {
-                let first = joint_index(first);
-                rep.position_limited_joint = Some(match rep.position_limited_joint {
-                    Some(j) if j < first => j,
-                    _ => first,
-                });
-            }
-            return Ok((sol.velocity, sol.sigma_min, sol.damping, rep));
         }
+        let second = dls(&jr, v, dcfg)?;
+        // Keep the first solution's σ_min: it describes the arm, not the reduced
+        // problem; report the damping actually used.
+        sol = DlsSolution {
+            velocity: second.velocity,
+            sigma_min: sol.sigma_min,
+            damping: second.damping,
+        };
+        // Joints blocked first stay blocked (their component is exactly 0 now).
+        for (v, bi) in sol.velocity.iter_mut().zip(b.iter()) {
+            if *bi {
+                *v = T::zero();
+            }
+        }
+        let mut rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
+        let n = b.iter().filter(|x| **x).count();
+        rep.position_limited_count = rep
+            .position_limited_count
+            .saturating_add(u8::try_from(n).unwrap_or(u8::MAX));
+        if let Some(first) = b.iter().position(|x| *x) {
+            let first = joint_index(first);
+            rep.position_limited_joint = Some(match rep.position_limited_joint {
+                Some(j) if j < first => j,
+                _ => first,
+            });
+        }
+        return Ok((sol.velocity, sol.sigma_min, sol.damping, rep));
     }
-    let rep = apply_limits(chain.limits(), q, &mut sol.velocity, lcfg.lookahead);
+    let rep = apply_limits_blocked(chain.limits(), q, &mut sol.velocity, lcfg.lookahead, &b);
     Ok((sol.velocity, sol.sigma_min, sol.damping, rep))
 }
 
@@ -129,8 +127,8 @@ pub fn resolved_rate<T: Real, const N: usize>(
     if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
         return Err(ControlError::InvalidConfig);
     }
-    let k = chain.kinematics(q);
-    resolved_rate_from(chain, q, &k, target, cfg)
+    let (pose, jb) = chain.pose_jacobian_body(q);
+    resolved_rate_with(chain, q, &pose, &jb, target, cfg)
 }
 
 /// [`resolved_rate`] with the kinematics at `q` already computed (e.g. for telemetry):
@@ -150,21 +148,37 @@ pub fn resolved_rate_from<T: Real, const N: usize>(
     if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
         return Err(ControlError::InvalidConfig);
     }
-    let e = body_twist_error(&kin.pose, target);
+    resolved_rate_with(chain, q, &kin.pose, &kin.jacobian_body, target, cfg)
+}
+
+/// The resolved-rate law from the pose and body Jacobian at `q` (inputs checked).
+fn resolved_rate_with<T: Real, const N: usize>(
+    chain: &Chain<T, N>,
+    q: &Joints<T, N>,
+    pose: &Pose<T>,
+    jacobian_body: &Jacobian<T, N>,
+    target: &Pose<T>,
+    cfg: &ResolvedRateConfig<T>,
+) -> Result<Command<T, N>, ControlError> {
+    let e = body_twist_error(pose, target);
     if !all_finite(e.iter()) {
         return Err(ControlError::NumericalFailure);
     }
     let v = gained(&e, cfg.linear_gain, cfg.angular_gain);
     let (qd, sigma, lambda, rep) =
-        solve_limited(chain, q, &kin.jacobian_body, &v, &cfg.dls, &cfg.limits)?;
+        solve_limited(chain, q, jacobian_body, &v, &cfg.dls, &cfg.limits)?;
     finish(
         qd,
         Diagnostics {
             sigma_min: Some(sigma),
             damping: lambda,
             limits: rep,
-            position_error: Some((target.translation - kin.pose.translation).norm()),
-            orientation_error: Some(twist::angular(&e).norm()),
+            position_error: Some(
+                (target.translation - pose.translation)
+                    .norm_squared()
+                    .sqrt_fast(),
+            ),
+            orientation_error: Some(twist::angular(&e).norm_squared().sqrt_fast()),
             joint_error: None,
         },
     )

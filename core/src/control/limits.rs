@@ -49,6 +49,18 @@ pub fn apply_limits<T: Real, const N: usize>(
     qd: &mut Joints<T, N>,
     lookahead: T,
 ) -> LimitReport<T> {
+    let block = blocked(limits, q, qd);
+    apply_limits_blocked(limits, q, qd, lookahead, &block)
+}
+
+/// [`apply_limits`] with `block = blocked(limits, q, qd)` already computed.
+pub(super) fn apply_limits_blocked<T: Real, const N: usize>(
+    limits: &[Limits<T>; N],
+    q: &Joints<T, N>,
+    qd: &mut Joints<T, N>,
+    lookahead: T,
+    block: &[bool; N],
+) -> LimitReport<T> {
     let zero = T::zero();
     let mut report = LimitReport {
         scale: T::one(),
@@ -56,7 +68,6 @@ pub fn apply_limits<T: Real, const N: usize>(
         position_limited_joint: None,
         position_limited_count: 0,
     };
-    let block = blocked(limits, q, qd);
     for (i, (v, b)) in qd.iter_mut().zip(block.iter()).enumerate() {
         if !v.is_finite() {
             *v = zero;
