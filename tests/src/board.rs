@@ -107,7 +107,17 @@ impl Board {
     /// When QEMU cannot be started or prints no pty path.
     #[must_use]
     pub fn qemu(elf: &Path) -> Self {
+        Self::qemu_with(elf, &[])
+    }
+
+    /// [`Board::qemu`] with more QEMU arguments (e.g. `-icount shift=0`).
+    ///
+    /// # Panics
+    /// When QEMU cannot be started or prints no pty path.
+    #[must_use]
+    pub fn qemu_with(elf: &Path, extra: &[&str]) -> Self {
         let mut child = Process::new("qemu-system-arm")
+            .args(extra)
             .args([
                 "-cpu",
                 "cortex-m4",
@@ -169,33 +179,38 @@ impl Board {
     }
 }
 
-/// The QEMU image from `CHASLES_QEMU_ELF` (set by `cargo xtask test`). `None` (skip)
-/// when unset — except in CI (`CI=true`), where a missing image is a failure.
+/// The QEMU image from `CHASLES_QEMU_ELF` (set by `cargo xtask test` and `cargo xtask
+/// robustness`). Without it the QEMU tests are compiled ignored (`tests/build.rs`), so
+/// they are reported as skipped, never as passed; a QEMU test that runs anyway (in CI,
+/// or with `--ignored`) fails here.
 ///
 /// # Panics
-/// In CI when the variable is unset or names no file.
+/// When the variable is unset, names no file, or `qemu-system-arm` is not installed.
 #[must_use]
-pub fn qemu_image() -> Option<PathBuf> {
-    let ci = std::env::var("CI").is_ok_and(|v| v == "true" || v == "1");
-    match std::env::var_os("CHASLES_QEMU_ELF").filter(|v| !v.is_empty()) {
-        Some(p) => {
-            let p = PathBuf::from(p);
-            assert!(
-                p.is_file(),
-                "CHASLES_QEMU_ELF={} is not a file",
-                p.display()
-            );
-            Some(p)
-        }
-        None if ci => panic!(
-            "CI=true but CHASLES_QEMU_ELF is unset: run the tests through `cargo xtask test`, \
-             which builds the QEMU image and sets it"
-        ),
-        None => {
-            eprintln!("CHASLES_QEMU_ELF unset: skipping the QEMU test (cargo xtask test runs it)");
-            None
-        }
-    }
+pub fn qemu_image() -> PathBuf {
+    let Some(p) = std::env::var_os("CHASLES_QEMU_ELF").filter(|v| !v.is_empty()) else {
+        panic!(
+            "CHASLES_QEMU_ELF is unset: a QEMU test needs the image; run the tests through \
+             `cargo xtask test` (or `cargo xtask robustness`), which build it and set it"
+        )
+    };
+    let p = PathBuf::from(p);
+    assert!(
+        p.is_file(),
+        "CHASLES_QEMU_ELF={} is not a file",
+        p.display()
+    );
+    assert!(
+        Process::new("qemu-system-arm")
+            .arg("--version")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success()),
+        "CHASLES_QEMU_ELF is set but qemu-system-arm does not run (apt-get install \
+         qemu-system-arm)"
+    );
+    p
 }
 
 /// A pseudo-terminal (or serial device) opened raw and non-blocking.

@@ -306,18 +306,18 @@ pub fn start_sim() -> Emulator {
     Emulator::start(&o).expect("chasles-sim starts")
 }
 
-/// The QEMU image, when `cargo xtask test` (or the user) set `CHASLES_QEMU_ELF` and
-/// `qemu-system-arm` is installed.
-pub fn start_qemu() -> Option<Emulator> {
-    let elf = std::env::var_os("CHASLES_QEMU_ELF").filter(|s| !s.is_empty())?;
-    if !chasles_host::emulator::qemu_installed() {
-        eprintln!("CHASLES_QEMU_ELF is set but qemu-system-arm is not installed: skipping QEMU");
-        return None;
-    }
+/// The QEMU image (`CHASLES_QEMU_ELF`, set by `cargo xtask test`), started through the
+/// host library's launcher. The QEMU tests are compiled ignored without the variable
+/// (`tests/build.rs`); one that runs anyway fails here.
+///
+/// # Panics
+/// When the variable is unset or names no file, or QEMU is not installed.
+pub fn start_qemu() -> Emulator {
+    let elf = crate::board::qemu_image();
     let mut o = EmulatorOptions::default();
     o.kind = Some(EmulatorKind::Qemu);
-    o.qemu_elf = Some(PathBuf::from(elf));
-    Some(Emulator::start(&o).expect("QEMU starts"))
+    o.qemu_elf = Some(elf);
+    Emulator::start(&o).expect("QEMU starts")
 }
 
 /// A pseudo-terminal pair nobody serves: the path of its slave side (the master is

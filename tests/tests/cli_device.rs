@@ -411,11 +411,9 @@ fn every_device_subcommand_against_the_host_simulator() {
 }
 
 #[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
 fn every_device_subcommand_against_qemu() {
-    let Some(qemu) = start_qemu() else {
-        eprintln!("CHASLES_QEMU_ELF not set: the QEMU session is skipped");
-        return;
-    };
+    let qemu = start_qemu();
     session(qemu.port(), "qemu-mps2-an386");
     qemu.stop();
 }

@@ -170,6 +170,9 @@ pub struct Images {
     pub elf: PathBuf,
     /// The bench / self-test image (`chasles-qemu-bench`).
     pub bench: PathBuf,
+    /// The image whose loop stalls (`chasles-qemu-stall`), for the receive-ring
+    /// overrun test; beside `elf`, where the tests look for it.
+    pub stall: PathBuf,
 }
 
 /// Cross-builds both images (release).
@@ -195,8 +198,9 @@ pub fn build(root: &Path) -> Result<Images, String> {
     let images = Images {
         elf: dir.join("chasles-qemu"),
         bench: dir.join("chasles-qemu-bench"),
+        stall: dir.join("chasles-qemu-stall"),
     };
-    for p in [&images.elf, &images.bench] {
+    for p in [&images.elf, &images.bench, &images.stall] {
         if !p.is_file() {
             return Err(format!("{} was not built", p.display()));
         }

@@ -35,7 +35,8 @@ tasks:
   qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
   bench-mcu   instruction counts of the control step under QEMU -icount + self-test
   fuzz        cargo-fuzz targets in fuzz/, each for --seconds N (default 60)
-  robustness  docs/robustness.md: fault-injection figures + fuzz summary
+  robustness  docs/robustness.md from the robustness tests (sim + QEMU, images built
+              here) and the last fuzz run (--fuzz-seconds N: fuzz first)
 ";
 
 fn main() -> ExitCode {

@@ -305,9 +305,31 @@ fn start_arm() -> Option<&'static mut Arm> {
     cortex_m::singleton!(ARM: Arm = arm)
 }
 
+/// A test hook for the receive path (the `chasles-qemu-stall` image only): the loop
+/// stops — busy, interrupts enabled — for `ms` milliseconds once every `every_ticks`
+/// ticks, so the UART interrupt keeps filling the receive ring and nothing drains it.
+/// A host writing through a stall overflows the ring; the bytes it loses must show in
+/// `rx_overruns` (and the stall itself in `loop_overruns`).
+#[derive(Clone, Copy, Debug)]
+pub struct Stall {
+    /// Ticks between the starts of two stalls.
+    pub every_ticks: u32,
+    /// How long the loop stops, in ticks (ms).
+    pub ms: u32,
+}
+
 /// The firmware: the built-in controller and simulated plant, ticked by SysTick,
 /// served on UART0. Never returns.
 pub fn run() -> ! {
+    serve(None)
+}
+
+/// [`run`] with the loop stalled as `stall` says: the receive-ring overrun test's image.
+pub fn run_stalling(stall: Stall) -> ! {
+    serve(Some(stall))
+}
+
+fn serve(stall: Option<Stall>) -> ! {
     let Some(cp) = cortex_m::Peripherals::take() else {
         fail()
     };
@@ -329,13 +351,24 @@ pub fn run() -> ! {
         hz
     );
     let mut link = IoLink::new(uart).with_overrun_counter(&RX_DROPPED);
-    run::run(ctl, plant, &mut link, &mut clock, &mut Mps2);
+    run::run(
+        ctl,
+        plant,
+        &mut link,
+        &mut clock,
+        &mut Mps2 { stall, ticks: 0 },
+    );
     // `Mps2` never stops the loop.
     fail()
 }
 
-/// The loop's platform hooks on this board: race-free sleep, the simulated plant.
-struct Mps2;
+/// The loop's platform hooks on this board: race-free sleep, the simulated plant (and
+/// the stall of the overrun test's image).
+struct Mps2 {
+    stall: Option<Stall>,
+    /// Ticks stepped so far (for the stall's period).
+    ticks: u32,
+}
 
 impl Platform<Plant<DOF>> for Mps2 {
     fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
@@ -362,6 +395,17 @@ impl Platform<Plant<DOF>> for Mps2 {
     fn before_step(&mut self, plant: &mut Plant<DOF>, elapsed: u32) {
         for _ in 0..elapsed.min(1000) {
             plant.advance();
+        }
+        let before = self.ticks;
+        self.ticks = self.ticks.wrapping_add(elapsed);
+        if let Some(s) = self.stall.filter(|s| s.every_ticks > 0) {
+            // A period boundary crossed since the last step: stop here, interrupts on.
+            if before / s.every_ticks != self.ticks / s.every_ticks {
+                let start = TICKS.load(Ordering::Relaxed);
+                while TICKS.load(Ordering::Relaxed).wrapping_sub(start) < s.ms {
+                    core::hint::spin_loop();
+                }
+            }
         }
     }
 }

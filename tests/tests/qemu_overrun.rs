@@ -1,0 +1,274 @@
+//! Loop and receive-path overruns on the Cortex-M image under QEMU, where they can be
+//! shown without the host's load in the way:
+//!
+//! - under `-icount shift=0` the guest's clock advances by the instructions it runs
+//!   (1 ns each), so a tick is 1,000,000 instructions whatever the host is doing: a
+//!   garbage flood with pings interleaved, faster than the 115,200-baud line rate in the
+//!   device's own time, mid pose move, misses no tick, answers every ping, drops no
+//!   byte and no reply, and the control step's worst cost is read from the device;
+//! - the `chasles-qemu-stall` image (the firmware with a loop that stops for 250 ms
+//!   every 2000 ticks while the UART interrupt keeps filling the 1 KiB receive ring)
+//!   overflows the ring: every byte lost is counted in `rx_overruns`, the stall in
+//!   `loop_overruns` and by the `Overrun` fault — counted, not silent.
+//!
+//! Both need the QEMU images (`CHASLES_QEMU_ELF`; the stall image beside it): ignored
+//! without them (reported as skipped), failing in CI (`CI=true`).
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use chasles_core::wire::{self, Command, Fault, JointVec, Mode, MoveStatus, Reply, Tolerance};
+use chasles_tests::board::{qemu_image, Board, Client};
+use chasles_tests::scenarios::READY;
+
+/// The UART's configured line rate, in bytes per second (8N1: 10 bits a byte).
+const LINE_RATE: u64 = 115_200 / 10;
+/// SysTick counts (the image's step-cost unit) per 1 kHz tick: the 25 MHz core clock.
+const CYCLES_PER_TICK: u32 = 25_000;
+
+struct XorShift(u32);
+impl XorShift {
+    fn next(&mut self) -> u32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 17;
+        self.0 ^= self.0 << 5;
+        self.0
+    }
+}
+
+/// Sorts the replies that arrived: each pending ping answered with its nonce.
+fn collect(c: &mut Client, pending: &mut HashMap<u32, u32>) -> u32 {
+    let mut answered = 0;
+    for r in c.take_responses() {
+        if let Some(want) = pending.remove(&r.seq) {
+            assert_eq!(r.result, Ok(Reply::Pong { nonce: want }), "seq {}", r.seq);
+            answered += 1;
+        }
+    }
+    answered
+}
+
+fn state(c: &mut Client) -> wire::Telemetry {
+    c.state()
+}
+
+#[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
+fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() {
+    let b = Board::qemu_with(&qemu_image(), &["-icount", "shift=0"]);
+    let mut c = b.connect();
+    assert_eq!(
+        c.request(Command::SetTelemetry { period_ticks: 10 }).ok(),
+        Some(Reply::Done)
+    );
+    // A straight-line pose move (the costliest control step) runs under the flood.
+    let mut q = READY;
+    q[0] += 0.5;
+    q[1] += 0.3;
+    q[2] -= 0.4;
+    let goal = c.fk(&q);
+    let id = match c.request(Command::MoveToPose {
+        target: goal,
+        tolerance: Tolerance {
+            position: 1e-3,
+            orientation: 5e-3,
+        },
+    }) {
+        Ok(Reply::MoveStarted { move_id }) => move_id,
+        r => panic!("MoveToPose: {r:?}"),
+    };
+    let before = state(&mut c);
+    assert_eq!(before.mode, Mode::PoseMove, "{before:?}");
+    let t0 = Instant::now();
+    let mut rng = XorShift(0x0B5E_55ED);
+    let (mut sent, mut answered, mut bytes) = (0u32, 0u32, 0u64);
+    let mut pending = HashMap::new();
+    while t0.elapsed() < Duration::from_millis(2000) {
+        let n = 64 + (rng.next() % 256) as usize;
+        let g: Vec<u8> = (0..n).map(|_| (rng.next() >> 24) as u8).collect();
+        c.send_raw(&g).expect("link");
+        bytes += n as u64;
+        let nonce = rng.next();
+        let seq = c.send(Command::Ping { nonce }).expect("link");
+        // The frame and its leading delimiter.
+        bytes += wire::encode(&wire::Request {
+            seq,
+            command: Command::Ping { nonce },
+        })
+        .expect("frame")
+        .len() as u64
+            + 1;
+        pending.insert(seq, nonce);
+        sent += 1;
+        c.pump(Duration::ZERO).expect("link");
+        answered += collect(&mut c, &mut pending);
+    }
+    let end = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < end && !pending.is_empty() {
+        c.pump(Duration::from_millis(10)).expect("link");
+        answered += collect(&mut c, &mut pending);
+    }
+    let after = state(&mut c);
+    let k0 = before.counters;
+    let k1 = after.counters;
+    let ticks = after.tick.wrapping_sub(before.tick);
+    // Bytes per second of the device's own clock (a tick is 1 ms of guest time).
+    let rate = bytes * 1000 / u64::from(ticks.max(1));
+    let bad = (k1.crc_errors + k1.truncated + k1.oversized + k1.undecodable)
+        - (k0.crc_errors + k0.truncated + k0.oversized + k0.undecodable);
+    assert!(sent > 100, "only {sent} pings");
+    assert!(
+        rate >= LINE_RATE,
+        "the flood reached only {rate} B/s of device time (line rate {LINE_RATE} B/s)"
+    );
+    assert_eq!(
+        k1.loop_overruns - k0.loop_overruns,
+        0,
+        "ticks missed under the flood"
+    );
+    assert_eq!(answered, sent, "{} pings unanswered", sent - answered);
+    assert_eq!(k1.tx_dropped - k0.tx_dropped, 0, "output dropped");
+    assert_eq!(k1.rx_overruns - k0.rx_overruns, 0, "received bytes lost");
+    assert!(bad > 0, "the garbage was not counted");
+    assert!(
+        k1.worst_step_cost > 0 && k1.worst_step_cost < CYCLES_PER_TICK,
+        "worst step {} cycles of a {CYCLES_PER_TICK}-cycle tick",
+        k1.worst_step_cost
+    );
+    // The move under the flood completes.
+    let t = c
+        .watch_until(Duration::from_secs(20), |t| {
+            t.last_move.id == id && t.last_move.status != MoveStatus::Active
+        })
+        .expect("pose move finishes");
+    assert_eq!(t.last_move.status, MoveStatus::Reached, "{t:?}");
+    assert_eq!(
+        t.counters.loop_overruns, k0.loop_overruns,
+        "ticks missed later"
+    );
+    println!(
+        "figure: QEMU -icount shift=0 flood: {bytes} bytes ({sent} pings among garbage) in \
+         {ticks} ticks of device time = {rate} B/s ({:.1}× the {LINE_RATE} B/s line rate), \
+         mid pose move: 0 missed ticks, {answered}/{sent} pings answered, tx_dropped 0, \
+         rx_overruns 0, {bad} bad frames counted; worst control step since boot {} cycles \
+         ({} instructions, {:.1} % of the tick), the move reached its target",
+        rate as f64 / LINE_RATE as f64,
+        k1.worst_step_cost,
+        u64::from(k1.worst_step_cost) * 40,
+        f64::from(k1.worst_step_cost) * 100.0 / f64::from(CYCLES_PER_TICK),
+    );
+}
+
+#[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
+fn qemu_receive_ring_overrun_is_counted_not_silent() {
+    let elf = qemu_image().with_file_name("chasles-qemu-stall");
+    assert!(
+        elf.is_file(),
+        "{} missing: `cargo xtask firmware` builds it beside the firmware",
+        elf.display()
+    );
+    let b = Board::qemu(&elf);
+    let mut c = b.connect();
+    // Quiet: only replies on the line.
+    let _ = c.request_with(
+        Command::SetTelemetry { period_ticks: 0 },
+        Duration::from_secs(2),
+    );
+    let before = state(&mut c);
+    let t0 = Instant::now();
+    let mut rng = XorShift(0x5EED_0001);
+    let (mut sent, mut bytes) = (0u32, 0u64);
+    // seq → (nonce, bytes on the line: the leading delimiter and the frame).
+    let mut pending: HashMap<u32, (u32, u64)> = HashMap::new();
+    let (mut answered, mut answered_bytes) = (0u32, 0u64);
+    let mut take = |c: &mut Client, pending: &mut HashMap<u32, (u32, u64)>| {
+        for r in c.take_responses() {
+            if let Some((want, len)) = pending.remove(&r.seq) {
+                assert_eq!(r.result, Ok(Reply::Pong { nonce: want }), "seq {}", r.seq);
+                answered += 1;
+                answered_bytes += len;
+            }
+        }
+    };
+    // 16 pings every 10 ms (about 25 kB/s) for 4.5 s: through at least two stalls
+    // (one every 2 s of device time), 6 kB into a 1 KiB ring during each, and slow
+    // enough for QEMU to deliver all of it without a backlog in the pty.
+    let mut batch = 0u32;
+    while t0.elapsed() < Duration::from_millis(4500) {
+        let due = t0 + Duration::from_millis(10) * batch;
+        while Instant::now() < due {
+            c.pump(due - Instant::now()).expect("link");
+            take(&mut c, &mut pending);
+        }
+        batch += 1;
+        for _ in 0..16 {
+            let nonce = rng.next();
+            let seq = c.send(Command::Ping { nonce }).expect("link");
+            let len = wire::encode(&wire::Request {
+                seq,
+                command: Command::Ping { nonce },
+            })
+            .expect("frame")
+            .len() as u64
+                + 1;
+            bytes += len;
+            pending.insert(seq, (nonce, len));
+            sent += 1;
+        }
+        c.pump(Duration::ZERO).expect("link");
+        take(&mut c, &mut pending);
+    }
+    let end = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < end {
+        c.pump(Duration::from_millis(10)).expect("link");
+        take(&mut c, &mut pending);
+    }
+    let lost_frame_bytes: u64 = pending.values().map(|(_, len)| len).sum();
+    let longest = pending.values().map(|(_, len)| *len).max().unwrap_or(0);
+    let after = state(&mut c);
+    let lost_bytes = u64::from(after.counters.rx_overruns - before.counters.rx_overruns);
+    let missed = after.counters.loop_overruns - before.counters.loop_overruns;
+    let ticks = after.tick.wrapping_sub(before.tick);
+    let lost = sent - answered;
+    let stalls = u64::from(ticks / 2000) + 1;
+    assert!(lost > 0, "no ping lost: the ring never overflowed");
+    assert!(
+        lost_bytes > 0,
+        "{lost} pings lost and rx_overruns did not move: a silent overrun"
+    );
+    // Counted byte for byte: what the device saw covers what it answered, and the
+    // lost pings are covered by the bytes counted as lost (one gap per stall can also
+    // cut the frame on each side of it).
+    assert!(
+        answered_bytes <= bytes - lost_bytes,
+        "{answered} pings ({answered_bytes} bytes) answered from {} bytes seen",
+        bytes - lost_bytes
+    );
+    assert!(
+        lost_frame_bytes <= lost_bytes + 2 * longest * stalls,
+        "{lost} pings ({lost_frame_bytes} bytes) lost but only {lost_bytes} bytes counted \
+         lost ({stalls} stalls)"
+    );
+    // The stall itself is seen too: missed ticks, and the Overrun fault.
+    assert!(missed >= 240, "{missed} missed ticks for a 250 ms stall");
+    assert_eq!(after.fault, Some(Fault::Overrun), "{after:?}");
+    assert_eq!(
+        c.request(Command::ClearFault).ok(),
+        Some(Reply::Done),
+        "the Overrun fault clears"
+    );
+    // And the link is usable again.
+    let j = JointVec::from_slice(&READY).expect("6");
+    assert!(matches!(
+        c.request(Command::ComputeFk { joints: j }),
+        Ok(Reply::Fk(_))
+    ));
+    println!(
+        "figure: QEMU receive ring (1 KiB, loop stalled 250 ms every 2000 ticks): {sent} pings \
+         ({bytes} bytes) written through at most {stalls} stall window(s): {lost} lost \
+         ({lost_frame_bytes} bytes), rx_overruns +{lost_bytes} bytes (covering the lost pings \
+         but the frames cut at each gap's edges), loop_overruns +{missed}, Overrun fault \
+         latched and cleared; the answered pings' {answered_bytes} bytes all arrived"
+    );
+}
