@@ -68,16 +68,17 @@ fn samples<T: Real>(c: &Chain<T, 6>, seed: u64) -> Vec<[f64; 6]> {
 }
 
 /// The size of what FK adds up at `q`: translations grow with the screws' moments and
-/// the home offset, so tolerances are relative to it.
+/// the home offset (the body screws carry both), times the joint travel, so tolerances
+/// are relative to it.
 fn scale<T: Real>(c: &Chain<T, 6>, q: &[f64; 6]) -> f64 {
     let f = |x: T| chasles_core::scalar::cast::<T, f64>(x).abs();
+    let home = c.home().translation.iter().map(|x| f(*x)).sum::<f64>();
     let screws: f64 = c
         .space_screws()
         .iter()
         .zip(q)
-        .map(|(s, qi)| (f(s[0]) + f(s[1]) + f(s[2])) * (1.0 + qi.abs()))
+        .map(|(s, qi)| (f(s[0]) + f(s[1]) + f(s[2]) + home) * (1.0 + qi.abs()))
         .sum();
-    let home = c.home().translation.iter().map(|x| f(*x)).sum::<f64>();
     1.0 + screws + home
 }
 

@@ -105,22 +105,42 @@ fn bad_frames(t: &Telemetry) -> u32 {
 
 // ----- link loss -----
 
-/// The watchdog the link-loss scenarios set.
-const WATCHDOG_MS: u16 = 300;
-
-/// The watchdog of the port-closed scenario: on QEMU it has to outlast the time QEMU
-/// takes to notice that the pty was opened again (it polls a hung-up pty once a
-/// second, and drops the guest's output meanwhile), or the stop would happen unseen.
-fn port_closed_watchdog_ms(kind: Kind) -> u16 {
+/// The watchdog the link-loss scenarios set, per board. On QEMU it is longer: QEMU
+/// polls a hung-up pty once a second (and drops the guest's output meanwhile), so the
+/// port-closed watcher sees nothing for up to a second; and a 300 ms watchdog on a
+/// loaded 2-core host fires while the host is still pinging (measured: `LinkLost`
+/// during the acceleration, with 16 ticks missed and 563 telemetry frames dropped).
+fn watchdog_ms(kind: Kind) -> u16 {
     match kind {
-        Kind::Sim => WATCHDOG_MS,
+        Kind::Sim => 300,
         Kind::Qemu => 1500,
     }
 }
 
-/// Starts a fast joint move with telemetry every tick; returns the device tick of the
-/// last valid frame it will get (a `GetState` reply), with the velocities then.
+/// Starts a fast joint move that outlasts the watchdog (joint 0 first to −5 rad, then
+/// toward +5.5 rad: 10.5 rad at 3.15 rad/s) with telemetry every tick; returns the
+/// device's state at the last valid frame it will get (a `GetState` reply).
 fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
+    // The slow way to the start under the longest watchdog: a loaded host must not
+    // lose the link before the test begins.
+    assert_eq!(
+        c.request(Command::SetWatchdog {
+            timeout_ms: wire::MAX_WATCHDOG_MS
+        })
+        .ok(),
+        Some(Reply::Done)
+    );
+    let mut from = READY;
+    from[0] -= 5.0;
+    let id = started(c.request(Command::MoveJoints {
+        target: joints(&from),
+    }));
+    let t = c
+        .watch_until(Duration::from_secs(15), |t| {
+            t.last_move.id == id && t.last_move.status != MoveStatus::Active
+        })
+        .expect("the start position is reached");
+    assert_eq!(t.last_move.status, MoveStatus::Reached, "{t:?}");
     assert_eq!(
         c.request(Command::SetWatchdog {
             timeout_ms: watchdog_ms
@@ -132,8 +152,10 @@ fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
         c.request(Command::SetTelemetry { period_ticks: 1 }).ok(),
         Some(Reply::Done)
     );
+    let mut to = READY;
+    to[0] += 5.5;
     started(c.request(Command::MoveJoints {
-        target: joints(&offset([2.8, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        target: joints(&to),
     }));
     c.watch_until(Duration::from_secs(5), |t| {
         t.velocities.iter().any(|v| v.abs() > 2.0)
@@ -214,13 +236,19 @@ fn assert_link_lost_then_recover(c: &mut Client) {
             t.last_move.id == id && t.last_move.status != MoveStatus::Active
         })
         .expect("move after recovery");
-    assert_eq!(t.last_move.status, MoveStatus::Reached);
+    assert_eq!(
+        t.last_move.status,
+        MoveStatus::Reached,
+        "fault {:?}, counters {:?}",
+        t.fault,
+        t.counters
+    );
 }
 
 /// Link loss, port closed mid-move: the host's port goes away; a watcher reopens it
 /// without sending a byte and sees the watchdog stop the arm within the bound.
 pub fn link_loss_port_closed(b: &Board) {
-    let wd = port_closed_watchdog_ms(b.kind);
+    let wd = watchdog_ms(b.kind);
     let mut c = b.connect();
     let m = model(&mut c);
     let g = gains(&mut c);
@@ -269,13 +297,14 @@ pub fn link_loss_port_closed(b: &Board) {
 /// Link loss, port open but silent mid-move: the watchdog stops the arm within the
 /// bound, monotonically; the fault is reported and cleared, and the arm moves again.
 pub fn link_loss_bytes_stopped(b: &Board) {
+    let wd = watchdog_ms(b.kind);
     let mut c = b.connect();
     let m = model(&mut c);
     let g = gains(&mut c);
-    let last = start_fast_move(&mut c, WATCHDOG_MS);
+    let last = start_fast_move(&mut c, wd);
     // The port stays open; the host just stops sending.
     let from = c.telemetry.len();
-    let deadline = Instant::now() + Duration::from_secs(3);
+    let deadline = Instant::now() + Duration::from_millis(u64::from(wd) + 3000);
     while Instant::now() < deadline
         && !c.telemetry[from..]
             .iter()
@@ -286,7 +315,7 @@ pub fn link_loss_bytes_stopped(b: &Board) {
     let (ticks, dist) = measure_stop(&last, &c.telemetry[from..]);
     assert_stop_bounds(
         &format!("{:?}, bytes stopped", b.kind),
-        WATCHDOG_MS,
+        wd,
         ticks,
         dist,
         &g,
@@ -295,7 +324,7 @@ pub fn link_loss_bytes_stopped(b: &Board) {
     // The decay is monotone: no joint speeds up after the watchdog fired.
     let after: Vec<&Telemetry> = c.telemetry[from..]
         .iter()
-        .filter(|t| t.tick > last.tick + u32::from(WATCHDOG_MS) + 1)
+        .filter(|t| t.tick > last.tick + u32::from(wd) + 1)
         .collect();
     for w in after.windows(2) {
         let a = w[0].velocities.iter().fold(0.0f32, |m, v| m.max(v.abs()));
@@ -388,7 +417,12 @@ pub fn garbage_flood(b: &Board) {
     let tx_dropped = after.counters.tx_dropped - before.counters.tx_dropped;
     let rx_lost = after.counters.rx_overruns - before.counters.rx_overruns;
     let bad = bad_frames(&after) - bad_frames(&before);
-    assert!(sent > 100, "only {sent} requests in the flood");
+    // QEMU takes bytes in one at a time through its UART model: a slower flood.
+    let least = match b.kind {
+        Kind::Sim => 100,
+        Kind::Qemu => 20,
+    };
+    assert!(sent > least, "only {sent} requests in the flood");
     assert_eq!(
         answered,
         sent,
@@ -406,7 +440,17 @@ pub fn garbage_flood(b: &Board) {
     // (measured 4–29 % with and without the flood; the quiet window's figure is
     // printed beside it), hence a floor that only catches a stalled loop: the flood
     // itself (≤ 1 KiB read per tick) costs microseconds a tick.
-    assert!(ticks * 10 >= wall_ms * 8, "{ticks} ticks in {wall_ms} ms");
+    // On QEMU (without -icount) SysTick is a host timer, and a loaded host loses some
+    // of its periods (measured 73 % of wall time); `tests/qemu_overrun.rs` shows the
+    // missed-tick figure deterministically, under -icount.
+    let floor = match b.kind {
+        Kind::Sim => 8,
+        Kind::Qemu => 5,
+    };
+    assert!(
+        ticks * 10 >= wall_ms * floor,
+        "{ticks} ticks in {wall_ms} ms"
+    );
     assert!(
         overruns * 4 <= ticks * 3,
         "{overruns} overruns in {ticks} ticks (quiet: {quiet_overruns} in {quiet_ticks})"

@@ -79,6 +79,7 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
     };
     let before = state(&mut c);
     assert_eq!(before.mode, Mode::PoseMove, "{before:?}");
+    let seen_before = c.telemetry.len();
     let t0 = Instant::now();
     let mut rng = XorShift(0x0B5E_55ED);
     let (mut sent, mut answered, mut bytes) = (0u32, 0u32, 0u64);
@@ -103,12 +104,21 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
         c.pump(Duration::ZERO).expect("link");
         answered += collect(&mut c, &mut pending);
     }
-    let end = Instant::now() + Duration::from_secs(2);
+    // Late replies: QEMU takes in what the pty still holds at the guest's pace.
+    let end = Instant::now() + Duration::from_secs(20);
     while Instant::now() < end && !pending.is_empty() {
         c.pump(Duration::from_millis(10)).expect("link");
         answered += collect(&mut c, &mut pending);
     }
+    let late = t0.elapsed();
     let after = state(&mut c);
+    // The steps under the flood, as sampled by telemetry (every 10th tick).
+    let flood_steps: Vec<u32> = c.telemetry[seen_before..]
+        .iter()
+        .filter(|t| t.tick > before.tick && t.tick <= after.tick)
+        .map(|t| t.counters.last_step_cost)
+        .collect();
+    let flood_worst = flood_steps.iter().copied().max().unwrap_or(0);
     let k0 = before.counters;
     let k1 = after.counters;
     let ticks = after.tick.wrapping_sub(before.tick);
@@ -126,14 +136,26 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
         0,
         "ticks missed under the flood"
     );
-    assert_eq!(answered, sent, "{} pings unanswered", sent - answered);
+    assert_eq!(
+        answered,
+        sent,
+        "{} pings unanswered after {late:?}: {k0:?} → {k1:?}",
+        sent - answered
+    );
     assert_eq!(k1.tx_dropped - k0.tx_dropped, 0, "output dropped");
     assert_eq!(k1.rx_overruns - k0.rx_overruns, 0, "received bytes lost");
     assert!(bad > 0, "the garbage was not counted");
+    // The step cost is counted from the tick's start to the step's end (so it includes
+    // the wake-up and what was served before the step); under the flood it stays
+    // inside the tick.
     assert!(
-        k1.worst_step_cost > 0 && k1.worst_step_cost < CYCLES_PER_TICK,
-        "worst step {} cycles of a {CYCLES_PER_TICK}-cycle tick",
-        k1.worst_step_cost
+        flood_steps.len() > 50,
+        "{} steps sampled",
+        flood_steps.len()
+    );
+    assert!(
+        flood_worst > 0 && flood_worst < CYCLES_PER_TICK,
+        "a step under the flood took {flood_worst} of {CYCLES_PER_TICK} cycles"
     );
     // The move under the flood completes.
     let t = c
@@ -146,16 +168,18 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
         t.counters.loop_overruns, k0.loop_overruns,
         "ticks missed later"
     );
+    // Cycles are SysTick counts at 25 MHz; under shift=0 one is 40 instructions.
     println!(
         "figure: QEMU -icount shift=0 flood: {bytes} bytes ({sent} pings among garbage) in \
          {ticks} ticks of device time = {rate} B/s ({:.1}× the {LINE_RATE} B/s line rate), \
          mid pose move: 0 missed ticks, {answered}/{sent} pings answered, tx_dropped 0, \
-         rx_overruns 0, {bad} bad frames counted; worst control step since boot {} cycles \
-         ({} instructions, {:.1} % of the tick), the move reached its target",
+         rx_overruns 0, {bad} bad frames counted, the move reached its target; control step \
+         (from the tick's start to the step's end) under the flood: worst of {} sampled \
+         steps {flood_worst} cycles = {} instructions, {:.1} % of the tick",
         rate as f64 / LINE_RATE as f64,
-        k1.worst_step_cost,
-        u64::from(k1.worst_step_cost) * 40,
-        f64::from(k1.worst_step_cost) * 100.0 / f64::from(CYCLES_PER_TICK),
+        flood_steps.len(),
+        u64::from(flood_worst) * 40,
+        f64::from(flood_worst) * 100.0 / f64::from(CYCLES_PER_TICK),
     );
 }
 
