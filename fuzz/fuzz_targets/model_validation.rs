@@ -99,7 +99,7 @@ fn usable<T: Real>(c: &Chain<T, 6>, seed: u64, eps: f64, what: &str) {
             .chain(g.rotation.iter())
             .all(|x| x.is_finite());
         assert!(finite, "{what}: non-finite FK at q = {q64:?}: {g:?}");
-        let r = g.rotation.cast::<f64>();
+        let r = g.rotation.map(chasles_core::scalar::cast::<T, f64>);
         let ortho = (r.transpose() * r - chasles_core::Mat3::<f64>::identity())
             .abs()
             .max();
