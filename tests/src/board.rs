@@ -379,7 +379,11 @@ impl Client {
                 return Err(ClientError::Timeout);
             }
         }
-        match self.request(Command::GetInfo)? {
+        let info = self.request(Command::GetInfo);
+        // Replies to the pings that timed out arrive late (the device answers in order,
+        // so before the ones waited for): they are not the test's.
+        self.responses.clear();
+        match info? {
             Reply::Info(i) if i.protocol_version == wire::PROTOCOL_VERSION => Ok(i),
             Reply::Info(_) => Err(ClientError::Refused(WireError::UnknownCommand)),
             _ => Err(ClientError::Timeout),

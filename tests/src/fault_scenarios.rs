@@ -440,17 +440,14 @@ pub fn garbage_flood(b: &Board) {
     // (measured 4–29 % with and without the flood; the quiet window's figure is
     // printed beside it), hence a floor that only catches a stalled loop: the flood
     // itself (≤ 1 KiB read per tick) costs microseconds a tick.
-    // On QEMU (without -icount) SysTick is a host timer, and a loaded host loses some
-    // of its periods (measured 73 % of wall time); `tests/qemu_overrun.rs` shows the
-    // missed-tick figure deterministically, under -icount.
-    let floor = match b.kind {
-        Kind::Sim => 8,
-        Kind::Qemu => 5,
-    };
-    assert!(
-        ticks * 10 >= wall_ms * floor,
-        "{ticks} ticks in {wall_ms} ms"
-    );
+    // The simulator's tick counter follows wall time. On QEMU (without -icount) it
+    // counts SysTick interrupts, a host timer that a loaded host makes lose periods
+    // (measured 47-73 % of wall time), whatever the firmware does: no floor there. On
+    // both, the loop's own health is the fraction of steps run (below), and
+    // `tests/qemu_overrun.rs` shows the missed ticks deterministically, under -icount.
+    if b.kind == Kind::Sim {
+        assert!(ticks * 10 >= wall_ms * 8, "{ticks} ticks in {wall_ms} ms");
+    }
     assert!(
         overruns * 4 <= ticks * 3,
         "{overruns} overruns in {ticks} ticks (quiet: {quiet_overruns} in {quiet_ticks})"

@@ -186,7 +186,16 @@ pub fn closing_the_port_mid_move_stops_the_arm(board: &Board) {
     // little longer than both.
     std::thread::sleep(Duration::from_millis(u64::from(watchdog_ms) + 700));
     let mut c = board.connect();
-    let a = c.state();
+    // A loaded host can slow QEMU's clock: give the stop up to 5 s more to finish.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let a = loop {
+        let a = c.state();
+        if a.mode == Mode::Faulted || Instant::now() > deadline {
+            break a;
+        }
+        assert_eq!(a.mode, Mode::Stopping, "{a:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
     assert_eq!(a.mode, Mode::Faulted, "{a:?}");
     assert_eq!(a.fault, Some(Fault::LinkLost));
     assert!(a.velocities.iter().all(|v| *v == 0.0), "{:?}", a.velocities);

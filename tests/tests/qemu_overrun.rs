@@ -200,6 +200,7 @@ fn qemu_receive_ring_overrun_is_counted_not_silent() {
         Duration::from_secs(2),
     );
     let before = state(&mut c);
+    let _ = c.take_responses();
     let t0 = Instant::now();
     let mut rng = XorShift(0x5EED_0001);
     let (mut sent, mut bytes) = (0u32, 0u64);
@@ -215,12 +216,12 @@ fn qemu_receive_ring_overrun_is_counted_not_silent() {
             }
         }
     };
-    // 16 pings every 10 ms (about 25 kB/s) for 4.5 s: through at least two stalls
-    // (one every 2 s of device time), 6 kB into a 1 KiB ring during each, and slow
-    // enough for QEMU to deliver all of it without a backlog in the pty.
+    // 16 pings every 20 ms (about 11 kB/s) for 4.5 s: through at least two stalls
+    // (one every 2 s of device time), about 2.8 kB into a 1 KiB ring during each, and
+    // slow enough for QEMU to keep up between the stalls.
     let mut batch = 0u32;
     while t0.elapsed() < Duration::from_millis(4500) {
-        let due = t0 + Duration::from_millis(10) * batch;
+        let due = t0 + Duration::from_millis(20) * batch;
         while Instant::now() < due {
             c.pump(due - Instant::now()).expect("link");
             take(&mut c, &mut pending);
@@ -243,14 +244,29 @@ fn qemu_receive_ring_overrun_is_counted_not_silent() {
         c.pump(Duration::ZERO).expect("link");
         take(&mut c, &mut pending);
     }
-    let end = Instant::now() + Duration::from_secs(2);
-    while Instant::now() < end {
+    // Late replies: until none has come for 1.5 s (QEMU on a loaded host may still be
+    // taking in what the pty holds), at most 30 s.
+    let end = Instant::now() + Duration::from_secs(30);
+    let mut quiet_since = Instant::now();
+    while Instant::now() < end && quiet_since.elapsed() < Duration::from_millis(1500) {
+        let n = pending.len();
         c.pump(Duration::from_millis(10)).expect("link");
         take(&mut c, &mut pending);
+        if pending.len() != n {
+            quiet_since = Instant::now();
+        }
     }
     let lost_frame_bytes: u64 = pending.values().map(|(_, len)| len).sum();
     let longest = pending.values().map(|(_, len)| *len).max().unwrap_or(0);
-    let after = state(&mut c);
+    // A request can itself fall into a later stall's overflow: ask again.
+    let after = (0..10)
+        .find_map(
+            |_| match c.request_with(Command::GetState, Duration::from_secs(1)) {
+                Ok(Reply::State(t)) => Some(t),
+                _ => None,
+            },
+        )
+        .expect("the device answers GetState");
     let lost_bytes = u64::from(after.counters.rx_overruns - before.counters.rx_overruns);
     let missed = after.counters.loop_overruns - before.counters.loop_overruns;
     let ticks = after.tick.wrapping_sub(before.tick);

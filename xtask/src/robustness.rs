@@ -44,6 +44,7 @@ fn run_tests(
     c.current_dir(root)
         .arg("test")
         .args(selection)
+        .arg("--no-fail-fast")
         .args(["--", "--show-output", "--test-threads=1"])
         .env("CHASLES_QEMU_ELF", elf)
         .env("CI", "true");
