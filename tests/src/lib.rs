@@ -3,4 +3,5 @@ pub mod board;
 pub mod browser;
 pub mod cli_harness;
 pub mod events;
+pub mod fault_scenarios;
 pub mod scenarios;

@@ -269,15 +269,9 @@ fn broker_on_the_host_simulator() {
 }
 
 #[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
 fn broker_on_qemu() {
-    let Some(qemu) = start_qemu() else {
-        assert!(
-            std::env::var("CI").map_or(true, |v| v != "true"),
-            "CI=true but CHASLES_QEMU_ELF is not set: the QEMU broker test cannot run"
-        );
-        eprintln!("SKIPPED: CHASLES_QEMU_ELF not set: the QEMU broker test is skipped");
-        return;
-    };
+    let qemu = start_qemu();
     observers_and_the_controller(qemu.port(), "broker-qemu-1");
     a_controller_that_goes_away_is_stopped(qemu.port(), "broker-qemu-2");
     a_retry_through_the_broker_is_still_exactly_once(qemu.port(), "broker-qemu-3");
