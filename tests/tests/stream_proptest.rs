@@ -252,12 +252,10 @@ fn the_reference_decoder_follows_the_frame_format() {
 }
 
 /// A frame within `MAX_FRAME` can carry a 513- or 514-byte payload (COBS adds only one
-/// byte when the data holds zeros): by the format's limits that is no good frame, but
-/// the device's `Decoder` yields it as one (and the `frame_decoder` fuzz target asserts
-/// that it never does). Found while writing the reference decoder; the fix belongs in
-/// `core/src/wire/frame.rs`.
+/// byte when the data holds zeros): by the format's limits that is no good frame. The
+/// device's `Decoder` used to yield it as one (found while writing the reference
+/// decoder); it now counts it oversized.
 #[test]
-#[ignore = "known defect: wire::Decoder yields payloads over MAX_PAYLOAD (513-514 bytes)"]
 fn a_payload_over_the_maximum_is_not_a_good_frame() {
     for len in [513usize, 514] {
         let payload: Vec<u8> = (0..len)

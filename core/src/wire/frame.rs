@@ -275,6 +275,12 @@ impl Decoder {
                 return Some(Err(FrameError::Truncated));
             }
         };
+        if m - CRC_LEN > MAX_PAYLOAD {
+            // Fits in MAX_FRAME encoded (COBS adds little to data with zeros) but
+            // carries more than a message may: too long, whatever its CRC says.
+            self.stats.oversized = self.stats.oversized.wrapping_add(1);
+            return Some(Err(FrameError::Oversized));
+        }
         let (payload, rest) = frame.get(..m)?.split_at_checked(m - CRC_LEN)?;
         let got = rest
             .get(..CRC_LEN)
