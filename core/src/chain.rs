@@ -100,6 +100,10 @@ pub struct Chain<T: Real, const N: usize> {
     pub(crate) limits: [Limits<T>; N],
 }
 
+/// How far from the base a joint axis or the home position may lie (m): a revolute
+/// screw's `‖v‖` and `‖p_st(0)‖` above it are refused ([`ChainError::OutOfReach`]).
+pub const MAX_REACH: f64 = 100.0;
+
 impl<T: Real, const N: usize> Chain<T, N> {
     /// A chain from space screws `(v, ω)` and the home pose `g_st(0)`, without limits.
     /// The kind of each joint follows from its screw (`ω ≠ 0`: revolute). Axes within
@@ -123,6 +127,9 @@ impl<T: Real, const N: usize> Chain<T, N> {
                 if (wn - T::one()).abs() > tol {
                     return Err(ChainError::AxisNotUnit { joint: j });
                 }
+                if v.norm() > lit::<T>(MAX_REACH) {
+                    return Err(ChainError::OutOfReach { joint: Some(j) });
+                }
                 // Renormalise ω and keep the screw's line and pitch.
                 let s = twist::Screw::from_twist(xi);
                 *xi = twist::Screw {
@@ -143,6 +150,9 @@ impl<T: Real, const N: usize> Chain<T, N> {
             crate::error::PoseError::NonFinite => ChainError::NonFinite { joint: None },
             _ => ChainError::HomeNotRigid,
         })?;
+        if home.translation.norm() > lit::<T>(MAX_REACH) {
+            return Err(ChainError::OutOfReach { joint: None });
+        }
         let inv = home.inverse();
         let body = space.map(|xi| inv.ad(&xi));
         let (base, local, tool) = local_frames(&kinds, &space, &home);

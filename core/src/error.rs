@@ -76,6 +76,13 @@ pub enum ChainError {
         /// How many were added.
         found: u8,
     },
+    /// A joint axis (a revolute screw's moment `‖v‖`) or the home position lies farther
+    /// than [`MAX_REACH`](crate::chain::MAX_REACH) from the base: no arm's geometry, and
+    /// beyond it `f32` kinematics lose the precision the controller needs.
+    OutOfReach {
+        /// The joint, or `None` for the home pose.
+        joint: Option<u8>,
+    },
 }
 
 impl fmt::Display for ChainError {
@@ -102,6 +109,12 @@ impl fmt::Display for ChainError {
             Self::JerkLimit { joint } => write!(f, "joint {joint}: jerk limit must be positive"),
             Self::TooManyJoints => f.write_str("more joints than the chain's size"),
             Self::TooFewJoints { found } => write!(f, "only {found} joints for the chain's size"),
+            Self::OutOfReach { joint: Some(j) } => {
+                write!(f, "joint {j}'s axis lies farther than 100 m from the base")
+            }
+            Self::OutOfReach { joint: None } => {
+                f.write_str("the home position lies farther than 100 m from the base")
+            }
         }
     }
 }

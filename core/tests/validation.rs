@@ -102,6 +102,33 @@ fn chain_rejects_each_bad_input() {
 }
 
 #[test]
+fn axes_and_home_beyond_reach_are_refused() {
+    // A revolute axis 1e35 m from the base (what the fuzzer found the device took):
+    // its f32 space and body kinematics disagree by 1e29.
+    let far = Twist::new(1e35, 0.0, 0.0, 0.0, 0.0, 1.0);
+    assert_eq!(
+        Chain::new([rev(), far], Pose::identity()),
+        Err(ChainError::OutOfReach { joint: Some(1) })
+    );
+    let far = twist::revolute(&Vec3::z(), &Vec3::new(150.0, 0.0, 0.0));
+    assert_eq!(
+        Chain::new([far], Pose::identity()),
+        Err(ChainError::OutOfReach { joint: Some(0) })
+    );
+    // 50 m is a big gantry, not an error.
+    let near = twist::revolute(&Vec3::z(), &Vec3::new(50.0, 0.0, 0.0));
+    assert!(Chain::new([near], Pose::identity()).is_ok());
+    let home = Pose::from_translation(Vec3::new(0.0, 0.0, 1e3));
+    assert_eq!(
+        Chain::new([rev()], home),
+        Err(ChainError::OutOfReach { joint: None })
+    );
+    // A prismatic joint's direction is unit: its reach is its limits'.
+    let slide = twist::prismatic(&Vec3::x());
+    assert!(Chain::new([slide], Pose::identity()).is_ok());
+}
+
+#[test]
 fn builder_counts_joints() {
     let mut b = ChainBuilder::<f64, 2>::new();
     b.joint(JointKind::Revolute, &Vec3::z(), Limits::unlimited());

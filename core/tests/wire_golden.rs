@@ -128,6 +128,11 @@ fn model_errors_carry_the_cores_errors_whole() {
         &[0x09, 0x01, 0x09, 0x02],
     );
     golden(ModelError::Chain(ChainError::TooManyJoints), &[0x01, 0x06]);
+    // ChainError::OutOfReach = 10 (appended in v4), joint Some(2).
+    golden(
+        ModelError::Chain(ChainError::OutOfReach { joint: Some(2) }),
+        &[0x01, 0x0A, 0x01, 0x02],
+    );
     golden(
         ModelError::Chain(ChainError::NonFinite { joint: None }),
         &[0x01, 0x00, 0x00],

@@ -205,7 +205,10 @@ fn generate() -> BTreeMap<&'static str, Vec<(String, Vec<u8>)>> {
                 fault: Fault::LinkLost,
             }),
         ),
-        ("frame_error", DeviceMsg::FrameError(wire::LinkError::BadCrc)),
+        (
+            "frame_error",
+            DeviceMsg::FrameError(wire::LinkError::BadCrc),
+        ),
     ];
     for (name, m) in device {
         msgs.push((format!("device_{name}"), payload_of(&frame_of_msg(&m))));
