@@ -124,7 +124,7 @@ fn axes_and_home_beyond_reach_are_refused() {
         Err(ChainError::OutOfReach { joint: None })
     );
     // A prismatic joint's direction is unit: its reach is its limits'.
-    let slide = twist::prismatic(&Vec3::x());
+    let slide = twist::prismatic(&Vec3::<f64>::x());
     assert!(Chain::new([slide], Pose::identity()).is_ok());
 }
 
