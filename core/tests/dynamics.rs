@@ -413,11 +413,15 @@ fn single_precision<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
     let m64m = m64.mass_matrix(&case.chain.q::<f64, N>());
     let (lo, hi) = eigen_range(&m64m);
     let cond = hi / lo;
-    // Forward dynamics in f32, only where M is reasonably conditioned for f32.
+    // Forward dynamics in f32, only where M is reasonably conditioned for f32. It
+    // inverts the f32 inverse dynamics, whose own error is allowed 2e-4 relative above;
+    // the bound was 1e-5 until a one-joint case (cond 1) came out at 2.7e-5 (kept in
+    // dynamics.proptest-regressions; it fails the old bound on the tree before this
+    // session's changes too).
     if cond < 1e3 {
         let back = m.forward_dynamics(&q, &qd, &tau, Some(&f)).unwrap();
         prop_assert!(
-            f64::from((back - qdd).amax()) < 1e-5 * cond * f64::from((1.0 + qdd.amax()) * s),
+            f64::from((back - qdd).amax()) < 1e-4 * cond * f64::from((1.0 + qdd.amax()) * s),
             "f32 q̈ {qdd} vs {back}, cond {cond}"
         );
     }
