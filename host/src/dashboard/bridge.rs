@@ -364,13 +364,12 @@ impl Bridge {
                 Ok(CommandReply::ok("stopping"))
             }
             PageCommand::Clear {} => {
-                // The fault the page shows, by name: one that latched since is refused
-                // by the device (FaultMismatch) and the refusal shown.
-                let Some(fault) = self.latest.as_ref().and_then(|t| t.fault) else {
-                    return Ok(CommandReply::refused("no fault to clear".to_owned()));
-                };
-                self.client.clear_fault(fault)?;
-                Ok(CommandReply::ok(format!("cleared {fault:?}")))
+                // The active fault, read and cleared by name: one that latches in
+                // between is refused by the device (FaultMismatch) and shown.
+                match self.client.clear_active_fault()? {
+                    Some(fault) => Ok(CommandReply::ok(format!("cleared {fault:?}"))),
+                    None => Ok(CommandReply::refused("no fault to clear".to_owned())),
+                }
             }
             PageCommand::Jog { frame, twist } => {
                 let t = match motion::jog_twist(twist) {
