@@ -386,14 +386,10 @@ pub fn garbage_flood(b: &Board) {
     let mut pending = std::collections::HashMap::new();
     // As fast as the pty takes it (writes block while it is full), reading replies in
     // between so the device's transmit side never backs up.
-    let mut beat = Instant::now();
     while t0.elapsed() < Duration::from_millis(1500) {
-        if beat.elapsed() >= Duration::from_millis(100) {
-            // The controlling host's heartbeat (pings are queries: they do not keep
-            // the move alive).
-            beat = Instant::now();
-            c.send(Command::Heartbeat).expect("link");
-        }
+        // The controlling host's heartbeat beside each ping (pings are queries: they
+        // do not keep the move alive), as dense as the pings that fed it before v4.
+        c.send(Command::Heartbeat).expect("link");
         let n = 64 + (rng.next() % 512) as usize;
         let g = rng.bytes(n);
         garbage += n;
