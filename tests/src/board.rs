@@ -28,9 +28,15 @@ pub enum Kind {
     Qemu,
 }
 
+/// QEMU boards of one test binary run one at a time: several emulated Cortex-Ms at
+/// once on a 2-core machine miss ticks (`Overrun`) whatever the test does.
+static QEMU_ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// A running board; killed when dropped.
 pub struct Board {
     child: Child,
+    /// Held while a QEMU board runs (see [`QEMU_ONE_AT_A_TIME`]).
+    _turn: Option<std::sync::MutexGuard<'static, ()>>,
     /// The pseudo-terminal to open.
     pub pty: PathBuf,
     /// Which board.
@@ -85,6 +91,7 @@ impl Board {
         let out = child.stdout.take().expect("piped stdout");
         // Owned first, so a panic below still kills the process.
         let mut board = Self {
+            _turn: None,
             child,
             pty: PathBuf::new(),
             kind: Kind::Sim,
@@ -116,6 +123,9 @@ impl Board {
     /// When QEMU cannot be started or prints no pty path.
     #[must_use]
     pub fn qemu_with(elf: &Path, extra: &[&str]) -> Self {
+        let turn = QEMU_ONE_AT_A_TIME
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         let mut child = Process::new("qemu-system-arm")
             .args(extra)
             .args([
@@ -142,6 +152,7 @@ impl Board {
         // (label serial0)` on stdout, followed by the firmware's semihosting output.
         let out = child.stdout.take().expect("piped stdout");
         let mut board = Self {
+            _turn: Some(turn),
             child,
             pty: PathBuf::new(),
             kind: Kind::Qemu,
