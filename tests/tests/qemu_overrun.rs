@@ -89,6 +89,15 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
         let g: Vec<u8> = (0..n).map(|_| (rng.next() >> 24) as u8).collect();
         c.send_raw(&g).expect("link");
         bytes += n as u64;
+        // The controlling host's heartbeat (since v4 pings do not feed the watchdog).
+        let beat = c.send(Command::Heartbeat).expect("link");
+        bytes += wire::encode(&wire::Request {
+            seq: beat,
+            command: Command::Heartbeat,
+        })
+        .expect("encodes")
+        .len() as u64
+            + 1;
         let nonce = rng.next();
         let seq = c.send(Command::Ping { nonce }).expect("link");
         // The frame and its leading delimiter.
