@@ -162,7 +162,9 @@ fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
         t.velocities.iter().any(|v| v.abs() > 2.0)
     })
     .expect("moving fast");
-    // The last valid frame the device sees: its reply tells the tick.
+    // The last frame that feeds the watchdog (v4: a heartbeat, not a query), then
+    // the state, whose reply tells the tick.
+    assert_eq!(c.request(Command::Heartbeat).ok(), Some(Reply::Done));
     let last = c.state();
     assert_eq!(last.mode, Mode::JointMove, "{last:?}");
     last
