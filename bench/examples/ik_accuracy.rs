@@ -28,14 +28,14 @@ fn puma() -> Chain<f64, 6> {
 }
 
 fn rebase(c: &Chain<f64, 6>, b: &Pose<f64>, tool: &Pose<f64>) -> Chain<f64, 6> {
-    let s = c.space_screws().map(|x| b.ad(&x));
+    let s = c.space_screws().map(|x| b.act(&x));
     Chain::new(s, b.compose(c.home()).compose(tool)).expect("valid")
 }
 
 fn reversed(c: &Chain<f64, 6>) -> Chain<f64, 6> {
     let gi = c.home().inverse();
     let s = c.space_screws();
-    let r: [Twist<f64>; 6] = core::array::from_fn(|i| -gi.ad(&s[5 - i]));
+    let r: [Twist<f64>; 6] = core::array::from_fn(|i| -gi.act(&s[5 - i]));
     Chain::new(r, gi).expect("valid")
 }
 

@@ -154,7 +154,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             return Err(ChainError::OutOfReach { joint: None });
         }
         let inv = home.inverse();
-        let body = space.map(|xi| inv.ad(&xi));
+        let body = space.map(|xi| inv.act(&xi));
         let (base, local, tool) = local_frames(&kinds, &space, &home);
         Ok(Self {
             local,

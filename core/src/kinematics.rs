@@ -12,6 +12,22 @@ use crate::pose::Pose;
 use crate::scalar::{Jacobian, Joints, Mat3, Real, Twist, Vec3};
 use crate::{so3, twist};
 
+/// The coordinates a twist (and so a Jacobian's rows) is expressed in, as Pinocchio's
+/// `ReferenceFrame` names them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ReferenceFrame {
+    /// At the tool origin, axes aligned with the base (Pinocchio's LOCAL_WORLD_ALIGNED):
+    /// `(ṗ, ω)`, the tool origin's linear velocity and the angular velocity, both in base
+    /// coordinates. A pure `ω` rotates the tool about its own origin.
+    #[default]
+    WorldAligned,
+    /// The tool frame (LOCAL): the body twist `V^b = (v, ω)` in tool coordinates.
+    Body,
+    /// The base frame (WORLD): the spatial twist `V^s = (v, ω)`, whose `v` is the
+    /// velocity of the body point passing through the base origin.
+    Space,
+}
+
 /// The pose and both Jacobians at one configuration. Jacobian rows are `(v, ω)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Kinematics<T: Real, const N: usize> {
@@ -24,11 +40,22 @@ pub struct Kinematics<T: Real, const N: usize> {
 }
 
 impl<T: Real, const N: usize> Kinematics<T, N> {
-    /// The geometric Jacobian in the base frame (Pinocchio's LOCAL_WORLD_ALIGNED): rows
+    /// The geometric Jacobian whose rows are a twist in `frame`: [`Self::jacobian_space`],
+    /// [`Self::jacobian_body`] or [`Self::jacobian_world_aligned`].
+    #[must_use]
+    pub fn jacobian(&self, frame: ReferenceFrame) -> Jacobian<T, N> {
+        match frame {
+            ReferenceFrame::WorldAligned => self.jacobian_world_aligned(),
+            ReferenceFrame::Body => self.jacobian_body,
+            ReferenceFrame::Space => self.jacobian_space,
+        }
+    }
+
+    /// The geometric Jacobian at the tool, aligned with the base (Pinocchio's LOCAL_WORLD_ALIGNED): rows
     /// `(ṗ, ω)` with the tool origin's velocity `ṗ` and the angular velocity `ω`, both in
     /// base coordinates; `blockdiag(R, R) J^b`.
     #[must_use]
-    pub fn jacobian_base(&self) -> Jacobian<T, N> {
+    pub fn jacobian_world_aligned(&self) -> Jacobian<T, N> {
         base_from_space(&self.jacobian_space, &self.pose.translation)
     }
 
@@ -60,7 +87,7 @@ impl<T: Real, const N: usize> Kinematics<T, N> {
             sa / sb,
             z,
         );
-        let mut j = self.jacobian_base();
+        let mut j = self.jacobian_world_aligned();
         for mut col in j.column_iter_mut() {
             let w = Vec3::new(col[3], col[4], col[5]);
             let r = tinv * w;
@@ -91,15 +118,6 @@ fn set_col<T: Real, const N: usize>(j: &mut Jacobian<T, N>, i: usize, xi: &Twist
 }
 
 impl<T: Real, const N: usize> Chain<T, N> {
-    /// `e^{ξ̂_iθ}` for joint `i` (space screw at home); the identity for `i ≥ N`.
-    #[must_use]
-    pub fn joint_exp(&self, i: usize, theta: T) -> Pose<T> {
-        match self.space.get(i) {
-            Some(xi) => twist::exp_joint(xi, theta),
-            None => Pose::identity(),
-        }
-    }
-
     /// Forward kinematics, space form: `g_st(θ) = e^{ξ̂₁θ₁} ⋯ e^{ξ̂ₙθₙ} g_st(0)`.
     /// (Out of line in an MCU image: one copy for its many callers.)
     #[must_use]
@@ -275,7 +293,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let mut jb = Jacobian::<T, N>::zeros();
         let mut g = Pose::identity(); // e^{B̂_{i+1}θ_{i+1}} ⋯ e^{B̂ₙθₙ}
         for i in (0..N).rev() {
-            set_col(&mut jb, i, &g.ad_inv(&self.body[i]));
+            set_col(&mut jb, i, &g.act_inv(&self.body[i]));
             g = twist::exp_joint(&self.body[i], q[i]).compose(&g);
         }
         jb

@@ -66,8 +66,8 @@ pub mod wire;
 
 pub use chain::{Chain, ChainBuilder, JointKind, Limits};
 pub use control::{
-    body_twist_error, jacobian_transpose, jog, joint_p, resolved_rate, Command, ControlError,
-    Diagnostics, Frame,
+    body_twist_error, jacobian_transpose, jog, joint_p, resolved_rate, ControlError, Diagnostics,
+    VelocityCommand,
 };
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia, MassMatrix};
@@ -76,7 +76,7 @@ pub use ik::{
     solve_analytic, solve_numeric, AnalyticIk, AnalyticSolutions, IkError, NumericConfig,
     NumericSolution,
 };
-pub use kinematics::{wrap_angle, Kinematics};
+pub use kinematics::{wrap_angle, Kinematics, ReferenceFrame};
 pub use manipulability::{manipulability, singular_values, Manipulability, SingularValues, Task};
 pub use pose::Pose;
 pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Twist, Vec3, Wrench};

@@ -164,7 +164,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
         match task {
             Task::Twist => singular_values(&self.jacobian_space(q)),
             Task::Position => {
-                let j = self.kinematics(q).jacobian_base();
+                let j = self.kinematics(q).jacobian_world_aligned();
                 singular_values(&j.fixed_rows::<3>(0).into_owned())
             }
         }

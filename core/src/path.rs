@@ -9,7 +9,7 @@
 //!
 //! Both move on one time scaling `s(t)`: the path's rate [`LinePath::rate`] times `ṡ` is
 //! the tool's velocity in base coordinates, `(ṗ, ω)` (Pinocchio's
-//! LOCAL_WORLD_ALIGNED, as [`Kinematics::jacobian_base`](crate::Kinematics::jacobian_base)),
+//! LOCAL_WORLD_ALIGNED, as [`Kinematics::jacobian_world_aligned`](crate::Kinematics::jacobian_world_aligned)),
 //! so joint velocities follow from that Jacobian. [`LinePath::scalar_limits`] turns
 //! Cartesian speed, acceleration and jerk limits into limits on `s` so that both the
 //! linear and the angular motion respect theirs.

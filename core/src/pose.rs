@@ -160,7 +160,7 @@ impl<T: Real> Pose<T> {
     /// `Ad_g ξ = (R v + p × R ω, R ω)` without forming the 6×6 matrix. Twist `(v, ω)`.
     #[inline]
     #[must_use]
-    pub fn ad(&self, xi: &Twist<T>) -> Twist<T> {
+    pub fn act(&self, xi: &Twist<T>) -> Twist<T> {
         let v = Vec3::new(xi[0], xi[1], xi[2]);
         let w = Vec3::new(xi[3], xi[4], xi[5]);
         let rw = self.rotation * w;
@@ -171,7 +171,7 @@ impl<T: Real> Pose<T> {
     /// `Ad_g⁻¹ ξ = (Rᵀ(v − p × ω), Rᵀ ω)` without forming the 6×6 matrix. Twist `(v, ω)`.
     #[inline]
     #[must_use]
-    pub fn ad_inv(&self, xi: &Twist<T>) -> Twist<T> {
+    pub fn act_inv(&self, xi: &Twist<T>) -> Twist<T> {
         let v = Vec3::new(xi[0], xi[1], xi[2]);
         let w = Vec3::new(xi[3], xi[4], xi[5]);
         let rt = self.rotation.transpose();

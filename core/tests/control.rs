@@ -3,7 +3,8 @@
 
 use chasles_core::control::{
     apply_limits, body_twist_error, dls, jacobian_transpose, jog, joint_p, resolved_rate,
-    ControlError, DlsConfig, Frame, JogConfig, JointConfig, ResolvedRateConfig, TransposeConfig,
+    ControlError, DlsConfig, JogConfig, JointConfig, ReferenceFrame, ResolvedRateConfig,
+    TransposeConfig,
 };
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Real, Twist};
 
@@ -132,7 +133,7 @@ fn speeds_stay_within_limits_near_singularities() {
         assert!(cmd.diagnostics.sigma_min.unwrap() < 0.05);
         assert!(cmd.diagnostics.damping > 0.0);
         let tw = Twist::from_fn(|_, _| rng.uniform(-1.0, 1.0));
-        for frame in [Frame::Base, Frame::Tool] {
+        for frame in [ReferenceFrame::WorldAligned, ReferenceFrame::Body] {
             let cmd = jog(&c, &q, &tw, frame, &JogConfig::default()).unwrap();
             for (v, m) in cmd.velocity.iter().zip(vmax) {
                 assert!(v.abs() <= m * (1.0 + 1e-12));
@@ -187,11 +188,11 @@ fn position_limits_block_outward_motion_and_report_joint() {
     // A jog that would drive joint 1 upward: find one from the Jacobian column.
     let k = c.kinematics(&q);
     let tw: Twist<f64> = k.jacobian_body.column(1).into_owned();
-    let cmd = jog(&c, &q, &tw, Frame::Tool, &JogConfig::default()).unwrap();
+    let cmd = jog(&c, &q, &tw, ReferenceFrame::Body, &JogConfig::default()).unwrap();
     assert_eq!(cmd.velocity[1], 0.0);
     assert_eq!(cmd.diagnostics.limits.position_limited_joint, Some(1));
     // Moving back inside is allowed.
-    let cmd = jog(&c, &q, &(-tw), Frame::Tool, &JogConfig::default()).unwrap();
+    let cmd = jog(&c, &q, &(-tw), ReferenceFrame::Body, &JogConfig::default()).unwrap();
     assert!(cmd.velocity[1] < 0.0);
     assert_eq!(cmd.diagnostics.limits.position_limited_joint, None);
     // Joint P: a target beyond the limit is clamped; at the limit nothing moves out.
@@ -229,7 +230,13 @@ fn non_finite_inputs_are_rejected() {
     let mut tw = Twist::<f64>::zeros();
     tw[5] = f64::NAN;
     assert_eq!(
-        jog(&c, &q, &tw, Frame::Base, &JogConfig::default()),
+        jog(
+            &c,
+            &q,
+            &tw,
+            ReferenceFrame::WorldAligned,
+            &JogConfig::default()
+        ),
         Err(ControlError::NonFiniteTwist)
     );
     let mut t = TransposeConfig::default();

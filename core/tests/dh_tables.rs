@@ -178,7 +178,7 @@ fn scara_matches_the_worked_example() {
         let k = chain.kinematics(&qv);
         let t = k.pose.to_homogeneous();
         assert!((t - scara_t04(&q)).amax() < 1e-14, "T0_4 at {q:?}:\n{t}");
-        let j = k.jacobian_base();
+        let j = k.jacobian_world_aligned();
         let expected = scara_j0(&q);
         let prop = velocity_propagation(&rows, &q);
         for c in 0..4 {
@@ -243,7 +243,7 @@ fn check_table<const N: usize>(
         let prop = velocity_propagation(rows, q);
         let last =
             chain_from_dh(&table, conv, &Pose::identity(), [Limits::unlimited(); N]).unwrap();
-        let j = last.kinematics(&qv).jacobian_base();
+        let j = last.kinematics(&qv).jacobian_world_aligned();
         for (c, col) in prop.iter().enumerate() {
             for r in 0..6 {
                 prop_assert!((j[(r, c)] - col[r]).abs() < 1e-12);
@@ -286,7 +286,7 @@ fn planar_2r_closed_form_and_singularity() {
         assert!((p.x - (l1 * t1.cos() + l2 * (t1 + t2).cos())).abs() < 1e-15);
         assert!((p.y - (l1 * t1.sin() + l2 * (t1 + t2).sin())).abs() < 1e-15);
         assert!((so3::log(&k.pose.rotation).z - chasles_core::wrap_angle(t1 + t2)).abs() < 1e-14);
-        let j = k.jacobian_base();
+        let j = k.jacobian_world_aligned();
         let expected = [
             [-l1 * t1.sin() - l2 * (t1 + t2).sin(), -l2 * (t1 + t2).sin()],
             [l1 * t1.cos() + l2 * (t1 + t2).cos(), l2 * (t1 + t2).cos()],

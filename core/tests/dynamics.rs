@@ -136,7 +136,7 @@ impl Case {
 fn placements<const N: usize>(c: &Chain<f64, N>, q: &Joints<f64, N>) -> [Pose<f64>; N] {
     let mut g = Pose::identity();
     core::array::from_fn(|i| {
-        g = g.compose(&c.joint_exp(i, q[i]));
+        g = g.compose(&twist::exp_joint(&c.space_screws()[i], q[i]));
         g
     })
 }

@@ -73,7 +73,7 @@ fn offset_shoulder() -> Chain<f64, 6> {
 
 /// The same chain seen from another base frame `b` (base' ← base).
 fn rebase(c: &Chain<f64, 6>, b: &Pose<f64>) -> Chain<f64, 6> {
-    let s = c.space_screws().map(|x| b.ad(&x));
+    let s = c.space_screws().map(|x| b.act(&x));
     Chain::new(s, b.compose(c.home())).unwrap()
 }
 
@@ -83,7 +83,7 @@ fn reversed(c: &Chain<f64, 6>) -> Chain<f64, 6> {
     // home g0⁻¹ and joint variables −θ: screws Ad_{g0⁻¹} ξ reversed, negated.
     let gi = c.home().inverse();
     let s = c.space_screws();
-    let r: [Twist<f64>; 6] = core::array::from_fn(|i| -gi.ad(&s[5 - i]));
+    let r: [Twist<f64>; 6] = core::array::from_fn(|i| -gi.act(&s[5 - i]));
     Chain::new(r, gi).unwrap()
 }
 

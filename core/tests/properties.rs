@@ -44,7 +44,7 @@ fn finite_differences<const N: usize>(spec: &ChainSpec) -> Result<(), TestCaseEr
     let chain: Chain<f64, N> = spec.chain();
     let q = spec.q::<f64, N>();
     let k = chain.kinematics(&q);
-    let jbase = k.jacobian_base();
+    let jbase = k.jacobian_world_aligned();
     let g = hom(&k.pose);
     let ginv = hom(&k.pose.inverse());
     let h = 1e-6;
@@ -190,10 +190,10 @@ proptest! {
         prop_assert!(((g * h).adjoint() - g.adjoint() * h.adjoint()).amax() < 1e-12);
         prop_assert!((g.adjoint_inverse() * g.adjoint() - chasles_core::Mat6::identity()).amax() < 1e-12);
         let x = Twist::from_column_slice(&xi);
-        prop_assert!((g.ad(&x) - g.adjoint() * x).amax() < 1e-12);
-        prop_assert!((g.ad_inv(&x) - g.adjoint_inverse() * x).amax() < 1e-12);
+        prop_assert!((g.act(&x) - g.adjoint() * x).amax() < 1e-12);
+        prop_assert!((g.act_inv(&x) - g.adjoint_inverse() * x).amax() < 1e-12);
         // Ad_g ξ̂ = g ξ̂ g⁻¹.
-        let lhs = twist::hat(&g.ad(&x));
+        let lhs = twist::hat(&g.act(&x));
         let rhs = g.to_homogeneous() * twist::hat(&x) * g.inverse().to_homogeneous();
         prop_assert!((lhs - rhs).amax() < 1e-12);
     }

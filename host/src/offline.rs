@@ -148,7 +148,7 @@ fn fk_n<const N: usize>(c: &Chain<f64, N>, q: &[f64], names: &[String]) -> FkRep
         jacobian_body: rows(&k.jacobian_body),
         twist_order: TWIST_ORDER,
         joint_names: names.to_vec(),
-        jacobian_base: rows(&k.jacobian_base()),
+        jacobian_base: rows(&k.jacobian_world_aligned()),
         manipulability: ManipulabilityReport {
             jacobian: "body",
             singular_values: m.singular_values.as_slice().to_vec(),
@@ -908,7 +908,7 @@ fn line_for<const N: usize>(
         if let Some(joint) = q.iter().zip(c.limits()).position(|(x, l)| !l.contains(*x)) {
             return Err(PlanError::LeavesLimits { joint, s });
         }
-        let j = c.kinematics(&q).jacobian_base();
+        let j = c.kinematics(&q).jacobian_world_aligned();
         let v = path.rate(s) * st.velocity;
         let jt = j.transpose();
         // Least squares for N ≤ 6 (exact on the line), least norm for N > 6.

@@ -104,7 +104,7 @@ fn ur5_fk_matches_dh_table() {
         assert!(
             max_diff(
                 &matrix(&v["jacobian_base"], 6, 6),
-                &rows6(&k.jacobian_base())
+                &rows6(&k.jacobian_world_aligned())
             ) < 1e-12
         );
     }

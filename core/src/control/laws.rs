@@ -3,8 +3,8 @@
 use super::limits::{apply_limits_blocked, blocked};
 use super::{
     all_finite, apply_limits, body_twist_error, dls, joint_index, nonneg, sigma_min_estimate,
-    Command, ControlError, Diagnostics, DlsConfig, DlsSolution, Frame, JogConfig, JointConfig,
-    LimitConfig, LimitReport, ResolvedRateConfig, TransposeConfig,
+    ControlError, Diagnostics, DlsConfig, DlsSolution, JogConfig, JointConfig, LimitConfig,
+    LimitReport, ReferenceFrame, ResolvedRateConfig, TransposeConfig, VelocityCommand,
 };
 use crate::chain::Chain;
 use crate::kinematics::Kinematics;
@@ -82,9 +82,9 @@ fn solve_limited<T: Real, const N: usize>(
 fn finish<T: Real, const N: usize>(
     velocity: Joints<T, N>,
     diagnostics: Diagnostics<T>,
-) -> Result<Command<T, N>, ControlError> {
+) -> Result<VelocityCommand<T, N>, ControlError> {
     if all_finite(velocity.iter()) {
-        Ok(Command {
+        Ok(VelocityCommand {
             velocity,
             diagnostics,
         })
@@ -121,7 +121,7 @@ pub fn resolved_rate<T: Real, const N: usize>(
     q: &Joints<T, N>,
     target: &Pose<T>,
     cfg: &ResolvedRateConfig<T>,
-) -> Result<Command<T, N>, ControlError> {
+) -> Result<VelocityCommand<T, N>, ControlError> {
     check_q(q)?;
     check_pose(target)?;
     if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
@@ -142,7 +142,7 @@ pub fn resolved_rate_from<T: Real, const N: usize>(
     kin: &Kinematics<T, N>,
     target: &Pose<T>,
     cfg: &ResolvedRateConfig<T>,
-) -> Result<Command<T, N>, ControlError> {
+) -> Result<VelocityCommand<T, N>, ControlError> {
     check_q(q)?;
     check_pose(target)?;
     if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
@@ -159,7 +159,7 @@ fn resolved_rate_with<T: Real, const N: usize>(
     jacobian_body: &Jacobian<T, N>,
     target: &Pose<T>,
     cfg: &ResolvedRateConfig<T>,
-) -> Result<Command<T, N>, ControlError> {
+) -> Result<VelocityCommand<T, N>, ControlError> {
     let e = body_twist_error(pose, target);
     if !all_finite(e.iter()) {
         return Err(ControlError::NumericalFailure);
@@ -185,10 +185,10 @@ fn resolved_rate_with<T: Real, const N: usize>(
 }
 
 /// Jog: joint velocities that move the tool with the commanded twist `v`, `θ̇ = J⁺ v`
-/// (DLS), then the limit handling. In [`Frame::Base`], `v = (ṗ, ω)` is the tool
-/// origin's velocity and the angular velocity in base coordinates
-/// ([`Kinematics::jacobian_base`]); in [`Frame::Tool`], `v = V^b = (v, ω)` is the body
-/// twist (`J^b`).
+/// (DLS), then the limit handling. In [`ReferenceFrame::WorldAligned`], `v = (ṗ, ω)` is the
+/// tool origin's velocity and the angular velocity in base coordinates
+/// ([`Kinematics::jacobian_world_aligned`]); in [`ReferenceFrame::Body`], `v = V^b` is the
+/// body twist (`J^b`); in [`ReferenceFrame::Space`], `v = V^s` is the spatial twist (`J^s`).
 ///
 /// # Errors
 /// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTwist`], and the errors
@@ -197,18 +197,15 @@ pub fn jog<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     q: &Joints<T, N>,
     v: &Twist<T>,
-    frame: Frame,
+    frame: ReferenceFrame,
     cfg: &JogConfig<T>,
-) -> Result<Command<T, N>, ControlError> {
+) -> Result<VelocityCommand<T, N>, ControlError> {
     check_q(q)?;
     if !all_finite(v.iter()) {
         return Err(ControlError::NonFiniteTwist);
     }
     let k = chain.kinematics(q);
-    let j = match frame {
-        Frame::Base => k.jacobian_base(),
-        Frame::Tool => k.jacobian_body,
-    };
+    let j = k.jacobian(frame);
     let (qd, sigma, lambda, rep) = solve_limited(chain, q, &j, v, &cfg.dls, &cfg.limits)?;
     finish(
         qd,
@@ -237,7 +234,7 @@ pub fn jacobian_transpose<T: Real, const N: usize>(
     q: &Joints<T, N>,
     target: &Pose<T>,
     cfg: &TransposeConfig<T>,
-) -> Result<Command<T, N>, ControlError> {
+) -> Result<VelocityCommand<T, N>, ControlError> {
     check_q(q)?;
     check_pose(target)?;
     if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
@@ -277,7 +274,7 @@ pub fn joint_p<T: Real, const N: usize>(
     q: &Joints<T, N>,
     target: &Joints<T, N>,
     cfg: &JointConfig<T>,
-) -> Result<Command<T, N>, ControlError> {
+) -> Result<VelocityCommand<T, N>, ControlError> {
     check_q(q)?;
     if !all_finite(target.iter()) {
         return Err(ControlError::NonFiniteTarget);

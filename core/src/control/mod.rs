@@ -9,8 +9,8 @@
 //!   current pose to the goal.
 //! - [`jog`]: `θ̇ = J⁺ V` for a commanded twist `V`, in the base frame (tool-origin
 //!   velocity and angular velocity in base coordinates, Pinocchio's
-//!   LOCAL_WORLD_ALIGNED, [`Kinematics::jacobian_base`](crate::Kinematics::jacobian_base)) or in the tool frame (body
-//!   twist, `J^b`); see [`Frame`].
+//!   LOCAL_WORLD_ALIGNED, [`Kinematics::jacobian_world_aligned`](crate::Kinematics::jacobian_world_aligned)), in the tool frame (body
+//!   twist, `J^b`) or in the base frame (spatial twist, `J^s`); see [`ReferenceFrame`].
 //! - [`jacobian_transpose`]: `θ̇ = J_bᵀ K V_b`, the gradient law (no inverse).
 //! - [`joint_p`]: `θ̇ = K (θ_d − θ)` in joint space.
 //!
@@ -61,6 +61,7 @@ mod dls6;
 mod laws;
 mod limits;
 
+pub use crate::kinematics::ReferenceFrame;
 pub use config::{
     DlsConfig, JogConfig, JointConfig, LimitConfig, ResolvedRateConfig, TransposeConfig,
 };
@@ -102,18 +103,6 @@ impl fmt::Display for ControlError {
 
 impl core::error::Error for ControlError {}
 
-/// The frame a jog twist is given in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Frame {
-    /// Base-aligned at the tool: `(ṗ, ω)`, the tool origin's linear velocity and the
-    /// angular velocity, both in base coordinates (LOCAL_WORLD_ALIGNED). A pure `ω`
-    /// rotates the tool about its own origin.
-    #[default]
-    Base,
-    /// Tool frame: the body twist `V^b = (v, ω)` in tool coordinates.
-    Tool,
-}
-
 /// Diagnostics of one control step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Diagnostics<T> {
@@ -133,7 +122,7 @@ pub struct Diagnostics<T> {
 
 /// A joint-velocity command with its diagnostics.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Command<T: Real, const N: usize> {
+pub struct VelocityCommand<T: Real, const N: usize> {
     /// Joint velocities θ̇ (rad/s or m/s), within every limit.
     pub velocity: Joints<T, N>,
     /// What the law saw and did.

@@ -265,7 +265,7 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
         let mut placement = [Pose::identity(); N];
         let mut g = Pose::identity();
         for i in 0..N {
-            screw[i] = g.ad(&screws[i]);
+            screw[i] = g.act(&screws[i]);
             g = g.compose(&twist::exp_joint(&screws[i], q[i]));
             placement[i] = g;
         }
@@ -360,7 +360,7 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
         let mut moment = [Vec3::<T>::zeros(); N];
         let mut g = Pose::identity();
         for i in 0..N {
-            screw[i] = g.ad(&screws[i]);
+            screw[i] = g.act(&screws[i]);
             g = g.compose(&twist::exp_joint(&screws[i], q[i]));
             let l = &self.links[i];
             moment[i] = g.transform_point(&l.com()) * l.mass();

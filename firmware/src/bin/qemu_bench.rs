@@ -22,7 +22,7 @@ use chasles_core::control::{
     self, apply_limits, body_twist_error, JogConfig, JointConfig, ResolvedRateConfig,
 };
 use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
-use chasles_core::{DynamicChain, Frame, Joints, LinkInertia, Mat3, Twist, Vec3};
+use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, ReferenceFrame, Twist, Vec3};
 use chasles_firmware::board::{self, qemu};
 use chasles_firmware::hal::{ByteLink, TickSource};
 use chasles_firmware::{model, Identity};
@@ -339,7 +339,7 @@ fn main() -> ! {
             &chain,
             black_box(&q),
             black_box(&Twist::new(0.05, 0.0, 0.0, 0.0, 0.0, 0.1)),
-            Frame::Base,
+            ReferenceFrame::WorldAligned,
             &jog_cfg,
         ));
     });
@@ -550,7 +550,7 @@ fn main() -> ! {
             });
             b.measure("kinematics + base-frame Jacobian", || {
                 let k = chain.kinematics(black_box(&q));
-                let _ = black_box(k.jacobian_base());
+                let _ = black_box(k.jacobian_world_aligned());
             });
             b.measure(
                 "straight-line step (profile + path sample + kinematics + J + log + DLS)",
@@ -562,7 +562,7 @@ fn main() -> ! {
                     let ep = g.translation - k.pose.translation;
                     let v = path.rate(st.position) * st.velocity
                         + Twist::new(ep.x, ep.y, ep.z, er.x, er.y, er.z) * 4.0;
-                    let _ = black_box(control::dls(&k.jacobian_base(), &v, &rr.dls));
+                    let _ = black_box(control::dls(&k.jacobian_world_aligned(), &v, &rr.dls));
                 },
             );
         } else {

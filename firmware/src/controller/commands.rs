@@ -1,7 +1,7 @@
 //! Serving one command: validation first (a refused command changes nothing), then the
 //! change of mode or setting.
 
-use chasles_core::control::Frame;
+use chasles_core::control::ReferenceFrame;
 use chasles_core::wire::{
     dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, JogFrame, Model, ModelError,
     MotionScale, MoveStatus, Param, Reply, WireError, WireInertia, WirePose,
@@ -97,8 +97,8 @@ impl<const N: usize> Controller<N> {
                 let t = check_jog(&twist, duration_ms)?;
                 self.motion_allowed()?;
                 let frame = match frame {
-                    JogFrame::Base => Frame::Base,
-                    JogFrame::Tool => Frame::Tool,
+                    JogFrame::Base => ReferenceFrame::WorldAligned,
+                    JogFrame::Tool => ReferenceFrame::Body,
                 };
                 let until = self.now.wrapping_add(self.ms_to_ticks(duration_ms));
                 let next = State::Jog {

@@ -1,7 +1,7 @@
 //! The modes: what each commands this tick, the ramped stop, faults, and the output
 //! guard every commanded velocity goes through.
 
-use chasles_core::control::{self, Frame, LimitReport};
+use chasles_core::control::{self, LimitReport, ReferenceFrame};
 use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState};
 use chasles_core::wire::{
     flags, DeviceMsg, Event, Fault, Mode, MotionScale, MoveReport, MoveStatus, Reply, Tolerance,
@@ -46,7 +46,7 @@ pub(super) enum State<const N: usize> {
     LineMove,
     Jog {
         twist: Twist<f32>,
-        frame: Frame,
+        frame: ReferenceFrame,
         until: u32,
     },
     Stopping {

@@ -154,7 +154,7 @@ impl<const N: usize> Controller<N> {
                 if ep.norm() <= LINE_TOL_P && er.norm() <= LINE_TOL_R {
                     ok = true;
                     // The joint rate per unit s at this sample.
-                    let jb = kin.jacobian_base();
+                    let jb = kin.jacobian_world_aligned();
                     let sol = dls(&jb, &path.rate(s), &self.rr.dls).ok()?;
                     for (r, x) in rate.iter_mut().zip(sol.velocity.iter()) {
                         *r = r.max(x.abs());
@@ -168,7 +168,7 @@ impl<const N: usize> Controller<N> {
                     break;
                 }
                 let e = Twist::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
-                let sol = dls(&kin.jacobian_base(), &e, &self.rr.dls).ok()?;
+                let sol = dls(&kin.jacobian_world_aligned(), &e, &self.rr.dls).ok()?;
                 q += sol.velocity;
             }
             let inside = self
@@ -335,7 +335,7 @@ impl<const N: usize> Controller<N> {
                 kw * er.y,
                 kw * er.z,
             );
-        let sol = dls(&kin.jacobian_base(), &v, &self.rr.dls).ok()?;
+        let sol = dls(&kin.jacobian_world_aligned(), &v, &self.rr.dls).ok()?;
         let ended = m.t >= m.profile.duration();
         if ended || m.ticks.is_multiple_of(ERROR_EVERY) {
             m.to_target = Pose::error_to(&kin.pose, m.path.end());

@@ -12,7 +12,7 @@
 //! where it is).
 
 use chasles_core::nalgebra::SymmetricEigen;
-use chasles_core::{manipulability, Chain, JointKind, Joints, Mat3, Pose, Vec3};
+use chasles_core::{manipulability, twist, Chain, JointKind, Joints, Mat3, Pose, Vec3};
 use serde::Serialize;
 
 use crate::{with_chain, AnyChain};
@@ -135,12 +135,12 @@ impl Skeleton {
 fn frames_n<const N: usize>(c: &Chain<f64, N>, home: &[Pose<f64>], q: &[f64]) -> Frames {
     let mut prefix = Pose::identity();
     let mut joints = Vec::with_capacity(N);
-    for (i, (h, theta)) in home.iter().zip(q).enumerate() {
-        prefix = prefix.compose(&c.joint_exp(i, *theta));
+    for ((h, theta), xi) in home.iter().zip(q).zip(c.space_screws()) {
+        prefix = prefix.compose(&twist::exp_joint(xi, *theta));
         joints.push(matrix16(&prefix.compose(h)));
     }
     let k = c.kinematics(&Joints::from_column_slice(q));
-    let jb = k.jacobian_base();
+    let jb = k.jacobian_world_aligned();
     let jv = jb.fixed_rows::<3>(0);
     let eig = SymmetricEigen::new(jv * jv.transpose());
     let mut axes = [[0.0; 3]; 3];
