@@ -8,7 +8,7 @@ use std::hint::black_box;
 use chasles_bench::{configs, criterion, k_ur5, panda, print_ratios, ur5};
 use chasles_core::control::{resolved_rate, ResolvedRateConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
-use chasles_core::{twist, wrap_angle, Joints, Pose};
+use chasles_core::{wrap_angle, Joints, Pose};
 use criterion::Criterion;
 use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
@@ -20,13 +20,10 @@ use k::InverseKinematicsSolver;
 /// are given as `R_d R_home⁻¹`.
 fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
     let s = c.space_screws();
-    let mut pts: Vec<_> = s
-        .iter()
-        .map(|x| twist::angular(x).cross(&twist::linear(x)))
-        .collect();
+    let mut pts: Vec<_> = s.iter().map(|x| x.angular().cross(&x.linear())).collect();
     // ik-geo's 3-parallel-2-intersecting solver expects p₅₆ = 0: put the points of
     // axes 5 and 6 at their intersection.
-    let (w5, w6) = (twist::angular(&s[4]), twist::angular(&s[5]));
+    let (w5, w6) = (s[4].angular(), s[5].angular());
     let c56 = w5.dot(&w6);
     let d = pts[5] - pts[4];
     let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
@@ -35,7 +32,7 @@ fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
     let mut h = ng::Matrix3x6::<f64>::zeros();
     let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
     for i in 0..6 {
-        let w = twist::angular(&s[i]);
+        let w = s[i].angular();
         h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
         let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
         p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));

@@ -12,18 +12,15 @@ use std::hint::black_box;
 
 use chasles_bench::{configs, ur5};
 use chasles_core::ik::AnalyticIk;
-use chasles_core::{chain_from_dh, twist, DhConvention, DhRow, Joints, Limits, Pose};
+use chasles_core::{chain_from_dh, DhConvention, DhRow, Joints, Limits, Pose};
 use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
 
 /// The UR5 for ik-geo, as in `benches/ik.rs`.
 fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
     let s = c.space_screws();
-    let mut pts: Vec<_> = s
-        .iter()
-        .map(|x| twist::angular(x).cross(&twist::linear(x)))
-        .collect();
-    let (w5, w6) = (twist::angular(&s[4]), twist::angular(&s[5]));
+    let mut pts: Vec<_> = s.iter().map(|x| x.angular().cross(&x.linear())).collect();
+    let (w5, w6) = (s[4].angular(), s[5].angular());
     let c56 = w5.dot(&w6);
     let d = pts[5] - pts[4];
     let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
@@ -32,7 +29,7 @@ fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
     let mut h = ng::Matrix3x6::<f64>::zeros();
     let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
     for i in 0..6 {
-        let w = twist::angular(&s[i]);
+        let w = s[i].angular();
         h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
         let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
         p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));

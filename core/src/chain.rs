@@ -5,9 +5,11 @@
 //! links from base to tool with [`ChainBuilder`] (fixed transforms and joints about a
 //! local axis), which is how DH tables and URDF files are converted.
 
-use crate::error::ChainError;
+use core::fmt;
+
 use crate::pose::Pose;
-use crate::scalar::{cast, lit, sqrt_eps, Mat3, Real, Twist, Vec3};
+use crate::scalar::{cast, lit, sqrt_eps, Mat3, Real, Vec3};
+use crate::spatial::Twist;
 use crate::twist;
 
 /// The kind of a one-degree-of-freedom joint.
@@ -117,11 +119,11 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let tol = lit::<T>(10.0) * sqrt_eps::<T>();
         for (i, xi) in space.iter_mut().enumerate() {
             let j = i as u8;
-            if !xi.iter().all(|x| x.is_finite()) {
+            if !xi.is_finite() {
                 return Err(ChainError::NonFinite { joint: Some(j) });
             }
-            let w = twist::angular(xi);
-            let v = twist::linear(xi);
+            let w = xi.angular();
+            let v = xi.linear();
             let wn = w.norm();
             if wn > tol {
                 if (wn - T::one()).abs() > tol {
@@ -147,7 +149,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             }
         }
         let home = Pose::try_new(home.rotation, home.translation).map_err(|e| match e {
-            crate::error::PoseError::NonFinite => ChainError::NonFinite { joint: None },
+            crate::pose::PoseError::NonFinite => ChainError::NonFinite { joint: None },
             _ => ChainError::HomeNotRigid,
         })?;
         if home.translation.norm() > lit::<T>(MAX_REACH) {
@@ -241,8 +243,8 @@ impl<T: Real, const N: usize> Chain<T, N> {
     pub fn cast<U: Real>(&self) -> Chain<U, N> {
         Chain {
             kinds: self.kinds,
-            space: self.space.map(|x| x.map(cast)),
-            body: self.body.map(|x| x.map(cast)),
+            space: self.space.map(|x| x.cast()),
+            body: self.body.map(|x| x.cast()),
             local: self.local.map(|j| j.cast()),
             base: self.base.cast(),
             tool: self.tool.cast(),
@@ -453,8 +455,8 @@ fn local_frames<T: Real, const N: usize>(
     home: &Pose<T>,
 ) -> (Pose<T>, [LocalJoint<T>; N], Pose<T>) {
     let dir = |i: usize| match kinds[i] {
-        JointKind::Revolute => twist::angular(&space[i]),
-        JointKind::Prismatic => twist::linear(&space[i]),
+        JointKind::Revolute => space[i].angular(),
+        JointKind::Prismatic => space[i].linear(),
     };
     let mut local = [LocalJoint {
         revolute: true,
@@ -482,7 +484,7 @@ fn local_frames<T: Real, const N: usize>(
     };
     let origin = |i: usize, prev: &Vec3<T>| match kinds[i] {
         JointKind::Revolute => {
-            let (v, w) = (twist::linear(&space[i]), twist::angular(&space[i]));
+            let (v, w) = (space[i].linear(), space[i].angular());
             let q = w.cross(&v);
             q + w * w.dot(&(prev - q))
         }
@@ -502,7 +504,7 @@ fn local_frames<T: Real, const N: usize>(
         let (x, y, z, o) = f;
         let l = &mut local[i];
         if kinds[i] == JointKind::Revolute {
-            let (v, w) = (twist::linear(&space[i]), twist::angular(&space[i]));
+            let (v, w) = (space[i].linear(), space[i].angular());
             // A revolute joint's ωᵀv is rounding (≈1e-17): exactly 0, no shift per θ.
             let h = w.dot(&v);
             let tiny = lit::<T>(4.0) * T::default_epsilon() * (T::one() + v.norm());
@@ -539,3 +541,98 @@ fn local_frames<T: Real, const N: usize>(
     }
     (base, local, *home)
 }
+
+/// Why a kinematic chain (screw axes, home pose, limits) is invalid. `joint` is the
+/// zero-based joint index. On the wire inside
+/// [`ModelError::Chain`](crate::wire::ModelError::Chain): variants are append only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum ChainError {
+    /// A screw, home-pose or limit entry is NaN (or an infinite screw/home entry).
+    NonFinite {
+        /// The joint, or `None` for the home pose.
+        joint: Option<u8>,
+    },
+    /// A revolute joint's rotation axis is not of unit length.
+    AxisNotUnit {
+        /// The joint.
+        joint: u8,
+    },
+    /// A prismatic joint has a rotational part, or its direction is not unit length.
+    BadPrismatic {
+        /// The joint.
+        joint: u8,
+    },
+    /// The home pose's rotation is not a rotation matrix.
+    HomeNotRigid,
+    /// A joint's lower position limit is above its upper limit.
+    LimitsOrder {
+        /// The joint.
+        joint: u8,
+    },
+    /// A joint's velocity limit is not positive.
+    VelocityLimit {
+        /// The joint.
+        joint: u8,
+    },
+    /// More joints were added than the chain's fixed size `N`.
+    TooManyJoints,
+    /// A joint's acceleration limit is not positive.
+    AccelerationLimit {
+        /// The joint.
+        joint: u8,
+    },
+    /// A joint's jerk limit is not positive.
+    JerkLimit {
+        /// The joint.
+        joint: u8,
+    },
+    /// Fewer joints were added than the chain's fixed size `N`.
+    TooFewJoints {
+        /// How many were added.
+        found: u8,
+    },
+    /// A joint axis (a revolute screw's moment `‖v‖`) or the home position lies farther
+    /// than [`MAX_REACH`] from the base: no arm's geometry, and
+    /// beyond it `f32` kinematics lose the precision the controller needs.
+    OutOfReach {
+        /// The joint, or `None` for the home pose.
+        joint: Option<u8>,
+    },
+}
+
+impl fmt::Display for ChainError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::NonFinite { joint: Some(j) } => write!(f, "joint {j} has a non-finite value"),
+            Self::NonFinite { joint: None } => f.write_str("home pose has a non-finite value"),
+            Self::AxisNotUnit { joint } => {
+                write!(f, "joint {joint}: rotation axis is not unit length")
+            }
+            Self::BadPrismatic { joint } => {
+                write!(f, "joint {joint}: prismatic screw must be (unit v, 0)")
+            }
+            Self::HomeNotRigid => f.write_str("home pose rotation is not a rotation matrix"),
+            Self::LimitsOrder { joint } => {
+                write!(f, "joint {joint}: lower limit above upper limit")
+            }
+            Self::VelocityLimit { joint } => {
+                write!(f, "joint {joint}: velocity limit must be positive")
+            }
+            Self::AccelerationLimit { joint } => {
+                write!(f, "joint {joint}: acceleration limit must be positive")
+            }
+            Self::JerkLimit { joint } => write!(f, "joint {joint}: jerk limit must be positive"),
+            Self::TooManyJoints => f.write_str("more joints than the chain's size"),
+            Self::TooFewJoints { found } => write!(f, "only {found} joints for the chain's size"),
+            Self::OutOfReach { joint: Some(j) } => {
+                write!(f, "joint {j}'s axis lies farther than 100 m from the base")
+            }
+            Self::OutOfReach { joint: None } => {
+                f.write_str("the home position lies farther than 100 m from the base")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ChainError {}

@@ -7,8 +7,8 @@
 //!
 //! `θᵢ = theta + qᵢ` for a revolute joint, `dᵢ = d + qᵢ` for a prismatic one.
 
+use crate::chain::ChainError;
 use crate::chain::{Chain, ChainBuilder, JointKind, Limits};
-use crate::error::ChainError;
 use crate::pose::Pose;
 use crate::scalar::{Real, Vec3};
 use crate::so3;

@@ -6,10 +6,12 @@
 //! [`Chain::jacobian_body`] computes the body Jacobian independently by a backward pass
 //! over the body screws, as the body form of the product of exponentials defines it.
 
+use core::fmt;
+
 use crate::chain::{Chain, Turn};
-use crate::error::AnalyticError;
 use crate::pose::Pose;
-use crate::scalar::{Jacobian, Joints, Mat3, Real, Twist, Vec3};
+use crate::scalar::{Jacobian, Joints, Mat3, Real, Vec3};
+use crate::spatial::Twist;
 use crate::{so3, twist};
 
 /// The coordinates a twist (and so a Jacobian's rows) is expressed in, as Pinocchio's
@@ -114,7 +116,7 @@ fn base_from_space<T: Real, const N: usize>(js: &Jacobian<T, N>, p: &Vec3<T>) ->
 
 #[inline(always)]
 fn set_col<T: Real, const N: usize>(j: &mut Jacobian<T, N>, i: usize, xi: &Twist<T>) {
-    j.fixed_view_mut::<6, 1>(0, i).copy_from(xi);
+    j.fixed_view_mut::<6, 1>(0, i).copy_from(xi.as_vector());
 }
 
 impl<T: Real, const N: usize> Chain<T, N> {
@@ -304,15 +306,15 @@ impl<T: Real, const N: usize> Chain<T, N> {
     #[must_use]
     pub fn point_velocity(&self, q: &Joints<T, N>, qd: &Joints<T, N>, p_tool: &Vec3<T>) -> Vec3<T> {
         let k = self.kinematics(q);
-        let vs: Twist<T> = k.jacobian_space * qd;
+        let vs = Twist::from_vector(k.jacobian_space * qd);
         let p = k.pose.transform_point(p_tool);
-        twist::linear(&vs) + twist::angular(&vs).cross(&p)
+        vs.linear() + vs.angular().cross(&p)
     }
 
     /// The chain's tool velocity as a spatial twist `V^s = J^s θ̇` (`(v, ω)`, base frame).
     #[must_use]
     pub fn spatial_velocity(&self, q: &Joints<T, N>, qd: &Joints<T, N>) -> Twist<T> {
-        self.jacobian_space(q) * qd
+        Twist::from_vector(self.jacobian_space(q) * qd)
     }
 }
 
@@ -328,3 +330,21 @@ pub fn wrap_angle<T: Real>(a: T) -> T {
     }
     r
 }
+
+/// Why the ZYZ analytical Jacobian does not exist at a configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum AnalyticError {
+    /// `sin β ≈ 0`: the ZYZ rate map `T(φ)` is singular (representation singularity).
+    EulerSingular,
+}
+
+impl fmt::Display for AnalyticError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::EulerSingular => f.write_str("ZYZ Euler rate map is singular (sin beta = 0)"),
+        }
+    }
+}
+
+impl core::error::Error for AnalyticError {}

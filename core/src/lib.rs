@@ -4,12 +4,21 @@
 //! over `f32` (microcontrollers) and `f64` (host) with sizes fixed at compile time.
 //!
 //! ```text
-//!   so3 ── pose ── twist ──┐
-//!                          ├── chain ── kinematics (FK, J^s, J^b, base, analytic)
-//!                dh ───────┘        ├── manipulability (SVD, σ_min, Yoshikawa)
-//!                                   ├── statics (τ = Jᵀ F)
-//!                                   └── dynamics (RNEA, g(q), M(q), forward dynamics)
+//!   so3 ── pose ── spatial (Twist, Wrench) ── twist (exp, log, screws)
+//!                          │
+//!                dh ── chain ── kinematics (FK, J^s, J^b, world-aligned, analytic)
+//!                          ├── manipulability (SVD, σ_min, Yoshikawa)
+//!                          ├── statics (τ = Jᵀ F)
+//!                          ├── dynamics (RNEA, g(q), M(q), forward dynamics)
+//!                          ├── ik (numeric, closed form, Paden–Kahan subproblems)
+//!                          ├── control (resolved rate, jog, DLS, limits)
+//!                          └── path, trajectory (straight lines, jerk-limited profiles)
+//!   wire (protocol messages, COBS + CRC packets) ── uses chain, control, trajectory
 //! ```
+//!
+//! Errors: each enum is defined in the module whose operations return it
+//! ([`ChainError`] in [`chain`], [`PoseError`] in [`pose`], [`IkError`] in [`ik`], …) and
+//! re-exported here; each is `Copy`, has a variant per cause and carries no strings.
 //!
 //! Conventions (the crate's contract):
 //! - `g_st(θ)` maps tool coordinates to base coordinates; radians and metres.
@@ -51,7 +60,6 @@ pub mod chain;
 pub mod control;
 pub mod dh;
 pub mod dynamics;
-pub mod error;
 pub mod ik;
 pub mod kinematics;
 pub mod manipulability;
@@ -59,27 +67,28 @@ pub mod path;
 pub mod pose;
 pub mod scalar;
 pub mod so3;
+pub mod spatial;
 pub mod statics;
 pub mod trajectory;
 pub mod twist;
 pub mod wire;
 
-pub use chain::{Chain, ChainBuilder, JointKind, Limits};
+pub use chain::{Chain, ChainBuilder, ChainError, JointKind, Limits};
 pub use control::{
     body_twist_error, jacobian_transpose, jog, joint_p, resolved_rate, ControlError, Diagnostics,
     VelocityCommand,
 };
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia, MassMatrix};
-pub use error::{AnalyticError, ChainError, PoseError};
 pub use ik::{
     solve_analytic, solve_numeric, AnalyticIk, AnalyticSolutions, IkError, NumericConfig,
     NumericSolution,
 };
-pub use kinematics::{wrap_angle, Kinematics, ReferenceFrame};
+pub use kinematics::{wrap_angle, AnalyticError, Kinematics, ReferenceFrame};
 pub use manipulability::{manipulability, singular_values, Manipulability, SingularValues, Task};
-pub use pose::Pose;
-pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Twist, Vec3, Wrench};
+pub use pose::{Pose, PoseError};
+pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Vec3};
+pub use spatial::{Spatial, Twist, Wrench};
 pub use trajectory::{
     braking_speed, stopping_distance, velocity_step, AxisLimits, AxisState, JointTrajectory,
     Profile, TrajectoryError,

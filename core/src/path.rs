@@ -15,8 +15,9 @@
 //! linear and the angular motion respect theirs.
 
 use crate::pose::Pose;
-use crate::scalar::{lit, Real, Twist, Vec3};
+use crate::scalar::{lit, Real, Vec3};
 use crate::so3;
+use crate::spatial::Twist;
 
 /// Cartesian limits of a straight-line move (tool origin: m/s, m/s², m/s³; rotation:
 /// rad/s, rad/s², rad/s³).

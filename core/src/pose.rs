@@ -4,11 +4,12 @@
 //! A [`Pose`] `g = (R, p)` maps coordinates in its child frame to its parent frame:
 //! `g_st` maps tool coordinates to base coordinates.
 
+use core::fmt;
 use core::ops::Mul;
 
-use crate::error::PoseError;
-use crate::scalar::{cast, lit, sqrt_eps, Mat3, Mat4, Mat6, Real, Twist, Vec3};
+use crate::scalar::{cast, lit, sqrt_eps, Mat3, Mat4, Mat6, Real, Vec3};
 use crate::so3;
+use crate::spatial::Spatial;
 
 /// A rigid transform `g = (R, p) ∈ SE(3)`, homogeneous form `[[R, p], [0, 1]]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -157,27 +158,21 @@ impl<T: Real> Pose<T> {
         self.inverse().adjoint()
     }
 
-    /// `Ad_g ξ = (R v + p × R ω, R ω)` without forming the 6×6 matrix. Twist `(v, ω)`.
+    /// The spatial vector `x`, given in this pose's frame `b` (where `self = g_ab`), in
+    /// frame `a`: a [`Twist`](crate::Twist) by `Ad_g V = (R v + p × R ω, R ω)`, a
+    /// [`Wrench`](crate::Wrench) by `Ad_{g⁻¹}ᵀ F = (R f, p × R f + R τ)`.
     #[inline]
     #[must_use]
-    pub fn act(&self, xi: &Twist<T>) -> Twist<T> {
-        let v = Vec3::new(xi[0], xi[1], xi[2]);
-        let w = Vec3::new(xi[3], xi[4], xi[5]);
-        let rw = self.rotation * w;
-        let rv = self.rotation * v + self.translation.cross(&rw);
-        Twist::new(rv.x, rv.y, rv.z, rw.x, rw.y, rw.z)
+    pub fn act<V: Spatial<T>>(&self, x: &V) -> V {
+        x.transformed(self)
     }
 
-    /// `Ad_g⁻¹ ξ = (Rᵀ(v − p × ω), Rᵀ ω)` without forming the 6×6 matrix. Twist `(v, ω)`.
+    /// The inverse of [`Self::act`]: `x`, given in frame `a`, in frame `b`
+    /// (`Ad_g⁻¹ V`, `Ad_gᵀ F`).
     #[inline]
     #[must_use]
-    pub fn act_inv(&self, xi: &Twist<T>) -> Twist<T> {
-        let v = Vec3::new(xi[0], xi[1], xi[2]);
-        let w = Vec3::new(xi[3], xi[4], xi[5]);
-        let rt = self.rotation.transpose();
-        let a = rt * (v - self.translation.cross(&w));
-        let b = rt * w;
-        Twist::new(a.x, a.y, a.z, b.x, b.y, b.z)
+    pub fn act_inv<V: Spatial<T>>(&self, x: &V) -> V {
+        x.transformed_inv(self)
     }
 
     /// How far `target` is from this pose: the position error `‖p_d − p‖` and the
@@ -231,6 +226,30 @@ pub fn orthonormalize<T: Real>(r: &Mat3<T>) -> Mat3<T> {
     let z = x.cross(&y);
     Mat3::from_columns(&[x, y, z])
 }
+
+/// Why a 3×3 / 4×4 matrix is not a rigid transform.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum PoseError {
+    /// An entry is NaN or infinite.
+    NonFinite,
+    /// The rotation block is not orthonormal with determinant +1.
+    NotRotation,
+    /// The bottom row of a homogeneous matrix is not `[0, 0, 0, 1]`.
+    BadBottomRow,
+}
+
+impl fmt::Display for PoseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::NonFinite => "pose has a non-finite entry",
+            Self::NotRotation => "rotation block is not orthonormal with det +1",
+            Self::BadBottomRow => "bottom row of a homogeneous matrix is not [0 0 0 1]",
+        })
+    }
+}
+
+impl core::error::Error for PoseError {}
 
 #[cfg(test)]
 mod tests {

@@ -4,7 +4,7 @@
 //! so one implementation serves both precisions. Tolerances derive from the type's
 //! machine epsilon, never from a hard-coded `f64` literal.
 
-use nalgebra::{Matrix3, Matrix4, Matrix6, RealField, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix4, Matrix6, RealField, SMatrix, SVector, Vector3};
 
 /// A real scalar the core computes in: `f32` or `f64`.
 pub trait Real: RealField + Copy {
@@ -342,10 +342,6 @@ pub type Mat3<T> = Matrix3<T>;
 pub type Mat4<T> = Matrix4<T>;
 /// A 6×6 matrix (adjoints), acting on `(v, ω)`-ordered twists.
 pub type Mat6<T> = Matrix6<T>;
-/// A twist `ξ = (v, ω)`, linear part first; also used for wrenches `F = (f, τ)`.
-pub type Twist<T> = Vector6<T>;
-/// A wrench `F = (f, τ)`, force first.
-pub type Wrench<T> = Vector6<T>;
 /// A 6×N Jacobian whose rows are ordered `(v, ω)`.
 pub type Jacobian<T, const N: usize> = SMatrix<T, 6, N>;
 /// A joint-space vector (positions, velocities or torques).

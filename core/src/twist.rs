@@ -3,37 +3,17 @@
 //! theorem.
 
 use crate::pose::Pose;
-use crate::scalar::{lit, Mat3, Mat4, Real, Twist, Vec3};
+use crate::scalar::{lit, Mat3, Mat4, Real, Vec3};
 use crate::so3;
-
-/// The linear part `v` of a `(v, ω)` twist.
-#[inline]
-#[must_use]
-pub fn linear<T: Real>(xi: &Twist<T>) -> Vec3<T> {
-    Vec3::new(xi[0], xi[1], xi[2])
-}
-
-/// The angular part `ω` of a `(v, ω)` twist.
-#[inline]
-#[must_use]
-pub fn angular<T: Real>(xi: &Twist<T>) -> Vec3<T> {
-    Vec3::new(xi[3], xi[4], xi[5])
-}
-
-/// The twist `(v, ω)` from its two halves.
-#[inline]
-#[must_use]
-pub fn from_parts<T: Real>(v: &Vec3<T>, w: &Vec3<T>) -> Twist<T> {
-    Twist::new(v.x, v.y, v.z, w.x, w.y, w.z)
-}
+use crate::spatial::Twist;
 
 /// `ξ̂ = [[ω̂, v], [0, 0]]` for a `(v, ω)` twist.
 #[must_use]
 pub fn hat<T: Real>(xi: &Twist<T>) -> Mat4<T> {
     let mut m = Mat4::zeros();
     m.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&so3::hat(&angular(xi)));
-    m.fixed_view_mut::<3, 1>(0, 3).copy_from(&linear(xi));
+        .copy_from(&so3::hat(&xi.angular()));
+    m.fixed_view_mut::<3, 1>(0, 3).copy_from(&xi.linear());
     m
 }
 
@@ -43,19 +23,19 @@ pub fn hat<T: Real>(xi: &Twist<T>) -> Mat4<T> {
 pub fn vee<T: Real>(m: &Mat4<T>) -> Twist<T> {
     let w = so3::vee(&m.fixed_view::<3, 3>(0, 0).into_owned());
     let v = m.fixed_view::<3, 1>(0, 3).into_owned();
-    from_parts(&v, &w)
+    Twist::from_parts(&v, &w)
 }
 
 /// The revolute twist about the unit axis `ω` through the point `q`: `(−ω × q, ω)`.
 #[must_use]
 pub fn revolute<T: Real>(axis: &Vec3<T>, point: &Vec3<T>) -> Twist<T> {
-    from_parts(&(-axis.cross(point)), axis)
+    Twist::from_parts(&(-axis.cross(point)), axis)
 }
 
 /// The prismatic twist along the unit direction `v`: `(v, 0)`.
 #[must_use]
 pub fn prismatic<T: Real>(dir: &Vec3<T>) -> Twist<T> {
-    from_parts(dir, &Vec3::zeros())
+    Twist::from_parts(dir, &Vec3::zeros())
 }
 
 /// `exp(ξ̂θ)` for a joint screw whose `ω` is unit length (revolute or helical) or zero
@@ -64,8 +44,8 @@ pub fn prismatic<T: Real>(dir: &Vec3<T>) -> Twist<T> {
 #[inline]
 #[must_use]
 pub fn exp_joint<T: Real>(xi: &Twist<T>, theta: T) -> Pose<T> {
-    let v = linear(xi);
-    let w = angular(xi);
+    let v = xi.linear();
+    let w = xi.angular();
     if w.norm_squared() == T::zero() {
         return Pose::from_translation(v * theta);
     }
@@ -79,8 +59,8 @@ pub fn exp_joint<T: Real>(xi: &Twist<T>, theta: T) -> Pose<T> {
 /// `p = (I + (1 − cosθ)/θ² ω̂ + (θ − sinθ)/θ³ ω̂²) v`.
 #[must_use]
 pub fn exp<T: Real>(xi: &Twist<T>) -> Pose<T> {
-    let v = linear(xi);
-    let phi = angular(xi);
+    let v = xi.linear();
+    let phi = xi.angular();
     let t2 = phi.norm_squared();
     let t = t2.sqrt_fast();
     let (b, c) = if t < lit(1e-4) {
@@ -116,7 +96,7 @@ pub fn log<T: Real>(g: &Pose<T>) -> Twist<T> {
     };
     let h = so3::hat(&phi);
     let vinv = Mat3::identity() - h * lit::<T>(0.5) + h * h * k;
-    from_parts(&(vinv * g.translation), &phi)
+    Twist::from_parts(&(vinv * g.translation), &phi)
 }
 
 /// The pitch of a screw: finite (rotation with `h` metres of translation per radian)
@@ -149,8 +129,8 @@ impl<T: Real> Screw<T> {
     /// along x.
     #[must_use]
     pub fn from_twist(xi: &Twist<T>) -> Self {
-        let v = linear(xi);
-        let w = angular(xi);
+        let v = xi.linear();
+        let w = xi.angular();
         let wn2 = w.norm_squared();
         if wn2 > T::zero() {
             let m = wn2.sqrt();
@@ -177,11 +157,11 @@ impl<T: Real> Screw<T> {
     pub fn to_twist(&self) -> Twist<T> {
         let m = self.magnitude;
         match self.pitch {
-            Pitch::Finite(h) => from_parts(
+            Pitch::Finite(h) => Twist::from_parts(
                 &((-self.axis.cross(&self.point) + self.axis * h) * m),
                 &(self.axis * m),
             ),
-            Pitch::Infinite => from_parts(&(self.axis * m), &Vec3::zeros()),
+            Pitch::Infinite => Twist::from_parts(&(self.axis * m), &Vec3::zeros()),
         }
     }
 }

@@ -60,10 +60,12 @@ fn dls_is_exact_away_from_singularities_f64_and_f32() {
             continue;
         }
         checked += 1;
-        let v = Twist::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        let v = Twist::from_vector(chasles_core::nalgebra::Vector6::from_fn(|_, _| {
+            rng.uniform(-1.0, 1.0)
+        }));
         let s = dls(&k.jacobian_body, &v, &DlsConfig::default()).unwrap();
         assert_eq!(s.damping, 0.0);
-        assert!((k.jacobian_body * s.velocity - v).amax() < 1e-9);
+        assert!((k.jacobian_body * s.velocity - v.to_vector()).amax() < 1e-9);
         // The σ_min estimate is an upper bound, within a small factor of the true value
         // (it lands between σ_min and σ_{min+1} when those two are close).
         assert!(
@@ -80,7 +82,7 @@ fn dls_is_exact_away_from_singularities_f64_and_f32() {
         );
         let k32 = c32.kinematics(&q.cast::<f32>());
         let s32 = dls(&k32.jacobian_body, &v.cast::<f32>(), &DlsConfig::default()).unwrap();
-        assert!((k32.jacobian_body * s32.velocity - v.cast::<f32>()).amax() < 2e-3);
+        assert!((k32.jacobian_body * s32.velocity - v.cast::<f32>().to_vector()).amax() < 2e-3);
     }
     assert!(checked > 100);
 }
@@ -132,7 +134,9 @@ fn speeds_stay_within_limits_near_singularities() {
         }
         assert!(cmd.diagnostics.sigma_min.unwrap() < 0.05);
         assert!(cmd.diagnostics.damping > 0.0);
-        let tw = Twist::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        let tw = Twist::from_vector(chasles_core::nalgebra::Vector6::from_fn(|_, _| {
+            rng.uniform(-1.0, 1.0)
+        }));
         for frame in [ReferenceFrame::WorldAligned, ReferenceFrame::Body] {
             let cmd = jog(&c, &q, &tw, frame, &JogConfig::default()).unwrap();
             for (v, m) in cmd.velocity.iter().zip(vmax) {
@@ -187,7 +191,7 @@ fn position_limits_block_outward_motion_and_report_joint() {
     let q = Joints::<f64, 6>::new(0.1, 0.5, 1.0, 0.2, 0.8, 0.0);
     // A jog that would drive joint 1 upward: find one from the Jacobian column.
     let k = c.kinematics(&q);
-    let tw: Twist<f64> = k.jacobian_body.column(1).into_owned();
+    let tw = Twist::from_vector(k.jacobian_body.column(1).into_owned());
     let cmd = jog(&c, &q, &tw, ReferenceFrame::Body, &JogConfig::default()).unwrap();
     assert_eq!(cmd.velocity[1], 0.0);
     assert_eq!(cmd.diagnostics.limits.position_limited_joint, Some(1));
@@ -227,8 +231,7 @@ fn non_finite_inputs_are_rejected() {
         resolved_rate(&c, &q, &bad_g, &cfg),
         Err(ControlError::NonFiniteTarget)
     );
-    let mut tw = Twist::<f64>::zeros();
-    tw[5] = f64::NAN;
+    let tw = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, f64::NAN);
     assert_eq!(
         jog(
             &c,
@@ -280,7 +283,7 @@ fn run_loop(c: &Chain<f64, 6>, q0: Joints<f64, 6>, target: &Pose<f64>, gain: f64
         }
         let e = body_twist_error(&c.fk(&q), target);
         if e.norm() > 1e-3 * n0 && d.damping == 0.0 {
-            let cos = (e.dot(&e0) / (e.norm() * n0)).clamp(-1.0, 1.0);
+            let cos = (e.as_vector().dot(e0.as_vector()) / (e.norm() * n0)).clamp(-1.0, 1.0);
             dev = dev.max(cos.acos());
         }
         q += cmd.velocity * dt;

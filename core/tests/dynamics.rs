@@ -127,7 +127,7 @@ impl Case {
     }
 
     fn wrench<T: Real>(&self) -> Wrench<T> {
-        Wrench::<T>::from_fn(|i, _| T::of_f64(self.wrench[i]))
+        Wrench::from(self.wrench.map(T::of_f64))
     }
 }
 
@@ -216,7 +216,7 @@ fn identities<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
     let cq = m.coriolis(&q, &qd);
     let gq = m.gravity_torques(&q);
     let jb = m.chain().kinematics(&q).jacobian_body;
-    let sum = mm * qdd + cq + gq + jb.transpose() * f;
+    let sum = mm * qdd + cq + gq + jb.transpose() * f.to_vector();
     let s = scale(&tau);
     prop_assert!((tau - sum).amax() < 1e-10 * s, "{tau} vs {sum}");
     // The gravity pass equals RNEA at rest, and C q̇ equals RNEA without gravity.
@@ -365,8 +365,8 @@ fn gravity_statics<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
         // COM Jacobian: column k ≤ i is the velocity of the point c under S_k.
         let mut jc = SMatrix::<f64, 3, N>::zeros();
         for k in 0..=i {
-            let s: Twist<f64> = js.column(k).into_owned();
-            jc.set_column(k, &(twist::linear(&s) + twist::angular(&s).cross(&c)));
+            let s = Twist::from_vector(js.column(k).into_owned());
+            jc.set_column(k, &(s.linear() + s.angular().cross(&c)));
         }
         expected -= jc.transpose() * (m.gravity() * l.mass());
     }
@@ -398,7 +398,8 @@ fn single_precision<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
     let tau = m.inverse_dynamics(&q, &qd, &qdd, Some(&f));
     let mm = m.mass_matrix(&q);
     let jb = m.chain().kinematics(&q).jacobian_body;
-    let sum = mm * qdd + m.coriolis(&q, &qd) + m.gravity_torques(&q) + jb.transpose() * f;
+    let sum =
+        mm * qdd + m.coriolis(&q, &qd) + m.gravity_torques(&q) + jb.transpose() * f.to_vector();
     let s = 1.0 + tau.amax();
     prop_assert!((tau - sum).amax() < 2e-4 * s, "{tau} vs {sum}");
     prop_assert!((mm - mm.transpose()).amax() == 0.0);
@@ -594,7 +595,7 @@ fn tip_wrench_is_statics() {
     let f = Wrench::<f64>::new(1.0, -2.0, 0.5, 0.3, 0.2, -0.1);
     let tau = arm.inverse_dynamics(&q, &z, &z, Some(&f));
     let jb = chain.jacobian_body(&q);
-    assert!((tau - jb.transpose() * f).amax() < 1e-14);
+    assert!((tau - jb.transpose() * f.to_vector()).amax() < 1e-14);
 }
 
 #[test]

@@ -348,8 +348,8 @@ fn ur_no_offset() -> Chain<f64, 6> {
 fn meet(c: &Chain<f64, 6>, i: usize, j: usize) -> chasles_core::Vec3<f64> {
     let s = c.space_screws();
     let axis = |k: usize| {
-        let w = chasles_core::twist::angular(&s[k]);
-        (w, w.cross(&chasles_core::twist::linear(&s[k])))
+        let w = s[k].angular();
+        (w, w.cross(&s[k].linear()))
     };
     let ((u, a), (v, b)) = (axis(i), axis(j));
     let (cuv, d) = (u.dot(&v), b - a);
@@ -369,8 +369,8 @@ fn shoulder_singular(
     q: Joints<f64, 6>,
 ) -> Option<(Joints<f64, 6>, Pose<f64>)> {
     let s0 = c.space_screws()[0];
-    let w0 = chasles_core::twist::angular(&s0);
-    let r0 = w0.cross(&chasles_core::twist::linear(&s0));
+    let w0 = s0.angular();
+    let r0 = w0.cross(&s0.linear());
     let hi = c.home().inverse();
     let centre = |q: &Joints<f64, 6>| c.fk(q).compose(&hi).transform_point(p0);
     let off = |q: &Joints<f64, 6>| {

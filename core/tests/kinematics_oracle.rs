@@ -23,7 +23,7 @@ fn old_kinematics<T: Real, const N: usize>(
     let mut g = Pose::<T>::identity();
     for i in 0..N {
         let xi = c.space_screws()[i];
-        let (v, w) = (twist::linear(&xi), twist::angular(&xi));
+        let (v, w) = (xi.linear(), xi.angular());
         let prismatic = c.kinds()[i] == JointKind::Prismatic;
         let (axis, point, h) = if prismatic {
             (v, Vec3::zeros(), T::zero())
@@ -33,15 +33,15 @@ fn old_kinematics<T: Real, const N: usize>(
         let a = g.rotation * axis;
         let col = if prismatic {
             g.translation += a * q[i];
-            twist::from_parts(&a, &Vec3::zeros())
+            Twist::from_parts(&a, &Vec3::zeros())
         } else {
             let qw = g.transform_point(&point);
-            let col = twist::from_parts(&(qw.cross(&a) + a * h), &a);
+            let col = Twist::from_parts(&(qw.cross(&a) + a * h), &a);
             g.rotation *= so3::exp_unit(&axis, q[i]);
             g.translation = qw - g.rotation * point + a * (h * q[i]);
             col
         };
-        js.fixed_view_mut::<6, 1>(0, i).copy_from(&col);
+        js.fixed_view_mut::<6, 1>(0, i).copy_from(col.as_vector());
     }
     let pose = g.compose(c.home());
     let rt = pose.rotation.transpose();
@@ -116,7 +116,7 @@ fn build<const N: usize>(js: &[J], home: (f64, f64, f64), hp: [f64; 3]) -> Chain
         prev_p = p;
         match j.kind {
             1 => twist::prismatic(&a),
-            2 => twist::revolute(&a, &p) + twist::from_parts(&(a * j.pitch), &Vec3::zeros()),
+            2 => twist::revolute(&a, &p) + Twist::from_parts(&(a * j.pitch), &Vec3::zeros()),
             _ => twist::revolute(&a, &p),
         }
     });

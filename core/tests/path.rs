@@ -55,8 +55,8 @@ proptest! {
         let v = (g1.translation - g0.translation) / (2.0 * h);
         let w = so3::log(&(g1.rotation * g0.rotation.transpose())) / (2.0 * h);
         let r = path.rate(s);
-        prop_assert!((r.fixed_rows::<3>(0) - v).amax() < 1e-6);
-        prop_assert!((r.fixed_rows::<3>(3) - w).amax() < 1e-6);
+        prop_assert!((r.linear() - v).amax() < 1e-6);
+        prop_assert!((r.angular() - w).amax() < 1e-6);
     }
 
     #[test]

@@ -56,8 +56,8 @@ fn finite_differences<const N: usize>(spec: &ChainSpec) -> Result<(), TestCaseEr
         let dg = (hom(&chain.fk(&qp)) - hom(&chain.fk(&qm))) / (2.0 * h);
         let vs = twist::vee(&(dg * ginv));
         let vb = twist::vee(&(ginv * dg));
-        let col_s: Twist<f64> = k.jacobian_space.column(i).into_owned();
-        let col_b: Twist<f64> = k.jacobian_body.column(i).into_owned();
+        let col_s = Twist::from_vector(k.jacobian_space.column(i).into_owned());
+        let col_b = Twist::from_vector(k.jacobian_body.column(i).into_owned());
         prop_assert!((vs - col_s).amax() < 1e-7, "J^s col {i}: {vs} vs {col_s}");
         prop_assert!((vb - col_b).amax() < 1e-7, "J^b col {i}: {vb} vs {col_b}");
         let pdot = dg.fixed_view::<3, 1>(0, 3).into_owned();
@@ -80,15 +80,15 @@ fn virtual_work<const N: usize>(spec: &ChainSpec, f: &[f64; 6]) -> Result<(), Te
     let q = spec.q::<f64, N>();
     let qd = Joints::<f64, N>::from_fn(|i, _| (i as f64 * 0.37 + 0.1).sin());
     let k = chain.kinematics(&q);
-    let fb = Wrench::from_column_slice(f);
+    let fb = Wrench::from_vector(chasles_core::nalgebra::Vector6::from_column_slice(f));
     let tau_b = statics::joint_torques(&k.jacobian_body, &fb);
-    let vb = k.jacobian_body * qd;
-    prop_assert!((tau_b.dot(&qd) - fb.dot(&vb)).abs() < 1e-10);
-    let fs = statics::wrench_body_to_space(&k.pose, &fb);
+    let vb = Twist::from_vector(k.jacobian_body * qd);
+    prop_assert!((tau_b.dot(&qd) - fb.power(&vb)).abs() < 1e-10);
+    let fs = k.pose.act(&fb);
     let tau_s = statics::joint_torques(&k.jacobian_space, &fs);
     prop_assert!((tau_s - tau_b).amax() < 1e-10);
-    let vs = k.jacobian_space * qd;
-    prop_assert!((fs.dot(&vs) - fb.dot(&vb)).abs() < 1e-10);
+    let vs = Twist::from_vector(k.jacobian_space * qd);
+    prop_assert!((fs.power(&vs) - fb.power(&vb)).abs() < 1e-10);
     Ok(())
 }
 
@@ -189,9 +189,9 @@ proptest! {
         let h = Pose::new(rotation(b.0, b.1, b.2), Vec3::from(pb));
         prop_assert!(((g * h).adjoint() - g.adjoint() * h.adjoint()).amax() < 1e-12);
         prop_assert!((g.adjoint_inverse() * g.adjoint() - chasles_core::Mat6::identity()).amax() < 1e-12);
-        let x = Twist::from_column_slice(&xi);
-        prop_assert!((g.act(&x) - g.adjoint() * x).amax() < 1e-12);
-        prop_assert!((g.act_inv(&x) - g.adjoint_inverse() * x).amax() < 1e-12);
+        let x = Twist::from_vector(chasles_core::nalgebra::Vector6::from_column_slice(&xi));
+        prop_assert!((g.act(&x).to_vector() - g.adjoint() * x.to_vector()).amax() < 1e-12);
+        prop_assert!((g.act_inv(&x).to_vector() - g.adjoint_inverse() * x.to_vector()).amax() < 1e-12);
         // Ad_g ξ̂ = g ξ̂ g⁻¹.
         let lhs = twist::hat(&g.act(&x));
         let rhs = g.to_homogeneous() * twist::hat(&x) * g.inverse().to_homogeneous();
@@ -238,7 +238,7 @@ proptest! {
     fn joint_exp_matches_general_exp(u in 0.0..1.0f64, v in 0.0..1.0f64, q in prop::array::uniform3(-1.0..1.0f64),
                                     pitch in -0.5..0.5f64, theta in -6.0..6.0f64) {
         let w = unit(u, v);
-        let xi = twist::from_parts(&(-w.cross(&Vec3::from(q)) + w * pitch), &w);
+        let xi = Twist::from_parts(&(-w.cross(&Vec3::from(q)) + w * pitch), &w);
         prop_assert!(twist::exp_joint(&xi, theta).max_abs_diff(&twist::exp(&(xi * theta))) < 1e-12);
         // Matrix exponential by its series as an independent oracle.
         let m = twist::hat(&(xi * theta));

@@ -97,7 +97,7 @@ fn chain_rejects_each_bad_input() {
     // Nearly-unit axes are renormalised exactly.
     let almost = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0 + 1e-10);
     let c = Chain::new([almost], home).unwrap();
-    assert_eq!(c.space_screws()[0][5], 1.0);
+    assert_eq!(c.space_screws()[0].angular().z, 1.0);
     assert_eq!(c.kinds()[0], JointKind::Revolute);
 }
 

@@ -532,7 +532,7 @@ fn dynamics_n<const N: usize>(
     let v = |x: Option<&[f64]>| x.map_or_else(Joints::<f64, N>::zeros, Joints::from_column_slice);
     let q = Joints::<f64, N>::from_column_slice(input.q);
     let (qd, qdd) = (v(input.qd), v(input.qdd));
-    let f = chasles_core::Wrench::<f64>::from_column_slice(&wrench);
+    let f = chasles_core::Wrench::<f64>::from(wrench);
     let tip = input.wrench.is_some().then_some(&f);
     let list = |x: Joints<f64, N>| x.iter().copied().collect::<Vec<f64>>();
     Ok(DynamicsReport {
@@ -909,7 +909,7 @@ fn line_for<const N: usize>(
             return Err(PlanError::LeavesLimits { joint, s });
         }
         let j = c.kinematics(&q).jacobian_world_aligned();
-        let v = path.rate(s) * st.velocity;
+        let v = (path.rate(s) * st.velocity).to_vector();
         let jt = j.transpose();
         // Least squares for N ≤ 6 (exact on the line), least norm for N > 6.
         let qd: Joints<f64, N> = if N <= 6 {

@@ -649,8 +649,8 @@ mod tests {
         assert_eq!((l[2].lower, l[2].upper, l[2].velocity), (0.0, 0.5, 0.2));
         // Axes normalised; the prismatic axis defaults to x.
         let s = arm.chain.space_screws();
-        assert_eq!(s[1].fixed_rows::<3>(3).into_owned(), Vec3::y());
-        assert_eq!(s[2].fixed_rows::<3>(0).into_owned(), Vec3::x());
+        assert_eq!(s[1].angular(), Vec3::y());
+        assert_eq!(s[2].linear(), Vec3::x());
     }
 
     #[test]

@@ -3,7 +3,8 @@
 
 use super::dls6::{gram6, ldl6, ldl_solve6, linpack_start6};
 use super::{all_finite, is_positive, ControlError, DlsConfig};
-use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
+use crate::scalar::{lit, Jacobian, Joints, Real};
+use crate::spatial::Twist;
 
 /// A damped-least-squares solution `θ̇ = J⁺ V`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -310,7 +311,7 @@ pub fn dls<T: Real, const N: usize>(
         return Err(ControlError::InvalidConfig);
     }
     let cols = &j.data.0;
-    let vv: [T; 6] = v.data.0[0];
+    let vv: [T; 6] = v.to_array();
     let (velocity, sigma_min, damping) = if N < 6 {
         let b: [T; N] = core::array::from_fn(|k| dot(&cols[k], &vv));
         let (y, s, l) = damped_gram_solve(&gram_cols(j), &b, cfg)?;
@@ -331,7 +332,7 @@ pub fn dls<T: Real, const N: usize>(
 
 /// The estimated `σ_min` of a 6×N Jacobian (any frame) by the same Cholesky/inverse
 /// iteration estimate the DLS uses: no SVD (see the module docs; for the accurate value
-/// use [`crate::manipulability`]).
+/// use [`crate::manipulability()`]).
 #[must_use]
 pub fn sigma_min_estimate<T: Real, const N: usize>(j: &Jacobian<T, N>, iterations: u8) -> T {
     let cfg = DlsConfig {

@@ -9,8 +9,8 @@ use super::{
 use crate::chain::Chain;
 use crate::kinematics::Kinematics;
 use crate::pose::Pose;
-use crate::scalar::{Jacobian, Joints, Real, Twist};
-use crate::twist;
+use crate::scalar::{Jacobian, Joints, Real};
+use crate::spatial::Twist;
 
 fn check_q<T: Real, const N: usize>(q: &Joints<T, N>) -> Result<(), ControlError> {
     if all_finite(q.iter()) {
@@ -94,14 +94,7 @@ fn finish<T: Real, const N: usize>(
 }
 
 fn gained<T: Real>(e: &Twist<T>, kv: T, kw: T) -> Twist<T> {
-    Twist::new(
-        e[0] * kv,
-        e[1] * kv,
-        e[2] * kv,
-        e[3] * kw,
-        e[4] * kw,
-        e[5] * kw,
-    )
+    Twist::from_parts(&(e.linear() * kv), &(e.angular() * kw))
 }
 
 /// Resolved-rate control to a target pose: `θ̇ = J_b⁺ K V_b` with the body twist error
@@ -161,7 +154,7 @@ fn resolved_rate_with<T: Real, const N: usize>(
     cfg: &ResolvedRateConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     let e = body_twist_error(pose, target);
-    if !all_finite(e.iter()) {
+    if !e.is_finite() {
         return Err(ControlError::NumericalFailure);
     }
     let v = gained(&e, cfg.linear_gain, cfg.angular_gain);
@@ -178,7 +171,7 @@ fn resolved_rate_with<T: Real, const N: usize>(
                     .norm_squared()
                     .sqrt_fast(),
             ),
-            orientation_error: Some(twist::angular(&e).norm_squared().sqrt_fast()),
+            orientation_error: Some(e.angular().norm_squared().sqrt_fast()),
             joint_error: None,
         },
     )
@@ -201,7 +194,7 @@ pub fn jog<T: Real, const N: usize>(
     cfg: &JogConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     check_q(q)?;
-    if !all_finite(v.iter()) {
+    if !v.is_finite() {
         return Err(ControlError::NonFiniteTwist);
     }
     let k = chain.kinematics(q);
@@ -242,9 +235,9 @@ pub fn jacobian_transpose<T: Real, const N: usize>(
     }
     let k = chain.kinematics(q);
     let e = body_twist_error(&k.pose, target);
-    let mut qd: Joints<T, N> =
-        k.jacobian_body
-            .tr_mul(&gained(&e, cfg.linear_gain, cfg.angular_gain));
+    let mut qd: Joints<T, N> = k
+        .jacobian_body
+        .tr_mul(gained(&e, cfg.linear_gain, cfg.angular_gain).as_vector());
     if !all_finite(qd.iter()) {
         return Err(ControlError::NumericalFailure);
     }
@@ -256,7 +249,7 @@ pub fn jacobian_transpose<T: Real, const N: usize>(
             damping: T::zero(),
             limits: rep,
             position_error: Some((target.translation - k.pose.translation).norm()),
-            orientation_error: Some(twist::angular(&e).norm()),
+            orientation_error: Some(e.angular().norm()),
             joint_error: None,
         },
     )

@@ -52,7 +52,8 @@
 use core::fmt;
 
 use crate::pose::Pose;
-use crate::scalar::{Joints, Real, Twist};
+use crate::scalar::{Joints, Real};
+use crate::spatial::Twist;
 use crate::twist;
 
 mod config;

@@ -66,8 +66,9 @@ pub use inertia::{InertiaError, LinkInertia};
 
 use crate::chain::Chain;
 use crate::pose::Pose;
-use crate::scalar::{lit, Joints, Mat3, Real, Twist, Vec3, Wrench};
-use crate::{statics, twist};
+use crate::scalar::{lit, Joints, Mat3, Real, Vec3};
+use crate::spatial::{Twist, Wrench};
+use crate::twist;
 
 /// The `N × N` joint-space mass matrix.
 pub type MassMatrix<T, const N: usize> = SMatrix<T, N, N>;
@@ -140,16 +141,6 @@ struct Pass<T: Real, const N: usize> {
     placement: [Pose<T>; N],
     /// `e^{ξ̂₁θ₁}⋯e^{ξ̂ₙθₙ}`.
     last: Pose<T>,
-}
-
-#[inline(always)]
-fn lin<T: Real>(x: &Twist<T>) -> Vec3<T> {
-    twist::linear(x)
-}
-
-#[inline(always)]
-fn ang<T: Real>(x: &Twist<T>) -> Vec3<T> {
-    twist::angular(x)
 }
 
 impl<T: Real, const N: usize> DynamicChain<T, N> {
@@ -279,7 +270,7 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
     /// The tip wrench (body frame, exerted by the tool) in base coordinates.
     fn tip_wrench(&self, last: &Pose<T>, tip: Option<&Wrench<T>>) -> Wrench<T> {
         match tip {
-            Some(f) => statics::wrench_body_to_space(&last.compose(self.chain.home()), f),
+            Some(f) => last.compose(self.chain.home()).act(f),
             None => Wrench::zeros(),
         }
     }
@@ -296,18 +287,18 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
     ) -> Joints<T, N> {
         let p = self.pass(q);
         let mut v = Twist::<T>::zeros();
-        let mut a = twist::from_parts(a0, &Vec3::zeros());
+        let mut a = Twist::from_parts(a0, &Vec3::zeros());
         // The wrench each link needs, G V̇ − ad_Vᵀ G V, in base coordinates.
         let mut need = [Wrench::<T>::zeros(); N];
         for i in 0..N {
             let s = &p.screw[i];
-            v += s * qd[i];
-            let (vl, vw) = (lin(&v), ang(&v));
-            let (sl, sw) = (lin(s), ang(s));
+            v += *s * qd[i];
+            let (vl, vw) = (v.linear(), v.angular());
+            let (sl, sw) = (s.linear(), s.angular());
             // ad_V S = (ω × s_v + v × s_ω, ω × s_ω).
-            let ads = twist::from_parts(&(vw.cross(&sl) + vl.cross(&sw)), &vw.cross(&sw));
-            a += s * qdd[i] + ads * qd[i];
-            let (al, aw) = (lin(&a), ang(&a));
+            let ads = Twist::from_parts(&(vw.cross(&sl) + vl.cross(&sw)), &vw.cross(&sw));
+            a += *s * qdd[i] + ads * qd[i];
+            let (al, aw) = (a.linear(), a.angular());
             let link = &self.links[i];
             let g = &p.placement[i];
             let m = link.mass();
@@ -322,13 +313,13 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
             let la = c.cross(&pa) + rot_inertia(&aw);
             // − ad_Vᵀ (p, L) = (ω × p, v × p + ω × L).
             need[i] =
-                twist::from_parts(&(pa + vw.cross(&pm)), &(la + vl.cross(&pm) + vw.cross(&lm)));
+                Wrench::from_parts(&(pa + vw.cross(&pm)), &(la + vl.cross(&pm) + vw.cross(&lm)));
         }
         let mut f = self.tip_wrench(&p.last, tip);
         let mut tau = Joints::<T, N>::zeros();
         for i in (0..N).rev() {
             f += need[i];
-            tau[i] = p.screw[i].dot(&f);
+            tau[i] = f.power(&p.screw[i]);
         }
         tau
     }
@@ -371,8 +362,8 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
             m += self.links[i].mass();
             h += moment[i];
             // F = G^C (−g, 0) = (−m g, −h × g).
-            let f = twist::from_parts(&(-self.gravity * m), &(-h.cross(&self.gravity)));
-            tau[i] = screw[i].dot(&f);
+            let f = Wrench::from_parts(&(-self.gravity * m), &(-h.cross(&self.gravity)));
+            tau[i] = f.power(&screw[i]);
         }
         tau
     }
@@ -402,11 +393,11 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
             io += r * l.inertia() * r.transpose()
                 + (Mat3::identity() * c.norm_squared() - c * c.transpose()) * mj;
             let s = &p.screw[j];
-            let (sl, sw) = (lin(s), ang(s));
+            let (sl, sw) = (s.linear(), s.angular());
             // F = G^C S = (m v + ω × h, h × v + I_o ω).
-            let f = twist::from_parts(&(sl * m + sw.cross(&h)), &(h.cross(&sl) + io * sw));
+            let f = Wrench::from_parts(&(sl * m + sw.cross(&h)), &(h.cross(&sl) + io * sw));
             for i in 0..=j {
-                let x = p.screw[i].dot(&f);
+                let x = f.power(&p.screw[i]);
                 out[(i, j)] = x;
                 out[(j, i)] = x;
             }

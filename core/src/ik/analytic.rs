@@ -42,7 +42,8 @@ use crate::ik::subproblems::{
 use crate::ik::trig::{atan2, atan2x4};
 use crate::ik::IkError;
 use crate::pose::Pose;
-use crate::scalar::{lit, sqrt_eps, Joints, Mat3, Real, Twist, Vec3};
+use crate::scalar::{lit, sqrt_eps, Joints, Mat3, Real, Vec3};
+use crate::spatial::Twist;
 use crate::twist;
 
 /// Which closed-form family a 6R chain belongs to.
@@ -486,7 +487,7 @@ impl<T: Real> AnalyticIk<T> {
             return Err(IkError::InvalidConfig);
         }
         for (k, xi) in chain.kinds().iter().zip(chain.space_screws().iter()) {
-            let pitch = twist::angular(xi).dot(&twist::linear(xi));
+            let pitch = xi.angular().dot(&xi.linear());
             if *k != JointKind::Revolute || pitch.abs() > tol {
                 return Err(IkError::NotRevolute);
             }
@@ -495,7 +496,7 @@ impl<T: Real> AnalyticIk<T> {
         let rev = [fwd[5], fwd[4], fwd[3], fwd[2], fwd[1], fwd[0]];
         let mut size = chain.home().translation.norm();
         for xi in fwd.iter() {
-            size = size.max(twist::angular(xi).cross(&twist::linear(xi)).norm());
+            size = size.max(xi.angular().cross(&xi.linear()).norm());
         }
         let len = tol * (T::one() + size);
         for (screws, reversed) in [(fwd, false), (rev, true)] {
@@ -507,8 +508,8 @@ impl<T: Real> AnalyticIk<T> {
     }
 
     fn classify(s: &[Twist<T>; 6], reversed: bool, ang: T, len: T, home: &Pose<T>) -> Option<Self> {
-        let w = s.map(|x| twist::angular(&x));
-        let r = s.map(|x| twist::angular(&x).cross(&twist::linear(&x)));
+        let w = s.map(|x| x.angular());
+        let r = s.map(|x| x.angular().cross(&x.linear()));
         let g = Geo { w, r, ang, len };
         let mid_reach = {
             let (u, v) = (r[3] - r[2], r[1] - r[2]);

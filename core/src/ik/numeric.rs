@@ -10,7 +10,8 @@ use crate::chain::Chain;
 use crate::control::{body_twist_error, dls, ControlError, DlsConfig};
 use crate::ik::IkError;
 use crate::pose::Pose;
-use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
+use crate::scalar::{lit, Jacobian, Joints, Real};
+use crate::spatial::Twist;
 
 /// Settings of [`solve_numeric`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -242,7 +243,7 @@ fn limited_step<T: Real, const N: usize>(
                 changed = true;
                 step[i] = d;
                 let mut col = j.column_mut(i);
-                rhs -= &col * d;
+                rhs -= Twist::from_vector(col.clone_owned() * d);
                 col.fill(T::zero());
             }
         }

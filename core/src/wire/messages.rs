@@ -17,8 +17,8 @@ use core::fmt;
 use heapless::{String, Vec};
 use serde::{Deserialize, Serialize};
 
+use crate::chain::ChainError;
 use crate::dynamics::InertiaError;
-use crate::error::ChainError;
 
 /// The protocol version the host checks on connect ([`Info::protocol_version`]).
 ///

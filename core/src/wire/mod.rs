@@ -78,11 +78,12 @@ pub use frame::{
 };
 pub use messages::*;
 
+use crate::chain::ChainError;
 use crate::chain::{Chain, Limits};
 use crate::dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia};
-use crate::error::ChainError;
 use crate::pose::Pose;
-use crate::scalar::{cast, Joints, Mat3, Real, Twist, Vec3};
+use crate::scalar::{cast, Joints, Mat3, Real, Vec3};
+use crate::spatial::Twist;
 
 impl From<ChainError> for ModelError {
     fn from(e: ChainError) -> Self {
@@ -194,7 +195,7 @@ impl Model {
             .take(MAX_JOINTS)
             .map(|xi| {
                 let mut s = [0f32; 6];
-                for (o, x) in s.iter_mut().zip(xi.iter()) {
+                for (o, x) in s.iter_mut().zip(xi.as_vector().iter()) {
                     *o = cast::<T, f32>(*x);
                 }
                 s
@@ -239,7 +240,7 @@ impl Model {
         }
         let mut screws = [Twist::<T>::zeros(); N];
         for (o, s) in screws.iter_mut().zip(self.screws.iter()) {
-            *o = Twist::<T>::from_iterator(s.iter().map(|x| cast::<f32, T>(*x)));
+            *o = Twist::from(s.map(cast::<f32, T>));
         }
         let mut limits = [Limits::<T>::unlimited(); N];
         for (i, (o, l)) in limits.iter_mut().zip(self.limits.iter()).enumerate() {

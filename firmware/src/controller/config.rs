@@ -200,8 +200,8 @@ pub(super) fn check_jog(twist: &[f32; 6], duration_ms: u16) -> Result<Twist<f32>
         return Err(WireError::NotFinite);
     }
     let t = Twist::from(*twist);
-    let lin = t.fixed_rows::<3>(0).norm();
-    let ang = t.fixed_rows::<3>(3).norm();
+    let lin = t.linear().norm();
+    let ang = t.angular().norm();
     let param = if lin > MAX_JOG_LINEAR {
         Param::JogLinearSpeed
     } else if ang > MAX_JOG_ANGULAR {
