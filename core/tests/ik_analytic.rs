@@ -137,9 +137,12 @@ fn check_arm(c: &Chain<f64, 6>, family: Family, reversed: bool, n: usize, seed: 
             for _ in 0..24 {
                 let seed = rng.joints();
                 let r = solve_numeric(c, &g, &[seed], &cfg).unwrap();
+                // 1e-3, not 1e-5: next to a wrist singularity (θ₅ ≈ 1e-3) the branches
+                // merge and a whole stretch of θ₄ − θ₆ meets the 1e-9 tolerance; distinct
+                // branches elsewhere lie far further apart.
                 if r.converged {
                     assert!(
-                        contains(&exact, &r.q, 1e-5),
+                        contains(&exact, &r.q, 1e-3),
                         "numeric solution {:?} not in the closed-form set {exact:?}",
                         r.q
                     );

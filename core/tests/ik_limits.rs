@@ -1,9 +1,11 @@
 //! Numeric IK success rates when the solution lies near a joint limit: a 7-DoF
 //! (Panda-like, its real limits) and a 5-DoF arm, targets from random configurations
 //! with one or two joints within 0.05 rad of a limit, warm seeds (0.3 rad away,
-//! projected into the limits) and cold seeds (anywhere inside the limits, with
-//! restarts). Every target is reachable by construction (FK of a configuration inside
-//! the limits); the tests assert the rate and that every answer respects the limits.
+//! projected into the limits, `restarts = 0`: one start's budget of 100 iterations,
+//! which a stalled start spends on restarts near its best point) and cold seeds
+//! (anywhere inside the limits, 30 restarts). Every target is reachable by
+//! construction (FK of a configuration inside the limits); the tests assert the rate,
+//! the iteration budget, and that every answer respects the limits.
 
 use chasles_core::ik::{solve_numeric, NumericConfig};
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Vec3};
@@ -116,6 +118,7 @@ fn rates<const N: usize>(c: &Chain<f64, N>, n: usize, seed: u64) -> Rates {
         }
         let r = solve_numeric(c, &g, &[s], &cfg).unwrap();
         assert!(r.q.iter().zip(l).all(|(x, l)| l.contains(*x)));
+        assert!(r.iterations <= 100, "warm budget: {}", r.iterations);
         if r.converged {
             assert!(c.fk(&r.q).max_abs_diff(&g) < 1e-5);
             warm += 1;
@@ -123,6 +126,7 @@ fn rates<const N: usize>(c: &Chain<f64, N>, n: usize, seed: u64) -> Rates {
         let s = Joints::<f64, N>::from_fn(|i, _| rng.range(l[i].lower, l[i].upper));
         let r = solve_numeric(c, &g, &[s], &cold_cfg).unwrap();
         assert!(r.q.iter().zip(l).all(|(x, l)| l.contains(*x)));
+        assert!(r.iterations <= 31 * 100, "cold budget: {}", r.iterations);
         if r.converged {
             assert!(c.fk(&r.q).max_abs_diff(&g) < 1e-5);
             cold += 1;
@@ -134,16 +138,45 @@ fn rates<const N: usize>(c: &Chain<f64, N>, n: usize, seed: u64) -> Rates {
 
 #[test]
 fn seven_dof_near_limits() {
-    // Measured: warm 995/1000, cold 1000/1000 (the goal is 100 % of both).
+    // Measured: warm 1000/1000, cold 1000/1000 (before the box-constrained
+    // Levenberg–Marquardt solver: 995 and 1000).
     let r = rates(&panda(), 1000, 0x9E37_79B9_7F4A_7C15);
-    assert!(r.warm * 1000 >= 995 * r.n, "warm {}/{}", r.warm, r.n);
-    assert!(r.cold * 1000 >= 999 * r.n, "cold {}/{}", r.cold, r.n);
+    assert_eq!((r.warm, r.cold), (r.n, r.n), "warm, cold of {}", r.n);
 }
 
 #[test]
 fn five_dof_near_limits() {
-    // Measured: warm 998/1000, cold 985/1000 (the goal is 100 % of both).
+    // Measured: warm 1000/1000, cold 1000/1000 (before: 998 and 985).
     let r = rates(&arm5(), 1000, 0x2545_F491_4F6C_DD1D);
-    assert!(r.warm * 1000 >= 995 * r.n, "warm {}/{}", r.warm, r.n);
-    assert!(r.cold * 1000 >= 980 * r.n, "cold {}/{}", r.cold, r.n);
+    assert_eq!((r.warm, r.cold), (r.n, r.n), "warm, cold of {}", r.n);
+}
+
+#[test]
+fn other_targets_near_limits() {
+    // Another 2000 targets per arm (other generator seeds), the same goal.
+    let r = rates(&panda(), 2000, 0x1234_5678_9ABC_DEF1);
+    assert_eq!((r.warm, r.cold), (r.n, r.n), "7-DoF warm, cold of {}", r.n);
+    let r = rates(&arm5(), 2000, 0x0FED_CBA9_8765_4321);
+    assert_eq!((r.warm, r.cold), (r.n, r.n), "5-DoF warm, cold of {}", r.n);
+}
+
+#[test]
+fn unreachable_target_near_limits_reports_its_residual() {
+    // 3 m away: out of reach of both arms. The answer is the best configuration found,
+    // inside the limits, with `converged: false`, its residual, and the whole budget.
+    let mut cfg = NumericConfig::default();
+    cfg.restarts = 30;
+    let g = Pose::from_translation(Vec3::new(3.0, 0.0, 0.5));
+    let c = panda();
+    let r = solve_numeric(&c, &g, &[Joints::zeros()], &cfg).unwrap();
+    assert!(!r.converged);
+    assert!(r.iterations <= 31 * 100, "{}", r.iterations);
+    assert!(r.position_error > 2.0 && r.position_error.is_finite());
+    assert!(r.q.iter().zip(c.limits()).all(|(x, l)| l.contains(*x)));
+    let c = arm5();
+    let r = solve_numeric(&c, &g, &[Joints::zeros()], &cfg).unwrap();
+    assert!(!r.converged);
+    assert!(r.iterations <= 31 * 100, "{}", r.iterations);
+    assert!(r.position_error > 2.0 && r.position_error.is_finite());
+    assert!(r.q.iter().zip(c.limits()).all(|(x, l)| l.contains(*x)));
 }

@@ -19,7 +19,7 @@ pub struct DlsSolution<T: Real, const N: usize> {
 /// A K×K matrix as rows of plain arrays: the solver's loops have constant bounds, so
 /// the compiler unrolls them and drops every index check (this is the MCU control
 /// step's largest part).
-type Sq<T, const K: usize> = [[T; K]; K];
+pub(crate) type Sq<T, const K: usize> = [[T; K]; K];
 
 /// `A = L D Lᵀ` in place (unit lower `L` below the diagonal of `a`; only the lower
 /// triangle of `a` is read): returns `D⁻¹`, or `None` when a pivot is not positive. No
@@ -27,7 +27,7 @@ type Sq<T, const K: usize> = [[T; K]; K];
 /// Rust: each one is a ~60-instruction software routine).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // the textbook index form, rows i > j of column j
-fn ldl<T: Real, const K: usize>(a: &mut Sq<T, K>) -> Option<[T; K]> {
+pub(crate) fn ldl<T: Real, const K: usize>(a: &mut Sq<T, K>) -> Option<[T; K]> {
     let mut dinv = [T::zero(); K];
     let mut d = [T::zero(); K];
     for j in 0..K {
@@ -72,7 +72,11 @@ fn scale_back<T: Real, const K: usize>(l: &Sq<T, K>, dinv: &[T; K], y: &mut [T; 
 
 /// Solves `L D Lᵀ x = b`.
 #[inline(always)]
-fn ldl_solve<T: Real, const K: usize>(l: &Sq<T, K>, dinv: &[T; K], b: &[T; K]) -> [T; K] {
+pub(crate) fn ldl_solve<T: Real, const K: usize>(
+    l: &Sq<T, K>,
+    dinv: &[T; K],
+    b: &[T; K],
+) -> [T; K] {
     let mut y = *b;
     for i in 0..K {
         let mut s = y[i];

@@ -65,6 +65,7 @@ pub use config::{
     DlsConfig, JogConfig, JointConfig, LimitConfig, ResolvedRateConfig, TransposeConfig,
 };
 pub use dls::{dls, sigma_min_estimate, DlsSolution};
+pub(crate) use dls::{ldl, ldl_solve, Sq};
 pub use laws::{jacobian_transpose, jog, joint_p, resolved_rate, resolved_rate_from};
 pub use limits::{apply_limits, LimitReport};
 

@@ -9,6 +9,7 @@
 use core::fmt;
 
 pub mod analytic;
+mod box_lsq;
 pub mod numeric;
 pub mod subproblems;
 mod trig;
@@ -31,8 +32,6 @@ pub enum IkError {
     NonFiniteSeed,
     /// A tolerance, step or damping setting is not positive and finite.
     InvalidConfig,
-    /// A Newton step met a singular Jacobian with damping disabled.
-    Singular,
 }
 
 impl fmt::Display for IkError {
@@ -43,7 +42,6 @@ impl fmt::Display for IkError {
             Self::NonFiniteTarget => "target pose is not finite",
             Self::NonFiniteSeed => "seed configuration is not finite",
             Self::InvalidConfig => "IK configuration has a non-positive or non-finite value",
-            Self::Singular => "singular Jacobian and damping is disabled",
         })
     }
 }

@@ -1,13 +1,28 @@
-//! Numeric inverse kinematics for any chain: Newton–Raphson on the body twist error
-//! `V_b = log(g_st(θ)⁻¹ g_d)^∨` (tool frame, `(v, ω)`), each step the damped
-//! least-squares solution `Δθ = J_b⁺ V_b` of [`crate::control::dls`] (damping rising as
-//! the estimated `σ_min` falls, and fading as the error vanishes), limited in size, backtracked when it does not reduce
-//! the error, and projected into the joint limits. A bounded number of iterations per
-//! start; starts are the caller's seeds, then deterministic pseudo-random
-//! configurations inside the limits. Never loops unbounded, never returns a NaN.
+//! Numeric inverse kinematics for any chain: a box-constrained Levenberg–Marquardt
+//! solve of `g_st(θ) = g_d` on the body twist error `e = log(g_st(θ)⁻¹ g_d)^∨` (tool
+//! frame, `(v, ω)`), the joint limits treated as constraints, with restarts.
+//!
+//! Each step minimises the linear model `‖e − J_b Δθ‖² + μ‖Δθ‖²` over the box
+//! `lower − θ ≤ Δθ ≤ upper − θ`, `|Δθ_i| ≤ max_step` ([`box_lsq`]: an active-set
+//! solve whose multiplier check lets a joint leave a limit it was pinned at). The
+//! damping `μ` follows the gain ratio (actual over predicted reduction of `‖e‖²`,
+//! Nielsen's rule): it falls when the model is good, so the last steps are
+//! Gauss–Newton steps, and it rises after a rejected step, turning the step towards the
+//! projected gradient. A start ends when it converges, when its iterations are spent,
+//! or when it stalls (the model predicts no decrease: a minimum of the error in the box
+//! that is not a solution; or several steps in a row without a 0.1 % decrease).
+//!
+//! The iteration budget is `max_iterations` for each of the caller's seeds (at least
+//! one start) and each restart; a start that stalls early leaves its unused iterations
+//! to further restarts. Restarts are pseudo-random configurations inside the limits,
+//! from a generator seeded by `rng_seed` and the target (so a hard target gets other
+//! restarts than its neighbours, yet the answer is deterministic): first near the best
+//! configuration found so far, then alternately uniform and edge-biased. Never loops
+//! unbounded, never returns a NaN.
 
 use crate::chain::Chain;
-use crate::control::{body_twist_error, dls, ControlError, DlsConfig};
+use crate::control::{body_twist_error, is_positive, Sq};
+use crate::ik::box_lsq::box_lsq;
 use crate::ik::IkError;
 use crate::pose::Pose;
 use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
@@ -16,35 +31,31 @@ use crate::scalar::{lit, Jacobian, Joints, Real, Twist};
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub struct NumericConfig<T> {
-    /// Newton iterations per start.
+    /// Iterations per start (each is one trial step: a forward pass with its Jacobian).
     pub max_iterations: u16,
     /// Converged when `‖p_d − p‖ ≤` this (metres)…
     pub position_tolerance: T,
     /// …and the rotation angle of `R⁻¹R_d` is `≤` this (radians).
     pub orientation_tolerance: T,
-    /// Largest joint step per iteration (max-norm, rad or m); longer steps are scaled.
+    /// Largest joint step per iteration (max-norm, rad or m).
     pub max_step: T,
-    /// Damped least squares for each step.
-    pub dls: DlsConfig<T>,
-    /// Pseudo-random restarts after the seeds are exhausted.
+    /// The first step's Levenberg–Marquardt damping `μ`, relative to the largest
+    /// diagonal entry of `J_bᵀJ_b`.
+    pub damping: T,
+    /// Restarts after the seeds: each adds `max_iterations` to the budget.
     pub restarts: u8,
-    /// Seed of the restarts' generator (deterministic).
+    /// Seed of the restarts' generator (deterministic; mixed with the target).
     pub rng_seed: u32,
 }
 
 impl<T: Real> Default for NumericConfig<T> {
     fn default() -> Self {
-        let dls = DlsConfig {
-            sigma_threshold: lit(0.02),
-            max_damping: lit(0.02),
-            ..DlsConfig::default()
-        };
         Self {
             max_iterations: 100,
             position_tolerance: lit(1e-9),
             orientation_tolerance: lit(1e-9),
             max_step: lit(0.5),
-            dls,
+            damping: lit(1e-3),
             restarts: 0,
             rng_seed: 0x2545_F491,
         }
@@ -61,7 +72,7 @@ pub struct NumericSolution<T: Real, const N: usize> {
     pub position_error: T,
     /// Rotation angle of `R(θ)⁻¹ R_d` in radians.
     pub orientation_error: T,
-    /// Newton iterations used, over all starts.
+    /// Iterations used, over all starts.
     pub iterations: u32,
     /// Whether both tolerances were met.
     pub converged: bool,
@@ -100,59 +111,88 @@ impl XorShift {
     }
 }
 
-/// A pseudo-random configuration inside the limits (`[−π, π]` where unlimited); with
-/// `edges`, each joint lies with probability 1/3 each in the lowest or highest 5 % of
-/// its range, or anywhere: solutions near a limit, often several joints at once, have
-/// small basins that uniform restarts rarely hit.
-fn random_in_limits<T: Real, const N: usize>(
+/// The restarts' generator state for `target`: `seed` mixed with the bits of the
+/// target's entries (FNV-1a over their `f64` images), never zero.
+fn target_seed<T: Real>(seed: u32, target: &Pose<T>) -> u32 {
+    let mut h: u64 = 0xCBF2_9CE4_8422_2325 ^ u64::from(seed);
+    for x in target.rotation.iter().chain(target.translation.iter()) {
+        h ^= x.as_f64().to_bits();
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    let folded = (h ^ (h >> 32)) as u32;
+    folded | 1
+}
+
+/// A joint's range for sampling: its limits, `[−π, π]` where unlimited, at most ±1e3.
+fn sample_range<T: Real>(l: &crate::chain::Limits<T>) -> (T, T) {
+    let lo = if l.lower.is_finite() {
+        l.lower
+    } else {
+        -T::pi()
+    };
+    let hi = if l.upper.is_finite() {
+        l.upper
+    } else {
+        T::pi()
+    };
+    let lo = lo.max(-lit::<T>(1e3));
+    (lo, hi.min(lit::<T>(1e3)).max(lo))
+}
+
+/// How a restart is drawn.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Draw {
+    /// Each joint uniform in its range.
+    Uniform,
+    /// Each joint with probability 1/3 each in the lowest or highest 5 % of its range,
+    /// or anywhere: solutions near a limit, often several joints at once, have small
+    /// basins that uniform restarts rarely hit.
+    Edges,
+    /// Within `r` of `around` (uniform per joint, clamped into the limits).
+    Near,
+}
+
+fn draw<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     rng: &mut XorShift,
-    edges: bool,
+    how: Draw,
+    around: &Joints<T, N>,
+    r: T,
 ) -> Joints<T, N> {
     let mut q = Joints::<T, N>::zeros();
-    for (x, l) in q.iter_mut().zip(chain.limits().iter()) {
-        let lo = if l.lower.is_finite() {
-            l.lower
-        } else {
-            -T::pi()
-        };
-        let hi = if l.upper.is_finite() {
-            l.upper
-        } else {
-            T::pi()
-        };
-        let lo = lo.max(-lit::<T>(1e3));
-        let hi = hi.min(lit::<T>(1e3)).max(lo);
+    for ((x, l), c) in q.iter_mut().zip(chain.limits().iter()).zip(around.iter()) {
+        let (lo, hi) = sample_range(l);
         let u = rng.unit::<T>();
-        *x = if edges {
-            let band = lit::<T>(0.05);
-            let pick = rng.unit::<T>() * lit::<T>(3.0);
-            if pick < T::one() {
-                lo + (hi - lo) * band * u
-            } else if pick < lit(2.0) {
-                hi - (hi - lo) * band * u
-            } else {
-                lo + (hi - lo) * u
+        *x = match how {
+            Draw::Uniform => lo + (hi - lo) * u,
+            Draw::Edges => {
+                let band = lit::<T>(0.05);
+                let pick = rng.unit::<T>() * lit::<T>(3.0);
+                if pick < T::one() {
+                    lo + (hi - lo) * band * u
+                } else if pick < lit(2.0) {
+                    hi - (hi - lo) * band * u
+                } else {
+                    lo + (hi - lo) * u
+                }
             }
-        } else {
-            lo + (hi - lo) * u
+            Draw::Near => (*c + r * (u + u - T::one())).max(lo).min(hi),
         };
     }
     q
 }
 
-/// Numeric IK: the joint positions `θ` with `g_st(θ) = target` (tool to base), from
-/// each of `seeds` in turn and then `cfg.restarts` pseudo-random starts within the
-/// limits, stopping at the first start that converges. Each start runs at most
-/// `cfg.max_iterations` Newton steps; a step that does not reduce the twist error is
-/// halved up to four times. When no start converges, the best configuration found is
-/// returned with `converged = false`. With no seeds and no restarts, one start at the
-/// zero configuration (projected into the limits) is made.
+/// Numeric IK: the joint positions `θ` with `g_st(θ) = target` (tool to base) within
+/// the joint limits, from each of `seeds` in turn and then pseudo-random restarts
+/// within the limits (see the module docs), stopping at the first start that
+/// converges. The budget is `(max(seeds, 1) + restarts) · max_iterations` iterations,
+/// each start at most `max_iterations` of them. When no start converges, the best
+/// configuration found is returned with `converged = false` and its residual. With no
+/// seeds, the first start is the zero configuration (projected into the limits).
 ///
 /// # Errors
 /// [`IkError::NonFiniteTarget`], [`IkError::NonFiniteSeed`],
-/// [`IkError::InvalidConfig`] (non-positive tolerance or step, bad DLS setting),
-/// [`IkError::Singular`] when a step meets a singular Jacobian with damping disabled.
+/// [`IkError::InvalidConfig`] (a tolerance, step or damping not positive and finite).
 pub fn solve_numeric<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     target: &Pose<T>,
@@ -171,24 +211,45 @@ pub fn solve_numeric<T: Real, const N: usize>(
         return Err(IkError::NonFiniteSeed);
     }
     let pos = |x: T| x.is_finite() && x > T::zero();
-    if !pos(cfg.position_tolerance) || !pos(cfg.orientation_tolerance) || !pos(cfg.max_step) {
+    if !pos(cfg.position_tolerance)
+        || !pos(cfg.orientation_tolerance)
+        || !pos(cfg.max_step)
+        || !pos(cfg.damping)
+    {
         return Err(IkError::InvalidConfig);
     }
-    let mut rng = XorShift(cfg.rng_seed | 1);
-    let starts = seeds.len().max(1) + usize::from(cfg.restarts);
+    let mut rng = XorShift(target_seed(cfg.rng_seed, target));
+    let per_start = u32::from(cfg.max_iterations);
+    let starts = u32::try_from(seeds.len().max(1))
+        .unwrap_or(u32::MAX)
+        .saturating_add(u32::from(cfg.restarts));
+    let budget = starts.saturating_mul(per_start);
     let mut best: Option<NumericSolution<T, N>> = None;
     let mut total: u32 = 0;
-    for k in 0..starts {
-        let mut q = match seeds.get(k) {
-            Some(s) => *s,
-            None if k == 0 && seeds.is_empty() => Joints::zeros(),
-            // Restarts alternate between uniform and edge-biased configurations.
-            None => random_in_limits(chain, &mut rng, k % 2 == 0),
+    let mut k: usize = 0;
+    let mut restart: u32 = 0;
+    loop {
+        let mut q = match (seeds.get(k), &best) {
+            (Some(s), _) => *s,
+            (None, None) => Joints::zeros(),
+            (None, Some(b)) => {
+                // Near the best so far first (a warm seed's solution is close to it),
+                // wider each time, then the whole box.
+                restart += 1;
+                let how = match restart % 4 {
+                    1 | 2 => Draw::Near,
+                    3 => Draw::Edges,
+                    _ => Draw::Uniform,
+                };
+                let r = lit::<T>(0.3) * lit::<T>(f64::from(2 - restart % 2));
+                draw(chain, &mut rng, how, &b.q, r)
+            }
         };
+        k += 1;
         clamp_limits(chain, &mut q);
-        let mut sol = attempt(chain, target, q, cfg)?;
+        let allowed = per_start.min(budget.saturating_sub(total));
+        let sol = attempt(chain, target, q, cfg, allowed);
         total = total.saturating_add(sol.iterations);
-        sol.iterations = total;
         let better = match &best {
             None => true,
             Some(b) => {
@@ -201,7 +262,9 @@ pub fn solve_numeric<T: Real, const N: usize>(
         if better {
             best = Some(sol);
         }
-        if sol.converged {
+        // A start that used no iteration (budget spent, or nothing left to try) ends
+        // the search too.
+        if sol.converged || total >= budget || (sol.iterations == 0 && k >= seeds.len()) {
             break;
         }
     }
@@ -211,72 +274,32 @@ pub fn solve_numeric<T: Real, const N: usize>(
     Ok(out)
 }
 
-/// The damped-least-squares step `Δθ` of `J Δθ = e` that respects the joint limits at
-/// `q`: a joint whose step would leave its range is moved exactly to the limit and
-/// fixed there (its column removed, its motion's effect taken off `e`), and the other
-/// joints are solved again to make up for it, until no free joint leaves its range
-/// (an active-set solve of the box-constrained least-squares step; at most `N` rounds).
-/// Clamping the unconstrained step instead bends it off the descent direction, which
-/// stalls Newton's method when the solution lies near a limit.
-fn limited_step<T: Real, const N: usize>(
-    chain: &Chain<T, N>,
-    jb: &Jacobian<T, N>,
+/// `JᵀJ` (lower triangle) and `Jᵀe`.
+fn normal_equations<T: Real, const N: usize>(
+    j: &Jacobian<T, N>,
     e: &Twist<T>,
-    q: &Joints<T, N>,
-    cfg: &DlsConfig<T>,
-) -> Result<Joints<T, N>, ControlError> {
-    let mut j = *jb;
-    let mut rhs = *e;
-    let mut fixed = [false; N];
-    let mut step = dls(&j, &rhs, cfg)?.velocity;
-    for _ in 0..N {
-        let mut changed = false;
-        for (i, l) in chain.limits().iter().enumerate() {
-            if fixed[i] {
-                continue;
-            }
-            let to = q[i] + step[i];
-            if to > l.upper || to < l.lower {
-                let d = to.max(l.lower).min(l.upper) - q[i];
-                fixed[i] = true;
-                changed = true;
-                step[i] = d;
-                let mut col = j.column_mut(i);
-                rhs -= &col * d;
-                col.fill(T::zero());
-            }
-        }
-        if !changed {
-            break;
-        }
-        // A reduced problem that fails numerically keeps the clamped step so far.
-        let Ok(free) = dls(&j, &rhs, cfg) else {
-            break;
-        };
-        for i in 0..N {
-            if !fixed[i] {
-                step[i] = free.velocity[i];
-            }
+) -> (Sq<T, N>, [T; N]) {
+    let mut g: Sq<T, N> = [[T::zero(); N]; N];
+    let mut b = [T::zero(); N];
+    for (i, (row, bi)) in g.iter_mut().zip(b.iter_mut()).enumerate() {
+        let ci = j.column(i);
+        *bi = ci.dot(e);
+        for (c, gij) in row.iter_mut().enumerate().take(i + 1) {
+            *gij = ci.dot(&j.column(c));
         }
     }
-    Ok(step)
+    (g, b)
 }
 
+/// One start of the box-constrained Levenberg–Marquardt solve, at most `budget`
+/// iterations.
 fn attempt<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     target: &Pose<T>,
     q0: Joints<T, N>,
     cfg: &NumericConfig<T>,
-) -> Result<NumericSolution<T, N>, IkError> {
-    let mut q = q0;
-    let mut k = chain.kinematics(&q);
-    let mut e = body_twist_error(&k.pose, target);
-    let mut merit = e.norm_squared();
-    let mut it: u32 = 0;
-    // After a step that does not reduce the error, the next one is tried plainly
-    // clamped instead of limit-aware (state 1), then both with strong damping (2, 3);
-    // a fourth failure ends this start.
-    let mut state: u8 = 0;
+    budget: u32,
+) -> NumericSolution<T, N> {
     let done = |g: &Pose<T>| {
         let (p, o) = g.error_to(target);
         (
@@ -285,69 +308,87 @@ fn attempt<T: Real, const N: usize>(
             p <= cfg.position_tolerance && o <= cfg.orientation_tolerance,
         )
     };
-    let (mut pe, mut oe, mut ok) = done(&k.pose);
-    while !ok && it < u32::from(cfg.max_iterations) {
+    let mut q = q0;
+    let (pose, mut jb) = chain.pose_jacobian_body(&q);
+    let mut e = body_twist_error(&pose, target);
+    let mut merit = e.norm_squared();
+    let (mut pe, mut oe, mut ok) = done(&pose);
+    let (mut g, mut b) = normal_equations(&jb, &e);
+    let scale = g
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.get(i))
+        .fold(T::zero(), |m, d| m.max(*d));
+    // A floor keeps H positive definite (a redundant arm's JᵀJ is singular).
+    let floor = scale * T::default_epsilon() * lit(1e3) + lit(1e-30);
+    let mut mu = (scale * cfg.damping).max(floor);
+    let mut nu = lit::<T>(2.0);
+    let mut poor: u8 = 0;
+    let mut it: u32 = 0;
+    let limits = chain.limits();
+    while !ok && it < budget && merit.is_finite() {
         it += 1;
-        // Damping fades with the error (Levenberg–Marquardt style, as in Sugihara's
-        // method): near a singular *target* a fixed damping would stall the last
-        // digits, while a small error needs only a small, well-conditioned step.
-        let boost = if state >= 2 { lit::<T>(10.0) } else { T::one() };
-        let mut dcfg = cfg.dls;
-        let fade = (merit.sqrt() / lit::<T>(0.1)).min(T::one());
-        dcfg.max_damping = cfg.dls.max_damping * fade * boost;
-        if state >= 2 {
-            // After a failed step: damp in every direction, not only near σ_min = 0.
-            dcfg.sigma_threshold = lit(1e30);
+        let mut lo = [T::zero(); N];
+        let mut hi = [T::zero(); N];
+        for i in 0..N {
+            lo[i] = (limits[i].lower - q[i]).max(-cfg.max_step).min(T::zero());
+            hi[i] = (limits[i].upper - q[i]).min(cfg.max_step).max(T::zero());
         }
-        let step = if state & 1 == 0 {
-            limited_step(chain, &k.jacobian_body, &e, &q, &dcfg)
-        } else {
-            dls(&k.jacobian_body, &e, &dcfg).map(|s| s.velocity)
-        };
-        let mut dq = match step {
-            Ok(d) => d,
-            Err(ControlError::Singular) => return Err(IkError::Singular),
-            Err(ControlError::InvalidConfig) => return Err(IkError::InvalidConfig),
-            Err(_) => break,
-        };
-        let m = dq.amax();
-        if m > cfg.max_step {
-            dq *= cfg.max_step / m;
-        }
-        let mut accepted = false;
-        for _ in 0..5 {
-            let mut qn = q + dq;
-            clamp_limits(chain, &mut qn);
-            let kn = chain.kinematics(&qn);
-            let en = body_twist_error(&kn.pose, target);
-            let mn = en.norm_squared();
-            if mn.is_finite() && mn < merit {
-                q = qn;
-                k = kn;
-                e = en;
-                merit = mn;
-                accepted = true;
-                break;
-            }
-            dq *= lit::<T>(0.5);
-        }
-        if !accepted {
-            if state >= 3 {
-                // Stuck even with strong damping (a local minimum of the error, or a
-                // limit): give up on this start.
-                break;
-            }
-            state += 1;
+        let Some(dq) = box_lsq(&g, &b, mu, &lo, &hi) else {
+            mu *= nu;
+            nu += nu;
             continue;
+        };
+        // Predicted decrease of ‖e‖²: ‖e‖² − ‖e − JΔθ‖² = 2bᵀΔθ − ΔθᵀJᵀJΔθ.
+        let mut pred = T::zero();
+        for i in 0..N {
+            let mut gi = T::zero();
+            for j in 0..N {
+                let gij = if i >= j { g[i][j] } else { g[j][i] };
+                gi += gij * dq[j];
+            }
+            pred += dq[i] * (b[i] + b[i] - gi);
         }
-        state = 0;
-        (pe, oe, ok) = done(&k.pose);
+        if !is_positive(pred - merit * T::default_epsilon()) {
+            // The model cannot reduce the error inside the box: a stationary point.
+            break;
+        }
+        let mut qn = q + Joints::<T, N>::from(dq);
+        clamp_limits(chain, &mut qn);
+        let (pn, jn) = chain.pose_jacobian_body(&qn);
+        let en = body_twist_error(&pn, target);
+        let mn = en.norm_squared();
+        if mn.is_finite() && mn < merit {
+            let rho = (merit - mn) / pred;
+            poor = if merit - mn < merit * lit(2e-2) {
+                poor + 1
+            } else {
+                0
+            };
+            q = qn;
+            jb = jn;
+            e = en;
+            merit = mn;
+            (g, b) = normal_equations(&jb, &e);
+            let t = rho + rho - T::one();
+            mu *= (T::one() - t * t * t).max(lit(1.0 / 3.0));
+            mu = mu.max(floor);
+            nu = lit(2.0);
+            (pe, oe, ok) = done(&pn);
+        } else {
+            poor += 1;
+            mu *= nu;
+            nu += nu;
+        }
+        if poor >= 5 || !mu.is_finite() {
+            break;
+        }
     }
-    Ok(NumericSolution {
+    NumericSolution {
         q,
         position_error: pe,
         orientation_error: oe,
         iterations: it,
         converged: ok,
-    })
+    }
 }
