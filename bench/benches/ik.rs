@@ -5,10 +5,10 @@
 
 use std::hint::black_box;
 
-use chasles_bench::{configs, criterion, k_ur5, panda, print_ratios, ur5};
+use chasles_bench::{arm5, configs, criterion, k_ur5, panda, print_ratios, ur5};
 use chasles_core::control::{resolved_rate, ResolvedRateConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
-use chasles_core::{twist, wrap_angle, Joints, Pose};
+use chasles_core::{twist, wrap_angle, Chain, Joints, Pose};
 use criterion::Criterion;
 use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
@@ -220,12 +220,17 @@ fn bench(cr: &mut Criterion) {
     grp.finish();
 }
 
-/// Numeric IK on the 7-DoF Panda (its real limits) with the solution near a limit: one
-/// joint within 0.05 rad of a limit, seeds 0.3 rad away projected into the limits.
-fn bench_7dof(cr: &mut Criterion) {
-    let c = panda();
+/// Numeric IK near the joint limits, as in `core/tests/ik_limits.rs`: targets from
+/// random configurations inside the limits with one joint (7-DoF: the joint cycles)
+/// within 0.05 rad of a limit; warm seeds 0.3 rad away projected into the limits, no
+/// restarts; cold seeds anywhere inside the limits, 30 restarts. Every target is
+/// reachable; the success counts are asserted before timing.
+fn near_limit_cases<const N: usize>(
+    c: &Chain<f64, N>,
+    seed: u64,
+) -> Vec<(Pose<f64>, Joints<f64, N>, Joints<f64, N>)> {
     let l = *c.limits();
-    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut s = seed;
     let mut next = move || {
         s ^= s << 13;
         s ^= s >> 7;
@@ -235,35 +240,72 @@ fn bench_7dof(cr: &mut Criterion) {
     let mut cases = Vec::new();
     for k in 0..1000 {
         let mut q =
-            Joints::<f64, 7>::from_fn(|i, _| l[i].lower + (l[i].upper - l[i].lower) * next());
-        let j = k % 7;
+            Joints::<f64, N>::from_fn(|i, _| l[i].lower + (l[i].upper - l[i].lower) * next());
+        let j = k % N;
         let d = 0.05 * next();
         q[j] = if k % 2 == 0 {
             l[j].lower + d
         } else {
             l[j].upper - d
         };
-        let mut seed = q + Joints::<f64, 7>::from_fn(|_, _| 0.6 * next() - 0.3);
-        for i in 0..7 {
-            seed[i] = seed[i].clamp(l[i].lower, l[i].upper);
+        let mut warm = q + Joints::<f64, N>::from_fn(|_, _| 0.6 * next() - 0.3);
+        for i in 0..N {
+            warm[i] = warm[i].clamp(l[i].lower, l[i].upper);
         }
-        cases.push((c.fk(&q), seed));
+        let cold =
+            Joints::<f64, N>::from_fn(|i, _| l[i].lower + (l[i].upper - l[i].lower) * next());
+        cases.push((c.fk(&q), warm, cold));
     }
-    let mut cfg = NumericConfig::<f64>::default();
-    cfg.position_tolerance = 1e-6;
-    cfg.orientation_tolerance = 1e-6;
-    let ok = cases
-        .iter()
-        .filter(|(g, s)| solve_numeric(&c, g, &[*s], &cfg).is_ok_and(|r| r.converged))
-        .count();
-    println!("numeric, Panda 7-DoF, 1000 targets with a joint within 0.05 rad of a limit, seeds 0.3 rad away: {ok}/1000 converged (1e-6)");
-    let mut grp = cr.benchmark_group("ik_numeric_7dof_near_limit");
-    grp.bench_function("chasles_f64", |b| {
+    cases
+}
+
+fn bench_near_limits<const N: usize>(cr: &mut Criterion, c: &Chain<f64, N>, name: &str, seed: u64) {
+    let cases = near_limit_cases(c, seed);
+    let mut warm = NumericConfig::<f64>::default();
+    warm.position_tolerance = 1e-6;
+    warm.orientation_tolerance = 1e-6;
+    let mut cold = warm;
+    cold.restarts = 30;
+    let count =
+        |cfg: &NumericConfig<f64>,
+         pick: fn(&(Pose<f64>, Joints<f64, N>, Joints<f64, N>)) -> Joints<f64, N>| {
+            let mut iters: Vec<u32> = Vec::new();
+            let mut ok = 0;
+            for case in &cases {
+                let r = solve_numeric(c, &case.0, &[pick(case)], cfg).expect("valid input");
+                ok += usize::from(r.converged);
+                iters.push(r.iterations);
+            }
+            iters.sort_unstable();
+            (ok, iters[iters.len() / 2], iters[iters.len() - 1])
+        };
+    let (ok_w, med_w, max_w) = count(&warm, |x| x.1);
+    let (ok_c, med_c, max_c) = count(&cold, |x| x.2);
+    println!(
+        "numeric, {name}, 1000 targets with a joint within 0.05 rad of a limit (1e-6): \
+         warm (seed 0.3 rad away) {ok_w}/1000, iterations median {med_w} max {max_w}; \
+         cold (seed anywhere, 30 restarts) {ok_c}/1000, iterations median {med_c} max {max_c}"
+    );
+    assert_eq!(
+        (ok_w, ok_c),
+        (1000, 1000),
+        "{name}: every target is reachable"
+    );
+    let mut grp = cr.benchmark_group(format!("ik_numeric_{name}_near_limit"));
+    grp.bench_function("chasles_f64_warm", |b| {
         let mut i = 0;
         b.iter(|| {
             i = (i + 1) % cases.len();
-            let (g, s) = &cases[i];
-            black_box(solve_numeric(&c, black_box(g), &[*s], &cfg).map(|r| r.converged))
+            let (g, s, _) = &cases[i];
+            black_box(solve_numeric(c, black_box(g), &[*s], &warm).map(|r| r.converged))
+        })
+    });
+    grp.bench_function("chasles_f64_cold", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % cases.len();
+            let (g, _, s) = &cases[i];
+            black_box(solve_numeric(c, black_box(g), &[*s], &cold).map(|r| r.converged))
         })
     });
     grp.finish();
@@ -272,7 +314,8 @@ fn bench_7dof(cr: &mut Criterion) {
 fn main() {
     let mut c = criterion();
     bench(&mut c);
-    bench_7dof(&mut c);
+    bench_near_limits(&mut c, &panda(), "7dof", 0x9E37_79B9_7F4A_7C15);
+    bench_near_limits(&mut c, &arm5(), "5dof", 0x2545_F491_4F6C_DD1D);
     c.final_summary();
     print_ratios(
         "ik_closed_form_all_solutions",
@@ -286,4 +329,13 @@ fn main() {
         "ik_numeric_seed_within_0.3rad",
         &[("numeric, seeds within 0.3 rad", "k_f64", "chasles_f64")],
     );
+    for name in ["7dof", "5dof"] {
+        let group = format!("ik_numeric_{name}_near_limit");
+        for id in ["chasles_f64_warm", "chasles_f64_cold"] {
+            match chasles_bench::median_ns(&group, id) {
+                Some(t) => println!("median {group}/{id}: {:.2} µs", t / 1000.0),
+                None => println!("median {group}/{id}: not measured in this run"),
+            }
+        }
+    }
 }

@@ -93,6 +93,37 @@ pub fn panda() -> Chain<f64, 7> {
     }
 }
 
+/// A 5-DoF arm (KUKA youBot-like: base yaw, three parallel pitch joints, wrist roll)
+/// with asymmetric limits, the one of `core/tests/ik_limits.rs`.
+///
+/// # Panics
+/// Never (the table is valid).
+#[must_use]
+pub fn arm5() -> Chain<f64, 5> {
+    const H: f64 = core::f64::consts::FRAC_PI_2;
+    let a = [0.033, 0.155, 0.135, 0.0, 0.0];
+    let al = [H, 0.0, 0.0, H, 0.0];
+    let d = [0.147, 0.0, 0.0, 0.0, 0.218];
+    let lim = [
+        (-2.9496, 2.9496),
+        (-1.1345, H),
+        (-2.6354, 2.5481),
+        (-1.7890, 1.7890),
+        (-2.9234, 2.9234),
+    ]
+    .map(|(lower, upper)| Limits {
+        lower,
+        upper,
+        velocity: 2.0,
+        ..Limits::unlimited()
+    });
+    let rows: [DhRow<f64>; 5] = core::array::from_fn(|i| DhRow::revolute(a[i], al[i], d[i], 0.0));
+    match chain_from_dh(&rows, DhConvention::Standard, &Pose::identity(), lim) {
+        Ok(c) => c,
+        Err(e) => panic!("5-DoF table is valid: {e}"),
+    }
+}
+
 /// Deterministic pseudo-random configurations in [−π, π]⁶.
 #[must_use]
 pub fn configs(n: usize) -> Vec<[f64; 6]> {

@@ -180,3 +180,22 @@ fn unreachable_target_near_limits_reports_its_residual() {
     assert!(r.position_error > 2.0 && r.position_error.is_finite());
     assert!(r.q.iter().zip(c.limits()).all(|(x, l)| l.contains(*x)));
 }
+
+#[test]
+fn a_stalled_start_leaves_its_budget_to_restarts_unless_told_not_to() {
+    // Out of reach: every start stalls at the closest point well before 100 iterations.
+    let c = panda();
+    let g = Pose::from_translation(Vec3::new(3.0, 0.0, 0.5));
+    let mut cfg = NumericConfig::default();
+    let pooled = solve_numeric(&c, &g, &[Joints::zeros()], &cfg).unwrap();
+    assert_eq!(pooled.iterations, 100, "restarts spend the whole budget");
+    cfg.restart_stalled = false;
+    let local = solve_numeric(&c, &g, &[Joints::zeros()], &cfg).unwrap();
+    assert!(
+        local.iterations < 100,
+        "one start only: {}",
+        local.iterations
+    );
+    assert!(!pooled.converged && !local.converged);
+    assert!(pooled.position_error <= local.position_error + 1e-12);
+}

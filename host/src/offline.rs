@@ -177,7 +177,7 @@ pub enum Solver {
     /// closed form finds no exact solution within the joint limits).
     #[default]
     Auto,
-    /// Newton–Raphson with damped least squares, from the seed (or the zero
+    /// Levenberg–Marquardt within the joint limits, from the seed (or the zero
     /// configuration clamped into the limits) and then deterministic restarts.
     Numeric,
     /// Closed form (Paden–Kahan) only, all solutions; the chain must be one of the
@@ -217,7 +217,7 @@ pub struct IkReport {
     pub solutions: Vec<Vec<f64>>,
     /// Whether at least one solution reaches the target within tolerance.
     pub converged: bool,
-    /// Newton iterations used over all starts (0 for a closed-form answer).
+    /// Numeric-solver iterations used over all starts (0 for a closed-form answer).
     pub iterations: u32,
     /// `‖p_d − p(θ)‖` (m): the largest over `solutions`, or that of `closest` when
     /// there is no solution.
@@ -335,9 +335,11 @@ fn analytic_report(
         let mut q = fitted.unwrap_or(*raw);
         let (mut p, mut o) = residuals(c, &q, target);
         if fitted.is_some() && sols.is_exact(i) && (p > IK_TOLERANCE || o > IK_TOLERANCE) {
-            // Rounding near a singularity: a few Newton steps from the branch.
+            // Rounding near a singularity: a few local steps from the branch (no
+            // restart, which could land on another branch).
             let mut cfg = numeric_config();
             cfg.restarts = 0;
+            cfg.restart_stalled = false;
             if let Ok(s) = solve_numeric(c, target, &[q], &cfg) {
                 iterations += s.iterations;
                 if s.converged {

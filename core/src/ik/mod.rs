@@ -1,6 +1,6 @@
 //! Inverse kinematics: the Paden–Kahan [`subproblems`], closed-form solvers returning
 //! all solutions for the common 6R families ([`analytic`]), and a numeric
-//! Newton–Raphson solver for any chain ([`numeric`]).
+//! box-constrained Levenberg–Marquardt solver for any chain ([`numeric`]).
 //!
 //! Targets are tool poses `g_d` (tool to base). Use [`AnalyticIk::new`] once per chain
 //! to classify it; a chain it rejects with [`IkError::NotClosedForm`] is solved with

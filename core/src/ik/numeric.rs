@@ -14,11 +14,11 @@
 //!
 //! The iteration budget is `max_iterations` for each of the caller's seeds (at least
 //! one start) and each restart; a start that stalls early leaves its unused iterations
-//! to further restarts. Restarts are pseudo-random configurations inside the limits,
+//! to further restarts (unless [`NumericConfig::restart_stalled`] is off). Restarts are pseudo-random configurations inside the limits,
 //! from a generator seeded by `rng_seed` and the target (so a hard target gets other
-//! restarts than its neighbours, yet the answer is deterministic): first near the best
-//! configuration found so far, then alternately uniform and edge-biased. Never loops
-//! unbounded, never returns a NaN.
+//! restarts than its neighbours, yet the answer is deterministic), in a cycle of four:
+//! two near the best configuration found so far, one edge-biased, one uniform. Never
+//! loops unbounded, never returns a NaN.
 
 use crate::chain::Chain;
 use crate::control::{body_twist_error, is_positive, Sq};
@@ -44,6 +44,10 @@ pub struct NumericConfig<T> {
     pub damping: T,
     /// Restarts after the seeds: each adds `max_iterations` to the budget.
     pub restarts: u8,
+    /// Whether a start that stalls before its `max_iterations` leaves the rest of its
+    /// iterations to further restarts (on by default). Off: exactly one start per seed
+    /// and per restart, for a purely local polish of a known branch.
+    pub restart_stalled: bool,
     /// Seed of the restarts' generator (deterministic; mixed with the target).
     pub rng_seed: u32,
 }
@@ -57,6 +61,7 @@ impl<T: Real> Default for NumericConfig<T> {
             max_step: lit(0.5),
             damping: lit(1e-3),
             restarts: 0,
+            restart_stalled: true,
             rng_seed: 0x2545_F491,
         }
     }
@@ -233,8 +238,9 @@ pub fn solve_numeric<T: Real, const N: usize>(
             (Some(s), _) => *s,
             (None, None) => Joints::zeros(),
             (None, Some(b)) => {
-                // Near the best so far first (a warm seed's solution is close to it),
-                // wider each time, then the whole box.
+                // A cycle of four: within 0.3 rad and 0.6 rad of the best so far (a
+                // warm seed's solution is close to it, often across a limit or a
+                // singularity the start stalled at), edge-biased, uniform.
                 restart += 1;
                 let how = match restart % 4 {
                     1 | 2 => Draw::Near,
@@ -264,7 +270,12 @@ pub fn solve_numeric<T: Real, const N: usize>(
         }
         // A start that used no iteration (budget spent, or nothing left to try) ends
         // the search too.
-        if sol.converged || total >= budget || (sol.iterations == 0 && k >= seeds.len()) {
+        let out_of_starts = !cfg.restart_stalled && u32::try_from(k).map_or(true, |k| k >= starts);
+        if sol.converged
+            || total >= budget
+            || out_of_starts
+            || (sol.iterations == 0 && k >= seeds.len())
+        {
             break;
         }
     }

@@ -13,7 +13,7 @@ use super::{check_joint_count, emit, emit_json, parse_numbers, ChainArgs, UsageE
 /// `--solver` values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum SolverArg {
-    /// Newton–Raphson with damped least squares (any chain).
+    /// Levenberg–Marquardt within the joint limits, with restarts (any chain).
     Numeric,
     /// Closed form, all solutions (6R spherical-wrist and UR-like arms).
     Analytic,
