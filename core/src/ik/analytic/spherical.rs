@@ -8,10 +8,10 @@
 
 use super::classify::Axes;
 use super::common::{neg_sc, normal_to, Out, Theta1};
-use crate::ik::subproblems::{rot_vec, sp1_sc, sp2_sc, Sc, Sp3, Split};
+use crate::ik::subproblems::{rot_vec, sp1_sc, sp2_sc, Sc, Solutions, Sp3, Split};
 use crate::ik::trig::atan2;
 use crate::pose::Pose;
-use crate::scalar::{Real, Vec3};
+use crate::scalar::{lit, sqrt_eps, Real, Vec3};
 
 /// The wrist (axes 4, 5, 6), solved for given θ₁..θ₃.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,13 +19,151 @@ struct Wrist<T: Real> {
     w: [Vec3<T>; 6],
     /// A unit vector normal to `ω₆`.
     e: Vec3<T>,
+    /// Subproblem 2 for θ₄, θ₅ with the axes fixed.
+    sp2: WristSp2<T>,
+}
+
+/// Subproblem 2 of the wrist, `exp(ω̂₄θ₄) exp(ω̂₅θ₅) ω₆ = v` for a unit `v`, with
+/// everything that depends only on the axes computed once: as
+/// [`sp2_sc`](crate::ik::subproblems::sp2_sc) on `(ω₄, ω₅, ω₆, v)`, whose general
+/// form it falls back to wherever that takes a degenerate branch (a vector within the
+/// tolerance of an axis: the wrist singularity).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct WristSp2<T: Real> {
+    /// `ω₄ × ω₅`, `1/‖ω₄ × ω₅‖²`, `ω₄ᵀω₅`, `1/((ω₄ᵀω₅)² − 1)`, `ω₅ᵀω₆`.
+    x: Vec3<T>,
+    inv_x2: T,
+    c45: T,
+    inv_den: T,
+    w56: T,
+    /// `ω₆` normal to `ω₅` (`up`, its squared length `h2` and length `nu`) and
+    /// `ω₅ × ω₆`: θ₅ has cosine and sine `upᵀc`, `(ω₅ × ω₆)ᵀc`, times `1/(nu ‖c′‖)`.
+    up: Vec3<T>,
+    h2: T,
+    nu: T,
+    cr: Vec3<T>,
+    /// `64 ε · 2/‖ω₄ × ω₅‖²`: the rounding of γ².
+    g2tol: T,
+    /// True when the axes themselves are degenerate (the general form always).
+    general: bool,
+}
+
+impl<T: Real> WristSp2<T> {
+    fn new(w4: &Vec3<T>, w5: &Vec3<T>, w6: &Vec3<T>) -> Self {
+        let one = T::one();
+        let x = w4.cross(w5);
+        let x2 = x.norm_squared();
+        let c45 = w4.dot(w5);
+        let up = w6 - w5 * w5.dot(w6);
+        let h2 = up.norm_squared();
+        let nu = h2.sqrt();
+        let t = sqrt_eps::<T>() * lit::<T>(2.0);
+        Self {
+            x,
+            inv_x2: one / x2,
+            c45,
+            inv_den: one / (c45 * c45 - one),
+            w56: w5.dot(w6),
+            up,
+            h2,
+            nu,
+            cr: w5.cross(w6),
+            g2tol: lit::<T>(128.0) * T::default_epsilon() / x2,
+            general: x2.sqrt() <= sqrt_eps::<T>() || nu <= t,
+        }
+    }
+
+    /// θ₄, θ₅ with cosines and sines, as `sp2_sc(ω₄, ω₅, ω₆, v)`.
+    #[inline(always)]
+    fn solve(&self, w: &[Vec3<T>; 6], v: &Vec3<T>) -> Solutions<(Sc<T>, Sc<T>)> {
+        let (w4, w5) = (&w[3], &w[4]);
+        let general = || sp2_sc(w4, w5, &w[5], v);
+        if self.general {
+            return general();
+        }
+        let one = T::one();
+        // ‖u‖ = ‖ω₆‖ = 1 and ‖v‖ = 1 to rounding: the scale of the tolerances is 1.
+        let t = sqrt_eps::<T>() * lit::<T>(2.0);
+        let norms_ok = (v.norm_squared() - one).abs() <= t;
+        let dv = w4.dot(v);
+        let a = (self.c45 * self.w56 - dv) * self.inv_den;
+        let b = (self.c45 * dv - self.w56) * self.inv_den;
+        // v normal to ω₄ (its length is θ₄'s subproblem-1 `‖v′‖`).
+        let p1 = v - w4 * dv;
+        let h1 = p1.norm_squared();
+        let nv4 = h1.sqrt();
+        if nv4 <= t {
+            return general();
+        }
+        let g2 = if h1 <= self.h2 {
+            h1 * self.inv_x2 - b * b
+        } else {
+            self.h2 * self.inv_x2 - a * a
+        };
+        let base = w4 * a + w5 * b;
+        let w4v = w4.cross(v);
+        // θ₅ rotates ω₆ onto c about ω₅; θ₄ = −φ for φ rotating v onto c about ω₄.
+        let finish = |c: Vec3<T>| -> Option<(Sc<T>, Sc<T>, bool)> {
+            let (d5, d4) = (w5.dot(&c), w4.dot(&c));
+            let n5 = (c - w5 * d5).norm();
+            let n4 = (c - w4 * d4).norm();
+            if n5 <= t || n4 <= t {
+                return None;
+            }
+            let (c5, s5) = (self.up.dot(&c), self.cr.dot(&c));
+            let k5 = one / (self.nu * n5);
+            let (c4, s4) = (p1.dot(&c), w4v.dot(&c));
+            let k4 = one / (nv4 * n4);
+            let phi = atan2(s4, c4);
+            let exact = (self.w56 - d5).abs() <= t
+                && (self.nu - n5).abs() <= t
+                && (dv - d4).abs() <= t
+                && (nv4 - n4).abs() <= t;
+            Some((
+                Sc {
+                    t: if phi >= T::pi() { phi } else { -phi },
+                    c: c4 * k4,
+                    s: -s4 * k4,
+                },
+                Sc {
+                    t: atan2(s5, c5),
+                    c: c5 * k5,
+                    s: s5 * k5,
+                },
+                exact,
+            ))
+        };
+        if g2 >= T::zero() {
+            let g = g2.sqrt();
+            let (Some((a4, a5, e1)), Some((b4, b5, e2))) =
+                (finish(base + self.x * g), finish(base - self.x * g))
+            else {
+                return general();
+            };
+            if !(norms_ok && e1 && e2) {
+                return Solutions::Approximate((a4, a5));
+            }
+            Solutions::Two((a4, a5), (b4, b5))
+        } else {
+            let Some((a4, a5, e)) = finish(base) else {
+                return general();
+            };
+            if !(norms_ok && e) || g2 < -self.g2tol {
+                Solutions::Approximate((a4, a5))
+            } else {
+                Solutions::One((a4, a5))
+            }
+        }
+    }
 }
 
 impl<T: Real> Wrist<T> {
     fn new(axes: &Axes<T>) -> Self {
+        let w = &axes.w;
         Self {
-            w: axes.w,
-            e: normal_to(&axes.w[5]),
+            w: *w,
+            e: normal_to(&w[5]),
+            sp2: WristSp2::new(&w[3], &w[4], &w[5]),
         }
     }
 
@@ -46,7 +184,7 @@ impl<T: Real> Wrist<T> {
             rot_vec(&w[2], t[2].c, -t[2].s, &v)
         };
         let (rw6, rwe) = (back(m6), back(me));
-        let s = sp2_sc(&w[3], &w[4], &w[5], &rw6);
+        let s = self.sp2.solve(w, &rw6);
         let ok = exact && s.is_exact();
         let (arr, n) = s.to_array();
         let e = &self.e;
