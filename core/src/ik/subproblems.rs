@@ -454,9 +454,7 @@ pub(crate) struct Harmonic<T> {
     rho: T,
     /// `1/ρ` (infinite for `ρ = 0`, never used then).
     inv: T,
-    /// The phase `atan2(B, A)`, when `phased` (else evaluated where it is needed).
     phi: T,
-    phased: bool,
     ca: T,
     sa: T,
 }
@@ -476,48 +474,15 @@ impl<T: Real> Harmonic<T> {
             rho,
             inv,
             phi: atan2(b, a),
-            phased: true,
             ca,
             sa,
-        }
-    }
-
-    /// As [`Harmonic::new`] without evaluating the phase angle (only its cosine and
-    /// sine), for a single [`Harmonic::solve_lazy`]: the `atan2` is then needed only
-    /// in the rare cases without a pair of roots.
-    #[inline]
-    pub(crate) fn new_unphased(a: T, b: T) -> Self {
-        let rho = (a * a + b * b).sqrt();
-        let inv = T::one() / rho;
-        let (ca, sa) = if rho > T::zero() {
-            (a * inv, b * inv)
-        } else {
-            (T::one(), T::zero())
-        };
-        Self {
-            rho,
-            inv,
-            phi: T::zero(),
-            phased: false,
-            ca,
-            sa,
-        }
-    }
-
-    /// The phase angle `φ`.
-    #[inline(always)]
-    fn phi(&self) -> T {
-        if self.phased {
-            self.phi
-        } else {
-            atan2(self.sa, self.ca)
         }
     }
 
     /// The phase `φ = atan2(B, A)` (the middle of a pair of roots `φ ± s`).
     pub(crate) fn phase(&self) -> Sc<T> {
         Sc {
-            t: self.phi(),
+            t: self.phi,
             c: self.ca,
             s: self.sa,
         }
@@ -545,14 +510,6 @@ impl<T: Real> Harmonic<T> {
         self.solve_with(c, x, (T::one() - x) * (T::one() + x), scale, false)
     }
 
-    /// As [`Harmonic::solve`], but a pair of roots [`Solutions::Two`] comes with its
-    /// cosines and sines only (angles 0): for callers that evaluate the angles later.
-    #[inline(always)]
-    pub(crate) fn solve_lazy(&self, c: T, scale: T) -> Solutions<Sc<T>> {
-        let x = c * self.inv;
-        self.solve_with(c, x, (T::one() - x) * (T::one() + x), scale, true)
-    }
-
     /// As [`Harmonic::solve`] with the quadrature `Q² = ρ² − C²` (`Q = B cos θ − A sin θ`
     /// at a solution) supplied by the caller — near a double root (`C ≈ ±ρ`) `Q` is
     /// small, and `ρ² − C²` from `C` has only √ε accuracy while the caller may know it
@@ -568,7 +525,7 @@ impl<T: Real> Harmonic<T> {
     fn solve_with(&self, c: T, x: T, sx2: T, scale: T, lazy: bool) -> Solutions<Sc<T>> {
         let one = T::one();
         let t = tol(scale);
-        let (ca, sa) = (self.ca, self.sa);
+        let (phi, ca, sa) = (self.phi, self.ca, self.sa);
         if self.rho <= t {
             // The left side hardly depends on θ. Above the rounding of A and B the
             // equation still has its two (ill-conditioned but exact) solutions, unless
@@ -579,13 +536,13 @@ impl<T: Real> Harmonic<T> {
                     Sc::zero()
                 } else if x > T::zero() {
                     Sc {
-                        t: self.phi(),
+                        t: phi,
                         c: ca,
                         s: sa,
                     }
                 } else {
                     Sc {
-                        t: wrap(self.phi() + T::pi()),
+                        t: wrap(phi + T::pi()),
                         c: -ca,
                         s: -sa,
                     }
@@ -603,7 +560,7 @@ impl<T: Real> Harmonic<T> {
             let (ta, tb) = if lazy {
                 (T::zero(), T::zero())
             } else {
-                let (phi, s) = (self.phi(), acos_sc(x, sx));
+                let s = acos_sc(x, sx);
                 (wrap(phi + s), wrap(phi - s))
             };
             let (p, q) = (ca * x, sa * x);
@@ -621,7 +578,6 @@ impl<T: Real> Harmonic<T> {
                 },
             );
         }
-        let phi = self.phi();
         let near = Sc {
             t: phi,
             c: ca,

@@ -101,14 +101,6 @@ impl<T: Real> Theta1<T> {
         let c = self.d - self.c * self.w1.dot(u);
         Harmonic::new(self.a.dot(u), self.b.dot(u)).solve(c, u.norm() + self.d.abs())
     }
-
-    /// As [`Theta1::solve`], but a pair of roots comes with cosines and sines only
-    /// (angles 0), for callers that evaluate the angles later.
-    #[inline(always)]
-    pub(super) fn solve_lazy(&self, u: &Vec3<T>) -> Solutions<Sc<T>> {
-        let c = self.d - self.c * self.w1.dot(u);
-        Harmonic::new_unphased(self.a.dot(u), self.b.dot(u)).solve_lazy(c, u.norm() + self.d.abs())
-    }
 }
 
 /// A unit vector normal to the unit `w`.

@@ -35,10 +35,9 @@
 //! three-parallel solver evaluates all its angles (`atan2`) together at the end,
 //! several per vector instruction.
 //!
-//! Layout: `classify.rs` finds the family from the screw axes; each family is one
-//! solver type holding only its own constants, in `spherical.rs` (both spherical-wrist
-//! families) and `three_parallel.rs`; `common.rs` holds what they share (θ₁ by
-//! subproblem 4, the output buffer).
+//! Layout: `classify.rs` finds the family from the screw axes; each family is one solver type with only its own constants, `spherical.rs`
+//! (both spherical-wrist families) and `three_parallel.rs`; `common.rs` holds what
+//! they share (θ₁ by subproblem 4, the output buffer).
 
 mod classify;
 mod common;

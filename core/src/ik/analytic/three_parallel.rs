@@ -61,8 +61,7 @@ pub(super) struct ThreeParallel<T: Real> {
 /// Subproblem 1 for unit vectors `a`, `b` (rotate `a` onto `b` about `ω`): as
 /// [`sp1`](crate::ik::subproblems::sp1) with `‖a‖ = ‖b‖ = 1`, and whether the angle
 /// is undetermined (`a` or `b` on the axis to rounding; else, even within the
-/// tolerance of the axis, the angle returned is the best one); a determined angle
-/// comes as its cosine and sine only (angle 0). The components normal
+/// tolerance of the axis, the angle returned is the best one). The components normal
 /// to `ω` are formed as vectors: their lengths and products from `aᵀb`, `ωᵀa`
 /// instead would cancel catastrophically when `a`, `b` are close to `ω` (next to the
 /// wrist singularity).
@@ -85,9 +84,8 @@ fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> (Solutions<Sc<T>>
         };
     }
     let n = T::one() / (nu * nv);
-    // The angle itself is not needed (the caller evaluates it with the others).
     let th = Sc {
-        t: T::zero(),
+        t: atan2(s, c),
         c: c * n,
         s: s * n,
     };
@@ -262,7 +260,7 @@ impl<T: Real> ThreeParallel<T> {
     /// subproblems, never from `sin`/`cos`.
     pub(super) fn solve(&self, g: &Pose<T>, out: &mut Out<T>) {
         let u = g.transform_point(&self.pw) - self.r[0];
-        let s1 = self.theta1.solve_lazy(&u);
+        let s1 = self.theta1.solve(&u);
         if let Solutions::Infinite(_) = s1 {
             self.solve_free(g, &u, out);
         } else {
@@ -414,8 +412,8 @@ impl<T: Real> ThreeParallel<T> {
         let t6 = match s6 {
             // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free.
             Solutions::Infinite(_) if free => {
-                // (θ₁ and θ₅ may have come unevaluated: from their sines and cosines)
-                let t6 = self.free_theta6(g, -atan2(st.t1.s, st.t1.c), atan2(t5.s, t5.c));
+                // (θ₅ may have come unevaluated: from its sine and cosine)
+                let t6 = self.free_theta6(g, -st.t1.t, atan2(t5.s, t5.c));
                 let (s, c) = t6.sin_cos();
                 Sc { t: t6, c, s }
             }
