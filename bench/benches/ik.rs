@@ -5,7 +5,7 @@
 
 use std::hint::black_box;
 
-use chasles_bench::{configs, criterion, k_ur5, panda, print_ratios, ur5};
+use chasles_bench::{configs, criterion, k_ur5, panda, print_ratios, puma, ur5};
 use chasles_core::control::{resolved_rate, ResolvedRateConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
 use chasles_core::{twist, wrap_angle, Joints, Pose};
@@ -43,6 +43,39 @@ fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
     let t = c.home().translation - pts[5];
     p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
     ik_geo::robot::three_parallel_two_intersecting(h, p)
+}
+
+/// The same spherical-wrist arm for ik-geo's `spherical_two_intersecting` solver:
+/// points on the axes at home with axes 1, 2 meeting in one (`p₁ = 0`) and axes 4, 5,
+/// 6 in the wrist centre (`p₄ = p₅ = 0`).
+fn ikgeo_puma(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
+    let s = c.space_screws();
+    let axis = |i: usize| {
+        let w = twist::angular(&s[i]);
+        (w, w.cross(&twist::linear(&s[i])))
+    };
+    // The point midway between the closest points of axes i and j (their meeting point).
+    let meet = |i: usize, j: usize| {
+        let ((u, a), (v, b)) = (axis(i), axis(j));
+        let (cuv, d) = (u.dot(&v), b - a);
+        let den = 1.0 - cuv * cuv;
+        let s1 = (d.dot(&u) - cuv * d.dot(&v)) / den;
+        let t1 = (cuv * d.dot(&u) - d.dot(&v)) / den;
+        (a + u * s1 + b + v * t1) * 0.5
+    };
+    let (r12, pw) = (meet(0, 1), meet(3, 4));
+    let pts = [r12, r12, axis(2).1, pw, pw, pw];
+    let mut h = ng::Matrix3x6::<f64>::zeros();
+    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
+    for i in 0..6 {
+        let w = twist::angular(&s[i]);
+        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
+        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
+        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
+    }
+    let t = c.home().translation - pts[5];
+    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
+    ik_geo::robot::spherical_two_intersecting(h, p)
 }
 
 fn ikgeo_target(g: &Pose<f64>, home: &Pose<f64>) -> (ng::Matrix3<f64>, ng::Vector3<f64>) {
@@ -113,6 +146,46 @@ fn bench(cr: &mut Criterion) {
         "closed form, 1000 UR5 poses: chasles {ours_exact} exact solutions, ik-geo {geo_exact}; \
          ik-geo's found by chasles {geo_in_ours}, chasles' found by ik-geo {ours_in_geo}"
     );
+    // The same cross-check on the spherical-wrist family (PUMA-560).
+    let cp = puma::<f64>();
+    let ikp = AnalyticIk::new(&cp).expect("PUMA is spherical-wrist");
+    let geop = ikgeo_puma(&cp);
+    let targetsp: Vec<Pose<f64>> = q64.iter().map(|q| cp.fk(q)).collect();
+    let (mut ours_exact, mut geo_exact, mut geo_in_ours, mut ours_in_geo) = (0, 0, 0, 0);
+    for g in &targetsp {
+        let ours_v: Vec<Vec<f64>> = ikp
+            .solve(g)
+            .unwrap()
+            .exact()
+            .map(|q| q.iter().copied().collect())
+            .collect();
+        let (r, t) = ikgeo_target(g, cp.home());
+        let gs: Vec<Vec<f64>> = geop
+            .ik(r, t)
+            .into_iter()
+            .filter(|(_, ls)| !ls)
+            .map(|(q, _)| q.iter().copied().collect())
+            .collect();
+        ours_exact += ours_v.len();
+        geo_exact += gs.len();
+        geo_in_ours += gs
+            .iter()
+            .filter(|q| ours_v.iter().any(|o| same(o, q, 1e-6)))
+            .count();
+        ours_in_geo += ours_v
+            .iter()
+            .filter(|q| gs.iter().any(|o| same(o, q, 1e-6)))
+            .count();
+    }
+    println!(
+        "closed form, 1000 PUMA-560 poses: chasles {ours_exact} exact solutions, ik-geo \
+         {geo_exact}; ik-geo's found by chasles {geo_in_ours}, chasles' found by ik-geo \
+         {ours_in_geo}"
+    );
+    assert!(
+        geo_in_ours == geo_exact && ours_in_geo == ours_exact && ours_exact > 0,
+        "PUMA-560: the closed-form solution sets differ"
+    );
     let mut ncfg = NumericConfig::<f64>::default();
     ncfg.position_tolerance = 1e-6;
     ncfg.orientation_tolerance = 1e-6;
@@ -167,6 +240,25 @@ fn bench(cr: &mut Criterion) {
             i = (i + 1) % n;
             let (r, t) = geo_t[i];
             black_box(geo.ik(black_box(r), black_box(t)).len())
+        })
+    });
+    grp.bench_function("chasles_puma_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(ikp.solve(black_box(&targetsp[i])).map(|s| s.len()))
+        })
+    });
+    let geop_t: Vec<_> = targetsp
+        .iter()
+        .map(|g| ikgeo_target(g, cp.home()))
+        .collect();
+    grp.bench_function("ik_geo_puma_f64", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            let (r, t) = geop_t[i];
+            black_box(geop.ik(black_box(r), black_box(t)).len())
         })
     });
     grp.finish();
@@ -276,11 +368,23 @@ fn main() {
     c.final_summary();
     print_ratios(
         "ik_closed_form_all_solutions",
-        &[(
-            "closed form, all solutions (goal ≥ 3×)",
-            "ik_geo_f64",
-            "chasles_f64",
-        )],
+        &[
+            (
+                "closed form UR5, all solutions (goal ≥ 3×)",
+                "ik_geo_f64",
+                "chasles_f64",
+            ),
+            (
+                "closed form PUMA-560, all solutions",
+                "ik_geo_puma_f64",
+                "chasles_puma_f64",
+            ),
+            (
+                "PUMA-560 time / UR5 time (goal: ≥ 1/1.5)",
+                "chasles_f64",
+                "chasles_puma_f64",
+            ),
+        ],
     );
     print_ratios(
         "ik_numeric_seed_within_0.3rad",

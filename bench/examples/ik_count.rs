@@ -1,6 +1,7 @@
 //! Instruction-count probe for the closed-form IK under valgrind/callgrind:
 //! `ik_count <what> <iterations>` with `what` one of `ik64`, `ik32`, `geo` (ik-geo on
-//! the same UR5 and targets), `puma64` (the spherical-wrist family, PUMA-560) or `none`
+//! the same UR5 and targets), `puma64` (the spherical-wrist family, PUMA-560),
+//! `geopuma` (ik-geo's spherical-wrist solver on the same PUMA and targets) or `none`
 //! (set-up only, to subtract).
 //!
 //! Instructions per solve = (count(N) − count(0)) / N, e.g.
@@ -10,9 +11,9 @@
 //! rounds of 20,000 solves (the minimum is the least disturbed by other load).
 use std::hint::black_box;
 
-use chasles_bench::{configs, ur5};
+use chasles_bench::{configs, puma, ur5};
 use chasles_core::ik::AnalyticIk;
-use chasles_core::{chain_from_dh, twist, DhConvention, DhRow, Joints, Limits, Pose};
+use chasles_core::{twist, Joints, Pose};
 use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
 
@@ -42,23 +43,37 @@ fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
     ik_geo::robot::three_parallel_two_intersecting(h, p)
 }
 
-/// The PUMA-560 (standard DH).
-fn puma() -> chasles_core::Chain<f64, 6> {
-    let h = core::f64::consts::FRAC_PI_2;
-    let (a, alpha, d) = (
-        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
-        [h, 0.0, -h, h, -h, 0.0],
-        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
-    );
-    let rows: [DhRow<f64>; 6] =
-        core::array::from_fn(|i| DhRow::revolute(a[i], alpha[i], d[i], 0.0));
-    chain_from_dh(
-        &rows,
-        DhConvention::Standard,
-        &Pose::identity(),
-        [Limits::unlimited(); 6],
-    )
-    .expect("PUMA table is valid")
+/// The same spherical-wrist arm for ik-geo's `spherical_two_intersecting` solver:
+/// points on the axes at home with axes 1, 2 meeting in one (`p₁ = 0`) and axes 4, 5,
+/// 6 in the wrist centre (`p₄ = p₅ = 0`).
+fn ikgeo_puma(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
+    let s = c.space_screws();
+    let axis = |i: usize| {
+        let w = twist::angular(&s[i]);
+        (w, w.cross(&twist::linear(&s[i])))
+    };
+    // The point midway between the closest points of axes i and j (their meeting point).
+    let meet = |i: usize, j: usize| {
+        let ((u, a), (v, b)) = (axis(i), axis(j));
+        let (cuv, d) = (u.dot(&v), b - a);
+        let den = 1.0 - cuv * cuv;
+        let s1 = (d.dot(&u) - cuv * d.dot(&v)) / den;
+        let t1 = (cuv * d.dot(&u) - d.dot(&v)) / den;
+        (a + u * s1 + b + v * t1) * 0.5
+    };
+    let (r12, pw) = (meet(0, 1), meet(3, 4));
+    let pts = [r12, r12, axis(2).1, pw, pw, pw];
+    let mut h = ng::Matrix3x6::<f64>::zeros();
+    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
+    for i in 0..6 {
+        let w = twist::angular(&s[i]);
+        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
+        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
+        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
+    }
+    let t = c.home().translation - pts[5];
+    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
+    ik_geo::robot::spherical_two_intersecting(h, p)
 }
 
 fn main() {
@@ -104,11 +119,22 @@ fn run(what: &str, n: usize) -> usize {
             )
         })
         .collect();
-    let cp = puma();
+    let cp = puma::<f64>();
     let ikp = AnalyticIk::new(&cp).expect("PUMA is spherical-wrist");
     let targetsp: Vec<Pose<f64>> = configs(64)
         .iter()
         .map(|q| cp.fk(&Joints::from_column_slice(q)))
+        .collect();
+    let geop = ikgeo_puma(&cp);
+    let geop_t: Vec<_> = targetsp
+        .iter()
+        .map(|g| {
+            let r = g.rotation * cp.home().rotation.transpose();
+            (
+                ng::Matrix3::from_fn(|i, j| r[(i, j)]),
+                ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
+            )
+        })
         .collect();
     let mut acc = 0usize;
     for i in 0..n {
@@ -117,6 +143,10 @@ fn run(what: &str, n: usize) -> usize {
             "ik64" => ik.solve(black_box(&targets[k])).map_or(0, |s| s.len()),
             "ik32" => ik32.solve(black_box(&targets32[k])).map_or(0, |s| s.len()),
             "puma64" => ikp.solve(black_box(&targetsp[k])).map_or(0, |s| s.len()),
+            "geopuma" => {
+                let (r, t) = black_box(geop_t[k]);
+                geop.ik(r, t).len()
+            }
             "geo" => {
                 let (r, t) = black_box(geo_t[k]);
                 geo.ik(r, t).len()

@@ -59,6 +59,36 @@ pub fn ur5_dh<T: Real>() -> Chain<T, 6> {
     }
 }
 
+/// The PUMA-560 (standard DH; the spherical-wrist family with intersecting axes 1, 2),
+/// tool frame at the wrist centre.
+///
+/// # Panics
+/// Never (the table is valid).
+#[must_use]
+pub fn puma<T: Real>() -> Chain<T, 6> {
+    const H: f64 = core::f64::consts::FRAC_PI_2;
+    let (a, alpha, d) = (
+        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
+        [H, 0.0, -H, H, -H, 0.0],
+        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
+    );
+    let rows: [DhRow<T>; 6] = core::array::from_fn(|i| {
+        DhRow::revolute(
+            T::of_f64(a[i]),
+            T::of_f64(alpha[i]),
+            T::of_f64(d[i]),
+            T::zero(),
+        )
+    });
+    chain_from_dh(
+        &rows,
+        DhConvention::Standard,
+        &Pose::identity(),
+        [Limits::unlimited(); 6],
+    )
+    .expect("PUMA table is valid")
+}
+
 /// A 7-DoF redundant arm: the Franka Panda's modified DH table and position limits.
 ///
 /// # Panics
