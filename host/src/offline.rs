@@ -679,7 +679,18 @@ pub enum PlanError {
     },
 }
 
-/// One sample of a planned joint move.
+/// How a plan is scaled and sampled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sampling {
+    /// Fraction of the velocity limits the move may use, in `(0, 1]`.
+    pub speed: f64,
+    /// Fraction of the acceleration limits the move may use, in `(0, 1]`.
+    pub accel: f64,
+    /// The sample period (s).
+    pub period: f64,
+}
+
+/// One sample of a planned move, in joint space.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlanSample {
     /// Time from the start (s).
@@ -692,194 +703,64 @@ pub struct PlanSample {
     pub qdd: Vec<f64>,
 }
 
-/// A planned joint move ([`plan_joints`]).
+/// A planned move in joint space, sampled: a joint move ([`plan_joints`]), or the
+/// joints along a straight line ([`LinePlan::joints`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointPlan {
-    /// The common duration (s): every joint starts at 0 and arrives together.
+    /// The duration (s): of the joint move, every joint starting at 0 and arriving
+    /// together; of a line, its Cartesian time scaling.
     pub duration: f64,
     /// The sample period (s).
     pub period: f64,
     /// The joints' names.
     pub joint_names: Vec<String>,
-    /// The limits the plan used, per joint: the chain's scaled by `speed`/`accel`.
+    /// The limits the peaks are compared with, per joint: for a joint move the ones it
+    /// was planned within (those given, scaled by `speed`/`accel`); for a line those
+    /// given (not scaled).
     pub limits: Vec<AxisLimits<f64>>,
     /// Largest `|q̇|` per joint over the samples.
     pub peak_velocity: Vec<f64>,
     /// Largest `|q̈|` per joint over the samples.
     pub peak_acceleration: Vec<f64>,
-    /// Samples every `period` from 0, and one at `duration` (the target, at rest).
+    /// Samples every `period` from 0, and one at `duration` (a joint move's target, at
+    /// rest).
     pub samples: Vec<PlanSample>,
 }
 
-/// The plan for the `N` of `c` (names and peaks left for [`plan_joints`]).
-fn plan_for<const N: usize>(
-    _c: &Chain<f64, N>,
-    limits: &[Limits<f64>],
-    from: &[f64],
-    to: &[f64],
-    speed: f64,
-    accel: f64,
-    period: f64,
-) -> Result<JointPlan, PlanError> {
-    let start: [AxisState<f64>; N] = std::array::from_fn(|i| AxisState::at_rest(from[i]));
-    let target: [f64; N] = std::array::from_fn(|i| to[i]);
-    let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| AxisLimits {
-        velocity: limits[i].velocity,
-        acceleration: limits[i].acceleration,
-        jerk: limits[i].jerk,
-    });
-    let traj = JointTrajectory::plan_scaled(&start, &target, &lim, speed, accel)
-        .map_err(PlanError::Trajectory)?;
-    let mut scaled = Vec::with_capacity(N);
-    for l in &lim {
-        scaled.push(l.scaled(speed, accel).map_err(PlanError::Trajectory)?);
-    }
-    let duration = traj.duration();
-    let sample = |t: f64| {
-        let s = traj.sample(t);
-        PlanSample {
-            t,
-            q: s.iter().map(|a| a.position).collect(),
-            qd: s.iter().map(|a| a.velocity).collect(),
-            qdd: s.iter().map(|a| a.acceleration).collect(),
-        }
-    };
-    let mut samples = Vec::new();
-    let mut k = 0u64;
-    loop {
-        #[allow(clippy::cast_precision_loss)]
-        let t = k as f64 * period;
-        if t >= duration {
-            break;
-        }
-        samples.push(sample(t));
-        k += 1;
-    }
-    samples.push(sample(duration));
-    Ok(JointPlan {
-        duration,
-        period,
-        joint_names: Vec::new(),
-        limits: scaled,
-        peak_velocity: Vec::new(),
-        peak_acceleration: Vec::new(),
-        samples,
-    })
-}
-
-/// Plans the jerk-limited, time-synchronised joint move of `arm` from `from` (at rest)
-/// to `to` with the core's [`JointTrajectory`] — the planner the controller runs —
-/// within `limits` (one per joint: the chain's, or with a `joint_limits.yaml` applied)
-/// scaled by `speed` and `accel`, and samples it every `period` seconds.
-///
-/// # Errors
-/// [`PlanError`] for joint vectors that do not fit or lie outside the position limits,
-/// a bad period, or what the planner refuses (bad limits or fractions).
-pub fn plan_joints(
-    arm: &UrdfChain,
-    limits: &[Limits<f64>],
-    from: &[f64],
-    to: &[f64],
-    speed: f64,
-    accel: f64,
-    period: f64,
-) -> Result<JointPlan, PlanError> {
-    for (which, q) in [("from", from), ("to", to)] {
-        check_joints(arm, q).map_err(|error| PlanError::Joints { which, error })?;
-        if let Some(&joint) = outside_limits(arm, q).first() {
-            return Err(PlanError::OutsideLimits { which, joint });
+impl JointPlan {
+    /// The plan of `samples` over `n` joints, with its peaks.
+    fn new(
+        n: usize,
+        (duration, period): (f64, f64),
+        joint_names: &[String],
+        limits: Vec<AxisLimits<f64>>,
+        samples: Vec<PlanSample>,
+    ) -> Self {
+        let peak = |f: &dyn Fn(&PlanSample) -> &Vec<f64>| -> Vec<f64> {
+            (0..n)
+                .map(|j| {
+                    samples
+                        .iter()
+                        .filter_map(|s| f(s).get(j))
+                        .fold(0.0, |m: f64, x| m.max(x.abs()))
+                })
+                .collect()
+        };
+        Self {
+            duration,
+            period,
+            joint_names: joint_names.to_vec(),
+            limits,
+            peak_velocity: peak(&|s| &s.qd),
+            peak_acceleration: peak(&|s| &s.qdd),
+            samples,
         }
     }
-    if !(period.is_finite() && period > 0.0) {
-        return Err(PlanError::Period);
-    }
-    if limits.len() != arm.dof() {
-        return Err(PlanError::Joints {
-            which: "limits",
-            error: JointsError::Count {
-                expected: arm.dof(),
-                found: limits.len(),
-            },
-        });
-    }
-    let mut plan = with_chain!(&arm.chain, c => {
-        plan_for(c, limits, from, to, speed, accel, period)
-    })?;
-    let n = arm.dof();
-    let peak = |f: &dyn Fn(&PlanSample) -> &Vec<f64>| -> Vec<f64> {
-        (0..n)
-            .map(|j| {
-                plan.samples
-                    .iter()
-                    .filter_map(|s| f(s).get(j))
-                    .fold(0.0, |m: f64, x| m.max(x.abs()))
-            })
-            .collect()
-    };
-    plan.peak_velocity = peak(&|s| &s.qd);
-    plan.peak_acceleration = peak(&|s| &s.qdd);
-    plan.joint_names.clone_from(&arm.joint_names);
-    Ok(plan)
 }
 
-/// One sample of a planned straight-line move.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LineSample {
-    /// Time from the start (s).
-    pub t: f64,
-    /// Path parameter in `[0, 1]`.
-    pub s: f64,
-    /// Tool origin on the segment (m).
-    pub xyz: [f64; 3],
-    /// Joint positions reaching the pose at `s`.
-    pub q: Vec<f64>,
-    /// Joint velocities: the Jacobian's (pseudo-)inverse applied to the tool's
-    /// velocity `rate(s) ṡ`.
-    pub qd: Vec<f64>,
-    /// Joint accelerations: finite differences of `qd` over the samples.
-    pub qdd: Vec<f64>,
-}
-
-/// A planned straight-line move ([`plan_line`]).
-#[derive(Clone, Debug, PartialEq)]
-pub struct LinePlan {
-    /// The duration of the Cartesian time scaling (s).
-    pub duration: f64,
-    /// The sample period (s).
-    pub period: f64,
-    /// The joints' names.
-    pub joint_names: Vec<String>,
-    /// Length of the segment (m).
-    pub length: f64,
-    /// Rotation angle from start to end (rad).
-    pub angle: f64,
-    /// Limits on the path parameter `s` (1/s, 1/s², 1/s³) from the default Cartesian
-    /// limits scaled by `speed`/`accel`.
-    pub path_limits: AxisLimits<f64>,
-    /// The joints' limits (not scaled).
-    pub joint_limits: Vec<AxisLimits<f64>>,
-    /// Largest `|q̇|` per joint over the samples.
-    pub peak_velocity: Vec<f64>,
-    /// Largest `|q̈|` per joint over the samples.
-    pub peak_acceleration: Vec<f64>,
-    /// The largest of `|q̇|/v_max` and `|q̈|/a_max` over joints and samples: above 1
-    /// the controller must slow the line down where it happens.
-    pub joint_limit_ratio: f64,
-    /// The samples: every `period` from 0, and one at `duration`.
-    pub samples: Vec<LineSample>,
-}
-
-fn line_for<const N: usize>(
-    c: &Chain<f64, N>,
-    path: &LinePath<f64>,
-    profile: &Profile<f64>,
-    from: &[f64],
-    period: f64,
-) -> Result<Vec<LineSample>, PlanError> {
-    let mut cfg = numeric_config();
-    cfg.restarts = 0;
-    let mut q = Joints::<f64, N>::from_column_slice(from);
-    let duration = profile.duration();
+/// The times a plan is sampled at: every `period` from 0 while before `duration`, and
+/// `duration` itself.
+fn sample_times(duration: f64, period: f64) -> Vec<f64> {
     let mut times = Vec::new();
     let mut k = 0u64;
     loop {
@@ -892,7 +773,159 @@ fn line_for<const N: usize>(
         k += 1;
     }
     times.push(duration);
-    let mut out: Vec<LineSample> = Vec::with_capacity(times.len());
+    times
+}
+
+/// The trajectory limits of a joint's limits (its velocity, acceleration and jerk).
+fn axis_limits(l: &Limits<f64>) -> AxisLimits<f64> {
+    AxisLimits {
+        velocity: l.velocity,
+        acceleration: l.acceleration,
+        jerk: l.jerk,
+    }
+}
+
+/// Checks a plan's start or end `q` (`which`) as the device would: one finite value
+/// per joint, within the position limits.
+fn check_plan_joints(arm: &UrdfChain, which: &'static str, q: &[f64]) -> Result<(), PlanError> {
+    check_joints(arm, q).map_err(|error| PlanError::Joints { which, error })?;
+    match outside_limits(arm, q).first() {
+        Some(&joint) => Err(PlanError::OutsideLimits { which, joint }),
+        None => Ok(()),
+    }
+}
+
+/// Checks a sample period: positive and finite.
+fn check_period(period: f64) -> Result<(), PlanError> {
+    if period.is_finite() && period > 0.0 {
+        Ok(())
+    } else {
+        Err(PlanError::Period)
+    }
+}
+
+/// The plan for the `N` of `c` (names and peaks left for [`plan_joints`]): the scaled
+/// limits, the duration and the samples.
+fn plan_for<const N: usize>(
+    _c: &Chain<f64, N>,
+    limits: &[Limits<f64>],
+    (from, to): (&[f64], &[f64]),
+    &Sampling {
+        speed,
+        accel,
+        period,
+    }: &Sampling,
+) -> Result<(Vec<AxisLimits<f64>>, f64, Vec<PlanSample>), PlanError> {
+    let start: [AxisState<f64>; N] = std::array::from_fn(|i| AxisState::at_rest(from[i]));
+    let target: [f64; N] = std::array::from_fn(|i| to[i]);
+    let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| axis_limits(&limits[i]));
+    let traj = JointTrajectory::plan_scaled(&start, &target, &lim, speed, accel)
+        .map_err(PlanError::Trajectory)?;
+    let mut scaled = Vec::with_capacity(N);
+    for l in &lim {
+        scaled.push(l.scaled(speed, accel).map_err(PlanError::Trajectory)?);
+    }
+    let duration = traj.duration();
+    let samples = sample_times(duration, period)
+        .into_iter()
+        .map(|t| {
+            let s = traj.sample(t);
+            PlanSample {
+                t,
+                q: s.iter().map(|a| a.position).collect(),
+                qd: s.iter().map(|a| a.velocity).collect(),
+                qdd: s.iter().map(|a| a.acceleration).collect(),
+            }
+        })
+        .collect();
+    Ok((scaled, duration, samples))
+}
+
+/// Plans the jerk-limited, time-synchronised joint move of `arm` from `from` (at rest)
+/// to `to` with the core's [`JointTrajectory`] — the planner the controller runs —
+/// within `limits` (one per joint: the chain's, or with a `joint_limits.yaml` applied)
+/// scaled by `sampling.speed` and `.accel`, and samples it every `.period` seconds.
+///
+/// # Errors
+/// [`PlanError`] for joint vectors that do not fit or lie outside the position limits,
+/// a bad period, or what the planner refuses (bad limits or fractions).
+pub fn plan_joints(
+    arm: &UrdfChain,
+    limits: &[Limits<f64>],
+    from: &[f64],
+    to: &[f64],
+    sampling: &Sampling,
+) -> Result<JointPlan, PlanError> {
+    for (which, q) in [("from", from), ("to", to)] {
+        check_plan_joints(arm, which, q)?;
+    }
+    check_period(sampling.period)?;
+    if limits.len() != arm.dof() {
+        return Err(PlanError::Joints {
+            which: "limits",
+            error: JointsError::Count {
+                expected: arm.dof(),
+                found: limits.len(),
+            },
+        });
+    }
+    let (scaled, duration, samples) = with_chain!(&arm.chain, c => {
+        plan_for(c, limits, (from, to), sampling)
+    })?;
+    Ok(JointPlan::new(
+        arm.dof(),
+        (duration, sampling.period),
+        &arm.joint_names,
+        scaled,
+        samples,
+    ))
+}
+
+/// Where the tool is at one sample of a straight-line plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinePoint {
+    /// Path parameter in `[0, 1]`.
+    pub s: f64,
+    /// Tool origin on the segment (m).
+    pub xyz: [f64; 3],
+}
+
+/// A planned straight-line move ([`plan_line`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinePlan {
+    /// The joints along the line, sampled every `period` from 0 and at the end of the
+    /// Cartesian time scaling: positions reaching the pose at each sample, velocities
+    /// the Jacobian's (pseudo-)inverse applied to the tool's velocity `rate(s) ṡ`,
+    /// accelerations finite differences of those; compared with the given limits (not
+    /// scaled).
+    pub joints: JointPlan,
+    /// The tool at each of `joints.samples`, index for index.
+    pub points: Vec<LinePoint>,
+    /// Length of the segment (m).
+    pub length: f64,
+    /// Rotation angle from start to end (rad).
+    pub angle: f64,
+    /// Limits on the path parameter `s` (1/s, 1/s², 1/s³) from the default Cartesian
+    /// limits scaled by `speed`/`accel`.
+    pub path_limits: AxisLimits<f64>,
+    /// The largest of `|q̇|/v_max` and `|q̈|/a_max` over joints and samples: above 1
+    /// the controller must slow the line down where it happens.
+    pub joint_limit_ratio: f64,
+}
+
+fn line_for<const N: usize>(
+    c: &Chain<f64, N>,
+    path: &LinePath<f64>,
+    profile: &Profile<f64>,
+    from: &[f64],
+    period: f64,
+) -> Result<(Vec<LinePoint>, Vec<PlanSample>), PlanError> {
+    let mut cfg = numeric_config();
+    cfg.restarts = 0;
+    let mut q = Joints::<f64, N>::from_column_slice(from);
+    let times = sample_times(profile.duration(), period);
+    let mut points = Vec::with_capacity(times.len());
+    let mut out: Vec<PlanSample> = Vec::with_capacity(times.len());
     for t in times {
         let st = profile.sample(t);
         let s = st.position.clamp(0.0, 1.0);
@@ -918,10 +951,12 @@ fn line_for<const N: usize>(
             (j * jt).try_inverse().map(|m| jt * (m * v))
         }
         .ok_or(PlanError::LeavesWorkspace { s })?;
-        out.push(LineSample {
-            t,
+        points.push(LinePoint {
             s,
             xyz: [g.translation.x, g.translation.y, g.translation.z],
+        });
+        out.push(PlanSample {
+            t,
             q: q.iter().copied().collect(),
             qd: qd.iter().copied().collect(),
             qdd: vec![0.0; N],
@@ -942,13 +977,13 @@ fn line_for<const N: usize>(
             out[i].qdd = qdd;
         }
     }
-    Ok(out)
+    Ok((points, out))
 }
 
 /// Plans the straight-line move of `arm`'s tool from its pose at `from` to `target`
 /// (the industrial `MoveL`, as the controller's `MoveLine`): the core's [`LinePath`]
 /// (segment and slerp) on one jerk-limited time scaling within the default Cartesian
-/// limits scaled by `speed` and `accel`, sampled every `period`, with the joints at
+/// limits scaled by `sampling.speed` and `.accel`, sampled every `.period`, with the joints at
 /// each sample by inverse kinematics continued from the one before and their
 /// velocities from the Jacobian. The time scaling is not slowed for the joint limits
 /// here: [`LinePlan::joint_limit_ratio`] says by how much they would be exceeded.
@@ -961,23 +996,14 @@ pub fn plan_line(
     limits: &[Limits<f64>],
     from: &[f64],
     target: &Pose<f64>,
-    speed: f64,
-    accel: f64,
-    period: f64,
+    &Sampling {
+        speed,
+        accel,
+        period,
+    }: &Sampling,
 ) -> Result<LinePlan, PlanError> {
-    check_joints(arm, from).map_err(|error| PlanError::Joints {
-        which: "from",
-        error,
-    })?;
-    if let Some(&joint) = outside_limits(arm, from).first() {
-        return Err(PlanError::OutsideLimits {
-            which: "from",
-            joint,
-        });
-    }
-    if !(period.is_finite() && period > 0.0) {
-        return Err(PlanError::Period);
-    }
+    check_plan_joints(arm, "from", from)?;
+    check_period(period)?;
     let start = fk(arm, from).map_err(|error| PlanError::Joints {
         which: "from",
         error,
@@ -998,45 +1024,28 @@ pub fn plan_line(
         // Neither translates nor rotates: already there.
         Profile::at_rest(1.0)
     };
-    let samples = with_chain!(&arm.chain, c => line_for(c, &path, &profile, from, period))?;
-    let joint_limits: Vec<AxisLimits<f64>> = limits
+    let (points, samples) =
+        with_chain!(&arm.chain, c => line_for(c, &path, &profile, from, period))?;
+    let joints = JointPlan::new(
+        arm.dof(),
+        (profile.duration(), period),
+        &arm.joint_names,
+        limits.iter().map(axis_limits).collect(),
+        samples,
+    );
+    let joint_limit_ratio = joints
+        .limits
         .iter()
-        .map(|l| AxisLimits {
-            velocity: l.velocity,
-            acceleration: l.acceleration,
-            jerk: l.jerk,
-        })
-        .collect();
-    let n = arm.dof();
-    let peak = |f: &dyn Fn(&LineSample) -> &Vec<f64>| -> Vec<f64> {
-        (0..n)
-            .map(|j| {
-                samples
-                    .iter()
-                    .filter_map(|s| f(s).get(j))
-                    .fold(0.0, |m: f64, x| m.max(x.abs()))
-            })
-            .collect()
-    };
-    let peak_velocity = peak(&|s| &s.qd);
-    let peak_acceleration = peak(&|s| &s.qdd);
-    let joint_limit_ratio = joint_limits
-        .iter()
-        .zip(peak_velocity.iter().zip(&peak_acceleration))
+        .zip(joints.peak_velocity.iter().zip(&joints.peak_acceleration))
         .map(|(l, (v, a))| (v / l.velocity).max(a / l.acceleration))
         .fold(0.0, f64::max);
     Ok(LinePlan {
-        duration: profile.duration(),
-        period,
-        joint_names: arm.joint_names.clone(),
+        joints,
+        points,
         length: path.length(),
         angle: path.angle(),
         path_limits,
-        joint_limits,
-        peak_velocity,
-        peak_acceleration,
         joint_limit_ratio,
-        samples,
     })
 }
 

@@ -235,22 +235,18 @@ impl Recording {
         let panels = root.split_evenly((4, 1));
         let n = self.dof();
         let t_end = self.duration().max(1e-3);
-        let q: Vec<Vec<(f64, f64)>> = (0..n)
-            .map(|j| {
-                self.samples
-                    .iter()
-                    .filter_map(|s| s.positions.get(j).map(|x| (s.t, f64::from(*x))))
-                    .collect()
-            })
-            .collect();
-        let qd: Vec<Vec<(f64, f64)>> = (0..n)
-            .map(|j| {
-                self.samples
-                    .iter()
-                    .filter_map(|s| s.velocities.get(j).map(|x| (s.t, f64::from(*x))))
-                    .collect()
-            })
-            .collect();
+        let per_joint = |values: fn(&Sample) -> &[f32]| -> Vec<Vec<(f64, f64)>> {
+            (0..n)
+                .map(|j| {
+                    self.samples
+                        .iter()
+                        .filter_map(|s| values(s).get(j).map(|x| (s.t, f64::from(*x))))
+                        .collect()
+                })
+                .collect()
+        };
+        let q = per_joint(|s| &s.positions);
+        let qd = per_joint(|s| &s.velocities);
         let qdd: Vec<Vec<(f64, f64)>> = (0..n)
             .map(|j| {
                 (0..self.samples.len())

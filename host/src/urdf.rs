@@ -213,12 +213,7 @@ impl UrdfChain {
 /// [`UrdfError::Read`] / [`UrdfError::Parse`] for the file, otherwise as
 /// [`chain_from_robot`].
 pub fn load_chain(path: &Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let robot = parse(&text, &path.display().to_string())?;
-    chain_from_robot(&robot, base, tip)
+    chain_from_robot(&read(path)?, base, tip)
 }
 
 /// Reads the chain from `base` to `tip` out of URDF text.
@@ -228,6 +223,15 @@ pub fn load_chain(path: &Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfE
 pub fn chain_from_str(urdf: &str, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
     let robot = parse(urdf, "<string>")?;
     chain_from_robot(&robot, base, tip)
+}
+
+/// Reads and parses a URDF file.
+fn read(path: &Path) -> Result<urdf_rs::Robot, UrdfError> {
+    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text, &path.display().to_string())
 }
 
 fn parse(text: &str, origin: &str) -> Result<urdf_rs::Robot, UrdfError> {
@@ -443,12 +447,7 @@ impl UrdfDynamics {
 /// [`UrdfError::Read`] / [`UrdfError::Parse`] for the file, otherwise as
 /// [`dynamics_from_robot`].
 pub fn load_dynamics(path: &Path, base: &str, tip: &str) -> Result<UrdfDynamics, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let robot = parse(&text, &path.display().to_string())?;
-    dynamics_from_robot(&robot, base, tip)
+    dynamics_from_robot(&read(path)?, base, tip)
 }
 
 /// Reads the chain and its bodies' inertias out of URDF text.

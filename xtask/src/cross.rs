@@ -64,8 +64,7 @@ impl Cross {
     /// `cargo <sub> --target thumbv7em-none-eabihf ...` set up for this route, with the
     /// linker and cortex-m-rt's `link.x` passed here so host builds stay untouched.
     pub fn cargo(&self, sub: &str) -> Command {
-        let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-        c.current_dir(&self.root);
+        let mut c = crate::tasks::cargo(&self.root);
         c.arg(sub).arg("--target").arg(TARGET);
         c.arg("--target-dir").arg(self.target_dir());
         let key = "CARGO_TARGET_THUMBV7EM_NONE_EABIHF";

@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::tasks::run;
+use crate::tasks::{build_chasles_release, run};
 
 /// `(URDF path below example-robot-data's robots/, base link, tip link)`.
 const ROBOTS: &[(&str, &str, &str)] = &[
@@ -84,16 +84,7 @@ pub fn crosscheck(root: &Path) -> Result<(), String> {
         ]);
         run(pip, "installing pin and example-robot-data (pip)")?;
     }
-    let mut b = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    b.current_dir(root).args([
-        "build",
-        "--release",
-        "-p",
-        "chasles-host",
-        "--bin",
-        "chasles",
-    ]);
-    run(b, "building chasles")?;
+    run(build_chasles_release(root), "building chasles")?;
     let exe = root.join("target/release/chasles");
     let script = root.join("tests/crosscheck/pinocchio_check.py");
     let dynamics = root.join("tests/crosscheck/pinocchio_dynamics.py");

@@ -13,7 +13,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use crate::tasks::run;
+use crate::tasks::{cargo, run};
 
 const CPP: &str = include_str!("pin_bench.cpp");
 const DUMP: &str = include_str!("pin_dump.py");
@@ -140,8 +140,8 @@ pub fn crosscheck_bench(root: &Path) -> Result<(), String> {
     let exe = build(root, &prefix)?;
     let urdf = root.join("host/data/ur5.urdf");
     let (pin_fk, pin_fkj) = pinocchio_times(&exe, &urdf, "tool0")?;
-    let mut b = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    b.current_dir(root).args([
+    let mut b = cargo(root);
+    b.args([
         "bench",
         "-p",
         "chasles-bench",

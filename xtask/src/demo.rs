@@ -11,13 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use crate::setup;
-use crate::tasks::run;
-
-fn cargo(root: &Path) -> Command {
-    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    c.current_dir(root);
-    c
-}
+use crate::tasks::{build_chasles_release, cargo, run};
 
 /// What to run against.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -45,15 +39,7 @@ fn parse_want(args: &[String]) -> Result<(Want, Vec<String>), String> {
 
 /// Builds `chasles` and `chasles-sim` (release); their directory.
 fn build_host_tools(root: &Path) -> Result<PathBuf, String> {
-    let mut c = cargo(root);
-    c.args([
-        "build",
-        "--release",
-        "-p",
-        "chasles-host",
-        "--bin",
-        "chasles",
-    ]);
+    let mut c = build_chasles_release(root);
     c.args([
         "-p",
         "chasles-firmware",

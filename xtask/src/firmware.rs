@@ -81,6 +81,18 @@ impl Board {
 
 /// Cross-builds the Nucleo-F446RE image (release, stack painted at reset); its path.
 pub fn build_nucleo(root: &Path, features: &str) -> Result<PathBuf, String> {
+    let board = format!("Nucleo-F446RE, features {features}");
+    let elf =
+        cross_build(root, features, &["--bin", "chasles-nucleo"], &board)?.join("chasles-nucleo");
+    if !elf.is_file() {
+        return Err(format!("{} was not built", elf.display()));
+    }
+    Ok(elf)
+}
+
+/// Cross-builds `bins` (cargo's `--bin NAME` or `--bins`) of the firmware with
+/// `features`, release, saying it is for `board`; the directory of the images.
+fn cross_build(root: &Path, features: &str, bins: &[&str], board: &str) -> Result<PathBuf, String> {
     let cross = Cross::detect(root)?;
     let mut c = cross.cargo("build");
     c.args([
@@ -89,25 +101,16 @@ pub fn build_nucleo(root: &Path, features: &str) -> Result<PathBuf, String> {
         "chasles-firmware",
         "--features",
         features,
-        "--bin",
-        "chasles-nucleo",
     ]);
+    c.args(bins);
     run(
         c,
         &format!(
-            "firmware image for {TARGET} (Nucleo-F446RE, features {features}; {})",
+            "firmware image for {TARGET} ({board}; {})",
             cross.describe()
         ),
     )?;
-    let elf = cross
-        .target_dir()
-        .join(TARGET)
-        .join("release")
-        .join("chasles-nucleo");
-    if !elf.is_file() {
-        return Err(format!("{} was not built", elf.display()));
-    }
-    Ok(elf)
+    Ok(cross.target_dir().join(TARGET).join("release"))
 }
 
 /// The address the ELF's `.vector_table` section is linked at.
@@ -175,24 +178,7 @@ pub struct Images {
 
 /// Cross-builds both images (release).
 pub fn build(root: &Path) -> Result<Images, String> {
-    let cross = Cross::detect(root)?;
-    let mut c = cross.cargo("build");
-    c.args([
-        "--release",
-        "-p",
-        "chasles-firmware",
-        "--features",
-        "qemu,paint-stack",
-        "--bins",
-    ]);
-    run(
-        c,
-        &format!(
-            "firmware image for {TARGET} (QEMU mps2-an386; {})",
-            cross.describe()
-        ),
-    )?;
-    let dir = cross.target_dir().join(TARGET).join("release");
+    let dir = cross_build(root, "qemu,paint-stack", &["--bins"], "QEMU mps2-an386")?;
     let images = Images {
         elf: dir.join("chasles-qemu"),
         bench: dir.join("chasles-qemu-bench"),

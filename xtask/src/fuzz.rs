@@ -17,6 +17,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+use crate::tasks::cargo;
+
 /// The fuzz targets (`fuzz/fuzz_targets/<name>.rs`).
 pub const TARGETS: [&str; 5] = [
     "frame_decoder",
@@ -87,12 +89,6 @@ fn size_of(s: &str) -> u64 {
         _ => (s, 1),
     };
     n.parse::<u64>().map_or(0, |x| x * mul)
-}
-
-fn cargo(root: &Path) -> Command {
-    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    c.current_dir(root);
-    c
 }
 
 /// The environment that gives cargo-fuzz a nightly rustc.

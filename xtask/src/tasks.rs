@@ -18,9 +18,24 @@ pub fn run(mut cmd: Command, what: &str) -> Result<(), String> {
     }
 }
 
-fn cargo(root: &Path) -> Command {
+/// `cargo` (the one running the xtask) in the workspace root.
+pub fn cargo(root: &Path) -> Command {
     let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
     c.current_dir(root);
+    c
+}
+
+/// `cargo build --release -p chasles-host --bin chasles`; callers may add packages.
+pub fn build_chasles_release(root: &Path) -> Command {
+    let mut c = cargo(root);
+    c.args([
+        "build",
+        "--release",
+        "-p",
+        "chasles-host",
+        "--bin",
+        "chasles",
+    ]);
     c
 }
 

@@ -22,10 +22,10 @@ use chasles_core::control::{
     self, apply_limits, body_twist_error, JogConfig, JointConfig, ResolvedRateConfig,
 };
 use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
-use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, ReferenceFrame, Twist, Vec3};
+use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Pose, ReferenceFrame, Twist, Vec3};
 use chasles_firmware::board::{self, qemu};
 use chasles_firmware::hal::{ByteLink, TickSource};
-use chasles_firmware::{model, Identity};
+use chasles_firmware::{model, Controller, Identity, Plant};
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_semihosting::hprintln;
@@ -89,6 +89,24 @@ impl Bench {
             self.ok = false;
         }
     }
+
+    /// Uploads `inertias` to `ctl` (checked, as `what`), then starts a pose move to
+    /// `target` within `tolerance`: a move whose ticks run the dynamics.
+    fn pose_move_with_inertias(
+        &mut self,
+        ctl: &mut Controller<DOF>,
+        inertias: Option<wire::WireInertias>,
+        what: &str,
+        target: &Pose<f32>,
+        tolerance: Tolerance,
+    ) {
+        let set = inertias.map(|links| ctl.handle(Command::SetInertias { links }));
+        self.check(what, matches!(set, Some(Ok(wire::Reply::Done))));
+        let _ = ctl.handle(Command::MoveToPose {
+            target: wire::WirePose::from_pose(target),
+            tolerance,
+        });
+    }
 }
 
 struct NullLink;
@@ -111,6 +129,24 @@ impl TickSource for FakeClock {
     fn step_cost(&self) -> u32 {
         0
     }
+}
+
+/// The tolerance of the benched straight-line pose moves.
+const LINE_TOLERANCE: Tolerance = Tolerance {
+    position: 1e-3,
+    orientation: 5e-3,
+};
+
+/// The simulated arm with telemetry off and a 10 s watchdog, after its first tick (it
+/// reads the joints; motion is refused before it).
+fn quiet_arm(id: Identity, clock: &FakeClock) -> (Controller<DOF>, Plant<DOF>) {
+    let Ok((mut ctl, mut plant)) = board::simulated_arm(id) else {
+        qemu::fail()
+    };
+    let _ = ctl.handle(Command::SetTelemetry { period_ticks: 0 });
+    let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
+    ctl.tick(&mut plant, &mut NullLink, clock);
+    (ctl, plant)
 }
 
 extern "C" {
@@ -426,20 +462,11 @@ fn main() -> ! {
 
     // A whole controller tick in a pose move (telemetry off), and a telemetry frame.
     let id = Identity::new(qemu::BOARD, CostUnit::Cycles);
-    let Ok((mut ctl, mut plant)) = board::simulated_arm(id) else {
-        qemu::fail()
-    };
     let clock = FakeClock(core::cell::Cell::new(0));
-    let _ = ctl.handle(Command::SetTelemetry { period_ticks: 0 });
-    let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
-    // The first tick reads the joints (motion is refused before it).
-    ctl.tick(&mut plant, &mut NullLink, &clock);
+    let (mut ctl, mut plant) = quiet_arm(id, &clock);
     let _ = ctl.handle(Command::MoveToPose {
         target: wire::WirePose::from_pose(&target),
-        tolerance: Tolerance {
-            position: 1e-3,
-            orientation: 5e-3,
-        },
+        tolerance: LINE_TOLERANCE,
     });
     ctl.tick(&mut plant, &mut NullLink, &clock);
     b.check("controller in pose move", ctl.mode() == Mode::PoseMove);
@@ -466,28 +493,11 @@ fn main() -> ! {
     let inertias = ur5_dynamics(chain).map(|d| wire::inertias_to_wire(&d));
     let mut dyn_tick = 0;
     {
-        let Ok((mut dctl, mut p3)) = board::simulated_arm(id) else {
-            qemu::fail()
-        };
         // Its own clock: the shared one would show the other controller missed ticks.
         let dclock = FakeClock(core::cell::Cell::new(0));
-        let _ = dctl.handle(Command::SetTelemetry { period_ticks: 0 });
-        let _ = dctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
-        dctl.tick(&mut p3, &mut NullLink, &dclock);
-        let set = inertias
-            .clone()
-            .map(|links| dctl.handle(Command::SetInertias { links }));
-        b.check(
-            "inertias uploaded",
-            matches!(set, Some(Ok(wire::Reply::Done))),
-        );
-        let _ = dctl.handle(Command::MoveToPose {
-            target: wire::WirePose::from_pose(&target),
-            tolerance: Tolerance {
-                position: 1e-3,
-                orientation: 5e-3,
-            },
-        });
+        let (mut dctl, mut p3) = quiet_arm(id, &dclock);
+        let what = "inertias uploaded";
+        b.pose_move_with_inertias(&mut dctl, inertias.clone(), what, &target, LINE_TOLERANCE);
         dctl.tick(&mut p3, &mut NullLink, &dclock);
         if dctl.mode() == Mode::PoseMove && dctl.gravity_torques().is_some() {
             dyn_tick = b.measure(
@@ -646,18 +656,12 @@ fn main() -> ! {
     }
     let _ = ctl.handle(Command::SetTelemetry { period_ticks: 1 });
     // With the inertias set (holding now), so the probe tick runs the dynamics too.
-    let set = inertias.map(|links| ctl.handle(Command::SetInertias { links }));
-    b.check(
-        "inertias uploaded for the stack probe",
-        matches!(set, Some(Ok(wire::Reply::Done))),
-    );
-    let _ = ctl.handle(Command::MoveToPose {
-        target: wire::WirePose::from_pose(&target),
-        tolerance: Tolerance {
-            position: 1e-4,
-            orientation: 1e-3,
-        },
-    });
+    let tolerance = Tolerance {
+        position: 1e-4,
+        orientation: 1e-3,
+    };
+    let what = "inertias uploaded for the stack probe";
+    b.pose_move_with_inertias(&mut ctl, inertias, what, &target, tolerance);
     let served = ctl.counters().frames_ok;
     let tick_stack = stack_depth_of(|| {
         let mut link = ScriptLink(script.get(..len).unwrap_or(&[]));

@@ -22,6 +22,25 @@ compile_error!("features `qemu` and `nucleo-f446re` are two images: build one at
 #[cfg(feature = "sim")]
 pub mod sim;
 
+/// `embedded_io::Read` on an interrupt-fed receive ring: waits (asleep, WFI) until a
+/// byte is there, then takes what fits in `buf`; 0 only for an empty `buf`.
+#[cfg(all(any(feature = "qemu", feature = "nucleo-f446re"), target_arch = "arm"))]
+fn read_ring_blocking<const N: usize>(ring: &crate::io::IsrRing<N>, buf: &mut [u8]) -> usize {
+    if buf.is_empty() {
+        return 0;
+    }
+    while ring.is_empty() {
+        // Checked again with interrupts off: a byte arriving between the check and the
+        // WFI would otherwise leave us asleep (WFI still wakes on the pending IRQ).
+        cortex_m::interrupt::free(|_| {
+            if ring.is_empty() {
+                cortex_m::asm::wfi();
+            }
+        });
+    }
+    ring.pop_into(buf)
+}
+
 use crate::controller::{Config, Controller};
 use crate::model::{self, DOF};
 use crate::plant::Plant;

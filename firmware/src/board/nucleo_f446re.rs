@@ -111,6 +111,18 @@ fn disable_drives_raw() {
 
 // ----- host link: USART2 behind embedded-io -----
 
+/// embedded-io's `write` on a HAL transmitter: blocks until at least one byte is taken.
+fn write_blocking<T: TxISR + embedded_io::Write>(
+    tx: &mut T,
+    bytes: &[u8],
+) -> Result<usize, T::Error> {
+    if bytes.is_empty() {
+        return Ok(0);
+    }
+    while !tx.is_tx_empty() {}
+    embedded_io::Write::write(tx, bytes)
+}
+
 /// USART2's receive side (the interrupt-fed ring) and transmit side (the HAL's `Tx`).
 pub struct Usart2 {
     tx: UartTx,
@@ -128,17 +140,7 @@ impl embedded_io::ReadReady for Usart2 {
 
 impl embedded_io::Read for Usart2 {
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
-        if buf.is_empty() {
-            return Ok(0);
-        }
-        while RX.is_empty() {
-            cortex_m::interrupt::free(|_| {
-                if RX.is_empty() {
-                    cortex_m::asm::wfi();
-                }
-            });
-        }
-        Ok(RX.pop_into(buf))
+        Ok(super::read_ring_blocking(&RX, buf))
     }
 }
 
@@ -150,12 +152,7 @@ impl embedded_io::WriteReady for Usart2 {
 
 impl embedded_io::Write for Usart2 {
     fn write(&mut self, bytes: &[u8]) -> Result<usize, Self::Error> {
-        if bytes.is_empty() {
-            return Ok(0);
-        }
-        // embedded-io: block until at least one byte is taken.
-        while !self.tx.is_tx_empty() {}
-        embedded_io::Write::write(&mut self.tx, bytes)
+        write_blocking(&mut self.tx, bytes)
     }
 
     fn flush(&mut self) -> Result<(), Self::Error> {
@@ -556,11 +553,7 @@ impl embedded_io::Read for ServoUart {
 #[cfg(feature = "feetech")]
 impl embedded_io::Write for ServoUart {
     fn write(&mut self, bytes: &[u8]) -> Result<usize, Self::Error> {
-        if bytes.is_empty() {
-            return Ok(0);
-        }
-        while !self.tx.is_tx_empty() {}
-        embedded_io::Write::write(&mut self.tx, bytes)
+        write_blocking(&mut self.tx, bytes)
     }
     fn flush(&mut self) -> Result<(), Self::Error> {
         embedded_io::Write::flush(&mut self.tx)

@@ -127,28 +127,8 @@ impl embedded_io::ReadReady for Uart0 {
 
 impl embedded_io::Read for Uart0 {
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
-        if buf.is_empty() {
-            return Ok(0);
-        }
         // embedded-io: block until at least one byte.
-        while RX.is_empty() {
-            cortex_m::interrupt::free(|_| {
-                if RX.is_empty() {
-                    cortex_m::asm::wfi();
-                }
-            });
-        }
-        let mut n = 0;
-        for slot in buf.iter_mut() {
-            match RX.pop() {
-                Some(b) => {
-                    *slot = b;
-                    n += 1;
-                }
-                None => break,
-            }
-        }
-        Ok(n)
+        Ok(super::read_ring_blocking(&RX, buf))
     }
 }
 

@@ -188,6 +188,11 @@ pub(super) fn check_gains(g: &Gains) -> Result<(), WireError> {
             Param::Deceleration,
         ),
     ];
+    first_out_of_range(&checks)
+}
+
+/// `OutOfRange` for the first check that failed, in its parameter.
+pub(super) fn first_out_of_range(checks: &[(bool, Param)]) -> Result<(), WireError> {
     match checks.iter().find(|(ok, _)| !ok) {
         Some(&(_, param)) => Err(WireError::OutOfRange { param }),
         None => Ok(()),
@@ -219,17 +224,16 @@ pub(super) fn check_tolerance(t: &Tolerance) -> Result<(), WireError> {
     if !all_finite(&[t.position, t.orientation]) {
         return Err(WireError::NotFinite);
     }
-    if !(MIN_POSITION_TOLERANCE..=1.0).contains(&t.position) {
-        return Err(WireError::OutOfRange {
-            param: Param::PositionTolerance,
-        });
-    }
-    if !(MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation) {
-        return Err(WireError::OutOfRange {
-            param: Param::OrientationTolerance,
-        });
-    }
-    Ok(())
+    first_out_of_range(&[
+        (
+            (MIN_POSITION_TOLERANCE..=1.0).contains(&t.position),
+            Param::PositionTolerance,
+        ),
+        (
+            (MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation),
+            Param::OrientationTolerance,
+        ),
+    ])
 }
 
 /// Checks a motion scale: both fractions in `[MIN_SCALE, 1]`.
@@ -237,17 +241,11 @@ pub(super) fn check_scale(s: &MotionScale) -> Result<(), WireError> {
     if !all_finite(&[s.speed, s.accel]) {
         return Err(WireError::NotFinite);
     }
-    if !(MIN_SCALE..=1.0).contains(&s.speed) {
-        return Err(WireError::OutOfRange {
-            param: Param::SpeedScale,
-        });
-    }
-    if !(MIN_SCALE..=1.0).contains(&s.accel) {
-        return Err(WireError::OutOfRange {
-            param: Param::AccelScale,
-        });
-    }
-    Ok(())
+    let ok = |f: f32| (MIN_SCALE..=1.0).contains(&f);
+    first_out_of_range(&[
+        (ok(s.speed), Param::SpeedScale),
+        (ok(s.accel), Param::AccelScale),
+    ])
 }
 
 pub(super) fn telemetry_period_ok(p: u16) -> bool {

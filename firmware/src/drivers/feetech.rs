@@ -216,6 +216,32 @@ pub struct FeetechBus<U, T, const N: usize> {
     stats: [ServoStats; N],
 }
 
+/// A packet's parameters, written into a caller's buffer; bytes past its end are
+/// dropped (the buffers are sized for the largest bus).
+struct Params<'a> {
+    buf: &'a mut [u8],
+    len: usize,
+}
+
+impl<'a> Params<'a> {
+    fn new(buf: &'a mut [u8]) -> Self {
+        Self { buf, len: 0 }
+    }
+
+    fn push(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            if let Some(slot) = self.buf.get_mut(self.len) {
+                *slot = b;
+                self.len += 1;
+            }
+        }
+    }
+
+    fn bytes(&self) -> &[u8] {
+        self.buf.get(..self.len).unwrap_or(&[])
+    }
+}
+
 /// The packet `FF FF id len instr params… chk` in `buf`; its length (0 when too long).
 fn packet(buf: &mut [u8; MAX_PACKET], id: u8, instr: u8, params: &[u8]) -> usize {
     let n = params.len() + 6;
@@ -414,27 +440,19 @@ where
     /// # Errors
     /// [`JointFault::Bus`] when the UART fails.
     pub fn sync_write_u8(&mut self, addr: u8, value: u8) -> Result<(), JointError> {
-        let mut params = [0u8; 2 + 2 * 8];
-        let mut n = 0;
-        for (slot, v) in params.iter_mut().zip([addr, 1]) {
-            *slot = v;
-            n += 1;
-        }
+        let mut buf = [0u8; 2 + 2 * 8];
+        let mut params = Params::new(&mut buf);
+        params.push(&[addr, 1]);
         for s in self.servos.iter().take(8) {
-            for b in [s.id, value] {
-                if let Some(p) = params.get_mut(n) {
-                    *p = b;
-                    n += 1;
-                }
-            }
+            params.push(&[s.id, value]);
         }
+        self.broadcast(SYNC_WRITE, params.bytes())
+    }
+
+    /// Sends instruction `instr` with `params` to every servo.
+    fn broadcast(&mut self, instr: u8, params: &[u8]) -> Result<(), JointError> {
         let mut buf = [0u8; MAX_PACKET];
-        let len = packet(
-            &mut buf,
-            BROADCAST,
-            SYNC_WRITE,
-            params.get(..n).unwrap_or(&[]),
-        );
+        let len = packet(&mut buf, BROADCAST, instr, params);
         self.send(buf.get(..len).unwrap_or(&[]))
     }
 
@@ -454,25 +472,13 @@ where
 {
     fn read_positions(&mut self) -> Result<[f32; N], JointError> {
         self.drain()?;
-        let mut params = [0u8; 2 + 32];
-        let mut n = 2;
-        if let Some(p) = params.get_mut(..2) {
-            p.copy_from_slice(&[PRESENT_POSITION, 2]);
-        }
+        let mut buf = [0u8; 2 + 32];
+        let mut params = Params::new(&mut buf);
+        params.push(&[PRESENT_POSITION, 2]);
         for s in &self.servos {
-            if let Some(p) = params.get_mut(n) {
-                *p = s.id;
-                n += 1;
-            }
+            params.push(&[s.id]);
         }
-        let mut buf = [0u8; MAX_PACKET];
-        let len = packet(
-            &mut buf,
-            BROADCAST,
-            SYNC_READ,
-            params.get(..n).unwrap_or(&[]),
-        );
-        self.send(buf.get(..len).unwrap_or(&[]))?;
+        self.broadcast(SYNC_READ, params.bytes())?;
         let mut q = [0.0; N];
         for j in 0..N {
             let Some(cal) = self.servos.get(j).copied() else {
@@ -507,28 +513,13 @@ where
             let next = *g + v * self.cfg.dt;
             *g = next.max(m - lead).min(m + lead);
         }
-        let mut params = [0u8; 2 + 3 * 10];
-        let mut n = 0;
-        for (slot, v) in params.iter_mut().zip([GOAL_POSITION, 2]) {
-            *slot = v;
-            n += 1;
-        }
+        let mut buf = [0u8; 2 + 3 * 10];
+        let mut params = Params::new(&mut buf);
+        params.push(&[GOAL_POSITION, 2]);
         for (s, g) in self.servos.iter().zip(self.goal.iter()) {
             let [lo, hi] = self.cfg.series.encode(s.to_raw(*g));
-            for b in [s.id, lo, hi] {
-                if let Some(p) = params.get_mut(n) {
-                    *p = b;
-                    n += 1;
-                }
-            }
+            params.push(&[s.id, lo, hi]);
         }
-        let mut buf = [0u8; MAX_PACKET];
-        let len = packet(
-            &mut buf,
-            BROADCAST,
-            SYNC_WRITE,
-            params.get(..n).unwrap_or(&[]),
-        );
-        self.send(buf.get(..len).unwrap_or(&[]))
+        self.broadcast(SYNC_WRITE, params.bytes())
     }
 }

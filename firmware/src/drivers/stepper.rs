@@ -152,6 +152,12 @@ pub struct StepGenerator<S, D, E, const N: usize> {
     pin_fault: Option<u8>,
 }
 
+/// Sets pin `i` of `pins` high or low; false when there is no such pin or it failed.
+fn set_pin<P: OutputPin>(pins: &mut [P], i: usize, high: bool) -> bool {
+    pins.get_mut(i)
+        .is_some_and(|p| p.set_state(PinState::from(high)).is_ok())
+}
+
 impl<S: OutputPin, D: OutputPin, E: OutputPin, const N: usize> StepGenerator<S, D, E, N> {
     /// Axes at step count 0, drives disabled, step pins low, direction pins forward
     /// (high).
@@ -192,18 +198,12 @@ impl<S: OutputPin, D: OutputPin, E: OutputPin, const N: usize> StepGenerator<S, 
     }
 
     fn drive_step(&mut self, i: usize, high: bool) {
-        let ok = self
-            .step
-            .get_mut(i)
-            .is_some_and(|p| p.set_state(PinState::from(high)).is_ok());
+        let ok = set_pin(&mut self.step, i, high);
         self.note_pin(i, ok);
     }
 
     fn drive_dir(&mut self, i: usize, high: bool) {
-        let ok = self
-            .dir
-            .get_mut(i)
-            .is_some_and(|p| p.set_state(PinState::from(high)).is_ok());
+        let ok = set_pin(&mut self.dir, i, high);
         self.note_pin(i, ok);
     }
 

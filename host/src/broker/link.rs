@@ -1,10 +1,11 @@
 //! The client's side of a broker session: a [`Link`] over the broker's Unix socket.
 
-use std::io::{self, Read, Write};
+use std::io::{self, Write};
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use crate::client::link::read_within_timeout;
 use crate::client::Link;
 
 /// A session with a port broker ([`super`]), named after the port it serves.
@@ -51,21 +52,7 @@ impl Link for BrokerLink {
         let s = self.stream()?;
         // A zero timeout means "block" to the OS: poll with the shortest instead.
         s.set_read_timeout(Some(timeout.max(Duration::from_micros(1))))?;
-        match s.read(buf) {
-            Ok(0) => Err(io::ErrorKind::UnexpectedEof.into()),
-            Ok(n) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut
-                        | io::ErrorKind::WouldBlock
-                        | io::ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(0)
-            }
-            Err(e) => Err(e),
-        }
+        read_within_timeout(s, buf)
     }
 
     fn name(&self) -> &str {

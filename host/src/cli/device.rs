@@ -33,6 +33,17 @@ pub struct DeviceArgs {
     pub reconnect_timeout: f64,
 }
 
+/// `--flag SECONDS`: a finite, non-negative duration.
+fn check_seconds(flag: &str, seconds: f64) -> Result<(), UsageError> {
+    if seconds.is_finite() && seconds >= 0.0 {
+        return Ok(());
+    }
+    Err(UsageError::new(
+        format!("--{flag} {seconds} is not a duration"),
+        format!("give a number of seconds, e.g. --{flag} 5"),
+    ))
+}
+
 impl DeviceArgs {
     /// The port, or a usage error saying how to give one.
     pub fn port(&self) -> Result<&str, UsageError> {
@@ -47,24 +58,8 @@ impl DeviceArgs {
 
     /// The client settings these arguments ask for.
     pub fn config(&self) -> Result<ClientConfig, UsageError> {
-        if !(self.connect_timeout.is_finite() && self.connect_timeout >= 0.0) {
-            return Err(UsageError::new(
-                format!(
-                    "--connect-timeout {} is not a duration",
-                    self.connect_timeout
-                ),
-                "give a number of seconds, e.g. --connect-timeout 5",
-            ));
-        }
-        if !(self.reconnect_timeout.is_finite() && self.reconnect_timeout >= 0.0) {
-            return Err(UsageError::new(
-                format!(
-                    "--reconnect-timeout {} is not a duration",
-                    self.reconnect_timeout
-                ),
-                "give a number of seconds, e.g. --reconnect-timeout 5",
-            ));
-        }
+        check_seconds("connect-timeout", self.connect_timeout)?;
+        check_seconds("reconnect-timeout", self.reconnect_timeout)?;
         if self.reply_timeout == 0 {
             return Err(UsageError::new(
                 "--reply-timeout is 0",

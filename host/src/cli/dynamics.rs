@@ -8,7 +8,10 @@ use chasles_host::offline::{self, DynamicsInput, DynamicsReport};
 use chasles_host::urdf::{self, UrdfDynamics};
 use clap::Args;
 
-use super::{check_joint_count, emit, emit_json, parse_numbers, urdf_usage, ChainArgs, UsageError};
+use super::{
+    chain_heading, check_joint_count, emit, emit_json, parse_numbers, urdf_usage, ChainArgs,
+    UsageError,
+};
 
 /// Arguments of `chasles dynamics`.
 #[derive(Debug, Args)]
@@ -35,15 +38,16 @@ pub struct DynamicsArgs {
     json: bool,
 }
 
-/// `--flag` as exactly `N` numbers.
+/// `--flag`, when given, as exactly `N` numbers.
 fn fixed<const N: usize>(
     flag: &str,
-    text: &str,
+    text: Option<&str>,
     example: &str,
     what: &str,
-) -> Result<[f64; N], UsageError> {
+) -> Result<Option<[f64; N]>, UsageError> {
+    let Some(text) = text else { return Ok(None) };
     let v = parse_numbers(flag, text, example)?;
-    v.as_slice().try_into().map_err(|_| {
+    v.as_slice().try_into().map(Some).map_err(|_| {
         UsageError::new(
             format!(
                 "--{flag} has {} value{}, not {N}",
@@ -68,24 +72,10 @@ fn joints(
 
 pub fn run(args: &DynamicsArgs) -> Result<()> {
     let q = parse_numbers("q", &args.q, "0,0.5")?;
-    let gravity = match &args.gravity {
-        Some(g) => Some(fixed::<3>(
-            "gravity",
-            g,
-            "0,0,-9.81",
-            "the 3 components of gravity in the base frame",
-        )?),
-        None => None,
-    };
-    let wrench = match &args.wrench {
-        Some(w) => Some(fixed::<6>(
-            "wrench",
-            w,
-            "0,0,-10,0,0,0",
-            "the 6 components (fx,fy,fz,tx,ty,tz) of the tool's wrench in the tool frame",
-        )?),
-        None => None,
-    };
+    let what = "the 3 components of gravity in the base frame";
+    let gravity = fixed::<3>("gravity", args.gravity.as_deref(), "0,0,-9.81", what)?;
+    let what = "the 6 components (fx,fy,fz,tx,ty,tz) of the tool's wrench in the tool frame";
+    let wrench = fixed::<6>("wrench", args.wrench.as_deref(), "0,0,-10,0,0,0", what)?;
     let c = &args.chain;
     let d = urdf::load_dynamics(&c.urdf, &c.base, &c.tip).map_err(|e| urdf_usage(&e))?;
     check_joint_count("q", &q, &d.arm)?;
@@ -112,16 +102,7 @@ fn table(d: &UrdfDynamics, input: &DynamicsInput<'_>, r: &DynamicsReport) -> Str
     let mut s = String::new();
     let arm = &d.arm;
     let n = arm.dof();
-    let _ = writeln!(
-        s,
-        "chain  {} -> {} ({}, {} joint{}), moving {:.6} kg",
-        arm.base,
-        arm.tip,
-        arm.robot,
-        n,
-        if n == 1 { "" } else { "s" },
-        r.total_mass
-    );
+    let _ = writeln!(s, "{}, moving {:.6} kg", chain_heading(arm), r.total_mass);
     let [gx, gy, gz] = r.gravity;
     let _ = writeln!(s, "gravity ({gx}, {gy}, {gz}) m/s^2, base frame");
     if input.wrench.is_some() {

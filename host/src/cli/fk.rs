@@ -7,7 +7,7 @@ use chasles_host::offline::{self, FkReport};
 use chasles_host::UrdfChain;
 use clap::Args;
 
-use super::{check_joint_count, emit, emit_json, parse_numbers, ChainArgs};
+use super::{chain_heading, check_joint_count, emit, emit_json, parse_numbers, ChainArgs};
 
 /// Arguments of `chasles fk`.
 #[derive(Debug, Args)]
@@ -48,16 +48,7 @@ fn matrix(out: &mut String, labels: &[&str], rows: &[Vec<f64>]) {
 /// The human-readable form of a forward-kinematics report.
 fn table(arm: &UrdfChain, q: &[f64], r: &FkReport) -> String {
     let mut s = String::new();
-    let n = arm.dof();
-    let _ = writeln!(
-        s,
-        "chain  {} -> {} ({}, {} joint{})",
-        arm.base,
-        arm.tip,
-        arm.robot,
-        n,
-        if n == 1 { "" } else { "s" }
-    );
+    let _ = writeln!(s, "{}", chain_heading(arm));
     for (i, (name, x)) in arm.joint_names.iter().zip(q).enumerate() {
         let _ = writeln!(s, "  q{:<2} {x:>11.6}  {name}", i + 1);
     }

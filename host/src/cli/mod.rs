@@ -279,6 +279,18 @@ fn parse_numbers(flag: &str, text: &str, example: &str) -> Result<Vec<f64>, Usag
         .collect()
 }
 
+/// The heading of the offline tables: `chain  BASE -> TIP (ROBOT, N joints)`.
+fn chain_heading(arm: &UrdfChain) -> String {
+    let n = arm.dof();
+    format!(
+        "chain  {} -> {} ({}, {n} joint{})",
+        arm.base,
+        arm.tip,
+        arm.robot,
+        if n == 1 { "" } else { "s" }
+    )
+}
+
 /// Checks that `--flag` has one value per joint of `arm`.
 fn check_joint_count(flag: &str, q: &[f64], arm: &UrdfChain) -> Result<(), UsageError> {
     if q.len() == arm.dof() {

@@ -8,9 +8,9 @@ use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use chasles_core::Pose;
-use chasles_host::joint_limits;
-use chasles_host::offline::{self, JointPlan, LinePlan, PlanError};
+use chasles_core::{Limits, Pose};
+use chasles_host::offline::{self, JointPlan, PlanError, Sampling};
+use chasles_host::{joint_limits, UrdfChain};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
@@ -62,24 +62,7 @@ struct PoseArgs {
     #[arg(long, value_name = "M11,...,M44", allow_hyphen_values = true)]
     pose: Option<String>,
     #[command(flatten)]
-    scale: ScaleArgs,
-    /// MoveIt joint_limits.yaml (the limits the peaks are compared with).
-    #[arg(long, value_name = "FILE")]
-    joint_limits: Option<PathBuf>,
-    /// Sample period in milliseconds.
-    #[arg(
-        long,
-        value_name = "MS",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    period_ms: f64,
-    /// Write the samples as CSV: t_s, s, x, y, z, q1.., qd1.., qdd1...
-    #[arg(long, value_name = "FILE")]
-    csv: Option<PathBuf>,
-    /// Print JSON.
-    #[arg(long)]
-    json: bool,
+    sampling: SamplingArgs,
 }
 
 #[derive(Debug, Args)]
@@ -93,9 +76,18 @@ struct JointsArgs {
     #[arg(long, value_name = "Q1,Q2,...", allow_hyphen_values = true)]
     to: String,
     #[command(flatten)]
+    sampling: SamplingArgs,
+}
+
+/// What both plans take after their target: the scaling, the limits, the period and
+/// the output.
+#[derive(Debug, Args)]
+struct SamplingArgs {
+    #[command(flatten)]
     scale: ScaleArgs,
     /// MoveIt joint_limits.yaml with velocity, acceleration and jerk limits by joint name
-    /// (as `chasles model upload --joint-limits`).
+    /// (as `chasles model upload --joint-limits`): a joint move is planned within them, a
+    /// straight line's peaks are compared with them.
     #[arg(long, value_name = "FILE")]
     joint_limits: Option<PathBuf>,
     /// Sample period in milliseconds.
@@ -106,13 +98,29 @@ struct JointsArgs {
         allow_hyphen_values = true
     )]
     period_ms: f64,
-    /// Write the samples as CSV: t_s, q1.., qd1.., qdd1.. (one row per period and the
-    /// final state).
+    /// Write the samples as CSV, one row per period and the final state: t_s, (for a
+    /// straight line s, x, y, z,) q1.., qd1.., qdd1...
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+impl SamplingArgs {
+    /// The checked scale and period, and the joints' limits (the chain's, with
+    /// --joint-limits applied).
+    fn check(&self, arm: &UrdfChain) -> Result<(Sampling, Vec<Limits<f64>>), UsageError> {
+        let scale = self.scale.scale()?;
+        check_period(self.period_ms)?;
+        let limits = limits_with_file(arm, self.joint_limits.as_ref())?;
+        let sampling = Sampling {
+            speed: f64::from(scale.speed),
+            accel: f64::from(scale.accel),
+            period: self.period_ms * 1e-3,
+        };
+        Ok((sampling, limits))
+    }
 }
 
 /// Most samples a plan may write (a day at 1 ms would be 86 million).
@@ -136,9 +144,9 @@ fn check_period(period_ms: f64) -> Result<(), UsageError> {
 }
 
 fn limits_with_file(
-    arm: &chasles_host::UrdfChain,
+    arm: &UrdfChain,
     file: Option<&PathBuf>,
-) -> Result<Vec<chasles_core::Limits<f64>>, UsageError> {
+) -> Result<Vec<Limits<f64>>, UsageError> {
     let limits = arm.chain.limits().to_vec();
     let Some(path) = file else {
         return Ok(limits);
@@ -197,68 +205,46 @@ fn pose(a: &PoseArgs) -> Result<()> {
     let from = parse_numbers("from", &a.from, "0,-1.2,1.4,-0.3,1.1,0.4")?;
     check_joint_count("from", &from, &arm)?;
     let target = pose_target(a)?;
-    let scale = a.scale.scale()?;
-    check_period(a.period_ms)?;
-    let limits = limits_with_file(&arm, a.joint_limits.as_ref())?;
-    let plan = offline::plan_line(
-        &arm,
-        &limits,
-        &from,
-        &target,
-        f64::from(scale.speed),
-        f64::from(scale.accel),
-        a.period_ms * 1e-3,
-    )
-    .map_err(|e| plan_usage(&e, &arm.joint_names))?;
-    if let Some(path) = &a.csv {
-        write_line_csv(&plan, path).with_context(|| format!("writing {}", path.display()))?;
+    let (sampling, limits) = a.sampling.check(&arm)?;
+    let plan = offline::plan_line(&arm, &limits, &from, &target, &sampling)
+        .map_err(|e| plan_usage(&e, &arm.joint_names))?;
+    if let Some(path) = &a.sampling.csv {
+        let lead = |i: usize| {
+            plan.points
+                .get(i)
+                .map(|p| vec![p.s, p.xyz[0], p.xyz[1], p.xyz[2]])
+                .unwrap_or_default()
+        };
+        write_csv(&plan.joints, &["s", "x", "y", "z"], &lead, path)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
-    let last = plan.samples.last().map(|s| s.q.clone()).unwrap_or_default();
-    if a.json {
-        return emit_json(&json!({
-            "duration": plan.duration,
-            "period": plan.period,
-            "samples": plan.samples.len(),
-            "joint_names": plan.joint_names,
-            "from": from,
-            "to": last,
-            "length": plan.length,
-            "angle": plan.angle,
-            "speed": a.scale.speed,
-            "accel": a.scale.accel,
-            "path_limits": {
-                "velocity": plan.path_limits.velocity,
-                "acceleration": plan.path_limits.acceleration,
-                "jerk": plan.path_limits.jerk,
-            },
-            "limits": plan.joint_limits.iter().map(|l| json!({
-                "velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk,
-            })).collect::<Vec<_>>(),
-            "peak_velocity": plan.peak_velocity,
-            "peak_acceleration": plan.peak_acceleration,
-            "joint_limit_ratio": plan.joint_limit_ratio,
-            "within_joint_limits": plan.joint_limit_ratio <= 1.0,
-            "csv": a.csv.as_ref().map(|p| p.display().to_string()),
-        }));
-    }
-    let mut s = format!(
-        "planned duration {:.4} s for a straight line of {:.4} m and {:.4} rad ({} samples every {} ms, speed {} accel {})\n",
-        plan.duration,
-        plan.length,
-        plan.angle,
-        plan.samples.len(),
-        a.period_ms,
-        a.scale.speed,
-        a.scale.accel
-    );
-    s.push_str("  joint                     peak |qd|  / limit       peak |qdd|  / limit\n");
-    for (i, name) in plan.joint_names.iter().enumerate() {
-        let l = &plan.joint_limits[i];
-        s.push_str(&format!(
-            "  {:<24} {:>9.4} / {:<9.4}  {:>10.4} / {:<10.4}\n",
-            name, plan.peak_velocity[i], l.velocity, plan.peak_acceleration[i], l.acceleration
+    let joints = &plan.joints;
+    let last = joints
+        .samples
+        .last()
+        .map(|s| s.q.clone())
+        .unwrap_or_default();
+    if a.sampling.json {
+        return emit_json(&with_keys(
+            plan_json(joints, &from, &last, &a.sampling),
+            json!({
+                "length": plan.length,
+                "angle": plan.angle,
+                "path_limits": {
+                    "velocity": plan.path_limits.velocity,
+                    "acceleration": plan.path_limits.acceleration,
+                    "jerk": plan.path_limits.jerk,
+                },
+                "joint_limit_ratio": plan.joint_limit_ratio,
+                "within_joint_limits": plan.joint_limit_ratio <= 1.0,
+            }),
         ));
     }
+    let line = format!(
+        " for a straight line of {:.4} m and {:.4} rad",
+        plan.length, plan.angle
+    );
+    let mut s = plan_text(joints, &line, &a.sampling, false);
     if plan.joint_limit_ratio > 1.0 {
         s.push_str(&format!(
             "the joints would exceed their limits by a factor {:.2}: the controller slows the line down there\n",
@@ -272,36 +258,10 @@ fn pose(a: &PoseArgs) -> Result<()> {
             .collect::<Vec<_>>()
             .join(" ")
     ));
-    if let Some(p) = &a.csv {
+    if let Some(p) = &a.sampling.csv {
         s.push_str(&format!("wrote {}\n", p.display()));
     }
     emit(&s)
-}
-
-fn write_line_csv(plan: &LinePlan, path: &std::path::Path) -> std::io::Result<()> {
-    let f = std::fs::File::create(path)?;
-    let mut w = std::io::BufWriter::new(f);
-    let n = plan.joint_names.len();
-    let mut head = vec![
-        "t_s".to_owned(),
-        "s".into(),
-        "x".into(),
-        "y".into(),
-        "z".into(),
-    ];
-    for p in ["q", "qd", "qdd"] {
-        head.extend((1..=n).map(|i| format!("{p}{i}")));
-    }
-    writeln!(w, "{}", head.join(","))?;
-    for s in &plan.samples {
-        let mut row = vec![format!("{:?}", s.t), format!("{:?}", s.s)];
-        row.extend(s.xyz.iter().map(|x| format!("{x:?}")));
-        for v in [&s.q, &s.qd, &s.qdd] {
-            row.extend(v.iter().map(|x| format!("{x:?}")));
-        }
-        writeln!(w, "{}", row.join(","))?;
-    }
-    w.flush()
 }
 
 fn joints(a: &JointsArgs) -> Result<()> {
@@ -311,51 +271,31 @@ fn joints(a: &JointsArgs) -> Result<()> {
     let to = parse_numbers("to", &a.to, example)?;
     check_joint_count("from", &from, &arm)?;
     check_joint_count("to", &to, &arm)?;
-    let scale = a.scale.scale()?;
-    check_period(a.period_ms)?;
-    let limits = limits_with_file(&arm, a.joint_limits.as_ref())?;
-    let plan = offline::plan_joints(
-        &arm,
-        &limits,
-        &from,
-        &to,
-        f64::from(scale.speed),
-        f64::from(scale.accel),
-        a.period_ms * 1e-3,
-    )
-    .map_err(|e| plan_usage(&e, &arm.joint_names))?;
-    if plan.duration / (a.period_ms * 1e-3) > MAX_SAMPLES {
+    let (sampling, limits) = a.sampling.check(&arm)?;
+    let plan = offline::plan_joints(&arm, &limits, &from, &to, &sampling)
+        .map_err(|e| plan_usage(&e, &arm.joint_names))?;
+    if plan.duration / sampling.period > MAX_SAMPLES {
         return Err(UsageError::new(
             format!(
                 "the move takes {:.1} s: more than {MAX_SAMPLES} samples at {} ms",
-                plan.duration, a.period_ms
+                plan.duration, a.sampling.period_ms
             ),
             "give a longer --period-ms",
         )
         .into());
     }
-    if let Some(path) = &a.csv {
-        write_csv(&plan, path).with_context(|| format!("writing {}", path.display()))?;
+    if let Some(path) = &a.sampling.csv {
+        write_csv(&plan, &[], &|_| Vec::new(), path)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
-    if a.json {
-        return emit_json(&json!({
-            "duration": plan.duration,
-            "period": plan.period,
-            "samples": plan.samples.len(),
-            "joint_names": plan.joint_names,
-            "from": from,
-            "to": to,
-            "speed": a.scale.speed,
-            "accel": a.scale.accel,
-            "limits": plan.limits.iter().map(|l| json!({
-                "velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk,
-            })).collect::<Vec<_>>(),
-            "peak_velocity": plan.peak_velocity,
-            "peak_acceleration": plan.peak_acceleration,
-            "csv": a.csv.as_ref().map(|p| p.display().to_string()),
-        }));
+    if a.sampling.json {
+        return emit_json(&plan_json(&plan, &from, &to, &a.sampling));
     }
-    emit(&plan_text(&plan, a))
+    let mut s = plan_text(&plan, "", &a.sampling, true);
+    if let Some(p) = &a.sampling.csv {
+        s.push_str(&format!("wrote {}\n", p.display()));
+    }
+    emit(&s)
 }
 
 fn plan_usage(e: &PlanError, names: &[String]) -> UsageError {
@@ -373,17 +313,59 @@ fn plan_usage(e: &PlanError, names: &[String]) -> UsageError {
     UsageError::new(e.to_string(), todo)
 }
 
-fn write_csv(plan: &JointPlan, path: &std::path::Path) -> std::io::Result<()> {
+/// The JSON keys both plans print.
+fn plan_json(
+    plan: &JointPlan,
+    from: &[f64],
+    to: &[f64],
+    sampling: &SamplingArgs,
+) -> serde_json::Value {
+    json!({
+        "duration": plan.duration,
+        "period": plan.period,
+        "samples": plan.samples.len(),
+        "joint_names": plan.joint_names,
+        "from": from,
+        "to": to,
+        "speed": sampling.scale.speed,
+        "accel": sampling.scale.accel,
+        "limits": plan.limits.iter().map(|l| json!({
+            "velocity": l.velocity, "acceleration": l.acceleration, "jerk": l.jerk,
+        })).collect::<Vec<_>>(),
+        "peak_velocity": plan.peak_velocity,
+        "peak_acceleration": plan.peak_acceleration,
+        "csv": sampling.csv.as_ref().map(|p| p.display().to_string()),
+    })
+}
+
+/// `base` with the keys of `extra` added (both JSON objects).
+fn with_keys(mut base: serde_json::Value, extra: serde_json::Value) -> serde_json::Value {
+    if let (Some(b), serde_json::Value::Object(e)) = (base.as_object_mut(), extra) {
+        b.extend(e);
+    }
+    base
+}
+
+/// Writes the samples of `plan` as CSV: `t_s`, the columns `lead` (the values of sample
+/// `i` from `lead_values(i)`), then `q1..`, `qd1..`, `qdd1..`.
+fn write_csv(
+    plan: &JointPlan,
+    lead: &[&str],
+    lead_values: &dyn Fn(usize) -> Vec<f64>,
+    path: &std::path::Path,
+) -> std::io::Result<()> {
     let f = std::fs::File::create(path)?;
     let mut w = std::io::BufWriter::new(f);
     let n = plan.joint_names.len();
     let mut head = vec!["t_s".to_owned()];
+    head.extend(lead.iter().map(|&c| c.to_owned()));
     for p in ["q", "qd", "qdd"] {
         head.extend((1..=n).map(|i| format!("{p}{i}")));
     }
     writeln!(w, "{}", head.join(","))?;
-    for s in &plan.samples {
+    for (i, s) in plan.samples.iter().enumerate() {
         let mut row = vec![format!("{:?}", s.t)];
+        row.extend(lead_values(i).iter().map(|x| format!("{x:?}")));
         for v in [&s.q, &s.qd, &s.qdd] {
             row.extend(v.iter().map(|x| format!("{x:?}")));
         }
@@ -392,32 +374,29 @@ fn write_csv(plan: &JointPlan, path: &std::path::Path) -> std::io::Result<()> {
     w.flush()
 }
 
-fn plan_text(plan: &JointPlan, a: &JointsArgs) -> String {
+/// The text summary of a plan: the duration (`what` after it, e.g. the line's length),
+/// then per joint the peaks against the limits, and with `jerk` the jerk limit.
+fn plan_text(plan: &JointPlan, what: &str, sampling: &SamplingArgs, jerk: bool) -> String {
     let mut s = format!(
-        "planned duration {:.4} s ({} samples every {} ms, speed {} accel {})\n",
+        "planned duration {:.4} s{what} ({} samples every {} ms, speed {} accel {})\n",
         plan.duration,
         plan.samples.len(),
-        a.period_ms,
-        a.scale.speed,
-        a.scale.accel
+        sampling.period_ms,
+        sampling.scale.speed,
+        sampling.scale.accel
     );
-    s.push_str(
-        "  joint                     peak |qd|  / limit       peak |qdd|  / limit       jerk limit\n",
-    );
+    s.push_str("  joint                     peak |qd|  / limit       peak |qdd|  / limit");
+    s.push_str(if jerk { "       jerk limit\n" } else { "\n" });
     for (i, name) in plan.joint_names.iter().enumerate() {
         let l = &plan.limits[i];
         s.push_str(&format!(
-            "  {:<24} {:>9.4} / {:<9.4}  {:>10.4} / {:<10.4}  {:>9.3}\n",
-            name,
-            plan.peak_velocity[i],
-            l.velocity,
-            plan.peak_acceleration[i],
-            l.acceleration,
-            l.jerk
+            "  {:<24} {:>9.4} / {:<9.4}  {:>10.4} / {:<10.4}",
+            name, plan.peak_velocity[i], l.velocity, plan.peak_acceleration[i], l.acceleration
         ));
-    }
-    if let Some(p) = &a.csv {
-        s.push_str(&format!("wrote {}\n", p.display()));
+        if jerk {
+            s.push_str(&format!("  {:>9.3}", l.jerk));
+        }
+        s.push('\n');
     }
     s
 }

@@ -116,6 +116,28 @@ impl SerialLink {
     }
 }
 
+/// One read from a stream whose read timeout is set, as [`Link::recv`] reports it:
+/// `Ok(0)` when nothing came in time (a timeout, or a signal), and a hang-up (a read
+/// of 0 bytes after poll said readable: the other end is gone) as `UnexpectedEof`.
+///
+/// # Errors
+/// `UnexpectedEof` on a hang-up, else the OS error.
+pub(crate) fn read_within_timeout(stream: &mut impl Read, buf: &mut [u8]) -> io::Result<usize> {
+    match stream.read(buf) {
+        Ok(0) => Err(io::ErrorKind::UnexpectedEof.into()),
+        Ok(n) => Ok(n),
+        Err(e)
+            if matches!(
+                e.kind(),
+                io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
+            ) =>
+        {
+            Ok(0)
+        }
+        Err(e) => Err(e),
+    }
+}
+
 fn closed() -> io::Error {
     io::Error::new(io::ErrorKind::NotConnected, "the port is closed")
 }
@@ -138,22 +160,7 @@ impl Link for SerialLink {
     }
 
     fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
-        match self.port_with_timeout(timeout)?.read(buf) {
-            // poll said readable and there was nothing: the other end hung up.
-            Ok(0) => Err(io::ErrorKind::UnexpectedEof.into()),
-            Ok(n) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut
-                        | io::ErrorKind::WouldBlock
-                        | io::ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(0)
-            }
-            Err(e) => Err(e),
-        }
+        read_within_timeout(self.port_with_timeout(timeout)?, buf)
     }
 
     fn name(&self) -> &str {
