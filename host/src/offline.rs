@@ -804,8 +804,7 @@ fn check_period(period: f64) -> Result<(), PlanError> {
     }
 }
 
-/// The plan for the `N` of `c` (names and peaks left for [`plan_joints`]): the scaled
-/// limits, the duration and the samples.
+/// The plan for the `N` of `c`, its joints named `joint_names`.
 fn plan_for<const N: usize>(
     _c: &Chain<f64, N>,
     limits: &[Limits<f64>],
@@ -815,7 +814,8 @@ fn plan_for<const N: usize>(
         accel,
         period,
     }: &Sampling,
-) -> Result<(Vec<AxisLimits<f64>>, f64, Vec<PlanSample>), PlanError> {
+    joint_names: &[String],
+) -> Result<JointPlan, PlanError> {
     let start: [AxisState<f64>; N] = std::array::from_fn(|i| AxisState::at_rest(from[i]));
     let target: [f64; N] = std::array::from_fn(|i| to[i]);
     let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| axis_limits(&limits[i]));
@@ -838,7 +838,13 @@ fn plan_for<const N: usize>(
             }
         })
         .collect();
-    Ok((scaled, duration, samples))
+    Ok(JointPlan::new(
+        N,
+        (duration, period),
+        joint_names,
+        scaled,
+        samples,
+    ))
 }
 
 /// Plans the jerk-limited, time-synchronised joint move of `arm` from `from` (at rest)
@@ -869,16 +875,9 @@ pub fn plan_joints(
             },
         });
     }
-    let (scaled, duration, samples) = with_chain!(&arm.chain, c => {
-        plan_for(c, limits, (from, to), sampling)
-    })?;
-    Ok(JointPlan::new(
-        arm.dof(),
-        (duration, sampling.period),
-        &arm.joint_names,
-        scaled,
-        samples,
-    ))
+    with_chain!(&arm.chain, c => {
+        plan_for(c, limits, (from, to), sampling, &arm.joint_names)
+    })
 }
 
 /// Where the tool is at one sample of a straight-line plan.
