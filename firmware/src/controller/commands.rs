@@ -9,7 +9,7 @@ use chasles_core::wire::{
 use chasles_core::{JointKind, Joints};
 
 use super::config::{
-    check_gains, check_jog, check_scale, check_tolerance, first_out_of_range, telemetry_period_ok,
+    check_gains, check_jog, check_scale, check_tolerance, in_range, telemetry_period_ok,
     watchdog_ok,
 };
 use super::modes::{AfterStop, State};
@@ -154,14 +154,13 @@ impl<const N: usize> Controller<N> {
                 Ok(Reply::Done)
             }
             Command::SetTelemetry { period_ticks } => {
-                let ok = telemetry_period_ok(period_ticks);
-                first_out_of_range(&[(ok, Param::TelemetryPeriod)])?;
+                in_range(telemetry_period_ok(period_ticks), Param::TelemetryPeriod)?;
                 self.cfg.telemetry_period = period_ticks;
                 self.telemetry_countdown = period_ticks;
                 Ok(Reply::Done)
             }
             Command::SetWatchdog { timeout_ms } => {
-                first_out_of_range(&[(watchdog_ok(timeout_ms), Param::WatchdogTimeout)])?;
+                in_range(watchdog_ok(timeout_ms), Param::WatchdogTimeout)?;
                 self.cfg.watchdog_ms = timeout_ms;
                 Ok(Reply::Done)
             }

@@ -188,14 +188,18 @@ pub(super) fn check_gains(g: &Gains) -> Result<(), WireError> {
             Param::Deceleration,
         ),
     ];
-    first_out_of_range(&checks)
-}
-
-/// `OutOfRange` for the first check that failed, in its parameter.
-pub(super) fn first_out_of_range(checks: &[(bool, Param)]) -> Result<(), WireError> {
     match checks.iter().find(|(ok, _)| !ok) {
         Some(&(_, param)) => Err(WireError::OutOfRange { param }),
         None => Ok(()),
+    }
+}
+
+/// `Ok` when `ok`, else `OutOfRange` in `param`.
+pub(super) fn in_range(ok: bool, param: Param) -> Result<(), WireError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(WireError::OutOfRange { param })
     }
 }
 
@@ -224,16 +228,10 @@ pub(super) fn check_tolerance(t: &Tolerance) -> Result<(), WireError> {
     if !all_finite(&[t.position, t.orientation]) {
         return Err(WireError::NotFinite);
     }
-    first_out_of_range(&[
-        (
-            (MIN_POSITION_TOLERANCE..=1.0).contains(&t.position),
-            Param::PositionTolerance,
-        ),
-        (
-            (MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation),
-            Param::OrientationTolerance,
-        ),
-    ])
+    let position = (MIN_POSITION_TOLERANCE..=1.0).contains(&t.position);
+    in_range(position, Param::PositionTolerance)?;
+    let orientation = (MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation);
+    in_range(orientation, Param::OrientationTolerance)
 }
 
 /// Checks a motion scale: both fractions in `[MIN_SCALE, 1]`.
@@ -242,10 +240,8 @@ pub(super) fn check_scale(s: &MotionScale) -> Result<(), WireError> {
         return Err(WireError::NotFinite);
     }
     let ok = |f: f32| (MIN_SCALE..=1.0).contains(&f);
-    first_out_of_range(&[
-        (ok(s.speed), Param::SpeedScale),
-        (ok(s.accel), Param::AccelScale),
-    ])
+    in_range(ok(s.speed), Param::SpeedScale)?;
+    in_range(ok(s.accel), Param::AccelScale)
 }
 
 pub(super) fn telemetry_period_ok(p: u16) -> bool {
