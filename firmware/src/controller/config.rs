@@ -194,6 +194,15 @@ pub(super) fn check_gains(g: &Gains) -> Result<(), WireError> {
     }
 }
 
+/// `Ok` when `ok`, else `OutOfRange` in `param`.
+pub(super) fn in_range(ok: bool, param: Param) -> Result<(), WireError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(WireError::OutOfRange { param })
+    }
+}
+
 /// Checks a jog command's twist and deadline.
 pub(super) fn check_jog(twist: &[f32; 6], duration_ms: u16) -> Result<Twist<f32>, WireError> {
     if !all_finite(twist) {
@@ -219,17 +228,10 @@ pub(super) fn check_tolerance(t: &Tolerance) -> Result<(), WireError> {
     if !all_finite(&[t.position, t.orientation]) {
         return Err(WireError::NotFinite);
     }
-    if !(MIN_POSITION_TOLERANCE..=1.0).contains(&t.position) {
-        return Err(WireError::OutOfRange {
-            param: Param::PositionTolerance,
-        });
-    }
-    if !(MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation) {
-        return Err(WireError::OutOfRange {
-            param: Param::OrientationTolerance,
-        });
-    }
-    Ok(())
+    let position = (MIN_POSITION_TOLERANCE..=1.0).contains(&t.position);
+    in_range(position, Param::PositionTolerance)?;
+    let orientation = (MIN_ORIENTATION_TOLERANCE..=core::f32::consts::PI).contains(&t.orientation);
+    in_range(orientation, Param::OrientationTolerance)
 }
 
 /// Checks a motion scale: both fractions in `[MIN_SCALE, 1]`.
@@ -237,17 +239,9 @@ pub(super) fn check_scale(s: &MotionScale) -> Result<(), WireError> {
     if !all_finite(&[s.speed, s.accel]) {
         return Err(WireError::NotFinite);
     }
-    if !(MIN_SCALE..=1.0).contains(&s.speed) {
-        return Err(WireError::OutOfRange {
-            param: Param::SpeedScale,
-        });
-    }
-    if !(MIN_SCALE..=1.0).contains(&s.accel) {
-        return Err(WireError::OutOfRange {
-            param: Param::AccelScale,
-        });
-    }
-    Ok(())
+    let ok = |f: f32| (MIN_SCALE..=1.0).contains(&f);
+    in_range(ok(s.speed), Param::SpeedScale)?;
+    in_range(ok(s.accel), Param::AccelScale)
 }
 
 pub(super) fn telemetry_period_ok(p: u16) -> bool {
