@@ -726,6 +726,25 @@ pub enum Reply {
     },
 }
 
+impl Reply {
+    /// The reply's name as the protocol documents it (for logs and messages).
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Pong { .. } => "Pong",
+            Self::Info(_) => "Info",
+            Self::Model(_) => "Model",
+            Self::State(_) => "State",
+            Self::Done => "Done",
+            Self::MoveStarted { .. } => "MoveStarted",
+            Self::Gains(_) => "Gains",
+            Self::Fk(_) => "Fk",
+            Self::MovePlanned { .. } => "MovePlanned",
+            Self::Inertias { .. } => "Inertias",
+        }
+    }
+}
+
 /// The reply to one request.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Response {

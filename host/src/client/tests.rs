@@ -3,11 +3,13 @@
 
 use std::collections::VecDeque;
 use std::io;
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use chasles_core::wire::{
-    self, Command, CostUnit, Counters, Decoder, DeviceMsg, Event, Info, Mode, MoveReport,
-    MoveStatus, Reply, Request, Response, Telemetry, WireError, WirePose, PROTOCOL_VERSION,
+    self, Command, CostUnit, Counters, Decoder, DeviceMsg, Event, Info, JointVec, Mode, Model,
+    MotionScale, MoveReport, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError,
+    WirePose, PROTOCOL_VERSION,
 };
 
 use super::*;
