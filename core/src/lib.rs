@@ -11,6 +11,9 @@
 //!                                   └── dynamics (RNEA, g(q), M(q), forward dynamics)
 //! ```
 //!
+//! The example arms of the tests, benchmarks and the firmware's built-in model (UR5,
+//! PUMA-560, Panda, a 5-DoF arm, planar 2R, the notes' SCARA) are in [`robots`].
+//!
 //! Conventions (the crate's contract):
 //! - `g_st(θ)` maps tool coordinates to base coordinates; radians and metres.
 //! - Twists are **linear first**, `ξ = (v, ω)`; wrenches `F = (f, τ)`.
@@ -57,6 +60,8 @@ pub mod kinematics;
 pub mod manipulability;
 pub mod path;
 pub mod pose;
+mod rng;
+pub mod robots;
 pub mod scalar;
 pub mod so3;
 pub mod statics;

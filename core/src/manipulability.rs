@@ -5,6 +5,7 @@
 //! smallest one near a singularity is not swamped by squaring as `√eig(JJᵀ)` would be.
 
 use crate::chain::Chain;
+use crate::rng::XorShift32;
 use crate::scalar::{lit, Joints, Real};
 use nalgebra::SMatrix;
 
@@ -179,15 +180,12 @@ impl<T: Real, const N: usize> Chain<T, N> {
             Task::Twist => 6,
             Task::Position => 3,
         });
-        let mut state: u32 = 0x9E37_79B9;
+        let mut rng = XorShift32::new(0x9E37_79B9);
         let mut best = 0;
         for _ in 0..16 {
             let mut q = Joints::<T, N>::zeros();
             for x in q.iter_mut() {
-                state ^= state << 13;
-                state ^= state >> 17;
-                state ^= state << 5;
-                let u = lit::<T>(f64::from(state) / f64::from(u32::MAX));
+                let u: T = rng.unit();
                 *x = (u + u - T::one()) * T::pi();
             }
             best = best.max(self.task_singular_values(&q, task).rank(rel_tol));

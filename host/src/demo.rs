@@ -19,7 +19,7 @@ use crate::urdf::{self, UrdfError};
 
 /// A configuration of the UR5-class arm away from singularities (elbow bent, wrist
 /// not aligned): where the demo starts and ends.
-pub const READY: [f32; 6] = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
+pub use chasles_core::robots::UR5_READY as READY;
 
 /// What the demo does.
 #[derive(Clone, Debug)]
