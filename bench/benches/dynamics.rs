@@ -6,23 +6,10 @@
 //! reference, from C++ outside this run.
 
 use std::hint::black_box;
-use std::path::Path;
 
-use chasles_bench::configs;
-use chasles_core::{DynamicChain, Joints, LinkInertia, Pose, Wrench};
-use chasles_host::{urdf, AnyChain};
+use chasles_bench::{configs, ur5_dynamics};
+use chasles_core::{Joints, Wrench};
 use criterion::{criterion_group, criterion_main, Criterion};
-
-fn ur5_dynamics() -> DynamicChain<f64, 6> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../host/data/ur5.urdf");
-    let d = urdf::load_dynamics(&path, "base_link", "tool0").expect("bundled UR5 loads");
-    let AnyChain::C6(chain) = d.arm.chain else {
-        panic!("the UR5 has 6 joints")
-    };
-    let frames: [Pose<f64>; 6] = core::array::from_fn(|i| d.frames[i]);
-    let bodies: [LinkInertia<f64>; 6] = core::array::from_fn(|i| d.bodies[i]);
-    DynamicChain::new(chain, &frames, &bodies).expect("valid UR5 inertias")
-}
 
 fn bench(c: &mut Criterion) {
     let m64 = ur5_dynamics();

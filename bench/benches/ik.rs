@@ -5,53 +5,16 @@
 
 use std::hint::black_box;
 
+use chasles_bench::ikgeo::{ikgeo_target, ikgeo_ur5};
+use chasles_bench::rng::Rng;
 use chasles_bench::{configs, criterion, k_ur5, panda, print_ratios, ur5};
 use chasles_core::control::{resolved_rate, ResolvedRateConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
-use chasles_core::{twist, wrap_angle, Joints, Pose};
+use chasles_core::{wrap_angle, Joints, Pose};
 use criterion::Criterion;
-use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
 use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use k::InverseKinematicsSolver;
-
-/// The same UR5 for ik-geo, from our screws: `h` = axes, `p` = offsets between points
-/// on consecutive axes at home (base frame). ik-geo has no tool rotation, so targets
-/// are given as `R_d R_home⁻¹`.
-fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
-    let s = c.space_screws();
-    let mut pts: Vec<_> = s
-        .iter()
-        .map(|x| twist::angular(x).cross(&twist::linear(x)))
-        .collect();
-    // ik-geo's 3-parallel-2-intersecting solver expects p₅₆ = 0: put the points of
-    // axes 5 and 6 at their intersection.
-    let (w5, w6) = (twist::angular(&s[4]), twist::angular(&s[5]));
-    let c56 = w5.dot(&w6);
-    let d = pts[5] - pts[4];
-    let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
-    pts[4] += w5 * t5;
-    pts[5] = pts[4];
-    let mut h = ng::Matrix3x6::<f64>::zeros();
-    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
-    for i in 0..6 {
-        let w = twist::angular(&s[i]);
-        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
-        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
-        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
-    }
-    let t = c.home().translation - pts[5];
-    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
-    ik_geo::robot::three_parallel_two_intersecting(h, p)
-}
-
-fn ikgeo_target(g: &Pose<f64>, home: &Pose<f64>) -> (ng::Matrix3<f64>, ng::Vector3<f64>) {
-    let r = g.rotation * home.rotation.transpose();
-    (
-        ng::Matrix3::from_fn(|i, j| r[(i, j)]),
-        ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
-    )
-}
 
 fn k_target(g: &Pose<f64>) -> Isometry3<f64> {
     let m = k::nalgebra::Matrix3::from_fn(|i, j| g.rotation[(i, j)]);
@@ -225,13 +188,8 @@ fn bench(cr: &mut Criterion) {
 fn bench_7dof(cr: &mut Criterion) {
     let c = panda();
     let l = *c.limits();
-    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut next = move || rng.unit();
     let mut cases = Vec::new();
     for k in 0..1000 {
         let mut q =

@@ -5,26 +5,10 @@
 //! (θ₅ within 1e-3 of 0). `ik_accuracy [n]`.
 use chasles_bench::{configs, ur5};
 use chasles_core::ik::AnalyticIk;
-use chasles_core::{
-    chain_from_dh, wrap_angle, Chain, DhConvention, DhRow, Joints, Limits, Pose, Twist,
-};
+use chasles_core::{robots, wrap_angle, Chain, Joints, Pose, Twist};
 
 fn puma() -> Chain<f64, 6> {
-    let h = core::f64::consts::FRAC_PI_2;
-    let (a, alpha, d) = (
-        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
-        [h, 0.0, -h, h, -h, 0.0],
-        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
-    );
-    let rows: [DhRow<f64>; 6] =
-        core::array::from_fn(|i| DhRow::revolute(a[i], alpha[i], d[i], 0.0));
-    chain_from_dh(
-        &rows,
-        DhConvention::Standard,
-        &Pose::identity(),
-        [Limits::unlimited(); 6],
-    )
-    .expect("PUMA table is valid")
+    robots::puma560().expect("PUMA table is valid")
 }
 
 fn rebase(c: &Chain<f64, 6>, b: &Pose<f64>, tool: &Pose<f64>) -> Chain<f64, 6> {

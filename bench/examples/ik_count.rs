@@ -10,56 +10,11 @@
 //! rounds of 20,000 solves (the minimum is the least disturbed by other load).
 use std::hint::black_box;
 
+use chasles_bench::ikgeo::{ikgeo_target, ikgeo_ur5};
 use chasles_bench::{configs, ur5};
 use chasles_core::ik::AnalyticIk;
-use chasles_core::{chain_from_dh, twist, DhConvention, DhRow, Joints, Limits, Pose};
-use ik_geo::nalgebra as ng;
+use chasles_core::{robots, Joints, Pose};
 use ik_geo::robot::IKSolver;
-
-/// The UR5 for ik-geo, as in `benches/ik.rs`.
-fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
-    let s = c.space_screws();
-    let mut pts: Vec<_> = s
-        .iter()
-        .map(|x| twist::angular(x).cross(&twist::linear(x)))
-        .collect();
-    let (w5, w6) = (twist::angular(&s[4]), twist::angular(&s[5]));
-    let c56 = w5.dot(&w6);
-    let d = pts[5] - pts[4];
-    let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
-    pts[4] += w5 * t5;
-    pts[5] = pts[4];
-    let mut h = ng::Matrix3x6::<f64>::zeros();
-    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
-    for i in 0..6 {
-        let w = twist::angular(&s[i]);
-        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
-        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
-        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
-    }
-    let t = c.home().translation - pts[5];
-    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
-    ik_geo::robot::three_parallel_two_intersecting(h, p)
-}
-
-/// The PUMA-560 (standard DH).
-fn puma() -> chasles_core::Chain<f64, 6> {
-    let h = core::f64::consts::FRAC_PI_2;
-    let (a, alpha, d) = (
-        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
-        [h, 0.0, -h, h, -h, 0.0],
-        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
-    );
-    let rows: [DhRow<f64>; 6] =
-        core::array::from_fn(|i| DhRow::revolute(a[i], alpha[i], d[i], 0.0));
-    chain_from_dh(
-        &rows,
-        DhConvention::Standard,
-        &Pose::identity(),
-        [Limits::unlimited(); 6],
-    )
-    .expect("PUMA table is valid")
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -94,17 +49,8 @@ fn run(what: &str, n: usize) -> usize {
         .map(|q| c.fk(&Joints::from_column_slice(q)))
         .collect();
     let targets32: Vec<Pose<f32>> = targets.iter().map(|g| g.cast()).collect();
-    let geo_t: Vec<_> = targets
-        .iter()
-        .map(|g| {
-            let r = g.rotation * c.home().rotation.transpose();
-            (
-                ng::Matrix3::from_fn(|i, j| r[(i, j)]),
-                ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
-            )
-        })
-        .collect();
-    let cp = puma();
+    let geo_t: Vec<_> = targets.iter().map(|g| ikgeo_target(g, c.home())).collect();
+    let cp = robots::puma560::<f64>().expect("PUMA table is valid");
     let ikp = AnalyticIk::new(&cp).expect("PUMA is spherical-wrist");
     let targetsp: Vec<Pose<f64>> = configs(64)
         .iter()

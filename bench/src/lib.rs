@@ -2,18 +2,14 @@
 //! through `chasles-host`'s URDF import, `k` through its own), and the same arm as a
 //! DH table.
 
-use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Limits, Pose, Real};
+use chasles_core::{robots, Chain, Limits, Pose, Real};
 use k::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-/// UR5 standard DH parameters `(a, α, d)`, θ offsets zero.
-pub const UR5_DH: [(f64, f64, f64); 6] = [
-    (0.0, core::f64::consts::FRAC_PI_2, 0.089159),
-    (-0.425, 0.0, 0.0),
-    (-0.39225, 0.0, 0.0),
-    (0.0, core::f64::consts::FRAC_PI_2, 0.10915),
-    (0.0, -core::f64::consts::FRAC_PI_2, 0.09465),
-    (0.0, 0.0, 0.0823),
-];
+pub use chasles_core::robots::UR5_DH;
+
+pub mod ikgeo;
+#[path = "../../core/tests/common/rng.rs"]
+pub mod rng;
 
 /// The project's UR5 URDF (`host/data/ur5.urdf`).
 pub const UR5_URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../host/data/ur5.urdf");
@@ -32,6 +28,24 @@ pub fn ur5<T: Real>() -> Chain<T, 6> {
     }
 }
 
+/// The UR5 with its links' inertias (UR's published masses and centres of mass), read
+/// from [`UR5_URDF`].
+///
+/// # Panics
+/// If the file is missing or its inertias are invalid.
+#[must_use]
+pub fn ur5_dynamics() -> chasles_core::DynamicChain<f64, 6> {
+    let path = std::path::Path::new(UR5_URDF);
+    let d = chasles_host::urdf::load_dynamics(path, "base_link", "tool0")
+        .unwrap_or_else(|e| panic!("{UR5_URDF}: {e}"));
+    let chasles_host::AnyChain::C6(chain) = d.arm.chain else {
+        panic!("the UR5 has 6 joints")
+    };
+    let frames: [Pose<f64>; 6] = core::array::from_fn(|i| d.frames[i]);
+    let bodies: [chasles_core::LinkInertia<f64>; 6] = core::array::from_fn(|i| d.bodies[i]);
+    chasles_core::DynamicChain::new(chain, &frames, &bodies).expect("valid UR5 inertias")
+}
+
 /// The UR5 in `k`, read by `k` itself from [`UR5_URDF`].
 ///
 /// # Panics
@@ -42,52 +56,27 @@ pub fn k_ur5() -> k::SerialChain<f64> {
     k::SerialChain::new_unchecked(c)
 }
 
-/// The UR5 as a chasles chain from its DH table.
+/// The UR5 as a chasles chain from its DH table ([`chasles_core::robots::ur5`]), without
+/// joint limits.
+///
+/// # Panics
+/// Never (the table is valid).
 #[must_use]
 pub fn ur5_dh<T: Real>() -> Chain<T, 6> {
-    let rows = UR5_DH.map(|(a, alpha, d)| {
-        DhRow::revolute(T::of_f64(a), T::of_f64(alpha), T::of_f64(d), T::zero())
-    });
-    match chain_from_dh(
-        &rows,
-        DhConvention::Standard,
-        &Pose::identity(),
-        [Limits::unlimited(); 6],
-    ) {
+    match robots::ur5().and_then(|c| c.with_limits([Limits::unlimited(); 6])) {
         Ok(c) => c,
         Err(e) => panic!("UR5 table is valid: {e}"),
     }
 }
 
-/// A 7-DoF redundant arm: the Franka Panda's modified DH table and position limits.
+/// A 7-DoF redundant arm: the Franka Panda ([`chasles_core::robots::panda`]) with its
+/// position limits.
 ///
 /// # Panics
 /// Never (the table is valid).
 #[must_use]
-#[allow(clippy::needless_update)] // `Limits` is about to gain acceleration/jerk fields
 pub fn panda() -> Chain<f64, 7> {
-    const H: f64 = core::f64::consts::FRAC_PI_2;
-    let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
-    let al = [0.0, -H, H, H, -H, H, H];
-    let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
-    let lim = [
-        (-2.8973, 2.8973),
-        (-1.7628, 1.7628),
-        (-2.8973, 2.8973),
-        (-3.0718, -0.0698),
-        (-2.8973, 2.8973),
-        (-0.0175, 3.7525),
-        (-2.8973, 2.8973),
-    ]
-    .map(|(lower, upper)| Limits {
-        lower,
-        upper,
-        velocity: 2.0,
-        ..Limits::unlimited()
-    });
-    let rows: [DhRow<f64>; 7] = core::array::from_fn(|i| DhRow::revolute(a[i], al[i], d[i], 0.0));
-    let tool = Pose::from_translation(chasles_core::Vec3::new(0.0, 0.0, 0.107));
-    match chain_from_dh(&rows, DhConvention::Modified, &tool, lim) {
+    match robots::panda() {
         Ok(c) => c,
         Err(e) => panic!("Panda table is valid: {e}"),
     }
@@ -96,15 +85,11 @@ pub fn panda() -> Chain<f64, 7> {
 /// Deterministic pseudo-random configurations in [−π, π]⁶.
 #[must_use]
 pub fn configs(n: usize) -> Vec<[f64; 6]> {
-    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut rng = rng::Rng(0x2545_F491_4F6C_DD1D);
     (0..n)
         .map(|_| {
             core::array::from_fn(|_| {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 * core::f64::consts::PI
-                    - core::f64::consts::PI
+                rng.unit() * 2.0 * core::f64::consts::PI - core::f64::consts::PI
             })
         })
         .collect()

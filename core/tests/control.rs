@@ -6,39 +6,10 @@ use chasles_core::control::{
     ControlError, DlsConfig, JogConfig, JointConfig, ReferenceFrame, ResolvedRateConfig,
     TransposeConfig,
 };
-use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Real, Twist};
+use chasles_core::{Chain, Joints, Limits, Pose, Real, Twist};
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-    fn joints<const N: usize>(&mut self, a: f64) -> Joints<f64, N> {
-        Joints::from_fn(|_, _| self.uniform(-a, a))
-    }
-}
-
-fn ur5<T: Real>(limits: [Limits<T>; 6]) -> Chain<T, 6> {
-    let h = core::f64::consts::FRAC_PI_2;
-    let a = [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0];
-    let d = [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823];
-    let al = [h, 0.0, 0.0, h, -h, 0.0];
-    let rows: [DhRow<T>; 6] = core::array::from_fn(|i| {
-        DhRow::revolute(
-            T::of_f64(a[i]),
-            T::of_f64(al[i]),
-            T::of_f64(d[i]),
-            T::zero(),
-        )
-    });
-    chain_from_dh(&rows, DhConvention::Standard, &Pose::identity(), limits).expect("UR5 chain")
-}
+mod common;
+use common::{ur5_with, Rng};
 
 fn vel_limits<T: Real>(v: f64) -> [Limits<T>; 6] {
     let mut l = Limits::unlimited();
@@ -48,19 +19,19 @@ fn vel_limits<T: Real>(v: f64) -> [Limits<T>; 6] {
 
 #[test]
 fn dls_is_exact_away_from_singularities_f64_and_f32() {
-    let c = ur5::<f64>(vel_limits(10.0));
+    let c = ur5_with::<f64>(vel_limits(10.0));
     let c32 = c.cast::<f32>();
     let mut rng = Rng(7);
     let mut checked = 0;
     for _ in 0..500 {
-        let q = rng.joints::<6>(3.0);
+        let q = rng.joints_in::<6>(-3.0, 3.0);
         let k = c.kinematics(&q);
         let sv = chasles_core::singular_values(&k.jacobian_body);
         if sv.min() < 0.1 {
             continue;
         }
         checked += 1;
-        let v = Twist::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        let v = Twist::from_fn(|_, _| rng.range(-1.0, 1.0));
         let s = dls(&k.jacobian_body, &v, &DlsConfig::default()).unwrap();
         assert_eq!(s.damping, 0.0);
         assert!((k.jacobian_body * s.velocity - v).amax() < 1e-9);
@@ -87,7 +58,7 @@ fn dls_is_exact_away_from_singularities_f64_and_f32() {
 
 #[test]
 fn sigma_estimate_tracks_singular_value_near_singularity() {
-    let c = ur5::<f64>(vel_limits(10.0));
+    let c = ur5_with::<f64>(vel_limits(10.0));
     // Wrist singularity of the UR5: θ5 = 0 (axes 4 and 6 parallel).
     for eps in [0.0, 1e-6, 1e-3, 1e-2] {
         let q = Joints::<f64, 6>::new(0.3, -1.0, 1.2, 0.4, eps, 0.7);
@@ -108,21 +79,21 @@ fn speeds_stay_within_limits_near_singularities() {
     for (l, v) in lim.iter_mut().zip(vmax) {
         l.velocity = v;
     }
-    let c = ur5(lim);
+    let c = ur5_with(lim);
     let c32 = c.cast::<f32>();
     let mut rng = Rng(11);
     for case in 0..400 {
-        let mut q = rng.joints::<6>(3.0);
+        let mut q = rng.joints_in::<6>(-3.0, 3.0);
         // Wrist (θ5 ≈ 0), elbow (θ3 ≈ 0) or shoulder-type singular configurations.
         match case % 3 {
-            0 => q[4] = rng.uniform(-1e-4, 1e-4),
-            1 => q[2] = rng.uniform(-1e-4, 1e-4),
+            0 => q[4] = rng.range(-1e-4, 1e-4),
+            1 => q[2] = rng.range(-1e-4, 1e-4),
             _ => {
                 q[4] = 0.0;
                 q[2] = 0.0;
             }
         }
-        let target = c.fk(&rng.joints::<6>(3.0));
+        let target = c.fk(&rng.joints_in::<6>(-3.0, 3.0));
         let mut cfg = ResolvedRateConfig::default();
         cfg.linear_gain = 20.0;
         cfg.angular_gain = 20.0;
@@ -132,7 +103,7 @@ fn speeds_stay_within_limits_near_singularities() {
         }
         assert!(cmd.diagnostics.sigma_min.unwrap() < 0.05);
         assert!(cmd.diagnostics.damping > 0.0);
-        let tw = Twist::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        let tw = Twist::from_fn(|_, _| rng.range(-1.0, 1.0));
         for frame in [ReferenceFrame::WorldAligned, ReferenceFrame::Body] {
             let cmd = jog(&c, &q, &tw, frame, &JogConfig::default()).unwrap();
             for (v, m) in cmd.velocity.iter().zip(vmax) {
@@ -183,7 +154,7 @@ fn position_limits_block_outward_motion_and_report_joint() {
     }
     lim[1].lower = -1.0;
     lim[1].upper = 0.5;
-    let c = ur5(lim);
+    let c = ur5_with(lim);
     let q = Joints::<f64, 6>::new(0.1, 0.5, 1.0, 0.2, 0.8, 0.0);
     // A jog that would drive joint 1 upward: find one from the Jacobian column.
     let k = c.kinematics(&q);
@@ -211,7 +182,7 @@ fn position_limits_block_outward_motion_and_report_joint() {
 
 #[test]
 fn non_finite_inputs_are_rejected() {
-    let c = ur5::<f64>(vel_limits(1.0));
+    let c = ur5_with::<f64>(vel_limits(1.0));
     let q = Joints::<f64, 6>::new(0.1, 0.5, 1.0, 0.2, 0.8, 0.0);
     let mut bad_q = q;
     bad_q[3] = f64::NAN;
@@ -290,13 +261,13 @@ fn run_loop(c: &Chain<f64, 6>, q0: Joints<f64, 6>, target: &Pose<f64>, gain: f64
 
 #[test]
 fn resolved_rate_loop_reaches_random_targets_along_a_screw() {
-    let c = ur5::<f64>(vel_limits(core::f64::consts::PI));
+    let c = ur5_with::<f64>(vel_limits(core::f64::consts::PI));
     let mut rng = Rng(2024);
     let (mut ok, mut total) = (0, 0);
     let mut worst_dev: f64 = 0.0;
     while total < 40 {
-        let q0 = rng.joints::<6>(3.0);
-        let qt = q0 + rng.joints::<6>(0.6);
+        let q0 = rng.joints_in::<6>(-3.0, 3.0);
+        let qt = q0 + rng.joints_in::<6>(-0.6, 0.6);
         // Keep to well-conditioned starts and goals so the straight screw is feasible.
         let s0 = chasles_core::singular_values(&c.kinematics(&q0).jacobian_body).min();
         let s1 = chasles_core::singular_values(&c.kinematics(&qt).jacobian_body).min();
@@ -319,11 +290,11 @@ fn resolved_rate_loop_reaches_random_targets_along_a_screw() {
 
 #[test]
 fn transpose_and_joint_laws_converge() {
-    let c = ur5::<f64>(vel_limits(2.0));
+    let c = ur5_with::<f64>(vel_limits(2.0));
     let mut rng = Rng(5);
     for _ in 0..5 {
-        let q0 = rng.joints::<6>(2.0);
-        let qt = q0 + rng.joints::<6>(0.2);
+        let q0 = rng.joints_in::<6>(-2.0, 2.0);
+        let qt = q0 + rng.joints_in::<6>(-0.2, 0.2);
         let target = c.fk(&qt);
         let mut q = q0;
         let mut t = TransposeConfig::default();
@@ -351,15 +322,15 @@ fn transpose_and_joint_laws_converge() {
 
 #[test]
 fn resolved_rate_f32_matches_f64() {
-    let c = ur5::<f64>(vel_limits(3.0));
+    let c = ur5_with::<f64>(vel_limits(3.0));
     let c32 = c.cast::<f32>();
     let mut rng = Rng(99);
     for _ in 0..200 {
-        let q = rng.joints::<6>(3.0);
+        let q = rng.joints_in::<6>(-3.0, 3.0);
         if chasles_core::singular_values(&c.kinematics(&q).jacobian_body).min() < 0.1 {
             continue;
         }
-        let target = c.fk(&(q + rng.joints::<6>(0.3)));
+        let target = c.fk(&(q + rng.joints_in::<6>(-0.3, 0.3)));
         let cmd = resolved_rate(&c, &q, &target, &ResolvedRateConfig::default()).unwrap();
         let cmd32 = resolved_rate(
             &c32,

@@ -6,8 +6,8 @@
 mod common;
 
 use chasles_core::{
-    chain_from_dh, manipulability, so3, twist, Chain, DhConvention, DhRow, JointKind, Joints,
-    Limits, Mat3, Mat4, Pose, Task, Vec3,
+    chain_from_dh, manipulability, robots, so3, twist, Chain, DhConvention, DhRow, JointKind,
+    Joints, Limits, Mat3, Mat4, Pose, Task, Vec3,
 };
 use proptest::prelude::*;
 use std::f64::consts::PI;
@@ -16,19 +16,7 @@ const L1: f64 = 0.3;
 const L2: f64 = 0.25;
 
 fn scara() -> Chain<f64, 4> {
-    let rows = [
-        DhRow::revolute(0.0, 0.0, 0.0, 0.0),
-        DhRow::revolute(L1, 0.0, 0.0, 0.0),
-        DhRow::revolute(L2, 0.0, 0.0, 0.0),
-        DhRow::prismatic(0.0, PI, 0.0, 0.0),
-    ];
-    chain_from_dh(
-        &rows,
-        DhConvention::Modified,
-        &Pose::identity(),
-        [Limits::unlimited(); 4],
-    )
-    .unwrap()
+    robots::scara(L1, L2).expect("SCARA")
 }
 
 /// T0_4 of the notes: [[c123, s123, 0, l2 c12 + l1 c1], [s123, −c123, 0, l2 s12 + l1 s1],
@@ -271,15 +259,7 @@ proptest! {
 #[test]
 fn planar_2r_closed_form_and_singularity() {
     let (l1, l2) = (0.7, 0.4);
-    let z = Vec3::z();
-    let chain = Chain::<f64, 2>::new(
-        [
-            twist::revolute(&z, &Vec3::zeros()),
-            twist::revolute(&z, &Vec3::new(l1, 0.0, 0.0)),
-        ],
-        Pose::from_translation(Vec3::new(l1 + l2, 0.0, 0.0)),
-    )
-    .unwrap();
+    let chain = robots::planar_2r(l1, l2).unwrap();
     for (t1, t2) in [(0.2, 0.9), (-1.3, 2.2), (3.0, -0.4)] {
         let k = chain.kinematics(&Joints::<f64, 2>::new(t1, t2));
         let p = k.pose.translation;

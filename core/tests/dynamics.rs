@@ -16,7 +16,7 @@ mod common;
 use chasles_core::dynamics::default_gravity;
 use chasles_core::nalgebra::SMatrix;
 use chasles_core::{
-    twist, Chain, DynamicChain, DynamicsError, InertiaError, Jacobian, Joints, LinkInertia,
+    robots, twist, Chain, DynamicChain, DynamicsError, InertiaError, Jacobian, Joints, LinkInertia,
     MassMatrix, Mat3, Pose, Real, Twist, Vec3, Wrench,
 };
 use common::{chain_spec, rotation, unit, ChainSpec};
@@ -496,14 +496,7 @@ fn pendulum_closed_form() {
 #[test]
 fn planar_2r_closed_form() {
     let (m1, m2, l1, lc1, lc2, i1, i2, g) = (2.3, 1.1, 0.7, 0.31, 0.24, 0.05, 0.02, 9.81);
-    let chain = Chain::<f64, 2>::new(
-        [
-            twist::revolute(&Vec3::z(), &Vec3::zeros()),
-            twist::revolute(&Vec3::z(), &Vec3::new(l1, 0.0, 0.0)),
-        ],
-        Pose::from_translation(Vec3::new(l1 + 0.5, 0.0, 0.0)),
-    )
-    .unwrap();
+    let chain = robots::planar_2r(l1, 0.5).unwrap();
     let frames = [
         Pose::identity(),
         Pose::from_translation(Vec3::new(l1, 0.0, 0.0)),

@@ -4,68 +4,44 @@
 
 use chasles_core::ik::{solve_numeric, AnalyticIk, Family, IkError, NumericConfig};
 use chasles_core::{
-    chain_from_dh, wrap_angle, Chain, DhConvention, DhRow, Joints, Limits, Pose, Real, Twist,
+    chain_from_dh, robots, wrap_angle, Chain, DhConvention, DhRow, Joints, Limits, Pose, Real,
+    Twist,
 };
+use core::f64::consts::PI;
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn joints(&mut self) -> Joints<f64, 6> {
-        Joints::from_fn(|_, _| (2.0 * self.next() - 1.0) * core::f64::consts::PI)
-    }
-}
+mod common;
+use common::{ur5_unlimited, Rng};
 
 const H: f64 = core::f64::consts::FRAC_PI_2;
 
-fn dh<T: Real>(a: [f64; 6], alpha: [f64; 6], d: [f64; 6], tool: &Pose<f64>) -> Chain<T, 6> {
-    let rows: [DhRow<T>; 6] = core::array::from_fn(|i| {
-        DhRow::revolute(
-            T::of_f64(a[i]),
-            T::of_f64(alpha[i]),
-            T::of_f64(d[i]),
-            T::zero(),
-        )
-    });
-    chain_from_dh(
-        &rows,
+/// A 6R chain from a standard-DH table and a tool transform, without joint limits.
+fn dh(table: &[robots::DhLengths; 6], tool: &Pose<f64>) -> Chain<f64, 6> {
+    robots::revolute_dh(
+        table,
         DhConvention::Standard,
-        &tool.cast(),
+        tool,
         [Limits::unlimited(); 6],
     )
     .expect("chain")
 }
 
-fn ur5<T: Real>() -> Chain<T, 6> {
-    dh(
-        [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0],
-        [H, 0.0, 0.0, H, -H, 0.0],
-        [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823],
-        &Pose::identity(),
-    )
-}
-
 fn puma<T: Real>() -> Chain<T, 6> {
-    dh(
-        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
-        [H, 0.0, -H, H, -H, 0.0],
-        [0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0],
-        &Pose::identity(),
-    )
+    robots::puma560().expect("PUMA-560")
 }
 
 /// An offset-shoulder industrial arm (axes 1, 2 do not intersect; 2 ∥ 3), with a tool
 /// offset and a rotated base.
 fn offset_shoulder() -> Chain<f64, 6> {
     let tool = Pose::from_xyz_rpy([0.01, -0.02, 0.12], [0.1, 0.2, 0.3]);
-    let c: Chain<f64, 6> = dh(
-        [0.15, 0.6, 0.12, 0.0, 0.0, 0.0],
-        [-H, 0.0, -H, H, -H, 0.0],
-        [0.45, 0.0, 0.0, 0.64, 0.0, 0.1],
+    let c = dh(
+        &[
+            (0.15, -H, 0.45),
+            (0.6, 0.0, 0.0),
+            (0.12, -H, 0.0),
+            (0.0, H, 0.64),
+            (0.0, -H, 0.0),
+            (0.0, 0.0, 0.1),
+        ],
         &tool,
     );
     rebase(&c, &Pose::from_xyz_rpy([0.3, 0.1, -0.2], [0.0, 0.0, 0.7]))
@@ -103,7 +79,7 @@ fn check_arm(c: &Chain<f64, 6>, family: Family, reversed: bool, n: usize, seed: 
     let mut eight = 0;
     let mut complete_checked = 0;
     for case in 0..n {
-        let q = rng.joints();
+        let q = rng.joints::<6>(PI);
         let g = c.fk(&q);
         let sols = ik.solve(&g).unwrap();
         assert!(sols.exact_count() >= 1);
@@ -135,7 +111,7 @@ fn check_arm(c: &Chain<f64, 6>, family: Family, reversed: bool, n: usize, seed: 
             let mut cfg = NumericConfig::default();
             cfg.max_iterations = 60;
             for _ in 0..24 {
-                let seed = rng.joints();
+                let seed = rng.joints::<6>(PI);
                 let r = solve_numeric(c, &g, &[seed], &cfg).unwrap();
                 if r.converged {
                     assert!(
@@ -157,7 +133,7 @@ fn check_arm(c: &Chain<f64, 6>, family: Family, reversed: bool, n: usize, seed: 
 
 #[test]
 fn ur5_all_solutions() {
-    check_arm(&ur5(), Family::ThreeParallel, false, 10_000, 1);
+    check_arm(&ur5_unlimited(), Family::ThreeParallel, false, 10_000, 1);
 }
 
 #[test]
@@ -192,7 +168,7 @@ fn reversed_chains() {
         4,
     );
     let r = rebase(
-        &ur5(),
+        &ur5_unlimited(),
         &Pose::from_xyz_rpy([0.1, 0.0, 0.5], [0.3, -0.2, 0.1]),
     );
     check_arm(&reversed(&r), Family::ThreeParallel, true, 2000, 5);
@@ -200,7 +176,7 @@ fn reversed_chains() {
 
 #[test]
 fn ur5_with_base_and_tool_transforms() {
-    let c = ur5::<f64>();
+    let c = ur5_unlimited::<f64>();
     let tool = Pose::from_xyz_rpy([0.0, 0.05, 0.2], [0.4, 0.0, -0.3]);
     let c2 = Chain::new(*c.space_screws(), c.home().compose(&tool)).unwrap();
     check_arm(
@@ -214,11 +190,11 @@ fn ur5_with_base_and_tool_transforms() {
 
 #[test]
 fn singular_configurations_give_finite_solutions() {
-    for c in [ur5::<f64>(), puma::<f64>()] {
+    for c in [ur5_unlimited::<f64>(), puma::<f64>()] {
         let ik = AnalyticIk::new(&c).unwrap();
         let mut rng = Rng(9);
         for case in 0..300 {
-            let mut q = rng.joints();
+            let mut q = rng.joints::<6>(PI);
             match case % 4 {
                 0 => q[4] = 0.0, // wrist singular (UR5: θ5 = 0; PUMA: θ5 = 0)
                 1 => q[2] = 0.0, // elbow
@@ -254,7 +230,7 @@ fn singular_configurations_give_finite_solutions() {
 
 #[test]
 fn unreachable_target_is_flagged_not_nan() {
-    let c = ur5::<f64>();
+    let c = ur5_unlimited::<f64>();
     let ik = AnalyticIk::new(&c).unwrap();
     let g = Pose::from_translation(chasles_core::Vec3::new(5.0, 0.0, 0.0));
     let sols = ik.solve(&g).unwrap();
@@ -271,10 +247,15 @@ fn unreachable_target_is_flagged_not_nan() {
 #[test]
 fn general_chain_is_not_closed_form() {
     // Skewed axes: no three parallel, no spherical wrist.
-    let c: Chain<f64, 6> = dh(
-        [0.1, 0.3, 0.2, 0.15, 0.1, 0.05],
-        [0.5, 0.7, -0.4, 1.1, -0.6, 0.3],
-        [0.2, 0.05, 0.1, 0.3, 0.07, 0.1],
+    let c = dh(
+        &[
+            (0.1, 0.5, 0.2),
+            (0.3, 0.7, 0.05),
+            (0.2, -0.4, 0.1),
+            (0.15, 1.1, 0.3),
+            (0.1, -0.6, 0.07),
+            (0.05, 0.3, 0.1),
+        ],
         &Pose::identity(),
     );
     assert_eq!(AnalyticIk::new(&c), Err(IkError::NotClosedForm));
@@ -293,12 +274,12 @@ fn general_chain_is_not_closed_form() {
 
 #[test]
 fn f32_solutions_reproduce_the_pose() {
-    for c in [ur5::<f32>(), puma::<f32>()] {
+    for c in [ur5_unlimited::<f32>(), puma::<f32>()] {
         let ik = AnalyticIk::new(&c).unwrap();
         let mut rng = Rng(77);
         let mut missing = 0;
         for _ in 0..1000 {
-            let q = rng.joints();
+            let q = rng.joints::<6>(PI);
             let g = c.fk(&q.cast::<f32>());
             let sols = ik.solve(&g).unwrap();
             assert!(sols.exact_count() >= 1);
@@ -326,22 +307,16 @@ fn f32_solutions_reproduce_the_pose() {
 /// The PUMA-560 without its shoulder offset (d₃ = 0): the wrist centre can reach
 /// axis 1 (the shoulder singularity, θ₁ free).
 fn puma_no_offset() -> Chain<f64, 6> {
-    dh(
-        [0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0],
-        [H, 0.0, -H, H, -H, 0.0],
-        [0.0, 0.0, 0.0, 0.4318, 0.0, 0.0],
-        &Pose::identity(),
-    )
+    let mut t = robots::PUMA560_DH;
+    t[2].2 = 0.0;
+    dh(&t, &Pose::identity())
 }
 
 /// A UR-like arm without the offset along axes 2–4 (d₄ = 0): `p₅₆` can reach axis 1.
 fn ur_no_offset() -> Chain<f64, 6> {
-    dh(
-        [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0],
-        [H, 0.0, 0.0, H, -H, 0.0],
-        [0.089159, 0.0, 0.0, 0.0, 0.09465, 0.0823],
-        &Pose::identity(),
-    )
+    let mut t = robots::UR5_DH;
+    t[3].2 = 0.0;
+    dh(&t, &Pose::identity())
 }
 
 /// The point of two screw axes closest to both (their intersection).
@@ -421,7 +396,7 @@ fn shoulder_singular_targets_are_reproduced() {
         let mut rng = Rng(11);
         let mut checked = 0;
         for _ in 0..200 {
-            let Some((q, g)) = shoulder_singular(&c, &p0, rng.joints()) else {
+            let Some((q, g)) = shoulder_singular(&c, &p0, rng.joints::<6>(PI)) else {
                 continue;
             };
             checked += 1;

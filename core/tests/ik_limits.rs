@@ -6,69 +6,10 @@
 //! the limits); the tests assert the rate and that every answer respects the limits.
 
 use chasles_core::ik::{solve_numeric, NumericConfig};
-use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Vec3};
+use chasles_core::{robots, Chain, Joints};
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
-const H: f64 = core::f64::consts::FRAC_PI_2;
-
-// `..unlimited()`: the struct is about to gain acceleration/jerk fields.
-#[allow(clippy::needless_update)]
-fn lim(lower: f64, upper: f64) -> Limits<f64> {
-    Limits {
-        lower,
-        upper,
-        velocity: 2.0,
-        ..Limits::unlimited()
-    }
-}
-
-/// Franka Panda: modified DH and the manufacturer's position limits.
-fn panda() -> Chain<f64, 7> {
-    let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
-    let al = [0.0, -H, H, H, -H, H, H];
-    let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
-    let l = [
-        lim(-2.8973, 2.8973),
-        lim(-1.7628, 1.7628),
-        lim(-2.8973, 2.8973),
-        lim(-3.0718, -0.0698),
-        lim(-2.8973, 2.8973),
-        lim(-0.0175, 3.7525),
-        lim(-2.8973, 2.8973),
-    ];
-    let rows: [DhRow<f64>; 7] = core::array::from_fn(|i| DhRow::revolute(a[i], al[i], d[i], 0.0));
-    let tool = Pose::from_translation(Vec3::new(0.0, 0.0, 0.107));
-    chain_from_dh(&rows, DhConvention::Modified, &tool, l).unwrap()
-}
-
-/// A 5-DoF arm (KUKA youBot-like: base yaw, three parallel pitch joints, wrist roll),
-/// with asymmetric limits.
-fn arm5() -> Chain<f64, 5> {
-    let a = [0.033, 0.155, 0.135, 0.0, 0.0];
-    let al = [H, 0.0, 0.0, H, 0.0];
-    let d = [0.147, 0.0, 0.0, 0.0, 0.218];
-    let l = [
-        lim(-2.9496, 2.9496),
-        lim(-1.1345, H),
-        lim(-2.6354, 2.5481),
-        lim(-1.7890, 1.7890),
-        lim(-2.9234, 2.9234),
-    ];
-    let rows: [DhRow<f64>; 5] = core::array::from_fn(|i| DhRow::revolute(a[i], al[i], d[i], 0.0));
-    chain_from_dh(&rows, DhConvention::Standard, &Pose::identity(), l).unwrap()
-}
+mod common;
+use common::Rng;
 
 /// A configuration inside the limits with `near` joints (distinct, random) within
 /// 0.05 rad of one of their limits.
@@ -77,13 +18,13 @@ fn near_limit<const N: usize>(c: &Chain<f64, N>, rng: &mut Rng, near: usize) -> 
     let mut q = Joints::<f64, N>::from_fn(|i, _| rng.range(l[i].lower, l[i].upper));
     let mut picked = [false; N];
     for _ in 0..near {
-        let mut i = (rng.next() * N as f64) as usize % N;
+        let mut i = (rng.unit() * N as f64) as usize % N;
         while picked[i] {
             i = (i + 1) % N;
         }
         picked[i] = true;
         let d = rng.range(0.0, 0.05);
-        q[i] = if rng.next() < 0.5 {
+        q[i] = if rng.unit() < 0.5 {
             l[i].lower + d
         } else {
             l[i].upper - d
@@ -135,7 +76,11 @@ fn rates<const N: usize>(c: &Chain<f64, N>, n: usize, seed: u64) -> Rates {
 #[test]
 fn seven_dof_near_limits() {
     // Measured: warm 995/1000, cold 1000/1000 (the goal is 100 % of both).
-    let r = rates(&panda(), 1000, 0x9E37_79B9_7F4A_7C15);
+    let r = rates(
+        &robots::panda().expect("Panda"),
+        1000,
+        0x9E37_79B9_7F4A_7C15,
+    );
     assert!(r.warm * 1000 >= 995 * r.n, "warm {}/{}", r.warm, r.n);
     assert!(r.cold * 1000 >= 999 * r.n, "cold {}/{}", r.cold, r.n);
 }
@@ -143,7 +88,11 @@ fn seven_dof_near_limits() {
 #[test]
 fn five_dof_near_limits() {
     // Measured: warm 998/1000, cold 985/1000 (the goal is 100 % of both).
-    let r = rates(&arm5(), 1000, 0x2545_F491_4F6C_DD1D);
+    let r = rates(
+        &robots::arm5().expect("5-DoF arm"),
+        1000,
+        0x2545_F491_4F6C_DD1D,
+    );
     assert!(r.warm * 1000 >= 995 * r.n, "warm {}/{}", r.warm, r.n);
     assert!(r.cold * 1000 >= 980 * r.n, "cold {}/{}", r.cold, r.n);
 }

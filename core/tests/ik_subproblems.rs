@@ -5,29 +5,8 @@ use chasles_core::ik::subproblems::{angle_about, sp1, sp2, sp3, sp4, Solutions};
 use chasles_core::so3::exp_unit;
 use chasles_core::{wrap_angle, Vec3};
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn u(&mut self, a: f64) -> f64 {
-        (2.0 * self.next() - 1.0) * a
-    }
-    fn v(&mut self, a: f64) -> Vec3<f64> {
-        Vec3::new(self.u(a), self.u(a), self.u(a))
-    }
-    fn unit(&mut self) -> Vec3<f64> {
-        loop {
-            let v = self.v(1.0);
-            if v.norm() > 0.2 {
-                return v.normalize();
-            }
-        }
-    }
-}
+mod common;
+use common::Rng;
 
 fn rot_about(w: &Vec3<f64>, r: &Vec3<f64>, t: f64, p: &Vec3<f64>) -> Vec3<f64> {
     exp_unit(w, t) * (p - r) + r
@@ -37,8 +16,8 @@ fn rot_about(w: &Vec3<f64>, r: &Vec3<f64>, t: f64, p: &Vec3<f64>) -> Vec3<f64> {
 fn sp1_random_instances() {
     let mut g = Rng(1);
     for _ in 0..10_000 {
-        let (w, r, p) = (g.unit(), g.v(2.0), g.v(2.0));
-        let t = g.u(3.1);
+        let (w, r, p) = (g.unit_vec3(), g.vec3(2.0), g.vec3(2.0));
+        let t = g.symmetric(3.1);
         let q = rot_about(&w, &r, t, &p);
         match sp1(&w, &r, &p, &q) {
             Solutions::One(x) => {
@@ -84,8 +63,8 @@ fn sp2_random_instances() {
     let mut g = Rng(2);
     let mut two = 0;
     for _ in 0..10_000 {
-        let (w1, w2, r, p) = (g.unit(), g.unit(), g.v(2.0), g.v(2.0));
-        let (t1, t2) = (g.u(3.1), g.u(3.1));
+        let (w1, w2, r, p) = (g.unit_vec3(), g.unit_vec3(), g.vec3(2.0), g.vec3(2.0));
+        let (t1, t2) = (g.symmetric(3.1), g.symmetric(3.1));
         let q = exp_unit(&w1, t1) * exp_unit(&w2, t2) * (p - r) + r;
         let s = sp2(&w1, &w2, &r, &p, &q);
         let (arr, n) = s.to_array();
@@ -154,8 +133,8 @@ fn sp2_degenerate_cases() {
 fn sp3_random_instances_and_degenerate_cases() {
     let mut g = Rng(3);
     for _ in 0..10_000 {
-        let (w, r, p, q) = (g.unit(), g.v(2.0), g.v(2.0), g.v(2.0));
-        let t = g.u(3.1);
+        let (w, r, p, q) = (g.unit_vec3(), g.vec3(2.0), g.vec3(2.0), g.vec3(2.0));
+        let t = g.symmetric(3.1);
         let d = (q - rot_about(&w, &r, t, &p)).norm();
         let s = sp3(&w, &r, &p, &q, d);
         let (arr, n) = s.to_array();
@@ -191,8 +170,8 @@ fn sp3_random_instances_and_degenerate_cases() {
 fn sp4_and_angle_about() {
     let mut g = Rng(4);
     for _ in 0..10_000 {
-        let (h, w, r, p) = (g.unit(), g.unit(), g.v(2.0), g.v(2.0));
-        let t = g.u(3.1);
+        let (h, w, r, p) = (g.unit_vec3(), g.unit_vec3(), g.vec3(2.0), g.vec3(2.0));
+        let t = g.symmetric(3.1);
         let d = h.dot(&(exp_unit(&w, t) * (p - r)));
         let s = sp4(&h, &w, &r, &p, d);
         let (arr, n) = s.to_array();

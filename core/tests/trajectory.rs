@@ -9,6 +9,9 @@ use chasles_core::trajectory::{
 use chasles_core::Real;
 use proptest::prelude::*;
 
+mod common;
+use common::Rng;
+
 const DT: f64 = 1e-3;
 
 fn cfg(cases: u32) -> ProptestConfig {
@@ -838,15 +841,8 @@ fn scaled_plan_respects_the_scaled_limits() {
 /// `plan_with_duration` meets every duration it does not report as blocked.
 #[test]
 fn blocked_intervals_are_rare_and_bounded() {
-    let mut rng = 0x1234_5678_u64;
-    let mut r = move || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        #[allow(clippy::cast_precision_loss)]
-        let x = (rng >> 11) as f64 / (1u64 << 53) as f64;
-        x
-    };
+    let mut rng = Rng(0x1234_5678);
+    let mut r = move || rng.unit();
     let (n, mut moved, mut over_2pc, mut worst) = (5000, 0, 0, 1.0f64);
     let (mut pwd, mut pwd_blocked) = (0, 0);
     for _ in 0..n {

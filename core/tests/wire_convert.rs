@@ -2,26 +2,19 @@
 //! `Chain::with_limits`, `Pose::try_new`).
 
 use chasles_core::wire::*;
-use chasles_core::{twist, Chain, Joints, Limits, Pose, Vec3};
+use chasles_core::{robots, Chain, Joints, Limits};
 
 fn planar() -> Chain<f32, 2> {
-    let z = Vec3::z();
-    Chain::new(
-        [
-            twist::revolute(&z, &Vec3::zeros()),
-            twist::revolute(&z, &Vec3::x()),
-        ],
-        Pose::from_translation(Vec3::new(2.0, 0.0, 0.0)),
-    )
-    .unwrap()
-    .with_limits(
-        [Limits {
-            acceleration: 7.0,
-            jerk: 70.0,
-            ..Limits::new(-3.0, 3.0, 2.0)
-        }; 2],
-    )
-    .unwrap()
+    robots::planar_2r(1.0, 1.0)
+        .unwrap()
+        .with_limits(
+            [Limits {
+                acceleration: 7.0,
+                jerk: 70.0,
+                ..Limits::new(-3.0, 3.0, 2.0)
+            }; 2],
+        )
+        .unwrap()
 }
 
 #[test]

@@ -4,12 +4,15 @@
 //! frames, as a host would send them.
 
 mod rig;
+#[path = "../../core/tests/common/rng.rs"]
+mod rng;
 
 use chasles_core::wire::{self, *};
 use chasles_core::{ChainError, Joints};
 use chasles_firmware::model;
 use proptest::prelude::*;
 use rig::*;
+use rng::XorShift32;
 
 #[test]
 fn the_built_in_model_and_configuration_are_valid() {
@@ -829,13 +832,7 @@ fn a_garbage_burst_mid_move_is_survived() {
         tolerance: tol(),
     });
     r.run(100);
-    let mut x = 0x1234_5678u32;
-    for _ in 0..4000 {
-        x ^= x << 13;
-        x ^= x >> 17;
-        x ^= x << 5;
-        r.link.inbox.push_back((x >> 24) as u8);
-    }
+    r.link.inbox.extend(XorShift32(0x1234_5678).bytes(4000));
     // The next request right after the garbage (without a leading delimiter) may be
     // lost with it; the one after must be answered.
     r.send(Command::Ping { nonce: 1 });

@@ -11,11 +11,15 @@
 //! `--seconds` and counts frames received against frames the device sent (from its
 //! ticks and loop-overrun counter), and what it could not send (`tx_dropped`).
 
+#[path = "../../core/tests/common/rng.rs"]
+mod rng;
+
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use chasles_host::client::{Client, ClientConfig, ClientError, Link, Update};
 use chasles_host::emulator::{Emulator, EmulatorKind, EmulatorOptions};
+use rng::Rng;
 
 struct Args {
     port: Option<String>,
@@ -171,13 +175,10 @@ fn run(a: &Args) -> Result<(), String> {
     // doing other work sees) wait half a tick on average.
     let ping = round_trips(&mut c, a.pings, |c| c.ping().map(|_| ())).map_err(err)?;
     let tick = Duration::from_secs_f64(1.0 / f64::from(c.info().tick_hz.max(1)));
-    let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let mut phase = Vec::with_capacity(a.pings);
     for _ in 0..a.pings {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        std::thread::sleep(tick.mul_f64((rng % 1000) as f64 / 1000.0));
+        std::thread::sleep(tick.mul_f64((rng.next_u64() % 1000) as f64 / 1000.0));
         let t = Instant::now();
         c.ping().map_err(err)?;
         phase.push(t.elapsed());

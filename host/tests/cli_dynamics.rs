@@ -9,17 +9,7 @@ use serde_json::Value;
 use util::{csv, data, matrix, numbers, ur5, TestCommand};
 
 fn dynamics(urdf: &std::path::Path, base: &str, tip: &str, args: &[String]) -> TestCommand {
-    let mut v: Vec<String> = vec![
-        "dynamics".into(),
-        "--urdf".into(),
-        urdf.display().to_string(),
-        "--base".into(),
-        base.into(),
-        "--tip".into(),
-        tip.into(),
-    ];
-    v.extend(args.iter().cloned());
-    TestCommand::new(v)
+    TestCommand::offline("dynamics", urdf, base, tip, args)
 }
 
 fn flag(name: &str, xs: &[f64]) -> String {

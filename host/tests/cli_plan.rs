@@ -7,37 +7,20 @@
 mod util;
 
 use serde_json::Value;
-use util::{numbers, ur5, TestCommand};
+use util::{csv, numbers, ur5, TestCommand};
 
 const FROM: [f64; 6] = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
 const TO: [f64; 6] = [1.5, -0.4, 0.2, -1.3, 1.6, -0.8];
 
-fn csv_arg(q: &[f64]) -> String {
-    q.iter()
-        .map(|x| format!("{x:?}"))
-        .collect::<Vec<_>>()
-        .join(",")
-}
-
 fn plan(extra: &[&str]) -> TestCommand {
-    let urdf = ur5();
-    let mut args: Vec<String> = [
-        "plan",
-        "joints",
-        "--urdf",
-        urdf.to_str().unwrap(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool0",
-    ]
-    .iter()
-    .map(|s| (*s).to_owned())
-    .collect();
-    args.push(format!("--from={}", csv_arg(&FROM)));
-    args.push(format!("--to={}", csv_arg(&TO)));
-    args.extend(extra.iter().map(|s| (*s).to_owned()));
-    TestCommand::new(args)
+    let (from, to) = (
+        format!("--from={}", csv(&FROM)),
+        format!("--to={}", csv(&TO)),
+    );
+    let args = [from.as_str(), to.as_str()]
+        .into_iter()
+        .chain(extra.iter().copied());
+    TestCommand::offline("plan joints", &ur5(), "base_link", "tool0", args)
 }
 
 fn scratch(name: &str) -> std::path::PathBuf {
@@ -304,45 +287,17 @@ fn plan_joints_usage_errors() {
 
 #[test]
 fn a_move_to_where_it_is_takes_no_time() {
-    let urdf = ur5();
-    let q = csv_arg(&FROM);
-    let v = TestCommand::new([
-        "plan",
-        "joints",
-        "--urdf",
-        urdf.to_str().unwrap(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool0",
-        &format!("--from={q}"),
-        &format!("--to={q}"),
-        "--json",
-    ])
-    .json();
+    let q = csv(&FROM);
+    let args = [format!("--from={q}"), format!("--to={q}"), "--json".into()];
+    let v = TestCommand::offline("plan joints", &ur5(), "base_link", "tool0", args).json();
     assert_eq!(v["duration"], 0.0, "{v}");
     assert_eq!(v["samples"], 1, "{v}");
 }
 
 fn plan_pose(target: &[&str], extra: &[&str]) -> TestCommand {
-    let urdf = ur5();
-    let mut args: Vec<String> = [
-        "plan",
-        "pose",
-        "--urdf",
-        urdf.to_str().unwrap(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool0",
-    ]
-    .iter()
-    .map(|s| (*s).to_owned())
-    .collect();
-    args.push(format!("--from={}", csv_arg(&FROM)));
-    args.extend(target.iter().map(|s| (*s).to_owned()));
-    args.extend(extra.iter().map(|s| (*s).to_owned()));
-    TestCommand::new(args)
+    let from = format!("--from={}", csv(&FROM));
+    let args = std::iter::once(from.as_str()).chain(target.iter().chain(extra).copied());
+    TestCommand::offline("plan pose", &ur5(), "base_link", "tool0", args)
 }
 
 /// `chasles fk` of `q`: the 4×4 pose rows.
@@ -445,8 +400,8 @@ fn plan_pose_stays_on_the_segment_and_ends_on_the_pose() {
         -start[2][0].asin(),
         start[1][0].atan2(start[0][0]),
     ];
-    let xyz = format!("--xyz={}", csv_arg(&p1));
-    let rpy = format!("--rpy={}", csv_arg(&rpy));
+    let xyz = format!("--xyz={}", util::csv(&p1));
+    let rpy = format!("--rpy={}", util::csv(&rpy));
     let same = plan_pose(&[&xyz, &rpy], &["--json"]).json();
     assert!(
         (same["duration"].as_f64().unwrap() - duration).abs() < 1e-9,

@@ -28,6 +28,22 @@ pub fn csv(xs: &[f64]) -> String {
         .join(",")
 }
 
+/// UR5 configurations: home, generic, wrist singular (q5 = 0), elbow stretched
+/// (q3 = 0), near the ±2π limits.
+pub const UR5_QS: [[f64; 6]; 6] = [
+    [0.0; 6],
+    [0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+    [-1.2, -0.7, 1.9, -2.4, 0.8, 3.0],
+    [0.5, -1.0, 1.0, 0.3, 0.0, -0.4],
+    [2.0, -1.5, 0.0, 1.1, -2.2, 0.9],
+    [6.0, -6.0, 3.1, -3.1, 5.5, -5.9],
+];
+
+/// `chasles fk --json` on the bundled UR5 (`base_link` to `tool0`) at `q`.
+pub fn ur5_fk(q: &[f64]) -> Value {
+    TestCommand::fk(&ur5(), "base_link", "tool0", q, &["--json"]).json()
+}
+
 /// One `chasles` invocation.
 #[derive(Debug)]
 pub struct TestCommand {
@@ -55,20 +71,39 @@ impl TestCommand {
         self
     }
 
-    /// `chasles fk --urdf FILE --base BASE --tip TIP --q Q... <extra>`.
-    pub fn fk(urdf: &std::path::Path, base: &str, tip: &str, q: &[f64], extra: &[&str]) -> Self {
-        let mut args: Vec<String> = vec![
-            "fk".into(),
+    /// `chasles <command> --urdf FILE --base BASE --tip TIP <args>`: an offline command
+    /// (words separated by spaces, e.g. `plan joints`) on one chain of a URDF.
+    pub fn offline<S: AsRef<str>>(
+        command: &str,
+        urdf: &std::path::Path,
+        base: &str,
+        tip: &str,
+        args: impl IntoIterator<Item = S>,
+    ) -> Self {
+        let mut v: Vec<String> = command.split_whitespace().map(String::from).collect();
+        v.extend([
             "--urdf".into(),
             urdf.display().to_string(),
             "--base".into(),
             base.into(),
             "--tip".into(),
             tip.into(),
-            format!("--q={}", csv(q)),
-        ];
-        args.extend(extra.iter().map(|s| (*s).to_owned()));
-        Self::new(args)
+        ]);
+        v.extend(args.into_iter().map(|s| s.as_ref().to_owned()));
+        Self::new(v)
+    }
+
+    /// `chasles fk --urdf FILE --base BASE --tip TIP --q Q... <extra>`.
+    pub fn fk(urdf: &std::path::Path, base: &str, tip: &str, q: &[f64], extra: &[&str]) -> Self {
+        let q = format!("--q={}", csv(q));
+        Self::offline("fk", urdf, base, tip, [q.as_str()].iter().chain(extra))
+    }
+
+    /// `chasles ik --urdf FILE --base BASE --tip TIP --pose P <extra>`, the pose as
+    /// written (16 row-major numbers, or anything to test the parser).
+    pub fn ik(urdf: &std::path::Path, base: &str, tip: &str, pose: &str, extra: &[&str]) -> Self {
+        let pose = format!("--pose={pose}");
+        Self::offline("ik", urdf, base, tip, [pose.as_str()].iter().chain(extra))
     }
 
     /// Runs the command to completion.

@@ -20,9 +20,11 @@ use chasles_core::wire::{
 use chasles_core::ChainError;
 
 use crate::board::{Board, Client, ClientError, Kind, Port};
+use crate::rng::XorShift32;
 
-/// The firmware's start configuration.
-const READY: [f32; 6] = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
+// The firmware's start configuration.
+use crate::scenarios::POSE_TOLERANCE;
+use chasles_core::robots::UR5_READY as READY;
 
 fn joints(q: &[f32]) -> JointVec {
     JointVec::from_slice(q).expect("≤ 8 joints")
@@ -346,19 +348,6 @@ pub fn link_loss_bytes_stopped(b: &Board) {
 
 // ----- garbage flood -----
 
-struct XorShift(u32);
-impl XorShift {
-    fn next(&mut self) -> u32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 17;
-        self.0 ^= self.0 << 5;
-        self.0
-    }
-    fn bytes(&mut self, n: usize) -> Vec<u8> {
-        (0..n).map(|_| (self.next() >> 24) as u8).collect()
-    }
-}
-
 /// A garbage flood interleaved with pings, as fast as the pty takes it, mid-move:
 /// every ping is answered (each is delimited, so garbage can only cost the frame it is
 /// glued to, and the pings are not glued to anything), no reply is dropped, no received
@@ -383,7 +372,7 @@ pub fn garbage_flood(b: &Board) {
     }));
     let before = c.state();
     let t0 = Instant::now();
-    let mut rng = XorShift(0x1234_5678);
+    let mut rng = XorShift32(0x1234_5678);
     let (mut sent, mut answered, mut garbage) = (0u32, 0u32, 0usize);
     let mut pending = std::collections::HashMap::new();
     // As fast as the pty takes it (writes block while it is full), reading replies in
@@ -392,11 +381,11 @@ pub fn garbage_flood(b: &Board) {
         // The controlling host's heartbeat beside each ping (pings are queries: they
         // do not keep the move alive), as dense as the pings that fed it before v4.
         c.send(Command::Heartbeat).expect("link");
-        let n = 64 + (rng.next() % 512) as usize;
+        let n = 64 + (rng.next_u32() % 512) as usize;
         let g = rng.bytes(n);
         garbage += n;
         c.send_raw(&g).expect("link");
-        let nonce = rng.next();
+        let nonce = rng.next_u32();
         let seq = c.send(Command::Ping { nonce }).expect("link");
         pending.insert(seq, nonce);
         sent += 1;
@@ -832,10 +821,7 @@ pub fn commands_outside_limits(b: &Board) {
         ..WirePose::IDENTITY
     };
     let goal = c.fk(&offset([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]));
-    let tol = Tolerance {
-        position: 1e-3,
-        orientation: 5e-3,
-    };
+    let tol = POSE_TOLERANCE;
     let mut over = READY;
     over[4] = m.limits[4].upper + 0.01;
     let mut nan = READY;
@@ -1145,10 +1131,7 @@ pub fn estop_every_mode(b: &Board) {
     let goal = c.fk(&far);
     started(c.request(Command::MoveToPose {
         target: goal,
-        tolerance: Tolerance {
-            position: 1e-3,
-            orientation: 5e-3,
-        },
+        tolerance: POSE_TOLERANCE,
     }));
     c.watch_until(Duration::from_secs(5), |t| {
         t.mode == Mode::PoseMove && t.velocities.iter().any(|v| v.abs() > 0.1)

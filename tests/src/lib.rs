@@ -4,4 +4,6 @@ pub mod browser;
 pub mod cli_harness;
 pub mod events;
 pub mod fault_scenarios;
+#[path = "../../core/tests/common/rng.rs"]
+pub mod rng;
 pub mod scenarios;

@@ -10,9 +10,16 @@ use chasles_core::wire::{
 use chasles_core::Pose;
 
 use crate::board::{Board, ClientError, Kind};
+use crate::rng::XorShift32;
 
 /// The firmware's built-in start configuration (`chasles_firmware::model::READY`).
-pub const READY: [f32; 6] = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
+pub use chasles_core::robots::UR5_READY as READY;
+
+/// Where the scenarios' pose moves stop: within 1 mm and 5 mrad of the target.
+pub const POSE_TOLERANCE: Tolerance = Tolerance {
+    position: 1e-3,
+    orientation: 5e-3,
+};
 
 fn offset(dq: [f32; 6]) -> [f32; 6] {
     let mut q = READY;
@@ -80,10 +87,7 @@ pub fn upload_model_then_move_to_pose(board: &Board) {
     let goal = c.fk(&offset([0.25, 0.2, -0.25, 0.15, 0.2, -0.3]));
     let id = match c.request(Command::MoveToPose {
         target: goal,
-        tolerance: Tolerance {
-            position: 1e-3,
-            orientation: 5e-3,
-        },
+        tolerance: POSE_TOLERANCE,
     }) {
         Ok(Reply::MoveStarted { move_id }) => move_id,
         r => panic!("MoveToPose: {r:?}"),
@@ -115,24 +119,13 @@ pub fn garbage_burst_mid_move(board: &Board) {
     let goal = c.fk(&offset([-0.3, 0.2, -0.2, 0.1, -0.2, 0.3]));
     let Ok(Reply::MoveStarted { move_id }) = c.request(Command::MoveToPose {
         target: goal,
-        tolerance: Tolerance {
-            position: 1e-3,
-            orientation: 5e-3,
-        },
+        tolerance: POSE_TOLERANCE,
     }) else {
         panic!("no move")
     };
     c.watch_until(Duration::from_secs(5), |t| t.mode == Mode::PoseMove)
         .expect("moving");
-    let mut x = 0x9E37_79B9u32;
-    let garbage: Vec<u8> = (0..2048)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            (x >> 24) as u8
-        })
-        .collect();
+    let garbage = XorShift32(0x9E37_79B9).bytes(2048);
     c.send_raw(&garbage).expect("link");
     // The first request after the burst may be lost with it; the next ones are
     // answered.

@@ -45,10 +45,11 @@ fn refused(r: Result<impl std::fmt::Debug, ClientError>) -> WireError {
     }
 }
 
-/// Polls `c`'s state every 20 ms until `f` holds (at most `max`); the state and when.
+/// Polls `c`'s state every `every` until `f` holds (at most `max`); the state and when.
 fn poll_until(
     c: &mut Client,
     max: Duration,
+    every: Duration,
     mut f: impl FnMut(&wire::Telemetry) -> bool,
 ) -> (wire::Telemetry, Duration) {
     let t0 = Instant::now();
@@ -58,7 +59,7 @@ fn poll_until(
             return (s, t0.elapsed());
         }
         assert!(t0.elapsed() < max, "not within {max:?}: {s:?}");
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(every);
     }
 }
 
@@ -80,7 +81,12 @@ fn observers_and_the_controller(port: &str, name: &str) {
 
     // A goes silent (hung, not gone). B polls the state all along: the move still
     // stops on the device's watchdog.
-    let (s, took) = poll_until(&mut b, Duration::from_secs(8), |s| s.mode == Mode::Faulted);
+    let (s, took) = poll_until(
+        &mut b,
+        Duration::from_secs(8),
+        Duration::from_millis(20),
+        |s| s.mode == Mode::Faulted,
+    );
     assert_eq!(s.fault, Some(Fault::LinkLost), "{s:?}");
     assert_eq!(s.last_move.id, id);
     assert!(took >= watchdog / 2, "faulted after {took:?}");
@@ -127,16 +133,24 @@ fn a_controller_that_goes_away_is_stopped(port: &str, name: &str) {
     assert_eq!(b.state().unwrap().mode, Mode::JointMove);
     let t0 = Instant::now();
     drop(a); // the program ended (or died): its connection closes
-    let (s, _) = poll_until(&mut b, Duration::from_secs(8), |s| {
-        s.last_move.id == id && s.last_move.status != MoveStatus::Active
-    });
+    let (s, _) = poll_until(
+        &mut b,
+        Duration::from_secs(8),
+        Duration::from_millis(20),
+        |s| s.last_move.id == id && s.last_move.status != MoveStatus::Active,
+    );
     let stopped_in = t0.elapsed();
     assert_eq!(s.last_move.status, MoveStatus::Stopped, "{s:?}");
     assert!(
         stopped_in < watchdog,
         "the stop began after {stopped_in:?}, not before the {watchdog:?} watchdog"
     );
-    let (s, _) = poll_until(&mut b, Duration::from_secs(8), |s| s.mode == Mode::Hold);
+    let (s, _) = poll_until(
+        &mut b,
+        Duration::from_secs(8),
+        Duration::from_millis(20),
+        |s| s.mode == Mode::Hold,
+    );
     assert_eq!(s.fault, None, "a ramped stop, not a fault: {s:?}");
 }
 
@@ -210,18 +224,24 @@ fn commands_share_the_port(port: &str, name: &str) {
     let on = |args: &[&str]| Chasles::on(port, args).env("CHASLES_BROKER_DIR", &dir);
     let mut mv = on(&["move", "joints", "2.5", "-2.5", "2.5", "-2.5", "2.5", "2.5"]).spawn();
     let mut watch = session(&socket);
-    poll_until(&mut watch, Duration::from_secs(10), |s| {
-        s.mode == Mode::JointMove
-    });
+    poll_until(
+        &mut watch,
+        Duration::from_secs(10),
+        Duration::from_millis(20),
+        |s| s.mode == Mode::JointMove,
+    );
     // The port is not locked by the move: another command reads the state.
     let s = on(&["state", "--json"]).run().json();
     assert_eq!(s["mode"], "JointMove", "{s}");
     // The e-stop: from the command's start to the device's zero velocity.
     let t0 = Instant::now();
     let estop = on(&["estop"]).spawn();
-    let (s, _) = poll_until_fast(&mut watch, Duration::from_secs(2), |s| {
-        s.fault == Some(Fault::EStop) && s.velocities.iter().all(|v| *v == 0.0)
-    });
+    let (s, _) = poll_until(
+        &mut watch,
+        Duration::from_secs(2),
+        Duration::from_millis(2),
+        |s| s.fault == Some(Fault::EStop) && s.velocities.iter().all(|v| *v == 0.0),
+    );
     let latency = t0.elapsed();
     let out = { estop }.wait();
     assert_eq!(out.code, Some(0), "{}", out.stderr);
@@ -239,23 +259,6 @@ fn commands_share_the_port(port: &str, name: &str) {
     );
     mv.wait().fails(1, &["ended Aborted"]);
     watch.clear_fault(Fault::EStop).unwrap();
-}
-
-/// [`poll_until`] every 2 ms.
-fn poll_until_fast(
-    c: &mut Client,
-    max: Duration,
-    mut f: impl FnMut(&wire::Telemetry) -> bool,
-) -> (wire::Telemetry, Duration) {
-    let t0 = Instant::now();
-    loop {
-        let s = c.state().expect("state");
-        if f(&s) {
-            return (s, t0.elapsed());
-        }
-        assert!(t0.elapsed() < max, "not within {max:?}: {s:?}");
-        std::thread::sleep(Duration::from_millis(2));
-    }
 }
 
 #[test]

@@ -69,13 +69,31 @@ async fn js(c: &Client, script: &str) -> Value {
         .unwrap_or_else(|e| panic!("{script}: {e}"))
 }
 
-async fn text(c: &Client, id: &str) -> String {
+/// The page's element `#id`.
+async fn element(c: &Client, id: &str) -> fantoccini::elements::Element {
     c.find(Locator::Id(id))
         .await
         .unwrap_or_else(|e| panic!("#{id}: {e}"))
-        .text()
+}
+
+/// Clicks the page's element `#id`.
+async fn click(c: &Client, id: &str) {
+    element(c, id)
         .await
-        .unwrap_or_default()
+        .click()
+        .await
+        .unwrap_or_else(|e| panic!("click #{id}: {e}"));
+}
+
+/// The number the script returns.
+async fn number(c: &Client, script: &str) -> f64 {
+    let v = js(c, script).await;
+    v.as_f64()
+        .unwrap_or_else(|| panic!("{script}: not a number: {v}"))
+}
+
+async fn text(c: &Client, id: &str) -> String {
+    element(c, id).await.text().await.unwrap_or_default()
 }
 
 /// Waits (up to `timeout`) until the script returns `true`.
@@ -99,9 +117,8 @@ async fn page_log(c: &Client) -> String {
 }
 
 async fn element_png(c: &Client, id: &str) -> Vec<u8> {
-    c.find(Locator::Id(id))
+    element(c, id)
         .await
-        .unwrap_or_else(|e| panic!("#{id}: {e}"))
         .screenshot()
         .await
         .unwrap_or_else(|e| panic!("screenshot of #{id}: {e}"))
@@ -256,12 +273,7 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
         "document.getElementById('move-q0').value = '1.5'; return true",
     )
     .await;
-    c.find(Locator::Id("move-go"))
-        .await
-        .expect("move button")
-        .click()
-        .await
-        .expect("click move");
+    click(&c, "move-go").await;
     let started = Instant::now();
     events
         .wait_state(started, Duration::from_secs(2), |v| {
@@ -300,14 +312,8 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
         "return window.dashboard.estopLatencyMs !== null && window.dashboard.estopAckMs !== null",
     )
     .await;
-    let page_ms = js(&c, "return window.dashboard.estopLatencyMs")
-        .await
-        .as_f64()
-        .expect("ms");
-    let ack_ms = js(&c, "return window.dashboard.estopAckMs")
-        .await
-        .as_f64()
-        .expect("ms");
+    let page_ms = number(&c, "return window.dashboard.estopLatencyMs").await;
+    let ack_ms = number(&c, "return window.dashboard.estopAckMs").await;
     let outside_ms = latched.0.saturating_duration_since(clicked).as_secs_f64() * 1e3;
     eprintln!(
         "dashboard: e-stop click -> device's telemetry shows it latched, in the page: {page_ms:.1} ms \
@@ -323,12 +329,7 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
     )
     .expect("write the figures");
     // The page shows the device's refusal of a move while e-stopped.
-    c.find(Locator::Id("move-go"))
-        .await
-        .expect("move button")
-        .click()
-        .await
-        .expect("click move");
+    click(&c, "move-go").await;
     until(
         &c,
         Duration::from_secs(2),
@@ -349,12 +350,7 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
         "return window.dashboard.estopAckMs !== null",
     )
     .await;
-    c.find(Locator::Id("clear"))
-        .await
-        .expect("clear")
-        .click()
-        .await
-        .expect("click clear");
+    click(&c, "clear").await;
     events
         .wait_state(Instant::now(), Duration::from_secs(2), |v| {
             !flagged(v, "estop_latched") && v["fault"].is_null()

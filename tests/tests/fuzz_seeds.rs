@@ -11,9 +11,10 @@ use std::path::{Path, PathBuf};
 
 use chasles_core::wire::{
     self, Command, Decoder, DeviceMsg, Event, Fault, Gains, JogFrame, JointVec, Model, MotionScale,
-    MoveStatus, Reply, Request, Response, Tolerance, WireError, WirePose,
+    MoveStatus, Reply, Request, Response, WireError, WirePose,
 };
 use chasles_firmware::model;
+use chasles_tests::scenarios::POSE_TOLERANCE;
 
 /// The fuzz targets, as `fuzz/fuzz_targets/<name>.rs`.
 const TARGETS: [&str; 5] = [
@@ -44,10 +45,7 @@ fn commands() -> Vec<(&'static str, Command)> {
     let chain = model::ur5().expect("built-in model");
     let m = Model::from_chain(&chain);
     let pose = WirePose::from_pose(&chain.fk(&model::READY.into()));
-    let tol = Tolerance {
-        position: 1e-3,
-        orientation: 5e-3,
-    };
+    let tol = POSE_TOLERANCE;
     let mut near = model::READY;
     near[0] += 0.2;
     vec![

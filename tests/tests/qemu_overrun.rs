@@ -17,24 +17,16 @@
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{self, Command, Fault, JointVec, Mode, MoveStatus, Reply, Tolerance};
+use chasles_core::robots::UR5_READY as READY;
+use chasles_core::wire::{self, Command, Fault, JointVec, Mode, MoveStatus, Reply};
 use chasles_tests::board::{qemu_image, Board, Client};
-use chasles_tests::scenarios::READY;
+use chasles_tests::rng::XorShift32;
+use chasles_tests::scenarios::POSE_TOLERANCE;
 
 /// The UART's configured line rate, in bytes per second (8N1: 10 bits a byte).
 const LINE_RATE: u64 = 115_200 / 10;
 /// SysTick counts (the image's step-cost unit) per 1 kHz tick: the 25 MHz core clock.
 const CYCLES_PER_TICK: u32 = 25_000;
-
-struct XorShift(u32);
-impl XorShift {
-    fn next(&mut self) -> u32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 17;
-        self.0 ^= self.0 << 5;
-        self.0
-    }
-}
 
 /// Sorts the replies that arrived: each pending ping answered with its nonce.
 fn collect(c: &mut Client, pending: &mut HashMap<u32, u32>) -> u32 {
@@ -69,10 +61,7 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
     let goal = c.fk(&q);
     let id = match c.request(Command::MoveToPose {
         target: goal,
-        tolerance: Tolerance {
-            position: 1e-3,
-            orientation: 5e-3,
-        },
+        tolerance: POSE_TOLERANCE,
     }) {
         Ok(Reply::MoveStarted { move_id }) => move_id,
         r => panic!("MoveToPose: {r:?}"),
@@ -81,12 +70,12 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
     assert_eq!(before.mode, Mode::PoseMove, "{before:?}");
     let seen_before = c.telemetry.len();
     let t0 = Instant::now();
-    let mut rng = XorShift(0x0B5E_55ED);
+    let mut rng = XorShift32(0x0B5E_55ED);
     let (mut sent, mut answered, mut bytes) = (0u32, 0u32, 0u64);
     let mut pending = HashMap::new();
     while t0.elapsed() < Duration::from_millis(2000) {
-        let n = 64 + (rng.next() % 256) as usize;
-        let g: Vec<u8> = (0..n).map(|_| (rng.next() >> 24) as u8).collect();
+        let n = 64 + (rng.next_u32() % 256) as usize;
+        let g = rng.bytes(n);
         c.send_raw(&g).expect("link");
         bytes += n as u64;
         // The controlling host's heartbeat (since v4 pings do not feed the watchdog).
@@ -98,7 +87,7 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
         .expect("encodes")
         .len() as u64
             + 1;
-        let nonce = rng.next();
+        let nonce = rng.next_u32();
         let seq = c.send(Command::Ping { nonce }).expect("link");
         // The frame and its leading delimiter.
         bytes += wire::encode(&wire::Request {
@@ -211,7 +200,7 @@ fn qemu_receive_ring_overrun_is_counted_not_silent() {
     let before = state(&mut c);
     let _ = c.take_responses();
     let t0 = Instant::now();
-    let mut rng = XorShift(0x5EED_0001);
+    let mut rng = XorShift32(0x5EED_0001);
     let (mut sent, mut bytes) = (0u32, 0u64);
     // seq → (nonce, bytes on the line: the leading delimiter and the frame).
     let mut pending: HashMap<u32, (u32, u64)> = HashMap::new();
@@ -237,7 +226,7 @@ fn qemu_receive_ring_overrun_is_counted_not_silent() {
         }
         batch += 1;
         for _ in 0..16 {
-            let nonce = rng.next();
+            let nonce = rng.next_u32();
             let seq = c.send(Command::Ping { nonce }).expect("link");
             let len = wire::encode(&wire::Request {
                 seq,

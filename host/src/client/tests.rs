@@ -544,18 +544,9 @@ fn frames_of_another_protocol_are_named() {
 
 /// A planar 2R arm (unit links about z), the fake device's model.
 fn planar_2r() -> chasles_core::Chain<f64, 2> {
-    use chasles_core::{twist, Chain, Limits, Pose, Vec3};
-    let z = Vec3::z();
-    Chain::new(
-        [
-            twist::revolute(&z, &Vec3::zeros()),
-            twist::revolute(&z, &Vec3::x()),
-        ],
-        Pose::from_translation(Vec3::new(2.0, 0.0, 0.0)),
-    )
-    .unwrap()
-    .with_limits([Limits::new(-3.0, 3.0, 2.0); 2])
-    .unwrap()
+    chasles_core::robots::planar_2r(1.0, 1.0)
+        .and_then(|c| c.with_limits([chasles_core::Limits::new(-3.0, 3.0, 2.0); 2]))
+        .unwrap()
 }
 
 /// A fake that answers the handshake, GetModel (the planar 2R arm) and every move
