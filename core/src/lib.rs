@@ -20,6 +20,9 @@
 //! ([`ChainError`] in [`chain`], [`PoseError`] in [`pose`], [`IkError`] in [`ik`], …) and
 //! re-exported here; each is `Copy`, has a variant per cause and carries no strings.
 //!
+//! The example arms of the tests, benchmarks and the firmware's built-in model (UR5,
+//! PUMA-560, Panda, a 5-DoF arm, planar 2R, the notes' SCARA) are in [`robots`].
+//!
 //! Conventions (the crate's contract):
 //! - `g_st(θ)` maps tool coordinates to base coordinates; radians and metres.
 //! - Twists are **linear first**, `ξ = (v, ω)`; wrenches `F = (f, τ)`.
@@ -65,6 +68,8 @@ pub mod kinematics;
 pub mod manipulability;
 pub mod path;
 pub mod pose;
+mod rng;
+pub mod robots;
 pub mod scalar;
 pub mod so3;
 pub mod spatial;

@@ -25,6 +25,7 @@ use crate::control::{body_twist_error, is_positive, Sq};
 use crate::ik::box_lsq::box_lsq;
 use crate::ik::IkError;
 use crate::pose::Pose;
+use crate::rng::XorShift32;
 use crate::scalar::{lit, Jacobian, Joints, Real};
 use crate::spatial::Twist;
 
@@ -105,18 +106,6 @@ fn wrap_within<T: Real, const N: usize>(chain: &Chain<T, N>, q: &mut Joints<T, N
     }
 }
 
-struct XorShift(u32);
-impl XorShift {
-    fn unit<T: Real>(&mut self) -> T {
-        let mut s = self.0;
-        s ^= s << 13;
-        s ^= s >> 17;
-        s ^= s << 5;
-        self.0 = s;
-        lit(f64::from(s) / f64::from(u32::MAX))
-    }
-}
-
 /// The restarts' generator state for `target`: `seed` mixed with the bits of the
 /// target's entries (FNV-1a over their `f64` images), never zero.
 fn target_seed<T: Real>(seed: u32, target: &Pose<T>) -> u32 {
@@ -160,7 +149,7 @@ enum Draw {
 
 fn draw<T: Real, const N: usize>(
     chain: &Chain<T, N>,
-    rng: &mut XorShift,
+    rng: &mut XorShift32,
     how: Draw,
     around: &Joints<T, N>,
     r: T,
@@ -224,7 +213,7 @@ pub fn solve_numeric<T: Real, const N: usize>(
     {
         return Err(IkError::InvalidConfig);
     }
-    let mut rng = XorShift(target_seed(cfg.rng_seed, target));
+    let mut rng = XorShift32::new(target_seed(cfg.rng_seed, target));
     let per_start = u32::from(cfg.max_iterations);
     let starts = u32::try_from(seeds.len().max(1))
         .unwrap_or(u32::MAX)
