@@ -5,83 +5,15 @@
 
 use std::hint::black_box;
 
+use chasles_bench::ikgeo::{ikgeo_puma, ikgeo_target, ikgeo_ur5};
 use chasles_bench::{arm5, configs, criterion, k_ur5, panda, print_ratios, puma, ur5};
 use chasles_core::control::{resolved_rate, ResolvedRateConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
 use chasles_core::{wrap_angle, Chain, Joints, Pose};
 use criterion::Criterion;
-use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
 use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use k::InverseKinematicsSolver;
-
-/// The same UR5 for ik-geo, from our screws: `h` = axes, `p` = offsets between points
-/// on consecutive axes at home (base frame). ik-geo has no tool rotation, so targets
-/// are given as `R_d R_home⁻¹`.
-fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
-    let s = c.space_screws();
-    let mut pts: Vec<_> = s.iter().map(|x| x.angular().cross(&x.linear())).collect();
-    // ik-geo's 3-parallel-2-intersecting solver expects p₅₆ = 0: put the points of
-    // axes 5 and 6 at their intersection.
-    let (w5, w6) = (s[4].angular(), s[5].angular());
-    let c56 = w5.dot(&w6);
-    let d = pts[5] - pts[4];
-    let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
-    pts[4] += w5 * t5;
-    pts[5] = pts[4];
-    let mut h = ng::Matrix3x6::<f64>::zeros();
-    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
-    for i in 0..6 {
-        let w = s[i].angular();
-        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
-        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
-        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
-    }
-    let t = c.home().translation - pts[5];
-    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
-    ik_geo::robot::three_parallel_two_intersecting(h, p)
-}
-
-/// The same spherical-wrist arm for ik-geo's `spherical_two_intersecting` solver:
-/// points on the axes at home with axes 1, 2 meeting in one (`p₁ = 0`) and axes 4, 5,
-/// 6 in the wrist centre (`p₄ = p₅ = 0`).
-fn ikgeo_puma(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
-    let s = c.space_screws();
-    let axis = |i: usize| {
-        let w = s[i].angular();
-        (w, w.cross(&s[i].linear()))
-    };
-    // The point midway between the closest points of axes i and j (their meeting point).
-    let meet = |i: usize, j: usize| {
-        let ((u, a), (v, b)) = (axis(i), axis(j));
-        let (cuv, d) = (u.dot(&v), b - a);
-        let den = 1.0 - cuv * cuv;
-        let s1 = (d.dot(&u) - cuv * d.dot(&v)) / den;
-        let t1 = (cuv * d.dot(&u) - d.dot(&v)) / den;
-        (a + u * s1 + b + v * t1) * 0.5
-    };
-    let (r12, pw) = (meet(0, 1), meet(3, 4));
-    let pts = [r12, r12, axis(2).1, pw, pw, pw];
-    let mut h = ng::Matrix3x6::<f64>::zeros();
-    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
-    for i in 0..6 {
-        let w = s[i].angular();
-        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
-        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
-        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
-    }
-    let t = c.home().translation - pts[5];
-    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
-    ik_geo::robot::spherical_two_intersecting(h, p)
-}
-
-fn ikgeo_target(g: &Pose<f64>, home: &Pose<f64>) -> (ng::Matrix3<f64>, ng::Vector3<f64>) {
-    let r = g.rotation * home.rotation.transpose();
-    (
-        ng::Matrix3::from_fn(|i, j| r[(i, j)]),
-        ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
-    )
-}
 
 fn k_target(g: &Pose<f64>) -> Isometry3<f64> {
     let m = k::nalgebra::Matrix3::from_fn(|i, j| g.rotation[(i, j)]);
@@ -309,15 +241,15 @@ fn bench(cr: &mut Criterion) {
     grp.finish();
 }
 
+/// A near-limit target, its warm seed and its cold seed.
+type NearLimitCase<const N: usize> = (Pose<f64>, Joints<f64, N>, Joints<f64, N>);
+
 /// Numeric IK near the joint limits, as in `core/tests/ik_limits.rs`: targets from
 /// random configurations inside the limits with one joint (7-DoF: the joint cycles)
 /// within 0.05 rad of a limit; warm seeds 0.3 rad away projected into the limits, no
 /// restarts; cold seeds anywhere inside the limits, 30 restarts. Every target is
 /// reachable; the success counts are asserted before timing.
-fn near_limit_cases<const N: usize>(
-    c: &Chain<f64, N>,
-    seed: u64,
-) -> Vec<(Pose<f64>, Joints<f64, N>, Joints<f64, N>)> {
+fn near_limit_cases<const N: usize>(c: &Chain<f64, N>, seed: u64) -> Vec<NearLimitCase<N>> {
     let l = *c.limits();
     let mut s = seed;
     let mut next = move || {
@@ -355,19 +287,17 @@ fn bench_near_limits<const N: usize>(cr: &mut Criterion, c: &Chain<f64, N>, name
     warm.orientation_tolerance = 1e-6;
     let mut cold = warm;
     cold.restarts = 30;
-    let count =
-        |cfg: &NumericConfig<f64>,
-         pick: fn(&(Pose<f64>, Joints<f64, N>, Joints<f64, N>)) -> Joints<f64, N>| {
-            let mut iters: Vec<u32> = Vec::new();
-            let mut ok = 0;
-            for case in &cases {
-                let r = solve_numeric(c, &case.0, &[pick(case)], cfg).expect("valid input");
-                ok += usize::from(r.converged);
-                iters.push(r.iterations);
-            }
-            iters.sort_unstable();
-            (ok, iters[iters.len() / 2], iters[iters.len() - 1])
-        };
+    let count = |cfg: &NumericConfig<f64>, pick: fn(&NearLimitCase<N>) -> Joints<f64, N>| {
+        let mut iters: Vec<u32> = Vec::new();
+        let mut ok = 0;
+        for case in &cases {
+            let r = solve_numeric(c, &case.0, &[pick(case)], cfg).expect("valid input");
+            ok += usize::from(r.converged);
+            iters.push(r.iterations);
+        }
+        iters.sort_unstable();
+        (ok, iters[iters.len() / 2], iters[iters.len() - 1])
+    };
     let (ok_w, med_w, max_w) = count(&warm, |x| x.1);
     let (ok_c, med_c, max_c) = count(&cold, |x| x.2);
     println!(

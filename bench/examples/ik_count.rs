@@ -11,67 +11,11 @@
 //! rounds of 20,000 solves (the minimum is the least disturbed by other load).
 use std::hint::black_box;
 
+use chasles_bench::ikgeo::{ikgeo_puma, ikgeo_target, ikgeo_ur5};
 use chasles_bench::{configs, puma, ur5};
 use chasles_core::ik::AnalyticIk;
 use chasles_core::{Joints, Pose};
-use ik_geo::nalgebra as ng;
 use ik_geo::robot::IKSolver;
-
-/// The UR5 for ik-geo, as in `benches/ik.rs`.
-fn ikgeo_ur5(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
-    let s = c.space_screws();
-    let mut pts: Vec<_> = s.iter().map(|x| x.angular().cross(&x.linear())).collect();
-    let (w5, w6) = (s[4].angular(), s[5].angular());
-    let c56 = w5.dot(&w6);
-    let d = pts[5] - pts[4];
-    let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
-    pts[4] += w5 * t5;
-    pts[5] = pts[4];
-    let mut h = ng::Matrix3x6::<f64>::zeros();
-    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
-    for i in 0..6 {
-        let w = s[i].angular();
-        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
-        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
-        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
-    }
-    let t = c.home().translation - pts[5];
-    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
-    ik_geo::robot::three_parallel_two_intersecting(h, p)
-}
-
-/// The same spherical-wrist arm for ik-geo's `spherical_two_intersecting` solver:
-/// points on the axes at home with axes 1, 2 meeting in one (`p₁ = 0`) and axes 4, 5,
-/// 6 in the wrist centre (`p₄ = p₅ = 0`).
-fn ikgeo_puma(c: &chasles_core::Chain<f64, 6>) -> ik_geo::robot::Robot {
-    let s = c.space_screws();
-    let axis = |i: usize| {
-        let w = s[i].angular();
-        (w, w.cross(&s[i].linear()))
-    };
-    // The point midway between the closest points of axes i and j (their meeting point).
-    let meet = |i: usize, j: usize| {
-        let ((u, a), (v, b)) = (axis(i), axis(j));
-        let (cuv, d) = (u.dot(&v), b - a);
-        let den = 1.0 - cuv * cuv;
-        let s1 = (d.dot(&u) - cuv * d.dot(&v)) / den;
-        let t1 = (cuv * d.dot(&u) - d.dot(&v)) / den;
-        (a + u * s1 + b + v * t1) * 0.5
-    };
-    let (r12, pw) = (meet(0, 1), meet(3, 4));
-    let pts = [r12, r12, axis(2).1, pw, pw, pw];
-    let mut h = ng::Matrix3x6::<f64>::zeros();
-    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
-    for i in 0..6 {
-        let w = s[i].angular();
-        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
-        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
-        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
-    }
-    let t = c.home().translation - pts[5];
-    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
-    ik_geo::robot::spherical_two_intersecting(h, p)
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -106,16 +50,7 @@ fn run(what: &str, n: usize) -> usize {
         .map(|q| c.fk(&Joints::from_column_slice(q)))
         .collect();
     let targets32: Vec<Pose<f32>> = targets.iter().map(|g| g.cast()).collect();
-    let geo_t: Vec<_> = targets
-        .iter()
-        .map(|g| {
-            let r = g.rotation * c.home().rotation.transpose();
-            (
-                ng::Matrix3::from_fn(|i, j| r[(i, j)]),
-                ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
-            )
-        })
-        .collect();
+    let geo_t: Vec<_> = targets.iter().map(|g| ikgeo_target(g, c.home())).collect();
     let cp = puma::<f64>();
     let ikp = AnalyticIk::new(&cp).expect("PUMA is spherical-wrist");
     let targetsp: Vec<Pose<f64>> = configs(64)
@@ -125,13 +60,7 @@ fn run(what: &str, n: usize) -> usize {
     let geop = ikgeo_puma(&cp);
     let geop_t: Vec<_> = targetsp
         .iter()
-        .map(|g| {
-            let r = g.rotation * cp.home().rotation.transpose();
-            (
-                ng::Matrix3::from_fn(|i, j| r[(i, j)]),
-                ng::Vector3::new(g.translation.x, g.translation.y, g.translation.z),
-            )
-        })
+        .map(|g| ikgeo_target(g, cp.home()))
         .collect();
     let mut acc = 0usize;
     for i in 0..n {
