@@ -661,6 +661,17 @@ pub enum PlanError {
     /// The sample period is not positive and finite.
     #[error("the sample period must be positive and finite")]
     Period,
+    /// The move would take more than [`MAX_SAMPLES`] samples at the period: refused
+    /// before any sample is built.
+    #[error(
+        "the move takes {duration:.1} s: more than {MAX_SAMPLES} samples at a {period} s period"
+    )]
+    TooManySamples {
+        /// The move's duration (s).
+        duration: f64,
+        /// The sample period (s).
+        period: f64,
+    },
     /// The straight line cannot be made (a non-finite pose, bad limits).
     #[error("cannot make the straight line: {0}")]
     Path(PathError),
@@ -760,9 +771,19 @@ impl JointPlan {
     }
 }
 
+/// Most samples a plan may hold (a day at 1 ms would be 86 million).
+pub const MAX_SAMPLES: f64 = 10_000_000.0;
+
 /// The times a plan is sampled at: every `period` from 0 while before `duration`, and
 /// `duration` itself.
-fn sample_times(duration: f64, period: f64) -> Vec<f64> {
+///
+/// # Errors
+/// [`PlanError::TooManySamples`] past [`MAX_SAMPLES`], checked before any is built.
+fn sample_times(duration: f64, period: f64) -> Result<Vec<f64>, PlanError> {
+    let n = duration / period;
+    if n.is_nan() || n > MAX_SAMPLES {
+        return Err(PlanError::TooManySamples { duration, period });
+    }
     let mut times = Vec::new();
     let mut k = 0u64;
     loop {
@@ -775,7 +796,7 @@ fn sample_times(duration: f64, period: f64) -> Vec<f64> {
         k += 1;
     }
     times.push(duration);
-    times
+    Ok(times)
 }
 
 /// The trajectory limits of a joint's limits (its velocity, acceleration and jerk).
@@ -828,7 +849,7 @@ fn plan_for<const N: usize>(
         scaled.push(l.scaled(speed, accel).map_err(PlanError::Trajectory)?);
     }
     let duration = traj.duration();
-    let samples = sample_times(duration, period)
+    let samples = sample_times(duration, period)?
         .into_iter()
         .map(|t| {
             let s = traj.sample(t);
@@ -924,7 +945,7 @@ fn line_for<const N: usize>(
     let mut cfg = numeric_config();
     cfg.restarts = 0;
     let mut q = Joints::<f64, N>::from_column_slice(from);
-    let times = sample_times(profile.duration(), period);
+    let times = sample_times(profile.duration(), period)?;
     let mut points = Vec::with_capacity(times.len());
     let mut out: Vec<PlanSample> = Vec::with_capacity(times.len());
     for t in times {

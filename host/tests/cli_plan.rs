@@ -277,6 +277,17 @@ fn plan_joints_usage_errors() {
             vec!["--period-ms -1"],
         ),
         (vec!["--to=0,0,1,0,0,0"], vec!["--from"]),
+        // Refused before any sample is built (it used to build them all first: this
+        // one would be 10^10 samples).
+        (
+            vec![
+                "--from=0,0,0,0,0,0",
+                "--to=0,0,1,0,0,0",
+                "--period-ms",
+                "0.0000001",
+            ],
+            vec!["more than 10000000 samples", "give a longer --period-ms"],
+        ),
     ];
     for (extra, needles) in cases {
         let mut args: Vec<&str> = base.to_vec();

@@ -123,9 +123,6 @@ impl SamplingArgs {
     }
 }
 
-/// Most samples a plan may write (a day at 1 ms would be 86 million).
-const MAX_SAMPLES: f64 = 10_000_000.0;
-
 pub fn run(args: &PlanArgs) -> Result<()> {
     match &args.command {
         PlanCommand::Joints(a) => joints(a),
@@ -274,16 +271,6 @@ fn joints(a: &JointsArgs) -> Result<()> {
     let (sampling, limits) = a.sampling.check(&arm)?;
     let plan = offline::plan_joints(&arm, &limits, &from, &to, &sampling)
         .map_err(|e| plan_usage(&e, &arm.joint_names))?;
-    if plan.duration / sampling.period > MAX_SAMPLES {
-        return Err(UsageError::new(
-            format!(
-                "the move takes {:.1} s: more than {MAX_SAMPLES} samples at {} ms",
-                plan.duration, a.sampling.period_ms
-            ),
-            "give a longer --period-ms",
-        )
-        .into());
-    }
     if let Some(path) = &a.sampling.csv {
         write_csv(&plan, &[], &|_| Vec::new(), path)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -305,6 +292,7 @@ fn plan_usage(e: &PlanError, names: &[String]) -> UsageError {
             names.get(*joint).map_or("the joint", String::as_str)
         ),
         PlanError::Joints { .. } => "give one finite value per joint".to_owned(),
+        PlanError::TooManySamples { .. } => "give a longer --period-ms".to_owned(),
         PlanError::LeavesWorkspace { .. } | PlanError::LeavesLimits { .. } => {
             "choose a target the tool can reach on a straight line, or move in joint space (`chasles plan joints`)".to_owned()
         }
