@@ -120,8 +120,10 @@ fn watchdog_ms(kind: Kind) -> u16 {
     }
 }
 
-/// Starts a fast joint move that outlasts the watchdog (joint 0 first to −5 rad, then
-/// toward +5.5 rad: 10.5 rad at 3.15 rad/s) with telemetry every tick; returns the
+/// Starts a fast joint move that outlasts the watchdog (joint 0 first to −6.1 rad, then
+/// toward +6.1 rad, inside its ±2π limits: 12.2 rad at 3.15 rad/s, so that the move
+/// cannot end by itself before the watchdog fires even when the host reads the state
+/// late behind QEMU's telemetry backlog) with telemetry every tick; returns the
 /// device's state at the last valid frame it will get (a `GetState` reply).
 fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
     // The slow way to the start under the longest watchdog: a loaded host must not
@@ -134,7 +136,7 @@ fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
         Some(Reply::Done)
     );
     let mut from = READY;
-    from[0] -= 5.0;
+    from[0] -= 6.1;
     let id = started(c.request(Command::MoveJoints {
         target: joints(&from),
     }));
@@ -156,7 +158,7 @@ fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
         Some(Reply::Done)
     );
     let mut to = READY;
-    to[0] += 5.5;
+    to[0] += 6.1;
     started(c.request(Command::MoveJoints {
         target: joints(&to),
     }));
