@@ -19,16 +19,7 @@ pub fn ikgeo_ur5(c: &Chain<f64, 6>) -> ik_geo::robot::Robot {
     let t5 = (d.dot(&w5) - c56 * d.dot(&w6)) / (1.0 - c56 * c56);
     pts[4] += w5 * t5;
     pts[5] = pts[4];
-    let mut h = ng::Matrix3x6::<f64>::zeros();
-    let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
-    for i in 0..6 {
-        let w = s[i].angular();
-        h.set_column(i, &ng::Vector3::new(w.x, w.y, w.z));
-        let d = if i == 0 { pts[0] } else { pts[i] - pts[i - 1] };
-        p.set_column(i, &ng::Vector3::new(d.x, d.y, d.z));
-    }
-    let t = c.home().translation - pts[5];
-    p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
+    let (h, p) = axes_and_offsets(c, &pts);
     ik_geo::robot::three_parallel_two_intersecting(h, p)
 }
 
@@ -53,6 +44,17 @@ pub fn ikgeo_puma(c: &Chain<f64, 6>) -> ik_geo::robot::Robot {
     };
     let (r12, pw) = (meet(0, 1), meet(3, 4));
     let pts = [r12, r12, axis(2).1, pw, pw, pw];
+    let (h, p) = axes_and_offsets(c, &pts);
+    ik_geo::robot::spherical_two_intersecting(h, p)
+}
+
+/// ik-geo's `(h, p)` of the chain: its axes, and the offsets between the given points
+/// on consecutive axes at home (base, then each axis, then the tool).
+fn axes_and_offsets(
+    c: &Chain<f64, 6>,
+    pts: &[chasles_core::Vec3<f64>],
+) -> (ng::Matrix3x6<f64>, ng::SMatrix<f64, 3, 7>) {
+    let s = c.space_screws();
     let mut h = ng::Matrix3x6::<f64>::zeros();
     let mut p = ng::Matrix3x6::<f64>::zeros().insert_column(6, 0.0);
     for i in 0..6 {
@@ -63,7 +65,7 @@ pub fn ikgeo_puma(c: &Chain<f64, 6>) -> ik_geo::robot::Robot {
     }
     let t = c.home().translation - pts[5];
     p.set_column(6, &ng::Vector3::new(t.x, t.y, t.z));
-    ik_geo::robot::spherical_two_intersecting(h, p)
+    (h, p)
 }
 
 /// A target pose `g` of chasles' chain with home `home` as ik-geo's `(R, p)`.
