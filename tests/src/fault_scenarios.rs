@@ -125,7 +125,16 @@ fn watchdog_ms(kind: Kind) -> u16 {
 /// cannot end by itself before the watchdog fires even when the host reads the state
 /// late behind QEMU's telemetry backlog) with telemetry every tick; returns the
 /// device's state at the last valid frame it will get (a `GetState` reply).
-fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
+/// The last frame that feeds the watchdog (a heartbeat) was served between these two
+/// states' ticks: the host sees neither the tick it was served at nor how long the
+/// device took to serve the requests around it, so a bound from below counts from
+/// `before` and a bound from above from `after`.
+struct Feed {
+    before: Telemetry,
+    after: Telemetry,
+}
+
+fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Feed {
     // The slow way to the start under the longest watchdog: a loaded host must not
     // lose the link before the test begins.
     assert_eq!(
@@ -166,29 +175,42 @@ fn start_fast_move(c: &mut Client, watchdog_ms: u16) -> Telemetry {
         t.velocities.iter().any(|v| v.abs() > 2.0)
     })
     .expect("moving fast");
-    // The last frame that feeds the watchdog (v4: a heartbeat, not a query), then
-    // the state, whose reply tells the tick.
+    // The last frame that feeds the watchdog (v4: a heartbeat, not a query), between
+    // two states, whose replies tell the tick (queries do not feed the watchdog).
+    let before = c.state();
     assert_eq!(c.request(Command::Heartbeat).ok(), Some(Reply::Done));
-    let last = c.state();
-    assert_eq!(last.mode, Mode::JointMove, "{last:?}");
-    last
+    let after = c.state();
+    assert_eq!(after.mode, Mode::JointMove, "{after:?}");
+    Feed { before, after }
 }
 
-/// From the telemetry after the last valid frame: ticks until the velocities were zero
-/// and the joint-0 distance travelled meanwhile.
-fn measure_stop(last: &Telemetry, after: &[Telemetry]) -> (u32, f32) {
-    let stopped = after
+/// How the arm stopped after the last valid frame: the ticks from it until the
+/// velocities were zero, at least and at most (the frame was served inside the
+/// [`Feed`] window), and the largest joint distance travelled from `feed.after` (at
+/// most what was travelled from the frame itself).
+struct Stop {
+    ticks_min: u32,
+    ticks_max: u32,
+    dist: f32,
+}
+
+fn measure_stop(feed: &Feed, telemetry: &[Telemetry]) -> Stop {
+    let last = &feed.after;
+    let stopped = telemetry
         .iter()
         .find(|t| t.tick > last.tick && t.velocities.iter().all(|v| *v == 0.0))
-        .unwrap_or_else(|| panic!("never stopped ({} telemetry frames)", after.len()));
-    let ticks = stopped.tick - last.tick;
+        .unwrap_or_else(|| panic!("never stopped ({} telemetry frames)", telemetry.len()));
     let dist = stopped
         .positions
         .iter()
         .zip(last.positions.iter())
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f32::max);
-    (ticks, dist)
+    Stop {
+        ticks_min: stopped.tick - last.tick,
+        ticks_max: stopped.tick - feed.before.tick,
+        dist,
+    }
 }
 
 /// Bounds: watchdog + the jerk-limited stop from the velocity limit (3.15 rad/s at
@@ -196,16 +218,21 @@ fn measure_stop(last: &Telemetry, after: &[Telemetry]) -> (u32, f32) {
 /// progress) + 20 ticks (steps a loaded host makes the simulator skip); distance: full
 /// speed through the watchdog time plus the braking distance `v²/2a + v·a/2j`, +2 %,
 /// + 20 ticks at full speed.
-fn assert_stop_bounds(what: &str, wd: u16, ticks: u32, dist: f32, g: &Gains, vmax: f32) {
+fn assert_stop_bounds(what: &str, wd: u16, stop: &Stop, g: &Gains, vmax: f32) {
+    let (ticks, dist) = (stop.ticks_min, stop.dist);
     let (a, j) = (g.deceleration, chasles_core::chain::DEFAULT_JERK as f32);
     let decel_ticks = ((vmax / a + 3.0 * a / j) * 1000.0).ceil() as u32;
     let bound_ticks = u32::from(wd) + decel_ticks + 20;
     let bound_dist =
         (vmax * f32::from(wd) / 1000.0 + vmax * vmax / (2.0 * a) + vmax * a / (2.0 * j)) * 1.02
             + vmax * 0.02;
+    // The stop is the watchdog's: not before it could fire (an arm that stopped for
+    // another reason, e.g. its move ended, would fail here or on the LinkLost fault).
     assert!(
-        ticks > u32::from(wd),
-        "{what}: stopped before the watchdog ({ticks} ticks)"
+        stop.ticks_max > u32::from(wd),
+        "{what}: stopped before the watchdog ({} ticks after the state before the last \
+         heartbeat)",
+        stop.ticks_max
     );
     assert!(
         ticks <= bound_ticks,
@@ -213,8 +240,10 @@ fn assert_stop_bounds(what: &str, wd: u16, ticks: u32, dist: f32, g: &Gains, vma
     );
     assert!(dist <= bound_dist, "{what}: {dist} > {bound_dist} rad");
     println!(
-        "figure: link loss ({what}, watchdog {wd} ms): stopped {ticks} ticks after the last \
-         valid frame (bound {bound_ticks}), travelled {dist:.3} rad (bound {bound_dist:.3})"
+        "figure: link loss ({what}, watchdog {wd} ms): stopped {ticks}–{} ticks after the \
+         last valid frame (bound {bound_ticks}), travelled {dist:.3} rad (bound \
+         {bound_dist:.3})",
+        stop.ticks_max
     );
 }
 
@@ -265,7 +294,7 @@ pub fn link_loss_port_closed(b: &Board) {
     let mut c = b.connect();
     let m = model(&mut c);
     let g = gains(&mut c);
-    let last = start_fast_move(&mut c, wd);
+    let feed = start_fast_move(&mut c, wd);
     let mut seen = c.telemetry.clone();
     drop(c); // the port closes mid-move
     std::thread::sleep(Duration::from_millis(30));
@@ -278,7 +307,7 @@ pub fn link_loss_port_closed(b: &Board) {
         && !watcher
             .telemetry
             .iter()
-            .any(|t| t.mode == Mode::Faulted && t.tick > last.tick)
+            .any(|t| t.mode == Mode::Faulted && t.tick > feed.after.tick)
     {
         watcher.pump(Duration::from_millis(10)).expect("link");
     }
@@ -288,15 +317,14 @@ pub fn link_loss_port_closed(b: &Board) {
         watcher
             .telemetry
             .iter()
-            .any(|t| t.tick > last.tick && t.mode == Mode::JointMove),
+            .any(|t| t.tick > feed.after.tick && t.mode == Mode::JointMove),
         "the watcher saw no telemetry from before the stop"
     );
-    let (ticks, dist) = measure_stop(&last, &watcher.telemetry);
+    let stop = measure_stop(&feed, &watcher.telemetry);
     assert_stop_bounds(
         &format!("{:?}, port closed", b.kind),
         wd,
-        ticks,
-        dist,
+        &stop,
         &g,
         m.limits[0].velocity,
     );
@@ -314,7 +342,8 @@ pub fn link_loss_bytes_stopped(b: &Board) {
     let mut c = b.connect();
     let m = model(&mut c);
     let g = gains(&mut c);
-    let last = start_fast_move(&mut c, wd);
+    let feed = start_fast_move(&mut c, wd);
+    let last = &feed.after;
     // The port stays open; the host just stops sending.
     let from = c.telemetry.len();
     let deadline = Instant::now() + Duration::from_millis(u64::from(wd) + 3000);
@@ -325,12 +354,11 @@ pub fn link_loss_bytes_stopped(b: &Board) {
     {
         c.pump(Duration::from_millis(10)).expect("link");
     }
-    let (ticks, dist) = measure_stop(&last, &c.telemetry[from..]);
+    let stop = measure_stop(&feed, &c.telemetry[from..]);
     assert_stop_bounds(
         &format!("{:?}, bytes stopped", b.kind),
         wd,
-        ticks,
-        dist,
+        &stop,
         &g,
         m.limits[0].velocity,
     );
