@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use chasles_bench::{configs, criterion, k_ur5, print_ratios, ur5};
-use chasles_core::{manipulability, Joints};
+use chasles_core::{Joints, Manipulability};
 use criterion::Criterion;
 
 fn bench(c: &mut Criterion) {
@@ -60,10 +60,10 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("chasles_f64_manipulability", |b| {
-        b.iter(|| black_box(manipulability(&c64.jacobian_space(black_box(&q64[next()])))))
+        b.iter(|| black_box(Manipulability::of(&c64.jacobian_space(black_box(&q64[next()])))))
     });
     g.bench_function("chasles_f32_manipulability", |b| {
-        b.iter(|| black_box(manipulability(&c32.jacobian_space(black_box(&q32[next()])))))
+        b.iter(|| black_box(Manipulability::of(&c32.jacobian_space(black_box(&q32[next()])))))
     });
     g.finish();
 }

@@ -2,7 +2,7 @@
 use std::hint::black_box;
 
 use chasles_bench::{configs, k_ur5, ur5};
-use chasles_core::{manipulability, Joints};
+use chasles_core::{Joints, Manipulability};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -21,7 +21,7 @@ fn main() {
         acc += match what {
             "fk" => c.fk(q).translation.x,
             "kin" => c.kinematics(q).jacobian_body[(0, 0)],
-            "manip" => manipulability(&c.jacobian_space(q)).sigma_min,
+            "manip" => Manipulability::of(&c.jacobian_space(q)).sigma_min,
             // The peer, same arm (from the same URDF), same configurations.
             "kfk" => {
                 kc.set_joint_positions_unchecked(black_box(&raw[i % 64]));

@@ -79,10 +79,7 @@ pub mod twist;
 pub mod wire;
 
 pub use chain::{Chain, ChainBuilder, ChainError, JointKind, Limits};
-pub use control::{
-    body_twist_error, jacobian_transpose, jog, joint_p, resolved_rate, ControlError, Diagnostics,
-    VelocityCommand,
-};
+pub use control::ControlError;
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia, MassMatrix};
 pub use ik::{
@@ -90,7 +87,7 @@ pub use ik::{
     NumericSolution,
 };
 pub use kinematics::{wrap_angle, AnalyticError, Kinematics, ReferenceFrame};
-pub use manipulability::{manipulability, singular_values, Manipulability, SingularValues, Task};
+pub use manipulability::{singular_values, Manipulability, SingularValues, Task};
 pub use pose::{Pose, PoseError};
 pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Vec3};
 pub use spatial::{Spatial, Twist, Wrench};

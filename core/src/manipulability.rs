@@ -115,25 +115,26 @@ pub struct Manipulability<T> {
     pub yoshikawa: T,
 }
 
-/// Manipulability of an R×N Jacobian, R ≤ 6 (any frame: singular values are invariant
-/// under rotations of the frame, though not under the point the linear rows refer to).
-#[must_use]
-pub fn manipulability<T: Real, const R: usize, const N: usize>(
-    j: &SMatrix<T, R, N>,
-) -> Manipulability<T> {
-    let sv = singular_values(j);
-    let (smin, smax) = (sv.min(), sv.max());
-    let inverse_condition = if smax > T::zero() {
-        smin / smax
-    } else {
-        T::zero()
-    };
-    let yoshikawa = sv.as_slice().iter().fold(T::one(), |p, s| p * *s);
-    Manipulability {
-        singular_values: sv,
-        sigma_min: smin,
-        inverse_condition,
-        yoshikawa,
+impl<T: Real> Manipulability<T> {
+    /// The manipulability of an R×N Jacobian, R ≤ 6 (any frame: singular values are
+    /// invariant under rotations of the frame, though not under the point the linear
+    /// rows refer to).
+    #[must_use]
+    pub fn of<const R: usize, const N: usize>(j: &SMatrix<T, R, N>) -> Self {
+        let sv = singular_values(j);
+        let (smin, smax) = (sv.min(), sv.max());
+        let inverse_condition = if smax > T::zero() {
+            smin / smax
+        } else {
+            T::zero()
+        };
+        let yoshikawa = sv.as_slice().iter().fold(T::one(), |p, s| p * *s);
+        Self {
+            singular_values: sv,
+            sigma_min: smin,
+            inverse_condition,
+            yoshikawa,
+        }
     }
 }
 

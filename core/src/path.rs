@@ -68,15 +68,18 @@ pub struct ScalarLimits<T> {
 pub enum PathError {
     /// A pose entry is NaN or infinite.
     NonFinite,
-    /// A limit or scale is not positive and finite.
-    BadLimit,
+    /// A Cartesian limit is not positive and finite.
+    NonPositiveLimit,
+    /// A speed or acceleration scale is outside `(0, 1]`.
+    ScaleOutOfRange,
 }
 
 impl core::fmt::Display for PathError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(match self {
             Self::NonFinite => "path pose has a non-finite entry",
-            Self::BadLimit => "path limit or scale is not positive and finite",
+            Self::NonPositiveLimit => "path limit is not positive and finite",
+            Self::ScaleOutOfRange => "path speed or acceleration scale is outside (0, 1]",
         })
     }
 }
@@ -205,8 +208,8 @@ impl<T: Real> LinePath<T> {
     /// translates nor rotates gets infinite limits.
     ///
     /// # Errors
-    /// [`PathError::BadLimit`] for a limit or scale that is not positive and finite, or
-    /// a scale above 1.
+    /// [`PathError::NonPositiveLimit`] for a limit that is not positive and finite,
+    /// [`PathError::ScaleOutOfRange`] for a scale outside `(0, 1]`.
     pub fn scalar_limits(
         &self,
         limits: &CartesianLimits<T>,
@@ -222,13 +225,11 @@ impl<T: Real> LinePath<T> {
             limits.angular_jerk,
         ];
         let positive = |x: T| x.is_finite() && x > T::zero();
-        if !all.iter().all(|x| positive(*x))
-            || !positive(speed)
-            || !positive(accel)
-            || speed > T::one()
-            || accel > T::one()
-        {
-            return Err(PathError::BadLimit);
+        if !all.iter().all(|x| positive(*x)) {
+            return Err(PathError::NonPositiveLimit);
+        }
+        if !(positive(speed) && positive(accel) && speed <= T::one() && accel <= T::one()) {
+            return Err(PathError::ScaleOutOfRange);
         }
         let (len, ang) = (self.length(), self.angle());
         let inf = lit::<T>(f64::INFINITY);

@@ -218,7 +218,7 @@ macro_rules! spatial_vector {
 }
 
 spatial_vector!(Twist, linear, angular, "twist", "linear `v`", "angular `ω`");
-spatial_vector!(Wrench, force, torque, "wrench", "force `f`", "moment `τ`");
+spatial_vector!(Wrench, force, moment, "wrench", "force `f`", "moment `τ`");
 
 impl<T: Real> Wrench<T> {
     /// The power `⟨F, V⟩ = f·v + τ·ω` this wrench delivers on a twist given in the same
@@ -253,7 +253,7 @@ impl<T: Real> Spatial<T> for Wrench<T> {
     #[inline]
     fn transformed(&self, g: &Pose<T>) -> Self {
         let rf = g.rotation * self.force();
-        let rt = g.rotation * self.torque() + g.translation.cross(&rf);
+        let rt = g.rotation * self.moment() + g.translation.cross(&rf);
         Self::from_parts(&rf, &rt)
     }
 
@@ -262,7 +262,7 @@ impl<T: Real> Spatial<T> for Wrench<T> {
     fn transformed_inv(&self, g: &Pose<T>) -> Self {
         let f = self.force();
         let rt = g.rotation.transpose();
-        Self::from_parts(&(rt * f), &(rt * (self.torque() - g.translation.cross(&f))))
+        Self::from_parts(&(rt * f), &(rt * (self.moment() - g.translation.cross(&f))))
     }
 }
 
@@ -300,6 +300,6 @@ mod tests {
         assert_eq!(v.angular(), Vec3::new(4.0, 5.0, 6.0));
         let f = Wrench::<f64>::from([1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
         assert_eq!(f.force(), Vec3::x());
-        assert_eq!(f.torque(), Vec3::z());
+        assert_eq!(f.moment(), Vec3::z());
     }
 }

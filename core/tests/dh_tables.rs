@@ -6,7 +6,7 @@
 mod common;
 
 use chasles_core::{
-    chain_from_dh, manipulability, robots, so3, twist, Chain, DhConvention, DhRow, JointKind,
+    chain_from_dh, robots, so3, twist, Chain, DhConvention, DhRow, JointKind,
     Joints, Limits, Mat3, Mat4, Pose, Task, Vec3,
 };
 use proptest::prelude::*;
@@ -278,7 +278,7 @@ fn planar_2r_closed_form_and_singularity() {
         }
         // det of the 2×2 positional Jacobian is l1 l2 sin θ₂ = the Yoshikawa measure.
         let jp = j.fixed_rows::<3>(0).into_owned();
-        let m = manipulability(&jp);
+        let m = chasles_core::Manipulability::of(&jp);
         assert!((m.yoshikawa - (l1 * l2 * t2.sin()).abs()).abs() < 1e-14);
         assert!(!chain.is_singular(&Joints::<f64, 2>::new(t1, t2), Task::Position, 1e-9));
     }

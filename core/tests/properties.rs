@@ -4,7 +4,7 @@
 mod common;
 
 use chasles_core::{
-    manipulability, so3, statics, twist, Chain, Joints, Mat3, Mat4, Pose, Twist, Vec3, Wrench,
+    so3, statics, twist, Chain, Joints, Mat3, Mat4, Pose, Twist, Vec3, Wrench,
 };
 use common::{chain_spec, rotation, unit, ChainSpec};
 use proptest::prelude::*;
@@ -128,7 +128,7 @@ fn single_precision<const N: usize>(spec: &ChainSpec) -> Result<(), TestCaseErro
 fn singular_values<const N: usize>(spec: &ChainSpec) -> Result<(), TestCaseError> {
     let chain: Chain<f64, N> = spec.chain();
     let j = chain.jacobian_space(&spec.q::<f64, N>());
-    let m = manipulability(&j);
+    let m = chasles_core::Manipulability::of(&j);
     let sv = m.singular_values.as_slice();
     prop_assert_eq!(sv.len(), N.min(6));
     prop_assert!(sv.windows(2).all(|w| w[0] >= w[1]));

@@ -11,7 +11,7 @@ use chasles_core::nalgebra::SMatrix;
 use chasles_core::path::{CartesianLimits, LinePath, PathError};
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile, TrajectoryError};
 use chasles_core::{
-    manipulability, so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Limits,
+    so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Limits,
     Mat3, NumericConfig, Pose, Vec3,
 };
 use serde::Serialize;
@@ -141,7 +141,7 @@ pub fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<Vec<f
 fn fk_n<const N: usize>(c: &Chain<f64, N>, q: &[f64], names: &[String]) -> FkReport {
     let k = c.kinematics(&Joints::<f64, N>::from_column_slice(q));
     let h = k.pose.to_homogeneous();
-    let m = manipulability(&k.jacobian_body);
+    let m = chasles_core::Manipulability::of(&k.jacobian_body);
     FkReport {
         pose: core::array::from_fn(|i| core::array::from_fn(|j| h[(i, j)])),
         jacobian_space: rows(&k.jacobian_space),

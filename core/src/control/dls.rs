@@ -336,7 +336,7 @@ pub fn dls<T: Real, const N: usize>(
 
 /// The estimated `σ_min` of a 6×N Jacobian (any frame) by the same Cholesky/inverse
 /// iteration estimate the DLS uses: no SVD (see the module docs; for the accurate value
-/// use [`crate::manipulability()`]).
+/// use [`Manipulability::of`](crate::Manipulability::of)).
 #[must_use]
 pub fn sigma_min_estimate<T: Real, const N: usize>(j: &Jacobian<T, N>, iterations: u8) -> T {
     let cfg = DlsConfig {

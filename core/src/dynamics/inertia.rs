@@ -203,7 +203,8 @@ impl<T: Real> LinkInertia<T> {
     }
 
     /// The 6×6 spatial inertia in this frame, acting on `(v, ω)` twists and giving
-    /// `(f, τ)` momenta: `[[m 1, −m ĉ], [m ĉ, I_c − m ĉ ĉ]]`.
+    /// the momentum `(p, L)` (linear, then angular about the origin; its product with
+    /// an acceleration twist is a `(f, τ)` wrench): `[[m 1, −m ĉ], [m ĉ, I_c − m ĉ ĉ]]`.
     #[must_use]
     pub fn spatial(&self) -> Mat6<T> {
         let h = so3::hat(&self.com) * self.mass;

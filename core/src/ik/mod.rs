@@ -16,7 +16,6 @@ mod trig;
 
 pub use analytic::{solve_analytic, AnalyticIk, AnalyticSolutions, Classification, Family};
 pub use numeric::{solve_numeric, NumericConfig, NumericSolution};
-pub use subproblems::Solutions;
 
 /// Why an inverse-kinematics request could not be answered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -405,7 +405,7 @@ pub enum Mode {
     Hold,
     /// Joint-space move to a target.
     JointMove,
-    /// Resolved-rate move to a tool pose.
+    /// Straight-line move to a tool pose ([`Command::MoveToPose`], [`Command::MoveLine`]).
     PoseMove,
     /// Jogging with a commanded twist.
     Jog,
@@ -823,7 +823,8 @@ pub struct Counters {
     /// Received bytes the board lost before the controller saw them (its receive ring
     /// full, a UART overrun).
     pub rx_overruns: u32,
-    /// Read/write errors the board's serial port reported (framing, noise, parity).
+    /// Read/write errors the board's serial port reported (framing, noise, parity) —
+    /// not [`LinkError`]s, which are counted by cause in the fields above.
     pub link_errors: u32,
 }
 

@@ -12,7 +12,7 @@
 //! where it is).
 
 use chasles_core::nalgebra::SymmetricEigen;
-use chasles_core::{manipulability, twist, Chain, JointKind, Joints, Mat3, Pose, Vec3};
+use chasles_core::{twist, Chain, JointKind, Joints, Manipulability, Mat3, Pose, Vec3};
 use serde::Serialize;
 
 use crate::{with_chain, AnyChain};
@@ -154,7 +154,7 @@ fn frames_n<const N: usize>(c: &Chain<f64, N>, home: &[Pose<f64>], q: &[f64]) ->
         joints,
         tool: matrix16(&k.pose),
         ellipsoid: Ellipsoid { axes, radii },
-        sigma_min: manipulability(&k.jacobian_body).sigma_min,
+        sigma_min: Manipulability::of(&k.jacobian_body).sigma_min,
     }
 }
 
