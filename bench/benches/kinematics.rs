@@ -60,10 +60,18 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("chasles_f64_manipulability", |b| {
-        b.iter(|| black_box(Manipulability::of(&c64.jacobian_space(black_box(&q64[next()])))))
+        b.iter(|| {
+            black_box(Manipulability::of(
+                &c64.jacobian_space(black_box(&q64[next()])),
+            ))
+        })
     });
     g.bench_function("chasles_f32_manipulability", |b| {
-        b.iter(|| black_box(Manipulability::of(&c32.jacobian_space(black_box(&q32[next()])))))
+        b.iter(|| {
+            black_box(Manipulability::of(
+                &c32.jacobian_space(black_box(&q32[next()])),
+            ))
+        })
     });
     g.finish();
 }

@@ -6,8 +6,8 @@
 mod common;
 
 use chasles_core::{
-    chain_from_dh, robots, so3, twist, Chain, DhConvention, DhRow, JointKind,
-    Joints, Limits, Mat3, Mat4, Pose, Task, Vec3,
+    chain_from_dh, robots, so3, twist, Chain, DhConvention, DhRow, JointKind, Joints, Limits, Mat3,
+    Mat4, Pose, Task, Vec3,
 };
 use proptest::prelude::*;
 use std::f64::consts::PI;

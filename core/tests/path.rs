@@ -108,14 +108,29 @@ fn bad_input_is_refused() {
     assert_eq!(LinePath::new(&a, &b), Err(PathError::NonFinite));
     let p = LinePath::new(&a, &pose([0.1, 0.0, 0.0], [0.0; 3])).unwrap();
     let lim = CartesianLimits::default();
-    assert_eq!(p.scalar_limits(&lim, 0.0, 1.0), Err(PathError::ScaleOutOfRange));
-    assert_eq!(p.scalar_limits(&lim, 1.5, 1.0), Err(PathError::ScaleOutOfRange));
-    assert_eq!(p.scalar_limits(&lim, 1.0, f64::NAN), Err(PathError::ScaleOutOfRange));
+    assert_eq!(
+        p.scalar_limits(&lim, 0.0, 1.0),
+        Err(PathError::ScaleOutOfRange)
+    );
+    assert_eq!(
+        p.scalar_limits(&lim, 1.5, 1.0),
+        Err(PathError::ScaleOutOfRange)
+    );
+    assert_eq!(
+        p.scalar_limits(&lim, 1.0, f64::NAN),
+        Err(PathError::ScaleOutOfRange)
+    );
     let bad = CartesianLimits {
         angular_jerk: f64::INFINITY,
         ..lim
     };
-    assert_eq!(p.scalar_limits(&bad, 1.0, 1.0), Err(PathError::NonPositiveLimit));
+    assert_eq!(
+        p.scalar_limits(&bad, 1.0, 1.0),
+        Err(PathError::NonPositiveLimit)
+    );
     // A bad limit is reported before a bad scale.
-    assert_eq!(p.scalar_limits(&bad, 2.0, 1.0), Err(PathError::NonPositiveLimit));
+    assert_eq!(
+        p.scalar_limits(&bad, 2.0, 1.0),
+        Err(PathError::NonPositiveLimit)
+    );
 }

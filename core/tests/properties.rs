@@ -3,9 +3,7 @@
 
 mod common;
 
-use chasles_core::{
-    so3, statics, twist, Chain, Joints, Mat3, Mat4, Pose, Twist, Vec3, Wrench,
-};
+use chasles_core::{so3, statics, twist, Chain, Joints, Mat3, Mat4, Pose, Twist, Vec3, Wrench};
 use common::{chain_spec, rotation, unit, ChainSpec};
 use proptest::prelude::*;
 

@@ -11,8 +11,8 @@ use chasles_core::nalgebra::SMatrix;
 use chasles_core::path::{CartesianLimits, LinePath, PathError};
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile, TrajectoryError};
 use chasles_core::{
-    so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Limits,
-    Mat3, NumericConfig, Pose, Vec3,
+    so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Limits, Mat3, NumericConfig,
+    Pose, Vec3,
 };
 use serde::Serialize;
 

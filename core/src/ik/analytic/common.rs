@@ -1,8 +1,9 @@
-//! What the family solvers share: the output buffer, angle negation, θ₁ by
-//! subproblem 4 and a normal to an axis.
+//! What the family solvers share: the output buffer, the angles awaiting evaluation,
+//! angle negation, θ₁ by subproblem 4 and a normal to an axis.
 
 use super::AnalyticSolutions;
 use crate::ik::subproblems::{Harmonic, Sc, Solutions};
+use crate::ik::trig::atan2x4;
 use crate::scalar::{Joints, Real, Vec3};
 
 /// Solutions as they are found: put back in joint order for a reversed chain and
@@ -46,6 +47,57 @@ impl<T: Real> Out<T> {
         *slot = Joints::<T, 6>::new(a, b, c, d, e, f);
         *flag = exact;
         self.sols.len = len + 1;
+    }
+}
+
+/// Angles awaiting evaluation, as `(y, x)` for `atan2(y, x)`, in `N` fixed slots (`N`
+/// a multiple of 4; unused ones evaluate to 0): the solvers know every angle by its
+/// cosine and sine first and evaluate the angles together at the end, several per
+/// vector instruction.
+pub(super) struct Slots<T: Real, const N: usize> {
+    y: [T; N],
+    x: [T; N],
+}
+
+impl<T: Real, const N: usize> Slots<T, N> {
+    #[inline(always)]
+    pub(super) fn new() -> Self {
+        Self {
+            y: [T::zero(); N],
+            x: [T::one(); N],
+        }
+    }
+
+    /// Sets slot `k` to the angle `atan2(y, x)`.
+    #[inline(always)]
+    pub(super) fn put_yx(&mut self, k: usize, y: T, x: T) {
+        if let (Some(a), Some(b)) = (self.y.get_mut(k), self.x.get_mut(k)) {
+            (*a, *b) = (y, x);
+        }
+    }
+
+    /// Sets slot `k` to the angle with cosine and sine `a.c`, `a.s`.
+    #[inline(always)]
+    pub(super) fn put(&mut self, k: usize, a: Sc<T>) {
+        self.put_yx(k, a.s, a.c);
+    }
+
+    /// The angles of the first `used` slots (rounded up to a multiple of 4; the rest
+    /// are 0), in `(−π, π]`, four at a time (vector operations: one 4-lane pass for
+    /// `f32`, two 2-lane passes for `f64`).
+    #[inline(always)]
+    pub(super) fn eval(&self, used: usize) -> [T; N] {
+        let mut t = [T::zero(); N];
+        for ((t, y), x) in t
+            .chunks_exact_mut(4)
+            .zip(self.y.chunks_exact(4))
+            .zip(self.x.chunks_exact(4))
+            .take(used.div_ceil(4))
+        {
+            let r = atan2x4([y[0], y[1], y[2], y[3]], [x[0], x[1], x[2], x[3]]);
+            t.copy_from_slice(&r);
+        }
+        t
     }
 }
 

@@ -7,9 +7,8 @@
 //!   subproblem 3, θ₂ by subproblem 1.
 
 use super::classify::Axes;
-use super::common::{neg_sc, normal_to, Out, Theta1};
+use super::common::{neg_sc, normal_to, Out, Slots, Theta1};
 use crate::ik::subproblems::{rot_vec, sp1_sc, sp2_sc, Sc, Solutions, Sp3, Split};
-use crate::ik::trig::atan2;
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Real, Vec3};
 
@@ -19,140 +18,215 @@ struct Wrist<T: Real> {
     w: [Vec3<T>; 6],
     /// A unit vector normal to `ω₆`.
     e: Vec3<T>,
-    /// Subproblem 2 for θ₄, θ₅ with the axes fixed.
-    sp2: WristSp2<T>,
+    /// Subproblem 2 for θ₄, θ₅: the axes, and `ω₆` split about `ω₅`.
+    sp2: FixedSp2<T>,
+    w6: Sp2Point<T>,
 }
 
-/// Subproblem 2 of the wrist, `exp(ω̂₄θ₄) exp(ω̂₅θ₅) ω₆ = v` for a unit `v`, with
-/// everything that depends only on the axes computed once: as
-/// [`sp2_sc`](crate::ik::subproblems::sp2_sc) on `(ω₄, ω₅, ω₆, v)`, whose general
-/// form it falls back to wherever that takes a degenerate branch (a vector within the
-/// tolerance of an axis: the wrist singularity).
+/// Subproblem 2, `exp(ω̂₁θ₁) exp(ω̂₂θ₂) u = v` (axes through the origin), for two fixed
+/// axes, with everything that depends only on them computed once: as
+/// [`sp2_sc`](crate::ik::subproblems::sp2_sc), whose general form the caller falls back
+/// to wherever that takes a degenerate branch (a vector within the tolerance of an
+/// axis: a wrist or shoulder singularity; collinear axes).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct WristSp2<T: Real> {
-    /// `ω₄ × ω₅`, `1/‖ω₄ × ω₅‖²`, `ω₄ᵀω₅`, `1/((ω₄ᵀω₅)² − 1)`, `ω₅ᵀω₆`.
+struct FixedSp2<T: Real> {
+    /// `ω₁ × ω₂`, `1/‖ω₁ × ω₂‖²`, `ω₁ᵀω₂`, `1/((ω₁ᵀω₂)² − 1)`.
     x: Vec3<T>,
     inv_x2: T,
-    c45: T,
+    c12: T,
     inv_den: T,
-    w56: T,
-    /// `ω₆` normal to `ω₅` (`up`, its squared length `h2` and length `nu`) and
-    /// `ω₅ × ω₆`: θ₅ has cosine and sine `upᵀc`, `(ω₅ × ω₆)ᵀc`, times `1/(nu ‖c′‖)`.
+    /// `64 ε/‖ω₁ × ω₂‖²`: the rounding of γ², per `1 + scale²`.
+    g2tol: T,
+    /// True when the axes are (nearly) collinear: the general form always.
+    general: bool,
+}
+
+/// The vector `u` of [`FixedSp2`] split about `ω₂`: `ω₂ᵀu`, the normal part `u′`, its
+/// squared length and length, and `ω₂ × u` (θ₂ has cosine and sine `u′ᵀc`,
+/// `(ω₂ × u)ᵀc`, times `1/(‖u′‖ ‖c′‖)`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sp2Point<T: Real> {
+    u: Vec3<T>,
+    du: T,
     up: Vec3<T>,
     h2: T,
     nu: T,
     cr: Vec3<T>,
-    /// `64 ε · 2/‖ω₄ × ω₅‖²`: the rounding of γ².
-    g2tol: T,
-    /// True when the axes themselves are degenerate (the general form always).
-    general: bool,
 }
 
-impl<T: Real> WristSp2<T> {
-    fn new(w4: &Vec3<T>, w5: &Vec3<T>, w6: &Vec3<T>) -> Self {
-        let one = T::one();
-        let x = w4.cross(w5);
-        let x2 = x.norm_squared();
-        let c45 = w4.dot(w5);
-        let up = w6 - w5 * w5.dot(w6);
+impl<T: Real> Sp2Point<T> {
+    #[inline(always)]
+    fn new(w2: &Vec3<T>, u: &Vec3<T>) -> Self {
+        let du = w2.dot(u);
+        let up = u - w2 * du;
         let h2 = up.norm_squared();
-        let nu = h2.sqrt();
-        let t = sqrt_eps::<T>() * lit::<T>(2.0);
+        Self {
+            u: *u,
+            du,
+            up,
+            h2,
+            nu: h2.sqrt(),
+            cr: w2.cross(u),
+        }
+    }
+}
+
+impl<T: Real> FixedSp2<T> {
+    fn new(w1: &Vec3<T>, w2: &Vec3<T>) -> Self {
+        let one = T::one();
+        let x = w1.cross(w2);
+        let x2 = x.norm_squared();
+        let c12 = w1.dot(w2);
         Self {
             x,
             inv_x2: one / x2,
-            c45,
-            inv_den: one / (c45 * c45 - one),
-            w56: w5.dot(w6),
-            up,
-            h2,
-            nu,
-            cr: w5.cross(w6),
-            g2tol: lit::<T>(128.0) * T::default_epsilon() / x2,
-            general: x2.sqrt() <= sqrt_eps::<T>() || nu <= t,
+            c12,
+            inv_den: one / (c12 * c12 - one),
+            g2tol: lit::<T>(64.0) * T::default_epsilon() / x2,
+            general: x2.sqrt() <= sqrt_eps::<T>(),
         }
     }
 
-    /// θ₄, θ₅ with cosines and sines, as `sp2_sc(ω₄, ω₅, ω₆, v)`.
+    /// `(θ₁, θ₂)` with cosines and sines (angles left 0, to be evaluated from them), as
+    /// `sp2_sc(ω₁, ω₂, u, v)` with the tolerance `t` for sizes up to `scale`, `norms_ok`
+    /// whether `‖u‖ = ‖v‖` to it; `None` where the general form takes a degenerate
+    /// branch.
     #[inline(always)]
-    fn solve(&self, w: &[Vec3<T>; 6], v: &Vec3<T>) -> Solutions<(Sc<T>, Sc<T>)> {
-        let (w4, w5) = (&w[3], &w[4]);
-        let general = || sp2_sc(w4, w5, &w[5], v);
-        if self.general {
-            return general();
-        }
+    fn solve(
+        &self,
+        w: [&Vec3<T>; 2],
+        u: &Sp2Point<T>,
+        v: &Vec3<T>,
+        scale: T,
+        norms_ok: bool,
+    ) -> Option<Solutions<(Sc<T>, Sc<T>)>> {
+        let [w1, w2] = w;
         let one = T::one();
-        // ‖u‖ = ‖ω₆‖ = 1 and ‖v‖ = 1 to rounding: the scale of the tolerances is 1.
-        let t = sqrt_eps::<T>() * lit::<T>(2.0);
-        let norms_ok = (v.norm_squared() - one).abs() <= t;
-        let dv = w4.dot(v);
-        let a = (self.c45 * self.w56 - dv) * self.inv_den;
-        let b = (self.c45 * dv - self.w56) * self.inv_den;
-        // v normal to ω₄ (its length is θ₄'s subproblem-1 `‖v′‖`).
-        let p1 = v - w4 * dv;
-        let h1 = p1.norm_squared();
-        let nv4 = h1.sqrt();
-        if nv4 <= t {
-            return general();
+        let t = sqrt_eps::<T>() * (one + scale);
+        if self.general || u.nu <= t {
+            return None;
         }
-        let g2 = if h1 <= self.h2 {
+        let dv = w1.dot(v);
+        let a = (self.c12 * u.du - dv) * self.inv_den;
+        let b = (self.c12 * dv - u.du) * self.inv_den;
+        // v normal to ω₁ (its length is θ₁'s subproblem-1 `‖v′‖`).
+        let p1 = v - w1 * dv;
+        let h1 = p1.norm_squared();
+        let nv1 = h1.sqrt();
+        if nv1 <= t {
+            return None;
+        }
+        // γ²‖x‖² from the smaller normal component (see `sp2_sc`).
+        let g2 = if h1 <= u.h2 {
             h1 * self.inv_x2 - b * b
         } else {
-            self.h2 * self.inv_x2 - a * a
+            u.h2 * self.inv_x2 - a * a
         };
-        let base = w4 * a + w5 * b;
-        let w4v = w4.cross(v);
-        // θ₅ rotates ω₆ onto c about ω₅; θ₄ = −φ for φ rotating v onto c about ω₄.
+        let base = w1 * a + w2 * b;
+        let w1v = w1.cross(v);
+        // θ₂ rotates u onto c about ω₂; θ₁ = −φ for φ rotating v onto c about ω₁.
         let finish = |c: Vec3<T>| -> Option<(Sc<T>, Sc<T>, bool)> {
-            let (d5, d4) = (w5.dot(&c), w4.dot(&c));
-            let n5 = (c - w5 * d5).norm();
-            let n4 = (c - w4 * d4).norm();
-            if n5 <= t || n4 <= t {
+            let (d2, d1) = (w2.dot(&c), w1.dot(&c));
+            let n2 = (c - w2 * d2).norm();
+            let n1 = (c - w1 * d1).norm();
+            if n2 <= t || n1 <= t {
                 return None;
             }
-            let (c5, s5) = (self.up.dot(&c), self.cr.dot(&c));
-            let k5 = one / (self.nu * n5);
-            let (c4, s4) = (p1.dot(&c), w4v.dot(&c));
-            let k4 = one / (nv4 * n4);
-            let phi = atan2(s4, c4);
-            let exact = (self.w56 - d5).abs() <= t
-                && (self.nu - n5).abs() <= t
-                && (dv - d4).abs() <= t
-                && (nv4 - n4).abs() <= t;
+            let (c2, s2) = (u.up.dot(&c), u.cr.dot(&c));
+            let k2 = one / (u.nu * n2);
+            let (c1, s1) = (p1.dot(&c), w1v.dot(&c));
+            let k1 = one / (nv1 * n1);
+            let exact = (u.du - d2).abs() <= t
+                && (u.nu - n2).abs() <= t
+                && (dv - d1).abs() <= t
+                && (nv1 - n1).abs() <= t;
+            let z = T::zero();
             Some((
                 Sc {
-                    t: if phi >= T::pi() { phi } else { -phi },
-                    c: c4 * k4,
-                    s: -s4 * k4,
+                    t: z,
+                    c: c1 * k1,
+                    s: -s1 * k1,
                 },
                 Sc {
-                    t: atan2(s5, c5),
-                    c: c5 * k5,
-                    s: s5 * k5,
+                    t: z,
+                    c: c2 * k2,
+                    s: s2 * k2,
                 },
                 exact,
             ))
         };
         if g2 >= T::zero() {
             let g = g2.sqrt();
-            let (Some((a4, a5, e1)), Some((b4, b5, e2))) =
-                (finish(base + self.x * g), finish(base - self.x * g))
-            else {
-                return general();
-            };
+            let (a1, a2, e1) = finish(base + self.x * g)?;
+            let (b1, b2, e2) = finish(base - self.x * g)?;
             if !(norms_ok && e1 && e2) {
-                return Solutions::Approximate((a4, a5));
+                return Some(Solutions::Approximate((a1, a2)));
             }
-            Solutions::Two((a4, a5), (b4, b5))
+            Some(Solutions::Two((a1, a2), (b1, b2)))
         } else {
-            let Some((a4, a5, e)) = finish(base) else {
-                return general();
-            };
-            if !(norms_ok && e) || g2 < -self.g2tol {
-                Solutions::Approximate((a4, a5))
+            let (a1, a2, e) = finish(base)?;
+            if !(norms_ok && e) || g2 < -self.g2tol * (one + scale * scale) {
+                Some(Solutions::Approximate((a1, a2)))
             } else {
-                Solutions::One((a4, a5))
+                Some(Solutions::One((a1, a2)))
             }
+        }
+    }
+}
+
+/// The solutions as they are found, each angle known by its cosine and sine in a
+/// slot; [`Pending::finish`] evaluates them all together (34 slots at most: θ₁, θ₂,
+/// θ₃ shared by the branches that share them, θ₄, θ₅, θ₆ per solution).
+struct Pending<T: Real> {
+    at: Slots<T, 36>,
+    used: usize,
+    sol: [([usize; 6], bool); 8],
+    n: usize,
+}
+
+impl<T: Real> Pending<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            at: Slots::new(),
+            used: 0,
+            sol: [([0; 6], false); 8],
+            n: 0,
+        }
+    }
+
+    /// A slot for the angle `atan2(y, x)`.
+    #[inline(always)]
+    fn put_yx(&mut self, y: T, x: T) -> usize {
+        let k = self.used;
+        self.at.put_yx(k, y, x);
+        self.used = k + 1;
+        k
+    }
+
+    /// A slot for the angle with cosine and sine `a.c`, `a.s`.
+    #[inline(always)]
+    fn put(&mut self, a: Sc<T>) -> usize {
+        self.put_yx(a.s, a.c)
+    }
+
+    /// A solution with its angles in slots `k`.
+    #[inline(always)]
+    fn push(&mut self, k: [usize; 6], exact: bool) {
+        if let Some(s) = self.sol.get_mut(self.n) {
+            *s = (k, exact);
+            self.n += 1;
+        }
+    }
+
+    /// Evaluates the angles and hands the solutions to `out`, in the order found.
+    #[inline(always)]
+    fn finish(&self, out: &mut Out<T>) {
+        let t = self.at.eval(self.used);
+        // A slot past the end (none is) would give NaN, and `out` drops the solution.
+        let t = |k: usize| t.get(k).copied().unwrap_or(T::zero() / T::zero());
+        for (k, exact) in self.sol.iter().take(self.n) {
+            out.push(k.map(t), *exact);
         }
     }
 }
@@ -163,7 +237,8 @@ impl<T: Real> Wrist<T> {
         Self {
             w: *w,
             e: normal_to(&w[5]),
-            sp2: WristSp2::new(&w[3], &w[4], &w[5]),
+            sp2: FixedSp2::new(&w[3], &w[4]),
+            w6: Sp2Point::new(&w[4], &w[5]),
         }
     }
 
@@ -173,10 +248,21 @@ impl<T: Real> Wrist<T> {
         (g.rotation * self.w[5], g.rotation * self.e)
     }
 
-    /// Wrist (axes 4, 5, 6) for given θ₁..θ₃: `R₄R₅R₆ = R_w = (R₁R₂R₃)ᵀ R_G`, from
-    /// `m6 = R_G ω₆` and `me = R_G e` (`e ⟂ ω₆`): subproblem 2 rotates `ω₆` onto
-    /// `R_w ω₆`, then θ₆ is the angle from `e` to `R₅ᵀR₄ᵀR_w e` about ω₆.
-    fn solve(&self, m6: &Vec3<T>, me: &Vec3<T>, t: [Sc<T>; 3], exact: bool, out: &mut Out<T>) {
+    /// Wrist (axes 4, 5, 6) for given θ₁..θ₃ (`t`, in slots `k`): `R₄R₅R₆ = R_w =
+    /// (R₁R₂R₃)ᵀ R_G`, from `m6 = R_G ω₆` and `me = R_G e` (`e ⟂ ω₆`): subproblem 2
+    /// rotates `ω₆` onto `R_w ω₆`, then θ₆ is the angle from `e` to `R₅ᵀR₄ᵀR_w e` about
+    /// ω₆.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn solve(
+        &self,
+        m6: &Vec3<T>,
+        me: &Vec3<T>,
+        t: [Sc<T>; 3],
+        k: [usize; 3],
+        exact: bool,
+        at: &mut Pending<T>,
+    ) {
         let w = &self.w;
         let back = |v: &Vec3<T>| {
             let v = rot_vec(&w[0], t[0].c, -t[0].s, v);
@@ -184,15 +270,21 @@ impl<T: Real> Wrist<T> {
             rot_vec(&w[2], t[2].c, -t[2].s, &v)
         };
         let (rw6, rwe) = (back(m6), back(me));
-        let s = self.sp2.solve(w, &rw6);
+        // ‖u‖ = ‖ω₆‖ = 1 and ‖v‖ = 1 to rounding: the scale of the tolerances is 1.
+        let norms_ok = (rw6.norm_squared() - T::one()).abs() <= lit::<T>(2.0) * sqrt_eps::<T>();
+        let s = self
+            .sp2
+            .solve([&w[3], &w[4]], &self.w6, &rw6, T::one(), norms_ok)
+            .unwrap_or_else(|| sp2_sc(&w[3], &w[4], &w[5], &rw6));
         let ok = exact && s.is_exact();
         let (arr, n) = s.to_array();
         let e = &self.e;
         for &(t4, t5) in arr.iter().take(n) {
             let f = rot_vec(&w[3], t4.c, -t4.s, &rwe);
             let f = rot_vec(&w[4], t5.c, -t5.s, &f);
-            let t6 = atan2(w[5].dot(&e.cross(&f)), e.dot(&f));
-            out.push([t[0].t, t[1].t, t[2].t, t4.t, t5.t, t6], ok);
+            let (k4, k5) = (at.put(t4), at.put(t5));
+            let k6 = at.put_yx(w[5].dot(&e.cross(&f)), e.dot(&f));
+            at.push([k[0], k[1], k[2], k4, k5, k6], ok);
         }
     }
 }
@@ -211,6 +303,8 @@ pub(super) struct Intersecting<T: Real> {
     l3s: Split<T>,
     /// `r₃ − r₁₂`.
     r32: Vec3<T>,
+    /// Subproblem 2 for θ₁, θ₂.
+    shoulder: FixedSp2<T>,
 }
 
 impl<T: Real> Intersecting<T> {
@@ -223,6 +317,7 @@ impl<T: Real> Intersecting<T> {
             sp3: Sp3::new(&w[2], &(pw - r[2]), &(r12 - r[2])),
             l3s: Split::new(&w[2], &(pw - r[2])),
             r32: r[2] - r12,
+            shoulder: FixedSp2::new(&w[0], &w[1]),
         }
     }
 
@@ -233,18 +328,35 @@ impl<T: Real> Intersecting<T> {
         let pwd = g.transform_point(&self.pw);
         let v = pwd - self.r12;
         let (m6, me) = self.wrist.targets(g);
-        let s3 = self.sp3.solve(v.norm());
+        let nv = v.norm();
+        let s3 = self.sp3.solve_lazy(nv);
         let (a3, n3) = s3.to_array();
+        let mut at = Pending::new();
         for &t3 in a3.iter().take(n3) {
+            let k3 = at.put(t3);
             // e₃ p_w − r₁₂
             let u = self.r32 + self.l3s.rot(t3.c, t3.s);
-            let s12 = sp2_sc(&w[0], &w[1], &u, &v);
+            let nu = u.norm();
+            let scale = nu.max(nv);
+            let norms_ok = (nu - nv).abs() <= sqrt_eps::<T>() * (T::one() + scale);
+            let s12 = self
+                .shoulder
+                .solve(
+                    [&w[0], &w[1]],
+                    &Sp2Point::new(&w[1], &u),
+                    &v,
+                    scale,
+                    norms_ok,
+                )
+                .unwrap_or_else(|| sp2_sc(&w[0], &w[1], &u, &v));
             let (a12, n12) = s12.to_array();
             for &(t1, t2) in a12.iter().take(n12) {
                 let ex = s3.is_exact() && s12.is_exact();
-                self.wrist.solve(&m6, &me, [t1, t2, t3], ex, out);
+                let k = [at.put(t1), at.put(t2), k3];
+                self.wrist.solve(&m6, &me, [t1, t2, t3], k, ex, &mut at);
             }
         }
+        at.finish(out);
     }
 }
 
@@ -288,18 +400,23 @@ impl<T: Real> Parallel<T> {
         let (m6, me) = self.wrist.targets(g);
         let s1 = self.theta1.solve(&u);
         let (a1, n1) = s1.to_array();
+        let mut at = Pending::new();
         for &phi in a1.iter().take(n1) {
             // y − r₂ for y = e^{ξ̂₁φ} p_wd
             let y = self.r12 + rot_vec(&w[0], phi.c, phi.s, &u);
             let t1 = neg_sc(phi);
-            let s3 = self.sp3.solve(y.norm());
+            let k1 = at.put(t1);
+            let s3 = self.sp3.solve_lazy(y.norm());
             let (a3, n3) = s3.to_array();
             for &t3 in a3.iter().take(n3) {
                 let p3 = self.r32 + self.l3s.rot(t3.c, t3.s);
                 let s2 = sp1_sc(&w[1], &p3, &y);
                 let ex = s1.is_exact() && s3.is_exact() && s2.is_exact();
-                self.wrist.solve(&m6, &me, [t1, s2.first(), t3], ex, out);
+                let t2 = s2.first();
+                let k = [k1, at.put(t2), at.put(t3)];
+                self.wrist.solve(&m6, &me, [t1, t2, t3], k, ex, &mut at);
             }
         }
+        at.finish(out);
     }
 }

@@ -4,9 +4,9 @@
 //! in the plane of axes 2–4, θ₄ from the sum θ₂ + θ₃ + θ₄.
 
 use super::classify::Axes;
-use super::common::{neg_sc, normal_to, Out, Theta1};
+use super::common::{neg_sc, normal_to, Out, Slots, Theta1};
 use crate::ik::subproblems::{rot_vec, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split};
-use crate::ik::trig::{atan2, atan2x4};
+use crate::ik::trig::atan2;
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Mat3, Real, Vec3};
 use crate::spatial::Twist;
@@ -129,53 +129,6 @@ fn sign<T: Real>(j: usize) -> T {
     }
 }
 
-/// Angles awaiting evaluation, as `(y, x)` for `atan2(y, x)`, in fixed slots (24 are
-/// used by the three-parallel family; unused ones evaluate to 0).
-struct Slots<T: Real> {
-    y: [T; 24],
-    x: [T; 24],
-}
-
-impl<T: Real> Slots<T> {
-    #[inline(always)]
-    fn new() -> Self {
-        Self {
-            y: [T::zero(); 24],
-            x: [T::one(); 24],
-        }
-    }
-
-    /// Sets slot `k` to the angle `atan2(y, x)`.
-    #[inline(always)]
-    fn put_yx(&mut self, k: usize, y: T, x: T) {
-        if let (Some(a), Some(b)) = (self.y.get_mut(k), self.x.get_mut(k)) {
-            (*a, *b) = (y, x);
-        }
-    }
-
-    /// Sets slot `k` to the angle with cosine and sine `a.c`, `a.s`.
-    #[inline(always)]
-    fn put(&mut self, k: usize, a: Sc<T>) {
-        self.put_yx(k, a.s, a.c);
-    }
-
-    /// All angles, in `(−π, π]`, four at a time (vector operations: one 4-lane pass
-    /// for `f32`, two 2-lane passes for `f64`).
-    #[inline(always)]
-    fn eval(&self) -> [T; 24] {
-        let mut t = [T::zero(); 24];
-        for ((t, y), x) in t
-            .chunks_exact_mut(4)
-            .zip(self.y.chunks_exact(4))
-            .zip(self.x.chunks_exact(4))
-        {
-            let r = atan2x4([y[0], y[1], y[2], y[3]], [x[0], x[1], x[2], x[3]]);
-            t.copy_from_slice(&r);
-        }
-        t
-    }
-}
-
 /// Three parallel, per θ₁ (see [`ThreeParallel::tp_theta1`]).
 #[derive(Clone, Copy)]
 struct TpTheta1<T: Real> {
@@ -289,7 +242,7 @@ impl<T: Real> ThreeParallel<T> {
         // b3 = 2b5 + k): θ₁ at i; θ₆ at 4 + b5, θ₂₃₄ at 8 + b5, θ₂ at 16 + b3. A pair of
         // roots φ ± s around a phase φ known in advance (θ₅, θ₃) needs only s: at
         // 2 + i for θ₅, 12 + b5 for θ₃; other cases know their angle already.
-        let mut at = Slots::new();
+        let mut at = Slots::<T, 24>::new();
         let mut sol = [None; 8];
         // θ = base + sign·slot for θ₅ (per b5) and θ₃ (per b3).
         let (mut b5s, mut b3s) = ([(T::zero(), T::zero()); 4], [(T::zero(), T::zero()); 8]);
@@ -350,7 +303,7 @@ impl<T: Real> ThreeParallel<T> {
                 }
             }
         }
-        let t = at.eval();
+        let t = at.eval(24);
         let t = |k: usize| t.get(k).copied().unwrap_or(T::zero());
         for (b3, e) in sol.iter().enumerate() {
             if let Some(exact) = *e {
