@@ -31,7 +31,13 @@ fn serve(port: &str, name: &str) -> (Background, String, std::path::PathBuf) {
 }
 
 fn session(socket: &str) -> Client {
-    let cfg = ClientConfig::default();
+    // What is tested is who may do what, not latency: an emulated board behind the
+    // broker on a loaded 2-core machine can take longer than the default 200 ms per
+    // attempt (a CI run saw three attempts of a state query time out, 610 ms).
+    let cfg = ClientConfig {
+        reply_timeout: Duration::from_secs(1),
+        ..ClientConfig::default()
+    };
     Client::connect_with(&format!("unix:{socket}"), cfg).expect("a session through the broker")
 }
 
