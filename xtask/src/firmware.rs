@@ -140,29 +140,50 @@ pub fn vector_table_address(path: &Path) -> Result<u32, String> {
 
 /// Builds the Nucleo-F446RE image (steppers, and the Feetech variant), checks its
 /// vector table is at the start of flash and its budget; the default image's path.
+///
+/// Both variants are the same cargo output, `release/chasles-nucleo`, which cargo
+/// hard-links to the artifact of the last feature set it built. Each variant is
+/// copied out to a name of its own (`target/cross/chasles-nucleo-steppers`,
+/// `-feetech`) and sized there, and the default path gets the steppers image back
+/// as a new file: copying onto the hard link would overwrite the Feetech artifact
+/// in cargo's `deps/`, which a rerun (fresh, nothing rebuilt) would then size again
+/// as the Feetech variant.
 pub fn nucleo(root: &Path) -> Result<PathBuf, String> {
+    let cross = root.join("target").join("cross");
+    let steppers = cross.join("chasles-nucleo-steppers");
+    let feetech = cross.join("chasles-nucleo-feetech");
     let elf = build_nucleo(root, "nucleo-f446re,paint-stack")?;
-    let vt = vector_table_address(&elf)?;
+    replace_file(&elf, &steppers)?;
+    let vt = vector_table_address(&steppers)?;
     if vt != 0x0800_0000 {
         return Err(format!(
             "{}: vector table at {vt:#010x}, not at the start of flash 0x08000000",
-            elf.display()
+            steppers.display()
         ));
     }
-    report_sizes_for(&elf, Board::NucleoF446re)?;
+    report_sizes_for(&steppers, Board::NucleoF446re)?;
     println!("  vector table at {vt:#010x} (flash start)");
-    // The copy: the Feetech variant must build too (one drive type per image).
-    let copy = root
-        .join("target")
-        .join("cross")
-        .join("chasles-nucleo-steppers");
-    std::fs::copy(&elf, &copy).map_err(|e| format!("{}: {e}", copy.display()))?;
-    let feetech = build_nucleo(root, "nucleo-f446re,feetech,paint-stack")?;
+    // The Feetech variant must build too (one drive type per image).
+    let built = build_nucleo(root, "nucleo-f446re,feetech,paint-stack")?;
+    replace_file(&built, &feetech)?;
     report_sizes_for(&feetech, Board::NucleoF446re)?;
     println!("  (Feetech bus-servo variant, features nucleo-f446re,feetech)");
-    std::fs::copy(&copy, &elf).map_err(|e| format!("{}: {e}", elf.display()))?;
+    replace_file(&steppers, &elf)?;
     println!("firmware (steppers): {}", elf.display());
     Ok(elf)
+}
+
+/// Copies `from` to `to` as a new file (`to` removed first, so a hard link at `to`
+/// is replaced, not written through).
+fn replace_file(from: &Path, to: &Path) -> Result<(), String> {
+    match std::fs::remove_file(to) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(format!("{}: {e}", to.display())),
+    }
+    std::fs::copy(from, to)
+        .map(|_| ())
+        .map_err(|e| format!("{} -> {}: {e}", from.display(), to.display()))
 }
 
 /// The built images.

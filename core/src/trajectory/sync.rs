@@ -19,6 +19,54 @@ pub struct JointTrajectory<T, const N: usize> {
     duration: T,
 }
 
+// One joint's share of [`JointTrajectory::plan`], generic over the scalar only and out
+// of line in an MCU image: the joint loops then unroll to calls, not to N copies of
+// the scan and the profile build (cold code, once per move command).
+
+/// The joint's minimum time.
+#[cfg_attr(target_os = "none", inline(never))]
+fn min_time<T: Real>(
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+) -> Result<T, TrajectoryError> {
+    Ok(Axis::new(start, target, limits)?.min_time())
+}
+
+/// `Ok((v_p, cruise))` of the joint's profile of exactly `duration`, or `Err(next)`:
+/// the next duration it can meet.
+#[cfg_attr(target_os = "none", inline(never))]
+fn round<T: Real>(
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+    duration: T,
+) -> Result<Result<(T, T), T>, TrajectoryError> {
+    let ax = Axis::new(start, target, limits)?;
+    match ax.solve_for(duration) {
+        Some(found) => Ok(Ok(found)),
+        None => ax
+            .next_feasible(duration)
+            .map(Err)
+            .ok_or(TrajectoryError::DurationBlocked),
+    }
+}
+
+/// [`Profile::build`] into `p`.
+#[cfg_attr(target_os = "none", inline(never))]
+fn build_into<T: Real>(
+    p: &mut Profile<T>,
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+    vp: T,
+    cruise: T,
+    duration: T,
+) -> Result<(), TrajectoryError> {
+    *p = Profile::build(start, target, limits, vp, cruise, duration)?;
+    Ok(())
+}
+
 impl<T: Real, const N: usize> JointTrajectory<T, N> {
     /// Plans from the current states to `target` at rest.
     ///
@@ -26,6 +74,8 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
     /// [`TrajectoryError::NonFinite`], [`TrajectoryError::NonPositiveLimit`],
     /// [`TrajectoryError::Overflow`], or [`TrajectoryError::DurationBlocked`] if no
     /// common duration was found within the bounded search (not seen in the tests).
+    /// (Out of line in an MCU image: planning is cold, once per move command.)
+    #[cfg_attr(target_os = "none", inline(never))]
     pub fn plan(
         start: &[AxisState<T>; N],
         target: &[T; N],
@@ -35,19 +85,18 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         // kept, so the stack holds one joint's scan at a time.
         let mut duration = T::zero();
         for ((s, q), l) in start.iter().zip(target).zip(limits) {
-            duration = duration.max(Axis::new(s, *q, l)?.min_time());
+            duration = duration.max(min_time(s, *q, l)?);
         }
         let mut plan = [None; N];
         for _ in 0..ROUNDS {
             let mut later: Option<T> = None;
             for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(plan.iter_mut()) {
-                let ax = Axis::new(s, *q, l)?;
-                *slot = ax.solve_for(duration);
-                if slot.is_none() {
-                    let next = ax
-                        .next_feasible(duration)
-                        .ok_or(TrajectoryError::DurationBlocked)?;
-                    later = Some(later.map_or(next, |t: T| t.max(next)));
+                match round(s, *q, l, duration)? {
+                    Ok(found) => *slot = Some(found),
+                    Err(next) => {
+                        *slot = None;
+                        later = Some(later.map_or(next, |t: T| t.max(next)));
+                    }
                 }
             }
             match later {
@@ -63,7 +112,7 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
                         .zip(plan)
                     {
                         let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
-                        *p = Profile::build(s, *q, l, vp, cruise, duration)?;
+                        build_into(p, s, *q, l, vp, cruise, duration)?;
                     }
                     return Ok(Self { profiles, duration });
                 }
