@@ -122,6 +122,14 @@ pub fn default_gravity<T: Real>() -> Vec3<T> {
     Vec3::new(T::zero(), T::zero(), lit(-9.81))
 }
 
+/// `l` validated again by [`LinkInertia::new`] (out of line in an MCU image: the
+/// per-link loop unrolls to calls, not to N copies of the validation).
+#[cfg_attr(target_os = "none", inline(never))]
+fn recheck<T: Real>(l: &mut LinkInertia<T>) -> Result<(), InertiaError> {
+    *l = LinkInertia::new(l.mass(), l.com(), l.inertia())?;
+    Ok(())
+}
+
 /// A [`Chain`] with the inertia of each moving link: link `i` is the rigid body that
 /// joint `i` moves (together with everything fixed to it, up to joint `i + 1`), and a
 /// gravity vector. The inertias are stored in base coordinates at the home
@@ -185,11 +193,9 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
     ) -> Result<Self, DynamicsError> {
         let mut checked = *links;
         for (i, l) in checked.iter_mut().enumerate() {
-            *l = LinkInertia::new(l.mass(), l.com(), l.inertia()).map_err(|error| {
-                DynamicsError::Inertia {
-                    link: i as u8,
-                    error,
-                }
+            recheck(l).map_err(|error| DynamicsError::Inertia {
+                link: i as u8,
+                error,
             })?;
         }
         if checked.iter().all(LinkInertia::is_zero) {

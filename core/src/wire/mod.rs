@@ -313,6 +313,14 @@ pub fn inertias_to_wire<T: Real, const N: usize>(d: &DynamicChain<T, N>) -> Wire
         .collect()
 }
 
+/// [`WireInertia::to_inertia`] into `o` (out of line in an MCU image: the per-link
+/// loop unrolls to calls, not to N copies of the validation; a model upload is cold).
+#[cfg_attr(target_os = "none", inline(never))]
+fn inertia_into<T: Real>(o: &mut LinkInertia<T>, l: &WireInertia) -> Result<(), InertiaError> {
+    *o = l.to_inertia()?;
+    Ok(())
+}
+
 /// `chain` with the uploaded link inertias (default gravity), each validated by
 /// [`WireInertia::to_inertia`].
 ///
@@ -332,9 +340,7 @@ pub fn dynamics_from_wire<T: Real, const N: usize>(
     }
     let mut out = [LinkInertia::<T>::zero(); N];
     for (i, (o, l)) in out.iter_mut().zip(links.iter()).enumerate() {
-        *o = l
-            .to_inertia()
-            .map_err(|e| ModelError::from_inertia(count_u8(i), e))?;
+        inertia_into(o, l).map_err(|e| ModelError::from_inertia(count_u8(i), e))?;
     }
     DynamicChain::from_base_inertias(chain, &out).map_err(|e| match e {
         DynamicsError::Inertia { link, error } => ModelError::from_inertia(link, error),
