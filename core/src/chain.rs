@@ -117,36 +117,8 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let mut kinds = [JointKind::Revolute; N];
         let mut space = screws;
         let tol = lit::<T>(10.0) * sqrt_eps::<T>();
-        for (i, xi) in space.iter_mut().enumerate() {
-            let j = i as u8;
-            if !xi.is_finite() {
-                return Err(ChainError::NonFinite { joint: Some(j) });
-            }
-            let w = xi.angular();
-            let v = xi.linear();
-            let wn = w.norm();
-            if wn > tol {
-                if (wn - T::one()).abs() > tol {
-                    return Err(ChainError::AxisNotUnit { joint: j });
-                }
-                if v.norm() > lit::<T>(MAX_REACH) {
-                    return Err(ChainError::OutOfReach { joint: Some(j) });
-                }
-                // Renormalise ω and keep the screw's line and pitch.
-                let s = twist::Screw::from_twist(xi);
-                *xi = twist::Screw {
-                    magnitude: T::one(),
-                    ..s
-                }
-                .to_twist();
-            } else {
-                let vn = v.norm();
-                if (vn - T::one()).abs() > tol {
-                    return Err(ChainError::BadPrismatic { joint: j });
-                }
-                *xi = twist::prismatic(&(v / vn));
-                kinds[i] = JointKind::Prismatic;
-            }
+        for (i, (xi, kind)) in space.iter_mut().zip(kinds.iter_mut()).enumerate() {
+            *kind = check_screw(i as u8, xi, tol)?;
         }
         let home = Pose::try_new(home.rotation, home.translation).map_err(|e| match e {
             crate::pose::PoseError::NonFinite => ChainError::NonFinite { joint: None },
@@ -178,25 +150,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
     /// or [`ChainError::JerkLimit`] when that limit is not > 0.
     pub fn with_limits(mut self, limits: [Limits<T>; N]) -> Result<Self, ChainError> {
         for (i, l) in limits.iter().enumerate() {
-            let j = i as u8;
-            if [l.lower, l.upper, l.velocity, l.acceleration, l.jerk]
-                .iter()
-                .any(|x| x.partial_cmp(x).is_none())
-            {
-                return Err(ChainError::NonFinite { joint: Some(j) });
-            }
-            if l.lower > l.upper {
-                return Err(ChainError::LimitsOrder { joint: j });
-            }
-            if l.velocity <= T::zero() {
-                return Err(ChainError::VelocityLimit { joint: j });
-            }
-            if l.acceleration <= T::zero() {
-                return Err(ChainError::AccelerationLimit { joint: j });
-            }
-            if l.jerk <= T::zero() {
-                return Err(ChainError::JerkLimit { joint: j });
-            }
+            check_limits(i as u8, l)?;
         }
         self.limits = limits;
         Ok(self)
@@ -442,6 +396,67 @@ fn unit_sc<T: Real>(s: T, c: T) -> (T, T) {
     } else {
         (T::zero(), T::one())
     }
+}
+
+/// Joint `j`'s screw validated (and its axis renormalised) in place, as
+/// [`Chain::new`] documents; its kind. Out of line in an MCU image: the per-joint loop
+/// unrolls to calls, not to N copies (chain construction is cold).
+#[cfg_attr(target_os = "none", inline(never))]
+fn check_screw<T: Real>(j: u8, xi: &mut Twist<T>, tol: T) -> Result<JointKind, ChainError> {
+    if !xi.is_finite() {
+        return Err(ChainError::NonFinite { joint: Some(j) });
+    }
+    let w = xi.angular();
+    let v = xi.linear();
+    let wn = w.norm();
+    if wn > tol {
+        if (wn - T::one()).abs() > tol {
+            return Err(ChainError::AxisNotUnit { joint: j });
+        }
+        if v.norm() > lit::<T>(MAX_REACH) {
+            return Err(ChainError::OutOfReach { joint: Some(j) });
+        }
+        // Renormalise ω and keep the screw's line and pitch.
+        let s = twist::Screw::from_twist(xi);
+        *xi = twist::Screw {
+            magnitude: T::one(),
+            ..s
+        }
+        .to_twist();
+        Ok(JointKind::Revolute)
+    } else {
+        let vn = v.norm();
+        if (vn - T::one()).abs() > tol {
+            return Err(ChainError::BadPrismatic { joint: j });
+        }
+        *xi = twist::prismatic(&(v / vn));
+        Ok(JointKind::Prismatic)
+    }
+}
+
+/// Joint `j`'s limits checked as [`Chain::with_limits`] documents (out of line in an
+/// MCU image, as [`check_screw`]).
+#[cfg_attr(target_os = "none", inline(never))]
+fn check_limits<T: Real>(j: u8, l: &Limits<T>) -> Result<(), ChainError> {
+    if [l.lower, l.upper, l.velocity, l.acceleration, l.jerk]
+        .iter()
+        .any(|x| x.partial_cmp(x).is_none())
+    {
+        return Err(ChainError::NonFinite { joint: Some(j) });
+    }
+    if l.lower > l.upper {
+        return Err(ChainError::LimitsOrder { joint: j });
+    }
+    if l.velocity <= T::zero() {
+        return Err(ChainError::VelocityLimit { joint: j });
+    }
+    if l.acceleration <= T::zero() {
+        return Err(ChainError::AccelerationLimit { joint: j });
+    }
+    if l.jerk <= T::zero() {
+        return Err(ChainError::JerkLimit { joint: j });
+    }
+    Ok(())
 }
 
 /// The joint frames of [`LocalJoint`] from validated space screws and home pose:
