@@ -12,6 +12,7 @@ use crate::pose::Pose;
 use crate::scalar::{Jacobian, Joints, Real};
 use crate::spatial::Twist;
 
+#[inline]
 fn check_q<T: Real, const N: usize>(q: &Joints<T, N>) -> Result<(), ControlError> {
     if all_finite(q.iter()) {
         Ok(())
@@ -79,6 +80,7 @@ fn solve_limited<T: Real, const N: usize>(
     Ok((sol.velocity, sol.sigma_min, sol.damping, rep))
 }
 
+#[inline]
 fn finish<T: Real, const N: usize>(
     velocity: Joints<T, N>,
     diagnostics: Diagnostics<T>,
