@@ -87,17 +87,28 @@ pub fn chain_from_dh<T: Real, const N: usize>(
     limits: [Limits<T>; N],
 ) -> Result<Chain<T, N>, ChainError> {
     let mut b = ChainBuilder::<T, N>::new();
-    let z = Vec3::z();
     for (row, lim) in rows.iter().zip(limits.iter()) {
-        if convention == DhConvention::Modified {
-            b.fixed(&rx(row.alpha)).fixed(&tx(row.a));
-        }
-        b.joint(row.kind, &z, *lim);
-        b.fixed(&rz(row.theta)).fixed(&tz(row.d));
-        if convention == DhConvention::Standard {
-            b.fixed(&tx(row.a)).fixed(&rx(row.alpha));
-        }
+        push_row(&mut b, row, lim, convention);
     }
     b.fixed(tool);
     b.build()
+}
+
+/// One DH row's transforms and joint appended to `b` (out of line in an MCU image: the
+/// rows' loop unrolls to calls, not to N copies of the four transforms).
+#[cfg_attr(target_os = "none", inline(never))]
+fn push_row<T: Real, const N: usize>(
+    b: &mut ChainBuilder<T, N>,
+    row: &DhRow<T>,
+    lim: &Limits<T>,
+    convention: DhConvention,
+) {
+    if convention == DhConvention::Modified {
+        b.fixed(&rx(row.alpha)).fixed(&tx(row.a));
+    }
+    b.joint(row.kind, &Vec3::z(), *lim);
+    b.fixed(&rz(row.theta)).fixed(&tz(row.d));
+    if convention == DhConvention::Standard {
+        b.fixed(&tx(row.a)).fixed(&rx(row.alpha));
+    }
 }

@@ -244,26 +244,35 @@ impl Model {
         }
         let mut limits = [Limits::<T>::unlimited(); N];
         for (i, (o, l)) in limits.iter_mut().zip(self.limits.iter()).enumerate() {
-            let joint = count_u8(i);
-            if !l.velocity.is_finite() {
-                return Err(ChainError::NonFinite { joint: Some(joint) }.into());
-            }
-            if !(l.acceleration.is_finite() && l.acceleration > 0.0) {
-                return Err(ChainError::AccelerationLimit { joint }.into());
-            }
-            if !(l.jerk.is_finite() && l.jerk > 0.0) {
-                return Err(ChainError::JerkLimit { joint }.into());
-            }
-            *o = Limits {
-                lower: cast::<f32, T>(l.lower),
-                upper: cast::<f32, T>(l.upper),
-                velocity: cast::<f32, T>(l.velocity),
-                acceleration: cast::<f32, T>(l.acceleration),
-                jerk: cast::<f32, T>(l.jerk),
-            };
+            *o = l.to_limits(count_u8(i))?;
         }
         let home = self.home.to_pose_unchecked::<T>();
         Ok(Chain::new(screws, home)?.with_limits(limits)?)
+    }
+}
+
+impl JointLimits {
+    /// Joint `joint`'s limits as [`Model::to_chain`] takes them: velocity, acceleration
+    /// and jerk finite, the last two > 0. Out of line in an MCU image: the per-joint
+    /// loop unrolls to calls (a model upload is cold).
+    #[cfg_attr(target_os = "none", inline(never))]
+    fn to_limits<T: Real>(&self, joint: u8) -> Result<Limits<T>, ModelError> {
+        if !self.velocity.is_finite() {
+            return Err(ChainError::NonFinite { joint: Some(joint) }.into());
+        }
+        if !(self.acceleration.is_finite() && self.acceleration > 0.0) {
+            return Err(ChainError::AccelerationLimit { joint }.into());
+        }
+        if !(self.jerk.is_finite() && self.jerk > 0.0) {
+            return Err(ChainError::JerkLimit { joint }.into());
+        }
+        Ok(Limits {
+            lower: cast::<f32, T>(self.lower),
+            upper: cast::<f32, T>(self.upper),
+            velocity: cast::<f32, T>(self.velocity),
+            acceleration: cast::<f32, T>(self.acceleration),
+            jerk: cast::<f32, T>(self.jerk),
+        })
     }
 }
 
