@@ -256,7 +256,7 @@ impl JointLimits {
     /// and jerk finite, the last two > 0. Out of line in an MCU image: the per-joint
     /// loop unrolls to calls (a model upload is cold).
     #[cfg_attr(target_os = "none", inline(never))]
-    fn to_limits<T: Real>(&self, joint: u8) -> Result<Limits<T>, ModelError> {
+    fn to_limits<T: Real>(self, joint: u8) -> Result<Limits<T>, ModelError> {
         if !self.velocity.is_finite() {
             return Err(ChainError::NonFinite { joint: Some(joint) }.into());
         }
