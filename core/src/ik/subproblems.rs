@@ -331,26 +331,7 @@ impl<T: Real> Sp3<T> {
         if c.abs() <= one {
             // sin(acos c) without the cancellation of 1 − c² near ±1.
             let sp = ((one - c) * (one + c)).sqrt();
-            let (ta, tb) = if lazy {
-                (T::zero(), T::zero())
-            } else {
-                let phi = acos_sc(c, sp);
-                (wrap(th0.t + phi), wrap(th0.t - phi))
-            };
-            let (p, q) = (th0.c * c, th0.s * c);
-            let (u, v) = (th0.s * sp, th0.c * sp);
-            return Solutions::Two(
-                Sc {
-                    t: ta,
-                    c: p - u,
-                    s: q + v,
-                },
-                Sc {
-                    t: tb,
-                    c: p + u,
-                    s: q - v,
-                },
-            );
+            return root_pair(th0, c, sp, lazy);
         }
         // Beyond reach: closest (c > 1, the target distance is shorter than the
         // minimum) at θ₀, farthest (c < −1, longer than the maximum) at θ₀ + π.
@@ -445,6 +426,33 @@ impl<T: Real> Sc<T> {
             Self::zero()
         }
     }
+}
+
+/// The two roots `φ ± s` about the phase `φ` (`ph`, with its cosine and sine) for
+/// `cos s = x`, `sin s = sx ≥ 0`, with cosines and sines; their angles too unless
+/// `lazy` (then 0, for callers that evaluate them later).
+#[inline(always)]
+fn root_pair<T: Real>(ph: Sc<T>, x: T, sx: T, lazy: bool) -> Solutions<Sc<T>> {
+    let (ta, tb) = if lazy {
+        (T::zero(), T::zero())
+    } else {
+        let s = acos_sc(x, sx);
+        (wrap(ph.t + s), wrap(ph.t - s))
+    };
+    let (p, q) = (ph.c * x, ph.s * x);
+    let (u, v) = (ph.s * sx, ph.c * sx);
+    Solutions::Two(
+        Sc {
+            t: ta,
+            c: p - u,
+            s: q + v,
+        },
+        Sc {
+            t: tb,
+            c: p + u,
+            s: q - v,
+        },
+    )
 }
 
 /// The trigonometric equation of subproblem 4, `A cos θ + B sin θ = C`, with `A` and
@@ -557,26 +565,7 @@ impl<T: Real> Harmonic<T> {
         if sx2 >= T::zero() {
             // sin(acos x), given without the cancellation of 1 − x² near ±1.
             let sx = sx2.sqrt();
-            let (ta, tb) = if lazy {
-                (T::zero(), T::zero())
-            } else {
-                let s = acos_sc(x, sx);
-                (wrap(phi + s), wrap(phi - s))
-            };
-            let (p, q) = (ca * x, sa * x);
-            let (u, v) = (sa * sx, ca * sx);
-            return Solutions::Two(
-                Sc {
-                    t: ta,
-                    c: p - u,
-                    s: q + v,
-                },
-                Sc {
-                    t: tb,
-                    c: p + u,
-                    s: q - v,
-                },
-            );
+            return root_pair(self.phase(), x, sx, lazy);
         }
         let near = Sc {
             t: phi,
