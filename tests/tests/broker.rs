@@ -34,10 +34,8 @@ fn session(socket: &str) -> Client {
     // What is tested is who may do what, not latency: an emulated board behind the
     // broker on a loaded 2-core machine can take longer than the default 200 ms per
     // attempt (a CI run saw three attempts of a state query time out, 610 ms).
-    let cfg = ClientConfig {
-        reply_timeout: Duration::from_secs(1),
-        ..ClientConfig::default()
-    };
+    let mut cfg = ClientConfig::default();
+    cfg.reply_timeout = Duration::from_secs(1);
     Client::connect_with(&format!("unix:{socket}"), cfg).expect("a session through the broker")
 }
 
