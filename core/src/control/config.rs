@@ -55,22 +55,27 @@ impl<T: Real> Default for LimitConfig<T> {
     }
 }
 
-/// Settings of [`resolved_rate`](super::resolved_rate).
+/// Settings of the two laws that drive the tool to a target pose from the body twist
+/// error, [`resolved_rate`](super::resolved_rate) (`θ̇ = J_b⁺ K V_b`) and
+/// [`jacobian_transpose`](super::jacobian_transpose) (`θ̇ = J_bᵀ K V_b`):
+/// the gains `K`, the damped least squares and the limit handling. Named for each law
+/// by [`ResolvedRateConfig`] and [`TransposeConfig`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
-pub struct ResolvedRateConfig<T> {
-    /// Gain on the linear part of the body twist error (1/s). Keep equal to
-    /// `angular_gain` for straight-line (screw) convergence.
+pub struct PoseLawConfig<T> {
+    /// Gain on the linear part of the body twist error (1/s for the resolved-rate law).
+    /// Keep equal to `angular_gain` for straight-line (screw) convergence.
     pub linear_gain: T,
-    /// Gain on the angular part of the body twist error (1/s).
+    /// Gain on the angular part of the body twist error (1/s for the resolved-rate law).
     pub angular_gain: T,
-    /// Damped least squares.
+    /// Damped least squares. The transpose law needs no inverse: it uses only
+    /// `iterations`, for the `σ_min` estimate reported in the diagnostics.
     pub dls: DlsConfig<T>,
-    /// Limit handling.
+    /// Limit handling (`resolve_blocked` is not used by the transpose law).
     pub limits: LimitConfig<T>,
 }
 
-impl<T: Real> Default for ResolvedRateConfig<T> {
+impl<T: Real> Default for PoseLawConfig<T> {
     fn default() -> Self {
         Self {
             linear_gain: T::one(),
@@ -80,6 +85,19 @@ impl<T: Real> Default for ResolvedRateConfig<T> {
         }
     }
 }
+
+impl<T: Real> PoseLawConfig<T> {
+    /// Whether both gains are finite and non-negative.
+    pub(crate) fn gains_valid(&self) -> bool {
+        nonneg(self.linear_gain) && nonneg(self.angular_gain)
+    }
+}
+
+/// Settings of [`resolved_rate`](super::resolved_rate).
+pub type ResolvedRateConfig<T> = PoseLawConfig<T>;
+
+/// Settings of [`jacobian_transpose`](super::jacobian_transpose).
+pub type TransposeConfig<T> = PoseLawConfig<T>;
 
 /// Settings of [`jog`](super::jog).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,32 +112,6 @@ pub struct JogConfig<T> {
 impl<T: Real> Default for JogConfig<T> {
     fn default() -> Self {
         Self {
-            dls: DlsConfig::default(),
-            limits: LimitConfig::default(),
-        }
-    }
-}
-
-/// Settings of [`jacobian_transpose`](super::jacobian_transpose).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[non_exhaustive]
-pub struct TransposeConfig<T> {
-    /// Gain on the linear part of the body twist error.
-    pub linear_gain: T,
-    /// Gain on the angular part of the body twist error.
-    pub angular_gain: T,
-    /// Settings of the `σ_min` estimate reported in the diagnostics (`max_damping` is
-    /// not used: the transpose law needs no inverse).
-    pub dls: DlsConfig<T>,
-    /// Limit handling (`resolve_blocked` is not used).
-    pub limits: LimitConfig<T>,
-}
-
-impl<T: Real> Default for TransposeConfig<T> {
-    fn default() -> Self {
-        Self {
-            linear_gain: T::one(),
-            angular_gain: T::one(),
             dls: DlsConfig::default(),
             limits: LimitConfig::default(),
         }

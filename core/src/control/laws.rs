@@ -4,7 +4,8 @@ use super::limits::{apply_limits_blocked, blocked};
 use super::{
     all_finite, apply_limits, body_twist_error, dls, joint_index, nonneg, sigma_min_estimate,
     ControlError, Diagnostics, DlsConfig, DlsSolution, JogConfig, JointConfig, LimitConfig,
-    LimitReport, ReferenceFrame, ResolvedRateConfig, TransposeConfig, VelocityCommand,
+    LimitReport, PoseLawConfig, ReferenceFrame, ResolvedRateConfig, TransposeConfig,
+    VelocityCommand,
 };
 use crate::chain::Chain;
 use crate::kinematics::Kinematics;
@@ -25,6 +26,21 @@ fn check_pose<T: Real>(g: &Pose<T>) -> Result<(), ControlError> {
         Ok(())
     } else {
         Err(ControlError::NonFiniteTarget)
+    }
+}
+
+/// The inputs of a law to a target pose: finite joints and target, valid gains.
+fn check_pose_law<T: Real, const N: usize>(
+    q: &Joints<T, N>,
+    target: &Pose<T>,
+    cfg: &PoseLawConfig<T>,
+) -> Result<(), ControlError> {
+    check_q(q)?;
+    check_pose(target)?;
+    if cfg.gains_valid() {
+        Ok(())
+    } else {
+        Err(ControlError::InvalidConfig)
     }
 }
 
@@ -115,11 +131,7 @@ pub fn resolved_rate<T: Real, const N: usize>(
     target: &Pose<T>,
     cfg: &ResolvedRateConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
-    check_q(q)?;
-    check_pose(target)?;
-    if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
-        return Err(ControlError::InvalidConfig);
-    }
+    check_pose_law(q, target, cfg)?;
     let (pose, jb) = chain.pose_jacobian_body(q);
     resolved_rate_with(chain, q, &pose, &jb, target, cfg)
 }
@@ -136,11 +148,7 @@ pub fn resolved_rate_from<T: Real, const N: usize>(
     target: &Pose<T>,
     cfg: &ResolvedRateConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
-    check_q(q)?;
-    check_pose(target)?;
-    if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
-        return Err(ControlError::InvalidConfig);
-    }
+    check_pose_law(q, target, cfg)?;
     resolved_rate_with(chain, q, &kin.pose, &kin.jacobian_body, target, cfg)
 }
 
@@ -228,11 +236,7 @@ pub fn jacobian_transpose<T: Real, const N: usize>(
     target: &Pose<T>,
     cfg: &TransposeConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
-    check_q(q)?;
-    check_pose(target)?;
-    if !nonneg(cfg.linear_gain) || !nonneg(cfg.angular_gain) {
-        return Err(ControlError::InvalidConfig);
-    }
+    check_pose_law(q, target, cfg)?;
     let k = chain.kinematics(q);
     let e = body_twist_error(&k.pose, target);
     let mut qd: Joints<T, N> = k

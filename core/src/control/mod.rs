@@ -64,7 +64,8 @@ mod limits;
 
 pub use crate::kinematics::ReferenceFrame;
 pub use config::{
-    DlsConfig, JogConfig, JointConfig, LimitConfig, ResolvedRateConfig, TransposeConfig,
+    DlsConfig, JogConfig, JointConfig, LimitConfig, PoseLawConfig, ResolvedRateConfig,
+    TransposeConfig,
 };
 pub use dls::{dls, sigma_min_estimate, DlsSolution};
 pub(crate) use dls::{ldl, ldl_solve, Sq};
