@@ -119,6 +119,24 @@ fn set_col<T: Real, const N: usize>(j: &mut Jacobian<T, N>, i: usize, xi: &Twist
     j.fixed_view_mut::<6, 1>(0, i).copy_from(xi.as_vector());
 }
 
+/// Column `i` of `j` set to `(v, ω)`, element by element (the forward pass writes each
+/// column as it is computed).
+#[inline(always)]
+fn set_col_parts<T: Real, const N: usize>(
+    j: &mut Jacobian<T, N>,
+    i: usize,
+    v: &Vec3<T>,
+    w: &Vec3<T>,
+) {
+    let mut c = j.fixed_view_mut::<6, 1>(0, i);
+    c[0] = v.x;
+    c[1] = v.y;
+    c[2] = v.z;
+    c[3] = w.x;
+    c[4] = w.y;
+    c[5] = w.z;
+}
+
 impl<T: Real, const N: usize> Chain<T, N> {
     /// Forward kinematics, space form: `g_st(θ) = e^{ξ̂₁θ₁} ⋯ e^{ξ̂ₙθₙ} g_st(0)`.
     /// (Out of line in an MCU image: one copy for its many callers.)
@@ -212,13 +230,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             *z
         };
         let w = if j.revolute { *z } else { Vec3::zeros() };
-        let mut c = js.fixed_view_mut::<6, 1>(0, i);
-        c[0] = v.x;
-        c[1] = v.y;
-        c[2] = v.z;
-        c[3] = w.x;
-        c[4] = w.y;
-        c[5] = w.z;
+        set_col_parts(js, i, &v, &w);
     }
 
     /// Forward kinematics, body form: `g_st(θ) = g_st(0) e^{B̂₁θ₁} ⋯ e^{B̂ₙθₙ}`.
@@ -267,13 +279,7 @@ fn body_from_space<T: Real, const N: usize>(pose: &Pose<T>, js: &Jacobian<T, N>)
         let w = Vec3::new(c[3], c[4], c[5]);
         let wb = rt * w;
         let vb = rt * (v - pt.cross(&w));
-        let mut b = jb.fixed_view_mut::<6, 1>(0, i);
-        b[0] = vb.x;
-        b[1] = vb.y;
-        b[2] = vb.z;
-        b[3] = wb.x;
-        b[4] = wb.y;
-        b[5] = wb.z;
+        set_col_parts(&mut jb, i, &vb, &wb);
     }
     jb
 }

@@ -44,8 +44,7 @@ pub trait Real: RealField + Copy {
     /// joints' at once; `f64` does several per SIMD instruction).
     #[inline(always)]
     fn sin_cos_array<const N: usize>(x: &[Self; N]) -> ([Self; N], [Self; N]) {
-        let sc = x.map(Self::sin_cos_fast);
-        (sc.map(|v| v.0), sc.map(|v| v.1))
+        sin_cos_each(x, Self::sin_cos_fast)
     }
 }
 
@@ -91,10 +90,19 @@ pub fn sin_cos_f64_array<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
         let sc = x.map(sin_cos_f64);
         return (sc.map(|v| v.0), sc.map(|v| v.1));
     }
-    let mut s = [0.0; N];
-    let mut c = [0.0; N];
+    sin_cos_each(x, sin_cos_f64_kernel)
+}
+
+/// `f` of each of `N` angles, in a plain loop into two arrays: a `map` of pairs becomes
+/// an out-of-line function and a copy on the MCU, and a loop over a branch-free `f`
+/// runs several angles per SIMD instruction.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // indices shared by the three arrays
+fn sin_cos_each<T: Real, const N: usize>(x: &[T; N], f: impl Fn(T) -> (T, T)) -> ([T; N], [T; N]) {
+    let mut s = [T::zero(); N];
+    let mut c = [T::zero(); N];
     for i in 0..N {
-        (s[i], c[i]) = sin_cos_f64_kernel(x[i]);
+        (s[i], c[i]) = f(x[i]);
     }
     (s, c)
 }
@@ -175,18 +183,6 @@ impl Real for f32 {
     #[inline(always)]
     fn sqrt_fast(self) -> Self {
         sqrt_f32(self)
-    }
-    #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // indices shared by the three arrays
-    fn sin_cos_array<const N: usize>(x: &[Self; N]) -> ([Self; N], [Self; N]) {
-        // A plain loop into two arrays (the default's `map` of pairs becomes an
-        // out-of-line function and a copy on the MCU).
-        let mut s = [0.0; N];
-        let mut c = [0.0; N];
-        for i in 0..N {
-            (s[i], c[i]) = sin_cos_f32(x[i]);
-        }
-        (s, c)
     }
 }
 
