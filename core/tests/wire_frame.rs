@@ -35,14 +35,15 @@ fn model(n: usize) -> Model {
     }
 }
 
+/// Every field a different value, so a round trip would catch two swapped fields.
 fn gains() -> Gains {
     Gains {
-        linear: 4.0,
-        angular: 4.0,
-        joint: 5.0,
-        damping: 0.05,
-        sigma_threshold: 0.05,
-        deceleration: 10.0,
+        linear: 3.5,
+        angular: 2.25,
+        joint: 6.0,
+        damping: 0.04,
+        sigma_threshold: 0.07,
+        deceleration: 12.5,
     }
 }
 
