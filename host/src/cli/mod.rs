@@ -36,6 +36,7 @@ use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use chasles_core::Pose;
 use chasles_host::urdf::{self, UrdfChain, UrdfError};
 use clap::{Args, Parser, Subcommand};
 
@@ -151,6 +152,45 @@ impl ScaleArgs {
             )
         })
     }
+}
+
+/// `--xyz X,Y,Z --rpy R,P,Y`: a target tool pose, each flag requiring the other.
+#[derive(Debug, Args)]
+#[group(multiple = true, requires_all = ["xyz", "rpy"])]
+struct XyzRpyArgs {
+    /// Target tool position in the base frame (m), with --rpy.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    xyz: Option<String>,
+    /// Target tool orientation as roll, pitch, yaw (rad; R = Rz(yaw) Ry(pitch) Rx(roll)),
+    /// with --xyz.
+    #[arg(long, value_name = "R,P,Y", allow_hyphen_values = true)]
+    rpy: Option<String>,
+}
+
+impl XyzRpyArgs {
+    /// The pose, checked, when the flags are given (clap makes them come together).
+    fn pose(&self) -> Result<Option<Pose<f64>>, UsageError> {
+        match (&self.xyz, &self.rpy) {
+            (Some(xyz), Some(rpy)) => xyz_rpy_pose(xyz, rpy).map(Some),
+            _ => Ok(None),
+        }
+    }
+}
+
+/// The text of `--xyz` and `--rpy` (three numbers each) as a pose.
+fn xyz_rpy_pose(xyz: &str, rpy: &str) -> Result<Pose<f64>, UsageError> {
+    let three = |flag: &str, text: &str, ex: &str| -> Result<[f64; 3], UsageError> {
+        let v = parse_numbers(flag, text, ex)?;
+        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+            UsageError::new(
+                format!("--{flag} has {} values", v.len()),
+                format!("give three, e.g. --{flag} {ex}"),
+            )
+        })
+    };
+    let p = three("xyz", xyz, "0.4,0.1,0.3")?;
+    let r = three("rpy", rpy, "3.14,0,0")?;
+    Ok(Pose::from_xyz_rpy(p, r))
 }
 
 /// An error the user can fix by changing the command line or its input files.

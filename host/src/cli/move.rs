@@ -14,7 +14,7 @@ use clap::{Args, Subcommand};
 use serde_json::json;
 
 use super::device::{self, pose_json, DeviceArgs};
-use super::{emit, emit_json, parse_numbers, Interrupted, ScaleArgs, UsageError};
+use super::{emit, emit_json, parse_numbers, xyz_rpy_pose, Interrupted, ScaleArgs, UsageError};
 
 /// Arguments of `chasles move`.
 #[derive(Debug, Args)]
@@ -83,30 +83,15 @@ pub fn run(args: &MoveArgs) -> Result<()> {
             go(&a.common, Target::Joints(q))
         }
         MoveCommand::Pose(a) => {
-            let target = pose_target(&a.xyz, &a.rpy, &a.tol, a.joint_space)?;
+            let pose = xyz_rpy_pose(&a.xyz, &a.rpy)?;
+            let target = pose_target(&pose, &a.tol, a.joint_space)?;
             go(&a.common, target)
         }
     }
 }
 
-/// `--xyz`, `--rpy`, `--tol` (and `--joint-space`) as a pose target.
-pub fn pose_target(
-    xyz: &str,
-    rpy: &str,
-    tol: &str,
-    joint_space: bool,
-) -> Result<Target, UsageError> {
-    let three = |flag: &str, text: &str, ex: &str| -> Result<[f64; 3], UsageError> {
-        let v = parse_numbers(flag, text, ex)?;
-        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
-            UsageError::new(
-                format!("--{flag} has {} values", v.len()),
-                format!("give three, e.g. --{flag} {ex}"),
-            )
-        })
-    };
-    let p = three("xyz", xyz, "0.4,0.1,0.3")?;
-    let r = three("rpy", rpy, "3.14,0,0")?;
+/// A pose (from `--xyz`, `--rpy`), `--tol` and `--joint-space` as a pose target.
+pub fn pose_target(pose: &Pose<f64>, tol: &str, joint_space: bool) -> Result<Target, UsageError> {
     let t = parse_numbers("tol", tol, "0.001,0.01")?;
     let [pos, ori] = <[f64; 2]>::try_from(t.as_slice()).map_err(|_| {
         UsageError::new(
@@ -121,7 +106,7 @@ pub fn pose_target(
         ));
     }
     Ok(Target::Pose {
-        pose: WirePose::from_pose(&Pose::<f64>::from_xyz_rpy(p, r)),
+        pose: WirePose::from_pose(pose),
         tolerance: Tolerance {
             position: pos as f32,
             orientation: ori as f32,

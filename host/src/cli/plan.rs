@@ -15,7 +15,9 @@ use clap::{Args, Subcommand};
 use serde_json::json;
 
 use super::model::joint_limits_usage;
-use super::{check_joint_count, emit, emit_json, parse_numbers, ChainArgs, ScaleArgs, UsageError};
+use super::{
+    check_joint_count, emit, emit_json, parse_numbers, ChainArgs, ScaleArgs, UsageError, XyzRpyArgs,
+};
 
 /// Arguments of `chasles plan`.
 #[derive(Debug, Args)]
@@ -40,26 +42,15 @@ struct PoseArgs {
     /// Start joint positions, base to tip (rad or m), comma-separated.
     #[arg(long, value_name = "Q1,Q2,...", allow_hyphen_values = true)]
     from: String,
-    /// Target tool position in the base frame (m).
-    #[arg(
-        long,
-        value_name = "X,Y,Z",
-        allow_hyphen_values = true,
-        requires = "rpy",
-        conflicts_with = "pose"
-    )]
-    xyz: Option<String>,
-    /// Target orientation as roll, pitch, yaw (rad; R = Rz(yaw) Ry(pitch) Rx(roll)).
-    #[arg(
-        long,
-        value_name = "R,P,Y",
-        allow_hyphen_values = true,
-        requires = "xyz",
-        conflicts_with = "pose"
-    )]
-    rpy: Option<String>,
+    #[command(flatten)]
+    xyz_rpy: XyzRpyArgs,
     /// Target tool pose as a 4×4 homogeneous matrix, 16 numbers row by row.
-    #[arg(long, value_name = "M11,...,M44", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "M11,...,M44",
+        allow_hyphen_values = true,
+        conflicts_with_all = ["xyz", "rpy"]
+    )]
     pose: Option<String>,
     #[command(flatten)]
     sampling: SamplingArgs,
@@ -165,13 +156,9 @@ fn pose_target(a: &PoseArgs) -> Result<Pose<f64>, UsageError> {
         }
         Ok(v)
     };
-    match (&a.xyz, &a.rpy, &a.pose) {
-        (Some(xyz), Some(rpy), None) => {
-            let p = n("xyz", xyz, 3, "0.4,0.1,0.3")?;
-            let r = n("rpy", rpy, 3, "3.14,0,0")?;
-            Ok(Pose::from_xyz_rpy([p[0], p[1], p[2]], [r[0], r[1], r[2]]))
-        }
-        (None, None, Some(m)) => {
+    match (a.xyz_rpy.pose()?, &a.pose) {
+        (Some(pose), None) => Ok(pose),
+        (None, Some(m)) => {
             let ex = "1,0,0,0.4,0,1,0,0.1,0,0,1,0.3,0,0,0,1";
             let v = n("pose", m, 16, ex)?;
             let r = chasles_core::Mat3::from_fn(|i, j| v[4 * i + j]);

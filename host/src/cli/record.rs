@@ -12,7 +12,7 @@ use serde_json::json;
 
 use super::device::{self, DeviceArgs};
 use super::r#move::{pose_target, result_json};
-use super::{emit, emit_json, parse_numbers, ScaleArgs, UsageError};
+use super::{emit, emit_json, parse_numbers, ScaleArgs, UsageError, XyzRpyArgs};
 
 /// Arguments of `chasles record`.
 #[derive(Debug, Args)]
@@ -33,7 +33,8 @@ pub struct RecordArgs {
     /// or 20 when it is off).
     #[arg(long, value_name = "TICKS")]
     period: Option<u16>,
-    /// Start a joint move to these positions when the recording starts.
+    /// Start a joint move to these positions when the recording starts (or a pose move,
+    /// with --xyz and --rpy).
     #[arg(
         long,
         value_name = "Q1,Q2,...",
@@ -41,22 +42,9 @@ pub struct RecordArgs {
         conflicts_with = "xyz"
     )]
     joints: Option<String>,
-    /// Start a pose move to this position when the recording starts (with --rpy).
-    #[arg(
-        long,
-        value_name = "X,Y,Z",
-        allow_hyphen_values = true,
-        requires = "rpy"
-    )]
-    xyz: Option<String>,
-    /// Orientation of the pose move (roll, pitch, yaw in rad).
-    #[arg(
-        long,
-        value_name = "R,P,Y",
-        allow_hyphen_values = true,
-        requires = "xyz"
-    )]
-    rpy: Option<String>,
+    // A pose move started when the recording starts.
+    #[command(flatten)]
+    pose: XyzRpyArgs,
     /// Tolerance of the pose move: position (m), orientation (rad).
     #[arg(long, value_name = "POS,ORI", default_value = "0.001,0.01")]
     tol: String,
@@ -89,15 +77,15 @@ pub fn run(args: &RecordArgs) -> Result<()> {
             .into());
         }
     }
-    let target = match (&args.joints, &args.xyz, &args.rpy) {
-        (Some(q), _, _) => Some(Target::Joints(
+    let target = match (&args.joints, args.pose.pose()?) {
+        (Some(q), _) => Some(Target::Joints(
             parse_numbers("joints", q, "0,-1.2,1.4,-0.3,1.1,0.4")?
                 .iter()
                 .map(|x| *x as f32)
                 .collect(),
         )),
-        (None, Some(xyz), Some(rpy)) => Some(pose_target(xyz, rpy, &args.tol, args.joint_space)?),
-        _ => None,
+        (None, Some(pose)) => Some(pose_target(&pose, &args.tol, args.joint_space)?),
+        (None, None) => None,
     };
     let scale = args.scale.scale()?;
     let mut client = args.device.connect()?;
