@@ -115,6 +115,20 @@ pub trait ByteLink {
     }
 }
 
+/// A link to no host: nothing ever arrives and everything sent is dropped. For a loop
+/// run without a host link (benches, tests, a board whose link is not wired yet).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NoLink;
+
+impl ByteLink for NoLink {
+    fn read(&mut self, _: &mut [u8]) -> usize {
+        0
+    }
+    fn write(&mut self, bytes: &[u8]) -> usize {
+        bytes.len()
+    }
+}
+
 impl<const N: usize, T: JointIo<N> + ?Sized> JointIo<N> for &mut T {
     fn read_positions(&mut self) -> Result<[f32; N], JointError> {
         (**self).read_positions()

@@ -137,7 +137,7 @@ mod tests {
     use std::vec::Vec;
 
     use super::*;
-    use crate::hal::JointError;
+    use crate::hal::{JointError, NoLink};
     use crate::wire::{CostUnit, Mode};
     use crate::{model, Config, Identity};
 
@@ -148,15 +148,6 @@ mod tests {
         }
         fn command_velocities(&mut self, _: &[f32; 6]) -> Result<(), JointError> {
             Ok(())
-        }
-    }
-    struct Silent;
-    impl ByteLink for Silent {
-        fn read(&mut self, _: &mut [u8]) -> usize {
-            0
-        }
-        fn write(&mut self, b: &[u8]) -> usize {
-            b.len()
         }
     }
     struct Clock(Cell<u32>);
@@ -233,7 +224,7 @@ mod tests {
         let clock = Clock(Cell::new(u32::MAX - 1));
         let mut c = &clock;
         let mut p = Ticking(&clock, Board::default());
-        run(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut p);
+        run(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut p);
         assert_eq!(p.1.steps, 5);
         assert_eq!(p.1.feeds, 5);
         // One sleep per tick, but the first step runs at once (joints read first).
@@ -248,7 +239,7 @@ mod tests {
         let clock = Clock(Cell::new(7));
         let mut c = &clock;
         let mut b = Board::default();
-        let t = step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 4);
+        let t = step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 4);
         assert_eq!((t, b.waits, b.elapsed, b.feeds), (7, 0, 3, 1));
     }
 
@@ -282,11 +273,11 @@ mod tests {
                 read_fails: false,
                 command_fails: false,
             };
-            ctl.tick(&mut j, &mut Silent, &Clock(Cell::new(0)));
+            ctl.tick(&mut j, &mut NoLink, &Clock(Cell::new(0)));
             assert_eq!(ctl.fault(), None);
             j.read_fails = read_fails;
             j.command_fails = command_fails;
-            ctl.tick(&mut j, &mut Silent, &Clock(Cell::new(1)));
+            ctl.tick(&mut j, &mut NoLink, &Clock(Cell::new(1)));
             // A ramped stop toward the fault (at rest here, so it ends at once or on
             // the next tick).
             assert_eq!(
@@ -314,7 +305,7 @@ mod tests {
             estop: true,
             ..Board::default()
         };
-        step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 0);
+        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 0);
         assert_eq!(ctl.fault(), Some(Fault::EStop));
         assert!(ctl
             .handle(Command::ClearFault {
@@ -323,7 +314,7 @@ mod tests {
             .is_ok());
         assert_eq!(ctl.mode(), Mode::Idle);
         clock.0.set(2);
-        step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 1);
+        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 1);
         assert_eq!(ctl.fault(), Some(Fault::EStop), "held input re-latches");
         b.estop = false;
         assert!(ctl
@@ -332,7 +323,7 @@ mod tests {
             })
             .is_ok());
         clock.0.set(3);
-        step(&mut ctl, &mut Joints, &mut Silent, &mut c, &mut b, 2);
+        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 2);
         assert_eq!(ctl.mode(), Mode::Idle, "released input stays cleared");
     }
 }

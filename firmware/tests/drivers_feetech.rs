@@ -10,7 +10,7 @@ use chasles_firmware::drivers::feetech::{
     checksum, BusConfig, FeetechBus, Series, ServoCal, GOAL_POSITION, PRESENT_POSITION, SYNC_READ,
     SYNC_WRITE,
 };
-use chasles_firmware::hal::{ByteLink, JointFault, JointIo, TickSource};
+use chasles_firmware::hal::{JointFault, JointIo, NoLink, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity};
 use embedded_hal::delay::DelayNs;
 use embedded_io::{ErrorType, Read, ReadReady, Write};
@@ -242,15 +242,6 @@ fn corrupted_and_erroring_replies_name_their_joint() {
     ));
 }
 
-struct Silent;
-impl ByteLink for Silent {
-    fn read(&mut self, _: &mut [u8]) -> usize {
-        0
-    }
-    fn write(&mut self, b: &[u8]) -> usize {
-        b.len()
-    }
-}
 struct Clock(u32);
 impl TickSource for Clock {
     fn now(&self) -> u32 {
@@ -280,12 +271,12 @@ fn a_silent_servo_faults_the_controller_with_its_joint() {
     )
     .unwrap();
     for t in 0..5 {
-        ctl.tick(&mut d, &mut Silent, &Clock(t));
+        ctl.tick(&mut d, &mut NoLink, &Clock(t));
     }
     assert_eq!(ctl.fault(), None);
     assert!((ctl.positions()[1] - model::READY[1]).abs() < 2e-3);
     d.uart_mut().servos[4].silent = true;
-    ctl.tick(&mut d, &mut Silent, &Clock(5));
+    ctl.tick(&mut d, &mut NoLink, &Clock(5));
     assert_eq!(ctl.fault(), Some(Fault::SensorFault { joint: 4 }));
     assert!(d.uart_mut().inbox.is_empty());
 }

@@ -5,19 +5,10 @@
 
 use chasles_core::wire::{Command, CostUnit, MotionScale, MoveStatus, Reply, Tolerance, WirePose};
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Vec3};
-use chasles_firmware::hal::{ByteLink, JointIo, TickSource};
+use chasles_firmware::hal::{JointIo, NoLink, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity, Plant};
 use proptest::prelude::*;
 
-struct NullLink;
-impl ByteLink for NullLink {
-    fn read(&mut self, _: &mut [u8]) -> usize {
-        0
-    }
-    fn write(&mut self, b: &[u8]) -> usize {
-        b.len()
-    }
-}
 
 struct Clock(core::cell::Cell<u32>);
 impl TickSource for Clock {
@@ -76,7 +67,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
     )
     .unwrap();
     let clock = Clock(core::cell::Cell::new(1));
-    ctl.tick(&mut plant, &mut NullLink, &clock);
+    ctl.tick(&mut plant, &mut NoLink, &clock);
     let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
     let start = chain.fk(&Joints::from(q0));
     let reply = ctl.handle(Command::MoveLine {
@@ -99,7 +90,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
     for _ in 0..20_000 {
         plant.advance();
         clock.0.set(clock.0.get() + 1);
-        ctl.tick(&mut plant, &mut NullLink, &clock);
+        ctl.tick(&mut plant, &mut NoLink, &clock);
         let v = ctl.commanded();
         for i in 0..N {
             ratio = ratio.max((v[i] - prev[i]).abs() / (lim[i].acceleration * 1e-3));

@@ -24,7 +24,7 @@ use chasles_core::control::{
 use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Pose, ReferenceFrame, Twist, Vec3};
 use chasles_firmware::board::{self, qemu};
-use chasles_firmware::hal::{ByteLink, TickSource};
+use chasles_firmware::hal::{ByteLink, NoLink, TickSource};
 use chasles_firmware::{model, Controller, Identity, Plant};
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
@@ -109,15 +109,6 @@ impl Bench {
     }
 }
 
-struct NullLink;
-impl ByteLink for NullLink {
-    fn read(&mut self, _: &mut [u8]) -> usize {
-        0
-    }
-    fn write(&mut self, b: &[u8]) -> usize {
-        b.len()
-    }
-}
 
 struct FakeClock(core::cell::Cell<u32>);
 impl TickSource for FakeClock {
@@ -145,7 +136,7 @@ fn quiet_arm(id: Identity, clock: &FakeClock) -> (Controller<DOF>, Plant<DOF>) {
     };
     let _ = ctl.handle(Command::SetTelemetry { period_ticks: 0 });
     let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
-    ctl.tick(&mut plant, &mut NullLink, clock);
+    ctl.tick(&mut plant, &mut NoLink, clock);
     (ctl, plant)
 }
 
@@ -468,13 +459,13 @@ fn main() -> ! {
         target: wire::WirePose::from_pose(&target),
         tolerance: LINE_TOLERANCE,
     });
-    ctl.tick(&mut plant, &mut NullLink, &clock);
+    ctl.tick(&mut plant, &mut NoLink, &clock);
     b.check("controller in pose move", ctl.mode() == Mode::PoseMove);
     let line_tick = b.measure(
         "controller tick (straight-line pose move, link polled, no telemetry)",
         || {
             plant.advance();
-            ctl.tick(&mut plant, &mut NullLink, &clock);
+            ctl.tick(&mut plant, &mut NoLink, &clock);
         },
     );
     {
@@ -482,10 +473,10 @@ fn main() -> ! {
             qemu::fail()
         };
         let _ = idle.handle(Command::SetTelemetry { period_ticks: 0 });
-        idle.tick(&mut p2, &mut NullLink, &clock);
+        idle.tick(&mut p2, &mut NoLink, &clock);
         b.measure("controller tick (idle)", || {
             p2.advance();
-            idle.tick(&mut p2, &mut NullLink, &clock);
+            idle.tick(&mut p2, &mut NoLink, &clock);
         });
     }
     // The same straight-line tick with the links' inertias set: g(q) for telemetry and
@@ -498,13 +489,13 @@ fn main() -> ! {
         let (mut dctl, mut p3) = quiet_arm(id, &dclock);
         let what = "inertias uploaded";
         b.pose_move_with_inertias(&mut dctl, inertias.clone(), what, &target, LINE_TOLERANCE);
-        dctl.tick(&mut p3, &mut NullLink, &dclock);
+        dctl.tick(&mut p3, &mut NoLink, &dclock);
         if dctl.mode() == Mode::PoseMove && dctl.gravity_torques().is_some() {
             dyn_tick = b.measure(
                 "controller tick (straight-line pose move, with inertias: g(q) + RNEA feed-forward)",
                 || {
                     p3.advance();
-                    dctl.tick(&mut p3, &mut NullLink, &dclock);
+                    dctl.tick(&mut p3, &mut NoLink, &dclock);
                 },
             );
         }
@@ -626,7 +617,7 @@ fn main() -> ! {
     let mut reached = false;
     for _ in 0..20_000 {
         plant.advance();
-        ctl.tick(&mut plant, &mut NullLink, &clock);
+        ctl.tick(&mut plant, &mut NoLink, &clock);
         if ctl.last_move().status != MoveStatus::Active {
             reached = ctl.last_move().status == MoveStatus::Reached;
             break;
