@@ -81,6 +81,25 @@ pub fn sin_cos_f64(x: f64) -> (f64, f64) {
     sin_cos_f64_kernel(x)
 }
 
+/// `(sin x, cos x)` of the `f32` and `f64` kernels from the sine `s` and cosine `c` of
+/// the reduced argument and the quadrant `j` (the integer nearest `x / (π/2)`, in the
+/// low bits of the float's bit pattern): quadrant `j mod 4` gives (s, c), (c, −s),
+/// (−s, −c), (−c, s), as selects and flips of the sign bit (bit 1 of `j` shifted there).
+macro_rules! quadrant {
+    ($float:ty, $j:expr, $s:expr, $c:expr) => {{
+        const SIGN_SHIFT: u32 = 8 * core::mem::size_of::<$float>() as u32 - 2;
+        let (j, s, c) = ($j, $s, $c);
+        let swap = j & 1 != 0;
+        let (a, b) = if swap { (c, s) } else { (s, c) };
+        let sin_sign = (j & 2) << SIGN_SHIFT;
+        let cos_sign = (j.wrapping_add(1) & 2) << SIGN_SHIFT;
+        (
+            <$float>::from_bits(a.to_bits() ^ sin_sign),
+            <$float>::from_bits(b.to_bits() ^ cos_sign),
+        )
+    }};
+}
+
 /// `(sin, cos)` of each of `N` angles, as [`sin_cos_f64`] computes them (bit for bit),
 /// written without branches so that the compiler runs several angles per SIMD
 /// instruction. Used by the forward pass for all joints at once.
@@ -151,15 +170,7 @@ fn sin_cos_f64_kernel(x: f64) -> (f64, f64) {
                 - 1.388_888_888_887_305_641_16e-3)
                 * z
                 + 4.166_666_666_666_659_292_18e-2);
-    // Quadrant j mod 4: (s, c), (c, −s), (−s, −c), (−c, s), as selects and sign flips.
-    let swap = j & 1 != 0;
-    let (a, b) = if swap { (c, s) } else { (s, c) };
-    let sin_sign = (j & 2) << 62;
-    let cos_sign = (j.wrapping_add(1) & 2) << 62;
-    (
-        f64::from_bits(a.to_bits() ^ sin_sign),
-        f64::from_bits(b.to_bits() ^ cos_sign),
-    )
+    quadrant!(f64, j, s, c)
 }
 
 impl Real for f32 {
@@ -266,15 +277,7 @@ fn sin_cos_f32_kernel(x: f32) -> (f32, f32) {
     let z = r * r;
     let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * r + r;
     let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
-    // Quadrant j mod 4: (s, c), (c, −s), (−s, −c), (−c, s), as selects and sign flips.
-    let swap = j & 1 != 0;
-    let (a, b) = if swap { (c, s) } else { (s, c) };
-    let sin_sign = (j & 2) << 30;
-    let cos_sign = (j.wrapping_add(1) & 2) << 30;
-    (
-        f32::from_bits(a.to_bits() ^ sin_sign),
-        f32::from_bits(b.to_bits() ^ cos_sign),
-    )
+    quadrant!(f32, j, s, c)
 }
 
 /// The square root in `f32` arithmetic only, within 1 ulp: a halved-exponent first
