@@ -9,7 +9,6 @@ use chasles_firmware::hal::{JointIo, NoLink, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity, Plant};
 use proptest::prelude::*;
 
-
 struct Clock(core::cell::Cell<u32>);
 impl TickSource for Clock {
     fn now(&self) -> u32 {

@@ -109,7 +109,6 @@ impl Bench {
     }
 }
 
-
 struct FakeClock(core::cell::Cell<u32>);
 impl TickSource for FakeClock {
     fn now(&self) -> u32 {
