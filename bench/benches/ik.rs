@@ -7,7 +7,7 @@ use std::hint::black_box;
 
 use chasles_bench::ikgeo::{ikgeo_puma, ikgeo_target, ikgeo_ur5};
 use chasles_bench::{arm5, configs, criterion, k_ur5, panda, print_ratios, puma, ur5};
-use chasles_core::control::{resolved_rate, ResolvedRateConfig};
+use chasles_core::control::{resolved_rate, PoseLawConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
 use chasles_core::{wrap_angle, Chain, Joints, Pose};
 use criterion::Criterion;
@@ -222,7 +222,7 @@ fn bench(cr: &mut Criterion) {
     grp.finish();
 
     let mut grp = cr.benchmark_group("resolved_rate_step");
-    let cfg = ResolvedRateConfig::default();
+    let cfg = PoseLawConfig::default();
     grp.bench_function("chasles_f64", |b| {
         let mut i = 0;
         b.iter(|| {
@@ -230,7 +230,7 @@ fn bench(cr: &mut Criterion) {
             black_box(resolved_rate(&c64, black_box(&seeds[i]), &targets[i], &cfg).is_ok())
         })
     });
-    let cfg32 = ResolvedRateConfig::<f32>::default();
+    let cfg32 = PoseLawConfig::<f32>::default();
     grp.bench_function("chasles_f32", |b| {
         let mut i = 0;
         b.iter(|| {

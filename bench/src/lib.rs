@@ -2,7 +2,7 @@
 //! through `chasles-host`'s URDF import, `k` through its own), and the same arm as a
 //! DH table.
 
-use chasles_core::{robots, Chain, Limits, Pose, Real};
+use chasles_core::{robots, Chain, JointLimits, Pose, Real};
 use k::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 pub use chasles_core::robots::UR5_DH;
@@ -63,7 +63,7 @@ pub fn k_ur5() -> k::SerialChain<f64> {
 /// Never (the table is valid).
 #[must_use]
 pub fn ur5_dh<T: Real>() -> Chain<T, 6> {
-    match robots::ur5().and_then(|c| c.with_limits([Limits::unlimited(); 6])) {
+    match robots::ur5().and_then(|c| c.with_limits([JointLimits::unlimited(); 6])) {
         Ok(c) => c,
         Err(e) => panic!("UR5 table is valid: {e}"),
     }
@@ -94,7 +94,7 @@ pub fn puma<T: Real>() -> Chain<T, 6> {
         &rows,
         chasles_core::DhConvention::Standard,
         &Pose::identity(),
-        [Limits::unlimited(); 6],
+        [JointLimits::unlimited(); 6],
     )
     .expect("PUMA table is valid")
 }

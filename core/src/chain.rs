@@ -30,7 +30,7 @@ pub const DEFAULT_JERK: f64 = 100.0;
 /// Position, velocity, acceleration and jerk limits of one joint (radians or metres,
 /// per second, per second², per second³).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Limits<T> {
+pub struct JointLimits<T> {
     /// Lowest allowed position.
     pub lower: T,
     /// Highest allowed position.
@@ -43,7 +43,7 @@ pub struct Limits<T> {
     pub jerk: T,
 }
 
-impl<T: Real> Limits<T> {
+impl<T: Real> JointLimits<T> {
     /// No position limit, no velocity limit.
     #[must_use]
     pub fn unlimited() -> Self {
@@ -77,7 +77,7 @@ impl<T: Real> Limits<T> {
     }
 }
 
-impl<T: Real> Default for Limits<T> {
+impl<T: Real> Default for JointLimits<T> {
     fn default() -> Self {
         Self::unlimited()
     }
@@ -99,7 +99,7 @@ pub struct Chain<T: Real, const N: usize> {
     pub(crate) base: Pose<T>,
     pub(crate) tool: Pose<T>,
     pub(crate) home: Pose<T>,
-    pub(crate) limits: [Limits<T>; N],
+    pub(crate) limits: [JointLimits<T>; N],
 }
 
 /// How far from the base a joint axis or the home position may lie (m): a revolute
@@ -138,7 +138,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             space,
             body,
             home,
-            limits: [Limits::unlimited(); N],
+            limits: [JointLimits::unlimited(); N],
         })
     }
 
@@ -148,7 +148,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
     /// [`ChainError::NonFinite`] for a NaN bound, [`ChainError::LimitsOrder`] when
     /// `lower > upper`, [`ChainError::VelocityLimit`], [`ChainError::AccelerationLimit`]
     /// or [`ChainError::JerkLimit`] when that limit is not > 0.
-    pub fn with_limits(mut self, limits: [Limits<T>; N]) -> Result<Self, ChainError> {
+    pub fn with_limits(mut self, limits: [JointLimits<T>; N]) -> Result<Self, ChainError> {
         for (i, l) in limits.iter().enumerate() {
             check_limits(i as u8, l)?;
         }
@@ -188,7 +188,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
 
     /// The joint limits.
     #[must_use]
-    pub fn limits(&self) -> &[Limits<T>; N] {
+    pub fn limits(&self) -> &[JointLimits<T>; N] {
         &self.limits
     }
 
@@ -203,7 +203,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             base: self.base.cast(),
             tool: self.tool.cast(),
             home: self.home.cast(),
-            limits: self.limits.map(|l| Limits {
+            limits: self.limits.map(|l| JointLimits {
                 lower: cast(l.lower),
                 upper: cast(l.upper),
                 velocity: cast(l.velocity),
@@ -225,7 +225,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
 pub struct ChainBuilder<T: Real, const N: usize> {
     frame: Pose<T>,
     screws: [Twist<T>; N],
-    limits: [Limits<T>; N],
+    limits: [JointLimits<T>; N],
     count: usize,
     overflow: bool,
 }
@@ -243,7 +243,7 @@ impl<T: Real, const N: usize> ChainBuilder<T, N> {
         Self {
             frame: Pose::identity(),
             screws: [Twist::zeros(); N],
-            limits: [Limits::unlimited(); N],
+            limits: [JointLimits::unlimited(); N],
             count: 0,
             overflow: false,
         }
@@ -257,7 +257,7 @@ impl<T: Real, const N: usize> ChainBuilder<T, N> {
 
     /// Appends a joint of `kind` about/along the unit `axis` in the current frame, through
     /// its origin. Nothing moves at `q = 0`, so the frame stays where it is.
-    pub fn joint(&mut self, kind: JointKind, axis: &Vec3<T>, limits: Limits<T>) -> &mut Self {
+    pub fn joint(&mut self, kind: JointKind, axis: &Vec3<T>, limits: JointLimits<T>) -> &mut Self {
         let a = self.frame.transform_vector(axis);
         let screw = match kind {
             JointKind::Revolute => twist::revolute(&a, &self.frame.translation),
@@ -417,8 +417,8 @@ fn check_screw<T: Real>(j: u8, xi: &mut Twist<T>, tol: T) -> Result<JointKind, C
             return Err(ChainError::OutOfReach { joint: Some(j) });
         }
         // Renormalise ω and keep the screw's line and pitch.
-        let s = twist::Screw::from_twist(xi);
-        *xi = twist::Screw {
+        let s = twist::ScrewMotion::from_twist(xi);
+        *xi = twist::ScrewMotion {
             magnitude: T::one(),
             ..s
         }
@@ -437,7 +437,7 @@ fn check_screw<T: Real>(j: u8, xi: &mut Twist<T>, tol: T) -> Result<JointKind, C
 /// Joint `j`'s limits checked as [`Chain::with_limits`] documents (out of line in an
 /// MCU image, as [`check_screw`]).
 #[cfg_attr(target_os = "none", inline(never))]
-fn check_limits<T: Real>(j: u8, l: &Limits<T>) -> Result<(), ChainError> {
+fn check_limits<T: Real>(j: u8, l: &JointLimits<T>) -> Result<(), ChainError> {
     if [l.lower, l.upper, l.velocity, l.acceleration, l.jerk]
         .iter()
         .any(|x| x.partial_cmp(x).is_none())

@@ -8,7 +8,7 @@
 //! `θᵢ = theta + qᵢ` for a revolute joint, `dᵢ = d + qᵢ` for a prismatic one.
 
 use crate::chain::ChainError;
-use crate::chain::{Chain, ChainBuilder, JointKind, Limits};
+use crate::chain::{Chain, ChainBuilder, JointKind, JointLimits};
 use crate::pose::Pose;
 use crate::scalar::{Real, Vec3};
 use crate::so3;
@@ -84,7 +84,7 @@ pub fn chain_from_dh<T: Real, const N: usize>(
     rows: &[DhRow<T>; N],
     convention: DhConvention,
     tool: &Pose<T>,
-    limits: [Limits<T>; N],
+    limits: [JointLimits<T>; N],
 ) -> Result<Chain<T, N>, ChainError> {
     let mut b = ChainBuilder::<T, N>::new();
     for (row, lim) in rows.iter().zip(limits.iter()) {
@@ -100,7 +100,7 @@ pub fn chain_from_dh<T: Real, const N: usize>(
 fn push_row<T: Real, const N: usize>(
     b: &mut ChainBuilder<T, N>,
     row: &DhRow<T>,
-    lim: &Limits<T>,
+    lim: &JointLimits<T>,
     convention: DhConvention,
 ) {
     if convention == DhConvention::Modified {

@@ -66,14 +66,14 @@ impl<T: Real, const N: usize> Kinematics<T, N> {
     /// returns `φ`.
     ///
     /// # Errors
-    /// [`AnalyticError::EulerSingular`] where `|sin β| ≤ √ε` (β ≈ 0 or π), where the ZYZ
+    /// [`AnalyticJacobianError::EulerSingular`] where `|sin β| ≤ √ε` (β ≈ 0 or π), where the ZYZ
     /// representation has no rate map.
-    pub fn jacobian_analytic_zyz(&self) -> Result<(Jacobian<T, N>, [T; 3]), AnalyticError> {
+    pub fn jacobian_analytic_zyz(&self) -> Result<(Jacobian<T, N>, [T; 3]), AnalyticJacobianError> {
         let (a, b, g) = so3::to_zyz(&self.pose.rotation);
         let (sa, ca) = a.sin_cos();
         let (sb, cb) = b.sin_cos();
         if sb.abs() <= crate::scalar::sqrt_eps::<T>() {
-            return Err(AnalyticError::EulerSingular);
+            return Err(AnalyticJacobianError::EulerSingular);
         }
         // T(φ) = [[0, −sα, cα sβ], [0, cα, sα sβ], [1, 0, cβ]]; its inverse in closed form.
         let z = T::zero();
@@ -340,12 +340,12 @@ pub fn wrap_angle<T: Real>(a: T) -> T {
 /// Why the ZYZ analytical Jacobian does not exist at a configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
-pub enum AnalyticError {
+pub enum AnalyticJacobianError {
     /// `sin β ≈ 0`: the ZYZ rate map `T(φ)` is singular (representation singularity).
     EulerSingular,
 }
 
-impl fmt::Display for AnalyticError {
+impl fmt::Display for AnalyticJacobianError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::EulerSingular => f.write_str("ZYZ Euler rate map is singular (sin beta = 0)"),
@@ -353,4 +353,4 @@ impl fmt::Display for AnalyticError {
     }
 }
 
-impl core::error::Error for AnalyticError {}
+impl core::error::Error for AnalyticJacobianError {}

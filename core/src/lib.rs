@@ -16,6 +16,28 @@
 //!   wire (protocol messages, COBS + CRC packets) ── uses chain, control, trajectory
 //! ```
 //!
+//! ## Public API
+//!
+//! | name | what it is |
+//! |---|---|
+//! | [`Chain`], [`ChainBuilder`], [`ChainError`] | a validated serial chain of N one-DoF joints (unit space screws at home, `g_st(0)`, limits); its builder from link frames; why a chain is invalid |
+//! | [`JointKind`], [`JointLimits`] | revolute (unit `ω`, any pitch) or prismatic; one joint's position, velocity, acceleration and jerk limits |
+//! | [`Kinematics`], [`ReferenceFrame`], [`AnalyticJacobianError`], [`wrap_angle`] | the pose, `J^s` and `J^b` at one `q` (one pass); the frame of a twist or Jacobian (`Space`, `Body`, `WorldAligned`); why the ZYZ analytic Jacobian does not exist; an angle into `(−π, π]` |
+//! | [`Pose`], [`PoseError`] | a rigid transform `g = (R, p)`, child to parent; `act`/`act_inv` carry twists and wrenches; why a matrix is not one |
+//! | [`Twist`], [`Wrench`], [`Spatial`] | `(v, ω)` and `(f, τ)` as distinct types; the sealed trait of what a pose carries between frames |
+//! | [`ScrewMotion`], [`Pitch`] | a screw motion (axis, point, pitch, magnitude), to and from a twist |
+//! | [`chain_from_dh`], [`DhConvention`], [`DhRow`] | standard or modified DH tables to a chain |
+//! | [`Manipulability`], [`SingularValues`], [`singular_values`], [`Task`] | manipulability measures (`Manipulability::of`), singular values, and the rows a rank test is about |
+//! | [`DynamicChain`], [`LinkInertia`], [`MassMatrix`], [`DynamicsError`], [`InertiaError`] | RNEA, `g(q)`, CRBA and forward dynamics; one body's inertia; why a model or a body is not physical |
+//! | [`AnalyticIk`], [`AnalyticSolutions`], [`solve_analytic`] | closed-form IK, all solutions, of the 6R families |
+//! | [`solve_numeric`], [`NumericConfig`], [`NumericSolution`], [`IkError`] | box-constrained Levenberg–Marquardt IK with restarts, its settings and result; why IK cannot answer |
+//! | [`ControlError`] | why a control law returned no command; the laws ([`control::resolved_rate`], [`control::jog`], [`control::jacobian_transpose`], [`control::joint_p`]) and their [`control::VelocityCommand`] are in [`control`] |
+//! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; why a move cannot be planned |
+//! | [`velocity_step`], [`braking_speed`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance; a stop's distance |
+//! | [`Real`], [`Vec3`], [`Mat3`], [`Mat4`], [`Mat6`], [`Jacobian`], [`Joints`] | the scalar (`f32`, `f64`) and the fixed-size matrices |
+//! | [`wire`] | the protocol: [`wire::Request`]/[`wire::Command`] to the device, [`wire::DeviceMsg`] ([`wire::Response`], [`wire::Telemetry`], [`wire::Event`], [`wire::DeviceMsg::FrameDropped`]) back, [`wire::Refusal`] for a refused command, [`wire::frame`] for COBS + CRC packets |
+//! | [`robots`], [`path`], [`so3`], [`twist`], [`statics`] | the example arms; straight-line paths; SO(3) and se(3) maps; `τ = Jᵀ F` |
+//!
 //! Errors: each enum is defined in the module whose operations return it
 //! ([`ChainError`] in [`chain`], [`PoseError`] in [`pose`], [`IkError`] in [`ik`], …) and
 //! re-exported here; each is `Copy`, has a variant per cause and carries no strings.
@@ -78,7 +100,7 @@ pub mod trajectory;
 pub mod twist;
 pub mod wire;
 
-pub use chain::{Chain, ChainBuilder, ChainError, JointKind, Limits};
+pub use chain::{Chain, ChainBuilder, ChainError, JointKind, JointLimits};
 pub use control::ControlError;
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia, MassMatrix};
@@ -86,7 +108,7 @@ pub use ik::{
     solve_analytic, solve_numeric, AnalyticIk, AnalyticSolutions, IkError, NumericConfig,
     NumericSolution,
 };
-pub use kinematics::{wrap_angle, AnalyticError, Kinematics, ReferenceFrame};
+pub use kinematics::{wrap_angle, AnalyticJacobianError, Kinematics, ReferenceFrame};
 pub use manipulability::{singular_values, Manipulability, SingularValues, Task};
 pub use pose::{Pose, PoseError};
 pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Vec3};
@@ -95,7 +117,7 @@ pub use trajectory::{
     braking_speed, stopping_distance, velocity_step, AxisLimits, AxisState, JointTrajectory,
     Profile, TrajectoryError,
 };
-pub use twist::{Pitch, Screw};
+pub use twist::{Pitch, ScrewMotion};
 
 /// Re-export of the linear-algebra crate the core's types come from.
 pub use nalgebra;

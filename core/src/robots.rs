@@ -17,10 +17,10 @@
 //! `f64`). [`UR5_READY`] is the UR5 configuration the simulated plants start in.
 //!
 //! ```
-//! use chasles_core::{robots, Joints, Limits};
+//! use chasles_core::{robots, Joints, JointLimits};
 //!
 //! // The UR5 without joint limits, for a kinematics test.
-//! let arm = robots::ur5::<f64>()?.with_limits([Limits::unlimited(); 6])?;
+//! let arm = robots::ur5::<f64>()?.with_limits([JointLimits::unlimited(); 6])?;
 //! let home = arm.fk(&Joints::<f64, 6>::zeros());
 //! // At zero the flange is at x = a₂ + a₃, y = −(d₄ + d₆), z = d₁ − d₅.
 //! assert!((home.translation.x - (-0.425 - 0.39225)).abs() < 1e-12);
@@ -30,7 +30,7 @@
 //! ```
 
 use crate::scalar::Real;
-use crate::{chain_from_dh, Chain, ChainError, DhConvention, DhRow, Limits, Pose, Vec3};
+use crate::{chain_from_dh, Chain, ChainError, DhConvention, DhRow, JointLimits, Pose, Vec3};
 
 const H: f64 = core::f64::consts::FRAC_PI_2;
 
@@ -52,7 +52,7 @@ pub const UR5_POSITION_LIMIT: f64 = core::f64::consts::TAU;
 /// The UR5's joint velocity limit (rad/s), every joint.
 pub const UR5_VELOCITY_LIMIT: f64 = 3.15;
 /// The UR5's limits per joint `(lower, upper, velocity)`; acceleration and jerk are
-/// the defaults of [`Limits::new`].
+/// the defaults of [`JointLimits::new`].
 pub const UR5_LIMITS: [(f64, f64, f64); 6] =
     [(-UR5_POSITION_LIMIT, UR5_POSITION_LIMIT, UR5_VELOCITY_LIMIT); 6];
 
@@ -124,7 +124,7 @@ pub fn revolute_dh<T: Real, const N: usize>(
     table: &[DhLengths; N],
     convention: DhConvention,
     tool: &Pose<T>,
-    limits: [Limits<T>; N],
+    limits: [JointLimits<T>; N],
 ) -> Result<Chain<T, N>, ChainError> {
     let rows = table.map(|(a, alpha, d)| {
         DhRow::revolute(T::of_f64(a), T::of_f64(alpha), T::of_f64(d), T::zero())
@@ -135,12 +135,12 @@ pub fn revolute_dh<T: Real, const N: usize>(
 fn position_limits<T: Real, const N: usize>(
     bounds: &[(f64, f64); N],
     velocity: f64,
-) -> [Limits<T>; N] {
-    bounds.map(|(lower, upper)| Limits {
+) -> [JointLimits<T>; N] {
+    bounds.map(|(lower, upper)| JointLimits {
         lower: T::of_f64(lower),
         upper: T::of_f64(upper),
         velocity: T::of_f64(velocity),
-        ..Limits::unlimited()
+        ..JointLimits::unlimited()
     })
 }
 
@@ -152,7 +152,7 @@ fn position_limits<T: Real, const N: usize>(
 /// conversion's.
 pub fn ur5<T: Real>() -> Result<Chain<T, 6>, ChainError> {
     let limits = UR5_LIMITS.map(|(lower, upper, velocity)| {
-        Limits::new(T::of_f64(lower), T::of_f64(upper), T::of_f64(velocity))
+        JointLimits::new(T::of_f64(lower), T::of_f64(upper), T::of_f64(velocity))
     });
     revolute_dh(&UR5_DH, DhConvention::Standard, &Pose::identity(), limits)
 }
@@ -167,7 +167,7 @@ pub fn puma560<T: Real>() -> Result<Chain<T, 6>, ChainError> {
         &PUMA560_DH,
         DhConvention::Standard,
         &Pose::identity(),
-        [Limits::unlimited(); 6],
+        [JointLimits::unlimited(); 6],
     )
 }
 
@@ -227,7 +227,7 @@ pub fn scara<T: Real>(l1: T, l2: T) -> Result<Chain<T, 4>, ChainError> {
         &rows,
         DhConvention::Modified,
         &Pose::identity(),
-        [Limits::unlimited(); 4],
+        [JointLimits::unlimited(); 4],
     )
 }
 

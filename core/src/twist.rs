@@ -113,7 +113,7 @@ pub enum Pitch<T> {
 /// along the unit `axis` together with a translation of `pitch × magnitude` along it,
 /// or, for an infinite pitch, a translation by `magnitude` along `axis`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Screw<T> {
+pub struct ScrewMotion<T> {
     /// Unit direction of the screw axis.
     pub axis: Vec3<T>,
     /// A point on the axis (the one closest to the origin; zero for infinite pitch).
@@ -124,7 +124,7 @@ pub struct Screw<T> {
     pub magnitude: T,
 }
 
-impl<T: Real> Screw<T> {
+impl<T: Real> ScrewMotion<T> {
     /// The screw of a `(v, ω)` twist. A zero twist gives a zero-magnitude translation
     /// along x.
     #[must_use]

@@ -3,16 +3,15 @@
 
 use chasles_core::control::{
     apply_limits, body_twist_error, dls, jacobian_transpose, jog, joint_p, resolved_rate,
-    ControlError, DlsConfig, JogConfig, JointConfig, ReferenceFrame, ResolvedRateConfig,
-    TransposeConfig,
+    ControlError, DlsConfig, JogConfig, JointPConfig, PoseLawConfig, ReferenceFrame,
 };
-use chasles_core::{Chain, Joints, Limits, Pose, Real, Twist};
+use chasles_core::{Chain, JointLimits, Joints, Pose, Real, Twist};
 
 mod common;
 use common::{ur5_with, Rng};
 
-fn vel_limits<T: Real>(v: f64) -> [Limits<T>; 6] {
-    let mut l = Limits::unlimited();
+fn vel_limits<T: Real>(v: f64) -> [JointLimits<T>; 6] {
+    let mut l = JointLimits::unlimited();
     l.velocity = T::of_f64(v);
     [l; 6]
 }
@@ -77,7 +76,7 @@ fn sigma_estimate_tracks_singular_value_near_singularity() {
 #[test]
 fn speeds_stay_within_limits_near_singularities() {
     let vmax = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5];
-    let mut lim = [Limits::<f64>::unlimited(); 6];
+    let mut lim = [JointLimits::<f64>::unlimited(); 6];
     for (l, v) in lim.iter_mut().zip(vmax) {
         l.velocity = v;
     }
@@ -96,7 +95,7 @@ fn speeds_stay_within_limits_near_singularities() {
             }
         }
         let target = c.fk(&rng.joints_in::<6>(-3.0, 3.0));
-        let mut cfg = ResolvedRateConfig::default();
+        let mut cfg = PoseLawConfig::default();
         cfg.linear_gain = 20.0;
         cfg.angular_gain = 20.0;
         let cmd = resolved_rate(&c, &q, &target, &cfg).unwrap();
@@ -130,7 +129,7 @@ fn speeds_stay_within_limits_near_singularities() {
 
 #[test]
 fn velocity_scaling_keeps_direction_and_reports_joint() {
-    let mut lim = [Limits::<f64>::unlimited(); 3];
+    let mut lim = [JointLimits::<f64>::unlimited(); 3];
     for l in lim.iter_mut() {
         l.velocity = 1.0;
     }
@@ -150,7 +149,7 @@ fn velocity_scaling_keeps_direction_and_reports_joint() {
 
 #[test]
 fn position_limits_block_outward_motion_and_report_joint() {
-    let mut lim = [Limits::<f64>::unlimited(); 6];
+    let mut lim = [JointLimits::<f64>::unlimited(); 6];
     for l in lim.iter_mut() {
         l.lower = -3.0;
         l.upper = 3.0;
@@ -172,11 +171,11 @@ fn position_limits_block_outward_motion_and_report_joint() {
     assert_eq!(cmd.diagnostics.limits.position_limited_joint, None);
     // Joint P: a target beyond the limit is clamped; at the limit nothing moves out.
     let target = Joints::<f64, 6>::new(0.1, 2.0, 1.0, 0.2, 0.8, 0.0);
-    let cmd = joint_p(&c, &q, &target, &JointConfig::default()).unwrap();
+    let cmd = joint_p(&c, &q, &target, &JointPConfig::default()).unwrap();
     assert_eq!(cmd.velocity, Joints::<f64, 6>::zeros());
     // Look-ahead: no step of length h crosses a limit.
     let q2 = Joints::<f64, 6>::new(0.1, 0.49, 1.0, 0.2, 0.8, 0.0);
-    let mut cfg = JointConfig::default();
+    let mut cfg = JointPConfig::default();
     cfg.gain = 10.0;
     cfg.limits.lookahead = 0.01;
     let cmd = joint_p(&c, &q2, &target, &cfg).unwrap();
@@ -193,7 +192,7 @@ fn non_finite_inputs_are_rejected() {
     let g = c.fk(&q);
     let mut bad_g = g;
     bad_g.translation.x = f64::INFINITY;
-    let cfg = ResolvedRateConfig::default();
+    let cfg = PoseLawConfig::default();
     assert_eq!(
         resolved_rate(&c, &bad_q, &g, &cfg),
         Err(ControlError::NonFiniteJoints)
@@ -213,7 +212,7 @@ fn non_finite_inputs_are_rejected() {
         ),
         Err(ControlError::NonFiniteTwist)
     );
-    let mut t = TransposeConfig::default();
+    let mut t = PoseLawConfig::default();
     t.linear_gain = f64::NAN;
     assert_eq!(
         jacobian_transpose(&c, &q, &g, &t),
@@ -222,7 +221,7 @@ fn non_finite_inputs_are_rejected() {
     let mut jt = q;
     jt[0] = f64::NEG_INFINITY;
     assert_eq!(
-        joint_p(&c, &q, &jt, &JointConfig::default()),
+        joint_p(&c, &q, &jt, &JointPConfig::default()),
         Err(ControlError::NonFiniteTarget)
     );
     // Huge but finite inputs never produce NaN.
@@ -238,7 +237,7 @@ fn non_finite_inputs_are_rejected() {
 /// of the error twist from its initial direction, in radians).
 fn run_loop(c: &Chain<f64, 6>, q0: Joints<f64, 6>, target: &Pose<f64>, gain: f64) -> (bool, f64) {
     let dt = 1e-3;
-    let mut cfg = ResolvedRateConfig::default();
+    let mut cfg = PoseLawConfig::default();
     cfg.linear_gain = gain;
     cfg.angular_gain = gain;
     cfg.limits.lookahead = dt;
@@ -300,7 +299,7 @@ fn transpose_and_joint_laws_converge() {
         let qt = q0 + rng.joints_in::<6>(-0.2, 0.2);
         let target = c.fk(&qt);
         let mut q = q0;
-        let mut t = TransposeConfig::default();
+        let mut t = PoseLawConfig::default();
         t.linear_gain = 20.0;
         t.angular_gain = 5.0;
         let e0 = body_twist_error(&c.fk(&q), &target).norm();
@@ -312,7 +311,7 @@ fn transpose_and_joint_laws_converge() {
         assert!(e1 < 0.05 * e0, "{e0} -> {e1}");
         // Joint P reaches its target, all joints arriving together under limits.
         let mut q = q0;
-        let mut cfg = JointConfig::default();
+        let mut cfg = JointPConfig::default();
         cfg.gain = 10.0;
         for _ in 0..5000 {
             let cmd = joint_p(&c, &q, &qt, &cfg).unwrap();
@@ -334,12 +333,12 @@ fn resolved_rate_f32_matches_f64() {
             continue;
         }
         let target = c.fk(&(q + rng.joints_in::<6>(-0.3, 0.3)));
-        let cmd = resolved_rate(&c, &q, &target, &ResolvedRateConfig::default()).unwrap();
+        let cmd = resolved_rate(&c, &q, &target, &PoseLawConfig::default()).unwrap();
         let cmd32 = resolved_rate(
             &c32,
             &q.cast::<f32>(),
             &target.cast::<f32>(),
-            &ResolvedRateConfig::default(),
+            &PoseLawConfig::default(),
         )
         .unwrap();
         let d = (cmd.velocity - cmd32.velocity.cast::<f64>()).amax();

@@ -6,8 +6,8 @@
 mod common;
 
 use chasles_core::{
-    chain_from_dh, robots, so3, twist, Chain, DhConvention, DhRow, JointKind, Joints, Limits, Mat3,
-    Mat4, Pose, Task, Vec3,
+    chain_from_dh, robots, so3, twist, Chain, DhConvention, DhRow, JointKind, JointLimits, Joints,
+    Mat3, Mat4, Pose, Task, Vec3,
 };
 use proptest::prelude::*;
 use std::f64::consts::PI;
@@ -217,7 +217,7 @@ fn check_table<const N: usize>(
 ) -> Result<(), TestCaseError> {
     let table: [DhRow<f64>; N] = core::array::from_fn(|i| rows[i]);
     let tool = Pose::new(so3::from_rpy(0.1, -0.2, 0.3), Vec3::new(0.01, 0.02, 0.03));
-    let chain = chain_from_dh(&table, conv, &tool, [Limits::unlimited(); N]).unwrap();
+    let chain = chain_from_dh(&table, conv, &tool, [JointLimits::unlimited(); N]).unwrap();
     let mut t = Mat4::identity();
     for l in links(rows, conv, q) {
         t *= l;
@@ -229,8 +229,13 @@ fn check_table<const N: usize>(
         // Propagation gives the Jacobian of the last DH frame; the tool is rigidly
         // attached, so compare angular rows and the last frame's origin velocity.
         let prop = velocity_propagation(rows, q);
-        let last =
-            chain_from_dh(&table, conv, &Pose::identity(), [Limits::unlimited(); N]).unwrap();
+        let last = chain_from_dh(
+            &table,
+            conv,
+            &Pose::identity(),
+            [JointLimits::unlimited(); N],
+        )
+        .unwrap();
         let j = last.kinematics(&qv).jacobian_world_aligned();
         for (c, col) in prop.iter().enumerate() {
             for r in 0..6 {
@@ -306,7 +311,7 @@ fn analytic_jacobian_matches_zyz_rates() {
         &rows,
         DhConvention::Standard,
         &Pose::identity(),
-        [Limits::unlimited(); 6],
+        [JointLimits::unlimited(); 6],
     )
     .unwrap();
     let q = Joints::<f64, 6>::from_column_slice(&[0.3, -0.5, 0.8, 0.2, -1.0, 0.6]);
@@ -339,6 +344,6 @@ fn analytic_jacobian_matches_zyz_rates() {
         yaw.kinematics(&Joints::<f64, 1>::new(0.3))
             .jacobian_analytic_zyz()
             .unwrap_err(),
-        chasles_core::AnalyticError::EulerSingular
+        chasles_core::AnalyticJacobianError::EulerSingular
     );
 }

@@ -4,7 +4,7 @@
 
 use chasles_core::ik::{solve_numeric, AnalyticIk, Family, IkError, NumericConfig};
 use chasles_core::{
-    chain_from_dh, robots, wrap_angle, Chain, DhConvention, DhRow, Joints, Limits, Pose, Real,
+    chain_from_dh, robots, wrap_angle, Chain, DhConvention, DhRow, JointLimits, Joints, Pose, Real,
     Twist,
 };
 use core::f64::consts::PI;
@@ -20,7 +20,7 @@ fn dh(table: &[robots::DhLengths; 6], tool: &Pose<f64>) -> Chain<f64, 6> {
         table,
         DhConvention::Standard,
         tool,
-        [Limits::unlimited(); 6],
+        [JointLimits::unlimited(); 6],
     )
     .expect("chain")
 }
@@ -269,7 +269,7 @@ fn general_chain_is_not_closed_form() {
         &rows,
         DhConvention::Standard,
         &Pose::identity(),
-        [Limits::unlimited(); 6],
+        [JointLimits::unlimited(); 6],
     )
     .unwrap();
     assert_eq!(AnalyticIk::new(&p), Err(IkError::NotRevolute));

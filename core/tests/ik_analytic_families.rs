@@ -6,7 +6,9 @@
 //! member of the closed-form set.
 
 use chasles_core::ik::{solve_numeric, AnalyticIk, Family, NumericConfig};
-use chasles_core::{chain_from_dh, wrap_angle, Chain, DhConvention, DhRow, Joints, Limits, Pose};
+use chasles_core::{
+    chain_from_dh, wrap_angle, Chain, DhConvention, DhRow, JointLimits, Joints, Pose,
+};
 
 struct Rng(u64);
 impl Rng {
@@ -86,7 +88,7 @@ fn arm(family: Family, rng: &mut Rng) -> Chain<f64, 6> {
         &rows,
         DhConvention::Standard,
         &tool,
-        [Limits::unlimited(); 6],
+        [JointLimits::unlimited(); 6],
     )
     .expect("valid table")
 }

@@ -8,7 +8,7 @@
 //! the iteration budget, and that every answer respects the limits.
 
 use chasles_core::ik::{solve_numeric, NumericConfig};
-use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Vec3};
+use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, JointLimits, Joints, Pose, Vec3};
 
 struct Rng(u64);
 impl Rng {
@@ -27,12 +27,12 @@ const H: f64 = core::f64::consts::FRAC_PI_2;
 
 // `..unlimited()`: the struct is about to gain acceleration/jerk fields.
 #[allow(clippy::needless_update)]
-fn lim(lower: f64, upper: f64) -> Limits<f64> {
-    Limits {
+fn lim(lower: f64, upper: f64) -> JointLimits<f64> {
+    JointLimits {
         lower,
         upper,
         velocity: 2.0,
-        ..Limits::unlimited()
+        ..JointLimits::unlimited()
     }
 }
 

@@ -2,7 +2,7 @@
 //! unreachable targets, restarts, f32.
 
 use chasles_core::ik::{solve_numeric, IkError, NumericConfig};
-use chasles_core::{Chain, Joints, Limits, Pose, Vec3};
+use chasles_core::{Chain, JointLimits, Joints, Pose, Vec3};
 
 mod common;
 use common::{panda_with, ur5_unlimited, Rng};
@@ -38,13 +38,13 @@ fn six_dof_success_rate() {
 
 #[test]
 fn seven_dof_success_rate() {
-    let rate = success_rate(&panda_with([Limits::unlimited(); 7]), 10_000, 2);
+    let rate = success_rate(&panda_with([JointLimits::unlimited(); 7]), 10_000, 2);
     assert!(rate >= 0.995, "success rate {rate}");
 }
 
 #[test]
 fn joint_limits_are_respected() {
-    let mut lim = [Limits::<f64>::unlimited(); 7];
+    let mut lim = [JointLimits::<f64>::unlimited(); 7];
     for (i, l) in lim.iter_mut().enumerate() {
         l.lower = -1.5 - 0.1 * i as f64;
         l.upper = 1.2 + 0.1 * i as f64;

@@ -207,7 +207,7 @@ proptest! {
         // log ∘ exp on the principal branch.
         prop_assert!((twist::log(&twist::exp(&xi)) - xi).amax() < 1e-9 * (1.0 + xi.amax()));
         // The screw of the twist gives back the twist.
-        let s = chasles_core::Screw::from_twist(&xi);
+        let s = chasles_core::ScrewMotion::from_twist(&xi);
         prop_assert!((s.to_twist() - xi).amax() < 1e-12 * (1.0 + xi.amax()));
     }
 

@@ -1,8 +1,8 @@
 //! Every validation error of chains and poses: bad input gets its own error, no panic.
 
 use chasles_core::{
-    twist, Chain, ChainBuilder, ChainError, JointKind, Limits, Mat3, Mat4, Pose, PoseError, Twist,
-    Vec3,
+    twist, Chain, ChainBuilder, ChainError, JointKind, JointLimits, Mat3, Mat4, Pose, PoseError,
+    Twist, Vec3,
 };
 
 fn rev() -> Twist<f64> {
@@ -49,14 +49,14 @@ fn chain_rejects_each_bad_input() {
     );
 
     let c = Chain::new([rev(), rev()], home).unwrap();
-    let ok = Limits::new(-1.0, 1.0, 2.0);
+    let ok = JointLimits::new(-1.0, 1.0, 2.0);
     assert_eq!((ok.acceleration, ok.jerk), (10.0, 100.0));
-    let swapped = Limits::new(1.0, -1.0, 2.0);
+    let swapped = JointLimits::new(1.0, -1.0, 2.0);
     assert_eq!(
         c.with_limits([ok, swapped]),
         Err(ChainError::LimitsOrder { joint: 1 })
     );
-    let still = Limits {
+    let still = JointLimits {
         velocity: 0.0,
         ..ok
     };
@@ -64,7 +64,7 @@ fn chain_rejects_each_bad_input() {
         c.with_limits([still, ok]),
         Err(ChainError::VelocityLimit { joint: 0 })
     );
-    let still = Limits {
+    let still = JointLimits {
         acceleration: 0.0,
         ..ok
     };
@@ -72,12 +72,12 @@ fn chain_rejects_each_bad_input() {
         c.with_limits([ok, still]),
         Err(ChainError::AccelerationLimit { joint: 1 })
     );
-    let still = Limits { jerk: -1.0, ..ok };
+    let still = JointLimits { jerk: -1.0, ..ok };
     assert_eq!(
         c.with_limits([still, ok]),
         Err(ChainError::JerkLimit { joint: 0 })
     );
-    let nan_lim = Limits {
+    let nan_lim = JointLimits {
         jerk: f64::NAN,
         ..ok
     };
@@ -85,7 +85,7 @@ fn chain_rejects_each_bad_input() {
         c.with_limits([ok, nan_lim]),
         Err(ChainError::NonFinite { joint: Some(1) })
     );
-    let nan_lim = Limits {
+    let nan_lim = JointLimits {
         lower: f64::NAN,
         ..ok
     };
@@ -131,13 +131,13 @@ fn axes_and_home_beyond_reach_are_refused() {
 #[test]
 fn builder_counts_joints() {
     let mut b = ChainBuilder::<f64, 2>::new();
-    b.joint(JointKind::Revolute, &Vec3::z(), Limits::unlimited());
+    b.joint(JointKind::Revolute, &Vec3::z(), JointLimits::unlimited());
     assert_eq!(
         b.build().unwrap_err(),
         ChainError::TooFewJoints { found: 1 }
     );
-    b.joint(JointKind::Prismatic, &Vec3::x(), Limits::unlimited());
-    b.joint(JointKind::Revolute, &Vec3::z(), Limits::unlimited());
+    b.joint(JointKind::Prismatic, &Vec3::x(), JointLimits::unlimited());
+    b.joint(JointKind::Revolute, &Vec3::z(), JointLimits::unlimited());
     assert_eq!(b.build().unwrap_err(), ChainError::TooManyJoints);
 }
 

@@ -2,16 +2,16 @@
 //! `Chain::with_limits`, `Pose::try_new`).
 
 use chasles_core::wire::*;
-use chasles_core::{robots, Chain, Joints, Limits};
+use chasles_core::{robots, Chain, JointLimits, Joints};
 
 fn planar() -> Chain<f32, 2> {
     robots::planar_2r(1.0, 1.0)
         .unwrap()
         .with_limits(
-            [Limits {
+            [JointLimits {
                 acceleration: 7.0,
                 jerk: 70.0,
-                ..Limits::new(-3.0, 3.0, 2.0)
+                ..JointLimits::new(-3.0, 3.0, 2.0)
             }; 2],
         )
         .unwrap()
@@ -93,17 +93,17 @@ fn poses_and_joints_are_checked() {
     assert!(w.to_pose::<f32>().unwrap().max_abs_diff(&g) < 1e-6);
     let mut bad = w;
     bad.translation[2] = f32::INFINITY;
-    assert_eq!(bad.to_pose::<f32>().unwrap_err(), WireError::NotFinite);
+    assert_eq!(bad.to_pose::<f32>().unwrap_err(), Refusal::NotFinite);
     let mut bad = w;
     bad.rotation[1] = [0.0, 0.0, 0.0];
-    assert_eq!(bad.to_pose::<f32>().unwrap_err(), WireError::InvalidPose);
+    assert_eq!(bad.to_pose::<f32>().unwrap_err(), Refusal::InvalidPose);
 
     let q = JointVec::from_slice(&[0.1, 0.2]).unwrap();
     let j: Joints<f32, 2> = joints_from_wire(&q).unwrap();
     assert_eq!(joints_to_wire(&j), q);
     assert_eq!(
         joints_from_wire::<f32, 3>(&q).unwrap_err(),
-        WireError::WrongJointCount {
+        Refusal::WrongJointCount {
             expected: 3,
             got: 2
         }
@@ -111,6 +111,6 @@ fn poses_and_joints_are_checked() {
     let nan = JointVec::from_slice(&[0.1, f32::NAN]).unwrap();
     assert_eq!(
         joints_from_wire::<f32, 2>(&nan).unwrap_err(),
-        WireError::NotFinite
+        Refusal::NotFinite
     );
 }

@@ -24,7 +24,7 @@ fn model(n: usize) -> Model {
             .collect(),
         home: pose(),
         limits: (0..n)
-            .map(|_| JointLimits {
+            .map(|_| WireJointLimits {
                 lower: -6.0,
                 upper: 6.0,
                 velocity: 3.15,
@@ -118,7 +118,7 @@ fn commands() -> Vec<Command> {
         },
         Command::Jog {
             twist: [0.01, 0.0, -0.02, 0.0, 0.1, 0.0],
-            frame: JogFrame::Tool,
+            frame: JogFrame::Body,
             duration_ms: 250,
         },
         Command::Stop,
@@ -184,34 +184,34 @@ fn replies() -> Vec<Reply> {
     ]
 }
 
-fn errors() -> Vec<WireError> {
+fn errors() -> Vec<Refusal> {
     vec![
-        WireError::Undecodable,
-        WireError::UnknownCommand,
-        WireError::WrongMode { mode: Mode::Jog },
-        WireError::Faulted {
+        Refusal::Undecodable,
+        Refusal::UnknownCommand,
+        Refusal::WrongMode { mode: Mode::Jog },
+        Refusal::Faulted {
             fault: Fault::LinkLost,
         },
-        WireError::NotFinite,
-        WireError::JointOutOfLimits { joint: 3 },
-        WireError::OutOfRange {
+        Refusal::NotFinite,
+        Refusal::JointOutOfLimits { joint: 3 },
+        Refusal::OutOfRange {
             param: Param::JogDuration,
         },
-        WireError::WrongJointCount {
+        Refusal::WrongJointCount {
             expected: 6,
             got: 5,
         },
-        WireError::InvalidPose,
-        WireError::InvalidModel(ModelError::Chain(chasles_core::ChainError::AxisNotUnit {
+        Refusal::InvalidPose,
+        Refusal::InvalidModel(ModelError::Chain(chasles_core::ChainError::AxisNotUnit {
             joint: 2,
         })),
-        WireError::Busy,
-        WireError::PathUnreachable,
-        WireError::FaultMismatch {
+        Refusal::Busy,
+        Refusal::PathUnreachable,
+        Refusal::FaultMismatch {
             active: Some(Fault::Overrun),
         },
-        WireError::NotController,
-        WireError::PlanningFailed,
+        Refusal::NotController,
+        Refusal::PlanningFailed,
     ]
 }
 
@@ -259,7 +259,7 @@ fn device_msgs() -> Vec<DeviceMsg> {
         LinkError::TooLong,
         LinkError::Undecodable,
     ] {
-        v.push(DeviceMsg::FrameError(e));
+        v.push(DeviceMsg::FrameDropped(e));
     }
     v
 }
@@ -389,23 +389,23 @@ fn unknown_command_and_trailing_bytes_are_told_apart() {
     // seq = 5, variant 200 (varint 0xC8 0x01): unknown.
     assert_eq!(
         decode_request(&[5, 0xC8, 0x01]),
-        Err((Some(5), WireError::UnknownCommand))
+        Err((Some(5), Refusal::UnknownCommand))
     );
     // seq = 5, variant GetInfo, then a stray byte.
     assert_eq!(
         decode_request(&[5, 1, 9]),
-        Err((Some(5), WireError::Undecodable))
+        Err((Some(5), Refusal::Undecodable))
     );
     // seq = 5, MoveJoints with a length of 9 joints (> MAX_JOINTS).
     assert_eq!(
         decode_request(&[5, 5, 9]),
-        Err((Some(5), WireError::Undecodable))
+        Err((Some(5), Refusal::Undecodable))
     );
     // Not even a sequence number.
-    assert_eq!(decode_request(&[]), Err((None, WireError::Undecodable)));
+    assert_eq!(decode_request(&[]), Err((None, Refusal::Undecodable)));
     assert_eq!(
         decode_request(&[0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF]),
-        Err((None, WireError::Undecodable))
+        Err((None, Refusal::Undecodable))
     );
 }
 

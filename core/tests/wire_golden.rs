@@ -83,39 +83,42 @@ fn heartbeat_is_variant_20() {
 
 #[test]
 fn wire_errors_without_the_frame_layer() {
-    // Err, WireError::OutOfRange = 6, Param::WatchdogTimeout = 7.
+    // Err, Refusal::OutOfRange = 6, Param::WatchdogTimeout = 7.
     golden(
         DeviceMsg::Response(Response {
             seq: 2,
-            result: Err(WireError::OutOfRange {
+            result: Err(Refusal::OutOfRange {
                 param: Param::WatchdogTimeout,
             }),
         }),
         &[0x00, 0x02, 0x01, 0x06, 0x07],
     );
-    golden(WireError::Undecodable, &[0x00]);
-    golden(WireError::UnknownCommand, &[0x01]);
+    golden(Refusal::Undecodable, &[0x00]);
+    golden(Refusal::UnknownCommand, &[0x01]);
     golden(
-        WireError::OutOfRange {
+        Refusal::OutOfRange {
             param: Param::AccelScale,
         },
         &[0x06, 0x0E],
     );
     // FaultMismatch = 12, Some(EStop) / None.
     golden(
-        WireError::FaultMismatch {
+        Refusal::FaultMismatch {
             active: Some(Fault::EStop),
         },
         &[0x0C, 0x01, 0x00],
     );
-    golden(WireError::FaultMismatch { active: None }, &[0x0C, 0x00]);
-    golden(WireError::NotController, &[0x0D]);
-    golden(WireError::PlanningFailed, &[0x0E]);
-    // Frame-layer errors: the same bytes as v3's `FrameError(WireError::…)`.
-    golden(DeviceMsg::FrameError(LinkError::BadCrc), &[0x03, 0x00]);
-    golden(DeviceMsg::FrameError(LinkError::Truncated), &[0x03, 0x01]);
-    golden(DeviceMsg::FrameError(LinkError::TooLong), &[0x03, 0x02]);
-    golden(DeviceMsg::FrameError(LinkError::Undecodable), &[0x03, 0x03]);
+    golden(Refusal::FaultMismatch { active: None }, &[0x0C, 0x00]);
+    golden(Refusal::NotController, &[0x0D]);
+    golden(Refusal::PlanningFailed, &[0x0E]);
+    // Frame-layer errors: the same bytes as v3's `FrameError(Refusal::…)`.
+    golden(DeviceMsg::FrameDropped(LinkError::BadCrc), &[0x03, 0x00]);
+    golden(DeviceMsg::FrameDropped(LinkError::Truncated), &[0x03, 0x01]);
+    golden(DeviceMsg::FrameDropped(LinkError::TooLong), &[0x03, 0x02]);
+    golden(
+        DeviceMsg::FrameDropped(LinkError::Undecodable),
+        &[0x03, 0x03],
+    );
 }
 
 #[test]
@@ -124,7 +127,7 @@ fn model_errors_carry_the_cores_errors_whole() {
     // InvalidModel = 9, ModelError::Chain = 1, ChainError::TooFewJoints = 9, found 2:
     // the count v3 lost.
     golden(
-        WireError::InvalidModel(ModelError::Chain(ChainError::TooFewJoints { found: 2 })),
+        Refusal::InvalidModel(ModelError::Chain(ChainError::TooFewJoints { found: 2 })),
         &[0x09, 0x01, 0x09, 0x02],
     );
     golden(ModelError::Chain(ChainError::TooManyJoints), &[0x01, 0x06]);
@@ -281,7 +284,7 @@ fn telemetry_ends_with_the_gravity_torques() {
 #[test]
 fn joint_limits_carry_acceleration_and_jerk() {
     golden(
-        JointLimits {
+        WireJointLimits {
             lower: -1.0,
             upper: 1.0,
             velocity: 2.0,
@@ -364,18 +367,18 @@ fn appended_faults_errors_and_statuses() {
     );
     golden(Fault::StopTimeout, &[0x06]);
     golden(Fault::Overrun, &[0x07]);
-    // Err, WireError variant 11 (PathUnreachable; 14 before v4 dropped the three
+    // Err, Refusal variant 11 (PathUnreachable; 14 before v4 dropped the three
     // frame-layer variants).
     golden(
         DeviceMsg::Response(Response {
             seq: 5,
-            result: Err(WireError::PathUnreachable),
+            result: Err(Refusal::PathUnreachable),
         }),
         &[0x00, 0x05, 0x01, 0x0B],
     );
     // InvalidModel (9), Chain (1), ChainError variants 7 and 8.
     golden(
-        WireError::InvalidModel(ModelError::Chain(
+        Refusal::InvalidModel(ModelError::Chain(
             chasles_core::ChainError::AccelerationLimit { joint: 1 },
         )),
         &[0x09, 0x01, 0x07, 0x01],
@@ -450,7 +453,7 @@ fn jog_request() {
             seq: 2,
             command: Command::Jog {
                 twist: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: 250,
             },
         },
@@ -476,7 +479,7 @@ fn error_responses() {
     golden(
         DeviceMsg::Response(Response {
             seq: 9,
-            result: Err(WireError::JointOutOfLimits { joint: 3 }),
+            result: Err(Refusal::JointOutOfLimits { joint: 3 }),
         }),
         &[0x00, 0x09, 0x01, 0x05, 0x03],
     );
@@ -484,7 +487,7 @@ fn error_responses() {
     golden(
         DeviceMsg::Response(Response {
             seq: 10,
-            result: Err(WireError::InvalidModel(ModelError::Chain(
+            result: Err(Refusal::InvalidModel(ModelError::Chain(
                 chasles_core::ChainError::NonFinite { joint: Some(2) },
             ))),
         }),

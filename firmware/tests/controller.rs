@@ -122,7 +122,7 @@ fn jog_runs_until_its_deadline_then_stops_and_holds() {
     let p0 = pose_of(r.plant.positions()).translation;
     let id = r.move_id(Command::Jog {
         twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::Base,
+        frame: JogFrame::WorldAligned,
         duration_ms: 200,
     });
     assert_eq!(r.ctl.mode(), Mode::Jog);
@@ -131,7 +131,7 @@ fn jog_runs_until_its_deadline_then_stops_and_holds() {
     // Renewal keeps the move id.
     let again = r.move_id(Command::Jog {
         twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::Base,
+        frame: JogFrame::WorldAligned,
         duration_ms: 200,
     });
     assert_eq!(again, id);
@@ -154,7 +154,7 @@ fn tool_frame_jog_rotates_about_the_tool() {
     let g0 = pose_of(r.plant.positions());
     r.move_id(Command::Jog {
         twist: [0.0, 0.0, 0.0, 0.0, 0.0, 0.5],
-        frame: JogFrame::Tool,
+        frame: JogFrame::Body,
         duration_ms: 100,
     });
     r.run_until(1000, |r| r.ctl.mode() == Mode::Hold).unwrap();
@@ -191,7 +191,7 @@ fn stop_decelerates_then_holds_and_preemption_is_reported() {
     // While stopping, motion is refused with Busy.
     assert_eq!(
         r.request(Command::MoveJoints { target: jv(&far) }),
-        Err(WireError::Busy)
+        Err(Refusal::Busy)
     );
     // A jerk-limited ramp: v0/a plus the time to build up and release the deceleration.
     let lim = r.ctl.chain().limits()[0];
@@ -252,7 +252,7 @@ fn watchdog_expiry_mid_move_stops_within_timeout_plus_deceleration_then_faults()
         r.request(Command::MoveJoints {
             target: jv(&model::READY)
         }),
-        Err(WireError::Faulted {
+        Err(Refusal::Faulted {
             fault: Fault::LinkLost
         })
     );
@@ -261,7 +261,7 @@ fn watchdog_expiry_mid_move_stops_within_timeout_plus_deceleration_then_faults()
         r.request(Command::ClearFault {
             fault: Fault::EStop
         }),
-        Err(WireError::FaultMismatch {
+        Err(Refusal::FaultMismatch {
             active: Some(Fault::LinkLost)
         })
     );
@@ -277,7 +277,7 @@ fn watchdog_expiry_mid_move_stops_within_timeout_plus_deceleration_then_faults()
         r.request(Command::ClearFault {
             fault: Fault::LinkLost
         }),
-        Err(WireError::FaultMismatch { active: None }),
+        Err(Refusal::FaultMismatch { active: None }),
         "nothing to clear"
     );
 }
@@ -373,13 +373,13 @@ fn estop_latches_until_cleared() {
         },
         Command::Jog {
             twist: [0.0; 6],
-            frame: JogFrame::Base,
+            frame: JogFrame::WorldAligned,
             duration_ms: 10,
         },
     ] {
         assert_eq!(
             r.request(cmd),
-            Err(WireError::Faulted {
+            Err(Refusal::Faulted {
                 fault: Fault::EStop
             })
         );
@@ -424,7 +424,7 @@ fn estop_from_every_mode() {
         Box::new(|r| {
             r.move_id(Command::Jog {
                 twist: [0.0, 0.0, 0.05, 0.0, 0.0, 0.0],
-                frame: JogFrame::Base,
+                frame: JogFrame::WorldAligned,
                 duration_ms: 1000,
             });
         }),
@@ -500,24 +500,24 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
     let mut nan_pose = WirePose::from_pose(&pose_of(model::READY));
     nan_pose.translation[1] = f32::INFINITY;
     let good_gains = r.ctl.config().gains;
-    let cases: Vec<(Command, WireError)> = vec![
+    let cases: Vec<(Command, Refusal)> = vec![
         (
             Command::MoveJoints {
                 target: jv(&[0.0, nan, 0.0, 0.0, 0.0, 0.0]),
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             Command::MoveJoints {
                 target: jv(&out_of_limits),
             },
-            WireError::JointOutOfLimits { joint: 2 },
+            Refusal::JointOutOfLimits { joint: 2 },
         ),
         (
             Command::MoveJoints {
                 target: jv(&[0.0; 5]),
             },
-            WireError::WrongJointCount {
+            Refusal::WrongJointCount {
                 expected: 6,
                 got: 5,
             },
@@ -527,14 +527,14 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 target: nan_pose,
                 tolerance: tol(),
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             Command::MoveToPose {
                 target: bad_rot,
                 tolerance: tol(),
             },
-            WireError::InvalidPose,
+            Refusal::InvalidPose,
         ),
         (
             Command::MoveToPose {
@@ -544,7 +544,7 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                     orientation: 0.01,
                 },
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::PositionTolerance,
             },
         ),
@@ -556,53 +556,53 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                     orientation: nan,
                 },
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             Command::Jog {
                 twist: [0.0, 0.0, nan, 0.0, 0.0, 0.0],
-                frame: JogFrame::Base,
+                frame: JogFrame::WorldAligned,
                 duration_ms: 100,
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             Command::Jog {
                 twist: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                frame: JogFrame::Base,
+                frame: JogFrame::WorldAligned,
                 duration_ms: 100,
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::JogLinearSpeed,
             },
         ),
         (
             Command::Jog {
                 twist: [0.0, 0.0, 0.0, 0.0, 0.0, 4.0],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: 100,
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::JogAngularSpeed,
             },
         ),
         (
             Command::Jog {
                 twist: [0.0; 6],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: 0,
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::JogDuration,
             },
         ),
         (
             Command::Jog {
                 twist: [0.0; 6],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: MAX_JOG_MS + 1,
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::JogDuration,
             },
         ),
@@ -611,14 +611,14 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 linear: nan,
                 ..good_gains
             }),
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             Command::SetGains(Gains {
                 joint: -1.0,
                 ..good_gains
             }),
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::JointGain,
             },
         ),
@@ -627,7 +627,7 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 deceleration: 0.0,
                 ..good_gains
             }),
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::Deceleration,
             },
         ),
@@ -636,17 +636,17 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
                 damping: f32::INFINITY,
                 ..good_gains
             }),
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             Command::SetWatchdog { timeout_ms: 5 },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::WatchdogTimeout,
             },
         ),
         (
             Command::SetWatchdog { timeout_ms: 60_000 },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::WatchdogTimeout,
             },
         ),
@@ -654,13 +654,13 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
             Command::ComputeFk {
                 joints: jv(&[0.0, 0.0, nan, 0.0, 0.0, 0.0]),
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             Command::ComputeFk {
                 joints: jv(&[0.0; 7]),
             },
-            WireError::WrongJointCount {
+            Refusal::WrongJointCount {
                 expected: 6,
                 got: 7,
             },
@@ -709,7 +709,7 @@ fn an_invalid_model_is_refused_and_the_old_one_stays() {
     for (m, e) in cases {
         assert_eq!(
             r.request(Command::SetModel(m)),
-            Err(WireError::InvalidModel(e))
+            Err(Refusal::InvalidModel(e))
         );
         assert_eq!(r.ok(Command::GetModel), Reply::Model(old.clone()));
     }
@@ -736,7 +736,7 @@ fn an_invalid_model_is_refused_and_the_old_one_stays() {
     // Replacing the model while moving is refused.
     assert_eq!(
         r.request(Command::SetModel(old)),
-        Err(WireError::WrongMode {
+        Err(Refusal::WrongMode {
             mode: Mode::JointMove
         })
     );
@@ -798,7 +798,7 @@ fn framing_errors_are_counted_and_answered() {
         r.responses.pop(),
         Some(Response {
             seq: 42,
-            result: Err(WireError::UnknownCommand)
+            result: Err(Refusal::UnknownCommand)
         })
     );
     // A bad CRC: a FrameError, counted.
@@ -894,7 +894,7 @@ fn a_straight_line_out_of_the_limits_is_refused_before_it_starts() {
             target: WirePose::from_pose(&goal),
             tolerance: tol(),
         }),
-        Err(WireError::PathUnreachable)
+        Err(Refusal::PathUnreachable)
     );
     assert_eq!(r.ctl.mode(), Mode::Idle);
     assert_eq!(r.ctl.last_move(), before);
@@ -952,7 +952,11 @@ fn arb_command() -> impl Strategy<Value = Command> {
         )
             .prop_map(|(t, f, d)| Command::Jog {
                 twist: t.map(|x| x * 0.1),
-                frame: if f { JogFrame::Base } else { JogFrame::Tool },
+                frame: if f {
+                    JogFrame::WorldAligned
+                } else {
+                    JogFrame::Body
+                },
                 duration_ms: d,
             }),
         Just(Command::Stop),

@@ -9,7 +9,7 @@ use chasles_firmware::model;
 use rig::*;
 
 /// Sends `command` with sequence number `seq` and returns its reply.
-fn request_seq(r: &mut Rig, seq: u32, command: Command) -> Result<Reply, WireError> {
+fn request_seq(r: &mut Rig, seq: u32, command: Command) -> Result<Reply, Refusal> {
     let f = wire::encode(&Request { seq, command }).unwrap();
     r.link.inbox.extend(f.iter());
     r.step();
@@ -104,13 +104,13 @@ fn a_remembered_reply_expires_and_queries_run_again() {
     let bad = Gains { joint: -1.0, ..g };
     assert_eq!(
         request_seq(&mut r, 6, Command::SetGains(bad)),
-        Err(WireError::OutOfRange {
+        Err(Refusal::OutOfRange {
             param: Param::JointGain
         })
     );
     assert_eq!(
         request_seq(&mut r, 6, Command::SetGains(bad)),
-        Err(WireError::OutOfRange {
+        Err(Refusal::OutOfRange {
             param: Param::JointGain
         })
     );

@@ -128,7 +128,7 @@ fn rig() -> Rig {
     r
 }
 
-fn set(r: &mut Rig, links: WireInertias) -> Result<Reply, WireError> {
+fn set(r: &mut Rig, links: WireInertias) -> Result<Reply, Refusal> {
     r.request(Command::SetInertias { links })
 }
 
@@ -275,7 +275,7 @@ fn unphysical_inertias_are_refused_per_cause_and_change_nothing() {
         ),
     ];
     for (links, error) in cases {
-        assert_eq!(set(&mut r, links), Err(WireError::InvalidModel(error)));
+        assert_eq!(set(&mut r, links), Err(Refusal::InvalidModel(error)));
         assert_eq!(get_inertias(&mut r), inertias(), "after {error:?}");
         assert_eq!(r.state().gravity_torque, before);
     }
@@ -286,7 +286,7 @@ fn unphysical_inertias_are_refused_per_cause_and_change_nothing() {
     });
     assert_eq!(
         set(&mut r, WireInertias::new()),
-        Err(WireError::WrongMode {
+        Err(Refusal::WrongMode {
             mode: Mode::JointMove
         })
     );

@@ -4,7 +4,7 @@
 //! its limits, and the command never changes by more than `a_max·dt` per tick.
 
 use chasles_core::wire::{Command, CostUnit, MotionScale, MoveStatus, Reply, Tolerance, WirePose};
-use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, Joints, Limits, Pose, Vec3};
+use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, JointLimits, Joints, Pose, Vec3};
 use chasles_firmware::hal::{JointIo, NoLink, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity, Plant};
 use proptest::prelude::*;
@@ -31,7 +31,7 @@ fn arm7() -> Chain<f32, 7> {
         &rows,
         DhConvention::Modified,
         &tool,
-        [Limits::new(-2.8, 2.8, 2.0); 7],
+        [JointLimits::new(-2.8, 2.8, 2.0); 7],
     )
     .unwrap()
 }
@@ -79,7 +79,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
     });
     match reply {
         Ok(Reply::MovePlanned { .. }) => {}
-        Err(chasles_core::wire::WireError::PathUnreachable) => return Outcome::Refused,
+        Err(chasles_core::wire::Refusal::PathUnreachable) => return Outcome::Refused,
         other => panic!("{other:?}"),
     }
     let d = goal.translation - start.translation;

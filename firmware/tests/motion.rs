@@ -145,7 +145,7 @@ fn every_stop_ramps_and_only_the_estop_zeroes_at_once() {
     let mut r = Rig::new();
     let jog = |vx: f32| Command::Jog {
         twist: [vx, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::Base,
+        frame: JogFrame::WorldAligned,
         duration_ms: 300,
     };
     r.move_id(jog(0.2));
@@ -228,7 +228,7 @@ fn a_line_out_of_reach_is_refused_with_its_own_error() {
             tolerance: tol(),
             scale: MotionScale::FULL,
         }),
-        Err(WireError::PathUnreachable)
+        Err(Refusal::PathUnreachable)
     );
     assert_eq!(r.ctl.mode(), Mode::Idle);
 }
@@ -242,7 +242,7 @@ fn motion_scales_out_of_range_are_refused() {
             scale: MotionScale { speed, accel },
         });
         assert!(
-            matches!(e, Err(WireError::OutOfRange { .. } | WireError::NotFinite)),
+            matches!(e, Err(Refusal::OutOfRange { .. } | Refusal::NotFinite)),
             "{speed} {accel}: {e:?}"
         );
     }
@@ -292,7 +292,7 @@ fn deceleration_and_damping_have_floors_and_gains_are_refused_while_moving() {
     ] {
         assert_eq!(
             r.request(Command::SetGains(bad)),
-            Err(WireError::OutOfRange { param })
+            Err(Refusal::OutOfRange { param })
         );
     }
     r.move_id(Command::MoveJoints {
@@ -301,14 +301,14 @@ fn deceleration_and_damping_have_floors_and_gains_are_refused_while_moving() {
     r.run(100);
     assert_eq!(
         r.request(Command::SetGains(g)),
-        Err(WireError::WrongMode {
+        Err(Refusal::WrongMode {
             mode: Mode::JointMove
         })
     );
     r.ok(Command::Stop);
     assert_eq!(
         r.request(Command::SetGains(g)),
-        Err(WireError::WrongMode {
+        Err(Refusal::WrongMode {
             mode: Mode::Stopping
         })
     );
@@ -372,7 +372,7 @@ fn an_arm_outside_its_limits_can_be_driven_back_but_not_further_out() {
         r.request(Command::MoveJoints {
             target: jv(&model::READY)
         }),
-        Err(WireError::JointOutOfLimits { joint: 0 })
+        Err(Refusal::JointOutOfLimits { joint: 0 })
     );
 }
 
@@ -386,7 +386,7 @@ fn an_upload_may_narrow_the_hard_limits_but_never_widen_them() {
     wide.limits[2].upper = f32::INFINITY;
     assert_eq!(
         r.request(Command::SetModel(wide)),
-        Err(WireError::InvalidModel(ModelError::WiderThanHardLimits {
+        Err(Refusal::InvalidModel(ModelError::WiderThanHardLimits {
             joint: 2
         }))
     );
@@ -394,7 +394,7 @@ fn an_upload_may_narrow_the_hard_limits_but_never_widen_them() {
     fast.limits[4].velocity *= 2.0;
     assert_eq!(
         r.request(Command::SetModel(fast)),
-        Err(WireError::InvalidModel(ModelError::WiderThanHardLimits {
+        Err(Refusal::InvalidModel(ModelError::WiderThanHardLimits {
             joint: 4
         }))
     );
@@ -402,7 +402,7 @@ fn an_upload_may_narrow_the_hard_limits_but_never_widen_them() {
     jerky.limits[1].jerk = f32::INFINITY;
     assert_eq!(
         r.request(Command::SetModel(jerky)),
-        Err(WireError::InvalidModel(ModelError::Chain(
+        Err(Refusal::InvalidModel(ModelError::Chain(
             chasles_core::ChainError::JerkLimit { joint: 1 }
         )))
     );
@@ -446,7 +446,7 @@ fn the_braking_cap_keeps_a_jog_inside_the_limits_that_a_naive_stop_would_leave()
     // Jog the tool about the base axis (world z) at speed, toward that limit.
     let jog = Command::Jog {
         twist: [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
-        frame: JogFrame::Base,
+        frame: JogFrame::WorldAligned,
         duration_ms: 200,
     };
     let mut worst = f32::MIN;

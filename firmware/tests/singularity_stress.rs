@@ -101,7 +101,7 @@ fn a_line_through_the_wrist_singularity_is_refused_and_one_near_it_is_slowed() {
             target: WirePose::from_pose(&goal),
             tolerance: tol(),
         }),
-        Err(WireError::PathUnreachable)
+        Err(Refusal::PathUnreachable)
     );
     assert_eq!(r.ctl.mode(), Mode::Hold);
     // Toward it, stopping 0.05 rad (3°) short: accepted, slowed where the wrist joints
@@ -120,7 +120,7 @@ fn a_line_through_the_wrist_singularity_is_refused_and_one_near_it_is_slowed() {
 
 #[test]
 fn jog_across_the_wrist_singularity_in_tool_and_base_frames() {
-    for frame in [JogFrame::Tool, JogFrame::Base] {
+    for frame in [JogFrame::Body, JogFrame::WorldAligned] {
         let mut r = Rig::new();
         let mut a = model::READY;
         a[4] = 0.05; // 3° from the wrist singularity
@@ -128,8 +128,8 @@ fn jog_across_the_wrist_singularity_in_tool_and_base_frames() {
         // Rotate about the tool's y (tool frame) or base x: both need θ₅ to swing
         // through zero.
         let twist = match frame {
-            JogFrame::Tool => [0.0, 0.0, 0.0, 0.0, 0.4, 0.0],
-            JogFrame::Base => [0.0, 0.0, 0.0, 0.4, 0.0, 0.0],
+            JogFrame::Body => [0.0, 0.0, 0.0, 0.0, 0.4, 0.0],
+            JogFrame::WorldAligned => [0.0, 0.0, 0.0, 0.4, 0.0, 0.0],
         };
         let mut speed = 0.0f32;
         // Renewed before each deadline, as a host holding a jog key does: one move.
@@ -171,7 +171,7 @@ fn a_line_out_of_the_workspace_is_refused_and_a_jog_stretches_the_elbow() {
             target: WirePose::from_pose(&goal),
             tolerance: tol(),
         }),
-        Err(WireError::PathUnreachable)
+        Err(Refusal::PathUnreachable)
     );
     r.run(200);
     assert_eq!(r.ctl.mode(), Mode::Hold);
@@ -184,7 +184,7 @@ fn a_line_out_of_the_workspace_is_refused_and_a_jog_stretches_the_elbow() {
     for _ in 0..12 {
         id = r.move_id(Command::Jog {
             twist: dir,
-            frame: JogFrame::Base,
+            frame: JogFrame::WorldAligned,
             duration_ms: 400,
         });
         let (status, s, _) = run_checked(&mut r, id, 300);
@@ -225,7 +225,7 @@ fn moves_past_the_shoulder_singularity() {
         tolerance: tol(),
     }) {
         Ok(Reply::MoveStarted { move_id }) => move_id,
-        Err(WireError::PathUnreachable) => r.move_id(Command::MoveJoints { target: jv(&over) }),
+        Err(Refusal::PathUnreachable) => r.move_id(Command::MoveJoints { target: jv(&over) }),
         other => panic!("{other:?}"),
     };
     let (status, speed, err) = run_checked(&mut r, id, 30_000);
@@ -236,7 +236,7 @@ fn moves_past_the_shoulder_singularity() {
     for sign in [1.0f32, -1.0] {
         let id = r.move_id(Command::Jog {
             twist: [0.08 * sign, 0.0, 0.0, 0.0, 0.0, 0.0],
-            frame: JogFrame::Base,
+            frame: JogFrame::WorldAligned,
             duration_ms: 800,
         });
         let (status, s, _) = run_checked(&mut r, id, 3000);

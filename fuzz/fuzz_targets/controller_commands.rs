@@ -124,7 +124,7 @@ fn setup(mode: u8) -> Rig {
         4 => {
             let _ = r.ctl.handle(Command::Jog {
                 twist: [0.0, 0.0, 0.05, 0.0, 0.1, 0.0],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: 500,
             });
             r.ticks(30);

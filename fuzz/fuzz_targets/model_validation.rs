@@ -14,7 +14,7 @@
 //!   the same checks in `f64`, with tighter tolerances.
 #![no_main]
 
-use chasles_core::wire::{Command, CostUnit, JointLimits, Model};
+use chasles_core::wire::{Command, CostUnit, WireJointLimits, Model};
 use chasles_core::{Chain, Joints, Real};
 use chasles_firmware::{model, Config, Controller, Identity};
 use libfuzzer_sys::fuzz_target;
@@ -179,7 +179,7 @@ fuzz_target!(|data: &[u8]| {
         match i % 4 {
             0 => m.screws[(i / 4) % 6][(i / 24) % 6] = x,
             1 => {
-                let l: &mut JointLimits = &mut m.limits[(i / 4) % 6];
+                let l: &mut WireJointLimits = &mut m.limits[(i / 4) % 6];
                 match (i / 24) % 5 {
                     0 => l.lower = x,
                     1 => l.upper = x,

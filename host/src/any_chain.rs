@@ -23,7 +23,7 @@
 //! # Ok::<(), chasles_core::ChainError>(())
 //! ```
 
-use chasles_core::{Chain, ChainBuilder, ChainError, JointKind, Limits, Pose, Vec3};
+use chasles_core::{Chain, ChainBuilder, ChainError, JointKind, JointLimits, Pose, Vec3};
 
 /// The largest joint count [`AnyChain`] supports.
 pub const MAX_JOINTS: usize = 8;
@@ -87,7 +87,7 @@ pub enum Step {
         /// Unit axis in the current frame.
         axis: Vec3<f64>,
         /// Position and velocity limits.
-        limits: Limits<f64>,
+        limits: JointLimits<f64>,
     },
 }
 
@@ -159,7 +159,7 @@ impl AnyChain {
 
     /// The joint limits, base to tool.
     #[must_use]
-    pub fn limits(&self) -> &[Limits<f64>] {
+    pub fn limits(&self) -> &[JointLimits<f64>] {
         with_chain!(self, c => c.limits().as_slice())
     }
 
@@ -184,7 +184,7 @@ mod tests {
         Step::Joint {
             kind: JointKind::Revolute,
             axis: Vec3::z(),
-            limits: Limits::unlimited(),
+            limits: JointLimits::unlimited(),
         }
     }
 
@@ -219,7 +219,7 @@ mod tests {
         let bad = [Step::Joint {
             kind: JointKind::Revolute,
             axis: Vec3::new(2.0, 0.0, 0.0),
-            limits: Limits::unlimited(),
+            limits: JointLimits::unlimited(),
         }];
         assert_eq!(
             AnyChain::from_steps(&bad),

@@ -24,7 +24,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use chasles_core::wire::Model;
-use chasles_core::Limits;
+use chasles_core::JointLimits;
 use yaml_serde::Value;
 
 /// The limits one joint's entry sets (`None`: keep the URDF's or the default).
@@ -356,13 +356,13 @@ impl JointLimitsFile {
     pub fn apply(
         &self,
         joint_names: &[String],
-        limits: &[Limits<f64>],
-    ) -> Result<Vec<Limits<f64>>, JointLimitsError> {
+        limits: &[JointLimits<f64>],
+    ) -> Result<Vec<JointLimits<f64>>, JointLimitsError> {
         let o = self.for_joints(joint_names)?;
         Ok(limits
             .iter()
             .zip(o)
-            .map(|(l, o)| Limits {
+            .map(|(l, o)| JointLimits {
                 velocity: o.velocity.unwrap_or(l.velocity),
                 acceleration: o.acceleration.unwrap_or(l.acceleration),
                 jerk: o.jerk.unwrap_or(l.jerk),
@@ -446,7 +446,7 @@ joint_limits:
                 jerk: Some(40.5)
             }
         );
-        let base = [Limits::new(-1.0, 1.0, 3.0); 3];
+        let base = [JointLimits::new(-1.0, 1.0, 3.0); 3];
         let l = f.apply(&names(), &base).unwrap();
         assert_eq!(
             (l[0].velocity, l[0].acceleration, l[0].jerk),
@@ -511,7 +511,7 @@ joint_limits:
         )
         .unwrap();
         let e = f
-            .apply(&names(), &[Limits::new(-1.0, 1.0, 3.0); 3])
+            .apply(&names(), &[JointLimits::new(-1.0, 1.0, 3.0); 3])
             .unwrap_err();
         assert_eq!(
             e.to_string(),

@@ -11,8 +11,8 @@ use chasles_core::nalgebra::SMatrix;
 use chasles_core::path::{CartesianLimits, LinePath, PathError};
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile, TrajectoryError};
 use chasles_core::{
-    so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, Limits, Mat3, NumericConfig,
-    Pose, Vec3,
+    so3, solve_numeric, AnalyticIk, Chain, IkError, JointKind, JointLimits, Joints, Mat3,
+    NumericConfig, Pose, Vec3,
 };
 use serde::Serialize;
 
@@ -800,7 +800,7 @@ fn sample_times(duration: f64, period: f64) -> Result<Vec<f64>, PlanError> {
 }
 
 /// The trajectory limits of a joint's limits (its velocity, acceleration and jerk).
-fn axis_limits(l: &Limits<f64>) -> AxisLimits<f64> {
+fn axis_limits(l: &JointLimits<f64>) -> AxisLimits<f64> {
     AxisLimits {
         velocity: l.velocity,
         acceleration: l.acceleration,
@@ -830,7 +830,7 @@ fn check_period(period: f64) -> Result<(), PlanError> {
 /// The plan for the `N` of `c`, its joints named `joint_names`.
 fn plan_for<const N: usize>(
     _c: &Chain<f64, N>,
-    limits: &[Limits<f64>],
+    limits: &[JointLimits<f64>],
     (from, to): (&[f64], &[f64]),
     &Sampling {
         speed,
@@ -880,7 +880,7 @@ fn plan_for<const N: usize>(
 /// a bad period, or what the planner refuses (bad limits or fractions).
 pub fn plan_joints(
     arm: &UrdfChain,
-    limits: &[Limits<f64>],
+    limits: &[JointLimits<f64>],
     from: &[f64],
     to: &[f64],
     sampling: &Sampling,
@@ -1015,7 +1015,7 @@ fn line_for<const N: usize>(
 /// pose, or a line that leaves the workspace or the joint limits.
 pub fn plan_line(
     arm: &UrdfChain,
-    limits: &[Limits<f64>],
+    limits: &[JointLimits<f64>],
     from: &[f64],
     target: &Pose<f64>,
     &Sampling {

@@ -31,7 +31,9 @@
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use chasles_core::{ChainError, InertiaError, JointKind, Limits, LinkInertia, Mat3, Pose, Vec3};
+use chasles_core::{
+    ChainError, InertiaError, JointKind, JointLimits, LinkInertia, Mat3, Pose, Vec3,
+};
 use urdf_rs::JointType;
 
 use crate::any_chain::{AnyChain, BuildError, Step, MAX_JOINTS};
@@ -312,7 +314,7 @@ fn up<'r>(
 
 /// `lower`/`upper`/`velocity` of a movable joint, checked, with URDF's "missing" values
 /// mapped to "unlimited" (see the module docs).
-fn limits(j: &urdf_rs::Joint) -> Result<Limits<f64>, UrdfError> {
+fn limits(j: &urdf_rs::Joint) -> Result<JointLimits<f64>, UrdfError> {
     let l = &j.limit;
     let joint = || j.name.clone();
     if [l.lower, l.upper, l.velocity].iter().any(|x| x.is_nan()) {
@@ -344,7 +346,7 @@ fn limits(j: &urdf_rs::Joint) -> Result<Limits<f64>, UrdfError> {
     };
     // URDF has no acceleration or jerk limits: the defaults (a MoveIt
     // joint_limits.yaml can set them).
-    Ok(Limits::new(lower, upper, velocity))
+    Ok(JointLimits::new(lower, upper, velocity))
 }
 
 /// The chain from `base` to `tip` of a parsed robot.
@@ -642,7 +644,7 @@ mod tests {
         // jerk take the defaults (URDF has none).
         assert_eq!(
             l[1],
-            Limits::new(f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY)
+            JointLimits::new(f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY)
         );
         assert_eq!((l[0].acceleration, l[0].jerk), (10.0, 100.0));
         assert_eq!((l[2].lower, l[2].upper, l[2].velocity), (0.0, 0.5, 0.2));
@@ -663,7 +665,7 @@ mod tests {
         let arm = chain_from_str(&xml, "a", "b").unwrap();
         assert_eq!(
             arm.chain.limits()[0],
-            Limits::new(f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY)
+            JointLimits::new(f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY)
         );
         // URDF 1.2: omitted attributes are infinite.
         let xml = format!(
@@ -714,13 +716,17 @@ mod tests {
         let mut b = ChainBuilder::<f64, 2>::new();
         b.fixed(&o([0.1, 0.2, 0.3], [0.1, 0.2, 0.3]))
             .fixed(&o([0.0, 0.0, 0.5], [0.0; 3]))
-            .joint(JointKind::Revolute, &Vec3::z(), Limits::new(-2.0, 2.0, 1.5))
+            .joint(
+                JointKind::Revolute,
+                &Vec3::z(),
+                JointLimits::new(-2.0, 2.0, 1.5),
+            )
             .fixed(&o([0.4, 0.0, 0.0], [half_pi, 0.0, 0.3]))
             .fixed(&o([0.0, 0.2, 0.0], [0.0, 0.5, 0.0]))
             .joint(
                 JointKind::Revolute,
                 &Vec3::new(1.0, 1.0, 0.0).normalize(),
-                Limits::new(-2.0, 2.0, 1.5),
+                JointLimits::new(-2.0, 2.0, 1.5),
             )
             .fixed(&o([0.0, 0.0, 0.1], [0.0, 0.0, -0.7]));
         let by_hand: Chain<f64, 2> = b.build().unwrap();

@@ -15,7 +15,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, Event, Info, JointVec, Reply, Request, Telemetry, WireError,
+    self, Command, Decoder, DeviceMsg, Event, Info, JointVec, Refusal, Reply, Request, Telemetry,
     WirePose,
 };
 
@@ -322,7 +322,7 @@ pub enum ClientError {
     /// No reply with the request's sequence number in time.
     Timeout,
     /// The device refused it.
-    Refused(WireError),
+    Refused(Refusal),
     /// The link failed.
     Io(std::io::Error),
 }
@@ -396,7 +396,7 @@ impl Client {
         self.responses.clear();
         match info? {
             Reply::Info(i) if i.protocol_version == wire::PROTOCOL_VERSION => Ok(i),
-            Reply::Info(_) => Err(ClientError::Refused(WireError::UnknownCommand)),
+            Reply::Info(_) => Err(ClientError::Refused(Refusal::UnknownCommand)),
             _ => Err(ClientError::Timeout),
         }
     }
@@ -465,7 +465,7 @@ impl Client {
                     Ok(DeviceMsg::Response(r)) => self.responses.push(r),
                     Ok(DeviceMsg::Telemetry(t)) => self.telemetry.push(t),
                     Ok(DeviceMsg::Event(e)) => self.events.push(e),
-                    Ok(DeviceMsg::FrameError(e)) => self.frame_errors.push(e),
+                    Ok(DeviceMsg::FrameDropped(e)) => self.frame_errors.push(e),
                     Err(_) => {}
                 }
             }

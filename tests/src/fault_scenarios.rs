@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
     self, flags, Command, Fault, Gains, JogFrame, JointVec, Mode, Model, ModelError, MoveStatus,
-    Param, Reply, Request, Telemetry, Tolerance, WireError, WirePose,
+    Param, Refusal, Reply, Request, Telemetry, Tolerance, WirePose,
 };
 use chasles_core::ChainError;
 
@@ -52,7 +52,7 @@ fn gains(c: &mut Client) -> Gains {
     }
 }
 
-fn refused(r: Result<Reply, ClientError>) -> WireError {
+fn refused(r: Result<Reply, ClientError>) -> Refusal {
     match r {
         Err(ClientError::Refused(e)) => e,
         r => panic!("expected a refusal, got {r:?}"),
@@ -257,7 +257,7 @@ fn assert_link_lost_then_recover(c: &mut Client) {
         refused(c.request(Command::MoveJoints {
             target: joints(&READY)
         })),
-        WireError::Faulted {
+        Refusal::Faulted {
             fault: Fault::LinkLost
         }
     );
@@ -640,9 +640,9 @@ pub fn sequence_numbers(b: &Board) {
             .expect("link");
     }
     let got = wait_responses(&mut c, seqs.len());
-    let pairs: Vec<(u32, Result<Reply, WireError>)> =
+    let pairs: Vec<(u32, Result<Reply, Refusal>)> =
         got.into_iter().map(|r| (r.seq, r.result)).collect();
-    let want: Vec<(u32, Result<Reply, WireError>)> = seqs
+    let want: Vec<(u32, Result<Reply, Refusal>)> = seqs
         .iter()
         .enumerate()
         .map(|(i, s)| (*s, Ok(Reply::Pong { nonce: i as u32 })))
@@ -786,7 +786,7 @@ pub fn invalid_models(b: &Board) {
     for (what, m, want) in &cases {
         assert_eq!(
             refused(c.request(Command::SetModel(m.clone()))),
-            WireError::InvalidModel(*want),
+            Refusal::InvalidModel(*want),
             "{what}"
         );
         assert_eq!(model(&mut c), good, "{what}: the model changed");
@@ -799,7 +799,7 @@ pub fn invalid_models(b: &Board) {
     for (what, m, want) in &cases {
         assert_eq!(
             refused(c.request(Command::SetModel(m.clone()))),
-            WireError::InvalidModel(*want),
+            Refusal::InvalidModel(*want),
             "{what} (moving)"
         );
     }
@@ -808,7 +808,7 @@ pub fn invalid_models(b: &Board) {
     slower.limits[0].velocity = 1.0;
     assert_eq!(
         refused(c.request(Command::SetModel(slower))),
-        WireError::WrongMode {
+        Refusal::WrongMode {
             mode: Mode::JointMove
         }
     );
@@ -841,7 +841,7 @@ pub fn invalid_models(b: &Board) {
 // ----- commands outside limits -----
 
 /// Commands outside the limits (and unknown / undecodable frames): each refused with its
-/// own `WireError`; nothing changes.
+/// own `Refusal`; nothing changes.
 pub fn commands_outside_limits(b: &Board) {
     let mut c = b.connect();
     let m = model(&mut c);
@@ -856,20 +856,20 @@ pub fn commands_outside_limits(b: &Board) {
     over[4] = m.limits[4].upper + 0.01;
     let mut nan = READY;
     nan[1] = f32::NAN;
-    let cases: Vec<(&str, Command, WireError)> = vec![
+    let cases: Vec<(&str, Command, Refusal)> = vec![
         (
             "joint over its limit",
             Command::MoveJoints {
                 target: joints(&over),
             },
-            WireError::JointOutOfLimits { joint: 4 },
+            Refusal::JointOutOfLimits { joint: 4 },
         ),
         (
             "5 joints",
             Command::MoveJoints {
                 target: joints(&READY[..5]),
             },
-            WireError::WrongJointCount {
+            Refusal::WrongJointCount {
                 expected: 6,
                 got: 5,
             },
@@ -879,7 +879,7 @@ pub fn commands_outside_limits(b: &Board) {
             Command::MoveJoints {
                 target: joints(&nan),
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             "zero tolerance",
@@ -890,7 +890,7 @@ pub fn commands_outside_limits(b: &Board) {
                     ..tol
                 },
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::PositionTolerance,
             },
         ),
@@ -903,7 +903,7 @@ pub fn commands_outside_limits(b: &Board) {
                     ..tol
                 },
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             "not a rotation",
@@ -911,16 +911,16 @@ pub fn commands_outside_limits(b: &Board) {
                 target: rot,
                 tolerance: tol,
             },
-            WireError::InvalidPose,
+            Refusal::InvalidPose,
         ),
         (
             "jog too fast",
             Command::Jog {
                 twist: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                frame: JogFrame::Base,
+                frame: JogFrame::WorldAligned,
                 duration_ms: 100,
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::JogLinearSpeed,
             },
         ),
@@ -928,10 +928,10 @@ pub fn commands_outside_limits(b: &Board) {
             "jog 0 ms",
             Command::Jog {
                 twist: [0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: 0,
             },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::JogDuration,
             },
         ),
@@ -939,15 +939,15 @@ pub fn commands_outside_limits(b: &Board) {
             "jog NaN",
             Command::Jog {
                 twist: [0.0, 0.0, f32::NAN, 0.0, 0.0, 0.0],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: 10,
             },
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             "negative gain",
             Command::SetGains(Gains { linear: -1.0, ..g }),
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::LinearGain,
             },
         ),
@@ -957,19 +957,19 @@ pub fn commands_outside_limits(b: &Board) {
                 deceleration: f32::NAN,
                 ..g
             }),
-            WireError::NotFinite,
+            Refusal::NotFinite,
         ),
         (
             "watchdog 5 ms",
             Command::SetWatchdog { timeout_ms: 5 },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::WatchdogTimeout,
             },
         ),
         (
             "watchdog 20 s",
             Command::SetWatchdog { timeout_ms: 20_000 },
-            WireError::OutOfRange {
+            Refusal::OutOfRange {
                 param: Param::WatchdogTimeout,
             },
         ),
@@ -978,7 +978,7 @@ pub fn commands_outside_limits(b: &Board) {
             Command::ComputeFk {
                 joints: joints(&[0.0; 7]),
             },
-            WireError::WrongJointCount {
+            Refusal::WrongJointCount {
                 expected: 6,
                 got: 7,
             },
@@ -997,14 +997,14 @@ pub fn commands_outside_limits(b: &Board) {
         c.send_raw(&raw_frame(p)).expect("link");
     }
     let got = wait_responses(&mut c, 2);
-    let mut got: Vec<(u32, Result<Reply, WireError>)> =
+    let mut got: Vec<(u32, Result<Reply, Refusal>)> =
         got.into_iter().map(|r| (r.seq, r.result)).collect();
     got.sort_by_key(|x| x.0);
     assert_eq!(
         got,
         vec![
-            (0x51, Err(WireError::UnknownCommand)),
-            (0x52, Err(WireError::Undecodable))
+            (0x51, Err(Refusal::UnknownCommand)),
+            (0x52, Err(Refusal::Undecodable))
         ]
     );
     let after = c.state();
@@ -1018,7 +1018,7 @@ pub fn commands_outside_limits(b: &Board) {
     }
     println!(
         "figure: out-of-range commands ({:?}): {} kinds + unknown/undecodable frames refused \
-         with their own WireError, nothing changed",
+         with their own Refusal, nothing changed",
         b.kind,
         cases.len()
     );
@@ -1071,7 +1071,7 @@ fn estop_and_check(c: &mut Client, what: &str) {
         refused(c.request(Command::MoveJoints {
             target: joints(&READY)
         })),
-        WireError::Faulted {
+        Refusal::Faulted {
             fault: Fault::EStop
         },
         "{what}"
@@ -1079,10 +1079,10 @@ fn estop_and_check(c: &mut Client, what: &str) {
     assert_eq!(
         refused(c.request(Command::Jog {
             twist: [0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
-            frame: JogFrame::Base,
+            frame: JogFrame::WorldAligned,
             duration_ms: 100
         })),
-        WireError::Faulted {
+        Refusal::Faulted {
             fault: Fault::EStop
         },
         "{what}"
@@ -1171,7 +1171,7 @@ pub fn estop_every_mode(b: &Board) {
     // Jog.
     started(c.request(Command::Jog {
         twist: [0.0, 0.0, 0.05, 0.0, 0.0, 0.0],
-        frame: JogFrame::Base,
+        frame: JogFrame::WorldAligned,
         duration_ms: 2000,
     }));
     c.watch_until(Duration::from_secs(5), |t| {

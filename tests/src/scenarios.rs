@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    Command, Fault, JointVec, Mode, ModelError, MoveStatus, Reply, Tolerance, WireError,
+    Command, Fault, JointVec, Mode, ModelError, MoveStatus, Refusal, Reply, Tolerance,
     PROTOCOL_VERSION,
 };
 use chasles_core::Pose;
@@ -77,7 +77,7 @@ pub fn upload_model_then_move_to_pose(board: &Board) {
     let mut bad = m.clone();
     bad.screws[2][3] = 0.7; // ω no longer unit
     match c.request(Command::SetModel(bad)) {
-        Err(ClientError::Refused(WireError::InvalidModel(ModelError::Chain(
+        Err(ClientError::Refused(Refusal::InvalidModel(ModelError::Chain(
             chasles_core::ChainError::AxisNotUnit { joint: 2 },
         )))) => {}
         r => panic!("invalid model: {r:?}"),
@@ -201,7 +201,7 @@ pub fn closing_the_port_mid_move_stops_the_arm(board: &Board) {
     match c.request(Command::MoveJoints {
         target: JointVec::from_slice(&READY).expect("6"),
     }) {
-        Err(ClientError::Refused(WireError::Faulted {
+        Err(ClientError::Refused(Refusal::Faulted {
             fault: Fault::LinkLost,
         })) => {}
         r => panic!("{r:?}"),

@@ -13,7 +13,7 @@ use std::os::unix::net::UnixStream;
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    self, Command, DeviceMsg, Fault, Mode, MoveStatus, Reply, Request, WireError,
+    self, Command, DeviceMsg, Fault, Mode, MoveStatus, Refusal, Reply, Request,
 };
 use chasles_host::client::{Client, ClientConfig, ClientError};
 use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Background, Chasles};
@@ -42,7 +42,7 @@ fn session(socket: &str) -> Client {
 /// A long joint move from the ready-ish start (several seconds).
 const FAR: [f32; 6] = [2.5, -2.5, 2.5, -2.5, 2.5, 2.5];
 
-fn refused(r: Result<impl std::fmt::Debug, ClientError>) -> WireError {
+fn refused(r: Result<impl std::fmt::Debug, ClientError>) -> Refusal {
     match r {
         Err(ClientError::Refused { error, .. }) => error,
         other => panic!("not refused: {other:?}"),
@@ -78,9 +78,9 @@ fn observers_and_the_controller(port: &str, name: &str) {
 
     // A controls: its move runs. B may look, not touch.
     let id = a.move_joints(&FAR).expect("the controller moves");
-    assert_eq!(refused(b.move_joints(&FAR)), WireError::NotController);
-    assert_eq!(refused(b.stop()), WireError::NotController);
-    assert_eq!(refused(b.heartbeat()), WireError::NotController);
+    assert_eq!(refused(b.move_joints(&FAR)), Refusal::NotController);
+    assert_eq!(refused(b.stop()), Refusal::NotController);
+    assert_eq!(refused(b.heartbeat()), Refusal::NotController);
     assert_eq!(b.state().unwrap().mode, Mode::JointMove);
 
     // A goes silent (hung, not gone). B polls the state all along: the move still
@@ -106,7 +106,7 @@ fn observers_and_the_controller(port: &str, name: &str) {
         match b.clear_fault(Fault::LinkLost) {
             Ok(()) => break,
             Err(ClientError::Refused {
-                error: WireError::NotController,
+                error: Refusal::NotController,
                 ..
             }) if t0.elapsed() < Duration::from_secs(5) => {
                 std::thread::sleep(Duration::from_millis(100));
@@ -116,7 +116,7 @@ fn observers_and_the_controller(port: &str, name: &str) {
     }
     b.move_joints(&[0.5, -1.0, 1.0, 0.0, 0.5, 0.0])
         .expect("B moves");
-    assert_eq!(refused(a.move_joints(&FAR)), WireError::NotController);
+    assert_eq!(refused(a.move_joints(&FAR)), Refusal::NotController);
     a.estop().expect("anyone may e-stop");
     let s = b.state().unwrap();
     assert_eq!(s.fault, Some(Fault::EStop));
@@ -163,7 +163,7 @@ fn frame(seq: u32, command: Command) -> Vec<u8> {
 }
 
 /// The reply to `seq` on a raw session.
-fn raw_reply(s: &mut UnixStream, seq: u32) -> Result<Reply, WireError> {
+fn raw_reply(s: &mut UnixStream, seq: u32) -> Result<Reply, Refusal> {
     let mut rx = wire::Decoder::new();
     let mut buf = [0u8; 1024];
     s.set_read_timeout(Some(Duration::from_millis(100)))

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use chasles_core::wire::{
     self, Command, Decoder, DeviceMsg, Event, Fault, Gains, JogFrame, JointVec, Model, MotionScale,
-    MoveStatus, Reply, Request, Response, WireError, WirePose,
+    MoveStatus, Refusal, Reply, Request, Response, WirePose,
 };
 use chasles_firmware::model;
 use chasles_tests::scenarios::POSE_TOLERANCE;
@@ -66,7 +66,7 @@ fn commands() -> Vec<(&'static str, Command)> {
             "jog",
             Command::Jog {
                 twist: [0.0, 0.0, 0.05, 0.0, 0.1, 0.0],
-                frame: JogFrame::Tool,
+                frame: JogFrame::Body,
                 duration_ms: 200,
             },
         ),
@@ -187,7 +187,7 @@ fn generate() -> BTreeMap<&'static str, Vec<(String, Vec<u8>)>> {
             "response_refused",
             DeviceMsg::Response(Response {
                 seq: 6,
-                result: Err(WireError::JointOutOfLimits { joint: 4 }),
+                result: Err(Refusal::JointOutOfLimits { joint: 4 }),
             }),
         ),
         (
@@ -205,7 +205,7 @@ fn generate() -> BTreeMap<&'static str, Vec<(String, Vec<u8>)>> {
         ),
         (
             "frame_error",
-            DeviceMsg::FrameError(wire::LinkError::BadCrc),
+            DeviceMsg::FrameDropped(wire::LinkError::BadCrc),
         ),
     ];
     for (name, m) in device {

@@ -58,8 +58,7 @@ impl<T: Real> Default for LimitConfig<T> {
 /// Settings of the two laws that drive the tool to a target pose from the body twist
 /// error, [`resolved_rate`](super::resolved_rate) (`θ̇ = J_b⁺ K V_b`) and
 /// [`jacobian_transpose`](super::jacobian_transpose) (`θ̇ = J_bᵀ K V_b`):
-/// the gains `K`, the damped least squares and the limit handling. Named for each law
-/// by [`ResolvedRateConfig`] and [`TransposeConfig`].
+/// the gains `K`, the damped least squares and the limit handling.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub struct PoseLawConfig<T> {
@@ -93,12 +92,6 @@ impl<T: Real> PoseLawConfig<T> {
     }
 }
 
-/// Settings of [`resolved_rate`](super::resolved_rate).
-pub type ResolvedRateConfig<T> = PoseLawConfig<T>;
-
-/// Settings of [`jacobian_transpose`](super::jacobian_transpose).
-pub type TransposeConfig<T> = PoseLawConfig<T>;
-
 /// Settings of [`jog`](super::jog).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
@@ -121,14 +114,14 @@ impl<T: Real> Default for JogConfig<T> {
 /// Settings of [`joint_p`](super::joint_p).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
-pub struct JointConfig<T> {
+pub struct JointPConfig<T> {
     /// Proportional gain (1/s).
     pub gain: T,
     /// Limit handling (`resolve_blocked` is not used).
     pub limits: LimitConfig<T>,
 }
 
-impl<T: Real> Default for JointConfig<T> {
+impl<T: Real> Default for JointPConfig<T> {
     fn default() -> Self {
         Self {
             gain: T::one(),

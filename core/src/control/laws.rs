@@ -3,9 +3,8 @@
 use super::limits::{apply_limits_blocked, blocked};
 use super::{
     all_finite, apply_limits, body_twist_error, dls, joint_index, nonneg, sigma_min_estimate,
-    ControlError, Diagnostics, DlsConfig, DlsSolution, JogConfig, JointConfig, LimitConfig,
-    LimitReport, PoseLawConfig, ReferenceFrame, ResolvedRateConfig, TransposeConfig,
-    VelocityCommand,
+    ControlError, Diagnostics, DlsConfig, DlsSolution, JogConfig, JointPConfig, LimitConfig,
+    LimitReport, PoseLawConfig, ReferenceFrame, VelocityCommand,
 };
 use crate::chain::Chain;
 use crate::kinematics::Kinematics;
@@ -131,7 +130,7 @@ pub fn resolved_rate<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     q: &Joints<T, N>,
     target: &Pose<T>,
-    cfg: &ResolvedRateConfig<T>,
+    cfg: &PoseLawConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     check_pose_law(q, target, cfg)?;
     let (pose, jb) = chain.pose_jacobian_body(q);
@@ -148,7 +147,7 @@ pub fn resolved_rate_from<T: Real, const N: usize>(
     q: &Joints<T, N>,
     kin: &Kinematics<T, N>,
     target: &Pose<T>,
-    cfg: &ResolvedRateConfig<T>,
+    cfg: &PoseLawConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     check_pose_law(q, target, cfg)?;
     resolved_rate_with(chain, q, &kin.pose, &kin.jacobian_body, target, cfg)
@@ -161,7 +160,7 @@ fn resolved_rate_with<T: Real, const N: usize>(
     pose: &Pose<T>,
     jacobian_body: &Jacobian<T, N>,
     target: &Pose<T>,
-    cfg: &ResolvedRateConfig<T>,
+    cfg: &PoseLawConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     let e = body_twist_error(pose, target);
     if !e.is_finite() {
@@ -236,7 +235,7 @@ pub fn jacobian_transpose<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     q: &Joints<T, N>,
     target: &Pose<T>,
-    cfg: &TransposeConfig<T>,
+    cfg: &PoseLawConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     check_pose_law(q, target, cfg)?;
     let k = chain.kinematics(q);
@@ -272,7 +271,7 @@ pub fn joint_p<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     q: &Joints<T, N>,
     target: &Joints<T, N>,
-    cfg: &JointConfig<T>,
+    cfg: &JointPConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     check_q(q)?;
     if !all_finite(target.iter()) {

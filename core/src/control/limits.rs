@@ -1,7 +1,7 @@
 //! The limit handling every law applies after solving.
 
 use super::joint_index;
-use crate::chain::Limits;
+use crate::chain::JointLimits;
 use crate::scalar::{lit, Joints, Real};
 
 /// What the limit handling did (see [`apply_limits`]).
@@ -19,7 +19,7 @@ pub struct LimitReport<T> {
 
 /// Marks joints at or past a position limit whose command points further out.
 pub(super) fn blocked<T: Real, const N: usize>(
-    limits: &[Limits<T>; N],
+    limits: &[JointLimits<T>; N],
     q: &Joints<T, N>,
     qd: &Joints<T, N>,
 ) -> [bool; N] {
@@ -44,7 +44,7 @@ pub(super) fn blocked<T: Real, const N: usize>(
 ///
 /// A NaN component (which the laws never produce) is set to zero.
 pub fn apply_limits<T: Real, const N: usize>(
-    limits: &[Limits<T>; N],
+    limits: &[JointLimits<T>; N],
     q: &Joints<T, N>,
     qd: &mut Joints<T, N>,
     lookahead: T,
@@ -55,7 +55,7 @@ pub fn apply_limits<T: Real, const N: usize>(
 
 /// [`apply_limits`] with `block = blocked(limits, q, qd)` already computed.
 pub(super) fn apply_limits_blocked<T: Real, const N: usize>(
-    limits: &[Limits<T>; N],
+    limits: &[JointLimits<T>; N],
     q: &Joints<T, N>,
     qd: &mut Joints<T, N>,
     lookahead: T,

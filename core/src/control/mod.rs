@@ -63,10 +63,7 @@ mod laws;
 mod limits;
 
 pub use crate::kinematics::ReferenceFrame;
-pub use config::{
-    DlsConfig, JogConfig, JointConfig, LimitConfig, PoseLawConfig, ResolvedRateConfig,
-    TransposeConfig,
-};
+pub use config::{DlsConfig, JogConfig, JointPConfig, LimitConfig, PoseLawConfig};
 pub use dls::{dls, sigma_min_estimate, DlsSolution};
 pub(crate) use dls::{ldl, ldl_solve, Sq};
 pub use laws::{jacobian_transpose, jog, joint_p, resolved_rate, resolved_rate_from};

@@ -3,7 +3,7 @@
 //! frame, `(v, ω)`), the joint limits treated as constraints, with restarts.
 //!
 //! Each step minimises the linear model `‖e − J_b Δθ‖² + μ‖Δθ‖²` over the box
-//! `lower − θ ≤ Δθ ≤ upper − θ`, `|Δθ_i| ≤ max_step` ([`box_lsq`]: an active-set
+//! `lower − θ ≤ Δθ ≤ upper − θ`, `|Δθ_i| ≤ max_step` (`box_lsq`: an active-set
 //! solve whose multiplier check lets a joint leave a limit it was pinned at). The
 //! damping `μ` follows the gain ratio (actual over predicted reduction of `‖e‖²`,
 //! Nielsen's rule): it falls when the model is good, so the last steps are
@@ -119,7 +119,7 @@ fn target_seed<T: Real>(seed: u32, target: &Pose<T>) -> u32 {
 }
 
 /// A joint's range for sampling: its limits, `[−π, π]` where unlimited, at most ±1e3.
-fn sample_range<T: Real>(l: &crate::chain::Limits<T>) -> (T, T) {
+fn sample_range<T: Real>(l: &crate::chain::JointLimits<T>) -> (T, T) {
     let lo = if l.lower.is_finite() {
         l.lower
     } else {

@@ -17,7 +17,7 @@ use crc::{Crc, CRC_32_ISCSI};
 use heapless::Vec;
 use serde::{Deserialize, Serialize};
 
-use super::messages::{Command, LinkError, Request, WireError};
+use super::messages::{Command, LinkError, Refusal, Request};
 
 /// Largest postcard payload of one frame.
 pub const MAX_PAYLOAD: usize = 512;
@@ -161,21 +161,21 @@ pub fn decode<'a, M: Deserialize<'a>>(payload: &'a [u8]) -> Result<M, FrameError
 /// read (the error can then be answered with that number) from one that could not.
 ///
 /// # Errors
-/// `(Some(seq), WireError::UnknownCommand)` for a command index this protocol does not
-/// have, `(Some(seq), WireError::Undecodable)` for a bad body, `(None, Undecodable)`
+/// `(Some(seq), Refusal::UnknownCommand)` for a command index this protocol does not
+/// have, `(Some(seq), Refusal::Undecodable)` for a bad body, `(None, Undecodable)`
 /// when not even the sequence number decodes.
-pub fn decode_request(payload: &[u8]) -> Result<Request, (Option<u32>, WireError)> {
+pub fn decode_request(payload: &[u8]) -> Result<Request, (Option<u32>, Refusal)> {
     let Ok((seq, rest)) = postcard::take_from_bytes::<u32>(payload) else {
-        return Err((None, WireError::Undecodable));
+        return Err((None, Refusal::Undecodable));
     };
     match postcard::take_from_bytes::<u32>(rest) {
         Ok((tag, _)) if tag >= Command::COUNT => {
-            return Err((Some(seq), WireError::UnknownCommand));
+            return Err((Some(seq), Refusal::UnknownCommand));
         }
         Ok(_) => {}
-        Err(_) => return Err((Some(seq), WireError::Undecodable)),
+        Err(_) => return Err((Some(seq), Refusal::Undecodable)),
     }
-    decode::<Request>(payload).map_err(|_| (Some(seq), WireError::Undecodable))
+    decode::<Request>(payload).map_err(|_| (Some(seq), Refusal::Undecodable))
 }
 
 /// Counts of what a [`Decoder`] has seen (wrapping).

@@ -1,6 +1,6 @@
 //! The messages: what the host sends ([`Request`] = sequence number + [`Command`]) and
 //! what the device sends ([`DeviceMsg`]: a [`Response`] echoing the sequence number, a
-//! periodic [`Telemetry`] frame, an [`Event`], or a [`WireError`] for a frame that could
+//! periodic [`Telemetry`] frame, an [`Event`], or a [`Refusal`] for a frame that could
 //! not be attributed to a request).
 //!
 //! Scalars are `f32` on the wire. Joint vectors are length-prefixed (at most
@@ -23,7 +23,7 @@ use crate::dynamics::InertiaError;
 /// The protocol version the host checks on connect ([`Info::protocol_version`]).
 ///
 /// - 1: the first protocol.
-/// - 2: acceleration and jerk limits in [`JointLimits`]; jerk-limited, time-synchronised
+/// - 2: acceleration and jerk limits in [`WireJointLimits`]; jerk-limited, time-synchronised
 ///   joint moves and straight-line pose moves ([`Command::MoveJoints`] and
 ///   [`Command::MoveToPose`] change meaning; [`Command::MoveJointsScaled`],
 ///   [`Command::MoveLine`], [`Reply::MovePlanned`] appended); faults
@@ -37,13 +37,13 @@ use crate::dynamics::InertiaError;
 ///   with its stored reply instead of executing it again, so hosts retry every request
 ///   with one sequence number.
 /// - 4: faults are cleared by name ([`Command::ClearFault`] carries the fault it clears
-///   and is refused with [`WireError::FaultMismatch`] when another one is active);
+///   and is refused with [`Refusal::FaultMismatch`] when another one is active);
 ///   only control frames and [`Command::Heartbeat`] feed the motion watchdog, queries
-///   do not ([`Command::is_query`]); [`WireError::OutOfRange`] names its [`Param`];
+///   do not ([`Command::is_query`]); [`Refusal::OutOfRange`] names its [`Param`];
 ///   [`ModelError`] carries the core's [`ChainError`] and [`InertiaError`] whole;
-///   frame-layer errors left [`WireError`] for [`LinkError`] (the bytes of
-///   [`DeviceMsg::FrameError`] are unchanged); [`WireError::NotController`] and
-///   [`WireError::PlanningFailed`] appended.
+///   frame-layer errors left [`Refusal`] for [`LinkError`] (the bytes of
+///   [`DeviceMsg::FrameDropped`] are unchanged); [`Refusal::NotController`] and
+///   [`Refusal::PlanningFailed`] appended.
 pub const PROTOCOL_VERSION: u16 = 4;
 
 /// The largest number of joints a message can carry.
@@ -72,7 +72,7 @@ impl WirePose {
 
 /// Position, velocity, acceleration and jerk limits of one joint.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct JointLimits {
+pub struct WireJointLimits {
     /// Lowest position (rad or m).
     pub lower: f32,
     /// Highest position.
@@ -114,7 +114,7 @@ pub struct Model {
     /// `g_st(0)`.
     pub home: WirePose,
     /// One entry per joint.
-    pub limits: Vec<JointLimits, MAX_JOINTS>,
+    pub limits: Vec<WireJointLimits, MAX_JOINTS>,
 }
 
 /// The inertia of one moving link (link `i` is what joint `i` moves), in base
@@ -138,10 +138,11 @@ pub type WireInertias = Vec<WireInertia, MAX_JOINTS>;
 /// The frame a jog twist is given in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum JogFrame {
-    /// `(ṗ, ω)`: tool-origin velocity and angular velocity in base coordinates.
-    Base,
+    /// World-aligned `(ṗ, ω)`: the tool origin's velocity and the angular velocity, both
+    /// in base coordinates (Pinocchio's LOCAL_WORLD_ALIGNED; not the space twist `V^s`).
+    WorldAligned,
     /// The body twist `V^b = (v, ω)` in tool coordinates.
-    Tool,
+    Body,
 }
 
 /// When a pose move is done: both errors at or below these.
@@ -222,7 +223,7 @@ pub enum Command {
     /// Emergency stop: zero velocity now; latched (faulted) until [`Command::ClearFault`].
     EStop,
     /// Clear the active fault, named (including a latched e-stop): faulted → idle.
-    /// Refused with [`WireError::FaultMismatch`] when the active fault is another one
+    /// Refused with [`Refusal::FaultMismatch`] when the active fault is another one
     /// (or none), so a fault that latched after the host looked is never cleared
     /// unseen.
     ClearFault {
@@ -260,7 +261,7 @@ pub enum Command {
     /// Straight-line move of the tool (industrial `MoveL`): the tool origin on the
     /// segment to `target`, the orientation by slerp, one jerk-limited time scaling
     /// within the Cartesian limits scaled by `scale`, slowed where a joint would exceed
-    /// its limits. Refused ([`WireError::PathUnreachable`]) when the line leaves the
+    /// its limits. Refused ([`Refusal::PathUnreachable`]) when the line leaves the
     /// workspace or the joint limits. A move started while the arm moves first stops
     /// it with a ramp.
     MoveLine {
@@ -275,7 +276,7 @@ pub enum Command {
     /// frame at home; an empty list clears them. With inertias the device computes the
     /// gravity torques every tick ([`Telemetry::gravity_torque`]) and feeds torques
     /// forward to drives that take them. Invalid → the old inertias stay
-    /// ([`WireError::InvalidModel`]). A [`Command::SetModel`] clears them.
+    /// ([`Refusal::InvalidModel`]). A [`Command::SetModel`] clears them.
     SetInertias {
         /// One per joint, or none.
         links: WireInertias,
@@ -290,7 +291,7 @@ pub enum Command {
 
 impl Command {
     /// The number of variants: a variant index at or above it is
-    /// [`WireError::UnknownCommand`].
+    /// [`Refusal::UnknownCommand`].
     pub const COUNT: u32 = 21;
 
     /// True for the read-only queries (ping, info, model, state, gains, FK,
@@ -505,7 +506,7 @@ impl fmt::Display for ModelError {
     }
 }
 
-/// The value an [`WireError::OutOfRange`] refusal is about.
+/// The value an [`Refusal::OutOfRange`] refusal is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Param {
     /// [`Gains::linear`].
@@ -565,7 +566,7 @@ impl Param {
 }
 
 /// Why a received frame was dropped before it reached the application
-/// ([`DeviceMsg::FrameError`]).
+/// ([`DeviceMsg::FrameDropped`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LinkError {
     /// The frame's CRC did not match.
@@ -593,7 +594,7 @@ impl fmt::Display for LinkError {
 /// nothing on the device. (Frames dropped before a request could be read are
 /// [`LinkError`]s.)
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum WireError {
+pub enum Refusal {
     /// The payload was not a valid request (its sequence number could be read).
     Undecodable,
     /// The command's variant index is not known to this firmware.
@@ -647,7 +648,7 @@ pub enum WireError {
     PlanningFailed,
 }
 
-impl fmt::Display for WireError {
+impl fmt::Display for Refusal {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
             Self::Undecodable => f.write_str("payload is not a valid message"),
@@ -680,7 +681,7 @@ impl fmt::Display for WireError {
     }
 }
 
-impl core::error::Error for WireError {}
+impl core::error::Error for Refusal {}
 
 /// A successful reply.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -751,7 +752,7 @@ pub struct Response {
     /// The request's sequence number.
     pub seq: u32,
     /// What happened.
-    pub result: Result<Reply, WireError>,
+    pub result: Result<Reply, Refusal>,
 }
 
 /// How the latest move ended, or that it is running.
@@ -895,5 +896,5 @@ pub enum DeviceMsg {
     Event(Event),
     /// A received frame was dropped before a sequence number could be read from it
     /// (bad CRC, truncated, too long, undecodable header).
-    FrameError(LinkError),
+    FrameDropped(LinkError),
 }

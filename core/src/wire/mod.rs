@@ -3,10 +3,10 @@
 //! ```text
 //!  host                                              device
 //!  Request { seq, Command } ──frame──────────────▶  decode_request → controller
-//!                          ◀──frame── DeviceMsg::Response { seq, Result<Reply, WireError> }
+//!                          ◀──frame── DeviceMsg::Response { seq, Result<Reply, Refusal> }
 //!                          ◀──frame── DeviceMsg::Telemetry (every k ticks)
 //!                          ◀──frame── DeviceMsg::Event (move finished, faulted)
-//!                          ◀──frame── DeviceMsg::FrameError (bad CRC / too long / …)
+//!                          ◀──frame── DeviceMsg::FrameDropped (bad CRC / too long / …)
 //!
 //!  frame = COBS(postcard(msg) ‖ CRC-32C_le) ‖ 0x00        (≤ MAX_FRAME bytes)
 //! ```
@@ -39,7 +39,7 @@
 //! device's motion watchdog; queries do not, so an observer polling the state never
 //! keeps a dead host's move alive. A controlling host with nothing to say while the
 //! arm moves sends `Heartbeat`s. Frames dropped before a request could be read are
-//! reported as [`DeviceMsg::FrameError`] with a [`LinkError`].
+//! reported as [`DeviceMsg::FrameDropped`] with a [`LinkError`].
 //!
 //! Conversions between wire types and the core's types live here too, so both ends
 //! validate the same way: [`Model::to_chain`] goes through [`Chain::new`] and
@@ -79,7 +79,7 @@ pub use frame::{
 pub use messages::*;
 
 use crate::chain::ChainError;
-use crate::chain::{Chain, Limits};
+use crate::chain::{Chain, JointLimits};
 use crate::dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia};
 use crate::pose::Pose;
 use crate::scalar::{cast, Joints, Mat3, Real, Vec3};
@@ -141,8 +141,8 @@ impl WirePose {
     /// re-orthonormalised).
     ///
     /// # Errors
-    /// [`WireError::NotFinite`] or [`WireError::InvalidPose`].
-    pub fn to_pose<T: Real>(&self) -> Result<Pose<T>, WireError> {
+    /// [`Refusal::NotFinite`] or [`Refusal::InvalidPose`].
+    pub fn to_pose<T: Real>(&self) -> Result<Pose<T>, Refusal> {
         if !self
             .rotation
             .iter()
@@ -150,10 +150,10 @@ impl WirePose {
             .chain(self.translation.iter())
             .all(|x| x.is_finite())
         {
-            return Err(WireError::NotFinite);
+            return Err(Refusal::NotFinite);
         }
         let g = self.to_pose_unchecked::<T>();
-        Pose::try_new(g.rotation, g.translation).map_err(|_| WireError::InvalidPose)
+        Pose::try_new(g.rotation, g.translation).map_err(|_| Refusal::InvalidPose)
     }
 }
 
@@ -169,16 +169,16 @@ pub fn joints_to_wire<T: Real, const N: usize>(q: &Joints<T, N>) -> JointVec {
 /// A core joint vector from a wire one, checking its length and finiteness.
 ///
 /// # Errors
-/// [`WireError::WrongJointCount`] or [`WireError::NotFinite`].
-pub fn joints_from_wire<T: Real, const N: usize>(v: &JointVec) -> Result<Joints<T, N>, WireError> {
+/// [`Refusal::WrongJointCount`] or [`Refusal::NotFinite`].
+pub fn joints_from_wire<T: Real, const N: usize>(v: &JointVec) -> Result<Joints<T, N>, Refusal> {
     if v.len() != N {
-        return Err(WireError::WrongJointCount {
+        return Err(Refusal::WrongJointCount {
             expected: count_u8(N),
             got: count_u8(v.len()),
         });
     }
     if !v.iter().all(|x| x.is_finite()) {
-        return Err(WireError::NotFinite);
+        return Err(Refusal::NotFinite);
     }
     Ok(Joints::<T, N>::from_iterator(
         v.iter().map(|x| cast::<f32, T>(*x)),
@@ -205,7 +205,7 @@ impl Model {
             .limits()
             .iter()
             .take(MAX_JOINTS)
-            .map(|l| JointLimits {
+            .map(|l| WireJointLimits {
                 lower: cast::<T, f32>(l.lower),
                 upper: cast::<T, f32>(l.upper),
                 velocity: cast::<T, f32>(l.velocity),
@@ -242,7 +242,7 @@ impl Model {
         for (o, s) in screws.iter_mut().zip(self.screws.iter()) {
             *o = Twist::from(s.map(cast::<f32, T>));
         }
-        let mut limits = [Limits::<T>::unlimited(); N];
+        let mut limits = [JointLimits::<T>::unlimited(); N];
         for (i, (o, l)) in limits.iter_mut().zip(self.limits.iter()).enumerate() {
             *o = l.to_limits(count_u8(i))?;
         }
@@ -251,12 +251,12 @@ impl Model {
     }
 }
 
-impl JointLimits {
+impl WireJointLimits {
     /// Joint `joint`'s limits as [`Model::to_chain`] takes them: velocity, acceleration
     /// and jerk finite, the last two > 0. Out of line in an MCU image: the per-joint
     /// loop unrolls to calls (a model upload is cold).
     #[cfg_attr(target_os = "none", inline(never))]
-    fn to_limits<T: Real>(self, joint: u8) -> Result<Limits<T>, ModelError> {
+    fn to_limits<T: Real>(self, joint: u8) -> Result<JointLimits<T>, ModelError> {
         if !self.velocity.is_finite() {
             return Err(ChainError::NonFinite { joint: Some(joint) }.into());
         }
@@ -266,7 +266,7 @@ impl JointLimits {
         if !(self.jerk.is_finite() && self.jerk > 0.0) {
             return Err(ChainError::JerkLimit { joint }.into());
         }
-        Ok(Limits {
+        Ok(JointLimits {
             lower: cast::<f32, T>(self.lower),
             upper: cast::<f32, T>(self.upper),
             velocity: cast::<f32, T>(self.velocity),

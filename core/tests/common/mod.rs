@@ -1,7 +1,7 @@
 //! Shared generators, oracles and arms for the core's integration tests.
 #![allow(dead_code)]
 
-use chasles_core::{robots, so3, twist, Chain, Joints, Limits, Mat3, Pose, Real, Twist, Vec3};
+use chasles_core::{robots, so3, twist, Chain, JointLimits, Joints, Mat3, Pose, Real, Twist, Vec3};
 use proptest::prelude::*;
 
 mod rng;
@@ -9,14 +9,14 @@ mod rng;
 pub use rng::Rng;
 
 /// The UR5 of [`robots::ur5`] with other joint limits.
-pub fn ur5_with<T: Real>(limits: [Limits<T>; 6]) -> Chain<T, 6> {
+pub fn ur5_with<T: Real>(limits: [JointLimits<T>; 6]) -> Chain<T, 6> {
     robots::ur5()
         .and_then(|c| c.with_limits(limits))
         .expect("UR5 chain")
 }
 
 /// The Panda of [`robots::panda`] with other joint limits.
-pub fn panda_with(limits: [Limits<f64>; 7]) -> Chain<f64, 7> {
+pub fn panda_with(limits: [JointLimits<f64>; 7]) -> Chain<f64, 7> {
     robots::panda()
         .and_then(|c| c.with_limits(limits))
         .expect("Panda chain")
@@ -24,7 +24,7 @@ pub fn panda_with(limits: [Limits<f64>; 7]) -> Chain<f64, 7> {
 
 /// The UR5 without joint limits.
 pub fn ur5_unlimited<T: Real>() -> Chain<T, 6> {
-    ur5_with([Limits::unlimited(); 6])
+    ur5_with([JointLimits::unlimited(); 6])
 }
 
 /// A unit vector from two uniform numbers (uniform on the sphere).

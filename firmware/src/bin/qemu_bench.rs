@@ -19,7 +19,7 @@
 use core::hint::black_box;
 
 use chasles_core::control::{
-    self, apply_limits, body_twist_error, JogConfig, JointConfig, ResolvedRateConfig,
+    self, apply_limits, body_twist_error, JogConfig, JointPConfig, PoseLawConfig,
 };
 use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Pose, ReferenceFrame, Twist, Vec3};
@@ -287,13 +287,13 @@ fn main() -> ! {
         *g += d;
     }
     let target = chain.fk(&Joints::from(goal_q));
-    let mut rr = ResolvedRateConfig::<f32>::default();
+    let mut rr = PoseLawConfig::<f32>::default();
     rr.linear_gain = 4.0;
     rr.angular_gain = 4.0;
     rr.limits.lookahead = 1e-3;
     let mut jog_cfg = JogConfig::<f32>::default();
     jog_cfg.limits.lookahead = 1e-3;
-    let jcfg = JointConfig::<f32>::default();
+    let jcfg = JointPConfig::<f32>::default();
     let kin = chain.kinematics(&q);
     let v = body_twist_error(&kin.pose, &target) * 4.0;
 

@@ -4,7 +4,7 @@
 use chasles_core::control::ReferenceFrame;
 use chasles_core::wire::{
     dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, JogFrame, Model, ModelError,
-    MotionScale, MoveStatus, Param, Reply, WireError, WireInertia, WirePose,
+    MotionScale, MoveStatus, Param, Refusal, Reply, WireInertia, WirePose,
 };
 use chasles_core::{JointKind, Joints};
 
@@ -16,14 +16,14 @@ use super::modes::{AfterStop, State};
 use super::{index_u8, Controller};
 
 impl<const N: usize> Controller<N> {
-    fn motion_allowed(&self) -> Result<(), WireError> {
+    fn motion_allowed(&self) -> Result<(), Refusal> {
         if !self.started {
             // No joint reading yet: nothing to plan from.
-            return Err(WireError::Busy);
+            return Err(Refusal::Busy);
         }
         match self.state {
-            State::Faulted { fault } => Err(WireError::Faulted { fault }),
-            State::Stopping { .. } => Err(WireError::Busy),
+            State::Faulted { fault } => Err(Refusal::Faulted { fault }),
+            State::Stopping { .. } => Err(Refusal::Busy),
             _ => Ok(()),
         }
     }
@@ -31,7 +31,7 @@ impl<const N: usize> Controller<N> {
     fn joint_target(
         &self,
         target: &chasles_core::wire::JointVec,
-    ) -> Result<Joints<f32, N>, WireError> {
+    ) -> Result<Joints<f32, N>, Refusal> {
         let t: Joints<f32, N> = joints_from_wire(target)?;
         if let Some(j) = self
             .chain
@@ -40,7 +40,7 @@ impl<const N: usize> Controller<N> {
             .zip(t.iter())
             .position(|(l, x)| !l.contains(*x))
         {
-            return Err(WireError::JointOutOfLimits { joint: index_u8(j) });
+            return Err(Refusal::JointOutOfLimits { joint: index_u8(j) });
         }
         Ok(t)
     }
@@ -49,9 +49,9 @@ impl<const N: usize> Controller<N> {
     /// changes nothing.
     ///
     /// # Errors
-    /// The [`WireError`] naming why the command was refused.
+    /// The [`Refusal`] naming why the command was refused.
     #[inline(never)]
-    pub fn handle(&mut self, cmd: Command) -> Result<Reply, WireError> {
+    pub fn handle(&mut self, cmd: Command) -> Result<Reply, Refusal> {
         match cmd {
             Command::Ping { nonce } => Ok(Reply::Pong { nonce }),
             Command::GetInfo => Ok(Reply::Info(self.info())),
@@ -98,8 +98,8 @@ impl<const N: usize> Controller<N> {
                 let t = check_jog(&twist, duration_ms)?;
                 self.motion_allowed()?;
                 let frame = match frame {
-                    JogFrame::Base => ReferenceFrame::WorldAligned,
-                    JogFrame::Tool => ReferenceFrame::Body,
+                    JogFrame::WorldAligned => ReferenceFrame::WorldAligned,
+                    JogFrame::Body => ReferenceFrame::Body,
                 };
                 let until = self.now.wrapping_add(self.ms_to_ticks(duration_ms));
                 let next = State::Jog {
@@ -132,14 +132,14 @@ impl<const N: usize> Controller<N> {
                     self.state = State::Idle;
                     Ok(Reply::Done)
                 }
-                State::Faulted { fault: active } => Err(WireError::FaultMismatch {
+                State::Faulted { fault: active } => Err(Refusal::FaultMismatch {
                     active: Some(active),
                 }),
                 State::Stopping {
                     then: AfterStop::Fault(_),
                     ..
-                } => Err(WireError::Busy),
-                _ => Err(WireError::FaultMismatch { active: None }),
+                } => Err(Refusal::Busy),
+                _ => Err(Refusal::FaultMismatch { active: None }),
             },
             // Fed by the link when the frame arrived (every control command feeds the
             // watchdog); nothing else to do.
@@ -148,7 +148,7 @@ impl<const N: usize> Controller<N> {
             Command::SetGains(g) => {
                 check_gains(&g)?;
                 if self.state.moving() || matches!(self.state, State::Stopping { .. }) {
-                    return Err(WireError::WrongMode { mode: self.mode() });
+                    return Err(Refusal::WrongMode { mode: self.mode() });
                 }
                 self.apply_gains(g);
                 Ok(Reply::Done)
@@ -206,16 +206,16 @@ impl<const N: usize> Controller<N> {
     }
 
     #[inline(never)]
-    fn set_model(&mut self, m: &Model) -> Result<Reply, WireError> {
-        let chain = m.to_chain::<f32, N>().map_err(WireError::InvalidModel)?;
+    fn set_model(&mut self, m: &Model) -> Result<Reply, Refusal> {
+        let chain = m.to_chain::<f32, N>().map_err(Refusal::InvalidModel)?;
         self.check_against_hard(&chain)
-            .map_err(WireError::InvalidModel)?;
+            .map_err(Refusal::InvalidModel)?;
         match self.state {
             State::Idle | State::Hold { .. } => self.state = State::Idle,
             State::Faulted { .. } => {}
-            State::Stopping { .. } => return Err(WireError::Busy),
+            State::Stopping { .. } => return Err(Refusal::Busy),
             State::JointMove { .. } | State::LineMove | State::Jog { .. } => {
-                return Err(WireError::WrongMode { mode: self.mode() })
+                return Err(Refusal::WrongMode { mode: self.mode() })
             }
         }
         self.chain = chain;
@@ -226,23 +226,23 @@ impl<const N: usize> Controller<N> {
     }
 
     /// Model-changing commands are taken only idle, holding or faulted.
-    fn model_change_allowed(&self) -> Result<(), WireError> {
+    fn model_change_allowed(&self) -> Result<(), Refusal> {
         match self.state {
             State::Idle | State::Hold { .. } | State::Faulted { .. } => Ok(()),
-            State::Stopping { .. } => Err(WireError::Busy),
+            State::Stopping { .. } => Err(Refusal::Busy),
             State::JointMove { .. } | State::LineMove | State::Jog { .. } => {
-                Err(WireError::WrongMode { mode: self.mode() })
+                Err(Refusal::WrongMode { mode: self.mode() })
             }
         }
     }
 
     /// Validates and installs the links' inertias (none: clears them).
     #[inline(never)]
-    fn set_inertias(&mut self, links: &[WireInertia]) -> Result<Reply, WireError> {
+    fn set_inertias(&mut self, links: &[WireInertia]) -> Result<Reply, Refusal> {
         let dynamics = if links.is_empty() {
             None
         } else {
-            Some(dynamics_from_wire(self.chain, links).map_err(WireError::InvalidModel)?)
+            Some(dynamics_from_wire(self.chain, links).map_err(Refusal::InvalidModel)?)
         };
         self.model_change_allowed()?;
         self.dynamics = dynamics;

@@ -4,7 +4,7 @@
 
 use chasles_core::path::CartesianLimits;
 use chasles_core::wire::{
-    CostUnit, Gains, MotionScale, Param, Tolerance, WireError, MAX_JOG_MS, MAX_WATCHDOG_MS,
+    CostUnit, Gains, MotionScale, Param, Refusal, Tolerance, MAX_JOG_MS, MAX_WATCHDOG_MS,
     MIN_TELEMETRY_PERIOD, MIN_WATCHDOG_MS,
 };
 use chasles_core::Twist;
@@ -139,8 +139,8 @@ impl Identity {
 pub enum ConfigError {
     /// `tick_hz` is 0.
     TickRate,
-    /// A gain is invalid (the [`WireError`] a `SetGains` with it would get).
-    Gains(WireError),
+    /// A gain is invalid (the [`Refusal`] a `SetGains` with it would get).
+    Gains(Refusal),
     /// The telemetry period or the watchdog timeout is out of range.
     OutOfRange,
     /// A tracking, sensor or overrun bound is not positive and finite, or the Cartesian
@@ -161,7 +161,7 @@ pub(super) fn all_finite(xs: &[f32]) -> bool {
 /// Checks gains the way `SetGains` does: finite, within range, and above the floors
 /// that keep a stop finite ([`MIN_DECELERATION`]) and the DLS solve bounded
 /// ([`MIN_DAMPING`], [`MIN_SIGMA_THRESHOLD`]).
-pub(super) fn check_gains(g: &Gains) -> Result<(), WireError> {
+pub(super) fn check_gains(g: &Gains) -> Result<(), Refusal> {
     let all = [
         g.linear,
         g.angular,
@@ -171,7 +171,7 @@ pub(super) fn check_gains(g: &Gains) -> Result<(), WireError> {
         g.deceleration,
     ];
     if !all_finite(&all) {
-        return Err(WireError::NotFinite);
+        return Err(Refusal::NotFinite);
     }
     let gain_ok = |k: f32| (0.0..=MAX_GAIN).contains(&k);
     let checks = [
@@ -189,24 +189,24 @@ pub(super) fn check_gains(g: &Gains) -> Result<(), WireError> {
         ),
     ];
     match checks.iter().find(|(ok, _)| !ok) {
-        Some(&(_, param)) => Err(WireError::OutOfRange { param }),
+        Some(&(_, param)) => Err(Refusal::OutOfRange { param }),
         None => Ok(()),
     }
 }
 
 /// `Ok` when `ok`, else `OutOfRange` in `param`.
-pub(super) fn in_range(ok: bool, param: Param) -> Result<(), WireError> {
+pub(super) fn in_range(ok: bool, param: Param) -> Result<(), Refusal> {
     if ok {
         Ok(())
     } else {
-        Err(WireError::OutOfRange { param })
+        Err(Refusal::OutOfRange { param })
     }
 }
 
 /// Checks a jog command's twist and deadline.
-pub(super) fn check_jog(twist: &[f32; 6], duration_ms: u16) -> Result<Twist<f32>, WireError> {
+pub(super) fn check_jog(twist: &[f32; 6], duration_ms: u16) -> Result<Twist<f32>, Refusal> {
     if !all_finite(twist) {
-        return Err(WireError::NotFinite);
+        return Err(Refusal::NotFinite);
     }
     let t = Twist::from(*twist);
     let lin = t.linear().norm();
@@ -220,13 +220,13 @@ pub(super) fn check_jog(twist: &[f32; 6], duration_ms: u16) -> Result<Twist<f32>
     } else {
         return Ok(t);
     };
-    Err(WireError::OutOfRange { param })
+    Err(Refusal::OutOfRange { param })
 }
 
 /// Checks a pose move's tolerance.
-pub(super) fn check_tolerance(t: &Tolerance) -> Result<(), WireError> {
+pub(super) fn check_tolerance(t: &Tolerance) -> Result<(), Refusal> {
     if !all_finite(&[t.position, t.orientation]) {
-        return Err(WireError::NotFinite);
+        return Err(Refusal::NotFinite);
     }
     let position = (MIN_POSITION_TOLERANCE..=1.0).contains(&t.position);
     in_range(position, Param::PositionTolerance)?;
@@ -235,9 +235,9 @@ pub(super) fn check_tolerance(t: &Tolerance) -> Result<(), WireError> {
 }
 
 /// Checks a motion scale: both fractions in `[MIN_SCALE, 1]`.
-pub(super) fn check_scale(s: &MotionScale) -> Result<(), WireError> {
+pub(super) fn check_scale(s: &MotionScale) -> Result<(), Refusal> {
     if !all_finite(&[s.speed, s.accel]) {
-        return Err(WireError::NotFinite);
+        return Err(Refusal::NotFinite);
     }
     let ok = |f: f32| (MIN_SCALE..=1.0).contains(&f);
     in_range(ok(s.speed), Param::SpeedScale)?;

@@ -120,7 +120,7 @@ impl<const N: usize> Controller<N> {
     fn frame_error(&mut self, e: LinkError) {
         if !self.frame_error_sent {
             self.frame_error_sent = true;
-            self.send(&DeviceMsg::FrameError(e), Priority::Periodic);
+            self.send(&DeviceMsg::FrameDropped(e), Priority::Periodic);
         }
     }
 

@@ -60,14 +60,14 @@ pub use config::{
 };
 pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS};
 
-use chasles_core::control::{JogConfig, JointConfig, ResolvedRateConfig};
+use chasles_core::control::{JogConfig, JointPConfig, PoseLawConfig};
 use chasles_core::dynamics::DynamicChain;
 use chasles_core::trajectory::{AxisState, JointTrajectory};
 use chasles_core::wire::{
     self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Gains, Info, Mode, MoveReport,
     MoveStatus, Telemetry, WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
 };
-use chasles_core::{Chain, Joints, Limits, Pose};
+use chasles_core::{Chain, JointLimits, Joints, Pose};
 use heapless::Deque;
 
 use crate::hal::{ByteLink, JointIo, TickSource};
@@ -92,12 +92,12 @@ pub struct Controller<const N: usize> {
     gravity: Option<Joints<f32, N>>,
     /// The limits of the model the controller was built with: an uploaded model may
     /// narrow them, never widen them.
-    hard: [Limits<f32>; N],
+    hard: [JointLimits<f32>; N],
     cfg: Config,
     id: Identity,
-    rr: ResolvedRateConfig<f32>,
+    rr: PoseLawConfig<f32>,
     jog: JogConfig<f32>,
-    joint: JointConfig<f32>,
+    joint: JointPConfig<f32>,
     state: State<N>,
     /// The joint trajectory of the current (or last) joint move.
     traj: JointTrajectory<f32, N>,
@@ -163,9 +163,9 @@ impl<const N: usize> Controller<N> {
             gravity: None,
             cfg,
             id,
-            rr: ResolvedRateConfig::default(),
+            rr: PoseLawConfig::default(),
             jog: JogConfig::default(),
-            joint: JointConfig::default(),
+            joint: JointPConfig::default(),
             state: State::Idle,
             traj: JointTrajectory::at_rest(&[0.0; N]),
             line: motion::LineMove::idle(),
@@ -259,7 +259,7 @@ impl<const N: usize> Controller<N> {
 
     /// The firmware's hard limits (those of the model the controller was built with).
     #[must_use]
-    pub fn hard_limits(&self) -> &[Limits<f32>; N] {
+    pub fn hard_limits(&self) -> &[JointLimits<f32>; N] {
         &self.hard
     }
 

@@ -7,7 +7,7 @@ use chasles_core::control::dls;
 use chasles_core::nalgebra::ComplexField;
 use chasles_core::path::{LinePath, ScalarLimits};
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile};
-use chasles_core::wire::{Fault, MotionScale, MoveStatus, Tolerance, WireError};
+use chasles_core::wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 use chasles_core::{so3, Joints, Pose, Twist};
 
 use super::modes::{AfterStop, Diag, PendingLine, State};
@@ -97,7 +97,7 @@ impl<const N: usize> Controller<N> {
         &self,
         target: &Joints<f32, N>,
         scale: &MotionScale,
-    ) -> Result<JointTrajectory<f32, N>, WireError> {
+    ) -> Result<JointTrajectory<f32, N>, Refusal> {
         let start = if self.state.moving() {
             self.cmd
         } else {
@@ -113,7 +113,7 @@ impl<const N: usize> Controller<N> {
         };
         let limits = self.axis_limits(scale);
         let goal: [f32; N] = (*target).into();
-        JointTrajectory::plan(&start, &goal, &limits).map_err(|_| WireError::PlanningFailed)
+        JointTrajectory::plan(&start, &goal, &limits).map_err(|_| Refusal::PlanningFailed)
     }
 
     /// Starts a joint move; returns its id and planned duration.
@@ -121,7 +121,7 @@ impl<const N: usize> Controller<N> {
         &mut self,
         target: Joints<f32, N>,
         scale: &MotionScale,
-    ) -> Result<(u32, f32), WireError> {
+    ) -> Result<(u32, f32), Refusal> {
         self.traj = self.plan_joints(&target, scale)?;
         let d = self.traj.duration();
         let id = self.start_move(State::JointMove { t: 0.0, target });
@@ -194,14 +194,14 @@ impl<const N: usize> Controller<N> {
         scale: &MotionScale,
         rate: &[f32; N],
         curve: &[f32; N],
-    ) -> Result<AxisLimits<f32>, WireError> {
+    ) -> Result<AxisLimits<f32>, Refusal> {
         let ScalarLimits {
             mut velocity,
             mut acceleration,
             mut jerk,
         } = path
             .scalar_limits(&self.cfg.cartesian, scale.speed, scale.accel)
-            .map_err(|_| WireError::PlanningFailed)?;
+            .map_err(|_| Refusal::PlanningFailed)?;
         for ((l, r), c) in self
             .chain
             .limits()
@@ -245,19 +245,19 @@ impl<const N: usize> Controller<N> {
         target: &Pose<f32>,
         tolerance: Tolerance,
         scale: &MotionScale,
-    ) -> Result<LineMove, WireError> {
+    ) -> Result<LineMove, Refusal> {
         let start = self.chain.fk(&self.q);
-        let path = LinePath::new(&start, target).map_err(|_| WireError::NotFinite)?;
+        let path = LinePath::new(&start, target).map_err(|_| Refusal::NotFinite)?;
         let (rate, curve) = self
             .scan_line(&path, &self.q)
-            .ok_or(WireError::PathUnreachable)?;
+            .ok_or(Refusal::PathUnreachable)?;
         let lim = self.line_limits(&path, scale, &rate, &curve)?;
         let at_rest = AxisState {
             position: 0.0,
             velocity: 0.0,
             acceleration: 0.0,
         };
-        let profile = Profile::plan(at_rest, 1.0, &lim).map_err(|_| WireError::PlanningFailed)?;
+        let profile = Profile::plan(at_rest, 1.0, &lim).map_err(|_| Refusal::PlanningFailed)?;
         Ok(LineMove {
             path,
             profile,
@@ -278,7 +278,7 @@ impl<const N: usize> Controller<N> {
         target: Pose<f32>,
         tolerance: Tolerance,
         scale: &MotionScale,
-    ) -> Result<(u32, f32), WireError> {
+    ) -> Result<(u32, f32), Refusal> {
         // Refused before anything changes when the line is not feasible from here.
         let m = self.plan_line(&target, tolerance, scale)?;
         let d = m.duration();

@@ -9,7 +9,7 @@
 //! counting from the same start) is executed; and an entry expires after
 //! [`REPLY_TTL_TICKS`].
 
-use chasles_core::wire::{Command, Reply, WireError};
+use chasles_core::wire::{Command, Refusal, Reply};
 
 /// Requests remembered.
 pub const REPLY_SLOTS: usize = 8;
@@ -23,7 +23,7 @@ enum Kept {
     Done,
     MoveStarted(u32),
     MovePlanned(u32, f32),
-    Refused(WireError),
+    Refused(Refusal),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,7 +51,7 @@ pub(super) fn changes_state(c: &Command) -> bool {
 impl ReplyCache {
     /// The stored reply to the request `seq` with payload checksum `digest`, if it was
     /// served within the last [`REPLY_TTL_TICKS`] of `now`.
-    pub(super) fn get(&self, seq: u32, digest: u32, now: u32) -> Option<Result<Reply, WireError>> {
+    pub(super) fn get(&self, seq: u32, digest: u32, now: u32) -> Option<Result<Reply, Refusal>> {
         self.slots.iter().flatten().find_map(|e| {
             let same = e.seq == seq && e.digest == digest;
             (same && now.wrapping_sub(e.at) <= REPLY_TTL_TICKS).then_some(match e.reply {
@@ -67,13 +67,7 @@ impl ReplyCache {
 
     /// Remembers the reply to `seq` (replies too big to keep are not remembered: only
     /// queries give them, and queries are not looked up).
-    pub(super) fn put(
-        &mut self,
-        seq: u32,
-        digest: u32,
-        now: u32,
-        result: &Result<Reply, WireError>,
-    ) {
+    pub(super) fn put(&mut self, seq: u32, digest: u32, now: u32, result: &Result<Reply, Refusal>) {
         let reply = match result {
             Ok(Reply::Done) => Kept::Done,
             Ok(Reply::MoveStarted { move_id }) => Kept::MoveStarted(*move_id),

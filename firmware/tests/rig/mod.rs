@@ -117,7 +117,7 @@ impl Rig {
                     DeviceMsg::Response(r) => self.responses.push(r),
                     DeviceMsg::Telemetry(t) => self.telemetry.push(t),
                     DeviceMsg::Event(e) => self.events.push(e),
-                    DeviceMsg::FrameError(e) => self.frame_errors.push(e),
+                    DeviceMsg::FrameDropped(e) => self.frame_errors.push(e),
                 }
             }
         }
@@ -134,7 +134,7 @@ impl Rig {
         self.seq
     }
 
-    pub fn request(&mut self, command: Command) -> Result<Reply, WireError> {
+    pub fn request(&mut self, command: Command) -> Result<Reply, Refusal> {
         let seq = self.send(command);
         self.step();
         let i = self

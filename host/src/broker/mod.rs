@@ -16,7 +16,7 @@
 //!   control command (anything but a query, [`Command::is_query`]) when no other
 //!   session holds it, and keeps it while it sends control commands or
 //!   [`Command::Heartbeat`]s at least every [`CONTROL_LEASE`]. Another session's control
-//!   commands are refused by the broker with [`WireError::NotController`]; its queries
+//!   commands are refused by the broker with [`Refusal::NotController`]; its queries
 //!   are forwarded. The device feeds its motion watchdog only with control frames
 //!   (protocol version 4), so an observer polling the state never keeps a move alive.
 //! - **The e-stop is anyone's.** `EStop` is forwarded from every session at once.
@@ -43,7 +43,7 @@ pub use link::BrokerLink;
 pub use server::{Broker, BrokerError};
 
 #[cfg(doc)]
-use chasles_core::wire::{Command, WireError};
+use chasles_core::wire::{Command, Refusal};
 
 /// How long a session keeps control without a control command or heartbeat.
 pub const CONTROL_LEASE: Duration = Duration::from_secs(2);

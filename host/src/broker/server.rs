@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, LinkError, Request, Response, WireError,
+    self, Command, Decoder, DeviceMsg, LinkError, Refusal, Request, Response,
 };
 
 use super::CONTROL_LEASE;
@@ -234,7 +234,7 @@ impl Broker {
     /// One frame from session `id` (empty: a frame that did not check out).
     fn on_request(&mut self, id: u64, payload: &[u8]) {
         if payload.is_empty() {
-            self.send_session(id, &DeviceMsg::FrameError(LinkError::BadCrc));
+            self.send_session(id, &DeviceMsg::FrameDropped(LinkError::BadCrc));
             return;
         }
         let req = match wire::decode_request(payload) {
@@ -244,7 +244,7 @@ impl Broker {
                 return;
             }
             Err((None, _)) => {
-                self.send_session(id, &DeviceMsg::FrameError(LinkError::Undecodable));
+                self.send_session(id, &DeviceMsg::FrameDropped(LinkError::Undecodable));
                 return;
             }
         };
@@ -252,7 +252,7 @@ impl Broker {
         if control {
             match self.controller {
                 Some((owner, at)) if owner != id && at.elapsed() < CONTROL_LEASE => {
-                    self.reply(id, req.seq, Err(WireError::NotController));
+                    self.reply(id, req.seq, Err(Refusal::NotController));
                     return;
                 }
                 _ => self.controller = Some((id, Instant::now())),
@@ -346,7 +346,7 @@ impl Broker {
         }
     }
 
-    fn reply(&mut self, id: u64, seq: u32, result: Result<wire::Reply, WireError>) {
+    fn reply(&mut self, id: u64, seq: u32, result: Result<wire::Reply, Refusal>) {
         self.send_session(id, &DeviceMsg::Response(Response { seq, result }));
     }
 

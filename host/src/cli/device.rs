@@ -250,26 +250,26 @@ pub fn recover(client: &mut Client, err: ClientError, wait: Duration) -> Result<
 /// `err` with a hint of what to do, when it is a device error that has an obvious one
 /// (the line then reads `error: <what>; <what to do>` like a usage error's).
 pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
-    use chasles_core::wire::WireError;
+    use chasles_core::wire::Refusal;
     let Some(e) = err.chain().find_map(|e| e.downcast_ref::<ClientError>()) else {
         return err;
     };
     let hint = match e {
         ClientError::Refused { error, .. } => match error {
-            WireError::Faulted { .. } => "clear the fault with `chasles clear`",
-            WireError::Busy => "the arm is still stopping; try again in a moment",
-            WireError::JointOutOfLimits { .. } => {
+            Refusal::Faulted { .. } => "clear the fault with `chasles clear`",
+            Refusal::Busy => "the arm is still stopping; try again in a moment",
+            Refusal::JointOutOfLimits { .. } => {
                 "`chasles model show` lists the joints' limits (joints count from 0)"
             }
-            WireError::WrongMode { .. } => "stop the arm first (`chasles stop`)",
-            WireError::OutOfRange { param } => {
+            Refusal::WrongMode { .. } => "stop the arm first (`chasles stop`)",
+            Refusal::OutOfRange { param } => {
                 let hint = out_of_range_hint(*param);
                 return anyhow::anyhow!("{err:#}; {hint}");
             }
-            WireError::FaultMismatch { .. } => {
+            Refusal::FaultMismatch { .. } => {
                 "look at the fault with `chasles state` and run `chasles clear` again"
             }
-            WireError::NotController => {
+            Refusal::NotController => {
                 "another chasles command controls the arm through `chasles serve`; wait for it to end (observers may query and e-stop)"
             }
             _ => return err,

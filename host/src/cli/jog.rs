@@ -59,8 +59,8 @@ pub fn run(args: &JogArgs) -> Result<()> {
         .into());
     }
     let frame = match args.frame {
-        Frame::Base => JogFrame::Base,
-        Frame::Tool => JogFrame::Tool,
+        Frame::Base => JogFrame::WorldAligned,
+        Frame::Tool => JogFrame::Body,
     };
     let mut client = args.device.connect()?;
     let stop = device::interrupted();

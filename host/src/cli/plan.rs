@@ -8,7 +8,7 @@ use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use chasles_core::{Limits, Pose};
+use chasles_core::{JointLimits, Pose};
 use chasles_host::offline::{self, JointPlan, PlanError, Sampling};
 use chasles_host::{joint_limits, UrdfChain};
 use clap::{Args, Subcommand};
@@ -101,7 +101,7 @@ struct SamplingArgs {
 impl SamplingArgs {
     /// The checked scale and period, and the joints' limits (the chain's, with
     /// --joint-limits applied).
-    fn check(&self, arm: &UrdfChain) -> Result<(Sampling, Vec<Limits<f64>>), UsageError> {
+    fn check(&self, arm: &UrdfChain) -> Result<(Sampling, Vec<JointLimits<f64>>), UsageError> {
         let scale = self.scale.scale()?;
         check_period(self.period_ms)?;
         let limits = limits_with_file(arm, self.joint_limits.as_ref())?;
@@ -134,7 +134,7 @@ fn check_period(period_ms: f64) -> Result<(), UsageError> {
 fn limits_with_file(
     arm: &UrdfChain,
     file: Option<&PathBuf>,
-) -> Result<Vec<Limits<f64>>, UsageError> {
+) -> Result<Vec<JointLimits<f64>>, UsageError> {
     let limits = arm.chain.limits().to_vec();
     let Some(path) = file else {
         return Ok(limits);

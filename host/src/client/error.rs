@@ -7,7 +7,7 @@ use std::fmt;
 use std::io;
 use std::time::Duration;
 
-use chasles_core::wire::{FrameError, WireError};
+use chasles_core::wire::{FrameError, Refusal};
 
 /// A duration as people read it: `200 ms`, `1.5 s`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -99,7 +99,7 @@ pub enum ClientError {
         /// The request's sequence number.
         seq: u32,
         /// Why.
-        error: WireError,
+        error: Refusal,
     },
     /// The device answered with a reply of the wrong kind.
     #[error("unexpected reply {got} to {command} #{seq}")]

@@ -274,7 +274,7 @@ impl<L: Link> Client<L> {
                 self.queue(Update::Telemetry(t));
             }
             DeviceMsg::Event(e) => self.queue(Update::Event(e)),
-            DeviceMsg::FrameError(_) => {
+            DeviceMsg::FrameDropped(_) => {
                 self.stats.device_frame_errors = self.stats.device_frame_errors.wrapping_add(1);
             }
         }

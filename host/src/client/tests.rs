@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use chasles_core::wire::{
     self, Command, CostUnit, Counters, Decoder, DeviceMsg, Event, Info, JointVec, Mode, Model,
-    MotionScale, MoveReport, MoveStatus, Reply, Request, Response, Telemetry, Tolerance, WireError,
+    MotionScale, MoveReport, MoveStatus, Refusal, Reply, Request, Response, Telemetry, Tolerance,
     WirePose, PROTOCOL_VERSION,
 };
 
@@ -121,7 +121,7 @@ fn telemetry(tick: u32, move_id: u32, status: MoveStatus) -> Telemetry {
     }
 }
 
-fn reply(req: &Request, r: Result<Reply, WireError>) -> Out {
+fn reply(req: &Request, r: Result<Reply, Refusal>) -> Out {
     Out::Msg(DeviceMsg::Response(Response {
         seq: req.seq,
         result: r,
@@ -285,7 +285,7 @@ fn a_device_frame_error_resends_at_once() {
         if matches!(r.command, Command::GetGains) {
             if first {
                 first = false;
-                o.push(Out::Msg(DeviceMsg::FrameError(wire::LinkError::BadCrc)));
+                o.push(Out::Msg(DeviceMsg::FrameDropped(wire::LinkError::BadCrc)));
                 return;
             }
             o.push(reply(r, Ok(Reply::Gains(test_gains()))));
@@ -338,7 +338,7 @@ fn moves_are_retried_with_one_seq_and_timeouts_say_what() {
 fn refusals_carry_the_device_reason() {
     let mut c = client(|r, o| {
         if matches!(r.command, Command::MoveJoints { .. }) {
-            o.push(reply(r, Err(WireError::JointOutOfLimits { joint: 1 })));
+            o.push(reply(r, Err(Refusal::JointOutOfLimits { joint: 1 })));
             return;
         }
         basic(PROTOCOL_VERSION, r, o);
@@ -347,7 +347,7 @@ fn refusals_carry_the_device_reason() {
     assert!(matches!(
         e,
         ClientError::Refused {
-            error: WireError::JointOutOfLimits { joint: 1 },
+            error: Refusal::JointOutOfLimits { joint: 1 },
             ..
         }
     ));
@@ -488,7 +488,11 @@ fn wait_move_stops_on_cancel_and_notices_a_restart() {
         }
     });
     let id = c
-        .jog([0.0; 6], wire::JogFrame::Base, Duration::from_secs(1))
+        .jog(
+            [0.0; 6],
+            wire::JogFrame::WorldAligned,
+            Duration::from_secs(1),
+        )
         .unwrap();
     let flag = AtomicBool::new(true);
     let opts = WaitOptions {
@@ -545,7 +549,7 @@ fn frames_of_another_protocol_are_named() {
 /// A planar 2R arm (unit links about z), the fake device's model.
 fn planar_2r() -> chasles_core::Chain<f64, 2> {
     chasles_core::robots::planar_2r(1.0, 1.0)
-        .and_then(|c| c.with_limits([chasles_core::Limits::new(-3.0, 3.0, 2.0); 2]))
+        .and_then(|c| c.with_limits([chasles_core::JointLimits::new(-3.0, 3.0, 2.0); 2]))
         .unwrap()
 }
 
@@ -665,7 +669,7 @@ fn scaled_moves_accept_move_started_and_are_sent_once() {
     // A refused line names the cause.
     let mut c = client(|r, o| {
         if !basic(PROTOCOL_VERSION, r, o) {
-            o.push(reply(r, Err(WireError::PathUnreachable)));
+            o.push(reply(r, Err(Refusal::PathUnreachable)));
         }
     });
     let e = c
@@ -676,7 +680,7 @@ fn scaled_moves_accept_move_started_and_are_sent_once() {
             e,
             ClientError::Refused {
                 command: "MoveLine",
-                error: WireError::PathUnreachable,
+                error: Refusal::PathUnreachable,
                 ..
             }
         ),
@@ -773,7 +777,7 @@ fn inertias_are_sent_read_back_and_refusals_named() {
             if links.iter().any(|l| l.mass < 0.0) {
                 o.push(reply(
                     r,
-                    Err(WireError::InvalidModel(wire::ModelError::Inertia {
+                    Err(Refusal::InvalidModel(wire::ModelError::Inertia {
                         link: 0,
                         error: chasles_core::InertiaError::NegativeMass,
                     })),
@@ -806,7 +810,7 @@ fn inertias_are_sent_read_back_and_refusals_named() {
         e,
         ClientError::Refused {
             command: "SetInertias",
-            error: WireError::InvalidModel(wire::ModelError::Inertia {
+            error: Refusal::InvalidModel(wire::ModelError::Inertia {
                 link: 0,
                 error: chasles_core::InertiaError::NegativeMass
             }),

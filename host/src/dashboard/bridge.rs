@@ -111,8 +111,8 @@ pub struct Bridge {
 
 fn wire_frame(f: JogFrameName) -> JogFrame {
     match f {
-        JogFrameName::Base => JogFrame::Base,
-        JogFrameName::Tool => JogFrame::Tool,
+        JogFrameName::Base => JogFrame::WorldAligned,
+        JogFrameName::Tool => JogFrame::Body,
     }
 }
 

@@ -10,10 +10,10 @@
 //! ```
 //!
 //! Every command is answered on its own request, so the page shows each refusal (the
-//! server's own checks, the rate limit, or the device's [`WireError`]) beside the
+//! server's own checks, the rate limit, or the device's [`Refusal`]) beside the
 //! button that caused it.
 //!
-//! [`WireError`]: chasles_core::wire::WireError
+//! [`Refusal`]: chasles_core::wire::Refusal
 
 use serde::{Deserialize, Serialize};
 
