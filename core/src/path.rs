@@ -18,6 +18,7 @@ use crate::pose::Pose;
 use crate::scalar::{lit, Real, Vec3};
 use crate::so3;
 use crate::spatial::Twist;
+use crate::trajectory::AxisLimits;
 
 /// Cartesian limits of a straight-line move (tool origin: m/s, m/s², m/s³; rotation:
 /// rad/s, rad/s², rad/s³).
@@ -49,17 +50,6 @@ impl<T: Real> Default for CartesianLimits<T> {
             angular_jerk: lit(40.0),
         }
     }
-}
-
-/// Limits on the path parameter `s` (per second, second², second³).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ScalarLimits<T> {
-    /// Largest `ṡ`.
-    pub velocity: T,
-    /// Largest `|s̈|`.
-    pub acceleration: T,
-    /// Largest `|s⃛|`.
-    pub jerk: T,
 }
 
 /// Why a path could not be made.
@@ -205,7 +195,8 @@ impl<T: Real> LinePath<T> {
     /// Limits on `s` such that the tool origin keeps within the linear limits and the
     /// rotation within the angular ones, with speeds scaled by `speed` and
     /// accelerations by `accel` (each in `(0, 1]`; jerks are kept). A path that neither
-    /// translates nor rotates gets infinite limits.
+    /// translates nor rotates gets infinite limits (which [`AxisLimits::validate`]
+    /// refuses: such a path needs no profile).
     ///
     /// # Errors
     /// [`PathError::NonPositiveLimit`] for a limit that is not positive and finite,
@@ -215,7 +206,7 @@ impl<T: Real> LinePath<T> {
         limits: &CartesianLimits<T>,
         speed: T,
         accel: T,
-    ) -> Result<ScalarLimits<T>, PathError> {
+    ) -> Result<AxisLimits<T>, PathError> {
         let all = [
             limits.linear_velocity,
             limits.linear_acceleration,
@@ -238,7 +229,7 @@ impl<T: Real> LinePath<T> {
             let b = if ang > T::zero() { lim_ang / ang } else { inf };
             a.min(b)
         };
-        Ok(ScalarLimits {
+        Ok(AxisLimits {
             velocity: per(limits.linear_velocity, limits.angular_velocity) * speed,
             acceleration: per(limits.linear_acceleration, limits.angular_acceleration) * accel,
             jerk: per(limits.linear_jerk, limits.angular_jerk),

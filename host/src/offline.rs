@@ -1032,14 +1032,9 @@ pub fn plan_line(
     })?;
     let start = Pose::new(start.rotation(), start.translation());
     let path = LinePath::new(&start, target).map_err(PlanError::Path)?;
-    let sl = path
+    let path_limits = path
         .scalar_limits(&CartesianLimits::default(), speed, accel)
         .map_err(PlanError::Path)?;
-    let path_limits = AxisLimits {
-        velocity: sl.velocity,
-        acceleration: sl.acceleration,
-        jerk: sl.jerk,
-    };
     let profile = if path_limits.velocity.is_finite() {
         Profile::plan(AxisState::at_rest(0.0), 1.0, &path_limits).map_err(PlanError::Trajectory)?
     } else {

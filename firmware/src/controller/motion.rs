@@ -5,7 +5,7 @@
 
 use chasles_core::control::dls;
 use chasles_core::nalgebra::ComplexField;
-use chasles_core::path::{LinePath, ScalarLimits};
+use chasles_core::path::LinePath;
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile};
 use chasles_core::wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 use chasles_core::{so3, Joints, Pose, Twist};
@@ -195,7 +195,7 @@ impl<const N: usize> Controller<N> {
         rate: &[f32; N],
         curve: &[f32; N],
     ) -> Result<AxisLimits<f32>, Refusal> {
-        let ScalarLimits {
+        let AxisLimits {
             mut velocity,
             mut acceleration,
             mut jerk,
