@@ -252,7 +252,6 @@ impl<T: Real> Wrist<T> {
     /// (R₁R₂R₃)ᵀ R_G`, from `m6 = R_G ω₆` and `me = R_G e` (`e ⟂ ω₆`): subproblem 2
     /// rotates `ω₆` onto `R_w ω₆`, then θ₆ is the angle from `e` to `R₅ᵀR₄ᵀR_w e` about
     /// ω₆.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn solve(
         &self,
