@@ -2,17 +2,22 @@
 //! shown without the host's load in the way:
 //!
 //! - under `-icount shift=0` the guest's clock advances by the instructions it runs
-//!   (1 ns each), so a tick is 1,000,000 instructions whatever the host is doing: a
-//!   garbage flood with pings interleaved, faster than the 115,200-baud line rate in the
-//!   device's own time, mid pose move, misses no tick, answers every ping, drops no
-//!   byte and no reply, and the control step's worst cost is read from the device;
+//!   (1 ns each), so a tick is 1,000,000 instructions whatever the host is doing — as
+//!   long as the guest never sleeps: a sleeping guest's clock follows the host's, and a
+//!   host that wakes QEMU late shows as a late or missed tick (seen in CI: a 2 s flood
+//!   that covered 470 ticks, and steps "costing" 99 % of a tick). So the flood runs on
+//!   the `chasles-qemu-spin` image, the firmware with its `wfi` replaced by a spin on
+//!   what the interrupt handlers change. A garbage flood with pings interleaved,
+//!   faster than the 115,200-baud line rate in the device's own time, mid pose move,
+//!   misses no tick, answers every ping, drops no byte and no reply, and the control
+//!   step's worst cost is read from the device;
 //! - the `chasles-qemu-stall` image (the firmware with a loop that stops for 250 ms
 //!   every 2000 ticks while the UART interrupt keeps filling the 1 KiB receive ring)
 //!   overflows the ring: every byte lost is counted in `rx_overruns`, the stall in
 //!   `loop_overruns` and by the `Overrun` fault — counted, not silent.
 //!
-//! Both need the QEMU images (`CHASLES_QEMU_ELF`; the stall image beside it): ignored
-//! without them (reported as skipped), failing in CI (`CI=true`).
+//! Both need the QEMU images (`CHASLES_QEMU_ELF`; the spin and stall images beside
+//! it): ignored without them (reported as skipped), failing in CI (`CI=true`).
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -25,6 +30,9 @@ use chasles_tests::scenarios::POSE_TOLERANCE;
 
 /// The UART's configured line rate, in bytes per second (8N1: 10 bits a byte).
 const LINE_RATE: u64 = 115_200 / 10;
+/// Device ticks (1 ms of guest time each) the flood lasts at least: enough for more
+/// than 50 telemetry samples at one per 10 ticks.
+const FLOOD_TICKS: u32 = 800;
 /// SysTick counts (the image's step-cost unit) per 1 kHz tick: the 25 MHz core clock.
 const CYCLES_PER_TICK: u32 = 25_000;
 
@@ -47,7 +55,13 @@ fn state(c: &mut Client) -> wire::Telemetry {
 #[test]
 #[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
 fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() {
-    let b = Board::qemu_with(&qemu_image(), &["-icount", "shift=0"]);
+    let elf = qemu_image().with_file_name("chasles-qemu-spin");
+    assert!(
+        elf.is_file(),
+        "{} missing: `cargo xtask firmware` builds it beside the firmware",
+        elf.display()
+    );
+    let b = Board::qemu_with(&elf, &["-icount", "shift=0"]);
     let mut c = b.connect();
     assert_eq!(
         c.request(Command::SetTelemetry { period_ticks: 10 }).ok(),
@@ -73,7 +87,14 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
     let mut rng = XorShift32(0x0B5E_55ED);
     let (mut sent, mut answered, mut bytes) = (0u32, 0u32, 0u64);
     let mut pending = HashMap::new();
-    while t0.elapsed() < Duration::from_millis(2000) {
+    // The flood lasts 2 s of wall time and at least FLOOD_TICKS of the device's own
+    // time (under `-icount` a slow or loaded host runs the guest slower than real
+    // time), capped at 60 s of wall time.
+    let device_tick = |c: &Client| c.telemetry.last().map_or(before.tick, |t| t.tick);
+    while t0.elapsed() < Duration::from_millis(2000)
+        || (device_tick(&c).wrapping_sub(before.tick) < FLOOD_TICKS
+            && t0.elapsed() < Duration::from_secs(60))
+    {
         let n = 64 + (rng.next_u32() % 256) as usize;
         let g = rng.bytes(n);
         c.send_raw(&g).expect("link");
@@ -168,7 +189,7 @@ fn qemu_icount_flood_above_line_rate_misses_no_tick_and_answers_every_request() 
     );
     // Cycles are SysTick counts at 25 MHz; under shift=0 one is 40 instructions.
     println!(
-        "figure: QEMU -icount shift=0 flood: {bytes} bytes ({sent} pings among garbage) in \
+        "figure: QEMU -icount shift=0 flood (spinning image): {bytes} bytes ({sent} pings among garbage) in \
          {ticks} ticks of device time = {rate} B/s ({:.1}× the {LINE_RATE} B/s line rate), \
          mid pose move: 0 missed ticks, {answered}/{sent} pings answered, tx_dropped 0, \
          rx_overruns 0, {bad} bad frames counted, the move reached its target; control step \

@@ -195,6 +195,9 @@ pub struct Images {
     /// The image whose loop stalls (`chasles-qemu-stall`), for the receive-ring
     /// overrun test; beside `elf`, where the tests look for it.
     pub stall: PathBuf,
+    /// The image that spins instead of sleeping (`chasles-qemu-spin`), for the
+    /// `-icount` flood test; beside `elf`.
+    pub spin: PathBuf,
 }
 
 /// Cross-builds both images (release).
@@ -204,8 +207,9 @@ pub fn build(root: &Path) -> Result<Images, String> {
         elf: dir.join("chasles-qemu"),
         bench: dir.join("chasles-qemu-bench"),
         stall: dir.join("chasles-qemu-stall"),
+        spin: dir.join("chasles-qemu-spin"),
     };
-    for p in [&images.elf, &images.bench, &images.stall] {
+    for p in [&images.elf, &images.bench, &images.stall, &images.spin] {
         if !p.is_file() {
             return Err(format!("{} was not built", p.display()));
         }

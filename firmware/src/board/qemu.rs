@@ -317,15 +317,30 @@ pub struct Stall {
 /// The firmware: the built-in controller and simulated plant, ticked by SysTick,
 /// served on UART0. Never returns.
 pub fn run() -> ! {
-    serve(None)
+    serve::<SLEEP>(None)
 }
 
 /// [`run`] with the loop stalled as `stall` says: the receive-ring overrun test's image.
 pub fn run_stalling(stall: Stall) -> ! {
-    serve(Some(stall))
+    serve::<SLEEP>(Some(stall))
 }
 
-fn serve(stall: Option<Stall>) -> ! {
+/// [`run`] with a loop that spins, interrupts enabled, until a tick is due or a byte
+/// is received, instead of sleeping: the `-icount` flood test's image
+/// (`chasles-qemu-spin`). Under QEMU's `-icount` a sleeping guest's clock follows the
+/// host's, so a host that wakes QEMU late shows in the guest as a late tick — a missed
+/// tick no MCU would have. A guest that never sleeps has a clock that is exactly its
+/// instruction count, whatever the host's load.
+pub fn run_spinning() -> ! {
+    serve::<SPIN>(None)
+}
+
+/// How the loop waits for an interrupt ([`Mps2`]'s parameter): `wfi`, as on a board.
+const SLEEP: bool = false;
+/// … or a spin (the `chasles-qemu-spin` test image).
+const SPIN: bool = true;
+
+fn serve<const SPINS: bool>(stall: Option<Stall>) -> ! {
     let Some(cp) = cortex_m::Peripherals::take() else {
         fail()
     };
@@ -362,7 +377,7 @@ fn serve(stall: Option<Stall>) -> ! {
         plant,
         &mut link,
         &mut clock,
-        &mut Mps2 { stall, ticks: 0 },
+        &mut Mps2::<SPINS> { stall, ticks: 0 },
     );
     // `Mps2` never stops the loop.
     fail()
@@ -370,14 +385,23 @@ fn serve(stall: Option<Stall>) -> ! {
 
 /// The loop's platform hooks on this board: race-free sleep, the simulated plant (and
 /// the stall of the overrun test's image).
-struct Mps2 {
+struct Mps2<const SPINS: bool> {
     stall: Option<Stall>,
     /// Ticks stepped so far (for the stall's period).
     ticks: u32,
 }
 
-impl Platform<Plant<DOF>> for Mps2 {
+impl<const SPINS: bool> Platform<Plant<DOF>> for Mps2<SPINS> {
     fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
+        if SPINS {
+            // Interrupts stay enabled: the SysTick and UART handlers run, and the spin
+            // ends on what they change (RAM only: an MMIO read each round would make
+            // QEMU's `-icount` translate instruction by instruction).
+            // No `spin_loop()` hint: its `yield` makes QEMU leave the translated code
+            // at every round.
+            while idle() && RX.is_empty() {}
+            return;
+        }
         // Check and sleep with interrupts masked: a SysTick (or byte) arriving after
         // the check stays pending and ends the `wfi` at once, then runs when the mask
         // is lifted. Unmasked, it could run between the check and the `wfi` and the
