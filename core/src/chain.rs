@@ -15,7 +15,9 @@ use crate::twist;
 /// The kind of a one-degree-of-freedom joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointKind {
-    /// Rotation about an axis (`ω` unit; `v = −ω × q`, plus `hω` for a helical joint).
+    /// Rotation about an axis (`ω` unit; `v = −ω × q`, plus `hω` for a helical joint of
+    /// pitch `h`, whose position is then not an angle modulo 2π: see
+    /// [`Chain::turns_modulo_2pi`]).
     Revolute,
     /// Translation along an axis (`ω = 0`, `v` unit).
     Prismatic,
@@ -184,6 +186,15 @@ impl<T: Real, const N: usize> Chain<T, N> {
     #[must_use]
     pub fn kinds(&self) -> &[JointKind; N] {
         &self.kinds
+    }
+
+    /// Whether joint `i`'s position is an angle modulo 2π: a revolute joint of zero
+    /// pitch. False for prismatic and helical joints (a helical joint's turn by 2π moves
+    /// the tool by 2π times its pitch) and for `i ≥ N`.
+    #[must_use]
+    pub fn turns_modulo_2pi(&self, i: usize) -> bool {
+        matches!(self.kinds.get(i), Some(JointKind::Revolute))
+            && self.local.get(i).is_some_and(|l| l.pitch == T::zero())
     }
 
     /// The joint limits.

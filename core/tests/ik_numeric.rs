@@ -134,3 +134,36 @@ fn f32_solver() {
     }
     assert!(ok >= 980, "{ok}/1000");
 }
+
+/// A helical joint's position is not an angle modulo 2π: a turn moves the tool by 2π
+/// times its pitch. The solver's final wrap into (−π, π] must leave it alone (it moved
+/// the tool by 0.31 m here, and the answer was reported converged).
+#[test]
+fn a_helical_joint_is_not_wrapped_by_whole_turns() {
+    let ur5 = ur5_unlimited::<f64>();
+    let pitch = 0.05;
+    let mut screws = *ur5.space_screws();
+    let w = screws[0].angular();
+    let v = screws[0].linear() + w * pitch;
+    screws[0] = chasles_core::Twist::from_parts(&v, &w);
+    let mut limits = *ur5.limits();
+    limits[0] = JointLimits::new(-7.0, 7.0, 3.0);
+    let c = Chain::new(screws, *ur5.home())
+        .unwrap()
+        .with_limits(limits)
+        .unwrap();
+    assert!(!c.turns_modulo_2pi(0) && c.turns_modulo_2pi(1));
+    let q = Joints::<f64, 6>::from_column_slice(&[4.0, -1.0, 1.2, -0.4, 1.1, 0.3]);
+    let g = c.fk(&q);
+    let seed = q.add_scalar(0.05);
+    let r = solve_numeric(&c, &g, &[seed], &NumericConfig::default()).unwrap();
+    assert!(r.converged, "{r:?}");
+    let p = c.fk(&r.q);
+    assert!(
+        (p.translation - g.translation).norm() < 1e-6,
+        "the returned q is {} m off the target: {:?}",
+        (p.translation - g.translation).norm(),
+        r.q
+    );
+    assert!((r.q[0] - 4.0).abs() < 1e-4, "{:?}", r.q);
+}

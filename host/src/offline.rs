@@ -256,11 +256,11 @@ fn residuals<const N: usize>(
 /// `q` moved by multiples of 2π into the limits of revolute joints, if possible.
 fn fit_limits<const N: usize>(c: &Chain<f64, N>, q: &Joints<f64, N>) -> Option<Joints<f64, N>> {
     let mut out = *q;
-    for ((x, l), k) in out.iter_mut().zip(c.limits()).zip(c.kinds()) {
+    for (i, (x, l)) in out.iter_mut().zip(c.limits()).enumerate() {
         if l.contains(*x) {
             continue;
         }
-        if *k != JointKind::Revolute {
+        if !c.turns_modulo_2pi(i) {
             return None;
         }
         let tau = std::f64::consts::TAU;

@@ -192,6 +192,8 @@ struct Stop {
     ticks_min: u32,
     ticks_max: u32,
     dist: f32,
+    /// The device's state when it was first seen stopped (for the failure message).
+    state: (Mode, Option<Fault>),
 }
 
 fn measure_stop(feed: &Feed, telemetry: &[Telemetry]) -> Stop {
@@ -210,6 +212,7 @@ fn measure_stop(feed: &Feed, telemetry: &[Telemetry]) -> Stop {
         ticks_min: stopped.tick - last.tick,
         ticks_max: stopped.tick - feed.before.tick,
         dist,
+        state: (stopped.mode, stopped.fault),
     }
 }
 
@@ -231,8 +234,9 @@ fn assert_stop_bounds(what: &str, wd: u16, stop: &Stop, g: &Gains, vmax: f32) {
     assert!(
         stop.ticks_max > u32::from(wd),
         "{what}: stopped before the watchdog ({} ticks after the state before the last \
-         heartbeat)",
-        stop.ticks_max
+         heartbeat; mode and fault then: {:?})",
+        stop.ticks_max,
+        stop.state
     );
     assert!(
         ticks <= bound_ticks,

@@ -92,12 +92,9 @@ fn clamp_limits<T: Real, const N: usize>(chain: &Chain<T, N>, q: &mut Joints<T, 
 }
 
 fn wrap_within<T: Real, const N: usize>(chain: &Chain<T, N>, q: &mut Joints<T, N>) {
-    for ((x, l), k) in q
-        .iter_mut()
-        .zip(chain.limits().iter())
-        .zip(chain.kinds().iter())
-    {
-        if *k == crate::chain::JointKind::Revolute {
+    for (i, (x, l)) in q.iter_mut().zip(chain.limits().iter()).enumerate() {
+        // Not a helical joint: its turn by 2π moves the tool.
+        if chain.turns_modulo_2pi(i) {
             let w = crate::kinematics::wrap_angle(*x);
             if l.contains(w) {
                 *x = w;
