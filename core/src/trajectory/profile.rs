@@ -374,7 +374,9 @@ impl<T: Real> Axis<T> {
         cruise: T,
         duration: T,
     ) -> Result<Profile<T>, TrajectoryError> {
-        Profile::build(&self.start, self.target, &self.limits, vp, cruise, duration)
+        let mut p = Profile::at_rest(self.target);
+        p.build_into(&self.start, self.target, &self.limits, vp, cruise, duration)?;
+        Ok(p)
     }
 
     pub(crate) fn best_profile(&self) -> Result<Profile<T>, TrajectoryError> {
@@ -515,15 +517,19 @@ impl<T: Real> Profile<T> {
         }
     }
 
-    /// The profile of peak velocity `vp` with `cruise` at it, ending at `duration`.
-    pub(crate) fn build(
+    /// Makes `self` the profile from `start` to `target` of peak velocity `vp` with
+    /// `cruise` at it, ending at `duration`. (Written in place, and out of line in an
+    /// MCU image: the synchronised plan builds one per joint.)
+    #[cfg_attr(target_os = "none", inline(never))]
+    pub(crate) fn build_into(
+        &mut self,
         start: &AxisState<T>,
         target: T,
         limits: &AxisLimits<T>,
         vp: T,
         cruise: T,
         duration: T,
-    ) -> Result<Self, TrajectoryError> {
+    ) -> Result<(), TrajectoryError> {
         let z = T::zero();
         let (am, j) = (limits.acceleration, limits.jerk);
         let r1 = Ramp::new(start.velocity, start.acceleration, vp, am, j);
@@ -534,7 +540,8 @@ impl<T: Real> Profile<T> {
         let [j4, j5, j6] = r3.jerk;
         let durs = [d0, d1, d2, cruise, d4, d5, d6];
         let jerk = [j0, j1, j2, z, j4, j5, j6];
-        let mut p = Self::at_rest(target);
+        *self = Self::at_rest(target);
+        let p = self;
         p.start = *start;
         p.jerk = jerk;
         p.peak_velocity = vp;
@@ -562,7 +569,7 @@ impl<T: Real> Profile<T> {
         if !s.is_finite() || !t.is_finite() || !duration.is_finite() {
             return Err(TrajectoryError::Overflow);
         }
-        Ok(p)
+        Ok(())
     }
 
     /// The duration (s).

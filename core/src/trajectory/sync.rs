@@ -52,21 +52,6 @@ fn round<T: Real>(
     }
 }
 
-/// [`Profile::build`] into `p`.
-#[cfg_attr(target_os = "none", inline(never))]
-fn build_into<T: Real>(
-    p: &mut Profile<T>,
-    start: &AxisState<T>,
-    target: T,
-    limits: &AxisLimits<T>,
-    vp: T,
-    cruise: T,
-    duration: T,
-) -> Result<(), TrajectoryError> {
-    *p = Profile::build(start, target, limits, vp, cruise, duration)?;
-    Ok(())
-}
-
 impl<T: Real, const N: usize> JointTrajectory<T, N> {
     /// Plans from the current states to `target` at rest.
     ///
@@ -112,7 +97,7 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
                         .zip(plan)
                     {
                         let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
-                        build_into(p, s, *q, l, vp, cruise, duration)?;
+                        p.build_into(s, *q, l, vp, cruise, duration)?;
                     }
                     return Ok(Self { profiles, duration });
                 }
