@@ -7,7 +7,7 @@ use std::hint::black_box;
 
 use chasles_bench::ikgeo::{ikgeo_puma, ikgeo_target, ikgeo_ur5};
 use chasles_bench::{arm5, configs, criterion, k_ur5, panda, print_ratios, puma, ur5};
-use chasles_core::control::{resolved_rate, PoseLawConfig};
+use chasles_core::control::{pose_law, PoseLaw, PoseLawConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
 use chasles_core::{wrap_angle, Chain, Joints, Pose};
 use criterion::Criterion;
@@ -227,7 +227,16 @@ fn bench(cr: &mut Criterion) {
         let mut i = 0;
         b.iter(|| {
             i = (i + 1) % n;
-            black_box(resolved_rate(&c64, black_box(&seeds[i]), &targets[i], &cfg).is_ok())
+            black_box(
+                pose_law(
+                    &c64,
+                    black_box(&seeds[i]),
+                    &targets[i],
+                    PoseLaw::ResolvedRate,
+                    &cfg,
+                )
+                .is_ok(),
+            )
         })
     });
     let cfg32 = PoseLawConfig::<f32>::default();
@@ -235,7 +244,16 @@ fn bench(cr: &mut Criterion) {
         let mut i = 0;
         b.iter(|| {
             i = (i + 1) % n;
-            black_box(resolved_rate(&c32, black_box(&seeds32[i]), &targets32[i], &cfg32).is_ok())
+            black_box(
+                pose_law(
+                    &c32,
+                    black_box(&seeds32[i]),
+                    &targets32[i],
+                    PoseLaw::ResolvedRate,
+                    &cfg32,
+                )
+                .is_ok(),
+            )
         })
     });
     grp.finish();

@@ -31,7 +31,7 @@
 //! | [`DynamicChain`], [`LinkInertia`], [`MassMatrix`], [`DynamicsError`], [`InertiaError`] | RNEA, `g(q)`, CRBA and forward dynamics; one body's inertia; why a model or a body is not physical |
 //! | [`AnalyticIk`], [`AnalyticSolutions`], [`solve_analytic`] | closed-form IK, all solutions, of the 6R families |
 //! | [`solve_numeric`], [`NumericConfig`], [`NumericSolution`], [`IkError`] | box-constrained Levenberg–Marquardt IK with restarts, its settings and result; why IK cannot answer |
-//! | [`ControlError`] | why a control law returned no command; the laws ([`control::resolved_rate`], [`control::jog`], [`control::jacobian_transpose`], [`control::joint_p`]) and their [`control::VelocityCommand`] are in [`control`] |
+//! | [`ControlError`] | why a control law returned no command; the laws ([`control::pose_law`] by [`control::PoseLaw`], [`control::jog`], [`control::joint_p`]) and their [`control::VelocityCommand`] are in [`control`] |
 //! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; why a move cannot be planned |
 //! | [`velocity_step`], [`braking_speed`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance; a stop's distance |
 //! | [`Real`], [`Vec3`], [`Mat3`], [`Mat4`], [`Mat6`], [`Jacobian`], [`Joints`] | the scalar (`f32`, `f64`) and the fixed-size matrices |

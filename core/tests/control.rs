@@ -2,8 +2,8 @@
 //! and a simulated 1 kHz resolved-rate loop on a UR5-class arm.
 
 use chasles_core::control::{
-    apply_limits, body_twist_error, dls, jacobian_transpose, jog, joint_p, resolved_rate,
-    ControlError, DlsConfig, JogConfig, JointPConfig, PoseLawConfig, ReferenceFrame,
+    apply_limits, body_twist_error, dls, jog, joint_p, pose_law, ControlError, DlsConfig,
+    JogConfig, JointPConfig, PoseLaw, PoseLawConfig, ReferenceFrame,
 };
 use chasles_core::{Chain, JointLimits, Joints, Pose, Real, Twist};
 
@@ -98,7 +98,7 @@ fn speeds_stay_within_limits_near_singularities() {
         let mut cfg = PoseLawConfig::default();
         cfg.linear_gain = 20.0;
         cfg.angular_gain = 20.0;
-        let cmd = resolved_rate(&c, &q, &target, &cfg).unwrap();
+        let cmd = pose_law(&c, &q, &target, PoseLaw::ResolvedRate, &cfg).unwrap();
         for (v, m) in cmd.velocity.iter().zip(vmax) {
             assert!(v.is_finite() && v.abs() <= m * (1.0 + 1e-12), "{v} > {m}");
         }
@@ -194,11 +194,11 @@ fn non_finite_inputs_are_rejected() {
     bad_g.translation.x = f64::INFINITY;
     let cfg = PoseLawConfig::default();
     assert_eq!(
-        resolved_rate(&c, &bad_q, &g, &cfg),
+        pose_law(&c, &bad_q, &g, PoseLaw::ResolvedRate, &cfg),
         Err(ControlError::NonFiniteJoints)
     );
     assert_eq!(
-        resolved_rate(&c, &q, &bad_g, &cfg),
+        pose_law(&c, &q, &bad_g, PoseLaw::ResolvedRate, &cfg),
         Err(ControlError::NonFiniteTarget)
     );
     let tw = Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, f64::NAN);
@@ -215,7 +215,7 @@ fn non_finite_inputs_are_rejected() {
     let mut t = PoseLawConfig::default();
     t.linear_gain = f64::NAN;
     assert_eq!(
-        jacobian_transpose(&c, &q, &g, &t),
+        pose_law(&c, &q, &g, PoseLaw::JacobianTranspose, &t),
         Err(ControlError::InvalidConfig)
     );
     let mut jt = q;
@@ -227,7 +227,7 @@ fn non_finite_inputs_are_rejected() {
     // Huge but finite inputs never produce NaN.
     let mut far = g;
     far.translation *= 1e300;
-    match resolved_rate(&c, &q, &far, &cfg) {
+    match pose_law(&c, &q, &far, PoseLaw::ResolvedRate, &cfg) {
         Ok(cmd) => assert!(cmd.velocity.iter().all(|v| v.is_finite())),
         Err(e) => assert_eq!(e, ControlError::NumericalFailure),
     }
@@ -246,7 +246,7 @@ fn run_loop(c: &Chain<f64, 6>, q0: Joints<f64, 6>, target: &Pose<f64>, gain: f64
     let n0 = e0.norm();
     let mut dev: f64 = 0.0;
     for _ in 0..6000 {
-        let cmd = resolved_rate(c, &q, target, &cfg).unwrap();
+        let cmd = pose_law(c, &q, target, PoseLaw::ResolvedRate, &cfg).unwrap();
         let d = &cmd.diagnostics;
         if d.position_error.unwrap() < 1e-6 && d.orientation_error.unwrap() < 1e-6 {
             return (true, dev);
@@ -304,7 +304,7 @@ fn transpose_and_joint_laws_converge() {
         t.angular_gain = 5.0;
         let e0 = body_twist_error(&c.fk(&q), &target).norm();
         for _ in 0..20000 {
-            let cmd = jacobian_transpose(&c, &q, &target, &t).unwrap();
+            let cmd = pose_law(&c, &q, &target, PoseLaw::JacobianTranspose, &t).unwrap();
             q += cmd.velocity * 1e-3;
         }
         let e1 = body_twist_error(&c.fk(&q), &target).norm();
@@ -333,11 +333,19 @@ fn resolved_rate_f32_matches_f64() {
             continue;
         }
         let target = c.fk(&(q + rng.joints_in::<6>(-0.3, 0.3)));
-        let cmd = resolved_rate(&c, &q, &target, &PoseLawConfig::default()).unwrap();
-        let cmd32 = resolved_rate(
+        let cmd = pose_law(
+            &c,
+            &q,
+            &target,
+            PoseLaw::ResolvedRate,
+            &PoseLawConfig::default(),
+        )
+        .unwrap();
+        let cmd32 = pose_law(
             &c32,
             &q.cast::<f32>(),
             &target.cast::<f32>(),
+            PoseLaw::ResolvedRate,
             &PoseLawConfig::default(),
         )
         .unwrap();

@@ -55,10 +55,9 @@ impl<T: Real> Default for LimitConfig<T> {
     }
 }
 
-/// Settings of the two laws that drive the tool to a target pose from the body twist
-/// error, [`resolved_rate`](super::resolved_rate) (`θ̇ = J_b⁺ K V_b`) and
-/// [`jacobian_transpose`](super::jacobian_transpose) (`θ̇ = J_bᵀ K V_b`):
-/// the gains `K`, the damped least squares and the limit handling.
+/// Settings of [`pose_law`](super::pose_law), for either [`PoseLaw`](super::PoseLaw)
+/// (`θ̇ = J_b⁺ K V_b` or `θ̇ = J_bᵀ K V_b`): the gains `K`, the damped least squares
+/// and the limit handling.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub struct PoseLawConfig<T> {

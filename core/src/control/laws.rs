@@ -1,4 +1,4 @@
-//! The control laws: resolved-rate, jog, Jacobian transpose, joint-space P.
+//! The control laws: to a pose (resolved rate or Jacobian transpose), jog, joint-space P.
 
 use super::limits::{apply_limits_blocked, blocked};
 use super::{
@@ -7,7 +7,6 @@ use super::{
     LimitReport, PoseLawConfig, ReferenceFrame, VelocityCommand,
 };
 use crate::chain::Chain;
-use crate::kinematics::Kinematics;
 use crate::pose::Pose;
 use crate::scalar::{Jacobian, Joints, Real};
 use crate::spatial::Twist;
@@ -114,61 +113,58 @@ fn gained<T: Real>(e: &Twist<T>, kv: T, kw: T) -> Twist<T> {
     Twist::from_parts(&(e.linear() * kv), &(e.angular() * kw))
 }
 
-/// Resolved-rate control to a target pose: `θ̇ = J_b⁺ K V_b` with the body twist error
-/// `V_b = log(g_st(θ)⁻¹ g_d)^∨` (tool frame, `(v, ω)`), `K = diag(k_v I, k_ω I)`, the
-/// DLS pseudo-inverse of the body Jacobian, then the limit handling of
-/// [`apply_limits`]. `target = g_d` maps the desired tool frame to the base frame.
-///
-/// Cost: one forward pass ([`Chain::kinematics`]), one SE(3) log, one or two 6×6
-/// Cholesky factorisations and a few triangular solves.
+/// Which law drives the tool to a target pose: how the gained body twist error
+/// `K V_b` becomes joint velocities, with `V_b = log(g_st(θ)⁻¹ g_d)^∨` (tool frame,
+/// `(v, ω)`) and `K = diag(k_v I, k_ω I)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PoseLaw {
+    /// Resolved rate, `θ̇ = J_b⁺ K V_b`: the DLS pseudo-inverse of the body Jacobian,
+    /// then the limit handling of [`apply_limits`] (blocked joints re-solved if
+    /// [`LimitConfig::resolve_blocked`]). Cost: one or two 6×6 Cholesky factorisations
+    /// and a few triangular solves. The diagnostics carry the `σ_min` estimate and the
+    /// damping used.
+    ResolvedRate,
+    /// Jacobian transpose, `θ̇ = J_bᵀ K V_b`: the gradient of `½ V_bᵀ K V_b`'s
+    /// first-order model; no inverse, so it is well defined at singularities (where it
+    /// stalls in the lost directions). Then the limit handling. The diagnostics carry
+    /// the estimated `σ_min` of `J_b` (damping 0).
+    JacobianTranspose,
+}
+
+/// Control to a target pose `target = g_d` (the desired tool frame in the base frame)
+/// by `law`, from one forward pass (the pose and body Jacobian) and one SE(3) log.
 ///
 /// # Errors
 /// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTarget`],
-/// [`ControlError::InvalidConfig`] (negative or non-finite gain), and the errors of
+/// [`ControlError::InvalidConfig`] (negative or non-finite gain),
+/// [`ControlError::NumericalFailure`], and for [`PoseLaw::ResolvedRate`] the errors of
 /// [`dls`].
-pub fn resolved_rate<T: Real, const N: usize>(
+pub fn pose_law<T: Real, const N: usize>(
     chain: &Chain<T, N>,
     q: &Joints<T, N>,
     target: &Pose<T>,
+    law: PoseLaw,
     cfg: &PoseLawConfig<T>,
 ) -> Result<VelocityCommand<T, N>, ControlError> {
     check_pose_law(q, target, cfg)?;
     let (pose, jb) = chain.pose_jacobian_body(q);
-    resolved_rate_with(chain, q, &pose, &jb, target, cfg)
-}
-
-/// [`resolved_rate`] with the kinematics at `q` already computed (e.g. for telemetry):
-/// `kin` must be `chain.kinematics(q)`.
-///
-/// # Errors
-/// As [`resolved_rate`].
-pub fn resolved_rate_from<T: Real, const N: usize>(
-    chain: &Chain<T, N>,
-    q: &Joints<T, N>,
-    kin: &Kinematics<T, N>,
-    target: &Pose<T>,
-    cfg: &PoseLawConfig<T>,
-) -> Result<VelocityCommand<T, N>, ControlError> {
-    check_pose_law(q, target, cfg)?;
-    resolved_rate_with(chain, q, &kin.pose, &kin.jacobian_body, target, cfg)
-}
-
-/// The resolved-rate law from the pose and body Jacobian at `q` (inputs checked).
-fn resolved_rate_with<T: Real, const N: usize>(
-    chain: &Chain<T, N>,
-    q: &Joints<T, N>,
-    pose: &Pose<T>,
-    jacobian_body: &Jacobian<T, N>,
-    target: &Pose<T>,
-    cfg: &PoseLawConfig<T>,
-) -> Result<VelocityCommand<T, N>, ControlError> {
-    let e = body_twist_error(pose, target);
+    let e = body_twist_error(&pose, target);
     if !e.is_finite() {
         return Err(ControlError::NumericalFailure);
     }
     let v = gained(&e, cfg.linear_gain, cfg.angular_gain);
-    let (qd, sigma, lambda, rep) =
-        solve_limited(chain, q, jacobian_body, &v, &cfg.dls, &cfg.limits)?;
+    let (qd, sigma, lambda, rep) = match law {
+        PoseLaw::ResolvedRate => solve_limited(chain, q, &jb, &v, &cfg.dls, &cfg.limits)?,
+        PoseLaw::JacobianTranspose => {
+            let mut qd: Joints<T, N> = jb.tr_mul(v.as_vector());
+            if !all_finite(qd.iter()) {
+                return Err(ControlError::NumericalFailure);
+            }
+            let rep = apply_limits(chain.limits(), q, &mut qd, cfg.limits.lookahead);
+            let sigma = sigma_min_estimate(&jb, cfg.dls.iterations);
+            (qd, sigma, T::zero(), rep)
+        }
+    };
     finish(
         qd,
         Diagnostics {
@@ -187,10 +183,11 @@ fn resolved_rate_with<T: Real, const N: usize>(
 }
 
 /// Jog: joint velocities that move the tool with the commanded twist `v`, `θ̇ = J⁺ v`
-/// (DLS), then the limit handling. In [`ReferenceFrame::WorldAligned`], `v = (ṗ, ω)` is the
-/// tool origin's velocity and the angular velocity in base coordinates
-/// ([`Kinematics::jacobian_world_aligned`]); in [`ReferenceFrame::Body`], `v = V^b` is the
-/// body twist (`J^b`); in [`ReferenceFrame::Space`], `v = V^s` is the spatial twist (`J^s`).
+/// (DLS), then the limit handling. In [`ReferenceFrame::WorldAligned`], `v = (ṗ, ω)`
+/// is the tool origin's velocity and the angular velocity in base coordinates
+/// ([`crate::Kinematics::jacobian_world_aligned`]); in [`ReferenceFrame::Body`],
+/// `v = V^b` is the body twist (`J^b`); in [`ReferenceFrame::Space`], `v = V^s` is the
+/// spatial twist (`J^s`).
 ///
 /// # Errors
 /// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTwist`], and the errors
@@ -217,44 +214,6 @@ pub fn jog<T: Real, const N: usize>(
             limits: rep,
             position_error: None,
             orientation_error: None,
-            joint_error: None,
-        },
-    )
-}
-
-/// Jacobian-transpose control to a target pose: `θ̇ = J_bᵀ K V_b` with the body twist
-/// error `V_b` (tool frame, `(v, ω)`) and `K = diag(k_v I, k_ω I)`: the gradient of
-/// `½ V_bᵀ K V_b`'s first-order model; no inverse, so it is well defined at
-/// singularities (where it stalls in the lost directions). Then the limit handling.
-/// The diagnostics carry the estimated `σ_min` of `J_b`.
-///
-/// # Errors
-/// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTarget`],
-/// [`ControlError::InvalidConfig`], [`ControlError::NumericalFailure`].
-pub fn jacobian_transpose<T: Real, const N: usize>(
-    chain: &Chain<T, N>,
-    q: &Joints<T, N>,
-    target: &Pose<T>,
-    cfg: &PoseLawConfig<T>,
-) -> Result<VelocityCommand<T, N>, ControlError> {
-    check_pose_law(q, target, cfg)?;
-    let k = chain.kinematics(q);
-    let e = body_twist_error(&k.pose, target);
-    let mut qd: Joints<T, N> = k
-        .jacobian_body
-        .tr_mul(gained(&e, cfg.linear_gain, cfg.angular_gain).as_vector());
-    if !all_finite(qd.iter()) {
-        return Err(ControlError::NumericalFailure);
-    }
-    let rep = apply_limits(chain.limits(), q, &mut qd, cfg.limits.lookahead);
-    finish(
-        qd,
-        Diagnostics {
-            sigma_min: Some(sigma_min_estimate(&k.jacobian_body, cfg.dls.iterations)),
-            damping: T::zero(),
-            limits: rep,
-            position_error: Some((target.translation - k.pose.translation).norm()),
-            orientation_error: Some(e.angular().norm()),
             joint_error: None,
         },
     )

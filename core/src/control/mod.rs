@@ -2,7 +2,7 @@
 //! in, a joint-velocity command and diagnostics out. No state, no heap, no panics.
 //!
 //! The laws:
-//! - [`resolved_rate`]: `θ̇ = J_b⁺ K V_b` with the body twist error
+//! - [`pose_law`] with [`PoseLaw::ResolvedRate`]: `θ̇ = J_b⁺ K V_b` with the body twist error
 //!   `V_b = log(g_st(θ)⁻¹ g_d)^∨` (tool frame, `(v, ω)`). With equal linear and
 //!   angular gains and no active limit or damping the error decays along a straight line
 //!   in twist coordinates, `V_b(t) = e^{−Kt} V_b(0)`: the tool follows the screw from the
@@ -11,7 +11,8 @@
 //!   velocity and angular velocity in base coordinates, Pinocchio's
 //!   LOCAL_WORLD_ALIGNED, [`Kinematics::jacobian_world_aligned`](crate::Kinematics::jacobian_world_aligned)), in the tool frame (body
 //!   twist, `J^b`) or in the base frame (spatial twist, `J^s`); see [`ReferenceFrame`].
-//! - [`jacobian_transpose`]: `θ̇ = J_bᵀ K V_b`, the gradient law (no inverse).
+//! - [`pose_law`] with [`PoseLaw::JacobianTranspose`]: `θ̇ = J_bᵀ K V_b`, the gradient
+//!   law (no inverse).
 //! - [`joint_p`]: `θ̇ = K (θ_d − θ)` in joint space.
 //!
 //! ## Damped least squares
@@ -66,7 +67,7 @@ pub use crate::kinematics::ReferenceFrame;
 pub use config::{DlsConfig, JogConfig, JointPConfig, LimitConfig, PoseLawConfig};
 pub use dls::{dls, sigma_min_estimate, DlsSolution};
 pub(crate) use dls::{ldl, ldl_solve, Sq};
-pub use laws::{jacobian_transpose, jog, joint_p, resolved_rate, resolved_rate_from};
+pub use laws::{jog, joint_p, pose_law, PoseLaw};
 pub use limits::{apply_limits, LimitReport};
 
 /// Why a control law produced no command. The caller should command zero velocity.

@@ -19,7 +19,7 @@
 use core::hint::black_box;
 
 use chasles_core::control::{
-    self, apply_limits, body_twist_error, JogConfig, JointPConfig, PoseLawConfig,
+    self, apply_limits, body_twist_error, JogConfig, JointPConfig, PoseLaw, PoseLawConfig,
 };
 use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Pose, ReferenceFrame, Twist, Vec3};
@@ -352,10 +352,11 @@ fn main() -> ! {
     let step = b.measure(
         "control step: resolved_rate (FK + body Jacobian + log + DLS + limits)",
         || {
-            let _ = black_box(control::resolved_rate(
+            let _ = black_box(control::pose_law(
                 black_box(&chain),
                 black_box(&q),
                 black_box(&target),
+                PoseLaw::ResolvedRate,
                 &rr,
             ));
         },
@@ -417,7 +418,7 @@ fn main() -> ! {
     );
 
     // Checks of what was measured.
-    let rr_out = control::resolved_rate(&chain, &q, &target, &rr);
+    let rr_out = control::pose_law(&chain, &q, &target, PoseLaw::ResolvedRate, &rr);
     b.check(
         "resolved_rate gives a finite command",
         rr_out.is_ok_and(|c| c.velocity.iter().all(|x| x.is_finite())),
