@@ -91,12 +91,24 @@ pub fn sp1_vec<T: Real>(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solutions<T> {
 /// [`sp1_vec`] with the cosine and sine of the answer.
 #[inline]
 pub(crate) fn sp1_sc<T: Real>(w: &Vec3<T>, u: &Vec3<T>, v: &Vec3<T>) -> Solutions<Sc<T>> {
-    let up = perp(w, u);
-    let vp = perp(w, v);
-    let (nu, nv) = (up.norm(), vp.norm());
     let t = tol(u.norm().max(v.norm()));
     let axial_ok = (w.dot(u) - w.dot(v)).abs() <= t;
-    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
+    sp1_normal(w, &perp(w, u), &perp(w, v), t, axial_ok)
+}
+
+/// Subproblem 1 from `u′`, `v′` (the components of `u`, `v` normal to `ω`), the
+/// tolerance `t` and whether the axial components agree to it: the cases of
+/// [`sp1_sc`].
+#[inline(always)]
+pub(crate) fn sp1_normal<T: Real>(
+    w: &Vec3<T>,
+    up: &Vec3<T>,
+    vp: &Vec3<T>,
+    t: T,
+    axial_ok: bool,
+) -> Solutions<Sc<T>> {
+    let (nu, nv) = (up.norm(), vp.norm());
+    let (s, c) = (w.dot(&up.cross(vp)), up.dot(vp));
     if nu <= t || nv <= t {
         // p or q on the axis (to tolerance): the angle hardly matters; represented by
         // the one that best aligns what is left of u′ and v′ (0 when either is 0).

@@ -5,7 +5,7 @@
 
 use super::classify::Axes;
 use super::common::{neg_sc, normal_to, Out, Slots, Theta1};
-use crate::ik::subproblems::{rot_vec, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split};
+use crate::ik::subproblems::{rot_vec, sp1_normal, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split};
 use crate::ik::trig::atan2;
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Mat3, Real, Vec3};
@@ -70,31 +70,12 @@ pub(super) struct ThreeParallel<T: Real> {
 fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> (Solutions<Sc<T>>, bool) {
     let (aa, bb) = (w.dot(a), w.dot(b));
     let (up, vp) = (a - w * aa, b - w * bb);
-    let (nu, nv) = (up.norm(), vp.norm());
     let t = lit::<T>(2.0) * sqrt_eps::<T>();
-    let axial_ok = (aa - bb).abs() <= t;
-    let (s, c) = (w.dot(&up.cross(&vp)), up.dot(&vp));
-    if nu <= t || nv <= t {
-        let noise = lit::<T>(64.0) * T::default_epsilon();
-        let free = nu <= noise || nv <= noise;
-        let th = Sc::of(c, s);
-        return if nu <= t && nv <= t && axial_ok {
-            (Solutions::Infinite(th), free)
-        } else {
-            (Solutions::Approximate(th), free)
-        };
-    }
-    let n = T::one() / (nu * nv);
-    let th = Sc {
-        t: atan2(s, c),
-        c: c * n,
-        s: s * n,
-    };
-    if axial_ok && (nu - nv).abs() <= t {
-        (Solutions::One(th), false)
-    } else {
-        (Solutions::Approximate(th), false)
-    }
+    let sol = sp1_normal(w, &up, &vp, t, (aa - bb).abs() <= t);
+    // `a` or `b` on the axis to rounding: the angle is free.
+    let noise = lit::<T>(64.0) * T::default_epsilon();
+    let n2 = noise * noise;
+    (sol, up.norm_squared() <= n2 || vp.norm_squared() <= n2)
 }
 
 /// Subproblem 1 about an axis `ω` for `u = (q, zu)`, `v = (y, zv)` given in an
