@@ -388,14 +388,7 @@ fn perpendicular<T: Real>(z: &Vec3<T>, hint: &Vec3<T>) -> Vec3<T> {
     if h.norm() > half {
         return h.normalize();
     }
-    let a = z.map(|c| c.abs());
-    let e = if a.x <= a.y && a.x <= a.z {
-        Vec3::x()
-    } else if a.y <= a.z {
-        Vec3::y()
-    } else {
-        Vec3::z()
-    };
+    let e = crate::so3::least_aligned_axis(z);
     (e - z * z.dot(&e)).normalize()
 }
 

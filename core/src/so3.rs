@@ -205,3 +205,18 @@ pub fn is_rotation<T: Real>(r: &Mat3<T>, tol: T) -> bool {
     let e = r.transpose() * r - Mat3::identity();
     e.iter().all(|x| x.abs() <= tol) && r.determinant() > T::zero()
 }
+
+/// The base axis (`x`, `y` or `z`) least aligned with `w` (the one of its smallest
+/// absolute component, the first on ties): the seed of a vector normal to `w` whose
+/// cross product or projection with `w` is well conditioned.
+#[must_use]
+pub fn least_aligned_axis<T: Real>(w: &Vec3<T>) -> Vec3<T> {
+    let a = w.map(|c| c.abs());
+    if a.x <= a.y && a.x <= a.z {
+        Vec3::x()
+    } else if a.y <= a.z {
+        Vec3::y()
+    } else {
+        Vec3::z()
+    }
+}

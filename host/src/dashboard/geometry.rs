@@ -53,14 +53,7 @@ pub struct Skeleton {
 
 /// A rotation whose z axis is the unit vector `z`.
 fn rotation_with_z(z: &Vec3<f64>) -> Mat3<f64> {
-    // The base axis least aligned with z keeps the cross product well conditioned.
-    let pick = if z.x.abs() <= z.y.abs() && z.x.abs() <= z.z.abs() {
-        Vec3::x()
-    } else if z.y.abs() <= z.z.abs() {
-        Vec3::y()
-    } else {
-        Vec3::z()
-    };
+    let pick = chasles_core::so3::least_aligned_axis(z);
     let x = (pick - z * z.dot(&pick)).normalize();
     let y = z.cross(&x);
     Mat3::from_columns(&[x, y, *z])

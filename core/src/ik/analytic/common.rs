@@ -157,14 +157,7 @@ impl<T: Real> Theta1<T> {
 
 /// A unit vector normal to the unit `w`.
 pub(super) fn normal_to<T: Real>(w: &Vec3<T>) -> Vec3<T> {
-    let a = if w.x.abs() <= w.y.abs() && w.x.abs() <= w.z.abs() {
-        Vec3::x()
-    } else if w.y.abs() <= w.z.abs() {
-        Vec3::y()
-    } else {
-        Vec3::z()
-    };
-    let n = w.cross(&a);
+    let n = w.cross(&crate::so3::least_aligned_axis(w));
     let l = n.norm();
     if l > T::zero() {
         n / l
