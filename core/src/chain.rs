@@ -100,6 +100,9 @@ pub struct Chain<T: Real, const N: usize> {
     pub(crate) local: [LocalJoint<T>; N],
     pub(crate) base: Pose<T>,
     pub(crate) tool: Pose<T>,
+    /// `tool`'s rotation is the identity (to rounding at build, then exactly): the
+    /// forward pass ends with a shift instead of a composition.
+    pub(crate) tool_aligned: bool,
     pub(crate) home: Pose<T>,
     pub(crate) limits: [JointLimits<T>; N],
 }
@@ -131,11 +134,17 @@ impl<T: Real, const N: usize> Chain<T, N> {
         }
         let inv = home.inverse();
         let body = space.map(|xi| inv.act(&xi));
-        let (base, local, tool) = local_frames(&kinds, &space, &home);
+        let (base, local, mut tool) = local_frames(&kinds, &space, &home);
+        let tool_aligned =
+            (tool.rotation - Mat3::identity()).amax() <= lit::<T>(16.0) * T::default_epsilon();
+        if tool_aligned {
+            tool.rotation = Mat3::identity();
+        }
         Ok(Self {
             local,
             base,
             tool,
+            tool_aligned,
             kinds,
             space,
             body,
@@ -213,6 +222,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             local: self.local.map(|j| j.cast()),
             base: self.base.cast(),
             tool: self.tool.cast(),
+            tool_aligned: self.tool_aligned,
             home: self.home.cast(),
             limits: self.limits.map(|l| JointLimits {
                 lower: cast(l.lower),
@@ -512,10 +522,26 @@ fn local_frames<T: Real, const N: usize>(
     if N == 0 {
         return (Pose::identity(), local, *home);
     }
+    // The last joint's x: the tool's x where the tool's z is the last axis (a URDF
+    // tool0, a DH flange), so that the tool's rotation in the last frame is the
+    // identity and the forward pass ends with a shift ([`Chain::tool_aligned`]).
+    let hz = home.rotation.column(2).into_owned();
+    let last_hint = |x_hint: Vec3<T>| {
+        if hz.dot(&dir(N - 1)) >= T::one() - lit::<T>(64.0) * T::default_epsilon() {
+            home.rotation.column(0).into_owned()
+        } else {
+            x_hint
+        }
+    };
+    let first_hint = if N == 1 {
+        last_hint(Vec3::x())
+    } else {
+        Vec3::x()
+    };
     let mut f = frame(
         dir(0),
         origin(0, &Vec3::zeros()),
-        Vec3::x(),
+        first_hint,
         (N > 1).then(|| dir(1)),
     );
     let base = Pose::new(Mat3::from_columns(&[f.0, f.1, f.2]), f.3);
@@ -544,7 +570,8 @@ fn local_frames<T: Real, const N: usize>(
             let yr = y * ca + z * sa;
             let zr = z * ca - y * sa;
             let next = (i + 2 < N).then(|| dir(i + 2));
-            let fx = frame(zr, on, x, next);
+            let hint = if i + 2 == N { last_hint(x) } else { x };
+            let fx = frame(zr, on, hint, next);
             // Rz(φ) from (x, yr) to the next frame's x.
             let (sp, cp) = unit_sc(yr.dot(&fx.0), x.dot(&fx.0));
             let ln = &mut local[i + 1];

@@ -30,7 +30,11 @@ pub const MAX_JOINTS: usize = 8;
 
 /// A `Chain<f64, N>` for any `N` in `1..=`[`MAX_JOINTS`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[allow(missing_docs)] // Variant `Ck` holds a k-joint chain.
+#[allow(missing_docs)]
+// Variant `Ck` holds a k-joint chain.
+// Variants grow by ~200 B a joint by design; one per loaded arm, and boxing would cost
+// the `Copy` the offline commands rely on.
+#[allow(clippy::large_enum_variant)]
 pub enum AnyChain {
     C1(Chain<f64, 1>),
     C2(Chain<f64, 2>),
