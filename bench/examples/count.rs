@@ -19,18 +19,19 @@ fn main() {
     for i in 0..n {
         let q = black_box(&qs[i % 64]);
         acc += match what {
-            "fk" => c.fk(q).translation.x,
-            "kin" => c.kinematics(q).jacobian_body[(0, 0)],
+            // The whole result is kept (black_box), so no part of the pass is dropped.
+            "fk" => black_box(c.fk(q)).translation.x,
+            "kin" => black_box(c.kinematics(q)).jacobian_body[(0, 0)],
             "manip" => Manipulability::of(&c.jacobian_space(q)).sigma_min,
             // The peer, same arm (from the same URDF), same configurations.
             "kfk" => {
                 kc.set_joint_positions_unchecked(black_box(&raw[i % 64]));
-                kc.end_transform().translation.vector.x
+                black_box(kc.end_transform()).translation.vector.x
             }
             "kkin" => {
                 kc.set_joint_positions_unchecked(black_box(&raw[i % 64]));
                 kc.update_transforms();
-                k::jacobian(&kc)[(0, 0)]
+                black_box(k::jacobian(&kc))[(0, 0)]
             }
             _ => 0.0,
         };
