@@ -75,11 +75,30 @@ pub const EMULATOR_MAX_MISSED_TICKS: u16 = 200;
 /// [`StartError`] if the built-in model or configuration is refused (a unit test
 /// checks they are not).
 pub fn simulated_arm(id: Identity) -> Result<(Controller<DOF>, Plant<DOF>), StartError> {
+    let base = Config::default();
+    let a = model::ur5()
+        .map_err(|_| StartError::Model)?
+        .limits()
+        .iter()
+        .fold(0f32, |m, l| m.max(l.acceleration));
     let cfg = Config {
         max_missed_ticks: EMULATOR_MAX_MISSED_TICKS,
-        ..Config::default()
+        tracking_limit: emulator_tracking_limit(base.tracking_limit, a, base.tick_hz),
+        ..base
     };
     simulated_arm_with(id, cfg)
+}
+
+/// The tracking bound of an emulated board (rad or m): the real board's `limit` plus
+/// the lag that a command held through [`EMULATOR_MAX_MISSED_TICKS`] of host stall
+/// builds while the reference accelerates at `accel` (the model's largest), `½ a t²`:
+/// 0.05 + 0.2 rad for the built-in arm. Without it, a QEMU image whose host stalled it
+/// for 100 ms while a joint move accelerated faulted with `TrackingError` (CI, a link-
+/// loss scenario), where a real board's 5-tick bound would have said `Overrun`.
+#[must_use]
+pub fn emulator_tracking_limit(limit: f32, accel: f32, tick_hz: u16) -> f32 {
+    let gap = f32::from(EMULATOR_MAX_MISSED_TICKS) / f32::from(tick_hz.max(1));
+    limit + 0.5 * accel * gap * gap
 }
 
 /// [`simulated_arm`] with the given configuration (tests use the real board's).
@@ -102,4 +121,28 @@ pub fn simulated_arm_with(
     );
     let ctl = Controller::try_new(chain, cfg, id).map_err(|_| StartError::Config)?;
     Ok((ctl, plant))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_emulated_arm_tolerates_the_lag_of_its_own_missed_tick_bound() {
+        let (ctl, _) = simulated_arm(Identity::new("t", crate::wire::CostUnit::Cycles))
+            .expect("the built-in arm starts");
+        let cfg = ctl.config();
+        let real = Config::default();
+        assert_eq!(cfg.max_missed_ticks, EMULATOR_MAX_MISSED_TICKS);
+        // 200 ms held at 10 rad/s²: ½ a t² = 0.2 rad on top of the real bound.
+        let want = real.tracking_limit + 0.2;
+        assert!(
+            (cfg.tracking_limit - want).abs() < 1e-5,
+            "{}",
+            cfg.tracking_limit
+        );
+        // The real board's bounds are untouched.
+        assert_eq!(real.tracking_limit, 0.05);
+        assert_eq!(real.max_missed_ticks, 5);
+    }
 }
