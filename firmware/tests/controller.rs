@@ -484,6 +484,51 @@ fn a_non_finite_joint_reading_faults_with_the_joint() {
     }));
 }
 
+/// A joint that stops following (blocked, a slipping coupling) while its trajectory
+/// goes on: once it lags by more than the tracking bound (the real board's 0.05 rad),
+/// the controller faults with `TrackingError` naming that joint, stopping with a ramp.
+#[test]
+fn a_joint_that_stops_following_its_trajectory_faults_with_tracking_error() {
+    let mut r = Rig::new();
+    let limit = r.ctl.config().tracking_limit;
+    assert_eq!(limit, 0.05, "the real board's bound");
+    let mut to = near_ready([0.0; DOF]);
+    to[1] += 1.0;
+    r.move_id(Command::MoveJoints { target: jv(&to) });
+    r.run(50);
+    assert_eq!(r.ctl.mode(), Mode::JointMove);
+    // Joint 1 is held where it is from now on; the others move freely.
+    let mut q = r.plant.positions();
+    let stuck = q[1];
+    let mut ticks = 0;
+    while r.ctl.mode() == Mode::JointMove && ticks < 2000 {
+        q = r.plant.positions();
+        q[1] = stuck;
+        r.plant.set_positions(q);
+        r.step();
+        ticks += 1;
+    }
+    assert_eq!(r.ctl.mode(), Mode::Stopping, "after {ticks} ticks");
+    assert_eq!(
+        r.ctl.pending_fault(),
+        Some(Fault::TrackingError { joint: 1 })
+    );
+    // Not before the lag could exceed the bound: the reference moves at most at the
+    // velocity limit, so 0.05 rad takes at least 0.05 / v_max.
+    let vmax = r.ctl.chain().limits()[1].velocity;
+    assert!(
+        ticks as f32 >= limit / vmax * 1000.0,
+        "faulted after {ticks} ticks"
+    );
+    r.run_until(3000, |r| r.ctl.mode() == Mode::Faulted)
+        .expect("faulted after the ramp");
+    assert_eq!(r.ctl.fault(), Some(Fault::TrackingError { joint: 1 }));
+    assert_eq!(r.speed(), 0.0);
+    assert!(r.events.contains(&Event::Faulted {
+        fault: Fault::TrackingError { joint: 1 }
+    }));
+}
+
 #[test]
 fn bad_values_are_refused_with_their_error_and_change_nothing() {
     let mut r = Rig::new();
