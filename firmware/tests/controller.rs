@@ -475,13 +475,7 @@ fn a_non_finite_joint_reading_faults_with_the_joint() {
     for (x, y) in before.iter().zip(after.iter()) {
         assert!((x - y).abs() <= a * 1e-3 * 1.001, "{before:?} -> {after:?}");
     }
-    r.run_until(2000, |r| r.ctl.mode() == Mode::Faulted)
-        .expect("faulted after the ramp");
-    assert_eq!(r.ctl.fault(), Some(Fault::SensorFault { joint: 4 }));
-    assert_eq!(r.speed(), 0.0);
-    assert!(r.events.contains(&Event::Faulted {
-        fault: Fault::SensorFault { joint: 4 }
-    }));
+    r.ends_faulted_with(2000, Fault::SensorFault { joint: 4 });
 }
 
 /// A joint that stops following (blocked, a slipping coupling) while its trajectory
@@ -520,13 +514,7 @@ fn a_joint_that_stops_following_its_trajectory_faults_with_tracking_error() {
         ticks as f32 >= limit / vmax * 1000.0,
         "faulted after {ticks} ticks"
     );
-    r.run_until(3000, |r| r.ctl.mode() == Mode::Faulted)
-        .expect("faulted after the ramp");
-    assert_eq!(r.ctl.fault(), Some(Fault::TrackingError { joint: 1 }));
-    assert_eq!(r.speed(), 0.0);
-    assert!(r.events.contains(&Event::Faulted {
-        fault: Fault::TrackingError { joint: 1 }
-    }));
+    r.ends_faulted_with(3000, Fault::TrackingError { joint: 1 });
 }
 
 #[test]

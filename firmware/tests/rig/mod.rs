@@ -109,6 +109,16 @@ impl Rig {
         None
     }
 
+    /// Runs out a ramped stop toward `fault` (at most `max` ticks) and checks how it
+    /// ends: faulted with `fault`, at rest, the event sent.
+    pub fn ends_faulted_with(&mut self, max: u32, fault: Fault) {
+        self.run_until(max, |r| r.ctl.mode() == Mode::Faulted)
+            .expect("faulted after the ramp");
+        assert_eq!(self.ctl.fault(), Some(fault));
+        assert_eq!(self.speed(), 0.0);
+        assert!(self.events.contains(&Event::Faulted { fault }));
+    }
+
     pub fn drain(&mut self) {
         let out = std::mem::take(&mut self.link.outbox);
         for b in out {
