@@ -108,18 +108,13 @@ fn bad_input_is_refused() {
     assert_eq!(LinePath::new(&a, &b), Err(PathError::NonFinite));
     let p = LinePath::new(&a, &pose([0.1, 0.0, 0.0], [0.0; 3])).unwrap();
     let lim = CartesianLimits::default();
-    assert_eq!(
-        p.scalar_limits(&lim, 0.0, 1.0),
-        Err(PathError::ScaleOutOfRange)
-    );
-    assert_eq!(
-        p.scalar_limits(&lim, 1.5, 1.0),
-        Err(PathError::ScaleOutOfRange)
-    );
-    assert_eq!(
-        p.scalar_limits(&lim, 1.0, f64::NAN),
-        Err(PathError::ScaleOutOfRange)
-    );
+    for (speed, accel) in [(0.0, 1.0), (1.5, 1.0), (1.0, f64::NAN)] {
+        assert_eq!(
+            p.scalar_limits(&lim, speed, accel),
+            Err(PathError::ScaleOutOfRange),
+            "speed {speed}, accel {accel}"
+        );
+    }
     let bad = CartesianLimits {
         angular_jerk: f64::INFINITY,
         ..lim
