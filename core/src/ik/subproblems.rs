@@ -108,7 +108,13 @@ pub(crate) fn sp1_normal<T: Real>(
     axial_ok: bool,
 ) -> Solutions<Sc<T>> {
     let (nu, nv) = (up.norm(), vp.norm());
-    let (s, c) = (w.dot(&up.cross(vp)), up.dot(vp));
+    sp1_of(nu, nv, w.dot(&up.cross(vp)), up.dot(vp), t, axial_ok)
+}
+
+/// Subproblem 1's cases from the lengths `nu`, `nv` of `u′`, `v′` and `s = ωᵀ(u′ × v′)`,
+/// `c = u′ᵀv′` (see [`sp1_normal`]).
+#[inline(always)]
+pub(crate) fn sp1_of<T: Real>(nu: T, nv: T, s: T, c: T, t: T, axial_ok: bool) -> Solutions<Sc<T>> {
     if nu <= t || nv <= t {
         // p or q on the axis (to tolerance): the angle hardly matters; represented by
         // the one that best aligns what is left of u′ and v′ (0 when either is 0).

@@ -195,9 +195,9 @@ impl<T: Real> AnalyticIk<T> {
                     classify::Found::SphericalParallel { pw } => {
                         Solver::SphericalParallel(spherical::Parallel::new(&axes, pw))
                     }
-                    classify::Found::ThreeParallel { p56 } => {
-                        Solver::ThreeParallel(three_parallel::ThreeParallel::new(&axes, p56))
-                    }
+                    classify::Found::ThreeParallel { p56 } => Solver::ThreeParallel(
+                        three_parallel::ThreeParallel::new(&axes, p56, &chain.home().inverse()),
+                    ),
                 };
                 return Ok(Self {
                     class: Classification {
@@ -239,15 +239,23 @@ impl<T: Real> AnalyticIk<T> {
             crate::pose::orthonormalize(&target.rotation),
             target.translation,
         );
-        let mut g = target.compose(&self.home_inv);
-        if self.class.reversed {
-            g = g.inverse();
-        }
         let mut out = Out::new(self.class.reversed);
+        let reversed = self.class.reversed;
+        // G = target · h⁻¹, or its inverse for a chain solved in reversed order; the
+        // three-parallel solver in order takes the target as it is (no G formed).
+        let g = || {
+            let g = target.compose(&self.home_inv);
+            if reversed {
+                g.inverse()
+            } else {
+                g
+            }
+        };
         match &self.solver {
-            Solver::SphericalIntersecting(s) => s.solve(&g, &mut out),
-            Solver::SphericalParallel(s) => s.solve(&g, &mut out),
-            Solver::ThreeParallel(s) => s.solve(&g, &mut out),
+            Solver::SphericalIntersecting(s) => s.solve(&g(), &mut out),
+            Solver::SphericalParallel(s) => s.solve(&g(), &mut out),
+            Solver::ThreeParallel(s) if !reversed => s.solve_target(&target, &mut out),
+            Solver::ThreeParallel(s) => s.solve(&g(), &mut out),
         }
         Ok(out.into_solutions())
     }

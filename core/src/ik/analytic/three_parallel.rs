@@ -5,7 +5,7 @@
 
 use super::classify::Axes;
 use super::common::{neg_sc, normal_to, Out, Slots, Theta1};
-use crate::ik::subproblems::{rot_vec, sp1_normal, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split};
+use crate::ik::subproblems::{sp1_of, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split};
 use crate::ik::trig::atan2;
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Mat3, Real, Vec3};
@@ -22,6 +22,13 @@ pub(super) struct ThreeParallel<T: Real> {
     r: [Vec3<T>; 6],
     /// The axis-5/6 intersection at home.
     pw: Vec3<T>,
+    /// The frame of axis 6, `W = [e₆ f₆ ω₆]` (right-handed, ω₆ its z): the
+    /// wrist's vectors are kept in its coordinates, where a rotation about ω₆ is a
+    /// plane rotation of x and y and a component along ω₆ is z.
+    w6f: Mat3<T>,
+    /// `(R_h⁻¹ W, h⁻¹ p₅₆)` for the chain's home `h` (see
+    /// [`ThreeParallel::solve_target`]; unused for a chain solved in reversed order).
+    home_inv_w: (Mat3<T>, Vec3<T>),
     /// The middle of the reachable range of `‖e₃ r₄ − r₂‖` (used to pick θ₆ when it
     /// is free at the wrist singularity θ₅ = 0).
     mid_reach: T,
@@ -36,7 +43,7 @@ pub(super) struct ThreeParallel<T: Real> {
     /// `K = 1 − k5² − A₅² − B₅²`, for the quadrature `Q² = ‖b⊥ω₆‖² − K + 2 k5 C`
     /// of the θ₅ equation (0 for the usual orthogonal wrist axes).
     kq5: T,
-    /// `ω₂`, `r₄ − p₅₆` and `e` split about axis 5.
+    /// `ω₂`, `r₄ − p₅₆` and `e` split about axis 5, in the frame of axis 6.
     wp5: Split<T>,
     v5: Split<T>,
     e5: Split<T>,
@@ -59,23 +66,30 @@ pub(super) struct ThreeParallel<T: Real> {
     z4: T,
 }
 
-/// Subproblem 1 for unit vectors `a`, `b` (rotate `a` onto `b` about `ω`): as
-/// [`sp1`](crate::ik::subproblems::sp1) with `‖a‖ = ‖b‖ = 1`, and whether the angle
-/// is undetermined (`a` or `b` on the axis to rounding; else, even within the
-/// tolerance of the axis, the angle returned is the best one). The components normal
-/// to `ω` are formed as vectors: their lengths and products from `aᵀb`, `ωᵀa`
-/// instead would cancel catastrophically when `a`, `b` are close to `ω` (next to the
-/// wrist singularity).
+/// Subproblem 1 for unit vectors `a`, `b` given in the frame of axis 6 (rotate `a`
+/// onto `b` about ω₆ = z): as [`sp1`](crate::ik::subproblems::sp1) with
+/// `‖a‖ = ‖b‖ = 1`, and whether the angle is undetermined (`a` or `b` on the axis to
+/// rounding; else, even within the tolerance of the axis, the angle returned is the
+/// best one). The components normal to ω₆ are the x, y parts: their lengths and
+/// products from `aᵀb`, `a_z` instead would cancel catastrophically when `a`, `b` are
+/// close to ω₆ (next to the wrist singularity).
 #[inline(always)]
-fn sp1_unit<T: Real>(w: &Vec3<T>, a: &Vec3<T>, b: &Vec3<T>) -> (Solutions<Sc<T>>, bool) {
-    let (aa, bb) = (w.dot(a), w.dot(b));
-    let (up, vp) = (a - w * aa, b - w * bb);
+fn sp1_unit<T: Real>(a: &Vec3<T>, b: &Vec3<T>) -> (Solutions<Sc<T>>, bool) {
+    let (nu2, nv2) = (a.x * a.x + a.y * a.y, b.x * b.x + b.y * b.y);
     let t = lit::<T>(2.0) * sqrt_eps::<T>();
-    let sol = sp1_normal(w, &up, &vp, t, (aa - bb).abs() <= t);
+    let (s, c) = (a.x * b.y - a.y * b.x, a.x * b.x + a.y * b.y);
+    let sol = sp1_of(nu2.sqrt(), nv2.sqrt(), s, c, t, (a.z - b.z).abs() <= t);
     // `a` or `b` on the axis to rounding: the angle is free.
     let noise = lit::<T>(64.0) * T::default_epsilon();
     let n2 = noise * noise;
-    (sol, up.norm_squared() <= n2 || vp.norm_squared() <= n2)
+    (sol, nu2 <= n2 || nv2 <= n2)
+}
+
+/// `exp(ω̂₆θ) x` in the frame of axis 6 (a plane rotation of x and y) for
+/// `(cos θ, sin θ) = (c, s)`.
+#[inline(always)]
+fn rot6<T: Real>(c: T, s: T, x: &Vec3<T>) -> Vec3<T> {
+    Vec3::new(c * x.x - s * x.y, s * x.x + c * x.y, x.z)
 }
 
 /// Subproblem 1 about an axis `ω` for `u = (q, zu)`, `v = (y, zv)` given in an
@@ -133,8 +147,9 @@ struct TpTheta5<T: Real> {
 }
 
 impl<T: Real> ThreeParallel<T> {
-    /// The constants for the axes `axes` with axes 5 and 6 meeting in `pw`.
-    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>) -> Self {
+    /// The constants for the axes `axes` with axes 5 and 6 meeting in `pw`, for the
+    /// chain with home pose `home_inv⁻¹`.
+    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>, home_inv: &Pose<T>) -> Self {
         let (w, r) = (&axes.w, &axes.r);
         let mid_reach = {
             let (u, v) = (r[3] - r[2], r[1] - r[2]);
@@ -143,6 +158,10 @@ impl<T: Real> ThreeParallel<T> {
             (up.norm_squared() + vp.norm_squared() + ax * ax).sqrt()
         };
         let (wp, w5, w6) = (w[1], w[4], w[5]);
+        let e6 = normal_to(&w6);
+        let w6f = Mat3::from_columns(&[e6, w6.cross(&e6), w6]);
+        // In the frame of axis 6.
+        let in6 = |x: &Vec3<T>| w6f.tr_mul(x);
         let up = w6 - w5 * w5.dot(&w6);
         let h5 = Harmonic::new(wp.dot(&up), wp.dot(&w5.cross(&w6)));
         let k5 = wp.dot(&w5) * w5.dot(&w6);
@@ -158,15 +177,17 @@ impl<T: Real> ThreeParallel<T> {
             w: *w,
             r: *r,
             pw,
+            w6f,
+            home_inv_w: (home_inv.rotation * w6f, home_inv.transform_point(&pw)),
             mid_reach,
             theta1: Theta1::new(&w[0], &r[0], &w[1], &pw),
             sp3: Sp3::new(&w[2], &(r[3] - r[2]), &(r[1] - r[2])),
             h5,
             k5,
             kq5: T::one() - k5 * k5 - h5.rho2(),
-            wp5: Split::new(&w5, &wp),
-            v5: Split::new(&w5, &(r[3] - pw)),
-            e5: Split::new(&w5, &e),
+            wp5: Split::new(&in6(&w5), &in6(&wp)),
+            v5: Split::new(&in6(&w5), &in6(&(r[3] - pw))),
+            e5: Split::new(&in6(&w5), &in6(&e)),
             e,
             sigma3,
             sigma4: sign(w[3].dot(&wp)),
@@ -194,27 +215,56 @@ impl<T: Real> ThreeParallel<T> {
     /// 2–4, θ₄ from the sum θ₂ + θ₃ + θ₄. Sines and cosines come from the
     /// subproblems, never from `sin`/`cos`.
     pub(super) fn solve(&self, g: &Pose<T>, out: &mut Out<T>) {
-        let u = g.transform_point(&self.pw) - self.r[0];
+        // R_G W: Mᵀ of the basis below comes out in the frame of axis 6.
+        self.solve_in(&(g.rotation * self.w6f), &g.transform_point(&self.pw), out);
+    }
+
+    /// [`ThreeParallel::solve`] for `G = target · h⁻¹` (a chain solved in its own
+    /// order) without forming `G`: `R_G W = R_t (R_h⁻¹ W)`, `G p₅₆ = target (h⁻¹ p₅₆)`.
+    #[inline(always)]
+    pub(super) fn solve_target(&self, target: &Pose<T>, out: &mut Out<T>) {
+        let (hw, hp) = &self.home_inv_w;
+        self.solve_in(&(target.rotation * hw), &target.transform_point(hp), out);
+    }
+
+    /// [`ThreeParallel::solve`] from `rgw = R_G W` and `x = G p₅₆`.
+    #[inline(always)]
+    fn solve_in(&self, rgw: &Mat3<T>, x: &Vec3<T>, out: &mut Out<T>) {
+        let u = x - self.r[0];
         let s1 = self.theta1.solve(&u);
         if let Solutions::Infinite(_) = s1 {
-            self.solve_free(g, &u, out);
+            self.solve_free(rgw, x, &u, out);
         } else {
-            self.solve_from(g, &u, s1, out);
+            self.solve_from(rgw, x, &u, s1, out);
         }
+    }
+
+    /// `G` from `rgw = R_G W` and `x = G p₅₆`, for the singular cases' searches.
+    fn goal(&self, rgw: &Mat3<T>, x: &Vec3<T>) -> Pose<T> {
+        let r = rgw * self.w6f.transpose();
+        Pose::new(r, x - r * self.pw)
     }
 
     /// [`ThreeParallel::solve`] at the shoulder singularity: `p₅₆` on axis 1, θ₁
     /// free, but θ₅, θ₆ and the planar reach depend on it.
     #[cold]
     #[inline(never)]
-    fn solve_free(&self, g: &Pose<T>, u: &Vec3<T>, out: &mut Out<T>) {
-        let phi = neg_sc(self.free_theta1(g, u));
-        self.solve_from(g, u, Solutions::Infinite(phi), out);
+    fn solve_free(&self, rgw: &Mat3<T>, x: &Vec3<T>, u: &Vec3<T>, out: &mut Out<T>) {
+        let phi = neg_sc(self.free_theta1(rgw, x, u));
+        self.solve_from(rgw, x, u, Solutions::Infinite(phi), out);
     }
 
-    /// [`ThreeParallel::solve`] for the θ₁ solutions `s1` (as φ = −θ₁).
+    /// [`ThreeParallel::solve`] for the θ₁ solutions `s1` (as φ = −θ₁), with
+    /// `rgw = R_G W`, `x = G p₅₆`.
     #[inline(always)]
-    fn solve_from(&self, g: &Pose<T>, u: &Vec3<T>, s1: Solutions<Sc<T>>, out: &mut Out<T>) {
+    fn solve_from(
+        &self,
+        rgw: &Mat3<T>,
+        x: &Vec3<T>,
+        u: &Vec3<T>,
+        s1: Solutions<Sc<T>>,
+        out: &mut Out<T>,
+    ) {
         let p = self;
         let u = *u;
         // Every angle is known by its sine and cosine first; the angles themselves
@@ -230,7 +280,7 @@ impl<T: Real> ThreeParallel<T> {
         let (ph5, th0) = (p.h5.phase(), p.sp3.phase());
         let (a1, n1) = s1.to_array();
         for (i, &phi) in a1.iter().take(n1).enumerate() {
-            let st = self.tp_theta1(&g.rotation, &u, neg_sc(phi));
+            let st = self.tp_theta1(rgw, &u, neg_sc(phi));
             at.put(i, st.t1);
             let two5 = matches!(st.s5, Solutions::Two(..));
             if two5 {
@@ -239,7 +289,7 @@ impl<T: Real> ThreeParallel<T> {
             let (a5, n5) = st.s5.to_array();
             for (j, &t5) in a5.iter().take(n5).enumerate() {
                 let b5 = 2 * i + j;
-                let s5t = self.tp_theta5(g, &st, t5);
+                let s5t = self.tp_theta5(rgw, x, &st, t5);
                 let (t6, y, ny, nyz) = (s5t.t6, s5t.y, s5t.ny, s5t.nyz);
                 if let Some(x) = b5s.get_mut(b5) {
                     *x = if two5 {
@@ -250,7 +300,7 @@ impl<T: Real> ThreeParallel<T> {
                 }
                 at.put(4 + b5, t6);
                 // θ₂ + θ₃ + θ₄ from R₂R₃R₄ e = M R₆ᵀR₅ᵀ e.
-                let h = rot_vec(&self.w[5], t6.c, -t6.s, &p.e5.rot(t5.c, -t5.s));
+                let h = rot6(t6.c, -t6.s, &p.e5.rot(t5.c, -t5.s));
                 at.put_yx(8 + b5, st.mf.dot(&h), st.me.dot(&h));
                 let s3 = p.sp3.solve_lazy(nyz);
                 let two3 = matches!(s3, Solutions::Two(..));
@@ -301,25 +351,26 @@ impl<T: Real> ThreeParallel<T> {
 
     /// Three parallel, for one θ₁: with M = R₁ᵀ R_G = R₂R₃R₄R₅R₆, everything needs
     /// only Mᵀ applied to the basis (e, f, ω₂) of the plane of axes 2–4
-    /// (Mᵀx = R_Gᵀ(R₁x)); θ₅ from ω₂ᵀ R₅ ω₆ = ω₂ᵀ M ω₆ (R₂R₃R₄ keeps ω₂).
+    /// (Mᵀx = R_Gᵀ(R₁x)), here in the frame of axis 6 (`rgw = R_G W`, so
+    /// `rgwᵀ x = Wᵀ Mᵀ R₁ᵀ x`); θ₅ from ω₂ᵀ R₅ ω₆ = ω₂ᵀ M ω₆ (R₂R₃R₄ keeps ω₂).
     #[inline(always)]
-    fn tp_theta1(&self, rg: &Mat3<T>, u: &Vec3<T>, t1: Sc<T>) -> TpTheta1<T> {
+    fn tp_theta1(&self, rgw: &Mat3<T>, u: &Vec3<T>, t1: Sc<T>) -> TpTheta1<T> {
         let p = self;
         let (r1e, r1f, r1w) = (
             p.e0.rot(t1.c, t1.s),
             p.f0.rot(t1.c, t1.s),
             p.wp0.rot(t1.c, t1.s),
         );
-        let (me, mf) = (rg.tr_mul(&r1e), rg.tr_mul(&r1f));
+        let (me, mf) = (rgw.tr_mul(&r1e), rgw.tr_mul(&r1f));
         // (e, f, ω₂) is right-handed orthonormal, and so is its image.
         let b = me.cross(&mf);
-        let w6 = &self.w[5];
-        let d5 = b.dot(w6);
+        // ω₆ᵀb is b's z.
+        let d5 = b.z;
         // The quadrature of the θ₅ equation from ‖b − ω₆ωᵀ₆b‖ = ‖(R₅ᵀω₂)⊥ω₆‖,
         // accurate next to θ₅ = 0 where the equation has a double root (its cosine
         // form alone would give θ₅ to √ε only).
-        let (c5, bp) = (d5 - p.k5, b - w6 * d5);
-        let q5 = bp.norm_squared() - p.kq5 + (c5 + c5) * p.k5;
+        let c5 = d5 - p.k5;
+        let q5 = b.x * b.x + b.y * b.y - p.kq5 + (c5 + c5) * p.k5;
         let s5 = p.h5.solve_q_lazy(c5, q5, T::one() + d5.abs());
         // y − r₂ = r₁ − r₂ + R₁ᵀ(x − r₁) + M R₆ᵀR₅ᵀ(r₄ − p₅₆) for y = e₂e₃ r₄, in
         // (e, f, ω₂) coordinates: here the part without θ₅, θ₆.
@@ -340,21 +391,21 @@ impl<T: Real> ThreeParallel<T> {
 
     /// Three parallel, for one (θ₁, θ₅): θ₆ from R₆ᵀR₅ᵀ ω₂ = Mᵀ ω₂, then y − r₂.
     #[inline(always)]
-    fn tp_theta5(&self, g: &Pose<T>, st: &TpTheta1<T>, t5: Sc<T>) -> TpTheta5<T> {
-        let (p, w6) = (self, &self.w[5]);
+    fn tp_theta5(&self, rgw: &Mat3<T>, x: &Vec3<T>, st: &TpTheta1<T>, t5: Sc<T>) -> TpTheta5<T> {
+        let p = self;
         let a = p.wp5.rot(t5.c, -t5.s);
-        let (s6, free) = sp1_unit(w6, &a, &st.b);
+        let (s6, free) = sp1_unit(&a, &st.b);
         let t6 = match s6 {
             // θ₅ = 0: axes 2, 3, 4, 6 parallel and θ₆ free.
             Solutions::Infinite(_) if free => {
                 // (θ₅ may have come unevaluated: from its sine and cosine)
-                let t6 = self.free_theta6(g, -st.t1.t, atan2(t5.s, t5.c));
+                let t6 = self.free_theta6(&self.goal(rgw, x), -st.t1.t, atan2(t5.s, t5.c));
                 let (s, c) = t6.sin_cos();
                 Sc { t: t6, c, s }
             }
             _ => neg_sc(s6.first()),
         };
-        let v = rot_vec(w6, t6.c, -t6.s, &p.v5.rot(t5.c, -t5.s));
+        let v = rot6(t6.c, -t6.s, &p.v5.rot(t5.c, -t5.s));
         let y = [
             st.y0[0] + st.me.dot(&v),
             st.y0[1] + st.mf.dot(&v),
@@ -377,13 +428,13 @@ impl<T: Real> ThreeParallel<T> {
     /// inside its reachable range as possible — by a grid and golden-section search.
     #[cold]
     #[inline(never)]
-    fn free_theta1(&self, g: &Pose<T>, u: &Vec3<T>) -> Sc<T> {
+    fn free_theta1(&self, rgw: &Mat3<T>, x: &Vec3<T>, u: &Vec3<T>) -> Sc<T> {
         let p = self;
         let (lo, hi, axial) = p.sp3.reach();
         let margin = |th: T| -> T {
             let (s, c) = th.sin_cos();
-            let st = self.tp_theta1(&g.rotation, u, Sc { t: th, c, s });
-            let x5 = p.h5.ratio(st.b.dot(&self.w[5]) - p.k5);
+            let st = self.tp_theta1(rgw, u, Sc { t: th, c, s });
+            let x5 = p.h5.ratio(st.b.z - p.k5);
             let real = x5.abs() <= T::one(); // false for NaN
             if !real {
                 // No real θ₅: how far off, in the units of the reach.
@@ -393,7 +444,7 @@ impl<T: Real> ThreeParallel<T> {
             a5.iter()
                 .take(n5)
                 .fold(-T::max_value().unwrap_or(T::one()), |m, t5| {
-                    let nyz = self.tp_theta5(g, &st, *t5).nyz;
+                    let nyz = self.tp_theta5(rgw, x, &st, *t5).nyz;
                     let d = (nyz * nyz - axial * axial).max(T::zero()).sqrt();
                     m.max((d - lo).min(hi - d))
                 })
