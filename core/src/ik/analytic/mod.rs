@@ -185,18 +185,21 @@ impl<T: Real> AnalyticIk<T> {
             size = size.max(xi.angular().cross(&xi.linear()).norm());
         }
         let len = tol * (T::one() + size);
+        let home_inv = chain.home().inverse();
         for (screws, reversed) in [(fwd, false), (rev, true)] {
             let axes = Axes::new(&screws);
             if let Some(family) = axes.classify(tol, len) {
                 let solver = match family {
                     classify::Found::SphericalIntersecting { pw, r12 } => {
-                        Solver::SphericalIntersecting(spherical::Intersecting::new(&axes, pw, r12))
+                        Solver::SphericalIntersecting(spherical::Intersecting::new(
+                            &axes, pw, r12, &home_inv,
+                        ))
                     }
                     classify::Found::SphericalParallel { pw } => {
-                        Solver::SphericalParallel(spherical::Parallel::new(&axes, pw))
+                        Solver::SphericalParallel(spherical::Parallel::new(&axes, pw, &home_inv))
                     }
                     classify::Found::ThreeParallel { p56 } => Solver::ThreeParallel(
-                        three_parallel::ThreeParallel::new(&axes, p56, &chain.home().inverse()),
+                        three_parallel::ThreeParallel::new(&axes, p56, &home_inv),
                     ),
                 };
                 return Ok(Self {
@@ -204,7 +207,7 @@ impl<T: Real> AnalyticIk<T> {
                         family: family.family(),
                         reversed,
                     },
-                    home_inv: chain.home().inverse(),
+                    home_inv,
                     solver,
                 });
             }
@@ -241,21 +244,21 @@ impl<T: Real> AnalyticIk<T> {
         );
         let mut out = Out::new(self.class.reversed);
         let reversed = self.class.reversed;
-        // G = target · h⁻¹, or its inverse for a chain solved in reversed order; the
-        // three-parallel solver in order takes the target as it is (no G formed).
-        let g = || {
-            let g = target.compose(&self.home_inv);
-            if reversed {
-                g.inverse()
-            } else {
-                g
+        // G = target · h⁻¹, or its inverse for a chain solved in reversed order; in
+        // its own order, each family takes the target as it is (no G formed).
+        if !reversed {
+            match &self.solver {
+                Solver::SphericalIntersecting(s) => s.solve_target(&target, &mut out),
+                Solver::SphericalParallel(s) => s.solve_target(&target, &mut out),
+                Solver::ThreeParallel(s) => s.solve_target(&target, &mut out),
             }
-        };
-        match &self.solver {
-            Solver::SphericalIntersecting(s) => s.solve(&g(), &mut out),
-            Solver::SphericalParallel(s) => s.solve(&g(), &mut out),
-            Solver::ThreeParallel(s) if !reversed => s.solve_target(&target, &mut out),
-            Solver::ThreeParallel(s) => s.solve(&g(), &mut out),
+        } else {
+            let g = target.compose(&self.home_inv).inverse();
+            match &self.solver {
+                Solver::SphericalIntersecting(s) => s.solve(&g, &mut out),
+                Solver::SphericalParallel(s) => s.solve(&g, &mut out),
+                Solver::ThreeParallel(s) => s.solve(&g, &mut out),
+            }
         }
         Ok(out.into_solutions())
     }

@@ -18,6 +18,12 @@ struct Wrist<T: Real> {
     w: [Vec3<T>; 6],
     /// A unit vector normal to `ω₆`.
     e: Vec3<T>,
+    /// `e` and `ω₆ × e` split about `ω₅` (θ₆ from `R₅e` and `R₅(ω₆ × e)`).
+    e5: Split<T>,
+    f5: Split<T>,
+    /// `σ` with `ω₃ = σω₂` to rounding (axes 2 and 3 parallel: `R₂R₃` one rotation
+    /// about `ω₂` by `θ₂ + σθ₃`).
+    sigma23: Option<T>,
     /// Subproblem 2 for θ₄, θ₅: the axes, and `ω₆` split about `ω₅`.
     sp2: FixedSp2<T>,
     w6: Sp2Point<T>,
@@ -234,20 +240,58 @@ impl<T: Real> Pending<T> {
 impl<T: Real> Wrist<T> {
     fn new(axes: &Axes<T>) -> Self {
         let w = &axes.w;
+        let e = normal_to(&w[5]);
+        let tol = lit::<T>(16.0) * T::default_epsilon();
+        let sigma23 = [T::one(), -T::one()]
+            .into_iter()
+            .find(|&sg| (w[2] - w[1] * sg).amax() <= tol);
         Self {
             w: *w,
-            e: normal_to(&w[5]),
+            e,
+            e5: Split::new(&w[4], &e),
+            f5: Split::new(&w[4], &w[5].cross(&e)),
+            sigma23,
             sp2: FixedSp2::new(&w[3], &w[4]),
             w6: Sp2Point::new(&w[4], &w[5]),
         }
     }
 
-    /// `R_G ω₆` and `R_G e`.
+    /// `G p_w`, `R_G ω₆` and `R_G e` for the wrist centre `p_w` at home.
     #[inline(always)]
-    fn targets(&self, g: &Pose<T>) -> (Vec3<T>, Vec3<T>) {
-        (g.rotation * self.w[5], g.rotation * self.e)
+    fn targets(&self, g: &Pose<T>, pw: &Vec3<T>) -> [Vec3<T>; 3] {
+        [
+            g.transform_point(pw),
+            g.rotation * self.w[5],
+            g.rotation * self.e,
+        ]
     }
 
+    /// `h⁻¹ p_w`, `R_h⁻¹ ω₆`, `R_h⁻¹ e` for the home `h`: with them, [`Wrist::targets`]
+    /// of `G = target · h⁻¹` without forming `G` (see [`FromHome::targets`]).
+    fn from_home(&self, home_inv: &Pose<T>, pw: &Vec3<T>) -> FromHome<T> {
+        FromHome(self.targets(home_inv, pw))
+    }
+}
+
+/// The wrist's fixed points and vectors mapped by the inverse home pose (see
+/// [`Wrist::from_home`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FromHome<T: Real>([Vec3<T>; 3]);
+
+impl<T: Real> FromHome<T> {
+    /// [`Wrist::targets`] of `G = target · h⁻¹`.
+    #[inline(always)]
+    fn targets(&self, target: &Pose<T>) -> [Vec3<T>; 3] {
+        let [p, w6, e] = &self.0;
+        [
+            target.transform_point(p),
+            target.rotation * w6,
+            target.rotation * e,
+        ]
+    }
+}
+
+impl<T: Real> Wrist<T> {
     /// Wrist (axes 4, 5, 6) for given θ₁..θ₃ (`t`, in slots `k`): `R₄R₅R₆ = R_w =
     /// (R₁R₂R₃)ᵀ R_G`, from `m6 = R_G ω₆` and `me = R_G e` (`e ⟂ ω₆`): subproblem 2
     /// rotates `ω₆` onto `R_w ω₆`, then θ₆ is the angle from `e` to `R₅ᵀR₄ᵀR_w e` about
@@ -263,10 +307,21 @@ impl<T: Real> Wrist<T> {
         at: &mut Pending<T>,
     ) {
         let w = &self.w;
+        // (R₁R₂R₃)ᵀ v; with axes 2 and 3 parallel, R₃ᵀR₂ᵀ is one rotation about ω₂.
+        let t23 = self.sigma23.map(|sg| {
+            let (c, s) = (t[1].c, t[1].s);
+            let (c3, s3) = (t[2].c, sg * t[2].s);
+            (c * c3 - s * s3, s * c3 + c * s3)
+        });
         let back = |v: &Vec3<T>| {
             let v = rot_vec(&w[0], t[0].c, -t[0].s, v);
-            let v = rot_vec(&w[1], t[1].c, -t[1].s, &v);
-            rot_vec(&w[2], t[2].c, -t[2].s, &v)
+            match t23 {
+                Some((c, s)) => rot_vec(&w[1], c, -s, &v),
+                None => {
+                    let v = rot_vec(&w[1], t[1].c, -t[1].s, &v);
+                    rot_vec(&w[2], t[2].c, -t[2].s, &v)
+                }
+            }
         };
         let (rw6, rwe) = (back(m6), back(me));
         // ‖u‖ = ‖ω₆‖ = 1 and ‖v‖ = 1 to rounding: the scale of the tolerances is 1.
@@ -277,12 +332,15 @@ impl<T: Real> Wrist<T> {
             .unwrap_or_else(|| sp2_sc(&w[3], &w[4], &w[5], &rw6));
         let ok = exact && s.is_exact();
         let (arr, n) = s.to_array();
-        let e = &self.e;
         for &(t4, t5) in arr.iter().take(n) {
+            // θ₆ is the angle from e to f = R₅ᵀR₄ᵀ R_w e about ω₆: cosine eᵀf =
+            // (R₅e)ᵀ(R₄ᵀR_w e), sine ω₆ᵀ(e × f) = (R₅(ω₆ × e))ᵀ(R₄ᵀR_w e).
             let f = rot_vec(&w[3], t4.c, -t4.s, &rwe);
-            let f = rot_vec(&w[4], t5.c, -t5.s, &f);
             let (k4, k5) = (at.put(t4), at.put(t5));
-            let k6 = at.put_yx(w[5].dot(&e.cross(&f)), e.dot(&f));
+            let k6 = at.put_yx(
+                self.f5.rot(t5.c, t5.s).dot(&f),
+                self.e5.rot(t5.c, t5.s).dot(&f),
+            );
             at.push([k[0], k[1], k[2], k4, k5, k6], ok);
         }
     }
@@ -292,6 +350,8 @@ impl<T: Real> Wrist<T> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Intersecting<T: Real> {
     wrist: Wrist<T>,
+    /// For a chain solved in its own order (see [`Wrist::from_home`]).
+    home: FromHome<T>,
     /// Wrist centre at home.
     pw: Vec3<T>,
     /// Intersection of axes 1 and 2.
@@ -307,10 +367,12 @@ pub(super) struct Intersecting<T: Real> {
 }
 
 impl<T: Real> Intersecting<T> {
-    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>, r12: Vec3<T>) -> Self {
+    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>, r12: Vec3<T>, home_inv: &Pose<T>) -> Self {
         let (w, r) = (&axes.w, &axes.r);
+        let wrist = Wrist::new(axes);
         Self {
-            wrist: Wrist::new(axes),
+            wrist,
+            home: wrist.from_home(home_inv, &pw),
             pw,
             r12,
             sp3: Sp3::new(&w[2], &(pw - r[2]), &(r12 - r[2])),
@@ -323,10 +385,20 @@ impl<T: Real> Intersecting<T> {
     /// θ₃ by subproblem 3 (the wrist centre's distance from the intersection), θ₁, θ₂
     /// by subproblem 2, then the wrist.
     pub(super) fn solve(&self, g: &Pose<T>, out: &mut Out<T>) {
+        self.solve_in(self.wrist.targets(g, &self.pw), out);
+    }
+
+    /// [`Intersecting::solve`] for `G = target · h⁻¹` (a chain in its own order),
+    /// without forming `G`.
+    pub(super) fn solve_target(&self, target: &Pose<T>, out: &mut Out<T>) {
+        self.solve_in(self.home.targets(target), out);
+    }
+
+    /// From `G p_w`, `R_G ω₆` and `R_G e`.
+    #[inline(always)]
+    fn solve_in(&self, [pwd, m6, me]: [Vec3<T>; 3], out: &mut Out<T>) {
         let w = &self.wrist.w;
-        let pwd = g.transform_point(&self.pw);
         let v = pwd - self.r12;
-        let (m6, me) = self.wrist.targets(g);
         let nv = v.norm();
         let s3 = self.sp3.solve_lazy(nv);
         let (a3, n3) = s3.to_array();
@@ -363,6 +435,8 @@ impl<T: Real> Intersecting<T> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Parallel<T: Real> {
     wrist: Wrist<T>,
+    /// For a chain solved in its own order (see [`Wrist::from_home`]).
+    home: FromHome<T>,
     /// Wrist centre at home, the point `r₁` on axis 1.
     pw: Vec3<T>,
     r1: Vec3<T>,
@@ -377,10 +451,12 @@ pub(super) struct Parallel<T: Real> {
 }
 
 impl<T: Real> Parallel<T> {
-    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>) -> Self {
+    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>, home_inv: &Pose<T>) -> Self {
         let (w, r) = (&axes.w, &axes.r);
+        let wrist = Wrist::new(axes);
         Self {
-            wrist: Wrist::new(axes),
+            wrist,
+            home: wrist.from_home(home_inv, &pw),
             pw,
             r1: r[0],
             theta1: Theta1::new(&w[0], &r[0], &w[1], &pw),
@@ -394,9 +470,20 @@ impl<T: Real> Parallel<T> {
     /// θ₁ by subproblem 4 (the wrist centre's offset along ω₂), θ₃ by subproblem 3,
     /// θ₂ by subproblem 1, then the wrist.
     pub(super) fn solve(&self, g: &Pose<T>, out: &mut Out<T>) {
+        self.solve_in(self.wrist.targets(g, &self.pw), out);
+    }
+
+    /// [`Parallel::solve`] for `G = target · h⁻¹` (a chain in its own order), without
+    /// forming `G`.
+    pub(super) fn solve_target(&self, target: &Pose<T>, out: &mut Out<T>) {
+        self.solve_in(self.home.targets(target), out);
+    }
+
+    /// From `G p_w`, `R_G ω₆` and `R_G e`.
+    #[inline(always)]
+    fn solve_in(&self, [pwd, m6, me]: [Vec3<T>; 3], out: &mut Out<T>) {
         let w = &self.wrist.w;
-        let u = g.transform_point(&self.pw) - self.r1;
-        let (m6, me) = self.wrist.targets(g);
+        let u = pwd - self.r1;
         let s1 = self.theta1.solve(&u);
         let (a1, n1) = s1.to_array();
         let mut at = Pending::new();
