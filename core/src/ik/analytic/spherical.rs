@@ -268,13 +268,13 @@ impl<T: Real> Wrist<T> {
 
     /// `h⁻¹ p_w`, `R_h⁻¹ ω₆`, `R_h⁻¹ e` for the home `h`: with them, [`Wrist::targets`]
     /// of `G = target · h⁻¹` without forming `G` (see [`FromHome::targets`]).
-    fn from_home(&self, home_inv: &Pose<T>, pw: &Vec3<T>) -> FromHome<T> {
+    fn homed(&self, home_inv: &Pose<T>, pw: &Vec3<T>) -> FromHome<T> {
         FromHome(self.targets(home_inv, pw))
     }
 }
 
 /// The wrist's fixed points and vectors mapped by the inverse home pose (see
-/// [`Wrist::from_home`]).
+/// [`Wrist::homed`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct FromHome<T: Real>([Vec3<T>; 3]);
 
@@ -350,7 +350,7 @@ impl<T: Real> Wrist<T> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Intersecting<T: Real> {
     wrist: Wrist<T>,
-    /// For a chain solved in its own order (see [`Wrist::from_home`]).
+    /// For a chain solved in its own order (see [`Wrist::homed`]).
     home: FromHome<T>,
     /// Wrist centre at home.
     pw: Vec3<T>,
@@ -372,7 +372,7 @@ impl<T: Real> Intersecting<T> {
         let wrist = Wrist::new(axes);
         Self {
             wrist,
-            home: wrist.from_home(home_inv, &pw),
+            home: wrist.homed(home_inv, &pw),
             pw,
             r12,
             sp3: Sp3::new(&w[2], &(pw - r[2]), &(r12 - r[2])),
@@ -435,7 +435,7 @@ impl<T: Real> Intersecting<T> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Parallel<T: Real> {
     wrist: Wrist<T>,
-    /// For a chain solved in its own order (see [`Wrist::from_home`]).
+    /// For a chain solved in its own order (see [`Wrist::homed`]).
     home: FromHome<T>,
     /// Wrist centre at home, the point `r₁` on axis 1.
     pw: Vec3<T>,
@@ -456,7 +456,7 @@ impl<T: Real> Parallel<T> {
         let wrist = Wrist::new(axes);
         Self {
             wrist,
-            home: wrist.from_home(home_inv, &pw),
+            home: wrist.homed(home_inv, &pw),
             pw,
             r1: r[0],
             theta1: Theta1::new(&w[0], &r[0], &w[1], &pw),
