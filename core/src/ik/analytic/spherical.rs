@@ -10,14 +10,21 @@ use super::classify::Axes;
 use super::common::{neg_sc, normal_to, Out, Slots, Theta1};
 use crate::ik::subproblems::{rot_vec, sp1_sc, sp2_sc, Sc, Solutions, Sp3, Split};
 use crate::pose::Pose;
-use crate::scalar::{lit, sqrt_eps, Real, Vec3};
+use crate::scalar::{lit, sqrt_eps, Mat3, Real, Vec3};
 
 /// The wrist (axes 4, 5, 6), solved for given θ₁..θ₃.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Wrist<T: Real> {
+    /// The axes (base coordinates, for the families' shoulders).
     w: [Vec3<T>; 6],
     /// A unit vector normal to `ω₆`.
     e: Vec3<T>,
+    /// The wrist's frame `W = [e₄ f₄ ω₄]` (right-handed, ω₄ its z), and the axes in
+    /// its coordinates (`l[3]` exactly z): the wrist is solved there, where the
+    /// rotation by θ₄ is a plane rotation and subproblem 2's products with ω₄ are
+    /// free (see [`AxisZ`]). Everything below is in these coordinates.
+    frame: Mat3<T>,
+    l: [Vec3<T>; 6],
     /// `e` and `ω₆ × e` split about `ω₅` (θ₆ from `R₅e` and `R₅(ω₆ × e)`).
     e5: Split<T>,
     f5: Split<T>,
@@ -27,6 +34,61 @@ struct Wrist<T: Real> {
     /// Subproblem 2 for θ₄, θ₅: the axes, and `ω₆` split about `ω₅`.
     sp2: FixedSp2<T>,
     w6: Sp2Point<T>,
+}
+
+/// A unit axis `ω` as [`FixedSp2::solve`] uses its first one: any unit vector, or
+/// [`AxisZ`], where the products with it cost nothing.
+trait Axis<T: Real>: Copy {
+    /// `ωᵀv`.
+    fn along(self, v: &Vec3<T>) -> T;
+    /// `v − ω d` for `d = ωᵀv`: the part of `v` normal to `ω`.
+    fn normal(self, v: &Vec3<T>, d: T) -> Vec3<T>;
+    /// `ω × v`.
+    fn cross(self, v: &Vec3<T>) -> Vec3<T>;
+    /// `v + ω a`.
+    fn add_scaled(self, v: Vec3<T>, a: T) -> Vec3<T>;
+}
+
+impl<T: Real> Axis<T> for &Vec3<T> {
+    #[inline(always)]
+    fn along(self, v: &Vec3<T>) -> T {
+        self.dot(v)
+    }
+    #[inline(always)]
+    fn normal(self, v: &Vec3<T>, d: T) -> Vec3<T> {
+        v - self * d
+    }
+    #[inline(always)]
+    fn cross(self, v: &Vec3<T>) -> Vec3<T> {
+        Vec3::cross(self, v)
+    }
+    #[inline(always)]
+    fn add_scaled(self, v: Vec3<T>, a: T) -> Vec3<T> {
+        self * a + v
+    }
+}
+
+/// The axis `(0, 0, 1)` of a frame chosen so (the wrist's).
+#[derive(Clone, Copy)]
+struct AxisZ;
+
+impl<T: Real> Axis<T> for AxisZ {
+    #[inline(always)]
+    fn along(self, v: &Vec3<T>) -> T {
+        v.z
+    }
+    #[inline(always)]
+    fn normal(self, v: &Vec3<T>, _: T) -> Vec3<T> {
+        Vec3::new(v.x, v.y, T::zero())
+    }
+    #[inline(always)]
+    fn cross(self, v: &Vec3<T>) -> Vec3<T> {
+        Vec3::new(-v.y, v.x, T::zero())
+    }
+    #[inline(always)]
+    fn add_scaled(self, v: Vec3<T>, a: T) -> Vec3<T> {
+        Vec3::new(v.x, v.y, v.z + a)
+    }
 }
 
 /// Subproblem 2, `exp(ω̂₁θ₁) exp(ω̂₂θ₂) u = v` (axes through the origin), for two fixed
@@ -98,25 +160,25 @@ impl<T: Real> FixedSp2<T> {
     /// whether `‖u‖ = ‖v‖` to it; `None` where the general form takes a degenerate
     /// branch.
     #[inline(always)]
-    fn solve(
+    fn solve<A: Axis<T>>(
         &self,
-        w: [&Vec3<T>; 2],
+        w1: A,
+        w2: &Vec3<T>,
         u: &Sp2Point<T>,
         v: &Vec3<T>,
         scale: T,
         norms_ok: bool,
     ) -> Option<Solutions<(Sc<T>, Sc<T>)>> {
-        let [w1, w2] = w;
         let one = T::one();
         let t = sqrt_eps::<T>() * (one + scale);
         if self.general || u.nu <= t {
             return None;
         }
-        let dv = w1.dot(v);
+        let dv = w1.along(v);
         let a = (self.c12 * u.du - dv) * self.inv_den;
         let b = (self.c12 * dv - u.du) * self.inv_den;
         // v normal to ω₁ (its length is θ₁'s subproblem-1 `‖v′‖`).
-        let p1 = v - w1 * dv;
+        let p1 = w1.normal(v, dv);
         let h1 = p1.norm_squared();
         let nv1 = h1.sqrt();
         if nv1 <= t {
@@ -128,13 +190,13 @@ impl<T: Real> FixedSp2<T> {
         } else {
             u.h2 * self.inv_x2 - a * a
         };
-        let base = w1 * a + w2 * b;
+        let base = w1.add_scaled(w2 * b, a);
         let w1v = w1.cross(v);
         // θ₂ rotates u onto c about ω₂; θ₁ = −φ for φ rotating v onto c about ω₁.
         let finish = |c: Vec3<T>| -> Option<(Sc<T>, Sc<T>, bool)> {
-            let (d2, d1) = (w2.dot(&c), w1.dot(&c));
+            let (d2, d1) = (w2.dot(&c), w1.along(&c));
             let n2 = (c - w2 * d2).norm();
-            let n1 = (c - w1 * d1).norm();
+            let n1 = w1.normal(&c, d1).norm();
             if n2 <= t || n1 <= t {
                 return None;
             }
@@ -245,57 +307,72 @@ impl<T: Real> Wrist<T> {
         let sigma23 = [T::one(), -T::one()]
             .into_iter()
             .find(|&sg| (w[2] - w[1] * sg).amax() <= tol);
+        let e4 = normal_to(&w[3]);
+        let frame = Mat3::from_columns(&[e4, w[3].cross(&e4), w[3]]);
+        let mut l = w.map(|x| frame.tr_mul(&x));
+        if let Some(z) = l.get_mut(3) {
+            *z = Vec3::z();
+        }
+        let le = frame.tr_mul(&e);
         Self {
             w: *w,
             e,
-            e5: Split::new(&w[4], &e),
-            f5: Split::new(&w[4], &w[5].cross(&e)),
+            frame,
+            l,
+            e5: Split::new(&l[4], &le),
+            f5: Split::new(&l[4], &l[5].cross(&le)),
             sigma23,
-            sp2: FixedSp2::new(&w[3], &w[4]),
-            w6: Sp2Point::new(&w[4], &w[5]),
+            sp2: FixedSp2::new(&l[3], &l[4]),
+            w6: Sp2Point::new(&l[4], &l[5]),
         }
     }
 
-    /// `G p_w`, `R_G ω₆` and `R_G e` for the wrist centre `p_w` at home.
+    /// `G p_w` for the wrist centre `p_w` at home, and `R_G ω₆`, `R_G e` in the
+    /// wrist's frame.
     #[inline(always)]
     fn targets(&self, g: &Pose<T>, pw: &Vec3<T>) -> [Vec3<T>; 3] {
-        [
-            g.transform_point(pw),
-            g.rotation * self.w[5],
-            g.rotation * self.e,
-        ]
+        let local = |v: &Vec3<T>| self.frame.tr_mul(&(g.rotation * v));
+        [g.transform_point(pw), local(&self.w[5]), local(&self.e)]
     }
 
     /// `h⁻¹ p_w`, `R_h⁻¹ ω₆`, `R_h⁻¹ e` for the home `h`: with them, [`Wrist::targets`]
     /// of `G = target · h⁻¹` without forming `G` (see [`FromHome::targets`]).
     fn homed(&self, home_inv: &Pose<T>, pw: &Vec3<T>) -> FromHome<T> {
-        FromHome(self.targets(home_inv, pw))
+        FromHome {
+            at: [
+                home_inv.transform_point(pw),
+                home_inv.rotation * self.w[5],
+                home_inv.rotation * self.e,
+            ],
+            frame: self.frame,
+        }
     }
 }
 
 /// The wrist's fixed points and vectors mapped by the inverse home pose (see
 /// [`Wrist::homed`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct FromHome<T: Real>([Vec3<T>; 3]);
+struct FromHome<T: Real> {
+    at: [Vec3<T>; 3],
+    /// The wrist's frame.
+    frame: Mat3<T>,
+}
 
 impl<T: Real> FromHome<T> {
     /// [`Wrist::targets`] of `G = target · h⁻¹`.
     #[inline(always)]
     fn targets(&self, target: &Pose<T>) -> [Vec3<T>; 3] {
-        let [p, w6, e] = &self.0;
-        [
-            target.transform_point(p),
-            target.rotation * w6,
-            target.rotation * e,
-        ]
+        let [p, w6, e] = &self.at;
+        let local = |v: &Vec3<T>| self.frame.tr_mul(&(target.rotation * v));
+        [target.transform_point(p), local(w6), local(e)]
     }
 }
 
 impl<T: Real> Wrist<T> {
     /// Wrist (axes 4, 5, 6) for given θ₁..θ₃ (`t`, in slots `k`): `R₄R₅R₆ = R_w =
-    /// (R₁R₂R₃)ᵀ R_G`, from `m6 = R_G ω₆` and `me = R_G e` (`e ⟂ ω₆`): subproblem 2
-    /// rotates `ω₆` onto `R_w ω₆`, then θ₆ is the angle from `e` to `R₅ᵀR₄ᵀR_w e` about
-    /// ω₆.
+    /// (R₁R₂R₃)ᵀ R_G`, from `m6 = R_G ω₆` and `me = R_G e` (`e ⟂ ω₆`) in the wrist's
+    /// frame: subproblem 2 rotates `ω₆` onto `R_w ω₆`, then θ₆ is the angle from `e`
+    /// to `R₅ᵀR₄ᵀR_w e` about ω₆.
     #[inline(always)]
     fn solve(
         &self,
@@ -306,7 +383,7 @@ impl<T: Real> Wrist<T> {
         exact: bool,
         at: &mut Pending<T>,
     ) {
-        let w = &self.w;
+        let w = &self.l;
         // (R₁R₂R₃)ᵀ v; with axes 2 and 3 parallel, R₃ᵀR₂ᵀ is one rotation about ω₂.
         let t23 = self.sigma23.map(|sg| {
             let (c, s) = (t[1].c, t[1].s);
@@ -328,14 +405,15 @@ impl<T: Real> Wrist<T> {
         let norms_ok = (rw6.norm_squared() - T::one()).abs() <= lit::<T>(2.0) * sqrt_eps::<T>();
         let s = self
             .sp2
-            .solve([&w[3], &w[4]], &self.w6, &rw6, T::one(), norms_ok)
+            .solve(AxisZ, &w[4], &self.w6, &rw6, T::one(), norms_ok)
             .unwrap_or_else(|| sp2_sc(&w[3], &w[4], &w[5], &rw6));
         let ok = exact && s.is_exact();
         let (arr, n) = s.to_array();
         for &(t4, t5) in arr.iter().take(n) {
             // θ₆ is the angle from e to f = R₅ᵀR₄ᵀ R_w e about ω₆: cosine eᵀf =
             // (R₅e)ᵀ(R₄ᵀR_w e), sine ω₆ᵀ(e × f) = (R₅(ω₆ × e))ᵀ(R₄ᵀR_w e).
-            let f = rot_vec(&w[3], t4.c, -t4.s, &rwe);
+            let (c4, s4) = (t4.c, -t4.s);
+            let f = Vec3::new(c4 * rwe.x - s4 * rwe.y, s4 * rwe.x + c4 * rwe.y, rwe.z);
             let (k4, k5) = (at.put(t4), at.put(t5));
             let k6 = at.put_yx(
                 self.f5.rot(t5.c, t5.s).dot(&f),
@@ -412,13 +490,7 @@ impl<T: Real> Intersecting<T> {
             let norms_ok = (nu - nv).abs() <= sqrt_eps::<T>() * (T::one() + scale);
             let s12 = self
                 .shoulder
-                .solve(
-                    [&w[0], &w[1]],
-                    &Sp2Point::new(&w[1], &u),
-                    &v,
-                    scale,
-                    norms_ok,
-                )
+                .solve(&w[0], &w[1], &Sp2Point::new(&w[1], &u), &v, scale, norms_ok)
                 .unwrap_or_else(|| sp2_sc(&w[0], &w[1], &u, &v));
             let (a12, n12) = s12.to_array();
             for &(t1, t2) in a12.iter().take(n12) {
