@@ -10,6 +10,7 @@ use chasles_bench::{arm5, configs, criterion, k_ur5, panda, print_ratios, puma, 
 use chasles_core::control::{pose_law, PoseLaw, PoseLawConfig};
 use chasles_core::ik::{solve_numeric, AnalyticIk, NumericConfig};
 use chasles_core::{wrap_angle, Chain, Joints, Pose};
+use chasles_host::accel::solve_analytic;
 use criterion::Criterion;
 use ik_geo::robot::IKSolver;
 use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -152,6 +153,19 @@ fn bench(cr: &mut Criterion) {
             black_box(ik64.solve(black_box(&targets[i])).map(|s| s.len()))
         })
     });
+    // The host's solver: the same code compiled for AVX2 + FMA, chosen at run time
+    // (the portable copy where the CPU lacks them).
+    println!(
+        "closed form, dispatched: AVX2 + FMA copy in use: {}",
+        chasles_host::accel::has_avx2_fma()
+    );
+    grp.bench_function("chasles_f64_dispatch", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(solve_analytic(&ik64, black_box(&targets[i])).map(|s| s.len()))
+        })
+    });
     grp.bench_function("chasles_f32", |b| {
         let mut i = 0;
         b.iter(|| {
@@ -182,6 +196,13 @@ fn bench(cr: &mut Criterion) {
         .iter()
         .map(|g| ikgeo_target(g, cp.home()))
         .collect();
+    grp.bench_function("chasles_puma_f64_dispatch", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            i = (i + 1) % n;
+            black_box(solve_analytic(&ikp, black_box(&targetsp[i])).map(|s| s.len()))
+        })
+    });
     grp.bench_function("ik_geo_puma_f64", |b| {
         let mut i = 0;
         b.iter(|| {
@@ -363,14 +384,29 @@ fn main() {
                 "chasles_f64",
             ),
             (
+                "closed form UR5, dispatched (AVX2 + FMA copy)",
+                "ik_geo_f64",
+                "chasles_f64_dispatch",
+            ),
+            (
                 "closed form PUMA-560, all solutions",
                 "ik_geo_puma_f64",
                 "chasles_puma_f64",
             ),
             (
+                "closed form PUMA-560, dispatched",
+                "ik_geo_puma_f64",
+                "chasles_puma_f64_dispatch",
+            ),
+            (
                 "PUMA-560 time / UR5 time (goal: ≥ 1/1.5)",
                 "chasles_f64",
                 "chasles_puma_f64",
+            ),
+            (
+                "PUMA-560 time / UR5 time, dispatched",
+                "chasles_f64_dispatch",
+                "chasles_puma_f64_dispatch",
             ),
         ],
     );

@@ -1,5 +1,6 @@
 //! Instruction-count probe for the closed-form IK under valgrind/callgrind:
-//! `ik_count <what> <iterations>` with `what` one of `ik64`, `ik32`, `geo` (ik-geo on
+//! `ik_count <what> <iterations>` with `what` one of `ik64`, `ikx` (`ik64` through
+//! the host's AVX2 dispatch, `chasles_host::accel`), `pumax` (likewise for `puma64`), `ik32`, `geo` (ik-geo on
 //! the same UR5 and targets), `puma64` (the spherical-wrist family, PUMA-560),
 //! `geopuma` (ik-geo's spherical-wrist solver on the same PUMA and targets) or `none`
 //! (set-up only, to subtract).
@@ -67,6 +68,10 @@ fn run(what: &str, n: usize) -> usize {
         let k = i % 64;
         acc += match what {
             "ik64" => ik.solve(black_box(&targets[k])).map_or(0, |s| s.len()),
+            "ikx" => chasles_host::accel::solve_analytic(&ik, black_box(&targets[k]))
+                .map_or(0, |s| s.len()),
+            "pumax" => chasles_host::accel::solve_analytic(&ikp, black_box(&targetsp[k]))
+                .map_or(0, |s| s.len()),
             "ik32" => ik32.solve(black_box(&targets32[k])).map_or(0, |s| s.len()),
             "puma64" => ikp.solve(black_box(&targetsp[k])).map_or(0, |s| s.len()),
             "geopuma" => {

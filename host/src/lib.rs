@@ -28,8 +28,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
-#![forbid(unsafe_code)]
+// `deny`, not `forbid`: `accel` calls its AVX2 copy of the IK after checking the CPU
+// (the crate's one `unsafe`, allowed there alone).
+#![deny(unsafe_code)]
 
+pub mod accel;
 pub mod any_chain;
 pub mod broker;
 pub mod client;

@@ -324,7 +324,7 @@ fn analytic_report(
         Err(e) => return Err(IkRequestError::Solver(e)),
     };
     let family = Some(family_name(ik.classification().family));
-    let sols = ik.solve(target).map_err(IkRequestError::Solver)?;
+    let sols = crate::accel::solve_analytic(&ik, target).map_err(IkRequestError::Solver)?;
     let mut found: Vec<(Joints<f64, 6>, f64, f64)> = Vec::new();
     let mut iterations = 0;
     // The closest rejected branch, for the report when nothing is accepted: within the

@@ -17,8 +17,9 @@
 //! - `ClearFault` names the fault it clears (protocol version 4); queries do not feed
 //!   the device's motion watchdog, so [`Client::wait_move`] sends heartbeats for the
 //!   move it waits on, and an observer's polling never keeps a dead host's move alive.
-//! - Unsolicited messages (periodic [`Telemetry`], [`Event`]s) that arrive while a reply
-//!   is awaited are queued, not lost; the stream reports lost frames as
+//! - Unsolicited messages (periodic [`Telemetry`](chasles_core::wire::Telemetry),
+//!   [`Event`](chasles_core::wire::Event)s) that arrive while a reply is awaited are
+//!   queued, not lost; the stream reports lost frames as
 //!   [`Update::Gap`]s (see [`telemetry`]).
 //! - Errors say what was being done: `timed out after 200 ms waiting for reply to
 //!   MoveToPose #17`.

@@ -192,24 +192,35 @@ impl<T: Real> FixedSp2<T> {
         };
         let base = w1.add_scaled(w2 * b, a);
         let w1v = w1.cross(v);
-        // θ₂ rotates u onto c about ω₂; θ₁ = −φ for φ rotating v onto c about ω₁.
-        let finish = |c: Vec3<T>| -> Option<(Sc<T>, Sc<T>, bool)> {
-            let (d2, d1) = (w2.dot(&c), w1.along(&c));
+        // θ₂ rotates u onto c about ω₂; θ₁ = −φ for φ rotating v onto c about ω₁, for
+        // the one or two points c (a loop, not a closure called twice: the host's
+        // AVX2 copy would not inline the closure).
+        let (cs, n) = if g2 >= T::zero() {
+            let g = g2.sqrt();
+            ([base + self.x * g, base - self.x * g], 2)
+        } else {
+            ([base, base], 1)
+        };
+        let mut found = [(Sc::zero(), Sc::zero()); 2];
+        let mut exact = norms_ok;
+        for (c, slot) in cs.iter().zip(found.iter_mut()).take(n) {
+            let (d2, d1) = (w2.dot(c), w1.along(c));
             let n2 = (c - w2 * d2).norm();
-            let n1 = w1.normal(&c, d1).norm();
+            let n1 = w1.normal(c, d1).norm();
             if n2 <= t || n1 <= t {
                 return None;
             }
-            let (c2, s2) = (u.up.dot(&c), u.cr.dot(&c));
+            let (c2, s2) = (u.up.dot(c), u.cr.dot(c));
             let k2 = one / (u.nu * n2);
-            let (c1, s1) = (p1.dot(&c), w1v.dot(&c));
+            let (c1, s1) = (p1.dot(c), w1v.dot(c));
             let k1 = one / (nv1 * n1);
-            let exact = (u.du - d2).abs() <= t
+            exact = exact
+                && (u.du - d2).abs() <= t
                 && (u.nu - n2).abs() <= t
                 && (dv - d1).abs() <= t
                 && (nv1 - n1).abs() <= t;
             let z = T::zero();
-            Some((
+            *slot = (
                 Sc {
                     t: z,
                     c: c1 * k1,
@@ -220,25 +231,18 @@ impl<T: Real> FixedSp2<T> {
                     c: c2 * k2,
                     s: s2 * k2,
                 },
-                exact,
-            ))
-        };
-        if g2 >= T::zero() {
-            let g = g2.sqrt();
-            let (a1, a2, e1) = finish(base + self.x * g)?;
-            let (b1, b2, e2) = finish(base - self.x * g)?;
-            if !(norms_ok && e1 && e2) {
-                return Some(Solutions::Approximate((a1, a2)));
-            }
-            Some(Solutions::Two((a1, a2), (b1, b2)))
-        } else {
-            let (a1, a2, e) = finish(base)?;
-            if !(norms_ok && e) || g2 < -self.g2tol * (one + scale * scale) {
-                Some(Solutions::Approximate((a1, a2)))
-            } else {
-                Some(Solutions::One((a1, a2)))
-            }
+            );
         }
+        let [a, b] = found;
+        Some(if !exact {
+            Solutions::Approximate(a)
+        } else if n == 2 {
+            Solutions::Two(a, b)
+        } else if g2 < -self.g2tol * (one + scale * scale) {
+            Solutions::Approximate(a)
+        } else {
+            Solutions::One(a)
+        })
     }
 }
 
