@@ -46,14 +46,14 @@ pub fn has_avx2_fma() -> bool {
     }
 }
 
-/// [`AnalyticIk::solve`] (its body inlined here) compiled with AVX2 and FMA.
+/// [`AnalyticIk::solve`] (inlined here) compiled with AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn solve_avx2_fma(
     ik: &AnalyticIk<f64>,
     target: &Pose<f64>,
 ) -> Result<AnalyticSolutions<f64>, IkError> {
-    ik.solve_inlined(target)
+    ik.solve(target)
 }
 
 #[cfg(test)]

@@ -225,19 +225,10 @@ impl<T: Real> AnalyticIk<T> {
     ///
     /// # Errors
     /// [`IkError::NonFiniteTarget`] when `target` has a NaN or infinite entry.
-    pub fn solve(&self, target: &Pose<T>) -> Result<AnalyticSolutions<T>, IkError> {
-        self.solve_inlined(target)
-    }
-
-    /// [`AnalyticIk::solve`], always inlined into its caller: for a caller compiled
-    /// with other target features (the host's AVX2 copy, `chasles_host::accel`),
-    /// which would otherwise call the baseline code.
-    ///
-    /// # Errors
-    /// As [`AnalyticIk::solve`].
-    #[doc(hidden)]
+    // Inlined into its caller, so that a caller compiled with other target features
+    // (the host's AVX2 copy, `chasles_host::accel`) runs it compiled with them.
     #[inline(always)]
-    pub fn solve_inlined(&self, target: &Pose<T>) -> Result<AnalyticSolutions<T>, IkError> {
+    pub fn solve(&self, target: &Pose<T>) -> Result<AnalyticSolutions<T>, IkError> {
         // x·0 is 0 for finite x and NaN otherwise.
         let z = T::zero();
         let probe = target
