@@ -432,8 +432,10 @@ pub fn garbage_flood(b: &Board) {
         }
     }
     let flood = t0.elapsed();
-    // Late replies (QEMU may still be taking in what the pty holds).
-    let end = Instant::now() + Duration::from_secs(5);
+    // Late replies (QEMU may still be taking in what the pty holds: one byte at a time
+    // through its UART model, slower still on a loaded machine, where 5 s was once too
+    // short for the last two). The wait ends as soon as every ping is answered.
+    let end = Instant::now() + Duration::from_secs(20);
     while Instant::now() < end && !pending.is_empty() {
         c.pump(Duration::from_millis(10)).expect("link");
         for r in c.take_responses() {
@@ -796,18 +798,14 @@ pub fn invalid_models(b: &Board) {
         assert_eq!(model(&mut c), good, "{what}: the model changed");
         assert_eq!(gains(&mut c), g0, "{what}: the gains changed");
     }
-    // During a move: refused for the same reasons; the move goes on to its target.
+    // During a move (a long one: 2.5 rad, about 1.5 s, so that the refusals below
+    // still find it running on a loaded machine, where each round trip to QEMU can
+    // take 100 ms): a valid model is refused by mode, not applied (checked first, while
+    // the move surely runs); then the invalid ones are refused for the same reasons as
+    // when idle; the move goes on to its target.
     let id = started(c.request(Command::MoveJoints {
-        target: joints(&offset([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        target: joints(&offset([2.5, 0.0, 0.0, 0.0, 0.0, 0.0])),
     }));
-    for (what, m, want) in &cases {
-        assert_eq!(
-            refused(c.request(Command::SetModel(m.clone()))),
-            Refusal::InvalidModel(*want),
-            "{what} (moving)"
-        );
-    }
-    // And a valid model mid-move is refused by mode, not applied.
     let mut slower = good.clone();
     slower.limits[0].velocity = 1.0;
     assert_eq!(
@@ -816,14 +814,24 @@ pub fn invalid_models(b: &Board) {
             mode: Mode::JointMove
         }
     );
+    let active = wire::MoveReport {
+        id,
+        status: MoveStatus::Active,
+    };
     let s = c.state();
     assert_eq!(s.mode, Mode::JointMove);
+    assert_eq!(s.last_move, active);
+    for (what, m, want) in &cases {
+        assert_eq!(
+            refused(c.request(Command::SetModel(m.clone()))),
+            Refusal::InvalidModel(*want),
+            "{what} (moving)"
+        );
+    }
     assert_eq!(
-        s.last_move,
-        wire::MoveReport {
-            id,
-            status: MoveStatus::Active
-        }
+        c.state().last_move,
+        active,
+        "the move ended before the invalid models were all sent: the check did not run mid-move"
     );
     let t = c
         .watch_until(Duration::from_secs(10), |t| {
