@@ -5,7 +5,7 @@
 //! them: three-operand instructions (no register copies) and four-lane `atan2`
 //! batches. The arithmetic is the same operations in the same order (Rust does not
 //! contract `a·b + c` into an FMA, and every operation is IEEE-rounded either way), so
-//! both copies give the same bits; `host/tests/accel.rs` checks it. Measured in
+//! both copies give the same bits; the tests below check it. Measured in
 //! `cargo bench -p chasles-bench --bench ik` (`chasles_f64_dispatch`).
 //!
 //! The only `unsafe` of the host crate: calling the AVX2 copy is sound exactly when
