@@ -9,6 +9,10 @@
 //! input files; anything else is a runtime failure (exit code 1). Both are printed as a
 //! single line by `main`.
 
+// The subcommands' doc comments are their `--help` text (clap), written for a
+// terminal, not rustdoc: `[vx, …]` and `<inertial>` are meant literally there.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
+
 mod clear;
 mod dashboard;
 mod demo;
