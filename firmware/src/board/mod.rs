@@ -1,9 +1,9 @@
 //! Boards: one module each, the only code that names registers or pseudo-terminals.
 //!
-//! - [`qemu`] (feature `qemu`, target `thumbv7em-none-eabihf`): QEMU's `mps2-an386`.
+//! - `qemu` (feature `qemu`, target `thumbv7em-none-eabihf`): QEMU's `mps2-an386`.
 //! - `nucleo_f446re` (feature `nucleo-f446re`, same target): ST's Nucleo-F446RE with
 //!   step/dir steppers or (feature `feetech`) Feetech bus servos.
-//! - [`sim`] (feature `sim`, host `std`): the controller behind a pseudo-terminal.
+//! - `sim` (feature `sim`, host `std`): the controller behind a pseudo-terminal.
 //!
 //! Another board is one more module: its serial port behind `embedded-io` (wrapped in
 //! [`IoLink`](crate::io::IoLink)), a [`TickSource`](crate::hal::TickSource), joint
