@@ -665,6 +665,13 @@ pub(crate) fn rot_vec<T: Real>(w: &Vec3<T>, c: T, s: T, x: &Vec3<T>) -> Vec3<T> 
     x * c + w.cross(x) * s + w * (w.dot(x) * (T::one() - c))
 }
 
+/// `exp(ω̂θ) x` for `ω = (0, 0, 1)` (a frame chosen so): the plane rotation of x and y,
+/// for `(cos θ, sin θ) = (c, s)`.
+#[inline(always)]
+pub(crate) fn rot_z<T: Real>(c: T, s: T, x: &Vec3<T>) -> Vec3<T> {
+    Vec3::new(c * x.x - s * x.y, s * x.x + c * x.y, x.z)
+}
+
 /// `a` wrapped into `(−π, π]`: two comparisons for `|a| ≤ 3π` (sums and differences
 /// of angles already in range), the general remainder otherwise.
 #[inline]

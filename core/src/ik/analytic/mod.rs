@@ -245,8 +245,8 @@ impl<T: Real> AnalyticIk<T> {
             crate::pose::orthonormalize(&target.rotation),
             target.translation,
         );
-        let mut out = Out::new(self.class.reversed);
         let reversed = self.class.reversed;
+        let mut out = Out::new(reversed);
         // G = target · h⁻¹, or its inverse for a chain solved in reversed order; in
         // its own order, each family takes the target as it is (no G formed).
         if !reversed {

@@ -8,7 +8,7 @@
 
 use super::classify::Axes;
 use super::common::{neg_sc, normal_to, Out, Slots, Theta1};
-use crate::ik::subproblems::{rot_vec, sp1_sc, sp2_sc, Sc, Solutions, Sp3, Split};
+use crate::ik::subproblems::{rot_vec, rot_z, sp1_sc, sp2_sc, Sc, Solutions, Sp3, Split};
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Mat3, Real, Vec3};
 
@@ -416,8 +416,7 @@ impl<T: Real> Wrist<T> {
         for &(t4, t5) in arr.iter().take(n) {
             // θ₆ is the angle from e to f = R₅ᵀR₄ᵀ R_w e about ω₆: cosine eᵀf =
             // (R₅e)ᵀ(R₄ᵀR_w e), sine ω₆ᵀ(e × f) = (R₅(ω₆ × e))ᵀ(R₄ᵀR_w e).
-            let (c4, s4) = (t4.c, -t4.s);
-            let f = Vec3::new(c4 * rwe.x - s4 * rwe.y, s4 * rwe.x + c4 * rwe.y, rwe.z);
+            let f = rot_z(t4.c, -t4.s, &rwe);
             let (k4, k5) = (at.put(t4), at.put(t5));
             let k6 = at.put_yx(
                 self.f5.rot(t5.c, t5.s).dot(&f),

@@ -5,7 +5,7 @@
 
 use super::classify::Axes;
 use super::common::{neg_sc, normal_to, Out, Slots, Theta1};
-use crate::ik::subproblems::{sp1_of, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split};
+use crate::ik::subproblems::{rot_z, sp1_of, sp3, wrap, Harmonic, Sc, Solutions, Sp3, Split};
 use crate::ik::trig::atan2;
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Mat3, Real, Vec3};
@@ -83,13 +83,6 @@ fn sp1_unit<T: Real>(a: &Vec3<T>, b: &Vec3<T>) -> (Solutions<Sc<T>>, bool) {
     let noise = lit::<T>(64.0) * T::default_epsilon();
     let n2 = noise * noise;
     (sol, nu2 <= n2 || nv2 <= n2)
-}
-
-/// `exp(ω̂₆θ) x` in the frame of axis 6 (a plane rotation of x and y) for
-/// `(cos θ, sin θ) = (c, s)`.
-#[inline(always)]
-fn rot6<T: Real>(c: T, s: T, x: &Vec3<T>) -> Vec3<T> {
-    Vec3::new(c * x.x - s * x.y, s * x.x + c * x.y, x.z)
 }
 
 /// Subproblem 1 about an axis `ω` for `u = (q, zu)`, `v = (y, zv)` given in an
@@ -300,7 +293,7 @@ impl<T: Real> ThreeParallel<T> {
                 }
                 at.put(4 + b5, t6);
                 // θ₂ + θ₃ + θ₄ from R₂R₃R₄ e = M R₆ᵀR₅ᵀ e.
-                let h = rot6(t6.c, -t6.s, &p.e5.rot(t5.c, -t5.s));
+                let h = rot_z(t6.c, -t6.s, &p.e5.rot(t5.c, -t5.s));
                 at.put_yx(8 + b5, st.mf.dot(&h), st.me.dot(&h));
                 let s3 = p.sp3.solve_lazy(nyz);
                 let two3 = matches!(s3, Solutions::Two(..));
@@ -405,7 +398,7 @@ impl<T: Real> ThreeParallel<T> {
             }
             _ => neg_sc(s6.first()),
         };
-        let v = rot6(t6.c, -t6.s, &p.v5.rot(t5.c, -t5.s));
+        let v = rot_z(t6.c, -t6.s, &p.v5.rot(t5.c, -t5.s));
         let y = [
             st.y0[0] + st.me.dot(&v),
             st.y0[1] + st.mf.dot(&v),
