@@ -408,9 +408,14 @@ proptest! {
                     <= v * (1.0 + tol)
         };
         let mut entered = false;
-        for w in samples.windows(2) {
+        for (k, w) in samples.windows(2).enumerate() {
             let dj = (w[1].acceleration - w[0].acceleration).abs() / DT;
-            prop_assert!(dj <= j * (1.0 + tol) + 1e-9, "jerk {dj}");
+            // The finite difference resolves the jerk to `j·ulp(t)/DT`: a start far
+            // outside the limits can take hours (34,017 s for a₀ = 2·a_max, j = 2),
+            // where `t = k·DT` is rounded to 7e-12 s.
+            #[allow(clippy::cast_precision_loss)]
+            let t_res = 4.0 * f64::EPSILON * (k + 1) as f64;
+            prop_assert!(dj <= j * (1.0 + tol + t_res) + 1e-9, "jerk {dj} at t = {}", k as f64 * DT);
             prop_assert!(w[1].acceleration.abs() <= a.max(s.acceleration.abs()) * (1.0 + tol));
             entered |= inside(&w[0]);
             if entered {
