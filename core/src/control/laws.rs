@@ -94,6 +94,21 @@ fn solve_limited<T: Real, const N: usize>(
     Ok((sol.velocity, sol.sigma_min, sol.damping, rep))
 }
 
+impl<T: Real> Diagnostics<T> {
+    /// A velocity solve's diagnostics: `σ_min`, the damping and the limit report, no
+    /// task error.
+    fn solved(sigma: T, damping: T, limits: LimitReport<T>) -> Self {
+        Self {
+            sigma_min: Some(sigma),
+            damping,
+            limits,
+            position_error: None,
+            orientation_error: None,
+            joint_error: None,
+        }
+    }
+}
+
 #[inline]
 fn finish<T: Real, const N: usize>(
     velocity: Joints<T, N>,
@@ -168,16 +183,13 @@ pub fn pose_law<T: Real, const N: usize>(
     finish(
         qd,
         Diagnostics {
-            sigma_min: Some(sigma),
-            damping: lambda,
-            limits: rep,
             position_error: Some(
                 (target.translation - pose.translation)
                     .norm_squared()
                     .sqrt_fast(),
             ),
             orientation_error: Some(e.angular().norm_squared().sqrt_fast()),
-            joint_error: None,
+            ..Diagnostics::solved(sigma, lambda, rep)
         },
     )
 }
@@ -206,17 +218,7 @@ pub fn jog<T: Real, const N: usize>(
     let k = chain.kinematics(q);
     let j = k.jacobian(frame);
     let (qd, sigma, lambda, rep) = solve_limited(chain, q, &j, v, &cfg.dls, &cfg.limits)?;
-    finish(
-        qd,
-        Diagnostics {
-            sigma_min: Some(sigma),
-            damping: lambda,
-            limits: rep,
-            position_error: None,
-            orientation_error: None,
-            joint_error: None,
-        },
-    )
+    finish(qd, Diagnostics::solved(sigma, lambda, rep))
 }
 
 /// Joint-space P control: `θ̇ = K (θ_d − θ)` with the target clamped into the position

@@ -145,8 +145,8 @@ pub struct AnalyticIk<T: Real> {
 /// One solver per family, each with only the constants it uses.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Solver<T: Real> {
-    SphericalIntersecting(spherical::Intersecting<T>),
-    SphericalParallel(spherical::Parallel<T>),
+    SphericalIntersecting(spherical::Spherical<T, spherical::Intersecting<T>>),
+    SphericalParallel(spherical::Spherical<T, spherical::Parallel<T>>),
     ThreeParallel(three_parallel::ThreeParallel<T>),
 }
 
@@ -191,13 +191,13 @@ impl<T: Real> AnalyticIk<T> {
             if let Some(family) = axes.classify(tol, len) {
                 let solver = match family {
                     classify::Found::SphericalIntersecting { pw, r12 } => {
-                        Solver::SphericalIntersecting(spherical::Intersecting::new(
+                        Solver::SphericalIntersecting(spherical::Spherical::intersecting(
                             &axes, pw, r12, &home_inv,
                         ))
                     }
-                    classify::Found::SphericalParallel { pw } => {
-                        Solver::SphericalParallel(spherical::Parallel::new(&axes, pw, &home_inv))
-                    }
+                    classify::Found::SphericalParallel { pw } => Solver::SphericalParallel(
+                        spherical::Spherical::parallel(&axes, pw, &home_inv),
+                    ),
                     classify::Found::ThreeParallel { p56 } => Solver::ThreeParallel(
                         three_parallel::ThreeParallel::new(&axes, p56, &home_inv),
                     ),

@@ -12,9 +12,56 @@ use crate::ik::subproblems::{rot_vec, rot_z, sp1_sc, sp2_sc, Sc, Solutions, Sp3,
 use crate::pose::Pose;
 use crate::scalar::{lit, sqrt_eps, Mat3, Real, Vec3};
 
+/// A spherical-wrist solver: the wrist (axes 4, 5, 6) with the wrist centre and its
+/// targets, and the arm (axes 1, 2, 3) of one family ([`Intersecting`] or
+/// [`Parallel`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Spherical<T: Real, A> {
+    wrist: Wrist<T>,
+    /// For a chain solved in its own order (see [`Wrist::homed`]).
+    home: FromHome<T>,
+    /// Wrist centre at home.
+    pw: Vec3<T>,
+    arm: A,
+}
+
+/// The arm (axes 1, 2, 3) of a spherical-wrist family.
+pub(super) trait Arm<T: Real> {
+    /// Every θ₁, θ₂, θ₃ that puts the wrist centre at `G p_w` (from `[G p_w, R_G ω₆,
+    /// R_G e]`), each handed to the wrist with the orientation part.
+    fn solve_in(&self, wrist: &Wrist<T>, targets: [Vec3<T>; 3], out: &mut Out<T>);
+}
+
+impl<T: Real, A: Arm<T>> Spherical<T, A> {
+    fn with_arm(axes: &Axes<T>, pw: Vec3<T>, home_inv: &Pose<T>, arm: A) -> Self {
+        let wrist = Wrist::new(axes);
+        Self {
+            wrist,
+            home: wrist.homed(home_inv, &pw),
+            pw,
+            arm,
+        }
+    }
+
+    /// The solutions for `G` (a chain solved in reversed order).
+    #[inline(always)]
+    pub(super) fn solve(&self, g: &Pose<T>, out: &mut Out<T>) {
+        let targets = self.wrist.targets(g, &self.pw);
+        self.arm.solve_in(&self.wrist, targets, out);
+    }
+
+    /// [`Spherical::solve`] for `G = target · h⁻¹` (a chain in its own order),
+    /// without forming `G`.
+    #[inline(always)]
+    pub(super) fn solve_target(&self, target: &Pose<T>, out: &mut Out<T>) {
+        let targets = self.home.targets(target);
+        self.arm.solve_in(&self.wrist, targets, out);
+    }
+}
+
 /// The wrist (axes 4, 5, 6), solved for given θ₁..θ₃.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Wrist<T: Real> {
+pub(super) struct Wrist<T: Real> {
     /// The axes (base coordinates, for the families' shoulders).
     w: [Vec3<T>; 6],
     /// A unit vector normal to `ω₆`.
@@ -430,11 +477,6 @@ impl<T: Real> Wrist<T> {
 /// Spherical wrist, axes 1 and 2 intersecting (PUMA-like).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Intersecting<T: Real> {
-    wrist: Wrist<T>,
-    /// For a chain solved in its own order (see [`Wrist::homed`]).
-    home: FromHome<T>,
-    /// Wrist centre at home.
-    pw: Vec3<T>,
     /// Intersection of axes 1 and 2.
     r12: Vec3<T>,
     /// θ₃: rotate the wrist centre about axis 3 to a distance from `r12`.
@@ -447,38 +489,31 @@ pub(super) struct Intersecting<T: Real> {
     shoulder: FixedSp2<T>,
 }
 
-impl<T: Real> Intersecting<T> {
-    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>, r12: Vec3<T>, home_inv: &Pose<T>) -> Self {
+impl<T: Real> Spherical<T, Intersecting<T>> {
+    pub(super) fn intersecting(
+        axes: &Axes<T>,
+        pw: Vec3<T>,
+        r12: Vec3<T>,
+        home_inv: &Pose<T>,
+    ) -> Self {
         let (w, r) = (&axes.w, &axes.r);
-        let wrist = Wrist::new(axes);
-        Self {
-            wrist,
-            home: wrist.homed(home_inv, &pw),
-            pw,
+        let arm = Intersecting {
             r12,
             sp3: Sp3::new(&w[2], &(pw - r[2]), &(r12 - r[2])),
             l3s: Split::new(&w[2], &(pw - r[2])),
             r32: r[2] - r12,
             shoulder: FixedSp2::new(&w[0], &w[1]),
-        }
+        };
+        Self::with_arm(axes, pw, home_inv, arm)
     }
+}
 
+impl<T: Real> Arm<T> for Intersecting<T> {
     /// θ₃ by subproblem 3 (the wrist centre's distance from the intersection), θ₁, θ₂
     /// by subproblem 2, then the wrist.
-    pub(super) fn solve(&self, g: &Pose<T>, out: &mut Out<T>) {
-        self.solve_in(self.wrist.targets(g, &self.pw), out);
-    }
-
-    /// [`Intersecting::solve`] for `G = target · h⁻¹` (a chain in its own order),
-    /// without forming `G`.
-    pub(super) fn solve_target(&self, target: &Pose<T>, out: &mut Out<T>) {
-        self.solve_in(self.home.targets(target), out);
-    }
-
-    /// From `G p_w`, `R_G ω₆` and `R_G e`.
     #[inline(always)]
-    fn solve_in(&self, [pwd, m6, me]: [Vec3<T>; 3], out: &mut Out<T>) {
-        let w = &self.wrist.w;
+    fn solve_in(&self, wrist: &Wrist<T>, [pwd, m6, me]: [Vec3<T>; 3], out: &mut Out<T>) {
+        let w = &wrist.w;
         let v = pwd - self.r12;
         let nv = v.norm();
         let s3 = self.sp3.solve_lazy(nv);
@@ -499,7 +534,7 @@ impl<T: Real> Intersecting<T> {
             for &(t1, t2) in a12.iter().take(n12) {
                 let ex = s3.is_exact() && s12.is_exact();
                 let k = [at.put(t1), at.put(t2), k3];
-                self.wrist.solve(&m6, &me, [t1, t2, t3], k, ex, &mut at);
+                wrist.solve(&m6, &me, [t1, t2, t3], k, ex, &mut at);
             }
         }
         at.finish(out);
@@ -509,11 +544,7 @@ impl<T: Real> Intersecting<T> {
 /// Spherical wrist, axes 2 and 3 parallel (offset shoulder).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Parallel<T: Real> {
-    wrist: Wrist<T>,
-    /// For a chain solved in its own order (see [`Wrist::homed`]).
-    home: FromHome<T>,
-    /// Wrist centre at home, the point `r₁` on axis 1.
-    pw: Vec3<T>,
+    /// The point `r₁` on axis 1.
     r1: Vec3<T>,
     theta1: Theta1<T>,
     /// θ₃: rotate the wrist centre about axis 3 to a distance from `r₂`.
@@ -525,39 +556,27 @@ pub(super) struct Parallel<T: Real> {
     r12: Vec3<T>,
 }
 
-impl<T: Real> Parallel<T> {
-    pub(super) fn new(axes: &Axes<T>, pw: Vec3<T>, home_inv: &Pose<T>) -> Self {
+impl<T: Real> Spherical<T, Parallel<T>> {
+    pub(super) fn parallel(axes: &Axes<T>, pw: Vec3<T>, home_inv: &Pose<T>) -> Self {
         let (w, r) = (&axes.w, &axes.r);
-        let wrist = Wrist::new(axes);
-        Self {
-            wrist,
-            home: wrist.homed(home_inv, &pw),
-            pw,
+        let arm = Parallel {
             r1: r[0],
             theta1: Theta1::new(&w[0], &r[0], &w[1], &pw),
             sp3: Sp3::new(&w[2], &(pw - r[2]), &(r[1] - r[2])),
             l3s: Split::new(&w[2], &(pw - r[2])),
             r32: r[2] - r[1],
             r12: r[0] - r[1],
-        }
+        };
+        Self::with_arm(axes, pw, home_inv, arm)
     }
+}
 
+impl<T: Real> Arm<T> for Parallel<T> {
     /// θ₁ by subproblem 4 (the wrist centre's offset along ω₂), θ₃ by subproblem 3,
     /// θ₂ by subproblem 1, then the wrist.
-    pub(super) fn solve(&self, g: &Pose<T>, out: &mut Out<T>) {
-        self.solve_in(self.wrist.targets(g, &self.pw), out);
-    }
-
-    /// [`Parallel::solve`] for `G = target · h⁻¹` (a chain in its own order), without
-    /// forming `G`.
-    pub(super) fn solve_target(&self, target: &Pose<T>, out: &mut Out<T>) {
-        self.solve_in(self.home.targets(target), out);
-    }
-
-    /// From `G p_w`, `R_G ω₆` and `R_G e`.
     #[inline(always)]
-    fn solve_in(&self, [pwd, m6, me]: [Vec3<T>; 3], out: &mut Out<T>) {
-        let w = &self.wrist.w;
+    fn solve_in(&self, wrist: &Wrist<T>, [pwd, m6, me]: [Vec3<T>; 3], out: &mut Out<T>) {
+        let w = &wrist.w;
         let u = pwd - self.r1;
         let s1 = self.theta1.solve(&u);
         let (a1, n1) = s1.to_array();
@@ -575,7 +594,7 @@ impl<T: Real> Parallel<T> {
                 let ex = s1.is_exact() && s3.is_exact() && s2.is_exact();
                 let t2 = s2.first();
                 let k = [k1, at.put(t2), at.put(t3)];
-                self.wrist.solve(&m6, &me, [t1, t2, t3], k, ex, &mut at);
+                wrist.solve(&m6, &me, [t1, t2, t3], k, ex, &mut at);
             }
         }
         at.finish(out);
