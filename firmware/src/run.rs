@@ -104,7 +104,8 @@ where
         let _ = ctl.handle(Command::EStop);
     }
     clock.begin_step(now);
-    ctl.tick(joints, link, &*clock);
+    // The tick woken for, not the clock read again: the platform accounted `now`.
+    ctl.tick_at(now, joints, link, &*clock);
     platform.feed_watchdog();
     now
 }
@@ -325,5 +326,86 @@ mod tests {
         clock.0.set(3);
         step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 2);
         assert_eq!(ctl.mode(), Mode::Idle, "released input stays cleared");
+    }
+
+    /// A simulated plant advanced by the ticks the run loop saw, on a host that stalls
+    /// the step every 50 ticks after the plant advanced and before the controller ran
+    /// (the clock moves on by `stall` ticks there), as a loaded emulator does.
+    struct Stalling<'a> {
+        clock: &'a Clock,
+        steps: u32,
+        stall: u32,
+    }
+    impl Platform<crate::plant::Plant<6>> for Stalling<'_> {
+        fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
+            assert!(idle());
+            self.clock.0.set(self.clock.0.get().wrapping_add(1));
+        }
+        fn feed_watchdog(&mut self) {}
+        fn before_step(&mut self, plant: &mut crate::plant::Plant<6>, elapsed: u32) {
+            for _ in 0..elapsed.min(1000) {
+                plant.advance();
+            }
+            self.steps += 1;
+            if self.steps % 50 == 0 {
+                self.clock
+                    .0
+                    .set(self.clock.0.get().wrapping_add(self.stall));
+            }
+        }
+        fn keep_running(&mut self) -> bool {
+            true
+        }
+    }
+
+    /// The controller's step accounts the same ticks as the plant it reads: a stall
+    /// between the run loop taking its tick and the step (the clock read again there
+    /// would be 3 ticks later) is not a reading that jumped (`SensorFault`), on the
+    /// real board's sensor bound (2x one tick's travel).
+    #[test]
+    fn a_stall_before_the_step_is_not_a_sensor_fault() {
+        let id = Identity::new("t", CostUnit::Cycles);
+        // The real board's configuration; no link here, so a watchdog past the move.
+        let cfg = Config {
+            watchdog_ms: crate::wire::MAX_WATCHDOG_MS,
+            ..Config::default()
+        };
+        let (mut ctl, mut plant) = crate::board::simulated_arm_with(id, cfg).expect("arm");
+        let clock = Clock(Cell::new(0));
+        let mut c = &clock;
+        let mut p = Stalling {
+            clock: &clock,
+            steps: 0,
+            stall: 3,
+        };
+        let mut last = clock.now().wrapping_sub(1);
+        last = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, last);
+        let mut target = model::READY;
+        for (q, d) in target.iter_mut().zip([1.5f32, -0.8, 0.9, 1.2, -1.5, 2.0]) {
+            *q += d;
+        }
+        let Ok(crate::wire::Reply::MovePlanned { duration, .. }) =
+            ctl.handle(Command::MoveJointsScaled {
+                target: crate::wire::JointVec::from_slice(&target).expect("6 joints"),
+                scale: crate::wire::MotionScale::FULL,
+            })
+        else {
+            panic!("move refused");
+        };
+        let mut fastest = 0f32;
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        for k in 0..(duration * 1000.0) as u32 {
+            last = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, last);
+            assert_eq!(ctl.fault().or(ctl.pending_fault()), None, "tick {k}");
+            let lim = ctl.chain().limits();
+            fastest = ctl
+                .commanded()
+                .iter()
+                .zip(lim.iter())
+                .fold(fastest, |m, (v, l)| m.max(v.abs() / l.velocity));
+        }
+        assert!(p.steps > 500, "{} steps", p.steps);
+        // The stalls came while joints moved near full speed.
+        assert!(fastest > 0.9, "fastest joint at {fastest} of its limit");
     }
 }

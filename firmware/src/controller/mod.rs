@@ -361,14 +361,28 @@ impl<const N: usize> Controller<N> {
     // ----- the tick -----
 
     /// One control period: read joints, serve the link, run the active mode, guard
-    /// and command velocities, emit telemetry. Never blocks, never panics.
+    /// and command velocities, emit telemetry. Never blocks, never panics. The
+    /// period's tick is `clock.now()` (see [`Controller::tick_at`]).
     pub fn tick<J: JointIo<N>, L: ByteLink, C: TickSource>(
         &mut self,
         joints: &mut J,
         link: &mut L,
         clock: &C,
     ) {
-        let now = clock.now();
+        self.tick_at(clock.now(), joints, link, clock);
+    }
+
+    /// [`Controller::tick`] for the tick `now` that the run loop woke for: the ticks
+    /// elapsed since the last period (the time the sensor check and the motion
+    /// integrate over) are the ones the loop saw and the platform accounted (a
+    /// simulated plant advanced by them), even if the clock moved on before this call.
+    pub fn tick_at<J: JointIo<N>, L: ByteLink, C: TickSource>(
+        &mut self,
+        now: u32,
+        joints: &mut J,
+        link: &mut L,
+        clock: &C,
+    ) {
         let first = !self.started;
         let elapsed = if self.started {
             now.wrapping_sub(self.now)
