@@ -347,7 +347,7 @@ mod tests {
                 plant.advance();
             }
             self.steps += 1;
-            if self.steps % 50 == 0 {
+            if self.steps.is_multiple_of(50) {
                 self.clock
                     .0
                     .set(self.clock.0.get().wrapping_add(self.stall));
