@@ -4,7 +4,7 @@
 
 use chasles_core::trajectory::{
     braking_speed, stopping_distance, velocity_step, AxisLimits, AxisState, JointTrajectory,
-    Profile, TrajectoryError,
+    MoveTime, Profile, TrajectoryError,
 };
 use chasles_core::Real;
 use proptest::prelude::*;
@@ -892,4 +892,76 @@ fn blocked_intervals_are_rare_and_bounded() {
     assert!(over_2pc * 500 <= n, "{over_2pc} of {n} beyond 2 %");
     assert!(worst < 1.25, "worst ×{worst}");
     assert!(pwd_blocked * 500 <= pwd);
+}
+
+/// The largest per-tick jerk (finite difference of the sampled acceleration, in f64)
+/// of an f32 profile sampled at `t_k` for k = 1, 2, ...
+fn worst_f32_jerk(p: &Profile<f32>, mut t: impl FnMut() -> AxisState<f32>, ticks: u32) -> f64 {
+    let mut prev = p.sample(0.0);
+    let mut worst = 0f64;
+    for _ in 0..ticks {
+        let s = t();
+        let dj = (f64::from(s.acceleration) - f64::from(prev.acceleration)).abs() / DT;
+        worst = worst.max(dj);
+        prev = s;
+    }
+    worst
+}
+
+/// A 175 s move in f32 at the control rate, its decelerating ramp (17.7 ms of jerk
+/// at j = 100) 174.6 s in: sampled at the compensated time of 1 ms periods, the
+/// jerk stays within 0.1 % of its limit and the move ends on time at its target.
+/// The plain `t += dt` sum (what the firmware did) runs 0.7 % fast there and
+/// breaks the bound: checked too, so the test can tell.
+#[test]
+fn a_long_f32_move_sampled_tick_by_tick_keeps_its_jerk_limit() {
+    let dt = DT as f32;
+    let l = AxisLimits::<f32>::new(0.0315, 10.0, 100.0).unwrap();
+    let p = Profile::plan(AxisState::at_rest(0.0f32), 5.5, &l).unwrap();
+    assert!(
+        p.duration() > 170.0 && p.duration() < 180.0,
+        "{}",
+        p.duration()
+    );
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let ticks = (f64::from(p.duration()) / DT).ceil() as u32 + 2;
+    let mut t = MoveTime::<f32>::zero();
+    let mut end = None;
+    let mut k = 0u32;
+    let compensated = worst_f32_jerk(
+        &p,
+        || {
+            t.advance(dt);
+            k += 1;
+            let s = p.sample_at(&t);
+            if end.is_none() && s == AxisState::at_rest(5.5) {
+                end = Some(k);
+            }
+            s
+        },
+        ticks,
+    );
+    assert!(compensated <= 100.0 * (1.0 + 1e-3), "jerk {compensated}");
+    assert!(compensated >= 99.0, "the ramps were sampled: {compensated}");
+    // At rest on the target within one period of the planned duration.
+    let end_t = f64::from(end.unwrap()) * DT;
+    assert!(
+        (end_t - f64::from(p.duration())).abs() <= DT,
+        "{end_t} vs {}",
+        p.duration()
+    );
+    let mut plain = 0f32;
+    let naive = worst_f32_jerk(
+        &p,
+        || {
+            plain += dt;
+            p.sample(plain)
+        },
+        ticks,
+    );
+    println!(
+        "jerk: compensated {compensated}, plain sum {naive}; end at {end_t} s of {}",
+        p.duration()
+    );
+    assert!(naive > 100.0 * 1.005, "the plain f32 sum's jerk {naive}");
 }

@@ -93,6 +93,57 @@ fn a_joint_move_from_rest_stays_within_velocity_acceleration_and_jerk() {
         .all(|v| v.abs() <= lim[0].acceleration * DT * 1.001));
 }
 
+/// A slow joint move (1 % of the speed limit, 175 s) keeps the jerk limit to 0.1 % in
+/// its final ramp, 174.6 s in, and ends on time: the move's time is compensated. With
+/// the plain f32 sum `t += dt` it ran 0.7 % fast from 128 s and the final ramp's
+/// reference changed its acceleration by 1.007·j·dt a tick.
+#[test]
+fn a_slow_joint_move_keeps_its_jerk_limit_hours_of_ticks_in() {
+    let mut r = Rig::new();
+    let target = near_ready([5.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let (id, planned) = match r.ok(Command::MoveJointsScaled {
+        target: jv(&target),
+        scale: MotionScale {
+            speed: 0.01,
+            accel: 1.0,
+        },
+    }) {
+        Reply::MovePlanned { move_id, duration } => (move_id, duration),
+        other => panic!("{other:?}"),
+    };
+    assert!(planned > 170.0 && planned < 180.0, "{planned}");
+    let j = r.ctl.chain().limits()[0].jerk;
+    let mut prev = r.ctl.commanded_state()[0];
+    let (mut worst, mut ticks, mut ended) = (0f64, 0u32, None);
+    while r.finished(id).is_none() && ticks < 200_000 {
+        r.send(Command::Heartbeat);
+        for _ in 0..100 {
+            r.step();
+            ticks += 1;
+            let s = r.ctl.commanded_state()[0];
+            let da = f64::from(s.acceleration) - f64::from(prev.acceleration);
+            worst = worst.max(da.abs() / f64::from(DT));
+            if ended.is_none() && r.finished(id).is_some() {
+                ended = Some(ticks);
+            }
+            prev = s;
+        }
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    assert!(worst <= f64::from(j) * (1.0 + 1e-3), "jerk {worst} of {j}");
+    assert!(
+        worst >= f64::from(j) * 0.99,
+        "the ramps were sampled: {worst}"
+    );
+    // Reached at the first tick at or past the planned duration.
+    let end = f64::from(ended.unwrap()) * f64::from(DT);
+    println!("jerk {worst} of {j}; reached at {end} s of {planned}");
+    assert!(
+        (end - f64::from(planned)).abs() <= 2e-3,
+        "reached at {end} s of {planned}"
+    );
+}
+
 #[test]
 fn preempting_a_joint_move_keeps_the_command_continuous() {
     let mut r = Rig::new();

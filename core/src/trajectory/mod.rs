@@ -5,7 +5,8 @@
 //!   AxisLimits, AxisState ── profile (1-D, time-optimal, any start state → target at rest)
 //!                              ├── sync      (N joints, one common duration)
 //!                              ├── velocity  (jog / ramped stop, one period at a time)
-//!                              └── braking   (speed cap toward a position limit)
+//!                              ├── braking   (speed cap toward a position limit)
+//!                              └── clock     (the time into a move, tick by tick, no drift)
 //! ```
 //!
 //! # The profile family
@@ -92,6 +93,7 @@
 )]
 
 mod braking;
+mod clock;
 mod profile;
 mod sync;
 mod velocity;
@@ -101,6 +103,7 @@ use core::fmt;
 use crate::scalar::Real;
 
 pub use braking::{braking_speed, stopping_distance};
+pub use clock::MoveTime;
 pub use profile::Profile;
 pub use sync::JointTrajectory;
 pub use velocity::velocity_step;

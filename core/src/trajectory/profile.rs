@@ -2,7 +2,7 @@
 
 use core::cmp::Ordering;
 
-use super::{AxisLimits, AxisState, TrajectoryError};
+use super::{AxisLimits, AxisState, MoveTime, TrajectoryError};
 use crate::scalar::{lit, Real};
 
 /// Phases of a profile: ramp (3) + cruise (1) + ramp (3).
@@ -437,8 +437,9 @@ fn illinois<T: Real>(mut a: T, mut fa: T, mut b: T, mut fb: T, f: impl Fn(T) -> 
 pub struct Profile<T> {
     start: AxisState<T>,
     target: T,
-    /// Start time of each phase.
-    t_start: [T; PHASES],
+    /// Start time of each phase (compensated, so a phase hours into a move is
+    /// sampled with the resolution of its own time).
+    t_start: [MoveTime<T>; PHASES],
     /// State at the start of each phase.
     s_start: [AxisState<T>; PHASES],
     /// Jerk of each phase.
@@ -509,7 +510,7 @@ impl<T: Real> Profile<T> {
         Self {
             start: s,
             target: position,
-            t_start: [T::zero(); PHASES],
+            t_start: [MoveTime::zero(); PHASES],
             s_start: [s; PHASES],
             jerk: [T::zero(); PHASES],
             duration: T::zero(),
@@ -545,8 +546,8 @@ impl<T: Real> Profile<T> {
         p.start = *start;
         p.jerk = jerk;
         p.peak_velocity = vp;
-        let (mut s, mut t) = (*start, z);
-        for (k, (((ts, ss), dur), jk)) in p
+        let (mut s, mut t) = (*start, MoveTime::zero());
+        for (k, (((ts, ss), mut dur), jk)) in p
             .t_start
             .iter_mut()
             .zip(p.s_start.iter_mut())
@@ -554,19 +555,38 @@ impl<T: Real> Profile<T> {
             .zip(jerk)
             .enumerate()
         {
+            let mut next = None;
             if k == 3 {
                 // The first velocity change ends at exactly (v_p, 0): drop its rounding
                 // so a residual acceleration is not integrated over a long cruise.
                 s.velocity = vp;
                 s.acceleration = z;
+                // With a cruise, the last three phases are placed to end at `duration`
+                // itself (to the compensated time's precision): the cruise takes up
+                // the rounding of the phase sums, and the final ramp is not cut short
+                // or stretched by it at the end.
+                if dur > z {
+                    let mut t4 = MoveTime::at(duration);
+                    for d in [d6, d5, d4] {
+                        t4.advance(-d);
+                    }
+                    let c = t4.since_time(&t);
+                    if c > z {
+                        dur = c;
+                        next = Some(t4);
+                    }
+                }
             }
             *ts = t;
             *ss = s;
             s = s.advance(jk, dur);
-            t += dur;
+            match next {
+                Some(n) => t = n,
+                None => t.advance(dur),
+            }
         }
         p.duration = duration;
-        if !s.is_finite() || !t.is_finite() || !duration.is_finite() {
+        if !s.is_finite() || !t.seconds().is_finite() || !duration.is_finite() {
             return Err(TrajectoryError::Overflow);
         }
         Ok(())
@@ -601,10 +621,11 @@ impl<T: Real> Profile<T> {
     #[must_use]
     pub fn phases(&self) -> [(T, T); PHASES] {
         let mut out = [(T::zero(), T::zero()); PHASES];
-        let mut next = self.t_start.iter().skip(1).copied().chain([self.duration]);
+        let end = MoveTime::at(self.duration);
+        let mut next = self.t_start.iter().skip(1).copied().chain([end]);
         for ((o, ts), j) in out.iter_mut().zip(&self.t_start).zip(&self.jerk) {
-            let te = next.next().unwrap_or(self.duration);
-            *o = ((te - *ts).max(T::zero()), *j);
+            let te = next.next().unwrap_or(end);
+            *o = (te.since_time(ts).max(T::zero()), *j);
         }
         out
     }
@@ -619,22 +640,41 @@ impl<T: Real> Profile<T> {
     /// The state and the jerk at time `t` (see [`Profile::sample`]).
     #[must_use]
     pub fn sample_with_jerk(&self, t: T) -> (AxisState<T>, T) {
+        self.sample_at_with_jerk(&MoveTime::at(t))
+    }
+
+    /// [`Profile::sample`] at a compensated time: the time into the current phase is
+    /// taken from `t`'s two parts, so a phase that starts hours into a move is sampled
+    /// with the resolution of its own time (what a controller advancing `t` by one
+    /// period a tick needs in `f32`).
+    #[must_use]
+    pub fn sample_at(&self, t: &MoveTime<T>) -> AxisState<T> {
+        self.sample_at_with_jerk(t).0
+    }
+
+    /// The state and the jerk at `t` (see [`Profile::sample_at`]).
+    #[must_use]
+    pub fn sample_at_with_jerk(&self, time: &MoveTime<T>) -> (AxisState<T>, T) {
         let z = T::zero();
+        let t = time.seconds();
         if t.partial_cmp(&z) != Some(Ordering::Greater) {
             let j0 = self.jerk.first().copied().unwrap_or(z);
             return (self.start, j0);
         }
-        if t >= self.duration {
+        // Compared as compensated times: a boundary misplaced by the rounding of `t`
+        // (0.1 % of a 1 ms period 8 s into an f32 move, 1 % at 80 s) would evaluate a
+        // phase's cubic past its end.
+        if time.is_at_or_after(&MoveTime::at(self.duration)) {
             return (AxisState::at_rest(self.target), z);
         }
-        let mut seg = (z, self.start, z);
+        let mut seg = (MoveTime::zero(), self.start, z);
         for ((ts, ss), j) in self.t_start.iter().zip(&self.s_start).zip(&self.jerk) {
-            if *ts <= t {
+            if time.is_at_or_after(ts) {
                 seg = (*ts, *ss, *j);
             } else {
                 break;
             }
         }
-        (seg.1.advance(seg.2, t - seg.0), seg.2)
+        (seg.1.advance(seg.2, time.since_time(&seg.0)), seg.2)
     }
 }

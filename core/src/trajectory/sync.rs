@@ -1,7 +1,7 @@
 //! N joints on one clock: all start now and finish together.
 
 use super::profile::Axis;
-use super::{AxisLimits, AxisState, Profile, TrajectoryError};
+use super::{AxisLimits, AxisState, MoveTime, Profile, TrajectoryError};
 use crate::scalar::Real;
 
 /// Rounds of the common-duration search: each blocked round moves the duration to a
@@ -150,7 +150,7 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
     /// The joint states at `t` (clamped to `[0, duration]`).
     #[must_use]
     pub fn sample(&self, t: T) -> [AxisState<T>; N] {
-        self.profiles.map(|p| p.sample(t))
+        self.sample_at(&MoveTime::at(t))
     }
 
     /// The joint states at `t` written into `out` (no array move).
@@ -158,5 +158,16 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         for (o, p) in out.iter_mut().zip(&self.profiles) {
             *o = p.sample(t);
         }
+    }
+
+    /// The joint states at a compensated time (see [`Profile::sample_at`]).
+    #[must_use]
+    pub fn sample_at(&self, t: &MoveTime<T>) -> [AxisState<T>; N] {
+        // By reference: `profiles.map` would copy every profile first.
+        let mut out = [AxisState::at_rest(T::zero()); N];
+        for (o, p) in out.iter_mut().zip(&self.profiles) {
+            *o = p.sample_at(t);
+        }
+        out
     }
 }

@@ -2,7 +2,7 @@
 //! guard every commanded velocity goes through.
 
 use chasles_core::control::{self, LimitReport, ReferenceFrame};
-use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState};
+use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState, MoveTime};
 use chasles_core::wire::{
     flags, DeviceMsg, Event, Fault, Mode, MotionScale, MoveReport, MoveStatus, Reply, Tolerance,
 };
@@ -39,7 +39,8 @@ pub(super) enum State<const N: usize> {
     /// Following the controller's joint trajectory (kept outside the state, so the
     /// state stays small to copy).
     JointMove {
-        t: f32,
+        /// The time into the move (compensated: no drift over hours of ticks).
+        t: MoveTime<f32>,
         target: Joints<f32, N>,
     },
     /// Following the controller's straight line (kept outside the state).
@@ -500,9 +501,15 @@ impl<const N: usize> Controller<N> {
     /// One tick of a joint move: the trajectory's velocity plus P on the tracking
     /// error; done (holding) once the trajectory has ended inside the tolerance.
     #[inline(never)]
-    fn joint_move_step(&mut self, t: f32, target: Joints<f32, N>, dt: f32) -> Joints<f32, N> {
-        let t = t + dt;
-        let sample = self.traj.sample(t);
+    fn joint_move_step(
+        &mut self,
+        mut time: MoveTime<f32>,
+        target: Joints<f32, N>,
+        dt: f32,
+    ) -> Joints<f32, N> {
+        time.advance(dt);
+        let t = time.seconds();
+        let sample = self.traj.sample_at(&time);
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
         for (i, ((d, s), q)) in desired
@@ -539,7 +546,7 @@ impl<const N: usize> Controller<N> {
             self.finish_move(MoveStatus::Stalled);
             self.state = State::Hold { target };
         } else {
-            self.state = State::JointMove { t, target };
+            self.state = State::JointMove { t: time, target };
         }
         desired
     }

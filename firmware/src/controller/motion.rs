@@ -6,7 +6,7 @@
 use chasles_core::control::dls;
 use chasles_core::nalgebra::ComplexField;
 use chasles_core::path::LinePath;
-use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, Profile};
+use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, MoveTime, Profile};
 use chasles_core::wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 use chasles_core::{so3, Joints, Pose, Twist};
 
@@ -31,8 +31,8 @@ const RECOVER_RATE: f32 = 2.0;
 pub(super) struct LineMove {
     path: LinePath<f32>,
     profile: Profile<f32>,
-    /// Path time (advances by `dt · warp`).
-    t: f32,
+    /// Path time (advances by `dt · warp`; compensated, no drift over hours).
+    t: MoveTime<f32>,
     /// Online slow-down factor in `[0, 1]` on the path's time.
     warp: f32,
     slow_for: f32,
@@ -55,7 +55,7 @@ impl LineMove {
         Self {
             path: LinePath::at(&Pose::identity()),
             profile: Profile::at_rest(0.0),
-            t: 0.0,
+            t: MoveTime::zero(),
             warp: 1.0,
             slow_for: 0.0,
             settling: 0.0,
@@ -81,7 +81,7 @@ impl LineMove {
         } else {
             self.warp = (self.warp + RECOVER_RATE * dt).min(1.0);
         }
-        if self.warp < BLOCKED_FRACTION && self.t < self.profile.duration() {
+        if self.warp < BLOCKED_FRACTION && self.t.seconds() < self.profile.duration() {
             self.slow_for += dt;
         } else {
             self.slow_for = 0.0;
@@ -124,7 +124,10 @@ impl<const N: usize> Controller<N> {
     ) -> Result<(u32, f32), Refusal> {
         self.traj = self.plan_joints(&target, scale)?;
         let d = self.traj.duration();
-        let id = self.start_move(State::JointMove { t: 0.0, target });
+        let id = self.start_move(State::JointMove {
+            t: MoveTime::zero(),
+            target,
+        });
         Ok((id, d))
     }
 
@@ -261,7 +264,7 @@ impl<const N: usize> Controller<N> {
         Ok(LineMove {
             path,
             profile,
-            t: 0.0,
+            t: MoveTime::zero(),
             warp: 1.0,
             slow_for: 0.0,
             settling: 0.0,
@@ -319,8 +322,8 @@ impl<const N: usize> Controller<N> {
     pub(super) fn line_move_step(&mut self, dt: f32) -> Option<Joints<f32, N>> {
         let settle = self.settle_time();
         let m = &mut self.line;
-        m.t += dt * m.warp;
-        let st = m.profile.sample(m.t);
+        m.t.advance(dt * m.warp);
+        let st = m.profile.sample_at(&m.t);
         let reference = m.path.pose(st.position);
         let kin = self.chain.kinematics(&self.q);
         let ep = reference.translation - kin.pose.translation;
@@ -336,7 +339,7 @@ impl<const N: usize> Controller<N> {
                 kw * er.z,
             );
         let sol = dls(&kin.jacobian_world_aligned(), &v, &self.rr.dls).ok()?;
-        let ended = m.t >= m.profile.duration();
+        let ended = m.t.seconds() >= m.profile.duration();
         if ended || m.ticks.is_multiple_of(ERROR_EVERY) {
             m.to_target = Pose::error_to(&kin.pose, m.path.end());
         }
