@@ -76,11 +76,17 @@
 //!
 //! | operation                                   | f64      | f32      |
 //! |---------------------------------------------|----------|----------|
-//! | 6-joint sample (per control tick)           | 147 ns   | 111 ns   |
-//! | 6-joint plan from rest                      | 26.8 µs  | 21.8 µs  |
-//! | 6-joint re-plan from a mid-motion state     | 24.2 µs  | 14.8 µs  |
-//! | 1-D re-plan above a lowered speed cap       | 1.05 µs  | 1.09 µs  |
-//! | `velocity_step` (one period)                | 19.9 ns  | 19.1 ns  |
+//! | 6-joint sample (per control tick)           | 43.3 ns  | 39.2 ns  |
+//! | 6-joint plan from rest                      | 19.6 µs  | 16.1 µs  |
+//! | 6-joint re-plan from a mid-motion state     | 16.3 µs  | 16.4 µs  |
+//! | 1-D re-plan above a lowered speed cap       | 794 ns   | 666 ns   |
+//! | `velocity_step` (one period)                | 15.6 ns  | 12.7 ns  |
+//!
+//! (2026-12-20. The sample was 147 / 111 ns in an earlier run, when it went through
+//! `array::map`, which copies the six profiles first; it now samples them in place,
+//! at a compensated time, [`MoveTime`]. The plans' 25 % is this machine's drift; the
+//! sample's 3× is more than that. On the MCU, with the two-float start times, the
+//! sample through `map` took 2,210 instructions, in place 578.)
 //!
 //! A plan scans each joint twice (minimum time, then the common duration) rather than
 //! keeping six scans on the stack (one scan is about 1 KB in `f64`).
