@@ -32,7 +32,7 @@
 //! | [`AnalyticIk`], [`AnalyticSolutions`], [`solve_analytic`] | closed-form IK, all solutions, of the 6R families |
 //! | [`solve_numeric`], [`NumericConfig`], [`NumericSolution`], [`IkError`] | box-constrained Levenberg–Marquardt IK with restarts, its settings and result; why IK cannot answer |
 //! | [`ControlError`] | why a control law returned no command; the laws ([`control::pose_law`] by [`control::PoseLaw`], [`control::jog`], [`control::joint_p`]) and their [`control::VelocityCommand`] are in [`control`] |
-//! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; why a move cannot be planned |
+//! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`MoveTime`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; the time into a move, advanced a period at a time without drift; why a move cannot be planned |
 //! | [`velocity_step`], [`braking_speed`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance; a stop's distance |
 //! | [`Real`], [`Vec3`], [`Mat3`], [`Mat4`], [`Mat6`], [`Jacobian`], [`Joints`] | the scalar (`f32`, `f64`) and the fixed-size matrices |
 //! | [`wire`] | the protocol: [`wire::Request`]/[`wire::Command`] to the device, [`wire::DeviceMsg`] ([`wire::Response`], [`wire::Telemetry`], [`wire::Event`], [`wire::DeviceMsg::FrameDropped`]) back, [`wire::Refusal`] for a refused command, [`wire::frame`] for COBS + CRC packets |
@@ -115,7 +115,7 @@ pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Vec3};
 pub use spatial::{Spatial, Twist, Wrench};
 pub use trajectory::{
     braking_speed, stopping_distance, velocity_step, AxisLimits, AxisState, JointTrajectory,
-    Profile, TrajectoryError,
+    MoveTime, Profile, TrajectoryError,
 };
 pub use twist::{Pitch, ScrewMotion};
 
