@@ -538,3 +538,113 @@ fn the_braking_cap_keeps_a_jog_inside_the_limits_that_a_naive_stop_would_leave()
     }
     assert!(naive_worst >= PLANT_END_STOP_MARGIN - 1e-4, "{naive_worst}");
 }
+
+/// A sensor still dead when its fault is cleared faults again at once: no motion runs
+/// on the frozen positions (a jog was accepted and drove joint 4 blind 0.2 rad past
+/// its limit into the end stop, when only the first bad reading faulted).
+#[test]
+fn a_sensor_fault_cleared_while_the_sensor_is_dead_faults_again() {
+    let mut r = Rig::new();
+    r.run(5);
+    let mut q = r.plant.positions();
+    q[5] = f32::NAN;
+    r.plant.set_positions(q);
+    r.run(3);
+    let fault = Fault::SensorFault { joint: 5 };
+    assert_eq!(r.ctl.fault(), Some(fault));
+    assert_eq!(r.ok(Command::ClearFault { fault }), Reply::Done);
+    r.run(2);
+    assert_eq!(
+        r.ctl.fault(),
+        Some(fault),
+        "faulted again on the next reading"
+    );
+    let jog = Command::Jog {
+        twist: [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
+        frame: JogFrame::WorldAligned,
+        duration_ms: 200,
+    };
+    assert_eq!(r.request(jog), Err(Refusal::Faulted { fault }));
+    let start = r.plant.positions();
+    r.run(500);
+    assert!(r.ctl.commanded().iter().all(|v| *v == 0.0));
+    assert_eq!(r.plant.positions()[..5], start[..5], "nothing moved");
+    let faults = r
+        .events
+        .iter()
+        .filter(|e| matches!(e, Event::Faulted { fault: f } if *f == fault))
+        .count();
+    assert_eq!(faults, 2, "once per occurrence: before and after the clear");
+}
+
+/// A sensor that dies while an e-stop is latched is reported once the e-stop is
+/// cleared (it used to be never reported, and a jog then ran blind).
+#[test]
+fn a_sensor_that_died_during_an_estop_faults_when_the_estop_is_cleared() {
+    let mut r = Rig::new();
+    r.run(5);
+    r.ok(Command::EStop);
+    let mut q = r.plant.positions();
+    q[2] = f32::NAN;
+    r.plant.set_positions(q);
+    r.run(10);
+    assert_eq!(
+        r.ctl.fault(),
+        Some(Fault::EStop),
+        "the e-stop is not replaced"
+    );
+    assert_eq!(
+        r.ok(Command::ClearFault {
+            fault: Fault::EStop
+        }),
+        Reply::Done
+    );
+    r.run(2);
+    let fault = Fault::SensorFault { joint: 2 };
+    assert_eq!(r.ctl.fault(), Some(fault));
+    let jog = Command::Jog {
+        twist: [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+        frame: JogFrame::WorldAligned,
+        duration_ms: 1000,
+    };
+    assert_eq!(r.request(jog), Err(Refusal::Faulted { fault }));
+}
+
+/// `Stop` while a line waits for the arm to stop (`MoveLine` sent mid-move) cancels
+/// the line: the stop ramps on and ends in hold, the line's move ends `Stopped`. It
+/// used to answer `Done` and change nothing; the line started 478 ticks later.
+#[test]
+fn stop_cancels_a_line_waiting_for_the_arm_to_stop() {
+    let mut r = Rig::new();
+    r.move_id(Command::MoveJoints {
+        target: jv(&near_ready([1.5, 0.0, 0.0, 0.0, 0.0, 0.0])),
+    });
+    r.run(300);
+    let mut goal = pose_of(model::READY);
+    goal.translation += chasles_core::Vec3::new(0.05, -0.05, 0.05);
+    let line = match r.ok(Command::MoveLine {
+        target: WirePose::from_pose(&goal),
+        tolerance: tol(),
+        scale: MotionScale::FULL,
+    }) {
+        Reply::MovePlanned { move_id, .. } => move_id,
+        o => panic!("{o:?}"),
+    };
+    r.run(20);
+    assert_eq!(r.ctl.mode(), Mode::Stopping);
+    let before = r.ctl.commanded();
+    assert_eq!(r.ok(Command::Stop), Reply::Done);
+    assert_eq!(r.finished(line), Some(MoveStatus::Stopped));
+    let mut rows = vec![before];
+    for _ in 0..40 {
+        r.send(Command::Heartbeat);
+        rows.extend(record(&mut r, 100));
+        assert_ne!(r.ctl.mode(), Mode::PoseMove, "the cancelled line started");
+    }
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(r.speed() <= 1e-3, "at rest: {}", r.speed());
+    assert!(
+        worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3,
+        "the stop ramped on"
+    );
+}

@@ -120,6 +120,20 @@ impl<const N: usize> Controller<N> {
             Command::Stop => {
                 if self.state.moving() {
                     self.begin_stop(AfterStop::Hold, MoveStatus::Stopped);
+                } else if let State::Stopping {
+                    then: AfterStop::Line(_),
+                    limits,
+                    deadline,
+                } = self.state
+                {
+                    // A line waiting for the arm to stop is cancelled: the stop goes
+                    // on (same ramp and deadline) and ends in hold.
+                    self.finish_move(MoveStatus::Stopped);
+                    self.state = State::Stopping {
+                        then: AfterStop::Hold,
+                        limits,
+                        deadline,
+                    };
                 }
                 Ok(Reply::Done)
             }

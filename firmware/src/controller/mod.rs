@@ -423,10 +423,12 @@ impl<const N: usize> Controller<N> {
         self.update_gravity();
         self.receive(link);
         if let Some(j) = bad {
-            if self.sensor_ok {
-                self.sensor_ok = false;
-                self.fault_with_ramp(Fault::SensorFault { joint: index_u8(j) });
-            }
+            // Every tick a reading is bad faults, unless a fault is active or pending
+            // (reported once): a fault cleared while the sensor is still dead, or one
+            // that replaced an e-stop-time failure, faults again at once rather than
+            // letting the arm move on frozen positions.
+            self.sensor_ok = false;
+            self.fault_with_ramp(Fault::SensorFault { joint: index_u8(j) });
         } else {
             self.sensor_ok = true;
         }
