@@ -648,3 +648,37 @@ fn stop_cancels_a_line_waiting_for_the_arm_to_stop() {
         "the stop ramped on"
     );
 }
+
+/// A model upload while holding against a push (hold commanding a velocity) is
+/// refused `Busy` and changes nothing: switching to idle would cut the velocity to
+/// zero in one tick (it did: −0.79 rad/s to 0, 78× a_max·dt). Once at rest it is taken.
+#[test]
+fn a_model_upload_is_refused_while_hold_pushes_back() {
+    let mut r = Rig::new();
+    let id = r.move_id(Command::MoveJoints {
+        target: jv(&near_ready([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])),
+    });
+    keepalive(&mut r, 2000);
+    assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    // Joint 1 pushed by 0.2 rad over 100 ms; hold pushes back.
+    for _ in 0..100 {
+        let mut q = r.plant.positions();
+        q[1] += 2e-3;
+        r.plant.set_positions(q);
+        r.step();
+    }
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(r.speed() > 0.1, "hold pushes back: {}", r.speed());
+    let Reply::Model(m) = r.ok(Command::GetModel) else {
+        panic!("no model")
+    };
+    let before = r.snapshot();
+    assert_eq!(r.request(Command::SetModel(m.clone())), Err(Refusal::Busy));
+    assert_eq!(r.snapshot(), before);
+    let mut rows = vec![r.ctl.commanded()];
+    rows.extend(keepalive(&mut r, 3000));
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
+    assert!(r.speed() <= 1e-4, "back at rest: {}", r.speed());
+    assert_eq!(r.ok(Command::SetModel(m)), Reply::Done);
+    assert_eq!(r.ctl.mode(), Mode::Idle);
+}

@@ -12,7 +12,7 @@ use super::config::{
     check_gains, check_jog, check_scale, check_tolerance, in_range, telemetry_period_ok,
     watchdog_ok,
 };
-use super::modes::{AfterStop, State};
+use super::modes::{AfterStop, State, STOPPED};
 use super::{index_u8, Controller};
 
 impl<const N: usize> Controller<N> {
@@ -225,6 +225,9 @@ impl<const N: usize> Controller<N> {
         self.check_against_hard(&chain)
             .map_err(Refusal::InvalidModel)?;
         match self.state {
+            // Holding against a disturbance (commanding a velocity): the switch to
+            // idle would cut it to zero in one tick, a stop that does not ramp.
+            State::Hold { .. } if self.qd.amax() > STOPPED => return Err(Refusal::Busy),
             State::Idle | State::Hold { .. } => self.state = State::Idle,
             State::Faulted { .. } => {}
             State::Stopping { .. } => return Err(Refusal::Busy),

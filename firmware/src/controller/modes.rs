@@ -132,7 +132,7 @@ pub(super) fn reached(now: u32, t: u32) -> bool {
 }
 
 /// Velocities below this count as stopped (rad/s or m/s).
-const STOPPED: f32 = 1e-4;
+pub(super) const STOPPED: f32 = 1e-4;
 
 /// What the output guard did.
 #[derive(Clone, Copy, Debug, PartialEq)]

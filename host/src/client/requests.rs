@@ -5,8 +5,8 @@
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    self, Command, Fault, Gains, Info, JogFrame, JointVec, Model, MotionScale, Reply, Telemetry,
-    Tolerance, WirePose,
+    self, Command, Fault, Gains, Info, JogFrame, JointVec, Model, MotionScale, Refusal, Reply,
+    Telemetry, Tolerance, WirePose,
 };
 
 use super::{chain_from_model, Client, ClientError, Link};
@@ -15,6 +15,9 @@ use crate::urdf::UrdfChain;
 /// Position (m) and orientation (rad) residuals under which an inverse-kinematics
 /// answer for a pose that came through `f32` counts as reaching it.
 const F32_POSE_TOLERANCE: (f64, f64) = (1e-6, 1e-5);
+
+/// How long [`Client::set_model`] retries a `Busy` refusal.
+const BUSY_RETRY: Duration = Duration::from_secs(3);
 
 /// A move the device started, and how long it planned it to take.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -136,13 +139,27 @@ impl<L: Link> Client<L> {
         }
     }
 
-    /// Replaces the robot model (the device validates it; idle, hold or faulted only).
+    /// Replaces the robot model (the device validates it; idle, faulted, or holding
+    /// at rest only). A `Busy` refusal (a stop still ramping, or hold pushing back
+    /// against a disturbance) is retried for up to 3 s: the device says "retry", and
+    /// the arm comes to rest within it.
     ///
     /// # Errors
-    /// [`ClientError::Refused`] with `InvalidModel(..)` or `WrongMode`, or see
-    /// [`request`](Self::request).
+    /// [`ClientError::Refused`] with `InvalidModel(..)`, `WrongMode`, or `Busy` after
+    /// 3 s, or see [`request`](Self::request).
     pub fn set_model(&mut self, model: &Model) -> Result<(), ClientError> {
-        self.expect_done(Command::SetModel(model.clone()))
+        let start = Instant::now();
+        loop {
+            match self.expect_done(Command::SetModel(model.clone())) {
+                Err(ClientError::Refused {
+                    error: Refusal::Busy,
+                    ..
+                }) if start.elapsed() < BUSY_RETRY => {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                r => return r,
+            }
+        }
     }
 
     /// Replace the links' inertias (one per joint, base frame at home; an empty slice

@@ -833,3 +833,50 @@ fn inertias_are_sent_read_back_and_refusals_named() {
     );
     assert_eq!(Command::GetInertias.name(), "GetInertias");
 }
+
+/// `set_model` retries a `Busy` refusal (hold pushing back, a stop ramping) until the
+/// device takes the model, and gives up with the refusal after 3 s.
+#[test]
+fn set_model_retries_busy_and_then_gives_up() {
+    let mut busy = 3;
+    let mut c = client(move |r, o| {
+        if basic(PROTOCOL_VERSION, r, o) {
+            return;
+        }
+        if let Command::SetModel(_) = r.command {
+            let answer = if busy > 0 {
+                busy -= 1;
+                Err(Refusal::Busy)
+            } else {
+                Ok(Reply::Done)
+            };
+            o.push(reply(r, answer));
+        }
+    });
+    let m = Model::from_chain(&planar_2r());
+    assert!(c.set_model(&m).is_ok());
+    let sent = |c: &Client<Fake>| {
+        c.link
+            .requests
+            .iter()
+            .filter(|r| matches!(r.command, Command::SetModel(_)))
+            .count()
+    };
+    assert_eq!(sent(&c), 4, "three refusals, then taken");
+
+    let mut always = client(|r, o| {
+        if !basic(PROTOCOL_VERSION, r, o) {
+            o.push(reply(r, Err(Refusal::Busy)));
+        }
+    });
+    let t = std::time::Instant::now();
+    match always.set_model(&m) {
+        Err(ClientError::Refused {
+            error: Refusal::Busy,
+            ..
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+    assert!(t.elapsed() >= Duration::from_secs(3), "{:?}", t.elapsed());
+    assert!(sent(&always) > 10);
+}
