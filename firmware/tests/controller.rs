@@ -9,6 +9,7 @@ mod rng;
 
 use chasles_core::wire::{self, *};
 use chasles_core::{ChainError, Joints};
+use chasles_firmware::controller::JOINT_MOVE_HEADROOM;
 use chasles_firmware::model;
 use proptest::prelude::*;
 use rig::*;
@@ -227,8 +228,8 @@ fn watchdog_expiry_mid_move_stops_within_timeout_plus_deceleration_then_faults()
     }
     assert_eq!(r.ctl.mode(), Mode::JointMove);
     let v0 = r.speed();
-    assert!(v0 > 3.0, "{v0}");
     let lim = r.ctl.chain().limits()[0];
+    assert!(v0 > 0.99 * JOINT_MOVE_HEADROOM * lim.velocity, "{v0}");
     let decel = r.ctl.config().gains.deceleration.min(lim.acceleration);
     // Now the link goes silent: the last valid frame was served on this tick. The stop
     // is jerk-limited: v0/a plus the time to build up and release the deceleration.

@@ -9,6 +9,7 @@ use chasles_core::path::LinePath;
 use chasles_core::wire::*;
 use chasles_core::{Joints, Pose};
 use chasles_firmware::board::PLANT_END_STOP_MARGIN;
+use chasles_firmware::controller::JOINT_MOVE_HEADROOM;
 use chasles_firmware::model;
 use rig::*;
 
@@ -32,6 +33,21 @@ fn worst_accel_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// Largest per-tick change of the command's acceleration (the second difference of
+/// the commanded velocities), as a multiple of each joint's `j_max`: the jerk of what
+/// the drives are sent, feedback included.
+fn worst_jerk_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
+    let lim = r.ctl.chain().limits();
+    rows.windows(3)
+        .flat_map(|w| {
+            (0..DOF).map(move |i| {
+                let d2 = (w[2][i] - w[1][i]) - (w[1][i] - w[0][i]);
+                d2.abs() / (DT * DT) / lim[i].jerk
+            })
+        })
+        .fold(0.0, f32::max)
+}
+
 fn worst_speed_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
     let lim = r.ctl.chain().limits();
     rows.iter()
@@ -39,11 +55,17 @@ fn worst_speed_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// The commanded velocities of the next `ticks` ticks, without the current one (to
+/// append to rows that end with it: a repeated row would read as a jerk).
+fn record_more(r: &mut Rig, ticks: u32) -> Vec<[f32; DOF]> {
+    record(r, ticks).split_off(1)
+}
+
 fn keepalive(r: &mut Rig, ticks: u32) -> Vec<[f32; DOF]> {
     let mut out = Vec::new();
     for _ in 0..ticks / 100 {
         r.send(Command::Heartbeat);
-        out.extend(record(r, 100));
+        out.extend(record_more(r, 100));
     }
     out
 }
@@ -87,16 +109,22 @@ fn a_joint_move_from_rest_stays_within_velocity_acceleration_and_jerk() {
             assert!(dj <= lim[i].jerk * 1.01 + 1.0, "joint {i} jerk {dj}");
         }
     }
+    // What the drives are sent, feedback included: within the jerk limit too (the
+    // guard used to clip the feedback at a_max: 49.6x, with five joints frozen while
+    // the sixth cruised at the speed limit).
+    let jerk = worst_jerk_ratio(&r, &rows);
+    assert!(jerk <= 1.0, "commanded jerk {jerk} of the limit");
     // The move started from rest: the first command is tiny, not a step.
     assert!(rows[0]
         .iter()
         .all(|v| v.abs() <= lim[0].acceleration * DT * 1.001));
 }
 
-/// A slow joint move (1 % of the speed limit, 175 s) keeps the jerk limit to 0.1 % in
-/// its final ramp, 174.6 s in, and ends on time: the move's time is compensated. With
-/// the plain f32 sum `t += dt` it ran 0.7 % fast from 128 s and the final ramp's
-/// reference changed its acceleration by 1.007·j·dt a tick.
+/// A slow joint move (1 % of the speed limit, 184 s) keeps its reference's jerk limit
+/// (`JOINT_MOVE_HEADROOM` of the joint's) to 0.1 % in its final ramp, 183.8 s in, and
+/// ends on time: the move's time is compensated. With the plain f32 sum `t += dt` it
+/// ran 0.7 % fast from 128 s, and the final ramp's reference changed its acceleration
+/// by 1.007·j·dt a tick.
 #[test]
 fn a_slow_joint_move_keeps_its_jerk_limit_hours_of_ticks_in() {
     let mut r = Rig::new();
@@ -111,8 +139,8 @@ fn a_slow_joint_move_keeps_its_jerk_limit_hours_of_ticks_in() {
         Reply::MovePlanned { move_id, duration } => (move_id, duration),
         other => panic!("{other:?}"),
     };
-    assert!(planned > 170.0 && planned < 180.0, "{planned}");
-    let j = r.ctl.chain().limits()[0].jerk;
+    assert!(planned > 180.0 && planned < 190.0, "{planned}");
+    let j = r.ctl.chain().limits()[0].jerk * JOINT_MOVE_HEADROOM;
     let mut prev = r.ctl.commanded_state()[0];
     let (mut worst, mut ticks, mut ended) = (0f64, 0u32, None);
     while r.finished(id).is_none() && ticks < 200_000 {
@@ -167,8 +195,13 @@ fn preempting_a_joint_move_keeps_the_command_continuous() {
             "{a:?} {b:?}"
         );
     }
+    rows.push(r.ctl.commanded());
     rows.extend(keepalive(&mut r, 3000));
     assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
+    // The command's jerk across the preemption (it was 100x: the guard clipped the
+    // feedback at a_max).
+    let jerk = worst_jerk_ratio(&r, &rows);
+    assert!(jerk <= 1.0, "commanded jerk {jerk} of the limit");
     assert_eq!(r.ctl.mode(), Mode::Hold);
 }
 
@@ -183,6 +216,13 @@ fn every_stop_ramps_and_only_the_estop_zeroes_at_once() {
     rows.extend(record(&mut r, 1500));
     assert_eq!(r.ctl.mode(), Mode::Hold);
     assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3, "stop");
+    // The stop ramps from what the drives were sent, not from the reference (which
+    // stepped the velocity by the feedback term on its first tick: 46x the jerk).
+    let jerk = worst_jerk_ratio(&r, &rows);
+    assert!(
+        jerk <= 1.0 + 1e-2,
+        "stop: commanded jerk {jerk} of the limit"
+    );
 
     // Watchdog.
     let mut r = Rig::new();
@@ -213,7 +253,7 @@ fn every_stop_ramps_and_only_the_estop_zeroes_at_once() {
     let mut q = r.plant.positions();
     q[2] = f32::NAN;
     r.plant.set_positions(q);
-    rows.extend(record(&mut r, 1500));
+    rows.extend(record_more(&mut r, 1500));
     assert_eq!(r.ctl.fault(), Some(Fault::SensorFault { joint: 2 }));
     assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3, "sensor");
 
@@ -635,10 +675,10 @@ fn stop_cancels_a_line_waiting_for_the_arm_to_stop() {
     let before = r.ctl.commanded();
     assert_eq!(r.ok(Command::Stop), Reply::Done);
     assert_eq!(r.finished(line), Some(MoveStatus::Stopped));
-    let mut rows = vec![before];
+    let mut rows = vec![before, r.ctl.commanded()];
     for _ in 0..40 {
         r.send(Command::Heartbeat);
-        rows.extend(record(&mut r, 100));
+        rows.extend(record_more(&mut r, 100));
         assert_ne!(r.ctl.mode(), Mode::PoseMove, "the cancelled line started");
     }
     assert_eq!(r.ctl.mode(), Mode::Hold);

@@ -58,6 +58,7 @@ pub use config::{
     MIN_DAMPING, MIN_DECELERATION, MIN_ORIENTATION_TOLERANCE, MIN_POSITION_TOLERANCE, MIN_SCALE,
     MIN_SIGMA_THRESHOLD, RX_BUDGET, TX_CAPACITY,
 };
+pub use motion::JOINT_MOVE_HEADROOM;
 pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS};
 
 use chasles_core::control::{JogConfig, JointPConfig, PoseLawConfig};

@@ -304,7 +304,21 @@ impl<const N: usize> Controller<N> {
     /// joint decelerates with `min(a_max, deceleration)` and its jerk limit.
     pub(super) fn begin_stop(&mut self, then: AfterStop, status: MoveStatus) {
         self.finish_move(status);
+        self.adopt_command();
         self.state = self.stopping(then);
+    }
+
+    /// A stop continues from what the drives were sent. In a joint move the commanded
+    /// state is the trajectory's reference, which differs from the command by the
+    /// feedback term: a ramp from the reference would step the velocity by it on its
+    /// first tick (24x to 46x the jerk limit, measured). Other modes record the
+    /// command itself.
+    pub(super) fn adopt_command(&mut self) {
+        if matches!(self.state, State::JointMove { .. }) {
+            for (c, v) in self.cmd.iter_mut().zip(self.qd.iter()) {
+                c.velocity = *v;
+            }
+        }
     }
 
     /// The stopping state for a stop starting now (see [`Controller::begin_stop`]).
@@ -512,10 +526,11 @@ impl<const N: usize> Controller<N> {
         let sample = self.traj.sample_at(&time);
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
-        for (i, ((d, s), q)) in desired
+        for (i, (((d, s), q), l)) in desired
             .iter_mut()
             .zip(sample.iter())
             .zip(self.q.iter())
+            .zip(self.chain.limits().iter())
             .enumerate()
         {
             let e = s.position - q;
@@ -523,7 +538,12 @@ impl<const N: usize> Controller<N> {
                 worst = e.abs();
                 worst_joint = i;
             }
-            *d = s.velocity + self.cfg.gains.joint * e;
+            // Clamped per joint: a reference cruising at the speed limit plus the
+            // feedback term would ask the guard for more, and the guard scales every
+            // joint's change by one factor (zero there), freezing all the others.
+            *d = (s.velocity + self.cfg.gains.joint * e)
+                .max(-l.velocity)
+                .min(l.velocity);
         }
         self.cmd = sample;
         self.tracking = Some(worst);

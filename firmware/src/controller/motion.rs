@@ -26,6 +26,15 @@ const BLOCKED_TIME: f32 = 0.2;
 /// How fast the online slow-down recovers (fraction per second).
 const RECOVER_RATE: f32 = 2.0;
 
+/// The fraction of each joint's velocity, acceleration and jerk limits a joint move's
+/// reference uses. The command is the reference's velocity plus P on the tracking
+/// error; a reference at the full limits leaves that term no room, the output guard
+/// clips it at `a_max`, and the command's acceleration kinks: 9x to 16x the jerk
+/// limit in full-speed moves (measured; 50x to 100x before the per-joint velocity
+/// clamp). With 5 % the guard does not act in a move and the command's jerk stays
+/// within the limit (`firmware/tests/motion.rs`).
+pub const JOINT_MOVE_HEADROOM: f32 = 0.95;
+
 /// A straight-line move in progress.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct LineMove {
@@ -111,7 +120,12 @@ impl<const N: usize> Controller<N> {
             }
             s
         };
-        let limits = self.axis_limits(scale);
+        // The reference leaves the feedback term room under the guard's limits.
+        let limits = self.axis_limits(scale).map(|l| AxisLimits {
+            velocity: l.velocity * JOINT_MOVE_HEADROOM,
+            acceleration: l.acceleration * JOINT_MOVE_HEADROOM,
+            jerk: l.jerk * JOINT_MOVE_HEADROOM,
+        });
         let goal: [f32; N] = (*target).into();
         JointTrajectory::plan(&start, &goal, &limits).map_err(|_| Refusal::PlanningFailed)
     }
@@ -291,6 +305,7 @@ impl<const N: usize> Controller<N> {
                 tolerance,
                 scale: *scale,
             };
+            self.adopt_command();
             let stopping = self.stopping(AfterStop::Line(pending));
             Ok((self.start_move(stopping), d))
         } else {
