@@ -301,8 +301,21 @@ fn a_straight_line_keeps_the_tool_on_the_segment_and_reaches_the_target() {
         }
     }
     assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    // Into hold: a line that ends within its tolerance while the command still moves
+    // ramps down first (holding at once demanded zero: 99x the jerk limit).
+    for _ in 0..5 {
+        r.send(Command::Heartbeat);
+        for _ in 0..100 {
+            r.step();
+            rows.push(r.ctl.commanded());
+        }
+    }
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(r.speed() <= 1e-3, "{}", r.speed());
     assert!(worst <= 1e-3, "left the line by {worst} m");
     assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
+    let jerk = worst_jerk_ratio(&r, &rows);
+    assert!(jerk <= 1.0 + 1e-2, "commanded jerk {jerk} of the limit");
     let g: Pose<f32> = chain.fk(&r.q());
     assert!((g.translation - goal.translation).norm() <= 1e-3);
     assert!(path.length() > 0.1);

@@ -10,7 +10,7 @@ use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, MoveTime,
 use chasles_core::wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 use chasles_core::{so3, Joints, Pose, Twist};
 
-use super::modes::{AfterStop, Diag, PendingLine, State};
+use super::modes::{AfterStop, Diag, PendingLine, State, STOPPED};
 use super::Controller;
 
 /// Samples of a straight line checked before it starts.
@@ -381,12 +381,21 @@ impl<const N: usize> Controller<N> {
         self.tracking = Some(track);
         if track > self.cfg.tracking_limit {
             self.fault_with_ramp(Fault::TrackingError { joint: u8::MAX });
-        } else if ended && reached {
-            self.finish_move(MoveStatus::Reached);
-            self.hold_here();
-        } else if ended && settled_out {
-            self.finish_move(MoveStatus::Stalled);
-            self.hold_here();
+        } else if ended && (reached || settled_out) {
+            let status = if reached {
+                MoveStatus::Reached
+            } else {
+                MoveStatus::Stalled
+            };
+            if sol.velocity.amax() > STOPPED {
+                // Still moving (the feedback on the last of the pose error): a hold at
+                // the measured position would demand zero at once, clipped at a_max
+                // (99x the jerk limit, measured). Ramp down, then hold.
+                self.begin_stop(AfterStop::Hold, status);
+            } else {
+                self.finish_move(status);
+                self.hold_here();
+            }
         } else if blocked {
             self.begin_stop(AfterStop::Hold, MoveStatus::Blocked);
         }
