@@ -33,7 +33,7 @@
 //! | [`solve_numeric`], [`NumericConfig`], [`NumericSolution`], [`IkError`] | box-constrained Levenberg–Marquardt IK with restarts, its settings and result; why IK cannot answer |
 //! | [`ControlError`] | why a control law returned no command; the laws ([`control::pose_law`] by [`control::PoseLaw`], [`control::jog`], [`control::joint_p`]) and their [`control::VelocityCommand`] are in [`control`] |
 //! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`MoveTime`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; the time into a move, advanced a period at a time without drift; why a move cannot be planned |
-//! | [`velocity_step`], [`braking_speed`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance; a stop's distance |
+//! | [`velocity_step`], [`braking_speed`], [`braking_speed_decelerating`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance, from zero acceleration or crediting a deceleration under way; a stop's distance |
 //! | [`Real`], [`Vec3`], [`Mat3`], [`Mat4`], [`Mat6`], [`Jacobian`], [`Joints`] | the scalar (`f32`, `f64`) and the fixed-size matrices |
 //! | [`wire`] | the protocol: [`wire::Request`]/[`wire::Command`] to the device, [`wire::DeviceMsg`] ([`wire::Response`], [`wire::Telemetry`], [`wire::Event`], [`wire::DeviceMsg::FrameDropped`]) back, [`wire::Refusal`] for a refused command, [`wire::frame`] for COBS + CRC packets |
 //! | [`robots`], [`path`], [`so3`], [`twist`], [`statics`] | the example arms; straight-line paths; SO(3) and se(3) maps; `τ = Jᵀ F` |
@@ -114,8 +114,8 @@ pub use pose::{Pose, PoseError};
 pub use scalar::{Jacobian, Joints, Mat3, Mat4, Mat6, Real, Vec3};
 pub use spatial::{Spatial, Twist, Wrench};
 pub use trajectory::{
-    braking_speed, stopping_distance, velocity_step, AxisLimits, AxisState, JointTrajectory,
-    MoveTime, Profile, TrajectoryError,
+    braking_speed, braking_speed_decelerating, stopping_distance, velocity_step, AxisLimits,
+    AxisState, JointTrajectory, MoveTime, Profile, TrajectoryError,
 };
 pub use twist::{Pitch, ScrewMotion};
 

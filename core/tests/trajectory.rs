@@ -3,8 +3,8 @@
 //! rate, against an independent closed-form minimum time; hand-checked textbook cases.
 
 use chasles_core::trajectory::{
-    braking_speed, stopping_distance, velocity_step, AxisLimits, AxisState, JointTrajectory,
-    MoveTime, Profile, TrajectoryError,
+    braking_speed, braking_speed_decelerating, stopping_distance, velocity_step, AxisLimits,
+    AxisState, JointTrajectory, MoveTime, Profile, TrajectoryError,
 };
 use chasles_core::Real;
 use proptest::prelude::*;
@@ -964,4 +964,35 @@ fn a_long_f32_move_sampled_tick_by_tick_keeps_its_jerk_limit() {
         p.duration()
     );
     assert!(naive > 100.0 * 1.005, "the plain f32 sum's jerk {naive}");
+}
+
+proptest! {
+    #![proptest_config(cfg(500))]
+
+    /// The braking speed with a deceleration under way: the stop from it fits the
+    /// distance, it is the largest that does to 2⁻²⁰ of its search interval (or the
+    /// interval's top, `min(√(2·a·d), v_max)`), and it is never below the cap from zero
+    /// acceleration.
+    #[test]
+    fn braking_speed_decelerating_is_the_largest_speed_that_stops_in_time(
+        l in limits(), d in 1e-5f64..2.0, fa in -1.0f64..0.0
+    ) {
+        let a = fa * l.acceleration;
+        let v = braking_speed_decelerating(d, a, &l);
+        let v0 = braking_speed(d, &l);
+        prop_assert!(v >= v0, "{v} below the zero-acceleration cap {v0}");
+        if v0 >= l.velocity {
+            prop_assert_eq!(v, v0);
+            return Ok(());
+        }
+        prop_assert!(v <= l.velocity);
+        prop_assert!(stopping_distance(v, a, &l) <= d * (1.0 + 1e-9), "{v} overshoots");
+        let top = (2.0 * l.acceleration * d).sqrt().min(l.velocity);
+        if v < top {
+            let faster = v + (top - v0) * 2e-6 + 1e-12;
+            prop_assert!(stopping_distance(faster, a, &l) > d, "{v} is not the largest");
+        }
+        prop_assert_eq!(braking_speed_decelerating(d, 0.0, &l), v0);
+        prop_assert_eq!(braking_speed_decelerating(d, 0.3, &l), v0);
+    }
 }

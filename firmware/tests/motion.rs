@@ -735,3 +735,33 @@ fn a_model_upload_is_refused_while_hold_pushes_back() {
     assert_eq!(r.ok(Command::SetModel(m)), Reply::Done);
     assert_eq!(r.ctl.mode(), Mode::Idle);
 }
+
+/// A joint move that ends just short of a position limit follows its own stop: the
+/// guard's braking cap credits the deceleration under way. The cap from zero
+/// acceleration undercut it near the end, the command stepped down to the cap (50x
+/// the jerk limit at 0.01 rad short) and the tracking error grew to 0.047 rad of the
+/// 0.05 that faults.
+#[test]
+fn a_joint_move_ending_near_a_limit_is_not_cut_by_the_braking_cap() {
+    let mut r = Rig::new();
+    let upper = r.ctl.chain().limits()[0].upper;
+    let mut target = model::READY;
+    target[0] = upper - 0.01;
+    let id = r.move_id(Command::MoveJoints {
+        target: jv(&target),
+    });
+    let mut rows = vec![r.ctl.commanded()];
+    let mut worst_tracking = 0f32;
+    for _ in 0..40 {
+        r.send(Command::Heartbeat);
+        for _ in 0..100 {
+            r.step();
+            rows.push(r.ctl.commanded());
+            worst_tracking = worst_tracking.max(r.ctl.tracking_error().unwrap_or(0.0));
+        }
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    assert!(worst_tracking <= 2e-3, "tracking error {worst_tracking}");
+    let jerk = worst_jerk_ratio(&r, &rows);
+    assert!(jerk <= 1.0 + 1e-2, "commanded jerk {jerk} of the limit");
+}

@@ -108,7 +108,7 @@ use core::fmt;
 
 use crate::scalar::Real;
 
-pub use braking::{braking_speed, stopping_distance};
+pub use braking::{braking_speed, braking_speed_decelerating, stopping_distance};
 pub use clock::MoveTime;
 pub use profile::Profile;
 pub use sync::JointTrajectory;

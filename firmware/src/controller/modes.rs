@@ -2,7 +2,9 @@
 //! guard every commanded velocity goes through.
 
 use chasles_core::control::{self, LimitReport, ReferenceFrame};
-use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState, MoveTime};
+use chasles_core::trajectory::{
+    braking_speed_decelerating, velocity_step, AxisLimits, AxisState, MoveTime,
+};
 use chasles_core::wire::{
     flags, DeviceMsg, Event, Fault, Mode, MotionScale, MoveReport, MoveStatus, Reply, Tolerance,
 };
@@ -170,21 +172,27 @@ impl<const N: usize> Controller<N> {
             .limits()
             .iter()
             .zip(limits.iter())
-            .zip(self.q.iter().zip(self.qd.iter()));
-        for ((lo_i, hi_i), ((l, lim), (q, v))) in lo.iter_mut().zip(hi.iter_mut()).zip(joints) {
+            .zip(self.q.iter().zip(self.qd.iter()))
+            .zip(self.cmd.iter());
+        for ((lo_i, hi_i), (((l, lim), (q, v)), c)) in lo.iter_mut().zip(hi.iter_mut()).zip(joints)
+        {
             let dv = l.acceleration * dt;
             // Farther from a limit than the stopping distance from full speed, the
             // braking cap is the speed limit itself (skips the roots on most ticks).
+            // Nearer, a deceleration under way is credited: a move ending at its limit
+            // follows its own stop, which the cap from zero acceleration undercut (the
+            // command stepped down to it: 45x to 80x the jerk limit, or a tracking
+            // fault). Braking at a_max still stops within the cap's distance.
             let room = l.velocity * (l.velocity / l.acceleration + l.acceleration / l.jerk);
-            let cap = |d: f32| {
+            let cap = |d: f32, a: f32| {
                 if d >= room {
                     l.velocity
                 } else {
-                    braking_speed(d.max(0.0), lim)
+                    braking_speed_decelerating(d.max(0.0), a, lim)
                 }
             };
-            let up = cap(l.upper - q);
-            let down = cap(q - l.lower);
+            let up = cap(l.upper - q, c.acceleration);
+            let down = cap(q - l.lower, -c.acceleration);
             let mut a = (-l.velocity).max(v - dv).max(-down);
             let mut b = l.velocity.min(v + dv).min(up);
             if up < l.velocity || down < l.velocity {
