@@ -765,3 +765,46 @@ fn a_joint_move_ending_near_a_limit_is_not_cut_by_the_braking_cap() {
     let jerk = worst_jerk_ratio(&r, &rows);
     assert!(jerk <= 1.0 + 1e-2, "commanded jerk {jerk} of the limit");
 }
+
+/// When a line ends within its tolerance with the command still moving, the ramp into
+/// hold is reported as hold and does not refuse the next move: one sent at once is
+/// taken, planned from the state the ramp passes through (continuous).
+#[test]
+fn a_move_right_after_a_line_is_taken_while_it_settles() {
+    let mut r = Rig::new();
+    let mut goal = pose_of(model::READY);
+    goal.translation += chasles_core::Vec3::new(0.12, -0.1, 0.08);
+    goal.rotation *= chasles_core::so3::rot_z(0.3);
+    let line = match r.ok(Command::MoveLine {
+        target: WirePose::from_pose(&goal),
+        tolerance: tol(),
+        scale: MotionScale::FULL,
+    }) {
+        Reply::MovePlanned { move_id, .. } => move_id,
+        other => panic!("{other:?}"),
+    };
+    let mut rows = vec![r.ctl.commanded()];
+    let mut settling = false;
+    while r.finished(line).is_none() && rows.len() < 6000 {
+        if rows.len() % 100 == 0 {
+            r.send(Command::Heartbeat);
+        }
+        r.step();
+        rows.push(r.ctl.commanded());
+    }
+    assert_eq!(r.finished(line), Some(MoveStatus::Reached));
+    settling |= r.speed() > 1e-4;
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    let next = near_ready([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    r.move_id(Command::MoveJoints { target: jv(&next) });
+    rows.push(r.ctl.commanded());
+    rows.extend(keepalive(&mut r, 3000));
+    assert!(
+        settling,
+        "the line ended still moving (the case under test)"
+    );
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
+    let jerk = worst_jerk_ratio(&r, &rows);
+    assert!(jerk <= 1.0 + 1e-2, "commanded jerk {jerk} of the limit");
+}

@@ -23,6 +23,10 @@ impl<const N: usize> Controller<N> {
         }
         match self.state {
             State::Faulted { fault } => Err(Refusal::Faulted { fault }),
+            State::Stopping {
+                then: AfterStop::Settle,
+                ..
+            } => Ok(()),
             State::Stopping { .. } => Err(Refusal::Busy),
             _ => Ok(()),
         }
@@ -161,7 +165,9 @@ impl<const N: usize> Controller<N> {
             Command::GetGains => Ok(Reply::Gains(self.cfg.gains)),
             Command::SetGains(g) => {
                 check_gains(&g)?;
-                if self.state.moving() || matches!(self.state, State::Stopping { .. }) {
+                if self.state.moving()
+                    || (matches!(self.state, State::Stopping { .. }) && !self.state.settling())
+                {
                     return Err(Refusal::WrongMode { mode: self.mode() });
                 }
                 self.apply_gains(g);
@@ -242,10 +248,15 @@ impl<const N: usize> Controller<N> {
         Ok(Reply::Done)
     }
 
-    /// Model-changing commands are taken only idle, holding or faulted.
+    /// Model-changing commands are taken only idle, holding (or settling into hold)
+    /// or faulted.
     fn model_change_allowed(&self) -> Result<(), Refusal> {
         match self.state {
             State::Idle | State::Hold { .. } | State::Faulted { .. } => Ok(()),
+            State::Stopping {
+                then: AfterStop::Settle,
+                ..
+            } => Ok(()),
             State::Stopping { .. } => Err(Refusal::Busy),
             State::JointMove { .. } | State::LineMove | State::Jog { .. } => {
                 Err(Refusal::WrongMode { mode: self.mode() })

@@ -27,6 +27,10 @@ pub(super) enum AfterStop {
     Hold,
     Fault(Fault),
     Line(PendingLine),
+    /// A move ended within its tolerance with the command still moving (the feedback
+    /// on the last of a line's pose error): the ramp down into hold. Reported as hold,
+    /// and a new move may start from it (planned from the state it ramps through).
+    Settle,
 }
 
 /// The mode with its data.
@@ -72,6 +76,10 @@ impl<const N: usize> State<N> {
             Self::JointMove { .. } => Mode::JointMove,
             Self::LineMove => Mode::PoseMove,
             Self::Jog { .. } => Mode::Jog,
+            Self::Stopping {
+                then: AfterStop::Settle,
+                ..
+            } => Mode::Hold,
             Self::Stopping { .. } => Mode::Stopping,
             Self::Faulted { .. } => Mode::Faulted,
         }
@@ -81,6 +89,17 @@ impl<const N: usize> State<N> {
         matches!(
             self,
             Self::JointMove { .. } | Self::LineMove | Self::Jog { .. }
+        )
+    }
+
+    /// Ramping down into hold after a move ended (see [`AfterStop::Settle`]).
+    pub(super) fn settling(&self) -> bool {
+        matches!(
+            self,
+            Self::Stopping {
+                then: AfterStop::Settle,
+                ..
+            }
         )
     }
 
@@ -510,7 +529,7 @@ impl<const N: usize> Controller<N> {
             g.velocity.amax() <= STOPPED && self.cmd.iter().all(|c| c.acceleration.abs() <= 1e-2);
         if at_rest {
             match then {
-                AfterStop::Hold => self.hold_here(),
+                AfterStop::Hold | AfterStop::Settle => self.hold_here(),
                 AfterStop::Fault(f) => self.enter_fault(f),
                 AfterStop::Line(p) => self.start_pending_line(&p),
             }

@@ -107,7 +107,7 @@ impl<const N: usize> Controller<N> {
         target: &Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<JointTrajectory<f32, N>, Refusal> {
-        let start = if self.state.moving() {
+        let start = if self.state.moving() || self.state.settling() {
             self.cmd
         } else {
             let mut s = self.cmd;
@@ -299,7 +299,7 @@ impl<const N: usize> Controller<N> {
         // Refused before anything changes when the line is not feasible from here.
         let m = self.plan_line(&target, tolerance, scale)?;
         let d = m.duration();
-        if self.state.moving() {
+        if self.state.moving() || self.state.settling() {
             let pending = PendingLine {
                 target,
                 tolerance,
@@ -390,8 +390,9 @@ impl<const N: usize> Controller<N> {
             if sol.velocity.amax() > STOPPED {
                 // Still moving (the feedback on the last of the pose error): a hold at
                 // the measured position would demand zero at once, clipped at a_max
-                // (99x the jerk limit, measured). Ramp down, then hold.
-                self.begin_stop(AfterStop::Hold, status);
+                // (99x the jerk limit, measured). Ramp down into hold; a new move may
+                // start meanwhile.
+                self.begin_stop(AfterStop::Settle, status);
             } else {
                 self.finish_move(status);
                 self.hold_here();
