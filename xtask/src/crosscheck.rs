@@ -2,7 +2,9 @@
 //! Pinocchio, an independent rigid-body library (its `rnea`, `computeGeneralizedGravity`,
 //! `nonLinearEffects` and `crba`), on real robots' URDFs shipped by the
 //! `example-robot-data` package (UR3/UR5/UR10, Franka Panda, xArm7, Kinova, Unitree Z1)
-//! and on the bundled UR5.
+//! and on the bundled UR5; then all three on random URDF arms
+//! (`tests/crosscheck/random_urdfs.py`: shapes no real robot has, written under
+//! `target/crosscheck-random/`).
 //!
 //! Not part of `cargo xtask test`: it needs PyPI packages (about 200 MB). It installs
 //! them with pip when they are missing.
@@ -112,6 +114,21 @@ pub fn crosscheck(root: &Path) -> Result<(), String> {
         {
             failed.push(format!("{} (dynamics)", urdf.display()));
         }
+    }
+    // Random arms, after the real robots: a fixed seed, so the same URDFs every run.
+    let random = root.join("target/crosscheck-random");
+    match std::fs::remove_dir_all(&random) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(format!("removing {}: {e}", random.display())),
+    }
+    let mut c = Command::new("python3");
+    c.arg(root.join("tests/crosscheck/random_urdfs.py"))
+        .arg(&exe)
+        .arg(&random)
+        .args(["40", "20"]);
+    if run(c, "pinocchio cross-check: random URDFs").is_err() {
+        failed.push(format!("random URDFs (see {})", random.display()));
     }
     if failed.is_empty() {
         Ok(())

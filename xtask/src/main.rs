@@ -25,7 +25,8 @@ tasks:
   test        every test: host unit/property/CLI tests, the no_std cross build, QEMU,
               the Nucleo-F446RE image and its budget
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
-  crosscheck  chasles fk/ik against Pinocchio on real robots' URDFs (pip packages);
+  crosscheck  chasles fk/ik/dynamics against Pinocchio on real robots' URDFs and 40
+              random URDF arms (pip packages);
               --bench: Pinocchio's C++ kinematics timed beside chasles' (UR5 URDF)
   bench-link  request round trip and telemetry throughput over the pty (sim, QEMU)
   firmware    cross-build the Cortex-M firmware image; print flash/RAM use
