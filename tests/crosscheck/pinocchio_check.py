@@ -17,6 +17,8 @@ import sys
 import numpy as np
 import pinocchio as pin
 
+import pin_common
+
 
 def run(cmd, allow_fail=False):
     out = subprocess.run(cmd, capture_output=True, text=True)
@@ -64,12 +66,7 @@ def main():
     ik_unconverged = 0
 
     def to_pin(theta):
-        # Continuous joints are (cos θ, sin θ) in Pinocchio, one angle in chasles.
-        q = []
-        for i in range(1, model.njoints):
-            t = theta[i - 1]
-            q += [np.cos(t), np.sin(t)] if model.joints[i].nq == 2 else [t]
-        return np.array(q)
+        return pin_common.to_pin(model, theta)
 
     def fk(theta):
         q = to_pin(theta)

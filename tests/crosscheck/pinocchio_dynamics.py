@@ -21,6 +21,8 @@ import sys
 import numpy as np
 import pinocchio as pin
 
+import pin_common
+
 TOL = 1e-9
 
 
@@ -71,11 +73,7 @@ def main():
     worst = dict(tau=0.0, tau_wrench=0.0, gravity_torque=0.0, coriolis=0.0, mass_matrix=0.0)
 
     def to_pin(theta):
-        q = []
-        for i in range(1, model.njoints):
-            t = theta[i - 1]
-            q += [np.cos(t), np.sin(t)] if model.joints[i].nq == 2 else [t]
-        return np.array(q)
+        return pin_common.to_pin(model, theta)
 
     nv = model.nv
     for k in range(n):

@@ -52,6 +52,8 @@ import tempfile
 import numpy as np
 import pinocchio as pin
 
+import pin_common
+
 SEED = 20240607
 TOL_KIN = 1e-9
 TOL_IK = 1e-6
@@ -469,11 +471,7 @@ def check_robot(exe, g, urdf, n, rng):
     lo, hi, limited = np.array(lo), np.array(hi), np.array(limited)
 
     def to_pin(theta):
-        q = []
-        for i in range(1, model.njoints):
-            t = theta[i - 1]
-            q += [np.cos(t), np.sin(t)] if model.joints[i].nq == 2 else [t]
-        return np.array(q)
+        return pin_common.to_pin(model, theta)
 
     def fk(theta):
         pin.framesForwardKinematics(model, data, to_pin(theta))
