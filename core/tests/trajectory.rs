@@ -996,3 +996,25 @@ proptest! {
         prop_assert_eq!(braking_speed_decelerating(d, 0.3, &l), v0);
     }
 }
+
+proptest! {
+    #![proptest_config(cfg(200))]
+
+    /// `mean_velocity` is the secant `(p(t + dt) − p(t))/dt` (checked in f64, where the
+    /// secant is exact to 1e-12 here): across phase boundaries, before the start and
+    /// past the end.
+    #[test]
+    fn mean_velocity_is_the_secant((l, s, q) in moving_axis(), dt in 1e-4f64..5e-2) {
+        let p = Profile::plan(s, q, &l).unwrap();
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = (p.duration() / dt).ceil() as usize + 2;
+        for k in 0..=n {
+            let t = k as f64 * dt - 0.5 * dt;
+            let before = if t < 0.0 { p.start().position + p.start().velocity * t } else { p.sample(t).position };
+            let secant = (p.sample(t + dt).position - before) / dt;
+            let mean = p.mean_velocity(&MoveTime::at(t), dt);
+            let scale = 1.0 + secant.abs() + p.start().velocity.abs();
+            prop_assert!((mean - secant).abs() <= 1e-9 * scale, "t {t}: {mean} vs {secant}");
+        }
+    }
+}

@@ -761,7 +761,10 @@ fn a_joint_move_ending_near_a_limit_is_not_cut_by_the_braking_cap() {
         }
     }
     assert_eq!(r.finished(id), Some(MoveStatus::Reached));
-    assert!(worst_tracking <= 2e-3, "tracking error {worst_tracking}");
+    // The feed-forward is the reference's mean over each tick: the arm follows the
+    // reference to 1e-4 rad (it led by 7e-4 while decelerating on the sample's own
+    // velocity).
+    assert!(worst_tracking <= 1e-4, "tracking error {worst_tracking}");
     let jerk = worst_jerk_ratio(&r, &rows);
     assert!(jerk <= 1.0 + 1e-2, "commanded jerk {jerk} of the limit");
 }

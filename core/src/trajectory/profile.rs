@@ -652,6 +652,59 @@ impl<T: Real> Profile<T> {
         self.sample_at_with_jerk(t).0
     }
 
+    /// The mean velocity over `[t, t + dt]`, `(p(t + dt) − p(t))/dt`: what a velocity
+    /// held over the interval must be to arrive at `p(t + dt)`. Integrated phase by
+    /// phase from each phase's own state (the positions themselves never cancel, so
+    /// it is as exact in `f32` as the states); the rest after the end counts zero.
+    /// The sampled state's velocity for `dt ≤ 0`; before the start, the start velocity
+    /// (the profile is not defined there).
+    #[must_use]
+    pub fn mean_velocity(&self, t: &MoveTime<T>, dt: T) -> T {
+        let z = T::zero();
+        let (s0, j0) = self.sample_at_with_jerk(t);
+        if dt.partial_cmp(&z) != Some(Ordering::Greater) {
+            return s0.velocity;
+        }
+        let end = MoveTime::at(self.duration);
+        if t.is_at_or_after(&end) {
+            return z;
+        }
+        // The phase `t` is in: the last that started at or before it (none: before
+        // the start, where the first phase's state is the start).
+        let k0 = self
+            .t_start
+            .iter()
+            .rposition(|ts| t.is_at_or_after(ts))
+            .unwrap_or(0);
+        let mut disp = z;
+        let mut rem = dt;
+        let mut state = AxisState::new(z, s0.velocity, s0.acceleration);
+        let (mut jerk, mut now) = (j0, *t);
+        if !t.is_at_or_after(&MoveTime::zero()) {
+            // Before the start: the start velocity until it.
+            let wait = MoveTime::zero().since_time(t).min(rem);
+            disp += state.velocity * wait;
+            rem -= wait;
+            now = MoveTime::zero();
+        }
+        for k in k0..PHASES {
+            if rem <= z {
+                break;
+            }
+            let next = self.t_start.get(k + 1).copied().unwrap_or(end);
+            let h = next.since_time(&now).max(z).min(rem);
+            disp += state.advance(jerk, h).position;
+            rem -= h;
+            let Some(s) = self.s_start.get(k + 1) else {
+                break;
+            };
+            state = AxisState::new(z, s.velocity, s.acceleration);
+            jerk = self.jerk.get(k + 1).copied().unwrap_or(z);
+            now = next;
+        }
+        disp / dt
+    }
+
     /// The state and the jerk at `t` (see [`Profile::sample_at`]).
     #[must_use]
     pub fn sample_at_with_jerk(&self, time: &MoveTime<T>) -> (AxisState<T>, T) {

@@ -160,6 +160,16 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         }
     }
 
+    /// Each joint's mean velocity over `[t, t + dt]` (see [`Profile::mean_velocity`]).
+    #[must_use]
+    pub fn mean_velocities(&self, t: &MoveTime<T>, dt: T) -> [T; N] {
+        let mut out = [T::zero(); N];
+        for (o, p) in out.iter_mut().zip(&self.profiles) {
+            *o = p.mean_velocity(t, dt);
+        }
+        out
+    }
+
     /// The joint states at a compensated time (see [`Profile::sample_at`]).
     #[must_use]
     pub fn sample_at(&self, t: &MoveTime<T>) -> [AxisState<T>; N] {

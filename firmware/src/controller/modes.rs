@@ -553,11 +553,13 @@ impl<const N: usize> Controller<N> {
         let sample = self.traj.sample_at(&time);
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
-        for (i, (((d, s), q), l)) in desired
+        let ff = self.traj.mean_velocities(&time, dt);
+        for (i, ((((d, s), q), l), ff)) in desired
             .iter_mut()
             .zip(sample.iter())
             .zip(self.q.iter())
             .zip(self.chain.limits().iter())
+            .zip(ff)
             .enumerate()
         {
             let e = s.position - q;
@@ -565,10 +567,14 @@ impl<const N: usize> Controller<N> {
                 worst = e.abs();
                 worst_joint = i;
             }
-            // Clamped per joint: a reference cruising at the speed limit plus the
+            // The feed-forward is the reference's mean velocity from this sample to
+            // the next: held for the tick, it arrives where the next sample is. The
+            // sample's own velocity put the arm ahead of the reference by a·dt/(2K)
+            // while it decelerated (0.7 mrad at 9.5 rad/s²), into a limit a move ends
+            // at. Clamped per joint: a reference cruising at the speed limit plus the
             // feedback term would ask the guard for more, and the guard scales every
             // joint's change by one factor (zero there), freezing all the others.
-            *d = (s.velocity + self.cfg.gains.joint * e)
+            *d = (ff + self.cfg.gains.joint * e)
                 .max(-l.velocity)
                 .min(l.velocity);
         }

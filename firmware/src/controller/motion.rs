@@ -107,8 +107,21 @@ impl<const N: usize> Controller<N> {
         target: &Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<JointTrajectory<f32, N>, Refusal> {
-        let start = if self.state.moving() || self.state.settling() {
-            self.cmd
+        let start = if let State::JointMove { t, .. } = self.state {
+            // The last command, the reference's mean over the tick, takes the arm to
+            // the running reference one tick on: the new move starts there.
+            let mut next = t;
+            next.advance(self.dt());
+            self.traj.sample_at(&next)
+        } else if self.state.moving() || self.state.settling() {
+            // The last command holds for this tick: start where it takes the arm.
+            let dt = self.dt();
+            let mut s = self.cmd;
+            for c in s.iter_mut() {
+                c.position += c.velocity * dt;
+                c.velocity += 0.5 * c.acceleration * dt;
+            }
+            s
         } else {
             let mut s = self.cmd;
             for (c, q) in s.iter_mut().zip(self.q.iter()) {
@@ -136,12 +149,17 @@ impl<const N: usize> Controller<N> {
         target: Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<(u32, f32), Refusal> {
+        let preempting = self.state.moving() || self.state.settling();
         self.traj = self.plan_joints(&target, scale)?;
         let d = self.traj.duration();
-        let id = self.start_move(State::JointMove {
-            t: MoveTime::zero(),
-            target,
-        });
+        // From a moving state the plan starts one tick on, where the last command
+        // takes the arm (see `plan_joints`): the next step samples it at its start.
+        let t = if preempting {
+            MoveTime::at(-self.dt())
+        } else {
+            MoveTime::zero()
+        };
+        let id = self.start_move(State::JointMove { t, target });
         Ok((id, d))
     }
 
