@@ -661,21 +661,20 @@ impl<T: Real> Profile<T> {
     #[must_use]
     pub fn mean_velocity(&self, t: &MoveTime<T>, dt: T) -> T {
         let z = T::zero();
-        let (s0, j0) = self.sample_at_with_jerk(t);
         if dt.partial_cmp(&z) != Some(Ordering::Greater) {
-            return s0.velocity;
+            return self.sample_at(t).velocity;
         }
         let end = MoveTime::at(self.duration);
         if t.is_at_or_after(&end) {
             return z;
         }
-        // The phase `t` is in: the last that started at or before it (none: before
-        // the start, where the first phase's state is the start).
-        let k0 = self
-            .t_start
-            .iter()
-            .rposition(|ts| t.is_at_or_after(ts))
-            .unwrap_or(0);
+        let (k0, s0, j0) = if t.is_at_or_after(&MoveTime::zero()) {
+            let k = self.phase_at(t);
+            let (s, j) = self.in_phase(k, t);
+            (k, s, j)
+        } else {
+            (0, self.start, self.jerk.first().copied().unwrap_or(z))
+        };
         let mut disp = z;
         let mut rem = dt;
         let mut state = AxisState::new(z, s0.velocity, s0.acceleration);
@@ -720,14 +719,22 @@ impl<T: Real> Profile<T> {
         if time.is_at_or_after(&MoveTime::at(self.duration)) {
             return (AxisState::at_rest(self.target), z);
         }
-        let mut seg = (MoveTime::zero(), self.start, z);
-        for ((ts, ss), j) in self.t_start.iter().zip(&self.s_start).zip(&self.jerk) {
-            if time.is_at_or_after(ts) {
-                seg = (*ts, *ss, *j);
-            } else {
-                break;
-            }
-        }
-        (seg.1.advance(seg.2, time.since_time(&seg.0)), seg.2)
+        self.in_phase(self.phase_at(time), time)
+    }
+
+    /// The phase `time` is in: the last that started at or before it (0 if none).
+    fn phase_at(&self, time: &MoveTime<T>) -> usize {
+        self.t_start
+            .iter()
+            .rposition(|ts| time.is_at_or_after(ts))
+            .unwrap_or(0)
+    }
+
+    /// The state at `time` on phase `k`'s cubic, and its jerk.
+    fn in_phase(&self, k: usize, time: &MoveTime<T>) -> (AxisState<T>, T) {
+        let ts = self.t_start.get(k).copied().unwrap_or(MoveTime::zero());
+        let s = self.s_start.get(k).copied().unwrap_or(self.start);
+        let j = self.jerk.get(k).copied().unwrap_or(T::zero());
+        (s.advance(j, time.since_time(&ts)), j)
     }
 }

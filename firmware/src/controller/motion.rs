@@ -99,21 +99,24 @@ impl LineMove {
 }
 
 impl<const N: usize> Controller<N> {
-    /// Plans a joint move from the commanded state (at rest at the measured position
-    /// when not moving) to `target` with the limits scaled by `scale`.
+    /// Plans a joint move to `target` with the limits scaled by `scale`, and the move's
+    /// time to start at: from rest at the measured position at 0; from a moving state
+    /// where the last command takes the arm, one tick on, at `−dt` (so the next step
+    /// samples the plan at its start).
     #[inline(never)]
     pub(super) fn plan_joints(
         &self,
         target: &Joints<f32, N>,
         scale: &MotionScale,
-    ) -> Result<JointTrajectory<f32, N>, Refusal> {
+    ) -> Result<(JointTrajectory<f32, N>, MoveTime<f32>), Refusal> {
+        let moving = self.state.moving() || self.state.settling();
         let start = if let State::JointMove { t, .. } = self.state {
             // The last command, the reference's mean over the tick, takes the arm to
             // the running reference one tick on: the new move starts there.
             let mut next = t;
             next.advance(self.dt());
             self.traj.sample_at(&next)
-        } else if self.state.moving() || self.state.settling() {
+        } else if moving {
             // The last command holds for this tick: start where it takes the arm.
             let dt = self.dt();
             let mut s = self.cmd;
@@ -140,7 +143,14 @@ impl<const N: usize> Controller<N> {
             jerk: l.jerk * JOINT_MOVE_HEADROOM,
         });
         let goal: [f32; N] = (*target).into();
-        JointTrajectory::plan(&start, &goal, &limits).map_err(|_| Refusal::PlanningFailed)
+        let traj =
+            JointTrajectory::plan(&start, &goal, &limits).map_err(|_| Refusal::PlanningFailed)?;
+        let t0 = if moving {
+            MoveTime::at(-self.dt())
+        } else {
+            MoveTime::zero()
+        };
+        Ok((traj, t0))
     }
 
     /// Starts a joint move; returns its id and planned duration.
@@ -149,16 +159,9 @@ impl<const N: usize> Controller<N> {
         target: Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<(u32, f32), Refusal> {
-        let preempting = self.state.moving() || self.state.settling();
-        self.traj = self.plan_joints(&target, scale)?;
+        let (traj, t) = self.plan_joints(&target, scale)?;
+        self.traj = traj;
         let d = self.traj.duration();
-        // From a moving state the plan starts one tick on, where the last command
-        // takes the arm (see `plan_joints`): the next step samples it at its start.
-        let t = if preempting {
-            MoveTime::at(-self.dt())
-        } else {
-            MoveTime::zero()
-        };
         let id = self.start_move(State::JointMove { t, target });
         Ok((id, d))
     }
