@@ -25,11 +25,31 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_4() {
-    assert_eq!(PROTOCOL_VERSION, 4);
+fn protocol_version_is_5() {
+    assert_eq!(PROTOCOL_VERSION, 5);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
     assert_eq!(Command::COUNT, 21);
+}
+
+// ----- appended in protocol version 5 -----
+
+#[test]
+fn stale_retries_and_limit_floors() {
+    // Err, Refusal::StaleRetry = 15.
+    golden(
+        DeviceMsg::Response(Response {
+            seq: 9,
+            result: Err(Refusal::StaleRetry),
+        }),
+        &[0x00, 0x09, 0x01, 0x0F],
+    );
+    // InvalidModel = 9, ModelError::LimitBelowFloor = 7, joint 2.
+    golden(
+        Refusal::InvalidModel(ModelError::LimitBelowFloor { joint: 2 }),
+        &[0x09, 0x07, 0x02],
+    );
+    assert!(RETRY_WINDOW_MS < REPLY_TTL_MS);
 }
 
 // ----- changed and appended in protocol version 4 -----

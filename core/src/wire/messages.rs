@@ -44,7 +44,30 @@ use crate::dynamics::InertiaError;
 ///   frame-layer errors left [`Refusal`] for [`LinkError`] (the bytes of
 ///   [`DeviceMsg::FrameDropped`] are unchanged); [`Refusal::NotController`] and
 ///   [`Refusal::PlanningFailed`] appended.
-pub const PROTOCOL_VERSION: u16 = 4;
+/// - 5: a retry is answered from the reply cache only within [`RETRY_WINDOW_MS`] of the
+///   request's first copy; a later copy of a request that already ran is refused with
+///   [`Refusal::StaleRetry`] (appended) and never executed again; a model whose
+///   acceleration or jerk limit is below [`MIN_ACCELERATION`] / [`MIN_JERK`] is refused
+///   with [`ModelError::LimitBelowFloor`] (appended).
+pub const PROTOCOL_VERSION: u16 = 5;
+
+/// How long after a request's first copy a host may send a retry of it (same sequence
+/// number, same bytes), in milliseconds. The device keeps each state-changing reply for
+/// longer than this ([`REPLY_TTL_MS`]), so every retry sent within the window is
+/// answered from the cache; hosts (and brokers) never send one later.
+pub const RETRY_WINDOW_MS: u32 = 1500;
+
+/// How long the device keeps a state-changing request's reply for its retries, in
+/// milliseconds: the retry window plus margin for the link's latency. A copy that
+/// arrives later still is refused ([`Refusal::StaleRetry`]), not executed.
+pub const REPLY_TTL_MS: u32 = 2000;
+
+/// The smallest acceleration limit a model may set (rad/s² or m/s²): below it a stop
+/// from any speed would take longer than the controller's stop timeout allows.
+pub const MIN_ACCELERATION: f32 = 1e-2;
+
+/// The smallest jerk limit a model may set (rad/s³ or m/s³).
+pub const MIN_JERK: f32 = 1e-1;
 
 /// The largest number of joints a message can carry.
 pub const MAX_JOINTS: usize = 8;
@@ -483,6 +506,12 @@ pub enum ModelError {
     NoInertia,
     /// A link's frame at home, or gravity, is not finite.
     NonFinite,
+    /// A joint's acceleration or jerk limit is below the floor a model may set
+    /// ([`MIN_ACCELERATION`], [`MIN_JERK`]).
+    LimitBelowFloor {
+        /// The joint.
+        joint: u8,
+    },
 }
 
 impl fmt::Display for ModelError {
@@ -502,6 +531,10 @@ impl fmt::Display for ModelError {
             Self::Inertia { link, error } => write!(f, "link {link}: {error}"),
             Self::NoInertia => f.write_str("every link is massless"),
             Self::NonFinite => f.write_str("a link frame or gravity is not finite"),
+            Self::LimitBelowFloor { joint } => write!(
+                f,
+                "joint {joint}'s acceleration or jerk limit is below the floor ({MIN_ACCELERATION} rad/s², {MIN_JERK} rad/s³)"
+            ),
         }
     }
 }
@@ -646,6 +679,10 @@ pub enum Refusal {
     NotController,
     /// The move's trajectory could not be planned from the current state.
     PlanningFailed,
+    /// A copy of a request that already ran arrived after its reply was forgotten
+    /// (later than [`REPLY_TTL_MS`] after the first, or behind too many newer
+    /// requests): it was not executed again. Read the state to see what it did.
+    StaleRetry,
 }
 
 impl fmt::Display for Refusal {
@@ -677,6 +714,9 @@ impl fmt::Display for Refusal {
                 f.write_str("another session controls the device (observers may query and e-stop)")
             }
             Self::PlanningFailed => f.write_str("the move could not be planned"),
+            Self::StaleRetry => f.write_str(
+                "a late retry of a request that already ran was not executed again; read the state",
+            ),
         }
     }
 }
