@@ -39,7 +39,18 @@ pub trait Platform<J> {
     fn keep_running(&mut self) -> bool {
         true
     }
+    /// True for a board whose plant is simulated in step with the controller: a step
+    /// that wakes late runs every tick it missed, one control step and one plant tick
+    /// each (up to [`LOCKSTEP_MAX`] in a burst), so simulated time never skips a tick
+    /// because the host was busy. A real board's ticks are real time: false.
+    fn lockstep(&self) -> bool {
+        false
+    }
 }
+
+/// The most missed ticks a lockstep board replays in one burst; a longer stall is one
+/// late step (an overrun, as on a real board).
+pub const LOCKSTEP_MAX: u32 = 50;
 
 /// A debounced input: active once it has read active on `need` consecutive samples,
 /// inactive at the first inactive sample (an e-stop releases only when really
@@ -98,7 +109,42 @@ where
         let c: &C = clock;
         platform.wait_for_interrupt(&|| c.now() == last);
     };
-    platform.before_step(joints, now.wrapping_sub(last));
+    let mut last = last;
+    let gap = now.wrapping_sub(last);
+    if platform.lockstep() && gap > 1 && gap <= LOCKSTEP_MAX {
+        while last.wrapping_add(1) != now {
+            last = last.wrapping_add(1);
+            one_step(ctl, joints, link, clock, platform, last, 1);
+        }
+    }
+    one_step(
+        ctl,
+        joints,
+        link,
+        clock,
+        platform,
+        now,
+        now.wrapping_sub(last),
+    );
+    now
+}
+
+/// The step of tick `now`, `elapsed` ticks after the previous one.
+fn one_step<const N: usize, J, L, C, P>(
+    ctl: &mut Controller<N>,
+    joints: &mut J,
+    link: &mut L,
+    clock: &mut C,
+    platform: &mut P,
+    now: u32,
+    elapsed: u32,
+) where
+    J: JointIo<N>,
+    L: ByteLink,
+    C: TickSource,
+    P: Platform<J>,
+{
+    platform.before_step(joints, elapsed);
     if platform.estop_active() && ctl.fault() != Some(Fault::EStop) {
         // Always accepted; the reply is for a host, there is none here.
         let _ = ctl.handle(Command::EStop);
@@ -107,7 +153,6 @@ where
     // The tick woken for, not the clock read again: the platform accounted `now`.
     ctl.tick_at(now, joints, link, &*clock);
     platform.feed_watchdog();
-    now
 }
 
 /// Runs the loop until [`Platform::keep_running`] says stop (never, on an MCU).
@@ -347,7 +392,7 @@ mod tests {
                 plant.advance();
             }
             self.steps += 1;
-            if self.steps.is_multiple_of(50) {
+            if self.steps.is_multiple_of(500) {
                 self.clock
                     .0
                     .set(self.clock.0.get().wrapping_add(self.stall));

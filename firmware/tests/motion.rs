@@ -243,7 +243,7 @@ fn every_stop_ramps_and_only_the_estop_zeroes_at_once() {
     let mut rows = record(&mut r, 250);
     r.move_id(jog(-0.2));
     rows.extend(record(&mut r, 1500));
-    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert_eq!(r.ctl.mode(), Mode::Hold, "{:?}", r.ctl.fault());
     assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3, "jog");
 
     // A sensor fault mid-move ramps, then latches.
@@ -549,7 +549,7 @@ fn the_braking_cap_keeps_a_jog_inside_the_limits_that_a_naive_stop_would_leave()
     r.ok(Command::SetModel(m.clone()));
     // Jog the tool about the base axis (world z) at speed, toward that limit.
     let jog = Command::Jog {
-        twist: [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
+        twist: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
         frame: JogFrame::WorldAligned,
         duration_ms: 200,
     };
@@ -613,7 +613,7 @@ fn a_sensor_fault_cleared_while_the_sensor_is_dead_faults_again() {
         "faulted again on the next reading"
     );
     let jog = Command::Jog {
-        twist: [0.0, 0.0, 0.0, 0.0, 0.0, 2.0],
+        twist: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
         frame: JogFrame::WorldAligned,
         duration_ms: 200,
     };
@@ -702,11 +702,13 @@ fn stop_cancels_a_line_waiting_for_the_arm_to_stop() {
     );
 }
 
-/// A model upload while holding against a push (hold commanding a velocity) is
-/// refused `Busy` and changes nothing: switching to idle would cut the velocity to
-/// zero in one tick (it did: −0.79 rad/s to 0, 78× a_max·dt). Once at rest it is taken.
+/// A model upload while holding against a push (hold commanding a velocity) is taken,
+/// and idle's zero goes through the guard: the command ramps down within `a_max·dt`
+/// per tick. Switching to idle used to cut the velocity to zero in one tick (−0.79
+/// rad/s to 0, 78× a_max·dt); refusing the upload `Busy` instead left a hold that never
+/// settled on a loaded machine refusing uploads for seconds.
 #[test]
-fn a_model_upload_is_refused_while_hold_pushes_back() {
+fn a_model_upload_while_hold_pushes_back_ramps_the_command_down() {
     let mut r = Rig::new();
     let id = r.move_id(Command::MoveJoints {
         target: jv(&near_ready([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])),
@@ -725,15 +727,13 @@ fn a_model_upload_is_refused_while_hold_pushes_back() {
     let Reply::Model(m) = r.ok(Command::GetModel) else {
         panic!("no model")
     };
-    let before = r.snapshot();
-    assert_eq!(r.request(Command::SetModel(m.clone())), Err(Refusal::Busy));
-    assert_eq!(r.snapshot(), before);
     let mut rows = vec![r.ctl.commanded()];
-    rows.extend(keepalive(&mut r, 3000));
-    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
-    assert!(r.speed() <= 1e-4, "back at rest: {}", r.speed());
-    assert_eq!(r.ok(Command::SetModel(m)), Reply::Done);
+    assert_eq!(r.request(Command::SetModel(m)), Ok(Reply::Done));
+    rows.push(r.ctl.commanded());
     assert_eq!(r.ctl.mode(), Mode::Idle);
+    rows.extend(record_more(&mut r, 500));
+    assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
+    assert!(r.speed() <= 1e-6, "back at rest: {}", r.speed());
 }
 
 /// A joint move that ends just short of a position limit follows its own stop: the

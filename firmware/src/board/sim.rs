@@ -249,4 +249,8 @@ impl Platform<Plant<DOF>> for Host {
     fn keep_running(&mut self) -> bool {
         self.run_for.is_none_or(|d| self.started.elapsed() < d)
     }
+
+    fn lockstep(&self) -> bool {
+        true
+    }
 }

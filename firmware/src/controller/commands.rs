@@ -2,9 +2,11 @@
 //! change of mode or setting.
 
 use chasles_core::control::ReferenceFrame;
+use chasles_core::trajectory::AxisState;
 use chasles_core::wire::{
     dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, JogFrame, Model, ModelError,
-    MotionScale, MoveStatus, Param, Refusal, Reply, WireInertia, WirePose,
+    MotionScale, MoveStatus, Param, Refusal, Reply, WireInertia, WirePose, MIN_ACCELERATION,
+    MIN_JERK,
 };
 use chasles_core::{JointKind, Joints};
 
@@ -12,7 +14,7 @@ use super::config::{
     check_gains, check_jog, check_scale, check_tolerance, in_range, telemetry_period_ok,
     watchdog_ok,
 };
-use super::modes::{AfterStop, State, STOPPED};
+use super::modes::{AfterStop, State};
 use super::{index_u8, Controller};
 
 impl<const N: usize> Controller<N> {
@@ -99,35 +101,60 @@ impl<const N: usize> Controller<N> {
                 frame,
                 duration_ms,
             } => {
-                let t = check_jog(&twist, duration_ms)?;
+                let t = check_jog(&twist, duration_ms, &self.cfg.cartesian)?;
                 self.motion_allowed()?;
                 let frame = match frame {
                     JogFrame::WorldAligned => ReferenceFrame::WorldAligned,
                     JogFrame::Body => ReferenceFrame::Body,
                 };
                 let until = self.now.wrapping_add(self.ms_to_ticks(duration_ms));
-                let next = State::Jog {
-                    twist: t,
-                    frame,
-                    until,
-                };
-                if matches!(self.state, State::Jog { .. }) {
-                    // Renewal: same move, new twist and deadline; the ramp blends from
-                    // the current velocity.
-                    self.state = next;
-                    Ok(self.move_started(self.move_id))
-                } else {
-                    let id = self.start_move(next);
-                    Ok(self.move_started(id))
+                match self.state {
+                    State::Jog {
+                        ramp,
+                        ending: false,
+                        ..
+                    } => {
+                        // Renewal: same move, new twist and deadline; the speed
+                        // fraction goes on from where it is.
+                        self.state = State::Jog {
+                            twist: t,
+                            frame,
+                            until,
+                            ramp,
+                            ending: false,
+                        };
+                        Ok(self.move_started(self.move_id))
+                    }
+                    state => {
+                        // A new jog: an ending one's ramp goes on; from any other
+                        // motion the fraction starts at zero and the guard takes the
+                        // joints there from what they were sent.
+                        let ramp = match state {
+                            State::Jog { ramp, .. } => ramp,
+                            _ => AxisState::at_rest(0.0),
+                        };
+                        self.adopt_command();
+                        let id = self.start_move(State::Jog {
+                            twist: t,
+                            frame,
+                            until,
+                            ramp,
+                            ending: false,
+                        });
+                        Ok(self.move_started(id))
+                    }
                 }
             }
             Command::Stop => {
-                if self.state.moving() {
+                if matches!(self.state, State::Jog { .. }) {
+                    // Along the jog's line.
+                    self.end_jog();
+                } else if self.state.moving() {
                     self.begin_stop(AfterStop::Hold, MoveStatus::Stopped);
                 } else if let State::Stopping {
                     then: AfterStop::Line(_),
                     limits,
-                    deadline,
+                    ticks_left,
                 } = self.state
                 {
                     // A line waiting for the arm to stop is cancelled: the stop goes
@@ -136,7 +163,7 @@ impl<const N: usize> Controller<N> {
                     self.state = State::Stopping {
                         then: AfterStop::Hold,
                         limits,
-                        deadline,
+                        ticks_left,
                     };
                 }
                 Ok(Reply::Done)
@@ -213,6 +240,9 @@ impl<const N: usize> Controller<N> {
             if *k == JointKind::Prismatic && !(l.lower.is_finite() && l.upper.is_finite()) {
                 return Err(ModelError::PositionLimitInfinite { joint });
             }
+            if !(l.acceleration >= MIN_ACCELERATION && l.jerk >= MIN_JERK) {
+                return Err(ModelError::LimitBelowFloor { joint });
+            }
             let wider = l.lower < h.lower
                 || l.upper > h.upper
                 || l.velocity > h.velocity
@@ -231,9 +261,8 @@ impl<const N: usize> Controller<N> {
         self.check_against_hard(&chain)
             .map_err(Refusal::InvalidModel)?;
         match self.state {
-            // Holding against a disturbance (commanding a velocity): the switch to
-            // idle would cut it to zero in one tick, a stop that does not ramp.
-            State::Hold { .. } if self.qd.amax() > STOPPED => return Err(Refusal::Busy),
+            // Holding (even against a disturbance): idle's zero goes through the
+            // guard, which ramps the last command down.
             State::Idle | State::Hold { .. } => self.state = State::Idle,
             State::Faulted { .. } => {}
             State::Stopping { .. } => return Err(Refusal::Busy),

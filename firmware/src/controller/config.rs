@@ -203,17 +203,22 @@ pub(super) fn in_range(ok: bool, param: Param) -> Result<(), Refusal> {
     }
 }
 
-/// Checks a jog command's twist and deadline.
-pub(super) fn check_jog(twist: &[f32; 6], duration_ms: u16) -> Result<Twist<f32>, Refusal> {
+/// Checks a jog command's twist and deadline: its speeds within the Cartesian limits
+/// of straight lines `cart` (and never above [`MAX_JOG_LINEAR`], [`MAX_JOG_ANGULAR`]).
+pub(super) fn check_jog(
+    twist: &[f32; 6],
+    duration_ms: u16,
+    cart: &CartesianLimits<f32>,
+) -> Result<Twist<f32>, Refusal> {
     if !all_finite(twist) {
         return Err(Refusal::NotFinite);
     }
     let t = Twist::from(*twist);
     let lin = t.linear().norm();
     let ang = t.angular().norm();
-    let param = if lin > MAX_JOG_LINEAR {
+    let param = if lin > MAX_JOG_LINEAR.min(cart.linear_velocity) {
         Param::JogLinearSpeed
-    } else if ang > MAX_JOG_ANGULAR {
+    } else if ang > MAX_JOG_ANGULAR.min(cart.angular_velocity) {
         Param::JogAngularSpeed
     } else if duration_ms == 0 || duration_ms > MAX_JOG_MS {
         Param::JogDuration

@@ -78,7 +78,8 @@ impl<const N: usize> Controller<N> {
                 }
                 // Exactly once: a retried state-changing request gets its first reply.
                 let result = if replies::changes_state(&req.command) {
-                    if let Some(kept) = self.replies.get(req.seq, digest, self.now) {
+                    let ttl = self.ms_to_ticks_u32(wire::REPLY_TTL_MS);
+                    if let Some(kept) = self.replies.get(req.seq, digest, self.now, ttl) {
                         kept
                     } else {
                         let r = self.handle(req.command);

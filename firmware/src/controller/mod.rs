@@ -48,6 +48,7 @@
 
 mod commands;
 mod config;
+mod jog;
 mod link;
 mod modes;
 mod motion;
@@ -59,7 +60,7 @@ pub use config::{
     MIN_SIGMA_THRESHOLD, RX_BUDGET, TX_CAPACITY,
 };
 pub use motion::JOINT_MOVE_HEADROOM;
-pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS};
+pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS, SEEN_SLOTS};
 
 use chasles_core::control::{JogConfig, JointPConfig, PoseLawConfig};
 use chasles_core::dynamics::DynamicChain;
@@ -114,6 +115,9 @@ pub struct Controller<const N: usize> {
     cmd: [AxisState<f32>; N],
     /// Velocities commanded on the last tick.
     qd: Joints<f32, N>,
+    /// The acceleration of the last tick's command, `(qd − qd_before)/period` (what
+    /// the guard's jerk limit starts from).
+    qdd: Joints<f32, N>,
     tracking: Option<f32>,
     missed_run: u32,
     sensor_ok: bool,
@@ -151,7 +155,9 @@ impl<const N: usize> Controller<N> {
         for (i, (l, k)) in chain.limits().iter().zip(chain.kinds()).enumerate() {
             let rates = [l.velocity, l.acceleration, l.jerk];
             let prismatic = *k == chasles_core::JointKind::Prismatic;
+            let floors = l.acceleration >= wire::MIN_ACCELERATION && l.jerk >= wire::MIN_JERK;
             if !config::all_finite(&rates)
+                || !floors
                 || (prismatic && !config::all_finite(&[l.lower, l.upper]))
             {
                 return Err(ConfigError::HardLimits { joint: index_u8(i) });
@@ -180,6 +186,7 @@ impl<const N: usize> Controller<N> {
                 acceleration: 0.0,
             }; N],
             qd: Joints::zeros(),
+            qdd: Joints::zeros(),
             tracking: None,
             missed_run: 0,
             sensor_ok: true,
@@ -206,7 +213,12 @@ impl<const N: usize> Controller<N> {
     }
 
     fn ms_to_ticks(&self, ms: u16) -> u32 {
-        (u32::from(ms) * u32::from(self.cfg.tick_hz)).div_ceil(1000)
+        self.ms_to_ticks_u32(u32::from(ms))
+    }
+
+    fn ms_to_ticks_u32(&self, ms: u32) -> u32 {
+        ms.saturating_mul(u32::from(self.cfg.tick_hz))
+            .div_ceil(1000)
     }
 
     fn apply_gains(&mut self, g: Gains) {
@@ -438,11 +450,13 @@ impl<const N: usize> Controller<N> {
             self.fault_with_ramp(Fault::Overrun);
         }
         let qd = self.step(dt);
-        self.qd = if config::all_finite(qd.as_slice()) {
+        let qd = if config::all_finite(qd.as_slice()) {
             qd
         } else {
             Joints::zeros()
         };
+        self.qdd = (qd - self.qd) / self.dt();
+        self.qd = qd;
         let tau = self.dynamics_step();
         joints.feed_forward_torques(&tau);
         if let Err(e) = joints.command_velocities(&self.qd.into()) {

@@ -55,13 +55,20 @@ pub(super) enum State<const N: usize> {
         twist: Twist<f32>,
         frame: ReferenceFrame,
         until: u32,
+        /// The fraction of the twist commanded (`velocity`), with its rate and jerk
+        /// limited: a jog and its stop ramp the twist, so the tool stays on the
+        /// commanded direction ([`super::jog`]).
+        ramp: AxisState<f32>,
+        /// Stopping (deadline or `Stop`): the fraction ramps to zero, then hold.
+        ending: bool,
     },
     Stopping {
         then: AfterStop,
         /// The stop's profile, frozen when it started.
         limits: [AxisLimits<f32>; N],
-        /// The stop must have ended by this tick.
-        deadline: u32,
+        /// Control steps the stop may still take (counted in steps, not in clock
+        /// ticks: a stalled loop does not time a stop out).
+        ticks_left: u32,
     },
     Faulted {
         fault: Fault,
@@ -75,6 +82,7 @@ impl<const N: usize> State<N> {
             Self::Hold { .. } => Mode::Hold,
             Self::JointMove { .. } => Mode::JointMove,
             Self::LineMove => Mode::PoseMove,
+            Self::Jog { ending: true, .. } => Mode::Stopping,
             Self::Jog { .. } => Mode::Jog,
             Self::Stopping {
                 then: AfterStop::Settle,
@@ -179,9 +187,10 @@ impl<const N: usize> Controller<N> {
     /// most `a_max·dt`, and stays below the braking speed toward its position limits.
     /// The whole change is scaled by one factor (its direction is kept); a joint whose
     /// constraints cannot all hold (it is already faster toward a limit than it can
-    /// brake) decelerates at `a_max`.
+    /// brake) decelerates at `a_max`. `h` is one control period, whatever the tick's
+    /// lateness: a late tick changes the command by one period's `a_max·h` at most.
     #[inline(never)]
-    pub(super) fn guard(&self, desired: &Joints<f32, N>, dt: f32) -> Guarded<N> {
+    pub(super) fn guard(&self, desired: &Joints<f32, N>, h: f32) -> Guarded<N> {
         let mut lo = [0f32; N];
         let mut hi = [0f32; N];
         let mut f = 0;
@@ -195,7 +204,7 @@ impl<const N: usize> Controller<N> {
             .zip(self.cmd.iter());
         for ((lo_i, hi_i), (((l, lim), (q, v)), c)) in lo.iter_mut().zip(hi.iter_mut()).zip(joints)
         {
-            let dv = l.acceleration * dt;
+            let dv = l.acceleration * h;
             // Farther from a limit than the stopping distance from full speed, the
             // braking cap is the speed limit itself (skips the roots on most ticks).
             // Nearer, a deceleration under way is credited: a move ending at its limit
@@ -314,13 +323,13 @@ impl<const N: usize> Controller<N> {
                 ..
             } => {}
             State::Stopping {
-                limits, deadline, ..
+                limits, ticks_left, ..
             } => {
                 self.finish_move(MoveStatus::Aborted);
                 self.state = State::Stopping {
                     then: AfterStop::Fault(fault),
                     limits,
-                    deadline,
+                    ticks_left,
                 };
             }
             _ => self.begin_stop(AfterStop::Fault(fault), MoveStatus::Aborted),
@@ -335,16 +344,16 @@ impl<const N: usize> Controller<N> {
         self.state = self.stopping(then);
     }
 
-    /// A stop continues from what the drives were sent. In a joint move the commanded
+    /// A stop or a preempting motion continues from what the drives were sent: its
+    /// velocity and the acceleration of its last step. In a joint move the commanded
     /// state is the trajectory's reference, which differs from the command by the
     /// feedback term: a ramp from the reference would step the velocity by it on its
-    /// first tick (24x to 46x the jerk limit, measured). Other modes record the
-    /// command itself.
+    /// first tick (24x to 46x the jerk limit, measured; 48x for a jog preempting a
+    /// move).
     pub(super) fn adopt_command(&mut self) {
-        if matches!(self.state, State::JointMove { .. }) {
-            for (c, v) in self.cmd.iter_mut().zip(self.qd.iter()) {
-                c.velocity = *v;
-            }
+        for ((c, v), a) in self.cmd.iter_mut().zip(self.qd.iter()).zip(self.qdd.iter()) {
+            c.velocity = *v;
+            c.acceleration = *a;
         }
     }
 
@@ -360,13 +369,14 @@ impl<const N: usize> Controller<N> {
                 + (l.acceleration + c.acceleration.abs()) / l.jerk;
             longest = longest.max(t);
         }
-        // Profile time plus half again and 100 ms.
+        // Profile time plus half again and 100 ms (a float-to-int cast saturates; the
+        // model's floors on acceleration and jerk keep this far below u32::MAX).
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let ticks = ((longest * 1.5 + 0.1) * f32::from(self.cfg.tick_hz)) as u32;
         State::Stopping {
             then,
             limits,
-            deadline: self.now.wrapping_add(ticks.max(1)),
+            ticks_left: ticks.max(1),
         }
     }
 
@@ -404,9 +414,22 @@ impl<const N: usize> Controller<N> {
     }
 
     /// The safety checks and the active mode: the velocity command of this tick.
+    /// `elapsed` is the time since the last step (more than one period after a late
+    /// tick): it times the stall and settle windows, the sensor check and the
+    /// watchdog. Everything that shapes the command works in control periods: the
+    /// guard, the ramps, the stop and the move clocks of joint moves and lines. A late
+    /// tick therefore never steps the command by more than one period's change, and
+    /// a move it interrupts is stretched by the ticks missed instead of jumping its
+    /// reference ahead (the drives held the last command meanwhile; the feedback takes
+    /// up the difference, a tick's travel per tick missed). A reference that jumped
+    /// could not be caught up with within the limits: the move keeps 5 % of them as
+    /// headroom, and a loop that loses 3 ticks in 50 lagged its reference into a
+    /// tracking fault (measured).
     #[inline(never)]
-    pub(super) fn step(&mut self, dt: f32) -> Joints<f32, N> {
-        if self.state.moving() {
+    pub(super) fn step(&mut self, elapsed: f32) -> Joints<f32, N> {
+        let h = self.dt();
+        // A jog that is ending is a stop already: the watchdog does not stop it again.
+        if self.state.moving() && !matches!(self.state, State::Jog { ending: true, .. }) {
             let timeout = self.ms_to_ticks(self.cfg.watchdog_ms);
             if self.now.wrapping_sub(self.last_rx) > timeout {
                 self.begin_stop(AfterStop::Fault(Fault::LinkLost), MoveStatus::Aborted);
@@ -414,19 +437,30 @@ impl<const N: usize> Controller<N> {
                 self.fault_with_ramp(Fault::LimitViolation { joint: j });
             }
         }
-        if let State::Jog { until, .. } = self.state {
+        if let State::Jog {
+            until,
+            ending: false,
+            ..
+        } = self.state
+        {
             if reached(self.now, until) {
-                self.begin_stop(AfterStop::Hold, MoveStatus::Stopped);
+                self.end_jog();
             }
         }
         if !matches!(self.state, State::JointMove { .. } | State::LineMove) {
             self.tracking = None;
         }
         let desired = match self.state {
-            State::Idle | State::Faulted { .. } => {
+            State::Faulted { .. } => {
                 self.diag = Diag::default();
                 self.reset_reference();
                 return Joints::zeros();
+            }
+            State::Idle => {
+                // At rest this is zero; after a model change from a hold that pushed
+                // back, the guard ramps the last command down.
+                self.diag = Diag::default();
+                Joints::zeros()
             }
             State::Hold { target } => {
                 match control::joint_p(&self.chain, &self.q, &target, &self.joint) {
@@ -434,50 +468,47 @@ impl<const N: usize> Controller<N> {
                         self.diag = Diag::of(&c.diagnostics);
                         c.velocity
                     }
-                    Err(_) => return self.control_failed(dt),
+                    Err(_) => return self.control_failed(h),
                 }
             }
-            State::JointMove { t, target } => self.joint_move_step(t, target, dt),
-            State::LineMove => match self.line_move_step(dt) {
+            State::JointMove { t, target } => self.joint_move_step(t, target, h),
+            State::LineMove => match self.line_move_step(h, elapsed) {
                 Some(v) => v,
-                None => return self.control_failed(dt),
+                None => return self.control_failed(h),
             },
-            State::Jog { twist, frame, .. } => {
-                match control::jog(&self.chain, &self.q, &twist, frame, &self.jog) {
-                    Ok(c) => {
-                        self.diag = Diag::of(&c.diagnostics);
-                        self.ramp_toward(&c.velocity, &self.axis_limits(&MotionScale::FULL), dt)
-                    }
-                    Err(_) => return self.control_failed(dt),
-                }
-            }
+            State::Jog { .. } => match self.jog_step(h) {
+                Some(v) => v,
+                None => return self.control_failed(h),
+            },
             State::Stopping {
                 then,
                 limits,
-                deadline,
-            } => return self.stop_step(then, &limits, deadline, dt),
+                ticks_left,
+            } => return self.stop_step(then, &limits, ticks_left, h),
         };
-        let g = self.guard(&desired, dt);
+        let g = self.guard(&desired, h);
         self.diag.flags |= g.flags;
         if matches!(self.state, State::LineMove) {
-            self.line.observe_guard(g.scale, dt);
+            self.line.observe_guard(g.scale, elapsed);
         }
-        if !matches!(self.state, State::JointMove { .. }) {
-            self.record_free(&g.velocity, dt);
+        if matches!(self.state, State::Idle) {
+            self.reset_reference();
+        } else if !matches!(self.state, State::JointMove { .. }) {
+            self.record_free(&g.velocity, h);
         }
         g.velocity
     }
 
     /// A control law failed: ramp down and fault.
-    fn control_failed(&mut self, dt: f32) -> Joints<f32, N> {
+    fn control_failed(&mut self, h: f32) -> Joints<f32, N> {
         self.fault_with_ramp(Fault::ControlFailure);
         match self.state {
             State::Stopping {
                 then,
                 limits,
-                deadline,
-            } => self.stop_step(then, &limits, deadline, dt),
-            _ => Joints::zeros(),
+                ticks_left,
+            } => self.stop_step(then, &limits, ticks_left, h),
+            _ => self.guard(&Joints::zeros(), h).velocity,
         }
     }
 
@@ -514,16 +545,19 @@ impl<const N: usize> Controller<N> {
         &mut self,
         then: AfterStop,
         limits: &[AxisLimits<f32>; N],
-        deadline: u32,
-        dt: f32,
+        ticks_left: u32,
+        h: f32,
     ) -> Joints<f32, N> {
         self.diag = Diag::default();
-        if reached(self.now, deadline) {
+        if ticks_left == 0 {
             self.enter_fault(Fault::StopTimeout);
             return Joints::zeros();
         }
-        let v = self.ramp_toward(&Joints::zeros(), limits, dt);
-        let g = self.guard(&v, dt);
+        if let State::Stopping { ticks_left: t, .. } = &mut self.state {
+            *t = ticks_left - 1;
+        }
+        let v = self.ramp_toward(&Joints::zeros(), limits, h);
+        let g = self.guard(&v, h);
         self.diag.flags |= g.flags;
         let at_rest =
             g.velocity.amax() <= STOPPED && self.cmd.iter().all(|c| c.acceleration.abs() <= 1e-2);
@@ -534,7 +568,9 @@ impl<const N: usize> Controller<N> {
                 AfterStop::Line(p) => self.start_pending_line(&p),
             }
             self.reset_reference();
-            return Joints::zeros();
+            if matches!(self.state, State::Faulted { .. }) {
+                return Joints::zeros();
+            }
         }
         g.velocity
     }
@@ -546,14 +582,14 @@ impl<const N: usize> Controller<N> {
         &mut self,
         mut time: MoveTime<f32>,
         target: Joints<f32, N>,
-        dt: f32,
+        h: f32,
     ) -> Joints<f32, N> {
-        time.advance(dt);
+        time.advance(h);
         let t = time.seconds();
         let sample = self.traj.sample_at(&time);
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
-        let ff = self.traj.mean_velocities(&time, dt);
+        let ff = self.traj.mean_velocities(&time, h);
         for (i, ((((d, s), q), l), ff)) in desired
             .iter_mut()
             .zip(sample.iter())

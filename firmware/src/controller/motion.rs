@@ -100,9 +100,9 @@ impl LineMove {
 
 impl<const N: usize> Controller<N> {
     /// Plans a joint move to `target` with the limits scaled by `scale`, and the move's
-    /// time to start at: from rest at the measured position at 0; from a moving state
-    /// where the last command takes the arm, one tick on, at `−dt` (so the next step
-    /// samples the plan at its start).
+    /// time to start at, `−dt` (so the next step samples the plan at its start): from
+    /// rest at the measured position; from a moving state where the last command takes
+    /// the arm, one tick on.
     #[inline(never)]
     pub(super) fn plan_joints(
         &self,
@@ -145,12 +145,10 @@ impl<const N: usize> Controller<N> {
         let goal: [f32; N] = (*target).into();
         let traj =
             JointTrajectory::plan(&start, &goal, &limits).map_err(|_| Refusal::PlanningFailed)?;
-        let t0 = if moving {
-            MoveTime::at(-self.dt())
-        } else {
-            MoveTime::zero()
-        };
-        Ok((traj, t0))
+        // One tick before the plan's start: the first step samples the plan's first
+        // tick (its mean velocity from 0 to dt), whose change from rest is within the
+        // jerk limit; sampling from dt on stepped by 7/6 of it.
+        Ok((traj, MoveTime::at(-self.dt())))
     }
 
     /// Starts a joint move; returns its id and planned duration.
@@ -353,12 +351,13 @@ impl<const N: usize> Controller<N> {
     /// One tick of a straight line: the path's base-frame twist times `ṡ` plus P on the
     /// pose error to the path's reference, through the DLS inverse of the base-frame
     /// Jacobian. `None` when the solve fails. Works on `self.line` in place (the move
-    /// is not copied).
+    /// is not copied). The path's clock advances by one period `h`; the settle window
+    /// counts the time `dt` since the last step.
     #[inline(never)]
-    pub(super) fn line_move_step(&mut self, dt: f32) -> Option<Joints<f32, N>> {
+    pub(super) fn line_move_step(&mut self, h: f32, dt: f32) -> Option<Joints<f32, N>> {
         let settle = self.settle_time();
         let m = &mut self.line;
-        m.t.advance(dt * m.warp);
+        m.t.advance(h * m.warp);
         let st = m.profile.sample_at(&m.t);
         let reference = m.path.pose(st.position);
         let kin = self.chain.kinematics(&self.q);

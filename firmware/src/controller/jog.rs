@@ -1,0 +1,134 @@
+//! Jogging: the tool moves with a constant twist, and starts and stops along it.
+//!
+//! The jog ramps the twist, not the joints: the command is `σ·u`, where `u` is the
+//! joint velocity of the full twist (the jog law's damped solve at the measured
+//! position, with its joint-limit handling) and the speed fraction `σ ∈ [0, 1]` follows
+//! a jerk-limited ramp ([`velocity_step`]) — to its cap while the jog runs, to zero
+//! when it ends. Every joint then starts and stops in proportion, so the tool stays on
+//! the commanded line through the stop too (per-joint ramps, which end at different
+//! times, bent it: 6.8 cm off a 0.5 m/s jog, measured).
+//!
+//! The ramp's limits come from the twist: `σ` is capped by the Cartesian speed limits
+//! of straight lines and by each joint's speed limit (with the joint-move headroom);
+//! its rate and jerk by the Cartesian acceleration and jerk limits and by half of each
+//! joint's (the other half for the Jacobian's change along the way, as for lines).
+//!
+//! [`velocity_step`]: chasles_core::trajectory::velocity_step
+
+use chasles_core::control;
+use chasles_core::trajectory::{velocity_step, AxisLimits, AxisState};
+use chasles_core::wire::MoveStatus;
+use chasles_core::{Joints, Twist};
+
+use super::modes::{Diag, State};
+use super::motion::JOINT_MOVE_HEADROOM;
+use super::Controller;
+
+/// A speed fraction this small, with its rate, is a jog at rest.
+const AT_REST: f32 = 1e-6;
+/// Bounds on the ramp's rate and jerk (1/s², 1/s³) for a twist that barely moves a
+/// joint (keeps the limits finite).
+const MAX_RATE: f32 = 1e4;
+const MAX_JERK: f32 = 1e6;
+
+/// The speed fraction's cap, rate and jerk limits for `twist` and its joint velocity
+/// `u` (see the module docs).
+fn fraction_limits<const N: usize>(
+    twist: &Twist<f32>,
+    u: &Joints<f32, N>,
+    joints: &[chasles_core::JointLimits<f32>; N],
+    cart: &chasles_core::path::CartesianLimits<f32>,
+) -> (f32, AxisLimits<f32>) {
+    let (mut top, mut rate, mut jerk) = (1f32, MAX_RATE, MAX_JERK);
+    for (speed, v, a, j) in [
+        (
+            twist.linear().norm(),
+            cart.linear_velocity,
+            cart.linear_acceleration,
+            cart.linear_jerk,
+        ),
+        (
+            twist.angular().norm(),
+            cart.angular_velocity,
+            cart.angular_acceleration,
+            cart.angular_jerk,
+        ),
+    ] {
+        if speed > 0.0 {
+            top = top.min(v / speed);
+            rate = rate.min(a / speed);
+            jerk = jerk.min(j / speed);
+        }
+    }
+    for (x, l) in u.iter().zip(joints.iter()) {
+        let r = x.abs();
+        if r > 0.0 {
+            top = top.min(JOINT_MOVE_HEADROOM * l.velocity / r);
+            rate = rate.min(0.5 * l.acceleration / r);
+            jerk = jerk.min(0.5 * l.jerk / r);
+        }
+    }
+    (
+        top.max(0.0),
+        AxisLimits {
+            velocity: 1.0,
+            acceleration: rate.max(f32::MIN_POSITIVE),
+            jerk: jerk.max(f32::MIN_POSITIVE),
+        },
+    )
+}
+
+impl<const N: usize> Controller<N> {
+    /// Ends the jog in progress (its deadline passed, or `Stop`): reported stopped now,
+    /// its twist ramped to zero on the commanded line, then hold.
+    pub(super) fn end_jog(&mut self) {
+        if let State::Jog { ending, .. } = &mut self.state {
+            if !*ending {
+                *ending = true;
+                self.finish_move(MoveStatus::Stopped);
+            }
+        }
+    }
+
+    /// One tick of a jog: the joint velocity `σ·u` of this tick (`None` when the jog
+    /// law fails). Holds once an ending jog is at rest.
+    #[inline(never)]
+    pub(super) fn jog_step(&mut self, h: f32) -> Option<Joints<f32, N>> {
+        let State::Jog {
+            twist,
+            frame,
+            until,
+            ramp,
+            ending,
+        } = self.state
+        else {
+            return None;
+        };
+        let c = control::jog(&self.chain, &self.q, &twist, frame, &self.jog).ok()?;
+        self.diag = Diag::of(&c.diagnostics);
+        let u = c.velocity;
+        let (top, limits) = fraction_limits(&twist, &u, self.chain.limits(), &self.cfg.cartesian);
+        let goal = if ending { 0.0 } else { top };
+        let next = velocity_step(
+            AxisState {
+                position: 0.0,
+                ..ramp
+            },
+            goal,
+            &limits,
+            h,
+        );
+        if ending && next.velocity <= AT_REST && next.acceleration.abs() <= AT_REST {
+            self.hold_here();
+            return Some(Joints::zeros());
+        }
+        self.state = State::Jog {
+            twist,
+            frame,
+            until,
+            ramp: next,
+            ending,
+        };
+        Some(u * next.velocity.max(0.0))
+    }
+}

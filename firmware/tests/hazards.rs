@@ -1,0 +1,212 @@
+//! The review's hazards on the controller, each reproduced: a late retry, a jog that
+//! preempts a move, late ticks, a Cartesian jog's stop, and limits too small to stop
+//! with. Each test failed on the controller before its fix (figures in the comments).
+
+mod rig;
+
+use chasles_core::wire::{self, *};
+use chasles_firmware::model;
+use rig::*;
+
+const DT: f32 = 1e-3;
+
+fn request_seq(r: &mut Rig, seq: u32, command: Command) -> Result<Reply, Refusal> {
+    let f = wire::encode(&Request { seq, command }).unwrap();
+    r.link.inbox.extend(f.iter());
+    r.step();
+    let i = r
+        .responses
+        .iter()
+        .position(|x| x.seq == seq)
+        .expect("a reply with the request's seq");
+    r.responses.remove(i).result
+}
+
+/// Largest per-tick change of the command over the rows, as a multiple of each joint's
+/// `a_max·dt`.
+fn worst_accel_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
+    let lim = r.ctl.chain().limits();
+    rows.windows(2)
+        .flat_map(|w| (0..DOF).map(move |i| (w[1][i] - w[0][i]).abs() / (lim[i].acceleration * DT)))
+        .fold(0.0, f32::max)
+}
+
+fn worst_jerk_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
+    let lim = r.ctl.chain().limits();
+    rows.windows(3)
+        .flat_map(|w| {
+            (0..DOF).map(move |i| {
+                let d2 = (w[2][i] - w[1][i]) - (w[1][i] - w[0][i]);
+                d2.abs() / (DT * DT) / lim[i].jerk
+            })
+        })
+        .fold(0.0, f32::max)
+}
+
+/// A copy of a `ClearFault` that arrives after its reply was forgotten is refused, not
+/// executed: before, copy 3 of one `chasles clear` arriving at 2.21 s cleared an e-stop
+/// another operator latched at 0.70 s.
+#[test]
+fn a_late_retry_is_refused_and_never_runs_again() {
+    let mut r = Rig::new();
+    r.ok(Command::EStop);
+    let clear = Command::ClearFault {
+        fault: Fault::EStop,
+    };
+    assert_eq!(request_seq(&mut r, 900, clear.clone()), Ok(Reply::Done));
+    // Another operator e-stops; the first copy's retry comes after the reply's TTL.
+    r.run(700);
+    r.ok(Command::EStop);
+    r.run(wire::REPLY_TTL_MS + 100);
+    assert_eq!(
+        request_seq(&mut r, 900, clear.clone()),
+        Err(Refusal::StaleRetry)
+    );
+    assert_eq!(
+        r.ctl.fault(),
+        Some(Fault::EStop),
+        "the late copy cleared it"
+    );
+    // Pushed out of the reply cache by newer requests, within the TTL: the same.
+    assert_eq!(request_seq(&mut r, 901, clear.clone()), Ok(Reply::Done));
+    for k in 0..(chasles_firmware::controller::REPLY_SLOTS as u32 + 2) {
+        r.ok(Command::SetWatchdog {
+            timeout_ms: 400 + k as u16,
+        });
+    }
+    r.ok(Command::EStop);
+    assert_eq!(request_seq(&mut r, 901, clear), Err(Refusal::StaleRetry));
+    assert_eq!(r.ctl.fault(), Some(Fault::EStop));
+}
+
+/// A jog that preempts a joint move starts from the command sent (48x the jerk limit
+/// on its first tick before, from the move's reference): within the acceleration
+/// limit on every tick.
+#[test]
+fn a_jog_preempting_a_move_starts_from_the_command_sent() {
+    let mut r = Rig::new();
+    r.move_id(Command::MoveJoints {
+        target: jv(&near_ready([1.5, -0.5, 0.8, 0.0, 0.0, 0.0])),
+    });
+    r.run(400);
+    let mut rows = vec![r.ctl.commanded()];
+    r.send(Command::Jog {
+        twist: [0.0, 0.0, 0.1, 0.0, 0.0, 0.0],
+        frame: JogFrame::WorldAligned,
+        duration_ms: 300,
+    });
+    for _ in 0..1200 {
+        r.step();
+        rows.push(r.ctl.commanded());
+    }
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    let a = worst_accel_ratio(&r, &rows);
+    assert!(a <= 1.0 + 1e-3, "acceleration {a}x");
+}
+
+/// A late tick changes the command by one period's `a_max·dt` at most, for stalls of
+/// 1, 4, 20 and 300 ticks, mid-move and mid-jog (before: 5x after 4 ticks; a 20-tick
+/// stall's Overrun stop raised the velocity 0.974 -> 1.151 rad/s, 17.7x; after 300
+/// ticks a jog dropped to zero in one tick, 130x).
+#[test]
+fn late_ticks_never_step_the_command_past_one_periods_change() {
+    for stall in [1u32, 4, 20, 300] {
+        for jog in [false, true] {
+            let mut r = Rig::new();
+            if jog {
+                r.move_id(Command::Jog {
+                    twist: [0.0, 0.0, 0.2, 0.0, 0.0, 0.0],
+                    frame: JogFrame::WorldAligned,
+                    duration_ms: 250,
+                });
+            } else {
+                r.move_id(Command::MoveJoints {
+                    target: jv(&near_ready([2.0, -0.5, 0.8, 1.0, -1.5, 2.5])),
+                });
+            }
+            r.run(200);
+            let mut rows = vec![r.ctl.commanded()];
+            // The loop stalls: the plant moves on with the held command.
+            for _ in 0..stall {
+                r.plant.advance();
+                r.now += 1;
+            }
+            for _ in 0..2500 {
+                r.step();
+                rows.push(r.ctl.commanded());
+                if r.now.is_multiple_of(100) {
+                    r.send(Command::Heartbeat);
+                }
+            }
+            let a = worst_accel_ratio(&r, &rows);
+            assert!(a <= 1.0 + 1e-3, "stall {stall}, jog {jog}: {a}x a_max·dt");
+        }
+    }
+}
+
+/// A Cartesian jog and its stop stay on the commanded line: the twist is ramped, not
+/// the joints (a 0.5 m/s jog went 6.8 cm off its line during the stop ramp before; the
+/// jog is now capped at the straight lines' 0.25 m/s).
+#[test]
+fn a_cartesian_jogs_stop_stays_on_its_line() {
+    let mut r = Rig::new();
+    let start = pose_of(r.plant.positions()).translation;
+    r.move_id(Command::Jog {
+        twist: [0.25, 0.0, 0.0, 0.0, 0.0, 0.0],
+        frame: JogFrame::WorldAligned,
+        duration_ms: 400,
+    });
+    let mut off = 0f32;
+    let mut rows = vec![r.ctl.commanded()];
+    for _ in 0..2000 {
+        r.step();
+        rows.push(r.ctl.commanded());
+        let p = pose_of(r.plant.positions()).translation - start;
+        off = off.max((p.y * p.y + p.z * p.z).sqrt());
+    }
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    let travelled = (pose_of(r.plant.positions()).translation - start).x;
+    assert!(travelled > 0.08, "{travelled}");
+    assert!(off <= 1e-3, "{} mm off the line", off * 1e3);
+    let a = worst_accel_ratio(&r, &rows);
+    assert!(a <= 1.0 + 1e-3, "acceleration {a}x");
+    let j = worst_jerk_ratio(&r, &rows);
+    assert!(j <= 1.01, "jerk {j}x");
+    // Faster than the Cartesian cap: refused, naming the speed.
+    let fast = r.request(Command::Jog {
+        twist: [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        frame: JogFrame::WorldAligned,
+        duration_ms: 400,
+    });
+    assert_eq!(
+        fast,
+        Err(Refusal::OutOfRange {
+            param: Param::JogLinearSpeed
+        })
+    );
+}
+
+/// A model whose acceleration or jerk limit is too small to stop with is refused (a
+/// jerk of 1e-5 was taken as a narrowing; every stop then timed out on its first tick
+/// and zeroed the velocity at once).
+#[test]
+fn limits_too_small_to_stop_with_are_refused() {
+    let mut r = Rig::new();
+    let Reply::Model(m) = r.ok(Command::GetModel) else {
+        panic!("no model")
+    };
+    for (accel, jerk) in [(1e-30, 100.0), (10.0, 1e-5)] {
+        let mut bad = m.clone();
+        bad.limits[2].acceleration = accel;
+        bad.limits[2].jerk = jerk;
+        let before = r.snapshot();
+        assert_eq!(
+            r.request(Command::SetModel(bad)),
+            Err(Refusal::InvalidModel(ModelError::LimitBelowFloor {
+                joint: 2
+            }))
+        );
+        assert_eq!(r.snapshot(), before);
+    }
+    let _ = model::READY;
+}
