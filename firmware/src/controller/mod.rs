@@ -48,6 +48,7 @@
 
 mod commands;
 mod config;
+mod guard;
 mod jog;
 mod link;
 mod modes;
@@ -118,6 +119,10 @@ pub struct Controller<const N: usize> {
     /// The acceleration of the last tick's command, `(qd − qd_before)/period` (what
     /// the guard's jerk limit starts from).
     qdd: Joints<f32, N>,
+    /// What the mode asked the guard for on the last tick.
+    request: Joints<f32, N>,
+    /// The time since the last step (s; one period but after a late tick).
+    elapsed: f32,
     tracking: Option<f32>,
     missed_run: u32,
     sensor_ok: bool,
@@ -187,6 +192,8 @@ impl<const N: usize> Controller<N> {
             }; N],
             qd: Joints::zeros(),
             qdd: Joints::zeros(),
+            request: Joints::zeros(),
+            elapsed: 0.0,
             tracking: None,
             missed_run: 0,
             sensor_ok: true,
@@ -416,6 +423,7 @@ impl<const N: usize> Controller<N> {
         self.frame_error_sent = false;
         #[allow(clippy::cast_precision_loss)] // tick counts far below 2^24
         let dt = self.dt() * elapsed.clamp(1, 1000) as f32;
+        self.elapsed = dt;
 
         // A failed reading (the driver names the joint), a non-finite one or an
         // impossible jump is a sensor fault.

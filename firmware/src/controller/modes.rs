@@ -2,9 +2,7 @@
 //! guard every commanded velocity goes through.
 
 use chasles_core::control::{self, LimitReport, ReferenceFrame};
-use chasles_core::trajectory::{
-    braking_speed_decelerating, velocity_step, AxisLimits, AxisState, MoveTime,
-};
+use chasles_core::trajectory::{velocity_step, AxisLimits, AxisState, MoveTime};
 use chasles_core::wire::{
     flags, DeviceMsg, Event, Fault, Mode, MotionScale, MoveReport, MoveStatus, Reply, Tolerance,
 };
@@ -160,6 +158,9 @@ pub(super) fn reached(now: u32, t: u32) -> bool {
     now.wrapping_sub(t) < (1 << 31)
 }
 
+/// The fraction of each joint's acceleration and jerk limits a ramped stop uses.
+const STOP_HEADROOM: f32 = 0.98;
+
 /// Velocities below this count as stopped (rad/s or m/s).
 pub(super) const STOPPED: f32 = 1e-4;
 
@@ -167,6 +168,8 @@ pub(super) const STOPPED: f32 = 1e-4;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Guarded<const N: usize> {
     pub velocity: Joints<f32, N>,
+    /// The acceleration each joint's step implies over the tick.
+    pub acceleration: Joints<f32, N>,
     /// The fraction of the requested change that was applied (1: none withheld).
     pub scale: f32,
     pub flags: u16,
@@ -182,93 +185,55 @@ impl<const N: usize> Controller<N> {
         })
     }
 
-    /// The output guard: the velocity closest to `desired` along the segment from the
-    /// last command that keeps every joint within its velocity limit, changes each by at
-    /// most `a_max·dt`, and stays below the braking speed toward its position limits.
-    /// The whole change is scaled by one factor (its direction is kept); a joint whose
-    /// constraints cannot all hold (it is already faster toward a limit than it can
-    /// brake) decelerates at `a_max`. `h` is one control period, whatever the tick's
-    /// lateness: a late tick changes the command by one period's `a_max·h` at most.
+    /// The output guard ([`super::guard`]): each joint's next command, within its
+    /// velocity, acceleration and jerk limits over one control period `h` and able to
+    /// stop inside its position limits, as close to `desired` as that allows. `scale`
+    /// is the smallest fraction of a joint's requested change that a speed or position
+    /// constraint let through.
     #[inline(never)]
-    pub(super) fn guard(&self, desired: &Joints<f32, N>, h: f32) -> Guarded<N> {
-        let mut lo = [0f32; N];
-        let mut hi = [0f32; N];
+    pub(super) fn guard(&mut self, desired: &Joints<f32, N>, h: f32) -> Guarded<N> {
+        let mut out = Joints::<f32, N>::zeros();
+        let mut accel = Joints::<f32, N>::zeros();
+        let mut s = 1f32;
         let mut f = 0;
-        let limits = self.axis_limits(&MotionScale::FULL);
+        let elapsed = self.elapsed;
         let joints = self
             .chain
             .limits()
             .iter()
-            .zip(limits.iter())
-            .zip(self.q.iter().zip(self.qd.iter()))
-            .zip(self.cmd.iter());
-        for ((lo_i, hi_i), (((l, lim), (q, v)), c)) in lo.iter_mut().zip(hi.iter_mut()).zip(joints)
+            .zip(self.q.iter())
+            .zip(self.qd.iter().zip(self.qdd.iter()))
+            .zip(desired.iter().zip(self.request.iter_mut()));
+        for ((o, acc), (((l, q), (v, a)), (w, last))) in
+            out.iter_mut().zip(accel.iter_mut()).zip(joints)
         {
-            let dv = l.acceleration * h;
-            // Farther from a limit than the stopping distance from full speed, the
-            // braking cap is the speed limit itself (skips the roots on most ticks).
-            // Nearer, a deceleration under way is credited: a move ending at its limit
-            // follows its own stop, which the cap from zero acceleration undercut (the
-            // command stepped down to it: 45x to 80x the jerk limit, or a tracking
-            // fault). Braking at a_max still stops within the cap's distance.
-            let room = l.velocity * (l.velocity / l.acceleration + l.acceleration / l.jerk);
-            let cap = |d: f32, a: f32| {
-                if d >= room {
-                    l.velocity
-                } else {
-                    braking_speed_decelerating(d.max(0.0), a, lim)
-                }
+            let sent = super::guard::Sent {
+                q: *q,
+                v: *v,
+                a: *a,
+                last_request: *last,
+                elapsed,
             };
-            let up = cap(l.upper - q, c.acceleration);
-            let down = cap(q - l.lower, -c.acceleration);
-            let mut a = (-l.velocity).max(v - dv).max(-down);
-            let mut b = l.velocity.min(v + dv).min(up);
-            if up < l.velocity || down < l.velocity {
+            let g = super::guard::step(l, &sent, *w, h);
+            *last = if w.is_finite() { *w } else { 0.0 };
+            *o = g.velocity;
+            *acc = g.acceleration;
+            // What a speed or position constraint withheld (not the jerk-limited
+            // smoothing of a jump, which catches up by itself): a line slows its path.
+            let asked = w - v;
+            if g.limited && asked.abs() > 1e-6 {
+                s = s.min(((g.velocity - v) / asked).clamp(0.0, 1.0));
+            }
+            if g.limited {
+                f |= flags::VELOCITY_LIMITED;
+            }
+            if g.position_limited {
                 f |= flags::POSITION_LIMITED;
             }
-            if a > b {
-                // Braking cannot be met within a_max: brake at a_max.
-                let brake = if *v > 0.0 { v - dv } else { v + dv };
-                a = brake;
-                b = brake;
-            }
-            *lo_i = a;
-            *hi_i = b;
-        }
-        let mut s = 1f32;
-        for (((v, w), a), b) in self
-            .qd
-            .iter()
-            .zip(desired.iter())
-            .zip(lo.iter())
-            .zip(hi.iter())
-        {
-            let d = w - v;
-            if d > 0.0 && v + d > *b {
-                s = s.min(((b - v) / d).max(0.0));
-            } else if d < 0.0 && v + d < *a {
-                s = s.min(((a - v) / d).max(0.0));
-            }
-        }
-        if !s.is_finite() {
-            s = 0.0;
-        }
-        let mut out = Joints::<f32, N>::zeros();
-        for ((((o, v), w), a), b) in out
-            .iter_mut()
-            .zip(self.qd.iter())
-            .zip(desired.iter())
-            .zip(lo.iter())
-            .zip(hi.iter())
-        {
-            let x = (v + s * (w - v)).max(*a).min(*b);
-            *o = if x.is_finite() { x } else { 0.0 };
-        }
-        if s < 1.0 {
-            f |= flags::VELOCITY_LIMITED;
         }
         Guarded {
             velocity: out,
+            acceleration: accel,
             scale: s,
             flags: f,
         }
@@ -364,7 +329,10 @@ impl<const N: usize> Controller<N> {
         let mut limits = self.axis_limits(&MotionScale::FULL);
         let mut longest = 0f32;
         for (l, c) in limits.iter_mut().zip(self.cmd.iter()) {
-            l.acceleration = l.acceleration.min(decel);
+            // A ramp at exactly the guard's limits sits on the edge of its range up to
+            // rounding; one that fell off could not be caught up with.
+            l.acceleration = l.acceleration.min(decel) * STOP_HEADROOM;
+            l.jerk *= STOP_HEADROOM;
             let t = c.velocity.abs() / l.acceleration
                 + (l.acceleration + c.acceleration.abs()) / l.jerk;
             longest = longest.max(t);
