@@ -140,6 +140,53 @@ fn device_options_go_before_the_subcommand_too() {
         .fails(2, &["--reply-timeout is 0"]);
 }
 
+/// Every retry must go out within the protocol's retry window (a later copy could run
+/// a `ClearFault` again after the device forgot the first one): a reply timeout and a
+/// retry count whose last retry would be later are a usage error, before any port is
+/// opened.
+#[test]
+fn retries_past_the_retry_window_are_a_usage_error() {
+    let line = Chasles::new(["clear", "--reply-timeout", "1100", "--port", "/dev/x"])
+        .run()
+        .fails(
+            2,
+            &[
+                "--reply-timeout 1100 with --retries 2",
+                "2200 ms after the first copy",
+                "1500 ms retry window",
+                "--retries 1 or fewer",
+                "at most 749 ms",
+            ],
+        );
+    println!("figure: {line}");
+    Chasles::new([
+        "--retries",
+        "3",
+        "--reply-timeout",
+        "500",
+        "--port",
+        "/dev/x",
+        "state",
+    ])
+    .run()
+    .fails(2, &["--reply-timeout 500 with --retries 3"]);
+    // Within the window: on to the port (which does not exist).
+    for args in [
+        ["--reply-timeout", "1100", "--retries", "1"],
+        ["--reply-timeout", "2000", "--retries", "0"],
+        ["--reply-timeout", "700", "--retries", "2"],
+    ] {
+        Chasles::new(
+            ["clear"]
+                .into_iter()
+                .chain(args)
+                .chain(["--port", "/dev/chasles-no-such-port"]),
+        )
+        .run()
+        .fails(1, &["no such port"]);
+    }
+}
+
 #[test]
 fn completions_and_the_man_page_are_generated() {
     let bash = Chasles::new(["completions", "bash"]).run().ok();

@@ -24,6 +24,11 @@ pub struct DeviceArgs {
     /// How long one request waits for its reply, in milliseconds.
     #[arg(long, value_name = "MS", default_value_t = 200)]
     pub reply_timeout: u64,
+    /// How many times a request is sent again when no reply comes (with its sequence
+    /// number: the device runs it once). Every retry must go out within the protocol's
+    /// retry window: retries x reply timeout below 1500 ms.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub retries: u32,
     /// How long to keep pinging the device on connect, in seconds.
     #[arg(long, value_name = "SECONDS", default_value_t = 5.0)]
     pub connect_timeout: f64,
@@ -41,6 +46,27 @@ fn check_seconds(flag: &str, seconds: f64) -> Result<(), UsageError> {
     Err(UsageError::new(
         format!("--{flag} {seconds} is not a duration"),
         format!("give a number of seconds, e.g. --{flag} 5"),
+    ))
+}
+
+/// `--reply-timeout MS --retries N`: the last retry goes `N x MS` after the first copy,
+/// which must be within the protocol's retry window (a later copy would be refused, or
+/// worse, taken for a new request).
+fn check_retry_window(reply_timeout_ms: u64, retries: u32) -> Result<(), UsageError> {
+    let window = u64::from(chasles_core::wire::RETRY_WINDOW_MS);
+    let last = reply_timeout_ms.saturating_mul(u64::from(retries));
+    if last < window {
+        return Ok(());
+    }
+    let fits = window.saturating_sub(1) / reply_timeout_ms.max(1);
+    let longest = window.saturating_sub(1) / u64::from(retries.max(1));
+    Err(UsageError::new(
+        format!(
+            "--reply-timeout {reply_timeout_ms} with --retries {retries} sends the last retry {last} ms after the first copy, past the {window} ms retry window"
+        ),
+        format!(
+            "give --retries {fits} or fewer, or a --reply-timeout of at most {longest} ms"
+        ),
     ))
 }
 
@@ -66,8 +92,10 @@ impl DeviceArgs {
                 "give a number of milliseconds, e.g. --reply-timeout 200",
             ));
         }
+        check_retry_window(self.reply_timeout, self.retries)?;
         let mut cfg = ClientConfig::default();
         cfg.reply_timeout = Duration::from_millis(self.reply_timeout);
+        cfg.retries = self.retries;
         cfg.connect_timeout = Duration::from_secs_f64(self.connect_timeout);
         Ok(cfg)
     }
@@ -257,7 +285,9 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
     let hint = match e {
         ClientError::Refused { error, .. } => match error {
             Refusal::Faulted { .. } => "clear the fault with `chasles clear`",
-            Refusal::Busy => "the arm is still stopping; try again in a moment",
+            Refusal::Busy => {
+                "the arm is still stopping, or (through `chasles serve`) too many requests are in flight; try again in a moment"
+            }
             Refusal::JointOutOfLimits { .. } => {
                 "`chasles model show` lists the joints' limits (joints count from 0)"
             }
@@ -276,6 +306,9 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
         },
         ClientError::Timeout { .. } => {
             "check that the controller still runs (`chasles info`) and the port is right"
+        }
+        ClientError::RetryWindowClosed { .. } | ClientError::StaleRetry { .. } => {
+            "`chasles state` shows what the arm is doing now"
         }
         ClientError::Disconnected { .. } => "restart the controller and run the command again",
         _ => return err,

@@ -419,6 +419,7 @@ fn man_page() -> Result<()> {
 const DEVICE_VALUE_OPTIONS: &[&str] = &[
     "--port",
     "--reply-timeout",
+    "--retries",
     "--connect-timeout",
     "--reconnect-timeout",
 ];

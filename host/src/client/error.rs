@@ -7,7 +7,7 @@ use std::fmt;
 use std::io;
 use std::time::Duration;
 
-use chasles_core::wire::{FrameError, Refusal};
+use chasles_core::wire::{FrameError, Refusal, RETRY_WINDOW_MS};
 
 /// A duration as people read it: `200 ms`, `1.5 s`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,6 +89,39 @@ pub enum ClientError {
         /// Time spent waiting over all attempts.
         waited: Duration,
         /// Times the request was sent (the same sequence number each time).
+        attempts: u32,
+    },
+    /// No reply came, and the retry window closed before the retries were used up:
+    /// another copy could no longer be told from a new request, so none was sent. The
+    /// request may or may not have run.
+    #[error(
+        "no reply to {command} #{seq} within {}{}; it may or may not have run, and is not sent again after the {} retry window (read the state to see)",
+        Millis(*waited),
+        attempts_note(*attempts),
+        Millis(Duration::from_millis(u64::from(RETRY_WINDOW_MS)))
+    )]
+    RetryWindowClosed {
+        /// The command's name.
+        command: &'static str,
+        /// The request's sequence number.
+        seq: u32,
+        /// Time spent waiting over all attempts.
+        waited: Duration,
+        /// Times the request was sent.
+        attempts: u32,
+    },
+    /// A copy of the request reached the device (or the broker) after the retry window
+    /// and was refused, not executed: an earlier copy may have run, its reply was lost.
+    #[error(
+        "{command} #{seq}: a late copy{} was refused, not run again; an earlier copy may have run (read the state to see)",
+        attempts_of(*attempts)
+    )]
+    StaleRetry {
+        /// The command's name.
+        command: &'static str,
+        /// The request's sequence number.
+        seq: u32,
+        /// Times the request was sent.
         attempts: u32,
     },
     /// The device refused the request; nothing changed on it.
@@ -186,6 +219,13 @@ pub enum ClientError {
         /// The time allowed.
         timeout: Duration,
     },
+}
+
+fn attempts_of(attempts: u32) -> String {
+    match attempts {
+        0 | 1 => String::new(),
+        n => format!(" (attempt {n})"),
+    }
 }
 
 fn attempts_note(attempts: u32) -> String {

@@ -7,7 +7,8 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, FrameError, Info, Reply, Request, Response, PROTOCOL_VERSION,
+    self, Command, Decoder, DeviceMsg, FrameError, Info, Refusal, Reply, Request, Response,
+    PROTOCOL_VERSION, RETRY_WINDOW_MS,
 };
 
 use super::{
@@ -85,27 +86,42 @@ impl Client<DeviceLink> {
             cause,
         })?;
         let mut c = Self::unconnected(link, cfg);
-        let seq = c.next_seq();
-        let frame = wire::encode(&Request {
-            seq,
-            command: Command::EStop,
-        })
-        .map_err(|cause| ClientError::Encode {
-            command: "EStop",
-            cause,
-        })?;
+        let first_seq = c.seq.wrapping_add(1);
+        let window = Duration::from_millis(u64::from(RETRY_WINDOW_MS));
+        let mut seq = 0;
+        let mut frame = wire::FrameBuf::new();
+        let mut since = start;
         let mut attempts = 0u32;
         loop {
+            // Copies of one request go out within the retry window; after it, the
+            // e-stop is sent as a new request (the device executes every e-stop).
+            if attempts == 0 || since.elapsed() >= window {
+                since = Instant::now();
+                seq = c.next_seq();
+                frame = wire::encode(&Request {
+                    seq,
+                    command: Command::EStop,
+                })
+                .map_err(|cause| ClientError::Encode {
+                    command: "EStop",
+                    cause,
+                })?;
+            }
             attempts += 1;
             c.send_frame(&frame, || format!("sending EStop #{seq}"))?;
             let deadline = Instant::now() + Duration::from_millis(50);
             while Instant::now() < deadline {
-                if let Some(r) = c.take_response(seq) {
+                // A reply to any of its copies will do.
+                while let Some(r) = c.responses.pop_front() {
+                    if r.seq.wrapping_sub(first_seq) > seq.wrapping_sub(first_seq) {
+                        c.stats.stale_replies = c.stats.stale_replies.wrapping_add(1);
+                        continue;
+                    }
                     return match r.result {
                         Ok(_) => Ok((c, start.elapsed())),
                         Err(error) => Err(ClientError::Refused {
                             command: "EStop",
-                            seq,
+                            seq: r.seq,
                             error,
                         }),
                     };
@@ -300,9 +316,14 @@ impl<L: Link> Client<L> {
 
     /// Sends `command` and waits for its reply, with the timeout and the retries of the
     /// [`ClientConfig`] (same sequence number: the device does not execute it twice).
+    /// No copy is sent later than [`RETRY_WINDOW_MS`] after the first: past the window
+    /// a copy could no longer be told from a new request, so the client stops and says
+    /// that the request may or may not have run.
     ///
     /// # Errors
     /// [`ClientError::Timeout`] with the command's name and sequence number,
+    /// [`ClientError::RetryWindowClosed`] when the retries left did not fit in the
+    /// window, [`ClientError::StaleRetry`] when a late copy was refused,
     /// [`ClientError::Refused`] when the device answered with an error, or a link
     /// error.
     pub fn request(&mut self, command: Command) -> Result<Reply, ClientError> {
@@ -314,6 +335,7 @@ impl<L: Link> Client<L> {
                 cause,
             })?;
         let attempts_max = 1 + self.cfg.retries;
+        let window = Duration::from_millis(u64::from(RETRY_WINDOW_MS));
         let start = Instant::now();
         let mut attempts = 0;
         loop {
@@ -326,10 +348,17 @@ impl<L: Link> Client<L> {
             let deadline = Instant::now() + self.cfg.reply_timeout;
             loop {
                 if let Some(r) = self.take_response(seq) {
-                    return r.result.map_err(|error| ClientError::Refused {
-                        command: name,
-                        seq,
-                        error,
+                    return r.result.map_err(|error| match error {
+                        Refusal::StaleRetry => ClientError::StaleRetry {
+                            command: name,
+                            seq,
+                            attempts,
+                        },
+                        error => ClientError::Refused {
+                            command: name,
+                            seq,
+                            error,
+                        },
                     });
                 }
                 let now = Instant::now();
@@ -337,7 +366,10 @@ impl<L: Link> Client<L> {
                     break;
                 }
                 // The device could not read our frame: send it again now.
-                if self.stats.device_frame_errors != frame_errors && attempts < attempts_max {
+                if self.stats.device_frame_errors != frame_errors
+                    && attempts < attempts_max
+                    && start.elapsed() < window
+                {
                     break;
                 }
                 self.pump(deadline - now, || {
@@ -346,6 +378,14 @@ impl<L: Link> Client<L> {
             }
             if attempts >= attempts_max {
                 return Err(ClientError::Timeout {
+                    command: name,
+                    seq,
+                    waited: start.elapsed(),
+                    attempts,
+                });
+            }
+            if start.elapsed() >= window {
+                return Err(ClientError::RetryWindowClosed {
                     command: name,
                     seq,
                     waited: start.elapsed(),

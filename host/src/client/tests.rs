@@ -28,6 +28,8 @@ struct Fake {
     rx: Decoder,
     handler: Handler,
     requests: Vec<Request>,
+    /// When each of `requests` arrived.
+    arrived: Vec<std::time::Instant>,
 }
 
 impl Fake {
@@ -37,6 +39,7 @@ impl Fake {
             rx: Decoder::new(),
             handler: Box::new(handler),
             requests: Vec::new(),
+            arrived: Vec::new(),
         }
     }
 
@@ -58,6 +61,7 @@ impl Link for Fake {
                 let mut out = Vec::new();
                 (self.handler)(&req, &mut out);
                 self.requests.push(req);
+                self.arrived.push(std::time::Instant::now());
                 self.emit(out);
             }
         }
@@ -276,6 +280,67 @@ fn requests_are_retried_with_the_same_seq() {
         .collect();
     assert_eq!(seqs.len(), 3);
     assert!(seqs.iter().all(|s| *s == seqs[0]));
+}
+
+/// Past the retry window a copy would reach a device that forgot the first one's
+/// reply: it is not sent, and the error says the request may have run.
+#[test]
+fn no_retry_is_sent_after_the_retry_window() {
+    let mut c = client(|r, o| {
+        // Every ClearFault reply is lost.
+        if !matches!(r.command, Command::ClearFault { .. }) {
+            basic(PROTOCOL_VERSION, r, o);
+        }
+    });
+    let mut cfg = *c.config();
+    // Copies at 0, 0.6 and 1.2 s; a fourth at 1.8 s would be past the window.
+    cfg.reply_timeout = Duration::from_millis(600);
+    cfg.retries = 3;
+    c.set_config(cfg);
+    let e = c.clear_fault(wire::Fault::EStop).unwrap_err();
+    let sent: Vec<std::time::Instant> = c
+        .link
+        .requests
+        .iter()
+        .zip(&c.link.arrived)
+        .filter(|(r, _)| matches!(r.command, Command::ClearFault { .. }))
+        .map(|(_, t)| *t)
+        .collect();
+    let last = sent[sent.len() - 1].duration_since(sent[0]);
+    println!(
+        "figure: {} copies of ClearFault, the last {:.0} ms after the first (window {} ms)",
+        sent.len(),
+        last.as_secs_f64() * 1e3,
+        wire::RETRY_WINDOW_MS
+    );
+    assert!(
+        last < Duration::from_millis(u64::from(wire::RETRY_WINDOW_MS)),
+        "a copy went {last:?} after the first"
+    );
+    assert_eq!(sent.len(), 3);
+    assert!(
+        matches!(e, ClientError::RetryWindowClosed { attempts: 3, .. }),
+        "{e:?}"
+    );
+    let s = e.to_string();
+    assert!(s.contains("may or may not have run"), "{s}");
+    assert!(s.contains("read the state"), "{s}");
+}
+
+#[test]
+fn a_stale_retry_refusal_is_its_own_error() {
+    let mut c = client(|r, o| {
+        if matches!(r.command, Command::ClearFault { .. }) {
+            o.push(reply(r, Err(Refusal::StaleRetry)));
+            return;
+        }
+        basic(PROTOCOL_VERSION, r, o);
+    });
+    let e = c.clear_fault(wire::Fault::EStop).unwrap_err();
+    assert!(matches!(e, ClientError::StaleRetry { .. }), "{e:?}");
+    let s = e.to_string();
+    assert!(s.contains("refused, not run again"), "{s}");
+    assert!(s.contains("read the state"), "{s}");
 }
 
 #[test]
