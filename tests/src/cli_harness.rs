@@ -272,13 +272,19 @@ impl Background {
 
     /// Waits for it to end (at most 60 s).
     pub fn wait(&mut self) -> Run {
+        self.wait_within(Duration::from_secs(60))
+    }
+
+    /// Waits for it to end, at most `max`: then it is killed (and its [`Run::code`]
+    /// is `None`).
+    pub fn wait_within(&mut self, max: Duration) -> Run {
         let mut child = self.child.take().expect("running");
         let t = Instant::now();
         loop {
             if child.try_wait().ok().flatten().is_some() {
                 break;
             }
-            if t.elapsed() > Duration::from_secs(60) {
+            if t.elapsed() > max {
                 let _ = child.kill();
                 break;
             }

@@ -22,6 +22,9 @@ use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Background, Cha
 /// socket it prints.
 fn serve(port: &str, name: &str) -> (Background, String, std::path::PathBuf) {
     let dir = scratch(name);
+    // Private, whatever the umask made of it: the broker refuses a directory its group
+    // or others may write to.
+    std::fs::set_permissions(&dir, std::os::unix::fs::PermissionsExt::from_mode(0o700)).unwrap();
     let mut b = Chasles::on(port, &["serve"])
         .env("CHASLES_BROKER_DIR", &dir)
         .spawn();

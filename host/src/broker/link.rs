@@ -18,13 +18,15 @@ pub struct BrokerLink {
 
 impl BrokerLink {
     /// Connects to the broker listening on `socket`; `name` is the port it serves (for
-    /// messages).
+    /// messages). The socket's directory must be this user's and private, and the
+    /// broker must run as this user.
     ///
     /// # Errors
-    /// The OS error (no broker there: `NotFound` or `ConnectionRefused`).
+    /// `PermissionDenied` saying why the socket is not trusted, else the OS error (no
+    /// broker there: `NotFound` or `ConnectionRefused`).
     pub fn connect(socket: &Path, name: &str) -> io::Result<Self> {
         Ok(Self {
-            stream: Some(UnixStream::connect(socket)?),
+            stream: Some(super::trust::connect(socket)?),
             socket: socket.to_owned(),
             name: name.to_owned(),
         })
@@ -61,7 +63,7 @@ impl Link for BrokerLink {
 
     fn reopen(&mut self) -> io::Result<()> {
         self.stream = None;
-        self.stream = Some(UnixStream::connect(&self.socket)?);
+        self.stream = Some(super::trust::connect(&self.socket)?);
         Ok(())
     }
 }

@@ -28,6 +28,17 @@
 //!   broker's own, unique on the line; a retry (same sequence number, same bytes) maps
 //!   to the same number, so the device still answers it from its reply cache.
 //! - Telemetry, events and frame errors go to every session.
+//! - **Only the arm's owner uses the socket.** The socket's directory must belong to
+//!   this user and be writable by no one else (created `0700`; checked with `lstat`, a
+//!   symbolic link is refused, not followed), by the broker and by its clients alike;
+//!   the socket is `0600` whatever the umask; the broker turns away a session of
+//!   another user, and a client a broker of another user (`SO_PEERCRED`). A client
+//!   that finds a socket it does not trust says so on stderr and opens the port
+//!   itself.
+//! - **Only its own socket is removed.** A stale socket at the socket's path (no
+//!   broker answers) is replaced; anything else there — a file, a directory, a
+//!   symbolic link — is refused and left alone, and a broker that ends removes its
+//!   socket only if it is still the one it made.
 //!
 //! Programs find the broker by the port: [`socket_for`] names the socket of a port, and
 //! [`DeviceLink::open`](crate::client::DeviceLink::open) goes through it when a broker
@@ -35,6 +46,7 @@
 
 mod link;
 mod server;
+mod trust;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -52,7 +64,9 @@ pub const CONTROL_LEASE: Duration = Duration::from_secs(2);
 pub const SOCKET_PREFIX: &str = "unix:";
 
 /// The directory brokers put their sockets in: `$CHASLES_BROKER_DIR`, else
-/// `$XDG_RUNTIME_DIR/chasles`, else `chasles-$USER` in the temporary directory.
+/// `$XDG_RUNTIME_DIR/chasles`, else `chasles-$USER` in the temporary directory
+/// (`chasles-<uid>` when `USER` is unset). Whichever it is, it is used only when it is
+/// this user's and private (see the module docs).
 #[must_use]
 pub fn socket_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("CHASLES_BROKER_DIR") {
@@ -61,7 +75,10 @@ pub fn socket_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
         return PathBuf::from(d).join("chasles");
     }
-    let user = std::env::var("USER").unwrap_or_else(|_| "user".to_owned());
+    let user = match std::env::var("USER") {
+        Ok(u) if !u.is_empty() && !u.contains('/') => u,
+        _ => trust::my_uid().to_string(),
+    };
     std::env::temp_dir().join(format!("chasles-{user}"))
 }
 

@@ -3,6 +3,7 @@
 
 use std::collections::{HashMap, VecDeque};
 use std::io::{self, Read, Write};
+use std::os::unix::fs::{FileTypeExt, MetadataExt, PermissionsExt};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -12,7 +13,7 @@ use chasles_core::wire::{
     self, Command, Decoder, DeviceMsg, LinkError, Refusal, Request, Response,
 };
 
-use super::CONTROL_LEASE;
+use super::{trust, CONTROL_LEASE};
 use crate::client::{Link, SerialLink};
 
 /// Why a broker could not start.
@@ -34,6 +35,22 @@ pub enum BrokerError {
         port: String,
         /// Its socket.
         socket: PathBuf,
+    },
+    /// The socket's directory is not private to this user (see [`super`]).
+    #[error("will not listen on {}: {cause}", socket.display())]
+    Untrusted {
+        /// The socket's path.
+        socket: PathBuf,
+        /// What is wrong with its directory.
+        cause: io::Error,
+    },
+    /// Something that is not a socket is at the socket's path; it is left alone.
+    #[error("will not listen on {}: it is {what}, not a socket, and is left as it is; choose another --socket", socket.display())]
+    NotASocket {
+        /// The path.
+        socket: PathBuf,
+        /// What is there (`a regular file`, `a directory`, `a symbolic link`, ...).
+        what: &'static str,
     },
     /// The socket could not be created.
     #[error("cannot listen on {}: {cause}", socket.display())]
@@ -77,6 +94,9 @@ struct Pending {
 pub struct Broker {
     port: String,
     socket: PathBuf,
+    /// The socket file's device and inode: only that file is removed on drop.
+    socket_id: (u64, u64),
+    uid: u32,
     listener: UnixListener,
     link: SerialLink,
     link_up: bool,
@@ -100,15 +120,60 @@ impl std::fmt::Debug for Broker {
     }
 }
 
+/// What is at a path that is not a socket, for [`BrokerError::NotASocket`].
+fn kind_of(t: std::fs::FileType) -> &'static str {
+    if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_file() {
+        "a regular file"
+    } else if t.is_fifo() {
+        "a named pipe"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else {
+        "not a socket"
+    }
+}
+
 impl Broker {
     /// Opens `port` and listens on `socket` (default: [`socket_for`](super::socket_for)
-    /// the port). A stale socket file (no broker answers on it) is replaced.
+    /// the port), in a directory private to this user (created `0700` when missing),
+    /// on a socket file of mode `0600`. A stale socket (no broker answers on it) is
+    /// replaced; anything else at that path is left alone and refused.
     ///
     /// # Errors
+    /// [`BrokerError::Untrusted`], [`BrokerError::NotASocket`],
     /// [`BrokerError::AlreadyServed`], [`BrokerError::Open`], [`BrokerError::Listen`].
     pub fn bind(port: &str, socket: Option<PathBuf>, baud: u32) -> Result<Self, BrokerError> {
         let socket = socket.unwrap_or_else(|| super::socket_for(port));
-        if super::answers(&socket) {
+        let listen = |cause| BrokerError::Listen {
+            socket: socket.clone(),
+            cause,
+        };
+        trust::private_dir(&trust::dir_of(&socket)).map_err(|cause| {
+            if trust::is_untrusted(&cause) {
+                BrokerError::Untrusted {
+                    socket: socket.clone(),
+                    cause,
+                }
+            } else {
+                listen(cause)
+            }
+        })?;
+        let stale = match std::fs::symlink_metadata(&socket) {
+            Ok(m) if m.file_type().is_socket() => true,
+            Ok(m) => {
+                return Err(BrokerError::NotASocket {
+                    socket,
+                    what: kind_of(m.file_type()),
+                })
+            }
+            Err(e) if e.kind() == io::ErrorKind::NotFound => false,
+            Err(e) => return Err(listen(e)),
+        };
+        if stale && super::answers(&socket) {
             return Err(BrokerError::AlreadyServed {
                 port: port.to_owned(),
                 socket,
@@ -118,20 +183,24 @@ impl Broker {
             port: port.to_owned(),
             cause,
         })?;
-        let listen = |cause| BrokerError::Listen {
-            socket: socket.clone(),
-            cause,
-        };
-        if let Some(dir) = socket.parent() {
-            std::fs::create_dir_all(dir).map_err(listen)?;
+        if stale {
+            // Not answering (checked above): a leftover of a broker that died. Checked
+            // again: only a socket is ever removed.
+            if std::fs::symlink_metadata(&socket).is_ok_and(|m| m.file_type().is_socket()) {
+                std::fs::remove_file(&socket).map_err(listen)?;
+            }
         }
-        // Not answering (checked above): a leftover of a broker that died.
-        let _ = std::fs::remove_file(&socket);
         let listener = UnixListener::bind(&socket).map_err(listen)?;
+        // Whatever the umask made of it: this user's only (the directory is already).
+        std::fs::set_permissions(&socket, std::fs::Permissions::from_mode(0o600))
+            .map_err(listen)?;
+        let m = std::fs::symlink_metadata(&socket).map_err(listen)?;
         listener.set_nonblocking(true).map_err(listen)?;
         Ok(Self {
             port: port.to_owned(),
+            socket_id: (m.dev(), m.ino()),
             socket,
+            uid: trust::my_uid(),
             listener,
             link,
             link_up: true,
@@ -173,6 +242,16 @@ impl Broker {
         loop {
             match self.listener.accept() {
                 Ok((stream, _)) => {
+                    // The socket is this user's only (mode 0600 in a private directory);
+                    // a peer of another user (root, say) is turned away all the same.
+                    match trust::peer_uid(&stream).map(|p| trust::same_user(p, self.uid)) {
+                        Ok(Ok(())) => {}
+                        Ok(Err(why)) => {
+                            eprintln!("chasles: refused a session: {why}");
+                            continue;
+                        }
+                        Err(_) => continue,
+                    }
                     stream.set_nonblocking(true)?;
                     let id = self.next_session;
                     self.next_session += 1;
@@ -405,7 +484,12 @@ impl Broker {
 
 impl Drop for Broker {
     fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.socket);
+        // Only the socket this broker made: not whatever took its path since.
+        let ours = std::fs::symlink_metadata(&self.socket)
+            .is_ok_and(|m| m.file_type().is_socket() && (m.dev(), m.ino()) == self.socket_id);
+        if ours {
+            let _ = std::fs::remove_file(&self.socket);
+        }
     }
 }
 

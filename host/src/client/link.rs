@@ -197,8 +197,14 @@ impl DeviceLink {
     /// one answers on [`socket_for`](crate::broker::socket_for)`(path)`, else the port
     /// itself at `baud`.
     ///
+    /// A broker socket is used only when its directory is this user's and private and
+    /// the broker runs as this user (see [`crate::broker`]); a socket found that fails
+    /// those checks is not used: one line on stderr says why, and the port is opened
+    /// directly.
+    ///
     /// # Errors
-    /// The OS error of connecting to the named socket, or of opening the port.
+    /// The OS error of connecting to the named socket (`PermissionDenied` when it is
+    /// not trusted), or of opening the port.
     pub fn open(path: &str, baud: u32) -> io::Result<Self> {
         let socket = crate::broker::socket_for(path);
         if path.starts_with(crate::broker::SOCKET_PREFIX) {
@@ -206,9 +212,15 @@ impl DeviceLink {
                 &socket, path,
             )?));
         }
-        if socket.exists() {
-            if let Ok(b) = crate::broker::BrokerLink::connect(&socket, path) {
-                return Ok(Self::Broker(b));
+        if std::fs::symlink_metadata(&socket).is_ok() {
+            match crate::broker::BrokerLink::connect(&socket, path) {
+                Ok(b) => return Ok(Self::Broker(b)),
+                Err(e) if e.kind() == io::ErrorKind::PermissionDenied => eprintln!(
+                    "chasles: not using the broker socket {}: {e}; opening {path} directly",
+                    socket.display()
+                ),
+                // A leftover socket no broker answers on.
+                Err(_) => {}
             }
         }
         Ok(Self::Serial(SerialLink::open(path, baud)?))
