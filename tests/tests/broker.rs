@@ -6,7 +6,12 @@
 //! - a controller that goes away gets its arm stopped with a ramp at once;
 //! - a retried request keeps its exactly-once meaning through the broker;
 //! - `chasles` commands given the port find the broker by themselves, `chasles estop`
-//!   among them, and the time from `chasles estop` starting to zero velocity.
+//!   among them, and the time from `chasles estop` starting to zero velocity;
+//! - an e-stop is never queued behind another session's burst of requests: it is
+//!   latched within 20 ms while a session floods 3 MB of queries, which get `Busy`
+//!   beyond the session's window;
+//! - a retry later than the retry window is refused `StaleRetry` by the broker, not
+//!   forwarded.
 
 use std::io::{Read, Write};
 use std::os::unix::net::UnixStream;
@@ -16,7 +21,17 @@ use chasles_core::wire::{
     self, Command, DeviceMsg, Fault, Mode, MoveStatus, Refusal, Reply, Request,
 };
 use chasles_host::client::{Client, ClientConfig, ClientError};
-use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Background, Chasles};
+use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Background, Chasles, FakeDevice};
+
+/// The tests of this file one at a time: they measure latencies, and a second
+/// simulator and broker running beside them on a 2-core machine would be measured too.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
 
 /// `chasles serve` for `port`, with its sockets in a directory of this test's own; the
 /// socket it prints.
@@ -224,6 +239,176 @@ fn a_retry_through_the_broker_is_still_exactly_once(port: &str, name: &str) {
     assert_eq!(c.state().unwrap().fault, None);
 }
 
+/// A session spoken to frame by frame, without the client library.
+struct Raw {
+    s: UnixStream,
+    rx: wire::Decoder,
+    /// Telemetry frames seen.
+    telemetry: u32,
+}
+
+impl Raw {
+    fn connect(socket: &str) -> Self {
+        Self {
+            s: UnixStream::connect(socket).unwrap(),
+            rx: wire::Decoder::new(),
+            telemetry: 0,
+        }
+    }
+
+    fn send(&mut self, seq: u32, command: Command) {
+        self.s.write_all(&frame(seq, command)).unwrap();
+    }
+
+    /// Reads for `max` (or until the reply to `seq`, when given).
+    fn read(&mut self, seq: Option<u32>, max: Duration) -> Option<Result<Reply, Refusal>> {
+        let t0 = Instant::now();
+        let mut buf = [0u8; 4096];
+        loop {
+            let left = max.saturating_sub(t0.elapsed());
+            if left.is_zero() {
+                return None;
+            }
+            self.s
+                .set_read_timeout(Some(left.min(Duration::from_millis(50))))
+                .unwrap();
+            let n = match self.s.read(&mut buf) {
+                Ok(0) => panic!("the broker closed the session"),
+                Ok(n) => n,
+                Err(_) => continue,
+            };
+            for &b in &buf[..n] {
+                if let Some(Ok(p)) = self.rx.push(b) {
+                    match wire::decode::<DeviceMsg>(p) {
+                        Ok(DeviceMsg::Response(r)) if Some(r.seq) == seq => return Some(r.result),
+                        Ok(DeviceMsg::Telemetry(_)) => self.telemetry += 1,
+                        _ => {}
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// One session writes 3 MB of `GetState` as fast as the broker takes them while
+/// another sends `EStop`: the e-stop's reply, and a state showing it latched, come
+/// within 20 ms of sending it; the flood's requests beyond its window are refused
+/// `Busy` at once, and telemetry reaches the other session all along.
+fn an_estop_overtakes_a_flood(port: &str, name: &str) {
+    let (_serve, socket, _dir) = serve(port, name);
+    {
+        let mut c = session(&socket);
+        if let Some(f) = c.state().unwrap().fault {
+            c.clear_fault(f).unwrap();
+        }
+    }
+    let mut e = Raw::connect(&socket);
+    let flood = UnixStream::connect(&socket).unwrap();
+    let mut replies = flood.try_clone().unwrap();
+    let mut writer = flood;
+    let mut burst = Vec::new();
+    let mut n = 0u32;
+    while burst.len() < 3 << 20 {
+        burst.extend(frame(n, Command::GetState));
+        n += 1;
+    }
+    let bytes = burst.len();
+    let t_flood = Instant::now();
+    let written = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let so_far = written.clone();
+    let write = std::thread::spawn(move || {
+        for chunk in burst.chunks(16 << 10) {
+            writer.write_all(chunk)?;
+            so_far.fetch_add(chunk.len(), std::sync::atomic::Ordering::SeqCst);
+        }
+        Ok::<_, std::io::Error>(t_flood.elapsed())
+    });
+    let read = std::thread::spawn(move || {
+        let (mut states, mut busy, mut other) = (0u32, 0u32, 0u32);
+        let mut rx = wire::Decoder::new();
+        let mut buf = vec![0u8; 64 << 10];
+        replies
+            .set_read_timeout(Some(Duration::from_millis(100)))
+            .unwrap();
+        while states + busy + other < n && t_flood.elapsed() < Duration::from_secs(120) {
+            let k = match replies.read(&mut buf) {
+                Ok(0) => break, // dropped by the broker
+                Ok(k) => k,
+                Err(_) => continue,
+            };
+            for &b in &buf[..k] {
+                let Some(Ok(p)) = rx.push(b) else { continue };
+                if let Ok(DeviceMsg::Response(r)) = wire::decode::<DeviceMsg>(p) {
+                    match r.result {
+                        Ok(Reply::State(_)) => states += 1,
+                        Err(Refusal::Busy) => busy += 1,
+                        _ => other += 1,
+                    }
+                }
+            }
+        }
+        (states, busy, other, t_flood.elapsed())
+    });
+    // The flood is under way (a third of it written); the other session still gets
+    // its telemetry.
+    e.read(None, Duration::from_millis(200));
+    while written.load(std::sync::atomic::Ordering::SeqCst) < bytes / 3 {
+        e.read(None, Duration::from_millis(5));
+    }
+    let telemetry = e.telemetry;
+    let at_estop = written.load(std::sync::atomic::Ordering::SeqCst);
+
+    let t0 = Instant::now();
+    e.send(1, Command::EStop);
+    let ack = e.read(Some(1), Duration::from_secs(30));
+    let acked = t0.elapsed();
+    e.send(2, Command::GetState);
+    let state = e.read(Some(2), Duration::from_secs(30));
+    let latched = t0.elapsed();
+    println!(
+        "figure: broker ({name}): EStop under a {:.1} MB GetState flood from another session \
+         ({:.1} MB of it written when the e-stop was sent): acknowledged in {:.2} ms, state \
+         with the e-stop latched read back {:.2} ms after sending",
+        bytes as f64 / 1e6,
+        at_estop as f64 / 1e6,
+        acked.as_secs_f64() * 1e3,
+        latched.as_secs_f64() * 1e3,
+    );
+    let (states, busy, other, flood_took) = read.join().unwrap();
+    let wrote = write.join().unwrap();
+    println!(
+        "figure: broker ({name}): the flood's {n} requests: {states} answered with the state, \
+         {busy} refused Busy, {other} other ({:.2} s; written in {:?})",
+        flood_took.as_secs_f64(),
+        wrote.map(|d| format!("{:.2} s", d.as_secs_f64()))
+    );
+    assert_eq!(ack, Some(Ok(Reply::Done)), "the e-stop's acknowledgement");
+    match state {
+        Some(Ok(Reply::State(t))) => assert_eq!(t.fault, Some(Fault::EStop), "{t:?}"),
+        other => panic!("no state after the e-stop: {other:?}"),
+    }
+    assert!(
+        telemetry > 0,
+        "no telemetry reached the other session during the flood"
+    );
+    assert!(
+        latched < Duration::from_millis(20),
+        "the e-stop was latched {latched:?} after it was sent"
+    );
+    assert!(
+        at_estop < bytes,
+        "the flood was over before the e-stop was sent"
+    );
+    assert!(busy > 0, "the flood was queued, not refused");
+    assert_eq!(
+        states + busy + other,
+        n,
+        "every request of the flood is answered"
+    );
+    let mut c = session(&socket);
+    c.clear_fault(Fault::EStop).unwrap();
+}
+
 /// `chasles` commands find the broker from the port; `chasles estop` from a second
 /// terminal stops the move of the first.
 fn commands_share_the_port(port: &str, name: &str) {
@@ -270,6 +455,7 @@ fn commands_share_the_port(port: &str, name: &str) {
 
 #[test]
 fn broker_on_the_host_simulator() {
+    let _one = one_at_a_time();
     let sim = start_sim();
     observers_and_the_controller(sim.port(), "broker-sim-1");
     a_controller_that_goes_away_is_stopped(sim.port(), "broker-sim-2");
@@ -279,8 +465,60 @@ fn broker_on_the_host_simulator() {
 }
 
 #[test]
+fn an_estop_overtakes_a_flood_on_the_host_simulator() {
+    let _one = one_at_a_time();
+    let sim = start_sim();
+    an_estop_overtakes_a_flood(sim.port(), "broker-sim-flood");
+    sim.stop();
+}
+
+/// A retry within the window is forwarded (the device answers it from its reply cache);
+/// a copy later than the window is refused `StaleRetry` by the broker itself and never
+/// reaches the device. Against a fake device that answers no `ClearFault`, so every
+/// copy is a retry of one whose reply was lost, and it logs what reached it.
+#[test]
+fn a_retry_past_the_window_is_refused_by_the_broker() {
+    let _one = one_at_a_time();
+    let dev = FakeDevice::start(wire::PROTOCOL_VERSION);
+    let (_serve, socket, _dir) = serve(dev.path(), "broker-stale-retry");
+    let mut s = Raw::connect(&socket);
+    let clear = Command::ClearFault {
+        fault: Fault::EStop,
+    };
+    let clears = || {
+        dev.received()
+            .iter()
+            .filter(|c| c.as_str() == "ClearFault")
+            .count()
+    };
+    let t0 = Instant::now();
+    s.send(7, clear.clone());
+    assert_eq!(s.read(Some(7), Duration::from_millis(300)), None);
+    s.send(7, clear.clone());
+    assert_eq!(s.read(Some(7), Duration::from_millis(300)), None);
+    let window = Duration::from_millis(u64::from(wire::RETRY_WINDOW_MS));
+    std::thread::sleep((window + Duration::from_millis(100)).saturating_sub(t0.elapsed()));
+    let third = t0.elapsed();
+    s.send(7, clear.clone());
+    let late = s.read(Some(7), Duration::from_secs(2));
+    let forwarded = clears();
+    println!(
+        "figure: broker: copies of one ClearFault at 0, 0.3 and {:.2} s: {forwarded} reached the \
+         device, the last one was answered {late:?}",
+        third.as_secs_f64()
+    );
+    assert_eq!(late, Some(Err(Refusal::StaleRetry)));
+    assert_eq!(forwarded, 2, "the late copy reached the device");
+    // A new request (a new seq) is forwarded as usual.
+    s.send(8, clear.clone());
+    s.read(Some(8), Duration::from_millis(300));
+    assert_eq!(clears(), 3);
+}
+
+#[test]
 #[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
 fn broker_on_qemu() {
+    let _one = one_at_a_time();
     let qemu = start_qemu();
     observers_and_the_controller(qemu.port(), "broker-qemu-1");
     a_controller_that_goes_away_is_stopped(qemu.port(), "broker-qemu-2");

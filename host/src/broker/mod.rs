@@ -19,14 +19,25 @@
 //!   commands are refused by the broker with [`Refusal::NotController`]; its queries
 //!   are forwarded. The device feeds its motion watchdog only with control frames
 //!   (protocol version 4), so an observer polling the state never keeps a move alive.
-//! - **The e-stop is anyone's.** `EStop` is forwarded from every session at once.
+//! - **The e-stop is anyone's, and waits for no one.** `EStop` is forwarded from every
+//!   session, the moment it is decoded, ahead of every frame queued for the device (a
+//!   `ClearFault` it overtook is followed by the e-stop again, so arrival order still
+//!   decides). Nothing in the broker blocks: sessions are read in turn, a slice each,
+//!   frames for the device wait in the broker and go out as the port takes them, and
+//!   each session has at most [`MAX_IN_FLIGHT`] requests forwarded and unanswered —
+//!   beyond that its requests are refused [`Refusal::Busy`] at once, never queued. A
+//!   flood from one session delays nobody's e-stop, and replies and telemetry keep
+//!   flowing to every session; a session that does not read what it is sent is
+//!   dropped.
 //! - **A controller that goes away stops the arm.** When the controlling session's
 //!   connection closes (the program ended or died), the broker sends `Stop` (a ramped
 //!   stop; a no-op when the arm is still) instead of waiting for the device's
 //!   watchdog.
-//! - **Exactly once is kept.** Each session's sequence numbers are mapped to the
-//!   broker's own, unique on the line; a retry (same sequence number, same bytes) maps
-//!   to the same number, so the device still answers it from its reply cache.
+//! - **Exactly once is kept, at any age.** Each session's sequence numbers are mapped
+//!   to the broker's own, unique on the line; a retry (same sequence number, same
+//!   bytes) of a state-changing request maps to the same number, so the device answers
+//!   it from its reply cache — within [`RETRY_WINDOW_MS`] of the first copy. A later
+//!   copy is refused [`Refusal::StaleRetry`] by the broker and never forwarded.
 //! - Telemetry, events and frame errors go to every session.
 //! - **Only the arm's owner uses the socket.** The socket's directory must belong to
 //!   this user and be writable by no one else (created `0700`; checked with `lstat`, a
@@ -55,10 +66,14 @@ pub use link::BrokerLink;
 pub use server::{Broker, BrokerError};
 
 #[cfg(doc)]
-use chasles_core::wire::{Command, Refusal};
+use chasles_core::wire::{Command, Refusal, RETRY_WINDOW_MS};
 
 /// How long a session keeps control without a control command or heartbeat.
 pub const CONTROL_LEASE: Duration = Duration::from_secs(2);
+
+/// Requests of one session forwarded to the device and not answered yet beyond which
+/// its requests are refused [`Refusal::Busy`] (the e-stop is never refused).
+pub const MAX_IN_FLIGHT: usize = 8;
 
 /// The prefix of a port argument that names a broker's socket directly.
 pub const SOCKET_PREFIX: &str = "unix:";

@@ -143,6 +143,15 @@ fn closed() -> io::Error {
 }
 
 impl SerialLink {
+    /// The open port's file descriptor (for the broker's `poll` loop).
+    pub(crate) fn raw_fd(&self) -> io::Result<std::os::unix::io::RawFd> {
+        use std::os::unix::io::AsRawFd;
+        self.port
+            .as_ref()
+            .map(AsRawFd::as_raw_fd)
+            .ok_or_else(closed)
+    }
+
     fn port_with_timeout(&mut self, t: Duration) -> io::Result<&mut TTYPort> {
         let port = self.port.as_mut().ok_or_else(closed)?;
         if self.timeout != t {
