@@ -19,15 +19,37 @@
 //!   commands are refused by the broker with [`Refusal::NotController`]; its queries
 //!   are forwarded. The device feeds its motion watchdog only with control frames
 //!   (protocol version 4), so an observer polling the state never keeps a move alive.
-//! - **The e-stop is anyone's.** `EStop` is forwarded from every session at once.
+//! - **The e-stop is anyone's, and waits for no one.** `EStop` is forwarded from every
+//!   session, the moment it is decoded, ahead of every frame queued for the device (a
+//!   `ClearFault` it overtook is followed by the e-stop again, so arrival order still
+//!   decides). Nothing in the broker blocks: sessions are read in turn, a slice each,
+//!   frames for the device wait in the broker and go out as the port takes them, and
+//!   each session has at most [`MAX_IN_FLIGHT`] requests forwarded and unanswered —
+//!   beyond that its requests are refused [`Refusal::Busy`] at once, never queued. A
+//!   flood from one session delays nobody's e-stop, and replies and telemetry keep
+//!   flowing to every session; a session that does not read what it is sent is
+//!   dropped.
 //! - **A controller that goes away stops the arm.** When the controlling session's
 //!   connection closes (the program ended or died), the broker sends `Stop` (a ramped
 //!   stop; a no-op when the arm is still) instead of waiting for the device's
 //!   watchdog.
-//! - **Exactly once is kept.** Each session's sequence numbers are mapped to the
-//!   broker's own, unique on the line; a retry (same sequence number, same bytes) maps
-//!   to the same number, so the device still answers it from its reply cache.
+//! - **Exactly once is kept, at any age.** Each session's sequence numbers are mapped
+//!   to the broker's own, unique on the line; a retry (same sequence number, same
+//!   bytes) of a state-changing request maps to the same number, so the device answers
+//!   it from its reply cache — within [`RETRY_WINDOW_MS`] of the first copy. A later
+//!   copy is refused [`Refusal::StaleRetry`] by the broker and never forwarded.
 //! - Telemetry, events and frame errors go to every session.
+//! - **Only the arm's owner uses the socket.** The socket's directory must belong to
+//!   this user and be writable by no one else (created `0700`; checked with `lstat`, a
+//!   symbolic link is refused, not followed), by the broker and by its clients alike;
+//!   the socket is `0600` whatever the umask; the broker turns away a session of
+//!   another user, and a client a broker of another user (`SO_PEERCRED`). A client
+//!   that finds a socket it does not trust says so on stderr and opens the port
+//!   itself.
+//! - **Only its own socket is removed.** A stale socket at the socket's path (no
+//!   broker answers) is replaced; anything else there — a file, a directory, a
+//!   symbolic link — is refused and left alone, and a broker that ends removes its
+//!   socket only if it is still the one it made.
 //!
 //! Programs find the broker by the port: [`socket_for`] names the socket of a port, and
 //! [`DeviceLink::open`](crate::client::DeviceLink::open) goes through it when a broker
@@ -35,6 +57,7 @@
 
 mod link;
 mod server;
+mod trust;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -43,16 +66,22 @@ pub use link::BrokerLink;
 pub use server::{Broker, BrokerError};
 
 #[cfg(doc)]
-use chasles_core::wire::{Command, Refusal};
+use chasles_core::wire::{Command, Refusal, RETRY_WINDOW_MS};
 
 /// How long a session keeps control without a control command or heartbeat.
 pub const CONTROL_LEASE: Duration = Duration::from_secs(2);
+
+/// Requests of one session forwarded to the device and not answered yet beyond which
+/// its requests are refused [`Refusal::Busy`] (the e-stop is never refused).
+pub const MAX_IN_FLIGHT: usize = 8;
 
 /// The prefix of a port argument that names a broker's socket directly.
 pub const SOCKET_PREFIX: &str = "unix:";
 
 /// The directory brokers put their sockets in: `$CHASLES_BROKER_DIR`, else
-/// `$XDG_RUNTIME_DIR/chasles`, else `chasles-$USER` in the temporary directory.
+/// `$XDG_RUNTIME_DIR/chasles`, else `chasles-$USER` in the temporary directory
+/// (`chasles-<uid>` when `USER` is unset). Whichever it is, it is used only when it is
+/// this user's and private (see the module docs).
 #[must_use]
 pub fn socket_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("CHASLES_BROKER_DIR") {
@@ -61,7 +90,10 @@ pub fn socket_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
         return PathBuf::from(d).join("chasles");
     }
-    let user = std::env::var("USER").unwrap_or_else(|_| "user".to_owned());
+    let user = match std::env::var("USER") {
+        Ok(u) if !u.is_empty() && !u.contains('/') => u,
+        _ => trust::my_uid().to_string(),
+    };
     std::env::temp_dir().join(format!("chasles-{user}"))
 }
 
