@@ -1,11 +1,11 @@
 //! The review's hazards on the controller, each reproduced: a late retry, a jog that
-//! preempts a move, late ticks, a Cartesian jog's stop, and limits too small to stop
-//! with. Each test failed on the controller before its fix (figures in the comments).
+//! preempts a move, late ticks, a Cartesian jog's stop, a combined jog into narrowed
+//! limits, and limits too small to stop with. All but the preemption failed on the
+//! controller before the fixes (figures in the comments).
 
 mod rig;
 
 use chasles_core::wire::{self, *};
-use chasles_firmware::model;
 use rig::*;
 
 const DT: f32 = 1e-3;
@@ -79,9 +79,10 @@ fn a_late_retry_is_refused_and_never_runs_again() {
     assert_eq!(r.ctl.fault(), Some(Fault::EStop));
 }
 
-/// A jog that preempts a joint move starts from the command sent (48x the jerk limit
-/// on its first tick before, from the move's reference): within the acceleration
-/// limit on every tick.
+/// A jog that preempts a joint move starts from the command sent, not the move's
+/// reference (the review measured 48x the jerk limit on the first tick when they
+/// differ; this scenario's difference is small, and the guard bounds any): within the
+/// acceleration and jerk limits on every tick.
 #[test]
 fn a_jog_preempting_a_move_starts_from_the_command_sent() {
     let mut r = Rig::new();
@@ -102,10 +103,13 @@ fn a_jog_preempting_a_move_starts_from_the_command_sent() {
     assert_eq!(r.ctl.mode(), Mode::Hold);
     let a = worst_accel_ratio(&r, &rows);
     assert!(a <= 1.0 + 1e-3, "acceleration {a}x");
+    let j = worst_jerk_ratio(&r, &rows);
+    assert!(j <= 1.01, "jerk {j}x");
 }
 
-/// A late tick changes the command by one period's `a_max·dt` at most, for stalls of
-/// 1, 4, 20 and 300 ticks, mid-move and mid-jog (before: 5x after 4 ticks; a 20-tick
+/// A late tick changes the command by one period's `a_max·dt` at most, and its
+/// acceleration by one period's `j_max·dt`, for stalls of 1, 4, 20 and 300 ticks,
+/// mid-move and mid-jog (before: 5x after 4 ticks; a 20-tick
 /// stall's Overrun stop raised the velocity 0.974 -> 1.151 rad/s, 17.7x; after 300
 /// ticks a jog dropped to zero in one tick, 130x).
 #[test]
@@ -140,6 +144,8 @@ fn late_ticks_never_step_the_command_past_one_periods_change() {
             }
             let a = worst_accel_ratio(&r, &rows);
             assert!(a <= 1.0 + 1e-3, "stall {stall}, jog {jog}: {a}x a_max·dt");
+            let j = worst_jerk_ratio(&r, &rows);
+            assert!(j <= 1.01, "stall {stall}, jog {jog}: {j}x the jerk limit");
         }
     }
 }
@@ -208,5 +214,53 @@ fn limits_too_small_to_stop_with_are_refused() {
         );
         assert_eq!(r.snapshot(), before);
     }
-    let _ = model::READY;
+}
+
+/// A jog that rotates and translates into limits narrowed around the arm stays within
+/// the jerk limit and inside the limits (200x the jerk limit before: the acceleration
+/// reversed within one tick at the braking cap).
+#[test]
+fn a_combined_jog_into_narrowed_limits_brakes_within_the_jerk_limit() {
+    let mut r = Rig::new();
+    let Reply::Model(mut m) = r.ok(Command::GetModel) else {
+        panic!("no model")
+    };
+    let q = r.plant.positions();
+    for (l, qi) in m.limits.iter_mut().zip(q) {
+        l.lower = qi - 0.15;
+        l.upper = qi + 0.15;
+    }
+    assert_eq!(r.ok(Command::SetModel(m)), Reply::Done);
+    let lim = *r.ctl.chain().limits();
+    let mut rows = vec![r.ctl.commanded()];
+    for k in 0..3000 {
+        if k % 200 == 0 {
+            r.send(Command::Jog {
+                twist: [0.2, 0.0, -0.1, 0.0, 0.0, 0.8],
+                frame: JogFrame::WorldAligned,
+                duration_ms: 300,
+            });
+        }
+        r.step();
+        rows.push(r.ctl.commanded());
+        for (qi, l) in r.plant.positions().iter().zip(lim.iter()) {
+            assert!(
+                *qi >= l.lower - 1e-4 && *qi <= l.upper + 1e-4,
+                "{qi} outside {l:?}"
+            );
+        }
+    }
+    assert_eq!(r.ctl.fault(), None);
+    let j = worst_jerk_ratio(&r, &rows);
+    assert!(j <= 1.01, "jerk {j}x");
+    let a = worst_accel_ratio(&r, &rows);
+    assert!(a <= 1.0 + 1e-3, "acceleration {a}x");
+    // It got there: some joint ended near its narrowed limit.
+    let near = r
+        .plant
+        .positions()
+        .iter()
+        .zip(lim.iter())
+        .any(|(qi, l)| (l.upper - qi).min(qi - l.lower) < 0.02);
+    assert!(near, "no joint reached a limit");
 }

@@ -161,6 +161,9 @@ pub(super) fn reached(now: u32, t: u32) -> bool {
 /// The fraction of each joint's acceleration and jerk limits a ramped stop uses.
 const STOP_HEADROOM: f32 = 0.98;
 
+/// A stop into a fault ends (the drives get zero) once every command is below this.
+const FAULT_AT_REST: f32 = 1e-7;
+
 /// Velocities below this count as stopped (rad/s or m/s).
 pub(super) const STOPPED: f32 = 1e-4;
 
@@ -527,8 +530,16 @@ impl<const N: usize> Controller<N> {
         let v = self.ramp_toward(&Joints::zeros(), limits, h);
         let g = self.guard(&v, h);
         self.diag.flags |= g.flags;
-        let at_rest =
-            g.velocity.amax() <= STOPPED && self.cmd.iter().all(|c| c.acceleration.abs() <= 1e-2);
+        // Into a fault the drives get zero at once: only from (all but) zero, so the
+        // last step is no jerk; into hold the guard goes on from what was sent.
+        let still = if matches!(then, AfterStop::Fault(_)) {
+            FAULT_AT_REST
+        } else {
+            STOPPED
+        };
+        let at_rest = g.velocity.amax() <= still
+            && g.acceleration.amax() <= 1e-2
+            && self.cmd.iter().all(|c| c.acceleration.abs() <= 1e-2);
         if at_rest {
             match then {
                 AfterStop::Hold | AfterStop::Settle => self.hold_here(),
