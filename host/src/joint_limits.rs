@@ -317,7 +317,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<JointLimitsFile, JointLimi
 /// # Errors
 /// [`JointLimitsError::Read`], or as [`parse`].
 pub fn load(path: &Path) -> Result<JointLimitsFile, JointLimitsError> {
-    let text = std::fs::read_to_string(path).map_err(|source| JointLimitsError::Read {
+    let text = crate::input_file::read_text(path).map_err(|source| JointLimitsError::Read {
         path: path.to_path_buf(),
         source,
     })?;

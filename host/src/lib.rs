@@ -39,6 +39,7 @@ pub mod client;
 pub mod dashboard;
 pub mod demo;
 pub mod emulator;
+pub mod input_file;
 pub mod joint_limits;
 pub mod motion;
 pub mod offline;

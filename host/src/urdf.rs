@@ -227,9 +227,10 @@ pub fn chain_from_str(urdf: &str, base: &str, tip: &str) -> Result<UrdfChain, Ur
     chain_from_robot(&robot, base, tip)
 }
 
-/// Reads and parses a URDF file.
+/// Reads and parses a URDF file (a regular file of at most
+/// [`MAX_INPUT_BYTES`](crate::input_file::MAX_INPUT_BYTES)).
 fn read(path: &Path) -> Result<urdf_rs::Robot, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
+    let text = crate::input_file::read_text(path).map_err(|source| UrdfError::Read {
         path: path.to_path_buf(),
         source,
     })?;

@@ -5,6 +5,7 @@
 
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
@@ -49,6 +50,7 @@ pub fn ur5_fk(q: &[f64]) -> Value {
 pub struct TestCommand {
     cmd: Command,
     shown: String,
+    limit: Option<Duration>,
 }
 
 impl TestCommand {
@@ -62,7 +64,36 @@ impl TestCommand {
             cmd.arg(a);
         }
         cmd.stdin(Stdio::null());
-        Self { cmd, shown }
+        Self {
+            cmd,
+            shown,
+            limit: None,
+        }
+    }
+
+    /// Fails the test if the run takes longer than `limit` (the process is killed).
+    pub fn within(mut self, limit: Duration) -> Self {
+        self.limit = Some(limit);
+        self
+    }
+
+    /// Runs under `ulimit -v` of `mib` MiB of address space (through `sh`): a run that
+    /// would read without bound fails instead of filling the machine's memory.
+    pub fn memory_capped(mut self, mib: u64) -> Self {
+        let mut sh = Command::new("sh");
+        sh.arg("-c")
+            .arg(format!("ulimit -v {} && exec \"$0\" \"$@\"", mib * 1024))
+            .arg(self.cmd.get_program())
+            .args(self.cmd.get_args());
+        for (k, v) in self.cmd.get_envs() {
+            match v {
+                Some(v) => sh.env(k, v),
+                None => sh.env_remove(k),
+            };
+        }
+        sh.stdin(Stdio::null());
+        self.cmd = sh;
+        self
     }
 
     /// Runs without the environment variable `name` (e.g. `CHASLES_PORT`).
@@ -106,11 +137,32 @@ impl TestCommand {
         Self::offline("ik", urdf, base, tip, [pose.as_str()].iter().chain(extra))
     }
 
-    /// Runs the command to completion.
+    /// Runs the command to completion (within the time limit, if one is set).
     pub fn output(&mut self) -> Output {
-        self.cmd
-            .output()
-            .unwrap_or_else(|e| panic!("cannot run {}: {e}", self.shown))
+        let Some(limit) = self.limit else {
+            return self
+                .cmd
+                .output()
+                .unwrap_or_else(|e| panic!("cannot run {}: {e}", self.shown));
+        };
+        let mut child = self
+            .cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot run {}: {e}", self.shown));
+        let t = Instant::now();
+        while child.try_wait().ok().flatten().is_none() {
+            if t.elapsed() > limit {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("{} did not finish within {limit:?}", self.shown);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        child
+            .wait_with_output()
+            .unwrap_or_else(|e| panic!("{}: {e}", self.shown))
     }
 
     /// Runs and asserts the exit code; returns the output.
