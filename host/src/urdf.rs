@@ -7,8 +7,9 @@
 //! - the joint origin (`xyz`, `rpy` with `R = Rz(y) Ry(p) Rx(r)`) is a fixed transform
 //!   from the parent link to the joint frame, which is the child link's frame at `q = 0`;
 //! - `revolute` and `continuous` joints rotate, `prismatic` joints slide, along the
-//!   joint's `axis` (normalised; default `1 0 0` as in the URDF spec; a zero axis is an
-//!   error) expressed in the joint frame;
+//!   joint's `axis` (normalised after dividing by its largest component, so that
+//!   `1e300 0 0` and `1e-320 0 0` keep their direction; default `1 0 0` as in the URDF
+//!   spec; a zero axis is an error) expressed in the joint frame;
 //! - `fixed` joints are folded into their neighbours (a fixed transform only);
 //! - `floating`, `planar` and `spherical` joints and `mimic` joints are rejected.
 //!
@@ -18,6 +19,13 @@
 //! move at all otherwise). A velocity limit of 0 or none means no velocity limit. The
 //! tool frame is the tip link's frame.
 //!
+//! Numbers: every number an import uses (the path's joint origins, axes and limits; for
+//! dynamics, the inertials it lumps) must be finite as the file writes it — `inf`, `nan`
+//! and `1e309` (which reads as infinity) are refused, naming the joint or link, the
+//! attribute and the value. A bound URDF 1.2 leaves out (read as infinite) still means
+//! none. Files are read by [`input_file`](crate::input_file): regular files of at most
+//! 64 MiB.
+//!
 //! Inertias ([`load_dynamics`], DESIGN.md §8): each link's `<inertial>` (mass, origin
 //! `xyz`/`rpy`, and the tensor about the centre of mass in the origin's axes) is checked
 //! as a physical body. The links below the base group into rigid bodies: body `i` is the
@@ -26,7 +34,13 @@
 //! hangs off the base-to-tip path (fingers, cameras, links below the tip) with its joints
 //! — movable or not — at zero. Links fixed to the base do not move and are left out, as
 //! are links that are not below the base. Only the inertials that end up in a body are
-//! checked, so a bad value elsewhere in the file does not stop an import.
+//! checked, so a bad value elsewhere in the file does not stop an import. A link whose
+//! pose the chain gives exactly (a joint's child link, and what is fixed to it) must have
+//! a valid inertial. One that hangs off the chain by a joint of its own, only
+//! approximated at zero anyway (a real robot's other arm, with CAD-exported moments that
+//! violate the triangle inequality), does not stop the import: it is counted as a point
+//! mass at its centre of mass — or left out when its mass is not sound — with a line in
+//! [`UrdfDynamics::warnings`] naming it.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -111,16 +125,39 @@ pub enum UrdfError {
         joint: String,
     },
     /// A movable joint's axis is zero.
-    #[error("joint `{joint}` has a zero axis")]
+    #[error(
+        "joint `{joint}` has a zero axis (<axis xyz=\"{xyz}\">): a movable joint needs a direction"
+    )]
     ZeroAxis {
         /// The joint.
         joint: String,
+        /// The axis as read.
+        xyz: String,
     },
-    /// A joint's origin, axis or limits contain NaN or an infinite offset.
-    #[error("joint `{joint}` has a non-finite origin, axis or limit")]
+    /// A number of a joint's `<origin>`, `<axis>` or `<limit>` that the chain needs is
+    /// NaN or infinite (as written, or too large for a double: `1e309`).
+    #[error("joint `{joint}` has a non-finite number: <{element} {attribute}=\"{value}\"> (a finite one is needed)")]
     NonFinite {
         /// The joint.
         joint: String,
+        /// The element: `origin`, `axis` or `limit`.
+        element: &'static str,
+        /// The attribute: `xyz`, `upper`, ...
+        attribute: &'static str,
+        /// The attribute's value, as written.
+        value: String,
+    },
+    /// A number of a link's `<inertial>` that the dynamics needs is NaN or infinite.
+    #[error("link `{link}` has a non-finite number in its <inertial>: <{element} {attribute}=\"{value}\"> (a finite one is needed)")]
+    NonFiniteInertial {
+        /// The link.
+        link: String,
+        /// The element: `origin`, `mass` or `inertia`.
+        element: &'static str,
+        /// The attribute: `xyz`, `value`, `ixx`, ...
+        attribute: &'static str,
+        /// The attribute's value, as written.
+        value: String,
     },
     /// A joint's lower position limit is above its upper limit.
     #[error("joint `{joint}` has lower limit {lower} above upper limit {upper}")]
@@ -215,7 +252,8 @@ impl UrdfChain {
 /// [`UrdfError::Read`] / [`UrdfError::Parse`] for the file, otherwise as
 /// [`chain_from_robot`].
 pub fn load_chain(path: &Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
-    chain_from_robot(&read(path)?, base, tip)
+    let (robot, numbers) = read(path)?;
+    chain_from(&robot, &numbers, base, tip)
 }
 
 /// Reads the chain from `base` to `tip` out of URDF text.
@@ -223,13 +261,13 @@ pub fn load_chain(path: &Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfE
 /// # Errors
 /// [`UrdfError::Parse`], otherwise as [`chain_from_robot`].
 pub fn chain_from_str(urdf: &str, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
-    let robot = parse(urdf, "<string>")?;
-    chain_from_robot(&robot, base, tip)
+    let (robot, numbers) = parse(urdf, "<string>")?;
+    chain_from(&robot, &numbers, base, tip)
 }
 
 /// Reads and parses a URDF file (a regular file of at most
 /// [`MAX_INPUT_BYTES`](crate::input_file::MAX_INPUT_BYTES)).
-fn read(path: &Path) -> Result<urdf_rs::Robot, UrdfError> {
+fn read(path: &Path) -> Result<(urdf_rs::Robot, NonFiniteNumbers), UrdfError> {
     let text = crate::input_file::read_text(path).map_err(|source| UrdfError::Read {
         path: path.to_path_buf(),
         source,
@@ -237,11 +275,211 @@ fn read(path: &Path) -> Result<urdf_rs::Robot, UrdfError> {
     parse(&text, &path.display().to_string())
 }
 
-fn parse(text: &str, origin: &str) -> Result<urdf_rs::Robot, UrdfError> {
-    urdf_rs::read_from_string(text).map_err(|source| UrdfError::Parse {
+fn parse(text: &str, origin: &str) -> Result<(urdf_rs::Robot, NonFiniteNumbers), UrdfError> {
+    let robot = urdf_rs::read_from_string(text).map_err(|source| UrdfError::Parse {
         origin: origin.to_owned(),
         source,
-    })
+    })?;
+    let numbers = NonFiniteNumbers::of(&robot, Some(text));
+    Ok((robot, numbers))
+}
+
+/// A number the file gives that is not finite: NaN, `inf`, or too large for a double
+/// (`1e309` reads as infinity).
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Written {
+    /// `origin`, `axis`, `limit`, `mass`, `inertia`.
+    element: &'static str,
+    /// `xyz`, `upper`, `value`, `ixx`, ...
+    attribute: &'static str,
+    /// The attribute's value.
+    value: String,
+}
+
+/// The numbers of a joint that the chain reads: its origin, axis and limits.
+const JOINT_NUMBERS: [(&str, &[&str]); 3] = [
+    ("origin", &["xyz", "rpy", "quat_xyzw"]),
+    ("axis", &["xyz"]),
+    ("limit", &["lower", "upper", "velocity"]),
+];
+
+/// The numbers of a link's `<inertial>` that the dynamics reads.
+const INERTIAL_NUMBERS: [(&str, &[&str]); 3] = [
+    ("origin", &["xyz", "rpy", "quat_xyzw"]),
+    ("mass", &["value"]),
+    ("inertia", &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]),
+];
+
+/// The non-finite numbers of each joint and each link's `<inertial>`, by name. Looked
+/// up only for what an import uses: a bad number elsewhere in the file does not stop it.
+#[derive(Debug, Default)]
+struct NonFiniteNumbers {
+    joints: HashMap<String, Vec<Written>>,
+    links: HashMap<String, Vec<Written>>,
+}
+
+/// True when some number of `text` (one or more separated by whitespace) is not finite.
+fn has_non_finite(text: &str) -> bool {
+    text.split_whitespace()
+        .any(|t| t.parse::<f64>().is_ok_and(|x| !x.is_finite()))
+}
+
+/// The numbers `xs` as a URDF attribute value.
+fn shown(xs: &[f64]) -> String {
+    xs.iter().map(f64::to_string).collect::<Vec<_>>().join(" ")
+}
+
+impl NonFiniteNumbers {
+    /// The non-finite numbers of a parsed robot, and, given its text, those written
+    /// there — what the parsed values cannot tell: `urdf-rs` reads a bound that a URDF
+    /// 1.2 file leaves out as an infinite one, and the text shows the number as written.
+    fn of(robot: &urdf_rs::Robot, text: Option<&str>) -> Self {
+        let mut out = Self::from_robot(robot);
+        if let Some(written) = text.and_then(Self::from_text) {
+            out.joints.extend(written.joints);
+            out.links.extend(written.links);
+        }
+        out
+    }
+
+    /// From the XML: every number of [`JOINT_NUMBERS`] and [`INERTIAL_NUMBERS`] the
+    /// file writes. `None` when the text does not parse (`urdf-rs` parsed it already,
+    /// with the same parser).
+    fn from_text(text: &str) -> Option<Self> {
+        let root: xml::Element = text.parse().ok()?;
+        let mut out = Self::default();
+        let scan = |e: &xml::Element, wanted: &[(&'static str, &'static [&'static str])]| {
+            let mut found = Vec::new();
+            for (element, attributes) in wanted {
+                for c in e.get_children(element, None) {
+                    for attribute in *attributes {
+                        if let Some(v) = c.get_attribute(attribute, None) {
+                            if has_non_finite(v) {
+                                found.push(Written {
+                                    element,
+                                    attribute,
+                                    value: v.trim().to_owned(),
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+            found
+        };
+        for c in &root.children {
+            let xml::Xml::ElementNode(e) = c else {
+                continue;
+            };
+            let Some(name) = e.get_attribute("name", None) else {
+                continue;
+            };
+            let (map, found) = match e.name.as_str() {
+                "joint" => (&mut out.joints, scan(e, &JOINT_NUMBERS)),
+                "link" => (
+                    &mut out.links,
+                    e.get_children("inertial", None)
+                        .flat_map(|i| scan(i, &INERTIAL_NUMBERS))
+                        .collect(),
+                ),
+                _ => continue,
+            };
+            if !found.is_empty() {
+                map.entry(name.to_owned()).or_default().extend(found);
+            }
+        }
+        Some(out)
+    }
+
+    /// From the parsed values (for a robot given without its text). URDF 1.2 writes a
+    /// missing bound or velocity limit as infinite: there, an infinite one is taken for
+    /// a missing one.
+    fn from_robot(robot: &urdf_rs::Robot) -> Self {
+        let v1_2 = robot.version.as_deref().is_some_and(|v| {
+            let mut p = v.trim().split('.').map(|x| x.parse::<u32>().unwrap_or(0));
+            (p.next().unwrap_or(0), p.next().unwrap_or(0)) >= (1, 2)
+        });
+        let mut out = Self::default();
+        let push = |found: &mut Vec<Written>, element, attribute, xs: &[f64]| {
+            if xs.iter().any(|x| !x.is_finite()) {
+                found.push(Written {
+                    element,
+                    attribute,
+                    value: shown(xs),
+                });
+            }
+        };
+        for j in &robot.joints {
+            let mut found = Vec::new();
+            push(&mut found, "origin", "xyz", &j.origin.xyz.0);
+            push(&mut found, "origin", "rpy", &j.origin.rpy.0);
+            push(&mut found, "axis", "xyz", &j.axis.xyz.0);
+            let l = &j.limit;
+            for (attribute, x, missing) in [
+                ("lower", l.lower, f64::NEG_INFINITY),
+                ("upper", l.upper, f64::INFINITY),
+                ("velocity", l.velocity, f64::INFINITY),
+            ] {
+                if !(v1_2 && x == missing) {
+                    push(&mut found, "limit", attribute, &[x]);
+                }
+            }
+            if !found.is_empty() {
+                out.joints.entry(j.name.clone()).or_default().extend(found);
+            }
+        }
+        for link in &robot.links {
+            let i = &link.inertial;
+            let t = &i.inertia;
+            let mut found = Vec::new();
+            push(&mut found, "origin", "xyz", &i.origin.xyz.0);
+            push(&mut found, "origin", "rpy", &i.origin.rpy.0);
+            push(&mut found, "mass", "value", &[i.mass.value]);
+            for (attribute, x) in [
+                ("ixx", t.ixx),
+                ("ixy", t.ixy),
+                ("ixz", t.ixz),
+                ("iyy", t.iyy),
+                ("iyz", t.iyz),
+                ("izz", t.izz),
+            ] {
+                push(&mut found, "inertia", attribute, &[x]);
+            }
+            if !found.is_empty() {
+                out.links
+                    .entry(link.name.clone())
+                    .or_default()
+                    .extend(found);
+            }
+        }
+        out
+    }
+
+    /// The first non-finite number of joint `j` in one of `elements`.
+    fn joint(&self, j: &urdf_rs::Joint, elements: &[&str]) -> Option<UrdfError> {
+        let w = self
+            .joints
+            .get(&j.name)?
+            .iter()
+            .find(|w| elements.contains(&w.element))?;
+        Some(UrdfError::NonFinite {
+            joint: j.name.clone(),
+            element: w.element,
+            attribute: w.attribute,
+            value: w.value.clone(),
+        })
+    }
+
+    /// The first non-finite number of link `l`'s `<inertial>`.
+    fn inertial(&self, l: &urdf_rs::Link) -> Option<UrdfError> {
+        let w = self.links.get(&l.name)?.first()?;
+        Some(UrdfError::NonFiniteInertial {
+            link: l.name.clone(),
+            element: w.element,
+            attribute: w.attribute,
+            value: w.value.clone(),
+        })
+    }
 }
 
 /// The joints from `base` down to `tip`, base first.
@@ -318,9 +556,8 @@ fn up<'r>(
 fn limits(j: &urdf_rs::Joint) -> Result<JointLimits<f64>, UrdfError> {
     let l = &j.limit;
     let joint = || j.name.clone();
-    if [l.lower, l.upper, l.velocity].iter().any(|x| x.is_nan()) {
-        return Err(UrdfError::NonFinite { joint: joint() });
-    }
+    // (Non-finite numbers are refused before, by `NonFiniteNumbers`; an infinite value
+    // left here is URDF 1.2's missing bound.)
     let (lower, upper) =
         if j.joint_type == JointType::Continuous || (l.lower == 0.0 && l.upper == 0.0) {
             (f64::NEG_INFINITY, f64::INFINITY)
@@ -358,9 +595,31 @@ fn limits(j: &urdf_rs::Joint) -> Result<JointLimits<f64>, UrdfError> {
 /// [`UrdfError::UnsupportedJoint`], [`UrdfError::MimicJoint`], [`UrdfError::ZeroAxis`],
 /// [`UrdfError::NonFinite`], [`UrdfError::LimitsOrder`], [`UrdfError::NegativeVelocity`]
 /// naming the first bad joint on the path; [`UrdfError::NoJoints`] or
-/// [`UrdfError::TooManyJoints`] for the joint count.
+/// [`UrdfError::TooManyJoints`] for the joint count. (Without the file's text, an
+/// infinite bound of a URDF 1.2 robot is taken for a missing one.)
 pub fn chain_from_robot(
     robot: &urdf_rs::Robot,
+    base: &str,
+    tip: &str,
+) -> Result<UrdfChain, UrdfError> {
+    chain_from(robot, &NonFiniteNumbers::of(robot, None), base, tip)
+}
+
+/// The unit vector along `a`, or `None` for a zero vector. Scaled by the largest
+/// component first, so that neither `1e300` (whose square overflows) nor `1e-320`
+/// (whose square is zero) loses the direction.
+fn unit_axis(a: Vec3<f64>) -> Option<Vec3<f64>> {
+    let m = a.amax();
+    if !(m > 0.0 && m.is_finite()) {
+        return None;
+    }
+    let s = a / m;
+    Some(s / s.norm())
+}
+
+fn chain_from(
+    robot: &urdf_rs::Robot,
+    numbers: &NonFiniteNumbers,
     base: &str,
     tip: &str,
 ) -> Result<UrdfChain, UrdfError> {
@@ -369,11 +628,13 @@ pub fn chain_from_robot(
     let mut names = Vec::new();
     for j in joints {
         let name = || j.name.clone();
-        let (xyz, rpy) = (j.origin.xyz.0, j.origin.rpy.0);
-        if !xyz.iter().chain(rpy.iter()).all(|x| x.is_finite()) {
-            return Err(UrdfError::NonFinite { joint: name() });
+        if let Some(e) = numbers.joint(j, &["origin"]) {
+            return Err(e);
         }
-        steps.push(Step::Fixed(Pose::from_xyz_rpy(xyz, rpy)));
+        steps.push(Step::Fixed(Pose::from_xyz_rpy(
+            j.origin.xyz.0,
+            j.origin.rpy.0,
+        )));
         let kind = match j.joint_type {
             JointType::Fixed => continue,
             JointType::Revolute | JointType::Continuous => JointKind::Revolute,
@@ -385,17 +646,16 @@ pub fn chain_from_robot(
         if j.mimic.is_some() {
             return Err(UrdfError::MimicJoint { joint: name() });
         }
-        let a = Vec3::from(j.axis.xyz.0);
-        if !a.iter().all(|x| x.is_finite()) {
-            return Err(UrdfError::NonFinite { joint: name() });
+        if let Some(e) = numbers.joint(j, &["axis", "limit"]) {
+            return Err(e);
         }
-        let n = a.norm();
-        if n == 0.0 {
-            return Err(UrdfError::ZeroAxis { joint: name() });
-        }
+        let axis = unit_axis(Vec3::from(j.axis.xyz.0)).ok_or_else(|| UrdfError::ZeroAxis {
+            joint: name(),
+            xyz: shown(&j.axis.xyz.0),
+        })?;
         steps.push(Step::Joint {
             kind,
-            axis: a / n,
+            axis,
             limits: limits(j)?,
         });
         names.push(j.name.clone());
@@ -433,6 +693,10 @@ pub struct UrdfDynamics {
     pub bodies: Vec<LinkInertia<f64>>,
     /// Per movable joint, the links lumped into its body, child link first.
     pub body_links: Vec<Vec<String>>,
+    /// What was approximated or left out because a link off the chain (one that hangs
+    /// from it by a joint of its own, taken at zero) has an invalid `<inertial>` or
+    /// joint origin, one line each, naming the link or joint.
+    pub warnings: Vec<String>,
 }
 
 impl UrdfDynamics {
@@ -450,7 +714,8 @@ impl UrdfDynamics {
 /// [`UrdfError::Read`] / [`UrdfError::Parse`] for the file, otherwise as
 /// [`dynamics_from_robot`].
 pub fn load_dynamics(path: &Path, base: &str, tip: &str) -> Result<UrdfDynamics, UrdfError> {
-    dynamics_from_robot(&read(path)?, base, tip)
+    let (robot, numbers) = read(path)?;
+    dynamics_from(&robot, &numbers, base, tip)
 }
 
 /// Reads the chain and its bodies' inertias out of URDF text.
@@ -458,12 +723,18 @@ pub fn load_dynamics(path: &Path, base: &str, tip: &str) -> Result<UrdfDynamics,
 /// # Errors
 /// [`UrdfError::Parse`], otherwise as [`dynamics_from_robot`].
 pub fn dynamics_from_str(urdf: &str, base: &str, tip: &str) -> Result<UrdfDynamics, UrdfError> {
-    let robot = parse(urdf, "<string>")?;
-    dynamics_from_robot(&robot, base, tip)
+    let (robot, numbers) = parse(urdf, "<string>")?;
+    dynamics_from(&robot, &numbers, base, tip)
 }
 
 /// A link's `<inertial>` in the link's frame, checked.
-fn link_inertia(link: &urdf_rs::Link) -> Result<LinkInertia<f64>, UrdfError> {
+fn link_inertia(
+    link: &urdf_rs::Link,
+    numbers: &NonFiniteNumbers,
+) -> Result<LinkInertia<f64>, UrdfError> {
+    if let Some(e) = numbers.inertial(link) {
+        return Err(e);
+    }
     let i = &link.inertial;
     let t = &i.inertia;
     let tensor = Mat3::new(
@@ -483,19 +754,43 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<LinkInertia<f64>, UrdfError> {
     Ok(body.expressed_in(&Pose::from_xyz_rpy(xyz, rpy)))
 }
 
+/// What is left of an invalid `<inertial>` off the chain: its mass at its centre of
+/// mass, when those two are sound.
+fn point_mass(link: &urdf_rs::Link) -> Option<LinkInertia<f64>> {
+    let i = &link.inertial;
+    LinkInertia::point_mass(i.mass.value, Vec3::from(i.origin.xyz.0)).ok()
+}
+
 /// The chain from `base` to `tip` and the lumped inertia of each body it moves (see the
 /// module docs for how links group into bodies).
 ///
+/// A link whose pose the chain gives exactly (a child link of the chain's joints, and
+/// the links fixed to one) must have a valid `<inertial>`. A link that hangs off the
+/// chain by a joint of its own (taken at zero) with an invalid one is counted as a
+/// point mass when its mass and centre of mass are sound, else left out, with a line in
+/// [`UrdfDynamics::warnings`]; so is a subtree below such a joint whose origin is not
+/// finite.
+///
 /// # Errors
-/// Every error of [`chain_from_robot`]; [`UrdfError::Inertial`] naming the first link of
-/// a body whose `<inertial>` is not physical; [`UrdfError::NoInertia`] when no body has
-/// mass or inertia.
+/// Every error of [`chain_from_robot`]; [`UrdfError::Inertial`] or
+/// [`UrdfError::NonFiniteInertial`] naming the first link of the chain whose
+/// `<inertial>` is not physical; [`UrdfError::NoInertia`] when no body has mass or
+/// inertia.
 pub fn dynamics_from_robot(
     robot: &urdf_rs::Robot,
     base: &str,
     tip: &str,
 ) -> Result<UrdfDynamics, UrdfError> {
-    let arm = chain_from_robot(robot, base, tip)?;
+    dynamics_from(robot, &NonFiniteNumbers::of(robot, None), base, tip)
+}
+
+fn dynamics_from(
+    robot: &urdf_rs::Robot,
+    numbers: &NonFiniteNumbers,
+    base: &str,
+    tip: &str,
+) -> Result<UrdfDynamics, UrdfError> {
+    let arm = chain_from(robot, numbers, base, tip)?;
     let on_path: HashSet<&str> = path(robot, base, tip)?
         .iter()
         .map(|j| j.name.as_str())
@@ -510,37 +805,69 @@ pub fn dynamics_from_robot(
     let mut frames = vec![Pose::identity(); n];
     let mut base_inertia = vec![LinkInertia::<f64>::zero(); n];
     let mut body_links: Vec<Vec<String>> = vec![Vec::new(); n];
+    let mut warnings = Vec::new();
     // Depth first from the base with every joint at zero: (link, home pose in base
-    // coordinates, body: 0 = fixed to the base, k = moved by the chain's k-th joint).
-    let mut stack: Vec<(&str, Pose<f64>, usize)> = vec![(base, Pose::identity(), 0)];
+    // coordinates, body: 0 = fixed to the base, k = moved by the chain's k-th joint,
+    // and the first joint off the chain above it, if any).
+    let mut stack: Vec<(&str, Pose<f64>, usize, Option<&str>)> =
+        vec![(base, Pose::identity(), 0, None)];
     let mut seen: HashSet<&str> = HashSet::new();
-    while let Some((name, pose, body)) = stack.pop() {
+    while let Some((name, pose, body, off)) = stack.pop() {
         if !seen.insert(name) {
             continue;
         }
         if body > 0 {
             if let Some(link) = links.get(name) {
-                let l = link_inertia(link)?.expressed_in(&pose);
-                base_inertia[body - 1] = base_inertia[body - 1].combined(&l);
-                body_links[body - 1].push(name.to_owned());
+                let l = match (link_inertia(link, numbers), off) {
+                    (Ok(l), _) => Some(l),
+                    (Err(e), None) => return Err(e),
+                    (Err(e), Some(joint)) => {
+                        let kept = point_mass(link);
+                        warnings.push(format!(
+                            "{e}; it hangs off the chain below joint `{joint}` (taken at zero) and is {}",
+                            kept.map_or_else(
+                                || "left out".to_owned(),
+                                |p| format!("counted as a point mass of {} kg at its centre of mass", p.mass())
+                            )
+                        ));
+                        kept
+                    }
+                };
+                if let Some(l) = l {
+                    let l = l.expressed_in(&pose);
+                    base_inertia[body - 1] = base_inertia[body - 1].combined(&l);
+                    body_links[body - 1].push(name.to_owned());
+                }
             }
         }
         for j in children.get(name).into_iter().flatten() {
-            let (xyz, rpy) = (j.origin.xyz.0, j.origin.rpy.0);
-            if !xyz.iter().chain(rpy.iter()).all(|x| x.is_finite()) {
-                return Err(UrdfError::NonFinite {
-                    joint: j.name.clone(),
-                });
-            }
-            let child_pose = pose.compose(&Pose::from_xyz_rpy(xyz, rpy));
-            let moves = on_path.contains(j.name.as_str()) && j.joint_type != JointType::Fixed;
+            let on = on_path.contains(j.name.as_str());
+            let moves = on && j.joint_type != JointType::Fixed;
             let child_body = if moves { body + 1 } else { body };
+            if child_body == 0 && !on {
+                // Fixed to the base, off the chain: nothing of it is used.
+                continue;
+            }
+            let child_off =
+                off.or((!on && j.joint_type != JointType::Fixed).then_some(j.name.as_str()));
+            if let Some(e) = numbers.joint(j, &["origin"]) {
+                match child_off {
+                    None => return Err(e),
+                    Some(_) => {
+                        warnings.push(format!(
+                            "{e}; it hangs off the chain: the links below it are left out"
+                        ));
+                        continue;
+                    }
+                }
+            }
+            let child_pose = pose.compose(&Pose::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0));
             if moves {
                 if let Some(f) = frames.get_mut(child_body - 1) {
                     *f = child_pose;
                 }
             }
-            stack.push((j.child.link.as_str(), child_pose, child_body));
+            stack.push((j.child.link.as_str(), child_pose, child_body, child_off));
         }
     }
     if base_inertia.iter().all(LinkInertia::is_zero) {
@@ -559,6 +886,7 @@ pub fn dynamics_from_robot(
         frames,
         bodies,
         body_links,
+        warnings,
     })
 }
 
@@ -841,7 +1169,7 @@ mod tests {
         };
         assert!(matches!(
             err(&one(&format!(r#"<axis xyz="0 0 0"/>{LIM}"#)), "a", "b"),
-            UrdfError::ZeroAxis { joint } if joint == "j"
+            UrdfError::ZeroAxis { joint, .. } if joint == "j"
         ));
         assert!(matches!(
             err(&one(&format!(r#"<origin xyz="0 nan 0"/>{LIM}"#)), "a", "b"),
@@ -859,6 +1187,120 @@ mod tests {
             err(&one(r#"<limit lower="-1" upper="1" effort="1" velocity="-2"/>"#), "a", "b"),
             UrdfError::NegativeVelocity { velocity, .. } if velocity == -2.0
         ));
+    }
+
+    /// Every number the chain reads must be finite as written: `1e309` (infinite once
+    /// parsed) and `inf` are refused, naming the joint, the attribute and the value —
+    /// in URDF 1.2 too, where a bound left out reads as infinite and still means none.
+    #[test]
+    fn non_finite_numbers_are_refused_as_written() {
+        let with = |version: &str, extra: &str| {
+            format!(
+                r#"<robot name="t"{version}>{}{}{}</robot>"#,
+                links(&["a", "b", "c"]),
+                joint("j", "revolute", "a", "b", extra),
+                // Off the chain a-b: does not matter.
+                joint(
+                    "off",
+                    "revolute",
+                    "a",
+                    "c",
+                    r#"<origin xyz="1e309 0 0"/><limit lower="-1" upper="inf" effort="1" velocity="1e400"/>"#
+                ),
+            )
+        };
+        let cases = [
+            (
+                r#"<limit lower="-1" upper="1e309" effort="1" velocity="1"/>"#,
+                ("limit", "upper", "1e309"),
+            ),
+            (
+                r#"<limit lower="-1e309" upper="1" effort="1" velocity="1"/>"#,
+                ("limit", "lower", "-1e309"),
+            ),
+            (
+                r#"<limit lower="-1" upper="1" effort="1" velocity="inf"/>"#,
+                ("limit", "velocity", "inf"),
+            ),
+            (
+                r#"<origin xyz="0 0 1" rpy="0 1e309 0"/>"#,
+                ("origin", "rpy", "0 1e309 0"),
+            ),
+            (r#"<axis xyz="0 0 -1e999"/>"#, ("axis", "xyz", "0 0 -1e999")),
+        ];
+        for version in ["", r#" version="1.2""#] {
+            for (extra, (element, attribute, value)) in cases {
+                let e = err(&with(version, extra), "a", "b");
+                assert!(
+                    matches!(&e, UrdfError::NonFinite { joint, element: el, attribute: at, value: v }
+                        if joint == "j" && *el == element && *at == attribute && v == value),
+                    "{version} {extra}: {e:?}"
+                );
+                assert_eq!(
+                    e.to_string(),
+                    format!("joint `j` has a non-finite number: <{element} {attribute}=\"{value}\"> (a finite one is needed)")
+                );
+            }
+            // The finite chain beside the bad joint imports.
+            assert!(chain_from_str(&with(version, LIM), "a", "b").is_ok());
+        }
+        // A fixed joint's origin is read too.
+        let fixed = robot(&format!(
+            "{}{}{}",
+            links(&["a", "b", "c"]),
+            joint("f", "fixed", "a", "b", r#"<origin xyz="1e309 0 0"/>"#),
+            joint("j", "revolute", "b", "c", LIM),
+        ));
+        assert!(
+            matches!(err(&fixed, "a", "c"), UrdfError::NonFinite { joint, .. } if joint == "f")
+        );
+        // Without the text (a parsed robot): what the values show.
+        let parsed = urdf_rs::read_from_string(&with("", cases[0].0)).unwrap();
+        let e = chain_from_robot(&parsed, "a", "b").unwrap_err();
+        assert!(
+            matches!(&e, UrdfError::NonFinite { attribute: "upper", value, .. } if value == "inf"),
+            "{e:?}"
+        );
+    }
+
+    /// An axis is normalised after scaling by its largest component: a huge or a tiny
+    /// one keeps its direction (its norm would overflow or underflow), a zero one is
+    /// refused.
+    #[test]
+    fn huge_and_tiny_axes_keep_their_direction() {
+        let one = |axis: &str| {
+            robot(&format!(
+                "{}{}",
+                links(&["a", "b"]),
+                joint(
+                    "j",
+                    "revolute",
+                    "a",
+                    "b",
+                    &format!(r#"<origin xyz="0.1 0.2 0.3"/><axis xyz="{axis}"/>{LIM}"#)
+                )
+            ))
+        };
+        let screws = |axis: &str| {
+            chain_from_str(&one(axis), "a", "b")
+                .unwrap_or_else(|e| panic!("{axis}: {e}"))
+                .chain
+                .space_screws()[0]
+        };
+        for (huge, plain) in [
+            ("1e300 0 0", "1 0 0"),
+            ("1e200 1e200 0", "1 1 0"),
+            ("0 -1.7e308 1.7e308", "0 -1 1"),
+            ("1e-320 0 0", "1 0 0"),
+            ("3e-310 0 3e-310", "1 0 1"),
+        ] {
+            assert_eq!(screws(huge), screws(plain), "{huge}");
+        }
+        let e = err(&one("0 0 0"), "a", "b");
+        assert_eq!(
+            e.to_string(),
+            "joint `j` has a zero axis (<axis xyz=\"0 0 0\">): a movable joint needs a direction"
+        );
     }
 
     #[test]
@@ -986,8 +1428,9 @@ mod tests {
         let d = dynamics_from_str(&xml, "a", "c").unwrap();
         assert_eq!(d.body_links, [vec!["b".to_owned(), "c".to_owned()]]);
         assert_eq!(d.total_mass(), 1.5);
-        let lb = link_inertia(&urdf_rs::read_from_string(&xml).unwrap().links[2]).unwrap();
-        let lc = link_inertia(&urdf_rs::read_from_string(&xml).unwrap().links[3]).unwrap();
+        let none = NonFiniteNumbers::default();
+        let lb = link_inertia(&urdf_rs::read_from_string(&xml).unwrap().links[2], &none).unwrap();
+        let lc = link_inertia(&urdf_rs::read_from_string(&xml).unwrap().links[3], &none).unwrap();
         let g = Pose::from_xyz_rpy([0.3, 0.0, 0.0], [0.0, 0.0, 1.0]);
         let adi = g.adjoint_inverse();
         let expected = lb.spatial() + adi.transpose() * lc.spatial() * adi;
@@ -1102,13 +1545,15 @@ mod tests {
         ));
         assert!(e.to_string().contains("triangle inequality"), "{e}");
         let e = dyn_err(&one(1.0, [f64::NAN, 1.0, 1.0], "0"), "a", "b");
-        assert!(matches!(
-            e,
-            UrdfError::Inertial {
-                cause: InertiaError::NonFinite,
-                ..
-            }
-        ));
+        assert!(
+            matches!(&e, UrdfError::NonFiniteInertial { link, element: "inertia", attribute: "ixx", value } if link == "b" && value == "NaN"),
+            "{e:?}"
+        );
+        let e = dyn_err(&one(f64::INFINITY, [1.0, 1.0, 1.0], "0"), "a", "b");
+        assert_eq!(
+            e.to_string(),
+            "link `b` has a non-finite number in its <inertial>: <mass value=\"inf\"> (a finite one is needed)"
+        );
         // No inertial anywhere: an error for dynamics, not for kinematics.
         let bare = robot(&format!(
             "{}{}",
@@ -1125,6 +1570,55 @@ mod tests {
             dyn_err(&bare, "b", "a"),
             UrdfError::NotDescendant { .. }
         ));
+    }
+
+    /// Two arms on a turning torso. A link of the right arm with an impossible
+    /// inertia (principal moments 1, 1, 3) does not stop the left arm's dynamics: it
+    /// hangs off that chain, so it is counted as a point mass, with a warning; on the
+    /// right arm's own chain it is refused.
+    #[test]
+    fn invalid_inertials_off_the_chain_warn_on_it_refuse() {
+        let xml = include_str!("../tests/data/two_arms.urdf");
+        let left = dynamics_from_str(xml, "base", "l_hand").unwrap();
+        assert_eq!(left.arm.joint_names, ["torso_yaw", "l_shoulder", "l_elbow"]);
+        assert_eq!(left.warnings.len(), 1, "{:?}", left.warnings);
+        let w = &left.warnings[0];
+        assert!(w.contains("link `r_upper`"), "{w}");
+        assert!(w.contains("triangle inequality"), "{w}");
+        assert!(w.contains("below joint `r_shoulder`"), "{w}");
+        assert!(w.contains("point mass of 1.5 kg"), "{w}");
+        assert!(!w.contains('\n'));
+        // The torso carries the right arm (torso 4 kg + r_upper 1.5 + r_lower 1).
+        assert_eq!(
+            left.body_links[0],
+            ["torso", "r_upper", "r_lower", "r_hand"]
+        );
+        assert!((left.bodies[0].mass() - 6.5).abs() < 1e-12);
+        // From the torso the right arm is fixed to the base: nothing to say.
+        let from_torso = dynamics_from_str(xml, "torso", "l_hand").unwrap();
+        assert!(from_torso.warnings.is_empty(), "{:?}", from_torso.warnings);
+        let e = dyn_err(xml, "base", "r_hand");
+        assert!(
+            matches!(&e, UrdfError::Inertial { link, cause: InertiaError::TriangleInequality, .. } if link == "r_upper"),
+            "{e:?}"
+        );
+        // Off the chain, a negative mass leaves the link out; a joint origin that is
+        // not finite, the links below it.
+        let worse = xml
+            .replace(r#"<mass value="1.5"/>"#, r#"<mass value="-1.5"/>"#)
+            .replace(r#"xyz="0 -0.2 0.3""#, r#"xyz="0 -0.2 1e309""#);
+        let left = dynamics_from_str(&worse, "base", "l_hand").unwrap();
+        assert_eq!(left.warnings.len(), 1, "{:?}", left.warnings);
+        assert!(
+            left.warnings[0].contains("joint `r_shoulder`"),
+            "{:?}",
+            left.warnings
+        );
+        assert_eq!(left.body_links[0], ["torso"]);
+        let worse = xml.replace(r#"<mass value="1.5"/>"#, r#"<mass value="-1.5"/>"#);
+        let left = dynamics_from_str(&worse, "base", "l_hand").unwrap();
+        assert!(left.warnings[0].contains("left out"), "{:?}", left.warnings);
+        assert_eq!(left.body_links[0], ["torso", "r_lower", "r_hand"]);
     }
 
     /// The bundled UR5's inertias give UR's published masses, and its dynamic model.

@@ -281,3 +281,39 @@ fn bad_inertials_are_usage_errors() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A link off the chain with an impossible inertia (the right arm of a two-armed
+/// robot, as in Romeo's URDF) does not stop the left arm's dynamics: one warning line
+/// names it. On the right arm's chain, where its inertia is used as written, it is
+/// refused.
+#[test]
+fn an_invalid_inertia_off_the_chain_is_a_warning() {
+    let urdf = data("two_arms.urdf");
+    let out = dynamics(
+        &urdf,
+        "base",
+        "l_hand",
+        &[flag("q", &[0.1, 0.2, 0.3]), "--json".into()],
+    )
+    .assert_exit_code(0);
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "{stderr}");
+    assert!(
+        lines[0].starts_with("chasles: warning: link `r_upper` has an invalid <inertial>"),
+        "{stderr}"
+    );
+    assert!(lines[0].contains("triangle inequality"), "{stderr}");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    check_shape(&v, 3);
+    // torso 4 + right arm 1.5 + 1 (taken at zero), left arm 1.2 + 1.
+    assert!(
+        (v["total_mass"].as_f64().unwrap() - 8.7).abs() < 1e-12,
+        "{v}"
+    );
+    dynamics(&urdf, "base", "r_hand", &[flag("q", &[0.1, 0.2, 0.3])]).assert_usage_error(&[
+        "link `r_upper` has an invalid <inertial>",
+        "triangle inequality",
+        "fix that link",
+    ]);
+}

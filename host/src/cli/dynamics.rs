@@ -81,6 +81,10 @@ pub fn run(args: &DynamicsArgs) -> Result<()> {
     check_joint_count("q", &q, &d.arm)?;
     let qd = joints("qd", args.qd.as_ref(), &d)?;
     let qdd = joints("qdd", args.qdd.as_ref(), &d)?;
+    // What an invalid <inertial> off the chain made of the model, one line each.
+    for w in &d.warnings {
+        eprintln!("chasles: warning: {w}");
+    }
     let input = DynamicsInput {
         q: &q,
         qd: qd.as_deref(),

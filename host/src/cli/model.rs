@@ -140,6 +140,9 @@ fn upload(a: &UploadArgs) -> Result<()> {
         Err(UrdfError::NoInertia { .. }) => None,
         Err(e) => return Err(super::urdf_usage(&e).into()),
     };
+    for w in dynamics.iter().flat_map(|d| &d.warnings) {
+        eprintln!("chasles: warning: {w}");
+    }
     let inertias = dynamics.as_ref().map(wire_inertias);
     let mut model = model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain))?;
     if let Some(path) = &a.joint_limits {
