@@ -90,6 +90,14 @@ pub enum EmulatorError {
         /// What it printed.
         output: String,
     },
+    /// Something else than an emulator's link is at the `link` path; it is left as it is.
+    #[error("will not replace {link} by a link to the port: it is {what}, not a link to a pseudo-terminal an emulator made; remove it or choose another path")]
+    LinkTaken {
+        /// The path.
+        link: String,
+        /// What is there: "a regular file", "a directory", "a symbolic link to ...".
+        what: String,
+    },
     /// The `link` path could not be made.
     #[error("cannot link {link} to the port: {source}")]
     Link {
@@ -226,12 +234,95 @@ fn hold_open(port: &str) -> std::io::Result<std::fs::File> {
     Ok(file)
 }
 
+/// True for a pseudo-terminal's path, which is what an emulator's link points to:
+/// `/dev/pts/N` (Linux) or `/dev/ttysN` (macOS).
+fn is_pty_path(p: &Path) -> bool {
+    let Some(s) = p.to_str() else { return false };
+    ["/dev/pts/", "/dev/ttys"].iter().any(|pre| {
+        s.strip_prefix(pre)
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    })
+}
+
+/// Checks that `link` may be made the emulator's link: nothing is there, or a symbolic
+/// link to a pseudo-terminal — an earlier emulator's (left behind if it was killed;
+/// the pseudo-terminal it names may be gone). Anything else is the user's and is not
+/// touched.
+fn check_link_path(link: &Path) -> Result<(), EmulatorError> {
+    let meta = match std::fs::symlink_metadata(link) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(source) => {
+            return Err(EmulatorError::Link {
+                link: link.display().to_string(),
+                source,
+            })
+        }
+    };
+    let t = meta.file_type();
+    let what = if t.is_symlink() {
+        match std::fs::read_link(link) {
+            Ok(target) if is_pty_path(&target) => return Ok(()),
+            Ok(target) => format!("a symbolic link to {}", target.display()),
+            Err(_) => "a symbolic link".to_owned(),
+        }
+    } else if t.is_dir() {
+        "a directory".to_owned()
+    } else if t.is_file() {
+        "a regular file".to_owned()
+    } else {
+        "a special file".to_owned()
+    };
+    Err(EmulatorError::LinkTaken {
+        link: link.display().to_string(),
+        what,
+    })
+}
+
+/// Makes `link` a symbolic link to `port`, replacing an earlier emulator's link in one
+/// step (a client reconnecting through it never finds the path missing): the new link
+/// is made beside it and renamed over it.
+fn make_link(link: &Path, port: &str) -> Result<(), EmulatorError> {
+    let err = |source| EmulatorError::Link {
+        link: link.display().to_string(),
+        source,
+    };
+    let name = link.file_name().ok_or_else(|| {
+        err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a file name",
+        ))
+    })?;
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(name);
+    tmp_name.push(format!(".{}.tmp", std::process::id()));
+    let tmp = link.with_file_name(tmp_name);
+    let _ = std::fs::remove_file(&tmp);
+    std::os::unix::fs::symlink(port, &tmp).map_err(err)?;
+    // Checked again just before: the path may have changed while the emulator started.
+    if let Err(e) = check_link_path(link) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, link).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        err(e)
+    })
+}
+
 impl Emulator {
     /// Starts the emulator `opts` asks for and waits until it announces its port.
+    ///
+    /// With [`EmulatorOptions::link`], the path must be free or hold an earlier
+    /// emulator's link (a symbolic link to a pseudo-terminal): anything else there is
+    /// left alone, and [`EmulatorError::LinkTaken`] returned before the emulator starts.
     ///
     /// # Errors
     /// [`EmulatorError`] saying what is missing or what went wrong.
     pub fn start(opts: &EmulatorOptions) -> Result<Self, EmulatorError> {
+        if let Some(link) = &opts.link {
+            check_link_path(link)?;
+        }
         let elf = opts.qemu_elf.clone().or_else(find_qemu_elf);
         let kind = match opts.kind {
             Some(k) => k,
@@ -341,11 +432,7 @@ impl Emulator {
             link: None,
         };
         if let Some(link) = &opts.link {
-            let _ = std::fs::remove_file(link);
-            std::os::unix::fs::symlink(&emu.port, link).map_err(|source| EmulatorError::Link {
-                link: link.display().to_string(),
-                source,
-            })?;
+            make_link(link, &emu.port)?;
             emu.link = Some(link.clone());
         }
         Ok(emu)
@@ -410,7 +497,55 @@ impl Drop for Emulator {
 
 #[cfg(test)]
 mod tests {
-    use super::port_in;
+    use super::*;
+
+    #[test]
+    fn only_an_emulators_link_is_replaced() {
+        let d = std::env::temp_dir().join(format!("chasles-emu-link-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let link = d.join("port");
+        check_link_path(&link).unwrap();
+        make_link(&link, "/dev/pts/4242").unwrap();
+        assert_eq!(
+            std::fs::read_link(&link).unwrap(),
+            Path::new("/dev/pts/4242")
+        );
+        // An earlier (here: dangling) link to a pty is replaced in place.
+        make_link(&link, "/dev/pts/7").unwrap();
+        assert_eq!(std::fs::read_link(&link).unwrap(), Path::new("/dev/pts/7"));
+        let file = d.join("notes.txt");
+        std::fs::write(&file, "keep me").unwrap();
+        let other = d.join("other");
+        std::os::unix::fs::symlink(&file, &other).unwrap();
+        for (p, what) in [
+            (file.clone(), "a regular file".to_owned()),
+            (d.clone(), "a directory".to_owned()),
+            (
+                other.clone(),
+                format!("a symbolic link to {}", file.display()),
+            ),
+        ] {
+            match make_link(&p, "/dev/pts/7") {
+                Err(EmulatorError::LinkTaken { what: w, .. }) => assert_eq!(w, what),
+                r => panic!("{}: {r:?}", p.display()),
+            }
+        }
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep me");
+        assert_eq!(std::fs::read_link(&other).unwrap(), file);
+        // No temporary link is left behind.
+        let names: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+        assert!(is_pty_path(Path::new("/dev/pts/12")));
+        assert!(is_pty_path(Path::new("/dev/ttys003")));
+        assert!(!is_pty_path(Path::new("/dev/pts/")));
+        assert!(!is_pty_path(Path::new("/dev/pts/1/../../sda")));
+        assert!(!is_pty_path(Path::new("/home/me/port")));
+        let _ = std::fs::remove_dir_all(&d);
+    }
 
     #[test]
     fn finds_the_port_in_announcements() {

@@ -508,6 +508,67 @@ fn sim_prints_its_port_and_stops_cleanly() {
         .code(1);
 }
 
+/// `--link` replaces only an earlier emulator's link (a symbolic link to a
+/// pseudo-terminal, left behind by one that was killed); a file, a directory or a link
+/// to anything else at the path is left as it is, and the command fails at once.
+#[test]
+fn sim_link_replaces_only_an_emulators_link() {
+    let dir = scratch("sim-link");
+    let sim = |p: &std::path::Path| {
+        Chasles::new([
+            "sim",
+            "--host",
+            "--for",
+            "0.3",
+            "--link",
+            p.to_str().unwrap(),
+        ])
+        .run()
+    };
+    let file = dir.join("notes.txt");
+    std::fs::write(&file, "the operator's notes\n").unwrap();
+    let link_to_file = dir.join("shortcut");
+    std::os::unix::fs::symlink(&file, &link_to_file).unwrap();
+    let sub = dir.join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    std::fs::write(sub.join("inside"), "x").unwrap();
+    for (p, what) in [
+        (&file, "it is a regular file".to_owned()),
+        (&sub, "it is a directory".to_owned()),
+        (
+            &link_to_file,
+            format!("it is a symbolic link to {}", file.display()),
+        ),
+    ] {
+        let r = sim(p);
+        assert!(r.elapsed < Duration::from_secs(5), "{r:?}");
+        r.fails(
+            1,
+            &[
+                &p.display().to_string(),
+                &what,
+                "remove it or choose another path",
+            ],
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(&file).unwrap(),
+        "the operator's notes\n"
+    );
+    assert_eq!(std::fs::read_link(&link_to_file).unwrap(), file);
+    assert!(sub.join("inside").is_file());
+    // A stale link of a killed emulator (its pty gone) is taken over, and removed at
+    // the end.
+    let stale = dir.join("port");
+    std::os::unix::fs::symlink("/dev/pts/987654", &stale).unwrap();
+    let out = sim(&stale).ok();
+    assert!(out.trim().starts_with("/dev/"), "{out}");
+    assert!(
+        std::fs::symlink_metadata(&stale).is_err(),
+        "the link is removed"
+    );
+}
+
 #[test]
 fn a_device_that_resets_mid_session_is_reconnected_or_reported() {
     let dir = scratch("reset");

@@ -22,7 +22,9 @@ pub struct SimArgs {
     #[arg(long)]
     host: bool,
     /// Also make PATH a symbolic link to the port: a restarted emulator with the same
-    /// --link is found there again (clients reconnect).
+    /// --link is found there again (clients reconnect). Only an earlier emulator's link
+    /// (one to a pseudo-terminal) is replaced; anything else at PATH is left alone and
+    /// the command fails.
     #[arg(long, value_name = "PATH")]
     link: Option<PathBuf>,
     /// Stop after this many seconds (default: run until Ctrl-C).
