@@ -22,14 +22,19 @@ impl Drop for Events {
 }
 
 impl Events {
-    /// Subscribes to the dashboard at `addr` (`127.0.0.1:PORT`).
+    /// Subscribes to the dashboard at `addr` (`127.0.0.1:PORT`) with its access
+    /// `token`.
     ///
     /// # Panics
     /// When the stream cannot be opened.
     #[must_use]
-    pub fn open(addr: &str) -> Self {
+    pub fn open(addr: &str, token: &str) -> Self {
         let mut s = TcpStream::connect(addr).unwrap_or_else(|e| panic!("connect {addr}: {e}"));
-        write!(s, "GET /events HTTP/1.1\r\nHost: {addr}\r\n\r\n").expect("request");
+        write!(
+            s,
+            "GET /events?token={token} HTTP/1.1\r\nHost: {addr}\r\n\r\n"
+        )
+        .expect("request");
         s.set_read_timeout(Some(Duration::from_millis(200)))
             .expect("timeout");
         let seen = Arc::new(Mutex::new(Vec::new()));

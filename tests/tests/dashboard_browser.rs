@@ -42,19 +42,31 @@ fn sim_at(link: &std::path::Path) -> Emulator {
     Emulator::start(&o).expect("chasles-sim starts")
 }
 
-/// `chasles dashboard <args> --listen 127.0.0.1:0`, and the address it serves.
-fn dashboard(args: &[&str]) -> (Background, String) {
+/// `chasles dashboard <args> --listen 127.0.0.1:0`: the address it serves, and its
+/// access token (in the page's address it prints: `http://ADDR/?token=HEX`).
+fn dashboard(args: &[&str]) -> (Background, String, String) {
     let mut v = vec!["dashboard", "--listen", "127.0.0.1:0"];
     v.extend_from_slice(args);
     let mut bg = Chasles::new(v).spawn();
     let line = bg.first_line();
-    let addr = line
-        .split("http://")
-        .nth(1)
-        .and_then(|r| r.split('/').next())
-        .unwrap_or_else(|| panic!("no address in the dashboard's first line: {line:?}"))
-        .to_owned();
-    (bg, addr)
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("http://"))
+        .unwrap_or_else(|| panic!("no address in the dashboard's first line: {line:?}"));
+    let (addr, token) = url
+        .strip_prefix("http://")
+        .and_then(|r| r.split_once("/?token="))
+        .unwrap_or_else(|| panic!("no token in the dashboard's address: {line:?}"));
+    (bg, addr.to_owned(), token.to_owned())
+}
+
+/// The page's own `fetch` of a command, with the token from its address, as the page
+/// sends it: the reply's JSON.
+fn fetch_command(body: &str) -> String {
+    format!(
+        "return fetch('/api/command', {{method: 'POST', headers: {{'Content-Type': 'application/json', \
+         'X-Chasles-Token': new URLSearchParams(location.search).get('token')}}, body: '{body}'}}).then(r => r.json())"
+    )
 }
 
 async fn browser(driver: &Driver) -> Client {
@@ -144,13 +156,13 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
     let dir = scratch("dashboard-browser");
     let link = dir.join("port");
     let sim = sim_at(&link);
-    let (_dash, addr) = dashboard(&["--port", link.to_str().unwrap()]);
-    let events = Events::open(&addr);
+    let (_dash, addr, token) = dashboard(&["--port", link.to_str().unwrap()]);
+    let events = Events::open(&addr, &token);
     let driver = Driver::start(&bins, &dir);
     let c = browser(&driver).await;
 
-    // --- the page loads and the stream runs ---
-    c.goto(&format!("http://{addr}/"))
+    // --- the page loads (at the address with the token) and the stream runs ---
+    c.goto(&format!("http://{addr}/?token={token}"))
         .await
         .expect("page loads");
     until(&c, Duration::from_secs(10), "return document.getElementById('link').textContent === 'connected' && window.dashboard.seqSeen > 3").await;
@@ -365,11 +377,16 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
         "return document.getElementById('link').textContent === 'disconnected'",
     )
     .await;
-    let refused = js(&c, "return fetch('/api/command', {method: 'POST', headers: {'Content-Type': 'application/json'}, body: '{\"type\":\"stop\"}'}).then(r => r.json()).then(j => j.error || '')").await;
+    let refused = js(&c, &fetch_command(r#"{"type":"stop"}"#)).await;
     assert!(
-        refused.as_str().is_some_and(|s| s.contains("disconnected")),
+        refused["error"]
+            .as_str()
+            .is_some_and(|s| s.contains("disconnected")),
         "{refused}"
     );
+    // The same request without the token, from the page: refused by the server.
+    let status = js(&c, "return fetch('/api/command', {method: 'POST', headers: {'Content-Type': 'application/json'}, body: '{\"type\":\"stop\"}'}).then(r => r.status)").await;
+    assert_eq!(status, 403);
     let sim2 = sim_at(&link);
     until(
         &c,
@@ -404,7 +421,7 @@ async fn viewer_sliders_drive_offline_fk_without_a_device() {
     let _one = SERIAL.lock().await;
     let dir = scratch("dashboard-viewer");
     let urdf = ur5_urdf();
-    let (_dash, addr) = dashboard(&[
+    let (_dash, addr, token) = dashboard(&[
         "--urdf",
         urdf.to_str().unwrap(),
         "--base",
@@ -412,10 +429,10 @@ async fn viewer_sliders_drive_offline_fk_without_a_device() {
         "--tip",
         "tool0",
     ]);
-    let events = Events::open(&addr);
+    let events = Events::open(&addr, &token);
     let driver = Driver::start(&bins, &dir);
     let c = browser(&driver).await;
-    c.goto(&format!("http://{addr}/"))
+    c.goto(&format!("http://{addr}/?token={token}"))
         .await
         .expect("page loads");
     until(
@@ -484,7 +501,7 @@ async fn viewer_sliders_drive_offline_fk_without_a_device() {
         "the 3D view did not follow the slider ({d} pixels)"
     );
     // Device commands are refused, and the page says why.
-    let r = js(&c, "return fetch('/api/command', {method: 'POST', headers: {'Content-Type': 'application/json'}, body: '{\"type\":\"clear\"}'}).then(r => r.json())").await;
+    let r = js(&c, &fetch_command(r#"{"type":"clear"}"#)).await;
     assert_eq!(r["ok"], false);
     assert!(
         r["error"].as_str().is_some_and(|e| e.contains("no device")),

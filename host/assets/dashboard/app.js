@@ -5,6 +5,10 @@ import { Arm3D } from './arm3d.js';
 import { Plot } from './plots.js';
 
 const $ = id => document.getElementById(id);
+// The access token in this page's address (`chasles dashboard` prints it): the server
+// refuses every request without it, so each one carries it — a header on commands, a
+// query parameter on the event stream (EventSource sends no headers of ours).
+const TOKEN = new URLSearchParams(location.search).get('token') || '';
 const JOG_RENEW_MS = 100; // as `chasles jog` renews (motion::JOG_RENEW)
 
 let arm = null;
@@ -56,7 +60,9 @@ async function send(cmd) {
   let reply;
   try {
     const r = await fetch('/api/command', {
-      method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(cmd),
+      method: 'POST',
+      headers: { 'Content-Type': 'application/json', 'X-Chasles-Token': TOKEN },
+      body: JSON.stringify(cmd),
     });
     reply = await r.json();
   } catch (e) {
@@ -290,7 +296,7 @@ function frame() {
 requestAnimationFrame(frame);
 
 function connect() {
-  const es = new EventSource('/events');
+  const es = new EventSource(`/events?token=${encodeURIComponent(TOKEN)}`);
   es.onmessage = ev => {
     const m = JSON.parse(ev.data);
     if (m.type === 'hello') onHello(m);

@@ -68,7 +68,8 @@ pub fn run(args: &DashboardArgs) -> Result<()> {
     if !listen.ip().is_loopback() {
         eprintln!(
             "chasles: warning: serving the dashboard on {listen}, not a loopback address: \
-             anyone who can reach it can jog and e-stop the arm"
+             its access token crosses the network unencrypted, and anyone who sees it can \
+             jog and e-stop the arm"
         );
     }
     let what = match &source {
@@ -83,9 +84,11 @@ pub fn run(args: &DashboardArgs) -> Result<()> {
         )),
         other => anyhow::Error::new(other),
     })?;
+    // The address carries the access token: the page (and anything else) is refused
+    // without it.
     emit(&format!(
-        "dashboard on http://{}/ ({what}); Ctrl-C stops it\n",
-        dash.addr()
+        "dashboard on {} ({what}); Ctrl-C stops it\n",
+        dash.url()
     ))?;
     dash.run()?;
     Ok(())

@@ -15,7 +15,32 @@ const HTML: &str = "text/html; charset=utf-8";
 const JS: &str = "text/javascript; charset=utf-8";
 const CSS: &str = "text/css; charset=utf-8";
 
-/// The file served at `path`, if any.
+/// Where `index.html` has the access token: the page's style sheet, module script and
+/// import map carry it as a query parameter (a browser sends no header of the page's
+/// choosing on those loads). The server writes its own token there, never one taken
+/// from a request.
+pub const TOKEN_SLOT: &str = "{{TOKEN}}";
+
+/// The page, filled in.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Page {
+    /// Its `Content-Type`.
+    pub content_type: &'static str,
+    /// Its bytes.
+    pub body: Vec<u8>,
+}
+
+/// `index.html` with `token` (hex) in its [`TOKEN_SLOT`]s.
+#[must_use]
+pub fn page(token: &str) -> Page {
+    let index = include_str!("../../assets/dashboard/index.html");
+    Page {
+        content_type: HTML,
+        body: index.replace(TOKEN_SLOT, token).into_bytes(),
+    }
+}
+
+/// The file served at `path`, if any (the page itself unfilled: see [`page`]).
 #[must_use]
 pub fn asset(path: &str) -> Option<Asset> {
     let (content_type, body): (&str, &[u8]) = match path {
@@ -53,6 +78,43 @@ mod tests {
             assert!(asset(&m[1..]).is_some(), "{m} is not served");
         }
         assert!(asset("/vendor/three.module.min.js").unwrap().body.len() > 100_000);
+        // Each file the page loads — style sheet, scripts, modules they import — is
+        // asked for with the token: named with it in the page, or mapped to it.
+        let token = "0123abcd".repeat(8);
+        let page = String::from_utf8(page(&token).body).unwrap();
+        assert!(!page.contains(TOKEN_SLOT));
+        for file in [
+            "style.css",
+            "app.js",
+            "arm3d.js",
+            "plots.js",
+            "vendor/three.module.min.js",
+            "vendor/OrbitControls.js",
+        ] {
+            assert!(
+                page.contains(&format!("{file}?token={token}\"")),
+                "index.html loads {file} without the token"
+            );
+            assert!(asset(&format!("/{file}")).is_some(), "{file} is not served");
+        }
+        for p in [
+            "/app.js",
+            "/arm3d.js",
+            "/plots.js",
+            "/vendor/OrbitControls.js",
+        ] {
+            let text = std::str::from_utf8(asset(p).unwrap().body).unwrap();
+            for m in text
+                .split("from '")
+                .skip(1)
+                .filter_map(|rest| rest.split('\'').next())
+            {
+                assert!(
+                    page.contains(&format!("\"{m}\": ")),
+                    "the import map does not map {m} (imported by {p})"
+                );
+            }
+        }
         assert!(asset("/../Cargo.toml").is_none());
         // No file the page loads comes from another host.
         for p in ["/", "/app.js", "/arm3d.js", "/plots.js"] {

@@ -3,11 +3,15 @@
 //! one long response kind — a server-sent event stream. Sizes are bounded: 16 KiB of
 //! request head, 64 KiB of body.
 //!
-//! Two checks stand between a web page and the arm: the `Host` header must name this
-//! server (a DNS-rebinding page on another name is refused), and a command must be a
-//! JSON `POST` whose `Origin`, when the browser sends one, is this server — so another
-//! site open in the same browser cannot jog the arm (a cross-site JSON `POST` needs a
-//! CORS preflight, which this server never grants).
+//! Three checks stand between a client and the arm. Every request must carry the
+//! server's access token (a random value made at each launch and printed in the page's
+//! address, `/?token=HEX`): in the `X-Chasles-Token` header or the `token` query
+//! parameter, compared in constant time — loopback TCP says nothing about who connects,
+//! so without it any account on the machine could clear an e-stop with one `curl`.
+//! The `Host` header must name this server (a DNS-rebinding page on another name is
+//! refused), and a command must be a JSON `POST` whose `Origin`, when the browser sends
+//! one, is this server — so another site open in the same browser cannot jog the arm
+//! (a cross-site JSON `POST` needs a CORS preflight, which this server never grants).
 
 use std::io::{self, BufRead, Read, Write};
 
@@ -38,6 +42,8 @@ pub struct Request {
     pub method: String,
     /// The path, without the query.
     pub path: String,
+    /// The query (what follows `?`, without it; empty when there is none).
+    pub query: String,
     /// Headers, names lower-cased.
     pub headers: Vec<(String, String)>,
     /// The body.
@@ -52,6 +58,16 @@ impl Request {
             .iter()
             .find(|(n, _)| n == name)
             .map(|(_, v)| v.as_str())
+    }
+
+    /// The value of the query parameter `name` (as written: no percent-decoding).
+    #[must_use]
+    pub fn query_param(&self, name: &str) -> Option<&str> {
+        self.query
+            .split('&')
+            .filter_map(|kv| kv.split_once('='))
+            .find(|(k, _)| *k == name)
+            .map(|(_, v)| v)
     }
 
     /// Whether the client asked to close the connection after this request.
@@ -105,7 +121,8 @@ pub fn read_request(r: &mut impl BufRead) -> Result<Option<Request>, HttpError> 
     if !version.starts_with("HTTP/1.") {
         return Err(HttpError::Malformed("HTTP version"));
     }
-    let path = target.split('?').next().unwrap_or("/").to_owned();
+    let (path, query) = target.split_once('?').unwrap_or((target, ""));
+    let (path, query) = (path.to_owned(), query.to_owned());
     let method = method.to_owned();
     let mut headers = Vec::new();
     loop {
@@ -123,6 +140,7 @@ pub fn read_request(r: &mut impl BufRead) -> Result<Option<Request>, HttpError> 
     let mut req = Request {
         method,
         path,
+        query,
         headers,
         body: Vec::new(),
     };
@@ -171,7 +189,8 @@ pub fn respond(
     write!(
         w,
         "HTTP/1.1 {status} {reason}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\n\
-         Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n{}\r\n",
+         Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n\
+         Referrer-Policy: no-referrer\r\n{}\r\n",
         body.len(),
         if close { "Connection: close\r\n" } else { "" }
     )?;
@@ -242,6 +261,37 @@ pub fn host_allowed(host: &str, listen: std::net::SocketAddr) -> bool {
     }
 }
 
+/// The header that carries the access token on the page's `fetch` requests.
+pub const TOKEN_HEADER: &str = "x-chasles-token";
+
+/// The query parameter that carries it where no header can be set: the page's
+/// address, its scripts and style sheet, the event stream.
+pub const TOKEN_PARAM: &str = "token";
+
+/// Whether `a` and `b` are equal, in a time that depends on their lengths only (the
+/// token's length is no secret; where the first difference is, is).
+#[must_use]
+pub fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let diff = a
+        .iter()
+        .zip(b)
+        .fold(0u8, |acc, (x, y)| std::hint::black_box(acc | (x ^ y)));
+    diff == 0
+}
+
+/// Whether the request carries `token`, in the [`TOKEN_HEADER`] header or the
+/// [`TOKEN_PARAM`] query parameter.
+#[must_use]
+pub fn token_allowed(req: &Request, token: &str) -> bool {
+    [req.header(TOKEN_HEADER), req.query_param(TOKEN_PARAM)]
+        .into_iter()
+        .flatten()
+        .any(|given| constant_time_eq(given.as_bytes(), token.as_bytes()))
+}
+
 /// Whether a command request may act: JSON, and from a page of this server.
 #[must_use]
 pub fn command_allowed(req: &Request) -> bool {
@@ -273,6 +323,9 @@ mod tests {
         let a = read_request(&mut r).unwrap().unwrap();
         assert_eq!(a.method, "POST");
         assert_eq!(a.path, "/api/command");
+        assert_eq!(a.query, "x=1");
+        assert_eq!(a.query_param("x"), Some("1"));
+        assert_eq!(a.query_param("token"), None);
         assert_eq!(a.body, b"{\"type\":\"estop\"}\n");
         assert_eq!(a.header("content-type"), Some("application/json"));
         let b = read_request(&mut r).unwrap().unwrap();
@@ -312,6 +365,7 @@ mod tests {
         let req = |headers: &[(&str, &str)]| Request {
             method: "POST".into(),
             path: "/api/command".into(),
+            query: String::new(),
             headers: headers
                 .iter()
                 .map(|(a, b)| ((*a).to_owned(), (*b).to_owned()))
@@ -335,5 +389,46 @@ mod tests {
             host,
             ("content-type", "text/plain")
         ])));
+    }
+
+    #[test]
+    fn the_token_is_needed_in_the_header_or_the_query() {
+        let token = "00ff".repeat(8);
+        let req = |query: &str, headers: &[(&str, &str)]| Request {
+            method: "GET".into(),
+            path: "/".into(),
+            query: query.into(),
+            headers: headers
+                .iter()
+                .map(|(a, b)| ((*a).to_owned(), (*b).to_owned()))
+                .collect(),
+            body: Vec::new(),
+        };
+        assert!(!token_allowed(&req("", &[]), &token));
+        assert!(token_allowed(&req(&format!("token={token}"), &[]), &token));
+        assert!(token_allowed(
+            &req(&format!("a=b&token={token}"), &[]),
+            &token
+        ));
+        assert!(token_allowed(&req("", &[(TOKEN_HEADER, &token)]), &token));
+        let wrong = format!("{}0", &token[..token.len() - 1]);
+        assert!(!token_allowed(&req(&format!("token={wrong}"), &[]), &token));
+        assert!(!token_allowed(&req("", &[(TOKEN_HEADER, &wrong)]), &token));
+        // A prefix, an empty value, a longer value, another parameter's name.
+        assert!(!token_allowed(
+            &req(&format!("token={}", &token[..8]), &[]),
+            &token
+        ));
+        assert!(!token_allowed(&req("token=", &[]), &token));
+        assert!(!token_allowed(
+            &req(&format!("token={token}0"), &[]),
+            &token
+        ));
+        assert!(!token_allowed(
+            &req(&format!("xtoken={token}"), &[]),
+            &token
+        ));
+        assert!(constant_time_eq(b"", b""));
+        assert!(!constant_time_eq(b"a", b"b"));
     }
 }

@@ -15,7 +15,9 @@
 //! - [`limits`]: the rate limit on commands; [`assets`]: the page's files.
 //!
 //! The server binds to loopback unless told otherwise, serves each connection on its
-//! own thread (a page holds two or three), and stops when `stop` is set.
+//! own thread (a page holds two or three), and stops when `stop` is set. Every request
+//! must carry the access token made at launch ([`Dashboard::url`] holds it; see
+//! [`http`]): anything else is refused with 403, the page itself included.
 
 pub mod assets;
 pub mod bridge;
@@ -77,6 +79,19 @@ pub enum DashboardError {
     /// A thread could not be started.
     #[error("cannot start a thread: {0}")]
     Thread(#[source] std::io::Error),
+    /// The OS's random number generator failed (no access token can be made).
+    #[error("cannot make the access token: the OS's random number generator failed: {0}")]
+    Random(String),
+}
+
+/// Bytes of the access token (256 bits from the OS's random number generator).
+const TOKEN_BYTES: usize = 32;
+
+/// A new access token, as lower-case hex.
+fn new_token() -> Result<String, DashboardError> {
+    let mut b = [0u8; TOKEN_BYTES];
+    getrandom::fill(&mut b).map_err(|e| DashboardError::Random(e.to_string()))?;
+    Ok(b.iter().map(|x| format!("{x:02x}")).collect())
 }
 
 /// Shared by the connection threads.
@@ -85,6 +100,8 @@ struct Ctx {
     jobs: Sender<Job>,
     listen: SocketAddr,
     stop: Arc<AtomicBool>,
+    /// The access token every request must carry.
+    token: String,
 }
 
 /// A dashboard that is listening.
@@ -105,6 +122,7 @@ impl Dashboard {
         source: Source,
         stop: Arc<AtomicBool>,
     ) -> Result<Self, DashboardError> {
+        let token = new_token()?;
         let listener = TcpListener::bind(listen).map_err(|source| DashboardError::Listen {
             addr: listen,
             source,
@@ -135,6 +153,7 @@ impl Dashboard {
                 jobs: tx,
                 listen,
                 stop,
+                token,
             }),
             worker,
         })
@@ -144,6 +163,23 @@ impl Dashboard {
     #[must_use]
     pub fn addr(&self) -> SocketAddr {
         self.ctx.listen
+    }
+
+    /// The access token of this launch (hex), which every request must carry.
+    #[must_use]
+    pub fn token(&self) -> &str {
+        &self.ctx.token
+    }
+
+    /// The page's address, with the access token: `http://ADDR/?token=HEX`.
+    #[must_use]
+    pub fn url(&self) -> String {
+        format!(
+            "http://{}/?{}={}",
+            self.ctx.listen,
+            http::TOKEN_PARAM,
+            self.ctx.token
+        )
     }
 
     /// Serves pages until `stop` is set, then stops the device thread (which stops a
@@ -224,12 +260,27 @@ fn serve_connection(stream: TcpStream, ctx: &Ctx) {
             );
             return;
         }
+        if !http::token_allowed(&req, &ctx.token) {
+            let _ = json_reply(
+                &mut w,
+                403,
+                &CommandReply::refused(
+                    "missing or wrong access token: open the address `chasles dashboard` printed (http://ADDR/?token=...)",
+                ),
+                true,
+            );
+            return;
+        }
         let done = match (req.method.as_str(), req.path.as_str()) {
             ("GET", "/events") => {
                 stream_events(&mut w, ctx);
                 return;
             }
             ("POST", "/api/command") => command(&mut w, &req, ctx, close),
+            ("GET", "/" | "/index.html") => {
+                let page = assets::page(&ctx.token);
+                http::respond(&mut w, 200, page.content_type, &page.body, close)
+            }
             ("GET", path) => match assets::asset(path) {
                 Some(a) => http::respond(&mut w, 200, a.content_type, a.body, close),
                 None => http::respond(&mut w, 404, "text/plain", b"not found\n", close),
