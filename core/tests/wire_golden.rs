@@ -49,7 +49,6 @@ fn stale_retries_and_limit_floors() {
         Refusal::InvalidModel(ModelError::LimitBelowFloor { joint: 2 }),
         &[0x09, 0x07, 0x02],
     );
-    assert!(RETRY_WINDOW_MS < REPLY_TTL_MS);
 }
 
 // ----- changed and appended in protocol version 4 -----

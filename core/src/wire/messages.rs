@@ -62,6 +62,9 @@ pub const RETRY_WINDOW_MS: u32 = 1500;
 /// arrives later still is refused ([`Refusal::StaleRetry`]), not executed.
 pub const REPLY_TTL_MS: u32 = 2000;
 
+// Every retry a host may send is answered from the device's reply cache.
+const _: () = assert!(RETRY_WINDOW_MS < REPLY_TTL_MS);
+
 /// The smallest acceleration limit a model may set (rad/s² or m/s²): below it a stop
 /// from any speed would take longer than the controller's stop timeout allows.
 pub const MIN_ACCELERATION: f32 = 1e-2;
