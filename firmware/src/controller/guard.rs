@@ -22,6 +22,7 @@
 //!
 //! [`stopping_distance`]: chasles_core::trajectory::stopping_distance
 
+use chasles_core::nalgebra::ComplexField;
 use chasles_core::trajectory::{stopping_distance, AxisLimits};
 use chasles_core::JointLimits;
 
@@ -102,7 +103,7 @@ fn boundary(mut ok: f32, mut bad: f32, fits: impl Fn(f32) -> bool) -> f32 {
 /// (signed, `h·Σ (b − i·dj)` over the ticks it takes): what a tick's acceleration still
 /// carries the velocity on by.
 fn ramp_off(b: f32, dj: f32, h: f32) -> f32 {
-    let m = (b.abs() / dj).floor();
+    let m = ComplexField::floor(b.abs() / dj);
     let gain = h * (m * b.abs() - dj * m * (m + 1.0) * 0.5);
     gain.max(0.0).copysign(b)
 }
