@@ -77,6 +77,11 @@ fn a_late_retry_is_refused_and_never_runs_again() {
     r.ok(Command::EStop);
     assert_eq!(request_seq(&mut r, 901, clear), Err(Refusal::StaleRetry));
     assert_eq!(r.ctl.fault(), Some(Fault::EStop));
+    println!(
+        "figure: late retry: a ClearFault copy {} ms after the first, and one pushed out of the reply cache by {} newer requests, both refused StaleRetry; the e-stop latched in between stayed latched",
+        wire::REPLY_TTL_MS + 100,
+        chasles_firmware::controller::REPLY_SLOTS + 2
+    );
 }
 
 /// A jog that preempts a joint move starts from the command sent, not the move's
@@ -105,6 +110,7 @@ fn a_jog_preempting_a_move_starts_from_the_command_sent() {
     assert!(a <= 1.0 + 1e-3, "acceleration {a}x");
     let j = worst_jerk_ratio(&r, &rows);
     assert!(j <= 1.01, "jerk {j}x");
+    println!("figure: jog preempting a joint move: commanded acceleration {a:.4}x a_max·dt, jerk {j:.4}x j_max");
 }
 
 /// A late tick changes the command by one period's `a_max·dt` at most, and its
@@ -146,6 +152,10 @@ fn late_ticks_never_step_the_command_past_one_periods_change() {
             assert!(a <= 1.0 + 1e-3, "stall {stall}, jog {jog}: {a}x a_max·dt");
             let j = worst_jerk_ratio(&r, &rows);
             assert!(j <= 1.01, "stall {stall}, jog {jog}: {j}x the jerk limit");
+            println!(
+                "figure: stall of {stall} ticks mid-{}: commanded acceleration {a:.4}x a_max·dt, jerk {j:.4}x j_max",
+                if jog { "jog" } else { "move" }
+            );
         }
     }
 }
@@ -178,6 +188,11 @@ fn a_cartesian_jogs_stop_stays_on_its_line() {
     assert!(a <= 1.0 + 1e-3, "acceleration {a}x");
     let j = worst_jerk_ratio(&r, &rows);
     assert!(j <= 1.01, "jerk {j}x");
+    println!(
+        "figure: Cartesian jog at 0.25 m/s for 0.4 s and its stop: {:.3} m travelled, {:.3} mm off the line at most (bound 1 mm), acceleration {a:.4}x, jerk {j:.4}x",
+        travelled,
+        off * 1e3
+    );
     // Faster than the Cartesian cap: refused, naming the speed.
     let fast = r.request(Command::Jog {
         twist: [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -214,6 +229,7 @@ fn limits_too_small_to_stop_with_are_refused() {
         );
         assert_eq!(r.snapshot(), before);
     }
+    println!("figure: models with an acceleration limit of 1e-30 or a jerk limit of 1e-5 refused (LimitBelowFloor), nothing changed");
 }
 
 /// A jog that rotates and translates into limits narrowed around the arm stays within
@@ -263,4 +279,85 @@ fn a_combined_jog_into_narrowed_limits_brakes_within_the_jerk_limit() {
         .zip(lim.iter())
         .any(|(qi, l)| (l.upper - qi).min(qi - l.lower) < 0.02);
     assert!(near, "no joint reached a limit");
+    println!(
+        "figure: combined jog (0.22 m/s, 0.8 rad/s) into limits narrowed to ±0.15 rad: inside them, acceleration {a:.4}x, jerk {j:.4}x"
+    );
+}
+
+/// Distance of the tool origin from the x axis through `start` (the line of a jog
+/// along x).
+fn off_x_line(r: &Rig, start: &chasles_core::Vec3<f32>) -> f32 {
+    let p = pose_of(r.plant.positions()).translation - start;
+    (p.y * p.y + p.z * p.z).sqrt()
+}
+
+/// A jog renewed with the reversed twist, and a jog ended by a fault (the watchdog, an
+/// overrun), stop on their line: the reviewer measured 14.1 mm off after a reversed
+/// renewal and 5.6–6.8 mm off for the fault stops, which ramped joint by joint.
+#[test]
+fn a_reversed_jog_and_a_jog_ended_by_a_fault_stay_on_their_line() {
+    let jog = |vx: f32, ms: u16| Command::Jog {
+        twist: [vx, 0.0, 0.0, 0.0, 0.0, 0.0],
+        frame: JogFrame::WorldAligned,
+        duration_ms: ms,
+    };
+    // Reversed renewal.
+    let mut r = Rig::new();
+    let start = pose_of(r.plant.positions()).translation;
+    r.move_id(jog(0.25, 400));
+    let mut rows = vec![r.ctl.commanded()];
+    let mut off = 0f32;
+    for k in 0..1500 {
+        if k == 300 {
+            r.send(jog(-0.25, 300));
+        }
+        r.step();
+        rows.push(r.ctl.commanded());
+        off = off.max(off_x_line(&r, &start));
+    }
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    let j = worst_jerk_ratio(&r, &rows);
+    assert!(off <= 1e-3, "reversed: {} mm off", off * 1e3);
+    assert!(j <= 1.01, "reversed: jerk {j}x");
+    println!(
+        "figure: jog at 0.25 m/s renewed reversed: {:.3} mm off its line at most, jerk {j:.4}x",
+        off * 1e3
+    );
+    // The watchdog (no heartbeat) and an overrun end a jog on its line.
+    for overrun in [false, true] {
+        let mut r = Rig::new();
+        r.ok(Command::SetWatchdog { timeout_ms: 250 });
+        let start = pose_of(r.plant.positions()).translation;
+        r.move_id(jog(0.25, 2000));
+        let mut rows = vec![r.ctl.commanded()];
+        let mut off = 0f32;
+        for k in 0..2000 {
+            if overrun && k == 200 {
+                // Five missed ticks in a row: Overrun.
+                for _ in 0..5 {
+                    r.plant.advance();
+                    r.now += 1;
+                }
+            }
+            if overrun && k % 100 == 0 {
+                r.send(Command::Heartbeat);
+            }
+            r.step();
+            rows.push(r.ctl.commanded());
+            off = off.max(off_x_line(&r, &start));
+        }
+        let want = if overrun {
+            Fault::Overrun
+        } else {
+            Fault::LinkLost
+        };
+        assert_eq!(r.ctl.fault(), Some(want));
+        let j = worst_jerk_ratio(&r, &rows);
+        assert!(off <= 1e-3, "{want:?}: {} mm off", off * 1e3);
+        assert!(j <= 1.01, "{want:?}: jerk {j}x");
+        println!(
+            "figure: jog at 0.25 m/s ended by {want:?}: {:.3} mm off its line at most, jerk {j:.4}x",
+            off * 1e3
+        );
+    }
 }

@@ -702,13 +702,12 @@ fn stop_cancels_a_line_waiting_for_the_arm_to_stop() {
     );
 }
 
-/// A model upload while holding against a push (hold commanding a velocity) is taken,
-/// and idle's zero goes through the guard: the command ramps down within `a_max·dt`
-/// per tick. Switching to idle used to cut the velocity to zero in one tick (−0.79
-/// rad/s to 0, 78× a_max·dt); refusing the upload `Busy` instead left a hold that never
-/// settled on a loaded machine refusing uploads for seconds.
+/// A model upload while holding against a push (hold commanding a velocity) is
+/// refused `Busy` and changes nothing: switching to idle cut the velocity to zero in
+/// one tick (−0.79 rad/s to 0, 78× a_max·dt), and narrowed limits would be narrower
+/// than what the drives are doing (984× a_max·dt, measured). Once at rest it is taken.
 #[test]
-fn a_model_upload_while_hold_pushes_back_ramps_the_command_down() {
+fn a_model_upload_is_refused_while_hold_pushes_back() {
     let mut r = Rig::new();
     let id = r.move_id(Command::MoveJoints {
         target: jv(&near_ready([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])),
@@ -727,13 +726,15 @@ fn a_model_upload_while_hold_pushes_back_ramps_the_command_down() {
     let Reply::Model(m) = r.ok(Command::GetModel) else {
         panic!("no model")
     };
+    let before = r.snapshot();
+    assert_eq!(r.request(Command::SetModel(m.clone())), Err(Refusal::Busy));
+    assert_eq!(r.snapshot(), before);
     let mut rows = vec![r.ctl.commanded()];
-    assert_eq!(r.request(Command::SetModel(m)), Ok(Reply::Done));
-    rows.push(r.ctl.commanded());
-    assert_eq!(r.ctl.mode(), Mode::Idle);
-    rows.extend(record_more(&mut r, 500));
+    rows.extend(keepalive(&mut r, 3000));
     assert!(worst_accel_ratio(&r, &rows) <= 1.0 + 1e-3);
-    assert!(r.speed() <= 1e-6, "back at rest: {}", r.speed());
+    assert!(r.speed() <= 1e-4, "back at rest: {}", r.speed());
+    assert_eq!(r.ok(Command::SetModel(m)), Reply::Done);
+    assert_eq!(r.ctl.mode(), Mode::Idle);
 }
 
 /// A joint move that ends just short of a position limit follows its own stop: the

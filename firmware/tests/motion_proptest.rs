@@ -212,10 +212,17 @@ proptest! {
                         r.now += 1;
                     }
                     // Where the held command took the arm meanwhile is not the
-                    // controller's doing.
+                    // controller's doing, nor the braking distance from there.
                     let q = r.plant.positions();
-                    for (a, qi) in w.allowed.iter_mut().zip(q) {
-                        *a = (a.0.min(qi), a.1.max(qi));
+                    let v = r.ctl.commanded();
+                    let lim = *r.ctl.chain().limits();
+                    for i in 0..DOF {
+                        let (s, l) = (v[i].abs(), lim[i]);
+                        let brake = s * (s / l.acceleration + 2.0 * l.acceleration / l.jerk);
+                        let a = &mut w.allowed[i];
+                        let lo = if v[i] < 0.0 { q[i] - brake } else { q[i] };
+                        let hi = if v[i] > 0.0 { q[i] + brake } else { q[i] };
+                        *a = (a.0.min(lo), a.1.max(hi));
                     }
                     r.step();
                     w.tick(&r)?;

@@ -186,10 +186,16 @@ const NOBODY: u32 = 65534;
 const PYTHON: &str = "/usr/bin/python3";
 
 /// True when a second user can be played: running as root, with a Python to run as
-/// `nobody`.
+/// `nobody` (under `CI=true` the test fails instead of skipping).
 fn can_be_nobody() -> bool {
     let root = std::fs::metadata("/proc/self").is_ok_and(|m| m.uid() == 0);
     if !root || !Path::new(PYTHON).exists() {
+        // Skipped is never passed where the claim is checked (CI, the robustness
+        // report): there it fails.
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "needs root and {PYTHON} to act as a second user"
+        );
         println!("skipped: needs root and {PYTHON} to act as a second user");
         return false;
     }

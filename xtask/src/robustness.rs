@@ -4,7 +4,9 @@
 //! 1. Builds the QEMU images (or fails) and runs the tests with `CHASLES_QEMU_ELF` set
 //!    and `CI=true`, so no QEMU test can skip: the fault-injection scenarios on the
 //!    simulator and on QEMU, the `-icount` flood and the receive-ring overrun, the
-//!    stream proptest, the singularity stress.
+//!    stream proptest, the singularity stress, the controller's hazards and random
+//!    command streams, the broker under a flood, its socket's trust, the dashboard's
+//!    token, and the input files.
 //! 2. Collects each test's outcome from libtest (passed / skipped / failed — a skipped
 //!    test is listed as skipped, never as passed) and the `figure:` lines each test
 //!    printed after its assertions (`--show-output`), under the test that printed them.
@@ -137,8 +139,38 @@ pub fn robustness(root: &Path, args: &[String]) -> Result<(), String> {
     )?;
     runs.extend(run_tests(
         root,
-        &["-p", "chasles-firmware", "--test", "singularity_stress"],
-        "singularity and limit stress",
+        &[
+            "-p",
+            "chasles-firmware",
+            "--test",
+            "singularity_stress",
+            "--test",
+            "hazards",
+            "--test",
+            "motion_proptest",
+        ],
+        "singularity and limit stress, the controller's hazards, random command streams",
+        &images.elf,
+    )?);
+    runs.extend(run_tests(
+        root,
+        &[
+            "-p",
+            "chasles-tests",
+            "--test",
+            "broker",
+            "--test",
+            "broker_socket",
+            "--test",
+            "dashboard_access",
+        ],
+        "the broker under a flood, its socket's trust, the dashboard's token",
+        &images.elf,
+    )?);
+    runs.extend(run_tests(
+        root,
+        &["-p", "chasles-host", "--test", "cli_inputs"],
+        "input files and URDF numbers",
         &images.elf,
     )?);
     let mut md = String::from(
@@ -151,9 +183,14 @@ pub fn robustness(root: &Path, args: &[String]) -> Result<(), String> {
          their real pseudo-terminals; `tests/tests/qemu_overrun.rs` floods the image under\n\
          `-icount` and overflows its receive ring; the stream proptest checks the device's\n\
          counters against a reference decoder written from the frame format; the\n\
-         singularity stress (`firmware/tests/singularity_stress.rs`) drives the real\n\
-         controller and plant on the host. Every figure is printed by its test after the\n\
-         assertions that hold it, and is listed under that test.\n\n\
+         singularity stress (`firmware/tests/singularity_stress.rs`), the hazards\n\
+         (`firmware/tests/hazards.rs`) and the random command streams\n\
+         (`firmware/tests/motion_proptest.rs`) drive the real controller and plant on the\n\
+         host; `tests/tests/broker.rs`, `broker_socket.rs` and `dashboard_access.rs` run\n\
+         the broker and the dashboard against the simulator, and `host/tests/cli_inputs.rs`\n\
+         feeds the command tool devices, FIFOs and overflowing numbers. Every figure is\n\
+         printed by its test after the assertions that hold it, and is listed under that\n\
+         test.\n\n\
          ## Tests and their figures (measured)\n\n",
     );
     let passed = runs.iter().filter(|r| r.outcome == Outcome::Passed).count();

@@ -14,7 +14,7 @@ use super::config::{
     check_gains, check_jog, check_scale, check_tolerance, in_range, telemetry_period_ok,
     watchdog_ok,
 };
-use super::modes::{AfterStop, State};
+use super::modes::{AfterStop, State, STOPPED};
 use super::{index_u8, Controller};
 
 impl<const N: usize> Controller<N> {
@@ -29,7 +29,7 @@ impl<const N: usize> Controller<N> {
                 then: AfterStop::Settle,
                 ..
             } => Ok(()),
-            State::Stopping { .. } => Err(Refusal::Busy),
+            State::Stopping { .. } | State::Jog { fault: Some(_), .. } => Err(Refusal::Busy),
             _ => Ok(()),
         }
     }
@@ -110,36 +110,68 @@ impl<const N: usize> Controller<N> {
                 let until = self.now.wrapping_add(self.ms_to_ticks(duration_ms));
                 match self.state {
                     State::Jog {
+                        twist: now,
+                        frame: was,
                         ramp,
                         ending: false,
                         ..
                     } => {
-                        // Renewal: same move, new twist and deadline; the speed
-                        // fraction goes on from where it is.
+                        // Renewal: same move, new deadline. The same twist goes on;
+                        // one along the same direction rescales the speed fraction
+                        // (the commanded twist is continuous); another direction is
+                        // taken after this one has ramped to zero on its line.
+                        let (twist, ramp, next) = match super::jog::renewal(&now, &t) {
+                            Some(k) if was == frame => (t, super::jog::scale(ramp, k), None),
+                            _ => (now, ramp, Some((t, frame))),
+                        };
                         self.state = State::Jog {
-                            twist: t,
-                            frame,
+                            twist,
+                            frame: was,
                             until,
                             ramp,
                             ending: false,
+                            next,
+                            fault: None,
                         };
                         Ok(self.move_started(self.move_id))
                     }
-                    state => {
-                        // A new jog: an ending one's ramp goes on; from any other
-                        // motion the fraction starts at zero and the guard takes the
-                        // joints there from what they were sent.
-                        let ramp = match state {
-                            State::Jog { ramp, .. } => ramp,
-                            _ => AxisState::at_rest(0.0),
+                    State::Jog {
+                        ramp,
+                        twist: now,
+                        frame: was,
+                        fault: None,
+                        ..
+                    } if ramp.velocity > 0.0 => {
+                        // A new jog while one ends: on the ending one's line to zero
+                        // first, unless it goes the same way.
+                        let (twist, frame_now, ramp, next) = match super::jog::renewal(&now, &t) {
+                            Some(k) if was == frame => (t, frame, super::jog::scale(ramp, k), None),
+                            _ => (now, was, ramp, Some((t, frame))),
                         };
+                        let id = self.start_move(State::Jog {
+                            twist,
+                            frame: frame_now,
+                            until,
+                            ramp,
+                            ending: false,
+                            next,
+                            fault: None,
+                        });
+                        Ok(self.move_started(id))
+                    }
+                    _ => {
+                        // A new jog from any other motion: the fraction starts at zero
+                        // and the guard takes the joints there from what they were
+                        // sent.
                         self.adopt_command();
                         let id = self.start_move(State::Jog {
                             twist: t,
                             frame,
                             until,
-                            ramp,
+                            ramp: AxisState::at_rest(0.0),
                             ending: false,
+                            next: None,
+                            fault: None,
                         });
                         Ok(self.move_started(id))
                     }
@@ -183,7 +215,8 @@ impl<const N: usize> Controller<N> {
                 State::Stopping {
                     then: AfterStop::Fault(_),
                     ..
-                } => Err(Refusal::Busy),
+                }
+                | State::Jog { fault: Some(_), .. } => Err(Refusal::Busy),
                 _ => Err(Refusal::FaultMismatch { active: None }),
             },
             // Fed by the link when the frame arrived (every control command feeds the
@@ -261,8 +294,10 @@ impl<const N: usize> Controller<N> {
         self.check_against_hard(&chain)
             .map_err(Refusal::InvalidModel)?;
         match self.state {
-            // Holding (even against a disturbance): idle's zero goes through the
-            // guard, which ramps the last command down.
+            // Holding against a disturbance (commanding a velocity): the new limits
+            // could be narrower than what the drives are doing (a narrowed speed cut
+            // at once, 984x a_max·dt measured). Taken once hold has settled.
+            State::Hold { .. } if self.qd.amax() > STOPPED => return Err(Refusal::Busy),
             State::Idle | State::Hold { .. } => self.state = State::Idle,
             State::Faulted { .. } => {}
             State::Stopping { .. } => return Err(Refusal::Busy),

@@ -16,11 +16,11 @@
 //! [`velocity_step`]: chasles_core::trajectory::velocity_step
 
 use chasles_core::control;
-use chasles_core::trajectory::{velocity_step, AxisLimits, AxisState};
+use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState};
 use chasles_core::wire::MoveStatus;
 use chasles_core::{Joints, Twist};
 
-use super::modes::{Diag, State};
+use super::modes::{Diag, State, FAULT_AT_REST, STOPPED};
 use super::motion::JOINT_MOVE_HEADROOM;
 use super::Controller;
 
@@ -78,6 +78,32 @@ fn fraction_limits<const N: usize>(
     )
 }
 
+/// How a renewal with `new` continues a jog of `old`: `Some(k)`, the factor on the
+/// speed fraction that keeps the commanded twist, when `new` points the same way (the
+/// same twist: 1); `None` for another direction (or a zero twist).
+pub(super) fn renewal(old: &Twist<f32>, new: &Twist<f32>) -> Option<f32> {
+    if old == new {
+        return Some(1.0);
+    }
+    let (a, b) = (old.as_vector(), new.as_vector());
+    let (na, nb) = (a.norm(), b.norm());
+    if na == 0.0 || nb == 0.0 {
+        return None;
+    }
+    let cos = a.dot(b) / (na * nb);
+    (cos >= 1.0 - 1e-6).then_some(na / nb)
+}
+
+/// The speed fraction `ramp` (and its rate) times `k`: the same commanded twist for a
+/// jog twist `1/k` times as long.
+pub(super) fn scale(ramp: AxisState<f32>, k: f32) -> AxisState<f32> {
+    AxisState {
+        position: 0.0,
+        velocity: ramp.velocity * k,
+        acceleration: ramp.acceleration * k,
+    }
+}
+
 impl<const N: usize> Controller<N> {
     /// Ends the jog in progress (its deadline passed, or `Stop`): reported stopped now,
     /// its twist ramped to zero on the commanded line, then hold.
@@ -91,7 +117,8 @@ impl<const N: usize> Controller<N> {
     }
 
     /// One tick of a jog: the joint velocity `σ·u` of this tick (`None` when the jog
-    /// law fails). Holds once an ending jog is at rest.
+    /// law fails). Holds once an ending jog is at rest; a jog with a twist waiting
+    /// goes on with it once at rest.
     #[inline(never)]
     pub(super) fn jog_step(&mut self, h: f32) -> Option<Joints<f32, N>> {
         let State::Jog {
@@ -100,6 +127,8 @@ impl<const N: usize> Controller<N> {
             until,
             ramp,
             ending,
+            next,
+            fault,
         } = self.state
         else {
             return None;
@@ -108,8 +137,12 @@ impl<const N: usize> Controller<N> {
         self.diag = Diag::of(&c.diagnostics);
         let u = c.velocity;
         let (top, limits) = fraction_limits(&twist, &u, self.chain.limits(), &self.cfg.cartesian);
-        let goal = if ending { 0.0 } else { top };
-        let next = velocity_step(
+        let goal = if ending || next.is_some() {
+            0.0
+        } else {
+            top.min(self.room_cap(&u, &limits, ramp.velocity, h))
+        };
+        let step = velocity_step(
             AxisState {
                 position: 0.0,
                 ..ramp
@@ -118,17 +151,65 @@ impl<const N: usize> Controller<N> {
             &limits,
             h,
         );
-        if ending && next.velocity <= AT_REST && next.acceleration.abs() <= AT_REST {
-            self.hold_here();
+        // At rest: the fraction, and what the drives were sent (the guard may still
+        // be taking them from a motion this jog preempted); into a fault only from
+        // (all but) zero, which the drives then get at once.
+        let still = if fault.is_some() {
+            FAULT_AT_REST
+        } else {
+            STOPPED
+        };
+        let at_rest = step.velocity <= AT_REST
+            && step.acceleration.abs() <= AT_REST
+            && self.qd.amax() <= still
+            && self.qdd.amax() <= 1e-2;
+        if at_rest && ending {
+            match fault {
+                Some(f) => self.enter_fault(f),
+                None => self.hold_here(),
+            }
             return Some(Joints::zeros());
         }
+        let (twist, frame, ramp, next) = match next {
+            Some((t, f)) if at_rest => (t, f, AxisState::at_rest(0.0), None),
+            _ => (twist, frame, step, next),
+        };
         self.state = State::Jog {
             twist,
             frame,
             until,
-            ramp: next,
+            ramp,
             ending,
+            next,
+            fault,
         };
-        Some(u * next.velocity.max(0.0))
+        Some(u * step.velocity.max(0.0))
+    }
+
+    /// The largest speed fraction from which the fraction's own stop (its limits
+    /// halved, for the Jacobian's change on the way and an acceleration still under
+    /// way) keeps every joint moving toward a position limit short of it by two ticks
+    /// of travel and a milliradian: the whole jog slows for a limit, so the tool stays
+    /// on its line instead of one joint being held back by the guard.
+    fn room_cap(&self, u: &Joints<f32, N>, limits: &AxisLimits<f32>, fraction: f32, h: f32) -> f32 {
+        let half = AxisLimits {
+            velocity: limits.velocity,
+            acceleration: 0.5 * limits.acceleration,
+            jerk: 0.5 * limits.jerk,
+        };
+        let mut cap = f32::INFINITY;
+        for ((x, q), l) in u.iter().zip(self.q.iter()).zip(self.chain.limits().iter()) {
+            let room = if *x > 0.0 {
+                l.upper - q
+            } else if *x < 0.0 {
+                q - l.lower
+            } else {
+                continue;
+            };
+            let r = x.abs();
+            let margin = 2.0 * r * fraction * h + 1e-3;
+            cap = cap.min(braking_speed((room - margin).max(0.0) / r, &half));
+        }
+        cap
     }
 }

@@ -6,7 +6,8 @@
 //! 2. read the link: every complete frame is decoded and answered at once (a reply
 //!    echoes the request's sequence number; a refused request changes nothing; a
 //!    state-changing request whose sequence number was served in the last 2 s is
-//!    answered with its stored reply and not executed again);
+//!    answered with its stored reply and not executed again, a later copy is refused
+//!    `StaleRetry`);
 //! 3. safety: missed ticks (`Overrun`), the command watchdog (no valid frame for
 //!    `watchdog_ms` while moving → ramped stop → `LinkLost`), the jog deadline, joints
 //!    outside their limits and commanded further out (`LimitViolation`), the tracking
@@ -15,12 +16,14 @@
 //!    velocity, acceleration and jerk limits (`chasles_core::trajectory`) — joint moves
 //!    are time-synchronised jerk-limited profiles from the current commanded state,
 //!    straight-line moves a jerk-limited time scaling of a [`LinePath`], jogs a
-//!    jerk-limited approach to the jog's joint velocity — tracked with feed-forward
-//!    velocity plus P on the tracking error;
-//! 5. the output guard: whatever a mode asks, the commanded velocity changes by at most
-//!    `a_max·dt` per tick, stays within `v_max`, and never exceeds the braking speed
-//!    `√(2·a·d)` toward a position limit (whole-vector scaling, so a Cartesian motion
-//!    keeps its direction); only the e-stop zeroes at once;
+//!    jerk-limited ramp of the twist (`controller/jog.rs`) — tracked with
+//!    feed-forward velocity plus P on the tracking error;
+//! 5. the output guard (`controller/guard.rs`): whatever a mode asks, per joint, the
+//!    command's acceleration changes by at most `j_max·dt` per tick, stays within `a_max`,
+//!    the speed stays within `v_max`, and a jerk-limited stop from the next state ends
+//!    inside the position limits; only the e-stop zeroes at once. Everything that
+//!    shapes the command works in control periods, so a late tick never changes it by
+//!    more than one period's worth;
 //! 6. with the links' inertias set: the gravity torques `g(q)` at the measured
 //!    positions (reported in telemetry) and the torque feed-forward
 //!    `RNEA(q, q̇_cmd, q̈_cmd)` of the commanded state, handed to

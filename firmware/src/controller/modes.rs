@@ -59,6 +59,12 @@ pub(super) enum State<const N: usize> {
         ramp: AxisState<f32>,
         /// Stopping (deadline or `Stop`): the fraction ramps to zero, then hold.
         ending: bool,
+        /// A renewal with a twist of another direction: the fraction ramps to zero
+        /// on this twist's line, then the jog goes on with that one.
+        next: Option<(Twist<f32>, ReferenceFrame)>,
+        /// Ending in a fault (the watchdog, an overrun, a sensor): latched once the
+        /// fraction is at rest, the stop on the jog's line like any other.
+        fault: Option<Fault>,
     },
     Stopping {
         then: AfterStop,
@@ -114,7 +120,8 @@ impl<const N: usize> State<N> {
             Self::Stopping {
                 then: AfterStop::Fault(f),
                 ..
-            } => Some(*f),
+            }
+            | Self::Jog { fault: Some(f), .. } => Some(*f),
             _ => None,
         }
     }
@@ -162,7 +169,7 @@ pub(super) fn reached(now: u32, t: u32) -> bool {
 const STOP_HEADROOM: f32 = 0.98;
 
 /// A stop into a fault ends (the drives get zero) once every command is below this.
-const FAULT_AT_REST: f32 = 1e-7;
+pub(super) const FAULT_AT_REST: f32 = 1e-7;
 
 /// Velocities below this count as stopped (rad/s or m/s).
 pub(super) const STOPPED: f32 = 1e-4;
@@ -289,7 +296,31 @@ impl<const N: usize> Controller<N> {
             | State::Stopping {
                 then: AfterStop::Fault(_),
                 ..
-            } => {}
+            }
+            | State::Jog { fault: Some(_), .. } => {}
+            // A jog stops on its line (not when its own law failed: that one cannot
+            // be followed to a stop).
+            State::Jog {
+                fault: None,
+                ending,
+                ..
+            } if fault != Fault::ControlFailure => {
+                // An ending jog was reported stopped already; the fault latches at rest.
+                if !ending {
+                    self.finish_move(MoveStatus::Aborted);
+                }
+                if let State::Jog {
+                    ending: e,
+                    fault: f,
+                    next,
+                    ..
+                } = &mut self.state
+                {
+                    *e = true;
+                    *f = Some(fault);
+                    *next = None;
+                }
+            }
             State::Stopping {
                 limits, ticks_left, ..
             } => {
@@ -403,7 +434,7 @@ impl<const N: usize> Controller<N> {
         if self.state.moving() && !matches!(self.state, State::Jog { ending: true, .. }) {
             let timeout = self.ms_to_ticks(self.cfg.watchdog_ms);
             if self.now.wrapping_sub(self.last_rx) > timeout {
-                self.begin_stop(AfterStop::Fault(Fault::LinkLost), MoveStatus::Aborted);
+                self.fault_with_ramp(Fault::LinkLost);
             } else if let Some(j) = self.limit_violation() {
                 self.fault_with_ramp(Fault::LimitViolation { joint: j });
             }
@@ -457,6 +488,10 @@ impl<const N: usize> Controller<N> {
                 ticks_left,
             } => return self.stop_step(then, &limits, ticks_left, h),
         };
+        if matches!(self.state, State::Faulted { .. }) {
+            // A jog that ended in its fault at rest: zero, latched.
+            return Joints::zeros();
+        }
         let g = self.guard(&desired, h);
         self.diag.flags |= g.flags;
         if matches!(self.state, State::LineMove) {
@@ -472,7 +507,14 @@ impl<const N: usize> Controller<N> {
 
     /// A control law failed: ramp down and fault.
     fn control_failed(&mut self, h: f32) -> Joints<f32, N> {
-        self.fault_with_ramp(Fault::ControlFailure);
+        if let State::Jog { fault, .. } = self.state {
+            // The jog law failed: its line cannot be followed to a stop; each joint
+            // ramps down on its own.
+            let f = fault.unwrap_or(Fault::ControlFailure);
+            self.begin_stop(AfterStop::Fault(f), MoveStatus::Aborted);
+        } else {
+            self.fault_with_ramp(Fault::ControlFailure);
+        }
         match self.state {
             State::Stopping {
                 then,
