@@ -366,10 +366,13 @@ pub fn link_loss_bytes_stopped(b: &Board) {
         &g,
         m.limits[0].velocity,
     );
-    // The decay is monotone: no joint speeds up after the watchdog fired.
+    // The decay is monotone: no joint speeds up once the watchdog's stop has ramped
+    // off the acceleration the move had (a jerk-limited stop from an accelerating
+    // command first gains up to a²/2j: it starts from what the drives were sent).
+    let ramp_off = ((m.limits[0].acceleration / m.limits[0].jerk) * 1050.0).ceil() as u32;
     let after: Vec<&Telemetry> = c.telemetry[from..]
         .iter()
-        .filter(|t| t.tick > last.tick + u32::from(wd) + 1)
+        .filter(|t| t.tick > last.tick + u32::from(wd) + 1 + ramp_off)
         .collect();
     for w in after.windows(2) {
         let a = w[0].velocities.iter().fold(0.0f32, |m, v| m.max(v.abs()));
