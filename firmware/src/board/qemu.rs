@@ -438,4 +438,11 @@ impl<const SPINS: bool> Platform<Plant<DOF>> for Mps2<SPINS> {
             }
         }
     }
+
+    /// The plant is simulated: ticks a loaded host made the emulated SysTick miss
+    /// are replayed (a real board's are real time). The stall image's 250 ms stalls
+    /// are longer than a burst: they stay late steps, counted as on a real board.
+    fn lockstep(&self) -> bool {
+        true
+    }
 }
