@@ -3,23 +3,10 @@
 
 mod rig;
 
-use chasles_core::wire::{self, *};
+use chasles_core::wire::*;
 use chasles_firmware::controller::REPLY_TTL_TICKS;
 use chasles_firmware::model;
 use rig::*;
-
-/// Sends `command` with sequence number `seq` and returns its reply.
-fn request_seq(r: &mut Rig, seq: u32, command: Command) -> Result<Reply, Refusal> {
-    let f = wire::encode(&Request { seq, command }).unwrap();
-    r.link.inbox.extend(f.iter());
-    r.step();
-    let i = r
-        .responses
-        .iter()
-        .position(|x| x.seq == seq)
-        .expect("a reply with the request's seq");
-    r.responses.remove(i).result
-}
 
 #[test]
 fn a_retried_move_is_not_executed_twice() {

@@ -8,41 +8,6 @@ mod rig;
 use chasles_core::wire::{self, *};
 use rig::*;
 
-const DT: f32 = 1e-3;
-
-fn request_seq(r: &mut Rig, seq: u32, command: Command) -> Result<Reply, Refusal> {
-    let f = wire::encode(&Request { seq, command }).unwrap();
-    r.link.inbox.extend(f.iter());
-    r.step();
-    let i = r
-        .responses
-        .iter()
-        .position(|x| x.seq == seq)
-        .expect("a reply with the request's seq");
-    r.responses.remove(i).result
-}
-
-/// Largest per-tick change of the command over the rows, as a multiple of each joint's
-/// `a_max·dt`.
-fn worst_accel_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
-    let lim = r.ctl.chain().limits();
-    rows.windows(2)
-        .flat_map(|w| (0..DOF).map(move |i| (w[1][i] - w[0][i]).abs() / (lim[i].acceleration * DT)))
-        .fold(0.0, f32::max)
-}
-
-fn worst_jerk_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
-    let lim = r.ctl.chain().limits();
-    rows.windows(3)
-        .flat_map(|w| {
-            (0..DOF).map(move |i| {
-                let d2 = (w[2][i] - w[1][i]) - (w[1][i] - w[0][i]);
-                d2.abs() / (DT * DT) / lim[i].jerk
-            })
-        })
-        .fold(0.0, f32::max)
-}
-
 /// A copy of a `ClearFault` that arrives after its reply was forgotten is refused, not
 /// executed: before, copy 3 of one `chasles clear` arriving at 2.21 s cleared an e-stop
 /// another operator latched at 0.70 s.

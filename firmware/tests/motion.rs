@@ -13,8 +13,6 @@ use chasles_firmware::controller::JOINT_MOVE_HEADROOM;
 use chasles_firmware::model;
 use rig::*;
 
-const DT: f32 = 1e-3;
-
 /// The commanded velocities of `ticks` ticks (one row per tick, the one before first).
 fn record(r: &mut Rig, ticks: u32) -> Vec<[f32; DOF]> {
     let mut out = vec![r.ctl.commanded()];
@@ -23,29 +21,6 @@ fn record(r: &mut Rig, ticks: u32) -> Vec<[f32; DOF]> {
         out.push(r.ctl.commanded());
     }
     out
-}
-
-/// Largest per-tick change of the command, as a multiple of each joint's `a_max·dt`.
-fn worst_accel_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
-    let lim = r.ctl.chain().limits();
-    rows.windows(2)
-        .flat_map(|w| (0..DOF).map(move |i| (w[1][i] - w[0][i]).abs() / (lim[i].acceleration * DT)))
-        .fold(0.0, f32::max)
-}
-
-/// Largest per-tick change of the command's acceleration (the second difference of
-/// the commanded velocities), as a multiple of each joint's `j_max`: the jerk of what
-/// the drives are sent, feedback included.
-fn worst_jerk_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
-    let lim = r.ctl.chain().limits();
-    rows.windows(3)
-        .flat_map(|w| {
-            (0..DOF).map(move |i| {
-                let d2 = (w[2][i] - w[1][i]) - (w[1][i] - w[0][i]);
-                d2.abs() / (DT * DT) / lim[i].jerk
-            })
-        })
-        .fold(0.0, f32::max)
 }
 
 fn worst_speed_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {

@@ -15,8 +15,6 @@ use chasles_firmware::model;
 use proptest::prelude::*;
 use rig::*;
 
-const DT: f32 = 1e-3;
-
 #[derive(Clone, Debug)]
 // A test's step list: the size of a command does not matter here.
 #[allow(clippy::large_enum_variant)]

@@ -124,11 +124,11 @@ impl<const N: usize> Controller<N> {
         let State::Jog {
             twist,
             frame,
-            until,
             ramp,
             ending,
             next,
             fault,
+            ..
         } = self.state
         else {
             return None;
@@ -170,19 +170,20 @@ impl<const N: usize> Controller<N> {
             }
             return Some(Joints::zeros());
         }
-        let (twist, frame, ramp, next) = match next {
-            Some((t, f)) if at_rest => (t, f, AxisState::at_rest(0.0), None),
-            _ => (twist, frame, step, next),
-        };
-        self.state = State::Jog {
-            twist,
-            frame,
-            until,
-            ramp,
-            ending,
-            next,
-            fault,
-        };
+        if let State::Jog {
+            twist: t,
+            frame: f,
+            ramp: r,
+            next: n,
+            ..
+        } = &mut self.state
+        {
+            match n.take() {
+                // At rest on the old line: the waiting twist takes over.
+                Some((nt, nf)) if at_rest => (*t, *f, *r) = (nt, nf, AxisState::at_rest(0.0)),
+                waiting => (*n, *r) = (waiting, step),
+            }
+        }
         Some(u * step.velocity.max(0.0))
     }
 

@@ -145,14 +145,9 @@ impl Rig {
     }
 
     pub fn request(&mut self, command: Command) -> Result<Reply, Refusal> {
-        let seq = self.send(command);
-        self.step();
-        let i = self
-            .responses
-            .iter()
-            .position(|r| r.seq == seq)
-            .expect("a response with the request's seq");
-        self.responses.remove(i).result
+        self.seq += 1;
+        let seq = self.seq;
+        request_seq(self, seq, command)
     }
 
     pub fn ok(&mut self, command: Command) -> Reply {
@@ -238,4 +233,44 @@ pub fn tol() -> Tolerance {
 
 pub fn pose_of(q: [f32; DOF]) -> Pose<f32> {
     model::ur5().unwrap().fk(&Joints::from(q))
+}
+
+/// The control period of the rig (1 kHz).
+pub const DT: f32 = 1e-3;
+
+/// Sends `command` under sequence number `seq` (a retry reuses one) and returns its
+/// reply.
+pub fn request_seq(r: &mut Rig, seq: u32, command: Command) -> Result<Reply, Refusal> {
+    let f = wire::encode(&Request { seq, command }).unwrap();
+    r.link.inbox.extend(f.iter());
+    r.step();
+    let i = r
+        .responses
+        .iter()
+        .position(|x| x.seq == seq)
+        .expect("a reply with the request's seq");
+    r.responses.remove(i).result
+}
+
+/// Largest per-tick change of the command, as a multiple of each joint's `a_max·dt`.
+pub fn worst_accel_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
+    let lim = r.ctl.chain().limits();
+    rows.windows(2)
+        .flat_map(|w| (0..DOF).map(move |i| (w[1][i] - w[0][i]).abs() / (lim[i].acceleration * DT)))
+        .fold(0.0, f32::max)
+}
+
+/// Largest per-tick change of the command's acceleration (the second difference of
+/// the commanded velocities), as a multiple of each joint's `j_max`: the jerk of what
+/// the drives are sent, feedback included.
+pub fn worst_jerk_ratio(r: &Rig, rows: &[[f32; DOF]]) -> f32 {
+    let lim = r.ctl.chain().limits();
+    rows.windows(3)
+        .flat_map(|w| {
+            (0..DOF).map(move |i| {
+                let d2 = (w[2][i] - w[1][i]) - (w[1][i] - w[0][i]);
+                d2.abs() / (DT * DT) / lim[i].jerk
+            })
+        })
+        .fold(0.0, f32::max)
 }
