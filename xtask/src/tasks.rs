@@ -56,6 +56,32 @@ pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
     let mut fmt = cargo(root);
     fmt.args(["fmt", "--all", "--check"]);
     run(fmt, "cargo fmt --check")?;
+    // The no-panic argument rests on the crates' clippy denials
+    // (`indexing_slicing`, `unwrap_used`, `expect_used`, `panic`): a warning fails the
+    // run, and so does a broken doc link. The bench crate builds C++ peers with cmake
+    // and has its own `cargo bench`.
+    let mut clippy = cargo(root);
+    clippy.args([
+        "clippy",
+        "--workspace",
+        "--exclude",
+        "chasles-bench",
+        "--all-targets",
+        "--",
+        "-D",
+        "warnings",
+    ]);
+    run(clippy, "cargo clippy -D warnings")?;
+    let mut doc = cargo(root);
+    doc.args([
+        "doc",
+        "--workspace",
+        "--exclude",
+        "chasles-bench",
+        "--no-deps",
+    ])
+    .env("RUSTDOCFLAGS", "-D warnings");
+    run(doc, "cargo doc (RUSTDOCFLAGS=-D warnings)")?;
     nostd(root)?;
     // The Cortex-M firmware image (its no_std build), its flash/RAM budget, and the
     // on-target bench/self-test; the QEMU end-to-end tests get the image's path.

@@ -154,7 +154,7 @@ impl TickSource for WallClock {
     }
 }
 
-/// Options of [`run`].
+/// Options of [`run()`].
 #[derive(Clone, Debug, Default)]
 #[non_exhaustive]
 pub struct Options {
