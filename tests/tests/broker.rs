@@ -316,10 +316,22 @@ fn an_estop_overtakes_a_flood(port: &str, name: &str) {
     let t_flood = Instant::now();
     let written = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let so_far = written.clone();
+    // The writer waits at a third of the flood until the e-stop is out, so the e-stop
+    // always meets the flood mid-way (a descheduled test thread once found it over).
+    let estop_sent = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let go = estop_sent.clone();
     let write = std::thread::spawn(move || {
         for chunk in burst.chunks(16 << 10) {
             writer.write_all(chunk)?;
-            so_far.fetch_add(chunk.len(), std::sync::atomic::Ordering::SeqCst);
+            let done = so_far.fetch_add(chunk.len(), std::sync::atomic::Ordering::SeqCst);
+            if done + chunk.len() >= bytes / 3 {
+                let t = Instant::now();
+                while !go.load(std::sync::atomic::Ordering::SeqCst)
+                    && t.elapsed() < Duration::from_secs(5)
+                {
+                    std::thread::sleep(Duration::from_micros(50));
+                }
+            }
         }
         Ok::<_, std::io::Error>(t_flood.elapsed())
     });
@@ -360,6 +372,7 @@ fn an_estop_overtakes_a_flood(port: &str, name: &str) {
 
     let t0 = Instant::now();
     e.send(1, Command::EStop);
+    estop_sent.store(true, std::sync::atomic::Ordering::SeqCst);
     let ack = e.read(Some(1), Duration::from_secs(30));
     let acked = t0.elapsed();
     e.send(2, Command::GetState);
