@@ -1,7 +1,7 @@
 //! Jerk-limited trajectories, chasles f64 and f32: one 6-joint plan (from rest, and
 //! re-planned from a mid-motion state as on a preemption), one 6-joint sample (the
 //! per-tick cost), the 1-D re-plan of a path parameter whose speed cap dropped below
-//! its current speed, and one `velocity_step`. Limits are the defaults
+//! its current speed, and one `velocity_step`. Limits are the chain's defaults
 //! (10 rad/s², 100 rad/s³) with 3.15 rad/s.
 
 use std::hint::black_box;

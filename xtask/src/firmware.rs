@@ -29,7 +29,7 @@ pub const RAM_BUDGET: u64 = 32 * 1024;
 /// the tick takes more than half of it.
 pub const STACK_BUDGET: u64 = 12 * 1024;
 
-/// Flash budget of the Nucleo-F446RE image (text + data): issue 10's 128 KiB (the
+/// Flash budget of the Nucleo-F446RE image (text + data): the real board's 128 KiB (the
 /// STM32F446RE has 512 KiB; the rest is left for what the arm's application adds).
 pub const NUCLEO_FLASH_BUDGET: u64 = 128 * 1024;
 /// Static RAM budget of the Nucleo-F446RE image (data + bss + stack).
@@ -431,9 +431,9 @@ pub fn run_bench(bench: &Path) -> Result<Vec<Figure>, String> {
 }
 
 /// Goal for the 6-DoF `f32` resolved-rate control step (FK + J^b + log + DLS +
-/// limits) on the Cortex-M4F, in instructions (issue 12); `bench-mcu` fails above it.
+/// limits) on the Cortex-M4F, in instructions; `bench-mcu` fails above it.
 pub const STEP_GOAL: u64 = 5_000;
-/// Goal for the 6-DoF `f32` forward kinematics alone, in instructions (issue 12).
+/// Goal for the 6-DoF `f32` forward kinematics alone, in instructions.
 pub const FK_GOAL: u64 = 800;
 
 /// `cargo xtask bench-mcu`: build, run the bench, summarise against the goals; fails
