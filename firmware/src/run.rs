@@ -41,15 +41,16 @@ pub trait Platform<J> {
     }
     /// True for a board whose plant is simulated in step with the controller: a step
     /// that wakes late runs every tick it missed, one control step and one plant tick
-    /// each (up to [`LOCKSTEP_MAX`] in a burst), so simulated time never skips a tick
+    /// each (up to [`LOCKSTEP_MAX`] in a burst, simulated time slipping behind the
+    /// clock by the rest of a longer stall), so simulated time never skips a tick
     /// because the host was busy. A real board's ticks are real time: false.
     fn lockstep(&self) -> bool {
         false
     }
 }
 
-/// The most missed ticks a lockstep board replays in one burst; a longer stall is one
-/// late step (an overrun, as on a real board).
+/// The most missed ticks a lockstep board replays in one burst; simulated time slips
+/// by the rest of a longer stall (see [`LoopTime`]).
 pub const LOCKSTEP_MAX: u32 = 50;
 
 /// A debounced input: active once it has read active on `need` consecutive samples,
@@ -82,24 +83,52 @@ impl Debounce {
     }
 }
 
-/// One iteration of the loop: waits for a tick after `last`, steps the controller,
-/// feeds the watchdog. Returns the tick it stepped.
+/// Where the loop is in time: the last tick it stepped, and how far the ticks it steps
+/// have fallen behind the clock's. Only a [`Platform::lockstep`] board falls behind:
+/// a stall longer than [`LOCKSTEP_MAX`] (the host descheduled the simulator, or QEMU's
+/// emulated SysTick caught up a burst of periods at once) replays that many ticks and
+/// lets simulated time slip by the rest, as if the whole simulation had paused — the
+/// plant is simulated, so a host stall is not time that passed for the arm. The ticks
+/// the controller sees (its watchdog, telemetry, move clocks) stay gap-free.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoopTime {
+    /// The last tick stepped, in the loop's ticks.
+    pub last: u32,
+    /// Clock ticks minus loop ticks (0 on a board that is not in lockstep).
+    pub slip: u32,
+}
+
+impl LoopTime {
+    /// Before the first step: that step runs at once, at the clock's tick `now`.
+    #[must_use]
+    pub const fn starting_at(now: u32) -> Self {
+        Self {
+            last: now.wrapping_sub(1),
+            slip: 0,
+        }
+    }
+}
+
+/// One iteration of the loop: waits for a tick after `time.last`, steps the
+/// controller (on a lockstep board, every tick it missed, up to [`LOCKSTEP_MAX`]),
+/// feeds the watchdog. Returns the loop's time after it.
 pub fn step<const N: usize, J, L, C, P>(
     ctl: &mut Controller<N>,
     joints: &mut J,
     link: &mut L,
     clock: &mut C,
     platform: &mut P,
-    last: u32,
-) -> u32
+    time: LoopTime,
+) -> LoopTime
 where
     J: JointIo<N>,
     L: ByteLink,
     C: TickSource,
     P: Platform<J>,
 {
-    let now = loop {
-        let t = clock.now();
+    let LoopTime { mut last, mut slip } = time;
+    let mut now = loop {
+        let t = clock.now().wrapping_sub(slip);
         if t != last {
             break t;
         }
@@ -107,14 +136,17 @@ where
         // next tick (a back-to-back round trip is not one period long).
         ctl.serve(joints, link);
         let c: &C = clock;
-        platform.wait_for_interrupt(&|| c.now() == last);
+        platform.wait_for_interrupt(&|| c.now().wrapping_sub(slip) == last);
     };
-    let mut last = last;
-    let gap = now.wrapping_sub(last);
-    if platform.lockstep() && gap > 1 && gap <= LOCKSTEP_MAX {
+    if platform.lockstep() {
+        let gap = now.wrapping_sub(last);
+        if gap > LOCKSTEP_MAX {
+            slip = slip.wrapping_add(gap - LOCKSTEP_MAX);
+            now = last.wrapping_add(LOCKSTEP_MAX);
+        }
         while last.wrapping_add(1) != now {
             last = last.wrapping_add(1);
-            one_step(ctl, joints, link, clock, platform, last, 1);
+            one_step(ctl, joints, link, clock, platform, last, slip, 1);
         }
     }
     one_step(
@@ -124,12 +156,15 @@ where
         clock,
         platform,
         now,
+        slip,
         now.wrapping_sub(last),
     );
-    now
+    LoopTime { last: now, slip }
 }
 
-/// The step of tick `now`, `elapsed` ticks after the previous one.
+/// The step of the loop's tick `now` (the clock's `now + slip`), `elapsed` ticks after
+/// the previous one.
+#[allow(clippy::too_many_arguments)]
 fn one_step<const N: usize, J, L, C, P>(
     ctl: &mut Controller<N>,
     joints: &mut J,
@@ -137,6 +172,7 @@ fn one_step<const N: usize, J, L, C, P>(
     clock: &mut C,
     platform: &mut P,
     now: u32,
+    slip: u32,
     elapsed: u32,
 ) where
     J: JointIo<N>,
@@ -149,7 +185,8 @@ fn one_step<const N: usize, J, L, C, P>(
         // Always accepted; the reply is for a host, there is none here.
         let _ = ctl.handle(Command::EStop);
     }
-    clock.begin_step(now);
+    // The clock's own tick: the step's cost is counted from it.
+    clock.begin_step(now.wrapping_add(slip));
     // The tick woken for, not the clock read again: the platform accounted `now`.
     ctl.tick_at(now, joints, link, &*clock);
     platform.feed_watchdog();
@@ -170,9 +207,9 @@ pub fn run<const N: usize, J, L, C, P>(
 {
     // The first step runs at once: the joints are read (and motion allowed) before
     // any request is served between ticks.
-    let mut last = clock.now().wrapping_sub(1);
+    let mut time = LoopTime::starting_at(clock.now());
     while platform.keep_running() {
-        last = step(ctl, joints, link, clock, platform, last);
+        time = step(ctl, joints, link, clock, platform, time);
     }
 }
 
@@ -285,8 +322,15 @@ mod tests {
         let clock = Clock(Cell::new(7));
         let mut c = &clock;
         let mut b = Board::default();
-        let t = step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 4);
-        assert_eq!((t, b.waits, b.elapsed, b.feeds), (7, 0, 3, 1));
+        let t = step(
+            &mut ctl,
+            &mut Joints,
+            &mut NoLink,
+            &mut c,
+            &mut b,
+            LoopTime { last: 4, slip: 0 },
+        );
+        assert_eq!((t.last, b.waits, b.elapsed, b.feeds), (7, 0, 3, 1));
     }
 
     /// Joints whose reading or command fails on joint 2 from a given call on.
@@ -351,7 +395,8 @@ mod tests {
             estop: true,
             ..Board::default()
         };
-        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 0);
+        let t = LoopTime { last: 0, slip: 0 };
+        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, t);
         assert_eq!(ctl.fault(), Some(Fault::EStop));
         assert!(ctl
             .handle(Command::ClearFault {
@@ -360,7 +405,8 @@ mod tests {
             .is_ok());
         assert_eq!(ctl.mode(), Mode::Idle);
         clock.0.set(2);
-        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 1);
+        let t = LoopTime { last: 1, slip: 0 };
+        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, t);
         assert_eq!(ctl.fault(), Some(Fault::EStop), "held input re-latches");
         b.estop = false;
         assert!(ctl
@@ -369,7 +415,8 @@ mod tests {
             })
             .is_ok());
         clock.0.set(3);
-        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, 2);
+        let t = LoopTime { last: 2, slip: 0 };
+        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, t);
         assert_eq!(ctl.mode(), Mode::Idle, "released input stays cleared");
     }
 
@@ -423,8 +470,8 @@ mod tests {
             steps: 0,
             stall: 3,
         };
-        let mut last = clock.now().wrapping_sub(1);
-        last = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, last);
+        let mut time = LoopTime::starting_at(clock.now());
+        time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
         let mut target = model::READY;
         for (q, d) in target.iter_mut().zip([1.5f32, -0.8, 0.9, 1.2, -1.5, 2.0]) {
             *q += d;
@@ -440,7 +487,7 @@ mod tests {
         let mut fastest = 0f32;
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         for k in 0..(duration * 1000.0) as u32 {
-            last = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, last);
+            time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
             assert_eq!(ctl.fault().or(ctl.pending_fault()), None, "tick {k}");
             let lim = ctl.chain().limits();
             fastest = ctl
@@ -452,5 +499,81 @@ mod tests {
         assert!(p.steps > 500, "{} steps", p.steps);
         // The stalls came while joints moved near full speed.
         assert!(fastest > 0.9, "fastest joint at {fastest} of its limit");
+    }
+
+    /// A lockstep board whose clock jumps by `jump` ticks once, at step 100 of a move.
+    struct Jumping<'a> {
+        clock: &'a Clock,
+        steps: u32,
+        jump: u32,
+        elapsed: u32,
+    }
+    impl Platform<crate::plant::Plant<6>> for Jumping<'_> {
+        fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
+            assert!(idle());
+            let by = if self.steps == 100 { self.jump } else { 1 };
+            self.clock.0.set(self.clock.0.get().wrapping_add(by));
+        }
+        fn feed_watchdog(&mut self) {}
+        fn before_step(&mut self, plant: &mut crate::plant::Plant<6>, elapsed: u32) {
+            plant.advance();
+            self.elapsed += elapsed;
+            self.steps += 1;
+        }
+        fn lockstep(&self) -> bool {
+            true
+        }
+    }
+
+    /// A stall of a lockstep board, short or long, is never a missed tick: up to
+    /// [`LOCKSTEP_MAX`] ticks are replayed one by one and simulated time slips by the
+    /// rest, so the controller's ticks stay gap-free, its plant advances one tick per
+    /// step, and a move at full speed neither overruns nor lags its reference.
+    #[test]
+    fn a_lockstep_board_replays_a_short_stall_and_slips_a_long_one() {
+        for jump in [7, LOCKSTEP_MAX, LOCKSTEP_MAX + 1, 400, 5_000] {
+            let id = Identity::new("t", CostUnit::Cycles);
+            let cfg = Config {
+                watchdog_ms: crate::wire::MAX_WATCHDOG_MS,
+                ..Config::default()
+            };
+            let (mut ctl, mut plant) = crate::board::simulated_arm_with(id, cfg).expect("arm");
+            let clock = Clock(Cell::new(u32::MAX - 60));
+            let mut c = &clock;
+            let mut p = Jumping {
+                clock: &clock,
+                steps: 0,
+                jump,
+                elapsed: 0,
+            };
+            let mut time = LoopTime::starting_at(clock.now());
+            time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
+            let mut target = model::READY;
+            target[0] += 3.0;
+            assert!(ctl
+                .handle(Command::MoveJoints {
+                    target: crate::wire::JointVec::from_slice(&target).expect("6 joints"),
+                })
+                .is_ok());
+            let first = ctl.telemetry().tick.wrapping_sub(p.steps - 1);
+            while p.steps < 400 {
+                time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
+                assert_eq!(ctl.fault().or(ctl.pending_fault()), None, "jump {jump}");
+            }
+            assert_eq!(ctl.telemetry().counters.loop_overruns, 0, "jump {jump}");
+            assert_eq!(p.elapsed, p.steps, "jump {jump}: one plant tick a step");
+            assert_eq!(
+                ctl.telemetry().tick.wrapping_sub(first),
+                p.steps - 1,
+                "jump {jump}: a step for every tick the controller saw"
+            );
+            let slipped = jump.saturating_sub(LOCKSTEP_MAX);
+            assert_eq!(time.slip, slipped, "jump {jump}");
+            assert_eq!(
+                time.last.wrapping_add(time.slip),
+                clock.now(),
+                "jump {jump}: the loop's time is the clock's less the slip"
+            );
+        }
     }
 }

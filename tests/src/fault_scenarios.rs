@@ -108,6 +108,12 @@ fn bad_frames(t: &Telemetry) -> u32 {
 
 // ----- link loss -----
 
+/// How long past the watchdog a link-loss scenario waits, in wall time, for the stop
+/// (a failure's timeout only): the boards run simulated time in lockstep, which falls
+/// behind wall time on a loaded host (measured 3–4× slower with six busy processes on
+/// two cores); the bounds themselves are in the device's ticks.
+const STOP_WAIT: Duration = Duration::from_secs(20);
+
 /// The watchdog the link-loss scenarios set, per board. On QEMU it is longer: QEMU
 /// polls a hung-up pty once a second (and drops the guest's output meanwhile), so the
 /// port-closed watcher sees nothing for up to a second; and a 300 ms watchdog on a
@@ -192,8 +198,9 @@ struct Stop {
     ticks_min: u32,
     ticks_max: u32,
     dist: f32,
-    /// The device's state when it was first seen stopped (for the failure message).
-    state: (Mode, Option<Fault>),
+    /// The device's state when it was first seen stopped, the fault it latched after
+    /// and its missed-tick count then (for the failure message).
+    state: (Mode, Option<Fault>, Option<Fault>, u32),
 }
 
 fn measure_stop(feed: &Feed, telemetry: &[Telemetry]) -> Stop {
@@ -212,7 +219,15 @@ fn measure_stop(feed: &Feed, telemetry: &[Telemetry]) -> Stop {
         ticks_min: stopped.tick - last.tick,
         ticks_max: stopped.tick - feed.before.tick,
         dist,
-        state: (stopped.mode, stopped.fault),
+        state: (
+            stopped.mode,
+            stopped.fault,
+            telemetry
+                .iter()
+                .find(|t| t.tick >= stopped.tick && t.fault.is_some())
+                .and_then(|t| t.fault),
+            stopped.counters.loop_overruns,
+        ),
     }
 }
 
@@ -234,7 +249,7 @@ fn assert_stop_bounds(what: &str, wd: u16, stop: &Stop, g: &Gains, vmax: f32) {
     assert!(
         stop.ticks_max > u32::from(wd),
         "{what}: stopped before the watchdog ({} ticks after the state before the last \
-         heartbeat; mode and fault then: {:?})",
+         heartbeat; mode, fault, the fault latched after and the missed ticks then: {:?})",
         stop.ticks_max,
         stop.state
     );
@@ -306,7 +321,7 @@ pub fn link_loss_port_closed(b: &Board) {
     // device's own telemetry (every tick).
     let port = Port::open(&b.pty).expect("reopen");
     let mut watcher = Client::new(port);
-    let deadline = Instant::now() + Duration::from_millis(u64::from(wd) + 3000);
+    let deadline = Instant::now() + Duration::from_millis(u64::from(wd)) + STOP_WAIT;
     while Instant::now() < deadline
         && !watcher
             .telemetry
@@ -350,7 +365,7 @@ pub fn link_loss_bytes_stopped(b: &Board) {
     let last = &feed.after;
     // The port stays open; the host just stops sending.
     let from = c.telemetry.len();
-    let deadline = Instant::now() + Duration::from_millis(u64::from(wd) + 3000);
+    let deadline = Instant::now() + Duration::from_millis(u64::from(wd)) + STOP_WAIT;
     while Instant::now() < deadline
         && !c.telemetry[from..]
             .iter()
@@ -474,22 +489,17 @@ pub fn garbage_flood(b: &Board) {
         "replies or telemetry dropped under the flood"
     );
     assert_eq!(rx_lost, 0, "received bytes lost under the flood");
-    // The loop kept ticking: the tick counter advanced with wall time, and steps were
-    // run (ticks less the skipped ones, counted as overruns). The simulator's clock is
-    // wall time, so a loaded machine makes it skip ticks whatever the link does
-    // (measured 4–29 % with and without the flood; the quiet window's figure is
-    // printed beside it), hence a floor that only catches a stalled loop: the flood
-    // itself (≤ 1 KiB read per tick) costs microseconds a tick.
-    // The simulator's tick counter follows wall time. On QEMU (without -icount) it
-    // counts SysTick interrupts, a host timer that a loaded host makes lose periods
-    // (measured 47-73 % of wall time), whatever the firmware does: no floor there. On
-    // both, the loop's own health is the fraction of steps run (below), and
-    // `tests/qemu_overrun.rs` shows the missed ticks deterministically, under -icount.
+    // The loop kept ticking through the flood (it reads at most 1 KiB a tick, which
+    // costs microseconds) and, the boards being in lockstep, missed no tick: a host
+    // stall replays the ticks it held up or slips simulated time, never a late step.
+    // Simulated time may fall behind wall time on a loaded machine (QEMU's SysTick,
+    // a host timer, ran at 47–73 % of wall time on one): the floor, on the simulator
+    // only, catches a stalled loop, not a busy host.
     if b.kind == Kind::Sim {
-        assert!(ticks * 10 >= wall_ms * 8, "{ticks} ticks in {wall_ms} ms");
+        assert!(ticks * 2 >= wall_ms, "{ticks} ticks in {wall_ms} ms");
     }
-    assert!(
-        overruns * 4 <= ticks * 3,
+    assert_eq!(
+        overruns, 0,
         "{overruns} overruns in {ticks} ticks (quiet: {quiet_overruns} in {quiet_ticks})"
     );
     assert!(bad > 0, "the garbage was not counted");

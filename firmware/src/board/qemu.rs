@@ -440,9 +440,11 @@ impl<const SPINS: bool> Platform<Plant<DOF>> for Mps2<SPINS> {
     }
 
     /// The plant is simulated: ticks a loaded host made the emulated SysTick miss
-    /// are replayed (a real board's are real time). The stall image's 250 ms stalls
-    /// are longer than a burst: they stay late steps, counted as on a real board.
+    /// are replayed, or simulated time slips (a real board's are real time). The
+    /// test images are not in lockstep: the stall image's stalls are the loop's own,
+    /// and the spinning image's clock under `-icount` is its instruction count, so
+    /// a tick either misses is the firmware's, counted as on a real board.
     fn lockstep(&self) -> bool {
-        true
+        self.stall.is_none() && !SPINS
     }
 }
