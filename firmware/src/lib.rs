@@ -58,7 +58,7 @@
     )
 )]
 
-#[cfg(feature = "sim")]
+#[cfg(any(test, feature = "sim"))]
 extern crate std;
 
 pub mod board;

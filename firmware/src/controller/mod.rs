@@ -49,14 +49,28 @@
 //!
 //! [`LinePath`]: chasles_core::path::LinePath
 
+//! The controller is a composition of parts that own their state, each in its own
+//! file with its own tests:
+//!
+//! - the model (`model.rs`): the chain, its dynamics, the hard limits, the settings
+//!   with the gains (held once) and the control-law settings derived from them;
+//! - the link session (`session.rs`): frame decoder, transmit queue, reply cache,
+//!   telemetry timing, the watchdog's feed — it needs nothing of the rest, so it can
+//!   be served at another priority than the control step;
+//! - the motion (`motion/`): the mode, trajectory, line, commanded state, tracking
+//!   and move ids, with the output guard;
+//! - health (`health.rs`): the loop's timing and counters, the sensor's state and the
+//!   measured positions.
+//!
+//! This file runs the tick across them; `commands.rs` serves one command.
+
 mod commands;
 mod config;
-mod guard;
-mod jog;
-mod link;
-mod modes;
+mod health;
+mod model;
 mod motion;
 mod replies;
+mod session;
 
 pub use config::{
     Config, ConfigError, Identity, MAX_DECELERATION, MAX_GAIN, MAX_JOG_ANGULAR, MAX_JOG_LINEAR,
@@ -66,20 +80,19 @@ pub use config::{
 pub use motion::JOINT_MOVE_HEADROOM;
 pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS, SEEN_SLOTS};
 
-use chasles_core::control::{JogConfig, JointPConfig, PoseLawConfig};
 use chasles_core::dynamics::DynamicChain;
-use chasles_core::trajectory::{AxisState, JointTrajectory};
+use chasles_core::trajectory::AxisState;
 use chasles_core::wire::{
-    self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Gains, Info, Mode, MoveReport,
-    MoveStatus, Telemetry, WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
+    self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Info, Mode, MoveReport, Telemetry,
+    WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
 };
-use chasles_core::{Chain, JointLimits, Joints, Pose};
-use heapless::Deque;
+use chasles_core::{Chain, JointLimits};
 
 use crate::hal::{ByteLink, JointIo, TickSource};
-use config::{check_bounds, check_gains, telemetry_period_ok, watchdog_ok};
-use link::Priority;
-use modes::{Diag, State};
+use health::Health;
+use model::ArmModel;
+use motion::{Ctx, Motion};
+use session::{LinkSession, Priority};
 
 fn index_u8(i: usize) -> u8 {
     u8::try_from(i).unwrap_or(u8::MAX)
@@ -88,57 +101,16 @@ fn index_u8(i: usize) -> u8 {
 /// The arm controller for an `N`-joint model. Heap-free.
 #[derive(Clone, Debug)]
 pub struct Controller<const N: usize> {
-    chain: Chain<f32, N>,
-    /// The active chain with the uploaded link inertias ([`Command::SetInertias`]);
-    /// cleared by a model upload.
-    ///
-    /// [`Command::SetInertias`]: chasles_core::wire::Command::SetInertias
-    dynamics: Option<DynamicChain<f32, N>>,
-    /// `g(q)` of the last tick, when the inertias are set.
-    gravity: Option<Joints<f32, N>>,
-    /// The limits of the model the controller was built with: an uploaded model may
-    /// narrow them, never widen them.
-    hard: [JointLimits<f32>; N],
-    cfg: Config,
+    /// The model and the settings in force.
+    model: ArmModel<N>,
+    /// The link: frames in, replies and telemetry out.
+    session: LinkSession,
+    /// The mode and the command.
+    motion: Motion<N>,
+    /// The loop's timing and the sensor.
+    health: Health<N>,
+    /// Who the firmware is (reported by `GetInfo`).
     id: Identity,
-    rr: PoseLawConfig<f32>,
-    jog: JogConfig<f32>,
-    joint: JointPConfig<f32>,
-    state: State<N>,
-    /// The joint trajectory of the current (or last) joint move.
-    traj: JointTrajectory<f32, N>,
-    /// The current (or last) straight-line move.
-    line: motion::LineMove,
-    started: bool,
-    now: u32,
-    last_rx: u32,
-    /// Measured positions (the last good reading).
-    q: Joints<f32, N>,
-    /// The commanded state per joint: reference position, commanded velocity and
-    /// acceleration (what a preempting trajectory starts from).
-    cmd: [AxisState<f32>; N],
-    /// Velocities commanded on the last tick.
-    qd: Joints<f32, N>,
-    /// The acceleration of the last tick's command, `(qd − qd_before)/period` (what
-    /// the guard's jerk limit starts from).
-    qdd: Joints<f32, N>,
-    /// What the mode asked the guard for on the last tick.
-    request: Joints<f32, N>,
-    /// The time since the last step (s; one period but after a late tick).
-    elapsed: f32,
-    tracking: Option<f32>,
-    missed_run: u32,
-    sensor_ok: bool,
-    tool: Option<Pose<f32>>,
-    diag: Diag,
-    move_id: u32,
-    last_move: MoveReport,
-    counters: Counters,
-    rx: wire::Decoder,
-    replies: replies::ReplyCache,
-    tx: Deque<u8, TX_CAPACITY>,
-    telemetry_countdown: u16,
-    frame_error_sent: bool,
 }
 
 impl<const N: usize> Controller<N> {
@@ -152,97 +124,26 @@ impl<const N: usize> Controller<N> {
     /// acceleration or jerk limits (or a prismatic joint's position limits) are not
     /// finite.
     pub fn try_new(chain: Chain<f32, N>, cfg: Config, id: Identity) -> Result<Self, ConfigError> {
-        if cfg.tick_hz == 0 {
-            return Err(ConfigError::TickRate);
-        }
-        check_gains(&cfg.gains).map_err(ConfigError::Gains)?;
-        if !telemetry_period_ok(cfg.telemetry_period) || !watchdog_ok(cfg.watchdog_ms) {
-            return Err(ConfigError::OutOfRange);
-        }
-        check_bounds(&cfg)?;
-        for (i, (l, k)) in chain.limits().iter().zip(chain.kinds()).enumerate() {
-            let rates = [l.velocity, l.acceleration, l.jerk];
-            let prismatic = *k == chasles_core::JointKind::Prismatic;
-            let floors = l.acceleration >= wire::MIN_ACCELERATION && l.jerk >= wire::MIN_JERK;
-            if !config::all_finite(&rates)
-                || !floors
-                || (prismatic && !config::all_finite(&[l.lower, l.upper]))
-            {
-                return Err(ConfigError::HardLimits { joint: index_u8(i) });
-            }
-        }
-        let mut c = Self {
-            hard: *chain.limits(),
-            chain,
-            dynamics: None,
-            gravity: None,
-            cfg,
+        Ok(Self {
+            model: ArmModel::try_new(chain, cfg)?,
+            session: LinkSession::new(cfg.telemetry_period),
+            motion: Motion::new(),
+            health: Health::new(),
             id,
-            rr: PoseLawConfig::default(),
-            jog: JogConfig::default(),
-            joint: JointPConfig::default(),
-            state: State::Idle,
-            traj: JointTrajectory::at_rest(&[0.0; N]),
-            line: motion::LineMove::idle(),
-            started: false,
-            now: 0,
-            last_rx: 0,
-            q: Joints::zeros(),
-            cmd: [AxisState {
-                position: 0.0,
-                velocity: 0.0,
-                acceleration: 0.0,
-            }; N],
-            qd: Joints::zeros(),
-            qdd: Joints::zeros(),
-            request: Joints::zeros(),
-            elapsed: 0.0,
-            tracking: None,
-            missed_run: 0,
-            sensor_ok: true,
-            tool: None,
-            diag: Diag::default(),
-            move_id: 0,
-            last_move: MoveReport {
-                id: 0,
-                status: MoveStatus::None,
+        })
+    }
+
+    /// The motion, and what its steps and commands work with (the other parts).
+    fn split(&mut self) -> (&mut Motion<N>, Ctx<'_, N>) {
+        (
+            &mut self.motion,
+            Ctx {
+                model: &self.model,
+                q: self.health.positions(),
+                now: self.health.now(),
+                out: &mut self.session,
             },
-            counters: Counters::default(),
-            rx: wire::Decoder::new(),
-            replies: replies::ReplyCache::default(),
-            tx: Deque::new(),
-            telemetry_countdown: cfg.telemetry_period,
-            frame_error_sent: false,
-        };
-        c.apply_gains(cfg.gains);
-        Ok(c)
-    }
-
-    fn dt(&self) -> f32 {
-        1.0 / f32::from(self.cfg.tick_hz)
-    }
-
-    fn ms_to_ticks(&self, ms: u16) -> u32 {
-        self.ms_to_ticks_u32(u32::from(ms))
-    }
-
-    fn ms_to_ticks_u32(&self, ms: u32) -> u32 {
-        ms.saturating_mul(u32::from(self.cfg.tick_hz))
-            .div_ceil(1000)
-    }
-
-    fn apply_gains(&mut self, g: Gains) {
-        let lookahead = self.dt();
-        self.cfg.gains = g;
-        self.rr.linear_gain = g.linear;
-        self.rr.angular_gain = g.angular;
-        self.rr.dls.max_damping = g.damping;
-        self.rr.dls.sigma_threshold = g.sigma_threshold;
-        self.rr.limits.lookahead = lookahead;
-        self.jog.dls = self.rr.dls;
-        self.jog.limits = self.rr.limits;
-        self.joint.gain = g.joint;
-        self.joint.limits.lookahead = lookahead;
+        )
     }
 
     // ----- observation (tests, boards) -----
@@ -250,113 +151,110 @@ impl<const N: usize> Controller<N> {
     /// The current mode.
     #[must_use]
     pub fn mode(&self) -> Mode {
-        self.state.mode()
+        self.motion.mode()
     }
 
     /// The active fault, when faulted.
     #[must_use]
     pub fn fault(&self) -> Option<Fault> {
-        match self.state {
-            State::Faulted { fault } => Some(fault),
-            _ => None,
-        }
+        self.motion.fault()
     }
 
     /// The fault a ramped stop in progress will end in, if any.
     #[must_use]
     pub fn pending_fault(&self) -> Option<Fault> {
-        self.state.pending_fault()
+        self.motion.pending_fault()
     }
 
     /// The latest move's id and status.
     #[must_use]
     pub fn last_move(&self) -> MoveReport {
-        self.last_move
+        self.motion.last_move()
     }
 
     /// The active model.
     #[must_use]
     pub fn chain(&self) -> &Chain<f32, N> {
-        &self.chain
+        self.model.chain()
     }
 
     /// The firmware's hard limits (those of the model the controller was built with).
     #[must_use]
     pub fn hard_limits(&self) -> &[JointLimits<f32>; N] {
-        &self.hard
+        self.model.hard_limits()
     }
 
     /// The settings in force (gains, rates, timeouts).
     #[must_use]
     pub fn config(&self) -> &Config {
-        &self.cfg
+        self.model.config()
     }
 
     /// The velocities commanded on the last tick.
     #[must_use]
     pub fn commanded(&self) -> [f32; N] {
-        self.qd.into()
+        (*self.motion.commanded()).into()
     }
 
     /// The commanded state per joint (reference position, velocity, acceleration).
     #[must_use]
     pub fn commanded_state(&self) -> [AxisState<f32>; N] {
-        self.cmd
+        *self.motion.commanded_state()
     }
 
     /// The joint positions read on the last tick.
     #[must_use]
     pub fn positions(&self) -> [f32; N] {
-        self.q.into()
+        (*self.health.positions()).into()
     }
 
     /// The largest tracking error `|θ_ref − θ|` of the last tick, while following a
     /// trajectory.
     #[must_use]
     pub fn tracking_error(&self) -> Option<f32> {
-        self.tracking
+        self.motion.tracking()
     }
 
     /// The counters as telemetry reports them.
     #[must_use]
     pub fn counters(&self) -> Counters {
-        let s = self.rx.stats();
-        Counters {
-            crc_errors: s.bad_crc,
-            truncated: s.truncated,
-            oversized: s.oversized,
-            ..self.counters
-        }
+        self.health
+            .counters(self.session.counters(Counters::default()))
     }
 
     /// The state report (what `GetState` answers and telemetry sends).
     #[must_use]
     #[inline(never)]
     pub fn telemetry(&self) -> Telemetry {
-        let tool = self.tool.unwrap_or_else(|| self.chain.fk(&self.q));
-        let mut f = self.diag.flags;
-        if self.state.moving() {
+        let q = self.health.positions();
+        let tool = self
+            .motion
+            .tool()
+            .unwrap_or_else(|| self.model.chain().fk(q));
+        let diag = self.motion.diag();
+        let mut f = diag.flags;
+        if self.motion.moving() {
             f |= flags::WATCHDOG_ARMED;
         }
         if self.fault() == Some(Fault::EStop) {
             f |= flags::ESTOP_LATCHED;
         }
         Telemetry {
-            tick: self.now,
+            tick: self.health.now(),
             mode: self.mode(),
             fault: self.fault(),
             flags: f,
-            positions: joints_to_wire(&self.q),
-            velocities: joints_to_wire(&self.qd),
+            positions: joints_to_wire(q),
+            velocities: joints_to_wire(self.motion.commanded()),
             tool: WirePose::from_pose(&tool),
-            position_error: self.diag.position_error,
-            orientation_error: self.diag.orientation_error,
-            joint_error: self.diag.joint_error,
-            sigma_min: self.diag.sigma_min,
-            last_move: self.last_move,
+            position_error: diag.position_error,
+            orientation_error: diag.orientation_error,
+            joint_error: diag.joint_error,
+            sigma_min: diag.sigma_min,
+            last_move: self.motion.last_move(),
             counters: self.counters(),
-            tracking_error: self.tracking,
-            gravity_torque: self.gravity.as_ref().map(joints_to_wire),
+            tracking_error: self.motion.tracking(),
+            gravity_torque: self.model.gravity().map(joints_to_wire),
         }
     }
 
@@ -367,17 +265,65 @@ impl<const N: usize> Controller<N> {
         let _ = firmware.push_str(self.id.firmware);
         let mut board = heapless::String::new();
         let _ = board.push_str(self.id.board);
+        let cfg = self.model.config();
         Info {
             protocol_version: PROTOCOL_VERSION,
             firmware,
             version: self.id.version,
             board,
             dof: index_u8(N),
-            tick_hz: self.cfg.tick_hz,
+            tick_hz: cfg.tick_hz,
             max_payload: u16::try_from(MAX_PAYLOAD).unwrap_or(u16::MAX),
-            telemetry_period: self.cfg.telemetry_period,
-            watchdog_ms: self.cfg.watchdog_ms,
+            telemetry_period: cfg.telemetry_period,
+            watchdog_ms: cfg.watchdog_ms,
             cost_unit: self.id.cost_unit,
+        }
+    }
+
+    /// The gravity torques `g(q)` of the last tick, when the links' inertias are set.
+    #[must_use]
+    pub fn gravity_torques(&self) -> Option<[f32; N]> {
+        self.model.gravity().map(|g| (*g).into())
+    }
+
+    /// The active dynamic model, when the links' inertias are set.
+    #[must_use]
+    pub fn dynamics(&self) -> Option<&DynamicChain<f32, N>> {
+        self.model.dynamics()
+    }
+
+    // ----- the link -----
+
+    /// Serves the link between ticks: decodes and answers every frame that has
+    /// completed, and hands queued output to the link — so a request is answered as
+    /// soon as it arrives, not at the next tick. The run loop calls it while it waits
+    /// for the next tick (on an MCU, after each receive interrupt); the control step
+    /// itself runs only in [`tick`](Self::tick).
+    ///
+    /// An e-stop served here zeroes the drives at once, not at the next tick.
+    pub fn serve<J: JointIo<N>, L: ByteLink>(&mut self, joints: &mut J, link: &mut L) {
+        let latched = self.fault() == Some(Fault::EStop);
+        self.receive(link);
+        if !latched && self.fault() == Some(Fault::EStop) {
+            // Stop category 0: the drives get zero now. A drive that refuses is
+            // reported by the next tick, which commands zero again.
+            let _ = joints.command_velocities(&[0.0; N]);
+        }
+        self.session.flush(link);
+    }
+
+    /// Reads up to [`RX_BUDGET`] bytes and serves every request they complete (a
+    /// retried state-changing request gets its first reply, see `replies.rs`).
+    fn receive<L: ByteLink>(&mut self, link: &mut L) {
+        let now = self.health.now();
+        let ttl = self.model.ms_to_ticks_u32(wire::REPLY_TTL_MS);
+        self.session.begin_receive();
+        while let Some(req) = self.session.next_request(link, now) {
+            let (result, fresh) = match self.session.kept(&req.ticket, now, ttl) {
+                Some(kept) => (kept, false),
+                None => (self.handle(req.command), true),
+            };
+            self.session.answer(&req.ticket, result, now, fresh);
         }
     }
 
@@ -406,37 +352,29 @@ impl<const N: usize> Controller<N> {
         link: &mut L,
         clock: &C,
     ) {
-        let first = !self.started;
-        let elapsed = if self.started {
-            now.wrapping_sub(self.now)
-        } else {
-            self.started = true;
-            self.last_rx = now;
-            1
-        };
-        if elapsed > 1 {
-            let missed = elapsed - 1;
-            self.counters.loop_overruns = self.counters.loop_overruns.wrapping_add(missed);
-            self.missed_run = self.missed_run.saturating_add(missed);
-        } else {
-            self.missed_run = 0;
+        let (elapsed, first) = self.health.begin_tick(now);
+        if first {
+            self.session.feed_watchdog(now);
         }
-        self.now = now;
-        self.tool = None;
-        self.frame_error_sent = false;
+        self.motion.begin_tick();
+        self.session.begin_tick();
+        let cfg = *self.model.config();
         #[allow(clippy::cast_precision_loss)] // tick counts far below 2^24
-        let dt = self.dt() * elapsed.clamp(1, 1000) as f32;
-        self.elapsed = dt;
+        let dt = self.model.dt() * elapsed.clamp(1, 1000) as f32;
 
         // A failed reading (the driver names the joint), a non-finite one or an
         // impossible jump is a sensor fault.
         let bad = match joints.read_positions() {
             Ok(reading) => {
-                let bad = self.check_reading(&reading, dt, first);
+                let slack = (cfg.sensor_margin, cfg.sensor_slack);
+                let limits = self.model.limits();
+                let bad = self
+                    .health
+                    .check_reading(&reading, limits, dt, slack, first);
                 if bad.is_none() {
-                    self.q = Joints::from(reading);
+                    self.health.accept(reading);
                     if first {
-                        self.reset_reference();
+                        self.motion.reset_reference(self.health.positions());
                     }
                 }
                 bad
@@ -444,128 +382,48 @@ impl<const N: usize> Controller<N> {
             Err(e) => Some(usize::from(e.joint)),
         };
         // Before the link is served, so a state reply pairs g(q) with these positions.
-        self.update_gravity();
+        self.model.update_gravity(self.health.positions());
         self.receive(link);
+        self.health.set_sensor_ok(bad.is_none());
         if let Some(j) = bad {
             // Every tick a reading is bad faults, unless a fault is active or pending
             // (reported once): a fault cleared while the sensor is still dead, or one
             // that replaced an e-stop-time failure, faults again at once rather than
             // letting the arm move on frozen positions.
-            self.sensor_ok = false;
-            self.fault_with_ramp(Fault::SensorFault { joint: index_u8(j) });
-        } else {
-            self.sensor_ok = true;
+            let (m, mut cx) = self.split();
+            m.fault_with_ramp(&mut cx, Fault::SensorFault { joint: index_u8(j) });
         }
-        if self.missed_run >= u32::from(self.cfg.max_missed_ticks) {
-            self.missed_run = 0;
-            self.fault_with_ramp(Fault::Overrun);
+        if self.health.overran(cfg.max_missed_ticks) {
+            let (m, mut cx) = self.split();
+            m.fault_with_ramp(&mut cx, Fault::Overrun);
         }
-        let qd = self.step(dt);
-        let qd = if config::all_finite(qd.as_slice()) {
-            qd
+        {
+            let (m, mut cx) = self.split();
+            m.tick(&mut cx, dt);
+        }
+        // The torque feed-forward of the commanded state; zeros once e-stopped.
+        let tau = if self.fault() == Some(Fault::EStop) {
+            [0.0; N]
         } else {
-            Joints::zeros()
+            let q = self.health.positions();
+            self.model.feed_forward(q, self.motion.commanded_state())
         };
-        self.qdd = (qd - self.qd) / self.dt();
-        self.qd = qd;
-        let tau = self.dynamics_step();
         joints.feed_forward_torques(&tau);
-        if let Err(e) = joints.command_velocities(&self.qd.into()) {
+        if let Err(e) = joints.command_velocities(&self.commanded()) {
             // A drive refused its command: stop the others with a ramp and fault,
             // naming the joint (once: a latched fault is never replaced).
-            self.fault_with_ramp(Fault::SensorFault { joint: e.joint });
+            let (m, mut cx) = self.split();
+            m.fault_with_ramp(&mut cx, Fault::SensorFault { joint: e.joint });
         }
 
-        if self.cfg.telemetry_period > 0 {
-            self.telemetry_countdown = self.telemetry_countdown.saturating_sub(1);
-            if self.telemetry_countdown == 0 {
-                self.telemetry_countdown = self.cfg.telemetry_period;
-                let t = DeviceMsg::Telemetry(self.telemetry());
-                self.send(&t, Priority::Periodic);
-            }
+        if self
+            .session
+            .telemetry_due(self.model.config().telemetry_period)
+        {
+            let t = DeviceMsg::Telemetry(self.telemetry());
+            self.session.send(&t, Priority::Periodic);
         }
-        self.flush(link);
-        let cost = clock.step_cost();
-        self.counters.last_step_cost = cost;
-        self.counters.worst_step_cost = self.counters.worst_step_cost.max(cost);
-    }
-
-    /// `g(q)` at the measured positions, kept for telemetry (`None` without inertias
-    /// or for a non-finite result).
-    #[inline(never)]
-    fn update_gravity(&mut self) {
-        self.gravity = self.dynamics.as_ref().and_then(|d| {
-            let g = d.gravity_torques(&self.q);
-            config::all_finite(g.as_slice()).then_some(g)
-        });
-    }
-
-    /// The torque feed-forward `RNEA(q, q̇_cmd, q̈_cmd)` of the commanded state (it
-    /// includes `g(q)`); zeros without inertias, once e-stopped, or for a non-finite
-    /// result.
-    #[inline(never)]
-    fn dynamics_step(&mut self) -> [f32; N] {
-        let Some(d) = &self.dynamics else {
-            return [0.0; N];
-        };
-        if matches!(
-            self.state,
-            modes::State::Faulted {
-                fault: Fault::EStop
-            }
-        ) {
-            return [0.0; N];
-        }
-        let qd = Joints::<f32, N>::from_fn(|i, _| self.cmd.get(i).map_or(0.0, |c| c.velocity));
-        let qdd = Joints::<f32, N>::from_fn(|i, _| self.cmd.get(i).map_or(0.0, |c| c.acceleration));
-        let tau = d.inverse_dynamics(&self.q, &qd, &qdd, None);
-        if config::all_finite(tau.as_slice()) {
-            tau.into()
-        } else {
-            [0.0; N]
-        }
-    }
-
-    /// The gravity torques `g(q)` of the last tick, when the links' inertias are set.
-    #[must_use]
-    pub fn gravity_torques(&self) -> Option<[f32; N]> {
-        self.gravity.map(Into::into)
-    }
-
-    /// The active dynamic model, when the links' inertias are set.
-    #[must_use]
-    pub fn dynamics(&self) -> Option<&DynamicChain<f32, N>> {
-        self.dynamics.as_ref()
-    }
-
-    /// The first joint whose reading is not finite, or moved further since the last
-    /// good reading than its velocity limit allows over `dt` (with the configured
-    /// margin and slack): an encoder glitch.
-    #[inline(never)]
-    fn check_reading(&self, reading: &[f32; N], dt: f32, first: bool) -> Option<usize> {
-        reading
-            .iter()
-            .zip(self.q.iter().zip(self.chain.limits().iter()))
-            .position(|(x, (prev, lim))| {
-                if !x.is_finite() {
-                    return true;
-                }
-                if first || !self.sensor_ok {
-                    return false;
-                }
-                (x - prev).abs()
-                    > lim.velocity * self.cfg.sensor_margin * dt + self.cfg.sensor_slack
-            })
-    }
-
-    /// The commanded state at rest at the measured positions.
-    fn reset_reference(&mut self) {
-        for (c, q) in self.cmd.iter_mut().zip(self.q.iter()) {
-            *c = AxisState {
-                position: *q,
-                velocity: 0.0,
-                acceleration: 0.0,
-            };
-        }
+        self.session.flush(link);
+        self.health.record_cost(clock.step_cost());
     }
 }

@@ -15,14 +15,14 @@
 //!
 //! [`velocity_step`]: chasles_core::trajectory::velocity_step
 
-use chasles_core::control;
+use chasles_core::control::{self, ReferenceFrame};
 use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState};
 use chasles_core::wire::MoveStatus;
 use chasles_core::{Joints, Twist};
 
-use super::modes::{Diag, State, FAULT_AT_REST, STOPPED};
-use super::motion::JOINT_MOVE_HEADROOM;
-use super::Controller;
+use super::plan::JOINT_MOVE_HEADROOM;
+use super::state::{Diag, State, FAULT_AT_REST, STOPPED};
+use super::{Ctx, Motion};
 
 /// A speed fraction this small, with its rate, is a jog at rest.
 const AT_REST: f32 = 1e-6;
@@ -104,14 +104,96 @@ pub(super) fn scale(ramp: AxisState<f32>, k: f32) -> AxisState<f32> {
     }
 }
 
-impl<const N: usize> Controller<N> {
+impl<const N: usize> Motion<N> {
+    /// Starts (or renews) a jog of `t` in `frame` until the tick `until`; the move's id.
+    pub(in crate::controller) fn jog(
+        &mut self,
+        cx: &mut Ctx<'_, N>,
+        t: Twist<f32>,
+        frame: ReferenceFrame,
+        until: u32,
+    ) -> u32 {
+        match self.state {
+            State::Jog {
+                twist: now,
+                frame: was,
+                ramp,
+                ending: false,
+                ..
+            } => {
+                // Renewal: same move, new deadline. The same twist goes on;
+                // one along the same direction rescales the speed fraction
+                // (the commanded twist is continuous); another direction is
+                // taken after this one has ramped to zero on its line.
+                let (twist, ramp, next) = match renewal(&now, &t) {
+                    Some(k) if was == frame => (t, scale(ramp, k), None),
+                    _ => (now, ramp, Some((t, frame))),
+                };
+                self.state = State::Jog {
+                    twist,
+                    frame: was,
+                    until,
+                    ramp,
+                    ending: false,
+                    next,
+                    fault: None,
+                };
+                self.move_id
+            }
+            State::Jog {
+                ramp,
+                twist: now,
+                frame: was,
+                fault: None,
+                ..
+            } if ramp.velocity > 0.0 => {
+                // A new jog while one ends: on the ending one's line to zero
+                // first, unless it goes the same way.
+                let (twist, frame_now, ramp, next) = match renewal(&now, &t) {
+                    Some(k) if was == frame => (t, frame, scale(ramp, k), None),
+                    _ => (now, was, ramp, Some((t, frame))),
+                };
+                self.start_move(
+                    cx,
+                    State::Jog {
+                        twist,
+                        frame: frame_now,
+                        until,
+                        ramp,
+                        ending: false,
+                        next,
+                        fault: None,
+                    },
+                )
+            }
+            _ => {
+                // A new jog from any other motion: the fraction starts at zero
+                // and the guard takes the joints there from what they were
+                // sent.
+                self.adopt_command();
+                self.start_move(
+                    cx,
+                    State::Jog {
+                        twist: t,
+                        frame,
+                        until,
+                        ramp: AxisState::at_rest(0.0),
+                        ending: false,
+                        next: None,
+                        fault: None,
+                    },
+                )
+            }
+        }
+    }
+
     /// Ends the jog in progress (its deadline passed, or `Stop`): reported stopped now,
     /// its twist ramped to zero on the commanded line, then hold.
-    pub(super) fn end_jog(&mut self) {
+    pub(super) fn end_jog(&mut self, cx: &mut Ctx<'_, N>) {
         if let State::Jog { ending, .. } = &mut self.state {
             if !*ending {
                 *ending = true;
-                self.finish_move(MoveStatus::Stopped);
+                self.finish_move(cx, MoveStatus::Stopped);
             }
         }
     }
@@ -120,7 +202,7 @@ impl<const N: usize> Controller<N> {
     /// law fails). Holds once an ending jog is at rest; a jog with a twist waiting
     /// goes on with it once at rest.
     #[inline(never)]
-    pub(super) fn jog_step(&mut self, h: f32) -> Option<Joints<f32, N>> {
+    pub(super) fn jog_step(&mut self, cx: &mut Ctx<'_, N>, h: f32) -> Option<Joints<f32, N>> {
         let State::Jog {
             twist,
             frame,
@@ -133,14 +215,15 @@ impl<const N: usize> Controller<N> {
         else {
             return None;
         };
-        let c = control::jog(&self.chain, &self.q, &twist, frame, &self.jog).ok()?;
+        let c = control::jog(cx.model.chain(), cx.q, &twist, frame, cx.model.jog_config()).ok()?;
         self.diag = Diag::of(&c.diagnostics);
         let u = c.velocity;
-        let (top, limits) = fraction_limits(&twist, &u, self.chain.limits(), &self.cfg.cartesian);
+        let (top, limits) =
+            fraction_limits(&twist, &u, cx.model.limits(), &cx.model.config().cartesian);
         let goal = if ending || next.is_some() {
             0.0
         } else {
-            top.min(self.room_cap(&u, &limits, ramp.velocity, h))
+            top.min(self.room_cap(cx, &u, &limits, ramp.velocity, h))
         };
         let step = velocity_step(
             AxisState {
@@ -165,8 +248,8 @@ impl<const N: usize> Controller<N> {
             && self.qdd.amax() <= 1e-2;
         if at_rest && ending {
             match fault {
-                Some(f) => self.enter_fault(f),
-                None => self.hold_here(),
+                Some(f) => self.enter_fault(cx, f),
+                None => self.hold_here(cx),
             }
             return Some(Joints::zeros());
         }
@@ -192,14 +275,21 @@ impl<const N: usize> Controller<N> {
     /// way) keeps every joint moving toward a position limit short of it by two ticks
     /// of travel and a milliradian: the whole jog slows for a limit, so the tool stays
     /// on its line instead of one joint being held back by the guard.
-    fn room_cap(&self, u: &Joints<f32, N>, limits: &AxisLimits<f32>, fraction: f32, h: f32) -> f32 {
+    fn room_cap(
+        &self,
+        cx: &Ctx<'_, N>,
+        u: &Joints<f32, N>,
+        limits: &AxisLimits<f32>,
+        fraction: f32,
+        h: f32,
+    ) -> f32 {
         let half = AxisLimits {
             velocity: limits.velocity,
             acceleration: 0.5 * limits.acceleration,
             jerk: 0.5 * limits.jerk,
         };
         let mut cap = f32::INFINITY;
-        for ((x, q), l) in u.iter().zip(self.q.iter()).zip(self.chain.limits().iter()) {
+        for ((x, q), l) in u.iter().zip(cx.q.iter()).zip(cx.model.limits().iter()) {
             let room = if *x > 0.0 {
                 l.upper - q
             } else if *x < 0.0 {

@@ -10,8 +10,8 @@ use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, MoveTime,
 use chasles_core::wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 use chasles_core::{so3, Joints, Pose, Twist};
 
-use super::modes::{AfterStop, Diag, PendingLine, State, STOPPED};
-use super::Controller;
+use super::state::{AfterStop, Diag, PendingLine, State, STOPPED};
+use super::{Ctx, Motion};
 
 /// Samples of a straight line checked before it starts.
 const LINE_SAMPLES: usize = 16;
@@ -98,7 +98,7 @@ impl LineMove {
     }
 }
 
-impl<const N: usize> Controller<N> {
+impl<const N: usize> Motion<N> {
     /// Plans a joint move to `target` with the limits scaled by `scale`, and the move's
     /// time to start at, `−dt` (so the next step samples the plan at its start): from
     /// rest at the measured position; from a moving state where the last command takes
@@ -106,6 +106,7 @@ impl<const N: usize> Controller<N> {
     #[inline(never)]
     pub(super) fn plan_joints(
         &self,
+        cx: &Ctx<'_, N>,
         target: &Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<(JointTrajectory<f32, N>, MoveTime<f32>), Refusal> {
@@ -114,11 +115,11 @@ impl<const N: usize> Controller<N> {
             // The last command, the reference's mean over the tick, takes the arm to
             // the running reference one tick on: the new move starts there.
             let mut next = t;
-            next.advance(self.dt());
+            next.advance(cx.model.dt());
             self.traj.sample_at(&next)
         } else if moving {
             // The last command holds for this tick: start where it takes the arm.
-            let dt = self.dt();
+            let dt = cx.model.dt();
             let mut s = self.cmd;
             for c in s.iter_mut() {
                 c.position += c.velocity * dt;
@@ -127,7 +128,7 @@ impl<const N: usize> Controller<N> {
             s
         } else {
             let mut s = self.cmd;
-            for (c, q) in s.iter_mut().zip(self.q.iter()) {
+            for (c, q) in s.iter_mut().zip(cx.q.iter()) {
                 *c = AxisState {
                     position: *q,
                     velocity: 0.0,
@@ -137,7 +138,7 @@ impl<const N: usize> Controller<N> {
             s
         };
         // The reference leaves the feedback term room under the guard's limits.
-        let limits = self.axis_limits(scale).map(|l| AxisLimits {
+        let limits = cx.model.axis_limits(scale).map(|l| AxisLimits {
             velocity: l.velocity * JOINT_MOVE_HEADROOM,
             acceleration: l.acceleration * JOINT_MOVE_HEADROOM,
             jerk: l.jerk * JOINT_MOVE_HEADROOM,
@@ -148,19 +149,20 @@ impl<const N: usize> Controller<N> {
         // One tick before the plan's start: the first step samples the plan's first
         // tick (its mean velocity from 0 to dt), whose change from rest is within the
         // jerk limit; sampling from dt on stepped by 7/6 of it.
-        Ok((traj, MoveTime::at(-self.dt())))
+        Ok((traj, MoveTime::at(-cx.model.dt())))
     }
 
     /// Starts a joint move; returns its id and planned duration.
-    pub(super) fn move_joints(
+    pub(in crate::controller) fn move_joints(
         &mut self,
+        cx: &mut Ctx<'_, N>,
         target: Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<(u32, f32), Refusal> {
-        let (traj, t) = self.plan_joints(&target, scale)?;
+        let (traj, t) = self.plan_joints(cx, &target, scale)?;
         self.traj = traj;
         let d = self.traj.duration();
-        let id = self.start_move(State::JointMove { t, target });
+        let id = self.start_move(cx, State::JointMove { t, target });
         Ok((id, d))
     }
 
@@ -169,7 +171,12 @@ impl<const N: usize> Controller<N> {
     /// unit of the path parameter and the largest change of that rate per unit `s`;
     /// `None` when a sample cannot be reached or leaves the position limits.
     #[inline(never)]
-    fn scan_line(&self, path: &LinePath<f32>, q0: &Joints<f32, N>) -> Option<([f32; N], [f32; N])> {
+    fn scan_line(
+        &self,
+        cx: &Ctx<'_, N>,
+        path: &LinePath<f32>,
+        q0: &Joints<f32, N>,
+    ) -> Option<([f32; N], [f32; N])> {
         let mut q = *q0;
         let mut rate = [0f32; N];
         let mut curve = [0f32; N];
@@ -182,7 +189,7 @@ impl<const N: usize> Controller<N> {
             let goal = path.pose(s);
             let mut ok = false;
             for _ in 0..=LINE_NEWTON {
-                let kin = self.chain.kinematics(&q);
+                let kin = cx.model.chain().kinematics(&q);
                 let (ep, er) = (
                     goal.translation - kin.pose.translation,
                     so3::log(&(goal.rotation * kin.pose.rotation.transpose())),
@@ -191,7 +198,7 @@ impl<const N: usize> Controller<N> {
                     ok = true;
                     // The joint rate per unit s at this sample.
                     let jb = kin.jacobian_world_aligned();
-                    let sol = dls(&jb, &path.rate(s), &self.rr.dls).ok()?;
+                    let sol = dls(&jb, &path.rate(s), cx.model.dls()).ok()?;
                     for (r, x) in rate.iter_mut().zip(sol.velocity.iter()) {
                         *r = r.max(x.abs());
                     }
@@ -204,11 +211,11 @@ impl<const N: usize> Controller<N> {
                     break;
                 }
                 let e = Twist::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
-                let sol = dls(&kin.jacobian_world_aligned(), &e, &self.rr.dls).ok()?;
+                let sol = dls(&kin.jacobian_world_aligned(), &e, cx.model.dls()).ok()?;
                 q += sol.velocity;
             }
-            let inside = self
-                .chain
+            let inside = cx
+                .model
                 .limits()
                 .iter()
                 .zip(q.iter())
@@ -226,6 +233,7 @@ impl<const N: usize> Controller<N> {
     #[inline(never)]
     fn line_limits(
         &self,
+        cx: &Ctx<'_, N>,
         path: &LinePath<f32>,
         scale: &MotionScale,
         rate: &[f32; N],
@@ -236,15 +244,9 @@ impl<const N: usize> Controller<N> {
             mut acceleration,
             mut jerk,
         } = path
-            .scalar_limits(&self.cfg.cartesian, scale.speed, scale.accel)
+            .scalar_limits(&cx.model.config().cartesian, scale.speed, scale.accel)
             .map_err(|_| Refusal::PlanningFailed)?;
-        for ((l, r), c) in self
-            .chain
-            .limits()
-            .iter()
-            .zip(rate.iter())
-            .zip(curve.iter())
-        {
+        for ((l, r), c) in cx.model.limits().iter().zip(rate.iter()).zip(curve.iter()) {
             if *r > 0.0 {
                 velocity = velocity.min(0.9 * l.velocity * scale.speed / r);
                 acceleration = acceleration.min(0.5 * l.acceleration * scale.accel / r);
@@ -278,16 +280,17 @@ impl<const N: usize> Controller<N> {
     #[inline(never)]
     pub(super) fn plan_line(
         &self,
+        cx: &Ctx<'_, N>,
         target: &Pose<f32>,
         tolerance: Tolerance,
         scale: &MotionScale,
     ) -> Result<LineMove, Refusal> {
-        let start = self.chain.fk(&self.q);
+        let start = cx.model.chain().fk(cx.q);
         let path = LinePath::new(&start, target).map_err(|_| Refusal::NotFinite)?;
         let (rate, curve) = self
-            .scan_line(&path, &self.q)
+            .scan_line(cx, &path, cx.q)
             .ok_or(Refusal::PathUnreachable)?;
-        let lim = self.line_limits(&path, scale, &rate, &curve)?;
+        let lim = self.line_limits(cx, &path, scale, &rate, &curve)?;
         let at_rest = AxisState {
             position: 0.0,
             velocity: 0.0,
@@ -309,14 +312,15 @@ impl<const N: usize> Controller<N> {
 
     /// Starts a straight line, or — when the arm is moving — stops it with a ramp
     /// first. Returns the move's id and planned duration.
-    pub(super) fn move_line(
+    pub(in crate::controller) fn move_line(
         &mut self,
+        cx: &mut Ctx<'_, N>,
         target: Pose<f32>,
         tolerance: Tolerance,
         scale: &MotionScale,
     ) -> Result<(u32, f32), Refusal> {
         // Refused before anything changes when the line is not feasible from here.
-        let m = self.plan_line(&target, tolerance, scale)?;
+        let m = self.plan_line(cx, &target, tolerance, scale)?;
         let d = m.duration();
         if self.state.moving() || self.state.settling() {
             let pending = PendingLine {
@@ -325,25 +329,25 @@ impl<const N: usize> Controller<N> {
                 scale: *scale,
             };
             self.adopt_command();
-            let stopping = self.stopping(AfterStop::Line(pending));
-            Ok((self.start_move(stopping), d))
+            let stopping = self.stopping(cx, AfterStop::Line(pending));
+            Ok((self.start_move(cx, stopping), d))
         } else {
             self.line = m;
-            Ok((self.start_move(State::LineMove), d))
+            Ok((self.start_move(cx, State::LineMove), d))
         }
     }
 
     /// The arm has stopped for a pending line: plan it again from here and start it,
     /// or end the move as blocked.
-    pub(super) fn start_pending_line(&mut self, p: &PendingLine) {
-        match self.plan_line(&p.target, p.tolerance, &p.scale) {
+    pub(super) fn start_pending_line(&mut self, cx: &mut Ctx<'_, N>, p: &PendingLine) {
+        match self.plan_line(cx, &p.target, p.tolerance, &p.scale) {
             Ok(m) => {
                 self.line = m;
                 self.state = State::LineMove;
             }
             Err(_) => {
-                self.finish_move(MoveStatus::Blocked);
-                self.hold_here();
+                self.finish_move(cx, MoveStatus::Blocked);
+                self.hold_here(cx);
             }
         }
     }
@@ -354,16 +358,24 @@ impl<const N: usize> Controller<N> {
     /// is not copied). The path's clock advances by one period `h`; the settle window
     /// counts the time `dt` since the last step.
     #[inline(never)]
-    pub(super) fn line_move_step(&mut self, h: f32, dt: f32) -> Option<Joints<f32, N>> {
-        let settle = self.settle_time();
+    pub(super) fn line_move_step(
+        &mut self,
+        cx: &mut Ctx<'_, N>,
+        h: f32,
+        dt: f32,
+    ) -> Option<Joints<f32, N>> {
+        let settle = self.settle_time(cx);
         let m = &mut self.line;
         m.t.advance(h * m.warp);
         let st = m.profile.sample_at(&m.t);
         let reference = m.path.pose(st.position);
-        let kin = self.chain.kinematics(&self.q);
+        let kin = cx.model.chain().kinematics(cx.q);
         let ep = reference.translation - kin.pose.translation;
         let er = so3::log(&(reference.rotation * kin.pose.rotation.transpose()));
-        let (kv, kw) = (self.cfg.gains.linear, self.cfg.gains.angular);
+        let (kv, kw) = (
+            cx.model.config().gains.linear,
+            cx.model.config().gains.angular,
+        );
         let v = m.path.rate(st.position) * (st.velocity * m.warp)
             + Twist::new(
                 kv * ep.x,
@@ -373,7 +385,7 @@ impl<const N: usize> Controller<N> {
                 kw * er.y,
                 kw * er.z,
             );
-        let sol = dls(&kin.jacobian_world_aligned(), &v, &self.rr.dls).ok()?;
+        let sol = dls(&kin.jacobian_world_aligned(), &v, cx.model.dls()).ok()?;
         let ended = m.t.seconds() >= m.profile.duration();
         if ended || m.ticks.is_multiple_of(ERROR_EVERY) {
             m.to_target = Pose::error_to(&kin.pose, m.path.end());
@@ -399,8 +411,8 @@ impl<const N: usize> Controller<N> {
         };
         let track = ep.norm();
         self.tracking = Some(track);
-        if track > self.cfg.tracking_limit {
-            self.fault_with_ramp(Fault::TrackingError { joint: u8::MAX });
+        if track > cx.model.config().tracking_limit {
+            self.fault_with_ramp(cx, Fault::TrackingError { joint: u8::MAX });
         } else if ended && (reached || settled_out) {
             let status = if reached {
                 MoveStatus::Reached
@@ -412,13 +424,13 @@ impl<const N: usize> Controller<N> {
                 // the measured position would demand zero at once, clipped at a_max
                 // (99x the jerk limit, measured). Ramp down into hold; a new move may
                 // start meanwhile.
-                self.begin_stop(AfterStop::Settle, status);
+                self.begin_stop(cx, AfterStop::Settle, status);
             } else {
-                self.finish_move(status);
-                self.hold_here();
+                self.finish_move(cx, status);
+                self.hold_here(cx);
             }
         } else if blocked {
-            self.begin_stop(AfterStop::Hold, MoveStatus::Blocked);
+            self.begin_stop(cx, AfterStop::Hold, MoveStatus::Blocked);
         }
         Some(sol.velocity)
     }
