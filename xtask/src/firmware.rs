@@ -430,9 +430,11 @@ pub fn run_bench(bench: &Path) -> Result<Vec<Figure>, String> {
     Ok(figures)
 }
 
-/// Goal for the 6-DoF `f32` resolved-rate control step (FK + J^b + log + DLS +
-/// limits) on the Cortex-M4F, in instructions; `bench-mcu` fails above it.
-pub const STEP_GOAL: u64 = 5_000;
+/// Goal for the 6-DoF `f32` control step on the Cortex-M4F, in instructions: the
+/// controller's whole tick in a straight-line move, its costliest mode (sensor read,
+/// link polled, safety checks, the line's law, the output guard; no telemetry, no
+/// inertias); `bench-mcu` fails above it.
+pub const STEP_GOAL: u64 = 10_000;
 /// Goal for the 6-DoF `f32` forward kinematics alone, in instructions.
 pub const FK_GOAL: u64 = 800;
 
@@ -449,15 +451,15 @@ pub fn bench_mcu(root: &Path) -> Result<(), String> {
     };
     println!();
     let step =
-        find("control step: resolved_rate").ok_or("the bench printed no control-step figure")?;
+        find("control step: controller tick").ok_or("the bench printed no control-step figure")?;
     let fk = figures
         .iter()
         .find(|f| f.name == "fk")
         .map(|f| f.value)
         .ok_or("the bench printed no FK figure")?;
     println!(
-        "control step (6-DoF f32 resolved-rate: FK + body Jacobian + log + DLS + limits): \
-         {step} instructions (goal <= {STEP_GOAL})"
+        "control step (6-DoF f32, the controller's tick in a straight-line move: sensor, \
+         link, safety checks, line law, guard): {step} instructions (goal <= {STEP_GOAL})"
     );
     println!("FK alone: {fk} instructions (goal <= {FK_GOAL})");
     let mut missed = Vec::new();

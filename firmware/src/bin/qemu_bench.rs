@@ -3,8 +3,10 @@
 //! so SysTick counts are a deterministic measure of instructions executed).
 //!
 //! 1. Calibrates instructions per SysTick count with a loop of known length.
-//! 2. Measures the 6-DoF `f32` control step and each of its parts (FK, Jacobians,
-//!    SE(3) log, DLS solve, limits), a whole controller tick, and telemetry encoding.
+//! 2. Measures the 6-DoF `f32` control step — the controller's tick in a
+//!    straight-line move, the costliest mode it runs — and the parts of its laws (FK,
+//!    Jacobians, SE(3) log, DLS solve, limits, the line's path and profile), the idle
+//!    tick, and telemetry encoding.
 //! 3. Measures the 6-DoF `f32` dynamics: gravity torques, full inverse dynamics (RNEA)
 //!    and the mass matrix, on the UR5 with the bundled URDF's inertias.
 //! 4. Checks the results (finite, FK space = body form, g(q) = RNEA at rest) and runs a
@@ -19,7 +21,7 @@
 use core::hint::black_box;
 
 use chasles_core::control::{
-    self, apply_limits, body_twist_error, JogConfig, JointPConfig, PoseLaw, PoseLawConfig,
+    self, apply_limits, body_twist_error, DlsConfig, JogConfig, JointPConfig,
 };
 use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Pose, ReferenceFrame, Twist, Vec3};
@@ -287,13 +289,18 @@ fn main() -> ! {
         *g += d;
     }
     let target = chain.fk(&Joints::from(goal_q));
-    let mut rr = PoseLawConfig::<f32>::default();
-    rr.linear_gain = 4.0;
-    rr.angular_gain = 4.0;
-    rr.limits.lookahead = 1e-3;
+    // The laws' settings as the controller derives them from its default gains (at
+    // 1 kHz: a lookahead of one period).
+    let gains = chasles_firmware::Config::default().gains;
+    let mut dls_cfg = DlsConfig::<f32>::default();
+    dls_cfg.max_damping = gains.damping;
+    dls_cfg.sigma_threshold = gains.sigma_threshold;
     let mut jog_cfg = JogConfig::<f32>::default();
+    jog_cfg.dls = dls_cfg;
     jog_cfg.limits.lookahead = 1e-3;
-    let jcfg = JointPConfig::<f32>::default();
+    let mut jcfg = JointPConfig::<f32>::default();
+    jcfg.gain = gains.joint;
+    jcfg.limits.lookahead = 1e-3;
     let kin = chain.kinematics(&q);
     let v = body_twist_error(&kin.pose, &target) * 4.0;
 
@@ -339,29 +346,17 @@ fn main() -> ! {
             let _ = black_box(control::dls(
                 black_box(&kin.jacobian_body),
                 black_box(&v),
-                &rr.dls,
+                &dls_cfg,
             ));
         },
     );
-    let sol = control::dls(&kin.jacobian_body, &v, &rr.dls);
+    let sol = control::dls(&kin.jacobian_body, &v, &dls_cfg);
     let qd0 = sol.map(|s| s.velocity).unwrap_or_else(|_| Joints::zeros());
     b.measure("apply_limits (velocity scaling + position limits)", || {
         let mut qd = black_box(qd0);
         black_box(apply_limits(chain.limits(), black_box(&q), &mut qd, 1e-3));
     });
-    let step = b.measure(
-        "control step: resolved_rate (FK + body Jacobian + log + DLS + limits)",
-        || {
-            let _ = black_box(control::pose_law(
-                black_box(&chain),
-                black_box(&q),
-                black_box(&target),
-                PoseLaw::ResolvedRate,
-                &rr,
-            ));
-        },
-    );
-    b.measure("control step: jog (base frame)", || {
+    b.measure("law: jog (base frame; the jog mode)", || {
         let _ = black_box(control::jog(
             &chain,
             black_box(&q),
@@ -370,7 +365,7 @@ fn main() -> ! {
             &jog_cfg,
         ));
     });
-    b.measure("control step: joint_p", || {
+    b.measure("law: joint_p (the hold mode)", || {
         let _ = black_box(control::joint_p(
             &chain,
             black_box(&q),
@@ -418,10 +413,16 @@ fn main() -> ! {
     );
 
     // Checks of what was measured.
-    let rr_out = control::pose_law(&chain, &q, &target, PoseLaw::ResolvedRate, &rr);
+    let jog_out = control::jog(
+        &chain,
+        &q,
+        &Twist::new(0.05, 0.0, 0.0, 0.0, 0.0, 0.1),
+        ReferenceFrame::WorldAligned,
+        &jog_cfg,
+    );
     b.check(
-        "resolved_rate gives a finite command",
-        rr_out.is_ok_and(|c| c.velocity.iter().all(|x| x.is_finite())),
+        "the jog law gives a finite command",
+        jog_out.is_ok_and(|c| c.velocity.iter().all(|x| x.is_finite())),
     );
     b.check(
         "fk (space form) equals fk_body",
@@ -461,8 +462,10 @@ fn main() -> ! {
     });
     ctl.tick(&mut plant, &mut NoLink, &clock);
     b.check("controller in pose move", ctl.mode() == Mode::PoseMove);
+    // The headline figure: what the controller runs each period in its costliest
+    // mode (sensor read, link polled, safety checks, the line's law, the guard).
     let line_tick = b.measure(
-        "controller tick (straight-line pose move, link polled, no telemetry)",
+        "control step: controller tick (straight-line pose move, link polled, no telemetry)",
         || {
             plant.advance();
             ctl.tick(&mut plant, &mut NoLink, &clock);
@@ -554,7 +557,7 @@ fn main() -> ! {
                 let _ = black_box(k.jacobian_world_aligned());
             });
             b.measure(
-                "straight-line step (profile + path sample + kinematics + J + log + DLS)",
+                "law: straight line (profile + path sample + kinematics + J + log + DLS)",
                 || {
                     let st = prof.sample(black_box(t));
                     let g = path.pose(st.position);
@@ -563,7 +566,7 @@ fn main() -> ! {
                     let ep = g.translation - k.pose.translation;
                     let v = path.rate(st.position) * st.velocity
                         + Twist::new(ep.x, ep.y, ep.z, er.x, er.y, er.z) * 4.0;
-                    let _ = black_box(control::dls(&k.jacobian_world_aligned(), &v, &rr.dls));
+                    let _ = black_box(control::dls(&k.jacobian_world_aligned(), &v, &dls_cfg));
                 },
             );
         } else {
@@ -670,7 +673,7 @@ fn main() -> ! {
     hprintln!("bench: stack high-water of this bench image {}", stack);
     hprintln!(
         "bench: summary control_step={} fk={} tick_stack={} result={}",
-        step,
+        line_tick,
         fk,
         tick_stack,
         if b.ok { "ok" } else { "FAILED" }

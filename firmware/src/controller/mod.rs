@@ -16,9 +16,9 @@
 //!    velocity, acceleration and jerk limits (`chasles_core::trajectory`) — joint moves
 //!    are time-synchronised jerk-limited profiles from the current commanded state,
 //!    straight-line moves a jerk-limited time scaling of a [`LinePath`], jogs a
-//!    jerk-limited ramp of the twist (`controller/jog.rs`) — tracked with
+//!    jerk-limited ramp of the twist (`controller/motion/jog.rs`) — tracked with
 //!    feed-forward velocity plus P on the tracking error;
-//! 5. the output guard (`controller/guard.rs`): whatever a mode asks, per joint, the
+//! 5. the output guard (`controller/motion/guard.rs`): whatever a mode asks, per joint, the
 //!    command's acceleration changes by at most `j_max·dt` per tick, stays within `a_max`,
 //!    the speed stays within `v_max`, and a jerk-limited stop from the next state ends
 //!    inside the position limits; only the e-stop zeroes at once. Everything that
