@@ -14,8 +14,8 @@ pub trait Real: RealField + Copy {
     fn of_f64(x: f64) -> Self;
     /// `(sin x, cos x)` for the joint exponentials. The default is the `RealField`
     /// one; `f32` overrides it with [`sin_cos_f32`], which stays in single precision
-    /// (libm's `sincosf` computes in `f64`, which a Cortex-M4F emulates in software:
-    /// about 2200 instructions a call against about 60).
+    /// (libm's `sincosf` computes in `f64`, which a Cortex-M4F emulates in software;
+    /// `docs/performance.md` has both costs, measured by the on-target bench).
     #[inline(always)]
     fn sin_cos_fast(self) -> (Self, Self) {
         self.sin_cos()
@@ -28,9 +28,9 @@ pub trait Real: RealField + Copy {
         self.cbrt()
     }
     /// The square root, for the control step's norms. The default is the `RealField`
-    /// one (correctly rounded); `f32` overrides it with [`sqrt_f32`] (within 1 ulp, a
-    /// third of the instructions of libm's `sqrtf` on the M4F, whose `vsqrt` is out of
-    /// reach from stable `no_std` Rust).
+    /// one (correctly rounded); `f32` overrides it with [`sqrt_f32`] (within 1 ulp and
+    /// cheaper than libm's `sqrtf` on the M4F, whose `vsqrt` is out of reach from
+    /// stable `no_std` Rust; the costs are in `docs/performance.md`).
     #[inline(always)]
     fn sqrt_fast(self) -> Self {
         self.sqrt()
@@ -70,7 +70,7 @@ impl Real for f64 {
 
 /// `(sin x, cos x)` in `f64` for the kinematics hot path: Cody–Waite reduction by `π/2`
 /// with a three-part constant, then Cephes' double-precision minimax polynomials on
-/// `[−π/4, π/4]`; about 40 instructions against about 120 for the platform's `sincos`.
+/// `[−π/4, π/4]`, in fewer instructions than the platform's `sincos`.
 /// Within 2 ulp of the correctly rounded result (absolute error < 5e-16) for
 /// `|x| ≤ 1e5` (joint angles); beyond, and for NaN/±∞, the platform routine is used.
 #[must_use]

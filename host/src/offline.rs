@@ -1,5 +1,5 @@
 //! The offline computations of the `chasles` tool (no device needed), as serialisable
-//! reports whose JSON form is the contract of DESIGN.md §7.
+//! reports whose JSON form is the contract of `docs/design.md` §7.
 //!
 //! Each function takes a [`UrdfChain`] and runtime-sized joint vectors, checks them, and
 //! runs the core's fixed-size code through [`with_chain!`](crate::with_chain).
@@ -482,7 +482,7 @@ pub enum DynamicsRequestError {
 }
 
 /// Inverse dynamics at one state. The five fields are the keys of
-/// `chasles dynamics --json` (DESIGN.md §7); the others are additions.
+/// `chasles dynamics --json` (`docs/design.md` §7); the others are additions.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DynamicsReport {
     /// `τ = M q̈ + C q̇ + g + J^bᵀ F_tip`, one value per joint (N m or N).

@@ -26,7 +26,7 @@
 //! none. Files are read by [`input_file`](crate::input_file): regular files of at most
 //! 64 MiB.
 //!
-//! Inertias ([`load_dynamics`], DESIGN.md §8): each link's `<inertial>` (mass, origin
+//! Inertias ([`load_dynamics`], `docs/design.md` §6): each link's `<inertial>` (mass, origin
 //! `xyz`/`rpy`, and the tensor about the centre of mass in the origin's axes) is checked
 //! as a physical body. The links below the base group into rigid bodies: body `i` is the
 //! child link of the chain's `i`-th movable joint together with every link joined to it

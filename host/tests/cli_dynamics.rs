@@ -1,4 +1,4 @@
-//! `chasles dynamics` through the binary: the JSON contract of DESIGN.md §7 against the
+//! `chasles dynamics` through the binary: the JSON contract of `docs/design.md` §7 against the
 //! planar 2R closed form (with a fixed-joint tool mass and an off-chain camera lumped
 //! in), against `chasles fk`'s body Jacobian for the tool wrench, the identity
 //! `τ = M q̈ + C q̇ + g` on the bundled UR5, the table form, and every usage error.

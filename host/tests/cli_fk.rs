@@ -1,4 +1,4 @@
-//! End-to-end tests of `chasles fk`: the JSON contract of DESIGN.md §7 checked against
+//! End-to-end tests of `chasles fk`: the JSON contract of `docs/design.md` §7 checked against
 //! independently derived values (plain DH matrix products, finite differences, closed
 //! forms) and the core's example arms, and its output formats.
 

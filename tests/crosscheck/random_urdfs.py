@@ -31,16 +31,16 @@ of a closed-form IK family (spherical wrist with intersecting or parallel should
 three parallel axes; each also reversed) or a near miss of one, built from random lines
 with random joint frames on them; for those the IK line says which solver chasles used
 and, reported but not checked, how many numeric solutions from random seeds the closed
-form's solution list lacks (DESIGN.md §3: "returning all solutions").
+form's solution list lacks (docs/design.md §5: the closed form returns all solutions).
 
 Pinocchio reference: its full model, with every joint that is not a chain joint locked
-at zero in a reduced model (it lumps their bodies into their parents, DESIGN.md §8);
+at zero in a reduced model (it lumps their bodies into their parents, docs/design.md §6);
 continuous joints are (cos θ, sin θ) there. Pinocchio normalises URDF axes itself; the
 script checks that before relying on it.
 
 Prints one line per robot and a summary; exits 1 on any tolerance failure, a refused
 URDF, a joint-name mismatch or a 6-DoF IK that does not converge. The generator writes
-nothing DESIGN.md calls unsupported, so every refusal (non-zero exit) is a failure; its
+nothing docs/design.md §7 calls unsupported, so every refusal (non-zero exit) is a failure; its
 stderr is printed.
 """
 import json
@@ -103,7 +103,7 @@ def unit(v):
     return v / np.linalg.norm(v)
 
 
-# 6R arms of the closed-form IK families of DESIGN.md §3 (core/src/ik/analytic), built
+# 6R arms of the closed-form IK families of docs/design.md §5 (core/src/ik/analytic), built
 # from random lines by `family_lines`, and two near misses (axis 6 off the wrist centre).
 FAMILIES = ["spherical_wrist_intersecting", "spherical_wrist_parallel", "three_parallel",
             "spherical_wrist_intersecting reversed", "spherical_wrist_parallel reversed",
@@ -604,7 +604,7 @@ def main():
                                                         np.random.default_rng(SEED + i))
         except Refused as e:
             print(f"{head}: chasles {e.cmd} REFUSED ({e.rc}; nothing in this URDF is "
-                  f"unsupported by DESIGN.md, so a failure):\n    {e.stderr}")
+                  f"unsupported by docs/design.md §7, so a failure):\n    {e.stderr}")
             refused.append(g.name)
             failures.append(f"{g.name}: refused by chasles {e.cmd}")
             continue

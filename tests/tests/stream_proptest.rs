@@ -2,7 +2,7 @@
 //! pseudo-terminal), a few hundred deterministic proptest cases against one simulator:
 //! after every case the device still answers a ping, and its counters account for
 //! exactly the bad frames in the case — as counted by a reference decoder written here
-//! from the frame format's definition (`core/src/wire/frame.rs` docs, DESIGN.md §5), not
+//! from the frame format's definition (`docs/design.md` §8, Wire protocol), not
 //! by the firmware's own [`chasles_core::wire::Decoder`]: split at `0x00`, a frame over
 //! `MAX_FRAME` bytes (delimiter included) is oversized, COBS per its definition, a
 //! payload of at least one byte behind a CRC-32C (Castagnoli, little-endian) computed
@@ -100,8 +100,8 @@ fn chunk() -> impl Strategy<Value = Vec<u8>> {
 
 /// The frame layer from its definition, independent of `chasles_core::wire::frame`.
 mod reference {
-    /// An encoded frame, delimiter included, is at most this long (DESIGN.md §5:
-    /// bounded frames; `MAX_FRAME` = COBS of 512 payload + 4 CRC bytes, + 1).
+    /// An encoded frame, delimiter included, is at most this long (`docs/design.md`
+    /// §8: bounded frames; `MAX_FRAME` = COBS of 512 payload + 4 CRC bytes, + 1).
     pub const MAX_FRAME: usize = (512 + 4) + (512 + 4) / 254 + 1 + 1;
     /// Largest payload a frame carries.
     pub const MAX_PAYLOAD: usize = 512;

@@ -10,6 +10,7 @@ mod demo;
 mod firmware;
 mod flash;
 mod fuzz;
+mod performance;
 mod robustness;
 mod setup;
 mod tasks;
@@ -36,6 +37,8 @@ tasks:
   qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
   bench-mcu   instruction counts of the control step under QEMU -icount + self-test
   fuzz        cargo-fuzz targets in fuzz/, each for --seconds N (default 60)
+  performance docs/performance.md from the runs that check their figures (image
+              budgets, the MCU bench, the demo, the link benchmark)
   robustness  docs/robustness.md from the robustness tests (sim + QEMU, images built
               here) and the last fuzz run (--fuzz-seconds N: fuzz first)
 ";
@@ -58,6 +61,7 @@ fn main() -> ExitCode {
         Some("qemu") => firmware::qemu(&root),
         Some("bench-mcu") => firmware::bench_mcu(&root),
         Some("fuzz") => fuzz::fuzz(&root, &args[1..]),
+        Some("performance") => performance::performance(&root, &args[1..]),
         Some("robustness") => robustness::robustness(&root, &args[1..]),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");

@@ -7,7 +7,7 @@
 //!   τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + J^b(q)ᵀ F_tip
 //! ```
 //!
-//! Conventions (DESIGN.md §8): each link's inertia is a mass `m`, centre of mass `c` and
+//! Conventions (`docs/design.md` §6): each link's inertia is a mass `m`, centre of mass `c` and
 //! rotational inertia `I_c` about the centre of mass; its spatial inertia on `(v, ω)`
 //! twists is `[[m 1, −m ĉ], [m ĉ, I_c − m ĉ ĉ]]`. Gravity is a base-frame vector,
 //! default `(0, 0, −9.81)` m/s². `F_tip = (f, τ)` is the wrench the tool exerts on its
