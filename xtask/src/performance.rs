@@ -271,8 +271,8 @@ fn render(rows: &[ImageRow], figures: &[Figure], demo: &str, link: &str, load: &
          reports a failed check or misses a goal, a demo move misses its target, or the\n\
          1 kHz telemetry loses a frame. A figure with no bound in its row is measured by\n\
          such a run but not held to a number. Robustness figures (stop times after link\n\
-         loss, e-stop latencies through the broker and the dashboard, floods) are in\n\
-         [robustness.md](robustness.md), written the same way by `cargo xtask robustness`.\n\n",
+         loss, e-stop latencies through the broker, floods) are in [robustness.md](robustness.md),\n\
+         written the same way by `cargo xtask robustness`.\n\n",
     );
     md.push_str(&format!(
         "The host's load average (1, 5, 15 min) when the run started: {load}; \
