@@ -268,7 +268,8 @@ impl<T: Real, const N: usize> Chain<T, N> {
                 jacobian_body: jb,
             }
         }
-        // On the host, built in place: 254 → 208 ns on the bench's UR5 (criterion).
+        // On the host, built in place: faster there under
+        // `cargo bench -p chasles-bench --bench kinematics`.
         #[cfg(not(target_os = "none"))]
         {
             self.kinematics_in_place(q)
