@@ -589,10 +589,10 @@ fn local_frames<T: Real, const N: usize>(
 }
 
 /// Why a kinematic chain (screw axes, home pose, limits) is invalid. `joint` is the
-/// zero-based joint index. On the wire inside
-/// [`ModelError::Chain`](crate::wire::ModelError::Chain): variants are append only.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[non_exhaustive]
+/// zero-based joint index. Exhaustive on purpose: the wire protocol (the
+/// `chasles-wire` crate) maps every variant to its own, so a new one cannot reach the
+/// wire unnoticed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ChainError {
     /// A screw, home-pose or limit entry is NaN (or an infinite screw/home entry).
     NonFinite {

@@ -13,7 +13,6 @@
 //!                          ├── ik (numeric, closed form, Paden–Kahan subproblems)
 //!                          ├── control (resolved rate, jog, DLS, limits)
 //!                          └── path, trajectory (straight lines, jerk-limited profiles)
-//!   wire (protocol messages, COBS + CRC packets) ── uses chain, control, trajectory
 //! ```
 //!
 //! ## Public API
@@ -35,7 +34,6 @@
 //! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`MoveTime`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; the time into a move, advanced a period at a time without drift; why a move cannot be planned |
 //! | [`velocity_step`], [`braking_speed`], [`braking_speed_decelerating`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance, from zero acceleration or crediting a deceleration under way; a stop's distance |
 //! | [`Real`], [`Vec3`], [`Mat3`], [`Mat4`], [`Mat6`], [`Jacobian`], [`Joints`] | the scalar (`f32`, `f64`) and the fixed-size matrices |
-//! | [`wire`] | the protocol: [`wire::Request`]/[`wire::Command`] to the device, [`wire::DeviceMsg`] ([`wire::Response`], [`wire::Telemetry`], [`wire::Event`], [`wire::DeviceMsg::FrameDropped`]) back, [`wire::Refusal`] for a refused command, [`wire::frame`] for COBS + CRC packets |
 //! | [`robots`], [`path`], [`so3`], [`twist`], [`statics`] | the example arms; straight-line paths; SO(3) and se(3) maps; `τ = Jᵀ F` |
 //!
 //! Errors: each enum is defined in the module whose operations return it
@@ -98,7 +96,6 @@ pub mod spatial;
 pub mod statics;
 pub mod trajectory;
 pub mod twist;
-pub mod wire;
 
 pub use chain::{Chain, ChainBuilder, ChainError, JointKind, JointLimits};
 pub use control::ControlError;

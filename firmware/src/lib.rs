@@ -22,7 +22,7 @@
 //! ```
 //! use chasles_firmware::{model, Config, Controller, Identity, Plant};
 //! use chasles_firmware::hal::{ByteLink, TickSource};
-//! use chasles_core::wire::{CostUnit, Mode};
+//! use chasles_wire::{CostUnit, Mode};
 //!
 //! struct Silent;
 //! impl ByteLink for Silent {
@@ -70,6 +70,6 @@ pub mod model;
 pub mod plant;
 pub mod run;
 
-pub use chasles_core::wire;
+pub use chasles_wire as wire;
 pub use controller::{Config, ConfigError, Controller, Identity};
 pub use plant::Plant;

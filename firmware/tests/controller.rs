@@ -7,10 +7,10 @@ mod rig;
 #[path = "../../core/tests/common/rng.rs"]
 mod rng;
 
-use chasles_core::wire::{self, *};
-use chasles_core::{ChainError, Joints};
+use chasles_core::Joints;
 use chasles_firmware::controller::JOINT_MOVE_HEADROOM;
 use chasles_firmware::model;
+use chasles_wire::{self as wire, *};
 use proptest::prelude::*;
 use rig::*;
 use rng::XorShift32;
@@ -717,17 +717,29 @@ fn an_invalid_model_is_refused_and_the_old_one_stays() {
     let mut cases = Vec::new();
     let mut m = old.clone();
     m.screws[3][4] = 0.5; // ω = (0, 0.5, ·) not unit
-    cases.push((m, ModelError::Chain(ChainError::AxisNotUnit { joint: 3 })));
+    cases.push((
+        m,
+        ModelError::Chain(WireChainError::AxisNotUnit { joint: 3 }),
+    ));
     let mut m = old.clone();
     m.limits[1].lower = 1.0;
     m.limits[1].upper = -1.0;
-    cases.push((m, ModelError::Chain(ChainError::LimitsOrder { joint: 1 })));
+    cases.push((
+        m,
+        ModelError::Chain(WireChainError::LimitsOrder { joint: 1 }),
+    ));
     let mut m = old.clone();
     m.limits[5].velocity = -3.0;
-    cases.push((m, ModelError::Chain(ChainError::VelocityLimit { joint: 5 })));
+    cases.push((
+        m,
+        ModelError::Chain(WireChainError::VelocityLimit { joint: 5 }),
+    ));
     let mut m = old.clone();
     m.home.translation[0] = f32::NAN;
-    cases.push((m, ModelError::Chain(ChainError::NonFinite { joint: None })));
+    cases.push((
+        m,
+        ModelError::Chain(WireChainError::NonFinite { joint: None }),
+    ));
     let mut m = old.clone();
     m.screws.pop();
     cases.push((
@@ -739,7 +751,7 @@ fn an_invalid_model_is_refused_and_the_old_one_stays() {
     ));
     let mut m = old.clone();
     m.home.rotation[2] = [0.0, 0.0, 0.0];
-    cases.push((m, ModelError::Chain(ChainError::HomeNotRigid)));
+    cases.push((m, ModelError::Chain(WireChainError::HomeNotRigid)));
     for (m, e) in cases {
         assert_eq!(
             r.request(Command::SetModel(m)),

@@ -5,13 +5,13 @@
 use std::collections::VecDeque;
 use std::convert::Infallible;
 
-use chasles_core::wire::{CostUnit, Fault};
 use chasles_firmware::drivers::feetech::{
     checksum, BusConfig, FeetechBus, Series, ServoCal, GOAL_POSITION, PRESENT_POSITION, SYNC_READ,
     SYNC_WRITE,
 };
 use chasles_firmware::hal::{JointFault, JointIo, NoLink, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity};
+use chasles_wire::{CostUnit, Fault};
 use embedded_hal::delay::DelayNs;
 use embedded_io::{ErrorType, Read, ReadReady, Write};
 

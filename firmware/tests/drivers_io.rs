@@ -5,10 +5,10 @@
 use std::collections::VecDeque;
 use std::sync::atomic::AtomicU32;
 
-use chasles_core::wire::{self, Command, CostUnit, Reply, Request};
 use chasles_firmware::hal::{ByteLink, JointError, JointIo, TickSource};
 use chasles_firmware::io::{IoLink, IsrRing};
 use chasles_firmware::{model, Config, Controller, Identity};
+use chasles_wire::{self as wire, Command, CostUnit, Reply, Request};
 use embedded_io::{ErrorKind, ErrorType, Read, ReadReady, Write, WriteReady};
 use proptest::prelude::*;
 

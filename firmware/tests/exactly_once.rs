@@ -3,9 +3,9 @@
 
 mod rig;
 
-use chasles_core::wire::*;
 use chasles_firmware::controller::REPLY_TTL_TICKS;
 use chasles_firmware::model;
+use chasles_wire::*;
 use rig::*;
 
 #[test]

@@ -4,10 +4,10 @@
 
 mod rig;
 
-use chasles_core::wire::*;
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Vec3};
 use chasles_firmware::hal::{JointError, JointIo};
 use chasles_firmware::{model, Plant};
+use chasles_wire::*;
 use rig::*;
 
 /// A UR5-like set of link inertias in base coordinates at home: UR's published masses
@@ -230,7 +230,7 @@ fn unphysical_inertias_are_refused_per_cause_and_change_nothing() {
             with(|l| l.mass = -1.0),
             ModelError::Inertia {
                 link: 2,
-                error: chasles_core::dynamics::InertiaError::NegativeMass,
+                error: WireInertiaError::NegativeMass,
             },
         ),
         (
@@ -238,21 +238,21 @@ fn unphysical_inertias_are_refused_per_cause_and_change_nothing() {
             with(|l| l.inertia[1] = 0.1),
             ModelError::Inertia {
                 link: 2,
-                error: chasles_core::dynamics::InertiaError::NotPositiveSemiDefinite,
+                error: WireInertiaError::NotPositiveSemiDefinite,
             },
         ),
         (
             with(|l| l.inertia = [0.01, 0.0, 0.0, 0.01, 0.0, 0.05]),
             ModelError::Inertia {
                 link: 2,
-                error: chasles_core::dynamics::InertiaError::TriangleInequality,
+                error: WireInertiaError::TriangleInequality,
             },
         ),
         (
             with(|l| l.com[0] = f32::INFINITY),
             ModelError::Inertia {
                 link: 2,
-                error: chasles_core::dynamics::InertiaError::NonFinite,
+                error: WireInertiaError::NonFinite,
             },
         ),
         (

@@ -5,7 +5,7 @@
 
 mod rig;
 
-use chasles_core::wire::{self, *};
+use chasles_wire::{self as wire, *};
 use rig::*;
 
 /// A copy of a `ClearFault` that arrives after its reply was forgotten is refused, not

@@ -3,10 +3,10 @@
 //! arm: the tool stays within 1 mm of the segment, reaches the target, no joint leaves
 //! its limits, and the command never changes by more than `a_max·dt` per tick.
 
-use chasles_core::wire::{Command, CostUnit, MotionScale, MoveStatus, Reply, Tolerance, WirePose};
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, JointLimits, Joints, Pose, Vec3};
 use chasles_firmware::hal::{JointIo, NoLink, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity, Plant};
+use chasles_wire::{Command, CostUnit, MotionScale, MoveStatus, Reply, Tolerance, WirePose};
 use proptest::prelude::*;
 
 struct Clock(core::cell::Cell<u32>);
@@ -79,7 +79,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
     });
     match reply {
         Ok(Reply::MovePlanned { .. }) => {}
-        Err(chasles_core::wire::Refusal::PathUnreachable) => return Outcome::Refused,
+        Err(chasles_wire::Refusal::PathUnreachable) => return Outcome::Refused,
         other => panic!("{other:?}"),
     }
     let d = goal.translation - start.translation;

@@ -6,11 +6,11 @@
 mod rig;
 
 use chasles_core::path::LinePath;
-use chasles_core::wire::*;
 use chasles_core::{Joints, Pose};
 use chasles_firmware::board::PLANT_END_STOP_MARGIN;
 use chasles_firmware::controller::JOINT_MOVE_HEADROOM;
 use chasles_firmware::model;
+use chasles_wire::*;
 use rig::*;
 
 /// The commanded velocities of `ticks` ticks (one row per tick, the one before first).
@@ -482,7 +482,7 @@ fn an_upload_may_narrow_the_hard_limits_but_never_widen_them() {
     assert_eq!(
         r.request(Command::SetModel(jerky)),
         Err(Refusal::InvalidModel(ModelError::Chain(
-            chasles_core::ChainError::JerkLimit { joint: 1 }
+            chasles_wire::WireChainError::JerkLimit { joint: 1 }
         )))
     );
     let mut narrow = m.clone();

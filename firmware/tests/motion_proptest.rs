@@ -10,8 +10,8 @@
 
 mod rig;
 
-use chasles_core::wire::*;
 use chasles_firmware::model;
+use chasles_wire::*;
 use proptest::prelude::*;
 use rig::*;
 

@@ -7,9 +7,9 @@
 
 mod rig;
 
-use chasles_core::wire::*;
 use chasles_core::{Joints, Pose};
 use chasles_firmware::model;
+use chasles_wire::*;
 use rig::*;
 
 /// Runs the current move to its end (with heartbeats, as a host would), checking the invariants

@@ -9,7 +9,7 @@
 //! and replies always encode.
 #![no_main]
 
-use chasles_core::wire::{Command, CostUnit, JogFrame, JointVec, Model, Tolerance, WirePose};
+use chasles_wire::{Command, CostUnit, JogFrame, JointVec, Model, Tolerance, WirePose};
 use chasles_firmware::hal::{ByteLink, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity, Plant};
 use libfuzzer_sys::fuzz_target;
@@ -189,6 +189,6 @@ fuzz_target!(|data: &[u8]| {
         }
         r.ticks(u32::from(op >> 4));
         let t = r.ctl.telemetry();
-        assert!(chasles_core::wire::encode(&chasles_core::wire::DeviceMsg::Telemetry(t)).is_ok());
+        assert!(chasles_wire::encode(&chasles_wire::DeviceMsg::Telemetry(t)).is_ok());
     }
 });

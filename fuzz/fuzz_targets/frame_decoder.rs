@@ -3,7 +3,7 @@
 //! yields has a good CRC (re-framing it gives back the same frame).
 #![no_main]
 
-use chasles_core::wire::frame::{self, Decoder, FrameError, CRC32C, MAX_PAYLOAD, MAX_RAW};
+use chasles_wire::frame::{self, Decoder, FrameError, CRC32C, MAX_PAYLOAD, MAX_RAW};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -3,7 +3,7 @@
 //! fixed point), and a request keeps its sequence number.
 #![no_main]
 
-use chasles_core::wire::{self, DeviceMsg, Request};
+use chasles_wire::{self as wire, DeviceMsg, Request};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

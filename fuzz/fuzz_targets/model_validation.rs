@@ -14,7 +14,7 @@
 //!   the same checks in `f64`, with tighter tolerances.
 #![no_main]
 
-use chasles_core::wire::{Command, CostUnit, WireJointLimits, Model};
+use chasles_wire::{Command, CostUnit, WireJointLimits, Model};
 use chasles_core::{Chain, Joints, Real};
 use chasles_firmware::{model, Config, Controller, Identity};
 use libfuzzer_sys::fuzz_target;
@@ -166,7 +166,7 @@ fn check(m: &Model, seed: u64) {
 
 fuzz_target!(|data: &[u8]| {
     let seed = seed_of(data);
-    if let Ok(m) = chasles_core::wire::decode::<Model>(data) {
+    if let Ok(m) = chasles_wire::decode::<Model>(data) {
         check(&m, seed);
     }
     // Patch fuzzed f32s into the built-in model: near-valid models reach the deep

@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{ModelError, MotionScale, Tolerance, WirePose};
 use chasles_core::{so3, Pose};
+use chasles_wire::{ModelError, MotionScale, Tolerance, WirePose};
 
 use crate::client::{model_difference, model_from_chain, Client, ClientError, Link, PosePath};
 use crate::motion::{run_move, MoveOptions, MoveResult, Target};

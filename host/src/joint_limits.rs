@@ -23,8 +23,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use chasles_core::wire::Model;
 use chasles_core::JointLimits;
+use chasles_wire::Model;
 use yaml_serde::Value;
 
 /// The limits one joint's entry sets (`None`: keep the URDF's or the default).

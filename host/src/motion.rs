@@ -8,7 +8,7 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use chasles_core::wire::{MotionScale, MoveStatus, Telemetry, Tolerance, WirePose};
+use chasles_wire::{MotionScale, MoveStatus, Telemetry, Tolerance, WirePose};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::client::{pose_errors, Client, ClientError, Link, PosePath, Seen, Update, WaitOptions};
@@ -364,7 +364,7 @@ pub struct JogResult {
 pub fn jog_for<L: Link>(
     client: &mut Client<L>,
     twist: [f32; 6],
-    frame: chasles_core::wire::JogFrame,
+    frame: chasles_wire::JogFrame,
     duration: Duration,
     cancel: Option<&AtomicBool>,
 ) -> Result<JogResult, ClientError> {

@@ -7,7 +7,7 @@
 use std::io::{self, Write};
 use std::path::Path;
 
-use chasles_core::wire::{Mode, MoveStatus, Telemetry, WirePose};
+use chasles_wire::{Mode, MoveStatus, Telemetry, WirePose};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -350,7 +350,7 @@ pub struct PlotError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use chasles_core::wire::{Counters, JointVec, MoveReport};
+    use chasles_wire::{Counters, JointVec, MoveReport};
 
     fn frame(tick: u32, q: f32) -> Telemetry {
         Telemetry {

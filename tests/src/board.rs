@@ -14,9 +14,9 @@ use std::process::{Child, Command as Process, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, Event, Info, JointVec, Refusal, Reply, Request, Telemetry,
-    WirePose,
+use chasles_wire::{
+    self as wire, Command, Decoder, DeviceMsg, Event, Info, JointVec, Refusal, Reply, Request,
+    Telemetry, WirePose,
 };
 
 /// Which board a test runs against.

@@ -12,10 +12,10 @@ use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
-    self, Command as WireCommand, CostUnit, Decoder, DeviceMsg, Info, Reply, Response,
-};
 use chasles_host::emulator::{Emulator, EmulatorKind, EmulatorOptions};
+use chasles_wire::{
+    self as wire, Command as WireCommand, CostUnit, Decoder, DeviceMsg, Info, Reply, Response,
+};
 use serde_json::Value;
 use serialport::{SerialPort, TTYPort};
 

@@ -13,11 +13,11 @@
 
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
-    self, flags, Command, Fault, Gains, JogFrame, JointVec, Mode, Model, ModelError, MoveStatus,
-    Param, Refusal, Reply, Request, Telemetry, Tolerance, WirePose,
+use chasles_wire::WireChainError;
+use chasles_wire::{
+    self as wire, flags, Command, Fault, Gains, JogFrame, JointVec, Mode, Model, ModelError,
+    MoveStatus, Param, Refusal, Reply, Request, Telemetry, Tolerance, WirePose,
 };
-use chasles_core::ChainError;
 
 use crate::board::{Board, Client, ClientError, Kind, Port};
 use crate::rng::XorShift32;
@@ -743,28 +743,28 @@ pub fn invalid_models(b: &Board) {
         v.push((
             "axis not unit",
             m,
-            ModelError::Chain(ChainError::AxisNotUnit { joint: 2 }),
+            ModelError::Chain(WireChainError::AxisNotUnit { joint: 2 }),
         ));
         let mut m = good.clone();
         m.screws[4][0] = f32::NAN;
         v.push((
             "NaN screw",
             m,
-            ModelError::Chain(ChainError::NonFinite { joint: Some(4) }),
+            ModelError::Chain(WireChainError::NonFinite { joint: Some(4) }),
         ));
         let mut m = good.clone();
         m.home.translation[1] = f32::NAN;
         v.push((
             "NaN home",
             m,
-            ModelError::Chain(ChainError::NonFinite { joint: None }),
+            ModelError::Chain(WireChainError::NonFinite { joint: None }),
         ));
         let mut m = good.clone();
         m.limits[1].velocity = f32::INFINITY;
         v.push((
             "infinite velocity limit",
             m,
-            ModelError::Chain(ChainError::NonFinite { joint: Some(1) }),
+            ModelError::Chain(WireChainError::NonFinite { joint: Some(1) }),
         ));
         let mut m = good.clone();
         let l = m.limits[3];
@@ -773,21 +773,21 @@ pub fn invalid_models(b: &Board) {
         v.push((
             "swapped limits",
             m,
-            ModelError::Chain(ChainError::LimitsOrder { joint: 3 }),
+            ModelError::Chain(WireChainError::LimitsOrder { joint: 3 }),
         ));
         let mut m = good.clone();
         m.limits[5].velocity = 0.0;
         v.push((
             "zero velocity",
             m,
-            ModelError::Chain(ChainError::VelocityLimit { joint: 5 }),
+            ModelError::Chain(WireChainError::VelocityLimit { joint: 5 }),
         ));
         let mut m = good.clone();
         m.home.rotation[0][0] = 2.0;
         v.push((
             "home not rigid",
             m,
-            ModelError::Chain(ChainError::HomeNotRigid),
+            ModelError::Chain(WireChainError::HomeNotRigid),
         ));
         let mut m = good.clone();
         m.screws.pop();

@@ -3,11 +3,11 @@
 
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
+use chasles_core::Pose;
+use chasles_wire::{
     Command, Fault, JointVec, Mode, ModelError, MoveStatus, Refusal, Reply, Tolerance,
     PROTOCOL_VERSION,
 };
-use chasles_core::Pose;
 
 use crate::board::{Board, ClientError, Kind};
 use crate::rng::XorShift32;
@@ -78,7 +78,7 @@ pub fn upload_model_then_move_to_pose(board: &Board) {
     bad.screws[2][3] = 0.7; // ω no longer unit
     match c.request(Command::SetModel(bad)) {
         Err(ClientError::Refused(Refusal::InvalidModel(ModelError::Chain(
-            chasles_core::ChainError::AxisNotUnit { joint: 2 },
+            chasles_wire::WireChainError::AxisNotUnit { joint: 2 },
         )))) => {}
         r => panic!("invalid model: {r:?}"),
     }

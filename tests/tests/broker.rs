@@ -17,11 +17,11 @@ use std::io::{Read, Write};
 use std::os::unix::net::UnixStream;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
-    self, Command, DeviceMsg, Fault, Mode, MoveStatus, Refusal, Reply, Request,
-};
 use chasles_host::client::{Client, ClientConfig, ClientError};
 use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Background, Chasles, FakeDevice};
+use chasles_wire::{
+    self as wire, Command, DeviceMsg, Fault, Mode, MoveStatus, Refusal, Reply, Request,
+};
 
 /// The tests of this file one at a time: they measure latencies, and a second
 /// simulator and broker running beside them on a 2-core machine would be measured too.

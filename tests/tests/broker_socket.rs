@@ -21,9 +21,9 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use chasles_core::wire::{self, DeviceMsg, Fault, Reply, Response};
 use chasles_host::client::{Client, ClientConfig};
 use chasles_tests::cli_harness::{bare_pty, chasles_bin, scratch, start_sim, Chasles};
+use chasles_wire::{self as wire, DeviceMsg, Fault, Reply, Response};
 
 fn mode(p: &Path) -> u32 {
     std::fs::symlink_metadata(p).unwrap().mode() & 0o7777

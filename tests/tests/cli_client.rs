@@ -5,9 +5,9 @@
 
 use std::time::Duration;
 
-use chasles_core::wire::{MoveStatus, Tolerance};
 use chasles_host::client::{Client, ClientConfig, ClientError, Link, Update, WaitOptions};
 use chasles_tests::cli_harness::start_sim;
+use chasles_wire::{MoveStatus, Tolerance};
 
 #[test]
 fn telemetry_at_1_khz_loses_nothing() {
@@ -58,10 +58,7 @@ fn line_noise_stale_replies_and_reconnects_are_survived() {
     // A request whose reply we never wait for leaves a stale reply on the line.
     c.ping().expect("ping");
     for _ in 0..20 {
-        assert_eq!(
-            c.state().expect("state").mode,
-            chasles_core::wire::Mode::Idle
-        );
+        assert_eq!(c.state().expect("state").mode, chasles_wire::Mode::Idle);
     }
     // Close and reopen our side: the simulator keeps its line up.
     c.reconnect(Duration::from_secs(5)).expect("reconnects");

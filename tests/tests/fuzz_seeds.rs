@@ -9,12 +9,12 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, Event, Fault, Gains, JogFrame, JointVec, Model, MotionScale,
-    MoveStatus, Refusal, Reply, Request, Response, WirePose,
-};
 use chasles_firmware::model;
 use chasles_tests::scenarios::POSE_TOLERANCE;
+use chasles_wire::{
+    self as wire, Command, Decoder, DeviceMsg, Event, Fault, Gains, JogFrame, JointVec, Model,
+    MotionScale, MoveStatus, Refusal, Reply, Request, Response, WirePose,
+};
 
 /// The fuzz targets, as `fuzz/fuzz_targets/<name>.rs`.
 const TARGETS: [&str; 5] = [

@@ -23,10 +23,10 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use chasles_core::robots::UR5_READY as READY;
-use chasles_core::wire::{self, Command, Fault, JointVec, Mode, MoveStatus, Reply};
 use chasles_tests::board::{qemu_image, Board, Client};
 use chasles_tests::rng::XorShift32;
 use chasles_tests::scenarios::POSE_TOLERANCE;
+use chasles_wire::{self as wire, Command, Fault, JointVec, Mode, MoveStatus, Reply};
 
 /// The UART's configured line rate, in bytes per second (8N1: 10 bits a byte).
 const LINE_RATE: u64 = 115_200 / 10;

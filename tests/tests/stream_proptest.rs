@@ -2,8 +2,8 @@
 //! pseudo-terminal), a few hundred deterministic proptest cases against one simulator:
 //! after every case the device still answers a ping, and its counters account for
 //! exactly the bad frames in the case — as counted by a reference decoder written here
-//! from the frame format's definition (`core/src/wire/frame.rs` docs, DESIGN.md §5), not
-//! by the firmware's own [`chasles_core::wire::Decoder`]: split at `0x00`, a frame over
+//! from the frame format's definition (`wire/src/frame.rs` docs, DESIGN.md §5), not
+//! by the firmware's own [`chasles_wire::Decoder`]: split at `0x00`, a frame over
 //! `MAX_FRAME` bytes (delimiter included) is oversized, COBS per its definition, a
 //! payload of at least one byte behind a CRC-32C (Castagnoli, little-endian) computed
 //! bit by bit here. Only the message layer (does a good payload decode as a request) is
@@ -19,8 +19,8 @@ use std::cell::RefCell;
 use std::path::Path;
 use std::time::Duration;
 
-use chasles_core::wire::{self, Command, Counters, JointVec, Reply, Request};
 use chasles_tests::board::{Board, Client};
+use chasles_wire::{self as wire, Command, Counters, JointVec, Reply, Request};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestCaseError, TestRunner};
 
@@ -98,7 +98,7 @@ fn chunk() -> impl Strategy<Value = Vec<u8>> {
     ]
 }
 
-/// The frame layer from its definition, independent of `chasles_core::wire::frame`.
+/// The frame layer from its definition, independent of `chasles_wire::frame`.
 mod reference {
     /// An encoded frame, delimiter included, is at most this long (DESIGN.md §5:
     /// bounded frames; `MAX_FRAME` = COBS of 512 payload + 4 CRC bytes, + 1).

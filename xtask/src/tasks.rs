@@ -39,15 +39,18 @@ pub fn build_chasles_release(root: &Path) -> Command {
     c
 }
 
-/// `cargo xtask nostd`: chasles-core built for the Cortex-M target. A `std` or `alloc`
-/// dependency sneaking into the core makes this fail.
+/// `cargo xtask nostd`: chasles-core and chasles-wire built for the Cortex-M target. A
+/// `std` or `alloc` dependency sneaking into either makes this fail.
 pub fn nostd(root: &Path) -> Result<(), String> {
     let cross = Cross::detect(root)?;
     let mut c = cross.cargo("build");
-    c.args(["--release", "-p", "chasles-core"]);
+    c.args(["--release", "-p", "chasles-core", "-p", "chasles-wire"]);
     run(
         c,
-        &format!("no_std build of chasles-core ({})", cross.describe()),
+        &format!(
+            "no_std build of chasles-core and chasles-wire ({})",
+            cross.describe()
+        ),
     )
 }
 

@@ -9,10 +9,9 @@ use crate::scalar::{lit, Mat3, Mat6, Real, Vec3};
 use crate::so3;
 
 /// Why a mass, centre of mass and rotational inertia are not a physical rigid body.
-/// On the wire inside [`ModelError::Inertia`](crate::wire::ModelError::Inertia):
-/// variants are append only.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[non_exhaustive]
+/// Exhaustive on purpose: the wire protocol (the `chasles-wire` crate) maps every
+/// variant to its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InertiaError {
     /// The mass, the centre of mass or an inertia entry is NaN or infinite.
     NonFinite,

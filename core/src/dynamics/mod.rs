@@ -74,8 +74,8 @@ use crate::twist;
 pub type MassMatrix<T, const N: usize> = SMatrix<T, N, N>;
 
 /// Why a dynamic model cannot be built, or a forward-dynamics step not taken.
+/// Exhaustive, as the core's other errors: the wire protocol maps every variant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[non_exhaustive]
 pub enum DynamicsError {
     /// A link's inertia is not physical.
     Inertia {

@@ -21,11 +21,11 @@ use core::hint::black_box;
 use chasles_core::control::{
     self, apply_limits, body_twist_error, JogConfig, JointPConfig, PoseLaw, PoseLawConfig,
 };
-use chasles_core::wire::{self, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Pose, ReferenceFrame, Twist, Vec3};
 use chasles_firmware::board::{self, qemu};
 use chasles_firmware::hal::{ByteLink, NoLink, TickSource};
 use chasles_firmware::{model, Controller, Identity, Plant};
+use chasles_wire::{self as wire, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_semihosting::hprintln;

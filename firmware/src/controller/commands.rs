@@ -3,12 +3,12 @@
 
 use chasles_core::control::ReferenceFrame;
 use chasles_core::trajectory::AxisState;
-use chasles_core::wire::{
+use chasles_core::{JointKind, Joints};
+use chasles_wire::{
     dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, JogFrame, Model, ModelError,
     MotionScale, MoveStatus, Param, Refusal, Reply, WireInertia, WirePose, MIN_ACCELERATION,
     MIN_JERK,
 };
-use chasles_core::{JointKind, Joints};
 
 use super::config::{
     check_gains, check_jog, check_scale, check_tolerance, in_range, telemetry_period_ok,
@@ -34,10 +34,7 @@ impl<const N: usize> Controller<N> {
         }
     }
 
-    fn joint_target(
-        &self,
-        target: &chasles_core::wire::JointVec,
-    ) -> Result<Joints<f32, N>, Refusal> {
+    fn joint_target(&self, target: &chasles_wire::JointVec) -> Result<Joints<f32, N>, Refusal> {
         let t: Joints<f32, N> = joints_from_wire(target)?;
         if let Some(j) = self
             .chain
@@ -201,7 +198,7 @@ impl<const N: usize> Controller<N> {
                 Ok(Reply::Done)
             }
             Command::EStop => {
-                self.enter_fault(chasles_core::wire::Fault::EStop);
+                self.enter_fault(chasles_wire::Fault::EStop);
                 Ok(Reply::Done)
             }
             Command::ClearFault { fault } => match self.state {

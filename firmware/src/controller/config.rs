@@ -3,11 +3,11 @@
 //! [`Controller::try_new`](super::Controller::try_new) alike).
 
 use chasles_core::path::CartesianLimits;
-use chasles_core::wire::{
+use chasles_core::Twist;
+use chasles_wire::{
     CostUnit, Gains, MotionScale, Param, Refusal, Tolerance, MAX_JOG_MS, MAX_WATCHDOG_MS,
     MIN_TELEMETRY_PERIOD, MIN_WATCHDOG_MS,
 };
-use chasles_core::Twist;
 
 /// Bytes of output the controller can queue while the link drains.
 pub const TX_CAPACITY: usize = 2048;
@@ -93,7 +93,7 @@ impl Default for Config {
     }
 }
 
-/// Who the firmware is (reported in [`Info`](chasles_core::wire::Info)).
+/// Who the firmware is (reported in [`Info`](chasles_wire::Info)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Identity {
     /// Firmware name.

@@ -17,8 +17,8 @@
 
 use chasles_core::control;
 use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState};
-use chasles_core::wire::MoveStatus;
 use chasles_core::{Joints, Twist};
+use chasles_wire::MoveStatus;
 
 use super::modes::{Diag, State, FAULT_AT_REST, STOPPED};
 use super::motion::JOINT_MOVE_HEADROOM;

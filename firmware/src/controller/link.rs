@@ -1,7 +1,7 @@
 //! The link side of the controller: bytes in, frames decoded and answered at once,
 //! output queued with room always kept for replies, and handed to the link.
 
-use chasles_core::wire::{self, DeviceMsg, Fault, LinkError, Response, MAX_FRAME};
+use chasles_wire::{self as wire, DeviceMsg, Fault, LinkError, Response, MAX_FRAME};
 
 use super::config::RX_BUDGET;
 use super::replies;

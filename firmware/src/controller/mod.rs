@@ -33,7 +33,7 @@
 //!
 //! Every stop ramps (jerk-limited, per joint, profile frozen when the stop starts):
 //! `Stop`, a jog deadline, a stall, the watchdog, a limit, a tracking error, a control
-//! or sensor failure. Only [`Command::EStop`](chasles_core::wire::Command::EStop)
+//! or sensor failure. Only [`Command::EStop`](chasles_wire::Command::EStop)
 //! stops at once (stop category 0) and latches.
 //!
 //! ```text
@@ -69,11 +69,11 @@ pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS, SEEN_SLOTS};
 use chasles_core::control::{JogConfig, JointPConfig, PoseLawConfig};
 use chasles_core::dynamics::DynamicChain;
 use chasles_core::trajectory::{AxisState, JointTrajectory};
-use chasles_core::wire::{
-    self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Gains, Info, Mode, MoveReport,
+use chasles_core::{Chain, JointLimits, Joints, Pose};
+use chasles_wire::{
+    self as wire, flags, joints_to_wire, Counters, DeviceMsg, Fault, Gains, Info, Mode, MoveReport,
     MoveStatus, Telemetry, WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
 };
-use chasles_core::{Chain, JointLimits, Joints, Pose};
 use heapless::Deque;
 
 use crate::hal::{ByteLink, JointIo, TickSource};
@@ -92,7 +92,7 @@ pub struct Controller<const N: usize> {
     /// The active chain with the uploaded link inertias ([`Command::SetInertias`]);
     /// cleared by a model upload.
     ///
-    /// [`Command::SetInertias`]: chasles_core::wire::Command::SetInertias
+    /// [`Command::SetInertias`]: chasles_wire::Command::SetInertias
     dynamics: Option<DynamicChain<f32, N>>,
     /// `g(q)` of the last tick, when the inertias are set.
     gravity: Option<Joints<f32, N>>,

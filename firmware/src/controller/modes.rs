@@ -3,10 +3,10 @@
 
 use chasles_core::control::{self, LimitReport, ReferenceFrame};
 use chasles_core::trajectory::{velocity_step, AxisLimits, AxisState, MoveTime};
-use chasles_core::wire::{
+use chasles_core::{Joints, Pose, Twist};
+use chasles_wire::{
     flags, DeviceMsg, Event, Fault, Mode, MotionScale, MoveReport, MoveStatus, Reply, Tolerance,
 };
-use chasles_core::{Joints, Pose, Twist};
 
 use super::link::Priority;
 use super::{index_u8, Controller};

@@ -7,8 +7,8 @@ use chasles_core::control::dls;
 use chasles_core::nalgebra::ComplexField;
 use chasles_core::path::LinePath;
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, MoveTime, Profile};
-use chasles_core::wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 use chasles_core::{so3, Joints, Pose, Twist};
+use chasles_wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 
 use super::modes::{AfterStop, Diag, PendingLine, State, STOPPED};
 use super::Controller;
@@ -391,7 +391,7 @@ impl<const N: usize> Controller<N> {
             orientation_error: Some(oe),
             sigma_min: Some(sol.sigma_min),
             flags: if sol.damping > 0.0 {
-                chasles_core::wire::flags::DAMPED
+                chasles_wire::flags::DAMPED
             } else {
                 0
             },

@@ -15,7 +15,7 @@
 //! refused with [`Refusal::StaleRetry`] — never executed again, at any age within
 //! that memory.
 
-use chasles_core::wire::{Command, Refusal, Reply, REPLY_TTL_MS};
+use chasles_wire::{Command, Refusal, Reply, REPLY_TTL_MS};
 
 /// Requests whose replies are remembered.
 pub const REPLY_SLOTS: usize = 8;

@@ -4,10 +4,10 @@
 
 use std::collections::VecDeque;
 
-use chasles_core::wire::{self, *};
 use chasles_core::{Joints, Pose};
 use chasles_firmware::hal::{ByteLink, TickSource};
 use chasles_firmware::{board, model, Controller, Identity, Plant};
+use chasles_wire::{self as wire, *};
 
 pub const DOF: usize = model::DOF;
 

@@ -66,7 +66,7 @@ pub use link::BrokerLink;
 pub use server::{Broker, BrokerError};
 
 #[cfg(doc)]
-use chasles_core::wire::{Command, Refusal, RETRY_WINDOW_MS};
+use chasles_wire::{Command, Refusal, RETRY_WINDOW_MS};
 
 /// How long a session keeps control without a control command or heartbeat.
 pub const CONTROL_LEASE: Duration = Duration::from_secs(2);

@@ -24,8 +24,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, LinkError, Refusal, Request, Response, RETRY_WINDOW_MS,
+use chasles_wire::{
+    self as wire, Command, Decoder, DeviceMsg, LinkError, Refusal, Request, Response,
+    RETRY_WINDOW_MS,
 };
 use nix::poll::{poll, PollFd, PollFlags};
 

@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use chasles_core::so3;
-use chasles_core::wire::{Info, Telemetry, WirePose};
 use chasles_host::client::{Client, ClientConfig, ClientError};
+use chasles_wire::{Info, Telemetry, WirePose};
 use clap::Args;
 use serde_json::{json, Value};
 
@@ -53,7 +53,7 @@ fn check_seconds(flag: &str, seconds: f64) -> Result<(), UsageError> {
 /// which must be within the protocol's retry window (a later copy would be refused, or
 /// worse, taken for a new request).
 fn check_retry_window(reply_timeout_ms: u64, retries: u32) -> Result<(), UsageError> {
-    let window = u64::from(chasles_core::wire::RETRY_WINDOW_MS);
+    let window = u64::from(chasles_wire::RETRY_WINDOW_MS);
     let last = reply_timeout_ms.saturating_mul(u64::from(retries));
     if last < window {
         return Ok(());
@@ -240,8 +240,8 @@ pub fn state_text(info: &Info, t: &Telemetry) -> String {
     );
     let c = &t.counters;
     let unit = match info.cost_unit {
-        chasles_core::wire::CostUnit::Cycles => "cycles",
-        chasles_core::wire::CostUnit::Nanoseconds => "ns",
+        chasles_wire::CostUnit::Cycles => "cycles",
+        chasles_wire::CostUnit::Nanoseconds => "ns",
     };
     let _ = writeln!(
         s,
@@ -278,7 +278,7 @@ pub fn recover(client: &mut Client, err: ClientError, wait: Duration) -> Result<
 /// `err` with a hint of what to do, when it is a device error that has an obvious one
 /// (the line then reads `error: <what>; <what to do>` like a usage error's).
 pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
-    use chasles_core::wire::Refusal;
+    use chasles_wire::Refusal;
     let Some(e) = err.chain().find_map(|e| e.downcast_ref::<ClientError>()) else {
         return err;
     };
@@ -318,8 +318,8 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
 
 /// Which option sets the value an `OutOfRange` refusal names (the accepted ranges are
 /// the firmware's: its README lists them).
-fn out_of_range_hint(param: chasles_core::wire::Param) -> &'static str {
-    use chasles_core::wire::Param;
+fn out_of_range_hint(param: chasles_wire::Param) -> &'static str {
+    use chasles_wire::Param;
     match param {
         Param::LinearGain => "choose another `chasles gains set --linear`",
         Param::AngularGain => "choose another `chasles gains set --angular`",

@@ -55,9 +55,9 @@ fn held_by_another(e: &std::io::Error) -> bool {
 /// the program holding the port, which sees the fault in its telemetry.
 fn blind(port: &str) -> Result<()> {
     use std::io::Write;
-    let frame = chasles_core::wire::encode(&chasles_core::wire::Request {
+    let frame = chasles_wire::encode(&chasles_wire::Request {
         seq: 0,
-        command: chasles_core::wire::Command::EStop,
+        command: chasles_wire::Command::EStop,
     })
     .context("encoding EStop")?;
     let mut f = std::fs::OpenOptions::new()

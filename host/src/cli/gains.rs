@@ -1,7 +1,7 @@
 //! `chasles gains`: show the controller gains, or change some of them.
 
 use anyhow::Result;
-use chasles_core::wire::Gains;
+use chasles_wire::Gains;
 use clap::Args;
 use serde_json::json;
 

@@ -1,7 +1,7 @@
 //! `chasles info`: who the device is.
 
 use anyhow::Result;
-use chasles_core::wire::{CostUnit, PROTOCOL_VERSION};
+use chasles_wire::{CostUnit, PROTOCOL_VERSION};
 use clap::Args;
 use serde_json::json;
 

@@ -3,8 +3,8 @@
 use std::time::Duration;
 
 use anyhow::Result;
-use chasles_core::wire::JogFrame;
 use chasles_host::motion::{jog_for, jog_twist, TwistError};
+use chasles_wire::JogFrame;
 use clap::{Args, ValueEnum};
 use serde_json::json;
 

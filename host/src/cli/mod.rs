@@ -148,7 +148,7 @@ struct ScaleArgs {
 
 impl ScaleArgs {
     /// The scale, checked: each fraction in `(0, 1]`.
-    fn scale(&self) -> Result<chasles_core::wire::MotionScale, UsageError> {
+    fn scale(&self) -> Result<chasles_wire::MotionScale, UsageError> {
         chasles_host::motion::motion_scale(self.speed, self.accel).map_err(|e| {
             UsageError::new(
                 format!("--{e}"),

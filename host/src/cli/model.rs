@@ -4,8 +4,8 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Result};
-use chasles_core::wire::{Model, ModelError, WireInertia};
-use chasles_core::ChainError;
+use chasles_wire::{Model, ModelError, WireChainError, WireInertia};
+
 use chasles_host::client::{model_difference, model_from_chain};
 use chasles_host::joint_limits::{self, JointLimitsError};
 use chasles_host::urdf::{self, UrdfDynamics, UrdfError};
@@ -76,16 +76,16 @@ fn model_usage(e: ModelError, chain: &ChainArgs) -> UsageError {
         chain.urdf.display()
     );
     let todo = match e {
-        ModelError::Chain(ChainError::NonFinite { .. } | ChainError::VelocityLimit { .. }) => {
-            "give every movable joint a positive <limit velocity=...> in the URDF"
-        }
-        ModelError::Chain(ChainError::AccelerationLimit { .. } | ChainError::JerkLimit { .. }) => {
-            "give positive, finite max_acceleration and max_jerk in --joint-limits"
-        }
+        ModelError::Chain(
+            WireChainError::NonFinite { .. } | WireChainError::VelocityLimit { .. },
+        ) => "give every movable joint a positive <limit velocity=...> in the URDF",
+        ModelError::Chain(
+            WireChainError::AccelerationLimit { .. } | WireChainError::JerkLimit { .. },
+        ) => "give positive, finite max_acceleration and max_jerk in --joint-limits",
         ModelError::PositionLimitInfinite { .. } => {
             "give the joint finite <limit lower=... upper=...> in the URDF"
         }
-        ModelError::Chain(ChainError::LimitsOrder { .. }) => {
+        ModelError::Chain(WireChainError::LimitsOrder { .. }) => {
             "fix the joint's lower/upper limits in the URDF"
         }
         _ => "fix the URDF's joint axes and origins",

@@ -6,10 +6,10 @@
 use std::time::Duration;
 
 use anyhow::{bail, Result};
-use chasles_core::wire::{Tolerance, WirePose};
 use chasles_core::Pose;
 use chasles_host::client::PosePath;
 use chasles_host::motion::{check_joint_count, run_move, MoveOptions, MoveResult, Target};
+use chasles_wire::{Tolerance, WirePose};
 use clap::{Args, Subcommand};
 use serde_json::json;
 

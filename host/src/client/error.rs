@@ -7,7 +7,7 @@ use std::fmt;
 use std::io;
 use std::time::Duration;
 
-use chasles_core::wire::{FrameError, Refusal, RETRY_WINDOW_MS};
+use chasles_wire::{FrameError, Refusal, RETRY_WINDOW_MS};
 
 /// A duration as people read it: `200 ms`, `1.5 s`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,7 +58,7 @@ pub enum ClientError {
         port: String,
         /// The device's protocol version.
         device: u16,
-        /// This crate's [`PROTOCOL_VERSION`](chasles_core::wire::PROTOCOL_VERSION).
+        /// This crate's [`PROTOCOL_VERSION`](chasles_wire::PROTOCOL_VERSION).
         host: u16,
         /// Firmware name.
         firmware: String,
@@ -195,7 +195,7 @@ pub enum ClientError {
     #[error("the device's model cannot be used for inverse kinematics: {error:?}")]
     BadModel {
         /// Why.
-        error: chasles_core::wire::ModelError,
+        error: chasles_wire::ModelError,
     },
     /// No joint configuration within the limits reaches a pose (joint-space pose move).
     #[error("no joint configuration within the limits reaches the pose (closest: position error {:.3} mm, orientation error {orientation_error:.5} rad)", position_error * 1e3)]

@@ -17,15 +17,15 @@
 //! - `ClearFault` names the fault it clears (protocol version 4); queries do not feed
 //!   the device's motion watchdog, so [`Client::wait_move`] sends heartbeats for the
 //!   move it waits on, and an observer's polling never keeps a dead host's move alive.
-//! - Unsolicited messages (periodic [`Telemetry`](chasles_core::wire::Telemetry),
-//!   [`Event`](chasles_core::wire::Event)s) that arrive while a reply is awaited are
+//! - Unsolicited messages (periodic [`Telemetry`](chasles_wire::Telemetry),
+//!   [`Event`](chasles_wire::Event)s) that arrive while a reply is awaited are
 //!   queued, not lost; the stream reports lost frames as
 //!   [`Update::Gap`]s (see [`telemetry`]).
 //! - Errors say what was being done: `timed out after 200 ms waiting for reply to
 //!   MoveToPose #17`.
 //!
 //! ```no_run
-//! use chasles_core::wire::{MotionScale, Tolerance};
+//! use chasles_wire::{MotionScale, Tolerance};
 //! use chasles_host::client::{Client, PosePath, WaitOptions};
 //!
 //! let mut arm = Client::connect("/dev/ttyACM0")?;
@@ -59,7 +59,7 @@ mod waiting;
 use std::collections::VecDeque;
 use std::time::Duration;
 
-use chasles_core::wire::{Decoder, Info, Response};
+use chasles_wire::{Decoder, Info, Response};
 
 pub use error::{ClientError, Millis};
 pub use link::{list_ports, DeviceLink, Link, PortInfo, SerialLink, DEFAULT_BAUD};

@@ -1,8 +1,8 @@
 //! Robot models on the wire: from a host chain (URDF import), validated the way the
 //! device validates them, and compared after a read-back.
 
-use chasles_core::wire::{Model, ModelError};
 use chasles_core::Chain;
+use chasles_wire::{Model, ModelError};
 
 use crate::{with_chain, AnyChain};
 

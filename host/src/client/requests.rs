@@ -4,9 +4,9 @@
 
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
-    self, Command, Fault, Gains, Info, JogFrame, JointVec, Model, MotionScale, Refusal, Reply,
-    Telemetry, Tolerance, WirePose,
+use chasles_wire::{
+    self as wire, Command, Fault, Gains, Info, JogFrame, JointVec, Model, MotionScale, Refusal,
+    Reply, Telemetry, Tolerance, WirePose,
 };
 
 use super::{chain_from_model, Client, ClientError, Link};
@@ -169,10 +169,7 @@ impl<L: Link> Client<L> {
     /// # Errors
     /// [`ClientError::Refused`] with `InvalidModel` (wrong count, an unphysical
     /// inertia), `WrongMode`/`Busy` while moving, or see [`request`](Self::request).
-    pub fn set_inertias(
-        &mut self,
-        links: &[chasles_core::wire::WireInertia],
-    ) -> Result<(), ClientError> {
+    pub fn set_inertias(&mut self, links: &[chasles_wire::WireInertia]) -> Result<(), ClientError> {
         let links = wire::WireInertias::from_slice(links).map_err(|_| ClientError::TooMany {
             what: "inertia list",
             got: links.len(),
@@ -185,7 +182,7 @@ impl<L: Link> Client<L> {
     ///
     /// # Errors
     /// See [`request`](Self::request).
-    pub fn inertias(&mut self) -> Result<Vec<chasles_core::wire::WireInertia>, ClientError> {
+    pub fn inertias(&mut self) -> Result<Vec<chasles_wire::WireInertia>, ClientError> {
         match self.request(Command::GetInertias)? {
             Reply::Inertias { links } => Ok(links.to_vec()),
             r => Err(self.unexpected("GetInertias", &r)),

@@ -6,8 +6,8 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{
-    self, Command, Decoder, DeviceMsg, FrameError, Info, Refusal, Reply, Request, Response,
+use chasles_wire::{
+    self as wire, Command, Decoder, DeviceMsg, FrameError, Info, Refusal, Reply, Request, Response,
     PROTOCOL_VERSION, RETRY_WINDOW_MS,
 };
 

@@ -9,7 +9,7 @@
 //! how many as an [`Update::Gap`]. A tick that goes backwards means the device
 //! restarted.
 
-use chasles_core::wire::{Event, Telemetry};
+use chasles_wire::{Event, Telemetry};
 
 /// One item of the telemetry stream.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,10 +128,10 @@ impl GapTracker {
     }
 }
 
-/// Names of the bits set in telemetry [`flags`](chasles_core::wire::flags).
+/// Names of the bits set in telemetry [`flags`](chasles_wire::flags).
 #[must_use]
 pub fn flag_names(f: u16) -> Vec<&'static str> {
-    use chasles_core::wire::flags;
+    use chasles_wire::flags;
     [
         (flags::ESTOP_LATCHED, "estop_latched"),
         (flags::VELOCITY_LIMITED, "velocity_limited"),

@@ -6,10 +6,10 @@ use std::io;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use chasles_core::wire::{
-    self, Command, CostUnit, Counters, Decoder, DeviceMsg, Event, Info, JointVec, Mode, Model,
-    MotionScale, MoveReport, MoveStatus, Refusal, Reply, Request, Response, Telemetry, Tolerance,
-    WirePose, PROTOCOL_VERSION,
+use chasles_wire::{
+    self as wire, Command, CostUnit, Counters, Decoder, DeviceMsg, Event, Info, JointVec, Mode,
+    Model, MotionScale, MoveReport, MoveStatus, Refusal, Reply, Request, Response, Telemetry,
+    Tolerance, WirePose, PROTOCOL_VERSION,
 };
 
 use super::*;
@@ -844,7 +844,7 @@ fn inertias_are_sent_read_back_and_refusals_named() {
                     r,
                     Err(Refusal::InvalidModel(wire::ModelError::Inertia {
                         link: 0,
-                        error: chasles_core::InertiaError::NegativeMass,
+                        error: chasles_wire::WireInertiaError::NegativeMass,
                     })),
                 ));
             } else {
@@ -877,7 +877,7 @@ fn inertias_are_sent_read_back_and_refusals_named() {
             command: "SetInertias",
             error: Refusal::InvalidModel(wire::ModelError::Inertia {
                 link: 0,
-                error: chasles_core::InertiaError::NegativeMass
+                error: chasles_wire::WireInertiaError::NegativeMass
             }),
             ..
         }

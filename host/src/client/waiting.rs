@@ -4,7 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{Event, Mode, MoveStatus, Telemetry, WirePose};
+use chasles_wire::{Event, Mode, MoveStatus, Telemetry, WirePose};
 
 use super::{Client, ClientError, Link, Update};
 

@@ -22,7 +22,7 @@ use std::sync::mpsc::{Receiver, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use chasles_core::wire::{JogFrame, Mode, Telemetry};
+use chasles_wire::{JogFrame, Mode, Telemetry};
 
 use crate::client::{
     chain_from_model, flag_names, Client, ClientConfig, ClientError, LinkStats, Update,

@@ -13,7 +13,7 @@
 //! server's own checks, the rate limit, or the device's [`Refusal`]) beside the
 //! button that caused it.
 //!
-//! [`Refusal`]: chasles_core::wire::Refusal
+//! [`Refusal`]: chasles_wire::Refusal
 
 use serde::{Deserialize, Serialize};
 
@@ -210,7 +210,7 @@ pub struct StateMsg {
     /// The latest move `{id, status}`.
     pub last_move: Option<(u32, String)>,
     /// The device's counters.
-    pub counters: Option<chasles_core::wire::Counters>,
+    pub counters: Option<chasles_wire::Counters>,
     /// The arm drawn at `positions`.
     pub frames: Option<Frames>,
     /// The target of the current move (tool frame), when this server started it.

@@ -1,8 +1,8 @@
 //! Wire ⇄ core conversions validate exactly as the core does (`Chain::new`,
 //! `Chain::with_limits`, `Pose::try_new`).
 
-use chasles_core::wire::*;
 use chasles_core::{robots, Chain, JointLimits, Joints};
+use chasles_wire::*;
 
 fn planar() -> Chain<f32, 2> {
     robots::planar_2r(1.0, 1.0)
@@ -43,37 +43,37 @@ fn invalid_models_name_their_fault() {
     m.screws[1][5] = 2.0; // |ω| = 2
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::Chain(chasles_core::ChainError::AxisNotUnit { joint: 1 })
+        ModelError::Chain(chasles_wire::WireChainError::AxisNotUnit { joint: 1 })
     );
     let mut m = good.clone();
     m.screws[0][0] = f32::NAN;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::Chain(chasles_core::ChainError::NonFinite { joint: Some(0) })
+        ModelError::Chain(chasles_wire::WireChainError::NonFinite { joint: Some(0) })
     );
     let mut m = good.clone();
     m.limits[1].lower = 4.0;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::Chain(chasles_core::ChainError::LimitsOrder { joint: 1 })
+        ModelError::Chain(chasles_wire::WireChainError::LimitsOrder { joint: 1 })
     );
     let mut m = good.clone();
     m.limits[0].velocity = 0.0;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::Chain(chasles_core::ChainError::VelocityLimit { joint: 0 })
+        ModelError::Chain(chasles_wire::WireChainError::VelocityLimit { joint: 0 })
     );
     let mut m = good.clone();
     m.limits[0].velocity = f32::INFINITY;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::Chain(chasles_core::ChainError::NonFinite { joint: Some(0) })
+        ModelError::Chain(chasles_wire::WireChainError::NonFinite { joint: Some(0) })
     );
     let mut m = good.clone();
     m.home.rotation[0][0] = 0.5;
     assert_eq!(
         m.to_chain::<f32, 2>().unwrap_err(),
-        ModelError::Chain(chasles_core::ChainError::HomeNotRigid)
+        ModelError::Chain(chasles_wire::WireChainError::HomeNotRigid)
     );
     let mut m = good;
     m.limits.pop();
@@ -113,4 +113,49 @@ fn poses_and_joints_are_checked() {
         joints_from_wire::<f32, 2>(&nan).unwrap_err(),
         Refusal::NotFinite
     );
+}
+
+/// The wire's copies of the core's errors map every variant both ways, to the same
+/// variant, and print the core's message (one source for the text).
+#[test]
+fn core_errors_cross_the_wire_unchanged() {
+    use chasles_core::{ChainError, InertiaError};
+    use chasles_wire::{WireChainError, WireInertiaError};
+    let chain = [
+        ChainError::NonFinite { joint: Some(3) },
+        ChainError::NonFinite { joint: None },
+        ChainError::AxisNotUnit { joint: 1 },
+        ChainError::BadPrismatic { joint: 2 },
+        ChainError::HomeNotRigid,
+        ChainError::LimitsOrder { joint: 4 },
+        ChainError::VelocityLimit { joint: 5 },
+        ChainError::TooManyJoints,
+        ChainError::AccelerationLimit { joint: 0 },
+        ChainError::JerkLimit { joint: 1 },
+        ChainError::TooFewJoints { found: 2 },
+        ChainError::OutOfReach { joint: Some(1) },
+        ChainError::OutOfReach { joint: None },
+    ];
+    for e in chain {
+        let w = WireChainError::from(e);
+        assert_eq!(ChainError::from(w), e);
+        assert_eq!(w.to_string(), e.to_string());
+        assert_eq!(
+            ModelError::from(e),
+            ModelError::Chain(w),
+            "{e:?} reaches the wire as itself"
+        );
+    }
+    let inertia = [
+        InertiaError::NonFinite,
+        InertiaError::NegativeMass,
+        InertiaError::NotSymmetric,
+        InertiaError::NotPositiveSemiDefinite,
+        InertiaError::TriangleInequality,
+    ];
+    for e in inertia {
+        let w = WireInertiaError::from(e);
+        assert_eq!(InertiaError::from(w), e);
+        assert_eq!(w.to_string(), e.to_string());
+    }
 }

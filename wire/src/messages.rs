@@ -9,7 +9,7 @@
 //!
 //! **Append only.** postcard encodes an enum variant by its index and a struct by the
 //! order of its fields: reordering a variant or field changes the bytes (the golden-byte
-//! tests in `core/tests/wire_golden.rs` fail on purpose). New commands go at the end of
+//! tests in `wire/tests/wire_golden.rs` fail on purpose). New commands go at the end of
 //! [`Command`], and a change of meaning bumps [`PROTOCOL_VERSION`].
 
 use core::fmt;
@@ -17,8 +17,7 @@ use core::fmt;
 use heapless::{String, Vec};
 use serde::{Deserialize, Serialize};
 
-use crate::chain::ChainError;
-use crate::dynamics::InertiaError;
+use crate::core_errors::{WireChainError, WireInertiaError};
 
 /// The protocol version the host checks on connect ([`Info::protocol_version`]).
 ///
@@ -40,7 +39,8 @@ use crate::dynamics::InertiaError;
 ///   and is refused with [`Refusal::FaultMismatch`] when another one is active);
 ///   only control frames and [`Command::Heartbeat`] feed the motion watchdog, queries
 ///   do not ([`Command::is_query`]); [`Refusal::OutOfRange`] names its [`Param`];
-///   [`ModelError`] carries the core's [`ChainError`] and [`InertiaError`] whole;
+///   [`ModelError`] carries the core's chain and inertia errors whole
+///   ([`WireChainError`], [`WireInertiaError`]);
 ///   frame-layer errors left [`Refusal`] for [`LinkError`] (the bytes of
 ///   [`DeviceMsg::FrameDropped`] are unchanged); [`Refusal::NotController`] and
 ///   [`Refusal::PlanningFailed`] appended.
@@ -131,7 +131,7 @@ impl MotionScale {
 
 /// A robot model: space screws `ξ_i = (v_i, ω_i)` at the home configuration, the home
 /// pose `g_st(0)` and the joint limits. Validated by the device with the core's
-/// [`Chain::new`](crate::Chain::new) and [`Chain::with_limits`](crate::Chain::with_limits)
+/// [`Chain::new`](chasles_core::Chain::new) and [`Chain::with_limits`](chasles_core::Chain::with_limits)
 /// (see [`Model::to_chain`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Model {
@@ -146,7 +146,7 @@ pub struct Model {
 /// The inertia of one moving link (link `i` is what joint `i` moves), in base
 /// coordinates at the home configuration: mass, centre of mass and the rotational
 /// inertia about the centre of mass. Validated by the device with the core's
-/// [`LinkInertia::new`](crate::dynamics::LinkInertia::new) (see
+/// [`LinkInertia::new`](chasles_core::LinkInertia::new) (see
 /// [`WireInertia::to_inertia`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WireInertia {
@@ -483,9 +483,10 @@ pub enum ModelError {
         /// The model's screws or limits, or the inertias.
         got: u8,
     },
-    /// The core refused the chain ([`Chain::new`](crate::Chain::new),
-    /// [`Chain::with_limits`](crate::Chain::with_limits)); the core's error, whole.
-    Chain(ChainError),
+    /// The core refused the chain ([`Chain::new`](chasles_core::Chain::new),
+    /// [`Chain::with_limits`](chasles_core::Chain::with_limits)); the core's error,
+    /// whole.
+    Chain(WireChainError),
     /// A prismatic joint has an infinite position limit.
     PositionLimitInfinite {
         /// The joint.
@@ -498,12 +499,12 @@ pub enum ModelError {
         joint: u8,
     },
     /// A link's inertia is not a physical rigid body
-    /// ([`LinkInertia::new`](crate::dynamics::LinkInertia::new)).
+    /// ([`LinkInertia::new`](chasles_core::LinkInertia::new)).
     Inertia {
         /// The link (= its joint).
         link: u8,
         /// Why.
-        error: InertiaError,
+        error: WireInertiaError,
     },
     /// Every link is massless without rotational inertia (send an empty list to clear).
     NoInertia,

@@ -46,7 +46,7 @@
 //! [`Chain::with_limits`].
 //!
 //! ```
-//! use chasles_core::wire::{self, Command, Request};
+//! use chasles_wire::{self as wire, Command, Request};
 //!
 //! let req = Request { seq: 7, command: Command::Ping { nonce: 42 } };
 //! let frame = wire::frame::encode(&req)?;
@@ -62,6 +62,7 @@
 //! assert_eq!(got, Some(req));
 //! # Ok::<(), Box<dyn core::error::Error>>(())
 //! ```
+#![no_std]
 #![deny(
     clippy::indexing_slicing,
     clippy::unwrap_used,
@@ -69,8 +70,11 @@
     clippy::panic
 )]
 
+mod core_errors;
 pub mod frame;
 pub mod messages;
+
+pub use core_errors::{WireChainError, WireInertiaError};
 
 pub use frame::{
     decode, decode_request, encode, encode_to_slice, Decoder, FrameBuf, FrameError, FrameStats,
@@ -78,16 +82,15 @@ pub use frame::{
 };
 pub use messages::*;
 
-use crate::chain::ChainError;
-use crate::chain::{Chain, JointLimits};
-use crate::dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia};
-use crate::pose::Pose;
-use crate::scalar::{cast, Joints, Mat3, Real, Vec3};
-use crate::spatial::Twist;
+use chasles_core::chain::{Chain, ChainError, JointLimits};
+use chasles_core::dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia};
+use chasles_core::pose::Pose;
+use chasles_core::scalar::{cast, Joints, Mat3, Real, Vec3};
+use chasles_core::spatial::Twist;
 
 impl From<ChainError> for ModelError {
     fn from(e: ChainError) -> Self {
-        Self::Chain(e)
+        Self::Chain(e.into())
     }
 }
 
@@ -280,7 +283,10 @@ impl ModelError {
     /// The wire form of why link `link`'s inertia is not physical.
     #[must_use]
     pub fn from_inertia(link: u8, error: InertiaError) -> Self {
-        Self::Inertia { link, error }
+        Self::Inertia {
+            link,
+            error: error.into(),
+        }
     }
 }
 

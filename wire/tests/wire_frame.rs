@@ -2,8 +2,8 @@
 //! → decode; corrupted, truncated, concatenated, oversized and random byte streams never
 //! panic, are counted, and never cost more than the frame they touch.
 
-use chasles_core::wire::frame::{cobs_decode_in_place, cobs_encode, cobs_max_len, CRC_LEN};
-use chasles_core::wire::*;
+use chasles_wire::frame::{cobs_decode_in_place, cobs_encode, cobs_max_len, CRC_LEN};
+use chasles_wire::*;
 use proptest::prelude::*;
 
 fn jv(xs: &[f32]) -> JointVec {
@@ -202,9 +202,9 @@ fn errors() -> Vec<Refusal> {
             got: 5,
         },
         Refusal::InvalidPose,
-        Refusal::InvalidModel(ModelError::Chain(chasles_core::ChainError::AxisNotUnit {
-            joint: 2,
-        })),
+        Refusal::InvalidModel(ModelError::Chain(
+            chasles_wire::WireChainError::AxisNotUnit { joint: 2 },
+        )),
         Refusal::Busy,
         Refusal::PathUnreachable,
         Refusal::FaultMismatch {

@@ -6,8 +6,8 @@
 //! as varint, `f32` little-endian, `Option`/`Result` as a 0/1 tag, sequences and strings
 //! length-prefixed.
 
-use chasles_core::wire::frame::CRC32C;
-use chasles_core::wire::*;
+use chasles_wire::frame::CRC32C;
+use chasles_wire::*;
 use serde::Serialize;
 
 fn ser<T: Serialize>(v: &T) -> Vec<u8> {
@@ -142,21 +142,24 @@ fn wire_errors_without_the_frame_layer() {
 
 #[test]
 fn model_errors_carry_the_cores_errors_whole() {
-    use chasles_core::{ChainError, InertiaError};
+    use chasles_wire::WireInertiaError as InertiaError;
     // InvalidModel = 9, ModelError::Chain = 1, ChainError::TooFewJoints = 9, found 2:
     // the count v3 lost.
     golden(
-        Refusal::InvalidModel(ModelError::Chain(ChainError::TooFewJoints { found: 2 })),
+        Refusal::InvalidModel(ModelError::Chain(WireChainError::TooFewJoints { found: 2 })),
         &[0x09, 0x01, 0x09, 0x02],
     );
-    golden(ModelError::Chain(ChainError::TooManyJoints), &[0x01, 0x06]);
+    golden(
+        ModelError::Chain(WireChainError::TooManyJoints),
+        &[0x01, 0x06],
+    );
     // ChainError::OutOfReach = 10 (appended in v4), joint Some(2).
     golden(
-        ModelError::Chain(ChainError::OutOfReach { joint: Some(2) }),
+        ModelError::Chain(WireChainError::OutOfReach { joint: Some(2) }),
         &[0x01, 0x0A, 0x01, 0x02],
     );
     golden(
-        ModelError::Chain(ChainError::NonFinite { joint: None }),
+        ModelError::Chain(WireChainError::NonFinite { joint: None }),
         &[0x01, 0x00, 0x00],
     );
     golden(
@@ -398,12 +401,12 @@ fn appended_faults_errors_and_statuses() {
     // InvalidModel (9), Chain (1), ChainError variants 7 and 8.
     golden(
         Refusal::InvalidModel(ModelError::Chain(
-            chasles_core::ChainError::AccelerationLimit { joint: 1 },
+            chasles_wire::WireChainError::AccelerationLimit { joint: 1 },
         )),
         &[0x09, 0x01, 0x07, 0x01],
     );
     golden(
-        ModelError::Chain(chasles_core::ChainError::JerkLimit { joint: 0 }),
+        ModelError::Chain(chasles_wire::WireChainError::JerkLimit { joint: 0 }),
         &[0x01, 0x08, 0x00],
     );
     // MoveFinished, move 3, MoveStatus variant 7 (Blocked).
@@ -507,7 +510,7 @@ fn error_responses() {
         DeviceMsg::Response(Response {
             seq: 10,
             result: Err(Refusal::InvalidModel(ModelError::Chain(
-                chasles_core::ChainError::NonFinite { joint: Some(2) },
+                chasles_wire::WireChainError::NonFinite { joint: Some(2) },
             ))),
         }),
         &[0x00, 0x0A, 0x01, 0x09, 0x01, 0x00, 0x01, 0x02],
@@ -591,28 +594,28 @@ fn uploaded_inertias_are_validated_per_cause() {
         bad(|l| l.mass = -1.0),
         ModelError::Inertia {
             link: 0,
-            error: chasles_core::InertiaError::NegativeMass
+            error: chasles_wire::WireInertiaError::NegativeMass
         }
     );
     assert_eq!(
         bad(|l| l.com[1] = f32::NAN),
         ModelError::Inertia {
             link: 0,
-            error: chasles_core::InertiaError::NonFinite
+            error: chasles_wire::WireInertiaError::NonFinite
         }
     );
     assert_eq!(
         bad(|l| l.inertia[1] = 2.0),
         ModelError::Inertia {
             link: 0,
-            error: chasles_core::InertiaError::NotPositiveSemiDefinite
+            error: chasles_wire::WireInertiaError::NotPositiveSemiDefinite
         }
     );
     assert_eq!(
         bad(|l| l.inertia = [1.0, 0.0, 0.0, 1.0, 0.0, 3.0]),
         ModelError::Inertia {
             link: 0,
-            error: chasles_core::InertiaError::TriangleInequality
+            error: chasles_wire::WireInertiaError::TriangleInequality
         }
     );
     assert_eq!(
