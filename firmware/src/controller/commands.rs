@@ -2,11 +2,11 @@
 //! change of mode or setting, through the part that owns it.
 
 use chasles_core::control::ReferenceFrame;
-use chasles_core::wire::{
+use chasles_core::Joints;
+use chasles_wire::{
     dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, Fault, JogFrame, Model,
     MotionScale, Param, Refusal, Reply, WireInertia, WirePose,
 };
-use chasles_core::Joints;
 
 use super::config::{
     check_gains, check_jog, check_scale, check_tolerance, in_range, telemetry_period_ok,
@@ -15,10 +15,7 @@ use super::config::{
 use super::{index_u8, Controller};
 
 impl<const N: usize> Controller<N> {
-    fn joint_target(
-        &self,
-        target: &chasles_core::wire::JointVec,
-    ) -> Result<Joints<f32, N>, Refusal> {
+    fn joint_target(&self, target: &chasles_wire::JointVec) -> Result<Joints<f32, N>, Refusal> {
         let t: Joints<f32, N> = joints_from_wire(target)?;
         if let Some(j) = self
             .model

@@ -2,8 +2,8 @@
 //! cost) and the joint sensor (the last good reading, and whether the last one was
 //! good).
 
-use chasles_core::wire::Counters;
 use chasles_core::{JointLimits, Joints};
+use chasles_wire::Counters;
 
 /// The loop's timing and the sensor's state (see the module docs).
 #[derive(Clone, Debug)]

@@ -33,7 +33,7 @@
 //!
 //! Every stop ramps (jerk-limited, per joint, profile frozen when the stop starts):
 //! `Stop`, a jog deadline, a stall, the watchdog, a limit, a tracking error, a control
-//! or sensor failure. Only [`Command::EStop`](chasles_core::wire::Command::EStop)
+//! or sensor failure. Only [`Command::EStop`](chasles_wire::Command::EStop)
 //! stops at once (stop category 0) and latches.
 //!
 //! ```text
@@ -82,11 +82,11 @@ pub use replies::{REPLY_SLOTS, REPLY_TTL_TICKS, SEEN_SLOTS};
 
 use chasles_core::dynamics::DynamicChain;
 use chasles_core::trajectory::AxisState;
-use chasles_core::wire::{
-    self, flags, joints_to_wire, Counters, DeviceMsg, Fault, Info, Mode, MoveReport, Telemetry,
-    WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
-};
 use chasles_core::{Chain, JointLimits};
+use chasles_wire::{
+    self as wire, flags, joints_to_wire, Counters, DeviceMsg, Fault, Info, Mode, MoveReport,
+    Telemetry, WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
+};
 
 use crate::hal::{ByteLink, JointIo, TickSource};
 use health::Health;

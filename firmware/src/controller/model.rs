@@ -8,8 +8,8 @@
 use chasles_core::control::{DlsConfig, JogConfig, JointPConfig};
 use chasles_core::dynamics::DynamicChain;
 use chasles_core::trajectory::{AxisLimits, AxisState};
-use chasles_core::wire::{self, Gains, ModelError, MotionScale};
 use chasles_core::{Chain, JointKind, JointLimits, Joints};
+use chasles_wire::{self as wire, Gains, ModelError, MotionScale};
 
 use super::config::{self, all_finite, check_bounds, check_gains, Config, ConfigError};
 use super::index_u8;
@@ -243,7 +243,7 @@ impl<const N: usize> ArmModel<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use chasles_core::wire::Model;
+    use chasles_wire::Model;
 
     fn model() -> ArmModel<6> {
         let chain = crate::model::ur5().unwrap();

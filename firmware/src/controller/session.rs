@@ -8,8 +8,8 @@
 //! to answer ([`LinkSession::answer`]). It can therefore be served from another
 //! context (a receive interrupt at its own priority) than the control step.
 
-use chasles_core::wire::{
-    self, Command, Counters, DeviceMsg, LinkError, Refusal, Reply, Response, MAX_FRAME,
+use chasles_wire::{
+    self as wire, Command, Counters, DeviceMsg, LinkError, Refusal, Reply, Response, MAX_FRAME,
 };
 use heapless::Deque;
 
@@ -334,7 +334,7 @@ impl LinkSession {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use chasles_core::wire::{decode, Request};
+    use chasles_wire::{decode, Request};
     use heapless::Vec;
 
     /// A link that yields its input in reads of at most `step` bytes and keeps what

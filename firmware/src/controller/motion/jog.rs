@@ -17,8 +17,8 @@
 
 use chasles_core::control::{self, ReferenceFrame};
 use chasles_core::trajectory::{braking_speed, velocity_step, AxisLimits, AxisState};
-use chasles_core::wire::MoveStatus;
 use chasles_core::{Joints, Twist};
+use chasles_wire::MoveStatus;
 
 use super::plan::JOINT_MOVE_HEADROOM;
 use super::state::{Diag, State, FAULT_AT_REST, STOPPED};

@@ -9,10 +9,8 @@
 
 use chasles_core::control;
 use chasles_core::trajectory::{AxisState, JointTrajectory, MoveTime};
-use chasles_core::wire::{
-    flags, DeviceMsg, Event, Fault, Mode, MoveReport, MoveStatus, Refusal, Reply,
-};
 use chasles_core::{Joints, Pose};
+use chasles_wire::{flags, DeviceMsg, Event, Fault, Mode, MoveReport, MoveStatus, Refusal, Reply};
 
 mod guard;
 mod jog;

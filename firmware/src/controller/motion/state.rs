@@ -3,8 +3,8 @@
 
 use chasles_core::control::{self, LimitReport, ReferenceFrame};
 use chasles_core::trajectory::{AxisLimits, AxisState, MoveTime};
-use chasles_core::wire::{flags, Fault, Mode, MotionScale, Tolerance};
 use chasles_core::{Joints, Pose, Twist};
+use chasles_wire::{flags, Fault, Mode, MotionScale, Tolerance};
 
 /// A straight-line move waiting for the arm to stop before it starts.
 #[derive(Clone, Copy, Debug)]

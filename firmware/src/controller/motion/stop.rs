@@ -3,8 +3,8 @@
 //! immediate one.
 
 use chasles_core::trajectory::{velocity_step, AxisLimits, AxisState};
-use chasles_core::wire::{DeviceMsg, Event, Fault, MotionScale, MoveStatus};
 use chasles_core::Joints;
+use chasles_wire::{DeviceMsg, Event, Fault, MotionScale, MoveStatus};
 
 use super::state::{AfterStop, Diag, State, FAULT_AT_REST, STOPPED, STOP_HEADROOM};
 use super::{Ctx, Motion, Priority};

@@ -2,8 +2,8 @@
 //! follow the command exactly (a perfect plant).
 
 use chasles_core::control::ReferenceFrame;
-use chasles_core::wire::{self, DeviceMsg, Event, Fault, Mode, MotionScale, MoveStatus, Refusal};
 use chasles_core::{Joints, Twist};
+use chasles_wire::{self as wire, DeviceMsg, Event, Fault, Mode, MotionScale, MoveStatus, Refusal};
 
 use super::{Ctx, Motion};
 use crate::controller::config::Config;
