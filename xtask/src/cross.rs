@@ -64,7 +64,7 @@ impl Cross {
     /// `cargo <sub> --target thumbv7em-none-eabihf ...` set up for this route, with the
     /// linker and cortex-m-rt's `link.x` passed here so host builds stay untouched.
     pub fn cargo(&self, sub: &str) -> Command {
-        let mut c = crate::tasks::cargo(&self.root);
+        let mut c = crate::exec::cargo(&self.root);
         c.arg(sub).arg("--target").arg(TARGET);
         c.arg("--target-dir").arg(self.target_dir());
         let key = "CARGO_TARGET_THUMBV7EM_NONE_EABIHF";
@@ -78,6 +78,34 @@ impl Cross {
             c.args(["-Z", "build-std-features=compiler-builtins-mem"]);
         }
         c
+    }
+
+    /// `cargo clippy` of the cross build with warnings denied: rustup's clippy for its
+    /// target, or Debian's `clippy-driver` (package `rust-web-clippy`, installed here
+    /// when missing) wrapping its rustc, as `cargo clippy` itself does. Callers add the
+    /// package, features and targets.
+    pub fn clippy(&self) -> Result<Command, String> {
+        match &self.route {
+            Route::Rustup => {
+                let mut c = self.cargo("clippy");
+                c.env(
+                    "CLIPPY_ARGS",
+                    "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__",
+                );
+                Ok(c)
+            }
+            Route::BuildStd { .. } => {
+                let driver = Path::new("/usr/bin/clippy-driver");
+                setup::ensure_packages(&["rust-web-clippy"], || driver.exists())?;
+                let mut c = self.cargo("check");
+                c.env("RUSTC_WORKSPACE_WRAPPER", driver);
+                c.env(
+                    "CLIPPY_ARGS",
+                    "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__",
+                );
+                Ok(c)
+            }
+        }
     }
 
     /// A one-line description of the route, for reports.

@@ -12,7 +12,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::tasks::{build_chasles_release, run};
+use crate::exec::{build_chasles_release, run};
 
 /// `(URDF path below example-robot-data's robots/, base link, tip link)`.
 const ROBOTS: &[(&str, &str, &str)] = &[

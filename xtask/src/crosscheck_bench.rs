@@ -13,7 +13,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use crate::tasks::{cargo, run};
+use crate::exec::{cargo, run};
 
 const CPP: &str = include_str!("pin_bench.cpp");
 const DUMP: &str = include_str!("pin_dump.py");

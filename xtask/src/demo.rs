@@ -10,8 +10,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use crate::exec::{build_chasles_release, cargo, run};
 use crate::setup;
-use crate::tasks::{build_chasles_release, cargo, run};
 
 /// What to run against.
 #[derive(Clone, Copy, PartialEq, Eq)]

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use crate::cross::{Cross, TARGET};
+use crate::exec::run;
 use crate::setup;
-use crate::tasks::run;
 
 /// Flash budget of the QEMU image (text + data): the real board's (the image carries
 /// the same controller, trajectory generation and dynamics included).
@@ -111,6 +111,32 @@ fn cross_build(root: &Path, features: &str, bins: &[&str], board: &str) -> Resul
         ),
     )?;
     Ok(cross.target_dir().join(TARGET).join("release"))
+}
+
+/// Clippy, warnings denied, on the thumb build of every board's feature set (the
+/// boards' modules and binaries compile only there).
+pub fn clippy(root: &Path) -> Result<(), String> {
+    let cross = Cross::detect(root)?;
+    for (features, bins) in [
+        ("qemu", "--bins"),
+        ("nucleo-f446re", "--bin=chasles-nucleo"),
+        ("nucleo-f446re,feetech", "--bin=chasles-nucleo"),
+    ] {
+        let mut c = cross.clippy()?;
+        c.args([
+            "--release",
+            "-p",
+            "chasles-firmware",
+            "--features",
+            features,
+            bins,
+        ]);
+        run(
+            c,
+            &format!("clippy -D warnings, firmware for {TARGET} ({features})"),
+        )?;
+    }
+    Ok(())
 }
 
 /// The address the ELF's `.vector_table` section is linked at.

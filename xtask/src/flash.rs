@@ -7,8 +7,8 @@
 use std::path::Path;
 use std::process::{Command, Stdio};
 
+use crate::exec::run;
 use crate::firmware::{self, Board};
-use crate::tasks::run;
 
 /// The chip name probe-rs knows the Nucleo's MCU by.
 pub const CHIP: &str = "STM32F446RETx";

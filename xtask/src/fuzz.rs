@@ -17,7 +17,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use crate::tasks::cargo;
+use crate::exec::cargo;
 
 /// The fuzz targets (`fuzz/fuzz_targets/<name>.rs`).
 pub const TARGETS: [&str; 5] = [
@@ -130,7 +130,7 @@ fn ensure_cargo_fuzz(root: &Path) -> Result<(), String> {
     eprintln!("xtask: cargo-fuzz is not installed: installing it from crates.io");
     let mut c = cargo(root);
     c.args(["install", "cargo-fuzz", "--locked"]);
-    crate::tasks::run(c, "cargo install cargo-fuzz --locked")
+    crate::exec::run(c, "cargo install cargo-fuzz --locked")
 }
 
 fn artifacts(root: &Path, target: &str) -> Vec<PathBuf> {
@@ -171,7 +171,7 @@ pub fn run_targets(root: &Path, targets: &[String], seconds: u64) -> Result<Vec<
     let mut build = cargo(root);
     build.args(["fuzz", "build", "-s", "none"]);
     build.envs(env.iter().map(|(k, v)| (*k, v)));
-    crate::tasks::run(build, "cargo fuzz build (all targets)")?;
+    crate::exec::run(build, "cargo fuzz build (all targets)")?;
     let mut out = Vec::new();
     for t in targets {
         let (corpus, seeds) = corpus_dirs(root, t)?;

@@ -7,6 +7,7 @@ mod cross;
 mod crosscheck;
 mod crosscheck_bench;
 mod demo;
+mod exec;
 mod firmware;
 mod flash;
 mod fuzz;
@@ -36,6 +37,8 @@ tasks:
   runner      cargo's runner for the Cortex-M target: probe-rs or QEMU by the ELF
   qemu        boot the firmware under QEMU (mps2-an386); prints its serial pty
   bench-mcu   instruction counts of the control step under QEMU -icount + self-test
+  clippy-firmware
+              clippy, warnings denied, on the thumb build of every board
   fuzz        cargo-fuzz targets in fuzz/, each for --seconds N (default 60)
   performance docs/performance.md from the runs that check their figures (image
               budgets, the MCU bench, the demo, the link benchmark)
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
         }
         Some("crosscheck") => crosscheck::crosscheck(&root),
         Some("firmware") => firmware::firmware(&root, &args[1..]),
+        Some("clippy-firmware") => firmware::clippy(&root),
         Some("flash") => flash::flash(&root, &args[1..]),
         Some("runner") => flash::runner(&args[1..]),
         Some("qemu") => firmware::qemu(&root),

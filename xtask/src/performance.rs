@@ -20,8 +20,8 @@
 use std::path::Path;
 use std::process::Command;
 
+use crate::exec::{build_chasles_release, cargo, run};
 use crate::firmware::{self, Board, Figure, Sizes, FK_GOAL, STACK_BUDGET, STEP_GOAL};
-use crate::tasks::{build_chasles_release, cargo, run};
 
 /// One image's row of the size table.
 struct ImageRow {
@@ -47,7 +47,7 @@ fn grouped(n: u64) -> String {
 fn bench_bound(name: &str) -> Option<String> {
     if name == "fk" {
         Some(format!("≤ {} (`bench-mcu`)", grouped(FK_GOAL)))
-    } else if name.starts_with("control step: resolved_rate") {
+    } else if name.starts_with("control step: controller tick") {
         Some(format!("≤ {} (`bench-mcu`)", grouped(STEP_GOAL)))
     } else if name.starts_with("controller tick stack") {
         Some(format!("≤ {} B (`bench-mcu`)", grouped(STACK_BUDGET / 2)))
@@ -68,7 +68,7 @@ fn check_bench(figures: &[Figure]) -> Result<(), String> {
             .find(|f| f.name.starts_with(p))
             .map(|f| f.value)
     };
-    let step = find("control step: resolved_rate").ok_or("the bench printed no control step")?;
+    let step = find("control step: controller tick").ok_or("the bench printed no control step")?;
     let fk = figures
         .iter()
         .find(|f| f.name == "fk")
@@ -426,7 +426,10 @@ mod tests {
         };
         let mut f = vec![
             fig("fk", FK_GOAL),
-            fig("control step: resolved_rate (FK ...)", STEP_GOAL),
+            fig(
+                "control step: controller tick (straight-line pose move, ...)",
+                STEP_GOAL,
+            ),
             fig("controller tick stack (model upload)", STACK_BUDGET / 2),
         ];
         assert!(check_bench(&f).is_ok());

@@ -43,6 +43,10 @@ pub fn ensure(pairs: &[(&str, &str)]) -> Result<(), String> {
     ensure_packages(&missing, || bins.iter().all(|b| on_path(b)))
 }
 
+/// How long apt waits for another process's lock (dpkg's and the package lists'),
+/// in seconds, before giving up.
+const APT_LOCK_WAIT: &str = "DPkg::Lock::Timeout=600";
+
 /// Installs `packages` unless `present()` already holds.
 pub fn ensure_packages(packages: &[&str], present: impl Fn() -> bool) -> Result<(), String> {
     if present() {
@@ -58,8 +62,10 @@ pub fn ensure_packages(packages: &[&str], present: impl Fn() -> bool) -> Result<
         ));
     }
     eprintln!("xtask: installing {} (apt-get)", packages.join(" "));
+    // Another install holding the package manager's lock (an unattended upgrade, a
+    // second xtask) is waited for, up to ten minutes, instead of failing the run.
     let update = Command::new("apt-get")
-        .args(["update", "-qq"])
+        .args(["-o", APT_LOCK_WAIT, "update", "-qq"])
         .env("DEBIAN_FRONTEND", "noninteractive")
         .status()
         .map_err(|e| format!("apt-get update: {e}"))?;
@@ -67,7 +73,14 @@ pub fn ensure_packages(packages: &[&str], present: impl Fn() -> bool) -> Result<
         return Err("apt-get update failed".into());
     }
     let st = Command::new("apt-get")
-        .args(["install", "-y", "-qq", "--no-install-recommends"])
+        .args([
+            "-o",
+            APT_LOCK_WAIT,
+            "install",
+            "-y",
+            "-qq",
+            "--no-install-recommends",
+        ])
         .args(packages)
         .env("DEBIAN_FRONTEND", "noninteractive")
         .status()

@@ -1,43 +1,9 @@
 //! The tasks themselves: each a sequence of commands that stops at the first failure.
 
 use std::path::Path;
-use std::process::Command;
 
 use crate::cross::Cross;
-
-/// Runs a command, echoing it; fails with its exit status.
-pub fn run(mut cmd: Command, what: &str) -> Result<(), String> {
-    eprintln!("xtask: {what}");
-    let st = cmd
-        .status()
-        .map_err(|e| format!("{what}: cannot start: {e}"))?;
-    if st.success() {
-        Ok(())
-    } else {
-        Err(format!("{what}: failed ({st})"))
-    }
-}
-
-/// `cargo` (the one running the xtask) in the workspace root.
-pub fn cargo(root: &Path) -> Command {
-    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    c.current_dir(root);
-    c
-}
-
-/// `cargo build --release -p chasles-host --bin chasles`; callers may add packages.
-pub fn build_chasles_release(root: &Path) -> Command {
-    let mut c = cargo(root);
-    c.args([
-        "build",
-        "--release",
-        "-p",
-        "chasles-host",
-        "--bin",
-        "chasles",
-    ]);
-    c
-}
+use crate::exec::{cargo, run};
 
 /// `cargo xtask nostd`: chasles-core and chasles-wire built for the Cortex-M target. A
 /// `std` or `alloc` dependency sneaking into either makes this fail.
@@ -94,6 +60,9 @@ pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
     // The real board's image (no hardware needed): built and held to its budget so it
     // can never rot.
     crate::firmware::nucleo(root)?;
+    // The boards' own code (QEMU, Nucleo with steppers and with Feetech servos) exists
+    // only in the thumb build: clippy there too, warnings denied.
+    crate::firmware::clippy(root)?;
     let mut t = cargo(root);
     t.args(["test", "--workspace", "--exclude", "chasles-bench"]);
     t.env("CHASLES_QEMU_ELF", &images.elf);
