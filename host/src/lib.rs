@@ -44,6 +44,7 @@ pub mod joint_limits;
 pub mod motion;
 pub mod offline;
 pub mod record;
+pub mod text;
 pub mod urdf;
 
 pub use any_chain::{AnyChain, BuildError, Step, MAX_JOINTS};

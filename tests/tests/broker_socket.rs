@@ -177,7 +177,8 @@ fn estop_does_not_trust_an_impostor_socket() {
     );
     let out = r.ok();
     assert!(out.contains("e-stop latched in"), "{out}");
-    assert!(out.contains("fault Some(EStop)"), "{out}");
+    assert!(out.contains("fault: e-stop latched"), "{out}");
+    assert!(!out.contains("Some("), "{out}");
     assert_eq!(fault_on(sim.port()), Some(Fault::EStop));
     sim.stop();
 }

@@ -317,9 +317,17 @@ fn session(port: &str, board: &str) {
     assert_eq!(numbers(&s["tool"]["xyz"]).len(), 3);
     let text = Chasles::on(port, &["state"]).run().ok();
     assert!(
-        text.contains("mode") && text.contains("q6") && text.contains("counters"),
+        text.contains("mode: ") && text.contains("q6") && text.contains("fault: none"),
         "{text}"
     );
+    // The counters say what they count and since when; no Rust debug text.
+    assert!(
+        text.contains("device counters since boot (")
+            && text.contains("frames received ")
+            && text.contains("control ticks missed "),
+        "{text}"
+    );
+    assert!(!text.contains("Some(") && !text.contains("None"), "{text}");
 
     // gains: show, change one, check the others stayed
     let g = ok_json(port, &["gains", "--json"]);
@@ -401,10 +409,19 @@ fn session(port: &str, board: &str) {
 
     // stop; estop latches and refuses moves; clear releases
     Chasles::on(port, &["stop"]).run().ok();
-    assert!(Chasles::on(port, &["estop"])
-        .run()
-        .ok()
-        .contains("e-stop latched"));
+    let out = Chasles::on(port, &["estop"]).run().ok();
+    assert!(
+        out.contains("e-stop latched in ")
+            && out
+                .contains("mode: faulted, fault: e-stop latched (run `chasles clear` to release)"),
+        "{out}"
+    );
+    assert!(!out.contains("Some(") && !out.contains("EStop"), "{out}");
+    let text = Chasles::on(port, &["state"]).run().ok();
+    assert!(
+        text.contains("mode: faulted   fault: e-stop latched   flags: estop_latched"),
+        "{text}"
+    );
     let s = ok_json(port, &["state", "--json"]);
     assert_eq!(s["mode"], "Faulted");
     assert_eq!(s["fault"], "EStop");
@@ -418,13 +435,17 @@ fn session(port: &str, board: &str) {
     Chasles::on(port, &args)
         .run()
         .fails(1, &["MoveJoints", "refused", "faulted", "chasles clear"]);
-    assert!(Chasles::on(port, &["clear"]).run().ok().contains("cleared"));
+    let cleared = Chasles::on(port, &["clear"]).run().ok();
+    assert!(
+        cleared.contains("cleared (e-stop latched); mode: idle"),
+        "{cleared}"
+    );
     assert_eq!(ok_json(port, &["state", "--json"])["mode"], "Idle");
 
     // a refused move names the joint
     Chasles::on(port, &["move", "joints", "0", "0", "9", "0", "0", "0"])
         .run()
-        .fails(1, &["refused", "joint 2"]);
+        .fails(1, &["refused", "the target of q3 is outside its limits"]);
 
     // state --watch: three refreshes, then done
     let w = Chasles::on(

@@ -345,7 +345,7 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
     until(
         &c,
         Duration::from_secs(2),
-        "return /faulted \\(EStop\\)/.test(document.getElementById('refusal').textContent)",
+        "return /faulted: e-stop/.test(document.getElementById('refusal').textContent)",
     )
     .await;
     // Space is the keyboard shortcut (the e-stop is latched already: it is acknowledged again).

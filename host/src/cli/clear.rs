@@ -1,6 +1,7 @@
 //! `chasles clear`: clear the active fault or a latched e-stop, by name.
 
 use anyhow::Result;
+use chasles_host::text::{self, JointNames};
 use clap::Args;
 
 use super::device::DeviceArgs;
@@ -19,6 +20,9 @@ pub fn run(args: &ClearArgs) -> Result<()> {
     let mut client = args.device.connect()?;
     let cleared = client.clear_active_fault()?;
     let t = client.state()?;
-    let was = cleared.map_or_else(|| "no fault".to_owned(), |f| format!("fault {f:?}"));
-    emit(&format!("cleared ({was}): mode {:?}\n", t.mode))
+    let was = cleared.map_or_else(
+        || "no fault was active".to_owned(),
+        |f| text::fault(f, &JointNames::numbered()),
+    );
+    emit(&format!("cleared ({was}); mode: {}\n", text::mode(t.mode)))
 }

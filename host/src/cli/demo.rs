@@ -9,6 +9,7 @@ use anyhow::{bail, Context, Result};
 use chasles_host::client::{Client, ClientConfig};
 use chasles_host::demo::{self, DemoOptions, DemoReport};
 use chasles_host::emulator::Emulator;
+use chasles_host::text;
 use clap::Args;
 use serde_json::json;
 
@@ -128,7 +129,7 @@ fn summary(r: &DemoReport) -> String {
             "  {}  {:<67}  {:<9} {:>7.3} mm {:>7.4} rad {:>7} {:>5.2} s",
             i + 1,
             st.name,
-            format!("{:?}", m.status),
+            text::move_status(m.status),
             m.position_error * 1e3,
             m.orientation_error,
             m.planned_duration

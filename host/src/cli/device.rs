@@ -10,6 +10,7 @@ use anyhow::{Context, Result};
 use chasles_core::so3;
 use chasles_core::wire::{Info, Telemetry, WirePose};
 use chasles_host::client::{Client, ClientConfig, ClientError};
+use chasles_host::text::{self, JointNames};
 use clap::Args;
 use serde_json::{json, Value};
 
@@ -204,25 +205,26 @@ pub fn state_text(info: &Info, t: &Telemetry) -> String {
         info.tick_hz,
         t.tick
     );
+    let names = JointNames::numbered();
     let fault = t
         .fault
-        .map_or_else(|| "none".to_owned(), |f| format!("{f:?}"));
+        .map_or_else(|| "none".to_owned(), |f| text::fault(f, &names));
     let fl = flag_names(t.flags);
     let _ = writeln!(
         s,
-        "mode {:?}   fault {fault}   flags {}   last move #{} {:?}",
-        t.mode,
+        "mode: {}   fault: {fault}   flags: {}   last move: #{} {}",
+        text::mode(t.mode),
         if fl.is_empty() {
             "-".into()
         } else {
             fl.join(",")
         },
         t.last_move.id,
-        t.last_move.status
+        text::move_status(t.last_move.status)
     );
     let _ = writeln!(s, "\n  joint   position (rad)   velocity (rad/s)");
     for (i, (q, v)) in t.positions.iter().zip(t.velocities.iter()).enumerate() {
-        let _ = writeln!(s, "  q{:<5} {q:>14.6}   {v:>16.6}", i + 1);
+        let _ = writeln!(s, "  {:<6} {q:>14.6}   {v:>16.6}", names.name(i));
     }
     let (xyz, rpy) = xyz_rpy(&t.tool);
     let _ = writeln!(
@@ -245,8 +247,20 @@ pub fn state_text(info: &Info, t: &Telemetry) -> String {
     };
     let _ = writeln!(
         s,
-        "counters  frames {}  crc {}  truncated {}  oversized {}  undecodable {}  tx dropped {}  overruns {}  step cost {} {unit} (worst {})",
-        c.frames_ok, c.crc_errors, c.truncated, c.oversized, c.undecodable, c.tx_dropped, c.loop_overruns, c.last_step_cost, c.worst_step_cost
+        "device counters since boot ({secs:.1} s ago):\n  frames received {}   dropped: bad crc {}, truncated {}, oversized {}, undecodable {}\n  \
+         replies/telemetry dropped (tx queue full) {}   received bytes lost {}   serial errors {}\n  \
+         control ticks missed {}   step cost {} {unit} (worst {})",
+        c.frames_ok,
+        c.crc_errors,
+        c.truncated,
+        c.oversized,
+        c.undecodable,
+        c.tx_dropped,
+        c.rx_overruns,
+        c.link_errors,
+        c.loop_overruns,
+        c.last_step_cost,
+        c.worst_step_cost
     );
     s
 }
@@ -289,7 +303,7 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
                 "the arm is still stopping, or (through `chasles serve`) too many requests are in flight; try again in a moment"
             }
             Refusal::JointOutOfLimits { .. } => {
-                "`chasles model show` lists the joints' limits (joints count from 0)"
+                "`chasles model show` lists the joints' limits"
             }
             Refusal::WrongMode { .. } => "stop the arm first (`chasles stop`)",
             Refusal::OutOfRange { param } => {

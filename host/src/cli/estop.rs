@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use chasles_host::client::{Client, ClientError};
+use chasles_host::text::{self, JointNames};
 use clap::Args;
 
 use super::device::DeviceArgs;
@@ -30,8 +31,12 @@ pub fn run(args: &EstopArgs) -> Result<()> {
     let ms = took.as_secs_f64() * 1e3;
     match client.handshake_now().and_then(|()| client.state()) {
         Ok(t) => emit(&format!(
-            "e-stop latched in {ms:.1} ms: mode {:?}, fault {:?} (run `chasles clear` to release)\n",
-            t.mode, t.fault
+            "e-stop latched in {ms:.1} ms: mode: {}, fault: {} (run `chasles clear` to release)\n",
+            text::mode(t.mode),
+            t.fault.map_or_else(
+                || "none".to_owned(),
+                |f| text::fault(f, &JointNames::numbered())
+            )
         )),
         Err(e @ ClientError::VersionMismatch { .. }) => emit(&format!(
             "e-stop acknowledged in {ms:.1} ms; the state cannot be read back: {e}\n"

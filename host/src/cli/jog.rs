@@ -5,6 +5,7 @@ use std::time::Duration;
 use anyhow::Result;
 use chasles_core::wire::JogFrame;
 use chasles_host::motion::{jog_for, jog_twist, TwistError};
+use chasles_host::text;
 use clap::{Args, ValueEnum};
 use serde_json::json;
 
@@ -87,8 +88,13 @@ pub fn run(args: &JogArgs) -> Result<()> {
         }))?;
     } else {
         emit(&format!(
-            "jog #{} {:?} after {:.2} s: tool moved {:.4} {:.4} {:.4} m\n",
-            r.move_id, r.status, r.seconds, moved[0], moved[1], moved[2]
+            "jog #{} {} after {:.2} s: tool moved {:.4} {:.4} {:.4} m\n",
+            r.move_id,
+            text::move_status(r.status),
+            r.seconds,
+            moved[0],
+            moved[1],
+            moved[2]
         ))?;
     }
     if r.cancelled {

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use chasles_core::wire::{Model, ModelError, WireInertia};
 use chasles_core::ChainError;
-use chasles_host::client::{model_difference, model_from_chain};
+use chasles_host::client::{model_difference, model_from_chain, ClientError};
 use chasles_host::joint_limits::{self, JointLimitsError};
+use chasles_host::text::{self, JointNames};
 use chasles_host::urdf::{self, UrdfDynamics, UrdfError};
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -68,12 +69,13 @@ pub fn run(args: &ModelArgs) -> Result<()> {
     }
 }
 
-fn model_usage(e: ModelError, chain: &ChainArgs) -> UsageError {
+fn model_usage(e: ModelError, chain: &ChainArgs, joints: &[String]) -> UsageError {
     let what = format!(
-        "the chain {} -> {} of {} cannot be used by the device: {e}",
+        "the chain {} -> {} of {} cannot be used by the device: {}",
         chain.base,
         chain.tip,
-        chain.urdf.display()
+        chain.urdf.display(),
+        text::model_error(e, &JointNames::new(joints.to_vec()))
     );
     let todo = match e {
         ModelError::Chain(ChainError::NonFinite { .. } | ChainError::VelocityLimit { .. }) => {
@@ -144,13 +146,15 @@ fn upload(a: &UploadArgs) -> Result<()> {
         eprintln!("chasles: warning: {w}");
     }
     let inertias = dynamics.as_ref().map(wire_inertias);
-    let mut model = model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain))?;
+    let mut model =
+        model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain, &arm.joint_names))?;
     if let Some(path) = &a.joint_limits {
         let file = joint_limits::load(path).map_err(|e| joint_limits_usage(&e))?;
         file.apply_to_model(&arm.joint_names, &mut model)
             .map_err(|e| joint_limits_usage(&e))?;
         // Validated again, as the device will, with the new limits.
-        chasles_host::client::chain_from_model(&model).map_err(|e| model_usage(e, &a.chain))?;
+        chasles_host::client::chain_from_model(&model)
+            .map_err(|e| model_usage(e, &a.chain, &arm.joint_names))?;
     }
     let mut client = a.device.connect()?;
     let dof = usize::from(client.info().dof);
@@ -167,7 +171,17 @@ fn upload(a: &UploadArgs) -> Result<()> {
         )
         .into());
     }
-    client.set_model(&model)?;
+    client.set_model(&model).map_err(|e| {
+        // The device numbers joints; the URDF names them.
+        let names = JointNames::new(arm.joint_names.clone());
+        match e {
+            ClientError::Refused { .. } => anyhow::anyhow!(
+                "{}; fix the URDF or its --joint-limits",
+                text::client_error(&e, &names)
+            ),
+            e => e.into(),
+        }
+    })?;
     let back = client.model()?;
     let diff = model_difference(&model, &back);
     if diff > READBACK_TOLERANCE {

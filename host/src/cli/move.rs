@@ -10,6 +10,7 @@ use chasles_core::wire::{Tolerance, WirePose};
 use chasles_core::Pose;
 use chasles_host::client::PosePath;
 use chasles_host::motion::{check_joint_count, run_move, MoveOptions, MoveResult, Target};
+use chasles_host::text;
 use clap::{Args, Subcommand};
 use serde_json::json;
 
@@ -149,16 +150,17 @@ fn go(c: &Common, target: Target) -> Result<()> {
     }
     if r.cancelled {
         return Err(Interrupted::new(format!(
-            "move #{} stopped by Ctrl-C ({:?})",
-            r.move_id, r.status
+            "move #{} stopped by Ctrl-C ({})",
+            r.move_id,
+            text::move_status(r.status)
         ))
         .into());
     }
     if !r.reached {
         bail!(
-            "move #{} ended {:?} without reaching its target (position error {:.2} mm, orientation error {:.4} rad)",
+            "move #{} ended {} without reaching its target (position error {:.2} mm, orientation error {:.4} rad)",
             r.move_id,
-            r.status,
+            text::move_status(r.status),
             r.position_error * 1e3,
             r.orientation_error
         );
@@ -199,9 +201,9 @@ fn result_text(r: &MoveResult) -> String {
         |d| format!("planned {d:.3} s"),
     );
     let mut s = format!(
-        "move #{} ({planned}) {:?} in {:.2} s: position error {:.3} mm, orientation error {:.5} rad",
+        "move #{} ({planned}) {} in {:.2} s: position error {:.3} mm, orientation error {:.5} rad",
         r.move_id,
-        r.status,
+        text::move_status(r.status),
         r.seconds,
         r.position_error * 1e3,
         r.orientation_error

@@ -58,7 +58,7 @@ pub fn run(args: &StateArgs) -> Result<()> {
                 let text = device::state_text(&info, &t);
                 let s = client.stats();
                 let footer = format!(
-                    "host link  frames {}  bad crc {}  truncated {}  stale replies {}  retries {}   (Ctrl-C to quit)\n",
+                    "host link since connect: frames {}  bad crc {}  truncated {}  stale replies {}  retries {}   (Ctrl-C to quit)\n",
                     s.frames_ok, s.bad_crc, s.truncated, s.stale_replies, s.retries
                 );
                 if tty {

@@ -1,6 +1,7 @@
 //! `chasles stop`: decelerate to a stop and hold.
 
 use anyhow::Result;
+use chasles_host::text;
 use clap::Args;
 
 use super::device::DeviceArgs;
@@ -18,7 +19,9 @@ pub fn run(args: &StopArgs) -> Result<()> {
     client.stop()?;
     let t = client.state()?;
     emit(&format!(
-        "stopping: mode {:?}, last move #{} {:?}\n",
-        t.mode, t.last_move.id, t.last_move.status
+        "stopping: mode: {}, last move: #{} {}\n",
+        text::mode(t.mode),
+        t.last_move.id,
+        text::move_status(t.last_move.status)
     ))
 }

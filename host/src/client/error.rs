@@ -125,7 +125,7 @@ pub enum ClientError {
         attempts: u32,
     },
     /// The device refused the request; nothing changed on it.
-    #[error("{command} #{seq} refused by the device: {error}")]
+    #[error("{command} #{seq} refused by the device: {}", crate::text::refusal(*error, &crate::text::JointNames::numbered()))]
     Refused {
         /// The command's name.
         command: &'static str,
@@ -192,7 +192,7 @@ pub enum ClientError {
         to: u32,
     },
     /// The device's model cannot be used on the host (for inverse kinematics).
-    #[error("the device's model cannot be used for inverse kinematics: {error:?}")]
+    #[error("the device's model cannot be used for inverse kinematics: {}", crate::text::model_error(*error, &crate::text::JointNames::numbered()))]
     BadModel {
         /// Why.
         error: chasles_core::wire::ModelError,

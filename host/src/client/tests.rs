@@ -419,7 +419,7 @@ fn refusals_carry_the_device_reason() {
     assert!(e.to_string().contains("MoveJoints #"), "{e}");
     assert!(
         e.to_string()
-            .contains("joint 1 target is outside its limits"),
+            .contains("the target of q2 is outside its limits"),
         "{e}"
     );
 }

@@ -28,6 +28,7 @@ use crate::client::{
     chain_from_model, flag_names, Client, ClientConfig, ClientError, LinkStats, Update,
 };
 use crate::motion::{self, JOG_LEASE, JOG_RENEW};
+use crate::text::{self, JointNames};
 
 use super::geometry::{Matrix16, Skeleton};
 use super::hub::Hub;
@@ -241,7 +242,7 @@ impl Bridge {
             let reply = match self.execute(&job.command) {
                 Ok(r) => r,
                 Err(e) => {
-                    let r = CommandReply::refused(e.to_string());
+                    let r = CommandReply::refused(self.error_text(&e));
                     if e.is_disconnect() || matches!(e, ClientError::Timeout { .. }) {
                         failure = Some(e);
                     }
@@ -324,6 +325,7 @@ impl Bridge {
             tick: t.tick,
             mode: format!("{:?}", t.mode),
             fault: t.fault.map(|x| format!("{x:?}")),
+            fault_text: t.fault.map(|x| text::fault(x, &self.joint_names())),
             flags: flag_names(t.flags),
             positions,
             velocities: t.velocities.iter().map(|x| f64::from(*x)).collect(),
@@ -367,7 +369,10 @@ impl Bridge {
                 // The active fault, read and cleared by name: one that latches in
                 // between is refused by the device (FaultMismatch) and shown.
                 match self.client.clear_active_fault()? {
-                    Some(fault) => Ok(CommandReply::ok(format!("cleared {fault:?}"))),
+                    Some(fault) => Ok(CommandReply::ok(format!(
+                        "cleared {}",
+                        text::fault(fault, &self.joint_names())
+                    ))),
                     None => Ok(CommandReply::refused("no fault to clear".to_owned())),
                 }
             }
@@ -422,6 +427,16 @@ impl Bridge {
                 "the joint sliders drive the viewer without a device; use the joint move form",
             )),
         }
+    }
+
+    /// The joints by the names the pages show.
+    fn joint_names(&self) -> JointNames {
+        JointNames::new(self.names.clone())
+    }
+
+    /// A failed command's message, naming joints as the pages do.
+    fn error_text(&self, e: &ClientError) -> String {
+        text::client_error(e, &self.joint_names())
     }
 
     /// Tells the pages the device went away.

@@ -189,8 +189,10 @@ pub struct StateMsg {
     pub tick: u32,
     /// Mode (`Viewer` without a device).
     pub mode: String,
-    /// The active fault.
+    /// The active fault (its protocol name, e.g. `EStop`).
     pub fault: Option<String>,
+    /// The active fault in words, naming its joint (`tracking error on elbow (…)`).
+    pub fault_text: Option<String>,
     /// Names of the flags set.
     pub flags: Vec<&'static str>,
     /// Joint positions.

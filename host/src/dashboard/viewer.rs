@@ -115,6 +115,7 @@ impl Viewer {
             tick: 0,
             mode: "Viewer".into(),
             fault: None,
+            fault_text: None,
             flags: Vec::new(),
             positions: self.q.clone(),
             velocities: vec![0.0; self.q.len()],
