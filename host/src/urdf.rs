@@ -72,6 +72,17 @@ pub enum UrdfError {
         /// The parser's error.
         source: urdf_rs::UrdfError,
     },
+    /// The text is XML, but not a URDF: a xacro macro file (to be expanded first), or
+    /// another document (an SVG, a launch file, ...), or a `<robot>` without links.
+    #[error("{origin} is {what}")]
+    NotUrdf {
+        /// Where the text came from (a file path, or `<string>`).
+        origin: String,
+        /// What it is instead, e.g. `a xacro file (xacro macros, not a URDF)`.
+        what: String,
+        /// True for a xacro file: `xacro FILE > robot.urdf` makes it a URDF.
+        xacro: bool,
+    },
     /// The base link is not a link of the robot.
     #[error("base link `{link}` is not in the URDF")]
     MissingBase {
@@ -276,12 +287,64 @@ fn read(path: &Path) -> Result<(urdf_rs::Robot, NonFiniteNumbers), UrdfError> {
 }
 
 fn parse(text: &str, origin: &str) -> Result<(urdf_rs::Robot, NonFiniteNumbers), UrdfError> {
+    let not_urdf = |what: String, xacro: bool| UrdfError::NotUrdf {
+        origin: origin.to_owned(),
+        what,
+        xacro,
+    };
+    if text.contains("xmlns:xacro") || text.contains("<xacro:") {
+        return Err(not_urdf(
+            "a xacro file (xacro macros, not a URDF)".to_owned(),
+            true,
+        ));
+    }
+    match root_element(text) {
+        Some("robot") | None => {}
+        Some("svg") => return Err(not_urdf("an SVG image, not a URDF".to_owned(), false)),
+        Some(other) => {
+            return Err(not_urdf(
+                format!("an XML document with root element <{other}>, not a URDF (<robot>)"),
+                false,
+            ))
+        }
+    }
     let robot = urdf_rs::read_from_string(text).map_err(|source| UrdfError::Parse {
         origin: origin.to_owned(),
         source,
     })?;
+    if robot.links.is_empty() {
+        return Err(not_urdf(
+            "a <robot> without any <link>, not a robot model".to_owned(),
+            false,
+        ));
+    }
     let numbers = NonFiniteNumbers::of(&robot, Some(text));
     Ok((robot, numbers))
+}
+
+/// The name of the root element of XML text (after the declaration, comments and a
+/// doctype), or `None` when the text does not start like XML.
+fn root_element(text: &str) -> Option<&str> {
+    let mut rest = text.trim_start_matches('\u{feff}').trim_start();
+    loop {
+        if let Some(r) = rest.strip_prefix("<?") {
+            rest = r.split_once("?>")?.1.trim_start();
+        } else if let Some(r) = rest.strip_prefix("<!--") {
+            rest = r.split_once("-->")?.1.trim_start();
+        } else if let Some(r) = rest.strip_prefix("<!") {
+            rest = r.split_once('>')?.1.trim_start();
+        } else {
+            break;
+        }
+    }
+    let r = rest.strip_prefix('<')?;
+    let end = r
+        .find(|c: char| c.is_whitespace() || c == '>' || c == '/')
+        .unwrap_or(r.len());
+    let name = &r[..end];
+    // A namespace prefix (`<svg:svg>`) names the same element.
+    let name = name.rsplit(':').next().unwrap_or(name);
+    (!name.is_empty()).then_some(name)
 }
 
 /// A number the file gives that is not finite: NaN, `inf`, or too large for a double
@@ -1341,6 +1404,29 @@ mod tests {
         assert!(matches!(
             chain_from_str("not xml at all", "a", "b"),
             Err(UrdfError::Parse { .. })
+        ));
+    }
+
+    #[test]
+    fn root_elements() {
+        assert_eq!(root_element("<robot name=\"r\"/>"), Some("robot"));
+        assert_eq!(
+            root_element("\u{feff}<?xml version=\"1.0\"?>\n<!-- c -->\n<!DOCTYPE svg>\n<svg:svg>"),
+            Some("svg")
+        );
+        assert_eq!(root_element("<launch>"), Some("launch"));
+        assert_eq!(root_element("not xml"), None);
+        assert!(matches!(
+            chain_from_str("<svg xmlns=\"http://www.w3.org/2000/svg\"/>", "a", "b"),
+            Err(UrdfError::NotUrdf { xacro: false, .. })
+        ));
+        assert!(matches!(
+            chain_from_str(
+                "<robot name=\"r\"><xacro:macro name=\"m\"/></robot>",
+                "a",
+                "b"
+            ),
+            Err(UrdfError::NotUrdf { xacro: true, .. })
         ));
     }
 

@@ -218,3 +218,42 @@ fn huge_axes_keep_their_direction() {
         .assert_usage_error(&["has a zero axis", r#"<axis xyz="0 0 0">"#]);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn xacro_svg_and_other_xml_are_named_not_read_as_empty_robots() {
+    let d = scratch("not-urdf");
+    let xacro = d.join("arm.urdf.xacro");
+    std::fs::write(
+        &xacro,
+        r#"<?xml version="1.0"?>
+<robot name="arm" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:include filename="$(find arm_description)/urdf/arm.xacro"/>
+  <xacro:arm prefix=""/>
+</robot>"#,
+    )
+    .unwrap();
+    let shown = xacro.display().to_string();
+    fk(&xacro).assert_usage_error(&[
+        &format!("{shown} is a xacro file"),
+        &format!("expand it first with `xacro {shown} > robot.urdf`"),
+    ]);
+    let svg = d.join("drawing.urdf");
+    std::fs::write(
+        &svg,
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<!-- Created with Inkscape -->
+<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><rect width="5" height="5"/></svg>"#,
+    )
+    .unwrap();
+    fk(&svg).assert_usage_error(&[
+        &format!("{} is an SVG image, not a URDF", svg.display()),
+        "give --urdf a URDF file",
+    ]);
+    let launch = d.join("bringup.launch");
+    std::fs::write(&launch, "<launch><node pkg=\"x\" type=\"y\"/></launch>").unwrap();
+    fk(&launch).assert_usage_error(&["root element <launch>, not a URDF (<robot>)"]);
+    let empty = d.join("empty.urdf");
+    std::fs::write(&empty, "<robot name=\"nothing\"></robot>").unwrap();
+    fk(&empty).assert_usage_error(&["a <robot> without any <link>"]);
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -958,3 +958,20 @@ fn scaled_joint_moves_and_straight_lines_against_the_host_simulator() {
     assert!(svg_text.contains("commanded joint accelerations"));
     sim.stop();
 }
+
+/// A port another program holds (its exclusive lock) is refused naming who may hold it
+/// (`chasles serve`) and what to do, not a bare OS error.
+#[test]
+fn busy_port_names_chasles_serve() {
+    let sim = start_sim();
+    // This test's own client holds the port (opened exclusively, as every port is).
+    let holder = chasles_host::client::Client::connect(sim.port()).expect("connects");
+    let broker_dir = scratch("busy-broker");
+    let line = Chasles::on(sim.port(), &["state", "--connect-timeout", "1"])
+        .env("CHASLES_BROKER_DIR", &broker_dir)
+        .run()
+        .fails(1, &[sim.port(), "another program holds", "`chasles serve`"]);
+    assert!(line.contains("fuser"), "{line}");
+    drop(holder);
+    sim.stop();
+}

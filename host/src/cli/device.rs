@@ -325,6 +325,11 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
             "`chasles state` shows what the arm is doing now"
         }
         ClientError::Disconnected { .. } => "restart the controller and run the command again",
+        ClientError::Open { port, cause } if chasles_host::client::error::is_busy(cause) => {
+            return anyhow::anyhow!(
+                "{err:#}; another program holds {port}, e.g. a `chasles serve` (commands reach the arm through a running `chasles serve` of the same user and CHASLES_BROKER_DIR) or a second `chasles` command: let it finish or end it (`fuser {port}` names it); `chasles estop` reaches the port anyway"
+            );
+        }
         _ => return err,
     };
     anyhow::anyhow!("{err:#}; {hint}")

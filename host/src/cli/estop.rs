@@ -47,11 +47,7 @@ pub fn run(args: &EstopArgs) -> Result<()> {
 
 /// The port is locked by another program (another `chasles` holding it for a move).
 fn held_by_another(e: &std::io::Error) -> bool {
-    let m = e.to_string();
-    e.kind() == std::io::ErrorKind::WouldBlock
-        || m.contains("exclusive lock")
-        || m.contains("busy")
-        || e.raw_os_error() == Some(16) // EBUSY
+    chasles_host::client::error::is_busy(e)
 }
 
 /// Writes the e-stop frame straight to a port another program holds (its lock stops

@@ -56,50 +56,100 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Forward kinematics of a URDF chain: pose, spatial and body Jacobians.
+    #[command(
+        after_help = "Example:\n  chasles fk --urdf ur5.urdf --base base_link --tip tool0 --q 0,-1.57,1.57,0,1.57,0"
+    )]
     Fk(fk::FkArgs),
     /// Inverse kinematics of a URDF chain: joint values that reach a tool pose.
+    #[command(
+        after_help = "Example:\n  chasles ik --urdf ur5.urdf --base base_link --tip tool0 --pose 1,0,0,0.4,0,1,0,0.1,0,0,1,0.3,0,0,0,1"
+    )]
     Ik(ik::IkArgs),
     /// Dynamics of a URDF chain: joint torques, gravity, Coriolis, mass matrix.
+    #[command(
+        after_help = "Example:\n  chasles dynamics --urdf ur5.urdf --base base_link --tip tool0 --q 0,-1.57,1.57,0,1.57,0 --qd 0.1,0,0,0,0,0"
+    )]
     Dynamics(dynamics::DynamicsArgs),
     /// List the serial ports of this machine.
+    #[command(after_help = "Example:\n  chasles ports")]
     Ports(ports::PortsArgs),
     /// Show the controller's identity: firmware, board, protocol, rates.
+    #[command(after_help = "Example:\n  chasles info --port /dev/ttyACM0")]
     Info(info::InfoArgs),
     /// Show the controller's state: joints, tool pose, mode, faults, counters.
+    #[command(
+        after_help = "Examples:\n  chasles state --port /dev/ttyACM0\n  chasles state --watch   (port from CHASLES_PORT)"
+    )]
     State(state::StateArgs),
     /// Upload a robot model from a URDF file, or show the device's model.
+    #[command(
+        after_help = "Examples:\n  chasles model upload --urdf ur5.urdf --base base_link --tip tool0 --port /dev/ttyACM0\n  chasles model show --port /dev/ttyACM0"
+    )]
     Model(model::ModelArgs),
     /// Move the arm to joint positions or a tool pose, with progress until done.
+    #[command(
+        after_help = "Examples:\n  chasles move joints 0 -1.57 1.57 0 1.57 0 --speed 0.5 --port /dev/ttyACM0\n  chasles move pose --xyz 0.4,0.1,0.3 --rpy 3.14,0,0 --port /dev/ttyACM0"
+    )]
     Move(r#move::MoveArgs),
     /// Move the tool with a constant twist for a while.
+    #[command(
+        after_help = "Example:\n  chasles jog --twist 0.02,0,0,0,0,0 --for 1 --frame tool --port /dev/ttyACM0"
+    )]
     Jog(jog::JogArgs),
     /// Decelerate to a stop and hold.
+    #[command(after_help = "Example:\n  chasles stop --port /dev/ttyACM0")]
     Stop(stop::StopArgs),
     /// Emergency stop: zero velocity now, latched until `chasles clear`.
+    #[command(after_help = "Example:\n  chasles estop --port /dev/ttyACM0")]
     Estop(estop::EstopArgs),
     /// Clear a fault or a latched emergency stop.
+    #[command(after_help = "Example:\n  chasles clear --port /dev/ttyACM0")]
     Clear(clear::ClearArgs),
     /// Show or change the controller gains.
+    #[command(
+        after_help = "Examples:\n  chasles gains --port /dev/ttyACM0\n  chasles gains --linear 3.5 --port /dev/ttyACM0"
+    )]
     Gains(gains::GainsArgs),
     /// Record telemetry to CSV (and a plot), optionally while a move runs.
+    #[command(
+        after_help = "Examples:\n  chasles record --seconds 5 --csv run.csv --plot run.png --port /dev/ttyACM0\n  chasles record --seconds 3 --csv move.csv --joints 0,-1.2,1.2,0,1.57,0 --port /dev/ttyACM0"
+    )]
     Record(record::RecordArgs),
     /// Start an emulated controller (QEMU or the host simulator) and print its port.
+    #[command(after_help = "Example:\n  chasles sim --host --for 60")]
     Sim(sim::SimArgs),
     /// Hold the port and share it between chasles commands: one controls, the others
     /// watch and may e-stop.
+    #[command(
+        after_help = "Example:\n  chasles serve --port /dev/ttyACM0   (then, in another shell: chasles state --port /dev/ttyACM0)"
+    )]
     Serve(serve::ServeArgs),
     /// Print a shell completion script (e.g. `chasles completions bash >
     /// /etc/bash_completion.d/chasles`).
+    #[command(
+        after_help = "Example:\n  chasles completions bash > /etc/bash_completion.d/chasles"
+    )]
     Completions(CompletionsArgs),
-    /// Print the man page (roff; `chasles man | man -l -`).
-    Man,
+    /// Print the man page (roff; `chasles man | man -l -`), or write the pages of
+    /// every command to a directory.
+    #[command(
+        after_help = "Examples:\n  chasles man | man -l -\n  chasles man --out /usr/local/share/man/man1"
+    )]
+    Man(ManArgs),
     /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
+    #[command(after_help = "Example:\n  chasles demo --host")]
     Demo(demo::DemoArgs),
     /// Serve a live dashboard to a browser: the arm in 3D, telemetry plots, jog and
     /// e-stop (or, with --urdf alone, a kinematics viewer).
+    #[command(
+        after_help = "Examples:\n  chasles dashboard --port /dev/ttyACM0 --urdf ur5.urdf --base base_link --tip tool0\n  chasles dashboard --urdf ur5.urdf --base base_link --tip tool0   (a viewer, no device)"
+    )]
     Dashboard(dashboard::DashboardArgs),
     /// Plan a move offline (no device): its duration, peak velocities and accelerations,
     /// and its samples as CSV.
+    #[command(
+        after_help = "Examples:\n  chasles plan joints --urdf ur5.urdf --base base_link --tip tool0 --from 0,0,0,0,0,0 --to 0.5,-1,1,0,1.57,0\n  chasles plan pose --urdf ur5.urdf --base base_link --tip tool0 --from 0,-1.57,1.57,0,1.57,0 --xyz 0.4,0.1,0.3 --rpy 3.14,0,0"
+    )]
     Plan(plan::PlanArgs),
 }
 
@@ -259,6 +309,14 @@ fn urdf_usage(e: &UrdfError) -> UsageError {
     let todo = match e {
         UrdfError::Read { .. } => "check the --urdf path".to_owned(),
         UrdfError::Parse { .. } => "give --urdf a well-formed URDF file".to_owned(),
+        UrdfError::NotUrdf {
+            origin,
+            xacro: true,
+            ..
+        } => format!("expand it first with `xacro {origin} > robot.urdf` and give --urdf robot.urdf"),
+        UrdfError::NotUrdf { .. } => {
+            "give --urdf a URDF file (an XML file whose root element is <robot> with <link> and <joint> elements)".to_owned()
+        }
         UrdfError::MissingBase { known, .. } => {
             format!("choose --base from the URDF's links: {}", name_list(known))
         }
@@ -408,11 +466,43 @@ fn completions(shell: clap_complete::Shell) -> Result<()> {
     emit(&String::from_utf8_lossy(&out))
 }
 
-fn man_page() -> Result<()> {
-    let cmd = <Cli as clap::CommandFactory>::command();
-    let mut out = Vec::new();
-    clap_mangen::Man::new(cmd).render(&mut out)?;
-    emit(&String::from_utf8_lossy(&out))
+/// Arguments of `chasles man`.
+#[derive(Debug, Args)]
+struct ManArgs {
+    /// Write `chasles.1` and one page per command (`chasles-fk.1`, `chasles-model-upload.1`,
+    /// ...: the pages `chasles.1` links) to this directory instead of printing `chasles.1`.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+/// The command tree the man pages describe: no `help` subcommand (it has no page).
+fn man_command() -> clap::Command {
+    <Cli as clap::CommandFactory>::command().disable_help_subcommand(true)
+}
+
+fn man_page(args: &ManArgs) -> Result<()> {
+    let Some(dir) = &args.out else {
+        let mut out = Vec::new();
+        clap_mangen::Man::new(man_command()).render(&mut out)?;
+        return emit(&String::from_utf8_lossy(&out));
+    };
+    if !dir.is_dir() {
+        return Err(UsageError::new(
+            format!("--out {} is not a directory", dir.display()),
+            "create it first, or give an existing directory",
+        )
+        .into());
+    }
+    clap_mangen::generate_to(man_command(), dir)
+        .with_context(|| format!("writing the man pages to {}", dir.display()))?;
+    let pages = std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .filter(|e| e.file_name().to_string_lossy().starts_with("chasles"))
+                .count()
+        })
+        .unwrap_or(0);
+    emit(&format!("wrote {pages} man pages to {}\n", dir.display()))
 }
 
 /// Device options that take a value, accepted before the subcommand too.
@@ -504,7 +594,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Sim(args) => sim::run(&args),
         Command::Serve(args) => serve::run(&args),
         Command::Completions(args) => completions(args.shell),
-        Command::Man => man_page(),
+        Command::Man(args) => man_page(&args),
         Command::Demo(args) => demo::run(&args),
         Command::Plan(args) => plan::run(&args),
         Command::Dashboard(args) => dashboard::run(&args),
@@ -564,6 +654,69 @@ mod tests {
         assert!(!u.contains('\n'));
         assert!(u.contains("--base"), "{u}");
         assert!(u.contains("--tip"), "{u}");
+    }
+
+    /// Every command's `--help` ends with an example of it, and the man page links
+    /// only commands that exist.
+    #[test]
+    fn every_command_has_an_example_and_the_man_page_names_real_commands() {
+        use clap::CommandFactory;
+        fn walk(cmd: &clap::Command, path: &str, leaves: &mut Vec<(String, String)>) {
+            for sub in cmd.get_subcommands() {
+                let p = format!("{path} {}", sub.get_name());
+                let help = sub
+                    .get_after_help()
+                    .map(ToString::to_string)
+                    .unwrap_or_default();
+                leaves.push((p.clone(), help));
+                walk(sub, &p, leaves);
+            }
+        }
+        let mut all = Vec::new();
+        walk(&Cli::command(), "chasles", &mut all);
+        assert!(all.len() > 25, "{}", all.len());
+        for (path, help) in &all {
+            assert!(
+                help.starts_with("Example") && help.contains(&format!("\n  {path}")),
+                "`{path} --help` has no example of `{path}`: {help:?}"
+            );
+        }
+        // Every page `chasles man --out DIR` writes links only pages it writes
+        // (clap_mangen lists subcommands as lines `chasles\-NAME(1)`).
+        let dir = std::env::temp_dir().join(format!("chasles-man-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        run(["chasles", "man", "--out", dir.to_str().unwrap()].map(OsString::from)).unwrap();
+        let pages: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(pages.contains(&"chasles.1".to_owned()), "{pages:?}");
+        assert!(
+            pages.contains(&"chasles-model-upload.1".to_owned()),
+            "{pages:?}"
+        );
+        let mut links = 0;
+        for page in &pages {
+            let text = std::fs::read_to_string(dir.join(page)).unwrap();
+            for line in text.lines() {
+                let Some(name) = line
+                    .strip_suffix("(1)")
+                    .filter(|l| l.starts_with("chasles\\-"))
+                else {
+                    continue;
+                };
+                let file = format!("{}.1", name.replace("\\-", "-"));
+                assert!(
+                    pages.contains(&file),
+                    "{page} links {name}(1), which is not written: {pages:?}"
+                );
+                links += 1;
+            }
+        }
+        assert!(links > 20, "{links} links");
+        assert!(!pages.iter().any(|p| p.contains("help")), "{pages:?}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

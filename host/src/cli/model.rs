@@ -29,8 +29,12 @@ enum ModelCommand {
     /// acceleration and jerk limits from a MoveIt joint_limits.yaml if given, validate
     /// it, upload it, read it back and compare; when the URDF has <inertial>s, upload
     /// the links' inertias too (the device then reports gravity torques).
+    #[command(
+        after_help = "Example:\n  chasles model upload --urdf ur5.urdf --base base_link --tip tool0 --joint-limits joint_limits.yaml --port /dev/ttyACM0"
+    )]
     Upload(UploadArgs),
     /// Print the device's active model: screws, home pose, limits.
+    #[command(after_help = "Example:\n  chasles model show --port /dev/ttyACM0")]
     Show(ShowArgs),
 }
 

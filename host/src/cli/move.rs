@@ -27,9 +27,15 @@ pub struct MoveArgs {
 #[derive(Debug, Subcommand)]
 enum MoveCommand {
     /// Move the joints to positions (jerk-limited, all joints finishing together).
+    #[command(
+        after_help = "Example:\n  chasles move joints 0 -1.57 1.57 0 1.57 0 --speed 0.5 --port /dev/ttyACM0"
+    )]
     Joints(JointsArgs),
     /// Move the tool to a pose on a straight line (or --joint-space), done inside a
     /// tolerance.
+    #[command(
+        after_help = "Example:\n  chasles move pose --xyz 0.4,0.1,0.3 --rpy 3.14,0,0 --port /dev/ttyACM0"
+    )]
     Pose(PoseArgs),
 }
 

@@ -29,9 +29,15 @@ pub struct PlanArgs {
 #[derive(Debug, Subcommand)]
 enum PlanCommand {
     /// A jerk-limited, time-synchronised joint move from rest to rest.
+    #[command(
+        after_help = "Example:\n  chasles plan joints --urdf ur5.urdf --base base_link --tip tool0 --from 0,0,0,0,0,0 --to 0.5,-1,1,0,1.57,0"
+    )]
     Joints(JointsArgs),
     /// A straight-line move of the tool from its pose at --from to a pose (default
     /// Cartesian limits 0.25 m/s, 1 m/s², 1 rad/s, 4 rad/s², scaled by --speed/--accel).
+    #[command(
+        after_help = "Example:\n  chasles plan pose --urdf ur5.urdf --base base_link --tip tool0 --from 0,-1.57,1.57,0,1.57,0 --xyz 0.4,0.1,0.3 --rpy 3.14,0,0"
+    )]
     Pose(PoseArgs),
 }
 

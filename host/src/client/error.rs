@@ -246,6 +246,18 @@ impl ClientError {
     }
 }
 
+/// True when opening a port failed because another program holds it (its exclusive
+/// lock: `EBUSY`).
+#[must_use]
+pub fn is_busy(e: &io::Error) -> bool {
+    let m = e.to_string();
+    e.kind() == io::ErrorKind::WouldBlock
+        || e.kind() == io::ErrorKind::ResourceBusy
+        || m.contains("exclusive lock")
+        || m.contains("busy")
+        || e.raw_os_error() == Some(16) // EBUSY
+}
+
 /// True for the errors a pseudo-terminal or USB serial port gives once its other end
 /// is closed.
 #[must_use]
