@@ -1,8 +1,8 @@
 //! Telemetry recordings: samples in device time, written as CSV and plotted (joint
 //! positions, commanded velocities, commanded accelerations — finite differences of
 //! the recorded commanded velocities — and the tool-pose error over time) with plotters —
-//! SVG with labels, or PNG (the bitmap backend has no font here, so a PNG carries the
-//! curves and grid only).
+//! SVG or PNG, each with axes, tick labels, axis labels with units and a legend (a PNG's
+//! text is drawn with a font embedded in the binary, so it needs none installed).
 
 use std::io::{self, Write};
 use std::path::Path;
@@ -210,6 +210,8 @@ impl Recording {
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         let size = (1000, 1200);
+        // Both backends lay the text out with it (the SVG then names the family).
+        register_plot_font().map_err(fail)?;
         match ext.as_deref() {
             Some("svg") => {
                 let root = SVGBackend::new(path, size).into_drawing_area();
@@ -218,7 +220,7 @@ impl Recording {
             }
             Some("png") => {
                 let root = BitMapBackend::new(path, size).into_drawing_area();
-                self.draw(&root, false).map_err(fail)?;
+                self.draw(&root, true).map_err(fail)?;
                 root.present().map_err(|e| fail(e.to_string()))
             }
             _ => Err(fail("the plot file must end in .svg or .png".into())),
@@ -265,21 +267,28 @@ impl Recording {
             .filter_map(|s| s.orientation_error.map(|x| (s.t, x.to_degrees())))
             .collect();
         let names = |prefix: &str| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
-        let panel_specs: [(&str, Vec<Series>, Vec<String>); 4] = [
-            ("joint positions (rad)", q, names("q")),
-            ("commanded joint velocities (rad/s)", qd, names("qd")),
+        let panel_specs: [(&str, &str, Vec<Series>, Vec<String>); 4] = [
+            ("joint positions", "position (rad)", q, names("q")),
             (
-                "commanded joint accelerations (rad/s², finite differences)",
+                "commanded joint velocities",
+                "velocity (rad/s)",
+                qd,
+                names("qd"),
+            ),
+            (
+                "commanded joint accelerations (finite differences)",
+                "acceleration (rad/s²)",
                 qdd,
                 names("qdd"),
             ),
             (
-                "tool pose error: position (mm), orientation (deg)",
+                "tool pose error",
+                "mm | deg",
                 vec![pe, oe],
                 vec!["position (mm)".into(), "orientation (deg)".into()],
             ),
         ];
-        for (area, (title, series, labels)) in panels.iter().zip(panel_specs) {
+        for (area, (title, y_desc, series, labels)) in panels.iter().zip(panel_specs) {
             let (lo, hi) = series
                 .iter()
                 .flatten()
@@ -295,20 +304,39 @@ impl Recording {
             let mut b = ChartBuilder::on(area);
             b.margin(12);
             if text {
-                b.caption(title, ("sans-serif", 18))
-                    .x_label_area_size(30)
-                    .y_label_area_size(55);
+                b.caption(title, (PLOT_FONT, 18))
+                    .x_label_area_size(40)
+                    .y_label_area_size(75);
             }
             let mut chart = b.build_cartesian_2d(0.0..t_end, lo..hi).map_err(e)?;
             let mut mesh = chart.configure_mesh();
+            mesh.x_labels(10).y_labels(6);
             if text {
-                mesh.x_desc("t (s)");
-            } else {
-                // Grid lines only: with no label areas no text is drawn (the bitmap
-                // backend has no font to draw it with).
-                mesh.x_labels(10).y_labels(6);
+                mesh.x_desc("time (s)")
+                    .y_desc(y_desc)
+                    .label_style((PLOT_FONT, 13))
+                    .axis_desc_style((PLOT_FONT, 14));
             }
             mesh.draw().map_err(e)?;
+            let empty = series.iter().all(Vec::is_empty);
+            if text && empty {
+                // A panel with nothing to show says so (e.g. no pose error outside a
+                // pose move).
+                let style = (PLOT_FONT, 16).into_font().color(&BLACK.mix(0.6)).pos(
+                    plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Center,
+                    ),
+                );
+                chart
+                    .plotting_area()
+                    .draw(&Text::new(
+                        "no data in this recording",
+                        (t_end * 0.5, (lo + hi) * 0.5),
+                        style,
+                    ))
+                    .map_err(e)?;
+            }
             for (i, (pts, label)) in series.into_iter().zip(labels).enumerate() {
                 let color = Palette99::pick(i).to_rgba();
                 let s = chart
@@ -320,9 +348,10 @@ impl Recording {
                     });
                 }
             }
-            if text {
+            if text && !empty {
                 chart
                     .configure_series_labels()
+                    .label_font((PLOT_FONT, 13))
                     .background_style(WHITE.mix(0.85))
                     .border_style(BLACK)
                     .position(SeriesLabelPosition::UpperRight)
@@ -332,6 +361,24 @@ impl Recording {
         }
         Ok(())
     }
+}
+
+/// The font family the plots' text is drawn in: registered from the embedded TTF for
+/// the bitmap backend; an SVG names it and the viewer picks a sans-serif.
+const PLOT_FONT: &str = "sans-serif";
+
+/// Makes [`PLOT_FONT`] drawable by the bitmap backend (once per process).
+fn register_plot_font() -> Result<(), String> {
+    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    DONE.get_or_init(|| {
+        plotters::style::register_font(
+            PLOT_FONT,
+            FontStyle::Normal,
+            epaint_default_fonts::UBUNTU_LIGHT,
+        )
+        .map_err(|_| "the embedded plot font does not load".to_owned())
+    })
+    .clone()
 }
 
 /// One curve: `(t, y)` points.
@@ -373,6 +420,81 @@ mod tests {
             tracking_error: None,
             gravity_torque: None,
         }
+    }
+
+    /// Renders `r` as the PNG would be (1000 x 1200 RGB), with or without its text.
+    fn render(r: &Recording, text: bool) -> Vec<u8> {
+        register_plot_font().unwrap();
+        let mut buf = vec![0u8; 1000 * 1200 * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (1000, 1200)).into_drawing_area();
+            r.draw(&root, text).unwrap();
+            root.present().unwrap();
+        }
+        buf
+    }
+
+    /// Pixels of `img` in `x0..x1, y0..y1` that are neutral gray or black (text, axes,
+    /// the legend's border): the curves are coloured and the grid is light.
+    fn ink(img: &[u8], (x0, x1): (usize, usize), (y0, y1): (usize, usize)) -> usize {
+        let mut n = 0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = &img[(y * 1000 + x) * 3..][..3];
+                let (lo, hi) = (p.iter().min().unwrap(), p.iter().max().unwrap());
+                if hi - lo < 12 && *hi < 160 {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn png_plots_have_tick_labels_axis_labels_and_legends() {
+        let mut r = Recording::new(1000);
+        for k in 0..50 {
+            r.push(&frame(1000 + 20 * k, k as f32 * 0.02));
+        }
+        let with = render(&r, true);
+        if let Some(dir) = std::env::var_os("CHASLES_PLOT_SAMPLE") {
+            let p = std::path::Path::new(&dir).join("sample.png");
+            r.plot(&p).unwrap();
+        }
+        let without = render(&r, false);
+        // Left of the first panel's y axis: its tick labels and "position (rad)".
+        let left = ((14, 75), (40, 250));
+        // The first panel's upper right: the legend (q1, q2 and their line samples).
+        let legend = ((600, 985), (30, 150));
+        // Below the last panel: its tick labels and "time (s)".
+        let bottom = ((100, 900), (1162, 1198));
+        for (name, (xs, ys), least) in [
+            ("y labels", left, 150),
+            ("legend", legend, 150),
+            ("x labels", bottom, 150),
+        ] {
+            let (a, b) = (ink(&with, xs, ys), ink(&without, xs, ys));
+            assert!(
+                a > b + least,
+                "{name}: {a} dark pixels, {b} without the text"
+            );
+        }
+        // A panel with nothing to show says so: no pose errors in this recording.
+        let mut quiet = Recording::new(1000);
+        for k in 0..10 {
+            let mut f = frame(1000 + 20 * k, 0.1);
+            f.position_error = None;
+            f.orientation_error = None;
+            quiet.push(&f);
+        }
+        let img = render(&quiet, true);
+        let middle = ((380, 620), (1030, 1075));
+        assert!(ink(&img, middle.0, middle.1) > 200, "no 'no data' note");
+        assert_eq!(
+            ink(&with, middle.0, middle.1),
+            0,
+            "a note on a panel with data"
+        );
     }
 
     #[test]

@@ -462,7 +462,7 @@ fn commands_share_the_port(port: &str, name: &str) {
         latency < Duration::from_millis(250),
         "e-stop took {latency:?} from the command's start"
     );
-    mv.wait().fails(1, &["ended Aborted"]);
+    mv.wait().fails(1, &["ended aborted by a fault"]);
     watch.clear_fault(Fault::EStop).unwrap();
 }
 

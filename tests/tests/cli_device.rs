@@ -718,7 +718,7 @@ fn estop_from_a_second_terminal_stops_a_move_holding_the_port() {
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(r.stdout.contains("e-stop"), "{}", r.stdout);
     let m = mv.wait();
-    m.fails(1, &["ended Aborted"]);
+    m.fails(1, &["ended aborted by a fault"]);
     let s = ok_json(&port, &["state", "--json"]);
     assert_eq!(s["mode"], "Faulted", "{s}");
     assert_eq!(s["fault"], "EStop", "{s}");
