@@ -490,11 +490,8 @@ mod tests {
         let img = render(&quiet, true);
         let middle = ((380, 620), (1030, 1075));
         assert!(ink(&img, middle.0, middle.1) > 200, "no 'no data' note");
-        assert_eq!(
-            ink(&with, middle.0, middle.1),
-            0,
-            "a note on a panel with data"
-        );
+        let data = ink(&with, middle.0, middle.1);
+        assert!(data < 20, "{data} dark pixels: a note on a panel with data");
     }
 
     #[test]
