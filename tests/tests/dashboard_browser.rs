@@ -196,6 +196,35 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
         seq_b > seq_a + 10,
         "the page's update counter advanced only {seq_a} -> {seq_b} in a second"
     );
+    // Plots with nothing to show say so (no pose move: no pose error), the others
+    // draw; no legend entry overlaps another or the plot area.
+    until(
+        &c,
+        Duration::from_secs(2),
+        "const p = window.dashboard.plots; return p.pose.note !== null && p.pose.note !== undefined && p.q.note === null",
+    )
+    .await;
+    let overlaps = js(
+        &c,
+        "const out = []; for (const [name, p] of Object.entries(window.dashboard.plots)) { \
+           const b = p.legendBoxes || []; \
+           if (b.length !== p.names.length) out.push(`${name}: ${b.length} legend entries for ${p.names.length} names`); \
+           for (let i = 0; i < b.length; i++) { \
+             if (b[i].y + b[i].h > p.plotTop) out.push(`${name}: ${b[i].name} over the plot`); \
+             for (let j = i + 1; j < b.length; j++) { \
+               const [a, c] = [b[i], b[j]]; \
+               if (a.x < c.x + c.w && c.x < a.x + a.w && a.y < c.y + c.h && c.y < a.y + a.h) out.push(`${name}: ${a.name} over ${c.name}`); \
+             } } } return out.join('; ')",
+    )
+    .await;
+    assert_eq!(overlaps, Value::String(String::new()), "legends overlap");
+    // The tool pose is printed.
+    until(
+        &c,
+        Duration::from_secs(2),
+        "return /^xyz -?\\d+\\.\\d{4} .* m · rpy .* rad$/.test(document.getElementById('state-tool').textContent)",
+    )
+    .await;
     let view_idle = element_png(&c, "view").await;
     let plots_idle = element_png(&c, "plots").await;
     assert!(distinct_colours(&view_idle) > 20, "the 3D view is blank");
@@ -318,6 +347,15 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
         latched.1
     );
     assert_eq!(latched.1["fault"], "EStop", "{}", latched.1);
+    // The header turns red and says so (not a green "connected").
+    until(
+        &c,
+        Duration::from_secs(2),
+        "const b = document.getElementById('link'); \
+         return b.classList.contains('estop') && /E-STOP LATCHED/.test(b.textContent) \
+           && getComputedStyle(document.querySelector('header')).backgroundColor === 'rgb(161, 29, 29)'",
+    )
+    .await;
     until(
         &c,
         Duration::from_secs(2),
@@ -368,6 +406,34 @@ async fn dashboard_drives_the_simulator_in_a_real_browser() {
             !flagged(v, "estop_latched") && v["fault"].is_null()
         })
         .expect("clear releases the e-stop");
+    until(
+        &c,
+        Duration::from_secs(2),
+        "const b = document.getElementById('link'); \
+         return b.textContent === 'connected' && b.classList.contains('ok') \
+           && getComputedStyle(document.querySelector('header')).backgroundColor !== 'rgb(161, 29, 29)'",
+    )
+    .await;
+
+    // --- a page opened with the arm away from zero: its joint move form starts at the
+    // arm's position (one click on "move" must not send it to all zeros) ---
+    c.refresh().await.expect("reload the page");
+    until(&c, Duration::from_secs(10), "return document.getElementById('link').textContent === 'connected' && window.dashboard.seqSeen > 3").await;
+    let form = js(
+        &c,
+        "return window.dashboard.names.map((_, i) => Number(document.getElementById(`move-q${i}`).value))",
+    )
+    .await;
+    let now = js(&c, "return window.dashboard.latest.positions").await;
+    let (form, now) = (numbers(&form), numbers(&now));
+    assert_eq!(form.len(), now.len(), "{form:?} {now:?}");
+    assert!(max_abs(&now) > 0.01, "the arm is at zero: {now:?}");
+    for (f, q) in form.iter().zip(&now) {
+        assert!(
+            (f - q).abs() < 1e-3,
+            "the form starts at {form:?}, the arm is at {now:?}"
+        );
+    }
 
     // --- the device goes away and comes back ---
     sim.stop();

@@ -28,6 +28,9 @@ const plots = {
 plots.track.setNames(['tracking', 'joint']);
 plots.pose.setNames(['position', 'orientation']);
 plots.sigma.setNames(['σ_min']);
+plots.pose.setEmptyNote('no pose move: the pose error shows during pose moves');
+plots.track.setEmptyNote('no move running: the errors show during moves');
+plots.sigma.setEmptyNote('no σ_min reported');
 
 const page = {
   source: null, names: [], limits: [], latest: null, connected: false,
@@ -36,6 +39,7 @@ const page = {
   recording: null,
 };
 window.dashboard = page; // for the browser tests and the curious
+page.plots = plots;
 // Main-thread tasks over 50 ms (they delay the e-stop click): counted for the tests.
 page.longTasks = { count: 0, ms: 0, worst: 0 };
 try {
@@ -200,10 +204,24 @@ function buildJoints(names, limits) {
 // ---- the event stream ----
 function setLink(connected, text) {
   page.connected = connected;
-  const b = $('link');
-  b.textContent = text;
-  b.className = `badge ${connected ? 'ok' : 'down'}`;
+  page.linkText = text;
   document.body.classList.toggle('disconnected', !connected);
+  showHeader();
+}
+
+// The header's badge: the link, unless the device is e-stopped or faulted, which
+// turns it (and the header) red with what happened.
+function showHeader() {
+  const m = page.latest;
+  const latched = page.connected && m && m.flags.includes('estop_latched');
+  const fault = page.connected && m && m.fault ? (m.fault_text || m.fault) : null;
+  let text = page.linkText, cls = page.connected ? 'ok' : 'down';
+  if (latched) { text = 'E-STOP LATCHED (clear to release)'; cls = 'estop'; }
+  else if (fault) { text = `faulted: ${fault} (clear to release)`; cls = 'estop'; }
+  const b = $('link');
+  if (b.textContent !== text) b.textContent = text;
+  b.className = `badge ${cls}`;
+  document.body.classList.toggle('estopped', cls === 'estop');
 }
 
 function onHello(m) {
@@ -217,6 +235,9 @@ function onHello(m) {
     : `viewer · ${m.urdf}`;
   if (m.source === 'viewer') setLink(true, 'viewer (no device)');
   buildJoints(m.joint_names, m.limits);
+  // The joint move form starts at the arm's position (the next state fills it): a
+  // click on "move" without an edit then goes nowhere, not to all zeros.
+  page.formFromState = m.source !== 'viewer';
   plots.q.setNames(m.joint_names);
   plots.qd.setNames(m.joint_names);
   if (arm) arm.setDof(m.joint_names.length);
@@ -225,10 +246,11 @@ function onHello(m) {
 const fmt = (v, d = 4) => (v === null || v === undefined) ? '–' : Number(v).toFixed(d);
 function stateRows(m) {
   const rows = [
-    ['mode', m.mode], ['fault', m.fault || 'none'], ['flags', m.flags.join(', ') || '–'],
+    ['mode', m.mode], ['fault', m.fault_text || m.fault || 'none'], ['flags', m.flags.join(', ') || '–'],
     ['time', `${m.time_s.toFixed(2)} s (tick ${m.tick})`],
     ['joints', m.positions.map(v => v.toFixed(3)).join(' ')],
     ['velocities', m.velocities.map(v => v.toFixed(3)).join(' ')],
+    ['tool', m.tool_xyz ? `xyz ${m.tool_xyz.map(v => v.toFixed(4)).join(' ')} m · rpy ${m.tool_rpy.map(v => v.toFixed(3)).join(' ')} rad` : '–'],
     ['errors', `pos ${fmt(m.position_error)} m · ori ${fmt(m.orientation_error)} rad · joint ${fmt(m.joint_error)} · track ${fmt(m.tracking_error)}`],
     ['σ_min', fmt(m.sigma_min)],
   ];
@@ -258,6 +280,11 @@ function onState(m) {
   page.rateN++;
   $('seq').textContent = String(m.seq);
   const latched = m.flags.includes('estop_latched');
+  showHeader();
+  if (page.formFromState && m.positions.length === page.names.length) {
+    page.formFromState = false;
+    m.positions.forEach((v, i) => { const e = $(`move-q${i}`); if (e) e.value = v.toFixed(4); });
+  }
   if (latched && page.estopClickAt !== null && page.estopLatencyMs === null) {
     page.estopLatencyMs = performance.now() - page.estopClickAt;
     showEstop();

@@ -34,6 +34,11 @@ export class Plot {
     if (drop > 0) { this.t.splice(0, drop); this.rows.splice(0, drop); }
   }
 
+  // What an empty plot says instead (e.g. the pose error outside a pose move).
+  setEmptyNote(text) {
+    this.emptyNote = text;
+  }
+
   draw(windowS) {
     const c = this.canvas, dpr = window.devicePixelRatio || 1;
     const w = this.box.clientWidth, h = this.box.clientHeight;
@@ -43,13 +48,32 @@ export class Plot {
     const g = c.getContext('2d');
     g.setTransform(dpr, 0, 0, dpr, 0, 0);
     g.clearRect(0, 0, w, h);
-    const left = 52, right = 8, top = 18, bottom = 16;
-    const pw = w - left - right, ph = h - top - bottom;
-    g.fillStyle = '#8a96a3';
+    const left = 52, right = 8, bottom = 16, line = 13;
     g.font = '11px system-ui, sans-serif';
-    g.fillText(this.unit ? `${this.title} (${this.unit})` : this.title, left, 12);
-    if (this.t.length === 0 || pw <= 0 || ph <= 0) return;
-    const tEnd = this.t[this.t.length - 1], tStart = tEnd - windowS;
+    // Title, then the legend after it, wrapping onto more lines above the plot area
+    // when it does not fit: no entry is drawn over another, or over the curves.
+    const title = this.unit ? `${this.title} (${this.unit})` : this.title;
+    g.fillStyle = '#8a96a3';
+    g.fillText(title, left, 12);
+    const boxes = [];
+    let lx = left + g.measureText(title).width + 14, ly = 12;
+    this.names.forEach((name, k) => {
+      const wItem = 16 + g.measureText(name).width;
+      if (lx + wItem > w - right && lx > left) { lx = left; ly += line; }
+      boxes.push({ x: lx, y: ly - 10, w: wItem, h: 12, k, name });
+      lx += wItem + 10;
+    });
+    for (const b of boxes) {
+      g.fillStyle = COLORS[b.k % COLORS.length];
+      g.fillRect(b.x, b.y + 5, 12, 2);
+      g.fillText(b.name, b.x + 16, b.y + 10);
+    }
+    const top = ly + 6;
+    this.legendBoxes = boxes;
+    this.plotTop = top;
+    const pw = w - left - right, ph = h - top - bottom;
+    if (pw <= 0 || ph <= 0) return;
+    const tEnd = this.t.length ? this.t[this.t.length - 1] : 0, tStart = tEnd - windowS;
     let i0 = 0;
     while (i0 < this.t.length && this.t[i0] < tStart) i0++;
     let lo = Infinity, hi = -Infinity;
@@ -59,13 +83,22 @@ export class Plot {
         lo = Math.min(lo, v); hi = Math.max(hi, v);
       }
     }
-    if (!isFinite(lo)) { lo = 0; hi = 1; }
+    g.strokeStyle = '#2c333d';
+    g.strokeRect(left, top, pw, ph);
+    if (!isFinite(lo)) {
+      // Nothing to show in this window: say so rather than draw empty axes.
+      this.note = this.t.length === 0 ? 'no data yet' : (this.emptyNote || `no data in the last ${windowS} s`);
+      g.fillStyle = '#8a96a3';
+      g.textAlign = 'center';
+      g.fillText(this.note, left + pw / 2, top + ph / 2 + 4);
+      g.textAlign = 'start';
+      return;
+    }
+    this.note = null;
     if (hi - lo < 1e-9) { const m = Math.max(Math.abs(hi) * 0.05, 1e-6); lo -= m; hi += m; }
     const pad = (hi - lo) * 0.08; lo -= pad; hi += pad;
     const x = t => left + (t - tStart) / windowS * pw;
     const y = v => top + (hi - v) / (hi - lo) * ph;
-    g.strokeStyle = '#2c333d';
-    g.strokeRect(left, top, pw, ph);
     g.fillStyle = '#8a96a3';
     g.fillText(fmt(hi), 2, top + 8);
     g.fillText(fmt(lo), 2, top + ph);
@@ -78,7 +111,6 @@ export class Plot {
     const n = this.names.length;
     // About one sample per pixel column is all a line can show.
     const stride = Math.max(1, Math.floor((this.t.length - i0) / pw));
-    let legendX = left + 6;
     for (let k = 0; k < n; k++) {
       g.strokeStyle = COLORS[k % COLORS.length];
       g.lineWidth = 1.5;
@@ -91,9 +123,6 @@ export class Plot {
         pen = true;
       }
       g.stroke();
-      g.fillStyle = COLORS[k % COLORS.length];
-      g.fillText(this.names[k], legendX, top + 12);
-      legendX += g.measureText(this.names[k]).width + 10;
     }
   }
 }

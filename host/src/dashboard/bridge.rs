@@ -329,6 +329,8 @@ impl Bridge {
             flags: flag_names(t.flags),
             positions,
             velocities: t.velocities.iter().map(|x| f64::from(*x)).collect(),
+            tool_xyz: Some(tool_xyz(&t)),
+            tool_rpy: Some(tool_rpy(&t)),
             position_error: f(t.position_error),
             orientation_error: f(t.orientation_error),
             joint_error: f(t.joint_error),
@@ -478,4 +480,16 @@ impl Bridge {
             }
         }
     }
+}
+
+/// The tool position of a state (m).
+fn tool_xyz(t: &Telemetry) -> [f64; 3] {
+    t.tool.translation.map(f64::from)
+}
+
+/// The tool orientation of a state as roll, pitch, yaw (rad).
+fn tool_rpy(t: &Telemetry) -> [f64; 3] {
+    let g = t.tool.to_pose_unchecked::<f64>();
+    let (r, p, y) = chasles_core::so3::to_rpy(&g.rotation);
+    [r, p, y]
 }

@@ -70,6 +70,15 @@ pub fn matrix16(g: &Pose<f64>) -> Matrix16 {
     out
 }
 
+/// The position (m) and roll, pitch, yaw (rad) of a [`matrix16`] frame.
+#[must_use]
+pub fn xyz_rpy(m: &Matrix16) -> ([f64; 3], [f64; 3]) {
+    let r =
+        Mat3::<f64>::from_column_slice(&[m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]]);
+    let (roll, pitch, yaw) = chasles_core::so3::to_rpy(&r);
+    ([m[12], m[13], m[14]], [roll, pitch, yaw])
+}
+
 impl Skeleton {
     /// The skeleton of `chain`.
     #[must_use]
@@ -223,5 +232,17 @@ mod tests {
         assert!(s.frames(&[0.0, f64::NAN]).is_none());
         assert!(s.tool(&[0.0, 0.0, 0.0]).is_none());
         assert_eq!(origin(&s.tool(&[0.0, 0.0]).unwrap()), [2.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn xyz_rpy_of_a_frame() {
+        let g = Pose::from_xyz_rpy([0.1, -0.2, 0.3], [0.3, -0.2, 1.1]);
+        let (p, r) = xyz_rpy(&matrix16(&g));
+        for (a, b) in p.iter().zip([0.1, -0.2, 0.3]) {
+            assert!((a - b).abs() < 1e-12, "{p:?}");
+        }
+        for (a, b) in r.iter().zip([0.3, -0.2, 1.1]) {
+            assert!((a - b).abs() < 1e-12, "{r:?}");
+        }
     }
 }

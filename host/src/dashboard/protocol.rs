@@ -199,6 +199,10 @@ pub struct StateMsg {
     pub positions: Vec<f64>,
     /// Commanded joint velocities.
     pub velocities: Vec<f64>,
+    /// The tool position in the base frame (m).
+    pub tool_xyz: Option<[f64; 3]>,
+    /// The tool orientation as roll, pitch, yaw (rad; `R = Rz(y) Ry(p) Rx(r)`).
+    pub tool_rpy: Option<[f64; 3]>,
     /// Pose move: position error (m).
     pub position_error: Option<f64>,
     /// Pose move: orientation error (rad).

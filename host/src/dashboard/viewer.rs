@@ -109,6 +109,7 @@ impl Viewer {
         self.seq += 1;
         let frames = self.skeleton.frames(&self.q);
         let sigma_min = frames.as_ref().map(|f| f.sigma_min);
+        let tool = frames.as_ref().map(|f| super::geometry::xyz_rpy(&f.tool));
         ServerMsg::State(Box::new(StateMsg {
             seq: self.seq,
             time_s: t0.elapsed().as_secs_f64(),
@@ -119,6 +120,8 @@ impl Viewer {
             flags: Vec::new(),
             positions: self.q.clone(),
             velocities: vec![0.0; self.q.len()],
+            tool_xyz: tool.map(|t| t.0),
+            tool_rpy: tool.map(|t| t.1),
             position_error: None,
             orientation_error: None,
             joint_error: None,
