@@ -301,6 +301,18 @@ fn numeric_report<const N: usize>(
     })
 }
 
+/// How [`ik`] solves `chain` by default: `closed form (FAMILY)` for a 6R chain of a
+/// family the closed-form solvers cover, else `numeric`.
+#[must_use]
+pub fn ik_family(chain: &AnyChain) -> String {
+    if let AnyChain::C6(c) = chain {
+        if let Ok(ik) = AnalyticIk::new(c) {
+            return format!("closed form ({})", family_name(ik.classification().family));
+        }
+    }
+    "numeric".to_owned()
+}
+
 fn family_name(f: Family) -> &'static str {
     match f {
         Family::SphericalWristIntersecting => "spherical_wrist_intersecting",

@@ -38,6 +38,8 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["plan"],
     &["plan", "joints"],
     &["plan", "pose"],
+    &["urdf"],
+    &["urdf", "show"],
 ];
 
 #[test]
@@ -47,6 +49,12 @@ fn every_subcommand_has_help() {
         args.push("--help");
         let out = Chasles::new(&args).run().ok();
         assert!(out.contains("Usage: chasles"), "{sub:?}: {out}");
+        // Each ends with an example of itself.
+        let example = format!("\n  chasles {}", sub.join(" "));
+        assert!(
+            out.contains("Example") && out.contains(&example),
+            "{sub:?} has no example: {out}"
+        );
         if !matches!(
             sub[0],
             "ports"
@@ -59,6 +67,7 @@ fn every_subcommand_has_help() {
                 | "plan"
                 | "completions"
                 | "man"
+                | "urdf"
         ) {
             assert!(out.contains("--port"), "{sub:?} has no --port: {out}");
         }

@@ -23,6 +23,7 @@ mod fk;
 mod gains;
 mod ik;
 mod info;
+mod inspect;
 mod jog;
 mod model;
 mod r#move;
@@ -151,6 +152,10 @@ enum Command {
         after_help = "Examples:\n  chasles plan joints --urdf ur5.urdf --base base_link --tip tool0 --from 0,0,0,0,0,0 --to 0.5,-1,1,0,1.57,0\n  chasles plan pose --urdf ur5.urdf --base base_link --tip tool0 --from 0,-1.57,1.57,0,1.57,0 --xyz 0.4,0.1,0.3 --rpy 3.14,0,0"
     )]
     Plan(plan::PlanArgs),
+    /// Inspect a URDF file: links, joints and their limits, and the chains from each
+    /// root to each leaf with their IK family.
+    #[command(after_help = "Example:\n  chasles urdf show ur5.urdf")]
+    Urdf(inspect::UrdfArgs),
 }
 
 /// The chain to work on: a URDF file and the links that bound the serial chain.
@@ -598,6 +603,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Demo(args) => demo::run(&args),
         Command::Plan(args) => plan::run(&args),
         Command::Dashboard(args) => dashboard::run(&args),
+        Command::Urdf(args) => inspect::run(&args),
     };
     result.map_err(device::with_hint)
 }
