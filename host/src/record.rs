@@ -381,6 +381,80 @@ fn register_plot_font() -> Result<(), String> {
     .clone()
 }
 
+/// Gaps in a recording's telemetry, counted from its ticks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickGaps {
+    /// The telemetry period (ticks): the most common step between frames.
+    pub period_ticks: u32,
+    /// Steps longer than one and a half periods.
+    pub gaps: u32,
+    /// Frames those gaps are missing (each gap's length in periods, less one).
+    pub missing_frames: u64,
+    /// The longest step between two frames (s).
+    pub longest_s: f64,
+}
+
+impl Recording {
+    /// The gaps in the telemetry, from the ticks of the frames recorded (a device
+    /// restart, where the ticks go back, is not a gap).
+    #[must_use]
+    pub fn tick_gaps(&self) -> TickGaps {
+        let steps: Vec<u32> = self
+            .samples
+            .windows(2)
+            .map(|w| w[1].tick.wrapping_sub(w[0].tick))
+            .filter(|d| *d > 0 && *d < 1 << 31)
+            .collect();
+        // The most common step (the smallest of the most common): the period.
+        let mut counts: std::collections::BTreeMap<u32, usize> = Default::default();
+        for d in &steps {
+            *counts.entry(*d).or_default() += 1;
+        }
+        let period = counts
+            .iter()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+            .map_or(1, |(d, _)| *d)
+            .max(1);
+        let mut out = TickGaps {
+            period_ticks: period,
+            gaps: 0,
+            missing_frames: 0,
+            longest_s: 0.0,
+        };
+        for d in steps {
+            out.longest_s = out.longest_s.max(f64::from(d) / self.tick_hz);
+            if 2 * d > 3 * period {
+                out.gaps += 1;
+                out.missing_frames += u64::from(d.div_ceil(period).saturating_sub(1));
+            }
+        }
+        out
+    }
+
+    /// The summary's words for the telemetry's gaps: `no gaps in the telemetry (every 20
+    /// ticks)`, or `3 gaps in the telemetry (12 frames missing, longest 53 ms between
+    /// frames)`.
+    #[must_use]
+    pub fn gap_summary(&self) -> String {
+        let g = self.tick_gaps();
+        if g.gaps == 0 {
+            return format!(
+                "no gaps in the telemetry (a frame every {} tick{})",
+                g.period_ticks,
+                if g.period_ticks == 1 { "" } else { "s" }
+            );
+        }
+        format!(
+            "{} gap{} in the telemetry ({} frame{} missing, longest {:.0} ms between frames)",
+            g.gaps,
+            if g.gaps == 1 { "" } else { "s" },
+            g.missing_frames,
+            if g.missing_frames == 1 { "" } else { "s" },
+            g.longest_s * 1e3
+        )
+    }
+}
+
 /// One curve: `(t, y)` points.
 type Series = Vec<(f64, f64)>;
 
@@ -492,6 +566,39 @@ mod tests {
         assert!(ink(&img, middle.0, middle.1) > 200, "no 'no data' note");
         let data = ink(&with, middle.0, middle.1);
         assert!(data < 20, "{data} dark pixels: a note on a panel with data");
+    }
+
+    #[test]
+    fn gaps_are_counted_from_the_ticks() {
+        let mut r = Recording::new(1000);
+        // Every 20 ticks, but 53 ms between frames 10 and 11 and 101 ms after 30.
+        let mut tick = 1000;
+        for k in 0..50 {
+            r.push(&frame(tick, 0.0));
+            tick += match k {
+                10 => 53,
+                30 => 101,
+                _ => 20,
+            };
+        }
+        let g = r.tick_gaps();
+        assert_eq!(g.period_ticks, 20);
+        assert_eq!(g.gaps, 2);
+        // 53 ticks: 2 frames missing (at +20, +40); 101: 5 (at +20 ... +100).
+        assert_eq!(g.missing_frames, 2 + 5);
+        assert!((g.longest_s - 0.101).abs() < 1e-9);
+        assert_eq!(
+            r.gap_summary(),
+            "2 gaps in the telemetry (7 frames missing, longest 101 ms between frames)"
+        );
+        let mut steady = Recording::new(1000);
+        for k in 0..10 {
+            steady.push(&frame(20 * k, 0.0));
+        }
+        assert_eq!(
+            steady.gap_summary(),
+            "no gaps in the telemetry (a frame every 20 ticks)"
+        );
     }
 
     #[test]

@@ -501,6 +501,21 @@ fn session(port: &str, board: &str) {
     let (pe, je, q1) = (col("position_error_m"), col("joint_error"), col("q1"));
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len() as u64, frames);
+    // The gaps it reports are the CSV's: steps of more than 1.5 periods between ticks.
+    assert_eq!(rec["telemetry_period_ticks"], 10, "{rec}");
+    let tick = col("tick");
+    let ticks: Vec<u64> = rows.iter().map(|r| r[tick].parse().unwrap()).collect();
+    let csv_gaps = ticks
+        .windows(2)
+        .filter(|w| 2 * (w[1] - w[0]) > 3 * 10)
+        .count();
+    assert_eq!(rec["gaps"].as_u64(), Some(csv_gaps as u64), "{rec}");
+    let longest = ticks.windows(2).map(|w| w[1] - w[0]).max().unwrap();
+    assert!(
+        (rec["longest_gap_s"].as_f64().unwrap() - longest as f64 / 1000.0).abs() < 1e-9,
+        "{rec}"
+    );
+    assert!(rec["missed"].as_u64().unwrap() >= csv_gaps as u64, "{rec}");
     let num = |r: &Vec<&str>, c: usize| r[c].parse::<f64>().unwrap();
     let first_pe = num(&rows[0], pe);
     let last_pe = num(rows.last().unwrap(), pe);
@@ -529,6 +544,8 @@ fn session(port: &str, board: &str) {
     .run()
     .ok();
     assert!(out.contains("recorded"), "{out}");
+    // The summary says what the telemetry's gaps were (never a bare "0 lost").
+    assert!(out.contains(" in the telemetry ("), "{out}");
     assert!(std::fs::metadata(&png).unwrap().len() > 1_000);
 }
 

@@ -146,12 +146,18 @@ pub fn run(args: &RecordArgs) -> Result<()> {
     if let Some(p) = &args.plot {
         rec.plot(p)?;
     }
-    let lost = rec.missed;
+    // Frames lost: as the stream saw them, or from the recorded ticks, whichever says
+    // more (a frame the stream never saw leaves a gap in the ticks all the same).
+    let gaps = rec.tick_gaps();
+    let lost = u64::from(rec.missed).max(gaps.missing_frames);
     if args.json {
         emit_json(&json!({
             "frames": rec.samples.len(),
             "seconds": rec.duration(),
             "missed": lost,
+            "gaps": gaps.gaps,
+            "longest_gap_s": gaps.longest_s,
+            "telemetry_period_ticks": gaps.period_ticks,
             "reconnects": reconnects,
             "csv": args.csv.display().to_string(),
             "plot": args.plot.as_ref().map(|p| p.display().to_string()),
@@ -159,10 +165,11 @@ pub fn run(args: &RecordArgs) -> Result<()> {
         }))?;
     } else {
         let mut s = format!(
-            "recorded {} telemetry frames over {:.2} s ({lost} lost) to {}",
+            "recorded {} telemetry frames over {:.2} s to {}; {}",
             rec.samples.len(),
             rec.duration(),
-            args.csv.display()
+            args.csv.display(),
+            rec.gap_summary()
         );
         if let Some(p) = &args.plot {
             s.push_str(&format!("; plot {}", p.display()));
