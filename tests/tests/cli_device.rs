@@ -511,8 +511,11 @@ fn session(port: &str, board: &str) {
         .count();
     assert_eq!(rec["gaps"].as_u64(), Some(csv_gaps as u64), "{rec}");
     let longest = ticks.windows(2).map(|w| w[1] - w[0]).max().unwrap();
+    let hz = ok_json(port, &["info", "--json"])["tick_hz"]
+        .as_f64()
+        .unwrap();
     assert!(
-        (rec["longest_gap_s"].as_f64().unwrap() - longest as f64 / 1000.0).abs() < 1e-9,
+        (rec["longest_gap_s"].as_f64().unwrap() - longest as f64 / hz).abs() < 1e-9,
         "{rec}"
     );
     assert!(rec["missed"].as_u64().unwrap() >= csv_gaps as u64, "{rec}");
