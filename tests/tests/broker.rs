@@ -466,6 +466,52 @@ fn commands_share_the_port(port: &str, name: &str) {
     watch.clear_fault(Fault::EStop).unwrap();
 }
 
+/// `chasles record` through `chasles serve` holds control while it records: a
+/// `chasles jog` beside it is refused; with --observe it records beside the jog.
+fn a_recording_holds_control(port: &str, name: &str) {
+    let (_serve, socket, dir) = serve(port, name);
+    let on = |args: &[&str]| Chasles::on(port, args).env("CHASLES_BROKER_DIR", &dir);
+    let csv = dir.join("held.csv");
+    let t0 = Instant::now();
+    let mut rec = on(&["record", "--seconds", "4.5", "--csv", csv.to_str().unwrap()]).spawn();
+    // Once it runs (connected, its first heartbeat sent), a jog beside it is refused.
+    std::thread::sleep(Duration::from_millis(1200));
+    let jog = on(&["jog", "--twist", "0.02,0,0,0,0,0", "--for", "0.3"]).run();
+    jog.fails(1, &["another session controls the device", "chasles serve"]);
+    // It renews its lease: still refused past the broker's 2 s lease of a first
+    // heartbeat alone.
+    std::thread::sleep(Duration::from_millis(3300).saturating_sub(t0.elapsed()));
+    let jog = on(&["jog", "--twist", "0.02,0,0,0,0,0", "--for", "0.3"]).run();
+    jog.fails(1, &["another session controls the device"]);
+    let mut watch = session(&socket);
+    assert_ne!(watch.state().unwrap().mode, Mode::Jog);
+    let out = rec.wait();
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    assert!(out.stdout.contains("recorded"), "{}", out.stdout);
+
+    // --observe: the jog beside it runs, and the recording sees it move.
+    let csv = dir.join("observed.csv");
+    let mut rec = on(&[
+        "record",
+        "--seconds",
+        "2.5",
+        "--observe",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ])
+    .spawn();
+    std::thread::sleep(Duration::from_millis(1000));
+    let jog = on(&["jog", "--twist", "0.02,0,0,0,0,0", "--for", "0.5", "--json"])
+        .run()
+        .json();
+    assert_eq!(jog["status"], "Stopped", "{jog}");
+    let out = rec.wait();
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.contains(",Jog,"), "the recording did not see the jog");
+}
+
 #[test]
 fn broker_on_the_host_simulator() {
     let _one = one_at_a_time();
@@ -474,6 +520,7 @@ fn broker_on_the_host_simulator() {
     a_controller_that_goes_away_is_stopped(sim.port(), "broker-sim-2");
     a_retry_through_the_broker_is_still_exactly_once(sim.port(), "broker-sim-3");
     commands_share_the_port(sim.port(), "broker-sim-4");
+    a_recording_holds_control(sim.port(), "broker-sim-5");
     sim.stop();
 }
 

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use chasles_host::client::Update;
+use chasles_core::wire::Refusal;
+use chasles_host::client::{ClientError, Update};
 use chasles_host::motion::{run_move, MoveOptions, Target};
 use chasles_host::record::Recording;
 use clap::Args;
@@ -26,7 +27,7 @@ pub struct RecordArgs {
     #[arg(long, value_name = "FILE")]
     csv: PathBuf,
     /// Also plot joint positions, commanded velocities and accelerations and the
-    /// tool-pose error over time (.svg, or .png without labels).
+    /// tool-pose error over time (.svg or .png, with axes, labels and legends).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     plot: Option<PathBuf>,
     /// Telemetry period in control ticks for the recording (default: the device's,
@@ -57,7 +58,16 @@ pub struct RecordArgs {
     /// Print a JSON summary.
     #[arg(long)]
     json: bool,
+    /// Through `chasles serve`: record as an observer, so that another session may
+    /// drive the arm meanwhile (by default a recording holds control for as long as it
+    /// runs, and any other command's move, jog or stop is refused).
+    #[arg(long, conflicts_with_all = ["joints", "xyz"])]
+    observe: bool,
 }
+
+/// How often a recording through `chasles serve` renews its control (the broker's
+/// lease is [`CONTROL_LEASE`](chasles_host::broker::CONTROL_LEASE)).
+const CONTROL_RENEW: Duration = Duration::from_millis(500);
 
 pub fn run(args: &RecordArgs) -> Result<()> {
     if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 86_400.0) {
@@ -89,6 +99,22 @@ pub fn run(args: &RecordArgs) -> Result<()> {
     };
     let scale = args.scale.scale()?;
     let mut client = args.device.connect()?;
+    // Through `chasles serve`, a recording holds control (a heartbeat is a control
+    // command): nobody else moves the arm unnoticed while it records. Without a
+    // broker the port is this program's alone anyway.
+    let hold = client.link().is_brokered() && !args.observe;
+    if hold {
+        client.heartbeat().map_err(|e| match e {
+            ClientError::Refused {
+                error: Refusal::NotController,
+                ..
+            } => anyhow::anyhow!(
+                "another session controls the arm on {} through `chasles serve`, so this recording cannot hold it; record beside it with --observe, or wait for that command to end",
+                client.port()
+            ),
+            e => e.into(),
+        })?;
+    }
     match args.period {
         Some(p) => client.set_telemetry(p)?,
         None if client.info().telemetry_period == 0 => {
@@ -118,10 +144,20 @@ pub fn run(args: &RecordArgs) -> Result<()> {
         }
     }
     let mut reconnects = 0;
+    let mut renewed = Instant::now();
     while failure.is_none() && !device::was_interrupted(&stop) {
         let left = total.saturating_sub(start.elapsed());
         if left.is_zero() {
             break;
+        }
+        if hold && renewed.elapsed() >= CONTROL_RENEW {
+            renewed = Instant::now();
+            if let Err(e) = client.heartbeat() {
+                if !e.is_disconnect() {
+                    failure = Some(anyhow::Error::new(e).context("holding control of the arm"));
+                    break;
+                }
+            }
         }
         match client.next_update(left.min(Duration::from_millis(100))) {
             Ok(Some(Update::Telemetry(t))) => rec.push(&t),

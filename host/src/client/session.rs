@@ -212,6 +212,11 @@ impl<L: Link> Client<L> {
         }
     }
 
+    /// The link (e.g. to ask whether it goes through `chasles serve`).
+    pub fn link(&self) -> &L {
+        &self.link
+    }
+
     /// The link, e.g. to inject bytes in a test.
     pub fn link_mut(&mut self) -> &mut L {
         &mut self.link
