@@ -434,6 +434,7 @@ fn session(port: &str, board: &str) {
     let s = ok_json(port, &["state", "--json"]);
     assert_eq!(s["mode"], "Faulted");
     assert_eq!(s["fault"], "EStop");
+    assert_eq!(s["fault_text"], "e-stop latched");
     assert!(s["flags"]
         .as_array()
         .unwrap()

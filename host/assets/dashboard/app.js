@@ -246,7 +246,7 @@ function onHello(m) {
 const fmt = (v, d = 4) => (v === null || v === undefined) ? '–' : Number(v).toFixed(d);
 function stateRows(m) {
   const rows = [
-    ['mode', m.mode], ['fault', m.fault_text || m.fault || 'none'], ['flags', m.flags.join(', ') || '–'],
+    ['mode', m.mode_text || m.mode], ['fault', m.fault_text || m.fault || 'none'], ['flags', m.flags.join(', ') || '–'],
     ['time', `${m.time_s.toFixed(2)} s (tick ${m.tick})`],
     ['joints', m.positions.map(v => v.toFixed(3)).join(' ')],
     ['velocities', m.velocities.map(v => v.toFixed(3)).join(' ')],

@@ -174,6 +174,7 @@ pub fn state_json(info: &Info, t: &Telemetry) -> Value {
         "time_s": f64::from(t.tick) / f64::from(info.tick_hz.max(1)),
         "mode": format!("{:?}", t.mode),
         "fault": t.fault.map(|f| format!("{f:?}")),
+        "fault_text": t.fault.map(|f| text::fault(f, &JointNames::numbered())),
         "flags": flag_names(t.flags),
         "positions": nice_all(&t.positions),
         "velocities": nice_all(&t.velocities),

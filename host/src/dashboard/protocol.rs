@@ -189,6 +189,8 @@ pub struct StateMsg {
     pub tick: u32,
     /// Mode (`Viewer` without a device).
     pub mode: String,
+    /// The mode in words (`joint move`, `faulted`, ...).
+    pub mode_text: String,
     /// The active fault (its protocol name, e.g. `EStop`).
     pub fault: Option<String>,
     /// The active fault in words, naming its joint (`tracking error on elbow (…)`).
@@ -213,7 +215,7 @@ pub struct StateMsg {
     pub tracking_error: Option<f64>,
     /// σ_min: the device's estimate, or (viewer) of the body Jacobian.
     pub sigma_min: Option<f64>,
-    /// The latest move `{id, status}`.
+    /// The latest move `{id, status}`, its status in words.
     pub last_move: Option<(u32, String)>,
     /// The device's counters.
     pub counters: Option<chasles_core::wire::Counters>,

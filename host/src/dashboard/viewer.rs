@@ -115,6 +115,7 @@ impl Viewer {
             time_s: t0.elapsed().as_secs_f64(),
             tick: 0,
             mode: "Viewer".into(),
+            mode_text: "viewer (no device)".into(),
             fault: None,
             fault_text: None,
             flags: Vec::new(),
