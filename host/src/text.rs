@@ -13,8 +13,8 @@
 //! assert_eq!(text::fault(Fault::TrackingError { joint: 0 }, &numbered),
 //!            "tracking error on q1 (it lagged its trajectory beyond the controller's bound)");
 //! let named = JointNames::new(vec!["shoulder_pan".into(), "elbow".into()]);
-//! assert_eq!(named.name(1), "elbow");
-//! assert_eq!(named.name(2), "q3");
+//! assert_eq!(named.name(1u8), "elbow");
+//! assert_eq!(named.name(2u8), "q3");
 //! ```
 
 use chasles_core::chain::ChainError;
