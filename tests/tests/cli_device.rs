@@ -38,6 +38,8 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["plan"],
     &["plan", "joints"],
     &["plan", "pose"],
+    &["urdf"],
+    &["urdf", "show"],
 ];
 
 #[test]
@@ -47,6 +49,12 @@ fn every_subcommand_has_help() {
         args.push("--help");
         let out = Chasles::new(&args).run().ok();
         assert!(out.contains("Usage: chasles"), "{sub:?}: {out}");
+        // Each ends with an example of itself.
+        let example = format!("\n  chasles {}", sub.join(" "));
+        assert!(
+            out.contains("Example") && out.contains(&example),
+            "{sub:?} has no example: {out}"
+        );
         if !matches!(
             sub[0],
             "ports"
@@ -59,6 +67,7 @@ fn every_subcommand_has_help() {
                 | "plan"
                 | "completions"
                 | "man"
+                | "urdf"
         ) {
             assert!(out.contains("--port"), "{sub:?} has no --port: {out}");
         }
@@ -317,9 +326,17 @@ fn session(port: &str, board: &str) {
     assert_eq!(numbers(&s["tool"]["xyz"]).len(), 3);
     let text = Chasles::on(port, &["state"]).run().ok();
     assert!(
-        text.contains("mode") && text.contains("q6") && text.contains("counters"),
+        text.contains("mode: ") && text.contains("q6") && text.contains("fault: none"),
         "{text}"
     );
+    // The counters say what they count and since when; no Rust debug text.
+    assert!(
+        text.contains("device counters since boot (")
+            && text.contains("frames received ")
+            && text.contains("control ticks missed "),
+        "{text}"
+    );
+    assert!(!text.contains("Some(") && !text.contains("None"), "{text}");
 
     // gains: show, change one, check the others stayed
     let g = ok_json(port, &["gains", "--json"]);
@@ -401,13 +418,23 @@ fn session(port: &str, board: &str) {
 
     // stop; estop latches and refuses moves; clear releases
     Chasles::on(port, &["stop"]).run().ok();
-    assert!(Chasles::on(port, &["estop"])
-        .run()
-        .ok()
-        .contains("e-stop latched"));
+    let out = Chasles::on(port, &["estop"]).run().ok();
+    assert!(
+        out.contains("e-stop latched in ")
+            && out
+                .contains("mode: faulted, fault: e-stop latched (run `chasles clear` to release)"),
+        "{out}"
+    );
+    assert!(!out.contains("Some(") && !out.contains("EStop"), "{out}");
+    let text = Chasles::on(port, &["state"]).run().ok();
+    assert!(
+        text.contains("mode: faulted   fault: e-stop latched   flags: estop_latched"),
+        "{text}"
+    );
     let s = ok_json(port, &["state", "--json"]);
     assert_eq!(s["mode"], "Faulted");
     assert_eq!(s["fault"], "EStop");
+    assert_eq!(s["fault_text"], "e-stop latched");
     assert!(s["flags"]
         .as_array()
         .unwrap()
@@ -418,13 +445,17 @@ fn session(port: &str, board: &str) {
     Chasles::on(port, &args)
         .run()
         .fails(1, &["MoveJoints", "refused", "faulted", "chasles clear"]);
-    assert!(Chasles::on(port, &["clear"]).run().ok().contains("cleared"));
+    let cleared = Chasles::on(port, &["clear"]).run().ok();
+    assert!(
+        cleared.contains("cleared (e-stop latched); mode: idle"),
+        "{cleared}"
+    );
     assert_eq!(ok_json(port, &["state", "--json"])["mode"], "Idle");
 
     // a refused move names the joint
     Chasles::on(port, &["move", "joints", "0", "0", "9", "0", "0", "0"])
         .run()
-        .fails(1, &["refused", "joint 2"]);
+        .fails(1, &["refused", "the target of q3 is outside its limits"]);
 
     // state --watch: three refreshes, then done
     let w = Chasles::on(
@@ -471,6 +502,24 @@ fn session(port: &str, board: &str) {
     let (pe, je, q1) = (col("position_error_m"), col("joint_error"), col("q1"));
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len() as u64, frames);
+    // The gaps it reports are the CSV's: steps of more than 1.5 periods between ticks.
+    assert_eq!(rec["telemetry_period_ticks"], 10, "{rec}");
+    let tick = col("tick");
+    let ticks: Vec<u64> = rows.iter().map(|r| r[tick].parse().unwrap()).collect();
+    let csv_gaps = ticks
+        .windows(2)
+        .filter(|w| 2 * (w[1] - w[0]) > 3 * 10)
+        .count();
+    assert_eq!(rec["gaps"].as_u64(), Some(csv_gaps as u64), "{rec}");
+    let longest = ticks.windows(2).map(|w| w[1] - w[0]).max().unwrap();
+    let hz = ok_json(port, &["info", "--json"])["tick_hz"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (rec["longest_gap_s"].as_f64().unwrap() - longest as f64 / hz).abs() < 1e-9,
+        "{rec}"
+    );
+    assert!(rec["missed"].as_u64().unwrap() >= csv_gaps as u64, "{rec}");
     let num = |r: &Vec<&str>, c: usize| r[c].parse::<f64>().unwrap();
     let first_pe = num(&rows[0], pe);
     let last_pe = num(rows.last().unwrap(), pe);
@@ -499,6 +548,8 @@ fn session(port: &str, board: &str) {
     .run()
     .ok();
     assert!(out.contains("recorded"), "{out}");
+    // The summary says what the telemetry's gaps were (never a bare "0 lost").
+    assert!(out.contains(" in the telemetry ("), "{out}");
     assert!(std::fs::metadata(&png).unwrap().len() > 1_000);
 }
 
@@ -697,7 +748,7 @@ fn estop_from_a_second_terminal_stops_a_move_holding_the_port() {
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(r.stdout.contains("e-stop"), "{}", r.stdout);
     let m = mv.wait();
-    m.fails(1, &["ended Aborted"]);
+    m.fails(1, &["ended aborted by a fault"]);
     let s = ok_json(&port, &["state", "--json"]);
     assert_eq!(s["mode"], "Faulted", "{s}");
     assert_eq!(s["fault"], "EStop", "{s}");
@@ -935,5 +986,22 @@ fn scaled_joint_moves_and_straight_lines_against_the_host_simulator() {
     }
     let svg_text = std::fs::read_to_string(&svg).unwrap();
     assert!(svg_text.contains("commanded joint accelerations"));
+    sim.stop();
+}
+
+/// A port another program holds (its exclusive lock) is refused naming who may hold it
+/// (`chasles serve`) and what to do, not a bare OS error.
+#[test]
+fn busy_port_names_chasles_serve() {
+    let sim = start_sim();
+    // This test's own client holds the port (opened exclusively, as every port is).
+    let holder = chasles_host::client::Client::connect(sim.port()).expect("connects");
+    let broker_dir = scratch("busy-broker");
+    let line = Chasles::on(sim.port(), &["state", "--connect-timeout", "1"])
+        .env("CHASLES_BROKER_DIR", &broker_dir)
+        .run()
+        .fails(1, &[sim.port(), "another program holds", "`chasles serve`"]);
+    assert!(line.contains("fuser"), "{line}");
+    drop(holder);
     sim.stop();
 }

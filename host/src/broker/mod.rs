@@ -9,7 +9,7 @@
 //! ```text
 //!  chasles move ─┐  (controller: its commands and heartbeats reach the device)
 //!  dashboard ────┼── Unix socket ── chasles serve ── serial port ── controller
-//!  state --watch ┘  (observers: queries and EStop only)
+//!  state --watch ┘  (observers: queries, Stop and EStop only)
 //! ```
 //!
 //! - **One controlling session at a time.** A session takes control with its first
@@ -17,7 +17,8 @@
 //!   session holds it, and keeps it while it sends control commands or
 //!   [`Command::Heartbeat`]s at least every [`CONTROL_LEASE`]. Another session's control
 //!   commands are refused by the broker with [`Refusal::NotController`]; its queries
-//!   are forwarded. The device feeds its motion watchdog only with control frames
+//!   are forwarded, and so is its `Stop` (a ramped stop is anyone's, as the e-stop is;
+//!   it does not take control). The device feeds its motion watchdog only with control frames
 //!   (protocol version 4), so an observer polling the state never keeps a move alive.
 //! - **The e-stop is anyone's, and waits for no one.** `EStop` is forwarded from every
 //!   session, the moment it is decoded, ahead of every frame queued for the device (a

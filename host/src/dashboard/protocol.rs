@@ -189,14 +189,22 @@ pub struct StateMsg {
     pub tick: u32,
     /// Mode (`Viewer` without a device).
     pub mode: String,
-    /// The active fault.
+    /// The mode in words (`joint move`, `faulted`, ...).
+    pub mode_text: String,
+    /// The active fault (its protocol name, e.g. `EStop`).
     pub fault: Option<String>,
+    /// The active fault in words, naming its joint (`tracking error on elbow (…)`).
+    pub fault_text: Option<String>,
     /// Names of the flags set.
     pub flags: Vec<&'static str>,
     /// Joint positions.
     pub positions: Vec<f64>,
     /// Commanded joint velocities.
     pub velocities: Vec<f64>,
+    /// The tool position in the base frame (m).
+    pub tool_xyz: Option<[f64; 3]>,
+    /// The tool orientation as roll, pitch, yaw (rad; `R = Rz(y) Ry(p) Rx(r)`).
+    pub tool_rpy: Option<[f64; 3]>,
     /// Pose move: position error (m).
     pub position_error: Option<f64>,
     /// Pose move: orientation error (rad).
@@ -207,7 +215,7 @@ pub struct StateMsg {
     pub tracking_error: Option<f64>,
     /// σ_min: the device's estimate, or (viewer) of the body Jacobian.
     pub sigma_min: Option<f64>,
-    /// The latest move `{id, status}`.
+    /// The latest move `{id, status}`, its status in words.
     pub last_move: Option<(u32, String)>,
     /// The device's counters.
     pub counters: Option<chasles_wire::Counters>,
