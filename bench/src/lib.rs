@@ -8,8 +8,7 @@ use k::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 pub use chasles_core::robots::UR5_DH;
 
 pub mod ikgeo;
-#[path = "../../core/tests/common/rng.rs"]
-pub mod rng;
+pub use chasles_testkit::rng;
 
 /// The project's UR5 URDF (`host/data/ur5.urdf`).
 pub const UR5_URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../host/data/ur5.urdf");

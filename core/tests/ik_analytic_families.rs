@@ -10,28 +10,15 @@ use chasles_core::{
     chain_from_dh, wrap_angle, Chain, DhConvention, DhRow, JointLimits, Joints, Pose,
 };
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    /// A twist angle away from 0 and ±π (so that the axes are not parallel).
-    fn twist(&mut self) -> f64 {
-        let a = self.range(0.3, core::f64::consts::PI - 0.3);
-        if self.next() < 0.5 {
-            a
-        } else {
-            -a
-        }
-    }
-    fn joints(&mut self) -> Joints<f64, 6> {
-        Joints::from_fn(|_, _| self.range(-core::f64::consts::PI, core::f64::consts::PI))
+use chasles_testkit::rng::Rng;
+
+/// A twist angle away from 0 and ±π (so that the axes are not parallel).
+fn twist(rng: &mut Rng) -> f64 {
+    let a = rng.range(0.3, core::f64::consts::PI - 0.3);
+    if rng.unit() < 0.5 {
+        a
+    } else {
+        -a
     }
 }
 
@@ -42,7 +29,7 @@ fn arm(family: Family, rng: &mut Rng) -> Chain<f64, 6> {
     let mut d = [0.0; 6];
     for i in 0..6 {
         a[i] = rng.range(-0.5, 0.5);
-        alpha[i] = rng.twist();
+        alpha[i] = twist(rng);
         d[i] = rng.range(-0.3, 0.3);
     }
     // Spherical wrist: axes 4, 5, 6 through one point (a₄ = a₅ = d₅ = 0).
@@ -111,7 +98,7 @@ fn check_family(family: Family, seed: u64) {
         let ik = AnalyticIk::new(&c).expect("closed form");
         assert_eq!(ik.classification().family, family, "arm {arm_no}");
         for _ in 0..100 {
-            let q = rng.joints();
+            let q = rng.joints::<6>(core::f64::consts::PI);
             let g = c.fk(&q);
             let sols = ik.solve(&g).unwrap();
             poses += 1;

@@ -10,18 +10,7 @@
 use chasles_core::ik::{solve_numeric, NumericConfig};
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, JointLimits, Joints, Pose, Vec3};
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
+use chasles_testkit::rng::Rng;
 
 const H: f64 = core::f64::consts::FRAC_PI_2;
 
@@ -79,13 +68,13 @@ fn near_limit<const N: usize>(c: &Chain<f64, N>, rng: &mut Rng, near: usize) -> 
     let mut q = Joints::<f64, N>::from_fn(|i, _| rng.range(l[i].lower, l[i].upper));
     let mut picked = [false; N];
     for _ in 0..near {
-        let mut i = (rng.next() * N as f64) as usize % N;
+        let mut i = (rng.unit() * N as f64) as usize % N;
         while picked[i] {
             i = (i + 1) % N;
         }
         picked[i] = true;
         let d = rng.range(0.0, 0.05);
-        q[i] = if rng.next() < 0.5 {
+        q[i] = if rng.unit() < 0.5 {
             l[i].lower + d
         } else {
             l[i].upper - d

@@ -4,8 +4,7 @@
 //! frames, as a host would send them.
 
 mod rig;
-#[path = "../../core/tests/common/rng.rs"]
-mod rng;
+use chasles_testkit::rng;
 
 use chasles_core::Joints;
 use chasles_firmware::controller::JOINT_MOVE_HEADROOM;

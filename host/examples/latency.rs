@@ -11,8 +11,7 @@
 //! `--seconds` and counts frames received against frames the device sent (from its
 //! ticks and loop-overrun counter), and what it could not send (`tx_dropped`).
 
-#[path = "../../core/tests/common/rng.rs"]
-mod rng;
+use chasles_testkit::rng;
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};

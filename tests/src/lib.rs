@@ -4,6 +4,5 @@ pub mod browser;
 pub mod cli_harness;
 pub mod events;
 pub mod fault_scenarios;
-#[path = "../../core/tests/common/rng.rs"]
-pub mod rng;
+pub use chasles_testkit::rng;
 pub mod scenarios;

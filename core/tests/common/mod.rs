@@ -1,44 +1,13 @@
 //! Shared generators, oracles and arms for the core's integration tests.
 #![allow(dead_code)]
 
-use chasles_core::{robots, so3, twist, Chain, JointLimits, Joints, Mat3, Pose, Real, Twist, Vec3};
+use chasles_core::{twist, Chain, Joints, Pose, Real, Twist, Vec3};
 use proptest::prelude::*;
 
-mod rng;
+#[allow(unused_imports)] // Not every test binary uses every fixture.
+pub use chasles_testkit::fixtures::{panda_with, rotation, unit, ur5_unlimited, ur5_with};
 #[allow(unused_imports)] // Not every test binary draws random numbers.
-pub use rng::Rng;
-
-/// The UR5 of [`robots::ur5`] with other joint limits.
-pub fn ur5_with<T: Real>(limits: [JointLimits<T>; 6]) -> Chain<T, 6> {
-    robots::ur5()
-        .and_then(|c| c.with_limits(limits))
-        .expect("UR5 chain")
-}
-
-/// The Panda of [`robots::panda`] with other joint limits.
-pub fn panda_with(limits: [JointLimits<f64>; 7]) -> Chain<f64, 7> {
-    robots::panda()
-        .and_then(|c| c.with_limits(limits))
-        .expect("Panda chain")
-}
-
-/// The UR5 without joint limits.
-pub fn ur5_unlimited<T: Real>() -> Chain<T, 6> {
-    ur5_with([JointLimits::unlimited(); 6])
-}
-
-/// A unit vector from two uniform numbers (uniform on the sphere).
-pub fn unit(u: f64, v: f64) -> Vec3<f64> {
-    let z = 2.0 * u - 1.0;
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = std::f64::consts::TAU * v;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
-}
-
-/// A random rotation from a uniform axis and an angle in [0, π].
-pub fn rotation(u: f64, v: f64, angle: f64) -> Mat3<f64> {
-    so3::exp(&(unit(u, v) * angle))
-}
+pub use chasles_testkit::rng::Rng;
 
 /// Raw material for one joint: kind selector, axis, point, pitch selector.
 #[derive(Clone, Debug)]

@@ -1,9 +1,7 @@
 //! The tests' pseudo-random generators, one definition for every test suite of the
-//! workspace: the core's integration tests (`mod common`), the end-to-end tests
-//! (`chasles_tests::rng`), the benchmarks (`chasles_bench::rng`), the firmware's tests
-//! and the host's examples include this file. Fixed seeds, so every run draws the same
-//! cases; not the core's own generator (that one is crate-private in `core/src/rng.rs`).
-#![allow(dead_code)] // Not every suite uses every helper.
+//! workspace (the core's, the firmware's, the end-to-end tests, the benchmarks and the
+//! host's examples). Fixed seeds, so every run draws the same cases; not the core's own
+//! generator (that one is crate-private in `core/src/rng.rs`).
 
 use chasles_core::{Joints, Vec3};
 
