@@ -452,10 +452,31 @@ fn session(port: &str, board: &str) {
     );
     assert_eq!(ok_json(port, &["state", "--json"])["mode"], "Idle");
 
-    // a refused move names the joint
-    Chasles::on(port, &["move", "joints", "0", "0", "9", "0", "0", "0"])
+    // a target outside the limits names the joint, its value and the limits (read
+    // from the device's model), and says what to do; nothing moves
+    let before = ok_json(port, &["state", "--json"]);
+    let line = Chasles::on(port, &["move", "joints", "0", "0", "9", "0", "0", "0"])
         .run()
-        .fails(1, &["refused", "the target of q3 is outside its limits"]);
+        .fails(
+            1,
+            &[
+                "the target of q3, 9 rad, is outside its limits",
+                "chasles model show",
+            ],
+        );
+    let model = ok_json(port, &["model", "show", "--json"]);
+    let upper = model["limits"][2]["upper"]
+        .as_f64()
+        .expect("q3's upper limit");
+    assert!(
+        line.contains(&format!("{upper:.4} rad")),
+        "{line} (upper {upper})"
+    );
+    let after = ok_json(port, &["state", "--json"]);
+    assert_eq!(
+        before["last_move"], after["last_move"],
+        "a move was started"
+    );
 
     // state --watch: three refreshes, then done
     let w = Chasles::on(

@@ -97,6 +97,28 @@ pub fn run(args: &MoveArgs) -> Result<()> {
     }
 }
 
+/// The first joint of `q` outside its position limits, in words: the joint, its value
+/// and the limits, in rad (m for a prismatic joint: a screw without rotation); `None`
+/// when every joint is inside.
+fn outside_limits(q: &[f32], model: &chasles_wire::Model) -> Option<String> {
+    let j = q
+        .iter()
+        .zip(model.limits.iter())
+        .position(|(x, l)| !(l.lower..=l.upper).contains(x))?;
+    let (x, l) = (q.get(j)?, model.limits.get(j)?);
+    let prismatic = model
+        .screws
+        .get(j)
+        .is_some_and(|s| s.get(3..).is_some_and(|w| w.iter().all(|c| *c == 0.0)));
+    let unit = if prismatic { "m" } else { "rad" };
+    Some(format!(
+        "the target of {}, {x} {unit}, is outside its limits {:.4} … {:.4} {unit}",
+        text::JointNames::numbered().name(j),
+        l.lower,
+        l.upper
+    ))
+}
+
 /// A pose (from `--xyz`, `--rpy`), `--tol` and `--joint-space` as a pose target.
 pub fn pose_target(pose: &Pose<f64>, tol: &str, joint_space: bool) -> Result<Target, UsageError> {
     let t = parse_numbers("tol", tol, "0.001,0.01")?;
@@ -139,6 +161,12 @@ fn go(c: &Common, target: Target) -> Result<()> {
     if let Target::Joints(q) = &target {
         check_joint_count(q, usize::from(client.info().dof))
             .map_err(|e| UsageError::new(e.to_string(), "give one value per joint, base to tip"))?;
+        // The device refuses a target outside its model's limits by naming the joint
+        // only; the limit and the value are said here, from the model it holds.
+        let model = client.model()?;
+        if let Some(e) = outside_limits(q, &model) {
+            bail!("{e}; give a target inside the limits (`chasles model show` lists them)");
+        }
     }
     let stop = device::interrupted();
     let opts = MoveOptions {
