@@ -227,12 +227,39 @@ pub fn client_error(e: &crate::client::ClientError, joints: &JointNames) -> Stri
             command,
             seq,
             error,
-        } => format!(
-            "{command} #{seq} refused by the device: {}",
-            refusal(*error, joints)
-        ),
+        } => refused(command, *seq, &refusal(*error, joints)),
         e => e.to_string(),
     }
+}
+
+/// What a request asked for, in words (`MoveJointsScaled` → "the joint move"); the
+/// protocol's name for a command with no better one.
+#[must_use]
+pub fn command(name: &str) -> &str {
+    match name {
+        "MoveJoints" | "MoveJointsScaled" => "the joint move",
+        "MoveToPose" | "MoveLine" => "the pose move",
+        "Jog" => "the jog",
+        "Stop" => "the stop",
+        "ClearFault" => "the fault clear",
+        "SetModel" => "the model upload",
+        "SetInertias" => "the inertia upload",
+        "SetGains" => "the gains",
+        "SetTelemetry" => "the telemetry period",
+        "SetWatchdog" => "the watchdog timeout",
+        "ComputeFk" => "the forward kinematics",
+        other => other,
+    }
+}
+
+/// The one-line message of a refused request: what was asked, its request number (the
+/// sequence number on the line, for the logs), and why.
+#[must_use]
+pub fn refused(command_name: &str, seq: u32, why: &str) -> String {
+    format!(
+        "the device refused {} (request #{seq}): {why}",
+        command(command_name)
+    )
 }
 
 #[cfg(test)]
@@ -330,11 +357,11 @@ mod tests {
         };
         assert_eq!(
             e.to_string(),
-            "SetModel #4 refused by the device: invalid model: q1's limits are wider than the firmware's hard limits"
+            "the device refused the model upload (request #4): invalid model: q1's limits are wider than the firmware's hard limits"
         );
         assert_eq!(
             client_error(&e, &JointNames::new(vec!["shoulder_pan".into()])),
-            "SetModel #4 refused by the device: invalid model: shoulder_pan's limits are wider than the firmware's hard limits"
+            "the device refused the model upload (request #4): invalid model: shoulder_pan's limits are wider than the firmware's hard limits"
         );
     }
 

@@ -346,7 +346,7 @@ fn session(port: &str, board: &str) {
     assert_eq!(g2["changed"], true);
     Chasles::on(port, &["gains", "--linear", "-1"])
         .run()
-        .fails(1, &["SetGains", "refused", "out of range"]);
+        .fails(1, &["the device refused the gains", "out of range"]);
     ok_json(
         port,
         &[
@@ -442,9 +442,14 @@ fn session(port: &str, board: &str) {
         .any(|f| f == "estop_latched"));
     let mut args = vec!["move", "joints"];
     args.extend(qs.iter().map(String::as_str));
-    Chasles::on(port, &args)
-        .run()
-        .fails(1, &["MoveJoints", "refused", "faulted", "chasles clear"]);
+    Chasles::on(port, &args).run().fails(
+        1,
+        &[
+            "the device refused the joint move",
+            "faulted",
+            "chasles clear",
+        ],
+    );
     let cleared = Chasles::on(port, &["clear"]).run().ok();
     assert!(
         cleared.contains("cleared (e-stop latched); mode: idle"),

@@ -416,7 +416,11 @@ fn refusals_carry_the_device_reason() {
             ..
         }
     ));
-    assert!(e.to_string().contains("MoveJoints #"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("the device refused the joint move (request #"),
+        "{e}"
+    );
     assert!(
         e.to_string()
             .contains("the target of q2 is outside its limits"),
