@@ -227,7 +227,7 @@ pub fn client_error(e: &crate::client::ClientError, joints: &JointNames) -> Stri
             command,
             seq,
             error,
-        } => refused(command, *seq, &refusal(*error, joints)),
+        } => refused(command, *seq, *error, &refusal(*error, joints)),
         e => e.to_string(),
     }
 }
@@ -252,12 +252,18 @@ pub fn command(name: &str) -> &str {
     }
 }
 
-/// The one-line message of a refused request: what was asked, its request number (the
-/// sequence number on the line, for the logs), and why.
+/// The one-line message of a refused request: who refused what, its request number
+/// (the sequence number on the line, for the logs), and why (`error` in words). Only
+/// `chasles serve` refuses a session that does not control the arm.
 #[must_use]
-pub fn refused(command_name: &str, seq: u32, why: &str) -> String {
+pub fn refused(command_name: &str, seq: u32, error: Refusal, why: &str) -> String {
+    let by = if error == Refusal::NotController {
+        "chasles serve"
+    } else {
+        "the device"
+    };
     format!(
-        "the device refused {} (request #{seq}): {why}",
+        "{by} refused {} (request #{seq}): {why}",
         command(command_name)
     )
 }

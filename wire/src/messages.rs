@@ -679,7 +679,7 @@ pub enum Refusal {
         active: Option<Fault>,
     },
     /// Another session controls the device (sent by a port broker shared by several
-    /// host programs, never by the firmware): observers may query and e-stop only.
+    /// host programs, never by the firmware): observers may query, stop and e-stop only.
     NotController,
     /// The move's trajectory could not be planned from the current state.
     PlanningFailed,
@@ -714,9 +714,9 @@ impl fmt::Display for Refusal {
                 write!(f, "the active fault is {a:?}, not the one named")
             }
             Self::FaultMismatch { active: None } => f.write_str("no fault is active"),
-            Self::NotController => {
-                f.write_str("another session controls the device (observers may query and e-stop)")
-            }
+            Self::NotController => f.write_str(
+                "another session controls the device (observers may query, stop and e-stop)",
+            ),
             Self::PlanningFailed => f.write_str("the move could not be planned"),
             Self::StaleRetry => f.write_str(
                 "a late retry of a request that already ran was not executed again; read the state",

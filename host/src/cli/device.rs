@@ -315,7 +315,7 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
                 "look at the fault with `chasles state` and run `chasles clear` again"
             }
             Refusal::NotController => {
-                "another chasles command controls the arm through `chasles serve`; wait for it to end (observers may query and e-stop)"
+                "wait for the other chasles command to end, or stop it (`chasles stop`)"
             }
             _ => return err,
         },

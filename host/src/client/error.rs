@@ -125,7 +125,7 @@ pub enum ClientError {
         attempts: u32,
     },
     /// The device refused the request; nothing changed on it.
-    #[error("{}", crate::text::refused(command, *seq, &crate::text::refusal(*error, &crate::text::JointNames::numbered())))]
+    #[error("{}", crate::text::refused(command, *seq, *error, &crate::text::refusal(*error, &crate::text::JointNames::numbered())))]
     Refused {
         /// The command's name.
         command: &'static str,
