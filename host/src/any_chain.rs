@@ -23,7 +23,10 @@
 //! # Ok::<(), chasles_core::ChainError>(())
 //! ```
 
-use chasles_core::{Chain, ChainBuilder, ChainError, JointKind, JointLimits, Pose, Vec3};
+use chasles_core::ik::Family;
+use chasles_core::{
+    AnalyticIk, Chain, ChainBuilder, ChainError, JointKind, JointLimits, Pose, Vec3,
+};
 
 /// The largest joint count [`AnyChain`] supports.
 pub const MAX_JOINTS: usize = 8;
@@ -177,6 +180,27 @@ impl AnyChain {
     #[must_use]
     pub fn space_screws(&self) -> &[chasles_core::Twist<f64>] {
         with_chain!(self, c => c.space_screws().as_slice())
+    }
+}
+
+/// How [`offline::ik`](crate::offline::ik) solves `chain` by default: `closed form (FAMILY)` for a 6R chain of a
+/// family the closed-form solvers cover, else `numeric`.
+#[must_use]
+pub fn ik_family(chain: &AnyChain) -> String {
+    if let AnyChain::C6(c) = chain {
+        if let Ok(ik) = AnalyticIk::new(c) {
+            return format!("closed form ({})", family_name(ik.classification().family));
+        }
+    }
+    "numeric".to_owned()
+}
+
+pub(crate) fn family_name(f: Family) -> &'static str {
+    match f {
+        Family::SphericalWristIntersecting => "spherical_wrist_intersecting",
+        Family::SphericalWristParallel => "spherical_wrist_parallel",
+        Family::ThreeParallel => "three_parallel",
+        _ => "other",
     }
 }
 
