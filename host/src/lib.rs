@@ -44,6 +44,7 @@ pub mod joint_limits;
 pub mod motion;
 pub mod offline;
 pub mod record;
+pub mod socket;
 pub mod text;
 pub mod urdf;
 

@@ -56,14 +56,12 @@
 //! [`DeviceLink::open`](crate::client::DeviceLink::open) goes through it when a broker
 //! answers there, else opens the port itself. `unix:PATH` names a socket directly.
 
-mod link;
 mod server;
-mod trust;
 
-use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-pub use link::BrokerLink;
+pub use crate::client::BrokerLink;
+pub use crate::socket::{answers, socket_dir, socket_for, SOCKET_PREFIX};
 pub use server::{Broker, BrokerError};
 
 #[cfg(doc)]
@@ -75,47 +73,3 @@ pub const CONTROL_LEASE: Duration = Duration::from_secs(2);
 /// Requests of one session forwarded to the device and not answered yet beyond which
 /// its requests are refused [`Refusal::Busy`] (the e-stop is never refused).
 pub const MAX_IN_FLIGHT: usize = 8;
-
-/// The prefix of a port argument that names a broker's socket directly.
-pub const SOCKET_PREFIX: &str = "unix:";
-
-/// The directory brokers put their sockets in: `$CHASLES_BROKER_DIR`, else
-/// `$XDG_RUNTIME_DIR/chasles`, else `chasles-$USER` in the temporary directory
-/// (`chasles-<uid>` when `USER` is unset). Whichever it is, it is used only when it is
-/// this user's and private (see the module docs).
-#[must_use]
-pub fn socket_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("CHASLES_BROKER_DIR") {
-        return PathBuf::from(d);
-    }
-    if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
-        return PathBuf::from(d).join("chasles");
-    }
-    let user = match std::env::var("USER") {
-        Ok(u) if !u.is_empty() && !u.contains('/') => u,
-        _ => trust::my_uid().to_string(),
-    };
-    std::env::temp_dir().join(format!("chasles-{user}"))
-}
-
-/// The socket a broker serving `port` listens on: one per port (its canonical path,
-/// so `/dev/serial/by-id/…` and the `/dev/ttyACM0` it links to share one).
-#[must_use]
-pub fn socket_for(port: &str) -> PathBuf {
-    if let Some(p) = port.strip_prefix(SOCKET_PREFIX) {
-        return PathBuf::from(p);
-    }
-    let canonical = std::fs::canonicalize(port).unwrap_or_else(|_| PathBuf::from(port));
-    let name: String = canonical
-        .to_string_lossy()
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    socket_dir().join(format!("{}.sock", name.trim_start_matches('_')))
-}
-
-/// True when `path` is a socket a broker answers on.
-#[must_use]
-pub fn answers(path: &Path) -> bool {
-    std::os::unix::net::UnixStream::connect(path).is_ok()
-}

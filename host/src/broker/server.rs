@@ -30,8 +30,9 @@ use chasles_wire::{
 };
 use nix::poll::{poll, PollFd, PollFlags};
 
-use super::{trust, CONTROL_LEASE, MAX_IN_FLIGHT};
+use super::{CONTROL_LEASE, MAX_IN_FLIGHT};
 use crate::client::{Link, SerialLink};
+use crate::socket::trust;
 
 /// Why a broker could not start.
 #[derive(Debug, thiserror::Error)]

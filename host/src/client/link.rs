@@ -7,6 +7,9 @@ use std::time::Duration;
 
 use serialport::{ClearBuffer, SerialPort, TTYPort};
 
+use super::BrokerLink;
+use crate::socket::{socket_for, SOCKET_PREFIX};
+
 /// A full-duplex byte stream with a read timeout.
 pub trait Link {
     /// Writes all of `bytes`.
@@ -192,22 +195,22 @@ impl Link for SerialLink {
 }
 
 /// How `chasles` reaches a device: the serial port itself, or a session with the port
-/// broker that holds it ([`crate::broker`]).
+/// broker that holds it (`chasles serve`).
 #[derive(Debug)]
 pub enum DeviceLink {
     /// The port, opened exclusively by this program.
     Serial(SerialLink),
     /// A session with `chasles serve`, which holds the port.
-    Broker(crate::broker::BrokerLink),
+    Broker(BrokerLink),
 }
 
 impl DeviceLink {
     /// `unix:PATH`: the broker on that socket. Otherwise the broker serving `path` when
-    /// one answers on [`socket_for`](crate::broker::socket_for)`(path)`, else the port
+    /// one answers on [`socket_for`]`(path)`, else the port
     /// itself at `baud`.
     ///
     /// A broker socket is used only when its directory is this user's and private and
-    /// the broker runs as this user (see [`crate::broker`]); a socket found that fails
+    /// the broker runs as this user (see [`crate::socket`]); a socket found that fails
     /// those checks is not used: one line on stderr says why, and the port is opened
     /// directly.
     ///
@@ -215,14 +218,12 @@ impl DeviceLink {
     /// The OS error of connecting to the named socket (`PermissionDenied` when it is
     /// not trusted), or of opening the port.
     pub fn open(path: &str, baud: u32) -> io::Result<Self> {
-        let socket = crate::broker::socket_for(path);
-        if path.starts_with(crate::broker::SOCKET_PREFIX) {
-            return Ok(Self::Broker(crate::broker::BrokerLink::connect(
-                &socket, path,
-            )?));
+        let socket = socket_for(path);
+        if path.starts_with(SOCKET_PREFIX) {
+            return Ok(Self::Broker(BrokerLink::connect(&socket, path)?));
         }
         if std::fs::symlink_metadata(&socket).is_ok() {
-            match crate::broker::BrokerLink::connect(&socket, path) {
+            match BrokerLink::connect(&socket, path) {
                 Ok(b) => return Ok(Self::Broker(b)),
                 Err(e) if e.kind() == io::ErrorKind::PermissionDenied => eprintln!(
                     "chasles: not using the broker socket {}: {e}; opening {path} directly",

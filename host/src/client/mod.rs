@@ -47,6 +47,7 @@
 //! # Ok::<(), chasles_host::client::ClientError>(())
 //! ```
 
+mod broker_link;
 pub mod error;
 pub mod link;
 pub mod model;
@@ -61,6 +62,7 @@ use std::time::Duration;
 
 use chasles_wire::{Decoder, Info, Response};
 
+pub use broker_link::BrokerLink;
 pub use error::{ClientError, Millis};
 pub use link::{list_ports, DeviceLink, Link, PortInfo, SerialLink, DEFAULT_BAUD};
 pub use model::{chain_from_model, model_difference, model_from_chain};

@@ -5,10 +5,11 @@ use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use crate::client::link::read_within_timeout;
-use crate::client::Link;
+use super::link::read_within_timeout;
+use super::Link;
+use crate::socket::trust;
 
-/// A session with a port broker ([`super`]), named after the port it serves.
+/// A session with a port broker (`chasles serve`), named after the port it serves.
 #[derive(Debug)]
 pub struct BrokerLink {
     stream: Option<UnixStream>,
@@ -26,7 +27,7 @@ impl BrokerLink {
     /// broker there: `NotFound` or `ConnectionRefused`).
     pub fn connect(socket: &Path, name: &str) -> io::Result<Self> {
         Ok(Self {
-            stream: Some(super::trust::connect(socket)?),
+            stream: Some(trust::connect(socket)?),
             socket: socket.to_owned(),
             name: name.to_owned(),
         })
@@ -63,7 +64,7 @@ impl Link for BrokerLink {
 
     fn reopen(&mut self) -> io::Result<()> {
         self.stream = None;
-        self.stream = Some(super::trust::connect(&self.socket)?);
+        self.stream = Some(trust::connect(&self.socket)?);
         Ok(())
     }
 }
