@@ -13,11 +13,13 @@
 // terminal, not rustdoc: `[vx, …]` and `<inertial>` are meant literally there.
 #![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 
+mod args;
 mod clear;
 mod dashboard;
 mod demo;
 mod device;
 mod dynamics;
+mod errors;
 mod estop;
 mod fk;
 mod gains;
@@ -36,14 +38,17 @@ mod state;
 mod stop;
 
 use std::ffi::OsString;
-use std::fmt;
 use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use chasles_core::Pose;
-use chasles_host::urdf::{self, UrdfChain, UrdfError};
 use clap::{Args, Parser, Subcommand};
+
+use args::{
+    chain_heading, check_joint_count, parse_numbers, xyz_rpy_pose, ChainArgs, ScaleArgs, XyzRpyArgs,
+};
+use errors::{clap_usage, urdf_usage};
+pub use errors::{exit_code, is_broken_pipe, one_line, Interrupted, UsageError};
 
 /// Kinematics and controller tool for serial robot arms.
 #[derive(Debug, Parser)]
@@ -158,266 +163,6 @@ enum Command {
     Urdf(inspect::UrdfArgs),
 }
 
-/// The chain to work on: a URDF file and the links that bound the serial chain.
-#[derive(Debug, Args)]
-struct ChainArgs {
-    /// URDF file describing the robot.
-    #[arg(long, value_name = "FILE")]
-    urdf: PathBuf,
-    /// Link whose frame is the base frame of the chain.
-    #[arg(long, value_name = "LINK")]
-    base: String,
-    /// Link whose frame is the tool frame of the chain (a descendant of --base).
-    #[arg(long, value_name = "LINK")]
-    tip: String,
-}
-
-impl ChainArgs {
-    /// Loads the chain, turning every import error into a usage error with a hint.
-    fn load(&self) -> Result<UrdfChain, UsageError> {
-        urdf::load_chain(&self.urdf, &self.base, &self.tip).map_err(|e| urdf_usage(&e))
-    }
-}
-
-/// `--speed F` / `--accel F`: fractions of the velocity and acceleration limits.
-#[derive(Debug, Args, Clone, Copy)]
-struct ScaleArgs {
-    /// Fraction of the joints' (or, for a straight line, the Cartesian) velocity
-    /// limits the move may use, in (0, 1].
-    #[arg(
-        long,
-        value_name = "F",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    speed: f64,
-    /// Fraction of the acceleration limits the move may use, in (0, 1].
-    #[arg(
-        long,
-        value_name = "F",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    accel: f64,
-}
-
-impl ScaleArgs {
-    /// The scale, checked: each fraction in `(0, 1]`.
-    fn scale(&self) -> Result<chasles_wire::MotionScale, UsageError> {
-        chasles_host::motion::motion_scale(self.speed, self.accel).map_err(|e| {
-            UsageError::new(
-                format!("--{e}"),
-                format!("give a fraction of the limits, e.g. --{} 0.5", e.which),
-            )
-        })
-    }
-}
-
-/// `--xyz X,Y,Z --rpy R,P,Y`: a target tool pose, each flag requiring the other.
-#[derive(Debug, Args)]
-#[group(multiple = true, requires_all = ["xyz", "rpy"])]
-struct XyzRpyArgs {
-    /// Target tool position in the base frame (m), with --rpy.
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-    xyz: Option<String>,
-    /// Target tool orientation as roll, pitch, yaw (rad; R = Rz(yaw) Ry(pitch) Rx(roll)),
-    /// with --xyz.
-    #[arg(long, value_name = "R,P,Y", allow_hyphen_values = true)]
-    rpy: Option<String>,
-}
-
-impl XyzRpyArgs {
-    /// The pose, checked, when the flags are given (clap makes them come together).
-    fn pose(&self) -> Result<Option<Pose<f64>>, UsageError> {
-        match (&self.xyz, &self.rpy) {
-            (Some(xyz), Some(rpy)) => xyz_rpy_pose(xyz, rpy).map(Some),
-            _ => Ok(None),
-        }
-    }
-}
-
-/// The text of `--xyz` and `--rpy` (three numbers each) as a pose.
-fn xyz_rpy_pose(xyz: &str, rpy: &str) -> Result<Pose<f64>, UsageError> {
-    let three = |flag: &str, text: &str, ex: &str| -> Result<[f64; 3], UsageError> {
-        let v = parse_numbers(flag, text, ex)?;
-        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
-            UsageError::new(
-                format!("--{flag} has {} values", v.len()),
-                format!("give three, e.g. --{flag} {ex}"),
-            )
-        })
-    };
-    let p = three("xyz", xyz, "0.4,0.1,0.3")?;
-    let r = three("rpy", rpy, "3.14,0,0")?;
-    Ok(Pose::from_xyz_rpy(p, r))
-}
-
-/// An error the user can fix by changing the command line or its input files.
-#[derive(Debug)]
-pub struct UsageError {
-    what: String,
-    todo: String,
-}
-
-impl UsageError {
-    fn new(what: impl Into<String>, todo: impl Into<String>) -> Self {
-        Self {
-            what: what.into(),
-            todo: todo.into(),
-        }
-    }
-}
-
-impl fmt::Display for UsageError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}; {}", self.what, self.todo)
-    }
-}
-
-impl std::error::Error for UsageError {}
-
-/// Work that Ctrl-C (or SIGTERM) ended after the arm was stopped: exit code 130, as
-/// shells expect of an interrupted program (128 + SIGINT).
-#[derive(Debug)]
-pub struct Interrupted(String);
-
-impl Interrupted {
-    fn new(what: impl Into<String>) -> Self {
-        Self(what.into())
-    }
-}
-
-impl fmt::Display for Interrupted {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for Interrupted {}
-
-/// A list of names for a hint, cut after a dozen.
-fn name_list(names: &[String]) -> String {
-    const SHOWN: usize = 12;
-    let mut s = names
-        .iter()
-        .take(SHOWN)
-        .map(String::as_str)
-        .collect::<Vec<_>>()
-        .join(", ");
-    if names.len() > SHOWN {
-        s.push_str(&format!(", ... ({} links)", names.len()));
-    }
-    s
-}
-
-fn urdf_usage(e: &UrdfError) -> UsageError {
-    let todo = match e {
-        UrdfError::Read { .. } => "check the --urdf path".to_owned(),
-        UrdfError::Parse { .. } => "give --urdf a well-formed URDF file".to_owned(),
-        UrdfError::NotUrdf {
-            origin,
-            xacro: true,
-            ..
-        } => format!("expand it first with `xacro {origin} > robot.urdf` and give --urdf robot.urdf"),
-        UrdfError::NotUrdf { .. } => {
-            "give --urdf a URDF file (an XML file whose root element is <robot> with <link> and <joint> elements)".to_owned()
-        }
-        UrdfError::MissingBase { known, .. } => {
-            format!("choose --base from the URDF's links: {}", name_list(known))
-        }
-        UrdfError::MissingTip { known, .. } => {
-            format!("choose --tip from the URDF's links: {}", name_list(known))
-        }
-        UrdfError::NotDescendant { reversed: true, .. } => "swap --base and --tip".to_owned(),
-        UrdfError::NotDescendant { .. } => {
-            "choose a --tip reached from --base by going from parent to child links".to_owned()
-        }
-        UrdfError::UnsupportedJoint { .. } | UrdfError::MimicJoint { .. } => {
-            "choose --base and --tip so the chain avoids that joint".to_owned()
-        }
-        UrdfError::NoJoints { .. } => {
-            "choose --base and --tip with at least one revolute, continuous or prismatic joint between them".to_owned()
-        }
-        UrdfError::NoInertia { .. } => {
-            "give the links the chain moves <inertial> elements with their mass and inertia"
-                .to_owned()
-        }
-        UrdfError::Inertial { .. } => {
-            "fix that link's <inertial>: mass >= 0, a positive semi-definite tensor whose principal moments satisfy the triangle inequality".to_owned()
-        }
-        UrdfError::TooManyJoints { .. } => format!(
-            "choose --base and --tip spanning at most {} movable joints",
-            chasles_host::MAX_JOINTS
-        ),
-        _ => "fix the URDF file".to_owned(),
-    };
-    UsageError::new(e.to_string(), todo)
-}
-
-/// Parses a comma-separated list of finite numbers given to `--flag`.
-fn parse_numbers(flag: &str, text: &str, example: &str) -> Result<Vec<f64>, UsageError> {
-    let todo = || format!("give comma-separated numbers, e.g. --{flag} {example}");
-    if text.trim().is_empty() {
-        return Err(UsageError::new(format!("--{flag} is empty"), todo()));
-    }
-    text.split(',')
-        .enumerate()
-        .map(|(i, item)| {
-            let item = item.trim();
-            match item.parse::<f64>() {
-                Ok(x) if x.is_finite() => Ok(x),
-                Ok(_) => Err(UsageError::new(
-                    format!(
-                        "value {} of --{flag} is `{item}`, not a finite number",
-                        i + 1
-                    ),
-                    todo(),
-                )),
-                Err(_) if item.is_empty() => Err(UsageError::new(
-                    format!("value {} of --{flag} is empty", i + 1),
-                    todo(),
-                )),
-                Err(_) => Err(UsageError::new(
-                    format!("value {} of --{flag} is `{item}`, not a number", i + 1),
-                    todo(),
-                )),
-            }
-        })
-        .collect()
-}
-
-/// The heading of the offline tables: `chain  BASE -> TIP (ROBOT, N joints)`.
-fn chain_heading(arm: &UrdfChain) -> String {
-    let n = arm.dof();
-    format!(
-        "chain  {} -> {} ({}, {n} joint{})",
-        arm.base,
-        arm.tip,
-        arm.robot,
-        if n == 1 { "" } else { "s" }
-    )
-}
-
-/// Checks that `--flag` has one value per joint of `arm`.
-fn check_joint_count(flag: &str, q: &[f64], arm: &UrdfChain) -> Result<(), UsageError> {
-    if q.len() == arm.dof() {
-        return Ok(());
-    }
-    Err(UsageError::new(
-        format!(
-            "--{flag} has {} value{} but the chain {} -> {} has {} joint{} ({})",
-            q.len(),
-            if q.len() == 1 { "" } else { "s" },
-            arm.base,
-            arm.tip,
-            arm.dof(),
-            if arm.dof() == 1 { "" } else { "s" },
-            arm.joint_names.join(", ")
-        ),
-        "give one value per joint, in that order",
-    ))
-}
-
 /// Writes `text` to stdout. A closed pipe comes back as an `io::Error` of kind
 /// `BrokenPipe`, which `main` treats as a quiet end.
 fn emit(text: &str) -> Result<()> {
@@ -433,27 +178,6 @@ fn emit_json(value: &impl serde::Serialize) -> Result<()> {
     let mut s = serde_json::to_string(value)?;
     s.push('\n');
     emit(&s)
-}
-
-/// A clap error as a one-line usage error.
-fn clap_usage(e: &clap::Error) -> UsageError {
-    let todo = "run `chasles --help` or `chasles <command> --help` for usage";
-    if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-        // clap would print the whole help text here.
-        return UsageError::new("no command given", todo);
-    }
-    let rendered = e.render().to_string();
-    // clap's message runs up to the first blank line (it may list missing arguments
-    // on indented lines); the rest is the usage block and a "--help" tip.
-    let what = rendered
-        .split("\n\n")
-        .next()
-        .unwrap_or_default()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
-    let what = what.strip_prefix("error: ").unwrap_or(&what).to_owned();
-    UsageError::new(what, todo)
 }
 
 /// Arguments of `chasles completions`.
@@ -606,33 +330,6 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Urdf(args) => inspect::run(&args),
     };
     result.map_err(device::with_hint)
-}
-
-/// True when `err` is a write to a closed stdout.
-pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
-    err.chain().any(|e| {
-        e.downcast_ref::<io::Error>()
-            .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
-    })
-}
-
-/// The process exit code for `err`: 2 for a usage error, 1 otherwise.
-pub fn exit_code(err: &anyhow::Error) -> u8 {
-    if err.downcast_ref::<UsageError>().is_some() {
-        2
-    } else if err.downcast_ref::<Interrupted>().is_some() {
-        130
-    } else {
-        1
-    }
-}
-
-/// `err` with its causes, on one line.
-pub fn one_line(err: &anyhow::Error) -> String {
-    format!("{err:#}")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
 }
 
 #[cfg(test)]
