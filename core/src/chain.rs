@@ -4,6 +4,9 @@
 //! Chains are built either directly from space screws ([`Chain::new`]) or by walking the
 //! links from base to tool with [`ChainBuilder`] (fixed transforms and joints about a
 //! local axis), which is how DH tables and URDF files are converted.
+//!
+//! One file, ~680 lines: the chain, the builder that makes it and the errors of both
+//! share one set of invariants (unit axes, ordered limits), checked in one place.
 
 use core::fmt;
 

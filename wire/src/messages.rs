@@ -11,6 +11,9 @@
 //! order of its fields: reordering a variant or field changes the bytes (the golden-byte
 //! tests in `wire/tests/wire_golden.rs` fail on purpose). New commands go at the end of
 //! [`Command`], and a change of meaning bumps [`PROTOCOL_VERSION`].
+//!
+//! One file, ~950 lines: the protocol's message set is one definition, read (and
+//! reviewed against the golden byte tests) as a whole.
 
 use core::fmt;
 

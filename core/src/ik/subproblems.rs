@@ -11,6 +11,9 @@
 //!
 //! "Exact" is decided with a tolerance of `√ε` relative to the size of the data. Angles
 //! are in `(−π, π]`.
+//!
+//! One file, ~700 lines: one family of closed forms, each subproblem built on the one
+//! before, with their degenerate cases side by side.
 
 use crate::ik::trig::{acos_sc, atan2};
 use crate::scalar::{lit, sqrt_eps, Real, Vec3};

@@ -1,4 +1,7 @@
 //! The 1-D time-optimal jerk-limited profile (see the module docs for the family).
+//!
+//! One file, ~740 lines: one algorithm, the 1-D profile (its ramps, the phase search
+//! and the sampling), whose cases are checked against each other.
 
 use core::cmp::Ordering;
 

@@ -15,6 +15,9 @@
 //!
 //! Prints `bench: <name> <instructions>` lines and exits through semihosting: 0 when
 //! every check passed, 1 otherwise (a panic or HardFault also exits 1).
+//!
+//! One file, ~690 lines: a standalone bench binary whose steps (calibration, benches,
+//! self-tests) run in order from one `main`.
 #![no_std]
 #![no_main]
 

@@ -14,6 +14,10 @@
 //! queues and are written as the port takes them, output for a session waits in its
 //! backlog. So one session's burst delays nobody's e-stop: the e-stop is written the
 //! moment it is decoded, ahead of every queued frame.
+//!
+//! One file, ~900 lines: the broker is one poll loop over one state (sessions, the
+//! device queue, the sequence map) that each of its steps reads and writes; in pieces,
+//! every piece would reach into the others' fields.
 
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::io::{self, Read, Write};
