@@ -183,8 +183,9 @@ impl AnyChain {
     }
 }
 
-/// How [`offline::ik`](crate::offline::ik) solves `chain` by default: `closed form (FAMILY)` for a 6R chain of a
-/// family the closed-form solvers cover, else `numeric`.
+/// How [`offline::ik`](fn@crate::offline::ik) solves `chain` by default:
+/// `closed form (FAMILY)` for a 6R chain of a family the closed-form solvers cover,
+/// else `numeric`.
 #[must_use]
 pub fn ik_family(chain: &AnyChain) -> String {
     if let AnyChain::C6(c) = chain {

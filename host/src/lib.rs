@@ -4,13 +4,36 @@
 //! chains, the offline computations behind the `chasles` command-line tool, and the
 //! serial client that talks to the firmware.
 //!
+//! Every module, one row per layer, with the modules it uses (`→`). A module uses only
+//! modules in the rows below its own; the one exception is `client` and `text`, which
+//! use each other (a client error reads with the words of `text`, and `text` words
+//! client errors). Keep it so: what two modules of one row both need goes a row down
+//! (as `socket` does for `client` and `broker`), and this table changes with the code.
+//!
 //! ```text
-//!   urdf ──> any_chain (AnyChain, with_chain!) ──> offline (fk / ik reports)
-//!                                                      │
-//!   client (Client: link, requests, telemetry) ──> motion (moves with progress),
-//!     │                                            record (CSV, plots), demo
-//!   emulator (start QEMU / chasles-sim)                │
-//!                                              bin `chasles` (src/main.rs, src/cli/)
+//!  bin `chasles` (src/main.rs; src/cli/: a file per subcommand) → any module below
+//! ─────────────────────────────────────────────────────────────────────────────────────
+//!  dashboard     browser view of the arm (HTTP, page, viewer) → motion client text offline urdf
+//!  demo          `chasles demo`: upload, moves, recording     → motion record client urdf
+//! ─────────────────────────────────────────────────────────────────────────────────────
+//!  motion        a move from start to finish, with progress   → record client
+//! ─────────────────────────────────────────────────────────────────────────────────────
+//!  broker        `chasles serve`: one port, many programs     → client socket
+//!  record        telemetry recordings: CSV, plots             → client
+//!  emulator      QEMU / chasles-sim as a child process        → client
+//! ─────────────────────────────────────────────────────────────────────────────────────
+//!  client        Client: links, requests, telemetry           → text offline urdf any_chain socket
+//!  text          device messages in words, joints by name     → client
+//! ─────────────────────────────────────────────────────────────────────────────────────
+//!  offline       fk, ik, dynamics, plan, line reports         → accel urdf any_chain
+//! ─────────────────────────────────────────────────────────────────────────────────────
+//!  urdf          URDF → chain, inertias, `urdf show` summary  → any_chain input_file
+//!  joint_limits  MoveIt joint_limits.yaml                     → input_file
+//! ─────────────────────────────────────────────────────────────────────────────────────
+//!  any_chain     AnyChain, with_chain! (N known at run time)
+//!  accel         the closed-form IK built for AVX2 + FMA
+//!  socket        where a port's broker listens; trust checks
+//!  input_file    bounded reads of the files the user names
 //! ```
 //!
 //! ```

@@ -1,4 +1,5 @@
-//! The argument groups several subcommands share (`--urdf`/`--base`/`--tip`, `--speed`/`--accel`, `--xyz`/`--rpy`) and the parsing of their numbers.
+//! The argument groups several subcommands share (`--urdf`/`--base`/`--tip`,
+//! `--speed`/`--accel`, `--xyz`/`--rpy`) and the parsing of their numbers.
 
 use std::path::PathBuf;
 

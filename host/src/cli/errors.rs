@@ -1,4 +1,5 @@
-//! The errors the subcommands report, and how `main` prints them: a [`UsageError`] exits 2, an [`Interrupted`] run 130, anything else 1.
+//! The errors the subcommands report, and how `main` prints them: a [`UsageError`]
+//! exits 2, an [`Interrupted`] run 130, anything else 1.
 
 use std::fmt;
 use std::io;

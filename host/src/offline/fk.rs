@@ -1,4 +1,5 @@
-//! Forward kinematics: the pose, the Jacobians and their manipulability at one configuration.
+//! Forward kinematics: the pose, the Jacobians and their manipulability at one
+//! configuration.
 
 use chasles_core::{so3, Chain, Joints, Mat3, Vec3};
 use serde::Serialize;

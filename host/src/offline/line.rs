@@ -1,4 +1,5 @@
-//! A straight line of the tool, planned offline: sampled in Cartesian space and solved to joints.
+//! A straight line of the tool, planned offline: sampled in Cartesian space and solved
+//! to joints.
 
 use chasles_core::path::{CartesianLimits, LinePath};
 use chasles_core::trajectory::{AxisLimits, AxisState, Profile};

@@ -1,4 +1,5 @@
-//! Offline joint-space planning: a move sampled at a period, and the errors of every plan.
+//! Offline joint-space planning: a move sampled at a period, and the errors of every
+//! plan.
 
 use chasles_core::path::PathError;
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, TrajectoryError};
@@ -92,7 +93,7 @@ pub struct PlanSample {
 }
 
 /// A planned move in joint space, sampled: a joint move ([`plan_joints`]), or the
-/// joints along a straight line ([`LinePlan::joints`]).
+/// joints along a straight line ([`LinePlan::joints`](super::LinePlan::joints)).
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointPlan {
     /// The duration (s): of the joint move, every joint starting at 0 and arriving

@@ -1,4 +1,5 @@
-//! The serial chain between two links: the walk from the base link down to the tip link, joint by joint.
+//! The serial chain between two links: the walk from the base link down to the tip
+//! link, joint by joint.
 
 use std::collections::{HashMap, HashSet};
 use std::path::Path;

@@ -1,4 +1,5 @@
-//! The inertias of a chain: each link's `<inertial>` checked, and lumped into the bodies the joints move.
+//! The inertias of a chain: each link's `<inertial>` checked, and lumped into the
+//! bodies the joints move.
 
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
@@ -13,7 +14,7 @@ use super::parse::{parse, read, NonFiniteNumbers};
 /// A chain read from a URDF file with the inertia of each body its joints move.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UrdfDynamics {
-    /// The kinematic chain, as [`load_chain`] reads it.
+    /// The kinematic chain, as [`load_chain`](super::load_chain) reads it.
     pub arm: UrdfChain,
     /// Per movable joint (base to tip), the home frame `M_i` of the body it moves: the
     /// joint's child link frame in base coordinates at `q = 0`.
@@ -101,7 +102,7 @@ fn point_mass(link: &urdf_rs::Link) -> Option<LinkInertia<f64>> {
 /// finite.
 ///
 /// # Errors
-/// Every error of [`chain_from_robot`]; [`UrdfError::Inertial`] or
+/// Every error of [`chain_from_robot`](super::chain_from_robot); [`UrdfError::Inertial`] or
 /// [`UrdfError::NonFiniteInertial`] naming the first link of the chain whose
 /// `<inertial>` is not physical; [`UrdfError::NoInertia`] when no body has mass or
 /// inertia.

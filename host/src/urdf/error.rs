@@ -1,4 +1,5 @@
-//! Why a URDF file does not give a supported serial chain: one [`UrdfError`] variant per cause.
+//! Why a URDF file does not give a supported serial chain: one [`UrdfError`] variant
+//! per cause.
 
 use std::path::PathBuf;
 

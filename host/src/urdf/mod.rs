@@ -2,7 +2,7 @@
 //!
 //! The file is parsed by `urdf-rs`; the path from the base link to the tip link is then
 //! walked with the core's [`ChainBuilder`](chasles_core::ChainBuilder) (through
-//! [`AnyChain::from_steps`]), the same mechanism the DH tables use, so an arm described
+//! [`AnyChain::from_steps`](crate::AnyChain::from_steps)), the same mechanism the DH tables use, so an arm described
 //! both ways ends up with the same screws. Per joint on the path:
 //! - the joint origin (`xyz`, `rpy` with `R = Rz(y) Ry(p) Rx(r)`) is a fixed transform
 //!   from the parent link to the joint frame, which is the child link's frame at `q = 0`;

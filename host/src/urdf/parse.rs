@@ -1,4 +1,5 @@
-//! Reading a URDF file: parsing it (`urdf-rs`), what its root element is, and the numbers as the file writes them.
+//! Reading a URDF file: parsing it (`urdf-rs`), what its root element is, and the
+//! numbers as the file writes them.
 
 use std::collections::HashMap;
 use std::path::Path;
