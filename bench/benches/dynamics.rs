@@ -69,7 +69,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("chasles f64 coriolis", |b| {
         b.iter(|| {
             let k = next();
-            black_box(m64.coriolis(black_box(&q64[k]), black_box(&qd64[k])))
+            black_box(m64.coriolis_torques(black_box(&q64[k]), black_box(&qd64[k])))
         })
     });
     g.bench_function("chasles f64 mass matrix", |b| {

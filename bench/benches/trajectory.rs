@@ -34,7 +34,9 @@ fn bench_type<T: Real>(cr: &mut Criterion, name: &str) {
         Err(e) => panic!("plan: {e}"),
     };
     // A mid-motion state: 40 % into the move, re-planned toward other targets.
-    let mid = traj.sample(traj.duration() * T::of_f64(0.4));
+    let mid = traj
+        .sample(traj.duration() * T::of_f64(0.4))
+        .map(|s| s.state());
     let q2 = [-0.4, 1.1, 0.0, -2.0, 0.8, 0.3].map(T::of_f64);
 
     let mut grp = cr.benchmark_group("trajectory_plan_6_joints");

@@ -24,7 +24,7 @@ fn main() {
             "rnea" => m.inverse_dynamics(q, qd, qdd, None)[0],
             "gravity" => m.gravity_torques(q)[0],
             "mass" => m.mass_matrix(q)[(0, 0)],
-            "coriolis" => m.coriolis(q, qd)[0],
+            "coriolis" => m.coriolis_torques(q, qd)[0],
             "forward" => m.forward_dynamics(q, qd, qdd, None).map_or(0.0, |a| a[0]),
             "fk" => m.chain().fk(q).translation.x,
             _ => 0.0,

@@ -213,7 +213,7 @@ fn identities<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
     let f = case.wrench::<f64>();
     let tau = m.inverse_dynamics(&q, &qd, &qdd, Some(&f));
     let mm = m.mass_matrix(&q);
-    let cq = m.coriolis(&q, &qd);
+    let cq = m.coriolis_torques(&q, &qd);
     let gq = m.gravity_torques(&q);
     let jb = m.chain().kinematics(&q).jacobian_body;
     let sum = mm * qdd + cq + gq + jb.transpose() * f.to_vector();
@@ -270,7 +270,7 @@ fn skew_symmetry<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
             .map(|k| 0.5 * (d[k][(i, j)] + d[j][(i, k)] - d[i][(j, k)]) * qd[k])
             .sum()
     });
-    let cq = m.coriolis(&q, &qd);
+    let cq = m.coriolis_torques(&q, &qd);
     let tol = 1e-6 * scale(&cq);
     prop_assert!(
         (c * qd - cq).amax() < tol,
@@ -398,8 +398,10 @@ fn single_precision<const N: usize>(case: &Case) -> Result<(), TestCaseError> {
     let tau = m.inverse_dynamics(&q, &qd, &qdd, Some(&f));
     let mm = m.mass_matrix(&q);
     let jb = m.chain().kinematics(&q).jacobian_body;
-    let sum =
-        mm * qdd + m.coriolis(&q, &qd) + m.gravity_torques(&q) + jb.transpose() * f.to_vector();
+    let sum = mm * qdd
+        + m.coriolis_torques(&q, &qd)
+        + m.gravity_torques(&q)
+        + jb.transpose() * f.to_vector();
     let s = 1.0 + tau.amax();
     prop_assert!((tau - sum).amax() < 2e-4 * s, "{tau} vs {sum}");
     prop_assert!((mm - mm.transpose()).amax() == 0.0);
@@ -486,7 +488,7 @@ fn pendulum_closed_form() {
         let tau = arm.inverse_dynamics(&j(q), &j(qd), &j(qdd), None)[0];
         let expected = (izz + m * l * l) * qdd + m * 9.81 * l * q.cos();
         assert!((tau - expected).abs() < 1e-12, "{tau} vs {expected}");
-        assert!(arm.coriolis(&j(q), &j(qd))[0].abs() < 1e-12);
+        assert!(arm.coriolis_torques(&j(q), &j(qd))[0].abs() < 1e-12);
     }
     assert!((arm.total_mass() - m).abs() < 1e-15);
 }
@@ -545,7 +547,7 @@ fn planar_2r_closed_form() {
         let mm = arm.mass_matrix(&qv);
         let expected_m = MassMatrix::<f64, 2>::new(m11, m12, m12, m22);
         assert!((mm - expected_m).amax() < 1e-12, "{mm} vs {expected_m}");
-        let cq = arm.coriolis(&qv, &qdv);
+        let cq = arm.coriolis_torques(&qv, &qdv);
         assert!(
             (cq - Joints::<f64, 2>::from(cor)).amax() < 1e-12,
             "{cq} vs {cor:?}"

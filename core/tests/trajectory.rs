@@ -4,7 +4,7 @@
 
 use chasles_core::trajectory::{
     braking_speed, braking_speed_decelerating, stopping_distance, velocity_step, AxisLimits,
-    AxisState, JointTrajectory, MoveTime, Profile, TrajectoryError,
+    AxisState, JointTrajectory, MoveTime, Profile, Sample, TrajectoryError,
 };
 use chasles_core::Real;
 use proptest::prelude::*;
@@ -23,6 +23,11 @@ fn cfg(cases: u32) -> ProptestConfig {
 
 fn lim(v: f64, a: f64, j: f64) -> AxisLimits<f64> {
     AxisLimits::new(v, a, j).unwrap()
+}
+
+/// The states of a joint trajectory's samples (their jerks left out).
+fn states<const N: usize>(s: [Sample<f64>; N]) -> [AxisState<f64>; N] {
+    s.map(|x| x.state())
 }
 
 fn cast_limits<T: Real>(l: &AxisLimits<f64>) -> AxisLimits<T> {
@@ -271,7 +276,7 @@ fn joint_move<const N: usize>(c: &Case, from_rest: bool) -> Result<(), TestCaseE
     // All finish together, at the target, exactly.
     for (i, p) in a.profiles().iter().enumerate() {
         prop_assert_eq!(p.duration(), t_a);
-        prop_assert_eq!(p.sample(t_a), AxisState::at_rest(target[i]));
+        prop_assert_eq!(p.sample(t_a).state(), AxisState::at_rest(target[i]));
         // The motion itself ends there (the stored cubic, just before the end).
         let just_before = p.sample(t_a * (1.0 - 1e-12));
         let tol = 1e-7 * (1.0 + target[i].abs());
@@ -281,7 +286,7 @@ fn joint_move<const N: usize>(c: &Case, from_rest: bool) -> Result<(), TestCaseE
         );
         prop_assert!(just_before.velocity.abs() <= 1e-6, "{just_before:?}");
     }
-    prop_assert_eq!(a.sample(0.0), start);
+    prop_assert_eq!(states(a.sample(0.0)), start);
 
     // Preempt twice, on control ticks; each new move starts from the sampled state.
     let mut tracks: Vec<Vec<AxisState<f64>>> = vec![vec![]; N];
@@ -290,23 +295,23 @@ fn joint_move<const N: usize>(c: &Case, from_rest: bool) -> Result<(), TestCaseE
             tracks[i].push(s[i]);
         }
     };
-    push(&mut tracks, a.sample(0.0));
+    push(&mut tracks, states(a.sample(0.0)));
     let mut cur = a;
     for (frac, q) in c.preempt.iter().zip([&target2, &target3]) {
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let k_pre = ((frac * cur.duration()) / DT).floor() as usize;
         for k in 1..=k_pre {
-            push(&mut tracks, cur.sample(k as f64 * DT));
+            push(&mut tracks, states(cur.sample(k as f64 * DT)));
         }
-        let mid = cur.sample(k_pre as f64 * DT);
+        let mid = states(cur.sample(k_pre as f64 * DT));
         let next = JointTrajectory::plan(&mid, q, &limits).unwrap();
-        prop_assert_eq!(next.sample(0.0), mid);
+        prop_assert_eq!(states(next.sample(0.0)), mid);
         cur = next;
     }
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let k_end = (cur.duration() / DT).ceil() as usize + 3;
     for k in 1..=k_end {
-        push(&mut tracks, cur.sample(k as f64 * DT));
+        push(&mut tracks, states(cur.sample(k as f64 * DT)));
     }
     for i in 0..N {
         check_samples(&tracks[i], &limits[i], 1e-9, true)?;
@@ -345,7 +350,7 @@ proptest! {
 fn samples_of(p: &Profile<f64>) -> Vec<AxisState<f64>> {
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let n = (p.duration() / DT).ceil() as usize + 3;
-    (0..=n).map(|k| p.sample(k as f64 * DT)).collect()
+    (0..=n).map(|k| p.sample(k as f64 * DT).state()).collect()
 }
 
 fn moving_axis() -> impl Strategy<Value = (AxisLimits<f64>, AxisState<f64>, f64)> {
@@ -527,7 +532,7 @@ fn joint_move_f32<const N: usize>(c: &Case) -> Result<(), TestCaseError> {
         let jerk_rel = 1e-5 + 4.0 * f64::from(t) * f64::from(f32::EPSILON) / DT;
         check_samples_jerk(&s, &l, 1e-5, jerk_rel, false)?;
         prop_assert_eq!(traj.profiles()[i].duration(), t);
-        prop_assert_eq!(traj.sample(t)[i], AxisState::at_rest(target[i]));
+        prop_assert_eq!(traj.sample(t)[i].state(), AxisState::at_rest(target[i]));
         let end = traj.profiles()[i].sample(t * (1.0 - 1e-6));
         prop_assert!(
             (end.position - target[i]).abs() <= 1e-4 * (1.0 + target[i].abs()),
@@ -686,7 +691,7 @@ fn textbook_moving_start_and_reverse() {
     // from rest: 2 + closed form(2) ≥ T; the planner blends the reversal.
     let p = Profile::plan(AxisState::new(0.0, 1.0, 0.0), -1.0, &l).unwrap();
     assert!(p.duration() <= 2.0 + closed_form_min_time(2.0, &l) + 1e-12);
-    assert_eq!(p.sample(p.duration()), AxisState::at_rest(-1.0));
+    assert_eq!(p.sample(p.duration()).state(), AxisState::at_rest(-1.0));
     // Twice too fast: braked into the limit at full jerk.
     let p = Profile::plan(AxisState::new(0.0, 2.0, 0.0), 100.0, &l).unwrap();
     let (d, j) = phases(&p);
@@ -772,7 +777,7 @@ fn blocked_interval_moves_the_common_duration() {
         traj.duration()
     );
     assert_eq!(
-        traj.sample(traj.duration()),
+        states(traj.sample(traj.duration())),
         [AxisState::at_rest(q), AxisState::at_rest(d2)]
     );
 }
@@ -925,7 +930,7 @@ fn blocked_intervals_are_rare_and_bounded() {
 /// The largest per-tick jerk (finite difference of the sampled acceleration, in f64)
 /// of an f32 profile sampled at `t_k` for k = 1, 2, ...
 fn worst_f32_jerk(p: &Profile<f32>, mut t: impl FnMut() -> AxisState<f32>, ticks: u32) -> f64 {
-    let mut prev = p.sample(0.0);
+    let mut prev = p.sample(0.0).state();
     let mut worst = 0f64;
     for _ in 0..ticks {
         let s = t();
@@ -961,7 +966,7 @@ fn a_long_f32_move_sampled_tick_by_tick_keeps_its_jerk_limit() {
         || {
             t.advance(dt);
             k += 1;
-            let s = p.sample_at(&t);
+            let s = p.sample(t).state();
             if end.is_none() && s == AxisState::at_rest(5.5) {
                 end = Some(k);
             }
@@ -983,7 +988,7 @@ fn a_long_f32_move_sampled_tick_by_tick_keeps_its_jerk_limit() {
         &p,
         || {
             plain += dt;
-            p.sample(plain)
+            p.sample(plain).state()
         },
         ticks,
     );
@@ -1040,7 +1045,7 @@ proptest! {
             let t = k as f64 * dt - 0.5 * dt;
             let before = if t < 0.0 { p.start().position + p.start().velocity * t } else { p.sample(t).position };
             let secant = (p.sample(t + dt).position - before) / dt;
-            let mean = p.mean_velocity(&MoveTime::at(t), dt);
+            let mean = p.mean_velocity(t, dt);
             let scale = 1.0 + secant.abs() + p.start().velocity.abs();
             prop_assert!((mean - secant).abs() <= 1e-9 * scale, "t {t}: {mean} vs {secant}");
         }

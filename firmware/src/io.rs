@@ -1,8 +1,8 @@
-//! The host link over any `embedded-io` serial port.
+//! The host channel over any `embedded-io` serial port.
 //!
-//! [`IoLink`] turns a port implementing `embedded_io::{Read, ReadReady, Write,
+//! [`IoChannel`] turns a port implementing `embedded_io::{Read, ReadReady, Write,
 //! WriteReady}` (a UART of stm32f4xx-hal, embassy, the QEMU board's CMSDK UART, an
-//! in-memory fake) into the controller's non-blocking [`ByteLink`]:
+//! in-memory fake) into the controller's non-blocking [`ByteChannel`]:
 //!
 //! - it reads only when [`ReadReady`] says bytes are waiting and writes only while
 //!   [`WriteReady`] says there is room, so the loop never blocks (embedded-io's `read`
@@ -15,24 +15,24 @@
 //!   `Ok(0)` from a read that said it was ready is treated as "none waiting";
 //! - bytes the board lost before they reached the port's reader (its receive ring
 //!   full, a hardware overrun) are counted by the board in an `AtomicU32` that the
-//!   link reports ([`IoLink::with_overrun_counter`]).
+//!   link reports ([`IoChannel::with_overrun_counter`]).
 
 use core::sync::atomic::{AtomicU32, AtomicU8, AtomicUsize, Ordering};
 
 use embedded_io::{Error as _, ErrorKind, Read, ReadReady, Write, WriteReady};
 
-use crate::hal::{ByteLink, LinkStats};
+use crate::hardware::{ByteChannel, ChannelStats};
 
-/// An `embedded-io` port as the controller's [`ByteLink`], with error counters.
+/// An `embedded-io` port as the controller's [`ByteChannel`], with error counters.
 #[derive(Debug)]
-pub struct IoLink<T> {
+pub struct IoChannel<T> {
     port: T,
     read_errors: u32,
     write_errors: u32,
     overruns: Option<&'static AtomicU32>,
 }
 
-impl<T> IoLink<T> {
+impl<T> IoChannel<T> {
     /// Wraps `port`.
     #[must_use]
     pub fn new(port: T) -> Self {
@@ -45,7 +45,7 @@ impl<T> IoLink<T> {
     }
 
     /// Reports `counter` (bytes the board dropped, e.g. in its interrupt ring) as
-    /// [`LinkStats::rx_overruns`].
+    /// [`ChannelStats::rx_overruns`].
     #[must_use]
     pub fn with_overrun_counter(mut self, counter: &'static AtomicU32) -> Self {
         self.overruns = Some(counter);
@@ -79,7 +79,7 @@ fn counted(kind: ErrorKind) -> bool {
     kind != ErrorKind::Interrupted
 }
 
-impl<T: Read + ReadReady + Write + WriteReady> ByteLink for IoLink<T> {
+impl<T: Read + ReadReady + Write + WriteReady> ByteChannel for IoChannel<T> {
     fn read(&mut self, buf: &mut [u8]) -> usize {
         if buf.is_empty() {
             return 0;
@@ -132,8 +132,8 @@ impl<T: Read + ReadReady + Write + WriteReady> ByteLink for IoLink<T> {
         done
     }
 
-    fn stats(&self) -> LinkStats {
-        LinkStats {
+    fn stats(&self) -> ChannelStats {
+        ChannelStats {
             rx_overruns: self.overruns.map_or(0, |c| c.load(Ordering::Relaxed)),
             errors: self.read_errors.wrapping_add(self.write_errors),
         }

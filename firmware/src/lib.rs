@@ -3,16 +3,16 @@
 //! A fixed-rate arm controller on [`chasles_core`]: the wire protocol served over a
 //! byte link, modes with explicit transitions, a command watchdog, a latched e-stop,
 //! validated commands and model uploads, telemetry — generic over three small traits
-//! ([`hal::JointIo`], [`hal::TickSource`], [`hal::ByteLink`]) so that the loop knows no
+//! ([`hardware::JointIo`], [`hardware::TickSource`], [`hardware::ByteChannel`]) so that the loop knows no
 //! board.
 //!
 //! ```text
-//!   board (qemu | sim | your MCU)           controller (this crate, no_std, no heap)
-//!   ┌──────────────────────────┐ tick()   ┌──────────────────────────────────────┐
-//!   │ SysTick / ticker ────────┼─────────▶│ read joints ─▶ serve frames ─▶ safety │
-//!   │ UART / pty    ◀──────────┼─ByteLink─│ ─▶ chasles_core::control law ─▶ limits│
-//!   │ drives / Plant ◀─────────┼─JointIo──│ ─▶ command velocities ─▶ telemetry    │
-//!   └──────────────────────────┘          └──────────────────────────────────────┘
+//!   board (qemu | sim | your MCU)              controller (this crate, no_std, no heap)
+//!   ┌──────────────────────────┐ tick()      ┌──────────────────────────────────────┐
+//!   │ SysTick / ticker ────────┼────────────▶│ read joints ─▶ serve frames ─▶ safety │
+//!   │ UART / pty    ◀──────────┼─ByteChannel─│ ─▶ chasles_core::control law ─▶ limits│
+//!   │ drives / Plant ◀─────────┼─JointIo─────│ ─▶ command velocities ─▶ telemetry    │
+//!   └──────────────────────────┘             └──────────────────────────────────────┘
 //! ```
 //!
 //! Boards live in [`board`], one module each; they are the only code that names
@@ -21,11 +21,11 @@
 //!
 //! ```
 //! use chasles_firmware::{model, Config, Controller, Identity, Plant};
-//! use chasles_firmware::hal::{ByteLink, TickSource};
+//! use chasles_firmware::hardware::{ByteChannel, TickSource};
 //! use chasles_wire::{CostUnit, Mode};
 //!
 //! struct Silent;
-//! impl ByteLink for Silent {
+//! impl ByteChannel for Silent {
 //!     fn read(&mut self, _: &mut [u8]) -> usize { 0 }
 //!     fn write(&mut self, b: &[u8]) -> usize { b.len() }
 //! }
@@ -64,7 +64,7 @@ extern crate std;
 pub mod board;
 pub mod controller;
 pub mod drivers;
-pub mod hal;
+pub mod hardware;
 pub mod io;
 pub mod model;
 pub mod plant;

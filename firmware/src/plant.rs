@@ -2,7 +2,7 @@
 //! velocity-commanded joints integrated once per tick, stopped by hard end stops and
 //! saturated at a motor speed limit.
 
-use crate::hal::{JointError, JointIo};
+use crate::hardware::{JointError, JointIo};
 
 /// `N` velocity-commanded joints: `q ← clamp(q + dt · sat(q̇), lower, upper)` per tick.
 #[derive(Clone, Debug)]

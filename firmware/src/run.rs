@@ -1,6 +1,6 @@
 //! The portable run loop every board calls: wait for the next tick, step the
 //! controller, feed the watchdog. A board supplies its parts ([`JointIo`],
-//! [`ByteLink`], [`TickSource`]) and a [`Platform`] (how to sleep, how to feed its
+//! [`ByteChannel`], [`TickSource`]) and a [`Platform`] (how to sleep, how to feed its
 //! watchdog, its e-stop input); no board copies the loop.
 //!
 //! ```text
@@ -14,7 +14,7 @@
 //! ```
 
 use crate::controller::Controller;
-use crate::hal::{ByteLink, JointIo, TickSource};
+use crate::hardware::{ByteChannel, JointIo, TickSource};
 use crate::wire::{Command, Fault};
 
 /// What a board adds to the loop besides its joints, link and clock.
@@ -115,14 +115,14 @@ impl LoopTime {
 pub fn step<const N: usize, J, L, C, P>(
     ctl: &mut Controller<N>,
     joints: &mut J,
-    link: &mut L,
+    channel: &mut L,
     clock: &mut C,
     platform: &mut P,
     time: LoopTime,
 ) -> LoopTime
 where
     J: JointIo<N>,
-    L: ByteLink,
+    L: ByteChannel,
     C: TickSource,
     P: Platform<J>,
 {
@@ -134,7 +134,7 @@ where
         }
         // Requests that completed since the last tick are answered now, not at the
         // next tick (a back-to-back round trip is not one period long).
-        ctl.serve(joints, link);
+        ctl.serve(joints, channel);
         let c: &C = clock;
         platform.wait_for_interrupt(&|| c.now().wrapping_sub(slip) == last);
     };
@@ -146,13 +146,13 @@ where
         }
         while last.wrapping_add(1) != now {
             last = last.wrapping_add(1);
-            one_step(ctl, joints, link, clock, platform, last, slip, 1);
+            one_step(ctl, joints, channel, clock, platform, last, slip, 1);
         }
     }
     one_step(
         ctl,
         joints,
-        link,
+        channel,
         clock,
         platform,
         now,
@@ -168,7 +168,7 @@ where
 fn one_step<const N: usize, J, L, C, P>(
     ctl: &mut Controller<N>,
     joints: &mut J,
-    link: &mut L,
+    channel: &mut L,
     clock: &mut C,
     platform: &mut P,
     now: u32,
@@ -176,7 +176,7 @@ fn one_step<const N: usize, J, L, C, P>(
     elapsed: u32,
 ) where
     J: JointIo<N>,
-    L: ByteLink,
+    L: ByteChannel,
     C: TickSource,
     P: Platform<J>,
 {
@@ -188,7 +188,7 @@ fn one_step<const N: usize, J, L, C, P>(
     // The clock's own tick: the step's cost is counted from it.
     clock.begin_step(now.wrapping_add(slip));
     // The tick woken for, not the clock read again: the platform accounted `now`.
-    ctl.tick_at(now, joints, link, &*clock);
+    ctl.tick_at(now, joints, channel, &*clock);
     platform.feed_watchdog();
 }
 
@@ -196,12 +196,12 @@ fn one_step<const N: usize, J, L, C, P>(
 pub fn run<const N: usize, J, L, C, P>(
     ctl: &mut Controller<N>,
     joints: &mut J,
-    link: &mut L,
+    channel: &mut L,
     clock: &mut C,
     platform: &mut P,
 ) where
     J: JointIo<N>,
-    L: ByteLink,
+    L: ByteChannel,
     C: TickSource,
     P: Platform<J>,
 {
@@ -209,7 +209,7 @@ pub fn run<const N: usize, J, L, C, P>(
     // any request is served between ticks.
     let mut time = LoopTime::starting_at(clock.now());
     while platform.keep_running() {
-        time = step(ctl, joints, link, clock, platform, time);
+        time = step(ctl, joints, channel, clock, platform, time);
     }
 }
 
@@ -220,7 +220,7 @@ mod tests {
     use std::vec::Vec;
 
     use super::*;
-    use crate::hal::{JointError, NoLink};
+    use crate::hardware::{JointError, NoChannel};
     use crate::wire::{CostUnit, Mode};
     use crate::{model, Config, Identity};
 
@@ -307,7 +307,7 @@ mod tests {
         let clock = Clock(Cell::new(u32::MAX - 1));
         let mut c = &clock;
         let mut p = Ticking(&clock, Board::default());
-        run(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut p);
+        run(&mut ctl, &mut Joints, &mut NoChannel, &mut c, &mut p);
         assert_eq!(p.1.steps, 5);
         assert_eq!(p.1.feeds, 5);
         // One sleep per tick, but the first step runs at once (joints read first).
@@ -325,7 +325,7 @@ mod tests {
         let t = step(
             &mut ctl,
             &mut Joints,
-            &mut NoLink,
+            &mut NoChannel,
             &mut c,
             &mut b,
             LoopTime { last: 4, slip: 0 },
@@ -341,14 +341,14 @@ mod tests {
     impl JointIo<6> for Failing {
         fn read_positions(&mut self) -> Result<[f32; 6], JointError> {
             if self.read_fails {
-                Err(JointError::new(2, crate::hal::JointFault::NoReply))
+                Err(JointError::new(2, crate::hardware::JointFault::NoReply))
             } else {
                 Ok(model::READY)
             }
         }
         fn command_velocities(&mut self, _: &[f32; 6]) -> Result<(), JointError> {
             if self.command_fails {
-                Err(JointError::new(2, crate::hal::JointFault::Bus))
+                Err(JointError::new(2, crate::hardware::JointFault::Bus))
             } else {
                 Ok(())
             }
@@ -363,11 +363,11 @@ mod tests {
                 read_fails: false,
                 command_fails: false,
             };
-            ctl.tick(&mut j, &mut NoLink, &Clock(Cell::new(0)));
+            ctl.tick(&mut j, &mut NoChannel, &Clock(Cell::new(0)));
             assert_eq!(ctl.fault(), None);
             j.read_fails = read_fails;
             j.command_fails = command_fails;
-            ctl.tick(&mut j, &mut NoLink, &Clock(Cell::new(1)));
+            ctl.tick(&mut j, &mut NoChannel, &Clock(Cell::new(1)));
             // A ramped stop toward the fault (at rest here, so it ends at once or on
             // the next tick).
             assert_eq!(
@@ -396,7 +396,7 @@ mod tests {
             ..Board::default()
         };
         let t = LoopTime { last: 0, slip: 0 };
-        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, t);
+        step(&mut ctl, &mut Joints, &mut NoChannel, &mut c, &mut b, t);
         assert_eq!(ctl.fault(), Some(Fault::EStop));
         assert!(ctl
             .handle(Command::ClearFault {
@@ -406,7 +406,7 @@ mod tests {
         assert_eq!(ctl.mode(), Mode::Idle);
         clock.0.set(2);
         let t = LoopTime { last: 1, slip: 0 };
-        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, t);
+        step(&mut ctl, &mut Joints, &mut NoChannel, &mut c, &mut b, t);
         assert_eq!(ctl.fault(), Some(Fault::EStop), "held input re-latches");
         b.estop = false;
         assert!(ctl
@@ -416,7 +416,7 @@ mod tests {
             .is_ok());
         clock.0.set(3);
         let t = LoopTime { last: 2, slip: 0 };
-        step(&mut ctl, &mut Joints, &mut NoLink, &mut c, &mut b, t);
+        step(&mut ctl, &mut Joints, &mut NoChannel, &mut c, &mut b, t);
         assert_eq!(ctl.mode(), Mode::Idle, "released input stays cleared");
     }
 
@@ -471,7 +471,7 @@ mod tests {
             stall: 3,
         };
         let mut time = LoopTime::starting_at(clock.now());
-        time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
+        time = step(&mut ctl, &mut plant, &mut NoChannel, &mut c, &mut p, time);
         let mut target = model::READY;
         for (q, d) in target.iter_mut().zip([1.5f32, -0.8, 0.9, 1.2, -1.5, 2.0]) {
             *q += d;
@@ -487,7 +487,7 @@ mod tests {
         let mut fastest = 0f32;
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         for k in 0..(duration * 1000.0) as u32 {
-            time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
+            time = step(&mut ctl, &mut plant, &mut NoChannel, &mut c, &mut p, time);
             assert_eq!(ctl.fault().or(ctl.pending_fault()), None, "tick {k}");
             let lim = ctl.chain().limits();
             fastest = ctl
@@ -547,7 +547,7 @@ mod tests {
                 elapsed: 0,
             };
             let mut time = LoopTime::starting_at(clock.now());
-            time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
+            time = step(&mut ctl, &mut plant, &mut NoChannel, &mut c, &mut p, time);
             let mut target = model::READY;
             target[0] += 3.0;
             assert!(ctl
@@ -557,7 +557,7 @@ mod tests {
                 .is_ok());
             let first = ctl.telemetry().tick.wrapping_sub(p.steps - 1);
             while p.steps < 400 {
-                time = step(&mut ctl, &mut plant, &mut NoLink, &mut c, &mut p, time);
+                time = step(&mut ctl, &mut plant, &mut NoChannel, &mut c, &mut p, time);
                 assert_eq!(ctl.fault().or(ctl.pending_fault()), None, "jump {jump}");
             }
             assert_eq!(ctl.telemetry().counters.loop_overruns, 0, "jump {jump}");

@@ -123,7 +123,7 @@ fn jog_runs_until_its_deadline_then_stops_and_holds() {
     let p0 = pose_of(r.plant.positions()).translation;
     let id = r.move_id(Command::Jog {
         twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 200,
     });
     assert_eq!(r.ctl.mode(), Mode::Jog);
@@ -132,7 +132,7 @@ fn jog_runs_until_its_deadline_then_stops_and_holds() {
     // Renewal keeps the move id.
     let again = r.move_id(Command::Jog {
         twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 200,
     });
     assert_eq!(again, id);
@@ -155,7 +155,7 @@ fn tool_frame_jog_rotates_about_the_tool() {
     let g0 = pose_of(r.plant.positions());
     r.move_id(Command::Jog {
         twist: [0.0, 0.0, 0.0, 0.0, 0.0, 0.5],
-        frame: JogFrame::Body,
+        frame: ReferenceFrame::Body,
         duration_ms: 100,
     });
     r.run_until(1000, |r| r.ctl.mode() == Mode::Hold).unwrap();
@@ -374,7 +374,7 @@ fn estop_latches_until_cleared() {
         },
         Command::Jog {
             twist: [0.0; 6],
-            frame: JogFrame::WorldAligned,
+            frame: ReferenceFrame::WorldAligned,
             duration_ms: 10,
         },
     ] {
@@ -425,7 +425,7 @@ fn estop_from_every_mode() {
         Box::new(|r| {
             r.move_id(Command::Jog {
                 twist: [0.0, 0.0, 0.05, 0.0, 0.0, 0.0],
-                frame: JogFrame::WorldAligned,
+                frame: ReferenceFrame::WorldAligned,
                 duration_ms: 1000,
             });
         }),
@@ -595,7 +595,7 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
         (
             Command::Jog {
                 twist: [0.0, 0.0, nan, 0.0, 0.0, 0.0],
-                frame: JogFrame::WorldAligned,
+                frame: ReferenceFrame::WorldAligned,
                 duration_ms: 100,
             },
             Refusal::NotFinite,
@@ -603,7 +603,7 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
         (
             Command::Jog {
                 twist: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                frame: JogFrame::WorldAligned,
+                frame: ReferenceFrame::WorldAligned,
                 duration_ms: 100,
             },
             Refusal::OutOfRange {
@@ -613,7 +613,7 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
         (
             Command::Jog {
                 twist: [0.0, 0.0, 0.0, 0.0, 0.0, 4.0],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: 100,
             },
             Refusal::OutOfRange {
@@ -623,7 +623,7 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
         (
             Command::Jog {
                 twist: [0.0; 6],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: 0,
             },
             Refusal::OutOfRange {
@@ -633,7 +633,7 @@ fn bad_values_are_refused_with_their_error_and_change_nothing() {
         (
             Command::Jog {
                 twist: [0.0; 6],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: MAX_JOG_MS + 1,
             },
             Refusal::OutOfRange {
@@ -838,7 +838,7 @@ fn framing_errors_are_counted_and_answered() {
     let n = wire::frame::cobs_encode(&body, &mut frame).unwrap();
     frame.truncate(n);
     frame.push(0);
-    r.link.inbox.extend(frame.iter());
+    r.channel.inbox.extend(frame.iter());
     r.step();
     assert_eq!(
         r.responses.pop(),
@@ -854,14 +854,16 @@ fn framing_errors_are_counted_and_answered() {
     })
     .unwrap();
     bad[2] ^= 0x40;
-    r.link.inbox.extend(bad.iter());
+    r.channel.inbox.extend(bad.iter());
     r.step();
-    assert_eq!(r.frame_errors.pop(), Some(LinkError::BadCrc));
+    assert_eq!(r.frame_errors.pop(), Some(ChannelError::BadCrc));
     // Oversized.
-    r.link.inbox.extend(std::iter::repeat_n(7u8, 3 * MAX_FRAME));
-    r.link.inbox.push_back(0);
+    r.channel
+        .inbox
+        .extend(std::iter::repeat_n(7u8, 3 * MAX_FRAME));
+    r.channel.inbox.push_back(0);
     r.run(5);
-    assert!(r.frame_errors.contains(&LinkError::TooLong));
+    assert!(r.frame_errors.contains(&ChannelError::TooLong));
     let t = r.state();
     assert_eq!(t.counters.crc_errors, 1);
     assert_eq!(t.counters.oversized, 1);
@@ -878,7 +880,7 @@ fn a_garbage_burst_mid_move_is_survived() {
         tolerance: tol(),
     });
     r.run(100);
-    r.link.inbox.extend(XorShift32(0x1234_5678).bytes(4000));
+    r.channel.inbox.extend(XorShift32(0x1234_5678).bytes(4000));
     // The next request right after the garbage (without a leading delimiter) may be
     // lost with it; the one after must be answered.
     r.send(Command::Ping { nonce: 1 });
@@ -905,10 +907,10 @@ fn a_garbage_burst_mid_move_is_survived() {
 fn a_stuck_link_drops_output_instead_of_blocking() {
     let mut r = Rig::new();
     assert_eq!(r.ok(Command::SetTelemetry { period_ticks: 5 }), Reply::Done);
-    r.link.write_cap = 0;
+    r.channel.write_cap = 0;
     r.run(2000);
     assert!(r.ctl.counters().tx_dropped > 0);
-    r.link.write_cap = usize::MAX;
+    r.channel.write_cap = usize::MAX;
     r.run(5);
     // Replies still get through once the link drains.
     assert_eq!(r.ok(Command::Ping { nonce: 5 }), Reply::Pong { nonce: 5 });
@@ -999,9 +1001,9 @@ fn arb_command() -> impl Strategy<Value = Command> {
             .prop_map(|(t, f, d)| Command::Jog {
                 twist: t.map(|x| x * 0.1),
                 frame: if f {
-                    JogFrame::WorldAligned
+                    ReferenceFrame::WorldAligned
                 } else {
-                    JogFrame::Body
+                    ReferenceFrame::Body
                 },
                 duration_ms: d,
             }),
@@ -1037,7 +1039,7 @@ proptest! {
         garbage in proptest::collection::vec(any::<u8>(), 0..300),
     ) {
         let mut r = Rig::new();
-        r.link.inbox.extend(garbage.iter());
+        r.channel.inbox.extend(garbage.iter());
         let lim = *r.ctl.chain().limits();
         for (cmd, ticks) in cmds {
             r.send(cmd);
@@ -1056,7 +1058,7 @@ proptest! {
     #[test]
     fn random_bytes_change_nothing(bytes in proptest::collection::vec(any::<u8>(), 0..3000)) {
         let mut r = Rig::new();
-        r.link.inbox.extend(bytes.iter());
+        r.channel.inbox.extend(bytes.iter());
         r.run(5);
         prop_assert_eq!(r.ctl.mode(), Mode::Idle);
         prop_assert_eq!(r.speed(), 0.0);

@@ -9,7 +9,7 @@ use chasles_firmware::drivers::feetech::{
     checksum, BusConfig, FeetechBus, Series, ServoCal, GOAL_POSITION, PRESENT_POSITION, SYNC_READ,
     SYNC_WRITE,
 };
-use chasles_firmware::hal::{JointFault, JointIo, NoLink, TickSource};
+use chasles_firmware::hardware::{JointFault, JointIo, NoChannel, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity};
 use chasles_wire::{CostUnit, Fault};
 use embedded_hal::delay::DelayNs;
@@ -271,12 +271,12 @@ fn a_silent_servo_faults_the_controller_with_its_joint() {
     )
     .unwrap();
     for t in 0..5 {
-        ctl.tick(&mut d, &mut NoLink, &Clock(t));
+        ctl.tick(&mut d, &mut NoChannel, &Clock(t));
     }
     assert_eq!(ctl.fault(), None);
     assert!((ctl.positions()[1] - model::READY[1]).abs() < 2e-3);
     d.uart_mut().servos[4].silent = true;
-    ctl.tick(&mut d, &mut NoLink, &Clock(5));
+    ctl.tick(&mut d, &mut NoChannel, &Clock(5));
     assert_eq!(ctl.fault(), Some(Fault::SensorFault { joint: 4 }));
     assert!(d.uart_mut().inbox.is_empty());
 }

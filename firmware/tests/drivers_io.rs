@@ -5,8 +5,8 @@
 use std::collections::VecDeque;
 use std::sync::atomic::AtomicU32;
 
-use chasles_firmware::hal::{ByteLink, JointError, JointIo, TickSource};
-use chasles_firmware::io::{IoLink, IsrRing};
+use chasles_firmware::hardware::{ByteChannel, JointError, JointIo, TickSource};
+use chasles_firmware::io::{IoChannel, IsrRing};
 use chasles_firmware::{model, Config, Controller, Identity};
 use chasles_wire::{self as wire, Command, CostUnit, Reply, Request};
 use embedded_io::{ErrorKind, ErrorType, Read, ReadReady, Write, WriteReady};
@@ -81,7 +81,7 @@ impl Write for Port {
 
 #[test]
 fn nothing_ready_reads_nothing_without_blocking() {
-    let mut l = IoLink::new(Port::default());
+    let mut l = IoChannel::new(Port::default());
     let mut buf = [0u8; 8];
     assert_eq!(l.read(&mut buf), 0);
     assert_eq!(l.write(b"abc"), 0, "no room: nothing taken");
@@ -100,7 +100,7 @@ proptest! {
         tx_chunk in 1usize..40,
         room in 0usize..700,
     ) {
-        let mut l = IoLink::new(Port {
+        let mut l = IoChannel::new(Port {
             rx: data.iter().copied().collect(),
             rx_chunk,
             tx_room: room,
@@ -125,7 +125,7 @@ proptest! {
 
 #[test]
 fn errors_are_counted_and_interrupted_is_not() {
-    let mut l = IoLink::new(Port {
+    let mut l = IoChannel::new(Port {
         rx: b"xy".iter().copied().collect(),
         rx_chunk: 8,
         tx_room: 8,
@@ -245,7 +245,7 @@ fn ring_overruns_show_in_the_telemetry_counters() {
         Identity::new("test", CostUnit::Cycles),
     )
     .unwrap();
-    let mut link = IoLink::new(RingPort).with_overrun_counter(&DROPPED);
+    let mut link = IoChannel::new(RingPort).with_overrun_counter(&DROPPED);
     ctl.tick(&mut Still, &mut link, &Clock(0));
     assert_eq!(ctl.counters().rx_overruns, 0);
     // 100 bytes of noise land between two ticks: 36 do not fit.

@@ -11,7 +11,7 @@ use chasles_firmware::drivers::stepper::{
     AxisCal, Encoder, NoCounter, QuadratureCounter, StepConfig, StepConfigError, StepGenerator,
     StepTiming, StepperJoints,
 };
-use chasles_firmware::hal::{JointFault, JointIo};
+use chasles_firmware::hardware::{JointFault, JointIo};
 use critical_section::Mutex;
 use embedded_hal::digital::{ErrorType, OutputPin};
 use embedded_hal_mock::eh1::digital::{Mock as PinMock, State, Transaction};

@@ -5,7 +5,7 @@
 mod rig;
 
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Vec3};
-use chasles_firmware::hal::{JointError, JointIo};
+use chasles_firmware::hardware::{JointError, JointIo};
 use chasles_firmware::{model, Plant};
 use chasles_wire::*;
 use rig::*;
@@ -110,7 +110,7 @@ fn step_recording(r: &mut Rig, log: &mut Vec<[f32; DOF]>) {
         plant: &mut r.plant,
         log,
     };
-    r.ctl.tick(&mut drive, &mut r.link, &rig::Clock(r.now));
+    r.ctl.tick(&mut drive, &mut r.channel, &rig::Clock(r.now));
     r.drain();
 }
 

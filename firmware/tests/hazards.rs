@@ -63,7 +63,7 @@ fn a_jog_preempting_a_move_starts_from_the_command_sent() {
     let mut rows = vec![r.ctl.commanded()];
     r.send(Command::Jog {
         twist: [0.0, 0.0, 0.1, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 300,
     });
     for _ in 0..1200 {
@@ -91,7 +91,7 @@ fn late_ticks_never_step_the_command_past_one_periods_change() {
             if jog {
                 r.move_id(Command::Jog {
                     twist: [0.0, 0.0, 0.2, 0.0, 0.0, 0.0],
-                    frame: JogFrame::WorldAligned,
+                    frame: ReferenceFrame::WorldAligned,
                     duration_ms: 250,
                 });
             } else {
@@ -134,7 +134,7 @@ fn a_cartesian_jogs_stop_stays_on_its_line() {
     let start = pose_of(r.plant.positions()).translation;
     r.move_id(Command::Jog {
         twist: [0.25, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 400,
     });
     let mut off = 0f32;
@@ -161,7 +161,7 @@ fn a_cartesian_jogs_stop_stays_on_its_line() {
     // Faster than the Cartesian cap: refused, naming the speed.
     let fast = r.request(Command::Jog {
         twist: [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 400,
     });
     assert_eq!(
@@ -218,7 +218,7 @@ fn a_combined_jog_into_narrowed_limits_brakes_within_the_jerk_limit() {
         if k % 200 == 0 {
             r.send(Command::Jog {
                 twist: [0.2, 0.0, -0.1, 0.0, 0.0, 0.8],
-                frame: JogFrame::WorldAligned,
+                frame: ReferenceFrame::WorldAligned,
                 duration_ms: 300,
             });
         }
@@ -263,7 +263,7 @@ fn off_x_line(r: &Rig, start: &chasles_core::Vec3<f32>) -> f32 {
 fn a_reversed_jog_and_a_jog_ended_by_a_fault_stay_on_their_line() {
     let jog = |vx: f32, ms: u16| Command::Jog {
         twist: [vx, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: ms,
     };
     // Reversed renewal.

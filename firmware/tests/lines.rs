@@ -4,7 +4,7 @@
 //! its limits, and the command never changes by more than `a_max·dt` per tick.
 
 use chasles_core::{chain_from_dh, Chain, DhConvention, DhRow, JointLimits, Joints, Pose, Vec3};
-use chasles_firmware::hal::{JointIo, NoLink, TickSource};
+use chasles_firmware::hardware::{JointIo, NoChannel, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity, Plant};
 use chasles_wire::{Command, CostUnit, MotionScale, MoveStatus, Reply, Tolerance, WirePose};
 use proptest::prelude::*;
@@ -66,7 +66,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
     )
     .unwrap();
     let clock = Clock(core::cell::Cell::new(1));
-    ctl.tick(&mut plant, &mut NoLink, &clock);
+    ctl.tick(&mut plant, &mut NoChannel, &clock);
     let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
     let start = chain.fk(&Joints::from(q0));
     let reply = ctl.handle(Command::MoveLine {
@@ -89,7 +89,7 @@ fn run_line<const N: usize>(chain: Chain<f32, N>, q0: [f32; N], goal: &Pose<f32>
     for _ in 0..20_000 {
         plant.advance();
         clock.0.set(clock.0.get() + 1);
-        ctl.tick(&mut plant, &mut NoLink, &clock);
+        ctl.tick(&mut plant, &mut NoChannel, &clock);
         let v = ctl.commanded();
         for i in 0..N {
             ratio = ratio.max((v[i] - prev[i]).abs() / (lim[i].acceleration * 1e-3));

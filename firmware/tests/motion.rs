@@ -211,7 +211,7 @@ fn every_stop_ramps_and_only_the_estop_zeroes_at_once() {
     let mut r = Rig::new();
     let jog = |vx: f32| Command::Jog {
         twist: [vx, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 300,
     };
     r.move_id(jog(0.2));
@@ -525,7 +525,7 @@ fn the_braking_cap_keeps_a_jog_inside_the_limits_that_a_naive_stop_would_leave()
     // Jog the tool about the base axis (world z) at speed, toward that limit.
     let jog = Command::Jog {
         twist: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 200,
     };
     let mut worst = f32::MIN;
@@ -551,7 +551,7 @@ fn the_braking_cap_keeps_a_jog_inside_the_limits_that_a_naive_stop_would_leave()
     );
     let mut v = 0f32;
     let mut naive_worst = f32::MIN;
-    use chasles_firmware::hal::JointIo;
+    use chasles_firmware::hardware::JointIo;
     for _ in 0..2000 {
         let q = plant.read_positions().unwrap()[0];
         let want = if q + v * DT < upper { vmax } else { 0.0 };
@@ -589,7 +589,7 @@ fn a_sensor_fault_cleared_while_the_sensor_is_dead_faults_again() {
     );
     let jog = Command::Jog {
         twist: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 200,
     };
     assert_eq!(r.request(jog), Err(Refusal::Faulted { fault }));
@@ -632,7 +632,7 @@ fn a_sensor_that_died_during_an_estop_faults_when_the_estop_is_cleared() {
     assert_eq!(r.ctl.fault(), Some(fault));
     let jog = Command::Jog {
         twist: [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 1000,
     };
     assert_eq!(r.request(jog), Err(Refusal::Faulted { fault }));

@@ -65,7 +65,7 @@ fn command() -> impl Strategy<Value = Command> {
         3 => (proptest::array::uniform6(value()), any::<bool>(), 1u16..400).prop_map(
             |(t, body, d)| Command::Jog {
                 twist: [t[0] * 0.25, t[1] * 0.25, t[2] * 0.25, t[3], t[4], t[5]],
-                frame: if body { JogFrame::Body } else { JogFrame::WorldAligned },
+                frame: if body { ReferenceFrame::Body } else { ReferenceFrame::WorldAligned },
                 duration_ms: d,
             }
         ),

@@ -120,17 +120,16 @@ fn a_line_through_the_wrist_singularity_is_refused_and_one_near_it_is_slowed() {
 
 #[test]
 fn jog_across_the_wrist_singularity_in_tool_and_base_frames() {
-    for frame in [JogFrame::Body, JogFrame::WorldAligned] {
+    // Rotate about the tool's y (tool frame) or base x: both need θ₅ to swing through
+    // zero.
+    for (frame, twist) in [
+        (ReferenceFrame::Body, [0.0, 0.0, 0.0, 0.0, 0.4, 0.0]),
+        (ReferenceFrame::WorldAligned, [0.0, 0.0, 0.0, 0.4, 0.0, 0.0]),
+    ] {
         let mut r = Rig::new();
         let mut a = model::READY;
         a[4] = 0.05; // 3° from the wrist singularity
         start_at(&mut r, a);
-        // Rotate about the tool's y (tool frame) or base x: both need θ₅ to swing
-        // through zero.
-        let twist = match frame {
-            JogFrame::Body => [0.0, 0.0, 0.0, 0.0, 0.4, 0.0],
-            JogFrame::WorldAligned => [0.0, 0.0, 0.0, 0.4, 0.0, 0.0],
-        };
         let mut speed = 0.0f32;
         // Renewed before each deadline, as a host holding a jog key does: one move.
         let mut id = 0;
@@ -184,7 +183,7 @@ fn a_line_out_of_the_workspace_is_refused_and_a_jog_stretches_the_elbow() {
     for _ in 0..12 {
         id = r.move_id(Command::Jog {
             twist: dir,
-            frame: JogFrame::WorldAligned,
+            frame: ReferenceFrame::WorldAligned,
             duration_ms: 400,
         });
         let (status, s, _) = run_checked(&mut r, id, 300);
@@ -236,7 +235,7 @@ fn moves_past_the_shoulder_singularity() {
     for sign in [1.0f32, -1.0] {
         let id = r.move_id(Command::Jog {
             twist: [0.08 * sign, 0.0, 0.0, 0.0, 0.0, 0.0],
-            frame: JogFrame::WorldAligned,
+            frame: ReferenceFrame::WorldAligned,
             duration_ms: 800,
         });
         let (status, s, _) = run_checked(&mut r, id, 3000);

@@ -9,15 +9,15 @@
 //! and replies always encode.
 #![no_main]
 
-use chasles_wire::{Command, CostUnit, JogFrame, JointVec, Model, Tolerance, WirePose};
-use chasles_firmware::hal::{ByteLink, TickSource};
+use chasles_wire::{Command, CostUnit, ReferenceFrame, JointVec, Model, Tolerance, WirePose};
+use chasles_firmware::hardware::{ByteChannel, TickSource};
 use chasles_firmware::{model, Config, Controller, Identity, Plant};
 use libfuzzer_sys::fuzz_target;
 
-struct Link<'a> {
+struct Channel<'a> {
     rx: &'a [u8],
 }
-impl ByteLink for Link<'_> {
+impl ByteChannel for Channel<'_> {
     fn read(&mut self, buf: &mut [u8]) -> usize {
         let n = buf.len().min(self.rx.len());
         buf[..n].copy_from_slice(&self.rx[..n]);
@@ -49,7 +49,7 @@ impl Rig {
     fn tick(&mut self, bytes: &[u8]) {
         self.clock.0 = self.clock.0.wrapping_add(1);
         self.plant.advance();
-        let mut link = Link { rx: bytes };
+        let mut link = Channel { rx: bytes };
         self.ctl.tick(&mut self.plant, &mut link, &self.clock);
         let v = self.ctl.commanded();
         for (x, l) in v.iter().zip(self.ctl.chain().limits().iter()) {
@@ -124,7 +124,7 @@ fn setup(mode: u8) -> Rig {
         4 => {
             let _ = r.ctl.handle(Command::Jog {
                 twist: [0.0, 0.0, 0.05, 0.0, 0.1, 0.0],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: 500,
             });
             r.ticks(30);

@@ -1,4 +1,4 @@
-//! Link benchmark: request → reply round trips and telemetry throughput over the
+//! Channel benchmark: request → reply round trips and telemetry throughput over the
 //! pseudo-terminal of an emulated controller (or any port).
 //!
 //! ```text
@@ -17,7 +17,7 @@ mod rng;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use chasles_host::client::{Client, ClientConfig, ClientError, Link, Update};
+use chasles_host::client::{Channel, Client, ClientConfig, ClientError, Update};
 use chasles_host::emulator::{Emulator, EmulatorKind, EmulatorOptions};
 use rng::Rng;
 
@@ -78,7 +78,7 @@ fn percentiles(d: &mut [Duration]) -> [f64; 4] {
     [at(0.5), at(0.9), at(0.99), at(1.0)]
 }
 
-fn round_trips<L: Link>(
+fn round_trips<L: Channel>(
     c: &mut Client<L>,
     n: usize,
     mut f: impl FnMut(&mut Client<L>) -> Result<(), ClientError>,
@@ -103,7 +103,7 @@ struct Stream {
     seconds: f64,
 }
 
-fn stream<L: Link>(c: &mut Client<L>, rate: f64, seconds: f64) -> Result<Stream, ClientError> {
+fn stream<L: Channel>(c: &mut Client<L>, rate: f64, seconds: f64) -> Result<Stream, ClientError> {
     let hz = f64::from(c.info().tick_hz.max(1));
     let period = (hz / rate).round().clamp(1.0, f64::from(u16::MAX)) as u16;
     c.set_telemetry(period)?;

@@ -25,8 +25,8 @@
 
 use chasles_core::{Chain, ChainBuilder, ChainError, JointKind, JointLimits, Pose, Vec3};
 
-/// The largest joint count [`AnyChain`] supports.
-pub const MAX_JOINTS: usize = 8;
+/// The largest joint count [`AnyChain`] supports: the count a wire message carries.
+pub use chasles_wire::MAX_JOINTS;
 
 /// A `Chain<f64, N>` for any `N` in `1..=`[`MAX_JOINTS`].
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use chasles_core::{so3, Pose};
 use chasles_wire::{ModelError, MotionScale, Tolerance, WirePose};
 
-use crate::client::{model_difference, model_from_chain, Client, ClientError, Link, PosePath};
+use crate::client::{model_difference, model_from_chain, Channel, Client, ClientError, PosePath};
 use crate::motion::{run_move, MoveOptions, MoveResult, Target};
 use crate::record::{PlotError, Recording};
 use crate::urdf::{self, UrdfError};
@@ -151,7 +151,7 @@ fn offset(base: &WirePose, dxyz: [f64; 3], rz: f64, ry: f64) -> WirePose {
 ///
 /// # Errors
 /// [`DemoError`] for a bad model, a device failure, or outputs that cannot be written.
-pub fn run<L: Link>(
+pub fn run<L: Channel>(
     client: &mut Client<L>,
     opts: &DemoOptions<'_>,
 ) -> Result<DemoReport, DemoError> {

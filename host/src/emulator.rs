@@ -92,7 +92,7 @@ pub enum EmulatorError {
     },
     /// Something else than an emulator's link is at the `link` path; it is left as it is.
     #[error("will not replace {link} by a link to the port: it is {what}, not a link to a pseudo-terminal an emulator made; remove it or choose another path")]
-    LinkTaken {
+    SymlinkTaken {
         /// The path.
         link: String,
         /// What is there: "a regular file", "a directory", "a symbolic link to ...".
@@ -100,7 +100,7 @@ pub enum EmulatorError {
     },
     /// The `link` path could not be made.
     #[error("cannot link {link} to the port: {source}")]
-    Link {
+    Symlink {
         /// The path.
         link: String,
         /// What the OS said.
@@ -253,7 +253,7 @@ fn check_link_path(link: &Path) -> Result<(), EmulatorError> {
         Ok(m) => m,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
         Err(source) => {
-            return Err(EmulatorError::Link {
+            return Err(EmulatorError::Symlink {
                 link: link.display().to_string(),
                 source,
             })
@@ -273,7 +273,7 @@ fn check_link_path(link: &Path) -> Result<(), EmulatorError> {
     } else {
         "a special file".to_owned()
     };
-    Err(EmulatorError::LinkTaken {
+    Err(EmulatorError::SymlinkTaken {
         link: link.display().to_string(),
         what,
     })
@@ -282,8 +282,8 @@ fn check_link_path(link: &Path) -> Result<(), EmulatorError> {
 /// Makes `link` a symbolic link to `port`, replacing an earlier emulator's link in one
 /// step (a client reconnecting through it never finds the path missing): the new link
 /// is made beside it and renamed over it.
-fn make_link(link: &Path, port: &str) -> Result<(), EmulatorError> {
-    let err = |source| EmulatorError::Link {
+fn make_symlink(link: &Path, port: &str) -> Result<(), EmulatorError> {
+    let err = |source| EmulatorError::Symlink {
         link: link.display().to_string(),
         source,
     };
@@ -315,7 +315,7 @@ impl Emulator {
     ///
     /// With [`EmulatorOptions::link`], the path must be free or hold an earlier
     /// emulator's link (a symbolic link to a pseudo-terminal): anything else there is
-    /// left alone, and [`EmulatorError::LinkTaken`] returned before the emulator starts.
+    /// left alone, and [`EmulatorError::SymlinkTaken`] returned before the emulator starts.
     ///
     /// # Errors
     /// [`EmulatorError`] saying what is missing or what went wrong.
@@ -432,7 +432,7 @@ impl Emulator {
             link: None,
         };
         if let Some(link) = &opts.link {
-            make_link(link, &emu.port)?;
+            make_symlink(link, &emu.port)?;
             emu.link = Some(link.clone());
         }
         Ok(emu)
@@ -506,13 +506,13 @@ mod tests {
         std::fs::create_dir_all(&d).unwrap();
         let link = d.join("port");
         check_link_path(&link).unwrap();
-        make_link(&link, "/dev/pts/4242").unwrap();
+        make_symlink(&link, "/dev/pts/4242").unwrap();
         assert_eq!(
             std::fs::read_link(&link).unwrap(),
             Path::new("/dev/pts/4242")
         );
         // An earlier (here: dangling) link to a pty is replaced in place.
-        make_link(&link, "/dev/pts/7").unwrap();
+        make_symlink(&link, "/dev/pts/7").unwrap();
         assert_eq!(std::fs::read_link(&link).unwrap(), Path::new("/dev/pts/7"));
         let file = d.join("notes.txt");
         std::fs::write(&file, "keep me").unwrap();
@@ -526,8 +526,8 @@ mod tests {
                 format!("a symbolic link to {}", file.display()),
             ),
         ] {
-            match make_link(&p, "/dev/pts/7") {
-                Err(EmulatorError::LinkTaken { what: w, .. }) => assert_eq!(w, what),
+            match make_symlink(&p, "/dev/pts/7") {
+                Err(EmulatorError::SymlinkTaken { what: w, .. }) => assert_eq!(w, what),
                 r => panic!("{}: {r:?}", p.display()),
             }
         }

@@ -11,7 +11,9 @@ use std::time::Duration;
 use chasles_wire::{MotionScale, MoveStatus, Telemetry, Tolerance, WirePose};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::client::{pose_errors, Client, ClientError, Link, PosePath, Seen, Update, WaitOptions};
+use crate::client::{
+    pose_errors, Channel, Client, ClientError, PosePath, Seen, Update, WaitOptions,
+};
 use crate::record::Recording;
 
 /// Where to move.
@@ -147,7 +149,7 @@ fn remaining(joints: Option<&[f32]>, target_pose: &WirePose, t: &Telemetry) -> (
 /// # Errors
 /// A refused move (`JointOutOfLimits`, `Faulted`, ...), a timeout (after which the
 /// move is stopped), or a lost link.
-pub fn run_move<L: Link>(
+pub fn run_move<L: Channel>(
     client: &mut Client<L>,
     target: &Target,
     opts: &MoveOptions<'_>,
@@ -361,10 +363,10 @@ pub struct JogResult {
 ///
 /// # Errors
 /// A refused jog (`OutOfRange` speed, `Faulted`, ...) or a lost link.
-pub fn jog_for<L: Link>(
+pub fn jog_for<L: Channel>(
     client: &mut Client<L>,
     twist: [f32; 6],
-    frame: chasles_wire::JogFrame,
+    frame: chasles_wire::ReferenceFrame,
     duration: Duration,
     cancel: Option<&AtomicBool>,
 ) -> Result<JogResult, ClientError> {

@@ -540,7 +540,7 @@ fn dynamics_n<const N: usize>(
     Ok(DynamicsReport {
         tau: list(model.inverse_dynamics(&q, &qd, &qdd, tip)),
         gravity_torque: list(model.gravity_torques(&q)),
-        coriolis: list(model.coriolis(&q, &qd)),
+        coriolis: list(model.coriolis_torques(&q, &qd)),
         mass_matrix: rows(&model.mass_matrix(&q)),
         total_mass: model.total_mass(),
         joint_names: d.arm.joint_names.clone(),
@@ -799,15 +799,6 @@ fn sample_times(duration: f64, period: f64) -> Result<Vec<f64>, PlanError> {
     Ok(times)
 }
 
-/// The trajectory limits of a joint's limits (its velocity, acceleration and jerk).
-fn axis_limits(l: &JointLimits<f64>) -> AxisLimits<f64> {
-    AxisLimits {
-        velocity: l.velocity,
-        acceleration: l.acceleration,
-        jerk: l.jerk,
-    }
-}
-
 /// Checks a plan's start or end `q` (`which`) as the device would: one finite value
 /// per joint, within the position limits.
 fn check_plan_joints(arm: &UrdfChain, which: &'static str, q: &[f64]) -> Result<(), PlanError> {
@@ -841,7 +832,7 @@ fn plan_for<const N: usize>(
 ) -> Result<JointPlan, PlanError> {
     let start: [AxisState<f64>; N] = std::array::from_fn(|i| AxisState::at_rest(from[i]));
     let target: [f64; N] = std::array::from_fn(|i| to[i]);
-    let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| axis_limits(&limits[i]));
+    let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| AxisLimits::from(&limits[i]));
     let traj = JointTrajectory::plan_scaled(&start, &target, &lim, speed, accel)
         .map_err(PlanError::Trajectory)?;
     let mut scaled = Vec::with_capacity(N);
@@ -1047,7 +1038,7 @@ pub fn plan_line(
         arm.dof(),
         (profile.duration(), period),
         &arm.joint_names,
-        limits.iter().map(axis_limits).collect(),
+        limits.iter().map(AxisLimits::from).collect(),
         samples,
     );
     let joint_limit_ratio = joints

@@ -348,7 +348,7 @@ pub struct Client {
     /// Events received.
     pub events: Vec<Event>,
     /// Frame errors the device reported.
-    pub frame_errors: Vec<wire::LinkError>,
+    pub frame_errors: Vec<wire::ChannelError>,
     responses: Vec<wire::Response>,
 }
 

@@ -15,8 +15,8 @@ use std::time::{Duration, Instant};
 
 use chasles_wire::WireChainError;
 use chasles_wire::{
-    self as wire, flags, Command, Fault, Gains, JogFrame, JointVec, Mode, Model, ModelError,
-    MoveStatus, Param, Refusal, Reply, Request, Telemetry, Tolerance, WirePose,
+    self as wire, flags, Command, Fault, Gains, JointVec, Mode, Model, ModelError, MoveStatus,
+    Param, ReferenceFrame, Refusal, Reply, Request, Telemetry, Tolerance, WirePose,
 };
 
 use crate::board::{Board, Client, ClientError, Kind, Port};
@@ -942,7 +942,7 @@ pub fn commands_outside_limits(b: &Board) {
             "jog too fast",
             Command::Jog {
                 twist: [2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                frame: JogFrame::WorldAligned,
+                frame: ReferenceFrame::WorldAligned,
                 duration_ms: 100,
             },
             Refusal::OutOfRange {
@@ -953,7 +953,7 @@ pub fn commands_outside_limits(b: &Board) {
             "jog 0 ms",
             Command::Jog {
                 twist: [0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: 0,
             },
             Refusal::OutOfRange {
@@ -964,7 +964,7 @@ pub fn commands_outside_limits(b: &Board) {
             "jog NaN",
             Command::Jog {
                 twist: [0.0, 0.0, f32::NAN, 0.0, 0.0, 0.0],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: 10,
             },
             Refusal::NotFinite,
@@ -1104,7 +1104,7 @@ fn estop_and_check(c: &mut Client, what: &str) {
     assert_eq!(
         refused(c.request(Command::Jog {
             twist: [0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
-            frame: JogFrame::WorldAligned,
+            frame: ReferenceFrame::WorldAligned,
             duration_ms: 100
         })),
         Refusal::Faulted {
@@ -1196,7 +1196,7 @@ pub fn estop_every_mode(b: &Board) {
     // Jog.
     started(c.request(Command::Jog {
         twist: [0.0, 0.0, 0.05, 0.0, 0.0, 0.0],
-        frame: JogFrame::WorldAligned,
+        frame: ReferenceFrame::WorldAligned,
         duration_ms: 2000,
     }));
     c.watch_until(Duration::from_secs(5), |t| {

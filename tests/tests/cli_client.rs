@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use chasles_host::client::{Client, ClientConfig, ClientError, Link, Update, WaitOptions};
+use chasles_host::client::{Channel, Client, ClientConfig, ClientError, Update, WaitOptions};
 use chasles_tests::cli_harness::start_sim;
 use chasles_wire::{MoveStatus, Tolerance};
 
@@ -50,7 +50,7 @@ fn line_noise_stale_replies_and_reconnects_are_survived() {
     let mut c = Client::connect(sim.port()).expect("connects");
     // Garbage with and without delimiters, then a request: the device resynchronises
     // (the client's leading 0x00 ends the noise) and answers.
-    c.link_mut()
+    c.channel_mut()
         .send(&[0x13, 0x37, 0x00, 0xff, 0xfe, 0x01, 0x00, 0x42, 0x42])
         .expect("send");
     let t = c.state().expect("a reply after the noise");

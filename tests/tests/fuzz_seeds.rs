@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use chasles_firmware::model;
 use chasles_tests::scenarios::POSE_TOLERANCE;
 use chasles_wire::{
-    self as wire, Command, Decoder, DeviceMsg, Event, Fault, Gains, JogFrame, JointVec, Model,
-    MotionScale, MoveStatus, Refusal, Reply, Request, Response, WirePose,
+    self as wire, Command, Decoder, DeviceMsg, Event, Fault, Gains, JointVec, Model, MotionScale,
+    MoveStatus, ReferenceFrame, Refusal, Reply, Request, Response, WirePose,
 };
 
 /// The fuzz targets, as `fuzz/fuzz_targets/<name>.rs`.
@@ -66,7 +66,7 @@ fn commands() -> Vec<(&'static str, Command)> {
             "jog",
             Command::Jog {
                 twist: [0.0, 0.0, 0.05, 0.0, 0.1, 0.0],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: 200,
             },
         ),
@@ -205,7 +205,7 @@ fn generate() -> BTreeMap<&'static str, Vec<(String, Vec<u8>)>> {
         ),
         (
             "frame_error",
-            DeviceMsg::FrameDropped(wire::LinkError::BadCrc),
+            DeviceMsg::FrameDropped(wire::ChannelError::BadCrc),
         ),
     ];
     for (name, m) in device {

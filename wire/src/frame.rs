@@ -17,7 +17,7 @@ use crc::{Crc, CRC_32_ISCSI};
 use heapless::Vec;
 use serde::{Deserialize, Serialize};
 
-use super::messages::{Command, LinkError, Refusal, Request};
+use super::messages::{ChannelError, Command, Refusal, Request};
 
 /// Largest postcard payload of one frame.
 pub const MAX_PAYLOAD: usize = 512;
@@ -61,12 +61,12 @@ pub enum FrameError {
 impl FrameError {
     /// The link error reported for a frame dropped for this reason.
     #[must_use]
-    pub fn to_link(self) -> LinkError {
+    pub fn to_channel(self) -> ChannelError {
         match self {
-            Self::PayloadTooLong | Self::BufferTooSmall | Self::Oversized => LinkError::TooLong,
-            Self::Truncated => LinkError::Truncated,
-            Self::BadCrc => LinkError::BadCrc,
-            Self::Undecodable => LinkError::Undecodable,
+            Self::PayloadTooLong | Self::BufferTooSmall | Self::Oversized => ChannelError::TooLong,
+            Self::Truncated => ChannelError::Truncated,
+            Self::BadCrc => ChannelError::BadCrc,
+            Self::Undecodable => ChannelError::Undecodable,
         }
     }
 }

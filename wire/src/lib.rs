@@ -39,7 +39,7 @@
 //! device's motion watchdog; queries do not, so an observer polling the state never
 //! keeps a dead host's move alive. A controlling host with nothing to say while the
 //! arm moves sends `Heartbeat`s. Frames dropped before a request could be read are
-//! reported as [`DeviceMsg::FrameDropped`] with a [`LinkError`].
+//! reported as [`DeviceMsg::FrameDropped`] with a [`ChannelError`].
 //!
 //! Conversions between wire types and the core's types live here too, so both ends
 //! validate the same way: [`Model::to_chain`] goes through [`Chain::new`] and

@@ -41,7 +41,7 @@ use crate::core_errors::{WireChainError, WireInertiaError};
 ///   do not ([`Command::is_query`]); [`Refusal::OutOfRange`] names its [`Param`];
 ///   [`ModelError`] carries the core's chain and inertia errors whole
 ///   ([`WireChainError`], [`WireInertiaError`]);
-///   frame-layer errors left [`Refusal`] for [`LinkError`] (the bytes of
+///   frame-layer errors left [`Refusal`] for [`ChannelError`] (the bytes of
 ///   [`DeviceMsg::FrameDropped`] are unchanged); [`Refusal::NotController`] and
 ///   [`Refusal::PlanningFailed`] appended.
 /// - 5: a retry is answered from the reply cache only within [`RETRY_WINDOW_MS`] of the
@@ -161,14 +161,39 @@ pub struct WireInertia {
 /// The links' inertias on the wire: one per joint, or none.
 pub type WireInertias = Vec<WireInertia, MAX_JOINTS>;
 
-/// The frame a jog twist is given in.
+/// The frame a jog twist is given in: the core's
+/// [`ReferenceFrame`](chasles_core::ReferenceFrame) on the wire, variant for variant
+/// (append only: the golden-byte tests pin the encoding), converted both ways.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum JogFrame {
+pub enum ReferenceFrame {
     /// World-aligned `(ṗ, ω)`: the tool origin's velocity and the angular velocity, both
     /// in base coordinates (Pinocchio's LOCAL_WORLD_ALIGNED; not the space twist `V^s`).
     WorldAligned,
     /// The body twist `V^b = (v, ω)` in tool coordinates.
     Body,
+    /// The spatial twist `V^s = (v, ω)` in base coordinates, whose `v` is the velocity
+    /// of the body point passing through the base origin.
+    Space,
+}
+
+impl From<chasles_core::ReferenceFrame> for ReferenceFrame {
+    fn from(f: chasles_core::ReferenceFrame) -> Self {
+        match f {
+            chasles_core::ReferenceFrame::WorldAligned => Self::WorldAligned,
+            chasles_core::ReferenceFrame::Body => Self::Body,
+            chasles_core::ReferenceFrame::Space => Self::Space,
+        }
+    }
+}
+
+impl From<ReferenceFrame> for chasles_core::ReferenceFrame {
+    fn from(f: ReferenceFrame) -> Self {
+        match f {
+            ReferenceFrame::WorldAligned => Self::WorldAligned,
+            ReferenceFrame::Body => Self::Body,
+            ReferenceFrame::Space => Self::Space,
+        }
+    }
 }
 
 /// When a pose move is done: both errors at or below these.
@@ -240,7 +265,7 @@ pub enum Command {
         /// `(v, ω)` in m/s and rad/s.
         twist: [f32; 6],
         /// Frame of `twist`.
-        frame: JogFrame,
+        frame: ReferenceFrame,
         /// Deadline, from receipt (1..=[`MAX_JOG_MS`]).
         duration_ms: u16,
     },
@@ -605,7 +630,7 @@ impl Param {
 /// Why a received frame was dropped before it reached the application
 /// ([`DeviceMsg::FrameDropped`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum LinkError {
+pub enum ChannelError {
     /// The frame's CRC did not match.
     BadCrc,
     /// The frame's COBS structure was broken or it was shorter than its CRC.
@@ -616,7 +641,7 @@ pub enum LinkError {
     Undecodable,
 }
 
-impl fmt::Display for LinkError {
+impl fmt::Display for ChannelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Self::BadCrc => "frame CRC mismatch",
@@ -629,7 +654,7 @@ impl fmt::Display for LinkError {
 
 /// Why a request was refused. One variant per reason; a refused request changes
 /// nothing on the device. (Frames dropped before a request could be read are
-/// [`LinkError`]s.)
+/// [`ChannelError`]s.)
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Refusal {
     /// The payload was not a valid request (its sequence number could be read).
@@ -869,7 +894,7 @@ pub struct Counters {
     /// full, a UART overrun).
     pub rx_overruns: u32,
     /// Read/write errors the board's serial port reported (framing, noise, parity) —
-    /// not [`LinkError`]s, which are counted by cause in the fields above.
+    /// not [`ChannelError`]s, which are counted by cause in the fields above.
     pub link_errors: u32,
 }
 
@@ -940,5 +965,5 @@ pub enum DeviceMsg {
     Event(Event),
     /// A received frame was dropped before a sequence number could be read from it
     /// (bad CRC, truncated, too long, undecodable header).
-    FrameDropped(LinkError),
+    FrameDropped(ChannelError),
 }

@@ -118,7 +118,7 @@ fn commands() -> Vec<Command> {
         },
         Command::Jog {
             twist: [0.01, 0.0, -0.02, 0.0, 0.1, 0.0],
-            frame: JogFrame::Body,
+            frame: ReferenceFrame::Body,
             duration_ms: 250,
         },
         Command::Stop,
@@ -254,10 +254,10 @@ fn device_msgs() -> Vec<DeviceMsg> {
         v.push(DeviceMsg::Event(Event::Faulted { fault }));
     }
     for e in [
-        LinkError::BadCrc,
-        LinkError::Truncated,
-        LinkError::TooLong,
-        LinkError::Undecodable,
+        ChannelError::BadCrc,
+        ChannelError::Truncated,
+        ChannelError::TooLong,
+        ChannelError::Undecodable,
     ] {
         v.push(DeviceMsg::FrameDropped(e));
     }

@@ -131,11 +131,17 @@ fn wire_errors_without_the_frame_layer() {
     golden(Refusal::NotController, &[0x0D]);
     golden(Refusal::PlanningFailed, &[0x0E]);
     // Frame-layer errors: the same bytes as v3's `FrameError(Refusal::…)`.
-    golden(DeviceMsg::FrameDropped(LinkError::BadCrc), &[0x03, 0x00]);
-    golden(DeviceMsg::FrameDropped(LinkError::Truncated), &[0x03, 0x01]);
-    golden(DeviceMsg::FrameDropped(LinkError::TooLong), &[0x03, 0x02]);
+    golden(DeviceMsg::FrameDropped(ChannelError::BadCrc), &[0x03, 0x00]);
     golden(
-        DeviceMsg::FrameDropped(LinkError::Undecodable),
+        DeviceMsg::FrameDropped(ChannelError::Truncated),
+        &[0x03, 0x01],
+    );
+    golden(
+        DeviceMsg::FrameDropped(ChannelError::TooLong),
+        &[0x03, 0x02],
+    );
+    golden(
+        DeviceMsg::FrameDropped(ChannelError::Undecodable),
         &[0x03, 0x03],
     );
 }
@@ -475,7 +481,7 @@ fn jog_request() {
             seq: 2,
             command: Command::Jog {
                 twist: [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-                frame: JogFrame::Body,
+                frame: ReferenceFrame::Body,
                 duration_ms: 250,
             },
         },

@@ -376,7 +376,7 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
 
     /// Coriolis and centrifugal torques `C(q, q̇) q̇` (no gravity, no tip wrench).
     #[must_use]
-    pub fn coriolis(&self, q: &Joints<T, N>, qd: &Joints<T, N>) -> Joints<T, N> {
+    pub fn coriolis_torques(&self, q: &Joints<T, N>, qd: &Joints<T, N>) -> Joints<T, N> {
         self.rnea(q, qd, &Joints::zeros(), &Vec3::zeros(), None)
     }
 

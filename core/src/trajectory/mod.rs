@@ -51,10 +51,11 @@
 //! let p = Profile::plan(AxisState::at_rest(0.0), 10.0, &l)?;
 //! assert!((p.duration() - 12.0).abs() < 1e-12);
 //! // Preempted at 3 s toward 2.0: the new move starts from the sampled state.
-//! let mid = p.sample(3.0);
+//! let mid = p.sample(3.0).state();
 //! let q = Profile::plan(mid, 2.0, &l)?;
-//! assert_eq!(q.sample(0.0), mid);
-//! assert_eq!(q.sample(q.duration()), AxisState::at_rest(2.0));
+//! assert_eq!(q.sample(0.0).state(), mid);
+//! let end = q.sample(q.duration());
+//! assert_eq!((end.state(), end.jerk), (AxisState::at_rest(2.0), 0.0));
 //! // Two joints on one clock: the short move is stretched to the long one's 12 s.
 //! let both = JointTrajectory::plan(
 //!     &[AxisState::at_rest(0.0); 2],
@@ -85,19 +86,20 @@
 )]
 
 mod braking;
-mod clock;
+mod joint_trajectory;
+mod move_time;
 mod profile;
-mod sync;
 mod velocity;
 
 use core::fmt;
 
+use crate::chain::JointLimits;
 use crate::scalar::Real;
 
 pub use braking::{braking_speed, braking_speed_decelerating, stopping_distance};
-pub use clock::MoveTime;
+pub use joint_trajectory::JointTrajectory;
+pub use move_time::MoveTime;
 pub use profile::Profile;
-pub use sync::JointTrajectory;
 pub use velocity::velocity_step;
 
 /// Kinematic limits of one axis (a joint, or a path parameter). Each must be finite
@@ -110,6 +112,18 @@ pub struct AxisLimits<T> {
     pub acceleration: T,
     /// Maximum `|jerk|` (rad/s³ or m/s³).
     pub jerk: T,
+}
+
+/// A joint's velocity, acceleration and jerk limits, as a trajectory's (its position
+/// limits are the planner's concern, not the profile's).
+impl<T: Copy> From<&JointLimits<T>> for AxisLimits<T> {
+    fn from(l: &JointLimits<T>) -> Self {
+        Self {
+            velocity: l.velocity,
+            acceleration: l.acceleration,
+            jerk: l.jerk,
+        }
+    }
 }
 
 impl<T: Real> AxisLimits<T> {
@@ -217,6 +231,49 @@ impl<T: Real> AxisState<T> {
             velocity: self.velocity + dt * (self.acceleration + dt * jerk * half),
             acceleration: self.acceleration + dt * jerk,
         }
+    }
+}
+
+/// One axis of a trajectory at an instant: its state and the jerk it is under there
+/// ([`Profile::sample`], [`JointTrajectory::sample`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample<T> {
+    /// Position (rad or m).
+    pub position: T,
+    /// Velocity.
+    pub velocity: T,
+    /// Acceleration.
+    pub acceleration: T,
+    /// Jerk (the current phase's; zero at rest after the end).
+    pub jerk: T,
+}
+
+impl<T: Copy> Sample<T> {
+    /// A sample from a state and a jerk.
+    #[must_use]
+    pub fn new(state: AxisState<T>, jerk: T) -> Self {
+        Self {
+            position: state.position,
+            velocity: state.velocity,
+            acceleration: state.acceleration,
+            jerk,
+        }
+    }
+
+    /// The position, velocity and acceleration, without the jerk.
+    #[must_use]
+    pub fn state(&self) -> AxisState<T> {
+        AxisState {
+            position: self.position,
+            velocity: self.velocity,
+            acceleration: self.acceleration,
+        }
+    }
+}
+
+impl<T: Copy> From<Sample<T>> for AxisState<T> {
+    fn from(s: Sample<T>) -> Self {
+        s.state()
     }
 }
 

@@ -2,7 +2,7 @@
 
 use core::cmp::Ordering;
 
-use super::{AxisLimits, AxisState, MoveTime, TrajectoryError};
+use super::{AxisLimits, AxisState, MoveTime, Sample, TrajectoryError};
 use crate::scalar::{lit, Real};
 
 /// Phases of a profile: ramp (3) + cruise (1) + ramp (3).
@@ -630,26 +630,28 @@ impl<T: Real> Profile<T> {
         out
     }
 
-    /// The state at time `t`, clamped to `[0, duration]` (NaN gives the start). At and
-    /// after the end: exactly the target at rest.
+    /// The state and jerk at time `t`, clamped to `[0, duration]` (NaN gives the
+    /// start). At and after the end: exactly the target at rest, jerk zero.
+    ///
+    /// `t` is seconds (`T`) or a compensated [`MoveTime`]: the time into the current
+    /// phase is then taken from its two parts, so a phase that starts hours into a move
+    /// is sampled with the resolution of its own time (what a controller advancing `t`
+    /// by one period a tick needs in `f32`).
     #[must_use]
-    pub fn sample(&self, t: T) -> AxisState<T> {
-        self.sample_with_jerk(t).0
-    }
-
-    /// The state and the jerk at time `t` (see [`Profile::sample`]).
-    #[must_use]
-    pub fn sample_with_jerk(&self, t: T) -> (AxisState<T>, T) {
-        self.sample_at_with_jerk(&MoveTime::at(t))
-    }
-
-    /// [`Profile::sample`] at a compensated time: the time into the current phase is
-    /// taken from `t`'s two parts, so a phase that starts hours into a move is sampled
-    /// with the resolution of its own time (what a controller advancing `t` by one
-    /// period a tick needs in `f32`).
-    #[must_use]
-    pub fn sample_at(&self, t: &MoveTime<T>) -> AxisState<T> {
-        self.sample_at_with_jerk(t).0
+    pub fn sample(&self, t: impl Into<MoveTime<T>>) -> Sample<T> {
+        let time = t.into();
+        let z = T::zero();
+        let (s, jerk) = if time.seconds().partial_cmp(&z) != Some(Ordering::Greater) {
+            (self.start, self.jerk.first().copied().unwrap_or(z))
+        } else if time.is_at_or_after(&MoveTime::at(self.duration)) {
+            // Compared as compensated times: a boundary misplaced by the rounding of
+            // `t` (0.1 % of a 1 ms period 8 s into an f32 move, 1 % at 80 s) would
+            // evaluate a phase's cubic past its end.
+            (AxisState::at_rest(self.target), z)
+        } else {
+            self.in_phase(self.phase_at(&time), &time)
+        };
+        Sample::new(s, jerk)
     }
 
     /// The mean velocity over `[t, t + dt]`, `(p(t + dt) − p(t))/dt`: what a velocity
@@ -658,11 +660,15 @@ impl<T: Real> Profile<T> {
     /// it is as exact in `f32` as the states); the rest after the end counts zero.
     /// The sampled state's velocity for `dt ≤ 0`; before the start, the start velocity
     /// (the profile is not defined there).
+    ///
+    /// Not a sample: a secant over an interval (the velocity a controller commands for
+    /// the coming period), which no state at one instant gives.
     #[must_use]
-    pub fn mean_velocity(&self, t: &MoveTime<T>, dt: T) -> T {
+    pub fn mean_velocity(&self, t: impl Into<MoveTime<T>>, dt: T) -> T {
+        let t = &t.into();
         let z = T::zero();
         if dt.partial_cmp(&z) != Some(Ordering::Greater) {
-            return self.sample_at(t).velocity;
+            return self.sample(*t).velocity;
         }
         let end = MoveTime::at(self.duration);
         if t.is_at_or_after(&end) {
@@ -702,24 +708,6 @@ impl<T: Real> Profile<T> {
             now = next;
         }
         disp / dt
-    }
-
-    /// The state and the jerk at `t` (see [`Profile::sample_at`]).
-    #[must_use]
-    pub fn sample_at_with_jerk(&self, time: &MoveTime<T>) -> (AxisState<T>, T) {
-        let z = T::zero();
-        let t = time.seconds();
-        if t.partial_cmp(&z) != Some(Ordering::Greater) {
-            let j0 = self.jerk.first().copied().unwrap_or(z);
-            return (self.start, j0);
-        }
-        // Compared as compensated times: a boundary misplaced by the rounding of `t`
-        // (0.1 % of a 1 ms period 8 s into an f32 move, 1 % at 80 s) would evaluate a
-        // phase's cubic past its end.
-        if time.is_at_or_after(&MoveTime::at(self.duration)) {
-            return (AxisState::at_rest(self.target), z);
-        }
-        self.in_phase(self.phase_at(time), time)
     }
 
     /// The phase `time` is in: the last that started at or before it (0 if none).

@@ -25,7 +25,7 @@ use chasles_core::control::{
 };
 use chasles_core::{DynamicChain, Joints, LinkInertia, Mat3, Pose, ReferenceFrame, Twist, Vec3};
 use chasles_firmware::board::{self, qemu};
-use chasles_firmware::hal::{ByteLink, NoLink, TickSource};
+use chasles_firmware::hardware::{ByteChannel, NoChannel, TickSource};
 use chasles_firmware::{model, Controller, Identity, Plant};
 use chasles_wire::{self as wire, Command, CostUnit, DeviceMsg, Mode, MoveStatus, Tolerance};
 use cortex_m::peripheral::syst::SystClkSource;
@@ -137,7 +137,7 @@ fn quiet_arm(id: Identity, clock: &FakeClock) -> (Controller<DOF>, Plant<DOF>) {
     };
     let _ = ctl.handle(Command::SetTelemetry { period_ticks: 0 });
     let _ = ctl.handle(Command::SetWatchdog { timeout_ms: 10_000 });
-    ctl.tick(&mut plant, &mut NoLink, clock);
+    ctl.tick(&mut plant, &mut NoChannel, clock);
     (ctl, plant)
 }
 
@@ -147,8 +147,8 @@ extern "C" {
 }
 
 /// A link that hands out a script of bytes, then nothing; swallows output.
-struct ScriptLink<'a>(&'a [u8]);
-impl ByteLink for ScriptLink<'_> {
+struct ScriptChannel<'a>(&'a [u8]);
+impl ByteChannel for ScriptChannel<'_> {
     fn read(&mut self, buf: &mut [u8]) -> usize {
         let n = buf.len().min(self.0.len());
         if let (Some(dst), Some(src)) = (buf.get_mut(..n), self.0.get(..n)) {
@@ -460,7 +460,7 @@ fn main() -> ! {
         target: wire::WirePose::from_pose(&target),
         tolerance: LINE_TOLERANCE,
     });
-    ctl.tick(&mut plant, &mut NoLink, &clock);
+    ctl.tick(&mut plant, &mut NoChannel, &clock);
     b.check("controller in pose move", ctl.mode() == Mode::PoseMove);
     // The headline figure: what the controller runs each period in its costliest
     // mode (sensor read, link polled, safety checks, the line's law, the guard).
@@ -468,7 +468,7 @@ fn main() -> ! {
         "control step: controller tick (straight-line pose move, link polled, no telemetry)",
         || {
             plant.advance();
-            ctl.tick(&mut plant, &mut NoLink, &clock);
+            ctl.tick(&mut plant, &mut NoChannel, &clock);
         },
     );
     {
@@ -476,10 +476,10 @@ fn main() -> ! {
             qemu::fail()
         };
         let _ = idle.handle(Command::SetTelemetry { period_ticks: 0 });
-        idle.tick(&mut p2, &mut NoLink, &clock);
+        idle.tick(&mut p2, &mut NoChannel, &clock);
         b.measure("controller tick (idle)", || {
             p2.advance();
-            idle.tick(&mut p2, &mut NoLink, &clock);
+            idle.tick(&mut p2, &mut NoChannel, &clock);
         });
     }
     // The same straight-line tick with the links' inertias set: g(q) for telemetry and
@@ -492,13 +492,13 @@ fn main() -> ! {
         let (mut dctl, mut p3) = quiet_arm(id, &dclock);
         let what = "inertias uploaded";
         b.pose_move_with_inertias(&mut dctl, inertias.clone(), what, &target, LINE_TOLERANCE);
-        dctl.tick(&mut p3, &mut NoLink, &dclock);
+        dctl.tick(&mut p3, &mut NoChannel, &dclock);
         if dctl.mode() == Mode::PoseMove && dctl.gravity_torques().is_some() {
             dyn_tick = b.measure(
                 "controller tick (straight-line pose move, with inertias: g(q) + RNEA feed-forward)",
                 || {
                     p3.advance();
-                    dctl.tick(&mut p3, &mut NoLink, &dclock);
+                    dctl.tick(&mut p3, &mut NoChannel, &dclock);
                 },
             );
         }
@@ -620,7 +620,7 @@ fn main() -> ! {
     let mut reached = false;
     for _ in 0..20_000 {
         plant.advance();
-        ctl.tick(&mut plant, &mut NoLink, &clock);
+        ctl.tick(&mut plant, &mut NoChannel, &clock);
         if ctl.last_move().status != MoveStatus::Active {
             reached = ctl.last_move().status == MoveStatus::Reached;
             break;
@@ -658,7 +658,7 @@ fn main() -> ! {
     b.pose_move_with_inertias(&mut ctl, inertias, what, &target, tolerance);
     let served = ctl.counters().frames_ok;
     let tick_stack = stack_depth_of(|| {
-        let mut link = ScriptLink(script.get(..len).unwrap_or(&[]));
+        let mut link = ScriptChannel(script.get(..len).unwrap_or(&[]));
         ctl.tick(&mut plant, &mut link, &clock);
     });
     b.check(

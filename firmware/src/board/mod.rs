@@ -6,7 +6,7 @@
 //! - `sim` (feature `sim`, host `std`): the controller behind a pseudo-terminal.
 //!
 //! Another board is one more module: its serial port behind `embedded-io` (wrapped in
-//! [`IoLink`](crate::io::IoLink)), a [`TickSource`](crate::hal::TickSource), joint
+//! [`IoChannel`](crate::io::IoChannel)), a [`TickSource`](crate::hardware::TickSource), joint
 //! drives from [`drivers`](crate::drivers), and a [`Platform`](crate::run::Platform)
 //! for [`run::run`](crate::run::run) (see the crate README).
 

@@ -44,8 +44,8 @@ use stm32f4xx_hal::timer::{CounterHz, Event};
 use stm32f4xx_hal::watchdog::IndependentWatchdog;
 
 use crate::controller::{Config, Controller};
-use crate::hal::{JointIo, TickSource};
-use crate::io::{IoLink, IsrRing};
+use crate::hardware::{JointIo, TickSource};
+use crate::io::{IoChannel, IsrRing};
 use crate::model::{self, DOF};
 use crate::run::{self, Debounce, Platform};
 use crate::wire::{Command, CostUnit};
@@ -484,23 +484,23 @@ pub fn run() -> ! {
         NVIC::unmask(Interrupt::EXTI15_10);
     }
 
-    let mut link = IoLink::new(Usart2 { tx }).with_overrun_counter(&RX_DROPPED);
+    let mut channel = IoChannel::new(Usart2 { tx }).with_overrun_counter(&RX_DROPPED);
     let mut clock = Clock { start: 0 };
     let mut platform = Nucleo {
         iwdg,
         estop: Debounce::new(ESTOP_DEBOUNCE_TICKS),
     };
-    run_loop(ctl, &mut joints, &mut link, &mut clock, &mut platform)
+    run_loop(ctl, &mut joints, &mut channel, &mut clock, &mut platform)
 }
 
 fn run_loop<J: JointIo<DOF>>(
     ctl: &mut Arm,
     joints: &mut J,
-    link: &mut IoLink<Usart2>,
+    channel: &mut IoChannel<Usart2>,
     clock: &mut Clock,
     platform: &mut Nucleo,
 ) -> ! {
-    run::run(ctl, joints, link, clock, platform);
+    run::run(ctl, joints, channel, clock, platform);
     halt(Halt::Controller)
 }
 

@@ -7,7 +7,7 @@
 //!   (IRQ 0) moves each byte into a ring buffer the controller drains once per tick
 //!   (bytes lost to a full ring are counted and reported as `rx_overruns`); transmit
 //!   is polled (a byte per free TX slot, never waiting). The UART is an
-//!   `embedded-io` port behind [`IoLink`], as any board's would be.
+//!   `embedded-io` port behind [`IoChannel`], as any board's would be.
 //! - The loop is [`run::run`], with interrupts masked around its idle check and `wfi`.
 //! - SysTick at 1 kHz from the 25 MHz core clock is the control tick; its current
 //!   value gives the step cost in core cycles.
@@ -27,8 +27,8 @@ use super::console::{self, Part};
 
 use crate::board;
 use crate::controller::Controller;
-use crate::hal::TickSource;
-use crate::io::{IoLink, IsrRing};
+use crate::hardware::TickSource;
+use crate::io::{IoChannel, IsrRing};
 use crate::model::DOF;
 use crate::plant::Plant;
 use crate::run::{self, Platform};
@@ -90,7 +90,7 @@ static TICKS: AtomicU32 = AtomicU32::new(0);
 
 /// UART0 behind `embedded-io`: reads drain the interrupt-fed ring, writes go straight
 /// to the transmit register. `read`/`write` block (as embedded-io specifies) only when
-/// nothing is ready; [`IoLink`] asks `read_ready`/`write_ready` first, so the control
+/// nothing is ready; [`IoChannel`] asks `read_ready`/`write_ready` first, so the control
 /// loop never does.
 pub struct Uart0 {
     _private: (),
@@ -371,11 +371,11 @@ fn serve<const SPINS: bool>(stall: Option<Stall>) -> ! {
         Part::Dec(hz),
         Part::Str(" Hz, UART0"),
     ]);
-    let mut link = IoLink::new(uart).with_overrun_counter(&RX_DROPPED);
+    let mut channel = IoChannel::new(uart).with_overrun_counter(&RX_DROPPED);
     run::run(
         ctl,
         plant,
-        &mut link,
+        &mut channel,
         &mut clock,
         &mut Mps2::<SPINS> { stall, ticks: 0 },
     );

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use std::writeln;
 
 use crate::board;
-use crate::hal::{ByteLink, TickSource};
+use crate::hardware::{ByteChannel, TickSource};
 use crate::model::DOF;
 use crate::plant::Plant;
 use crate::run::{self, Platform};
@@ -96,7 +96,7 @@ impl Pty {
     }
 }
 
-impl ByteLink for Pty {
+impl ByteChannel for Pty {
     fn read(&mut self, buf: &mut [u8]) -> usize {
         // SAFETY: `buf` is valid for `buf.len()` bytes.
         let n = unsafe { libc::read(self.master.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len()) };
@@ -187,7 +187,7 @@ pub fn run(opts: &Options) -> io::Result<()> {
     }
     let mut clock = WallClock::new(ctl.config().tick_hz);
     let mut host = Host {
-        link_fd: pty.master.as_raw_fd(),
+        channel_fd: pty.master.as_raw_fd(),
         clock,
         started: Instant::now(),
         run_for: opts.run_for,
@@ -202,7 +202,7 @@ pub fn run(opts: &Options) -> io::Result<()> {
 /// optional run time.
 struct Host {
     /// The pty's master: the wait for the next tick also ends when bytes arrive.
-    link_fd: std::os::fd::RawFd,
+    channel_fd: std::os::fd::RawFd,
     clock: WallClock,
     started: Instant,
     run_for: Option<Duration>,
@@ -223,7 +223,7 @@ impl Platform<Plant<DOF>> for Host {
                         .unwrap_or(999_999_999),
                 };
                 let mut pfd = libc::pollfd {
-                    fd: self.link_fd,
+                    fd: self.channel_fd,
                     events: libc::POLLIN,
                     revents: 0,
                 };

@@ -1,11 +1,10 @@
 //! Serving one command: validation first (a refused command changes nothing), then the
 //! change of mode or setting, through the part that owns it.
 
-use chasles_core::control::ReferenceFrame;
 use chasles_core::Joints;
 use chasles_wire::{
-    dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, Fault, JogFrame, Model,
-    MotionScale, Param, Refusal, Reply, WireInertia, WirePose,
+    dynamics_from_wire, inertias_to_wire, joints_from_wire, Command, Fault, Model, MotionScale,
+    Param, Refusal, Reply, WireInertia, WirePose,
 };
 
 use super::config::{
@@ -89,10 +88,7 @@ impl<const N: usize> Controller<N> {
             } => {
                 let t = check_jog(&twist, duration_ms, &self.model.config().cartesian)?;
                 self.motion_allowed()?;
-                let frame = match frame {
-                    JogFrame::WorldAligned => ReferenceFrame::WorldAligned,
-                    JogFrame::Body => ReferenceFrame::Body,
-                };
+                let frame = frame.into();
                 let until = self
                     .health
                     .now()

@@ -102,7 +102,7 @@ pub struct Identity {
     pub version: [u8; 3],
     /// Board name.
     pub board: &'static str,
-    /// Unit of the board's [`TickSource::step_cost`](crate::hal::TickSource::step_cost).
+    /// Unit of the board's [`TickSource::step_cost`](crate::hardware::TickSource::step_cost).
     pub cost_unit: CostUnit,
 }
 

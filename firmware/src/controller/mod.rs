@@ -88,11 +88,11 @@ use chasles_wire::{
     Telemetry, WirePose, MAX_PAYLOAD, PROTOCOL_VERSION,
 };
 
-use crate::hal::{ByteLink, JointIo, TickSource};
+use crate::hardware::{ByteChannel, JointIo, TickSource};
 use health::Health;
 use model::ArmModel;
 use motion::{Ctx, Motion};
-use session::{LinkSession, Priority};
+use session::{ChannelSession, Priority};
 
 fn index_u8(i: usize) -> u8 {
     u8::try_from(i).unwrap_or(u8::MAX)
@@ -104,7 +104,7 @@ pub struct Controller<const N: usize> {
     /// The model and the settings in force.
     model: ArmModel<N>,
     /// The link: frames in, replies and telemetry out.
-    session: LinkSession,
+    session: ChannelSession,
     /// The mode and the command.
     motion: Motion<N>,
     /// The loop's timing and the sensor.
@@ -126,7 +126,7 @@ impl<const N: usize> Controller<N> {
     pub fn try_new(chain: Chain<f32, N>, cfg: Config, id: Identity) -> Result<Self, ConfigError> {
         Ok(Self {
             model: ArmModel::try_new(chain, cfg)?,
-            session: LinkSession::new(cfg.telemetry_period),
+            session: ChannelSession::new(cfg.telemetry_period),
             motion: Motion::new(),
             health: Health::new(),
             id,
@@ -301,24 +301,24 @@ impl<const N: usize> Controller<N> {
     /// itself runs only in [`tick`](Self::tick).
     ///
     /// An e-stop served here zeroes the drives at once, not at the next tick.
-    pub fn serve<J: JointIo<N>, L: ByteLink>(&mut self, joints: &mut J, link: &mut L) {
+    pub fn serve<J: JointIo<N>, L: ByteChannel>(&mut self, joints: &mut J, channel: &mut L) {
         let latched = self.fault() == Some(Fault::EStop);
-        self.receive(link);
+        self.receive(channel);
         if !latched && self.fault() == Some(Fault::EStop) {
             // Stop category 0: the drives get zero now. A drive that refuses is
             // reported by the next tick, which commands zero again.
             let _ = joints.command_velocities(&[0.0; N]);
         }
-        self.session.flush(link);
+        self.session.flush(channel);
     }
 
     /// Reads up to [`RX_BUDGET`] bytes and serves every request they complete (a
     /// retried state-changing request gets its first reply, see `replies.rs`).
-    fn receive<L: ByteLink>(&mut self, link: &mut L) {
+    fn receive<L: ByteChannel>(&mut self, channel: &mut L) {
         let now = self.health.now();
         let ttl = self.model.ms_to_ticks_u32(wire::REPLY_TTL_MS);
         self.session.begin_receive();
-        while let Some(req) = self.session.next_request(link, now) {
+        while let Some(req) = self.session.next_request(channel, now) {
             let (result, fresh) = match self.session.kept(&req.ticket, now, ttl) {
                 Some(kept) => (kept, false),
                 None => (self.handle(req.command), true),
@@ -332,24 +332,24 @@ impl<const N: usize> Controller<N> {
     /// One control period: read joints, serve the link, run the active mode, guard
     /// and command velocities, emit telemetry. Never blocks, never panics. The
     /// period's tick is `clock.now()` (see [`Controller::tick_at`]).
-    pub fn tick<J: JointIo<N>, L: ByteLink, C: TickSource>(
+    pub fn tick<J: JointIo<N>, L: ByteChannel, C: TickSource>(
         &mut self,
         joints: &mut J,
-        link: &mut L,
+        channel: &mut L,
         clock: &C,
     ) {
-        self.tick_at(clock.now(), joints, link, clock);
+        self.tick_at(clock.now(), joints, channel, clock);
     }
 
     /// [`Controller::tick`] for the tick `now` that the run loop woke for: the ticks
     /// elapsed since the last period (the time the sensor check and the motion
     /// integrate over) are the ones the loop saw and the platform accounted (a
     /// simulated plant advanced by them), even if the clock moved on before this call.
-    pub fn tick_at<J: JointIo<N>, L: ByteLink, C: TickSource>(
+    pub fn tick_at<J: JointIo<N>, L: ByteChannel, C: TickSource>(
         &mut self,
         now: u32,
         joints: &mut J,
-        link: &mut L,
+        channel: &mut L,
         clock: &C,
     ) {
         let (elapsed, first) = self.health.begin_tick(now);
@@ -383,7 +383,7 @@ impl<const N: usize> Controller<N> {
         };
         // Before the link is served, so a state reply pairs g(q) with these positions.
         self.model.update_gravity(self.health.positions());
-        self.receive(link);
+        self.receive(channel);
         self.health.set_sensor_ok(bad.is_none());
         if let Some(j) = bad {
             // Every tick a reading is bad faults, unless a fault is active or pending
@@ -423,7 +423,7 @@ impl<const N: usize> Controller<N> {
             let t = DeviceMsg::Telemetry(self.telemetry());
             self.session.send(&t, Priority::Periodic);
         }
-        self.session.flush(link);
+        self.session.flush(channel);
         self.health.record_cost(clock.step_cost());
     }
 }

@@ -154,7 +154,7 @@ impl<const N: usize> ArmModel<N> {
         self.chain.limits().map(|l| AxisLimits {
             velocity: l.velocity * scale.speed,
             acceleration: l.acceleration * scale.accel,
-            jerk: l.jerk,
+            ..AxisLimits::from(&l)
         })
     }
 

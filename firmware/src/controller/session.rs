@@ -2,20 +2,20 @@
 //! exactly-once execution, output queued with room always kept for replies and handed
 //! to the link, the telemetry timing, and the command watchdog's feed.
 //!
-//! [`LinkSession`] owns all of the link's state and needs nothing of the controller:
+//! [`ChannelSession`] owns all of the link's state and needs nothing of the controller:
 //! it decodes, answers decode errors and queues bytes on its own, and hands each
-//! decoded request out ([`LinkSession::next_request`]) for whoever executes commands
-//! to answer ([`LinkSession::answer`]). It can therefore be served from another
+//! decoded request out ([`ChannelSession::next_request`]) for whoever executes commands
+//! to answer ([`ChannelSession::answer`]). It can therefore be served from another
 //! context (a receive interrupt at its own priority) than the control step.
 
 use chasles_wire::{
-    self as wire, Command, Counters, DeviceMsg, LinkError, Refusal, Reply, Response, MAX_FRAME,
+    self as wire, ChannelError, Command, Counters, DeviceMsg, Refusal, Reply, Response, MAX_FRAME,
 };
 use heapless::Deque;
 
 use super::config::{RX_BUDGET, TX_CAPACITY};
 use super::replies::{changes_state, ReplyCache};
-use crate::hal::ByteLink;
+use crate::hardware::ByteChannel;
 
 /// How much room to leave in the transmit queue when queueing a message: periodic
 /// output must never crowd out a reply.
@@ -51,7 +51,7 @@ const CHUNK: usize = 64;
 
 /// The link's state (see the module docs).
 #[derive(Clone, Debug)]
-pub(super) struct LinkSession {
+pub(super) struct ChannelSession {
     /// The frame decoder (its statistics count CRC errors, truncated and oversized
     /// frames).
     rx: wire::Decoder,
@@ -86,7 +86,7 @@ pub(super) struct LinkSession {
     link_errors: u32,
 }
 
-impl LinkSession {
+impl ChannelSession {
     /// A session with nothing received, telemetry due in `telemetry_period` ticks.
     pub(super) fn new(telemetry_period: u16) -> Self {
         Self {
@@ -133,17 +133,21 @@ impl LinkSession {
     /// error counts are then taken for telemetry). Frame and decode errors are
     /// answered here. A frame from the controlling host (not a query) feeds the
     /// watchdog: an observer polling the state must not keep a dead host's move alive.
-    pub(super) fn next_request<L: ByteLink>(&mut self, link: &mut L, now: u32) -> Option<Incoming> {
+    pub(super) fn next_request<L: ByteChannel>(
+        &mut self,
+        channel: &mut L,
+        now: u32,
+    ) -> Option<Incoming> {
         loop {
             if self.chunk_pos >= self.chunk_len {
                 let want = self.budget.min(CHUNK);
                 let n = if want == 0 {
                     0
                 } else {
-                    link.read(self.chunk.get_mut(..want).unwrap_or(&mut []))
+                    channel.read(self.chunk.get_mut(..want).unwrap_or(&mut []))
                 };
                 if n == 0 {
-                    let stats = link.stats();
+                    let stats = channel.stats();
                     self.rx_overruns = stats.rx_overruns;
                     self.link_errors = stats.errors;
                     return None;
@@ -167,7 +171,7 @@ impl LinkSession {
                 wire::decode_request(payload),
                 wire::frame::CRC32C.checksum(payload),
             )),
-            Some(Err(e)) => Err(e.to_link()),
+            Some(Err(e)) => Err(e.to_channel()),
         };
         match got {
             Ok((Ok(req), digest)) => {
@@ -195,7 +199,7 @@ impl LinkSession {
                         });
                         self.send(&r, Priority::Reply);
                     }
-                    None => self.frame_error(LinkError::Undecodable),
+                    None => self.frame_error(ChannelError::Undecodable),
                 }
                 None
             }
@@ -238,7 +242,7 @@ impl LinkSession {
 
     /// Reports a dropped frame, at most once per tick (a garbage burst must not flood
     /// the link).
-    fn frame_error(&mut self, e: LinkError) {
+    fn frame_error(&mut self, e: ChannelError) {
         if !self.frame_error_sent {
             self.frame_error_sent = true;
             self.send(&DeviceMsg::FrameDropped(e), Priority::Periodic);
@@ -277,14 +281,14 @@ impl LinkSession {
     }
 
     /// Hands queued output to the link, as much as it takes.
-    pub(super) fn flush<L: ByteLink>(&mut self, link: &mut L) {
+    pub(super) fn flush<L: ByteChannel>(&mut self, channel: &mut L) {
         loop {
             let (front, _) = self.tx.as_slices();
             if front.is_empty() {
                 return;
             }
             let len = front.len();
-            let n = link.write(front).min(len);
+            let n = channel.write(front).min(len);
             for _ in 0..n {
                 let _ = self.tx.pop_front();
             }
@@ -377,7 +381,7 @@ mod tests {
         }
     }
 
-    impl ByteLink for Pipe {
+    impl ByteChannel for Pipe {
         fn read(&mut self, buf: &mut [u8]) -> usize {
             let n = buf.len().min(self.step).min(self.input.len() - self.at);
             buf[..n].copy_from_slice(&self.input[self.at..self.at + n]);
@@ -391,10 +395,10 @@ mod tests {
         }
     }
 
-    fn serve(s: &mut LinkSession, link: &mut Pipe, now: u32) -> std::vec::Vec<Command> {
+    fn serve(s: &mut ChannelSession, channel: &mut Pipe, now: u32) -> std::vec::Vec<Command> {
         let mut got = std::vec::Vec::new();
         s.begin_receive();
-        while let Some(req) = s.next_request(link, now) {
+        while let Some(req) = s.next_request(channel, now) {
             let (result, fresh) = match s.kept(&req.ticket, now, 2000) {
                 Some(r) => (r, false),
                 None => (Ok(Reply::Done), true),
@@ -402,21 +406,21 @@ mod tests {
             got.push(req.command);
             s.answer(&req.ticket, result, now, fresh);
         }
-        s.flush(link);
+        s.flush(channel);
         got
     }
 
     #[test]
     fn requests_split_across_reads_come_out_whole_and_in_order() {
-        let mut link = Pipe::new(3);
-        link.request(1, Command::Ping { nonce: 7 });
-        link.request(2, Command::Stop);
-        let mut s = LinkSession::new(20);
-        let got = serve(&mut s, &mut link, 5);
+        let mut channel = Pipe::new(3);
+        channel.request(1, Command::Ping { nonce: 7 });
+        channel.request(2, Command::Stop);
+        let mut s = ChannelSession::new(20);
+        let got = serve(&mut s, &mut channel, 5);
         assert_eq!(got, [Command::Ping { nonce: 7 }, Command::Stop]);
         let c = s.counters(Counters::default());
         assert_eq!(c.frames_ok, 2);
-        let seqs: std::vec::Vec<u32> = link
+        let seqs: std::vec::Vec<u32> = channel
             .messages()
             .iter()
             .filter_map(|m| match m {
@@ -429,31 +433,31 @@ mod tests {
 
     #[test]
     fn one_receive_reads_at_most_its_budget() {
-        let mut link = Pipe::new(64);
-        while link.input.len() < RX_BUDGET + 200 {
-            link.request(9, Command::Ping { nonce: 1 });
+        let mut channel = Pipe::new(64);
+        while channel.input.len() < RX_BUDGET + 200 {
+            channel.request(9, Command::Ping { nonce: 1 });
         }
-        let mut s = LinkSession::new(20);
-        serve(&mut s, &mut link, 0);
-        assert_eq!(link.at, RX_BUDGET);
+        let mut s = ChannelSession::new(20);
+        serve(&mut s, &mut channel, 0);
+        assert_eq!(channel.at, RX_BUDGET);
     }
 
     #[test]
     fn queries_do_not_feed_the_watchdog_commands_do() {
-        let mut link = Pipe::new(64);
-        link.request(1, Command::GetState);
-        let mut s = LinkSession::new(20);
+        let mut channel = Pipe::new(64);
+        channel.request(1, Command::GetState);
+        let mut s = ChannelSession::new(20);
         s.feed_watchdog(10);
-        serve(&mut s, &mut link, 50);
+        serve(&mut s, &mut channel, 50);
         assert_eq!(s.silent_for(60), 50);
-        link.request(2, Command::Heartbeat);
-        serve(&mut s, &mut link, 55);
+        channel.request(2, Command::Heartbeat);
+        serve(&mut s, &mut channel, 55);
         assert_eq!(s.silent_for(60), 5);
     }
 
     #[test]
     fn a_retried_command_gets_its_first_reply_and_is_not_handed_out_again() {
-        let mut s = LinkSession::new(20);
+        let mut s = ChannelSession::new(20);
         let req = Ticket {
             seq: 4,
             digest: 99,
@@ -474,44 +478,50 @@ mod tests {
 
     #[test]
     fn garbage_is_reported_once_per_tick() {
-        let mut link = Pipe::new(64);
+        let mut channel = Pipe::new(64);
         for _ in 0..5 {
-            link.input.extend_from_slice(&[0, 1, 2, 3, 4, 0]).unwrap();
+            channel
+                .input
+                .extend_from_slice(&[0, 1, 2, 3, 4, 0])
+                .unwrap();
         }
-        let mut s = LinkSession::new(20);
+        let mut s = ChannelSession::new(20);
         s.begin_tick();
-        serve(&mut s, &mut link, 0);
+        serve(&mut s, &mut channel, 0);
         let dropped = |l: &Pipe| {
             l.messages()
                 .iter()
                 .filter(|m| matches!(m, DeviceMsg::FrameDropped(_)))
                 .count()
         };
-        assert_eq!(dropped(&link), 1);
-        link.input.extend_from_slice(&[0, 1, 2, 3, 4, 0]).unwrap();
+        assert_eq!(dropped(&channel), 1);
+        channel
+            .input
+            .extend_from_slice(&[0, 1, 2, 3, 4, 0])
+            .unwrap();
         s.begin_tick();
-        serve(&mut s, &mut link, 1);
-        assert_eq!(dropped(&link), 2);
+        serve(&mut s, &mut channel, 1);
+        assert_eq!(dropped(&channel), 2);
     }
 
     #[test]
     fn periodic_output_leaves_room_for_a_reply() {
-        let mut link = Pipe::new(64);
-        link.room = 0;
-        let mut s = LinkSession::new(20);
+        let mut channel = Pipe::new(64);
+        channel.room = 0;
+        let mut s = ChannelSession::new(20);
         let msg = DeviceMsg::Event(wire::Event::Faulted {
             fault: wire::Fault::EStop,
         });
         while s.send(&msg, Priority::Periodic) {}
         assert!(s.send(&msg, Priority::Reply));
         assert!(s.counters(Counters::default()).tx_dropped >= 1);
-        s.flush(&mut link);
-        assert!(link.out.is_empty());
+        s.flush(&mut channel);
+        assert!(channel.out.is_empty());
     }
 
     #[test]
     fn telemetry_is_due_every_period_and_never_when_off() {
-        let mut s = LinkSession::new(3);
+        let mut s = ChannelSession::new(3);
         let due: std::vec::Vec<bool> = (0..6).map(|_| s.telemetry_due(3)).collect();
         assert_eq!(due, [false, false, true, false, false, true]);
         assert!((0..10).all(|_| !s.telemetry_due(0)));

@@ -27,7 +27,7 @@
 use embedded_hal::delay::DelayNs;
 use embedded_io::{Read, ReadReady, Write};
 
-use crate::hal::{JointError, JointFault, JointIo};
+use crate::hardware::{JointError, JointFault, JointIo};
 
 /// Instruction: read registers.
 pub const READ: u8 = 0x02;

@@ -1,5 +1,5 @@
 //! Joint drives, generic over `embedded-hal` 1.0 and `embedded-io`, each a
-//! [`JointIo`](crate::hal::JointIo) the controller runs unchanged:
+//! [`JointIo`](crate::hardware::JointIo) the controller runs unchanged:
 //!
 //! - [`stepper`]: step/dir stepper drives (AR4-, Moveo-, Thor-class arms). A step
 //!   generator with a phase accumulator per axis, run from a fast timer interrupt over

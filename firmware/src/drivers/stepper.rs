@@ -23,7 +23,7 @@ use core::cell::RefCell;
 use critical_section::Mutex;
 use embedded_hal::digital::{OutputPin, PinState};
 
-use crate::hal::{JointError, JointFault, JointIo};
+use crate::hardware::{JointError, JointFault, JointIo};
 
 /// Q32.32 one step.
 const ONE: i64 = 1 << 32;

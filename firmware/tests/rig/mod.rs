@@ -5,21 +5,21 @@
 use std::collections::VecDeque;
 
 use chasles_core::{Joints, Pose};
-use chasles_firmware::hal::{ByteLink, TickSource};
+use chasles_firmware::hardware::{ByteChannel, TickSource};
 use chasles_firmware::{board, model, Controller, Identity, Plant};
 use chasles_wire::{self as wire, *};
 
 pub const DOF: usize = model::DOF;
 
 #[derive(Default)]
-pub struct Link {
+pub struct Channel {
     pub inbox: VecDeque<u8>,
     pub outbox: Vec<u8>,
     /// Bytes the link takes per write (`usize::MAX`: all).
     pub write_cap: usize,
 }
 
-impl ByteLink for Link {
+impl ByteChannel for Channel {
     fn read(&mut self, buf: &mut [u8]) -> usize {
         let n = buf.len().min(self.inbox.len());
         for b in buf.iter_mut().take(n) {
@@ -47,14 +47,14 @@ impl TickSource for Clock {
 pub struct Rig {
     pub ctl: Controller<DOF>,
     pub plant: Plant<DOF>,
-    pub link: Link,
+    pub channel: Channel,
     pub now: u32,
     pub rx: Decoder,
     pub seq: u32,
     pub responses: Vec<Response>,
     pub telemetry: Vec<Telemetry>,
     pub events: Vec<Event>,
-    pub frame_errors: Vec<LinkError>,
+    pub frame_errors: Vec<ChannelError>,
 }
 
 impl Rig {
@@ -68,9 +68,9 @@ impl Rig {
         let mut r = Self {
             ctl,
             plant,
-            link: Link {
+            channel: Channel {
                 write_cap: usize::MAX,
-                ..Link::default()
+                ..Channel::default()
             },
             now: 0,
             rx: Decoder::new(),
@@ -88,7 +88,7 @@ impl Rig {
         self.plant.advance();
         self.now += 1;
         self.ctl
-            .tick(&mut self.plant, &mut self.link, &Clock(self.now));
+            .tick(&mut self.plant, &mut self.channel, &Clock(self.now));
         self.drain();
     }
 
@@ -120,7 +120,7 @@ impl Rig {
     }
 
     pub fn drain(&mut self) {
-        let out = std::mem::take(&mut self.link.outbox);
+        let out = std::mem::take(&mut self.channel.outbox);
         for b in out {
             if let Some(r) = self.rx.push(b) {
                 match wire::decode::<DeviceMsg>(r.expect("device frames are good")).unwrap() {
@@ -140,7 +140,7 @@ impl Rig {
             command,
         })
         .unwrap();
-        self.link.inbox.extend(f.iter());
+        self.channel.inbox.extend(f.iter());
         self.seq
     }
 
@@ -242,7 +242,7 @@ pub const DT: f32 = 1e-3;
 /// reply.
 pub fn request_seq(r: &mut Rig, seq: u32, command: Command) -> Result<Reply, Refusal> {
     let f = wire::encode(&Request { seq, command }).unwrap();
-    r.link.inbox.extend(f.iter());
+    r.channel.inbox.extend(f.iter());
     r.step();
     let i = r
         .responses

@@ -52,17 +52,17 @@
 //!   socket only if it is still the one it made.
 //!
 //! Programs find the broker by the port: [`socket_for`] names the socket of a port, and
-//! [`DeviceLink::open`](crate::client::DeviceLink::open) goes through it when a broker
+//! [`DeviceChannel::open`](crate::client::DeviceChannel::open) goes through it when a broker
 //! answers there, else opens the port itself. `unix:PATH` names a socket directly.
 
-mod link;
+mod channel;
 mod server;
 mod trust;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-pub use link::BrokerLink;
+pub use channel::BrokerChannel;
 pub use server::{Broker, BrokerError};
 
 #[cfg(doc)]

@@ -25,13 +25,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use chasles_wire::{
-    self as wire, Command, Decoder, DeviceMsg, LinkError, Refusal, Request, Response,
+    self as wire, ChannelError, Command, Decoder, DeviceMsg, Refusal, Request, Response,
     RETRY_WINDOW_MS,
 };
 use nix::poll::{poll, PollFd, PollFlags};
 
 use super::{trust, CONTROL_LEASE, MAX_IN_FLIGHT};
-use crate::client::{Link, SerialLink};
+use crate::client::{Channel, SerialChannel};
 
 /// Why a broker could not start.
 #[derive(Debug, thiserror::Error)]
@@ -221,7 +221,7 @@ pub struct Broker {
     socket_id: (u64, u64),
     uid: u32,
     listener: UnixListener,
-    link: SerialLink,
+    channel: SerialChannel,
     link_up: bool,
     last_reopen: Instant,
     rx: Decoder,
@@ -317,8 +317,8 @@ impl Broker {
             port: port.to_owned(),
             cause,
         };
-        let link = SerialLink::open(port, baud).map_err(open)?;
-        set_nonblocking(link.raw_fd().map_err(open)?).map_err(open)?;
+        let channel = SerialChannel::open(port, baud).map_err(open)?;
+        set_nonblocking(channel.raw_fd().map_err(open)?).map_err(open)?;
         if stale {
             // Not answering (checked above): a leftover of a broker that died. Checked
             // again: only a socket is ever removed.
@@ -338,7 +338,7 @@ impl Broker {
             socket,
             uid: trust::my_uid(),
             listener,
-            link,
+            channel,
             link_up: true,
             last_reopen: Instant::now(),
             rx: Decoder::new(),
@@ -380,7 +380,7 @@ impl Broker {
     /// take what is queued for it).
     fn wait(&mut self) {
         let device = if self.link_up {
-            self.link.raw_fd().ok()
+            self.channel.raw_fd().ok()
         } else {
             None
         };
@@ -504,7 +504,7 @@ impl Broker {
     /// One frame from session `id` (empty: a frame that did not check out).
     fn on_request(&mut self, id: u64, payload: &[u8]) {
         if payload.is_empty() {
-            self.send_session(id, &DeviceMsg::FrameDropped(LinkError::BadCrc));
+            self.send_session(id, &DeviceMsg::FrameDropped(ChannelError::BadCrc));
             return;
         }
         let req = match wire::decode_request(payload) {
@@ -514,7 +514,7 @@ impl Broker {
                 return;
             }
             Err((None, _)) => {
-                self.send_session(id, &DeviceMsg::FrameDropped(LinkError::Undecodable));
+                self.send_session(id, &DeviceMsg::FrameDropped(ChannelError::Undecodable));
                 return;
             }
         };
@@ -680,7 +680,7 @@ impl Broker {
             self.to_device.clear();
             return;
         }
-        let Ok(fd) = self.link.raw_fd() else {
+        let Ok(fd) = self.channel.raw_fd() else {
             return;
         };
         loop {
@@ -718,8 +718,8 @@ impl Broker {
         if !self.link_up {
             if self.last_reopen.elapsed() >= REOPEN_EVERY {
                 self.last_reopen = Instant::now();
-                if self.link.reopen().is_ok()
-                    && self.link.raw_fd().and_then(set_nonblocking).is_ok()
+                if self.channel.reopen().is_ok()
+                    && self.channel.raw_fd().and_then(set_nonblocking).is_ok()
                 {
                     self.link_up = true;
                     self.rx = Decoder::new();
@@ -727,7 +727,7 @@ impl Broker {
             }
             return;
         }
-        let Ok(fd) = self.link.raw_fd() else {
+        let Ok(fd) = self.channel.raw_fd() else {
             return;
         };
         let mut buf = [0u8; DEVICE_READ];

@@ -4,20 +4,34 @@ use std::time::Duration;
 
 use anyhow::Result;
 use chasles_host::motion::{jog_for, jog_twist, TwistError};
-use chasles_wire::JogFrame;
+use chasles_wire::ReferenceFrame;
 use clap::{Args, ValueEnum};
 use serde_json::json;
 
 use super::device::{self, pose_json, xyz_rpy, DeviceArgs};
 use super::{emit, emit_json, parse_numbers, Interrupted, UsageError};
 
-/// The frame a jog twist is given in.
+/// The frame a jog twist is given in: [`ReferenceFrame`], value for value.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Frame {
-    /// Tool-origin velocity and angular velocity in base coordinates.
-    Base,
-    /// The body twist in tool coordinates.
-    Tool,
+    /// Tool-origin velocity and angular velocity in base coordinates (alias: base).
+    #[value(alias = "base")]
+    WorldAligned,
+    /// The body twist in tool coordinates (alias: tool).
+    #[value(alias = "tool")]
+    Body,
+    /// The spatial twist in base coordinates (v: the velocity of the body point at the base origin).
+    Space,
+}
+
+impl From<Frame> for ReferenceFrame {
+    fn from(f: Frame) -> Self {
+        match f {
+            Frame::WorldAligned => Self::WorldAligned,
+            Frame::Body => Self::Body,
+            Frame::Space => Self::Space,
+        }
+    }
 }
 
 /// Arguments of `chasles jog`.
@@ -27,7 +41,7 @@ pub struct JogArgs {
     #[arg(long, value_name = "VX,VY,VZ,WX,WY,WZ", allow_hyphen_values = true)]
     twist: String,
     /// Frame of the twist.
-    #[arg(long, value_enum, default_value = "base")]
+    #[arg(long, value_enum, default_value = "world-aligned")]
     frame: Frame,
     /// How long to jog.
     #[arg(long = "for", value_name = "SECONDS")]
@@ -58,10 +72,7 @@ pub fn run(args: &JogArgs) -> Result<()> {
         )
         .into());
     }
-    let frame = match args.frame {
-        Frame::Base => JogFrame::WorldAligned,
-        Frame::Tool => JogFrame::Body,
-    };
+    let frame = ReferenceFrame::from(args.frame);
     let mut client = args.device.connect()?;
     let stop = device::interrupted();
     let r = jog_for(

@@ -47,8 +47,8 @@
 //! # Ok::<(), chasles_host::client::ClientError>(())
 //! ```
 
+pub mod channel;
 pub mod error;
-pub mod link;
 pub mod model;
 mod requests;
 mod session;
@@ -61,12 +61,12 @@ use std::time::Duration;
 
 use chasles_wire::{Decoder, Info, Response};
 
+pub use channel::{list_ports, Channel, DeviceChannel, PortInfo, SerialChannel, DEFAULT_BAUD};
 pub use error::{ClientError, Millis};
-pub use link::{list_ports, DeviceLink, Link, PortInfo, SerialLink, DEFAULT_BAUD};
 pub use model::{chain_from_model, model_difference, model_from_chain};
 pub use requests::{PlannedMove, PoseMove, PosePath};
 pub use stream::Updates;
-pub use telemetry::{flag_names, Gap, GapTracker, LinkStats, Update};
+pub use telemetry::{flag_names, ChannelStats, Gap, GapTracker, Update};
 pub use waiting::{pose_errors, MoveOutcome, Seen, WaitOptions};
 
 /// Client settings (defaults suit a pseudo-terminal, QEMU and a USB serial board).
@@ -105,8 +105,8 @@ impl Default for ClientConfig {
 }
 
 /// A connection to one controller (see the module docs).
-pub struct Client<L: Link = DeviceLink> {
-    link: L,
+pub struct Client<L: Channel = DeviceChannel> {
+    channel: L,
     cfg: ClientConfig,
     rx: Decoder,
     seq: u32,
@@ -114,13 +114,13 @@ pub struct Client<L: Link = DeviceLink> {
     responses: VecDeque<Response>,
     updates: VecDeque<Update>,
     gaps: GapTracker,
-    stats: LinkStats,
+    stats: ChannelStats,
 }
 
-impl<L: Link> std::fmt::Debug for Client<L> {
+impl<L: Channel> std::fmt::Debug for Client<L> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Client")
-            .field("port", &self.link.name())
+            .field("port", &self.channel.name())
             .field("info", &self.info)
             .finish_non_exhaustive()
     }

@@ -5,11 +5,11 @@
 use std::time::{Duration, Instant};
 
 use chasles_wire::{
-    self as wire, Command, Fault, Gains, Info, JogFrame, JointVec, Model, MotionScale, Refusal,
-    Reply, Telemetry, Tolerance, WirePose,
+    self as wire, Command, Fault, Gains, Info, JointVec, Model, MotionScale, ReferenceFrame,
+    Refusal, Reply, Telemetry, Tolerance, WirePose,
 };
 
-use super::{chain_from_model, Client, ClientError, Link};
+use super::{chain_from_model, Channel, Client, ClientError};
 use crate::urdf::UrdfChain;
 
 /// Position (m) and orientation (rad) residuals under which an inverse-kinematics
@@ -49,7 +49,7 @@ pub struct PoseMove {
     pub joints: Option<Vec<f32>>,
 }
 
-impl<L: Link> Client<L> {
+impl<L: Channel> Client<L> {
     fn unexpected(&self, command: &'static str, r: &Reply) -> ClientError {
         ClientError::UnexpectedReply {
             command,
@@ -358,7 +358,7 @@ impl<L: Link> Client<L> {
     pub fn jog(
         &mut self,
         twist: [f32; 6],
-        frame: JogFrame,
+        frame: ReferenceFrame,
         duration: Duration,
     ) -> Result<u32, ClientError> {
         let duration_ms = u16::try_from(duration.as_millis()).unwrap_or(u16::MAX);

@@ -12,7 +12,8 @@ use chasles_wire::{
 };
 
 use super::{
-    error, Client, ClientConfig, ClientError, DeviceLink, GapTracker, Link, LinkStats, Update,
+    error, Channel, ChannelStats, Client, ClientConfig, ClientError, DeviceChannel, GapTracker,
+    Update,
 };
 
 /// A sequence number nobody else's session is likely to use (a reply meant for an
@@ -40,7 +41,7 @@ fn placeholder_info() -> Info {
     }
 }
 
-impl Client<DeviceLink> {
+impl Client<DeviceChannel> {
     /// Opens the serial port or pseudo-terminal `path` and connects with the default
     /// [`ClientConfig`].
     ///
@@ -58,15 +59,15 @@ impl Client<DeviceLink> {
     /// when nothing answers, [`ClientError::VersionMismatch`] when the firmware speaks
     /// another protocol version.
     pub fn connect_with(path: &str, cfg: ClientConfig) -> Result<Self, ClientError> {
-        let link = DeviceLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
+        let channel = DeviceChannel::open(path, cfg.baud).map_err(|cause| ClientError::Open {
             port: path.to_owned(),
             cause,
         })?;
-        Self::over(link, cfg)
+        Self::over(channel, cfg)
     }
 }
 
-impl Client<DeviceLink> {
+impl Client<DeviceChannel> {
     /// Opens `path` (or the session of the broker serving it) and sends
     /// [`Command::EStop`] as the very first frame — before any
     /// ping, version check or other handshake, so it works on a device that speaks
@@ -81,11 +82,11 @@ impl Client<DeviceLink> {
     /// e-stop, or a link error.
     pub fn estop_first(path: &str, cfg: ClientConfig) -> Result<(Self, Duration), ClientError> {
         let start = Instant::now();
-        let link = DeviceLink::open(path, cfg.baud).map_err(|cause| ClientError::Open {
+        let channel = DeviceChannel::open(path, cfg.baud).map_err(|cause| ClientError::Open {
             port: path.to_owned(),
             cause,
         })?;
-        let mut c = Self::unconnected(link, cfg);
+        let mut c = Self::unconnected(channel, cfg);
         let first_seq = c.seq.wrapping_add(1);
         let window = Duration::from_millis(u64::from(RETRY_WINDOW_MS));
         let mut seq = 0;
@@ -139,11 +140,11 @@ impl Client<DeviceLink> {
         }
     }
 }
-impl<L: Link> Client<L> {
+impl<L: Channel> Client<L> {
     /// A client over `link` that has not talked to the device yet.
-    fn unconnected(link: L, cfg: ClientConfig) -> Self {
+    fn unconnected(channel: L, cfg: ClientConfig) -> Self {
         Self {
-            link,
+            channel,
             cfg,
             rx: Decoder::new(),
             seq: initial_seq(),
@@ -151,7 +152,7 @@ impl<L: Link> Client<L> {
             responses: VecDeque::new(),
             updates: VecDeque::new(),
             gaps: GapTracker::new(0),
-            stats: LinkStats::default(),
+            stats: ChannelStats::default(),
         }
     }
 
@@ -169,8 +170,8 @@ impl<L: Link> Client<L> {
     ///
     /// # Errors
     /// [`ClientError::NoAnswer`], [`ClientError::VersionMismatch`], or a link error.
-    pub fn over(link: L, cfg: ClientConfig) -> Result<Self, ClientError> {
-        let mut c = Self::unconnected(link, cfg);
+    pub fn over(channel: L, cfg: ClientConfig) -> Result<Self, ClientError> {
+        let mut c = Self::unconnected(channel, cfg);
         c.handshake()?;
         Ok(c)
     }
@@ -185,7 +186,7 @@ impl<L: Link> Client<L> {
     /// The port's name.
     #[must_use]
     pub fn port(&self) -> &str {
-        self.link.name()
+        self.channel.name()
     }
 
     /// The settings in force.
@@ -201,9 +202,9 @@ impl<L: Link> Client<L> {
 
     /// What the client has seen on the link since it connected.
     #[must_use]
-    pub fn stats(&self) -> LinkStats {
+    pub fn stats(&self) -> ChannelStats {
         let s = self.rx.stats();
-        LinkStats {
+        ChannelStats {
             frames_ok: s.ok,
             bad_crc: s.bad_crc,
             truncated: s.truncated,
@@ -213,8 +214,8 @@ impl<L: Link> Client<L> {
     }
 
     /// The link, e.g. to inject bytes in a test.
-    pub fn link_mut(&mut self) -> &mut L {
-        &mut self.link
+    pub fn channel_mut(&mut self) -> &mut L {
+        &mut self.channel
     }
 
     fn next_seq(&mut self) -> u32 {
@@ -225,12 +226,12 @@ impl<L: Link> Client<L> {
     fn io_error(&self, doing: String, source: std::io::Error) -> ClientError {
         if error::is_hangup(&source) {
             ClientError::Disconnected {
-                port: self.link.name().to_owned(),
+                port: self.channel.name().to_owned(),
                 doing,
             }
         } else {
             ClientError::Io {
-                port: self.link.name().to_owned(),
+                port: self.channel.name().to_owned(),
                 doing,
                 cause: source,
             }
@@ -243,7 +244,7 @@ impl<L: Link> Client<L> {
         let mut bytes = Vec::with_capacity(frame.len() + 1);
         bytes.push(0);
         bytes.extend_from_slice(frame);
-        self.link
+        self.channel
             .send(&bytes)
             .map_err(|e| self.io_error(doing(), e))
     }
@@ -257,7 +258,7 @@ impl<L: Link> Client<L> {
     ) -> Result<(), ClientError> {
         let mut buf = [0u8; 4096];
         let n = self
-            .link
+            .channel
             .recv(&mut buf, timeout)
             .map_err(|e| self.io_error(doing(), e))?;
         for &b in buf.get(..n).unwrap_or(&[]) {
@@ -438,13 +439,13 @@ impl<L: Link> Client<L> {
                 if garbled > 0 {
                     // Frames with good CRCs that are not our messages: another protocol.
                     return Err(ClientError::Undecodable {
-                        port: self.link.name().to_owned(),
+                        port: self.channel.name().to_owned(),
                         frames: garbled,
                         host: PROTOCOL_VERSION,
                     });
                 }
                 return Err(ClientError::NoAnswer {
-                    port: self.link.name().to_owned(),
+                    port: self.channel.name().to_owned(),
                     attempts,
                     waited: start.elapsed(),
                 });
@@ -456,7 +457,7 @@ impl<L: Link> Client<L> {
         if self.cfg.check_version && info.protocol_version != PROTOCOL_VERSION {
             let v = info.version;
             return Err(ClientError::VersionMismatch {
-                port: self.link.name().to_owned(),
+                port: self.channel.name().to_owned(),
                 device: info.protocol_version,
                 host: PROTOCOL_VERSION,
                 firmware: info.firmware.as_str().to_owned(),
@@ -477,14 +478,14 @@ impl<L: Link> Client<L> {
     pub fn reconnect(&mut self, timeout: Duration) -> Result<(), ClientError> {
         let start = Instant::now();
         loop {
-            let err = match self.link.reopen() {
+            let err = match self.channel.reopen() {
                 Ok(()) => match self.handshake() {
                     Ok(()) => return Ok(()),
                     Err(e @ ClientError::VersionMismatch { .. }) => return Err(e),
                     Err(e) => e,
                 },
                 Err(cause) => ClientError::Open {
-                    port: self.link.name().to_owned(),
+                    port: self.channel.name().to_owned(),
                     cause,
                 },
             };

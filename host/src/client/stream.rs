@@ -3,9 +3,9 @@
 
 use std::time::{Duration, Instant};
 
-use super::{Client, ClientError, Link, Update};
+use super::{Channel, Client, ClientError, Update};
 
-impl<L: Link> Client<L> {
+impl<L: Channel> Client<L> {
     /// The next item of the telemetry stream, waiting up to `timeout` for one.
     ///
     /// # Errors
@@ -48,13 +48,13 @@ impl<L: Link> Client<L> {
 }
 
 /// The telemetry stream for a while ([`Client::updates`]).
-pub struct Updates<'a, L: Link> {
+pub struct Updates<'a, L: Channel> {
     client: &'a mut Client<L>,
     deadline: Instant,
     failed: bool,
 }
 
-impl<L: Link> Iterator for Updates<'_, L> {
+impl<L: Channel> Iterator for Updates<'_, L> {
     type Item = Result<Update, ClientError>;
 
     fn next(&mut self) -> Option<Self::Item> {

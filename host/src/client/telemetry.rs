@@ -44,7 +44,7 @@ pub struct Gap {
 
 /// Counts of what the client saw on the link (wrapping, since connect).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct LinkStats {
+pub struct ChannelStats {
     /// Frames with a good CRC.
     pub frames_ok: u32,
     /// Frames dropped for a bad CRC.

@@ -53,7 +53,7 @@ impl Fake {
     }
 }
 
-impl Link for Fake {
+impl Channel for Fake {
     fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
         for &b in bytes {
             if let Some(Ok(p)) = self.rx.push(b) {
@@ -183,7 +183,7 @@ fn connect_retries_pings_until_answered() {
         basic(PROTOCOL_VERSION, r, o);
     });
     assert_eq!(
-        c.link
+        c.channel
             .requests
             .iter()
             .filter(|r| matches!(r.command, Command::Ping { .. }))
@@ -272,7 +272,7 @@ fn requests_are_retried_with_the_same_seq() {
     assert_eq!(c.gains().unwrap(), test_gains());
     assert_eq!(c.stats().retries, 2);
     let seqs: Vec<u32> = c
-        .link
+        .channel
         .requests
         .iter()
         .filter(|r| matches!(r.command, Command::GetGains))
@@ -299,10 +299,10 @@ fn no_retry_is_sent_after_the_retry_window() {
     c.set_config(cfg);
     let e = c.clear_fault(wire::Fault::EStop).unwrap_err();
     let sent: Vec<std::time::Instant> = c
-        .link
+        .channel
         .requests
         .iter()
-        .zip(&c.link.arrived)
+        .zip(&c.channel.arrived)
         .filter(|(r, _)| matches!(r.command, Command::ClearFault { .. }))
         .map(|(_, t)| *t)
         .collect();
@@ -350,7 +350,9 @@ fn a_device_frame_error_resends_at_once() {
         if matches!(r.command, Command::GetGains) {
             if first {
                 first = false;
-                o.push(Out::Msg(DeviceMsg::FrameDropped(wire::LinkError::BadCrc)));
+                o.push(Out::Msg(DeviceMsg::FrameDropped(
+                    wire::ChannelError::BadCrc,
+                )));
                 return;
             }
             o.push(reply(r, Ok(Reply::Gains(test_gains()))));
@@ -387,7 +389,7 @@ fn moves_are_retried_with_one_seq_and_timeouts_say_what() {
     // Sent three times with one sequence number: the device executes it once and
     // answers the copies with the stored reply.
     let seqs: Vec<u32> = c
-        .link
+        .channel
         .requests
         .iter()
         .filter(|r| matches!(r.command, Command::MoveToPose { .. }))
@@ -555,7 +557,7 @@ fn wait_move_stops_on_cancel_and_notices_a_restart() {
     let id = c
         .jog(
             [0.0; 6],
-            wire::JogFrame::WorldAligned,
+            wire::ReferenceFrame::WorldAligned,
             Duration::from_secs(1),
         )
         .unwrap();
@@ -706,7 +708,7 @@ fn scaled_moves_accept_move_started_and_are_sent_once() {
         .unwrap();
     assert_eq!((p.move_id, p.duration), (9, None));
     // Silence: retried with the same seq (the device executes it once), then an error.
-    let before = c.link_mut().requests.len();
+    let before = c.channel_mut().requests.len();
     let tol = Tolerance {
         position: 1e-3,
         orientation: 1e-2,
@@ -725,8 +727,8 @@ fn scaled_moves_accept_move_started_and_are_sent_once() {
         ),
         "{e}"
     );
-    assert_eq!(c.link_mut().requests.len(), before + 3);
-    let last: Vec<u32> = c.link_mut().requests[before..]
+    assert_eq!(c.channel_mut().requests.len(), before + 3);
+    let last: Vec<u32> = c.channel_mut().requests[before..]
         .iter()
         .map(|r| r.seq)
         .collect();
@@ -921,7 +923,7 @@ fn set_model_retries_busy_and_then_gives_up() {
     let m = Model::from_chain(&planar_2r());
     assert!(c.set_model(&m).is_ok());
     let sent = |c: &Client<Fake>| {
-        c.link
+        c.channel
             .requests
             .iter()
             .filter(|r| matches!(r.command, Command::SetModel(_)))

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use chasles_wire::{Event, Mode, MoveStatus, Telemetry, WirePose};
 
-use super::{Client, ClientError, Link, Update};
+use super::{Channel, Client, ClientError, Update};
 
 /// How [`Client::wait_move`] waits.
 #[derive(Clone, Copy, Debug)]
@@ -64,7 +64,7 @@ pub fn pose_errors(target: &WirePose, actual: &WirePose) -> (f64, f64) {
     a.error_to(&target.to_pose_unchecked::<f64>())
 }
 
-impl<L: Link> Client<L> {
+impl<L: Channel> Client<L> {
     /// Waits until move `move_id` ends (and, when it was stopped, until the arm has
     /// finished decelerating), polling the state and sending a heartbeat every
     /// `opts.poll` (the heartbeat keeps the device's watchdog fed: this client owns the
@@ -97,7 +97,7 @@ impl<L: Link> Client<L> {
                 let went_back = last_tick.is_some_and(|t| s.tick.wrapping_sub(t) >= 1 << 31);
                 if went_back || s.last_move.id < move_id {
                     return Err(ClientError::DeviceRestarted {
-                        port: self.link.name().to_owned(),
+                        port: self.channel.name().to_owned(),
                         from: last_tick.unwrap_or(0),
                         to: s.tick,
                     });
@@ -138,7 +138,7 @@ impl<L: Link> Client<L> {
                     }
                     Update::Restarted { from, to } => {
                         return Err(ClientError::DeviceRestarted {
-                            port: self.link.name().to_owned(),
+                            port: self.channel.name().to_owned(),
                             from,
                             to,
                         });

@@ -22,10 +22,10 @@ use std::sync::mpsc::{Receiver, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use chasles_wire::{JogFrame, Mode, Telemetry};
+use chasles_wire::{Mode, ReferenceFrame, Telemetry};
 
 use crate::client::{
-    chain_from_model, flag_names, Client, ClientConfig, ClientError, LinkStats, Update,
+    chain_from_model, flag_names, ChannelStats, Client, ClientConfig, ClientError, Update,
 };
 use crate::motion::{self, JOG_LEASE, JOG_RENEW};
 
@@ -109,14 +109,14 @@ pub struct Bridge {
     latest: Option<Telemetry>,
 }
 
-fn wire_frame(f: JogFrameName) -> JogFrame {
+fn wire_frame(f: JogFrameName) -> ReferenceFrame {
     match f {
-        JogFrameName::Base => JogFrame::WorldAligned,
-        JogFrameName::Tool => JogFrame::Body,
+        JogFrameName::Base => ReferenceFrame::WorldAligned,
+        JogFrameName::Tool => ReferenceFrame::Body,
     }
 }
 
-fn quality(s: &LinkStats, rtt_ms: Option<f64>, reconnects: u64) -> LinkQuality {
+fn quality(s: &ChannelStats, rtt_ms: Option<f64>, reconnects: u64) -> LinkQuality {
     LinkQuality {
         telemetry: u64::from(s.telemetry),
         telemetry_missed: u64::from(s.telemetry_missed),

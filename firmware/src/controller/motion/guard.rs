@@ -140,11 +140,7 @@ pub(super) struct Sent {
 /// asks, `h` one control period.
 pub(super) fn step(l: &JointLimits<f32>, sent: &Sent, desired: f32, h: f32) -> Step {
     let Sent { q, v, a, .. } = *sent;
-    let lim = AxisLimits {
-        velocity: l.velocity,
-        acceleration: l.acceleration,
-        jerk: l.jerk,
-    };
+    let lim = AxisLimits::from(l);
     let jh = l.jerk * h;
     let (mut lo, mut hi) = ((a - jh).max(-l.acceleration), (a + jh).min(l.acceleration));
     if lo > hi {

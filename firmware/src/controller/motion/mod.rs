@@ -22,7 +22,7 @@ pub use plan::JOINT_MOVE_HEADROOM;
 
 use super::index_u8;
 use super::model::ArmModel;
-use super::session::{LinkSession, Priority};
+use super::session::{ChannelSession, Priority};
 use plan::LineMove;
 use state::{reached, AfterStop, Diag, Guarded, State, STOPPED};
 
@@ -36,7 +36,7 @@ pub(super) struct Ctx<'a, const N: usize> {
     pub now: u32,
     /// Where events (move finished, faulted) are queued; also what the watchdog asks
     /// how long the controlling host has been silent.
-    pub out: &'a mut LinkSession,
+    pub out: &'a mut ChannelSession,
 }
 
 /// The motion's state (see the module docs).
@@ -503,10 +503,10 @@ impl<const N: usize> Motion<N> {
     ) -> Joints<f32, N> {
         time.advance(h);
         let t = time.seconds();
-        let sample = self.traj.sample_at(&time);
+        let sample = self.traj.sample(time);
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
-        let ff = self.traj.mean_velocities(&time, h);
+        let ff = self.traj.mean_velocities(time, h);
         for (i, ((((d, s), q), l), ff)) in desired
             .iter_mut()
             .zip(sample.iter())
@@ -531,7 +531,9 @@ impl<const N: usize> Motion<N> {
                 .max(-l.velocity)
                 .min(l.velocity);
         }
-        self.cmd = sample;
+        for (c, s) in self.cmd.iter_mut().zip(&sample) {
+            *c = s.state();
+        }
         self.tracking = Some(worst);
         let to_go = (target - cx.q).amax();
         self.diag = Diag {

@@ -116,7 +116,7 @@ impl<const N: usize> Motion<N> {
             // the running reference one tick on: the new move starts there.
             let mut next = t;
             next.advance(cx.model.dt());
-            self.traj.sample_at(&next)
+            self.traj.sample(next).map(|s| s.state())
         } else if moving {
             // The last command holds for this tick: start where it takes the arm.
             let dt = cx.model.dt();
@@ -367,7 +367,7 @@ impl<const N: usize> Motion<N> {
         let settle = self.settle_time(cx);
         let m = &mut self.line;
         m.t.advance(h * m.warp);
-        let st = m.profile.sample_at(&m.t);
+        let st = m.profile.sample(m.t);
         let reference = m.path.pose(st.position);
         let kin = cx.model.chain().kinematics(cx.q);
         let ep = reference.translation - kin.pose.translation;

@@ -8,15 +8,15 @@ use chasles_wire::{self as wire, DeviceMsg, Event, Fault, Mode, MotionScale, Mov
 use super::{Ctx, Motion};
 use crate::controller::config::Config;
 use crate::controller::model::ArmModel;
-use crate::controller::session::LinkSession;
-use crate::hal::ByteLink;
+use crate::controller::session::ChannelSession;
+use crate::hardware::ByteChannel;
 
 const DOF: usize = crate::model::DOF;
 
 struct Rig {
     motion: Motion<DOF>,
     model: ArmModel<DOF>,
-    out: LinkSession,
+    out: ChannelSession,
     q: Joints<f32, DOF>,
     now: u32,
 }
@@ -24,7 +24,7 @@ struct Rig {
 /// Collects what the session hands to the link.
 struct Sink(std::vec::Vec<u8>);
 
-impl ByteLink for Sink {
+impl ByteChannel for Sink {
     fn read(&mut self, _: &mut [u8]) -> usize {
         0
     }
@@ -40,7 +40,7 @@ impl Rig {
         let mut r = Self {
             motion: Motion::new(),
             model: ArmModel::try_new(chain, Config::default()).unwrap(),
-            out: LinkSession::new(0),
+            out: ChannelSession::new(0),
             q: Joints::from(crate::model::READY),
             now: 0,
         };

@@ -4,8 +4,8 @@
 //!   cause of a failure, [`JointError`]). The drivers in [`crate::drivers`] implement it
 //!   over `embedded-hal` 1.0 pins and `embedded-io` serial ports.
 //! - [`TickSource`]: the control tick and a cost counter.
-//! - [`ByteLink`]: the host link, non-blocking. [`crate::io::IoLink`] implements it for
-//!   any `embedded_io::{Read, ReadReady, Write, WriteReady}` serial port, so a UART of
+//! - [`ByteChannel`]: the byte channel to the host, non-blocking. [`crate::io::IoChannel`]
+//!   implements it for any `embedded_io::{Read, ReadReady, Write, WriteReady}` serial port, so a UART of
 //!   any HAL plugs in unchanged.
 //!
 //! All three are polled once per control tick by [`crate::run`] and must not block
@@ -92,9 +92,9 @@ pub trait TickSource {
     fn begin_step(&mut self, _tick: u32) {}
 }
 
-/// Counters of a link's receive path, reported in telemetry.
+/// Counters of a channel's receive path, reported in telemetry.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct LinkStats {
+pub struct ChannelStats {
     /// Received bytes lost before the controller saw them (receive ring full, UART
     /// overrun).
     pub rx_overruns: u32,
@@ -103,24 +103,24 @@ pub struct LinkStats {
 }
 
 /// A full-duplex byte stream (UART, pseudo-terminal, in-memory pipe). Non-blocking.
-pub trait ByteLink {
+pub trait ByteChannel {
     /// Copies received bytes into `buf`; returns how many (0 when none are waiting).
     fn read(&mut self, buf: &mut [u8]) -> usize;
     /// Queues `bytes` for sending; returns how many were accepted (the rest stays with
     /// the caller and is offered again on the next tick).
     fn write(&mut self, bytes: &[u8]) -> usize;
     /// Bytes lost and errors seen so far (wrapping). The default reports none.
-    fn stats(&self) -> LinkStats {
-        LinkStats::default()
+    fn stats(&self) -> ChannelStats {
+        ChannelStats::default()
     }
 }
 
-/// A link to no host: nothing ever arrives and everything sent is dropped. For a loop
-/// run without a host link (benches, tests, a board whose link is not wired yet).
+/// A channel to no host: nothing ever arrives and everything sent is dropped. For a
+/// loop run without a host channel (benches, tests, a board whose link is not wired yet).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct NoLink;
+pub struct NoChannel;
 
-impl ByteLink for NoLink {
+impl ByteChannel for NoChannel {
     fn read(&mut self, _: &mut [u8]) -> usize {
         0
     }
@@ -162,14 +162,14 @@ impl<T: TickSource + ?Sized> TickSource for &mut T {
     }
 }
 
-impl<T: ByteLink + ?Sized> ByteLink for &mut T {
+impl<T: ByteChannel + ?Sized> ByteChannel for &mut T {
     fn read(&mut self, buf: &mut [u8]) -> usize {
         (**self).read(buf)
     }
     fn write(&mut self, bytes: &[u8]) -> usize {
         (**self).write(bytes)
     }
-    fn stats(&self) -> LinkStats {
+    fn stats(&self) -> ChannelStats {
         (**self).stats()
     }
 }

@@ -8,7 +8,7 @@ use std::time::Duration;
 use serialport::{ClearBuffer, SerialPort, TTYPort};
 
 /// A full-duplex byte stream with a read timeout.
-pub trait Link {
+pub trait Channel {
     /// Writes all of `bytes`.
     ///
     /// # Errors
@@ -42,7 +42,7 @@ pub trait Link {
     }
 }
 
-impl<L: Link + ?Sized> Link for Box<L> {
+impl<L: Channel + ?Sized> Channel for Box<L> {
     fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
         (**self).send(bytes)
     }
@@ -65,7 +65,7 @@ impl<L: Link + ?Sized> Link for Box<L> {
 pub const DEFAULT_BAUD: u32 = 115_200;
 
 /// A serial port or pseudo-terminal, opened raw (8N1, no flow control, exclusive).
-pub struct SerialLink {
+pub struct SerialChannel {
     /// `None` between closing and reopening (the old descriptor must be closed first:
     /// it holds the port's lock).
     port: Option<TTYPort>,
@@ -74,9 +74,9 @@ pub struct SerialLink {
     timeout: Duration,
 }
 
-impl std::fmt::Debug for SerialLink {
+impl std::fmt::Debug for SerialChannel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SerialLink")
+        f.debug_struct("SerialChannel")
             .field("path", &self.path)
             .field("baud", &self.baud)
             .finish_non_exhaustive()
@@ -99,7 +99,7 @@ fn open_port(path: &str, baud: u32, timeout: Duration) -> io::Result<TTYPort> {
     Ok(port)
 }
 
-impl SerialLink {
+impl SerialChannel {
     /// Opens `path` at `baud`.
     ///
     /// # Errors
@@ -116,7 +116,7 @@ impl SerialLink {
     }
 }
 
-/// One read from a stream whose read timeout is set, as [`Link::recv`] reports it:
+/// One read from a stream whose read timeout is set, as [`Channel::recv`] reports it:
 /// `Ok(0)` when nothing came in time (a timeout, or a signal), and a hang-up (a read
 /// of 0 bytes after poll said readable: the other end is gone) as `UnexpectedEof`.
 ///
@@ -142,7 +142,7 @@ fn closed() -> io::Error {
     io::Error::new(io::ErrorKind::NotConnected, "the port is closed")
 }
 
-impl SerialLink {
+impl SerialChannel {
     /// The open port's file descriptor (for the broker's `poll` loop).
     pub(crate) fn raw_fd(&self) -> io::Result<std::os::unix::io::RawFd> {
         use std::os::unix::io::AsRawFd;
@@ -162,7 +162,7 @@ impl SerialLink {
     }
 }
 
-impl Link for SerialLink {
+impl Channel for SerialChannel {
     fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.port_with_timeout(Duration::from_millis(500))?
             .write_all(bytes)
@@ -194,14 +194,14 @@ impl Link for SerialLink {
 /// How `chasles` reaches a device: the serial port itself, or a session with the port
 /// broker that holds it ([`crate::broker`]).
 #[derive(Debug)]
-pub enum DeviceLink {
+pub enum DeviceChannel {
     /// The port, opened exclusively by this program.
-    Serial(SerialLink),
+    Serial(SerialChannel),
     /// A session with `chasles serve`, which holds the port.
-    Broker(crate::broker::BrokerLink),
+    Broker(crate::broker::BrokerChannel),
 }
 
-impl DeviceLink {
+impl DeviceChannel {
     /// `unix:PATH`: the broker on that socket. Otherwise the broker serving `path` when
     /// one answers on [`socket_for`](crate::broker::socket_for)`(path)`, else the port
     /// itself at `baud`.
@@ -217,12 +217,12 @@ impl DeviceLink {
     pub fn open(path: &str, baud: u32) -> io::Result<Self> {
         let socket = crate::broker::socket_for(path);
         if path.starts_with(crate::broker::SOCKET_PREFIX) {
-            return Ok(Self::Broker(crate::broker::BrokerLink::connect(
+            return Ok(Self::Broker(crate::broker::BrokerChannel::connect(
                 &socket, path,
             )?));
         }
         if std::fs::symlink_metadata(&socket).is_ok() {
-            match crate::broker::BrokerLink::connect(&socket, path) {
+            match crate::broker::BrokerChannel::connect(&socket, path) {
                 Ok(b) => return Ok(Self::Broker(b)),
                 Err(e) if e.kind() == io::ErrorKind::PermissionDenied => eprintln!(
                     "chasles: not using the broker socket {}: {e}; opening {path} directly",
@@ -232,7 +232,7 @@ impl DeviceLink {
                 Err(_) => {}
             }
         }
-        Ok(Self::Serial(SerialLink::open(path, baud)?))
+        Ok(Self::Serial(SerialChannel::open(path, baud)?))
     }
 
     /// True when the link is a broker session.
@@ -241,7 +241,7 @@ impl DeviceLink {
         matches!(self, Self::Broker(_))
     }
 
-    fn inner(&mut self) -> &mut dyn Link {
+    fn inner(&mut self) -> &mut dyn Channel {
         match self {
             Self::Serial(l) => l,
             Self::Broker(l) => l,
@@ -249,7 +249,7 @@ impl DeviceLink {
     }
 }
 
-impl Link for DeviceLink {
+impl Channel for DeviceChannel {
     fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.inner().send(bytes)
     }

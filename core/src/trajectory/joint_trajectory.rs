@@ -1,7 +1,7 @@
 //! N joints on one clock: all start now and finish together.
 
 use super::profile::Axis;
-use super::{AxisLimits, AxisState, MoveTime, Profile, TrajectoryError};
+use super::{AxisLimits, AxisState, MoveTime, Profile, Sample, TrajectoryError};
 use crate::scalar::Real;
 
 /// Rounds of the common-duration search: each blocked round moves the duration to a
@@ -147,36 +147,26 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         &self.profiles
     }
 
-    /// The joint states at `t` (clamped to `[0, duration]`).
+    /// Each joint's state and jerk at `t`, seconds or a compensated [`MoveTime`]
+    /// (see [`Profile::sample`]).
     #[must_use]
-    pub fn sample(&self, t: T) -> [AxisState<T>; N] {
-        self.sample_at(&MoveTime::at(t))
-    }
-
-    /// The joint states at `t` written into `out` (no array move).
-    pub fn sample_into(&self, t: T, out: &mut [AxisState<T>; N]) {
+    pub fn sample(&self, t: impl Into<MoveTime<T>>) -> [Sample<T>; N] {
+        let t = t.into();
+        // By reference: `profiles.map` would copy every profile first.
+        let mut out = [Sample::new(AxisState::at_rest(T::zero()), T::zero()); N];
         for (o, p) in out.iter_mut().zip(&self.profiles) {
             *o = p.sample(t);
-        }
-    }
-
-    /// Each joint's mean velocity over `[t, t + dt]` (see [`Profile::mean_velocity`]).
-    #[must_use]
-    pub fn mean_velocities(&self, t: &MoveTime<T>, dt: T) -> [T; N] {
-        let mut out = [T::zero(); N];
-        for (o, p) in out.iter_mut().zip(&self.profiles) {
-            *o = p.mean_velocity(t, dt);
         }
         out
     }
 
-    /// The joint states at a compensated time (see [`Profile::sample_at`]).
+    /// Each joint's mean velocity over `[t, t + dt]` (see [`Profile::mean_velocity`]).
     #[must_use]
-    pub fn sample_at(&self, t: &MoveTime<T>) -> [AxisState<T>; N] {
-        // By reference: `profiles.map` would copy every profile first.
-        let mut out = [AxisState::at_rest(T::zero()); N];
+    pub fn mean_velocities(&self, t: impl Into<MoveTime<T>>, dt: T) -> [T; N] {
+        let t = t.into();
+        let mut out = [T::zero(); N];
         for (o, p) in out.iter_mut().zip(&self.profiles) {
-            *o = p.sample_at(t);
+            *o = p.mean_velocity(t, dt);
         }
         out
     }

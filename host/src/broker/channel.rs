@@ -1,22 +1,22 @@
-//! The client's side of a broker session: a [`Link`] over the broker's Unix socket.
+//! The client's side of a broker session: a [`Channel`] over the broker's Unix socket.
 
 use std::io::{self, Write};
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use crate::client::link::read_within_timeout;
-use crate::client::Link;
+use crate::client::channel::read_within_timeout;
+use crate::client::Channel;
 
 /// A session with a port broker ([`super`]), named after the port it serves.
 #[derive(Debug)]
-pub struct BrokerLink {
+pub struct BrokerChannel {
     stream: Option<UnixStream>,
     socket: PathBuf,
     name: String,
 }
 
-impl BrokerLink {
+impl BrokerChannel {
     /// Connects to the broker listening on `socket`; `name` is the port it serves (for
     /// messages). The socket's directory must be this user's and private, and the
     /// broker must run as this user.
@@ -45,7 +45,7 @@ impl BrokerLink {
     }
 }
 
-impl Link for BrokerLink {
+impl Channel for BrokerChannel {
     fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.stream()?.write_all(bytes)
     }

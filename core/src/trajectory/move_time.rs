@@ -4,7 +4,7 @@ use crate::scalar::Real;
 
 /// The time into a move (s), kept as the unevaluated sum `hi + lo` of two floats
 /// (compensated summation): advanced by `dt` every control period it stays exact to
-/// the rounding of the periods themselves, and [`super::Profile::sample_at`] reads it
+/// the rounding of the periods themselves, and [`super::Profile::sample`] reads it
 /// with the resolution of the time into the current phase, not of the whole time.
 ///
 /// A plain `f32` sum `t += dt` at 1 kHz runs 0.7 % fast from 128 s (each `1e-3` rounds
@@ -123,5 +123,12 @@ mod tests {
         let b = t.since(t0);
         assert!(a.abs() <= 1e-4, "{a}");
         assert!(((b - a) - dt).abs() <= 1e-9, "{}", b - a);
+    }
+}
+
+/// `t` seconds into a move ([`MoveTime::at`]).
+impl<T: Real> From<T> for MoveTime<T> {
+    fn from(t: T) -> Self {
+        Self::at(t)
     }
 }
