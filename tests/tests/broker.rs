@@ -2,7 +2,8 @@
 //! of observers on one controller, against the host simulator (and the QEMU image when
 //! `CHASLES_QEMU_ELF` is set). What it must show:
 //! - an observer's queries are answered but never keep a dead host's move alive;
-//! - an observer cannot move the arm or clear a fault (`NotController`), but may e-stop;
+//! - an observer cannot move the arm or clear a fault (`NotController`), but may stop
+//!   it (ramped) or e-stop it;
 //! - a controller that goes away gets its arm stopped with a ramp at once;
 //! - a retried request keeps its exactly-once meaning through the broker;
 //! - `chasles` commands given the port find the broker by themselves, `chasles estop`
@@ -97,7 +98,6 @@ fn observers_and_the_controller(port: &str, name: &str) {
     // A controls: its move runs. B may look, not touch.
     let id = a.move_joints(&FAR).expect("the controller moves");
     assert_eq!(refused(b.move_joints(&FAR)), Refusal::NotController);
-    assert_eq!(refused(b.stop()), Refusal::NotController);
     assert_eq!(refused(b.heartbeat()), Refusal::NotController);
     assert_eq!(b.state().unwrap().mode, Mode::JointMove);
 
@@ -135,6 +135,19 @@ fn observers_and_the_controller(port: &str, name: &str) {
     b.move_joints(&[0.5, -1.0, 1.0, 0.0, 0.5, 0.0])
         .expect("B moves");
     assert_eq!(refused(a.move_joints(&FAR)), Refusal::NotController);
+    // A, an observer, stops B's move (ramped, no e-stop latched) without taking control.
+    a.stop().expect("anyone may stop the arm");
+    let (s, _) = poll_until(
+        &mut b,
+        Duration::from_secs(8),
+        Duration::from_millis(20),
+        |s| s.mode != Mode::JointMove && s.mode != Mode::Stopping,
+    );
+    assert_eq!(s.last_move.status, MoveStatus::Stopped, "{s:?}");
+    assert_eq!(s.fault, None, "{s:?}");
+    assert_eq!(refused(a.move_joints(&FAR)), Refusal::NotController);
+    b.move_joints(&[0.5, -1.0, 1.0, 0.0, 0.5, 0.0])
+        .expect("B still controls");
     a.estop().expect("anyone may e-stop");
     let s = b.state().unwrap();
     assert_eq!(s.fault, Some(Fault::EStop));
@@ -462,8 +475,54 @@ fn commands_share_the_port(port: &str, name: &str) {
         latency < Duration::from_millis(250),
         "e-stop took {latency:?} from the command's start"
     );
-    mv.wait().fails(1, &["ended Aborted"]);
+    mv.wait().fails(1, &["ended aborted by a fault"]);
     watch.clear_fault(Fault::EStop).unwrap();
+}
+
+/// `chasles record` through `chasles serve` holds control while it records: a
+/// `chasles jog` beside it is refused; with --observe it records beside the jog.
+fn a_recording_holds_control(port: &str, name: &str) {
+    let (_serve, socket, dir) = serve(port, name);
+    let on = |args: &[&str]| Chasles::on(port, args).env("CHASLES_BROKER_DIR", &dir);
+    let csv = dir.join("held.csv");
+    let t0 = Instant::now();
+    let mut rec = on(&["record", "--seconds", "4.5", "--csv", csv.to_str().unwrap()]).spawn();
+    // Once it runs (connected, its first heartbeat sent), a jog beside it is refused.
+    std::thread::sleep(Duration::from_millis(1200));
+    let jog = on(&["jog", "--twist", "0.02,0,0,0,0,0", "--for", "0.3"]).run();
+    jog.fails(1, &["another session controls the device", "chasles serve"]);
+    // It renews its lease: still refused past the broker's 2 s lease of a first
+    // heartbeat alone.
+    std::thread::sleep(Duration::from_millis(3300).saturating_sub(t0.elapsed()));
+    let jog = on(&["jog", "--twist", "0.02,0,0,0,0,0", "--for", "0.3"]).run();
+    jog.fails(1, &["another session controls the device"]);
+    let mut watch = session(&socket);
+    assert_ne!(watch.state().unwrap().mode, Mode::Jog);
+    let out = rec.wait();
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    assert!(out.stdout.contains("recorded"), "{}", out.stdout);
+
+    // --observe: the jog beside it runs, and the recording sees it move.
+    let csv = dir.join("observed.csv");
+    let mut rec = on(&[
+        "record",
+        "--seconds",
+        "2.5",
+        "--observe",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ])
+    .spawn();
+    std::thread::sleep(Duration::from_millis(1000));
+    let jog = on(&["jog", "--twist", "0.02,0,0,0,0,0", "--for", "0.5", "--json"])
+        .run()
+        .json();
+    assert_eq!(jog["status"], "Stopped", "{jog}");
+    let out = rec.wait();
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.contains(",Jog,"), "the recording did not see the jog");
 }
 
 #[test]
@@ -474,6 +533,7 @@ fn broker_on_the_host_simulator() {
     a_controller_that_goes_away_is_stopped(sim.port(), "broker-sim-2");
     a_retry_through_the_broker_is_still_exactly_once(sim.port(), "broker-sim-3");
     commands_share_the_port(sim.port(), "broker-sim-4");
+    a_recording_holds_control(sim.port(), "broker-sim-5");
     sim.stop();
 }
 

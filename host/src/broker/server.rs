@@ -522,7 +522,10 @@ impl Broker {
             self.estop(id, req.seq);
             return;
         }
-        if !req.command.is_query() {
+        // A ramped stop, like the e-stop, is anyone's: an observer (a second
+        // terminal, a dashboard) can always halt the arm without latching an e-stop.
+        // It neither needs nor takes control.
+        if !req.command.is_query() && req.command != Command::Stop {
             match self.controller {
                 Some((owner, at)) if owner != id && at.elapsed() < CONTROL_LEASE => {
                     self.reply(id, req.seq, Err(Refusal::NotController));

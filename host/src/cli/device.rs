@@ -9,6 +9,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use chasles_core::so3;
 use chasles_host::client::{Client, ClientConfig, ClientError};
+use chasles_host::text::{self, JointNames};
 use chasles_wire::{Info, Telemetry, WirePose};
 use clap::Args;
 use serde_json::{json, Value};
@@ -173,6 +174,7 @@ pub fn state_json(info: &Info, t: &Telemetry) -> Value {
         "time_s": f64::from(t.tick) / f64::from(info.tick_hz.max(1)),
         "mode": format!("{:?}", t.mode),
         "fault": t.fault.map(|f| format!("{f:?}")),
+        "fault_text": t.fault.map(|f| text::fault(f, &JointNames::numbered())),
         "flags": flag_names(t.flags),
         "positions": nice_all(&t.positions),
         "velocities": nice_all(&t.velocities),
@@ -204,25 +206,26 @@ pub fn state_text(info: &Info, t: &Telemetry) -> String {
         info.tick_hz,
         t.tick
     );
+    let names = JointNames::numbered();
     let fault = t
         .fault
-        .map_or_else(|| "none".to_owned(), |f| format!("{f:?}"));
+        .map_or_else(|| "none".to_owned(), |f| text::fault(f, &names));
     let fl = flag_names(t.flags);
     let _ = writeln!(
         s,
-        "mode {:?}   fault {fault}   flags {}   last move #{} {:?}",
-        t.mode,
+        "mode: {}   fault: {fault}   flags: {}   last move: #{} {}",
+        text::mode(t.mode),
         if fl.is_empty() {
             "-".into()
         } else {
             fl.join(",")
         },
         t.last_move.id,
-        t.last_move.status
+        text::move_status(t.last_move.status)
     );
     let _ = writeln!(s, "\n  joint   position (rad)   velocity (rad/s)");
     for (i, (q, v)) in t.positions.iter().zip(t.velocities.iter()).enumerate() {
-        let _ = writeln!(s, "  q{:<5} {q:>14.6}   {v:>16.6}", i + 1);
+        let _ = writeln!(s, "  {:<6} {q:>14.6}   {v:>16.6}", names.name(i));
     }
     let (xyz, rpy) = xyz_rpy(&t.tool);
     let _ = writeln!(
@@ -245,8 +248,20 @@ pub fn state_text(info: &Info, t: &Telemetry) -> String {
     };
     let _ = writeln!(
         s,
-        "counters  frames {}  crc {}  truncated {}  oversized {}  undecodable {}  tx dropped {}  overruns {}  step cost {} {unit} (worst {})",
-        c.frames_ok, c.crc_errors, c.truncated, c.oversized, c.undecodable, c.tx_dropped, c.loop_overruns, c.last_step_cost, c.worst_step_cost
+        "device counters since boot ({secs:.1} s ago):\n  frames received {}   dropped: bad crc {}, truncated {}, oversized {}, undecodable {}\n  \
+         replies/telemetry dropped (tx queue full) {}   received bytes lost {}   serial errors {}\n  \
+         control ticks missed {}   step cost {} {unit} (worst {})",
+        c.frames_ok,
+        c.crc_errors,
+        c.truncated,
+        c.oversized,
+        c.undecodable,
+        c.tx_dropped,
+        c.rx_overruns,
+        c.link_errors,
+        c.loop_overruns,
+        c.last_step_cost,
+        c.worst_step_cost
     );
     s
 }
@@ -289,7 +304,7 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
                 "the arm is still stopping, or (through `chasles serve`) too many requests are in flight; try again in a moment"
             }
             Refusal::JointOutOfLimits { .. } => {
-                "`chasles model show` lists the joints' limits (joints count from 0)"
+                "`chasles model show` lists the joints' limits"
             }
             Refusal::WrongMode { .. } => "stop the arm first (`chasles stop`)",
             Refusal::OutOfRange { param } => {
@@ -311,6 +326,11 @@ pub fn with_hint(err: anyhow::Error) -> anyhow::Error {
             "`chasles state` shows what the arm is doing now"
         }
         ClientError::Disconnected { .. } => "restart the controller and run the command again",
+        ClientError::Open { port, cause } if chasles_host::client::error::is_busy(cause) => {
+            return anyhow::anyhow!(
+                "{err:#}; another program holds {port}, e.g. a `chasles serve` (commands reach the arm through a running `chasles serve` of the same user and CHASLES_BROKER_DIR) or a second `chasles` command: let it finish or end it (`fuser {port}` names it); `chasles estop` reaches the port anyway"
+            );
+        }
         _ => return err,
     };
     anyhow::anyhow!("{err:#}; {hint}")

@@ -4,11 +4,12 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Result};
-use chasles_wire::{Model, ModelError, WireChainError, WireInertia};
-
-use chasles_host::client::{model_difference, model_from_chain};
+use chasles_host::client::{model_difference, model_from_chain, ClientError};
 use chasles_host::joint_limits::{self, JointLimitsError};
+use chasles_host::text::{self, JointNames};
 use chasles_host::urdf::{self, UrdfDynamics, UrdfError};
+use chasles_wire::WireChainError;
+use chasles_wire::{Model, ModelError, WireInertia};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
@@ -28,8 +29,12 @@ enum ModelCommand {
     /// acceleration and jerk limits from a MoveIt joint_limits.yaml if given, validate
     /// it, upload it, read it back and compare; when the URDF has <inertial>s, upload
     /// the links' inertias too (the device then reports gravity torques).
+    #[command(
+        after_help = "Example:\n  chasles model upload --urdf ur5.urdf --base base_link --tip tool0 --joint-limits joint_limits.yaml --port /dev/ttyACM0"
+    )]
     Upload(UploadArgs),
     /// Print the device's active model: screws, home pose, limits.
+    #[command(after_help = "Example:\n  chasles model show --port /dev/ttyACM0")]
     Show(ShowArgs),
 }
 
@@ -68,12 +73,13 @@ pub fn run(args: &ModelArgs) -> Result<()> {
     }
 }
 
-fn model_usage(e: ModelError, chain: &ChainArgs) -> UsageError {
+fn model_usage(e: ModelError, chain: &ChainArgs, joints: &[String]) -> UsageError {
     let what = format!(
-        "the chain {} -> {} of {} cannot be used by the device: {e}",
+        "the chain {} -> {} of {} cannot be used by the device: {}",
         chain.base,
         chain.tip,
-        chain.urdf.display()
+        chain.urdf.display(),
+        text::model_error(e, &JointNames::new(joints.to_vec()))
     );
     let todo = match e {
         ModelError::Chain(
@@ -144,13 +150,15 @@ fn upload(a: &UploadArgs) -> Result<()> {
         eprintln!("chasles: warning: {w}");
     }
     let inertias = dynamics.as_ref().map(wire_inertias);
-    let mut model = model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain))?;
+    let mut model =
+        model_from_chain(&arm.chain).map_err(|e| model_usage(e, &a.chain, &arm.joint_names))?;
     if let Some(path) = &a.joint_limits {
         let file = joint_limits::load(path).map_err(|e| joint_limits_usage(&e))?;
         file.apply_to_model(&arm.joint_names, &mut model)
             .map_err(|e| joint_limits_usage(&e))?;
         // Validated again, as the device will, with the new limits.
-        chasles_host::client::chain_from_model(&model).map_err(|e| model_usage(e, &a.chain))?;
+        chasles_host::client::chain_from_model(&model)
+            .map_err(|e| model_usage(e, &a.chain, &arm.joint_names))?;
     }
     let mut client = a.device.connect()?;
     let dof = usize::from(client.info().dof);
@@ -167,7 +175,17 @@ fn upload(a: &UploadArgs) -> Result<()> {
         )
         .into());
     }
-    client.set_model(&model)?;
+    client.set_model(&model).map_err(|e| {
+        // The device numbers joints; the URDF names them.
+        let names = JointNames::new(arm.joint_names.clone());
+        match e {
+            ClientError::Refused { .. } => anyhow::anyhow!(
+                "{}; fix the URDF or its --joint-limits",
+                text::client_error(&e, &names)
+            ),
+            e => e.into(),
+        }
+    })?;
     let back = client.model()?;
     let diff = model_difference(&model, &back);
     if diff > READBACK_TOLERANCE {

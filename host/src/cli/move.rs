@@ -9,6 +9,7 @@ use anyhow::{bail, Result};
 use chasles_core::Pose;
 use chasles_host::client::PosePath;
 use chasles_host::motion::{check_joint_count, run_move, MoveOptions, MoveResult, Target};
+use chasles_host::text;
 use chasles_wire::{Tolerance, WirePose};
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -26,9 +27,15 @@ pub struct MoveArgs {
 #[derive(Debug, Subcommand)]
 enum MoveCommand {
     /// Move the joints to positions (jerk-limited, all joints finishing together).
+    #[command(
+        after_help = "Example:\n  chasles move joints 0 -1.57 1.57 0 1.57 0 --speed 0.5 --port /dev/ttyACM0"
+    )]
     Joints(JointsArgs),
     /// Move the tool to a pose on a straight line (or --joint-space), done inside a
     /// tolerance.
+    #[command(
+        after_help = "Example:\n  chasles move pose --xyz 0.4,0.1,0.3 --rpy 3.14,0,0 --port /dev/ttyACM0"
+    )]
     Pose(PoseArgs),
 }
 
@@ -149,16 +156,17 @@ fn go(c: &Common, target: Target) -> Result<()> {
     }
     if r.cancelled {
         return Err(Interrupted::new(format!(
-            "move #{} stopped by Ctrl-C ({:?})",
-            r.move_id, r.status
+            "move #{} stopped by Ctrl-C ({})",
+            r.move_id,
+            text::move_status(r.status)
         ))
         .into());
     }
     if !r.reached {
         bail!(
-            "move #{} ended {:?} without reaching its target (position error {:.2} mm, orientation error {:.4} rad)",
+            "move #{} ended {} without reaching its target (position error {:.2} mm, orientation error {:.4} rad)",
             r.move_id,
-            r.status,
+            text::move_status(r.status),
             r.position_error * 1e3,
             r.orientation_error
         );
@@ -199,9 +207,9 @@ fn result_text(r: &MoveResult) -> String {
         |d| format!("planned {d:.3} s"),
     );
     let mut s = format!(
-        "move #{} ({planned}) {:?} in {:.2} s: position error {:.3} mm, orientation error {:.5} rad",
+        "move #{} ({planned}) {} in {:.2} s: position error {:.3} mm, orientation error {:.5} rad",
         r.move_id,
-        r.status,
+        text::move_status(r.status),
         r.seconds,
         r.position_error * 1e3,
         r.orientation_error

@@ -213,6 +213,11 @@ impl<L: Channel> Client<L> {
         }
     }
 
+    /// The link (e.g. to ask whether it goes through `chasles serve`).
+    pub fn link(&self) -> &L {
+        &self.link
+    }
+
     /// The link, e.g. to inject bytes in a test.
     pub fn channel_mut(&mut self) -> &mut L {
         &mut self.channel

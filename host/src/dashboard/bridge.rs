@@ -28,6 +28,7 @@ use crate::client::{
     chain_from_model, flag_names, ChannelStats, Client, ClientConfig, ClientError, Update,
 };
 use crate::motion::{self, JOG_LEASE, JOG_RENEW};
+use crate::text::{self, JointNames};
 
 use super::geometry::{Matrix16, Skeleton};
 use super::hub::Hub;
@@ -241,7 +242,7 @@ impl Bridge {
             let reply = match self.execute(&job.command) {
                 Ok(r) => r,
                 Err(e) => {
-                    let r = CommandReply::refused(e.to_string());
+                    let r = CommandReply::refused(self.error_text(&e));
                     if e.is_disconnect() || matches!(e, ClientError::Timeout { .. }) {
                         failure = Some(e);
                     }
@@ -323,16 +324,23 @@ impl Bridge {
             time_s: f64::from(t.tick) / f64::from(self.client.info().tick_hz.max(1)),
             tick: t.tick,
             mode: format!("{:?}", t.mode),
+            mode_text: text::mode(t.mode).to_owned(),
             fault: t.fault.map(|x| format!("{x:?}")),
+            fault_text: t.fault.map(|x| text::fault(x, &self.joint_names())),
             flags: flag_names(t.flags),
             positions,
             velocities: t.velocities.iter().map(|x| f64::from(*x)).collect(),
+            tool_xyz: Some(tool_xyz(&t)),
+            tool_rpy: Some(tool_rpy(&t)),
             position_error: f(t.position_error),
             orientation_error: f(t.orientation_error),
             joint_error: f(t.joint_error),
             tracking_error: f(t.tracking_error),
             sigma_min: f(t.sigma_min),
-            last_move: Some((t.last_move.id, format!("{:?}", t.last_move.status))),
+            last_move: Some((
+                t.last_move.id,
+                text::move_status(t.last_move.status).to_owned(),
+            )),
             counters: Some(t.counters),
             frames,
             target: self.target,
@@ -367,7 +375,10 @@ impl Bridge {
                 // The active fault, read and cleared by name: one that latches in
                 // between is refused by the device (FaultMismatch) and shown.
                 match self.client.clear_active_fault()? {
-                    Some(fault) => Ok(CommandReply::ok(format!("cleared {fault:?}"))),
+                    Some(fault) => Ok(CommandReply::ok(format!(
+                        "cleared {}",
+                        text::fault(fault, &self.joint_names())
+                    ))),
                     None => Ok(CommandReply::refused("no fault to clear".to_owned())),
                 }
             }
@@ -424,6 +435,16 @@ impl Bridge {
         }
     }
 
+    /// The joints by the names the pages show.
+    fn joint_names(&self) -> JointNames {
+        JointNames::new(self.names.clone())
+    }
+
+    /// A failed command's message, naming joints as the pages do.
+    fn error_text(&self, e: &ClientError) -> String {
+        text::client_error(e, &self.joint_names())
+    }
+
     /// Tells the pages the device went away.
     fn lost(&mut self, e: &ClientError) {
         self.jog = None;
@@ -463,4 +484,16 @@ impl Bridge {
             }
         }
     }
+}
+
+/// The tool position of a state (m).
+fn tool_xyz(t: &Telemetry) -> [f64; 3] {
+    t.tool.translation.map(f64::from)
+}
+
+/// The tool orientation of a state as roll, pitch, yaw (rad).
+fn tool_rpy(t: &Telemetry) -> [f64; 3] {
+    let g = t.tool.to_pose_unchecked::<f64>();
+    let (r, p, y) = chasles_core::so3::to_rpy(&g.rotation);
+    [r, p, y]
 }
