@@ -103,7 +103,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
     // Through `chasles serve`, a recording holds control (a heartbeat is a control
     // command): nobody else moves the arm unnoticed while it records. Without a
     // broker the port is this program's alone anyway.
-    let hold = client.link().is_brokered() && !args.observe;
+    let hold = client.channel().is_brokered() && !args.observe;
     if hold {
         client.heartbeat().map_err(|e| match e {
             ClientError::Refused {

@@ -213,12 +213,12 @@ impl<L: Channel> Client<L> {
         }
     }
 
-    /// The link (e.g. to ask whether it goes through `chasles serve`).
-    pub fn link(&self) -> &L {
-        &self.link
+    /// The channel (e.g. to ask whether it goes through `chasles serve`).
+    pub fn channel(&self) -> &L {
+        &self.channel
     }
 
-    /// The link, e.g. to inject bytes in a test.
+    /// The channel, e.g. to inject bytes in a test.
     pub fn channel_mut(&mut self) -> &mut L {
         &mut self.channel
     }

@@ -32,10 +32,10 @@ use crate::text::{self, JointNames};
 
 use super::geometry::{Matrix16, Skeleton};
 use super::hub::Hub;
-use super::limits::RateLimiter;
 use super::protocol::{
     CommandReply, DeviceInfo, JogFrameName, LinkQuality, PageCommand, ServerMsg, StateMsg,
 };
+use super::rate_limit::RateLimiter;
 
 /// A jog with no renewal for this long is stopped by the bridge.
 pub const JOG_KEEPALIVE: Duration = Duration::from_millis(300);

@@ -24,8 +24,8 @@ pub mod bridge;
 pub mod geometry;
 pub mod http;
 pub mod hub;
-pub mod limits;
 pub mod protocol;
+pub mod rate_limit;
 pub mod viewer;
 
 use std::io::{BufReader, BufWriter};

@@ -13,8 +13,8 @@ use crate::urdf::UrdfChain;
 use super::bridge::Job;
 use super::geometry::Skeleton;
 use super::hub::Hub;
-use super::limits::RateLimiter;
 use super::protocol::{CommandReply, PageCommand, ServerMsg, StateMsg};
+use super::rate_limit::RateLimiter;
 
 /// The state is sent again this often even when nothing moves (a page that opens
 /// sees the arm at once; the page's counter shows the stream is alive).
