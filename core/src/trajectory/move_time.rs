@@ -79,6 +79,13 @@ impl<T: Real> MoveTime<T> {
     }
 }
 
+/// `t` seconds into a move ([`MoveTime::at`]).
+impl<T: Real> From<T> for MoveTime<T> {
+    fn from(t: T) -> Self {
+        Self::at(t)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,12 +130,5 @@ mod tests {
         let b = t.since(t0);
         assert!(a.abs() <= 1e-4, "{a}");
         assert!(((b - a) - dt).abs() <= 1e-9, "{}", b - a);
-    }
-}
-
-/// `t` seconds into a move ([`MoveTime::at`]).
-impl<T: Real> From<T> for MoveTime<T> {
-    fn from(t: T) -> Self {
-        Self::at(t)
     }
 }
