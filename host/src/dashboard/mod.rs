@@ -12,7 +12,7 @@
 //! - [`bridge`]: the thread that owns the device's [`Client`](crate::client::Client);
 //!   [`viewer`]: the same for a URDF without a device;
 //! - [`geometry`]: joint frames, tool frame and manipulability ellipsoid;
-//! - [`limits`]: the rate limit on commands; [`assets`]: the page's files.
+//! - [`rate_limit`]: the rate limit on commands; [`assets`]: the page's files.
 //!
 //! The server binds to loopback unless told otherwise, serves each connection on its
 //! own thread (a page holds two or three), and stops when `stop` is set. Every request
