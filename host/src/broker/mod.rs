@@ -53,14 +53,14 @@
 //!   socket only if it is still the one it made.
 //!
 //! Programs find the broker by the port: [`socket_for`] names the socket of a port, and
-//! [`DeviceLink::open`](crate::client::DeviceLink::open) goes through it when a broker
+//! [`DeviceChannel::open`](crate::client::DeviceChannel::open) goes through it when a broker
 //! answers there, else opens the port itself. `unix:PATH` names a socket directly.
 
 mod server;
 
 use std::time::Duration;
 
-pub use crate::client::BrokerLink;
+pub use crate::client::BrokerChannel;
 pub use crate::socket::{answers, socket_dir, socket_for, SOCKET_PREFIX};
 pub use server::{Broker, BrokerError};
 

@@ -29,13 +29,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use chasles_wire::{
-    self as wire, Command, Decoder, DeviceMsg, LinkError, Refusal, Request, Response,
+    self as wire, ChannelError, Command, Decoder, DeviceMsg, Refusal, Request, Response,
     RETRY_WINDOW_MS,
 };
 use nix::poll::{poll, PollFd, PollFlags};
 
 use super::{CONTROL_LEASE, MAX_IN_FLIGHT};
-use crate::client::{Link, SerialLink};
+use crate::client::{Channel, SerialChannel};
 use crate::socket::trust;
 
 /// Why a broker could not start.
@@ -226,7 +226,7 @@ pub struct Broker {
     socket_id: (u64, u64),
     uid: u32,
     listener: UnixListener,
-    link: SerialLink,
+    link: SerialChannel,
     link_up: bool,
     last_reopen: Instant,
     rx: Decoder,
@@ -322,7 +322,7 @@ impl Broker {
             port: port.to_owned(),
             cause,
         };
-        let link = SerialLink::open(port, baud).map_err(open)?;
+        let link = SerialChannel::open(port, baud).map_err(open)?;
         set_nonblocking(link.raw_fd().map_err(open)?).map_err(open)?;
         if stale {
             // Not answering (checked above): a leftover of a broker that died. Checked
@@ -509,7 +509,7 @@ impl Broker {
     /// One frame from session `id` (empty: a frame that did not check out).
     fn on_request(&mut self, id: u64, payload: &[u8]) {
         if payload.is_empty() {
-            self.send_session(id, &DeviceMsg::FrameDropped(LinkError::BadCrc));
+            self.send_session(id, &DeviceMsg::FrameDropped(ChannelError::BadCrc));
             return;
         }
         let req = match wire::decode_request(payload) {
@@ -519,7 +519,7 @@ impl Broker {
                 return;
             }
             Err((None, _)) => {
-                self.send_session(id, &DeviceMsg::FrameDropped(LinkError::Undecodable));
+                self.send_session(id, &DeviceMsg::FrameDropped(ChannelError::Undecodable));
                 return;
             }
         };

@@ -22,20 +22,20 @@ use std::sync::mpsc::{Receiver, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use chasles_wire::{JogFrame, Mode, Telemetry};
+use chasles_wire::{Mode, ReferenceFrame, Telemetry};
 
 use crate::client::{
-    chain_from_model, flag_names, Client, ClientConfig, ClientError, LinkStats, Update,
+    chain_from_model, flag_names, ChannelStats, Client, ClientConfig, ClientError, Update,
 };
 use crate::motion::{self, JOG_LEASE, JOG_RENEW};
 use crate::text::{self, JointNames};
 
 use super::geometry::{Matrix16, Skeleton};
 use super::hub::Hub;
-use super::limits::RateLimiter;
 use super::protocol::{
     CommandReply, DeviceInfo, JogFrameName, LinkQuality, PageCommand, ServerMsg, StateMsg,
 };
+use super::rate_limit::RateLimiter;
 
 /// A jog with no renewal for this long is stopped by the bridge.
 pub const JOG_KEEPALIVE: Duration = Duration::from_millis(300);
@@ -110,14 +110,14 @@ pub struct Bridge {
     latest: Option<Telemetry>,
 }
 
-fn wire_frame(f: JogFrameName) -> JogFrame {
+fn wire_frame(f: JogFrameName) -> ReferenceFrame {
     match f {
-        JogFrameName::Base => JogFrame::WorldAligned,
-        JogFrameName::Tool => JogFrame::Body,
+        JogFrameName::Base => ReferenceFrame::WorldAligned,
+        JogFrameName::Tool => ReferenceFrame::Body,
     }
 }
 
-fn quality(s: &LinkStats, rtt_ms: Option<f64>, reconnects: u64) -> LinkQuality {
+fn quality(s: &ChannelStats, rtt_ms: Option<f64>, reconnects: u64) -> LinkQuality {
     LinkQuality {
         telemetry: u64::from(s.telemetry),
         telemetry_missed: u64::from(s.telemetry_missed),

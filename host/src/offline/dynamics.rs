@@ -89,7 +89,7 @@ fn dynamics_n<const N: usize>(
     Ok(DynamicsReport {
         tau: list(model.inverse_dynamics(&q, &qd, &qdd, tip)),
         gravity_torque: list(model.gravity_torques(&q)),
-        coriolis: list(model.coriolis(&q, &qd)),
+        coriolis: list(model.coriolis_torques(&q, &qd)),
         mass_matrix: rows(&model.mass_matrix(&q)),
         total_mass: model.total_mass(),
         joint_names: d.arm.joint_names.clone(),

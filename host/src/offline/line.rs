@@ -8,8 +8,7 @@ use chasles_core::{solve_numeric, Chain, JointLimits, Joints, Pose};
 use super::fk::fk;
 use super::ik::numeric_config;
 use super::plan::{
-    axis_limits, check_period, check_plan_joints, sample_times, JointPlan, PlanError, PlanSample,
-    Sampling,
+    check_period, check_plan_joints, sample_times, JointPlan, PlanError, PlanSample, Sampling,
 };
 use crate::urdf::UrdfChain;
 use crate::with_chain;
@@ -158,7 +157,7 @@ pub fn plan_line(
         arm.dof(),
         (profile.duration(), period),
         &arm.joint_names,
-        limits.iter().map(axis_limits).collect(),
+        limits.iter().map(AxisLimits::from).collect(),
         samples,
     );
     let joint_limit_ratio = joints

@@ -175,15 +175,6 @@ pub(super) fn sample_times(duration: f64, period: f64) -> Result<Vec<f64>, PlanE
     Ok(times)
 }
 
-/// The trajectory limits of a joint's limits (its velocity, acceleration and jerk).
-pub(super) fn axis_limits(l: &JointLimits<f64>) -> AxisLimits<f64> {
-    AxisLimits {
-        velocity: l.velocity,
-        acceleration: l.acceleration,
-        jerk: l.jerk,
-    }
-}
-
 /// Checks a plan's start or end `q` (`which`) as the device would: one finite value
 /// per joint, within the position limits.
 pub(super) fn check_plan_joints(
@@ -221,7 +212,7 @@ fn plan_for<const N: usize>(
 ) -> Result<JointPlan, PlanError> {
     let start: [AxisState<f64>; N] = std::array::from_fn(|i| AxisState::at_rest(from[i]));
     let target: [f64; N] = std::array::from_fn(|i| to[i]);
-    let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| axis_limits(&limits[i]));
+    let lim: [AxisLimits<f64>; N] = std::array::from_fn(|i| AxisLimits::from(&limits[i]));
     let traj = JointTrajectory::plan_scaled(&start, &target, &lim, speed, accel)
         .map_err(PlanError::Trajectory)?;
     let mut scaled = Vec::with_capacity(N);

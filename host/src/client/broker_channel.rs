@@ -5,19 +5,19 @@ use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use super::link::read_within_timeout;
-use super::Link;
+use super::channel::read_within_timeout;
+use super::Channel;
 use crate::socket::trust;
 
 /// A session with a port broker (`chasles serve`), named after the port it serves.
 #[derive(Debug)]
-pub struct BrokerLink {
+pub struct BrokerChannel {
     stream: Option<UnixStream>,
     socket: PathBuf,
     name: String,
 }
 
-impl BrokerLink {
+impl BrokerChannel {
     /// Connects to the broker listening on `socket`; `name` is the port it serves (for
     /// messages). The socket's directory must be this user's and private, and the
     /// broker must run as this user.
@@ -46,7 +46,7 @@ impl BrokerLink {
     }
 }
 
-impl Link for BrokerLink {
+impl Channel for BrokerChannel {
     fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.stream()?.write_all(bytes)
     }

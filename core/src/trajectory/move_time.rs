@@ -4,7 +4,7 @@ use crate::scalar::Real;
 
 /// The time into a move (s), kept as the unevaluated sum `hi + lo` of two floats
 /// (compensated summation): advanced by `dt` every control period it stays exact to
-/// the rounding of the periods themselves, and [`super::Profile::sample_at`] reads it
+/// the rounding of the periods themselves, and [`super::Profile::sample`] reads it
 /// with the resolution of the time into the current phase, not of the whole time.
 ///
 /// A plain `f32` sum `t += dt` at 1 kHz runs 0.7 % fast from 128 s (each `1e-3` rounds
@@ -76,6 +76,13 @@ impl<T: Real> MoveTime<T> {
     #[must_use]
     pub fn since_time(&self, t0: &Self) -> T {
         (self.hi - t0.hi) + (self.lo - t0.lo)
+    }
+}
+
+/// `t` seconds into a move ([`MoveTime::at`]).
+impl<T: Real> From<T> for MoveTime<T> {
+    fn from(t: T) -> Self {
+        Self::at(t)
     }
 }
 
