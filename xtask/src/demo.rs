@@ -38,7 +38,7 @@ fn parse_want(args: &[String]) -> Result<(Want, Vec<String>), String> {
 }
 
 /// Builds `chasles` and `chasles-sim` (release); their directory.
-fn build_host_tools(root: &Path) -> Result<PathBuf, String> {
+pub fn build_host_tools(root: &Path) -> Result<PathBuf, String> {
     let mut c = build_chasles_release(root);
     c.args([
         "-p",
@@ -49,6 +49,21 @@ fn build_host_tools(root: &Path) -> Result<PathBuf, String> {
     c.args(["--bin", "chasles-sim"]);
     run(c, "building chasles and chasles-sim (release)")?;
     Ok(root.join("target/release"))
+}
+
+/// `cargo build --release` of the link benchmark (`host/examples/latency.rs`), into
+/// `target/release/examples/latency`.
+pub fn build_latency(root: &Path) -> Result<(), String> {
+    let mut b = cargo(root);
+    b.args([
+        "build",
+        "--release",
+        "-p",
+        "chasles-host",
+        "--example",
+        "latency",
+    ]);
+    run(b, "building the latency example (release)")
 }
 
 /// The QEMU firmware image, built through `cargo xtask firmware`, if QEMU and the
@@ -103,16 +118,7 @@ pub fn demo(root: &Path, args: &[String]) -> Result<(), String> {
 pub fn bench_link(root: &Path, args: &[String]) -> Result<(), String> {
     let (want, rest) = parse_want(args)?;
     let bin = build_host_tools(root)?;
-    let mut b = cargo(root);
-    b.args([
-        "build",
-        "--release",
-        "-p",
-        "chasles-host",
-        "--example",
-        "latency",
-    ]);
-    run(b, "building the latency example (release)")?;
+    build_latency(root)?;
     let latency = || {
         let mut c = Command::new(root.join("target/release/examples/latency"));
         c.current_dir(root)

@@ -20,7 +20,6 @@
 use std::path::Path;
 use std::process::Command;
 
-use crate::exec::{build_chasles_release, cargo, run};
 use crate::firmware::{self, Board, Figure, Sizes, FK_GOAL, STACK_BUDGET, STEP_GOAL};
 
 /// One image's row of the size table.
@@ -184,27 +183,8 @@ pub fn performance(root: &Path, args: &[String]) -> Result<(), String> {
     check_bench(&figures)?;
 
     // 3. The demo on the QEMU image.
-    let mut b = build_chasles_release(root);
-    b.args([
-        "-p",
-        "chasles-firmware",
-        "--features",
-        "chasles-firmware/sim",
-        "--bin",
-        "chasles-sim",
-    ]);
-    run(b, "building chasles and chasles-sim (release)")?;
-    let mut l = cargo(root);
-    l.args([
-        "build",
-        "--release",
-        "-p",
-        "chasles-host",
-        "--example",
-        "latency",
-    ]);
-    run(l, "building the latency example (release)")?;
-    let bin = root.join("target").join("release");
+    let bin = crate::demo::build_host_tools(root)?;
+    crate::demo::build_latency(root)?;
     let mut d = Command::new(bin.join("chasles"));
     d.current_dir(root)
         .env("CHASLES_SIM", bin.join("chasles-sim"))
