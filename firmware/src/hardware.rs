@@ -11,6 +11,7 @@
 //! All three are polled once per control tick by [`crate::run`] and must not block
 //! (a bus-servo read may wait for its replies, bounded by the driver's timeout).
 
+use crate::calibration::Calibration;
 /// Why a joint could not be read or commanded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointFault {
@@ -76,6 +77,29 @@ pub trait JointIo<const N: usize> {
     /// on and after an e-stop. The default ignores it: velocity-only drives need not
     /// implement it.
     fn feed_forward_torques(&mut self, _tau: &[f32; N]) {}
+    /// Installs the drives' calibration (raw counts ↔ joint positions, see
+    /// [`calibration`](crate::calibration)): at boot, and whenever the configuration or a
+    /// homing changes it. Drives that report joint units ([`DriveKind::Direct`](crate::wire::DriveKind::Direct))
+    /// ignore it; the default does.
+    ///
+    /// # Errors
+    /// The first joint whose drive cannot take its calibration (the old one stays).
+    fn set_calibration(&mut self, _cal: &[Calibration; N]) -> Result<(), JointError> {
+        Ok(())
+    }
+    /// The drives' raw counts (encoder counts, microsteps) for calibration and homing;
+    /// the default (drives without raw counts) reads zeros.
+    ///
+    /// # Errors
+    /// The first joint that could not be read.
+    fn read_raw(&mut self) -> Result<[i32; N], JointError> {
+        Ok([0; N])
+    }
+    /// The home (limit) switches: bit `i` set while joint `i`'s switch is pressed
+    /// (debounced by the board). The default has none.
+    fn home_switches(&mut self) -> u16 {
+        0
+    }
 }
 
 /// The monotonic control tick and a fine-grained cost counter.

@@ -62,6 +62,7 @@
 extern crate std;
 
 pub mod board;
+pub mod calibration;
 pub mod controller;
 pub mod drivers;
 pub mod hardware;

@@ -66,6 +66,7 @@ pub fn mode(m: Mode) -> &'static str {
         Mode::Jog => "jogging",
         Mode::Stopping => "stopping",
         Mode::Faulted => "faulted",
+        Mode::Homing => "homing",
     }
 }
 
@@ -111,6 +112,10 @@ pub fn fault(f: Fault, joints: &JointNames) -> String {
             "stop timeout (a ramped stop took longer than its profile)".to_owned()
         }
         Fault::Overrun => "loop overrun (too many control ticks missed in a row)".to_owned(),
+        Fault::HomingFailed { joint } => format!(
+            "homing failed on {} (its limit switch was not found within the travel limit or the timeout)",
+            joints.name(joint)
+        ),
     }
 }
 
@@ -126,6 +131,7 @@ pub fn fault_short(f: Fault, joints: &JointNames) -> String {
         Fault::TrackingError { joint } => format!("tracking error on {}", joints.name(joint)),
         Fault::StopTimeout => "stop timeout".to_owned(),
         Fault::Overrun => "loop overrun".to_owned(),
+        Fault::HomingFailed { joint } => format!("homing failed on {}", joints.name(joint)),
     }
 }
 
@@ -213,9 +219,28 @@ pub fn refusal(r: Refusal, joints: &JointNames) -> String {
             "the active fault is {}, not the one named",
             fault_short(a, joints)
         ),
+        Refusal::NotHomed { joints: mask } => format!(
+            "{} not homed or calibrated: run `chasles home` / `chasles calibrate` (jogging works at 10 % speed until then)",
+            joint_list(mask, joints)
+        ),
+        Refusal::Unconfigured => "the device is not configured: commission it (`chasles config`) and `chasles config save`, or `chasles config restore FILE`".to_owned(),
+        Refusal::DrivesEnabled => "the drives are enabled: latch the e-stop first (`chasles estop`), then commission".to_owned(),
+        Refusal::InvalidSetup { joint } => format!("the setup of {} is invalid", joints.name(joint)),
+        Refusal::NoHoming { joint: u8::MAX } => "no joint homes by a limit switch".to_owned(),
+        Refusal::NoHoming { joint } => format!("{} does not home by a limit switch", joints.name(joint)),
         // The rest name no joint, mode or fault.
         other => other.to_string(),
     }
+}
+
+/// The joints whose bits are set in `mask`, by name: `shoulder_lift, elbow`.
+#[must_use]
+pub fn joint_list(mask: u16, joints: &JointNames) -> String {
+    (0..16u8)
+        .filter(|j| mask & (1 << j) != 0)
+        .map(|j| joints.name(j).to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A client error's message, naming joints by `joints` (the error's own `Display`
@@ -248,6 +273,13 @@ pub fn command(name: &str) -> &str {
         "SetTelemetry" => "the telemetry period",
         "SetWatchdog" => "the watchdog timeout",
         "ComputeFk" => "the forward kinematics",
+        "SetHardLimits" => "the hard limits",
+        "SetJointSetup" => "the joint setup",
+        "SaveConfig" => "the configuration save",
+        "FactoryReset" => "the factory reset",
+        "Home" => "the homing",
+        "CalibrateZero" => "the calibration",
+        "ConfirmPose" => "the pose confirmation",
         other => other,
     }
 }

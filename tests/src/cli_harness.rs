@@ -112,6 +112,7 @@ impl FakeDevice {
                             telemetry_period: 0,
                             watchdog_ms: 500,
                             cost_unit: CostUnit::Nanoseconds,
+                            config: Default::default(),
                         }),
                         _ => continue,
                     };

@@ -32,6 +32,21 @@
 //! | `MoveJointsScaled`, `MoveLine` | `MovePlanned` | as `MoveJoints` / `MoveToPose`, `PathUnreachable` |
 //! | `SetInertias`      | `Done`                 | `InvalidModel(ModelError)` (count, inertia)   |
 //! | `GetInertias`      | `Inertias{links}`      |                                               |
+//! | `GetHardLimits`    | `HardLimits{limits}`   |                                               |
+//! | `SetHardLimits`    | `Done`                 | `DrivesEnabled`, `WrongJointCount`, `InvalidModel` |
+//! | `GetJointSetup`    | `JointSetup`           | `JointOutOfLimits` (no such joint)            |
+//! | `SetJointSetup`    | `Done`                 | `DrivesEnabled`, `InvalidSetup{joint}`        |
+//! | `SaveConfig`, `FactoryReset` | `Done` (started) | `DrivesEnabled`, `NoStorage`, `Busy`     |
+//! | `Home{joint}`      | `MoveStarted{move_id}` | `Unconfigured`, `NoHoming{joint}`             |
+//! | `CalibrateZero`    | `Done`                 | `DrivesEnabled`, `InvalidSetup{joint}`        |
+//! | `ConfirmPose`      | `Done`                 | `WrongJointCount`, `NotFinite`, `JointOutOfLimits` |
+//! | `GetRaw`           | `Raw{counts}`          |                                               |
+//!
+//! The device configuration ([`DeviceConfig`], in [`setup`]) is the model, the hard
+//! limits, each joint's drive calibration and homing, and the gains. An unconfigured
+//! device refuses every motion with `Unconfigured`; until every joint is homed or
+//! calibrated ([`Telemetry::ready`]) moves get `NotHomed{joints}` and jogging runs at
+//! 10 % of the limits.
 //!
 //! A refused request changes nothing on the device. Motion commands while faulted get
 //! `Faulted{fault}`, while decelerating `Busy`; `SetModel` while moving `WrongMode`.
@@ -73,6 +88,7 @@
 mod core_errors;
 pub mod frame;
 pub mod messages;
+pub mod setup;
 
 pub use core_errors::{WireChainError, WireInertiaError};
 
@@ -81,6 +97,7 @@ pub use frame::{
     MAX_FRAME, MAX_PAYLOAD,
 };
 pub use messages::*;
+pub use setup::*;
 
 use chasles_core::chain::{Chain, ChainError, JointLimits};
 use chasles_core::dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia};

@@ -21,6 +21,7 @@ use heapless::{String, Vec};
 use serde::{Deserialize, Serialize};
 
 use crate::core_errors::{WireChainError, WireInertiaError};
+use crate::setup::{ConfigStatus, JointSetup};
 
 /// The protocol version the host checks on connect ([`Info::protocol_version`]).
 ///
@@ -52,7 +53,7 @@ use crate::core_errors::{WireChainError, WireInertiaError};
 ///   [`Refusal::StaleRetry`] (appended) and never executed again; a model whose
 ///   acceleration or jerk limit is below [`MIN_ACCELERATION`] / [`MIN_JERK`] is refused
 ///   with [`ModelError::LimitBelowFloor`] (appended).
-pub const PROTOCOL_VERSION: u16 = 5;
+pub const PROTOCOL_VERSION: u16 = 6;
 
 /// How long after a request's first copy a host may send a retry of it (same sequence
 /// number, same bytes), in milliseconds. The device keeps each state-changing reply for
@@ -341,12 +342,71 @@ pub enum Command {
     /// else ([`Reply::Done`]). A host that waits on a move it started sends these;
     /// queries from observers do not keep a move alive.
     Heartbeat,
+    /// The hard limits ([`Reply::HardLimits`]).
+    GetHardLimits,
+    /// Replace the hard limits, one per joint (commissioning: only while the drives
+    /// are disabled — the e-stop latched, or the device unconfigured —
+    /// [`Refusal::DrivesEnabled`] otherwise). The active model's limits are narrowed
+    /// to fit inside them. Invalid → nothing changes.
+    SetHardLimits {
+        /// One per joint.
+        limits: Vec<WireJointLimits, MAX_JOINTS>,
+    },
+    /// One joint's drive calibration and homing ([`Reply::JointSetup`]).
+    GetJointSetup {
+        /// The joint.
+        joint: u8,
+    },
+    /// Replace one joint's drive calibration and homing (only while the drives are
+    /// disabled, as [`Command::SetHardLimits`]); the joint must be homed or
+    /// calibrated again unless `setup.calibrated`.
+    SetJointSetup {
+        /// The joint.
+        joint: u8,
+        /// Its new setup.
+        setup: JointSetup,
+    },
+    /// Write the configuration in force to storage (only while the drives are
+    /// disabled: a flash erase stalls the core). [`Reply::Done`] when the save has
+    /// started; [`Info::config`] says when it is done and whether it failed. A device
+    /// without storage refuses it ([`Refusal::NoStorage`]).
+    SaveConfig,
+    /// Erase the stored configuration and return to the board's factory one,
+    /// unconfigured (only while the drives are disabled).
+    FactoryReset,
+    /// Home `joint` (or, with `None`, every joint whose homing is a limit switch, one
+    /// after the other) by its limit switch: seek, back off, re-seek slower, set the
+    /// zero ([`Mode::Homing`]; [`Fault::HomingFailed`] when the switch is not found
+    /// within the travel limit or the timeout).
+    Home {
+        /// The joint, or all switch joints.
+        joint: Option<u8>,
+    },
+    /// Calibrate `joint`'s zero so that its present raw reading is joint position
+    /// `position` (the arm held at a reference pose, drives disabled); marks the joint
+    /// calibrated. The new zero is in [`Command::GetJointSetup`] and kept by
+    /// [`Command::SaveConfig`].
+    CalibrateZero {
+        /// The joint.
+        joint: u8,
+        /// Its position at the reference pose (rad or m).
+        position: f32,
+    },
+    /// The operator confirms the arm is at `positions`: every joint whose homing is
+    /// [`HomingMethod::AssumedPose`](crate::HomingMethod::AssumedPose) takes its position from it and is flagged as
+    /// assumed ([`Telemetry::assumed`]).
+    ConfirmPose {
+        /// One entry per joint (only the assumed-pose joints' entries are used).
+        positions: JointVec,
+    },
+    /// The drives' raw readings ([`Reply::Raw`]), for calibration.
+    GetRaw,
 }
 
 impl Command {
     /// The number of variants: a variant index at or above it is
     /// [`Refusal::UnknownCommand`].
-    pub const COUNT: u32 = 21;
+    pub const COUNT: u32 = 31;
 
     /// True for the read-only queries (ping, info, model, state, gains, FK,
     /// inertias): they change nothing on the device, may be executed any number of
@@ -363,6 +423,9 @@ impl Command {
                 | Self::GetGains
                 | Self::ComputeFk { .. }
                 | Self::GetInertias
+                | Self::GetHardLimits
+                | Self::GetJointSetup { .. }
+                | Self::GetRaw
         )
     }
 
@@ -391,6 +454,16 @@ impl Command {
             Self::SetInertias { .. } => "SetInertias",
             Self::GetInertias => "GetInertias",
             Self::Heartbeat => "Heartbeat",
+            Self::GetHardLimits => "GetHardLimits",
+            Self::SetHardLimits { .. } => "SetHardLimits",
+            Self::GetJointSetup { .. } => "GetJointSetup",
+            Self::SetJointSetup { .. } => "SetJointSetup",
+            Self::SaveConfig => "SaveConfig",
+            Self::FactoryReset => "FactoryReset",
+            Self::Home { .. } => "Home",
+            Self::CalibrateZero { .. } => "CalibrateZero",
+            Self::ConfirmPose { .. } => "ConfirmPose",
+            Self::GetRaw => "GetRaw",
         }
     }
 }
@@ -440,6 +513,8 @@ pub struct Info {
     pub watchdog_ms: u16,
     /// Unit of [`Counters::worst_step_cost`] and [`Counters::last_step_cost`].
     pub cost_unit: CostUnit,
+    /// The configuration in force and in storage.
+    pub config: ConfigStatus,
 }
 
 /// The unit a board measures the control step's cost in.
@@ -468,6 +543,8 @@ pub enum Mode {
     Stopping,
     /// Stopped by a fault; motion commands are refused until it is cleared.
     Faulted,
+    /// Homing a joint by its limit switch ([`Command::Home`]).
+    Homing,
 }
 
 /// Why the controller faulted.
@@ -498,6 +575,11 @@ pub enum Fault {
     StopTimeout,
     /// Too many consecutive control ticks were missed (the loop overran).
     Overrun,
+    /// A joint's limit switch was not found within its homing travel limit or timeout.
+    HomingFailed {
+        /// The joint.
+        joint: u8,
+    },
 }
 
 /// Why a model or the links' inertias were rejected.
@@ -715,6 +797,31 @@ pub enum Refusal {
     /// (later than [`REPLY_TTL_MS`] after the first, or behind too many newer
     /// requests): it was not executed again. Read the state to see what it did.
     StaleRetry,
+    /// The device has no configuration in force: commission it (hard limits, model,
+    /// joints) and save, or restore a backup.
+    Unconfigured,
+    /// These joints (bit `i` = joint `i`) are not homed or calibrated: only homing,
+    /// calibration and jogging at reduced speed are accepted.
+    NotHomed {
+        /// Bit `i` set: joint `i` is not ready.
+        joints: u16,
+    },
+    /// Commissioning commands need the drives disabled: latch the e-stop first.
+    DrivesEnabled,
+    /// The device has no storage for its configuration.
+    NoStorage,
+    /// A joint's setup is invalid (a scale not positive or not finite, homing speeds or
+    /// bounds not positive, a homing the drive cannot do).
+    InvalidSetup {
+        /// The joint.
+        joint: u8,
+    },
+    /// The joint's homing is not by a limit switch (for [`Command::Home`]), or no
+    /// joint's is.
+    NoHoming {
+        /// The joint (`u8::MAX`: none of them).
+        joint: u8,
+    },
 }
 
 impl fmt::Display for Refusal {
@@ -749,6 +856,14 @@ impl fmt::Display for Refusal {
             Self::StaleRetry => f.write_str(
                 "a late retry of a request that already ran was not executed again; read the state",
             ),
+            Self::Unconfigured => f.write_str("the device is not configured"),
+            Self::NotHomed { joints } => write!(f, "joints not homed (mask {joints:#06x})"),
+            Self::DrivesEnabled => {
+                f.write_str("the drives are enabled: latch the e-stop to commission")
+            }
+            Self::NoStorage => f.write_str("the device has no configuration storage"),
+            Self::InvalidSetup { joint } => write!(f, "joint {joint}'s setup is invalid"),
+            Self::NoHoming { joint } => write!(f, "joint {joint} has no limit-switch homing"),
         }
     }
 }
@@ -797,6 +912,18 @@ pub enum Reply {
         /// One per joint, or none.
         links: WireInertias,
     },
+    /// To [`Command::GetHardLimits`].
+    HardLimits {
+        /// One per joint.
+        limits: Vec<WireJointLimits, MAX_JOINTS>,
+    },
+    /// To [`Command::GetJointSetup`].
+    JointSetup(JointSetup),
+    /// To [`Command::GetRaw`]: each drive's raw count (0 for direct drives).
+    Raw {
+        /// One per joint.
+        counts: Vec<i32, MAX_JOINTS>,
+    },
 }
 
 impl Reply {
@@ -814,6 +941,9 @@ impl Reply {
             Self::Fk(_) => "Fk",
             Self::MovePlanned { .. } => "MovePlanned",
             Self::Inertias { .. } => "Inertias",
+            Self::HardLimits { .. } => "HardLimits",
+            Self::JointSetup(_) => "JointSetup",
+            Self::Raw { .. } => "Raw",
         }
     }
 }
@@ -935,6 +1065,11 @@ pub struct Telemetry {
     /// Gravity torques `g(q)` at the measured positions (N m, or N for prismatic
     /// joints), when the links' inertias are set ([`Command::SetInertias`]).
     pub gravity_torque: Option<JointVec>,
+    /// Bit `i` set: joint `i` is homed or calibrated (its position is known).
+    pub ready: u16,
+    /// Bit `i` set: joint `i`'s position was assumed ([`Command::ConfirmPose`]), not
+    /// measured.
+    pub assumed: u16,
 }
 
 /// Something that happened, sent once when it happens (telemetry carries the lasting

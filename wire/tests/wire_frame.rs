@@ -80,6 +80,8 @@ fn telemetry(n: usize) -> Telemetry {
         },
         tracking_error: Some(f32::MAX),
         gravity_torque: Some(jv(&[f32::MAX; MAX_JOINTS][..n])),
+        ready: u16::MAX,
+        assumed: u16::MAX,
     }
 }
 
@@ -95,6 +97,14 @@ fn info() -> Info {
         telemetry_period: 20,
         watchdog_ms: 500,
         cost_unit: CostUnit::Cycles,
+        config: ConfigStatus {
+            configured: true,
+            hash: u32::MAX,
+            saved: Some(u32::MAX),
+            storage: true,
+            busy: true,
+            failed: true,
+        },
     }
 }
 
@@ -151,6 +161,26 @@ fn commands() -> Vec<Command> {
         Command::SetInertias { links: inertias(6) },
         Command::GetInertias,
         Command::Heartbeat,
+        Command::GetHardLimits,
+        Command::SetHardLimits {
+            limits: model(MAX_JOINTS).limits,
+        },
+        Command::GetJointSetup { joint: 7 },
+        Command::SetJointSetup {
+            joint: 7,
+            setup: JointSetup::DIRECT,
+        },
+        Command::SaveConfig,
+        Command::FactoryReset,
+        Command::Home { joint: Some(7) },
+        Command::CalibrateZero {
+            joint: 7,
+            position: -1.5,
+        },
+        Command::ConfirmPose {
+            positions: jv(&[f32::MAX; MAX_JOINTS]),
+        },
+        Command::GetRaw,
     ]
 }
 
@@ -250,6 +280,7 @@ fn device_msgs() -> Vec<DeviceMsg> {
         Fault::SensorFault { joint: 1 },
         Fault::LimitViolation { joint: 2 },
         Fault::ControlFailure,
+        Fault::HomingFailed { joint: 7 },
     ] {
         v.push(DeviceMsg::Event(Event::Faulted { fault }));
     }

@@ -25,11 +25,178 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_5() {
-    assert_eq!(PROTOCOL_VERSION, 5);
+fn protocol_version_is_6() {
+    assert_eq!(PROTOCOL_VERSION, 6);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
-    assert_eq!(Command::COUNT, 21);
+    assert_eq!(Command::COUNT, 31);
+    assert_eq!(CONFIG_FORMAT, 1);
+}
+
+// ----- appended in protocol version 6: commissioning, calibration, homing -----
+
+fn req(command: Command) -> Request {
+    Request { seq: 4, command }
+}
+
+#[test]
+fn commissioning_commands_are_variants_21_to_30() {
+    golden(req(Command::GetHardLimits), &[0x04, 21]);
+    golden(
+        req(Command::SetHardLimits {
+            limits: heapless::Vec::from_slice(&[WireJointLimits {
+                lower: -1.0,
+                upper: 1.0,
+                velocity: 2.0,
+                acceleration: 4.0,
+                jerk: 8.0,
+            }])
+            .unwrap(),
+        }),
+        &[
+            0x04, 22, 0x01, 0x00, 0x00, 0x80, 0xBF, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0x40,
+            0x00, 0x00, 0x80, 0x40, 0x00, 0x00, 0x00, 0x41,
+        ],
+    );
+    golden(req(Command::GetJointSetup { joint: 2 }), &[0x04, 23, 0x02]);
+    golden(
+        req(Command::SetJointSetup {
+            joint: 1,
+            setup: JointSetup {
+                drive: DriveCal {
+                    kind: DriveKind::AbsoluteEncoder,
+                    id: 7,
+                    counts_per_unit: 2.0,
+                    counts_per_turn: 4096,
+                    reversed: true,
+                    zero: -3,
+                },
+                homing: Homing {
+                    method: HomingMethod::LimitSwitch,
+                    toward_upper: true,
+                    switch_position: 1.0,
+                    seek_speed: 0.5,
+                    slow_speed: 0.25,
+                    backoff: 0.125,
+                    travel_limit: 4.0,
+                    timeout_ms: 300,
+                },
+                calibrated: false,
+            },
+        }),
+        &[
+            0x04, 24, 0x01, // joint 1
+            0x01, 0x07, 0x00, 0x00, 0x00, 0x40, 0x80, 0x20, 0x01,
+            0x05, // drive, zero -3 zigzag
+            0x02, 0x01, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0x3F, 0x00, 0x00, 0x80, 0x3E,
+            0x00, 0x00, 0x00, 0x3E, 0x00, 0x00, 0x80, 0x40, 0xAC, 0x02, // homing
+            0x00, // calibrated
+        ],
+    );
+    golden(req(Command::SaveConfig), &[0x04, 25]);
+    golden(req(Command::FactoryReset), &[0x04, 26]);
+    golden(req(Command::Home { joint: None }), &[0x04, 27, 0x00]);
+    golden(
+        req(Command::Home { joint: Some(3) }),
+        &[0x04, 27, 0x01, 0x03],
+    );
+    golden(
+        req(Command::CalibrateZero {
+            joint: 0,
+            position: 1.0,
+        }),
+        &[0x04, 28, 0x00, 0x00, 0x00, 0x80, 0x3F],
+    );
+    golden(
+        req(Command::ConfirmPose {
+            positions: JointVec::from_slice(&[0.0]).unwrap(),
+        }),
+        &[0x04, 29, 0x01, 0x00, 0x00, 0x00, 0x00],
+    );
+    golden(req(Command::GetRaw), &[0x04, 30]);
+}
+
+#[test]
+fn commissioning_replies_refusals_mode_and_fault() {
+    golden(
+        Reply::Raw {
+            counts: heapless::Vec::from_slice(&[4095, -1]).unwrap(),
+        },
+        &[12, 0x02, 0xFE, 0x3F, 0x01],
+    );
+    assert_eq!(Reply::JointSetup(JointSetup::DIRECT).name(), "JointSetup");
+    golden(Refusal::Unconfigured, &[16]);
+    golden(Refusal::NotHomed { joints: 0x0105 }, &[17, 0x85, 0x02]);
+    golden(Refusal::DrivesEnabled, &[18]);
+    golden(Refusal::NoStorage, &[19]);
+    golden(Refusal::InvalidSetup { joint: 4 }, &[20, 0x04]);
+    golden(Refusal::NoHoming { joint: 255 }, &[21, 0xFF]);
+    golden(Mode::Homing, &[7]);
+    golden(Fault::HomingFailed { joint: 2 }, &[8, 0x02]);
+}
+
+#[test]
+fn telemetry_and_info_end_with_readiness_and_config_status() {
+    let status = ConfigStatus {
+        configured: true,
+        hash: 0x8000_0000,
+        saved: Some(1),
+        storage: true,
+        busy: false,
+        failed: true,
+    };
+    golden(
+        status,
+        &[
+            0x01, 0x80, 0x80, 0x80, 0x80, 0x08, 0x01, 0x01, 0x01, 0x00, 0x01,
+        ],
+    );
+}
+
+#[test]
+fn a_device_config_round_trips_through_its_record_and_checks_its_format() {
+    let cfg = DeviceConfig {
+        format: CONFIG_FORMAT,
+        model: Model {
+            screws: heapless::Vec::from_slice(&[[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]).unwrap(),
+            home: WirePose::IDENTITY,
+            limits: heapless::Vec::from_slice(&[WireJointLimits {
+                lower: -1.0,
+                upper: 1.0,
+                velocity: 2.0,
+                acceleration: 4.0,
+                jerk: 8.0,
+            }])
+            .unwrap(),
+        },
+        inertias: heapless::Vec::new(),
+        hard_limits: heapless::Vec::new(),
+        joints: heapless::Vec::from_slice(&[JointSetup::DIRECT]).unwrap(),
+        gains: Gains {
+            linear: 1.0,
+            angular: 1.0,
+            joint: 1.0,
+            damping: 0.1,
+            sigma_threshold: 0.1,
+            deceleration: 1.0,
+        },
+    };
+    let mut buf = [0u8; MAX_CONFIG_RECORD];
+    let bytes = cfg.encode(&mut buf).unwrap().to_vec();
+    assert_eq!(bytes[0], 0x01, "the format leads the record");
+    assert_eq!(DeviceConfig::decode(&bytes).unwrap(), cfg);
+    assert_eq!(cfg.hash(), CRC32C.checksum(&bytes));
+    let mut other = bytes.clone();
+    other[0] = 0x02;
+    assert_eq!(
+        DeviceConfig::decode(&other),
+        Err(RecordError::Format { found: 2 })
+    );
+    assert_eq!(
+        DeviceConfig::decode(&bytes[..bytes.len() - 1]),
+        Err(RecordError::Undecodable)
+    );
+    assert_eq!(cfg.encode(&mut [0u8; 8]), Err(RecordError::TooLong));
 }
 
 // ----- appended in protocol version 5 -----
@@ -290,20 +457,30 @@ fn telemetry_ends_with_the_gravity_torques() {
         counters: Counters::default(),
         tracking_error: None,
         gravity_torque: None,
+        ready: 0,
+        assumed: 0,
     };
     let none = ser(&t);
-    assert_eq!(none.last(), Some(&0x00));
+    // ..., gravity None, ready 0, assumed 0.
+    assert_eq!(&none[none.len() - 3..], &[0x00, 0x00, 0x00]);
     let with = Telemetry {
         gravity_torque: Some(JointVec::from_slice(&[1.0, -2.0]).unwrap()),
         ..t.clone()
     };
     let b = ser(&with);
-    // Same prefix; Some, two entries, 1.0 and -2.0.
-    assert_eq!(&b[..none.len() - 1], &none[..none.len() - 1]);
+    // Same prefix; Some, two entries, 1.0 and -2.0; ready, assumed.
+    assert_eq!(&b[..none.len() - 3], &none[..none.len() - 3]);
     assert_eq!(
-        &b[none.len() - 1..],
-        &[0x01, 0x02, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xC0]
+        &b[none.len() - 3..],
+        &[0x01, 0x02, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xC0, 0x00, 0x00]
     );
+    let ready = Telemetry {
+        ready: 0x3F,
+        assumed: 0x200,
+        ..t.clone()
+    };
+    let r = ser(&ready);
+    assert_eq!(&r[r.len() - 3..], &[0x3F, 0x80, 0x04]);
     assert_eq!(decode::<Telemetry>(&b).unwrap(), with);
 }
 
@@ -551,12 +728,14 @@ fn info_response() {
                 telemetry_period: 20,
                 watchdog_ms: 500,
                 cost_unit: CostUnit::Nanoseconds,
+                config: ConfigStatus::default(),
             })),
         }),
         &[
             0x00, 0x01, 0x00, 0x01, 0x01, 0x07, b'c', b'h', b'a', b's', b'l', b'e', b's', 0x00,
             0x01, 0x00, 0x03, b's', b'i', b'm', 0x06, 0xE8, 0x07, 0x80, 0x04, 0x14, 0xF4, 0x03,
-            0x01,
+            0x01, // config: unconfigured, hash 0, nothing saved, no storage, idle, ok
+            0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
         ],
     );
 }

@@ -43,6 +43,16 @@ impl<const N: usize> Controller<N> {
             Command::Ping { nonce } => Ok(Reply::Pong { nonce }),
             Command::GetInfo => Ok(Reply::Info(self.info())),
             Command::GetModel => Ok(Reply::Model(Model::from_chain(self.model.chain()))),
+            Command::GetHardLimits
+            | Command::SetHardLimits { .. }
+            | Command::GetJointSetup { .. }
+            | Command::SetJointSetup { .. }
+            | Command::SaveConfig
+            | Command::FactoryReset
+            | Command::Home { .. }
+            | Command::CalibrateZero { .. }
+            | Command::ConfirmPose { .. }
+            | Command::GetRaw => Err(Refusal::UnknownCommand),
             Command::SetModel(m) => self.set_model(&m),
             Command::GetState => Ok(Reply::State(self.telemetry())),
             Command::MoveJoints { target } => {

@@ -255,6 +255,8 @@ impl<const N: usize> Controller<N> {
             counters: self.counters(),
             tracking_error: self.motion.tracking(),
             gravity_torque: self.model.gravity().map(joints_to_wire),
+            ready: all_joints_mask(N),
+            assumed: 0,
         }
     }
 
@@ -277,6 +279,14 @@ impl<const N: usize> Controller<N> {
             telemetry_period: cfg.telemetry_period,
             watchdog_ms: cfg.watchdog_ms,
             cost_unit: self.id.cost_unit,
+            config: wire::ConfigStatus {
+                configured: true,
+                hash: 0,
+                saved: None,
+                storage: false,
+                busy: false,
+                failed: false,
+            },
         }
     }
 
@@ -425,5 +435,14 @@ impl<const N: usize> Controller<N> {
         }
         self.session.flush(channel);
         self.health.record_cost(clock.step_cost());
+    }
+}
+
+/// The mask with a bit for each of `n` joints.
+pub(crate) fn all_joints_mask(n: usize) -> u16 {
+    if n >= 16 {
+        u16::MAX
+    } else {
+        (1u16 << n) - 1
     }
 }

@@ -38,6 +38,14 @@ fn placeholder_info() -> Info {
         telemetry_period: 0,
         watchdog_ms: 0,
         cost_unit: wire::CostUnit::Nanoseconds,
+        config: wire::ConfigStatus {
+            configured: false,
+            hash: 0,
+            saved: None,
+            storage: false,
+            busy: false,
+            failed: false,
+        },
     }
 }
 

@@ -99,6 +99,7 @@ fn info(version: u16) -> Info {
         telemetry_period: 10,
         watchdog_ms: 500,
         cost_unit: CostUnit::Nanoseconds,
+        config: Default::default(),
     }
 }
 
@@ -122,6 +123,8 @@ fn telemetry(tick: u32, move_id: u32, status: MoveStatus) -> Telemetry {
         counters: Counters::default(),
         tracking_error: None,
         gravity_torque: None,
+        ready: 0b11,
+        assumed: 0,
     }
 }
 

@@ -298,6 +298,8 @@ mod tests {
             counters: Counters::default(),
             tracking_error: None,
             gravity_torque: None,
+            ready: 0b11,
+            assumed: 0,
         }
     }
 
