@@ -72,5 +72,5 @@ pub mod plant;
 pub mod run;
 
 pub use chasles_wire as wire;
-pub use controller::{Config, ConfigError, Controller, Identity};
+pub use controller::{Config, ConfigError, Controller, Identity, Persist, REDUCED_SPEED};
 pub use plant::Plant;

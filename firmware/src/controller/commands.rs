@@ -7,6 +7,7 @@ use chasles_wire::{
     Param, Refusal, Reply, WireInertia, WirePose,
 };
 
+use super::commissioning::{check_setup, Persist};
 use super::config::{
     check_gains, check_jog, check_scale, check_tolerance, in_range, telemetry_period_ok,
     watchdog_ok,
@@ -28,8 +29,40 @@ impl<const N: usize> Controller<N> {
         Ok(t)
     }
 
+    /// Whether a move may start: configured, every joint ready, not faulted or busy.
     fn motion_allowed(&self) -> Result<(), Refusal> {
+        self.jog_allowed()?;
+        match self.comm.not_ready() {
+            0 => Ok(()),
+            joints => Err(Refusal::NotHomed { joints }),
+        }
+    }
+
+    /// Whether a jog (or a homing) may start: configured, not faulted or busy. Joints
+    /// not ready run at reduced speed (the guard's limits).
+    fn jog_allowed(&self) -> Result<(), Refusal> {
+        if !self.comm.configured() {
+            return Err(Refusal::Unconfigured);
+        }
         self.motion.motion_allowed(self.health.started())
+    }
+
+    /// Commissioning needs the drives disabled: the e-stop latched, or unconfigured.
+    pub(super) fn drives_disabled(&self) -> Result<(), Refusal> {
+        if self.fault() == Some(Fault::EStop) || !self.comm.configured() {
+            Ok(())
+        } else {
+            Err(Refusal::DrivesEnabled)
+        }
+    }
+
+    fn joint_index(&self, joint: u8) -> Result<usize, Refusal> {
+        let j = usize::from(joint);
+        if j < N {
+            Ok(j)
+        } else {
+            Err(Refusal::JointOutOfLimits { joint })
+        }
     }
 
     /// Serves one command (what a request frame gets answered with). A refused command
@@ -43,16 +76,162 @@ impl<const N: usize> Controller<N> {
             Command::Ping { nonce } => Ok(Reply::Pong { nonce }),
             Command::GetInfo => Ok(Reply::Info(self.info())),
             Command::GetModel => Ok(Reply::Model(Model::from_chain(self.model.chain()))),
-            Command::GetHardLimits
-            | Command::SetHardLimits { .. }
-            | Command::GetJointSetup { .. }
-            | Command::SetJointSetup { .. }
-            | Command::SaveConfig
-            | Command::FactoryReset
-            | Command::Home { .. }
-            | Command::CalibrateZero { .. }
-            | Command::ConfirmPose { .. }
-            | Command::GetRaw => Err(Refusal::UnknownCommand),
+            Command::GetHardLimits => {
+                let mut limits = heapless::Vec::new();
+                for l in self.model.hard_limits() {
+                    let _ = limits.push(chasles_wire::WireJointLimits {
+                        lower: l.lower,
+                        upper: l.upper,
+                        velocity: l.velocity,
+                        acceleration: l.acceleration,
+                        jerk: l.jerk,
+                    });
+                }
+                Ok(Reply::HardLimits { limits })
+            }
+            Command::SetHardLimits { limits } => {
+                let hard = super::persist::hard_from_wire::<N>(&limits)?;
+                self.drives_disabled()?;
+                self.model
+                    .check_hard(&hard)
+                    .map_err(Refusal::InvalidModel)?;
+                if let Some(j) = self
+                    .comm
+                    .setups()
+                    .iter()
+                    .zip(hard.iter())
+                    .position(|(s, h)| !check_setup(s, h))
+                {
+                    return Err(Refusal::InvalidSetup { joint: index_u8(j) });
+                }
+                self.model.set_hard_limits(hard);
+                // The calibration windows are centred on the hard limits.
+                self.comm.mark_dirty();
+                Ok(Reply::Done)
+            }
+            Command::GetJointSetup { joint } => {
+                let j = self.joint_index(joint)?;
+                self.comm
+                    .setup(j)
+                    .map(|s| Reply::JointSetup(*s))
+                    .ok_or(Refusal::JointOutOfLimits { joint })
+            }
+            Command::SetJointSetup { joint, setup } => {
+                let j = self.joint_index(joint)?;
+                let fits = self
+                    .model
+                    .hard_limits()
+                    .get(j)
+                    .is_some_and(|h| check_setup(&setup, h));
+                if !fits {
+                    return Err(Refusal::InvalidSetup { joint });
+                }
+                self.drives_disabled()?;
+                self.comm.set_setup(j, setup);
+                self.model.set_ready(self.comm.ready());
+                Ok(Reply::Done)
+            }
+            Command::SaveConfig => {
+                self.request_persist(Persist::Save)?;
+                Ok(Reply::Done)
+            }
+            Command::FactoryReset => {
+                self.request_persist(Persist::Erase)?;
+                Ok(Reply::Done)
+            }
+            Command::Home { joint } => {
+                let switch = |s: &chasles_wire::JointSetup| {
+                    s.homing.method == chasles_wire::HomingMethod::LimitSwitch
+                };
+                let mask = match joint {
+                    Some(joint) => {
+                        let j = self.joint_index(joint)?;
+                        if !self.comm.setup(j).is_some_and(switch) {
+                            return Err(Refusal::NoHoming { joint });
+                        }
+                        1u16 << j
+                    }
+                    None => self
+                        .comm
+                        .setups()
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, s)| switch(s))
+                        .fold(0u16, |m, (j, _)| m | (1 << j)),
+                };
+                if mask == 0 {
+                    return Err(Refusal::NoHoming { joint: u8::MAX });
+                }
+                self.jog_allowed()?;
+                if self.motion.moving() {
+                    return Err(Refusal::Busy);
+                }
+                let (m, mut cx) = self.split();
+                let move_id = m.home(&mut cx, mask);
+                Ok(Reply::MoveStarted { move_id })
+            }
+            Command::CalibrateZero { joint, position } => {
+                let j = self.joint_index(joint)?;
+                if !position.is_finite() {
+                    return Err(Refusal::NotFinite);
+                }
+                let Some(s) = self.comm.setup(j).copied() else {
+                    return Err(Refusal::JointOutOfLimits { joint });
+                };
+                let in_range = self
+                    .model
+                    .hard_limits()
+                    .get(j)
+                    .is_some_and(|h| h.contains(position));
+                if !in_range {
+                    return Err(Refusal::JointOutOfLimits { joint });
+                }
+                if s.drive.kind == chasles_wire::DriveKind::Direct {
+                    return Err(Refusal::InvalidSetup { joint });
+                }
+                self.drives_disabled()?;
+                let raw = self.raw.get(j).copied().unwrap_or(0);
+                let zero = crate::calibration::Calibration::zero_for(&s.drive, raw, position);
+                self.comm.set_zero(j, zero, false);
+                self.model.set_ready(self.comm.ready());
+                Ok(Reply::Done)
+            }
+            Command::ConfirmPose { positions } => {
+                let p: Joints<f32, N> = joints_from_wire(&positions)?;
+                let assumed = |s: &chasles_wire::JointSetup| {
+                    s.homing.method == chasles_wire::HomingMethod::AssumedPose
+                };
+                let hard = *self.model.hard_limits();
+                for (j, (s, h)) in self.comm.setups().iter().zip(hard.iter()).enumerate() {
+                    if assumed(s) && !p.get(j).is_some_and(|x| h.contains(*x)) {
+                        return Err(Refusal::JointOutOfLimits { joint: index_u8(j) });
+                    }
+                }
+                if !self.comm.configured() {
+                    return Err(Refusal::Unconfigured);
+                }
+                if self.motion.moving() {
+                    return Err(Refusal::Busy);
+                }
+                for j in 0..N {
+                    let Some(s) = self.comm.setup(j).copied().filter(assumed) else {
+                        continue;
+                    };
+                    let raw = self.raw.get(j).copied().unwrap_or(0);
+                    let q = p.get(j).copied().unwrap_or(0.0);
+                    let zero = crate::calibration::Calibration::zero_for(&s.drive, raw, q);
+                    self.comm.set_zero(j, zero, true);
+                }
+                self.model.set_ready(self.comm.ready());
+                Ok(Reply::Done)
+            }
+            Command::GetRaw => {
+                let mut counts = heapless::Vec::new();
+                for r in &self.raw {
+                    let _ = counts.push(*r);
+                }
+                Ok(Reply::Raw { counts })
+            }
             Command::SetModel(m) => self.set_model(&m),
             Command::GetState => Ok(Reply::State(self.telemetry())),
             Command::MoveJoints { target } => {
@@ -97,7 +276,7 @@ impl<const N: usize> Controller<N> {
                 duration_ms,
             } => {
                 let t = check_jog(&twist, duration_ms, &self.model.config().cartesian)?;
-                self.motion_allowed()?;
+                self.jog_allowed()?;
                 let frame = frame.into();
                 let until = self
                     .health

@@ -24,7 +24,23 @@ pub(super) struct Health<const N: usize> {
     sensor_ok: bool,
     /// Measured positions (the last good reading).
     q: Joints<f32, N>,
+    /// The position estimate the feedback of joint moves acts on (see
+    /// [`Health::observe`]).
+    estimate: Joints<f32, N>,
 }
+
+/// The bandwidth of the position observer (1/s): the estimate follows the commanded
+/// velocity, corrected toward the readings at this rate.
+///
+/// An encoder reading moves in steps of a count (1.5 mrad on a 4096-count servo). A
+/// joint move's feedback on the raw reading steps its velocity request by `K·count`
+/// (7.7 mrad/s at K = 5/s) every time the count changes — an acceleration change 75x
+/// the jerk limit's per tick; the guard smooths each such jump and lags the trajectory
+/// into a tracking fault (measured: 37 mrad behind, 250 ms into a move). Corrected at
+/// this bandwidth, a count step moves the request by `K·L·dt·count`, inside the jerk
+/// limit for L ≤ 13/s at 1 kHz (j = 100 rad/s³). A joint that moves exactly as
+/// commanded (the ideal plant) has an estimate equal to its reading.
+pub const OBSERVER_BANDWIDTH: f32 = 4.0;
 
 impl<const N: usize> Health<N> {
     /// Before the first tick: positions 0, the sensor presumed good.
@@ -38,6 +54,7 @@ impl<const N: usize> Health<N> {
             worst_step_cost: 0,
             sensor_ok: true,
             q: Joints::zeros(),
+            estimate: Joints::zeros(),
         }
     }
 
@@ -125,6 +142,29 @@ impl<const N: usize> Health<N> {
     /// Takes a good reading as the measured positions.
     pub(super) fn accept(&mut self, reading: [f32; N]) {
         self.q = Joints::from(reading);
+    }
+
+    /// Updates the position estimate with this tick's reading: predicted by the
+    /// velocity `sent` over `dt`, corrected toward the reading at
+    /// [`OBSERVER_BANDWIDTH`]; reset to the reading when `reset` (the first reading, a
+    /// calibration change) or when the two disagree by more than `bound` (an arm that
+    /// does not follow its command is never hidden for long).
+    pub(super) fn observe(&mut self, sent: &Joints<f32, N>, dt: f32, reset: bool, bound: f32) {
+        let g = (OBSERVER_BANDWIDTH * dt).clamp(0.0, 1.0);
+        for ((e, q), v) in self.estimate.iter_mut().zip(self.q.iter()).zip(sent.iter()) {
+            let predicted = *e + v * dt;
+            let next = predicted + g * (q - predicted);
+            *e = if reset || !next.is_finite() || (next - q).abs() > bound {
+                *q
+            } else {
+                next
+            };
+        }
+    }
+
+    /// The position estimate (see [`Health::observe`]).
+    pub(super) fn estimate(&self) -> &Joints<f32, N> {
+        &self.estimate
     }
 
     /// Records whether this tick's reading was good.

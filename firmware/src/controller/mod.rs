@@ -60,17 +60,24 @@
 //! - the motion (`motion/`): the mode, trajectory, line, commanded state, tracking
 //!   and move ids, with the output guard;
 //! - health (`health.rs`): the loop's timing and counters, the sensor's state and the
-//!   measured positions.
+//!   measured positions;
+//! - commissioning (`commissioning.rs`): each joint's drive calibration and homing,
+//!   which joints are ready, whether a configuration is in force, the storage's state
+//!   (`persist.rs` turns the configuration into its stored record and back).
 //!
 //! This file runs the tick across them; `commands.rs` serves one command.
 
 mod commands;
+mod commissioning;
 mod config;
 mod health;
 mod model;
 mod motion;
+mod persist;
 mod replies;
 mod session;
+
+pub use commissioning::{Persist, REDUCED_SPEED};
 
 pub use config::{
     Config, ConfigError, Identity, MAX_DECELERATION, MAX_GAIN, MAX_JOG_ANGULAR, MAX_JOG_LINEAR,
@@ -89,6 +96,7 @@ use chasles_wire::{
 };
 
 use crate::hardware::{ByteChannel, JointIo, TickSource};
+use commissioning::Commissioning;
 use health::Health;
 use model::ArmModel;
 use motion::{Ctx, Motion};
@@ -111,6 +119,14 @@ pub struct Controller<const N: usize> {
     health: Health<N>,
     /// Who the firmware is (reported by `GetInfo`).
     id: Identity,
+    /// The drives' calibration and homing, readiness, the configuration's state.
+    comm: Commissioning<N>,
+    /// The drives' raw counts read on the last tick.
+    raw: [i32; N],
+    /// The home switches read on the last tick.
+    switches: u16,
+    /// The configuration a factory reset returns to.
+    factory: wire::DeviceConfig,
 }
 
 impl<const N: usize> Controller<N> {
@@ -124,13 +140,19 @@ impl<const N: usize> Controller<N> {
     /// acceleration or jerk limits (or a prismatic joint's position limits) are not
     /// finite.
     pub fn try_new(chain: Chain<f32, N>, cfg: Config, id: Identity) -> Result<Self, ConfigError> {
-        Ok(Self {
+        let mut c = Self {
             model: ArmModel::try_new(chain, cfg)?,
             session: ChannelSession::new(cfg.telemetry_period),
             motion: Motion::new(),
             health: Health::new(),
             id,
-        })
+            comm: Commissioning::new(),
+            raw: [0; N],
+            switches: 0,
+            factory: persist::empty_record(),
+        };
+        c.factory = c.config_record();
+        Ok(c)
     }
 
     /// The motion, and what its steps and commands work with (the other parts).
@@ -140,8 +162,12 @@ impl<const N: usize> Controller<N> {
             Ctx {
                 model: &self.model,
                 q: self.health.positions(),
+                estimate: self.health.estimate(),
                 now: self.health.now(),
                 out: &mut self.session,
+                setups: self.comm.setups(),
+                switches: self.switches,
+                raw: &self.raw,
             },
         )
     }
@@ -208,6 +234,13 @@ impl<const N: usize> Controller<N> {
         (*self.health.positions()).into()
     }
 
+    /// The position estimate joint moves and holds feed back on (the readings smoothed
+    /// across encoder steps by the commanded velocity).
+    #[must_use]
+    pub fn estimate(&self) -> [f32; N] {
+        (*self.health.estimate()).into()
+    }
+
     /// The largest tracking error `|θ_ref − θ|` of the last tick, while following a
     /// trajectory.
     #[must_use]
@@ -255,8 +288,8 @@ impl<const N: usize> Controller<N> {
             counters: self.counters(),
             tracking_error: self.motion.tracking(),
             gravity_torque: self.model.gravity().map(joints_to_wire),
-            ready: all_joints_mask(N),
-            assumed: 0,
+            ready: self.comm.ready(),
+            assumed: self.comm.assumed(),
         }
     }
 
@@ -279,14 +312,7 @@ impl<const N: usize> Controller<N> {
             telemetry_period: cfg.telemetry_period,
             watchdog_ms: cfg.watchdog_ms,
             cost_unit: self.id.cost_unit,
-            config: wire::ConfigStatus {
-                configured: true,
-                hash: 0,
-                saved: None,
-                storage: false,
-                busy: false,
-                failed: false,
-            },
+            config: self.comm.status(self.config_record().hash()),
         }
     }
 
@@ -366,6 +392,20 @@ impl<const N: usize> Controller<N> {
         if first {
             self.session.feed_watchdog(now);
         }
+        // A changed calibration reaches the drives before the reading; the positions
+        // then read differently, so this reading is not checked against the last.
+        let rebase = self.comm.take_dirty();
+        let mut refused_calibration = None;
+        if rebase {
+            let cals = self.comm.calibrations(self.model.hard_limits());
+            if let Err(e) = joints.set_calibration(&cals) {
+                refused_calibration = Some(e.joint);
+            }
+        }
+        self.switches = joints.home_switches();
+        if let Ok(raw) = joints.read_raw() {
+            self.raw = raw;
+        }
         self.motion.begin_tick();
         self.session.begin_tick();
         let cfg = *self.model.config();
@@ -380,17 +420,25 @@ impl<const N: usize> Controller<N> {
                 let limits = self.model.limits();
                 let bad = self
                     .health
-                    .check_reading(&reading, limits, dt, slack, first);
+                    .check_reading(&reading, limits, dt, slack, first || rebase);
                 if bad.is_none() {
                     self.health.accept(reading);
                     if first {
                         self.motion.reset_reference(self.health.positions());
+                    } else if rebase {
+                        self.motion.rebase(self.health.positions());
                     }
                 }
                 bad
             }
             Err(e) => Some(usize::from(e.joint)),
         };
+        let bad = bad.or(refused_calibration.map(usize::from));
+        if bad.is_none() {
+            let bound = 0.5 * cfg.tracking_limit;
+            self.health
+                .observe(self.motion.commanded(), dt, first || rebase, bound);
+        }
         // Before the link is served, so a state reply pairs g(q) with these positions.
         self.model.update_gravity(self.health.positions());
         self.receive(channel);
@@ -410,6 +458,9 @@ impl<const N: usize> Controller<N> {
         {
             let (m, mut cx) = self.split();
             m.tick(&mut cx, dt);
+        }
+        if let Some((j, raw)) = self.motion.take_homed() {
+            self.apply_homed(j, raw);
         }
         // The torque feed-forward of the commanded state; zeros once e-stopped.
         let tau = if self.fault() == Some(Fault::EStop) {

@@ -8,9 +8,10 @@
 use chasles_core::control::{DlsConfig, JogConfig, JointPConfig};
 use chasles_core::dynamics::DynamicChain;
 use chasles_core::trajectory::{AxisLimits, AxisState};
-use chasles_core::{Chain, JointKind, JointLimits, Joints};
+use chasles_core::{Chain, ChainError, JointKind, JointLimits, Joints};
 use chasles_wire::{self as wire, Gains, ModelError, MotionScale};
 
+use super::commissioning::REDUCED_SPEED;
 use super::config::{self, all_finite, check_bounds, check_gains, Config, ConfigError};
 use super::index_u8;
 
@@ -28,6 +29,12 @@ pub(super) struct ArmModel<const N: usize> {
     /// The limits of the model the controller was built with: an uploaded model may
     /// narrow them, never widen them.
     hard: [JointLimits<f32>; N],
+    /// The limits the output guard, the limit check and jogs use: the chain's, with the
+    /// joints not ready (not homed or calibrated) at [`REDUCED_SPEED`] of their rates
+    /// and without position limits (their positions are not known yet).
+    guard: [JointLimits<f32>; N],
+    /// Bit per joint: its position is known ([`ArmModel::set_ready`]).
+    ready: u16,
     /// The settings in force; `cfg.gains` is the only copy of the gains.
     cfg: Config,
     /// The jog law's settings, derived from the gains (its DLS settings are also the
@@ -61,6 +68,8 @@ impl<const N: usize> ArmModel<N> {
         }
         let mut m = Self {
             hard: *chain.limits(),
+            guard: *chain.limits(),
+            ready: u16::MAX,
             chain,
             dynamics: None,
             gravity: None,
@@ -85,6 +94,92 @@ impl<const N: usize> ArmModel<N> {
     /// The firmware's hard limits.
     pub(super) fn hard_limits(&self) -> &[JointLimits<f32>; N] {
         &self.hard
+    }
+
+    /// The limits the guard enforces (see the field).
+    pub(super) fn guard_limits(&self) -> &[JointLimits<f32>; N] {
+        &self.guard
+    }
+
+    /// Which joints' positions are known (bit per joint): the guard limits follow.
+    pub(super) fn set_ready(&mut self, ready: u16) {
+        self.ready = ready;
+        self.update_guard();
+    }
+
+    fn update_guard(&mut self) {
+        let ready = self.ready;
+        self.guard = core::array::from_fn(|j| {
+            let l = self
+                .chain
+                .limits()
+                .get(j)
+                .copied()
+                .unwrap_or(JointLimits::unlimited());
+            if ready & (1 << j) != 0 {
+                l
+            } else {
+                JointLimits {
+                    lower: f32::NEG_INFINITY,
+                    upper: f32::INFINITY,
+                    velocity: l.velocity * REDUCED_SPEED,
+                    acceleration: l.acceleration * REDUCED_SPEED,
+                    jerk: l.jerk * REDUCED_SPEED,
+                }
+            }
+        });
+    }
+
+    /// Checks hard limits for the chain's joint kinds: finite rates above the floors,
+    /// ordered positions (finite on prismatic joints), as the core's chain validates
+    /// them. The first joint that fails.
+    pub(super) fn check_hard(&self, hard: &[JointLimits<f32>; N]) -> Result<(), ModelError> {
+        for (i, (l, k)) in hard.iter().zip(self.chain.kinds()).enumerate() {
+            let joint = index_u8(i);
+            if *k == JointKind::Prismatic && !(l.lower.is_finite() && l.upper.is_finite()) {
+                return Err(ModelError::PositionLimitInfinite { joint });
+            }
+            if !all_finite(&[l.velocity, l.acceleration, l.jerk]) {
+                return Err(ChainError::NonFinite { joint: Some(joint) }.into());
+            }
+            if !(l.acceleration >= wire::MIN_ACCELERATION && l.jerk >= wire::MIN_JERK) {
+                return Err(ModelError::LimitBelowFloor { joint });
+            }
+        }
+        self.chain
+            .with_limits(*hard)
+            .map(|_| ())
+            .map_err(ModelError::from)
+    }
+
+    /// Installs hard limits (checked by [`ArmModel::check_hard`]) and narrows the
+    /// chain's limits to fit inside them.
+    pub(super) fn set_hard_limits(&mut self, hard: [JointLimits<f32>; N]) {
+        let narrowed: [JointLimits<f32>; N] = core::array::from_fn(|j| {
+            let (Some(l), Some(h)) = (self.chain.limits().get(j), hard.get(j)) else {
+                return JointLimits::unlimited();
+            };
+            let lower = l.lower.max(h.lower);
+            let upper = l.upper.min(h.upper);
+            // A model range outside the new hard range entirely: the hard range.
+            let (lower, upper) = if lower <= upper {
+                (lower, upper)
+            } else {
+                (h.lower, h.upper)
+            };
+            JointLimits {
+                lower,
+                upper,
+                velocity: l.velocity.min(h.velocity),
+                acceleration: l.acceleration.min(h.acceleration),
+                jerk: l.jerk.min(h.jerk),
+            }
+        });
+        if let Ok(c) = self.chain.with_limits(narrowed) {
+            self.chain = c;
+        }
+        self.hard = hard;
+        self.update_guard();
     }
 
     /// The settings in force.
@@ -149,9 +244,10 @@ impl<const N: usize> ArmModel<N> {
         self.cfg.watchdog_ms = ms;
     }
 
-    /// Each joint's limits as a trajectory's, velocity and acceleration scaled.
+    /// Each joint's limits as a trajectory's (the guard's: reduced on joints not ready),
+    /// velocity and acceleration scaled.
     pub(super) fn axis_limits(&self, scale: &MotionScale) -> [AxisLimits<f32>; N] {
-        self.chain.limits().map(|l| AxisLimits {
+        self.guard.map(|l| AxisLimits {
             velocity: l.velocity * scale.speed,
             acceleration: l.acceleration * scale.accel,
             ..AxisLimits::from(&l)
@@ -194,6 +290,7 @@ impl<const N: usize> ArmModel<N> {
         self.chain = chain;
         self.dynamics = None;
         self.gravity = None;
+        self.update_guard();
     }
 
     /// The active dynamic model, when the links' inertias are set.

@@ -218,8 +218,12 @@ impl<const N: usize> Motion<N> {
         let c = control::jog(cx.model.chain(), cx.q, &twist, frame, cx.model.jog_config()).ok()?;
         self.diag = Diag::of(&c.diagnostics);
         let u = c.velocity;
-        let (top, limits) =
-            fraction_limits(&twist, &u, cx.model.limits(), &cx.model.config().cartesian);
+        let (top, limits) = fraction_limits(
+            &twist,
+            &u,
+            cx.model.guard_limits(),
+            &cx.model.config().cartesian,
+        );
         let goal = if ending || next.is_some() {
             0.0
         } else {
@@ -289,7 +293,11 @@ impl<const N: usize> Motion<N> {
             jerk: 0.5 * limits.jerk,
         };
         let mut cap = f32::INFINITY;
-        for ((x, q), l) in u.iter().zip(cx.q.iter()).zip(cx.model.limits().iter()) {
+        for ((x, q), l) in u
+            .iter()
+            .zip(cx.q.iter())
+            .zip(cx.model.guard_limits().iter())
+        {
             let room = if *x > 0.0 {
                 l.upper - q
             } else if *x < 0.0 {

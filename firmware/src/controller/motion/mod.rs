@@ -10,9 +10,12 @@
 use chasles_core::control;
 use chasles_core::trajectory::{AxisState, JointTrajectory, MoveTime};
 use chasles_core::{Joints, Pose};
-use chasles_wire::{flags, DeviceMsg, Event, Fault, Mode, MoveReport, MoveStatus, Refusal, Reply};
+use chasles_wire::{
+    flags, DeviceMsg, Event, Fault, JointSetup, Mode, MoveReport, MoveStatus, Refusal, Reply,
+};
 
 mod guard;
+mod homing;
 mod jog;
 mod plan;
 mod state;
@@ -23,6 +26,7 @@ pub use plan::JOINT_MOVE_HEADROOM;
 use super::index_u8;
 use super::model::ArmModel;
 use super::session::{ChannelSession, Priority};
+use homing::HomingRun;
 use plan::LineMove;
 use state::{reached, AfterStop, Diag, Guarded, State, STOPPED};
 
@@ -32,11 +36,20 @@ pub(super) struct Ctx<'a, const N: usize> {
     pub model: &'a ArmModel<N>,
     /// The measured positions.
     pub q: &'a Joints<f32, N>,
+    /// The position estimate joint moves feed back on (the readings, smoothed across
+    /// encoder steps by the commanded velocity: `Health::observe`).
+    pub estimate: &'a Joints<f32, N>,
     /// The tick of the current control period.
     pub now: u32,
     /// Where events (move finished, faulted) are queued; also what the watchdog asks
     /// how long the controlling host has been silent.
     pub out: &'a mut ChannelSession,
+    /// Each joint's drive and homing settings.
+    pub setups: &'a [JointSetup; N],
+    /// The home switches (bit per joint) read this tick.
+    pub switches: u16,
+    /// The drives' raw counts read this tick.
+    pub raw: &'a [i32; N],
 }
 
 /// The motion's state (see the module docs).
@@ -71,6 +84,11 @@ pub(super) struct Motion<const N: usize> {
     move_id: u32,
     /// The latest move's id and status.
     last_move: MoveReport,
+    /// The homing in progress (or the last one).
+    homing: HomingRun,
+    /// A joint that finished homing, with the raw count at its switch (taken by the
+    /// controller, which sets its zero).
+    homed: Option<(usize, i32)>,
 }
 
 impl<const N: usize> Motion<N> {
@@ -93,6 +111,17 @@ impl<const N: usize> Motion<N> {
                 id: 0,
                 status: MoveStatus::None,
             },
+            homing: HomingRun::idle(),
+            homed: None,
+        }
+    }
+
+    /// The positions now read differently (a calibration changed): the reference and a
+    /// hold restart from them.
+    pub(super) fn rebase(&mut self, q: &Joints<f32, N>) {
+        self.reset_reference(q);
+        if let State::Hold { .. } = self.state {
+            self.state = State::Hold { target: *q };
         }
     }
 
@@ -268,7 +297,7 @@ impl<const N: usize> Motion<N> {
             }
             State::Faulted { .. } => Ok(()),
             State::Stopping { .. } => Err(Refusal::Busy),
-            State::JointMove { .. } | State::LineMove | State::Jog { .. } => {
+            State::JointMove { .. } | State::LineMove | State::Jog { .. } | State::Homing => {
                 Err(Refusal::WrongMode { mode: self.mode() })
             }
         }
@@ -284,7 +313,7 @@ impl<const N: usize> Motion<N> {
                 ..
             } => Ok(()),
             State::Stopping { .. } => Err(Refusal::Busy),
-            State::JointMove { .. } | State::LineMove | State::Jog { .. } => {
+            State::JointMove { .. } | State::LineMove | State::Jog { .. } | State::Homing => {
                 Err(Refusal::WrongMode { mode: self.mode() })
             }
         }
@@ -305,7 +334,7 @@ impl<const N: usize> Motion<N> {
         let elapsed = self.elapsed;
         let joints = cx
             .model
-            .limits()
+            .guard_limits()
             .iter()
             .zip(cx.q.iter())
             .zip(self.qd.iter().zip(self.qdd.iter()))
@@ -352,7 +381,7 @@ impl<const N: usize> Motion<N> {
             .cmd
             .iter_mut()
             .zip(self.qd.iter())
-            .zip(cx.q.iter())
+            .zip(cx.estimate.iter())
             .zip(v.iter())
         {
             c.position = *q;
@@ -392,7 +421,7 @@ impl<const N: usize> Motion<N> {
     fn limit_violation(&self, cx: &Ctx<'_, N>) -> Option<u8> {
         let m = cx.model.config().limit_margin;
         cx.model
-            .limits()
+            .guard_limits()
             .iter()
             .zip(cx.q.iter().zip(self.qd.iter()))
             .position(|(l, (q, v))| {
@@ -451,7 +480,11 @@ impl<const N: usize> Motion<N> {
                 Joints::zeros()
             }
             State::Hold { target } => {
-                match control::joint_p(cx.model.chain(), cx.q, &target, cx.model.joint_config()) {
+                // On the estimate, as joint moves: a hold on the raw reading jitters by
+                // a count's worth of feedback every time the count flips, and the move
+                // that starts from the hold inherits that acceleration.
+                let q = cx.estimate;
+                match control::joint_p(cx.model.chain(), q, &target, cx.model.joint_config()) {
                     Ok(c) => {
                         self.diag = Diag::of(&c.diagnostics);
                         c.velocity
@@ -473,6 +506,7 @@ impl<const N: usize> Motion<N> {
                 limits,
                 ticks_left,
             } => return self.stop_step(cx, then, &limits, ticks_left, h),
+            State::Homing => self.homing_step(cx, h),
         };
         if matches!(self.state, State::Faulted { .. }) {
             // A jog that ended in its fault at rest: zero, latched.
@@ -507,19 +541,22 @@ impl<const N: usize> Motion<N> {
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
         let ff = self.traj.mean_velocities(time, h);
-        for (i, ((((d, s), q), l), ff)) in desired
+        for (i, (((((d, s), q), est), l), ff)) in desired
             .iter_mut()
             .zip(sample.iter())
             .zip(cx.q.iter())
+            .zip(cx.estimate.iter())
             .zip(cx.model.limits().iter())
             .zip(ff)
             .enumerate()
         {
-            let e = s.position - q;
-            if e.abs() > worst {
-                worst = e.abs();
+            // The tracking bound is on the reading; the feedback on the estimate.
+            let lag = (s.position - q).abs();
+            if lag > worst {
+                worst = lag;
                 worst_joint = i;
             }
+            let e = s.position - est;
             // The feed-forward is the reference's mean velocity from this sample to
             // the next: held for the tick, it arrives where the next sample is. The
             // sample's own velocity put the arm ahead of the reference by a·dt/(2K)

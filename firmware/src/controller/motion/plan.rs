@@ -127,12 +127,20 @@ impl<const N: usize> Motion<N> {
             }
             s
         } else {
+            // At rest or holding: from the position estimate and what the drives were
+            // sent (a hold on an encoder's counts commands small corrections; a plan
+            // from rest against a command that is not would step it).
             let mut s = self.cmd;
-            for (c, q) in s.iter_mut().zip(cx.q.iter()) {
+            for (((c, q), v), a) in s
+                .iter_mut()
+                .zip(cx.estimate.iter())
+                .zip(self.qd.iter())
+                .zip(self.qdd.iter())
+            {
                 *c = AxisState {
                     position: *q,
-                    velocity: 0.0,
-                    acceleration: 0.0,
+                    velocity: *v,
+                    acceleration: *a,
                 };
             }
             s

@@ -72,6 +72,8 @@ pub(super) enum State<const N: usize> {
     Faulted {
         fault: Fault,
     },
+    /// Homing joints by their limit switches (the run is kept outside the state).
+    Homing,
 }
 
 impl<const N: usize> State<N> {
@@ -89,13 +91,14 @@ impl<const N: usize> State<N> {
             } => Mode::Hold,
             Self::Stopping { .. } => Mode::Stopping,
             Self::Faulted { .. } => Mode::Faulted,
+            Self::Homing => Mode::Homing,
         }
     }
 
     pub(super) fn moving(&self) -> bool {
         matches!(
             self,
-            Self::JointMove { .. } | Self::LineMove | Self::Jog { .. }
+            Self::JointMove { .. } | Self::LineMove | Self::Jog { .. } | Self::Homing
         )
     }
 

@@ -52,8 +52,12 @@ impl Rig {
         let mut cx = Ctx {
             model: &self.model,
             q: &self.q,
+            estimate: &self.q,
             now: self.now,
             out: &mut self.out,
+            setups: &[chasles_wire::JointSetup::DIRECT; DOF],
+            switches: 0,
+            raw: &[0; DOF],
         };
         f(&mut self.motion, &mut cx)
     }
