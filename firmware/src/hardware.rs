@@ -1,4 +1,5 @@
-//! The board boundary: three small traits the controller is generic over.
+//! The board boundary: three small traits the controller is generic over, and where
+//! the configuration persists ([`ConfigStorage`]).
 //!
 //! - [`JointIo`]: joint sensors and drives, fallible (a reading names the joint and the
 //!   cause of a failure, [`JointError`]). The drivers in [`crate::drivers`] implement it
@@ -10,6 +11,8 @@
 //!
 //! All three are polled once per control tick by [`crate::run`] and must not block
 //! (a bus-servo read may wait for its replies, bounded by the driver's timeout).
+
+use crate::storage::StoreError;
 
 /// Why a joint could not be read or commanded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -127,6 +130,30 @@ impl ByteChannel for NoChannel {
     fn write(&mut self, bytes: &[u8]) -> usize {
         bytes.len()
     }
+}
+
+/// Where the device configuration persists: one opaque record of at most
+/// [`MAX_RECORD`](crate::storage::MAX_RECORD) bytes (the controller's encoding).
+/// [`ConfigStore`](crate::storage::ConfigStore) implements it over any NOR flash, with
+/// the guarantee that a power cut during a save leaves the old or the new record;
+/// [`NoStorage`](crate::storage::NoStorage) for a board without storage.
+pub trait ConfigStorage {
+    /// Copies the stored record into `buf`; its length, or `None` when there is none.
+    ///
+    /// # Errors
+    /// [`StoreError`] if `buf` is too short or the storage failed.
+    fn load(&mut self, buf: &mut [u8]) -> Result<Option<usize>, StoreError>;
+    /// Replaces the stored record with `record`. May block: a flash erase can take
+    /// seconds (see the board's docs); call it with the drives disabled.
+    ///
+    /// # Errors
+    /// [`StoreError`]; the previous record is then still the stored one.
+    fn save(&mut self, record: &[u8]) -> Result<(), StoreError>;
+    /// Removes the stored record (factory reset): `load` finds none after it.
+    ///
+    /// # Errors
+    /// [`StoreError`] if the storage failed.
+    fn erase(&mut self) -> Result<(), StoreError>;
 }
 
 impl<const N: usize, T: JointIo<N> + ?Sized> JointIo<N> for &mut T {

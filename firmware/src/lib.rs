@@ -69,6 +69,7 @@ pub mod io;
 pub mod model;
 pub mod plant;
 pub mod run;
+pub mod storage;
 
 pub use chasles_wire as wire;
 pub use controller::{Config, ConfigError, Controller, Identity};

@@ -30,7 +30,8 @@ pub const RAM_BUDGET: u64 = 32 * 1024;
 pub const STACK_BUDGET: u64 = 12 * 1024;
 
 /// Flash budget of the Nucleo-F446RE image (text + data): the real board's 128 KiB (the
-/// STM32F446RE has 512 KiB; the rest is left for what the arm's application adds).
+/// STM32F446RE has 512 KiB: the image may use 256 KiB, the rest of that is left for what
+/// the arm's application adds, and sectors 6-7 hold the configuration store).
 pub const NUCLEO_FLASH_BUDGET: u64 = 128 * 1024;
 /// Static RAM budget of the Nucleo-F446RE image (data + bss + stack).
 pub const NUCLEO_RAM_BUDGET: u64 = 32 * 1024;

@@ -8,6 +8,7 @@
 //! | step generator (200 kHz) | TIM3 update interrupt | — |
 //! | step cost | DWT cycle counter | — |
 //! | watchdog (50 ms) | IWDG, fed once per loop step | — |
+//! | configuration store (two 128 KiB slots) | flash sectors 6, 7 | — ([`nucleo_store`]) |
 //! | e-stop, active low, pull-up, debounced | EXTI15_10 | PC13 (blue button B1; wire an external button to GND in parallel) |
 //! | stepper J1 step / dir | GPIO | PA10 (D2) / PB4 (D5) |
 //! | stepper J2 step / dir | GPIO | PB3 (D3) / PB10 (D6) |
@@ -48,6 +49,8 @@ use crate::hardware::{JointIo, TickSource};
 use crate::io::{IoChannel, IsrRing};
 use crate::model::{self, DOF};
 use crate::run::{self, Debounce, Platform};
+use crate::storage::stm32f4::Stm32f4Flash;
+use crate::storage::{ConfigStore, Layout, StoreError};
 use crate::wire::{Command, CostUnit};
 use crate::Identity;
 
@@ -107,6 +110,40 @@ fn disable_drives_raw() {
         let tim3 = &*pac::TIM3::ptr();
         tim3.cr1().modify(|_, w| w.cen().clear_bit());
     }
+}
+
+// ----- configuration storage: flash sectors 6 and 7 -----
+
+/// The configuration store's slots: sector 6 (`0x0804_0000`) is slot A, sector 7
+/// (`0x0806_0000`) slot B, 128 KiB each; offsets from the flash base `0x0800_0000`.
+/// `memory-nucleo-f446re.x` ends the image's FLASH region at `0x0804_0000` (256 KiB),
+/// so the linker refuses an image that would reach them. A debugger's chip erase
+/// (`probe-rs erase`, `--chip-erase`) wipes them; a normal download erases only the
+/// image's sectors and keeps the stored configuration.
+pub const STORE_LAYOUT: Layout = Layout {
+    slot_a: 0x4_0000,
+    slot_b: 0x6_0000,
+    slot_size: 0x2_0000,
+};
+
+/// The configuration store in sectors 6 and 7 ([`STORE_LAYOUT`]) over the MCU's flash
+/// (`dp.FLASH`), which it keeps locked except while it erases or writes.
+///
+/// **A save stalls the MCU for 1–2 s** (one 128 KiB sector erase, plus about 2 ms of
+/// programming for a 2 KiB record; a factory reset erases two sectors): the F446 has a
+/// single flash bank, so every instruction fetch and interrupt vector waits until the
+/// erase is done. The step timer does not run, the e-stop interrupt is not served and
+/// the control loop misses its ticks, so **save or erase only with the drives
+/// disabled** (the controller allows it only then), and widen the IWDG first — its
+/// [`WATCHDOG_MS`] timeout would reset the MCU in the middle of the erase (the store
+/// would then still hold the old record, but never the new one):
+/// `iwdg.start(4_000.millis())` before, `iwdg.start(WATCHDOG_MS.millis())` after.
+///
+/// # Errors
+/// [`StoreError`] if the layout does not fit this MCU's flash (it does on every
+/// 512 KiB STM32F446) or reading the slots failed.
+pub fn nucleo_store(flash: pac::FLASH) -> Result<ConfigStore<Stm32f4Flash>, StoreError> {
+    ConfigStore::new(Stm32f4Flash::new(flash), STORE_LAYOUT)
 }
 
 // ----- host link: USART2 behind embedded-io -----
