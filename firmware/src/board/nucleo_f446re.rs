@@ -129,15 +129,16 @@ pub const STORE_LAYOUT: Layout = Layout {
 /// The configuration store in sectors 6 and 7 ([`STORE_LAYOUT`]) over the MCU's flash
 /// (`dp.FLASH`), which it keeps locked except while it erases or writes.
 ///
-/// **A save stalls the MCU for 1–2 s** (one 128 KiB sector erase, plus about 2 ms of
-/// programming for a 2 KiB record; a factory reset erases two sectors): the F446 has a
+/// **A save stalls the MCU for 1–2 s** (one 128 KiB sector erase — up to about 4 s in
+/// the worst case at the HAL's x8 parallelism — plus a few ms of programming for a
+/// 2 KiB record; a factory reset erases two sectors): the F446 has a
 /// single flash bank, so every instruction fetch and interrupt vector waits until the
 /// erase is done. The step timer does not run, the e-stop interrupt is not served and
 /// the control loop misses its ticks, so **save or erase only with the drives
 /// disabled** (the controller allows it only then), and widen the IWDG first — its
 /// [`WATCHDOG_MS`] timeout would reset the MCU in the middle of the erase (the store
 /// would then still hold the old record, but never the new one):
-/// `iwdg.start(4_000.millis())` before, `iwdg.start(WATCHDOG_MS.millis())` after.
+/// `iwdg.start(10_000.millis())` before, `iwdg.start(WATCHDOG_MS.millis())` after.
 ///
 /// # Errors
 /// [`StoreError`] if the layout does not fit this MCU's flash (it does on every

@@ -87,6 +87,7 @@ mod tests {
     use embedded_storage::nor_flash::{NorFlash, ReadNorFlash};
     use std::string::ToString;
     use std::vec;
+    use std::vec::Vec;
 
     fn temp(name: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("chasles-storage-{}", std::process::id()));
@@ -152,6 +153,74 @@ mod tests {
             "{msg}"
         );
         assert_eq!(std::fs::read(&path).expect("read"), [7u8; 100]);
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn a_sigkill_in_the_middle_of_saves_leaves_a_whole_record_in_the_file() {
+        // A child process saves records as fast as it can until it is killed with
+        // SIGKILL at a random moment; the file must then hold one of its records,
+        // whole, and a later save must work.
+        use chasles_testkit::rng::XorShift32;
+        let path = temp("sigkill.bin");
+        let records: Vec<Vec<u8>> = (0..8u32)
+            .map(|i| {
+                let mut r = XorShift32(i + 1).bytes(300 + 211 * i as usize);
+                r[0] = i as u8;
+                r
+            })
+            .collect();
+        let mut rng = XorShift32(0x51C0_0C1F);
+        let mut last_seq = 0;
+        for round in 0..6 {
+            let mut store = open_store(&path).expect("open");
+            let before = store.sequence().unwrap_or(0);
+            // SAFETY: the child only runs the store (no allocation, no locks: file
+            // I/O through pwrite/pread) and leaves with `_exit`.
+            let pid = unsafe { libc::fork() };
+            assert!(pid >= 0, "fork failed");
+            if pid == 0 {
+                let mut n = 0usize;
+                loop {
+                    if store.save(&records[n % records.len()]).is_err() {
+                        unsafe { libc::_exit(3) };
+                    }
+                    n += 1;
+                }
+            }
+            drop(store);
+            let ms = 20 + u64::from(rng.next_u32() % 200);
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+            let mut status = 0;
+            unsafe {
+                assert_eq!(libc::kill(pid, libc::SIGKILL), 0);
+                assert_eq!(libc::waitpid(pid, &mut status, 0), pid);
+            }
+            assert!(
+                libc::WIFSIGNALED(status) && libc::WTERMSIG(status) == libc::SIGKILL,
+                "round {round}: the child ended by itself ({status})"
+            );
+            let mut store = open_store(&path).expect("reopen");
+            let mut buf = vec![0u8; 2048];
+            let got = store
+                .load(&mut buf)
+                .expect("load")
+                .expect("a record")
+                .to_vec();
+            let i = usize::from(got[0]);
+            assert_eq!(got, records[i], "round {round}: a mix of records");
+            let seq = store.sequence().expect("valid");
+            assert!(seq > before, "round {round}: no save completed in {ms} ms");
+            assert!(seq > last_seq);
+            last_seq = seq;
+        }
+        let mut store = open_store(&path).expect("reopen");
+        store.save(b"after the kills").expect("save");
+        let mut buf = [0u8; 32];
+        assert_eq!(
+            store.load(&mut buf).expect("load"),
+            Some(&b"after the kills"[..])
+        );
         let _ = std::fs::remove_file(&path);
     }
 

@@ -49,7 +49,7 @@
 //! updated items. Here there is one record of ≤ 2 KiB written rarely (an operator
 //! saves a configuration; the F4 sectors endure ≥ 10 000 erases, so 20 000 saves),
 //! and the guarantee must be easy to prove: two slots, one write order, one rule
-//! at boot, about 300 lines that the torn-write tests in `tests.rs` cover at every
+//! at boot, a few hundred lines that the torn-write tests in `tests.rs` cover at every
 //! operation of a save. `sequential-storage`'s API is async
 //! (`embedded-storage-async`), so the polled loop would need a blocking adaptor and an
 //! executor shim, and its page bookkeeping (partial-page states, item headers, cache)

@@ -1,10 +1,16 @@
-//! The STM32F4's own flash as the store's `NorFlash`: [`Stm32f4Flash`] owns the HAL's
-//! [`LockedFlash`] and unlocks it for each erase or write only (the HAL's
-//! `UnlockedFlash` borrows it and locks again when dropped), so the flash is locked
-//! whenever the store is not writing.
+//! The STM32F4's own flash as the store's `NorFlash`: [`Stm32f4Flash`] owns the
+//! `FLASH` peripheral, keeps it locked, and unlocks it through the HAL
+//! (`FlashExt::unlocked`, whose `UnlockedFlash` erases and programs and locks again
+//! when dropped) for each erase or write only.
 //!
-//! Erasing a 128 KiB sector takes about 1–2 s (RM0390: 1 s typical, 2 s max at x8
-//! parallelism), and the F446 has a single bank: while it erases, every fetch from
+//! After every erase or write it flushes the flash interface's instruction and data
+//! caches (the ART accelerator; `stm32f4xx-hal`'s clock set-up switches them on), as
+//! ST's own HAL does after an erase: the data cache may still hold lines of the
+//! sector as they were before, and the store reads the slots back right after a save.
+//!
+//! Erasing a 128 KiB sector takes about 1–2 s, and up to about 4 s in the worst case at
+//! the x8 program/erase parallelism the HAL uses (not measured here), and the F446 has
+//! a single bank: while it erases, every fetch from
 //! flash — code, the vector table, so every interrupt — stalls the core. See
 //! `board::nucleo_f446re::nucleo_store` for what that asks of the caller.
 
@@ -12,7 +18,7 @@ use embedded_storage::nor_flash::{
     check_erase, check_read, check_write, ErrorType, NorFlash, NorFlashError, NorFlashErrorKind,
     ReadNorFlash,
 };
-use stm32f4xx_hal::flash::{self, FlashExt, LockedFlash};
+use stm32f4xx_hal::flash::{self, FlashExt};
 use stm32f4xx_hal::pac::FLASH;
 
 /// An error of [`Stm32f4Flash`].
@@ -36,15 +42,31 @@ impl NorFlashError for Stm32f4FlashError {
 /// The MCU's flash, offsets from its base (`0x0800_0000`); `WRITE_SIZE` 1 and
 /// `ERASE_SIZE` 128 KiB as the HAL's `UnlockedFlash` (sectors 5 to 7 of the F446).
 pub struct Stm32f4Flash {
-    flash: LockedFlash,
+    flash: FLASH,
 }
 
 impl Stm32f4Flash {
     /// The flash, locked.
     #[must_use]
     pub fn new(flash: FLASH) -> Self {
-        Self {
-            flash: LockedFlash::new(flash),
+        Self { flash }
+    }
+
+    /// Flushes the instruction and data caches of the flash interface, each only if
+    /// it is on (a cache is reset while it is off), as ST's `FLASH_FlushCaches`.
+    fn flush_caches(&mut self) {
+        let acr = self.flash.acr();
+        if acr.read().icen().bit_is_set() {
+            acr.modify(|_, w| w.icen().clear_bit());
+            acr.modify(|_, w| w.icrst().set_bit());
+            acr.modify(|_, w| w.icrst().clear_bit());
+            acr.modify(|_, w| w.icen().set_bit());
+        }
+        if acr.read().dcen().bit_is_set() {
+            acr.modify(|_, w| w.dcen().clear_bit());
+            acr.modify(|_, w| w.dcrst().set_bit());
+            acr.modify(|_, w| w.dcrst().clear_bit());
+            acr.modify(|_, w| w.dcen().set_bit());
         }
     }
 }
@@ -57,13 +79,17 @@ impl ReadNorFlash for Stm32f4Flash {
     const READ_SIZE: usize = 1;
 
     fn read(&mut self, offset: u32, bytes: &mut [u8]) -> Result<(), Self::Error> {
-        // Checked here: the HAL's read slices the flash and would panic out of range.
         check_read(self, offset, bytes.len()).map_err(Stm32f4FlashError::Range)?;
-        ReadNorFlash::read(&mut self.flash, offset, bytes).map_err(Stm32f4FlashError::Controller)
+        let o = offset as usize;
+        let src = FlashExt::read(&self.flash)
+            .get(o..o + bytes.len())
+            .ok_or(Stm32f4FlashError::Range(NorFlashErrorKind::OutOfBounds))?;
+        bytes.copy_from_slice(src);
+        Ok(())
     }
 
     fn capacity(&self) -> usize {
-        ReadNorFlash::capacity(&self.flash)
+        FlashExt::len(&self.flash)
     }
 }
 
@@ -73,13 +99,15 @@ impl NorFlash for Stm32f4Flash {
 
     fn erase(&mut self, from: u32, to: u32) -> Result<(), Self::Error> {
         check_erase(self, from, to).map_err(Stm32f4FlashError::Range)?;
-        let mut unlocked = self.flash.unlocked();
-        NorFlash::erase(&mut unlocked, from, to).map_err(Stm32f4FlashError::Controller)
+        let r = NorFlash::erase(&mut self.flash.unlocked(), from, to);
+        self.flush_caches();
+        r.map_err(Stm32f4FlashError::Controller)
     }
 
     fn write(&mut self, offset: u32, bytes: &[u8]) -> Result<(), Self::Error> {
         check_write(self, offset, bytes.len()).map_err(Stm32f4FlashError::Range)?;
-        let mut unlocked = self.flash.unlocked();
-        NorFlash::write(&mut unlocked, offset, bytes).map_err(Stm32f4FlashError::Controller)
+        let r = NorFlash::write(&mut self.flash.unlocked(), offset, bytes);
+        self.flush_caches();
+        r.map_err(Stm32f4FlashError::Controller)
     }
 }
