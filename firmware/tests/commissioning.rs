@@ -676,15 +676,22 @@ fn the_configuration_goes_to_a_record_and_back_and_a_save_marks_it_saved() {
     assert_eq!(i.config.hash, hash);
     assert_eq!(i.config.saved, Some(hash));
     assert!(!i.config.busy && !i.config.failed && i.config.configured);
-    // A factory reset returns to the built-in configuration, unconfigured.
+    // A factory reset erases the stored record: unconfigured at once, motion refused.
     b.ok(Command::FactoryReset);
     assert_eq!(b.ctl.take_persist(), Some(Persist::Erase));
     b.ctl.persist_done(Persist::Erase, Ok(None));
     assert!(!b.ctl.configured());
-    let Reply::JointSetup(s) = b.ok(Command::GetJointSetup { joint: 3 }) else {
+    let Reply::Info(i) = b.ok(Command::GetInfo) else {
         panic!()
     };
-    assert_eq!(s, JointSetup::DIRECT);
+    assert_eq!(i.config.saved, None);
+    b.clear_estop();
+    assert_eq!(
+        b.request(Command::MoveJoints {
+            target: jv(&model::READY)
+        }),
+        Err(Refusal::Unconfigured)
+    );
     // With the drives enabled nothing is saved.
     let mut c = Bench::new(hidden_encoders());
     c.ctl.set_storage(None);

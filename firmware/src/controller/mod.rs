@@ -125,8 +125,6 @@ pub struct Controller<const N: usize> {
     raw: [i32; N],
     /// The home switches read on the last tick.
     switches: u16,
-    /// The configuration a factory reset returns to.
-    factory: wire::DeviceConfig,
 }
 
 impl<const N: usize> Controller<N> {
@@ -140,7 +138,7 @@ impl<const N: usize> Controller<N> {
     /// acceleration or jerk limits (or a prismatic joint's position limits) are not
     /// finite.
     pub fn try_new(chain: Chain<f32, N>, cfg: Config, id: Identity) -> Result<Self, ConfigError> {
-        let mut c = Self {
+        Ok(Self {
             model: ArmModel::try_new(chain, cfg)?,
             session: ChannelSession::new(cfg.telemetry_period),
             motion: Motion::new(),
@@ -149,10 +147,7 @@ impl<const N: usize> Controller<N> {
             comm: Commissioning::new(),
             raw: [0; N],
             switches: 0,
-            factory: persist::empty_record(),
-        };
-        c.factory = c.config_record();
-        Ok(c)
+        })
     }
 
     /// The motion, and what its steps and commands work with (the other parts).

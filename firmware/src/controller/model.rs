@@ -155,26 +155,19 @@ impl<const N: usize> ArmModel<N> {
     /// Installs hard limits (checked by [`ArmModel::check_hard`]) and narrows the
     /// chain's limits to fit inside them.
     pub(super) fn set_hard_limits(&mut self, hard: [JointLimits<f32>; N]) {
-        let narrowed: [JointLimits<f32>; N] = core::array::from_fn(|j| {
-            let (Some(l), Some(h)) = (self.chain.limits().get(j), hard.get(j)) else {
-                return JointLimits::unlimited();
-            };
-            let lower = l.lower.max(h.lower);
-            let upper = l.upper.min(h.upper);
+        let mut narrowed = *self.chain.limits();
+        for (l, h) in narrowed.iter_mut().zip(hard.iter()) {
+            let (lower, upper) = (l.lower.max(h.lower), l.upper.min(h.upper));
             // A model range outside the new hard range entirely: the hard range.
-            let (lower, upper) = if lower <= upper {
+            (l.lower, l.upper) = if lower <= upper {
                 (lower, upper)
             } else {
                 (h.lower, h.upper)
             };
-            JointLimits {
-                lower,
-                upper,
-                velocity: l.velocity.min(h.velocity),
-                acceleration: l.acceleration.min(h.acceleration),
-                jerk: l.jerk.min(h.jerk),
-            }
-        });
+            l.velocity = l.velocity.min(h.velocity);
+            l.acceleration = l.acceleration.min(h.acceleration);
+            l.jerk = l.jerk.min(h.jerk);
+        }
         if let Ok(c) = self.chain.with_limits(narrowed) {
             self.chain = c;
         }

@@ -1,11 +1,11 @@
 //! The configuration in force as one record ([`DeviceConfig`]) and back: what a save
-//! stores, what a boot loads, what a factory reset returns to. Loading checks the whole
+//! stores and a boot loads. Loading checks the whole
 //! record before it installs any of it: a record that does not fit this board leaves
 //! the controller as it was.
 
 use chasles_core::JointLimits;
 use chasles_wire::{
-    dynamics_from_wire, inertias_to_wire, DeviceConfig, Gains, JointSetup, Model, Refusal,
+    dynamics_from_wire, inertias_to_wire, DeviceConfig, JointSetup, Model, Refusal,
     WireJointLimits, CONFIG_FORMAT,
 };
 
@@ -13,29 +13,6 @@ use super::commissioning::{check_setup, Persist};
 use super::config::check_gains;
 use super::{index_u8, Controller};
 use crate::calibration::Calibration;
-
-/// A record with nothing in it (replaced at once by the controller's own).
-pub(super) fn empty_record() -> DeviceConfig {
-    DeviceConfig {
-        format: CONFIG_FORMAT,
-        model: Model {
-            screws: heapless::Vec::new(),
-            home: chasles_wire::WirePose::IDENTITY,
-            limits: heapless::Vec::new(),
-        },
-        inertias: heapless::Vec::new(),
-        hard_limits: heapless::Vec::new(),
-        joints: heapless::Vec::new(),
-        gains: Gains {
-            linear: 0.0,
-            angular: 0.0,
-            joint: 0.0,
-            damping: 0.0,
-            sigma_threshold: 0.0,
-            deceleration: 0.0,
-        },
-    }
-}
 
 /// Hard limits from the wire, `N` of them.
 pub(super) fn hard_from_wire<const N: usize>(
@@ -146,12 +123,6 @@ impl<const N: usize> Controller<N> {
         Ok(())
     }
 
-    /// The board's factory configuration (what a factory reset returns to); by default
-    /// the one the controller was built with.
-    pub fn set_factory(&mut self, c: DeviceConfig) {
-        self.factory = c;
-    }
-
     /// Starts unconfigured (a board with storage that holds no valid configuration):
     /// every motion is refused until the device is commissioned and saved.
     pub fn set_unconfigured(&mut self) {
@@ -176,14 +147,12 @@ impl<const N: usize> Controller<N> {
     }
 
     /// The outcome of `op`: `Ok(hash)` of the stored record after a save (`None` after an
-    /// erase). A successful erase returns the controller to its factory configuration,
-    /// unconfigured.
+    /// erase). After a successful erase the device is unconfigured at once (every motion
+    /// refused) and boots with the board's built-in configuration at its next reset;
+    /// the configuration in RAM stays, so a save commissions it again.
     pub fn persist_done(&mut self, op: Persist, result: Result<Option<u32>, ()>) {
         self.comm.done(op, result);
         if op == Persist::Erase && result.is_ok() {
-            let factory = self.factory.clone();
-            // The factory configuration fits: the controller was built with it.
-            let _ = self.apply_config(&factory);
             self.comm.set_configured(false);
         }
     }
