@@ -13,9 +13,10 @@
 //!   }
 //! ```
 
-use crate::controller::Controller;
-use crate::hardware::{ByteChannel, JointIo, TickSource};
-use crate::wire::{Command, Fault};
+use crate::controller::{Controller, Persist, RecordFault};
+use crate::hardware::{ByteChannel, ConfigStorage, JointIo, TickSource};
+use crate::wire::frame::CRC32C;
+use crate::wire::{Command, Fault, MAX_CONFIG_RECORD};
 
 /// What a board adds to the loop besides its joints, link and clock.
 pub trait Platform<J> {
@@ -47,6 +48,94 @@ pub trait Platform<J> {
     fn lockstep(&self) -> bool {
         false
     }
+    /// Runs `op` with the board's configuration storage (a save or an erase the
+    /// controller asked for, see [`carry_out`]); false for a board without storage. The
+    /// call may block for seconds (a flash sector erase stalls the core): a board widens
+    /// its hardware watchdog around it. The default has no storage.
+    fn with_storage(&mut self, _op: &mut dyn FnMut(&mut dyn ConfigStorage)) -> bool {
+        false
+    }
+}
+
+/// Carries out the storage operation the controller asked for (`SaveConfig`,
+/// `FactoryReset`) and reports it: a save writes [`Controller::config_record`]'s
+/// encoding. True when the storage was used (the loop was blocked meanwhile).
+#[cold]
+#[inline(never)]
+pub fn carry_out<const N: usize, J, P: Platform<J>>(
+    ctl: &mut Controller<N>,
+    platform: &mut P,
+    op: Persist,
+) -> bool {
+    let mut result = Err(());
+    let used = platform.with_storage(&mut |store| {
+        result = match op {
+            Persist::Save => {
+                let mut buf = [0u8; MAX_CONFIG_RECORD];
+                match ctl.encode_config(&mut buf) {
+                    Ok(n) => {
+                        let bytes = buf.get(..n).unwrap_or(&[]);
+                        store
+                            .save(bytes)
+                            .map(|()| Some(CRC32C.checksum(bytes)))
+                            .map_err(|_| ())
+                    }
+                    Err(_) => Err(()),
+                }
+            }
+            Persist::Erase => store.erase().map(|()| None).map_err(|_| ()),
+        };
+    });
+    ctl.persist_done(op, result);
+    used
+}
+
+/// Loads the stored configuration into `ctl` at boot: a valid record that fits this
+/// board is applied (configured); none, or one that does not decode or fit, leaves the
+/// controller unconfigured, refusing every motion. Tells the controller the board has
+/// storage. Returns what happened, for the board's boot message.
+pub fn load_configuration<const N: usize>(
+    ctl: &mut Controller<N>,
+    store: &mut dyn ConfigStorage,
+) -> Boot {
+    let mut buf = [0u8; MAX_CONFIG_RECORD];
+    let outcome = match store.load(&mut buf) {
+        Ok(Some(len)) => {
+            let bytes = buf.get(..len).unwrap_or(&[]);
+            let hash = CRC32C.checksum(bytes);
+            match ctl.apply_record(bytes) {
+                Ok(()) => {
+                    ctl.set_storage(Some(hash));
+                    return Boot::Loaded { hash };
+                }
+                Err(RecordFault::Refused(e)) => Boot::Refused(e),
+                Err(RecordFault::Record(_)) => Boot::Undecodable,
+            }
+        }
+        Ok(None) => Boot::Empty,
+        Err(_) => Boot::Failed,
+    };
+    ctl.set_storage(None);
+    ctl.set_unconfigured();
+    outcome
+}
+
+/// What [`load_configuration`] found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Boot {
+    /// A configuration was loaded (its record's hash).
+    Loaded {
+        /// CRC-32C of the record.
+        hash: u32,
+    },
+    /// The storage holds no configuration: unconfigured.
+    Empty,
+    /// The stored record is not a configuration this firmware reads: unconfigured.
+    Undecodable,
+    /// The stored configuration does not fit this board: unconfigured.
+    Refused(crate::wire::Refusal),
+    /// The storage could not be read: unconfigured.
+    Failed,
 }
 
 /// The most missed ticks a lockstep board replays in one burst; simulated time slips
@@ -190,6 +279,14 @@ fn one_step<const N: usize, J, L, C, P>(
     // The tick woken for, not the clock read again: the platform accounted `now`.
     ctl.tick_at(now, joints, channel, &*clock);
     platform.feed_watchdog();
+    if let Some(op) = ctl.take_persist() {
+        if carry_out(ctl, platform, op) && !platform.lockstep() {
+            // The storage blocked a real-time loop (drives disabled): the ticks it
+            // took are not missed ticks of the control loop. (A lockstep board replays
+            // or slips them, as any stall.)
+            ctl.resume_at(clock.now().wrapping_sub(slip));
+        }
+    }
 }
 
 /// Runs the loop until [`Platform::keep_running`] says stop (never, on an MCU).

@@ -13,8 +13,11 @@
 mod rig;
 
 use chasles_firmware::calibration::Calibration;
-use chasles_firmware::hardware::{JointError, JointIo};
+use chasles_firmware::controller::RecordFault;
+use chasles_firmware::hardware::{ConfigStorage, JointError, JointIo};
 use chasles_firmware::model::{self, DOF};
+use chasles_firmware::run::{self, Boot, Platform};
+use chasles_firmware::storage::StoreError;
 use chasles_firmware::{board, Controller, Identity, Persist, REDUCED_SPEED};
 use chasles_wire::*;
 use rig::{jv, Channel, Clock};
@@ -653,10 +656,24 @@ fn the_configuration_goes_to_a_record_and_back_and_a_save_marks_it_saved() {
     assert_eq!(fresh.ctl.config_record(), record);
     // Joint 3 was calibrated: ready at boot; the others are direct drives.
     assert_eq!(fresh.ctl.ready(), 0b11_1111);
-    // A record that does not fit this board changes nothing.
+    // A record that does not fit this board leaves it unconfigured.
     let mut wrong = back.clone();
     wrong.joints.pop();
-    assert!(fresh.ctl.apply_config(&wrong).is_err());
+    assert_eq!(
+        fresh.ctl.apply_config(&wrong),
+        Err(RecordFault::Record(RecordError::Undecodable))
+    );
+    assert!(!fresh.ctl.configured());
+    let mut wider = back.clone();
+    wider.model.limits[0].velocity = wider.hard_limits[0].velocity * 2.0;
+    assert_eq!(
+        fresh.ctl.apply_config(&wider),
+        Err(RecordFault::Refused(Refusal::InvalidModel(
+            ModelError::WiderThanHardLimits { joint: 0 }
+        )))
+    );
+    assert!(!fresh.ctl.configured());
+    fresh.ctl.apply_config(&back).unwrap();
     assert_eq!(fresh.ctl.config_record(), record);
 
     // Saving: the run loop carries out the save the controller asks for.
@@ -696,4 +713,138 @@ fn the_configuration_goes_to_a_record_and_back_and_a_save_marks_it_saved() {
     let mut c = Bench::new(hidden_encoders());
     c.ctl.set_storage(None);
     assert_eq!(c.request(Command::SaveConfig), Err(Refusal::DrivesEnabled));
+}
+
+/// A configuration storage in RAM (the flash store itself has its own tests).
+#[derive(Default)]
+struct Shelf {
+    record: Option<Vec<u8>>,
+    fail: bool,
+}
+
+impl ConfigStorage for Shelf {
+    fn load(&mut self, buf: &mut [u8]) -> Result<Option<usize>, StoreError> {
+        match &self.record {
+            None => Ok(None),
+            Some(r) => {
+                buf[..r.len()].copy_from_slice(r);
+                Ok(Some(r.len()))
+            }
+        }
+    }
+    fn save(&mut self, record: &[u8]) -> Result<(), StoreError> {
+        if self.fail {
+            return Err(StoreError::Flash);
+        }
+        self.record = Some(record.to_vec());
+        Ok(())
+    }
+    fn erase(&mut self) -> Result<(), StoreError> {
+        self.record = None;
+        Ok(())
+    }
+}
+
+struct Board(Shelf);
+
+impl Platform<Arm> for Board {
+    fn wait_for_interrupt(&mut self, _: &dyn Fn() -> bool) {}
+    fn feed_watchdog(&mut self) {}
+    fn with_storage(&mut self, op: &mut dyn FnMut(&mut dyn ConfigStorage)) -> bool {
+        op(&mut self.0);
+        true
+    }
+}
+
+#[test]
+fn a_saved_configuration_is_loaded_at_the_next_boot_and_an_empty_store_boots_unconfigured() {
+    let mut board = Board(Shelf::default());
+    let mut b = Bench::new(hidden_encoders());
+    assert_eq!(
+        run::load_configuration(&mut b.ctl, &mut board.0),
+        Boot::Empty
+    );
+    assert!(!b.ctl.configured());
+    let target = jv(&model::READY);
+    assert_eq!(
+        b.request(Command::MoveJoints {
+            target: target.clone()
+        }),
+        Err(Refusal::Unconfigured)
+    );
+    // Commission: narrower hard limits, an encoder joint calibrated, then save.
+    let limits = three_rad_limits(&mut b);
+    b.ok(Command::SetHardLimits { limits });
+    b.ok(Command::SetJointSetup {
+        joint: 4,
+        setup: encoder_setup(),
+    });
+    b.ok(Command::CalibrateZero {
+        joint: 4,
+        position: 0.25,
+    });
+    b.ok(Command::SaveConfig);
+    let op = b.ctl.take_persist().expect("a save asked for");
+    assert!(run::carry_out(&mut b.ctl, &mut board, op));
+    let saved = board.0.record.clone().expect("stored");
+    let Reply::Info(i) = b.ok(Command::GetInfo) else {
+        panic!()
+    };
+    assert!(i.config.configured);
+    assert_eq!(i.config.saved, Some(i.config.hash));
+    assert_eq!(DeviceConfig::decode(&saved).unwrap(), b.ctl.config_record());
+
+    // The next boot (a fresh controller on the same storage) has the same
+    // configuration, configured, joint 4 ready without calibrating again.
+    let mut next = Bench::new(hidden_encoders());
+    let boot = run::load_configuration(&mut next.ctl, &mut board.0);
+    assert_eq!(
+        boot,
+        Boot::Loaded {
+            hash: i.config.hash
+        }
+    );
+    assert_eq!(next.ctl.config_record(), b.ctl.config_record());
+    assert_eq!(next.ctl.ready(), 0b11_1111);
+    let Reply::Info(n) = next.ok(Command::GetInfo) else {
+        panic!()
+    };
+    assert_eq!(n.config, i.config);
+
+    // A failed save is reported, and the stored record stays the old one. (Configured
+    // now: saves need the e-stop latched.)
+    assert_eq!(b.request(Command::SaveConfig), Err(Refusal::DrivesEnabled));
+    b.estop();
+    board.0.fail = true;
+    b.ok(Command::SetGains(Gains {
+        joint: 4.0,
+        ..b.ctl.config().gains
+    }));
+    b.ok(Command::SaveConfig);
+    let op = b.ctl.take_persist().unwrap();
+    run::carry_out(&mut b.ctl, &mut board, op);
+    let Reply::Info(f) = b.ok(Command::GetInfo) else {
+        panic!()
+    };
+    assert!(f.config.failed && !f.config.busy);
+    assert_eq!(f.config.saved, Some(i.config.hash));
+    assert_ne!(f.config.hash, i.config.hash);
+    assert_eq!(board.0.record.as_deref(), Some(&saved[..]));
+
+    // A record this board cannot take boots unconfigured, and says why.
+    let mut bad = DeviceConfig::decode(&saved).unwrap();
+    bad.joints[4].drive.counts_per_unit = -1.0;
+    let mut buf = [0u8; MAX_CONFIG_RECORD];
+    board.0.record = Some(bad.encode(&mut buf).unwrap().to_vec());
+    let mut third = Bench::new(hidden_encoders());
+    assert_eq!(
+        run::load_configuration(&mut third.ctl, &mut board.0),
+        Boot::Refused(Refusal::InvalidSetup { joint: 4 })
+    );
+    assert!(!third.ctl.configured());
+    board.0.record = Some(vec![0xFF; 40]);
+    assert_eq!(
+        run::load_configuration(&mut third.ctl, &mut board.0),
+        Boot::Undecodable
+    );
 }

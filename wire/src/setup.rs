@@ -17,7 +17,9 @@
 use heapless::Vec;
 use serde::{Deserialize, Serialize};
 
-use crate::messages::{Gains, Model, WireInertias, WireJointLimits, MAX_JOINTS};
+use crate::messages::{
+    Command, Gains, Model, WireInertia, WireInertias, WireJointLimits, MAX_JOINTS,
+};
 
 /// The format of [`DeviceConfig`] (its stored record and its backups); bumped when a
 /// field is added.
@@ -209,25 +211,209 @@ impl core::fmt::Display for RecordError {
 
 impl core::error::Error for RecordError {}
 
+/// The parts of a configuration, borrowed: what [`encode_record`] writes (the firmware
+/// encodes its own state without copying it into a [`DeviceConfig`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ConfigParts<'a> {
+    /// The hard limits, one per joint.
+    pub hard_limits: &'a [WireJointLimits],
+    /// The model.
+    pub model: &'a Model,
+    /// The links' inertias (none, or one per joint).
+    pub inertias: &'a [WireInertia],
+    /// One per joint.
+    pub joints: &'a [JointSetup],
+    /// The gains.
+    pub gains: &'a Gains,
+}
+
+/// Variant indices of the commands a record holds (the protocol's, pinned by the
+/// golden-byte tests).
+mod index {
+    pub const SET_MODEL: u8 = 3;
+    pub const SET_GAINS: u8 = 12;
+    pub const SET_INERTIAS: u8 = 18;
+    pub const SET_HARD_LIMITS: u8 = 22;
+    pub const SET_JOINT_SETUP: u8 = 24;
+}
+
+/// Writes the configuration as its stored record: the format ([`CONFIG_FORMAT`], a
+/// little-endian `u16`), then the commissioning commands that recreate it, each in its
+/// protocol encoding — `SetHardLimits`, `SetModel`, `SetInertias`, one `SetJointSetup`
+/// per joint, `SetGains` — in the order a boot replays them ([`RecordCommands`]).
+/// A stored configuration is therefore checked at boot by the very handlers that check
+/// it when it arrives over the link. Returns the record's length.
+///
+/// # Errors
+/// [`RecordError::TooLong`] when `buf` is too small.
+pub fn encode_record(c: &ConfigParts<'_>, buf: &mut [u8]) -> Result<usize, RecordError> {
+    let mut w = RecordWriter { buf, at: 0 };
+    w.bytes(&CONFIG_FORMAT.to_le_bytes())?;
+    w.command(index::SET_HARD_LIMITS, &[], c.hard_limits)?;
+    w.command(index::SET_MODEL, &[], c.model)?;
+    w.command(index::SET_INERTIAS, &[], c.inertias)?;
+    for (j, s) in c.joints.iter().enumerate() {
+        let joint = u8::try_from(j).map_err(|_| RecordError::TooLong)?;
+        w.command(index::SET_JOINT_SETUP, &[joint], s)?;
+    }
+    w.command(index::SET_GAINS, &[], c.gains)?;
+    Ok(w.at)
+}
+
+struct RecordWriter<'b> {
+    buf: &'b mut [u8],
+    at: usize,
+}
+
+impl RecordWriter<'_> {
+    fn bytes(&mut self, b: &[u8]) -> Result<(), RecordError> {
+        let end = self.at.checked_add(b.len()).ok_or(RecordError::TooLong)?;
+        self.buf
+            .get_mut(self.at..end)
+            .ok_or(RecordError::TooLong)?
+            .copy_from_slice(b);
+        self.at = end;
+        Ok(())
+    }
+
+    /// One command: its variant index, `head` (fields before the value), the value.
+    fn command<T: Serialize + ?Sized>(
+        &mut self,
+        variant: u8,
+        head: &[u8],
+        value: &T,
+    ) -> Result<(), RecordError> {
+        self.bytes(&[variant])?;
+        self.bytes(head)?;
+        let rest = self.buf.get_mut(self.at..).ok_or(RecordError::TooLong)?;
+        let n = postcard::to_slice(value, rest)
+            .map_err(|_| RecordError::TooLong)?
+            .len();
+        self.at += n;
+        Ok(())
+    }
+}
+
+/// The commands of a stored record, in order (see [`encode_record`]), after its
+/// format was checked.
+#[derive(Clone, Debug)]
+pub struct RecordCommands<'b> {
+    rest: &'b [u8],
+}
+
+impl<'b> RecordCommands<'b> {
+    /// The commands of `record`.
+    ///
+    /// # Errors
+    /// [`RecordError::Format`] for a record of another format,
+    /// [`RecordError::Undecodable`] for one too short to have one.
+    pub fn new(record: &'b [u8]) -> Result<Self, RecordError> {
+        let (f, rest) = record.split_at_checked(2).ok_or(RecordError::Undecodable)?;
+        let format = u16::from_le_bytes([
+            f.first().copied().unwrap_or(0),
+            f.get(1).copied().unwrap_or(0),
+        ]);
+        if format != CONFIG_FORMAT {
+            return Err(RecordError::Format { found: format });
+        }
+        Ok(Self { rest })
+    }
+}
+
+impl Iterator for RecordCommands<'_> {
+    type Item = Result<Command, RecordError>;
+
+    /// The next command; an undecodable one (or one a record does not hold) ends the
+    /// iteration with [`RecordError::Undecodable`].
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.rest.is_empty() {
+            return None;
+        }
+        match postcard::take_from_bytes::<Command>(self.rest) {
+            Ok((c, rest)) if is_record_command(&c) => {
+                self.rest = rest;
+                Some(Ok(c))
+            }
+            _ => {
+                self.rest = &[];
+                Some(Err(RecordError::Undecodable))
+            }
+        }
+    }
+}
+
+/// The commands a record may hold: the configuration's setters, nothing that moves.
+fn is_record_command(c: &Command) -> bool {
+    matches!(
+        c,
+        Command::SetHardLimits { .. }
+            | Command::SetModel(_)
+            | Command::SetInertias { .. }
+            | Command::SetJointSetup { .. }
+            | Command::SetGains(_)
+    )
+}
+
 impl DeviceConfig {
-    /// The record's bytes (postcard) in `buf`.
+    /// The configuration's parts.
+    #[must_use]
+    pub fn parts(&self) -> ConfigParts<'_> {
+        ConfigParts {
+            hard_limits: &self.hard_limits,
+            model: &self.model,
+            inertias: &self.inertias,
+            joints: &self.joints,
+            gains: &self.gains,
+        }
+    }
+
+    /// The record's bytes ([`encode_record`]) in `buf`.
     ///
     /// # Errors
     /// [`RecordError::TooLong`] when `buf` is too small.
     pub fn encode<'b>(&self, buf: &'b mut [u8]) -> Result<&'b mut [u8], RecordError> {
-        postcard::to_slice(self, buf).map_err(|_| RecordError::TooLong)
+        let n = encode_record(&self.parts(), buf)?;
+        buf.get_mut(..n).ok_or(RecordError::TooLong)
     }
 
     /// The configuration in a record.
     ///
     /// # Errors
-    /// [`RecordError::Undecodable`], or [`RecordError::Format`] for another format.
+    /// [`RecordError::Undecodable`] for bytes that are not a record of this format
+    /// (or one missing a part, or with a joint setup out of order), or
+    /// [`RecordError::Format`] for another format.
     pub fn decode(bytes: &[u8]) -> Result<Self, RecordError> {
-        let c: Self = postcard::from_bytes(bytes).map_err(|_| RecordError::Undecodable)?;
-        if c.format != CONFIG_FORMAT {
-            return Err(RecordError::Format { found: c.format });
+        let mut hard = None;
+        let mut model = None;
+        let mut inertias = None;
+        let mut joints = Vec::new();
+        let mut gains = None;
+        for c in RecordCommands::new(bytes)? {
+            match c? {
+                Command::SetHardLimits { limits } => hard = Some(limits),
+                Command::SetModel(m) => model = Some(m),
+                Command::SetInertias { links } => inertias = Some(links),
+                Command::SetJointSetup { joint, setup } => {
+                    if usize::from(joint) != joints.len() {
+                        return Err(RecordError::Undecodable);
+                    }
+                    joints.push(setup).map_err(|_| RecordError::Undecodable)?;
+                }
+                Command::SetGains(g) => gains = Some(g),
+                _ => return Err(RecordError::Undecodable),
+            }
         }
-        Ok(c)
+        match (hard, model, inertias, gains) {
+            (Some(hard_limits), Some(model), Some(inertias), Some(gains)) => Ok(Self {
+                format: CONFIG_FORMAT,
+                model,
+                inertias,
+                hard_limits,
+                joints,
+                gains,
+            }),
+            _ => Err(RecordError::Undecodable),
+        }
     }
 
     /// The configuration's hash ([`ConfigStatus::hash`]): CRC-32C of its record

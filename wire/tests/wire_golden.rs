@@ -183,7 +183,18 @@ fn a_device_config_round_trips_through_its_record_and_checks_its_format() {
     };
     let mut buf = [0u8; MAX_CONFIG_RECORD];
     let bytes = cfg.encode(&mut buf).unwrap().to_vec();
-    assert_eq!(bytes[0], 0x01, "the format leads the record");
+    // The format (u16 LE), then the commands that recreate the configuration, in
+    // their protocol encoding: SetHardLimits (22) with no limits, SetModel (3), ...
+    assert_eq!(&bytes[..4], &[0x01, 0x00, 22, 0x00]);
+    assert_eq!(bytes[4], 3);
+    let commands: Vec<Command> = RecordCommands::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(
+        commands.iter().map(Command::name).collect::<Vec<_>>(),
+        ["SetHardLimits", "SetModel", "SetInertias", "SetJointSetup", "SetGains"]
+    );
     assert_eq!(DeviceConfig::decode(&bytes).unwrap(), cfg);
     assert_eq!(cfg.hash(), CRC32C.checksum(&bytes));
     let mut other = bytes.clone();

@@ -45,7 +45,7 @@ use stm32f4xx_hal::timer::{CounterHz, Event};
 use stm32f4xx_hal::watchdog::IndependentWatchdog;
 
 use crate::controller::{Config, Controller};
-use crate::hardware::{JointIo, TickSource};
+use crate::hardware::{ConfigStorage, JointIo, TickSource};
 use crate::io::{IoChannel, IsrRing};
 use crate::model::{self, DOF};
 use crate::run::{self, Debounce, Platform};
@@ -280,7 +280,13 @@ fn EXTI15_10() {
 struct Nucleo {
     iwdg: IndependentWatchdog,
     estop: Debounce,
+    /// The configuration store (sectors 6 and 7).
+    store: Option<ConfigStore<Stm32f4Flash>>,
 }
+
+/// The watchdog's timeout while the configuration flash is erased and written: a
+/// 128 KiB sector erase stalls the core for 1–2 s (about 4 s at worst).
+const STORAGE_WATCHDOG_MS: u32 = 10_000;
 
 impl<J> Platform<J> for Nucleo {
     fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
@@ -293,6 +299,19 @@ impl<J> Platform<J> for Nucleo {
 
     fn feed_watchdog(&mut self) {
         self.iwdg.feed();
+    }
+
+    /// Saves and erases run with the drives disabled (the controller asks for them
+    /// only then) and the watchdog widened to [`STORAGE_WATCHDOG_MS`].
+    fn with_storage(&mut self, op: &mut dyn FnMut(&mut dyn ConfigStorage)) -> bool {
+        let Some(s) = self.store.as_mut() else {
+            return false;
+        };
+        self.iwdg.start(STORAGE_WATCHDOG_MS.millis());
+        op(s);
+        self.iwdg.start(WATCHDOG_MS.millis());
+        self.iwdg.feed();
+        true
     }
 
     fn estop_active(&mut self) -> bool {
@@ -381,6 +400,15 @@ pub fn run() -> ! {
     let Some(ctl) = start_controller() else {
         halt(Halt::Controller)
     };
+    // The stored configuration (sectors 6 and 7); with none, or flash that cannot be
+    // read, the board is unconfigured and refuses every motion until commissioned.
+    let mut store = nucleo_store(dp.FLASH).ok();
+    match store.as_mut() {
+        Some(s) => {
+            run::load_configuration(ctl, s);
+        }
+        None => ctl.set_unconfigured(),
+    }
 
     // Host link.
     let Ok(serial) = dp.USART2.serial(
@@ -527,6 +555,7 @@ pub fn run() -> ! {
     let mut platform = Nucleo {
         iwdg,
         estop: Debounce::new(ESTOP_DEBOUNCE_TICKS),
+        store,
     };
     run_loop(ctl, &mut joints, &mut channel, &mut clock, &mut platform)
 }

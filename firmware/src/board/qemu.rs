@@ -27,11 +27,12 @@ use super::console::{self, Part};
 
 use crate::board;
 use crate::controller::Controller;
-use crate::hardware::TickSource;
+use crate::hardware::{ConfigStorage, TickSource};
 use crate::io::{IoChannel, IsrRing};
 use crate::model::DOF;
 use crate::plant::Plant;
 use crate::run::{self, Platform};
+use crate::storage::{self, emulated::EmulatedNor, semihosting::HostFile, ConfigStore};
 use crate::wire::CostUnit;
 use crate::Identity;
 
@@ -350,6 +351,20 @@ fn serve<const SPINS: bool>(stall: Option<Stall>) -> ! {
         )]);
         fail()
     };
+    // `chasles-flash.bin` in QEMU's working directory is the configuration flash;
+    // without it the image runs on its built-in configuration, as a board with none.
+    let mut store = EmulatedNor::<HostFile>::open()
+        .and_then(|f| ConfigStore::new(f, storage::emulated::LAYOUT).ok());
+    if let Some(s) = store.as_mut() {
+        let boot = run::load_configuration(ctl, s);
+        console::line(&[Part::Str(match boot {
+            run::Boot::Loaded { .. } => "chasles-qemu: configuration loaded from chasles-flash.bin",
+            run::Boot::Empty => {
+                "chasles-qemu: chasles-flash.bin holds no configuration: unconfigured"
+            }
+            _ => "chasles-qemu: the configuration in chasles-flash.bin does not fit: unconfigured",
+        })]);
+    }
     let uart = Uart0::init();
     let hz = u32::from(ctl.config().tick_hz);
     let mut clock = SysTickClock::start(cp.SYST, hz);
@@ -377,7 +392,11 @@ fn serve<const SPINS: bool>(stall: Option<Stall>) -> ! {
         plant,
         &mut channel,
         &mut clock,
-        &mut Mps2::<SPINS> { stall, ticks: 0 },
+        &mut Mps2::<SPINS> {
+            stall,
+            ticks: 0,
+            store,
+        },
     );
     // `Mps2` never stops the loop.
     fail()
@@ -389,6 +408,8 @@ struct Mps2<const SPINS: bool> {
     stall: Option<Stall>,
     /// Ticks stepped so far (for the stall's period).
     ticks: u32,
+    /// The configuration flash, when `chasles-flash.bin` exists.
+    store: Option<ConfigStore<EmulatedNor<HostFile>>>,
 }
 
 impl<const SPINS: bool> Platform<Plant<DOF>> for Mps2<SPINS> {
@@ -444,6 +465,16 @@ impl<const SPINS: bool> Platform<Plant<DOF>> for Mps2<SPINS> {
     /// test images are not in lockstep: the stall image's stalls are the loop's own,
     /// and the spinning image's clock under `-icount` is its instruction count, so
     /// a tick either misses is the firmware's, counted as on a real board.
+    fn with_storage(&mut self, op: &mut dyn FnMut(&mut dyn ConfigStorage)) -> bool {
+        match self.store.as_mut() {
+            Some(s) => {
+                op(s);
+                true
+            }
+            None => false,
+        }
+    }
+
     fn lockstep(&self) -> bool {
         self.stall.is_none() && !SPINS
     }

@@ -89,13 +89,6 @@ impl<const N: usize> Commissioning<N> {
         }
     }
 
-    /// Installs every setup (a configuration loaded or restored).
-    pub(super) fn set_setups(&mut self, setups: &[JointSetup; N]) {
-        for (j, s) in setups.iter().enumerate() {
-            self.set_setup(j, *s);
-        }
-    }
-
     /// Joint `joint`'s zero is now `zero`: it reads true positions (homed or
     /// calibrated; `assumed` for an operator's confirmation).
     pub(super) fn set_zero(&mut self, joint: usize, zero: i32, assumed: bool) {

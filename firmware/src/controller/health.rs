@@ -82,6 +82,14 @@ impl<const N: usize> Health<N> {
 
     /// True (once, the run then restarts) when `max` or more ticks were missed in a
     /// row.
+    /// The loop resumes at `tick` after a deliberate block: no tick counts as missed.
+    pub(super) fn resume_at(&mut self, tick: u32) {
+        if self.started {
+            self.now = tick;
+            self.missed_run = 0;
+        }
+    }
+
     pub(super) fn overran(&mut self, max: u16) -> bool {
         if self.missed_run >= u32::from(max) {
             self.missed_run = 0;

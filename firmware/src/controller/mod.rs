@@ -78,6 +78,7 @@ mod replies;
 mod session;
 
 pub use commissioning::{Persist, REDUCED_SPEED};
+pub use persist::RecordFault;
 
 pub use config::{
     Config, ConfigError, Identity, MAX_DECELERATION, MAX_GAIN, MAX_JOG_ANGULAR, MAX_JOG_LINEAR,
@@ -307,7 +308,7 @@ impl<const N: usize> Controller<N> {
             telemetry_period: cfg.telemetry_period,
             watchdog_ms: cfg.watchdog_ms,
             cost_unit: self.id.cost_unit,
-            config: self.comm.status(self.config_record().hash()),
+            config: self.comm.status(self.config_hash()),
         }
     }
 

@@ -1,18 +1,28 @@
-//! The configuration in force as one record ([`DeviceConfig`]) and back: what a save
-//! stores and a boot loads. Loading checks the whole
-//! record before it installs any of it: a record that does not fit this board leaves
-//! the controller as it was.
+//! The configuration in force as its stored record and back: what a save stores and a
+//! boot loads. The record is the commissioning commands that recreate the
+//! configuration ([`chasles_wire::encode_record`]); a boot replays them through the
+//! command handler, so a stored configuration is checked exactly as one sent over the
+//! link, and one that does not fit this board leaves it unconfigured.
 
 use chasles_core::JointLimits;
+use chasles_wire::frame::CRC32C;
 use chasles_wire::{
-    dynamics_from_wire, inertias_to_wire, DeviceConfig, JointSetup, Model, Refusal,
-    WireJointLimits, CONFIG_FORMAT,
+    encode_record, inertias_to_wire, Command, ConfigParts, DeviceConfig, Model, RecordCommands,
+    RecordError, Refusal, WireJointLimits, CONFIG_FORMAT, MAX_CONFIG_RECORD, MAX_JOINTS,
 };
 
-use super::commissioning::{check_setup, Persist};
-use super::config::check_gains;
+use super::commissioning::Persist;
 use super::{index_u8, Controller};
 use crate::calibration::Calibration;
+
+/// Why a stored configuration was not installed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RecordFault {
+    /// The record is not one this firmware reads (format, encoding).
+    Record(RecordError),
+    /// One of its commands was refused: the configuration does not fit this board.
+    Refused(Refusal),
+}
 
 /// Hard limits from the wire, `N` of them.
 pub(super) fn hard_from_wire<const N: usize>(
@@ -73,54 +83,90 @@ impl<const N: usize> Controller<N> {
         }
     }
 
-    /// Installs a whole configuration (a record loaded at boot, or the factory one),
-    /// after checking all of it: the hard limits, the model within them, the inertias,
-    /// every joint's setup, the gains. The device is configured afterwards.
+    /// The configuration in force as its record, in `buf` ([`chasles_wire::encode_record`]):
+    /// its length.
     ///
     /// # Errors
-    /// The first part that does not fit this board; nothing is changed.
-    pub fn apply_config(&mut self, c: &DeviceConfig) -> Result<(), Refusal> {
-        let hard = hard_from_wire::<N>(&c.hard_limits)?;
-        self.model
-            .check_hard(&hard)
-            .map_err(Refusal::InvalidModel)?;
-        let chain = c
+    /// [`RecordError::TooLong`] when `buf` is too small.
+    #[inline(never)]
+    pub fn encode_config(&self, buf: &mut [u8]) -> Result<usize, RecordError> {
+        let mut hard: heapless::Vec<WireJointLimits, MAX_JOINTS> = heapless::Vec::new();
+        for l in self.model.hard_limits() {
+            let _ = hard.push(hard_to_wire(l));
+        }
+        let inertias = self
             .model
-            .to_chain::<f32, N>()
-            .map_err(Refusal::InvalidModel)?;
-        let mut model = self.model.clone();
-        model.set_hard_limits(hard);
-        model
-            .check_against_hard(&chain)
-            .map_err(Refusal::InvalidModel)?;
-        let dynamics = if c.inertias.is_empty() {
-            None
-        } else {
-            Some(dynamics_from_wire(chain, &c.inertias).map_err(Refusal::InvalidModel)?)
-        };
-        if c.joints.len() != N {
-            return Err(Refusal::WrongJointCount {
-                expected: index_u8(N),
-                got: index_u8(c.joints.len()),
-            });
+            .dynamics()
+            .map(inertias_to_wire)
+            .unwrap_or_default();
+        let gains = self.model.gains();
+        let model = Model::from_chain(self.model.chain());
+        encode_record(
+            &ConfigParts {
+                hard_limits: &hard,
+                model: &model,
+                inertias: &inertias,
+                joints: self.comm.setups(),
+                gains: &gains,
+            },
+            buf,
+        )
+    }
+
+    /// The hash of the configuration in force ([`chasles_wire::ConfigStatus::hash`]):
+    /// CRC-32C of its record.
+    #[must_use]
+    pub fn config_hash(&self) -> u32 {
+        let mut buf = [0u8; MAX_CONFIG_RECORD];
+        match self.encode_config(&mut buf) {
+            Ok(n) => CRC32C.checksum(buf.get(..n).unwrap_or(&[])),
+            Err(_) => 0,
         }
-        let setups: [JointSetup; N] =
-            core::array::from_fn(|j| c.joints.get(j).copied().unwrap_or(JointSetup::DIRECT));
-        for (j, (s, h)) in setups.iter().zip(hard.iter()).enumerate() {
-            if !check_setup(s, h) {
-                return Err(Refusal::InvalidSetup { joint: index_u8(j) });
-            }
+    }
+
+    /// Installs a stored configuration: replays its commands through the command
+    /// handler, unconfigured meanwhile (so the commissioning commands are taken), and
+    /// is configured when every one was taken.
+    ///
+    /// # Errors
+    /// The record's own error, or the refusal of its first command that does not fit
+    /// this board; the device then stays unconfigured.
+    pub fn apply_record(&mut self, record: &[u8]) -> Result<(), RecordFault> {
+        self.comm.set_configured(false);
+        // Every part once, and a setup for each joint in order: a record missing one
+        // is not a configuration.
+        let (mut parts, mut joints) = (0u8, 0usize);
+        for c in RecordCommands::new(record).map_err(RecordFault::Record)? {
+            let c = c.map_err(RecordFault::Record)?;
+            let part = match &c {
+                Command::SetHardLimits { .. } => 1,
+                Command::SetModel(_) => 2,
+                Command::SetInertias { .. } => 4,
+                Command::SetGains(_) => 8,
+                Command::SetJointSetup { joint, .. } if usize::from(*joint) == joints => {
+                    joints += 1;
+                    0
+                }
+                _ => return Err(RecordFault::Record(RecordError::Undecodable)),
+            };
+            parts |= part;
+            self.handle(c).map_err(RecordFault::Refused)?;
         }
-        check_gains(&c.gains)?;
-        self.motion.model_change_allowed()?;
-        model.set_chain(chain);
-        model.set_gains(c.gains);
-        model.set_dynamics(dynamics, self.health.positions());
-        self.model = model;
-        self.comm.set_setups(&setups);
-        self.model.set_ready(self.comm.ready());
+        if parts != 0b1111 || joints != N {
+            return Err(RecordFault::Record(RecordError::Undecodable));
+        }
         self.comm.set_configured(true);
         Ok(())
+    }
+
+    /// Installs a whole configuration (its record, [`Controller::apply_record`]).
+    ///
+    /// # Errors
+    /// As [`Controller::apply_record`].
+    pub fn apply_config(&mut self, c: &DeviceConfig) -> Result<(), RecordFault> {
+        let mut buf = [0u8; MAX_CONFIG_RECORD];
+        let bytes = c.encode(&mut buf).map_err(RecordFault::Record)?;
+        self.apply_record(bytes)
     }
 
     /// Starts unconfigured (a board with storage that holds no valid configuration):
@@ -155,6 +201,12 @@ impl<const N: usize> Controller<N> {
         if op == Persist::Erase && result.is_ok() {
             self.comm.set_configured(false);
         }
+    }
+
+    /// The loop resumes at `tick` after blocking (a flash erase with the drives
+    /// disabled): the ticks in between are not counted as missed.
+    pub fn resume_at(&mut self, tick: u32) {
+        self.health.resume_at(tick);
     }
 
     /// Which joints are ready (bit per joint).
