@@ -21,6 +21,7 @@
 //!  broker        `chasles serve`: one port, many programs     → client socket
 //!  record        telemetry recordings: CSV, plots             → client
 //!  emulator      QEMU / chasles-sim as a child process        → client
+//!  config_file   configuration backups (TOML) and their checks → client text
 //! ─────────────────────────────────────────────────────────────────────────────────────
 //!  client        Client: links, requests, telemetry           → text offline urdf any_chain socket
 //!  text          device messages in words, joints by name     → client
@@ -59,6 +60,7 @@ pub mod accel;
 pub mod any_chain;
 pub mod broker;
 pub mod client;
+pub mod config_file;
 pub mod dashboard;
 pub mod demo;
 pub mod emulator;

@@ -14,7 +14,9 @@
 #![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 
 mod args;
+mod calibrate;
 mod clear;
+mod config;
 mod dashboard;
 mod demo;
 mod device;
@@ -23,6 +25,7 @@ mod errors;
 mod estop;
 mod fk;
 mod gains;
+mod home;
 mod ik;
 mod info;
 mod inspect;
@@ -161,6 +164,22 @@ enum Command {
     /// root to each leaf with their IK family.
     #[command(after_help = "Example:\n  chasles urdf show ur5.urdf")]
     Urdf(inspect::UrdfArgs),
+    /// The device's configuration: show it, change a value, save it, back it up to a
+    /// file, restore it, or reset it to the factory's.
+    #[command(
+        after_help = "Examples:\n  chasles config show --port /dev/ttyACM0\n  chasles config backup arm.toml --port /dev/ttyACM0"
+    )]
+    Config(config::ConfigArgs),
+    /// Calibrate the zero of absolute-encoder joints at a reference pose (the e-stop
+    /// latched, the arm held by hand), confirm an assumed pose, or sweep the raw
+    /// readings by hand.
+    #[command(
+        after_help = "Examples:\n  chasles calibrate --pose zero --port /dev/ttyACM0\n  chasles calibrate --sweep --port /dev/ttyACM0"
+    )]
+    Calibrate(calibrate::CalibrateArgs),
+    /// Home the limit-switch joints (seek, back off, re-seek slower) and report each.
+    #[command(after_help = "Example:\n  chasles home --joint q2 --port /dev/ttyACM0")]
+    Home(home::HomeArgs),
 }
 
 /// Writes `text` to stdout. A closed pipe comes back as an `io::Error` of kind
@@ -328,6 +347,9 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Plan(args) => plan::run(&args),
         Command::Dashboard(args) => dashboard::run(&args),
         Command::Urdf(args) => inspect::run(&args),
+        Command::Config(args) => config::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
+        Command::Home(args) => home::run(&args),
     };
     result.map_err(device::with_hint)
 }

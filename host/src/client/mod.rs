@@ -49,6 +49,7 @@
 
 mod broker_channel;
 pub mod channel;
+mod commissioning;
 pub mod error;
 pub mod model;
 mod requests;

@@ -50,7 +50,7 @@ pub struct PoseMove {
 }
 
 impl<L: Channel> Client<L> {
-    fn unexpected(&self, command: &'static str, r: &Reply) -> ClientError {
+    pub(super) fn unexpected(&self, command: &'static str, r: &Reply) -> ClientError {
         ClientError::UnexpectedReply {
             command,
             seq: self.seq,
@@ -58,7 +58,7 @@ impl<L: Channel> Client<L> {
         }
     }
 
-    fn expect_done(&mut self, command: Command) -> Result<(), ClientError> {
+    pub(super) fn expect_done(&mut self, command: Command) -> Result<(), ClientError> {
         let name = command.name();
         match self.request(command)? {
             Reply::Done => Ok(()),
@@ -89,7 +89,7 @@ impl<L: Channel> Client<L> {
         }
     }
 
-    fn expect_move(&mut self, command: Command) -> Result<u32, ClientError> {
+    pub(super) fn expect_move(&mut self, command: Command) -> Result<u32, ClientError> {
         let name = command.name();
         match self.request(command)? {
             Reply::MoveStarted { move_id } => Ok(move_id),
@@ -200,7 +200,7 @@ impl<L: Channel> Client<L> {
         }
     }
 
-    fn joint_vec(q: &[f32]) -> Result<JointVec, ClientError> {
+    pub(super) fn joint_vec(q: &[f32]) -> Result<JointVec, ClientError> {
         JointVec::from_slice(q).map_err(|_| ClientError::TooMany {
             what: "joint vector",
             got: q.len(),
