@@ -954,3 +954,147 @@ fn set_model_retries_busy_and_then_gives_up() {
     assert!(t.elapsed() >= Duration::from_secs(3), "{:?}", t.elapsed());
     assert!(sent(&always) > 10);
 }
+
+/// The whole configuration is written part by part in the order the device needs (hard
+/// limits before the model, inertias after it), read back the same way, and a save is
+/// followed until the device's storage is idle.
+#[test]
+fn a_configuration_is_written_and_read_part_by_part_and_a_save_is_followed() {
+    use std::cell::RefCell;
+    use std::rc::Rc;
+    let limits = wire::WireJointLimits {
+        lower: -1.0,
+        upper: 1.0,
+        velocity: 2.0,
+        acceleration: 10.0,
+        jerk: 100.0,
+    };
+    let config = wire::DeviceConfig {
+        format: wire::CONFIG_FORMAT,
+        model: Model {
+            screws: heapless::Vec::from_slice(&[[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]; 2]).unwrap(),
+            home: WirePose::IDENTITY,
+            limits: heapless::Vec::from_slice(&[limits; 2]).unwrap(),
+        },
+        inertias: heapless::Vec::from_slice(
+            &[wire::WireInertia {
+                mass: 1.0,
+                com: [0.0; 3],
+                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
+            }; 2],
+        )
+        .unwrap(),
+        hard_limits: heapless::Vec::from_slice(&[limits; 2]).unwrap(),
+        joints: heapless::Vec::from_slice(&[
+            wire::JointSetup::DIRECT,
+            wire::JointSetup {
+                calibrated: false,
+                ..wire::JointSetup::DIRECT
+            },
+        ])
+        .unwrap(),
+        gains: test_gains(),
+    };
+    let held = Rc::new(RefCell::new(None::<wire::DeviceConfig>));
+    let sent: Rc<RefCell<Vec<&'static str>>> = Rc::default();
+    let busy_polls = Rc::new(RefCell::new(0u32));
+    let (h, s, b) = (Rc::clone(&held), Rc::clone(&sent), Rc::clone(&busy_polls));
+    let mut c = client(move |r, o| {
+        let mut held = h.borrow_mut();
+        let c = held.get_or_insert_with(|| wire::DeviceConfig {
+            joints: heapless::Vec::from_slice(&[wire::JointSetup::DIRECT; 2]).unwrap(),
+            inertias: heapless::Vec::new(),
+            ..config_stub()
+        });
+        let done = Ok(Reply::Done);
+        let result = match &r.command {
+            Command::SetHardLimits { limits } => {
+                c.hard_limits = limits.clone();
+                done
+            }
+            Command::SetModel(m) => {
+                c.model = m.clone();
+                c.inertias.clear();
+                done
+            }
+            Command::SetInertias { links } => {
+                c.inertias = links.clone();
+                done
+            }
+            Command::SetJointSetup { joint, setup } => {
+                c.joints[usize::from(*joint)] = *setup;
+                done
+            }
+            Command::SetGains(g) => {
+                c.gains = *g;
+                done
+            }
+            Command::SaveConfig => {
+                *b.borrow_mut() = 2;
+                done
+            }
+            Command::GetModel => Ok(Reply::Model(c.model.clone())),
+            Command::GetInertias => Ok(Reply::Inertias {
+                links: c.inertias.clone(),
+            }),
+            Command::GetGains => Ok(Reply::Gains(c.gains)),
+            Command::GetHardLimits => Ok(Reply::HardLimits {
+                limits: c.hard_limits.clone(),
+            }),
+            Command::GetJointSetup { joint } => {
+                Ok(Reply::JointSetup(c.joints[usize::from(*joint)]))
+            }
+            Command::GetInfo => {
+                let mut i = info(PROTOCOL_VERSION);
+                let mut left = b.borrow_mut();
+                i.config.busy = *left > 0;
+                *left = left.saturating_sub(1);
+                i.config.storage = true;
+                i.config.hash = 7;
+                i.config.saved = (!i.config.busy).then_some(7);
+                Ok(Reply::Info(i))
+            }
+            _ => {
+                drop(held);
+                basic(PROTOCOL_VERSION, r, o);
+                return;
+            }
+        };
+        if !r.command.is_query() {
+            s.borrow_mut().push(r.command.name());
+        }
+        o.push(reply(r, result));
+    });
+    c.write_config(&config).unwrap();
+    assert_eq!(
+        *sent.borrow(),
+        [
+            "SetHardLimits",
+            "SetModel",
+            "SetInertias",
+            "SetJointSetup",
+            "SetJointSetup",
+            "SetGains"
+        ]
+    );
+    assert_eq!(c.read_config().unwrap(), config);
+    c.save_config().unwrap();
+    let status = c.wait_config_idle(Duration::from_secs(2)).unwrap();
+    assert!(!status.busy && status.saved == Some(status.hash), "{status:?}");
+    assert_eq!(*busy_polls.borrow(), 0, "polled until idle");
+}
+
+fn config_stub() -> wire::DeviceConfig {
+    wire::DeviceConfig {
+        format: wire::CONFIG_FORMAT,
+        model: Model {
+            screws: heapless::Vec::new(),
+            home: WirePose::IDENTITY,
+            limits: heapless::Vec::new(),
+        },
+        inertias: heapless::Vec::new(),
+        hard_limits: heapless::Vec::new(),
+        joints: heapless::Vec::new(),
+        gains: test_gains(),
+    }
+}
