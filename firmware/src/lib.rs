@@ -70,7 +70,8 @@ pub mod io;
 pub mod model;
 pub mod plant;
 pub mod run;
+pub mod storage;
 
 pub use chasles_wire as wire;
-pub use controller::{Config, ConfigError, Controller, Identity};
+pub use controller::{Config, ConfigError, Controller, Identity, Persist, REDUCED_SPEED};
 pub use plant::Plant;
