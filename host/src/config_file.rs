@@ -670,13 +670,8 @@ fn check_within(m: &WireJointLimits, h: &WireJointLimits, out: &mut Vec<String>)
     }
 }
 
-/// Checks one joint's setup against its limits.
-fn check_setup(
-    s: &JointSetup,
-    model: &WireJointLimits,
-    hard: &WireJointLimits,
-    out: &mut Vec<String>,
-) {
+/// Checks one joint's setup against its hard limits (as the device does).
+fn check_setup(s: &JointSetup, hard: &WireJointLimits, out: &mut Vec<String>) {
     let d = &s.drive;
     let h = &s.homing;
     if !d.counts_per_unit.is_finite() || d.counts_per_unit <= 0.0 {
@@ -695,11 +690,11 @@ fn check_setup(
             } else if d.counts_per_unit.is_finite() && d.counts_per_unit > 0.0 {
                 #[allow(clippy::cast_precision_loss)]
                 let turn = d.counts_per_turn as f32;
-                let span = (model.upper - model.lower) * d.counts_per_unit;
+                let span = (hard.upper - hard.lower) * d.counts_per_unit;
                 if !span.is_finite() || span >= turn {
                     out.push(format!(
-                        "the model's range {}..{} is {span} counts, not within one encoder turn of {} counts; narrow the limits",
-                        model.lower, model.upper, d.counts_per_turn
+                        "the hard limits' range {}..{} is {span} counts, not within one encoder turn of {} counts; narrow the hard limits",
+                        hard.lower, hard.upper, d.counts_per_turn
                     ));
                 }
             }
@@ -713,7 +708,7 @@ fn check_setup(
     };
     if !allowed.contains(&h.method) {
         out.push(format!(
-            "homing method {} does not suit a {} drive; give {}",
+            "homing method {} does not suit the drive kind {}; give {}",
             homing_method_name(h.method),
             drive_kind_name(d.kind),
             allowed
@@ -724,7 +719,7 @@ fn check_setup(
         ));
     }
     if h.method == HomingMethod::LimitSwitch {
-        let most = 0.1 * model.velocity;
+        let most = 0.1 * hard.velocity;
         if !h.seek_speed.is_finite() || h.seek_speed <= 0.0 || h.seek_speed > most {
             out.push(format!(
                 "homing seek_speed is {}; give a speed above 0 and at most 10 % of the velocity limit ({most})",
@@ -745,13 +740,10 @@ fn check_setup(
         if h.timeout_ms == 0 {
             out.push("homing timeout_ms is 0; give the longest homing in milliseconds".into());
         }
-        if !h.switch_position.is_finite()
-            || h.switch_position < hard.lower
-            || h.switch_position > hard.upper
-        {
+        if !h.switch_position.is_finite() {
             out.push(format!(
-                "homing switch_position {} is outside the hard limits {}..{}",
-                h.switch_position, hard.lower, hard.upper
+                "homing switch_position is {}; give the joint position where the switch triggers",
+                h.switch_position
             ));
         }
     }
@@ -814,7 +806,7 @@ pub fn check(config: &DeviceConfig, names: &JointNames, dof: Option<usize>) -> V
         if let (Some(l), Some(h)) = (model, hard) {
             check_within(l, h, &mut msgs);
             if let Some(s) = config.joints.get(i) {
-                check_setup(s, l, h, &mut msgs);
+                check_setup(s, h, &mut msgs);
             }
         }
         if let Some(l) = config.inertias.get(i) {
@@ -1065,7 +1057,7 @@ mod tests {
         );
         assert!(
             lines[1].starts_with(
-                "shoulder: homing method calibration does not suit a stepper drive; give limit_switch or assumed_pose"
+                "shoulder: homing method calibration does not suit the drive kind stepper; give limit_switch or assumed_pose"
             ),
             "{lines:#?}"
         );

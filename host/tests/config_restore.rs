@@ -89,7 +89,10 @@ fn a_bad_file_lists_every_violation_and_exits_2() {
     }
     let n = lines.len();
     assert!(n >= want.len(), "{lines:#?}");
-    let e = r.fails(2, &["cannot be restored", "(listed above); nothing was written"]);
+    let e = r.fails(
+        2,
+        &["cannot be restored", "(listed above); nothing was written"],
+    );
     assert!(e.contains(&format!("{n} violations")), "{e}");
 }
 
@@ -102,7 +105,10 @@ fn another_format_and_a_syntax_error_are_one_line_usage_errors() {
         "configuration format 7; this chasles reads format 1",
     ]);
     let line = text.lines().position(|l| l.starts_with("board")).unwrap() + 1;
-    let f = write("restore-syntax", &text.replace("board = \"sim\"", "board = sim"));
+    let f = write(
+        "restore-syntax",
+        &text.replace("board = \"sim\"", "board = sim"),
+    );
     TestCommand::new(["config", "restore", f.to_str().unwrap()])
         .assert_usage_error(&[&format!("line {line}:")]);
     TestCommand::new(["config", "restore", "/nonexistent/arm.toml"])

@@ -208,7 +208,7 @@ fn joints(
         if !default(&arm.setups[j]) {
             return Err(UsageError::new(
                 format!(
-                    "{} is not {what} (its drive is {}, its homing {})",
+                    "{} does not have {what} (its drive is {}, its homing {})",
                     arm.names.name(j),
                     chasles_host::config_file::drive_kind_name(arm.setups[j].drive.kind),
                     chasles_host::config_file::homing_method_name(arm.setups[j].homing.method)
@@ -222,7 +222,7 @@ fn joints(
     let v: Vec<usize> = (0..arm.dof).filter(|j| default(&arm.setups[*j])).collect();
     if v.is_empty() {
         bail!(
-            "no joint is {what}; `chasles config show` lists the drives and their homing (limit-switch joints home with `chasles home`)"
+            "no joint has {what}; `chasles config show` lists the drives and their homing (limit-switch joints home with `chasles home`)"
         );
     }
     Ok(v)
@@ -238,6 +238,7 @@ fn confirm(args: &CalibrateArgs, prompt: &str) -> Result<()> {
     let mut line = String::new();
     let n = std::io::stdin().lock().read_line(&mut line)?;
     if n == 0 {
+        eprintln!();
         return Err(UsageError::new(
             "no confirmation: standard input ended before Enter was pressed",
             "run it in a terminal and press Enter at the prompt, or pass --yes when the arm is at the pose",
@@ -276,7 +277,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
         args,
         &arm,
         |s| s.drive.kind == DriveKind::AbsoluteEncoder,
-        "an absolute-encoder joint",
+        "an absolute encoder",
     )?;
     let info = client.get_info()?;
     if !drives_disabled(&info, &client.state()?) {
@@ -337,7 +338,7 @@ fn assume(args: &CalibrateArgs, client: &mut Client, arm: &Arm, q: &[f64]) -> Re
         args,
         arm,
         |s| s.homing.method == HomingMethod::AssumedPose,
-        "an assumed-pose joint",
+        "an assumed-pose homing",
     )?;
     confirm(
         args,
@@ -441,7 +442,7 @@ fn sweep(args: &CalibrateArgs, client: &mut Client, arm: &Arm) -> Result<()> {
         args,
         arm,
         |s| s.drive.kind != DriveKind::Direct,
-        "a joint with a raw count (an encoder or a stepper)",
+        "a raw count (an encoder or a stepper)",
     )?;
     let info = client.get_info()?;
     if !drives_disabled(&info, &client.state()?) {

@@ -44,11 +44,11 @@ enum ConfigCommand {
         after_help = "Examples:\n  chasles config show --port /dev/ttyACM0\n  chasles config show --urdf arm.urdf --base base_link --tip tool0 --json"
     )]
     Show(ShowArgs),
-    /// Change one value (read the part it belongs to, change it, check it, write it
-    /// back); `chasles config save` keeps it across resets.
+    /// Change values (read the parts they belong to, change them, check them, write
+    /// them back); `chasles config save` keeps them across resets.
     #[command(
         long_about = SET_LONG,
-        after_help = "Examples:\n  chasles config set joint.q2.seek_speed 0.05 --port /dev/ttyACM0\n  chasles config set hard.elbow_joint.upper 2.5 --urdf arm.urdf --base base_link --tip tool0"
+        after_help = "Examples:\n  chasles config set joint.q2.seek_speed 0.05 --port /dev/ttyACM0\n  chasles config set hard.elbow_joint.upper 2.5 --urdf arm.urdf --base base_link --tip tool0\n  chasles config set joint.q1.kind absolute_encoder joint.q1.counts_per_unit 651.9 joint.q1.counts_per_turn 4096 joint.q1.homing calibration"
     )]
     Set(SetArgs),
     /// Write the configuration in force to the device's storage, and wait until it is.
@@ -68,7 +68,7 @@ enum ConfigCommand {
     Reset(ResetArgs),
 }
 
-const SET_LONG: &str = "Change one value: read the part it belongs to, change it, check it, write it back; `chasles config save` keeps it across resets. Needs the drives disabled (the e-stop latched).
+const SET_LONG: &str = "Change values, KEY VALUE pairs: read the parts they belong to, change them, check them together, write them back; `chasles config save` keeps them across resets. The hard limits and joint setups need the drives disabled (the e-stop latched).
 
 Keys (a joint is qN, 1-based, or its URDF name with --urdf/--base/--tip):
   joint.<J>.zero | reversed | counts_per_unit | counts_per_turn | id | kind | calibrated
@@ -130,12 +130,16 @@ struct ShowArgs {
 
 #[derive(Debug, Args)]
 struct SetArgs {
-    /// What to change, e.g. `joint.q2.zero`, `hard.elbow.upper`, `gains.joint`.
-    #[arg(value_name = "KEY")]
-    key: String,
-    /// Its new value.
-    #[arg(value_name = "VALUE", allow_hyphen_values = true)]
-    value: String,
+    /// What to change and its new value, e.g. `joint.q2.zero 2048`, `hard.elbow.upper
+    /// 2.5`, `gains.joint 6`; several pairs change several values at once (checked
+    /// together: a drive's kind with its scale and homing).
+    #[arg(
+        value_name = "KEY VALUE",
+        required = true,
+        num_args = 2..,
+        allow_negative_numbers = true
+    )]
+    pairs: Vec<String>,
     #[command(flatten)]
     names: NamesArgs,
     #[command(flatten)]
@@ -654,68 +658,112 @@ fn new_violations(before: &[Violation], after: Vec<Violation>) -> Vec<Violation>
     after.into_iter().filter(|v| !before.contains(v)).collect()
 }
 
+/// The `KEY VALUE` pairs of `config set`.
+fn pairs(words: &[String]) -> Result<Vec<(&str, &str)>, UsageError> {
+    if !words.len().is_multiple_of(2) {
+        return Err(UsageError::new(
+            format!(
+                "`{}` has no value",
+                words.last().map_or("", String::as_str)
+            ),
+            "give KEY VALUE pairs, e.g. joint.q1.kind absolute_encoder joint.q1.counts_per_turn 4096",
+        ));
+    }
+    Ok(words
+        .chunks(2)
+        .map(|p| (p[0].as_str(), p[1].as_str()))
+        .collect())
+}
+
 fn set(a: &SetArgs) -> Result<()> {
+    let pairs = pairs(&a.pairs)?;
     let mut client = a.device.connect()?;
     let info = client.get_info()?;
     let old = client.read_config().context("reading the configuration")?;
     let names = a.names.names(old.model.screws.len())?;
     let mut new = old.clone();
-    let part = apply(&mut new, &a.key, &a.value, &names)?;
-    if part == Part::Hard {
+    let mut parts = Vec::new();
+    for (key, value) in &pairs {
+        let part = apply(&mut new, key, value, &names)?;
+        if !parts.contains(&part) {
+            parts.push(part);
+        }
+    }
+    if parts.contains(&Part::Hard) {
         narrow_model(&mut new);
     }
     let dof = Some(usize::from(info.dof));
     let before = config_file::check(&old, &names, dof);
     let wrong = new_violations(&before, config_file::check(&new, &names, dof));
     if !wrong.is_empty() {
+        let asked: Vec<String> = pairs.iter().map(|(k, v)| format!("{k} {v}")).collect();
         return Err(UsageError::new(
             format!(
-                "{} {} is not accepted: {}",
-                a.key,
-                a.value,
+                "{} is not accepted: {}",
+                asked.join(", "),
                 wrong
                     .iter()
                     .map(ToString::to_string)
                     .collect::<Vec<_>>()
                     .join("; ")
             ),
-            "choose another value (`chasles config show` shows the configuration)",
+            "choose other values, or change the related keys in the same command (`chasles config show` shows the configuration)",
         )
         .into());
     }
-    let was = value_at(&old, &a.key, &names);
-    match part {
-        Part::Joint(j) => {
-            let setup = new.joints[j];
-            client.set_joint_setup(u8::try_from(j).unwrap_or(u8::MAX), &setup)?;
-        }
-        Part::Hard => client.set_hard_limits(&new.hard_limits)?,
-        Part::Limits => {
-            // A model upload clears the inertias: they are sent again.
-            client.set_model(&new.model)?;
-            if !old.inertias.is_empty() {
-                client.set_inertias(&old.inertias)?;
+    // The order the device needs: the hard limits before the model, the joints after.
+    parts.sort_by_key(|p| match p {
+        Part::Hard => 0,
+        Part::Limits => 1,
+        Part::Joint(j) => 2 + j,
+        Part::Gains => usize::MAX,
+    });
+    for part in &parts {
+        match *part {
+            Part::Joint(j) => {
+                let setup = new.joints[j];
+                client.set_joint_setup(u8::try_from(j).unwrap_or(u8::MAX), &setup)?;
             }
+            Part::Hard => client.set_hard_limits(&new.hard_limits)?,
+            Part::Limits => {
+                // A model upload clears the inertias: they are sent again.
+                client.set_model(&new.model)?;
+                if !old.inertias.is_empty() {
+                    client.set_inertias(&old.inertias)?;
+                }
+            }
+            Part::Gains => client.set_gains(&new.gains)?,
         }
-        Part::Gains => client.set_gains(&new.gains)?,
     }
     let back = client
         .read_config()
         .context("reading the configuration back")?;
-    let now = value_at(&back, &a.key, &names);
-    let mut out = format!("{} = {now} (was {was})", a.key);
-    if part == Part::Hard && back.model.limits != old.model.limits {
-        out.push_str("; the model's limits were narrowed to fit");
+    let mut out = String::new();
+    for (key, _) in &pairs {
+        let _ = writeln!(
+            out,
+            "{key} = {} (was {})",
+            value_at(&back, key, &names),
+            value_at(&old, key, &names)
+        );
+    }
+    if parts.contains(&Part::Hard)
+        && !parts.contains(&Part::Limits)
+        && back.model.limits != old.model.limits
+    {
+        out.push_str("the model's limits were narrowed to fit the hard limits\n");
     }
     let status = client.get_info()?.config;
     let _ = writeln!(
         out,
-        "; configuration {}{}",
+        "configuration {}{}",
         hex(status.hash),
         if status.saved == Some(status.hash) {
             ", saved".to_owned()
-        } else {
+        } else if status.storage {
             ", not saved: `chasles config save` keeps it across resets".to_owned()
+        } else {
+            " (the board has no storage: `chasles config backup FILE` keeps a copy)".to_owned()
         }
     );
     emit(&out)
@@ -901,13 +949,18 @@ fn restore(a: &RestoreArgs) -> Result<()> {
     }
     let status = client.get_info()?.config;
     emit(&format!(
-        "restored {}: {} joints ({}), from {} on {}; configuration {}, not saved yet: `chasles config save` keeps it across resets\n",
+        "restored {}: {} joints ({}), from {} on {}; configuration {}, {}\n",
         a.file.display(),
         b.joints.len(),
         names.first(b.joints.len()).join(", "),
         b.source.firmware,
         b.source.board,
-        hex(status.hash)
+        hex(status.hash),
+        if status.storage {
+            "not saved yet: `chasles config save` keeps it across resets"
+        } else {
+            "in force until the board restarts (it has no storage)"
+        }
     ))
 }
 
@@ -921,6 +974,12 @@ fn reset(a: &ResetArgs) -> Result<()> {
     }
     let mut client = a.device.connect()?;
     let info = client.get_info()?;
+    if !info.config.storage {
+        bail!(
+            "the board {} has no configuration storage, so nothing to erase; its configuration is built into the firmware (restarting it returns to that one)",
+            info.board
+        );
+    }
     let t = client.state()?;
     if !drives_disabled(&info, &t) {
         return Err(drives_enabled("a factory reset"));

@@ -123,6 +123,8 @@ pub fn run(args: &HomeArgs) -> Result<()> {
         let t = client.state()?;
         if t.mode == Mode::Homing {
             seen_homing = true;
+        } else if t.mode == Mode::Stopping {
+            // A failed homing stops with a ramp before it faults: wait for the fault.
         } else if seen_homing || start.elapsed() > START_GRACE {
             break t;
         }

@@ -11,7 +11,7 @@
 use std::time::{Duration, Instant};
 
 use chasles_wire::{
-    self as wire, Command, ConfigStatus, DeviceConfig, JointSetup, Reply, WireJointLimits,
+    self as wire, Command, ConfigStatus, DeviceConfig, JointSetup, Refusal, Reply, WireJointLimits,
     CONFIG_FORMAT, MAX_JOINTS,
 };
 
@@ -185,14 +185,43 @@ impl<L: Channel> Client<L> {
     }
 
     /// Writes a whole configuration, part by part: the hard limits, the model, the
-    /// inertias (when it has any), each joint's setup, the gains. Nothing is saved:
+    /// inertias (when it has any), each joint's setup, the gains (a joint whose present
+    /// setup does not fit the new hard limits is set up first). Nothing is saved:
     /// [`save_config`](Self::save_config) does that. A refusal stops the writing where
     /// it happened (the parts before it are written).
     ///
     /// # Errors
     /// As the requests named.
     pub fn write_config(&mut self, config: &DeviceConfig) -> Result<(), ClientError> {
-        self.set_hard_limits(&config.hard_limits)?;
+        // The device checks each joint's setup against the hard limits: new limits that
+        // a joint's present setup does not fit (an encoder's range past one turn) are
+        // refused naming it. That joint gets its new setup first — or, when that does
+        // not fit the present limits either, a direct drive (valid with any limits)
+        // until the setups are written below.
+        let mut tries = 0;
+        loop {
+            match self.set_hard_limits(&config.hard_limits) {
+                Err(ClientError::Refused {
+                    error: Refusal::InvalidSetup { joint },
+                    ..
+                }) if tries < MAX_JOINTS => {
+                    tries += 1;
+                    let setup = config
+                        .joints
+                        .get(usize::from(joint))
+                        .copied()
+                        .unwrap_or(JointSetup::DIRECT);
+                    match self.set_joint_setup(joint, &setup) {
+                        Err(ClientError::Refused {
+                            error: Refusal::InvalidSetup { .. },
+                            ..
+                        }) => self.set_joint_setup(joint, &JointSetup::DIRECT)?,
+                        r => r?,
+                    }
+                }
+                r => break r?,
+            }
+        }
         self.set_model(&config.model)?;
         if !config.inertias.is_empty() {
             self.set_inertias(&config.inertias)?;

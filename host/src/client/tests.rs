@@ -1080,7 +1080,10 @@ fn a_configuration_is_written_and_read_part_by_part_and_a_save_is_followed() {
     assert_eq!(c.read_config().unwrap(), config);
     c.save_config().unwrap();
     let status = c.wait_config_idle(Duration::from_secs(2)).unwrap();
-    assert!(!status.busy && status.saved == Some(status.hash), "{status:?}");
+    assert!(
+        !status.busy && status.saved == Some(status.hash),
+        "{status:?}"
+    );
     assert_eq!(*busy_polls.borrow(), 0, "polled until idle");
 }
 
