@@ -40,6 +40,15 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["plan", "pose"],
     &["urdf"],
     &["urdf", "show"],
+    &["config"],
+    &["config", "show"],
+    &["config", "set"],
+    &["config", "save"],
+    &["config", "backup"],
+    &["config", "restore"],
+    &["config", "reset"],
+    &["calibrate"],
+    &["home"],
 ];
 
 #[test]
@@ -68,6 +77,7 @@ fn every_subcommand_has_help() {
                 | "completions"
                 | "man"
                 | "urdf"
+                | "config"
         ) {
             assert!(out.contains("--port"), "{sub:?} has no --port: {out}");
         }

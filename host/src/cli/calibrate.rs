@@ -75,6 +75,8 @@ struct Arm {
     names: JointNames,
     setups: Vec<JointSetup>,
     limits: Vec<WireJointLimits>,
+    /// Per joint: revolute (rad), else prismatic (m).
+    revolute: Vec<bool>,
 }
 
 fn arm(client: &mut Client, names: &NamesArgs) -> Result<Arm> {
@@ -83,12 +85,18 @@ fn arm(client: &mut Client, names: &NamesArgs) -> Result<Arm> {
     let setups = (0..dof)
         .map(|j| client.joint_setup(u8::try_from(j).unwrap_or(u8::MAX)))
         .collect::<Result<Vec<_>, _>>()?;
-    let limits = client.model()?.limits.to_vec();
+    let model = client.model()?;
+    let revolute = model
+        .screws
+        .iter()
+        .map(|s| s[3..].iter().any(|w| *w != 0.0))
+        .collect();
     Ok(Arm {
         dof,
         names,
         setups,
-        limits,
+        limits: model.limits.to_vec(),
+        revolute,
     })
 }
 
@@ -525,9 +533,14 @@ fn sweep(args: &CalibrateArgs, client: &mut Client, arm: &Arm) -> Result<()> {
         };
         let _ = writeln!(
             out,
-            "{}: raw {lo} .. {hi}, {} counts = {units:.4} rad or m{wrap}{fits}",
+            "{}: raw {lo} .. {hi}, {} counts = {units:.4} {}{wrap}{fits}",
             arm.names.name(j),
-            r.span()
+            r.span(),
+            if arm.revolute.get(j).copied().unwrap_or(true) {
+                "rad"
+            } else {
+                "m"
+            }
         );
     }
     emit(&out)
