@@ -15,11 +15,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
 use chasles_host::client::Client;
-use chasles_host::text::{self, JointNames};
+use chasles_host::text::JointNames;
 use chasles_wire::{DriveKind, HomingMethod, JointSetup, WireJointLimits};
 use clap::Args;
 
-use super::config::{drives_disabled, drives_enabled, joint_index, NamesArgs};
+use super::config::{drives_disabled, drives_enabled, joint_index, named_error, NamesArgs};
 use super::device::{self, DeviceArgs};
 use super::{emit, parse_numbers, Interrupted, UsageError};
 
@@ -306,7 +306,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
         let position = q[j] as f32;
         client
             .calibrate_zero(joint, position)
-            .map_err(|e| anyhow::anyhow!("{}", text::client_error(&e, &arm.names)))?;
+            .map_err(|e| named_error(e, &arm.names))?;
         let after = client.joint_setup(joint)?;
         let _ = writeln!(
             out,
@@ -359,7 +359,7 @@ fn assume(args: &CalibrateArgs, client: &mut Client, arm: &Arm, q: &[f64]) -> Re
     let positions: Vec<f32> = q.iter().map(|x| *x as f32).collect();
     client
         .confirm_pose(&positions)
-        .map_err(|e| anyhow::anyhow!("{}", text::client_error(&e, &arm.names)))?;
+        .map_err(|e| named_error(e, &arm.names))?;
     let t = client.state()?;
     let mut out = String::new();
     for &j in &js {

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
-use chasles_host::client::Client;
+use chasles_host::client::{Client, ClientError};
 use chasles_host::config_file::{
     self, drive_kind_name, parse_drive_kind, parse_homing_method, Backup, Source, Violation,
 };
@@ -203,6 +203,15 @@ pub(super) fn drives_enabled(what: &str) -> anyhow::Error {
     anyhow::anyhow!(
         "the drives are enabled (the e-stop is not latched), and {what} needs them disabled; latch the e-stop with `chasles estop`, then run this again (`chasles clear` releases it afterwards)"
     )
+}
+
+/// A client error naming joints by `names`, with the hint `chasles` gives that error
+/// (`clear the fault with chasles clear`, ...).
+pub(super) fn named_error(e: ClientError, names: &JointNames) -> anyhow::Error {
+    let named = chasles_host::text::client_error(&e, names);
+    let plain = e.to_string();
+    let hinted = format!("{:#}", super::device::with_hint(anyhow::Error::new(e)));
+    anyhow::anyhow!("{}", hinted.replacen(&plain, &named, 1))
 }
 
 /// A hash as the tool prints it.
@@ -932,7 +941,7 @@ fn restore(a: &RestoreArgs) -> Result<()> {
     client.write_config(&config).map_err(|e| {
         anyhow::anyhow!(
             "{}; restoring {} stopped part way (the device holds part of it): fix what the device refused and restore again",
-            chasles_host::text::client_error(&e, &names),
+            named_error(e, &names),
             a.file.display()
         )
     })?;
@@ -1047,6 +1056,31 @@ mod tests {
                 deceleration: 10.0,
             },
         }
+    }
+
+    #[test]
+    fn device_errors_name_joints_by_their_names_and_keep_their_hint() {
+        let names = JointNames::new(vec!["pan".into(), "lift".into()]);
+        let e = ClientError::Refused {
+            command: "Home",
+            seq: 9,
+            error: chasles_wire::Refusal::Faulted {
+                fault: chasles_wire::Fault::HomingFailed { joint: 1 },
+            },
+        };
+        assert_eq!(
+            named_error(e, &names).to_string(),
+            "the device refused the homing (request #9): the controller is faulted: homing failed on lift; clear the fault with `chasles clear`"
+        );
+        let e = ClientError::Refused {
+            command: "SetJointSetup",
+            seq: 3,
+            error: chasles_wire::Refusal::InvalidSetup { joint: 0 },
+        };
+        assert_eq!(
+            named_error(e, &names).to_string(),
+            "the device refused the joint setup (request #3): the setup of pan is invalid"
+        );
     }
 
     #[test]

@@ -11,7 +11,7 @@ use chasles_wire::{HomingMethod, JointSetup, Mode};
 use clap::Args;
 use serde_json::json;
 
-use super::config::{joint_index, NamesArgs};
+use super::config::{joint_index, named_error, NamesArgs};
 use super::device::{self, nice, DeviceArgs};
 use super::{emit, emit_json, Interrupted, UsageError};
 
@@ -100,9 +100,7 @@ pub fn run(args: &HomeArgs) -> Result<()> {
         );
     }
     let stop = device::interrupted();
-    let move_id = client
-        .home(which)
-        .map_err(|e| anyhow::anyhow!("{}", text::client_error(&e, &names)))?;
+    let move_id = client.home(which).map_err(|e| named_error(e, &names))?;
     eprintln!(
         "chasles: homing {} (move #{move_id}); Ctrl-C stops the arm",
         list(&names, joints.iter().copied())
