@@ -254,8 +254,45 @@ fn calibrate_with_yes_sets_the_zero_at_the_reference_pose() {
         .assert_usage_error(&["q2 does not have an absolute encoder", "direct"]);
     Chasles::on(port, &["calibrate", "--pose", "4,0,0,0,0,0", "--yes"])
         .assert_usage_error(&["--pose puts q1 at 4, outside its limits -3 .. 3"]);
+    // An assumed-pose joint takes its position from the pose the user confirms.
+    ok(
+        port,
+        &[
+            "config",
+            "set",
+            "hard.q3.lower",
+            "-3",
+            "hard.q3.upper",
+            "3",
+            "joint.q3.kind",
+            "absolute_encoder",
+            "joint.q3.counts_per_unit",
+            "651.8986",
+            "joint.q3.counts_per_turn",
+            "4096",
+            "joint.q3.homing",
+            "assumed_pose",
+        ],
+    );
+    let out = ok(
+        port,
+        &[
+            "calibrate",
+            "--assume-pose",
+            "--pose",
+            "0,0,1.2,0,0,0",
+            "--yes",
+        ],
+    );
+    assert!(out.starts_with("q3: assumed at "), "{out}");
+    let v = json(port, &["config", "show", "--json"]);
+    assert_eq!(v["joint"][2]["assumed"], true, "{v}");
+    assert_eq!(v["joint"][0]["assumed"], false, "{v}");
     // A sweep reports the raw range of the encoder joint.
-    let out = ok(port, &["calibrate", "--sweep", "--for", "0.3"]);
+    let out = ok(
+        port,
+        &["calibrate", "--sweep", "--for", "0.3", "--joint", "q1"],
+    );
     assert!(out.starts_with("q1: raw "), "{out}");
     assert!(out.contains("the wrap"), "{out}");
     sim.stop();
