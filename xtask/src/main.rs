@@ -12,6 +12,7 @@ mod firmware;
 mod flash;
 mod fuzz;
 mod performance;
+mod python;
 mod robustness;
 mod setup;
 mod tasks;
@@ -28,8 +29,12 @@ tasks:
               the Nucleo-F446RE image and its budget
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
   crosscheck  chasles fk/ik/dynamics against Pinocchio on real robots' URDFs and 40
-              random URDF arms (pip packages);
+              random URDF arms, and `import chasles` the same way (pip packages);
               --bench: Pinocchio's C++ kinematics timed beside chasles' (UR5 URDF)
+  wheel       the Python package's wheel (python/, maturin) in target/wheels
+  bench-python
+              `import chasles` batched and single-call kinematics against
+              Pinocchio's Python API (pip packages in target/py-venv)
   bench-link  request round trip and telemetry throughput over the pty (sim, QEMU)
   firmware    cross-build the Cortex-M firmware image; print flash/RAM use
               (--board nucleo-f446re: the Nucleo-F446RE image instead of QEMU's)
@@ -57,7 +62,11 @@ fn main() -> ExitCode {
         Some("crosscheck") if args.iter().any(|a| a == "--bench") => {
             crosscheck_bench::crosscheck_bench(&root)
         }
-        Some("crosscheck") => crosscheck::crosscheck(&root),
+        Some("crosscheck") => {
+            crosscheck::crosscheck(&root).and_then(|()| python::crosscheck(&root))
+        }
+        Some("wheel") => python::wheel(&root),
+        Some("bench-python") => python::bench(&root),
         Some("firmware") => firmware::firmware(&root, &args[1..]),
         Some("clippy-firmware") => firmware::clippy(&root),
         Some("flash") => flash::flash(&root, &args[1..]),

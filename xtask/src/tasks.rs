@@ -81,6 +81,9 @@ pub fn test(root: &Path, _args: &[String]) -> Result<(), String> {
         Err(e) => eprintln!("xtask: no browser for the dashboard tests: {e}"),
     }
     run(t, "host tests (cargo test --workspace)")?;
+    // `import chasles`: built into target/py-venv, tested against the CLI and the
+    // host simulator.
+    crate::python::pytest(root)?;
     eprintln!("xtask: all tests passed");
     Ok(())
 }

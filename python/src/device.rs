@@ -1,0 +1,713 @@
+//! `chasles.Device`: the device client of the `chasles` CLI (a serial port, or the
+//! `chasles serve` broker that holds it), with the CLI's messages in its exceptions.
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use chasles_host::client::{flag_names, Client, ClientConfig, ClientError, PosePath, Update};
+use chasles_host::motion::{self, MoveOptions, Target};
+use chasles_host::text::{self, JointNames};
+use chasles_wire::{Fault, ReferenceFrame, Telemetry, Tolerance, WireInertia, WirePose};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{check_finite, fixed, floats, output, shape_text};
+use crate::errors::{Fail, Kind};
+use crate::robot::{target_pose, Robot};
+
+/// Largest read-back difference accepted after an upload (as `chasles model upload`).
+const READBACK_TOLERANCE: f32 = 1e-6;
+
+/// A connection to one controller, through `chasles serve` when a broker serves the
+/// port (as the CLI does), else the port itself. `port` is a serial port or
+/// pseudo-terminal path, or `unix:SOCKET` for a broker.
+///
+/// Every call blocks without holding the GIL. Errors are `chasles.Error`s with the
+/// CLI's messages: `LinkError`, `DeviceTimeout`, `DeviceRefused`, `ProtocolError`,
+/// `UnreachableError`, `MoveError`, `InputError`.
+#[pyclass(module = "chasles", frozen)]
+pub struct Device {
+    client: Mutex<Option<Client>>,
+    port: String,
+    names: Mutex<Option<Vec<String>>>,
+}
+
+fn f32s(v: &[f64]) -> Vec<f32> {
+    #[allow(clippy::cast_possible_truncation)]
+    v.iter().map(|x| *x as f32).collect()
+}
+
+fn wide(v: &[f32]) -> Vec<f64> {
+    v.iter().map(|x| f64::from(*x)).collect()
+}
+
+fn pose_values(p: &WirePose) -> Vec<f64> {
+    let mut o = Vec::with_capacity(16);
+    for (r, t) in p.rotation.iter().zip(p.translation) {
+        o.extend(r.iter().map(|x| f64::from(*x)));
+        o.push(f64::from(t));
+    }
+    o.extend([0.0, 0.0, 0.0, 1.0]);
+    o
+}
+
+fn wire_inertias(robot: &Robot) -> Option<Vec<WireInertia>> {
+    let m = robot.model.as_ref().ok()?;
+    Some(
+        m.home_inertias
+            .iter()
+            .map(WireInertia::from_inertia)
+            .collect(),
+    )
+}
+
+fn inertia_difference(a: &[WireInertia], b: &[WireInertia]) -> f32 {
+    if a.len() != b.len() {
+        return f32::INFINITY;
+    }
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            let xs = [x.mass].into_iter().chain(x.com).chain(x.inertia);
+            let ys = [y.mass].into_iter().chain(y.com).chain(y.inertia);
+            xs.zip(ys).map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0, f32::max)
+}
+
+/// One state report of the device (a `state()` answer or a telemetry frame).
+#[pyclass(module = "chasles", frozen)]
+pub struct Frame {
+    t: Telemetry,
+    names: JointNames,
+}
+
+#[pymethods]
+impl Frame {
+    /// Control ticks since boot.
+    #[getter]
+    fn tick(&self) -> u32 {
+        self.t.tick
+    }
+    /// The mode in words: `idle`, `holding`, `joint move`, `pose move`, `jogging`,
+    /// `stopping`, `faulted`.
+    #[getter]
+    fn mode(&self) -> &'static str {
+        text::mode(self.t.mode)
+    }
+    /// The active fault in words (`e-stop`, `tracking error on j2`, ...), or None;
+    /// what `Device.clear` takes.
+    #[getter]
+    fn fault(&self) -> Option<String> {
+        self.t.fault.map(|f| text::fault_short(f, &self.names))
+    }
+    /// The status flags by name.
+    #[getter]
+    fn flags(&self) -> Vec<&'static str> {
+        flag_names(self.t.flags)
+    }
+    /// Measured joint positions, `(N,)`.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        output(py, &[self.t.positions.len()], wide(&self.t.positions))
+    }
+    /// Commanded joint velocities, `(N,)`.
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        output(py, &[self.t.velocities.len()], wide(&self.t.velocities))
+    }
+    /// The tool pose at the measured positions, `(4, 4)`.
+    #[getter]
+    fn tool<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        output(py, &[4, 4], pose_values(&self.t.tool))
+    }
+    /// Gravity torques at the measured positions (when inertias are set), or None.
+    #[getter]
+    fn gravity_torque<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.t
+            .gravity_torque
+            .as_ref()
+            .map(|g| output(py, &[g.len()], wide(g)))
+            .transpose()
+    }
+    /// Pose move: distance to the target (m), or None.
+    #[getter]
+    fn position_error(&self) -> Option<f32> {
+        self.t.position_error
+    }
+    /// Pose move: rotation angle to the target (rad), or None.
+    #[getter]
+    fn orientation_error(&self) -> Option<f32> {
+        self.t.orientation_error
+    }
+    /// Joint move / hold: `‖θ_d − θ‖`, or None.
+    #[getter]
+    fn joint_error(&self) -> Option<f32> {
+        self.t.joint_error
+    }
+    /// Largest tracking error while following a trajectory, or None.
+    #[getter]
+    fn tracking_error(&self) -> Option<f32> {
+        self.t.tracking_error
+    }
+    /// Estimated smallest singular value of the Jacobian in use, or None.
+    #[getter]
+    fn sigma_min(&self) -> Option<f32> {
+        self.t.sigma_min
+    }
+    /// The latest move's id (0 before the first).
+    #[getter]
+    fn move_id(&self) -> u32 {
+        self.t.last_move.id
+    }
+    /// The latest move's status in words: `running`, `reached`, `stopped`, ...
+    #[getter]
+    fn move_status(&self) -> &'static str {
+        text::move_status(self.t.last_move.status)
+    }
+    /// Loop overruns counted by the device.
+    #[getter]
+    fn loop_overruns(&self) -> u32 {
+        self.t.counters.loop_overruns
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Frame(tick={}, mode='{}', positions={:?})",
+            self.t.tick,
+            text::mode(self.t.mode),
+            self.t.positions.as_slice()
+        )
+    }
+}
+
+/// How a move or a jog ended.
+#[pyclass(module = "chasles", frozen, get_all)]
+pub struct MoveResult {
+    /// The device's move id.
+    move_id: u32,
+    /// How it ended, in words (`reached`, `stopped`, ...).
+    status: &'static str,
+    /// Whether it reached its target (always False for a jog, which runs out).
+    reached: bool,
+    /// Final tool position error against the target pose (m; 0 for a jog).
+    position_error: f64,
+    /// Final tool orientation error (rad; 0 for a jog).
+    orientation_error: f64,
+    /// Final largest joint error against the joint target, or None.
+    joint_error: Option<f64>,
+    /// The duration the device planned (s), or None.
+    planned_duration: Option<f64>,
+    /// Seconds from start to end.
+    seconds: f64,
+    /// The state at the end.
+    state: Py<Frame>,
+}
+
+#[pymethods]
+impl MoveResult {
+    fn __repr__(&self) -> String {
+        format!(
+            "MoveResult(move_id={}, status='{}', seconds={:.3})",
+            self.move_id, self.status, self.seconds
+        )
+    }
+}
+
+impl Device {
+    fn names(&self) -> JointNames {
+        match self.names.lock().ok().and_then(|n| n.clone()) {
+            Some(v) => JointNames::new(v),
+            None => JointNames::numbered(),
+        }
+    }
+
+    /// Runs `f` on the client without the GIL; a device error becomes its exception.
+    fn with<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl Send + FnOnce(&mut Client) -> Result<T, ClientError>,
+    ) -> Result<T, Fail> {
+        let names = self.names();
+        py.detach(|| {
+            let mut guard = self.client.lock().map_err(|_| {
+                Fail::new(
+                    Kind::Link,
+                    format!("the link to {} broke in another thread", self.port),
+                )
+            })?;
+            let client = guard.as_mut().ok_or_else(|| {
+                Fail::new(
+                    Kind::Link,
+                    format!(
+                        "the connection to {} is closed; open a new Device",
+                        self.port
+                    ),
+                )
+            })?;
+            f(client).map_err(|e| Fail::client(&e, &names))
+        })
+    }
+
+    fn frame(&self, t: Telemetry) -> Frame {
+        Frame {
+            t,
+            names: self.names(),
+        }
+    }
+
+    fn dof(&self, py: Python<'_>) -> Result<usize, Fail> {
+        self.with(py, |c| Ok(usize::from(c.info().dof)))
+    }
+
+    fn run(
+        &self,
+        py: Python<'_>,
+        target: &Target,
+        opts: MoveOptions<'static>,
+    ) -> PyResult<MoveResult> {
+        let r = self.with(py, |c| motion::run_move(c, target, &opts, None))?;
+        Ok(MoveResult {
+            move_id: r.move_id,
+            status: text::move_status(r.status),
+            reached: r.reached,
+            position_error: r.position_error,
+            orientation_error: r.orientation_error,
+            joint_error: r.joint_error,
+            planned_duration: r.planned_duration,
+            seconds: r.seconds,
+            state: Py::new(py, self.frame(r.state))?,
+        })
+    }
+}
+
+fn options(speed: f64, accel: f64, timeout: f64) -> Result<MoveOptions<'static>, Fail> {
+    let scale = motion::motion_scale(speed, accel).map_err(|e| {
+        Fail::input(format!(
+            "{e}; give speed and accel as fractions of the limits, e.g. speed=0.5"
+        ))
+    })?;
+    if !(timeout.is_finite() && timeout > 0.0) {
+        return Err(Fail::input(format!(
+            "timeout {timeout} is not a duration; give a number of seconds, e.g. timeout=30"
+        )));
+    }
+    Ok(MoveOptions {
+        timeout: Duration::from_secs_f64(timeout),
+        progress: false,
+        scale,
+        ..MoveOptions::default()
+    })
+}
+
+#[pymethods]
+impl Device {
+    /// Connects to the controller on `port` (pings until it answers, within
+    /// `timeout` seconds, and checks its protocol version).
+    #[new]
+    #[pyo3(signature = (port, timeout=5.0))]
+    fn new(py: Python<'_>, port: String, timeout: f64) -> PyResult<Self> {
+        if !(timeout.is_finite() && timeout > 0.0) {
+            return Err(Fail::input(format!(
+                "timeout {timeout} is not a duration; give a number of seconds, e.g. timeout=5"
+            ))
+            .into());
+        }
+        let mut cfg = ClientConfig::default();
+        cfg.connect_timeout = Duration::from_secs_f64(timeout);
+        let client = py
+            .detach(|| Client::connect_with(&port, cfg))
+            .map_err(|e| Fail::client(&e, &JointNames::numbered()))?;
+        Ok(Self {
+            client: Mutex::new(Some(client)),
+            port,
+            names: Mutex::new(None),
+        })
+    }
+
+    /// The port (or `unix:SOCKET`) given.
+    #[getter]
+    fn port(&self) -> String {
+        self.port.clone()
+    }
+
+    /// Whether the link goes through a `chasles serve` broker.
+    fn brokered(&self, py: Python<'_>) -> PyResult<bool> {
+        Ok(self.with(py, |c| Ok(c.channel().is_brokered()))?)
+    }
+
+    /// What the device said about itself on connecting: a dict with `firmware`,
+    /// `version`, `board`, `protocol_version`, `dof`, `tick_hz`, `telemetry_period`
+    /// (ticks), `watchdog_ms`, `max_payload`.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let i = self.with(py, |c| Ok(c.info().clone()))?;
+        let d = PyDict::new(py);
+        d.set_item("firmware", i.firmware.as_str())?;
+        d.set_item(
+            "version",
+            format!("{}.{}.{}", i.version[0], i.version[1], i.version[2]),
+        )?;
+        d.set_item("board", i.board.as_str())?;
+        d.set_item("protocol_version", i.protocol_version)?;
+        d.set_item("dof", i.dof)?;
+        d.set_item("tick_hz", i.tick_hz)?;
+        d.set_item("telemetry_period", i.telemetry_period)?;
+        d.set_item("watchdog_ms", i.watchdog_ms)?;
+        d.set_item("max_payload", i.max_payload)?;
+        Ok(d)
+    }
+
+    /// The device's state now.
+    fn state(&self, py: Python<'_>) -> PyResult<Frame> {
+        let t = self.with(py, Client::state)?;
+        Ok(self.frame(t))
+    }
+
+    /// A jerk-limited joint move to `target` (one value per joint), all joints
+    /// arriving together, at fractions `speed` and `accel` of the limits; waits for
+    /// its end (stopping it after `timeout` seconds).
+    #[pyo3(signature = (target, speed=1.0, accel=1.0, timeout=30.0))]
+    fn move_joints(
+        &self,
+        py: Python<'_>,
+        target: &Bound<'_, PyAny>,
+        speed: f64,
+        accel: f64,
+        timeout: f64,
+    ) -> PyResult<MoveResult> {
+        let f = floats(target, "target")?;
+        let dof = self.dof(py)?;
+        if f.shape() != [dof] {
+            return Err(Fail::input(format!(
+                "target has shape {} but the device has {dof} joints; give one value per joint, in order",
+                shape_text(f.shape())
+            ))
+            .into());
+        }
+        check_finite(f.values(), dof, false, "target")?;
+        let opts = options(speed, accel, timeout)?;
+        self.run(py, &Target::Joints(f32s(f.values())), opts)
+    }
+
+    /// A straight-line move of the tool to the 4×4 pose `target` (tool to base), done
+    /// within `tolerance` (m, rad); waits for its end. `joint_space=True`: a joint
+    /// move to the inverse-kinematics solution nearest the current joints instead.
+    #[pyo3(signature = (target, speed=1.0, accel=1.0, tolerance=(0.001, 0.01), joint_space=false, timeout=30.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn move_line(
+        &self,
+        py: Python<'_>,
+        target: &Bound<'_, PyAny>,
+        speed: f64,
+        accel: f64,
+        tolerance: (f64, f64),
+        joint_space: bool,
+        timeout: f64,
+    ) -> PyResult<MoveResult> {
+        let pose = target_pose(target, "target")?;
+        let (p, o) = tolerance;
+        if !(p.is_finite() && p > 0.0 && o.is_finite() && o > 0.0) {
+            return Err(Fail::input(format!(
+                "tolerance ({p}, {o}) is not usable; give a position (m) and an orientation (rad) tolerance, e.g. (0.001, 0.01)"
+            ))
+            .into());
+        }
+        let opts = options(speed, accel, timeout)?;
+        #[allow(clippy::cast_possible_truncation)]
+        let t = Target::Pose {
+            pose: WirePose::from_pose(&pose),
+            tolerance: Tolerance {
+                position: p as f32,
+                orientation: o as f32,
+            },
+            path: if joint_space {
+                PosePath::JointSpace
+            } else {
+                PosePath::Line
+            },
+        };
+        self.run(py, &t, opts)
+    }
+
+    /// Moves the tool with a constant `twist` (vx, vy, vz m/s, wx, wy, wz rad/s) in
+    /// `frame` (`"world_aligned"`, `"body"` or `"space"`) for `duration` seconds, then
+    /// waits for the arm to stop.
+    #[pyo3(signature = (twist, frame="world_aligned", duration=1.0))]
+    fn jog(
+        &self,
+        py: Python<'_>,
+        twist: &Bound<'_, PyAny>,
+        frame: &str,
+        duration: f64,
+    ) -> PyResult<MoveResult> {
+        let v = fixed::<6>(twist, "twist")?;
+        let twist = motion::jog_twist(&v).map_err(|e| {
+            Fail::input(format!(
+                "twist: {e}; give six: vx,vy,vz (m/s) then wx,wy,wz (rad/s)"
+            ))
+        })?;
+        let frame = match frame {
+            "world_aligned" | "base" => ReferenceFrame::WorldAligned,
+            "body" | "tool" => ReferenceFrame::Body,
+            "space" => ReferenceFrame::Space,
+            other => {
+                return Err(Fail::input(format!(
+                    "frame is '{other}'; give 'world_aligned', 'body' or 'space'"
+                ))
+                .into())
+            }
+        };
+        if !(duration.is_finite() && duration > 0.0 && duration <= 3600.0) {
+            return Err(Fail::input(format!(
+                "duration {duration} is not a duration; give a number of seconds, e.g. duration=1.5"
+            ))
+            .into());
+        }
+        let r = self.with(py, |c| {
+            motion::jog_for(c, twist, frame, Duration::from_secs_f64(duration), None)
+        })?;
+        Ok(MoveResult {
+            move_id: r.move_id,
+            status: text::move_status(r.status),
+            reached: false,
+            position_error: 0.0,
+            orientation_error: 0.0,
+            joint_error: None,
+            planned_duration: None,
+            seconds: r.seconds,
+            state: Py::new(py, self.frame(r.state))?,
+        })
+    }
+
+    /// Stops the current motion with a jerk-limited ramp.
+    fn stop(&self, py: Python<'_>) -> PyResult<()> {
+        Ok(self.with(py, Client::stop)?)
+    }
+
+    /// Emergency stop: the drives stop at once and the e-stop latches until cleared.
+    fn estop(&self, py: Python<'_>) -> PyResult<()> {
+        Ok(self.with(py, Client::estop)?)
+    }
+
+    /// Clears the active fault. `fault`: the fault as `state().fault` names it, which
+    /// must be the active one (None: whatever is active). Returns the fault cleared,
+    /// or None when none was active.
+    #[pyo3(signature = (fault=None))]
+    fn clear(&self, py: Python<'_>, fault: Option<String>) -> PyResult<Option<String>> {
+        let names = self.names();
+        let active: Option<Fault> = self.with(py, |c| Ok(c.state()?.fault))?;
+        let Some(active) = active else {
+            return Ok(None);
+        };
+        let words = text::fault_short(active, &names);
+        if let Some(f) = fault {
+            if f != words {
+                return Err(Fail::input(format!(
+                    "the active fault is '{words}', not '{f}'; give the fault state().fault names"
+                ))
+                .into());
+            }
+        }
+        self.with(py, move |c| c.clear_fault(active))?;
+        Ok(Some(words))
+    }
+
+    /// Uploads `robot`'s kinematic model (and its links' inertias, when it has a
+    /// dynamic model) to the device, reading both back to check them, as
+    /// `chasles model upload` does.
+    fn upload_model(&self, py: Python<'_>, robot: &Robot) -> PyResult<()> {
+        let arm = &robot.arm;
+        let model = chasles_host::client::model_from_chain(&arm.chain).map_err(|e| {
+            Fail::model(format!(
+                "the chain cannot be sent to a device: {}",
+                text::model_error(e, &JointNames::new(arm.joint_names.clone()))
+            ))
+        })?;
+        let dof = self.dof(py)?;
+        if dof != arm.dof() {
+            return Err(Fail::input(format!(
+                "the chain {} -> {} has {} joints but the device on {} has {dof}; choose base and tip spanning as many joints as the device drives",
+                arm.base,
+                arm.tip,
+                arm.dof(),
+                self.port
+            ))
+            .into());
+        }
+        let names = JointNames::new(arm.joint_names.clone());
+        let inertias = wire_inertias(robot);
+        let port = self.port.clone();
+        let checked = py.detach(|| -> Result<(), Fail> {
+            let mut guard = self
+                .client
+                .lock()
+                .map_err(|_| Fail::new(Kind::Link, format!("the link to {port} broke in another thread")))?;
+            let c = guard
+                .as_mut()
+                .ok_or_else(|| Fail::new(Kind::Link, format!("the connection to {port} is closed; open a new Device")))?;
+            let err = |e: ClientError| Fail::client(&e, &names);
+            c.set_model(&model).map_err(|e| match e {
+                ClientError::Refused { .. } => Fail::new(
+                    Kind::Refused,
+                    format!("{}; fix the URDF or its limits", text::client_error(&e, &names)),
+                ),
+                e => err(e),
+            })?;
+            let back = c.model().map_err(err)?;
+            let diff = chasles_host::client::model_difference(&model, &back);
+            if diff > READBACK_TOLERANCE {
+                return Err(Fail::new(Kind::Protocol, format!(
+                    "the model read back from {port} differs from the one uploaded by {diff:e} (more than {READBACK_TOLERANCE:e})"
+                )));
+            }
+            if let Some(links) = &inertias {
+                c.set_inertias(links).map_err(err)?;
+                let back = c.inertias().map_err(err)?;
+                let d = inertia_difference(links, &back);
+                if d > READBACK_TOLERANCE {
+                    return Err(Fail::new(Kind::Protocol, format!(
+                        "the inertias read back from {port} differ from the ones uploaded by {d:e} (more than {READBACK_TOLERANCE:e})"
+                    )));
+                }
+            }
+            Ok(())
+        });
+        checked?;
+        if let Ok(mut n) = self.names.lock() {
+            *n = Some(arm.joint_names.clone());
+        }
+        Ok(())
+    }
+
+    /// Telemetry frames as they arrive, every `period_ms` milliseconds (the device's
+    /// period is set to it): an iterator of `Frame`s; stops after `count` frames or
+    /// `duration` seconds when given. Its `lost` attribute counts the frames that
+    /// never arrived (gaps in the device's tick), `received` those that did.
+    #[pyo3(signature = (period_ms=1.0, count=None, duration=None))]
+    fn telemetry(
+        slf: &Bound<'_, Self>,
+        period_ms: f64,
+        count: Option<u64>,
+        duration: Option<f64>,
+    ) -> PyResult<TelemetryStream> {
+        let py = slf.py();
+        let me = slf.get();
+        let hz = me.with(py, |c| Ok(c.info().tick_hz))?;
+        let ticks = (period_ms * f64::from(hz) / 1000.0).round();
+        if !(period_ms.is_finite() && (1.0..=f64::from(u16::MAX)).contains(&ticks)) {
+            return Err(Fail::input(format!(
+                "period_ms {period_ms} is not a telemetry period of this device (it ticks at {hz} Hz); give a multiple of {} ms",
+                1000.0 / f64::from(hz.max(1))
+            ))
+            .into());
+        }
+        if let Some(d) = duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(Fail::input(format!(
+                    "duration {d} is not a duration; give a number of seconds"
+                ))
+                .into());
+            }
+        }
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let ticks = ticks as u16;
+        me.with(py, move |c| {
+            c.set_telemetry(ticks)?;
+            c.clear_updates();
+            Ok(())
+        })?;
+        Ok(TelemetryStream {
+            device: slf.clone().unbind(),
+            left: count,
+            until: duration.map(|d| Instant::now() + Duration::from_secs_f64(d)),
+            wait: Duration::from_secs_f64((period_ms / 1000.0 * 50.0).max(1.0)),
+            lost: 0,
+            received: 0,
+        })
+    }
+
+    /// Closes the link (the device keeps running; a move in progress stops when its
+    /// watchdog runs out).
+    fn close(&self) {
+        if let Ok(mut c) = self.client.lock() {
+            c.take();
+        }
+    }
+
+    fn __enter__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    #[pyo3(signature = (*_args))]
+    fn __exit__(&self, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
+        self.close();
+        false
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Device('{}')", self.port)
+    }
+}
+
+/// The iterator `Device.telemetry` returns.
+#[pyclass(module = "chasles")]
+pub struct TelemetryStream {
+    device: Py<Device>,
+    left: Option<u64>,
+    until: Option<Instant>,
+    wait: Duration,
+    /// Frames that never arrived.
+    #[pyo3(get)]
+    lost: u64,
+    /// Frames received.
+    #[pyo3(get)]
+    received: u64,
+}
+
+#[pymethods]
+impl TelemetryStream {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__(&mut self, py: Python<'_>) -> PyResult<Option<Frame>> {
+        if self.left == Some(0) || self.until.is_some_and(|u| Instant::now() >= u) {
+            return Ok(None);
+        }
+        let device = self.device.get();
+        loop {
+            let wait = self.wait;
+            let update = device.with(py, move |c| c.next_update(wait))?;
+            match update {
+                Some(Update::Telemetry(t)) => {
+                    self.received += 1;
+                    if let Some(n) = self.left.as_mut() {
+                        *n -= 1;
+                    }
+                    return Ok(Some(device.frame(t)));
+                }
+                Some(Update::Gap(g)) => self.lost += u64::from(g.missed),
+                Some(Update::Restarted { from, to }) => {
+                    let e = ClientError::DeviceRestarted {
+                        port: device.port.clone(),
+                        from,
+                        to,
+                    };
+                    return Err(Fail::client(&e, &device.names()).into());
+                }
+                Some(_) => {}
+                None => {
+                    return Err(Fail::new(
+                        Kind::Timeout,
+                        format!(
+                            "no telemetry from {} within {:.1} s; check that the device is running and its telemetry is on",
+                            device.port,
+                            wait.as_secs_f64()
+                        ),
+                    )
+                    .into())
+                }
+            }
+            py.check_signals()?;
+        }
+    }
+}

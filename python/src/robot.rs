@@ -1,0 +1,1001 @@
+//! `chasles.Robot`: a serial chain (from a URDF, a DH table or screws) and, from a URDF
+//! with `<inertial>`s, its dynamic model; kinematics and dynamics on numpy arrays.
+
+use std::path::Path;
+
+use chasles_core::{
+    chain_from_dh, Chain, DhConvention, DhRow, DynamicChain, JointKind, JointLimits, Joints,
+    LinkInertia, Mat4, Pose, Twist, Vec3, Wrench,
+};
+use chasles_host::urdf::{self, UrdfError};
+use chasles_host::{with_chain, AnyChain, UrdfChain, MAX_JOINTS};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::anyn::{by_dof, with_dynamics, AnyDynamics};
+use crate::arrays::{check_finite, fixed, floats, matrix4, output, shape_text, Floats};
+use crate::errors::Fail;
+
+/// The dynamic model of a robot loaded from a URDF with inertias.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// The model, default gravity.
+    pub dynamics: AnyDynamics,
+    /// Per link, its inertia in base coordinates at the home configuration (what
+    /// `upload_model` sends).
+    pub home_inertias: Vec<LinkInertia<f64>>,
+    /// What the import approximated (links off the chain).
+    pub warnings: Vec<String>,
+}
+
+/// A serial arm: its chain, joint names and limits, and (from a URDF with
+/// `<inertial>` elements) its dynamic model.
+///
+/// Joint vectors are numpy float64 arrays (lists are converted): one configuration
+/// of shape `(N,)`, or a batch of shape `(B, N)`, computed without holding the GIL.
+/// Twists and Jacobian rows are `(v, ω)`, linear first.
+#[pyclass(module = "chasles", frozen)]
+pub struct Robot {
+    pub(crate) arm: UrdfChain,
+    pub(crate) model: Result<Model, String>,
+}
+
+/// A checked joint input: one configuration or a batch of `rows`.
+pub struct JointInput<'py> {
+    pub floats: Floats<'py>,
+    pub rows: usize,
+    pub batched: bool,
+}
+
+impl JointInput<'_> {
+    /// The output shape for per-row results of shape `tail`.
+    pub fn shape(&self, tail: &[usize]) -> Vec<usize> {
+        let mut s = Vec::with_capacity(tail.len() + 1);
+        if self.batched {
+            s.push(self.rows);
+        }
+        s.extend_from_slice(tail);
+        s
+    }
+}
+
+/// Runs `f` without the GIL for a batch, with it for one configuration (where
+/// releasing it would cost more than the work).
+pub fn maybe_detach<T: Send, F: Send + FnOnce() -> T>(py: Python<'_>, batched: bool, f: F) -> T {
+    if batched {
+        py.detach(f)
+    } else {
+        f()
+    }
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 {
+        ""
+    } else {
+        "s"
+    }
+}
+
+fn list(names: &[String]) -> String {
+    const SHOWN: usize = 12;
+    let mut s = names
+        .iter()
+        .take(SHOWN)
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > SHOWN {
+        s.push_str(&format!(", ... ({} links)", names.len()));
+    }
+    s
+}
+
+/// A URDF error with what to do, as the CLI words it (with the argument names of
+/// `Robot.from_urdf`).
+pub fn urdf_fail(e: &UrdfError) -> Fail {
+    let todo = match e {
+        UrdfError::Read { .. } => "check the path".to_owned(),
+        UrdfError::Parse { .. } => "give a well-formed URDF file".to_owned(),
+        UrdfError::NotUrdf {
+            origin,
+            xacro: true,
+            ..
+        } => format!("expand it first with `xacro {origin} > robot.urdf` and load robot.urdf"),
+        UrdfError::NotUrdf { .. } => "give a URDF file (an XML file whose root element is <robot> with <link> and <joint> elements)".to_owned(),
+        UrdfError::MissingBase { known, .. } => {
+            format!("choose base from the URDF's links: {}", list(known))
+        }
+        UrdfError::MissingTip { known, .. } => {
+            format!("choose tip from the URDF's links: {}", list(known))
+        }
+        UrdfError::NotDescendant { reversed: true, .. } => "swap base and tip".to_owned(),
+        UrdfError::NotDescendant { .. } => {
+            "choose a tip reached from base by going from parent to child links".to_owned()
+        }
+        UrdfError::UnsupportedJoint { .. } | UrdfError::MimicJoint { .. } => {
+            "choose base and tip so the chain avoids that joint".to_owned()
+        }
+        UrdfError::NoJoints { .. } => "choose base and tip with at least one revolute, continuous or prismatic joint between them".to_owned(),
+        UrdfError::NoInertia { .. } => {
+            "give the links the chain moves <inertial> elements with their mass and inertia"
+                .to_owned()
+        }
+        UrdfError::Inertial { .. } => "fix that link's <inertial>: mass >= 0, a positive semi-definite tensor whose principal moments satisfy the triangle inequality".to_owned(),
+        UrdfError::TooManyJoints { .. } => {
+            format!("choose base and tip spanning at most {MAX_JOINTS} movable joints")
+        }
+        _ => "fix the URDF file".to_owned(),
+    };
+    Fail::model(format!("{e}; {todo}"))
+}
+
+fn model_of(d: &urdf::UrdfDynamics) -> Result<Model, String> {
+    let dynamics = with_chain!(&d.arm.chain, c => build_model(c, d).map(AnyDynamics::from))
+        .map_err(|e| format!("the URDF's inertias do not make a dynamic model: {e}"))?;
+    Ok(Model {
+        home_inertias: with_dynamics!(&dynamics, m => m.home_inertias().to_vec()),
+        dynamics,
+        warnings: d.warnings.clone(),
+    })
+}
+
+fn build_model<const N: usize>(
+    c: &Chain<f64, N>,
+    d: &urdf::UrdfDynamics,
+) -> Result<DynamicChain<f64, N>, chasles_core::DynamicsError> {
+    let frames: [Pose<f64>; N] = core::array::from_fn(|i| d.frames[i]);
+    let bodies: [LinkInertia<f64>; N] = core::array::from_fn(|i| d.bodies[i]);
+    DynamicChain::new(*c, &frames, &bodies)
+}
+
+fn no_inertias(source: &str) -> String {
+    format!("a robot made from {source} has no inertias; load a URDF with <inertial> elements with Robot.from_urdf for dynamics")
+}
+
+/// The frame names `jacobian` takes.
+fn frame(name: &str) -> Result<chasles_core::ReferenceFrame, Fail> {
+    use chasles_core::ReferenceFrame as F;
+    match name {
+        "space" => Ok(F::Space),
+        "body" => Ok(F::Body),
+        "world_aligned" => Ok(F::WorldAligned),
+        other => Err(Fail::input(format!(
+            "frame is '{other}'; give 'space', 'body' or 'world_aligned'"
+        ))),
+    }
+}
+
+/// Writes `g` row-major as 4×4 into `o` (16 values).
+fn put_pose(g: &Pose<f64>, o: &mut [f64]) {
+    for i in 0..3 {
+        for j in 0..3 {
+            o[4 * i + j] = g.rotation[(i, j)];
+        }
+        o[4 * i + 3] = g.translation[i];
+    }
+    o[12..16].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+}
+
+/// Writes a 6×N Jacobian row-major into `o`.
+fn put_rows<const R: usize, const N: usize>(
+    m: &chasles_core::nalgebra::SMatrix<f64, R, N>,
+    o: &mut [f64],
+) {
+    for r in 0..R {
+        for c in 0..N {
+            o[r * N + c] = m[(r, c)];
+        }
+    }
+}
+
+fn fk_rows<const N: usize>(c: &Chain<f64, N>, q: &[f64], out: &mut [f64]) {
+    for (qi, o) in q.chunks_exact(N).zip(out.chunks_exact_mut(16)) {
+        put_pose(&c.fk(&Joints::from_column_slice(qi)), o);
+    }
+}
+
+fn jacobian_rows<const N: usize>(
+    c: &Chain<f64, N>,
+    frame: chasles_core::ReferenceFrame,
+    q: &[f64],
+    out: &mut [f64],
+) {
+    use chasles_core::ReferenceFrame as F;
+    for (qi, o) in q.chunks_exact(N).zip(out.chunks_exact_mut(6 * N)) {
+        let q = Joints::from_column_slice(qi);
+        let j = match frame {
+            F::Space => c.jacobian_space(&q),
+            F::Body => c.jacobian_body(&q),
+            _ => c.kinematics(&q).jacobian_world_aligned(),
+        };
+        put_rows(&j, o);
+    }
+}
+
+fn kinematics_rows<const N: usize>(
+    c: &Chain<f64, N>,
+    q: &[f64],
+    (pose, space, body): (&mut [f64], &mut [f64], &mut [f64]),
+) {
+    let rows = q.chunks_exact(N).zip(pose.chunks_exact_mut(16)).zip(
+        space
+            .chunks_exact_mut(6 * N)
+            .zip(body.chunks_exact_mut(6 * N)),
+    );
+    for ((qi, p), (s, b)) in rows {
+        let k = c.kinematics(&Joints::from_column_slice(qi));
+        put_pose(&k.pose, p);
+        put_rows(&k.jacobian_space, s);
+        put_rows(&k.jacobian_body, b);
+    }
+}
+
+/// What one dynamics call computes per row.
+#[derive(Clone, Copy)]
+enum Term {
+    Inverse,
+    Gravity,
+    Coriolis,
+    Mass,
+    Forward,
+}
+
+struct DynArgs<'a> {
+    q: &'a [f64],
+    a: Option<&'a [f64]>,
+    b: Option<&'a [f64]>,
+    tip: Option<Wrench<f64>>,
+}
+
+fn dynamics_rows<const N: usize>(
+    m: &DynamicChain<f64, N>,
+    term: Term,
+    x: &DynArgs<'_>,
+    out: &mut [f64],
+) -> Result<(), (usize, chasles_core::DynamicsError)> {
+    let width = if matches!(term, Term::Mass) { N * N } else { N };
+    let zero = Joints::<f64, N>::zeros();
+    let row = |v: Option<&[f64]>, i: usize| {
+        v.map_or(zero, |v| Joints::from_column_slice(&v[i * N..(i + 1) * N]))
+    };
+    for (i, (qi, o)) in
+        x.q.chunks_exact(N)
+            .zip(out.chunks_exact_mut(width))
+            .enumerate()
+    {
+        let q = Joints::from_column_slice(qi);
+        let r = match term {
+            Term::Inverse => m.inverse_dynamics(&q, &row(x.a, i), &row(x.b, i), x.tip.as_ref()),
+            Term::Gravity => m.gravity_torques(&q),
+            Term::Coriolis => m.coriolis_torques(&q, &row(x.a, i)),
+            Term::Forward => m
+                .forward_dynamics(&q, &row(x.a, i), &row(x.b, i), x.tip.as_ref())
+                .map_err(|e| (i, e))?,
+            Term::Mass => {
+                put_rows(&m.mass_matrix(&q), o);
+                continue;
+            }
+        };
+        o.copy_from_slice(r.as_slice());
+    }
+    Ok(())
+}
+
+fn limits_from(dict: Option<&Bound<'_, PyDict>>, n: usize) -> Result<Vec<JointLimits<f64>>, Fail> {
+    let mut out = vec![JointLimits::unlimited(); n];
+    let Some(d) = dict else {
+        return Ok(out);
+    };
+    for (k, v) in d.iter() {
+        let key: String = k.extract().map_err(|_| {
+            Fail::input(
+                "limits keys are strings: 'lower', 'upper', 'velocity', 'acceleration', 'jerk'",
+            )
+        })?;
+        let name = format!("limits['{key}']");
+        let f = floats(&v, &name)?;
+        if f.shape() != [n] {
+            return Err(Fail::input(format!(
+                "{name} has shape {}; give one value per joint, shape ({n},)",
+                shape_text(f.shape())
+            )));
+        }
+        if let Some(i) = f.values().iter().position(|x| x.is_nan()) {
+            return Err(Fail::input(format!(
+                "value {} of {name} is nan; give numbers (inf for no limit)",
+                i + 1
+            )));
+        }
+        for (l, x) in out.iter_mut().zip(f.values()) {
+            match key.as_str() {
+                "lower" => l.lower = *x,
+                "upper" => l.upper = *x,
+                "velocity" => l.velocity = *x,
+                "acceleration" => l.acceleration = *x,
+                "jerk" => l.jerk = *x,
+                other => {
+                    return Err(Fail::input(format!(
+                        "limits has the key '{other}'; give 'lower', 'upper', 'velocity', 'acceleration' or 'jerk'"
+                    )))
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn names_for(n: usize, given: Option<Vec<String>>) -> Result<Vec<String>, Fail> {
+    match given {
+        None => Ok((1..=n).map(|i| format!("j{i}")).collect()),
+        Some(v) if v.len() == n => Ok(v),
+        Some(v) => Err(Fail::input(format!(
+            "joint_names has {} name{} but the chain has {n} joint{}; give one name per joint",
+            v.len(),
+            plural(v.len()),
+            plural(n)
+        ))),
+    }
+}
+
+fn chain_fail(e: &dyn std::fmt::Display) -> Fail {
+    Fail::model(format!("the chain is not valid: {e}"))
+}
+
+fn pose_from(m: &[f64; 16], name: &str) -> Result<Pose<f64>, Fail> {
+    Pose::try_from_homogeneous(&Mat4::from_row_slice(m)).map_err(|e| {
+        Fail::input(format!(
+            "{name} is not a rigid transform: {e}; give [[R, p], [0, 0, 0, 1]] row-major, with R orthonormal and det R = +1"
+        ))
+    })
+}
+
+pub(crate) fn target_pose(obj: &Bound<'_, PyAny>, name: &str) -> Result<Pose<f64>, Fail> {
+    pose_from(&matrix4(obj, name)?, name)
+}
+
+impl Robot {
+    fn new(arm: UrdfChain, model: Result<Model, String>) -> Self {
+        Self { arm, model }
+    }
+
+    /// The dynamic model, or why there is none.
+    pub(crate) fn model(&self) -> Result<&Model, Fail> {
+        self.model.as_ref().map_err(|m| Fail::model(m.clone()))
+    }
+
+    /// `obj` as joint values: `(N,)` or `(B, N)`, finite; the CLI's messages with
+    /// `name` for the flag.
+    pub(crate) fn joints<'py>(
+        &self,
+        obj: &Bound<'py, PyAny>,
+        name: &str,
+    ) -> Result<JointInput<'py>, Fail> {
+        let f = floats(obj, name)?;
+        let n = self.arm.dof();
+        let (rows, batched) = match *f.shape() {
+            [k] if k == n => (1, false),
+            [b, k] if k == n => (b, true),
+            [k] => return Err(self.count_error(name, k, "")),
+            [_, k] => return Err(self.count_error(name, k, " per row")),
+            ref s => {
+                return Err(Fail::input(format!(
+                    "{name} has shape {}; give one value per joint, shape ({n},), or a batch of shape (B, {n})",
+                    shape_text(s)
+                )))
+            }
+        };
+        check_finite(f.values(), n, batched, name)?;
+        Ok(JointInput {
+            floats: f,
+            rows,
+            batched,
+        })
+    }
+
+    /// A second joint input that must have the shape of `like`.
+    fn joints_like<'py>(
+        &self,
+        obj: Option<&Bound<'py, PyAny>>,
+        name: &str,
+        like: &JointInput<'_>,
+    ) -> Result<Option<JointInput<'py>>, Fail> {
+        let Some(obj) = obj else {
+            return Ok(None);
+        };
+        let j = self.joints(obj, name)?;
+        if j.floats.shape() != like.floats.shape() {
+            return Err(Fail::input(format!(
+                "{name} has shape {} but q has shape {}; give one of the same shape",
+                shape_text(j.floats.shape()),
+                shape_text(like.floats.shape())
+            )));
+        }
+        Ok(Some(j))
+    }
+
+    fn count_error(&self, name: &str, k: usize, per_row: &str) -> Fail {
+        let a = &self.arm;
+        let n = a.dof();
+        Fail::input(format!(
+            "{name} has {k} value{}{per_row} but the chain {} -> {} has {n} joint{} ({}); give one value per joint, in that order",
+            plural(k),
+            a.base,
+            a.tip,
+            plural(n),
+            a.joint_names.join(", ")
+        ))
+    }
+
+    fn from_any(chain: AnyChain, names: Vec<String>, source: &str) -> Self {
+        Self::new(
+            UrdfChain {
+                chain,
+                joint_names: names,
+                base: "base".into(),
+                tip: "tool".into(),
+                robot: source.into(),
+            },
+            Err(no_inertias(if source == "dh" {
+                "a DH table"
+            } else {
+                "screws"
+            })),
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn dynamics_call<'py>(
+        &self,
+        py: Python<'py>,
+        term: Term,
+        q: &Bound<'py, PyAny>,
+        a: (Option<&Bound<'py, PyAny>>, &str),
+        b: (Option<&Bound<'py, PyAny>>, &str),
+        gravity: Option<&Bound<'py, PyAny>>,
+        tip_wrench: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let model = self.model()?;
+        let qj = self.joints(q, "q")?;
+        let aj = self.joints_like(a.0, a.1, &qj)?;
+        let bj = self.joints_like(b.0, b.1, &qj)?;
+        let mut m = model.dynamics;
+        if let Some(g) = gravity {
+            let g = fixed::<3>(g, "gravity")?;
+            m = with_dynamics!(&m, d => d.with_gravity(Vec3::from(g)).map(AnyDynamics::from))
+                .map_err(|e| Fail::input(format!("gravity: {e}")))?;
+        }
+        let tip = match tip_wrench {
+            Some(w) => Some(Wrench::from(fixed::<6>(w, "tip_wrench")?)),
+            None => None,
+        };
+        let n = self.arm.dof();
+        let tail = if matches!(term, Term::Mass) {
+            vec![n, n]
+        } else {
+            vec![n]
+        };
+        let mut out = vec![0.0; qj.rows * tail.iter().product::<usize>()];
+        let args = DynArgs {
+            q: qj.floats.values(),
+            a: aj.as_ref().map(|j| j.floats.values()),
+            b: bj.as_ref().map(|j| j.floats.values()),
+            tip,
+        };
+        let done = maybe_detach(
+            py,
+            qj.batched,
+            || with_dynamics!(&m, d => dynamics_rows(d, term, &args, &mut out)),
+        );
+        if let Err((row, e)) = done {
+            let at = if qj.batched {
+                format!(" at q[{row}]")
+            } else {
+                String::new()
+            };
+            return Err(Fail::model(format!("forward dynamics failed{at}: {e}")).into());
+        }
+        output(py, &qj.shape(&tail), out)
+    }
+}
+
+#[pymethods]
+impl Robot {
+    /// The serial chain from link `base` to link `tip` of a URDF file, with its dynamic
+    /// model when the links carry `<inertial>` elements.
+    ///
+    /// Raises `ModelError` with the CLI's message for a file or chain it cannot use.
+    #[staticmethod]
+    fn from_urdf(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        base: &str,
+        tip: &str,
+    ) -> PyResult<Self> {
+        let loaded = py.detach(|| {
+            let arm = urdf::load_chain(Path::new(&path), base, tip);
+            let dynamics = urdf::load_dynamics(Path::new(&path), base, tip);
+            (arm, dynamics)
+        });
+        Self::loaded(loaded)
+    }
+
+    /// As `from_urdf`, from the text of a URDF file.
+    #[staticmethod]
+    fn from_urdf_string(text: &str, base: &str, tip: &str) -> PyResult<Self> {
+        Self::loaded((
+            urdf::chain_from_str(text, base, tip),
+            urdf::dynamics_from_str(text, base, tip),
+        ))
+    }
+
+    /// A chain from a Denavit–Hartenberg table: `dh` has one row `(a, alpha, d, theta)`
+    /// per joint (m, rad; `theta` and `d` at q = 0), `convention` is `"standard"` or
+    /// `"modified"` (Craig), `kinds` a string of `R` (revolute) and `P` (prismatic),
+    /// `tool` the 4×4 transform from the last DH frame to the tool, `limits` a dict of
+    /// per-joint arrays (`lower`, `upper`, `velocity`, `acceleration`, `jerk`).
+    #[staticmethod]
+    #[pyo3(signature = (dh, convention="standard", kinds=None, tool=None, limits=None, joint_names=None))]
+    fn from_dh(
+        dh: &Bound<'_, PyAny>,
+        convention: &str,
+        kinds: Option<&str>,
+        tool: Option<&Bound<'_, PyAny>>,
+        limits: Option<&Bound<'_, PyDict>>,
+        joint_names: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        let table = floats(dh, "dh")?;
+        let n = match *table.shape() {
+            [n, 4] if (1..=MAX_JOINTS).contains(&n) => n,
+            ref s => {
+                return Err(Fail::input(format!(
+                    "dh has shape {}; give one row (a, alpha, d, theta) per joint, shape (N, 4) with N from 1 to {MAX_JOINTS}",
+                    shape_text(s)
+                ))
+                .into())
+            }
+        };
+        check_finite(table.values(), 4, true, "dh")?;
+        let conv = match convention {
+            "standard" => DhConvention::Standard,
+            "modified" => DhConvention::Modified,
+            other => {
+                return Err(Fail::input(format!(
+                    "convention is '{other}'; give 'standard' or 'modified'"
+                ))
+                .into())
+            }
+        };
+        let kinds: Vec<JointKind> = match kinds {
+            None => vec![JointKind::Revolute; n],
+            Some(k) => k
+                .chars()
+                .map(|c| match c {
+                    'R' | 'r' => Ok(JointKind::Revolute),
+                    'P' | 'p' => Ok(JointKind::Prismatic),
+                    other => Err(Fail::input(format!(
+                        "kinds has '{other}'; give one letter per joint: R (revolute) or P (prismatic)"
+                    ))),
+                })
+                .collect::<Result<_, _>>()?,
+        };
+        if kinds.len() != n {
+            return Err(Fail::input(format!(
+                "kinds has {} letter{} but dh has {n} row{}; give one letter per joint",
+                kinds.len(),
+                plural(kinds.len()),
+                plural(n)
+            ))
+            .into());
+        }
+        let tool = match tool {
+            Some(t) => target_pose(t, "tool")?,
+            None => Pose::identity(),
+        };
+        let lim = limits_from(limits, n)?;
+        let names = names_for(n, joint_names)?;
+        let v = table.values();
+        let row = |i: usize| DhRow {
+            a: v[4 * i],
+            alpha: v[4 * i + 1],
+            d: v[4 * i + 2],
+            theta: v[4 * i + 3],
+            kind: kinds[i],
+        };
+        let chain: Result<AnyChain, chasles_core::ChainError> = by_dof!(n, N => {
+            let rows: [DhRow<f64>; N] = core::array::from_fn(row);
+            let l: [JointLimits<f64>; N] = core::array::from_fn(|i| lim[i]);
+            chain_from_dh(&rows, conv, &tool, l).map(AnyChain::from)
+        }, _ => Err(chasles_core::ChainError::NonFinite { joint: None }));
+        let chain = chain.map_err(|e| chain_fail(&e))?;
+        Ok(Self::from_any(chain, names, "dh"))
+    }
+
+    /// A chain from its space screws: `screws` has one row `(v, ω)` per joint at the
+    /// home configuration (base frame; `ω = 0` for a prismatic joint), `home` is the
+    /// 4×4 tool pose at q = 0, `limits` as for `from_dh`.
+    #[staticmethod]
+    #[pyo3(signature = (screws, home, limits=None, joint_names=None))]
+    fn from_screws(
+        screws: &Bound<'_, PyAny>,
+        home: &Bound<'_, PyAny>,
+        limits: Option<&Bound<'_, PyDict>>,
+        joint_names: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        let s = floats(screws, "screws")?;
+        let n = match *s.shape() {
+            [n, 6] if (1..=MAX_JOINTS).contains(&n) => n,
+            ref sh => {
+                return Err(Fail::input(format!(
+                    "screws has shape {}; give one row (v, w) per joint, shape (N, 6) with N from 1 to {MAX_JOINTS}",
+                    shape_text(sh)
+                ))
+                .into())
+            }
+        };
+        check_finite(s.values(), 6, true, "screws")?;
+        let home = target_pose(home, "home")?;
+        let lim = limits_from(limits, n)?;
+        let names = names_for(n, joint_names)?;
+        let v = s.values();
+        let chain: Result<AnyChain, chasles_core::ChainError> = by_dof!(n, N => {
+            let xi: [Twist<f64>; N] = core::array::from_fn(|i| {
+                let r = &v[6 * i..6 * i + 6];
+                Twist::new(r[0], r[1], r[2], r[3], r[4], r[5])
+            });
+            let l: [JointLimits<f64>; N] = core::array::from_fn(|i| lim[i]);
+            Chain::new(xi, home).and_then(|c| c.with_limits(l)).map(AnyChain::from)
+        }, _ => Err(chasles_core::ChainError::NonFinite { joint: None }));
+        let chain = chain.map_err(|e| chain_fail(&e))?;
+        Ok(Self::from_any(chain, names, "screws"))
+    }
+
+    /// The number of movable joints.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.arm.dof()
+    }
+
+    /// The movable joints' names, base to tip (the order of every joint vector).
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.arm.joint_names.clone()
+    }
+
+    /// The base link (`"base"` for a DH or screw chain).
+    #[getter]
+    fn base(&self) -> String {
+        self.arm.base.clone()
+    }
+
+    /// The tip link (`"tool"` for a DH or screw chain).
+    #[getter]
+    fn tip(&self) -> String {
+        self.arm.tip.clone()
+    }
+
+    /// The robot's name from the URDF (`"dh"` or `"screws"` otherwise).
+    #[getter]
+    fn name(&self) -> String {
+        self.arm.robot.clone()
+    }
+
+    /// The joint kinds, base to tip: `"revolute"` or `"prismatic"`.
+    #[getter]
+    fn kinds(&self) -> Vec<&'static str> {
+        self.arm
+            .chain
+            .kinds()
+            .iter()
+            .map(|k| match k {
+                JointKind::Prismatic => "prismatic",
+                _ => "revolute",
+            })
+            .collect()
+    }
+
+    /// The joint limits: a dict of arrays of shape `(N,)`, `lower`, `upper` (rad or m,
+    /// ±inf when none), `velocity`, `acceleration`, `jerk`.
+    #[getter]
+    fn limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let l = self.arm.chain.limits();
+        let d = PyDict::new(py);
+        let col = |f: fn(&JointLimits<f64>) -> f64| l.iter().map(f).collect::<Vec<f64>>();
+        d.set_item("lower", output(py, &[l.len()], col(|x| x.lower))?)?;
+        d.set_item("upper", output(py, &[l.len()], col(|x| x.upper))?)?;
+        d.set_item("velocity", output(py, &[l.len()], col(|x| x.velocity))?)?;
+        d.set_item(
+            "acceleration",
+            output(py, &[l.len()], col(|x| x.acceleration))?,
+        )?;
+        d.set_item("jerk", output(py, &[l.len()], col(|x| x.jerk))?)?;
+        Ok(d)
+    }
+
+    /// The tool pose at q = 0, `(4, 4)`.
+    #[getter]
+    fn home<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut o = vec![0.0; 16];
+        put_pose(self.arm.chain.home(), &mut o);
+        output(py, &[4, 4], o)
+    }
+
+    /// The space screws `(v, ω)` at q = 0, one row per joint, `(N, 6)`.
+    #[getter]
+    fn screws<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.arm.chain.space_screws();
+        let v = s.iter().flat_map(|x| x.to_array()).collect();
+        output(py, &[s.len(), 6], v)
+    }
+
+    /// How `ik` solves this chain by default: `closed form (FAMILY)` or `numeric`.
+    #[getter]
+    fn ik_family(&self) -> String {
+        chasles_host::offline::ik_family(&self.arm.chain)
+    }
+
+    /// Whether the robot has a dynamic model (a URDF with `<inertial>` elements).
+    #[getter]
+    fn has_dynamics(&self) -> bool {
+        self.model.is_ok()
+    }
+
+    /// The mass the joints carry (kg). Raises `ModelError` without a dynamic model.
+    #[getter]
+    fn total_mass(&self) -> PyResult<f64> {
+        let m = self.model()?;
+        Ok(with_dynamics!(&m.dynamics, d => d.total_mass()))
+    }
+
+    /// What the URDF import approximated (links off the chain), one line each.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.model
+            .as_ref()
+            .map(|m| m.warnings.clone())
+            .unwrap_or_default()
+    }
+
+    /// The tool pose `g_st(q)` (tool to base): `(4, 4)`, or `(B, 4, 4)` for a batch.
+    fn fk<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let j = self.joints(q, "q")?;
+        let mut out = vec![0.0; j.rows * 16];
+        let (qv, chain) = (j.floats.values(), &self.arm.chain);
+        maybe_detach(
+            py,
+            j.batched,
+            || with_chain!(chain, c => fk_rows(c, qv, &mut out)),
+        );
+        output(py, &j.shape(&[4, 4]), out)
+    }
+
+    /// The geometric Jacobian, rows `(v, ω)`: `(6, N)`, or `(B, 6, N)` for a batch.
+    /// `frame`: `"space"` (J^s, base frame), `"body"` (J^b, tool frame) or
+    /// `"world_aligned"` (rows (ṗ, ω) of the tool origin in base axes, Pinocchio's
+    /// LOCAL_WORLD_ALIGNED).
+    #[pyo3(signature = (q, frame="space"))]
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let f = self::frame(frame)?;
+        let j = self.joints(q, "q")?;
+        let n = self.arm.dof();
+        let mut out = vec![0.0; j.rows * 6 * n];
+        let (qv, chain) = (j.floats.values(), &self.arm.chain);
+        maybe_detach(
+            py,
+            j.batched,
+            || with_chain!(chain, c => jacobian_rows(c, f, qv, &mut out)),
+        );
+        output(py, &j.shape(&[6, n]), out)
+    }
+
+    /// The pose and both Jacobians in one pass: `(pose, J_space, J_body)` with the
+    /// shapes of `fk` and `jacobian`.
+    fn kinematics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let j = self.joints(q, "q")?;
+        let n = self.arm.dof();
+        let mut pose = vec![0.0; j.rows * 16];
+        let mut space = vec![0.0; j.rows * 6 * n];
+        let mut body = vec![0.0; j.rows * 6 * n];
+        let (qv, chain) = (j.floats.values(), &self.arm.chain);
+        maybe_detach(
+            py,
+            j.batched,
+            || with_chain!(chain, c => kinematics_rows(c, qv, (&mut pose, &mut space, &mut body))),
+        );
+        Ok((
+            output(py, &j.shape(&[4, 4]), pose)?,
+            output(py, &j.shape(&[6, n]), space)?,
+            output(py, &j.shape(&[6, n]), body)?,
+        ))
+    }
+
+    /// Inverse dynamics `τ = M q̈ + C q̇ + g + J^bᵀ F_tip` (N·m or N): `qd`, `qdd`
+    /// default to zero, `gravity` to (0, 0, -9.81) m/s² in the base frame,
+    /// `tip_wrench` `(f, τ)` exerted by the tool, tool frame, to none.
+    #[pyo3(signature = (q, qd=None, qdd=None, gravity=None, tip_wrench=None))]
+    fn inverse_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: Option<&Bound<'py, PyAny>>,
+        qdd: Option<&Bound<'py, PyAny>>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        tip_wrench: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.dynamics_call(
+            py,
+            Term::Inverse,
+            q,
+            (qd, "qd"),
+            (qdd, "qdd"),
+            gravity,
+            tip_wrench,
+        )
+    }
+
+    /// Gravity torques `g(q)`: the torques that hold the arm still.
+    #[pyo3(signature = (q, gravity=None))]
+    fn gravity_torques<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.dynamics_call(
+            py,
+            Term::Gravity,
+            q,
+            (None, "qd"),
+            (None, "qdd"),
+            gravity,
+            None,
+        )
+    }
+
+    /// Coriolis and centrifugal torques `C(q, q̇) q̇`.
+    fn coriolis_torques<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.dynamics_call(
+            py,
+            Term::Coriolis,
+            q,
+            (Some(qd), "qd"),
+            (None, "qdd"),
+            None,
+            None,
+        )
+    }
+
+    /// The joint-space mass matrix `M(q)`: `(N, N)`, or `(B, N, N)`.
+    fn mass_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.dynamics_call(py, Term::Mass, q, (None, "qd"), (None, "qdd"), None, None)
+    }
+
+    /// Forward dynamics `q̈ = M⁻¹ (τ − C q̇ − g − J^bᵀ F_tip)`.
+    #[pyo3(signature = (q, qd, tau, gravity=None, tip_wrench=None))]
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        tip_wrench: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        self.dynamics_call(
+            py,
+            Term::Forward,
+            q,
+            (Some(qd), "qd"),
+            (Some(tau), "tau"),
+            gravity,
+            tip_wrench,
+        )
+    }
+
+    /// Inverse kinematics for the 4×4 tool pose `target` (tool to base), with the
+    /// result fields of `chasles ik --json`: closed form for a 6R chain of a supported
+    /// family (falling back to the numeric solver when no solution is within the
+    /// limits), numeric otherwise. `all_solutions=False` keeps the first solution
+    /// (nearest `seed`); `position_only` or `weights` (six weights on the position and
+    /// orientation error, base axes) use a weighted numeric solver.
+    #[pyo3(signature = (target, seed=None, all_solutions=false, position_only=false, weights=None, solver="auto"))]
+    #[allow(clippy::too_many_arguments)]
+    fn ik(
+        &self,
+        py: Python<'_>,
+        target: &Bound<'_, PyAny>,
+        seed: Option<&Bound<'_, PyAny>>,
+        all_solutions: bool,
+        position_only: bool,
+        weights: Option<&Bound<'_, PyAny>>,
+        solver: &str,
+    ) -> PyResult<crate::ik::IkResult> {
+        crate::ik::ik(
+            self,
+            py,
+            target,
+            seed,
+            all_solutions,
+            position_only,
+            weights,
+            solver,
+        )
+    }
+
+    /// The jerk-limited joint move from `q0` to `q1` (both at rest, within the position
+    /// limits) the controller would run: velocity, acceleration and jerk limits from
+    /// the chain (or `limits`, a dict of `(N,)` arrays), scaled by `speed` and `accel`.
+    #[pyo3(signature = (q0, q1, limits=None, speed=1.0, accel=1.0))]
+    fn plan_joints(
+        &self,
+        q0: &Bound<'_, PyAny>,
+        q1: &Bound<'_, PyAny>,
+        limits: Option<&Bound<'_, PyDict>>,
+        speed: f64,
+        accel: f64,
+    ) -> PyResult<crate::plan::Trajectory> {
+        crate::plan::plan_joints(self, q0, q1, limits, speed, accel)
+    }
+
+    /// The straight line of the tool from its pose at `q0` to the 4×4 pose `target`,
+    /// as `chasles plan line`: sampled every `period` seconds, joints by inverse
+    /// kinematics continued sample to sample.
+    #[pyo3(signature = (q0, target, speed=1.0, accel=1.0, period=0.001))]
+    fn plan_line(
+        &self,
+        py: Python<'_>,
+        q0: &Bound<'_, PyAny>,
+        target: &Bound<'_, PyAny>,
+        speed: f64,
+        accel: f64,
+        period: f64,
+    ) -> PyResult<crate::plan::LinePlan> {
+        crate::plan::plan_line(self, py, q0, target, speed, accel, period)
+    }
+
+    fn __repr__(&self) -> String {
+        let a = &self.arm;
+        format!(
+            "Robot('{}', {} -> {}, {} joint{})",
+            a.robot,
+            a.base,
+            a.tip,
+            a.dof(),
+            plural(a.dof())
+        )
+    }
+}
+
+impl Robot {
+    fn loaded(
+        (arm, dynamics): (
+            Result<UrdfChain, UrdfError>,
+            Result<urdf::UrdfDynamics, UrdfError>,
+        ),
+    ) -> PyResult<Self> {
+        let arm = arm.map_err(|e| urdf_fail(&e))?;
+        let model = match dynamics {
+            Ok(d) => model_of(&d),
+            Err(e) => Err(urdf_fail(&e).message),
+        };
+        Ok(Self::new(arm, model))
+    }
+}

@@ -1,0 +1,95 @@
+"""The device client against the host simulator (`chasles sim --host`): a move, a
+jog, an e-stop, and 1,000 telemetry frames at 1 kHz with none lost."""
+import numpy as np
+import pytest
+
+import chasles
+
+
+@pytest.fixture(scope="module")
+def dev(sim_port, ur5):
+    d = chasles.Device(sim_port)
+    d.upload_model(ur5)
+    yield d
+    d.close()
+
+
+def test_info_and_state(dev, ur5):
+    info = dev.info()
+    assert info["board"] == "sim" and info["dof"] == 6 and info["tick_hz"] == 1000
+    s = dev.state()
+    assert s.positions.shape == (6,) and s.positions.dtype == np.float64
+    assert s.tool.shape == (4, 4)
+    # The device's tool pose is the host's FK (f32 on the wire).
+    np.testing.assert_allclose(s.tool, ur5.fk(s.positions), atol=1e-5)
+    assert not dev.brokered()
+
+
+def test_move_joints(dev, ur5):
+    target = np.array([0.3, -1.2, 1.1, -0.4, 1.2, 0.2])
+    r = dev.move_joints(target, speed=0.8)
+    assert r.reached and r.status == "reached", r
+    np.testing.assert_allclose(r.state.positions, target, atol=2e-3)
+    assert r.planned_duration > 0
+    np.testing.assert_allclose(dev.state().positions, target, atol=2e-3)
+
+
+def test_jog_moves_the_tool(dev):
+    before = dev.state().tool[:3, 3]
+    r = dev.jog([0.02, 0, 0, 0, 0, 0], duration=0.5)
+    after = r.state.tool[:3, 3]
+    moved = after - before
+    assert 0.004 < moved[0] < 0.02, moved
+    assert abs(moved[1]) < 2e-3 and abs(moved[2]) < 2e-3
+
+
+def test_move_line(dev, ur5):
+    start = dev.state().positions
+    goal = ur5.fk(start)
+    goal[2, 3] += 0.03
+    r = dev.move_line(goal, speed=0.5)
+    assert r.reached, r
+    np.testing.assert_allclose(dev.state().tool[:3, 3], goal[:3, 3], atol=2e-3)
+
+
+def test_telemetry_1000_frames_at_1khz(dev):
+    stream = dev.telemetry(period_ms=1, count=1000)
+    frames = list(stream)
+    assert len(frames) == 1000
+    assert stream.received == 1000 and stream.lost == 0
+    ticks = np.array([f.tick for f in frames])
+    assert np.all(np.diff(ticks) == 1), "frames missing between ticks"
+    assert frames[0].positions.shape == (6,)
+
+
+def test_estop_refuses_moves_until_cleared(dev):
+    dev.estop()
+    s = dev.state()
+    assert s.fault == "e-stop" and s.mode == "faulted"
+    with pytest.raises(chasles.DeviceRefused) as e:
+        dev.move_joints(np.zeros(6))
+    assert isinstance(e.value, chasles.Error) and "refused" in str(e.value), str(e.value)
+    with pytest.raises(ValueError, match="the active fault is 'e-stop'"):
+        dev.clear("link lost")
+    assert dev.clear("e-stop") == "e-stop"
+    assert dev.state().fault is None
+    assert dev.clear() is None
+    assert dev.move_joints([0.2, -1.0, 1.0, -0.5, 1.0, 0.0]).reached
+
+
+def test_bad_arguments(dev):
+    with pytest.raises(ValueError, match="target has shape"):
+        dev.move_joints([0.0, 1.0])
+    with pytest.raises(ValueError, match="speed 2 is not a fraction"):
+        dev.move_joints(np.zeros(6), speed=2.0)
+    with pytest.raises(ValueError, match="twist has shape"):
+        dev.jog([1, 2, 3])
+
+
+def test_link_errors_have_the_clis_message(cli, tmp_path):
+    port = str(tmp_path / "nothing-here")
+    want = cli.error("info", "--port", port)
+    with pytest.raises(chasles.LinkError) as e:
+        chasles.Device(port, timeout=0.5)
+    assert isinstance(e.value, OSError)
+    assert str(e.value) in want, (str(e.value), want)

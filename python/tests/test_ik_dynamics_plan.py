@@ -1,0 +1,143 @@
+"""IK, dynamics and plans against `chasles ik|dynamics|plan --json` (to 1e-12)."""
+import csv
+
+import numpy as np
+import pytest
+
+import chasles
+from conftest import DYNAMIC, ROOT, URDFS, numbers
+from test_kinematics import configurations
+
+TOL = 1e-12
+IK_ROBOTS = [URDFS[0], URDFS[1], URDFS[3], URDFS[5]]  # UR5, PUMA (closed form), 7-DOF, 2R
+
+
+@pytest.mark.parametrize("urdf,base,tip", IK_ROBOTS, ids=[u[0].stem for u in IK_ROBOTS])
+def test_ik_matches_the_cli(cli, urdf, base, tip):
+    robot = chasles.Robot.from_urdf(urdf, base, tip)
+    qs = configurations(robot, 3, seed=11)
+    for q, seed in zip(qs, [None, qs[1] + 0.05, None]):
+        target = robot.fk(q)
+        args = ["ik", "--urdf", urdf, "--base", base, "--tip", tip, f"--pose={numbers(target)}"]
+        if seed is not None:
+            args.append(f"--seed={numbers(seed)}")
+        j = cli.json(*args)
+        r = robot.ik(target, seed=seed, all_solutions=True)
+        assert r.converged == j["converged"]
+        assert r.solver == j["solver"]
+        assert r.family == j.get("family")
+        assert r.iterations == j["iterations"]
+        assert r.joint_names == j["joint_names"]
+        assert r.solutions.shape == (len(j["solutions"]), robot.dof)
+        if j["solutions"]:
+            np.testing.assert_allclose(r.solutions, j["solutions"], rtol=0, atol=TOL)
+            np.testing.assert_allclose(r.q, j["solutions"][0], rtol=0, atol=TOL)
+        np.testing.assert_allclose(r.position_error, j["position_error"], rtol=0, atol=TOL)
+        np.testing.assert_allclose(r.orientation_error, j["orientation_error"], rtol=0, atol=TOL)
+        assert (r.closest is None) == ("closest" not in j)
+        first = robot.ik(target, seed=seed)
+        assert first.solutions.shape[0] == min(1, r.solutions.shape[0])
+
+
+def test_ik_position_only_and_weights(ur5):
+    q = configurations(ur5, 1, seed=12)[0]
+    goal = ur5.fk(q)
+    goal_rotated = goal.copy()
+    goal_rotated[:3, :3] = np.eye(3)  # a position the arm reaches in many orientations
+    r = ur5.ik(goal_rotated, position_only=True)
+    assert r.converged and r.solver == "numeric"
+    np.testing.assert_allclose(ur5.fk(r.q)[:3, 3], goal[:3, 3], atol=1e-9)
+    assert r.position_error <= 1e-9
+    # Weights that ignore z of the position: the solution may differ in z only.
+    w = ur5.ik(goal, weights=[1, 1, 0, 1, 1, 1])
+    assert w.converged
+    np.testing.assert_allclose(ur5.fk(w.q)[:2, 3], goal[:2, 3], atol=1e-9)
+    with pytest.raises(ValueError, match="weights"):
+        ur5.ik(goal, weights=[0, 0, 0, 0, 0, 0])
+    with pytest.raises(ValueError, match="closed-form"):
+        ur5.ik(goal, position_only=True, solver="analytic")
+
+
+def test_unreachable_pose_is_a_result(ur5):
+    far = np.eye(4)
+    far[:3, 3] = [5.0, 0.0, 0.0]
+    r = ur5.ik(far)
+    assert not r.converged and r.solutions.shape == (0, 6) and r.q is None
+    assert r.closest.shape == (6,) and r.position_error > 3.0
+
+
+@pytest.mark.parametrize("urdf,base,tip", DYNAMIC, ids=[u[0].stem for u in DYNAMIC])
+def test_dynamics_match_the_cli(cli, urdf, base, tip):
+    robot = chasles.Robot.from_urdf(urdf, base, tip)
+    rng = np.random.default_rng(13)
+    for k in range(3):
+        q = configurations(robot, 1, seed=20 + k)[0]
+        qd, qdd = rng.uniform(-1, 1, (2, robot.dof))
+        gravity = [0.3, -0.2, -9.7]
+        wrench = rng.uniform(-5, 5, 6)
+        j = cli.json(
+            "dynamics", "--urdf", urdf, "--base", base, "--tip", tip,
+            f"--q={numbers(q)}", f"--qd={numbers(qd)}", f"--qdd={numbers(qdd)}",
+            f"--gravity={numbers(gravity)}", f"--wrench={numbers(wrench)}",
+        )
+        close = dict(rtol=TOL, atol=TOL)
+        np.testing.assert_allclose(
+            robot.inverse_dynamics(q, qd, qdd, gravity=gravity, tip_wrench=wrench), j["tau"], **close
+        )
+        np.testing.assert_allclose(robot.gravity_torques(q, gravity=gravity), j["gravity_torque"], **close)
+        np.testing.assert_allclose(robot.coriolis_torques(q, qd), j["coriolis"], **close)
+        np.testing.assert_allclose(robot.mass_matrix(q), j["mass_matrix"], **close)
+        assert robot.total_mass == pytest.approx(j["total_mass"], rel=1e-15)
+
+
+def test_dynamics_batches_and_forward_dynamics(ur5):
+    rng = np.random.default_rng(14)
+    q = configurations(ur5, 30, seed=15)
+    qd, qdd = rng.uniform(-1, 1, (2, 30, 6))
+    tau = ur5.inverse_dynamics(q, qd, qdd)
+    m = ur5.mass_matrix(q)
+    g = ur5.gravity_torques(q)
+    c = ur5.coriolis_torques(q, qd)
+    assert tau.shape == (30, 6) and m.shape == (30, 6, 6)
+    for i in range(30):
+        assert np.array_equal(tau[i], ur5.inverse_dynamics(q[i], qd[i], qdd[i]))
+        assert np.array_equal(m[i], ur5.mass_matrix(q[i]))
+        np.testing.assert_allclose(tau[i], m[i] @ qdd[i] + c[i] + g[i], rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(ur5.forward_dynamics(q, qd, tau), qdd, rtol=1e-9, atol=1e-9)
+    with pytest.raises(ValueError, match="qd has shape"):
+        ur5.inverse_dynamics(q, qd[:5])
+
+
+def read_csv(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array([[float(x) for x in r] for r in rows[1:]])
+
+
+def test_plans_match_the_cli(cli, ur5, tmp_path):
+    q0 = np.array([0, -1.2, 1.4, -0.3, 1.1, 0.4])
+    q1 = np.array([1.5, -0.4, 0.2, -1.3, 1.6, -0.8])
+    chain = ["--urdf", ROOT / "host/data/ur5.urdf", "--base", "base_link", "--tip", "tool0"]
+    out = tmp_path / "plan.csv"
+    j = cli.json("plan", "joints", *chain, f"--from={numbers(q0)}", f"--to={numbers(q1)}",
+                 "--speed", "0.5", "--csv", out)
+    t = ur5.plan_joints(q0, q1, speed=0.5)
+    assert t.duration == pytest.approx(j["duration"], abs=TOL)
+    header, rows = read_csv(out)
+    q, qd, qdd = t.sample(rows[:, 0])
+    n = 6
+    # The CSV prints its numbers rounded: compare to its precision.
+    np.testing.assert_allclose(q, rows[:, 1:1 + n], atol=1e-6)
+    np.testing.assert_allclose(qd, rows[:, 1 + n:1 + 2 * n], atol=1e-6)
+    np.testing.assert_allclose(qdd, rows[:, 1 + 2 * n:1 + 3 * n], atol=1e-5)
+    np.testing.assert_allclose(t.sample(t.duration)[0], q1, atol=1e-12)
+    np.testing.assert_allclose(t.sample(0.0)[0], q0, atol=1e-12)
+    # A straight line: the tool stays on the segment, and ends at the target.
+    target = ur5.fk(q0 * 0.9)
+    line = ur5.plan_line(q0, target)
+    assert line.q.shape == (line.t.shape[0], 6)
+    np.testing.assert_allclose(ur5.fk(line.q)[:, :3, 3], line.xyz, atol=1e-8)
+    np.testing.assert_allclose(ur5.fk(line.q[-1]), target, atol=1e-8)
+    np.testing.assert_allclose(line.sample(line.t[5])[0], line.q[5], atol=1e-15)
+    with pytest.raises(chasles.PlanError, match="outside the position limits"):
+        ur5.plan_joints(q0, np.full(6, 7.0))
