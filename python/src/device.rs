@@ -579,27 +579,35 @@ impl Device {
     }
 
     /// Telemetry frames as they arrive, every `period_ms` milliseconds (the device's
-    /// period is set to it): an iterator of `Frame`s; stops after `count` frames or
+    /// period is set to it; None keeps the device's, as an observer through
+    /// `chasles serve` must): an iterator of `Frame`s; stops after `count` frames or
     /// `duration` seconds when given. Its `lost` attribute counts the frames that
     /// never arrived (gaps in the device's tick), `received` those that did.
-    #[pyo3(signature = (period_ms=1.0, count=None, duration=None))]
+    #[pyo3(signature = (period_ms=Some(1.0), count=None, duration=None))]
     fn telemetry(
         slf: &Bound<'_, Self>,
-        period_ms: f64,
+        period_ms: Option<f64>,
         count: Option<u64>,
         duration: Option<f64>,
     ) -> PyResult<TelemetryStream> {
         let py = slf.py();
         let me = slf.get();
-        let hz = me.with(py, |c| Ok(c.info().tick_hz))?;
-        let ticks = (period_ms * f64::from(hz) / 1000.0).round();
-        if !(period_ms.is_finite() && (1.0..=f64::from(u16::MAX)).contains(&ticks)) {
-            return Err(Fail::input(format!(
-                "period_ms {period_ms} is not a telemetry period of this device (it ticks at {hz} Hz); give a multiple of {} ms",
-                1000.0 / f64::from(hz.max(1))
-            ))
-            .into());
-        }
+        let (hz, current) = me.with(py, |c| Ok((c.info().tick_hz, c.info().telemetry_period)))?;
+        let tick_ms = 1000.0 / f64::from(hz.max(1));
+        let ticks = match period_ms {
+            None => None,
+            Some(ms) => {
+                let t = (ms / tick_ms).round();
+                if !(ms.is_finite() && (1.0..=f64::from(u16::MAX)).contains(&t)) {
+                    return Err(Fail::input(format!(
+                        "period_ms {ms} is not a telemetry period of this device (it ticks at {hz} Hz); give a multiple of {tick_ms} ms"
+                    ))
+                    .into());
+                }
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                Some(t as u16)
+            }
+        };
         if let Some(d) = duration {
             if !(d.is_finite() && d > 0.0) {
                 return Err(Fail::input(format!(
@@ -608,18 +616,25 @@ impl Device {
                 .into());
             }
         }
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let ticks = ticks as u16;
+        let period = ticks.unwrap_or(current);
+        if period == 0 {
+            return Err(
+                Fail::input("the device's telemetry is off; give period_ms to turn it on").into(),
+            );
+        }
         me.with(py, move |c| {
-            c.set_telemetry(ticks)?;
+            if let Some(t) = ticks.filter(|t| *t != current) {
+                c.set_telemetry(t)?;
+            }
             c.clear_updates();
             Ok(())
         })?;
+        let period_s = f64::from(period) * tick_ms / 1000.0;
         Ok(TelemetryStream {
             device: slf.clone().unbind(),
             left: count,
             until: duration.map(|d| Instant::now() + Duration::from_secs_f64(d)),
-            wait: Duration::from_secs_f64((period_ms / 1000.0 * 50.0).max(1.0)),
+            wait: Duration::from_secs_f64((period_s * 50.0).max(1.0)),
             lost: 0,
             received: 0,
         })

@@ -88,22 +88,33 @@ def ur5() -> chasles.Robot:
     return chasles.Robot.from_urdf(ROOT / "host" / "data" / "ur5.urdf", "base_link", "tool0")
 
 
-@pytest.fixture(scope="session")
-def sim_port():
-    """The port of a host simulator started for the session, stopped at its end."""
+def start(args):
+    """Starts `chasles ARGS...`; returns the process and the first line it prints."""
     exe = require(bin_dir() / "chasles")
-    require(bin_dir() / "chasles-sim")
     proc = subprocess.Popen(
-        [str(exe), "sim", "--host"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [str(exe), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    port = proc.stdout.readline().strip()
-    if not port:
+    line = proc.stdout.readline().strip()
+    if not line:
         proc.kill()
-        pytest.fail(f"chasles sim printed no port: {proc.stderr.read()}")
-    yield port
+        pytest.fail(f"chasles {' '.join(args)} printed nothing: {proc.stderr.read()}")
+    return proc, line
+
+
+def stop(proc):
+    """Ctrl-C, as a person stops `chasles sim` or `chasles serve`."""
     proc.send_signal(signal.SIGINT)
     try:
         proc.wait(timeout=10)
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
+
+
+@pytest.fixture(scope="session")
+def sim_port():
+    """The port of a host simulator started for the session, stopped at its end."""
+    require(bin_dir() / "chasles-sim")
+    proc, port = start(["sim", "--host"])
+    yield port
+    stop(proc)

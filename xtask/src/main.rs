@@ -31,6 +31,7 @@ tasks:
   crosscheck  chasles fk/ik/dynamics against Pinocchio on real robots' URDFs and 40
               random URDF arms, and `import chasles` the same way (pip packages);
               --bench: Pinocchio's C++ kinematics timed beside chasles' (UR5 URDF)
+  pytest      the Python package's tests alone (python/tests, as `test` runs them)
   wheel       the Python package's wheel (python/, maturin) in target/wheels
   bench-python
               `import chasles` batched and single-call kinematics against
@@ -66,6 +67,7 @@ fn main() -> ExitCode {
             crosscheck::crosscheck(&root).and_then(|()| python::crosscheck(&root))
         }
         Some("wheel") => python::wheel(&root),
+        Some("pytest") => python::pytest(&root),
         Some("bench-python") => python::bench(&root),
         Some("firmware") => firmware::firmware(&root, &args[1..]),
         Some("clippy-firmware") => firmware::clippy(&root),

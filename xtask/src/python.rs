@@ -74,13 +74,17 @@ pub fn wheel(root: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// The pytest step of `cargo xtask test`: the package built into the environment, the
-/// CLI and the host simulator it compares with and drives (debug builds, which
-/// `cargo test` has made already), then `python/tests`.
+/// The pytest step of `cargo xtask test` (and `cargo xtask pytest` alone): the CLI and
+/// the host simulator the tests compare with and drive, in the extension's `python`
+/// profile (optimised without LTO: the simulator keeps its 1 kHz, and the build shares
+/// the extension's dependencies), the package built into the environment, then
+/// `python/tests`.
 pub fn pytest(root: &Path) -> Result<(), String> {
     let mut tools = cargo(root);
     tools.args([
         "build",
+        "--profile",
+        "python",
         "-p",
         "chasles-host",
         "--bin",
@@ -100,7 +104,7 @@ pub fn pytest(root: &Path) -> Result<(), String> {
     let mut t = Command::new(&python);
     t.current_dir(root)
         .args(["-m", "pytest", "-q", "python/tests"])
-        .env("CHASLES_BIN_DIR", target_dir(root).join("debug"));
+        .env("CHASLES_BIN_DIR", target_dir(root).join("python"));
     run(t, "Python tests (pytest python/tests)")
 }
 
