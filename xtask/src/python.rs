@@ -75,36 +75,30 @@ pub fn wheel(root: &Path) -> Result<(), String> {
 }
 
 /// The pytest step of `cargo xtask test` (and `cargo xtask pytest` alone): the CLI and
-/// the host simulator the tests compare with and drive, in the extension's `python`
-/// profile (optimised without LTO: the simulator keeps its 1 kHz, and the build shares
-/// the extension's dependencies), the package built into the environment, then
-/// `python/tests`.
+/// the host simulator the tests compare with and drive, built as `cargo test --workspace`
+/// builds them (the `test` profile, the workspace's features: nothing new to compile
+/// after it), the package built into the environment (the one compile of this step),
+/// then `python/tests`.
 pub fn pytest(root: &Path) -> Result<(), String> {
     let mut tools = cargo(root);
     tools.args([
         "build",
         "--profile",
-        "python",
-        "-p",
-        "chasles-host",
-        "--bin",
-        "chasles",
-        "-p",
-        "chasles-firmware",
-        "--features",
-        "chasles-firmware/sim",
-        "--bin",
-        "chasles-sim",
+        "test",
+        "--workspace",
+        "--exclude",
+        "chasles-bench",
+        // The running xtask is a dev build; rebuilding it here would only churn it.
+        "--exclude",
+        "xtask",
+        "--bins",
     ]);
-    run(
-        tools,
-        "building chasles and chasles-sim for the Python tests",
-    )?;
+    run(tools, "building chasles and chasles-sim for the Python tests")?;
     let python = with_package(root, &["pytest"])?;
     let mut t = Command::new(&python);
     t.current_dir(root)
         .args(["-m", "pytest", "-q", "python/tests"])
-        .env("CHASLES_BIN_DIR", target_dir(root).join("python"));
+        .env("CHASLES_BIN_DIR", target_dir(root).join("debug"));
     run(t, "Python tests (pytest python/tests)")
 }
 
