@@ -93,7 +93,10 @@ pub fn pytest(root: &Path) -> Result<(), String> {
         "xtask",
         "--bins",
     ]);
-    run(tools, "building chasles and chasles-sim for the Python tests")?;
+    run(
+        tools,
+        "building chasles and chasles-sim for the Python tests",
+    )?;
     let python = with_package(root, &["pytest"])?;
     let mut t = Command::new(&python);
     t.current_dir(root)
