@@ -89,12 +89,12 @@ def test_jacobian_is_the_derivative_of_fk(ur5):
 
 
 def test_batches_release_the_gil(ur5):
-    qs = configurations(ur5, 400_000, seed=5)
+    qs = configurations(ur5, 200_000, seed=5)
     done = threading.Event()
     t0 = [0.0]
 
     def work():
-        ur5.kinematics(qs)
+        ur5.fk(qs)
         t0[0] = time.perf_counter()
         done.set()
 
