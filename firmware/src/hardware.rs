@@ -163,6 +163,15 @@ impl<const N: usize, T: JointIo<N> + ?Sized> JointIo<N> for &mut T {
     fn feed_forward_torques(&mut self, tau: &[f32; N]) {
         (**self).feed_forward_torques(tau);
     }
+    fn set_calibration(&mut self, cal: &[Calibration; N]) -> Result<(), JointError> {
+        (**self).set_calibration(cal)
+    }
+    fn read_raw(&mut self) -> Result<[i32; N], JointError> {
+        (**self).read_raw()
+    }
+    fn home_switches(&mut self) -> u16 {
+        (**self).home_switches()
+    }
 }
 
 impl<T: TickSource + ?Sized> TickSource for &T {

@@ -11,11 +11,17 @@
 //! # Ok::<(), chasles_host::emulator::EmulatorError>(())
 //! ```
 
+use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+use chasles_wire::{
+    DeviceConfig, DriveCal, DriveKind, Gains, Homing, HomingMethod, JointSetup, Model, WireInertia,
+    CONFIG_FORMAT, MAX_CONFIG_RECORD, MAX_JOINTS,
+};
 
 /// Which emulator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -53,6 +59,9 @@ pub struct EmulatorOptions {
     pub link: Option<PathBuf>,
     /// How long to wait for the emulator to announce its port.
     pub start_timeout: Option<Duration>,
+    /// More arguments for the host simulator (`--arm FILE`, the drive options:
+    /// [`SimDrives::args`]); QEMU takes none.
+    pub sim_args: Vec<OsString>,
 }
 
 /// Why an emulator could not be started.
@@ -133,6 +142,8 @@ pub struct Emulator {
     port: String,
     kind: EmulatorKind,
     link: Option<PathBuf>,
+    /// What it printed before announcing its port.
+    preamble: String,
 }
 
 fn on_path(bin: &str) -> Option<PathBuf> {
@@ -360,7 +371,7 @@ impl Emulator {
                                 .unwrap_or_default(),
                         })?;
                 let mut c = Command::new(&sim);
-                c.arg("--exit-on-eof");
+                c.arg("--exit-on-eof").args(&opts.sim_args);
                 (c, sim.display().to_string())
             }
         };
@@ -430,6 +441,7 @@ impl Emulator {
             port,
             kind,
             link: None,
+            preamble: said,
         };
         if let Some(link) = &opts.link {
             make_symlink(link, &emu.port)?;
@@ -442,6 +454,13 @@ impl Emulator {
     #[must_use]
     pub fn port(&self) -> &str {
         &self.port
+    }
+
+    /// What the emulator printed before it announced its port (notes of the host
+    /// simulator, QEMU's warnings), one line each.
+    #[must_use]
+    pub fn preamble(&self) -> &str {
+        &self.preamble
     }
 
     /// Which emulator this is.
@@ -493,6 +512,356 @@ impl Drop for Emulator {
     fn drop(&mut self) {
         self.shutdown();
     }
+}
+
+/// The firmware's default gains (its `Config::default().gains`): what a simulated arm
+/// of `chasles sim --urdf` runs with. The host does not link the firmware; the
+/// emulation tests check that the two agree.
+pub const FIRMWARE_DEFAULT_GAINS: Gains = Gains {
+    linear: 4.0,
+    angular: 4.0,
+    joint: 5.0,
+    damping: 0.05,
+    sigma_threshold: 0.05,
+    deceleration: 10.0,
+};
+
+/// Counts per turn of the simulator's absolute encoders (a Feetech STS).
+pub const ENCODER_COUNTS: u32 = 4096;
+/// Counts per radian of the simulator's absolute encoders, `4096 / 2π`.
+pub const ENCODER_COUNTS_PER_RAD: f32 = 4096.0 / std::f32::consts::TAU;
+/// Steps per radian of the simulator's nominal stepper, `3200 / 2π` (200 full steps ×
+/// 16 microsteps per turn, no gearing).
+pub const NOMINAL_STEPS_PER_RAD: f32 = 3200.0 / std::f32::consts::TAU;
+/// The raw count the nominal encoder setup takes for joint position 0 (mid-turn).
+pub const NOMINAL_ENCODER_ZERO: i32 = 2048;
+
+/// The simulator's physical drives (`chasles sim --raw-offsets/--reversed/--seed/
+/// --steppers/--switches/--truth`): the hardware the firmware must be calibrated or
+/// homed on. Joints are numbered from 1 (`q1`). Without any of the first four the
+/// joints are ideal; with any, the joints not in `steppers` are absolute encoders.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SimDrives {
+    /// Each joint's encoder count at true position 0 (`0..4096`, one per joint).
+    pub raw_offsets: Option<Vec<i32>>,
+    /// The joints whose count runs against them.
+    pub reversed: Option<Vec<usize>>,
+    /// Draws the offsets, directions and stepper start counts left open.
+    pub seed: Option<u64>,
+    /// The joints that are steppers with a home switch.
+    pub steppers: Vec<usize>,
+    /// The steppers' switch positions (rad or m), in `steppers`' order (default:
+    /// [`default_switch`]).
+    pub switches: Option<Vec<f32>>,
+    /// Where the simulator writes the true joint positions (CSV `t,q1..qN`, every
+    /// 10 ms).
+    pub truth: Option<PathBuf>,
+}
+
+fn joined<T: ToString>(v: &[T]) -> String {
+    v.iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+impl SimDrives {
+    /// True when the joints are encoders and steppers rather than ideal.
+    #[must_use]
+    pub fn physical(&self) -> bool {
+        self.raw_offsets.is_some()
+            || self.reversed.is_some()
+            || self.seed.is_some()
+            || !self.steppers.is_empty()
+    }
+
+    /// The `chasles-sim` arguments that say the same.
+    #[must_use]
+    pub fn args(&self) -> Vec<OsString> {
+        let mut a: Vec<OsString> = Vec::new();
+        let mut put = |flag: &str, v: String| {
+            a.push(flag.into());
+            a.push(v.into());
+        };
+        if let Some(o) = &self.raw_offsets {
+            put("--raw-offsets", joined(o));
+        }
+        if let Some(r) = &self.reversed {
+            put("--reversed", joined(r));
+        }
+        if let Some(s) = self.seed {
+            put("--seed", s.to_string());
+        }
+        if !self.steppers.is_empty() {
+            put("--steppers", joined(&self.steppers));
+        }
+        if let Some(s) = &self.switches {
+            put("--switches", joined(s));
+        }
+        if let Some(t) = &self.truth {
+            a.push("--truth".into());
+            a.push(t.clone().into_os_string());
+        }
+        a
+    }
+}
+
+/// Where a stepper's home switch is by default: 5 % of the joint's range below its
+/// upper limit (as the simulator places it).
+#[must_use]
+pub fn default_switch(lower: f32, upper: f32) -> f32 {
+    upper - 0.05 * (upper - lower)
+}
+
+/// Why a simulated arm's configuration could not be made.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum SimArmError {
+    /// Not 1 to 8 joints.
+    #[error("the arm has {dof} joints; the simulator runs 1 to {MAX_JOINTS}")]
+    JointCount {
+        /// The model's joints.
+        dof: usize,
+    },
+    /// A joint number outside the arm.
+    #[error("{flag} names joint {joint}; the arm's joints are 1 to {dof} (q1..q{dof})")]
+    NoSuchJoint {
+        /// The option.
+        flag: &'static str,
+        /// The number given.
+        joint: usize,
+        /// The arm's joints.
+        dof: usize,
+    },
+    /// A list of the wrong length.
+    #[error("{flag} has {got} values for {want} {what}")]
+    Count {
+        /// The option.
+        flag: &'static str,
+        /// Values given.
+        got: usize,
+        /// Values wanted.
+        want: usize,
+        /// Of what ("joints", "steppers").
+        what: &'static str,
+    },
+    /// A raw offset outside one encoder turn.
+    #[error("--raw-offsets: joint {joint} offset {value} is outside 0..{ENCODER_COUNTS}")]
+    Offset {
+        /// The joint (1-based).
+        joint: usize,
+        /// The offset given.
+        value: i32,
+    },
+    /// An encoder joint whose range is a turn or more.
+    #[error("joint {joint}'s range [{lower}, {upper}] is a turn (2π rad) or more, which an absolute encoder cannot read")]
+    EncoderRange {
+        /// The joint (1-based).
+        joint: usize,
+        /// Its lower limit.
+        lower: f32,
+        /// Its upper limit.
+        upper: f32,
+    },
+    /// A stepper without finite limits and no switch position given.
+    #[error("joint {joint} has no finite position limits, so its switch has no default position")]
+    NoSwitchDefault {
+        /// The joint (1-based).
+        joint: usize,
+    },
+    /// A switch position that is not finite.
+    #[error("--switches: joint {joint} switch position {value} is not a number")]
+    Switch {
+        /// The joint (1-based).
+        joint: usize,
+        /// The position given.
+        value: f32,
+    },
+    /// The configuration does not fit a device's record.
+    #[error("the arm's configuration is over {MAX_CONFIG_RECORD} bytes")]
+    TooLarge,
+}
+
+impl SimArmError {
+    /// What the user can do about it.
+    #[must_use]
+    pub fn todo(&self) -> String {
+        match self {
+            Self::JointCount { .. } => "choose --base and --tip spanning 1 to 8 joints".into(),
+            Self::NoSuchJoint { .. } => "number joints from 1, as q1..".into(),
+            Self::Count { flag, .. } => format!("give {flag} one value per entry, comma-separated"),
+            Self::Offset { .. } => "give encoder counts in 0..4095".into(),
+            Self::EncoderRange { joint, .. } => format!("make it a stepper (--steppers {joint})"),
+            Self::NoSwitchDefault { .. } | Self::Switch { .. } => {
+                "give each stepper's switch position with --switches".into()
+            }
+            Self::TooLarge => "choose a chain with fewer joints or no inertias".into(),
+        }
+    }
+}
+
+/// The simulator's configuration of an arm: `model` (from a URDF, with the
+/// acceleration and jerk defaults of an upload) as the model and as the **hard
+/// limits** (the physical arm's), the links' `inertias` (or none), the firmware's
+/// default gains, and one joint setup per joint for the nominal hardware of `drives`:
+/// ideal joints are [`DriveKind::Direct`]; with physical drives, an encoder joint is an
+/// [`DriveKind::AbsoluteEncoder`] of 4096 counts per turn with zero 2048, not reversed,
+/// homed by [`HomingMethod::Calibration`] and not calibrated yet, and a stepper is a
+/// [`DriveKind::Stepper`] of [`NOMINAL_STEPS_PER_RAD`] homed on its
+/// [`HomingMethod::LimitSwitch`] at the given (or [`default_switch`]) position toward
+/// the upper end: seek at 5 % of the velocity limit, re-seek at 1 %, back off
+/// 0.05 rad, travel at most the joint's range + 0.2, within 60 s.
+///
+/// # Errors
+/// A [`SimArmError`] naming the option, the joint and the value.
+pub fn sim_arm_config(
+    model: &Model,
+    inertias: &[WireInertia],
+    drives: &SimDrives,
+) -> Result<DeviceConfig, SimArmError> {
+    let dof = model.limits.len();
+    if !(1..=MAX_JOINTS).contains(&dof) || model.screws.len() != dof {
+        return Err(SimArmError::JointCount { dof });
+    }
+    let check = |flag: &'static str, js: &[usize]| {
+        js.iter()
+            .find(|&&j| !(1..=dof).contains(&j))
+            .map_or(Ok(()), |&joint| {
+                Err(SimArmError::NoSuchJoint { flag, joint, dof })
+            })
+    };
+    check("--steppers", &drives.steppers)?;
+    check("--reversed", drives.reversed.as_deref().unwrap_or(&[]))?;
+    if let Some(o) = &drives.raw_offsets {
+        if o.len() != dof {
+            return Err(SimArmError::Count {
+                flag: "--raw-offsets",
+                got: o.len(),
+                want: dof,
+                what: "joints",
+            });
+        }
+        if let Some((i, &value)) = o.iter().enumerate().find(|(_, v)| !(0..4096).contains(*v)) {
+            return Err(SimArmError::Offset {
+                joint: i + 1,
+                value,
+            });
+        }
+    }
+    if let Some(s) = &drives.switches {
+        if s.len() != drives.steppers.len() {
+            return Err(SimArmError::Count {
+                flag: "--switches",
+                got: s.len(),
+                want: drives.steppers.len(),
+                what: "steppers",
+            });
+        }
+    }
+    let physical = drives.physical();
+    if inertias.len() > MAX_JOINTS {
+        return Err(SimArmError::JointCount {
+            dof: inertias.len(),
+        });
+    }
+    let mut joints = Vec::with_capacity(dof);
+    for (i, l) in model.limits.iter().enumerate() {
+        let j = i + 1;
+        let setup = if !physical {
+            JointSetup::DIRECT
+        } else if let Some(k) = drives.steppers.iter().position(|&s| s == j) {
+            let switch = match &drives.switches {
+                Some(s) => s[k],
+                None if l.lower.is_finite() && l.upper.is_finite() => {
+                    default_switch(l.lower, l.upper)
+                }
+                None => return Err(SimArmError::NoSwitchDefault { joint: j }),
+            };
+            if !switch.is_finite() {
+                return Err(SimArmError::Switch {
+                    joint: j,
+                    value: switch,
+                });
+            }
+            let range = l.upper - l.lower;
+            JointSetup {
+                drive: DriveCal {
+                    kind: DriveKind::Stepper,
+                    id: 0,
+                    counts_per_unit: NOMINAL_STEPS_PER_RAD,
+                    counts_per_turn: 0,
+                    reversed: false,
+                    zero: 0,
+                },
+                homing: Homing {
+                    method: HomingMethod::LimitSwitch,
+                    toward_upper: true,
+                    switch_position: switch,
+                    seek_speed: 0.05 * l.velocity,
+                    slow_speed: 0.01 * l.velocity,
+                    backoff: 0.05,
+                    travel_limit: if range.is_finite() {
+                        range + 0.2
+                    } else {
+                        std::f32::consts::TAU + 0.2
+                    },
+                    timeout_ms: 60_000,
+                },
+                calibrated: false,
+            }
+        } else {
+            #[allow(clippy::cast_precision_loss)]
+            let turn = ENCODER_COUNTS as f32;
+            if !((l.upper - l.lower) * ENCODER_COUNTS_PER_RAD < turn) {
+                return Err(SimArmError::EncoderRange {
+                    joint: j,
+                    lower: l.lower,
+                    upper: l.upper,
+                });
+            }
+            JointSetup {
+                drive: DriveCal {
+                    kind: DriveKind::AbsoluteEncoder,
+                    id: u8::try_from(j).unwrap_or(u8::MAX),
+                    counts_per_unit: ENCODER_COUNTS_PER_RAD,
+                    counts_per_turn: ENCODER_COUNTS,
+                    reversed: false,
+                    zero: NOMINAL_ENCODER_ZERO,
+                },
+                homing: Homing {
+                    method: HomingMethod::Calibration,
+                    ..Homing::NONE
+                },
+                calibrated: false,
+            }
+        };
+        joints.push(setup);
+    }
+    let dc = DeviceConfig {
+        format: CONFIG_FORMAT,
+        model: model.clone(),
+        inertias: inertias.iter().copied().collect(),
+        hard_limits: model.limits.clone(),
+        // At most MAX_JOINTS of each, checked above.
+        joints: joints.into_iter().collect(),
+        gains: FIRMWARE_DEFAULT_GAINS,
+    };
+    let mut buf = [0u8; MAX_CONFIG_RECORD];
+    dc.encode(&mut buf).map_err(|_| SimArmError::TooLarge)?;
+    Ok(dc)
+}
+
+/// Writes `dc` as a record `chasles-sim --arm` reads (postcard,
+/// [`DeviceConfig::encode`]).
+///
+/// # Errors
+/// The file could not be written, or the record is over [`MAX_CONFIG_RECORD`] bytes.
+pub fn write_arm_config(dc: &DeviceConfig, path: &Path) -> std::io::Result<()> {
+    let mut buf = [0u8; MAX_CONFIG_RECORD];
+    let bytes = dc
+        .encode(&mut buf)
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
+    std::fs::write(path, bytes)
 }
 
 #[cfg(test)]

@@ -1,9 +1,12 @@
-//! Velocity, acceleration and jerk limits from a MoveIt `joint_limits.yaml`, applied to
-//! a chain's limits by joint name.
+//! Position, velocity, acceleration and jerk limits from a MoveIt `joint_limits.yaml`,
+//! applied to a chain's limits by joint name.
 //!
 //! ```yaml
 //! joint_limits:
 //!   shoulder_pan_joint:
+//!     has_position_limits: true
+//!     min_position: -3.0
+//!     max_position: 3.0
 //!     has_velocity_limits: true
 //!     max_velocity: 3.15
 //!     has_acceleration_limits: true
@@ -14,11 +17,13 @@
 //!
 //! As in MoveIt, a `max_*` value counts only when its `has_*_limits` flag is `true`
 //! (MoveIt's generated files carry `has_acceleration_limits: false` with
-//! `max_acceleration: 0`). The other keys MoveIt defines (position, effort,
-//! deceleration and soft limits, `angle_wraparound`, the top-level default scaling
-//! factors) are accepted and not used; any other key is an error, so a misspelt
-//! `max_acceleraton` does not pass unnoticed. Every named joint must be a joint of the
-//! chain.
+//! `max_acceleration: 0`). Position limits (`min_position`, `max_position`, both
+//! needed when `has_position_limits: true`) may only narrow the URDF's: a bound
+//! outside the URDF's `<limit lower upper>` is refused, naming the joint, the key and
+//! both values. The other keys MoveIt defines (effort, deceleration and soft limits,
+//! `angle_wraparound`, the top-level default scaling factors) are accepted and not
+//! used; any other key is an error, so a misspelt `max_acceleraton` does not pass
+//! unnoticed. Every named joint must be a joint of the chain.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -30,6 +35,8 @@ use yaml_serde::Value;
 /// The limits one joint's entry sets (`None`: keep the URDF's or the default).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JointLimitOverride {
+    /// `(min_position, max_position)` (rad or m) when `has_position_limits: true`.
+    pub position: Option<(f64, f64)>,
     /// `max_velocity` (rad/s or m/s) when `has_velocity_limits: true`.
     pub velocity: Option<f64>,
     /// `max_acceleration` when `has_acceleration_limits: true`.
@@ -120,6 +127,46 @@ pub enum JointLimitsError {
         /// The dotted key.
         key: String,
     },
+    /// A position limit that is not finite.
+    #[error("{source_name}: `{key}` is {value}; a position limit must be finite")]
+    NotFinite {
+        /// The file.
+        source_name: String,
+        /// The dotted key.
+        key: String,
+        /// The value.
+        value: f64,
+    },
+    /// `min_position` above `max_position`.
+    #[error("{source_name}: joint `{joint}` has min_position {min} above max_position {max}")]
+    PositionOrder {
+        /// The file.
+        source_name: String,
+        /// The joint.
+        joint: String,
+        /// `min_position`.
+        min: f64,
+        /// `max_position`.
+        max: f64,
+    },
+    /// A position limit outside the URDF's: it would widen them.
+    #[error("{source_name}: `{key}` {value} is {side} the URDF's {bound} limit {limit} of joint `{joint}`; a joint_limits.yaml may only narrow the position limits")]
+    Widens {
+        /// The file.
+        source_name: String,
+        /// The dotted key.
+        key: String,
+        /// The joint.
+        joint: String,
+        /// The file's value.
+        value: f64,
+        /// The URDF's limit.
+        limit: f64,
+        /// "lower" or "upper".
+        bound: &'static str,
+        /// "below" or "above".
+        side: &'static str,
+    },
     /// A joint the chain does not have.
     #[error("{source_name} names joint `{joint}`, which is not a movable joint of the chain (its joints: {known})")]
     UnknownJoint {
@@ -134,9 +181,6 @@ pub enum JointLimitsError {
 
 /// Keys MoveIt defines for a joint that are accepted and not used here.
 const IGNORED_JOINT_KEYS: &[&str] = &[
-    "has_position_limits",
-    "min_position",
-    "max_position",
     "has_deceleration_limits",
     "max_deceleration",
     "has_effort_limits",
@@ -154,6 +198,9 @@ const IGNORED_TOP_KEYS: &[&str] = &[
     "default_velocity_scaling_factor",
     "default_acceleration_scaling_factor",
 ];
+
+/// The position keys (flag, lower, upper).
+const POSITION: [&str; 3] = ["has_position_limits", "min_position", "max_position"];
 
 /// The (flag, value) key pairs that are used.
 const USED: [(&str, &str); 3] = [
@@ -245,7 +292,8 @@ pub fn parse(text: &str, source_name: &str) -> Result<JointLimitsFile, JointLimi
         };
         for k in entry.keys() {
             let k = key_name(k);
-            let used = USED.iter().any(|(f, m)| *f == k || *m == k);
+            let used =
+                USED.iter().any(|(f, m)| *f == k || *m == k) || POSITION.contains(&k.as_str());
             if !used && !IGNORED_JOINT_KEYS.contains(&k.as_str()) {
                 return Err(JointLimitsError::UnknownKey {
                     source_name: src(),
@@ -253,44 +301,61 @@ pub fn parse(text: &str, source_name: &str) -> Result<JointLimitsFile, JointLimi
                 });
             }
         }
+        let flag_on = |flag: &str| match entry.get(flag) {
+            None | Some(Value::Null) => Ok(false),
+            Some(Value::Bool(b)) => Ok(*b),
+            Some(v) => Err(JointLimitsError::Shape {
+                source_name: src(),
+                key: at(flag),
+                problem: format!("is {}, not true or false", shown(v)),
+            }),
+        };
+        let number = |key: &str| match entry.get(key) {
+            None | Some(Value::Null) => Err(JointLimitsError::Missing {
+                source_name: src(),
+                key: at(key),
+            }),
+            Some(Value::Number(n)) => n.as_f64().ok_or_else(|| JointLimitsError::NotANumber {
+                source_name: src(),
+                key: at(key),
+                found: n.to_string(),
+            }),
+            Some(v) => Err(JointLimitsError::NotANumber {
+                source_name: src(),
+                key: at(key),
+                found: shown(v),
+            }),
+        };
+        let position = if flag_on(POSITION[0])? {
+            let mut b = [0.0; 2];
+            for (o, key) in b.iter_mut().zip(&POSITION[1..]) {
+                *o = number(key)?;
+                if !o.is_finite() {
+                    return Err(JointLimitsError::NotFinite {
+                        source_name: src(),
+                        key: at(key),
+                        value: *o,
+                    });
+                }
+            }
+            if b[0] > b[1] {
+                return Err(JointLimitsError::PositionOrder {
+                    source_name: src(),
+                    joint: name.clone(),
+                    min: b[0],
+                    max: b[1],
+                });
+            }
+            Some((b[0], b[1]))
+        } else {
+            None
+        };
         let mut limits = [None; 3];
         for (slot, (flag, max)) in limits.iter_mut().zip(USED) {
-            let on = match entry.get(flag) {
-                None | Some(Value::Null) => false,
-                Some(Value::Bool(b)) => *b,
-                Some(v) => {
-                    return Err(JointLimitsError::Shape {
-                        source_name: src(),
-                        key: at(flag),
-                        problem: format!("is {}, not true or false", shown(v)),
-                    })
-                }
-            };
-            if !on {
+            if !flag_on(flag)? {
                 continue;
             }
-            let value = match entry.get(max) {
-                None | Some(Value::Null) => {
-                    return Err(JointLimitsError::Missing {
-                        source_name: src(),
-                        key: at(max),
-                    })
-                }
-                Some(Value::Number(n)) => {
-                    n.as_f64().ok_or_else(|| JointLimitsError::NotANumber {
-                        source_name: src(),
-                        key: at(max),
-                        found: n.to_string(),
-                    })?
-                }
-                Some(v) => {
-                    return Err(JointLimitsError::NotANumber {
-                        source_name: src(),
-                        key: at(max),
-                        found: shown(v),
-                    })
-                }
-            };
+            let value = number(max)?;
             if !(value.is_finite() && value > 0.0) {
                 return Err(JointLimitsError::NotPositive {
                     source_name: src(),
@@ -303,6 +368,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<JointLimitsFile, JointLimi
         out.joints.insert(
             name,
             JointLimitOverride {
+                position,
                 velocity: limits[0],
                 acceleration: limits[1],
                 jerk: limits[2],
@@ -348,33 +414,71 @@ impl JointLimitsFile {
             .collect())
     }
 
+    /// The position limits `[lower, upper]` of joint `joint` (limits `lower..upper`
+    /// from the URDF) with the file's `position` put in, narrowing only.
+    fn narrowed(
+        &self,
+        joint: &str,
+        position: Option<(f64, f64)>,
+        lower: f64,
+        upper: f64,
+    ) -> Result<(f64, f64), JointLimitsError> {
+        let Some((min, max)) = position else {
+            return Ok((lower, upper));
+        };
+        let widens = |key: &str, value: f64, limit: f64, bound, side| JointLimitsError::Widens {
+            source_name: self.source.clone(),
+            key: format!("joint_limits.{joint}.{key}"),
+            joint: joint.to_owned(),
+            value,
+            limit,
+            bound,
+            side,
+        };
+        if min < lower {
+            return Err(widens("min_position", min, lower, "lower", "below"));
+        }
+        if max > upper {
+            return Err(widens("max_position", max, upper, "upper", "above"));
+        }
+        Ok((min, max))
+    }
+
     /// `limits` (one per joint of `joint_names`, in that order) with the file's
-    /// velocity, acceleration and jerk limits put in.
+    /// position (narrowing only), velocity, acceleration and jerk limits put in.
     ///
     /// # Errors
-    /// As [`for_joints`](Self::for_joints).
+    /// As [`for_joints`](Self::for_joints); [`JointLimitsError::Widens`] for a position
+    /// limit outside the URDF's.
     pub fn apply(
         &self,
         joint_names: &[String],
         limits: &[JointLimits<f64>],
     ) -> Result<Vec<JointLimits<f64>>, JointLimitsError> {
         let o = self.for_joints(joint_names)?;
-        Ok(limits
+        limits
             .iter()
             .zip(o)
-            .map(|(l, o)| JointLimits {
-                velocity: o.velocity.unwrap_or(l.velocity),
-                acceleration: o.acceleration.unwrap_or(l.acceleration),
-                jerk: o.jerk.unwrap_or(l.jerk),
-                ..*l
+            .zip(joint_names)
+            .map(|((l, o), name)| {
+                let (lower, upper) = self.narrowed(name, o.position, l.lower, l.upper)?;
+                Ok(JointLimits {
+                    lower,
+                    upper,
+                    velocity: o.velocity.unwrap_or(l.velocity),
+                    acceleration: o.acceleration.unwrap_or(l.acceleration),
+                    jerk: o.jerk.unwrap_or(l.jerk),
+                })
             })
-            .collect())
+            .collect()
     }
 
     /// Puts the file's limits into a wire model whose joints are `joint_names`.
+    /// Nothing is changed when an error is returned.
     ///
     /// # Errors
-    /// As [`for_joints`](Self::for_joints).
+    /// As [`apply`](Self::apply) (a position limit is compared with the model's, in
+    /// `f32`).
     #[allow(clippy::cast_possible_truncation)]
     pub fn apply_to_model(
         &self,
@@ -382,7 +486,18 @@ impl JointLimitsFile {
         model: &mut Model,
     ) -> Result<(), JointLimitsError> {
         let o = self.for_joints(joint_names)?;
-        for (l, o) in model.limits.iter_mut().zip(o) {
+        let mut positions = Vec::with_capacity(o.len());
+        for ((l, o), name) in model.limits.iter().zip(&o).zip(joint_names) {
+            // In f32, as the model holds them: a file that repeats the URDF's bound is
+            // not a widening.
+            let pos = o
+                .position
+                .map(|(a, b)| (f64::from(a as f32), f64::from(b as f32)));
+            positions.push(self.narrowed(name, pos, f64::from(l.lower), f64::from(l.upper))?);
+        }
+        for ((l, o), (lower, upper)) in model.limits.iter_mut().zip(o).zip(positions) {
+            l.lower = lower as f32;
+            l.upper = upper as f32;
             if let Some(v) = o.velocity {
                 l.velocity = v as f32;
             }
@@ -433,6 +548,7 @@ joint_limits:
         assert_eq!(
             f.joints["j1"],
             JointLimitOverride {
+                position: None,
                 velocity: Some(2.5),
                 acceleration: Some(5.0),
                 jerk: None
@@ -441,6 +557,7 @@ joint_limits:
         assert_eq!(
             f.joints["j2"],
             JointLimitOverride {
+                position: None,
                 velocity: None,
                 acceleration: None,
                 jerk: Some(40.5)
@@ -517,5 +634,97 @@ joint_limits:
             e.to_string(),
             "jl.yaml names joint `elbow`, which is not a movable joint of the chain (its joints: j1, j2, j3)"
         );
+    }
+
+    const NARROW: &str = "
+joint_limits:
+  j1:
+    has_position_limits: true
+    min_position: -0.5
+    max_position: 0.75
+  j2:
+    has_position_limits: false
+    min_position: -100
+    max_position: 100
+";
+
+    #[test]
+    fn position_limits_narrow_the_urdfs() {
+        let f = parse(NARROW, "jl.yaml").unwrap();
+        assert_eq!(f.joints["j1"].position, Some((-0.5, 0.75)));
+        assert_eq!(f.joints["j2"].position, None);
+        let base = [JointLimits::new(-1.0, 1.0, 3.0); 3];
+        let l = f.apply(&names(), &base).unwrap();
+        assert_eq!((l[0].lower, l[0].upper), (-0.5, 0.75));
+        // The flag is false: the URDF's limits stay.
+        assert_eq!((l[1].lower, l[1].upper), (-1.0, 1.0));
+        let mut m = Model {
+            screws: [[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]; 3].into_iter().collect(),
+            home: chasles_wire::WirePose {
+                rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                translation: [0.0; 3],
+            },
+            limits: [chasles_wire::WireJointLimits {
+                lower: -1.0,
+                upper: 1.0,
+                velocity: 3.0,
+                acceleration: 10.0,
+                jerk: 100.0,
+            }; 3]
+                .into_iter()
+                .collect(),
+        };
+        f.apply_to_model(&names(), &mut m).unwrap();
+        assert_eq!((m.limits[0].lower, m.limits[0].upper), (-0.5, 0.75));
+        assert_eq!((m.limits[1].lower, m.limits[1].upper), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn a_position_limit_outside_the_urdfs_is_refused() {
+        let base = [JointLimits::new(-1.0, 1.0, 3.0); 3];
+        let wide = parse(
+            "joint_limits:\n  j2:\n    has_position_limits: true\n    min_position: -1.5\n    max_position: 0.5\n",
+            "jl.yaml",
+        )
+        .unwrap();
+        assert_eq!(
+            wide.apply(&names(), &base).unwrap_err().to_string(),
+            "jl.yaml: `joint_limits.j2.min_position` -1.5 is below the URDF's lower limit -1 of joint `j2`; a joint_limits.yaml may only narrow the position limits"
+        );
+        let high = parse(
+            "joint_limits:\n  j3:\n    has_position_limits: true\n    min_position: 0\n    max_position: 1.25\n",
+            "jl.yaml",
+        )
+        .unwrap();
+        let e = high.apply(&names(), &base).unwrap_err().to_string();
+        assert!(e.contains("`joint_limits.j3.max_position` 1.25 is above the URDF's upper limit 1 of joint `j3`"), "{e}");
+        // The same bound as the URDF's is not a widening.
+        let same = parse(
+            "joint_limits:\n  j1:\n    has_position_limits: true\n    min_position: -1\n    max_position: 1\n",
+            "jl.yaml",
+        )
+        .unwrap();
+        assert_eq!(same.apply(&names(), &base).unwrap(), base.to_vec());
+    }
+
+    #[test]
+    fn bad_position_limits_are_named() {
+        let e = err("joint_limits:\n  j1:\n    has_position_limits: true\n    min_position: 1\n");
+        assert!(
+            e.contains("`joint_limits.j1.max_position` is missing"),
+            "{e}"
+        );
+        let e = err("joint_limits:\n  j1:\n    has_position_limits: true\n    min_position: 1\n    max_position: 0\n");
+        assert!(
+            e.contains("joint `j1` has min_position 1 above max_position 0"),
+            "{e}"
+        );
+        let e = err("joint_limits:\n  j1:\n    has_position_limits: true\n    min_position: .inf\n    max_position: 1\n");
+        assert!(
+            e.contains("min_position` is inf; a position limit must be finite"),
+            "{e}"
+        );
+        let e = err("joint_limits:\n  j1:\n    has_position_limits: true\n    min_position: low\n    max_position: 1\n");
+        assert!(e.contains("min_position` is `low`, not a number"), "{e}");
     }
 }

@@ -1,55 +1,154 @@
 //! `chasles-sim`: the controller on the host behind a pseudo-terminal.
 //!
 //! ```text
-//! chasles-sim [--exit-on-eof] [--run-for SECONDS]
+//! chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
+//!             [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
+//!             [--steppers J,J] [--switches P,P] [--truth FILE]
 //! ```
 //! Prints `chasles-sim: listening on /dev/pts/N`, then runs the 1 kHz loop.
 
 use std::process::ExitCode;
 use std::time::Duration;
 
-use chasles_firmware::board::sim;
+use chasles_firmware::board::sim::{self, DriveSpec};
+use chasles_firmware::model;
+use chasles_firmware::wire::DeviceConfig;
 
-const USAGE: &str = "usage: chasles-sim [--exit-on-eof] [--run-for SECONDS]
+const USAGE: &str = "usage: chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
+                   [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
+                   [--steppers J,J] [--switches P,P] [--truth FILE]
 
-Runs the chasles arm controller (built-in UR5-class model, simulated joints) at 1 kHz
-and serves its wire protocol on a new pseudo-terminal, whose path it prints.
+Runs the chasles arm controller (built-in UR5-class model, or the arm of a device
+configuration) on simulated joints at 1 kHz and serves its wire protocol on a new
+pseudo-terminal, whose path it prints.
 
-  --exit-on-eof       exit when standard input is closed (for a supervising process)
-  --run-for SECONDS   exit after this long
+  --exit-on-eof        exit when standard input is closed (for a supervising process)
+  --run-for SECONDS    exit after this long
+  --arm FILE           the arm: a device configuration record (postcard, as
+                       `chasles sim --urdf` writes): model, hard limits (the plant's end
+                       stops), inertias, joint setups, gains; 1 to 8 joints
+  --raw-offsets A,..   physical drives: each joint's encoder count at true position 0
+                       (0..4095, one per joint)
+  --reversed J,..      physical drives: these joints (1-based, q1..) count backwards
+  --seed S             physical drives: draw the offsets, directions and stepper start
+                       counts the other options leave open
+  --steppers J,..      physical drives: these joints are steppers with a home switch
+  --switches P,..      the steppers' switch positions (rad or m; default: the arm's
+                       configured homing, else 5 % of the range below the upper limit)
+  --truth FILE         write the true joint positions as CSV (t,q1..qN) every 10 ticks
+                       (10 ms), flushed line by line
+
+Without any of the physical-drive options the joints are ideal (read as joint units).
+With any, the joints not named by --steppers are 4096-count absolute encoders.
 ";
+
+/// A usage error (exit 2) or a runtime error (exit 1).
+enum Failure {
+    Usage(String),
+    Runtime(String),
+}
 
 fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
-        Err(e) => {
+        Err(Failure::Usage(e)) => {
+            eprintln!("chasles-sim: error: {e}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Runtime(e)) => {
             eprintln!("chasles-sim: error: {e}");
             ExitCode::FAILURE
         }
     }
 }
 
-fn run() -> Result<ExitCode, String> {
+fn list<T: std::str::FromStr>(flag: &str, s: &str, ex: &str) -> Result<Vec<T>, Failure>
+where
+    T::Err: std::fmt::Display,
+{
+    s.split(',')
+        .map(|x| {
+            x.trim().parse::<T>().map_err(|e| {
+                Failure::Usage(format!(
+                    "{flag} {s}: `{x}` is not a number ({e}); give a comma-separated list, e.g. {flag} {ex}"
+                ))
+            })
+        })
+        .collect()
+}
+
+fn run() -> Result<ExitCode, Failure> {
     let mut opts = sim::Options::default();
+    let mut spec = DriveSpec::default();
+    let mut arm: Option<String> = None;
     let mut args = std::env::args().skip(1);
+    let usage = |m: String| Failure::Usage(m);
     while let Some(a) = args.next() {
+        let mut value = |what: &str| {
+            args.next()
+                .ok_or_else(|| usage(format!("{a} needs {what}\n\n{USAGE}")))
+        };
         match a.as_str() {
             "--exit-on-eof" => opts.exit_on_stdin_eof = true,
             "--run-for" => {
-                let s = args.next().ok_or("--run-for needs SECONDS")?;
-                let secs: f64 = s.parse().map_err(|e| format!("--run-for {s}: {e}"))?;
+                let s = value("SECONDS")?;
+                let secs: f64 = s
+                    .parse()
+                    .map_err(|e| usage(format!("--run-for {s}: {e}")))?;
                 if !(secs.is_finite() && secs >= 0.0) {
-                    return Err(format!("--run-for {s}: not a duration"));
+                    return Err(usage(format!("--run-for {s}: not a duration")));
                 }
                 opts.run_for = Some(Duration::from_secs_f64(secs));
             }
+            "--arm" => arm = Some(value("FILE")?),
+            "--raw-offsets" => {
+                spec.raw_offsets = Some(list("--raw-offsets", &value("A,B,..")?, "100,4000,2048")?);
+            }
+            "--reversed" => spec.reversed = Some(list("--reversed", &value("J,J")?, "1,3")?),
+            "--seed" => {
+                let s = value("S")?;
+                spec.seed = Some(s.parse().map_err(|e| {
+                    usage(format!(
+                        "--seed {s}: {e}; give an unsigned integer, e.g. --seed 7"
+                    ))
+                })?);
+            }
+            "--steppers" => spec.steppers = list("--steppers", &value("J,J")?, "1,2")?,
+            "--switches" => spec.switches = Some(list("--switches", &value("P,P")?, "1.5,0.8")?),
+            "--truth" => opts.truth_file = Some(value("FILE")?.into()),
             "-h" | "--help" => {
                 print!("{USAGE}");
                 return Ok(ExitCode::SUCCESS);
             }
-            other => return Err(format!("unknown argument `{other}`\n\n{USAGE}")),
+            other => return Err(usage(format!("unknown argument `{other}`\n\n{USAGE}"))),
         }
     }
-    sim::run(&opts).map_err(|e| e.to_string())?;
+    if let Some(path) = &arm {
+        let bytes = std::fs::read(path)
+            .map_err(|e| Failure::Runtime(format!("cannot read --arm {path}: {e}")))?;
+        let dc = DeviceConfig::decode(&bytes).map_err(|e| {
+            Failure::Runtime(format!(
+                "--arm {path}: {e}; write it with `chasles sim --urdf` (or DeviceConfig::encode)"
+            ))
+        })?;
+        opts.arm = Some(dc);
+    }
+    let (limits, setups): (Vec<(f32, f32)>, Vec<_>) = match &opts.arm {
+        Some(dc) => (
+            dc.hard_limits.iter().map(|l| (l.lower, l.upper)).collect(),
+            dc.joints.to_vec(),
+        ),
+        None => (
+            model::ur5()
+                .map_err(|e| Failure::Runtime(format!("the built-in model: {e:?}")))?
+                .limits()
+                .iter()
+                .map(|l| (l.lower, l.upper))
+                .collect(),
+            Vec::new(),
+        ),
+    };
+    opts.truth = sim::truth_from(&spec, &limits, &setups).map_err(Failure::Usage)?;
+    sim::run(&opts).map_err(|e| Failure::Runtime(e.to_string()))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -21,6 +21,7 @@ pub mod qemu;
 compile_error!("features `qemu` and `nucleo-f446re` are two images: build one at a time");
 #[cfg(feature = "sim")]
 pub mod sim;
+pub mod sim_drives;
 
 /// `embedded_io::Read` on an interrupt-fed receive ring: waits (asleep, WFI) until a
 /// byte is there, then takes what fits in `buf`; 0 only for an empty `buf`.
@@ -44,7 +45,9 @@ fn read_ring_blocking<const N: usize>(ring: &crate::io::IsrRing<N>, buf: &mut [u
 use crate::controller::{Config, Controller};
 use crate::model::{self, DOF};
 use crate::plant::Plant;
+use crate::wire::{Command, DeviceConfig, Model, Refusal};
 use crate::Identity;
+use sim_drives::{SimDrives, TrueDrive};
 
 /// Motor speed of the simulated plant (rad/s): twice the model's limit, so the
 /// controller's limits, not the motors, are what the tests see.
@@ -56,10 +59,23 @@ pub const PLANT_END_STOP_MARGIN: f32 = 0.2;
 /// Why a board could not start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StartError {
-    /// The built-in model did not build.
+    /// The built-in model (or a device configuration's model with its hard limits) did
+    /// not build.
     Model,
-    /// The default configuration was refused.
+    /// The default configuration (or a device configuration's gains) was refused.
     Config,
+    /// A device configuration has another number of joints than the controller.
+    JointCount {
+        /// The configuration's (its model's screws).
+        got: usize,
+    },
+    /// A part of a device configuration was refused by the controller.
+    Refused {
+        /// The command that carried it.
+        command: &'static str,
+        /// Why.
+        refusal: Refusal,
+    },
 }
 
 /// Missed ticks in a row that fault an emulated board (`Overrun`): an emulator shares
@@ -123,6 +139,122 @@ pub fn simulated_arm_with(
     Ok((ctl, plant))
 }
 
+/// A controller and its simulated drives built from a device configuration
+/// ([`simulated_arm_from_config`]).
+#[derive(Debug)]
+pub struct ConfiguredArm<const N: usize> {
+    /// The controller: hard limits, model, inertias, gains and (once the controller
+    /// serves them) joint setups of the configuration.
+    pub controller: Controller<N>,
+    /// The drives over the plant (end stops at the hard limits).
+    pub drives: SimDrives<N>,
+    /// False when the controller refused the joint setups as an unknown command (a
+    /// firmware that does not serve them yet): its drives stay direct.
+    pub joint_setups_applied: bool,
+}
+
+/// Where a simulated arm of hard limits `[lower, upper]` starts: 0 where 0 is inside
+/// the limits, else the middle of the range.
+#[must_use]
+pub fn start_position(lower: f32, upper: f32) -> f32 {
+    if lower <= 0.0 && 0.0 <= upper {
+        0.0
+    } else if lower.is_finite() && upper.is_finite() {
+        0.5 * (lower + upper)
+    } else if lower.is_finite() {
+        lower
+    } else {
+        upper
+    }
+}
+
+/// Any arm of `N` joints from its device configuration `dc`, on drives whose physical
+/// hardware is `truth`: the controller is built on the chain with the configuration's
+/// **hard** limits ([`Controller::try_new`]), with the emulator's missed-tick and
+/// tracking bounds and the configuration's gains; then the configuration's model (when
+/// it narrows the hard limits), the links' inertias and each joint's setup are applied
+/// through [`Controller::handle`], as a host would send them. The plant's end stops
+/// are the hard limits, its motors saturate at twice the fastest velocity limit, and
+/// it starts at [`start_position`] of each joint.
+///
+/// # Errors
+/// [`StartError::JointCount`] for a configuration of another size;
+/// [`StartError::Model`] when the model with the hard limits is not a valid chain;
+/// [`StartError::Config`] for refused gains; [`StartError::Refused`] naming the part
+/// the controller refused (a refused joint setup as `UnknownCommand` is not an
+/// error: [`ConfiguredArm::joint_setups_applied`] is then false).
+pub fn simulated_arm_from_config<const N: usize>(
+    id: Identity,
+    dc: &DeviceConfig,
+    truth: [TrueDrive; N],
+) -> Result<ConfiguredArm<N>, StartError> {
+    if dc.model.screws.len() != N || dc.hard_limits.len() != N {
+        return Err(StartError::JointCount {
+            got: dc.model.screws.len(),
+        });
+    }
+    let hard = Model {
+        screws: dc.model.screws.clone(),
+        home: dc.model.home,
+        limits: dc.hard_limits.clone(),
+    };
+    let chain = hard.to_chain::<f32, N>().map_err(|_| StartError::Model)?;
+    let lim = *chain.limits();
+    let base = Config::default();
+    let a = lim.iter().fold(0f32, |m, l| m.max(l.acceleration));
+    let cfg = Config {
+        max_missed_ticks: EMULATOR_MAX_MISSED_TICKS,
+        tracking_limit: emulator_tracking_limit(base.tracking_limit, a, base.tick_hz),
+        gains: dc.gains,
+        ..base
+    };
+    let dt = 1.0 / f32::from(cfg.tick_hz);
+    let mut controller = Controller::try_new(chain, cfg, id).map_err(|_| StartError::Config)?;
+    let refused = |command: &'static str| move |refusal| StartError::Refused { command, refusal };
+    if dc.model != hard {
+        controller
+            .handle(Command::SetModel(dc.model.clone()))
+            .map_err(refused("SetModel"))?;
+    }
+    if !dc.inertias.is_empty() {
+        controller
+            .handle(Command::SetInertias {
+                links: dc.inertias.clone(),
+            })
+            .map_err(refused("SetInertias"))?;
+    }
+    let mut joint_setups_applied = true;
+    for (i, setup) in dc.joints.iter().enumerate() {
+        let joint = u8::try_from(i).unwrap_or(u8::MAX);
+        match controller.handle(Command::SetJointSetup {
+            joint,
+            setup: *setup,
+        }) {
+            Ok(_) => {}
+            Err(Refusal::UnknownCommand) => joint_setups_applied = false,
+            Err(refusal) => {
+                return Err(StartError::Refused {
+                    command: "SetJointSetup",
+                    refusal,
+                })
+            }
+        }
+    }
+    let vmax = lim.iter().fold(0f32, |m, l| m.max(l.velocity));
+    let plant = Plant::new(
+        lim.map(|l| start_position(l.lower, l.upper)),
+        lim.map(|l| l.lower),
+        lim.map(|l| l.upper),
+        2.0 * vmax,
+        dt,
+    );
+    Ok(ConfiguredArm {
+        controller,
+        drives: SimDrives::new(plant, truth),
+        joint_setups_applied,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -144,5 +276,98 @@ mod tests {
         // The real board's bounds are untouched.
         assert_eq!(real.tracking_limit, 0.05);
         assert_eq!(real.max_missed_ticks, 5);
+    }
+
+    /// A planar two-joint arm's configuration: both joints about z, hard limits
+    /// `[-1, 2]` and `[0.5, 1.5]` (0 outside the second), a model narrowing the first.
+    fn two_joint_config() -> DeviceConfig {
+        use crate::wire::{JointSetup, WireJointLimits, WirePose, CONFIG_FORMAT};
+        let lim = |lower, upper| WireJointLimits {
+            lower,
+            upper,
+            velocity: 2.0,
+            acceleration: 10.0,
+            jerk: 100.0,
+        };
+        let hard: heapless::Vec<_, 8> = [lim(-1.0, 2.0), lim(0.5, 1.5)].into_iter().collect();
+        let mut narrowed = hard.clone();
+        narrowed[0].upper = 1.0;
+        DeviceConfig {
+            format: CONFIG_FORMAT,
+            model: Model {
+                screws: [
+                    [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                    [0.0, -1.0, 0.0, 0.0, 0.0, 1.0],
+                ]
+                .into_iter()
+                .collect(),
+                home: WirePose {
+                    rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                    translation: [2.0, 0.0, 0.0],
+                },
+                limits: narrowed,
+            },
+            inertias: heapless::Vec::new(),
+            hard_limits: hard,
+            joints: [JointSetup::DIRECT; 2].into_iter().collect(),
+            gains: Config::default().gains,
+        }
+    }
+
+    #[test]
+    fn any_arm_runs_on_its_hard_limits_with_its_model_applied() {
+        let dc = two_joint_config();
+        let id = Identity::new("t", crate::wire::CostUnit::Cycles);
+        let arm = simulated_arm_from_config::<2>(id, &dc, [TrueDrive::Direct; 2])
+            .expect("the configuration starts");
+        let hard = arm.controller.hard_limits();
+        assert_eq!((hard[0].lower, hard[0].upper), (-1.0, 2.0));
+        assert_eq!((hard[1].lower, hard[1].upper), (0.5, 1.5));
+        // The model narrows the first joint within the hard limits.
+        let l = arm.controller.chain().limits();
+        assert_eq!((l[0].lower, l[0].upper), (-1.0, 1.0));
+        assert_eq!(
+            arm.controller.config().max_missed_ticks,
+            EMULATOR_MAX_MISSED_TICKS
+        );
+        // The plant starts inside the limits (0, or the middle of a range without it).
+        assert_eq!(arm.drives.plant().positions(), [0.0, 1.0]);
+        // Its end stops are the hard limits.
+        let mut d = arm.drives;
+        d.plant_mut().set_positions([1.9, 1.4]);
+        use crate::hardware::JointIo;
+        d.command_velocities(&[3.0, 3.0]).unwrap();
+        for _ in 0..200 {
+            d.plant_mut().advance();
+        }
+        assert_eq!(d.plant().positions(), [2.0, 1.5]);
+    }
+
+    #[test]
+    fn a_configuration_of_another_size_or_a_widening_model_is_refused() {
+        let id = Identity::new("t", crate::wire::CostUnit::Cycles);
+        let dc = two_joint_config();
+        assert_eq!(
+            simulated_arm_from_config::<3>(id, &dc, [TrueDrive::Direct; 3]).err(),
+            Some(StartError::JointCount { got: 2 })
+        );
+        let mut wide = dc;
+        wide.model.limits[1].upper = 3.0;
+        assert!(matches!(
+            simulated_arm_from_config::<2>(id, &wide, [TrueDrive::Direct; 2]),
+            Err(StartError::Refused {
+                command: "SetModel",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn start_positions_are_inside_the_limits() {
+        assert_eq!(start_position(-1.0, 1.0), 0.0);
+        assert_eq!(start_position(0.5, 1.5), 1.0);
+        assert_eq!(start_position(-3.0, -1.0), -2.0);
+        assert_eq!(start_position(f32::NEG_INFINITY, f32::INFINITY), 0.0);
+        assert_eq!(start_position(1.0, f32::INFINITY), 1.0);
     }
 }

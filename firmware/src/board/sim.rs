@@ -1,27 +1,31 @@
 //! The host simulator board (feature `sim`, `std`): the same controller as on the MCU,
-//! the built-in UR5-class model and a simulated plant, ticked at 1 kHz in real time
-//! by a drift-free ticker, served over a pseudo-terminal.
+//! the built-in UR5-class model — or any arm of 1 to 8 joints given as a device
+//! configuration ([`Options::arm`]) — and a simulated plant behind simulated drives
+//! ([`SimDrives`]: ideal joints, or absolute encoders and steppers whose zeros and
+//! directions the firmware does not know), ticked at 1 kHz in real time by a
+//! drift-free ticker, served over a pseudo-terminal.
 //!
 //! The pty's slave side is what a host program opens (its path is printed on stdout as
 //! `chasles-sim: listening on /dev/pts/N`); the simulator keeps the slave open itself,
 //! so a host may close and reopen it at will — the controller's watchdog sees the
 //! silence, exactly as it would on a real serial line.
 
-use std::format;
 use std::fs::{File, OpenOptions};
-use std::io::{self, Write};
+use std::io::{self, BufWriter, Write};
 use std::os::fd::{AsRawFd, FromRawFd};
 use std::os::unix::fs::OpenOptionsExt;
 use std::path::PathBuf;
+use std::string::String;
 use std::time::{Duration, Instant};
-use std::writeln;
+use std::vec::Vec;
+use std::{eprintln, format, write, writeln};
 
-use crate::board;
+use crate::board::sim_drives::{SimDrives, TrueDrive};
+use crate::board::{self, StartError};
+use crate::controller::Controller;
 use crate::hardware::{ByteChannel, TickSource};
-use crate::model::DOF;
-use crate::plant::Plant;
 use crate::run::{self, Platform};
-use crate::wire::CostUnit;
+use crate::wire::{CostUnit, DeviceConfig, MAX_JOINTS};
 use crate::Identity;
 
 /// The board's name in `Info`.
@@ -163,16 +167,340 @@ pub struct Options {
     pub exit_on_stdin_eof: bool,
     /// Stop after this long (None: run until killed).
     pub run_for: Option<Duration>,
+    /// The arm (None: the built-in UR5-class arm).
+    pub arm: Option<DeviceConfig>,
+    /// Each joint's hardware, one per joint (empty: every joint
+    /// [`TrueDrive::Direct`]).
+    pub truth: Vec<TrueDrive>,
+    /// Write the true joint positions to this CSV file (`t,q1,...,qN`, every
+    /// [`TRUTH_EVERY`] ticks, flushed line by line).
+    pub truth_file: Option<PathBuf>,
+}
+
+/// The true joint positions are written every this many ticks (10 ms at 1 kHz).
+pub const TRUTH_EVERY: u64 = 10;
+
+fn start_error(e: StartError) -> io::Error {
+    io::Error::other(match e {
+        StartError::Model => "the arm's model with its hard limits is not a valid chain".into(),
+        StartError::Config => "the arm's gains were refused".into(),
+        StartError::JointCount { got } => {
+            format!("the arm has {got} joints; the simulator runs 1 to {MAX_JOINTS}")
+        }
+        StartError::Refused { command, refusal } => {
+            format!("the controller refused the arm's {command}: {refusal:?}")
+        }
+    })
+}
+
+fn truth_array<const N: usize>(truth: &[TrueDrive]) -> io::Result<[TrueDrive; N]> {
+    if truth.is_empty() {
+        return Ok([TrueDrive::Direct; N]);
+    }
+    <[TrueDrive; N]>::try_from(truth).map_err(|_| {
+        io::Error::other(format!(
+            "{} joint drives given for an arm of {N} joints",
+            truth.len()
+        ))
+    })
+}
+
+fn identity() -> Identity {
+    Identity::new(BOARD, CostUnit::Nanoseconds)
 }
 
 /// Runs the simulator: opens the pty, prints its path, ticks forever (or as long as
 /// `opts` says).
 ///
 /// # Errors
-/// The pty could not be opened, or the built-in controller did not start.
+/// The pty could not be opened, or the controller did not start (the arm's
+/// configuration was refused).
 pub fn run(opts: &Options) -> io::Result<()> {
-    let (mut ctl, mut plant) = board::simulated_arm(Identity::new(BOARD, CostUnit::Nanoseconds))
-        .map_err(|e| io::Error::other(format!("controller did not start: {e:?}")))?;
+    let Some(dc) = &opts.arm else {
+        let (ctl, plant) = board::simulated_arm(identity()).map_err(start_error)?;
+        return serve(ctl, SimDrives::new(plant, truth_array(&opts.truth)?), opts);
+    };
+    match dc.model.screws.len() {
+        1 => configured::<1>(dc, opts),
+        2 => configured::<2>(dc, opts),
+        3 => configured::<3>(dc, opts),
+        4 => configured::<4>(dc, opts),
+        5 => configured::<5>(dc, opts),
+        6 => configured::<6>(dc, opts),
+        7 => configured::<7>(dc, opts),
+        8 => configured::<8>(dc, opts),
+        got => Err(start_error(StartError::JointCount { got })),
+    }
+}
+
+fn configured<const N: usize>(dc: &DeviceConfig, opts: &Options) -> io::Result<()> {
+    let arm = board::simulated_arm_from_config::<N>(identity(), dc, truth_array(&opts.truth)?)
+        .map_err(start_error)?;
+    if !arm.joint_setups_applied {
+        // On stdout, before the port: a launcher reading the announcement sees it in
+        // order.
+        let mut out = io::stdout().lock();
+        writeln!(
+            out,
+            "chasles-sim: note: this controller does not serve joint setups yet; its drives are read as direct (joint units)"
+        )?;
+    }
+    serve(arm.controller, arm.drives, opts)
+}
+
+/// What the command line says about the drives (`--raw-offsets`, `--reversed`,
+/// `--seed`, `--steppers`, `--switches`); joints are numbered from 1, as `q1`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DriveSpec {
+    /// `--raw-offsets`: each encoder joint's raw count at true position 0 (one per
+    /// joint, `0..4096`; a stepper's entry is not used).
+    pub raw_offsets: Option<Vec<i32>>,
+    /// `--reversed`: the joints whose count runs against them.
+    pub reversed: Option<Vec<usize>>,
+    /// `--seed`: draws the offsets (`0..4096`), the directions and the steppers' start
+    /// counts that the other options leave open.
+    pub seed: Option<u64>,
+    /// `--steppers`: the joints that are steppers with a home switch.
+    pub steppers: Vec<usize>,
+    /// `--switches`: the steppers' switch positions (rad or m), in `steppers`' order.
+    pub switches: Option<Vec<f32>>,
+}
+
+impl DriveSpec {
+    /// True when any option is given: the joints are then encoders and steppers, else
+    /// ideal ([`TrueDrive::Direct`]).
+    #[must_use]
+    pub fn physical(&self) -> bool {
+        self.raw_offsets.is_some()
+            || self.reversed.is_some()
+            || self.seed.is_some()
+            || !self.steppers.is_empty()
+    }
+}
+
+/// SplitMix64: the seed's draws.
+struct Draws(u64);
+
+impl Draws {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: u32) -> i32 {
+        i32::try_from(self.next() % u64::from(n)).unwrap_or(0)
+    }
+}
+
+/// Where a stepper's home switch is when no position is given: 5 % of the joint's
+/// range below its upper limit.
+#[must_use]
+pub fn default_switch(lower: f32, upper: f32) -> f32 {
+    upper - 0.05 * (upper - lower)
+}
+
+/// Each joint's hardware from `spec`, for an arm whose hard limits are `limits`
+/// (`[lower, upper]` per joint) and whose configured joint setups are `setups` (the
+/// steppers' steps per radian and switch positions are the configuration's when it
+/// says so; else [`NOMINAL_STEPS_PER_RAD`](crate::board::sim_drives::NOMINAL_STEPS_PER_RAD) and `--switches` or
+/// [`default_switch`]). Empty without any option.
+///
+/// # Errors
+/// A one-line message naming the option, the joint and the value, and what to do.
+pub fn truth_from(
+    spec: &DriveSpec,
+    limits: &[(f32, f32)],
+    setups: &[crate::wire::JointSetup],
+) -> Result<Vec<TrueDrive>, String> {
+    use crate::board::sim_drives::{ENCODER_COUNTS, ENCODER_COUNTS_PER_RAD, NOMINAL_STEPS_PER_RAD};
+    use crate::wire::{DriveKind, HomingMethod};
+    if !spec.physical() {
+        if spec.switches.is_some() {
+            return Err(
+                "--switches needs --steppers: name the stepper joints, e.g. --steppers 1,2".into(),
+            );
+        }
+        return Ok(Vec::new());
+    }
+    let n = limits.len();
+    let joint_ok = |flag: &str, j: usize| {
+        if (1..=n).contains(&j) {
+            Ok(())
+        } else {
+            Err(format!(
+                "{flag} names joint {j}; the arm's joints are 1 to {n} (q1..q{n})"
+            ))
+        }
+    };
+    for &j in &spec.steppers {
+        joint_ok("--steppers", j)?;
+    }
+    for &j in spec.reversed.iter().flatten() {
+        joint_ok("--reversed", j)?;
+    }
+    if let Some(o) = &spec.raw_offsets {
+        if o.len() != n {
+            return Err(format!(
+                "--raw-offsets has {} values for {n} joints; give one per joint (a stepper's is not used)",
+                o.len()
+            ));
+        }
+        if let Some((i, v)) = o.iter().enumerate().find(|(_, v)| !(0..4096).contains(*v)) {
+            return Err(format!(
+                "--raw-offsets: joint {} offset {v} is outside 0..4096; give encoder counts in 0..4095",
+                i + 1
+            ));
+        }
+    }
+    if let Some(s) = &spec.switches {
+        if s.len() != spec.steppers.len() {
+            return Err(format!(
+                "--switches has {} positions for {} steppers; give one per --steppers joint, in its order",
+                s.len(),
+                spec.steppers.len()
+            ));
+        }
+    }
+    let mut draws = spec.seed.map(Draws);
+    let mut out = Vec::with_capacity(n);
+    for (i, &(lower, upper)) in limits.iter().enumerate() {
+        let j = i + 1;
+        // Three draws per joint whatever it is, so a joint's draws depend only on the
+        // seed and its index.
+        let (d_offset, d_reversed, d_start) = match &mut draws {
+            Some(d) => (
+                Some(d.below(ENCODER_COUNTS)),
+                Some(d.next() & 1 == 1),
+                Some(d.below(200_001) - 100_000),
+            ),
+            None => (None, None, None),
+        };
+        let reversed = match &spec.reversed {
+            Some(r) => r.contains(&j),
+            None => d_reversed.unwrap_or(false),
+        };
+        let setup = setups.get(i);
+        if let Some(k) = spec.steppers.iter().position(|&s| s == j) {
+            let steps_per_rad = setup
+                .filter(|s| s.drive.kind == DriveKind::Stepper)
+                .map_or(NOMINAL_STEPS_PER_RAD, |s| s.drive.counts_per_unit);
+            let homing = setup
+                .map(|s| s.homing)
+                .filter(|h| h.method == HomingMethod::LimitSwitch);
+            let (switch, toward_upper) = match (&spec.switches, homing) {
+                (Some(s), h) => (s[k], h.is_none_or(|h| h.toward_upper)),
+                (None, Some(h)) => (h.switch_position, h.toward_upper),
+                (None, None) => {
+                    if !(lower.is_finite() && upper.is_finite()) {
+                        return Err(format!(
+                            "joint {j} has no finite position limits, so its switch has no default position; give it with --switches"
+                        ));
+                    }
+                    (default_switch(lower, upper), true)
+                }
+            };
+            if !switch.is_finite() {
+                return Err(format!(
+                    "--switches: joint {j} switch position {switch} is not a number"
+                ));
+            }
+            out.push(TrueDrive::Stepper {
+                start: d_start.unwrap_or(0),
+                reversed,
+                steps_per_rad,
+                switch,
+                toward_upper,
+            });
+        } else {
+            let range = upper - lower;
+            #[allow(clippy::cast_precision_loss)]
+            let turn = ENCODER_COUNTS as f32;
+            if !(range.is_finite() && range * ENCODER_COUNTS_PER_RAD < turn) {
+                return Err(format!(
+                    "joint {j}'s range [{lower}, {upper}] is a turn (2π rad) or more, which an absolute encoder cannot read; make it a stepper (--steppers {j})"
+                ));
+            }
+            let offset = spec
+                .raw_offsets
+                .as_ref()
+                .map(|o| o[i])
+                .or(d_offset)
+                .unwrap_or(2048);
+            out.push(TrueDrive::Encoder { offset, reversed });
+        }
+    }
+    Ok(out)
+}
+
+/// The true positions' CSV file.
+struct TruthLog {
+    out: BufWriter<File>,
+    dt: f64,
+    ticks: u64,
+    line: String,
+}
+
+impl TruthLog {
+    fn create(path: &std::path::Path, n: usize, dt: f64) -> io::Result<Self> {
+        let file = File::create(path).map_err(|e| {
+            io::Error::new(e.kind(), format!("cannot create {}: {e}", path.display()))
+        })?;
+        let mut out = BufWriter::new(file);
+        write!(out, "t")?;
+        for i in 1..=n {
+            write!(out, ",q{i}")?;
+        }
+        writeln!(out)?;
+        out.flush()?;
+        Ok(Self {
+            out,
+            dt,
+            ticks: 0,
+            line: String::new(),
+        })
+    }
+
+    /// One plant tick: every [`TRUTH_EVERY`] ticks (and the first), a line. A write
+    /// error stops the log (the simulation goes on).
+    fn tick(log: &mut Option<Self>, q: &[f32]) {
+        let Some(l) = log else { return };
+        let due = l.ticks % TRUTH_EVERY == 0;
+        l.ticks += 1;
+        if !due {
+            return;
+        }
+        use std::fmt::Write as _;
+        l.line.clear();
+        #[allow(clippy::cast_precision_loss)]
+        let t = (l.ticks - 1) as f64 * l.dt;
+        let _ = write!(l.line, "{t:.3}");
+        for x in q {
+            let _ = write!(l.line, ",{x:.6}");
+        }
+        l.line.push('\n');
+        if l.out
+            .write_all(l.line.as_bytes())
+            .and_then(|()| l.out.flush())
+            .is_err()
+        {
+            eprintln!("chasles-sim: the truth file could not be written; it stops here");
+            *log = None;
+        }
+    }
+}
+
+fn serve<const N: usize>(
+    mut ctl: Controller<N>,
+    mut drives: SimDrives<N>,
+    opts: &Options,
+) -> io::Result<()> {
+    let hz = ctl.config().tick_hz;
+    let truth = match &opts.truth_file {
+        Some(p) => Some(TruthLog::create(p, N, 1.0 / f64::from(hz.max(1)))?),
+        None => None,
+    };
     let mut pty = Pty::open()?;
     {
         let mut out = io::stdout().lock();
@@ -185,14 +513,15 @@ pub fn run(opts: &Options) -> io::Result<()> {
             std::process::exit(0);
         });
     }
-    let mut clock = WallClock::new(ctl.config().tick_hz);
+    let mut clock = WallClock::new(hz);
     let mut host = Host {
         channel_fd: pty.master.as_raw_fd(),
         clock,
         started: Instant::now(),
         run_for: opts.run_for,
+        truth,
     };
-    run::run(&mut ctl, &mut plant, &mut pty, &mut clock, &mut host);
+    run::run(&mut ctl, &mut drives, &mut pty, &mut clock, &mut host);
     Ok(())
 }
 
@@ -206,9 +535,11 @@ struct Host {
     clock: WallClock,
     started: Instant,
     run_for: Option<Duration>,
+    /// The true positions' log, if asked for.
+    truth: Option<TruthLog>,
 }
 
-impl Platform<Plant<DOF>> for Host {
+impl<const N: usize> Platform<SimDrives<N>> for Host {
     /// Sleeps until the next tick is due or a byte arrives from the host (the "receive
     /// interrupt" of the pty), whichever is first.
     fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
@@ -240,9 +571,10 @@ impl Platform<Plant<DOF>> for Host {
 
     fn feed_watchdog(&mut self) {}
 
-    fn before_step(&mut self, plant: &mut Plant<DOF>, elapsed: u32) {
+    fn before_step(&mut self, drives: &mut SimDrives<N>, elapsed: u32) {
         for _ in 0..elapsed.clamp(1, 1000) {
-            plant.advance();
+            drives.plant_mut().advance();
+            TruthLog::tick(&mut self.truth, &drives.plant().positions());
         }
     }
 
@@ -252,5 +584,180 @@ impl Platform<Plant<DOF>> for Host {
 
     fn lockstep(&self) -> bool {
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::{DriveCal, DriveKind, Homing, HomingMethod, JointSetup};
+    use std::vec;
+
+    const SO101ISH: [(f32, f32); 3] = [(-1.9, 1.9), (-1.7, 1.7), (-2.7, 2.8)];
+
+    #[test]
+    fn without_options_the_joints_are_ideal() {
+        assert!(truth_from(&DriveSpec::default(), &SO101ISH, &[])
+            .unwrap()
+            .is_empty());
+        let e = truth_from(
+            &DriveSpec {
+                switches: Some(vec![1.0]),
+                ..DriveSpec::default()
+            },
+            &SO101ISH,
+            &[],
+        )
+        .unwrap_err();
+        assert!(e.contains("--switches needs --steppers"), "{e}");
+    }
+
+    #[test]
+    fn offsets_directions_and_steppers_are_as_given() {
+        let spec = DriveSpec {
+            raw_offsets: Some(vec![100, 4000, 7]),
+            reversed: Some(vec![2]),
+            steppers: vec![3],
+            switches: Some(vec![2.5]),
+            ..DriveSpec::default()
+        };
+        let t = truth_from(&spec, &SO101ISH, &[]).unwrap();
+        assert_eq!(
+            t[0],
+            TrueDrive::Encoder {
+                offset: 100,
+                reversed: false
+            }
+        );
+        assert_eq!(
+            t[1],
+            TrueDrive::Encoder {
+                offset: 4000,
+                reversed: true
+            }
+        );
+        assert_eq!(
+            t[2],
+            TrueDrive::Stepper {
+                start: 0,
+                reversed: false,
+                steps_per_rad: crate::board::sim_drives::NOMINAL_STEPS_PER_RAD,
+                switch: 2.5,
+                toward_upper: true
+            }
+        );
+    }
+
+    #[test]
+    fn a_seed_draws_the_same_hardware_every_time() {
+        let spec = DriveSpec {
+            seed: Some(42),
+            steppers: vec![1],
+            ..DriveSpec::default()
+        };
+        let a = truth_from(&spec, &SO101ISH, &[]).unwrap();
+        assert_eq!(a, truth_from(&spec, &SO101ISH, &[]).unwrap());
+        let other = truth_from(
+            &DriveSpec {
+                seed: Some(43),
+                ..spec.clone()
+            },
+            &SO101ISH,
+            &[],
+        )
+        .unwrap();
+        assert_ne!(a, other);
+        for t in &a[1..] {
+            let TrueDrive::Encoder { offset, .. } = t else {
+                panic!("{t:?}")
+            };
+            assert!((0..4096).contains(offset));
+        }
+        // The default switch: 5 % of the range below the upper limit.
+        let TrueDrive::Stepper { switch, start, .. } = a[0] else {
+            panic!("{:?}", a[0])
+        };
+        assert!((switch - (1.9 - 0.05 * 3.8)).abs() < 1e-6);
+        assert!((-100_000..=100_000).contains(&start));
+    }
+
+    #[test]
+    fn a_configured_stepper_keeps_its_gearing_and_switch() {
+        let setup = JointSetup {
+            drive: DriveCal {
+                kind: DriveKind::Stepper,
+                id: 0,
+                counts_per_unit: 1234.0,
+                counts_per_turn: 0,
+                reversed: false,
+                zero: 0,
+            },
+            homing: Homing {
+                method: HomingMethod::LimitSwitch,
+                toward_upper: false,
+                switch_position: -1.5,
+                ..Homing::NONE
+            },
+            calibrated: false,
+        };
+        let spec = DriveSpec {
+            steppers: vec![1],
+            ..DriveSpec::default()
+        };
+        let t = truth_from(&spec, &SO101ISH, &[setup]).unwrap();
+        assert_eq!(
+            t[0],
+            TrueDrive::Stepper {
+                start: 0,
+                reversed: false,
+                steps_per_rad: 1234.0,
+                switch: -1.5,
+                toward_upper: false
+            }
+        );
+    }
+
+    #[test]
+    fn bad_drive_options_name_the_joint_and_the_value() {
+        let err =
+            |spec: DriveSpec, limits: &[(f32, f32)]| truth_from(&spec, limits, &[]).unwrap_err();
+        let e = err(
+            DriveSpec {
+                seed: Some(1),
+                ..DriveSpec::default()
+            },
+            &[(-6.3, 6.3)],
+        );
+        assert!(
+            e.contains("joint 1's range") && e.contains("--steppers 1"),
+            "{e}"
+        );
+        let e = err(
+            DriveSpec {
+                steppers: vec![4],
+                ..DriveSpec::default()
+            },
+            &SO101ISH,
+        );
+        assert!(
+            e.contains("--steppers names joint 4") && e.contains("1 to 3"),
+            "{e}"
+        );
+        let e = err(
+            DriveSpec {
+                raw_offsets: Some(vec![1, 2, 4096]),
+                ..DriveSpec::default()
+            },
+            &SO101ISH,
+        );
+        assert!(e.contains("joint 3 offset 4096"), "{e}");
+        let e = err(
+            DriveSpec {
+                steppers: vec![1],
+                ..DriveSpec::default()
+            },
+            &[(f32::NEG_INFINITY, f32::INFINITY)],
+        );
+        assert!(e.contains("give it with --switches"), "{e}");
     }
 }

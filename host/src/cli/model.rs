@@ -73,7 +73,7 @@ pub fn run(args: &ModelArgs) -> Result<()> {
     }
 }
 
-fn model_usage(e: ModelError, chain: &ChainArgs, joints: &[String]) -> UsageError {
+pub(super) fn model_usage(e: ModelError, chain: &ChainArgs, joints: &[String]) -> UsageError {
     let what = format!(
         "the chain {} -> {} of {} cannot be used by the device: {}",
         chain.base,
@@ -109,13 +109,18 @@ pub fn joint_limits_usage(e: &JointLimitsError) -> UsageError {
         JointLimitsError::NotANumber { .. } | JointLimitsError::NotPositive { .. } => {
             "give each limit as a positive number (rad/s, rad/s², rad/s³; m for prismatic joints)"
         }
+        JointLimitsError::Widens { .. }
+        | JointLimitsError::PositionOrder { .. }
+        | JointLimitsError::NotFinite { .. } => {
+            "give min_position <= max_position within the URDF's <limit lower=... upper=...>, or widen the URDF itself"
+        }
         _ => "give --joint-limits a MoveIt joint_limits.yaml (joint_limits: <joint>: has_velocity_limits/max_velocity, has_acceleration_limits/max_acceleration, has_jerk_limits/max_jerk)",
     };
     UsageError::new(e.to_string(), todo)
 }
 
 /// The wire form of the bodies' inertias: each moved into base coordinates at home.
-fn wire_inertias(d: &UrdfDynamics) -> Vec<WireInertia> {
+pub(super) fn wire_inertias(d: &UrdfDynamics) -> Vec<WireInertia> {
     d.bodies
         .iter()
         .zip(d.frames.iter())

@@ -4,12 +4,15 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Result};
-use chasles_host::emulator::{Emulator, EmulatorKind, EmulatorOptions};
+use anyhow::{bail, Context, Result};
+use chasles_host::client::model_from_chain;
+use chasles_host::emulator::{self, Emulator, EmulatorKind, EmulatorOptions, SimDrives};
+use chasles_host::urdf::{self, UrdfError};
 use clap::Args;
 
 use super::device;
-use super::UsageError;
+use super::model::{model_usage, wire_inertias};
+use super::{urdf_usage, ChainArgs, UsageError};
 
 /// Arguments of `chasles sim`.
 #[derive(Debug, Args)]
@@ -30,6 +33,115 @@ pub struct SimArgs {
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long = "for", value_name = "SECONDS")]
     seconds: Option<f64>,
+    /// Simulate the arm of this URDF (the chain --base to --tip, 1 to 8 joints) instead
+    /// of the built-in UR5-class arm: its limits are the simulated arm's hard limits and
+    /// end stops (acceleration and jerk: the upload defaults), its <inertial>s its
+    /// inertias. Host simulator only.
+    #[arg(long, value_name = "FILE", requires_all = ["base", "tip"], conflicts_with = "qemu")]
+    urdf: Option<PathBuf>,
+    /// With --urdf: the link whose frame is the chain's base frame.
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    base: Option<String>,
+    /// With --urdf: the link whose frame is the tool frame.
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    tip: Option<String>,
+    /// Physical drives: each joint's absolute-encoder count at true position 0
+    /// (0..4095, one per joint; a stepper's is not used). The firmware is configured
+    /// with the nominal zero 2048 and must be calibrated.
+    #[arg(
+        long,
+        value_name = "A,B,..",
+        value_delimiter = ',',
+        conflicts_with = "qemu"
+    )]
+    raw_offsets: Option<Vec<i32>>,
+    /// Physical drives: these joints (q1 = 1) count against the joint.
+    #[arg(
+        long,
+        value_name = "J,J",
+        value_delimiter = ',',
+        conflicts_with = "qemu"
+    )]
+    reversed: Option<Vec<usize>>,
+    /// Physical drives: draw the encoder offsets (0..4095), the directions and the
+    /// steppers' start counts that the other options leave open.
+    #[arg(long, value_name = "S", conflicts_with = "qemu")]
+    seed: Option<u64>,
+    /// Physical drives: these joints (q1 = 1) are steppers with a home switch (the
+    /// others are absolute encoders).
+    #[arg(
+        long,
+        value_name = "J,J",
+        value_delimiter = ',',
+        conflicts_with = "qemu"
+    )]
+    steppers: Option<Vec<usize>>,
+    /// The steppers' switch positions (rad or m), in --steppers order; default 5 % of
+    /// each joint's range below its upper limit.
+    #[arg(
+        long,
+        value_name = "P,P",
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        requires = "steppers"
+    )]
+    switches: Option<Vec<f32>>,
+    /// Write the arm's true joint positions to FILE as CSV (t,q1..qN, every 10 ms,
+    /// flushed line by line).
+    #[arg(long, value_name = "FILE", conflicts_with = "qemu")]
+    truth: Option<PathBuf>,
+}
+
+impl SimArgs {
+    fn drives(&self) -> SimDrives {
+        let mut d = SimDrives::default();
+        d.raw_offsets.clone_from(&self.raw_offsets);
+        d.reversed.clone_from(&self.reversed);
+        d.seed = self.seed;
+        d.steppers = self.steppers.clone().unwrap_or_default();
+        d.switches.clone_from(&self.switches);
+        d.truth.clone_from(&self.truth);
+        d
+    }
+}
+
+/// A file removed when dropped.
+struct TempFile(PathBuf);
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// The configuration of the arm `--urdf --base --tip` with the drives `drives`,
+/// written to a temporary file for `chasles-sim --arm`.
+fn arm_file(chain: &ChainArgs, drives: &SimDrives) -> Result<TempFile> {
+    let arm = chain.load()?;
+    let dynamics = match urdf::load_dynamics(&chain.urdf, &chain.base, &chain.tip) {
+        Ok(d) => Some(d),
+        Err(UrdfError::NoInertia { .. }) => None,
+        Err(e) => return Err(urdf_usage(&e).into()),
+    };
+    for w in dynamics.iter().flat_map(|d| &d.warnings) {
+        eprintln!("chasles: warning: {w}");
+    }
+    let inertias = dynamics.as_ref().map(wire_inertias).unwrap_or_default();
+    let model =
+        model_from_chain(&arm.chain).map_err(|e| model_usage(e, chain, &arm.joint_names))?;
+    let dc = emulator::sim_arm_config(&model, &inertias, drives)
+        .map_err(|e| UsageError::new(e.to_string(), e.todo()))?;
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    let path = std::env::temp_dir().join(format!(
+        "chasles-sim-arm-{}-{nanos}.bin",
+        std::process::id()
+    ));
+    let file = TempFile(path);
+    emulator::write_arm_config(&dc, &file.0)
+        .with_context(|| format!("writing the arm's configuration to {}", file.0.display()))?;
+    Ok(file)
 }
 
 /// The emulator options of `--qemu` / `--host` / neither.
@@ -56,10 +168,34 @@ pub fn run(args: &SimArgs) -> Result<()> {
         }
         s => s.map(Duration::from_secs_f64),
     };
+    let drives = args.drives();
+    let chain = match (&args.urdf, &args.base, &args.tip) {
+        (Some(urdf), Some(base), Some(tip)) => Some(ChainArgs {
+            urdf: urdf.clone(),
+            base: base.clone(),
+            tip: tip.clone(),
+        }),
+        _ => None,
+    };
+    let arm = chain.as_ref().map(|c| arm_file(c, &drives)).transpose()?;
     let stop = device::interrupted();
-    let mut opts = emulator_options(args.qemu, args.host);
+    // An arm of its own or physical drives: the host simulator, which takes them.
+    let host = args.host || arm.is_some() || drives.physical() || drives.truth.is_some();
+    let mut opts = emulator_options(args.qemu, host);
     opts.link.clone_from(&args.link);
+    if let Some(f) = &arm {
+        opts.sim_args.push("--arm".into());
+        opts.sim_args.push(f.0.clone().into_os_string());
+    }
+    opts.sim_args.extend(drives.args());
     let mut emu = Emulator::start(&opts)?;
+    // The simulator has read its configuration before announcing its port.
+    drop(arm);
+    if emu.kind() == EmulatorKind::Host {
+        for line in emu.preamble().lines().filter(|l| !l.trim().is_empty()) {
+            eprintln!("{line}");
+        }
+    }
     {
         let mut out = std::io::stdout().lock();
         writeln!(out, "{}", emu.port())?;
