@@ -31,6 +31,9 @@ pub enum JointFault {
     Following,
     /// A drive pin could not be driven.
     Pin,
+    /// The drive cannot take the calibration it was given (another kind of drive, an
+    /// unusable scale).
+    Calibration,
 }
 
 /// A joint failure: which joint, and why. The controller faults with

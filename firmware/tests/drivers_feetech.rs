@@ -280,3 +280,75 @@ fn a_silent_servo_faults_the_controller_with_its_joint() {
     assert_eq!(ctl.fault(), Some(Fault::SensorFault { joint: 4 }));
     assert!(d.uart_mut().inbox.is_empty());
 }
+
+fn sts_cal(zero: i32, reversed: bool) -> chasles_firmware::calibration::Calibration {
+    chasles_firmware::calibration::Calibration::new(
+        chasles_wire::DriveCal {
+            kind: chasles_wire::DriveKind::AbsoluteEncoder,
+            id: 0,
+            counts_per_unit: 4096.0 / std::f32::consts::TAU,
+            counts_per_turn: 4096,
+            reversed,
+            zero,
+        },
+        -1.5,
+        1.5,
+    )
+}
+
+#[test]
+fn a_joint_crossing_the_encoder_wrap_reads_and_moves_continuously() {
+    let k = 4096.0 / std::f32::consts::TAU;
+    let mut d = FeetechBus::new(
+        Bus::new(&[4090]),
+        Delay::default(),
+        [ServoCal::sts3215(1)],
+        BusConfig::default(),
+    );
+    // The zero at raw 4000: raw 4090 is +90 counts, raw 5 (past the wrap) +101.
+    d.set_calibration(&[sts_cal(4000, false)]).unwrap();
+    assert_eq!(
+        d.servos()[0].id,
+        1,
+        "the bus id stays when the setup names none"
+    );
+    let q = d.read_positions().unwrap()[0];
+    assert!((q - 90.0 / k).abs() < 1e-5, "{q}");
+    d.uart_mut().servos[0].raw = 5;
+    let q = d.read_positions().unwrap()[0];
+    assert!((q - 101.0 / k).abs() < 1e-5, "{q}");
+    assert_eq!(d.read_raw().unwrap(), [5]);
+    // Driven at +1 rad/s from raw 4090 across the wrap: the goals are sent wrapped and
+    // every reading follows on from the last.
+    d.uart_mut().servos[0].raw = 4090;
+    let mut last = d.read_positions().unwrap()[0];
+    let mut crossed = false;
+    for _ in 0..100 {
+        d.command_velocities(&[1.0]).unwrap();
+        let q = d.read_positions().unwrap()[0];
+        assert!(q >= last && q - last < 0.01, "{last} -> {q}");
+        last = q;
+        let raw = d.uart_mut().servos[0].raw;
+        assert!((0..4096).contains(&raw), "{raw}");
+        crossed |= raw < 100;
+    }
+    assert!(crossed, "the servo never crossed the wrap");
+    assert!((last - (90.0 / k + 0.1)).abs() < 2e-3, "{last}");
+}
+
+#[test]
+fn a_calibration_the_servo_cannot_take_changes_nothing() {
+    let mut d = bus6([2048; 6], false);
+    let before = *d.servos();
+    let mut cals = [sts_cal(100, true); 6];
+    cals[3].cal.kind = chasles_wire::DriveKind::Stepper;
+    let e = d.set_calibration(&cals).unwrap_err();
+    assert_eq!((e.joint, e.cause), (3, JointFault::Calibration));
+    assert_eq!(*d.servos(), before);
+    // Direct joints keep their servo calibration; the others take theirs.
+    cals[3] = chasles_firmware::calibration::Calibration::default();
+    d.set_calibration(&cals).unwrap();
+    assert_eq!(d.servos()[3], before[3]);
+    assert_eq!((d.servos()[0].zero, d.servos()[0].reversed), (100, true));
+    assert_eq!(d.read_raw().unwrap(), [2048; 6]);
+}

@@ -272,3 +272,90 @@ fn joints_scale_reverse_offset_and_check_the_encoder() {
     let e = j.read_positions().unwrap_err();
     assert_eq!((e.joint, e.cause), (0, JointFault::Following));
 }
+
+fn stepper_cal(
+    counts_per_unit: f32,
+    reversed: bool,
+    zero: i32,
+) -> chasles_firmware::calibration::Calibration {
+    chasles_firmware::calibration::Calibration::new(
+        chasles_wire::DriveCal {
+            kind: chasles_wire::DriveKind::Stepper,
+            id: 0,
+            counts_per_unit,
+            counts_per_turn: 0,
+            reversed,
+            zero,
+        },
+        -2.0,
+        2.0,
+    )
+}
+
+fn plain_axis() -> AxisCal {
+    AxisCal {
+        steps_per_unit: 100.0,
+        reversed: false,
+        zero: 0.0,
+        velocity_limit: 10.0,
+        counts_per_unit: 0.0,
+        max_slip: 0.0,
+    }
+}
+
+#[test]
+fn joints_take_a_stepper_calibration_and_report_the_step_count() {
+    let r = rig(&CFG);
+    let gen = Mutex::new(RefCell::new(r.gen));
+    let mut j = StepperJoints::<_, _, _, NoCounter, 1>::new(&gen, [plain_axis()], [None]).unwrap();
+    // Zero at step −500, reversed, 1000 steps/rad: step 0 is joint −0.5 rad.
+    j.set_calibration(&[stepper_cal(1000.0, true, -500)])
+        .unwrap();
+    assert_eq!(j.calibration()[0].steps_per_unit, 1000.0);
+    assert!((j.read_positions().unwrap()[0] + 0.5).abs() < 1e-6);
+    critical_section::with(|cs| gen.borrow_ref_mut(cs).set_position(0, 100));
+    assert_eq!(j.read_raw().unwrap(), [100]);
+    assert!((j.read_positions().unwrap()[0] + 0.6).abs() < 1e-6);
+    // An absolute encoder's calibration, or a scale beyond the step rate, is refused
+    // and the old one stays.
+    let mut enc = stepper_cal(1000.0, false, 0);
+    enc.cal.kind = chasles_wire::DriveKind::AbsoluteEncoder;
+    let e = j.set_calibration(&[enc]).unwrap_err();
+    assert_eq!((e.joint, e.cause), (0, JointFault::Calibration));
+    let e = j
+        .set_calibration(&[stepper_cal(1e6, false, 0)])
+        .unwrap_err();
+    assert_eq!(e.cause, JointFault::Calibration);
+    assert_eq!(j.calibration()[0].steps_per_unit, 1000.0);
+}
+
+#[test]
+fn home_switches_are_read_from_input_pins_debounced() {
+    use chasles_firmware::drivers::stepper::HomeSwitches;
+    let r = rig(&CFG);
+    let gen = Mutex::new(RefCell::new(r.gen));
+    let j = StepperJoints::<_, _, _, NoCounter, 1>::new(&gen, [plain_axis()], [None]).unwrap();
+    // Active low, two samples: low, low, high, low.
+    let pin = PinMock::new(&[
+        Transaction::get(State::Low),
+        Transaction::get(State::Low),
+        Transaction::get(State::High),
+        Transaction::get(State::Low),
+    ]);
+    let mut s = HomeSwitches::new(j, [Some(pin)], true, 2);
+    assert_eq!(s.home_switches(), 0, "one sample is not enough");
+    assert_eq!(s.home_switches(), 1);
+    assert_eq!(s.home_switches(), 0, "released at once");
+    assert_eq!(s.home_switches(), 0);
+    // The joints behind it are the stepper joints.
+    assert_eq!(s.read_raw().unwrap(), [0]);
+    let [mut p] = s_pins(s);
+    p.as_mut().unwrap().done();
+}
+
+/// The switch pins back from a [`HomeSwitches`] (to check the mock's transactions).
+fn s_pins<J, P, const N: usize>(
+    s: chasles_firmware::drivers::stepper::HomeSwitches<J, P, N>,
+) -> [Option<P>; N] {
+    s.into_parts().1
+}

@@ -99,6 +99,19 @@ pub enum EmulatorError {
         /// What it printed.
         output: String,
     },
+    /// The process exited before it said which port it serves (the host simulator
+    /// exits with code 2 for arguments it refuses, having printed why).
+    #[error("{kind} exited before announcing its port ({status}){}", output_note(.output))]
+    Exited {
+        /// Which emulator.
+        kind: EmulatorKind,
+        /// Its exit code, if it exited (not killed by a signal).
+        code: Option<i32>,
+        /// The exit status, as the OS says it.
+        status: String,
+        /// What it printed.
+        output: String,
+    },
     /// Something else than an emulator's link is at the `link` path; it is left as it is.
     #[error("will not replace {link} by a link to the port: it is {what}, not a link to a pseudo-terminal an emulator made; remove it or choose another path")]
     SymlinkTaken {
@@ -408,14 +421,24 @@ impl Emulator {
                     said.push('\n');
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) if !left.is_zero() => {
-                    if let Ok(Some(st)) = child.try_wait() {
-                        said.push_str(&format!("(exited: {st})"));
-                        return Err(EmulatorError::NoPort {
+                    if let Ok(Some(status)) = child.try_wait() {
+                        return Err(EmulatorError::Exited {
                             kind,
-                            secs: start.elapsed().as_secs_f64(),
+                            code: status.code(),
+                            status: status.to_string(),
                             output: said,
                         });
                     }
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    // Both output streams closed: it has exited (or is about to).
+                    let status = child.wait().ok();
+                    return Err(EmulatorError::Exited {
+                        kind,
+                        code: status.and_then(|s| s.code()),
+                        status: status.map_or_else(|| "gone".to_owned(), |s| s.to_string()),
+                        output: said,
+                    });
                 }
                 Err(_) => {
                     let _ = child.kill();
@@ -688,8 +711,15 @@ impl SimArmError {
     pub fn todo(&self) -> String {
         match self {
             Self::JointCount { .. } => "choose --base and --tip spanning 1 to 8 joints".into(),
-            Self::NoSuchJoint { .. } => "number joints from 1, as q1..".into(),
-            Self::Count { flag, .. } => format!("give {flag} one value per entry, comma-separated"),
+            Self::NoSuchJoint { .. } => "number joints from 1 (q1 is joint 1)".into(),
+            Self::Count { flag, what, .. } => format!(
+                "give {flag} one value per {}, comma-separated",
+                if *what == "joints" {
+                    "joint"
+                } else {
+                    "--steppers joint, in its order"
+                }
+            ),
             Self::Offset { .. } => "give encoder counts in 0..4095".into(),
             Self::EncoderRange { joint, .. } => format!("make it a stepper (--steppers {joint})"),
             Self::NoSwitchDefault { .. } | Self::Switch { .. } => {

@@ -415,30 +415,52 @@ impl JointLimitsFile {
     }
 
     /// The position limits `[lower, upper]` of joint `joint` (limits `lower..upper`
-    /// from the URDF) with the file's `position` put in, narrowing only.
+    /// from the URDF) with the file's `position` put in, narrowing only. `in_f32`:
+    /// compared as the wire model holds them (in `f32`, so that a file repeating the
+    /// URDF's bound is not a widening), and the limit reported as its `f32`.
+    #[allow(clippy::cast_possible_truncation)]
     fn narrowed(
         &self,
         joint: &str,
         position: Option<(f64, f64)>,
         lower: f64,
         upper: f64,
+        in_f32: bool,
     ) -> Result<(f64, f64), JointLimitsError> {
         let Some((min, max)) = position else {
             return Ok((lower, upper));
+        };
+        let round = |x: f64| {
+            if in_f32 {
+                // The shortest decimal of the f32, as the model shows it.
+                (x as f32).to_string().parse().unwrap_or(x)
+            } else {
+                x
+            }
         };
         let widens = |key: &str, value: f64, limit: f64, bound, side| JointLimitsError::Widens {
             source_name: self.source.clone(),
             key: format!("joint_limits.{joint}.{key}"),
             joint: joint.to_owned(),
             value,
-            limit,
+            limit: round(limit),
             bound,
             side,
         };
-        if min < lower {
+        let below = if in_f32 {
+            (min as f32) < (lower as f32)
+        } else {
+            min < lower
+        };
+        if below {
             return Err(widens("min_position", min, lower, "lower", "below"));
         }
-        if max > upper {
+        let above = if in_f32 {
+            (max as f32) > (upper as f32)
+        } else {
+            max > upper
+        };
+        if above {
             return Err(widens("max_position", max, upper, "upper", "above"));
         }
         Ok((min, max))
@@ -461,7 +483,7 @@ impl JointLimitsFile {
             .zip(o)
             .zip(joint_names)
             .map(|((l, o), name)| {
-                let (lower, upper) = self.narrowed(name, o.position, l.lower, l.upper)?;
+                let (lower, upper) = self.narrowed(name, o.position, l.lower, l.upper, false)?;
                 Ok(JointLimits {
                     lower,
                     upper,
@@ -488,12 +510,13 @@ impl JointLimitsFile {
         let o = self.for_joints(joint_names)?;
         let mut positions = Vec::with_capacity(o.len());
         for ((l, o), name) in model.limits.iter().zip(&o).zip(joint_names) {
-            // In f32, as the model holds them: a file that repeats the URDF's bound is
-            // not a widening.
-            let pos = o
-                .position
-                .map(|(a, b)| (f64::from(a as f32), f64::from(b as f32)));
-            positions.push(self.narrowed(name, pos, f64::from(l.lower), f64::from(l.upper))?);
+            positions.push(self.narrowed(
+                name,
+                o.position,
+                f64::from(l.lower),
+                f64::from(l.upper),
+                true,
+            )?);
         }
         for ((l, o), (lower, upper)) in model.limits.iter_mut().zip(o).zip(positions) {
             l.lower = lower as f32;

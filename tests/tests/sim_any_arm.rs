@@ -101,11 +101,25 @@ fn five_real_arms_run_upload_report_and_move() {
         let r = Chasles::new(&up).run().json();
         assert_eq!(r["uploaded"], true, "{}: {r}", a.file);
         assert_eq!(r["dof"].as_u64(), Some(a.dof as u64));
-        // A small move of every joint from where the arm starts.
+        // A small move of every joint from where the arm starts, toward the middle of
+        // its range (the Panda's q6 starts 0.0175 rad above its lower limit).
+        let show = Chasles::on(&port, &["model", "show", "--json"]).run().json();
         let target: Vec<String> = q0
             .iter()
             .enumerate()
-            .map(|(i, q)| format!("{}", q + if i % 2 == 0 { 0.05 } else { -0.05 }))
+            .map(|(i, q)| {
+                let l = &show["limits"][i];
+                let (lo, hi) = (
+                    l["lower"].as_f64().unwrap_or(f64::NEG_INFINITY),
+                    l["upper"].as_f64().unwrap_or(f64::INFINITY),
+                );
+                let mid = if lo.is_finite() && hi.is_finite() {
+                    0.5 * (lo + hi)
+                } else {
+                    0.0
+                };
+                format!("{}", q + if mid < *q { -0.05 } else { 0.05 })
+            })
             .collect();
         let mut mv: Vec<String> = vec!["move".into(), "joints".into()];
         mv.extend(target.iter().cloned());

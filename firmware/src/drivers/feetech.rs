@@ -15,9 +15,16 @@
 //!   positions (kept within [`BusConfig::max_lead`] of the last reading, so a stalled
 //!   servo is not wound up) and sends them in one SYNC WRITE (`0x83`) to the goal
 //!   position (address 42). Servos do not answer a broadcast.
-//! - Joint ↔ raw: `raw = zero + sign · q · counts_per_rad`, per servo ([`ServoCal`]).
-//!   STS servos send 16-bit values low byte first with bit 15 as the sign; SCS servos
-//!   high byte first ([`Series`]).
+//! - Joint ↔ raw: `raw = zero + sign · q · counts_per_rad`, per servo ([`ServoCal`]),
+//!   through the firmware's one raw↔joint mapping ([`Calibration`]): an STS encoder's
+//!   count wraps every 4096 counts, and a joint whose raw range crosses the wrap
+//!   (…, 4095, 0, …) reads continuously in the turn centred on its
+//!   [`ServoCal::centre`]. (A goal across the wrap is sent wrapped: a servo in
+//!   single-turn position mode then turns the long way; such a joint needs the servo's
+//!   own offset register moved, which this driver does not write.) The controller
+//!   installs its joint setups with [`JointIo::set_calibration`]; [`JointIo::read_raw`]
+//!   returns the servos' raw counts. STS servos send 16-bit values low byte first
+//!   with bit 15 as the sign; SCS servos high byte first ([`Series`]).
 //! - On a single-wire bus whose adapter echoes what is sent (`echo`), the echo is read
 //!   back and discarded before the replies.
 //!
@@ -27,7 +34,9 @@
 use embedded_hal::delay::DelayNs;
 use embedded_io::{Read, ReadReady, Write};
 
+use crate::calibration::Calibration;
 use crate::hardware::{JointError, JointFault, JointIo};
+use crate::wire::{DriveCal, DriveKind};
 
 /// Instruction: read registers.
 pub const READ: u8 = 0x02;
@@ -110,6 +119,12 @@ pub struct ServoCal {
     pub min_raw: i32,
     /// Raw goal range the servo accepts.
     pub max_raw: i32,
+    /// Counts per turn of its encoder, where the reading wraps (4096 on an STS3215; 0:
+    /// the count does not wrap).
+    pub counts_per_turn: u32,
+    /// The joint position the raw count is read around (the middle of the joint's
+    /// limits): a reading is taken in the encoder turn centred here.
+    pub centre: f32,
 }
 
 impl ServoCal {
@@ -123,35 +138,69 @@ impl ServoCal {
             counts_per_rad: STS_COUNTS_PER_TURN / core::f32::consts::TAU,
             min_raw: 0,
             max_raw: 4095,
+            counts_per_turn: 4096,
+            centre: 0.0,
         }
     }
 
-    fn sign(&self) -> f32 {
-        if self.reversed {
-            -1.0
-        } else {
-            1.0
+    /// The servo's calibration as the firmware's raw↔joint mapping.
+    #[must_use]
+    pub fn calibration(&self) -> Calibration {
+        Calibration {
+            cal: DriveCal {
+                kind: if self.counts_per_turn >= 2 {
+                    DriveKind::AbsoluteEncoder
+                } else {
+                    // A count that does not wrap is linear, as a stepper's.
+                    DriveKind::Stepper
+                },
+                id: self.id,
+                counts_per_unit: self.counts_per_rad,
+                counts_per_turn: self.counts_per_turn,
+                reversed: self.reversed,
+                zero: self.zero,
+            },
+            centre: self.centre,
         }
     }
 
-    /// Joint position of a raw reading.
+    /// Joint position of a raw reading (across the encoder's wrap, in the turn centred
+    /// on [`centre`](Self::centre)).
     #[must_use]
     pub fn to_joint(&self, raw: i32) -> f32 {
-        #[allow(clippy::cast_precision_loss)]
-        let d = raw.wrapping_sub(self.zero) as f32;
-        self.sign() * d / self.counts_per_rad
+        self.calibration().to_joint(raw)
     }
 
-    /// Raw goal of a joint position (rounded, clamped to the servo's range).
+    /// Raw goal of a joint position (rounded, wrapped into the encoder's turn, clamped
+    /// to the servo's range).
     #[must_use]
     pub fn to_raw(&self, q: f32) -> i32 {
-        let x = self.sign() * q * self.counts_per_rad;
-        let x = if x.is_finite() { x } else { 0.0 };
-        #[allow(clippy::cast_possible_truncation)]
-        let r = self
-            .zero
-            .saturating_add(libm::roundf(x.clamp(-1e9, 1e9)) as i32);
-        r.max(self.min_raw).min(self.max_raw)
+        self.calibration()
+            .to_raw(q)
+            .max(self.min_raw)
+            .min(self.max_raw)
+    }
+
+    /// This servo with the drive calibration `c` (its id when `c` names one, its zero,
+    /// direction, scale, encoder turn and window; the goal range stays), or `None` when
+    /// `c` is not an absolute encoder's usable calibration.
+    #[must_use]
+    pub fn with_calibration(&self, c: &Calibration) -> Option<Self> {
+        let d = &c.cal;
+        let usable = d.kind == DriveKind::AbsoluteEncoder
+            && d.counts_per_unit.is_finite()
+            && d.counts_per_unit > 0.0
+            && d.counts_per_turn >= 2
+            && c.centre.is_finite();
+        usable.then_some(Self {
+            id: if d.id == 0 { self.id } else { d.id },
+            zero: d.zero,
+            reversed: d.reversed,
+            counts_per_rad: d.counts_per_unit,
+            counts_per_turn: d.counts_per_turn,
+            centre: c.centre,
+            ..*self
+        })
     }
 }
 
@@ -456,6 +505,38 @@ where
         self.send(buf.get(..len).unwrap_or(&[]))
     }
 
+    /// Every servo's raw present position, in one SYNC READ.
+    fn sync_read_raw(&mut self) -> Result<[i32; N], JointError> {
+        self.drain()?;
+        let mut buf = [0u8; 2 + 32];
+        let mut params = Params::new(&mut buf);
+        params.push(&[PRESENT_POSITION, 2]);
+        for s in &self.servos {
+            params.push(&[s.id]);
+        }
+        self.broadcast(SYNC_READ, params.bytes())?;
+        let mut raw = [0; N];
+        for (j, out) in raw.iter_mut().enumerate() {
+            let Some(id) = self.servos.get(j).map(|s| s.id) else {
+                continue;
+            };
+            match self.status::<2>(j, id) {
+                Ok(p) => *out = self.cfg.series.decode(p),
+                Err(cause) => {
+                    self.count(j, cause);
+                    return Err(JointError::new(j, cause));
+                }
+            }
+        }
+        Ok(raw)
+    }
+
+    /// The servos' calibrations.
+    #[must_use]
+    pub fn servos(&self) -> &[ServoCal; N] {
+        &self.servos
+    }
+
     /// Switches every servo's torque on or off.
     ///
     /// # Errors
@@ -471,36 +552,39 @@ where
     T: DelayNs,
 {
     fn read_positions(&mut self) -> Result<[f32; N], JointError> {
-        self.drain()?;
-        let mut buf = [0u8; 2 + 32];
-        let mut params = Params::new(&mut buf);
-        params.push(&[PRESENT_POSITION, 2]);
-        for s in &self.servos {
-            params.push(&[s.id]);
-        }
-        self.broadcast(SYNC_READ, params.bytes())?;
+        let raw = self.sync_read_raw()?;
         let mut q = [0.0; N];
-        for j in 0..N {
-            let Some(cal) = self.servos.get(j).copied() else {
-                continue;
-            };
-            match self.status::<2>(j, cal.id) {
-                Ok(p) => {
-                    if let Some(out) = q.get_mut(j) {
-                        *out = cal.to_joint(self.cfg.series.decode(p));
-                    }
-                }
-                Err(cause) => {
-                    self.count(j, cause);
-                    return Err(JointError::new(j, cause));
-                }
-            }
+        for ((out, r), cal) in q.iter_mut().zip(raw).zip(self.servos.iter()) {
+            *out = cal.to_joint(r);
         }
         if self.measured.is_none() {
             self.goal = q;
         }
         self.measured = Some(q);
         Ok(q)
+    }
+
+    /// Each servo takes its joint's calibration; all or none (a joint whose
+    /// calibration is not an absolute encoder's, other than `Direct` which is ignored,
+    /// refuses them all with [`JointFault::Calibration`]). The goals restart from the
+    /// next reading.
+    fn set_calibration(&mut self, cal: &[Calibration; N]) -> Result<(), JointError> {
+        let mut next = self.servos;
+        for (j, (s, c)) in next.iter_mut().zip(cal.iter()).enumerate() {
+            if c.cal.kind == DriveKind::Direct {
+                continue;
+            }
+            *s = s
+                .with_calibration(c)
+                .ok_or(JointError::new(j, JointFault::Calibration))?;
+        }
+        self.servos = next;
+        self.measured = None;
+        Ok(())
+    }
+
+    fn read_raw(&mut self) -> Result<[i32; N], JointError> {
+        self.sync_read_raw()
     }
 
     fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {

@@ -16,14 +16,23 @@
 //! - [`StepperJoints`] is the controller's [`JointIo`]: it converts joint velocities to
 //!   step rates and step counts to joint positions (steps per unit, direction, zero
 //!   offset), optionally reading a quadrature encoder per joint instead of the step
-//!   count and faulting when the two disagree by more than the allowed slip.
+//!   count and faulting when the two disagree by more than the allowed slip. The
+//!   controller installs its joint setups with [`JointIo::set_calibration`] (a
+//!   [`DriveKind::Stepper`] calibration's scale, direction and zero, through the
+//!   firmware's raw↔joint mapping [`Calibration`]); [`JointIo::read_raw`] is the step
+//!   count.
+//! - [`HomeSwitches`] adds home (limit) switches on `embedded_hal::digital::InputPin`s
+//!   to any joints ([`JointIo::home_switches`]), debounced.
 
 use core::cell::RefCell;
 
 use critical_section::Mutex;
-use embedded_hal::digital::{OutputPin, PinState};
+use embedded_hal::digital::{InputPin, OutputPin, PinState};
 
+use crate::calibration::Calibration;
 use crate::hardware::{JointError, JointFault, JointIo};
+use crate::run::Debounce;
+use crate::wire::DriveKind;
 
 /// Q32.32 one step.
 const ONE: i64 = 1 << 32;
@@ -435,6 +444,33 @@ where
     pub fn set_enabled(&mut self, on: bool) {
         critical_section::with(|cs| self.gen.borrow_ref_mut(cs).set_enabled(on));
     }
+
+    /// The joints' calibrations.
+    #[must_use]
+    pub fn calibration(&self) -> &[AxisCal; N] {
+        &self.cal
+    }
+}
+
+impl AxisCal {
+    /// This axis with a stepper's drive calibration `c`: its steps per unit and
+    /// direction, and the joint position at step count 0 that `c`'s zero (the step
+    /// count at joint position 0) gives. The encoder scale, slip and velocity limit
+    /// stay. `None` when `c` is not a stepper's, or its scale is not usable or needs
+    /// more than `max_command_hz` at the velocity limit.
+    #[must_use]
+    pub fn with_calibration(&self, c: &Calibration, max_command_hz: f32) -> Option<Self> {
+        let d = &c.cal;
+        let usable = d.kind == DriveKind::Stepper
+            && Calibration::fits(d, f32::NEG_INFINITY, f32::INFINITY)
+            && self.velocity_limit * d.counts_per_unit <= max_command_hz;
+        usable.then_some(Self {
+            steps_per_unit: d.counts_per_unit,
+            reversed: d.reversed,
+            zero: c.to_joint(0),
+            ..*self
+        })
+    }
 }
 
 fn sign(reversed: bool) -> f32 {
@@ -488,6 +524,32 @@ where
         Ok(q)
     }
 
+    /// Every joint takes its stepper calibration; all or none (a joint given another
+    /// kind than `Stepper`, other than `Direct` which is ignored, or an unusable scale,
+    /// refuses them all with [`JointFault::Calibration`]).
+    fn set_calibration(&mut self, cal: &[Calibration; N]) -> Result<(), JointError> {
+        let max = critical_section::with(|cs| self.gen.borrow_ref(cs).timing().max_command_hz());
+        let mut next = self.cal;
+        for (j, (a, c)) in next.iter_mut().zip(cal.iter()).enumerate() {
+            if c.cal.kind == DriveKind::Direct {
+                continue;
+            }
+            *a = a
+                .with_calibration(c, max)
+                .ok_or(JointError::new(j, JointFault::Calibration))?;
+        }
+        self.cal = next;
+        Ok(())
+    }
+
+    /// The step counts.
+    fn read_raw(&mut self) -> Result<[i32; N], JointError> {
+        Ok(critical_section::with(|cs| {
+            let g = self.gen.borrow_ref(cs);
+            core::array::from_fn(|i| g.position(i))
+        }))
+    }
+
     fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {
         let cal = &self.cal;
         let fault = critical_section::with(|cs| {
@@ -501,5 +563,76 @@ where
             Some(j) => Err(JointError::new(usize::from(j), JointFault::Pin)),
             None => Ok(()),
         }
+    }
+}
+
+/// Home (limit) switches on input pins, added to joints `J` ([`JointIo::home_switches`]):
+/// joint `i`'s switch is `pins[i]` (`None`: it has none), pressed at `active_low`
+/// level low (the usual normally-open switch to ground with a pull-up), debounced over
+/// `samples` consecutive reads (one per tick). A pin that cannot be read counts as
+/// pressed, so a broken switch stops a homing seek rather than letting it run on.
+#[derive(Debug)]
+pub struct HomeSwitches<J, P, const N: usize> {
+    joints: J,
+    pins: [Option<P>; N],
+    active_low: bool,
+    debounce: [Debounce; N],
+}
+
+impl<J, P: InputPin, const N: usize> HomeSwitches<J, P, N> {
+    /// `joints` with switches `pins`.
+    pub fn new(joints: J, pins: [Option<P>; N], active_low: bool, samples: u8) -> Self {
+        Self {
+            joints,
+            pins,
+            active_low,
+            debounce: [Debounce::new(samples); N],
+        }
+    }
+
+    /// The joints.
+    pub fn joints_mut(&mut self) -> &mut J {
+        &mut self.joints
+    }
+
+    /// The joints and the pins, handed back.
+    pub fn into_parts(self) -> (J, [Option<P>; N]) {
+        (self.joints, self.pins)
+    }
+}
+
+impl<J: JointIo<N>, P: InputPin, const N: usize> JointIo<N> for HomeSwitches<J, P, N> {
+    fn read_positions(&mut self) -> Result<[f32; N], JointError> {
+        self.joints.read_positions()
+    }
+    fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {
+        self.joints.command_velocities(velocities)
+    }
+    fn feed_forward_torques(&mut self, tau: &[f32; N]) {
+        self.joints.feed_forward_torques(tau);
+    }
+    fn set_calibration(&mut self, cal: &[Calibration; N]) -> Result<(), JointError> {
+        self.joints.set_calibration(cal)
+    }
+    fn read_raw(&mut self) -> Result<[i32; N], JointError> {
+        self.joints.read_raw()
+    }
+    fn home_switches(&mut self) -> u16 {
+        let active_low = self.active_low;
+        self.pins
+            .iter_mut()
+            .zip(self.debounce.iter_mut())
+            .enumerate()
+            .take(16)
+            .fold(0u16, |bits, (i, (pin, d))| {
+                let pressed = pin
+                    .as_mut()
+                    .is_some_and(|p| p.is_low().map_or(true, |low| low == active_low));
+                if d.sample(pressed) {
+                    bits | (1 << i)
+                } else {
+                    bits
+                }
+            })
     }
 }

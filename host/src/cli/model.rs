@@ -44,7 +44,9 @@ struct UploadArgs {
     chain: ChainArgs,
     /// MoveIt joint_limits.yaml: max_velocity / max_acceleration / max_jerk per joint
     /// name (each used when its has_*_limits is true); the URDF's velocity and the
-    /// defaults (10 rad/s², 100 rad/s³) otherwise.
+    /// defaults (10 rad/s², 100 rad/s³) otherwise. min_position / max_position (with
+    /// has_position_limits: true) narrow the URDF's position limits; a widening one is
+    /// refused.
     #[arg(long, value_name = "FILE")]
     joint_limits: Option<PathBuf>,
     #[command(flatten)]

@@ -6,7 +6,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use chasles_host::client::model_from_chain;
-use chasles_host::emulator::{self, Emulator, EmulatorKind, EmulatorOptions, SimDrives};
+use chasles_host::emulator::{
+    self, Emulator, EmulatorError, EmulatorKind, EmulatorOptions, SimDrives,
+};
 use chasles_host::urdf::{self, UrdfError};
 use clap::Args;
 
@@ -188,7 +190,27 @@ pub fn run(args: &SimArgs) -> Result<()> {
         opts.sim_args.push(f.0.clone().into_os_string());
     }
     opts.sim_args.extend(drives.args());
-    let mut emu = Emulator::start(&opts)?;
+    let mut emu = match Emulator::start(&opts) {
+        Ok(e) => e,
+        // The simulator refused its arguments (ours, passed through): the user's to fix.
+        Err(EmulatorError::Exited {
+            kind: EmulatorKind::Host,
+            code: Some(2),
+            output,
+            ..
+        }) => {
+            let said = output
+                .lines()
+                .find_map(|l| l.strip_prefix("chasles-sim: error: "))
+                .unwrap_or("the simulator refused its arguments");
+            let (what, todo) = said.split_once("; ").unwrap_or((
+                said,
+                "fix the drive options (`chasles sim --help` lists them)",
+            ));
+            return Err(UsageError::new(what, todo).into());
+        }
+        Err(e) => return Err(e.into()),
+    };
     // The simulator has read its configuration before announcing its port.
     drop(arm);
     if emu.kind() == EmulatorKind::Host {
