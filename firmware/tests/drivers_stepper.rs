@@ -349,13 +349,6 @@ fn home_switches_are_read_from_input_pins_debounced() {
     assert_eq!(s.home_switches(), 0);
     // The joints behind it are the stepper joints.
     assert_eq!(s.read_raw().unwrap(), [0]);
-    let [mut p] = s_pins(s);
-    p.as_mut().unwrap().done();
-}
-
-/// The switch pins back from a [`HomeSwitches`] (to check the mock's transactions).
-fn s_pins<J, P, const N: usize>(
-    s: chasles_firmware::drivers::stepper::HomeSwitches<J, P, N>,
-) -> [Option<P>; N] {
-    s.into_parts().1
+    let (_, [p]) = s.into_parts();
+    p.expect("the pin").done();
 }
