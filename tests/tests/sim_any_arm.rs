@@ -103,7 +103,9 @@ fn five_real_arms_run_upload_report_and_move() {
         assert_eq!(r["dof"].as_u64(), Some(a.dof as u64));
         // A small move of every joint from where the arm starts, toward the middle of
         // its range (the Panda's q6 starts 0.0175 rad above its lower limit).
-        let show = Chasles::on(&port, &["model", "show", "--json"]).run().json();
+        let show = Chasles::on(&port, &["model", "show", "--json"])
+            .run()
+            .json();
         let target: Vec<String> = q0
             .iter()
             .enumerate()
@@ -242,23 +244,6 @@ fn truth_after(path: &std::path::Path, t_min: f64) -> Vec<f64> {
     }
 }
 
-/// Whether the controller takes the joint setups of `chasles sim --urdf` (else the
-/// simulator says its drives are read as direct).
-fn setups_served() -> bool {
-    let mut args = vec![
-        "sim".to_string(),
-        "--for".into(),
-        "0.3".into(),
-        "--seed".into(),
-        "1".into(),
-    ];
-    args.extend(chain_args(&ARMS[3]));
-    let r = Chasles::new(&args).run();
-    let err = r.stderr.clone();
-    r.ok();
-    !err.contains("does not serve joint setups")
-}
-
 #[test]
 fn the_true_positions_are_logged_and_follow_an_ideal_arm() {
     let d = scratch("sim-any-arm-truth");
@@ -287,47 +272,62 @@ fn the_true_positions_are_logged_and_follow_an_ideal_arm() {
 }
 
 #[test]
-fn physical_drives_start_and_log_the_truth() {
+fn a_firmware_on_unknown_drives_must_be_calibrated_and_moves_the_arm_as_a_real_one() {
+    use chasles_host::client::Client;
+    use chasles_wire::{Command, Fault, Reply};
     let d = scratch("sim-any-arm-physical");
     let truth = d.join("truth.csv");
     let mut args = chain_args(&ARMS[3]);
+    // Encoders whose zeros are not the nominal 2048, joint 2 counting backwards.
     args.extend([
         "--raw-offsets".into(),
         "100,4000,2048,17,3000".into(),
         "--reversed".into(),
         "2".into(),
-        "--steppers".into(),
-        "5".into(),
         "--truth".into(),
         truth.display().to_string(),
     ]);
     let (bg, port) = sim(&args);
-    assert_eq!(numbers(&state(&port)["positions"]).len(), 5);
-    let q_true = truth_after(&truth, 0.05);
-    assert_eq!(q_true, vec![0.0; 5]);
-    if !setups_served() {
-        // The firmware has not been given its joint setups: its drives are read as
-        // joint units, so a move lands the true arm where the firmware thinks.
-        let mut mv = vec!["move", "joints", "0.2", "-0.3", "0.1", "0.4", "-0.2"];
-        mv.extend(["--port", &port, "--json"]);
-        let m = Chasles::new(&mv).run().json();
-        assert_eq!(m["reached"], true, "{m}");
-        let s = state(&port);
-        let q = truth_after(&truth, s["time_s"].as_f64().unwrap());
-        for (f, t) in numbers(&s["positions"]).iter().zip(&q) {
-            assert!((f - t).abs() < 1e-4, "firmware {f}, true {t}");
+    assert_eq!(truth_after(&truth, 0.05), vec![0.0; 5]);
+    {
+        let mut c = Client::connect(&port).expect("connects");
+        // Nothing is calibrated: no joint is ready, and the raw counts are the truth's.
+        assert_eq!(c.state().unwrap().ready, 0);
+        match c.request(Command::GetRaw).unwrap() {
+            Reply::Raw { counts } => assert_eq!(counts.as_slice(), &[100, 4000, 2048, 17, 3000]),
+            r => panic!("{r:?}"),
+        }
+        // Calibrate at the reference pose (the true zero), drives disabled.
+        c.request(Command::EStop).unwrap();
+        for joint in 0..5 {
+            c.request(Command::CalibrateZero {
+                joint,
+                position: 0.0,
+            })
+            .unwrap_or_else(|e| panic!("CalibrateZero {joint}: {e}"));
+        }
+        c.request(Command::ClearFault {
+            fault: Fault::EStop,
+        })
+        .unwrap();
+        let s = c.state().unwrap();
+        assert_eq!(s.ready, 0b11111, "{s:?}");
+        for q in &s.positions {
+            assert!(q.abs() < 2e-3, "{s:?}");
         }
     }
+    let mut mv = vec!["move", "joints", "0.2", "-0.3", "0.1", "0.4", "-0.2"];
+    mv.extend(["--port", &port, "--json"]);
+    let m = Chasles::new(&mv).run().json();
+    assert_eq!(m["reached"], true, "{m}");
+    let s = state(&port);
+    let q_true = truth_after(&truth, s["time_s"].as_f64().unwrap());
+    // The firmware thinks joint 2 counts forwards: the true joint went the other way.
+    let want = [0.2, 0.3, 0.1, 0.4, -0.2];
+    for (i, (t, w)) in q_true.iter().zip(want).enumerate() {
+        assert!((t - w).abs() < 3e-3, "q{}: true {t}, expected {w}", i + 1);
+    }
     drop(bg);
-}
-
-#[test]
-#[ignore = "passes once the controller serves SetJointSetup (protocol 6)"]
-fn the_joint_setups_reach_the_controller() {
-    assert!(
-        setups_served(),
-        "the controller refused the joint setups of `chasles sim --urdf` as an unknown command"
-    );
 }
 
 #[test]

@@ -45,7 +45,7 @@ fn read_ring_blocking<const N: usize>(ring: &crate::io::IsrRing<N>, buf: &mut [u
 use crate::controller::{Config, Controller};
 use crate::model::{self, DOF};
 use crate::plant::Plant;
-use crate::wire::{Command, DeviceConfig, Model, Refusal};
+use crate::wire::{DeviceConfig, Model, Refusal};
 use crate::Identity;
 use sim_drives::{SimDrives, TrueDrive};
 
@@ -69,9 +69,9 @@ pub enum StartError {
         /// The configuration's (its model's screws).
         got: usize,
     },
-    /// A part of a device configuration was refused by the controller.
+    /// A device configuration (or a part of it) was refused by the controller.
     Refused {
-        /// The command that carried it.
+        /// What was refused.
         command: &'static str,
         /// Why.
         refusal: Refusal,
@@ -143,14 +143,11 @@ pub fn simulated_arm_with(
 /// ([`simulated_arm_from_config`]).
 #[derive(Debug)]
 pub struct ConfiguredArm<const N: usize> {
-    /// The controller: hard limits, model, inertias, gains and (once the controller
-    /// serves them) joint setups of the configuration.
+    /// The controller: hard limits, model, inertias, gains and joint setups of the
+    /// configuration.
     pub controller: Controller<N>,
     /// The drives over the plant (end stops at the hard limits).
     pub drives: SimDrives<N>,
-    /// False when the controller refused the joint setups as an unknown command (a
-    /// firmware that does not serve them yet): its drives stay direct.
-    pub joint_setups_applied: bool,
 }
 
 /// Where a simulated arm of hard limits `[lower, upper]` starts: 0 where 0 is inside
@@ -171,18 +168,18 @@ pub fn start_position(lower: f32, upper: f32) -> f32 {
 /// Any arm of `N` joints from its device configuration `dc`, on drives whose physical
 /// hardware is `truth`: the controller is built on the chain with the configuration's
 /// **hard** limits ([`Controller::try_new`]), with the emulator's missed-tick and
-/// tracking bounds and the configuration's gains; then the configuration's model (when
-/// it narrows the hard limits), the links' inertias and each joint's setup are applied
-/// through [`Controller::handle`], as a host would send them. The plant's end stops
-/// are the hard limits, its motors saturate at twice the fastest velocity limit, and
-/// it starts at [`start_position`] of each joint.
+/// tracking bounds, then the whole configuration — the model within the hard limits,
+/// the links' inertias, each joint's setup, the gains — is installed with
+/// [`Controller::apply_config`], as a board loads its stored record. The plant's end
+/// stops are the hard limits, its motors saturate at twice the fastest velocity limit,
+/// and it starts at [`start_position`] of each joint.
 ///
 /// # Errors
 /// [`StartError::JointCount`] for a configuration of another size;
 /// [`StartError::Model`] when the model with the hard limits is not a valid chain;
-/// [`StartError::Config`] for refused gains; [`StartError::Refused`] naming the part
-/// the controller refused (a refused joint setup as `UnknownCommand` is not an
-/// error: [`ConfiguredArm::joint_setups_applied`] is then false).
+/// [`StartError::Config`] for a refused emulator configuration;
+/// [`StartError::Refused`] with the controller's reason for a configuration it does
+/// not take.
 pub fn simulated_arm_from_config<const N: usize>(
     id: Identity,
     dc: &DeviceConfig,
@@ -205,41 +202,16 @@ pub fn simulated_arm_from_config<const N: usize>(
     let cfg = Config {
         max_missed_ticks: EMULATOR_MAX_MISSED_TICKS,
         tracking_limit: emulator_tracking_limit(base.tracking_limit, a, base.tick_hz),
-        gains: dc.gains,
         ..base
     };
     let dt = 1.0 / f32::from(cfg.tick_hz);
     let mut controller = Controller::try_new(chain, cfg, id).map_err(|_| StartError::Config)?;
-    let refused = |command: &'static str| move |refusal| StartError::Refused { command, refusal };
-    if dc.model != hard {
-        controller
-            .handle(Command::SetModel(dc.model.clone()))
-            .map_err(refused("SetModel"))?;
-    }
-    if !dc.inertias.is_empty() {
-        controller
-            .handle(Command::SetInertias {
-                links: dc.inertias.clone(),
-            })
-            .map_err(refused("SetInertias"))?;
-    }
-    let mut joint_setups_applied = true;
-    for (i, setup) in dc.joints.iter().enumerate() {
-        let joint = u8::try_from(i).unwrap_or(u8::MAX);
-        match controller.handle(Command::SetJointSetup {
-            joint,
-            setup: *setup,
-        }) {
-            Ok(_) => {}
-            Err(Refusal::UnknownCommand) => joint_setups_applied = false,
-            Err(refusal) => {
-                return Err(StartError::Refused {
-                    command: "SetJointSetup",
-                    refusal,
-                })
-            }
-        }
-    }
+    controller
+        .apply_config(dc)
+        .map_err(|refusal| StartError::Refused {
+            command: "configuration",
+            refusal,
+        })?;
     let vmax = lim.iter().fold(0f32, |m, l| m.max(l.velocity));
     let plant = Plant::new(
         lim.map(|l| start_position(l.lower, l.upper)),
@@ -251,7 +223,6 @@ pub fn simulated_arm_from_config<const N: usize>(
     Ok(ConfiguredArm {
         controller,
         drives: SimDrives::new(plant, truth),
-        joint_setups_applied,
     })
 }
 
@@ -356,7 +327,7 @@ mod tests {
         assert!(matches!(
             simulated_arm_from_config::<2>(id, &wide, [TrueDrive::Direct; 2]),
             Err(StartError::Refused {
-                command: "SetModel",
+                command: "configuration",
                 ..
             })
         ));

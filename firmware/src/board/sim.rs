@@ -236,15 +236,6 @@ pub fn run(opts: &Options) -> io::Result<()> {
 fn configured<const N: usize>(dc: &DeviceConfig, opts: &Options) -> io::Result<()> {
     let arm = board::simulated_arm_from_config::<N>(identity(), dc, truth_array(&opts.truth)?)
         .map_err(start_error)?;
-    if !arm.joint_setups_applied {
-        // On stdout, before the port: a launcher reading the announcement sees it in
-        // order.
-        let mut out = io::stdout().lock();
-        writeln!(
-            out,
-            "chasles-sim: note: this controller does not serve joint setups yet; its drives are read as direct (joint units)"
-        )?;
-    }
     serve(arm.controller, arm.drives, opts)
 }
 
