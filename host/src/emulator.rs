@@ -842,7 +842,8 @@ pub fn sim_arm_config(
         } else {
             #[allow(clippy::cast_precision_loss)]
             let turn = ENCODER_COUNTS as f32;
-            if !((l.upper - l.lower) * ENCODER_COUNTS_PER_RAD < turn) {
+            let fits = (l.upper - l.lower) * ENCODER_COUNTS_PER_RAD < turn;
+            if !fits {
                 return Err(SimArmError::EncoderRange {
                     joint: j,
                     lower: l.lower,

@@ -381,7 +381,10 @@ pub fn truth_from(
                 .map(|s| s.homing)
                 .filter(|h| h.method == HomingMethod::LimitSwitch);
             let (switch, toward_upper) = match (&spec.switches, homing) {
-                (Some(s), h) => (s[k], h.is_none_or(|h| h.toward_upper)),
+                (Some(s), h) => (
+                    s.get(k).copied().unwrap_or(f32::NAN),
+                    h.is_none_or(|h| h.toward_upper),
+                ),
                 (None, Some(h)) => (h.switch_position, h.toward_upper),
                 (None, None) => {
                     if !(lower.is_finite() && upper.is_finite()) {
@@ -416,7 +419,7 @@ pub fn truth_from(
             let offset = spec
                 .raw_offsets
                 .as_ref()
-                .map(|o| o[i])
+                .and_then(|o| o.get(i).copied())
                 .or(d_offset)
                 .unwrap_or(2048);
             out.push(TrueDrive::Encoder { offset, reversed });

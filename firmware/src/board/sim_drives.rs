@@ -186,32 +186,31 @@ impl<const N: usize> SimDrives<N> {
     pub fn calibration(&self) -> &[Calibration; N] {
         &self.cal
     }
+}
 
-    /// The firmware reads joint `i` through its calibration, or as joint units.
-    fn reads_raw(&self, i: usize) -> bool {
-        self.truth[i] != TrueDrive::Direct && self.cal[i].cal.kind != DriveKind::Direct
-    }
+/// The firmware reads a joint of hardware `truth` through calibration `cal`, or (a
+/// direct joint, or a direct calibration) as joint units.
+fn reads_raw(truth: &TrueDrive, cal: &Calibration) -> bool {
+    *truth != TrueDrive::Direct && cal.cal.kind != DriveKind::Direct
 }
 
 impl<const N: usize> JointIo<N> for SimDrives<N> {
     fn read_positions(&mut self) -> Result<[f32; N], JointError> {
-        let q = self.plant.positions();
-        let mut out = q;
-        for (i, o) in out.iter_mut().enumerate() {
-            if self.reads_raw(i) {
-                *o = self.cal[i].to_joint(self.truth[i].raw(q[i]));
+        let mut q = self.plant.positions();
+        for ((q, t), c) in q.iter_mut().zip(self.truth.iter()).zip(self.cal.iter()) {
+            if reads_raw(t, c) {
+                *q = c.to_joint(t.raw(*q));
             }
         }
-        Ok(out)
+        Ok(q)
     }
 
     fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {
         let mut v = *velocities;
-        for (i, v) in v.iter_mut().enumerate() {
-            if self.reads_raw(i) {
-                let c = &self.cal[i].cal;
-                let rate = sign(c.reversed) * *v * c.counts_per_unit;
-                *v = self.truth[i].velocity_of_raw_rate(rate);
+        for ((v, t), c) in v.iter_mut().zip(self.truth.iter()).zip(self.cal.iter()) {
+            if reads_raw(t, c) {
+                let rate = sign(c.cal.reversed) * *v * c.cal.counts_per_unit;
+                *v = t.velocity_of_raw_rate(rate);
             }
         }
         self.plant.command_velocities(&v)
