@@ -948,6 +948,50 @@ mod tests {
     }
 
     #[test]
+    fn drive_options_pass_through_as_simulator_arguments() {
+        let none = SimDrives::default();
+        assert!(!none.physical());
+        assert!(none.args().is_empty());
+        let d = SimDrives {
+            raw_offsets: Some(vec![100, 4000]),
+            reversed: Some(vec![2]),
+            seed: Some(9),
+            steppers: vec![1],
+            switches: Some(vec![-0.5]),
+            truth: Some(PathBuf::from("/tmp/t.csv")),
+        };
+        assert!(d.physical());
+        let args: Vec<String> = d
+            .args()
+            .into_iter()
+            .map(|a| a.into_string().unwrap())
+            .collect();
+        assert_eq!(
+            args,
+            [
+                "--raw-offsets",
+                "100,4000",
+                "--reversed",
+                "2",
+                "--seed",
+                "9",
+                "--steppers",
+                "1",
+                "--switches",
+                "-0.5",
+                "--truth",
+                "/tmp/t.csv"
+            ]
+        );
+        // The truth file alone keeps the joints ideal.
+        let t = SimDrives {
+            truth: Some(PathBuf::from("/tmp/t.csv")),
+            ..SimDrives::default()
+        };
+        assert!(!t.physical());
+    }
+
+    #[test]
     fn finds_the_port_in_announcements() {
         assert_eq!(
             port_in("chasles-sim: listening on /dev/pts/7").as_deref(),
