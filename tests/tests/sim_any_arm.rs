@@ -310,10 +310,19 @@ fn a_firmware_on_unknown_drives_must_be_calibrated_and_moves_the_arm_as_a_real_o
             fault: Fault::EStop,
         })
         .unwrap();
-        let s = c.state().unwrap();
-        assert_eq!(s.ready, 0b11111, "{s:?}");
-        for q in &s.positions {
-            assert!(q.abs() < 2e-3, "{s:?}");
+        // The new zeros are read from the next tick on.
+        let start = Instant::now();
+        loop {
+            let s = c.state().unwrap();
+            let at_zero = s.positions.iter().all(|q| q.abs() < 2e-3);
+            if s.ready == 0b11111 && at_zero {
+                break;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(2),
+                "not ready at the reference pose: {s:?}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
         }
     }
     let mut mv = vec!["move", "joints", "0.2", "-0.3", "0.1", "0.4", "-0.2"];
