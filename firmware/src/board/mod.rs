@@ -42,7 +42,7 @@ fn read_ring_blocking<const N: usize>(ring: &crate::io::IsrRing<N>, buf: &mut [u
     ring.pop_into(buf)
 }
 
-use crate::controller::{Config, Controller};
+use crate::controller::{Config, Controller, RecordFault};
 use crate::model::{self, DOF};
 use crate::plant::Plant;
 use crate::wire::{DeviceConfig, Model, Refusal};
@@ -62,7 +62,8 @@ pub enum StartError {
     /// The built-in model (or a device configuration's model with its hard limits) did
     /// not build.
     Model,
-    /// The default configuration (or a device configuration's gains) was refused.
+    /// The default configuration (or a device configuration's gains or record) was
+    /// refused.
     Config,
     /// A device configuration has another number of joints than the controller.
     JointCount {
@@ -206,12 +207,13 @@ pub fn simulated_arm_from_config<const N: usize>(
     };
     let dt = 1.0 / f32::from(cfg.tick_hz);
     let mut controller = Controller::try_new(chain, cfg, id).map_err(|_| StartError::Config)?;
-    controller
-        .apply_config(dc)
-        .map_err(|refusal| StartError::Refused {
+    controller.apply_config(dc).map_err(|e| match e {
+        RecordFault::Refused(refusal) => StartError::Refused {
             command: "configuration",
             refusal,
-        })?;
+        },
+        RecordFault::Record(_) => StartError::Config,
+    })?;
     let vmax = lim.iter().fold(0f32, |m, l| m.max(l.velocity));
     let plant = Plant::new(
         lim.map(|l| start_position(l.lower, l.upper)),

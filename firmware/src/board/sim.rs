@@ -183,7 +183,7 @@ pub const TRUTH_EVERY: u64 = 10;
 fn start_error(e: StartError) -> io::Error {
     io::Error::other(match e {
         StartError::Model => "the arm's model with its hard limits is not a valid chain".into(),
-        StartError::Config => "the arm's gains were refused".into(),
+        StartError::Config => "the arm's configuration was refused (its gains, or a record this firmware does not read)".into(),
         StartError::JointCount { got } => {
             format!("the arm has {got} joints; the simulator runs 1 to {MAX_JOINTS}")
         }
