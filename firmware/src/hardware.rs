@@ -34,6 +34,9 @@ pub enum JointFault {
     Following,
     /// A drive pin could not be driven.
     Pin,
+    /// The drive cannot take the calibration it was given (another kind of drive, an
+    /// unusable scale).
+    Calibration,
 }
 
 /// A joint failure: which joint, and why. The controller faults with
@@ -189,6 +192,15 @@ impl<const N: usize, T: JointIo<N> + ?Sized> JointIo<N> for &mut T {
     }
     fn feed_forward_torques(&mut self, tau: &[f32; N]) {
         (**self).feed_forward_torques(tau);
+    }
+    fn set_calibration(&mut self, cal: &[Calibration; N]) -> Result<(), JointError> {
+        (**self).set_calibration(cal)
+    }
+    fn read_raw(&mut self) -> Result<[i32; N], JointError> {
+        (**self).read_raw()
+    }
+    fn home_switches(&mut self) -> u16 {
+        (**self).home_switches()
     }
 }
 
