@@ -193,7 +193,13 @@ fn a_device_config_round_trips_through_its_record_and_checks_its_format() {
         .collect();
     assert_eq!(
         commands.iter().map(Command::name).collect::<Vec<_>>(),
-        ["SetHardLimits", "SetModel", "SetInertias", "SetJointSetup", "SetGains"]
+        [
+            "SetHardLimits",
+            "SetModel",
+            "SetInertias",
+            "SetJointSetup",
+            "SetGains"
+        ]
     );
     assert_eq!(DeviceConfig::decode(&bytes).unwrap(), cfg);
     assert_eq!(cfg.hash(), CRC32C.checksum(&bytes));

@@ -3,7 +3,7 @@
 //! ```text
 //! chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
 //!             [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
-//!             [--steppers J,J] [--switches P,P] [--truth FILE]
+//!             [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
 //! ```
 //! Prints `chasles-sim: listening on /dev/pts/N`, then runs the 1 kHz loop.
 
@@ -16,7 +16,7 @@ use chasles_firmware::wire::DeviceConfig;
 
 const USAGE: &str = "usage: chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
                    [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
-                   [--steppers J,J] [--switches P,P] [--truth FILE]
+                   [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
 
 Runs the chasles arm controller (built-in UR5-class model, or the arm of a device
 configuration) on simulated joints at 1 kHz and serves its wire protocol on a new
@@ -37,6 +37,10 @@ pseudo-terminal, whose path it prints.
                        configured homing, else 5 % of the range below the upper limit)
   --truth FILE         write the true joint positions as CSV (t,q1..qN) every 10 ticks
                        (10 ms), flushed line by line
+  --flash FILE         the configuration flash (created if absent): boot from the
+                       configuration saved there, or unconfigured (every motion refused
+                       until commissioned and saved); `chasles config save` writes it.
+                       Without it the simulator runs on its built-in configuration.
 
 Without any of the physical-drive options the joints are ideal (read as joint units).
 With any, the joints not named by --steppers are 4096-count absolute encoders.
@@ -116,6 +120,7 @@ fn run() -> Result<ExitCode, Failure> {
             "--steppers" => spec.steppers = list("--steppers", &value("J,J")?, "1,2")?,
             "--switches" => spec.switches = Some(list("--switches", &value("P,P")?, "1.5,0.8")?),
             "--truth" => opts.truth_file = Some(value("FILE")?.into()),
+            "--flash" => opts.flash = Some(value("FILE")?.into()),
             "-h" | "--help" => {
                 print!("{USAGE}");
                 return Ok(ExitCode::SUCCESS);

@@ -175,6 +175,10 @@ pub struct Options {
     /// Write the true joint positions to this CSV file (`t,q1,...,qN`, every
     /// [`TRUTH_EVERY`] ticks, flushed line by line).
     pub truth_file: Option<PathBuf>,
+    /// The configuration flash: this file (created if absent). With it the simulator
+    /// boots as a board does — the stored configuration, or unconfigured — and saves
+    /// there; without it, on its built-in configuration, configured.
+    pub flash: Option<PathBuf>,
 }
 
 /// The true joint positions are written every this many ticks (10 ms at 1 kHz).
@@ -490,6 +494,32 @@ fn serve<const N: usize>(
     mut drives: SimDrives<N>,
     opts: &Options,
 ) -> io::Result<()> {
+    let store = match &opts.flash {
+        Some(path) => {
+            let mut s = crate::storage::file::open_store(path)?;
+            let boot = run::load_configuration(&mut ctl, &mut s);
+            let mut out = io::stdout().lock();
+            match boot {
+                run::Boot::Loaded { hash } => writeln!(
+                    out,
+                    "chasles-sim: configuration {hash:08x} loaded from {}",
+                    path.display()
+                )?,
+                run::Boot::Empty => writeln!(
+                    out,
+                    "chasles-sim: {} holds no configuration: unconfigured (commission it, then `chasles config save`)",
+                    path.display()
+                )?,
+                other => writeln!(
+                    out,
+                    "chasles-sim: the configuration in {} was not installed ({other:?}): unconfigured",
+                    path.display()
+                )?,
+            }
+            Some(s)
+        }
+        None => None,
+    };
     let hz = ctl.config().tick_hz;
     let truth = match &opts.truth_file {
         Some(p) => Some(TruthLog::create(p, N, 1.0 / f64::from(hz.max(1)))?),
@@ -514,6 +544,7 @@ fn serve<const N: usize>(
         started: Instant::now(),
         run_for: opts.run_for,
         truth,
+        store,
     };
     run::run(&mut ctl, &mut drives, &mut pty, &mut clock, &mut host);
     Ok(())
@@ -531,6 +562,8 @@ struct Host {
     run_for: Option<Duration>,
     /// The true positions' log, if asked for.
     truth: Option<TruthLog>,
+    /// The configuration flash (`--flash`).
+    store: Option<crate::storage::ConfigStore<crate::storage::file::FileFlash>>,
 }
 
 impl<const N: usize> Platform<SimDrives<N>> for Host {
@@ -574,6 +607,19 @@ impl<const N: usize> Platform<SimDrives<N>> for Host {
 
     fn keep_running(&mut self) -> bool {
         self.run_for.is_none_or(|d| self.started.elapsed() < d)
+    }
+
+    fn with_storage(
+        &mut self,
+        op: &mut dyn FnMut(&mut dyn crate::hardware::ConfigStorage),
+    ) -> bool {
+        match self.store.as_mut() {
+            Some(s) => {
+                op(s);
+                true
+            }
+            None => false,
+        }
     }
 
     fn lockstep(&self) -> bool {

@@ -92,6 +92,13 @@ pub struct SimArgs {
     /// flushed line by line).
     #[arg(long, value_name = "FILE", conflicts_with = "qemu")]
     truth: Option<PathBuf>,
+    /// The configuration flash: FILE (created if absent). The simulator boots from the
+    /// configuration saved there, or unconfigured (every motion refused until it is
+    /// commissioned and `chasles config save`d), as a board with flash does. Without
+    /// it the simulator runs on its built-in configuration. (The QEMU image's flash is
+    /// `chasles-flash.bin` in QEMU's working directory.)
+    #[arg(long, value_name = "FILE", conflicts_with = "qemu")]
+    flash: Option<PathBuf>,
 }
 
 impl SimArgs {
@@ -182,9 +189,17 @@ pub fn run(args: &SimArgs) -> Result<()> {
     let arm = chain.as_ref().map(|c| arm_file(c, &drives)).transpose()?;
     let stop = device::interrupted();
     // An arm of its own or physical drives: the host simulator, which takes them.
-    let host = args.host || arm.is_some() || drives.physical() || drives.truth.is_some();
+    let host = args.host
+        || arm.is_some()
+        || drives.physical()
+        || drives.truth.is_some()
+        || args.flash.is_some();
     let mut opts = emulator_options(args.qemu, host);
     opts.link.clone_from(&args.link);
+    if let Some(f) = &args.flash {
+        opts.sim_args.push("--flash".into());
+        opts.sim_args.push(f.clone().into_os_string());
+    }
     if let Some(f) = &arm {
         opts.sim_args.push("--arm".into());
         opts.sim_args.push(f.0.clone().into_os_string());
