@@ -62,6 +62,9 @@ pub struct EmulatorOptions {
     /// More arguments for the host simulator (`--arm FILE`, the drive options:
     /// [`SimDrives::args`]); QEMU takes none.
     pub sim_args: Vec<OsString>,
+    /// The emulator's working directory (default: ours). The QEMU image's
+    /// configuration flash is `chasles-flash.bin` there, when that file exists.
+    pub dir: Option<PathBuf>,
 }
 
 /// Why an emulator could not be started.
@@ -388,6 +391,9 @@ impl Emulator {
                 (c, sim.display().to_string())
             }
         };
+        if let Some(d) = &opts.dir {
+            cmd.current_dir(d);
+        }
         cmd.stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());

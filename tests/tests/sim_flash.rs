@@ -133,3 +133,43 @@ fn a_sigkill_in_the_middle_of_a_save_boots_the_old_or_the_new_configuration() {
     println!("SIGKILL during config save: 12 rounds, {kept_old} booted the old configuration, {took_new} the new, 0 other");
     assert_eq!(kept_old + took_new, 12);
 }
+
+/// The Cortex-M image under QEMU with `chasles-flash.bin` in its working directory:
+/// commissioned, saved, QEMU killed, started again on the same file.
+#[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
+fn qemu_a_saved_configuration_survives_a_sigkill_of_qemu() {
+    let dir = scratch("qemu-flash");
+    let flash = dir.join("chasles-flash.bin");
+    std::fs::write(&flash, b"").expect("an empty flash file");
+    let start_qemu = || {
+        let mut o = EmulatorOptions::default();
+        o.kind = Some(EmulatorKind::Qemu);
+        o.qemu_elf = Some(chasles_tests::board::qemu_image());
+        o.dir = Some(dir.clone());
+        o.start_timeout = Some(Duration::from_secs(30));
+        Emulator::start(&o).expect("QEMU starts")
+    };
+    let qemu = start_qemu();
+    let port = qemu.port().to_owned();
+    assert_eq!(status(&port)["configured"], false, "an empty flash");
+    assert_eq!(status(&port)["storage"], true);
+    Chasles::on(&port, &["config", "set", "gains.joint", "4.5"])
+        .run()
+        .ok();
+    let saved = Chasles::on(&port, &["config", "save"]).run().ok();
+    assert!(saved.contains("saved"), "{saved}");
+    let before = show(&port);
+    kill(qemu);
+
+    let qemu = start_qemu();
+    let after = show(qemu.port());
+    assert_eq!(
+        after, before,
+        "config show --json after QEMU was killed and restarted"
+    );
+    let st = status(qemu.port());
+    assert_eq!(st["configured"], true, "{st}");
+    assert_eq!(st["saved"], st["hash"], "{st}");
+    kill(qemu);
+}
