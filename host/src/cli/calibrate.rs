@@ -322,7 +322,16 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
             }
         );
     }
-    let t = client.state()?;
+    // The drives take a new calibration at the next control tick: read after it.
+    let t0 = client.state()?.tick;
+    let mut t = client.state()?;
+    for _ in 0..100 {
+        if t.tick.wrapping_sub(t0) >= 2 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        t = client.state()?;
+    }
     let reads: Vec<String> = js
         .iter()
         .map(|&j| {

@@ -185,7 +185,15 @@ pub fn state_json(info: &Info, t: &Telemetry) -> Value {
         "sigma_min": t.sigma_min.map(nice),
         "last_move": { "id": t.last_move.id, "status": format!("{:?}", t.last_move.status) },
         "counters": t.counters,
+        "configured": info.config.configured,
+        "ready": bits(t.ready, t.positions.len()),
+        "assumed": bits(t.assumed, t.positions.len()),
     })
+}
+
+/// Bit `i` of `mask` for each of `n` joints.
+fn bits(mask: u16, n: usize) -> Vec<bool> {
+    (0..n.min(16)).map(|i| mask & (1 << i) != 0).collect()
 }
 
 fn opt(x: Option<f32>, unit: &str) -> String {
@@ -223,9 +231,23 @@ pub fn state_text(info: &Info, t: &Telemetry) -> String {
         t.last_move.id,
         text::move_status(t.last_move.status)
     );
+    if !info.config.configured {
+        let _ = writeln!(
+            s,
+            "configuration: none in force: every motion is refused (`chasles config`, then `chasles config save`)"
+        );
+    }
     let _ = writeln!(s, "\n  joint   position (rad)   velocity (rad/s)");
     for (i, (q, v)) in t.positions.iter().zip(t.velocities.iter()).enumerate() {
-        let _ = writeln!(s, "  {:<6} {q:>14.6}   {v:>16.6}", names.name(i));
+        let bit = 1u16 << i.min(15);
+        let note = if t.ready & bit == 0 {
+            "   not homed or calibrated"
+        } else if t.assumed & bit != 0 {
+            "   position assumed"
+        } else {
+            ""
+        };
+        let _ = writeln!(s, "  {:<6} {q:>14.6}   {v:>16.6}{note}", names.name(i));
     }
     let (xyz, rpy) = xyz_rpy(&t.tool);
     let _ = writeln!(
