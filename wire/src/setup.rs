@@ -2,8 +2,8 @@
 //! hard limits, each joint's drive calibration and homing, the gains — as one record
 //! ([`DeviceConfig`]) that the firmware keeps in flash and a host backs up and
 //! restores, and as the parts the protocol reads and writes one at a time
-//! ([`Command::SetHardLimits`](crate::Command::SetHardLimits),
-//! [`Command::SetJointSetup`](crate::Command::SetJointSetup), and the model, inertia
+//! ([`Command::SetHardLimits`],
+//! [`Command::SetJointSetup`], and the model, inertia
 //! and gains commands).
 //!
 //! Raw and joint units: a drive reports a raw count `r` (encoder counts, motor
@@ -75,14 +75,14 @@ pub enum HomingMethod {
     /// Nothing to find (a [`DriveKind::Direct`] drive).
     None,
     /// An absolute encoder: ready once its zero is calibrated
-    /// ([`Command::CalibrateZero`](crate::Command::CalibrateZero)), which is kept
+    /// ([`Command::CalibrateZero`]), which is kept
     /// across resets.
     Calibration,
     /// Seek a limit switch at low speed, back off, re-seek slower, set the zero
-    /// ([`Command::Home`](crate::Command::Home)); again after every reset.
+    /// ([`Command::Home`]); again after every reset.
     LimitSwitch,
     /// The operator confirms the arm is at a named pose
-    /// ([`Command::ConfirmPose`](crate::Command::ConfirmPose)), flagged as assumed;
+    /// ([`Command::ConfirmPose`]), flagged as assumed;
     /// again after every reset.
     AssumedPose,
 }
@@ -122,7 +122,7 @@ impl Homing {
     };
 }
 
-/// A joint's drive and homing: what [`Command::SetJointSetup`](crate::Command::SetJointSetup)
+/// A joint's drive and homing: what [`Command::SetJointSetup`]
 /// sets.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointSetup {
