@@ -162,14 +162,50 @@ fn qemu_a_saved_configuration_survives_a_sigkill_of_qemu() {
     let before = show(&port);
     kill(qemu);
 
-    let qemu = start_qemu();
+    let mut qemu = start_qemu();
     let after = show(qemu.port());
     assert_eq!(
         after, before,
         "config show --json after QEMU was killed and restarted"
     );
-    let st = status(qemu.port());
-    assert_eq!(st["configured"], true, "{st}");
-    assert_eq!(st["saved"], st["hash"], "{st}");
+    let mut old = status(qemu.port())["hash"].clone();
+    // Killed at random points of a save (semihosting writes take tens of ms): the next
+    // boot has the old or the new configuration.
+    let mut rng = XorShift32(0xC0FF_EE11);
+    let mut outcomes = (0, 0);
+    for round in 0..4 {
+        let port = qemu.port().to_owned();
+        let st = status(&port);
+        assert_eq!(st["configured"], true, "round {round}: {st}");
+        assert_eq!(st["saved"], st["hash"], "round {round}: {st}");
+        assert!(st["hash"] == old, "round {round}: booted {st}");
+        Chasles::on(&port, &["estop"]).run().ok();
+        let gain = format!("{}", 2.0 + f64::from(round) * 0.125);
+        Chasles::on(&port, &["config", "set", "gains.joint", &gain])
+            .run()
+            .ok();
+        let new = status(&port)["hash"].clone();
+        let save = Chasles::on(&port, &["config", "save"]).spawn();
+        std::thread::sleep(Duration::from_millis(u64::from(rng.next_u32() % 30)));
+        kill(qemu);
+        drop(save);
+        qemu = start_qemu();
+        let st = status(qemu.port());
+        assert_eq!(st["configured"], true, "round {round}: {st}");
+        if st["hash"] == old {
+            outcomes.0 += 1;
+        } else {
+            assert_eq!(
+                st["hash"], new,
+                "round {round}: neither the old nor the new"
+            );
+            outcomes.1 += 1;
+            old = new;
+        }
+    }
+    println!(
+        "SIGKILL of QEMU during config save: 4 rounds, {} booted the old configuration, {} the new",
+        outcomes.0, outcomes.1
+    );
     kill(qemu);
 }
