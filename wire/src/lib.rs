@@ -225,13 +225,7 @@ impl Model {
             .limits()
             .iter()
             .take(MAX_JOINTS)
-            .map(|l| WireJointLimits {
-                lower: cast::<T, f32>(l.lower),
-                upper: cast::<T, f32>(l.upper),
-                velocity: cast::<T, f32>(l.velocity),
-                acceleration: cast::<T, f32>(l.acceleration),
-                jerk: cast::<T, f32>(l.jerk),
-            })
+            .map(WireJointLimits::from_limits)
             .collect();
         Self {
             screws,
@@ -272,6 +266,18 @@ impl Model {
 }
 
 impl WireJointLimits {
+    /// The wire form of a joint's limits (rounded to `f32`).
+    #[must_use]
+    pub fn from_limits<T: Real>(l: &JointLimits<T>) -> Self {
+        Self {
+            lower: cast::<T, f32>(l.lower),
+            upper: cast::<T, f32>(l.upper),
+            velocity: cast::<T, f32>(l.velocity),
+            acceleration: cast::<T, f32>(l.acceleration),
+            jerk: cast::<T, f32>(l.jerk),
+        }
+    }
+
     /// Joint `joint`'s limits as [`Model::to_chain`] takes them: velocity, acceleration
     /// and jerk finite, the last two > 0. Out of line in an MCU image: the per-joint
     /// loop unrolls to calls (a model upload is cold).

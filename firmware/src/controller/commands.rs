@@ -76,19 +76,9 @@ impl<const N: usize> Controller<N> {
             Command::Ping { nonce } => Ok(Reply::Pong { nonce }),
             Command::GetInfo => Ok(Reply::Info(self.info())),
             Command::GetModel => Ok(Reply::Model(Model::from_chain(self.model.chain()))),
-            Command::GetHardLimits => {
-                let mut limits = heapless::Vec::new();
-                for l in self.model.hard_limits() {
-                    let _ = limits.push(chasles_wire::WireJointLimits {
-                        lower: l.lower,
-                        upper: l.upper,
-                        velocity: l.velocity,
-                        acceleration: l.acceleration,
-                        jerk: l.jerk,
-                    });
-                }
-                Ok(Reply::HardLimits { limits })
-            }
+            Command::GetHardLimits => Ok(Reply::HardLimits {
+                limits: self.hard_limits_wire(),
+            }),
             Command::SetHardLimits { limits } => {
                 let hard = super::persist::hard_from_wire::<N>(&limits)?;
                 self.drives_disabled()?;

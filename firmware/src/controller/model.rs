@@ -44,6 +44,18 @@ pub(super) struct ArmModel<const N: usize> {
     joint: JointPConfig<f32>,
 }
 
+/// The rules every joint's limits keep on this firmware, hard or uploaded: a prismatic
+/// joint's position limits finite, acceleration and jerk at or above the floors.
+fn check_floors(l: &JointLimits<f32>, kind: JointKind, joint: u8) -> Result<(), ModelError> {
+    if kind == JointKind::Prismatic && !(l.lower.is_finite() && l.upper.is_finite()) {
+        return Err(ModelError::PositionLimitInfinite { joint });
+    }
+    if !(l.acceleration >= wire::MIN_ACCELERATION && l.jerk >= wire::MIN_JERK) {
+        return Err(ModelError::LimitBelowFloor { joint });
+    }
+    Ok(())
+}
+
 impl<const N: usize> ArmModel<N> {
     /// The model for `chain` with the settings `cfg`, after checking both (see
     /// [`Controller::try_new`](super::Controller::try_new)).
@@ -136,15 +148,10 @@ impl<const N: usize> ArmModel<N> {
     pub(super) fn check_hard(&self, hard: &[JointLimits<f32>; N]) -> Result<(), ModelError> {
         for (i, (l, k)) in hard.iter().zip(self.chain.kinds()).enumerate() {
             let joint = index_u8(i);
-            if *k == JointKind::Prismatic && !(l.lower.is_finite() && l.upper.is_finite()) {
-                return Err(ModelError::PositionLimitInfinite { joint });
-            }
             if !all_finite(&[l.velocity, l.acceleration, l.jerk]) {
                 return Err(ChainError::NonFinite { joint: Some(joint) }.into());
             }
-            if !(l.acceleration >= wire::MIN_ACCELERATION && l.jerk >= wire::MIN_JERK) {
-                return Err(ModelError::LimitBelowFloor { joint });
-            }
+            check_floors(l, *k, joint)?;
         }
         self.chain
             .with_limits(*hard)
@@ -259,12 +266,7 @@ impl<const N: usize> ArmModel<N> {
             .enumerate()
         {
             let joint = index_u8(i);
-            if *k == JointKind::Prismatic && !(l.lower.is_finite() && l.upper.is_finite()) {
-                return Err(ModelError::PositionLimitInfinite { joint });
-            }
-            if !(l.acceleration >= wire::MIN_ACCELERATION && l.jerk >= wire::MIN_JERK) {
-                return Err(ModelError::LimitBelowFloor { joint });
-            }
+            check_floors(l, *k, joint)?;
             let wider = l.lower < h.lower
                 || l.upper > h.upper
                 || l.velocity > h.velocity

@@ -47,24 +47,20 @@ pub(super) fn hard_from_wire<const N: usize>(
     }))
 }
 
-fn hard_to_wire(l: &JointLimits<f32>) -> WireJointLimits {
-    WireJointLimits {
-        lower: l.lower,
-        upper: l.upper,
-        velocity: l.velocity,
-        acceleration: l.acceleration,
-        jerk: l.jerk,
-    }
-}
-
 impl<const N: usize> Controller<N> {
+    /// The hard limits on the wire (`GetHardLimits`, the record).
+    pub(super) fn hard_limits_wire(&self) -> heapless::Vec<WireJointLimits, MAX_JOINTS> {
+        self.model
+            .hard_limits()
+            .iter()
+            .map(WireJointLimits::from_limits)
+            .collect()
+    }
+
     /// The configuration in force as a record (what `SaveConfig` stores).
     #[must_use]
     pub fn config_record(&self) -> DeviceConfig {
-        let mut hard = heapless::Vec::new();
-        for l in self.model.hard_limits() {
-            let _ = hard.push(hard_to_wire(l));
-        }
+        let hard = self.hard_limits_wire();
         let mut joints = heapless::Vec::new();
         for s in self.comm.setups() {
             let _ = joints.push(*s);
@@ -90,10 +86,7 @@ impl<const N: usize> Controller<N> {
     /// [`RecordError::TooLong`] when `buf` is too small.
     #[inline(never)]
     pub fn encode_config(&self, buf: &mut [u8]) -> Result<usize, RecordError> {
-        let mut hard: heapless::Vec<WireJointLimits, MAX_JOINTS> = heapless::Vec::new();
-        for l in self.model.hard_limits() {
-            let _ = hard.push(hard_to_wire(l));
-        }
+        let hard = self.hard_limits_wire();
         let inertias = self
             .model
             .dynamics()
