@@ -20,6 +20,8 @@ pub mod qemu;
 #[cfg(all(feature = "qemu", feature = "nucleo-f446re", target_arch = "arm"))]
 compile_error!("features `qemu` and `nucleo-f446re` are two images: build one at a time");
 #[cfg(feature = "sim")]
+pub mod physics;
+#[cfg(feature = "sim")]
 pub mod sim;
 pub mod sim_drives;
 

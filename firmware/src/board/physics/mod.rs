@@ -1,0 +1,15 @@
+//! The simulator's physical arm: what the firmware drives when the simulator models
+//! mass, gravity and real drives rather than an ideal integrator.
+//!
+//! The arm is one rigid-body system; each joint is moved by one [`Actuator`], the
+//! model of its drive (a bus servo with its own position loop, a stepper, a
+//! current-controlled motor). Every sub-step the arm asks each actuator for the torque
+//! it applies at the joint's true state, then integrates the dynamics.
+
+/// A joint's drive, seen from the joint: the generalised force it applies.
+pub trait Actuator {
+    /// The torque (N·m; N for a prismatic joint) the drive applies to its joint over
+    /// the next sub-step of `dt` seconds, the joint being at true position `q` and
+    /// velocity `qd` (joint units). Called once per sub-step, in time order.
+    fn torque(&mut self, q: f64, qd: f64, dt: f64) -> f64;
+}
