@@ -146,3 +146,26 @@ pub fn bench(root: &Path) -> Result<(), String> {
     c.current_dir(root).arg("python/bench/bench_pinocchio.py");
     run(c, "Python benchmark against Pinocchio")
 }
+
+/// The Python benchmark against Pinocchio, as `cargo xtask performance` runs it: its
+/// printed summary and its `--json` result.
+pub fn bench_figures(root: &Path) -> Result<(String, String), String> {
+    let python = with_package(root, &["pin"])?;
+    let json = root.join("target").join("python-bench.json");
+    let out = Command::new(&python)
+        .current_dir(root)
+        .arg("python/bench/bench_pinocchio.py")
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", python.display()))?;
+    if !out.status.success() {
+        return Err(format!(
+            "Python benchmark against Pinocchio failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    let figures =
+        std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
+    Ok((String::from_utf8_lossy(&out.stdout).into_owned(), figures))
+}
