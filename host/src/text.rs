@@ -67,6 +67,7 @@ pub fn mode(m: Mode) -> &'static str {
         Mode::Stopping => "stopping",
         Mode::Faulted => "faulted",
         Mode::Homing => "homing",
+        Mode::Streaming => "streaming",
     }
 }
 
@@ -82,6 +83,7 @@ pub fn move_status(s: MoveStatus) -> &'static str {
         MoveStatus::Stalled => "stalled",
         MoveStatus::Aborted => "aborted by a fault",
         MoveStatus::Blocked => "blocked by the joint limits",
+        MoveStatus::StreamEnded => "stream ended (no target within its deadline)",
     }
 }
 

@@ -53,7 +53,12 @@ use crate::setup::{ConfigStatus, JointSetup};
 ///   [`Refusal::StaleRetry`] (appended) and never executed again; a model whose
 ///   acceleration or jerk limit is below [`MIN_ACCELERATION`] / [`MIN_JERK`] is refused
 ///   with [`ModelError::LimitBelowFloor`] (appended).
-pub const PROTOCOL_VERSION: u16 = 6;
+/// - 6: commissioning: hard limits, joint setups, the stored configuration, homing and
+///   calibration (commands 21 to 30 and their replies, refusals, mode and fault).
+/// - 7: streamed targets: [`Command::StreamJoints`], [`Command::StreamPose`],
+///   [`Reply::StreamTarget`], [`Mode::Streaming`], [`MoveStatus::StreamEnded`],
+///   [`Refusal::StaleTarget`], [`Refusal::PoseUnreachable`] (all appended).
+pub const PROTOCOL_VERSION: u16 = 7;
 
 /// How long after a request's first copy a host may send a retry of it (same sequence
 /// number, same bytes), in milliseconds. The device keeps each state-changing reply for
@@ -401,12 +406,44 @@ pub enum Command {
     },
     /// The drives' raw readings ([`Reply::Raw`]), for calibration.
     GetRaw,
+    /// Streaming ([`Mode::Streaming`]): follow `target`, the latest of a stream of joint
+    /// targets, on a jerk-limited trajectory re-planned from the commanded state as
+    /// each target arrives (time-optimal to it at rest, within the limits scaled by
+    /// `scale`). A target outside the position limits is clamped to them
+    /// ([`Reply::StreamTarget`] says so). A target whose `stream_seq` is not after the
+    /// latest one taken is refused ([`Refusal::StaleTarget`]) and changes nothing.
+    /// When no target arrives for `deadline_ms`, the arm ramps to a stop and holds
+    /// ([`MoveStatus::StreamEnded`]).
+    StreamJoints {
+        /// Increases with each target of the stream (wrapping).
+        stream_seq: u32,
+        /// One entry per joint.
+        target: JointVec,
+        /// Fractions of the limits.
+        scale: MotionScale,
+        /// Stop when the next target is later than this ([`MIN_STREAM_DEADLINE_MS`]..=[`MAX_JOG_MS`]).
+        deadline_ms: u16,
+    },
+    /// As [`Command::StreamJoints`], with a tool pose solved on the device (IK from the
+    /// commanded configuration). A pose with no solution within the limits is refused
+    /// ([`Refusal::PoseUnreachable`]): the last reachable target stays, the deadline is
+    /// renewed.
+    StreamPose {
+        /// As in [`Command::StreamJoints`].
+        stream_seq: u32,
+        /// `g_d`, tool to base.
+        target: WirePose,
+        /// Fractions of the limits.
+        scale: MotionScale,
+        /// As in [`Command::StreamJoints`].
+        deadline_ms: u16,
+    },
 }
 
 impl Command {
     /// The number of variants: a variant index at or above it is
     /// [`Refusal::UnknownCommand`].
-    pub const COUNT: u32 = 31;
+    pub const COUNT: u32 = 33;
 
     /// True for the read-only queries (ping, info, model, state, gains, FK,
     /// inertias): they change nothing on the device, may be executed any number of
@@ -464,6 +501,8 @@ impl Command {
             Self::CalibrateZero { .. } => "CalibrateZero",
             Self::ConfirmPose { .. } => "ConfirmPose",
             Self::GetRaw => "GetRaw",
+            Self::StreamJoints { .. } => "StreamJoints",
+            Self::StreamPose { .. } => "StreamPose",
         }
     }
 }
@@ -478,8 +517,10 @@ pub const MIN_TELEMETRY_PERIOD: u16 = 1;
 pub const MIN_WATCHDOG_MS: u16 = 20;
 /// Longest allowed watchdog timeout.
 pub const MAX_WATCHDOG_MS: u16 = 10_000;
-/// Longest jog deadline.
+/// Longest jog deadline (and stream deadline).
 pub const MAX_JOG_MS: u16 = 5_000;
+/// Shortest stream deadline ([`Command::StreamJoints`]).
+pub const MIN_STREAM_DEADLINE_MS: u16 = 20;
 
 /// A request: a sequence number chosen by the host, echoed in the [`Response`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -545,6 +586,8 @@ pub enum Mode {
     Faulted,
     /// Homing a joint by its limit switch ([`Command::Home`]).
     Homing,
+    /// Following a stream of targets ([`Command::StreamJoints`], [`Command::StreamPose`]).
+    Streaming,
 }
 
 /// Why the controller faulted.
@@ -686,6 +729,8 @@ pub enum Param {
     SpeedScale,
     /// [`MotionScale::accel`].
     AccelScale,
+    /// A stream's deadline ([`Command::StreamJoints`]).
+    StreamDeadline,
 }
 
 impl Param {
@@ -708,6 +753,7 @@ impl Param {
             Self::OrientationTolerance => "orientation tolerance",
             Self::SpeedScale => "speed fraction",
             Self::AccelScale => "acceleration fraction",
+            Self::StreamDeadline => "stream deadline",
         }
     }
 }
@@ -822,6 +868,15 @@ pub enum Refusal {
         /// The joint (`u8::MAX`: none of them).
         joint: u8,
     },
+    /// A stream target that is not after the latest one taken (a late or repeated
+    /// target): ignored.
+    StaleTarget {
+        /// The latest target's `stream_seq`.
+        latest: u32,
+    },
+    /// A streamed pose with no joint solution within the limits near the commanded
+    /// configuration: the last reachable target is kept.
+    PoseUnreachable,
 }
 
 impl fmt::Display for Refusal {
@@ -864,6 +919,15 @@ impl fmt::Display for Refusal {
             Self::NoStorage => f.write_str("the device has no configuration storage"),
             Self::InvalidSetup { joint } => write!(f, "joint {joint}'s setup is invalid"),
             Self::NoHoming { joint } => write!(f, "joint {joint} has no limit-switch homing"),
+            Self::StaleTarget { latest } => {
+                write!(
+                    f,
+                    "the stream target is not after the latest one ({latest})"
+                )
+            }
+            Self::PoseUnreachable => {
+                f.write_str("the pose has no joint solution within the limits near the arm")
+            }
         }
     }
 }
@@ -924,6 +988,15 @@ pub enum Reply {
         /// One per joint.
         counts: Vec<i32, MAX_JOINTS>,
     },
+    /// To [`Command::StreamJoints`] / [`Command::StreamPose`]: the target was taken.
+    StreamTarget {
+        /// The stream's move id (one per stream, as [`Reply::MoveStarted`]).
+        move_id: u32,
+        /// The planned time to reach it at rest (s).
+        duration: f32,
+        /// Bit per joint: clamped to its position limits.
+        clamped: u16,
+    },
 }
 
 impl Reply {
@@ -944,6 +1017,7 @@ impl Reply {
             Self::HardLimits { .. } => "HardLimits",
             Self::JointSetup(_) => "JointSetup",
             Self::Raw { .. } => "Raw",
+            Self::StreamTarget { .. } => "StreamTarget",
         }
     }
 }
@@ -977,6 +1051,9 @@ pub enum MoveStatus {
     /// Could not continue within the joint limits (a straight line through a
     /// singularity or into a position limit); stopped with a ramp, holding.
     Blocked,
+    /// A stream whose next target did not come within its deadline: stopped with a
+    /// ramp, holding.
+    StreamEnded,
 }
 
 /// A move's id and status.

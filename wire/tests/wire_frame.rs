@@ -181,6 +181,18 @@ fn commands() -> Vec<Command> {
             positions: jv(&[f32::MAX; MAX_JOINTS]),
         },
         Command::GetRaw,
+        Command::StreamJoints {
+            stream_seq: u32::MAX,
+            target: jv(&[f32::MAX; MAX_JOINTS]),
+            scale: MotionScale::FULL,
+            deadline_ms: u16::MAX,
+        },
+        Command::StreamPose {
+            stream_seq: u32::MAX,
+            target: pose(),
+            scale: MotionScale::FULL,
+            deadline_ms: u16::MAX,
+        },
     ]
 }
 
@@ -210,6 +222,11 @@ fn replies() -> Vec<Reply> {
         },
         Reply::Inertias {
             links: inertias(MAX_JOINTS),
+        },
+        Reply::StreamTarget {
+            move_id: u32::MAX,
+            duration: 3.5,
+            clamped: u16::MAX,
         },
     ]
 }
@@ -242,6 +259,8 @@ fn errors() -> Vec<Refusal> {
         },
         Refusal::NotController,
         Refusal::PlanningFailed,
+        Refusal::StaleTarget { latest: u32::MAX },
+        Refusal::PoseUnreachable,
     ]
 }
 

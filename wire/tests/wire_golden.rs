@@ -25,12 +25,87 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_6() {
-    assert_eq!(PROTOCOL_VERSION, 6);
+fn protocol_version_is_7() {
+    assert_eq!(PROTOCOL_VERSION, 7);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
-    assert_eq!(Command::COUNT, 31);
+    assert_eq!(Command::COUNT, 33);
     assert_eq!(CONFIG_FORMAT, 1);
+}
+
+// ----- appended in protocol version 7: streamed targets -----
+
+#[test]
+fn stream_commands_are_variants_31_and_32() {
+    golden(
+        req(Command::StreamJoints {
+            stream_seq: 300,
+            target: heapless::Vec::from_slice(&[1.0, -0.5]).unwrap(),
+            scale: MotionScale {
+                speed: 0.5,
+                accel: 1.0,
+            },
+            deadline_ms: 100,
+        }),
+        &[
+            0x04, 31, 0xAC, 0x02, 0x02, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xBF, 0x00, 0x00,
+            0x00, 0x3F, 0x00, 0x00, 0x80, 0x3F, 0x64,
+        ],
+    );
+    let b = ser(&req(Command::StreamPose {
+        stream_seq: 7,
+        target: WirePose::IDENTITY,
+        scale: MotionScale::FULL,
+        deadline_ms: 50,
+    }));
+    assert_eq!(&b[..3], &[0x04, 32, 0x07]);
+    // 12 pose floats, 2 scale floats, the deadline.
+    assert_eq!(b.len(), 3 + 14 * 4 + 1);
+    assert_eq!(
+        &b[b.len() - 9..],
+        &[0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x80, 0x3F, 50]
+    );
+    assert_eq!(
+        decode::<Request>(&b).unwrap(),
+        req(Command::StreamPose {
+            stream_seq: 7,
+            target: WirePose::IDENTITY,
+            scale: MotionScale::FULL,
+            deadline_ms: 50,
+        })
+    );
+}
+
+#[test]
+fn stream_reply_refusals_mode_status_and_param() {
+    golden(
+        Reply::StreamTarget {
+            move_id: 3,
+            duration: 1.5,
+            clamped: 0x0101,
+        },
+        &[13, 0x03, 0x00, 0x00, 0xC0, 0x3F, 0x81, 0x02],
+    );
+    assert_eq!(
+        Reply::StreamTarget {
+            move_id: 0,
+            duration: 0.0,
+            clamped: 0
+        }
+        .name(),
+        "StreamTarget"
+    );
+    golden(Refusal::StaleTarget { latest: 9 }, &[22, 0x09]);
+    golden(Refusal::PoseUnreachable, &[23]);
+    golden(Mode::Streaming, &[8]);
+    golden(MoveStatus::StreamEnded, &[8]);
+    golden(
+        Refusal::OutOfRange {
+            param: Param::StreamDeadline,
+        },
+        &[6, 15],
+    );
+    assert_eq!(MIN_STREAM_DEADLINE_MS, 20);
 }
 
 // ----- appended in protocol version 6: commissioning, calibration, homing -----

@@ -449,7 +449,10 @@ mod tests {
         assert!(rows.contains("**1.50x**"), "{rows}");
         let slow = ok.replace("\"batch_ratio\": 33.3", "\"batch_ratio\": 2.9");
         assert!(python_rows(&slow).unwrap_err().contains("batch 2.90x"));
-        let heavy = ok.replace("\"single_overhead_ratio\": 1.5", "\"single_overhead_ratio\": 2.1");
+        let heavy = ok.replace(
+            "\"single_overhead_ratio\": 1.5",
+            "\"single_overhead_ratio\": 2.1",
+        );
         assert!(python_rows(&heavy).is_err());
         assert!(python_rows("{}").unwrap_err().contains("no `batch_ratio`"));
     }

@@ -165,7 +165,6 @@ pub fn bench_figures(root: &Path) -> Result<(String, String), String> {
             String::from_utf8_lossy(&out.stderr).trim()
         ));
     }
-    let figures =
-        std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
+    let figures = std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
     Ok((String::from_utf8_lossy(&out.stdout).into_owned(), figures))
 }

@@ -29,6 +29,35 @@ impl<const N: usize> Controller<N> {
         Ok(t)
     }
 
+    /// A stream target: finite, one per joint, clamped to the position limits (bit per
+    /// joint clamped).
+    fn clamped_target(
+        &self,
+        target: &chasles_wire::JointVec,
+    ) -> Result<(Joints<f32, N>, u16), Refusal> {
+        let mut t: Joints<f32, N> = joints_from_wire(target)?;
+        let mut clamped = 0u16;
+        for (j, (x, l)) in t.iter_mut().zip(self.model.limits().iter()).enumerate() {
+            let c = x.max(l.lower).min(l.upper);
+            if c != *x {
+                clamped |= 1 << j;
+                *x = c;
+            }
+        }
+        Ok((t, clamped))
+    }
+
+    /// A stream's scale and deadline, checked; the deadline in ticks.
+    fn stream_deadline(&self, scale: &MotionScale, deadline_ms: u16) -> Result<u32, Refusal> {
+        check_scale(scale)?;
+        in_range(
+            (chasles_wire::MIN_STREAM_DEADLINE_MS..=chasles_wire::MAX_JOG_MS)
+                .contains(&deadline_ms),
+            Param::StreamDeadline,
+        )?;
+        Ok(self.model.ms_to_ticks(deadline_ms))
+    }
+
     /// Whether a move may start: configured, every joint ready, not faulted or busy.
     fn motion_allowed(&self) -> Result<(), Refusal> {
         self.jog_allowed()?;
@@ -275,6 +304,46 @@ impl<const N: usize> Controller<N> {
                 let (m, mut cx) = self.split();
                 let move_id = m.jog(&mut cx, t, frame, until);
                 Ok(Reply::MoveStarted { move_id })
+            }
+            Command::StreamJoints {
+                stream_seq,
+                target,
+                scale,
+                deadline_ms,
+            } => {
+                let deadline = self.stream_deadline(&scale, deadline_ms)?;
+                let (t, clamped) = self.clamped_target(&target)?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, duration) =
+                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
+                Ok(Reply::StreamTarget {
+                    move_id,
+                    duration,
+                    clamped,
+                })
+            }
+            Command::StreamPose {
+                stream_seq,
+                target,
+                scale,
+                deadline_ms,
+            } => {
+                let deadline = self.stream_deadline(&scale, deadline_ms)?;
+                let g = target.to_pose::<f32>()?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let Some(t) = m.stream_pose_solution(&cx, &g) else {
+                    m.renew_stream(&cx, deadline);
+                    return Err(Refusal::PoseUnreachable);
+                };
+                let (move_id, duration) =
+                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
+                Ok(Reply::StreamTarget {
+                    move_id,
+                    duration,
+                    clamped: 0,
+                })
             }
             Command::Stop => {
                 let (m, mut cx) = self.split();

@@ -20,6 +20,7 @@ mod jog;
 mod plan;
 mod state;
 mod stop;
+mod stream;
 
 pub use plan::JOINT_MOVE_HEADROOM;
 
@@ -29,6 +30,7 @@ use super::session::{ChannelSession, Priority};
 use homing::HomingRun;
 use plan::LineMove;
 use state::{reached, AfterStop, Diag, Guarded, State, STOPPED};
+use stream::StreamRun;
 
 /// What a motion step or command works with besides the motion's own state.
 pub(super) struct Ctx<'a, const N: usize> {
@@ -89,6 +91,8 @@ pub(super) struct Motion<const N: usize> {
     /// A joint that finished homing, with the raw count at its switch (taken by the
     /// controller, which sets its zero).
     homed: Option<(usize, i32)>,
+    /// The stream in progress (or the last one).
+    stream: StreamRun<N>,
 }
 
 impl<const N: usize> Motion<N> {
@@ -113,6 +117,7 @@ impl<const N: usize> Motion<N> {
             },
             homing: HomingRun::idle(),
             homed: None,
+            stream: StreamRun::idle(),
         }
     }
 
@@ -297,9 +302,11 @@ impl<const N: usize> Motion<N> {
             }
             State::Faulted { .. } => Ok(()),
             State::Stopping { .. } => Err(Refusal::Busy),
-            State::JointMove { .. } | State::LineMove | State::Jog { .. } | State::Homing => {
-                Err(Refusal::WrongMode { mode: self.mode() })
-            }
+            State::JointMove { .. }
+            | State::LineMove
+            | State::Jog { .. }
+            | State::Homing
+            | State::Stream { .. } => Err(Refusal::WrongMode { mode: self.mode() }),
         }
     }
 
@@ -313,9 +320,11 @@ impl<const N: usize> Motion<N> {
                 ..
             } => Ok(()),
             State::Stopping { .. } => Err(Refusal::Busy),
-            State::JointMove { .. } | State::LineMove | State::Jog { .. } | State::Homing => {
-                Err(Refusal::WrongMode { mode: self.mode() })
-            }
+            State::JointMove { .. }
+            | State::LineMove
+            | State::Jog { .. }
+            | State::Homing
+            | State::Stream { .. } => Err(Refusal::WrongMode { mode: self.mode() }),
         }
     }
 
@@ -454,6 +463,7 @@ impl<const N: usize> Motion<N> {
                 self.fault_with_ramp(cx, Fault::LimitViolation { joint: j });
             }
         }
+        self.check_stream_deadline(cx);
         if let State::Jog {
             until,
             ending: false,
@@ -464,7 +474,10 @@ impl<const N: usize> Motion<N> {
                 self.end_jog(cx);
             }
         }
-        if !matches!(self.state, State::JointMove { .. } | State::LineMove) {
+        if !matches!(
+            self.state,
+            State::JointMove { .. } | State::LineMove | State::Stream { .. }
+        ) {
             self.tracking = None;
         }
         let desired = match self.state {
@@ -493,6 +506,7 @@ impl<const N: usize> Motion<N> {
                 }
             }
             State::JointMove { t, target } => self.joint_move_step(cx, t, target, h),
+            State::Stream { t, target } => self.stream_step(cx, t, target, h),
             State::LineMove => match self.line_move_step(cx, h, elapsed) {
                 Some(v) => v,
                 None => return self.control_failed(cx, h),
@@ -519,7 +533,7 @@ impl<const N: usize> Motion<N> {
         }
         if matches!(self.state, State::Idle) {
             self.reset_reference(cx.q);
-        } else if !matches!(self.state, State::JointMove { .. }) {
+        } else if !matches!(self.state, State::JointMove { .. } | State::Stream { .. }) {
             self.record_free(cx, &g.velocity, h);
         }
         g.velocity
@@ -536,7 +550,54 @@ impl<const N: usize> Motion<N> {
         h: f32,
     ) -> Joints<f32, N> {
         time.advance(h);
+        let (desired, faulted) = self.follow(cx, time, &target, h);
+        if faulted {
+            return desired;
+        }
         let t = time.seconds();
+        let to_go = (target - cx.q).amax();
+        let end = self.traj.duration();
+        if t >= end && to_go <= cx.model.config().joint_tolerance {
+            self.finish_move(cx, MoveStatus::Reached);
+            self.state = State::Hold { target };
+        } else if t >= end + self.settle_time(cx) {
+            self.finish_move(cx, MoveStatus::Stalled);
+            self.state = State::Hold { target };
+        } else {
+            self.state = State::JointMove { t: time, target };
+        }
+        desired
+    }
+
+    /// One tick of a stream: its latest target's trajectory followed as a joint move;
+    /// at the target the arm stays there, streaming, until the next one or the
+    /// deadline.
+    #[inline(never)]
+    fn stream_step(
+        &mut self,
+        cx: &mut Ctx<'_, N>,
+        mut time: MoveTime<f32>,
+        target: Joints<f32, N>,
+        h: f32,
+    ) -> Joints<f32, N> {
+        time.advance(h);
+        let (desired, faulted) = self.follow(cx, time, &target, h);
+        if !faulted {
+            self.state = State::Stream { t: time, target };
+        }
+        desired
+    }
+
+    /// The command that follows the joint trajectory at `time` (its velocity plus P on
+    /// the tracking error), with the commanded state and the tracking error recorded;
+    /// and whether the tracking error faulted (the ramped stop has started).
+    fn follow(
+        &mut self,
+        cx: &mut Ctx<'_, N>,
+        time: MoveTime<f32>,
+        target: &Joints<f32, N>,
+        h: f32,
+    ) -> (Joints<f32, N>, bool) {
         let sample = self.traj.sample(time);
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
@@ -572,7 +633,6 @@ impl<const N: usize> Motion<N> {
             *c = s.state();
         }
         self.tracking = Some(worst);
-        let to_go = (target - cx.q).amax();
         self.diag = Diag {
             joint_error: Some((target - cx.q).norm()),
             ..Diag::default()
@@ -584,19 +644,9 @@ impl<const N: usize> Motion<N> {
                     joint: index_u8(worst_joint),
                 },
             );
-            return desired;
+            return (desired, true);
         }
-        let end = self.traj.duration();
-        if t >= end && to_go <= cx.model.config().joint_tolerance {
-            self.finish_move(cx, MoveStatus::Reached);
-            self.state = State::Hold { target };
-        } else if t >= end + self.settle_time(cx) {
-            self.finish_move(cx, MoveStatus::Stalled);
-            self.state = State::Hold { target };
-        } else {
-            self.state = State::JointMove { t: time, target };
-        }
-        desired
+        (desired, false)
     }
 
     /// How long a move may take to settle inside its tolerance after its trajectory

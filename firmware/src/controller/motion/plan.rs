@@ -111,7 +111,7 @@ impl<const N: usize> Motion<N> {
         scale: &MotionScale,
     ) -> Result<(JointTrajectory<f32, N>, MoveTime<f32>), Refusal> {
         let moving = self.state.moving() || self.state.settling();
-        let start = if let State::JointMove { t, .. } = self.state {
+        let start = if let State::JointMove { t, .. } | State::Stream { t, .. } = self.state {
             // The last command, the reference's mean over the tick, takes the arm to
             // the running reference one tick on: the new move starts there.
             let mut next = t;

@@ -44,6 +44,13 @@ pub(super) enum State<const N: usize> {
     },
     /// Following the controller's straight line (kept outside the state).
     LineMove,
+    /// Following a stream's latest target on the controller's joint trajectory (as a
+    /// joint move; the stream's own state is kept outside).
+    Stream {
+        /// The time into the latest target's trajectory.
+        t: MoveTime<f32>,
+        target: Joints<f32, N>,
+    },
     Jog {
         twist: Twist<f32>,
         frame: ReferenceFrame,
@@ -83,6 +90,7 @@ impl<const N: usize> State<N> {
             Self::Hold { .. } => Mode::Hold,
             Self::JointMove { .. } => Mode::JointMove,
             Self::LineMove => Mode::PoseMove,
+            Self::Stream { .. } => Mode::Streaming,
             Self::Jog { ending: true, .. } => Mode::Stopping,
             Self::Jog { .. } => Mode::Jog,
             Self::Stopping {
@@ -98,7 +106,11 @@ impl<const N: usize> State<N> {
     pub(super) fn moving(&self) -> bool {
         matches!(
             self,
-            Self::JointMove { .. } | Self::LineMove | Self::Jog { .. } | Self::Homing
+            Self::JointMove { .. }
+                | Self::LineMove
+                | Self::Jog { .. }
+                | Self::Homing
+                | Self::Stream { .. }
         )
     }
 

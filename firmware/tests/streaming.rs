@@ -1,0 +1,271 @@
+//! Streamed targets on the controller with the simulated plant, recorded at the control
+//! rate (1 kHz): a 30 Hz stream of a smooth path and of random steps stays within the
+//! velocity, acceleration and jerk limits on every tick and never stops between
+//! targets; a stream that stalls ramps to a stop; targets outside the limits are
+//! clamped; late targets are ignored; poses are solved on the device.
+
+mod rig;
+
+use chasles_core::Joints;
+use chasles_testkit::rng::Rng;
+use chasles_wire::*;
+use core::f32::consts::TAU;
+use rig::*;
+
+/// The control ticks between targets of a 30 Hz stream at 1 kHz.
+const PERIOD: u32 = 33;
+
+fn stream(r: &mut Rig, seq: u32, q: &[f32; DOF]) -> Result<Reply, Refusal> {
+    r.request(Command::StreamJoints {
+        stream_seq: seq,
+        target: jv(q),
+        scale: MotionScale::FULL,
+        deadline_ms: 100,
+    })
+}
+
+/// What a stream run recorded: the commanded velocities every tick, and the measured
+/// positions with the path's own position at the same tick.
+struct Run {
+    rows: Vec<[f32; DOF]>,
+    lag: f32,
+    slowest: f32,
+}
+
+/// Streams `path(t)` at 30 Hz for `seconds` and records every tick.
+fn run_stream(r: &mut Rig, seconds: f32, path: impl Fn(f32) -> [f32; DOF]) -> Run {
+    let mut rows = vec![r.ctl.commanded()];
+    let (mut lag, mut slowest) = (0f32, f32::INFINITY);
+    let ticks = (seconds * 1000.0) as u32;
+    let mut seq = 0u32;
+    for k in 0..ticks {
+        if k % PERIOD == 0 {
+            seq += 1;
+            match stream(r, seq, &path(k as f32 * DT)) {
+                Ok(Reply::StreamTarget { clamped: 0, .. }) => {}
+                other => panic!("target {seq}: {other:?}"),
+            }
+        } else {
+            r.step();
+        }
+        rows.push(r.ctl.commanded());
+        assert_eq!(r.ctl.mode(), Mode::Streaming, "tick {k}");
+        if k > 500 {
+            let p = Joints::from(path(k as f32 * DT));
+            lag = lag.max((p - r.q()).amax());
+            let speed = r.ctl.commanded().iter().fold(0f32, |m, v| m.max(v.abs()));
+            slowest = slowest.min(speed);
+        }
+    }
+    Run { rows, lag, slowest }
+}
+
+fn assert_within_limits(r: &Rig, rows: &[[f32; DOF]]) {
+    let lim = r.ctl.chain().limits();
+    let speed = rows
+        .iter()
+        .flat_map(|v| (0..DOF).map(move |i| v[i].abs() / lim[i].velocity))
+        .fold(0.0, f32::max);
+    let accel = worst_accel_ratio(r, rows);
+    let jerk = worst_jerk_ratio(r, rows);
+    assert!(speed <= 1.01, "speed {speed} of the limit");
+    assert!(accel <= 1.01, "acceleration {accel} of the limit");
+    assert!(jerk <= 1.01, "jerk {jerk} of the limit");
+}
+
+#[test]
+fn a_smooth_30_hz_stream_is_followed_within_the_limits_without_stopping() {
+    let mut r = Rig::new();
+    let mut g = Rng(11);
+    let amp: [f32; DOF] = core::array::from_fn(|_| 0.2 + 0.4 * g.unit() as f32);
+    let freq: [f32; DOF] = core::array::from_fn(|_| 0.2 + 0.3 * g.unit() as f32);
+    let phase: [f32; DOF] = core::array::from_fn(|_| TAU * g.unit() as f32);
+    let path = |t: f32| {
+        let mut d = [0f32; DOF];
+        for i in 0..DOF {
+            d[i] = amp[i] * ((TAU * freq[i] * t + phase[i]).sin() - phase[i].sin());
+        }
+        near_ready(d)
+    };
+    let vmax = (0..DOF)
+        .map(|i| amp[i] * TAU * freq[i])
+        .fold(0f32, f32::max);
+    let run = run_stream(&mut r, 6.0, path);
+    assert_within_limits(&r, &run.rows);
+    // Never stopped between targets: some joint always moves.
+    assert!(run.slowest > 1e-3, "the arm stopped: {}", run.slowest);
+    // The lag behind the path: each target is planned to rest, so the arm runs no
+    // faster than it can brake within its lead on the path: it trails the path by
+    // about its braking distance at the path's speed (v²/2a + v·a/j), plus the path's
+    // travel in the two target periods a target is stale and converged on.
+    let lim = r.ctl.chain().limits();
+    let (a, j) = (0..DOF).fold((f32::INFINITY, f32::INFINITY), |(a, j), i| {
+        (a.min(lim[i].acceleration), j.min(lim[i].jerk))
+    });
+    let bound = vmax * vmax / (2.0 * a) + vmax * a / j + vmax * 2.0 * PERIOD as f32 * DT;
+    eprintln!(
+        "smooth 30 Hz stream: lag {:.4} rad at path speeds up to {vmax:.2} rad/s \
+         (bound {bound:.4} rad)",
+        run.lag
+    );
+    assert!(run.lag < bound, "lag {} rad, bound {bound}", run.lag);
+}
+
+#[test]
+fn a_30_hz_stream_of_random_steps_stays_within_the_limits() {
+    let mut r = Rig::new();
+    let mut g = Rng(5);
+    let steps: Vec<[f32; DOF]> = (0..200)
+        .map(|_| near_ready(core::array::from_fn(|_| 0.6 * (g.unit() as f32 - 0.5))))
+        .collect();
+    let run = run_stream(&mut r, 6.0, |t| steps[(t * 30.0) as usize % steps.len()]);
+    assert_within_limits(&r, &run.rows);
+    assert!(run.slowest > 1e-3, "the arm stopped: {}", run.slowest);
+}
+
+#[test]
+fn a_stalled_stream_ramps_to_a_stop_within_its_deadline_and_the_stopping_time() {
+    let mut r = Rig::new();
+    let far = near_ready([1.5, -0.8, 0.9, 1.0, -1.2, 1.4]);
+    let id = match stream(&mut r, 1, &far) {
+        Ok(Reply::StreamTarget { move_id, .. }) => move_id,
+        other => panic!("{other:?}"),
+    };
+    let mut rows = vec![r.ctl.commanded()];
+    for _ in 0..98 {
+        r.step();
+        rows.push(r.ctl.commanded());
+    }
+    assert_eq!(r.ctl.mode(), Mode::Streaming);
+    let speed = r.ctl.commanded().iter().fold(0f32, |m, v| m.max(v.abs()));
+    assert!(speed > 0.1, "moving when the deadline passes: {speed}");
+    // No target since tick 0: at the 100 ms deadline the stop ramps (the
+    // acceleration limit holds), and the arm holds within the stopping time.
+    let mut stopped = None;
+    for k in 0..2000 {
+        r.step();
+        rows.push(r.ctl.commanded());
+        if r.ctl.commanded().iter().all(|v| v.abs() < 1e-6) && r.ctl.mode() == Mode::Hold {
+            stopped = Some(k);
+            break;
+        }
+    }
+    let stopped = stopped.expect("stopped and holding");
+    assert_eq!(r.finished(id), Some(MoveStatus::StreamEnded));
+    for _ in 0..5 {
+        r.step();
+        rows.push(r.ctl.commanded());
+    }
+    assert_within_limits(&r, &rows);
+    // From speed v under a_max and j_max: about v/a + a/j; 0.6 s is ample at the
+    // UR5-class limits (10 rad/s², 100 rad/s³) from this speed.
+    eprintln!("stream stall: stopped {stopped} ms after the deadline, from {speed:.3} rad/s");
+    assert!(stopped < 600, "{stopped} ticks to stop");
+}
+
+#[test]
+fn targets_outside_the_limits_are_clamped_and_never_passed() {
+    let mut r = Rig::new();
+    let lim = *r.ctl.chain().limits();
+    let mut q = near_ready([0.0; DOF]);
+    q[1] = lim[1].upper + 3.0;
+    match stream(&mut r, 1, &q) {
+        Ok(Reply::StreamTarget { clamped, .. }) => assert_eq!(clamped, 0b10),
+        other => panic!("{other:?}"),
+    }
+    for k in 0..3000 {
+        if k % PERIOD == 0 {
+            let _ = stream(&mut r, 2 + k, &q);
+        } else {
+            r.step();
+        }
+        assert!(
+            r.q()[1] <= lim[1].upper + 1e-4,
+            "past the limit: {}",
+            r.q()[1]
+        );
+    }
+    assert!(
+        (r.q()[1] - lim[1].upper).abs() < 1e-3,
+        "at the clamped target"
+    );
+}
+
+#[test]
+fn a_late_target_is_refused_and_changes_nothing() {
+    let mut r = Rig::new();
+    let a = near_ready([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let b = near_ready([-0.3, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert!(stream(&mut r, 10, &a).is_ok());
+    assert_eq!(
+        stream(&mut r, 9, &b),
+        Err(Refusal::StaleTarget { latest: 10 })
+    );
+    assert_eq!(
+        stream(&mut r, 10, &b),
+        Err(Refusal::StaleTarget { latest: 10 })
+    );
+    for k in 0..1500 {
+        if k % PERIOD == 0 {
+            let _ = stream(&mut r, 11 + k, &a);
+        } else {
+            r.step();
+        }
+    }
+    assert!((r.q() - Joints::from(a)).amax() < 1e-3);
+    // Bad deadlines are refused by name.
+    assert_eq!(
+        r.request(Command::StreamJoints {
+            stream_seq: 99_999,
+            target: jv(&a),
+            scale: MotionScale::FULL,
+            deadline_ms: 5,
+        }),
+        Err(Refusal::OutOfRange {
+            param: Param::StreamDeadline
+        })
+    );
+}
+
+#[test]
+fn streamed_poses_are_solved_on_the_device_and_an_unreachable_one_is_held_off() {
+    let mut r = Rig::new();
+    let goal = near_ready([0.2, -0.1, 0.15, 0.1, -0.1, 0.2]);
+    let pose = |q: [f32; DOF]| WirePose::from_pose(&pose_of(q));
+    let send = |r: &mut Rig, seq: u32, target: WirePose| {
+        r.request(Command::StreamPose {
+            stream_seq: seq,
+            target,
+            scale: MotionScale::FULL,
+            deadline_ms: 100,
+        })
+    };
+    // Ten targets along a small path, then the goal.
+    let mut seq = 0;
+    for k in 0..=10 {
+        let s = k as f32 / 10.0;
+        let q = near_ready([0.2 * s, -0.1 * s, 0.15 * s, 0.1 * s, -0.1 * s, 0.2 * s]);
+        seq += 1;
+        assert!(matches!(
+            send(&mut r, seq, pose(q)),
+            Ok(Reply::StreamTarget { .. })
+        ));
+        r.run(PERIOD - 1);
+    }
+    // Unreachable: 5 m away. Refused; the last target stays and the stream lives on.
+    let mut far = pose(goal);
+    far.translation[0] += 5.0;
+    seq += 1;
+    assert_eq!(send(&mut r, seq, far), Err(Refusal::PoseUnreachable));
+    r.run(60);
+    seq += 1;
+    assert_eq!(send(&mut r, seq, far), Err(Refusal::PoseUnreachable));
+    r.run(60);
+    assert_eq!(r.ctl.mode(), Mode::Streaming);
+    let p = pose_of(r.q().into());
+    let g = pose_of(goal);
+    assert!(
+        (p.translation - g.translation).norm() < 1e-3,
+        "at the last reachable pose"
+    );
+}
