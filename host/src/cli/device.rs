@@ -378,5 +378,6 @@ fn out_of_range_hint(param: chasles_wire::Param) -> &'static str {
         Param::OrientationTolerance => "choose another orientation tolerance (`--tol POS,ORI`)",
         Param::SpeedScale => "give `--speed` a fraction in (0, 1]",
         Param::AccelScale => "give `--accel` a fraction in (0, 1]",
+        Param::StreamDeadline => "give `chasles stream --deadline` 20 to 5000 ms",
     }
 }

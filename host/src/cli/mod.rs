@@ -39,6 +39,7 @@ mod serve;
 mod sim;
 mod state;
 mod stop;
+mod stream;
 
 use std::ffi::OsString;
 use std::io::{self, Write};
@@ -105,6 +106,11 @@ enum Command {
         after_help = "Example:\n  chasles jog --twist 0.02,0,0,0,0,0 --for 1 --frame tool --port /dev/ttyACM0"
     )]
     Jog(jog::JogArgs),
+    /// Stream timestamped joint targets or tool poses (CSV) for the device to follow.
+    #[command(
+        after_help = "Examples:\n  chasles stream targets.csv --port /dev/ttyACM0\n  policy | chasles stream --rate 30 --port /dev/ttyACM0"
+    )]
+    Stream(stream::StreamArgs),
     /// Decelerate to a stop and hold.
     #[command(after_help = "Example:\n  chasles stop --port /dev/ttyACM0")]
     Stop(stop::StopArgs),
@@ -334,6 +340,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Model(args) => model::run(&args),
         Command::Move(args) => r#move::run(&args),
         Command::Jog(args) => jog::run(&args),
+        Command::Stream(args) => stream::run(&args),
         Command::Stop(args) => stop::run(&args),
         Command::Estop(args) => estop::run(&args),
         Command::Clear(args) => clear::run(&args),

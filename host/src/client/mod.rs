@@ -55,6 +55,7 @@ pub mod model;
 mod requests;
 mod session;
 mod stream;
+mod streaming;
 pub mod telemetry;
 mod waiting;
 
@@ -69,6 +70,9 @@ pub use error::{ClientError, Millis};
 pub use model::{chain_from_model, model_difference, model_from_chain};
 pub use requests::{PlannedMove, PoseMove, PosePath};
 pub use stream::Updates;
+pub use streaming::{
+    StreamOptions, StreamReport, TargetOutcome, FIRST_DEADLINE, MIN_DEFAULT_DEADLINE,
+};
 pub use telemetry::{flag_names, ChannelStats, Gap, GapTracker, Update};
 pub use waiting::{pose_errors, MoveOutcome, Seen, WaitOptions};
 

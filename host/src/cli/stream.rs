@@ -1,0 +1,359 @@
+//! `chasles stream`: stream timestamped targets (CSV, from a file or stdin) to the
+//! device, which follows the latest of them on jerk-limited trajectories.
+
+use std::io::Read as _;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use chasles_core::nalgebra::{Quaternion, UnitQuaternion};
+use chasles_host::client::{StreamOptions, StreamReport};
+use chasles_host::text;
+use chasles_wire::{Mode, MotionScale, MoveStatus, WirePose};
+use clap::Args;
+use serde_json::json;
+
+use super::device::{self, DeviceArgs};
+use super::{emit, emit_json, Interrupted, UsageError};
+
+/// Arguments of `chasles stream`.
+#[derive(Debug, Args)]
+pub struct StreamArgs {
+    /// The targets: CSV with a header `t,q1,...,qN` (seconds, joint units) or
+    /// `t,x,y,z,qx,qy,qz,qw` (seconds, metres, a unit quaternion); `-` or nothing
+    /// reads standard input.
+    #[arg(value_name = "FILE")]
+    file: Option<String>,
+    /// Send the rows at this rate instead of at their `t` (the `t` column may then be
+    /// left out).
+    #[arg(long, value_name = "HZ")]
+    rate: Option<f64>,
+    /// The stream's deadline: the device ramps to a stop when the next target is later
+    /// than this [default: three target periods, at least 50 ms].
+    #[arg(long, value_name = "MS")]
+    deadline: Option<u16>,
+    /// Fraction of the velocity limits the stream uses.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f32,
+    /// Fraction of the acceleration limits the stream uses.
+    #[arg(long, default_value_t = 1.0)]
+    accel: f32,
+    #[command(flatten)]
+    device: DeviceArgs,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The targets of a stream file.
+#[derive(Debug, PartialEq)]
+enum Targets {
+    Joints(Vec<(Duration, Vec<f32>)>),
+    Poses(Vec<(Duration, WirePose)>),
+}
+
+impl Targets {
+    fn len(&self) -> usize {
+        match self {
+            Self::Joints(v) => v.len(),
+            Self::Poses(v) => v.len(),
+        }
+    }
+}
+
+fn usage(what: String, hint: &str) -> UsageError {
+    UsageError::new(what, hint)
+}
+
+const HEADER_HINT: &str =
+    "start the CSV with a header `t,q1,...,qN` (joint targets) or `t,x,y,z,qx,qy,qz,qw` (tool poses)";
+
+/// Parses the CSV; `rate` replaces the time column.
+fn parse(text: &str, rate: Option<f64>) -> Result<Targets, UsageError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let Some((_, header)) = lines.next() else {
+        return Err(usage(
+            "the stream has no header and no targets".into(),
+            HEADER_HINT,
+        ));
+    };
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let timed = cols.first() == Some(&"t");
+    if !timed && rate.is_none() {
+        return Err(usage(
+            format!("the header `{header}` has no `t` column"),
+            "give each row a time (`t,...`) or send the rows at a fixed rate with --rate HZ",
+        ));
+    }
+    let values = &cols[usize::from(timed)..];
+    let pose = values == ["x", "y", "z", "qx", "qy", "qz", "qw"];
+    let joints = !values.is_empty()
+        && values
+            .iter()
+            .enumerate()
+            .all(|(i, c)| *c == format!("q{}", i + 1));
+    if !pose && !joints {
+        return Err(usage(
+            format!("the header `{header}` is neither form"),
+            HEADER_HINT,
+        ));
+    }
+    let mut joint_rows = Vec::new();
+    let mut pose_rows = Vec::new();
+    let mut last = Duration::ZERO;
+    for (k, (line, row)) in lines.enumerate() {
+        let v: Vec<f64> = row
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| {
+                usage(
+                    format!("line {line}: `{row}` is not a list of numbers ({e})"),
+                    "give comma-separated numbers, one row per target",
+                )
+            })?;
+        if v.len() != cols.len() {
+            return Err(usage(
+                format!(
+                    "line {line} has {} values, the header {}",
+                    v.len(),
+                    cols.len()
+                ),
+                "give one value per header column",
+            ));
+        }
+        if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+            return Err(usage(
+                format!("line {line}: {bad} is not a finite number"),
+                "give finite values",
+            ));
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let t = match rate {
+            Some(hz) => k as f64 / hz,
+            None => v[0],
+        };
+        let t = Duration::try_from_secs_f64(t).map_err(|_| {
+            usage(
+                format!("line {line}: t = {t} is not a time"),
+                "give t in seconds, from 0",
+            )
+        })?;
+        if t < last {
+            return Err(usage(
+                format!(
+                    "line {line}: t = {:.6} s is before the row above ({:.6} s)",
+                    t.as_secs_f64(),
+                    last.as_secs_f64()
+                ),
+                "sort the rows by time",
+            ));
+        }
+        last = t;
+        let x = &v[usize::from(timed)..];
+        if pose {
+            let q = Quaternion::new(x[6], x[3], x[4], x[5]);
+            let n = q.norm();
+            if (n - 1.0).abs() > 1e-3 {
+                return Err(usage(
+                    format!("line {line}: the quaternion (qx,qy,qz,qw) has norm {n:.6}, not 1"),
+                    "give a unit quaternion",
+                ));
+            }
+            let r = UnitQuaternion::from_quaternion(q).to_rotation_matrix();
+            let m = r.matrix();
+            #[allow(clippy::cast_possible_truncation)]
+            let rotation = core::array::from_fn(|i| core::array::from_fn(|j| m[(i, j)] as f32));
+            #[allow(clippy::cast_possible_truncation)]
+            let translation = [x[0] as f32, x[1] as f32, x[2] as f32];
+            pose_rows.push((
+                t,
+                WirePose {
+                    rotation,
+                    translation,
+                },
+            ));
+        } else {
+            #[allow(clippy::cast_possible_truncation)]
+            joint_rows.push((t, x.iter().map(|a| *a as f32).collect()));
+        }
+    }
+    Ok(if pose {
+        Targets::Poses(pose_rows)
+    } else {
+        Targets::Joints(joint_rows)
+    })
+}
+
+pub fn run(args: &StreamArgs) -> Result<()> {
+    if let Some(hz) = args.rate {
+        if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
+            return Err(usage(
+                format!("--rate {hz} is not a rate"),
+                "give 0 < HZ <= 1000, e.g. --rate 30",
+            )
+            .into());
+        }
+    }
+    for (flag, x) in [("speed", args.speed), ("accel", args.accel)] {
+        if !(x > 0.0 && x <= 1.0) {
+            return Err(usage(
+                format!("--{flag} {x} is not a fraction in (0, 1]"),
+                "give e.g. 0.5",
+            )
+            .into());
+        }
+    }
+    let text = match args.file.as_deref() {
+        None | Some("-") => {
+            let mut s = String::new();
+            std::io::stdin()
+                .read_to_string(&mut s)
+                .context("reading the targets from standard input")?;
+            s
+        }
+        Some(path) => std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?,
+    };
+    let targets = parse(&text, args.rate)?;
+    if targets.len() == 0 {
+        return Err(usage(
+            "the stream has a header but no targets".into(),
+            "add one row per target",
+        )
+        .into());
+    }
+    let opts = StreamOptions {
+        scale: MotionScale {
+            speed: args.speed,
+            accel: args.accel,
+        },
+        deadline: args.deadline.map(|ms| Duration::from_millis(u64::from(ms))),
+    };
+    let mut client = args.device.connect()?;
+    let stop = device::interrupted();
+    let cancelled = || device::was_interrupted(&stop);
+    let started = Instant::now();
+    let report: StreamReport = match targets {
+        Targets::Joints(rows) => {
+            client.stream_joints(rows.into_iter().take_while(|_| !cancelled()), &opts)?
+        }
+        Targets::Poses(rows) => {
+            client.stream_poses(rows.into_iter().take_while(|_| !cancelled()), &opts)?
+        }
+    };
+    if cancelled() {
+        client.stop()?;
+    }
+    // The stream has ended: the device stops at the deadline. Wait for it.
+    let wait_until = Instant::now() + Duration::from_secs(10);
+    let state = loop {
+        let s = client.state()?;
+        if s.mode != Mode::Streaming || Instant::now() > wait_until {
+            break s;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let status = if state.last_move.id == report.move_id {
+        state.last_move.status
+    } else {
+        MoveStatus::None
+    };
+    let seconds = started.elapsed().as_secs_f64();
+    if args.json {
+        emit_json(&json!({
+            "move_id": report.move_id,
+            "sent": report.sent,
+            "clamped": report.clamped,
+            "unreachable": report.unreachable,
+            "stale": report.stale,
+            "worst_late_ms": report.worst_late.as_secs_f64() * 1e3,
+            "span_s": report.span.as_secs_f64(),
+            "status": format!("{status:?}"),
+            "mode": text::mode(state.mode),
+            "positions": device::nice_all(&state.positions),
+            "cancelled": cancelled(),
+        }))?;
+    } else {
+        emit(&format!(
+            "stream #{}: {} targets over {:.2} s ({} clamped to the limits, {} unreachable, {} late), {}; {} after {seconds:.2} s\n",
+            report.move_id,
+            report.sent,
+            report.span.as_secs_f64(),
+            report.clamped,
+            report.unreachable,
+            report.stale,
+            text::move_status(status),
+            text::mode(state.mode),
+        ))?;
+    }
+    if state.mode == Mode::Faulted {
+        anyhow::bail!(
+            "the device faulted during the stream: {:?}; see `chasles state`, then `chasles clear`",
+            state.fault
+        );
+    }
+    if cancelled() {
+        return Err(
+            Interrupted::new(format!("stream #{} stopped by Ctrl-C", report.move_id)).into(),
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_rows_are_read_with_their_times() {
+        let t = parse("t,q1,q2\n0,0.1,0.2\n# a comment\n0.5,0.3,-0.4\n", None).unwrap();
+        assert_eq!(
+            t,
+            Targets::Joints(vec![
+                (Duration::ZERO, vec![0.1, 0.2]),
+                (Duration::from_millis(500), vec![0.3, -0.4]),
+            ])
+        );
+    }
+
+    #[test]
+    fn a_rate_replaces_the_time_column() {
+        let t = parse("q1\n1\n2\n3\n", Some(20.0)).unwrap();
+        let Targets::Joints(rows) = t else { panic!() };
+        assert_eq!(rows[2].0, Duration::from_millis(100));
+        assert!(parse("q1\n1\n", None)
+            .unwrap_err()
+            .to_string()
+            .contains("no `t` column"));
+    }
+
+    #[test]
+    fn pose_rows_become_rotations() {
+        let h = 0.5f64.sqrt();
+        let t = parse(
+            &format!("t,x,y,z,qx,qy,qz,qw\n0,0.4,0.1,0.3,0,0,{h},{h}\n"),
+            None,
+        )
+        .unwrap();
+        let Targets::Poses(rows) = t else { panic!() };
+        let p = rows[0].1;
+        assert_eq!(p.translation, [0.4, 0.1, 0.3]);
+        // 90° about z.
+        assert!((p.rotation[0][1] + 1.0).abs() < 1e-6 && (p.rotation[1][0] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_files_name_the_line_and_the_value() {
+        let e = |s: &str| parse(s, None).unwrap_err().to_string();
+        assert!(e("t,a,b\n").contains("neither form"));
+        assert!(e("t,q1\n0,1,2\n").contains("line 2 has 3 values"));
+        assert!(e("t,q1\n0,x\n").contains("line 2"));
+        assert!(e("t,q1\n1,0\n0.5,0\n").contains("before the row above"));
+        assert!(e("t,q1\n0,inf\n").contains("not a finite number"));
+        assert!(e("t,x,y,z,qx,qy,qz,qw\n0,0,0,0,0,0,0,2\n").contains("norm 2"));
+        assert!(e("").contains("no header"));
+    }
+}

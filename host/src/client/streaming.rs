@@ -1,0 +1,257 @@
+//! Streaming targets: the device follows the latest of a stream of joint targets or
+//! tool poses (`StreamJoints` / `StreamPose`), each sent at its time.
+//!
+//! [`Client::stream_joints`] and [`Client::stream_poses`] take any iterator of
+//! timestamped targets (a file, a channel's receiver, a generator) and send each when
+//! its time comes. Each target carries the stream's deadline: by default three times
+//! the gap since the previous target, at least 50 ms (the first target: 100 ms). When
+//! the iterator ends, no more targets come and the device ramps to a stop once the
+//! deadline has passed ([`MoveStatus::StreamEnded`](chasles_wire::MoveStatus)).
+
+use std::time::{Duration, Instant};
+
+use chasles_wire::{Command, MotionScale, Refusal, Reply, WirePose};
+
+use super::{Channel, Client, ClientError};
+
+/// The shortest deadline the client gives a stream by default.
+pub const MIN_DEFAULT_DEADLINE: Duration = Duration::from_millis(50);
+/// The first target's default deadline (no gap to go by yet).
+pub const FIRST_DEADLINE: Duration = Duration::from_millis(100);
+
+/// How a stream is sent.
+#[derive(Clone, Copy, Debug)]
+pub struct StreamOptions {
+    /// Fractions of the device's limits the stream's trajectories use.
+    pub scale: MotionScale,
+    /// The stream's deadline; `None`: three target gaps, at least
+    /// [`MIN_DEFAULT_DEADLINE`].
+    pub deadline: Option<Duration>,
+}
+
+impl Default for StreamOptions {
+    fn default() -> Self {
+        Self {
+            scale: MotionScale::FULL,
+            deadline: None,
+        }
+    }
+}
+
+/// What one target did on the device.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TargetOutcome {
+    /// Taken: the planned time to reach it, and the joints clamped to their limits
+    /// (bit per joint).
+    Taken {
+        /// The stream's move id.
+        move_id: u32,
+        /// Time to reach the target at rest from the commanded state.
+        duration: f32,
+        /// Bit per joint clamped to its position limits.
+        clamped: u16,
+    },
+    /// A pose with no joint solution within the limits: the last target stays.
+    Unreachable,
+    /// Not after the latest target the device took (a late copy): ignored.
+    Stale,
+}
+
+/// What a stream did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StreamReport {
+    /// The stream's move id (0 when no target was taken).
+    pub move_id: u32,
+    /// Targets sent.
+    pub sent: u32,
+    /// Targets with at least one joint clamped to its limits.
+    pub clamped: u32,
+    /// Pose targets with no solution (the last reachable target held).
+    pub unreachable: u32,
+    /// Targets the device ignored as late.
+    pub stale: u32,
+    /// The latest a target was sent after its time.
+    pub worst_late: Duration,
+    /// Time from the first target to the last.
+    pub span: Duration,
+}
+
+/// One target of a stream.
+enum Target<'a> {
+    Joints(&'a [f32]),
+    Pose(&'a WirePose),
+}
+
+fn deadline_ms(d: Duration) -> u16 {
+    u16::try_from(d.as_millis()).unwrap_or(u16::MAX)
+}
+
+impl<L: Channel> Client<L> {
+    /// Sends one joint target of a stream (`stream_seq` increasing along the stream).
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] (`WrongJointCount`, `NotFinite`, `OutOfRange` for the
+    /// scale or deadline, `Faulted`, `NotHomed`, ..), or see
+    /// [`request`](Self::request). A late target is [`TargetOutcome::Stale`], not an
+    /// error.
+    pub fn stream_target(
+        &mut self,
+        stream_seq: u32,
+        target: &[f32],
+        scale: MotionScale,
+        deadline: Duration,
+    ) -> Result<TargetOutcome, ClientError> {
+        self.send_target(stream_seq, &Target::Joints(target), scale, deadline)
+    }
+
+    /// Sends one pose target of a stream (solved on the device).
+    ///
+    /// # Errors
+    /// As [`stream_target`](Self::stream_target); a pose with no solution is
+    /// [`TargetOutcome::Unreachable`], not an error.
+    pub fn stream_pose(
+        &mut self,
+        stream_seq: u32,
+        target: &WirePose,
+        scale: MotionScale,
+        deadline: Duration,
+    ) -> Result<TargetOutcome, ClientError> {
+        self.send_target(stream_seq, &Target::Pose(target), scale, deadline)
+    }
+
+    fn send_target(
+        &mut self,
+        stream_seq: u32,
+        target: &Target<'_>,
+        scale: MotionScale,
+        deadline: Duration,
+    ) -> Result<TargetOutcome, ClientError> {
+        let deadline_ms = deadline_ms(deadline);
+        let command = match target {
+            Target::Joints(q) => Command::StreamJoints {
+                stream_seq,
+                target: Self::joint_vec(q)?,
+                scale,
+                deadline_ms,
+            },
+            Target::Pose(p) => Command::StreamPose {
+                stream_seq,
+                target: **p,
+                scale,
+                deadline_ms,
+            },
+        };
+        let name = command.name();
+        match self.request(command) {
+            Ok(Reply::StreamTarget {
+                move_id,
+                duration,
+                clamped,
+            }) => Ok(TargetOutcome::Taken {
+                move_id,
+                duration,
+                clamped,
+            }),
+            Ok(r) => Err(self.unexpected(name, &r)),
+            Err(ClientError::Refused {
+                error: Refusal::PoseUnreachable,
+                ..
+            }) => Ok(TargetOutcome::Unreachable),
+            Err(ClientError::Refused {
+                error: Refusal::StaleTarget { .. },
+                ..
+            }) => Ok(TargetOutcome::Stale),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Streams joint targets `(t, q)`, `t` from the stream's start (non-decreasing),
+    /// each sent at its time; returns when the last has been sent (the device then
+    /// ramps to a stop at the deadline).
+    ///
+    /// # Errors
+    /// The first target the device refuses (other than late or unreachable ones), or a
+    /// link error; the device ramps to a stop at the deadline.
+    pub fn stream_joints<I, Q>(
+        &mut self,
+        targets: I,
+        opts: &StreamOptions,
+    ) -> Result<StreamReport, ClientError>
+    where
+        I: IntoIterator<Item = (Duration, Q)>,
+        Q: AsRef<[f32]>,
+    {
+        self.stream_each(targets, opts, |c, seq, q: &Q, scale, d| {
+            c.stream_target(seq, q.as_ref(), scale, d)
+        })
+    }
+
+    /// Streams tool poses `(t, pose)` as [`stream_joints`](Self::stream_joints),
+    /// solved on the device.
+    ///
+    /// # Errors
+    /// As [`stream_joints`](Self::stream_joints).
+    pub fn stream_poses<I>(
+        &mut self,
+        targets: I,
+        opts: &StreamOptions,
+    ) -> Result<StreamReport, ClientError>
+    where
+        I: IntoIterator<Item = (Duration, WirePose)>,
+    {
+        self.stream_each(targets, opts, |c, seq, p: &WirePose, scale, d| {
+            c.stream_pose(seq, p, scale, d)
+        })
+    }
+
+    fn stream_each<I, T>(
+        &mut self,
+        targets: I,
+        opts: &StreamOptions,
+        mut send: impl FnMut(
+            &mut Self,
+            u32,
+            &T,
+            MotionScale,
+            Duration,
+        ) -> Result<TargetOutcome, ClientError>,
+    ) -> Result<StreamReport, ClientError>
+    where
+        I: IntoIterator<Item = (Duration, T)>,
+    {
+        let start = Instant::now();
+        let mut report = StreamReport::default();
+        let mut previous: Option<Duration> = None;
+        let mut seq = 0u32;
+        for (t, target) in targets {
+            let due = start + t;
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            } else {
+                report.worst_late = report.worst_late.max(now - due);
+            }
+            let deadline = opts.deadline.unwrap_or_else(|| match previous {
+                Some(p) => (t.saturating_sub(p) * 3).max(MIN_DEFAULT_DEADLINE),
+                None => FIRST_DEADLINE,
+            });
+            previous = Some(t);
+            seq = seq.wrapping_add(1);
+            report.sent += 1;
+            report.span = t;
+            match send(self, seq, &target, opts.scale, deadline)? {
+                TargetOutcome::Taken {
+                    move_id, clamped, ..
+                } => {
+                    report.move_id = move_id;
+                    if clamped != 0 {
+                        report.clamped += 1;
+                    }
+                }
+                TargetOutcome::Unreachable => report.unreachable += 1,
+                TargetOutcome::Stale => report.stale += 1,
+            }
+        }
+        Ok(report)
+    }
+}
