@@ -163,6 +163,8 @@ fn bus6(raws: [i32; 6], echo: bool) -> FeetechBus<Bus, Delay, 6> {
     b.echo = echo;
     let cfg = BusConfig {
         echo,
+        // Every lost reply is the joint's error here (the tolerance is tested below).
+        max_missed: 0,
         ..BusConfig::default()
     };
     FeetechBus::new(b, Delay::default(), cal(6).try_into().unwrap(), cfg)
@@ -276,7 +278,12 @@ fn a_silent_servo_faults_the_controller_with_its_joint() {
     assert_eq!(ctl.fault(), None);
     assert!((ctl.positions()[1] - model::READY[1]).abs() < 2e-3);
     d.uart_mut().servos[4].silent = true;
+    // Two reads a tick (raw counts, positions), two lost replies tolerated: the third
+    // read, in the second tick, is the joint's error.
     ctl.tick(&mut d, &mut NoChannel, &Clock(5));
+    assert_eq!(ctl.fault(), None);
+    assert_eq!(d.stats(4).no_reply, 2);
+    ctl.tick(&mut d, &mut NoChannel, &Clock(6));
     assert_eq!(ctl.fault(), Some(Fault::SensorFault { joint: 4 }));
     assert!(d.uart_mut().inbox.is_empty());
 }
@@ -351,4 +358,43 @@ fn a_calibration_the_servo_cannot_take_changes_nothing() {
     assert_eq!(d.servos()[3], before[3]);
     assert_eq!((d.servos()[0].zero, d.servos()[0].reversed), (100, true));
     assert_eq!(d.read_raw().unwrap(), [2048; 6]);
+}
+
+/// A lost reply reads as the servo's last good position for `max_missed` reads in a
+/// row, counted; the next is the joint's error. The replies after it are still read.
+#[test]
+fn lost_replies_are_tolerated_up_to_max_missed() {
+    let mut b = Bus::new(&[2048; 6]);
+    b.echo = false;
+    let mut d = FeetechBus::new(
+        b,
+        Delay::default(),
+        cal(6).try_into().unwrap(),
+        BusConfig::default(),
+    );
+    assert_eq!(BusConfig::default().max_missed, 2);
+    assert_eq!(d.read_raw().unwrap(), [2048; 6]);
+    d.uart_mut().servos[2].corrupt = true;
+    for (i, later) in [(1, 2100), (2, 2200)] {
+        d.uart_mut().servos[5].raw = later;
+        let raw = d.read_raw().unwrap();
+        assert_eq!(raw[2], 2048, "the last good reading stands in");
+        assert_eq!(raw[5], later, "the servos after the bad reply are read");
+        assert_eq!(d.stats(2).checksum, i);
+    }
+    let e = d.read_raw().unwrap_err();
+    assert_eq!((e.joint, e.cause), (2, JointFault::Checksum));
+    // A good reply resets the count.
+    d.uart_mut().servos[2].corrupt = false;
+    d.uart_mut().servos[2].raw = 2300;
+    assert_eq!(d.read_raw().unwrap()[2], 2300);
+    d.uart_mut().servos[2].corrupt = true;
+    assert_eq!(d.read_raw().unwrap()[2], 2300);
+    // A silent servo in the middle: its slot holds the next one's reply, which is read.
+    d.uart_mut().servos[2].corrupt = false;
+    d.uart_mut().servos[3].silent = true;
+    d.uart_mut().servos[4].raw = 2400;
+    let raw = d.read_raw().unwrap();
+    assert_eq!((raw[3], raw[4]), (2048, 2400));
+    assert_eq!(d.stats(3).no_reply, 1);
 }

@@ -25,6 +25,10 @@
 //!   installs its joint setups with [`JointIo::set_calibration`]; [`JointIo::read_raw`]
 //!   returns the servos' raw counts. STS servos send 16-bit values low byte first
 //!   with bit 15 as the sign; SCS servos high byte first ([`Series`]).
+//! - A reply lost to line noise (a bad checksum, a missing or misplaced reply) is
+//!   counted in [`ServoStats`] and, for up to [`BusConfig::max_missed`] consecutive
+//!   reads of that servo, answered with its last good reading; one more, or any
+//!   device error, is the joint's error. The replies after a bad one are still read.
 //! - On a single-wire bus whose adapter echoes what is sent (`echo`), the echo is read
 //!   back and discarded before the replies.
 //!
@@ -220,6 +224,11 @@ pub struct BusConfig {
     pub dt: f32,
     /// Most the goal may run ahead of the last reading (rad).
     pub max_lead: f32,
+    /// Consecutive lost replies of one servo (bad checksum, none, malformed) that
+    /// still read as its last good position; the next one is the joint's error. At
+    /// 1 % lost replies, 2 makes a false fault a 10⁻⁶ event per servo and read; a
+    /// silent servo is reported on its third read.
+    pub max_missed: u8,
 }
 
 impl Default for BusConfig {
@@ -231,6 +240,7 @@ impl Default for BusConfig {
             echo: false,
             dt: 1e-3,
             max_lead: 0.2,
+            max_missed: 2,
         }
     }
 }
@@ -263,6 +273,10 @@ pub struct FeetechBus<U, T, const N: usize> {
     measured: Option<[f32; N]>,
     goal: [f32; N],
     stats: [ServoStats; N],
+    /// Each servo's last good raw reading.
+    last_raw: [Option<i32>; N],
+    /// Each servo's consecutive lost replies.
+    missed: [u8; N],
 }
 
 /// A packet's parameters, written into a caller's buffer; bytes past its end are
@@ -336,6 +350,8 @@ where
             measured: None,
             goal: [0.0; N],
             stats: [ServoStats::default(); N],
+            last_raw: [None; N],
+            missed: [0; N],
         }
     }
 
@@ -427,8 +443,8 @@ where
         }
     }
 
-    /// Reads one status packet from servo `id` (joint `j`) with `P` parameter bytes.
-    fn status<const P: usize>(&mut self, j: usize, id: u8) -> Result<[u8; P], JointFault> {
+    /// Reads the 5 header bytes of a status packet (`FF FF id len err`) for joint `j`.
+    fn head(&mut self, j: usize) -> Result<[u8; 5], JointFault> {
         let mut head = [0u8; 5];
         for slot in &mut head {
             *slot = self
@@ -436,14 +452,18 @@ where
                 .map_err(|e| e.cause)?
                 .ok_or(JointFault::NoReply)?;
         }
+        Ok(head)
+    }
+
+    /// The rest of servo `id`'s (joint `j`) status packet with `P` parameter bytes,
+    /// after its header `head`.
+    fn body<const P: usize>(
+        &mut self,
+        j: usize,
+        id: u8,
+        head: [u8; 5],
+    ) -> Result<[u8; P], JointFault> {
         let [h0, h1, rid, len, err] = head;
-        if h0 == 0xFF && h1 == 0xFF && rid != id {
-            // A later servo's reply in this one's slot: this one stayed silent.
-            let later = self.servos.get(j + 1..).unwrap_or(&[]);
-            if later.iter().any(|s| s.id == rid) {
-                return Err(JointFault::NoReply);
-            }
-        }
         if h0 != 0xFF || h1 != 0xFF || rid != id || usize::from(len) != P + 2 {
             return Err(JointFault::Malformed);
         }
@@ -505,6 +525,34 @@ where
         self.send(buf.get(..len).unwrap_or(&[]))
     }
 
+    /// The joint of a later servo (after joint `j`) with bus id `id`.
+    fn later_joint(&self, j: usize, id: u8) -> Option<usize> {
+        self.servos
+            .iter()
+            .enumerate()
+            .skip(j + 1)
+            .find_map(|(k, s)| (s.id == id).then_some(k))
+    }
+
+    /// Joint `j`'s reply was lost (`cause`): counted; its last good reading while
+    /// within [`BusConfig::max_missed`], else its error.
+    fn lost(&mut self, j: usize, cause: JointFault) -> Result<i32, JointError> {
+        self.count(j, cause);
+        let missed = self
+            .missed
+            .get(j)
+            .copied()
+            .unwrap_or(u8::MAX)
+            .saturating_add(1);
+        if let Some(m) = self.missed.get_mut(j) {
+            *m = missed;
+        }
+        match self.last_raw.get(j).copied().flatten() {
+            Some(raw) if missed <= self.cfg.max_missed => Ok(raw),
+            _ => Err(JointError::new(j, cause)),
+        }
+    }
+
     /// Every servo's raw present position, in one SYNC READ.
     fn sync_read_raw(&mut self) -> Result<[i32; N], JointError> {
         self.drain()?;
@@ -516,19 +564,82 @@ where
         }
         self.broadcast(SYNC_READ, params.bytes())?;
         let mut raw = [0; N];
-        for (j, out) in raw.iter_mut().enumerate() {
-            let Some(id) = self.servos.get(j).map(|s| s.id) else {
-                continue;
+        let mut first_error = None;
+        // A header already read for joint `j` (a later servo's reply in an earlier
+        // servo's slot).
+        let mut carried: Option<[u8; 5]> = None;
+        let mut j = 0;
+        while let Some(id) = self.servos.get(j).map(|s| s.id) {
+            let head = match carried.take() {
+                Some(h) => Ok(h),
+                None => self.head(j),
             };
-            match self.status::<2>(j, id) {
-                Ok(p) => *out = self.cfg.series.decode(p),
-                Err(cause) => {
-                    self.count(j, cause);
-                    return Err(JointError::new(j, cause));
+            let reply = match head {
+                Ok(h) => {
+                    let [h0, h1, rid, ..] = h;
+                    match (h0 == 0xFF && h1 == 0xFF && rid != id)
+                        .then(|| self.later_joint(j, rid))
+                        .flatten()
+                    {
+                        // A later servo's reply in this one's slot: this one (and
+                        // any in between) stayed silent; the reply is the later one's.
+                        Some(k) => {
+                            carried = Some(h);
+                            Err((k, JointFault::NoReply))
+                        }
+                        None => self.body::<2>(j, id, h).map_err(|c| (j + 1, c)),
+                    }
                 }
-            }
+                // Nothing more is coming: this one and every later one is lost.
+                Err(c) => Err((N, c)),
+            };
+            let next = match reply {
+                Ok(p) => {
+                    let v = self.cfg.series.decode(p);
+                    if let Some(s) = self.last_raw.get_mut(j) {
+                        *s = Some(v);
+                    }
+                    if let Some(m) = self.missed.get_mut(j) {
+                        *m = 0;
+                    }
+                    if let Some(out) = raw.get_mut(j) {
+                        *out = v;
+                    }
+                    j + 1
+                }
+                Err((_, JointFault::Device(bits))) => {
+                    // The servo answered with its error bits: a condition, not noise.
+                    self.count(j, JointFault::Device(bits));
+                    return Err(JointError::new(j, JointFault::Device(bits)));
+                }
+                Err((resume, cause)) => {
+                    // Framing lost (malformed): the rest of this read is not trusted.
+                    let resume = if cause == JointFault::Malformed {
+                        N
+                    } else {
+                        resume
+                    };
+                    for k in j..resume.min(N) {
+                        match self.lost(k, cause) {
+                            Ok(v) => {
+                                if let Some(out) = raw.get_mut(k) {
+                                    *out = v;
+                                }
+                            }
+                            Err(e) => {
+                                first_error = first_error.or(Some(e));
+                            }
+                        }
+                    }
+                    resume
+                }
+            };
+            j = next;
         }
-        Ok(raw)
+        match first_error {
+            Some(e) => Err(e),
+            None => Ok(raw),
+        }
     }
 
     /// The servos' calibrations.
