@@ -6,6 +6,10 @@
 //! current-controlled motor). Every sub-step the arm asks each actuator for the torque
 //! it applies at the joint's true state, then integrates the dynamics.
 
+pub mod feetech_bus;
+pub mod feetech_servo;
+pub mod stepper_motor;
+
 /// A joint's drive, seen from the joint: the generalised force it applies.
 pub trait Actuator {
     /// The torque (N·m; N for a prismatic joint) the drive applies to its joint over
