@@ -144,7 +144,10 @@ impl ServoArm {
             emu,
             delay,
             core::array::from_fn(|i| ServoCal::sts3215(i as u8 + 1)),
-            BusConfig::default(),
+            BusConfig {
+                echo: params.echo,
+                ..BusConfig::default()
+            },
         );
         // SO-101-like links: 0.01 kg·m², 0.3 N·m of gravity at the horizontal.
         let loads = q0.iter().map(|&q| Load::new(q, 0.01, 0.3, 0.02)).collect();
@@ -245,6 +248,38 @@ fn one_percent_corrupted_replies_for_a_minute_fault_nothing_and_are_all_counted(
         worst_error * COUNTS_PER_RAD,
         mean_bus / 1000,
         worst_bus / 1000
+    );
+}
+
+/// On a single-wire adapter that echoes what is sent, the driver reads its own bytes
+/// back first: the same traffic, no fault, every corrupted reply counted.
+#[test]
+fn an_echoing_bus_reads_the_same() {
+    let mut arm = ServoArm::new(BusParams {
+        corruption: 0.01,
+        seed: 3,
+        echo: true,
+        ..BusParams::default()
+    });
+    let mut b = model::READY;
+    b[0] += 0.3;
+    arm.link.move_to(&b);
+    for t in 0..3000 {
+        arm.step();
+        assert_eq!(fault_of(&arm.ctl), None, "faulted at tick {t}");
+    }
+    let mut corrupted = 0;
+    for j in 0..DOF {
+        let emu = arm.bus.uart_mut().stats(j as u8 + 1);
+        assert_eq!(arm.bus.stats(j).checksum, emu.corrupted);
+        corrupted += emu.corrupted;
+    }
+    assert!(corrupted > 0);
+    assert!(
+        (arm.loads[0].q - f64::from(b[0])).abs() < 3.0 / COUNTS_PER_RAD,
+        "joint 0 at {} for {}",
+        arm.loads[0].q,
+        b[0]
     );
 }
 

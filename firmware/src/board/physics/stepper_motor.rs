@@ -331,6 +331,68 @@ impl Actuator for StepperMotor {
     }
 }
 
+/// `N` motors on one enable line: what a simulator board builds for a stepper arm.
+/// The motors go to the arm as its joints' actuators, the pins to the real
+/// `StepGenerator<StepPin, DirPin, EnablePin, N>`, the encoders (if any) to
+/// `StepperJoints`.
+#[derive(Debug)]
+pub struct StepperArm<const N: usize> {
+    /// The motors, joint by joint.
+    pub motors: [StepperMotor; N],
+    /// Their shared enable line.
+    pub line: EnableLine,
+}
+
+impl<const N: usize> StepperArm<N> {
+    /// Motors `params` with their joints at `q0`, the enable line active low when
+    /// `enable_active_low`.
+    #[must_use]
+    pub fn new(params: [StepperParams; N], q0: [f64; N], enable_active_low: bool) -> Self {
+        let line = EnableLine::new(enable_active_low);
+        let motors = core::array::from_fn(|i| {
+            let (p, q) = params
+                .get(i)
+                .zip(q0.get(i))
+                .map_or((StepperParams::nema17(), 0.0), |(p, q)| (*p, *q));
+            StepperMotor::new(p, q, &line)
+        });
+        Self { motors, line }
+    }
+
+    /// The step pins, joint by joint.
+    #[must_use]
+    pub fn step_pins(&self) -> [StepPin; N] {
+        core::array::from_fn(|i| StepPin(self.pins_of(i)))
+    }
+
+    /// The direction pins, joint by joint.
+    #[must_use]
+    pub fn dir_pins(&self) -> [DirPin; N] {
+        core::array::from_fn(|i| DirPin(self.pins_of(i)))
+    }
+
+    /// The enable pin.
+    #[must_use]
+    pub fn enable_pin(&self) -> EnablePin {
+        self.line.pin()
+    }
+
+    /// An encoder of `counts_per_turn[i]` counts per joint turn on each joint.
+    #[must_use]
+    pub fn encoders(&self, counts_per_turn: [f64; N]) -> [SimQuadrature; N] {
+        core::array::from_fn(|i| SimQuadrature {
+            pins: self.pins_of(i),
+            counts_per_rad: counts_per_turn.get(i).copied().unwrap_or(0.0) / TAU,
+        })
+    }
+
+    fn pins_of(&self, i: usize) -> Rc<Pins> {
+        self.motors
+            .get(i)
+            .map_or_else(|| Rc::new(Pins::default()), |m| m.pins.clone())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -405,6 +467,25 @@ mod tests {
         assert!(!m.energised());
         line.pin().set_high().unwrap();
         assert!(m.energised());
+    }
+
+    #[test]
+    fn an_arm_shares_its_enable_line() {
+        let arm = StepperArm::new([StepperParams::nema17(); 2], [0.0, 1.0], false);
+        let (mut steps, mut dirs, mut en) = (arm.step_pins(), arm.dir_pins(), arm.enable_pin());
+        en.set_high().unwrap();
+        assert!(arm.motors.iter().all(StepperMotor::energised));
+        dirs[1].set_high().unwrap();
+        steps[1].set_high().unwrap();
+        assert_eq!(
+            (
+                arm.motors[0].commanded_steps(),
+                arm.motors[1].commanded_steps()
+            ),
+            (0, 1)
+        );
+        let mut enc = arm.encoders([4000.0; 2]);
+        assert_eq!(enc[1].count(), (4000.0 / TAU).round() as u16);
     }
 
     /// A slow step train (200 microsteps/s = 0.39 rad/s) through the real generator:
