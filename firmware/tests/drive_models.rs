@@ -231,16 +231,19 @@ fn one_percent_corrupted_replies_for_a_minute_fault_nothing_and_are_all_counted(
         corrupted += emu.corrupted;
     }
     let replies: u32 = (1..=6).map(|id| arm.bus.uart_mut().stats(id).replies).sum();
-    // 2 sync reads a tick (raw, positions) × 6 servos × 60 000 ticks.
-    assert_eq!(replies, 720_000);
+    // One sync read a tick (the driver keeps the raw counts' sample for the position
+    // reading) × 6 servos × 60 000 ticks.
+    assert_eq!(replies, 360_000);
     assert!(
-        (6_500..7_900).contains(&corrupted),
+        (3_200..4_000).contains(&corrupted),
         "{corrupted} of {replies}"
     );
     // The reading the firmware used was never more than the joint moves in two reads
     // of staleness plus a count of quantisation away from the truth.
     assert!(worst_error < 0.01, "worst reading error {worst_error} rad");
     let worst_bus = arm.bus_ns.iter().copied().max().unwrap();
+    // SYNC READ 14 bytes, six replies of 20 µs + 8 bytes, SYNC WRITE 26 bytes: 1 ms.
+    assert!(worst_bus <= TICK_NS, "{worst_bus} ns of bus time in a tick");
     let mean_bus = arm.bus_ns.iter().sum::<u64>() / arm.bus_ns.len() as u64;
     println!(
         "corrupted replies {corrupted} of {replies}, all counted by the driver; \
@@ -284,10 +287,10 @@ fn an_echoing_bus_reads_the_same() {
 }
 
 /// A servo unplugged in the middle of a move: its joint's `SensorFault` follows in
-/// the second control tick (two lost replies tolerated, two reads a tick), and the
+/// the third control tick (two lost replies tolerated, one read a tick), and the
 /// others are ramped to a stop.
 #[test]
-fn a_servo_unplugged_mid_move_is_a_sensor_fault_within_two_ticks() {
+fn a_servo_unplugged_mid_move_is_a_sensor_fault_within_three_ticks() {
     let mut arm = ServoArm::new(BusParams::default());
     let mut b = model::READY;
     for q in &mut b {
@@ -310,11 +313,11 @@ fn a_servo_unplugged_mid_move_is_a_sensor_fault_within_two_ticks() {
         assert!(ticks <= 10, "no fault {ticks} ticks after unplugging");
     }
     assert_eq!(fault_of(&arm.ctl), Some(Fault::SensorFault { joint: 2 }));
-    assert_eq!(ticks, 2, "detected in {ticks} ticks");
+    assert_eq!(ticks, 3, "detected in {ticks} ticks");
     let detect_us = (clock.now_ns() - t_unplug) / 1000;
     let stats = arm.bus.stats(2);
-    // Two reads a tick: the third lost reply is the raw-count read's error (which the
-    // controller only records), the fourth the position read's.
+    // One read a tick: the third lost reply is the raw-count read's error, and the
+    // position read then reads again (a fourth), whose error the controller faults on.
     assert_eq!(stats.no_reply, 4, "{stats:?}");
     assert_eq!(arm.bus.uart_mut().stats(3).unanswered, 4);
     assert!(detect_us < 4_000, "{detect_us} µs");

@@ -278,12 +278,14 @@ fn a_silent_servo_faults_the_controller_with_its_joint() {
     assert_eq!(ctl.fault(), None);
     assert!((ctl.positions()[1] - model::READY[1]).abs() < 2e-3);
     d.uart_mut().servos[4].silent = true;
-    // Two reads a tick (raw counts, positions), two lost replies tolerated: the third
-    // read, in the second tick, is the joint's error.
-    ctl.tick(&mut d, &mut NoChannel, &Clock(5));
-    assert_eq!(ctl.fault(), None);
+    // One bus read a tick, two lost replies tolerated: the third, in the third tick,
+    // is the joint's error.
+    for t in 5..7 {
+        ctl.tick(&mut d, &mut NoChannel, &Clock(t));
+        assert_eq!(ctl.fault(), None);
+    }
     assert_eq!(d.stats(4).no_reply, 2);
-    ctl.tick(&mut d, &mut NoChannel, &Clock(6));
+    ctl.tick(&mut d, &mut NoChannel, &Clock(7));
     assert_eq!(ctl.fault(), Some(Fault::SensorFault { joint: 4 }));
     assert!(d.uart_mut().inbox.is_empty());
 }
@@ -325,6 +327,8 @@ fn a_joint_crossing_the_encoder_wrap_reads_and_moves_continuously() {
     let q = d.read_positions().unwrap()[0];
     assert!((q - 101.0 / k).abs() < 1e-5, "{q}");
     assert_eq!(d.read_raw().unwrap(), [5]);
+    // The position reading after it is of the same sample (one bus read a tick).
+    assert!((d.read_positions().unwrap()[0] - 101.0 / k).abs() < 1e-5);
     // Driven at +1 rad/s from raw 4090 across the wrap: the goals are sent wrapped and
     // every reading follows on from the last.
     d.uart_mut().servos[0].raw = 4090;

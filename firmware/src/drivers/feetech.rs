@@ -5,6 +5,9 @@
 //! where `len` counts the bytes after it (params + 2) and `chk` is the inverted low
 //! byte of the sum of `id` through the last parameter. Broadcast id `FE`.
 //!
+//! - The bus is read once a tick: [`JointIo::read_raw`] reads it, and the
+//!   [`JointIo::read_positions`] that follows before the tick's command uses that
+//!   sample.
 //! - [`FeetechBus::read_positions`] sends one SYNC READ (`0x82`) of the 2-byte
 //!   present position (address 56) of every servo; each answers in turn with a status
 //!   packet. A reply that does not arrive within the timeout is
@@ -277,6 +280,9 @@ pub struct FeetechBus<U, T, const N: usize> {
     last_raw: [Option<i32>; N],
     /// Each servo's consecutive lost replies.
     missed: [u8; N],
+    /// The raw counts [`JointIo::read_raw`] read this tick, for the position reading
+    /// that follows it (one bus read a tick).
+    sample: Option<[i32; N]>,
 }
 
 /// A packet's parameters, written into a caller's buffer; bytes past its end are
@@ -352,6 +358,7 @@ where
             stats: [ServoStats::default(); N],
             last_raw: [None; N],
             missed: [0; N],
+            sample: None,
         }
     }
 
@@ -662,8 +669,15 @@ where
     U: Read + ReadReady + Write,
     T: DelayNs,
 {
+    /// The positions of the raw counts [`read_raw`](JointIo::read_raw) read this tick
+    /// (before this tick's [`command_velocities`](JointIo::command_velocities)), else
+    /// of a new SYNC READ: the controller reads both every tick, and two reads of six
+    /// servos (740 µs each at 1 Mbaud) and the goal write would not fit a 1 ms tick.
     fn read_positions(&mut self) -> Result<[f32; N], JointError> {
-        let raw = self.sync_read_raw()?;
+        let raw = match self.sample.take() {
+            Some(raw) => raw,
+            None => self.sync_read_raw()?,
+        };
         let mut q = [0.0; N];
         for ((out, r), cal) in q.iter_mut().zip(raw).zip(self.servos.iter()) {
             *out = cal.to_joint(r);
@@ -691,14 +705,21 @@ where
         }
         self.servos = next;
         self.measured = None;
+        self.sample = None;
         Ok(())
     }
 
+    /// Every servo's raw count, in one SYNC READ (kept for this tick's
+    /// [`read_positions`](JointIo::read_positions)).
     fn read_raw(&mut self) -> Result<[i32; N], JointError> {
-        self.sync_read_raw()
+        let raw = self.sync_read_raw();
+        self.sample = raw.ok();
+        raw
     }
 
     fn command_velocities(&mut self, velocities: &[f32; N]) -> Result<(), JointError> {
+        // The tick's sample is used up: the next reading is a new one.
+        self.sample = None;
         // Nothing is sent before the first good reading: the goals start there.
         let Some(q) = self.measured else {
             return Ok(());
