@@ -23,6 +23,7 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["move", "joints"],
     &["move", "pose"],
     &["jog"],
+    &["stream"],
     &["stop"],
     &["estop"],
     &["clear"],

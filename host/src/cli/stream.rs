@@ -247,11 +247,13 @@ pub fn run(args: &StreamArgs) -> Result<()> {
     if cancelled() {
         client.stop()?;
     }
-    // The stream has ended: the device stops at the deadline. Wait for it.
+    // The stream has ended: the device ramps to a stop at the deadline. Wait for the
+    // stop to finish.
     let wait_until = Instant::now() + Duration::from_secs(10);
     let state = loop {
         let s = client.state()?;
-        if s.mode != Mode::Streaming || Instant::now() > wait_until {
+        let moving = matches!(s.mode, Mode::Streaming | Mode::Stopping);
+        if !moving || Instant::now() > wait_until {
             break s;
         }
         std::thread::sleep(Duration::from_millis(10));

@@ -1,0 +1,161 @@
+//! Streamed targets end to end: a 30 Hz stream of a smooth joint path sent by the
+//! client library to the simulator (and the QEMU image), recorded at 1 kHz, within the
+//! velocity, acceleration and jerk limits on every tick, never stopping between
+//! targets, ending in a ramped stop at the deadline; and `chasles stream` from a CSV.
+
+use std::time::Duration;
+
+use chasles_host::client::{Client, StreamOptions, Update};
+use chasles_host::emulator::Emulator;
+use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Chasles};
+use chasles_wire::{Event, Mode, MoveStatus, Telemetry};
+
+/// A smooth path around `q0`: a different slow sine per joint.
+fn path(q0: &[f32], t: f64) -> Vec<f32> {
+    q0.iter()
+        .enumerate()
+        .map(|(i, q)| {
+            let f = 0.25 + 0.05 * i as f64;
+            let a = 0.25 + 0.03 * i as f64;
+            q + (a * (std::f64::consts::TAU * f * t).sin()) as f32
+        })
+        .collect()
+}
+
+/// Streams the path at 30 Hz for `seconds` with telemetry every tick, and checks what
+/// the device commanded tick by tick.
+fn stream_within_limits(emu: &Emulator, seconds: f64) {
+    let mut c = Client::connect(emu.port()).expect("connects");
+    let model = c.model().expect("the model");
+    let q0 = c.state().expect("state").positions.to_vec();
+    c.set_telemetry(1).expect("every tick");
+    c.clear_updates();
+    let n = (seconds * 30.0) as u32;
+    let targets = (0..=n).map(|k| {
+        let t = f64::from(k) / 30.0;
+        (Duration::from_secs_f64(t), path(&q0, t))
+    });
+    let report = c
+        .stream_joints(targets, &StreamOptions::default())
+        .expect("the stream");
+    assert_eq!(report.sent, n + 1);
+    assert_eq!(
+        (report.clamped, report.unreachable, report.stale),
+        (0, 0, 0)
+    );
+    // The deadline (100 ms) passes after the last target, then the ramped stop.
+    let mut frames: Vec<Telemetry> = Vec::new();
+    let mut ended = false;
+    for u in c.updates(Duration::from_millis(1500)) {
+        match u.expect("telemetry") {
+            Update::Telemetry(t) => frames.push(t),
+            Update::Event(Event::MoveFinished { move_id, status }) if move_id == report.move_id => {
+                assert_eq!(status, MoveStatus::StreamEnded);
+                ended = true;
+            }
+            _ => {}
+        }
+    }
+    // The frames queued while the targets were sent came first.
+    let _ = c.set_telemetry(20);
+    assert!(ended, "the stream ended with StreamEnded");
+    let streaming: Vec<&Telemetry> = frames
+        .iter()
+        .filter(|f| f.mode == Mode::Streaming)
+        .collect();
+    assert!(
+        streaming.len() as f64 > 0.5 * seconds * 1000.0,
+        "{} streaming frames",
+        streaming.len()
+    );
+    // Never stopped between targets: from the first second on, some joint moves.
+    let slowest = streaming
+        .iter()
+        .skip(1000)
+        .map(|f| f.velocities.iter().fold(0f32, |m, v| m.max(v.abs())))
+        .fold(f32::INFINITY, f32::min);
+    assert!(slowest > 1e-3, "the arm stopped while streaming: {slowest}");
+    // Velocity on every frame; acceleration and jerk across consecutive ticks.
+    let lim = &model.limits;
+    let dt = 1e-3f32;
+    let (mut v_worst, mut a_worst, mut j_worst) = (0f32, 0f32, 0f32);
+    for f in &frames {
+        for (v, l) in f.velocities.iter().zip(lim) {
+            v_worst = v_worst.max(v.abs() / l.velocity);
+        }
+    }
+    for w in frames.windows(3) {
+        if w[1].tick.wrapping_sub(w[0].tick) != 1 || w[2].tick.wrapping_sub(w[1].tick) != 1 {
+            continue;
+        }
+        for (i, l) in lim.iter().enumerate() {
+            let (v0, v1, v2) = (w[0].velocities[i], w[1].velocities[i], w[2].velocities[i]);
+            a_worst = a_worst.max((v2 - v1).abs() / dt / l.acceleration);
+            j_worst = j_worst.max(((v2 - v1) - (v1 - v0)).abs() / (dt * dt) / l.jerk);
+        }
+    }
+    eprintln!(
+        "{} frames: velocity {v_worst:.3}, acceleration {a_worst:.3}, jerk {j_worst:.3} of the limits",
+        frames.len()
+    );
+    assert!(v_worst <= 1.01 && a_worst <= 1.01 && j_worst <= 1.01);
+    let last = frames.last().expect("frames");
+    assert_eq!(last.mode, Mode::Hold);
+    assert!(last.velocities.iter().all(|v| v.abs() < 1e-6));
+}
+
+#[test]
+fn a_30_hz_stream_on_the_sim_stays_within_the_limits() {
+    stream_within_limits(&start_sim(), 4.0);
+}
+
+#[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
+fn qemu_a_30_hz_stream_stays_within_the_limits() {
+    stream_within_limits(&start_qemu(), 3.0);
+}
+
+#[test]
+fn chasles_stream_sends_a_csv_and_reports_the_stop() {
+    let sim = start_sim();
+    let port = sim.port();
+    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let dir = scratch("stream-cli");
+    let csv = dir.join("targets.csv");
+    let mut text = String::from("t,q1,q2,q3,q4,q5,q6\n");
+    for k in 0..=45 {
+        let t = f64::from(k) / 30.0;
+        let q = path(&q0.iter().map(|x| *x as f32).collect::<Vec<_>>(), t);
+        let row: Vec<String> = q.iter().map(|x| x.to_string()).collect();
+        text.push_str(&format!("{t},{}\n", row.join(",")));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let out = Chasles::on(port, &["stream", csv.to_str().unwrap(), "--json"])
+        .run()
+        .json();
+    assert_eq!(out["sent"], 46, "{out}");
+    assert_eq!(out["status"], "StreamEnded", "{out}");
+    assert_eq!(out["mode"], "holding", "{out}");
+    // Near the last target: the stream ended there, and the stop at the deadline ramps
+    // from the lag behind it (the arm brakes; it does not finish the last plan).
+    let end = path(&q0.iter().map(|x| *x as f32).collect::<Vec<_>>(), 1.5);
+    let got: Vec<f64> = out["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for (g, e) in got.iter().zip(&end) {
+        assert!((g - f64::from(*e)).abs() < 0.1, "{got:?} vs {end:?}");
+    }
+    // A bad file: a usage error naming the line, nothing sent.
+    std::fs::write(&csv, "t,q1,q2\n0,1\n").unwrap();
+    Chasles::on(port, &["stream", csv.to_str().unwrap()])
+        .run()
+        .fails(2, &["line 2 has 2 values"]);
+}
