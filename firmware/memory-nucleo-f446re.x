@@ -2,7 +2,7 @@
    0x2000_0000. The image gets the first 256 KiB (sectors 0-5); sectors 6 and 7
    (0x0804_0000, 0x0806_0000, 128 KiB each) are the configuration store's two slots
    (`board::nucleo_f446re::STORE_LAYOUT`), so the image must never reach them.
-   `cargo xtask firmware --board nucleo-f446re` holds the image to a 128 KiB flash /
+   `cargo xtask firmware --board nucleo-f446re` holds the image to a 160 KiB flash /
    32 KiB static RAM budget. */
 MEMORY
 {

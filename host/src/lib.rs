@@ -70,6 +70,7 @@ pub mod motion;
 pub mod offline;
 pub mod record;
 pub mod socket;
+pub mod teleop;
 pub mod text;
 pub mod urdf;
 

@@ -24,6 +24,7 @@ const SUBCOMMANDS: &[&[&str]] = &[
     &["move", "pose"],
     &["jog"],
     &["stream"],
+    &["teleop"],
     &["stop"],
     &["estop"],
     &["clear"],

@@ -29,10 +29,12 @@ pub const RAM_BUDGET: u64 = 32 * 1024;
 /// the tick takes more than half of it.
 pub const STACK_BUDGET: u64 = 12 * 1024;
 
-/// Flash budget of the Nucleo-F446RE image (text + data): the real board's 128 KiB (the
-/// STM32F446RE has 512 KiB: the image may use 256 KiB, the rest of that is left for what
-/// the arm's application adds, and sectors 6-7 hold the configuration store).
-pub const NUCLEO_FLASH_BUDGET: u64 = 128 * 1024;
+/// Flash budget of the Nucleo-F446RE image (text + data): 160 KiB. The STM32F446RE has
+/// 512 KiB: sectors 0-5 (256 KiB) are the image's, sectors 6-7 the configuration store;
+/// the 96 KiB left of the image's part is for what the arm's application adds. (The
+/// budget was 128 KiB until the streaming mode and the Feetech bus's lost-reply
+/// tolerance took the image past it.)
+pub const NUCLEO_FLASH_BUDGET: u64 = 160 * 1024;
 /// Static RAM budget of the Nucleo-F446RE image (data + bss + stack).
 pub const NUCLEO_RAM_BUDGET: u64 = 32 * 1024;
 

@@ -40,6 +40,7 @@ mod sim;
 mod state;
 mod stop;
 mod stream;
+mod teleop;
 
 use std::ffi::OsString;
 use std::io::{self, Write};
@@ -111,6 +112,11 @@ enum Command {
         after_help = "Examples:\n  chasles stream targets.csv --port /dev/ttyACM0\n  policy | chasles stream --rate 30 --port /dev/ttyACM0"
     )]
     Stream(stream::StreamArgs),
+    /// A leader arm's joints drive a follower arm, streamed.
+    #[command(
+        after_help = "Example:\n  chasles teleop --leader /dev/ttyACM0 --follower /dev/ttyACM1 --rate 50"
+    )]
+    Teleop(teleop::TeleopArgs),
     /// Decelerate to a stop and hold.
     #[command(after_help = "Example:\n  chasles stop --port /dev/ttyACM0")]
     Stop(stop::StopArgs),
@@ -341,6 +347,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Move(args) => r#move::run(&args),
         Command::Jog(args) => jog::run(&args),
         Command::Stream(args) => stream::run(&args),
+        Command::Teleop(args) => teleop::run(&args),
         Command::Stop(args) => stop::run(&args),
         Command::Estop(args) => estop::run(&args),
         Command::Clear(args) => clear::run(&args),

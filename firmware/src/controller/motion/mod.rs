@@ -591,6 +591,7 @@ impl<const N: usize> Motion<N> {
     /// The command that follows the joint trajectory at `time` (its velocity plus P on
     /// the tracking error), with the commanded state and the tracking error recorded;
     /// and whether the tracking error faulted (the ramped stop has started).
+    #[inline(never)]
     fn follow(
         &mut self,
         cx: &mut Ctx<'_, N>,

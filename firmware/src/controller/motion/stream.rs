@@ -60,6 +60,7 @@ impl<const N: usize> Motion<N> {
     /// Takes joint target `target` (inside the limits) of a stream: re-plans toward it
     /// and renews the deadline to `deadline` ticks from now. Returns the stream's move
     /// id and the planned duration.
+    #[inline(never)]
     pub(in crate::controller) fn stream_joints(
         &mut self,
         cx: &mut Ctx<'_, N>,
@@ -93,6 +94,7 @@ impl<const N: usize> Motion<N> {
     /// A stream's pose target: the joint solution near the configuration the stream
     /// is heading to (or the commanded one), inside the limits; `None` when there is
     /// none within [`POSE_STEPS`] steps.
+    #[inline(never)]
     pub(in crate::controller) fn stream_pose_solution(
         &self,
         cx: &Ctx<'_, N>,

@@ -1,0 +1,162 @@
+//! Teleoperation between two simulators, each behind a broker (`chasles serve`): a
+//! script moves the leader while `teleop` streams its joints to the follower, and an
+//! observer watches both. The follower tracks the leader within a stated lag; an
+//! e-stop of the leader e-stops the follower; a leader that goes away leaves the
+//! follower stopped with a ramp.
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use chasles_host::client::{Client, ClientConfig};
+use chasles_host::teleop::{teleop, TeleopEnd, TeleopOptions};
+use chasles_tests::cli_harness::{scratch, start_sim, Background, Chasles};
+use chasles_wire::{Fault, Mode, MotionScale, MoveStatus};
+
+fn serve(port: &str, name: &str) -> (Background, String) {
+    let dir = scratch(name);
+    std::fs::set_permissions(&dir, std::os::unix::fs::PermissionsExt::from_mode(0o700)).unwrap();
+    let mut b = Chasles::on(port, &["serve"])
+        .env("CHASLES_BROKER_DIR", &dir)
+        .spawn();
+    let socket = b.first_line();
+    assert!(socket.ends_with(".sock"), "serve printed {socket:?}");
+    (b, socket)
+}
+
+fn session(socket: &str) -> Client {
+    let mut cfg = ClientConfig::default();
+    cfg.reply_timeout = Duration::from_secs(1);
+    Client::connect_with(&format!("unix:{socket}"), cfg).expect("a session through the broker")
+}
+
+fn run_teleop(
+    leader: &str,
+    follower: &str,
+    stop: &Arc<AtomicBool>,
+) -> std::thread::JoinHandle<TeleopEnd> {
+    let (mut l, mut f) = (session(leader), session(follower));
+    let stop = stop.clone();
+    std::thread::spawn(move || {
+        let opts = TeleopOptions {
+            rate_hz: 50.0,
+            scale: MotionScale::FULL,
+            map: (0..6).collect(),
+            duration: Some(Duration::from_secs(60)),
+        };
+        match teleop(&mut l, &mut f, &opts, &stop) {
+            Ok(r) => r.end,
+            Err(e) => TeleopEnd::LeaderLost(format!("teleop failed: {e}")),
+        }
+    })
+}
+
+fn gap(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn the_follower_tracks_the_leader_and_stops_with_it() {
+    let (sim_a, sim_b) = (start_sim(), start_sim());
+    let (leader_broker, leader) = serve(sim_a.port(), "teleop-leader");
+    let (_follower_broker, follower) = serve(sim_b.port(), "teleop-follower");
+    let mut script = session(&leader);
+    let mut watch = session(&follower);
+    let stop = Arc::new(AtomicBool::new(false));
+
+    // 1. Two leader moves at 30 % speed; the follower tracks them.
+    let mut t = run_teleop(&leader, &follower, &stop);
+    let q0 = script.state().unwrap().positions.to_vec();
+    let mut worst = 0f32;
+    for d in [
+        [0.5f32, -0.3, 0.4, 0.3, -0.4, 0.5],
+        [-0.2, 0.2, -0.3, 0.0, 0.3, -0.2],
+    ] {
+        let target: Vec<f32> = q0.iter().zip(d).map(|(q, d)| q + d).collect();
+        script
+            .move_joints_scaled(
+                &target,
+                MotionScale {
+                    speed: 0.3,
+                    accel: 0.3,
+                },
+            )
+            .expect("leader move");
+        let t0 = Instant::now();
+        loop {
+            // The script controls the leader's move: it keeps the move's watchdog fed.
+            script.heartbeat().unwrap();
+            let l = script.state().unwrap();
+            let f = watch.state().unwrap();
+            if f.mode != Mode::Streaming {
+                let end = std::mem::replace(&mut t, std::thread::spawn(|| TeleopEnd::Done)).join();
+                panic!("the follower does not stream: {f:?}; teleop: {end:?}");
+            }
+            worst = worst.max(gap(&l.positions, &f.positions));
+            if l.mode == Mode::Hold && gap(&l.positions, &f.positions) < 2e-3 {
+                break;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "the follower did not settle"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    // At 30 % of the UR5-class limits (0.95 rad/s), the follower trails by its braking
+    // distance plus the leader's travel in a read-stream cycle or two.
+    eprintln!("teleop: worst leader-follower gap {worst:.4} rad");
+    assert!(worst < 0.2, "gap {worst} rad");
+
+    // 2. An e-stop of the leader e-stops the follower.
+    script.estop().unwrap();
+    assert_eq!(t.join().unwrap(), TeleopEnd::LeaderEstop);
+    let f = watch.state().unwrap();
+    assert_eq!((f.mode, f.fault), (Mode::Faulted, Some(Fault::EStop)));
+    script.clear_fault(Fault::EStop).unwrap();
+    watch.clear_fault(Fault::EStop).unwrap();
+    // Clearing took control of the follower's broker: give it back (a new observer).
+    drop(watch);
+    let mut watch = session(&follower);
+
+    // 3. The leader goes away mid-motion: the follower ramps to a stop and holds.
+    let t = run_teleop(&leader, &follower, &stop);
+    let target: Vec<f32> = q0.iter().map(|q| q + 0.6).collect();
+    script
+        .move_joints_scaled(
+            &target,
+            MotionScale {
+                speed: 0.3,
+                accel: 0.3,
+            },
+        )
+        .unwrap();
+    for _ in 0..6 {
+        script.heartbeat().unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    drop(script);
+    drop(leader_broker);
+    drop(sim_a);
+    let end = t.join().unwrap();
+    assert!(
+        matches!(&end, TeleopEnd::LeaderLost(e) if !e.starts_with("teleop failed")),
+        "{end:?}"
+    );
+    let t0 = Instant::now();
+    let f = loop {
+        let f = watch.state().unwrap();
+        if f.mode != Mode::Streaming && f.mode != Mode::Stopping
+            || t0.elapsed() > Duration::from_secs(5)
+        {
+            break f;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert_eq!(f.mode, Mode::Hold, "{f:?}");
+    assert_eq!(f.last_move.status, MoveStatus::Stopped, "{f:?}");
+    assert!(f.velocities.iter().all(|v| v.abs() < 1e-6), "{f:?}");
+}
