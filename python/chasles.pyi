@@ -9,7 +9,7 @@ homogeneous matrices ``[[R, p], [0, 0, 0, 1]]``, tool to base.
 
 from collections.abc import Iterator, Mapping
 from os import PathLike
-from typing import Literal, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -281,6 +281,14 @@ class Device:
         timeout: float = 30.0,
     ) -> MoveResult: ...
     def jog(self, twist: ArrayLike, frame: str = "world_aligned", duration: float = 1.0) -> MoveResult: ...
+    def stream_joints(
+        self,
+        times: ArrayLike,
+        targets: ArrayLike,
+        speed: float = 1.0,
+        accel: float = 1.0,
+        deadline: Optional[float] = None,
+    ) -> Dict[str, Any]: ...
     def stop(self) -> None: ...
     def estop(self) -> None: ...
     def clear(self, fault: Optional[str] = None) -> Optional[str]: ...

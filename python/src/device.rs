@@ -4,7 +4,9 @@
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use chasles_host::client::{flag_names, Client, ClientConfig, ClientError, PosePath, Update};
+use chasles_host::client::{
+    flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, Update,
+};
 use chasles_host::motion::{self, MoveOptions, Target};
 use chasles_host::text::{self, JointNames};
 use chasles_wire::{Fault, ReferenceFrame, Telemetry, Tolerance, WireInertia, WirePose};
@@ -476,6 +478,79 @@ impl Device {
             seconds: r.seconds,
             state: Py::new(py, self.frame(r.state))?,
         })
+    }
+
+    /// Streams joint targets: row `k` of `targets` (shape `(T, N)`) is sent at
+    /// `times[k]` seconds from now (non-decreasing), and the device follows the latest
+    /// on jerk-limited trajectories re-planned at each, within fractions `speed` and
+    /// `accel` of its limits (targets outside the position limits are clamped). The
+    /// deadline (s; default three target gaps, at least 50 ms): when the next target is
+    /// later, the device ramps to a stop. Returns when the last target is sent: a dict
+    /// with `move_id`, `sent`, `clamped`, `worst_late` (s).
+    #[pyo3(signature = (times, targets, speed=1.0, accel=1.0, deadline=None))]
+    fn stream_joints<'py>(
+        &self,
+        py: Python<'py>,
+        times: &Bound<'_, PyAny>,
+        targets: &Bound<'_, PyAny>,
+        speed: f64,
+        accel: f64,
+        deadline: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let t = floats(times, "times")?;
+        let q = floats(targets, "targets")?;
+        let dof = self.dof(py)?;
+        let rows = t.values().len();
+        if t.shape() != [rows] || q.shape() != [rows, dof] {
+            return Err(Fail::input(format!(
+                "times has shape {} and targets {}; give times of shape (T,) and targets of shape (T, {dof})",
+                shape_text(t.shape()),
+                shape_text(q.shape())
+            ))
+            .into());
+        }
+        check_finite(q.values(), dof, true, "targets")?;
+        let ts = t.values();
+        if let Some(k) = (0..rows)
+            .find(|&k| !(ts[k].is_finite() && ts[k] >= 0.0) || (k > 0 && ts[k] < ts[k - 1]))
+        {
+            return Err(Fail::input(format!(
+                "times[{k}] = {} is not a time after times[{}]; give non-decreasing seconds from 0",
+                ts[k],
+                k.saturating_sub(1)
+            ))
+            .into());
+        }
+        let scale = motion::motion_scale(speed, accel).map_err(|e| {
+            Fail::input(format!(
+                "{e}; give speed and accel as fractions of the limits"
+            ))
+        })?;
+        let deadline = match deadline {
+            None => None,
+            Some(d) if d.is_finite() && (0.02..=5.0).contains(&d) => {
+                Some(Duration::from_secs_f64(d))
+            }
+            Some(d) => {
+                return Err(Fail::input(format!(
+                    "deadline {d} is not a stream deadline; give 0.02 to 5 seconds"
+                ))
+                .into())
+            }
+        };
+        let rows_q: Vec<(Duration, Vec<f32>)> = ts
+            .iter()
+            .zip(q.values().chunks(dof))
+            .map(|(t, row)| (Duration::from_secs_f64(*t), f32s(row)))
+            .collect();
+        let opts = StreamOptions { scale, deadline };
+        let r = self.with(py, |c| c.stream_joints(rows_q, &opts))?;
+        let d = PyDict::new(py);
+        d.set_item("move_id", r.move_id)?;
+        d.set_item("sent", r.sent)?;
+        d.set_item("clamped", r.clamped)?;
+        d.set_item("worst_late", r.worst_late.as_secs_f64())?;
+        Ok(d)
     }
 
     /// Stops the current motion with a jerk-limited ramp.

@@ -1,5 +1,7 @@
 """The device client against the host simulator (`chasles sim --host`): a move, a
 jog, an e-stop, and 1,000 telemetry frames at 1 kHz with none lost."""
+import time
+
 import numpy as np
 import pytest
 
@@ -32,6 +34,26 @@ def test_move_joints(dev, ur5):
     np.testing.assert_allclose(r.state.positions, target, atol=2e-3)
     assert r.planned_duration > 0
     np.testing.assert_allclose(dev.state().positions, target, atol=2e-3)
+
+
+def test_stream_joints_follows_a_30_hz_path_and_stops(dev):
+    q0 = dev.state().positions
+    times = np.arange(0, 46) / 30.0
+    path = q0 + 0.2 * np.sin(2 * np.pi * 0.5 * times)[:, None] * np.ones(6)
+    r = dev.stream_joints(times, path)
+    assert r["sent"] == 46 and r["clamped"] == 0, r
+    # The stream ends: the device ramps to a stop at the deadline and holds.
+    for _ in range(300):
+        s = dev.state()
+        if s.mode not in ("streaming", "stopping"):
+            break
+        time.sleep(0.01)
+    assert s.mode == "holding" and s.move_status == "stream ended (no target within its deadline)", s
+    np.testing.assert_allclose(s.positions, path[-1], atol=0.1)
+    with pytest.raises(chasles.InputError, match="shape"):
+        dev.stream_joints(times, path[:, :5])
+    with pytest.raises(chasles.InputError, match="times"):
+        dev.stream_joints(times[::-1].copy(), path)
 
 
 def test_jog_moves_the_tool(dev):
