@@ -30,6 +30,7 @@
 //! | [`DynamicChain`], [`LinkInertia`], [`MassMatrix`], [`DynamicsError`], [`InertiaError`] | RNEA, `g(q)`, CRBA and forward dynamics; one body's inertia; why a model or a body is not physical |
 //! | [`AnalyticIk`], [`AnalyticSolutions`], [`solve_analytic`] | closed-form IK, all solutions, of the 6R families |
 //! | [`solve_numeric`], [`NumericConfig`], [`NumericSolution`], [`IkError`] | box-constrained Levenberg–Marquardt IK with restarts, its settings and result; why IK cannot answer |
+//! | [`solve_weighted`], [`IkGoal`] | the same solver for partial goals: per-axis weights, position only, a tool axis along a direction |
 //! | [`ControlError`] | why a control law returned no command; the laws ([`control::pose_law`] by [`control::PoseLaw`], [`control::jog`], [`control::joint_p`]) and their [`control::VelocityCommand`] are in [`control`] |
 //! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`MoveTime`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; the time into a move, advanced a period at a time without drift; why a move cannot be planned |
 //! | [`velocity_step`], [`braking_speed`], [`braking_speed_decelerating`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance, from zero acceleration or crediting a deceleration under way; a stop's distance |
@@ -102,8 +103,8 @@ pub use control::ControlError;
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia, MassMatrix};
 pub use ik::{
-    solve_analytic, solve_numeric, AnalyticIk, AnalyticSolutions, IkError, NumericConfig,
-    NumericSolution,
+    solve_analytic, solve_numeric, solve_weighted, AnalyticIk, AnalyticSolutions, IkError, IkGoal,
+    NumericConfig, NumericSolution,
 };
 pub use kinematics::{wrap_angle, AnalyticJacobianError, Kinematics, ReferenceFrame};
 pub use manipulability::{singular_values, Manipulability, SingularValues, Task};

@@ -1,6 +1,8 @@
 //! Inverse kinematics: the Paden–Kahan [`subproblems`], closed-form solvers returning
 //! all solutions for the common 6R families ([`analytic`]), and a numeric
-//! box-constrained Levenberg–Marquardt solver for any chain ([`numeric`]).
+//! box-constrained Levenberg–Marquardt solver for any chain ([`numeric`]), and the
+//! same solver for partial goals ([`weighted`]: per-axis weights, position only, a
+//! tool axis along a direction) that arms with fewer than six joints can meet.
 //!
 //! Targets are tool poses `g_d` (tool to base). Use [`AnalyticIk::new`] once per chain
 //! to classify it; a chain it rejects with [`IkError::NotClosedForm`] is solved with
@@ -13,9 +15,11 @@ mod box_lsq;
 pub mod numeric;
 pub mod subproblems;
 mod trig;
+pub mod weighted;
 
 pub use analytic::{solve_analytic, AnalyticIk, AnalyticSolutions, Classification, Family};
 pub use numeric::{solve_numeric, NumericConfig, NumericSolution};
+pub use weighted::{solve_weighted, IkGoal};
 
 /// Why an inverse-kinematics request could not be answered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,6 +35,10 @@ pub enum IkError {
     NonFiniteSeed,
     /// A tolerance, step or damping setting is not positive and finite.
     InvalidConfig,
+    /// A weight of a weighted goal is negative or not finite, or all six are zero.
+    InvalidWeights,
+    /// The tool axis or the direction of an axis goal is zero.
+    ZeroAxis,
 }
 
 impl fmt::Display for IkError {
@@ -41,6 +49,8 @@ impl fmt::Display for IkError {
             Self::NonFiniteTarget => "target pose is not finite",
             Self::NonFiniteSeed => "seed configuration is not finite",
             Self::InvalidConfig => "IK configuration has a non-positive or non-finite value",
+            Self::InvalidWeights => "IK weights must be finite and >= 0, and not all zero",
+            Self::ZeroAxis => "IK tool axis or direction is zero",
         })
     }
 }

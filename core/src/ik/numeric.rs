@@ -27,7 +27,7 @@ use crate::ik::IkError;
 use crate::pose::Pose;
 use crate::rng::XorShift32;
 use crate::scalar::{lit, Jacobian, Joints, Real};
-use crate::spatial::Twist;
+use nalgebra::Vector6;
 
 /// Settings of [`solve_numeric`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,9 +105,12 @@ fn wrap_within<T: Real, const N: usize>(chain: &Chain<T, N>, q: &mut Joints<T, N
 
 /// The restarts' generator state for `target`: `seed` mixed with the bits of the
 /// target's entries (FNV-1a over their `f64` images), never zero.
-fn target_seed<T: Real>(seed: u32, target: &Pose<T>) -> u32 {
+pub(crate) fn target_seed<'a, T: Real + 'a>(
+    seed: u32,
+    numbers: impl Iterator<Item = &'a T>,
+) -> u32 {
     let mut h: u64 = 0xCBF2_9CE4_8422_2325 ^ u64::from(seed);
-    for x in target.rotation.iter().chain(target.translation.iter()) {
+    for x in numbers {
         h ^= x.as_f64().to_bits();
         h = h.wrapping_mul(0x0000_0100_0000_01B3);
     }
@@ -199,6 +202,19 @@ pub fn solve_numeric<T: Real, const N: usize>(
     {
         return Err(IkError::NonFiniteTarget);
     }
+    check_config(seeds, cfg)?;
+    let seed = target_seed(
+        cfg.rng_seed,
+        target.rotation.iter().chain(target.translation.iter()),
+    );
+    Ok(search(chain, &FullPose(target), seeds, cfg, seed))
+}
+
+/// The checks every numeric solve makes of its seeds and settings.
+pub(crate) fn check_config<T: Real, const N: usize>(
+    seeds: &[Joints<T, N>],
+    cfg: &NumericConfig<T>,
+) -> Result<(), IkError> {
     if seeds.iter().any(|s| !s.iter().all(|x| x.is_finite())) {
         return Err(IkError::NonFiniteSeed);
     }
@@ -210,7 +226,59 @@ pub fn solve_numeric<T: Real, const N: usize>(
     {
         return Err(IkError::InvalidConfig);
     }
-    let mut rng = XorShift32::new(target_seed(cfg.rng_seed, target));
+    Ok(())
+}
+
+/// What the Levenberg–Marquardt search drives to zero: a residual `e(θ)` (at most six
+/// entries, the unused ones zero) with the Jacobian `J` of its linear model
+/// `e(θ + Δθ) ≈ e(θ) − J Δθ`, and the convergence test.
+pub(crate) trait Objective<T: Real, const N: usize> {
+    /// The tool pose at `q`, the residual and its Jacobian.
+    fn residual(
+        &self,
+        chain: &Chain<T, N>,
+        q: &Joints<T, N>,
+    ) -> (Pose<T>, Vector6<T>, Jacobian<T, N>);
+    /// The position and orientation errors at `pose` (as the result reports them) and
+    /// whether both meet the tolerances.
+    fn errors(&self, pose: &Pose<T>, cfg: &NumericConfig<T>) -> (T, T, bool);
+}
+
+/// The full pose: the body twist error `log(g⁻¹ g_d)^∨` and the body Jacobian.
+struct FullPose<'a, T: Real>(&'a Pose<T>);
+
+impl<T: Real, const N: usize> Objective<T, N> for FullPose<'_, T> {
+    #[inline(always)]
+    fn residual(
+        &self,
+        chain: &Chain<T, N>,
+        q: &Joints<T, N>,
+    ) -> (Pose<T>, Vector6<T>, Jacobian<T, N>) {
+        let (pose, jb) = chain.pose_jacobian_body(q);
+        let e = *body_twist_error(&pose, self.0).as_vector();
+        (pose, e, jb)
+    }
+
+    #[inline(always)]
+    fn errors(&self, pose: &Pose<T>, cfg: &NumericConfig<T>) -> (T, T, bool) {
+        let (p, o) = pose.error_to(self.0);
+        (
+            p,
+            o,
+            p <= cfg.position_tolerance && o <= cfg.orientation_tolerance,
+        )
+    }
+}
+
+/// The restarts around [`attempt`] (see the module docs), the inputs checked.
+pub(crate) fn search<T: Real, const N: usize, O: Objective<T, N>>(
+    chain: &Chain<T, N>,
+    obj: &O,
+    seeds: &[Joints<T, N>],
+    cfg: &NumericConfig<T>,
+    rng_seed: u32,
+) -> NumericSolution<T, N> {
+    let mut rng = XorShift32::new(rng_seed);
     let per_start = u32::from(cfg.max_iterations);
     let starts = u32::try_from(seeds.len().max(1))
         .unwrap_or(u32::MAX)
@@ -241,7 +309,7 @@ pub fn solve_numeric<T: Real, const N: usize>(
         k += 1;
         clamp_limits(chain, &mut q);
         let allowed = per_start.min(budget.saturating_sub(total));
-        let sol = attempt(chain, target, q, cfg, allowed);
+        let sol = attempt(chain, obj, q, cfg, allowed);
         total = total.saturating_add(sol.iterations);
         let better = match &best {
             None => true,
@@ -266,22 +334,28 @@ pub fn solve_numeric<T: Real, const N: usize>(
             break;
         }
     }
-    let mut out = best.ok_or(IkError::InvalidConfig)?;
+    let mut out = best.unwrap_or(NumericSolution {
+        q: Joints::zeros(),
+        position_error: lit(f64::INFINITY),
+        orientation_error: lit(f64::INFINITY),
+        iterations: 0,
+        converged: false,
+    });
     out.iterations = total;
     wrap_within(chain, &mut out.q);
-    Ok(out)
+    out
 }
 
 /// `JᵀJ` (lower triangle) and `Jᵀe`.
 fn normal_equations<T: Real, const N: usize>(
     j: &Jacobian<T, N>,
-    e: &Twist<T>,
+    e: &Vector6<T>,
 ) -> (Sq<T, N>, [T; N]) {
     let mut g: Sq<T, N> = [[T::zero(); N]; N];
     let mut b = [T::zero(); N];
     for (i, (row, bi)) in g.iter_mut().zip(b.iter_mut()).enumerate() {
         let ci = j.column(i);
-        *bi = ci.dot(e.as_vector());
+        *bi = ci.dot(e);
         for (c, gij) in row.iter_mut().enumerate().take(i + 1) {
             *gij = ci.dot(&j.column(c));
         }
@@ -291,24 +365,16 @@ fn normal_equations<T: Real, const N: usize>(
 
 /// One start of the box-constrained Levenberg–Marquardt solve, at most `budget`
 /// iterations.
-fn attempt<T: Real, const N: usize>(
+fn attempt<T: Real, const N: usize, O: Objective<T, N>>(
     chain: &Chain<T, N>,
-    target: &Pose<T>,
+    obj: &O,
     q0: Joints<T, N>,
     cfg: &NumericConfig<T>,
     budget: u32,
 ) -> NumericSolution<T, N> {
-    let done = |g: &Pose<T>| {
-        let (p, o) = g.error_to(target);
-        (
-            p,
-            o,
-            p <= cfg.position_tolerance && o <= cfg.orientation_tolerance,
-        )
-    };
+    let done = |g: &Pose<T>| obj.errors(g, cfg);
     let mut q = q0;
-    let (pose, mut jb) = chain.pose_jacobian_body(&q);
-    let mut e = body_twist_error(&pose, target);
+    let (pose, mut e, mut jb) = obj.residual(chain, &q);
     let mut merit = e.norm_squared();
     let (mut pe, mut oe, mut ok) = done(&pose);
     let (mut g, mut b) = normal_equations(&jb, &e);
@@ -353,8 +419,7 @@ fn attempt<T: Real, const N: usize>(
         }
         let mut qn = q + Joints::<T, N>::from(dq);
         clamp_limits(chain, &mut qn);
-        let (pn, jn) = chain.pose_jacobian_body(&qn);
-        let en = body_twist_error(&pn, target);
+        let (pn, en, jn) = obj.residual(chain, &qn);
         let mn = en.norm_squared();
         if mn.is_finite() && mn < merit {
             let rho = (merit - mn) / pred;
