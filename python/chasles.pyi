@@ -63,6 +63,9 @@ class IkResult:
     orientation_error: float
     solver: str
     """``"analytic"``, ``"numeric"`` or ``"analytic+numeric"``."""
+    constraint: str
+    """``"pose"``, ``"position-only"``, ``"weights"`` or ``"axis"``: what was solved for
+    (for a partial goal, the errors are that goal's)."""
     family: Optional[str]
     joint_names: list[str]
     closest: Optional[F64]
@@ -165,7 +168,14 @@ class Robot:
         position_only: bool = False,
         weights: Optional[ArrayLike] = None,
         solver: Literal["auto", "numeric", "analytic"] = "auto",
-    ) -> IkResult: ...
+        axis: Optional[ArrayLike] = None,
+        tool_axis: Optional[ArrayLike] = None,
+    ) -> IkResult:
+        """Inverse kinematics for the ``(4, 4)`` pose ``target``. ``position_only``,
+        ``weights`` (six, on x, y, z, rx, ry, rz; base axes) or ``axis`` (the tool's z
+        axis, or ``tool_axis``, along this base-frame direction at ``target``'s
+        position; rotation about it free) solve a partial goal with the core's
+        weighted numeric solver (``result.constraint`` names it)."""
     def inverse_dynamics(
         self,
         q: ArrayLike,

@@ -281,3 +281,195 @@ fn ik_numeric_without_seed_is_deterministic() {
         assert_reaches(&ur5(), "base_link", "tool0", &sols, &target, 1e-8);
     }
 }
+
+/// The SO-101 from its URDF, base to the gripper frame (5 joints).
+fn so101() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/arms/so101.urdf")
+}
+
+fn so101_ik(extra: &[&str]) -> TestCommand {
+    TestCommand::offline("ik", &so101(), "base_link", "gripper_frame_link", extra)
+}
+
+#[test]
+fn ik_so101_position_and_approach_axis() {
+    // A configuration with the approach axis (the tool's z) pointing straight down:
+    // shoulder, elbow and wrist pitches summing to π/2.
+    let q = [0.3, -0.8, 1.2, std::f64::consts::FRAC_PI_2 - 0.4, 0.2];
+    let fk = TestCommand::fk(&so101(), "base_link", "gripper_frame_link", &q, &["--json"]).json();
+    let g = matrix(&fk["pose"], 4, 4);
+    let xyz = format!("--xyz={},{},{}", g[0][3], g[1][3], g[2][3]);
+    let down = [g[0][2], g[1][2], g[2][2]];
+    assert!((down[2] + 1.0).abs() < 1e-4, "{down:?}");
+    // The axis the tool has there: exact.
+    let exact = format!("--axis={}", csv(&down));
+    let v = so101_ik(&[&xyz, &exact, "--json"]).json();
+    let sols = check_ik_shape(&v, 5);
+    assert_eq!(v["converged"], true, "{v}");
+    assert_eq!(v["constraint"], "axis", "{v}");
+    assert_eq!(numbers(&v["tool_axis"]), vec![0.0, 0.0, 1.0], "{v}");
+    let back = matrix(
+        &TestCommand::fk(
+            &so101(),
+            "base_link",
+            "gripper_frame_link",
+            &sols[0],
+            &["--json"],
+        )
+        .json()["pose"],
+        4,
+        4,
+    );
+    for i in 0..3 {
+        assert!((back[i][3] - g[i][3]).abs() < 1e-9, "{back:?}");
+        assert!((back[i][2] - down[i]).abs() < 1e-8, "{back:?}");
+    }
+    // Straight down, 0,0,-1: the URDF's rounded angles (3.14159 for π) put the wrist
+    // roll axis 3e-6 rad off the tool's z, so exactly vertical is a few microradians
+    // out of reach; within --tol it converges.
+    let v = so101_ik(&[&xyz, "--axis=0,0,-1", "--json"]).json();
+    assert_eq!(v["converged"], false, "{v}");
+    assert!(v["orientation_error"].as_f64().unwrap() < 1e-5, "{v}");
+    assert!(v["position_error"].as_f64().unwrap() < 1e-9, "{v}");
+    let v = so101_ik(&[&xyz, "--axis=0,0,-1", "--tol=1e-6,1e-5", "--json"]).json();
+    assert_eq!(v["converged"], true, "{v}");
+    assert_eq!(numbers(&v["axis"]), vec![0.0, 0.0, -1.0], "{v}");
+    // Position only: any orientation, the position within 1e-9 m.
+    let v = so101_ik(&[&xyz, "--position-only", "--json"]).json();
+    let sols = check_ik_shape(&v, 5);
+    assert_eq!(v["converged"], true, "{v}");
+    assert_eq!(v["constraint"], "position-only", "{v}");
+    assert_eq!(v["orientation_error"], 0.0, "{v}");
+    let back = matrix(
+        &TestCommand::fk(
+            &so101(),
+            "base_link",
+            "gripper_frame_link",
+            &sols[0],
+            &["--json"],
+        )
+        .json()["pose"],
+        4,
+        4,
+    );
+    assert!(
+        (0..3).all(|i| (back[i][3] - g[i][3]).abs() < 1e-9),
+        "{back:?}"
+    );
+    // The text form names the goal.
+    let text = so101_ik(&[&xyz, &exact]).stdout();
+    assert!(
+        text.contains("goal axis") && text.contains("axis error"),
+        "{text}"
+    );
+}
+
+#[test]
+fn ik_xyz_with_rpy_or_quat_is_the_pose() {
+    // The same UR5 pose as --pose, --xyz --rpy and --xyz --quat (scalar first).
+    let q = UR5_QS[1];
+    let fk = ur5_fk(&q);
+    let target = flat_pose(&fk);
+    let g = matrix(&fk["pose"], 4, 4);
+    // R = Rz(yaw) Ry(pitch) Rx(roll).
+    let rpy = [
+        g[2][1].atan2(g[2][2]),
+        (-g[2][0]).asin(),
+        g[1][0].atan2(g[0][0]),
+    ];
+    let xyz = format!("--xyz={},{},{}", g[0][3], g[1][3], g[2][3]);
+    // The quaternion of R (Shepperd; trace > 0 here is not assumed).
+    let r = |i: usize, j: usize| g[i][j];
+    let t = r(0, 0) + r(1, 1) + r(2, 2);
+    let w = (1.0 + t).max(0.0).sqrt() / 2.0;
+    let quat = if w > 0.1 {
+        [
+            w,
+            (r(2, 1) - r(1, 2)) / (4.0 * w),
+            (r(0, 2) - r(2, 0)) / (4.0 * w),
+            (r(1, 0) - r(0, 1)) / (4.0 * w),
+        ]
+    } else {
+        panic!("pick a pose with a larger quaternion w: {w}")
+    };
+    for extra in [
+        format!("--rpy={}", csv(&rpy)),
+        format!("--quat={}", csv(&quat)),
+    ] {
+        let v = TestCommand::offline("ik", &ur5(), "base_link", "tool0", [&xyz, &extra, "--json"])
+            .json();
+        let sols = check_ik_shape(&v, 6);
+        assert_eq!(v["converged"], true, "{extra}: {v}");
+        assert_eq!(v["constraint"], "pose", "{v}");
+        assert_reaches(&ur5(), "base_link", "tool0", &sols, &target, 1e-8);
+    }
+    // Weights that leave z free: x and y (and the rotation) met.
+    let v = TestCommand::offline(
+        "ik",
+        &ur5(),
+        "base_link",
+        "tool0",
+        [
+            xyz.as_str(),
+            &format!("--rpy={}", csv(&rpy)),
+            "--weights=1,1,0,1,1,1",
+            "--json",
+        ],
+    )
+    .json();
+    assert_eq!(v["converged"], true, "{v}");
+    assert_eq!(v["constraint"], "weights", "{v}");
+    assert_eq!(numbers(&v["weights"]), vec![1.0, 1.0, 0.0, 1.0, 1.0, 1.0]);
+}
+
+#[test]
+fn ik_goal_options_usage_errors() {
+    let xyz = "--xyz=0.2,0,0.05";
+    for (args, needles) in [
+        (
+            vec![xyz, "--rpy=0,0,0", "--quat=1,0,0,0"],
+            vec!["--rpy", "--quat"],
+        ),
+        (
+            vec![xyz, "--axis=0,0,-1", "--rpy=0,0,0"],
+            vec!["--axis", "--rpy"],
+        ),
+        (
+            vec![xyz, "--position-only", "--weights=1,1,1,0,0,0"],
+            vec!["--position-only", "--weights"],
+        ),
+        (
+            vec![xyz, "--axis=0,0,0"],
+            vec!["--axis is 0,0,0", "non-zero"],
+        ),
+        (vec![xyz, "--axis=0,1"], vec!["--axis has 2 values, not 3"]),
+        (
+            vec![xyz],
+            vec!["--xyz without an orientation", "--position-only"],
+        ),
+        (vec!["--rpy=0,0,0"], vec!["no target given", "--xyz"]),
+        (
+            vec![xyz, "--quat=0,0,0,0"],
+            vec!["--quat", "norm", "W,X,Y,Z"],
+        ),
+        (
+            vec![xyz, "--weights=1,1,1,0,0,1"],
+            vec!["--weights", "no orientation", "--rpy"],
+        ),
+        (
+            vec![xyz, "--weights=1,-1,1,0,0,0"],
+            vec!["--weights 1,-1,1,0,0,0", ">= 0"],
+        ),
+        (
+            vec![xyz, "--position-only", "--solver=analytic"],
+            vec!["--solver analytic", "position-only"],
+        ),
+        (
+            vec![xyz, "--position-only", "--tol=0,1"],
+            vec!["--tol 0,1", "positive"],
+        ),
+        (vec![xyz, "--tool-axis=1,0,0"], vec!["--axis"]),
+    ] {
+        so101_ik(&args).assert_usage_error(&needles);
+    }
+}

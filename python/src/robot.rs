@@ -914,9 +914,11 @@ impl Robot {
     /// result fields of `chasles ik --json`: closed form for a 6R chain of a supported
     /// family (falling back to the numeric solver when no solution is within the
     /// limits), numeric otherwise. `all_solutions=False` keeps the first solution
-    /// (nearest `seed`); `position_only` or `weights` (six weights on the position and
-    /// orientation error, base axes) use a weighted numeric solver.
-    #[pyo3(signature = (target, seed=None, all_solutions=false, position_only=false, weights=None, solver="auto"))]
+    /// (nearest `seed`); `position_only`, `weights` (six weights on the position and
+    /// orientation error, base axes) or `axis` (the tool's z axis, or `tool_axis`,
+    /// along this base-frame direction, at the target's position) use the core's
+    /// weighted numeric solver.
+    #[pyo3(signature = (target, seed=None, all_solutions=false, position_only=false, weights=None, solver="auto", axis=None, tool_axis=None))]
     #[allow(clippy::too_many_arguments)]
     fn ik(
         &self,
@@ -927,6 +929,8 @@ impl Robot {
         position_only: bool,
         weights: Option<&Bound<'_, PyAny>>,
         solver: &str,
+        axis: Option<&Bound<'_, PyAny>>,
+        tool_axis: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<crate::ik::IkResult> {
         crate::ik::ik(
             self,
@@ -936,6 +940,8 @@ impl Robot {
             all_solutions,
             position_only,
             weights,
+            axis,
+            tool_axis,
             solver,
         )
     }

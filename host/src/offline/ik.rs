@@ -1,7 +1,8 @@
 //! Inverse kinematics: closed form or numeric, and the solution nearest a move's start.
 
 use chasles_core::{
-    solve_numeric, AnalyticIk, Chain, IkError, JointKind, Joints, NumericConfig, Pose,
+    solve_numeric, solve_weighted, AnalyticIk, Chain, IkError, IkGoal, JointKind, Joints,
+    NumericConfig, Pose, Vec3,
 };
 use serde::Serialize;
 
@@ -42,6 +43,16 @@ pub enum IkRequestError {
     /// [`Solver::Analytic`] on a chain the closed-form solvers do not cover.
     #[error("{0}")]
     NotClosedForm(IkError),
+    /// [`Solver::Analytic`] for a partial goal (the closed form solves whole poses).
+    #[error("the closed-form solver solves whole poses, not a {constraint} goal")]
+    AnalyticPartial {
+        /// The goal's [`Constraint::name`].
+        constraint: &'static str,
+    },
+    /// A partial goal that cannot be solved for: weights negative, not finite or all
+    /// zero, a zero axis, or a non-finite target.
+    #[error("IK goal: {0}")]
+    Goal(IkError),
     /// The core's solver failed (a bad setting or a non-finite value).
     #[error("IK solver failed: {0}")]
     Solver(IkError),
@@ -76,6 +87,55 @@ pub struct IkReport {
     /// `position_error` and `orientation_error` are.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub closest: Option<Vec<f64>>,
+    /// What was solved for ([`Constraint::name`]): `"pose"`, `"position-only"`,
+    /// `"weights"` or `"axis"`. For a partial goal, `position_error` and
+    /// `orientation_error` are that goal's errors (over the weighted axes; for
+    /// `"axis"`, the angle between the tool axis and the direction).
+    pub constraint: &'static str,
+    /// The weights on `(x, y, z, rx, ry, rz)` of a `"weights"` or `"position-only"` goal.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weights: Option<[f64; 6]>,
+    /// The tool-frame axis of an `"axis"` goal (unit).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_axis: Option<[f64; 3]>,
+    /// The base-frame direction of an `"axis"` goal (unit).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axis: Option<[f64; 3]>,
+}
+
+/// What an IK request solves for: the whole pose, or a partial goal that arms with
+/// fewer than six joints can meet (the core's [`solve_weighted`]).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Constraint {
+    /// The whole tool pose.
+    #[default]
+    Pose,
+    /// The tool frame's origin only (weights `1, 1, 1, 0, 0, 0`).
+    PositionOnly,
+    /// Per-axis weights on the base-aligned error `(x, y, z, rx, ry, rz)`: each finite
+    /// and `>= 0`, not all zero.
+    Weights([f64; 6]),
+    /// The tool frame's origin, and the tool-frame axis `tool_axis` along the
+    /// base-frame `direction`; rotation about it free. Neither need be unit.
+    Axis {
+        /// The tool-frame axis (the tool's z axis: `[0, 0, 1]`).
+        tool_axis: [f64; 3],
+        /// The base-frame direction it must point along.
+        direction: [f64; 3],
+    },
+}
+
+impl Constraint {
+    /// `"pose"`, `"position-only"`, `"weights"` or `"axis"`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Pose => "pose",
+            Self::PositionOnly => "position-only",
+            Self::Weights(_) => "weights",
+            Self::Axis { .. } => "axis",
+        }
+    }
 }
 
 /// Tolerance (m and rad) for a configuration to count as reaching the target: the
@@ -138,6 +198,10 @@ fn numeric_report<const N: usize>(
         family: None,
         joint_names: Vec::new(),
         closest: (!s.converged).then_some(q),
+        constraint: "pose",
+        weights: None,
+        tool_axis: None,
+        axis: None,
     })
 }
 
@@ -232,6 +296,10 @@ fn analytic_report(
         } else {
             closest.map(|(_, q, _, _)| q.iter().copied().collect())
         },
+        constraint: "pose",
+        weights: None,
+        tool_axis: None,
+        axis: None,
     }))
 }
 
@@ -283,6 +351,121 @@ pub fn ik(
         }
         (chain, _) => with_chain!(chain, c => numeric_n(c, target, seed))?,
     };
+    report.joint_names.clone_from(&arm.joint_names);
+    Ok(report)
+}
+
+/// Restarts of the numeric solver for a partial goal. An axis goal on a 5-joint arm
+/// is square (five equations): its few solutions can have small basins. On random
+/// 4- and 5-joint chains every reachable target of 20,000 converged with this many
+/// (one did not with 24); most converge from the first start.
+const GOAL_RESTARTS: u8 = 49;
+
+fn unit3(v: [f64; 3]) -> Option<[f64; 3]> {
+    let v = Vec3::from(v);
+    let m = v.amax();
+    (m.is_finite() && m > 0.0).then(|| {
+        let s = v / m;
+        (s / s.norm()).into()
+    })
+}
+
+fn goal_n<const N: usize>(
+    c: &Chain<f64, N>,
+    goal: &IkGoal<f64>,
+    seed: Option<&[f64]>,
+    tolerance: [f64; 2],
+) -> Result<IkReport, IkRequestError> {
+    let seeds: Vec<Joints<f64, N>> = seed.map(Joints::from_column_slice).into_iter().collect();
+    let mut cfg = numeric_config();
+    cfg.restarts = GOAL_RESTARTS;
+    [cfg.position_tolerance, cfg.orientation_tolerance] = tolerance;
+    let s = solve_weighted(c, goal, &seeds, &cfg).map_err(|e| match e {
+        IkError::InvalidWeights | IkError::ZeroAxis | IkError::NonFiniteTarget => {
+            IkRequestError::Goal(e)
+        }
+        e => IkRequestError::Solver(e),
+    })?;
+    let q: Vec<f64> = s.q.iter().copied().collect();
+    Ok(IkReport {
+        solutions: if s.converged {
+            vec![q.clone()]
+        } else {
+            Vec::new()
+        },
+        converged: s.converged,
+        iterations: s.iterations,
+        position_error: s.position_error,
+        orientation_error: s.orientation_error,
+        solver: "numeric",
+        family: None,
+        joint_names: Vec::new(),
+        closest: (!s.converged).then_some(q),
+        constraint: "pose",
+        weights: None,
+        tool_axis: None,
+        axis: None,
+    })
+}
+
+/// Inverse kinematics of `arm` for `target` under `constraint`: [`ik`] for
+/// [`Constraint::Pose`], otherwise the core's numeric [`solve_weighted`] (within the
+/// joint limits, from `seed` and then deterministic restarts). For
+/// [`Constraint::Axis`] only `target`'s translation is used; for
+/// [`Constraint::PositionOnly`] its rotation is unused. [`Solver::Auto`] and
+/// [`Solver::Numeric`] are the same for a partial goal. `tolerance` (m, rad) is the
+/// convergence test of a partial goal ([`IK_TOLERANCE`] for both is the default of
+/// `chasles ik`); a whole pose is always solved to [`IK_TOLERANCE`].
+///
+/// # Errors
+/// As [`ik`]; [`IkRequestError::AnalyticPartial`] for [`Solver::Analytic`] with a
+/// partial goal; [`IkRequestError::Goal`] for unusable weights or a zero axis;
+/// [`IkRequestError::Solver`] for a tolerance that is not positive and finite.
+pub fn ik_constrained(
+    arm: &UrdfChain,
+    target: &Pose<f64>,
+    constraint: &Constraint,
+    seed: Option<&[f64]>,
+    solver: Solver,
+    tolerance: [f64; 2],
+) -> Result<IkReport, IkRequestError> {
+    if *constraint == Constraint::Pose {
+        return ik(arm, target, seed, solver);
+    }
+    if solver == Solver::Analytic {
+        return Err(IkRequestError::AnalyticPartial {
+            constraint: constraint.name(),
+        });
+    }
+    if let Some(s) = seed {
+        check_joints(arm, s).map_err(IkRequestError::Seed)?;
+    }
+    let (goal, weights, axes) = match *constraint {
+        Constraint::Pose | Constraint::PositionOnly => {
+            let w = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+            (IkGoal::weighted(*target, w), Some(w), None)
+        }
+        Constraint::Weights(w) => (IkGoal::weighted(*target, w), Some(w), None),
+        Constraint::Axis {
+            tool_axis,
+            direction,
+        } => {
+            let (Some(t), Some(d)) = (unit3(tool_axis), unit3(direction)) else {
+                return Err(IkRequestError::Goal(IkError::ZeroAxis));
+            };
+            let goal = IkGoal::Axis {
+                position: target.translation,
+                tool_axis: Vec3::from(t),
+                direction: Vec3::from(d),
+            };
+            (goal, None, Some((t, d)))
+        }
+    };
+    let mut report = with_chain!(&arm.chain, c => goal_n(c, &goal, seed, tolerance))?;
+    report.constraint = constraint.name();
+    report.weights = weights;
+    report.tool_axis = axes.map(|a| a.0);
+    report.axis = axes.map(|a| a.1);
     report.joint_names.clone_from(&arm.joint_names);
     Ok(report)
 }

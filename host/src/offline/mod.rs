@@ -26,7 +26,9 @@ pub mod plan;
 pub use crate::any_chain::ik_family;
 pub use dynamics::{dynamics, DynamicsInput, DynamicsReport, DynamicsRequestError};
 pub use fk::{fk, FkReport, ManipulabilityReport};
-pub use ik::{ik, ik_nearest, IkReport, IkRequestError, Solver, IK_TOLERANCE};
+pub use ik::{
+    ik, ik_constrained, ik_nearest, Constraint, IkReport, IkRequestError, Solver, IK_TOLERANCE,
+};
 pub use line::{plan_line, LinePlan, LinePoint};
 pub use plan::{plan_joints, JointPlan, PlanError, PlanSample, Sampling, MAX_SAMPLES};
 
