@@ -56,6 +56,31 @@ def test_ik_position_only_and_weights(ur5):
         ur5.ik(goal, weights=[0, 0, 0, 0, 0, 0])
     with pytest.raises(ValueError, match="closed-form"):
         ur5.ik(goal, position_only=True, solver="analytic")
+    assert r.constraint == "position-only" and w.constraint == "weights"
+
+
+def test_ik_axis(ur5):
+    # The tool's z axis along the direction it has at q, at q's position: converged,
+    # the position and the axis met; rotation about the axis free.
+    for q in configurations(ur5, 5, seed=13):
+        goal = ur5.fk(q)
+        spun = goal.copy()
+        spun[:3, :3] = np.eye(3)  # only the position of the target is used
+        r = ur5.ik(spun, axis=goal[:3, 2])
+        assert r.converged and r.constraint == "axis", r
+        g = ur5.fk(r.q)
+        np.testing.assert_allclose(g[:3, 3], goal[:3, 3], atol=1e-9)
+        np.testing.assert_allclose(g[:3, 2], goal[:3, 2], atol=1e-8)
+        # Another tool axis (its x) along where x pointed.
+        r = ur5.ik(spun, axis=goal[:3, 0], tool_axis=[1, 0, 0])
+        assert r.converged
+        np.testing.assert_allclose(ur5.fk(r.q)[:3, 0], goal[:3, 0], atol=1e-8)
+    with pytest.raises(ValueError, match="axis"):
+        ur5.ik(goal, axis=[0, 0, 1], position_only=True)
+    with pytest.raises(ValueError, match="zero"):
+        ur5.ik(goal, axis=[0, 0, 0])
+    with pytest.raises(ValueError, match="tool_axis"):
+        ur5.ik(goal, tool_axis=[0, 0, 1])
 
 
 def test_unreachable_pose_is_a_result(ur5):

@@ -195,6 +195,7 @@ pub(super) fn chain_from(
     tip: &str,
 ) -> Result<UrdfChain, UrdfError> {
     let joints = path(robot, base, tip)?;
+    let on_path: HashSet<&str> = joints.iter().map(|j| j.name.as_str()).collect();
     let mut steps = Vec::with_capacity(2 * joints.len());
     let mut names = Vec::new();
     for j in joints {
@@ -214,8 +215,19 @@ pub(super) fn chain_from(
             JointType::Planar => return Err(unsupported(j, "planar")),
             JointType::Spherical => return Err(unsupported(j, "spherical")),
         };
-        if j.mimic.is_some() {
-            return Err(UrdfError::MimicJoint { joint: name() });
+        // A mimic joint whose leader is off the path (the Panda's right finger follows
+        // the left one) is a coordinate of this chain like any other: nothing on the
+        // chain depends on the leader. One whose leader is on the path too would be a
+        // second value of one coordinate.
+        if let Some(m) = j
+            .mimic
+            .as_ref()
+            .filter(|m| on_path.contains(m.joint.as_str()))
+        {
+            return Err(UrdfError::MimicJoint {
+                joint: name(),
+                leader: m.joint.clone(),
+            });
         }
         if let Some(e) = numbers.joint(j, &["axis", "limit"]) {
             return Err(e);

@@ -84,11 +84,14 @@ pub enum UrdfError {
         /// Its URDF type: `floating`, `planar` or `spherical`.
         kind: &'static str,
     },
-    /// A joint on the path mimics another joint (not an independent coordinate).
-    #[error("joint `{joint}` is a mimic joint, which is not supported")]
+    /// A joint on the path mimics another joint on the path (a coupled joint, not an
+    /// independent coordinate).
+    #[error("joint `{joint}` mimics `{leader}`, which is on the same chain: coupled joints on one chain are not supported")]
     MimicJoint {
         /// The joint.
         joint: String,
+        /// The joint it mimics.
+        leader: String,
     },
     /// A movable joint's axis is zero.
     #[error(

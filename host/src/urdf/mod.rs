@@ -11,7 +11,10 @@
 //!   `1e300 0 0` and `1e-320 0 0` keep their direction; default `1 0 0` as in the URDF
 //!   spec; a zero axis is an error) expressed in the joint frame;
 //! - `fixed` joints are folded into their neighbours (a fixed transform only);
-//! - `floating`, `planar` and `spherical` joints and `mimic` joints are rejected.
+//! - `floating`, `planar` and `spherical` joints are rejected, and so is a `mimic`
+//!   joint whose leader is on the path too (a coupled joint); a mimic joint whose
+//!   leader is off the path (the Panda's right finger, following the left one) is a
+//!   coordinate of the chain like any other, and one off the path is held at zero.
 //!
 //! Limits: `continuous` joints have no position limit. A revolute or prismatic joint
 //! whose `lower` and `upper` are both 0 — what `urdf-rs` reports when `<limit>` or the

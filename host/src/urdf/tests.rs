@@ -262,7 +262,28 @@ fn unsupported_joints_are_named() {
             &format!(r#"{LIM}<mimic joint="j1"/>"#)
         ),
     ));
-    assert!(matches!(err(&mimic, "a", "c"), UrdfError::MimicJoint { joint } if joint == "m"));
+    assert!(matches!(
+        err(&mimic, "a", "c"),
+        UrdfError::MimicJoint { joint, leader } if joint == "m" && leader == "j1"
+    ));
+    // A mimic joint whose leader is off the chain is a coordinate of the chain: the
+    // leader `j1` hangs off `a` on another branch.
+    let branch = robot(&format!(
+        "{}{}{}",
+        links(&["a", "b", "c"]),
+        joint("j1", "revolute", "a", "b", LIM),
+        joint(
+            "m",
+            "revolute",
+            "a",
+            "c",
+            &format!(r#"{LIM}<mimic joint="j1" multiplier="-1"/>"#)
+        ),
+    ));
+    let c = chain_from_str(&branch, "a", "c").unwrap();
+    assert_eq!(c.joint_names, ["m"]);
+    // Off the path it does not matter either.
+    assert_eq!(chain_from_str(&mimic, "a", "b").unwrap().dof(), 1);
 }
 
 #[test]
@@ -774,4 +795,33 @@ fn bundled_ur5_loads() {
             (-std::f64::consts::TAU, std::f64::consts::TAU, 3.15)
         );
     }
+}
+
+#[test]
+fn the_pandas_fingers_load_with_their_mimic_joint() {
+    let panda = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/arms/panda.urdf");
+    // The right finger's joint mimics the left one's, which is on another branch: the
+    // chain to the right finger has it as its eighth coordinate.
+    let right = load_chain(&panda, "panda_link0", "panda_rightfinger").unwrap();
+    assert_eq!(right.dof(), 8);
+    assert_eq!(right.joint_names[7], "panda_finger_joint2");
+    let left = load_chain(&panda, "panda_link0", "panda_leftfinger").unwrap();
+    assert_eq!(left.joint_names[7], "panda_finger_joint1");
+    // Opening both fingers by 3 cm moves them 6 cm apart, along the hand's y axis.
+    let q = [0.3, -0.5, 0.2, -1.8, 0.1, 1.6, 0.7, 0.03];
+    let at = |c: &UrdfChain| crate::with_chain!(&c.chain, k => k.fk(&chasles_core::Joints::from_column_slice(&q)));
+    let (l, r) = (at(&left), at(&right));
+    assert!(((l.translation - r.translation).norm() - 0.06).abs() < 1e-12);
+    let y = l.rotation.column(1).into_owned();
+    assert!(((l.translation - r.translation).normalize() - y).norm() < 1e-9);
+    // The hand and the dynamics load too (the fingers lumped at zero, or on the chain).
+    assert_eq!(
+        load_chain(&panda, "panda_link0", "panda_hand_tcp")
+            .unwrap()
+            .dof(),
+        7
+    );
+    let d = load_dynamics(&panda, "panda_link0", "panda_rightfinger").unwrap();
+    assert_eq!(d.bodies.len(), 8);
+    assert!(load_dynamics(&panda, "panda_link0", "panda_hand").is_ok());
 }
