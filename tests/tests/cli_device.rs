@@ -407,6 +407,40 @@ fn session(port: &str, board: &str) {
         "{p}"
     );
 
+    // move pose --position-only and --axis: solved on the host, a joint move.
+    let here = numbers(&p["tool"]["xyz"]);
+    let shifted = format!("{},{},{}", here[0], here[1] + 0.03, here[2]);
+    let m = ok_json(
+        port,
+        &[
+            "move",
+            "pose",
+            "--xyz",
+            &shifted,
+            "--position-only",
+            "--json",
+        ],
+    );
+    assert_eq!(m["reached"], true, "{m}");
+    assert_eq!(m["kind"], "joints", "{m}");
+    assert!(
+        close(numbers(&m["tool"]["xyz"])[1], here[1] + 0.03, 2e-3),
+        "{m}"
+    );
+    let z: Vec<f64> = (0..3)
+        .map(|i| numbers(&p["tool"]["rotation"][i])[2])
+        .collect();
+    let axis = format!("{},{},{}", z[0], z[1], z[2]);
+    let m = ok_json(
+        port,
+        &["move", "pose", "--xyz", &target, "--axis", &axis, "--json"],
+    );
+    assert_eq!(m["reached"], true, "{m}");
+    for i in 0..3 {
+        let zi = numbers(&m["tool"]["rotation"][i])[2];
+        assert!(close(zi, z[i], 2e-3), "{m}");
+    }
+
     // jog 0.5 s at 4 cm/s along base x: about 2 cm
     let j = ok_json(
         port,

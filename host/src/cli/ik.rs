@@ -115,7 +115,11 @@ fn parse_pose(text: &str) -> Result<Pose<f64>, UsageError> {
 }
 
 /// Exactly `N` numbers from `--flag`.
-fn fixed<const N: usize>(flag: &str, text: &str, example: &str) -> Result<[f64; N], UsageError> {
+pub(super) fn fixed<const N: usize>(
+    flag: &str,
+    text: &str,
+    example: &str,
+) -> Result<[f64; N], UsageError> {
     let v = parse_numbers(flag, text, example)?;
     <[f64; N]>::try_from(v.as_slice()).map_err(|_| {
         UsageError::new(
@@ -126,7 +130,7 @@ fn fixed<const N: usize>(flag: &str, text: &str, example: &str) -> Result<[f64; 
 }
 
 /// A non-zero direction from `--flag`.
-fn direction(flag: &str, text: &str) -> Result<[f64; 3], UsageError> {
+pub(super) fn direction(flag: &str, text: &str) -> Result<[f64; 3], UsageError> {
     let v = fixed::<3>(flag, text, "0,0,-1")?;
     if v.iter().all(|x| *x == 0.0) {
         return Err(UsageError::new(
@@ -138,7 +142,7 @@ fn direction(flag: &str, text: &str) -> Result<[f64; 3], UsageError> {
 }
 
 /// The rotation from `--quat W,X,Y,Z` (normalised).
-fn parse_quat(text: &str) -> Result<Mat3<f64>, UsageError> {
+pub(super) fn parse_quat(text: &str) -> Result<Mat3<f64>, UsageError> {
     let [w, x, y, z] = fixed::<4>("quat", text, "1,0,0,0")?;
     let q = Quaternion::new(w, x, y, z);
     let n = q.norm();

@@ -6,10 +6,12 @@
 use std::time::Duration;
 
 use anyhow::{bail, Result};
-use chasles_core::Pose;
-use chasles_host::client::PosePath;
+use chasles_core::{Pose, Vec3};
+use chasles_host::client::{chain_from_model, PosePath};
 use chasles_host::motion::{check_joint_count, run_move, MoveOptions, MoveResult, Target};
+use chasles_host::offline::{ik_constrained, Constraint, Solver};
 use chasles_host::text;
+use chasles_host::UrdfChain;
 use chasles_wire::{Tolerance, WirePose};
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -64,13 +66,46 @@ struct JointsArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(
+    after_long_help = "--position-only and --axis are solved on the host: the device's own solver takes whole poses. The IK runs from the arm's current joints on the model the device holds, and the move sent is a joint move to that solution (within the joint limits; a goal with no solution there is an error, nothing moves)."
+)]
 struct PoseArgs {
     /// Target tool position in the base frame (m).
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     xyz: String,
     /// Target tool orientation as roll, pitch, yaw (rad; R = Rz(yaw) Ry(pitch) Rx(roll)).
-    #[arg(long, value_name = "R,P,Y", allow_hyphen_values = true)]
-    rpy: String,
+    #[arg(
+        long,
+        value_name = "R,P,Y",
+        allow_hyphen_values = true,
+        conflicts_with = "quat"
+    )]
+    rpy: Option<String>,
+    /// Target tool orientation as a unit quaternion, scalar first: W,X,Y,Z.
+    #[arg(long, value_name = "W,X,Y,Z", allow_hyphen_values = true)]
+    quat: Option<String>,
+    /// Reach --xyz in any orientation: solved on the host, then a joint move (see
+    /// --help).
+    #[arg(long, conflicts_with_all = ["rpy", "quat", "axis", "joint_space"])]
+    position_only: bool,
+    /// Reach --xyz with the tool's z axis (or --tool-axis) along this base-frame
+    /// direction, rotation about it free: solved on the host, then a joint move (see
+    /// --help).
+    #[arg(
+        long,
+        value_name = "AX,AY,AZ",
+        allow_hyphen_values = true,
+        conflicts_with_all = ["rpy", "quat", "joint_space"]
+    )]
+    axis: Option<String>,
+    /// The tool-frame axis that --axis points [default: 0,0,1].
+    #[arg(
+        long,
+        value_name = "TX,TY,TZ",
+        allow_hyphen_values = true,
+        requires = "axis"
+    )]
+    tool_axis: Option<String>,
     /// Done when within this position (m) and orientation (rad) error.
     #[arg(long, value_name = "POS,ORI", default_value = "0.001,0.01")]
     tol: String,
@@ -82,6 +117,57 @@ struct PoseArgs {
     common: Common,
 }
 
+/// The joint target of a partial goal: IK on the host, on the device's model, from the
+/// arm's current joints; solved to 1e-7 m and 1e-6 rad, or the closest configuration
+/// when that is within `within` (`--tol`).
+fn partial_target(
+    c: &Common,
+    p: [f64; 3],
+    constraint: &Constraint,
+    within: [f64; 2],
+) -> Result<Vec<f32>> {
+    let mut client = c.device.connect()?;
+    let model = client.model()?;
+    let chain = chain_from_model(&model).map_err(|e| {
+        anyhow::anyhow!(
+            "the device's model is not a chain ({e:?}); upload one with `chasles model upload`"
+        )
+    })?;
+    let now: Vec<f64> = client
+        .state()?
+        .positions
+        .iter()
+        .map(|x| f64::from(*x))
+        .collect();
+    drop(client);
+    let n = chain.dof();
+    let arm = UrdfChain {
+        chain,
+        joint_names: (1..=n).map(|i| format!("q{i}")).collect(),
+        base: "base".into(),
+        tip: "tool".into(),
+        robot: "device".into(),
+    };
+    let target = Pose::from_translation(Vec3::from(p));
+    let seed = (now.len() == n && now.iter().all(|x| x.is_finite())).then_some(now.as_slice());
+    // The device's model is f32: a tolerance above its rounding.
+    let tol = [1e-7, 1e-6];
+    let r = ik_constrained(&arm, &target, constraint, seed, Solver::Numeric, tol)?;
+    let close = r.position_error <= within[0] && r.orientation_error <= within[1];
+    let Some(q) = r.solutions.first().or(r.closest.as_ref().filter(|_| close)) else {
+        bail!(
+            "no joint configuration within the limits reaches --xyz {},{},{} as {} within --tol (closest: position error {:.3e} m, orientation error {:.3e} rad); give a target the arm reaches",
+            p[0],
+            p[1],
+            p[2],
+            constraint.name(),
+            r.position_error,
+            r.orientation_error
+        );
+    };
+    Ok(q.iter().map(|x| *x as f32).collect())
+}
+
 pub fn run(args: &MoveArgs) -> Result<()> {
     match &args.command {
         MoveCommand::Joints(a) => {
@@ -90,7 +176,37 @@ pub fn run(args: &MoveArgs) -> Result<()> {
             go(&a.common, Target::Joints(q))
         }
         MoveCommand::Pose(a) => {
-            let pose = xyz_rpy_pose(&a.xyz, &a.rpy)?;
+            let constraint = if a.position_only {
+                Some(Constraint::PositionOnly)
+            } else if let Some(ax) = &a.axis {
+                Some(Constraint::Axis {
+                    tool_axis: match &a.tool_axis {
+                        Some(t) => super::ik::direction("tool-axis", t)?,
+                        None => [0.0, 0.0, 1.0],
+                    },
+                    direction: super::ik::direction("axis", ax)?,
+                })
+            } else {
+                None
+            };
+            if let Some(constraint) = constraint {
+                let p = super::ik::fixed::<3>("xyz", &a.xyz, "0.4,0.1,0.3")?;
+                let q = partial_target(&a.common, p, &constraint, parse_tol(&a.tol)?)?;
+                return go(&a.common, Target::Joints(q));
+            }
+            let pose =
+                match (&a.rpy, &a.quat) {
+                    (Some(rpy), _) => xyz_rpy_pose(&a.xyz, rpy)?,
+                    (None, Some(q)) => Pose::new(
+                        super::ik::parse_quat(q)?,
+                        Vec3::from(super::ik::fixed::<3>("xyz", &a.xyz, "0.4,0.1,0.3")?),
+                    ),
+                    (None, None) => return Err(UsageError::new(
+                        "--xyz without an orientation",
+                        "add --rpy R,P,Y or --quat W,X,Y,Z, or --position-only or --axis AX,AY,AZ",
+                    )
+                    .into()),
+                };
             let target = pose_target(&pose, &a.tol, a.joint_space)?;
             go(&a.common, target)
         }
@@ -121,6 +237,23 @@ fn outside_limits(q: &[f32], model: &chasles_wire::Model) -> Option<String> {
 
 /// A pose (from `--xyz`, `--rpy`), `--tol` and `--joint-space` as a pose target.
 pub fn pose_target(pose: &Pose<f64>, tol: &str, joint_space: bool) -> Result<Target, UsageError> {
+    let [pos, ori] = parse_tol(tol)?;
+    Ok(Target::Pose {
+        pose: WirePose::from_pose(pose),
+        tolerance: Tolerance {
+            position: pos as f32,
+            orientation: ori as f32,
+        },
+        path: if joint_space {
+            PosePath::JointSpace
+        } else {
+            PosePath::Line
+        },
+    })
+}
+
+/// `--tol POS,ORI`, both positive.
+fn parse_tol(tol: &str) -> Result<[f64; 2], UsageError> {
     let t = parse_numbers("tol", tol, "0.001,0.01")?;
     let [pos, ori] = <[f64; 2]>::try_from(t.as_slice()).map_err(|_| {
         UsageError::new(
@@ -134,18 +267,7 @@ pub fn pose_target(pose: &Pose<f64>, tol: &str, joint_space: bool) -> Result<Tar
             "give e.g. --tol 0.001,0.01",
         ));
     }
-    Ok(Target::Pose {
-        pose: WirePose::from_pose(pose),
-        tolerance: Tolerance {
-            position: pos as f32,
-            orientation: ori as f32,
-        },
-        path: if joint_space {
-            PosePath::JointSpace
-        } else {
-            PosePath::Line
-        },
-    })
+    Ok([pos, ori])
 }
 
 fn go(c: &Common, target: Target) -> Result<()> {
