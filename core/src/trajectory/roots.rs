@@ -129,6 +129,36 @@ pub(crate) fn roots_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_D
     count
 }
 
+/// The root in `[lo, hi]` of a polynomial known to be monotone there (none without a
+/// sign change); returns 0 or 1.
+pub(crate) fn single_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_DEG]) -> usize {
+    let z = T::zero();
+    let Some(n) = c.iter().rposition(|x| *x != z) else {
+        return 0;
+    };
+    if n <= 2 {
+        return roots_in(c, lo, hi, out);
+    }
+    let (fa, _) = eval_d(c, n, lo);
+    let (fb, _) = eval_d(c, n, hi);
+    // A zero at an end (a factor of the parametrisation, or a root shared with the
+    // next piece): the general search, which also looks inside.
+    let r = if fa == z || fb == z {
+        return roots_in(c, lo, hi, out);
+    } else if (fa < z) != (fb < z) {
+        bracketed_newton(c, n, lo, fa, hi, fb)
+    } else {
+        return 0;
+    };
+    match out.first_mut() {
+        Some(o) => {
+            *o = r;
+            1
+        }
+        None => 0,
+    }
+}
+
 /// Roots in `[lo, hi]` of `q[0] + q[1]·w + q[2]·w²` (degree `deg` ≤ 2), ascending.
 fn quadratic_in<T: Real>(q: &Coeffs<T>, deg: usize, lo: T, hi: T, out: &mut [T; MAX_DEG]) -> usize {
     let z = T::zero();

@@ -468,6 +468,9 @@ impl<T: Real> Axis<T> {
 
     /// The roots, as values of the piece variable `w`, of `D − d = 0` (`duration`
     /// `None`) or of `v_p·(T₁₃ − T) − (D − d) = 0` on the piece; returns how many.
+    ///
+    /// On a piece where `D` is monotone (all but a triangular first change pushing
+    /// the same way as the stop) `D = d` has a root only where it changes sign.
     fn piece_roots(
         &self,
         p: &Piece<T>,
@@ -475,6 +478,7 @@ impl<T: Real> Axis<T> {
         duration: Option<T>,
         out: &mut [T; MAX_DEG],
     ) -> usize {
+        let monotone = duration.is_none() && !(p.first == First::Triangle && p.s1 == p.s3);
         let z = T::zero();
         // The equation's `x`-free part `a(w)` and `x`'s factor `b(w)`.
         let (mut a, mut b) = ([z; MAX_DEG + 1], [z; 3]);
@@ -496,7 +500,11 @@ impl<T: Real> Axis<T> {
         }
         let (wlo, whi) = self.w_range(p, fm);
         if !fm.split {
-            return roots::roots_in(&a, wlo, whi, out);
+            return if monotone {
+                roots::single_in(&a, wlo, whi, out)
+            } else {
+                roots::roots_in(&a, wlo, whi, out)
+            };
         }
         // Triangle–triangle: on the conic x² = x2(y), rationally parametrised, the
         // equation `a(y) + x·b(y) = 0` times `q³` is one polynomial (no squaring, so
@@ -516,7 +524,11 @@ impl<T: Real> Axis<T> {
         };
         let eq = c.compose(&a, &b);
         let mut us = [z; MAX_DEG];
-        let k = roots::roots_in(&eq, ulo, uhi, &mut us);
+        let k = if monotone {
+            roots::single_in(&eq, ulo, uhi, &mut us)
+        } else {
+            roots::roots_in(&eq, ulo, uhi, &mut us)
+        };
         let mut n = 0;
         for u in us.iter().take(k) {
             if let Some(y) = c.y(*u) {
@@ -593,7 +605,28 @@ impl<T: Real> Axis<T> {
         let n = self.pieces(&mut pieces);
         let mut roots = [z; MAX_DEG];
         let mut found: Option<T> = None;
-        for p in pieces.iter().take(n) {
+        // The pieces nearest v_p = 0 first (0 is a breakpoint: `right` is the first
+        // piece above it): done once a root is nearer than the next piece.
+        let right = pieces.iter().take(n).position(|p| p.lo >= z).unwrap_or(n);
+        let (mut l, mut r) = (right, right);
+        while l > 0 || r < n {
+            let left_d = l.checked_sub(1).and_then(|i| pieces.get(i)).map(|p| -p.hi);
+            let right_d = pieces.get(r).filter(|_| r < n).map(|p| p.lo);
+            let (idx, dist) = match (left_d, right_d) {
+                (Some(a), Some(b)) if a <= b => (l - 1, a),
+                (Some(a), None) => (l - 1, a),
+                (_, Some(b)) => (r, b),
+                (None, None) => break,
+            };
+            if idx < right {
+                l -= 1;
+            } else {
+                r += 1;
+            }
+            if found.is_some_and(|f| f.abs() <= dist) {
+                break;
+            }
+            let Some(p) = pieces.get(idx) else { break };
             let fm = self.forms(p);
             let k = self.piece_roots(p, &fm, Some(duration), &mut roots);
             for w in roots.iter().take(k) {
@@ -754,55 +787,53 @@ impl<T: Real> Conic<T> {
         (q != T::zero() && y.is_finite()).then_some(y.max(T::zero()))
     }
 
-    /// `q³·(a(y) + x·b(y))` in `u` (`a` of degree ≤ 3, `b` ≤ 2).
+    /// `q³·(a(y) + x·b(y))` in `u` (`a` of degree ≤ 3, `b` ≤ 2), expanded in closed
+    /// form for each conic.
     fn compose(&self, a: &Coeffs<T>, b: &[T; 3]) -> Coeffs<T> {
-        let z = T::zero();
-        let one = {
-            let mut o = [z; MAX_DEG + 1];
-            o[0] = T::one();
-            o
-        };
-        let ny2 = mul(&self.ny, &self.ny);
-        let ny3 = mul(&ny2[..5], &self.ny);
-        let q2 = mul(&self.q, &self.q);
-        let q3 = mul(&q2[..5], &self.q);
-        let nyp = [one, pad(&self.ny), ny2, ny3];
-        let qp = [one, pad(&self.q), q2, q3];
-        let mut e = [z; MAX_DEG + 1];
-        for i in 0..4 {
-            let (Some(ai), Some(nyi), Some(qi)) = (a.get(i), nyp.get(i), qp.get(3 - i)) else {
-                continue;
-            };
-            let t = mul(head(nyi, 2 * i), head(qi, 2 * (3 - i)));
-            for (x, y) in e.iter_mut().zip(t) {
-                *x += *ai * y;
+        let [a0, a1, a2, a3, ..] = *a;
+        let [b0, b1, b2] = *b;
+        let (two, three, four, eight) =
+            (lit::<T>(2.0), lit::<T>(3.0), lit::<T>(4.0), lit::<T>(8.0));
+        if self.circle {
+            let r = self.r;
+            let (r2, r3) = (r * r, r * r * r);
+            [
+                a0 + b0 * r,
+                two * (a1 * r + b1 * r2),
+                three * a0 + four * (a2 * r2 + b2 * r3) + b0 * r,
+                four * a1 * r + eight * a3 * r3,
+                three * a0 + four * (a2 * r2 - b2 * r3) - b0 * r,
+                two * (a1 * r - b1 * r2),
+                a0 - b0 * r,
+            ]
+        } else {
+            // x = (u² + k)/(2u), y = (u² − k)/(2u).
+            let k = self.nx[0] * two;
+            let (k2, k3) = (k * k, k * k * k);
+            if k == T::zero() {
+                // x = y = u/2: the factor u³ divided out.
+                let z = T::zero();
+                return [
+                    a0,
+                    (a1 + b0) / two,
+                    (a2 + b1) / four,
+                    (a3 + b2) / eight,
+                    z,
+                    z,
+                    z,
+                ];
             }
+            [
+                (b2 - a3) * k3 / eight,
+                (a2 - b1) * k2 / four,
+                (b0 - a1) * k / two + (three * a3 - b2) * k2 / eight,
+                a0 - a2 * k / two,
+                (a1 + b0) / two - (three * a3 + b2) * k / eight,
+                (a2 + b1) / four,
+                (a3 + b2) / eight,
+            ]
         }
-        for i in 0..3 {
-            let (Some(bi), Some(nyi), Some(qi)) = (b.get(i), nyp.get(i), qp.get(2 - i)) else {
-                continue;
-            };
-            let t = mul(head(nyi, 2 * i), head(qi, 2 * (2 - i)));
-            let t = mul(&t[..5], &self.nx);
-            for (x, y) in e.iter_mut().zip(t) {
-                *x += *bi * y;
-            }
-        }
-        e
     }
-}
-
-/// The coefficients up to degree `n`.
-fn head<T>(p: &[T], n: usize) -> &[T] {
-    p.get(..=n).unwrap_or(p)
-}
-
-fn pad<T: Real>(p: &[T; 3]) -> Coeffs<T> {
-    let mut o = [T::zero(); MAX_DEG + 1];
-    for (x, y) in o.iter_mut().zip(p) {
-        *x = *y;
-    }
-    o
 }
 
 #[cfg(test)]
@@ -848,7 +879,14 @@ mod tests {
                 jerk: r.range(2.0f64.ln(), 300.0f64.ln()).exp(),
             }
         };
-        let k = if wide { 1.3 } else { 0.8 };
+        // A share from rest (the conics degenerate there: x = y).
+        let k = if r.next() < 0.15 {
+            0.0
+        } else if wide {
+            1.3
+        } else {
+            0.8
+        };
         let s = AxisState::new(
             r.range(-2.0, 2.0),
             r.range(-k, k) * l.velocity,
