@@ -104,7 +104,14 @@ pub(crate) fn roots_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_D
             if fb == z {
                 push(b, &mut count);
             } else if fa != z && (fa < z) != (fb < z) {
-                let r = bracketed_newton(p, deg, a, fa, b, fb);
+                // A derivative's roots only bracket the next level's: a looser
+                // tolerance there.
+                let rel = if k == 0 {
+                    T::default_epsilon() * lit(2.0)
+                } else {
+                    T::default_epsilon().sqrt()
+                };
+                let r = bracketed_newton(p, deg, a, fa, b, fb, rel);
                 push(r, &mut count);
             } else if i < ncrit && fb.abs() <= scale(b) {
                 // Touches zero at a critical point: a double root.
@@ -146,7 +153,7 @@ pub(crate) fn single_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_
     let r = if fa == z || fb == z {
         return roots_in(c, lo, hi, out);
     } else if (fa < z) != (fb < z) {
-        bracketed_newton(c, n, lo, fa, hi, fb)
+        bracketed_newton(c, n, lo, fa, hi, fb, T::default_epsilon() * lit(2.0))
     } else {
         return 0;
     };
@@ -205,7 +212,15 @@ fn quadratic_in<T: Real>(q: &Coeffs<T>, deg: usize, lo: T, hi: T, out: &mut [T; 
 
 /// The root in `(a, b)` of a polynomial monotone there with `f(a)·f(b) < 0`: Newton
 /// from the secant point, falling back to bisection whenever a step leaves the bracket.
-fn bracketed_newton<T: Real>(p: &Coeffs<T>, deg: usize, mut a: T, fa: T, mut b: T, fb: T) -> T {
+fn bracketed_newton<T: Real>(
+    p: &Coeffs<T>,
+    deg: usize,
+    mut a: T,
+    fa: T,
+    mut b: T,
+    fb: T,
+    rel: T,
+) -> T {
     let z = T::zero();
     let half = lit::<T>(0.5);
     let eps = T::default_epsilon();
@@ -229,7 +244,7 @@ fn bracketed_newton<T: Real>(p: &Coeffs<T>, deg: usize, mut a: T, fa: T, mut b: 
         if df == z || !(nx > a && nx < b) {
             nx = (a + b) * half;
         }
-        let tol = eps * lit(2.0) * (nx.abs() + (b - a).abs() * eps);
+        let tol = rel * nx.abs() + (b - a).abs() * eps * eps;
         if (nx - x).abs() <= tol || (b - a) <= tol {
             return nx;
         }

@@ -156,7 +156,7 @@ impl<T: Real> Axis<T> {
         let mut roots = [z; MAX_DEG];
         for p in pieces.iter().take(n) {
             let fm = ax.forms(p);
-            let k = ax.piece_roots(p, &fm, None, &mut roots);
+            let k = ax.piece_roots(p, &fm, None, false, &mut roots);
             for w in roots.iter().take(k) {
                 let (vp, t13, _, _) = fm.at(*w);
                 let vp = vp.max(p.lo).min(p.hi);
@@ -211,20 +211,6 @@ impl<T: Real> Axis<T> {
         }
         let (vp, t) = best.ok_or(TrajectoryError::Overflow)?;
         ax.best = (vp, t);
-        if vp.abs() < vmax {
-            // A root: polished on the exact ramps (the end lands on the target to
-            // rounding), its duration theirs.
-            let p = ax.polish(vp, z);
-            let tp = ax.t13(p);
-            if tp.is_finite() {
-                ax.best = (p, tp);
-                for c in ax.cands.iter_mut().take(ax.n_cands) {
-                    if c.0 == vp {
-                        *c = (p, tp);
-                    }
-                }
-            }
-        }
         Ok(ax)
     }
 
@@ -476,9 +462,13 @@ impl<T: Real> Axis<T> {
         p: &Piece<T>,
         fm: &Forms<T>,
         duration: Option<T>,
+        single: bool,
         out: &mut [T; MAX_DEG],
     ) -> usize {
-        let monotone = duration.is_none() && !(p.first == First::Triangle && p.s1 == p.s3);
+        let monotone = match duration {
+            None => !(p.first == First::Triangle && p.s1 == p.s3),
+            Some(_) => single,
+        };
         let z = T::zero();
         // The equation's `x`-free part `a(w)` and `x`'s factor `b(w)`.
         let (mut a, mut b) = ([z; MAX_DEG + 1], [z; 3]);
@@ -628,15 +618,23 @@ impl<T: Real> Axis<T> {
             }
             let Some(p) = pieces.get(idx) else { break };
             let fm = self.forms(p);
-            let k = self.piece_roots(p, &fm, Some(duration), &mut roots);
-            for w in roots.iter().take(k) {
-                let (vp, t13, _, _) = fm.at(*w);
-                if vp == z || t13 > duration + tol {
-                    continue;
+            // A sign change first (one Newton solve), all the roots if it gives none.
+            for single in [true, false] {
+                let k = self.piece_roots(p, &fm, Some(duration), single, &mut roots);
+                let mut here = false;
+                for w in roots.iter().take(k) {
+                    let (vp, t13, _, _) = fm.at(*w);
+                    if vp == z || t13 > duration + tol {
+                        continue;
+                    }
+                    let vp = vp.max(p.lo).min(p.hi);
+                    here = true;
+                    if found.is_none_or(|b| vp.abs() < b.abs()) {
+                        found = Some(vp);
+                    }
                 }
-                let vp = vp.max(p.lo).min(p.hi);
-                if found.is_none_or(|b| vp.abs() < b.abs()) {
-                    found = Some(vp);
+                if here {
+                    break;
                 }
             }
         }
@@ -708,6 +706,13 @@ impl<T: Real> Axis<T> {
 
     pub(crate) fn best_profile(&self) -> Result<Profile<T>, TrajectoryError> {
         let (vp, t) = self.best;
+        // A root: polished on the exact ramps, so the end lands on the target to
+        // rounding.
+        let vp = if vp.abs() < self.limits.velocity {
+            self.polish(vp, T::zero())
+        } else {
+            vp
+        };
         let (vp, cruise) = self.with_cruise(vp, t);
         self.profile(vp, cruise, t)
     }
