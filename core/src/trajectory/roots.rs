@@ -166,6 +166,51 @@ pub(crate) fn single_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_
     }
 }
 
+/// The roots in `[lo, hi]` of a polynomial with at most one extremum there (0, 1 or
+/// 2): one Newton solve across a sign change, else the extremum (a root of the
+/// derivative, found the same way) and one on each side of it.
+pub(crate) fn unimodal_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_DEG]) -> usize {
+    let z = T::zero();
+    let Some(n) = c.iter().rposition(|x| *x != z) else {
+        return 0;
+    };
+    if n <= 2 {
+        return roots_in(c, lo, hi, out);
+    }
+    let (fa, da) = eval_d(c, n, lo);
+    let (fb, db) = eval_d(c, n, hi);
+    let eps2 = T::default_epsilon() * lit(2.0);
+    if fa == z || fb == z {
+        return roots_in(c, lo, hi, out);
+    }
+    if (fa < z) != (fb < z) {
+        return single_in(c, lo, hi, out);
+    }
+    if da == z || db == z || (da < z) == (db < z) {
+        return 0;
+    }
+    let mut d = [z; MAX_DEG + 1];
+    for (i, x) in d.iter_mut().enumerate() {
+        *x = c.get(i + 1).copied().unwrap_or(z) * T::of_f64((i + 1) as f64);
+    }
+    let m = bracketed_newton(&d, n - 1, lo, da, hi, db, T::default_epsilon().sqrt());
+    let (fm, _) = eval_d(c, n, m);
+    let mut k = 0;
+    let mut push = |r: T| {
+        if let Some(o) = out.get_mut(k) {
+            *o = r;
+            k += 1;
+        }
+    };
+    if fm == z {
+        push(m);
+    } else if (fm < z) != (fa < z) {
+        push(bracketed_newton(c, n, lo, fa, m, fm, eps2));
+        push(bracketed_newton(c, n, m, fm, hi, fb, eps2));
+    }
+    k
+}
+
 /// Roots in `[lo, hi]` of `q[0] + q[1]·w + q[2]·w²` (degree `deg` ≤ 2), ascending.
 fn quadratic_in<T: Real>(q: &Coeffs<T>, deg: usize, lo: T, hi: T, out: &mut [T; MAX_DEG]) -> usize {
     let z = T::zero();

@@ -456,7 +456,9 @@ impl<T: Real> Axis<T> {
     /// `None`) or of `v_p·(T₁₃ − T) − (D − d) = 0` on the piece; returns how many.
     ///
     /// On a piece where `D` is monotone (all but a triangular first change pushing
-    /// the same way as the stop) `D = d` has a root only where it changes sign.
+    /// the same way as the stop) `D = d` has a root only where it changes sign; on the
+    /// others `D` has at most one extremum (checked against the scan on 20,000 random
+    /// cases in the tests).
     fn piece_roots(
         &self,
         p: &Piece<T>,
@@ -492,6 +494,8 @@ impl<T: Real> Axis<T> {
         if !fm.split {
             return if monotone {
                 roots::single_in(&a, wlo, whi, out)
+            } else if duration.is_none() {
+                roots::unimodal_in(&a, wlo, whi, out)
             } else {
                 roots::roots_in(&a, wlo, whi, out)
             };
@@ -516,6 +520,8 @@ impl<T: Real> Axis<T> {
         let mut us = [z; MAX_DEG];
         let k = if monotone {
             roots::single_in(&eq, ulo, uhi, &mut us)
+        } else if duration.is_none() {
+            roots::unimodal_in(&eq, ulo, uhi, &mut us)
         } else {
             roots::roots_in(&eq, ulo, uhi, &mut us)
         };
