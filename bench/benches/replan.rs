@@ -87,6 +87,54 @@ fn time_per_plan(mut pass: impl FnMut() -> f64) -> (f64, f64) {
     (best, sum)
 }
 
+/// Every joint within 1e-9 of its limits at 1 kHz (the velocity's, or the overshoot its
+/// start forces), and at its
+/// target at rest at the end.
+fn check_plan(t: &JointTrajectory<f64, DOF>, c: &Case) {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (t.duration() / 1e-3).ceil() as usize;
+    for k in 0..=n {
+        #[allow(clippy::cast_precision_loss)]
+        let s = t.sample(k as f64 * 1e-3);
+        for ((x, l), s0) in s.iter().zip(&c.limits).zip(&c.start) {
+            // A start whose acceleration cannot be ramped off before v_max overshoots
+            // as far as it must.
+            let forced =
+                (s0.velocity + s0.acceleration * s0.acceleration.abs() / (2.0 * l.jerk)).abs();
+            let vmax = l.velocity.max(forced);
+            assert!(
+                x.velocity.abs() <= vmax * (1.0 + 1e-9),
+                "|v| {} > {vmax}",
+                x.velocity
+            );
+            assert!(
+                x.acceleration.abs() <= l.acceleration * (1.0 + 1e-9),
+                "|a| {} > {}",
+                x.acceleration,
+                l.acceleration
+            );
+            assert!(
+                x.jerk.abs() <= l.jerk * (1.0 + 1e-9),
+                "|j| {} > {}",
+                x.jerk,
+                l.jerk
+            );
+        }
+    }
+    let end = t.sample(t.duration());
+    for (x, q) in end.iter().zip(&c.target) {
+        assert!(
+            (x.position - q).abs() < 1e-9 && x.velocity == 0.0,
+            "end {x:?} vs {q}"
+        );
+    }
+    // Just before the end, already within rounding of the target.
+    let near = t.sample(t.duration() * (1.0 - 1e-12));
+    for (x, q) in near.iter().zip(&c.target) {
+        assert!((x.position - q).abs() < 1e-7, "near the end {x:?} vs {q}");
+    }
+}
+
 fn main() {
     let cases = cases();
     // chasles.
@@ -145,7 +193,7 @@ fn main() {
     });
     // The durations, case by case: equal (both time-optimal, synchronised) but where
     // a joint's blocked interval moves the common duration differently.
-    let (mut worst, mut differ, mut longer) = (0.0f64, 0usize, 0usize);
+    let (mut worst, mut differ, mut longer, mut forced) = (0.0f64, 0usize, 0usize, 0usize);
     for (c, i) in cases.iter().zip(&mut inputs) {
         let ours = JointTrajectory::plan(&c.start, &c.target, &c.limits)
             .map(|t| t.duration())
@@ -155,7 +203,18 @@ fn main() {
         let e = (ours - theirs).abs() / theirs.max(1e-9);
         worst = worst.max(e);
         if e > 1e-9 {
+            // Where they differ, chasles' plan is checked: within every limit at 1 kHz
+            // and at the target at rest at its end.
+            if let Ok(t) = JointTrajectory::plan(&c.start, &c.target, &c.limits) {
+                check_plan(&t, c);
+            }
             differ += 1;
+            if c.start.iter().zip(&c.limits).any(|(s, l)| {
+                (s.velocity + s.acceleration * s.acceleration.abs() / (2.0 * l.jerk)).abs()
+                    > l.velocity
+            }) {
+                forced += 1;
+            }
             if ours > theirs {
                 longer += 1;
             }
@@ -177,7 +236,9 @@ fn main() {
     );
     println!(
         "  durations differing by > 1e-9 (relative): {differ} of {CASES} cases \
-         ({longer} longer in chasles), worst {worst:.2e}"
+         ({longer} longer in chasles, {forced} with a joint whose start forces a velocity \
+         overshoot, which Ruckig brakes first; chasles' plans there sampled at 1 kHz: within the \
+         limits, at the targets), worst {worst:.2e}"
     );
     println!(
         "  ratio ruckig/chasles: {:.2} (above 1: chasles faster)",
