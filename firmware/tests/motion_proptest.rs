@@ -195,13 +195,28 @@ proptest! {
                         l.acceleration *= s;
                         l.jerk *= s;
                     }
+                    let before = *r.ctl.chain().limits();
                     r.send(Command::SetModel(m));
                     r.step();
                     w.tick(&r)?;
-                    let lim = r.ctl.chain().limits();
+                    let lim = *r.ctl.chain().limits();
                     let q = r.plant.positions();
+                    let v = r.ctl.commanded();
+                    // Where the arm is, and its braking distance when it still moves (a
+                    // model is taken only at rest: a refused upload leaves a move, or
+                    // the stop after a stall, running under the old limits, whose
+                    // allowance stays).
+                    let taken = lim != before;
                     for i in 0..DOF {
-                        w.allowed[i] = (lim[i].lower.min(q[i]), lim[i].upper.max(q[i]));
+                        let (sp, l) = (v[i].abs(), lim[i]);
+                        let brake = sp * (sp / l.acceleration + 2.0 * l.acceleration / l.jerk);
+                        let lo = if v[i] < 0.0 { q[i] - brake } else { q[i] };
+                        let hi = if v[i] > 0.0 { q[i] + brake } else { q[i] };
+                        let mut a = (l.lower.min(lo), l.upper.max(hi));
+                        if !taken {
+                            a = (a.0.min(w.allowed[i].0), a.1.max(w.allowed[i].1));
+                        }
+                        w.allowed[i] = a;
                     }
                 }
                 Step::Stall(k) => {
