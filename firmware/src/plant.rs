@@ -4,6 +4,30 @@
 
 use crate::hardware::{JointError, JointIo};
 
+/// What the simulator's drive layer ([`SimDrives`](crate::board::sim_drives::SimDrives))
+/// stands on: `N` joints with a true position, moved by commanded velocities (and, for
+/// a plant with torque drives, the firmware's torque feed-forward), advanced one
+/// control tick at a time. [`Plant`] is the ideal one; the simulator's physical arm is
+/// another.
+pub trait TrueJoints<const N: usize> {
+    /// The true joint positions (rad, or m).
+    fn true_positions(&self) -> [f32; N];
+    /// What the joints' sensors read of them: the true positions, or with the sensor's
+    /// noise. Called once per reading.
+    fn measured_positions(&mut self) -> [f32; N] {
+        self.true_positions()
+    }
+    /// The velocities the firmware commands (joint units), held until the next.
+    fn command(&mut self, velocities: &[f32; N]);
+    /// The firmware's torque feed-forward (N·m, or N); ignored by a plant without
+    /// torque drives.
+    fn feed_forward(&mut self, _tau: &[f32; N]) {}
+    /// Advances one control tick.
+    fn step(&mut self);
+    /// Moves the joints (test set-up), at rest.
+    fn place(&mut self, q: [f32; N]);
+}
+
 /// `N` velocity-commanded joints: `q ← clamp(q + dt · sat(q̇), lower, upper)` per tick.
 #[derive(Clone, Debug)]
 pub struct Plant<const N: usize> {
@@ -67,6 +91,21 @@ impl<const N: usize> Plant<N> {
 
     /// Moves the joints (test set-up).
     pub fn set_positions(&mut self, q: [f32; N]) {
+        self.q = q;
+    }
+}
+
+impl<const N: usize> TrueJoints<N> for Plant<N> {
+    fn true_positions(&self) -> [f32; N] {
+        self.q
+    }
+    fn command(&mut self, velocities: &[f32; N]) {
+        self.qd = *velocities;
+    }
+    fn step(&mut self) {
+        self.advance();
+    }
+    fn place(&mut self, q: [f32; N]) {
         self.q = q;
     }
 }

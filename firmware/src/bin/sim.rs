@@ -4,12 +4,16 @@
 //! chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
 //!             [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
 //!             [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
+//!             [--plant ideal|torque] [--payload KG] [--gravity on|off]
+//!             [--speed-up K|max] [--obstacle J:POS] [--brownout T:FRACTION]
+//!             [--encoder-noise RAD]
 //! ```
 //! Prints `chasles-sim: listening on /dev/pts/N`, then runs the 1 kHz loop.
 
 use std::process::ExitCode;
 use std::time::Duration;
 
+use chasles_firmware::board::physics::torque_arm::Brownout;
 use chasles_firmware::board::sim::{self, DriveSpec};
 use chasles_firmware::model;
 use chasles_firmware::wire::DeviceConfig;
@@ -17,10 +21,15 @@ use chasles_firmware::wire::DeviceConfig;
 const USAGE: &str = "usage: chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
                    [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
                    [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
+                   [--plant ideal|torque] [--payload KG] [--gravity on|off]
+                   [--speed-up K|max] [--obstacle J:POS] [--brownout T:FRACTION]
+                   [--encoder-noise RAD]
 
 Runs the chasles arm controller (built-in UR5-class model, or the arm of a device
 configuration) on simulated joints at 1 kHz and serves its wire protocol on a new
-pseudo-terminal, whose path it prints.
+pseudo-terminal, whose path it prints. Time is simulated: every control tick runs
+(its control step, then its plant step), paced to real time when the host keeps up
+and slower when it does not.
 
   --exit-on-eof        exit when standard input is closed (for a supervising process)
   --run-for SECONDS    exit after this long
@@ -41,10 +50,35 @@ pseudo-terminal, whose path it prints.
                        configuration saved there, or unconfigured (every motion refused
                        until commissioned and saved); `chasles config save` writes it.
                        Without it the simulator runs on its built-in configuration.
+  --plant ideal|torque the plant: `ideal` (default) integrates the commanded velocities;
+                       `torque` is the rigid-body arm (its inertias; the built-in arm's
+                       are the UR5's) with gravity, friction and spring-damper end stops,
+                       each joint on a current-controlled drive (PD on the commanded
+                       velocity plus the firmware's torque feed-forward, saturating)
+  --payload KG         torque plant: a point mass at the tool (default 0)
+  --gravity on|off     torque plant: gravity (default on)
+  --speed-up K|max     run simulated time K times real time, or as fast as possible
+                       (default 1); --run-for stays wall-clock time
+  --obstacle J:POS     torque plant: a stiff obstacle on joint J (1-based) at POS (rad
+                       or m), met when the joint moves onto it; repeatable
+  --brownout T:F       torque plant: from T s of simulated time on, the drives have the
+                       fraction F (0..1) of their torque limit
+  --encoder-noise RAD  torque plant: Gaussian reading noise of this standard deviation
+                       on every joint (a fixed seed: the same noise every run)
 
 Without any of the physical-drive options the joints are ideal (read as joint units).
 With any, the joints not named by --steppers are 4096-count absolute encoders.
 ";
+
+/// The encoder noise's seed: the same noise every run.
+const NOISE_SEED: u64 = 0x5EED;
+
+/// `A:B` as two numbers.
+fn pair(s: &str) -> Option<(f64, f64)> {
+    let (a, b) = s.split_once(':')?;
+    let (a, b) = (a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?);
+    (a.is_finite() && b.is_finite()).then_some((a, b))
+}
 
 /// A usage error (exit 2) or a runtime error (exit 1).
 enum Failure {
@@ -85,6 +119,7 @@ fn run() -> Result<ExitCode, Failure> {
     let mut opts = sim::Options::default();
     let mut spec = DriveSpec::default();
     let mut arm: Option<String> = None;
+    let mut obstacles: Vec<String> = Vec::new();
     let mut args = std::env::args().skip(1);
     let usage = |m: String| Failure::Usage(m);
     while let Some(a) = args.next() {
@@ -121,6 +156,51 @@ fn run() -> Result<ExitCode, Failure> {
             "--switches" => spec.switches = Some(list("--switches", &value("P,P")?, "1.5,0.8")?),
             "--truth" => opts.truth_file = Some(value("FILE")?.into()),
             "--flash" => opts.flash = Some(value("FILE")?.into()),
+            "--plant" => opts.plant = value("ideal|torque")?.parse().map_err(usage)?,
+            "--payload" => {
+                let s = value("KG")?;
+                opts.physics.payload_kg = match s.parse::<f64>() {
+                    Ok(m) if m.is_finite() && m >= 0.0 => m,
+                    _ => {
+                        return Err(usage(format!(
+                            "--payload {s} is not a mass; give kilograms >= 0, e.g. --payload 0.5"
+                        )))
+                    }
+                };
+            }
+            "--gravity" => {
+                opts.physics.gravity = match value("on|off")?.as_str() {
+                    "on" => true,
+                    "off" => false,
+                    other => {
+                        return Err(usage(format!(
+                            "--gravity {other}: give --gravity on or --gravity off"
+                        )))
+                    }
+                };
+            }
+            "--speed-up" => opts.speed_up = value("K|max")?.parse().map_err(usage)?,
+            "--obstacle" => obstacles.push(value("J:POS")?),
+            "--brownout" => {
+                let s = value("T:FRACTION")?;
+                let (t, f) = pair(&s).filter(|(t, f)| *t >= 0.0 && (0.0..=1.0).contains(f)).ok_or_else(|| {
+                    usage(format!(
+                        "--brownout {s} is not TIME:FRACTION; give seconds >= 0 and a fraction in 0..1, e.g. --brownout 2.5:0.3"
+                    ))
+                })?;
+                opts.physics.faults.brownout = Some(Brownout { at: t, fraction: f });
+            }
+            "--encoder-noise" => {
+                let s = value("RAD")?;
+                opts.physics.faults.encoder_noise = match s.parse::<f64>() {
+                    Ok(x) if x.is_finite() && x >= 0.0 => Some(x),
+                    _ => {
+                        return Err(usage(format!(
+                            "--encoder-noise {s} is not a standard deviation; give rad (or m) >= 0, e.g. --encoder-noise 0.001"
+                        )))
+                    }
+                };
+            }
             "-h" | "--help" => {
                 print!("{USAGE}");
                 return Ok(ExitCode::SUCCESS);
@@ -154,6 +234,29 @@ fn run() -> Result<ExitCode, Failure> {
         ),
     };
     opts.truth = sim::truth_from(&spec, &limits, &setups).map_err(Failure::Usage)?;
+    for o in &obstacles {
+        let bad = || {
+            Failure::Usage(format!(
+                "--obstacle {o} is not JOINT:POSITION for a joint 1 to {}; give e.g. --obstacle 2:-0.5",
+                limits.len()
+            ))
+        };
+        let (j, p) = o.split_once(':').ok_or_else(bad)?;
+        let j: usize = j.trim().parse().map_err(|_| bad())?;
+        let p: f64 = p.trim().parse().map_err(|_| bad())?;
+        if !(1..=limits.len()).contains(&j) || !p.is_finite() {
+            return Err(bad());
+        }
+        opts.physics.faults.obstacles.push((j - 1, p));
+    }
+    if opts.physics.faults.encoder_noise.is_some() {
+        opts.physics.faults.seed = NOISE_SEED;
+    }
+    if opts.plant == sim::PlantKind::Ideal && opts.physics != sim::Physics::default() {
+        return Err(Failure::Usage(
+            "--payload, --gravity, --obstacle, --brownout and --encoder-noise model a physical arm, and the plant is ideal; add --plant torque".into(),
+        ));
+    }
     sim::run(&opts).map_err(|e| Failure::Runtime(e.to_string()))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -2,8 +2,15 @@
 //! the built-in UR5-class model — or any arm of 1 to 8 joints given as a device
 //! configuration ([`Options::arm`]) — and a simulated plant behind simulated drives
 //! ([`SimDrives`]: ideal joints, or absolute encoders and steppers whose zeros and
-//! directions the firmware does not know), ticked at 1 kHz in real time by a
-//! drift-free ticker, served over a pseudo-terminal.
+//! directions the firmware does not know), served over a pseudo-terminal. The plant is
+//! the ideal integrator ([`PlantKind::Ideal`]) or the rigid-body arm on torque drives
+//! ([`PlantKind::Torque`], see [`physics`](crate::board::physics)).
+//!
+//! Time is simulated and in lockstep: every control tick runs, its control step then
+//! its plant step, and the tick counter the controller, its telemetry and its watchdog
+//! see is the simulation's ([`SimClock`]). The loop paces the ticks to real time (or
+//! [`SpeedUp`] times it, or as fast as it can) when the host keeps up, and runs slower
+//! than real time when it does not — it never skips a tick.
 //!
 //! The pty's slave side is what a host program opens (its path is printed on stdout as
 //! `chasles-sim: listening on /dev/pts/N`); the simulator keeps the slave open itself,
@@ -20,10 +27,16 @@ use std::time::{Duration, Instant};
 use std::vec::Vec;
 use std::{eprintln, format, write, writeln};
 
+use std::cell::Cell;
+use std::rc::Rc;
+
+use crate::board::physics::arm::{UR5_ARMATURE, UR5_TORQUE_LIMITS};
+use crate::board::physics::torque_arm::{self, Faults, JointSpec, TorqueArm, TorquePlantSpec};
 use crate::board::sim_drives::{SimDrives, TrueDrive};
 use crate::board::{self, StartError};
 use crate::controller::Controller;
 use crate::hardware::{ByteChannel, TickSource};
+use crate::plant::TrueJoints;
 use crate::run::{self, Platform};
 use crate::wire::{CostUnit, DeviceConfig, MAX_JOINTS};
 use crate::Identity;
@@ -158,6 +171,128 @@ impl TickSource for WallClock {
     }
 }
 
+/// The simulation's tick counter: advanced one tick at a time by the loop's pacing
+/// ([`Pace`]), never by the wall clock, so the controller never sees a missed tick.
+/// The cost counter is the nanoseconds since the step began.
+#[derive(Clone, Debug)]
+pub struct SimClock {
+    ticks: Rc<Cell<u32>>,
+    began: Instant,
+}
+
+impl SimClock {
+    /// At tick 0.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            ticks: Rc::new(Cell::new(0)),
+            began: Instant::now(),
+        }
+    }
+
+    /// Moves to the next tick.
+    pub fn tick(&self) {
+        self.ticks.set(self.ticks.get().wrapping_add(1));
+    }
+}
+
+impl Default for SimClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl TickSource for SimClock {
+    fn now(&self) -> u32 {
+        self.ticks.get()
+    }
+
+    fn step_cost(&self) -> u32 {
+        u32::try_from(self.began.elapsed().as_nanos()).unwrap_or(u32::MAX)
+    }
+
+    fn begin_step(&mut self, _tick: u32) {
+        self.began = Instant::now();
+    }
+}
+
+/// How fast simulated time runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpeedUp {
+    /// This many times real time (> 0; 1: real time).
+    Factor(f64),
+    /// As fast as the host can.
+    Max,
+}
+
+impl Default for SpeedUp {
+    fn default() -> Self {
+        Self::Factor(1.0)
+    }
+}
+
+impl std::str::FromStr for SpeedUp {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "max" {
+            return Ok(Self::Max);
+        }
+        match s.parse::<f64>() {
+            Ok(k) if k.is_finite() && k > 0.0 => Ok(Self::Factor(k)),
+            _ => Err(format!(
+                "--speed-up {s} is not a positive factor; give e.g. --speed-up 10, or --speed-up max"
+            )),
+        }
+    }
+}
+
+/// The simulated plant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PlantKind {
+    /// Velocity-commanded joints integrated per tick ([`Plant`](crate::Plant)).
+    #[default]
+    Ideal,
+    /// The rigid-body arm on current-controlled drives ([`TorqueArm`]).
+    Torque,
+}
+
+impl std::str::FromStr for PlantKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "ideal" => Ok(Self::Ideal),
+            "torque" => Ok(Self::Torque),
+            "servo" | "stepper" => Err(format!(
+                "--plant {s}: this simulator has no {s} drive model yet; use --plant ideal or --plant torque"
+            )),
+            _ => Err(format!(
+                "--plant {s} is not a plant; give --plant ideal or --plant torque"
+            )),
+        }
+    }
+}
+
+/// The physical plant's settings (with [`PlantKind::Torque`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Physics {
+    /// A payload point mass at the tool (kg).
+    pub payload_kg: f64,
+    /// Gravity on.
+    pub gravity: bool,
+    /// Faults on demand.
+    pub faults: Faults,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Self {
+            payload_kg: 0.0,
+            gravity: true,
+            faults: Faults::default(),
+        }
+    }
+}
+
 /// Options of [`run()`].
 #[derive(Clone, Debug, Default)]
 #[non_exhaustive]
@@ -179,6 +314,12 @@ pub struct Options {
     /// boots as a board does — the stored configuration, or unconfigured — and saves
     /// there; without it, on its built-in configuration, configured.
     pub flash: Option<PathBuf>,
+    /// The plant.
+    pub plant: PlantKind,
+    /// The physical plant's payload, gravity and faults (not used by the ideal plant).
+    pub physics: Physics,
+    /// How fast simulated time runs.
+    pub speed_up: SpeedUp,
 }
 
 /// The true joint positions are written every this many ticks (10 ms at 1 kHz).
@@ -220,9 +361,22 @@ fn identity() -> Identity {
 /// The pty could not be opened, or the controller did not start (the arm's
 /// configuration was refused).
 pub fn run(opts: &Options) -> io::Result<()> {
+    if opts.plant == PlantKind::Ideal && opts.physics != Physics::default() {
+        return Err(io::Error::other(
+            "--payload, --gravity, --obstacle, --brownout and --encoder-noise need a physical plant; add --plant torque",
+        ));
+    }
     let Some(dc) = &opts.arm else {
         let (ctl, plant) = board::simulated_arm(identity()).map_err(start_error)?;
-        return serve(ctl, SimDrives::new(plant, truth_array(&opts.truth)?), opts);
+        let truth = truth_array(&opts.truth)?;
+        return match opts.plant {
+            PlantKind::Ideal => serve(ctl, SimDrives::new(plant, truth), opts),
+            PlantKind::Torque => {
+                let dt = 1.0 / f64::from(ctl.config().tick_hz.max(1));
+                let p = ur5_torque_plant(&opts.physics, dt)?;
+                serve(ctl, SimDrives::new(p, truth), opts)
+            }
+        };
     };
     match dc.model.screws.len() {
         1 => configured::<1>(dc, opts),
@@ -237,10 +391,106 @@ pub fn run(opts: &Options) -> io::Result<()> {
     }
 }
 
+#[allow(clippy::needless_pass_by_value)]
+fn physics_error(e: impl core::fmt::Debug) -> io::Error {
+    io::Error::other(format!(
+        "the physical arm cannot be built: {e:?}; check the arm's inertias and --payload"
+    ))
+}
+
+fn spec(physics: &Physics, dt: f64) -> TorquePlantSpec {
+    TorquePlantSpec {
+        payload_kg: physics.payload_kg,
+        gravity: physics.gravity,
+        dt,
+    }
+}
+
+/// The built-in UR5-class arm on torque drives: [`UR5_LINKS`](crate::board::physics::arm::UR5_LINKS),
+/// [`UR5_ARMATURE`], UR's torque limits,
+/// the ideal plant's end stops, at rest at [`READY`](crate::model::READY).
+///
+/// # Errors
+/// The model or its inertias do not build (a bad payload).
+pub fn ur5_torque_plant(physics: &Physics, dt: f64) -> io::Result<TorqueArm<6>> {
+    let chain = crate::model::ur5().map_err(physics_error)?.cast::<f64>();
+    let dynamics = crate::wire::dynamics_from_wire::<f64, 6>(
+        chain,
+        &crate::board::physics::arm::ur5_wire_inertias(),
+    )
+    .map_err(physics_error)?;
+    let lim = chain.limits();
+    let m = f64::from(board::PLANT_END_STOP_MARGIN);
+    let p = torque_arm::torque_plant(
+        chain,
+        dynamics.home_inertias(),
+        &JointSpec {
+            stops: (lim.map(|l| l.lower - m), lim.map(|l| l.upper + m)),
+            q0: crate::model::READY.map(f64::from),
+            armature: UR5_ARMATURE,
+            limits: Some(UR5_TORQUE_LIMITS),
+            acceleration: lim.map(|l| l.acceleration),
+        },
+        spec(physics, dt),
+    )
+    .map_err(physics_error)?;
+    Ok(p.with_faults(&physics.faults))
+}
+
+/// The arm of a device configuration on torque drives: its inertias (which it must
+/// have), torque limits by [`default_torque_limits`](torque_arm::default_torque_limits),
+/// end stops at its hard limits, at rest at `q0`.
+///
+/// # Errors
+/// The configuration has no inertias, or they do not build.
+pub fn configured_torque_plant<const N: usize>(
+    dc: &DeviceConfig,
+    q0: [f64; N],
+    physics: &Physics,
+    dt: f64,
+) -> io::Result<TorqueArm<N>> {
+    if dc.inertias.is_empty() {
+        return Err(io::Error::other(
+            "--plant torque needs the arm's link inertias, and the --arm record has none; give a URDF whose links have <inertial> elements",
+        ));
+    }
+    let hard = crate::wire::Model {
+        screws: dc.model.screws.clone(),
+        home: dc.model.home,
+        limits: dc.hard_limits.clone(),
+    };
+    let chain = hard.to_chain::<f64, N>().map_err(physics_error)?;
+    let dynamics =
+        crate::wire::dynamics_from_wire::<f64, N>(chain, &dc.inertias).map_err(physics_error)?;
+    let lim = chain.limits();
+    let p = torque_arm::torque_plant(
+        chain,
+        dynamics.home_inertias(),
+        &JointSpec {
+            stops: (lim.map(|l| l.lower), lim.map(|l| l.upper)),
+            q0,
+            armature: [0.0; N],
+            limits: None,
+            acceleration: lim.map(|l| l.acceleration),
+        },
+        spec(physics, dt),
+    )
+    .map_err(physics_error)?;
+    Ok(p.with_faults(&physics.faults))
+}
+
 fn configured<const N: usize>(dc: &DeviceConfig, opts: &Options) -> io::Result<()> {
     let arm = board::simulated_arm_from_config::<N>(identity(), dc, truth_array(&opts.truth)?)
         .map_err(start_error)?;
-    serve(arm.controller, arm.drives, opts)
+    match opts.plant {
+        PlantKind::Ideal => serve(arm.controller, arm.drives, opts),
+        PlantKind::Torque => {
+            let dt = 1.0 / f64::from(arm.controller.config().tick_hz.max(1));
+            let q0 = arm.drives.plant().positions().map(f64::from);
+            let p = configured_torque_plant::<N>(dc, q0, &opts.physics, dt)?;
+            serve(arm.controller, SimDrives::new(p, *arm.drives.truth()), opts)
+        }
+    }
 }
 
 /// What the command line says about the drives (`--raw-offsets`, `--reversed`,
@@ -489,9 +739,9 @@ impl TruthLog {
     }
 }
 
-fn serve<const N: usize>(
+fn serve<const N: usize, P: TrueJoints<N>>(
     mut ctl: Controller<N>,
-    mut drives: SimDrives<N>,
+    mut drives: SimDrives<N, P>,
     opts: &Options,
 ) -> io::Result<()> {
     let store = match &opts.flash {
@@ -537,10 +787,10 @@ fn serve<const N: usize>(
             std::process::exit(0);
         });
     }
-    let mut clock = WallClock::new(hz);
+    let mut clock = SimClock::new();
     let mut host = Host {
         channel_fd: pty.master.as_raw_fd(),
-        clock,
+        pace: Pace::new(clock.clone(), hz, opts.speed_up),
         started: Instant::now(),
         run_for: opts.run_for,
         truth,
@@ -550,14 +800,75 @@ fn serve<const N: usize>(
     Ok(())
 }
 
-/// The loop's platform hooks on the host: sleep to the next tick (drift-free: tick k
-/// is due at start + k·period, whatever the previous ticks cost; a late tick is
-/// counted by the controller and the plant catches up), the simulated plant, the
-/// optional run time.
+/// The pacing of simulated time: tick `k` is due at `start + k · period / speed-up`
+/// of wall time; a tick is never run before it is due, and when the host falls
+/// behind, the ticks run back to back — up to [`CATCH_UP`] behind, beyond which the
+/// schedule restarts from now (simulated time has then run slower than real time, by
+/// the host's stall). [`SpeedUp::Max`] never waits.
+#[derive(Debug)]
+pub struct Pace {
+    clock: SimClock,
+    /// Wall time per tick (None: as fast as possible).
+    period: Option<Duration>,
+    next: Instant,
+}
+
+/// How far behind its schedule the simulation runs its ticks back to back before it
+/// restarts the schedule (wall time).
+pub const CATCH_UP: Duration = Duration::from_millis(20);
+
+impl Pace {
+    /// Pacing `clock` at `hz` ticks per second of simulated time, `speed` times real
+    /// time; the first tick is due now.
+    #[must_use]
+    pub fn new(clock: SimClock, hz: u16, speed: SpeedUp) -> Self {
+        let period = match speed {
+            SpeedUp::Max => None,
+            SpeedUp::Factor(k) => {
+                let k = if k.is_finite() && k > 0.0 { k } else { 1.0 };
+                Some(Duration::from_secs_f64(1.0 / (f64::from(hz.max(1)) * k)))
+            }
+        };
+        Self {
+            clock,
+            period,
+            next: Instant::now(),
+        }
+    }
+
+    /// How long until the next tick is due (zero: due now).
+    fn left(&self) -> Duration {
+        match self.period {
+            None => Duration::ZERO,
+            Some(_) => self.next.saturating_duration_since(Instant::now()),
+        }
+    }
+
+    /// Runs the next tick if it is due; true if it did.
+    fn try_tick(&mut self) -> bool {
+        let Some(period) = self.period else {
+            self.clock.tick();
+            return true;
+        };
+        let now = Instant::now();
+        if now < self.next {
+            return false;
+        }
+        self.clock.tick();
+        self.next += period;
+        if now.saturating_duration_since(self.next) > CATCH_UP {
+            self.next = now + period;
+        }
+        true
+    }
+}
+
+/// The loop's platform hooks on the host: the pacing of simulated time (each tick
+/// runs, none is skipped: [`Pace`]), the simulated plant, the optional run time.
 struct Host {
     /// The pty's master: the wait for the next tick also ends when bytes arrive.
     channel_fd: std::os::fd::RawFd,
-    clock: WallClock,
+    pace: Pace,
     started: Instant,
     run_for: Option<Duration>,
     /// The true positions' log, if asked for.
@@ -566,42 +877,43 @@ struct Host {
     store: Option<crate::storage::ConfigStore<crate::storage::file::FileFlash>>,
 }
 
-impl<const N: usize> Platform<SimDrives<N>> for Host {
-    /// Sleeps until the next tick is due or a byte arrives from the host (the "receive
-    /// interrupt" of the pty), whichever is first.
+impl<const N: usize, P: TrueJoints<N>> Platform<SimDrives<N, P>> for Host {
+    /// Runs the next tick when it is due; until then sleeps until it is, or a byte
+    /// arrives from the host (the "receive interrupt" of the pty), whichever is first.
     fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
-        if idle() {
-            let due = self.clock.due(self.clock.ticks().saturating_add(1));
-            let now = Instant::now();
-            if due > now {
-                let left = due - now;
-                let ts = libc::timespec {
-                    tv_sec: 0,
-                    tv_nsec: libc::c_long::try_from(left.as_nanos().min(999_999_999))
-                        .unwrap_or(999_999_999),
-                };
-                let mut pfd = libc::pollfd {
-                    fd: self.channel_fd,
-                    events: libc::POLLIN,
-                    revents: 0,
-                };
-                // SAFETY: one valid pollfd for the call's duration, a valid timespec,
-                // no signal mask.
-                let r = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
-                if r < 0 {
-                    // Interrupted or failed: fall back to sleeping to the tick.
-                    std::thread::sleep(left);
-                }
+        if !idle() || self.pace.try_tick() {
+            return;
+        }
+        let left = self.pace.left();
+        if left > Duration::ZERO {
+            let ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: libc::c_long::try_from(left.as_nanos().min(999_999_999))
+                    .unwrap_or(999_999_999),
+            };
+            let mut pfd = libc::pollfd {
+                fd: self.channel_fd,
+                events: libc::POLLIN,
+                revents: 0,
+            };
+            // SAFETY: one valid pollfd for the call's duration, a valid timespec, no
+            // signal mask.
+            let r = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+            if r < 0 {
+                // Interrupted or failed: fall back to sleeping to the tick.
+                std::thread::sleep(left);
             }
         }
+        self.pace.try_tick();
     }
 
     fn feed_watchdog(&mut self) {}
 
-    fn before_step(&mut self, drives: &mut SimDrives<N>, elapsed: u32) {
+    /// One plant tick per control tick (the clock advances one tick at a time).
+    fn before_step(&mut self, drives: &mut SimDrives<N, P>, elapsed: u32) {
         for _ in 0..elapsed.clamp(1, 1000) {
-            drives.plant_mut().advance();
-            TruthLog::tick(&mut self.truth, &drives.plant().positions());
+            drives.plant_mut().step();
+            TruthLog::tick(&mut self.truth, &drives.plant().true_positions());
         }
     }
 

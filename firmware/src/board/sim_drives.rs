@@ -25,7 +25,7 @@
 
 use crate::calibration::Calibration;
 use crate::hardware::{JointError, JointIo};
-use crate::plant::Plant;
+use crate::plant::{Plant, TrueJoints};
 use crate::wire::DriveKind;
 
 /// Counts per turn of the simulated absolute encoders (a Feetech STS).
@@ -138,19 +138,20 @@ impl TrueDrive {
     }
 }
 
-/// `N` simulated drives over a plant's true positions (see the module documentation).
+/// `N` simulated drives over a plant's true positions (see the module documentation):
+/// the ideal [`Plant`] by default, or any [`TrueJoints`] (the physical arm).
 #[derive(Clone, Debug)]
-pub struct SimDrives<const N: usize> {
-    plant: Plant<N>,
+pub struct SimDrives<const N: usize, P = Plant<N>> {
+    plant: P,
     truth: [TrueDrive; N],
     cal: [Calibration; N],
 }
 
-impl<const N: usize> SimDrives<N> {
+impl<const N: usize, P: TrueJoints<N>> SimDrives<N, P> {
     /// Drives `truth` on `plant`, read by a firmware that assumes direct drives until it
     /// installs a calibration.
     #[must_use]
-    pub fn new(plant: Plant<N>, truth: [TrueDrive; N]) -> Self {
+    pub fn new(plant: P, truth: [TrueDrive; N]) -> Self {
         Self {
             plant,
             truth,
@@ -160,18 +161,18 @@ impl<const N: usize> SimDrives<N> {
 
     /// Ideal joints (today's simulator).
     #[must_use]
-    pub fn direct(plant: Plant<N>) -> Self {
+    pub fn direct(plant: P) -> Self {
         Self::new(plant, [TrueDrive::Direct; N])
     }
 
     /// The plant (true positions, the velocities it was last commanded).
     #[must_use]
-    pub fn plant(&self) -> &Plant<N> {
+    pub fn plant(&self) -> &P {
         &self.plant
     }
 
     /// The plant, to advance it or move it (test set-up).
-    pub fn plant_mut(&mut self) -> &mut Plant<N> {
+    pub fn plant_mut(&mut self) -> &mut P {
         &mut self.plant
     }
 
@@ -194,9 +195,9 @@ fn reads_raw(truth: &TrueDrive, cal: &Calibration) -> bool {
     *truth != TrueDrive::Direct && cal.cal.kind != DriveKind::Direct
 }
 
-impl<const N: usize> JointIo<N> for SimDrives<N> {
+impl<const N: usize, P: TrueJoints<N>> JointIo<N> for SimDrives<N, P> {
     fn read_positions(&mut self) -> Result<[f32; N], JointError> {
-        let mut q = self.plant.positions();
+        let mut q = self.plant.measured_positions();
         for ((q, t), c) in q.iter_mut().zip(self.truth.iter()).zip(self.cal.iter()) {
             if reads_raw(t, c) {
                 *q = c.to_joint(t.raw(*q));
@@ -213,7 +214,26 @@ impl<const N: usize> JointIo<N> for SimDrives<N> {
                 *v = t.velocity_of_raw_rate(rate);
             }
         }
-        self.plant.command_velocities(&v)
+        self.plant.command(&v);
+        Ok(())
+    }
+
+    /// A torque in the firmware's joint direction: reversed onto the true joint when
+    /// the firmware's direction and the hardware's disagree.
+    fn feed_forward_torques(&mut self, tau: &[f32; N]) {
+        let mut t = *tau;
+        for ((t, d), c) in t.iter_mut().zip(self.truth.iter()).zip(self.cal.iter()) {
+            if reads_raw(d, c) {
+                let reversed = match *d {
+                    TrueDrive::Encoder { reversed, .. } | TrueDrive::Stepper { reversed, .. } => {
+                        reversed
+                    }
+                    TrueDrive::Direct => false,
+                };
+                *t *= sign(c.cal.reversed) * sign(reversed);
+            }
+        }
+        self.plant.feed_forward(&t);
     }
 
     fn set_calibration(&mut self, cal: &[Calibration; N]) -> Result<(), JointError> {
@@ -222,7 +242,7 @@ impl<const N: usize> JointIo<N> for SimDrives<N> {
     }
 
     fn read_raw(&mut self) -> Result<[i32; N], JointError> {
-        let q = self.plant.positions();
+        let q = self.plant.measured_positions();
         let mut out = [0; N];
         for ((o, t), q) in out.iter_mut().zip(self.truth.iter()).zip(q) {
             *o = t.raw(q);
@@ -231,7 +251,7 @@ impl<const N: usize> JointIo<N> for SimDrives<N> {
     }
 
     fn home_switches(&mut self) -> u16 {
-        let q = self.plant.positions();
+        let q = self.plant.true_positions();
         self.truth
             .iter()
             .zip(q)

@@ -13,3 +13,11 @@ pub trait Actuator {
     /// velocity `qd` (joint units). Called once per sub-step, in time order.
     fn torque(&mut self, q: f64, qd: f64, dt: f64) -> f64;
 }
+
+pub mod arm;
+pub mod torque;
+pub mod torque_arm;
+
+pub use arm::Arm;
+pub use torque::TorqueDrive;
+pub use torque_arm::TorqueArm;
