@@ -44,7 +44,10 @@ pub trait Platform<J> {
     /// that wakes late runs every tick it missed, one control step and one plant tick
     /// each (up to [`LOCKSTEP_MAX`] in a burst, simulated time slipping behind the
     /// clock by the rest of a longer stall), so simulated time never skips a tick
-    /// because the host was busy. A real board's ticks are real time: false.
+    /// because the host was busy. A real board's ticks are real time: false. (The host
+    /// simulator goes further: its clock is simulated and advances one tick at a time,
+    /// so no step ever wakes late and nothing slips; QEMU's emulated SysTick can still
+    /// jump.)
     fn lockstep(&self) -> bool {
         false
     }

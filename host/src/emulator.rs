@@ -65,6 +65,112 @@ pub struct EmulatorOptions {
     /// The emulator's working directory (default: ours). The QEMU image's
     /// configuration flash is `chasles-flash.bin` there, when that file exists.
     pub dir: Option<PathBuf>,
+    /// The host simulator's plant, its physics, its faults and its speed
+    /// ([`SimPlant::args`]); QEMU takes none.
+    pub plant: SimPlant,
+}
+
+/// The host simulator's plant: `chasles-sim --plant`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum PlantKind {
+    /// Velocity-commanded joints integrated per tick (the default).
+    #[default]
+    Ideal,
+    /// The rigid-body arm (its inertias) on current-controlled drives fed by the
+    /// firmware's torque feed-forward.
+    Torque,
+}
+
+impl PlantKind {
+    /// The `--plant` value.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Ideal => "ideal",
+            Self::Torque => "torque",
+        }
+    }
+}
+
+impl std::fmt::Display for PlantKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// How fast the host simulator's time runs: `chasles-sim --speed-up`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpeedUp {
+    /// This many times real time.
+    Factor(f64),
+    /// As fast as the host can.
+    Max,
+}
+
+/// The host simulator's plant and its options (`chasles-sim --plant --payload
+/// --gravity --speed-up --obstacle --brownout --encoder-noise`); joints are numbered
+/// from 1 (`q1`). The physics and the faults need [`PlantKind::Torque`] (the
+/// simulator refuses them on the ideal plant).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SimPlant {
+    /// The plant.
+    pub kind: PlantKind,
+    /// A payload at the tool (kg).
+    pub payload_kg: Option<f64>,
+    /// Gravity on or off (default on).
+    pub gravity: Option<bool>,
+    /// Simulated time's speed (default real time).
+    pub speed_up: Option<SpeedUp>,
+    /// Stiff obstacles: (joint from 1, position in rad or m).
+    pub obstacles: Vec<(usize, f64)>,
+    /// A brown-out: (from this simulated time in s, the fraction of the torque limit
+    /// left).
+    pub brownout: Option<(f64, f64)>,
+    /// Gaussian reading noise of this standard deviation (rad or m).
+    pub encoder_noise: Option<f64>,
+}
+
+impl SimPlant {
+    /// True when nothing differs from the simulator's defaults.
+    #[must_use]
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The `chasles-sim` arguments that say the same.
+    #[must_use]
+    pub fn args(&self) -> Vec<OsString> {
+        let mut a: Vec<OsString> = Vec::new();
+        let mut put = |flag: &str, v: String| {
+            a.push(flag.into());
+            a.push(v.into());
+        };
+        if self.kind != PlantKind::Ideal {
+            put("--plant", self.kind.to_string());
+        }
+        if let Some(m) = self.payload_kg {
+            put("--payload", m.to_string());
+        }
+        if let Some(g) = self.gravity {
+            put("--gravity", if g { "on" } else { "off" }.into());
+        }
+        match self.speed_up {
+            Some(SpeedUp::Factor(k)) => put("--speed-up", k.to_string()),
+            Some(SpeedUp::Max) => put("--speed-up", "max".into()),
+            None => {}
+        }
+        for (j, p) in &self.obstacles {
+            put("--obstacle", format!("{j}:{p}"));
+        }
+        if let Some((t, f)) = self.brownout {
+            put("--brownout", format!("{t}:{f}"));
+        }
+        if let Some(n) = self.encoder_noise {
+            put("--encoder-noise", n.to_string());
+        }
+        a
+    }
 }
 
 /// Why an emulator could not be started.
@@ -387,7 +493,9 @@ impl Emulator {
                                 .unwrap_or_default(),
                         })?;
                 let mut c = Command::new(&sim);
-                c.arg("--exit-on-eof").args(&opts.sim_args);
+                c.arg("--exit-on-eof")
+                    .args(&opts.sim_args)
+                    .args(opts.plant.args());
                 (c, sim.display().to_string())
             }
         };
@@ -951,6 +1059,52 @@ mod tests {
         assert!(!is_pty_path(Path::new("/dev/pts/1/../../sda")));
         assert!(!is_pty_path(Path::new("/home/me/port")));
         let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn plant_options_pass_through_as_simulator_arguments() {
+        assert!(SimPlant::default().is_default());
+        assert!(SimPlant::default().args().is_empty());
+        let p = SimPlant {
+            kind: PlantKind::Torque,
+            payload_kg: Some(0.5),
+            gravity: Some(false),
+            speed_up: Some(SpeedUp::Factor(10.0)),
+            obstacles: vec![(2, -0.5), (1, 1.25)],
+            brownout: Some((2.5, 0.3)),
+            encoder_noise: Some(0.001),
+        };
+        let args: Vec<String> = p
+            .args()
+            .into_iter()
+            .map(|a| a.into_string().unwrap())
+            .collect();
+        assert_eq!(
+            args,
+            [
+                "--plant",
+                "torque",
+                "--payload",
+                "0.5",
+                "--gravity",
+                "off",
+                "--speed-up",
+                "10",
+                "--obstacle",
+                "2:-0.5",
+                "--obstacle",
+                "1:1.25",
+                "--brownout",
+                "2.5:0.3",
+                "--encoder-noise",
+                "0.001"
+            ]
+        );
+        let max = SimPlant {
+            speed_up: Some(SpeedUp::Max),
+            ..SimPlant::default()
+        };
+        assert_eq!(max.args(), ["--speed-up", "max"]);
     }
 
     #[test]

@@ -128,49 +128,6 @@ impl ByteChannel for Pty {
     }
 }
 
-/// Ticks of a fixed period since a start instant; the cost counter is the
-/// nanoseconds since the current tick's scheduled start.
-#[derive(Clone, Copy, Debug)]
-pub struct WallClock {
-    start: Instant,
-    period: Duration,
-}
-
-impl WallClock {
-    /// A clock with `hz` ticks per second, starting now.
-    #[must_use]
-    pub fn new(hz: u16) -> Self {
-        Self {
-            start: Instant::now(),
-            period: Duration::from_secs(1) / u32::from(hz.max(1)),
-        }
-    }
-
-    fn ticks(&self) -> u64 {
-        let p = self.period.as_nanos().max(1);
-        u64::try_from(self.start.elapsed().as_nanos() / p).unwrap_or(u64::MAX)
-    }
-
-    /// The instant tick `k` is due.
-    #[must_use]
-    pub fn due(&self, k: u64) -> Instant {
-        self.start + self.period * u32::try_from(k).unwrap_or(u32::MAX)
-    }
-}
-
-impl TickSource for WallClock {
-    fn now(&self) -> u32 {
-        #[allow(clippy::cast_possible_truncation)] // wrapping tick count by design
-        let t = self.ticks() as u32;
-        t
-    }
-
-    fn step_cost(&self) -> u32 {
-        let due = self.due(self.ticks());
-        u32::try_from(Instant::now().saturating_duration_since(due).as_nanos()).unwrap_or(u32::MAX)
-    }
-}
-
 /// The simulation's tick counter: advanced one tick at a time by the loop's pacing
 /// ([`Pace`]), never by the wall clock, so the controller never sees a missed tick.
 /// The cost counter is the nanoseconds since the step began.
@@ -946,6 +903,127 @@ mod tests {
     use std::vec;
 
     const SO101ISH: [(f32, f32); 3] = [(-1.9, 1.9), (-1.7, 1.7), (-2.7, 2.8)];
+
+    /// A planar arm of two revolute joints about z, 1 m apart.
+    fn two_joints() -> DeviceConfig {
+        use crate::wire::{Model, WireJointLimits, WirePose, CONFIG_FORMAT};
+        let lim = |lower, upper| WireJointLimits {
+            lower,
+            upper,
+            velocity: 2.0,
+            acceleration: 10.0,
+            jerk: 100.0,
+        };
+        let limits: heapless::Vec<_, 8> = [lim(-1.0, 2.0), lim(0.5, 1.5)].into_iter().collect();
+        DeviceConfig {
+            format: CONFIG_FORMAT,
+            model: Model {
+                screws: [
+                    [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                    [0.0, -1.0, 0.0, 0.0, 0.0, 1.0],
+                ]
+                .into_iter()
+                .collect(),
+                home: WirePose {
+                    rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                    translation: [2.0, 0.0, 0.0],
+                },
+                limits: limits.clone(),
+            },
+            inertias: heapless::Vec::new(),
+            hard_limits: limits,
+            joints: [JointSetup::DIRECT; 2].into_iter().collect(),
+            gains: crate::Config::default().gains,
+        }
+    }
+
+    #[test]
+    fn the_pace_runs_every_tick_and_never_before_it_is_due() {
+        let clock = SimClock::new();
+        let mut max = Pace::new(clock.clone(), 1000, SpeedUp::Max);
+        for _ in 0..10_000 {
+            assert!(max.try_tick());
+        }
+        assert_eq!(clock.now(), 10_000);
+        // Real time at 10 Hz: the first tick is due at once, the next 100 ms later.
+        let clock = SimClock::new();
+        let mut slow = Pace::new(clock.clone(), 10, SpeedUp::Factor(1.0));
+        assert!(slow.try_tick());
+        assert!(!slow.try_tick());
+        assert_eq!(clock.now(), 1);
+        assert!(slow.left() > Duration::from_millis(50));
+        // 10x: 10 ms per tick of a 10 Hz loop.
+        let clock = SimClock::new();
+        let mut fast = Pace::new(clock.clone(), 10, SpeedUp::Factor(10.0));
+        assert!(fast.try_tick());
+        assert!(fast.left() <= Duration::from_millis(10));
+        std::thread::sleep(Duration::from_millis(12));
+        assert!(fast.try_tick());
+        assert_eq!(clock.now(), 2);
+    }
+
+    #[test]
+    fn a_host_stall_slows_simulated_time_instead_of_skipping_ticks() {
+        let clock = SimClock::new();
+        let mut p = Pace::new(clock.clone(), 1000, SpeedUp::Factor(1.0));
+        assert!(p.try_tick());
+        // The host is away for 100 ms: one tick runs, then the schedule restarts from
+        // now rather than replaying 100 ticks back to back.
+        std::thread::sleep(Duration::from_millis(100));
+        assert!(p.try_tick());
+        assert_eq!(clock.now(), 2);
+        assert!(!p.try_tick() || clock.now() == 3);
+        assert!(clock.now() <= 3);
+    }
+
+    #[test]
+    fn plant_and_speed_values_parse_or_say_what_to_give() {
+        assert_eq!("ideal".parse::<PlantKind>(), Ok(PlantKind::Ideal));
+        assert_eq!("torque".parse::<PlantKind>(), Ok(PlantKind::Torque));
+        let e = "servo".parse::<PlantKind>().unwrap_err();
+        assert!(
+            e.contains("no servo drive model") && e.contains("--plant torque"),
+            "{e}"
+        );
+        assert!("x".parse::<PlantKind>().unwrap_err().contains("--plant x"));
+        assert_eq!("max".parse::<SpeedUp>(), Ok(SpeedUp::Max));
+        assert_eq!("2.5".parse::<SpeedUp>(), Ok(SpeedUp::Factor(2.5)));
+        for bad in ["0", "-1", "inf", "fast"] {
+            let e = bad.parse::<SpeedUp>().unwrap_err();
+            assert!(e.contains(&format!("--speed-up {bad}")), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_torque_plant_of_a_configuration_needs_its_inertias() {
+        let mut dc = two_joints();
+        let e = match configured_torque_plant::<2>(&dc, [0.0, 1.0], &Physics::default(), 1e-3) {
+            Ok(_) => panic!("a plant without inertias"),
+            Err(e) => format!("{e}"),
+        };
+        assert!(
+            e.contains("--plant torque needs the arm's link inertias"),
+            "{e}"
+        );
+        dc.inertias = [
+            crate::wire::WireInertia {
+                mass: 1.0,
+                com: [0.5, 0.0, 0.0],
+                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
+            },
+            crate::wire::WireInertia {
+                mass: 0.5,
+                com: [1.5, 0.0, 0.0],
+                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
+            },
+        ]
+        .into_iter()
+        .collect();
+        let p = configured_torque_plant::<2>(&dc, [0.0, 1.0], &Physics::default(), 1e-3)
+            .expect("the plant builds");
+        assert_eq!(p.true_positions(), [0.0, 1.0]);
+        assert!(p.drives().iter().all(|d| d.limit >= 1.0 && d.kp > 0.0));
+    }
 
     #[test]
     fn without_options_the_joints_are_ideal() {

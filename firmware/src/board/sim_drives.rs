@@ -1,6 +1,7 @@
 //! The simulator's drives: a physical truth the firmware does not know.
 //!
-//! [`SimDrives`] implements [`JointIo`] over a [`Plant`]'s *true* joint positions. Each
+//! [`SimDrives`] implements [`JointIo`] over a plant's *true* joint positions (the ideal
+//! [`Plant`], or any [`TrueJoints`]: the physical arm). Each
 //! joint's hardware ([`TrueDrive`]) is one of:
 //! - [`TrueDrive::Direct`]: an ideal joint that reports joint units (what the simulator
 //!   always had);

@@ -7,7 +7,8 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use chasles_host::client::model_from_chain;
 use chasles_host::emulator::{
-    self, Emulator, EmulatorError, EmulatorKind, EmulatorOptions, SimDrives,
+    self, Emulator, EmulatorError, EmulatorKind, EmulatorOptions, PlantKind, SimDrives, SimPlant,
+    SpeedUp,
 };
 use chasles_host::urdf::{self, UrdfError};
 use clap::Args;
@@ -99,9 +100,138 @@ pub struct SimArgs {
     /// `chasles-flash.bin` in QEMU's working directory.)
     #[arg(long, value_name = "FILE", conflicts_with = "qemu")]
     flash: Option<PathBuf>,
+    /// The simulated plant: `ideal` (default) integrates the commanded velocities;
+    /// `torque` is the rigid-body arm (its URDF inertias; the built-in arm's are the
+    /// UR5's) with gravity, friction and end stops, each joint on a current-controlled
+    /// drive fed by the firmware's torque feed-forward. Host simulator only.
+    #[arg(long, value_name = "PLANT", value_enum, conflicts_with = "qemu")]
+    plant: Option<PlantArg>,
+    /// With --plant torque: a payload point mass at the tool (kg).
+    #[arg(long, value_name = "KG", requires = "plant")]
+    payload: Option<f64>,
+    /// With --plant torque: gravity on (default) or off.
+    #[arg(long, value_name = "on|off", value_parser = ["on", "off"], requires = "plant")]
+    gravity: Option<String>,
+    /// Run simulated time K times real time, or `max` (as fast as the host can).
+    /// Every control tick runs whatever the speed; --for stays wall-clock time.
+    #[arg(long, value_name = "K|max", conflicts_with = "qemu")]
+    speed_up: Option<String>,
+    /// With --plant torque: a stiff obstacle on joint J (q1 = 1) at POS (rad or m), met
+    /// when the joint moves onto it; repeatable.
+    #[arg(
+        long,
+        value_name = "J:POS",
+        allow_hyphen_values = true,
+        requires = "plant"
+    )]
+    obstacle: Vec<String>,
+    /// With --plant torque: from T seconds of simulated time on, the drives have the
+    /// fraction F (0..1) of their torque limit.
+    #[arg(long, value_name = "T:F", requires = "plant")]
+    brownout: Option<String>,
+    /// With --plant torque: Gaussian reading noise of this standard deviation (rad or
+    /// m) on every joint, seeded (the same noise every run).
+    #[arg(long, value_name = "RAD", requires = "plant")]
+    encoder_noise: Option<f64>,
+}
+
+/// `--plant`'s values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PlantArg {
+    Ideal,
+    Torque,
+}
+
+/// `A:B` as two numbers.
+fn pair(s: &str) -> Option<(f64, f64)> {
+    let (a, b) = s.split_once(':')?;
+    let (a, b) = (a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?);
+    (a.is_finite() && b.is_finite()).then_some((a, b))
 }
 
 impl SimArgs {
+    /// The plant options, checked.
+    fn plant(&self) -> Result<SimPlant> {
+        let mut p = SimPlant {
+            kind: match self.plant {
+                None | Some(PlantArg::Ideal) => PlantKind::Ideal,
+                Some(PlantArg::Torque) => PlantKind::Torque,
+            },
+            ..SimPlant::default()
+        };
+        if let Some(m) = self.payload {
+            if !(m.is_finite() && m >= 0.0) {
+                return Err(UsageError::new(
+                    format!("--payload {m} is not a mass"),
+                    "give kilograms >= 0, e.g. --payload 0.5",
+                )
+                .into());
+            }
+            p.payload_kg = Some(m);
+        }
+        p.gravity = self.gravity.as_deref().map(|g| g == "on");
+        p.speed_up = match self.speed_up.as_deref() {
+            None => None,
+            Some("max") => Some(SpeedUp::Max),
+            Some(k) => match k.parse::<f64>() {
+                Ok(k) if k.is_finite() && k > 0.0 => Some(SpeedUp::Factor(k)),
+                _ => {
+                    return Err(UsageError::new(
+                        format!("--speed-up {k} is not a positive factor"),
+                        "give e.g. --speed-up 10, or --speed-up max",
+                    )
+                    .into())
+                }
+            },
+        };
+        for o in &self.obstacle {
+            let (j, x) = pair(o)
+                .filter(|(j, _)| *j >= 1.0 && j.fract() == 0.0)
+                .ok_or_else(|| {
+                    UsageError::new(
+                        format!("--obstacle {o} is not JOINT:POSITION"),
+                        "give a joint from 1 and a position, e.g. --obstacle 2:-0.5",
+                    )
+                })?;
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            p.obstacles.push((j as usize, x));
+        }
+        if let Some(b) = &self.brownout {
+            let (t, f) = pair(b)
+                .filter(|(t, f)| *t >= 0.0 && (0.0..=1.0).contains(f))
+                .ok_or_else(|| {
+                    UsageError::new(
+                        format!("--brownout {b} is not TIME:FRACTION"),
+                        "give seconds >= 0 and a fraction in 0..1, e.g. --brownout 2.5:0.3",
+                    )
+                })?;
+            p.brownout = Some((t, f));
+        }
+        if let Some(n) = self.encoder_noise {
+            if !(n.is_finite() && n >= 0.0) {
+                return Err(UsageError::new(
+                    format!("--encoder-noise {n} is not a standard deviation"),
+                    "give rad (or m) >= 0, e.g. --encoder-noise 0.001",
+                )
+                .into());
+            }
+            p.encoder_noise = Some(n);
+        }
+        let physical = p.payload_kg.is_some()
+            || p.gravity.is_some()
+            || !p.obstacles.is_empty()
+            || p.brownout.is_some()
+            || p.encoder_noise.is_some();
+        if physical && p.kind == PlantKind::Ideal {
+            return Err(UsageError::new(
+                "--payload, --gravity, --obstacle, --brownout and --encoder-noise model a physical arm, and the plant is ideal",
+                "add --plant torque",
+            )
+            .into());
+        }
+        Ok(p)
+    }
+
     fn drives(&self) -> SimDrives {
         let mut d = SimDrives::default();
         d.raw_offsets.clone_from(&self.raw_offsets);
@@ -178,6 +308,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
         s => s.map(Duration::from_secs_f64),
     };
     let drives = args.drives();
+    let plant = args.plant()?;
     let chain = match (&args.urdf, &args.base, &args.tip) {
         (Some(urdf), Some(base), Some(tip)) => Some(ChainArgs {
             urdf: urdf.clone(),
@@ -193,7 +324,8 @@ pub fn run(args: &SimArgs) -> Result<()> {
         || arm.is_some()
         || drives.physical()
         || drives.truth.is_some()
-        || args.flash.is_some();
+        || args.flash.is_some()
+        || !plant.is_default();
     let mut opts = emulator_options(args.qemu, host);
     opts.link.clone_from(&args.link);
     if let Some(f) = &args.flash {
@@ -205,6 +337,7 @@ pub fn run(args: &SimArgs) -> Result<()> {
         opts.sim_args.push(f.0.clone().into_os_string());
     }
     opts.sim_args.extend(drives.args());
+    opts.plant = plant;
     let mut emu = match Emulator::start(&opts) {
         Ok(e) => e,
         // The simulator refused its arguments (ours, passed through): the user's to fix.
