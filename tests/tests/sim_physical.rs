@@ -33,7 +33,9 @@ impl Busy {
                 std::thread::spawn(move || {
                     let mut x = 0u64;
                     while !stop.load(Ordering::Relaxed) {
-                        x = std::hint::black_box(x.wrapping_mul(6_364_136_223_846_793_005) + 1);
+                        x = std::hint::black_box(
+                            x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1),
+                        );
                     }
                     x
                 })
@@ -92,7 +94,7 @@ fn a_1khz_recording_on_a_loaded_machine_has_no_gaps() {
     assert_eq!(out["telemetry_period_ticks"], 1, "{out}");
     let st = Chasles::on(emu.port(), &["state", "--json"]).run().json();
     let c = &st["counters"];
-    assert_eq!(c["missed_ticks"], 0, "{st}");
+    assert_eq!(c["loop_overruns"], 0, "{st}");
 }
 
 #[test]

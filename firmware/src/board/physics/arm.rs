@@ -9,8 +9,10 @@
 //! velocity, `q ← q_m + ½h q̇` (second order; a free UR5 keeps its energy to
 //! 4·10⁻⁵ of its swing over 10 s at 1 kHz × 8, see the tests).
 //!
-//! - **Dynamics**: [`DynamicChain::forward_dynamics`] (recursive Newton–Euler bias,
-//!   composite-rigid-body mass matrix, Cholesky), with the arm's link inertias and, when
+//! - **Dynamics**: the core's [`DynamicChain`]: the recursive Newton–Euler bias
+//!   `C q̇ + g` ([`DynamicChain::inverse_dynamics`] at `q̈ = 0`), the
+//!   composite-rigid-body mass matrix plus the armature, a Cholesky solve (the same
+//!   steps as [`DynamicChain::forward_dynamics`]), with the arm's link inertias and, when
 //!   asked for, a payload point mass at the tool frame's origin added to the last link.
 //! - **End stops**: a spring–damper beyond each hard stop, `τ = −k (q − q_stop) − c q̇`
 //!   while past it (the damper only pushes outward, never pulls the joint in), with
@@ -218,16 +220,14 @@ impl<const N: usize> Arm<N> {
         m
     }
 
-    /// Forward dynamics with the armature: `q̈ = (M + A)⁻¹ (τ − C q̇ − g)`.
+    /// Forward dynamics with the armature: `q̈ = (M + A)⁻¹ (τ − C q̇ − g)`, and the
+    /// `M + A` it used.
     fn accelerations(
         &self,
         q: &Joints<f64, N>,
         qd: &Joints<f64, N>,
         tau: &Joints<f64, N>,
-    ) -> Result<Joints<f64, N>, DynamicsError> {
-        if self.armature.iter().all(|a| *a == 0.0) {
-            return self.dynamics.forward_dynamics(q, qd, tau, None);
-        }
+    ) -> Result<(Joints<f64, N>, chasles_core::MassMatrix<f64, N>), DynamicsError> {
         let bias = self
             .dynamics
             .inverse_dynamics(q, qd, &Joints::zeros(), None);
@@ -235,7 +235,7 @@ impl<const N: usize> Arm<N> {
         let chol = m.cholesky().ok_or(DynamicsError::SingularMassMatrix)?;
         let x = chol.solve(&(tau - bias));
         if x.iter().all(|v| v.is_finite()) {
-            Ok(x)
+            Ok((x, m))
         } else {
             Err(DynamicsError::SingularMassMatrix)
         }
@@ -391,7 +391,7 @@ impl<const N: usize> Arm<N> {
             let t = a.torque(*q, *v, h);
             *x += if t.is_finite() { t } else { 0.0 };
         }
-        let qdd = match self.accelerations(&qm, &vm, &tau) {
+        let (qdd, m) = match self.accelerations(&qm, &vm, &tau) {
             Ok(a) => a,
             Err(e) => {
                 self.q = q0;
@@ -405,7 +405,6 @@ impl<const N: usize> Arm<N> {
             .iter()
             .any(|f| f.viscous > 0.0 || f.coulomb > 0.0);
         if any_friction {
-            let m = self.inertia_matrix(&qm);
             for (j, (v_j, f)) in qd.iter_mut().zip(self.friction.iter()).enumerate() {
                 let i = diag(&m, j);
                 let mut v = *v_j / (1.0 + h * f.viscous.max(0.0) / i);
