@@ -80,6 +80,8 @@ fn every_subcommand_has_help() {
                 | "man"
                 | "urdf"
                 | "config"
+                // Two devices: --leader and --follower.
+                | "teleop"
         ) {
             assert!(out.contains("--port"), "{sub:?} has no --port: {out}");
         }

@@ -67,7 +67,7 @@ struct JointsArgs {
 
 #[derive(Debug, Args)]
 #[command(
-    after_long_help = "--position-only and --axis are solved on the host: the device's own solver takes whole poses. The IK runs from the arm's current joints on the model the device holds, and the move sent is a joint move to that solution (within the joint limits; a goal with no solution there is an error, nothing moves)."
+    after_long_help = "--position-only and --axis are solved on the host: the device's own solver takes whole poses. The IK runs from the arm's current joints on the model the device holds, and the move sent is a joint move to that solution (within the joint limits; a goal with no solution there is an error, nothing moves).\n\nExample:\n  chasles move pose --xyz 0.4,0.1,0.3 --rpy 3.14,0,0 --port /dev/ttyACM0"
 )]
 struct PoseArgs {
     /// Target tool position in the base frame (m).
