@@ -1,6 +1,6 @@
 //! N joints on one clock: all start now and finish together.
 
-use super::shapes::Axis;
+use super::profile::Axis;
 use super::{AxisLimits, AxisState, MoveTime, Profile, Sample, TrajectoryError};
 use crate::scalar::Real;
 
@@ -21,22 +21,28 @@ pub struct JointTrajectory<T, const N: usize> {
 
 // One joint's share of [`JointTrajectory::plan`], generic over the scalar only and out
 // of line in an MCU image: the joint loops then unroll to calls, not to N copies of
-// the shapes and the profile build (cold code, once per move command).
+// the scan and the profile build (cold code, once per move command).
 
-/// The joint's shapes and minimum time.
+/// The joint's minimum time.
 #[cfg_attr(target_os = "none", inline(never))]
-fn axis<T: Real>(
+fn min_time<T: Real>(
     start: &AxisState<T>,
     target: T,
     limits: &AxisLimits<T>,
-) -> Result<Axis<T>, TrajectoryError> {
-    Axis::new(start, target, limits)
+) -> Result<T, TrajectoryError> {
+    Ok(Axis::new(start, target, limits)?.min_time())
 }
 
 /// `Ok((v_p, cruise))` of the joint's profile of exactly `duration`, or `Err(next)`:
 /// the next duration it can meet.
 #[cfg_attr(target_os = "none", inline(never))]
-fn round<T: Real>(ax: &Axis<T>, duration: T) -> Result<Result<(T, T), T>, TrajectoryError> {
+fn round<T: Real>(
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+    duration: T,
+) -> Result<Result<(T, T), T>, TrajectoryError> {
+    let ax = Axis::new(start, target, limits)?;
     match ax.solve_for(duration) {
         Some(found) => Ok(Ok(found)),
         None => ax
@@ -60,20 +66,17 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        // Pass 1: each joint's shapes and minimum time (a few words each, kept).
-        let mut axes: [Option<Axis<T>>; N] = [None; N];
+        // Pass 1: each joint's minimum time. The scans are rebuilt below rather than
+        // kept, so the stack holds one joint's scan at a time.
         let mut duration = T::zero();
-        for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(axes.iter_mut()) {
-            let ax = axis(s, *q, l)?;
-            duration = duration.max(ax.min_time());
-            *slot = Some(ax);
+        for ((s, q), l) in start.iter().zip(target).zip(limits) {
+            duration = duration.max(min_time(s, *q, l)?);
         }
         let mut plan = [None; N];
         for _ in 0..ROUNDS {
             let mut later: Option<T> = None;
-            for (ax, slot) in axes.iter().zip(plan.iter_mut()) {
-                let ax = ax.as_ref().ok_or(TrajectoryError::DurationBlocked)?;
-                match round(ax, duration)? {
+            for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(plan.iter_mut()) {
+                match round(s, *q, l, duration)? {
                     Ok(found) => *slot = Some(found),
                     Err(next) => {
                         *slot = None;

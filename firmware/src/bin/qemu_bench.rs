@@ -590,10 +590,8 @@ fn main() -> ! {
             velocity: 0.3,
             acceleration: -1.0,
         });
-        // A re-plan from a moving state (each joint at 0.3 rad/s, −1 rad/s²), as on a
-        // preemption.
         b.measure(
-            "trajectory plan (6 joints, jerk-limited, synchronised, from a moving state)",
+            "trajectory plan (6 joints, jerk-limited, synchronised)",
             || {
                 let _ = black_box(JointTrajectory::plan(
                     black_box(&start),
