@@ -64,6 +64,10 @@ fn the_follower_tracks_the_leader_and_stops_with_it() {
     let (leader_broker, leader) = serve(sim_a.port(), "teleop-leader");
     let (_follower_broker, follower) = serve(sim_b.port(), "teleop-follower");
     let mut script = session(&leader);
+    // The script polls both arms between heartbeats; on a loaded machine a poll can
+    // outlast the default watchdog, which would fault the leader (LinkLost) and end the
+    // session for a reason that is not the one under test.
+    script.set_watchdog(Duration::from_secs(2)).unwrap();
     let mut watch = session(&follower);
     let stop = Arc::new(AtomicBool::new(false));
 
