@@ -51,7 +51,8 @@ pub enum TargetOutcome {
         /// Bit per joint clamped to its position limits.
         clamped: u16,
     },
-    /// A pose with no joint solution within the limits: the last target stays.
+    /// A pose with no joint solution within the limits, or a target the device could
+    /// not plan from its moving state: the last target stays.
     Unreachable,
     /// Not after the latest target the device took (a late copy): ignored.
     Stale,
@@ -153,8 +154,11 @@ impl<L: Channel> Client<L> {
                 clamped,
             }),
             Ok(r) => Err(self.unexpected(name, &r)),
+            // A target the device could not solve or plan from its moving state: the
+            // last plan goes on (and the stream ends at its deadline if no later
+            // target can be taken).
             Err(ClientError::Refused {
-                error: Refusal::PoseUnreachable,
+                error: Refusal::PoseUnreachable | Refusal::PlanningFailed,
                 ..
             }) => Ok(TargetOutcome::Unreachable),
             Err(ClientError::Refused {
