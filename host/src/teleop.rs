@@ -80,6 +80,26 @@ pub fn identity_map(leader: usize, follower: usize) -> Result<Vec<usize>, String
     }
 }
 
+/// The joint map by name: follower joint `i` follows the leader joint of the same name
+/// (two arms of one model, or a leader whose URDF names its joints as the follower's
+/// does). Leader joints the follower lacks are not read.
+///
+/// # Errors
+/// A one-line message naming the first follower joint the leader has not.
+pub fn name_map(leader: &[String], follower: &[String]) -> Result<Vec<usize>, String> {
+    follower
+        .iter()
+        .map(|name| {
+            leader.iter().position(|l| l == name).ok_or_else(|| {
+                format!(
+                    "the follower's joint {name} has no leader joint of that name (the leader has {}); give --map with one leader joint per follower joint",
+                    leader.join(", ")
+                )
+            })
+        })
+        .collect()
+}
+
 /// Runs a session until its duration, `stop`, an e-stop, a fault or a lost leader.
 ///
 /// # Errors
@@ -175,7 +195,23 @@ pub fn teleop<A: Channel, B: Channel>(
 
 #[cfg(test)]
 mod tests {
-    use super::identity_map;
+    use super::{identity_map, name_map};
+
+    fn names(n: &[&str]) -> Vec<String> {
+        n.iter().map(|&s| s.to_owned()).collect()
+    }
+
+    #[test]
+    fn joints_are_mapped_by_name_in_any_order() {
+        let leader = names(&["pan", "lift", "elbow", "wrist", "roll", "gripper"]);
+        let follower = names(&["lift", "pan", "roll"]);
+        assert_eq!(name_map(&leader, &follower).unwrap(), vec![1, 0, 4]);
+        let e = name_map(&leader, &names(&["pan", "twist"])).unwrap_err();
+        assert!(
+            e.contains("twist") && e.contains("pan, lift") && e.contains("--map"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn arms_of_different_sizes_need_a_map() {

@@ -8,6 +8,7 @@ use std::time::Duration;
 use chasles_host::client::{Client, StreamOptions, Update};
 use chasles_host::emulator::Emulator;
 use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Chasles};
+use chasles_tests::recording::limit_ratios;
 use chasles_wire::{Event, Mode, MoveStatus, Telemetry};
 
 /// A smooth path around `q0`: a different slow sine per joint.
@@ -75,30 +76,9 @@ fn stream_within_limits(emu: &Emulator, seconds: f64) {
         .map(|f| f.velocities.iter().fold(0f32, |m, v| m.max(v.abs())))
         .fold(f32::INFINITY, f32::min);
     assert!(slowest > 1e-3, "the arm stopped while streaming: {slowest}");
-    // Velocity on every frame; acceleration and jerk across consecutive ticks.
-    let lim = &model.limits;
-    let dt = 1e-3f32;
-    let (mut v_worst, mut a_worst, mut j_worst) = (0f32, 0f32, 0f32);
-    for f in &frames {
-        for (v, l) in f.velocities.iter().zip(lim) {
-            v_worst = v_worst.max(v.abs() / l.velocity);
-        }
-    }
-    for w in frames.windows(3) {
-        if w[1].tick.wrapping_sub(w[0].tick) != 1 || w[2].tick.wrapping_sub(w[1].tick) != 1 {
-            continue;
-        }
-        for (i, l) in lim.iter().enumerate() {
-            let (v0, v1, v2) = (w[0].velocities[i], w[1].velocities[i], w[2].velocities[i]);
-            a_worst = a_worst.max((v2 - v1).abs() / dt / l.acceleration);
-            j_worst = j_worst.max(((v2 - v1) - (v1 - v0)).abs() / (dt * dt) / l.jerk);
-        }
-    }
-    eprintln!(
-        "{} frames: velocity {v_worst:.3}, acceleration {a_worst:.3}, jerk {j_worst:.3} of the limits",
-        frames.len()
-    );
-    assert!(v_worst <= 1.01 && a_worst <= 1.01 && j_worst <= 1.01);
+    let r = limit_ratios(&frames, &model.limits, 1e-3);
+    eprintln!("{} frames: {r}", frames.len());
+    assert!(r.within(1.01), "{r}");
     let last = frames.last().expect("frames");
     assert_eq!(last.mode, Mode::Hold);
     assert!(last.velocities.iter().all(|v| v.abs() < 1e-6));

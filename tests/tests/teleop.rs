@@ -8,10 +8,13 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use chasles_host::client::Update;
 use chasles_host::client::{Client, ClientConfig};
+use chasles_host::emulator::Emulator;
 use chasles_host::teleop::{teleop, TeleopEnd, TeleopOptions};
-use chasles_tests::cli_harness::{scratch, start_sim, Background, Chasles};
-use chasles_wire::{Fault, Mode, MotionScale, MoveStatus};
+use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, ur5_urdf, Background, Chasles};
+use chasles_tests::recording::limit_ratios;
+use chasles_wire::{Fault, Mode, MotionScale, MoveStatus, Telemetry};
 
 fn serve(port: &str, name: &str) -> (Background, String) {
     let dir = scratch(name);
@@ -163,4 +166,110 @@ fn the_follower_tracks_the_leader_and_stops_with_it() {
     assert_eq!(f.mode, Mode::Hold, "{f:?}");
     assert_eq!(f.last_move.status, MoveStatus::Stopped, "{f:?}");
     assert!(f.velocities.iter().all(|v| v.abs() < 1e-6), "{f:?}");
+}
+
+/// `chasles teleop` from the command tool, joints mapped by their URDF names: a script
+/// moves the leader (a simulator) while the follower's telemetry is recorded at
+/// 1 kHz through its broker. The follower streams, stays within its velocity,
+/// acceleration and jerk limits on every tick, ends where the leader is, and the
+/// session ends when its time is up, the follower held.
+fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str) {
+    let sim_a = start_sim();
+    let (_leader_broker, leader) = serve(sim_a.port(), &format!("{name}-leader"));
+    let (_follower_broker, follower) = serve(follower_emu.port(), &format!("{name}-follower"));
+    // Telemetry every tick, set by a session that then lets go of the follower.
+    let model = {
+        let mut c = session(&follower);
+        c.set_telemetry(1).unwrap();
+        c.model().unwrap()
+    };
+    let mut watch = session(&follower);
+    let mut script = session(&leader);
+    script.set_watchdog(Duration::from_secs(2)).unwrap();
+    let urdf = ur5_urdf();
+    let urdf = urdf.to_str().unwrap();
+    let mut t = Chasles::new([
+        "teleop",
+        "--leader",
+        &format!("unix:{leader}"),
+        "--follower",
+        &format!("unix:{follower}"),
+        "--leader-urdf",
+        urdf,
+        "--follower-urdf",
+        urdf,
+        "--rate",
+        "30",
+        "--for",
+        "5",
+        "--json",
+    ])
+    .spawn();
+    let q0 = script.state().unwrap().positions.to_vec();
+    let target: Vec<f32> = q0
+        .iter()
+        .zip([0.4f32, -0.3, 0.3, 0.3, -0.3, 0.4])
+        .map(|(q, d)| q + d)
+        .collect();
+    let half = MotionScale {
+        speed: 0.5,
+        accel: 0.5,
+    };
+    let mut frames: Vec<Telemetry> = Vec::new();
+    let t0 = Instant::now();
+    let mut moved = false;
+    while t0.elapsed() < Duration::from_millis(6500) {
+        if !moved && t0.elapsed() > Duration::from_millis(800) {
+            script
+                .move_joints_scaled(&target, half)
+                .expect("leader move");
+            moved = true;
+        }
+        script.heartbeat().unwrap();
+        for u in watch.updates(Duration::from_millis(50)) {
+            if let Update::Telemetry(f) = u.expect("telemetry") {
+                frames.push(f);
+            }
+        }
+    }
+    let out = t.wait().json();
+    assert_eq!(out["end"], "Done", "{out}");
+    assert!(out["targets"].as_u64().unwrap() > 100, "{out}");
+    let streaming: Vec<Telemetry> = frames
+        .iter()
+        .filter(|f| f.mode == Mode::Streaming)
+        .cloned()
+        .collect();
+    // QEMU on a loaded machine runs slower than real time: fewer ticks in the 5 s.
+    assert!(
+        streaming.len() > 1000,
+        "{} streaming frames",
+        streaming.len()
+    );
+    let r = limit_ratios(&frames, &model.limits, 1e-3);
+    eprintln!("{name}: {} frames, {r}", frames.len());
+    assert!(r.within(1.01), "{r}");
+    // It followed the move: at the end the follower is where the leader went.
+    let last = frames.last().unwrap();
+    assert!(
+        gap(&last.positions, &target) < 2e-3,
+        "{:?} vs {target:?}",
+        last.positions
+    );
+    let moving = streaming
+        .iter()
+        .map(|f| f.velocities.iter().fold(0f32, |m, v| m.max(v.abs())))
+        .fold(0f32, f32::max);
+    assert!(moving > 0.1, "the follower did not move: {moving}");
+}
+
+#[test]
+fn chasles_teleop_drives_a_sim_follower_within_its_limits() {
+    teleop_from_the_command_tool(&start_sim(), "teleop-cli");
+}
+
+#[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
+fn qemu_chasles_teleop_drives_the_qemu_image_within_its_limits() {
+    teleop_from_the_command_tool(&start_qemu(), "teleop-qemu");
 }
