@@ -115,10 +115,35 @@ fn chasles_stream_sends_a_csv_and_reports_the_stop() {
         text.push_str(&format!("{t},{}\n", row.join(",")));
     }
     std::fs::write(&csv, text).unwrap();
-    let out = Chasles::on(port, &["stream", csv.to_str().unwrap(), "--json"])
-        .run()
-        .json();
+    let (rec, plot) = (dir.join("run.csv"), dir.join("stream.svg"));
+    let out = Chasles::on(
+        port,
+        &[
+            "stream",
+            csv.to_str().unwrap(),
+            "--csv",
+            rec.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+            "--json",
+        ],
+    )
+    .run()
+    .json();
     assert_eq!(out["sent"], 46, "{out}");
+    // Recorded at every tick from the first target to the hold: 1.5 s of targets, the
+    // deadline and the stop.
+    let frames = out["frames"].as_u64().unwrap();
+    assert!(frames > 1500, "{out}");
+    let rows = std::fs::read_to_string(&rec).unwrap().lines().count() as u64;
+    assert_eq!(rows, frames + 1, "a header and a row a frame");
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(
+        svg.starts_with("<svg")
+            && svg.contains("streamed targets (dots)")
+            && svg.matches("<circle").count() >= 46 * 6,
+        "the plot draws every target of every joint"
+    );
     assert_eq!(out["status"], "StreamEnded", "{out}");
     assert_eq!(out["mode"], "holding", "{out}");
     // Near the last target: the stream ended there, and the stop at the deadline ramps

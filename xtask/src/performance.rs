@@ -235,6 +235,12 @@ pub fn performance(root: &Path, args: &[String]) -> Result<(), String> {
     let docs_plot = root.join("docs").join("demo-run.svg");
     std::fs::copy(&plot, &docs_plot)
         .map_err(|e| format!("{} -> {}: {e}", plot.display(), docs_plot.display()))?;
+    // The README's streamed path: a 30 Hz stream on the QEMU image.
+    stream_plot(
+        &bin,
+        &images.elf,
+        &root.join("docs").join("stream-path.svg"),
+    )?;
 
     // 4. The serial link, on the simulator and on QEMU.
     let mut link = String::new();
@@ -419,6 +425,83 @@ fn render(
     md
 }
 
+/// Streams a 3 s smooth path at 30 Hz to the QEMU image (`chasles sim --qemu`, then
+/// `chasles stream --plot`) and writes the plot of its targets and joint positions to
+/// `out`.
+fn stream_plot(bin: &Path, elf: &Path, out: &Path) -> Result<(), String> {
+    use std::io::BufRead as _;
+    let mut sim = Command::new(bin.join("chasles"))
+        .env("CHASLES_QEMU_ELF", elf)
+        .args(["sim", "--qemu", "--for", "60"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map_err(|e| format!("chasles sim --qemu: {e}"))?;
+    let mut port = String::new();
+    let read = sim
+        .stdout
+        .take()
+        .map(|o| std::io::BufReader::new(o).read_line(&mut port));
+    let result = (|| {
+        if !matches!(read, Some(Ok(n)) if n > 0) {
+            return Err("chasles sim --qemu printed no port".to_owned());
+        }
+        let port = port.trim();
+        let state = output_of(
+            {
+                let mut c = Command::new(bin.join("chasles"));
+                c.args(["state", "--json", "--port", port]);
+                c
+            },
+            "chasles state on the QEMU image",
+        )?;
+        let q0 = json_numbers(&state, "positions")
+            .ok_or_else(|| format!("chasles state --json has no positions: {state}"))?;
+        let mut csv = String::from("t");
+        for j in 1..=q0.len() {
+            csv.push_str(&format!(",q{j}"));
+        }
+        csv.push('\n');
+        for k in 0..=90 {
+            let t = f64::from(k) / 30.0;
+            csv.push_str(&format!("{t}"));
+            for (i, q) in q0.iter().enumerate() {
+                let (f, a) = (0.25 + 0.05 * i as f64, 0.25 + 0.03 * i as f64);
+                let x = q + a * (std::f64::consts::TAU * f * t).sin();
+                csv.push_str(&format!(",{x:.6}"));
+            }
+            csv.push('\n');
+        }
+        let file = std::env::temp_dir().join(format!("chasles-stream-{}.csv", std::process::id()));
+        std::fs::write(&file, csv).map_err(|e| format!("{}: {e}", file.display()))?;
+        let mut c = Command::new(bin.join("chasles"));
+        c.arg("stream")
+            .arg(&file)
+            .args(["--port", port, "--plot"])
+            .arg(out);
+        let said = output_of(c, "chasles stream on the QEMU image");
+        let _ = std::fs::remove_file(&file);
+        eprintln!("xtask: {}", said?.trim());
+        Ok(())
+    })();
+    let _ = sim.kill();
+    let _ = sim.wait();
+    result
+}
+
+/// The array of numbers under `"key"` in a one-level JSON object (`chasles state
+/// --json`'s `positions`).
+fn json_numbers(json: &str, key: &str) -> Option<Vec<f64>> {
+    let at = json.find(&format!("\"{key}\""))?;
+    let rest = &json[at..];
+    let open = rest.find('[')?;
+    let close = rest[open..].find(']')? + open;
+    rest[open + 1..close]
+        .split(',')
+        .map(|x| x.trim().parse().ok())
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -430,6 +513,16 @@ mod tests {
         assert_eq!(grouped(1000), "1,000");
         assert_eq!(grouped(117_256), "117,256");
         assert_eq!(grouped(1_234_567), "1,234,567");
+    }
+
+    #[test]
+    fn state_positions_are_read() {
+        let j = r#"{"mode":"holding","positions":[0.0, -1.2,1.4],"velocities":[0,0,0]}"#;
+        assert_eq!(
+            super::json_numbers(j, "positions"),
+            Some(vec![0.0, -1.2, 1.4])
+        );
+        assert_eq!(super::json_numbers(j, "tool"), None);
     }
 
     #[test]

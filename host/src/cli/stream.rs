@@ -2,11 +2,13 @@
 //! device, which follows the latest of them on jerk-limited trajectories.
 
 use std::io::Read as _;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use chasles_core::nalgebra::{Quaternion, UnitQuaternion};
-use chasles_host::client::{StreamOptions, StreamReport};
+use chasles_host::client::{StreamOptions, StreamReport, Update};
+use chasles_host::record::Recording;
 use chasles_host::text;
 use chasles_wire::{Mode, MotionScale, MoveStatus, WirePose};
 use clap::Args;
@@ -37,6 +39,14 @@ pub struct StreamArgs {
     /// Fraction of the acceleration limits the stream uses.
     #[arg(long, default_value_t = 1.0)]
     accel: f32,
+    /// Record the device's telemetry at every tick, from the first target until the
+    /// arm holds, to this CSV (as `chasles record` writes).
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Plot the joint targets against the joint positions, and the commanded
+    /// velocities, to this SVG or PNG (a recording as --csv's).
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     device: DeviceArgs,
     /// Print the result as JSON.
@@ -233,6 +243,20 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         deadline: args.deadline.map(|ms| Duration::from_millis(u64::from(ms))),
     };
     let mut client = args.device.connect()?;
+    let recording = args.csv.is_some() || args.plot.is_some();
+    let period = client.info().telemetry_period;
+    let mut rec = Recording::new(client.info().tick_hz);
+    if recording {
+        client.set_telemetry(1)?;
+        client.clear_updates();
+    }
+    let joint_targets: Vec<(f64, Vec<f32>)> = match &targets {
+        Targets::Joints(rows) if recording => rows
+            .iter()
+            .map(|(t, q)| (t.as_secs_f64(), q.clone()))
+            .collect(),
+        _ => Vec::new(),
+    };
     let stop = device::interrupted();
     let cancelled = || device::was_interrupted(&stop);
     let started = Instant::now();
@@ -258,6 +282,32 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         }
         std::thread::sleep(Duration::from_millis(10));
     };
+    if recording {
+        // What was queued while the targets went out, up to the hold after them.
+        let mut moved = false;
+        while let Some(u) = client.next_update(Duration::from_millis(20))? {
+            match u {
+                Update::Telemetry(t) => {
+                    rec.push(&t);
+                    let moving = matches!(t.mode, Mode::Streaming | Mode::Stopping);
+                    if moved && !moving {
+                        break;
+                    }
+                    moved |= moving;
+                }
+                Update::Gap(g) => rec.missed += g.missed,
+                _ => {}
+            }
+        }
+        client.set_telemetry(period)?;
+        if let Some(p) = &args.csv {
+            rec.save_csv(p)
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+        if let Some(p) = &args.plot {
+            rec.plot_stream(&joint_targets, p)?;
+        }
+    }
     let status = if state.last_move.id == report.move_id {
         state.last_move.status
     } else {
@@ -277,6 +327,7 @@ pub fn run(args: &StreamArgs) -> Result<()> {
             "mode": text::mode(state.mode),
             "positions": device::nice_all(&state.positions),
             "cancelled": cancelled(),
+            "frames": rec.samples.len(),
         }))?;
     } else {
         emit(&format!(
