@@ -22,12 +22,11 @@ pub const FLASH_BUDGET: u64 = NUCLEO_FLASH_BUDGET;
 pub const RAM_BUDGET: u64 = 32 * 1024;
 /// Stack reserved for the firmware. `bench-mcu` measures the deepest path of the
 /// loop — a tick serving a model upload and a state reply and sending telemetry — at
-/// about 4.6 KiB (2.9 KiB in the first controller; the fallible joint boundary, the
-/// precomputed local joint frames of the chain an upload builds and the trajectory
-/// state added to it); the rest covers the loop's own frame, the exception frames
-/// (with FPU context) and the HardFault/panic reporting path. `bench-mcu` fails when
-/// the tick takes more than half of it.
-pub const STACK_BUDGET: u64 = 12 * 1024;
+/// about 6.6 KiB; the rest covers the loop's own frame, the exception frames (with FPU
+/// context) and the HardFault/panic reporting path. `bench-mcu` fails when the tick
+/// takes more than half of it. (The budget was 12 KiB while the probe missed the
+/// tick's own frame, which the compiler had inlined into the probe's: 4.8 KiB then.)
+pub const STACK_BUDGET: u64 = 16 * 1024;
 
 /// Flash budget of the Nucleo-F446RE image (text + data): 160 KiB. The STM32F446RE has
 /// 512 KiB: sectors 0-5 (256 KiB) are the image's, sectors 6-7 the configuration store;
@@ -422,6 +421,15 @@ pub struct Figure {
     pub value: u64,
 }
 
+/// The deepest of the bench's probed controller ticks (bytes of stack).
+pub fn deepest_tick_stack(figures: &[Figure]) -> Option<u64> {
+    figures
+        .iter()
+        .filter(|f| f.name.starts_with("controller tick stack"))
+        .map(|f| f.value)
+        .max()
+}
+
 /// Runs the bench image under `-icount shift=0`; its figures. Fails when the image
 /// reports a failed check or exits non-zero.
 pub fn run_bench(bench: &Path) -> Result<Vec<Figure>, String> {
@@ -501,7 +509,7 @@ pub fn bench_mcu(root: &Path) -> Result<(), String> {
     if !missed.is_empty() {
         return Err(format!("MCU goals missed: {}", missed.join(", ")));
     }
-    if let Some(stack) = find("controller tick stack") {
+    if let Some(stack) = deepest_tick_stack(&figures) {
         println!(
             "stack of the deepest controller tick: {stack} B (stack budget {} B)",
             STACK_BUDGET

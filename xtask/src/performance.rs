@@ -73,7 +73,7 @@ fn check_bench(figures: &[Figure]) -> Result<(), String> {
         .find(|f| f.name == "fk")
         .map(|f| f.value)
         .ok_or("the bench printed no FK figure")?;
-    let stack = find("controller tick stack").ok_or("the bench printed no tick stack")?;
+    let stack = firmware::deepest_tick_stack(figures).ok_or("the bench printed no tick stack")?;
     let mut missed = Vec::new();
     if step > STEP_GOAL {
         missed.push(format!("control step {step} > {STEP_GOAL} instructions"));
@@ -315,14 +315,15 @@ fn render(
         std::thread::available_parallelism().map_or(0, usize::from)
     ));
 
-    md.push_str(
+    md.push_str(&format!(
         "## 1. Firmware images\n\n\
          `cargo xtask firmware` and `cargo xtask firmware --board nucleo-f446re`: sizes from\n\
          the ELF's sections, release build (`lto`, one codegen unit). Static RAM is\n\
-         data + bss + the 12 KiB stack budget. The task fails above either budget.\n\n\
+         data + bss + the {} KiB stack budget. The task fails above either budget.\n\n\
          | image | text | data | bss | flash (text + data) | flash budget | static RAM | RAM budget |\n\
          |---|---|---|---|---|---|---|---|\n",
-    );
+        STACK_BUDGET / 1024
+    ));
     for r in rows {
         let (fb, rb) = r.board.budgets();
         let s = r.sizes;

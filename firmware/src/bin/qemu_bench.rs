@@ -165,7 +165,32 @@ impl ByteChannel for ScriptChannel<'_> {
     }
 }
 
+/// A link that hands out one frame; swallows output. (Its own type, so the tick the
+/// streaming bench measures is compiled apart from the stack probe's.)
+struct OneFrame<'a>(&'a [u8]);
+impl ByteChannel for OneFrame<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> usize {
+        let n = buf.len().min(self.0.len());
+        if let (Some(dst), Some(src)) = (buf.get_mut(..n), self.0.get(..n)) {
+            dst.copy_from_slice(src);
+        }
+        self.0 = self.0.get(n..).unwrap_or(&[]);
+        n
+    }
+    fn write(&mut self, b: &[u8]) -> usize {
+        b.len()
+    }
+}
+
 const PAINT: u32 = 0xCCCC_CCCC;
+
+/// Calls `f` in a frame of its own, below the caller's: what `f` inlines (a whole
+/// controller tick) lands in this frame, which [`stack_depth_of`] counts, not in its
+/// own, which it cannot.
+#[inline(never)]
+fn call_below(f: impl FnOnce()) {
+    f();
+}
 
 /// Bytes of stack `f` uses below the caller's stack pointer: the 16 KiB below it are
 /// painted first (leaving this function's own frame alone), then scanned after.
@@ -182,7 +207,7 @@ fn stack_depth_of(f: impl FnOnce()) -> usize {
         unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
         p += 4;
     }
-    f();
+    call_below(f);
     let mut p = lo;
     // SAFETY: the same region, read back.
     while p < sp && unsafe { core::ptr::read_volatile(p as *const u32) } == PAINT {
@@ -250,6 +275,83 @@ fn ur5_dynamics(chain: chasles_core::Chain<f32, DOF>) -> Option<DynamicChain<f32
         *l = LinkInertia::new(m, Vec3::from(c), tensor).ok()?;
     }
     DynamicChain::from_base_inertias(chain, &links).ok()
+}
+
+/// The streaming mode: a tick that receives a new target while the arm moves
+/// (decode, clamp, re-plan from the moving commanded state, the step), and a tick
+/// between targets (following the plan).
+/// Returns the two figures (instructions).
+#[inline(never)]
+fn stream_ticks(b: &mut Bench, id: Identity) -> (u64, u64) {
+    let sclock = FakeClock(core::cell::Cell::new(0));
+    let (mut sctl, mut sp) = quiet_arm(id, &sclock);
+    let mut frame = [0u8; wire::MAX_FRAME];
+    let mut with_target = 0u32;
+    let mut between = 0u32;
+    for k in 0..REPS {
+        let sign = if k % 2 == 0 { 1.0f32 } else { -1.0 };
+        let target: [f32; DOF] =
+            core::array::from_fn(|i| model::READY[i] + sign * (0.15 + 0.02 * i as f32));
+        let req = wire::Request {
+            seq: 1000 + k,
+            command: Command::StreamJoints {
+                stream_seq: k + 1,
+                target: wire::JointVec::from_slice(&target).unwrap_or_default(),
+                scale: wire::MotionScale::FULL,
+                deadline_ms: 200,
+            },
+        };
+        let n = wire::encode_to_slice(&req, &mut frame).map_or(0, |f| f.len());
+        sp.advance();
+        with_target = with_target.wrapping_add(counts(|| {
+            let mut link = ScriptChannel(frame.get(..n).unwrap_or(&[]));
+            sctl.tick(&mut sp, &mut link, &sclock);
+        }));
+        // 30 ms between targets at about 30 Hz: the arm is moving at the next one.
+        for t in 0..30 {
+            sp.advance();
+            let c = counts(|| sctl.tick(&mut sp, &mut NoChannel, &sclock));
+            if t == 15 {
+                between = between.wrapping_add(c);
+            }
+        }
+    }
+    // The stack of a target's tick, on one more target.
+    let req = wire::Request {
+        seq: 1000 + REPS,
+        command: Command::StreamJoints {
+            stream_seq: REPS + 1,
+            target: wire::JointVec::from_slice(&model::READY).unwrap_or_default(),
+            scale: wire::MotionScale::FULL,
+            deadline_ms: 200,
+        },
+    };
+    let n = wire::encode_to_slice(&req, &mut frame).map_or(0, |f| f.len());
+    sp.advance();
+    let depth = stack_depth_of(|| {
+        let mut link = OneFrame(frame.get(..n).unwrap_or(&[]));
+        sctl.tick(&mut sp, &mut link, &sclock);
+    });
+    hprintln!(
+        "bench: controller tick stack (streaming, a new joint target) {}",
+        depth
+    );
+    let moving = sctl.mode() == Mode::Streaming
+        && sctl
+            .commanded_state()
+            .iter()
+            .any(|s| s.velocity.abs() > 0.05);
+    b.check("the streaming bench ends streaming, in motion", moving);
+    let (w, o) = (
+        b.instructions(with_target, REPS),
+        b.instructions(between, REPS),
+    );
+    hprintln!(
+        "bench: controller tick (streaming, a new joint target re-planned from motion) {}",
+        w
+    );
+    hprintln!("bench: controller tick (streaming, between targets) {}", o);
+    (w, o)
 }
 
 #[cortex_m_rt::entry]
@@ -633,6 +735,8 @@ fn main() -> ! {
     let pe = (chain.fk(&Joints::from(plant.positions())).translation - target.translation).norm();
     b.check("pose move ends within 1.5 mm", pe < 1.5e-3);
 
+    let stream_ticks = stream_ticks(&mut b, id);
+
     // The deepest path of the firmware's loop: a tick that serves the largest request
     // (a model upload) and the largest reply (the state), and sends telemetry.
     let mut script = [0u8; 2 * wire::MAX_FRAME];
@@ -675,10 +779,11 @@ fn main() -> ! {
     let stack = stack_high_water();
     hprintln!("bench: stack high-water of this bench image {}", stack);
     hprintln!(
-        "bench: summary control_step={} fk={} tick_stack={} result={}",
+        "bench: summary control_step={} fk={} tick_stack={} stream_tick={} result={}",
         line_tick,
         fk,
         tick_stack,
+        stream_ticks.0,
         if b.ok { "ok" } else { "FAILED" }
     );
     if b.ok {
