@@ -5,7 +5,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use chasles_host::client::{
-    flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, Update,
+    flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, StreamReport, Update,
 };
 use chasles_host::motion::{self, MoveOptions, Target};
 use chasles_host::text::{self, JointNames};
@@ -486,7 +486,7 @@ impl Device {
     /// `accel` of its limits (targets outside the position limits are clamped). The
     /// deadline (s; default three target gaps, at least 50 ms): when the next target is
     /// later, the device ramps to a stop. Returns when the last target is sent: a dict
-    /// with `move_id`, `sent`, `clamped`, `worst_late` (s).
+    /// with `move_id`, `sent`, `clamped`, `unreachable`, `stale`, `worst_late` (s).
     #[pyo3(signature = (times, targets, speed=1.0, accel=1.0, deadline=None))]
     fn stream_joints<'py>(
         &self,
@@ -497,60 +497,45 @@ impl Device {
         accel: f64,
         deadline: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let t = floats(times, "times")?;
         let q = floats(targets, "targets")?;
         let dof = self.dof(py)?;
-        let rows = t.values().len();
-        if t.shape() != [rows] || q.shape() != [rows, dof] {
-            return Err(Fail::input(format!(
-                "times has shape {} and targets {}; give times of shape (T,) and targets of shape (T, {dof})",
-                shape_text(t.shape()),
-                shape_text(q.shape())
-            ))
-            .into());
-        }
+        let (ts, opts) = stream_times(times, q.shape(), &[dof], speed, accel, deadline)?;
         check_finite(q.values(), dof, true, "targets")?;
-        let ts = t.values();
-        if let Some(k) = (0..rows)
-            .find(|&k| !(ts[k].is_finite() && ts[k] >= 0.0) || (k > 0 && ts[k] < ts[k - 1]))
-        {
-            return Err(Fail::input(format!(
-                "times[{k}] = {} is not a time after times[{}]; give non-decreasing seconds from 0",
-                ts[k],
-                k.saturating_sub(1)
-            ))
-            .into());
-        }
-        let scale = motion::motion_scale(speed, accel).map_err(|e| {
-            Fail::input(format!(
-                "{e}; give speed and accel as fractions of the limits"
-            ))
-        })?;
-        let deadline = match deadline {
-            None => None,
-            Some(d) if d.is_finite() && (0.02..=5.0).contains(&d) => {
-                Some(Duration::from_secs_f64(d))
-            }
-            Some(d) => {
-                return Err(Fail::input(format!(
-                    "deadline {d} is not a stream deadline; give 0.02 to 5 seconds"
-                ))
-                .into())
-            }
-        };
-        let rows_q: Vec<(Duration, Vec<f32>)> = ts
+        let rows: Vec<(Duration, Vec<f32>)> = ts
             .iter()
             .zip(q.values().chunks(dof))
-            .map(|(t, row)| (Duration::from_secs_f64(*t), f32s(row)))
+            .map(|(t, row)| (*t, f32s(row)))
             .collect();
-        let opts = StreamOptions { scale, deadline };
-        let r = self.with(py, |c| c.stream_joints(rows_q, &opts))?;
-        let d = PyDict::new(py);
-        d.set_item("move_id", r.move_id)?;
-        d.set_item("sent", r.sent)?;
-        d.set_item("clamped", r.clamped)?;
-        d.set_item("worst_late", r.worst_late.as_secs_f64())?;
-        Ok(d)
+        let r = self.with(py, |c| c.stream_joints(rows, &opts))?;
+        stream_report(py, &r)
+    }
+
+    /// Streams tool poses: `poses[k]` (shape `(T, 4, 4)`, homogeneous transforms) is
+    /// sent at `times[k]`, as [`stream_joints`](Self::stream_joints); each is solved on
+    /// the device from the configuration the stream is heading to. A pose without a
+    /// solution inside the limits is skipped (counted in `unreachable`), the last
+    /// reachable target held. Returns the same dict.
+    #[pyo3(signature = (times, poses, speed=1.0, accel=1.0, deadline=None))]
+    fn stream_poses<'py>(
+        &self,
+        py: Python<'py>,
+        times: &Bound<'_, PyAny>,
+        poses: &Bound<'_, PyAny>,
+        speed: f64,
+        accel: f64,
+        deadline: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let m = floats(poses, "poses")?;
+        let (ts, opts) = stream_times(times, m.shape(), &[4, 4], speed, accel, deadline)?;
+        let mut rows = Vec::with_capacity(ts.len());
+        for (k, (t, chunk)) in ts.iter().zip(m.values().chunks(16)).enumerate() {
+            let mut a = [0.0; 16];
+            a.copy_from_slice(chunk);
+            let pose = crate::robot::pose_from(&a, &format!("poses[{k}]"))?;
+            rows.push((*t, WirePose::from_pose(&pose)));
+        }
+        let r = self.with(py, |c| c.stream_poses(rows, &opts))?;
+        stream_report(py, &r)
     }
 
     /// Stops the current motion with a jerk-limited ramp.
@@ -800,4 +785,67 @@ impl TelemetryStream {
             py.check_signals()?;
         }
     }
+}
+
+/// The times of a stream (`(T,)`, non-decreasing seconds from 0) and its options, for
+/// `T` targets of `shape` = `(T, *each)`.
+fn stream_times(
+    times: &Bound<'_, PyAny>,
+    shape: &[usize],
+    each: &[usize],
+    speed: f64,
+    accel: f64,
+    deadline: Option<f64>,
+) -> Result<(Vec<Duration>, StreamOptions), Fail> {
+    let t = floats(times, "times")?;
+    let rows = t.values().len();
+    let want: Vec<usize> = core::iter::once(rows).chain(each.iter().copied()).collect();
+    if t.shape() != [rows] || shape != want.as_slice() {
+        return Err(Fail::input(format!(
+            "times has shape {} and the targets {}; give times of shape (T,) and targets of shape {}",
+            shape_text(t.shape()),
+            shape_text(shape),
+            shape_text(&want).replacen(&rows.to_string(), "T", 1)
+        )));
+    }
+    let ts = t.values();
+    if let Some(k) =
+        (0..rows).find(|&k| !(ts[k].is_finite() && ts[k] >= 0.0) || (k > 0 && ts[k] < ts[k - 1]))
+    {
+        return Err(Fail::input(format!(
+            "times[{k}] = {} is not a time after times[{}]; give non-decreasing seconds from 0",
+            ts[k],
+            k.saturating_sub(1)
+        )));
+    }
+    let scale = motion::motion_scale(speed, accel).map_err(|e| {
+        Fail::input(format!(
+            "{e}; give speed and accel as fractions of the limits"
+        ))
+    })?;
+    let deadline = match deadline {
+        None => None,
+        Some(d) if d.is_finite() && (0.02..=5.0).contains(&d) => Some(Duration::from_secs_f64(d)),
+        Some(d) => {
+            return Err(Fail::input(format!(
+                "deadline {d} is not a stream deadline; give 0.02 to 5 seconds"
+            )))
+        }
+    };
+    Ok((
+        ts.iter().map(|t| Duration::from_secs_f64(*t)).collect(),
+        StreamOptions { scale, deadline },
+    ))
+}
+
+/// A stream's report as the Python dict.
+fn stream_report<'py>(py: Python<'py>, r: &StreamReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("move_id", r.move_id)?;
+    d.set_item("sent", r.sent)?;
+    d.set_item("clamped", r.clamped)?;
+    d.set_item("unreachable", r.unreachable)?;
+    d.set_item("stale", r.stale)?;
+    d.set_item("worst_late", r.worst_late.as_secs_f64())?;
+    Ok(d)
 }

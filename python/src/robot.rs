@@ -342,7 +342,7 @@ fn chain_fail(e: &dyn std::fmt::Display) -> Fail {
     Fail::model(format!("the chain is not valid: {e}"))
 }
 
-fn pose_from(m: &[f64; 16], name: &str) -> Result<Pose<f64>, Fail> {
+pub(crate) fn pose_from(m: &[f64; 16], name: &str) -> Result<Pose<f64>, Fail> {
     Pose::try_from_homogeneous(&Mat4::from_row_slice(m)).map_err(|e| {
         Fail::input(format!(
             "{name} is not a rigid transform: {e}; give [[R, p], [0, 0, 0, 1]] row-major, with R orthonormal and det R = +1"

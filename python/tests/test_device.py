@@ -56,6 +56,30 @@ def test_stream_joints_follows_a_30_hz_path_and_stops(dev):
         dev.stream_joints(times[::-1].copy(), path)
 
 
+def test_stream_poses_follows_the_tool_and_skips_what_it_cannot_reach(dev, ur5):
+    q0 = dev.state().positions
+    times = np.arange(0, 31) / 30.0
+    poses = np.array([ur5.fk(q0 + 0.15 * np.sin(np.pi * t) * np.ones(6)) for t in times])
+    # Two targets 10 m away: no solution; the last reachable one is held meanwhile.
+    poses[10, :3, 3] += 10.0
+    poses[20, :3, 3] -= 10.0
+    r = dev.stream_poses(times, poses)
+    assert (r["sent"], r["unreachable"], r["stale"]) == (31, 2, 0), r
+    for _ in range(300):
+        s = dev.state()
+        if s.mode not in ("streaming", "stopping"):
+            break
+        time.sleep(0.01)
+    assert s.mode == "holding", s
+    np.testing.assert_allclose(s.tool[:3, 3], poses[-1][:3, 3], atol=0.02)
+    with pytest.raises(chasles.InputError, match=r"\(T, 4, 4\)"):
+        dev.stream_poses(times, poses[:, :3, :])
+    bent = poses.copy()
+    bent[3, 0, 0] = 2.0
+    with pytest.raises(chasles.InputError, match=r"poses\[3\] is not a rigid transform"):
+        dev.stream_poses(times, bent)
+
+
 def test_jog_moves_the_tool(dev):
     before = dev.state().tool[:3, 3]
     r = dev.jog([0.02, 0, 0, 0, 0, 0], duration=0.5)

@@ -37,18 +37,28 @@ impl std::fmt::Display for LimitRatios {
 /// `limits`.
 #[must_use]
 pub fn limit_ratios(frames: &[Telemetry], limits: &[WireJointLimits], dt: f32) -> LimitRatios {
+    let rows: Vec<(u32, Vec<f32>)> = frames
+        .iter()
+        .map(|f| (f.tick, f.velocities.to_vec()))
+        .collect();
+    ratios_of(&rows, limits, dt)
+}
+
+/// The worst ratios of `(tick, commanded velocities)` rows.
+#[must_use]
+pub fn ratios_of(rows: &[(u32, Vec<f32>)], limits: &[WireJointLimits], dt: f32) -> LimitRatios {
     let mut r = LimitRatios::default();
-    for f in frames {
-        for (v, l) in f.velocities.iter().zip(limits) {
+    for (_, v) in rows {
+        for (v, l) in v.iter().zip(limits) {
             r.velocity = r.velocity.max(v.abs() / l.velocity);
         }
     }
-    for w in frames.windows(3) {
-        if w[1].tick.wrapping_sub(w[0].tick) != 1 || w[2].tick.wrapping_sub(w[1].tick) != 1 {
+    for w in rows.windows(3) {
+        if w[1].0.wrapping_sub(w[0].0) != 1 || w[2].0.wrapping_sub(w[1].0) != 1 {
             continue;
         }
         for (i, l) in limits.iter().enumerate() {
-            let (v0, v1, v2) = (w[0].velocities[i], w[1].velocities[i], w[2].velocities[i]);
+            let (v0, v1, v2) = (w[0].1[i], w[1].1[i], w[2].1[i]);
             r.acceleration = r.acceleration.max((v2 - v1).abs() / dt / l.acceleration);
             r.jerk = r
                 .jerk
@@ -56,4 +66,31 @@ pub fn limit_ratios(frames: &[Telemetry], limits: &[WireJointLimits], dt: f32) -
         }
     }
     r
+}
+
+/// The `(tick, commanded velocities)` rows of a recording CSV as `chasles record` and
+/// `chasles stream --csv` write it (columns `tick` and `qd1..qdN`).
+///
+/// # Panics
+/// When the file does not read or is not such a CSV.
+#[must_use]
+pub fn csv_velocities(path: &std::path::Path) -> Vec<(u32, Vec<f32>)> {
+    let text = std::fs::read_to_string(path).expect("the recording reads");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name);
+    let tick = col("tick").expect("a tick column");
+    let qd: Vec<usize> = (1..).map_while(|i| col(&format!("qd{i}"))).collect();
+    assert!(!qd.is_empty(), "qd columns in {head:?}");
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[tick].parse().expect("a tick"),
+                qd.iter()
+                    .map(|&c| f[c].parse().expect("a velocity"))
+                    .collect(),
+            )
+        })
+        .collect()
 }

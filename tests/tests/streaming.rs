@@ -8,7 +8,7 @@ use std::time::Duration;
 use chasles_host::client::{Client, StreamOptions, Update};
 use chasles_host::emulator::Emulator;
 use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Chasles};
-use chasles_tests::recording::limit_ratios;
+use chasles_tests::recording::{csv_velocities, limit_ratios, ratios_of};
 use chasles_wire::{Event, Mode, MoveStatus, Telemetry};
 
 /// A smooth path around `q0`: a different slow sine per joint.
@@ -95,17 +95,21 @@ fn qemu_a_30_hz_stream_stays_within_the_limits() {
     stream_within_limits(&start_qemu(), 3.0);
 }
 
-#[test]
-fn chasles_stream_sends_a_csv_and_reports_the_stop() {
-    let sim = start_sim();
-    let port = sim.port();
+/// `chasles stream FILE --csv --plot` on `emu`: every target sent, the recording at
+/// every tick within the limits, the plot drawn, the ramped stop reported; a bad
+/// file is a usage error.
+fn chasles_stream_recorded(emu: &Emulator, name: &str, min_frames: u64) {
+    let port = emu.port();
+    let mut c = Client::connect(port).expect("connects");
+    let limits = c.model().expect("the model").limits;
+    drop(c);
     let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
         .as_array()
         .unwrap()
         .iter()
         .map(|x| x.as_f64().unwrap())
         .collect();
-    let dir = scratch("stream-cli");
+    let dir = scratch(name);
     let csv = dir.join("targets.csv");
     let mut text = String::from("t,q1,q2,q3,q4,q5,q6\n");
     for k in 0..=45 {
@@ -134,9 +138,18 @@ fn chasles_stream_sends_a_csv_and_reports_the_stop() {
     // Recorded at every tick from the first target to the hold: 1.5 s of targets, the
     // deadline and the stop.
     let frames = out["frames"].as_u64().unwrap();
-    assert!(frames > 1500, "{out}");
-    let rows = std::fs::read_to_string(&rec).unwrap().lines().count() as u64;
-    assert_eq!(rows, frames + 1, "a header and a row a frame");
+    assert!(frames > min_frames, "{out}");
+    let rows = csv_velocities(&rec);
+    assert_eq!(rows.len() as u64, frames, "a row a frame");
+    // The CSV's velocities have 6 decimals: their rounding is up to 1e-6 / dt^2 of
+    // jerk, which the bound allows for.
+    let r = ratios_of(&rows, &limits, 1e-3);
+    let quantum = limits
+        .iter()
+        .map(|l| 2e-6 / 1e-6 / l.jerk)
+        .fold(0f32, f32::max);
+    eprintln!("{name}: {} frames, {r}", rows.len());
+    assert!(r.within(1.01 + quantum), "{r}");
     let svg = std::fs::read_to_string(&plot).unwrap();
     assert!(
         svg.starts_with("<svg")
@@ -155,12 +168,34 @@ fn chasles_stream_sends_a_csv_and_reports_the_stop() {
         .iter()
         .map(|x| x.as_f64().unwrap())
         .collect();
-    for (g, e) in got.iter().zip(&end) {
-        assert!((g - f64::from(*e)).abs() < 0.1, "{got:?} vs {end:?}");
+    if frames > 1500 {
+        for (g, e) in got.iter().zip(&end) {
+            assert!((g - f64::from(*e)).abs() < 0.1, "{got:?} vs {end:?}");
+        }
+    } else {
+        // An emulator slower than real time saw the targets come faster than it
+        // could follow: the arm stopped short of the last one, inside the path's
+        // envelope (joint i swings 0.25 + 0.03 i about q0).
+        for (i, (g, q)) in got.iter().zip(&q0).enumerate() {
+            let a = 0.25 + 0.03 * i as f64;
+            assert!((g - q).abs() <= a + 1e-3, "q{}: {g} outside {q} ± {a}", i + 1);
+        }
     }
     // A bad file: a usage error naming the line, nothing sent.
     std::fs::write(&csv, "t,q1,q2\n0,1\n").unwrap();
     Chasles::on(port, &["stream", csv.to_str().unwrap()])
         .run()
         .fails(2, &["line 2 has 2 values"]);
+}
+
+#[test]
+fn chasles_stream_sends_a_csv_and_reports_the_stop() {
+    chasles_stream_recorded(&start_sim(), "stream-cli", 1500);
+}
+
+#[test]
+#[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
+fn qemu_chasles_stream_is_recorded_within_the_limits() {
+    // QEMU on a loaded machine runs slower than real time: fewer ticks in the stream.
+    chasles_stream_recorded(&start_qemu(), "stream-cli-qemu", 300);
 }
