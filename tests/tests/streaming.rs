@@ -178,7 +178,11 @@ fn chasles_stream_recorded(emu: &Emulator, name: &str, min_frames: u64) {
         // envelope (joint i swings 0.25 + 0.03 i about q0).
         for (i, (g, q)) in got.iter().zip(&q0).enumerate() {
             let a = 0.25 + 0.03 * i as f64;
-            assert!((g - q).abs() <= a + 1e-3, "q{}: {g} outside {q} ± {a}", i + 1);
+            assert!(
+                (g - q).abs() <= a + 1e-3,
+                "q{}: {g} outside {q} ± {a}",
+                i + 1
+            );
         }
     }
     // A bad file: a usage error naming the line, nothing sent.
