@@ -1051,3 +1051,291 @@ proptest! {
         }
     }
 }
+
+/// The state a move from `s` must pass through at most: `max(v_max, |v₀|,
+/// |v₀ + a₀|a₀|/(2j)|)` (a start past the limits, or one forcing an overshoot, only
+/// goes as far as it must).
+fn speed_bound(s: &AxisState<f64>, l: &AxisLimits<f64>) -> f64 {
+    let forced = (s.velocity + s.acceleration * s.acceleration.abs() / (2.0 * l.jerk)).abs();
+    l.velocity.max(s.velocity.abs()).max(forced)
+}
+
+/// Samples `sample(k·dt)` at 1 kHz over `[0, duration + 3 ms]` (the first 60 s and
+/// the last 2 s of a longer move) and checks that no position step exceeds
+/// `bound·dt·1.01 + slack`, and that the last sample is the target at rest.
+fn check_continuity(
+    sample: impl Fn(f64) -> AxisState<f64>,
+    duration: f64,
+    bound: f64,
+    target: f64,
+    slack: f64,
+) -> Result<(), TestCaseError> {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (duration / DT).ceil() as usize + 3;
+    let ranges = if n > 62_000 {
+        [0..60_000, n - 2_000..n + 1]
+    } else {
+        [0..n + 1, 0..0]
+    };
+    for r in ranges {
+        let reaches_end = r.end > n;
+        let mut prev: Option<AxisState<f64>> = None;
+        for k in r {
+            #[allow(clippy::cast_precision_loss)]
+            let x = sample(k as f64 * DT);
+            if let Some(p) = prev {
+                let dp = (x.position - p.position).abs();
+                prop_assert!(
+                    dp <= bound * DT * 1.01 + slack,
+                    "step {dp} at t = {} s (bound {bound}): {p:?} → {x:?}",
+                    k as f64 * DT
+                );
+            }
+            prev = Some(x);
+        }
+        if let Some(last) = prev {
+            if reaches_end {
+                prop_assert_eq!(last, AxisState::at_rest(target));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Six joints from random moving states anywhere inside the velocity and acceleration
+/// limits (those that force an overshoot included: a re-plan from a running command),
+/// a share slightly outside them, and a share of tiny moves: the plan never fails,
+/// and every joint, sampled at 1 kHz, moves continuously to its target.
+fn moving_six() -> impl Strategy<Value = Case> {
+    let joint = (
+        limits(),
+        -2.0f64..2.0,
+        prop_oneof![3 => -1.0f64..1.0, 1 => Just(1.0), 1 => Just(-1.0), 1 => -1.1f64..1.1],
+        prop_oneof![3 => -1.0f64..1.0, 1 => Just(1.0), 1 => Just(-1.0), 1 => -1.1f64..1.1],
+        prop_oneof![3 => -3.0f64..3.0, 1 => -0.01f64..0.01],
+    );
+    proptest::collection::vec(joint, 6).prop_map(|js| {
+        let mut c = Case {
+            limits: vec![],
+            start: vec![],
+            target: vec![],
+            target2: vec![],
+            target3: vec![],
+            preempt: [0.0; 2],
+        };
+        for (l, p, fv, fa, dq) in js {
+            c.limits.push(l);
+            c.start
+                .push(AxisState::new(p, fv * l.velocity, fa * l.acceleration));
+            // A tiny move is one next to the start.
+            c.target.push(if dq.abs() < 0.01 { p + dq } else { dq });
+        }
+        c
+    })
+}
+
+proptest! {
+    #![proptest_config(cfg(1000))]
+
+    #[test]
+    fn six_joint_plans_from_moving_states_are_continuous_f64(c in moving_six()) {
+        let (start, target, limits): ([AxisState<f64>; 6], [f64; 6], [AxisLimits<f64>; 6]) =
+            (arr(&c.start), arr(&c.target), arr(&c.limits));
+        let traj = JointTrajectory::plan(&start, &target, &limits);
+        prop_assert!(traj.is_ok(), "{traj:?}");
+        let traj = traj.unwrap();
+        for i in 0..6 {
+            let p = &traj.profiles()[i];
+            let slack = 1e-9 * (1.0 + start[i].position.abs() + target[i].abs());
+            check_continuity(
+                |t| p.sample(t).state(),
+                traj.duration(),
+                speed_bound(&start[i], &limits[i]),
+                target[i],
+                slack,
+            )?;
+        }
+    }
+
+    #[test]
+    fn six_joint_plans_from_moving_states_are_continuous_f32(c in moving_six()) {
+        let c32 = |x: f64| x as f32;
+        let start: [AxisState<f32>; 6] = arr::<AxisState<f64>, 6>(&c.start).map(|s| cast_state(&s));
+        let target: [f32; 6] = arr::<f64, 6>(&c.target).map(c32);
+        let limits: [AxisLimits<f32>; 6] = arr::<AxisLimits<f64>, 6>(&c.limits).map(|l| cast_limits(&l));
+        let traj = JointTrajectory::plan(&start, &target, &limits);
+        prop_assert!(traj.is_ok(), "{traj:?}");
+        let traj = traj.unwrap();
+        for i in 0..6 {
+            let p = &traj.profiles()[i];
+            let s64 = AxisState::new(
+                f64::from(start[i].position),
+                f64::from(start[i].velocity),
+                f64::from(start[i].acceleration),
+            );
+            let l64 = AxisLimits::new(
+                f64::from(limits[i].velocity),
+                f64::from(limits[i].acceleration),
+                f64::from(limits[i].jerk),
+            )
+            .unwrap();
+            let slack = 1e-5 * (1.0 + s64.position.abs() + f64::from(target[i]).abs());
+            check_continuity(
+                |t| {
+                    #[allow(clippy::cast_possible_truncation)]
+                    let x = p.sample(MoveTime::at(t as f32)).state();
+                    AxisState::new(
+                        f64::from(x.position),
+                        f64::from(x.velocity),
+                        f64::from(x.acceleration),
+                    )
+                },
+                f64::from(traj.duration()),
+                speed_bound(&s64, &l64),
+                f64::from(target[i]),
+                slack,
+            )?;
+        }
+    }
+}
+
+/// The case that reverted the first closed-form planner (kept in the proptest
+/// regressions too): a joint (v 0.214, a 18.6, j 5.84) preempted twice; the third
+/// plan, from (2.843, 0.062, −0.848) to 0, took a root on the wrong branch, a
+/// 0.145 s profile that braked to rest at 2.846 and then stepped 2.8 rad to the
+/// target. Every candidate is now verified on its integrated phases.
+#[test]
+fn regression_wrong_root_jumped_2_8_rad() {
+    let l = lim(
+        0.214_029_158_340_364_68,
+        18.609_835_190_698_62,
+        5.839_701_233_761_898,
+    );
+    let mut cur = Profile::plan(
+        AxisState::new(
+            -1.024_185_309_141_629_5,
+            0.001_779_281_986_727_099_7,
+            -1.003_472_721_878_142_5,
+        ),
+        2.100_784_385_935_679,
+        &l,
+    )
+    .unwrap();
+    let mut track = vec![cur.sample(0.0).state()];
+    for (frac, q) in [
+        (0.767_779_939_422_277_5, 2.845_872_136_709_268),
+        (0.979_462_345_267_711_7, 0.0),
+    ] {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let k_pre = ((frac * cur.duration()) / DT).floor() as usize;
+        for k in 1..=k_pre {
+            track.push(cur.sample(k as f64 * DT).state());
+        }
+        cur = Profile::plan(*track.last().unwrap(), q, &l).unwrap();
+    }
+    // The last plan reverses: it cannot be a 0.145 s stop.
+    assert!(cur.duration() > 10.0, "{}", cur.duration());
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let k_end = (cur.duration() / DT).ceil() as usize + 3;
+    for k in 1..=k_end {
+        track.push(cur.sample(k as f64 * DT).state());
+    }
+    check_samples(&track, &l, 1e-9, true).unwrap();
+    assert_eq!(*track.last().unwrap(), AxisState::at_rest(0.0));
+}
+
+/// Moving f32 starts where no closed-form candidate passed its verification (found by
+/// a random search over 20,000 six-joint starts up to 8× outside the limits): the plan falls back on the scan and is continuous.
+#[test]
+fn regression_unverified_closed_form_falls_back_on_the_scan() {
+    type S = AxisState<f32>;
+    type Joints6 = ([S; 6], [f32; 6], [AxisLimits<f32>; 6]);
+    let l = |v: f32, a: f32, j: f32| AxisLimits::new(v, a, j).unwrap();
+    let cases: [Joints6; 2] = [
+        (
+            [
+                S::new(-0.319_071_08, -3.388_995_6, -6.186_528_7),
+                S::new(0.192_317_08, 3.787_147, 88.825_95),
+                S::new(0.438_266_2, 4.079_965, -136.944_63),
+                S::new(-0.725_949_5, 1.634_672_2, -6.122_025),
+                S::new(0.350_075_6, -3.362_976_6, 2.658_255_8),
+                S::new(-1.806_493_4, 5.444_564, -37.453_537),
+            ],
+            [
+                -2.349_412_7,
+                2.607_456_2,
+                0.433_780_88,
+                2.165_226,
+                -2.143_811_2,
+                2.947_778_7,
+            ],
+            [
+                l(0.443_155_65, 0.837_729_93, 8.072_447),
+                l(0.473_393_38, 11.103_244, 6.667_391),
+                l(0.509_995_64, 19.522_56, 2.230_177_2),
+                l(0.505_951_6, 3.206_593_3, 210.497_18),
+                l(0.528_114_14, 7.361_673_4, 2.763_784_6),
+                l(1.292_847_5, 9.303_904, 143.601_3),
+            ],
+        ),
+        (
+            [
+                S::new(0.094_972_73, -5.373_951, -46.797_93),
+                S::new(-1.646_195_8, -13.860_624, -8.184_426),
+                S::new(-1.296_370_6, -5.724_822, -106.884_605),
+                S::new(0.685_379_86, -21.066_624, 24.237_019),
+                S::new(-0.647_377_7, 0.736_170_4, -4.246_26),
+                S::new(-0.758_138_7, 6.028_032, -0.131_426_9),
+            ],
+            [
+                -0.087_311_566,
+                -1.645_327,
+                2.150_165_6,
+                -0.366_476_95,
+                -0.642_433_2,
+                0.334_712_83,
+            ],
+            [
+                l(0.671_743_87, 10.753_579, 52.311_523),
+                l(1.732_578, 2.749_371, 51.768_173),
+                l(0.846_901_1, 18.782_179, 2.742_599_2),
+                l(2.633_328, 3.029_627_3, 57.966_11),
+                l(0.375_682_06, 4.436_722_8, 9.449_403),
+                l(0.753_504, 0.540_113_45, 105.840_18),
+            ],
+        ),
+    ];
+    for (start, target, limits) in cases {
+        let traj = JointTrajectory::plan(&start, &target, &limits).unwrap();
+        for i in 0..6 {
+            let p = &traj.profiles()[i];
+            let s = AxisState::new(
+                f64::from(start[i].position),
+                f64::from(start[i].velocity),
+                f64::from(start[i].acceleration),
+            );
+            let l64 = AxisLimits::new(
+                f64::from(limits[i].velocity),
+                f64::from(limits[i].acceleration),
+                f64::from(limits[i].jerk),
+            )
+            .unwrap();
+            check_continuity(
+                |t| {
+                    #[allow(clippy::cast_possible_truncation)]
+                    let x = p.sample(t as f32).state();
+                    AxisState::new(
+                        f64::from(x.position),
+                        f64::from(x.velocity),
+                        f64::from(x.acceleration),
+                    )
+                },
+                f64::from(traj.duration()),
+                speed_bound(&s, &l64),
+                f64::from(target[i]),
+                1e-4,
+            )
+            .unwrap();
+        }
+    }
+}

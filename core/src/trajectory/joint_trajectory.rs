@@ -1,6 +1,7 @@
 //! N joints on one clock: all start now and finish together.
 
-use super::profile::Axis;
+use super::scan;
+use super::shapes::Axis;
 use super::{AxisLimits, AxisState, MoveTime, Profile, Sample, TrajectoryError};
 use crate::scalar::Real;
 
@@ -21,29 +22,23 @@ pub struct JointTrajectory<T, const N: usize> {
 
 // One joint's share of [`JointTrajectory::plan`], generic over the scalar only and out
 // of line in an MCU image: the joint loops then unroll to calls, not to N copies of
-// the scan and the profile build (cold code, once per move command).
+// the shapes and the profile build (cold code, once per move command).
 
-/// The joint's minimum time.
+/// The joint's shapes and minimum time.
 #[cfg_attr(target_os = "none", inline(never))]
-fn min_time<T: Real>(
+fn axis<T: Real>(
     start: &AxisState<T>,
     target: T,
     limits: &AxisLimits<T>,
-) -> Result<T, TrajectoryError> {
-    Ok(Axis::new(start, target, limits)?.min_time())
+) -> Result<Axis<T>, TrajectoryError> {
+    Axis::new(start, target, limits)
 }
 
 /// `Ok((v_p, cruise))` of the joint's profile of exactly `duration`, or `Err(next)`:
 /// the next duration it can meet.
 #[cfg_attr(target_os = "none", inline(never))]
-fn round<T: Real>(
-    start: &AxisState<T>,
-    target: T,
-    limits: &AxisLimits<T>,
-    duration: T,
-) -> Result<Result<(T, T), T>, TrajectoryError> {
-    let ax = Axis::new(start, target, limits)?;
-    match ax.solve_for(duration) {
+fn round<T: Real>(ax: &Axis<T>, duration: T) -> Result<Result<(T, T), T>, TrajectoryError> {
+    match ax.solve_for(duration)? {
         Some(found) => Ok(Ok(found)),
         None => ax
             .next_feasible(duration)
@@ -60,23 +55,37 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
     /// [`TrajectoryError::Overflow`], or [`TrajectoryError::DurationBlocked`] if no
     /// common duration was found within the bounded search (not seen in the tests).
     /// (Out of line in an MCU image: planning is cold, once per move command.)
+    ///
+    /// The closed-form shapes plan it; a profile that fails their verification (or a
+    /// blocked search) is re-planned by the peak-velocity scan, the reference.
     #[cfg_attr(target_os = "none", inline(never))]
     pub fn plan(
         start: &[AxisState<T>; N],
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        // Pass 1: each joint's minimum time. The scans are rebuilt below rather than
-        // kept, so the stack holds one joint's scan at a time.
+        Self::plan_closed(start, target, limits).or_else(|_| plan_scan(start, target, limits))
+    }
+
+    fn plan_closed(
+        start: &[AxisState<T>; N],
+        target: &[T; N],
+        limits: &[AxisLimits<T>; N],
+    ) -> Result<Self, TrajectoryError> {
+        // Pass 1: each joint's shapes and minimum time (a few words each, kept).
+        let mut axes: [Option<Axis<T>>; N] = [None; N];
         let mut duration = T::zero();
-        for ((s, q), l) in start.iter().zip(target).zip(limits) {
-            duration = duration.max(min_time(s, *q, l)?);
+        for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(axes.iter_mut()) {
+            let ax = axis(s, *q, l)?;
+            duration = duration.max(ax.min_time());
+            *slot = Some(ax);
         }
         let mut plan = [None; N];
         for _ in 0..ROUNDS {
             let mut later: Option<T> = None;
-            for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(plan.iter_mut()) {
-                match round(s, *q, l, duration)? {
+            for (ax, slot) in axes.iter().zip(plan.iter_mut()) {
+                let ax = ax.as_ref().ok_or(TrajectoryError::DurationBlocked)?;
+                match round(ax, duration)? {
                     Ok(found) => *slot = Some(found),
                     Err(next) => {
                         *slot = None;
@@ -98,6 +107,7 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
                     {
                         let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
                         p.build_into(s, *q, l, vp, cruise, duration)?;
+                        *p = p.landed(l)?;
                     }
                     return Ok(Self { profiles, duration });
                 }
@@ -170,4 +180,78 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         }
         out
     }
+}
+
+/// The joint's minimum time by the scan.
+#[cfg_attr(target_os = "none", inline(never))]
+fn scan_min_time<T: Real>(
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+) -> Result<T, TrajectoryError> {
+    Ok(scan::Axis::new(start, target, limits)?.min_time())
+}
+
+/// A round of the scan's common-duration search for one joint (as [`round`]).
+#[cfg_attr(target_os = "none", inline(never))]
+fn scan_round<T: Real>(
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+    duration: T,
+) -> Result<Result<(T, T), T>, TrajectoryError> {
+    let ax = scan::Axis::new(start, target, limits)?;
+    match ax.solve_for(duration) {
+        Some(found) => Ok(Ok(found)),
+        None => ax
+            .next_feasible(duration)
+            .map(Err)
+            .ok_or(TrajectoryError::DurationBlocked),
+    }
+}
+
+/// [`JointTrajectory::plan`] by the peak-velocity scan (the fallback). The scans are
+/// rebuilt each round rather than kept, so the stack holds one joint's scan at a time.
+#[cfg_attr(target_os = "none", inline(never))]
+fn plan_scan<T: Real, const N: usize>(
+    start: &[AxisState<T>; N],
+    target: &[T; N],
+    limits: &[AxisLimits<T>; N],
+) -> Result<JointTrajectory<T, N>, TrajectoryError> {
+    let mut duration = T::zero();
+    for ((s, q), l) in start.iter().zip(target).zip(limits) {
+        duration = duration.max(scan_min_time(s, *q, l)?);
+    }
+    let mut plan = [None; N];
+    for _ in 0..ROUNDS {
+        let mut later: Option<T> = None;
+        for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(plan.iter_mut()) {
+            match scan_round(s, *q, l, duration)? {
+                Ok(found) => *slot = Some(found),
+                Err(next) => {
+                    *slot = None;
+                    later = Some(later.map_or(next, |t: T| t.max(next)));
+                }
+            }
+        }
+        match later {
+            Some(t) if t > duration => duration = t,
+            Some(_) => return Err(TrajectoryError::DurationBlocked),
+            None => {
+                let mut profiles = [Profile::at_rest(T::zero()); N];
+                for ((((p, s), q), l), slot) in profiles
+                    .iter_mut()
+                    .zip(start)
+                    .zip(target)
+                    .zip(limits)
+                    .zip(plan)
+                {
+                    let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
+                    p.build_into(s, *q, l, vp, cruise, duration)?;
+                }
+                return Ok(JointTrajectory { profiles, duration });
+            }
+        }
+    }
+    Err(TrajectoryError::DurationBlocked)
 }

@@ -590,8 +590,10 @@ fn main() -> ! {
             velocity: 0.3,
             acceleration: -1.0,
         });
+        // A re-plan from a moving state (each joint at 0.3 rad/s, −1 rad/s²), as on a
+        // preemption.
         b.measure(
-            "trajectory plan (6 joints, jerk-limited, synchronised)",
+            "trajectory plan (6 joints, jerk-limited, synchronised, from a moving state)",
             || {
                 let _ = black_box(JointTrajectory::plan(
                     black_box(&start),
