@@ -120,6 +120,9 @@ pub(crate) struct Axis<T> {
     t0: T,
     /// Braking to rest lands on the target (verified).
     brakes_onto: bool,
+    /// The candidate that was polished and verified (the fastest root); the others
+    /// are when used.
+    checked: Option<usize>,
     /// The minimum-time `(v_p, duration)`.
     best: (T, T),
 }
@@ -151,6 +154,7 @@ impl<T: Real> Axis<T> {
             f0: z,
             t0: z,
             brakes_onto: false,
+            checked: None,
             best: (z, z),
         };
         let vmax = limits.velocity;
@@ -163,14 +167,9 @@ impl<T: Real> Axis<T> {
             for w in roots.iter().take(k) {
                 let (vp, t13, _, _) = fm.at(*w);
                 let vp = vp.max(p.lo).min(p.hi);
-                if !t13.is_finite() {
-                    continue;
-                }
-                // Kept only if its exact ramps, integrated, end on the target at rest.
-                let vp = ax.polish(vp, z);
-                if let Some(t) = ax.verified(vp, None) {
+                if t13.is_finite() {
                     if let Some(c) = ax.cands.get_mut(ax.n_cands) {
-                        *c = (vp, t);
+                        *c = (vp, t13);
                         ax.n_cands += 1;
                     }
                 }
@@ -203,15 +202,36 @@ impl<T: Real> Axis<T> {
                 ax.n_cands += 1;
             }
         }
+        // The fastest root that verifies (polished first): a root that does not is
+        // dropped and the next tried. The others are verified when used.
         let mut best: Option<(T, T)> = None;
+        while ax.n_cands > 0 {
+            let mut k_min = 0;
+            for (k, c) in ax.cands.iter().enumerate().take(ax.n_cands) {
+                if ax.cands.get(k_min).is_some_and(|m| c.1 < m.1) {
+                    k_min = k;
+                }
+            }
+            let Some(&(vp, _)) = ax.cands.get(k_min) else {
+                break;
+            };
+            let vp = ax.polish(vp, z);
+            if let Some(t) = ax.verified(vp, None) {
+                if let Some(c) = ax.cands.get_mut(k_min) {
+                    *c = (vp, t);
+                }
+                ax.checked = Some(k_min);
+                best = Some((vp, t));
+                break;
+            }
+            ax.n_cands -= 1;
+            ax.cands.swap(k_min, ax.n_cands);
+        }
         let mut consider = |vp: T, t: T| {
             if t.is_finite() && best.is_none_or(|(_, bt)| t < bt) {
                 best = Some((vp, t));
             }
         };
-        for (vp, t) in ax.cands.iter().take(ax.n_cands) {
-            consider(*vp, *t);
-        }
         if let Some(t) = ax.cruise_hi {
             consider(vmax, t);
         }
@@ -586,16 +606,26 @@ impl<T: Real> Axis<T> {
         let vmax = self.limits.velocity;
         let tol = self.tol_t(duration);
         // (a) A candidate's own duration (the minimum, another root, a cruise at ±vmax).
+        for (k, &(vp, t)) in self.cands.iter().enumerate().take(self.n_cands) {
+            if (duration - t).abs() > tol {
+                continue;
+            }
+            if self.checked == Some(k) || (vp == z && self.brakes_onto) {
+                return Ok(Some(self.with_cruise(vp, duration)));
+            }
+            let vp = self.polish(vp, z);
+            if self.verified(vp, Some(duration)).is_some() {
+                return Ok(Some(self.with_cruise(vp, duration)));
+            }
+        }
         let own = self
-            .cands
-            .iter()
-            .take(self.n_cands)
-            .copied()
-            .chain(self.cruise_hi.map(|t| (vmax, t)))
+            .cruise_hi
+            .map(|t| (vmax, t))
+            .into_iter()
             .chain(self.cruise_lo.map(|t| (-vmax, t)))
             .find(|(_, t)| (duration - *t).abs() <= tol);
         if let Some((vp, _)) = own {
-            // Polished and verified when kept.
+            // Verified when kept.
             return Ok(Some(self.with_cruise(vp, duration)));
         }
         // (b) Braking to rest lands on the target: dwell there.
