@@ -255,3 +255,86 @@ fn plan_scan<T: Real, const N: usize>(
     }
     Err(TrajectoryError::DurationBlocked)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+
+    use super::*;
+
+    /// splitmix64: the same cases every run.
+    struct Rng(u64);
+    impl Rng {
+        fn unit(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            #[allow(clippy::cast_precision_loss)]
+            let x = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
+            x
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+    }
+
+    /// The scan is a fallback, not the planner: over 5,000 random six-joint moves from
+    /// moving states inside the limits (arm-like and wide limits), the closed form
+    /// plans all but one in a thousand itself (none at the time of writing), f64 and
+    /// f32, and its duration is
+    /// the scan's.
+    #[test]
+    fn the_closed_form_plans_nearly_every_move_itself() {
+        let mut r = Rng(0xC10_5ED);
+        let (n, mut fell_64, mut fell_32) = (5_000, 0, 0);
+        for _ in 0..n {
+            let mut st = [AxisState::at_rest(0.0); 6];
+            let mut tg = [0.0; 6];
+            let mut li = [AxisLimits::new(1.0, 1.0, 1.0).unwrap(); 6];
+            for k in 0..6 {
+                let l = if r.unit() < 0.5 {
+                    AxisLimits::new(r.range(1.0, 3.15), r.range(5.0, 15.0), r.range(50.0, 200.0))
+                } else {
+                    AxisLimits::new(
+                        r.range(0.2f64.ln(), 4.0f64.ln()).exp(),
+                        r.range(0.5f64.ln(), 20.0f64.ln()).exp(),
+                        r.range(2.0f64.ln(), 300.0f64.ln()).exp(),
+                    )
+                }
+                .unwrap();
+                li[k] = l;
+                st[k] = AxisState::new(
+                    r.range(-2.5, 2.5),
+                    r.range(-1.0, 1.0) * l.velocity,
+                    r.range(-1.0, 1.0) * l.acceleration,
+                );
+                tg[k] = r.range(-2.5, 2.5);
+            }
+            match JointTrajectory::plan_closed(&st, &tg, &li) {
+                Ok(c) => {
+                    let s = plan_scan(&st, &tg, &li).unwrap();
+                    let (a, b) = (c.duration(), s.duration());
+                    assert!((a - b).abs() <= 1e-6 * (1.0 + b), "{a} vs the scan's {b}");
+                }
+                Err(_) => fell_64 += 1,
+            }
+            #[allow(clippy::cast_possible_truncation)]
+            let c = |x: f64| x as f32;
+            let st32 = st.map(|s| AxisState::new(c(s.position), c(s.velocity), c(s.acceleration)));
+            let li32 =
+                li.map(|l| AxisLimits::new(c(l.velocity), c(l.acceleration), c(l.jerk)).unwrap());
+            if JointTrajectory::plan_closed(&st32, &tg.map(c), &li32).is_err() {
+                fell_32 += 1;
+            }
+        }
+        assert!(
+            fell_64 * 1000 <= n,
+            "f64: {fell_64} of {n} fell back on the scan"
+        );
+        assert!(
+            fell_32 * 1000 <= n,
+            "f32: {fell_32} of {n} fell back on the scan"
+        );
+    }
+}

@@ -632,11 +632,22 @@ impl<T: Real> Axis<T> {
         if self.brakes_onto {
             return Ok((duration >= self.t0).then_some((z, duration - self.t0)));
         }
-        // (c) A lower peak velocity with a cruise: a root of the duration equation
-        // whose cruise is not negative, the smallest |v_p| first.
         let mut pieces = [self.blank_piece(); BREAKS];
         let n = self.pieces(&mut pieces);
         let mut roots = [z; MAX_DEG];
+        // (c) The interval next to v_p = 0 on the side braking to rest falls short
+        // of (`s₀`), up to the nearest root `r₀` of `D = d` there (or the cruise at
+        // `s₀·v_max`): the duration falls from +∞ to `T(r₀)` along it, so every
+        // `T ≥ T(r₀)` is met on it, and the cruise is positive. The piece where `T`
+        // is crossed is found from the exact durations at the breakpoints, and the
+        // equation solved on it (one bracketed Newton solve).
+        if let Some(vp) = self.near_zero(&pieces, n, duration, &mut roots) {
+            if self.verified(vp, Some(duration)).is_some() {
+                return Ok(Some(self.with_cruise(vp, duration)));
+            }
+        }
+        // (d) Otherwise a root of the duration equation whose cruise is not negative,
+        // the smallest |v_p| first.
         let mut found: Option<T> = None;
         // The pieces nearest v_p = 0 first (0 is a breakpoint: `right` is the first
         // piece above it): done once a root is nearer than the next piece.
@@ -689,6 +700,80 @@ impl<T: Real> Axis<T> {
             Some(_) => Ok(Some(self.with_cruise(vp, duration))),
             None => Err(TrajectoryError::Overflow),
         }
+    }
+
+    /// Step (c) of [`Axis::solve_for`]: the polished `v_p` on the interval next to
+    /// zero, if `duration` is met there.
+    fn near_zero(
+        &self,
+        pieces: &[Piece<T>; BREAKS],
+        n: usize,
+        duration: T,
+        roots: &mut [T; MAX_DEG],
+    ) -> Option<T> {
+        let z = T::zero();
+        let vmax = self.limits.velocity;
+        let s0 = if self.f0 < z { T::one() } else { -T::one() };
+        // r₀ and its duration.
+        let mut r0: Option<(T, T)> = None;
+        for &(vp, t) in self.cands.iter().take(self.n_cands) {
+            if vp * s0 > z && r0.is_none_or(|(r, _)| vp.abs() < r.abs()) {
+                r0 = Some((vp, t));
+            }
+        }
+        let cruise = if s0 > z {
+            self.cruise_hi
+        } else {
+            self.cruise_lo
+        };
+        let (r0, t_r0) = r0.or_else(|| cruise.map(|t| (s0 * vmax, t)))?;
+        if duration < t_r0 - self.tol_t(duration) {
+            return None;
+        }
+        // The pieces between 0 and r₀, from r₀'s end toward zero.
+        let mut far = r0;
+        for k in 0..n {
+            let idx = if s0 > z { n - 1 - k } else { k };
+            let p = pieces.get(idx)?;
+            // In `s₀`'s direction: `near` the end at zero's side, `outer` the other.
+            let (near, outer) = if s0 > z { (p.lo, p.hi) } else { (p.hi, p.lo) };
+            if near * s0 < z || near * s0 >= far * s0 || outer * s0 <= z {
+                continue;
+            }
+            let g_near = if near == z {
+                T::one()
+            } else {
+                self.duration_with_cruise(near) - duration
+            };
+            if g_near < z {
+                far = near;
+                continue;
+            }
+            let mut q = *p;
+            if s0 > z {
+                q.hi = q.hi.min(far);
+            } else {
+                q.lo = q.lo.max(far);
+            }
+            let fm = self.forms(&q);
+            let k = self.piece_roots(&q, &fm, Some(duration), true, roots);
+            let w = roots.get(..k)?.first()?;
+            let (vp, _, _, _) = fm.at(*w);
+            let vp = vp.max(q.lo).min(q.hi);
+            return (vp != z).then(|| self.polish(vp, duration));
+        }
+        None
+    }
+
+    /// The total duration at peak `vp ≠ 0` with the cruise that ends on the target
+    /// (exact ramps).
+    fn duration_with_cruise(&self, vp: T) -> T {
+        let (v0, a0) = (self.start.velocity, self.start.acceleration);
+        let (am, j) = (self.limits.acceleration, self.limits.jerk);
+        let z = T::zero();
+        let (d1, t1) = Ramp::new(v0, a0, vp, am, j).displacement_time(v0, a0);
+        let (d3, t3) = Ramp::new(vp, z, z, am, j).displacement_time(vp, z);
+        t1 + t3 + (self.d - d1 - d3) / vp
     }
 
     /// The duration of the profile of peak `vp` (and, with `duration`, a cruise to
