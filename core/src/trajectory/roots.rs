@@ -24,6 +24,21 @@ fn eval_d<T: Real>(c: &Coeffs<T>, n: usize, w: T) -> (T, T) {
     (p, dp)
 }
 
+/// `(p(w), p'(w), Σ|cₖ|·|w|ᵏ)` by Horner's rule (the last bounds the rounding of the
+/// first, in units of ε, to a small factor).
+fn eval_d_noise<T: Real>(c: &Coeffs<T>, n: usize, w: T) -> (T, T, T) {
+    let z = T::zero();
+    let (mut p, mut dp, mut s) = (z, z, z);
+    let aw = w.abs();
+    for k in (0..=n).rev() {
+        let ck = c.get(k).copied().unwrap_or(z);
+        dp = dp * w + p;
+        p = p * w + ck;
+        s = s * aw + ck.abs();
+    }
+    (p, dp, s)
+}
+
 /// `p(w)` for the first `n + 1` coefficients.
 pub(crate) fn eval<T: Real>(c: &[T], w: T) -> T {
     c.iter().rev().fold(T::zero(), |p, &ck| p * w + ck)
@@ -275,8 +290,9 @@ fn bracketed_newton<T: Real>(
         x = (a + b) * half;
     }
     for _ in 0..MAX_ITER {
-        let (f, df) = eval_d(p, deg, x);
-        if f == z {
+        let (f, df, noise) = eval_d_noise(p, deg, x);
+        // At the rounding noise of the evaluation: no step can do better.
+        if f.abs() <= noise * eps * lit(4.0) {
             return x;
         }
         if (f < z) == neg_a {

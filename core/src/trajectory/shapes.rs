@@ -158,10 +158,34 @@ impl<T: Real> Axis<T> {
             best: (z, z),
         };
         let vmax = limits.velocity;
+        // Braking to rest (`v_p = 0`), on the exact ramp: where it ends against the
+        // target. It is the shortest stop, so every `v_p` on the far side of zero
+        // from the target ends farther from it still (`D(v_p) − d` has the sign of
+        // `f₀` there): no root, no cruise, and those pieces are skipped.
+        let (d1, t1) = Ramp::new(
+            start.velocity,
+            start.acceleration,
+            z,
+            limits.acceleration,
+            limits.jerk,
+        )
+        .displacement_time(start.velocity, start.acceleration);
+        ax.f0 = d1 - d;
+        ax.t0 = t1;
+        let side = if ax.f0.abs() <= ax.tol_d() {
+            z
+        } else if ax.f0 < z {
+            T::one()
+        } else {
+            -T::one()
+        };
         let mut pieces = [ax.blank_piece(); BREAKS];
         let n = ax.pieces(&mut pieces);
         let mut roots = [z; MAX_DEG];
         for p in pieces.iter().take(n) {
+            if (side > z && p.hi <= z) || (side < z && p.lo >= z) {
+                continue;
+            }
             let fm = ax.forms(p);
             let k = ax.piece_roots(p, &fm, None, false, &mut roots);
             for w in roots.iter().take(k) {
@@ -186,11 +210,6 @@ impl<T: Real> Axis<T> {
                 if f >= z {
                     ax.cruise_lo = ax.verified(-vmax, Some(t13 + f / vmax));
                 }
-            }
-            if p.lo <= z && z <= p.hi {
-                let (_, t13, f, _) = fm.at(ax.w_of(p, &fm, z));
-                ax.f0 = f;
-                ax.t0 = t13;
             }
         }
         // Braking to rest lands on the target (the equation can vanish identically
