@@ -39,15 +39,23 @@
 //!
 //! A longer duration `T` (time synchronisation) lowers the peak velocity: `T(v_p) =
 //! T₁₃(v_p) + (d − D(v_p))/v_p`, i.e. `v_p·(T₁₃ − T) − (D − d) = 0` with a cruise
-//! `T − T₁₃ ≥ 0`, is again one polynomial per piece (same degrees), the smallest
-//! `|v_p|` kept. Near `v_p = 0` the duration grows without bound, so every `T` past the
-//! nearest root is reachable; the non-monotone `D` can leave **blocked intervals** of
+//! `T − T₁₃ ≥ 0`, is again one polynomial per piece (same degrees). Near `v_p = 0`
+//! the duration grows without bound, so every `T` past the nearest root `r₀` is
+//! reachable between `0` and `r₀`: the piece where it is crossed is found from exact
+//! durations at the breakpoints, and solved by one bracketed Newton solve (a shorter
+//! `T` searches the other pieces, the smallest `|v_p|` kept). The non-monotone `D` can leave **blocked intervals** of
 //! durations between the minimum and that root (Ruckig's too). [`JointTrajectory`]
 //! then moves the common duration to the next candidate duration that every joint can
 //! meet; no limit is ever exceeded.
 //!
+//! A root is only a candidate: the one a plan uses is polished on the exact ramps and
+//! **verified** (its phases, integrated from the start state, reach `(v_p, 0)`, then
+//! the target at rest; `|v_p| ≤ v_max`, cruise ≥ 0), and each built profile is
+//! checked to land. With no verified candidate the plan falls back on the
+//! peak-velocity scan the shapes replaced (`scan.rs`), kept as the reference.
+//!
 //! Iteration counts are bounded everywhere (at most seven pieces, 40 Newton steps per
-//! monotone stretch); nothing allocates or panics.
+//! monotone stretch, the scan's fixed grid); nothing allocates or panics.
 //!
 //! Sampling evaluates a stored cubic (no re-solve).
 //!
