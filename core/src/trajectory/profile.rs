@@ -189,9 +189,15 @@ impl<T: Real> Profile<T> {
         let (v0, a0) = (self.start.velocity, self.start.acceleration);
         let ab = a0.abs() + limits.acceleration;
         let vs = v0.abs() + limits.velocity + ab * ab / limits.jerk;
-        let tol_p = lit::<T>(256.0)
-            * eps
-            * (self.start.position.abs() + self.target.abs() + vs * (self.duration + T::one()));
+        // The positions the phases pass through, and the ground each covers: what
+        // their sums are rounded to (not `v_max·T`, loose over a long move).
+        let mut travel = self.start.position.abs() + self.target.abs() + end.position.abs();
+        let mut prev = self.start.position;
+        for p in &self.s_start {
+            travel += (p.position - prev).abs() + p.position.abs();
+            prev = p.position;
+        }
+        let tol_p = lit::<T>(256.0) * eps * travel;
         // The phase boundaries are rounded to the move's time: `j·ε·T` in `a`.
         let t1 = self.duration + T::one();
         let ok = (end.position - self.target).abs() <= tol_p

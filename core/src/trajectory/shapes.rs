@@ -78,6 +78,16 @@ struct Forms<T> {
     split: bool,
 }
 
+/// The two velocity changes of peak `vp` integrated on their exact ramps (relative
+/// positions): the first's end state, the stop's, and their total duration.
+#[derive(Clone, Copy, Debug)]
+struct Exact<T> {
+    vp: T,
+    e1: AxisState<T>,
+    e3: AxisState<T>,
+    t13: T,
+}
+
 fn tol_rel<T: Real>() -> T {
     T::default_epsilon() * lit::<T>(64.0)
 }
@@ -234,8 +244,7 @@ impl<T: Real> Axis<T> {
             let Some(&(vp, _)) = ax.cands.get(k_min) else {
                 break;
             };
-            let vp = ax.polish(vp, z);
-            if let Some(t) = ax.verified(vp, None) {
+            if let Some((vp, t, _)) = ax.polish_verify(vp, z, None) {
                 if let Some(c) = ax.cands.get_mut(k_min) {
                     *c = (vp, t);
                 }
@@ -630,11 +639,11 @@ impl<T: Real> Axis<T> {
                 continue;
             }
             if self.checked == Some(k) || (vp == z && self.brakes_onto) {
-                return Ok(Some(self.with_cruise(vp, duration)));
+                // `t` is its exact duration.
+                return Ok(Some((vp, (duration - t).max(z))));
             }
-            let vp = self.polish(vp, z);
-            if self.verified(vp, Some(duration)).is_some() {
-                return Ok(Some(self.with_cruise(vp, duration)));
+            if let Some((vp, _, t13)) = self.polish_verify(vp, z, Some(duration)) {
+                return Ok(Some((vp, (duration - t13).max(z))));
             }
         }
         let own = self
@@ -661,8 +670,8 @@ impl<T: Real> Axis<T> {
         // is crossed is found from the exact durations at the breakpoints, and the
         // equation solved on it (one bracketed Newton solve).
         if let Some(vp) = self.near_zero(&pieces, n, duration, &mut roots) {
-            if self.verified(vp, Some(duration)).is_some() {
-                return Ok(Some(self.with_cruise(vp, duration)));
+            if let Some((vp, _, t13)) = self.polish_verify(vp, duration, Some(duration)) {
+                return Ok(Some((vp, (duration - t13).max(z))));
             }
         }
         // (d) Otherwise a root of the duration equation whose cruise is not negative,
@@ -714,15 +723,14 @@ impl<T: Real> Axis<T> {
         let Some(vp) = found else {
             return Ok(None);
         };
-        let vp = self.polish(vp, duration);
-        match self.verified(vp, Some(duration)) {
-            Some(_) => Ok(Some(self.with_cruise(vp, duration))),
+        match self.polish_verify(vp, duration, Some(duration)) {
+            Some((vp, _, t13)) => Ok(Some((vp, (duration - t13).max(z)))),
             None => Err(TrajectoryError::Overflow),
         }
     }
 
-    /// Step (c) of [`Axis::solve_for`]: the polished `v_p` on the interval next to
-    /// zero, if `duration` is met there.
+    /// Step (c) of [`Axis::solve_for`]: the `v_p` on the interval next to zero (to be
+    /// polished), if `duration` is met there.
     fn near_zero(
         &self,
         pieces: &[Piece<T>; BREAKS],
@@ -779,7 +787,7 @@ impl<T: Real> Axis<T> {
             let w = roots.get(..k)?.first()?;
             let (vp, _, _, _) = fm.at(*w);
             let vp = vp.max(q.lo).min(q.hi);
-            return (vp != z).then(|| self.polish(vp, duration));
+            return (vp != z).then_some(vp);
         }
         None
     }
@@ -801,6 +809,41 @@ impl<T: Real> Axis<T> {
     /// within a few hundred roundings of the move's scale. A wrong root or shape (a
     /// polynomial on the wrong branch, a root lost to rounding) fails here.
     fn verified(&self, vp: T, duration: Option<T>) -> Option<T> {
+        self.check(&self.exact(vp)?, duration)
+            .map(|(total, _)| total)
+    }
+
+    /// The two velocity changes at peak `vp`, integrated on their exact ramps (`None`
+    /// past `v_max`).
+    fn exact(&self, vp: T) -> Option<Exact<T>> {
+        let z = T::zero();
+        let (v0, a0) = (self.start.velocity, self.start.acceleration);
+        let (vmax, am, j) = (
+            self.limits.velocity,
+            self.limits.acceleration,
+            self.limits.jerk,
+        );
+        if vp.abs() > vmax * (T::one() + tol_rel::<T>()) || !vp.is_finite() {
+            return None;
+        }
+        let r1 = Ramp::new(v0, a0, vp, am, j);
+        let r3 = Ramp::new(vp, z, z, am, j);
+        Some(Exact {
+            vp,
+            e1: r1.end_state(AxisState::new(z, v0, a0)),
+            e3: r3.end_state(AxisState::new(z, vp, z)),
+            t13: r1.time() + r3.time(),
+        })
+    }
+
+    /// The end-position miss of `ex` with the cruise that makes it last `duration`
+    /// (none if shorter).
+    fn miss_of(&self, ex: &Exact<T>, duration: T) -> T {
+        ex.e1.position + ex.e3.position + ex.vp * (duration - ex.t13).max(T::zero()) - self.d
+    }
+
+    /// [`Axis::verified`] on an evaluated `ex`: `(total duration, T₁₃)`.
+    fn check(&self, ex: &Exact<T>, duration: Option<T>) -> Option<(T, T)> {
         let z = T::zero();
         let (v0, a0) = (self.start.velocity, self.start.acceleration);
         let (vmax, am, j) = (
@@ -809,24 +852,26 @@ impl<T: Real> Axis<T> {
             self.limits.jerk,
         );
         let eps = T::default_epsilon();
-        if vp.abs() > vmax * (T::one() + tol_rel::<T>()) || !vp.is_finite() {
-            return None;
-        }
-        let r1 = Ramp::new(v0, a0, vp, am, j);
-        let r3 = Ramp::new(vp, z, z, am, j);
-        let e1 = r1.end_state(AxisState::new(z, v0, a0));
-        let e3 = r3.end_state(AxisState::new(z, vp, z));
-        let t13 = r1.time() + r3.time();
-        let total = duration.unwrap_or(t13);
-        let cruise = total - t13;
+        let (e1, e3, vp) = (&ex.e1, &ex.e3, ex.vp);
+        let total = duration.unwrap_or(ex.t13);
+        let cruise = total - ex.t13;
         let ab = a0.abs() + am;
         let vs = v0.abs() + vmax + ab * ab / j;
         let tol_v = lit::<T>(1024.0) * eps * vs;
         let tol_a = lit::<T>(1024.0) * eps * ab;
+        let cruise_d = vp * cruise.max(z);
+        // The rounding of the sum itself and of the positions it is taken between (a
+        // bound by `v_max·T` instead would pass a miss of 0.5 rad over an hour's move
+        // in `f32`).
         let tol_p = lit::<T>(256.0)
             * eps
-            * (self.d.abs() + self.start.position.abs() + self.target.abs() + vs * total);
-        let miss = e1.position + e3.position + vp * cruise.max(z) - self.d;
+            * (self.d.abs()
+                + self.start.position.abs()
+                + self.target.abs()
+                + e1.position.abs()
+                + e3.position.abs()
+                + cruise_d.abs());
+        let miss = e1.position + e3.position + cruise_d - self.d;
         let ok = cruise >= -self.tol_t(total)
             && (e1.velocity - vp).abs() <= tol_v
             && e1.acceleration.abs() <= tol_a
@@ -834,45 +879,46 @@ impl<T: Real> Axis<T> {
             && e3.acceleration.abs() <= tol_a
             && miss.abs() <= tol_p
             && total.is_finite();
-        ok.then_some(total)
+        ok.then_some((total, ex.t13))
     }
 
-    /// The end-position miss of the profile of peak `vp` taking `duration` (exact ramps,
-    /// as the build integrates them).
-    fn miss(&self, vp: T, duration: T) -> T {
-        let (v0, a0) = (self.start.velocity, self.start.acceleration);
-        let (am, j) = (self.limits.acceleration, self.limits.jerk);
-        let z = T::zero();
-        let r1 = Ramp::new(v0, a0, vp, am, j);
-        let r3 = Ramp::new(vp, z, z, am, j);
-        let (d1, t1) = r1.displacement_time(v0, a0);
-        let (d3, t3) = r3.displacement_time(vp, z);
-        d1 + d3 + vp * (duration - t1 - t3).max(z) - self.d
+    /// `vp` polished ([`Axis::polish`], on a cruise to `polish_for`) and verified (for
+    /// `duration`, see [`Axis::verified`]): `(v_p, total duration, T₁₃)`. The exact
+    /// evaluations are shared.
+    fn polish_verify(&self, vp: T, polish_for: T, duration: Option<T>) -> Option<(T, T, T)> {
+        let ex = self.exact(vp)?;
+        let ex = self.polished(ex, polish_for);
+        let (total, t13) = self.check(&ex, duration)?;
+        Some((ex.vp, total, t13))
     }
 
     /// One secant step on the exact miss where the polynomial's root (its
     /// coefficients rounded) misses by more than a few roundings of the move's scale:
     /// a long cruise amplifies an error of `v_p` by its duration.
-    fn polish(&self, vp: T, duration: T) -> T {
-        let r = self.miss(vp, duration);
-        let scale = self.d.abs() + self.limits.velocity * duration;
+    fn polished(&self, ex: Exact<T>, duration: T) -> Exact<T> {
+        let vp = ex.vp;
+        let r = self.miss_of(&ex, duration);
+        let scale = self.d.abs()
+            + ex.e1.position.abs()
+            + ex.e3.position.abs()
+            + (vp * (duration - ex.t13).max(T::zero())).abs();
         if r.abs() <= tol_rel::<T>() * scale || vp == T::zero() {
-            return vp;
+            return ex;
         }
         let h = vp * T::default_epsilon().sqrt();
-        let rh = self.miss(vp + h, duration);
+        let Some(rh) = self.exact(vp + h).map(|e| self.miss_of(&e, duration)) else {
+            return ex;
+        };
         if rh == r {
-            return vp;
+            return ex;
         }
         let next = vp - r * h / (rh - r);
-        if next.is_finite()
-            && (next > T::zero()) == (vp > T::zero())
-            && next.abs() <= self.limits.velocity
-            && self.miss(next, duration).abs() < r.abs()
-        {
-            next
-        } else {
-            vp
+        if !next.is_finite() || (next > T::zero()) != (vp > T::zero()) {
+            return ex;
+        }
+        match self.exact(next) {
+            Some(e) if self.miss_of(&e, duration).abs() < r.abs() => e,
+            _ => ex,
         }
     }
 
