@@ -192,12 +192,32 @@ impl<T: Real> Axis<T> {
         let mut pieces = [ax.blank_piece(); BREAKS];
         let n = ax.pieces(&mut pieces);
         let mut roots = [z; MAX_DEG];
-        for p in pieces.iter().take(n) {
+        // Outward from zero on the target's side. Past the stretch where both
+        // velocity changes push the same way (between 0 and the cusp, where `D` has a
+        // hump), `D` grows monotonically with `|v_p|`: once a root is found there,
+        // the pieces farther out hold none (nor a cruise at `±v_max`).
+        for i in 0..n {
+            let Some(p) = pieces.get(if side < z { n - 1 - i } else { i }) else {
+                break;
+            };
             if (side > z && p.hi <= z) || (side < z && p.lo >= z) {
                 continue;
             }
             let fm = ax.forms(p);
             let k = ax.piece_roots(p, &fm, None, false, &mut roots);
+            let hump = p.s1 == p.s3;
+            if side != z && !hump && k > 0 {
+                for w in roots.iter().take(k) {
+                    let (vp, t13, _, _) = fm.at(*w);
+                    if t13.is_finite() {
+                        if let Some(c) = ax.cands.get_mut(ax.n_cands) {
+                            *c = (vp.max(p.lo).min(p.hi), t13);
+                            ax.n_cands += 1;
+                        }
+                    }
+                }
+                break;
+            }
             for w in roots.iter().take(k) {
                 let (vp, t13, _, _) = fm.at(*w);
                 let vp = vp.max(p.lo).min(p.hi);
