@@ -1,6 +1,7 @@
 //! N joints on one clock: all start now and finish together.
 
-use super::profile::Axis;
+use super::scan;
+use super::shapes::Axis;
 use super::{AxisLimits, AxisState, MoveTime, Profile, Sample, TrajectoryError};
 use crate::scalar::Real;
 
@@ -21,29 +22,23 @@ pub struct JointTrajectory<T, const N: usize> {
 
 // One joint's share of [`JointTrajectory::plan`], generic over the scalar only and out
 // of line in an MCU image: the joint loops then unroll to calls, not to N copies of
-// the scan and the profile build (cold code, once per move command).
+// the shapes and the profile build (cold code, once per move command).
 
-/// The joint's minimum time.
+/// The joint's shapes and minimum time.
 #[cfg_attr(target_os = "none", inline(never))]
-fn min_time<T: Real>(
+fn axis<T: Real>(
     start: &AxisState<T>,
     target: T,
     limits: &AxisLimits<T>,
-) -> Result<T, TrajectoryError> {
-    Ok(Axis::new(start, target, limits)?.min_time())
+) -> Result<Axis<T>, TrajectoryError> {
+    Axis::new(start, target, limits)
 }
 
 /// `Ok((v_p, cruise))` of the joint's profile of exactly `duration`, or `Err(next)`:
 /// the next duration it can meet.
 #[cfg_attr(target_os = "none", inline(never))]
-fn round<T: Real>(
-    start: &AxisState<T>,
-    target: T,
-    limits: &AxisLimits<T>,
-    duration: T,
-) -> Result<Result<(T, T), T>, TrajectoryError> {
-    let ax = Axis::new(start, target, limits)?;
-    match ax.solve_for(duration) {
+fn round<T: Real>(ax: &Axis<T>, duration: T) -> Result<Result<(T, T), T>, TrajectoryError> {
+    match ax.solve_for(duration)? {
         Some(found) => Ok(Ok(found)),
         None => ax
             .next_feasible(duration)
@@ -60,23 +55,37 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
     /// [`TrajectoryError::Overflow`], or [`TrajectoryError::DurationBlocked`] if no
     /// common duration was found within the bounded search (not seen in the tests).
     /// (Out of line in an MCU image: planning is cold, once per move command.)
+    ///
+    /// The closed-form shapes plan it; a profile that fails their verification (or a
+    /// blocked search) is re-planned by the peak-velocity scan, the reference.
     #[cfg_attr(target_os = "none", inline(never))]
     pub fn plan(
         start: &[AxisState<T>; N],
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        // Pass 1: each joint's minimum time. The scans are rebuilt below rather than
-        // kept, so the stack holds one joint's scan at a time.
+        Self::plan_closed(start, target, limits).or_else(|_| plan_scan(start, target, limits))
+    }
+
+    fn plan_closed(
+        start: &[AxisState<T>; N],
+        target: &[T; N],
+        limits: &[AxisLimits<T>; N],
+    ) -> Result<Self, TrajectoryError> {
+        // Pass 1: each joint's shapes and minimum time (a few words each, kept).
+        let mut axes: [Option<Axis<T>>; N] = [None; N];
         let mut duration = T::zero();
-        for ((s, q), l) in start.iter().zip(target).zip(limits) {
-            duration = duration.max(min_time(s, *q, l)?);
+        for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(axes.iter_mut()) {
+            let ax = axis(s, *q, l)?;
+            duration = duration.max(ax.min_time());
+            *slot = Some(ax);
         }
         let mut plan = [None; N];
         for _ in 0..ROUNDS {
             let mut later: Option<T> = None;
-            for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(plan.iter_mut()) {
-                match round(s, *q, l, duration)? {
+            for (ax, slot) in axes.iter().zip(plan.iter_mut()) {
+                let ax = ax.as_ref().ok_or(TrajectoryError::DurationBlocked)?;
+                match round(ax, duration)? {
                     Ok(found) => *slot = Some(found),
                     Err(next) => {
                         *slot = None;
@@ -98,6 +107,7 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
                     {
                         let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
                         p.build_into(s, *q, l, vp, cruise, duration)?;
+                        *p = p.landed(l)?;
                     }
                     return Ok(Self { profiles, duration });
                 }
@@ -169,5 +179,162 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
             *o = p.mean_velocity(t, dt);
         }
         out
+    }
+}
+
+/// The joint's minimum time by the scan.
+#[cfg_attr(target_os = "none", inline(never))]
+fn scan_min_time<T: Real>(
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+) -> Result<T, TrajectoryError> {
+    Ok(scan::Axis::new(start, target, limits)?.min_time())
+}
+
+/// A round of the scan's common-duration search for one joint (as [`round`]).
+#[cfg_attr(target_os = "none", inline(never))]
+fn scan_round<T: Real>(
+    start: &AxisState<T>,
+    target: T,
+    limits: &AxisLimits<T>,
+    duration: T,
+) -> Result<Result<(T, T), T>, TrajectoryError> {
+    let ax = scan::Axis::new(start, target, limits)?;
+    match ax.solve_for(duration) {
+        Some(found) => Ok(Ok(found)),
+        None => ax
+            .next_feasible(duration)
+            .map(Err)
+            .ok_or(TrajectoryError::DurationBlocked),
+    }
+}
+
+/// [`JointTrajectory::plan`] by the peak-velocity scan (the fallback). The scans are
+/// rebuilt each round rather than kept, so the stack holds one joint's scan at a time.
+#[cfg_attr(target_os = "none", inline(never))]
+fn plan_scan<T: Real, const N: usize>(
+    start: &[AxisState<T>; N],
+    target: &[T; N],
+    limits: &[AxisLimits<T>; N],
+) -> Result<JointTrajectory<T, N>, TrajectoryError> {
+    let mut duration = T::zero();
+    for ((s, q), l) in start.iter().zip(target).zip(limits) {
+        duration = duration.max(scan_min_time(s, *q, l)?);
+    }
+    let mut plan = [None; N];
+    for _ in 0..ROUNDS {
+        let mut later: Option<T> = None;
+        for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(plan.iter_mut()) {
+            match scan_round(s, *q, l, duration)? {
+                Ok(found) => *slot = Some(found),
+                Err(next) => {
+                    *slot = None;
+                    later = Some(later.map_or(next, |t: T| t.max(next)));
+                }
+            }
+        }
+        match later {
+            Some(t) if t > duration => duration = t,
+            Some(_) => return Err(TrajectoryError::DurationBlocked),
+            None => {
+                let mut profiles = [Profile::at_rest(T::zero()); N];
+                for ((((p, s), q), l), slot) in profiles
+                    .iter_mut()
+                    .zip(start)
+                    .zip(target)
+                    .zip(limits)
+                    .zip(plan)
+                {
+                    let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
+                    p.build_into(s, *q, l, vp, cruise, duration)?;
+                }
+                return Ok(JointTrajectory { profiles, duration });
+            }
+        }
+    }
+    Err(TrajectoryError::DurationBlocked)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+
+    use super::*;
+
+    /// splitmix64: the same cases every run.
+    struct Rng(u64);
+    impl Rng {
+        fn unit(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            #[allow(clippy::cast_precision_loss)]
+            let x = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
+            x
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+    }
+
+    /// The scan is a fallback, not the planner: over 5,000 random six-joint moves from
+    /// moving states inside the limits (arm-like and wide limits), the closed form
+    /// plans all but one in a thousand itself (none at the time of writing), f64 and
+    /// f32, and its duration is
+    /// the scan's.
+    #[test]
+    fn the_closed_form_plans_nearly_every_move_itself() {
+        let mut r = Rng(0xC10_5ED);
+        let (n, mut fell_64, mut fell_32) = (5_000, 0, 0);
+        for _ in 0..n {
+            let mut st = [AxisState::at_rest(0.0); 6];
+            let mut tg = [0.0; 6];
+            let mut li = [AxisLimits::new(1.0, 1.0, 1.0).unwrap(); 6];
+            for k in 0..6 {
+                let l = if r.unit() < 0.5 {
+                    AxisLimits::new(r.range(1.0, 3.15), r.range(5.0, 15.0), r.range(50.0, 200.0))
+                } else {
+                    AxisLimits::new(
+                        r.range(0.2f64.ln(), 4.0f64.ln()).exp(),
+                        r.range(0.5f64.ln(), 20.0f64.ln()).exp(),
+                        r.range(2.0f64.ln(), 300.0f64.ln()).exp(),
+                    )
+                }
+                .unwrap();
+                li[k] = l;
+                st[k] = AxisState::new(
+                    r.range(-2.5, 2.5),
+                    r.range(-1.0, 1.0) * l.velocity,
+                    r.range(-1.0, 1.0) * l.acceleration,
+                );
+                tg[k] = r.range(-2.5, 2.5);
+            }
+            match JointTrajectory::plan_closed(&st, &tg, &li) {
+                Ok(c) => {
+                    let s = plan_scan(&st, &tg, &li).unwrap();
+                    let (a, b) = (c.duration(), s.duration());
+                    assert!((a - b).abs() <= 1e-6 * (1.0 + b), "{a} vs the scan's {b}");
+                }
+                Err(_) => fell_64 += 1,
+            }
+            #[allow(clippy::cast_possible_truncation)]
+            let c = |x: f64| x as f32;
+            let st32 = st.map(|s| AxisState::new(c(s.position), c(s.velocity), c(s.acceleration)));
+            let li32 =
+                li.map(|l| AxisLimits::new(c(l.velocity), c(l.acceleration), c(l.jerk)).unwrap());
+            if JointTrajectory::plan_closed(&st32, &tg.map(c), &li32).is_err() {
+                fell_32 += 1;
+            }
+        }
+        assert!(
+            fell_64 * 1000 <= n,
+            "f64: {fell_64} of {n} fell back on the scan"
+        );
+        assert!(
+            fell_32 * 1000 <= n,
+            "f32: {fell_32} of {n} fell back on the scan"
+        );
     }
 }
