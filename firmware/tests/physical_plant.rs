@@ -24,6 +24,21 @@ struct Arm {
 impl Arm {
     fn new(physics: &Physics) -> Self {
         let (ctl, _) = board::simulated_arm(Identity::new("t", CostUnit::Cycles)).unwrap();
+        Self::on(ctl, physics)
+    }
+
+    /// With the real board's configuration (tracking bound 0.05, not the emulator's
+    /// 0.25).
+    fn board(physics: &Physics) -> Self {
+        let (ctl, _) = board::simulated_arm_with(
+            Identity::new("t", CostUnit::Cycles),
+            chasles_firmware::Config::default(),
+        )
+        .unwrap();
+        Self::on(ctl, physics)
+    }
+
+    fn on(ctl: Controller<DOF>, physics: &Physics) -> Self {
         let plant = sim::ur5_torque_plant(physics, 1e-3).unwrap();
         let mut a = Self {
             ctl,
@@ -251,4 +266,198 @@ fn a_move_is_reached_with_gravity_off() {
     for j in 0..DOF {
         assert!((q[j] - target[j]).abs() < 2e-3, "joint {j}: {q:?}");
     }
+}
+
+/// The tool's position at the true joints `q` (m).
+fn tool(a: &Arm, q: [f32; DOF]) -> [f64; 3] {
+    let p = a.ctl.chain().fk(&chasles_core::Joints::from(q)).translation;
+    [f64::from(p.x), f64::from(p.y), f64::from(p.z)]
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Starts a 15 cm straight line along base x from the pose at READY.
+fn start_line(a: &mut Arm) {
+    let g = a.ctl.chain().fk(&chasles_core::Joints::from(model::READY));
+    let mut target = g;
+    target.translation.x += 0.15;
+    match a.ok(Command::MoveLine {
+        target: WirePose::from_pose(&target),
+        tolerance: rig::tol(),
+        scale: MotionScale::FULL,
+    }) {
+        Reply::MoveStarted { .. } | Reply::MovePlanned { .. } => {}
+        other => panic!("{other:?}"),
+    }
+}
+
+fn settled(physics: &Physics) -> Arm {
+    let mut a = Arm::board(physics);
+    a.ok(Command::SetInertias {
+        links: ur5_wire_inertias(),
+    });
+    for _ in 0..300 {
+        a.step();
+    }
+    a
+}
+
+/// A 15 cm straight line of the tool on the torque plant meets an obstacle on the
+/// joint that turns the most along it, 40 % of the way, with the real board's
+/// tracking bound (0.05 m for a line): the other joints keep the tool on its way as
+/// best they can, the tool falls behind its reference on the line, and the firmware
+/// faults with the line's `TrackingError` and ramps the arm to a stop. Bounds: the
+/// fault within 300 ms of the contact (measured 142 ms), the tool at most 10 cm past
+/// the point of contact (measured 82 mm: the line's bound is the tool's 5 cm from its
+/// reference, and the other joints drive on until then). A line has no per-joint
+/// check, so a blocked joint is caught late; with the emulator's own bound, 0.25, the
+/// line even steers around the obstacle and ends `Stalled`.
+#[test]
+fn a_collision_during_a_line_move_faults_and_stops_the_tool_within_a_bound() {
+    // The line without obstacle: which joint turns the most, and by how much.
+    let mut free = settled(&Physics::default());
+    let q0 = free.q();
+    start_line(&mut free);
+    let mut q_end = q0;
+    for _ in 0..5_000 {
+        free.step();
+        q_end = free.q();
+        let last = free.ctl.last_move();
+        if last.status != MoveStatus::Active {
+            assert_eq!(last.status, MoveStatus::Reached, "{last:?}");
+            break;
+        }
+    }
+    let (j, dq) = (0..DOF)
+        .map(|j| (j, f64::from(q_end[j] - q0[j])))
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .unwrap();
+    assert!(dq.abs() > 0.05, "the line barely turns joint {j}: {dq}");
+    let at = f64::from(q0[j]) + 0.4 * dq;
+
+    let mut a = settled(&Physics {
+        faults: Faults {
+            obstacles: vec![(j, at)],
+            ..Faults::default()
+        },
+        ..Physics::default()
+    });
+    start_line(&mut a);
+    let (mut contact, mut faulted) = (None, None);
+    let mut p_contact = [0.0; 3];
+    let mut beyond = 0f64;
+    for k in 0..10_000u32 {
+        a.step();
+        let p = tool(&a, a.q());
+        if contact.is_none() && !a.drives.plant().arm().contacts().is_empty() {
+            contact = Some(k);
+            p_contact = p;
+        }
+        if contact.is_some() {
+            beyond = beyond.max(dist(p, p_contact));
+        }
+        if faulted.is_none() && a.ctl.fault().or(a.ctl.pending_fault()).is_some() {
+            faulted = Some(k);
+        }
+        if a.ctl.mode() == Mode::Faulted {
+            break;
+        }
+    }
+    let contact = contact.expect("the joint met the obstacle");
+    let faulted = faulted.unwrap_or_else(|| {
+        panic!(
+            "no fault: contact at {contact}, mode {:?}, last move {:?}, tracking {:?}, q {:?}, tool moved {beyond}",
+            a.ctl.mode(),
+            a.ctl.last_move(),
+            a.ctl.tracking_error(),
+            a.q()
+        )
+    });
+    // A line's tracking error is the tool's distance from its reference on the line
+    // (no one joint: joint 255).
+    assert_eq!(
+        a.ctl.fault(),
+        Some(Fault::TrackingError { joint: u8::MAX }),
+        "obstacle on joint {j}"
+    );
+    assert_eq!(a.ctl.mode(), Mode::Faulted, "the ramp ran out");
+    for _ in 0..500 {
+        a.step();
+        beyond = beyond.max(dist(tool(&a, a.q()), p_contact));
+    }
+    let v = a.drives.plant().arm().velocities();
+    assert!(v.iter().all(|v| v.abs() < 2e-2), "not at rest: {v:?}");
+    eprintln!(
+        "line move, obstacle on joint {j} at {at:.3} rad: contact at tick {contact}, TrackingError {} ms later; the tool travelled {:.1} mm past the contact point",
+        faulted - contact,
+        beyond * 1e3
+    );
+    assert!(
+        faulted >= contact && faulted - contact < 300,
+        "{contact} -> {faulted}"
+    );
+    assert!(beyond < 0.1, "the tool went {beyond} m past the contact");
+}
+
+/// A brown-out in the middle of a joint move on the torque plant (the real board's
+/// tracking bound, 0.05 rad): from 1 s on the drives have 5 % of their torque, the
+/// shoulder cannot carry the arm, the tracking error grows past its bound and the
+/// firmware faults with `TrackingError` (a ramped stop the drives cannot carry out
+/// either), within 300 ms (measured: 127 ms).
+#[test]
+fn a_brownout_during_a_move_ends_in_a_tracking_error() {
+    let mut a = settled(&Physics {
+        faults: Faults {
+            brownout: Some(sim_brownout(1.0, 0.05)),
+            ..Faults::default()
+        },
+        ..Physics::default()
+    });
+    match a.ok(Command::MoveJointsScaled {
+        target: jv(&near_ready([0.6, -0.4, 0.5, 0.0, 0.0, 0.0])),
+        scale: MotionScale {
+            speed: 0.2,
+            accel: 0.2,
+        },
+    }) {
+        Reply::MoveStarted { .. } | Reply::MovePlanned { .. } => {}
+        other => panic!("{other:?}"),
+    }
+    let start = a.now;
+    let mut faulted = None;
+    for _ in 0..5_000 {
+        a.step();
+        if faulted.is_none() && a.ctl.fault().or(a.ctl.pending_fault()).is_some() {
+            faulted = Some(a.now);
+        }
+        if a.ctl.mode() == Mode::Faulted {
+            break;
+        }
+    }
+    let faulted = faulted.expect("the firmware faulted");
+    let fault = a.ctl.fault();
+    // The plant's clock began with the arm (300 ticks of settling, then the move).
+    let brownout_tick = 1000;
+    eprintln!(
+        "brown-out to 5 % at 1.0 s (the move began at tick {start}): {fault:?} at tick {faulted}, {} ms after the brown-out",
+        faulted - brownout_tick
+    );
+    assert!(
+        matches!(fault, Some(Fault::TrackingError { .. })),
+        "{fault:?}"
+    );
+    assert!(
+        faulted > brownout_tick && faulted - brownout_tick < 300,
+        "{faulted}"
+    );
+}
+
+fn sim_brownout(at: f64, fraction: f64) -> chasles_firmware::board::physics::torque_arm::Brownout {
+    chasles_firmware::board::physics::torque_arm::Brownout { at, fraction }
 }

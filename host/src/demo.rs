@@ -2,8 +2,15 @@
 //! controller, move through a short sequence of targets while recording telemetry —
 //! jerk-limited joint moves with scaled limits, straight-line pose moves and one
 //! joint-space pose move — and report how each move ended and how long it was planned
-//! to take; the recording is written as CSV, SVG and PNG (positions, velocities,
-//! accelerations, pose error).
+//! to take, the tracking error (the controller's `|θ_ref − θ|`) and the commanded jerk
+//! peak; the recording is written as CSV, SVG and PNG (positions, velocities,
+//! accelerations, pose error; or, [`DemoOptions::tracking_plot`], the positions
+//! commanded to the drives against the measured ones and the tracking error).
+//!
+//! Two arms have a plan ([`DemoArm`]): the UR5 (six moves around [`READY`]) and the
+//! SO-101 (five joints: its line moves stay in the arm's vertical plane at a constant
+//! orientation, which its five joints can hold, and its pose targets are the forward
+//! kinematics of joint configurations, so every one is reachable).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -39,7 +46,39 @@ pub struct DemoOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Telemetry period during the run (ticks).
     pub telemetry_period: u16,
+    /// The arm whose plan runs.
+    pub arm: DemoArm,
+    /// `run.svg`/`run.png` show the commanded positions against the measured ones and
+    /// the tracking error (for a physical plant), instead of positions, velocities,
+    /// accelerations and pose error.
+    pub tracking_plot: bool,
+    /// How long to let the arm settle before the first move (wall time): a physical
+    /// arm sags onto its drives when it is switched on.
+    pub settle: Duration,
 }
+
+/// The arms the demo has a plan for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum DemoArm {
+    /// The UR5 (six joints).
+    Ur5,
+    /// TheRobotStudio's SO-101 (five joints, STS3215 servos).
+    So101,
+}
+
+/// The SO-101's URDF (`tests/data/arms/so101.urdf` of the source tree).
+#[must_use]
+pub fn so101_urdf() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/data/arms/so101.urdf")
+}
+
+/// The SO-101's base and tool links in [`so101_urdf`].
+pub const SO101_LINKS: (&str, &str) = ("base_link", "gripper_frame_link");
+
+/// Where the SO-101's demo starts and ends: upper arm raised, elbow and wrist bent,
+/// the gripper pointing down and forward in the arm's vertical plane (pan and roll 0).
+pub const SO101_READY: [f32; 5] = [0.0, -0.6, 0.9, 0.7, 0.0];
 
 impl DemoOptions<'_> {
     /// The bundled UR5 model (`host/data/ur5.urdf`), output to `out_dir`.
@@ -53,6 +92,22 @@ impl DemoOptions<'_> {
             progress: true,
             cancel: None,
             telemetry_period: 10,
+            arm: DemoArm::Ur5,
+            tracking_plot: false,
+            settle: Duration::ZERO,
+        }
+    }
+
+    /// The SO-101 ([`so101_urdf`]), output to `out_dir`, telemetry every tick.
+    #[must_use]
+    pub fn so101(out_dir: &Path) -> Self {
+        Self {
+            urdf: so101_urdf(),
+            base: SO101_LINKS.0.into(),
+            tip: SO101_LINKS.1.into(),
+            telemetry_period: 1,
+            arm: DemoArm::So101,
+            ..Self::ur5(out_dir)
         }
     }
 }
@@ -89,6 +144,88 @@ pub struct DemoReport {
     pub csv: PathBuf,
     /// The plot written.
     pub plot: PathBuf,
+    /// The tracking error and the commanded jerk over the recording.
+    pub figures: Figures,
+}
+
+/// What the recording says about how the arm followed its commands.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Figures {
+    /// Largest tracking error, the controller's `|θ_ref − θ|` over the joints, of the
+    /// frames that carry one (rad or m).
+    pub tracking_max: f64,
+    /// Its root mean square over those frames.
+    pub tracking_rms: f64,
+    /// The frames that carried one (following a trajectory).
+    pub tracking_frames: usize,
+    /// Largest commanded jerk of any joint (rad/s³ or m/s³): the second difference
+    /// of the commanded velocities over [`JERK_WINDOW`] s, the jerk of the commands
+    /// the drives were sent, averaged over that window.
+    pub jerk_peak: f64,
+}
+
+/// The window of [`Figures::jerk_peak`]'s differences (s): 10 ms, so that the
+/// encoder's quantisation in the commanded velocity (the controller's position
+/// feedback) is not read as jerk at the tick rate.
+pub const JERK_WINDOW: f64 = 0.01;
+
+impl Figures {
+    /// The figures of `rec`.
+    #[must_use]
+    pub fn of(rec: &Recording) -> Self {
+        let errs: Vec<f64> = rec
+            .samples
+            .iter()
+            .filter_map(|s| s.tracking_error.map(f64::from))
+            .filter(|e| e.is_finite())
+            .collect();
+        let tracking_max = errs.iter().copied().fold(0.0, f64::max);
+        #[allow(clippy::cast_precision_loss)]
+        let tracking_rms = if errs.is_empty() {
+            0.0
+        } else {
+            (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt()
+        };
+        Self {
+            tracking_max,
+            tracking_rms,
+            tracking_frames: errs.len(),
+            jerk_peak: jerk_peak(rec, JERK_WINDOW),
+        }
+    }
+}
+
+/// The largest `|v(t+w) − 2 v(t) + v(t−w)| / w²` over the joints and the samples of
+/// `rec` (samples `w` apart, at the recording's own spacing when it is coarser).
+fn jerk_peak(rec: &Recording, w: f64) -> f64 {
+    let s = &rec.samples;
+    if s.len() < 3 {
+        return 0.0;
+    }
+    let dt = (s.last().map_or(0.0, |l| l.t) - s[0].t) / (s.len() - 1) as f64;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let k = if dt > 0.0 {
+        ((w / dt).round() as usize).max(1)
+    } else {
+        1
+    };
+    let mut peak: f64 = 0.0;
+    for i in k..s.len().saturating_sub(k) {
+        let (a, b, c) = (&s[i - k], &s[i], &s[i + k]);
+        let (h1, h2) = (b.t - a.t, c.t - b.t);
+        // A gap (lost frames, a restart) or uneven spacing is not a difference.
+        if h1 <= 0.0 || (h1 - h2).abs() > 0.25 * h1 {
+            continue;
+        }
+        for j in 0..b.velocities.len() {
+            let v = |x: &crate::record::Sample| x.velocities.get(j).map_or(0.0, |v| f64::from(*v));
+            let jerk = (v(c) - 2.0 * v(b) + v(a)) / (h1 * h2);
+            if jerk.is_finite() {
+                peak = peak.max(jerk.abs());
+            }
+        }
+    }
+    peak
 }
 
 impl DemoReport {
@@ -166,7 +303,11 @@ pub fn run<L: Channel>(
     // 1. The model: URDF -> POE on the host, validated, uploaded, read back.
     let arm = urdf::load_chain(&opts.urdf, &opts.base, &opts.tip)?;
     let model = model_from_chain(&arm.chain).map_err(DemoError::Model)?;
-    if arm.dof() != usize::from(info.dof) || arm.dof() != READY.len() {
+    let ready: Vec<f32> = match opts.arm {
+        DemoArm::Ur5 => READY.to_vec(),
+        DemoArm::So101 => SO101_READY.to_vec(),
+    };
+    if arm.dof() != usize::from(info.dof) || arm.dof() != ready.len() {
         return Err(DemoError::JointCount {
             model: arm.dof(),
             device: usize::from(info.dof),
@@ -179,62 +320,25 @@ pub fn run<L: Channel>(
     if diff > 1e-6 {
         return Err(DemoError::Readback(diff));
     }
+    if !opts.settle.is_zero() {
+        std::thread::sleep(opts.settle);
+    }
     client.set_telemetry(opts.telemetry_period)?;
     client.clear_updates();
 
     // 2. The targets, around the ready configuration.
-    let ready_pose = client.compute_fk(&READY)?;
     let tol = Tolerance {
         position: 5e-4,
         orientation: 5e-3,
     };
-    let pose = |p: WirePose, path: PosePath| Target::Pose {
-        pose: p,
-        tolerance: tol,
-        path,
+    let plan = match opts.arm {
+        DemoArm::Ur5 => ur5_plan(&client.compute_fk(&READY)?, tol),
+        DemoArm::So101 => {
+            let ready_pose = client.compute_fk(&SO101_READY)?;
+            let elsewhere = client.compute_fk(&SO101_ELSEWHERE)?;
+            so101_plan(&ready_pose, &elsewhere, tol)
+        }
     };
-    let scale = |speed: f32, accel: f32| MotionScale { speed, accel };
-    let plan: Vec<(String, Target, MotionScale)> = vec![
-        (
-            "joints: to the ready configuration (full limits)".into(),
-            Target::Joints(READY.to_vec()),
-            MotionScale::FULL,
-        ),
-        (
-            "line: 10 cm along x, 5 cm along y, 5 cm down".into(),
-            pose(
-                offset(&ready_pose, [0.10, 0.05, -0.05], 0.0, 0.0),
-                PosePath::Line,
-            ),
-            MotionScale::FULL,
-        ),
-        (
-            "line: 15 cm back in x, turned 0.4 rad about tool z (half speed)".into(),
-            pose(
-                offset(&ready_pose, [-0.05, 0.05, 0.0], 0.4, 0.0),
-                PosePath::Line,
-            ),
-            scale(0.5, 1.0),
-        ),
-        (
-            "joint-space pose: 8 cm up, tilted 0.25 rad about tool y".into(),
-            pose(
-                offset(&ready_pose, [0.0, -0.05, 0.08], 0.0, 0.25),
-                PosePath::JointSpace,
-            ),
-            scale(0.5, 0.5),
-        ),
-        (
-            "joints: a second configuration (60 % speed, 40 % acceleration)".into(),
-            Target::Joints(vec![0.4, -1.0, 1.2, -0.7, 1.3, -0.2]),
-            scale(0.6, 0.4),
-        ),
-        (
-            "joints: back to ready (full limits)".into(),
-            Target::Joints(READY.to_vec()),
-            MotionScale::FULL,
-        ),
-    ];
 
     // 3. The moves, recorded.
     let mut rec = Recording::new(info.tick_hz);
@@ -273,9 +377,16 @@ pub fn run<L: Channel>(
         source,
     })?;
     let plot = opts.out_dir.join("run.svg");
-    rec.plot(&plot)?;
-    rec.plot(&opts.out_dir.join("run.png"))?;
+    if opts.tracking_plot {
+        tracking_plot(&rec, &plot)?;
+        tracking_plot(&rec, &opts.out_dir.join("run.png"))?;
+    } else {
+        rec.plot(&plot)?;
+        rec.plot(&opts.out_dir.join("run.png"))?;
+    }
+    let figures = Figures::of(&rec);
     Ok(DemoReport {
+        figures,
         device,
         model_difference: diff,
         steps,
@@ -285,4 +396,322 @@ pub fn run<L: Channel>(
         csv,
         plot,
     })
+}
+
+/// A move of a plan: what it is, its target, its scale.
+type PlanStep = (String, Target, MotionScale);
+
+fn pose_target(p: WirePose, path: PosePath, tolerance: Tolerance) -> Target {
+    Target::Pose {
+        pose: p,
+        tolerance,
+        path,
+    }
+}
+
+fn scale(speed: f32, accel: f32) -> MotionScale {
+    MotionScale { speed, accel }
+}
+
+/// The UR5's six moves around [`READY`] (its pose there: `ready_pose`).
+fn ur5_plan(ready_pose: &WirePose, tol: Tolerance) -> Vec<PlanStep> {
+    let pose = |p, path| pose_target(p, path, tol);
+    vec![
+        (
+            "joints: to the ready configuration (full limits)".into(),
+            Target::Joints(READY.to_vec()),
+            MotionScale::FULL,
+        ),
+        (
+            "line: 10 cm along x, 5 cm along y, 5 cm down".into(),
+            pose(
+                offset(ready_pose, [0.10, 0.05, -0.05], 0.0, 0.0),
+                PosePath::Line,
+            ),
+            MotionScale::FULL,
+        ),
+        (
+            "line: 15 cm back in x, turned 0.4 rad about tool z (half speed)".into(),
+            pose(
+                offset(ready_pose, [-0.05, 0.05, 0.0], 0.4, 0.0),
+                PosePath::Line,
+            ),
+            scale(0.5, 1.0),
+        ),
+        (
+            "joint-space pose: 8 cm up, tilted 0.25 rad about tool y".into(),
+            pose(
+                offset(ready_pose, [0.0, -0.05, 0.08], 0.0, 0.25),
+                PosePath::JointSpace,
+            ),
+            scale(0.5, 0.5),
+        ),
+        (
+            "joints: a second configuration (60 % speed, 40 % acceleration)".into(),
+            Target::Joints(vec![0.4, -1.0, 1.2, -0.7, 1.3, -0.2]),
+            scale(0.6, 0.4),
+        ),
+        (
+            "joints: back to ready (full limits)".into(),
+            Target::Joints(READY.to_vec()),
+            MotionScale::FULL,
+        ),
+    ]
+}
+
+/// The SO-101's joint-space pose target: the forward kinematics of this configuration
+/// (panned and rolled: out of the ready configuration's plane).
+pub const SO101_ELSEWHERE: [f32; 5] = [0.4, -0.4, 0.7, 0.5, 0.5];
+
+/// The SO-101's second joint configuration.
+pub const SO101_SECOND: [f32; 5] = [-0.5, -0.3, 0.6, 0.9, -0.6];
+
+/// The SO-101's six moves around [`SO101_READY`] (its pose there: `ready_pose`; the
+/// joint-space pose target: `elsewhere`, the pose of [`SO101_ELSEWHERE`]). Its servos
+/// turn at 4.7 rad/s unloaded and its URDF allows 10: the moves take 25 to 30 % of the
+/// velocity limits. The lines translate in the base's x–z plane, the arm's plane at
+/// pan 0, at the ready orientation: reachable by its five joints all along.
+fn so101_plan(ready_pose: &WirePose, elsewhere: &WirePose, tol: Tolerance) -> Vec<PlanStep> {
+    let pose = |p, path| pose_target(p, path, tol);
+    vec![
+        (
+            "joints: to the ready configuration (15 % speed)".into(),
+            Target::Joints(SO101_READY.to_vec()),
+            scale(0.15, 0.3),
+        ),
+        (
+            "line: 4 cm forward, 3 cm down (in the arm's plane)".into(),
+            pose(
+                offset(ready_pose, [0.04, 0.0, -0.03], 0.0, 0.0),
+                PosePath::Line,
+            ),
+            scale(0.3, 0.5),
+        ),
+        (
+            "line: 6 cm back, 5 cm up (half of that speed)".into(),
+            pose(
+                offset(ready_pose, [-0.02, 0.0, 0.02], 0.0, 0.0),
+                PosePath::Line,
+            ),
+            scale(0.15, 0.5),
+        ),
+        (
+            "joint-space pose: panned 0.4 rad, rolled 0.5 rad (FK of a configuration)".into(),
+            pose(*elsewhere, PosePath::JointSpace),
+            scale(0.25, 0.4),
+        ),
+        (
+            "joints: a second configuration (25 % speed, 40 % acceleration)".into(),
+            Target::Joints(SO101_SECOND.to_vec()),
+            scale(0.25, 0.4),
+        ),
+        (
+            "joints: back to ready (30 % speed)".into(),
+            Target::Joints(SO101_READY.to_vec()),
+            scale(0.3, 0.5),
+        ),
+    ]
+}
+
+/// Plots `rec` to `path` (`.svg` or `.png`): per joint the position commanded to the
+/// drives (the integral of the commanded velocities from the first measured position:
+/// what a position-controlled drive such as a bus servo is sent as its goal) dashed
+/// against the measured one, and the controller's tracking error `|θ_ref − θ|`.
+///
+/// # Errors
+/// [`PlotError`] for another extension, an empty recording or a drawing failure.
+pub fn tracking_plot(rec: &Recording, path: &Path) -> Result<(), PlotError> {
+    use plotters::prelude::*;
+    let fail = |message: String| PlotError {
+        path: path.display().to_string(),
+        message,
+    };
+    if rec.samples.is_empty() {
+        return Err(fail("no telemetry was recorded".into()));
+    }
+    crate::record::register_plot_font().map_err(fail)?;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let size = (1000, 800);
+    match ext.as_deref() {
+        Some("svg") => {
+            let root = SVGBackend::new(path, size).into_drawing_area();
+            draw_tracking(rec, &root).map_err(fail)?;
+            root.present().map_err(|e| fail(e.to_string()))
+        }
+        Some("png") => {
+            let root = BitMapBackend::new(path, size).into_drawing_area();
+            draw_tracking(rec, &root).map_err(fail)?;
+            root.present().map_err(|e| fail(e.to_string()))
+        }
+        _ => Err(fail("the plot file must end in .svg or .png".into())),
+    }
+}
+
+/// Per joint, the commanded positions: the first measured position plus the
+/// trapezoidal integral of the commanded velocities.
+#[must_use]
+pub fn commanded_positions(rec: &Recording) -> Vec<Vec<(f64, f64)>> {
+    let n = rec.dof();
+    let s = &rec.samples;
+    (0..n)
+        .map(|j| {
+            let mut out = Vec::with_capacity(s.len());
+            let Some(first) = s.first() else {
+                return out;
+            };
+            let mut q = first.positions.get(j).map_or(0.0, |x| f64::from(*x));
+            out.push((first.t, q));
+            for w in s.windows(2) {
+                let v =
+                    |x: &crate::record::Sample| x.velocities.get(j).map_or(0.0, |v| f64::from(*v));
+                q += 0.5 * (v(&w[0]) + v(&w[1])) * (w[1].t - w[0].t);
+                out.push((w[1].t, q));
+            }
+            out
+        })
+        .collect()
+}
+
+fn draw_tracking<DB: plotters::prelude::DrawingBackend>(
+    rec: &Recording,
+    root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<(), String> {
+    use crate::record::PLOT_FONT;
+    use plotters::prelude::*;
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (top, bottom) = root.split_vertically(520);
+    let t_end = rec.duration().max(1e-3);
+    let n = rec.dof();
+    let measured: Vec<Vec<(f64, f64)>> = (0..n)
+        .map(|j| {
+            rec.samples
+                .iter()
+                .filter_map(|s| s.positions.get(j).map(|x| (s.t, f64::from(*x))))
+                .collect()
+        })
+        .collect();
+    let commanded = commanded_positions(rec);
+    let measured: Vec<_> = measured.iter().map(|s| thin(s, PLOT_POINTS)).collect();
+    let commanded: Vec<_> = commanded.iter().map(|s| thin(s, PLOT_POINTS)).collect();
+    let range = |series: &[Vec<(f64, f64)>]| {
+        let (lo, hi) = series
+            .iter()
+            .flatten()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, y)| {
+                (lo.min(*y), hi.max(*y))
+            });
+        if lo.is_finite() && hi.is_finite() {
+            let pad = ((hi - lo) * 0.05).max(1e-3);
+            (lo - pad, hi + pad)
+        } else {
+            (-1.0, 1.0)
+        }
+    };
+    let (lo, hi) = range(&[measured.clone(), commanded.clone()].concat());
+    let mut chart = ChartBuilder::on(&top)
+        .margin(12)
+        .caption(
+            "joint positions: commanded to the drives (dashed) and measured (solid)",
+            (PLOT_FONT, 18),
+        )
+        .x_label_area_size(40)
+        .y_label_area_size(75)
+        .build_cartesian_2d(0.0..t_end, lo..hi)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_labels(10)
+        .y_labels(8)
+        .x_desc("time (s)")
+        .y_desc("position (rad)")
+        .label_style((PLOT_FONT, 13))
+        .axis_desc_style((PLOT_FONT, 14))
+        .draw()
+        .map_err(e)?;
+    for (j, (m, c)) in measured.into_iter().zip(commanded).enumerate() {
+        let color = Palette99::pick(j).to_rgba();
+        chart
+            .draw_series(DashedLineSeries::new(c, 6, 4, color.stroke_width(2)))
+            .map_err(e)?;
+        chart
+            .draw_series(LineSeries::new(m, color.stroke_width(1)))
+            .map_err(e)?
+            .label(format!("q{}", j + 1))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .label_font((PLOT_FONT, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
+    let err: Vec<(f64, f64)> = rec
+        .samples
+        .iter()
+        .filter_map(|s| s.tracking_error.map(|x| (s.t, f64::from(x) * 1e3)))
+        .collect();
+    let err = thin(&err, PLOT_POINTS);
+    let top_err = err.iter().fold(0.0f64, |m, (_, y)| m.max(*y)).max(1e-3) * 1.1;
+    let f = Figures::of(rec);
+    let mut chart = ChartBuilder::on(&bottom)
+        .margin(12)
+        .caption(
+            format!(
+                "tracking error |θ_ref − θ| (largest joint): max {:.2} mrad, RMS {:.2} mrad",
+                f.tracking_max * 1e3,
+                f.tracking_rms * 1e3
+            ),
+            (PLOT_FONT, 18),
+        )
+        .x_label_area_size(40)
+        .y_label_area_size(75)
+        .build_cartesian_2d(0.0..t_end, 0.0..top_err)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_labels(10)
+        .y_labels(6)
+        .x_desc("time (s)")
+        .y_desc("error (mrad)")
+        .label_style((PLOT_FONT, 13))
+        .axis_desc_style((PLOT_FONT, 14))
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(LineSeries::new(err, RED.stroke_width(2)))
+        .map_err(e)?;
+    Ok(())
+}
+
+/// Most points per curve of [`tracking_plot`] (a 1 kHz recording is thinned).
+const PLOT_POINTS: usize = 2000;
+
+/// At most about `max` points of `pts`: each run of `k` consecutive points becomes
+/// its first and its extreme (the largest deviation from the first), so peaks stay.
+fn thin(pts: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    let k = pts.len().div_ceil(max.max(2) / 2).max(1);
+    if k <= 1 {
+        return pts.to_vec();
+    }
+    let mut out = Vec::with_capacity(2 * pts.len() / k + 2);
+    for run in pts.chunks(k) {
+        let first = run[0];
+        out.push(first);
+        if let Some(far) = run
+            .iter()
+            .skip(1)
+            .max_by(|a, b| (a.1 - first.1).abs().total_cmp(&(b.1 - first.1).abs()))
+        {
+            out.push(*far);
+        }
+    }
+    out
 }

@@ -80,6 +80,9 @@ pub enum PlantKind {
     /// The rigid-body arm (its inertias) on current-controlled drives fed by the
     /// firmware's torque feed-forward.
     Torque,
+    /// The rigid-body arm (its inertias) on STS3215 bus servos on an emulated bus,
+    /// read and driven by the firmware's Feetech driver (an arm given with `--arm`).
+    Servo,
 }
 
 impl PlantKind {
@@ -89,6 +92,7 @@ impl PlantKind {
         match self {
             Self::Ideal => "ideal",
             Self::Torque => "torque",
+            Self::Servo => "servo",
         }
     }
 }
@@ -109,9 +113,10 @@ pub enum SpeedUp {
 }
 
 /// The host simulator's plant and its options (`chasles-sim --plant --payload
-/// --gravity --speed-up --obstacle --brownout --encoder-noise`); joints are numbered
-/// from 1 (`q1`). The physics and the faults need [`PlantKind::Torque`] (the
-/// simulator refuses them on the ideal plant).
+/// --gravity --speed-up --obstacle --brownout --encoder-noise --unplug
+/// --bus-corruption --fault-seed`); joints are numbered from 1 (`q1`). The physics and
+/// the faults need a physical plant (the simulator refuses them on the ideal plant);
+/// `unplug` and `bus_corruption` the servo plant, `encoder_noise` the torque plant.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SimPlant {
     /// The plant.
@@ -129,6 +134,12 @@ pub struct SimPlant {
     pub brownout: Option<(f64, f64)>,
     /// Gaussian reading noise of this standard deviation (rad or m).
     pub encoder_noise: Option<f64>,
+    /// Servos that stop answering: (joint from 1, from this simulated time in s).
+    pub unplug: Vec<(usize, f64)>,
+    /// The fraction of the servos' replies corrupted on the bus.
+    pub bus_corruption: Option<f64>,
+    /// The seed of the encoder noise and the bus corruption.
+    pub fault_seed: Option<u64>,
 }
 
 impl SimPlant {
@@ -168,6 +179,15 @@ impl SimPlant {
         }
         if let Some(n) = self.encoder_noise {
             put("--encoder-noise", n.to_string());
+        }
+        for (j, t) in &self.unplug {
+            put("--unplug", format!("{j}:{t}"));
+        }
+        if let Some(f) = self.bus_corruption {
+            put("--bus-corruption", f.to_string());
+        }
+        if let Some(s) = self.fault_seed {
+            put("--fault-seed", s.to_string());
         }
         a
     }
@@ -1073,6 +1093,7 @@ mod tests {
             obstacles: vec![(2, -0.5), (1, 1.25)],
             brownout: Some((2.5, 0.3)),
             encoder_noise: Some(0.001),
+            ..SimPlant::default()
         };
         let args: Vec<String> = p
             .args()
@@ -1105,6 +1126,26 @@ mod tests {
             ..SimPlant::default()
         };
         assert_eq!(max.args(), ["--speed-up", "max"]);
+        let servo = SimPlant {
+            kind: PlantKind::Servo,
+            unplug: vec![(3, 1.5)],
+            bus_corruption: Some(0.01),
+            fault_seed: Some(7),
+            ..SimPlant::default()
+        };
+        assert_eq!(
+            servo.args(),
+            [
+                "--plant",
+                "servo",
+                "--unplug",
+                "3:1.5",
+                "--bus-corruption",
+                "0.01",
+                "--fault-seed",
+                "7"
+            ]
+        );
     }
 
     #[test]

@@ -4,9 +4,10 @@
 //! chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
 //!             [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
 //!             [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
-//!             [--plant ideal|torque] [--payload KG] [--gravity on|off]
+//!             [--plant ideal|torque|servo] [--payload KG] [--gravity on|off]
 //!             [--speed-up K|max] [--obstacle J:POS] [--brownout T:FRACTION]
-//!             [--encoder-noise RAD]
+//!             [--encoder-noise RAD] [--unplug J:T] [--bus-corruption FRACTION]
+//!             [--fault-seed S]
 //! ```
 //! Prints `chasles-sim: listening on /dev/pts/N`, then runs the 1 kHz loop.
 
@@ -21,9 +22,10 @@ use chasles_firmware::wire::DeviceConfig;
 const USAGE: &str = "usage: chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
                    [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
                    [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
-                   [--plant ideal|torque] [--payload KG] [--gravity on|off]
+                   [--plant ideal|torque|servo] [--payload KG] [--gravity on|off]
                    [--speed-up K|max] [--obstacle J:POS] [--brownout T:FRACTION]
-                   [--encoder-noise RAD]
+                   [--encoder-noise RAD] [--unplug J:T] [--bus-corruption FRACTION]
+                   [--fault-seed S]
 
 Runs the chasles arm controller (built-in UR5-class model, or the arm of a device
 configuration) on simulated joints at 1 kHz and serves its wire protocol on a new
@@ -50,21 +52,34 @@ and slower when it does not.
                        configuration saved there, or unconfigured (every motion refused
                        until commissioned and saved); `chasles config save` writes it.
                        Without it the simulator runs on its built-in configuration.
-  --plant ideal|torque the plant: `ideal` (default) integrates the commanded velocities;
+  --plant PLANT        the plant: `ideal` (default) integrates the commanded velocities;
                        `torque` is the rigid-body arm (its inertias; the built-in arm's
                        are the UR5's) with gravity, friction and spring-damper end stops,
                        each joint on a current-controlled drive (PD on the commanded
-                       velocity plus the firmware's torque feed-forward, saturating)
-  --payload KG         torque plant: a point mass at the tool (default 0)
-  --gravity on|off     torque plant: gravity (default on)
+                       velocity plus the firmware's torque feed-forward, saturating);
+                       `servo` is the same arm (--arm only, with inertias, every joint
+                       less than a turn) on STS3215 bus servos (their own position loop,
+                       torque-speed curve, deadband, backlash, 12-bit encoder) on an
+                       emulated 1 Mbaud bus, read and driven by the firmware's Feetech
+                       driver (one SYNC READ and one SYNC WRITE a tick). `stepper` is
+                       refused (not modelled on the arm yet)
+  --payload KG         torque/servo plant: a point mass at the tool (default 0)
+  --gravity on|off     torque/servo plant: gravity (default on)
   --speed-up K|max     run simulated time K times real time, or as fast as possible
                        (default 1); --run-for stays wall-clock time
-  --obstacle J:POS     torque plant: a stiff obstacle on joint J (1-based) at POS (rad
-                       or m), met when the joint moves onto it; repeatable
-  --brownout T:F       torque plant: from T s of simulated time on, the drives have the
-                       fraction F (0..1) of their torque limit
+  --obstacle J:POS     torque/servo plant: a stiff obstacle on joint J (1-based) at POS
+                       (rad or m), met when the joint moves onto it; repeatable
+  --brownout T:F       torque/servo plant: from T s of simulated time on, the drives
+                       (the servos' torque limit register) have the fraction F (0..1)
+                       of their torque
   --encoder-noise RAD  torque plant: Gaussian reading noise of this standard deviation
-                       on every joint (a fixed seed: the same noise every run)
+                       on every joint
+  --unplug J:T         servo plant: joint J's servo (bus id J) stops answering from T s
+                       of simulated time on; repeatable
+  --bus-corruption F   servo plant: the fraction F (0..1) of the servos' replies
+                       corrupted on the line (a flipped byte: a bad checksum)
+  --fault-seed S       the seed of the encoder noise and of the bus corruption (default
+                       0x5EED: the same faults every run)
 
 Without any of the physical-drive options the joints are ideal (read as joint units).
 With any, the joints not named by --steppers are 4096-count absolute encoders.
@@ -120,6 +135,8 @@ fn run() -> Result<ExitCode, Failure> {
     let mut spec = DriveSpec::default();
     let mut arm: Option<String> = None;
     let mut obstacles: Vec<String> = Vec::new();
+    let mut unplugs: Vec<String> = Vec::new();
+    let mut fault_seed = NOISE_SEED;
     let mut args = std::env::args().skip(1);
     let usage = |m: String| Failure::Usage(m);
     while let Some(a) = args.next() {
@@ -156,7 +173,27 @@ fn run() -> Result<ExitCode, Failure> {
             "--switches" => spec.switches = Some(list("--switches", &value("P,P")?, "1.5,0.8")?),
             "--truth" => opts.truth_file = Some(value("FILE")?.into()),
             "--flash" => opts.flash = Some(value("FILE")?.into()),
-            "--plant" => opts.plant = value("ideal|torque")?.parse().map_err(usage)?,
+            "--plant" => opts.plant = value("ideal|torque|servo")?.parse().map_err(usage)?,
+            "--unplug" => unplugs.push(value("J:T")?),
+            "--bus-corruption" => {
+                let s = value("FRACTION")?;
+                opts.physics.bus_corruption = match s.parse::<f64>() {
+                    Ok(f) if (0.0..=1.0).contains(&f) => f,
+                    _ => {
+                        return Err(usage(format!(
+                            "--bus-corruption {s} is not a fraction; give 0..1, e.g. --bus-corruption 0.01"
+                        )))
+                    }
+                };
+            }
+            "--fault-seed" => {
+                let s = value("S")?;
+                fault_seed = s.parse().map_err(|e| {
+                    usage(format!(
+                        "--fault-seed {s}: {e}; give an unsigned integer, e.g. --fault-seed 7"
+                    ))
+                })?;
+            }
             "--payload" => {
                 let s = value("KG")?;
                 opts.physics.payload_kg = match s.parse::<f64>() {
@@ -249,12 +286,34 @@ fn run() -> Result<ExitCode, Failure> {
         }
         opts.physics.faults.obstacles.push((j - 1, p));
     }
-    if opts.physics.faults.encoder_noise.is_some() {
-        opts.physics.faults.seed = NOISE_SEED;
+    for u in &unplugs {
+        let bad = || {
+            Failure::Usage(format!(
+                "--unplug {u} is not JOINT:TIME for a joint 1 to {}; give e.g. --unplug 3:2.5 (joint 3's servo silent from 2.5 s)",
+                limits.len()
+            ))
+        };
+        let (j, t) = u.split_once(':').ok_or_else(bad)?;
+        let j: usize = j.trim().parse().map_err(|_| bad())?;
+        let t: f64 = t.trim().parse().map_err(|_| bad())?;
+        if !((1..=limits.len()).contains(&j) && t.is_finite() && t >= 0.0) {
+            return Err(bad());
+        }
+        opts.physics.unplug.push((j - 1, t));
+    }
+    if opts.physics.faults.encoder_noise.is_some() || opts.physics.bus_corruption > 0.0 {
+        opts.physics.faults.seed = fault_seed;
     }
     if opts.plant == sim::PlantKind::Ideal && opts.physics != sim::Physics::default() {
         return Err(Failure::Usage(
-            "--payload, --gravity, --obstacle, --brownout and --encoder-noise model a physical arm, and the plant is ideal; add --plant torque".into(),
+            "--payload, --gravity, --obstacle, --brownout, --encoder-noise, --unplug and --bus-corruption model a physical arm, and the plant is ideal; add --plant torque or --plant servo".into(),
+        ));
+    }
+    if opts.plant != sim::PlantKind::Servo
+        && (!opts.physics.unplug.is_empty() || opts.physics.bus_corruption > 0.0)
+    {
+        return Err(Failure::Usage(
+            "--unplug and --bus-corruption are faults of the servo bus; add --plant servo".into(),
         ));
     }
     sim::run(&opts).map_err(|e| Failure::Runtime(e.to_string()))?;

@@ -188,6 +188,21 @@ pub fn simulated_arm_from_config<const N: usize>(
     dc: &DeviceConfig,
     truth: [TrueDrive; N],
 ) -> Result<ConfiguredArm<N>, StartError> {
+    simulated_arm_from_config_tuned(id, dc, truth, |c| c)
+}
+
+/// [`simulated_arm_from_config`] with the emulator's configuration passed through
+/// `tune` before the controller is built (a plant whose sensors call for other
+/// tolerances, e.g. the servo plant's encoder counts).
+///
+/// # Errors
+/// As [`simulated_arm_from_config`].
+pub fn simulated_arm_from_config_tuned<const N: usize>(
+    id: Identity,
+    dc: &DeviceConfig,
+    truth: [TrueDrive; N],
+    tune: impl FnOnce(Config) -> Config,
+) -> Result<ConfiguredArm<N>, StartError> {
     if dc.model.screws.len() != N || dc.hard_limits.len() != N {
         return Err(StartError::JointCount {
             got: dc.model.screws.len(),
@@ -202,11 +217,11 @@ pub fn simulated_arm_from_config<const N: usize>(
     let lim = *chain.limits();
     let base = Config::default();
     let a = lim.iter().fold(0f32, |m, l| m.max(l.acceleration));
-    let cfg = Config {
+    let cfg = tune(Config {
         max_missed_ticks: EMULATOR_MAX_MISSED_TICKS,
         tracking_limit: emulator_tracking_limit(base.tracking_limit, a, base.tick_hz),
         ..base
-    };
+    });
     let dt = 1.0 / f32::from(cfg.tick_hz);
     let mut controller = Controller::try_new(chain, cfg, id).map_err(|_| StartError::Config)?;
     controller.apply_config(dc).map_err(|e| match e {

@@ -31,11 +31,13 @@ use std::cell::Cell;
 use std::rc::Rc;
 
 use crate::board::physics::arm::{UR5_ARMATURE, UR5_TORQUE_LIMITS};
+use crate::board::physics::feetech_servo::ServoParams;
+use crate::board::physics::servo_arm::{ServoArm, ServoFaults};
 use crate::board::physics::torque_arm::{self, Faults, JointSpec, TorqueArm, TorquePlantSpec};
 use crate::board::sim_drives::{SimDrives, TrueDrive};
 use crate::board::{self, StartError};
 use crate::controller::Controller;
-use crate::hardware::{ByteChannel, TickSource};
+use crate::hardware::{ByteChannel, JointIo, TickSource};
 use crate::plant::TrueJoints;
 use crate::run::{self, Platform};
 use crate::wire::{CostUnit, DeviceConfig, MAX_JOINTS};
@@ -211,6 +213,9 @@ pub enum PlantKind {
     Ideal,
     /// The rigid-body arm on current-controlled drives ([`TorqueArm`]).
     Torque,
+    /// The rigid-body arm on STS3215 bus servos, through the firmware's Feetech driver
+    /// on the emulated bus ([`ServoArm`]).
+    Servo,
 }
 
 impl std::str::FromStr for PlantKind {
@@ -219,25 +224,32 @@ impl std::str::FromStr for PlantKind {
         match s {
             "ideal" => Ok(Self::Ideal),
             "torque" => Ok(Self::Torque),
-            "servo" | "stepper" => Err(format!(
-                "--plant {s}: this simulator has no {s} drive model yet; use --plant ideal or --plant torque"
-            )),
+            "servo" => Ok(Self::Servo),
+            "stepper" => Err(
+                "--plant stepper: the simulator does not run the stepper driver's step generator on the physical arm yet (its models are tested in firmware/tests/drive_models.rs); use --plant ideal --steppers J,.. for homed steppers, or --plant servo|torque".into(),
+            ),
             _ => Err(format!(
-                "--plant {s} is not a plant; give --plant ideal or --plant torque"
+                "--plant {s} is not a plant; give --plant ideal, torque or servo"
             )),
         }
     }
 }
 
-/// The physical plant's settings (with [`PlantKind::Torque`]).
+/// The physical plant's settings (with [`PlantKind::Torque`] or [`PlantKind::Servo`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Physics {
     /// A payload point mass at the tool (kg).
     pub payload_kg: f64,
     /// Gravity on.
     pub gravity: bool,
-    /// Faults on demand.
+    /// Faults on demand (obstacles and the brown-out on both plants, encoder noise on
+    /// the torque plant; the seed is the noise's and the bus corruption's).
     pub faults: Faults,
+    /// Servo plant: servos that stop answering, (joint from 0, from this simulated
+    /// time in s).
+    pub unplug: Vec<(usize, f64)>,
+    /// Servo plant: the fraction of the servos' replies corrupted on the bus.
+    pub bus_corruption: f64,
 }
 
 impl Default for Physics {
@@ -246,6 +258,8 @@ impl Default for Physics {
             payload_kg: 0.0,
             gravity: true,
             faults: Faults::default(),
+            unplug: Vec::new(),
+            bus_corruption: 0.0,
         }
     }
 }
@@ -323,6 +337,7 @@ pub fn run(opts: &Options) -> io::Result<()> {
             "--payload, --gravity, --obstacle, --brownout and --encoder-noise need a physical plant; add --plant torque",
         ));
     }
+    check_servo_options(opts)?;
     let Some(dc) = &opts.arm else {
         let (ctl, plant) = board::simulated_arm(identity()).map_err(start_error)?;
         let truth = truth_array(&opts.truth)?;
@@ -333,6 +348,9 @@ pub fn run(opts: &Options) -> io::Result<()> {
                 let p = ur5_torque_plant(&opts.physics, dt)?;
                 serve(ctl, SimDrives::new(p, truth), opts)
             }
+            PlantKind::Servo => Err(io::Error::other(
+                "--plant servo needs an arm STS3215 servos can carry, and the built-in arm is the UR5-class one (joints of two turns, 150 N·m); give the arm with --arm (e.g. `chasles sim --urdf so101.urdf --base base_link --tip gripper_frame_link --plant servo`)",
+            )),
         };
     };
     match dc.model.screws.len() {
@@ -436,18 +454,133 @@ pub fn configured_torque_plant<const N: usize>(
     Ok(p.with_faults(&physics.faults))
 }
 
+/// The servo plant's joint tolerance (rad): two counts of the STS3215's encoder
+/// (3.07 mrad). The firmware's default, 1 mrad, is less than one count (1.53 mrad),
+/// which the servo, stopping anywhere within its one-count deadband, does not reliably
+/// settle inside.
+pub const SERVO_JOINT_TOLERANCE: f32 = 2.0 * core::f32::consts::TAU / 4096.0;
+
+/// The servo plant's stall window (ms): the servo's soft position loop lets the arm
+/// sag under gravity (0.1 rad at 1 N·m), which the firmware's 5/s joint gain winds the
+/// goals ahead of in about 1.5 s, more than the default 1 s.
+pub const SERVO_STALL_WINDOW_MS: u16 = 2000;
+
+/// The emulator's configuration for `plant`: the servo plant's tolerances
+/// ([`SERVO_JOINT_TOLERANCE`], [`SERVO_STALL_WINDOW_MS`]), the others' unchanged.
+fn tuned(plant: PlantKind) -> impl FnOnce(crate::Config) -> crate::Config {
+    move |c| match plant {
+        PlantKind::Servo => crate::Config {
+            joint_tolerance: SERVO_JOINT_TOLERANCE,
+            stall_window_ms: SERVO_STALL_WINDOW_MS,
+            ..c
+        },
+        PlantKind::Ideal | PlantKind::Torque => c,
+    }
+}
+
 fn configured<const N: usize>(dc: &DeviceConfig, opts: &Options) -> io::Result<()> {
-    let arm = board::simulated_arm_from_config::<N>(identity(), dc, truth_array(&opts.truth)?)
-        .map_err(start_error)?;
+    let arm = board::simulated_arm_from_config_tuned::<N>(
+        identity(),
+        dc,
+        truth_array(&opts.truth)?,
+        tuned(opts.plant),
+    )
+    .map_err(start_error)?;
+    let dt = 1.0 / f64::from(arm.controller.config().tick_hz.max(1));
+    let q0 = arm.drives.plant().positions().map(f64::from);
     match opts.plant {
         PlantKind::Ideal => serve(arm.controller, arm.drives, opts),
         PlantKind::Torque => {
-            let dt = 1.0 / f64::from(arm.controller.config().tick_hz.max(1));
-            let q0 = arm.drives.plant().positions().map(f64::from);
             let p = configured_torque_plant::<N>(dc, q0, &opts.physics, dt)?;
             serve(arm.controller, SimDrives::new(p, *arm.drives.truth()), opts)
         }
+        PlantKind::Servo => {
+            let p = configured_servo_plant::<N>(dc, q0, &opts.physics, dt)?;
+            serve(arm.controller, p, opts)
+        }
     }
+}
+
+/// The options the servo plant does not take, refused: the physical-drive options
+/// (its joints are STS3215s at their nominal zero) and encoder noise (the servo reads
+/// its own encoder); and the servo plant's faults on another plant.
+fn check_servo_options(opts: &Options) -> io::Result<()> {
+    if opts.plant == PlantKind::Servo {
+        if !opts.truth.is_empty() {
+            return Err(io::Error::other(
+                "--plant servo: the joints are STS3215 servos at their nominal zero 2048, so --raw-offsets, --reversed, --seed, --steppers and --switches do not apply; drop them, or use --plant ideal or torque",
+            ));
+        }
+        if opts.physics.faults.encoder_noise.is_some() {
+            return Err(io::Error::other(
+                "--plant servo: --encoder-noise models the torque plant's joint sensors, and a servo reads its own 12-bit encoder; drop it, or use --plant torque",
+            ));
+        }
+    } else if !opts.physics.unplug.is_empty() || opts.physics.bus_corruption > 0.0 {
+        return Err(io::Error::other(
+            "--unplug and --bus-corruption are faults of the servo bus; add --plant servo",
+        ));
+    }
+    Ok(())
+}
+
+/// The arm of a device configuration on STS3215 servos behind the firmware's Feetech
+/// driver ([`ServoArm`]): its inertias (which it must have), `physics`' payload,
+/// gravity and faults, end stops at its hard limits, at rest at `q0`. Every joint's
+/// range must be less than a turn (a servo's encoder reads one).
+///
+/// # Errors
+/// The configuration has no inertias, a joint's range is a turn or more, or the arm
+/// does not build.
+pub fn configured_servo_plant<const N: usize>(
+    dc: &DeviceConfig,
+    q0: [f64; N],
+    physics: &Physics,
+    dt: f64,
+) -> io::Result<ServoArm<N>> {
+    if dc.inertias.is_empty() {
+        return Err(io::Error::other(
+            "--plant servo needs the arm's link inertias, and the --arm record has none; give a URDF whose links have <inertial> elements",
+        ));
+    }
+    if let Some((j, l)) = dc.hard_limits.iter().enumerate().find(|(_, l)| {
+        (l.upper - l.lower).partial_cmp(&core::f32::consts::TAU) != Some(core::cmp::Ordering::Less)
+    }) {
+        return Err(io::Error::other(format!(
+            "--plant servo: joint {}'s range [{}, {}] is a turn (2π rad) or more, which an STS3215's encoder cannot read; use --plant torque",
+            j + 1,
+            l.lower,
+            l.upper
+        )));
+    }
+    let hard = crate::wire::Model {
+        screws: dc.model.screws.clone(),
+        home: dc.model.home,
+        limits: dc.hard_limits.clone(),
+    };
+    let chain = hard.to_chain::<f64, N>().map_err(physics_error)?;
+    let dynamics =
+        crate::wire::dynamics_from_wire::<f64, N>(chain, &dc.inertias).map_err(physics_error)?;
+    let lim = chain.limits();
+    let faults = ServoFaults {
+        obstacles: physics.faults.obstacles.clone(),
+        brownout: physics.faults.brownout,
+        unplug: physics.unplug.clone(),
+        corruption: physics.bus_corruption,
+        seed: physics.faults.seed,
+    };
+    ServoArm::new(
+        chain,
+        dynamics.home_inertias(),
+        physics.payload_kg,
+        physics.gravity,
+        (lim.map(|l| l.lower), lim.map(|l| l.upper)),
+        q0,
+        ServoParams::sts3215(),
+        dt,
+        &faults,
+    )
+    .map_err(physics_error)
 }
 
 /// What the command line says about the drives (`--raw-offsets`, `--reversed`,
@@ -696,9 +829,38 @@ impl TruthLog {
     }
 }
 
-fn serve<const N: usize, P: TrueJoints<N>>(
+/// What the simulator's loop runs the controller on: the joints it reads and drives
+/// ([`JointIo`]) and the plant behind them, advanced one control tick at a time. The
+/// ideal and torque plants are [`SimDrives`] over a [`TrueJoints`] plant; the servo
+/// plant is the Feetech driver itself on the emulated bus ([`ServoArm`]).
+pub trait SimJoints<const N: usize>: JointIo<N> {
+    /// Advances the plant one control tick (before the controller's step).
+    fn plant_step(&mut self);
+    /// The true joint positions (for `--truth`).
+    fn true_positions(&self) -> [f32; N];
+}
+
+impl<const N: usize, P: TrueJoints<N>> SimJoints<N> for SimDrives<N, P> {
+    fn plant_step(&mut self) {
+        self.plant_mut().step();
+    }
+    fn true_positions(&self) -> [f32; N] {
+        self.plant().true_positions()
+    }
+}
+
+impl<const N: usize> SimJoints<N> for ServoArm<N> {
+    fn plant_step(&mut self) {
+        self.step();
+    }
+    fn true_positions(&self) -> [f32; N] {
+        ServoArm::true_positions(self)
+    }
+}
+
+fn serve<const N: usize, J: SimJoints<N>>(
     mut ctl: Controller<N>,
-    mut drives: SimDrives<N, P>,
+    mut drives: J,
     opts: &Options,
 ) -> io::Result<()> {
     let store = match &opts.flash {
@@ -745,7 +907,8 @@ fn serve<const N: usize, P: TrueJoints<N>>(
         });
     }
     let mut clock = SimClock::new();
-    let mut host = Host {
+    let mut host = Host::<N> {
+        joints: core::marker::PhantomData,
         channel_fd: pty.master.as_raw_fd(),
         pace: Pace::new(clock.clone(), hz, opts.speed_up),
         started: Instant::now(),
@@ -822,7 +985,9 @@ impl Pace {
 
 /// The loop's platform hooks on the host: the pacing of simulated time (each tick
 /// runs, none is skipped: [`Pace`]), the simulated plant, the optional run time.
-struct Host {
+struct Host<const N: usize> {
+    /// The joints' count (the plant's `N`).
+    joints: core::marker::PhantomData<[f32; N]>,
     /// The pty's master: the wait for the next tick also ends when bytes arrive.
     channel_fd: std::os::fd::RawFd,
     pace: Pace,
@@ -834,7 +999,7 @@ struct Host {
     store: Option<crate::storage::ConfigStore<crate::storage::file::FileFlash>>,
 }
 
-impl<const N: usize, P: TrueJoints<N>> Platform<SimDrives<N, P>> for Host {
+impl<const N: usize, J: SimJoints<N>> Platform<J> for Host<N> {
     /// Runs the next tick when it is due; until then sleeps until it is, or a byte
     /// arrives from the host (the "receive interrupt" of the pty), whichever is first.
     fn wait_for_interrupt(&mut self, idle: &dyn Fn() -> bool) {
@@ -867,10 +1032,10 @@ impl<const N: usize, P: TrueJoints<N>> Platform<SimDrives<N, P>> for Host {
     fn feed_watchdog(&mut self) {}
 
     /// One plant tick per control tick (the clock advances one tick at a time).
-    fn before_step(&mut self, drives: &mut SimDrives<N, P>, elapsed: u32) {
+    fn before_step(&mut self, drives: &mut J, elapsed: u32) {
         for _ in 0..elapsed.clamp(1, 1000) {
-            drives.plant_mut().step();
-            TruthLog::tick(&mut self.truth, &drives.plant().true_positions());
+            drives.plant_step();
+            TruthLog::tick(&mut self.truth, &drives.true_positions());
         }
     }
 
@@ -980,9 +1145,10 @@ mod tests {
     fn plant_and_speed_values_parse_or_say_what_to_give() {
         assert_eq!("ideal".parse::<PlantKind>(), Ok(PlantKind::Ideal));
         assert_eq!("torque".parse::<PlantKind>(), Ok(PlantKind::Torque));
-        let e = "servo".parse::<PlantKind>().unwrap_err();
+        assert_eq!("servo".parse::<PlantKind>(), Ok(PlantKind::Servo));
+        let e = "stepper".parse::<PlantKind>().unwrap_err();
         assert!(
-            e.contains("no servo drive model") && e.contains("--plant torque"),
+            e.contains("--plant stepper") && e.contains("--plant servo|torque"),
             "{e}"
         );
         assert!("x".parse::<PlantKind>().unwrap_err().contains("--plant x"));

@@ -103,21 +103,24 @@ pub struct SimArgs {
     /// The simulated plant: `ideal` (default) integrates the commanded velocities;
     /// `torque` is the rigid-body arm (its URDF inertias; the built-in arm's are the
     /// UR5's) with gravity, friction and end stops, each joint on a current-controlled
-    /// drive fed by the firmware's torque feed-forward. Host simulator only.
+    /// drive fed by the firmware's torque feed-forward; `servo` is the --urdf arm on
+    /// STS3215 bus servos (their own position loop, torque-speed curve, backlash) on an
+    /// emulated 1 Mbaud bus, read and driven by the firmware's Feetech driver. Host
+    /// simulator only.
     #[arg(long, value_name = "PLANT", value_enum, conflicts_with = "qemu")]
     plant: Option<PlantArg>,
-    /// With --plant torque: a payload point mass at the tool (kg).
+    /// With --plant torque or servo: a payload point mass at the tool (kg).
     #[arg(long, value_name = "KG", requires = "plant")]
     payload: Option<f64>,
-    /// With --plant torque: gravity on (default) or off.
+    /// With --plant torque or servo: gravity on (default) or off.
     #[arg(long, value_name = "on|off", value_parser = ["on", "off"], requires = "plant")]
     gravity: Option<String>,
     /// Run simulated time K times real time, or `max` (as fast as the host can).
     /// Every control tick runs whatever the speed; --for stays wall-clock time.
     #[arg(long, value_name = "K|max", conflicts_with = "qemu")]
     speed_up: Option<String>,
-    /// With --plant torque: a stiff obstacle on joint J (q1 = 1) at POS (rad or m), met
-    /// when the joint moves onto it; repeatable.
+    /// With --plant torque or servo: a stiff obstacle on joint J (q1 = 1) at POS (rad
+    /// or m), met when the joint moves onto it; repeatable.
     #[arg(
         long,
         value_name = "J:POS",
@@ -125,21 +128,45 @@ pub struct SimArgs {
         requires = "plant"
     )]
     obstacle: Vec<String>,
-    /// With --plant torque: from T seconds of simulated time on, the drives have the
-    /// fraction F (0..1) of their torque limit.
+    /// With --plant torque or servo: from T seconds of simulated time on, the drives
+    /// (the servos' torque limit) have the fraction F (0..1) of their torque.
     #[arg(long, value_name = "T:F", requires = "plant")]
     brownout: Option<String>,
     /// With --plant torque: Gaussian reading noise of this standard deviation (rad or
-    /// m) on every joint, seeded (the same noise every run).
+    /// m) on every joint, seeded (--fault-seed: the same noise every run).
     #[arg(long, value_name = "RAD", requires = "plant")]
     encoder_noise: Option<f64>,
+    /// With --plant servo: joint J's servo (bus id J) stops answering from T seconds of
+    /// simulated time on; repeatable.
+    #[arg(long, value_name = "J:T", requires = "plant")]
+    unplug: Vec<String>,
+    /// With --plant servo: the fraction F (0..1) of the servos' replies corrupted on
+    /// the line (a flipped byte, a bad checksum), seeded (--fault-seed).
+    #[arg(long, value_name = "F", requires = "plant")]
+    bus_corruption: Option<f64>,
+    /// The seed of --encoder-noise and --bus-corruption (default: a fixed one, the same
+    /// faults every run).
+    #[arg(long, value_name = "S", requires = "plant")]
+    fault_seed: Option<u64>,
 }
 
 /// `--plant`'s values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum PlantArg {
+pub enum PlantArg {
     Ideal,
     Torque,
+    Servo,
+}
+
+impl PlantArg {
+    /// The library's plant.
+    pub fn kind(self) -> PlantKind {
+        match self {
+            Self::Ideal => PlantKind::Ideal,
+            Self::Torque => PlantKind::Torque,
+            Self::Servo => PlantKind::Servo,
+        }
+    }
 }
 
 /// `A:B` as two numbers.
@@ -149,14 +176,43 @@ fn pair(s: &str) -> Option<(f64, f64)> {
     (a.is_finite() && b.is_finite()).then_some((a, b))
 }
 
+/// The physical plant's options checked against the plant: a usage error naming
+/// the options and the plant to add.
+pub(super) fn check_plant(p: &SimPlant) -> Result<(), UsageError> {
+    let physical = p.payload_kg.is_some()
+        || p.gravity.is_some()
+        || !p.obstacles.is_empty()
+        || p.brownout.is_some()
+        || p.encoder_noise.is_some()
+        || !p.unplug.is_empty()
+        || p.bus_corruption.is_some()
+        || p.fault_seed.is_some();
+    if physical && p.kind == PlantKind::Ideal {
+        return Err(UsageError::new(
+            "--payload, --gravity, --obstacle, --brownout, --encoder-noise, --unplug, --bus-corruption and --fault-seed model a physical arm, and the plant is ideal",
+            "add --plant torque or --plant servo",
+        ));
+    }
+    if p.kind != PlantKind::Servo && (!p.unplug.is_empty() || p.bus_corruption.is_some()) {
+        return Err(UsageError::new(
+            "--unplug and --bus-corruption are faults of the servo bus",
+            "add --plant servo",
+        ));
+    }
+    if p.kind == PlantKind::Servo && p.encoder_noise.is_some() {
+        return Err(UsageError::new(
+            "--encoder-noise models the torque plant's joint sensors, and a servo reads its own 12-bit encoder",
+            "drop it, or use --plant torque",
+        ));
+    }
+    Ok(())
+}
+
 impl SimArgs {
     /// The plant options, checked.
     fn plant(&self) -> Result<SimPlant> {
         let mut p = SimPlant {
-            kind: match self.plant {
-                None | Some(PlantArg::Ideal) => PlantKind::Ideal,
-                Some(PlantArg::Torque) => PlantKind::Torque,
-            },
+            kind: self.plant.map_or(PlantKind::Ideal, PlantArg::kind),
             ..SimPlant::default()
         };
         if let Some(m) = self.payload {
@@ -217,18 +273,30 @@ impl SimArgs {
             }
             p.encoder_noise = Some(n);
         }
-        let physical = p.payload_kg.is_some()
-            || p.gravity.is_some()
-            || !p.obstacles.is_empty()
-            || p.brownout.is_some()
-            || p.encoder_noise.is_some();
-        if physical && p.kind == PlantKind::Ideal {
-            return Err(UsageError::new(
-                "--payload, --gravity, --obstacle, --brownout and --encoder-noise model a physical arm, and the plant is ideal",
-                "add --plant torque",
-            )
-            .into());
+        for u in &self.unplug {
+            let (j, t) = pair(u)
+                .filter(|(j, t)| *j >= 1.0 && j.fract() == 0.0 && *t >= 0.0)
+                .ok_or_else(|| {
+                    UsageError::new(
+                        format!("--unplug {u} is not JOINT:TIME"),
+                        "give a joint from 1 and seconds >= 0, e.g. --unplug 3:2.5",
+                    )
+                })?;
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            p.unplug.push((j as usize, t));
         }
+        if let Some(f) = self.bus_corruption {
+            if !(0.0..=1.0).contains(&f) {
+                return Err(UsageError::new(
+                    format!("--bus-corruption {f} is not a fraction"),
+                    "give 0..1, e.g. --bus-corruption 0.01",
+                )
+                .into());
+            }
+            p.bus_corruption = Some(f);
+        }
+        p.fault_seed = self.fault_seed;
+        check_plant(&p)?;
         Ok(p)
     }
 
@@ -245,7 +313,7 @@ impl SimArgs {
 }
 
 /// A file removed when dropped.
-struct TempFile(PathBuf);
+pub(super) struct TempFile(pub(super) PathBuf);
 
 impl Drop for TempFile {
     fn drop(&mut self) {
@@ -255,7 +323,7 @@ impl Drop for TempFile {
 
 /// The configuration of the arm `--urdf --base --tip` with the drives `drives`,
 /// written to a temporary file for `chasles-sim --arm`.
-fn arm_file(chain: &ChainArgs, drives: &SimDrives) -> Result<TempFile> {
+pub(super) fn arm_file(chain: &ChainArgs, drives: &SimDrives) -> Result<TempFile> {
     let arm = chain.load()?;
     let dynamics = match urdf::load_dynamics(&chain.urdf, &chain.base, &chain.tip) {
         Ok(d) => Some(d),

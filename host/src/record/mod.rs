@@ -12,6 +12,7 @@ use chasles_wire::{Mode, MoveStatus, Telemetry, WirePose};
 use crate::client::pose_errors;
 
 mod plot;
+pub(crate) use plot::{register_plot_font, PLOT_FONT};
 
 pub use plot::PlotError;
 
@@ -40,6 +41,9 @@ pub struct Sample {
     pub orientation_error: Option<f64>,
     /// The device's joint-space error (joint moves, hold).
     pub joint_error: Option<f32>,
+    /// The device's largest `|θ_ref − θ|` over the joints while following a
+    /// trajectory.
+    pub tracking_error: Option<f32>,
 }
 
 /// A recording of telemetry frames.
@@ -104,6 +108,7 @@ impl Recording {
             position_error: pe,
             orientation_error: oe,
             joint_error: t.joint_error,
+            tracking_error: t.tracking_error,
         });
     }
 

@@ -180,10 +180,10 @@ impl Recording {
 
 /// The font family the plots' text is drawn in: registered from the embedded TTF for
 /// the bitmap backend; an SVG names it and the viewer picks a sans-serif.
-const PLOT_FONT: &str = "sans-serif";
+pub(crate) const PLOT_FONT: &str = "sans-serif";
 
 /// Makes [`PLOT_FONT`] drawable by the bitmap backend (once per process).
-pub(super) fn register_plot_font() -> Result<(), String> {
+pub(crate) fn register_plot_font() -> Result<(), String> {
     static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font(
