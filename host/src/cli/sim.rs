@@ -385,6 +385,20 @@ pub fn run(args: &SimArgs) -> Result<()> {
         }),
         _ => None,
     };
+    if plant.kind == PlantKind::Servo && chain.is_none() {
+        return Err(UsageError::new(
+            "--plant servo needs an arm STS3215 servos can carry, and the built-in arm is the UR5-class one",
+            "give the arm with --urdf, e.g. --urdf so101.urdf --base base_link --tip gripper_frame_link",
+        )
+        .into());
+    }
+    if plant.kind == PlantKind::Servo && drives.physical() {
+        return Err(UsageError::new(
+            "--plant servo: the joints are STS3215 servos at their nominal zero, so --raw-offsets, --reversed, --seed and --steppers do not apply",
+            "drop them, or use --plant ideal or torque",
+        )
+        .into());
+    }
     let arm = chain.as_ref().map(|c| arm_file(c, &drives)).transpose()?;
     let stop = device::interrupted();
     // An arm of its own or physical drives: the host simulator, which takes them.
