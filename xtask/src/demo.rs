@@ -14,7 +14,7 @@ use crate::exec::{build_chasles_release, cargo, run};
 use crate::setup;
 
 /// What to run against.
-#[derive(Clone, Copy, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Want {
     Auto,
     Qemu,
@@ -31,8 +31,23 @@ fn parse_want(args: &[String]) -> Result<(Want, Vec<String>), String> {
         match a.as_str() {
             "--qemu" => want = Want::Qemu,
             "--host" => want = Want::Host,
+            // `cargo xtask demo -- --plant servo`: the separator is not an option.
+            "--" => {}
             _ => rest.push(a.clone()),
         }
+    }
+    // A physical plant (`--plant torque|servo`) is the host simulator's.
+    let physical = rest
+        .windows(2)
+        .any(|w| w[0] == "--plant" && w[1] != "ideal")
+        || rest
+            .iter()
+            .any(|a| a.starts_with("--plant=") && a != "--plant=ideal");
+    if physical {
+        if want == Want::Qemu {
+            return Err("--plant runs on the host simulator; drop --qemu".into());
+        }
+        want = Want::Host;
     }
     Ok((want, rest))
 }
@@ -99,10 +114,44 @@ fn choose(root: &Path, want: Want, bin: &Path, cmd: &mut Command) -> Result<&'st
     Ok("host simulator")
 }
 
-/// `cargo xtask demo [--qemu|--host]`: the bundled UR5 model uploaded to an emulated
-/// controller and driven through joint and pose moves; summary on stdout, the run's
-/// telemetry in `target/demo/run.{csv,svg,png}`.
+/// The arguments of the servo plant's demo whose plot is `docs/demo-servo.svg`.
+pub const SERVO_DEMO: [&str; 7] = [
+    "--plant",
+    "servo",
+    "--payload",
+    "0.2",
+    "--speed-up",
+    "2",
+    "--json",
+];
+
+/// `cargo xtask demo [--qemu|--host] [chasles demo options]`: the bundled UR5 model
+/// uploaded to an emulated controller and driven through joint and pose moves;
+/// summary on stdout, the run's telemetry in `target/demo/run.{csv,svg,png}`. The
+/// other options go to `chasles demo` (`--plant servo --payload 0.2`: the SO-101 on
+/// the host simulator's servo plant). `--servo-plot`: the servo plant's demo
+/// ([`SERVO_DEMO`]), its plot copied to `docs/demo-servo.svg`.
 pub fn demo(root: &Path, args: &[String]) -> Result<(), String> {
+    if args.iter().any(|a| a == "--servo-plot") {
+        if args.iter().any(|a| a != "--servo-plot" && a != "--") {
+            return Err("--servo-plot takes no other option".into());
+        }
+        let bin = build_host_tools(root)?;
+        let mut c = Command::new(bin.join("chasles"));
+        c.current_dir(root)
+            .env("CHASLES_SIM", bin.join("chasles-sim"))
+            .arg("demo")
+            .args(SERVO_DEMO)
+            .arg("--out")
+            .arg(root.join("target/demo-servo"));
+        run(c, "chasles demo on the host simulator's servo plant")?;
+        let plot = root.join("target/demo-servo/run.svg");
+        let docs = root.join("docs/demo-servo.svg");
+        std::fs::copy(&plot, &docs)
+            .map_err(|e| format!("{} -> {}: {e}", plot.display(), docs.display()))?;
+        eprintln!("xtask: wrote {}", docs.display());
+        return Ok(());
+    }
     let (want, rest) = parse_want(args)?;
     let bin = build_host_tools(root)?;
     let mut c = Command::new(bin.join("chasles"));
@@ -142,4 +191,27 @@ pub fn bench_link(root: &Path, args: &[String]) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn strings(a: &[&str]) -> Vec<String> {
+        a.iter().map(|s| (*s).to_string()).collect()
+    }
+
+    #[test]
+    fn a_physical_plant_runs_on_the_host_simulator_and_its_options_pass_through() {
+        let (want, rest) = parse_want(&strings(&["--plant", "servo", "--payload", "0.2"])).unwrap();
+        assert!(want == Want::Host);
+        assert_eq!(rest, strings(&["--plant", "servo", "--payload", "0.2"]));
+        let (want, _) = parse_want(&strings(&["--plant", "ideal"])).unwrap();
+        assert!(want == Want::Auto);
+        let (want, rest) = parse_want(&strings(&["--", "--plant=torque"])).unwrap();
+        assert!(want == Want::Host);
+        assert_eq!(rest, strings(&["--plant=torque"]));
+        let e = parse_want(&strings(&["--qemu", "--plant", "servo"])).unwrap_err();
+        assert!(e.contains("drop --qemu"), "{e}");
+    }
 }

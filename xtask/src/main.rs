@@ -24,7 +24,9 @@ const USAGE: &str = "usage: cargo xtask <task>
 
 tasks:
   demo        the main job: the bundled UR5 arm driven through moves on an emulated
-              controller (QEMU, else the host simulator); summary + target/demo/run.svg
+              controller (QEMU, else the host simulator); summary + target/demo/run.svg;
+              `demo -- --plant servo --payload 0.2`: the SO-101 on the simulator's
+              servo plant; `demo --servo-plot`: that run's plot to docs/demo-servo.svg
   test        every test: host unit/property/CLI tests, the no_std cross build, QEMU,
               the Nucleo-F446RE image and its budget
   nostd       cross-build chasles-core for thumbv7em-none-eabihf (no_std proof)
