@@ -496,7 +496,7 @@ fn so101_plan(ready_pose: &WirePose, elsewhere: &WirePose, tol: Tolerance) -> Ve
             scale(0.15, 0.5),
         ),
         (
-            "joint-space pose: panned 0.4 rad, rolled 0.5 rad (FK of a configuration)".into(),
+            "joint-space pose: panned 0.4 rad, rolled 0.5 rad (an FK pose)".into(),
             pose(*elsewhere, PosePath::JointSpace),
             scale(0.25, 0.4),
         ),
@@ -714,4 +714,100 @@ fn thin(pts: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use chasles_wire::{Counters, JointVec, Mode, MoveReport, MoveStatus, Telemetry};
+
+    /// Frame `k` of a 1 kHz recording: joint 0 commanded `v = ½ J t²` (constant jerk
+    /// `J`), measured at `q`, with tracking error `e`.
+    fn frame(k: u32, v: f32, q: f32, e: Option<f32>) -> Telemetry {
+        Telemetry {
+            tick: k,
+            mode: Mode::JointMove,
+            fault: None,
+            flags: 0,
+            positions: JointVec::from_slice(&[q, 0.0]).unwrap(),
+            velocities: JointVec::from_slice(&[v, 0.0]).unwrap(),
+            tool: WirePose::IDENTITY,
+            position_error: None,
+            orientation_error: None,
+            joint_error: None,
+            sigma_min: None,
+            last_move: MoveReport {
+                id: 1,
+                status: MoveStatus::Active,
+            },
+            counters: Counters::default(),
+            tracking_error: e,
+            gravity_torque: None,
+            ready: 0b11,
+            assumed: 0,
+        }
+    }
+
+    const JERK: f64 = 50.0;
+
+    fn ramp() -> Recording {
+        let mut rec = Recording::new(1000);
+        for k in 0..1000u32 {
+            let t = f64::from(k) * 1e-3;
+            #[allow(clippy::cast_possible_truncation)]
+            let v = (0.5 * JERK * t * t) as f32;
+            let e = (k >= 500).then_some(if k % 2 == 0 { 0.01 } else { 0.03 });
+            rec.push(&frame(k, v, 0.2, e));
+        }
+        rec
+    }
+
+    #[test]
+    fn the_figures_are_the_tracking_errors_and_the_commanded_jerk() {
+        let f = Figures::of(&ramp());
+        assert_eq!(f.tracking_frames, 500);
+        assert!((f.tracking_max - 0.03).abs() < 1e-6, "{f:?}");
+        let rms = (0.5f64 * (0.01 * 0.01 + 0.03 * 0.03)).sqrt();
+        assert!((f.tracking_rms - rms).abs() < 1e-6, "{f:?}");
+        // v'' = J exactly for a quadratic; f32 rounding over a 10 ms window.
+        assert!((f.jerk_peak - JERK).abs() < 0.5, "{f:?}");
+    }
+
+    #[test]
+    fn the_commanded_positions_integrate_the_commanded_velocities() {
+        let rec = ramp();
+        let q = commanded_positions(&rec);
+        assert_eq!(q.len(), 2);
+        let (t, end) = *q[0].last().unwrap();
+        // q = 0.2 + J t³ / 6, the trapezoid within 1e-4 rad.
+        let want = 0.2 + JERK * t.powi(3) / 6.0;
+        assert!((end - want).abs() < 1e-4, "{end} vs {want}");
+        assert!(q[1].iter().all(|(_, x)| *x == 0.0));
+    }
+
+    #[test]
+    fn thinning_keeps_the_peaks_and_the_time_order() {
+        let pts: Vec<(f64, f64)> = (0..10_000)
+            .map(|k| (f64::from(k), if k == 4321 { 9.0 } else { 0.0 }))
+            .collect();
+        let out = thin(&pts, 2000);
+        assert!(out.len() <= 2100, "{}", out.len());
+        assert!(out.contains(&(4321.0, 9.0)));
+        assert!(out.windows(2).all(|w| w[0].0 < w[1].0));
+        assert_eq!(thin(&pts[..100], 2000).len(), 100);
+    }
+
+    #[test]
+    fn the_tracking_plot_is_written_and_names_its_panels() {
+        let dir = std::env::temp_dir().join(format!("chasles-demo-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let svg = dir.join("t.svg");
+        tracking_plot(&ramp(), &svg).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.contains("commanded to the drives"), "no title");
+        assert!(text.contains("max 30.00 mrad"), "no figures");
+        assert!(tracking_plot(&Recording::new(1000), &svg).is_err());
+        assert!(tracking_plot(&ramp(), &dir.join("t.txt")).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

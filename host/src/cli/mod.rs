@@ -157,8 +157,11 @@ enum Command {
         after_help = "Examples:\n  chasles man | man -l -\n  chasles man --out /usr/local/share/man/man1"
     )]
     Man(ManArgs),
-    /// Drive the bundled UR5 arm through joint and pose moves on an emulated controller.
-    #[command(after_help = "Example:\n  chasles demo --host")]
+    /// Drive the bundled UR5 arm (or, --plant servo, the SO-101 on the simulator's servo
+    /// plant) through joint and pose moves on an emulated controller.
+    #[command(
+        after_help = "Examples:\n  chasles demo --host\n  chasles demo --plant servo --payload 0.2 --speed-up 2"
+    )]
     Demo(demo::DemoArgs),
     /// Serve a live dashboard to a browser: the arm in 3D, telemetry plots, jog and
     /// e-stop (or, with --urdf alone, a kinematics viewer).
