@@ -236,21 +236,7 @@ impl<const N: usize> ServoArm<N> {
         let clock = self.bus.uart_mut().clock().clone();
         clock.advance_to(self.tick.saturating_mul(self.tick_ns));
     }
-
-    /// Moves the joints (test set-up), at rest, the servos' goals where they stand.
-    pub fn place(&mut self, q: [f64; N]) {
-        self.arm.set_state(q, [0.0; N]);
-        for (s, &q) in self.servos.iter().zip(q.iter()) {
-            s.with(|s| {
-                let _ = s.torque(q, 0.0, 0.0);
-                let c = s.present_counts();
-                s.set_goal(c);
-            });
-        }
-    }
 }
-
-use super::Actuator as _;
 
 /// Joint `j`'s servo's bus id (`j + 1`).
 fn bus_id(j: usize) -> u8 {
@@ -337,7 +323,8 @@ mod tests {
         run(&mut p, 0.0, 1000).unwrap();
         let truth = p.arm().positions()[0];
         let goal = f64::from(p.bus_mut().goals()[0]);
-        assert!((goal - 0.5 - 0.0).abs() < 0.06, "goal {goal}");
+        // From the first (sagged) reading, 0.5 rad on.
+        assert!((goal - 0.5).abs() < 0.06, "goal {goal}");
         assert!((truth - goal).abs() < 0.05, "at {truth} for {goal}");
         // The reading is the servo's encoder: within a count of the truth when still.
         let read = f64::from(p.read_positions().unwrap()[0]);
