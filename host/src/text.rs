@@ -68,6 +68,7 @@ pub fn mode(m: Mode) -> &'static str {
         Mode::Faulted => "faulted",
         Mode::Homing => "homing",
         Mode::Streaming => "streaming",
+        Mode::Program => "running a program",
     }
 }
 

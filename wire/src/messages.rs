@@ -58,7 +58,11 @@ use crate::setup::{ConfigStatus, JointSetup};
 /// - 7: streamed targets: [`Command::StreamJoints`], [`Command::StreamPose`],
 ///   [`Reply::StreamTarget`], [`Mode::Streaming`], [`MoveStatus::StreamEnded`],
 ///   [`Refusal::StaleTarget`], [`Refusal::PoseUnreachable`] (all appended).
-pub const PROTOCOL_VERSION: u16 = 7;
+/// - 8: waypoint programs: [`Command::ProgramClear`], [`Command::ProgramAppend`],
+///   [`Command::ProgramRun`], their replies, [`Mode::Program`],
+///   [`Event::SegmentFinished`], [`Param::BlendTolerance`] and the program refusals
+///   (appended); [`Telemetry::program`] (a field appended at the end).
+pub const PROTOCOL_VERSION: u16 = 8;
 
 /// How long after a request's first copy a host may send a retry of it (same sequence
 /// number, same bytes), in milliseconds. The device keeps each state-changing reply for
@@ -438,12 +442,92 @@ pub enum Command {
         /// As in [`Command::StreamJoints`].
         deadline_ms: u16,
     },
+    /// Empties the device's program queue and opens a new program
+    /// ([`Reply::ProgramOpened`] names it): segments are appended to it by that name,
+    /// and only a host that knows it can run it, so another session's upload (which
+    /// opens a program of its own) never runs by accident. Refused
+    /// ([`Refusal::WrongMode`]) while a program runs.
+    ProgramClear,
+    /// Appends `segment` to program `program` at position `index`, which must be the
+    /// number of segments it holds ([`Refusal::ProgramOrder`] otherwise, so a lost or
+    /// repeated append is seen and nothing is lost). Validated here: one entry per
+    /// joint inside the limits, a valid pose and tolerance, a scale in `(0, 1]`, a
+    /// blend tolerance in `[0, MAX_BLEND]`. At most [`PROGRAM_CAPACITY`] segments
+    /// ([`Refusal::ProgramFull`]).
+    ProgramAppend {
+        /// The program ([`Reply::ProgramOpened`]).
+        program: u32,
+        /// Its position in the program (0 first).
+        index: u8,
+        /// The segment.
+        segment: ProgramSegment,
+    },
+    /// Runs program `program` from its first segment ([`Mode::Program`]): segments back
+    /// to back, each planned from the commanded state as the one before it ends or
+    /// blends; [`Event::SegmentFinished`] reports each segment's end and
+    /// [`Telemetry::program`] the running one; [`Event::MoveFinished`] the program's
+    /// end. Stop, e-stop, faults and the watchdog end it as they end a move.
+    ProgramRun {
+        /// The program ([`Reply::ProgramOpened`]).
+        program: u32,
+    },
+}
+
+/// The most segments a program holds on the device.
+pub const PROGRAM_CAPACITY: usize = 16;
+
+/// The largest blend tolerance a segment may ask for (rad for a joint segment's
+/// joint-space max-norm; m of tool position for a line).
+pub const MAX_BLEND: f32 = 1.0;
+
+/// Where a program segment goes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+// No heap to box the big variant into; a message is decoded into one stack slot.
+#[allow(clippy::large_enum_variant)]
+pub enum SegmentTarget {
+    /// A jerk-limited joint move to these positions (one entry per joint, inside the
+    /// position limits).
+    Joints(JointVec),
+    /// A straight line of the tool to `target` ([`Command::MoveLine`]), done inside
+    /// `tolerance`. A line starts at rest: the via point before it is a stop.
+    Line {
+        /// `g_d`, tool to base.
+        target: WirePose,
+        /// When the line is done.
+        tolerance: Tolerance,
+    },
+}
+
+/// One segment of a waypoint program: where it goes, at which fraction of the limits,
+/// and how closely its end point must be passed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProgramSegment {
+    /// Where it goes.
+    pub target: SegmentTarget,
+    /// Fractions of the limits (as [`Command::MoveJointsScaled`] / [`Command::MoveLine`]).
+    pub scale: MotionScale,
+    /// The blend tolerance at its end point: `0` stops there; `r > 0` starts the next
+    /// segment (re-planned from the moving commanded state) once the commanded
+    /// position is within `r` of the end point — the joint-space max-norm (rad or m)
+    /// for a joint segment followed by a joint segment. The end point of the last
+    /// segment, of a line, and of a segment followed by a line is a stop whatever
+    /// `blend` says.
+    pub blend: f32,
+}
+
+/// The program that runs: the segment being executed and how many there are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ProgramProgress {
+    /// The segment running (0 first).
+    pub segment: u8,
+    /// The program's segments.
+    pub segments: u8,
 }
 
 impl Command {
     /// The number of variants: a variant index at or above it is
     /// [`Refusal::UnknownCommand`].
-    pub const COUNT: u32 = 33;
+    pub const COUNT: u32 = 36;
 
     /// True for the read-only queries (ping, info, model, state, gains, FK,
     /// inertias): they change nothing on the device, may be executed any number of
@@ -503,6 +587,9 @@ impl Command {
             Self::GetRaw => "GetRaw",
             Self::StreamJoints { .. } => "StreamJoints",
             Self::StreamPose { .. } => "StreamPose",
+            Self::ProgramClear => "ProgramClear",
+            Self::ProgramAppend { .. } => "ProgramAppend",
+            Self::ProgramRun { .. } => "ProgramRun",
         }
     }
 }
@@ -588,6 +675,8 @@ pub enum Mode {
     Homing,
     /// Following a stream of targets ([`Command::StreamJoints`], [`Command::StreamPose`]).
     Streaming,
+    /// Running a waypoint program ([`Command::ProgramRun`]).
+    Program,
 }
 
 /// Why the controller faulted.
@@ -731,6 +820,8 @@ pub enum Param {
     AccelScale,
     /// A stream's deadline ([`Command::StreamJoints`]).
     StreamDeadline,
+    /// A program segment's blend tolerance ([`ProgramSegment::blend`]).
+    BlendTolerance,
 }
 
 impl Param {
@@ -754,6 +845,7 @@ impl Param {
             Self::SpeedScale => "speed fraction",
             Self::AccelScale => "acceleration fraction",
             Self::StreamDeadline => "stream deadline",
+            Self::BlendTolerance => "blend tolerance",
         }
     }
 }
@@ -877,6 +969,24 @@ pub enum Refusal {
     /// A streamed pose with no joint solution within the limits near the commanded
     /// configuration: the last reachable target is kept.
     PoseUnreachable,
+    /// The program named is not the device's current one (another upload replaced it,
+    /// or it was never opened): open one with [`Command::ProgramClear`].
+    ProgramMismatch {
+        /// The current program.
+        current: u32,
+    },
+    /// The program holds [`PROGRAM_CAPACITY`] segments already.
+    ProgramFull {
+        /// The most segments a program holds.
+        capacity: u8,
+    },
+    /// A segment appended out of order (lost or repeated): nothing was added.
+    ProgramOrder {
+        /// The index the next segment must have (the segments held).
+        expected: u8,
+    },
+    /// The program has no segments.
+    ProgramEmpty,
 }
 
 impl fmt::Display for Refusal {
@@ -928,6 +1038,20 @@ impl fmt::Display for Refusal {
             Self::PoseUnreachable => {
                 f.write_str("the pose has no joint solution within the limits near the arm")
             }
+            Self::ProgramMismatch { current } => write!(
+                f,
+                "the program named is not the device's current one ({current})"
+            ),
+            Self::ProgramFull { capacity } => {
+                write!(f, "the program holds its {capacity} segments already")
+            }
+            Self::ProgramOrder { expected } => {
+                write!(
+                    f,
+                    "segment appended out of order (expected index {expected})"
+                )
+            }
+            Self::ProgramEmpty => f.write_str("the program has no segments"),
         }
     }
 }
@@ -997,6 +1121,25 @@ pub enum Reply {
         /// Bit per joint: clamped to its position limits.
         clamped: u16,
     },
+    /// To [`Command::ProgramClear`]: the queue is empty, program `program` is open.
+    ProgramOpened {
+        /// The program's name, for [`Command::ProgramAppend`] and [`Command::ProgramRun`].
+        program: u32,
+    },
+    /// To [`Command::ProgramAppend`]: the segment was added.
+    ProgramAppended {
+        /// The segments the program now holds.
+        count: u8,
+    },
+    /// To [`Command::ProgramRun`]: the program started as move `move_id`.
+    ProgramStarted {
+        /// The move's id (one for the whole program).
+        move_id: u32,
+        /// Its segments.
+        segments: u8,
+        /// The first segment's planned duration (s).
+        duration: f32,
+    },
 }
 
 impl Reply {
@@ -1018,6 +1161,9 @@ impl Reply {
             Self::JointSetup(_) => "JointSetup",
             Self::Raw { .. } => "Raw",
             Self::StreamTarget { .. } => "StreamTarget",
+            Self::ProgramOpened { .. } => "ProgramOpened",
+            Self::ProgramAppended { .. } => "ProgramAppended",
+            Self::ProgramStarted { .. } => "ProgramStarted",
         }
     }
 }
@@ -1147,6 +1293,8 @@ pub struct Telemetry {
     /// Bit `i` set: joint `i`'s position was assumed ([`Command::ConfirmPose`]), not
     /// measured.
     pub assumed: u16,
+    /// The program running ([`Mode::Program`]), when one runs.
+    pub program: Option<ProgramProgress>,
 }
 
 /// Something that happened, sent once when it happens (telemetry carries the lasting
@@ -1164,6 +1312,16 @@ pub enum Event {
     Faulted {
         /// Why.
         fault: Fault,
+    },
+    /// A segment of the running program ended: blended into the next one (the arm went
+    /// on without stopping), or reached at rest.
+    SegmentFinished {
+        /// The program's move id.
+        move_id: u32,
+        /// The segment (0 first).
+        segment: u8,
+        /// Blended into the next segment (not stopped at its end point).
+        blended: bool,
     },
 }
 

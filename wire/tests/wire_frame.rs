@@ -82,6 +82,10 @@ fn telemetry(n: usize) -> Telemetry {
         gravity_torque: Some(jv(&[f32::MAX; MAX_JOINTS][..n])),
         ready: u16::MAX,
         assumed: u16::MAX,
+        program: Some(ProgramProgress {
+            segment: u8::MAX,
+            segments: u8::MAX,
+        }),
     }
 }
 
@@ -193,6 +197,17 @@ fn commands() -> Vec<Command> {
             scale: MotionScale::FULL,
             deadline_ms: u16::MAX,
         },
+        Command::ProgramClear,
+        Command::ProgramAppend {
+            program: u32::MAX,
+            index: u8::MAX,
+            segment: ProgramSegment {
+                target: SegmentTarget::Joints(jv(&[f32::MAX; MAX_JOINTS])),
+                scale: MotionScale::FULL,
+                blend: f32::MAX,
+            },
+        },
+        Command::ProgramRun { program: u32::MAX },
     ]
 }
 
@@ -228,6 +243,13 @@ fn replies() -> Vec<Reply> {
             duration: 3.5,
             clamped: u16::MAX,
         },
+        Reply::ProgramOpened { program: u32::MAX },
+        Reply::ProgramAppended { count: u8::MAX },
+        Reply::ProgramStarted {
+            move_id: u32::MAX,
+            segments: u8::MAX,
+            duration: f32::MAX,
+        },
     ]
 }
 
@@ -261,6 +283,10 @@ fn errors() -> Vec<Refusal> {
         Refusal::PlanningFailed,
         Refusal::StaleTarget { latest: u32::MAX },
         Refusal::PoseUnreachable,
+        Refusal::ProgramMismatch { current: u32::MAX },
+        Refusal::ProgramFull { capacity: u8::MAX },
+        Refusal::ProgramOrder { expected: u8::MAX },
+        Refusal::ProgramEmpty,
     ]
 }
 
@@ -302,6 +328,13 @@ fn device_msgs() -> Vec<DeviceMsg> {
         Fault::HomingFailed { joint: 7 },
     ] {
         v.push(DeviceMsg::Event(Event::Faulted { fault }));
+    }
+    for blended in [false, true] {
+        v.push(DeviceMsg::Event(Event::SegmentFinished {
+            move_id: u32::MAX,
+            segment: u8::MAX,
+            blended,
+        }));
     }
     for e in [
         ChannelError::BadCrc,

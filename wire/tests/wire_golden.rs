@@ -25,12 +25,115 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_7() {
-    assert_eq!(PROTOCOL_VERSION, 7);
+fn protocol_version_is_8() {
+    assert_eq!(PROTOCOL_VERSION, 8);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
-    assert_eq!(Command::COUNT, 33);
+    assert_eq!(Command::COUNT, 36);
     assert_eq!(CONFIG_FORMAT, 1);
+}
+
+// ----- appended in protocol version 8: waypoint programs -----
+
+#[test]
+fn program_commands_are_variants_33_to_35() {
+    golden(req(Command::ProgramClear), &[0x04, 33]);
+    golden(
+        req(Command::ProgramAppend {
+            program: 2,
+            index: 1,
+            segment: ProgramSegment {
+                target: SegmentTarget::Joints(heapless::Vec::from_slice(&[1.0, -0.5]).unwrap()),
+                scale: MotionScale {
+                    speed: 0.5,
+                    accel: 1.0,
+                },
+                blend: 0.5,
+            },
+        }),
+        &[
+            0x04, 34, 0x02, 0x01, 0x00, 0x02, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xBF, 0x00,
+            0x00, 0x00, 0x3F, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0x3F,
+        ],
+    );
+    let line = req(Command::ProgramAppend {
+        program: 300,
+        index: 0,
+        segment: ProgramSegment {
+            target: SegmentTarget::Line {
+                target: WirePose::IDENTITY,
+                tolerance: Tolerance {
+                    position: 1.0,
+                    orientation: 2.0,
+                },
+            },
+            scale: MotionScale::FULL,
+            blend: 0.0,
+        },
+    });
+    let b = ser(&line);
+    // seq, variant, program 300 (varint), index 0, target variant 1 (line).
+    assert_eq!(&b[..6], &[0x04, 34, 0xAC, 0x02, 0x00, 0x01]);
+    // 12 pose floats, 2 tolerance floats, 2 scale floats, the blend.
+    assert_eq!(b.len(), 6 + 17 * 4);
+    assert_eq!(
+        &b[b.len() - 20..],
+        &[
+            0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0x40, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00,
+            0x80, 0x3F, 0x00, 0x00, 0x00, 0x00
+        ]
+    );
+    assert_eq!(decode::<Request>(&b).unwrap(), line);
+    golden(req(Command::ProgramRun { program: 7 }), &[0x04, 35, 0x07]);
+    assert_eq!(PROGRAM_CAPACITY, 16);
+    assert_eq!(MAX_BLEND, 1.0);
+}
+
+#[test]
+fn program_replies_refusals_event_mode_param_and_telemetry() {
+    golden(Reply::ProgramOpened { program: 5 }, &[14, 0x05]);
+    golden(Reply::ProgramAppended { count: 3 }, &[15, 0x03]);
+    golden(
+        Reply::ProgramStarted {
+            move_id: 4,
+            segments: 6,
+            duration: 1.5,
+        },
+        &[16, 0x04, 0x06, 0x00, 0x00, 0xC0, 0x3F],
+    );
+    assert_eq!(Reply::ProgramOpened { program: 0 }.name(), "ProgramOpened");
+    assert_eq!(
+        Reply::ProgramAppended { count: 0 }.name(),
+        "ProgramAppended"
+    );
+    golden(Refusal::ProgramMismatch { current: 9 }, &[24, 0x09]);
+    golden(Refusal::ProgramFull { capacity: 16 }, &[25, 0x10]);
+    golden(Refusal::ProgramOrder { expected: 2 }, &[26, 0x02]);
+    golden(Refusal::ProgramEmpty, &[27]);
+    golden(Mode::Program, &[9]);
+    golden(
+        Event::SegmentFinished {
+            move_id: 3,
+            segment: 1,
+            blended: true,
+        },
+        &[2, 0x03, 0x01, 0x01],
+    );
+    golden(
+        Refusal::OutOfRange {
+            param: Param::BlendTolerance,
+        },
+        &[6, 16],
+    );
+    golden(
+        Some(ProgramProgress {
+            segment: 2,
+            segments: 5,
+        }),
+        &[0x01, 0x02, 0x05],
+    );
+    assert_eq!(Command::ProgramRun { program: 1 }.name(), "ProgramRun");
+    assert!(!Command::ProgramRun { program: 1 }.is_query());
 }
 
 // ----- appended in protocol version 7: streamed targets -----
@@ -551,20 +654,21 @@ fn telemetry_ends_with_the_gravity_torques() {
         gravity_torque: None,
         ready: 0,
         assumed: 0,
+        program: None,
     };
     let none = ser(&t);
-    // ..., gravity None, ready 0, assumed 0.
-    assert_eq!(&none[none.len() - 3..], &[0x00, 0x00, 0x00]);
+    // ..., gravity None, ready 0, assumed 0, program None.
+    assert_eq!(&none[none.len() - 4..], &[0x00, 0x00, 0x00, 0x00]);
     let with = Telemetry {
         gravity_torque: Some(JointVec::from_slice(&[1.0, -2.0]).unwrap()),
         ..t.clone()
     };
     let b = ser(&with);
-    // Same prefix; Some, two entries, 1.0 and -2.0; ready, assumed.
-    assert_eq!(&b[..none.len() - 3], &none[..none.len() - 3]);
+    // Same prefix; Some, two entries, 1.0 and -2.0; ready, assumed, program.
+    assert_eq!(&b[..none.len() - 4], &none[..none.len() - 4]);
     assert_eq!(
-        &b[none.len() - 3..],
-        &[0x01, 0x02, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xC0, 0x00, 0x00]
+        &b[none.len() - 4..],
+        &[0x01, 0x02, 0x00, 0x00, 0x80, 0x3F, 0x00, 0x00, 0x00, 0xC0, 0x00, 0x00, 0x00]
     );
     let ready = Telemetry {
         ready: 0x3F,
@@ -572,7 +676,7 @@ fn telemetry_ends_with_the_gravity_torques() {
         ..t.clone()
     };
     let r = ser(&ready);
-    assert_eq!(&r[r.len() - 3..], &[0x3F, 0x80, 0x04]);
+    assert_eq!(&r[r.len() - 4..], &[0x3F, 0x80, 0x04, 0x00]);
     assert_eq!(decode::<Telemetry>(&b).unwrap(), with);
 }
 

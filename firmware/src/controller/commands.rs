@@ -47,6 +47,39 @@ impl<const N: usize> Controller<N> {
         Ok((t, clamped))
     }
 
+    /// A program segment, checked as the move it makes would be, with its blend
+    /// tolerance in `[0, MAX_BLEND]`.
+    fn program_segment(
+        &self,
+        s: &chasles_wire::ProgramSegment,
+    ) -> Result<super::motion::Segment<N>, Refusal> {
+        check_scale(&s.scale)?;
+        if !s.blend.is_finite() {
+            return Err(Refusal::NotFinite);
+        }
+        in_range(
+            (0.0..=chasles_wire::MAX_BLEND).contains(&s.blend),
+            Param::BlendTolerance,
+        )?;
+        let goal = match &s.target {
+            chasles_wire::SegmentTarget::Joints(t) => {
+                super::motion::Goal::Joints(self.joint_target(t)?)
+            }
+            chasles_wire::SegmentTarget::Line { target, tolerance } => {
+                check_tolerance(tolerance)?;
+                super::motion::Goal::Line {
+                    target: target.to_pose::<f32>()?,
+                    tolerance: *tolerance,
+                }
+            }
+        };
+        Ok(super::motion::Segment {
+            goal,
+            scale: s.scale,
+            blend: s.blend,
+        })
+    }
+
     /// A stream's scale and deadline, checked; the deadline in ticks.
     fn stream_deadline(&self, scale: &MotionScale, deadline_ms: u16) -> Result<u32, Refusal> {
         check_scale(scale)?;
@@ -343,6 +376,28 @@ impl<const N: usize> Controller<N> {
                     move_id,
                     duration,
                     clamped: 0,
+                })
+            }
+            Command::ProgramClear => Ok(Reply::ProgramOpened {
+                program: self.motion.program_clear()?,
+            }),
+            Command::ProgramAppend {
+                program,
+                index,
+                segment,
+            } => {
+                let s = self.program_segment(&segment)?;
+                let count = self.motion.program_append(program, index, s)?;
+                Ok(Reply::ProgramAppended { count })
+            }
+            Command::ProgramRun { program } => {
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, segments, duration) = m.program_run(&mut cx, program)?;
+                Ok(Reply::ProgramStarted {
+                    move_id,
+                    segments,
+                    duration,
                 })
             }
             Command::Stop => {

@@ -286,6 +286,7 @@ impl<const N: usize> Controller<N> {
             gravity_torque: self.model.gravity().map(joints_to_wire),
             ready: self.comm.ready(),
             assumed: self.comm.assumed(),
+            program: self.motion.program_progress(),
         }
     }
 

@@ -379,5 +379,6 @@ fn out_of_range_hint(param: chasles_wire::Param) -> &'static str {
         Param::SpeedScale => "give `--speed` a fraction in (0, 1]",
         Param::AccelScale => "give `--accel` a fraction in (0, 1]",
         Param::StreamDeadline => "give `chasles stream --deadline` 20 to 5000 ms",
+        Param::BlendTolerance => "give each waypoint's `blend` 0 to 1 (rad, or m for a line)",
     }
 }

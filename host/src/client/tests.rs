@@ -125,6 +125,7 @@ fn telemetry(tick: u32, move_id: u32, status: MoveStatus) -> Telemetry {
         gravity_torque: None,
         ready: 0b11,
         assumed: 0,
+        program: None,
     }
 }
 

@@ -300,6 +300,7 @@ mod tests {
             gravity_torque: None,
             ready: 0b11,
             assumed: 0,
+            program: None,
         }
     }
 

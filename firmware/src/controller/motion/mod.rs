@@ -18,6 +18,7 @@ mod guard;
 mod homing;
 mod jog;
 mod plan;
+mod program;
 mod state;
 mod stop;
 mod stream;
@@ -29,6 +30,8 @@ use super::model::ArmModel;
 use super::session::{ChannelSession, Priority};
 use homing::HomingRun;
 use plan::LineMove;
+use program::ProgramQueue;
+pub(super) use program::{Goal, Segment};
 use state::{reached, AfterStop, Diag, Guarded, State, STOPPED};
 use stream::StreamRun;
 
@@ -93,6 +96,8 @@ pub(super) struct Motion<const N: usize> {
     homed: Option<(usize, i32)>,
     /// The stream in progress (or the last one).
     stream: StreamRun<N>,
+    /// The waypoint program uploaded (and the segment running).
+    program: ProgramQueue<N>,
 }
 
 impl<const N: usize> Motion<N> {
@@ -118,6 +123,7 @@ impl<const N: usize> Motion<N> {
             homing: HomingRun::idle(),
             homed: None,
             stream: StreamRun::idle(),
+            program: ProgramQueue::empty(),
         }
     }
 
@@ -242,13 +248,13 @@ impl<const N: usize> Motion<N> {
         } else if self.state.moving() {
             self.begin_stop(cx, AfterStop::Hold, MoveStatus::Stopped);
         } else if let State::Stopping {
-            then: AfterStop::Line(_),
+            then: AfterStop::Line(_) | AfterStop::Program,
             limits,
             ticks_left,
         } = self.state
         {
-            // A line waiting for the arm to stop is cancelled: the stop goes on (same
-            // ramp and deadline) and ends in hold.
+            // A line (or a program's first line) waiting for the arm to stop is
+            // cancelled: the stop goes on (same ramp and deadline) and ends in hold.
             self.finish_move(cx, MoveStatus::Stopped);
             self.state = State::Stopping {
                 then: AfterStop::Hold,
@@ -306,7 +312,9 @@ impl<const N: usize> Motion<N> {
             | State::LineMove
             | State::Jog { .. }
             | State::Homing
-            | State::Stream { .. } => Err(Refusal::WrongMode { mode: self.mode() }),
+            | State::Stream { .. }
+            | State::Program { .. }
+            | State::ProgramLine => Err(Refusal::WrongMode { mode: self.mode() }),
         }
     }
 
@@ -324,7 +332,9 @@ impl<const N: usize> Motion<N> {
             | State::LineMove
             | State::Jog { .. }
             | State::Homing
-            | State::Stream { .. } => Err(Refusal::WrongMode { mode: self.mode() }),
+            | State::Stream { .. }
+            | State::Program { .. }
+            | State::ProgramLine => Err(Refusal::WrongMode { mode: self.mode() }),
         }
     }
 
@@ -476,7 +486,11 @@ impl<const N: usize> Motion<N> {
         }
         if !matches!(
             self.state,
-            State::JointMove { .. } | State::LineMove | State::Stream { .. }
+            State::JointMove { .. }
+                | State::LineMove
+                | State::Stream { .. }
+                | State::Program { .. }
+                | State::ProgramLine
         ) {
             self.tracking = None;
         }
@@ -507,6 +521,11 @@ impl<const N: usize> Motion<N> {
             }
             State::JointMove { t, target } => self.joint_move_step(cx, t, target, h),
             State::Stream { t, target } => self.stream_step(cx, t, target, h),
+            State::Program { target, .. } => self.program_step(cx, target, h),
+            State::ProgramLine => match self.program_line_step(cx, h, elapsed) {
+                Some(v) => v,
+                None => return self.control_failed(cx, h),
+            },
             State::LineMove => match self.line_move_step(cx, h, elapsed) {
                 Some(v) => v,
                 None => return self.control_failed(cx, h),
@@ -528,12 +547,15 @@ impl<const N: usize> Motion<N> {
         }
         let g = self.guard(cx, &desired, h);
         self.diag.flags |= g.flags;
-        if matches!(self.state, State::LineMove) {
+        if matches!(self.state, State::LineMove | State::ProgramLine) {
             self.line.observe_guard(g.scale, elapsed);
         }
         if matches!(self.state, State::Idle) {
             self.reset_reference(cx.q);
-        } else if !matches!(self.state, State::JointMove { .. } | State::Stream { .. }) {
+        } else if !matches!(
+            self.state,
+            State::JointMove { .. } | State::Stream { .. } | State::Program { .. }
+        ) {
             self.record_free(cx, &g.velocity, h);
         }
         g.velocity

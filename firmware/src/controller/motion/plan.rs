@@ -35,6 +35,18 @@ const RECOVER_RATE: f32 = 2.0;
 /// within the limit (`firmware/tests/motion.rs`).
 pub const JOINT_MOVE_HEADROOM: f32 = 0.95;
 
+/// How a line's tick left it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum LineEnd {
+    /// Going on (or faulted: the ramped stop has started).
+    Running,
+    /// Its profile ended inside the tolerance (`Reached`) or settled out of it
+    /// (`Stalled`); `moving` when the command is not at rest yet.
+    Ended { status: MoveStatus, moving: bool },
+    /// Held back below its planned rate for too long.
+    Blocked,
+}
+
 /// A straight-line move in progress.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct LineMove {
@@ -111,7 +123,10 @@ impl<const N: usize> Motion<N> {
         scale: &MotionScale,
     ) -> Result<(JointTrajectory<f32, N>, MoveTime<f32>), Refusal> {
         let moving = self.state.moving() || self.state.settling();
-        let start = if let State::JointMove { t, .. } | State::Stream { t, .. } = self.state {
+        let start = if let State::JointMove { t, .. }
+        | State::Stream { t, .. }
+        | State::Program { t, .. } = self.state
+        {
             // The last command, the reference's mean over the tick, takes the arm to
             // the running reference one tick on: the new move starts there.
             let mut next = t;
@@ -360,11 +375,8 @@ impl<const N: usize> Motion<N> {
         }
     }
 
-    /// One tick of a straight line: the path's base-frame twist times `ṡ` plus P on the
-    /// pose error to the path's reference, through the DLS inverse of the base-frame
-    /// Jacobian. `None` when the solve fails. Works on `self.line` in place (the move
-    /// is not copied). The path's clock advances by one period `h`; the settle window
-    /// counts the time `dt` since the last step.
+    /// One tick of a straight-line move: [`Motion::line_tick`], then the move ends
+    /// as its outcome says.
     #[inline(never)]
     pub(super) fn line_move_step(
         &mut self,
@@ -372,6 +384,39 @@ impl<const N: usize> Motion<N> {
         h: f32,
         dt: f32,
     ) -> Option<Joints<f32, N>> {
+        let (v, end) = self.line_tick(cx, h, dt)?;
+        match end {
+            LineEnd::Running => {}
+            LineEnd::Ended { status, moving } => {
+                if moving {
+                    // Still moving (the feedback on the last of the pose error): a
+                    // hold at the measured position would demand zero at once, clipped
+                    // at a_max (99x the jerk limit, measured). Ramp down into hold; a
+                    // new move may start meanwhile.
+                    self.begin_stop(cx, AfterStop::Settle, status);
+                } else {
+                    self.finish_move(cx, status);
+                    self.hold_here(cx);
+                }
+            }
+            LineEnd::Blocked => self.begin_stop(cx, AfterStop::Hold, MoveStatus::Blocked),
+        }
+        Some(v)
+    }
+
+    /// One tick of a straight line: the path's base-frame twist times `ṡ` plus P on the
+    /// pose error to the path's reference, through the DLS inverse of the base-frame
+    /// Jacobian, and whether the line has ended (a tracking fault is raised here).
+    /// `None` when the solve fails. Works on `self.line` in place (the move is not
+    /// copied). The path's clock advances by one period `h`; the settle window counts
+    /// the time `dt` since the last step.
+    #[inline(never)]
+    pub(super) fn line_tick(
+        &mut self,
+        cx: &mut Ctx<'_, N>,
+        h: f32,
+        dt: f32,
+    ) -> Option<(Joints<f32, N>, LineEnd)> {
         let settle = self.settle_time(cx);
         let m = &mut self.line;
         m.t.advance(h * m.warp);
@@ -419,6 +464,7 @@ impl<const N: usize> Motion<N> {
         };
         let track = ep.norm();
         self.tracking = Some(track);
+        let mut end = LineEnd::Running;
         if track > cx.model.config().tracking_limit {
             self.fault_with_ramp(cx, Fault::TrackingError { joint: u8::MAX });
         } else if ended && (reached || settled_out) {
@@ -427,19 +473,13 @@ impl<const N: usize> Motion<N> {
             } else {
                 MoveStatus::Stalled
             };
-            if sol.velocity.amax() > STOPPED {
-                // Still moving (the feedback on the last of the pose error): a hold at
-                // the measured position would demand zero at once, clipped at a_max
-                // (99x the jerk limit, measured). Ramp down into hold; a new move may
-                // start meanwhile.
-                self.begin_stop(cx, AfterStop::Settle, status);
-            } else {
-                self.finish_move(cx, status);
-                self.hold_here(cx);
-            }
+            end = LineEnd::Ended {
+                status,
+                moving: sol.velocity.amax() > STOPPED,
+            };
         } else if blocked {
-            self.begin_stop(cx, AfterStop::Hold, MoveStatus::Blocked);
+            end = LineEnd::Blocked;
         }
-        Some(sol.velocity)
+        Some((sol.velocity, end))
     }
 }

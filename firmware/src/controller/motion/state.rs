@@ -20,6 +20,9 @@ pub(super) enum AfterStop {
     Hold,
     Fault(Fault),
     Line(PendingLine),
+    /// A program whose first segment is a line, waiting for the arm to stop
+    /// ([`super::program`]).
+    Program,
     /// A move ended within its tolerance with the command still moving (the feedback
     /// on the last of a line's pose error): the ramp down into hold. Reported as hold,
     /// and a new move may start from it (planned from the state it ramps through).
@@ -51,6 +54,16 @@ pub(super) enum State<const N: usize> {
         t: MoveTime<f32>,
         target: Joints<f32, N>,
     },
+    /// Running a program's joint segment on the controller's joint trajectory (as a
+    /// joint move; the program's queue is kept outside the state).
+    Program {
+        /// The time into the segment's trajectory.
+        t: MoveTime<f32>,
+        /// The segment's end point.
+        target: Joints<f32, N>,
+    },
+    /// Running a program's line segment on the controller's straight line.
+    ProgramLine,
     Jog {
         twist: Twist<f32>,
         frame: ReferenceFrame,
@@ -91,6 +104,7 @@ impl<const N: usize> State<N> {
             Self::JointMove { .. } => Mode::JointMove,
             Self::LineMove => Mode::PoseMove,
             Self::Stream { .. } => Mode::Streaming,
+            Self::Program { .. } | Self::ProgramLine => Mode::Program,
             Self::Jog { ending: true, .. } => Mode::Stopping,
             Self::Jog { .. } => Mode::Jog,
             Self::Stopping {
@@ -111,6 +125,8 @@ impl<const N: usize> State<N> {
                 | Self::Jog { .. }
                 | Self::Homing
                 | Self::Stream { .. }
+                | Self::Program { .. }
+                | Self::ProgramLine
         )
     }
 

@@ -201,6 +201,7 @@ impl<const N: usize> Motion<N> {
                 AfterStop::Hold | AfterStop::Settle => self.hold_here(cx),
                 AfterStop::Fault(f) => self.enter_fault(cx, f),
                 AfterStop::Line(p) => self.start_pending_line(cx, &p),
+                AfterStop::Program => self.start_pending_program(cx),
             }
             self.reset_reference(cx.q);
             if matches!(self.state, State::Faulted { .. }) {
