@@ -35,6 +35,7 @@ mod r#move;
 mod plan;
 mod ports;
 mod record;
+mod run;
 mod serve;
 mod sim;
 mod state;
@@ -112,6 +113,12 @@ enum Command {
         after_help = "Examples:\n  chasles stream targets.csv --port /dev/ttyACM0\n  policy | chasles stream --rate 30 --port /dev/ttyACM0"
     )]
     Stream(stream::StreamArgs),
+    /// Run a waypoint program (TOML) on the device: segments back to back, blended
+    /// through via points, each segment's end reported.
+    #[command(
+        after_help = "Example:\n  chasles run pick.toml --port /dev/ttyACM0\n\nThe file:\n  speed = 0.8        # defaults for every waypoint: fraction of the limits,\n  blend = 0.05       # and blend tolerance (rad, joint-space max-norm; 0 = stop)\n  [[waypoint]]\n  joints = [0, -1.2, 1.4, -0.3, 1.1, 0.4]     # or { q1 = 0, q2 = -1.2, ... }\n  [[waypoint]]\n  pose = { xyz = [0.4, 0.1, 0.3], rpy = [3.14, 0, 0] }   # or quat = [w, x, y, z]\n  line = true        # a straight line (starts and ends at rest); false: a joint move to its IK solution\n  tolerance = [0.001, 0.01]\n  speed = 0.5\n\n`urdf`, `base` and `tip` at the top name the joints as the URDF does. At most 16 waypoints. `chasles plan program` plans the same file offline."
+    )]
+    Run(run::RunArgs),
     /// A leader arm's joints drive a follower arm, streamed.
     #[command(
         after_help = "Example:\n  chasles teleop --leader /dev/ttyACM0 --follower /dev/ttyACM1 --rate 50"
@@ -347,6 +354,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> Result<()> {
         Command::Move(args) => r#move::run(&args),
         Command::Jog(args) => jog::run(&args),
         Command::Stream(args) => stream::run(&args),
+        Command::Run(args) => run::run(&args),
         Command::Teleop(args) => teleop::run(&args),
         Command::Stop(args) => stop::run(&args),
         Command::Estop(args) => estop::run(&args),

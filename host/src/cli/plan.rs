@@ -39,6 +39,41 @@ enum PlanCommand {
         after_help = "Example:\n  chasles plan pose --urdf ur5.urdf --base base_link --tip tool0 --from 0,-1.57,1.57,0,1.57,0 --xyz 0.4,0.1,0.3 --rpy 3.14,0,0"
     )]
     Pose(PoseArgs),
+    /// A waypoint program (the `chasles run` file) planned as the device runs it,
+    /// against an ideal arm: its time with the blends and stop-and-go.
+    #[command(
+        after_help = "Example:\n  chasles plan program pick.toml --urdf ur5.urdf --base base_link --tip tool0 --from 0,-1.2,1.4,-0.3,1.1,0.4\n\nThe chain is the file's (`urdf`, `base`, `tip`) unless given here."
+    )]
+    Program(ProgramArgs),
+}
+
+#[derive(Debug, Args)]
+struct ProgramArgs {
+    /// The program (see `chasles run --help`).
+    #[arg(value_name = "PROGRAM.toml")]
+    file: PathBuf,
+    /// URDF file describing the robot (else the program's `urdf`).
+    #[arg(long, value_name = "FILE", requires_all = ["base", "tip"])]
+    urdf: Option<PathBuf>,
+    /// Link whose frame is the base frame of the chain.
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    base: Option<String>,
+    /// Link whose frame is the tool frame of the chain.
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    tip: Option<String>,
+    /// Start joint positions, base to tip (rad or m), comma-separated.
+    #[arg(long, value_name = "Q1,Q2,...", allow_hyphen_values = true)]
+    from: String,
+    /// MoveIt joint_limits.yaml with velocity, acceleration and jerk limits by joint
+    /// name.
+    #[arg(long, value_name = "FILE")]
+    joint_limits: Option<PathBuf>,
+    /// The control period in milliseconds (the device's: 1).
+    #[arg(long, value_name = "MS", default_value_t = 1.0)]
+    period_ms: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -124,7 +159,74 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     match &args.command {
         PlanCommand::Joints(a) => joints(a),
         PlanCommand::Pose(a) => pose(a),
+        PlanCommand::Program(a) => program(a),
     }
+}
+
+/// `chasles plan program`.
+fn program(a: &ProgramArgs) -> Result<()> {
+    check_period(a.period_ms)?;
+    let given = match (&a.urdf, &a.base, &a.tip) {
+        (Some(u), Some(b), Some(t)) => Some(
+            ChainArgs {
+                urdf: u.clone(),
+                base: b.clone(),
+                tip: t.clone(),
+            }
+            .load()?,
+        ),
+        _ => None,
+    };
+    let file = super::run::read_program(&a.file, given.as_ref().map(|g| &g.joint_names[..]))?;
+    let Some(arm) = given.or(file.arm) else {
+        return Err(UsageError::new(
+            "no chain to plan the program on",
+            "give --urdf, --base and --tip, or name them in the program (`urdf`, `base`, `tip`)",
+        )
+        .into());
+    };
+    let from = parse_numbers("from", &a.from, "0,-1.2,1.4,-0.3,1.1,0.4")?;
+    check_joint_count("from", &from, &arm)?;
+    let limits = limits_with_file(&arm, a.joint_limits.as_ref())?;
+    let waypoints = super::run::resolve(&file.steps, &arm, &from)?;
+    let p = offline::plan_program(&arm, &limits, &from, &waypoints, a.period_ms * 1e-3)
+        .map_err(|e| plan_usage(&e, &arm.joint_names))?;
+    let blended = p.segments.iter().filter(|s| s.blended).count();
+    let faster = 100.0 * (1.0 - p.total / p.stop_and_go);
+    if a.json {
+        return emit_json(&json!({
+            "waypoints": waypoints.len(),
+            "blended": blended,
+            "total_seconds": p.total,
+            "stop_and_go_seconds": p.stop_and_go,
+            "faster_percent": faster,
+            "segment_ends": p.segments.iter().enumerate().map(|(k, s)| json!({
+                "segment": k + 1,
+                "blended": s.blended,
+                "t": s.t,
+            })).collect::<Vec<_>>(),
+        }));
+    }
+    let mut out = String::new();
+    for (k, s) in p.segments.iter().enumerate() {
+        out.push_str(&format!(
+            "segment {} {} at {:.3} s\n",
+            k + 1,
+            if s.blended {
+                "blended into the next"
+            } else {
+                "reached"
+            },
+            s.t
+        ));
+    }
+    out.push_str(&format!(
+        "program: {} waypoints, {blended} blended: {:.3} s; stop-and-go {:.3} s ({faster:.1} % faster)\n",
+        waypoints.len(),
+        p.total,
+        p.stop_and_go
+    ));
+    emit(&out)
 }
 
 fn check_period(period_ms: f64) -> Result<(), UsageError> {

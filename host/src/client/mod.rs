@@ -52,6 +52,7 @@ pub mod channel;
 mod commissioning;
 pub mod error;
 pub mod model;
+mod program;
 mod requests;
 mod session;
 mod stream;
@@ -68,6 +69,7 @@ pub use broker_channel::BrokerChannel;
 pub use channel::{list_ports, Channel, DeviceChannel, PortInfo, SerialChannel, DEFAULT_BAUD};
 pub use error::{ClientError, Millis};
 pub use model::{chain_from_model, model_difference, model_from_chain};
+pub use program::{ProgramProgress, ProgramReport, SegmentReport, UploadedProgram};
 pub use requests::{PlannedMove, PoseMove, PosePath};
 pub use stream::Updates;
 pub use streaming::{

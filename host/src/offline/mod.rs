@@ -22,6 +22,7 @@ pub mod fk;
 pub mod ik;
 pub mod line;
 pub mod plan;
+pub mod program;
 
 pub use crate::any_chain::ik_family;
 pub use dynamics::{dynamics, DynamicsInput, DynamicsReport, DynamicsRequestError};
@@ -31,6 +32,7 @@ pub use ik::{
 };
 pub use line::{plan_line, LinePlan, LinePoint};
 pub use plan::{plan_joints, JointPlan, PlanError, PlanSample, Sampling, MAX_SAMPLES};
+pub use program::{plan_program, ProgramPlan, SegmentEnd, Waypoint, WaypointGoal};
 
 /// The value of the `twist_order` key: twists and Jacobian rows are `(v, ω)`.
 pub const TWIST_ORDER: &str = "v_w";
