@@ -140,7 +140,9 @@ fn run_for<const N: usize>(
 ) -> Result<(f64, Vec<SegmentEnd>), PlanError> {
     let mut state: [AxisState<f64>; N] =
         core::array::from_fn(|i| AxisState::at_rest(from.get(i).copied().unwrap_or(0.0)));
-    let mut t_total = 0.0;
+    // Time so far: the joint segments' periods and the lines' durations (counted, not
+    // summed period by period: no rounding drift).
+    let mut lines = 0.0;
     let mut ends = Vec::with_capacity(waypoints.len());
     let mut i = 0;
     // The running joint segment: its trajectory, target and time.
@@ -157,13 +159,13 @@ fn run_for<const N: usize>(
                     period,
                 };
                 let line = plan_line(arm, limits, &q, pose, &sampling)?;
-                t_total += line.joints.duration;
+                lines += line.joints.duration;
                 let end = line.joints.samples.last().map_or(q, |s| s.q.clone());
                 state = core::array::from_fn(|j| {
                     AxisState::at_rest(end.get(j).copied().unwrap_or(0.0))
                 });
                 ends.push(SegmentEnd {
-                    t: t_total,
+                    t: at(ticks, period, lines),
                     blended: false,
                 });
                 i += 1;
@@ -178,12 +180,11 @@ fn run_for<const N: usize>(
                 ticks += 1;
                 if ticks > MAX_TICKS {
                     return Err(PlanError::TooManySamples {
-                        duration: t_total,
+                        duration: at(ticks, period, lines),
                         period,
                     });
                 }
                 t.advance(period);
-                t_total += period;
                 state = traj.sample(t).map(|s| s.state());
                 let next = waypoints.get(i + 1);
                 let far = state
@@ -206,7 +207,7 @@ fn run_for<const N: usize>(
                         JointTrajectory::plan(&start, &ngoal, &axis_limits::<N>(limits, n.speed))
                     {
                         ends.push(SegmentEnd {
-                            t: t_total,
+                            t: at(ticks, period, lines),
                             blended: true,
                         });
                         i += 1;
@@ -218,7 +219,7 @@ fn run_for<const N: usize>(
                 if t.seconds() >= traj.duration() {
                     state = goal.map(AxisState::at_rest);
                     ends.push(SegmentEnd {
-                        t: t_total,
+                        t: at(ticks, period, lines),
                         blended: false,
                     });
                     i += 1;
@@ -228,7 +229,13 @@ fn run_for<const N: usize>(
             }
         }
     }
-    Ok((t_total, ends))
+    Ok((at(ticks, period, lines), ends))
+}
+
+/// The time after `ticks` periods of joint segments and `lines` seconds of lines.
+#[allow(clippy::cast_precision_loss)]
+fn at(ticks: usize, period: f64, lines: f64) -> f64 {
+    ticks as f64 * period + lines
 }
 
 #[cfg(test)]
