@@ -5,11 +5,14 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use chasles_host::client::{
-    flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, Update,
+    flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, Update, WaitOptions,
 };
 use chasles_host::motion::{self, MoveOptions, Target};
 use chasles_host::text::{self, JointNames};
-use chasles_wire::{Fault, ReferenceFrame, Telemetry, Tolerance, WireInertia, WirePose};
+use chasles_wire::{
+    Fault, MotionScale, MoveStatus, ProgramSegment, ReferenceFrame, SegmentTarget, Telemetry,
+    Tolerance, WireInertia, WirePose, MAX_BLEND, PROGRAM_CAPACITY,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -550,6 +553,108 @@ impl Device {
         d.set_item("sent", r.sent)?;
         d.set_item("clamped", r.clamped)?;
         d.set_item("worst_late", r.worst_late.as_secs_f64())?;
+        Ok(d)
+    }
+
+    /// Runs a waypoint program on the device: row `k` of `waypoints` (shape `(K, N)`,
+    /// at most 16 rows) is a joint target, reached on a jerk-limited trajectory at
+    /// fraction `speed[k]` of the velocity limits; through a via point with
+    /// `blend[k] > 0` (rad, joint-space max-norm) the next segment starts before the
+    /// arm gets there, so it passes within `blend[k]` without stopping (0: stop
+    /// there). `speed` and `blend` are one number for every waypoint or one per row.
+    /// Waits for the end (stopping it after `timeout` seconds). Returns a dict with
+    /// `move_id`, `status`, `reached`, `total` (s), and `segments`: per segment end
+    /// `(segment, blended, t)` with `t` in seconds from the start.
+    #[pyo3(signature = (waypoints, speed=None, blend=None, timeout=60.0))]
+    fn run_program<'py>(
+        &self,
+        py: Python<'py>,
+        waypoints: &Bound<'_, PyAny>,
+        speed: Option<&Bound<'_, PyAny>>,
+        blend: Option<&Bound<'_, PyAny>>,
+        timeout: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let q = floats(waypoints, "waypoints")?;
+        let dof = self.dof(py)?;
+        let rows = q.shape().first().copied().unwrap_or(0);
+        if q.shape() != [rows, dof] || rows == 0 || rows > PROGRAM_CAPACITY {
+            return Err(Fail::input(format!(
+                "waypoints has shape {}; give shape (K, {dof}) with 1 <= K <= {PROGRAM_CAPACITY}",
+                shape_text(q.shape())
+            ))
+            .into());
+        }
+        check_finite(q.values(), dof, true, "waypoints")?;
+        let per_row = |v: Option<&Bound<'_, PyAny>>, what: &str, default: f64| {
+            let Some(v) = v else {
+                return Ok(vec![default; rows]);
+            };
+            let f = floats(v, what)?;
+            match f.shape() {
+                [] => Ok(vec![f.values()[0]; rows]),
+                [n] if *n == rows => Ok(f.values().to_vec()),
+                other => Err(PyErr::from(Fail::input(format!(
+                    "{what} has shape {}; give one number, or one per waypoint ({rows})",
+                    shape_text(other)
+                )))),
+            }
+        };
+        let speeds = per_row(speed, "speed", 1.0)?;
+        let blends = per_row(blend, "blend", 0.0)?;
+        if let Some(k) = speeds.iter().position(|s| !(*s > 0.0 && *s <= 1.0)) {
+            return Err(Fail::input(format!(
+                "speed[{k}] = {} is not a fraction of the limits; give (0, 1]",
+                speeds[k]
+            ))
+            .into());
+        }
+        if let Some(k) = blends
+            .iter()
+            .position(|b| !(0.0..=f64::from(MAX_BLEND)).contains(b))
+        {
+            return Err(Fail::input(format!(
+                "blend[{k}] = {} is not a blend tolerance; give 0 (stop) to {MAX_BLEND} rad",
+                blends[k]
+            ))
+            .into());
+        }
+        if !(timeout.is_finite() && timeout > 0.0) {
+            return Err(Fail::input(format!(
+                "timeout {timeout} is not a duration; give a number of seconds, e.g. timeout=60"
+            ))
+            .into());
+        }
+        #[allow(clippy::cast_possible_truncation)]
+        let segments: Vec<ProgramSegment> = q
+            .values()
+            .chunks(dof)
+            .zip(speeds.iter().zip(&blends))
+            .map(|(row, (s, b))| ProgramSegment {
+                target: SegmentTarget::Joints(row.iter().map(|x| *x as f32).collect()),
+                scale: MotionScale {
+                    speed: *s as f32,
+                    accel: 1.0,
+                },
+                blend: *b as f32,
+            })
+            .collect();
+        let r = self.with(py, |c| {
+            let uploaded = c.upload_program(&segments)?;
+            let mut opts = WaitOptions::default();
+            opts.timeout = Duration::from_secs_f64(timeout);
+            c.run_program(&uploaded, &opts, |_| {})
+        })?;
+        let d = PyDict::new(py);
+        d.set_item("move_id", r.move_id)?;
+        d.set_item("status", text::move_status(r.status))?;
+        d.set_item("reached", r.status == MoveStatus::Reached)?;
+        d.set_item("total", r.total.as_secs_f64())?;
+        let ends: Vec<(u8, bool, f64)> = r
+            .segments
+            .iter()
+            .map(|s| (s.segment, s.blended, s.at.as_secs_f64()))
+            .collect();
+        d.set_item("segments", ends)?;
         Ok(d)
     }
 

@@ -56,6 +56,32 @@ def test_stream_joints_follows_a_30_hz_path_and_stops(dev):
         dev.stream_joints(times[::-1].copy(), path)
 
 
+def test_run_program_blends_through_its_via_points(dev):
+    q0 = dev.state().positions
+    offsets = np.array(
+        [
+            [0.5, -0.3, 0.4, 0.3, 0.4, 0.5],
+            [0.9, 0.1, -0.2, 0.6, -0.3, 0.2],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ]
+    )
+    wps = q0 + offsets
+    blended = dev.run_program(wps, speed=0.8, blend=[0.08, 0.1, 0.0])
+    assert blended["reached"] and blended["status"] == "reached", blended
+    assert [(s, b) for s, b, _ in blended["segments"]] == [(0, True), (1, True), (2, False)]
+    np.testing.assert_allclose(dev.state().positions, q0, atol=2e-3)
+    # The same program stop-and-go takes longer.
+    stops = dev.run_program(wps, speed=0.8)
+    assert [b for _, b, _ in stops["segments"]] == [False, False, False]
+    assert blended["total"] < stops["total"], (blended["total"], stops["total"])
+    with pytest.raises(chasles.InputError, match="shape"):
+        dev.run_program(wps[:, :5])
+    with pytest.raises(chasles.InputError, match="blend"):
+        dev.run_program(wps, blend=2.0)
+    with pytest.raises(chasles.InputError, match="speed"):
+        dev.run_program(wps, speed=[1.0, 0.5])
+
+
 def test_jog_moves_the_tool(dev):
     before = dev.state().tool[:3, 3]
     r = dev.jog([0.02, 0, 0, 0, 0, 0], duration=0.5)
