@@ -444,23 +444,38 @@ fn line_segment(q: [f32; 6], blend: f32) -> ProgramSegment {
 }
 
 #[test]
-fn lines_start_at_rest_and_the_via_point_before_a_line_is_a_stop() {
+fn lines_start_at_rest_and_blend_out_of_their_end_into_a_joint_segment() {
     let mut arm = ur5_arm();
     let a = near_ready([0.3, -0.2, 0.2, 0.1, 0.2, 0.1]);
     let b = near_ready([0.3, -0.25, 0.3, 0.1, 0.2, 0.1]);
     let c = near_ready([0.2, -0.3, 0.3, 0.2, 0.1, 0.1]);
     let d = near_ready([-0.2, 0.0, 0.1, 0.0, 0.0, 0.0]);
-    // A blend asked for before a line and at a line's end: both are stops.
+    // A blend asked for before a line is a stop (the line starts at rest); a line's
+    // end blends into the joint segment after it within 5 mm of the tool's origin.
     let segs = [
         joint_segment(&a, 1.0, 0.1),
-        line_segment(b, 0.05),
-        line_segment(c, 0.05),
+        line_segment(b, 0.005),
+        line_segment(c, 0.005),
         joint_segment(&d, 1.0, 0.0),
     ];
     let r = run(&mut arm, &segs, 30.0);
     assert_eq!(r.status, MoveStatus::Reached);
     let ends: Vec<_> = r.ends.iter().map(|(_, s, b)| (*s, *b)).collect();
-    assert_eq!(ends, [(0, false), (1, false), (2, false), (3, false)]);
+    assert_eq!(ends, [(0, false), (1, false), (2, true), (3, false)]);
+    // Where the line blended, the tool was within 5 mm of the line's end and moving.
+    let chain = model::ur5().unwrap();
+    let (row, _, _) = r.ends[2];
+    let end = chain.fk(&c.into()).translation;
+    let closest = r.q[r.ends[1].0..=row]
+        .iter()
+        .map(|q| (chain.fk(&(*q).into()).translation - end).norm())
+        .fold(f32::INFINITY, f32::min);
+    assert!(closest <= 0.005, "{closest} m from the line's end");
+    let speed = r.rows[row].iter().fold(0f32, |m, v| m.max(v.abs()));
+    assert!(
+        speed > 1e-2,
+        "the arm stopped at the blended line end: {speed}"
+    );
     // At rest where each line starts (the arm within the joint tolerance of a, at
     // the end of the first line's ramp).
     for (row, seg, _) in &r.ends[..2] {

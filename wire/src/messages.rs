@@ -489,7 +489,8 @@ pub enum SegmentTarget {
     /// position limits).
     Joints(JointVec),
     /// A straight line of the tool to `target` ([`Command::MoveLine`]), done inside
-    /// `tolerance`. A line starts at rest: the via point before it is a stop.
+    /// `tolerance` (or blended into a joint segment after it). A line starts at rest:
+    /// the via point before it is a stop.
     Line {
         /// `g_d`, tool to base.
         target: WirePose,
@@ -507,11 +508,11 @@ pub struct ProgramSegment {
     /// Fractions of the limits (as [`Command::MoveJointsScaled`] / [`Command::MoveLine`]).
     pub scale: MotionScale,
     /// The blend tolerance at its end point: `0` stops there; `r > 0` starts the next
-    /// segment (re-planned from the moving commanded state) once the commanded
-    /// position is within `r` of the end point — the joint-space max-norm (rad or m)
-    /// for a joint segment followed by a joint segment. The end point of the last
-    /// segment, of a line, and of a segment followed by a line is a stop whatever
-    /// `blend` says.
+    /// segment, when it is a joint segment (re-planned from the moving commanded
+    /// state), once the arm is within `r` of the end point: the commanded position in
+    /// the joint-space max-norm (rad or m) after a joint segment, the tool's origin (m)
+    /// after a line. The end point of the last segment and of a segment followed by a
+    /// line (which starts at rest) is a stop whatever `blend` says.
     pub blend: f32,
 }
 

@@ -7,8 +7,10 @@
 //! (`JOINT_MOVE_HEADROOM`), planned from the commanded state one period on; a via point
 //! with blend tolerance `r > 0` between two joint segments starts the next one once the
 //! commanded position is within `r` of it (joint-space max-norm), checked every
-//! period; a via point with `r = 0`, the one before a line, and a line's end are stops.
-//! A line is the straight line's time scaling ([`plan_line`]) from rest to rest.
+//! period; a via point with `r = 0` and the one before a line are stops. A line is the
+//! straight line's time scaling ([`plan_line`]) from rest; with `r > 0` before a joint
+//! segment it blends into it from the first sample whose tool origin is within `r` (m)
+//! of the line's end, its joints' state there the joint segment's start.
 
 use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, MoveTime};
 use chasles_core::{Chain, JointLimits, Pose};
@@ -159,14 +161,52 @@ fn run_for<const N: usize>(
                     period,
                 };
                 let line = plan_line(arm, limits, &q, pose, &sampling)?;
-                lines += line.joints.duration;
-                let end = line.joints.samples.last().map_or(q, |s| s.q.clone());
+                // Into a joint segment with a blend: from the first sample within the
+                // blend tolerance of the line's end (tool origin), moving.
+                let into_joints = matches!(
+                    waypoints.get(i + 1).map(|n| &n.goal),
+                    Some(WaypointGoal::Joints(_))
+                );
+                let end_xyz = line.points.last().map(|p| p.xyz);
+                let within = |p: &super::LinePoint| {
+                    end_xyz.is_some_and(|e| {
+                        let d: f64 = (0..3).map(|k| (p.xyz[k] - e[k]).powi(2)).sum();
+                        d.sqrt() <= w.blend
+                    })
+                };
+                let blend_at = if w.blend > 0.0 && into_joints {
+                    line.points
+                        .iter()
+                        .position(within)
+                        .and_then(|k| line.joints.samples.get(k))
+                } else {
+                    None
+                };
+                let (sample, blended) = match (blend_at, line.joints.samples.last()) {
+                    (Some(s), _) => (s, true),
+                    (None, Some(s)) => (s, false),
+                    (None, None) => return Err(PlanError::Period),
+                };
+                lines += if blended {
+                    sample.t
+                } else {
+                    line.joints.duration
+                };
                 state = core::array::from_fn(|j| {
-                    AxisState::at_rest(end.get(j).copied().unwrap_or(0.0))
+                    let g = |v: &[f64]| v.get(j).copied().unwrap_or(0.0);
+                    if blended {
+                        AxisState {
+                            position: g(&sample.q),
+                            velocity: g(&sample.qd),
+                            acceleration: g(&sample.qdd),
+                        }
+                    } else {
+                        AxisState::at_rest(g(&sample.q))
+                    }
                 });
                 ends.push(SegmentEnd {
                     t: at(ticks, period, lines),
-                    blended: false,
+                    blended,
                 });
                 i += 1;
             }
@@ -296,6 +336,43 @@ mod tests {
         );
         let end: f64 = p.segments.last().unwrap().t;
         assert!((end - p.total).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_line_blends_into_the_joint_segment_after_it() {
+        let arm = ur5();
+        let limits = arm.chain.limits().to_vec();
+        let home = chasles_core::robots::UR5_READY.map(f64::from);
+        let b: [f64; 6] = core::array::from_fn(|i| home[i] + [0.1, -0.1, 0.15, 0.0, 0.1, 0.0][i]);
+        let pose = chasles_core::robots::ur5::<f64>()
+            .unwrap()
+            .fk(&chasles_core::Joints::from(b));
+        let line = |blend| Waypoint {
+            goal: WaypointGoal::Line(pose),
+            speed: 1.0,
+            blend,
+        };
+        let p = plan_program(
+            &arm,
+            &limits,
+            &home,
+            &[line(0.01), joints(home, 1.0, 0.0)],
+            1e-3,
+        )
+        .unwrap();
+        assert!(p.segments[0].blended && !p.segments[1].blended);
+        assert!(p.total < p.stop_and_go, "{} vs {}", p.total, p.stop_and_go);
+        // Without a blend the line ends at rest.
+        let q = plan_program(
+            &arm,
+            &limits,
+            &home,
+            &[line(0.0), joints(home, 1.0, 0.0)],
+            1e-3,
+        )
+        .unwrap();
+        assert!(!q.segments[0].blended);
+        assert!((q.total - p.stop_and_go).abs() < 1e-9);
     }
 
     #[test]

@@ -94,6 +94,11 @@ impl LineMove {
         self.profile.duration()
     }
 
+    /// The pose the line ends at.
+    pub(super) fn end(&self) -> &Pose<f32> {
+        self.path.end()
+    }
+
     /// The guard withheld part of the command: slow the path's time by as much, and
     /// let it recover slowly otherwise.
     pub(super) fn observe_guard(&mut self, scale: f32, dt: f32) {

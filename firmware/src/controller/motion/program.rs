@@ -14,8 +14,11 @@
 //! stop: the segment ends inside the joint tolerance at rest, as a joint move does.
 //!
 //! A straight line is planned from rest (the line planner cannot start in motion), so
-//! the via point before a line is a stop whatever its blend tolerance; a line ends
-//! inside its tolerance at rest (its profile does), so its own end point is a stop too.
+//! the via point before a line is a stop whatever its blend tolerance. A line's end
+//! point with `r > 0` followed by a joint segment blends the same way, measured as the
+//! distance of the tool's origin from the line's end (m): the joint segment is planned
+//! from the moving commanded state once the tool is within `r`; otherwise a line ends
+//! inside its tolerance at rest.
 //!
 //! The program is named: [`Command::ProgramClear`](chasles_wire::Command::ProgramClear)
 //! opens a new one and answers its name, and appending to or running a program needs
@@ -336,8 +339,40 @@ impl<const N: usize> Motion<N> {
         desired
     }
 
-    /// One tick of a line segment: the line's tick; at its end the next segment starts
-    /// (or the program ends as a line move does).
+    /// A line blends into the joint segment after it when the line's blend tolerance
+    /// is positive and the tool's origin is within it of the line's end (the tool at
+    /// the measured joints): the joint segment is planned from the moving commanded
+    /// state, as a joint move that preempts a line. The joint target it starts, when
+    /// it did.
+    fn try_blend_line(&mut self, cx: &mut Ctx<'_, N>) -> Option<Joints<f32, N>> {
+        let i = self.program.running;
+        let cur = self.program.segments.get(i)?;
+        let next = self.program.segments.get(i + 1)?;
+        let Goal::Joints(next_target) = next.goal else {
+            return None;
+        };
+        if cur.blend <= 0.0 {
+            return None;
+        }
+        let tool = cx.model.chain().fk(cx.q);
+        if (tool.translation - self.line.end().translation).norm() > cur.blend {
+            return None;
+        }
+        let scale = next.scale;
+        let (traj, t) = self.plan_joints(cx, &next_target, &scale).ok()?;
+        self.segment_finished(cx, true);
+        self.traj = traj;
+        self.program.running = i + 1;
+        self.state = State::Program {
+            t,
+            target: next_target,
+        };
+        Some(next_target)
+    }
+
+    /// One tick of a line segment: the blend into the next segment when it is due,
+    /// else the line's tick; at its end the next segment starts (or the program ends
+    /// as a line move does).
     #[inline(never)]
     pub(super) fn program_line_step(
         &mut self,
@@ -345,6 +380,9 @@ impl<const N: usize> Motion<N> {
         h: f32,
         dt: f32,
     ) -> Option<Joints<f32, N>> {
+        if let Some(target) = self.try_blend_line(cx) {
+            return Some(self.program_step(cx, target, h));
+        }
         let (v, end) = self.line_tick(cx, h, dt)?;
         match end {
             LineEnd::Running => {}
