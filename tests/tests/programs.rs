@@ -2,7 +2,8 @@
 //! library on the simulator (and the QEMU image), recorded at 1 kHz, within the
 //! velocity, acceleration and jerk limits on every tick, through every via point
 //! within its blend tolerance without stopping there; and `chasles run` /
-//! `chasles plan program` from a TOML file.
+//! `chasles plan program` from a TOML file (joints, by name, lines blended out of their
+//! end), the device's time against the planned one.
 
 use chasles_host::client::{Client, ProgramProgress, Seen, Update, WaitOptions};
 use chasles_host::emulator::Emulator;
@@ -230,6 +231,57 @@ fn chasles_run_and_plan_program_from_a_toml_file() {
     );
     assert!(text_out.contains("segment 5 reached"), "{text_out}");
     assert!(text_out.contains("5 segments, 4 blended"), "{text_out}");
+    // Lines: the via point before a line is a stop; the line's end blends (2 cm of
+    // the tool's origin) into the joint move to a pose's IK solution after it, which
+    // blends into the last waypoint. The sim starts at the UR5's ready pose, whose tool
+    // orientation these poses keep.
+    let lines = dir.join("lines.toml");
+    std::fs::write(
+        &lines,
+        "speed = 0.8\nblend = 0.02\n\
+         [[waypoint]]\njoints = [0.3, -1.4, 1.6, -0.1, 1.3, 0.6]\n\
+         [[waypoint]]\npose = { xyz = [-0.55, -0.1, 0.35], rpy = [1.4758, -0.3531, -1.0650] }\nspeed = 0.5\n\
+         [[waypoint]]\npose = { xyz = [-0.6, -0.2, 0.3], rpy = [1.4758, -0.3531, -1.0650] }\nline = false\n\
+         [[waypoint]]\njoints = [0, -1.2, 1.4, -0.3, 1.1, 0.4]\nblend = 0\n",
+    )
+    .unwrap();
+    let out = Chasles::on(port, &["run", lines.to_str().unwrap(), "--json"])
+        .run()
+        .json();
+    assert_eq!(out["status"], "Reached", "{out}");
+    let blended: Vec<bool> = out["segment_ends"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["blended"].as_bool().unwrap())
+        .collect();
+    assert_eq!(blended, [false, true, true, false], "{out}");
+    let run_s = out["total_seconds"].as_f64().unwrap();
+    let plan = Chasles::new([
+        "plan",
+        "program",
+        lines.to_str().unwrap(),
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--base",
+        "base_link",
+        "--tip",
+        "tool0",
+        "--from=0,-1.2,1.4,-0.3,1.1,0.4",
+        "--json",
+    ])
+    .run()
+    .json();
+    let total = plan["total_seconds"].as_f64().unwrap();
+    eprintln!("lines: run {run_s:.3} s; planned {total:.3} s");
+    assert!(
+        total < plan["stop_and_go_seconds"].as_f64().unwrap(),
+        "{plan}"
+    );
+    assert!(
+        (run_s - total).abs() < 0.1 * total + 0.2,
+        "ran {run_s} s, planned {total} s"
+    );
     // A bad file is a usage error naming the waypoint; nothing runs.
     std::fs::write(&file, "[[waypoint]]\njoints = [0, 0]\n").unwrap();
     Chasles::on(port, &["run", file.to_str().unwrap()])
