@@ -676,3 +676,96 @@ fn stop_estop_and_the_watchdog_end_a_program_as_they_end_a_move() {
             status: MoveStatus::Aborted
         }));
 }
+
+#[test]
+fn a_program_that_starts_with_a_line_stops_a_moving_arm_first() {
+    let mut arm = ur5_arm();
+    let far = near_ready([0.6, -0.3, 0.4, 0.3, 0.4, 0.5]);
+    let moving = arm.upload(&[joint_segment(&far, 1.0, 0.0)]);
+    let Ok(Reply::ProgramStarted { move_id: first, .. }) =
+        arm.request(Command::ProgramRun { program: moving })
+    else {
+        panic!()
+    };
+    for _ in 0..200 {
+        arm.step();
+    }
+    assert!(arm.ctl.commanded().iter().any(|v| v.abs() > 0.1), "moving");
+    // Uploads wait for the running program; a stop ends it, then the new one uploads.
+    assert_eq!(arm.request(Command::Stop), Ok(Reply::Done));
+    let mut k = 0;
+    while arm.ctl.mode() != Mode::Hold {
+        arm.step();
+        k += 1;
+        assert!(k < 3000);
+    }
+    let line_first = arm.upload(&[
+        line_segment(near_ready([0.3, -0.2, 0.2, 0.1, 0.2, 0.1]), 0.0),
+        joint_segment(&model::READY, 1.0, 0.0),
+    ]);
+    // The first program's name no longer runs (one program on the device).
+    assert_eq!(
+        arm.request(Command::ProgramRun { program: moving }),
+        Err(Refusal::ProgramMismatch {
+            current: line_first
+        })
+    );
+    // Moving again (a joint move), then the line-first program: a ramped stop, then
+    // the line.
+    assert!(matches!(
+        arm.request(Command::MoveJointsScaled {
+            target: JointVec::from_slice(&near_ready([-0.5, 0.2, -0.3, -0.2, -0.3, -0.4])).unwrap(),
+            scale: MotionScale::FULL,
+        }),
+        Ok(Reply::MovePlanned { .. })
+    ));
+    for _ in 0..200 {
+        arm.step();
+    }
+    let mut rows = vec![arm.ctl.commanded()];
+    let Ok(Reply::ProgramStarted { move_id, .. }) = arm.request(Command::ProgramRun {
+        program: line_first,
+    }) else {
+        panic!()
+    };
+    rows.push(arm.ctl.commanded());
+    assert_eq!(arm.ctl.mode(), Mode::Stopping);
+    assert!(arm.ctl.telemetry().program.is_some());
+    let mut status = None;
+    let mut k = 0;
+    while status.is_none() {
+        if k % 100 == 0 {
+            arm.send(Command::Heartbeat);
+        }
+        arm.step();
+        rows.push(arm.ctl.commanded());
+        status = arm.events.iter().find_map(|(_, e)| match e {
+            Event::MoveFinished { move_id: m, status } if *m == move_id => Some(*status),
+            _ => None,
+        });
+        k += 1;
+        assert!(k < 20_000, "the program ended");
+    }
+    assert_eq!(status, Some(MoveStatus::Reached));
+    assert!(arm.events.iter().any(|(_, e)| *e
+        == Event::MoveFinished {
+            move_id: first,
+            status: MoveStatus::Stopped
+        }));
+    // The line started from rest: its segment ended at rest, then the joint segment.
+    let ends: Vec<_> = arm
+        .events
+        .iter()
+        .filter_map(|(_, e)| match e {
+            Event::SegmentFinished {
+                move_id: m,
+                segment,
+                blended,
+            } if *m == move_id => Some((*segment, *blended)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(ends, [(0, false), (1, false)]);
+    let ratios = worst_ratios(arm.ctl.chain().limits(), &rows);
+    assert!(ratios.iter().all(|x| *x <= 1.01), "{ratios:?}");
+}
