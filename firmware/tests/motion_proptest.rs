@@ -166,6 +166,89 @@ impl Watch {
     }
 }
 
+/// Runs `steps`, checking every tick.
+fn run_steps(steps: Vec<Step>) -> Result<(), TestCaseError> {
+    let mut r = Rig::new();
+    let mut w = Watch::new(&r);
+    for s in steps {
+        match s {
+            Step::Send(c) => {
+                r.send(c);
+                r.step();
+                w.tick(&r)?;
+            }
+            Step::Narrow(f, s) => {
+                let Reply::Model(mut m) = r.ok(Command::GetModel) else {
+                    panic!("no model")
+                };
+                w.tick(&r)?;
+                let q = r.plant.positions();
+                for ((l, fi), qi) in m.limits.iter_mut().zip(f).zip(q) {
+                    l.lower += fi * (qi - l.lower).max(0.0);
+                    l.upper -= fi * (l.upper - qi).max(0.0);
+                    l.velocity *= s;
+                    l.acceleration *= s;
+                    l.jerk *= s;
+                }
+                let before = *r.ctl.chain().limits();
+                r.send(Command::SetModel(m));
+                r.step();
+                w.tick(&r)?;
+                let lim = *r.ctl.chain().limits();
+                let q = r.plant.positions();
+                let v = r.ctl.commanded();
+                // Where the arm is, and its braking distance when it still moves (a
+                // model is taken only at rest: a refused upload leaves a move, or
+                // the stop after a stall, running under the old limits, whose
+                // allowance stays).
+                let taken = lim != before;
+                for i in 0..DOF {
+                    let (sp, l) = (v[i].abs(), lim[i]);
+                    let brake = sp * (sp / l.acceleration + 2.0 * l.acceleration / l.jerk);
+                    let lo = if v[i] < 0.0 { q[i] - brake } else { q[i] };
+                    let hi = if v[i] > 0.0 { q[i] + brake } else { q[i] };
+                    let mut a = (l.lower.min(lo), l.upper.max(hi));
+                    if !taken {
+                        a = (a.0.min(w.allowed[i].0), a.1.max(w.allowed[i].1));
+                    }
+                    w.allowed[i] = a;
+                }
+            }
+            Step::Stall(k) => {
+                for _ in 0..k {
+                    r.plant.advance();
+                    r.now += 1;
+                }
+                // Where the held command took the arm meanwhile is not the
+                // controller's doing, nor the braking distance from there.
+                let q = r.plant.positions();
+                let v = r.ctl.commanded();
+                let lim = *r.ctl.chain().limits();
+                for i in 0..DOF {
+                    let (s, l) = (v[i].abs(), lim[i]);
+                    let brake = s * (s / l.acceleration + 2.0 * l.acceleration / l.jerk);
+                    let a = &mut w.allowed[i];
+                    let lo = if v[i] < 0.0 { q[i] - brake } else { q[i] };
+                    let hi = if v[i] > 0.0 { q[i] + brake } else { q[i] };
+                    *a = (a.0.min(lo), a.1.max(hi));
+                }
+                r.step();
+                w.tick(&r)?;
+            }
+            Step::Run(k) => {
+                for t in 0..k {
+                    if t % 100 == 0 {
+                        r.send(Command::Heartbeat);
+                    }
+                    r.step();
+                    w.tick(&r)?;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -173,83 +256,60 @@ proptest! {
     fn random_streams_keep_every_tick_within_the_limits(
         steps in proptest::collection::vec(step(), 1..30),
     ) {
-        let mut r = Rig::new();
-        let mut w = Watch::new(&r);
-        for s in steps {
-            match s {
-                Step::Send(c) => {
-                    r.send(c);
-                    r.step();
-                    w.tick(&r)?;
-                }
-                Step::Narrow(f, s) => {
-                    let Reply::Model(mut m) = r.ok(Command::GetModel) else {
-                        panic!("no model")
-                    };
-                    w.tick(&r)?;
-                    let q = r.plant.positions();
-                    for ((l, fi), qi) in m.limits.iter_mut().zip(f).zip(q) {
-                        l.lower += fi * (qi - l.lower).max(0.0);
-                        l.upper -= fi * (l.upper - qi).max(0.0);
-                        l.velocity *= s;
-                        l.acceleration *= s;
-                        l.jerk *= s;
-                    }
-                    let before = *r.ctl.chain().limits();
-                    r.send(Command::SetModel(m));
-                    r.step();
-                    w.tick(&r)?;
-                    let lim = *r.ctl.chain().limits();
-                    let q = r.plant.positions();
-                    let v = r.ctl.commanded();
-                    // Where the arm is, and its braking distance when it still moves (a
-                    // model is taken only at rest: a refused upload leaves a move, or
-                    // the stop after a stall, running under the old limits, whose
-                    // allowance stays).
-                    let taken = lim != before;
-                    for i in 0..DOF {
-                        let (sp, l) = (v[i].abs(), lim[i]);
-                        let brake = sp * (sp / l.acceleration + 2.0 * l.acceleration / l.jerk);
-                        let lo = if v[i] < 0.0 { q[i] - brake } else { q[i] };
-                        let hi = if v[i] > 0.0 { q[i] + brake } else { q[i] };
-                        let mut a = (l.lower.min(lo), l.upper.max(hi));
-                        if !taken {
-                            a = (a.0.min(w.allowed[i].0), a.1.max(w.allowed[i].1));
-                        }
-                        w.allowed[i] = a;
-                    }
-                }
-                Step::Stall(k) => {
-                    for _ in 0..k {
-                        r.plant.advance();
-                        r.now += 1;
-                    }
-                    // Where the held command took the arm meanwhile is not the
-                    // controller's doing, nor the braking distance from there.
-                    let q = r.plant.positions();
-                    let v = r.ctl.commanded();
-                    let lim = *r.ctl.chain().limits();
-                    for i in 0..DOF {
-                        let (s, l) = (v[i].abs(), lim[i]);
-                        let brake = s * (s / l.acceleration + 2.0 * l.acceleration / l.jerk);
-                        let a = &mut w.allowed[i];
-                        let lo = if v[i] < 0.0 { q[i] - brake } else { q[i] };
-                        let hi = if v[i] > 0.0 { q[i] + brake } else { q[i] };
-                        *a = (a.0.min(lo), a.1.max(hi));
-                    }
-                    r.step();
-                    w.tick(&r)?;
-                }
-                Step::Run(k) => {
-                    for t in 0..k {
-                        if t % 100 == 0 {
-                            r.send(Command::Heartbeat);
-                        }
-                        r.step();
-                        w.tick(&r)?;
-                    }
-                }
-            }
-        }
+        run_steps(steps)?;
     }
+}
+
+/// A joint move re-sent after a missed-tick stall, whose feedback then took the
+/// command into the velocity limit at 1.2 rad/s²: the clamp cut the acceleration in
+/// one tick (a jerk of 220 rad/s³, twice the limit). The approach to the limit is now
+/// jerk-limited.
+#[test]
+fn the_command_meets_the_velocity_limit_within_the_jerk_limit() {
+    let pose = WirePose {
+        rotation: [
+            [0.454_579_3, -0.083_803_535, -0.886_755_17],
+            [-0.820_856_33, 0.347_052_7, -0.453_595_94],
+            [0.345_763_7, 0.934_093_95, 0.088_972_31],
+        ],
+        translation: [-0.587_874_5, -0.146_480_95, 0.320_492_86],
+    };
+    let ready = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
+    let steps = vec![
+        Step::Send(Command::MoveJoints {
+            target: JointVec::from_slice(&[
+                0.0,
+                0.961_766_24,
+                0.139_712_77,
+                -0.426_079_2,
+                0.205_907_58,
+                0.0,
+            ])
+            .unwrap(),
+        }),
+        Step::Run(413),
+        Step::Run(565),
+        Step::Send(Command::MoveLine {
+            target: pose,
+            tolerance: Tolerance {
+                position: 0.001,
+                orientation: 0.005,
+            },
+            scale: MotionScale {
+                speed: 0.239_661_25,
+                accel: 0.239_661_25,
+            },
+        }),
+        Step::Run(456),
+        Step::Send(Command::MoveJoints {
+            target: JointVec::from_slice(&ready).unwrap(),
+        }),
+        Step::Stall(4),
+        Step::Send(Command::MoveJoints {
+            target: JointVec::from_slice(&ready).unwrap(),
+        }),
+        Step::Run(29),
+        Step::Run(339),
+    ];
+    run_steps(steps).unwrap();
 }

@@ -134,7 +134,146 @@ impl<const N: usize> Controller<N> {
     /// The [`Refusal`] naming why the command was refused.
     #[inline(never)]
     pub fn handle(&mut self, cmd: Command) -> Result<Reply, Refusal> {
+        // Two functions of their own, so that the stack a motion command takes (the
+        // deepest: a re-plan) does not hold the frames of the other commands' replies
+        // and checks too.
         match cmd {
+            Command::MoveJoints { .. }
+            | Command::MoveJointsScaled { .. }
+            | Command::MoveToPose { .. }
+            | Command::MoveLine { .. }
+            | Command::Jog { .. }
+            | Command::StreamJoints { .. }
+            | Command::StreamPose { .. }
+            | Command::ProgramRun { .. } => self.handle_motion(cmd),
+            _ => self.handle_other(cmd),
+        }
+    }
+
+    /// The commands that start or change a motion.
+    #[inline(never)]
+    fn handle_motion(&mut self, cmd: Command) -> Result<Reply, Refusal> {
+        match cmd {
+            Command::MoveJoints { target } => {
+                let t = self.joint_target(&target)?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, _) = m.move_joints(&mut cx, t, &MotionScale::FULL)?;
+                Ok(Reply::MoveStarted { move_id })
+            }
+            Command::MoveJointsScaled { target, scale } => {
+                let t = self.joint_target(&target)?;
+                check_scale(&scale)?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, duration) = m.move_joints(&mut cx, t, &scale)?;
+                Ok(Reply::MovePlanned { move_id, duration })
+            }
+            Command::MoveToPose { target, tolerance } => {
+                check_tolerance(&tolerance)?;
+                let g = target.to_pose::<f32>()?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, _) = m.move_line(&mut cx, g, tolerance, &MotionScale::FULL)?;
+                Ok(Reply::MoveStarted { move_id })
+            }
+            Command::MoveLine {
+                target,
+                tolerance,
+                scale,
+            } => {
+                check_tolerance(&tolerance)?;
+                check_scale(&scale)?;
+                let g = target.to_pose::<f32>()?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, duration) = m.move_line(&mut cx, g, tolerance, &scale)?;
+                Ok(Reply::MovePlanned { move_id, duration })
+            }
+            Command::Jog {
+                twist,
+                frame,
+                duration_ms,
+            } => {
+                let t = check_jog(&twist, duration_ms, &self.model.config().cartesian)?;
+                self.jog_allowed()?;
+                let frame = frame.into();
+                let until = self
+                    .health
+                    .now()
+                    .wrapping_add(self.model.ms_to_ticks(duration_ms));
+                let (m, mut cx) = self.split();
+                let move_id = m.jog(&mut cx, t, frame, until);
+                Ok(Reply::MoveStarted { move_id })
+            }
+            Command::StreamJoints {
+                stream_seq,
+                target,
+                scale,
+                deadline_ms,
+            } => {
+                let deadline = self.stream_deadline(&scale, deadline_ms)?;
+                let (t, clamped) = self.clamped_target(&target)?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, duration) =
+                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
+                Ok(Reply::StreamTarget {
+                    move_id,
+                    duration,
+                    clamped,
+                })
+            }
+            Command::StreamPose {
+                stream_seq,
+                target,
+                scale,
+                deadline_ms,
+            } => {
+                let deadline = self.stream_deadline(&scale, deadline_ms)?;
+                let g = target.to_pose::<f32>()?;
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let Some(t) = m.stream_pose_solution(&cx, &g) else {
+                    m.renew_stream(&cx, deadline);
+                    return Err(Refusal::PoseUnreachable);
+                };
+                let (move_id, duration) =
+                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
+                Ok(Reply::StreamTarget {
+                    move_id,
+                    duration,
+                    clamped: 0,
+                })
+            }
+            Command::ProgramRun { program } => {
+                self.motion_allowed()?;
+                let (m, mut cx) = self.split();
+                let (move_id, segments, duration) = m.program_run(&mut cx, program)?;
+                Ok(Reply::ProgramStarted {
+                    move_id,
+                    segments,
+                    duration,
+                })
+            }
+            // Not a motion command (`handle` sends it to `handle_other`).
+            _ => self.handle_other(cmd),
+        }
+    }
+
+    /// Every other command.
+    #[inline(never)]
+    fn handle_other(&mut self, cmd: Command) -> Result<Reply, Refusal> {
+        match cmd {
+            // (`handle` sends these to `handle_motion`.)
+            Command::MoveJoints { .. }
+            | Command::MoveJointsScaled { .. }
+            | Command::MoveToPose { .. }
+            | Command::MoveLine { .. }
+            | Command::Jog { .. }
+            | Command::StreamJoints { .. }
+            | Command::StreamPose { .. }
+            | Command::ProgramRun { .. } => self.handle_motion(cmd),
             Command::Ping { nonce } => Ok(Reply::Pong { nonce }),
             Command::GetInfo => Ok(Reply::Info(self.info())),
             Command::GetModel => Ok(Reply::Model(Model::from_chain(self.model.chain()))),
@@ -286,98 +425,6 @@ impl<const N: usize> Controller<N> {
             }
             Command::SetModel(m) => self.set_model(&m),
             Command::GetState => Ok(Reply::State(self.telemetry())),
-            Command::MoveJoints { target } => {
-                let t = self.joint_target(&target)?;
-                self.motion_allowed()?;
-                let (m, mut cx) = self.split();
-                let (move_id, _) = m.move_joints(&mut cx, t, &MotionScale::FULL)?;
-                Ok(Reply::MoveStarted { move_id })
-            }
-            Command::MoveJointsScaled { target, scale } => {
-                let t = self.joint_target(&target)?;
-                check_scale(&scale)?;
-                self.motion_allowed()?;
-                let (m, mut cx) = self.split();
-                let (move_id, duration) = m.move_joints(&mut cx, t, &scale)?;
-                Ok(Reply::MovePlanned { move_id, duration })
-            }
-            Command::MoveToPose { target, tolerance } => {
-                check_tolerance(&tolerance)?;
-                let g = target.to_pose::<f32>()?;
-                self.motion_allowed()?;
-                let (m, mut cx) = self.split();
-                let (move_id, _) = m.move_line(&mut cx, g, tolerance, &MotionScale::FULL)?;
-                Ok(Reply::MoveStarted { move_id })
-            }
-            Command::MoveLine {
-                target,
-                tolerance,
-                scale,
-            } => {
-                check_tolerance(&tolerance)?;
-                check_scale(&scale)?;
-                let g = target.to_pose::<f32>()?;
-                self.motion_allowed()?;
-                let (m, mut cx) = self.split();
-                let (move_id, duration) = m.move_line(&mut cx, g, tolerance, &scale)?;
-                Ok(Reply::MovePlanned { move_id, duration })
-            }
-            Command::Jog {
-                twist,
-                frame,
-                duration_ms,
-            } => {
-                let t = check_jog(&twist, duration_ms, &self.model.config().cartesian)?;
-                self.jog_allowed()?;
-                let frame = frame.into();
-                let until = self
-                    .health
-                    .now()
-                    .wrapping_add(self.model.ms_to_ticks(duration_ms));
-                let (m, mut cx) = self.split();
-                let move_id = m.jog(&mut cx, t, frame, until);
-                Ok(Reply::MoveStarted { move_id })
-            }
-            Command::StreamJoints {
-                stream_seq,
-                target,
-                scale,
-                deadline_ms,
-            } => {
-                let deadline = self.stream_deadline(&scale, deadline_ms)?;
-                let (t, clamped) = self.clamped_target(&target)?;
-                self.motion_allowed()?;
-                let (m, mut cx) = self.split();
-                let (move_id, duration) =
-                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
-                Ok(Reply::StreamTarget {
-                    move_id,
-                    duration,
-                    clamped,
-                })
-            }
-            Command::StreamPose {
-                stream_seq,
-                target,
-                scale,
-                deadline_ms,
-            } => {
-                let deadline = self.stream_deadline(&scale, deadline_ms)?;
-                let g = target.to_pose::<f32>()?;
-                self.motion_allowed()?;
-                let (m, mut cx) = self.split();
-                let Some(t) = m.stream_pose_solution(&cx, &g) else {
-                    m.renew_stream(&cx, deadline);
-                    return Err(Refusal::PoseUnreachable);
-                };
-                let (move_id, duration) =
-                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
-                Ok(Reply::StreamTarget {
-                    move_id,
-                    duration,
-                    clamped: 0,
-                })
-            }
             Command::ProgramClear => Ok(Reply::ProgramOpened {
                 program: self.motion.program_clear()?,
             }),
@@ -389,16 +436,6 @@ impl<const N: usize> Controller<N> {
                 let s = self.program_segment(&segment)?;
                 let count = self.motion.program_append(program, index, s)?;
                 Ok(Reply::ProgramAppended { count })
-            }
-            Command::ProgramRun { program } => {
-                self.motion_allowed()?;
-                let (m, mut cx) = self.split();
-                let (move_id, segments, duration) = m.program_run(&mut cx, program)?;
-                Ok(Reply::ProgramStarted {
-                    move_id,
-                    segments,
-                    duration,
-                })
             }
             Command::Stop => {
                 let (m, mut cx) = self.split();

@@ -625,13 +625,15 @@ impl<const N: usize> Motion<N> {
         let mut desired = Joints::<f32, N>::zeros();
         let (mut worst, mut worst_joint) = (0f32, 0usize);
         let ff = self.traj.mean_velocities(time, h);
-        for (i, (((((d, s), q), est), l), ff)) in desired
+        let dt = cx.model.dt();
+        for (i, ((((((d, s), q), est), l), ff), prev)) in desired
             .iter_mut()
             .zip(sample.iter())
             .zip(cx.q.iter())
             .zip(cx.estimate.iter())
             .zip(cx.model.limits().iter())
             .zip(ff)
+            .zip(self.qd.iter())
             .enumerate()
         {
             // The tracking bound is on the reading; the feedback on the estimate.
@@ -648,9 +650,8 @@ impl<const N: usize> Motion<N> {
             // at. Clamped per joint: a reference cruising at the speed limit plus the
             // feedback term would ask the guard for more, and the guard scales every
             // joint's change by one factor (zero there), freezing all the others.
-            *d = (ff + cx.model.config().gains.joint * e)
-                .max(-l.velocity)
-                .min(l.velocity);
+            let (lo, hi) = approach_limits(l.velocity, l.jerk, *prev, dt);
+            *d = (ff + cx.model.config().gains.joint * e).max(lo).min(hi);
         }
         for (c, s) in self.cmd.iter_mut().zip(&sample) {
             *c = s.state();
@@ -681,3 +682,28 @@ impl<const N: usize> Motion<N> {
 
 #[cfg(test)]
 mod tests;
+
+/// The band a followed command may take this tick, `[-v_max, v_max]` narrowed so that
+/// the command comes into the velocity limit along a jerk-limited approach: from the
+/// last command `prev`, a rise `x` this tick (an acceleration `x/dt`) is allowed while
+/// that acceleration can still be ramped down at `jerk` before the limit,
+/// `prev + x + (x/dt)²/(2·jerk) ≤ v_max`. (A reference within the headroom never comes
+/// near it; a feedback term after a disturbance, or a late tick, would otherwise meet
+/// the clamp at full acceleration: a jerk of `a/dt`.) Once the command satisfies the
+/// condition it does every tick after, and the band's edge then falls by at most
+/// `jerk·dt` of acceleration per tick.
+fn approach_limits(v_max: f32, jerk: f32, prev: f32, dt: f32) -> (f32, f32) {
+    let rise = |room: f32| {
+        let room = room.max(0.0);
+        let k = jerk * dt * dt;
+        if !(k > 0.0) {
+            return room;
+        }
+        // The positive root of x²/(2k) + x − room = 0, in a form without cancellation.
+        let x = 2.0 * room / (1.0 + libm::sqrtf(1.0 + 2.0 * room / k));
+        x.min(room)
+    };
+    let hi = (prev + rise(v_max - prev)).min(v_max);
+    let lo = (prev - rise(v_max + prev)).max(-v_max);
+    (lo.min(hi), hi)
+}
