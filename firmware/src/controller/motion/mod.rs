@@ -696,7 +696,7 @@ fn approach_limits(v_max: f32, jerk: f32, prev: f32, dt: f32) -> (f32, f32) {
     let rise = |room: f32| {
         let room = room.max(0.0);
         let k = jerk * dt * dt;
-        if !(k > 0.0) {
+        if k.is_nan() || k <= 0.0 {
             return room;
         }
         // The positive root of x²/(2k) + x − room = 0, in a form without cancellation.
