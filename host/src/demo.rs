@@ -745,6 +745,7 @@ mod tests {
             gravity_torque: None,
             ready: 0b11,
             assumed: 0,
+            program: None,
         }
     }
 

@@ -20,13 +20,18 @@ use crate::setup;
 pub const FLASH_BUDGET: u64 = NUCLEO_FLASH_BUDGET;
 /// Static RAM budget (data + bss + stack).
 pub const RAM_BUDGET: u64 = 32 * 1024;
-/// Stack reserved for the firmware. `bench-mcu` measures the deepest path of the
-/// loop — a tick serving a model upload and a state reply and sending telemetry — at
-/// about 6.6 KiB; the rest covers the loop's own frame, the exception frames (with FPU
-/// context) and the HardFault/panic reporting path. `bench-mcu` fails when the tick
-/// takes more than half of it. (The budget was 12 KiB while the probe missed the
-/// tick's own frame, which the compiler had inlined into the probe's: 4.8 KiB then.)
-pub const STACK_BUDGET: u64 = 16 * 1024;
+/// Stack reserved for the firmware. `bench-mcu` measures the deepest paths of the
+/// loop: a tick serving a model upload and a state reply and sending telemetry (about
+/// 6.6 KiB), and a tick that re-plans a streamed target from motion (about 12.2 KiB:
+/// the request's decode, the command, the plan and, when the closed form gives up, the
+/// scan planner's fallback, each frame holding a copy of the 1.1 KiB trajectory). The
+/// last quarter covers the loop's own frame, the exception frames (with FPU context)
+/// and the HardFault/panic reporting path: `bench-mcu` fails when a tick takes more
+/// than three quarters. (The budget was 12 KiB, half of it for a tick, while the probe
+/// missed the tick's own frame and no re-plan was probed.)
+pub const STACK_BUDGET: u64 = 20 * 1024;
+/// What one controller tick may take of [`STACK_BUDGET`]: three quarters.
+pub const TICK_STACK_BUDGET: u64 = STACK_BUDGET / 4 * 3;
 
 /// Flash budget of the Nucleo-F446RE image (text + data): 160 KiB. The STM32F446RE has
 /// 512 KiB: sectors 0-5 (256 KiB) are the image's, sectors 6-7 the configuration store;
@@ -514,9 +519,9 @@ pub fn bench_mcu(root: &Path) -> Result<(), String> {
             "stack of the deepest controller tick: {stack} B (stack budget {} B)",
             STACK_BUDGET
         );
-        if stack > STACK_BUDGET / 2 {
+        if stack > TICK_STACK_BUDGET {
             return Err(format!(
-                "controller tick uses {stack} B of stack, over half the {STACK_BUDGET} B budget"
+                "controller tick uses {stack} B of stack, over the {TICK_STACK_BUDGET} B of the {STACK_BUDGET} B budget a tick may take"
             ));
         }
     }

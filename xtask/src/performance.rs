@@ -20,7 +20,9 @@
 use std::path::Path;
 use std::process::Command;
 
-use crate::firmware::{self, Board, Figure, Sizes, FK_GOAL, STACK_BUDGET, STEP_GOAL};
+use crate::firmware::{
+    self, Board, Figure, Sizes, FK_GOAL, STACK_BUDGET, STEP_GOAL, TICK_STACK_BUDGET,
+};
 
 /// One image's row of the size table.
 struct ImageRow {
@@ -49,7 +51,7 @@ fn bench_bound(name: &str) -> Option<String> {
     } else if name.starts_with("control step: controller tick") {
         Some(format!("≤ {} (`bench-mcu`)", grouped(STEP_GOAL)))
     } else if name.starts_with("controller tick stack") {
-        Some(format!("≤ {} B (`bench-mcu`)", grouped(STACK_BUDGET / 2)))
+        Some(format!("≤ {} B (`bench-mcu`)", grouped(TICK_STACK_BUDGET)))
     } else if name.starts_with("controller tick (straight-line pose move, with inertias") {
         Some("< 20,000 (bench image)".into())
     } else if name.starts_with("controller tick (straight-line pose move, link polled") {
@@ -81,8 +83,8 @@ fn check_bench(figures: &[Figure]) -> Result<(), String> {
     if fk > FK_GOAL {
         missed.push(format!("FK {fk} > {FK_GOAL} instructions"));
     }
-    if stack > STACK_BUDGET / 2 {
-        missed.push(format!("tick stack {stack} B > {} B", STACK_BUDGET / 2));
+    if stack > TICK_STACK_BUDGET {
+        missed.push(format!("tick stack {stack} B > {} B", TICK_STACK_BUDGET));
     }
     if missed.is_empty() {
         Ok(())
@@ -592,7 +594,7 @@ mod tests {
                 "control step: controller tick (straight-line pose move, ...)",
                 STEP_GOAL,
             ),
-            fig("controller tick stack (model upload)", STACK_BUDGET / 2),
+            fig("controller tick stack (model upload)", TICK_STACK_BUDGET),
         ];
         assert!(check_bench(&f).is_ok());
         f[0].value = FK_GOAL + 1;

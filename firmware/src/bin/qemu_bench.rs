@@ -346,6 +346,12 @@ fn stream_ticks(b: &mut Bench, id: Identity) -> (u64, u64) {
         b.instructions(with_target, REPS),
         b.instructions(between, REPS),
     );
+    // A new target is planned within the tick it arrives: 150,000 instructions, about
+    // 0.8 ms of the 1 ms tick at 180 MHz.
+    b.check(
+        "a streaming tick with a new target costs under 150,000 instructions",
+        w < 150_000,
+    );
     hprintln!(
         "bench: controller tick (streaming, a new joint target re-planned from motion) {}",
         w
