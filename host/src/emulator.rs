@@ -83,6 +83,9 @@ pub enum PlantKind {
     /// The rigid-body arm (its inertias) on STS3215 bus servos on an emulated bus,
     /// read and driven by the firmware's Feetech driver (an arm given with `--arm`).
     Servo,
+    /// The rigid-body arm (its inertias) on geared NEMA 17 steppers, driven by the
+    /// firmware's step generator and stepper driver (an arm given with `--arm`).
+    Stepper,
 }
 
 impl PlantKind {
@@ -93,6 +96,7 @@ impl PlantKind {
             Self::Ideal => "ideal",
             Self::Torque => "torque",
             Self::Servo => "servo",
+            Self::Stepper => "stepper",
         }
     }
 }
@@ -140,6 +144,9 @@ pub struct SimPlant {
     pub bus_corruption: Option<f64>,
     /// The seed of the encoder noise and the bus corruption.
     pub fault_seed: Option<u64>,
+    /// Stepper plant: an encoder on every joint, read by the driver (its lost-step
+    /// check); else open loop.
+    pub stepper_encoder: bool,
 }
 
 impl SimPlant {
@@ -188,6 +195,9 @@ impl SimPlant {
         }
         if let Some(s) = self.fault_seed {
             put("--fault-seed", s.to_string());
+        }
+        if self.stepper_encoder {
+            a.push("--stepper-encoder".into());
         }
         a
     }
@@ -1144,6 +1154,22 @@ mod tests {
                 "0.01",
                 "--fault-seed",
                 "7"
+            ]
+        );
+        let stepper = SimPlant {
+            kind: PlantKind::Stepper,
+            brownout: Some((5.0, 0.1)),
+            stepper_encoder: true,
+            ..SimPlant::default()
+        };
+        assert_eq!(
+            stepper.args(),
+            [
+                "--plant",
+                "stepper",
+                "--brownout",
+                "5:0.1",
+                "--stepper-encoder"
             ]
         );
     }

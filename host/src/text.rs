@@ -97,7 +97,7 @@ pub fn fault(f: Fault, joints: &JointNames) -> String {
             "link lost (no valid frame within the watchdog timeout while moving)".to_owned()
         }
         Fault::SensorFault { joint } => format!(
-            "sensor fault on {} (its position reading was not a finite number)",
+            "sensor fault on {} (its drive's position could not be read: not a finite number, no reply, or an encoder parting from the step count: lost steps)",
             joints.name(joint)
         ),
         Fault::LimitViolation { joint } => format!(

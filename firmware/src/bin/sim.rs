@@ -4,7 +4,8 @@
 //! chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
 //!             [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
 //!             [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
-//!             [--plant ideal|torque|servo] [--payload KG] [--gravity on|off]
+//!             [--plant ideal|torque|servo|stepper] [--stepper-encoder]
+//!             [--payload KG] [--gravity on|off]
 //!             [--speed-up K|max] [--obstacle J:POS] [--brownout T:FRACTION]
 //!             [--encoder-noise RAD] [--unplug J:T] [--bus-corruption FRACTION]
 //!             [--fault-seed S]
@@ -22,7 +23,8 @@ use chasles_firmware::wire::DeviceConfig;
 const USAGE: &str = "usage: chasles-sim [--exit-on-eof] [--run-for SECONDS] [--arm FILE]
                    [--raw-offsets A,B,..] [--reversed J,J] [--seed S]
                    [--steppers J,J] [--switches P,P] [--truth FILE] [--flash FILE]
-                   [--plant ideal|torque|servo] [--payload KG] [--gravity on|off]
+                   [--plant ideal|torque|servo|stepper] [--stepper-encoder]
+                   [--payload KG] [--gravity on|off]
                    [--speed-up K|max] [--obstacle J:POS] [--brownout T:FRACTION]
                    [--encoder-noise RAD] [--unplug J:T] [--bus-corruption FRACTION]
                    [--fault-seed S]
@@ -61,17 +63,22 @@ and slower when it does not.
                        less than a turn) on STS3215 bus servos (their own position loop,
                        torque-speed curve, deadband, backlash, 12-bit encoder) on an
                        emulated 1 Mbaud bus, read and driven by the firmware's Feetech
-                       driver (one SYNC READ and one SYNC WRITE a tick). `stepper` is
-                       refused (not modelled on the arm yet)
-  --payload KG         torque/servo plant: a point mass at the tool (default 0)
-  --gravity on|off     torque/servo plant: gravity (default on)
+                       driver (one SYNC READ and one SYNC WRITE a tick); `stepper` is
+                       the same arm (--arm only, with inertias) on NEMA 17 steppers
+                       (0.45 N·m, 8 microsteps, 10:1 gear; pull-out torque falling with
+                       speed, steps lost past it) driven by the firmware's step
+                       generator at 200 kHz and its stepper driver, open loop
+  --stepper-encoder    stepper plant: a 4000-count encoder on every motor, read by the
+                       driver, which faults (SensorFault) on lost steps
+  --payload KG         physical plant: a point mass at the tool (default 0)
+  --gravity on|off     physical plant: gravity (default on)
   --speed-up K|max     run simulated time K times real time, or as fast as possible
                        (default 1); --run-for stays wall-clock time
-  --obstacle J:POS     torque/servo plant: a stiff obstacle on joint J (1-based) at POS
+  --obstacle J:POS     physical plant: a stiff obstacle on joint J (1-based) at POS
                        (rad or m), met when the joint moves onto it; repeatable
-  --brownout T:F       torque/servo plant: from T s of simulated time on, the drives
-                       (the servos' torque limit register) have the fraction F (0..1)
-                       of their torque
+  --brownout T:F       physical plant: from T s of simulated time on, the drives
+                       (the servos' torque limit register, the steppers' current) have
+                       the fraction F (0..1) of their torque
   --encoder-noise RAD  torque plant: Gaussian reading noise of this standard deviation
                        on every joint
   --unplug J:T         servo plant: joint J's servo (bus id J) stops answering from T s
@@ -173,7 +180,12 @@ fn run() -> Result<ExitCode, Failure> {
             "--switches" => spec.switches = Some(list("--switches", &value("P,P")?, "1.5,0.8")?),
             "--truth" => opts.truth_file = Some(value("FILE")?.into()),
             "--flash" => opts.flash = Some(value("FILE")?.into()),
-            "--plant" => opts.plant = value("ideal|torque|servo")?.parse().map_err(usage)?,
+            "--plant" => {
+                opts.plant = value("ideal|torque|servo|stepper")?
+                    .parse()
+                    .map_err(usage)?;
+            }
+            "--stepper-encoder" => opts.stepper_encoder = true,
             "--unplug" => unplugs.push(value("J:T")?),
             "--bus-corruption" => {
                 let s = value("FRACTION")?;
@@ -306,7 +318,7 @@ fn run() -> Result<ExitCode, Failure> {
     }
     if opts.plant == sim::PlantKind::Ideal && opts.physics != sim::Physics::default() {
         return Err(Failure::Usage(
-            "--payload, --gravity, --obstacle, --brownout, --encoder-noise, --unplug and --bus-corruption model a physical arm, and the plant is ideal; add --plant torque or --plant servo".into(),
+            "--payload, --gravity, --obstacle, --brownout, --encoder-noise, --unplug and --bus-corruption model a physical arm, and the plant is ideal; add --plant torque, servo or stepper".into(),
         ));
     }
     if opts.plant != sim::PlantKind::Servo
@@ -314,6 +326,12 @@ fn run() -> Result<ExitCode, Failure> {
     {
         return Err(Failure::Usage(
             "--unplug and --bus-corruption are faults of the servo bus; add --plant servo".into(),
+        ));
+    }
+    if opts.stepper_encoder && opts.plant != sim::PlantKind::Stepper {
+        return Err(Failure::Usage(
+            "--stepper-encoder puts an encoder on the stepper plant's joints; add --plant stepper"
+                .into(),
         ));
     }
     sim::run(&opts).map_err(|e| Failure::Runtime(e.to_string()))?;

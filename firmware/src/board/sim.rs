@@ -4,7 +4,9 @@
 //! ([`SimDrives`]: ideal joints, or absolute encoders and steppers whose zeros and
 //! directions the firmware does not know), served over a pseudo-terminal. The plant is
 //! the ideal integrator ([`PlantKind::Ideal`]) or the rigid-body arm on torque drives
-//! ([`PlantKind::Torque`], see [`physics`](crate::board::physics)).
+//! ([`PlantKind::Torque`], see [`physics`](crate::board::physics)), on STS3215 servos
+//! behind the firmware's Feetech driver ([`PlantKind::Servo`]), or on geared steppers
+//! behind its step generator and stepper driver ([`PlantKind::Stepper`]).
 //!
 //! Time is simulated and in lockstep: every control tick runs, its control step then
 //! its plant step, and the tick counter the controller, its telemetry and its watchdog
@@ -33,6 +35,7 @@ use std::rc::Rc;
 use crate::board::physics::arm::{UR5_ARMATURE, UR5_TORQUE_LIMITS};
 use crate::board::physics::feetech_servo::ServoParams;
 use crate::board::physics::servo_arm::{ServoArm, ServoFaults};
+use crate::board::physics::stepper_arm::{StepperArm, StepperArmSpec};
 use crate::board::physics::torque_arm::{self, Faults, JointSpec, TorqueArm, TorquePlantSpec};
 use crate::board::sim_drives::{SimDrives, TrueDrive};
 use crate::board::{self, StartError};
@@ -216,6 +219,9 @@ pub enum PlantKind {
     /// The rigid-body arm on STS3215 bus servos, through the firmware's Feetech driver
     /// on the emulated bus ([`ServoArm`]).
     Servo,
+    /// The rigid-body arm on geared hybrid steppers, through the firmware's step
+    /// generator and stepper driver ([`StepperArm`]).
+    Stepper,
 }
 
 impl std::str::FromStr for PlantKind {
@@ -225,17 +231,16 @@ impl std::str::FromStr for PlantKind {
             "ideal" => Ok(Self::Ideal),
             "torque" => Ok(Self::Torque),
             "servo" => Ok(Self::Servo),
-            "stepper" => Err(
-                "--plant stepper: the simulator does not run the stepper driver's step generator on the physical arm yet (its models are tested in firmware/tests/drive_models.rs); use --plant ideal --steppers J,.. for homed steppers, or --plant servo|torque".into(),
-            ),
+            "stepper" => Ok(Self::Stepper),
             _ => Err(format!(
-                "--plant {s} is not a plant; give --plant ideal, torque or servo"
+                "--plant {s} is not a plant; give --plant ideal, torque, servo or stepper"
             )),
         }
     }
 }
 
-/// The physical plant's settings (with [`PlantKind::Torque`] or [`PlantKind::Servo`]).
+/// The physical plant's settings (with [`PlantKind::Torque`], [`PlantKind::Servo`] or
+/// [`PlantKind::Stepper`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Physics {
     /// A payload point mass at the tool (kg).
@@ -291,6 +296,8 @@ pub struct Options {
     pub physics: Physics,
     /// How fast simulated time runs.
     pub speed_up: SpeedUp,
+    /// Stepper plant: an encoder on every joint (the driver's lost-step check).
+    pub stepper_encoder: bool,
 }
 
 /// The true joint positions are written every this many ticks (10 ms at 1 kHz).
@@ -334,7 +341,7 @@ fn identity() -> Identity {
 pub fn run(opts: &Options) -> io::Result<()> {
     if opts.plant == PlantKind::Ideal && opts.physics != Physics::default() {
         return Err(io::Error::other(
-            "--payload, --gravity, --obstacle, --brownout and --encoder-noise need a physical plant; add --plant torque",
+            "--payload, --gravity, --obstacle, --brownout and --encoder-noise need a physical plant; add --plant torque, servo or stepper",
         ));
     }
     check_servo_options(opts)?;
@@ -350,6 +357,9 @@ pub fn run(opts: &Options) -> io::Result<()> {
             }
             PlantKind::Servo => Err(io::Error::other(
                 "--plant servo needs an arm STS3215 servos can carry, and the built-in arm is the UR5-class one (joints of two turns, 150 N·m); give the arm with --arm (e.g. `chasles sim --urdf so101.urdf --base base_link --tip gripper_frame_link --plant servo`)",
+            )),
+            PlantKind::Stepper => Err(io::Error::other(
+                "--plant stepper needs an arm geared NEMA 17 steppers (4.5 N·m) can carry, and the built-in arm is the UR5-class one (150 N·m); give the arm with --arm (e.g. `chasles sim --urdf so101.urdf --base base_link --tip gripper_frame_link --plant stepper`)",
             )),
         };
     };
@@ -474,7 +484,7 @@ fn tuned(plant: PlantKind) -> impl FnOnce(crate::Config) -> crate::Config {
             stall_window_ms: SERVO_STALL_WINDOW_MS,
             ..c
         },
-        PlantKind::Ideal | PlantKind::Torque => c,
+        PlantKind::Ideal | PlantKind::Torque | PlantKind::Stepper => c,
     }
 }
 
@@ -498,6 +508,10 @@ fn configured<const N: usize>(dc: &DeviceConfig, opts: &Options) -> io::Result<(
             let p = configured_servo_plant::<N>(dc, q0, &opts.physics, dt)?;
             serve(arm.controller, p, opts)
         }
+        PlantKind::Stepper => {
+            let p = configured_stepper_plant::<N>(dc, q0, &opts.physics, opts.stepper_encoder, dt)?;
+            serve(arm.controller, p, opts)
+        }
     }
 }
 
@@ -505,6 +519,22 @@ fn configured<const N: usize>(dc: &DeviceConfig, opts: &Options) -> io::Result<(
 /// (its joints are STS3215s at their nominal zero) and encoder noise (the servo reads
 /// its own encoder); and the servo plant's faults on another plant.
 fn check_servo_options(opts: &Options) -> io::Result<()> {
+    if opts.plant == PlantKind::Stepper {
+        if !opts.truth.is_empty() {
+            return Err(io::Error::other(
+                "--plant stepper: the joints are steppers whose step count 0 is where they start, so --raw-offsets, --reversed, --seed, --steppers and --switches do not apply; drop them, or use --plant ideal or torque",
+            ));
+        }
+        if opts.physics.faults.encoder_noise.is_some() {
+            return Err(io::Error::other(
+                "--plant stepper: --encoder-noise models the torque plant's joint sensors, and a stepper's encoder (--stepper-encoder) counts quadrature edges; drop it, or use --plant torque",
+            ));
+        }
+    } else if opts.stepper_encoder {
+        return Err(io::Error::other(
+            "--stepper-encoder puts an encoder on the stepper plant's joints; add --plant stepper",
+        ));
+    }
     if opts.plant == PlantKind::Servo {
         if !opts.truth.is_empty() {
             return Err(io::Error::other(
@@ -581,6 +611,62 @@ pub fn configured_servo_plant<const N: usize>(
         &faults,
     )
     .map_err(physics_error)
+}
+
+/// The arm of a device configuration on geared NEMA 17 steppers behind the firmware's
+/// step generator and stepper driver ([`StepperArm`]): its inertias (which it must
+/// have), `physics`' payload, gravity, obstacles and brown-out, an encoder on every
+/// joint when `encoders`, end stops at its hard limits, at rest at `q0`.
+///
+/// # Errors
+/// The configuration has no inertias, a joint is too fast for the step rate, or the
+/// arm does not build.
+pub fn configured_stepper_plant<const N: usize>(
+    dc: &DeviceConfig,
+    q0: [f64; N],
+    physics: &Physics,
+    encoders: bool,
+    dt: f64,
+) -> io::Result<StepperArm<N>> {
+    if dc.inertias.is_empty() {
+        return Err(io::Error::other(
+            "--plant stepper needs the arm's link inertias, and the --arm record has none; give a URDF whose links have <inertial> elements",
+        ));
+    }
+    let hard = crate::wire::Model {
+        screws: dc.model.screws.clone(),
+        home: dc.model.home,
+        limits: dc.hard_limits.clone(),
+    };
+    let chain = hard.to_chain::<f64, N>().map_err(physics_error)?;
+    let dynamics =
+        crate::wire::dynamics_from_wire::<f64, N>(chain, &dc.inertias).map_err(physics_error)?;
+    let lim = chain.limits();
+    let spec = StepperArmSpec {
+        payload_kg: physics.payload_kg,
+        gravity: physics.gravity,
+        encoders,
+        obstacles: physics.faults.obstacles.clone(),
+        brownout: physics.faults.brownout,
+    };
+    StepperArm::new(
+        chain,
+        dynamics.home_inertias(),
+        (lim.map(|l| l.lower), lim.map(|l| l.upper)),
+        q0,
+        dt,
+        &spec,
+    )
+    .map_err(|e| match e {
+        crate::board::physics::stepper_arm::StepperArmError::Step(
+            crate::drivers::stepper::StepConfigError::Scale { joint },
+        ) => io::Error::other(format!(
+            "--plant stepper: joint {}'s velocity limit needs more steps a second than 80 % of the drivers' 100 kHz at {} microsteps a radian; lower it in the arm's configuration",
+            u32::from(joint) + 1,
+            crate::board::physics::stepper_arm::motor_params().steps_per_rad().round()
+        )),
+        other => physics_error(other),
+    })
 }
 
 /// What the command line says about the drives (`--raw-offsets`, `--reversed`,
@@ -855,6 +941,15 @@ impl<const N: usize> SimJoints<N> for ServoArm<N> {
     }
     fn true_positions(&self) -> [f32; N] {
         ServoArm::true_positions(self)
+    }
+}
+
+impl<const N: usize> SimJoints<N> for StepperArm<N> {
+    fn plant_step(&mut self) {
+        self.step();
+    }
+    fn true_positions(&self) -> [f32; N] {
+        StepperArm::true_positions(self)
     }
 }
 
@@ -1146,11 +1241,7 @@ mod tests {
         assert_eq!("ideal".parse::<PlantKind>(), Ok(PlantKind::Ideal));
         assert_eq!("torque".parse::<PlantKind>(), Ok(PlantKind::Torque));
         assert_eq!("servo".parse::<PlantKind>(), Ok(PlantKind::Servo));
-        let e = "stepper".parse::<PlantKind>().unwrap_err();
-        assert!(
-            e.contains("--plant stepper") && e.contains("--plant servo|torque"),
-            "{e}"
-        );
+        assert_eq!("stepper".parse::<PlantKind>(), Ok(PlantKind::Stepper));
         assert!("x".parse::<PlantKind>().unwrap_err().contains("--plant x"));
         assert_eq!("max".parse::<SpeedUp>(), Ok(SpeedUp::Max));
         assert_eq!("2.5".parse::<SpeedUp>(), Ok(SpeedUp::Factor(2.5)));
@@ -1189,6 +1280,52 @@ mod tests {
             .expect("the plant builds");
         assert_eq!(p.true_positions(), [0.0, 1.0]);
         assert!(p.drives().iter().all(|d| d.limit >= 1.0 && d.kp > 0.0));
+    }
+
+    #[test]
+    fn the_stepper_plant_of_a_configuration_needs_its_inertias_and_steps_fast_enough() {
+        let mut dc = two_joints();
+        let plant = |dc: &DeviceConfig| {
+            configured_stepper_plant::<2>(dc, [0.0, 1.0], &Physics::default(), true, 1e-3)
+        };
+        let e = format!("{}", plant(&dc).map(|_| ()).unwrap_err());
+        assert!(
+            e.contains("--plant stepper needs the arm's link inertias"),
+            "{e}"
+        );
+        dc.inertias = [
+            crate::wire::WireInertia {
+                mass: 1.0,
+                com: [0.5, 0.0, 0.0],
+                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
+            },
+            crate::wire::WireInertia {
+                mass: 0.5,
+                com: [1.5, 0.0, 0.0],
+                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
+            },
+        ]
+        .into_iter()
+        .collect();
+        let mut p = plant(&dc).expect("the plant builds");
+        // Each joint rests within a full step of its field (the static lag under
+        // gravity), read by its encoder.
+        let q = p.read_positions().unwrap();
+        let full_step = crate::board::physics::stepper_arm::full_step();
+        assert!(
+            q[0].abs() < 1e-6 && (f64::from(q[1]) - 1.0).abs() < full_step,
+            "{q:?}"
+        );
+        p.plant_step();
+        assert_eq!(SimJoints::true_positions(&p)[0], 0.0);
+        for l in dc.model.limits.iter_mut().chain(dc.hard_limits.iter_mut()) {
+            l.velocity = 40.0;
+        }
+        let e = format!("{}", plant(&dc).map(|_| ()).unwrap_err());
+        assert!(
+            e.contains("--plant stepper: joint 1's velocity limit"),
+            "{e}"
+        );
     }
 
     #[test]

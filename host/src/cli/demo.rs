@@ -110,11 +110,13 @@ fn plant_of(args: &DemoArgs) -> Result<SimPlant> {
 pub fn run(args: &DemoArgs) -> Result<()> {
     let stop = device::interrupted();
     let plant = plant_of(args)?;
-    let arm = args.arm.unwrap_or(if plant.kind == PlantKind::Servo {
-        ArmArg::So101
-    } else {
-        ArmArg::Ur5
-    });
+    let arm = args.arm.unwrap_or(
+        if matches!(plant.kind, PlantKind::Servo | PlantKind::Stepper) {
+            ArmArg::So101
+        } else {
+            ArmArg::Ur5
+        },
+    );
     let mut opts = match arm {
         ArmArg::Ur5 => DemoOptions::ur5(&args.out),
         ArmArg::So101 => DemoOptions::so101(&args.out),

@@ -105,8 +105,10 @@ pub struct SimArgs {
     /// UR5's) with gravity, friction and end stops, each joint on a current-controlled
     /// drive fed by the firmware's torque feed-forward; `servo` is the --urdf arm on
     /// STS3215 bus servos (their own position loop, torque-speed curve, backlash) on an
-    /// emulated 1 Mbaud bus, read and driven by the firmware's Feetech driver. Host
-    /// simulator only.
+    /// emulated 1 Mbaud bus, read and driven by the firmware's Feetech driver;
+    /// `stepper` is the --urdf arm on NEMA 17 steppers (10:1 gear, pull-out torque
+    /// falling with speed, steps lost past it) driven by the firmware's step generator
+    /// and stepper driver, open loop unless --stepper-encoder. Host simulator only.
     #[arg(long, value_name = "PLANT", value_enum, conflicts_with = "qemu")]
     plant: Option<PlantArg>,
     /// With --plant torque or servo: a payload point mass at the tool (kg).
@@ -148,6 +150,11 @@ pub struct SimArgs {
     /// faults every run).
     #[arg(long, value_name = "S", requires = "plant")]
     fault_seed: Option<u64>,
+    /// With --plant stepper: an encoder (4000 counts a motor turn) on every joint, read
+    /// by the driver, which faults (SensorFault) when the steps and the encoder part:
+    /// lost steps. Without it the steppers run open loop and lost steps go unseen.
+    #[arg(long, requires = "plant")]
+    stepper_encoder: bool,
 }
 
 /// `--plant`'s values.
@@ -156,6 +163,7 @@ pub enum PlantArg {
     Ideal,
     Torque,
     Servo,
+    Stepper,
 }
 
 impl PlantArg {
@@ -165,6 +173,7 @@ impl PlantArg {
             Self::Ideal => PlantKind::Ideal,
             Self::Torque => PlantKind::Torque,
             Self::Servo => PlantKind::Servo,
+            Self::Stepper => PlantKind::Stepper,
         }
     }
 }
@@ -190,13 +199,25 @@ pub(super) fn check_plant(p: &SimPlant) -> Result<(), UsageError> {
     if physical && p.kind == PlantKind::Ideal {
         return Err(UsageError::new(
             "--payload, --gravity, --obstacle, --brownout, --encoder-noise, --unplug, --bus-corruption and --fault-seed model a physical arm, and the plant is ideal",
-            "add --plant torque or --plant servo",
+            "add --plant torque, servo or stepper",
         ));
     }
     if p.kind != PlantKind::Servo && (!p.unplug.is_empty() || p.bus_corruption.is_some()) {
         return Err(UsageError::new(
             "--unplug and --bus-corruption are faults of the servo bus",
             "add --plant servo",
+        ));
+    }
+    if p.stepper_encoder && p.kind != PlantKind::Stepper {
+        return Err(UsageError::new(
+            "--stepper-encoder puts an encoder on the stepper plant's joints",
+            "add --plant stepper",
+        ));
+    }
+    if p.kind == PlantKind::Stepper && p.encoder_noise.is_some() {
+        return Err(UsageError::new(
+            "--encoder-noise models the torque plant's joint sensors, and a stepper's encoder (--stepper-encoder) counts quadrature edges",
+            "drop it, or use --plant torque",
         ));
     }
     if p.kind == PlantKind::Servo && p.encoder_noise.is_some() {
@@ -296,6 +317,7 @@ impl SimArgs {
             p.bus_corruption = Some(f);
         }
         p.fault_seed = self.fault_seed;
+        p.stepper_encoder = self.stepper_encoder;
         check_plant(&p)?;
         Ok(p)
     }
@@ -389,6 +411,20 @@ pub fn run(args: &SimArgs) -> Result<()> {
         return Err(UsageError::new(
             "--plant servo needs an arm STS3215 servos can carry, and the built-in arm is the UR5-class one",
             "give the arm with --urdf, e.g. --urdf so101.urdf --base base_link --tip gripper_frame_link",
+        )
+        .into());
+    }
+    if plant.kind == PlantKind::Stepper && chain.is_none() {
+        return Err(UsageError::new(
+            "--plant stepper needs an arm geared NEMA 17 steppers (4.5 N·m) can carry, and the built-in arm is the UR5-class one",
+            "give the arm with --urdf, e.g. --urdf so101.urdf --base base_link --tip gripper_frame_link",
+        )
+        .into());
+    }
+    if plant.kind == PlantKind::Stepper && drives.physical() {
+        return Err(UsageError::new(
+            "--plant stepper: the joints are steppers counted from where they start, so --raw-offsets, --reversed, --seed and --steppers do not apply",
+            "drop them, or use --plant ideal or torque",
         )
         .into());
     }

@@ -20,10 +20,12 @@ pub trait Actuator {
 
 pub mod arm;
 pub mod servo_arm;
+pub mod stepper_arm;
 pub mod torque;
 pub mod torque_arm;
 
 pub use arm::Arm;
 pub use servo_arm::ServoArm;
+pub use stepper_arm::StepperArm;
 pub use torque::TorqueDrive;
 pub use torque_arm::TorqueArm;

@@ -235,6 +235,9 @@ pub struct StepperMotor {
     enable: EnableLine,
     /// The joint position at commanded count 0 (rad).
     q_zero: f64,
+    /// The fraction of the pull-out torque the coils' current gives (1: full; less
+    /// when the supply sags).
+    torque_fraction: f64,
 }
 
 impl StepperMotor {
@@ -248,6 +251,7 @@ impl StepperMotor {
             pins,
             enable: enable.clone(),
             q_zero: q0,
+            torque_fraction: 1.0,
         }
     }
 
@@ -310,6 +314,22 @@ impl StepperMotor {
     pub fn energised(&self) -> bool {
         self.enable.enabled()
     }
+
+    /// From now on the coils' current gives `fraction` (clamped to 0..=1; NaN is 0) of
+    /// the pull-out torque: a brown-out of the drivers' supply. The damping stays.
+    pub fn set_torque_fraction(&mut self, fraction: f64) {
+        self.torque_fraction = if fraction.is_nan() {
+            0.0
+        } else {
+            fraction.clamp(0.0, 1.0)
+        };
+    }
+
+    /// The fraction of the pull-out torque the coils give.
+    #[must_use]
+    pub fn torque_fraction(&self) -> f64 {
+        self.torque_fraction
+    }
 }
 
 impl Actuator for StepperMotor {
@@ -323,7 +343,10 @@ impl Actuator for StepperMotor {
             #[allow(clippy::cast_precision_loss)]
             let theta_cmd = self.pins.count.get() as f64 * TAU
                 / (f64::from(p.full_steps) * f64::from(p.microsteps.max(1)));
-            -p.pull_out(omega) * (p.pole_pairs() * (theta_m - theta_cmd)).sin() + damping
+            -self.torque_fraction
+                * p.pull_out(omega)
+                * (p.pole_pairs() * (theta_m - theta_cmd)).sin()
+                + damping
         } else {
             damping
         };
@@ -336,14 +359,14 @@ impl Actuator for StepperMotor {
 /// `StepGenerator<StepPin, DirPin, EnablePin, N>`, the encoders (if any) to
 /// `StepperJoints`.
 #[derive(Debug)]
-pub struct StepperArm<const N: usize> {
+pub struct StepperMotors<const N: usize> {
     /// The motors, joint by joint.
     pub motors: [StepperMotor; N],
     /// Their shared enable line.
     pub line: EnableLine,
 }
 
-impl<const N: usize> StepperArm<N> {
+impl<const N: usize> StepperMotors<N> {
     /// Motors `params` with their joints at `q0`, the enable line active low when
     /// `enable_active_low`.
     #[must_use]
@@ -471,7 +494,7 @@ mod tests {
 
     #[test]
     fn an_arm_shares_its_enable_line() {
-        let arm = StepperArm::new([StepperParams::nema17(); 2], [0.0, 1.0], false);
+        let arm = StepperMotors::new([StepperParams::nema17(); 2], [0.0, 1.0], false);
         let (mut steps, mut dirs, mut en) = (arm.step_pins(), arm.dir_pins(), arm.enable_pin());
         en.set_high().unwrap();
         assert!(arm.motors.iter().all(StepperMotor::energised));
