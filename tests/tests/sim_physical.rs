@@ -553,3 +553,34 @@ fn an_open_loop_stepper_overload_reaches_its_target_while_the_true_joints_are_of
     );
     assert!(off > 0.1, "true joints {q:?}, {off} rad off the target");
 }
+
+/// The demo's six moves of the SO-101 with 0.2 kg on the stepper plant (open loop: the
+/// firmware reads its step counts, so the tracking figures are the step generator's
+/// against the plan), four times real time: all reached, the tracking error at most
+/// 2 mrad (measured 0.59; a microstep is 0.39 mrad), no frame lost.
+#[test]
+fn the_demo_on_the_stepper_plant_reaches_every_move() {
+    let dir = scratch("sim-physical-stepper-demo");
+    let out = Chasles::new([
+        "demo",
+        "--plant",
+        "stepper",
+        "--payload",
+        "0.2",
+        "--speed-up",
+        "4",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+    .within(Duration::from_secs(120))
+    .run()
+    .json();
+    eprintln!("{out}");
+    assert_eq!(out["all_reached"], true, "{out}");
+    assert_eq!(out["plant"], "stepper");
+    assert_eq!(out["steps"].as_array().unwrap().len(), 6, "{out}");
+    let max = out["tracking_error_max"].as_f64().unwrap();
+    assert!(max > 0.0 && max < 2e-3, "tracking error max {max} rad");
+    assert_eq!(out["missed"], 0, "{out}");
+}

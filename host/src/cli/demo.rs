@@ -49,12 +49,13 @@ pub struct DemoArgs {
     #[arg(long)]
     json: bool,
     /// The arm whose plan runs: `ur5` (the default) or `so101` (the default with
-    /// --plant servo); --urdf replaces its model file.
+    /// --plant servo or stepper); --urdf replaces its model file.
     #[arg(long, value_name = "ARM", value_enum)]
     arm: Option<ArmArg>,
     /// The host simulator's plant (see `chasles sim --plant`): `servo` runs the arm on
-    /// STS3215 bus servos behind the firmware's Feetech driver, `torque` on torque
-    /// drives; the plot is then the commanded positions against the measured ones and
+    /// STS3215 bus servos behind the firmware's Feetech driver, `stepper` on geared
+    /// steppers behind its step generator (open loop), `torque` on torque drives; the
+    /// plot is then the commanded positions against the measured ones and
     /// the tracking error.
     #[arg(long, value_name = "PLANT", value_enum, conflicts_with_all = ["port", "qemu"])]
     plant: Option<PlantArg>,
