@@ -56,6 +56,8 @@ fn bench_bound(name: &str) -> Option<String> {
         Some("< 20,000 (bench image)".into())
     } else if name.starts_with("controller tick (straight-line pose move, link polled") {
         Some("< 10,000 (bench image)".into())
+    } else if name.starts_with("controller tick (streaming, a new joint target") {
+        Some("< 150,000 (bench image)".into())
     } else {
         None
     }
