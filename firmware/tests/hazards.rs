@@ -49,6 +49,60 @@ fn a_late_retry_is_refused_and_never_runs_again() {
     );
 }
 
+/// A retry within the window of a program's or a stream's command gets the first
+/// copy's reply back, and the command is not executed again: before, those replies were
+/// not kept, so a retried `ProgramRun` (its reply lost on the line) was answered
+/// `StaleRetry` while the program ran — the host gave up supervising a moving arm.
+#[test]
+fn a_retried_program_or_stream_command_gets_its_first_reply() {
+    let mut r = Rig::new();
+    let open = request_seq(&mut r, 700, Command::ProgramClear);
+    let Ok(Reply::ProgramOpened { program }) = open else {
+        panic!("{open:?}")
+    };
+    assert_eq!(request_seq(&mut r, 700, Command::ProgramClear), open);
+    let segment = |d: f32, blend: f32| ProgramSegment {
+        target: SegmentTarget::Joints(jv(&near_ready([d, -d, d, 0.0, 0.0, 0.0]))),
+        scale: MotionScale::FULL,
+        blend,
+    };
+    for (k, (d, blend)) in [(0.3, 0.05), (0.0, 0.0)].into_iter().enumerate() {
+        let append = Command::ProgramAppend {
+            program,
+            index: k as u8,
+            segment: segment(d, blend),
+        };
+        let first = request_seq(&mut r, 710 + k as u32, append.clone());
+        assert_eq!(first, Ok(Reply::ProgramAppended { count: k as u8 + 1 }));
+        assert_eq!(request_seq(&mut r, 710 + k as u32, append), first);
+    }
+    let run = Command::ProgramRun { program };
+    let started = request_seq(&mut r, 720, run.clone());
+    assert!(
+        matches!(started, Ok(Reply::ProgramStarted { segments: 2, .. })),
+        "{started:?}"
+    );
+    r.run(50);
+    let progress = r.ctl.telemetry().program;
+    assert_eq!(request_seq(&mut r, 720, run), started, "the retry's reply");
+    assert_eq!(
+        r.ctl.telemetry().program,
+        progress,
+        "the program did not restart"
+    );
+    r.ok(Command::Stop);
+    r.run(2000);
+    let stream = Command::StreamJoints {
+        stream_seq: 1,
+        target: jv(&near_ready([0.1, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        scale: MotionScale::FULL,
+        deadline_ms: 200,
+    };
+    let first = request_seq(&mut r, 730, stream.clone());
+    assert!(matches!(first, Ok(Reply::StreamTarget { .. })), "{first:?}");
+    assert_eq!(request_seq(&mut r, 730, stream), first);
+}
+
 /// A jog that preempts a joint move starts from the command sent, not the move's
 /// reference (the review measured 48x the jerk limit on the first tick when they
 /// differ; this scenario's difference is small, and the guard bounds any): within the

@@ -265,7 +265,8 @@ impl<const N: usize> Controller<N> {
     #[inline(never)]
     fn handle_other(&mut self, cmd: Command) -> Result<Reply, Refusal> {
         match cmd {
-            // (`handle` sends these to `handle_motion`.)
+            // `handle` sends these to `handle_motion`; they never come here (and are
+            // not passed back, so the two functions cannot call each other in turn).
             Command::MoveJoints { .. }
             | Command::MoveJointsScaled { .. }
             | Command::MoveToPose { .. }
@@ -273,7 +274,7 @@ impl<const N: usize> Controller<N> {
             | Command::Jog { .. }
             | Command::StreamJoints { .. }
             | Command::StreamPose { .. }
-            | Command::ProgramRun { .. } => self.handle_motion(cmd),
+            | Command::ProgramRun { .. } => Err(Refusal::UnknownCommand),
             Command::Ping { nonce } => Ok(Reply::Pong { nonce }),
             Command::GetInfo => Ok(Reply::Info(self.info())),
             Command::GetModel => Ok(Reply::Model(Model::from_chain(self.model.chain()))),

@@ -31,6 +31,10 @@ enum Kept {
     Done,
     MoveStarted(u32),
     MovePlanned(u32, f32),
+    StreamTarget(u32, f32, u16),
+    ProgramOpened(u32),
+    ProgramAppended(u8),
+    ProgramStarted(u32, u8, f32),
     Refused(Refusal),
 }
 
@@ -90,6 +94,18 @@ impl ReplyCache {
                 Kept::MovePlanned(move_id, duration) => {
                     Ok(Reply::MovePlanned { move_id, duration })
                 }
+                Kept::StreamTarget(move_id, duration, clamped) => Ok(Reply::StreamTarget {
+                    move_id,
+                    duration,
+                    clamped,
+                }),
+                Kept::ProgramOpened(program) => Ok(Reply::ProgramOpened { program }),
+                Kept::ProgramAppended(count) => Ok(Reply::ProgramAppended { count }),
+                Kept::ProgramStarted(move_id, segments, duration) => Ok(Reply::ProgramStarted {
+                    move_id,
+                    segments,
+                    duration,
+                }),
                 Kept::Refused(e) => Err(e),
             })
         });
@@ -113,6 +129,18 @@ impl ReplyCache {
             Ok(Reply::Done) => Kept::Done,
             Ok(Reply::MoveStarted { move_id }) => Kept::MoveStarted(*move_id),
             Ok(Reply::MovePlanned { move_id, duration }) => Kept::MovePlanned(*move_id, *duration),
+            Ok(Reply::StreamTarget {
+                move_id,
+                duration,
+                clamped,
+            }) => Kept::StreamTarget(*move_id, *duration, *clamped),
+            Ok(Reply::ProgramOpened { program }) => Kept::ProgramOpened(*program),
+            Ok(Reply::ProgramAppended { count }) => Kept::ProgramAppended(*count),
+            Ok(Reply::ProgramStarted {
+                move_id,
+                segments,
+                duration,
+            }) => Kept::ProgramStarted(*move_id, *segments, *duration),
             Err(e) => Kept::Refused(*e),
             Ok(_) => return,
         };
