@@ -33,7 +33,8 @@ fn max_norm(a: &[f32], b: &[f32]) -> f32 {
 fn program_within_limits(emu: &Emulator) {
     let mut c = Client::connect(emu.port()).expect("connects");
     let model = c.model().expect("the model");
-    let q0 = c.state().expect("state").positions.to_vec();
+    let before = c.state().expect("state");
+    let q0 = before.positions.to_vec();
     let wps = waypoints(&q0);
     let segs: Vec<ProgramSegment> = wps
         .iter()
@@ -65,11 +66,19 @@ fn program_within_limits(emu: &Emulator) {
         .iter()
         .map(|s| (s.segment, s.blended))
         .collect();
-    assert_eq!(
-        ends,
-        [(0, true), (1, true), (2, true), (3, true), (4, false)],
-        "each segment's end reported in order"
-    );
+    let all = [(0, true), (1, true), (2, true), (3, true), (4, false)];
+    // Every segment's end, in order. At telemetry every tick an emulator slower than
+    // real time can fill its transmit queue, and a frame it cannot queue is dropped and
+    // counted: then the events that came are the first ones, in order.
+    let dropped = c.state().expect("state").counters.tx_dropped - before.counters.tx_dropped;
+    if dropped == 0 {
+        assert_eq!(ends, all, "each segment's end reported in order");
+    } else {
+        assert!(
+            all.starts_with(&ends) && ends.len() >= 3,
+            "{ends:?}: the first segments' ends, in order ({dropped} frames dropped)"
+        );
+    }
     let running: Vec<&Telemetry> = frames.iter().filter(|f| f.mode == Mode::Program).collect();
     assert!(running.len() > 1000, "{} program frames", running.len());
     // Every running frame names its segment; they come in order.
