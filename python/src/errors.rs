@@ -166,7 +166,7 @@ pub fn client_kind(e: &ClientError) -> Kind {
         ClientError::TooMany { .. } => Kind::Input,
         ClientError::BadModel { .. } => Kind::Model,
         ClientError::Unreachable { .. } | ClientError::Ik { .. } => Kind::Unreachable,
-        ClientError::MoveTimeout { .. } => Kind::Move,
+        ClientError::MoveTimeout { .. } | ClientError::ProgramChanged { .. } => Kind::Move,
         _ => Kind::Base,
     }
 }

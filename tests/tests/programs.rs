@@ -66,19 +66,9 @@ fn program_within_limits(emu: &Emulator) {
         .map(|s| (s.segment, s.blended))
         .collect();
     let all = [(0, true), (1, true), (2, true), (3, true), (4, false)];
-    // Every segment's end, in order — but the device's segment-end events are not
-    // reliable yet: now and then one is missing, or they come labelled one segment late
-    // (seen on the sim and on QEMU, not explained). Until that is fixed the report is
-    // held to what it always gives: at least all but one end, in increasing order.
-    if ends != all {
-        eprintln!("segment ends {ends:?}, expected {all:?}");
-    }
-    assert!(
-        ends.len() >= all.len() - 1
-            && ends.windows(2).all(|w| w[0].0 < w[1].0)
-            && ends.iter().all(|e| usize::from(e.0) < all.len()),
-        "{ends:?}"
-    );
+    // Every segment's end, in order (events are replies: telemetry never crowds them
+    // out of the device's transmit queue).
+    assert_eq!(ends, all, "each segment's end reported in order");
     let running: Vec<&Telemetry> = frames.iter().filter(|f| f.mode == Mode::Program).collect();
     assert!(running.len() > 1000, "{} program frames", running.len());
     // Every running frame names its segment; they come in order.
@@ -264,11 +254,7 @@ fn chasles_run_and_plan_program_from_a_toml_file() {
         .iter()
         .map(|e| e["blended"].as_bool().unwrap())
         .collect();
-    // (See `program_within_limits`: the segment-end events are not reliable yet.)
-    if blended != [false, true, true, false] {
-        eprintln!("segment ends {blended:?}: {out}");
-    }
-    assert!(blended.len() >= 3, "{out}");
+    assert_eq!(blended, [false, true, true, false], "{out}");
     let run_s = out["total_seconds"].as_f64().unwrap();
     let plan = Chasles::new([
         "plan",

@@ -219,6 +219,15 @@ pub enum ClientError {
         /// The time allowed.
         timeout: Duration,
     },
+    /// The program the device started is not the one uploaded (its segment count
+    /// differs): it was stopped at once.
+    #[error("the device started a program of {running} segments where {uploaded} were uploaded; it was stopped: upload the program again")]
+    ProgramChanged {
+        /// The segments uploaded.
+        uploaded: u8,
+        /// The segments the device started.
+        running: u8,
+    },
 }
 
 fn attempts_of(attempts: u32) -> String {

@@ -117,8 +117,17 @@ impl<L: Channel> Client<L> {
             program: program.program,
         })? {
             Reply::ProgramStarted {
-                move_id, duration, ..
-            } => (move_id, duration),
+                move_id,
+                duration,
+                segments,
+            } if segments == program.segments => (move_id, duration),
+            Reply::ProgramStarted { segments, .. } => {
+                self.stop()?;
+                return Err(ClientError::ProgramChanged {
+                    uploaded: program.segments,
+                    running: segments,
+                });
+            }
             r => return Err(self.unexpected("ProgramRun", &r)),
         };
         let start = Instant::now();

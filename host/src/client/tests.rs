@@ -1102,3 +1102,108 @@ fn config_stub() -> wire::DeviceConfig {
         gains: test_gains(),
     }
 }
+
+/// A fake running a two-segment program as move 9: the first state poll finds it
+/// running; the second answers after both segment ends and the move's end, all sent
+/// in the same burst as the answer.
+fn program_fake(started_segments: u8) -> (Client<Fake>, std::rc::Rc<std::cell::Cell<bool>>) {
+    let stopped = std::rc::Rc::new(std::cell::Cell::new(false));
+    let s = stopped.clone();
+    let mut polls = 0;
+    let c = client(move |r, o| match r.command {
+        Command::ProgramRun { program: 5 } => o.push(reply(
+            r,
+            Ok(Reply::ProgramStarted {
+                move_id: 9,
+                segments: started_segments,
+                duration: 0.5,
+            }),
+        )),
+        Command::Stop => {
+            s.set(true);
+            o.push(reply(r, Ok(Reply::Done)));
+        }
+        Command::Heartbeat => o.push(reply(r, Ok(Reply::Done))),
+        Command::GetState => {
+            polls += 1;
+            let status = if polls < 2 {
+                MoveStatus::Active
+            } else {
+                for (segment, blended) in [(0, true), (1, false)] {
+                    o.push(Out::Msg(DeviceMsg::Event(Event::SegmentFinished {
+                        move_id: 9,
+                        segment,
+                        blended,
+                    })));
+                }
+                o.push(Out::Msg(DeviceMsg::Event(Event::MoveFinished {
+                    move_id: 9,
+                    status: MoveStatus::Reached,
+                })));
+                MoveStatus::Reached
+            };
+            o.push(reply(
+                r,
+                Ok(Reply::State(telemetry(200 + polls, 9, status))),
+            ));
+        }
+        _ => {
+            basic(PROTOCOL_VERSION, r, o);
+        }
+    });
+    (c, stopped)
+}
+
+#[test]
+fn a_programs_last_segment_ends_reported_with_the_answer_that_ends_it_are_kept() {
+    let (mut c, stopped) = program_fake(2);
+    let uploaded = UploadedProgram {
+        program: 5,
+        segments: 2,
+    };
+    let opts = WaitOptions {
+        poll: Duration::from_millis(2),
+        ..WaitOptions::default()
+    };
+    let mut shown = Vec::new();
+    let report = c
+        .run_program(&uploaded, &opts, |p| {
+            if let ProgramProgress::Segment(s) = p {
+                shown.push(s.segment);
+            }
+        })
+        .unwrap();
+    assert_eq!(report.status, MoveStatus::Reached);
+    let ends: Vec<(u8, bool)> = report
+        .segments
+        .iter()
+        .map(|s| (s.segment, s.blended))
+        .collect();
+    assert_eq!(ends, [(0, true), (1, false)]);
+    assert_eq!(shown, [0, 1]);
+    assert!(!stopped.get());
+}
+
+#[test]
+fn a_started_program_that_is_not_the_uploaded_one_is_stopped() {
+    let (mut c, stopped) = program_fake(3);
+    let uploaded = UploadedProgram {
+        program: 5,
+        segments: 2,
+    };
+    let e = c
+        .run_program(&uploaded, &WaitOptions::default(), |_| {})
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ClientError::ProgramChanged {
+                uploaded: 2,
+                running: 3
+            }
+        ),
+        "{e}"
+    );
+    assert!(stopped.get(), "the program was stopped");
+    assert!(e.to_string().contains("upload the program again"), "{e}");
+}

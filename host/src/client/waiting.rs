@@ -68,7 +68,9 @@ impl<L: Channel> Client<L> {
     /// Waits until move `move_id` ends (and, when it was stopped, until the arm has
     /// finished decelerating), polling the state and sending a heartbeat every
     /// `opts.poll` (the heartbeat keeps the device's watchdog fed: this client owns the
-    /// move) and showing every telemetry update and poll answer to `on_progress`. When `opts.cancel` becomes true the move is stopped and waited for.
+    /// move) and showing every update and poll answer to `on_progress`: every update
+    /// received before the answer that shows the move's end is shown before it
+    /// returns. When `opts.cancel` becomes true the move is stopped and waited for.
     ///
     /// # Errors
     /// [`ClientError::MoveTimeout`] (the move keeps going: stop it),
@@ -112,6 +114,11 @@ impl<L: Channel> Client<L> {
                     None
                 };
                 if let Some(status) = status {
+                    // The move's last events (its end, a program's last segment) came
+                    // before this answer and wait in the queue: show them first.
+                    while let Some(u) = self.updates.pop_front() {
+                        on_progress(Seen::Update(&u));
+                    }
                     return Ok(MoveOutcome {
                         move_id,
                         status,
