@@ -12,16 +12,19 @@
 //!   latched within 20 ms while a session floods 3 MB of queries, which get `Busy`
 //!   beyond the session's window;
 //! - a retry later than the retry window is refused `StaleRetry` by the broker, not
-//!   forwarded.
+//!   forwarded;
+//! - a waypoint program is its uploader's: a session that takes control later cannot
+//!   append to it or run it, even by its name, nor learn its name from a refusal.
 
 use std::io::{Read, Write};
 use std::os::unix::net::UnixStream;
 use std::time::{Duration, Instant};
 
-use chasles_host::client::{Client, ClientConfig, ClientError};
+use chasles_host::client::{Client, ClientConfig, ClientError, WaitOptions};
 use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Background, Chasles, FakeDevice};
 use chasles_wire::{
-    self as wire, Command, DeviceMsg, Fault, Mode, MoveStatus, Refusal, Reply, Request,
+    self as wire, Command, DeviceMsg, Fault, Mode, MotionScale, MoveStatus, ProgramSegment,
+    Refusal, Reply, Request, SegmentTarget,
 };
 
 /// The tests of this file one at a time: they measure latencies, and a second
@@ -153,6 +156,69 @@ fn observers_and_the_controller(port: &str, name: &str) {
     assert_eq!(s.fault, Some(Fault::EStop));
     assert!(s.velocities.iter().all(|v| *v == 0.0), "{s:?}");
     b.clear_fault(Fault::EStop).unwrap();
+}
+
+/// Six joints in a row (a program segment's target).
+fn segment_to(q: &[f32]) -> ProgramSegment {
+    ProgramSegment {
+        target: SegmentTarget::Joints(q.iter().copied().collect()),
+        scale: MotionScale {
+            speed: 0.5,
+            accel: 1.0,
+        },
+        blend: 0.0,
+    }
+}
+
+fn a_program_is_its_uploaders(port: &str, name: &str) {
+    let (_serve, socket, _dir) = serve(port, name);
+    let mut a = session(&socket);
+    let mut b = session(&socket);
+    if let Some(f) = a.state().unwrap().fault {
+        a.clear_fault(f).unwrap();
+    }
+    let q0 = a.state().unwrap().positions.to_vec();
+    let away: Vec<f32> = q0.iter().map(|q| q + 0.2).collect();
+    let theirs = a
+        .upload_program(&[segment_to(&away), segment_to(&q0)])
+        .expect("A uploads");
+    // A's lease lapses; B takes control (a heartbeat is a control command).
+    let t0 = Instant::now();
+    while b.heartbeat().is_err() {
+        assert!(t0.elapsed() < Duration::from_secs(5), "B never got control");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let before = b.state().unwrap();
+    let mismatch = Refusal::ProgramMismatch { current: 0 };
+    let opts = WaitOptions::default();
+    assert_eq!(refused(b.run_program(&theirs, &opts, |_| {})), mismatch);
+    let append = b.request(Command::ProgramAppend {
+        program: theirs.program,
+        index: 2,
+        segment: segment_to(&away),
+    });
+    assert_eq!(refused(append), mismatch);
+    // A name guessed wrong is refused without naming the device's program.
+    let guess = b.request(Command::ProgramRun {
+        program: theirs.program.wrapping_add(1),
+    });
+    assert_eq!(refused(guess), mismatch);
+    let after = b.state().unwrap();
+    assert_eq!(
+        (after.mode, after.last_move.id),
+        (before.mode, before.last_move.id),
+        "nothing started"
+    );
+    // B's own program runs; A's name is gone with it.
+    let mine = b
+        .upload_program(&[segment_to(&away), segment_to(&q0)])
+        .expect("B uploads");
+    assert_ne!(mine.program, theirs.program);
+    let report = b
+        .run_program(&mine, &opts, |_| {})
+        .expect("B's program runs");
+    assert_eq!(report.status, MoveStatus::Reached);
+    assert_eq!(report.segments.len(), 2);
 }
 
 fn a_controller_that_goes_away_is_stopped(port: &str, name: &str) {
@@ -534,6 +600,7 @@ fn broker_on_the_host_simulator() {
     a_retry_through_the_broker_is_still_exactly_once(sim.port(), "broker-sim-3");
     commands_share_the_port(sim.port(), "broker-sim-4");
     a_recording_holds_control(sim.port(), "broker-sim-5");
+    a_program_is_its_uploaders(sim.port(), "broker-sim-6");
     sim.stop();
 }
 

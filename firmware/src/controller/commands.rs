@@ -427,7 +427,7 @@ impl<const N: usize> Controller<N> {
             Command::SetModel(m) => self.set_model(&m),
             Command::GetState => Ok(Reply::State(self.telemetry())),
             Command::ProgramClear => Ok(Reply::ProgramOpened {
-                program: self.motion.program_clear()?,
+                program: self.motion.program_clear(self.health.now())?,
             }),
             Command::ProgramAppend {
                 program,

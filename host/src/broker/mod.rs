@@ -39,6 +39,12 @@
 //!   bytes) of a state-changing request maps to the same number, so the device answers
 //!   it from its reply cache — within [`RETRY_WINDOW_MS`] of the first copy. A later
 //!   copy is refused [`Refusal::StaleRetry`] by the broker and never forwarded.
+//! - **A waypoint program is its uploader's.** The session whose `ProgramClear` opened
+//!   the device's program is the only one whose `ProgramAppend` and `ProgramRun` for it
+//!   are forwarded; anyone else's are refused `ProgramMismatch` (naming no program, as
+//!   is every `ProgramMismatch` the device sends to a session that does not own its
+//!   program). A session that takes control after another's lease lapsed uploads its
+//!   own.
 //! - Telemetry, events and frame errors go to every session.
 //! - **Only the arm's owner uses the socket.** The socket's directory must belong to
 //!   this user and be writable by no one else (created `0700`; checked with `lstat`, a

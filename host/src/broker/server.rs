@@ -29,7 +29,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use chasles_wire::{
-    self as wire, ChannelError, Command, Decoder, DeviceMsg, Refusal, Request, Response,
+    self as wire, ChannelError, Command, Decoder, DeviceMsg, Refusal, Reply, Request, Response,
     RETRY_WINDOW_MS,
 };
 use nix::poll::{poll, PollFd, PollFlags};
@@ -239,6 +239,9 @@ pub struct Broker {
     next_seq: u32,
     /// The controlling session and when it last sent a control command.
     controller: Option<(u64, Instant)>,
+    /// The device's current waypoint program and the session that opened it: only
+    /// that session appends to it or runs it.
+    program: Option<(u32, u64)>,
 }
 
 impl std::fmt::Debug for Broker {
@@ -354,6 +357,7 @@ impl Broker {
             pending: HashMap::new(),
             next_seq: seed(),
             controller: None,
+            program: None,
         })
     }
 
@@ -537,6 +541,16 @@ impl Broker {
                     return;
                 }
                 _ => self.controller = Some((id, Instant::now())),
+            }
+        }
+        // A program is its uploader's: another session that took control since
+        // cannot add to it or run it, even knowing its name.
+        if let Command::ProgramAppend { program, .. } | Command::ProgramRun { program } =
+            req.command
+        {
+            if self.program != Some((program, id)) {
+                self.reply(id, req.seq, Err(Refusal::ProgramMismatch { current: 0 }));
+                return;
             }
         }
         // Exactly once at any age: the retry of a state-changing request (same seq,
@@ -769,7 +783,21 @@ impl Broker {
                             if p.windowed {
                                 self.release(id);
                             }
-                            self.reply(id, seq, r.result.clone());
+                            let result = match r.result {
+                                Ok(Reply::ProgramOpened { program }) => {
+                                    self.program = Some((program, id));
+                                    r.result.clone()
+                                }
+                                // The device's program is not named to a session
+                                // that does not own it.
+                                Err(Refusal::ProgramMismatch { .. })
+                                    if self.program.is_none_or(|(_, owner)| owner != id) =>
+                                {
+                                    Err(Refusal::ProgramMismatch { current: 0 })
+                                }
+                                ref other => other.clone(),
+                            };
+                            self.reply(id, seq, result);
                         }
                     }
                 }

@@ -87,6 +87,26 @@ impl<const N: usize> ProgramQueue<N> {
     }
 }
 
+/// The name after `previous`, opened at tick `now`: never 0 (the name of "no
+/// program") nor `previous`, and not the next number: a name from before a reset, or
+/// one counted up from another, is not the one that comes next (the tick of an upload
+/// differs from boot to boot). Not a secret: the port broker ties a program to the
+/// session that opened it.
+fn next_program_id(previous: u32, now: u32) -> u32 {
+    // MurmurHash3's 32-bit finaliser: every input bit moves every output bit.
+    let mut h = previous ^ now.rotate_left(16) ^ 0x9e37_79b9;
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x85eb_ca6b);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0xc2b2_ae35);
+    h ^= h >> 16;
+    if h == 0 || h == previous {
+        previous.wrapping_add(1).max(1)
+    } else {
+        h
+    }
+}
+
 impl<const N: usize> Motion<N> {
     /// A program runs (a segment, or the stop before its first line).
     fn program_running(&self) -> bool {
@@ -109,16 +129,13 @@ impl<const N: usize> Motion<N> {
         })
     }
 
-    /// `ProgramClear`: empties the queue and opens a new program; its name.
-    pub(in crate::controller) fn program_clear(&mut self) -> Result<u32, Refusal> {
+    /// `ProgramClear` at tick `now`: empties the queue and opens a new program; its
+    /// name.
+    pub(in crate::controller) fn program_clear(&mut self, now: u32) -> Result<u32, Refusal> {
         if self.program_running() {
             return Err(Refusal::WrongMode { mode: self.mode() });
         }
-        // Never 0 (the name of "no program").
-        let id = match self.program.id.wrapping_add(1) {
-            0 => 1,
-            id => id,
-        };
+        let id = next_program_id(self.program.id, now);
         self.program = ProgramQueue {
             id,
             segments: Vec::new(),
@@ -408,5 +425,29 @@ impl<const N: usize> Motion<N> {
             LineEnd::Blocked => self.begin_stop(cx, AfterStop::Hold, MoveStatus::Blocked),
         }
         Some(v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_program_id;
+
+    #[test]
+    fn program_names_are_never_zero_repeated_or_counted_up() {
+        let mut id = 0;
+        let mut seen = std::collections::HashSet::new();
+        for tick in 0..10_000u32 {
+            let next = next_program_id(id, tick * 7);
+            assert!(
+                next != 0 && next != id && next != id.wrapping_add(1),
+                "{id} → {next}"
+            );
+            seen.insert(next);
+            id = next;
+        }
+        assert_eq!(seen.len(), 10_000, "no name came back");
+        // The first name after a reset depends on when the program is opened.
+        assert_ne!(next_program_id(0, 1500), next_program_id(0, 1501));
+        assert_ne!(next_program_id(u32::MAX, 0), 0);
     }
 }
