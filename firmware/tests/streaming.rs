@@ -2,7 +2,8 @@
 //! rate (1 kHz): a 30 Hz stream of a smooth path and of random steps stays within the
 //! velocity, acceleration and jerk limits on every tick and never stops between
 //! targets; a stream that stalls ramps to a stop; targets outside the limits are
-//! clamped; late targets are ignored; poses are solved on the device.
+//! clamped; late targets are ignored, and a stream that ended (its deadline, a stop)
+//! takes none of its later targets; poses are solved on the device.
 
 mod rig;
 
@@ -196,6 +197,12 @@ fn a_late_target_is_refused_and_changes_nothing() {
     let mut r = Rig::new();
     let a = near_ready([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]);
     let b = near_ready([-0.3, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    // A stream opens with its first target, number 1.
+    assert_eq!(
+        stream(&mut r, 10, &a),
+        Err(Refusal::WrongMode { mode: Mode::Idle })
+    );
+    assert!(stream(&mut r, 1, &a).is_ok());
     assert!(stream(&mut r, 10, &a).is_ok());
     assert_eq!(
         stream(&mut r, 9, &b),
@@ -207,7 +214,7 @@ fn a_late_target_is_refused_and_changes_nothing() {
     );
     for k in 0..1500 {
         if k % PERIOD == 0 {
-            let _ = stream(&mut r, 11 + k, &a);
+            assert!(stream(&mut r, 11 + k, &a).is_ok());
         } else {
             r.step();
         }
@@ -268,4 +275,89 @@ fn streamed_poses_are_solved_on_the_device_and_an_unreachable_one_is_held_off() 
         (p.translation - g.translation).norm() < 1e-3,
         "at the last reachable pose"
     );
+}
+
+/// Streams `q` (targets 1..=`n`, one every [`PERIOD`] ticks) and lets the arm get
+/// there; the stream's move id.
+fn stream_to(r: &mut Rig, n: u32, q: &[f32; DOF]) -> u32 {
+    let mut id = 0;
+    for seq in 1..=n {
+        match stream(r, seq, q) {
+            Ok(Reply::StreamTarget { move_id, .. }) => id = move_id,
+            other => panic!("target {seq}: {other:?}"),
+        }
+        r.run(PERIOD - 1);
+    }
+    id
+}
+
+#[test]
+fn a_stream_that_ended_takes_none_of_its_later_targets() {
+    let mut r = Rig::new();
+    let a = near_ready([0.3, -0.2, 0.2, 0.1, 0.0, 0.0]);
+    let b = near_ready([-0.3, 0.2, -0.2, -0.1, 0.3, 0.4]);
+    // Its deadline passes: it ramps to a stop and ends.
+    let id = stream_to(&mut r, 5, &a);
+    r.run(400);
+    assert_eq!(r.finished(id), Some(MoveStatus::StreamEnded));
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    // A late target of it (the host was slow, or kept sending) moves nothing.
+    let (before, q) = (r.snapshot(), r.q());
+    assert_eq!(
+        stream(&mut r, 6, &b),
+        Err(Refusal::WrongMode { mode: Mode::Hold })
+    );
+    r.run(200);
+    assert_eq!(r.snapshot(), before);
+    assert!((r.q() - q).amax() < 1e-5, "the arm stayed");
+    // A new stream (from 1) moves again.
+    let id2 = stream_to(&mut r, 3, &b);
+    assert_ne!(id2, id);
+    assert_eq!(r.ctl.mode(), Mode::Streaming);
+    // Someone stops the arm mid-stream: the host's next targets are refused, the stop
+    // ramps through and holds.
+    r.ok(Command::Stop);
+    assert_eq!(
+        stream(&mut r, 4, &a),
+        Err(Refusal::WrongMode {
+            mode: Mode::Stopping
+        })
+    );
+    r.run(1500);
+    assert_eq!(r.finished(id2), Some(MoveStatus::Stopped));
+    assert_eq!(
+        stream(&mut r, 5, &a),
+        Err(Refusal::WrongMode { mode: Mode::Hold })
+    );
+    r.run(200);
+    assert_eq!(r.ctl.mode(), Mode::Hold);
+    assert!(r.speed() < 1e-6);
+}
+
+#[test]
+fn stale_pose_targets_do_not_keep_a_stream_alive() {
+    let mut r = Rig::new();
+    let a = near_ready([0.2, -0.1, 0.1, 0.0, 0.1, 0.0]);
+    let id = stream_to(&mut r, 5, &a);
+    let mut far = WirePose::from_pose(&pose_of(a));
+    far.translation[0] += 5.0;
+    // Copies of old, unreachable pose targets keep coming past the 100 ms deadline:
+    // refused as stale, they do not renew it.
+    for _ in 0..10 {
+        assert_eq!(
+            r.request(Command::StreamPose {
+                stream_seq: 3,
+                target: far,
+                scale: MotionScale::FULL,
+                deadline_ms: 100,
+            }),
+            Err(if r.ctl.mode() == Mode::Streaming {
+                Refusal::StaleTarget { latest: 5 }
+            } else {
+                Refusal::WrongMode { mode: r.ctl.mode() }
+            })
+        );
+        r.run(30);
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::StreamEnded));
 }

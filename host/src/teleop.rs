@@ -48,6 +48,9 @@ pub enum TeleopEnd {
     FollowerFault(Fault),
     /// The leader stopped answering: the follower stopped with a ramp.
     LeaderLost(String),
+    /// The follower left streaming (someone stopped it, or another move took over):
+    /// its stream is over.
+    FollowerStopped,
 }
 
 /// What a session did.
@@ -180,6 +183,7 @@ pub fn teleop<A: Channel, B: Channel>(
                 }
                 break TeleopEnd::FollowerFault(fault);
             }
+            Err(ClientError::StreamEnded { .. }) => break TeleopEnd::FollowerStopped,
             Err(e) => return Err(e),
         }
         ticks = ticks.saturating_add(1);

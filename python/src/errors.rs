@@ -166,7 +166,9 @@ pub fn client_kind(e: &ClientError) -> Kind {
         ClientError::TooMany { .. } => Kind::Input,
         ClientError::BadModel { .. } => Kind::Model,
         ClientError::Unreachable { .. } | ClientError::Ik { .. } => Kind::Unreachable,
-        ClientError::MoveTimeout { .. } | ClientError::ProgramChanged { .. } => Kind::Move,
+        ClientError::MoveTimeout { .. }
+        | ClientError::ProgramChanged { .. }
+        | ClientError::StreamEnded { .. } => Kind::Move,
         _ => Kind::Base,
     }
 }

@@ -1,11 +1,12 @@
 //! Streamed targets end to end: a 30 Hz stream of a smooth joint path sent by the
 //! client library to the simulator (and the QEMU image), recorded at 1 kHz, within the
 //! velocity, acceleration and jerk limits on every tick, never stopping between
-//! targets, ending in a ramped stop at the deadline; and `chasles stream` from a CSV.
+//! targets, ending in a ramped stop at the deadline (after which the stream takes no
+//! more targets); and `chasles stream` from a CSV.
 
 use std::time::Duration;
 
-use chasles_host::client::{Client, StreamOptions, Update};
+use chasles_host::client::{Client, ClientError, StreamOptions, Update};
 use chasles_host::emulator::Emulator;
 use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Chasles};
 use chasles_tests::recording::{csv_velocities, limit_ratios, ratios_of};
@@ -82,6 +83,42 @@ fn stream_within_limits(emu: &Emulator, seconds: f64) {
     let last = frames.last().expect("frames");
     assert_eq!(last.mode, Mode::Hold);
     assert!(last.velocities.iter().all(|v| v.abs() < 1e-6));
+}
+
+/// A stream the host pauses past its deadline is over: the device ramped to a stop,
+/// and the next target is refused (`StreamEnded`) instead of moving the arm again.
+#[test]
+fn a_stream_paused_past_its_deadline_is_over() {
+    let emu = start_sim();
+    let mut c = Client::connect(emu.port()).expect("connects");
+    let q0 = c.state().expect("state").positions.to_vec();
+    let targets = (0..40u32).map(|k| {
+        // Targets 0..=19 at 30 Hz, then a 0.5 s pause.
+        let t = f64::from(k) / 30.0 + if k >= 20 { 0.5 } else { 0.0 };
+        (Duration::from_secs_f64(t), path(&q0, t))
+    });
+    let opts = StreamOptions {
+        deadline: Some(Duration::from_millis(100)),
+        ..StreamOptions::default()
+    };
+    let e = c
+        .stream_joints(targets, &opts)
+        .expect_err("the stream ended");
+    assert!(matches!(e, ClientError::StreamEnded { .. }), "{e}");
+    assert!(e.to_string().contains("start a new stream"), "{e}");
+    let s = c.state().expect("state");
+    assert_eq!(s.last_move.status, MoveStatus::StreamEnded, "{s:?}");
+    assert_eq!(s.mode, Mode::Hold);
+    // A new stream moves again.
+    let again = (0..10u32).map(|k| {
+        let t = f64::from(k) / 30.0;
+        (Duration::from_secs_f64(t), path(&q0, t))
+    });
+    let report = c
+        .stream_joints(again, &StreamOptions::default())
+        .expect("a new stream");
+    assert_eq!(report.sent, 10);
+    assert!(report.move_id > s.last_move.id);
 }
 
 #[test]

@@ -417,7 +417,10 @@ pub enum Command {
     /// ([`Reply::StreamTarget`] says so). A target whose `stream_seq` is not after the
     /// latest one taken is refused ([`Refusal::StaleTarget`]) and changes nothing.
     /// When no target arrives for `deadline_ms`, the arm ramps to a stop and holds
-    /// ([`MoveStatus::StreamEnded`]).
+    /// ([`MoveStatus::StreamEnded`]). A stream opens with `stream_seq` 1; once the arm
+    /// leaves streaming (its deadline, a stop, a fault, another move) the stream is
+    /// over, and its later targets are refused ([`Refusal::WrongMode`]) and move
+    /// nothing: a new stream starts again at 1.
     StreamJoints {
         /// Increases with each target of the stream (wrapping).
         stream_seq: u32,

@@ -91,6 +91,17 @@ impl<const N: usize> Controller<N> {
         Ok(self.model.ms_to_ticks(deadline_ms))
     }
 
+    /// Whether target `stream_seq` of a stream may be taken: a move may start and the
+    /// target is admitted (a fault is named first; a target of a stream that ended is
+    /// told so rather than `Busy` while the stop ramps).
+    fn stream_allowed(&mut self, stream_seq: u32) -> Result<(), Refusal> {
+        let admitted = self.motion.stream_admit(stream_seq);
+        match self.motion_allowed() {
+            Err(Refusal::Busy) => admitted.and(Err(Refusal::Busy)),
+            other => other.and(admitted),
+        }
+    }
+
     /// Whether a move may start: configured, every joint ready, not faulted or busy.
     fn motion_allowed(&self) -> Result<(), Refusal> {
         self.jog_allowed()?;
@@ -214,10 +225,9 @@ impl<const N: usize> Controller<N> {
             } => {
                 let deadline = self.stream_deadline(&scale, deadline_ms)?;
                 let (t, clamped) = self.clamped_target(&target)?;
-                self.motion_allowed()?;
+                self.stream_allowed(stream_seq)?;
                 let (m, mut cx) = self.split();
-                let (move_id, duration) =
-                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
+                let (move_id, duration) = m.stream_joints(&mut cx, t, &scale, deadline)?;
                 Ok(Reply::StreamTarget {
                     move_id,
                     duration,
@@ -232,14 +242,13 @@ impl<const N: usize> Controller<N> {
             } => {
                 let deadline = self.stream_deadline(&scale, deadline_ms)?;
                 let g = target.to_pose::<f32>()?;
-                self.motion_allowed()?;
+                self.stream_allowed(stream_seq)?;
                 let (m, mut cx) = self.split();
                 let Some(t) = m.stream_pose_solution(&cx, &g) else {
                     m.renew_stream(&cx, deadline);
                     return Err(Refusal::PoseUnreachable);
                 };
-                let (move_id, duration) =
-                    m.stream_joints(&mut cx, stream_seq, t, &scale, deadline)?;
+                let (move_id, duration) = m.stream_joints(&mut cx, t, &scale, deadline)?;
                 Ok(Reply::StreamTarget {
                     move_id,
                     duration,

@@ -143,6 +143,9 @@ pub fn run(args: &TeleopArgs) -> Result<()> {
         TeleopEnd::LeaderLost(e) => {
             format!("the leader stopped answering ({e}): the follower stops at its deadline")
         }
+        TeleopEnd::FollowerStopped => {
+            "the follower was stopped (or another move took over): its stream is over".to_owned()
+        }
     };
     if args.json {
         emit_json(&json!({

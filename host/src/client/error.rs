@@ -219,6 +219,13 @@ pub enum ClientError {
         /// The time allowed.
         timeout: Duration,
     },
+    /// The device is no longer streaming: the stream was ended (its deadline, a stop,
+    /// a fault, another move) and its later targets move nothing.
+    #[error("the device ended the stream (it is now {}): a stop, a fault, another move or the stream's deadline ended it; start a new stream to move again", crate::text::mode(*mode))]
+    StreamEnded {
+        /// The device's mode.
+        mode: chasles_wire::Mode,
+    },
     /// The program the device started is not the one uploaded (its segment count
     /// differs): it was stopped at once.
     #[error("the device started a program of {running} segments where {uploaded} were uploaded; it was stopped: upload the program again")]

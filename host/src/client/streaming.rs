@@ -7,6 +7,11 @@
 //! the gap since the previous target, at least 50 ms (the first target: 100 ms). When
 //! the iterator ends, no more targets come and the device ramps to a stop once the
 //! deadline has passed ([`MoveStatus::StreamEnded`](chasles_wire::MoveStatus)).
+//!
+//! A stream's first target is `stream_seq` 1. Once the device leaves streaming (the
+//! deadline passed, someone stopped the arm, a fault, another move), the stream is
+//! over: its later targets are refused ([`ClientError::StreamEnded`]) and move
+//! nothing; sending from 1 again opens a new stream.
 
 use std::time::{Duration, Instant};
 
@@ -165,6 +170,10 @@ impl<L: Channel> Client<L> {
                 error: Refusal::StaleTarget { .. },
                 ..
             }) => Ok(TargetOutcome::Stale),
+            Err(ClientError::Refused {
+                error: Refusal::WrongMode { mode },
+                ..
+            }) => Err(ClientError::StreamEnded { mode }),
             Err(e) => Err(e),
         }
     }

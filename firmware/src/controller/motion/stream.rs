@@ -25,15 +25,25 @@ const POSE_STEPS: usize = 12;
 const POSE_TOL_P: f32 = 1e-4;
 const POSE_TOL_R: f32 = 1e-3;
 
-/// The stream in progress: the latest target taken and when the next one is due.
+/// The host's stream: the latest target seen and when the next one is due.
+///
+/// A stream opens with its target `stream_seq` 1. It starts moving with the first of
+/// its targets taken, and ends for good when the arm leaves streaming (its deadline,
+/// a stop, a fault, another move): a later target of it — one that was late, or a
+/// host that kept streaming through a stop — is refused and moves nothing; the host
+/// opens a new stream.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct StreamRun<const N: usize> {
-    /// The latest target's `stream_seq`.
+    /// The latest target's `stream_seq` (taken, or seen and not reachable).
     latest: u32,
     /// The tick by which the next target must arrive.
     until: u32,
-    /// The latest target (joint space).
+    /// The latest target taken (joint space).
     target: Joints<f32, N>,
+    /// A stream is open (its first target came).
+    open: bool,
+    /// A target of it was taken: it has moved the arm.
+    started: bool,
 }
 
 impl<const N: usize> StreamRun<N> {
@@ -42,6 +52,8 @@ impl<const N: usize> StreamRun<N> {
             latest: 0,
             until: 0,
             target: Joints::zeros(),
+            open: false,
+            started: false,
         }
     }
 }
@@ -57,23 +69,43 @@ impl<const N: usize> Motion<N> {
         matches!(self.state, State::Stream { .. })
     }
 
-    /// Takes joint target `target` (inside the limits) of a stream: re-plans toward it
-    /// and renews the deadline to `deadline` ticks from now. Returns the stream's move
-    /// id and the planned duration.
+    /// Admits target `stream_seq` of a stream before anything is done with it: while
+    /// streaming, it must come after the latest one ([`Refusal::StaleTarget`]); else
+    /// it opens a new stream (`stream_seq` 1), or belongs to the open stream none of
+    /// whose targets was taken yet; a target of a stream that ended is refused
+    /// [`Refusal::WrongMode`]. It becomes the latest target seen.
+    pub(in crate::controller) fn stream_admit(&mut self, stream_seq: u32) -> Result<(), Refusal> {
+        if self.streaming() {
+            if !after(stream_seq, self.stream.latest) {
+                return Err(Refusal::StaleTarget {
+                    latest: self.stream.latest,
+                });
+            }
+        } else if stream_seq == 1 {
+            self.stream.open = true;
+            self.stream.started = false;
+        } else if !(self.stream.open
+            && !self.stream.started
+            && after(stream_seq, self.stream.latest))
+        {
+            return Err(Refusal::WrongMode { mode: self.mode() });
+        }
+        self.stream.latest = stream_seq;
+        Ok(())
+    }
+
+    /// Takes joint target `target` (inside the limits, admitted by
+    /// [`stream_admit`](Self::stream_admit)) of a stream: re-plans toward it and renews
+    /// the deadline to `deadline` ticks from now. Returns the stream's move id and the
+    /// planned duration.
     #[inline(never)]
     pub(in crate::controller) fn stream_joints(
         &mut self,
         cx: &mut Ctx<'_, N>,
-        stream_seq: u32,
         target: Joints<f32, N>,
         scale: &MotionScale,
         deadline: u32,
     ) -> Result<(u32, f32), Refusal> {
-        if self.streaming() && !after(stream_seq, self.stream.latest) {
-            return Err(Refusal::StaleTarget {
-                latest: self.stream.latest,
-            });
-        }
         let (traj, t) = self.plan_joints(cx, &target, scale)?;
         self.traj = traj;
         let duration = self.traj.duration();
@@ -83,11 +115,9 @@ impl<const N: usize> Motion<N> {
         } else {
             self.start_move(cx, State::Stream { t, target })
         };
-        self.stream = StreamRun {
-            latest: stream_seq,
-            until: cx.now.wrapping_add(deadline),
-            target,
-        };
+        self.stream.until = cx.now.wrapping_add(deadline);
+        self.stream.target = target;
+        self.stream.started = true;
         Ok((id, duration))
     }
 
@@ -128,8 +158,8 @@ impl<const N: usize> Motion<N> {
         None
     }
 
-    /// A pose that could not be solved still proves the host streams: the deadline is
-    /// renewed, the last reachable target stays.
+    /// A pose that could not be solved (admitted first) still proves the host streams:
+    /// the deadline is renewed, the last reachable target stays.
     pub(in crate::controller) fn renew_stream(&mut self, cx: &Ctx<'_, N>, deadline: u32) {
         if self.streaming() {
             self.stream.until = cx.now.wrapping_add(deadline);
