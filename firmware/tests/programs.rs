@@ -769,3 +769,51 @@ fn a_program_that_starts_with_a_line_stops_a_moving_arm_first() {
     let ratios = worst_ratios(arm.ctl.chain().limits(), &rows);
     assert!(ratios.iter().all(|x| *x <= 1.01), "{ratios:?}");
 }
+
+#[test]
+fn a_host_silent_while_the_arm_stops_for_a_programs_first_line_never_starts_it() {
+    let mut arm = ur5_arm();
+    // A short watchdog, shorter than the stop from speed.
+    assert_eq!(
+        arm.request(Command::SetWatchdog { timeout_ms: 50 }),
+        Ok(Reply::Done)
+    );
+    let program = arm.upload(&[line_segment(
+        near_ready([0.3, -0.2, 0.2, 0.1, 0.2, 0.1]),
+        0.0,
+    )]);
+    assert!(matches!(
+        arm.request(Command::MoveJointsScaled {
+            target: JointVec::from_slice(&near_ready([-1.0, 0.4, -0.6, -0.8, -0.9, -1.0])).unwrap(),
+            scale: MotionScale::FULL,
+        }),
+        Ok(Reply::MovePlanned { .. })
+    ));
+    for k in 0..400 {
+        if k % 20 == 0 {
+            arm.send(Command::Heartbeat);
+        }
+        arm.step();
+    }
+    assert!(arm.ctl.commanded().iter().any(|v| v.abs() > 0.5), "fast");
+    let Ok(Reply::ProgramStarted { move_id, .. }) = arm.request(Command::ProgramRun { program })
+    else {
+        panic!()
+    };
+    // The host goes silent: the stop goes on, ends in LinkLost, and the line never
+    // starts.
+    let mut k = 0;
+    while arm.ctl.mode() != Mode::Faulted {
+        assert_ne!(arm.ctl.mode(), Mode::Program, "the line started, tick {k}");
+        arm.step();
+        k += 1;
+        assert!(k < 3000, "the watchdog stopped the arm");
+    }
+    assert_eq!(arm.ctl.fault(), Some(Fault::LinkLost));
+    assert!(arm.events.iter().any(|(_, e)| *e
+        == Event::MoveFinished {
+            move_id,
+            status: MoveStatus::Aborted
+        }));
+    assert!(arm.ctl.commanded().iter().all(|v| *v == 0.0));
+}

@@ -262,7 +262,7 @@ impl<const N: usize> Controller<N> {
             .unwrap_or_else(|| self.model.chain().fk(q));
         let diag = self.motion.diag();
         let mut f = diag.flags;
-        if self.motion.moving() {
+        if self.motion.watchdog_armed() {
             f |= flags::WATCHDOG_ARMED;
         }
         if self.fault() == Some(Fault::EStop) {

@@ -156,9 +156,23 @@ impl<const N: usize> Motion<N> {
         self.state.pending_fault()
     }
 
-    /// A move (joint move, line, jog) is running: the watchdog is armed.
+    /// A move (joint move, line, jog) is running.
     pub(super) fn moving(&self) -> bool {
         self.state.moving()
+    }
+
+    /// The watchdog and the limit check are armed: a move runs (not a jog already
+    /// ending: that is a stop), or the arm is stopping to start a line or a program's
+    /// line (a motion is pending: the link lost meanwhile must not let it start).
+    pub(super) fn watchdog_armed(&self) -> bool {
+        match self.state {
+            State::Jog { ending: true, .. } => false,
+            State::Stopping {
+                then: AfterStop::Line(_) | AfterStop::Program,
+                ..
+            } => true,
+            ref s => s.moving(),
+        }
     }
 
     /// The latest move's id and status.
@@ -464,8 +478,7 @@ impl<const N: usize> Motion<N> {
     #[inline(never)]
     fn step(&mut self, cx: &mut Ctx<'_, N>, elapsed: f32) -> Joints<f32, N> {
         let h = cx.model.dt();
-        // A jog that is ending is a stop already: the watchdog does not stop it again.
-        if self.state.moving() && !matches!(self.state, State::Jog { ending: true, .. }) {
+        if self.watchdog_armed() {
             let timeout = cx.model.ms_to_ticks(cx.model.config().watchdog_ms);
             if cx.out.silent_for(cx.now) > timeout {
                 self.fault_with_ramp(cx, Fault::LinkLost);

@@ -14,7 +14,9 @@
 //! stop: the segment ends inside the joint tolerance at rest, as a joint move does.
 //!
 //! A straight line is planned from rest (the line planner cannot start in motion), so
-//! the via point before a line is a stop whatever its blend tolerance. A line's end
+//! the via point before a line is a stop whatever its blend tolerance (a line that
+//! ends inside its tolerance still moving on the feedback ramps to a stop before the
+//! next line starts). A line's end
 //! point with `r > 0` followed by a joint segment blends the same way, measured as the
 //! distance of the tool's origin from the line's end (m): the joint segment is planned
 //! from the moving commanded state once the tool is within `r`; otherwise a line ends
@@ -407,7 +409,21 @@ impl<const N: usize> Motion<N> {
                 status: MoveStatus::Reached,
                 moving,
             } if self.program.running + 1 < self.program.segments.len() || !moving => {
-                self.next_after_stop(cx, None);
+                let next = self.program.running + 1;
+                let line_next = matches!(
+                    self.program.segments.get(next).map(|s| s.goal),
+                    Some(Goal::Line { .. })
+                );
+                if moving && line_next {
+                    // A line starts at rest: ramp to a stop first, as before a
+                    // program's first line.
+                    self.segment_finished(cx, false);
+                    self.program.running = next;
+                    self.adopt_command();
+                    self.state = self.stopping(cx, AfterStop::Program);
+                } else {
+                    self.next_after_stop(cx, None);
+                }
             }
             LineEnd::Ended { status, moving } => {
                 if status == MoveStatus::Reached {
