@@ -361,3 +361,73 @@ fn stale_pose_targets_do_not_keep_a_stream_alive() {
     }
     assert_eq!(r.finished(id), Some(MoveStatus::StreamEnded));
 }
+
+/// A target taken at high speed near a position limit with a small acceleration scale
+/// cannot brake before the limit at that scale: it is planned at the full limits
+/// instead of past the limit (where the guard would hold the joint and the tracking
+/// check fault).
+#[test]
+fn a_slow_target_near_a_limit_taken_at_speed_brakes_in_time() {
+    let mut r = Rig::new();
+    let lim = *r.ctl.chain().limits();
+    let mut q = near_ready([0.0; DOF]);
+    q[1] = lim[1].upper - 0.05;
+    assert!(stream(&mut r, 1, &q).is_ok());
+    let mut seq = 1;
+    let mut k = 0;
+    while q[1] - r.q()[1] > 0.6 {
+        r.step();
+        k += 1;
+        if k % PERIOD == 0 {
+            seq += 1;
+            assert!(stream(&mut r, seq, &q).is_ok());
+        }
+        assert!(k < 20_000, "never got near the limit");
+    }
+    let speed = r.ctl.commanded()[1];
+    assert!(speed > 1.0, "fast near the limit: {speed}");
+    q[1] = lim[1].upper - 0.04;
+    seq += 1;
+    let slow = MotionScale {
+        speed: 1.0,
+        accel: 0.05,
+    };
+    let send = |r: &mut Rig, seq: u32| {
+        r.request(Command::StreamJoints {
+            stream_seq: seq,
+            target: jv(&q),
+            scale: slow,
+            deadline_ms: 100,
+        })
+    };
+    assert!(matches!(send(&mut r, seq), Ok(Reply::StreamTarget { .. })));
+    let mut rows = vec![r.ctl.commanded()];
+    for k in 1..4000 {
+        // (A request is a tick: a target's tick is recorded as any other.)
+        if k % PERIOD == 0 {
+            seq += 1;
+            let got = send(&mut r, seq);
+            assert!(
+                matches!(got, Ok(Reply::StreamTarget { .. })),
+                "tick {k}: {got:?}, q {}, v {}",
+                r.q()[1],
+                r.ctl.commanded()[1]
+            );
+        } else {
+            r.step();
+        }
+        rows.push(r.ctl.commanded());
+        assert!(
+            r.q()[1] <= lim[1].upper + 1e-4,
+            "past the limit: {}",
+            r.q()[1]
+        );
+    }
+    assert_eq!(r.ctl.fault(), None);
+    assert!(
+        (r.q()[1] - q[1]).abs() < 1e-3,
+        "at the target: {}",
+        r.q()[1]
+    );
+    assert_within_limits(&r, &rows);
+}

@@ -19,6 +19,7 @@ mod homing;
 mod jog;
 mod plan;
 mod program;
+mod reach;
 mod state;
 mod stop;
 mod stream;

@@ -11,7 +11,7 @@ use chasles_core::{so3, Joints, Pose, Twist};
 use chasles_wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 
 use super::state::{AfterStop, Diag, PendingLine, State, STOPPED};
-use super::{Ctx, Motion};
+use super::{reach, Ctx, Motion};
 
 /// Samples of a straight line checked before it starts.
 const LINE_SAMPLES: usize = 16;
@@ -166,14 +166,26 @@ impl<const N: usize> Motion<N> {
             s
         };
         // The reference leaves the feedback term room under the guard's limits.
-        let limits = cx.model.axis_limits(scale).map(|l| AxisLimits {
-            velocity: l.velocity * JOINT_MOVE_HEADROOM,
-            acceleration: l.acceleration * JOINT_MOVE_HEADROOM,
-            jerk: l.jerk * JOINT_MOVE_HEADROOM,
-        });
+        let limits = |scale: &MotionScale| {
+            cx.model.axis_limits(scale).map(|l| AxisLimits {
+                velocity: l.velocity * JOINT_MOVE_HEADROOM,
+                acceleration: l.acceleration * JOINT_MOVE_HEADROOM,
+                jerk: l.jerk * JOINT_MOVE_HEADROOM,
+            })
+        };
         let goal: [f32; N] = (*target).into();
-        let traj =
-            JointTrajectory::plan(&start, &goal, &limits).map_err(|_| Refusal::PlanningFailed)?;
+        let mut traj = JointTrajectory::plan(&start, &goal, &limits(scale))
+            .map_err(|_| Refusal::PlanningFailed)?;
+        // A scaled plan from motion that cannot brake before a position limit at its
+        // scale brakes at the full limits instead (see `reach`).
+        if moving
+            && *scale != MotionScale::FULL
+            && reach::leaves_limits(&traj, cx.model.guard_limits())
+        {
+            if let Ok(full) = JointTrajectory::plan(&start, &goal, &limits(&MotionScale::FULL)) {
+                traj = full;
+            }
+        }
         // One tick before the plan's start: the first step samples the plan's first
         // tick (its mean velocity from 0 to dt), whose change from rest is within the
         // jerk limit; sampling from dt on stepped by 7/6 of it.
