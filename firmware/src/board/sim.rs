@@ -1251,6 +1251,16 @@ mod tests {
         }
     }
 
+    /// Link inertias for [`two_joints`]: 1 kg and 0.5 kg at the links' middles.
+    fn give_inertias(dc: &mut DeviceConfig) {
+        let link = |mass, x| crate::wire::WireInertia {
+            mass,
+            com: [x, 0.0, 0.0],
+            inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
+        };
+        dc.inertias = [link(1.0, 0.5), link(0.5, 1.5)].into_iter().collect();
+    }
+
     #[test]
     fn the_torque_plant_of_a_configuration_needs_its_inertias() {
         let mut dc = two_joints();
@@ -1262,20 +1272,7 @@ mod tests {
             e.contains("--plant torque needs the arm's link inertias"),
             "{e}"
         );
-        dc.inertias = [
-            crate::wire::WireInertia {
-                mass: 1.0,
-                com: [0.5, 0.0, 0.0],
-                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
-            },
-            crate::wire::WireInertia {
-                mass: 0.5,
-                com: [1.5, 0.0, 0.0],
-                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
-            },
-        ]
-        .into_iter()
-        .collect();
+        give_inertias(&mut dc);
         let p = configured_torque_plant::<2>(&dc, [0.0, 1.0], &Physics::default(), 1e-3)
             .expect("the plant builds");
         assert_eq!(p.true_positions(), [0.0, 1.0]);
@@ -1293,20 +1290,7 @@ mod tests {
             e.contains("--plant stepper needs the arm's link inertias"),
             "{e}"
         );
-        dc.inertias = [
-            crate::wire::WireInertia {
-                mass: 1.0,
-                com: [0.5, 0.0, 0.0],
-                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
-            },
-            crate::wire::WireInertia {
-                mass: 0.5,
-                com: [1.5, 0.0, 0.0],
-                inertia: [0.01, 0.0, 0.0, 0.01, 0.0, 0.01],
-            },
-        ]
-        .into_iter()
-        .collect();
+        give_inertias(&mut dc);
         let mut p = plant(&dc).expect("the plant builds");
         // Each joint rests within a full step of its field (the static lag under
         // gravity), read by its encoder.

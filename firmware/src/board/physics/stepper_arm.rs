@@ -323,22 +323,7 @@ mod tests {
     /// One link of 0.3 kg, its centre 0.1 m out along x, on a joint about y at the
     /// base: horizontal at q = 0, 0.29 N·m of gravity there.
     fn one_link(spec: &StepperArmSpec) -> StepperArm<1> {
-        let chain = Chain::new(
-            [chasles_core::twist::revolute(
-                &Vec3::new(0.0, 1.0, 0.0),
-                &Vec3::zeros(),
-            )],
-            chasles_core::Pose::new(Mat3::identity(), Vec3::new(0.2, 0.0, 0.0)),
-        )
-        .unwrap()
-        .with_limits([chasles_core::JointLimits::new(-2.0, 2.0, 4.0)])
-        .unwrap();
-        let link = LinkInertia::new(
-            0.3,
-            Vec3::new(0.1, 0.0, 0.0),
-            Mat3::from_diagonal(&Vec3::new(1e-4, 1e-3, 1e-3)),
-        )
-        .unwrap();
+        let (chain, link) = super::super::test_arm::one_link();
         StepperArm::new(chain, &[link], ([-2.5], [2.5]), [0.0], 1e-3, spec).unwrap()
     }
 
