@@ -431,3 +431,85 @@ fn a_slow_target_near_a_limit_taken_at_speed_brakes_in_time() {
     );
     assert_within_limits(&r, &rows);
 }
+
+#[test]
+fn a_new_stream_may_start_while_the_last_ones_deadline_runs() {
+    let mut r = Rig::new();
+    let a = near_ready([0.3, -0.2, 0.2, 0.1, 0.0, 0.0]);
+    let b = near_ready([-0.2, 0.1, -0.1, 0.0, 0.2, 0.3]);
+    let first = stream_to(&mut r, 5, &a);
+    // The host goes on to its next stream at once, from 1: it preempts.
+    let second = stream_to(&mut r, 30, &b);
+    assert_ne!(second, first);
+    assert_eq!(r.finished(first), Some(MoveStatus::Preempted));
+    assert_eq!(r.ctl.mode(), Mode::Streaming);
+    assert!((r.q() - Joints::from(b)).amax() < 1e-3, "at b");
+    // Its earlier targets are stale.
+    assert_eq!(
+        stream(&mut r, 29, &a),
+        Err(Refusal::StaleTarget { latest: 30 })
+    );
+}
+
+/// The same for a scaled joint move preempting at speed, toward a far target: it
+/// brakes at the full acceleration, then keeps its speed scale.
+#[test]
+fn a_slow_move_taken_at_speed_near_a_limit_brakes_in_time_and_keeps_its_speed() {
+    let mut r = Rig::new();
+    let lim = *r.ctl.chain().limits();
+    let mut q = near_ready([0.0; DOF]);
+    q[1] = lim[1].upper - 0.05;
+    assert!(matches!(
+        r.request(Command::MoveJointsScaled {
+            target: jv(&q),
+            scale: MotionScale::FULL,
+        }),
+        Ok(Reply::MovePlanned { .. })
+    ));
+    let mut k = 0;
+    while q[1] - r.q()[1] > 0.6 {
+        // (The host's heartbeats keep the watchdog fed; a request is a tick.)
+        if k % 100 == 0 {
+            r.ok(Command::Heartbeat);
+        } else {
+            r.step();
+        }
+        k += 1;
+        assert!(k < 20_000, "never got near the limit");
+    }
+    assert!(r.ctl.commanded()[1] > 1.0, "fast near the limit");
+    let mut back = q;
+    back[1] = near_ready([0.0; DOF])[1] - 0.5;
+    let speed = 0.2;
+    let Ok(Reply::MovePlanned { move_id: id, .. }) = r.request(Command::MoveJointsScaled {
+        target: jv(&back),
+        scale: MotionScale { speed, accel: 0.05 },
+    }) else {
+        panic!("the slow move refused")
+    };
+    let mut rows = vec![r.ctl.commanded()];
+    let mut fastest_back = 0f32;
+    while r.finished(id).is_none() {
+        if rows.len() % 100 == 0 {
+            r.ok(Command::Heartbeat);
+        } else {
+            r.step();
+        }
+        rows.push(r.ctl.commanded());
+        assert!(
+            r.q()[1] <= lim[1].upper + 1e-4,
+            "past the limit: {}",
+            r.q()[1]
+        );
+        fastest_back = fastest_back.max(-r.ctl.commanded()[1]);
+        assert!(rows.len() < 60_000, "the move ended");
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::Reached));
+    assert_eq!(r.ctl.fault(), None);
+    assert!(
+        fastest_back <= speed * lim[1].velocity * 1.02,
+        "back at {fastest_back} rad/s, the scale allows {}",
+        speed * lim[1].velocity
+    );
+    assert_within_limits(&r, &rows);
+}

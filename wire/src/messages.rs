@@ -414,13 +414,14 @@ pub enum Command {
     /// targets, on a jerk-limited trajectory re-planned from the commanded state as
     /// each target arrives (time-optimal to it at rest, within the limits scaled by
     /// `scale`). A target outside the position limits is clamped to them
-    /// ([`Reply::StreamTarget`] says so). A target whose `stream_seq` is not after the
-    /// latest one taken is refused ([`Refusal::StaleTarget`]) and changes nothing.
-    /// When no target arrives for `deadline_ms`, the arm ramps to a stop and holds
-    /// ([`MoveStatus::StreamEnded`]). A stream opens with `stream_seq` 1; once the arm
-    /// leaves streaming (its deadline, a stop, a fault, another move) the stream is
-    /// over, and its later targets are refused ([`Refusal::WrongMode`]) and move
-    /// nothing: a new stream starts again at 1.
+    /// ([`Reply::StreamTarget`] says so). A stream opens with `stream_seq` 1 (also
+    /// while another streams: its first target preempts); a later target whose
+    /// `stream_seq` is not after the latest one seen is refused
+    /// ([`Refusal::StaleTarget`]) and changes nothing. When no target arrives for
+    /// `deadline_ms`, the arm ramps to a stop and holds ([`MoveStatus::StreamEnded`]).
+    /// Once the arm leaves streaming (its deadline, a stop, a fault, another move) the
+    /// stream is over: its later targets are refused ([`Refusal::WrongMode`]) and move
+    /// nothing, and a new stream starts again at 1.
     StreamJoints {
         /// Increases with each target of the stream (wrapping).
         stream_seq: u32,
@@ -964,7 +965,7 @@ pub enum Refusal {
         /// The joint (`u8::MAX`: none of them).
         joint: u8,
     },
-    /// A stream target that is not after the latest one taken (a late or repeated
+    /// A stream target that is not after the latest one seen (a late or repeated
     /// target): ignored.
     StaleTarget {
         /// The latest target's `stream_seq`.

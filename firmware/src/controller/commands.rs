@@ -1,5 +1,6 @@
-//! Serving one command: validation first (a refused command changes nothing), then the
-//! change of mode or setting, through the part that owns it.
+//! Serving one command: validation first (a refused command changes nothing, but for a
+//! refused stream target, which still counts as seen), then the change of mode or
+//! setting, through the part that owns it.
 
 use chasles_core::Joints;
 use chasles_wire::{

@@ -790,8 +790,8 @@ impl Broker {
                                 }
                                 // The device's program is not named to a session
                                 // that does not own it.
-                                Err(Refusal::ProgramMismatch { .. })
-                                    if self.program.is_none_or(|(_, owner)| owner != id) =>
+                                Err(Refusal::ProgramMismatch { current })
+                                    if self.program != Some((current, id)) =>
                                 {
                                     Err(Refusal::ProgramMismatch { current: 0 })
                                 }

@@ -104,7 +104,8 @@ impl<L: Channel> Client<L> {
     /// the wait sees (telemetry included: set a telemetry period to record the run).
     ///
     /// # Errors
-    /// [`ClientError::Refused`] (`ProgramMismatch` when another upload replaced it,
+    /// [`ClientError::Refused`] (`ProgramMismatch` when another upload replaced it, or,
+    /// through a port broker, when another session uploaded it (`current` 0),
     /// `Faulted`, `NotHomed`, `PlanningFailed`, ...), or those of
     /// [`wait_move`](Self::wait_move).
     pub fn run_program(
@@ -122,7 +123,8 @@ impl<L: Channel> Client<L> {
                 segments,
             } if segments == program.segments => (move_id, duration),
             Reply::ProgramStarted { segments, .. } => {
-                self.stop()?;
+                // Stopped whatever the stop's answer: the reason is the mismatch.
+                let _ = self.stop();
                 return Err(ClientError::ProgramChanged {
                     uploaded: program.segments,
                     running: segments,

@@ -95,6 +95,18 @@ impl<L: Channel> Client<L> {
             let now = Instant::now();
             if now >= next_poll {
                 let s = self.state()?;
+                // What came before the answer (a move's last events, a program's last
+                // segment ends) is shown first, in order.
+                while let Some(u) = self.updates.pop_front() {
+                    on_progress(Seen::Update(&u));
+                    if let Update::Restarted { from, to } = u {
+                        return Err(ClientError::DeviceRestarted {
+                            port: self.channel.name().to_owned(),
+                            from,
+                            to,
+                        });
+                    }
+                }
                 on_progress(Seen::State(&s));
                 let went_back = last_tick.is_some_and(|t| s.tick.wrapping_sub(t) >= 1 << 31);
                 if went_back || s.last_move.id < move_id {
@@ -114,11 +126,6 @@ impl<L: Channel> Client<L> {
                     None
                 };
                 if let Some(status) = status {
-                    // The move's last events (its end, a program's last segment) came
-                    // before this answer and wait in the queue: show them first.
-                    while let Some(u) = self.updates.pop_front() {
-                        on_progress(Seen::Update(&u));
-                    }
                     return Ok(MoveOutcome {
                         move_id,
                         status,

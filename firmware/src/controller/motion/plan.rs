@@ -176,14 +176,16 @@ impl<const N: usize> Motion<N> {
         let goal: [f32; N] = (*target).into();
         let mut traj = JointTrajectory::plan(&start, &goal, &limits(scale))
             .map_err(|_| Refusal::PlanningFailed)?;
-        // A scaled plan from motion that cannot brake before a position limit at its
-        // scale brakes at the full limits instead (see `reach`).
-        if moving
-            && *scale != MotionScale::FULL
-            && reach::leaves_limits(&traj, cx.model.guard_limits())
-        {
-            if let Ok(full) = JointTrajectory::plan(&start, &goal, &limits(&MotionScale::FULL)) {
-                traj = full;
+        // A plan from motion that cannot brake before a position limit at its
+        // acceleration scale brakes at the full acceleration instead (its speed scale
+        // kept: see `reach`).
+        if moving && scale.accel < 1.0 && reach::leaves_limits(&traj, cx.model.guard_limits()) {
+            let braking = MotionScale {
+                speed: scale.speed,
+                accel: 1.0,
+            };
+            if let Ok(t) = JointTrajectory::plan(&start, &goal, &limits(&braking)) {
+                traj = t;
             }
         }
         // One tick before the plan's start: the first step samples the plan's first

@@ -90,10 +90,10 @@ impl<const N: usize> ProgramQueue<N> {
 }
 
 /// The name after `previous`, opened at tick `now`: never 0 (the name of "no
-/// program") nor `previous`, and not the next number: a name from before a reset, or
-/// one counted up from another, is not the one that comes next (the tick of an upload
-/// differs from boot to boot). Not a secret: the port broker ties a program to the
-/// session that opened it.
+/// program") nor `previous`, and not counted up from it: a name from before a reset
+/// names the next program only if it was opened at the same tick after boot (likely
+/// only for a script that uploads at a fixed time after every boot). Not a secret: the
+/// port broker ties a program to the session that opened it.
 fn next_program_id(previous: u32, now: u32) -> u32 {
     // MurmurHash3's 32-bit finaliser: every input bit moves every output bit.
     let mut h = previous ^ now.rotate_left(16) ^ 0x9e37_79b9;
@@ -102,8 +102,10 @@ fn next_program_id(previous: u32, now: u32) -> u32 {
     h ^= h >> 13;
     h = h.wrapping_mul(0xc2b2_ae35);
     h ^= h >> 16;
-    if h == 0 || h == previous {
-        previous.wrapping_add(1).max(1)
+    if h == 0 || h == previous || h == previous.wrapping_add(1) {
+        // Odd, so never 0; the constant is neither 0, 1 nor −1, so neither `previous`
+        // nor the next number.
+        previous.wrapping_add(0x9e37_79b9) | 1
     } else {
         h
     }

@@ -7,7 +7,7 @@
 //! joint and the tracking check fault. Each profile is bang-bang in jerk, so between
 //! phase boundaries the velocity is a quadratic in time: the position's extremes are
 //! at the phase boundaries or at the velocity's roots inside a phase, found in closed
-//! form.
+//! form, and the positions there are the profile's own samples.
 
 use chasles_core::trajectory::{JointTrajectory, Profile};
 use chasles_core::JointLimits;
@@ -15,41 +15,46 @@ use chasles_core::JointLimits;
 /// How far past a position limit a plan may go (rad or m): rounding, not motion.
 const SLACK: f32 = 1e-5;
 
-/// Whether any joint's trajectory leaves its position limits on the way.
+/// Whether any joint's trajectory goes past a position limit on the way: further out
+/// than the limit, or than its start where it starts outside (a joint held at a limit
+/// may read a hair past it).
 pub(super) fn leaves_limits<const N: usize>(
     traj: &JointTrajectory<f32, N>,
     limits: &[JointLimits<f32>; N],
 ) -> bool {
     traj.profiles().iter().zip(limits).any(|(p, l)| {
+        let x0 = p.start().position;
         let (lo, hi) = position_range(p);
-        lo < l.lower - SLACK || hi > l.upper + SLACK
+        lo < l.lower.min(x0) - SLACK || hi > l.upper.max(x0) + SLACK
     })
 }
 
-/// The lowest and highest positions `p` passes through.
+/// The lowest and highest positions `p` passes through. Each phase's start state is
+/// the profile's own sample (no integration here to drift over a long cruise); within
+/// it the velocity is `v + a·t + j·t²/2`, whose roots are the extremes.
 fn position_range(p: &Profile<f32>) -> (f32, f32) {
-    let s = p.start();
-    let (mut x, mut v, mut a) = (s.position, s.velocity, s.acceleration);
-    let (mut lo, mut hi) = (x.min(p.target()), x.max(p.target()));
+    let (mut lo, mut hi) = {
+        let (a, b) = (p.start().position, p.target());
+        (a.min(b), a.max(b))
+    };
+    let mut t0 = 0f32;
     for (d, j) in p.phases() {
         if d <= 0.0 {
             continue;
         }
-        // v(t) = v + a·t + j·t²/2 on [0, d]: its roots inside are the extremes.
-        let at = |t: f32| x + t * (v + t * (a / 2.0 + t * j / 6.0));
+        let s = p.sample(t0).state();
+        let (v, a) = (s.velocity, s.acceleration);
         for t in velocity_roots(v, a, j) {
             if t > 0.0 && t < d {
-                let y = at(t);
+                let y = p.sample(t0 + t).position;
                 lo = lo.min(y);
                 hi = hi.max(y);
             }
         }
-        let end = at(d);
-        lo = lo.min(end);
-        hi = hi.max(end);
-        x = end;
-        v += d * (a + d * j / 2.0);
-        a += d * j;
+        t0 += d;
+        let y = p.sample(t0).position;
+        lo = lo.min(y);
+        hi = hi.max(y);
     }
     (lo, hi)
 }
@@ -130,5 +135,32 @@ mod tests {
             &traj,
             &[JointLimits::new(-1.0, hi + 0.01, 2.0)]
         ));
+    }
+
+    #[test]
+    fn a_start_a_hair_outside_a_limit_is_not_leaving_it() {
+        let l = AxisLimits::new(2.0, 1.0, 5.0).unwrap();
+        // Held at the upper limit 1.0, read 1e-4 past it; the plan goes back in.
+        let start = AxisState::at_rest(1.0001);
+        let traj = JointTrajectory::plan(&[start], &[0.5], &[l]).unwrap();
+        assert!(!leaves_limits(&traj, &[JointLimits::new(-1.0, 1.0, 2.0)]));
+        // Moving out from there, it does.
+        let out = AxisState {
+            position: 1.0001,
+            velocity: 0.5,
+            acceleration: 0.0,
+        };
+        let traj = JointTrajectory::plan(&[out], &[0.5], &[l]).unwrap();
+        assert!(leaves_limits(&traj, &[JointLimits::new(-1.0, 1.0, 2.0)]));
+    }
+
+    #[test]
+    fn a_long_cruise_does_not_drift_the_range() {
+        // 20 s at 0.1 rad/s from rest to rest: the range is exactly start to target.
+        let l = AxisLimits::new(0.1, 0.5, 5.0).unwrap();
+        let p = Profile::plan(AxisState::at_rest(-1.0), 1.0, &l).unwrap();
+        assert!(p.duration() > 19.0);
+        let (lo, hi) = position_range(&p);
+        assert!(lo >= -1.0 - 1e-6 && hi <= 1.0 + 1e-6, "{lo} {hi}");
     }
 }

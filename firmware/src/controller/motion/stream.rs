@@ -69,13 +69,23 @@ impl<const N: usize> Motion<N> {
         matches!(self.state, State::Stream { .. })
     }
 
-    /// Admits target `stream_seq` of a stream before anything is done with it: while
-    /// streaming, it must come after the latest one ([`Refusal::StaleTarget`]); else
-    /// it opens a new stream (`stream_seq` 1), or belongs to the open stream none of
-    /// whose targets was taken yet; a target of a stream that ended is refused
-    /// [`Refusal::WrongMode`]. It becomes the latest target seen.
+    /// Admits target `stream_seq` of a stream before anything is done with it: a
+    /// `stream_seq` of 1 opens a new stream (while one streams too: its first target
+    /// preempts); while streaming, any other must come after the latest one
+    /// ([`Refusal::StaleTarget`]); else it belongs to the open stream none of whose
+    /// targets was taken yet, and a target of a stream that ended is refused
+    /// [`Refusal::WrongMode`]. It becomes the latest target seen (this is the one
+    /// refusal-side change: a refused target still counts as seen).
+    ///
+    /// Streams carry no name: a second host's targets, numbered past the latest, would
+    /// be taken as the stream's (the port broker lets only the controlling session
+    /// stream).
     pub(in crate::controller) fn stream_admit(&mut self, stream_seq: u32) -> Result<(), Refusal> {
-        if self.streaming() {
+        if self.streaming() && stream_seq == 1 && self.stream.latest != 1 {
+            // A new stream while the last one's deadline runs (the host went on to
+            // its next stream at once): its first target preempts, as any does.
+            self.stream.started = false;
+        } else if self.streaming() {
             if !after(stream_seq, self.stream.latest) {
                 return Err(Refusal::StaleTarget {
                     latest: self.stream.latest,
@@ -109,7 +119,7 @@ impl<const N: usize> Motion<N> {
         let (traj, t) = self.plan_joints(cx, &target, scale)?;
         self.traj = traj;
         let duration = self.traj.duration();
-        let id = if self.streaming() {
+        let id = if self.streaming() && self.stream.started {
             self.state = State::Stream { t, target };
             self.move_id
         } else {
