@@ -6,12 +6,14 @@
 //! Safety: an e-stop on either side e-stops the other; a fault on the leader stops the
 //! follower with a ramp; a leader that stops answering stops the follower with a ramp
 //! (and were the session itself to die, the follower ramps to a stop at the stream's
-//! deadline).
+//! deadline). Someone stopping the follower (or another move) ends the session; a
+//! stream that lapsed because this host was late (the follower ramped to a stop at
+//! its deadline) is followed by a new one, counted in [`TeleopReport::resumed`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use chasles_wire::{Fault, Mode, MotionScale, Refusal};
+use chasles_wire::{Fault, Mode, MotionScale, MoveStatus, Refusal};
 
 use crate::client::{Channel, Client, ClientError, TargetOutcome};
 
@@ -60,8 +62,11 @@ pub struct TeleopReport {
     pub targets: u32,
     /// Targets with a joint clamped to the follower's limits.
     pub clamped: u32,
-    /// The follower's stream move id.
+    /// The follower's stream move id (the last stream's).
     pub move_id: u32,
+    /// Times the follower's stream lapsed (this host late past the deadline: the
+    /// follower ramped to a stop) and a new one was started.
+    pub resumed: u32,
     /// How it ended.
     pub end: TeleopEnd,
     /// How long it ran.
@@ -124,6 +129,7 @@ pub fn teleop<A: Channel, B: Channel>(
         targets: 0,
         clamped: 0,
         move_id: 0,
+        resumed: 0,
         end: TeleopEnd::Done,
         elapsed: Duration::ZERO,
     };
@@ -183,7 +189,25 @@ pub fn teleop<A: Channel, B: Channel>(
                 }
                 break TeleopEnd::FollowerFault(fault);
             }
-            Err(ClientError::StreamEnded { .. }) => break TeleopEnd::FollowerStopped,
+            Err(ClientError::StreamEnded { .. }) => {
+                // The stream's own deadline ended it (this host was late): the arm
+                // ramped to a stop, and a new stream follows the leader from there.
+                // Stopped by anyone, a fault, or another move: the session is over.
+                let lapsed = follower
+                    .state()
+                    .is_ok_and(|f| f.last_move.status == MoveStatus::StreamEnded);
+                if !lapsed {
+                    break TeleopEnd::FollowerStopped;
+                }
+                report.resumed += 1;
+                seq = 0;
+            }
+            // A new stream's first target while the lapsed one's stop still ramps:
+            // again next period.
+            Err(ClientError::Refused {
+                error: Refusal::Busy,
+                ..
+            }) if seq == 1 && report.resumed > 0 => seq = 0,
             Err(e) => return Err(e),
         }
         ticks = ticks.saturating_add(1);

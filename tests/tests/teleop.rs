@@ -129,7 +129,28 @@ fn the_follower_tracks_the_leader_and_stops_with_it() {
     drop(watch);
     let mut watch = session(&follower);
 
-    // 3. The leader goes away mid-motion: the follower ramps to a stop and holds.
+    // 3. Someone stops the follower (an observer's Stop, through its broker): the
+    // session ends, and the leader's next readings move nothing.
+    let t = run_teleop(&leader, &follower, &stop);
+    let t0 = Instant::now();
+    while watch.state().unwrap().mode != Mode::Streaming {
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the follower streams"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    watch.stop().unwrap();
+    assert_eq!(t.join().unwrap(), TeleopEnd::FollowerStopped);
+    std::thread::sleep(Duration::from_millis(300));
+    let f = watch.state().unwrap();
+    assert_eq!(
+        (f.mode, f.last_move.status),
+        (Mode::Hold, MoveStatus::Stopped),
+        "{f:?}"
+    );
+
+    // 4. The leader goes away mid-motion: the follower ramps to a stop and holds.
     let t = run_teleop(&leader, &follower, &stop);
     let target: Vec<f32> = q0.iter().map(|q| q + 0.6).collect();
     script

@@ -152,12 +152,17 @@ pub fn run(args: &TeleopArgs) -> Result<()> {
             "targets": r.targets,
             "clamped": r.clamped,
             "move_id": r.move_id,
+            "resumed": r.resumed,
             "seconds": r.elapsed.as_secs_f64(),
             "end": format!("{:?}", r.end),
         }))?;
     } else {
+        let resumed = match r.resumed {
+            0 => String::new(),
+            n => format!("; the stream lapsed {n} time(s) (this host late past its deadline: the follower stopped, then followed again)"),
+        };
         emit(&format!(
-            "teleop: {} targets in {:.2} s ({} clamped to the follower's limits); {why}\n",
+            "teleop: {} targets in {:.2} s ({} clamped to the follower's limits{resumed}); {why}\n",
             r.targets,
             r.elapsed.as_secs_f64(),
             r.clamped
