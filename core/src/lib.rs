@@ -11,6 +11,7 @@
 //!                          ├── statics (τ = Jᵀ F)
 //!                          ├── dynamics (RNEA, g(q), M(q), forward dynamics)
 //!                          ├── ik (numeric, closed form, Paden–Kahan subproblems)
+//!                          ├── coupling (mimic joints: FK, J, IK, dynamics in N coordinates)
 //!                          ├── control (resolved rate, jog, DLS, limits)
 //!                          └── path, trajectory (straight lines, jerk-limited profiles)
 //! ```
@@ -31,6 +32,8 @@
 //! | [`AnalyticIk`], [`AnalyticSolutions`], [`solve_analytic`] | closed-form IK, all solutions, of the 6R families |
 //! | [`solve_numeric`], [`NumericConfig`], [`NumericSolution`], [`IkError`] | box-constrained Levenberg–Marquardt IK with restarts, its settings and result; why IK cannot answer |
 //! | [`solve_weighted`], [`IkGoal`] | the same solver for partial goals: per-axis weights, position only, a tool axis along a direction |
+//! | [`IkModel`], [`solve_numeric_on`], [`solve_weighted_on`] | what the numeric solvers need of a model (a chain, a coupled chain, a host's run-time-sized one); both solvers on any model |
+//! | [`Coupling`], [`JointSource`], [`JointDrive`], [`CoupledChain`], [`CoupledDynamics`], [`CouplingError`] | mimic joints: `M` joints moved by `N` independent coordinates (`q = k x + b`); FK, Jacobians, IK and dynamics in the coordinates; why a coupling is invalid |
 //! | [`ControlError`] | why a control law returned no command; the laws ([`control::pose_law`] by [`control::PoseLaw`], [`control::jog`], [`control::joint_p`]) and their [`control::VelocityCommand`] are in [`control`] |
 //! | [`JointTrajectory`], [`Profile`], [`AxisLimits`], [`AxisState`], [`MoveTime`], [`TrajectoryError`] | synchronised jerk-limited joint moves; one axis' time-optimal profile, limits and state; the time into a move, advanced a period at a time without drift; why a move cannot be planned |
 //! | [`velocity_step`], [`braking_speed`], [`braking_speed_decelerating`], [`stopping_distance`] | one period of a jerk-limited velocity ramp; the fastest speed that still stops in a distance, from zero acceleration or crediting a deceleration under way; a stop's distance |
@@ -82,6 +85,7 @@
 
 pub mod chain;
 pub mod control;
+pub mod coupling;
 pub mod dh;
 pub mod dynamics;
 pub mod ik;
@@ -100,11 +104,14 @@ pub mod twist;
 
 pub use chain::{Chain, ChainBuilder, ChainError, JointKind, JointLimits};
 pub use control::ControlError;
+pub use coupling::{
+    CoupledChain, CoupledDynamics, Coupling, CouplingError, JointDrive, JointSource,
+};
 pub use dh::{chain_from_dh, DhConvention, DhRow};
 pub use dynamics::{DynamicChain, DynamicsError, InertiaError, LinkInertia, MassMatrix};
 pub use ik::{
-    solve_analytic, solve_numeric, solve_weighted, AnalyticIk, AnalyticSolutions, IkError, IkGoal,
-    NumericConfig, NumericSolution,
+    solve_analytic, solve_numeric, solve_numeric_on, solve_weighted, solve_weighted_on, AnalyticIk,
+    AnalyticSolutions, IkError, IkGoal, IkModel, NumericConfig, NumericSolution,
 };
 pub use kinematics::{wrap_angle, AnalyticJacobianError, Kinematics, ReferenceFrame};
 pub use manipulability::{singular_values, Manipulability, SingularValues, Task};

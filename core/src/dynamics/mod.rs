@@ -437,7 +437,7 @@ impl<T: Real, const N: usize> DynamicChain<T, N> {
 ///
 /// # Errors
 /// [`DynamicsError::SingularMassMatrix`].
-fn cholesky_solve<T: Real, const N: usize>(
+pub(crate) fn cholesky_solve<T: Real, const N: usize>(
     mut a: MassMatrix<T, N>,
     b: &mut Joints<T, N>,
 ) -> Result<(), DynamicsError> {

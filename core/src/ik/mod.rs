@@ -18,8 +18,8 @@ mod trig;
 pub mod weighted;
 
 pub use analytic::{solve_analytic, AnalyticIk, AnalyticSolutions, Classification, Family};
-pub use numeric::{solve_numeric, NumericConfig, NumericSolution};
-pub use weighted::{solve_weighted, IkGoal};
+pub use numeric::{solve_numeric, solve_numeric_on, IkModel, NumericConfig, NumericSolution};
+pub use weighted::{solve_weighted, solve_weighted_on, IkGoal};
 
 /// Why an inverse-kinematics request could not be answered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

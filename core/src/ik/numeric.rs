@@ -20,7 +20,7 @@
 //! two near the best configuration found so far, one edge-biased, one uniform. Never
 //! loops unbounded, never returns a NaN.
 
-use crate::chain::Chain;
+use crate::chain::{Chain, JointLimits};
 use crate::control::{body_twist_error, is_positive, Sq};
 use crate::ik::box_lsq::box_lsq;
 use crate::ik::IkError;
@@ -28,6 +28,38 @@ use crate::pose::Pose;
 use crate::rng::XorShift32;
 use crate::scalar::{lit, Jacobian, Joints, Real};
 use nalgebra::Vector6;
+
+/// What the numeric solvers need of a model: `N` coordinates with position limits, and
+/// the tool pose with its body Jacobian in those coordinates. A [`Chain`] (its joints
+/// are the coordinates) and a [`CoupledChain`](crate::CoupledChain) (its independent
+/// coordinates, mimic joints following them) are models; so may be a host type whose
+/// joint count is known only at run time.
+pub trait IkModel<T: Real, const N: usize> {
+    /// The coordinates' limits (only `lower` and `upper` are used).
+    fn coordinate_limits(&self) -> &[JointLimits<T>; N];
+    /// Whether coordinate `i` is an angle modulo 2π: a turn by 2π of it leaves the tool
+    /// where it was, so a solution may be wrapped into `(−π, π]`.
+    fn turns_modulo_2pi(&self, i: usize) -> bool;
+    /// The tool pose `g_st` at `q` and the body Jacobian `∂V^b/∂q` (rows `(v, ω)`).
+    fn pose_jacobian_body(&self, q: &Joints<T, N>) -> (Pose<T>, Jacobian<T, N>);
+}
+
+impl<T: Real, const N: usize> IkModel<T, N> for Chain<T, N> {
+    #[inline(always)]
+    fn coordinate_limits(&self) -> &[JointLimits<T>; N] {
+        self.limits()
+    }
+
+    #[inline(always)]
+    fn turns_modulo_2pi(&self, i: usize) -> bool {
+        Chain::turns_modulo_2pi(self, i)
+    }
+
+    #[inline(always)]
+    fn pose_jacobian_body(&self, q: &Joints<T, N>) -> (Pose<T>, Jacobian<T, N>) {
+        Chain::pose_jacobian_body(self, q)
+    }
+}
 
 /// Settings of [`solve_numeric`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -85,14 +117,24 @@ pub struct NumericSolution<T: Real, const N: usize> {
     pub converged: bool,
 }
 
-fn clamp_limits<T: Real, const N: usize>(chain: &Chain<T, N>, q: &mut Joints<T, N>) {
-    for (x, l) in q.iter_mut().zip(chain.limits().iter()) {
+fn clamp_limits<T: Real, const N: usize, K: IkModel<T, N> + ?Sized>(
+    chain: &K,
+    q: &mut Joints<T, N>,
+) {
+    for (x, l) in q.iter_mut().zip(chain.coordinate_limits().iter()) {
         *x = (*x).max(l.lower).min(l.upper);
     }
 }
 
-fn wrap_within<T: Real, const N: usize>(chain: &Chain<T, N>, q: &mut Joints<T, N>) {
-    for (i, (x, l)) in q.iter_mut().zip(chain.limits().iter()).enumerate() {
+fn wrap_within<T: Real, const N: usize, K: IkModel<T, N> + ?Sized>(
+    chain: &K,
+    q: &mut Joints<T, N>,
+) {
+    for (i, (x, l)) in q
+        .iter_mut()
+        .zip(chain.coordinate_limits().iter())
+        .enumerate()
+    {
         // Not a helical joint: its turn by 2π moves the tool.
         if chain.turns_modulo_2pi(i) {
             let w = crate::kinematics::wrap_angle(*x);
@@ -119,7 +161,7 @@ pub(crate) fn target_seed<'a, T: Real + 'a>(
 }
 
 /// A joint's range for sampling: its limits, `[−π, π]` where unlimited, at most ±1e3.
-fn sample_range<T: Real>(l: &crate::chain::JointLimits<T>) -> (T, T) {
+fn sample_range<T: Real>(l: &JointLimits<T>) -> (T, T) {
     let lo = if l.lower.is_finite() {
         l.lower
     } else {
@@ -147,15 +189,19 @@ enum Draw {
     Near,
 }
 
-fn draw<T: Real, const N: usize>(
-    chain: &Chain<T, N>,
+fn draw<T: Real, const N: usize, K: IkModel<T, N> + ?Sized>(
+    chain: &K,
     rng: &mut XorShift32,
     how: Draw,
     around: &Joints<T, N>,
     r: T,
 ) -> Joints<T, N> {
     let mut q = Joints::<T, N>::zeros();
-    for ((x, l), c) in q.iter_mut().zip(chain.limits().iter()).zip(around.iter()) {
+    for ((x, l), c) in q
+        .iter_mut()
+        .zip(chain.coordinate_limits().iter())
+        .zip(around.iter())
+    {
         let (lo, hi) = sample_range(l);
         let u = rng.unit::<T>();
         *x = match how {
@@ -190,6 +236,21 @@ fn draw<T: Real, const N: usize>(
 /// [`IkError::InvalidConfig`] (a tolerance, step or damping not positive and finite).
 pub fn solve_numeric<T: Real, const N: usize>(
     chain: &Chain<T, N>,
+    target: &Pose<T>,
+    seeds: &[Joints<T, N>],
+    cfg: &NumericConfig<T>,
+) -> Result<NumericSolution<T, N>, IkError> {
+    solve_numeric_on(chain, target, seeds, cfg)
+}
+
+/// [`solve_numeric`] on any [`IkModel`]: the same search in the model's `N`
+/// coordinates (a [`CoupledChain`](crate::CoupledChain)'s independent coordinates,
+/// within their limits).
+///
+/// # Errors
+/// As [`solve_numeric`].
+pub fn solve_numeric_on<T: Real, const N: usize, K: IkModel<T, N> + ?Sized>(
+    chain: &K,
     target: &Pose<T>,
     seeds: &[Joints<T, N>],
     cfg: &NumericConfig<T>,
@@ -234,9 +295,9 @@ pub(crate) fn check_config<T: Real, const N: usize>(
 /// `e(θ + Δθ) ≈ e(θ) − J Δθ`, and the convergence test.
 pub(crate) trait Objective<T: Real, const N: usize> {
     /// The tool pose at `q`, the residual and its Jacobian.
-    fn residual(
+    fn residual<K: IkModel<T, N> + ?Sized>(
         &self,
-        chain: &Chain<T, N>,
+        chain: &K,
         q: &Joints<T, N>,
     ) -> (Pose<T>, Vector6<T>, Jacobian<T, N>);
     /// The position and orientation errors at `pose` (as the result reports them) and
@@ -249,9 +310,9 @@ struct FullPose<'a, T: Real>(&'a Pose<T>);
 
 impl<T: Real, const N: usize> Objective<T, N> for FullPose<'_, T> {
     #[inline(always)]
-    fn residual(
+    fn residual<K: IkModel<T, N> + ?Sized>(
         &self,
-        chain: &Chain<T, N>,
+        chain: &K,
         q: &Joints<T, N>,
     ) -> (Pose<T>, Vector6<T>, Jacobian<T, N>) {
         let (pose, jb) = chain.pose_jacobian_body(q);
@@ -271,8 +332,8 @@ impl<T: Real, const N: usize> Objective<T, N> for FullPose<'_, T> {
 }
 
 /// The restarts around [`attempt`] (see the module docs), the inputs checked.
-pub(crate) fn search<T: Real, const N: usize, O: Objective<T, N>>(
-    chain: &Chain<T, N>,
+pub(crate) fn search<T: Real, const N: usize, K: IkModel<T, N> + ?Sized, O: Objective<T, N>>(
+    chain: &K,
     obj: &O,
     seeds: &[Joints<T, N>],
     cfg: &NumericConfig<T>,
@@ -365,8 +426,8 @@ fn normal_equations<T: Real, const N: usize>(
 
 /// One start of the box-constrained Levenberg–Marquardt solve, at most `budget`
 /// iterations.
-fn attempt<T: Real, const N: usize, O: Objective<T, N>>(
-    chain: &Chain<T, N>,
+fn attempt<T: Real, const N: usize, K: IkModel<T, N> + ?Sized, O: Objective<T, N>>(
+    chain: &K,
     obj: &O,
     q0: Joints<T, N>,
     cfg: &NumericConfig<T>,
@@ -389,7 +450,7 @@ fn attempt<T: Real, const N: usize, O: Objective<T, N>>(
     let mut nu = lit::<T>(2.0);
     let mut poor: u8 = 0;
     let mut it: u32 = 0;
-    let limits = chain.limits();
+    let limits = chain.coordinate_limits();
     while !ok && it < budget && merit.is_finite() {
         it += 1;
         let mut lo = [T::zero(); N];

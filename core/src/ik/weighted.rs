@@ -27,7 +27,7 @@
 //! report: the errors of the goal, not of a full pose.
 
 use crate::chain::Chain;
-use crate::ik::numeric::{check_config, search, target_seed, NumericSolution, Objective};
+use crate::ik::numeric::{check_config, search, target_seed, IkModel, NumericSolution, Objective};
 use crate::ik::{IkError, NumericConfig};
 use crate::pose::Pose;
 use crate::scalar::{Jacobian, Joints, Mat3, Real, Vec3};
@@ -135,9 +135,9 @@ impl<T: Real> Weighted<T> {
 }
 
 impl<T: Real, const N: usize> Objective<T, N> for Weighted<T> {
-    fn residual(
+    fn residual<K: IkModel<T, N> + ?Sized>(
         &self,
-        chain: &Chain<T, N>,
+        chain: &K,
         q: &Joints<T, N>,
     ) -> (Pose<T>, Vector6<T>, Jacobian<T, N>) {
         let (pose, jb) = chain.pose_jacobian_body(q);
@@ -175,9 +175,9 @@ struct Axis<T: Real> {
 }
 
 impl<T: Real, const N: usize> Objective<T, N> for Axis<T> {
-    fn residual(
+    fn residual<K: IkModel<T, N> + ?Sized>(
         &self,
-        chain: &Chain<T, N>,
+        chain: &K,
         q: &Joints<T, N>,
     ) -> (Pose<T>, Vector6<T>, Jacobian<T, N>) {
         let (pose, jb) = chain.pose_jacobian_body(q);
@@ -223,6 +223,20 @@ impl<T: Real, const N: usize> Objective<T, N> for Axis<T> {
 /// [`IkError::InvalidConfig`].
 pub fn solve_weighted<T: Real, const N: usize>(
     chain: &Chain<T, N>,
+    goal: &IkGoal<T>,
+    seeds: &[Joints<T, N>],
+    cfg: &NumericConfig<T>,
+) -> Result<NumericSolution<T, N>, IkError> {
+    solve_weighted_on(chain, goal, seeds, cfg)
+}
+
+/// [`solve_weighted`] on any [`IkModel`] (a [`CoupledChain`](crate::CoupledChain)'s
+/// independent coordinates, for one).
+///
+/// # Errors
+/// As [`solve_weighted`].
+pub fn solve_weighted_on<T: Real, const N: usize, K: IkModel<T, N> + ?Sized>(
+    chain: &K,
     goal: &IkGoal<T>,
     seeds: &[Joints<T, N>],
     cfg: &NumericConfig<T>,
