@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use chasles_core::Pose;
-use chasles_host::urdf::{self, UrdfChain};
+use chasles_host::urdf::{self, CoupledArm, UrdfChain};
 use clap::Args;
 
 use super::{urdf_usage, UsageError};
@@ -28,6 +28,12 @@ impl ChainArgs {
     /// Loads the chain, turning every import error into a usage error with a hint.
     pub(super) fn load(&self) -> Result<UrdfChain, UsageError> {
         urdf::load_chain(&self.urdf, &self.base, &self.tip).map_err(|e| urdf_usage(&e))
+    }
+
+    /// Loads the chain with its coupled (mimic) joints, for the commands that work in
+    /// its independent coordinates.
+    pub(super) fn load_coupled(&self) -> Result<CoupledArm, UsageError> {
+        urdf::load_coupled(&self.urdf, &self.base, &self.tip).map_err(|e| urdf_usage(&e))
     }
 }
 
@@ -146,6 +152,54 @@ pub(super) fn chain_heading(arm: &UrdfChain) -> String {
         arm.robot,
         if n == 1 { "" } else { "s" }
     )
+}
+
+/// The heading of the offline tables for a coupled chain:
+/// `chain  BASE -> TIP (ROBOT, N coordinates of M joints)` and a line per mimic joint.
+pub(super) fn coupled_heading(arm: &CoupledArm) -> String {
+    let j = &arm.joints;
+    let mut s = format!(
+        "chain  {} -> {} ({}, {} coordinate{} of {} joints)",
+        j.base,
+        j.tip,
+        j.robot,
+        arm.dof(),
+        if arm.dof() == 1 { "" } else { "s" },
+        j.dof()
+    );
+    for m in arm.mimics() {
+        s.push_str(&format!(
+            "
+  coupled  {} = {} * {} + {}",
+            m.joint, m.multiplier, m.coordinate, m.offset
+        ));
+    }
+    s
+}
+
+/// Checks that `--flag` has one value per coordinate of the coupled `arm`.
+pub(super) fn check_coordinate_count(
+    flag: &str,
+    q: &[f64],
+    arm: &CoupledArm,
+) -> Result<(), UsageError> {
+    if q.len() == arm.dof() {
+        return Ok(());
+    }
+    let j = &arm.joints;
+    Err(UsageError::new(
+        format!(
+            "--{flag} has {} value{} but the chain {} -> {} has {} independent joint{} ({}); its other joints follow them",
+            q.len(),
+            if q.len() == 1 { "" } else { "s" },
+            j.base,
+            j.tip,
+            arm.dof(),
+            if arm.dof() == 1 { "" } else { "s" },
+            arm.coordinate_names.join(", ")
+        ),
+        "give one value per independent joint, in that order",
+    ))
 }
 
 /// Checks that `--flag` has one value per joint of `arm`.

@@ -5,12 +5,12 @@ use std::fmt::Write as _;
 
 use anyhow::Result;
 use chasles_host::offline::{self, DynamicsInput, DynamicsReport};
-use chasles_host::urdf::{self, UrdfDynamics};
+use chasles_host::urdf::{self, CoupledDynamics, UrdfDynamics};
 use clap::Args;
 
 use super::{
-    chain_heading, check_joint_count, emit, emit_json, parse_numbers, urdf_usage, ChainArgs,
-    UsageError,
+    chain_heading, check_coordinate_count, check_joint_count, coupled_heading, emit, emit_json,
+    parse_numbers, urdf_usage, ChainArgs, UsageError,
 };
 
 /// Arguments of `chasles dynamics`.
@@ -77,7 +77,11 @@ pub fn run(args: &DynamicsArgs) -> Result<()> {
     let what = "the 6 components (fx,fy,fz,tx,ty,tz) of the tool's wrench in the tool frame";
     let wrench = fixed::<6>("wrench", args.wrench.as_deref(), "0,0,-10,0,0,0", what)?;
     let c = &args.chain;
-    let d = urdf::load_dynamics(&c.urdf, &c.base, &c.tip).map_err(|e| urdf_usage(&e))?;
+    let cd = urdf::load_coupled_dynamics(&c.urdf, &c.base, &c.tip).map_err(|e| urdf_usage(&e))?;
+    if cd.arm.is_coupled() {
+        return run_coupled(args, &cd, &q, gravity, wrench);
+    }
+    let d = cd.dynamics;
     check_joint_count("q", &q, &d.arm)?;
     let qd = joints("qd", args.qd.as_ref(), &d)?;
     let qdd = joints("qdd", args.qdd.as_ref(), &d)?;
@@ -97,16 +101,57 @@ pub fn run(args: &DynamicsArgs) -> Result<()> {
     if args.json {
         emit_json(&report)
     } else {
-        emit(&table(&d, &input, &report))
+        emit(&table(&chain_heading(&d.arm), &input, &report))
+    }
+}
+
+/// `chasles dynamics` on a chain with coupled joints: the values are the independent
+/// joints', the torques those their actuators supply with the mimic joints following.
+fn run_coupled(
+    args: &DynamicsArgs,
+    cd: &CoupledDynamics,
+    q: &[f64],
+    gravity: Option<[f64; 3]>,
+    wrench: Option<[f64; 6]>,
+) -> Result<()> {
+    let arm = &cd.arm;
+    check_coordinate_count("q", q, arm)?;
+    let rates = |flag: &str, text: Option<&String>| -> Result<Option<Vec<f64>>, UsageError> {
+        let Some(text) = text else { return Ok(None) };
+        let v = parse_numbers(flag, text, "0,0.5")?;
+        check_coordinate_count(flag, &v, arm)?;
+        Ok(Some(v))
+    };
+    let qd = rates("qd", args.qd.as_ref())?;
+    let qdd = rates("qdd", args.qdd.as_ref())?;
+    for w in &cd.dynamics.warnings {
+        eprintln!("chasles: warning: {w}");
+    }
+    let input = DynamicsInput {
+        q,
+        qd: qd.as_deref(),
+        qdd: qdd.as_deref(),
+        gravity,
+        wrench,
+    };
+    let report = offline::coupled::dynamics(cd, &input)
+        .map_err(|e| UsageError::new(e.to_string(), "fix the URDF file's <inertial> elements"))?;
+    if args.json {
+        emit_json(&report)
+    } else {
+        emit(&table(&coupled_heading(arm), &input, &report))
     }
 }
 
 /// The human-readable form of a dynamics report.
-fn table(d: &UrdfDynamics, input: &DynamicsInput<'_>, r: &DynamicsReport) -> String {
+fn table(heading: &str, input: &DynamicsInput<'_>, r: &DynamicsReport) -> String {
     let mut s = String::new();
-    let arm = &d.arm;
-    let n = arm.dof();
-    let _ = writeln!(s, "{}, moving {:.6} kg", chain_heading(arm), r.total_mass);
+    let n = r.joint_names.len();
+    let (first, rest) = heading.split_once('\n').unwrap_or((heading, ""));
+    let _ = writeln!(s, "{first}, moving {:.6} kg", r.total_mass);
+    if !rest.is_empty() {
+        let _ = writeln!(s, "{rest}");
+    }
     let [gx, gy, gz] = r.gravity;
     let _ = writeln!(s, "gravity ({gx}, {gy}, {gz}) m/s^2, base frame");
     if input.wrench.is_some() {
@@ -136,7 +181,7 @@ fn table(d: &UrdfDynamics, input: &DynamicsInput<'_>, r: &DynamicsReport) -> Str
             r.tau[i],
             r.gravity_torque[i],
             r.coriolis[i],
-            arm.joint_names[i]
+            r.joint_names[i]
         );
     }
     s.push_str("  (tau = M qdd + coriolis + gravity + J^b^T wrench; N m for revolute, N for prismatic joints)\n");

@@ -3,11 +3,14 @@
 use std::fmt::Write as _;
 
 use anyhow::Result;
+use chasles_core::JointLimits;
 use chasles_host::offline::{self, FkReport};
-use chasles_host::UrdfChain;
 use clap::Args;
 
-use super::{chain_heading, check_joint_count, emit, emit_json, parse_numbers, ChainArgs};
+use super::{
+    chain_heading, check_coordinate_count, check_joint_count, coupled_heading, emit, emit_json,
+    parse_numbers, ChainArgs,
+};
 
 /// Arguments of `chasles fk`.
 #[derive(Debug, Args)]
@@ -24,14 +27,50 @@ pub struct FkArgs {
 
 pub fn run(args: &FkArgs) -> Result<()> {
     let q = parse_numbers("q", &args.q, "0,0.5")?;
-    let arm = args.chain.load()?;
+    let coupled = args.chain.load_coupled()?;
+    if coupled.is_coupled() {
+        // The values are the independent joints'; the mimic joints follow them.
+        check_coordinate_count("q", &q, &coupled)?;
+        let report = offline::coupled::fk(&coupled, &q)?;
+        let outside = outside(&coupled.limits, &q);
+        return if args.json {
+            emit_json(&report)
+        } else {
+            let heading = coupled_heading(&coupled);
+            let limits = &coupled.limits;
+            emit(&table(
+                &heading,
+                &coupled.coordinate_names,
+                limits,
+                &outside,
+                &q,
+                &report,
+            ))
+        };
+    }
+    let arm = coupled.joints;
     check_joint_count("q", &q, &arm)?;
     let report = offline::fk(&arm, &q)?;
     if args.json {
         emit_json(&report)
     } else {
-        emit(&table(&arm, &q, &report))
+        let outside = offline::outside_limits(&arm, &q);
+        emit(&table(
+            &chain_heading(&arm),
+            &arm.joint_names,
+            arm.chain.limits(),
+            &outside,
+            &q,
+            &report,
+        ))
     }
+}
+
+/// The indices of the values of `q` outside `limits`.
+fn outside(limits: &[JointLimits<f64>], q: &[f64]) -> Vec<usize> {
+    (0..q.len())
+        .filter(|&i| !limits[i].contains(q[i]))
+        .collect()
 }
 
 /// Appends a matrix given as rows, with a label column.
@@ -46,14 +85,21 @@ fn matrix(out: &mut String, labels: &[&str], rows: &[Vec<f64>]) {
 }
 
 /// The human-readable form of a forward-kinematics report.
-fn table(arm: &UrdfChain, q: &[f64], r: &FkReport) -> String {
+fn table(
+    heading: &str,
+    names: &[String],
+    limits: &[JointLimits<f64>],
+    outside: &[usize],
+    q: &[f64],
+    r: &FkReport,
+) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{}", chain_heading(arm));
-    for (i, (name, x)) in arm.joint_names.iter().zip(q).enumerate() {
+    let _ = writeln!(s, "{heading}");
+    for (i, (name, x)) in names.iter().zip(q).enumerate() {
         let _ = writeln!(s, "  q{:<2} {x:>11.6}  {name}", i + 1);
     }
-    for i in offline::outside_limits(arm, q) {
-        let l = arm.chain.limits()[i];
+    for &i in outside {
+        let l = limits[i];
         let _ = writeln!(
             s,
             "  note: q{} is outside the joint's limits [{}, {}]",

@@ -6,10 +6,12 @@ use anyhow::Result;
 use chasles_core::nalgebra::{Quaternion, UnitQuaternion};
 use chasles_core::{Mat3, Mat4, Pose, Vec3};
 use chasles_host::offline::{self, Constraint, IkReport, IkRequestError, Solver};
-use chasles_host::UrdfChain;
 use clap::{Args, ValueEnum};
 
-use super::{check_joint_count, emit, emit_json, parse_numbers, ChainArgs, UsageError};
+use super::{
+    check_coordinate_count, check_joint_count, coupled_heading, emit, emit_json, parse_numbers,
+    ChainArgs, UsageError,
+};
 
 /// `--solver` values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -263,7 +265,30 @@ pub fn run(args: &IkArgs) -> Result<()> {
         )
         .into());
     }
-    let arm = args.chain.load()?;
+    let coupled = args.chain.load_coupled()?;
+    if coupled.is_coupled() {
+        // Solved numerically in the independent joints; the mimic joints follow them.
+        if solver == Solver::Analytic {
+            return Err(UsageError::new(
+                format!(
+                    "--solver analytic on the chain {} -> {}, whose coupled joints no closed form covers",
+                    coupled.joints.base, coupled.joints.tip
+                ),
+                "use --solver numeric, or leave --solver out",
+            )
+            .into());
+        }
+        if let Some(s) = &seed {
+            check_coordinate_count("seed", s, &coupled)?;
+        }
+        let report = offline::coupled::ik(&coupled, &target, &constraint, seed.as_deref(), tol)?;
+        return if args.json {
+            emit_json(&report)
+        } else {
+            emit(&table(&coupled_heading(&coupled), &report))
+        };
+    }
+    let arm = coupled.joints;
     if let Some(s) = &seed {
         check_joint_count("seed", s, &arm)?;
     }
@@ -283,21 +308,21 @@ pub fn run(args: &IkArgs) -> Result<()> {
     if args.json {
         emit_json(&report)
     } else {
-        emit(&table(&arm, &report))
+        let heading = format!(
+            "chain  {} -> {} ({}, {} joints)",
+            arm.base,
+            arm.tip,
+            arm.robot,
+            arm.dof()
+        );
+        emit(&table(&heading, &report))
     }
 }
 
 /// The human-readable form of an IK report.
-fn table(arm: &UrdfChain, r: &IkReport) -> String {
+fn table(heading: &str, r: &IkReport) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "chain  {} -> {} ({}, {} joints)",
-        arm.base,
-        arm.tip,
-        arm.robot,
-        arm.dof()
-    );
+    let _ = writeln!(s, "{heading}");
     let _ = write!(s, "solver {}", r.solver);
     if let Some(f) = r.family {
         let _ = write!(s, " ({f})");
@@ -324,7 +349,7 @@ fn table(arm: &UrdfChain, r: &IkReport) -> String {
         "\nconverged {}  iterations {}  position error {:.3e} m  {ori} {:.3e} rad",
         r.converged, r.iterations, r.position_error, r.orientation_error
     );
-    let header: Vec<String> = (1..=arm.dof())
+    let header: Vec<String> = (1..=r.joint_names.len())
         .map(|i| format!("{:>11}", format!("q{i}")))
         .collect();
     let _ = writeln!(s, "\n      {}", header.join(" "));
@@ -344,6 +369,6 @@ fn table(arm: &UrdfChain, r: &IkReport) -> String {
     if r.solutions.is_empty() {
         s.push_str("\nno solution within tolerance; `best` is the closest configuration found\n");
     }
-    let _ = writeln!(s, "\njoints: {}", arm.joint_names.join(", "));
+    let _ = writeln!(s, "\njoints: {}", r.joint_names.join(", "));
     s
 }

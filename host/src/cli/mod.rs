@@ -51,7 +51,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 
 use args::{
-    chain_heading, check_joint_count, parse_numbers, xyz_rpy_pose, ChainArgs, ScaleArgs, XyzRpyArgs,
+    chain_heading, check_coordinate_count, check_joint_count, coupled_heading, parse_numbers,
+    xyz_rpy_pose, ChainArgs, ScaleArgs, XyzRpyArgs,
 };
 use errors::{clap_usage, urdf_usage};
 pub use errors::{exit_code, is_broken_pipe, one_line, Interrupted, UsageError};

@@ -359,7 +359,7 @@ pub fn ik(
 /// is square (five equations): its few solutions can have small basins. On random
 /// 4- and 5-joint chains every reachable target of 20,000 converged with this many
 /// (one did not with 24); most converge from the first start.
-const GOAL_RESTARTS: u8 = 49;
+pub(super) const GOAL_RESTARTS: u8 = 49;
 
 fn unit3(v: [f64; 3]) -> Option<[f64; 3]> {
     let v = Vec3::from(v);

@@ -17,6 +17,7 @@ use chasles_core::nalgebra::SMatrix;
 
 use crate::urdf::UrdfChain;
 
+pub mod coupled;
 pub mod dynamics;
 pub mod fk;
 pub mod ik;

@@ -7,6 +7,7 @@ use std::path::Path;
 use chasles_core::{JointKind, JointLimits, Pose, Vec3};
 use urdf_rs::JointType;
 
+use super::coupled::CoupledArm;
 use super::error::{unsupported, UrdfError};
 use super::parse::{parse, read, shown, NonFiniteNumbers};
 use crate::any_chain::{AnyChain, BuildError, Step};
@@ -42,6 +43,36 @@ impl UrdfChain {
 pub fn load_chain(path: &Path, base: &str, tip: &str) -> Result<UrdfChain, UrdfError> {
     let (robot, numbers) = read(path)?;
     chain_from(&robot, &numbers, base, tip)
+}
+
+/// Reads the chain from `base` to `tip` out of a URDF file, mimic joints whose leader is
+/// on the chain too included as coupled joints.
+///
+/// # Errors
+/// As [`load_chain`], but for [`UrdfError::MimicJoint`]; [`UrdfError::Coupling`] when
+/// the mimics do not make a coupling.
+pub fn load_coupled(path: &Path, base: &str, tip: &str) -> Result<CoupledArm, UrdfError> {
+    let (robot, numbers) = read(path)?;
+    coupled_from(&robot, &numbers, base, tip)
+}
+
+/// [`load_coupled`] from URDF text.
+///
+/// # Errors
+/// As [`load_coupled`].
+pub fn coupled_from_str(urdf: &str, base: &str, tip: &str) -> Result<CoupledArm, UrdfError> {
+    let (robot, numbers) = parse(urdf, "<string>")?;
+    coupled_from(&robot, &numbers, base, tip)
+}
+
+pub(super) fn coupled_from(
+    robot: &urdf_rs::Robot,
+    numbers: &NonFiniteNumbers,
+    base: &str,
+    tip: &str,
+) -> Result<CoupledArm, UrdfError> {
+    let (arm, mimics) = walk(robot, numbers, base, tip, true)?;
+    CoupledArm::new(arm, &mimics)
 }
 
 /// Reads the chain from `base` to `tip` out of URDF text.
@@ -194,10 +225,28 @@ pub(super) fn chain_from(
     base: &str,
     tip: &str,
 ) -> Result<UrdfChain, UrdfError> {
+    walk(robot, numbers, base, tip, false).map(|(arm, _)| arm)
+}
+
+/// A mimic joint of the path whose leader is on the path too: its leader's name and
+/// `(multiplier, offset)` (URDF's defaults 1 and 0).
+pub(super) type OnPathMimic = Option<(String, f64, f64)>;
+
+/// The walk from `base` to `tip`: the chain of every movable joint on the path and, per
+/// movable joint, its mimic of a joint on the path (always `None` unless `coupled`:
+/// without it such a joint is refused with [`UrdfError::MimicJoint`]).
+pub(super) fn walk(
+    robot: &urdf_rs::Robot,
+    numbers: &NonFiniteNumbers,
+    base: &str,
+    tip: &str,
+    coupled: bool,
+) -> Result<(UrdfChain, Vec<OnPathMimic>), UrdfError> {
     let joints = path(robot, base, tip)?;
     let on_path: HashSet<&str> = joints.iter().map(|j| j.name.as_str()).collect();
     let mut steps = Vec::with_capacity(2 * joints.len());
     let mut names = Vec::new();
+    let mut mimics = Vec::new();
     for j in joints {
         let name = || j.name.clone();
         if let Some(e) = numbers.joint(j, &["origin"]) {
@@ -217,17 +266,25 @@ pub(super) fn chain_from(
         };
         // A mimic joint whose leader is off the path (the Panda's right finger follows
         // the left one) is a coordinate of this chain like any other: nothing on the
-        // chain depends on the leader. One whose leader is on the path too would be a
-        // second value of one coordinate.
-        if let Some(m) = j
+        // chain depends on the leader. One whose leader is on the path too is a
+        // coupled joint: `q = multiplier · q_leader + offset`.
+        let mimic = j
             .mimic
             .as_ref()
-            .filter(|m| on_path.contains(m.joint.as_str()))
-        {
-            return Err(UrdfError::MimicJoint {
-                joint: name(),
-                leader: m.joint.clone(),
-            });
+            .filter(|m| on_path.contains(m.joint.as_str()));
+        let mut coupling = None;
+        if let Some(m) = mimic {
+            if !coupled {
+                return Err(UrdfError::MimicJoint {
+                    joint: name(),
+                    leader: m.joint.clone(),
+                });
+            }
+            coupling = Some((
+                m.joint.clone(),
+                m.multiplier.unwrap_or(1.0),
+                m.offset.unwrap_or(0.0),
+            ));
         }
         if let Some(e) = numbers.joint(j, &["axis", "limit"]) {
             return Err(e);
@@ -242,6 +299,7 @@ pub(super) fn chain_from(
             limits: limits(j)?,
         });
         names.push(j.name.clone());
+        mimics.push(coupling);
     }
     let chain = AnyChain::from_steps(&steps).map_err(|e| match e {
         BuildError::NoJoints => UrdfError::NoJoints {
@@ -255,11 +313,12 @@ pub(super) fn chain_from(
         },
         BuildError::Chain(source) => UrdfError::Chain { source },
     })?;
-    Ok(UrdfChain {
+    let arm = UrdfChain {
         chain,
         joint_names: names,
         base: base.to_owned(),
         tip: tip.to_owned(),
         robot: robot.name.clone(),
-    })
+    };
+    Ok((arm, mimics))
 }

@@ -7,7 +7,8 @@ use std::path::Path;
 use chasles_core::{InertiaError, LinkInertia, Mat3, Pose, Vec3};
 use urdf_rs::JointType;
 
-use super::chain::{chain_from, path, UrdfChain};
+use super::chain::{chain_from, coupled_from, path, UrdfChain};
+use super::coupled::CoupledArm;
 use super::error::UrdfError;
 use super::parse::{parse, read, NonFiniteNumbers};
 
@@ -121,6 +122,66 @@ fn dynamics_from(
     tip: &str,
 ) -> Result<UrdfDynamics, UrdfError> {
     let arm = chain_from(robot, numbers, base, tip)?;
+    bodies_of(robot, numbers, base, tip, arm)
+}
+
+/// A chain with coupled (mimic) joints and the inertias of the bodies its joints move:
+/// [`CoupledArm`] with [`UrdfDynamics`] of all its joints (`dynamics.arm` is
+/// `arm.joints`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoupledDynamics {
+    /// The coupling and the chain of all joints.
+    pub arm: CoupledArm,
+    /// The inertias, one body per joint of the chain (mimic joints included).
+    pub dynamics: UrdfDynamics,
+}
+
+/// Reads the chain from `base` to `tip` with its coupled joints (as
+/// [`load_coupled`](super::load_coupled)) and the inertias of the bodies it moves.
+///
+/// # Errors
+/// As [`load_coupled`](super::load_coupled) and [`load_dynamics`].
+pub fn load_coupled_dynamics(
+    path: &Path,
+    base: &str,
+    tip: &str,
+) -> Result<CoupledDynamics, UrdfError> {
+    let (robot, numbers) = read(path)?;
+    coupled_dynamics_from(&robot, &numbers, base, tip)
+}
+
+/// [`load_coupled_dynamics`] from URDF text.
+///
+/// # Errors
+/// As [`load_coupled_dynamics`].
+pub fn coupled_dynamics_from_str(
+    urdf: &str,
+    base: &str,
+    tip: &str,
+) -> Result<CoupledDynamics, UrdfError> {
+    let (robot, numbers) = parse(urdf, "<string>")?;
+    coupled_dynamics_from(&robot, &numbers, base, tip)
+}
+
+fn coupled_dynamics_from(
+    robot: &urdf_rs::Robot,
+    numbers: &NonFiniteNumbers,
+    base: &str,
+    tip: &str,
+) -> Result<CoupledDynamics, UrdfError> {
+    let arm = coupled_from(robot, numbers, base, tip)?;
+    let dynamics = bodies_of(robot, numbers, base, tip, arm.joints.clone())?;
+    Ok(CoupledDynamics { arm, dynamics })
+}
+
+/// The bodies of `arm`, the chain of every movable joint from `base` to `tip`.
+fn bodies_of(
+    robot: &urdf_rs::Robot,
+    numbers: &NonFiniteNumbers,
+    base: &str,
+    tip: &str,
+    arm: UrdfChain,
+) -> Result<UrdfDynamics, UrdfError> {
     let on_path: HashSet<&str> = path(robot, base, tip)?
         .iter()
         .map(|j| j.name.as_str())

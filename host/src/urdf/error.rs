@@ -85,13 +85,29 @@ pub enum UrdfError {
         kind: &'static str,
     },
     /// A joint on the path mimics another joint on the path (a coupled joint, not an
-    /// independent coordinate).
-    #[error("joint `{joint}` mimics `{leader}`, which is on the same chain: coupled joints on one chain are not supported")]
+    /// independent coordinate), where only independent joints can go: a model for the
+    /// device or the simulator, a plan. (`chasles fk`, `ik`, `dynamics`, `inspect` and
+    /// Python's `Robot` take coupled chains: [`load_coupled`](super::load_coupled).)
+    #[error("joint `{joint}` mimics `{leader}` on the same chain (a coupled joint): this needs independent joints only (fk, ik, dynamics and inspect take coupled chains)")]
     MimicJoint {
         /// The joint.
         joint: String,
-        /// The joint it mimics.
+        /// The joint it mimics (the independent joint it follows).
         leader: String,
+    },
+    /// The mimic joints of the path do not make a coupling: their leaders form a loop, a
+    /// multiplier is 0 or not finite, a leader is not a movable joint of the chain, or
+    /// no position of a coordinate keeps every joint it drives within its limits.
+    #[error("{message}")]
+    Coupling {
+        /// The mimic joint.
+        joint: String,
+        /// The joint it follows (for a range that closed: the coordinate's joint).
+        leader: String,
+        /// The core's cause.
+        cause: chasles_core::CouplingError,
+        /// The one-line message.
+        message: String,
     },
     /// A movable joint's axis is zero.
     #[error(

@@ -51,6 +51,7 @@
 //! (`chasles urdf show`: [`UrdfSummary`]).
 
 mod chain;
+mod coupled;
 mod dynamics;
 mod error;
 mod parse;
@@ -58,7 +59,13 @@ mod summary;
 #[cfg(test)]
 mod tests;
 
-pub use chain::{chain_from_robot, chain_from_str, load_chain, UrdfChain};
-pub use dynamics::{dynamics_from_robot, dynamics_from_str, load_dynamics, UrdfDynamics};
+pub use chain::{
+    chain_from_robot, chain_from_str, coupled_from_str, load_chain, load_coupled, UrdfChain,
+};
+pub use coupled::{CoupledArm, Mimic};
+pub use dynamics::{
+    coupled_dynamics_from_str, dynamics_from_robot, dynamics_from_str, load_coupled_dynamics,
+    load_dynamics, CoupledDynamics, UrdfDynamics,
+};
 pub use error::UrdfError;
 pub use summary::{summary, summary_from_str, ChainSummary, JointSummary, UrdfSummary};
