@@ -72,6 +72,11 @@ fn fk_takes_the_independent_joints_and_moves_the_mimic_with_them() {
             .map(|s| s.as_str().unwrap())
             .collect();
         assert_eq!(names, ["yaw", "shoulder", "elbow"]);
+        // Every joint of the chain, the wrist at 0.1 − elbow.
+        let cj = &v["chain_joints"];
+        assert_eq!(cj["names"][3], "wrist");
+        let q: Vec<f64> = (0..4).map(|i| cj["q"][i].as_f64().unwrap()).collect();
+        assert_eq!(q, [x[0], x[1], x[2], 0.1 - x[2]]);
         // J^b column i = (g⁻¹ ∂g/∂x_i)^∨ by central differences of the matrix product.
         let jb = matrix(&v["jacobian_body"], 6, 3);
         let js = matrix(&v["jacobian_space"], 6, 3);
@@ -279,4 +284,29 @@ fn commands_that_need_independent_joints_refuse_the_chain_in_one_line() {
         ["--from", "0,0,0,0", "--to", "0,0,0.1,0"],
     )
     .assert_usage_error(&["joint `wrist` mimics `elbow`", "independent joints"]);
+}
+
+#[test]
+fn urdf_show_lists_the_coupled_joint_of_each_chain() {
+    let v = TestCommand::new([
+        "urdf".as_ref(),
+        "show".as_ref(),
+        urdf().as_os_str(),
+        "--json".as_ref(),
+    ])
+    .json();
+    let chains = v["chains"].as_array().unwrap();
+    let tool = chains.iter().find(|c| c["tip"] == "tool0").unwrap();
+    assert_eq!(tool["ik"], "numeric");
+    assert_eq!(tool["joints"].as_array().unwrap().len(), 4);
+    let c = &tool["coupled"][0];
+    assert_eq!(
+        (c["joint"].as_str(), c["coordinate"].as_str()),
+        (Some("wrist"), Some("elbow"))
+    );
+    assert_eq!(
+        (c["multiplier"].as_f64(), c["offset"].as_f64()),
+        (Some(-1.0), Some(0.1))
+    );
+    assert!(tool["problem"].is_null());
 }

@@ -89,6 +89,7 @@ pub(super) fn urdf_usage(e: &UrdfError) -> UsageError {
         UrdfError::UnsupportedJoint { .. } | UrdfError::MimicJoint { .. } => {
             "choose --base and --tip so the chain avoids that joint".to_owned()
         }
+        UrdfError::Coupling { joint, .. } => format!("fix joint `{joint}`'s <mimic> or limits"),
         UrdfError::NoJoints { .. } => {
             "choose --base and --tip with at least one revolute, continuous or prismatic joint between them".to_owned()
         }

@@ -110,6 +110,13 @@ fn text(s: &UrdfSummary) -> String {
                     if c.joints.len() == 1 { "" } else { "s" },
                     c.joints.join(", ")
                 );
+                for m in &c.coupled {
+                    let _ = writeln!(
+                        out,
+                        "    coupled  {} = {} * {} + {} (give values for the other joints)",
+                        m.joint, m.multiplier, m.coordinate, m.offset
+                    );
+                }
             }
             (None, Some(p)) => {
                 let _ = writeln!(out, "  {} -> {}: not usable: {p}", c.base, c.tip);

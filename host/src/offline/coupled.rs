@@ -10,7 +10,7 @@ use chasles_core::{
     Joints, Pose, Vec3,
 };
 
-use super::fk::{FkReport, ManipulabilityReport};
+use super::fk::{ChainJoints, FkReport, ManipulabilityReport};
 use super::ik::{numeric_config, Constraint, IkReport, IkRequestError, GOAL_RESTARTS};
 use super::{DynamicsInput, DynamicsReport, DynamicsRequestError, JointsError};
 use crate::urdf::{CoupledArm, CoupledDynamics};
@@ -41,7 +41,12 @@ pub fn check_coordinates(arm: &CoupledArm, x: &[f64]) -> Result<(), JointsError>
 /// [`JointsError`] when `x` does not fit the coordinates.
 pub fn fk(arm: &CoupledArm, x: &[f64]) -> Result<FkReport, JointsError> {
     check_coordinates(arm, x)?;
-    let mut r = super::fk(&arm.joints, &arm.joint_positions(x))?;
+    let q = arm.joint_positions(x);
+    let mut r = super::fk(&arm.joints, &q)?;
+    r.chain_joints = Some(ChainJoints {
+        names: arm.joints.joint_names.clone(),
+        q,
+    });
     r.jacobian_space = arm.coordinate_rows(&r.jacobian_space);
     r.jacobian_body = arm.coordinate_rows(&r.jacobian_body);
     r.jacobian_base = arm.coordinate_rows(&r.jacobian_base);

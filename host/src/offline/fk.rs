@@ -43,6 +43,19 @@ pub struct FkReport {
     pub jacobian_base: Vec<Vec<f64>>,
     /// Manipulability of `J^b`.
     pub manipulability: ManipulabilityReport,
+    /// On a chain with coupled (mimic) joints, whose values and columns are its
+    /// independent joints': every movable joint of the chain and its value.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chain_joints: Option<ChainJoints>,
+}
+
+/// Every movable joint of a chain with coupled joints, with its value.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChainJoints {
+    /// The joints, base to tip.
+    pub names: Vec<String>,
+    /// Their positions (rad or m).
+    pub q: Vec<f64>,
 }
 
 impl FkReport {
@@ -84,6 +97,7 @@ fn fk_n<const N: usize>(c: &Chain<f64, N>, q: &[f64], names: &[String]) -> FkRep
             inverse_condition: m.inverse_condition,
             yoshikawa: m.yoshikawa,
         },
+        chain_joints: None,
     }
 }
 

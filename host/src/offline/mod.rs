@@ -27,7 +27,7 @@ pub mod program;
 
 pub use crate::any_chain::ik_family;
 pub use dynamics::{dynamics, DynamicsInput, DynamicsReport, DynamicsRequestError};
-pub use fk::{fk, FkReport, ManipulabilityReport};
+pub use fk::{fk, ChainJoints, FkReport, ManipulabilityReport};
 pub use ik::{
     ik, ik_constrained, ik_nearest, Constraint, IkReport, IkRequestError, Solver, IK_TOLERANCE,
 };

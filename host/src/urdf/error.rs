@@ -88,7 +88,7 @@ pub enum UrdfError {
     /// independent coordinate), where only independent joints can go: a model for the
     /// device or the simulator, a plan. (`chasles fk`, `ik`, `dynamics`, `inspect` and
     /// Python's `Robot` take coupled chains: [`load_coupled`](super::load_coupled).)
-    #[error("joint `{joint}` mimics `{leader}` on the same chain (a coupled joint): this needs independent joints only (fk, ik, dynamics and inspect take coupled chains)")]
+    #[error("joint `{joint}` mimics `{leader}` on the same chain (a coupled joint): this needs independent joints only (`chasles fk`, `ik`, `dynamics` and `urdf show` take coupled chains)")]
     MimicJoint {
         /// The joint.
         joint: String,

@@ -11,10 +11,20 @@
 //!   `1e300 0 0` and `1e-320 0 0` keep their direction; default `1 0 0` as in the URDF
 //!   spec; a zero axis is an error) expressed in the joint frame;
 //! - `fixed` joints are folded into their neighbours (a fixed transform only);
-//! - `floating`, `planar` and `spherical` joints are rejected, and so is a `mimic`
-//!   joint whose leader is on the path too (a coupled joint); a mimic joint whose
-//!   leader is off the path (the Panda's right finger, following the left one) is a
-//!   coordinate of the chain like any other, and one off the path is held at zero.
+//! - `floating`, `planar` and `spherical` joints are rejected;
+//! - a `mimic` joint whose leader is off the path (the Panda's right finger, following
+//!   the left one) is a coordinate of the chain like any other, and one off the path
+//!   is held at zero; one whose leader is on the path too is a *coupled* joint,
+//!   `q = multiplier · q_leader + offset` (defaults 1 and 0, a mimic of a mimic
+//!   following the root leader). [`load_coupled`] ([`CoupledArm`]) and
+//!   [`load_coupled_dynamics`] read such a chain: its coordinates are its independent
+//!   joints, each limited to the intersection of its own range with every coupled
+//!   joint's mapped back (the core's [`coupling`](chasles_core::coupling) has the
+//!   math; [`offline::coupled`](crate::offline::coupled) the `fk`, `ik` and `dynamics`
+//!   reports). [`load_chain`] and [`load_dynamics`], for what needs independent joints
+//!   (a device's model, the simulator, plans), refuse it with
+//!   [`UrdfError::MimicJoint`] naming the joint and its leader; leaders in a loop, a
+//!   multiplier 0 and a range no coordinate value meets are [`UrdfError::Coupling`].
 //!
 //! Limits: `continuous` joints have no position limit. A revolute or prismatic joint
 //! whose `lower` and `upper` are both 0 — what `urdf-rs` reports when `<limit>` or the
@@ -47,6 +57,7 @@
 //!
 //! The files: `error` (every [`UrdfError`]), `parse` (reading the file, and the
 //! numbers as it writes them), `chain` (the walk from base to tip: [`UrdfChain`]),
+//! `coupled` (a chain with coupled joints: [`CoupledArm`]),
 //! `dynamics` (the inertias lumped into bodies: [`UrdfDynamics`]) and `summary`
 //! (`chasles urdf show`: [`UrdfSummary`]).
 

@@ -5,7 +5,8 @@ use std::path::Path;
 
 use urdf_rs::JointType;
 
-use super::chain::chain_from;
+use super::chain::coupled_from;
+use super::coupled::Mimic;
 use super::error::UrdfError;
 use super::parse::{parse, read, NonFiniteNumbers};
 
@@ -63,6 +64,10 @@ pub struct ChainSummary {
     pub ik: Option<String>,
     /// Why the chain cannot be used, when it cannot.
     pub problem: Option<String>,
+    /// The joints of `joints` that follow another of them (mimic joints whose leader is
+    /// on the chain): `fk`, `ik` and `dynamics` take one value per other joint.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub coupled: Vec<Mimic>,
 }
 
 fn kind_name(k: &JointType) -> &'static str {
@@ -144,12 +149,17 @@ fn summarize(robot: &urdf_rs::Robot, numbers: &NonFiniteNumbers) -> UrdfSummary 
     let mut chains = Vec::new();
     for root in roots {
         for leaf in &leaves {
-            let c = match chain_from(robot, numbers, root, leaf) {
+            let c = match coupled_from(robot, numbers, root, leaf) {
                 Ok(c) => ChainSummary {
                     base: root.clone(),
                     tip: (*leaf).clone(),
-                    ik: Some(crate::any_chain::ik_family(&c.chain)),
-                    joints: c.joint_names,
+                    ik: Some(if c.is_coupled() {
+                        "numeric".to_owned()
+                    } else {
+                        crate::any_chain::ik_family(&c.joints.chain)
+                    }),
+                    coupled: c.mimics(),
+                    joints: c.joints.joint_names,
                     problem: None,
                 },
                 // A leaf under another root.
@@ -160,6 +170,7 @@ fn summarize(robot: &urdf_rs::Robot, numbers: &NonFiniteNumbers) -> UrdfSummary 
                     joints: Vec::new(),
                     ik: None,
                     problem: Some(e.to_string()),
+                    coupled: Vec::new(),
                 },
             };
             chains.push(c);

@@ -825,3 +825,153 @@ fn the_pandas_fingers_load_with_their_mimic_joint() {
     assert_eq!(d.bodies.len(), 8);
     assert!(load_dynamics(&panda, "panda_link0", "panda_hand").is_ok());
 }
+
+/// Three revolute joints a -> b -> c -> d, the later ones with `mimic2` and `mimic3`
+/// inside their elements (limits `LIM` on each).
+fn three(mimic2: &str, mimic3: &str) -> String {
+    robot(&format!(
+        "{}{}{}{}",
+        links(&["a", "b", "c", "d"]),
+        joint("j1", "revolute", "a", "b", LIM),
+        joint("j2", "revolute", "b", "c", &format!("{LIM}{mimic2}")),
+        joint("j3", "revolute", "c", "d", &format!("{LIM}{mimic3}")),
+    ))
+}
+
+fn coupling_err(xml: &str) -> (String, String, chasles_core::CouplingError, String) {
+    match coupled_from_str(xml, "a", "d").expect_err("the coupling should be refused") {
+        UrdfError::Coupling {
+            joint,
+            leader,
+            cause,
+            message,
+        } => (joint, leader, cause, message),
+        e => panic!("{e}"),
+    }
+}
+
+#[test]
+fn a_mimic_on_the_chain_loads_as_a_coupled_joint() {
+    // j3 follows j2, which follows j1 (URDF's defaults: multiplier 1, offset 0).
+    let xml = three(
+        r#"<mimic joint="j1" multiplier="2" offset="0.1"/>"#,
+        r#"<mimic joint="j2" multiplier="-0.5"/>"#,
+    );
+    let c = coupled_from_str(&xml, "a", "d").unwrap();
+    assert!(c.is_coupled());
+    assert_eq!((c.dof(), c.joints.dof()), (1, 3));
+    assert_eq!(c.coordinate_names, ["j1"]);
+    // j2 = 2 j1 + 0.1; j3 = −0.5 j2 = −j1 − 0.05.
+    let q = c.joint_positions(&[0.4]);
+    let want = [0.4, 0.9, -0.45];
+    assert!(
+        q.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-15),
+        "{q:?}"
+    );
+    let m = c.mimics();
+    assert_eq!(m.len(), 2);
+    assert_eq!(
+        (m[1].joint.as_str(), m[1].coordinate.as_str()),
+        ("j3", "j1")
+    );
+    assert!((m[1].multiplier + 1.0).abs() < 1e-15 && (m[1].offset + 0.05).abs() < 1e-15);
+    // Every joint's [−1, 2] on j1: j2 gives [−0.55, 0.95], j3 [−2.05, 0.95].
+    let l = c.limits[0];
+    assert!(
+        (l.lower + 0.55).abs() < 1e-12 && (l.upper - 0.95).abs() < 1e-12,
+        "{l:?}"
+    );
+    // The velocity limit 3 of j2, moved twice as fast, allows 1.5 on j1.
+    assert!((l.velocity - 1.5).abs() < 1e-15);
+    // The FK is the chain's at the joints the coordinate stands for.
+    let g = c.fk(&[0.4]);
+    let full = crate::with_chain!(&c.joints.chain, k => k.fk(&chasles_core::Joints::from_column_slice(&q)));
+    assert_eq!(g, full);
+    // The plain loaders, and the commands on them, still refuse it, naming the first.
+    match chain_from_str(&xml, "a", "d") {
+        Err(UrdfError::MimicJoint { joint, leader }) => {
+            assert_eq!((joint, leader), ("j2".to_owned(), "j1".to_owned()))
+        }
+        r => panic!("{r:?}"),
+    }
+    assert!(matches!(
+        c.independent(),
+        Err(UrdfError::MimicJoint { joint, leader }) if joint == "j2" && leader == "j1"
+    ));
+    // Without a coupled joint, the coupled loader gives the plain chain.
+    let plain = coupled_from_str(&xml, "a", "b").unwrap();
+    assert!(!plain.is_coupled());
+    assert_eq!(
+        plain.independent().unwrap(),
+        &chain_from_str(&xml, "a", "b").unwrap()
+    );
+}
+
+#[test]
+fn a_leader_that_follows_a_later_joint_resolves_to_it() {
+    // j1 follows j3 (later on the chain), j2 is independent.
+    let xml = robot(&format!(
+        "{}{}{}{}",
+        links(&["a", "b", "c", "d"]),
+        joint(
+            "j1",
+            "revolute",
+            "a",
+            "b",
+            &format!(r#"{LIM}<mimic joint="j3" offset="0.2"/>"#)
+        ),
+        joint("j2", "revolute", "b", "c", LIM),
+        joint("j3", "revolute", "c", "d", LIM),
+    ));
+    let c = coupled_from_str(&xml, "a", "d").unwrap();
+    assert_eq!(c.coordinate_names, ["j2", "j3"]);
+    assert_eq!(c.joint_positions(&[0.5, 0.7]), [0.7 + 0.2, 0.5, 0.7]);
+}
+
+#[test]
+fn couplings_that_cannot_be_are_refused_naming_the_joints() {
+    // A loop: j2 follows j3 and j3 follows j2.
+    let (joint, leader, cause, message) =
+        coupling_err(&three(r#"<mimic joint="j3"/>"#, r#"<mimic joint="j2"/>"#));
+    assert_eq!((joint.as_str(), leader.as_str()), ("j2", "j3"));
+    assert!(matches!(cause, chasles_core::CouplingError::Cycle { .. }));
+    assert!(
+        message.contains("form a loop") && message.contains("remove one <mimic>"),
+        "{message}"
+    );
+    let (joint, _, cause, message) =
+        coupling_err(&three(r#"<mimic joint="j1" multiplier="0"/>"#, ""));
+    assert_eq!(joint, "j2");
+    assert!(matches!(
+        cause,
+        chasles_core::CouplingError::ZeroMultiplier { .. }
+    ));
+    assert!(message.contains("make it a fixed joint"), "{message}");
+    let (_, _, cause, _) = coupling_err(&three(r#"<mimic joint="j1" offset="inf"/>"#, ""));
+    assert!(matches!(
+        cause,
+        chasles_core::CouplingError::NonFinite { .. }
+    ));
+    // j2 = j1 + 5 can never be within [−1, 2] while j1 is.
+    let (joint, leader, cause, message) =
+        coupling_err(&three(r#"<mimic joint="j1" offset="5"/>"#, ""));
+    assert_eq!((joint.as_str(), leader.as_str()), ("j2", "j1"));
+    assert!(matches!(
+        cause,
+        chasles_core::CouplingError::EmptyRange { .. }
+    ));
+    assert!(message.contains("widen"), "{message}");
+}
+
+#[test]
+fn the_pandas_fingers_are_not_coupled_on_a_chain_to_one_finger() {
+    let panda = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/arms/panda.urdf");
+    let c = load_coupled(&panda, "panda_link0", "panda_rightfinger").unwrap();
+    assert!(!c.is_coupled());
+    assert_eq!(c.dof(), 8);
+    let s = summary(&panda).unwrap();
+    assert!(s
+        .chains
+        .iter()
+        .all(|c| c.coupled.is_empty() && c.problem.is_none()));
+}
