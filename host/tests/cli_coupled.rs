@@ -284,6 +284,26 @@ fn commands_that_need_independent_joints_refuse_the_chain_in_one_line() {
         ["--from", "0,0,0,0", "--to", "0,0,0.1,0"],
     )
     .assert_usage_error(&["joint `wrist` mimics `elbow`", "independent joints"]);
+    // The simulator's plant and a model for the device: before any port is opened.
+    let u = urdf();
+    let u = u.to_str().unwrap();
+    for args in [
+        vec!["sim", "--urdf", u, "--base", "base_link", "--tip", "tool0"],
+        vec![
+            "model",
+            "upload",
+            "--urdf",
+            u,
+            "--base",
+            "base_link",
+            "--tip",
+            "tool0",
+            "--port",
+            "/nonexistent/port",
+        ],
+    ] {
+        TestCommand::new(args).assert_usage_error(&["joint `wrist` mimics `elbow`", "--tip"]);
+    }
 }
 
 #[test]
