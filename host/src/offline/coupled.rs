@@ -189,7 +189,7 @@ fn unit3(v: [f64; 3]) -> Option<[f64; 3]> {
 /// Numeric inverse kinematics of `arm` in its coordinates for `target` under
 /// `constraint` (the core's solvers on the coupled model, within the coordinates'
 /// limits, so every joint stays within its own): as
-/// [`ik_constrained`](super::ik_constrained) with [`Solver::Numeric`](super::Solver),
+/// [`ik_constrained`](fn@super::ik_constrained) with [`Solver::Numeric`](super::Solver),
 /// a whole pose solved to [`IK_TOLERANCE`](super::IK_TOLERANCE) with restarts.
 ///
 /// # Errors
@@ -251,7 +251,7 @@ pub fn ik(
 /// `Cᵀ M C` (the mass matrix). `input`'s vectors are one value per coordinate.
 ///
 /// # Errors
-/// As [`dynamics`](super::dynamics), the counts against the coordinates.
+/// As [`dynamics`](fn@super::dynamics), the counts against the coordinates.
 pub fn dynamics(
     d: &CoupledDynamics,
     input: &DynamicsInput<'_>,
