@@ -130,7 +130,15 @@ class Robot:
     @property
     def dof(self) -> int: ...
     @property
-    def joint_names(self) -> list[str]: ...
+    def joint_names(self) -> list[str]:
+        """The joints of every joint vector: the independent ones on a chain with coupled
+        (mimic) joints."""
+    @property
+    def chain_joint_names(self) -> list[str]:
+        """Every movable joint of the chain, coupled ones included."""
+    @property
+    def coupled_joints(self) -> list[Tuple[str, str, float, float]]:
+        """``(joint, independent joint, multiplier, offset)`` per coupled joint."""
     @property
     def base(self) -> str: ...
     @property

@@ -681,6 +681,7 @@ impl Device {
     /// dynamic model) to the device, reading both back to check them, as
     /// `chasles model upload` does.
     fn upload_model(&self, py: Python<'_>, robot: &Robot) -> PyResult<()> {
+        robot.independent()?;
         let arm = &robot.arm;
         let model = chasles_host::client::model_from_chain(&arm.chain).map_err(|e| {
             Fail::model(format!(

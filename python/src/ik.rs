@@ -108,8 +108,8 @@ pub fn ik(
                 return Err(Fail::input(format!(
                     "seed has shape ({}, {}); give one configuration, shape ({},)",
                     j.rows,
-                    arm.dof(),
-                    arm.dof()
+                    robot.n(),
+                    robot.n()
                 ))
                 .into());
             }
@@ -154,6 +154,19 @@ pub fn ik(
         return Err(Fail::input("tool_axis is given without axis; give axis too").into());
     }
     let tol = [IK_TOLERANCE; 2];
+    if let Some(c) = &robot.coupled {
+        // Numeric in the independent joints; the coupled ones follow.
+        if chosen == Solver::Analytic {
+            return Err(Fail::input(
+                "solver is 'analytic' but the chain has coupled joints, which no closed form covers; give solver='numeric' or 'auto'",
+            )
+            .into());
+        }
+        let report = py
+            .detach(|| offline::coupled::ik(&c.arm, &pose, &constraint, seed.as_deref(), tol))
+            .map_err(|e| Fail::input(e.to_string()))?;
+        return result(py, report, c.arm.dof());
+    }
     let mut report = py
         .detach(|| offline::ik_constrained(arm, &pose, &constraint, seed.as_deref(), chosen, tol))
         .map_err(|e| Fail::input(e.to_string()))?;

@@ -34,10 +34,23 @@ pub struct Model {
 /// Joint vectors are numpy float64 arrays (lists are converted): one configuration
 /// of shape `(N,)`, or a batch of shape `(B, N)`, computed without holding the GIL.
 /// Twists and Jacobian rows are `(v, ω)`, linear first.
+///
+/// A URDF chain with coupled joints (a `<mimic>` whose leader is on the chain too)
+/// takes one value per independent joint (`joint_names`), the coupled ones following
+/// (`chain_joint_names`); `fk`, `jacobian`, `kinematics`, the dynamics and `ik` work in
+/// those coordinates, planning and uploading need independent joints.
 #[pyclass(module = "chasles", frozen)]
 pub struct Robot {
     pub(crate) arm: UrdfChain,
     pub(crate) model: Result<Model, String>,
+    /// A chain with coupled joints: `arm` is the chain of all its joints.
+    pub(crate) coupled: Option<Box<Coupled>>,
+}
+
+/// The coupling of a [`Robot`] whose chain has coupled joints, and its dynamics.
+pub(crate) struct Coupled {
+    pub(crate) arm: urdf::CoupledArm,
+    dynamics: Result<urdf::CoupledDynamics, String>,
 }
 
 /// A checked joint input: one configuration or a batch of `rows`.
@@ -356,7 +369,50 @@ pub(crate) fn target_pose(obj: &Bound<'_, PyAny>, name: &str) -> Result<Pose<f64
 
 impl Robot {
     fn new(arm: UrdfChain, model: Result<Model, String>) -> Self {
-        Self { arm, model }
+        Self {
+            arm,
+            model,
+            coupled: None,
+        }
+    }
+
+    /// The number of coordinates: the joints, or the independent joints of a chain
+    /// with coupled ones.
+    pub(crate) fn n(&self) -> usize {
+        self.coupled
+            .as_ref()
+            .map_or(self.arm.dof(), |c| c.arm.dof())
+    }
+
+    /// The coordinates' names.
+    fn names(&self) -> &[String] {
+        self.coupled
+            .as_ref()
+            .map_or(&self.arm.joint_names, |c| &c.arm.coordinate_names)
+    }
+
+    /// Refuses a chain with coupled joints where only independent ones can go.
+    pub(crate) fn independent(&self) -> Result<(), Fail> {
+        match &self.coupled {
+            Some(c) => c.arm.independent().map(|_| ()).map_err(|e| urdf_fail(&e)),
+            None => Ok(()),
+        }
+    }
+
+    /// The pose and the three Jacobians of a coupled chain per row of `qv`, through
+    /// `fill(row, report)`.
+    fn coupled_fk(
+        c: &Coupled,
+        qv: &[f64],
+        mut fill: impl FnMut(usize, &chasles_host::offline::FkReport),
+    ) -> Result<(), Fail> {
+        let n = c.arm.dof();
+        for (i, x) in qv.chunks_exact(n).enumerate() {
+            let r = chasles_host::offline::coupled::fk(&c.arm, x)
+                .map_err(|e| Fail::input(e.to_string()))?;
+            fill(i, &r);
+        }
+        Ok(())
     }
 
     /// The dynamic model, or why there is none.
@@ -372,7 +428,7 @@ impl Robot {
         name: &str,
     ) -> Result<JointInput<'py>, Fail> {
         let f = floats(obj, name)?;
-        let n = self.arm.dof();
+        let n = self.n();
         let (rows, batched) = match *f.shape() {
             [k] if k == n => (1, false),
             [b, k] if k == n => (b, true),
@@ -416,14 +472,14 @@ impl Robot {
 
     fn count_error(&self, name: &str, k: usize, per_row: &str) -> Fail {
         let a = &self.arm;
-        let n = a.dof();
+        let n = self.n();
         Fail::input(format!(
             "{name} has {k} value{}{per_row} but the chain {} -> {} has {n} joint{} ({}); give one value per joint, in that order",
             plural(k),
             a.base,
             a.tip,
             plural(n),
-            a.joint_names.join(", ")
+            self.names().join(", ")
         ))
     }
 
@@ -455,6 +511,9 @@ impl Robot {
         gravity: Option<&Bound<'py, PyAny>>,
         tip_wrench: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        if let Some(c) = &self.coupled {
+            return self.coupled_dynamics(py, c, term, q, a, b, gravity, tip_wrench);
+        }
         let model = self.model()?;
         let qj = self.joints(q, "q")?;
         let aj = self.joints_like(a.0, a.1, &qj)?;
@@ -512,21 +571,32 @@ impl Robot {
         base: &str,
         tip: &str,
     ) -> PyResult<Self> {
-        let loaded = py.detach(|| {
-            let arm = urdf::load_chain(Path::new(&path), base, tip);
-            let dynamics = urdf::load_dynamics(Path::new(&path), base, tip);
-            (arm, dynamics)
-        });
-        Self::loaded(loaded)
+        let path = Path::new(&path);
+        let coupled = py.detach(|| urdf::load_coupled(path, base, tip));
+        match coupled {
+            Ok(c) if c.is_coupled() => {
+                let d = py.detach(|| urdf::load_coupled_dynamics(path, base, tip));
+                Ok(Self::loaded_coupled(c, d))
+            }
+            Ok(c) => {
+                let dynamics = py.detach(|| urdf::load_dynamics(path, base, tip));
+                Self::loaded((Ok(c.joints), dynamics))
+            }
+            Err(e) => Err(urdf_fail(&e).into()),
+        }
     }
 
     /// As `from_urdf`, from the text of a URDF file.
     #[staticmethod]
     fn from_urdf_string(text: &str, base: &str, tip: &str) -> PyResult<Self> {
-        Self::loaded((
-            urdf::chain_from_str(text, base, tip),
-            urdf::dynamics_from_str(text, base, tip),
-        ))
+        match urdf::coupled_from_str(text, base, tip) {
+            Ok(c) if c.is_coupled() => Ok(Self::loaded_coupled(
+                c,
+                urdf::coupled_dynamics_from_str(text, base, tip),
+            )),
+            Ok(c) => Self::loaded((Ok(c.joints), urdf::dynamics_from_str(text, base, tip))),
+            Err(e) => Err(urdf_fail(&e).into()),
+        }
     }
 
     /// A chain from a Denavit–Hartenberg table: `dh` has one row `(a, alpha, d, theta)`
@@ -650,16 +720,37 @@ impl Robot {
         Ok(Self::from_any(chain, names, "screws"))
     }
 
-    /// The number of movable joints.
+    /// The number of movable joints (of independent joints, on a chain with coupled
+    /// ones).
     #[getter]
     fn dof(&self) -> usize {
-        self.arm.dof()
+        self.n()
     }
 
-    /// The movable joints' names, base to tip (the order of every joint vector).
+    /// The movable joints' names, base to tip (the order of every joint vector); the
+    /// independent joints', on a chain with coupled ones.
     #[getter]
     fn joint_names(&self) -> Vec<String> {
+        self.names().to_vec()
+    }
+
+    /// Every movable joint of the chain, coupled ones included, base to tip.
+    #[getter]
+    fn chain_joint_names(&self) -> Vec<String> {
         self.arm.joint_names.clone()
+    }
+
+    /// The coupled joints: `(joint, independent joint, multiplier, offset)` each,
+    /// `joint = multiplier * independent + offset`; empty for an ordinary chain.
+    #[getter]
+    fn coupled_joints(&self) -> Vec<(String, String, f64, f64)> {
+        self.coupled.as_ref().map_or_else(Vec::new, |c| {
+            c.arm
+                .mimics()
+                .into_iter()
+                .map(|m| (m.joint, m.coordinate, m.multiplier, m.offset))
+                .collect()
+        })
     }
 
     /// The base link (`"base"` for a DH or screw chain).
@@ -683,10 +774,13 @@ impl Robot {
     /// The joint kinds, base to tip: `"revolute"` or `"prismatic"`.
     #[getter]
     fn kinds(&self) -> Vec<&'static str> {
-        self.arm
-            .chain
-            .kinds()
+        let kinds = self.arm.chain.kinds();
+        self.names()
             .iter()
+            .filter_map(|n| {
+                let i = self.arm.joint_names.iter().position(|m| m == n)?;
+                kinds.get(i)
+            })
             .map(|k| match k {
                 JointKind::Prismatic => "prismatic",
                 _ => "revolute",
@@ -698,7 +792,10 @@ impl Robot {
     /// ±inf when none), `velocity`, `acceleration`, `jerk`.
     #[getter]
     fn limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let l = self.arm.chain.limits();
+        let l = self
+            .coupled
+            .as_ref()
+            .map_or(self.arm.chain.limits(), |c| c.arm.limits.as_slice());
         let d = PyDict::new(py);
         let col = |f: fn(&JointLimits<f64>) -> f64| l.iter().map(f).collect::<Vec<f64>>();
         d.set_item("lower", output(py, &[l.len()], col(|x| x.lower))?)?;
@@ -716,11 +813,15 @@ impl Robot {
     #[getter]
     fn home<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let mut o = vec![0.0; 16];
-        put_pose(self.arm.chain.home(), &mut o);
+        match &self.coupled {
+            Some(c) => put_pose(&c.arm.fk(&vec![0.0; c.arm.dof()]), &mut o),
+            None => put_pose(self.arm.chain.home(), &mut o),
+        }
         output(py, &[4, 4], o)
     }
 
-    /// The space screws `(v, ω)` at q = 0, one row per joint, `(N, 6)`.
+    /// The space screws `(v, ω)` at q = 0, one row per joint, `(N, 6)` (per joint of
+    /// `chain_joint_names` on a chain with coupled joints).
     #[getter]
     fn screws<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let s = self.arm.chain.space_screws();
@@ -731,18 +832,28 @@ impl Robot {
     /// How `ik` solves this chain by default: `closed form (FAMILY)` or `numeric`.
     #[getter]
     fn ik_family(&self) -> String {
+        if self.coupled.is_some() {
+            return "numeric".to_owned();
+        }
         chasles_host::offline::ik_family(&self.arm.chain)
     }
 
     /// Whether the robot has a dynamic model (a URDF with `<inertial>` elements).
     #[getter]
     fn has_dynamics(&self) -> bool {
-        self.model.is_ok()
+        match &self.coupled {
+            Some(c) => c.dynamics.is_ok(),
+            None => self.model.is_ok(),
+        }
     }
 
     /// The mass the joints carry (kg). Raises `ModelError` without a dynamic model.
     #[getter]
     fn total_mass(&self) -> PyResult<f64> {
+        if let Some(c) = &self.coupled {
+            let d = c.dynamics.as_ref().map_err(|m| Fail::model(m.clone()))?;
+            return Ok(d.dynamics.total_mass());
+        }
         let m = self.model()?;
         Ok(with_dynamics!(&m.dynamics, d => d.total_mass()))
     }
@@ -750,6 +861,13 @@ impl Robot {
     /// What the URDF import approximated (links off the chain), one line each.
     #[getter]
     fn warnings(&self) -> Vec<String> {
+        if let Some(c) = &self.coupled {
+            return c
+                .dynamics
+                .as_ref()
+                .map(|d| d.dynamics.warnings.clone())
+                .unwrap_or_default();
+        }
         self.model
             .as_ref()
             .map(|m| m.warnings.clone())
@@ -760,6 +878,12 @@ impl Robot {
     fn fk<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let j = self.joints(q, "q")?;
         let mut out = vec![0.0; j.rows * 16];
+        if let Some(c) = &self.coupled {
+            Self::coupled_fk(c, j.floats.values(), |i, r| {
+                out[16 * i..16 * (i + 1)].copy_from_slice(&r.pose.concat());
+            })?;
+            return output(py, &j.shape(&[4, 4]), out);
+        }
         let (qv, chain) = (j.floats.values(), &self.arm.chain);
         maybe_detach(
             py,
@@ -782,8 +906,20 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyAny>> {
         let f = self::frame(frame)?;
         let j = self.joints(q, "q")?;
-        let n = self.arm.dof();
+        let n = self.n();
         let mut out = vec![0.0; j.rows * 6 * n];
+        if let Some(c) = &self.coupled {
+            use chasles_core::ReferenceFrame as F;
+            Self::coupled_fk(c, j.floats.values(), |i, r| {
+                let rows = match f {
+                    F::Space => &r.jacobian_space,
+                    F::Body => &r.jacobian_body,
+                    F::WorldAligned => &r.jacobian_base,
+                };
+                out[6 * n * i..6 * n * (i + 1)].copy_from_slice(&rows.concat());
+            })?;
+            return output(py, &j.shape(&[6, n]), out);
+        }
         let (qv, chain) = (j.floats.values(), &self.arm.chain);
         maybe_detach(
             py,
@@ -801,10 +937,22 @@ impl Robot {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let j = self.joints(q, "q")?;
-        let n = self.arm.dof();
+        let n = self.n();
         let mut pose = vec![0.0; j.rows * 16];
         let mut space = vec![0.0; j.rows * 6 * n];
         let mut body = vec![0.0; j.rows * 6 * n];
+        if let Some(c) = &self.coupled {
+            Self::coupled_fk(c, j.floats.values(), |i, r| {
+                pose[16 * i..16 * (i + 1)].copy_from_slice(&r.pose.concat());
+                space[6 * n * i..6 * n * (i + 1)].copy_from_slice(&r.jacobian_space.concat());
+                body[6 * n * i..6 * n * (i + 1)].copy_from_slice(&r.jacobian_body.concat());
+            })?;
+            return Ok((
+                output(py, &j.shape(&[4, 4]), pose)?,
+                output(py, &j.shape(&[6, n]), space)?,
+                output(py, &j.shape(&[6, n]), body)?,
+            ));
+        }
         let (qv, chain) = (j.floats.values(), &self.arm.chain);
         maybe_detach(
             py,
@@ -958,6 +1106,7 @@ impl Robot {
         speed: f64,
         accel: f64,
     ) -> PyResult<crate::plan::Trajectory> {
+        self.independent()?;
         crate::plan::plan_joints(self, q0, q1, limits, speed, accel)
     }
 
@@ -974,6 +1123,7 @@ impl Robot {
         accel: f64,
         period: f64,
     ) -> PyResult<crate::plan::LinePlan> {
+        self.independent()?;
         crate::plan::plan_line(self, py, q0, target, speed, accel, period)
     }
 
@@ -984,13 +1134,113 @@ impl Robot {
             a.robot,
             a.base,
             a.tip,
-            a.dof(),
-            plural(a.dof())
+            self.n(),
+            plural(self.n())
         )
     }
 }
 
 impl Robot {
+    /// [`Robot::dynamics_call`] on a chain with coupled joints: the host's
+    /// `offline::coupled::dynamics` row by row (`Cᵀ τ`, `Cᵀ M C` of the full chain).
+    #[allow(clippy::too_many_arguments)]
+    fn coupled_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        c: &Coupled,
+        term: Term,
+        q: &Bound<'py, PyAny>,
+        a: (Option<&Bound<'py, PyAny>>, &str),
+        b: (Option<&Bound<'py, PyAny>>, &str),
+        gravity: Option<&Bound<'py, PyAny>>,
+        tip_wrench: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        use chasles_host::offline::{coupled, DynamicsInput};
+        let d = c.dynamics.as_ref().map_err(|m| Fail::model(m.clone()))?;
+        let qj = self.joints(q, "q")?;
+        let aj = self.joints_like(a.0, a.1, &qj)?;
+        let bj = self.joints_like(b.0, b.1, &qj)?;
+        let gravity = match gravity {
+            Some(g) => Some(fixed::<3>(g, "gravity")?),
+            None => None,
+        };
+        let wrench = match tip_wrench {
+            Some(w) => Some(fixed::<6>(w, "tip_wrench")?),
+            None => None,
+        };
+        let n = c.arm.dof();
+        let mass = matches!(term, Term::Mass);
+        let tail = if mass { vec![n, n] } else { vec![n] };
+        let width = tail.iter().product::<usize>();
+        let mut out = vec![0.0; qj.rows * width];
+        let row = |j: &Option<JointInput<'_>>, i: usize| {
+            j.as_ref()
+                .map(|j| j.floats.values()[i * n..(i + 1) * n].to_vec())
+        };
+        for (i, o) in out.chunks_exact_mut(width).enumerate() {
+            let x = &qj.floats.values()[i * n..(i + 1) * n];
+            let (ra, rb) = (row(&aj, i), row(&bj, i));
+            // Forward dynamics: the bias at ẍ = 0, then M ẍ = τ − bias.
+            let (qd, qdd) = match term {
+                Term::Inverse => (ra.as_deref(), rb.as_deref()),
+                Term::Coriolis | Term::Forward => (ra.as_deref(), None),
+                Term::Gravity | Term::Mass => (None, None),
+            };
+            let input = DynamicsInput {
+                q: x,
+                qd,
+                qdd,
+                gravity,
+                wrench: if matches!(term, Term::Inverse | Term::Forward) {
+                    wrench
+                } else {
+                    None
+                },
+            };
+            let r = coupled::dynamics(d, &input).map_err(|e| Fail::model(e.to_string()))?;
+            match term {
+                Term::Inverse => o.copy_from_slice(&r.tau),
+                Term::Gravity => o.copy_from_slice(&r.gravity_torque),
+                Term::Coriolis => o.copy_from_slice(&r.coriolis),
+                Term::Mass => o.copy_from_slice(&r.mass_matrix.concat()),
+                Term::Forward => {
+                    let rhs: Vec<f64> = rb
+                        .unwrap_or_default()
+                        .iter()
+                        .zip(&r.tau)
+                        .map(|(t, h)| t - h)
+                        .collect();
+                    let x = solve_spd(&r.mass_matrix, &rhs).ok_or_else(|| {
+                        let at = if qj.batched {
+                            format!(" at q[{i}]")
+                        } else {
+                            String::new()
+                        };
+                        Fail::model(format!(
+                            "forward dynamics failed{at}: mass matrix is not positive definite (a joint moves no inertia)"
+                        ))
+                    })?;
+                    o.copy_from_slice(&x);
+                }
+            }
+        }
+        output(py, &qj.shape(&tail), out)
+    }
+
+    fn loaded_coupled(
+        arm: urdf::CoupledArm,
+        dynamics: Result<urdf::CoupledDynamics, UrdfError>,
+    ) -> Self {
+        let dynamics = dynamics.map_err(|e| urdf_fail(&e).message);
+        Self {
+            arm: arm.joints.clone(),
+            model: Err(
+                "a chain with coupled joints has its dynamics in its coordinates".to_owned(),
+            ),
+            coupled: Some(Box::new(Coupled { arm, dynamics })),
+        }
+    }
+
     fn loaded(
         (arm, dynamics): (
             Result<UrdfChain, UrdfError>,
@@ -1004,4 +1254,32 @@ impl Robot {
         };
         Ok(Self::new(arm, model))
     }
+}
+
+/// `A x = b` for a symmetric positive-definite `A` (rows), by Cholesky; `None` when
+/// `A` is not numerically positive definite.
+fn solve_spd(a: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
+    let n = b.len();
+    let scale = (0..n).fold(0.0f64, |s, i| s.max(a[i][i]));
+    let floor = scale * f64::EPSILON * n as f64;
+    let mut l = vec![vec![0.0; n]; n];
+    for j in 0..n {
+        let d = a[j][j] - (0..j).map(|k| l[j][k] * l[j][k]).sum::<f64>();
+        if d.partial_cmp(&floor) != Some(std::cmp::Ordering::Greater) {
+            return None;
+        }
+        l[j][j] = d.sqrt();
+        for i in j + 1..n {
+            l[i][j] = (a[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>()) / l[j][j];
+        }
+    }
+    let mut y = vec![0.0; n];
+    for i in 0..n {
+        y[i] = (b[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>()) / l[i][i];
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        x[i] = (y[i] - (i + 1..n).map(|k| l[k][i] * x[k]).sum::<f64>()) / l[i][i];
+    }
+    Some(x)
 }

@@ -86,7 +86,7 @@ pub enum UrdfError {
     },
     /// A joint on the path mimics another joint on the path (a coupled joint, not an
     /// independent coordinate), where only independent joints can go: a model for the
-    /// device or the simulator, a plan. (`chasles fk`, `ik`, `dynamics`, `inspect` and
+    /// device or the simulator, a plan. (`chasles fk`, `ik`, `dynamics`, `urdf show` and
     /// Python's `Robot` take coupled chains: [`load_coupled`](super::load_coupled).)
     #[error("joint `{joint}` mimics `{leader}` on the same chain (a coupled joint): this needs independent joints only (`chasles fk`, `ik`, `dynamics` and `urdf show` take coupled chains)")]
     MimicJoint {
