@@ -17,6 +17,7 @@ use chasles_core::nalgebra::SMatrix;
 
 use crate::urdf::UrdfChain;
 
+pub mod coupled;
 pub mod dynamics;
 pub mod fk;
 pub mod ik;
@@ -26,7 +27,7 @@ pub mod program;
 
 pub use crate::any_chain::ik_family;
 pub use dynamics::{dynamics, DynamicsInput, DynamicsReport, DynamicsRequestError};
-pub use fk::{fk, FkReport, ManipulabilityReport};
+pub use fk::{fk, ChainJoints, FkReport, ManipulabilityReport};
 pub use ik::{
     ik, ik_constrained, ik_nearest, Constraint, IkReport, IkRequestError, Solver, IK_TOLERANCE,
 };
