@@ -24,14 +24,55 @@ pub struct JointTrajectory<T, const N: usize> {
 // of line in an MCU image: the joint loops then unroll to calls, not to N copies of
 // the shapes and the profile build (cold code, once per move command).
 
-/// The joint's shapes and minimum time.
+/// The joint's shapes and minimum time (its fastest root, not yet verified).
 #[cfg_attr(target_os = "none", inline(never))]
 fn axis<T: Real>(
     start: &AxisState<T>,
     target: T,
     limits: &AxisLimits<T>,
 ) -> Result<Axis<T>, TrajectoryError> {
-    Axis::new(start, target, limits)
+    Axis::candidates(start, target, limits)
+}
+
+/// The common duration: the slowest joint's minimum time, verified. Only the joints
+/// that may set it are verified (the slowest, again until the slowest is one whose
+/// time is verified, and any within a rounding of it); a faster joint only has to
+/// meet it, and its profile for it is verified when solved.
+#[cfg_attr(target_os = "none", inline(never))]
+fn slowest<T: Real>(axes: &mut [Option<Axis<T>>]) -> Result<T, TrajectoryError> {
+    let z = T::zero();
+    // Each pass verifies one joint: at most one per joint.
+    for _ in 0..=axes.len() {
+        let mut max: Option<(T, &mut Axis<T>)> = None;
+        for ax in axes.iter_mut().flatten() {
+            let t = ax.min_time();
+            if max.as_ref().is_none_or(|(m, _)| t > *m) {
+                max = Some((t, ax));
+            }
+        }
+        let Some((_, ax)) = max else {
+            return Ok(z);
+        };
+        if !ax.is_verified() {
+            ax.verify()?;
+            continue;
+        }
+        let t = ax.min_time();
+        // Ties (identical joints): verified too, so that each meets `t` by its own
+        // verified candidate.
+        let near = t - crate::scalar::lit::<T>(1e-3) * (t + T::one());
+        for other in axes.iter_mut().flatten() {
+            if !other.is_verified() && other.min_time() >= near {
+                other.verify()?;
+            }
+        }
+        let mut m = z;
+        for ax in axes.iter().flatten() {
+            m = m.max(ax.min_time());
+        }
+        return Ok(m);
+    }
+    Err(TrajectoryError::Overflow)
 }
 
 /// `Ok((v_p, cruise))` of the joint's profile of exactly `duration`, or `Err(next)`:
@@ -74,12 +115,10 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
     ) -> Result<Self, TrajectoryError> {
         // Pass 1: each joint's shapes and minimum time (a few words each, kept).
         let mut axes: [Option<Axis<T>>; N] = [None; N];
-        let mut duration = T::zero();
         for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(axes.iter_mut()) {
-            let ax = axis(s, *q, l)?;
-            duration = duration.max(ax.min_time());
-            *slot = Some(ax);
+            *slot = Some(axis(s, *q, l)?);
         }
+        let mut duration = slowest(&mut axes)?;
         let mut plan = [None; N];
         for _ in 0..ROUNDS {
             let mut later: Option<T> = None;
@@ -277,6 +316,51 @@ mod tests {
         fn range(&mut self, lo: f64, hi: f64) -> f64 {
             lo + (hi - lo) * self.unit()
         }
+    }
+
+    /// Only the slowest joint's minimum time is verified in a plan (the others are
+    /// solved for the common duration and verified then): the common duration is
+    /// still the largest of the joints' verified minimum times, bit for bit, unless a
+    /// blocked interval moved it later (never earlier).
+    #[test]
+    fn the_common_duration_is_the_slowest_verified_minimum_time() {
+        let mut r = Rng(0x51_0E57);
+        let (n, mut equal) = (2_000, 0);
+        for _ in 0..n {
+            let mut st = [AxisState::at_rest(0.0f32); 6];
+            let mut tg = [0.0f32; 6];
+            let mut li = [AxisLimits::new(1.0f32, 1.0, 1.0).unwrap(); 6];
+            #[allow(clippy::cast_possible_truncation)]
+            let c = |x: f64| x as f32;
+            for k in 0..6 {
+                let l = AxisLimits::new(
+                    c(r.range(1.0, 3.15)),
+                    c(r.range(5.0, 15.0)),
+                    c(r.range(50.0, 200.0)),
+                )
+                .unwrap();
+                li[k] = l;
+                st[k] = AxisState::new(
+                    c(r.range(-2.5, 2.5)),
+                    c(r.range(-0.8, 0.8)) * l.velocity,
+                    c(r.range(-0.8, 0.8)) * l.acceleration,
+                );
+                tg[k] = c(r.range(-2.5, 2.5));
+            }
+            let Ok(t) = JointTrajectory::plan_closed(&st, &tg, &li) else {
+                continue;
+            };
+            let mut slowest = 0.0f32;
+            for k in 0..6 {
+                slowest = slowest.max(Profile::min_duration(st[k], tg[k], &li[k]).unwrap());
+            }
+            assert!(t.duration() >= slowest, "{} < {slowest}", t.duration());
+            equal += usize::from(t.duration() == slowest);
+        }
+        assert!(
+            equal * 100 >= n * 99,
+            "{equal} of {n} at the slowest minimum time"
+        );
     }
 
     /// The scan is a fallback, not the planner: over 5,000 random six-joint moves from

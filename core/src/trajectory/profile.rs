@@ -37,7 +37,7 @@ impl<T: Real> Ramp<T> {
             let hold = (dv - a * a / (two * j)) / amax;
             ([(a - amax) / j, hold, amax / j], [-j, z, -j])
         } else {
-            let peak = (j * dv + a * a / two).max(z).sqrt();
+            let peak = (j * dv + a * a / two).max(z).sqrt_fast();
             if peak <= amax {
                 ([(peak - a) / j, z, peak / j], [j, z, -j])
             } else {
@@ -248,8 +248,10 @@ impl<T: Real> Profile<T> {
         let [j4, j5, j6] = r3.jerk;
         let durs = [d0, d1, d2, cruise, d4, d5, d6];
         let jerk = [j0, j1, j2, z, j4, j5, j6];
-        *self = Self::at_rest(target);
+        // Every field is written below (the seven phases' times and states in the
+        // loop): no reset first.
         let p = self;
+        p.target = target;
         p.start = *start;
         p.jerk = jerk;
         p.peak_velocity = vp;

@@ -13,25 +13,29 @@ pub(crate) type Coeffs<T> = [T; MAX_DEG + 1];
 /// from the secant start needs far fewer).
 const MAX_ITER: usize = 40;
 
-/// `(p(w), p'(w))` by Horner's rule for the first `n + 1` coefficients.
-fn eval_d<T: Real>(c: &Coeffs<T>, n: usize, w: T) -> (T, T) {
+/// `(p(w), p'(w))` by Horner's rule. Over all `MAX_DEG + 1` coefficients, a fixed
+/// trip count (unrolled, no bounds checks): the zeros above the degree `_n` leave
+/// `p` and `p'` exactly `+0` until the leading coefficient, so the result is the
+/// same as from the degree down.
+#[inline]
+fn eval_d<T: Real>(c: &Coeffs<T>, _n: usize, w: T) -> (T, T) {
     let z = T::zero();
     let (mut p, mut dp) = (z, z);
-    for k in (0..=n).rev() {
+    for &ck in c.iter().rev() {
         dp = dp * w + p;
-        p = p * w + c.get(k).copied().unwrap_or(z);
+        p = p * w + ck;
     }
     (p, dp)
 }
 
 /// `(p(w), p'(w), Σ|cₖ|·|w|ᵏ)` by Horner's rule (the last bounds the rounding of the
-/// first, in units of ε, to a small factor).
-fn eval_d_noise<T: Real>(c: &Coeffs<T>, n: usize, w: T) -> (T, T, T) {
+/// first, in units of ε, to a small factor), as [`eval_d`].
+#[inline]
+fn eval_d_noise<T: Real>(c: &Coeffs<T>, _n: usize, w: T) -> (T, T, T) {
     let z = T::zero();
     let (mut p, mut dp, mut s) = (z, z, z);
     let aw = w.abs();
-    for k in (0..=n).rev() {
-        let ck = c.get(k).copied().unwrap_or(z);
+    for &ck in c.iter().rev() {
         dp = dp * w + p;
         p = p * w + ck;
         s = s * aw + ck.abs();
@@ -58,6 +62,10 @@ pub(crate) fn roots_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_D
             .is_none_or(|o| o == core::cmp::Ordering::Greater)
     {
         return 0;
+    }
+    if n <= 2 {
+        // No derivative chain: the quadratic itself.
+        return quadratic_in(c, n, lo, hi, out);
     }
     // The derivative chain: ders[k] is the k-th derivative (scaled by a constant).
     let mut ders = [[z; MAX_DEG + 1]; MAX_DEG + 1];
@@ -124,7 +132,7 @@ pub(crate) fn roots_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MAX_D
                 let rel = if k == 0 {
                     T::default_epsilon() * lit(2.0)
                 } else {
-                    T::default_epsilon().sqrt()
+                    T::default_epsilon().sqrt_fast()
                 };
                 let r = bracketed_newton(p, deg, a, fa, b, fb, rel);
                 push(r, &mut count);
@@ -208,7 +216,7 @@ pub(crate) fn unimodal_in<T: Real>(c: &Coeffs<T>, lo: T, hi: T, out: &mut [T; MA
     for (i, x) in d.iter_mut().enumerate() {
         *x = c.get(i + 1).copied().unwrap_or(z) * T::of_f64((i + 1) as f64);
     }
-    let m = bracketed_newton(&d, n - 1, lo, da, hi, db, T::default_epsilon().sqrt());
+    let m = bracketed_newton(&d, n - 1, lo, da, hi, db, T::default_epsilon().sqrt_fast());
     let (fm, _) = eval_d(c, n, m);
     let mut k = 0;
     let mut push = |r: T| {

@@ -133,12 +133,34 @@ pub(crate) struct Axis<T> {
     /// The candidate that was polished and verified (the fastest root); the others
     /// are when used.
     checked: Option<usize>,
-    /// The minimum-time `(v_p, duration)`.
+    /// The minimum-time `(v_p, duration)`: the fastest candidate, polished and
+    /// verified once `verified` (before, its root as solved).
     best: (T, T),
+    verified: bool,
+    /// The breakpoints of the peak-velocity range, ascending (`np` of them), and the
+    /// cusp: the pieces, kept for the fixed-duration solves.
+    pts: [T; BREAKS + 2],
+    np: usize,
+    cusp: T,
 }
 
 impl<T: Real> Axis<T> {
+    /// The axis with its minimum time polished and verified.
     pub(crate) fn new(
+        start: &AxisState<T>,
+        target: T,
+        limits: &AxisLimits<T>,
+    ) -> Result<Self, TrajectoryError> {
+        let mut ax = Self::candidates(start, target, limits)?;
+        ax.verify()?;
+        Ok(ax)
+    }
+
+    /// The axis with its candidates solved but not yet verified: its minimum time is
+    /// the fastest root as solved ([`Axis::verify`] polishes and checks it). A
+    /// synchronised plan verifies only the joint that sets the common duration; the
+    /// others' profiles are verified when solved for that duration.
+    pub(crate) fn candidates(
         start: &AxisState<T>,
         target: T,
         limits: &AxisLimits<T>,
@@ -166,6 +188,10 @@ impl<T: Real> Axis<T> {
             brakes_onto: false,
             checked: None,
             best: (z, z),
+            verified: false,
+            pts: [z; BREAKS + 2],
+            np: 0,
+            cusp: z,
         };
         let vmax = limits.velocity;
         // Braking to rest (`v_p = 0`), on the exact ramp: where it ends against the
@@ -189,6 +215,7 @@ impl<T: Real> Axis<T> {
         } else {
             -T::one()
         };
+        ax.breaks();
         let mut pieces = [ax.blank_piece(); BREAKS];
         let n = ax.pieces(&mut pieces);
         let mut roots = [z; MAX_DEG];
@@ -251,44 +278,75 @@ impl<T: Real> Axis<T> {
                 ax.n_cands += 1;
             }
         }
-        // The fastest root that verifies (polished first): a root that does not is
-        // dropped and the next tried. The others are verified when used.
+        // The fastest candidate as solved (verified by `verify`).
         let mut best: Option<(T, T)> = None;
-        while ax.n_cands > 0 {
-            let mut k_min = 0;
-            for (k, c) in ax.cands.iter().enumerate().take(ax.n_cands) {
-                if ax.cands.get(k_min).is_some_and(|m| c.1 < m.1) {
-                    k_min = k;
-                }
-            }
-            let Some(&(vp, _)) = ax.cands.get(k_min) else {
-                break;
-            };
-            if let Some((vp, t, _)) = ax.polish_verify(vp, z, None) {
-                if let Some(c) = ax.cands.get_mut(k_min) {
-                    *c = (vp, t);
-                }
-                ax.checked = Some(k_min);
+        for &(vp, t) in ax.cands.iter().take(ax.n_cands) {
+            if best.is_none_or(|(_, bt)| t < bt) {
                 best = Some((vp, t));
-                break;
             }
-            ax.n_cands -= 1;
-            ax.cands.swap(k_min, ax.n_cands);
         }
+        ax.best = ax.with_cruises(best).ok_or(TrajectoryError::Overflow)?;
+        Ok(ax)
+    }
+
+    /// `best` or a faster cruise at ±v_max (verified when kept).
+    fn with_cruises(&self, mut best: Option<(T, T)>) -> Option<(T, T)> {
+        let vmax = self.limits.velocity;
         let mut consider = |vp: T, t: T| {
             if t.is_finite() && best.is_none_or(|(_, bt)| t < bt) {
                 best = Some((vp, t));
             }
         };
-        if let Some(t) = ax.cruise_hi {
+        if let Some(t) = self.cruise_hi {
             consider(vmax, t);
         }
-        if let Some(t) = ax.cruise_lo {
+        if let Some(t) = self.cruise_lo {
             consider(-vmax, t);
         }
-        let (vp, t) = best.ok_or(TrajectoryError::Overflow)?;
-        ax.best = (vp, t);
-        Ok(ax)
+        best
+    }
+
+    /// Whether the minimum time is verified.
+    pub(crate) fn is_verified(&self) -> bool {
+        self.verified
+    }
+
+    /// Polishes and verifies the minimum time: the fastest root that verifies
+    /// (polished first); a root that does not is dropped and the next tried. The
+    /// others are verified when used.
+    ///
+    /// # Errors
+    /// [`TrajectoryError::Overflow`] if no root verifies and no cruise fits.
+    pub(crate) fn verify(&mut self) -> Result<(), TrajectoryError> {
+        if self.verified {
+            return Ok(());
+        }
+        let z = T::zero();
+        let mut best: Option<(T, T)> = None;
+        while self.n_cands > 0 {
+            let mut k_min = 0;
+            for (k, c) in self.cands.iter().enumerate().take(self.n_cands) {
+                if self.cands.get(k_min).is_some_and(|m| c.1 < m.1) {
+                    k_min = k;
+                }
+            }
+            let Some(&(vp, _)) = self.cands.get(k_min) else {
+                break;
+            };
+            if let Some((vp, t, _)) = self.polish_verify(vp, z, None) {
+                if let Some(c) = self.cands.get_mut(k_min) {
+                    *c = (vp, t);
+                }
+                self.checked = Some(k_min);
+                best = Some((vp, t));
+                break;
+            }
+            self.n_cands -= 1;
+            self.cands.swap(k_min, self.n_cands);
+        }
+        self.best = self.with_cruises(best).ok_or(TrajectoryError::Overflow)?;
+        self.verified = true;
+        Ok(())
     }
 
     fn blank_piece(&self) -> Piece<T> {
@@ -303,8 +361,27 @@ impl<T: Real> Axis<T> {
         }
     }
 
-    /// The pieces of `[−v_max, v_max]`, ascending; returns how many.
+    /// The pieces of `[−v_max, v_max]`, ascending, from the kept breakpoints;
+    /// returns how many.
     fn pieces(&self, out: &mut [Piece<T>; BREAKS]) -> usize {
+        let mut n = 0;
+        for i in 1..self.np {
+            let (Some(&lo), Some(&hi)) = (self.pts.get(i - 1), self.pts.get(i)) else {
+                break;
+            };
+            if hi <= lo {
+                continue;
+            }
+            if let Some(slot) = out.get_mut(n) {
+                *slot = self.classify(lo, hi, self.cusp);
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// Computes the breakpoints of `[−v_max, v_max]`, ascending (kept in `pts`).
+    fn breaks(&mut self) {
         let z = T::zero();
         let two = lit::<T>(2.0);
         let (v0, a0) = (self.start.velocity, self.start.acceleration);
@@ -368,20 +445,9 @@ impl<T: Real> Axis<T> {
                 k -= 1;
             }
         }
-        let mut n = 0;
-        for i in 1..np {
-            let (Some(&lo), Some(&hi)) = (pts.get(i - 1), pts.get(i)) else {
-                break;
-            };
-            if hi <= lo {
-                continue;
-            }
-            if let Some(slot) = out.get_mut(n) {
-                *slot = self.classify(lo, hi, cusp);
-                n += 1;
-            }
-        }
-        n
+        self.pts = pts;
+        self.np = np;
+        self.cusp = cusp;
     }
 
     /// The shape throughout `[lo, hi]`, from its middle.
@@ -510,12 +576,12 @@ impl<T: Real> Axis<T> {
         let j = self.limits.jerk;
         match fm.var {
             Var::Vp => vp,
-            Var::X => (-p.s3 * j * vp).max(z).sqrt(),
+            Var::X => (-p.s3 * j * vp).max(z).sqrt_fast(),
             Var::Y => {
                 let a = self.start.acceleration;
                 (p.s1 * j * (vp - self.start.velocity) + a * a * lit(0.5))
                     .max(z)
-                    .sqrt()
+                    .sqrt_fast()
             }
         }
     }
@@ -583,7 +649,7 @@ impl<T: Real> Axis<T> {
         let Some(c) = Conic::of(&fm.x2) else {
             return 0;
         };
-        let x_at = |y: T| roots::eval(&fm.x2, y).max(z).sqrt();
+        let x_at = |y: T| roots::eval(&fm.x2, y).max(z).sqrt_fast();
         let (ulo, uhi) = {
             let (u1, u2) = (
                 c.param(x_at(wlo.max(z)), wlo.max(z)),
@@ -925,7 +991,7 @@ impl<T: Real> Axis<T> {
         if r.abs() <= tol_rel::<T>() * scale || vp == T::zero() {
             return ex;
         }
-        let h = vp * T::default_epsilon().sqrt();
+        let h = vp * T::default_epsilon().sqrt_fast();
         let Some(rh) = self.exact(vp + h).map(|e| self.miss_of(&e, duration)) else {
             return ex;
         };
@@ -982,7 +1048,7 @@ impl<T: Real> Forms<T> {
         let t = roots::eval(&self.t, w);
         let f = roots::eval(&self.f, w);
         if self.split {
-            let x = roots::eval(&self.x2, w).max(T::zero()).sqrt();
+            let x = roots::eval(&self.x2, w).max(T::zero()).sqrt_fast();
             let fb = x * roots::eval(&self.fb, w);
             (vp, t + self.tb * x, f + fb, f - fb)
         } else {
@@ -1016,7 +1082,7 @@ impl<T: Real> Conic<T> {
                 r: z,
             })
         } else if k > z {
-            let r = k.sqrt();
+            let r = k.sqrt_fast();
             Some(Self {
                 nx: [r, z, -r],
                 ny: [z, r + r, z],
