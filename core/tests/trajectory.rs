@@ -1339,3 +1339,66 @@ fn regression_unverified_closed_form_falls_back_on_the_scan() {
         }
     }
 }
+
+/// splitmix64 in `[0, 1)`: the same cases every run.
+fn unit(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    #[allow(clippy::cast_precision_loss)]
+    let x = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
+    x
+}
+
+/// Six joints from a moving state, arm-like limits, in `T`.
+fn moving_case<T: Real>(r: &mut u64) -> ([AxisState<T>; 6], [T; 6], [AxisLimits<T>; 6]) {
+    let mut range = |lo: f64, hi: f64| lo + (hi - lo) * unit(r);
+    let mut st = [AxisState::at_rest(T::zero()); 6];
+    let mut tg = [T::zero(); 6];
+    let mut li = [cast_limits::<T>(&lim(1.0, 1.0, 1.0)); 6];
+    for k in 0..6 {
+        let l = lim(range(1.0, 3.15), range(5.0, 15.0), range(50.0, 200.0));
+        let s = AxisState::new(
+            range(-2.5, 2.5),
+            range(-0.8, 0.8) * l.velocity,
+            range(-0.8, 0.8) * l.acceleration,
+        );
+        li[k] = cast_limits::<T>(&l);
+        st[k] = cast_state::<T>(&s);
+        tg[k] = T::of_f64(range(-2.5, 2.5));
+    }
+    (st, tg, li)
+}
+
+fn replan_matches<T: Real>(seed: u64) {
+    let mut r = seed;
+    let (st, tg, li) = moving_case::<T>(&mut r);
+    let mut traj = JointTrajectory::plan(&st, &tg, &li).unwrap();
+    for _ in 0..500 {
+        // From the state a controller re-plans from: the trajectory it follows.
+        let t = T::of_f64(unit(&mut r)) * traj.duration();
+        let from = traj.sample(t).map(|s| s.state());
+        let (_, goal, _) = moving_case::<T>(&mut r);
+        let by_value = JointTrajectory::plan(&from, &goal, &li).unwrap();
+        traj.replan(&from, &goal, &li).unwrap();
+        assert_eq!(traj, by_value, "{from:?} -> {goal:?}");
+        // A target that cannot be planned: refused, the trajectory kept.
+        let mut bad = goal;
+        bad[3] = T::of_f64(f64::NAN);
+        assert_eq!(
+            traj.replan(&from, &bad, &li),
+            Err(TrajectoryError::NonFinite)
+        );
+        assert_eq!(traj, by_value);
+    }
+}
+
+/// In place, the re-plan is the by-value plan bit for bit (f64 and f32), from states
+/// sampled on the trajectory it replaces; a re-plan that fails leaves the trajectory
+/// as it was.
+#[test]
+fn replan_in_place_equals_plan_and_keeps_the_trajectory_on_an_error() {
+    replan_matches::<f64>(0xA11CE);
+    replan_matches::<f32>(0xB0B);
+}

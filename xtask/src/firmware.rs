@@ -22,14 +22,15 @@ pub const FLASH_BUDGET: u64 = NUCLEO_FLASH_BUDGET;
 pub const RAM_BUDGET: u64 = 32 * 1024;
 /// Stack reserved for the firmware. `bench-mcu` measures the deepest paths of the
 /// loop: a tick serving a model upload and a state reply and sending telemetry (about
-/// 6.6 KiB), and a tick that re-plans a streamed target from motion (about 12.2 KiB:
-/// the request's decode, the command, the plan and, when the closed form gives up, the
-/// scan planner's fallback, each frame holding a copy of the 1.1 KiB trajectory). The
-/// last quarter covers the loop's own frame, the exception frames (with FPU context)
-/// and the HardFault/panic reporting path: `bench-mcu` fails when a tick takes more
-/// than three quarters. (The budget was 12 KiB, half of it for a tick, while the probe
-/// missed the tick's own frame and no re-plan was probed.)
-pub const STACK_BUDGET: u64 = 20 * 1024;
+/// 6.6 KiB), and a tick that re-plans a streamed target from motion (about 5.8 KiB:
+/// the request's decode, the command and the plan, written in place into the
+/// trajectory the controller follows; it was 12.2 KiB while each frame held a copy of
+/// the 1.1 KiB trajectory, with a 20 KiB budget). The last quarter covers the loop's
+/// own frame, the exception frames (with FPU context) and the HardFault/panic
+/// reporting path: `bench-mcu` fails when a tick takes more than three quarters.
+/// (The budget was 12 KiB, half of it for a tick, while the probe missed the tick's
+/// own frame and no re-plan was probed.)
+pub const STACK_BUDGET: u64 = 16 * 1024;
 /// What one controller tick may take of [`STACK_BUDGET`]: three quarters.
 pub const TICK_STACK_BUDGET: u64 = STACK_BUDGET / 4 * 3;
 

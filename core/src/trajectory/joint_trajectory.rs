@@ -24,14 +24,16 @@ pub struct JointTrajectory<T, const N: usize> {
 // of line in an MCU image: the joint loops then unroll to calls, not to N copies of
 // the shapes and the profile build (cold code, once per move command).
 
-/// The joint's shapes and minimum time (its fastest root, not yet verified).
+/// The joint's shapes and minimum time (its fastest root, not yet verified), into
+/// `ax`.
 #[cfg_attr(target_os = "none", inline(never))]
 fn axis<T: Real>(
+    ax: &mut Axis<T>,
     start: &AxisState<T>,
     target: T,
     limits: &AxisLimits<T>,
-) -> Result<Axis<T>, TrajectoryError> {
-    Axis::candidates(start, target, limits)
+) -> Result<(), TrajectoryError> {
+    Axis::candidates_into(ax, start, target, limits)
 }
 
 /// The common duration: the slowest joint's minimum time, verified. Only the joints
@@ -39,12 +41,12 @@ fn axis<T: Real>(
 /// time is verified, and any within a rounding of it); a faster joint only has to
 /// meet it, and its profile for it is verified when solved.
 #[cfg_attr(target_os = "none", inline(never))]
-fn slowest<T: Real>(axes: &mut [Option<Axis<T>>]) -> Result<T, TrajectoryError> {
+fn slowest<T: Real>(axes: &mut [Axis<T>]) -> Result<T, TrajectoryError> {
     let z = T::zero();
     // Each pass verifies one joint: at most one per joint.
     for _ in 0..=axes.len() {
         let mut max: Option<(T, &mut Axis<T>)> = None;
-        for ax in axes.iter_mut().flatten() {
+        for ax in axes.iter_mut() {
             let t = ax.min_time();
             if max.as_ref().is_none_or(|(m, _)| t > *m) {
                 max = Some((t, ax));
@@ -61,13 +63,13 @@ fn slowest<T: Real>(axes: &mut [Option<Axis<T>>]) -> Result<T, TrajectoryError> 
         // Ties (identical joints): verified too, so that each meets `t` by its own
         // verified candidate.
         let near = t - crate::scalar::lit::<T>(1e-3) * (t + T::one());
-        for other in axes.iter_mut().flatten() {
+        for other in axes.iter_mut() {
             if !other.is_verified() && other.min_time() >= near {
                 other.verify()?;
             }
         }
         let mut m = z;
-        for ax in axes.iter().flatten() {
+        for ax in axes.iter() {
             m = m.max(ax.min_time());
         }
         return Ok(m);
@@ -105,56 +107,162 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        Self::plan_closed(start, target, limits).or_else(|_| plan_scan(start, target, limits))
+        // Built straight into `out` (dropped on an error).
+        let mut out = Self {
+            profiles: [Profile::at_rest(T::zero()); N],
+            duration: T::zero(),
+        };
+        if let Ok((plan, duration)) = closed_rounds(start, target, limits) {
+            if out
+                .build(start, target, limits, &plan, duration, true)
+                .is_ok()
+            {
+                return Ok(out);
+            }
+        }
+        let (plan, duration) = plan_scan(start, target, limits)?;
+        out.build(start, target, limits, &plan, duration, false)?;
+        Ok(out)
     }
 
+    /// [`JointTrajectory::plan`] in place: `self` becomes the plan from `start` to
+    /// `target` at rest. No trajectory is copied or returned by value (a controller
+    /// re-planning from the trajectory it follows keeps one). Every joint's profile
+    /// is built and checked before `self` is written, so on an error `self` is
+    /// unchanged.
+    ///
+    /// # Errors
+    /// As [`JointTrajectory::plan`].
+    #[cfg_attr(target_os = "none", inline(never))]
+    pub fn replan(
+        &mut self,
+        start: &[AxisState<T>; N],
+        target: &[T; N],
+        limits: &[AxisLimits<T>; N],
+    ) -> Result<(), TrajectoryError> {
+        if let Ok((plan, duration)) = closed_rounds(start, target, limits) {
+            if check(start, target, limits, &plan, duration, true).is_ok() {
+                // The same builds as checked: they land.
+                return self.build(start, target, limits, &plan, duration, false);
+            }
+        }
+        let (plan, duration) = plan_scan(start, target, limits)?;
+        check(start, target, limits, &plan, duration, false)?;
+        self.build(start, target, limits, &plan, duration, false)
+    }
+
+    /// Builds every joint's profile of `plan` (its `(v_p, cruise)`) ending at
+    /// `duration` into `self`; with `landed`, each is checked to land (the closed
+    /// form's last check). On an error `self` is partly written.
+    fn build(
+        &mut self,
+        start: &[AxisState<T>; N],
+        target: &[T; N],
+        limits: &[AxisLimits<T>; N],
+        plan: &[(T, T); N],
+        duration: T,
+        landed: bool,
+    ) -> Result<(), TrajectoryError> {
+        for ((((p, s), q), l), (vp, cruise)) in self
+            .profiles
+            .iter_mut()
+            .zip(start)
+            .zip(target)
+            .zip(limits)
+            .zip(plan)
+        {
+            p.build_into(s, *q, l, *vp, *cruise, duration)?;
+            if landed {
+                p.landed(l)?;
+            }
+        }
+        self.duration = duration;
+        Ok(())
+    }
+
+    #[cfg(test)]
     fn plan_closed(
         start: &[AxisState<T>; N],
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        // Pass 1: each joint's shapes and minimum time (a few words each, kept).
-        let mut axes: [Option<Axis<T>>; N] = [None; N];
-        for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(axes.iter_mut()) {
-            *slot = Some(axis(s, *q, l)?);
-        }
-        let mut duration = slowest(&mut axes)?;
-        let mut plan = [None; N];
-        for _ in 0..ROUNDS {
-            let mut later: Option<T> = None;
-            for (ax, slot) in axes.iter().zip(plan.iter_mut()) {
-                let ax = ax.as_ref().ok_or(TrajectoryError::DurationBlocked)?;
-                match round(ax, duration)? {
-                    Ok(found) => *slot = Some(found),
-                    Err(next) => {
-                        *slot = None;
-                        later = Some(later.map_or(next, |t: T| t.max(next)));
-                    }
-                }
-            }
-            match later {
-                Some(t) if t > duration => duration = t,
-                Some(_) => return Err(TrajectoryError::DurationBlocked),
-                None => {
-                    let mut profiles = [Profile::at_rest(T::zero()); N];
-                    for ((((p, s), q), l), slot) in profiles
-                        .iter_mut()
-                        .zip(start)
-                        .zip(target)
-                        .zip(limits)
-                        .zip(plan)
-                    {
-                        let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
-                        p.build_into(s, *q, l, vp, cruise, duration)?;
-                        *p = p.landed(l)?;
-                    }
-                    return Ok(Self { profiles, duration });
-                }
-            }
-        }
-        Err(TrajectoryError::DurationBlocked)
+        let (plan, duration) = closed_rounds(start, target, limits)?;
+        let mut out = Self::at_rest(&[T::zero(); N]);
+        out.build(start, target, limits, &plan, duration, true)?;
+        Ok(out)
     }
+}
 
+/// [`JointTrajectory::build`] on one scratch profile: whether every joint's profile
+/// builds (and, with `landed`, lands), without writing a trajectory.
+#[cfg_attr(target_os = "none", inline(never))]
+fn check<T: Real, const N: usize>(
+    start: &[AxisState<T>; N],
+    target: &[T; N],
+    limits: &[AxisLimits<T>; N],
+    plan: &[(T, T); N],
+    duration: T,
+    landed: bool,
+) -> Result<(), TrajectoryError> {
+    let mut p = Profile::at_rest(T::zero());
+    for (((s, q), l), (vp, cruise)) in start.iter().zip(target).zip(limits).zip(plan) {
+        p.build_into(s, *q, l, *vp, *cruise, duration)?;
+        if landed {
+            p.landed(l)?;
+        }
+    }
+    Ok(())
+}
+
+/// The common duration and each joint's `(v_p, cruise)` for it, by the closed-form
+/// shapes.
+#[cfg_attr(target_os = "none", inline(never))]
+fn closed_rounds<T: Real, const N: usize>(
+    start: &[AxisState<T>; N],
+    target: &[T; N],
+    limits: &[AxisLimits<T>; N],
+) -> Result<([(T, T); N], T), TrajectoryError> {
+    // Pass 1: each joint's shapes and minimum time (a few words each, kept).
+    // Each joint's axis written in place (an array of results would be copied
+    // from, each a few hundred bytes).
+    let mut axes: [Axis<T>; N] = [Axis::blank(); N];
+    for (((s, q), l), ax) in start.iter().zip(target).zip(limits).zip(axes.iter_mut()) {
+        axis(ax, s, *q, l)?;
+    }
+    let mut duration = slowest(&mut axes)?;
+    let mut plan = [None; N];
+    for _ in 0..ROUNDS {
+        let mut later: Option<T> = None;
+        for (ax, slot) in axes.iter().zip(plan.iter_mut()) {
+            match round(ax, duration)? {
+                Ok(found) => *slot = Some(found),
+                Err(next) => {
+                    *slot = None;
+                    later = Some(later.map_or(next, |t: T| t.max(next)));
+                }
+            }
+        }
+        match later {
+            Some(t) if t > duration => duration = t,
+            Some(_) => return Err(TrajectoryError::DurationBlocked),
+            None => return Ok((found(&plan)?, duration)),
+        }
+    }
+    Err(TrajectoryError::DurationBlocked)
+}
+
+/// Every joint's `(v_p, cruise)` of a finished search.
+fn found<T: Real, const N: usize>(
+    plan: &[Option<(T, T)>; N],
+) -> Result<[(T, T); N], TrajectoryError> {
+    let mut out = [(T::zero(), T::zero()); N];
+    for (o, p) in out.iter_mut().zip(plan) {
+        *o = p.ok_or(TrajectoryError::DurationBlocked)?;
+    }
+    Ok(out)
+}
+
+impl<T: Real, const N: usize> JointTrajectory<T, N> {
     /// [`JointTrajectory::plan`] with every joint's limits scaled by
     /// [`AxisLimits::scaled`]: velocity by `speed`, acceleration **and jerk** by `accel`
     /// (fractions in `(0, 1]`).
@@ -256,7 +364,7 @@ fn plan_scan<T: Real, const N: usize>(
     start: &[AxisState<T>; N],
     target: &[T; N],
     limits: &[AxisLimits<T>; N],
-) -> Result<JointTrajectory<T, N>, TrajectoryError> {
+) -> Result<([(T, T); N], T), TrajectoryError> {
     let mut duration = T::zero();
     for ((s, q), l) in start.iter().zip(target).zip(limits) {
         duration = duration.max(scan_min_time(s, *q, l)?);
@@ -276,20 +384,7 @@ fn plan_scan<T: Real, const N: usize>(
         match later {
             Some(t) if t > duration => duration = t,
             Some(_) => return Err(TrajectoryError::DurationBlocked),
-            None => {
-                let mut profiles = [Profile::at_rest(T::zero()); N];
-                for ((((p, s), q), l), slot) in profiles
-                    .iter_mut()
-                    .zip(start)
-                    .zip(target)
-                    .zip(limits)
-                    .zip(plan)
-                {
-                    let (vp, cruise) = slot.ok_or(TrajectoryError::DurationBlocked)?;
-                    p.build_into(s, *q, l, vp, cruise, duration)?;
-                }
-                return Ok(JointTrajectory { profiles, duration });
-            }
+            None => return Ok((found(&plan)?, duration)),
         }
     }
     Err(TrajectoryError::DurationBlocked)
@@ -397,8 +492,8 @@ mod tests {
             }
             match JointTrajectory::plan_closed(&st, &tg, &li) {
                 Ok(c) => {
-                    let s = plan_scan(&st, &tg, &li).unwrap();
-                    let (a, b) = (c.duration(), s.duration());
+                    let (_, b) = plan_scan(&st, &tg, &li).unwrap();
+                    let a = c.duration();
                     assert!((a - b).abs() <= 1e-6 * (1.0 + b), "{a} vs the scan's {b}");
                 }
                 Err(_) => fell_64 += 1,

@@ -111,7 +111,7 @@ impl<T: Real> Profile<T> {
     ) -> Result<Self, TrajectoryError> {
         Axis::new(&start, target, limits)
             .and_then(|ax| ax.best_profile())
-            .and_then(|p| p.landed(limits))
+            .and_then(|p| p.landed(limits).map(|()| p))
             .or_else(|_| scan::Axis::new(&start, target, limits)?.best_profile())
     }
 
@@ -136,7 +136,11 @@ impl<T: Real> Profile<T> {
                 return Ok(Err(TrajectoryError::DurationTooShort));
             }
             match ax.solve_for(duration)? {
-                Some((vp, cruise)) => Ok(Ok(ax.profile(vp, cruise, duration)?.landed(limits)?)),
+                Some((vp, cruise)) => {
+                    let p = ax.profile(vp, cruise, duration)?;
+                    p.landed(limits)?;
+                    Ok(Ok(p))
+                }
                 None => Err(TrajectoryError::DurationBlocked),
             }
         });
@@ -171,10 +175,10 @@ impl<T: Real> Profile<T> {
         }
     }
 
-    /// `self` if its integrated phases end on the target at rest (the closed-form
+    /// `Ok` if its integrated phases end on the target at rest (the closed-form
     /// planner's last check before a profile is used), else an error (the caller
-    /// falls back on the scan).
-    pub(crate) fn landed(self, limits: &AxisLimits<T>) -> Result<Self, TrajectoryError> {
+    /// falls back on the scan). By reference: a profile is a few hundred bytes.
+    pub(crate) fn landed(&self, limits: &AxisLimits<T>) -> Result<(), TrajectoryError> {
         let eps = T::default_epsilon();
         let last = PHASES - 1;
         let (Some(ts), Some(s), Some(j)) = (
@@ -204,7 +208,7 @@ impl<T: Real> Profile<T> {
             && end.velocity.abs() <= lit::<T>(1024.0) * eps * (vs + ab * t1)
             && end.acceleration.abs() <= lit::<T>(1024.0) * eps * (ab + limits.jerk * t1);
         if ok {
-            Ok(self)
+            Ok(())
         } else {
             Err(TrajectoryError::Overflow)
         }

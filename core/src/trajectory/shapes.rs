@@ -165,6 +165,48 @@ impl<T: Real> Axis<T> {
         target: T,
         limits: &AxisLimits<T>,
     ) -> Result<Self, TrajectoryError> {
+        let mut ax = Self::blank();
+        Self::candidates_into(&mut ax, start, target, limits)?;
+        Ok(ax)
+    }
+
+    /// A placeholder (every field is set by [`Axis::candidates_into`]).
+    pub(crate) fn blank() -> Self {
+        let z = T::zero();
+        let one = T::one();
+        Self {
+            start: AxisState::at_rest(z),
+            target: z,
+            limits: AxisLimits {
+                velocity: one,
+                acceleration: one,
+                jerk: one,
+            },
+            d: z,
+            cands: [(z, z); MAX_CANDS],
+            n_cands: 0,
+            cruise_hi: None,
+            cruise_lo: None,
+            f0: z,
+            t0: z,
+            brakes_onto: false,
+            checked: None,
+            best: (z, z),
+            verified: false,
+            pts: [z; BREAKS + 2],
+            np: 0,
+            cusp: z,
+        }
+    }
+
+    /// [`Axis::candidates`] written into `ax` (a synchronised plan keeps one per
+    /// joint: no copy of each).
+    pub(crate) fn candidates_into(
+        ax: &mut Self,
+        start: &AxisState<T>,
+        target: T,
+        limits: &AxisLimits<T>,
+    ) -> Result<(), TrajectoryError> {
         limits.validate()?;
         if !start.is_finite() || !target.is_finite() {
             return Err(TrajectoryError::NonFinite);
@@ -174,7 +216,7 @@ impl<T: Real> Axis<T> {
             return Err(TrajectoryError::Overflow);
         }
         let z = T::zero();
-        let mut ax = Self {
+        *ax = Self {
             start: *start,
             target,
             limits: *limits,
@@ -286,7 +328,7 @@ impl<T: Real> Axis<T> {
             }
         }
         ax.best = ax.with_cruises(best).ok_or(TrajectoryError::Overflow)?;
-        Ok(ax)
+        Ok(())
     }
 
     /// `best` or a faster cruise at ±v_max (verified when kept).

@@ -710,7 +710,15 @@ fn main() -> ! {
                 ));
             },
         );
-        if let Ok(traj) = JointTrajectory::plan(&start, &goal_q, &lim) {
+        if let Ok(mut traj) = JointTrajectory::plan(&start, &goal_q, &lim) {
+            // The controller's re-plan: in place, into the trajectory it follows
+            // (every profile checked before it is written).
+            b.measure(
+                "trajectory re-plan in place (6 joints, from a moving state, as the controller's)",
+                || {
+                    let _ = black_box(traj.replan(black_box(&start), black_box(&goal_q), &lim));
+                },
+            );
             let t = traj.duration() * 0.37;
             b.measure("trajectory sample (6 joints)", || {
                 let _ = black_box(traj.sample(black_box(t)));

@@ -6,7 +6,7 @@
 use chasles_core::control::dls;
 use chasles_core::nalgebra::ComplexField;
 use chasles_core::path::LinePath;
-use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, MoveTime, Profile};
+use chasles_core::trajectory::{AxisLimits, AxisState, MoveTime, Profile};
 use chasles_core::{so3, Joints, Pose, Twist};
 use chasles_wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 
@@ -116,17 +116,18 @@ impl LineMove {
 }
 
 impl<const N: usize> Motion<N> {
-    /// Plans a joint move to `target` with the limits scaled by `scale`, and the move's
-    /// time to start at, `−dt` (so the next step samples the plan at its start): from
-    /// rest at the measured position; from a moving state where the last command takes
-    /// the arm, one tick on.
+    /// Plans a joint move to `target` with the limits scaled by `scale` into the
+    /// reference trajectory (in place: no trajectory is copied; unchanged when the
+    /// plan fails), and returns the move's time to start at, `−dt` (so the next step
+    /// samples the plan at its start): from rest at the measured position; from a
+    /// moving state where the last command takes the arm, one tick on.
     #[inline(never)]
     pub(super) fn plan_joints(
-        &self,
+        &mut self,
         cx: &Ctx<'_, N>,
         target: &Joints<f32, N>,
         scale: &MotionScale,
-    ) -> Result<(JointTrajectory<f32, N>, MoveTime<f32>), Refusal> {
+    ) -> Result<MoveTime<f32>, Refusal> {
         let moving = self.state.moving() || self.state.settling();
         let start = if let State::JointMove { t, .. }
         | State::Stream { t, .. }
@@ -172,12 +173,13 @@ impl<const N: usize> Motion<N> {
             jerk: l.jerk * JOINT_MOVE_HEADROOM,
         });
         let goal: [f32; N] = (*target).into();
-        let traj =
-            JointTrajectory::plan(&start, &goal, &limits).map_err(|_| Refusal::PlanningFailed)?;
+        self.traj
+            .replan(&start, &goal, &limits)
+            .map_err(|_| Refusal::PlanningFailed)?;
         // One tick before the plan's start: the first step samples the plan's first
         // tick (its mean velocity from 0 to dt), whose change from rest is within the
         // jerk limit; sampling from dt on stepped by 7/6 of it.
-        Ok((traj, MoveTime::at(-cx.model.dt())))
+        Ok(MoveTime::at(-cx.model.dt()))
     }
 
     /// Starts a joint move; returns its id and planned duration.
@@ -187,8 +189,7 @@ impl<const N: usize> Motion<N> {
         target: Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<(u32, f32), Refusal> {
-        let (traj, t) = self.plan_joints(cx, &target, scale)?;
-        self.traj = traj;
+        let t = self.plan_joints(cx, &target, scale)?;
         let d = self.traj.duration();
         let id = self.start_move(cx, State::JointMove { t, target });
         Ok((id, d))

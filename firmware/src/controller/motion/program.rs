@@ -183,9 +183,8 @@ impl<const N: usize> Motion<N> {
         let count = index_u8(self.program.segments.len());
         let (state, duration) = match first.goal {
             Goal::Joints(target) => {
-                let (traj, t) = self.plan_joints(cx, &target, &first.scale)?;
-                let d = traj.duration();
-                self.traj = traj;
+                let t = self.plan_joints(cx, &target, &first.scale)?;
+                let d = self.traj.duration();
                 (State::Program { t, target }, d)
             }
             Goal::Line { target, tolerance } => {
@@ -224,8 +223,7 @@ impl<const N: usize> Motion<N> {
         };
         match s.goal {
             Goal::Joints(target) => match self.plan_joints(cx, &target, &s.scale) {
-                Ok((traj, t)) => {
-                    self.traj = traj;
+                Ok(t) => {
                     self.state = State::Program { t, target };
                 }
                 Err(_) => return false,
@@ -295,9 +293,8 @@ impl<const N: usize> Motion<N> {
         if far > cur.blend {
             return;
         }
-        if let Ok((traj, t)) = self.plan_joints(cx, &next_target, &next.scale) {
+        if let Ok(t) = self.plan_joints(cx, &next_target, &next.scale) {
             self.segment_finished(cx, true);
-            self.traj = traj;
             self.program.running = i + 1;
             self.state = State::Program {
                 t,
@@ -359,9 +356,8 @@ impl<const N: usize> Motion<N> {
             return None;
         }
         let scale = next.scale;
-        let (traj, t) = self.plan_joints(cx, &next_target, &scale).ok()?;
+        let t = self.plan_joints(cx, &next_target, &scale).ok()?;
         self.segment_finished(cx, true);
-        self.traj = traj;
         self.program.running = i + 1;
         self.state = State::Program {
             t,

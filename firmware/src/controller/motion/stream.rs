@@ -74,8 +74,7 @@ impl<const N: usize> Motion<N> {
                 latest: self.stream.latest,
             });
         }
-        let (traj, t) = self.plan_joints(cx, &target, scale)?;
-        self.traj = traj;
+        let t = self.plan_joints(cx, &target, scale)?;
         let duration = self.traj.duration();
         let id = if self.streaming() {
             self.state = State::Stream { t, target };
