@@ -6,7 +6,7 @@
 use chasles_core::control::dls;
 use chasles_core::nalgebra::ComplexField;
 use chasles_core::path::LinePath;
-use chasles_core::trajectory::{AxisLimits, AxisState, JointTrajectory, MoveTime, Profile};
+use chasles_core::trajectory::{AxisLimits, AxisState, MoveTime, Profile};
 use chasles_core::{so3, Joints, Pose, Twist};
 use chasles_wire::{Fault, MotionScale, MoveStatus, Refusal, Tolerance};
 
@@ -116,17 +116,18 @@ impl LineMove {
 }
 
 impl<const N: usize> Motion<N> {
-    /// Plans a joint move to `target` with the limits scaled by `scale`, and the move's
-    /// time to start at, `−dt` (so the next step samples the plan at its start): from
-    /// rest at the measured position; from a moving state where the last command takes
-    /// the arm, one tick on.
+    /// Plans a joint move to `target` with the limits scaled by `scale` into the
+    /// reference trajectory (in place: no trajectory is copied; unchanged when the
+    /// plan fails), and returns the move's time to start at, `−dt` (so the next step
+    /// samples the plan at its start): from rest at the measured position; from a
+    /// moving state where the last command takes the arm, one tick on.
     #[inline(never)]
     pub(super) fn plan_joints(
-        &self,
+        &mut self,
         cx: &Ctx<'_, N>,
         target: &Joints<f32, N>,
         scale: &MotionScale,
-    ) -> Result<(JointTrajectory<f32, N>, MoveTime<f32>), Refusal> {
+    ) -> Result<MoveTime<f32>, Refusal> {
         let moving = self.state.moving() || self.state.settling();
         let start = if let State::JointMove { t, .. }
         | State::Stream { t, .. }
@@ -174,24 +175,24 @@ impl<const N: usize> Motion<N> {
             })
         };
         let goal: [f32; N] = (*target).into();
-        let mut traj = JointTrajectory::plan(&start, &goal, &limits(scale))
+        self.traj
+            .replan(&start, &goal, &limits(scale))
             .map_err(|_| Refusal::PlanningFailed)?;
         // A plan from motion that cannot brake before a position limit at its
         // acceleration scale brakes at the full acceleration instead (its speed scale
-        // kept: see `reach`).
-        if moving && scale.accel < 1.0 && reach::leaves_limits(&traj, cx.model.guard_limits()) {
+        // kept: see `reach`); were that plan to fail, the first one stays.
+        if moving && scale.accel < 1.0 && reach::leaves_limits(&self.traj, cx.model.guard_limits())
+        {
             let braking = MotionScale {
                 speed: scale.speed,
                 accel: 1.0,
             };
-            if let Ok(t) = JointTrajectory::plan(&start, &goal, &limits(&braking)) {
-                traj = t;
-            }
+            let _ = self.traj.replan(&start, &goal, &limits(&braking));
         }
         // One tick before the plan's start: the first step samples the plan's first
         // tick (its mean velocity from 0 to dt), whose change from rest is within the
         // jerk limit; sampling from dt on stepped by 7/6 of it.
-        Ok((traj, MoveTime::at(-cx.model.dt())))
+        Ok(MoveTime::at(-cx.model.dt()))
     }
 
     /// Starts a joint move; returns its id and planned duration.
@@ -201,8 +202,7 @@ impl<const N: usize> Motion<N> {
         target: Joints<f32, N>,
         scale: &MotionScale,
     ) -> Result<(u32, f32), Refusal> {
-        let (traj, t) = self.plan_joints(cx, &target, scale)?;
-        self.traj = traj;
+        let t = self.plan_joints(cx, &target, scale)?;
         let d = self.traj.duration();
         let id = self.start_move(cx, State::JointMove { t, target });
         Ok((id, d))

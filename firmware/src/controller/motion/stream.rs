@@ -116,8 +116,7 @@ impl<const N: usize> Motion<N> {
         scale: &MotionScale,
         deadline: u32,
     ) -> Result<(u32, f32), Refusal> {
-        let (traj, t) = self.plan_joints(cx, &target, scale)?;
-        self.traj = traj;
+        let t = self.plan_joints(cx, &target, scale)?;
         let duration = self.traj.duration();
         let id = if self.streaming() && self.stream.started {
             self.state = State::Stream { t, target };
