@@ -6,8 +6,9 @@ usage: crosscheck_pinocchio.py ROBOTS_DIR
 On the bundled UR5 and the example-robot-data arms (the chains `cargo xtask
 crosscheck` uses): for random configurations, the pose, the WORLD, LOCAL and
 LOCAL_WORLD_ALIGNED Jacobians (chasles' space, body and world_aligned, rows (v, w)),
-batched; then, where the URDF has inertias, `rnea`, `computeGeneralizedGravity`,
-`crba` and `aba` against inverse_dynamics, gravity_torques, mass_matrix and
+batched (and on a chain with a coupled joint, against Pinocchio's mimic joints);
+then, where the URDF has inertias, `rnea`, `computeGeneralizedGravity`, `crba` and
+`aba` against inverse_dynamics, gravity_torques, mass_matrix and
 forward_dynamics. Exits 1 past the tolerances (1e-12 for kinematics, relative 1e-9 for
 dynamics, whose URDF inertias Pinocchio reads in its own way).
 """
@@ -100,6 +101,47 @@ def check(urdf, base, tip, n=30):
     return bad
 
 
+def check_coupled(urdf, base, tip, n=200):
+    """A chain with a coupled joint (a mimic whose leader is on the chain) against
+    Pinocchio's mimic joints (`mimic=True`): the pose and the three Jacobians in the
+    independent joints, whose columns carry the coupled joints' motion."""
+    robot = chasles.Robot.from_urdf(urdf, base, tip)
+    assert robot.coupled_joints, "a chain with a coupled joint"
+    model = pin.buildModelFromUrdf(str(urdf), mimic=True)
+    data = model.createData()
+    fb, ft = model.getFrameId(base), model.getFrameId(tip)
+    ids = [model.getJointId(nm) for nm in robot.joint_names]
+    cols = [model.idx_vs[i] for i in ids]
+    rng = np.random.default_rng(7)
+    lo = np.maximum(robot.limits["lower"], -np.pi)
+    hi = np.minimum(robot.limits["upper"], np.pi)
+    qs = rng.uniform(lo, hi, size=(n, robot.dof))
+    pose, js, jb = robot.kinematics(qs)
+    jw = robot.jacobian(qs, "world_aligned")
+    worst = dict(pose=0.0, space=0.0, body=0.0, world_aligned=0.0)
+    for i, q in enumerate(qs):
+        pq = pin.neutral(model)
+        for j, x in zip(ids, q):
+            pq[model.idx_qs[j]] = x
+        pin.computeJointJacobians(model, data, pq)
+        pin.updateFramePlacements(model, data)
+        base_inv = data.oMf[fb].inverse()
+        m = base_inv * data.oMf[ft]
+        r = base_inv.rotation
+        ps = (base_inv.action @ pin.getFrameJacobian(model, data, ft, pin.WORLD))[:, cols]
+        pb = pin.getFrameJacobian(model, data, ft, pin.LOCAL)[:, cols]
+        pw = pin.getFrameJacobian(model, data, ft, pin.LOCAL_WORLD_ALIGNED)[:, cols]
+        pw = np.vstack([r @ pw[:3], r @ pw[3:]])
+        worst["pose"] = max(worst["pose"], np.abs(pose[i] - m.homogeneous).max())
+        worst["space"] = max(worst["space"], np.abs(js[i] - ps).max())
+        worst["body"] = max(worst["body"], np.abs(jb[i] - pb).max())
+        worst["world_aligned"] = max(worst["world_aligned"], np.abs(jw[i] - pw).max())
+    print(f"{urdf} ({base} -> {tip}, coupled {robot.coupled_joints}), {n} configurations:")
+    for k, v in worst.items():
+        print(f"  worst |chasles - pinocchio| {k:14s} {v:.3e}")
+    return [k for k, v in worst.items() if v > 1e-12]
+
+
 def main():
     robots = Path(sys.argv[1])
     cases = [(ROOT / "host/data/ur5.urdf", "base_link", "tool0")]
@@ -119,7 +161,11 @@ def main():
         checked += 1
         if bad:
             failed.append(f"{urdf.name}: {', '.join(bad)}")
-    print(f"{checked} arms checked")
+    coupled = ROOT / "host/tests/data/coupled_arm.urdf"
+    bad = check_coupled(coupled, "base_link", "tool0")
+    if bad:
+        failed.append(f"{coupled.name}: {', '.join(bad)}")
+    print(f"{checked} arms checked, and one coupled chain")
     if checked < 2:
         print("fewer than 2 arms could be checked", file=sys.stderr)
         sys.exit(1)
