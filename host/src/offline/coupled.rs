@@ -6,12 +6,15 @@
 
 use chasles_core::coupling::JointDrive;
 use chasles_core::{
-    solve_numeric_on, solve_weighted_on, Chain, IkError, IkGoal, IkModel, Jacobian, JointLimits,
-    Joints, Pose, Vec3,
+    solve_numeric_on, solve_weighted_on, Chain, IkGoal, IkModel, Jacobian, JointLimits, Joints,
+    Pose,
 };
 
 use super::fk::{ChainJoints, FkReport, ManipulabilityReport};
-use super::ik::{numeric_config, Constraint, IkReport, IkRequestError, GOAL_RESTARTS};
+use super::ik::{
+    goal_error, numeric_config, numeric_solution_report, partial_goal, Constraint, IkReport,
+    IkRequestError, GOAL_RESTARTS,
+};
 use super::{DynamicsInput, DynamicsReport, DynamicsRequestError, JointsError};
 use crate::urdf::{CoupledArm, CoupledDynamics};
 use crate::with_chain;
@@ -147,43 +150,12 @@ fn ik_n<const N: usize>(
         Some(goal) => {
             cfg.restarts = GOAL_RESTARTS;
             [cfg.position_tolerance, cfg.orientation_tolerance] = tolerance;
-            solve_weighted_on(&model, goal, &seeds, &cfg).map_err(|e| match e {
-                IkError::InvalidWeights | IkError::ZeroAxis | IkError::NonFiniteTarget => {
-                    IkRequestError::Goal(e)
-                }
-                e => IkRequestError::Solver(e),
-            })?
+            solve_weighted_on(&model, goal, &seeds, &cfg).map_err(goal_error)?
         }
     };
-    let q: Vec<f64> = s.q.iter().copied().collect();
-    Ok(IkReport {
-        solutions: if s.converged {
-            vec![q.clone()]
-        } else {
-            Vec::new()
-        },
-        converged: s.converged,
-        iterations: s.iterations,
-        position_error: s.position_error,
-        orientation_error: s.orientation_error,
-        solver: "numeric",
-        family: None,
-        joint_names: arm.coordinate_names.clone(),
-        closest: (!s.converged).then_some(q),
-        constraint: "pose",
-        weights: None,
-        tool_axis: None,
-        axis: None,
-    })
-}
-
-fn unit3(v: [f64; 3]) -> Option<[f64; 3]> {
-    let v = Vec3::from(v);
-    let m = v.amax();
-    (m.is_finite() && m > 0.0).then(|| {
-        let s = v / m;
-        (s / s.norm()).into()
-    })
+    let mut report = numeric_solution_report(&s);
+    report.joint_names.clone_from(&arm.coordinate_names);
+    Ok(report)
 }
 
 /// Numeric inverse kinematics of `arm` in its coordinates for `target` under
@@ -206,28 +178,7 @@ pub fn ik(
     if let Some(s) = seed {
         check_coordinates(arm, s).map_err(IkRequestError::Seed)?;
     }
-    let (goal, weights, axes) = match *constraint {
-        Constraint::Pose => (None, None, None),
-        Constraint::PositionOnly => {
-            let w = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
-            (Some(IkGoal::weighted(*target, w)), Some(w), None)
-        }
-        Constraint::Weights(w) => (Some(IkGoal::weighted(*target, w)), Some(w), None),
-        Constraint::Axis {
-            tool_axis,
-            direction,
-        } => {
-            let (Some(t), Some(d)) = (unit3(tool_axis), unit3(direction)) else {
-                return Err(IkRequestError::Goal(IkError::ZeroAxis));
-            };
-            let goal = IkGoal::Axis {
-                position: target.translation,
-                tool_axis: Vec3::from(t),
-                direction: Vec3::from(d),
-            };
-            (Some(goal), None, Some((t, d)))
-        }
-    };
+    let (goal, weights, axes) = partial_goal(constraint, target)?;
     let g = goal.as_ref();
     let mut r = match arm.dof() {
         1 => ik_n::<1>(arm, g, target, seed, tolerance),

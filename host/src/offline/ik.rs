@@ -2,7 +2,7 @@
 
 use chasles_core::{
     solve_numeric, solve_weighted, AnalyticIk, Chain, IkError, IkGoal, JointKind, Joints,
-    NumericConfig, Pose, Vec3,
+    NumericConfig, NumericSolution, Pose, Vec3,
 };
 use serde::Serialize;
 
@@ -183,26 +183,7 @@ fn numeric_report<const N: usize>(
     seeds: &[Joints<f64, N>],
 ) -> Result<IkReport, IkRequestError> {
     let s = solve_numeric(c, target, seeds, &numeric_config()).map_err(IkRequestError::Solver)?;
-    let q: Vec<f64> = s.q.iter().copied().collect();
-    Ok(IkReport {
-        solutions: if s.converged {
-            vec![q.clone()]
-        } else {
-            Vec::new()
-        },
-        converged: s.converged,
-        iterations: s.iterations,
-        position_error: s.position_error,
-        orientation_error: s.orientation_error,
-        solver: "numeric",
-        family: None,
-        joint_names: Vec::new(),
-        closest: (!s.converged).then_some(q),
-        constraint: "pose",
-        weights: None,
-        tool_axis: None,
-        axis: None,
-    })
+    Ok(numeric_solution_report(&s))
 }
 
 /// Closed-form IK of a 6-joint chain; `Ok(None)` when the chain is not of a supported
@@ -361,6 +342,80 @@ pub fn ik(
 /// (one did not with 24); most converge from the first start.
 pub(super) const GOAL_RESTARTS: u8 = 49;
 
+/// The report of a numeric solution (a whole pose; no joint names yet).
+pub(super) fn numeric_solution_report<const N: usize>(s: &NumericSolution<f64, N>) -> IkReport {
+    let q: Vec<f64> = s.q.iter().copied().collect();
+    IkReport {
+        solutions: if s.converged {
+            vec![q.clone()]
+        } else {
+            Vec::new()
+        },
+        converged: s.converged,
+        iterations: s.iterations,
+        position_error: s.position_error,
+        orientation_error: s.orientation_error,
+        solver: "numeric",
+        family: None,
+        joint_names: Vec::new(),
+        closest: (!s.converged).then_some(q),
+        constraint: "pose",
+        weights: None,
+        tool_axis: None,
+        axis: None,
+    }
+}
+
+/// A weighted solve's error: the goal's fault, or the solver's.
+pub(super) fn goal_error(e: IkError) -> IkRequestError {
+    match e {
+        IkError::InvalidWeights | IkError::ZeroAxis | IkError::NonFiniteTarget => {
+            IkRequestError::Goal(e)
+        }
+        e => IkRequestError::Solver(e),
+    }
+}
+
+/// The solver's goal for a partial `constraint` on `target` (`None` for a whole
+/// pose), with the weights and the `(tool axis, direction)` the report names.
+///
+/// # Errors
+/// [`IkRequestError::Goal`] for a zero axis.
+pub(super) fn partial_goal(
+    constraint: &Constraint,
+    target: &Pose<f64>,
+) -> Result<PartialGoal, IkRequestError> {
+    Ok(match *constraint {
+        Constraint::Pose => (None, None, None),
+        Constraint::PositionOnly => {
+            let w = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
+            (Some(IkGoal::weighted(*target, w)), Some(w), None)
+        }
+        Constraint::Weights(w) => (Some(IkGoal::weighted(*target, w)), Some(w), None),
+        Constraint::Axis {
+            tool_axis,
+            direction,
+        } => {
+            let (Some(t), Some(d)) = (unit3(tool_axis), unit3(direction)) else {
+                return Err(IkRequestError::Goal(IkError::ZeroAxis));
+            };
+            let goal = IkGoal::Axis {
+                position: target.translation,
+                tool_axis: Vec3::from(t),
+                direction: Vec3::from(d),
+            };
+            (Some(goal), None, Some((t, d)))
+        }
+    })
+}
+
+/// What [`partial_goal`] gives: the goal, its weights, its axes.
+pub(super) type PartialGoal = (
+    Option<IkGoal<f64>>,
+    Option<[f64; 6]>,
+    Option<([f64; 3], [f64; 3])>,
+);
+
 fn unit3(v: [f64; 3]) -> Option<[f64; 3]> {
     let v = Vec3::from(v);
     let m = v.amax();
@@ -380,32 +435,8 @@ fn goal_n<const N: usize>(
     let mut cfg = numeric_config();
     cfg.restarts = GOAL_RESTARTS;
     [cfg.position_tolerance, cfg.orientation_tolerance] = tolerance;
-    let s = solve_weighted(c, goal, &seeds, &cfg).map_err(|e| match e {
-        IkError::InvalidWeights | IkError::ZeroAxis | IkError::NonFiniteTarget => {
-            IkRequestError::Goal(e)
-        }
-        e => IkRequestError::Solver(e),
-    })?;
-    let q: Vec<f64> = s.q.iter().copied().collect();
-    Ok(IkReport {
-        solutions: if s.converged {
-            vec![q.clone()]
-        } else {
-            Vec::new()
-        },
-        converged: s.converged,
-        iterations: s.iterations,
-        position_error: s.position_error,
-        orientation_error: s.orientation_error,
-        solver: "numeric",
-        family: None,
-        joint_names: Vec::new(),
-        closest: (!s.converged).then_some(q),
-        constraint: "pose",
-        weights: None,
-        tool_axis: None,
-        axis: None,
-    })
+    let s = solve_weighted(c, goal, &seeds, &cfg).map_err(goal_error)?;
+    Ok(numeric_solution_report(&s))
 }
 
 /// Inverse kinematics of `arm` for `target` under `constraint`: [`ik`] for
@@ -440,26 +471,8 @@ pub fn ik_constrained(
     if let Some(s) = seed {
         check_joints(arm, s).map_err(IkRequestError::Seed)?;
     }
-    let (goal, weights, axes) = match *constraint {
-        Constraint::Pose | Constraint::PositionOnly => {
-            let w = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0];
-            (IkGoal::weighted(*target, w), Some(w), None)
-        }
-        Constraint::Weights(w) => (IkGoal::weighted(*target, w), Some(w), None),
-        Constraint::Axis {
-            tool_axis,
-            direction,
-        } => {
-            let (Some(t), Some(d)) = (unit3(tool_axis), unit3(direction)) else {
-                return Err(IkRequestError::Goal(IkError::ZeroAxis));
-            };
-            let goal = IkGoal::Axis {
-                position: target.translation,
-                tool_axis: Vec3::from(t),
-                direction: Vec3::from(d),
-            };
-            (goal, None, Some((t, d)))
-        }
+    let (Some(goal), weights, axes) = partial_goal(constraint, target)? else {
+        return ik(arm, target, seed, solver);
     };
     let mut report = with_chain!(&arm.chain, c => goal_n(c, &goal, seed, tolerance))?;
     report.constraint = constraint.name();
