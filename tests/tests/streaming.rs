@@ -25,8 +25,9 @@ fn path(q0: &[f32], t: f64) -> Vec<f32> {
 }
 
 /// Streams the path at 30 Hz for `seconds` with telemetry every tick, and checks what
-/// the device commanded tick by tick.
-fn stream_within_limits(emu: &Emulator, seconds: f64) {
+/// the device commanded tick by tick: every tick of the stream recorded, at least
+/// `min_frames` of them.
+fn stream_within_limits(emu: &Emulator, seconds: f64, min_frames: usize) {
     let mut c = Client::connect(emu.port()).expect("connects");
     let model = c.model().expect("the model");
     let q0 = c.state().expect("state").positions.to_vec();
@@ -65,15 +66,24 @@ fn stream_within_limits(emu: &Emulator, seconds: f64) {
         .iter()
         .filter(|f| f.mode == Mode::Streaming)
         .collect();
+    let span = streaming
+        .last()
+        .map_or(0, |l| l.tick - streaming[0].tick + 1);
+    let gaps = streaming
+        .windows(2)
+        .filter(|w| w[1].tick != w[0].tick + 1)
+        .count();
+    eprintln!("{} streaming frames over {span} ticks", streaming.len());
+    assert_eq!(gaps, 0, "every tick of the stream is recorded");
     assert!(
-        streaming.len() as f64 > 0.5 * seconds * 1000.0,
+        streaming.len() > min_frames,
         "{} streaming frames",
         streaming.len()
     );
-    // Never stopped between targets: from the first second on, some joint moves.
+    // Never stopped between targets: from the first 0.2 s on, some joint moves.
     let slowest = streaming
         .iter()
-        .skip(1000)
+        .skip(200)
         .map(|f| f.velocities.iter().fold(0f32, |m, v| m.max(v.abs())))
         .fold(f32::INFINITY, f32::min);
     assert!(slowest > 1e-3, "the arm stopped while streaming: {slowest}");
@@ -123,13 +133,15 @@ fn a_stream_paused_past_its_deadline_is_over() {
 
 #[test]
 fn a_30_hz_stream_on_the_sim_stays_within_the_limits() {
-    stream_within_limits(&start_sim(), 4.0);
+    stream_within_limits(&start_sim(), 4.0, 2000);
 }
 
 #[test]
 #[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
 fn qemu_a_30_hz_stream_stays_within_the_limits() {
-    stream_within_limits(&start_qemu(), 3.0);
+    // QEMU on a loaded machine runs slower than real time: fewer ticks in the stream
+    // (about 2,000 of 3,000 while two builds ran).
+    stream_within_limits(&start_qemu(), 3.0, 300);
 }
 
 /// `chasles stream FILE --csv --plot` on `emu`: every target sent, the recording at

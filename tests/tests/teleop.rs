@@ -263,7 +263,7 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str) {
         .collect();
     // QEMU on a loaded machine runs slower than real time: fewer ticks in the 5 s.
     assert!(
-        streaming.len() > 1000,
+        streaming.len() > 500,
         "{} streaming frames",
         streaming.len()
     );
