@@ -194,7 +194,7 @@ fn the_follower_tracks_the_leader_and_stops_with_it() {
 /// 1 kHz through its broker. The follower streams, stays within its velocity,
 /// acceleration and jerk limits on every tick, ends where the leader is, and the
 /// session ends when its time is up, the follower held.
-fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str) {
+fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str, pause: Option<Duration>) {
     let sim_a = start_sim();
     let (_leader_broker, leader) = serve(sim_a.port(), &format!("{name}-leader"));
     let (_follower_broker, follower) = serve(follower_emu.port(), &format!("{name}-follower"));
@@ -239,12 +239,23 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str) {
     let mut frames: Vec<Telemetry> = Vec::new();
     let t0 = Instant::now();
     let mut moved = false;
+    let mut paused = pause.is_none();
     while t0.elapsed() < Duration::from_millis(6500) {
         if !moved && t0.elapsed() > Duration::from_millis(800) {
             script
                 .move_joints_scaled(&target, half)
                 .expect("leader move");
             moved = true;
+        }
+        if let (false, Some(p)) = (paused, pause) {
+            if t0.elapsed() > Duration::from_millis(1200) {
+                // The teleop host stalls (as a loaded laptop can) past its stream's
+                // deadline, with the leader moving.
+                signal(t.pid(), "-STOP");
+                std::thread::sleep(p);
+                signal(t.pid(), "-CONT");
+                paused = true;
+            }
         }
         script.heartbeat().unwrap();
         for u in watch.updates(Duration::from_millis(50)) {
@@ -255,6 +266,19 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str) {
     }
     let out = t.wait().json();
     assert_eq!(out["end"], "Done", "{out}");
+    if pause.is_some() {
+        // The follower ramped to a stop at the deadline; a new stream took the leader
+        // up again from there.
+        assert!(out["resumed"].as_u64().unwrap() >= 1, "{out}");
+        let ended: Vec<_> = frames
+            .windows(2)
+            .filter(|w| w[0].mode == Mode::Streaming && w[1].mode != Mode::Streaming)
+            .collect();
+        assert!(
+            ended.len() >= 2,
+            "the stream lapsed and a new one ended at the end"
+        );
+    }
     assert!(out["targets"].as_u64().unwrap() > 100, "{out}");
     let streaming: Vec<Telemetry> = frames
         .iter()
@@ -291,13 +315,34 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str) {
     assert!(moving > 0.1, "the follower did not move: {moving}");
 }
 
+fn signal(pid: u32, sig: &str) {
+    let ok = std::process::Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "kill {sig} {pid}");
+}
+
 #[test]
 fn chasles_teleop_drives_a_sim_follower_within_its_limits() {
-    teleop_from_the_command_tool(&start_sim(), "teleop-cli");
+    teleop_from_the_command_tool(&start_sim(), "teleop-cli", None);
+}
+
+/// A teleop host that stalls for 400 ms (past its 150 ms stream deadline) while the
+/// leader moves: the follower ramps to a stop at the deadline, within its limits, and
+/// the session goes on with a new stream (`resumed`) that follows the leader to its
+/// target.
+#[test]
+fn a_teleop_host_stalled_past_its_deadline_resumes_with_a_new_stream() {
+    teleop_from_the_command_tool(
+        &start_sim(),
+        "teleop-stalled",
+        Some(Duration::from_millis(400)),
+    );
 }
 
 #[test]
 #[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
 fn qemu_chasles_teleop_drives_the_qemu_image_within_its_limits() {
-    teleop_from_the_command_tool(&start_qemu(), "teleop-qemu");
+    teleop_from_the_command_tool(&start_qemu(), "teleop-qemu", None);
 }
