@@ -252,3 +252,105 @@ fn qemu_chasles_stream_is_recorded_within_the_limits() {
     // QEMU on a loaded machine runs slower than real time: fewer ticks in the stream.
     chasles_stream_recorded(&start_qemu(), "stream-cli-qemu", 300);
 }
+
+/// `chasles stream --axis` on the sim: a 30 Hz circle of the tool's origin (4 cm
+/// radius, 3 s) with the tool's z axis held where it points now. Solved on the host
+/// row by row, streamed as joint targets: every tick within the limits, the tool on
+/// the circle's plane and radius within 3 mm at every tick of the stream (the
+/// device interpolates in joint space between solutions 4 mm apart), its axis where
+/// it was at the end. A row off the reach is an error naming its line, and nothing
+/// moves; positions without a constraint are a usage error.
+#[test]
+fn chasles_stream_of_tool_positions_holds_the_axis_on_a_circle() {
+    let emu = start_sim();
+    let port = emu.port();
+    let mut c = Client::connect(port).expect("connects");
+    let limits = c.model().expect("the model").limits;
+    let s0 = c.state().expect("state");
+    drop(c);
+    let [x0, y0, z0] = s0.tool.translation.map(f64::from);
+    let axis: Vec<f64> = (0..3).map(|i| f64::from(s0.tool.rotation[i][2])).collect();
+    let r = 0.04;
+    let dir = scratch("stream-axis");
+    let csv = dir.join("circle.csv");
+    let mut text = String::from("t,x,y,z\n");
+    for k in 0..=90 {
+        let t = f64::from(k) / 30.0;
+        let a = std::f64::consts::TAU * t / 3.0;
+        // From the tool's position now, round the centre at (x0 - r, y0).
+        let (x, y) = (x0 - r + r * a.cos(), y0 + r * a.sin());
+        text.push_str(&format!("{t},{x},{y},{z0}\n"));
+    }
+    std::fs::write(&csv, &text).unwrap();
+    let rec = dir.join("run.csv");
+    let axis_arg = format!("{},{},{}", axis[0], axis[1], axis[2]);
+    let out = Chasles::on(
+        port,
+        &[
+            "stream",
+            csv.to_str().unwrap(),
+            "--axis",
+            &axis_arg,
+            "--csv",
+            rec.to_str().unwrap(),
+            "--json",
+        ],
+    )
+    .run()
+    .json();
+    assert_eq!(out["sent"], 91, "{out}");
+    assert_eq!(out["status"], "StreamEnded", "{out}");
+    let rows = csv_velocities(&rec);
+    let r_lim = ratios_of(&rows, &limits, 1e-3);
+    let quantum = limits
+        .iter()
+        .map(|l| 2e-6 / 1e-6 / l.jerk)
+        .fold(0f32, f32::max);
+    assert!(r_lim.within(1.01 + quantum), "{r_lim}");
+    // The tool at every tick of the stream.
+    let rec_text = std::fs::read_to_string(&rec).unwrap();
+    let mut lines = rec_text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (mode, cx, cy, cz) = (col("mode"), col("x"), col("y"), col("z"));
+    let (mut worst_plane, mut worst_radius, mut n) = (0f64, 0f64, 0);
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        if f[mode] != "Streaming" {
+            continue;
+        }
+        let p: Vec<f64> = [cx, cy, cz]
+            .iter()
+            .map(|&i| f[i].parse().unwrap())
+            .collect();
+        worst_plane = worst_plane.max((p[2] - z0).abs());
+        let rho = (p[0] - (x0 - r)).hypot(p[1] - y0);
+        worst_radius = worst_radius.max((rho - r).abs());
+        n += 1;
+    }
+    eprintln!("{n} streaming frames: off the plane {worst_plane:.2e} m, off the radius {worst_radius:.2e} m");
+    assert!(n > 2000, "{n} streaming frames");
+    assert!(
+        worst_plane < 3e-3 && worst_radius < 3e-3,
+        "{worst_plane} {worst_radius}"
+    );
+    let mut c = Client::connect(port).expect("connects");
+    let end = c.state().expect("state");
+    let cos: f64 = (0..3)
+        .map(|i| f64::from(end.tool.rotation[i][2]) * axis[i])
+        .sum();
+    assert!(cos > (1e-2f64).cos(), "the tool axis turned: cos {cos}");
+    drop(c);
+    // A row out of reach: named, nothing sent.
+    let q_before = Chasles::on(port, &["state", "--json"]).run().json()["positions"].clone();
+    std::fs::write(&csv, format!("{text}3.1,3.0,0.0,{z0}\n")).unwrap();
+    Chasles::on(port, &["stream", csv.to_str().unwrap(), "--position-only"])
+        .run()
+        .fails(1, &["line 93", "nothing was sent"]);
+    let q_after = Chasles::on(port, &["state", "--json"]).run().json()["positions"].clone();
+    assert_eq!(q_before, q_after, "nothing moved");
+    // Positions need a constraint.
+    Chasles::on(port, &["stream", csv.to_str().unwrap()])
+        .run()
+        .fails(2, &["without an orientation", "--position-only"]);
+}

@@ -8,8 +8,9 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use chasles_core::so3;
-use chasles_host::client::{Client, ClientConfig, ClientError};
+use chasles_host::client::{chain_from_model, Client, ClientConfig, ClientError};
 use chasles_host::text::{self, JointNames};
+use chasles_host::UrdfChain;
 use chasles_wire::{Info, Telemetry, WirePose};
 use clap::Args;
 use serde_json::{json, Value};
@@ -112,6 +113,39 @@ impl DeviceArgs {
         let cfg = self.config()?;
         Client::connect_with(port, cfg).with_context(|| format!("connecting to {port}"))
     }
+}
+
+/// The chain the device holds as an arm to solve on (joints named `q1`…, or `names`
+/// when given), and the arm's joints now.
+///
+/// # Errors
+/// A link error, or a device model that is not a chain.
+pub fn device_arm(client: &mut Client, names: Option<&[String]>) -> Result<(UrdfChain, Vec<f64>)> {
+    let model = client.model()?;
+    let chain = chain_from_model(&model).map_err(|e| {
+        anyhow::anyhow!(
+            "the device's model is not a chain ({e:?}); upload one with `chasles model upload`"
+        )
+    })?;
+    let n = chain.dof();
+    let joint_names = names.map_or_else(
+        || (1..=n).map(|i| format!("q{i}")).collect(),
+        <[String]>::to_vec,
+    );
+    let now = client
+        .state()?
+        .positions
+        .iter()
+        .map(|x| f64::from(*x))
+        .collect();
+    let arm = UrdfChain {
+        chain,
+        joint_names,
+        base: "base".into(),
+        tip: "tool".into(),
+        robot: "device".into(),
+    };
+    Ok((arm, now))
 }
 
 /// Runs `f` on Ctrl-C / SIGTERM from now on; the flag it sets. Installed once per

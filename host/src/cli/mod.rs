@@ -109,9 +109,11 @@ enum Command {
         after_help = "Example:\n  chasles jog --twist 0.02,0,0,0,0,0 --for 1 --frame tool --port /dev/ttyACM0"
     )]
     Jog(jog::JogArgs),
-    /// Stream timestamped joint targets or tool poses (CSV) for the device to follow.
+    /// Stream timestamped joint targets, tool poses or tool positions (CSV) for the
+    /// device to follow.
     #[command(
-        after_help = "Examples:\n  chasles stream targets.csv --port /dev/ttyACM0\n  policy | chasles stream --rate 30 --port /dev/ttyACM0"
+        after_long_help = "Joint targets and whole poses go to the device as they are (poses are solved on the device, from where the arm is). Tool positions (`t,x,y,z`, with --position-only or --axis) are solved on the host before anything is sent: the first row from the arm's joints now, each later row from the row before, so consecutive targets stay on one solution branch. A row the arm cannot reach, or reaches only with a joint jumping more than --max-step from the row before (the path left the reach, or crossed to the arm's other branch), is an error naming its line, and nothing moves.\n\nExamples:\n  chasles stream targets.csv --port /dev/ttyACM0\n  chasles stream circle.csv --axis 0,0,-1 --port /dev/ttyACM0\n  policy | chasles stream --rate 30 --port /dev/ttyACM0",
+        after_help = "Examples:\n  chasles stream targets.csv --port /dev/ttyACM0\n  chasles stream circle.csv --axis 0,0,-1 --port /dev/ttyACM0\n  policy | chasles stream --rate 30 --port /dev/ttyACM0"
     )]
     Stream(stream::StreamArgs),
     /// Run a waypoint program (TOML) on the device: segments back to back, blended

@@ -7,11 +7,10 @@ use std::time::Duration;
 
 use anyhow::{bail, Result};
 use chasles_core::{Pose, Vec3};
-use chasles_host::client::{chain_from_model, PosePath};
+use chasles_host::client::PosePath;
 use chasles_host::motion::{check_joint_count, run_move, MoveOptions, MoveResult, Target};
 use chasles_host::offline::{ik_constrained, Constraint, Solver};
 use chasles_host::text;
-use chasles_host::UrdfChain;
 use chasles_wire::{Tolerance, WirePose};
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -127,27 +126,9 @@ fn partial_target(
     within: [f64; 2],
 ) -> Result<Vec<f32>> {
     let mut client = c.device.connect()?;
-    let model = client.model()?;
-    let chain = chain_from_model(&model).map_err(|e| {
-        anyhow::anyhow!(
-            "the device's model is not a chain ({e:?}); upload one with `chasles model upload`"
-        )
-    })?;
-    let now: Vec<f64> = client
-        .state()?
-        .positions
-        .iter()
-        .map(|x| f64::from(*x))
-        .collect();
+    let (arm, now) = device::device_arm(&mut client, None)?;
     drop(client);
-    let n = chain.dof();
-    let arm = UrdfChain {
-        chain,
-        joint_names: (1..=n).map(|i| format!("q{i}")).collect(),
-        base: "base".into(),
-        tip: "tool".into(),
-        robot: "device".into(),
-    };
+    let n = arm.dof();
     let target = Pose::from_translation(Vec3::from(p));
     let seed = (now.len() == n && now.iter().all(|x| x.is_finite())).then_some(now.as_slice());
     // The device's model is f32: a tolerance above its rounding.

@@ -29,7 +29,7 @@ use std::time::Duration;
 use anyhow::{bail, Result};
 use chasles_core::nalgebra::{Quaternion, UnitQuaternion};
 use chasles_core::{Pose, Vec3};
-use chasles_host::client::{chain_from_model, ProgramProgress, WaitOptions};
+use chasles_host::client::{ProgramProgress, WaitOptions};
 use chasles_host::offline::{ik, Solver, Waypoint, WaypointGoal};
 use chasles_host::text;
 use chasles_host::urdf::{self, UrdfChain};
@@ -439,29 +439,8 @@ pub fn run(args: &RunArgs) -> Result<()> {
             .into());
         }
     }
-    let model = client.model()?;
-    let chain = chain_from_model(&model).map_err(|e| {
-        anyhow::anyhow!(
-            "the device's model is not a chain ({e:?}); upload one with `chasles model upload`"
-        )
-    })?;
-    let names = file.arm.as_ref().map_or_else(
-        || (1..=dof).map(|i| format!("q{i}")).collect(),
-        |a| a.joint_names.clone(),
-    );
-    let arm = UrdfChain {
-        chain,
-        joint_names: names,
-        base: "base".into(),
-        tip: "tool".into(),
-        robot: "device".into(),
-    };
-    let now: Vec<f64> = client
-        .state()?
-        .positions
-        .iter()
-        .map(|x| f64::from(*x))
-        .collect();
+    let names = file.arm.as_ref().map(|a| a.joint_names.clone());
+    let (arm, now) = device::device_arm(&mut client, names.as_deref())?;
     let segs = segments(&file.steps, &arm, &now)?;
     let uploaded = client.upload_program(&segs)?;
     let stop = device::interrupted();

@@ -7,7 +7,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use chasles_core::nalgebra::{Quaternion, UnitQuaternion};
-use chasles_host::client::{StreamOptions, StreamReport, Update};
+use chasles_host::client::{Client, StreamOptions, StreamReport, Update};
+use chasles_host::offline::{ik_path, Constraint, IkPathError};
 use chasles_host::record::Recording;
 use chasles_host::text;
 use chasles_wire::{Mode, MotionScale, MoveStatus, WirePose};
@@ -20,9 +21,9 @@ use super::{emit, emit_json, Interrupted, UsageError};
 /// Arguments of `chasles stream`.
 #[derive(Debug, Args)]
 pub struct StreamArgs {
-    /// The targets: CSV with a header `t,q1,...,qN` (seconds, joint units) or
-    /// `t,x,y,z,qx,qy,qz,qw` (seconds, metres, a unit quaternion); `-` or nothing
-    /// reads standard input.
+    /// The targets: CSV with a header `t,q1,...,qN` (seconds, joint units),
+    /// `t,x,y,z,qx,qy,qz,qw` (seconds, metres, a unit quaternion) or, with
+    /// --position-only or --axis, `t,x,y,z`; `-` or nothing reads standard input.
     #[arg(value_name = "FILE")]
     file: Option<String>,
     /// Send the rows at this rate instead of at their `t` (the `t` column may then be
@@ -33,6 +34,27 @@ pub struct StreamArgs {
     /// than this [default: three target periods, at least 50 ms].
     #[arg(long, value_name = "MS")]
     deadline: Option<u16>,
+    /// Reach each row's x,y,z in any orientation: solved on the host into joint
+    /// targets before anything is sent (see --help).
+    #[arg(long, conflicts_with = "axis")]
+    position_only: bool,
+    /// Reach each row's x,y,z with the tool's z axis (or --tool-axis) along this
+    /// base-frame direction, rotation about it free: solved on the host (see --help).
+    #[arg(long, value_name = "AX,AY,AZ", allow_hyphen_values = true)]
+    axis: Option<String>,
+    /// The tool-frame axis that --axis points [default: 0,0,1].
+    #[arg(
+        long,
+        value_name = "TX,TY,TZ",
+        allow_hyphen_values = true,
+        requires = "axis"
+    )]
+    tool_axis: Option<String>,
+    /// With --position-only or --axis: the most any joint may change from one row's
+    /// solution to the next (rad, or m for a prismatic joint); a row only reached
+    /// farther is an error, and nothing is sent.
+    #[arg(long, value_name = "RAD", default_value_t = 0.5)]
+    max_step: f64,
     /// Fraction of the velocity limits the stream uses.
     #[arg(long, default_value_t = 1.0)]
     speed: f32,
@@ -59,6 +81,8 @@ pub struct StreamArgs {
 enum Targets {
     Joints(Vec<(Duration, Vec<f32>)>),
     Poses(Vec<(Duration, WirePose)>),
+    /// Tool positions (m) and the line of the file each came from.
+    Positions(Vec<(Duration, [f64; 3], usize)>),
 }
 
 impl Targets {
@@ -66,6 +90,7 @@ impl Targets {
         match self {
             Self::Joints(v) => v.len(),
             Self::Poses(v) => v.len(),
+            Self::Positions(v) => v.len(),
         }
     }
 }
@@ -75,10 +100,11 @@ fn usage(what: String, hint: &str) -> UsageError {
 }
 
 const HEADER_HINT: &str =
-    "start the CSV with a header `t,q1,...,qN` (joint targets) or `t,x,y,z,qx,qy,qz,qw` (tool poses)";
+    "start the CSV with a header `t,q1,...,qN` (joint targets), `t,x,y,z,qx,qy,qz,qw` (tool poses) or `t,x,y,z` (tool positions, with --position-only or --axis)";
 
-/// Parses the CSV; `rate` replaces the time column.
-fn parse(text: &str, rate: Option<f64>) -> Result<Targets, UsageError> {
+/// Parses the CSV; `rate` replaces the time column. With `partial` (--position-only,
+/// --axis) the rows are tool positions: `x,y,z`, or poses whose orientation is unused.
+fn parse(text: &str, rate: Option<f64>, partial: bool) -> Result<Targets, UsageError> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -100,19 +126,34 @@ fn parse(text: &str, rate: Option<f64>) -> Result<Targets, UsageError> {
     }
     let values = &cols[usize::from(timed)..];
     let pose = values == ["x", "y", "z", "qx", "qy", "qz", "qw"];
+    let position = values == ["x", "y", "z"];
     let joints = !values.is_empty()
         && values
             .iter()
             .enumerate()
             .all(|(i, c)| *c == format!("q{}", i + 1));
-    if !pose && !joints {
+    if !pose && !joints && !position {
         return Err(usage(
-            format!("the header `{header}` is neither form"),
+            format!("the header `{header}` is none of the forms"),
             HEADER_HINT,
         ));
     }
+    if position && !partial {
+        return Err(usage(
+            format!("the header `{header}` gives positions without an orientation"),
+            "add --position-only (any orientation) or --axis AX,AY,AZ (the tool's axis along a direction), or give `t,x,y,z,qx,qy,qz,qw`",
+        ));
+    }
+    if joints && partial {
+        return Err(usage(
+            format!("--position-only and --axis take tool positions, the header `{header}` joints"),
+            "give `t,x,y,z` rows, or leave the flag out to stream the joints",
+        ));
+    }
+    let position = position || (pose && partial);
     let mut joint_rows = Vec::new();
     let mut pose_rows = Vec::new();
+    let mut position_rows = Vec::new();
     let mut last = Duration::ZERO;
     for (k, (line, row)) in lines.enumerate() {
         let v: Vec<f64> = row
@@ -164,7 +205,9 @@ fn parse(text: &str, rate: Option<f64>) -> Result<Targets, UsageError> {
         }
         last = t;
         let x = &v[usize::from(timed)..];
-        if pose {
+        if position {
+            position_rows.push((t, [x[0], x[1], x[2]], line));
+        } else if pose {
             let q = Quaternion::new(x[6], x[3], x[4], x[5]);
             let n = q.norm();
             if (n - 1.0).abs() > 1e-3 {
@@ -191,7 +234,9 @@ fn parse(text: &str, rate: Option<f64>) -> Result<Targets, UsageError> {
             joint_rows.push((t, x.iter().map(|a| *a as f32).collect()));
         }
     }
-    Ok(if pose {
+    Ok(if position {
+        Targets::Positions(position_rows)
+    } else if pose {
         Targets::Poses(pose_rows)
     } else {
         Targets::Joints(joint_rows)
@@ -227,7 +272,27 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         }
         Some(path) => std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?,
     };
-    let targets = parse(&text, args.rate)?;
+    let constraint = if args.position_only {
+        Some(Constraint::PositionOnly)
+    } else if let Some(ax) = &args.axis {
+        Some(Constraint::Axis {
+            tool_axis: match &args.tool_axis {
+                Some(t) => super::ik::direction("tool-axis", t)?,
+                None => [0.0, 0.0, 1.0],
+            },
+            direction: super::ik::direction("axis", ax)?,
+        })
+    } else {
+        None
+    };
+    if !(args.max_step.is_finite() && args.max_step > 0.0) {
+        return Err(usage(
+            format!("--max-step {} is not a joint step", args.max_step),
+            "give a positive step in rad, e.g. --max-step 0.5",
+        )
+        .into());
+    }
+    let targets = parse(&text, args.rate, constraint.is_some())?;
     if targets.len() == 0 {
         return Err(usage(
             "the stream has a header but no targets".into(),
@@ -243,6 +308,15 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         deadline: args.deadline.map(|ms| Duration::from_millis(u64::from(ms))),
     };
     let mut client = args.device.connect()?;
+    // Tool positions are solved into joint targets before anything is sent (`parse`
+    // reads them only with a constraint).
+    let targets = match targets {
+        Targets::Positions(rows) => {
+            let c = constraint.unwrap_or(Constraint::PositionOnly);
+            Targets::Joints(solve_positions(&mut client, &rows, &c, args.max_step)?)
+        }
+        t => t,
+    };
     let recording = args.csv.is_some() || args.plot.is_some();
     let period = client.info().telemetry_period;
     let mut rec = Recording::new(client.info().tick_hz);
@@ -267,6 +341,7 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         Targets::Poses(rows) => {
             client.stream_poses(rows.into_iter().take_while(|_| !cancelled()), &opts)?
         }
+        Targets::Positions(_) => anyhow::bail!("tool positions left unsolved"),
     };
     if cancelled() {
         client.stop()?;
@@ -356,13 +431,70 @@ pub fn run(args: &StreamArgs) -> Result<()> {
     Ok(())
 }
 
+/// The joint targets of tool-position rows: IK on the host, on the device's model,
+/// row after row from the arm's joints now ([`ik_path`]); a row that cannot be
+/// reached, or only with a joint jumping more than `max_step` from the row before, is
+/// an error naming its line, and nothing is sent.
+fn solve_positions(
+    client: &mut Client,
+    rows: &[(Duration, [f64; 3], usize)],
+    constraint: &Constraint,
+    max_step: f64,
+) -> Result<Vec<(Duration, Vec<f32>)>> {
+    let (arm, now) = device::device_arm(client, None)?;
+    let positions: Vec<[f64; 3]> = rows.iter().map(|r| r.1).collect();
+    // Each row to 1e-7 m, or within 1 mm and 0.01 rad (`chasles move pose`'s --tol).
+    let solved = ik_path(&arm, &positions, constraint, &now, [1e-3, 1e-2], max_step).map_err(
+        |e| {
+            let line = |i: usize| rows.get(i).map_or(0, |r| r.2);
+            match e {
+                IkPathError::Unreachable {
+                    index,
+                    position_error,
+                    orientation_error,
+                } => {
+                    let [x, y, z] = rows[index].1;
+                    anyhow::anyhow!(
+                        "line {}: no joint configuration within the limits reaches {x},{y},{z} {} (closest: position error {position_error:.3e} m, orientation error {orientation_error:.3e} rad); nothing was sent — give positions the arm reaches",
+                        line(index),
+                        constraint.name(),
+                    )
+                }
+                IkPathError::Jump {
+                    index,
+                    joint,
+                    step,
+                    max_step,
+                } => anyhow::anyhow!(
+                    "line {}: reached only with {} moving {step:.3} from line {}'s solution, more than --max-step {max_step}: the path leaves the arm's reach there or crosses to another solution branch; nothing was sent — keep the path inside the reach, or raise --max-step",
+                    line(index),
+                    text::JointNames::numbered().name(joint),
+                    line(index - 1),
+                ),
+                IkPathError::Request(e) => anyhow::anyhow!("{e}"),
+            }
+        },
+    )?;
+    #[allow(clippy::cast_possible_truncation)]
+    Ok(rows
+        .iter()
+        .zip(solved)
+        .map(|(r, q)| (r.0, q.iter().map(|x| *x as f32).collect()))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn joint_rows_are_read_with_their_times() {
-        let t = parse("t,q1,q2\n0,0.1,0.2\n# a comment\n0.5,0.3,-0.4\n", None).unwrap();
+        let t = parse(
+            "t,q1,q2\n0,0.1,0.2\n# a comment\n0.5,0.3,-0.4\n",
+            None,
+            false,
+        )
+        .unwrap();
         assert_eq!(
             t,
             Targets::Joints(vec![
@@ -374,13 +506,35 @@ mod tests {
 
     #[test]
     fn a_rate_replaces_the_time_column() {
-        let t = parse("q1\n1\n2\n3\n", Some(20.0)).unwrap();
+        let t = parse("q1\n1\n2\n3\n", Some(20.0), false).unwrap();
         let Targets::Joints(rows) = t else { panic!() };
         assert_eq!(rows[2].0, Duration::from_millis(100));
-        assert!(parse("q1\n1\n", None)
+        assert!(parse("q1\n1\n", None, false)
             .unwrap_err()
             .to_string()
             .contains("no `t` column"));
+    }
+
+    #[test]
+    fn position_rows_need_a_constraint_and_keep_their_lines() {
+        let csv = "t,x,y,z\n0,0.4,0.1,0.3\n\n0.1,0.41,0.1,0.3\n";
+        let Targets::Positions(rows) = parse(csv, None, true).unwrap() else {
+            panic!()
+        };
+        assert_eq!(rows[1], (Duration::from_millis(100), [0.41, 0.1, 0.3], 4));
+        let e = parse(csv, None, false).unwrap_err().to_string();
+        assert!(
+            e.contains("without an orientation") && e.contains("--position-only"),
+            "{e}"
+        );
+        // A pose file with --position-only: its positions, the orientation unused.
+        let poses = "t,x,y,z,qx,qy,qz,qw\n0,0.4,0.1,0.3,0,0,0,1\n";
+        let Targets::Positions(rows) = parse(poses, None, true).unwrap() else {
+            panic!()
+        };
+        assert_eq!(rows[0].1, [0.4, 0.1, 0.3]);
+        let e = parse("t,q1\n0,1\n", None, true).unwrap_err().to_string();
+        assert!(e.contains("take tool positions"), "{e}");
     }
 
     #[test]
@@ -389,6 +543,7 @@ mod tests {
         let t = parse(
             &format!("t,x,y,z,qx,qy,qz,qw\n0,0.4,0.1,0.3,0,0,{h},{h}\n"),
             None,
+            false,
         )
         .unwrap();
         let Targets::Poses(rows) = t else { panic!() };
@@ -400,8 +555,8 @@ mod tests {
 
     #[test]
     fn bad_files_name_the_line_and_the_value() {
-        let e = |s: &str| parse(s, None).unwrap_err().to_string();
-        assert!(e("t,a,b\n").contains("neither form"));
+        let e = |s: &str| parse(s, None, false).unwrap_err().to_string();
+        assert!(e("t,a,b\n").contains("none of the forms"));
         assert!(e("t,q1\n0,1,2\n").contains("line 2 has 3 values"));
         assert!(e("t,q1\n0,x\n").contains("line 2"));
         assert!(e("t,q1\n1,0\n0.5,0\n").contains("before the row above"));

@@ -430,10 +430,15 @@ fn goal_n<const N: usize>(
     goal: &IkGoal<f64>,
     seed: Option<&[f64]>,
     tolerance: [f64; 2],
+    local: bool,
 ) -> Result<IkReport, IkRequestError> {
     let seeds: Vec<Joints<f64, N>> = seed.map(Joints::from_column_slice).into_iter().collect();
     let mut cfg = numeric_config();
     cfg.restarts = GOAL_RESTARTS;
+    if local {
+        cfg.restarts = 0;
+        cfg.restart_stalled = false;
+    }
     [cfg.position_tolerance, cfg.orientation_tolerance] = tolerance;
     let s = solve_weighted(c, goal, &seeds, &cfg).map_err(goal_error)?;
     Ok(numeric_solution_report(&s))
@@ -474,7 +479,37 @@ pub fn ik_constrained(
     let (Some(goal), weights, axes) = partial_goal(constraint, target)? else {
         return ik(arm, target, seed, solver);
     };
-    let mut report = with_chain!(&arm.chain, c => goal_n(c, &goal, seed, tolerance))?;
+    let mut report = with_chain!(&arm.chain, c => goal_n(c, &goal, seed, tolerance, false))?;
+    report.constraint = constraint.name();
+    report.weights = weights;
+    report.tool_axis = axes.map(|a| a.0);
+    report.axis = axes.map(|a| a.1);
+    report.joint_names.clone_from(&arm.joint_names);
+    Ok(report)
+}
+
+/// As [`ik_constrained`] with the numeric solver, but from `seed` alone: no restarts,
+/// and a start that stalls is not replaced. The solution, when there is one, is the
+/// one the solver descends to from `seed` — on its branch of the arm's inverse
+/// kinematics — where a restart could land on another branch radians away. What a
+/// path of goals needs, each solved from the last one's solution. A whole pose
+/// ([`Constraint::Pose`]) is solved as the weighted goal of weights 1.
+///
+/// # Errors
+/// As [`ik_constrained`].
+pub fn ik_constrained_local(
+    arm: &UrdfChain,
+    target: &Pose<f64>,
+    constraint: &Constraint,
+    seed: &[f64],
+    tolerance: [f64; 2],
+) -> Result<IkReport, IkRequestError> {
+    check_joints(arm, seed).map_err(IkRequestError::Seed)?;
+    let (goal, weights, axes) = match partial_goal(constraint, target)? {
+        (Some(goal), weights, axes) => (goal, weights, axes),
+        (None, ..) => (IkGoal::weighted(*target, [1.0; 6]), None, None),
+    };
+    let mut report = with_chain!(&arm.chain, c => goal_n(c, &goal, Some(seed), tolerance, true))?;
     report.constraint = constraint.name();
     report.weights = weights;
     report.tool_axis = axes.map(|a| a.0);
@@ -485,7 +520,7 @@ pub fn ik_constrained(
 
 /// `q` with each revolute joint moved by whole turns (±2π, ±4π) to the value nearest
 /// `seed` that stays within its limits.
-fn nearest_turns(arm: &UrdfChain, q: &[f64], seed: &[f64]) -> Vec<f64> {
+pub(super) fn nearest_turns(arm: &UrdfChain, q: &[f64], seed: &[f64]) -> Vec<f64> {
     let tau = std::f64::consts::TAU;
     q.iter()
         .zip(seed)

@@ -21,6 +21,7 @@ pub mod coupled;
 pub mod dynamics;
 pub mod fk;
 pub mod ik;
+pub mod ik_path;
 pub mod line;
 pub mod plan;
 pub mod program;
@@ -31,6 +32,7 @@ pub use fk::{fk, ChainJoints, FkReport, ManipulabilityReport};
 pub use ik::{
     ik, ik_constrained, ik_nearest, Constraint, IkReport, IkRequestError, Solver, IK_TOLERANCE,
 };
+pub use ik_path::{ik_path, IkPathError};
 pub use line::{plan_line, LinePlan, LinePoint};
 pub use plan::{plan_joints, JointPlan, PlanError, PlanSample, Sampling, MAX_SAMPLES};
 pub use program::{plan_program, ProgramPlan, SegmentEnd, Waypoint, WaypointGoal};
