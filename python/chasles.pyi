@@ -203,6 +203,19 @@ class Robot:
         gravity: Optional[ArrayLike] = None,
         tip_wrench: Optional[ArrayLike] = None,
     ) -> F64: ...
+    def ik_path(
+        self,
+        positions: ArrayLike,
+        seed: ArrayLike,
+        axis: Optional[ArrayLike] = None,
+        tool_axis: Optional[ArrayLike] = None,
+        max_step: float = 0.5,
+        within: Tuple[float, float] = (1e-3, 1e-2),
+    ) -> F64:
+        """Tool positions ``(M, 3)`` solved into joint targets ``(M, N)`` row by row,
+        as ``chasles stream --position-only`` (``axis``: ``--axis``): each row from
+        the row before's solution; ``UnreachableError`` for a row not reached, or
+        reached only with a joint jumping more than ``max_step``."""
     def plan_joints(
         self,
         q0: ArrayLike,

@@ -9,6 +9,7 @@
 mod rig;
 
 use chasles_core::{robots, Chain, JointLimits};
+use chasles_firmware::plant::TrueJoints;
 use chasles_firmware::{board, model, Config, Controller, Identity, Plant};
 use chasles_testkit::rng::Rng;
 use chasles_wire::{self as wire, *};
@@ -24,6 +25,9 @@ struct Arm<const N: usize> {
     seq: u32,
     responses: Vec<Response>,
     events: Vec<(u32, Event)>,
+    /// A first-order lag of the joints' velocity behind the command (time constant,
+    /// s) and the velocity it has reached: a drive that is not ideal.
+    lag: Option<(f32, [f32; N])>,
 }
 
 impl<const N: usize> Arm<N> {
@@ -50,13 +54,25 @@ impl<const N: usize> Arm<N> {
             seq: 0,
             responses: Vec::new(),
             events: Vec::new(),
+            lag: None,
         };
         a.step();
         a
     }
 
     fn step(&mut self) {
-        self.plant.advance();
+        if let Some((tau, v)) = &mut self.lag {
+            // The command the controller sent last tick, followed with a lag.
+            let cmd = self.plant.velocities();
+            for (v, c) in v.iter_mut().zip(cmd) {
+                *v += (c - *v) * DT / *tau;
+            }
+            self.plant.command(v);
+            self.plant.advance();
+            self.plant.command(&cmd);
+        } else {
+            self.plant.advance();
+        }
         self.now += 1;
         self.ctl
             .tick(&mut self.plant, &mut self.channel, &Clock(self.now));
@@ -490,6 +506,98 @@ fn lines_start_at_rest_and_blend_out_of_their_end_into_a_joint_segment() {
     let ratios = worst_ratios(arm.ctl.chain().limits(), &r.rows);
     assert!(ratios.iter().all(|x| *x <= 1.01), "{ratios:?}");
     assert!((arm.ctl.positions().iter().zip(d.iter())).all(|(x, y)| (x - y).abs() < 2e-3));
+}
+
+/// Two lines back to back on drives whose velocity lags the command by 80 ms: the first
+/// line's profile ends with the tool inside its (loose) tolerance but the feedback
+/// still moving the arm. A line starts at rest, so the controller ramps the command to
+/// a stop first (the mode is `Stopping` between the lines) instead of starting the
+/// second line while the output guard still brakes the first one's motion: the
+/// second line stays straight, and the command within the limits throughout.
+#[test]
+fn a_line_that_ends_moving_ramps_to_a_stop_before_the_next_line() {
+    let mut arm = ur5_arm();
+    let lag = 0.08;
+    let a = near_ready([0.3, -0.2, 0.2, 0.1, 0.2, 0.1]);
+    let b = near_ready([0.3, -0.3, 0.35, 0.1, 0.2, 0.1]);
+    let c = near_ready([0.1, -0.3, 0.35, 0.2, 0.1, 0.1]);
+    let mut first = line_segment(b, 0.0);
+    first.scale = MotionScale::FULL;
+    if let SegmentTarget::Line { tolerance, .. } = &mut first.target {
+        // Loose enough that the line is done while the lag is still taken up.
+        *tolerance = Tolerance {
+            position: 2e-2,
+            orientation: 0.2,
+        };
+    }
+    let segs = [joint_segment(&a, 1.0, 0.0), first, line_segment(c, 0.0)];
+    let program = arm.upload(&segs);
+    arm.lag = None;
+    let Ok(Reply::ProgramStarted { move_id, .. }) = arm.request(Command::ProgramRun { program })
+    else {
+        panic!("ProgramRun refused");
+    };
+    let mut rows = vec![arm.ctl.commanded()];
+    let mut modes = Vec::new();
+    let mut tools = Vec::new();
+    let chain = model::ur5().unwrap();
+    let mut status = None;
+    for k in 0..30_000 {
+        if k % 100 == 0 {
+            arm.send(Command::Heartbeat);
+        }
+        arm.step();
+        rows.push(arm.ctl.commanded());
+        if arm.lag.is_none()
+            && arm
+                .events
+                .iter()
+                .any(|(_, e)| matches!(e, Event::SegmentFinished { .. }))
+        {
+            // The drives lag from the first line on.
+            arm.lag = Some((lag, arm.ctl.commanded()));
+        }
+        let segment = arm
+            .events
+            .iter()
+            .filter(|(_, e)| matches!(e, Event::SegmentFinished { .. }))
+            .count();
+        modes.push((segment, arm.ctl.mode()));
+        if segment == 2 && arm.ctl.mode() == Mode::Program {
+            // The second line runs: the tool, where the drives took it.
+            tools.push(chain.fk(&arm.ctl.positions().into()).translation);
+        }
+        status = arm.events.iter().find_map(|(_, e)| match e {
+            Event::MoveFinished { move_id: m, status } if *m == move_id => Some(*status),
+            _ => None,
+        });
+        if status.is_some() {
+            break;
+        }
+    }
+    assert_eq!(status, Some(MoveStatus::Reached), "{:?}", arm.ctl.fault());
+    let ratios = worst_ratios(arm.ctl.chain().limits(), &rows);
+    eprintln!("limits used: {ratios:?}");
+    assert!(ratios.iter().all(|x| *x <= 1.01), "{ratios:?}");
+    // The second line is straight: from where it started to its end.
+    let (p0, p1) = (tools[0], chain.fk(&c.into()).translation);
+    let u = (p1 - p0).normalize();
+    let off = tools
+        .iter()
+        .map(|p| ((p - p0) - u * (p - p0).dot(&u)).norm())
+        .fold(0f32, f32::max);
+    eprintln!(
+        "second line: {} ticks, {off:.2e} m off its line",
+        tools.len()
+    );
+    // After the first line ended (two segments finished), the arm ramped to a stop
+    // before the second line started.
+    assert!(
+        modes
+            .iter()
+            .any(|(seg, m)| *seg == 2 && *m == Mode::Stopping),
+        "no ramp between the lines"
+    );
 }
 
 #[test]

@@ -181,3 +181,86 @@ pub fn ik(
     }
     result(py, report, arm.dof())
 }
+
+/// `Robot.ik_path`: a path of tool positions solved into joint targets row by row
+/// (`chasles stream --position-only | --axis`): `(M, N)`.
+#[allow(clippy::too_many_arguments)]
+pub fn ik_path<'py>(
+    robot: &Robot,
+    py: Python<'py>,
+    positions: &Bound<'py, PyAny>,
+    seed: &Bound<'py, PyAny>,
+    axis: Option<&Bound<'py, PyAny>>,
+    tool_axis: Option<&Bound<'py, PyAny>>,
+    max_step: f64,
+    within: (f64, f64),
+) -> PyResult<Bound<'py, PyAny>> {
+    robot.independent()?;
+    let f = crate::arrays::floats(positions, "positions")?;
+    let rows = match *f.shape() {
+        [m, 3] => m,
+        ref s => {
+            return Err(Fail::input(format!(
+                "positions has shape {}; give one x, y, z per row, shape (M, 3)",
+                crate::arrays::shape_text(s)
+            ))
+            .into())
+        }
+    };
+    crate::arrays::check_finite(f.values(), 3, true, "positions")?;
+    let goals: Vec<[f64; 3]> = f
+        .values()
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    let seed = robot.joints(seed, "seed")?;
+    if seed.batched {
+        return Err(Fail::input(format!(
+            "seed has shape ({}, {}); give one configuration, shape ({},)",
+            seed.rows,
+            robot.n(),
+            robot.n()
+        ))
+        .into());
+    }
+    let seed = seed.floats.values().to_vec();
+    let constraint = match axis {
+        Some(a) => Constraint::Axis {
+            tool_axis: match tool_axis {
+                Some(t) => fixed::<3>(t, "tool_axis")?,
+                None => [0.0, 0.0, 1.0],
+            },
+            direction: fixed::<3>(a, "axis")?,
+        },
+        None if tool_axis.is_some() => {
+            return Err(Fail::input("tool_axis is given without axis; give axis too").into())
+        }
+        None => Constraint::PositionOnly,
+    };
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    if !(ok(max_step) && within.0 >= 0.0 && within.1 >= 0.0) {
+        return Err(Fail::input(format!(
+            "max_step is {max_step}, within ({}, {}); give a positive max_step and tolerances >= 0",
+            within.0, within.1
+        ))
+        .into());
+    }
+    let arm = &robot.arm;
+    let q = py
+        .detach(|| {
+            offline::ik_path(
+                arm,
+                &goals,
+                &constraint,
+                &seed,
+                [within.0, within.1],
+                max_step,
+            )
+        })
+        .map_err(|e| match e {
+            offline::IkPathError::Request(e) => Fail::input(e.to_string()),
+            // "goal K" is row K of `positions`.
+            e => Fail::new(crate::errors::Kind::Unreachable, e.to_string()),
+        })?;
+    output(py, &[rows, robot.n()], q.into_iter().flatten().collect())
+}

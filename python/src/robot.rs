@@ -1094,6 +1094,28 @@ impl Robot {
         )
     }
 
+    /// A path of tool positions `(M, 3)` solved into joint targets `(M, N)`, as
+    /// `chasles stream --position-only` (or `--axis`) does: the first row from `seed`
+    /// (and restarts), each later row from the row before's solution, so consecutive
+    /// rows stay on one branch; a row not reached within `within` (m, rad), or only
+    /// with a joint moving more than `max_step` from the row before, raises
+    /// `UnreachableError` naming it. `axis` (with `tool_axis`) holds the tool's axis
+    /// along a base-frame direction; without it, position only.
+    #[pyo3(signature = (positions, seed, axis=None, tool_axis=None, max_step=0.5, within=(1e-3, 1e-2)))]
+    #[allow(clippy::too_many_arguments)]
+    fn ik_path<'py>(
+        &self,
+        py: Python<'py>,
+        positions: &Bound<'py, PyAny>,
+        seed: &Bound<'py, PyAny>,
+        axis: Option<&Bound<'py, PyAny>>,
+        tool_axis: Option<&Bound<'py, PyAny>>,
+        max_step: f64,
+        within: (f64, f64),
+    ) -> PyResult<Bound<'py, PyAny>> {
+        crate::ik::ik_path(self, py, positions, seed, axis, tool_axis, max_step, within)
+    }
+
     /// The jerk-limited joint move from `q0` to `q1` (both at rest, within the position
     /// limits) the controller would run: velocity, acceleration and jerk limits from
     /// the chain (or `limits`, a dict of `(N,)` arrays), scaled by `speed` and `accel`.

@@ -83,6 +83,32 @@ def test_ik_axis(ur5):
         ur5.ik(goal, tool_axis=[0, 0, 1])
 
 
+def test_ik_path_follows_a_circle_on_one_branch(ur5):
+    # A 4 cm circle of the tool's origin with its z axis held down where it points at
+    # the seed: every row reached, the axis held, no joint jumping between rows.
+    seed = np.array([0.0, -1.2, 1.4, -0.3, 1.1, 0.4])
+    g = ur5.fk(seed)
+    a = np.linspace(0, 2 * np.pi, 61)
+    c = g[:3, 3] - [0.04, 0, 0]
+    circle = np.stack([c[0] + 0.04 * np.cos(a), c[1] + 0.04 * np.sin(a), np.full_like(a, c[2])], 1)
+    q = ur5.ik_path(circle, seed, axis=g[:3, 2], within=(0, 0))
+    assert q.shape == (61, 6)
+    poses = ur5.fk(q)
+    np.testing.assert_allclose(poses[:, :3, 3], circle, atol=1e-7)
+    np.testing.assert_allclose(poses[:, :3, 2], np.tile(g[:3, 2], (61, 1)), atol=2e-6)
+    assert np.abs(np.diff(q, axis=0)).max() < 0.1
+    # Position only, and a row out of reach named.
+    q = ur5.ik_path(circle, seed)
+    np.testing.assert_allclose(ur5.fk(q)[:, :3, 3], circle, atol=1e-7)
+    far = np.vstack([circle[:5], [[3.0, 0.0, 0.3]]])
+    with pytest.raises(chasles.UnreachableError, match="goal 5"):
+        ur5.ik_path(far, seed)
+    with pytest.raises(ValueError, match=r"shape \(M, 3\)"):
+        ur5.ik_path(circle[:, :2], seed)
+    with pytest.raises(ValueError, match="max_step"):
+        ur5.ik_path(circle, seed, max_step=0)
+
+
 def test_unreachable_pose_is_a_result(ur5):
     far = np.eye(4)
     far[:3, 3] = [5.0, 0.0, 0.0]
