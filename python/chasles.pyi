@@ -214,8 +214,10 @@ class Robot:
     ) -> F64:
         """Tool positions ``(M, 3)`` solved into joint targets ``(M, N)`` row by row,
         as ``chasles stream --position-only`` (``axis``: ``--axis``): each row from
-        the row before's solution; ``UnreachableError`` for a row not reached, or
-        reached only with a joint jumping more than ``max_step``."""
+        the row before's solution, the first from ``seed``; ``UnreachableError``
+        (naming the row, from 0) for a row not reached, or reached only with a joint
+        moving more than ``max_step`` from the row before (the first: from ``seed``).
+        Not for chains with coupled joints."""
     def plan_joints(
         self,
         q0: ArrayLike,
@@ -335,6 +337,9 @@ class Device:
         blend: Optional[ArrayLike] = None,
         timeout: float = 60.0,
     ) -> Dict[str, Any]: ...
+    def heartbeat(self) -> None:
+        """Keeps the link alive (the device's watchdog faults a moving arm whose host is
+        silent longer than 500 ms by default)."""
     def stop(self) -> None: ...
     def estop(self) -> None: ...
     def clear(self, fault: Optional[str] = None) -> Optional[str]: ...

@@ -590,6 +590,9 @@ fn a_line_that_ends_moving_ramps_to_a_stop_before_the_next_line() {
         "second line: {} ticks, {off:.2e} m off its line",
         tools.len()
     );
+    // Measured 0.80 mm (the drives' lag on the line's curved joint path); 1.52 mm when
+    // the second line started while the guard still braked the first one's motion.
+    assert!(off < 1.1e-3, "{off} m off the line");
     // After the first line ended (two segments finished), the arm ramped to a stop
     // before the second line started.
     assert!(

@@ -164,6 +164,13 @@ impl AnyChain {
         with_chain!(self, c => c.kinds().as_slice())
     }
 
+    /// Whether joint `i` is a revolute joint of pitch 0, whose pose repeats every whole
+    /// turn (false for a helical or prismatic joint, and past the last joint).
+    #[must_use]
+    pub fn turns_modulo_2pi(&self, i: usize) -> bool {
+        with_chain!(self, c => c.turns_modulo_2pi(i))
+    }
+
     /// The joint limits, base to tool.
     #[must_use]
     pub fn limits(&self) -> &[JointLimits<f64>] {

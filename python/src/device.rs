@@ -644,6 +644,13 @@ impl Device {
         Ok(d)
     }
 
+    /// Keeps the link alive: the device's watchdog (500 ms by default) faults the arm
+    /// when a moving arm's host says nothing for longer (a stream whose deadline
+    /// outlasts it, after its last target).
+    fn heartbeat(&self, py: Python<'_>) -> PyResult<()> {
+        Ok(self.with(py, Client::heartbeat)?)
+    }
+
     /// Stops the current motion with a jerk-limited ramp.
     fn stop(&self, py: Python<'_>) -> PyResult<()> {
         Ok(self.with(py, Client::stop)?)
@@ -939,10 +946,17 @@ fn stream_times(
             )))
         }
     };
-    Ok((
-        ts.iter().map(|t| Duration::from_secs_f64(*t)).collect(),
-        StreamOptions { scale, deadline },
-    ))
+    let times: Vec<Duration> = ts.iter().map(|t| Duration::from_secs_f64(*t)).collect();
+    let mut opts = StreamOptions {
+        scale,
+        deadline,
+        ..StreamOptions::default()
+    };
+    if let [t0, t1, ..] = times[..] {
+        // A slow stream's first target waits for its second.
+        opts = opts.first_gap(t0, t1);
+    }
+    Ok((times, opts))
 }
 
 /// A stream's report as the Python dict.

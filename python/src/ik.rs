@@ -238,9 +238,10 @@ pub fn ik_path<'py>(
         None => Constraint::PositionOnly,
     };
     let ok = |x: f64| x.is_finite() && x > 0.0;
-    if !(ok(max_step) && within.0 >= 0.0 && within.1 >= 0.0) {
+    let tol = |x: f64| x.is_finite() && x >= 0.0;
+    if !(ok(max_step) && tol(within.0) && tol(within.1)) {
         return Err(Fail::input(format!(
-            "max_step is {max_step}, within ({}, {}); give a positive max_step and tolerances >= 0",
+            "max_step is {max_step}, within ({}, {}); give a positive max_step and finite tolerances >= 0",
             within.0, within.1
         ))
         .into());

@@ -107,6 +107,11 @@ def test_ik_path_follows_a_circle_on_one_branch(ur5):
         ur5.ik_path(circle[:, :2], seed)
     with pytest.raises(ValueError, match="max_step"):
         ur5.ik_path(circle, seed, max_step=0)
+    with pytest.raises(ValueError, match="finite tolerances"):
+        ur5.ik_path(circle, seed, within=(float("inf"), 0.0))
+    # A first row far from the seed is a jump from it.
+    with pytest.raises(chasles.UnreachableError, match="goal 0 .* from the seed"):
+        ur5.ik_path(circle[30:], seed, max_step=0.01)
 
 
 def test_unreachable_pose_is_a_result(ur5):

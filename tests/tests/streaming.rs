@@ -256,10 +256,10 @@ fn qemu_chasles_stream_is_recorded_within_the_limits() {
 /// `chasles stream --axis` on the sim: a 30 Hz circle of the tool's origin (4 cm
 /// radius, 3 s) with the tool's z axis held where it points now. Solved on the host
 /// row by row, streamed as joint targets: every tick within the limits, the tool on
-/// the circle's plane and radius within 3 mm at every tick of the stream (the
-/// device interpolates in joint space between solutions 4 mm apart), its axis where
-/// it was at the end. A row off the reach is an error naming its line, and nothing
-/// moves; positions without a constraint are a usage error.
+/// the circle's plane and radius within 3 mm and its axis within 0.01 rad at every
+/// tick of the stream (the device interpolates in joint space between solutions 4 mm
+/// apart). A row off the reach is an error naming its line, and nothing moves;
+/// positions without a constraint are a usage error.
 #[test]
 fn chasles_stream_of_tool_positions_holds_the_axis_on_a_circle() {
     let emu = start_sim();
@@ -312,45 +312,107 @@ fn chasles_stream_of_tool_positions_holds_the_axis_on_a_circle() {
     let mut lines = rec_text.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
-    let (mode, cx, cy, cz) = (col("mode"), col("x"), col("y"), col("z"));
-    let (mut worst_plane, mut worst_radius, mut n) = (0f64, 0f64, 0);
+    let (mode, tick) = (col("mode"), col("tick"));
+    let q_cols: Vec<usize> = (1..=6).map(|i| col(&format!("q{i}"))).collect();
+    // The tool at every tick of the stream, from the recorded joints on the device's
+    // model.
+    let mut c = Client::connect(port).expect("connects");
+    let (arm, _) = c.device_arm().expect("the device's chain");
+    let before = c.state().expect("state").last_move.id;
+    drop(c);
+    let (mut worst_plane, mut worst_radius, mut worst_axis) = (0f64, 0f64, 0f64);
+    let mut ticks = Vec::new();
     for l in lines {
         let f: Vec<&str> = l.split(',').collect();
         if f[mode] != "Streaming" {
             continue;
         }
-        let p: Vec<f64> = [cx, cy, cz]
-            .iter()
-            .map(|&i| f[i].parse().unwrap())
-            .collect();
-        worst_plane = worst_plane.max((p[2] - z0).abs());
-        let rho = (p[0] - (x0 - r)).hypot(p[1] - y0);
+        ticks.push(f[tick].parse::<u32>().unwrap());
+        let q: Vec<f64> = q_cols.iter().map(|&i| f[i].parse().unwrap()).collect();
+        let m = chasles_host::offline::fk(&arm, &q).unwrap().pose;
+        worst_plane = worst_plane.max((m[2][3] - z0).abs());
+        let rho = (m[0][3] - (x0 - r)).hypot(m[1][3] - y0);
         worst_radius = worst_radius.max((rho - r).abs());
-        n += 1;
+        let cos: f64 = (0..3).map(|i| m[i][2] * axis[i]).sum();
+        worst_axis = worst_axis.max(cos.min(1.0).acos());
     }
-    eprintln!("{n} streaming frames: off the plane {worst_plane:.2e} m, off the radius {worst_radius:.2e} m");
-    assert!(n > 2000, "{n} streaming frames");
-    assert!(
-        worst_plane < 3e-3 && worst_radius < 3e-3,
-        "{worst_plane} {worst_radius}"
+    let n = ticks.len();
+    eprintln!(
+        "{n} streaming frames: off the plane {worst_plane:.2e} m, off the radius {worst_radius:.2e} m, the axis off by {worst_axis:.2e} rad"
     );
-    let mut c = Client::connect(port).expect("connects");
-    let end = c.state().expect("state");
-    let cos: f64 = (0..3)
-        .map(|i| f64::from(end.tool.rotation[i][2]) * axis[i])
-        .sum();
-    assert!(cos > (1e-2f64).cos(), "the tool axis turned: cos {cos}");
-    drop(c);
-    // A row out of reach: named, nothing sent.
-    let q_before = Chasles::on(port, &["state", "--json"]).run().json()["positions"].clone();
-    std::fs::write(&csv, format!("{text}3.1,3.0,0.0,{z0}\n")).unwrap();
+    // Every tick of the stream recorded (the sim may run slower than real time on a
+    // loaded machine: fewer of them, never a gap).
+    assert!(
+        ticks.windows(2).all(|w| w[1] == w[0] + 1),
+        "a gap in the ticks"
+    );
+    assert!(n > 1000, "{n} streaming frames");
+    assert!(
+        worst_plane < 3e-3 && worst_radius < 3e-3 && worst_axis < 1e-2,
+        "{worst_plane} m, {worst_radius} m, {worst_axis} rad"
+    );
+    // A row out of reach in the middle: named, nothing sent.
+    let mut rows: Vec<&str> = text.lines().collect();
+    let far = format!("1.51,3.0,0.0,{z0}");
+    rows.insert(47, &far);
+    std::fs::write(&csv, rows.join("\n") + "\n").unwrap();
     Chasles::on(port, &["stream", csv.to_str().unwrap(), "--position-only"])
         .run()
-        .fails(1, &["line 93", "nothing was sent"]);
-    let q_after = Chasles::on(port, &["state", "--json"]).run().json()["positions"].clone();
-    assert_eq!(q_before, q_after, "nothing moved");
+        .fails(1, &["line 48", "nothing was sent"]);
+    let mut c = Client::connect(port).expect("connects");
+    assert_eq!(
+        c.state().expect("state").last_move.id,
+        before,
+        "no stream started"
+    );
+    drop(c);
     // Positions need a constraint.
     Chasles::on(port, &["stream", csv.to_str().unwrap()])
         .run()
         .fails(2, &["without an orientation", "--position-only"]);
+}
+
+/// A slow stream (rows 2 s apart): the first row's deadline waits for the second
+/// (three times the gap, not the 100 ms a first target gets when no gap is known), the
+/// deadline is held to the device's 5 s (6 s would be refused), and the link is kept
+/// alive between rows (the device's 500 ms watchdog would fault the arm). Every row is
+/// taken; the stream ends at its last deadline.
+#[test]
+fn a_slow_stream_file_keeps_its_stream_between_rows() {
+    let emu = start_sim();
+    let port = emu.port();
+    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let dir = scratch("stream-slow");
+    let csv = dir.join("slow.csv");
+    let mut text = String::from("t,q1,q2,q3,q4,q5,q6\n");
+    for (k, t) in [0.0, 2.0, 4.0].iter().enumerate() {
+        let row: Vec<String> = q0
+            .iter()
+            .map(|q| (q + 0.05 * k as f64).to_string())
+            .collect();
+        text.push_str(&format!("{t},{}\n", row.join(",")));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let out = Chasles::on(port, &["stream", csv.to_str().unwrap(), "--json"])
+        .run()
+        .json();
+    assert_eq!(out["sent"], 3, "{out}");
+    assert_eq!(out["status"], "StreamEnded", "{out}");
+    let end: Vec<f64> = out["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for (e, q) in end.iter().zip(&q0) {
+        assert!(
+            (e - (q + 0.1)).abs() < 2e-3,
+            "{end:?}: the last row not reached"
+        );
+    }
 }

@@ -248,7 +248,8 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str, pause: Opti
             moved = true;
         }
         if let (false, Some(p)) = (paused, pause) {
-            if t0.elapsed() > Duration::from_millis(1200) {
+            let streaming = frames.last().is_some_and(|f| f.mode == Mode::Streaming);
+            if streaming && t0.elapsed() > Duration::from_millis(1200) {
                 // The teleop host stalls (as a loaded laptop can) past its stream's
                 // deadline, with the leader moving.
                 signal(t.pid(), "-STOP");
@@ -278,6 +279,16 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str, pause: Opti
             ended.len() >= 2,
             "the stream lapsed and a new one ended at the end"
         );
+        // The lapse ramped the follower to a stop before the new stream took it up.
+        let first_end = frames
+            .windows(2)
+            .position(|w| w[0].mode == Mode::Streaming && w[1].mode != Mode::Streaming)
+            .unwrap();
+        let rested = frames[first_end + 1..]
+            .iter()
+            .take_while(|f| f.mode != Mode::Streaming)
+            .any(|f| f.mode == Mode::Hold && f.velocities.iter().all(|v| v.abs() < 1e-4));
+        assert!(rested, "the follower came to rest between the streams");
     }
     assert!(out["targets"].as_u64().unwrap() > 100, "{out}");
     let streaming: Vec<Telemetry> = frames

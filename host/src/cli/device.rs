@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use chasles_core::so3;
-use chasles_host::client::{chain_from_model, Client, ClientConfig, ClientError};
+use chasles_host::client::{Client, ClientConfig, ClientError};
 use chasles_host::text::{self, JointNames};
 use chasles_host::UrdfChain;
 use chasles_wire::{Info, Telemetry, WirePose};
@@ -121,30 +121,15 @@ impl DeviceArgs {
 /// # Errors
 /// A link error, or a device model that is not a chain.
 pub fn device_arm(client: &mut Client, names: Option<&[String]>) -> Result<(UrdfChain, Vec<f64>)> {
-    let model = client.model()?;
-    let chain = chain_from_model(&model).map_err(|e| {
-        anyhow::anyhow!(
-            "the device's model is not a chain ({e:?}); upload one with `chasles model upload`"
-        )
+    let (mut arm, now) = client.device_arm().map_err(|e| match e {
+        ClientError::BadModel { error } => anyhow::anyhow!(
+            "the device's model is not a chain ({error:?}); upload one with `chasles model upload`"
+        ),
+        e => e.into(),
     })?;
-    let n = chain.dof();
-    let joint_names = names.map_or_else(
-        || (1..=n).map(|i| format!("q{i}")).collect(),
-        <[String]>::to_vec,
-    );
-    let now = client
-        .state()?
-        .positions
-        .iter()
-        .map(|x| f64::from(*x))
-        .collect();
-    let arm = UrdfChain {
-        chain,
-        joint_names,
-        base: "base".into(),
-        tip: "tool".into(),
-        robot: "device".into(),
-    };
+    if let Some(n) = names {
+        arm.joint_names = n.to_vec();
+    }
     Ok((arm, now))
 }
 

@@ -143,6 +143,46 @@ pub(super) fn direction(flag: &str, text: &str) -> Result<[f64; 3], UsageError> 
     Ok(v)
 }
 
+/// A partial goal of the device commands (`move pose`, `stream`), solved on the host.
+#[derive(Debug, Args)]
+#[group(id = "partial_goal", multiple = true)]
+pub struct PartialGoalArgs {
+    /// Reach the target position in any orientation: solved on the host (see --help).
+    #[arg(long, conflicts_with = "axis")]
+    position_only: bool,
+    /// Reach the target position with the tool's z axis (or --tool-axis) along this
+    /// base-frame direction, rotation about it free: solved on the host (see --help).
+    #[arg(long, value_name = "AX,AY,AZ", allow_hyphen_values = true)]
+    axis: Option<String>,
+    /// The tool-frame axis that --axis points [default: 0,0,1].
+    #[arg(
+        long,
+        value_name = "TX,TY,TZ",
+        allow_hyphen_values = true,
+        requires = "axis"
+    )]
+    tool_axis: Option<String>,
+}
+
+impl PartialGoalArgs {
+    /// The partial goal asked for; `None` for neither flag.
+    pub(super) fn constraint(&self) -> Result<Option<Constraint>, UsageError> {
+        Ok(if self.position_only {
+            Some(Constraint::PositionOnly)
+        } else if let Some(ax) = &self.axis {
+            Some(Constraint::Axis {
+                tool_axis: match &self.tool_axis {
+                    Some(t) => direction("tool-axis", t)?,
+                    None => [0.0, 0.0, 1.0],
+                },
+                direction: direction("axis", ax)?,
+            })
+        } else {
+            None
+        })
+    }
+}
+
 /// The rotation from `--quat W,X,Y,Z` (normalised).
 pub(super) fn parse_quat(text: &str) -> Result<Mat3<f64>, UsageError> {
     let [w, x, y, z] = fixed::<4>("quat", text, "1,0,0,0")?;

@@ -77,40 +77,25 @@ struct PoseArgs {
         long,
         value_name = "R,P,Y",
         allow_hyphen_values = true,
-        conflicts_with = "quat"
+        conflicts_with_all = ["quat", "position_only", "axis"]
     )]
     rpy: Option<String>,
     /// Target tool orientation as a unit quaternion, scalar first: W,X,Y,Z.
-    #[arg(long, value_name = "W,X,Y,Z", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "W,X,Y,Z",
+        allow_hyphen_values = true,
+        conflicts_with_all = ["position_only", "axis"]
+    )]
     quat: Option<String>,
-    /// Reach --xyz in any orientation: solved on the host, then a joint move (see
-    /// --help).
-    #[arg(long, conflicts_with_all = ["rpy", "quat", "axis", "joint_space"])]
-    position_only: bool,
-    /// Reach --xyz with the tool's z axis (or --tool-axis) along this base-frame
-    /// direction, rotation about it free: solved on the host, then a joint move (see
-    /// --help).
-    #[arg(
-        long,
-        value_name = "AX,AY,AZ",
-        allow_hyphen_values = true,
-        conflicts_with_all = ["rpy", "quat", "joint_space"]
-    )]
-    axis: Option<String>,
-    /// The tool-frame axis that --axis points [default: 0,0,1].
-    #[arg(
-        long,
-        value_name = "TX,TY,TZ",
-        allow_hyphen_values = true,
-        requires = "axis"
-    )]
-    tool_axis: Option<String>,
+    #[command(flatten)]
+    partial: super::ik::PartialGoalArgs,
     /// Done when within this position (m) and orientation (rad) error.
     #[arg(long, value_name = "POS,ORI", default_value = "0.001,0.01")]
     tol: String,
     /// Joint-interpolated move to the inverse-kinematics solution nearest the current
     /// configuration, instead of a straight line of the tool.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["position_only", "axis"])]
     joint_space: bool,
     #[command(flatten)]
     common: Common,
@@ -157,19 +142,7 @@ pub fn run(args: &MoveArgs) -> Result<()> {
             go(&a.common, Target::Joints(q))
         }
         MoveCommand::Pose(a) => {
-            let constraint = if a.position_only {
-                Some(Constraint::PositionOnly)
-            } else if let Some(ax) = &a.axis {
-                Some(Constraint::Axis {
-                    tool_axis: match &a.tool_axis {
-                        Some(t) => super::ik::direction("tool-axis", t)?,
-                        None => [0.0, 0.0, 1.0],
-                    },
-                    direction: super::ik::direction("axis", ax)?,
-                })
-            } else {
-                None
-            };
+            let constraint = a.partial.constraint()?;
             if let Some(constraint) = constraint {
                 let p = super::ik::fixed::<3>("xyz", &a.xyz, "0.4,0.1,0.3")?;
                 let q = partial_target(&a.common, p, &constraint, parse_tol(&a.tol)?)?;

@@ -31,29 +31,21 @@ pub struct StreamArgs {
     #[arg(long, value_name = "HZ")]
     rate: Option<f64>,
     /// The stream's deadline: the device ramps to a stop when the next target is later
-    /// than this [default: three target periods, at least 50 ms].
+    /// than this [default: three target periods, from 50 ms to 5 s].
     #[arg(long, value_name = "MS")]
     deadline: Option<u16>,
-    /// Reach each row's x,y,z in any orientation: solved on the host into joint
-    /// targets before anything is sent (see --help).
-    #[arg(long, conflicts_with = "axis")]
-    position_only: bool,
-    /// Reach each row's x,y,z with the tool's z axis (or --tool-axis) along this
-    /// base-frame direction, rotation about it free: solved on the host (see --help).
-    #[arg(long, value_name = "AX,AY,AZ", allow_hyphen_values = true)]
-    axis: Option<String>,
-    /// The tool-frame axis that --axis points [default: 0,0,1].
-    #[arg(
-        long,
-        value_name = "TX,TY,TZ",
-        allow_hyphen_values = true,
-        requires = "axis"
-    )]
-    tool_axis: Option<String>,
+    #[command(flatten)]
+    partial: super::ik::PartialGoalArgs,
     /// With --position-only or --axis: the most any joint may change from one row's
     /// solution to the next (rad, or m for a prismatic joint); a row only reached
     /// farther is an error, and nothing is sent.
-    #[arg(long, value_name = "RAD", default_value_t = 0.5)]
+    #[arg(
+        long,
+        value_name = "RAD",
+        default_value_t = 0.5,
+        allow_hyphen_values = true,
+        requires = "partial_goal"
+    )]
     max_step: f64,
     /// Fraction of the velocity limits the stream uses.
     #[arg(long, default_value_t = 1.0)]
@@ -86,6 +78,16 @@ enum Targets {
 }
 
 impl Targets {
+    /// The times of the first two rows.
+    fn first_gap(&self) -> Option<(Duration, Duration)> {
+        let times: Vec<Duration> = match self {
+            Self::Joints(v) => v.iter().take(2).map(|r| r.0).collect(),
+            Self::Poses(v) => v.iter().take(2).map(|r| r.0).collect(),
+            Self::Positions(v) => v.iter().take(2).map(|r| r.0).collect(),
+        };
+        Some((*times.first()?, *times.get(1)?))
+    }
+
     fn len(&self) -> usize {
         match self {
             Self::Joints(v) => v.len(),
@@ -272,19 +274,7 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         }
         Some(path) => std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?,
     };
-    let constraint = if args.position_only {
-        Some(Constraint::PositionOnly)
-    } else if let Some(ax) = &args.axis {
-        Some(Constraint::Axis {
-            tool_axis: match &args.tool_axis {
-                Some(t) => super::ik::direction("tool-axis", t)?,
-                None => [0.0, 0.0, 1.0],
-            },
-            direction: super::ik::direction("axis", ax)?,
-        })
-    } else {
-        None
-    };
+    let constraint = args.partial.constraint()?;
     if !(args.max_step.is_finite() && args.max_step > 0.0) {
         return Err(usage(
             format!("--max-step {} is not a joint step", args.max_step),
@@ -300,13 +290,18 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         )
         .into());
     }
-    let opts = StreamOptions {
+    let mut opts = StreamOptions {
         scale: MotionScale {
             speed: args.speed,
             accel: args.accel,
         },
         deadline: args.deadline.map(|ms| Duration::from_millis(u64::from(ms))),
+        ..StreamOptions::default()
     };
+    if let Some((t0, t1)) = targets.first_gap() {
+        // A slow file's first row waits for its second.
+        opts = opts.first_gap(t0, t1);
+    }
     let mut client = args.device.connect()?;
     // Tool positions are solved into joint targets before anything is sent (`parse`
     // reads them only with a constraint).
@@ -350,6 +345,9 @@ pub fn run(args: &StreamArgs) -> Result<()> {
     // stop to finish.
     let wait_until = Instant::now() + Duration::from_secs(10);
     let state = loop {
+        // The deadline may outlast the device's link watchdog (a slow stream's is up
+        // to 5 s): keep the link alive until the stream has ended.
+        client.heartbeat()?;
         let s = client.state()?;
         let moving = matches!(s.mode, Mode::Streaming | Mode::Stopping);
         if !moving || Instant::now() > wait_until {
@@ -444,43 +442,69 @@ fn solve_positions(
     let (arm, now) = device::device_arm(client, None)?;
     let positions: Vec<[f64; 3]> = rows.iter().map(|r| r.1).collect();
     // Each row to 1e-7 m, or within 1 mm and 0.01 rad (`chasles move pose`'s --tol).
-    let solved = ik_path(&arm, &positions, constraint, &now, [1e-3, 1e-2], max_step).map_err(
-        |e| {
-            let line = |i: usize| rows.get(i).map_or(0, |r| r.2);
-            match e {
-                IkPathError::Unreachable {
-                    index,
-                    position_error,
-                    orientation_error,
-                } => {
-                    let [x, y, z] = rows[index].1;
-                    anyhow::anyhow!(
-                        "line {}: no joint configuration within the limits reaches {x},{y},{z} {} (closest: position error {position_error:.3e} m, orientation error {orientation_error:.3e} rad); nothing was sent — give positions the arm reaches",
-                        line(index),
-                        constraint.name(),
-                    )
-                }
-                IkPathError::Jump {
-                    index,
-                    joint,
-                    step,
-                    max_step,
-                } => anyhow::anyhow!(
-                    "line {}: reached only with {} moving {step:.3} from line {}'s solution, more than --max-step {max_step}: the path leaves the arm's reach there or crosses to another solution branch; nothing was sent — keep the path inside the reach, or raise --max-step",
-                    line(index),
-                    text::JointNames::numbered().name(joint),
-                    line(index - 1),
-                ),
-                IkPathError::Request(e) => anyhow::anyhow!("{e}"),
-            }
-        },
-    )?;
+    let solved = ik_path(&arm, &positions, constraint, &now, [1e-3, 1e-2], max_step)
+        .map_err(|e| solve_error(&e, rows, constraint, max_step))?;
     #[allow(clippy::cast_possible_truncation)]
     Ok(rows
         .iter()
         .zip(solved)
         .map(|(r, q)| (r.0, q.iter().map(|x| *x as f32).collect()))
         .collect())
+}
+
+/// What a row that cannot be solved gets: one line naming its line of the file, the
+/// joint and the step, and what to do.
+fn solve_error(
+    e: &IkPathError,
+    rows: &[(Duration, [f64; 3], usize)],
+    constraint: &Constraint,
+    max_step: f64,
+) -> anyhow::Error {
+    let line = |i: usize| rows.get(i).map_or(0, |r| r.2);
+    let goal = match constraint {
+        Constraint::Axis { direction, .. } => format!(
+            "with the tool axis along {},{},{}",
+            direction[0], direction[1], direction[2]
+        ),
+        _ => "in any orientation".to_owned(),
+    };
+    match *e {
+        IkPathError::Unreachable {
+            index,
+            position_error,
+            orientation_error,
+        } => {
+            let [x, y, z] = rows.get(index).map_or([f64::NAN; 3], |r| r.1);
+            anyhow::anyhow!(
+                "line {}: no joint configuration within the limits reaches {x},{y},{z} {goal} (closest: position error {position_error:.3e} m, orientation error {orientation_error:.3e} rad); nothing was sent — give positions the arm reaches",
+                line(index),
+            )
+        }
+        IkPathError::Jump {
+            index, joint, step, ..
+        } => {
+            let name = text::JointNames::numbered().name(joint);
+            let from = if index == 0 {
+                "where the arm is".to_owned()
+            } else {
+                format!("line {}'s solution", line(index - 1))
+            };
+            let what = if index == 0 {
+                "move the arm near the first row first (`chasles move pose --xyz ...`)"
+            } else if step > 1.0 {
+                "the path leaves the arm's reach there or crosses to another branch of its inverse kinematics: keep it inside the reach"
+            } else {
+                "the path moves fast there: add rows, or raise --max-step"
+            };
+            anyhow::anyhow!(
+                "line {}: reached {goal} only with {name} moving {step:.3} from {from}, more than --max-step {max_step}; nothing was sent — {what}",
+                line(index),
+            )
+        }
+        IkPathError::Request(ref e) => {
+            anyhow::anyhow!("the positions cannot be solved on the device's model: {e}")
+        }
+    }
 }
 
 #[cfg(test)]

@@ -270,20 +270,16 @@ impl<L: Channel> Client<L> {
         })
     }
 
-    /// The joint configuration of the device's model that reaches the tool pose
-    /// `target` nearest the current configuration: closed-form inverse kinematics when
-    /// the model has it (all branches, each turned toward the current joints within
-    /// their limits), numeric seeded from the current joints otherwise; computed on the
-    /// host from the model and state read from the device.
+    /// The device's model as a chain to solve on the host (joints named `q1`…), and
+    /// the arm's joint positions now.
     ///
     /// # Errors
-    /// [`ClientError::Unreachable`] when no configuration within the limits reaches
-    /// `target`, [`ClientError::BadModel`] / [`ClientError::Ik`] when the model cannot
-    /// be solved, or see [`request`](Self::request).
-    pub fn ik_nearest(&mut self, target: &WirePose) -> Result<Vec<f32>, ClientError> {
+    /// [`ClientError::BadModel`] for a model that is not a chain, or see
+    /// [`request`](Self::request).
+    pub fn device_arm(&mut self) -> Result<(UrdfChain, Vec<f64>), ClientError> {
         let model = self.model()?;
         let chain = chain_from_model(&model).map_err(|error| ClientError::BadModel { error })?;
-        let q: Vec<f64> = self
+        let q = self
             .state()?
             .positions
             .iter()
@@ -296,6 +292,21 @@ impl<L: Channel> Client<L> {
             tip: "tool".into(),
             robot: "device".into(),
         };
+        Ok((arm, q))
+    }
+
+    /// The joint configuration of the device's model that reaches the tool pose
+    /// `target` nearest the current configuration: closed-form inverse kinematics when
+    /// the model has it (all branches, each turned toward the current joints within
+    /// their limits), numeric seeded from the current joints otherwise; computed on the
+    /// host from the model and state read from the device.
+    ///
+    /// # Errors
+    /// [`ClientError::Unreachable`] when no configuration within the limits reaches
+    /// `target`, [`ClientError::BadModel`] / [`ClientError::Ik`] when the model cannot
+    /// be solved, or see [`request`](Self::request).
+    pub fn ik_nearest(&mut self, target: &WirePose) -> Result<Vec<f32>, ClientError> {
+        let (arm, q) = self.device_arm()?;
         // The pose came through f32: the nearest rotation to its rotation, and a
         // tolerance for what f32 rounding leaves (the device works in f32 anyway).
         let mut g = target.to_pose_unchecked::<f64>();

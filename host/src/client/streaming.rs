@@ -4,7 +4,8 @@
 //! [`Client::stream_joints`] and [`Client::stream_poses`] take any iterator of
 //! timestamped targets (a file, a channel's receiver, a generator) and send each when
 //! its time comes. Each target carries the stream's deadline: by default three times
-//! the gap since the previous target, at least 50 ms (the first target: 100 ms). When
+//! the gap since the previous target, at least 50 ms (the first target: 100 ms, or
+//! [`StreamOptions::first_deadline`] from a caller that knows the first gap). When
 //! the iterator ends, no more targets come and the device ramps to a stop once the
 //! deadline has passed ([`MoveStatus::StreamEnded`](chasles_wire::MoveStatus)).
 //!
@@ -23,15 +24,25 @@ use super::{Channel, Client, ClientError};
 pub const MIN_DEFAULT_DEADLINE: Duration = Duration::from_millis(50);
 /// The first target's default deadline (no gap to go by yet).
 pub const FIRST_DEADLINE: Duration = Duration::from_millis(100);
+/// The longest deadline the client gives a stream by default: the longest the device
+/// takes (a stream of targets seconds apart).
+pub const MAX_DEFAULT_DEADLINE: Duration = Duration::from_millis(chasles_wire::MAX_JOG_MS as u64);
+
+/// The longest a stream's sender waits between targets without a heartbeat.
+const HEARTBEAT_EVERY: Duration = Duration::from_millis(100);
 
 /// How a stream is sent.
 #[derive(Clone, Copy, Debug)]
 pub struct StreamOptions {
     /// Fractions of the device's limits the stream's trajectories use.
     pub scale: MotionScale,
-    /// The stream's deadline; `None`: three target gaps, at least
-    /// [`MIN_DEFAULT_DEADLINE`].
+    /// The stream's deadline; `None`: three target gaps, from
+    /// [`MIN_DEFAULT_DEADLINE`] to [`MAX_DEFAULT_DEADLINE`].
     pub deadline: Option<Duration>,
+    /// Without `deadline`: the first target's, before any gap is known; `None`:
+    /// [`FIRST_DEADLINE`]. A caller that holds the targets sets it from the first gap
+    /// ([`StreamOptions::first_gap`]), so a slow stream does not end at its first target.
+    pub first_deadline: Option<Duration>,
 }
 
 impl Default for StreamOptions {
@@ -39,7 +50,22 @@ impl Default for StreamOptions {
         Self {
             scale: MotionScale::FULL,
             deadline: None,
+            first_deadline: None,
         }
+    }
+}
+
+impl StreamOptions {
+    /// The first target's deadline for targets whose first two come at `t0` and `t1`:
+    /// three times the gap, from [`FIRST_DEADLINE`] to [`MAX_DEFAULT_DEADLINE`].
+    #[must_use]
+    pub fn first_gap(mut self, t0: Duration, t1: Duration) -> Self {
+        self.first_deadline = Some(
+            (t1.saturating_sub(t0) * 3)
+                .max(FIRST_DEADLINE)
+                .min(MAX_DEFAULT_DEADLINE),
+        );
+        self
     }
 }
 
@@ -240,13 +266,21 @@ impl<L: Channel> Client<L> {
             let due = start + t;
             let now = Instant::now();
             if due > now {
-                std::thread::sleep(due - now);
+                // A long gap keeps the link alive: the device's watchdog (500 ms by
+                // default) would fault the arm in a quiet one.
+                while due.saturating_duration_since(Instant::now()) > HEARTBEAT_EVERY {
+                    std::thread::sleep(HEARTBEAT_EVERY);
+                    self.heartbeat()?;
+                }
+                std::thread::sleep(due.saturating_duration_since(Instant::now()));
             } else {
                 report.worst_late = report.worst_late.max(now - due);
             }
             let deadline = opts.deadline.unwrap_or_else(|| match previous {
-                Some(p) => (t.saturating_sub(p) * 3).max(MIN_DEFAULT_DEADLINE),
-                None => FIRST_DEADLINE,
+                Some(p) => (t.saturating_sub(p) * 3)
+                    .max(MIN_DEFAULT_DEADLINE)
+                    .min(MAX_DEFAULT_DEADLINE),
+                None => opts.first_deadline.unwrap_or(FIRST_DEADLINE),
             });
             previous = Some(t);
             seq = seq.wrapping_add(1);

@@ -1,8 +1,8 @@
 //! Inverse kinematics: closed form or numeric, and the solution nearest a move's start.
 
 use chasles_core::{
-    solve_numeric, solve_weighted, AnalyticIk, Chain, IkError, IkGoal, JointKind, Joints,
-    NumericConfig, NumericSolution, Pose, Vec3,
+    solve_numeric, solve_weighted, AnalyticIk, Chain, IkError, IkGoal, Joints, NumericConfig,
+    NumericSolution, Pose, Vec3,
 };
 use serde::Serialize;
 
@@ -479,13 +479,24 @@ pub fn ik_constrained(
     let (Some(goal), weights, axes) = partial_goal(constraint, target)? else {
         return ik(arm, target, seed, solver);
     };
-    let mut report = with_chain!(&arm.chain, c => goal_n(c, &goal, seed, tolerance, false))?;
+    let report = with_chain!(&arm.chain, c => goal_n(c, &goal, seed, tolerance, false))?;
+    Ok(labelled(report, arm, constraint, weights, axes))
+}
+
+/// A partial goal's report with what was solved for and the joints' names.
+fn labelled(
+    mut report: IkReport,
+    arm: &UrdfChain,
+    constraint: &Constraint,
+    weights: Option<[f64; 6]>,
+    axes: Option<([f64; 3], [f64; 3])>,
+) -> IkReport {
     report.constraint = constraint.name();
     report.weights = weights;
     report.tool_axis = axes.map(|a| a.0);
     report.axis = axes.map(|a| a.1);
     report.joint_names.clone_from(&arm.joint_names);
-    Ok(report)
+    report
 }
 
 /// As [`ik_constrained`] with the numeric solver, but from `seed` alone: no restarts,
@@ -509,32 +520,30 @@ pub fn ik_constrained_local(
         (Some(goal), weights, axes) => (goal, weights, axes),
         (None, ..) => (IkGoal::weighted(*target, [1.0; 6]), None, None),
     };
-    let mut report = with_chain!(&arm.chain, c => goal_n(c, &goal, Some(seed), tolerance, true))?;
-    report.constraint = constraint.name();
-    report.weights = weights;
-    report.tool_axis = axes.map(|a| a.0);
-    report.axis = axes.map(|a| a.1);
-    report.joint_names.clone_from(&arm.joint_names);
-    Ok(report)
+    let report = with_chain!(&arm.chain, c => goal_n(c, &goal, Some(seed), tolerance, true))?;
+    Ok(labelled(report, arm, constraint, weights, axes))
 }
 
-/// `q` with each revolute joint moved by whole turns (±2π, ±4π) to the value nearest
-/// `seed` that stays within its limits.
+/// `q` with each revolute joint of pitch 0 moved by whole turns to the value nearest
+/// `seed` that stays within its limits (any number of turns: a joint whose limits span
+/// many, a continuous joint); other joints, and a joint no turn of which is inside its
+/// limits, as they are.
 pub(super) fn nearest_turns(arm: &UrdfChain, q: &[f64], seed: &[f64]) -> Vec<f64> {
     let tau = std::f64::consts::TAU;
     q.iter()
         .zip(seed)
-        .zip(arm.chain.kinds().iter().zip(arm.chain.limits()))
-        .map(|((&x, &s), (k, l))| {
-            if *k != JointKind::Revolute {
+        .zip(arm.chain.limits())
+        .enumerate()
+        .map(|(i, ((&x, &s), l))| {
+            if !arm.chain.turns_modulo_2pi(i) {
                 return x;
             }
-            [-2.0, -1.0, 0.0, 1.0, 2.0]
-                .into_iter()
-                .map(|n| x + n * tau)
-                .filter(|y| l.contains(*y))
-                .min_by(|a, b| (a - s).abs().total_cmp(&(b - s).abs()))
-                .unwrap_or(x)
+            let (lo, hi) = (((l.lower - x) / tau).ceil(), ((l.upper - x) / tau).floor());
+            let k = ((s - x) / tau).round();
+            if !(lo <= hi && k.is_finite()) {
+                return x;
+            }
+            x + k.max(lo).min(hi) * tau
         })
         .collect()
 }

@@ -2,50 +2,53 @@
 //! constraint: position only, or a tool axis along a direction) solved by the numeric
 //! IK — what a stream of positions sends as joint targets.
 //!
-//! The first goal is solved as `chasles ik` does, from where the arm is and then from
-//! restarts: it is a move from here. Every later goal is solved from the previous
-//! goal's solution ([`ik_constrained_local`]); when that start stalls (at the edge of
-//! the reach the elbow straightens, and the solver cannot cross the singularity), from
-//! restarts, the solution's revolute joints turned by whole turns toward the previous
-//! one. A solution farther than `max_step` from the previous one on any joint is
-//! refused, naming the goal, never sent: on a UR5 the other solution of a point at the
-//! edge of the reach can be the base turned half round, which a stream would sweep the
-//! arm through.
+//! Every goal is solved first from the solution before it alone (the first goal from
+//! where the arm is: [`ik_constrained_local`]), so consecutive solutions stay on one
+//! branch of the arm's inverse kinematics. When that start stalls without reaching the
+//! goal (at the edge of the reach the elbow straightens, and the solver cannot cross
+//! the singularity), its closest configuration is kept if it is within the allowance;
+//! otherwise the goal is solved from restarts. Each solution's revolute joints are
+//! turned by whole turns toward the one before. A solution farther than `max_step`
+//! from the one before on any joint — the first from where the arm is — is refused,
+//! naming the goal, never sent: on a UR5 the other solution of a point at the edge of
+//! the reach can be the base turned half round, which a stream would sweep the arm
+//! through.
 
 use chasles_core::{Pose, Vec3};
 
 use super::ik::{
-    ik_constrained, ik_constrained_local, nearest_turns, Constraint, IkRequestError, Solver,
+    ik_constrained, ik_constrained_local, nearest_turns, Constraint, IkReport, IkRequestError,
+    Solver,
 };
 use crate::UrdfChain;
 
 /// The convergence test of each goal (m, rad): above an f32 device model's rounding.
 const PATH_TOLERANCE: [f64; 2] = [1e-7, 1e-6];
 
-/// Why a path could not be solved.
+/// Why a path could not be solved. Goals count from 0, joints from 0 (`q1` is 0).
 #[derive(Debug, Clone, PartialEq)]
 pub enum IkPathError {
-    /// The request itself is unusable (a zero axis, a seed outside the limits).
+    /// The request itself is unusable (a zero axis, a seed of the wrong length or not
+    /// finite).
     Request(IkRequestError),
-    /// Goal `index` (from 0) has no configuration within the joint limits that
-    /// reaches it within the allowance; the closest found misses by these errors.
+    /// Goal `index` has no configuration within the joint limits that reaches it
+    /// within the allowance; the closest found misses by these errors.
     Unreachable {
-        /// The goal (from 0).
+        /// The goal.
         index: usize,
         /// The closest configuration's position error (m).
         position_error: f64,
         /// The closest configuration's orientation error (rad; the axis's angle).
         orientation_error: f64,
     },
-    /// Goal `index`'s only solution found moves joint `joint` (from 0) by `step` from
-    /// the previous goal's, more than the path's `max_step`.
+    /// Goal `index`'s only solution found moves joint `joint` by `step` from the
+    /// previous goal's solution (for goal 0: from the seed), more than `max_step`.
     Jump {
-        /// The goal (from 0).
+        /// The goal.
         index: usize,
-        /// The joint (from 0).
+        /// The joint.
         joint: usize,
-        /// Its change from the previous goal's solution (rad, or m for a prismatic
-        /// joint).
+        /// Its change (rad, or m for a prismatic joint).
         step: f64,
         /// The largest change allowed.
         max_step: f64,
@@ -69,24 +72,47 @@ impl std::fmt::Display for IkPathError {
                 joint,
                 step,
                 max_step,
-            } => write!(
-                f,
-                "goal {index} is reached only with joint {} {step:.3} from goal {}'s solution, more than {max_step}: the path leaves the arm's reach there, or passes to another branch of its inverse kinematics",
-                joint + 1,
-                index - 1
-            ),
+            } => {
+                let from = if *index == 0 {
+                    "the seed".to_owned()
+                } else {
+                    format!("goal {}'s solution", index - 1)
+                };
+                write!(
+                    f,
+                    "goal {index} is reached only with q{} moving {step:.3} from {from}, more than the {max_step} allowed: the path leaves the arm's reach there, or passes to another branch of its inverse kinematics",
+                    joint + 1
+                )
+            }
         }
     }
 }
 
 impl std::error::Error for IkPathError {}
 
-/// Solves `positions` in order under `constraint`, the first from `seed` (one value
-/// per joint, within the limits) and restarts, each later one from the solution before
-/// it (see the module docs): each goal to 1e-7 m and 1e-6 rad (its axis's angle), or —
+/// The joint that moves most from `from` to `to`, and by how much (a value that is not
+/// finite counts as infinitely far).
+fn largest_step(from: &[f64], to: &[f64]) -> (usize, f64) {
+    from.iter()
+        .zip(to)
+        .map(|(a, b)| {
+            let d = (a - b).abs();
+            if d.is_nan() {
+                f64::INFINITY
+            } else {
+                d
+            }
+        })
+        .enumerate()
+        .fold((0, 0.0), |m, (j, d)| if d > m.1 { (j, d) } else { m })
+}
+
+/// Solves `positions` in order under `constraint` from `seed` (one value per joint;
+/// see the module docs): each goal to 1e-7 m and 1e-6 rad (its axis's angle), or —
 /// when that is not met — the closest configuration when its errors are within
-/// `within` (m, rad). No joint may change by more than `max_step` (rad, or m) from one
-/// goal's solution to the next. One joint vector per goal.
+/// `within` (m, rad). No joint may change by more than `max_step` (rad, or m) from the
+/// seed to the first goal's solution nor from one goal's solution to the next. One
+/// joint vector per goal.
 ///
 /// # Errors
 /// [`IkPathError::Unreachable`] or [`IkPathError::Jump`] naming the first goal that
@@ -100,58 +126,52 @@ pub fn ik_path(
     within: [f64; 2],
     max_step: f64,
 ) -> Result<Vec<Vec<f64>>, IkPathError> {
+    // A bound that is not a number allows no step at all.
+    let max_step = if max_step.is_nan() { 0.0 } else { max_step };
     let mut out: Vec<Vec<f64>> = Vec::with_capacity(positions.len());
+    let close = |r: &IkReport| r.position_error <= within[0] && r.orientation_error <= within[1];
     for (index, p) in positions.iter().enumerate() {
         let target = Pose::from_translation(Vec3::from(*p));
         let last = out.last().map_or(seed, Vec::as_slice);
-        let solve = |local: bool| {
-            if local {
-                ik_constrained_local(arm, &target, constraint, last, PATH_TOLERANCE)
-            } else {
-                ik_constrained(
-                    arm,
-                    &target,
-                    constraint,
-                    Some(last),
-                    Solver::Numeric,
-                    PATH_TOLERANCE,
-                )
-            }
-            .map_err(IkPathError::Request)
-        };
-        let mut r = solve(index > 0)?;
-        if index > 0 && !r.converged {
-            r = solve(false)?;
-        }
-        let close = r.position_error <= within[0] && r.orientation_error <= within[1];
-        let Some(q) = r
+        let local = ik_constrained_local(arm, &target, constraint, last, PATH_TOLERANCE)
+            .map_err(IkPathError::Request)?;
+        // The solution from the last one, or its closest when near enough and no jump.
+        let near = local
             .solutions
-            .into_iter()
-            .next()
-            .or(r.closest.filter(|_| close))
-        else {
-            return Err(IkPathError::Unreachable {
-                index,
-                position_error: r.position_error,
-                orientation_error: r.orientation_error,
-            });
-        };
-        let q = nearest_turns(arm, &q, last);
-        if index > 0 {
-            let (joint, step) = q
-                .iter()
-                .zip(last)
-                .map(|(a, b)| (a - b).abs())
-                .enumerate()
-                .fold((0, 0.0), |m, (j, d)| if d > m.1 { (j, d) } else { m });
-            if step > max_step {
-                return Err(IkPathError::Jump {
+            .first()
+            .or(local.closest.as_ref().filter(|_| close(&local)))
+            .map(|q| nearest_turns(arm, q, last))
+            .filter(|q| largest_step(last, q).1 <= max_step);
+        let q = if let Some(q) = near {
+            q
+        } else {
+            let r = ik_constrained(
+                arm,
+                &target,
+                constraint,
+                Some(last),
+                Solver::Numeric,
+                PATH_TOLERANCE,
+            )
+            .map_err(IkPathError::Request)?;
+            let ok = close(&r);
+            let Some(q) = r.solutions.into_iter().next().or(r.closest.filter(|_| ok)) else {
+                return Err(IkPathError::Unreachable {
                     index,
-                    joint,
-                    step,
-                    max_step,
+                    position_error: r.position_error,
+                    orientation_error: r.orientation_error,
                 });
-            }
+            };
+            nearest_turns(arm, &q, last)
+        };
+        let (joint, step) = largest_step(last, &q);
+        if step > max_step || step.is_nan() {
+            return Err(IkPathError::Jump {
+                index,
+                joint,
+                step,
+                max_step,
+            });
         }
         out.push(q);
     }
@@ -160,12 +180,30 @@ pub fn ik_path(
 
 #[cfg(test)]
 mod tests {
+    use std::f64::consts::PI;
+
     use super::*;
     use crate::offline::fk;
 
     fn ur5() -> UrdfChain {
         let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/ur5.urdf"));
         crate::urdf::load_chain(path, "base_link", "tool0").unwrap()
+    }
+
+    /// 60 points of a circle of radius 8 cm through the tool's origin at `seed`, drawn
+    /// toward the base (`side` 1) or away from it (`side` −1).
+    fn circle(seed: &[f64], side: f64) -> Vec<[f64; 3]> {
+        let c = origin(seed);
+        (0..60)
+            .map(|k| {
+                let a = std::f64::consts::TAU * f64::from(k) / 60.0;
+                [
+                    c.x + side * 0.08 * (1.0 - a.cos()),
+                    c.y + 0.08 * a.sin(),
+                    c.z,
+                ]
+            })
+            .collect()
     }
 
     fn origin(q: &[f64]) -> Vec3<f64> {
@@ -175,26 +213,23 @@ mod tests {
 
     /// A circle of the tool's origin, 60 goals: every goal reached within 1e-7 m, the
     /// tool axis along the direction within 1e-6 rad, and consecutive solutions close
-    /// (one branch: no joint moves more than 0.3 rad between goals 8 mm apart; a branch flip moves joints by radians).
+    /// without a step bound asked for (one branch: no joint moves more than 0.3 rad
+    /// between goals 8 mm apart; a branch flip moves joints by radians).
     #[test]
     fn a_circle_is_solved_goal_by_goal_on_one_branch() {
         let arm = ur5();
         let seed = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
-        let c = origin(&seed);
-        let positions: Vec<[f64; 3]> = (0..60)
-            .map(|k| {
-                let a = std::f64::consts::TAU * f64::from(k) / 60.0;
-                [c.x + 0.08 * (1.0 - a.cos()), c.y + 0.08 * a.sin(), c.z]
-            })
-            .collect();
+        let positions = circle(&seed, 1.0);
         for constraint in [
             Constraint::PositionOnly,
             Constraint::Axis {
                 tool_axis: [0.0, 0.0, 1.0],
+                // Down: the first goal turns the tool from where it points at `seed`.
                 direction: [0.0, 0.0, -1.0],
             },
         ] {
-            let q = ik_path(&arm, &positions, &constraint, &seed, [0.0, 0.0], 0.3).unwrap();
+            // No step bound here: the branch is kept by the warm start itself.
+            let q = ik_path(&arm, &positions, &constraint, &seed, [0.0, 0.0], 10.0).unwrap();
             assert_eq!(q.len(), positions.len());
             let mut prev = seed.to_vec();
             let mut worst = 0f64;
@@ -229,18 +264,26 @@ mod tests {
     #[test]
     fn a_path_that_leaves_the_reach_is_refused_where_it_would_jump() {
         let arm = ur5();
-        let seed = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
-        let c = origin(&seed);
-        let positions: Vec<[f64; 3]> = (0..60)
-            .map(|k| {
-                let a = std::f64::consts::TAU * f64::from(k) / 60.0;
-                [c.x - 0.08 * (1.0 - a.cos()), c.y + 0.08 * a.sin(), c.z]
-            })
-            .collect();
         let axis = Constraint::Axis {
             tool_axis: [0.0, 0.0, 1.0],
             direction: [0.0, 0.0, -1.0],
         };
+        // The arm first turned to point its tool down where it is.
+        let ready = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
+        let down = ik_path(
+            &arm,
+            &[origin(&ready).into()],
+            &axis,
+            &ready,
+            [0.0, 0.0],
+            10.0,
+        );
+        let seed = down.unwrap().remove(0);
+        let positions = circle(&seed, -1.0);
+        // Too far a first row is refused too: from where the arm is, 0.3 rad at most.
+        let e = ik_path(&arm, &positions, &axis, &ready, [1e-3, 1e-2], 0.3).unwrap_err();
+        assert!(matches!(e, IkPathError::Jump { index: 0, .. }), "{e:?}");
+        assert!(e.to_string().contains("from the seed"), "{e}");
         let e = ik_path(&arm, &positions, &axis, &seed, [1e-3, 1e-2], 0.3).unwrap_err();
         let IkPathError::Jump { index, step, .. } = e else {
             panic!("{e:?}")
@@ -248,12 +291,50 @@ mod tests {
         assert!((10..50).contains(&index) && step > 1.0, "{e:?}");
         assert!(
             e.to_string()
-                .contains(&format!("goal {index} is reached only with joint")),
+                .contains(&format!("goal {index} is reached only with q")),
             "{e}"
         );
         // Every goal before it is solved, each a small step from the one before.
         let solved = ik_path(&arm, &positions[..index], &axis, &seed, [0.0, 0.0], 0.3).unwrap();
         assert_eq!(solved.len(), index);
+    }
+
+    /// A wrist whose limits span four turns each way, three turns round: holding the
+    /// tool where it is keeps the wrist there (the solver's answer turned by three
+    /// whole turns back toward it), not a 2π spin, and a solution no turn brings within
+    /// the step is refused.
+    #[test]
+    fn a_joint_many_turns_round_stays_there() {
+        let xml =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/ur5.urdf")).unwrap();
+        let at = xml.find(r#"name="wrist_3_joint""#).unwrap();
+        let limit = r#"<limit lower="-6.283185307179586" upper="6.283185307179586""#;
+        let k = at + xml[at..].find(limit).unwrap();
+        let wide = format!("<limit lower=\"{}\" upper=\"{}\"", -8.0 * PI, 8.0 * PI);
+        let xml = format!("{}{wide}{}", &xml[..k], &xml[k + limit.len()..]);
+        let arm = crate::urdf::chain_from_str(&xml, "base_link", "tool0").unwrap();
+        let seed = [0.0, -1.2, 1.4, -0.3, 1.1, 20.0];
+        let here: [f64; 3] = origin(&seed).into();
+        for constraint in [
+            Constraint::PositionOnly,
+            Constraint::Axis {
+                tool_axis: [1.0, 0.0, 0.0],
+                direction: {
+                    let m = fk(&arm, &seed).unwrap().pose;
+                    [m[0][0], m[1][0], m[2][0]]
+                },
+            },
+        ] {
+            let q = ik_path(&arm, &[here; 10], &constraint, &seed, [0.0, 0.0], 0.1).unwrap();
+            for qk in &q {
+                assert!(
+                    (qk[5] - 20.0).abs() < 1e-3,
+                    "{}: q6 {}",
+                    constraint.name(),
+                    qk[5]
+                );
+            }
+        }
     }
 
     #[test]
@@ -262,7 +343,7 @@ mod tests {
         let seed = [0.0, -1.2, 1.4, -0.3, 1.1, 0.4];
         let e = ik_path(
             &arm,
-            &[[0.3, 0.1, 0.4], [3.0, 0.0, 0.0]],
+            &[origin(&seed).into(), [3.0, 0.0, 0.0]],
             &Constraint::PositionOnly,
             &seed,
             [1e-3, 1e-2],
