@@ -8,8 +8,8 @@ use std::convert::Infallible;
 use std::rc::Rc;
 
 use chasles_firmware::drivers::stepper::{
-    AxisCal, Encoder, NoCounter, QuadratureCounter, StepConfig, StepConfigError, StepGenerator,
-    StepTiming, StepperJoints,
+    steps_per_tick_q32, AxisCal, Encoder, NoCounter, QuadratureCounter, StepConfig,
+    StepConfigError, StepGenerator, StepTiming, StepperJoints,
 };
 use chasles_firmware::hardware::{JointFault, JointIo};
 use critical_section::Mutex;
@@ -351,4 +351,56 @@ fn home_switches_are_read_from_input_pins_debounced() {
     assert_eq!(s.read_raw().unwrap(), [0]);
     let (_, [p]) = s.into_parts();
     p.expect("the pin").done();
+}
+
+/// The f64 formula the integer rate conversion replaced.
+#[allow(clippy::cast_possible_truncation)]
+fn f64_rate(steps_per_s: f32, isr_hz: u32) -> i64 {
+    (f64::from(steps_per_s) / f64::from(isr_hz.max(1)) * 4_294_967_296.0) as i64
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(4096))]
+    /// Below 2^21 steps per second the integer Q32.32 rate is the f64 formula's, bit
+    /// for bit, at any step-interrupt rate (tiny, subnormal and exact-quotient rates
+    /// included).
+    #[test]
+    fn integer_rate_is_the_f64_formula(
+        r in prop_oneof![
+            -2_097_151.9f32..2_097_151.9,
+            -1.0e-3f32..1.0e-3,
+            (1u32..2_000_000).prop_map(|k| k as f32),
+            any::<u32>().prop_map(|b| f32::from_bits(b & 0x807F_FFFF)),
+        ],
+        hz in prop_oneof![1u32..200_000, any::<u32>()],
+    ) {
+        prop_assert_eq!(steps_per_tick_q32(r, hz), f64_rate(r, hz), "r {} hz {}", r, hz);
+    }
+}
+
+#[test]
+fn integer_rate_edges() {
+    for (r, hz) in [
+        (0.0, 40_000),
+        (-0.0, 40_000),
+        (40_000.0, 40_000),
+        (-20_000.0, 40_000),
+        (1.0, 3),
+        (-1.0, 3),
+        (f32::MIN_POSITIVE, 1),
+        (2_097_151.0, 1),
+        (1.0, 0),
+        (1.0, u32::MAX),
+    ] {
+        assert_eq!(steps_per_tick_q32(r, hz), f64_rate(r, hz), "r {r} hz {hz}");
+    }
+    // Past the f64 formula's exact range: the exact quotient, and saturation.
+    assert_eq!(steps_per_tick_q32(4.0e9, 1_000_000_000), 4 << 32);
+    assert_eq!(steps_per_tick_q32(1.0e10, 1_000_000_000), 10 << 32);
+    assert_eq!(steps_per_tick_q32(-1.0e10, 1_000_000_000), -(10 << 32));
+    assert_eq!(steps_per_tick_q32(f32::MAX, 1), i64::MAX);
+    assert_eq!(steps_per_tick_q32(f32::INFINITY, 1), i64::MAX);
+    assert_eq!(steps_per_tick_q32(f32::NEG_INFINITY, 1), i64::MIN);
+    assert_eq!(steps_per_tick_q32(f32::NAN, 1), 0);
+    assert_eq!(steps_per_tick_q32(1.0e15, 3), f64_rate(1.0e15, 3));
 }

@@ -132,6 +132,72 @@ impl StepTiming {
     }
 }
 
+/// `steps_per_s / isr_hz` in Q32.32 steps per tick, truncated toward zero (an
+/// `isr_hz` of 0 counts as 1; beyond `i64` saturates). This is the exact quotient, in
+/// integer arithmetic: the Cortex-M4F has no double-precision unit, and the soft-float
+/// division it replaced, `(f64::from(steps_per_s) / f64::from(isr_hz) * 2^32) as i64`,
+/// took the soft-float routines into every command of every axis (3,116 B of the
+/// Nucleo-F446RE image, against compiler-builtins' 64-bit division). Below 2^21
+/// steps per second the two agree on every input (the f64 quotient's rounding error,
+/// under 2^-21 of a Q32.32 unit, never reaches the next integer, which is at least
+/// `1 / isr_hz` away); the driver tests compare them.
+#[must_use]
+pub fn steps_per_tick_q32(steps_per_s: f32, isr_hz: u32) -> i64 {
+    if steps_per_s.is_nan() {
+        return 0;
+    }
+    let hz = u64::from(isr_hz.max(1));
+    let bits = steps_per_s.abs().to_bits();
+    let biased = bits >> 23;
+    let frac = u64::from(bits & 0x007F_FFFF);
+    // |steps_per_s| = m * 2^e, m < 2^24; the Q32.32 value is m * 2^(e + 32) / hz.
+    let (m, e) = if biased == 0 {
+        (frac, -149)
+    } else {
+        (frac | 0x0080_0000, i32::try_from(biased).unwrap_or(0) - 150)
+    };
+    let s = e + 32;
+    let q: u64 = if biased == 0xFF {
+        u64::MAX // infinity
+    } else if s <= 0 {
+        // m < 2^24 <= hz * 2^k once k >= 24: the quotient is 0.
+        let k = s.unsigned_abs();
+        if k >= 24 {
+            0
+        } else {
+            m / (hz << k)
+        }
+    } else if s <= 40 {
+        (m << s) / hz
+    } else {
+        // Long division by doubling, for the rest of the shift (|steps_per_s| >= 2^31).
+        let mut q = (m << 40) / hz;
+        let mut r = (m << 40) % hz;
+        for _ in 40..s {
+            if q >= 1 << 63 {
+                break;
+            }
+            r <<= 1;
+            q <<= 1;
+            if r >= hz {
+                r -= hz;
+                q += 1;
+            }
+        }
+        q
+    };
+    let q = i64::try_from(q).unwrap_or(i64::MAX);
+    if steps_per_s < 0.0 {
+        if q == i64::MAX {
+            i64::MIN
+        } else {
+            -q
+        }
+    } else {
+        q
+    }
+}
+
 /// One axis's phase accumulator and pulse state.
 #[derive(Clone, Copy, Debug, Default)]
 struct Axis {
@@ -246,9 +312,7 @@ impl<S: OutputPin, D: OutputPin, E: OutputPin, const N: usize> StepGenerator<S, 
         } else {
             steps_per_s.max(-max).min(max)
         };
-        // Q32.32 steps per tick, computed in f64 for its 53-bit mantissa.
-        #[allow(clippy::cast_possible_truncation)]
-        let q = (f64::from(r) / f64::from(self.timing.isr_hz.max(1)) * 4_294_967_296.0) as i64;
+        let q = steps_per_tick_q32(r, self.timing.isr_hz);
         if let Some(a) = self.axes.get_mut(i) {
             a.rate = if self.enabled { q } else { 0 };
         }
