@@ -281,6 +281,26 @@ fn chasles_run_and_plan_program_from_a_toml_file() {
         (run_s - total).abs() < 0.1 * total + 0.2,
         "ran {run_s} s, planned {total} s"
     );
+    // The text says why the via point before the line, blend 0.02 asked for, stops.
+    let text = Chasles::new([
+        "plan",
+        "program",
+        lines.to_str().unwrap(),
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--base",
+        "base_link",
+        "--tip",
+        "tool0",
+        "--from=0,-1.2,1.4,-0.3,1.1,0.4",
+    ])
+    .run()
+    .ok();
+    assert!(
+        text.contains("segment 1 reached, stopped there (a line starts at rest")
+            && text.contains("segment 2 blended into the next"),
+        "{text}"
+    );
     // A bad file is a usage error naming the waypoint; nothing runs.
     std::fs::write(&file, "[[waypoint]]\njoints = [0, 0]\n").unwrap();
     Chasles::on(port, &["run", file.to_str().unwrap()])

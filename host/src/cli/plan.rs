@@ -209,11 +209,19 @@ fn program(a: &ProgramArgs) -> Result<()> {
     }
     let mut out = String::new();
     for (k, s) in p.segments.iter().enumerate() {
+        // A blend asked for before a line is not taken: a line starts at rest.
+        let before_line = waypoints.get(k).is_some_and(|w| w.blend > 0.0)
+            && matches!(
+                waypoints.get(k + 1).map(|w| &w.goal),
+                Some(offline::WaypointGoal::Line(_))
+            );
         out.push_str(&format!(
             "segment {} {} at {:.3} s\n",
             k + 1,
             if s.blended {
                 "blended into the next"
+            } else if before_line {
+                "reached, stopped there (a line starts at rest: its blend is not taken)"
             } else {
                 "reached"
             },

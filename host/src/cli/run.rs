@@ -453,11 +453,20 @@ pub fn run(args: &RunArgs) -> Result<()> {
             return;
         };
         if !json {
+            // A blend asked for before a line is not taken: a line starts at rest.
+            let k = usize::from(s.segment);
+            let before_line = segs.get(k).is_some_and(|w| w.blend > 0.0)
+                && matches!(
+                    segs.get(k + 1).map(|w| &w.target),
+                    Some(SegmentTarget::Line { .. })
+                );
             let _ = emit(&format!(
                 "segment {} {} at {:.3} s\n",
                 s.segment + 1,
                 if s.blended {
                     "blended into the next"
+                } else if before_line {
+                    "reached, stopped there (a line starts at rest: its blend is not taken)"
                 } else {
                     "reached"
                 },
