@@ -51,6 +51,29 @@ impl<T: Real> Ramp<T> {
         }
     }
 
+    /// `Ramp::new(vp, 0, 0, amax, j)`, the stop from `(vp, 0)` to rest, bit for bit
+    /// (the terms of the start acceleration, zero, dropped: each was an exact `±0`).
+    /// Out of line in an MCU image (one copy for its four callers).
+    #[cfg_attr(target_os = "none", inline(never))]
+    pub(crate) fn stop(vp: T, amax: T, j: T) -> Self {
+        let z = T::zero();
+        let two = lit::<T>(2.0);
+        let s = if z >= vp { T::one() } else { -T::one() };
+        let dv = s * (z - vp);
+        // `+ z` as the general form's `+ a²/2` (a `−0` product becomes `+0`).
+        let peak = (j * dv + z).max(z).sqrt_fast();
+        let (dur, jerk) = if peak <= amax {
+            ([peak / j, z, peak / j], [j, z, -j])
+        } else {
+            let hold = (dv - (two * amax * amax) / (two * j)) / amax;
+            ([amax / j, hold, amax / j], [j, z, -j])
+        };
+        Self {
+            dur: dur.map(|d| d.max(z)),
+            jerk: jerk.map(|x| x * s),
+        }
+    }
+
     /// The duration.
     pub(crate) fn time(&self) -> T {
         self.dur.iter().fold(T::zero(), |t, d| t + *d)
@@ -245,7 +268,7 @@ impl<T: Real> Profile<T> {
         let z = T::zero();
         let (am, j) = (limits.acceleration, limits.jerk);
         let r1 = Ramp::new(start.velocity, start.acceleration, vp, am, j);
-        let r3 = Ramp::new(vp, z, z, am, j);
+        let r3 = Ramp::stop(vp, am, j);
         let [d0, d1, d2] = r1.dur;
         let [d4, d5, d6] = r3.dur;
         let [j0, j1, j2] = r1.jerk;
@@ -437,5 +460,66 @@ impl<T: Real> Profile<T> {
         let s = self.s_start.get(k).copied().unwrap_or(self.start);
         let j = self.jerk.get(k).copied().unwrap_or(T::zero());
         (s.advance(j, time.since_time(&ts)), j)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::indexing_slicing)]
+
+    use super::Ramp;
+
+    /// `Ramp::stop` is `Ramp::new` from zero acceleration to rest, bit for bit (the
+    /// build and the verification use one each): over triangles, trapezoids, signed
+    /// zeros and the switch between them, in `f64` and `f32`.
+    #[test]
+    fn the_stop_ramp_is_the_general_one_bit_for_bit() {
+        let mut seed = 0x5EED_u64;
+        let mut unit = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            #[allow(clippy::cast_precision_loss)]
+            let x = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            x
+        };
+        let same64 = |a: &Ramp<f64>, b: &Ramp<f64>| {
+            a.dur.iter().chain(&a.jerk).map(|x| x.to_bits()).eq(b
+                .dur
+                .iter()
+                .chain(&b.jerk)
+                .map(|x| x.to_bits()))
+        };
+        let same32 = |a: &Ramp<f32>, b: &Ramp<f32>| {
+            a.dur.iter().chain(&a.jerk).map(|x| x.to_bits()).eq(b
+                .dur
+                .iter()
+                .chain(&b.jerk)
+                .map(|x| x.to_bits()))
+        };
+        for i in 0..50_000 {
+            let am = 0.5 + 20.0 * unit();
+            let j = 2.0 + 300.0 * unit();
+            // Around the triangle/trapezoid switch |v| = a²/j, and zeros.
+            let vp = match i % 5 {
+                0 => 0.0,
+                1 => -0.0,
+                2 => (unit() - 0.5) * 8.0,
+                _ => {
+                    (if unit() < 0.5 { -1.0 } else { 1.0 }) * am * am / j
+                        * (1.0 + (unit() - 0.5) * 1e-6)
+                }
+            };
+            let (a, b) = (Ramp::stop(vp, am, j), Ramp::new(vp, 0.0, 0.0, am, j));
+            assert!(same64(&a, &b), "f64 v {vp} a {am} j {j}: {a:?} vs {b:?}");
+            #[allow(clippy::cast_possible_truncation)]
+            let (v32, a32, j32) = (vp as f32, am as f32, j as f32);
+            let (a, b) = (
+                Ramp::stop(v32, a32, j32),
+                Ramp::new(v32, 0.0, 0.0, a32, j32),
+            );
+            assert!(
+                same32(&a, &b),
+                "f32 v {v32} a {a32} j {j32}: {a:?} vs {b:?}"
+            );
+        }
     }
 }

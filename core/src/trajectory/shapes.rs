@@ -137,11 +137,13 @@ pub(crate) struct Axis<T> {
     /// verified once `verified` (before, its root as solved).
     best: (T, T),
     verified: bool,
-    /// The breakpoints of the peak-velocity range, ascending (`np` of them), and the
-    /// cusp: the pieces, kept for the fixed-duration solves.
-    pts: [T; BREAKS + 2],
-    np: usize,
-    cusp: T,
+    /// The pieces of the peak-velocity range, ascending, cut and classified once and
+    /// kept for the fixed-duration solves ([`Axis::piece`]): `n_pieces` of them,
+    /// piece `k` from `bounds[k]` to `bounds[k + 1]` (contiguous) of shape
+    /// `kinds[k]` (a few bytes each; the rest unused).
+    bounds: [T; BREAKS + 1],
+    kinds: [u8; BREAKS],
+    n_pieces: usize,
 }
 
 impl<T: Real> Axis<T> {
@@ -193,9 +195,9 @@ impl<T: Real> Axis<T> {
             checked: None,
             best: (z, z),
             verified: false,
-            pts: [z; BREAKS + 2],
-            np: 0,
-            cusp: z,
+            bounds: [z; BREAKS + 1],
+            kinds: [0; BREAKS],
+            n_pieces: 0,
         }
     }
 
@@ -216,25 +218,19 @@ impl<T: Real> Axis<T> {
             return Err(TrajectoryError::Overflow);
         }
         let z = T::zero();
-        *ax = Self {
-            start: *start,
-            target,
-            limits: *limits,
-            d,
-            cands: [(z, z); MAX_CANDS],
-            n_cands: 0,
-            cruise_hi: None,
-            cruise_lo: None,
-            f0: z,
-            t0: z,
-            brakes_onto: false,
-            checked: None,
-            best: (z, z),
-            verified: false,
-            pts: [z; BREAKS + 2],
-            np: 0,
-            cusp: z,
-        };
+        // Field by field: the arrays are read only up to their counts, so they are
+        // not cleared (a re-plan writes six axes).
+        ax.start = *start;
+        ax.target = target;
+        ax.limits = *limits;
+        ax.d = d;
+        ax.n_cands = 0;
+        ax.cruise_hi = None;
+        ax.cruise_lo = None;
+        ax.brakes_onto = false;
+        ax.checked = None;
+        ax.best = (z, z);
+        ax.verified = false;
         let vmax = limits.velocity;
         // Braking to rest (`v_p = 0`), on the exact ramp: where it ends against the
         // target. It is the shortest stop, so every `v_p` on the far side of zero
@@ -258,20 +254,24 @@ impl<T: Real> Axis<T> {
             -T::one()
         };
         ax.breaks();
-        let mut pieces = [ax.blank_piece(); BREAKS];
-        let n = ax.pieces(&mut pieces);
+        let n = ax.n_pieces;
         let mut roots = [z; MAX_DEG];
         // Outward from zero on the target's side. Past the stretch where both
         // velocity changes push the same way (between 0 and the cusp, where `D` has a
         // hump), `D` grows monotonically with `|v_p|`: once a root is found there,
         // the pieces farther out hold none (nor a cruise at `±v_max`).
         for i in 0..n {
-            let Some(p) = pieces.get(if side < z { n - 1 - i } else { i }) else {
+            let k = if side < z { n - 1 - i } else { i };
+            let (Some(&lo), Some(&hi)) = (ax.bounds.get(k), ax.bounds.get(k + 1)) else {
                 break;
             };
-            if (side > z && p.hi <= z) || (side < z && p.lo >= z) {
+            if (side > z && hi <= z) || (side < z && lo >= z) {
                 continue;
             }
+            let Some(p) = ax.piece(k) else {
+                break;
+            };
+            let p = &p;
             let fm = ax.forms(p);
             let k = ax.piece_roots(p, &fm, None, false, &mut roots);
             let hump = p.s1 == p.s3;
@@ -391,38 +391,8 @@ impl<T: Real> Axis<T> {
         Ok(())
     }
 
-    fn blank_piece(&self) -> Piece<T> {
-        let z = T::zero();
-        Piece {
-            lo: z,
-            hi: z,
-            s1: T::one(),
-            s3: T::one(),
-            first: First::Triangle,
-            tri: true,
-        }
-    }
-
-    /// The pieces of `[−v_max, v_max]`, ascending, from the kept breakpoints;
-    /// returns how many.
-    fn pieces(&self, out: &mut [Piece<T>; BREAKS]) -> usize {
-        let mut n = 0;
-        for i in 1..self.np {
-            let (Some(&lo), Some(&hi)) = (self.pts.get(i - 1), self.pts.get(i)) else {
-                break;
-            };
-            if hi <= lo {
-                continue;
-            }
-            if let Some(slot) = out.get_mut(n) {
-                *slot = self.classify(lo, hi, self.cusp);
-                n += 1;
-            }
-        }
-        n
-    }
-
-    /// Computes the breakpoints of `[−v_max, v_max]`, ascending (kept in `pts`).
+    /// Cuts `[−v_max, v_max]` at its breakpoints into pieces, ascending, each
+    /// classified (kept in `bounds` and `kinds`).
     fn breaks(&mut self) {
         let z = T::zero();
         let two = lit::<T>(2.0);
@@ -435,45 +405,33 @@ impl<T: Real> Axis<T> {
         let cusp = v0 + a0 * a0.abs() / (two * j);
         let tri_end = am * am / j;
         let reach = (am * am - a0 * a0 / two) / j;
-        let mut b = [z; BREAKS];
-        let mut nb = 0;
-        let mut add = |x: T| {
-            if x.is_finite() && x > -vmax && x < vmax {
-                if let Some(s) = b.get_mut(nb) {
-                    *s = x;
-                    nb += 1;
-                }
-            }
-        };
-        add(-vmax);
-        add(vmax);
-        add(cusp);
-        add(z);
-        add(tri_end);
-        add(-tri_end);
-        if a0 <= am {
-            add(v0 + reach);
-        }
-        if -a0 <= am {
-            add(v0 - reach);
-        }
-        // The ends themselves (outside the open range `add` keeps).
-        let mut pts = [z; BREAKS + 2];
-        if let Some(s) = pts.first_mut() {
-            *s = -vmax;
-        }
-        let mut np = 1;
-        for x in b.iter().take(nb) {
+        // The points, sorted in `bounds` itself (no scratch array to clear): the ends
+        // and each shape change strictly inside (at most eight; `v_max` stands for a
+        // change that does not occur: it is not inside).
+        let mut np = 0;
+        let mut push = |pts: &mut [T; BREAKS + 1], x: T| {
             if let Some(s) = pts.get_mut(np) {
-                *s = *x;
+                *s = x;
                 np += 1;
             }
+        };
+        push(&mut self.bounds, -vmax);
+        let inside = [
+            cusp,
+            z,
+            tri_end,
+            -tri_end,
+            if a0 <= am { v0 + reach } else { vmax },
+            if -a0 <= am { v0 - reach } else { vmax },
+        ];
+        for x in inside {
+            if x.is_finite() && x > -vmax && x < vmax {
+                push(&mut self.bounds, x);
+            }
         }
-        if let Some(s) = pts.get_mut(np) {
-            *s = vmax;
-            np += 1;
-        }
-        // Insertion sort (at most ten values).
+        push(&mut self.bounds, vmax);
+        let pts = &mut self.bounds;
+        // Insertion sort (at most eight values).
         for i in 1..np {
             let mut k = i;
             while k > 0 {
@@ -487,9 +445,43 @@ impl<T: Real> Axis<T> {
                 k -= 1;
             }
         }
-        self.pts = pts;
-        self.np = np;
-        self.cusp = cusp;
+        // The pieces: the nonempty intervals, so each starts where the last ended
+        // (compacted in place: piece `n` ends at `bounds[n + 1]`, never ahead of the
+        // point `i` read).
+        let mut n = 0;
+        let Some(&mut mut lo) = self.bounds.first_mut() else {
+            self.n_pieces = 0;
+            return;
+        };
+        for i in 1..np {
+            let Some(&hi) = self.bounds.get(i) else {
+                break;
+            };
+            if hi <= lo {
+                continue;
+            }
+            let kind = self.classify(lo, hi, cusp).kind();
+            if let (Some(k), Some(b1)) = (self.kinds.get_mut(n), self.bounds.get_mut(n + 1)) {
+                *k = kind;
+                *b1 = hi;
+                n += 1;
+            }
+            lo = hi;
+        }
+        self.n_pieces = n;
+    }
+
+    /// Piece `k` of the peak-velocity range (`None` past the last).
+    fn piece(&self, k: usize) -> Option<Piece<T>> {
+        if k >= self.n_pieces {
+            return None;
+        }
+        let (&lo, &hi, &kind) = (
+            self.bounds.get(k)?,
+            self.bounds.get(k + 1)?,
+            self.kinds.get(k)?,
+        );
+        Some(Piece::of_kind(lo, hi, kind))
     }
 
     /// The shape throughout `[lo, hi]`, from its middle.
@@ -743,8 +735,7 @@ impl<T: Real> Axis<T> {
     fn t13(&self, vp: T) -> T {
         let (v0, a0) = (self.start.velocity, self.start.acceleration);
         let (am, j) = (self.limits.acceleration, self.limits.jerk);
-        let z = T::zero();
-        Ramp::new(v0, a0, vp, am, j).time() + Ramp::new(vp, z, z, am, j).time()
+        Ramp::new(v0, a0, vp, am, j).time() + Ramp::stop(vp, am, j).time()
     }
 
     fn with_cruise(&self, vp: T, duration: T) -> (T, T) {
@@ -788,8 +779,7 @@ impl<T: Real> Axis<T> {
         if self.brakes_onto {
             return Ok((duration >= self.t0).then_some((z, duration - self.t0)));
         }
-        let mut pieces = [self.blank_piece(); BREAKS];
-        let n = self.pieces(&mut pieces);
+        let n = self.n_pieces;
         let mut roots = [z; MAX_DEG];
         // (c) The interval next to v_p = 0 on the side braking to rest falls short
         // of (`s₀`), up to the nearest root `r₀` of `D = d` there (or the cruise at
@@ -797,7 +787,7 @@ impl<T: Real> Axis<T> {
         // `T ≥ T(r₀)` is met on it, and the cruise is positive. The piece where `T`
         // is crossed is found from the exact durations at the breakpoints, and the
         // equation solved on it (one bracketed Newton solve).
-        if let Some(vp) = self.near_zero(&pieces, n, duration, &mut roots) {
+        if let Some(vp) = self.near_zero(n, duration, &mut roots) {
             if let Some((vp, _, t13)) = self.polish_verify(vp, duration, Some(duration)) {
                 return Ok(Some((vp, (duration - t13).max(z))));
             }
@@ -807,11 +797,16 @@ impl<T: Real> Axis<T> {
         let mut found: Option<T> = None;
         // The pieces nearest v_p = 0 first (0 is a breakpoint: `right` is the first
         // piece above it): done once a root is nearer than the next piece.
-        let right = pieces.iter().take(n).position(|p| p.lo >= z).unwrap_or(n);
+        let right = (0..n)
+            .position(|k| self.bounds.get(k).is_some_and(|lo| *lo >= z))
+            .unwrap_or(n);
         let (mut l, mut r) = (right, right);
         while l > 0 || r < n {
-            let left_d = l.checked_sub(1).and_then(|i| pieces.get(i)).map(|p| -p.hi);
-            let right_d = pieces.get(r).filter(|_| r < n).map(|p| p.lo);
+            let left_d = l
+                .checked_sub(1)
+                .and_then(|i| self.bounds.get(i + 1))
+                .map(|hi| -*hi);
+            let right_d = self.bounds.get(r).filter(|_| r < n).copied();
             let (idx, dist) = match (left_d, right_d) {
                 (Some(a), Some(b)) if a <= b => (l - 1, a),
                 (Some(a), None) => (l - 1, a),
@@ -826,7 +821,8 @@ impl<T: Real> Axis<T> {
             if found.is_some_and(|f| f.abs() <= dist) {
                 break;
             }
-            let Some(p) = pieces.get(idx) else { break };
+            let Some(p) = self.piece(idx) else { break };
+            let p = &p;
             let fm = self.forms(p);
             // A sign change first (one Newton solve), all the roots if it gives none.
             for single in [true, false] {
@@ -859,13 +855,7 @@ impl<T: Real> Axis<T> {
 
     /// Step (c) of [`Axis::solve_for`]: the `v_p` on the interval next to zero (to be
     /// polished), if `duration` is met there.
-    fn near_zero(
-        &self,
-        pieces: &[Piece<T>; BREAKS],
-        n: usize,
-        duration: T,
-        roots: &mut [T; MAX_DEG],
-    ) -> Option<T> {
+    fn near_zero(&self, n: usize, duration: T, roots: &mut [T; MAX_DEG]) -> Option<T> {
         let z = T::zero();
         let vmax = self.limits.velocity;
         let s0 = if self.f0 < z { T::one() } else { -T::one() };
@@ -889,7 +879,7 @@ impl<T: Real> Axis<T> {
         let mut far = r0;
         for k in 0..n {
             let idx = if s0 > z { n - 1 - k } else { k };
-            let p = pieces.get(idx)?;
+            let p = self.piece(idx)?;
             // In `s₀`'s direction: `near` the end at zero's side, `outer` the other.
             let (near, outer) = if s0 > z { (p.lo, p.hi) } else { (p.hi, p.lo) };
             if near * s0 < z || near * s0 >= far * s0 || outer * s0 <= z {
@@ -904,7 +894,7 @@ impl<T: Real> Axis<T> {
                 far = near;
                 continue;
             }
-            let mut q = *p;
+            let mut q = p;
             if s0 > z {
                 q.hi = q.hi.min(far);
             } else {
@@ -927,7 +917,7 @@ impl<T: Real> Axis<T> {
         let (am, j) = (self.limits.acceleration, self.limits.jerk);
         let z = T::zero();
         let (d1, t1) = Ramp::new(v0, a0, vp, am, j).displacement_time(v0, a0);
-        let (d3, t3) = Ramp::new(vp, z, z, am, j).displacement_time(vp, z);
+        let (d3, t3) = Ramp::stop(vp, am, j).displacement_time(vp, z);
         t1 + t3 + (self.d - d1 - d3) / vp
     }
 
@@ -955,7 +945,7 @@ impl<T: Real> Axis<T> {
             return None;
         }
         let r1 = Ramp::new(v0, a0, vp, am, j);
-        let r3 = Ramp::new(vp, z, z, am, j);
+        let r3 = Ramp::stop(vp, am, j);
         Some(Exact {
             vp,
             e1: r1.end_state(AxisState::new(z, v0, a0)),
@@ -1079,6 +1069,39 @@ impl<T: Real> Axis<T> {
         let (vp, t) = self.best;
         let (vp, cruise) = self.with_cruise(vp, t);
         self.profile(vp, cruise, t)
+    }
+}
+
+impl<T: Real> Piece<T> {
+    /// Its shape in one byte: bit 0 `s₁ < 0`, bit 1 `s₃ < 0`, bit 2 a triangular
+    /// stop, bits 3–4 the first change's shape.
+    fn kind(&self) -> u8 {
+        let first = match self.first {
+            First::Above => 0,
+            First::Triangle => 1,
+            First::Trapezoid => 2,
+        };
+        u8::from(self.s1 < T::zero())
+            | (u8::from(self.s3 < T::zero()) << 1)
+            | (u8::from(self.tri) << 2)
+            | (first << 3)
+    }
+
+    /// The piece `[lo, hi]` of shape `kind` ([`Piece::kind`]).
+    fn of_kind(lo: T, hi: T, kind: u8) -> Self {
+        let sign = |neg: bool| if neg { -T::one() } else { T::one() };
+        Self {
+            lo,
+            hi,
+            s1: sign(kind & 1 != 0),
+            s3: sign(kind & 2 != 0),
+            first: match kind >> 3 {
+                0 => First::Above,
+                1 => First::Triangle,
+                _ => First::Trapezoid,
+            },
+            tri: kind & 4 != 0,
+        }
     }
 }
 
