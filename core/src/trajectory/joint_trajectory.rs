@@ -107,22 +107,34 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        // Built straight into `out` (dropped on an error).
-        let mut out = Self {
-            profiles: [Profile::at_rest(T::zero()); N],
-            duration: T::zero(),
-        };
+        // Built straight into the result, the one value returned (so it is built in
+        // the caller's slot, not copied there).
+        let mut res = Ok(Self::at_rest(&[T::zero(); N]));
+        if let Ok(out) = &mut res {
+            if let Err(e) = out.plan_into(start, target, limits) {
+                res = Err(e);
+            }
+        }
+        res
+    }
+
+    /// [`JointTrajectory::plan`] into `self` (partly written on an error).
+    fn plan_into(
+        &mut self,
+        start: &[AxisState<T>; N],
+        target: &[T; N],
+        limits: &[AxisLimits<T>; N],
+    ) -> Result<(), TrajectoryError> {
         if let Ok((plan, duration)) = closed_rounds(start, target, limits) {
-            if out
+            if self
                 .build(start, target, limits, &plan, duration, true)
                 .is_ok()
             {
-                return Ok(out);
+                return Ok(());
             }
         }
         let (plan, duration) = plan_scan(start, target, limits)?;
-        out.build(start, target, limits, &plan, duration, false)?;
-        Ok(out)
+        self.build(start, target, limits, &plan, duration, false)
     }
 
     /// [`JointTrajectory::plan`] in place: `self` becomes the plan from `start` to

@@ -62,15 +62,17 @@ impl<T: Real> Ramp<T> {
         let dv = s * (z - vp);
         // `+ z` as the general form's `+ a²/2` (a `−0` product becomes `+0`).
         let peak = (j * dv + z).max(z).sqrt_fast();
-        let (dur, jerk) = if peak <= amax {
-            ([peak / j, z, peak / j], [j, z, -j])
+        // A triangle (peak ≤ a_max) or a trapezoid holding a_max; the ramps are never
+        // negative (the general form's clamp changes only the hold).
+        let (ramp, hold) = if peak <= amax {
+            (peak, z)
         } else {
-            let hold = (dv - (two * amax * amax) / (two * j)) / amax;
-            ([amax / j, hold, amax / j], [j, z, -j])
+            (amax, ((dv - (two * amax * amax) / (two * j)) / amax).max(z))
         };
+        let t = ramp / j;
         Self {
-            dur: dur.map(|d| d.max(z)),
-            jerk: jerk.map(|x| x * s),
+            dur: [t, hold, t],
+            jerk: [j * s, z * s, -j * s],
         }
     }
 

@@ -274,19 +274,6 @@ impl<T: Real> Axis<T> {
             let p = &p;
             let fm = ax.forms(p);
             let k = ax.piece_roots(p, &fm, None, false, &mut roots);
-            let hump = p.s1 == p.s3;
-            if side != z && !hump && k > 0 {
-                for w in roots.iter().take(k) {
-                    let (vp, t13, _, _) = fm.at(*w);
-                    if t13.is_finite() {
-                        if let Some(c) = ax.cands.get_mut(ax.n_cands) {
-                            *c = (vp.max(p.lo).min(p.hi), t13);
-                            ax.n_cands += 1;
-                        }
-                    }
-                }
-                break;
-            }
             for w in roots.iter().take(k) {
                 let (vp, t13, _, _) = fm.at(*w);
                 let vp = vp.max(p.lo).min(p.hi);
@@ -296,6 +283,10 @@ impl<T: Real> Axis<T> {
                         ax.n_cands += 1;
                     }
                 }
+            }
+            // Past the hump, a root ends the search (and no cruise fits farther out).
+            if side != z && p.s1 != p.s3 && k > 0 {
+                break;
             }
             // The ends: the cruises at ±v_max, and the braking to rest at v_p = 0.
             if p.hi >= vmax {
@@ -471,7 +462,9 @@ impl<T: Real> Axis<T> {
         self.n_pieces = n;
     }
 
-    /// Piece `k` of the peak-velocity range (`None` past the last).
+    /// Piece `k` of the peak-velocity range (`None` past the last). Out of line in an
+    /// MCU image (one copy of the decoding for its callers).
+    #[cfg_attr(target_os = "none", inline(never))]
     fn piece(&self, k: usize) -> Option<Piece<T>> {
         if k >= self.n_pieces {
             return None;
@@ -879,9 +872,10 @@ impl<T: Real> Axis<T> {
         let mut far = r0;
         for k in 0..n {
             let idx = if s0 > z { n - 1 - k } else { k };
-            let p = self.piece(idx)?;
-            // In `s₀`'s direction: `near` the end at zero's side, `outer` the other.
-            let (near, outer) = if s0 > z { (p.lo, p.hi) } else { (p.hi, p.lo) };
+            // In `s₀`'s direction: `near` the end at zero's side, `outer` the other
+            // (from the bounds: the piece is decoded only if it is solved).
+            let (&lo, &hi) = (self.bounds.get(idx)?, self.bounds.get(idx + 1)?);
+            let (near, outer) = if s0 > z { (lo, hi) } else { (hi, lo) };
             if near * s0 < z || near * s0 >= far * s0 || outer * s0 <= z {
                 continue;
             }
@@ -894,7 +888,7 @@ impl<T: Real> Axis<T> {
                 far = near;
                 continue;
             }
-            let mut q = p;
+            let mut q = self.piece(idx)?;
             if s0 > z {
                 q.hi = q.hi.min(far);
             } else {
