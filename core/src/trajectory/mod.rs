@@ -94,8 +94,8 @@
 //! from `cargo bench -p chasles-bench --bench trajectory`, which asserts none.
 //!
 //! A plan solves each joint's shapes once for its minimum time and keeps the roots and
-//! the breakpoints (a few words per joint), then once per round of the common-duration
-//! search. Only the minimum time of the joint that sets the common duration is
+//! the pieces (their bounds and one byte of shape each: a few words per joint), then
+//! once per round of the common-duration search. Only the minimum time of the joint that sets the common duration is
 //! polished and verified (the others need only meet it; their profiles for it are
 //! verified when solved). [`JointTrajectory::replan`] plans into an existing
 //! trajectory without copying one, and leaves it unchanged on an error (every profile
