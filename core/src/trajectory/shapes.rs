@@ -1286,6 +1286,34 @@ mod tests {
         (s, q, l)
     }
 
+    /// The kept pieces (bounds and one shape byte each) tile `[−v_max, v_max]` in
+    /// ascending order, and each decodes to the shape classified from its bounds.
+    #[test]
+    fn the_kept_pieces_tile_the_range_and_decode_to_their_shapes() {
+        let mut r = Rng(5);
+        for i in 0..5_000 {
+            let (s, q, l) = case(&mut r, i % 4 == 3);
+            let ax = Axis::new(&s, q, &l).unwrap();
+            let n = ax.n_pieces;
+            assert!((1..=BREAKS).contains(&n), "case {i}: {n} pieces");
+            assert_eq!(ax.bounds[0], -l.velocity, "case {i}");
+            assert_eq!(ax.bounds[n], l.velocity, "case {i}");
+            let cusp = s.velocity + s.acceleration * s.acceleration.abs() / (2.0 * l.jerk);
+            for k in 0..n {
+                let p = ax.piece(k).unwrap();
+                assert!(p.lo < p.hi, "case {i}: piece {k} [{}, {}]", p.lo, p.hi);
+                assert_eq!((p.lo, p.hi), (ax.bounds[k], ax.bounds[k + 1]));
+                let c = ax.classify(p.lo, p.hi, cusp);
+                assert_eq!(
+                    (p.s1, p.s3, p.first, p.tri),
+                    (c.s1, c.s3, c.first, c.tri),
+                    "case {i}: piece {k}"
+                );
+            }
+            assert!(ax.piece(n).is_none());
+        }
+    }
+
     #[test]
     fn min_time_equals_the_scan() {
         let mut r = Rng(7);
