@@ -107,15 +107,15 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        // Built straight into the result, the one value returned (so it is built in
-        // the caller's slot, not copied there).
-        let mut res = Ok(Self::at_rest(&[T::zero(); N]));
-        if let Ok(out) = &mut res {
-            if let Err(e) = out.plan_into(start, target, limits) {
-                res = Err(e);
-            }
-        }
-        res
+        // Placeholders (every field is written by the build) of a run-time value:
+        // stores in place, not zeros cleared word by word by a call.
+        let fill = target.first().copied().unwrap_or(T::zero());
+        let mut out = Self {
+            profiles: core::array::from_fn(|_| Profile::placeholder(fill)),
+            duration: fill,
+        };
+        out.plan_into(start, target, limits)?;
+        Ok(out)
     }
 
     /// [`JointTrajectory::plan`] into `self` (partly written on an error).
@@ -138,10 +138,11 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
     }
 
     /// [`JointTrajectory::plan`] in place: `self` becomes the plan from `start` to
-    /// `target` at rest. No trajectory is copied or returned by value (a controller
-    /// re-planning from the trajectory it follows keeps one). Every joint's profile
-    /// is built and checked before `self` is written, so on an error `self` is
-    /// unchanged.
+    /// `target` at rest, by the same code as [`JointTrajectory::plan`] (no result is
+    /// returned by value: a controller re-planning from the trajectory it follows
+    /// keeps one). The profiles are built straight into `self`, a copy of it kept
+    /// first: on an error `self` is restored from it, unchanged. (One copy of the
+    /// trajectory costs less than building every profile twice, once to check it.)
     ///
     /// # Errors
     /// As [`JointTrajectory::plan`].
@@ -152,15 +153,12 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<(), TrajectoryError> {
-        if let Ok((plan, duration)) = closed_rounds(start, target, limits) {
-            if check(start, target, limits, &plan, duration, true).is_ok() {
-                // The same builds as checked: they land.
-                return self.build(start, target, limits, &plan, duration, false);
-            }
+        let saved = *self;
+        let res = self.plan_into(start, target, limits);
+        if res.is_err() {
+            *self = saved;
         }
-        let (plan, duration) = plan_scan(start, target, limits)?;
-        check(start, target, limits, &plan, duration, false)?;
-        self.build(start, target, limits, &plan, duration, false)
+        res
     }
 
     /// Builds every joint's profile of `plan` (its `(v_p, cruise)`) ending at
@@ -205,27 +203,6 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
     }
 }
 
-/// [`JointTrajectory::build`] on one scratch profile: whether every joint's profile
-/// builds (and, with `landed`, lands), without writing a trajectory.
-#[cfg_attr(target_os = "none", inline(never))]
-fn check<T: Real, const N: usize>(
-    start: &[AxisState<T>; N],
-    target: &[T; N],
-    limits: &[AxisLimits<T>; N],
-    plan: &[(T, T); N],
-    duration: T,
-    landed: bool,
-) -> Result<(), TrajectoryError> {
-    let mut p = Profile::at_rest(T::zero());
-    for (((s, q), l), (vp, cruise)) in start.iter().zip(target).zip(limits).zip(plan) {
-        p.build_into(s, *q, l, *vp, *cruise, duration)?;
-        if landed {
-            p.landed(l)?;
-        }
-    }
-    Ok(())
-}
-
 /// The common duration and each joint's `(v_p, cruise)` for it, by the closed-form
 /// shapes.
 #[cfg_attr(target_os = "none", inline(never))]
@@ -237,7 +214,9 @@ fn closed_rounds<T: Real, const N: usize>(
     // Pass 1: each joint's shapes and minimum time (a few words each, kept).
     // Each joint's axis written in place (an array of results would be copied
     // from, each a few hundred bytes).
-    let mut axes: [Axis<T>; N] = [Axis::blank(); N];
+    // Placeholders of a run-time value (stores, not six calls clearing words).
+    let fill = target.first().copied().unwrap_or(T::zero());
+    let mut axes: [Axis<T>; N] = [Axis::blank(fill); N];
     for (((s, q), l), ax) in start.iter().zip(target).zip(limits).zip(axes.iter_mut()) {
         axis(ax, s, *q, l)?;
     }

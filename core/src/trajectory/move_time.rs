@@ -27,6 +27,11 @@ impl<T: Real> MoveTime<T> {
         }
     }
 
+    /// Both parts `fill` (a placeholder to be written over).
+    pub(crate) fn placeholder(fill: T) -> Self {
+        Self { hi: fill, lo: fill }
+    }
+
     /// `t` seconds into a move.
     #[must_use]
     pub fn at(t: T) -> Self {

@@ -254,6 +254,26 @@ impl<T: Real> Profile<T> {
         }
     }
 
+    /// A placeholder for [`Profile::build_into`] (which writes every field), every
+    /// number `fill`: given a run-time value, a few stores (zeros would be cleared
+    /// word by word by a call).
+    pub(crate) fn placeholder(fill: T) -> Self {
+        let s = AxisState {
+            position: fill,
+            velocity: fill,
+            acceleration: fill,
+        };
+        Self {
+            start: s,
+            target: fill,
+            t_start: [MoveTime::placeholder(fill); PHASES],
+            s_start: [s; PHASES],
+            jerk: [fill; PHASES],
+            duration: fill,
+            peak_velocity: fill,
+        }
+    }
+
     /// Makes `self` the profile from `start` to `target` of peak velocity `vp` with
     /// `cruise` at it, ending at `duration`. (Written in place, and out of line in an
     /// MCU image: the synchronised plan builds one per joint.)

@@ -167,35 +167,41 @@ impl<T: Real> Axis<T> {
         target: T,
         limits: &AxisLimits<T>,
     ) -> Result<Self, TrajectoryError> {
-        let mut ax = Self::blank();
+        let mut ax = Self::blank(target);
         Self::candidates_into(&mut ax, start, target, limits)?;
         Ok(ax)
     }
 
-    /// A placeholder (every field is set by [`Axis::candidates_into`]).
-    pub(crate) fn blank() -> Self {
-        let z = T::zero();
-        let one = T::one();
+    /// A placeholder (every field is set by [`Axis::candidates_into`], and the arrays
+    /// are read only up to their counts), every number `fill`. Given a run-time value,
+    /// it is written by a few stores where zeros are cleared word by word by a call (a
+    /// plan clears six).
+    pub(crate) fn blank(fill: T) -> Self {
+        let f = fill;
         Self {
-            start: AxisState::at_rest(z),
-            target: z,
-            limits: AxisLimits {
-                velocity: one,
-                acceleration: one,
-                jerk: one,
+            start: AxisState {
+                position: f,
+                velocity: f,
+                acceleration: f,
             },
-            d: z,
-            cands: [(z, z); MAX_CANDS],
+            target: f,
+            limits: AxisLimits {
+                velocity: f,
+                acceleration: f,
+                jerk: f,
+            },
+            d: f,
+            cands: [(f, f); MAX_CANDS],
             n_cands: 0,
             cruise_hi: None,
             cruise_lo: None,
-            f0: z,
-            t0: z,
+            f0: f,
+            t0: f,
             brakes_onto: false,
             checked: None,
-            best: (z, z),
+            best: (f, f),
             verified: false,
-            bounds: [z; BREAKS + 1],
+            bounds: [f; BREAKS + 1],
             kinds: [0; BREAKS],
             n_pieces: 0,
         }
