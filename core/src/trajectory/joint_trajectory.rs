@@ -107,34 +107,13 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        // Placeholders (every field is written by the build) of a run-time value:
-        // stores in place, not zeros cleared word by word by a call.
+        // Placeholders (every field is written by the build) of a run-time value,
+        // stored straight into the array built (zeros are cleared word by word by a
+        // call; a struct's array field is built aside and copied in).
         let fill = target.first().copied().unwrap_or(T::zero());
-        let mut out = Self {
-            profiles: core::array::from_fn(|_| Profile::placeholder(fill)),
-            duration: fill,
-        };
-        out.plan_into(start, target, limits)?;
-        Ok(out)
-    }
-
-    /// [`JointTrajectory::plan`] into `self` (partly written on an error).
-    fn plan_into(
-        &mut self,
-        start: &[AxisState<T>; N],
-        target: &[T; N],
-        limits: &[AxisLimits<T>; N],
-    ) -> Result<(), TrajectoryError> {
-        if let Ok((plan, duration)) = closed_rounds(start, target, limits) {
-            if self
-                .build(start, target, limits, &plan, duration, true)
-                .is_ok()
-            {
-                return Ok(());
-            }
-        }
-        let (plan, duration) = plan_scan(start, target, limits)?;
-        self.build(start, target, limits, &plan, duration, false)
+        let mut profiles = [Profile::placeholder(fill); N];
+        let duration = plan_into(&mut profiles, start, target, limits)?;
+        Ok(Self { profiles, duration })
     }
 
     /// [`JointTrajectory::plan`] in place: `self` becomes the plan from `start` to
@@ -154,40 +133,16 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         limits: &[AxisLimits<T>; N],
     ) -> Result<(), TrajectoryError> {
         let saved = *self;
-        let res = self.plan_into(start, target, limits);
-        if res.is_err() {
-            *self = saved;
-        }
-        res
-    }
-
-    /// Builds every joint's profile of `plan` (its `(v_p, cruise)`) ending at
-    /// `duration` into `self`; with `landed`, each is checked to land (the closed
-    /// form's last check). On an error `self` is partly written.
-    fn build(
-        &mut self,
-        start: &[AxisState<T>; N],
-        target: &[T; N],
-        limits: &[AxisLimits<T>; N],
-        plan: &[(T, T); N],
-        duration: T,
-        landed: bool,
-    ) -> Result<(), TrajectoryError> {
-        for ((((p, s), q), l), (vp, cruise)) in self
-            .profiles
-            .iter_mut()
-            .zip(start)
-            .zip(target)
-            .zip(limits)
-            .zip(plan)
-        {
-            p.build_into(s, *q, l, *vp, *cruise, duration)?;
-            if landed {
-                p.landed(l)?;
+        match plan_into(&mut self.profiles, start, target, limits) {
+            Ok(duration) => {
+                self.duration = duration;
+                Ok(())
+            }
+            Err(e) => {
+                *self = saved;
+                Err(e)
             }
         }
-        self.duration = duration;
-        Ok(())
     }
 
     #[cfg(test)]
@@ -196,21 +151,81 @@ impl<T: Real, const N: usize> JointTrajectory<T, N> {
         target: &[T; N],
         limits: &[AxisLimits<T>; N],
     ) -> Result<Self, TrajectoryError> {
-        let (plan, duration) = closed_rounds(start, target, limits)?;
+        let mut plan = [(T::zero(), T::zero()); N];
+        let duration = closed_rounds(start, target, limits, &mut plan)?;
         let mut out = Self::at_rest(&[T::zero(); N]);
-        out.build(start, target, limits, &plan, duration, true)?;
+        build(
+            &mut out.profiles,
+            start,
+            target,
+            limits,
+            &plan,
+            duration,
+            true,
+        )?;
+        out.duration = duration;
         Ok(out)
     }
 }
 
-/// The common duration and each joint's `(v_p, cruise)` for it, by the closed-form
-/// shapes.
+/// [`JointTrajectory::plan`] into `profiles`: the common duration (`profiles` partly
+/// written on an error).
+fn plan_into<T: Real, const N: usize>(
+    profiles: &mut [Profile<T>; N],
+    start: &[AxisState<T>; N],
+    target: &[T; N],
+    limits: &[AxisLimits<T>; N],
+) -> Result<T, TrajectoryError> {
+    // Every slot is written by a search that succeeds (placeholders of a run-time
+    // value: stores).
+    let fill = target.first().copied().unwrap_or(T::zero());
+    let mut plan = [(fill, fill); N];
+    if let Ok(duration) = closed_rounds(start, target, limits, &mut plan) {
+        if build(profiles, start, target, limits, &plan, duration, true).is_ok() {
+            return Ok(duration);
+        }
+    }
+    let duration = plan_scan(start, target, limits, &mut plan)?;
+    build(profiles, start, target, limits, &plan, duration, false)?;
+    Ok(duration)
+}
+
+/// Builds every joint's profile of `plan` (its `(v_p, cruise)`) ending at `duration`
+/// into `profiles`; with `landed`, each is checked to land (the closed form's last
+/// check). On an error `profiles` is partly written.
+fn build<T: Real, const N: usize>(
+    profiles: &mut [Profile<T>; N],
+    start: &[AxisState<T>; N],
+    target: &[T; N],
+    limits: &[AxisLimits<T>; N],
+    plan: &[(T, T); N],
+    duration: T,
+    landed: bool,
+) -> Result<(), TrajectoryError> {
+    for ((((p, s), q), l), (vp, cruise)) in profiles
+        .iter_mut()
+        .zip(start)
+        .zip(target)
+        .zip(limits)
+        .zip(plan)
+    {
+        p.build_into(s, *q, l, *vp, *cruise, duration)?;
+        if landed {
+            p.landed(l)?;
+        }
+    }
+    Ok(())
+}
+
+/// The common duration, and each joint's `(v_p, cruise)` for it into `plan`, by the
+/// closed-form shapes (`plan` partly written on an error).
 #[cfg_attr(target_os = "none", inline(never))]
 fn closed_rounds<T: Real, const N: usize>(
     start: &[AxisState<T>; N],
     target: &[T; N],
     limits: &[AxisLimits<T>; N],
-) -> Result<([(T, T); N], T), TrajectoryError> {
+    plan: &mut [(T, T); N],
+) -> Result<T, TrajectoryError> {
     // Pass 1: each joint's shapes and minimum time (a few words each, kept).
     // Each joint's axis written in place (an array of results would be copied
     // from, each a few hundred bytes).
@@ -221,14 +236,12 @@ fn closed_rounds<T: Real, const N: usize>(
         axis(ax, s, *q, l)?;
     }
     let mut duration = slowest(&mut axes)?;
-    let mut plan = [None; N];
     for _ in 0..ROUNDS {
         let mut later: Option<T> = None;
         for (ax, slot) in axes.iter().zip(plan.iter_mut()) {
             match round(ax, duration)? {
-                Ok(found) => *slot = Some(found),
+                Ok(found) => *slot = found,
                 Err(next) => {
-                    *slot = None;
                     later = Some(later.map_or(next, |t: T| t.max(next)));
                 }
             }
@@ -236,21 +249,11 @@ fn closed_rounds<T: Real, const N: usize>(
         match later {
             Some(t) if t > duration => duration = t,
             Some(_) => return Err(TrajectoryError::DurationBlocked),
-            None => return Ok((found(&plan)?, duration)),
+            // No joint blocked: every slot was written this round.
+            None => return Ok(duration),
         }
     }
     Err(TrajectoryError::DurationBlocked)
-}
-
-/// Every joint's `(v_p, cruise)` of a finished search.
-fn found<T: Real, const N: usize>(
-    plan: &[Option<(T, T)>; N],
-) -> Result<[(T, T); N], TrajectoryError> {
-    let mut out = [(T::zero(), T::zero()); N];
-    for (o, p) in out.iter_mut().zip(plan) {
-        *o = p.ok_or(TrajectoryError::DurationBlocked)?;
-    }
-    Ok(out)
 }
 
 impl<T: Real, const N: usize> JointTrajectory<T, N> {
@@ -348,26 +351,26 @@ fn scan_round<T: Real>(
     }
 }
 
-/// [`JointTrajectory::plan`] by the peak-velocity scan (the fallback). The scans are
-/// rebuilt each round rather than kept, so the stack holds one joint's scan at a time.
+/// [`JointTrajectory::plan`] by the peak-velocity scan (the fallback), as
+/// [`closed_rounds`]. The scans are rebuilt each round rather than kept, so the stack
+/// holds one joint's scan at a time.
 #[cfg_attr(target_os = "none", inline(never))]
 fn plan_scan<T: Real, const N: usize>(
     start: &[AxisState<T>; N],
     target: &[T; N],
     limits: &[AxisLimits<T>; N],
-) -> Result<([(T, T); N], T), TrajectoryError> {
+    plan: &mut [(T, T); N],
+) -> Result<T, TrajectoryError> {
     let mut duration = T::zero();
     for ((s, q), l) in start.iter().zip(target).zip(limits) {
         duration = duration.max(scan_min_time(s, *q, l)?);
     }
-    let mut plan = [None; N];
     for _ in 0..ROUNDS {
         let mut later: Option<T> = None;
         for (((s, q), l), slot) in start.iter().zip(target).zip(limits).zip(plan.iter_mut()) {
             match scan_round(s, *q, l, duration)? {
-                Ok(found) => *slot = Some(found),
+                Ok(found) => *slot = found,
                 Err(next) => {
-                    *slot = None;
                     later = Some(later.map_or(next, |t: T| t.max(next)));
                 }
             }
@@ -375,7 +378,8 @@ fn plan_scan<T: Real, const N: usize>(
         match later {
             Some(t) if t > duration => duration = t,
             Some(_) => return Err(TrajectoryError::DurationBlocked),
-            None => return Ok((found(&plan)?, duration)),
+            // No joint blocked: every slot was written this round.
+            None => return Ok(duration),
         }
     }
     Err(TrajectoryError::DurationBlocked)
@@ -483,7 +487,7 @@ mod tests {
             }
             match JointTrajectory::plan_closed(&st, &tg, &li) {
                 Ok(c) => {
-                    let (_, b) = plan_scan(&st, &tg, &li).unwrap();
+                    let b = plan_scan(&st, &tg, &li, &mut [(0.0, 0.0); 6]).unwrap();
                     let a = c.duration();
                     assert!((a - b).abs() <= 1e-6 * (1.0 + b), "{a} vs the scan's {b}");
                 }
