@@ -98,9 +98,12 @@
 //! once per round of the common-duration search. Only the minimum time of the joint that sets the common duration is
 //! polished and verified (the others need only meet it; their profiles for it are
 //! verified when solved). [`JointTrajectory::replan`] plans into an existing
-//! trajectory without copying one, and leaves it unchanged on an error (every profile
-//! is built and checked on a scratch profile first): what a controller re-planning
-//! the reference it follows uses.
+//! trajectory by the same code, building each profile once straight into it, and
+//! leaves it unchanged on an error (restored from a copy kept first: one copy costs
+//! less than building every profile twice, once to check it): what a controller
+//! re-planning the reference it follows uses. Placeholders (the planning state of each
+//! joint, the profiles a plan builds into) hold a run-time value, written by stores,
+//! where zeros would be cleared word by word by a call.
 
 #![deny(
     clippy::indexing_slicing,
