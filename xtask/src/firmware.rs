@@ -480,9 +480,38 @@ pub fn run_bench(bench: &Path) -> Result<Vec<Figure>, String> {
 pub const STEP_GOAL: u64 = 10_000;
 /// Goal for the 6-DoF `f32` forward kinematics alone, in instructions.
 pub const FK_GOAL: u64 = 800;
+/// Goal for one 6-joint jerk-limited plan from a moving state, by value and in place
+/// (the controller's re-plan), in instructions: a new streamed target is planned
+/// within the tick it arrives.
+pub const REPLAN_GOAL: u64 = 40_000;
+/// The bench's figures held to [`REPLAN_GOAL`] (name prefixes).
+pub const REPLAN_FIGURES: [&str; 2] = [
+    "trajectory plan (6 joints, jerk-limited, synchronised, from a moving state)",
+    "trajectory re-plan in place",
+];
+
+/// The re-plan figures over [`REPLAN_GOAL`] (or missing), as the goals missed.
+pub fn replan_missed(figures: &[Figure]) -> Vec<String> {
+    REPLAN_FIGURES
+        .iter()
+        .filter_map(|p| {
+            match figures
+                .iter()
+                .find(|f| f.name.starts_with(p))
+                .map(|f| f.value)
+            {
+                None => Some(format!("the bench printed no `{p}` figure")),
+                Some(v) if v > REPLAN_GOAL => {
+                    Some(format!("{p}: {v} > {REPLAN_GOAL} instructions"))
+                }
+                Some(_) => None,
+            }
+        })
+        .collect()
+}
 
 /// `cargo xtask bench-mcu`: build, run the bench, summarise against the goals; fails
-/// when the control step or FK is over its goal.
+/// when the control step, FK or the 6-joint plan is over its goal.
 pub fn bench_mcu(root: &Path) -> Result<(), String> {
     let images = build(root)?;
     let figures = run_bench(&images.bench)?;
@@ -512,6 +541,8 @@ pub fn bench_mcu(root: &Path) -> Result<(), String> {
     if fk > FK_GOAL {
         missed.push(format!("FK {fk} > {FK_GOAL} instructions"));
     }
+    println!("6-joint plan from a moving state, by value and in place: goal <= {REPLAN_GOAL}");
+    missed.extend(replan_missed(&figures));
     if !missed.is_empty() {
         return Err(format!("MCU goals missed: {}", missed.join(", ")));
     }

@@ -56,6 +56,11 @@ fn bench_bound(name: &str) -> Option<String> {
         Some("< 20,000 (bench image)".into())
     } else if name.starts_with("controller tick (straight-line pose move, link polled") {
         Some("< 10,000 (bench image)".into())
+    } else if firmware::REPLAN_FIGURES.iter().any(|p| name.starts_with(p)) {
+        Some(format!(
+            "≤ {} (`bench-mcu`)",
+            grouped(firmware::REPLAN_GOAL)
+        ))
     } else if name.starts_with("controller tick (streaming, a new joint target") {
         Some("< 150,000 (bench image)".into())
     } else {
@@ -88,6 +93,7 @@ fn check_bench(figures: &[Figure]) -> Result<(), String> {
     if stack > TICK_STACK_BUDGET {
         missed.push(format!("tick stack {stack} B > {} B", TICK_STACK_BUDGET));
     }
+    missed.extend(firmware::replan_missed(figures));
     if missed.is_empty() {
         Ok(())
     } else {
@@ -597,8 +603,20 @@ mod tests {
                 STEP_GOAL,
             ),
             fig("controller tick stack (model upload)", TICK_STACK_BUDGET),
+            fig(firmware::REPLAN_FIGURES[0], firmware::REPLAN_GOAL),
+            fig(
+                &format!("{} (6 joints, ...)", firmware::REPLAN_FIGURES[1]),
+                firmware::REPLAN_GOAL,
+            ),
         ];
         assert!(check_bench(&f).is_ok());
+        f[4].value = firmware::REPLAN_GOAL + 1;
+        assert!(check_bench(&f).is_err(), "a re-plan over its goal");
+        f[4].value = firmware::REPLAN_GOAL;
+        assert!(
+            check_bench(&f[..4]).is_err(),
+            "a missing re-plan figure is an error"
+        );
         f[0].value = FK_GOAL + 1;
         assert!(check_bench(&f).is_err());
         assert!(
