@@ -256,21 +256,26 @@ fn chasles_run_and_plan_program_from_a_toml_file() {
         .collect();
     assert_eq!(blended, [false, true, true, false], "{out}");
     let run_s = out["total_seconds"].as_f64().unwrap();
-    let plan = Chasles::new([
-        "plan",
-        "program",
-        lines.to_str().unwrap(),
-        "--urdf",
-        urdf.to_str().unwrap(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool0",
-        "--from=0,-1.2,1.4,-0.3,1.1,0.4",
-        "--json",
-    ])
-    .run()
-    .json();
+    // The same program offline from the sim's start, as JSON and as text.
+    let plan_lines = |json: bool| {
+        let mut args = vec![
+            "plan",
+            "program",
+            lines.to_str().unwrap(),
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "--base",
+            "base_link",
+            "--tip",
+            "tool0",
+            "--from=0,-1.2,1.4,-0.3,1.1,0.4",
+        ];
+        if json {
+            args.push("--json");
+        }
+        Chasles::new(args).run()
+    };
+    let plan = plan_lines(true).json();
     let total = plan["total_seconds"].as_f64().unwrap();
     eprintln!("lines: run {run_s:.3} s; planned {total:.3} s");
     assert!(
@@ -282,20 +287,7 @@ fn chasles_run_and_plan_program_from_a_toml_file() {
         "ran {run_s} s, planned {total} s"
     );
     // The text says why the via point before the line, blend 0.02 asked for, stops.
-    let text = Chasles::new([
-        "plan",
-        "program",
-        lines.to_str().unwrap(),
-        "--urdf",
-        urdf.to_str().unwrap(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool0",
-        "--from=0,-1.2,1.4,-0.3,1.1,0.4",
-    ])
-    .run()
-    .ok();
+    let text = plan_lines(false).ok();
     assert!(
         text.contains("segment 1 reached, stopped there (a line starts at rest")
             && text.contains("segment 2 blended into the next"),
