@@ -29,6 +29,21 @@ fn kill(sim: Emulator) {
     drop(sim);
 }
 
+/// A plain descriptor of the emulator's pseudo-terminal (no lock, never read), taken
+/// before a client that will be cut off mid-request is started and dropped after that
+/// client is gone. While it is open the killed emulator's terminal keeps its number, so a
+/// late client opens a dead terminal (and fails), never the one the number would have
+/// gone to next: another test's emulator.
+fn pin(port: &str) -> std::fs::File {
+    use std::os::unix::fs::OpenOptionsExt;
+    std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .custom_flags(libc::O_NOCTTY)
+        .open(port)
+        .unwrap_or_else(|e| panic!("open {port}: {e}"))
+}
+
 fn show(port: &str) -> String {
     Chasles::on(port, &["config", "show", "--json"]).run().ok()
 }
@@ -109,10 +124,12 @@ fn a_sigkill_in_the_middle_of_a_save_boots_the_old_or_the_new_configuration() {
         assert_ne!(new, old);
         // The save and a kill at a random point of it (the file's writes take a few
         // milliseconds; the request's round trip about one).
+        let held = pin(&port);
         let save = Chasles::on(&port, &["config", "save"]).spawn();
         std::thread::sleep(Duration::from_micros(u64::from(rng.next_u32() % 6000)));
         kill(sim);
         drop(save);
+        drop(held);
 
         let sim = start(&flash);
         let st = status(sim.port());
@@ -185,10 +202,12 @@ fn qemu_a_saved_configuration_survives_a_sigkill_of_qemu() {
             .run()
             .ok();
         let new = status(&port)["hash"].clone();
+        let held = pin(&port);
         let save = Chasles::on(&port, &["config", "save"]).spawn();
         std::thread::sleep(Duration::from_millis(u64::from(rng.next_u32() % 30)));
         kill(qemu);
         drop(save);
+        drop(held);
         qemu = start_qemu();
         let st = status(qemu.port());
         assert_eq!(st["configured"], true, "round {round}: {st}");
