@@ -5,7 +5,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use chasles_host::client::{
-    flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, StreamReport, Update,
+    check_schedule, flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, StreamReport, Update,
     WaitOptions,
 };
 use chasles_host::motion::{self, MoveOptions, Target};
@@ -488,8 +488,10 @@ impl Device {
     /// `times[k]` seconds from now (non-decreasing), and the device follows the latest
     /// on jerk-limited trajectories re-planned at each, within fractions `speed` and
     /// `accel` of its limits (targets outside the position limits are clamped). The
-    /// deadline (s; default three target gaps, at least 50 ms): when the next target is
-    /// later, the device ramps to a stop. Returns when the last target is sent: a dict
+    /// deadline (s; default three times the gap to the next target, from 50 ms to 5 s):
+    /// when the next target is later, the device ramps to a stop; a gap in `times` the
+    /// stream would not live through is refused before anything is sent. Returns when
+    /// the last target is sent: a dict
     /// with `move_id`, `sent`, `clamped`, `unreachable`, `stale`, `worst_late` (s).
     #[pyo3(signature = (times, targets, speed=1.0, accel=1.0, deadline=None))]
     fn stream_joints<'py>(
@@ -947,15 +949,23 @@ fn stream_times(
         }
     };
     let times: Vec<Duration> = ts.iter().map(|t| Duration::from_secs_f64(*t)).collect();
-    let mut opts = StreamOptions {
+    // The arrays are the whole schedule: each target's deadline is three times the gap
+    // to the next, and a gap the stream would not live through is refused here.
+    let opts = StreamOptions {
         scale,
         deadline,
-        ..StreamOptions::default()
+        look_ahead: true,
     };
-    if let [t0, t1, ..] = times[..] {
-        // A slow stream's first target waits for its second.
-        opts = opts.first_gap(t0, t1);
-    }
+    check_schedule(&times, deadline).map_err(|gap| {
+        Fail::input(format!(
+            "{gap}; {}",
+            if deadline.is_some() {
+                "give a longer deadline (up to 5 s) or targets in the gap"
+            } else {
+                "stream the parts before and after the gap separately, or give targets in the gap"
+            }
+        ))
+    })?;
     Ok((times, opts))
 }
 

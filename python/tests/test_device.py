@@ -54,6 +54,13 @@ def test_stream_joints_follows_a_30_hz_path_and_stops(dev):
         dev.stream_joints(times, path[:, :5])
     with pytest.raises(chasles.InputError, match="times"):
         dev.stream_joints(times[::-1].copy(), path)
+    # A gap the stream would not live through is refused before anything is sent.
+    before = dev.state().positions
+    with pytest.raises(chasles.InputError, match=r"target 3 \(t = 6.500 s\) comes 6.000 s after .* 4.9 s"):
+        dev.stream_joints(np.array([0.0, 0.5, 6.5]), path[:3])
+    with pytest.raises(chasles.InputError, match="0.150 s deadline"):
+        dev.stream_joints(np.array([0.0, 0.1, 0.3]), path[:3], deadline=0.15)
+    np.testing.assert_array_equal(dev.state().positions, before)
 
 
 def test_stream_poses_follows_the_tool_and_skips_what_it_cannot_reach(dev, ur5):

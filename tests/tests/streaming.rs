@@ -416,3 +416,65 @@ fn a_slow_stream_file_keeps_its_stream_between_rows() {
         );
     }
 }
+
+/// A stream file with a pause (rows at 30 Hz, then nothing for 1.5 s, then 30 Hz
+/// again): each row's deadline covers the gap to the next, so the stream lives through
+/// the pause (with the deadline of the gap before, 100 ms, it ended there and the next
+/// row was refused) and the arm ends at the last row. A gap no deadline covers is a
+/// usage error before anything moves.
+#[test]
+fn a_pause_in_a_stream_file_keeps_the_stream() {
+    let emu = start_sim();
+    let port = emu.port();
+    let positions = |out: &serde_json::Value| -> Vec<f64> {
+        out["positions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let q0 = positions(&Chasles::on(port, &["state", "--json"]).run().json());
+    let dir = scratch("stream-pause");
+    let file = |name: &str, times: &[f64]| {
+        let mut text = String::from("t,q1,q2,q3,q4,q5,q6\n");
+        for (k, t) in times.iter().enumerate() {
+            let row: Vec<String> = q0
+                .iter()
+                .map(|q| (q + 0.01 * k as f64).to_string())
+                .collect();
+            text.push_str(&format!("{t},{}\n", row.join(",")));
+        }
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let mut times: Vec<f64> = (0..10).map(|k| f64::from(k) / 30.0).collect();
+    let resume = times[9] + 1.5;
+    times.extend((0..10).map(|k| resume + f64::from(k) / 30.0));
+    let paused = file("paused.csv", &times);
+    let out = Chasles::on(port, &["stream", paused.to_str().unwrap(), "--json"])
+        .run()
+        .json();
+    assert_eq!(out["sent"], 20, "{out}");
+    assert_eq!(out["status"], "StreamEnded", "{out}");
+    for (e, q) in positions(&out).iter().zip(&q0) {
+        assert!(
+            (e - (q + 0.19)).abs() < 2e-3,
+            "{out}: the last row not reached"
+        );
+    }
+    // 6 s between two rows: the device holds a stream at most 5 s.
+    let before = positions(&Chasles::on(port, &["state", "--json"]).run().json());
+    let long = file("long.csv", &[0.0, 0.5, 6.5]);
+    Chasles::on(port, &["stream", long.to_str().unwrap()])
+        .run()
+        .fails(2, &["target 3 (t = 6.500 s) comes 6.000 s after", "4.9 s", "split the file"]);
+    // With --deadline, a gap as long as it.
+    let fixed = file("fixed.csv", &[0.0, 0.1, 0.3]);
+    Chasles::on(port, &["stream", fixed.to_str().unwrap(), "--deadline", "150"])
+        .run()
+        .fails(2, &["comes 0.200 s after", "0.150 s deadline", "--deadline"]);
+    let after = positions(&Chasles::on(port, &["state", "--json"]).run().json());
+    assert_eq!(after, before, "a refused file moved the arm");
+}

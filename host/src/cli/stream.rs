@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use chasles_core::nalgebra::{Quaternion, UnitQuaternion};
-use chasles_host::client::{Client, StreamOptions, StreamReport, Update};
+use chasles_host::client::{check_schedule, Client, StreamOptions, StreamReport, Update};
 use chasles_host::offline::{ik_path, Constraint, IkPathError};
 use chasles_host::record::Recording;
 use chasles_host::text;
@@ -78,14 +78,13 @@ enum Targets {
 }
 
 impl Targets {
-    /// The times of the first two rows.
-    fn first_gap(&self) -> Option<(Duration, Duration)> {
-        let times: Vec<Duration> = match self {
-            Self::Joints(v) => v.iter().take(2).map(|r| r.0).collect(),
-            Self::Poses(v) => v.iter().take(2).map(|r| r.0).collect(),
-            Self::Positions(v) => v.iter().take(2).map(|r| r.0).collect(),
-        };
-        Some((*times.first()?, *times.get(1)?))
+    /// The rows' times.
+    fn times(&self) -> Vec<Duration> {
+        match self {
+            Self::Joints(v) => v.iter().map(|r| r.0).collect(),
+            Self::Poses(v) => v.iter().map(|r| r.0).collect(),
+            Self::Positions(v) => v.iter().map(|r| r.0).collect(),
+        }
     }
 
     fn len(&self) -> usize {
@@ -290,18 +289,26 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         )
         .into());
     }
-    let mut opts = StreamOptions {
+    // The whole file is read: each row's deadline is three times the gap to the next,
+    // and a gap the stream would not live through is refused before anything moves.
+    let opts = StreamOptions {
         scale: MotionScale {
             speed: args.speed,
             accel: args.accel,
         },
         deadline: args.deadline.map(|ms| Duration::from_millis(u64::from(ms))),
-        ..StreamOptions::default()
+        look_ahead: true,
     };
-    if let Some((t0, t1)) = targets.first_gap() {
-        // A slow file's first row waits for its second.
-        opts = opts.first_gap(t0, t1);
-    }
+    check_schedule(&targets.times(), opts.deadline).map_err(|gap| {
+        usage(
+            gap.to_string(),
+            if opts.deadline.is_some() {
+                "raise --deadline (milliseconds, up to 5000) or add rows in the gap"
+            } else {
+                "split the file at the gap (stream each part), or add rows in the gap"
+            },
+        )
+    })?;
     let mut client = args.device.connect()?;
     // Tool positions are solved into joint targets before anything is sent (`parse`
     // reads them only with a constraint).

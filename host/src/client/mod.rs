@@ -73,8 +73,8 @@ pub use program::{ProgramProgress, ProgramReport, SegmentReport, UploadedProgram
 pub use requests::{PlannedMove, PoseMove, PosePath};
 pub use stream::Updates;
 pub use streaming::{
-    StreamOptions, StreamReport, TargetOutcome, FIRST_DEADLINE, MAX_DEFAULT_DEADLINE,
-    MIN_DEFAULT_DEADLINE,
+    check_schedule, ScheduleGap, StreamOptions, StreamReport, TargetOutcome, FIRST_DEADLINE,
+    MAX_DEFAULT_DEADLINE, MAX_SCHEDULE_GAP, MIN_DEFAULT_DEADLINE,
 };
 pub use telemetry::{flag_names, ChannelStats, Gap, GapTracker, Update};
 pub use waiting::{pose_errors, MoveOutcome, Seen, WaitOptions};

@@ -4,8 +4,11 @@
 //! [`Client::stream_joints`] and [`Client::stream_poses`] take any iterator of
 //! timestamped targets (a file, a channel's receiver, a generator) and send each when
 //! its time comes. Each target carries the stream's deadline: by default three times
-//! the gap since the previous target, at least 50 ms (the first target: 100 ms, or
-//! [`StreamOptions::first_deadline`] from a caller that knows the first gap). When
+//! the gap since the previous target, from 50 ms to 5 s (the first target: 100 ms).
+//! A caller that holds the whole schedule (a file, arrays) sets
+//! [`StreamOptions::look_ahead`]: each target's deadline is then three times the gap
+//! to the *next* target, so a pause in the schedule does not end the stream, and
+//! [`check_schedule`] refuses, before anything is sent, a gap no deadline covers. When
 //! the iterator ends, no more targets come and the device ramps to a stop once the
 //! deadline has passed ([`MoveStatus::StreamEnded`](chasles_wire::MoveStatus)).
 //!
@@ -28,6 +31,14 @@ pub const FIRST_DEADLINE: Duration = Duration::from_millis(100);
 /// takes (a stream of targets seconds apart).
 pub const MAX_DEFAULT_DEADLINE: Duration = Duration::from_millis(chasles_wire::MAX_JOG_MS as u64);
 
+/// The longest gap between two targets of a schedule under the default deadline: the
+/// longest the device holds a stream, less a margin for the host's own lateness.
+pub const MAX_SCHEDULE_GAP: Duration =
+    Duration::from_millis(chasles_wire::MAX_JOG_MS as u64 - SCHEDULE_MARGIN_MS);
+
+/// What a schedule's gap leaves the sender to be late by under the default deadline.
+const SCHEDULE_MARGIN_MS: u64 = 100;
+
 /// The longest a stream's sender waits between targets without a heartbeat.
 const HEARTBEAT_EVERY: Duration = Duration::from_millis(100);
 
@@ -39,10 +50,12 @@ pub struct StreamOptions {
     /// The stream's deadline; `None`: three target gaps, from
     /// [`MIN_DEFAULT_DEADLINE`] to [`MAX_DEFAULT_DEADLINE`].
     pub deadline: Option<Duration>,
-    /// Without `deadline`: the first target's, before any gap is known; `None`:
-    /// [`FIRST_DEADLINE`]. A caller that holds the targets sets it from the first gap
-    /// ([`StreamOptions::first_gap`]), so a slow stream does not end at its first target.
-    pub first_deadline: Option<Duration>,
+    /// The targets are a schedule held in full (a file, arrays), whose iterator yields
+    /// each next target at once: without `deadline`, each target's deadline is three
+    /// times the gap to the next one (the last's: to the one before). Never set for a
+    /// live source (a channel, a policy): the sender would wait for the next target
+    /// before sending this one.
+    pub look_ahead: bool,
 }
 
 impl Default for StreamOptions {
@@ -50,23 +63,66 @@ impl Default for StreamOptions {
         Self {
             scale: MotionScale::FULL,
             deadline: None,
-            first_deadline: None,
+            look_ahead: false,
         }
     }
 }
 
-impl StreamOptions {
-    /// The first target's deadline for targets whose first two come at `t0` and `t1`:
-    /// three times the gap, from [`FIRST_DEADLINE`] to [`MAX_DEFAULT_DEADLINE`].
-    #[must_use]
-    pub fn first_gap(mut self, t0: Duration, t1: Duration) -> Self {
-        self.first_deadline = Some(
-            (t1.saturating_sub(t0) * 3)
-                .max(FIRST_DEADLINE)
-                .min(MAX_DEFAULT_DEADLINE),
-        );
-        self
+/// The default deadline after a target `gap` before or after its neighbour.
+fn gap_deadline(gap: Duration) -> Duration {
+    (gap * 3)
+        .max(MIN_DEFAULT_DEADLINE)
+        .min(MAX_DEFAULT_DEADLINE)
+}
+
+/// A gap in a schedule the stream would not live through: the device would end the
+/// stream (the arm ramped to a stop) before the target after it came. Its message
+/// says what happens; the caller says what to change (a flag, an argument).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "target {} (t = {:.3} s) comes {:.3} s after the one before, {}: the stream would end there (the arm stopped) and take no more targets",
+    .index + 1,
+    .at.as_secs_f64(),
+    .gap.as_secs_f64(),
+    match .deadline {
+        Some(d) => format!("past the stream's {:.3} s deadline", d.as_secs_f64()),
+        None => format!("longer than the {:.1} s a stream waits for its next target", MAX_SCHEDULE_GAP.as_secs_f64()),
     }
+)]
+pub struct ScheduleGap {
+    /// The target after the gap (from 0).
+    pub index: usize,
+    /// Its time.
+    pub at: Duration,
+    /// The gap before it.
+    pub gap: Duration,
+    /// The stream's fixed deadline (`None`: the default, by the gaps).
+    pub deadline: Option<Duration>,
+}
+
+/// Checks a schedule's non-decreasing `times` before anything is sent, for a stream
+/// with the fixed `deadline` (the gap must be shorter) or the default one with
+/// [`StreamOptions::look_ahead`] (at most [`MAX_SCHEDULE_GAP`]).
+///
+/// # Errors
+/// The first gap the stream would not live through.
+pub fn check_schedule(times: &[Duration], deadline: Option<Duration>) -> Result<(), ScheduleGap> {
+    let most = |gap: Duration| match deadline {
+        Some(d) => gap < d,
+        None => gap <= MAX_SCHEDULE_GAP,
+    };
+    for (k, pair) in times.windows(2).enumerate() {
+        let gap = pair[1].saturating_sub(pair[0]);
+        if !most(gap) {
+            return Err(ScheduleGap {
+                index: k + 1,
+                at: pair[1],
+                gap,
+                deadline,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// What one target did on the device.
@@ -262,7 +318,8 @@ impl<L: Channel> Client<L> {
         let mut report = StreamReport::default();
         let mut previous: Option<Duration> = None;
         let mut seq = 0u32;
-        for (t, target) in targets {
+        let mut targets = targets.into_iter().peekable();
+        while let Some((t, target)) = targets.next() {
             let due = start + t;
             let now = Instant::now();
             if due > now {
@@ -276,11 +333,16 @@ impl<L: Channel> Client<L> {
             } else {
                 report.worst_late = report.worst_late.max(now - due);
             }
-            let deadline = opts.deadline.unwrap_or_else(|| match previous {
-                Some(p) => (t.saturating_sub(p) * 3)
-                    .max(MIN_DEFAULT_DEADLINE)
-                    .min(MAX_DEFAULT_DEADLINE),
-                None => opts.first_deadline.unwrap_or(FIRST_DEADLINE),
+            // Peeked only for a schedule: a live source's next target is not there yet.
+            let next = if opts.look_ahead {
+                targets.peek().map(|(n, _)| *n)
+            } else {
+                None
+            };
+            let deadline = opts.deadline.unwrap_or_else(|| match (next, previous) {
+                (Some(n), _) => gap_deadline(n.saturating_sub(t)),
+                (None, Some(p)) => gap_deadline(t.saturating_sub(p)),
+                (None, None) => FIRST_DEADLINE,
             });
             previous = Some(t);
             seq = seq.wrapping_add(1);

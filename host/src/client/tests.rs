@@ -1207,3 +1207,76 @@ fn a_started_program_that_is_not_the_uploaded_one_is_stopped() {
     assert!(stopped.get(), "the program was stopped");
     assert!(e.to_string().contains("upload the program again"), "{e}");
 }
+
+/// The deadlines a fake device is sent for joint targets at `times` (ms from the
+/// start), streamed with `look_ahead`.
+fn stream_deadlines(times_ms: &[u64], look_ahead: bool) -> Vec<u16> {
+    let sent = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let seen = sent.clone();
+    let mut c = client(move |r, o| {
+        if basic(PROTOCOL_VERSION, r, o) {
+            return;
+        }
+        if let Command::StreamJoints { deadline_ms, .. } = &r.command {
+            seen.borrow_mut().push(*deadline_ms);
+        }
+        o.push(reply(
+            r,
+            Ok(Reply::StreamTarget {
+                move_id: 3,
+                duration: 0.1,
+                clamped: 0,
+            }),
+        ));
+    });
+    let targets = times_ms
+        .iter()
+        .map(|&t| (Duration::from_millis(t), vec![0.1_f32, 0.2]));
+    let opts = StreamOptions {
+        look_ahead,
+        ..StreamOptions::default()
+    };
+    let report = c.stream_joints(targets, &opts).expect("the stream");
+    assert_eq!(report.sent as usize, times_ms.len());
+    let d = sent.borrow().clone();
+    d
+}
+
+#[test]
+fn a_schedules_deadlines_cover_the_gap_to_the_next_target() {
+    let times = [0, 20, 40, 240, 260];
+    // Live: three times the gap before each target (the first: 100 ms), so the pause
+    // after 40 ms outlasts that target's 60 ms deadline and would end the stream.
+    assert_eq!(stream_deadlines(&times, false), [100, 60, 60, 600, 60]);
+    // A schedule: three times the gap to the next (the last: the gap before it).
+    assert_eq!(stream_deadlines(&times, true), [60, 60, 600, 60, 60]);
+    // At least 50 ms, at most the device's 5 s.
+    assert_eq!(stream_deadlines(&[0, 5, 10], true), [50, 50, 50]);
+}
+
+#[test]
+fn a_gap_no_deadline_covers_is_named() {
+    let ms = |v: &[u64]| -> Vec<Duration> { v.iter().map(|&t| Duration::from_millis(t)).collect() };
+    assert_eq!(check_schedule(&ms(&[0, 100, 5000]), None), Ok(()));
+    let gap = check_schedule(&ms(&[0, 100, 5001]), None).unwrap_err();
+    assert_eq!(
+        gap,
+        ScheduleGap {
+            index: 2,
+            at: Duration::from_millis(5001),
+            gap: Duration::from_millis(4901),
+            deadline: None
+        }
+    );
+    let text = gap.to_string();
+    assert!(text.starts_with("target 3 (t = 5.001 s) comes 4.901 s after the one before, longer than the 4.9 s"), "{text}");
+    // A fixed deadline: every gap shorter than it.
+    let d = Some(Duration::from_millis(200));
+    assert_eq!(check_schedule(&ms(&[0, 199, 398]), d), Ok(()));
+    let gap = check_schedule(&ms(&[0, 199, 399, 400]), d).unwrap_err();
+    assert_eq!((gap.index, gap.gap), (2, Duration::from_millis(200)));
+    assert!(gap.to_string().contains("past the stream's 0.200 s deadline"), "{gap}");
+    // One target or none: nothing to cover.
+    assert_eq!(check_schedule(&[], None), Ok(()));
+    assert_eq!(check_schedule(&ms(&[7]), d), Ok(()));
+}
