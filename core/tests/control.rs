@@ -181,6 +181,25 @@ fn position_limits_block_outward_motion_and_report_joint() {
     let cmd = joint_p(&c, &q2, &target, &cfg).unwrap();
     assert!(q2[1] + 0.01 * cmd.velocity[1] <= 0.5 + 1e-12);
     assert!(cmd.velocity[1] > 0.0);
+    // A joint outside its range (upper 0.5) is held where it is, not pulled to the limit;
+    // a target between it and the range is followed; one farther out holds it.
+    let out = Joints::<f64, 6>::new(0.1, 1.2, 1.0, 0.2, 0.8, 0.0);
+    let cmd = joint_p(&c, &out, &out, &JointPConfig::default()).unwrap();
+    assert_eq!(cmd.velocity, Joints::<f64, 6>::zeros());
+    let mut back = out;
+    back[1] = 0.9;
+    let cmd = joint_p(&c, &out, &back, &JointPConfig::default()).unwrap();
+    assert!(cmd.velocity[1] < 0.0);
+    let gain = JointPConfig::<f64>::default().gain;
+    assert!(
+        (cmd.velocity[1] - gain * (0.9 - 1.2) * cmd.diagnostics.limits.scale).abs() < 1e-12,
+        "{:?}",
+        cmd.velocity
+    );
+    let mut farther = out;
+    farther[1] = 1.5;
+    let cmd = joint_p(&c, &out, &farther, &JointPConfig::default()).unwrap();
+    assert_eq!(cmd.velocity[1], 0.0);
 }
 
 #[test]

@@ -455,6 +455,50 @@ fn an_arm_outside_its_limits_can_be_driven_back_but_not_further_out() {
     );
 }
 
+/// Stopped while still outside its range (a limit narrowed past it), a joint is held
+/// where it stopped: before, the hold's target was clamped to the limit and the hold
+/// pulled the joint there at the hold's gain after the operator's stop (0.62 rad in
+/// 2 s here; at up to 1.4 rad/s on the simulator).
+#[test]
+fn an_arm_stopped_outside_its_limits_is_held_where_it_stopped() {
+    let mut r = Rig::new();
+    let Reply::Model(mut m) = r.ok(Command::GetModel) else {
+        panic!()
+    };
+    m.limits[0].upper = model::READY[0] - 0.7;
+    m.limits[0].lower = model::READY[0] - 1.5;
+    r.ok(Command::SetModel(m));
+    let back = near_ready([-1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let Reply::MovePlanned { move_id: id, .. } = r.ok(Command::MoveJointsScaled {
+        target: jv(&back),
+        scale: MotionScale {
+            speed: 0.05,
+            accel: 1.0,
+        },
+    }) else {
+        panic!("not planned")
+    };
+    keepalive(&mut r, 600);
+    let stopped = r.q()[0];
+    assert!(
+        stopped > model::READY[0] - 0.7 + 0.5,
+        "at {stopped}: not outside the limit as the test means"
+    );
+    r.ok(Command::Stop);
+    // The ramp (from 0.16 rad/s: under a millimetre), then the hold.
+    let mut moved = 0.0_f32;
+    for k in 0..2000 {
+        if k % 100 == 0 {
+            r.send(Command::Heartbeat);
+        }
+        r.step();
+        moved = moved.max((r.q()[0] - stopped).abs());
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::Stopped));
+    assert!(moved < 0.01, "joint 0 moved {moved} rad after the stop");
+    assert_eq!(r.state().mode, Mode::Hold);
+}
+
 #[test]
 fn an_upload_may_narrow_the_hard_limits_but_never_widen_them() {
     let mut r = Rig::new();

@@ -513,3 +513,37 @@ fn a_slow_move_taken_at_speed_near_a_limit_brakes_in_time_and_keeps_its_speed() 
     );
     assert_within_limits(&r, &rows);
 }
+
+/// A stop while a lapsed stream ramps down (or holds after it) is the operator's: the
+/// stream is reported stopped, not lapsed, so a streamer that resumes after its own
+/// lapse (a late teleop host) sees it was stopped. Before, the status stayed
+/// `StreamEnded` and teleop started a new stream through the operator's stop.
+#[test]
+fn a_stop_during_a_lapsed_streams_ramp_marks_it_stopped() {
+    let mut r = Rig::new();
+    let a = near_ready([0.6, -0.4, 0.4, 0.2, 0.0, 0.0]);
+    for (wait, label) in [(0_u32, "the ramp"), (1500, "the hold")] {
+        let id = stream_to(&mut r, 3, &a);
+        // Its deadline passes while the arm still moves toward `a`.
+        r.run_until(2000, |r| r.finished(id).is_some())
+            .expect("the stream lapses");
+        assert_eq!(r.finished(id), Some(MoveStatus::StreamEnded));
+        r.run(wait);
+        if wait == 0 {
+            assert_eq!(r.ctl.mode(), Mode::Stopping, "{label}");
+        } else {
+            assert_eq!(r.ctl.mode(), Mode::Hold, "{label}");
+        }
+        r.events.clear();
+        r.ok(Command::Stop);
+        assert_eq!(r.finished(id), Some(MoveStatus::Stopped), "{label}");
+        assert_eq!(r.state().last_move.status, MoveStatus::Stopped, "{label}");
+        r.run(1500);
+        assert_eq!(r.ctl.mode(), Mode::Hold, "{label}");
+        assert!(r.speed() < 1e-6, "{label}");
+        // Back toward the start for the next round.
+        let id = stream_to(&mut r, 3, &near_ready([0.0; DOF]));
+        r.run_until(3000, |r| r.finished(id).is_some());
+        r.run(1500);
+    }
+}

@@ -5,8 +5,8 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use chasles_host::client::{
-    check_schedule, flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, StreamReport, Update,
-    WaitOptions,
+    check_schedule, flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions,
+    StreamReport, Update, WaitOptions,
 };
 use chasles_host::motion::{self, MoveOptions, Target};
 use chasles_host::text::{self, JointNames};

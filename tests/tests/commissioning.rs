@@ -346,3 +346,28 @@ fn a_homing_whose_switch_is_never_found_ends_on_its_fault() {
         .assert_usage_error(&["q1 does not home by a limit switch"]);
     sim.stop();
 }
+
+/// Limits narrowed past where a joint is: the command says so, and the joint stays
+/// where it is (the hold does not pull it to the new limit).
+#[test]
+fn limits_narrowed_past_a_joint_are_named_and_it_stays_where_it_is() {
+    let sim = start_sim();
+    let port = sim.port();
+    let q1 = |port: &str| -> f64 {
+        Chasles::on(port, &["state", "--json"]).run().json()["positions"][0]
+            .as_f64()
+            .unwrap()
+    };
+    let at = q1(port);
+    let upper = format!("{:.3}", at - 0.3);
+    let out = ok(port, &["config", "set", "limits.q1.upper", &upper]);
+    assert!(
+        out.contains(&format!(
+            "note: q1 is at {at:.4}, above its upper limit {upper}"
+        )),
+        "{out}"
+    );
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    assert!((q1(port) - at).abs() < 1e-3, "q1 moved from {at}");
+    sim.stop();
+}

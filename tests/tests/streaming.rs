@@ -469,12 +469,25 @@ fn a_pause_in_a_stream_file_keeps_the_stream() {
     let long = file("long.csv", &[0.0, 0.5, 6.5]);
     Chasles::on(port, &["stream", long.to_str().unwrap()])
         .run()
-        .fails(2, &["target 3 (t = 6.500 s) comes 6.000 s after", "4.9 s", "split the file"]);
+        .fails(
+            2,
+            &[
+                "target 3 (t = 6.500 s) comes 6.000 s after",
+                "4.9 s",
+                "split the file",
+            ],
+        );
     // With --deadline, a gap as long as it.
     let fixed = file("fixed.csv", &[0.0, 0.1, 0.3]);
-    Chasles::on(port, &["stream", fixed.to_str().unwrap(), "--deadline", "150"])
-        .run()
-        .fails(2, &["comes 0.200 s after", "0.150 s deadline", "--deadline"]);
+    Chasles::on(
+        port,
+        &["stream", fixed.to_str().unwrap(), "--deadline", "150"],
+    )
+    .run()
+    .fails(
+        2,
+        &["comes 0.200 s after", "0.150 s deadline", "--deadline"],
+    );
     let after = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     assert_eq!(after, before, "a refused file moved the arm");
 }

@@ -194,7 +194,15 @@ fn the_follower_tracks_the_leader_and_stops_with_it() {
 /// 1 kHz through its broker. The follower streams, stays within its velocity,
 /// acceleration and jerk limits on every tick, ends where the leader is, and the
 /// session ends when its time is up, the follower held.
-fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str, pause: Option<Duration>) {
+///
+/// With `pause`, the teleop process is stopped (SIGSTOP) that long once the follower
+/// streams; with `stop_in_pause` as well, someone stops the follower during that pause.
+fn teleop_from_the_command_tool(
+    follower_emu: &Emulator,
+    name: &str,
+    pause: Option<Duration>,
+    stop_in_pause: bool,
+) {
     let sim_a = start_sim();
     let (_leader_broker, leader) = serve(sim_a.port(), &format!("{name}-leader"));
     let (_follower_broker, follower) = serve(follower_emu.port(), &format!("{name}-follower"));
@@ -253,7 +261,15 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str, pause: Opti
                 // The teleop host stalls (as a loaded laptop can) past its stream's
                 // deadline, with the leader moving.
                 signal(t.pid(), "-STOP");
-                std::thread::sleep(p);
+                if stop_in_pause {
+                    // Past the stream's deadline: the lapse's ramp (or the hold after it)
+                    // is on when the operator's stop comes.
+                    std::thread::sleep(p / 2);
+                    watch.stop().expect("the operator's stop");
+                    std::thread::sleep(p - p / 2);
+                } else {
+                    std::thread::sleep(p);
+                }
                 signal(t.pid(), "-CONT");
                 paused = true;
             }
@@ -264,6 +280,27 @@ fn teleop_from_the_command_tool(follower_emu: &Emulator, name: &str, pause: Opti
                 frames.push(f);
             }
         }
+    }
+    if stop_in_pause {
+        // The teleop host, back, finds its stream stopped by someone else: the session
+        // is over, and the follower stays where the stop held it.
+        let run = t.wait().code(1);
+        let out: serde_json::Value = serde_json::from_str(&run.stdout).expect("JSON");
+        assert_eq!(out["end"], "FollowerStopped", "{out}");
+        assert_eq!(out["resumed"], 0, "{out}");
+        let stopped_at = frames
+            .iter()
+            .rposition(|f| f.mode == Mode::Streaming)
+            .expect("it streamed");
+        let after = &frames[stopped_at + 1..];
+        assert!(after.len() > 1000, "{} frames after the stop", after.len());
+        let rest = &after.last().unwrap().positions;
+        let held = after[after.len() - 1000..]
+            .iter()
+            .map(|f| gap(&f.positions, rest))
+            .fold(0f32, f32::max);
+        assert!(held < 1e-4, "the follower moved {held} rad after the stop");
+        return;
     }
     let out = t.wait().json();
     assert_eq!(out["end"], "Done", "{out}");
@@ -336,7 +373,7 @@ fn signal(pid: u32, sig: &str) {
 
 #[test]
 fn chasles_teleop_drives_a_sim_follower_within_its_limits() {
-    teleop_from_the_command_tool(&start_sim(), "teleop-cli", None);
+    teleop_from_the_command_tool(&start_sim(), "teleop-cli", None, false);
 }
 
 /// A teleop host that stalls for 400 ms (past its 150 ms stream deadline) while the
@@ -349,11 +386,25 @@ fn a_teleop_host_stalled_past_its_deadline_resumes_with_a_new_stream() {
         &start_sim(),
         "teleop-stalled",
         Some(Duration::from_millis(400)),
+        false,
+    );
+}
+
+/// The same stall, and someone stops the follower while the lapsed stream ramps down:
+/// the teleop host, back, ends the session (`FollowerStopped`) instead of following
+/// the leader again through the operator's stop, and the follower stays held.
+#[test]
+fn a_stop_during_a_stalled_teleops_lapse_ends_the_session() {
+    teleop_from_the_command_tool(
+        &start_sim(),
+        "teleop-stopped",
+        Some(Duration::from_millis(400)),
+        true,
     );
 }
 
 #[test]
 #[cfg_attr(chasles_no_qemu, ignore = "no QEMU image: CHASLES_QEMU_ELF unset")]
 fn qemu_chasles_teleop_drives_the_qemu_image_within_its_limits() {
-    teleop_from_the_command_tool(&start_qemu(), "teleop-qemu", None);
+    teleop_from_the_command_tool(&start_qemu(), "teleop-qemu", None, false);
 }

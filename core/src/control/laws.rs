@@ -225,6 +225,13 @@ pub fn jog<T: Real, const N: usize>(
 /// limits, then the limit handling (so a far target is approached at the limited speed
 /// with all joints arriving together).
 ///
+/// A joint already outside its limits (a limit narrowed past it, an arm that rests
+/// below its range at power-up) has its range widened to where it is: a target between
+/// the joint and the range is followed, a target at or beyond the joint holds it where
+/// it is. The law never drives a joint toward a limit it was not asked to reach, so a
+/// hold where the arm stopped outside its range keeps it there instead of pulling it
+/// back at the full gain.
+///
 /// # Errors
 /// [`ControlError::NonFiniteJoints`], [`ControlError::NonFiniteTarget`],
 /// [`ControlError::InvalidConfig`], [`ControlError::NumericalFailure`].
@@ -248,7 +255,7 @@ pub fn joint_p<T: Real, const N: usize>(
         .zip(q.iter())
         .zip(chain.limits().iter())
     {
-        *e = (*t).max(l.lower).min(l.upper) - *p;
+        *e = (*t).max(l.lower.min(*p)).min(l.upper.max(*p)) - *p;
     }
     let mut qd = err * cfg.gain;
     if !all_finite(qd.iter()) {

@@ -762,6 +762,9 @@ fn set(a: &SetArgs) -> Result<()> {
     {
         out.push_str("the model's limits were narrowed to fit the hard limits\n");
     }
+    if back.model.limits != old.model.limits {
+        out.push_str(&outside_notes(&back, &client.state()?.positions, &names));
+    }
     let status = client.get_info()?.config;
     let _ = writeln!(
         out,
@@ -776,6 +779,27 @@ fn set(a: &SetArgs) -> Result<()> {
         }
     );
     emit(&out)
+}
+
+/// A line for each joint the new limits leave outside its range, where it is now: the
+/// arm is not pulled back, but moves only toward the range from there.
+fn outside_notes(c: &DeviceConfig, q: &[f32], names: &JointNames) -> String {
+    let mut out = String::new();
+    for (j, (l, q)) in c.model.limits.iter().zip(q).enumerate() {
+        let (side, limit) = if *q > l.upper {
+            ("above its upper", l.upper)
+        } else if *q < l.lower {
+            ("below its lower", l.lower)
+        } else {
+            continue;
+        };
+        let _ = writeln!(
+            out,
+            "note: {} is at {q:.4}, {side} limit {limit:.4}: it stays where it is and moves only toward its range (move it inside with `chasles move joints` or `jog`)",
+            names.name(j)
+        );
+    }
+    out
 }
 
 /// Waits for a save or reset to end: its status, or why it failed.

@@ -1269,13 +1269,22 @@ fn a_gap_no_deadline_covers_is_named() {
         }
     );
     let text = gap.to_string();
-    assert!(text.starts_with("target 3 (t = 5.001 s) comes 4.901 s after the one before, longer than the 4.9 s"), "{text}");
+    assert!(
+        text.starts_with(
+            "target 3 (t = 5.001 s) comes 4.901 s after the one before, longer than the 4.9 s"
+        ),
+        "{text}"
+    );
     // A fixed deadline: every gap shorter than it.
     let d = Some(Duration::from_millis(200));
     assert_eq!(check_schedule(&ms(&[0, 199, 398]), d), Ok(()));
     let gap = check_schedule(&ms(&[0, 199, 399, 400]), d).unwrap_err();
     assert_eq!((gap.index, gap.gap), (2, Duration::from_millis(200)));
-    assert!(gap.to_string().contains("past the stream's 0.200 s deadline"), "{gap}");
+    assert!(
+        gap.to_string()
+            .contains("past the stream's 0.200 s deadline"),
+        "{gap}"
+    );
     // One target or none: nothing to cover.
     assert_eq!(check_schedule(&[], None), Ok(()));
     assert_eq!(check_schedule(&ms(&[7]), d), Ok(()));

@@ -255,8 +255,28 @@ impl<const N: usize> Motion<N> {
     }
 
     /// `Stop`: a jog ends on its line, a move ramps into hold, a line waiting for the
-    /// arm to stop is cancelled.
+    /// arm to stop is cancelled, and a stream that lapsed is marked stopped.
     pub(super) fn stop(&mut self, cx: &mut Ctx<'_, N>) {
+        if self.last_move.status == MoveStatus::StreamEnded
+            && matches!(
+                self.state,
+                State::Hold { .. }
+                    | State::Stopping {
+                        then: AfterStop::Hold,
+                        ..
+                    }
+            )
+        {
+            // A stream whose deadline passed may be followed by a new one from its
+            // streamer (a late teleop host resumes): a stop during the lapse's ramp or
+            // hold is the operator's, and says so, so that nobody resumes past it.
+            self.last_move.status = MoveStatus::Stopped;
+            let e = DeviceMsg::Event(Event::MoveFinished {
+                move_id: self.last_move.id,
+                status: MoveStatus::Stopped,
+            });
+            cx.out.send(&e, Priority::Reply);
+        }
         if matches!(self.state, State::Jog { .. }) {
             // Along the jog's line.
             self.end_jog(cx);
