@@ -258,9 +258,12 @@ pub const JOG_LEASE: Duration = Duration::from_millis(400);
 /// How often a running jog is renewed.
 pub const JOG_RENEW: Duration = Duration::from_millis(100);
 
-/// A speed or acceleration fraction outside `(0, 1]`.
+/// A speed or acceleration fraction outside `[MIN_SCALE, 1]` (what the device takes).
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error("{which} {value} is not a fraction in (0, 1]")]
+#[error(
+    "{which} {value} is not a fraction of the limits in [{}, 1]",
+    chasles_wire::MIN_SCALE
+)]
 pub struct ScaleError {
     /// `speed` or `accel`.
     pub which: &'static str,
@@ -269,21 +272,32 @@ pub struct ScaleError {
 }
 
 /// The motion scale of the fractions `speed` and `accel`, each checked to lie in
-/// `(0, 1]` (what `--speed`/`--accel` and the dashboard's move form accept).
+/// `[MIN_SCALE, 1]` (what the device takes: `--speed`/`--accel`, a program's and the
+/// dashboard's speeds are checked with it before anything is sent).
 ///
 /// # Errors
-/// [`ScaleError`] for the first fraction outside `(0, 1]`.
+/// [`ScaleError`] for the first fraction outside `[MIN_SCALE, 1]`.
 pub fn motion_scale(speed: f64, accel: f64) -> Result<MotionScale, ScaleError> {
-    for (which, value) in [("speed", speed), ("accel", accel)] {
-        if !(value > 0.0 && value <= 1.0) {
-            return Err(ScaleError { which, value });
-        }
-    }
-    #[allow(clippy::cast_possible_truncation)]
     Ok(MotionScale {
-        speed: speed as f32,
-        accel: accel as f32,
+        speed: fraction("speed", speed)?,
+        accel: fraction("accel", accel)?,
     })
+}
+
+/// One fraction of the limits (`which` names it in the error), checked as
+/// [`motion_scale`] checks each.
+///
+/// # Errors
+/// [`ScaleError`] outside `[MIN_SCALE, 1]` (or not a number).
+pub fn fraction(which: &'static str, value: f64) -> Result<f32, ScaleError> {
+    // The device compares in f32: 0.01 is taken as the f32 nearest to it.
+    #[allow(clippy::cast_possible_truncation)]
+    let f = value as f32;
+    if (chasles_wire::MIN_SCALE..=1.0).contains(&f) {
+        Ok(f)
+    } else {
+        Err(ScaleError { which, value })
+    }
 }
 
 /// A joint target whose length is not the device's joint count.

@@ -35,8 +35,21 @@ fn bad_speed_and_accel_are_usage_errors() {
     ];
     for base in [&joints[..], &pose[..], &record[..]] {
         for (flag, value, needle) in [
-            ("--speed", "0", "--speed 0 is not a fraction in (0, 1]"),
-            ("--speed", "1.5", "--speed 1.5 is not a fraction in (0, 1]"),
+            (
+                "--speed",
+                "0",
+                "--speed 0 is not a fraction of the limits in [0.01, 1]",
+            ),
+            (
+                "--speed",
+                "1.5",
+                "--speed 1.5 is not a fraction of the limits in [0.01, 1]",
+            ),
+            (
+                "--speed",
+                "0.001",
+                "--speed 0.001 is not a fraction of the limits in [0.01, 1]",
+            ),
             ("--speed", "-0.5", "--speed -0.5 is not a fraction"),
             ("--speed", "nan", "--speed NaN is not a fraction"),
             ("--accel", "0", "--accel 0 is not a fraction"),
@@ -50,9 +63,10 @@ fn bad_speed_and_accel_are_usage_errors() {
             TestCommand::new(&args).assert_usage_error(&[needle]);
         }
     }
-    // The boundary is allowed: 1 is the whole limit (fails later, at the port).
+    // The boundaries are allowed: 1 is the whole limit, 0.01 the device's least (fails
+    // later, at the port).
     let mut args: Vec<&str> = joints.to_vec();
-    args.extend(["--speed", "1", "--accel", "0.001", "--port", PORT]);
+    args.extend(["--speed", "1", "--accel", "0.01", "--port", PORT]);
     let out = TestCommand::new(&args).assert_exit_code(1);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(PORT), "{err}");

@@ -257,7 +257,7 @@ fn plan_joints_usage_errors() {
         ),
         (
             vec!["--from=0,0,0,0,0,0", "--to=0,0,1,0,0,0", "--speed", "0"],
-            vec!["--speed 0 is not a fraction in (0, 1]"],
+            vec!["--speed 0 is not a fraction of the limits in [0.01, 1]"],
         ),
         (
             vec!["--from=0,0,0,0,0,0", "--to=0,0,1,0,0,0", "--accel", "1.01"],

@@ -491,3 +491,36 @@ fn a_pause_in_a_stream_file_keeps_the_stream() {
     let after = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     assert_eq!(after, before, "a refused file moved the arm");
 }
+
+/// A stream none of whose targets was taken (every pose out of reach) is a failure,
+/// not a success that moved nothing; a deadline the device would refuse is a usage
+/// error before anything is sent.
+#[test]
+fn a_stream_that_takes_no_target_fails_and_a_bad_deadline_is_a_usage_error() {
+    let emu = start_sim();
+    let port = emu.port();
+    let dir = scratch("stream-none");
+    let far = dir.join("far.csv");
+    std::fs::write(
+        &far,
+        "t,x,y,z,qx,qy,qz,qw\n0,10,0,0,0,0,0,1\n0.05,10,0,0.1,0,0,0,1\n",
+    )
+    .unwrap();
+    Chasles::on(port, &["stream", far.to_str().unwrap()])
+        .run()
+        .fails(
+            1,
+            &["no target of the stream was taken (2 sent, 2 unreachable)"],
+        );
+    for bad in ["0", "19", "5001"] {
+        Chasles::on(port, &["stream", far.to_str().unwrap(), "--deadline", bad])
+            .run()
+            .fails(
+                2,
+                &[
+                    &format!("--deadline {bad} is not a stream deadline"),
+                    "20 to 5000 ms",
+                ],
+            );
+    }
+}

@@ -125,12 +125,12 @@ pub struct WireJointLimits {
 }
 
 /// Fractions of the limits a move may use: velocity limits are multiplied by `speed`,
-/// acceleration limits by `accel` (each in `(0, 1]`; jerk limits are kept).
+/// acceleration limits by `accel` (each in `[MIN_SCALE, 1]`; jerk limits are kept).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MotionScale {
-    /// Fraction of the velocity limits, in `(0, 1]`.
+    /// Fraction of the velocity limits, in `[MIN_SCALE, 1]`.
     pub speed: f32,
-    /// Fraction of the acceleration limits, in `(0, 1]`.
+    /// Fraction of the acceleration limits, in `[MIN_SCALE, 1]`.
     pub accel: f32,
 }
 
@@ -455,7 +455,7 @@ pub enum Command {
     /// Appends `segment` to program `program` at position `index`, which must be the
     /// number of segments it holds ([`Refusal::ProgramOrder`] otherwise, so a lost or
     /// repeated append is seen and nothing is lost). Validated here: one entry per
-    /// joint inside the limits, a valid pose and tolerance, a scale in `(0, 1]`, a
+    /// joint inside the limits, a valid pose and tolerance, a scale in `[MIN_SCALE, 1]`, a
     /// blend tolerance in `[0, MAX_BLEND]`. At most [`PROGRAM_CAPACITY`] segments
     /// ([`Refusal::ProgramFull`]).
     ProgramAppend {
@@ -613,6 +613,9 @@ pub const MAX_WATCHDOG_MS: u16 = 10_000;
 pub const MAX_JOG_MS: u16 = 5_000;
 /// Shortest stream deadline ([`Command::StreamJoints`]).
 pub const MIN_STREAM_DEADLINE_MS: u16 = 20;
+/// Smallest fraction of the limits a [`MotionScale`] may give (speed or acceleration):
+/// below it a move would take minutes and its tolerances would not be met.
+pub const MIN_SCALE: f32 = 0.01;
 
 /// A request: a sequence number chosen by the host, echoed in the [`Response`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

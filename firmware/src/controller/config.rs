@@ -32,8 +32,8 @@ pub const MIN_DECELERATION: f32 = 0.5;
 pub const MIN_DAMPING: f32 = 0.005;
 /// Smallest accepted DLS threshold on `σ_min`.
 pub const MIN_SIGMA_THRESHOLD: f32 = 0.005;
-/// Smallest accepted motion scale (fraction of the limits).
-pub const MIN_SCALE: f32 = 0.01;
+/// Smallest accepted motion scale (fraction of the limits): the protocol's.
+pub use chasles_wire::MIN_SCALE;
 
 /// Controller settings (defaults: 1 kHz, telemetry at 50 Hz, 500 ms watchdog).
 #[derive(Clone, Copy, Debug, PartialEq)]

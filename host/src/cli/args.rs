@@ -41,7 +41,7 @@ impl ChainArgs {
 #[derive(Debug, Args, Clone, Copy)]
 pub(super) struct ScaleArgs {
     /// Fraction of the joints' (or, for a straight line, the Cartesian) velocity
-    /// limits the move may use, in (0, 1].
+    /// limits the move may use, in [0.01, 1].
     #[arg(
         long,
         value_name = "F",
@@ -49,7 +49,7 @@ pub(super) struct ScaleArgs {
         allow_hyphen_values = true
     )]
     pub(super) speed: f64,
-    /// Fraction of the acceleration limits the move may use, in (0, 1].
+    /// Fraction of the acceleration limits the move may use, in [0.01, 1].
     #[arg(
         long,
         value_name = "F",
@@ -60,7 +60,7 @@ pub(super) struct ScaleArgs {
 }
 
 impl ScaleArgs {
-    /// The scale, checked: each fraction in `(0, 1]`.
+    /// The scale, checked: each fraction in `[MIN_SCALE, 1]`.
     pub(super) fn scale(&self) -> Result<chasles_wire::MotionScale, UsageError> {
         chasles_host::motion::motion_scale(self.speed, self.accel).map_err(|e| {
             UsageError::new(

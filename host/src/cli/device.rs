@@ -395,8 +395,8 @@ fn out_of_range_hint(param: chasles_wire::Param) -> &'static str {
         Param::JogDuration => "give `chasles jog --for` a shorter time",
         Param::PositionTolerance => "choose another position tolerance (`--tol POS,ORI`)",
         Param::OrientationTolerance => "choose another orientation tolerance (`--tol POS,ORI`)",
-        Param::SpeedScale => "give `--speed` a fraction in (0, 1]",
-        Param::AccelScale => "give `--accel` a fraction in (0, 1]",
+        Param::SpeedScale => "give `--speed` (or a program's `speed`) a fraction in [0.01, 1]",
+        Param::AccelScale => "give `--accel` a fraction in [0.01, 1]",
         Param::StreamDeadline => "give `chasles stream --deadline` 20 to 5000 ms",
         Param::BlendTolerance => "give each waypoint's `blend` 0 to 1 (rad, or m for a line)",
     }

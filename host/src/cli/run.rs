@@ -191,12 +191,12 @@ pub(super) fn parse_program(
         ));
     }
     let fraction = |what: &str, x: f64| -> Result<f64, UsageError> {
-        if x > 0.0 && x <= 1.0 {
-            Ok(x)
-        } else {
-            Err(bad(format!(
-                "{what} is {x}: a fraction of the limits in (0, 1]"
-            )))
+        match chasles_host::motion::fraction("speed", x) {
+            Ok(_) => Ok(x),
+            Err(_) => Err(bad(format!(
+                "{what} is {x}: a fraction of the limits in [{}, 1]",
+                chasles_wire::MIN_SCALE
+            ))),
         }
     };
     let blend_ok = |what: &str, x: f64| -> Result<f64, UsageError> {
@@ -564,7 +564,16 @@ mod tests {
         assert!(e("[[waypoint]]\njoints = { q9 = 0 }\n").contains("names joint `q9`"));
         assert!(e("[[waypoint]]\njoints = { q1 = 0, q2 = 0, q3 = 0, x = 1 }\n").contains("`x`"));
         assert!(e("[[waypoint]]\njoints = [0, 0, 0]\nblend = 2\n").contains("blend tolerance"));
-        assert!(e("[[waypoint]]\njoints = [0, 0, 0]\nspeed = 0\n").contains("(0, 1]"));
+        assert!(e("[[waypoint]]\njoints = [0, 0, 0]\nspeed = 0\n").contains("[0.01, 1]"));
+        // Below what the device takes: named here, not refused by the device.
+        let slow = e(
+            "[[waypoint]]\njoints = [0, 0, 0]\n[[waypoint]]\njoints = [1, 0, 0]\nspeed = 1e-9\n",
+        );
+        assert!(
+            slow.contains("waypoint 2")
+                && slow.contains("is 0.000000001: a fraction of the limits in [0.01, 1]"),
+            "{slow}"
+        );
         assert!(e("[[waypoint]]\npose = { xyz = [0, 0, 0] }\n").contains("one orientation"));
         assert!(e("[[waypoint]]\n").contains("exactly one of"));
         assert!(e("[[waypoint]]\njoints = [0, 0, 0]\nfoo = 1\n").contains("not valid"));

@@ -255,10 +255,19 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         }
     }
     for (flag, x) in [("speed", args.speed), ("accel", args.accel)] {
-        if !(x > 0.0 && x <= 1.0) {
+        if let Err(e) = chasles_host::motion::fraction(flag, f64::from(x)) {
+            return Err(usage(format!("--{e}"), &format!("give e.g. --{flag} 0.5")).into());
+        }
+    }
+    if let Some(ms) = args.deadline {
+        let (lo, hi) = (
+            chasles_wire::MIN_STREAM_DEADLINE_MS,
+            chasles_wire::MAX_JOG_MS,
+        );
+        if !(lo..=hi).contains(&ms) {
             return Err(usage(
-                format!("--{flag} {x} is not a fraction in (0, 1]"),
-                "give e.g. 0.5",
+                format!("--deadline {ms} is not a stream deadline"),
+                &format!("give {lo} to {hi} ms, e.g. --deadline 100"),
             )
             .into());
         }
@@ -426,6 +435,13 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         anyhow::bail!(
             "the device faulted during the stream: {:?}; see `chasles state`, then `chasles clear`",
             state.fault
+        );
+    }
+    if report.move_id == 0 && report.sent > 0 && !cancelled() {
+        anyhow::bail!(
+            "no target of the stream was taken ({} sent, {} unreachable): the arm did not move; check the targets against the arm's reach (`chasles ik`) and its limits",
+            report.sent,
+            report.unreachable
         );
     }
     if cancelled() {

@@ -75,12 +75,10 @@ pub fn run(args: &TeleopArgs) -> Result<()> {
         .into());
     }
     for (flag, x) in [("speed", args.speed), ("accel", args.accel)] {
-        if !(x > 0.0 && x <= 1.0) {
-            return Err(UsageError::new(
-                format!("--{flag} {x} is not a fraction in (0, 1]"),
-                "give e.g. 0.5",
-            )
-            .into());
+        if let Err(e) = chasles_host::motion::fraction(flag, f64::from(x)) {
+            return Err(
+                UsageError::new(format!("--{e}"), format!("give e.g. --{flag} 0.5")).into(),
+            );
         }
     }
     let duration = match args.seconds {

@@ -234,7 +234,7 @@ impl<L: Channel> Client<L> {
     }
 
     /// Starts a jerk-limited, time-synchronised joint move to `target` with the
-    /// velocity and acceleration limits scaled by `scale` (fractions in `(0, 1]`); the
+    /// velocity and acceleration limits scaled by `scale` (fractions in `[MIN_SCALE, 1]`); the
     /// move id and planned duration. Sent once.
     ///
     /// # Errors

@@ -52,9 +52,9 @@ pub enum PageCommand {
     MoveJoints {
         /// Target, one value per joint.
         q: Vec<f64>,
-        /// Fraction of the velocity limits, (0, 1].
+        /// Fraction of the velocity limits, [0.01, 1].
         speed: f64,
-        /// Fraction of the acceleration limits, (0, 1].
+        /// Fraction of the acceleration limits, [0.01, 1].
         accel: f64,
     },
     /// Viewer without a device: the sliders' joint values.
