@@ -103,20 +103,44 @@ fn usage(what: String, hint: &str) -> UsageError {
 const HEADER_HINT: &str =
     "start the CSV with a header `t,q1,...,qN` (joint targets), `t,x,y,z,qx,qy,qz,qw` (tool poses) or `t,x,y,z` (tool positions, with --position-only or --axis)";
 
-/// Parses the CSV; `rate` replaces the time column. With `partial` (--position-only,
+/// What a stream file's rows are.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum RowKind {
+    Joints,
+    Poses,
+    /// Tool positions (`x,y,z`, or a pose's position with --position-only/--axis).
+    Positions,
+}
+
+/// A stream file's header: its columns and what its rows are.
+#[derive(Clone, Copy, Debug)]
+struct Header {
+    columns: usize,
+    /// A `t` column first.
+    timed: bool,
+    kind: RowKind,
+    /// `--rate`: the rows' times are `k / rate` instead.
+    rate: Option<f64>,
+}
+
+/// One parsed row.
+enum Row {
+    Joints(Duration, Vec<f32>),
+    Poses(Duration, WirePose),
+    /// Its position and its line in the file.
+    Positions(Duration, [f64; 3], usize),
+}
+
+/// The lines of a CSV that carry something: numbered from 1, trimmed, without blank
+/// lines and `#` comments.
+fn content_line(number: usize, line: &str) -> Option<(usize, &str)> {
+    let l = line.trim();
+    (!l.is_empty() && !l.starts_with('#')).then_some((number, l))
+}
+
+/// Reads the header; `rate` replaces the time column. With `partial` (--position-only,
 /// --axis) the rows are tool positions: `x,y,z`, or poses whose orientation is unused.
-fn parse(text: &str, rate: Option<f64>, partial: bool) -> Result<Targets, UsageError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((_, header)) = lines.next() else {
-        return Err(usage(
-            "the stream has no header and no targets".into(),
-            HEADER_HINT,
-        ));
-    };
+fn header(header: &str, rate: Option<f64>, partial: bool) -> Result<Header, UsageError> {
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
     let timed = cols.first() == Some(&"t");
     if !timed && rate.is_none() {
@@ -151,64 +175,82 @@ fn parse(text: &str, rate: Option<f64>, partial: bool) -> Result<Targets, UsageE
             "give `t,x,y,z` rows, or leave the flag out to stream the joints",
         ));
     }
-    let position = position || (pose && partial);
-    let mut joint_rows = Vec::new();
-    let mut pose_rows = Vec::new();
-    let mut position_rows = Vec::new();
-    let mut last = Duration::ZERO;
-    for (k, (line, row)) in lines.enumerate() {
-        let v: Vec<f64> = row
-            .split(',')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|e| {
-                usage(
-                    format!("line {line}: `{row}` is not a list of numbers ({e})"),
-                    "give comma-separated numbers, one row per target",
-                )
-            })?;
-        if v.len() != cols.len() {
-            return Err(usage(
-                format!(
-                    "line {line} has {} values, the header {}",
-                    v.len(),
-                    cols.len()
-                ),
-                "give one value per header column",
-            ));
-        }
-        if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
-            return Err(usage(
-                format!("line {line}: {bad} is not a finite number"),
-                "give finite values",
-            ));
-        }
-        #[allow(clippy::cast_precision_loss)]
-        let t = match rate {
-            Some(hz) => k as f64 / hz,
-            None => v[0],
-        };
-        let t = Duration::try_from_secs_f64(t).map_err(|_| {
+    let kind = if position || (pose && partial) {
+        RowKind::Positions
+    } else if pose {
+        RowKind::Poses
+    } else {
+        RowKind::Joints
+    };
+    Ok(Header {
+        columns: cols.len(),
+        timed,
+        kind,
+        rate,
+    })
+}
+
+/// Reads row `k` (from 0), on line `line`; `last` is the time of the row before, and
+/// becomes this one's.
+fn row(
+    h: &Header,
+    k: usize,
+    line: usize,
+    text: &str,
+    last: &mut Duration,
+) -> Result<Row, UsageError> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| {
             usage(
-                format!("line {line}: t = {t} is not a time"),
-                "give t in seconds, from 0",
+                format!("line {line}: `{text}` is not a list of numbers ({e})"),
+                "give comma-separated numbers, one row per target",
             )
         })?;
-        if t < last {
-            return Err(usage(
-                format!(
-                    "line {line}: t = {:.6} s is before the row above ({:.6} s)",
-                    t.as_secs_f64(),
-                    last.as_secs_f64()
-                ),
-                "sort the rows by time",
-            ));
-        }
-        last = t;
-        let x = &v[usize::from(timed)..];
-        if position {
-            position_rows.push((t, [x[0], x[1], x[2]], line));
-        } else if pose {
+    if v.len() != h.columns {
+        return Err(usage(
+            format!(
+                "line {line} has {} values, the header {}",
+                v.len(),
+                h.columns
+            ),
+            "give one value per header column",
+        ));
+    }
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(usage(
+            format!("line {line}: {bad} is not a finite number"),
+            "give finite values",
+        ));
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let t = match h.rate {
+        Some(hz) => k as f64 / hz,
+        None => v[0],
+    };
+    let t = Duration::try_from_secs_f64(t).map_err(|_| {
+        usage(
+            format!("line {line}: t = {t} is not a time"),
+            "give t in seconds, from 0",
+        )
+    })?;
+    if t < *last {
+        return Err(usage(
+            format!(
+                "line {line}: t = {:.6} s is before the row above ({:.6} s)",
+                t.as_secs_f64(),
+                last.as_secs_f64()
+            ),
+            "sort the rows by time",
+        ));
+    }
+    *last = t;
+    let x = &v[usize::from(h.timed)..];
+    Ok(match h.kind {
+        RowKind::Positions => Row::Positions(t, [x[0], x[1], x[2]], line),
+        RowKind::Poses => {
             let q = Quaternion::new(x[6], x[3], x[4], x[5]);
             let n = q.norm();
             if (n - 1.0).abs() > 1e-3 {
@@ -223,24 +265,50 @@ fn parse(text: &str, rate: Option<f64>, partial: bool) -> Result<Targets, UsageE
             let rotation = core::array::from_fn(|i| core::array::from_fn(|j| m[(i, j)] as f32));
             #[allow(clippy::cast_possible_truncation)]
             let translation = [x[0] as f32, x[1] as f32, x[2] as f32];
-            pose_rows.push((
+            Row::Poses(
                 t,
                 WirePose {
                     rotation,
                     translation,
                 },
-            ));
-        } else {
+            )
+        }
+        RowKind::Joints =>
+        {
             #[allow(clippy::cast_possible_truncation)]
-            joint_rows.push((t, x.iter().map(|a| *a as f32).collect()));
+            Row::Joints(t, x.iter().map(|a| *a as f32).collect())
+        }
+    })
+}
+
+/// Parses the whole CSV; `rate` replaces the time column, `partial` as in [`header`].
+fn parse(text: &str, rate: Option<f64>, partial: bool) -> Result<Targets, UsageError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter_map(|(i, l)| content_line(i + 1, l));
+    let Some((_, first)) = lines.next() else {
+        return Err(usage(
+            "the stream has no header and no targets".into(),
+            HEADER_HINT,
+        ));
+    };
+    let h = header(first, rate, partial)?;
+    let mut joint_rows = Vec::new();
+    let mut pose_rows = Vec::new();
+    let mut position_rows = Vec::new();
+    let mut last = Duration::ZERO;
+    for (k, (line, text)) in lines.enumerate() {
+        match row(&h, k, line, text, &mut last)? {
+            Row::Joints(t, q) => joint_rows.push((t, q)),
+            Row::Poses(t, p) => pose_rows.push((t, p)),
+            Row::Positions(t, x, line) => position_rows.push((t, x, line)),
         }
     }
-    Ok(if position {
-        Targets::Positions(position_rows)
-    } else if pose {
-        Targets::Poses(pose_rows)
-    } else {
-        Targets::Joints(joint_rows)
+    Ok(match h.kind {
+        RowKind::Positions => Targets::Positions(position_rows),
+        RowKind::Poses => Targets::Poses(pose_rows),
+        RowKind::Joints => Targets::Joints(joint_rows),
     })
 }
 
