@@ -21,6 +21,21 @@ pub use chasles_testkit::cli::{
 };
 pub use chasles_testkit::fixtures::{root, ur5_urdf};
 
+/// `chasles serve` on `port` with a broker directory of its own (`name` for the
+/// scratch directory): the broker and the socket's path (`unix:PATH` reaches it as a
+/// port). Two commands at once on one port need it: the port itself is exclusive.
+pub fn serve(port: &str, name: &str) -> (Background, String) {
+    let dir = scratch(name);
+    std::fs::set_permissions(&dir, std::os::unix::fs::PermissionsExt::from_mode(0o700))
+        .expect("the broker directory is private");
+    let mut b = Chasles::on(port, &["serve"])
+        .env("CHASLES_BROKER_DIR", &dir)
+        .spawn();
+    let socket = b.first_line();
+    assert!(socket.ends_with(".sock"), "serve printed {socket:?}");
+    (b, socket)
+}
+
 /// The host simulator, started through the host library's launcher.
 pub fn start_sim() -> Emulator {
     let mut o = EmulatorOptions::default();

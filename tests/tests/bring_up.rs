@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use chasles_tests::cli_harness::{scratch, Chasles};
+use chasles_tests::cli_harness::{scratch, serve, Chasles};
 use serde_json::Value;
 
 /// One encoder count of a 4096-count servo (rad).
@@ -163,5 +163,23 @@ fn from_an_empty_flash_to_a_calibrated_homed_moving_arm_with_the_tool_alone() {
     );
     named(p, &["home"]);
     lands(p, &dir, &[0.2, 0.3, -0.2, 0.5, 0.8]);
+    // Homed again (suspected lost steps), and someone stops it on the way: the stepper
+    // keeps its ready bit and its old zero, and the command says the homing did not
+    // finish instead of reporting it homed.
+    let (broker, socket) = serve(p, "bring-up-broker");
+    let socket = format!("unix:{socket}");
+    let mut v: Vec<String> = vec!["home".into()];
+    v.extend(so101());
+    v.extend(["--port".into(), socket.clone()]);
+    let mut again = Chasles::new(&v).spawn();
+    std::thread::sleep(Duration::from_millis(400));
+    on(&socket, &["stop"]);
+    let r = again.wait().code(1);
+    assert!(
+        r.stderr.contains("ended stopped before it finished"),
+        "{}",
+        r.stderr
+    );
+    drop(broker);
     drop(bg);
 }

@@ -5,7 +5,7 @@
 //! switch is never found ending on its fault (the simulator has no switches). The
 //! end-to-end calibration against hidden raw offsets is the simulator's own test.
 
-use chasles_tests::cli_harness::{scratch, start_sim, ur5_urdf, Chasles};
+use chasles_tests::cli_harness::{scratch, serve, start_sim, ur5_urdf, Chasles};
 use serde_json::Value;
 
 fn json(port: &str, args: &[&str]) -> Value {
@@ -369,5 +369,97 @@ fn limits_narrowed_past_a_joint_are_named_and_it_stays_where_it_is() {
     );
     std::thread::sleep(std::time::Duration::from_millis(500));
     assert!((q1(port) - at).abs() < 1e-3, "q1 moved from {at}");
+    sim.stop();
+}
+
+/// The encoder setup an assumed-pose joint `j` (`q2`, `q3`, ...) of the UR5 sim gets.
+fn assumed_pose_setup(port: &str, j: &str) {
+    let keys: Vec<String> = [
+        ("kind", "absolute_encoder"),
+        ("counts_per_unit", "651.8986"),
+        ("counts_per_turn", "4096"),
+        ("homing", "assumed_pose"),
+    ]
+    .iter()
+    .flat_map(|(k, v)| [format!("joint.{j}.{k}"), (*v).to_owned()])
+    .chain([
+        format!("hard.{j}.lower"),
+        "-3".into(),
+        format!("hard.{j}.upper"),
+        "3".into(),
+    ])
+    .collect();
+    let mut args = vec!["config", "set"];
+    args.extend(keys.iter().map(String::as_str));
+    ok(port, &args);
+}
+
+/// `--assume-pose --joint J` cannot confirm one joint alone (the device takes the pose
+/// for every assumed-pose joint): refused naming them, nothing assumed; without it,
+/// every one is. A sweep by hand ends when someone releases the e-stop meanwhile.
+#[test]
+fn an_assumed_pose_is_confirmed_for_all_its_joints_and_a_sweep_ends_if_the_drives_come_on() {
+    let sim = start_sim();
+    let port = sim.port();
+    ok(port, &["estop"]);
+    assumed_pose_setup(port, "q2");
+    assumed_pose_setup(port, "q3");
+    Chasles::on(
+        port,
+        &[
+            "calibrate",
+            "--assume-pose",
+            "--joint",
+            "q2",
+            "--pose",
+            "0,-0.5,1.2,0,0,0",
+            "--yes",
+        ],
+    )
+    .assert_usage_error(&[
+        "every assumed-pose joint at once (q2, q3)",
+        "leave --joint out",
+    ]);
+    let v = json(port, &["config", "show", "--json"]);
+    assert_eq!(v["joint"][1]["assumed"], false, "{v}");
+    let out = ok(
+        port,
+        &[
+            "calibrate",
+            "--assume-pose",
+            "--pose",
+            "0,-0.5,1.2,0,0,0",
+            "--yes",
+        ],
+    );
+    assert!(out.contains("q2: assumed at "), "{out}");
+    assert!(out.contains("q3: assumed at "), "{out}");
+    let v = json(port, &["config", "show", "--json"]);
+    assert_eq!(v["joint"][1]["assumed"], true, "{v}");
+    assert_eq!(v["joint"][2]["assumed"], true, "{v}");
+    // A sweep with the e-stop latched, released from another terminal after 0.5 s
+    // (both through the port's broker).
+    let (broker, socket) = serve(port, "sweep-broker");
+    let socket = format!("unix:{socket}");
+    let mut sweep = Chasles::on(
+        &socket,
+        &["calibrate", "--sweep", "--for", "3", "--joint", "q2"],
+    )
+    .spawn();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    ok(&socket, &["clear"]);
+    let r = sweep.wait().code(1);
+    assert!(
+        r.stderr
+            .contains("the drives were enabled during the sweep"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.elapsed < std::time::Duration::from_secs(2),
+        "{:?}",
+        r.elapsed
+    );
+    drop(broker);
     sim.stop();
 }

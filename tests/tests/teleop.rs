@@ -12,20 +12,9 @@ use chasles_host::client::Update;
 use chasles_host::client::{Client, ClientConfig};
 use chasles_host::emulator::Emulator;
 use chasles_host::teleop::{teleop, TeleopEnd, TeleopOptions};
-use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, ur5_urdf, Background, Chasles};
+use chasles_tests::cli_harness::{serve, start_qemu, start_sim, ur5_urdf, Chasles};
 use chasles_tests::recording::limit_ratios;
 use chasles_wire::{Fault, Mode, MotionScale, MoveStatus, Telemetry};
-
-fn serve(port: &str, name: &str) -> (Background, String) {
-    let dir = scratch(name);
-    std::fs::set_permissions(&dir, std::os::unix::fs::PermissionsExt::from_mode(0o700)).unwrap();
-    let mut b = Chasles::on(port, &["serve"])
-        .env("CHASLES_BROKER_DIR", &dir)
-        .spawn();
-    let socket = b.first_line();
-    assert!(socket.ends_with(".sock"), "serve printed {socket:?}");
-    (b, socket)
-}
 
 fn session(socket: &str) -> Client {
     let mut cfg = ClientConfig::default();

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Result};
 use chasles_host::client::Client;
 use chasles_host::text::JointNames;
-use chasles_wire::{DriveKind, HomingMethod, JointSetup, WireJointLimits};
+use chasles_wire::{DriveKind, HomingMethod, JointSetup, Telemetry, WireJointLimits};
 use clap::Args;
 
 use super::config::{drives_disabled, drives_enabled, joint_index, named_error, NamesArgs};
@@ -322,16 +322,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
             }
         );
     }
-    // The drives take a new calibration at the next control tick: read after it.
-    let t0 = client.state()?.tick;
-    let mut t = client.state()?;
-    for _ in 0..100 {
-        if t.tick.wrapping_sub(t0) >= 2 {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(2));
-        t = client.state()?;
-    }
+    let t = state_after_ticks(&mut client)?;
     let reads: Vec<String> = js
         .iter()
         .map(|&j| {
@@ -350,13 +341,37 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     emit(&out)
 }
 
+/// The state two control ticks from now: the drives take a new zero at the next tick.
+fn state_after_ticks(client: &mut Client) -> Result<Telemetry> {
+    let t0 = client.state()?.tick;
+    let mut t = client.state()?;
+    for _ in 0..100 {
+        if t.tick.wrapping_sub(t0) >= 2 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        t = client.state()?;
+    }
+    Ok(t)
+}
+
 fn assume(args: &CalibrateArgs, client: &mut Client, arm: &Arm, q: &[f64]) -> Result<()> {
-    let js = joints(
-        args,
-        arm,
-        |s| s.homing.method == HomingMethod::AssumedPose,
-        "an assumed-pose homing",
-    )?;
+    let assumed = |s: &JointSetup| s.homing.method == HomingMethod::AssumedPose;
+    let js = joints(args, arm, assumed, "an assumed-pose homing")?;
+    // The device takes the pose for every assumed-pose joint at once: --joint cannot
+    // confirm one of them alone.
+    let all: Vec<usize> = (0..arm.dof).filter(|j| assumed(&arm.setups[*j])).collect();
+    if args.joint.is_some() && all.len() > 1 {
+        return Err(UsageError::new(
+            format!(
+                "--joint {} with --assume-pose: the device takes --pose for every assumed-pose joint at once ({})",
+                arm.names.name(js[0]),
+                all.iter().map(|j| arm.names.name(*j)).collect::<Vec<_>>().join(", ")
+            ),
+            "leave --joint out, put all of them at the pose and give their positions in --pose",
+        )
+        .into());
+    }
     confirm(
         args,
         &format!(
@@ -369,7 +384,7 @@ fn assume(args: &CalibrateArgs, client: &mut Client, arm: &Arm, q: &[f64]) -> Re
     client
         .confirm_pose(&positions)
         .map_err(|e| named_error(e, &arm.names))?;
-    let t = client.state()?;
+    let t = state_after_ticks(client)?;
     let mut out = String::new();
     for &j in &js {
         let assumed = j < 16 && t.assumed & (1 << j) != 0;
@@ -487,6 +502,16 @@ fn sweep(args: &CalibrateArgs, client: &mut Client, arm: &Arm) -> Result<()> {
     let start = Instant::now();
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr());
     loop {
+        // Hands are on the arm: an e-stop released from elsewhere (another terminal,
+        // the dashboard) ends the sweep.
+        if !drives_disabled(&info, &client.state()?) {
+            if live {
+                eprintln!();
+            }
+            bail!(
+                "the drives were enabled during the sweep (someone released the e-stop): the ranges are not valid and the arm may move; take your hands off, e-stop it (`chasles estop`) and sweep again"
+            );
+        }
         let raw = client.raw()?;
         for (r, x) in ranges.iter_mut().zip(&raw) {
             r.add(*x);

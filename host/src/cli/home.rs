@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
 use chasles_host::text::{self, JointNames};
-use chasles_wire::{HomingMethod, JointSetup, Mode};
+use chasles_wire::{HomingMethod, JointSetup, Mode, MoveStatus};
 use clap::Args;
 use serde_json::json;
 
@@ -135,6 +135,14 @@ pub fn run(args: &HomeArgs) -> Result<()> {
         }
     };
     let homed = |j: usize| j < 16 && last.ready & (1 << j) != 0;
+    // Readiness alone does not say this homing ran to its end: a joint homed before
+    // keeps its ready bit (and its old zero) through a homing someone stopped.
+    let status = if last.last_move.id == move_id {
+        last.last_move.status
+    } else {
+        MoveStatus::Preempted
+    };
+    let completed = status == MoveStatus::Reached;
     let failed_joint = match last.fault {
         Some(chasles_wire::Fault::HomingFailed { joint }) => Some(usize::from(joint)),
         _ => None,
@@ -147,6 +155,8 @@ pub fn run(args: &HomeArgs) -> Result<()> {
                 "position": last.positions.get(j).copied().map(nice),
             })).collect::<Vec<_>>(),
             "fault": last.fault.map(|f| text::fault_short(f, &names)),
+            "completed": completed,
+            "status": format!("{status:?}"),
         }))?;
     } else {
         let mut out = String::new();
@@ -169,6 +179,12 @@ pub fn run(args: &HomeArgs) -> Result<()> {
         bail!(
             "{}; check the switch and the homing settings (`chasles config show`), clear the fault (`chasles clear`) and home again",
             text::fault(f, &names)
+        );
+    }
+    if !completed {
+        bail!(
+            "the homing (move #{move_id}) ended {} before it finished: the joints were not homed again (those homed before keep their earlier zero); run `chasles home` again",
+            text::move_status(status)
         );
     }
     let missing: Vec<usize> = joints.iter().copied().filter(|j| !homed(*j)).collect();
