@@ -380,3 +380,52 @@ fn a_reversed_jog_and_a_jog_ended_by_a_fault_stay_on_their_line() {
         );
     }
 }
+
+/// A jog renewed by its id (`JogRenew`) takes only that jog: once anyone's `Stop`
+/// ended it, its renewals are refused and the arm ramps to rest. Before, the next
+/// renewal (a plain `Jog`) started it again under a new id, 100 ms after the stop,
+/// for as long as the jogging host kept renewing.
+#[test]
+fn a_jog_renewal_never_restarts_a_jog_someone_stopped() {
+    let mut r = Rig::new();
+    let twist = [0.05, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let renew = |id: u32| Command::JogRenew {
+        move_id: id,
+        twist,
+        frame: ReferenceFrame::WorldAligned,
+        duration_ms: 400,
+    };
+    let id = r.move_id(Command::Jog {
+        twist,
+        frame: ReferenceFrame::WorldAligned,
+        duration_ms: 400,
+    });
+    for _ in 0..3 {
+        r.run(100);
+        assert_eq!(r.request(renew(id)), Ok(Reply::MoveStarted { move_id: id }));
+    }
+    assert_eq!(r.ctl.mode(), Mode::Jog);
+    assert!(r.speed() > 1e-3, "jogging");
+    // Someone else stops the arm; the jogging host's renewals keep coming.
+    r.ok(Command::Stop);
+    for _ in 0..10 {
+        assert_eq!(r.request(renew(id)), Err(Refusal::JogEnded));
+        r.run(100);
+    }
+    assert_eq!(r.finished(id), Some(MoveStatus::Stopped));
+    assert_eq!(r.state().last_move.id, id, "no new move started");
+    assert!(r.speed() < 1e-6, "the arm came to rest");
+    // A renewal of another id, or of a jog whose deadline passed: the same.
+    let id2 = r.move_id(Command::Jog {
+        twist,
+        frame: ReferenceFrame::WorldAligned,
+        duration_ms: 100,
+    });
+    assert_ne!(id2, id);
+    assert_eq!(r.request(renew(id)), Err(Refusal::JogEnded));
+    r.run(300);
+    assert_eq!(r.request(renew(id2)), Err(Refusal::JogEnded));
+    r.run(1000);
+    assert_eq!(r.state().last_move.id, id2);
+    assert!(r.speed() < 1e-6);
+}

@@ -231,6 +231,7 @@ pub fn refusal(r: Refusal, joints: &JointNames) -> String {
         Refusal::InvalidSetup { joint } => format!("the setup of {} is invalid", joints.name(joint)),
         Refusal::NoHoming { joint: u8::MAX } => "no joint homes by a limit switch".to_owned(),
         Refusal::NoHoming { joint } => format!("{} does not home by a limit switch", joints.name(joint)),
+        Refusal::JogEnded => "the jog has ended (a stop from anywhere, its deadline, a fault or another move): start a new jog to move again".to_owned(),
         // The rest name no joint, mode or fault.
         other => other.to_string(),
     }

@@ -9,7 +9,7 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use chasles_tests::cli_harness::{start_sim, Background, Chasles};
+use chasles_tests::cli_harness::{serve, start_sim, Background, Chasles};
 use chasles_tests::events::{numbers, Events};
 use serde_json::Value;
 
@@ -195,5 +195,68 @@ fn without_the_token_nothing_is_served_and_the_arm_is_left_alone() {
         .expect("the move with the token runs");
     let (status, body) = post(&addr, "/api/command", &with, r#"{"type":"estop"}"#);
     assert_eq!(status, 200, "{body}");
+    sim.stop();
+}
+
+/// A jog held on the page (its renewal every 100 ms) that someone stops from another
+/// session: the page's renewals are refused, the arm comes to rest and stays there
+/// while the button is still held; released and pressed again, it jogs. Before, the
+/// next renewal started the jog again within 100 ms, for as long as it was held.
+#[test]
+fn a_held_jog_someone_else_stops_stays_stopped_until_pressed_again() {
+    let sim = start_sim();
+    let (_broker, socket) = serve(sim.port(), "dashboard-jog");
+    let device = format!("unix:{socket}");
+    let (_dash, addr, token) = dashboard(&device);
+    let token = token.expect("a token");
+    let with = [("X-Chasles-Token", token.as_str())];
+    let events = Events::open(&addr, &token);
+    const JOG: &str = r#"{"type":"jog","frame":"base","twist":[0.02,0,0,0,0,0]}"#;
+    let hold = |ms: u64| -> Vec<String> {
+        let mut bodies = Vec::new();
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_millis(ms) {
+            let (status, body) = post(&addr, "/api/command", &with, JOG);
+            assert_eq!(status, 200, "{body}");
+            bodies.push(body);
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        bodies
+    };
+    let held = hold(500);
+    assert!(held.iter().all(|b| b.contains("\"ok\":true")), "{held:?}");
+    events
+        .wait_state(Instant::now(), Duration::from_secs(2), |v| {
+            v["mode"] == "Jog"
+        })
+        .expect("the held jog moves");
+    // Another terminal stops the arm; the button stays down for 1.5 s more.
+    Chasles::on(&device, &["stop"]).run().ok();
+    let stopped = Instant::now();
+    let after = hold(1500);
+    assert!(
+        after.iter().all(|b| b.contains("was stopped")),
+        "a renewal after the stop was taken: {after:?}"
+    );
+    let rest = events
+        .wait_state(stopped, Duration::from_secs(2), |v| {
+            v["mode"] == "Hold" && max_abs(&numbers(&v["velocities"])) == 0.0
+        })
+        .expect("the arm comes to rest");
+    assert!(
+        events.find_state(rest.0, |v| v["mode"] == "Jog").is_none(),
+        "the arm jogged again after the stop while the button was held"
+    );
+    // Released (no renewal for longer than the page's keep-alive), pressed again.
+    std::thread::sleep(Duration::from_millis(600));
+    let again = hold(300);
+    assert!(again[0].contains("\"ok\":true"), "{again:?}");
+    events
+        .wait_state(
+            Instant::now() - Duration::from_millis(300),
+            Duration::from_secs(2),
+            |v| v["mode"] == "Jog",
+        )
+        .expect("a new press jogs");
     sim.stop();
 }

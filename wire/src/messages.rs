@@ -62,7 +62,10 @@ use crate::setup::{ConfigStatus, JointSetup};
 ///   [`Command::ProgramRun`], their replies, [`Mode::Program`],
 ///   [`Event::SegmentFinished`], [`Param::BlendTolerance`] and the program refusals
 ///   (appended); [`Telemetry::program`] (a field appended at the end).
-pub const PROTOCOL_VERSION: u16 = 8;
+/// - 9: [`Command::JogRenew`] renews only the jog it names, [`Refusal::JogEnded`]
+///   (both appended): a stop from elsewhere is no longer overridden by the jogging
+///   host's next renewal.
+pub const PROTOCOL_VERSION: u16 = 9;
 
 /// How long after a request's first copy a host may send a retry of it (same sequence
 /// number, same bytes), in milliseconds. The device keeps each state-changing reply for
@@ -475,6 +478,22 @@ pub enum Command {
         /// The program ([`Reply::ProgramOpened`]).
         program: u32,
     },
+    /// Renew the running jog `move_id` as [`Command::Jog`] would (new twist, new
+    /// deadline), and only it: once that jog has ended — stopped by anyone, its
+    /// deadline passed, a fault, another move — it is refused with
+    /// [`Refusal::JogEnded`] and nothing moves. A host that holds a jog renews it with
+    /// this, so that a stop from elsewhere is never overridden by its next renewal;
+    /// [`Command::Jog`] starts a jog. Answered with [`Reply::MoveStarted`] (the same id).
+    JogRenew {
+        /// The jog's move id ([`Reply::MoveStarted`] of its [`Command::Jog`]).
+        move_id: u32,
+        /// `(v, ω)` in m/s and rad/s.
+        twist: [f32; 6],
+        /// Frame of `twist`.
+        frame: ReferenceFrame,
+        /// Deadline, from receipt (1..=[`MAX_JOG_MS`]).
+        duration_ms: u16,
+    },
 }
 
 /// The most segments a program holds on the device.
@@ -532,7 +551,7 @@ pub struct ProgramProgress {
 impl Command {
     /// The number of variants: a variant index at or above it is
     /// [`Refusal::UnknownCommand`].
-    pub const COUNT: u32 = 36;
+    pub const COUNT: u32 = 37;
 
     /// True for the read-only queries (ping, info, model, state, gains, FK,
     /// inertias): they change nothing on the device, may be executed any number of
@@ -595,6 +614,7 @@ impl Command {
             Self::ProgramClear => "ProgramClear",
             Self::ProgramAppend { .. } => "ProgramAppend",
             Self::ProgramRun { .. } => "ProgramRun",
+            Self::JogRenew { .. } => "JogRenew",
         }
     }
 }
@@ -995,6 +1015,9 @@ pub enum Refusal {
     },
     /// The program has no segments.
     ProgramEmpty,
+    /// [`Command::JogRenew`] of a jog that is no longer running (stopped by anyone, its
+    /// deadline passed, a fault, another move): nothing moved.
+    JogEnded,
 }
 
 impl fmt::Display for Refusal {
@@ -1060,6 +1083,7 @@ impl fmt::Display for Refusal {
                 )
             }
             Self::ProgramEmpty => f.write_str("the program has no segments"),
+            Self::JogEnded => f.write_str("the jog is no longer running"),
         }
     }
 }

@@ -208,6 +208,12 @@ fn commands() -> Vec<Command> {
             },
         },
         Command::ProgramRun { program: u32::MAX },
+        Command::JogRenew {
+            move_id: u32::MAX,
+            twist: [0.01, 0.0, -0.02, 0.0, 0.1, 0.0],
+            frame: ReferenceFrame::WorldAligned,
+            duration_ms: 400,
+        },
     ]
 }
 

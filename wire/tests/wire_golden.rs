@@ -25,12 +25,40 @@ fn golden<T: Serialize + for<'a> serde::Deserialize<'a> + PartialEq + core::fmt:
 }
 
 #[test]
-fn protocol_version_is_8() {
-    assert_eq!(PROTOCOL_VERSION, 8);
+fn protocol_version_is_9() {
+    assert_eq!(PROTOCOL_VERSION, 9);
     assert_eq!(MAX_PAYLOAD, 512);
     assert_eq!(MAX_FRAME, 520);
-    assert_eq!(Command::COUNT, 36);
+    assert_eq!(Command::COUNT, 37);
     assert_eq!(CONFIG_FORMAT, 1);
+}
+
+// ----- appended in protocol version 9: a jog renewed by its id -----
+
+#[test]
+fn jog_renew_is_variant_36_and_jog_ended_refusal_28() {
+    // variant 36; move id 5; six f32 (v_x = 0.5 first), frame Body = 1, 300 ms = AC 02.
+    let mut b = vec![0x04, 36, 0x05, 0x00, 0x00, 0x00, 0x3F];
+    b.extend_from_slice(&[0; 20]);
+    b.extend_from_slice(&[0x01, 0xAC, 0x02]);
+    golden(
+        req(Command::JogRenew {
+            move_id: 5,
+            twist: [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+            frame: ReferenceFrame::Body,
+            duration_ms: 300,
+        }),
+        &b,
+    );
+    golden(Refusal::JogEnded, &[28]);
+    let renew = Command::JogRenew {
+        move_id: 1,
+        twist: [0.0; 6],
+        frame: ReferenceFrame::Body,
+        duration_ms: 1,
+    };
+    assert_eq!(renew.name(), "JogRenew");
+    assert!(!renew.is_query());
 }
 
 // ----- appended in protocol version 8: waypoint programs -----

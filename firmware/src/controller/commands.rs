@@ -155,6 +155,7 @@ impl<const N: usize> Controller<N> {
             | Command::MoveToPose { .. }
             | Command::MoveLine { .. }
             | Command::Jog { .. }
+            | Command::JogRenew { .. }
             | Command::StreamJoints { .. }
             | Command::StreamPose { .. }
             | Command::ProgramRun { .. } => self.handle_motion(cmd),
@@ -206,8 +207,21 @@ impl<const N: usize> Controller<N> {
                 twist,
                 frame,
                 duration_ms,
+            }
+            | Command::JogRenew {
+                twist,
+                frame,
+                duration_ms,
+                ..
             } => {
                 let t = check_jog(&twist, duration_ms, &self.model.config().cartesian)?;
+                if let Command::JogRenew { move_id, .. } = cmd {
+                    // Only the jog it names, still running: a stop (anyone's), a
+                    // fault, the deadline or another move ended it for good.
+                    if !self.motion.jog_running(move_id) {
+                        return Err(Refusal::JogEnded);
+                    }
+                }
                 self.jog_allowed()?;
                 let frame = frame.into();
                 let until = self
@@ -282,6 +296,7 @@ impl<const N: usize> Controller<N> {
             | Command::MoveToPose { .. }
             | Command::MoveLine { .. }
             | Command::Jog { .. }
+            | Command::JogRenew { .. }
             | Command::StreamJoints { .. }
             | Command::StreamPose { .. }
             | Command::ProgramRun { .. } => Err(Refusal::UnknownCommand),

@@ -380,6 +380,30 @@ impl<L: Channel> Client<L> {
         })
     }
 
+    /// Renews the running jog `move_id` (from [`jog`](Self::jog)) with `twist` and a
+    /// new deadline, and only it: once it has ended (anyone's stop, its deadline, a
+    /// fault, another move) the device refuses, and nothing moves.
+    ///
+    /// # Errors
+    /// [`ClientError::Refused`] with [`Refusal::JogEnded`](chasles_wire::Refusal) once
+    /// the jog is over, else as [`jog`](Self::jog).
+    pub fn jog_renew(
+        &mut self,
+        move_id: u32,
+        twist: [f32; 6],
+        frame: ReferenceFrame,
+        duration: Duration,
+    ) -> Result<(), ClientError> {
+        let duration_ms = u16::try_from(duration.as_millis()).unwrap_or(u16::MAX);
+        self.expect_move(Command::JogRenew {
+            move_id,
+            twist,
+            frame,
+            duration_ms,
+        })
+        .map(|_| ())
+    }
+
     /// Decelerates to a stop and holds.
     ///
     /// # Errors

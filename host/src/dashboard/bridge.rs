@@ -13,7 +13,9 @@
 //! - A jog is held as the CLI holds one ([`motion::jog_for`]): each renewal gives the
 //!   device a [`JOG_LEASE`] deadline; the page renews every [`JOG_RENEW`] while the
 //!   button is down. When no renewal came for [`JOG_KEEPALIVE`] (the button was
-//!   released without a word, the page went away) the bridge sends `Stop`.
+//!   released without a word, the page went away) the bridge sends `Stop`. A renewal
+//!   renews only the page's jog (`JogRenew`): once a stop from anywhere ended it, the
+//!   held button's renewals are refused until it is released and pressed again.
 //! - A link that goes away is reported to the pages and reconnected to, for as long as
 //!   the server runs; commands meanwhile are refused with "device disconnected".
 
@@ -22,7 +24,7 @@ use std::sync::mpsc::{Receiver, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use chasles_wire::{Mode, ReferenceFrame, Telemetry};
+use chasles_wire::{Mode, ReferenceFrame, Refusal, Telemetry};
 
 use crate::client::{
     chain_from_model, flag_names, ChannelStats, Client, ClientConfig, ClientError, Update,
@@ -82,7 +84,14 @@ pub fn open_device(spec: &DeviceSpec) -> Result<Client, ClientError> {
 /// The held jog.
 #[derive(Clone, Copy, Debug)]
 struct Jog {
+    /// Its move id: the page's renewals renew this jog only.
+    id: u32,
+    /// The page's last jog request.
     last: Instant,
+    /// Ended by someone else (a stop from another session, a fault): the page's
+    /// renewals are refused until the button is released (no jog request for
+    /// [`JOG_KEEPALIVE`]), so a held button cannot start it again.
+    ended: bool,
 }
 
 /// What the bridge keeps between loop turns.
@@ -255,12 +264,15 @@ impl Bridge {
             return Err(e);
         }
         let now = Instant::now();
-        if self
+        if let Some(j) = self
             .jog
-            .is_some_and(|j| now.duration_since(j.last) > JOG_KEEPALIVE)
+            .filter(|j| now.duration_since(j.last) > JOG_KEEPALIVE)
         {
+            // Released: the held jog stops (one someone else ended is already over).
             self.jog = None;
-            self.client.stop()?;
+            if !j.ended {
+                self.client.stop()?;
+            }
         }
         if self.moving && now.duration_since(self.last_feed) >= MOVE_FEED {
             // The page's move is this session's: its heartbeat keeps the device's
@@ -387,10 +399,43 @@ impl Bridge {
                     Ok(t) => t,
                     Err(e) => return Ok(CommandReply::refused(e.to_string())),
                 };
-                let id = self.client.jog(t, wire_frame(*frame), JOG_LEASE)?;
-                let first = self.jog.is_none();
+                let frame = wire_frame(*frame);
+                let ended = |id: u32| {
+                    CommandReply::refused(format!(
+                        "jog #{id} was stopped (a stop from elsewhere, a fault or its deadline): release the button and press it again to jog"
+                    ))
+                };
+                let (id, first) = match self.jog {
+                    // A renewal takes only the page's jog: a stop from anywhere else
+                    // ended it for good, and the button must be released first.
+                    Some(j) if j.ended => {
+                        self.jog = Some(Jog {
+                            last: Instant::now(),
+                            ..j
+                        });
+                        return Ok(ended(j.id));
+                    }
+                    Some(j) => match self.client.jog_renew(j.id, t, frame, JOG_LEASE) {
+                        Ok(()) => (j.id, false),
+                        Err(ClientError::Refused {
+                            error: Refusal::JogEnded,
+                            ..
+                        }) => {
+                            self.jog = Some(Jog {
+                                last: Instant::now(),
+                                ended: true,
+                                ..j
+                            });
+                            return Ok(ended(j.id));
+                        }
+                        Err(e) => return Err(e),
+                    },
+                    None => (self.client.jog(t, frame, JOG_LEASE)?, true),
+                };
                 self.jog = Some(Jog {
+                    id,
                     last: Instant::now(),
+                    ended: false,
                 });
                 self.moving = false;
                 self.target = None;

@@ -105,6 +105,11 @@ pub(super) fn scale(ramp: AxisState<f32>, k: f32) -> AxisState<f32> {
 }
 
 impl<const N: usize> Motion<N> {
+    /// Whether jog `move_id` is running (not ending: its deadline, a stop).
+    pub(in crate::controller) fn jog_running(&self, move_id: u32) -> bool {
+        matches!(self.state, State::Jog { ending: false, .. }) && self.move_id == move_id
+    }
+
     /// Starts (or renews) a jog of `t` in `frame` until the tick `until`; the move's id.
     pub(in crate::controller) fn jog(
         &mut self,
