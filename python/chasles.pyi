@@ -293,7 +293,11 @@ class TelemetryStream(Iterator[Frame]):
     def __next__(self) -> Frame: ...
 
 class Device:
-    """A connection to one controller (through ``chasles serve`` when one holds the port)."""
+    """A connection to one controller (through ``chasles serve`` when one holds the port).
+
+    ``stop()`` and ``estop()`` reach the device from any thread within milliseconds, also
+    during another thread's blocking call. Ctrl-C during a blocking call that moves the
+    arm stops it with a ramp, waits for it to rest, then raises ``KeyboardInterrupt``."""
 
     def __init__(self, port: str, timeout: float = 5.0) -> None: ...
     @property
@@ -340,8 +344,12 @@ class Device:
     def heartbeat(self) -> None:
         """Keeps the link alive (the device's watchdog faults a moving arm whose host is
         silent longer than 500 ms by default)."""
-    def stop(self) -> None: ...
-    def estop(self) -> None: ...
+    def stop(self) -> None:
+        """Stops the current motion with a ramp. From any thread, also during another
+        thread's blocking call (which sends it within milliseconds and returns as
+        stopped; a stream's dict says ``cancelled``)."""
+    def estop(self) -> None:
+        """Emergency stop, latched until ``clear``. From any thread, as ``stop``."""
     def clear(self, fault: Optional[str] = None) -> Optional[str]: ...
     def upload_model(self, robot: Robot) -> None: ...
     def telemetry(

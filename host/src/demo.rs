@@ -349,7 +349,7 @@ pub fn run<L: Channel>(
         let mopts = MoveOptions {
             timeout: Duration::from_secs(20),
             progress: opts.progress,
-            cancel: opts.cancel,
+            cancel: opts.cancel.map(|c| c as &dyn crate::client::Cancel),
             label: &label,
             scale,
         };

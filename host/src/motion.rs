@@ -5,14 +5,14 @@
 //! got and how long the device planned it to take. What `chasles move`,
 //! `chasles record` and the demo share.
 
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use chasles_wire::{MotionScale, MoveStatus, Telemetry, Tolerance, WirePose};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::client::{
-    pose_errors, Channel, Client, ClientError, PosePath, Seen, Update, WaitOptions,
+    pose_errors, Cancel, Channel, Client, ClientError, PosePath, Seen, Update, WaitOptions,
+    CANCEL_POLL,
 };
 use crate::record::Recording;
 
@@ -63,8 +63,9 @@ pub struct MoveOptions<'a> {
     pub timeout: Duration,
     /// Show a progress bar on stderr (hidden when stderr is not a terminal).
     pub progress: bool,
-    /// Ctrl-C: stop the move when this becomes true.
-    pub cancel: Option<&'a AtomicBool>,
+    /// Ctrl-C: stop the move when this asks for a halt (an `AtomicBool` set from a
+    /// Ctrl-C handler, or the caller's own [`Cancel`]).
+    pub cancel: Option<&'a dyn Cancel>,
     /// A label for the progress bar.
     pub label: &'a str,
     /// Fractions of the velocity and acceleration limits the move may use.
@@ -359,7 +360,8 @@ pub struct JogResult {
 
 /// Jogs with `twist` in `frame` for `duration`, renewing the jog's short deadline as
 /// it goes (so a host that dies stops the arm within half a second), then waits for
-/// the arm to stop.
+/// the arm to stop. `cancel` is asked at least every [`CANCEL_POLL`], in the jog and
+/// in the wait: a halt it asks for is sent and ends the jog.
 ///
 /// # Errors
 /// A refused jog (`OutOfRange` speed, `Faulted`, ...) or a lost link.
@@ -368,9 +370,8 @@ pub fn jog_for<L: Channel>(
     twist: [f32; 6],
     frame: chasles_wire::ReferenceFrame,
     duration: Duration,
-    cancel: Option<&AtomicBool>,
+    cancel: Option<&dyn Cancel>,
 ) -> Result<JogResult, ClientError> {
-    use std::sync::atomic::Ordering;
     use std::time::Instant;
     const LEASE: Duration = JOG_LEASE;
     const RENEW: Duration = JOG_RENEW;
@@ -378,20 +379,34 @@ pub fn jog_for<L: Channel>(
     let t0 = Instant::now();
     let end = t0 + duration;
     let id = client.jog(twist, frame, duration.min(LEASE))?;
-    let mut cancelled = false;
-    loop {
-        if cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
-            client.stop()?;
-            cancelled = true;
+    let mut halts = crate::client::Halts::default();
+    'jog: loop {
+        client.poll_cancel(cancel, &mut halts)?;
+        if halts.any() {
             break;
         }
         let now = Instant::now();
         if now + RENEW >= end {
             break;
         }
-        // Read telemetry until the next renewal.
+        // Read telemetry until the next renewal, asking the cancel between slices.
         let until = now + RENEW;
-        while let Some(_u) = client.next_update(until.saturating_duration_since(Instant::now()))? {}
+        loop {
+            let left = until.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                break;
+            }
+            let slice = if cancel.is_some() {
+                left.min(CANCEL_POLL)
+            } else {
+                left
+            };
+            let _ = client.next_update(slice)?;
+            client.poll_cancel(cancel, &mut halts)?;
+            if halts.any() {
+                break 'jog;
+            }
+        }
         let left = end.saturating_duration_since(Instant::now());
         if left > Duration::from_millis(1) {
             let renewed = client.jog(twist, frame, left.min(LEASE))?;
@@ -400,8 +415,10 @@ pub fn jog_for<L: Channel>(
             }
         }
     }
+    let cancelled = halts.any();
     let wait = WaitOptions {
         timeout: Duration::from_secs(10),
+        cancel,
         ..WaitOptions::default()
     };
     let out = client.wait_move(id, &wait, |_| {})?;

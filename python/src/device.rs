@@ -1,17 +1,18 @@
 //! `chasles.Device`: the device client of the `chasles` CLI (a serial port, or the
 //! `chasles serve` broker that holds it), with the CLI's messages in its exceptions.
 
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::{Mutex, TryLockError};
 use std::time::{Duration, Instant};
 
 use chasles_host::client::{
-    check_schedule, flag_names, Client, ClientConfig, ClientError, PosePath, StreamOptions, StreamReport, Update,
-    WaitOptions,
+    check_schedule, flag_names, Cancel, Client, ClientConfig, ClientError, Halt, PosePath,
+    StreamOptions, StreamReport, Update, WaitOptions, CANCEL_POLL,
 };
 use chasles_host::motion::{self, MoveOptions, Target};
 use chasles_host::text::{self, JointNames};
 use chasles_wire::{
-    Fault, MotionScale, MoveStatus, ProgramSegment, ReferenceFrame, SegmentTarget, Telemetry,
+    Fault, Mode, MotionScale, MoveStatus, ProgramSegment, ReferenceFrame, SegmentTarget, Telemetry,
     Tolerance, WireInertia, WirePose, MAX_BLEND, PROGRAM_CAPACITY,
 };
 use pyo3::prelude::*;
@@ -31,11 +32,172 @@ const READBACK_TOLERANCE: f32 = 1e-6;
 /// Every call blocks without holding the GIL. Errors are `chasles.Error`s with the
 /// CLI's messages: `LinkError`, `DeviceTimeout`, `DeviceRefused`, `ProtocolError`,
 /// `UnreachableError`, `MoveError`, `InputError`.
+///
+/// `stop()` and `estop()` reach the device from any thread within milliseconds, also
+/// while another thread is inside a blocking call (a move's wait, a stream, a program,
+/// a jog, telemetry): that call sends them for it. Ctrl-C during a blocking call that
+/// moves the arm stops it with a ramp, waits for the stop, then raises
+/// `KeyboardInterrupt`.
 #[pyclass(module = "chasles", frozen)]
 pub struct Device {
     client: Mutex<Option<Client>>,
     port: String,
     names: Mutex<Option<Vec<String>>>,
+    asked: Asked,
+}
+
+/// Where a stop or e-stop asked by a thread that found the link busy stands.
+const IDLE: u8 = 0;
+const WANTED: u8 = 1;
+const SENT: u8 = 2;
+const FAILED: u8 = 3;
+
+/// The longest `stop()` and `estop()` wait for the thread holding the link to send
+/// them.
+const ASK_WAIT: Duration = Duration::from_secs(1);
+
+/// The longest a call interrupted by Ctrl-C waits for the arm to come to rest.
+const REST_WAIT: Duration = Duration::from_secs(10);
+
+/// A stop and an e-stop other threads asked for while the link was busy: the thread
+/// holding it sends them (in its blocking loop, or when its call ends).
+#[derive(Debug, Default)]
+struct Asked {
+    stop: AtomicU8,
+    estop: AtomicU8,
+}
+
+impl Asked {
+    fn flag(&self, halt: Halt) -> &AtomicU8 {
+        match halt {
+            Halt::Stop => &self.stop,
+            Halt::EStop => &self.estop,
+        }
+    }
+
+    /// Records that `halt` went out (or failed) for whoever asked; an e-stop also
+    /// answers a stop.
+    fn answer(&self, halt: Halt, ok: bool) {
+        let to = if ok { SENT } else { FAILED };
+        let _ = self
+            .flag(halt)
+            .compare_exchange(WANTED, to, Ordering::SeqCst, Ordering::SeqCst);
+        if halt == Halt::EStop && ok {
+            let _ = self
+                .stop
+                .compare_exchange(WANTED, SENT, Ordering::SeqCst, Ordering::SeqCst);
+        }
+    }
+
+    /// Sends what is asked and not yet sent, on the link this thread holds.
+    fn serve(&self, c: &mut Client) {
+        for halt in [Halt::EStop, Halt::Stop] {
+            if self.flag(halt).load(Ordering::SeqCst) == WANTED {
+                let ok = send_halt(c, halt).is_ok();
+                self.answer(halt, ok);
+            }
+        }
+    }
+}
+
+fn send_halt(c: &mut Client, halt: Halt) -> Result<(), ClientError> {
+    match halt {
+        Halt::Stop => c.stop(),
+        Halt::EStop => c.estop(),
+    }
+}
+
+fn halt_words(halt: Halt) -> &'static str {
+    match halt {
+        Halt::Stop => "stop",
+        Halt::EStop => "e-stop",
+    }
+}
+
+/// The [`Cancel`] of a blocking call: passes on the stop and e-stop other threads
+/// ask for, and (in the main thread) Ctrl-C, seen by re-entering Python every
+/// [`CANCEL_POLL`].
+#[derive(Debug)]
+struct Watch<'a> {
+    asked: &'a Asked,
+    /// Only the main thread sees signals.
+    main: bool,
+    last_signals: Mutex<Instant>,
+    /// What Python's signal handler raised (KeyboardInterrupt for Ctrl-C).
+    interrupt: Mutex<Option<PyErr>>,
+    /// A halt went out for this call.
+    halted: AtomicBool,
+}
+
+impl<'a> Watch<'a> {
+    fn new(py: Python<'_>, asked: &'a Asked) -> Self {
+        let main = (|| -> PyResult<bool> {
+            let threading = py.import("threading")?;
+            let main = threading.call_method0("main_thread")?;
+            Ok(main.is(&threading.call_method0("current_thread")?))
+        })()
+        .unwrap_or(true);
+        Self {
+            asked,
+            main,
+            last_signals: Mutex::new(Instant::now()),
+            interrupt: Mutex::new(None),
+            halted: AtomicBool::new(false),
+        }
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupt.lock().map_or(true, |i| i.is_some())
+    }
+
+    /// Runs Python's signal handlers (at most every [`CANCEL_POLL`]); true once one
+    /// raised.
+    fn signalled(&self) -> bool {
+        if self.interrupted() {
+            return true;
+        }
+        if !self.main {
+            return false;
+        }
+        let Ok(mut last) = self.last_signals.lock() else {
+            return false;
+        };
+        if last.elapsed() < CANCEL_POLL {
+            return false;
+        }
+        *last = Instant::now();
+        drop(last);
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => false,
+            Err(e) => {
+                if let Ok(mut i) = self.interrupt.lock() {
+                    *i = Some(e);
+                }
+                true
+            }
+        }
+    }
+
+    fn take_interrupt(&self) -> Option<PyErr> {
+        self.interrupt.lock().ok().and_then(|mut i| i.take())
+    }
+}
+
+impl Cancel for Watch<'_> {
+    fn check(&self) -> Option<Halt> {
+        if self.asked.estop.load(Ordering::SeqCst) == WANTED {
+            return Some(Halt::EStop);
+        }
+        if self.asked.stop.load(Ordering::SeqCst) == WANTED || self.signalled() {
+            return Some(Halt::Stop);
+        }
+        None
+    }
+
+    fn halted(&self, halt: Halt, sent: Result<(), &ClientError>) {
+        self.halted.store(true, Ordering::SeqCst);
+        self.asked.answer(halt, sent.is_ok());
+    }
 }
 
 fn f32s(v: &[f64]) -> Vec<f32> {
@@ -235,23 +397,122 @@ impl Device {
     ) -> Result<T, Fail> {
         let names = self.names();
         py.detach(|| {
-            let mut guard = self.client.lock().map_err(|_| {
-                Fail::new(
-                    Kind::Link,
-                    format!("the link to {} broke in another thread", self.port),
-                )
-            })?;
-            let client = guard.as_mut().ok_or_else(|| {
-                Fail::new(
-                    Kind::Link,
-                    format!(
-                        "the connection to {} is closed; open a new Device",
-                        self.port
-                    ),
-                )
-            })?;
-            f(client).map_err(|e| Fail::client(&e, &names))
+            let mut guard = self.client.lock().map_err(|_| self.broken())?;
+            let client = guard.as_mut().ok_or_else(|| self.closed())?;
+            let r = f(client).map_err(|e| Fail::client(&e, &names));
+            // A stop or e-stop asked meanwhile goes out before the link is let go.
+            self.asked.serve(client);
+            r
         })
+    }
+
+    fn broken(&self) -> Fail {
+        Fail::new(
+            Kind::Link,
+            format!("the link to {} broke in another thread", self.port),
+        )
+    }
+
+    fn closed(&self) -> Fail {
+        Fail::new(
+            Kind::Link,
+            format!(
+                "the connection to {} is closed; open a new Device",
+                self.port
+            ),
+        )
+    }
+
+    /// Runs a blocking call `f` as [`with`](Self::with), with a [`Watch`] for it to
+    /// pass to the client: a stop or e-stop asked by another thread is sent by the
+    /// call, and Ctrl-C stops the arm with a ramp; the call then waits for the arm to
+    /// rest and raises the `KeyboardInterrupt`.
+    fn blocking<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl Send + FnOnce(&mut Client, &Watch<'_>) -> Result<T, ClientError>,
+    ) -> PyResult<T> {
+        let watch = Watch::new(py, &self.asked);
+        let r = self.with(py, |c| f(c, &watch));
+        let Some(interrupt) = watch.take_interrupt() else {
+            return Ok(r?);
+        };
+        // The call's own error first (the stop may not have gone out).
+        r?;
+        if watch.halted.load(Ordering::SeqCst) {
+            self.with(py, |c| {
+                let until = Instant::now() + REST_WAIT;
+                loop {
+                    c.heartbeat()?;
+                    let s = c.state()?;
+                    if !matches!(s.mode, Mode::Streaming | Mode::Stopping) || Instant::now() > until
+                    {
+                        return Ok(());
+                    }
+                    std::thread::sleep(CANCEL_POLL);
+                }
+            })?;
+        }
+        Err(interrupt)
+    }
+
+    /// `stop()` / `estop()`: sent at once when the link is free, else by the thread
+    /// holding it (within [`ASK_WAIT`]).
+    fn ask(&self, py: Python<'_>, halt: Halt) -> PyResult<()> {
+        let names = self.names();
+        let direct = |c: &mut Option<Client>| -> Result<(), Fail> {
+            let c = c.as_mut().ok_or_else(|| self.closed())?;
+            send_halt(c, halt).map_err(|e| Fail::client(&e, &names))
+        };
+        let flag = self.asked.flag(halt);
+        Ok(py.detach(|| -> Result<(), Fail> {
+            match self.client.try_lock() {
+                Ok(mut g) => return direct(&mut g),
+                Err(TryLockError::Poisoned(_)) => return Err(self.broken()),
+                Err(TryLockError::WouldBlock) => {}
+            }
+            flag.store(WANTED, Ordering::SeqCst);
+            let until = Instant::now() + ASK_WAIT;
+            loop {
+                match flag.load(Ordering::SeqCst) {
+                    SENT => return Ok(()),
+                    FAILED => {
+                        return Err(Fail::new(
+                            Kind::Link,
+                            format!(
+                                "the {} to {} failed in the thread holding the link; check the link with state()",
+                                halt_words(halt),
+                                self.port
+                            ),
+                        ))
+                    }
+                    _ => {}
+                }
+                // The holder let go before it saw the flag: send it here.
+                if let Ok(mut g) = self.client.try_lock() {
+                    if flag
+                        .compare_exchange(WANTED, IDLE, Ordering::SeqCst, Ordering::SeqCst)
+                        .is_ok()
+                    {
+                        return direct(&mut g);
+                    }
+                    continue;
+                }
+                if Instant::now() >= until {
+                    let _ = flag.compare_exchange(WANTED, IDLE, Ordering::SeqCst, Ordering::SeqCst);
+                    return Err(Fail::new(
+                        Kind::Timeout,
+                        format!(
+                            "the {} did not reach {} within {:.1} s: another thread holds the link in a call that does not pass it on; stop that call, or use another connection (chasles serve)",
+                            halt_words(halt),
+                            self.port,
+                            ASK_WAIT.as_secs_f64()
+                        ),
+                    ));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        })?)
     }
 
     fn frame(&self, t: Telemetry) -> Frame {
@@ -271,7 +532,13 @@ impl Device {
         target: &Target,
         opts: MoveOptions<'static>,
     ) -> PyResult<MoveResult> {
-        let r = self.with(py, |c| motion::run_move(c, target, &opts, None))?;
+        let r = self.blocking(py, |c, w| {
+            let opts = MoveOptions {
+                cancel: Some(w),
+                ..opts
+            };
+            motion::run_move(c, target, &opts, None)
+        })?;
         Ok(MoveResult {
             move_id: r.move_id,
             status: text::move_status(r.status),
@@ -327,6 +594,7 @@ impl Device {
             client: Mutex::new(Some(client)),
             port,
             names: Mutex::new(None),
+            asked: Asked::default(),
         })
     }
 
@@ -468,8 +736,8 @@ impl Device {
             ))
             .into());
         }
-        let r = self.with(py, |c| {
-            motion::jog_for(c, twist, frame, Duration::from_secs_f64(duration), None)
+        let r = self.blocking(py, |c, w| {
+            motion::jog_for(c, twist, frame, Duration::from_secs_f64(duration), Some(w))
         })?;
         Ok(MoveResult {
             move_id: r.move_id,
@@ -512,7 +780,13 @@ impl Device {
             .zip(q.values().chunks(dof))
             .map(|(t, row)| (*t, f32s(row)))
             .collect();
-        let r = self.with(py, |c| c.stream_joints(rows, &opts))?;
+        let r = self.blocking(py, |c, w| {
+            let opts = StreamOptions {
+                cancel: Some(w),
+                ..opts
+            };
+            c.stream_joints(rows, &opts)
+        })?;
         stream_report(py, &r)
     }
 
@@ -540,7 +814,13 @@ impl Device {
             let pose = crate::robot::pose_from(&a, &format!("poses[{k}]"))?;
             rows.push((*t, WirePose::from_pose(&pose)));
         }
-        let r = self.with(py, |c| c.stream_poses(rows, &opts))?;
+        let r = self.blocking(py, |c, w| {
+            let opts = StreamOptions {
+                cancel: Some(w),
+                ..opts
+            };
+            c.stream_poses(rows, &opts)
+        })?;
         stream_report(py, &r)
     }
 
@@ -626,10 +906,11 @@ impl Device {
                 blend: *b as f32,
             })
             .collect();
-        let r = self.with(py, |c| {
+        let r = self.blocking(py, |c, w| {
             let uploaded = c.upload_program(&segments)?;
             let mut opts = WaitOptions::default();
             opts.timeout = Duration::from_secs_f64(timeout);
+            opts.cancel = Some(w);
             c.run_program(&uploaded, &opts, |_| {})
         })?;
         let d = PyDict::new(py);
@@ -653,14 +934,19 @@ impl Device {
         Ok(self.with(py, Client::heartbeat)?)
     }
 
-    /// Stops the current motion with a jerk-limited ramp.
+    /// Stops the current motion with a jerk-limited ramp. From any thread, also while
+    /// another is in a blocking call (a move, a stream, a program, a jog): that call
+    /// sends the stop within milliseconds and returns as stopped (a stream's dict
+    /// says `cancelled`); this returns once it has gone out (a `DeviceTimeout` after
+    /// 1 s if it could not).
     fn stop(&self, py: Python<'_>) -> PyResult<()> {
-        Ok(self.with(py, Client::stop)?)
+        self.ask(py, Halt::Stop)
     }
 
     /// Emergency stop: the drives stop at once and the e-stop latches until cleared.
+    /// From any thread, as `stop()`, within milliseconds.
     fn estop(&self, py: Python<'_>) -> PyResult<()> {
-        Ok(self.with(py, Client::estop)?)
+        self.ask(py, Halt::EStop)
     }
 
     /// Clears the active fault. `fault`: the fault as `state().fault` names it, which
@@ -721,6 +1007,8 @@ impl Device {
                 .as_mut()
                 .ok_or_else(|| Fail::new(Kind::Link, format!("the connection to {port} is closed; open a new Device")))?;
             let err = |e: ClientError| Fail::client(&e, &names);
+            // A stop or e-stop another thread asked meanwhile goes out first.
+            self.asked.serve(c);
             c.set_model(&model).map_err(|e| match e {
                 ClientError::Refused { .. } => Fail::new(
                     Kind::Refused,
@@ -867,7 +1155,25 @@ impl TelemetryStream {
         let device = self.device.get();
         loop {
             let wait = self.wait;
-            let update = device.with(py, move |c| c.next_update(wait))?;
+            // Read in slices: a stop or e-stop asked by another thread goes out between
+            // them, and Ctrl-C ends the wait (the arm is left as it is: iterating
+            // telemetry does not move it).
+            let update = device.blocking(py, move |c, w| {
+                let until = Instant::now() + wait;
+                loop {
+                    w.asked.serve(c);
+                    if w.signalled() {
+                        return Ok(None);
+                    }
+                    let left = until.saturating_duration_since(Instant::now());
+                    if let Some(u) = c.next_update(left.min(CANCEL_POLL))? {
+                        return Ok(Some(u));
+                    }
+                    if left.is_zero() {
+                        return Ok(None);
+                    }
+                }
+            })?;
             match update {
                 Some(Update::Telemetry(t)) => {
                     self.received += 1;
@@ -912,7 +1218,7 @@ fn stream_times(
     speed: f64,
     accel: f64,
     deadline: Option<f64>,
-) -> Result<(Vec<Duration>, StreamOptions), Fail> {
+) -> Result<(Vec<Duration>, StreamOptions<'static>), Fail> {
     let t = floats(times, "times")?;
     let rows = t.values().len();
     let want: Vec<usize> = core::iter::once(rows).chain(each.iter().copied()).collect();
@@ -955,6 +1261,7 @@ fn stream_times(
         scale,
         deadline,
         look_ahead: true,
+        cancel: None,
     };
     check_schedule(&times, deadline).map_err(|gap| {
         Fail::input(format!(
@@ -978,5 +1285,6 @@ fn stream_report<'py>(py: Python<'py>, r: &StreamReport) -> PyResult<Bound<'py, 
     d.set_item("unreachable", r.unreachable)?;
     d.set_item("stale", r.stale)?;
     d.set_item("worst_late", r.worst_late.as_secs_f64())?;
+    d.set_item("cancelled", r.cancelled)?;
     Ok(d)
 }

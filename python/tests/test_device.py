@@ -1,5 +1,8 @@
 """The device client against the host simulator (`chasles sim --host`): a move, a
-jog, an e-stop, and 1,000 telemetry frames at 1 kHz with none lost."""
+jog, an e-stop, 1,000 telemetry frames at 1 kHz with none lost, and stop, e-stop
+and Ctrl-C reaching the arm during a blocking call."""
+import _thread
+import threading
 import time
 
 import numpy as np
@@ -172,3 +175,82 @@ def test_link_errors_have_the_clis_message(cli, tmp_path):
         chasles.Device(port, timeout=0.5)
     assert isinstance(e.value, OSError)
     assert str(e.value) in want, (str(e.value), want)
+
+
+def call_later(delay, f):
+    """Runs `f` on a thread after `delay` seconds; returns what it records: when it
+    was called (`at`) and how long it took (`took`)."""
+    done = {}
+
+    def run():
+        time.sleep(delay)
+        done["at"] = time.monotonic()
+        f()
+        done["took"] = time.monotonic() - done["at"]
+
+    th = threading.Thread(target=run)
+    th.start()
+    return th, done
+
+
+def at_rest(dev):
+    for _ in range(300):
+        s = dev.state()
+        if s.mode not in ("streaming", "stopping"):
+            return s
+        time.sleep(0.01)
+    return s
+
+
+def test_estop_from_another_thread_reaches_a_stream_at_once(dev):
+    q0 = dev.state().positions
+    times = np.linspace(0, 5, 151)
+    path = q0 + 0.1 * np.sin(np.pi * times / 5)[:, None] * np.ones(6)
+    th, done = call_later(0.5, dev.estop)
+    try:
+        r = dev.stream_joints(times, path)
+        returned = time.monotonic()
+        th.join()
+        # The stream sent the e-stop for the other thread, and no target after it.
+        assert done["took"] < 0.2, done
+        assert returned - done["at"] < 0.2, (returned - done["at"], done)
+        assert r["cancelled"] and 10 < r["sent"] < 30, r
+        s = dev.state()
+        assert s.fault == "e-stop" and s.mode == "faulted", s
+    finally:
+        th.join()
+        at_rest(dev)
+        dev.clear()
+    assert dev.state().fault is None
+
+
+def test_stop_from_another_thread_ends_a_blocking_move(dev):
+    q0 = dev.state().positions
+    target = q0 + np.array([0.5, -0.5, 0.5, -0.5, 0.5, 0.5])
+    th, done = call_later(0.5, dev.stop)
+    r = dev.move_joints(target, speed=0.05)
+    returned = time.monotonic()
+    th.join()
+    assert done["took"] < 0.2, done
+    # Stopped with a ramp (no fault), well short of the target.
+    assert r.status == "stopped" and not r.reached, r
+    assert returned - done["at"] < 1.0, returned - done["at"]
+    s = dev.state()
+    assert s.fault is None and s.mode == "holding", s
+    assert np.all(np.abs(s.velocities) < 1e-6), s.velocities
+    assert np.max(np.abs(s.positions - target)) > 0.3, s.positions
+
+
+def test_ctrl_c_stops_a_stream_and_raises(dev):
+    q0 = dev.state().positions
+    times = np.linspace(0, 5, 151)
+    path = q0 + 0.05 * np.sin(np.pi * times / 5)[:, None] * np.ones(6)
+    th, done = call_later(0.5, _thread.interrupt_main)
+    with pytest.raises(KeyboardInterrupt):
+        dev.stream_joints(times, path, speed=0.5)
+    raised = time.monotonic()
+    th.join()
+    assert raised - done["at"] < 0.3, raised - done["at"]
+    s = dev.state()
+    assert s.mode == "holding" and s.move_status == "stopped", s
+    assert np.all(np.abs(s.velocities) < 1e-6), s.velocities

@@ -469,12 +469,77 @@ fn a_pause_in_a_stream_file_keeps_the_stream() {
     let long = file("long.csv", &[0.0, 0.5, 6.5]);
     Chasles::on(port, &["stream", long.to_str().unwrap()])
         .run()
-        .fails(2, &["target 3 (t = 6.500 s) comes 6.000 s after", "4.9 s", "split the file"]);
+        .fails(
+            2,
+            &[
+                "target 3 (t = 6.500 s) comes 6.000 s after",
+                "4.9 s",
+                "split the file",
+            ],
+        );
     // With --deadline, a gap as long as it.
     let fixed = file("fixed.csv", &[0.0, 0.1, 0.3]);
-    Chasles::on(port, &["stream", fixed.to_str().unwrap(), "--deadline", "150"])
-        .run()
-        .fails(2, &["comes 0.200 s after", "0.150 s deadline", "--deadline"]);
+    Chasles::on(
+        port,
+        &["stream", fixed.to_str().unwrap(), "--deadline", "150"],
+    )
+    .run()
+    .fails(
+        2,
+        &["comes 0.200 s after", "0.150 s deadline", "--deadline"],
+    );
     let after = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     assert_eq!(after, before, "a refused file moved the arm");
+}
+
+/// Ctrl-C in a long gap between rows (rows at 0, 3 and 6 s, each farther from the
+/// start): seen at once, not when the next row is due. `chasles stream` sends no
+/// further row, stops the arm with a ramp and exits 130 within a second; the arm
+/// never went past the first row and is at rest.
+#[test]
+fn ctrl_c_in_a_gap_between_rows_stops_the_stream_at_once() {
+    let emu = start_sim();
+    let port = emu.port();
+    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let dir = scratch("stream-ctrl-c");
+    let csv = dir.join("gaps.csv");
+    let step = [0.1, 0.3, 0.5];
+    let mut text = String::from("t,q1,q2,q3,q4,q5,q6\n");
+    for (t, d) in [0.0, 3.0, 6.0].iter().zip(step) {
+        let row: Vec<String> = q0.iter().map(|q| (q + d).to_string()).collect();
+        text.push_str(&format!("{t},{}\n", row.join(",")));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let stream = Chasles::on(port, &["stream", csv.to_str().unwrap(), "--json"]).spawn();
+    std::thread::sleep(Duration::from_millis(600));
+    let r = stream.signal("INT");
+    assert!(
+        r.elapsed < Duration::from_secs(1),
+        "exited {:?} after Ctrl-C",
+        r.elapsed
+    );
+    let out: serde_json::Value =
+        serde_json::from_str(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", r.stdout));
+    assert_eq!(out["sent"], 1, "a row was sent after Ctrl-C: {out}");
+    assert_eq!(out["cancelled"], true, "{out}");
+    r.fails(130, &["stopped by Ctrl-C"]);
+    let mut c = Client::connect(port).expect("connects");
+    let s = c.state().expect("state");
+    assert_eq!(s.mode, Mode::Hold, "{s:?}");
+    assert_eq!(s.last_move.status, MoveStatus::Stopped, "{s:?}");
+    assert!(s.velocities.iter().all(|v| v.abs() < 1e-6), "{s:?}");
+    for (p, q) in s.positions.iter().zip(&q0) {
+        let gone = f64::from(*p) - q;
+        assert!(
+            (-1e-3..=step[0] + 2e-3).contains(&gone),
+            "{:?}: moved {gone} toward the second row (the first is {} away)",
+            s.positions,
+            step[0]
+        );
+    }
 }

@@ -298,6 +298,7 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         },
         deadline: args.deadline.map(|ms| Duration::from_millis(u64::from(ms))),
         look_ahead: true,
+        cancel: None,
     };
     check_schedule(&targets.times(), opts.deadline).map_err(|gap| {
         usage(
@@ -335,23 +336,28 @@ pub fn run(args: &StreamArgs) -> Result<()> {
     };
     let stop = device::interrupted();
     let cancelled = || device::was_interrupted(&stop);
+    // Ctrl-C is seen within 10 ms, in a gap between rows too: the stream stops the arm
+    // with a ramp and sends no further row.
+    let opts = StreamOptions {
+        cancel: Some(&*stop),
+        ..opts
+    };
     let started = Instant::now();
     let report: StreamReport = match targets {
-        Targets::Joints(rows) => {
-            client.stream_joints(rows.into_iter().take_while(|_| !cancelled()), &opts)?
-        }
-        Targets::Poses(rows) => {
-            client.stream_poses(rows.into_iter().take_while(|_| !cancelled()), &opts)?
-        }
+        Targets::Joints(rows) => client.stream_joints(rows, &opts)?,
+        Targets::Poses(rows) => client.stream_poses(rows, &opts)?,
         Targets::Positions(_) => anyhow::bail!("tool positions left unsolved"),
     };
-    if cancelled() {
-        client.stop()?;
-    }
+    let mut stopped = report.cancelled;
     // The stream has ended: the device ramps to a stop at the deadline. Wait for the
     // stop to finish.
     let wait_until = Instant::now() + Duration::from_secs(10);
     let state = loop {
+        // Ctrl-C after the last row: stopped with a ramp now, not at the deadline.
+        if cancelled() && !stopped {
+            client.stop()?;
+            stopped = true;
+        }
         // The deadline may outlast the device's link watchdog (a slow stream's is up
         // to 5 s): keep the link alive until the stream has ended.
         client.heartbeat()?;

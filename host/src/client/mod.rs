@@ -77,7 +77,8 @@ pub use streaming::{
     MAX_DEFAULT_DEADLINE, MAX_SCHEDULE_GAP, MIN_DEFAULT_DEADLINE,
 };
 pub use telemetry::{flag_names, ChannelStats, Gap, GapTracker, Update};
-pub use waiting::{pose_errors, MoveOutcome, Seen, WaitOptions};
+pub(crate) use waiting::Halts;
+pub use waiting::{pose_errors, Cancel, Halt, MoveOutcome, Seen, WaitOptions, CANCEL_POLL};
 
 /// Client settings (defaults suit a pseudo-terminal, QEMU and a USB serial board).
 #[derive(Clone, Copy, Debug, PartialEq)]

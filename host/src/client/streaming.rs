@@ -16,12 +16,18 @@
 //! deadline passed, someone stopped the arm, a fault, another move), the stream is
 //! over: its later targets are refused ([`ClientError::StreamEnded`]) and move
 //! nothing; sending from 1 again opens a new stream.
+//!
+//! A stream's [`StreamOptions::cancel`] is asked before each target is sent and at
+//! least every [`CANCEL_POLL`] while waiting for the next one's time: when it asks
+//! for a halt, the stream sends it (a ramped stop, or an e-stop), no further target,
+//! and returns its report with [`StreamReport::cancelled`] set.
 
 use std::time::{Duration, Instant};
 
 use chasles_wire::{Command, MotionScale, Refusal, Reply, WirePose};
 
-use super::{Channel, Client, ClientError};
+use super::waiting::Halts;
+use super::{Cancel, Channel, Client, ClientError, CANCEL_POLL};
 
 /// The shortest deadline the client gives a stream by default.
 pub const MIN_DEFAULT_DEADLINE: Duration = Duration::from_millis(50);
@@ -44,7 +50,7 @@ const HEARTBEAT_EVERY: Duration = Duration::from_millis(100);
 
 /// How a stream is sent.
 #[derive(Clone, Copy, Debug)]
-pub struct StreamOptions {
+pub struct StreamOptions<'a> {
     /// Fractions of the device's limits the stream's trajectories use.
     pub scale: MotionScale,
     /// The stream's deadline; `None`: three target gaps, from
@@ -56,14 +62,21 @@ pub struct StreamOptions {
     /// live source (a channel, a policy): the sender would wait for the next target
     /// before sending this one.
     pub look_ahead: bool,
+    /// Asked before each target is sent and at least every [`CANCEL_POLL`] between
+    /// targets (e.g. an `AtomicBool` set from a Ctrl-C handler): when it asks for a
+    /// halt, the stream sends the stop (or e-stop) and no further target, and returns
+    /// with [`StreamReport::cancelled`]. A live source's own wait inside its iterator
+    /// is not interrupted.
+    pub cancel: Option<&'a dyn Cancel>,
 }
 
-impl Default for StreamOptions {
+impl Default for StreamOptions<'_> {
     fn default() -> Self {
         Self {
             scale: MotionScale::FULL,
             deadline: None,
             look_ahead: false,
+            cancel: None,
         }
     }
 }
@@ -160,8 +173,11 @@ pub struct StreamReport {
     pub stale: u32,
     /// The latest a target was sent after its time.
     pub worst_late: Duration,
-    /// Time from the first target to the last.
+    /// Time from the first target to the last sent.
     pub span: Duration,
+    /// The options' `cancel` ended the stream: the stop (or e-stop) it asked for was
+    /// sent, and no target after it.
+    pub cancelled: bool,
 }
 
 /// One target of a stream.
@@ -262,7 +278,8 @@ impl<L: Channel> Client<L> {
 
     /// Streams joint targets `(t, q)`, `t` from the stream's start (non-decreasing),
     /// each sent at its time; returns when the last has been sent (the device then
-    /// ramps to a stop at the deadline).
+    /// ramps to a stop at the deadline), or as soon as `opts.cancel` asks for a halt
+    /// (sent, [`StreamReport::cancelled`] set, no target after it).
     ///
     /// # Errors
     /// The first target the device refuses (other than late or unreachable ones), or a
@@ -270,7 +287,7 @@ impl<L: Channel> Client<L> {
     pub fn stream_joints<I, Q>(
         &mut self,
         targets: I,
-        opts: &StreamOptions,
+        opts: &StreamOptions<'_>,
     ) -> Result<StreamReport, ClientError>
     where
         I: IntoIterator<Item = (Duration, Q)>,
@@ -289,7 +306,7 @@ impl<L: Channel> Client<L> {
     pub fn stream_poses<I>(
         &mut self,
         targets: I,
-        opts: &StreamOptions,
+        opts: &StreamOptions<'_>,
     ) -> Result<StreamReport, ClientError>
     where
         I: IntoIterator<Item = (Duration, WirePose)>,
@@ -302,7 +319,7 @@ impl<L: Channel> Client<L> {
     fn stream_each<I, T>(
         &mut self,
         targets: I,
-        opts: &StreamOptions,
+        opts: &StreamOptions<'_>,
         mut send: impl FnMut(
             &mut Self,
             u32,
@@ -318,20 +335,53 @@ impl<L: Channel> Client<L> {
         let mut report = StreamReport::default();
         let mut previous: Option<Duration> = None;
         let mut seq = 0u32;
+        let mut halts = Halts::default();
         let mut targets = targets.into_iter().peekable();
+        // The last request, which fed the device's watchdog.
+        let mut fed = start;
         while let Some((t, target)) = targets.next() {
             let due = start + t;
             let now = Instant::now();
             if due > now {
                 // A long gap keeps the link alive: the device's watchdog (500 ms by
-                // default) would fault the arm in a quiet one.
-                while due.saturating_duration_since(Instant::now()) > HEARTBEAT_EVERY {
-                    std::thread::sleep(HEARTBEAT_EVERY);
-                    self.heartbeat()?;
+                // default) would fault the arm in a quiet one. Slept in slices, the
+                // cancel asked between them.
+                loop {
+                    self.poll_cancel(opts.cancel, &mut halts)?;
+                    if halts.any() {
+                        report.cancelled = true;
+                        return Ok(report);
+                    }
+                    let now = Instant::now();
+                    let left = due.saturating_duration_since(now);
+                    if left.is_zero() {
+                        break;
+                    }
+                    if left > HEARTBEAT_EVERY && now - fed >= HEARTBEAT_EVERY {
+                        self.heartbeat()?;
+                        fed = Instant::now();
+                        continue;
+                    }
+                    // Until the next heartbeat (none in the last 100 ms before the
+                    // target), or the target's time.
+                    let to_beat = (fed + HEARTBEAT_EVERY).saturating_duration_since(now);
+                    let mut nap = if left > HEARTBEAT_EVERY {
+                        left.min(to_beat)
+                    } else {
+                        left
+                    };
+                    if opts.cancel.is_some() {
+                        nap = nap.min(CANCEL_POLL);
+                    }
+                    std::thread::sleep(nap);
                 }
-                std::thread::sleep(due.saturating_duration_since(Instant::now()));
             } else {
                 report.worst_late = report.worst_late.max(now - due);
+            }
+            self.poll_cancel(opts.cancel, &mut halts)?;
+            if halts.any() {
+                report.cancelled = true;
+                return Ok(report);
             }
             // Peeked only for a schedule: a live source's next target is not there yet.
             let next = if opts.look_ahead {
@@ -348,7 +398,9 @@ impl<L: Channel> Client<L> {
             seq = seq.wrapping_add(1);
             report.sent += 1;
             report.span = t;
-            match send(self, seq, &target, opts.scale, deadline)? {
+            let outcome = send(self, seq, &target, opts.scale, deadline)?;
+            fed = Instant::now();
+            match outcome {
                 TargetOutcome::Taken {
                     move_id, clamped, ..
                 } => {

@@ -1269,14 +1269,85 @@ fn a_gap_no_deadline_covers_is_named() {
         }
     );
     let text = gap.to_string();
-    assert!(text.starts_with("target 3 (t = 5.001 s) comes 4.901 s after the one before, longer than the 4.9 s"), "{text}");
+    assert!(
+        text.starts_with(
+            "target 3 (t = 5.001 s) comes 4.901 s after the one before, longer than the 4.9 s"
+        ),
+        "{text}"
+    );
     // A fixed deadline: every gap shorter than it.
     let d = Some(Duration::from_millis(200));
     assert_eq!(check_schedule(&ms(&[0, 199, 398]), d), Ok(()));
     let gap = check_schedule(&ms(&[0, 199, 399, 400]), d).unwrap_err();
     assert_eq!((gap.index, gap.gap), (2, Duration::from_millis(200)));
-    assert!(gap.to_string().contains("past the stream's 0.200 s deadline"), "{gap}");
+    assert!(
+        gap.to_string()
+            .contains("past the stream's 0.200 s deadline"),
+        "{gap}"
+    );
     // One target or none: nothing to cover.
     assert_eq!(check_schedule(&[], None), Ok(()));
     assert_eq!(check_schedule(&ms(&[7]), d), Ok(()));
+}
+
+/// A stream cancelled in a long gap between targets: the cancel is seen within the
+/// gap (not when the next target is due), the arm stopped, and no later target sent.
+#[test]
+fn a_stream_cancelled_in_a_gap_sends_no_further_target() {
+    use std::sync::atomic::Ordering;
+    use std::time::Instant;
+    let log = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let seen = log.clone();
+    let mut c = client(move |r, o| {
+        seen.borrow_mut().push((r.command.name(), Instant::now()));
+        if basic(PROTOCOL_VERSION, r, o) {
+            return;
+        }
+        o.push(reply(
+            r,
+            Ok(match r.command {
+                Command::Stop => Reply::Done,
+                _ => Reply::StreamTarget {
+                    move_id: 3,
+                    duration: 0.1,
+                    clamped: 0,
+                },
+            }),
+        ));
+    });
+    let targets = [0, 2000, 4000].map(|t| (Duration::from_millis(t), vec![0.1_f32, 0.2]));
+    let flag = AtomicBool::new(false);
+    let opts = StreamOptions {
+        look_ahead: true,
+        cancel: Some(&flag),
+        ..StreamOptions::default()
+    };
+    let (report, cancelled_at, returned) = std::thread::scope(|s| {
+        let setter = s.spawn(|| {
+            std::thread::sleep(Duration::from_millis(300));
+            flag.store(true, Ordering::SeqCst);
+            Instant::now()
+        });
+        let report = c.stream_joints(targets, &opts).expect("the stream");
+        let returned = Instant::now();
+        (report, setter.join().unwrap(), returned)
+    });
+    let late = returned.saturating_duration_since(cancelled_at);
+    assert!(
+        late < Duration::from_millis(50),
+        "returned {late:?} after the cancel"
+    );
+    assert!(report.cancelled, "{report:?}");
+    assert_eq!(report.sent, 1);
+    let log = log.borrow();
+    let streamed = log.iter().filter(|(n, _)| *n == "StreamJoints").count();
+    assert_eq!(streamed, 1, "a target was sent after the cancel: {log:?}");
+    let (last, at) = log.last().unwrap();
+    assert_eq!(*last, "Stop", "{log:?}");
+    assert!(*at >= cancelled_at);
+    // Heartbeats kept the link alive until the cancel.
+    assert!(
+        log.iter().filter(|(n, _)| *n == "Heartbeat").count() >= 2,
+        "{log:?}"
+    );
 }
