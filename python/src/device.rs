@@ -130,20 +130,21 @@ struct Watch<'a> {
 }
 
 impl<'a> Watch<'a> {
-    fn new(py: Python<'_>, asked: &'a Asked) -> Self {
-        let main = (|| -> PyResult<bool> {
-            let threading = py.import("threading")?;
-            let main = threading.call_method0("main_thread")?;
-            Ok(main.is(&threading.call_method0("current_thread")?))
-        })()
-        .unwrap_or(true);
-        Self {
+    /// # Errors
+    /// What Python raised meanwhile: a Ctrl-C just before the call is raised here,
+    /// before anything is sent.
+    fn new(py: Python<'_>, asked: &'a Asked) -> PyResult<Self> {
+        let threading = py.import("threading")?;
+        let main = threading
+            .call_method0("main_thread")?
+            .is(&threading.call_method0("current_thread")?);
+        Ok(Self {
             asked,
             main,
             last_signals: Mutex::new(Instant::now()),
             interrupt: Mutex::new(None),
             halted: AtomicBool::new(false),
-        }
+        })
     }
 
     fn interrupted(&self) -> bool {
@@ -432,7 +433,7 @@ impl Device {
         py: Python<'_>,
         f: impl Send + FnOnce(&mut Client, &Watch<'_>) -> Result<T, ClientError>,
     ) -> PyResult<T> {
-        let watch = Watch::new(py, &self.asked);
+        let watch = Watch::new(py, &self.asked)?;
         let r = self.with(py, |c| f(c, &watch));
         let Some(interrupt) = watch.take_interrupt() else {
             return Ok(r?);
