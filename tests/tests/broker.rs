@@ -666,3 +666,37 @@ fn broker_on_qemu() {
     commands_share_the_port(qemu.port(), "broker-qemu-4");
     qemu.stop();
 }
+
+/// `chasles jog` that someone stops from another terminal: its next renewal is refused
+/// (`JogEnded`), so the jog is not started again; the command says it ended early and
+/// exits 1, and no later move exists. Before, the renewal started a new jog at once and
+/// the command exited 0 reporting it "preempted".
+#[test]
+fn a_jog_someone_stops_is_not_started_again_by_its_renewal() {
+    let _one = one_at_a_time();
+    let sim = start_sim();
+    let (_b, socket, _dir) = serve(sim.port(), "broker-jog");
+    let device = format!("unix:{socket}");
+    let mut jog = Chasles::on(
+        &device,
+        &["jog", "--twist", "0.02,0,0,0,0,0", "--for", "3", "--json"],
+    )
+    .spawn();
+    std::thread::sleep(Duration::from_millis(800));
+    let s = Chasles::on(&device, &["state", "--json"]).run().json();
+    assert_eq!(s["mode"], "Jog", "{s}");
+    let id = s["last_move"]["id"].as_u64().expect("the jog's id");
+    Chasles::on(&device, &["stop"]).run().ok();
+    let r = jog.wait_within(Duration::from_secs(3)).code(1);
+    assert!(
+        r.stderr
+            .contains(&format!("jog #{id} ended before its --for 3 s")),
+        "{}",
+        r.stderr
+    );
+    assert!(r.elapsed < Duration::from_millis(2500), "{:?}", r.elapsed);
+    std::thread::sleep(Duration::from_millis(300));
+    let s = Chasles::on(&device, &["state", "--json"]).run().json();
+    assert_eq!(s["last_move"]["id"], id, "a new move started: {s}");
+    assert_eq!(s["mode"], "Hold", "{s}");
+}

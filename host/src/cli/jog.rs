@@ -91,6 +91,7 @@ pub fn run(args: &JogArgs) -> Result<()> {
             "move_id": r.move_id,
             "status": format!("{:?}", r.status),
             "cancelled": r.cancelled,
+            "ended_early": r.ended_early,
             "seconds": r.seconds,
             "start_tool": pose_json(&r.start_tool),
             "tool": pose_json(&r.state.tool),
@@ -110,6 +111,14 @@ pub fn run(args: &JogArgs) -> Result<()> {
     }
     if r.cancelled {
         return Err(Interrupted::new(format!("jog #{} stopped by Ctrl-C", r.move_id)).into());
+    }
+    if r.ended_early {
+        anyhow::bail!(
+            "jog #{} ended before its --for {} s ({}: a stop from elsewhere, a fault, or this host too late to renew it); it was not started again: run `chasles jog` again to go on",
+            r.move_id,
+            args.seconds,
+            text::move_status(r.status)
+        );
     }
     Ok(())
 }
