@@ -345,6 +345,19 @@ impl Invocation {
         Run::from(self.shown, out, t.elapsed())
     }
 
+    /// Starts it in the background with a pipe to its standard input (a live source,
+    /// as a program writing to `chasles stream` is).
+    pub fn spawn_piped(mut self) -> (Background, std::process::ChildStdin) {
+        self.cmd.stdin(Stdio::piped());
+        let mut bg = self.spawn();
+        let stdin = bg
+            .child
+            .as_mut()
+            .and_then(|c| c.stdin.take())
+            .expect("a pipe to its standard input");
+        (bg, stdin)
+    }
+
     /// Starts it in the background.
     pub fn spawn(mut self) -> Background {
         let child = self

@@ -576,3 +576,69 @@ fn ctrl_c_in_a_gap_between_rows_stops_the_stream_at_once() {
         );
     }
 }
+
+/// `policy | chasles stream`: rows written to a pipe are followed as they come, the
+/// arm moving while the writer still writes (before, standard input was read to its
+/// end first: nothing moved until the writer exited). A bad row ends the stream there
+/// with a ramp, a usage error naming its line.
+#[test]
+fn a_piped_stream_is_followed_while_its_writer_writes() {
+    use std::io::Write as _;
+    let emu = start_sim();
+    let (_broker, socket) = chasles_tests::cli_harness::serve(emu.port(), "stream-pipe");
+    let device = format!("unix:{socket}");
+    let state = || Chasles::on(&device, &["state", "--json"]).run().json();
+    let q0: Vec<f64> = state()["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let (mut stream, mut pipe) = Chasles::on(&device, &["stream", "--rate", "30"]).spawn_piped();
+    writeln!(pipe, "q1,q2,q3,q4,q5,q6").unwrap();
+    let row = |k: u32| -> String {
+        let d = 0.3 * f64::from(k) / 30.0;
+        q0.iter()
+            .enumerate()
+            .map(|(i, q)| (if i == 0 { q + d } else { *q }).to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let t0 = std::time::Instant::now();
+    let mut k = 0;
+    while t0.elapsed() < Duration::from_millis(900) {
+        writeln!(pipe, "{}", row(k)).unwrap();
+        pipe.flush().unwrap();
+        k += 1;
+        std::thread::sleep(Duration::from_millis(33));
+    }
+    // The writer is still writing: the arm follows it already.
+    let s = state();
+    assert_eq!(s["mode"], "Streaming", "{s}");
+    let moved = s["positions"][0].as_f64().unwrap() - q0[0];
+    assert!(moved > 0.05, "q1 moved {moved} rad while the rows came");
+    writeln!(pipe, "{}", row(k)).unwrap();
+    writeln!(pipe, "0.1,nope,0,0,0,0").unwrap();
+    pipe.flush().unwrap();
+    let r = stream.wait_within(Duration::from_secs(10)).code(2);
+    assert!(
+        r.stderr.contains(&format!(
+            "line {}: `0.1,nope,0,0,0,0` is not a list of numbers",
+            k + 3
+        )) && r.stderr.contains(&format!(
+            "the stream stopped there ({} rows before it were sent)",
+            k + 1
+        )),
+        "{}",
+        r.stderr
+    );
+    let s = state();
+    assert_eq!(s["mode"], "Hold", "{s}");
+    let v: f64 = s["velocities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap().abs())
+        .fold(0.0, f64::max);
+    assert!(v < 1e-6, "{s}");
+}

@@ -1,7 +1,7 @@
 //! `chasles stream`: stream timestamped targets (CSV, from a file or stdin) to the
 //! device, which follows the latest of them on jerk-limited trajectories.
 
-use std::io::Read as _;
+use std::io::{BufRead, Read as _};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -312,6 +312,123 @@ fn parse(text: &str, rate: Option<f64>, partial: bool) -> Result<Targets, UsageE
     })
 }
 
+/// Where the rows come from.
+enum Source {
+    /// A file read whole (a regular file, or standard input redirected from one): its
+    /// deadlines from the gaps to the next row, its gaps checked before anything moves.
+    Whole(Targets),
+    /// A pipe, FIFO or terminal (a policy writing targets as it goes): each row sent as
+    /// its line arrives.
+    Live(LiveRows),
+}
+
+/// The rows of a live source, each parsed when its line arrives. A bad row (or a read
+/// error) ends them; its error is kept for after the stream.
+struct LiveRows {
+    lines: std::iter::Enumerate<std::io::Lines<Box<dyn BufRead>>>,
+    header: Header,
+    /// Rows given so far.
+    rows: usize,
+    last: Duration,
+    error: Option<UsageError>,
+}
+
+impl LiveRows {
+    fn next_row(&mut self) -> Option<Row> {
+        loop {
+            let (i, line) = self.lines.next()?;
+            let line = match line {
+                Ok(l) => l,
+                Err(e) => {
+                    self.error = Some(usage(
+                        format!("line {}: cannot be read ({e})", i + 1),
+                        "give the rows as UTF-8 text",
+                    ));
+                    return None;
+                }
+            };
+            let Some((n, text)) = content_line(i + 1, &line) else {
+                continue;
+            };
+            match row(&self.header, self.rows, n, text, &mut self.last) {
+                Ok(r) => {
+                    self.rows += 1;
+                    return Some(r);
+                }
+                Err(e) => {
+                    self.error = Some(e);
+                    return None;
+                }
+            }
+        }
+    }
+}
+
+/// Opens the rows of `file` (`None` or `-`: standard input): a regular file is read
+/// whole; anything else (a pipe: `policy | chasles stream`) is live, its header read now
+/// and its rows as they come — tool positions excepted, which are solved as a whole
+/// path before anything is sent, so are read to the end first.
+fn open_source(file: Option<&str>, rate: Option<f64>, partial: bool) -> Result<Source> {
+    use std::os::fd::AsFd as _;
+    let (reader, regular): (Box<dyn BufRead>, bool) = match file {
+        None | Some("-") => {
+            let stdin = std::io::stdin();
+            let regular = stdin
+                .as_fd()
+                .try_clone_to_owned()
+                .map(std::fs::File::from)
+                .and_then(|f| f.metadata())
+                .is_ok_and(|m| m.is_file());
+            (Box::new(stdin.lock()), regular)
+        }
+        Some(path) => {
+            let f = std::fs::File::open(path).with_context(|| format!("reading {path}"))?;
+            let regular = f.metadata().is_ok_and(|m| m.is_file());
+            (Box::new(std::io::BufReader::new(f)), regular)
+        }
+    };
+    let what = file.filter(|f| *f != "-").unwrap_or("standard input");
+    let mut reader = reader;
+    if regular {
+        let mut text = String::new();
+        reader
+            .read_to_string(&mut text)
+            .with_context(|| format!("reading the targets from {what}"))?;
+        return Ok(Source::Whole(parse(&text, rate, partial)?));
+    }
+    let mut lines = reader.lines().enumerate();
+    let first = loop {
+        let Some((i, line)) = lines.next() else {
+            return Err(usage(
+                "the stream has no header and no targets".into(),
+                HEADER_HINT,
+            )
+            .into());
+        };
+        let line = line.with_context(|| format!("reading the targets from {what}"))?;
+        if let Some((_, text)) = content_line(i + 1, &line) {
+            break text.to_owned();
+        }
+    };
+    let header = header(&first, rate, partial)?;
+    if header.kind == RowKind::Positions {
+        let mut text = first;
+        text.push('\n');
+        for (_, line) in lines {
+            text.push_str(&line.with_context(|| format!("reading the targets from {what}"))?);
+            text.push('\n');
+        }
+        return Ok(Source::Whole(parse(&text, rate, partial)?));
+    }
+    Ok(Source::Live(LiveRows {
+        lines,
+        header,
+        rows: 0,
+        last: Duration::ZERO,
+        error: None,
+    }))
+}
+
 pub fn run(args: &StreamArgs) -> Result<()> {
     if let Some(hz) = args.rate {
         if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
@@ -340,16 +457,6 @@ pub fn run(args: &StreamArgs) -> Result<()> {
             .into());
         }
     }
-    let text = match args.file.as_deref() {
-        None | Some("-") => {
-            let mut s = String::new();
-            std::io::stdin()
-                .read_to_string(&mut s)
-                .context("reading the targets from standard input")?;
-            s
-        }
-        Some(path) => std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?,
-    };
     let constraint = args.partial.constraint()?;
     if !(args.max_step.is_finite() && args.max_step > 0.0) {
         return Err(usage(
@@ -358,44 +465,53 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         )
         .into());
     }
-    let targets = parse(&text, args.rate, constraint.is_some())?;
-    if targets.len() == 0 {
-        return Err(usage(
-            "the stream has a header but no targets".into(),
-            "add one row per target",
-        )
-        .into());
+    let source = open_source(args.file.as_deref(), args.rate, constraint.is_some())?;
+    let deadline = args.deadline.map(|ms| Duration::from_millis(u64::from(ms)));
+    if let Source::Whole(targets) = &source {
+        if targets.len() == 0 {
+            return Err(usage(
+                "the stream has a header but no targets".into(),
+                "add one row per target",
+            )
+            .into());
+        }
+        // The whole file is read: each row's deadline is three times the gap to the
+        // next, and a gap the stream would not live through is refused before
+        // anything moves.
+        check_schedule(&targets.times(), deadline).map_err(|gap| {
+            usage(
+                gap.to_string(),
+                if deadline.is_some() {
+                    "raise --deadline (milliseconds, up to 5000) or add rows in the gap"
+                } else {
+                    "split the file at the gap (stream each part), or add rows in the gap"
+                },
+            )
+        })?;
     }
-    // The whole file is read: each row's deadline is three times the gap to the next,
-    // and a gap the stream would not live through is refused before anything moves.
     let opts = StreamOptions {
         scale: MotionScale {
             speed: args.speed,
             accel: args.accel,
         },
-        deadline: args.deadline.map(|ms| Duration::from_millis(u64::from(ms))),
-        look_ahead: true,
+        deadline,
+        look_ahead: matches!(source, Source::Whole(_)),
         cancel: None,
     };
-    check_schedule(&targets.times(), opts.deadline).map_err(|gap| {
-        usage(
-            gap.to_string(),
-            if opts.deadline.is_some() {
-                "raise --deadline (milliseconds, up to 5000) or add rows in the gap"
-            } else {
-                "split the file at the gap (stream each part), or add rows in the gap"
-            },
-        )
-    })?;
     let mut client = args.device.connect()?;
     // Tool positions are solved into joint targets before anything is sent (`parse`
     // reads them only with a constraint).
-    let targets = match targets {
-        Targets::Positions(rows) => {
+    let source = match source {
+        Source::Whole(Targets::Positions(rows)) => {
             let c = constraint.unwrap_or(Constraint::PositionOnly);
-            Targets::Joints(solve_positions(&mut client, &rows, &c, args.max_step)?)
+            Source::Whole(Targets::Joints(solve_positions(
+                &mut client,
+                &rows,
+                &c,
+                args.max_step,
+            )?))
         }
-        t => t,
+        s => s,
     };
     let recording = args.csv.is_some() || args.plot.is_some();
     let period = client.info().telemetry_period;
@@ -404,8 +520,8 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         client.set_telemetry(1)?;
         client.clear_updates();
     }
-    let joint_targets: Vec<(f64, Vec<f32>)> = match &targets {
-        Targets::Joints(rows) if recording => rows
+    let mut joint_targets: Vec<(f64, Vec<f32>)> = match &source {
+        Source::Whole(Targets::Joints(rows)) if recording => rows
             .iter()
             .map(|(t, q)| (t.as_secs_f64(), q.clone()))
             .collect(),
@@ -420,12 +536,43 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         ..opts
     };
     let started = Instant::now();
-    let report: StreamReport = match targets {
-        Targets::Joints(rows) => client.stream_joints(rows, &opts)?,
-        Targets::Poses(rows) => client.stream_poses(rows, &opts)?,
-        Targets::Positions(_) => anyhow::bail!("tool positions left unsolved"),
+    let mut bad_row = None;
+    let report: StreamReport = match source {
+        Source::Whole(Targets::Joints(rows)) => client.stream_joints(rows, &opts)?,
+        Source::Whole(Targets::Poses(rows)) => client.stream_poses(rows, &opts)?,
+        Source::Whole(Targets::Positions(_)) => anyhow::bail!("tool positions left unsolved"),
+        Source::Live(mut live) => {
+            let r = match live.header.kind {
+                RowKind::Joints => client.stream_joints(
+                    std::iter::from_fn(|| match live.next_row()? {
+                        Row::Joints(t, q) => {
+                            if recording {
+                                joint_targets.push((t.as_secs_f64(), q.clone()));
+                            }
+                            Some((t, q))
+                        }
+                        _ => None,
+                    }),
+                    &opts,
+                )?,
+                RowKind::Poses => client.stream_poses(
+                    std::iter::from_fn(|| match live.next_row()? {
+                        Row::Poses(t, p) => Some((t, p)),
+                        _ => None,
+                    }),
+                    &opts,
+                )?,
+                RowKind::Positions => anyhow::bail!("tool positions read live"),
+            };
+            bad_row = live.error.take();
+            r
+        }
     };
-    let mut stopped = report.cancelled;
+    if bad_row.is_some() && !report.cancelled {
+        // A live source's bad row: nothing after it is sent; the arm stops now.
+        client.stop()?;
+    }
+    let mut stopped = report.cancelled || bad_row.is_some();
     // The stream has ended: the device ramps to a stop at the deadline. Wait for the
     // stop to finish.
     let wait_until = Instant::now() + Duration::from_secs(10);
@@ -510,6 +657,23 @@ pub fn run(args: &StreamArgs) -> Result<()> {
             "the device faulted during the stream: {:?}; see `chasles state`, then `chasles clear`",
             state.fault
         );
+    }
+    if let Some(e) = bad_row {
+        return Err(usage(
+            format!(
+                "{}; the stream stopped there ({} rows before it were sent)",
+                e.what, report.sent
+            ),
+            &e.todo,
+        )
+        .into());
+    }
+    if report.sent == 0 && !cancelled() {
+        return Err(usage(
+            "the stream has a header but no targets".into(),
+            "add one row per target",
+        )
+        .into());
     }
     if report.move_id == 0 && report.sent > 0 && !cancelled() {
         anyhow::bail!(
