@@ -134,6 +134,8 @@ pub fn teleop<A: Channel, B: Channel>(
         elapsed: Duration::ZERO,
     };
     let mut seq = 0u32;
+    // The stream this host let lapse, until a new one is taken.
+    let mut lapsed: Option<u32> = None;
     let mut ticks = 0u32;
     let mut target = vec![0f32; opts.map.len()];
     let end = loop {
@@ -167,6 +169,16 @@ pub fn teleop<A: Channel, B: Channel>(
         for (t, &j) in target.iter_mut().zip(&opts.map) {
             *t = s.positions.get(j).copied().unwrap_or(f32::NAN);
         }
+        if let (0, Some(id)) = (seq, lapsed) {
+            // A new stream after this host's own lapse, only if nobody stopped the
+            // follower meanwhile (the lapsed stream is still `StreamEnded`, nothing
+            // newer ran): a stop during the lapse's ramp or the hold after it, or one
+            // between the retries while that ramp runs, ends the session.
+            let f = follower.state()?;
+            if f.last_move.id != id || f.last_move.status != MoveStatus::StreamEnded {
+                break TeleopEnd::FollowerStopped;
+            }
+        }
         seq = seq.wrapping_add(1);
         match follower.stream_target(seq, &target, opts.scale, deadline) {
             Ok(TargetOutcome::Taken {
@@ -174,6 +186,7 @@ pub fn teleop<A: Channel, B: Channel>(
             }) => {
                 report.targets += 1;
                 report.move_id = move_id;
+                lapsed = None;
                 if clamped != 0 {
                     report.clamped += 1;
                 }
@@ -193,11 +206,11 @@ pub fn teleop<A: Channel, B: Channel>(
                 // The stream's own deadline ended it (this host was late): the arm
                 // ramped to a stop, and a new stream follows the leader from there.
                 // Stopped by anyone, a fault, or another move: the session is over.
-                let lapsed = follower
-                    .state()
-                    .is_ok_and(|f| f.last_move.status == MoveStatus::StreamEnded);
-                if !lapsed {
-                    break TeleopEnd::FollowerStopped;
+                match follower.state() {
+                    Ok(f) if f.last_move.status == MoveStatus::StreamEnded => {
+                        lapsed = Some(f.last_move.id);
+                    }
+                    _ => break TeleopEnd::FollowerStopped,
                 }
                 report.resumed += 1;
                 seq = 0;

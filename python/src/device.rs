@@ -444,6 +444,8 @@ impl Device {
             self.with(py, |c| {
                 let until = Instant::now() + REST_WAIT;
                 loop {
+                    // An e-stop asked while the Ctrl-C's ramp runs goes out now.
+                    self.asked.serve(c);
                     c.heartbeat()?;
                     let s = c.state()?;
                     if !matches!(s.mode, Mode::Streaming | Mode::Stopping) || Instant::now() > until
@@ -1111,10 +1113,15 @@ impl Device {
 
     /// Closes the link (the device keeps running; a move in progress stops when its
     /// watchdog runs out).
-    fn close(&self) {
-        if let Ok(mut c) = self.client.lock() {
-            c.take();
-        }
+    fn close(&self, py: Python<'_>) {
+        // Without the GIL: a blocking call in another thread holds the link and takes
+        // the GIL back every few milliseconds (for Ctrl-C); waiting for the link with
+        // the GIL held would wait for each other forever.
+        py.detach(|| {
+            if let Ok(mut c) = self.client.lock() {
+                c.take();
+            }
+        });
     }
 
     fn __enter__(slf: Py<Self>) -> Py<Self> {
@@ -1122,8 +1129,8 @@ impl Device {
     }
 
     #[pyo3(signature = (*_args))]
-    fn __exit__(&self, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
-        self.close();
+    fn __exit__(&self, py: Python<'_>, _args: &Bound<'_, pyo3::types::PyTuple>) -> bool {
+        self.close(py);
         false
     }
 
@@ -1266,7 +1273,7 @@ fn stream_times(
         scale,
         deadline,
         look_ahead: true,
-        cancel: None,
+        ..StreamOptions::default()
     };
     check_schedule(&times, deadline).map_err(|gap| {
         Fail::input(format!(

@@ -642,3 +642,71 @@ fn a_piped_stream_is_followed_while_its_writer_writes() {
         .fold(0.0, f64::max);
     assert!(v < 1e-6, "{s}");
 }
+
+/// A slow live writer (rows 0.6 s apart, longer than the device's 500 ms link
+/// watchdog): the stream starts when the second row has given the gap, so the first
+/// row's deadline covers it; the link is kept alive while the writer is quiet (it
+/// faulted `LinkLost` before); the stream ends when the writer closes. Then a quiet
+/// writer and Ctrl-C: seen at once, exit 130, the arm at rest.
+#[test]
+fn a_slow_live_writer_keeps_its_stream_and_ctrl_c_is_seen_while_it_is_quiet() {
+    use std::io::Write as _;
+    let emu = start_sim();
+    let port = emu.port();
+    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let row = |t: f64, d: f64| -> String {
+        let q: Vec<String> = q0.iter().map(|q| (q + d).to_string()).collect();
+        format!("{t},{}", q.join(","))
+    };
+    let (mut stream, mut pipe) = Chasles::on(port, &["stream", "--json"]).spawn_piped();
+    writeln!(pipe, "t,q1,q2,q3,q4,q5,q6").unwrap();
+    for k in 0..4 {
+        writeln!(pipe, "{}", row(0.6 * f64::from(k), 0.03 * f64::from(k))).unwrap();
+        pipe.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(600));
+    }
+    drop(pipe);
+    let r = stream.wait_within(Duration::from_secs(15));
+    let out: serde_json::Value = serde_json::from_str(&r.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {} {}", r.stdout, r.stderr));
+    assert_eq!(r.code, Some(0), "{out} {}", r.stderr);
+    assert_eq!(
+        (out["sent"].clone(), out["status"].clone()),
+        (4.into(), "StreamEnded".into()),
+        "{out}"
+    );
+    let end = out["positions"][0].as_f64().unwrap();
+    assert!(
+        (end - (q0[0] + 0.09)).abs() < 2e-3,
+        "{out}: the last row not reached"
+    );
+
+    // A writer that says nothing after its first rows; Ctrl-C while it is quiet.
+    let (stream, mut pipe) = Chasles::on(port, &["stream", "--json"]).spawn_piped();
+    writeln!(
+        pipe,
+        "t,q1,q2,q3,q4,q5,q6\n{}\n{}",
+        row(0.0, 0.09),
+        row(0.05, 0.08)
+    )
+    .unwrap();
+    pipe.flush().unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    let r = stream.signal("INT");
+    assert!(
+        r.elapsed < Duration::from_secs(2),
+        "exited {:?} after Ctrl-C",
+        r.elapsed
+    );
+    r.fails(130, &["stopped by Ctrl-C"]);
+    drop(pipe);
+    let mut c = Client::connect(port).expect("connects");
+    let s = c.state().expect("state");
+    assert!(s.fault.is_none(), "{s:?}");
+    assert!(s.velocities.iter().all(|v| v.abs() < 1e-6), "{s:?}");
+}

@@ -325,7 +325,7 @@ enum Source {
 /// The rows of a live source, each parsed when its line arrives. A bad row (or a read
 /// error) ends them; its error is kept for after the stream.
 struct LiveRows {
-    lines: std::iter::Enumerate<std::io::Lines<Box<dyn BufRead>>>,
+    lines: std::iter::Enumerate<std::io::Lines<Box<dyn BufRead + Send>>>,
     header: Header,
     /// Rows given so far.
     rows: usize,
@@ -364,13 +364,75 @@ impl LiveRows {
     }
 }
 
+/// A live source's rows, read on a thread of their own into a channel, so that the
+/// stream keeps the link alive and sees Ctrl-C while the writer is quiet.
+struct LiveFeed<T> {
+    rows: std::sync::mpsc::Receiver<(Duration, T)>,
+    /// The gap between the first two rows (a fixed rate's period), if known.
+    first_gap: Option<Duration>,
+    error: std::sync::Arc<std::sync::Mutex<Option<UsageError>>>,
+}
+
+impl<T> LiveFeed<T> {
+    fn options<'a>(&self, opts: &StreamOptions<'a>) -> StreamOptions<'a> {
+        match self.first_gap {
+            Some(g) => opts.first_gap(g),
+            None => *opts,
+        }
+    }
+
+    /// The bad row that ended the rows, if one did (read after the stream).
+    fn error(&self) -> Option<UsageError> {
+        self.error.lock().ok().and_then(|mut e| e.take())
+    }
+}
+
+/// Starts reading `live` (its rows made targets by `take`); waits for the first gap
+/// (the second row, or the end) unless `rate_gap` gives it.
+fn feed<T: Send + 'static>(
+    mut live: LiveRows,
+    rate_gap: Option<Duration>,
+    mut take: impl FnMut(Row) -> Option<(Duration, T)> + Send + 'static,
+) -> LiveFeed<T> {
+    let (tx, rows) = std::sync::mpsc::channel();
+    let (gap_tx, gap_rx) = std::sync::mpsc::channel();
+    let error = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let kept = error.clone();
+    std::thread::spawn(move || {
+        let (mut first, mut gap_tx) = (None, Some(gap_tx));
+        while let Some((t, x)) = live.next_row().and_then(&mut take) {
+            match first {
+                None => first = Some(t),
+                Some(t0) => {
+                    if let Some(g) = gap_tx.take() {
+                        let _ = g.send(t.saturating_sub(t0));
+                    }
+                }
+            }
+            if tx.send((t, x)).is_err() {
+                return;
+            }
+        }
+        // Kept before the rows' channel closes: the stream reads it after its end.
+        if let Ok(mut e) = kept.lock() {
+            *e = live.error.take();
+        }
+    });
+    let first_gap = rate_gap.or_else(|| gap_rx.recv().ok());
+    LiveFeed {
+        rows,
+        first_gap,
+        error,
+    }
+}
+
 /// Opens the rows of `file` (`None` or `-`: standard input): a regular file is read
 /// whole; anything else (a pipe: `policy | chasles stream`) is live, its header read now
 /// and its rows as they come — tool positions excepted, which are solved as a whole
 /// path before anything is sent, so are read to the end first.
 fn open_source(file: Option<&str>, rate: Option<f64>, partial: bool) -> Result<Source> {
     use std::os::fd::AsFd as _;
-    let (reader, regular): (Box<dyn BufRead>, bool) = match file {
+    let (reader, regular): (Box<dyn BufRead + Send>, bool) = match file {
         None | Some("-") => {
             let stdin = std::io::stdin();
             let regular = stdin
@@ -379,7 +441,7 @@ fn open_source(file: Option<&str>, rate: Option<f64>, partial: bool) -> Result<S
                 .map(std::fs::File::from)
                 .and_then(|f| f.metadata())
                 .is_ok_and(|m| m.is_file());
-            (Box::new(stdin.lock()), regular)
+            (Box::new(std::io::BufReader::new(stdin)), regular)
         }
         Some(path) => {
             let f = std::fs::File::open(path).with_context(|| format!("reading {path}"))?;
@@ -497,6 +559,7 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         deadline,
         look_ahead: matches!(source, Source::Whole(_)),
         cancel: None,
+        first_deadline: None,
     };
     let mut client = args.device.connect()?;
     // Tool positions are solved into joint targets before anything is sent (`parse`
@@ -541,30 +604,43 @@ pub fn run(args: &StreamArgs) -> Result<()> {
         Source::Whole(Targets::Joints(rows)) => client.stream_joints(rows, &opts)?,
         Source::Whole(Targets::Poses(rows)) => client.stream_poses(rows, &opts)?,
         Source::Whole(Targets::Positions(_)) => anyhow::bail!("tool positions left unsolved"),
-        Source::Live(mut live) => {
+        Source::Live(live) => {
+            // A fixed rate gives the first gap; else the second row does (the stream
+            // starts when it has come, so a slow writer's first row does not end it).
+            let rate_gap = args.rate.map(|hz| Duration::from_secs_f64(1.0 / hz));
+            let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
             let r = match live.header.kind {
-                RowKind::Joints => client.stream_joints(
-                    std::iter::from_fn(|| match live.next_row()? {
+                RowKind::Joints => {
+                    let seen = recording.then(|| seen.clone());
+                    let f = feed(live, rate_gap, move |r| match r {
                         Row::Joints(t, q) => {
-                            if recording {
-                                joint_targets.push((t.as_secs_f64(), q.clone()));
+                            if let Some(v) = &seen {
+                                if let Ok(mut v) = v.lock() {
+                                    v.push((t.as_secs_f64(), q.clone()));
+                                }
                             }
                             Some((t, q))
                         }
                         _ => None,
-                    }),
-                    &opts,
-                )?,
-                RowKind::Poses => client.stream_poses(
-                    std::iter::from_fn(|| match live.next_row()? {
+                    });
+                    let r = client.stream_joints_from(&f.rows, &f.options(&opts))?;
+                    bad_row = f.error();
+                    r
+                }
+                RowKind::Poses => {
+                    let f = feed(live, rate_gap, |r| match r {
                         Row::Poses(t, p) => Some((t, p)),
                         _ => None,
-                    }),
-                    &opts,
-                )?,
+                    });
+                    let r = client.stream_poses_from(&f.rows, &f.options(&opts))?;
+                    bad_row = f.error();
+                    r
+                }
                 RowKind::Positions => anyhow::bail!("tool positions read live"),
             };
-            bad_row = live.error.take();
+            if let Ok(mut v) = seen.lock() {
+                joint_targets.append(&mut v);
+            }
             r
         }
     };

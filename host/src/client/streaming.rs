@@ -65,9 +65,14 @@ pub struct StreamOptions<'a> {
     /// Asked before each target is sent and at least every [`CANCEL_POLL`] between
     /// targets (e.g. an `AtomicBool` set from a Ctrl-C handler): when it asks for a
     /// halt, the stream sends the stop (or e-stop) and no further target, and returns
-    /// with [`StreamReport::cancelled`]. A live source's own wait inside its iterator
-    /// is not interrupted.
+    /// with [`StreamReport::cancelled`]. A live iterator's own wait inside `next` is not
+    /// interrupted (a channel, [`stream_joints_from`](Client::stream_joints_from), is).
     pub cancel: Option<&'a dyn Cancel>,
+    /// Without `deadline` and `look_ahead`: the first target's deadline, before any gap
+    /// is known; `None`: [`FIRST_DEADLINE`]. A caller that knows the first gap (a live
+    /// source's first two rows, a fixed rate) sets it ([`StreamOptions::first_gap`]),
+    /// so a slow stream does not end at its first target.
+    pub first_deadline: Option<Duration>,
 }
 
 impl Default for StreamOptions<'_> {
@@ -77,7 +82,62 @@ impl Default for StreamOptions<'_> {
             deadline: None,
             look_ahead: false,
             cancel: None,
+            first_deadline: None,
         }
+    }
+}
+
+impl StreamOptions<'_> {
+    /// The first target's deadline for a stream whose first two targets are `gap`
+    /// apart: three times the gap, from [`FIRST_DEADLINE`] to [`MAX_DEFAULT_DEADLINE`].
+    #[must_use]
+    pub fn first_gap(mut self, gap: Duration) -> Self {
+        self.first_deadline = Some(gap_deadline(gap).max(FIRST_DEADLINE));
+        self
+    }
+}
+
+/// What a stream's source gave when asked for its next target.
+enum Pulled<T> {
+    Target(Duration, T),
+    /// Nothing yet (a live source): asked again.
+    Waiting,
+    Ended,
+}
+
+/// Where a stream's targets come from: an iterator (a schedule, or a generator that
+/// yields when it has a target) or a channel (a live source, waited for in slices).
+trait Source<T> {
+    /// The next target, waiting at most `wait` for it.
+    fn pull(&mut self, wait: Duration) -> Pulled<T>;
+    /// The time of the target after it, when it is already there.
+    fn peek_time(&mut self) -> Option<Duration>;
+}
+
+impl<T, I: Iterator<Item = (Duration, T)>> Source<T> for std::iter::Peekable<I> {
+    fn pull(&mut self, _wait: Duration) -> Pulled<T> {
+        match self.next() {
+            Some((t, x)) => Pulled::Target(t, x),
+            None => Pulled::Ended,
+        }
+    }
+
+    fn peek_time(&mut self) -> Option<Duration> {
+        self.peek().map(|(t, _)| *t)
+    }
+}
+
+impl<T> Source<T> for &std::sync::mpsc::Receiver<(Duration, T)> {
+    fn pull(&mut self, wait: Duration) -> Pulled<T> {
+        match self.recv_timeout(wait) {
+            Ok((t, x)) => Pulled::Target(t, x),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Pulled::Waiting,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Pulled::Ended,
+        }
+    }
+
+    fn peek_time(&mut self) -> Option<Duration> {
+        None
     }
 }
 
@@ -293,8 +353,45 @@ impl<L: Channel> Client<L> {
         I: IntoIterator<Item = (Duration, Q)>,
         Q: AsRef<[f32]>,
     {
-        self.stream_each(targets, opts, |c, seq, q: &Q, scale, d| {
-            c.stream_target(seq, q.as_ref(), scale, d)
+        self.stream_each(
+            targets.into_iter().peekable(),
+            opts,
+            |c, seq, q: &Q, scale, d| c.stream_target(seq, q.as_ref(), scale, d),
+        )
+    }
+
+    /// Streams joint targets from a live source: each `(t, q)` received on `targets`
+    /// is sent at its time (at once when it comes late), as
+    /// [`stream_joints`](Self::stream_joints). While no target has come the link is
+    /// kept alive and `opts.cancel` asked every [`CANCEL_POLL`]; the stream ends when
+    /// the sender hangs up (the device then ramps to a stop at the deadline), or when no
+    /// target came within the deadline (the device ramped to a stop meanwhile: the next
+    /// one is refused [`ClientError::StreamEnded`]). `look_ahead` has no effect.
+    ///
+    /// # Errors
+    /// As [`stream_joints`](Self::stream_joints).
+    pub fn stream_joints_from(
+        &mut self,
+        targets: &std::sync::mpsc::Receiver<(Duration, Vec<f32>)>,
+        opts: &StreamOptions<'_>,
+    ) -> Result<StreamReport, ClientError> {
+        self.stream_each(targets, opts, |c, seq, q: &Vec<f32>, scale, d| {
+            c.stream_target(seq, q, scale, d)
+        })
+    }
+
+    /// Streams tool poses from a live source, as
+    /// [`stream_joints_from`](Self::stream_joints_from).
+    ///
+    /// # Errors
+    /// As [`stream_joints`](Self::stream_joints).
+    pub fn stream_poses_from(
+        &mut self,
+        targets: &std::sync::mpsc::Receiver<(Duration, WirePose)>,
+        opts: &StreamOptions<'_>,
+    ) -> Result<StreamReport, ClientError> {
+        self.stream_each(targets, opts, |c, seq, p: &WirePose, scale, d| {
+            c.stream_pose(seq, p, scale, d)
         })
     }
 
@@ -311,14 +408,16 @@ impl<L: Channel> Client<L> {
     where
         I: IntoIterator<Item = (Duration, WirePose)>,
     {
-        self.stream_each(targets, opts, |c, seq, p: &WirePose, scale, d| {
-            c.stream_pose(seq, p, scale, d)
-        })
+        self.stream_each(
+            targets.into_iter().peekable(),
+            opts,
+            |c, seq, p: &WirePose, scale, d| c.stream_pose(seq, p, scale, d),
+        )
     }
 
-    fn stream_each<I, T>(
+    fn stream_each<T>(
         &mut self,
-        targets: I,
+        mut targets: impl Source<T>,
         opts: &StreamOptions<'_>,
         mut send: impl FnMut(
             &mut Self,
@@ -327,19 +426,33 @@ impl<L: Channel> Client<L> {
             MotionScale,
             Duration,
         ) -> Result<TargetOutcome, ClientError>,
-    ) -> Result<StreamReport, ClientError>
-    where
-        I: IntoIterator<Item = (Duration, T)>,
-    {
+    ) -> Result<StreamReport, ClientError> {
         let start = Instant::now();
         let mut report = StreamReport::default();
         let mut previous: Option<Duration> = None;
         let mut seq = 0u32;
         let mut halts = Halts::default();
-        let mut targets = targets.into_iter().peekable();
         // The last request, which fed the device's watchdog.
         let mut fed = start;
-        while let Some((t, target)) = targets.next() {
+        loop {
+            // A live source's next target is waited for in slices: the link kept
+            // alive, the cancel asked between them.
+            let (t, target) = match targets.pull(CANCEL_POLL) {
+                Pulled::Target(t, x) => (t, x),
+                Pulled::Ended => break,
+                Pulled::Waiting => {
+                    self.poll_cancel(opts.cancel, &mut halts)?;
+                    if halts.any() {
+                        report.cancelled = true;
+                        return Ok(report);
+                    }
+                    if fed.elapsed() >= HEARTBEAT_EVERY {
+                        self.heartbeat()?;
+                        fed = Instant::now();
+                    }
+                    continue;
+                }
+            };
             let due = start + t;
             let now = Instant::now();
             if due > now {
@@ -385,14 +498,14 @@ impl<L: Channel> Client<L> {
             }
             // Peeked only for a schedule: a live source's next target is not there yet.
             let next = if opts.look_ahead {
-                targets.peek().map(|(n, _)| *n)
+                targets.peek_time()
             } else {
                 None
             };
             let deadline = opts.deadline.unwrap_or_else(|| match (next, previous) {
                 (Some(n), _) => gap_deadline(n.saturating_sub(t)),
                 (None, Some(p)) => gap_deadline(t.saturating_sub(p)),
-                (None, None) => FIRST_DEADLINE,
+                (None, None) => opts.first_deadline.unwrap_or(FIRST_DEADLINE),
             });
             previous = Some(t);
             seq = seq.wrapping_add(1);
