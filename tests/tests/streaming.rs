@@ -12,6 +12,16 @@ use chasles_tests::cli_harness::{scratch, start_qemu, start_sim, Chasles};
 use chasles_tests::recording::{csv_velocities, limit_ratios, ratios_of};
 use chasles_wire::{Event, Mode, MoveStatus, Telemetry};
 
+/// The joint positions of a `--json` answer (`state`, `stream`).
+fn positions(out: &serde_json::Value) -> Vec<f64> {
+    out["positions"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no positions in {out}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
 /// A smooth path around `q0`: a different slow sine per joint.
 fn path(q0: &[f32], t: f64) -> Vec<f32> {
     q0.iter()
@@ -152,12 +162,7 @@ fn chasles_stream_recorded(emu: &Emulator, name: &str, min_frames: u64) {
     let mut c = Client::connect(port).expect("connects");
     let limits = c.model().expect("the model").limits;
     drop(c);
-    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let q0 = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     let dir = scratch(name);
     let csv = dir.join("targets.csv");
     let mut text = String::from("t,q1,q2,q3,q4,q5,q6\n");
@@ -211,12 +216,7 @@ fn chasles_stream_recorded(emu: &Emulator, name: &str, min_frames: u64) {
     // Near the last target: the stream ended there, and the stop at the deadline ramps
     // from the lag behind it (the arm brakes; it does not finish the last plan).
     let end = path(&q0.iter().map(|x| *x as f32).collect::<Vec<_>>(), 1.5);
-    let got: Vec<f64> = out["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let got = positions(&out);
     if frames > 1500 {
         for (g, e) in got.iter().zip(&end) {
             assert!((g - f64::from(*e)).abs() < 0.1, "{got:?} vs {end:?}");
@@ -381,12 +381,7 @@ fn chasles_stream_of_tool_positions_holds_the_axis_on_a_circle() {
 fn a_slow_stream_file_keeps_its_stream_between_rows() {
     let emu = start_sim();
     let port = emu.port();
-    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let q0 = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     let dir = scratch("stream-slow");
     let csv = dir.join("slow.csv");
     let mut text = String::from("t,q1,q2,q3,q4,q5,q6\n");
@@ -403,12 +398,7 @@ fn a_slow_stream_file_keeps_its_stream_between_rows() {
         .json();
     assert_eq!(out["sent"], 3, "{out}");
     assert_eq!(out["status"], "StreamEnded", "{out}");
-    let end: Vec<f64> = out["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let end = positions(&out);
     for (e, q) in end.iter().zip(&q0) {
         assert!(
             (e - (q + 0.1)).abs() < 2e-3,
@@ -426,14 +416,6 @@ fn a_slow_stream_file_keeps_its_stream_between_rows() {
 fn a_pause_in_a_stream_file_keeps_the_stream() {
     let emu = start_sim();
     let port = emu.port();
-    let positions = |out: &serde_json::Value| -> Vec<f64> {
-        out["positions"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect()
-    };
     let q0 = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     let dir = scratch("stream-pause");
     let file = |name: &str, times: &[f64]| {
@@ -533,12 +515,7 @@ fn a_stream_that_takes_no_target_fails_and_a_bad_deadline_is_a_usage_error() {
 fn ctrl_c_in_a_gap_between_rows_stops_the_stream_at_once() {
     let emu = start_sim();
     let port = emu.port();
-    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let q0 = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     let dir = scratch("stream-ctrl-c");
     let csv = dir.join("gaps.csv");
     let step = [0.1, 0.3, 0.5];
@@ -588,12 +565,7 @@ fn a_piped_stream_is_followed_while_its_writer_writes() {
     let (_broker, socket) = chasles_tests::cli_harness::serve(emu.port(), "stream-pipe");
     let device = format!("unix:{socket}");
     let state = || Chasles::on(&device, &["state", "--json"]).run().json();
-    let q0: Vec<f64> = state()["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let q0 = positions(&state());
     let (mut stream, mut pipe) = Chasles::on(&device, &["stream", "--rate", "30"]).spawn_piped();
     writeln!(pipe, "q1,q2,q3,q4,q5,q6").unwrap();
     let row = |k: u32| -> String {
@@ -653,12 +625,7 @@ fn a_slow_live_writer_keeps_its_stream_and_ctrl_c_is_seen_while_it_is_quiet() {
     use std::io::Write as _;
     let emu = start_sim();
     let port = emu.port();
-    let q0: Vec<f64> = Chasles::on(port, &["state", "--json"]).run().json()["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let q0 = positions(&Chasles::on(port, &["state", "--json"]).run().json());
     let row = |t: f64, d: f64| -> String {
         let q: Vec<String> = q0.iter().map(|q| (q + d).to_string()).collect();
         format!("{t},{}", q.join(","))
