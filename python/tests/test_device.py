@@ -256,20 +256,29 @@ def test_ctrl_c_stops_a_stream_and_raises(dev):
     assert np.all(np.abs(s.velocities) < 1e-6), s.velocities
 
 
-def test_close_from_another_thread_during_a_blocking_move_returns(sim_port):
+def test_close_from_another_thread_during_a_blocking_move_returns():
     # The blocking call holds the link and takes the GIL back every few ms (to see
     # Ctrl-C); close() waited for the link holding the GIL: each waited for the other
-    # forever. Run in a child process so that a hang fails the test, not the suite.
+    # forever. Run in a child process so that a hang fails the test, not the suite, on
+    # a simulator of its own (this process's devices may hold the session's).
     import subprocess
     import sys
 
+    from conftest import start, stop
+
+    sim, port = start(["sim", "--host"])
     script = f"""
 import threading, chasles
-d = chasles.Device({sim_port!r})
+d = chasles.Device({port!r})
 q = d.state().positions
 threading.Timer(0.3, d.close).start()
 r = d.move_joints(q + 0.1, speed=0.1)
 print("moved", r.status)
 """
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=30)
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", script], capture_output=True, text=True, timeout=30
+        )
+    finally:
+        stop(sim)
     assert out.returncode == 0 and "moved" in out.stdout, (out.stdout, out.stderr)
