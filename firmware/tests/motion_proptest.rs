@@ -90,25 +90,45 @@ fn step() -> impl Strategy<Value = Step> {
 /// What was sent, tick by tick, with the limits in force and whether the tick was an
 /// e-stop's (a latched e-stop: zero at once is its point).
 struct Watch {
-    rows: Vec<([f32; DOF], bool)>,
+    rows: Vec<Row>,
     /// Per joint, the furthest past a limit the joint may be (where it was when the
     /// limit was set, or the limit itself).
     allowed: [(f32, f32); DOF],
+}
+
+/// One tick's command, whether it was an e-stop's, and the acceleration and jerk
+/// limits it was computed under (a model taken at rest changes them between ticks:
+/// the ticks before the change are held to the limits of their time).
+#[derive(Clone, Copy)]
+struct Row {
+    v: [f32; DOF],
+    estop: bool,
+    rates: [(f32, f32); DOF],
+}
+
+impl Row {
+    fn of(r: &Rig) -> Self {
+        let lim = r.ctl.chain().limits();
+        Self {
+            v: r.ctl.commanded(),
+            estop: r.ctl.fault() == Some(Fault::EStop),
+            rates: core::array::from_fn(|i| (lim[i].acceleration, lim[i].jerk)),
+        }
+    }
 }
 
 impl Watch {
     fn new(r: &Rig) -> Self {
         let lim = r.ctl.chain().limits();
         Self {
-            rows: vec![(r.ctl.commanded(), false)],
+            rows: vec![Row::of(r)],
             allowed: core::array::from_fn(|i| (lim[i].lower, lim[i].upper)),
         }
     }
 
     fn tick(&mut self, r: &Rig) -> Result<(), TestCaseError> {
         let v = r.ctl.commanded();
-        let estop = r.ctl.fault() == Some(Fault::EStop);
-        self.rows.push((v, estop));
+        self.rows.push(Row::of(r));
         let lim = r.ctl.chain().limits();
         let q = r.plant.positions();
         prop_assert!(
@@ -133,31 +153,32 @@ impl Watch {
         let n = self.rows.len();
         if n >= 2 {
             let (a, b) = (self.rows[n - 2], self.rows[n - 1]);
-            if !a.1 && !b.1 {
+            if !a.estop && !b.estop {
                 for i in 0..DOF {
-                    let acc = (b.0[i] - a.0[i]).abs() / DT;
+                    let acc = (b.v[i] - a.v[i]).abs() / DT;
+                    let most = b.rates[i].0;
                     prop_assert!(
-                        acc <= lim[i].acceleration * 1.001 + 1e-3,
-                        "joint {i}: acceleration {acc} > {}",
-                        lim[i].acceleration
+                        acc <= most * 1.001 + 1e-3,
+                        "joint {i}: acceleration {acc} > {most}"
                     );
                 }
             }
         }
         if n >= 3 {
             let (a, b, c) = (self.rows[n - 3], self.rows[n - 2], self.rows[n - 1]);
-            if !a.1 && !b.1 && !c.1 {
+            if !a.estop && !b.estop && !c.estop {
                 for i in 0..DOF {
-                    let j = ((c.0[i] - b.0[i]) - (b.0[i] - a.0[i])).abs() / (DT * DT);
+                    let j = ((c.v[i] - b.v[i]) - (b.v[i] - a.v[i])).abs() / (DT * DT);
+                    let most = b.rates[i].1.max(c.rates[i].1);
                     prop_assert!(
-                        j <= lim[i].jerk * 1.01 + 1.0,
-                        "joint {i}: jerk {j} > {} at tick {} in {:?}, v {} {} {}",
-                        lim[i].jerk,
+                        j <= most * 1.01 + 1.0,
+                        "joint {i}: jerk {j} > {most} at tick {} in {:?} ({:?}), v {} {} {}",
                         n,
                         r.ctl.mode(),
-                        a.0[i],
-                        b.0[i],
-                        c.0[i]
+                        r.ctl.fault(),
+                        a.v[i],
+                        b.v[i],
+                        c.v[i]
                     );
                 }
             }
