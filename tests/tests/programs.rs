@@ -194,22 +194,27 @@ fn chasles_run_and_plan_program_from_a_toml_file() {
     // The same program offline on the UR5's URDF (the sim's arm), and stop-and-go.
     let from: Vec<String> = q0.iter().map(|x| x.to_string()).collect();
     let urdf = ur5_urdf();
-    let plan = Chasles::new([
-        "plan",
-        "program",
-        file.to_str().unwrap(),
-        "--urdf",
-        urdf.to_str().unwrap(),
-        "--base",
-        "base_link",
-        "--tip",
-        "tool0",
-        "--from",
-        &from.join(","),
-        "--json",
-    ])
-    .run()
-    .json();
+    // `chasles plan program FILE` on the sim's arm from `from`, as JSON or as text.
+    let plan_program = |file: &std::path::Path, from: &str, json: bool| {
+        let from = format!("--from={from}");
+        let mut args = vec![
+            "plan",
+            "program",
+            file.to_str().unwrap(),
+            "--urdf",
+            urdf.to_str().unwrap(),
+            "--base",
+            "base_link",
+            "--tip",
+            "tool0",
+            &from,
+        ];
+        if json {
+            args.push("--json");
+        }
+        Chasles::new(args).run()
+    };
+    let plan = plan_program(&file, &from.join(","), true).json();
     let total = plan["total_seconds"].as_f64().unwrap();
     let stop_and_go = plan["stop_and_go_seconds"].as_f64().unwrap();
     assert_eq!(plan["blended"], 4, "{plan}");
@@ -257,24 +262,7 @@ fn chasles_run_and_plan_program_from_a_toml_file() {
     assert_eq!(blended, [false, true, true, false], "{out}");
     let run_s = out["total_seconds"].as_f64().unwrap();
     // The same program offline from the sim's start, as JSON and as text.
-    let plan_lines = |json: bool| {
-        let mut args = vec![
-            "plan",
-            "program",
-            lines.to_str().unwrap(),
-            "--urdf",
-            urdf.to_str().unwrap(),
-            "--base",
-            "base_link",
-            "--tip",
-            "tool0",
-            "--from=0,-1.2,1.4,-0.3,1.1,0.4",
-        ];
-        if json {
-            args.push("--json");
-        }
-        Chasles::new(args).run()
-    };
+    let plan_lines = |json: bool| plan_program(&lines, "0,-1.2,1.4,-0.3,1.1,0.4", json);
     let plan = plan_lines(true).json();
     let total = plan["total_seconds"].as_f64().unwrap();
     eprintln!("lines: run {run_s:.3} s; planned {total:.3} s");
